@@ -1,0 +1,34 @@
+"""Pure rotation maths for Rotation Doctor: numpy arrays in, numpy arrays out.
+
+Nothing here imports bpy or mathutils, warns or prints; bad input raises ValueError with a message
+that names the problem. Arrays are float64 and batch-first: any leading shape is accepted, and track
+functions take time along the first axis. See DEVELOPERS.md for Blender's conventions.
+"""
+
+from ._checks import EULER_ORDERS, ROTATION_MODES
+from .conversions import (
+    as_rotation_matrices, axis_angle_to_quaternion, convert, euler_axes, euler_other_branch,
+    euler_to_matrix, euler_to_quaternion, from_matrix, from_quaternion, matrix_to_euler,
+    matrix_to_quaternion, quaternion_multiply, quaternion_to_axis_angle, quaternion_to_euler,
+    quaternion_to_matrix, rotation_size, to_matrix, to_quaternion,
+)
+from .continuity import (
+    axis_angle_continuous, euler_compatible, euler_continuous, quaternion_compatible,
+    quaternion_continuous,
+)
+from .interpolation import nlerp, slerp
+from .measures import angle_between, gimbal_margin, gimbal_margin_of_quaternion
+
+__all__ = [
+    "EULER_ORDERS", "ROTATION_MODES",
+    # conversions
+    "to_quaternion", "from_quaternion", "to_matrix", "from_matrix", "convert", "rotation_size",
+    "quaternion_to_matrix", "matrix_to_quaternion", "as_rotation_matrices", "euler_to_quaternion",
+    "quaternion_to_euler", "euler_to_matrix", "matrix_to_euler", "euler_other_branch", "euler_axes",
+    "axis_angle_to_quaternion", "quaternion_to_axis_angle", "quaternion_multiply",
+    # continuity
+    "euler_compatible", "euler_continuous", "quaternion_compatible", "quaternion_continuous",
+    "axis_angle_continuous",
+    # interpolation and measures
+    "slerp", "nlerp", "angle_between", "gimbal_margin", "gimbal_margin_of_quaternion",
+]

@@ -1,0 +1,71 @@
+"""Measures of rotations: the angle between two of them, and how close an Euler order is to lock."""
+
+import numpy as np
+
+from ._checks import as_array, as_unit_quaternions
+from .conversions import euler_axes, quaternion_to_euler
+
+
+def angle_between(q_a, q_b):
+    """Geodesic angle between rotations, in degrees: how far one must turn to get to the other.
+
+    ``2 * atan2(|a - b|, |a + b|)`` with b in a's hemisphere, accurate near 0 and near 180 degrees
+    (an arccos of the dot product loses half the digits near 0).
+
+    Parameters
+    ----------
+    q_a, q_b : array_like, shape (..., 4)
+        Quaternions (w, x, y, z), normalized here; broadcast against each other.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        Degrees in [0, 180].
+    """
+    q_a = as_unit_quaternions(q_a)
+    q_b = as_unit_quaternions(q_b)
+    q_b = np.where(((q_a * q_b).sum(axis=-1) < 0.0)[..., None], -q_b, q_b)
+    half = np.arctan2(np.linalg.norm(q_a - q_b, axis=-1), np.linalg.norm(q_a + q_b, axis=-1))
+    return np.degrees(4.0 * half)
+
+
+def gimbal_margin(euler, order):
+    """Degrees between the middle angle of Euler samples and gimbal lock (+-90 degrees).
+
+    Works on any branch and any number of turns: it is the angle of |cos(middle)| as a sine, which is
+    90 - |middle| for a middle angle in [-90, 90] degrees.
+
+    Parameters
+    ----------
+    euler : array_like, shape (..., 3)
+        Radians in the x, y, z slots.
+    order : str
+        One of Blender's six Euler orders; its middle axis is the one that locks.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        Degrees in [0, 90]; 0 is exactly locked.
+    """
+    euler = as_array(euler, (3,), "Euler angles")
+    (_, middle, _), _ = euler_axes(order)
+    angle = euler[..., middle]
+    return np.degrees(np.arctan2(np.abs(np.cos(angle)), np.abs(np.sin(angle))))
+
+
+def gimbal_margin_of_quaternion(q, order):
+    """Gimbal margin, in degrees, of rotations given as quaternions, were they expressed in `order`.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+    order : str
+
+    Returns
+    -------
+    ndarray, shape (...)
+    """
+    return gimbal_margin(quaternion_to_euler(q, order), order)
+
+
+__all__ = ["angle_between", "gimbal_margin", "gimbal_margin_of_quaternion"]
