@@ -13,7 +13,7 @@ from .conversions import (
     quaternion_to_matrix, rotation_size, to_matrix, to_quaternion,
 )
 from .continuity import (
-    axis_angle_continuous, euler_compatible, euler_continuous, quaternion_compatible,
+    axis_angle_continuous, continuous_track, euler_compatible, euler_continuous, quaternion_compatible,
     quaternion_continuous,
 )
 from .interpolation import nlerp, slerp
@@ -28,7 +28,7 @@ __all__ = [
     "axis_angle_to_quaternion", "quaternion_to_axis_angle", "quaternion_multiply",
     # continuity
     "euler_compatible", "euler_continuous", "quaternion_compatible", "quaternion_continuous",
-    "axis_angle_continuous",
+    "axis_angle_continuous", "continuous_track",
     # interpolation and measures
     "slerp", "nlerp", "angle_between", "gimbal_margin", "gimbal_margin_of_quaternion",
 ]

@@ -11,8 +11,10 @@ Tracks have time along the first axis: shape (T, ..., n) holds independent track
 
 import numpy as np
 
-from ._checks import as_array, as_unit_quaternions, check_order
-from .conversions import _wrap_angle, euler_axes, euler_other_branch
+from ._checks import as_array, as_unit_quaternions, check_mode, check_order
+from .conversions import (
+    _wrap_angle, axis_angle_to_quaternion, euler_axes, euler_other_branch, from_quaternion,
+)
 
 # |cos(middle angle)| below which an Euler triple is exactly at gimbal lock (float64 noise of an exact
 # +-90 degree angle is near 6e-17). There the first and last angle only matter through their sum or
@@ -277,7 +279,6 @@ def axis_angle_continuous(axis_angle, reference=None):
     -------
     ndarray, shape (T, ..., 4)
     """
-    from .conversions import axis_angle_to_quaternion  # the same validation of the axes
     axis_angle = as_array(axis_angle, (4,), "axis-angle rotations")
     if axis_angle.ndim < 2:
         raise ValueError(f"axis-angle rotations of a track must have shape (T, ..., 4), "
@@ -310,5 +311,41 @@ def axis_angle_continuous(axis_angle, reference=None):
     return np.concatenate([angle[..., None], axis], axis=-1)
 
 
+
+
+def continuous_track(q, mode, reference=None):
+    """A quaternion track expressed in `mode`, continuous along the first axis.
+
+    The stored values that Blender's per-channel interpolation should see: Euler angles that keep
+    counting turns without branch flips, quaternions in one hemisphere, axis-angle with a steady axis.
+    The track should be sampled densely enough that no step turns by 180 degrees or more, or turns
+    between samples cannot be told apart.
+
+    Parameters
+    ----------
+    q : array_like, shape (T, ..., 4)
+        Quaternions (w, x, y, z), time along the first axis.
+    mode : str
+        One of :data:`rotmath.ROTATION_MODES`.
+    reference : array_like, optional
+        A value in `mode` (shape (..., 3) or (..., 4)) that the first sample should be closest to,
+        for example the target's current value; without one the first sample takes the principal
+        form (Euler middle angle within +-90 degrees, w >= 0 for quaternions).
+
+    Returns
+    -------
+    ndarray, shape (T, ..., 3) or (T, ..., 4)
+    """
+    check_mode(mode)
+    q = as_unit_quaternions(q)
+    if mode == "QUATERNION":
+        if reference is None:
+            reference = np.where(q[:1, ..., :1] < 0.0, -q[:1], q[:1])[0]
+        return quaternion_continuous(q, reference)[0]
+    if mode == "AXIS_ANGLE":
+        return axis_angle_continuous(from_quaternion(q, mode), reference)
+    return euler_continuous(from_quaternion(q, mode), mode, reference)
+
+
 __all__ = ["euler_compatible", "euler_continuous", "quaternion_compatible", "quaternion_continuous",
-           "axis_angle_continuous"]
+           "axis_angle_continuous", "continuous_track"]

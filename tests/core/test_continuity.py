@@ -182,3 +182,24 @@ def test_axis_angle_continuity_keeps_rotations(seed):
     # the axis never reverses and the angle moves by small steps, as the rotation does
     assert np.all((continuous[1:, 1:] * continuous[:-1, 1:]).sum(axis=1) >= 0)
     assert np.abs(np.diff(continuous[:, 0])).max() < 0.5
+
+
+@pytest.mark.parametrize("mode", ("QUATERNION", "AXIS_ANGLE") + EULER_ORDERS)
+def test_continuous_track_in_any_mode_keeps_rotations_and_steps_small(mode):
+    q = _smooth_quaternion_track(400, seed=31) * np.where(np.arange(400) % 7 == 3, -1.0, 1.0)[:, None]
+    values = rotmath.continuous_track(q, mode)
+    _same_rotations(values, mode, q, "QUATERNION", atol=1e-8)
+    if mode in EULER_ORDERS:  # near lock Euler angles move fast, but never wrap or flip branch
+        principal = rotmath.quaternion_to_euler(q, mode)
+        np.testing.assert_allclose(values, _sequential_euler_continuity(principal, mode, principal[0]), atol=1e-9)
+    else:
+        assert np.abs(np.diff(values, axis=0)).max() < 0.5
+
+
+def test_continuous_track_counts_turns_of_a_quaternion_spin():
+    angles = np.linspace(0, 4 * np.pi, 200)  # two whole turns about X
+    q = np.stack([np.cos(angles / 2), np.sin(angles / 2), 0 * angles, 0 * angles], axis=1)
+    np.testing.assert_allclose(rotmath.continuous_track(q, "XYZ", reference=np.zeros(3))[:, 0], angles, atol=1e-9)
+    np.testing.assert_allclose(rotmath.continuous_track(q, "AXIS_ANGLE")[:, 0], angles, atol=1e-9)
+    quaternions = rotmath.continuous_track(q, "QUATERNION")
+    np.testing.assert_allclose(quaternions, q, atol=1e-12)  # w goes negative: the second turn is kept
