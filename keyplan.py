@@ -1,0 +1,145 @@
+"""Where to put keys: pure numpy planning shared by conversion and re-baking.
+
+A rotation is resampled on a dense grid of frames (every frame and half frame of its range, plus its
+keys), and new keys are chosen among those samples: the original key frames, extra keys where one
+interval turns too far for a quaternion to follow, and, in adaptive mode, keys where the written
+curves stray from the original by more than a tolerance. No bpy here.
+"""
+
+import numpy as np
+
+from . import rotmath
+
+SAMPLES_PER_FRAME = 2  # every frame and half frame: the resolution of the fidelity check
+
+
+def dense_frames(key_frames, start, end, samples_per_frame=SAMPLES_PER_FRAME):
+    """Sorted unique frames: every 1/samples_per_frame of a frame in [start, end], plus the keys.
+
+    Parameters
+    ----------
+    key_frames : array_like, shape (K,)
+    start, end : float
+        Range to sample; the grid starts at floor(start) and ends at ceil(end).
+
+    Returns
+    -------
+    ndarray, shape (N,)
+    """
+    first, last = np.floor(start), np.ceil(end)
+    count = int(round((last - first) * samples_per_frame)) + 1
+    grid = first + np.arange(count) / samples_per_frame
+    keys = np.asarray(key_frames, dtype=np.float64)
+    keys = keys[(keys >= start) & (keys <= end)]
+    return np.unique(np.concatenate([grid[(grid >= start) & (grid <= end)], keys]))
+
+
+def bake_frames(start, end, step):
+    """Frames start, start + step, ... and always `end` itself, so the last pose is kept."""
+    if step <= 0:
+        raise ValueError(f"the bake step must be positive, got {step}")
+    frames = np.arange(start, end + 1e-9, step, dtype=np.float64)
+    return np.unique(np.append(frames, float(end)))
+
+
+def indices_of(frames, subset):
+    """Indices into sorted `frames` of the frames in `subset` (each must be present)."""
+    frames = np.asarray(frames)
+    index = np.searchsorted(frames, subset)
+    index = np.clip(index, 0, len(frames) - 1)
+    if not np.allclose(frames[index], subset, atol=1e-6):
+        raise ValueError("key frames must be among the sampled frames")
+    return index
+
+
+def cumulative_turn(q):
+    """Angle turned from the first sample, in degrees, summed step by step along a quaternion track.
+
+    Parameters
+    ----------
+    q : array_like, shape (N, 4)
+
+    Returns
+    -------
+    ndarray, shape (N,)
+    """
+    steps = rotmath.angle_between(q[:-1], q[1:])
+    return np.concatenate([[0.0], np.cumsum(steps)])
+
+
+def split_long_turns(key_index, q, limit_deg=180.0, piece_deg=90.0):
+    """Sample indices to add so that no interval between keys turns by more than `limit_deg`.
+
+    Two quaternion keys cannot say which way round, or how many times, a rotation went between them:
+    an interval that turns further than half a turn is cut into pieces of at most `piece_deg`, at the
+    samples closest to equal shares of the turn.
+
+    Parameters
+    ----------
+    key_index : array_like of int, shape (K,)
+        Sorted indices of the keys among the samples.
+    q : array_like, shape (N, 4)
+        The dense quaternion track.
+
+    Returns
+    -------
+    ndarray of int
+        Sorted sample indices of the extra keys (none of them an existing key).
+    """
+    key_index = np.asarray(key_index)
+    if len(key_index) < 2:
+        return np.zeros(0, dtype=int)
+    turned = cumulative_turn(q)
+    interval_turn = turned[key_index[1:]] - turned[key_index[:-1]]
+    long_ones = np.flatnonzero(interval_turn > limit_deg)
+    if len(long_ones) == 0:
+        return np.zeros(0, dtype=int)
+    pieces = np.ceil(interval_turn[long_ones] / piece_deg).astype(int)
+    interval_of_cut = np.repeat(long_ones, pieces - 1)
+    # m-th cut of an interval: 1..pieces-1, as a running count within each interval
+    offsets = np.cumsum(pieces - 1) - (pieces - 1)
+    share = np.arange(len(interval_of_cut)) - np.repeat(offsets, pieces - 1) + 1
+    goal = turned[key_index[interval_of_cut]] + share * interval_turn[interval_of_cut] / np.repeat(pieces, pieces - 1)
+    cuts = np.searchsorted(turned, goal)
+    cuts = np.clip(cuts, key_index[interval_of_cut] + 1, key_index[interval_of_cut + 1] - 1)
+    return np.setdiff1d(cuts, key_index)
+
+
+def worst_point(frames, deviation_deg):
+    """(worst angle in degrees, its frame) of a deviation track; (0.0, None) when empty."""
+    if len(deviation_deg) == 0:
+        return 0.0, None
+    index = int(np.argmax(deviation_deg))
+    return float(deviation_deg[index]), float(frames[index])
+
+
+def refinement(key_index, deviation_deg, tolerance_deg):
+    """Sample indices to key next: the worst sample of each interval that strays beyond tolerance.
+
+    Parameters
+    ----------
+    key_index : array_like of int, shape (K,)
+        Sorted sample indices of the current keys.
+    deviation_deg : array_like, shape (N,)
+        Angle between the written curves and the original at each sample.
+    tolerance_deg : float
+
+    Returns
+    -------
+    ndarray of int
+        Sorted new key indices, at most one per interval, none an existing key.
+    """
+    key_index = np.asarray(key_index)
+    deviation = np.array(deviation_deg, dtype=np.float64)
+    deviation[key_index] = -1.0  # a key already sits there
+    bad = deviation > tolerance_deg
+    if not bad.any():
+        return np.zeros(0, dtype=int)
+    # Intervals are numbered by the key before them; samples before the first key form interval -1.
+    interval = np.searchsorted(key_index, np.arange(len(deviation)), side="right") - 1
+    candidates = np.flatnonzero(bad)
+    order = np.lexsort((-deviation[candidates], interval[candidates]))
+    candidates = candidates[order]
+    first_of_interval = np.ones(len(candidates), dtype=bool)
+    first_of_interval[1:] = interval[candidates[1:]] != interval[candidates[:-1]]
+    return np.sort(candidates[first_of_interval])
