@@ -143,3 +143,63 @@ def refinement(key_index, deviation_deg, tolerance_deg):
     first_of_interval = np.ones(len(candidates), dtype=bool)
     first_of_interval[1:] = interval[candidates[1:]] != interval[candidates[:-1]]
     return np.sort(candidates[first_of_interval])
+
+
+# Offsets, in frames, at which a rotation is sampled around each key to measure its slopes. Small
+# enough to see the curve's own tangent, large enough that float32 curve values still resolve it
+# (Blender also snaps frames within 0.0001 of a key onto the key).
+SLOPE_OFFSET = 0.01
+
+
+def slope_offsets():
+    """Frame offsets around a key for :func:`one_sided_slopes`: -2d, -d, 0, d, 2d."""
+    return SLOPE_OFFSET * np.array([-2.0, -1.0, 0.0, 1.0, 2.0])
+
+
+def one_sided_slopes(values_around):
+    """Slopes per frame on the left and on the right of keys, second-order one-sided differences.
+
+    Parameters
+    ----------
+    values_around : array_like, shape (5, K, C)
+        Values at the offsets of :func:`slope_offsets` around each of K keys, C channels, continuous.
+
+    Returns
+    -------
+    left, right : ndarray, shape (K, C)
+        Slopes of the curve arriving at and leaving each key (they differ at a kink).
+    """
+    v = np.asarray(values_around, dtype=np.float64)
+    left = (3.0 * v[2] - 4.0 * v[1] + v[0]) / (2.0 * SLOPE_OFFSET)
+    right = (-3.0 * v[2] + 4.0 * v[3] - v[4]) / (2.0 * SLOPE_OFFSET)
+    return left, right
+
+
+def hermite_handles(key_frames, values, left_slope, right_slope):
+    """Bezier handles that give each key the curve's own tangents (cubic Hermite segments).
+
+    Each handle reaches a third of the way to the neighbouring key in time, which makes a Bezier
+    segment's time linear in its parameter, so the value between two keys is exactly the cubic with
+    the given end values and slopes. An end key's outer handle mirrors its inner one.
+
+    Parameters
+    ----------
+    key_frames : array_like, shape (K,)
+        Strictly increasing.
+    values, left_slope, right_slope : array_like, shape (K, C)
+
+    Returns
+    -------
+    handle_left, handle_right : ndarray, shape (K, C, 2)
+        (frame, value) of each key's handles for each channel.
+    """
+    frames = np.asarray(key_frames, dtype=np.float64)
+    values = np.asarray(values, dtype=np.float64)
+    gaps = np.diff(frames)
+    if len(frames) == 1:
+        gaps = np.ones(1)
+    before = np.concatenate([gaps[:1], gaps]) / 3.0
+    after = np.concatenate([gaps, gaps[-1:]]) / 3.0
+    left = np.stack(np.broadcast_arrays((frames - before)[:, None], values - left_slope * before[:, None]), axis=-1)
+    right = np.stack(np.broadcast_arrays((frames + after)[:, None], values + right_slope * after[:, None]), axis=-1)
+    return left, right

@@ -1,0 +1,70 @@
+"""Rigs built in code for behaviour tests, and Blender's own evaluation of their poses."""
+
+import bpy
+import numpy as np
+
+from rotation_doctor import rotmath
+
+ALL_MODES = rotmath.ROTATION_MODES
+
+
+def new_armature(bone_names, name="Rig"):
+    """An armature object in the scene with one bone per name, all children of nothing."""
+    armature = bpy.data.armatures.new(name)
+    obj = bpy.data.objects.new(name, armature)
+    bpy.context.scene.collection.objects.link(obj)
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.object.mode_set(mode="EDIT")
+    for index, bone_name in enumerate(bone_names):
+        bone = armature.edit_bones.new(bone_name)
+        bone.head = (index * 0.5, 0.0, 0.0)
+        bone.tail = (index * 0.5, 0.3, 0.2)  # a tilted rest pose: bone rotations are relative to it
+    bpy.ops.object.mode_set(mode="OBJECT")
+    return obj
+
+
+def new_empty(name="Empty"):
+    obj = bpy.data.objects.new(name, None)
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+def key_rotation(rna, mode, frames, values):
+    """Key `rna` (an object or a pose bone) in `mode` at `frames` with `values` (K, 3 or 4)."""
+    rna.rotation_mode = mode
+    prop = {"QUATERNION": "rotation_quaternion", "AXIS_ANGLE": "rotation_axis_angle"}.get(mode, "rotation_euler")
+    for frame, value in zip(frames, values):
+        setattr(rna, prop, tuple(float(v) for v in value))
+        rna.keyframe_insert(prop, frame=float(frame))
+
+
+def random_smooth_values(mode, count, rng, step_deg=25.0):
+    """Key values of a smooth random motion stored in `mode` (not always unit, not one hemisphere)."""
+    euler = np.cumsum(rng.normal(scale=np.radians(step_deg), size=(count, 3)), axis=0)
+    q = rotmath.euler_to_quaternion(euler, "XYZ")
+    if mode == "QUATERNION":
+        return q * rng.uniform(0.5, 2.0, size=(count, 1))  # Blender normalizes on evaluation
+    if mode == "AXIS_ANGLE":
+        return rotmath.continuous_track(q, "AXIS_ANGLE")
+    return euler if mode == "XYZ" else rotmath.continuous_track(q, mode, np.zeros(3))
+
+
+def evaluated_rotations(rnas, frames):
+    """Blender's own evaluation: the rotation part of matrix_basis of each rna at each frame.
+
+    Returns quaternions of shape (len(frames), len(rnas), 4), from scene.frame_set, subframes included.
+    """
+    scene = bpy.context.scene
+    result = np.empty((len(frames), len(rnas), 4))
+    for i, frame in enumerate(frames):
+        whole = int(np.floor(frame))
+        scene.frame_set(whole, subframe=float(frame - whole))
+        for j, rna in enumerate(rnas):
+            result[i, j] = tuple(rna.matrix_basis.to_quaternion())
+    return result
+
+
+def fcurve_paths(obj):
+    """(data_path, index) of every F-curve of the object's action, through the I/O layer."""
+    from rotation_doctor.animio import action_compat
+    return sorted((fc.data_path, fc.array_index) for fc in action_compat.fcurves_of(obj) or ())

@@ -1,0 +1,190 @@
+"""Converting the rotation mode of animation keeps the motion Blender plays (issue: conversion)."""
+
+import bpy
+import numpy as np
+import pytest
+
+import rigs
+from rotation_doctor import animio, conversion, keyplan, rotmath
+
+MODES = rotmath.ROTATION_MODES
+FRAMES = (1, 61)
+
+
+@pytest.fixture(autouse=True)
+def _scene(empty_scene):
+    empty_scene.frame_start, empty_scene.frame_end = FRAMES
+    yield empty_scene
+
+
+def _rig_with_one_bone_per_mode(seed):
+    """An armature whose 8 bones are keyed, every 10 frames, in the 8 modes (bone name = mode)."""
+    rig = rigs.new_armature(MODES)
+    rng = np.random.default_rng(seed)
+    key_frames = np.arange(FRAMES[0], FRAMES[1] + 1, 10)
+    for mode in MODES:
+        rigs.key_rotation(rig.pose.bones[mode], mode, key_frames, rigs.random_smooth_values(mode, len(key_frames), rng))
+    return rig, key_frames
+
+
+def _convert(targets, mode, method, **options):
+    return conversion.convert_targets(targets, conversion.ConversionOptions(mode, method, **options))
+
+
+def _angles(before, after):
+    return rotmath.angle_between(before, after)
+
+
+@pytest.mark.parametrize("method", ["BAKE", "KEYS", "ADAPTIVE"])
+@pytest.mark.parametrize("to_mode", MODES)
+def test_every_mode_pair_keeps_the_evaluated_pose(to_mode, method):
+    rig, key_frames = _rig_with_one_bone_per_mode(seed=MODES.index(to_mode))
+    bones = [rig.pose.bones[mode] for mode in MODES]
+    samples = keyplan.dense_frames(key_frames, *FRAMES)
+    whole_frames = samples[samples == np.round(samples)]
+    before = rigs.evaluated_rotations(bones, samples)
+
+    report = _convert([animio.RotationTarget(rig, mode) for mode in MODES], to_mode, method)
+
+    assert [r.label.split(" / ")[1] for r in report.skipped] == [to_mode]
+    assert report.skipped[0].reason == f"already {to_mode}"
+    assert all(bone.rotation_mode == to_mode for bone in bones)
+    after = rigs.evaluated_rotations(bones, samples)
+    deviation = _angles(before, after)  # (samples, bones)
+    if method == "BAKE":
+        assert deviation[np.isin(samples, whole_frames)].max() < 0.01
+    elif method == "KEYS":
+        assert deviation[np.isin(samples, key_frames)].max() < 1e-4
+    else:
+        assert deviation.max() <= 0.1 + 1e-3  # the tolerance, everywhere, half frames included
+    # the report tells the truth about what Blender now plays
+    for result in report.converted:
+        column = MODES.index(result.label.split(" / ")[1])
+        assert result.worst_deviation_deg == pytest.approx(deviation[:, column].max(), abs=2e-3)
+    if method == "ADAPTIVE":
+        baked_keys = len(keyplan.bake_frames(*FRAMES, 1))
+        assert max(r.keys_after for r in report.converted) < baked_keys / 2
+
+
+def _blender_evaluated_turn(rna, frames):
+    q = rigs.evaluated_rotations([rna], frames)[:, 0]
+    return keyplan.cumulative_turn(q)[-1]
+
+
+@pytest.mark.parametrize("method", ["KEYS", "ADAPTIVE"])
+def test_an_euler_spin_of_720_degrees_still_turns_twice_as_quaternions(method):
+    spinner = rigs.new_empty("Spinner")
+    rigs.key_rotation(spinner, "XYZ", [1, 61], [(0, 0, 0), (0, 0, 4 * np.pi)])
+    report = _convert([animio.RotationTarget(spinner)], "QUATERNION", method)
+    assert spinner.rotation_mode == "QUATERNION"
+    assert _blender_evaluated_turn(spinner, np.arange(1, 62, 0.5)) == pytest.approx(720, abs=1.0)
+    assert report.converted[0].keys_after > 2  # two quaternion keys cannot turn twice
+    quaternions = animio.evaluate_rotation(animio.RotationTarget(spinner), keyplan.dense_frames([], 1, 61))
+    assert np.all((quaternions[1:] * quaternions[:-1]).sum(axis=1) > 0)  # one hemisphere
+
+
+def test_quaternion_motion_that_turns_three_times_becomes_euler_that_keeps_counting():
+    spinner = rigs.new_empty("Spinner")
+    frames = np.arange(1, 62, 5)
+    angles = np.radians(np.linspace(0, 1080, len(frames)))
+    rigs.key_rotation(spinner, "QUATERNION", frames,
+                      np.stack([np.cos(angles / 2), np.sin(angles / 2), 0 * angles, 0 * angles], axis=1))
+    before = _blender_evaluated_turn(spinner, np.arange(1, 62, 0.5))
+    _convert([animio.RotationTarget(spinner)], "ZXY", "ADAPTIVE")
+    x_curve = animio.evaluate_rotation(animio.RotationTarget(spinner), [1, 61])[:, 0]
+    assert np.degrees(x_curve[1] - x_curve[0]) == pytest.approx(1080, abs=0.5)
+    assert _blender_evaluated_turn(spinner, np.arange(1, 62, 0.5)) == pytest.approx(before, abs=1.0)
+
+
+def test_euler_order_change_keeps_the_pose_where_rigify_only_sets_the_mode():
+    obj = rigs.new_empty()
+    rigs.key_rotation(obj, "XYZ", [1, 21, 41], np.radians([(10, 80, 30), (-40, 95, 170), (60, -30, -150)]))
+    samples = np.arange(1, 42, 0.5)
+    before = rigs.evaluated_rotations([obj], samples)
+    report = _convert([animio.RotationTarget(obj)], "ZXY", "ADAPTIVE", tolerance_deg=0.05)
+    assert obj.rotation_mode == "ZXY"
+    assert _angles(before, rigs.evaluated_rotations([obj], samples)).max() <= 0.05 + 1e-3
+    assert report.converted[0].worst_deviation_deg <= 0.05
+    euler = animio.evaluate_rotation(animio.RotationTarget(obj), samples)
+    assert np.abs(np.diff(euler, axis=0)).max() < np.radians(90)  # no wraps, no branch flips
+
+
+def test_channels_keyed_on_different_frames_and_partial_channels():
+    obj = rigs.new_empty()
+    obj.rotation_mode = "XYZ"
+    obj.rotation_euler = (0.2, 0.0, 0.0)
+    for frame, value in [(1, 0.0), (30, 1.2)]:
+        obj.rotation_euler[2] = value
+        obj.keyframe_insert("rotation_euler", index=2, frame=frame)
+    for frame, value in [(10, 0.5), (20, -0.4)]:
+        obj.rotation_euler[1] = value
+        obj.keyframe_insert("rotation_euler", index=1, frame=frame)
+    obj.rotation_euler[0] = 0.2  # X is not keyed: it keeps this value
+    key_frames = np.array([1.0, 10, 20, 30])
+    before = rigs.evaluated_rotations([obj], key_frames)
+    report = _convert([animio.RotationTarget(obj)], "QUATERNION", "KEYS")
+    assert report.converted[0].keys_before == 4
+    assert _angles(before, rigs.evaluated_rotations([obj], key_frames)).max() < 1e-4
+    assert [path for path, _ in rigs.fcurve_paths(obj)] == ["rotation_quaternion"] * 4
+
+
+def test_only_the_rotation_curves_change():
+    obj = rigs.new_empty()
+    rigs.key_rotation(obj, "XYZ", [1, 11], [(0, 0, 0), (1, 2, 3)])
+    obj.location = (1, 2, 3)
+    obj.keyframe_insert("location", frame=5)
+    location_keys = animio.read_fcurve_keys(animio.action_compat.find_fcurve(
+        animio.action_compat.channel_container(obj), "location", 1))
+    _convert([animio.RotationTarget(obj)], "AXIS_ANGLE", "ADAPTIVE")
+    after = animio.read_fcurve_keys(animio.action_compat.find_fcurve(
+        animio.action_compat.channel_container(obj), "location", 1))
+    np.testing.assert_array_equal(after.co, location_keys.co)
+    np.testing.assert_array_equal(after.handle_left, location_keys.handle_left)
+    assert sorted({path for path, _ in rigs.fcurve_paths(obj)}) == ["location", "rotation_axis_angle"]
+
+
+def test_an_action_shared_by_two_objects_is_converted_once():
+    first, second = rigs.new_empty("First"), rigs.new_empty("Second")
+    rigs.key_rotation(first, "XYZ", [1, 11], [(0, 0, 0), (0.5, 0.5, 0.5)])
+    second.animation_data_create()
+    second.animation_data.action = first.animation_data.action
+    if hasattr(first.animation_data, "action_slot"):  # 4.4+: share the slot too, or nothing animates
+        second.animation_data.action_slot = first.animation_data.action_slot
+    second.rotation_mode = "XYZ"
+    before = rigs.evaluated_rotations([first, second], [1, 6, 11])
+    report = _convert([animio.RotationTarget(first), animio.RotationTarget(second)], "QUATERNION", "ADAPTIVE")
+    assert len(report.converted) == 1 and "shares its action" in report.warnings[0]
+    assert first.rotation_mode == second.rotation_mode == "QUATERNION"
+    assert _angles(before, rigs.evaluated_rotations([first, second], [1, 6, 11])).max() < 0.1
+
+
+def test_bad_targets_are_skipped_with_a_reason_and_left_unchanged():
+    still = rigs.new_empty("Still")
+    driven = rigs.new_empty("Driven")
+    rigs.key_rotation(driven, "XYZ", [1, 11], [(0, 0, 0), (1, 1, 1)])
+    driven.driver_add("rotation_euler", 0)
+    broken = rigs.new_empty("Broken")
+    rigs.key_rotation(broken, "XYZ", [1, 11], [(0, 0, 0), (1, 1, 1)])
+    animio.action_compat.find_fcurve(animio.action_compat.channel_container(broken),
+                                     "rotation_euler", 1).keyframe_points[1].co[1] = float("nan")
+    stale = rigs.new_empty("Stale")
+    rigs.key_rotation(stale, "QUATERNION", [1, 11], [(1, 0, 0, 0), (0, 1, 0, 0)])
+    stale.rotation_mode = "XYZ"  # the curves stay quaternion: they no longer animate
+    report = _convert([animio.RotationTarget(o) for o in (still, driven, broken, stale)], "QUATERNION", "KEYS")
+    reasons = {r.label: r.reason for r in report.skipped}
+    assert reasons["Still"] == "no rotation keys"
+    assert "driver" in reasons["Driven"] and any("Driven" in w for w in report.warnings)
+    assert reasons["Broken"] == "1 of its keys are NaN"
+    assert "only rotation_quaternion is keyed" in reasons["Stale"]
+    assert not report.converted and report.summary().startswith("Nothing converted")
+    assert [o.rotation_mode for o in (still, driven, broken, stale)] == ["XYZ"] * 4
+
+
+def test_bad_options_are_refused_before_anything_is_written():
+    obj = rigs.new_empty()
+    rigs.key_rotation(obj, "XYZ", [1, 11], [(0, 0, 0), (1, 1, 1)])
+    for options in [dict(target_mode="EULER"), dict(target_mode="XYZ", method="FAST"),
+                    dict(target_mode="QUATERNION", tolerance_deg=0), dict(target_mode="QUATERNION", step=0)]:
+        with pytest.raises(ValueError):
+            conversion.convert_targets([animio.RotationTarget(obj)], conversion.ConversionOptions(**options))
+    assert obj.rotation_mode == "XYZ"
