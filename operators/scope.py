@@ -1,0 +1,39 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Which targets an operator works on, and the last report of each operation for the panels."""
+
+from .. import animio
+
+SCOPE_ITEMS = (
+    ("SELECTED", "Selected",
+     "In Pose Mode the selected bones, in Object Mode the selected objects"),
+    ("ALL", "All",
+     "Every object and bone in the scene that has rotation animation"),
+)
+
+# The last report of each operation ("convert", ...), kept for the sidebar to show.
+LAST_REPORTS = {}
+
+
+def targets_in_scope(context, scope):
+    """The rotation targets an operator should work on, as a list of animio.RotationTarget.
+
+    SELECTED: in Pose Mode the selected pose bones, in Object Mode the selected objects (the
+    objects' own rotation). ALL: every object of the scene and every bone with rotation animation.
+    """
+    if scope == "ALL":
+        return list(animio.targets_with_rotation_animation(context.scene.objects))
+    if context.mode == "POSE":
+        return [animio.RotationTarget(pose_bone.id_data, pose_bone.name)
+                for pose_bone in (context.selected_pose_bones or ())]
+    return [animio.RotationTarget(obj) for obj in (context.selected_objects or ())]
+
+
+def poll_editable_mode(operator_class, context):
+    """Common poll: Object or Pose Mode with a scene; says why otherwise."""
+    if context.scene is None:
+        operator_class.poll_message_set("No scene")
+        return False
+    if context.mode not in {"OBJECT", "POSE"}:
+        operator_class.poll_message_set("Switch to Object Mode or Pose Mode first")
+        return False
+    return True
