@@ -15,7 +15,7 @@ length; Euler results from :func:`quaternion_to_euler` lie on the principal bran
 import numpy as np
 
 from ._checks import (
-    EULER_ORDERS, ROTATION_MODES, as_array, as_unit_quaternions, as_unit_vectors, check_mode,
+    EULER_ORDERS, ROTATION_MODES, _first_bad_index, as_array, as_unit_quaternions, as_unit_vectors, check_mode,
     check_order,
 )
 
@@ -116,7 +116,7 @@ def as_rotation_matrices(m):
     gram_error = np.abs(np.swapaxes(m, -1, -2) @ m - np.eye(3)).max(axis=(-2, -1))
     bad = (gram_error > _ORTHONORMAL_TOLERANCE) | (np.linalg.det(m) <= 0.0)
     if bad.any():
-        where = "" if bad.ndim == 0 else f" at index {np.unravel_index(np.flatnonzero(bad)[0], bad.shape)}"
+        where = "" if bad.ndim == 0 else f" at index {_first_bad_index(bad)}"
         raise ValueError(f"not a rotation matrix{where}: it must be orthonormal with determinant +1 "
                          "(remove scale and shear first)")
     return m

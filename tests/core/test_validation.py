@@ -56,7 +56,7 @@ def test_zero_quaternion_and_zero_axis_are_refused():
 def test_scaled_or_mirrored_matrices_are_not_rotations():
     with pytest.raises(ValueError, match="not a rotation matrix.*remove scale"):
         rotmath.matrix_to_quaternion(2.0 * np.eye(3))
-    with pytest.raises(ValueError, match=r"not a rotation matrix at index \(1,\)"):
+    with pytest.raises(ValueError, match=r"not a rotation matrix at index 1:"):
         rotmath.matrix_to_euler(np.stack([np.eye(3), np.diag([1.0, 1.0, -1.0])]), "XYZ")
 
 
