@@ -1,0 +1,22 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Blender operators of Rotation Doctor.
+
+Each operator module owns a ``classes`` tuple and
+``register, unregister = bpy.utils.register_classes_factory(classes)`` (the pattern of Blender's
+pose_library). Add a module to ``_MODULES`` to have it registered, in that order, and unregistered in
+reverse. An operator reads its properties into options, validates, calls a library function, reports.
+"""
+
+from . import convert
+
+_MODULES = (convert,)
+
+
+def register():
+    for module in _MODULES:
+        module.register()
+
+
+def unregister():
+    for module in reversed(_MODULES):
+        module.unregister()

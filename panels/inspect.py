@@ -1,0 +1,278 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The "Inspect" panel: the active object's or pose bone's rotation at the current frame, shown in
+every rotation mode at once, with how close each Euler order is to gimbal lock.
+
+The numbers come from :func:`summarize_rotation` (numpy and rotmath, no bpy), so what the panel shows
+can be checked without drawing it.
+"""
+
+from typing import NamedTuple
+
+import bpy
+import numpy as np
+
+from .. import rotmath
+
+#: Below this gimbal margin (degrees) an Euler order is flagged: two of its axes almost line up.
+GIMBAL_ALERT_DEGREES = 10.0
+
+_STORAGE = {"QUATERNION": "rotation_quaternion", "AXIS_ANGLE": "rotation_axis_angle"}
+
+
+class EulerRow(NamedTuple):
+    order: str
+    degrees: tuple  # (x, y, z) angles in degrees, in Euler.x/.y/.z slots whatever the order
+    margin: float  # degrees from gimbal lock (the middle axis of the order at +-90)
+    is_current: bool  # the target's own mode: the stored values, extra turns included
+
+
+class RotationSummary(NamedTuple):
+    mode: str
+    values: tuple  # as stored: (w, x, y, z), (x, y, z) radians or (angle, x, y, z)
+    quaternion: tuple  # unit (w, x, y, z)
+    eulers: tuple  # one EulerRow for each of rotmath.EULER_ORDERS
+    axis_angle: tuple  # (angle in degrees, x, y, z)
+    axes: tuple  # local X, Y and Z axes (the matrix columns), each (x, y, z) in the parent's frame
+
+
+def summarize_rotation(values, mode):
+    """The same rotation in every mode.
+
+    Parameters
+    ----------
+    values : array_like, shape (3,) or (4,)
+        The rotation as stored for ``mode``: Euler (x, y, z) radians, quaternion (w, x, y, z) or
+        axis-angle (angle, x, y, z).
+    mode : str
+        One of ``rotmath.ROTATION_MODES``.
+
+    Returns
+    -------
+    RotationSummary
+    """
+    stored = np.asarray(values, dtype=np.float64)
+    quaternion = np.asarray(rotmath.to_quaternion(stored, mode), dtype=np.float64)
+    matrix = np.asarray(rotmath.to_matrix(stored, mode), dtype=np.float64)
+    eulers = []
+    for order in rotmath.EULER_ORDERS:
+        # Keep the stored angles for the target's own order: a fresh conversion would drop extra turns.
+        euler = stored if order == mode else np.asarray(rotmath.from_quaternion(quaternion, order))
+        margin = float(rotmath.gimbal_margin(euler, order))
+        eulers.append(EulerRow(order, tuple(np.degrees(euler).tolist()), margin, order == mode))
+    axis_angle = stored if mode == "AXIS_ANGLE" else np.asarray(rotmath.from_quaternion(quaternion, "AXIS_ANGLE"))
+    return RotationSummary(
+        mode=mode,
+        values=tuple(stored.tolist()),
+        quaternion=tuple(quaternion.tolist()),
+        eulers=tuple(eulers),
+        axis_angle=(float(np.degrees(axis_angle[0])), *axis_angle[1:].tolist()),
+        axes=tuple(tuple(column) for column in matrix.T.tolist()),
+    )
+
+
+def rotation_target(context):
+    """What the panel inspects: the active pose bone in Pose Mode, otherwise the active object.
+
+    Returns
+    -------
+    (target, None) or (None, message)
+        ``message`` says why there is nothing to inspect.
+    """
+    if getattr(context, "mode", None) == "POSE":
+        bone = getattr(context, "active_pose_bone", None)
+        if bone is None:
+            return None, "No active bone: click a bone to inspect it"
+        return bone, None
+    obj = getattr(context, "active_object", None)
+    if obj is None:
+        return None, "No active object: select one to inspect it"
+    return obj, None
+
+
+def read_rotation(target):
+    """``(mode, values)``: the target's rotation mode and its current value in that mode."""
+    mode = target.rotation_mode
+    return mode, tuple(getattr(target, _STORAGE.get(mode, "rotation_euler")))
+
+
+def _mode_name(target, mode):
+    """Blender's own name for a rotation mode, e.g. "Quaternion (WXYZ)" or "XYZ Euler"."""
+    try:
+        return target.bl_rna.properties["rotation_mode"].enum_items[mode].name
+    except (KeyError, AttributeError):
+        return mode
+
+
+def _inspect(context, layout):
+    """``(target, summary)``, or ``(None, None)`` after saying in ``layout`` why there is none."""
+    target, message = rotation_target(context)
+    if target is None:
+        layout.label(text=message, icon="INFO")
+        return None, None
+    try:
+        mode, values = read_rotation(target)
+        return target, summarize_rotation(values, mode)
+    except Exception as ex:  # A draw() error would only reach the console: say it where it is seen.
+        layout.label(text="Cannot compute this rotation:", icon="ERROR")
+        layout.label(text=str(ex) or type(ex).__name__)
+        return None, None
+
+
+def _numbers(layout, names, values, digits, unit=""):
+    """One row of labelled numbers, e.g. "W 0.7071  X 0.0000 ..."."""
+    row = layout.row(align=True)
+    for name, value in zip(names, values):
+        row.label(text=f"{name} {value:.{digits}f}{unit}")
+
+
+class _RotationPanel:
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Rotation"
+
+
+class VIEW3D_PT_rotation_doctor_inspect(_RotationPanel, bpy.types.Panel):
+    bl_idname = "VIEW3D_PT_rotation_doctor_inspect"
+    bl_label = "Inspect"
+    bl_description = (
+        "The rotation of the active object (or of the active bone in Pose Mode) at the current frame, "
+        "in every rotation mode"
+    )
+
+    def draw(self, context):
+        layout = self.layout
+        target, summary = _inspect(context, layout)
+        if summary is None:
+            return
+        is_bone = isinstance(target, bpy.types.PoseBone)
+        row = layout.row()
+        row.label(text=target.name, icon="BONE_DATA" if is_bone else "OBJECT_DATA")
+        scene = getattr(context, "scene", None)
+        if scene is not None:
+            row.label(text=f"Frame {scene.frame_current}")
+        layout.label(text=f"Mode: {_mode_name(target, summary.mode)}")
+        if summary.mode == "QUATERNION":
+            _numbers(layout, "WXYZ", summary.values, 4)
+        elif summary.mode == "AXIS_ANGLE":
+            layout.label(text=f"Angle {np.degrees(summary.values[0]):.2f}\u00b0")
+            _numbers(layout, "XYZ", summary.values[1:], 3)
+        else:
+            _numbers(layout, "XYZ", np.degrees(summary.values), 2, "\u00b0")
+        if is_bone:
+            layout.label(text="Relative to the bone's rest pose")
+        elif getattr(context, "mode", None) == "EDIT_ARMATURE":
+            layout.label(text="Bone rotations show in Pose Mode", icon="INFO")
+
+
+class VIEW3D_PT_rotation_doctor_inspect_euler(_RotationPanel, bpy.types.Panel):
+    bl_idname = "VIEW3D_PT_rotation_doctor_inspect_euler"
+    bl_parent_id = VIEW3D_PT_rotation_doctor_inspect.bl_idname
+    bl_label = "Euler Orders"
+    bl_description = (
+        "This rotation in each of the six Euler orders, in degrees. Margin: how far the order's middle "
+        "axis is from +-90 degrees, where two axes line up (gimbal lock) and curves flip or jitter. "
+        f"Orders under {GIMBAL_ALERT_DEGREES:g} degrees are shown in red"
+    )
+
+    @classmethod
+    def poll(cls, context):
+        return rotation_target(context)[0] is not None
+
+    def draw(self, context):
+        layout = self.layout
+        _target, summary = _inspect(context, layout)
+        if summary is None:
+            return
+        column = layout.column(align=True)
+        header = column.row(align=True)
+        for text in ("Order", "X", "Y", "Z", "Margin"):
+            header.label(text=text)
+        near_lock = False
+        for euler in summary.eulers:
+            row = column.row(align=True)
+            row.alert = euler.margin < GIMBAL_ALERT_DEGREES
+            near_lock |= row.alert
+            row.label(text=euler.order, icon="RADIOBUT_ON" if euler.is_current else "RADIOBUT_OFF")
+            for angle in euler.degrees:
+                row.label(text=f"{angle:.1f}\u00b0")
+            row.label(text=f"{euler.margin:.1f}\u00b0", icon="ERROR" if row.alert else "NONE")
+        if near_lock:
+            layout.label(text=f"Red: within {GIMBAL_ALERT_DEGREES:g}\u00b0 of gimbal lock", icon="ERROR")
+
+
+class VIEW3D_PT_rotation_doctor_inspect_quaternion(_RotationPanel, bpy.types.Panel):
+    bl_idname = "VIEW3D_PT_rotation_doctor_inspect_quaternion"
+    bl_parent_id = VIEW3D_PT_rotation_doctor_inspect.bl_idname
+    bl_label = "Quaternion"
+    bl_description = (
+        "This rotation as a unit quaternion (W, X, Y, Z). Q and -Q are the same pose, but keys of "
+        "opposite sign make the bone swing the long way between them"
+    )
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context):
+        return rotation_target(context)[0] is not None
+
+    def draw(self, context):
+        _target, summary = _inspect(context, self.layout)
+        if summary is not None:
+            _numbers(self.layout, "WXYZ", summary.quaternion, 4)
+
+
+class VIEW3D_PT_rotation_doctor_inspect_axis_angle(_RotationPanel, bpy.types.Panel):
+    bl_idname = "VIEW3D_PT_rotation_doctor_inspect_axis_angle"
+    bl_parent_id = VIEW3D_PT_rotation_doctor_inspect.bl_idname
+    bl_label = "Axis-Angle"
+    bl_description = "This rotation as one turn by an angle (degrees) about an axis"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context):
+        return rotation_target(context)[0] is not None
+
+    def draw(self, context):
+        layout = self.layout
+        _target, summary = _inspect(context, layout)
+        if summary is None:
+            return
+        layout.label(text=f"Angle {summary.axis_angle[0]:.2f}\u00b0")
+        _numbers(layout, "XYZ", summary.axis_angle[1:], 3)
+
+
+class VIEW3D_PT_rotation_doctor_inspect_matrix(_RotationPanel, bpy.types.Panel):
+    bl_idname = "VIEW3D_PT_rotation_doctor_inspect_matrix"
+    bl_parent_id = VIEW3D_PT_rotation_doctor_inspect.bl_idname
+    bl_label = "Local Axes"
+    bl_description = (
+        "Where the rotated local X, Y and Z axes point (the columns of the rotation matrix), in the "
+        "parent's frame; for a bone, in its rest-pose frame (Y runs along the bone)"
+    )
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context):
+        return rotation_target(context)[0] is not None
+
+    def draw(self, context):
+        layout = self.layout
+        _target, summary = _inspect(context, layout)
+        if summary is None:
+            return
+        column = layout.column(align=True)
+        for name, axis in zip("XYZ", summary.axes):
+            row = column.row(align=True)
+            row.label(text=f"{name} axis")
+            for value in axis:
+                row.label(text=f"{value:.3f}")
+
+
+classes = (
+    VIEW3D_PT_rotation_doctor_inspect,
+    VIEW3D_PT_rotation_doctor_inspect_euler,
+    VIEW3D_PT_rotation_doctor_inspect_quaternion,
+    VIEW3D_PT_rotation_doctor_inspect_axis_angle,
+    VIEW3D_PT_rotation_doctor_inspect_matrix,
+)
+
+register, unregister = bpy.utils.register_classes_factory(classes)

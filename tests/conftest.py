@@ -1,0 +1,60 @@
+"""Shared test set-up.
+
+- Before anything imports bpy, BLENDER_USER_RESOURCES points at a temporary folder: importing bpy
+  writes Blender's user configuration there instead of into ~/.config/blender (subprocesses inherit it).
+- Tests under tests/blender/ need the bpy module. Where it cannot be imported they are skipped with the
+  reason, except in CI (CI=true), where a missing bpy is an error.
+- ``empty_scene``: every test module under tests/blender/ starts from Blender's empty factory scene.
+"""
+
+import atexit
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import pytest
+
+_USER_RESOURCES = tempfile.mkdtemp(prefix="rotation-doctor-blender-user-")
+atexit.register(shutil.rmtree, _USER_RESOURCES, ignore_errors=True)
+os.environ["BLENDER_USER_RESOURCES"] = _USER_RESOURCES
+
+BLENDER_TESTS = Path(__file__).parent / "blender"
+_bpy_import_error = []  # [] not tried yet; [None] bpy imports; [message] it does not
+
+
+def _bpy_problem():
+    """None when bpy imports, else why not (tried once, and only when a bpy test is collected)."""
+    if not _bpy_import_error:
+        try:
+            import bpy  # noqa: F401
+        except ImportError as ex:
+            _bpy_import_error.append(f"bpy is not importable ({ex}); run them in a venv made by `make test`")
+        else:
+            _bpy_import_error.append(None)
+    return _bpy_import_error[0]
+
+
+class _BlenderModuleWithoutBpy(pytest.Module):
+    """Stands in for a tests/blender/ module when bpy cannot be imported."""
+
+    def collect(self):
+        message = f"tests under tests/blender/ need Blender: {_bpy_problem()}"
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(f"CI=true: {message}", pytrace=False)
+        pytest.skip(message, allow_module_level=True)
+
+
+def pytest_pycollect_makemodule(module_path, parent):
+    if BLENDER_TESTS in Path(module_path).parents and _bpy_problem() is not None:
+        return _BlenderModuleWithoutBpy.from_parent(parent, path=Path(module_path))
+    return None
+
+
+@pytest.fixture
+def empty_scene():
+    """Blender's factory settings with an empty scene (no objects, no actions); yields the scene."""
+    import bpy
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    yield bpy.context.scene

@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# Run the whole test suite once per bpy version ("leg"), each in its own virtual environment.
+#
+#   tools/run_tests.sh LEG...      LEG is 4.2 (.venv-4.2), 5.0 (.venv) or 5.3 (.venv-5.3)
+#
+# 4.2 and 5.0 run on this machine with Python 3.11 (PYTHON311, default python3.11). 5.3 needs Python
+# 3.13: its venv is made and run inside the trixie chroot of $SHARED/tools/trixie/py313.sh, which needs
+# root. Environment: SHARED (default ../shared beside the repository), SKIP_53=1 (leave out the 5.3
+# leg), PYTEST_ARGS (extra pytest arguments, e.g. "-x tests/core"). Every leg runs even when one fails;
+# the exit status is non-zero when any leg failed, collected no tests, or could not be set up.
+set -euo pipefail
+REPO="$(cd "$(dirname "$0")/.." && pwd -P)"
+cd "$REPO"
+SHARED="${SHARED:-$REPO/../shared}"
+PYTHON311="${PYTHON311:-python3.11}"
+read -r -a PYTEST_EXTRA <<< "${PYTEST_ARGS:-}"
+
+declare -A VENV=([4.2]=.venv-4.2 [5.0]=.venv [5.3]=.venv-5.3)
+LEGS=()
+for leg in "$@"; do
+    [ -n "${VENV[$leg]:-}" ] || { echo "run_tests: unknown leg '$leg' (4.2, 5.0 or 5.3)" >&2; exit 2; }
+    if [ "$leg" = 5.3 ]; then
+        if [ "${SKIP_53:-0}" = 1 ]; then
+            echo "== bpy 5.3.0: SKIPPED (SKIP_53=1) =="
+            continue
+        fi
+        # Say it before spending minutes on the other legs.
+        if [ "$(id -u)" != 0 ]; then
+            echo "run_tests: the bpy 5.3.0 leg needs root: it runs in a chroot (bind mounts) through" >&2
+            echo "run_tests: $SHARED/tools/trixie/py313.sh. Run as root, or set SKIP_53=1 to leave it out." >&2
+            exit 1
+        fi
+        if [ ! -f "$SHARED/tools/trixie/py313.sh" ]; then
+            echo "run_tests: $SHARED/tools/trixie/py313.sh not found; set SHARED to the shared/ folder" >&2
+            exit 1
+        fi
+        SHARED="$(cd "$SHARED" && pwd -P)"
+    fi
+    LEGS+=("$leg")
+done
+
+SUMMARY=()
+FAILED=0
+for leg in "${LEGS[@]}"; do
+    venv="${VENV[$leg]}"
+    requirements="tools/requirements-$leg.txt"
+    label="bpy $(sed -n 's/^bpy==//p' "$requirements")"
+    echo
+    echo "== $label =="
+    start=$SECONDS
+    rc=0
+    if [ "$leg" = 5.3 ]; then
+        chroot_run=(bash "$SHARED/tools/trixie/py313.sh" "$REPO" "$SHARED" --)
+        "${chroot_run[@]}" bash tools/setup_venv.sh "$venv" python3 "$requirements" || rc=$?
+        setup=$((SECONDS - start))
+        [ "$rc" != 0 ] || "${chroot_run[@]}" "$venv/bin/python" -m pytest "${PYTEST_EXTRA[@]}" || rc=$?
+    else
+        bash tools/setup_venv.sh "$venv" "$PYTHON311" "$requirements" || rc=$?
+        setup=$((SECONDS - start))
+        [ "$rc" != 0 ] || "$venv/bin/python" -m pytest "${PYTEST_EXTRA[@]}" || rc=$?
+    fi
+    took="$((SECONDS - start)) s, set-up $setup s"
+    case "$rc" in
+        0) result="passed ($took)" ;;
+        5) result="FAILED: pytest collected no tests ($took)" ;;
+        *) result="FAILED: exit status $rc ($took)" ;;
+    esac
+    [ "$rc" = 0 ] || FAILED=1
+    echo "== $label: $result =="
+    SUMMARY+=("$label: $result")
+done
+
+echo
+echo "== summary =="
+printf '  %s\n' "${SUMMARY[@]}"
+exit "$FAILED"
