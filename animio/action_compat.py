@@ -1,0 +1,206 @@
+"""Where an ID's F-curves live: the only module that knows how actions store them.
+
+Blender 4.2 and 4.3 keep F-curves and groups on the Action itself (``action.fcurves``,
+``action.groups``). From 4.4 on, actions are slotted: an ID animates through its
+``animation_data.action_slot``, and that slot's F-curves and groups live in a *channelbag* of a
+keyframe strip in the action's layers. 5.0 removed ``Action.fcurves``; 4.4/4.5 still have it, as a
+legacy proxy that must never be used (curves made through it land in an unassigned "Legacy Slot"
+and animate nothing).
+
+Both layouts are presented here as a *channel container*: an object with ``.fcurves`` and
+``.groups`` (the Action on 4.2/4.3, the channelbag on 4.4+). The slotted layout is detected with
+``hasattr(action, "layers")``, never by comparing version numbers.
+
+Rules this module follows, because the API punishes the other way:
+
+- curves are created without a group argument (the signatures differ between versions) and then
+  put in their group with ``fcurve.group = group``;
+- on 4.4+ a group that becomes empty is deleted at once, so callers replacing curves create the new
+  ones first and remove the old ones afterwards (``new_fcurve`` then ``remove_fcurve``);
+- on 4.5/5.0 a removed FCurve reads garbage instead of raising: ``remove_fcurve`` is the last use
+  of the reference;
+- an action shared by several IDs holds one slot per ID: each ID only ever sees its own slot.
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import bpy
+
+from .errors import AnimIOError, NotEditableError
+
+__all__ = [
+    "uses_slotted_actions",
+    "action_of",
+    "channel_container",
+    "ensure_channel_container",
+    "fcurves_of",
+    "find_fcurve",
+    "new_fcurve",
+    "remove_fcurve",
+    "groups_of",
+    "find_group",
+    "ensure_group",
+    "action_not_editable_reason",
+    "require_editable_action",
+]
+
+
+def uses_slotted_actions(action: bpy.types.Action) -> bool:
+    """True for the slotted-action layout of Blender 4.4 and newer."""
+    return hasattr(action, "layers")
+
+
+def action_of(id_data: bpy.types.ID) -> Optional[bpy.types.Action]:
+    """The action assigned to the ID, or None."""
+    animation_data = getattr(id_data, "animation_data", None)
+    if animation_data is None:
+        return None
+    return animation_data.action
+
+
+def _channelbag_for_slot(action, slot):
+    """The first channelbag of ``slot`` in the action's layers and strips, or None."""
+    if slot is None:
+        return None
+    for layer in action.layers:
+        for strip in layer.strips:
+            channelbag = strip.channelbag(slot)
+            if channelbag is not None:
+                return channelbag
+    return None
+
+
+def channel_container(id_data: bpy.types.ID):
+    """The container (``.fcurves``, ``.groups``) of the F-curves animating the ID, or None.
+
+    None when the ID has no action, or (4.4+) no slot assigned, or its slot has no channelbag
+    yet: in all three cases nothing in an action animates it.
+    """
+    action = action_of(id_data)
+    if action is None:
+        return None
+    if uses_slotted_actions(action):
+        return _channelbag_for_slot(action, id_data.animation_data.action_slot)
+    return action
+
+
+def fcurves_of(id_data: bpy.types.ID):
+    """The F-curve collection animating the ID (``bpy_prop_collection`` of FCurve), or None."""
+    container = channel_container(id_data)
+    return None if container is None else container.fcurves
+
+
+def groups_of(id_data: bpy.types.ID) -> list:
+    """The ID's F-curve groups (ActionGroup), in their order in the action or channelbag."""
+    container = channel_container(id_data)
+    return [] if container is None else list(container.groups)
+
+
+def ensure_channel_container(id_data: bpy.types.ID, action_name: Optional[str] = None):
+    """The ID's channel container, creating the action, slot, layer, strip and channelbag if needed.
+
+    A new action is named ``action_name`` or ``"<ID name>Action"`` as Blender names them. On 4.4+,
+    an ID whose action has no slot for it (an action shared with another ID, for example) gets a
+    new slot of its own: the slots of the other IDs are never touched.
+
+    Raises
+    ------
+    NotEditableError
+        When the action (or, to create one, the ID) is linked from a library or not editable.
+    """
+    action = action_of(id_data)
+    if action is None:
+        if getattr(id_data, "library", None) is not None or not getattr(id_data, "is_editable", True):
+            raise NotEditableError(
+                f"'{id_data.name}' is linked from a library: an action cannot be added to it.")
+        if id_data.animation_data is None:
+            id_data.animation_data_create()
+        action = bpy.data.actions.new(action_name or f"{id_data.name}Action")
+        id_data.animation_data.action = action
+    require_editable_action(action)
+    if not uses_slotted_actions(action):
+        return action
+
+    animation_data = id_data.animation_data
+    slot = animation_data.action_slot
+    if slot is None:
+        slot = action.slots.new(id_type=id_data.id_type, name=id_data.name)
+        animation_data.action_slot = slot
+    channelbag = _channelbag_for_slot(action, slot)
+    if channelbag is not None:
+        return channelbag
+    layer = action.layers[0] if len(action.layers) else action.layers.new("Layer")
+    strip = layer.strips[0] if len(layer.strips) else layer.strips.new(type='KEYFRAME')
+    return strip.channelbags.new(slot)
+
+
+def find_fcurve(container, data_path: str, index: int):
+    """The F-curve for ``data_path[index]`` in the container, or None."""
+    if container is None:
+        return None
+    return container.fcurves.find(data_path, index=index)
+
+
+def find_group(container, name: str):
+    """The group called ``name`` in the container, or None."""
+    if container is None:
+        return None
+    return container.groups.get(name)
+
+
+def ensure_group(container, name: str):
+    """The group called ``name`` in the container, created (at the end) if missing."""
+    group = container.groups.get(name)
+    if group is None:
+        group = container.groups.new(name)
+    return group
+
+
+def new_fcurve(container, data_path: str, index: int, group=None):
+    """Create the F-curve ``data_path[index]`` in the container and put it in ``group``.
+
+    The curve is created without a group argument and then assigned ``fcurve.group = group``:
+    that works the same on 4.2 (Action) and 4.4+ (channelbag), where the ``new()`` signatures
+    differ. ``group`` must belong to the same container (see ``ensure_group``).
+
+    Raises
+    ------
+    AnimIOError
+        If the curve already exists.
+    """
+    if container.fcurves.find(data_path, index=index) is not None:
+        raise AnimIOError(f"An F-curve for {data_path}[{index}] already exists.")
+    fcurve = container.fcurves.new(data_path, index=index)
+    if group is not None:
+        fcurve.group = group
+    return fcurve
+
+
+def remove_fcurve(container, fcurve) -> None:
+    """Remove ``fcurve`` from the container. Do not touch the reference afterwards.
+
+    On 4.4+ this deletes the curve's group if it was the group's last curve.
+    """
+    container.fcurves.remove(fcurve)
+
+
+def action_not_editable_reason(action: Optional[bpy.types.Action]) -> Optional[str]:
+    """Why the action's curves cannot be changed, as a sentence for a user, or None if they can."""
+    if action is None:
+        return None
+    if action.library is not None:
+        return (f"Action '{action.name}' is linked from the library '{action.library.filepath}': "
+                "make it local first to change its keys.")
+    if not getattr(action, "is_editable", True):
+        return (f"Action '{action.name}' belongs to a library override that cannot be edited: "
+                "make it local or editable first.")
+    return None
+
+
+def require_editable_action(action: Optional[bpy.types.Action]) -> None:
+    """Raise NotEditableError with a clear message unless the action's curves may be changed."""
+    reason = action_not_editable_reason(action)
+    if reason is not None:
+        raise NotEditableError(reason)

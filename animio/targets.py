@@ -1,0 +1,172 @@
+"""One abstraction over "an object or a pose bone" whose rotation is animated.
+
+The rest of the code base deals with ``RotationTarget`` and never needs to know whether the rotation
+belongs to an object (curves ``rotation_euler``...) or a pose bone (curves
+``pose.bones["name"].rotation_euler``..., always on the armature object).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterable, Iterator, Optional
+
+import numpy as np
+
+import bpy
+
+from . import action_compat
+
+__all__ = [
+    "QUATERNION",
+    "AXIS_ANGLE",
+    "EULER_ORDERS",
+    "ROTATION_MODES",
+    "OBJECT_TRANSFORMS_GROUP",
+    "RotationTarget",
+    "rotation_property",
+    "channel_count",
+    "object_and_bone_targets",
+    "targets_with_rotation_animation",
+]
+
+QUATERNION = "QUATERNION"
+AXIS_ANGLE = "AXIS_ANGLE"
+EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
+ROTATION_MODES = (QUATERNION, *EULER_ORDERS, AXIS_ANGLE)
+ROTATION_PROPERTIES = ("rotation_quaternion", "rotation_euler", "rotation_axis_angle")
+# Blender's own group for an object's transform curves (keyframe_insert on 4.4+ uses it).
+OBJECT_TRANSFORMS_GROUP = "Object Transforms"
+
+
+def rotation_property(mode: str) -> str:
+    """The RNA property that holds the rotation in ``mode``: 'rotation_quaternion', ... ."""
+    if mode == QUATERNION:
+        return "rotation_quaternion"
+    if mode == AXIS_ANGLE:
+        return "rotation_axis_angle"
+    if mode in EULER_ORDERS:
+        return "rotation_euler"
+    raise ValueError(f"Unknown rotation mode {mode!r}; expected one of {', '.join(ROTATION_MODES)}.")
+
+
+def channel_count(mode_or_property: str) -> int:
+    """4 for quaternion and axis-angle (w/angle first), 3 for Euler."""
+    prop = mode_or_property if mode_or_property in ROTATION_PROPERTIES else rotation_property(mode_or_property)
+    return 3 if prop == "rotation_euler" else 4
+
+
+@dataclass(frozen=True)
+class RotationTarget:
+    """An object, or one pose bone of an armature object, whose rotation may be animated.
+
+    Holds the owner and the bone *name*, not a PoseBone reference: pose bone references go stale
+    when the armature leaves edit mode, names do not.
+
+    Parameters
+    ----------
+    owner : bpy.types.Object
+        The ID that holds the animation (the armature object for a bone).
+    bone_name : str or None
+        The pose bone's name, None for the object itself.
+    """
+
+    owner: bpy.types.Object
+    bone_name: Optional[str] = None
+
+    @property
+    def is_bone(self) -> bool:
+        return self.bone_name is not None
+
+    @property
+    def pose_bone(self) -> Optional[bpy.types.PoseBone]:
+        """The pose bone, or None for an object target."""
+        if self.bone_name is None:
+            return None
+        return self.owner.pose.bones[self.bone_name]
+
+    @property
+    def rna(self):
+        """The struct with the rotation properties: the pose bone or the object."""
+        return self.owner if self.bone_name is None else self.pose_bone
+
+    @property
+    def label(self) -> str:
+        """A name for users: "Armature / Bone" for a bone, the object's name otherwise."""
+        if self.bone_name is None:
+            return self.owner.name
+        return f"{self.owner.name} / {self.bone_name}"
+
+    @property
+    def path_prefix(self) -> str:
+        """Data-path prefix of the rotation curves: '' or 'pose.bones["name"].' (name escaped)."""
+        if self.bone_name is None:
+            return ""
+        return f'pose.bones["{bpy.utils.escape_identifier(self.bone_name)}"].'
+
+    def data_path(self, mode_or_property: str) -> str:
+        """The F-curve data path of the rotation in a mode (or of a rotation property by name)."""
+        prop = mode_or_property if mode_or_property in ROTATION_PROPERTIES else rotation_property(mode_or_property)
+        return self.path_prefix + prop
+
+    @property
+    def group_name(self) -> str:
+        """The conventional F-curve group: the bone's name, or "Object Transforms"."""
+        return OBJECT_TRANSFORMS_GROUP if self.bone_name is None else self.bone_name
+
+    @property
+    def rotation_mode(self) -> str:
+        """The target's rotation mode: 'QUATERNION', 'AXIS_ANGLE' or an Euler order."""
+        return self.rna.rotation_mode
+
+    def set_rotation_mode(self, mode: str) -> None:
+        """Set ``rotation_mode``. Blender converts the current value only, never the curves."""
+        rotation_property(mode)  # validates the name
+        self.rna.rotation_mode = mode
+
+    def current_value(self, mode: Optional[str] = None) -> np.ndarray:
+        """The property's current (unevaluated) value for a mode, float64, shape (3,) or (4,).
+
+        ``mode`` defaults to the target's rotation mode.
+        """
+        prop = rotation_property(mode or self.rotation_mode)
+        return np.array(getattr(self.rna, prop), dtype=np.float64)
+
+    @property
+    def is_editable(self) -> bool:
+        """False when the owner is linked from a library (its rotation mode cannot be set)."""
+        return self.owner.library is None and getattr(self.owner, "is_editable", True)
+
+    def __repr__(self) -> str:
+        return f"RotationTarget({self.label!r})"
+
+    # Dataclass equality would compare bpy structs; compare what identifies the target instead.
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, RotationTarget):
+            return NotImplemented
+        return self.owner == other.owner and self.bone_name == other.bone_name
+
+    def __hash__(self) -> int:
+        return hash((self.owner.name, getattr(self.owner.library, "filepath", None), self.bone_name))
+
+
+def object_and_bone_targets(obj: bpy.types.Object) -> list[RotationTarget]:
+    """The object itself, then every pose bone if it is an armature (in pose-bone order)."""
+    targets = [RotationTarget(obj)]
+    if obj.type == 'ARMATURE' and obj.pose is not None:
+        targets.extend(RotationTarget(obj, pose_bone.name) for pose_bone in obj.pose.bones)
+    return targets
+
+
+def targets_with_rotation_animation(objects: Iterable[bpy.types.Object]) -> Iterator[RotationTarget]:
+    """Targets among the objects and their pose bones that have a rotation F-curve in any mode.
+
+    One pass over each object's F-curves; curves of bones that no longer exist are ignored.
+    """
+    for obj in objects:
+        fcurves = action_compat.fcurves_of(obj)
+        if fcurves is None or len(fcurves) == 0:
+            continue
+        animated_paths = {fcurve.data_path for fcurve in fcurves}
+        for target in object_and_bone_targets(obj):
+            if any(target.data_path(prop) in animated_paths for prop in ROTATION_PROPERTIES):
+                yield target

@@ -1,0 +1,267 @@
+"""Write a target's rotation as F-curves, in bulk, without disturbing any other curve.
+
+Everything is validated before the first change: a linked or non-editable action, malformed keys
+or an unknown mode raise an ``AnimIOError`` subclass and leave the file as it was.
+
+Order of the work, and why:
+
+1. the curves of the mode being written are created (in the group the target's rotation curves
+   already use, or the conventional one) or, when they exist, have their keys replaced in place,
+   keeping the curve's group, colour, modifiers, extrapolation and flags;
+2. only then are the rotation curves of the other properties removed: on 4.4+ a group that
+   becomes empty is deleted at once, so removing first would lose the group's place and colour;
+3. ``rotation_mode`` is set only when asked.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+
+from . import action_compat
+from .curve_eval import CurveKeys, EASING_VALUES, HANDLE_TYPE_VALUES, INTERPOLATION_VALUES
+from .errors import InvalidKeysError, NotEditableError
+from .targets import ROTATION_PROPERTIES, RotationTarget, channel_count, rotation_property
+
+__all__ = ["WriteResult", "write_rotation", "write_rotation_channels", "keys_from_arrays"]
+
+
+@dataclass(frozen=True)
+class WriteResult:
+    """What a write did, for the operator's report.
+
+    Attributes
+    ----------
+    curves_created, curves_rewritten, curves_removed, keys_written : int
+    """
+
+    curves_created: int
+    curves_rewritten: int
+    curves_removed: int
+    keys_written: int
+
+
+def keys_from_arrays(frames, values, interpolation="BEZIER") -> CurveKeys:
+    """Keys for one channel from plain arrays, for ``write_rotation_channels``.
+
+    Handles are left to Blender (AUTO_CLAMPED, computed by ``FCurve.update()``).
+
+    Parameters
+    ----------
+    frames, values : array_like, shape (K,)
+    interpolation : str or array_like of int, shape (K,)
+        One interpolation name for all keys, or ``INTERPOLATION_VALUES`` per key.
+    """
+    frames = np.asarray(frames, dtype=np.float64).reshape(-1)
+    values = np.asarray(values, dtype=np.float64).reshape(-1)
+    if frames.shape != values.shape:
+        raise InvalidKeysError(f"{frames.shape[0]} frames but {values.shape[0]} values were given.")
+    if isinstance(interpolation, str):
+        interpolation = np.full(frames.shape[0], _interpolation_value(interpolation), dtype=np.int32)
+    return CurveKeys(np.column_stack([frames, values]), None, None,
+                     np.asarray(interpolation, dtype=np.int32))
+
+
+def write_rotation(target: RotationTarget, mode: str, frames, values, *,
+                   interpolation="BEZIER", set_mode: bool = False,
+                   remove_other_modes: bool = True) -> WriteResult:
+    """Key every component of the target's rotation in ``mode`` on the same frames.
+
+    Parameters
+    ----------
+    target : RotationTarget
+    mode : str
+        'QUATERNION', 'AXIS_ANGLE' or an Euler order.
+    frames : array_like, shape (N,)
+        Strictly increasing.
+    values : array_like, shape (N, 4) or (N, 3)
+        (w, x, y, z), (angle, x, y, z) or Euler (x, y, z) radians, as stored by Blender.
+    interpolation : str or array_like of int, shape (N,)
+    set_mode : bool
+        Also set the target's ``rotation_mode`` to ``mode``.
+    remove_other_modes : bool
+        Remove the target's rotation curves of the other rotation properties.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    count = channel_count(_checked_mode(mode))
+    if values.ndim != 2 or values.shape[1] != count:
+        raise InvalidKeysError(
+            f"{mode} rotations need values of shape (N, {count}); got shape {values.shape}.")
+    channels = [keys_from_arrays(frames, values[:, i], interpolation) for i in range(count)]
+    return write_rotation_channels(target, mode, channels, set_mode=set_mode,
+                                   remove_other_modes=remove_other_modes)
+
+
+def write_rotation_channels(target: RotationTarget, mode: str,
+                            channels: Sequence[Optional[CurveKeys]], *, set_mode: bool = False,
+                            remove_other_modes: bool = True) -> WriteResult:
+    """Write the keys of each component of the target's rotation in ``mode``.
+
+    Parameters
+    ----------
+    target : RotationTarget
+    mode : str
+    channels : sequence of CurveKeys or None, length 3 (Euler) or 4
+        The keys of each component; channels may be keyed on different frames. None leaves that
+        component's existing curve (if any) as it is. Of each ``CurveKeys`` only ``co`` (K, 2) is
+        required; ``interpolation``, ``easing``, handle types (then handle positions) and
+        ``selected`` are written when given, and ``linear_extrapolation`` is not written. Handles of
+        AUTO, AUTO_CLAMPED and VECTOR keys are computed by Blender (``FCurve.update()``).
+    set_mode : bool
+        Also set the target's ``rotation_mode``.
+    remove_other_modes : bool
+        Remove the rotation curves of the other rotation properties after the new ones exist.
+
+    Returns
+    -------
+    WriteResult
+
+    Raises
+    ------
+    NotEditableError
+        The action (or the object, for a mode change or a new action) is linked or not editable.
+    InvalidKeysError
+        Wrong channel count, shapes, NaN or infinite keys, frames not strictly increasing.
+    """
+    prop = rotation_property(_checked_mode(mode))
+    count = channel_count(prop)
+    channels = list(channels)
+    if len(channels) != count:
+        raise InvalidKeysError(f"{mode} rotations have {count} channels; {len(channels)} were given.")
+    for index, keys in enumerate(channels):
+        if keys is not None:
+            _validate_keys(keys, f"{target.label}: {prop}[{index}]")
+    _validate_editable(target, set_mode)
+
+    container = action_compat.ensure_channel_container(target.owner)
+    data_path = target.data_path(prop)
+    group = _group_for_new_curves(target, container)
+    created = rewritten = keys_written = 0
+    for index, keys in enumerate(channels):
+        if keys is None:
+            continue
+        fcurve = action_compat.find_fcurve(container, data_path, index)
+        if fcurve is None:
+            fcurve = action_compat.new_fcurve(container, data_path, index, group)
+            created += 1
+        else:
+            fcurve.keyframe_points.clear()
+            rewritten += 1
+        _fill_keys(fcurve, keys)
+        keys_written += keys.key_count
+
+    removed = 0
+    if remove_other_modes:
+        for other in ROTATION_PROPERTIES:
+            if other == prop:
+                continue
+            other_path = target.data_path(other)
+            for index in range(channel_count(other)):
+                fcurve = action_compat.find_fcurve(container, other_path, index)
+                if fcurve is not None:
+                    action_compat.remove_fcurve(container, fcurve)
+                    removed += 1
+            del fcurve  # a removed FCurve reads garbage on 4.5+; keep no reference
+
+    if set_mode:
+        target.set_rotation_mode(mode)
+    return WriteResult(created, rewritten, removed, keys_written)
+
+
+def _checked_mode(mode: str) -> str:
+    try:
+        rotation_property(mode)
+    except ValueError as error:
+        raise InvalidKeysError(str(error)) from None
+    return mode
+
+
+def _interpolation_value(name: str) -> int:
+    try:
+        return INTERPOLATION_VALUES[name]
+    except KeyError:
+        raise InvalidKeysError(
+            f"Unknown interpolation {name!r}; expected one of {', '.join(INTERPOLATION_VALUES)}.") from None
+
+
+def _validate_keys(keys: CurveKeys, where: str) -> None:
+    co = np.asarray(keys.co, dtype=np.float64)
+    if co.ndim != 2 or co.shape[1] != 2:
+        raise InvalidKeysError(f"{where}: keys need (frame, value) pairs of shape (K, 2); got {co.shape}.")
+    k = co.shape[0]
+    if not np.all(np.isfinite(co)):
+        bad = int(np.count_nonzero(~np.isfinite(co).all(axis=1)))
+        raise InvalidKeysError(f"{where}: {bad} of {k} keys have a NaN or infinite frame or value.")
+    if np.any(np.diff(co[:, 0]) <= 0):
+        raise InvalidKeysError(f"{where}: key frames must be strictly increasing.")
+    per_key = {
+        "interpolation": (keys.interpolation, set(INTERPOLATION_VALUES.values())),
+        "handle_left_type": (keys.handle_left_type, set(HANDLE_TYPE_VALUES.values())),
+        "handle_right_type": (keys.handle_right_type, set(HANDLE_TYPE_VALUES.values())),
+        "easing": (keys.easing, set(EASING_VALUES.values())),
+        "selected": (keys.selected, None),
+    }
+    for name, (array, allowed) in per_key.items():
+        if array is None:
+            continue
+        array = np.asarray(array)
+        if array.shape != (k,):
+            raise InvalidKeysError(f"{where}: {name} needs shape ({k},); got {array.shape}.")
+        if allowed is not None and not set(np.unique(array).tolist()) <= allowed:
+            raise InvalidKeysError(f"{where}: {name} holds values outside {sorted(allowed)}.")
+    for name in ("handle_left", "handle_right"):
+        array = getattr(keys, name)
+        if array is None:
+            continue
+        array = np.asarray(array, dtype=np.float64)
+        if array.shape != (k, 2) or not np.all(np.isfinite(array)):
+            raise InvalidKeysError(f"{where}: {name} needs finite values of shape ({k}, 2).")
+
+
+def _validate_editable(target: RotationTarget, set_mode: bool) -> None:
+    action = action_compat.action_of(target.owner)
+    action_compat.require_editable_action(action)
+    if (set_mode or action is None) and not target.is_editable:
+        raise NotEditableError(
+            f"'{target.owner.name}' is linked from a library: its rotation cannot be changed here.")
+
+
+def _group_for_new_curves(target: RotationTarget, container):
+    """The group the target's rotation curves already use, else the conventional one."""
+    for prop in ROTATION_PROPERTIES:
+        data_path = target.data_path(prop)
+        for index in range(channel_count(prop)):
+            fcurve = action_compat.find_fcurve(container, data_path, index)
+            if fcurve is not None and fcurve.group is not None:
+                return fcurve.group
+    return action_compat.ensure_group(container, target.group_name)
+
+
+def _set(points, attribute: str, array, dtype=np.float32) -> None:
+    # float32 buffers of the exact length: the fast path of foreach_set.
+    points.foreach_set(attribute, np.ascontiguousarray(array, dtype=dtype).reshape(-1))
+
+
+def _fill_keys(fcurve, keys: CurveKeys) -> None:
+    """Add the keys to an empty curve in bulk, then let Blender sort them and compute handles."""
+    points = fcurve.keyframe_points
+    points.add(keys.key_count)
+    _set(points, "co", keys.co)
+    if keys.interpolation is not None:
+        _set(points, "interpolation", keys.interpolation, np.int32)
+    if keys.easing is not None:
+        _set(points, "easing", keys.easing, np.int32)
+    # Types before positions: update() keeps FREE/ALIGNED handles and recomputes the auto ones.
+    if keys.handle_left_type is not None:
+        _set(points, "handle_left_type", keys.handle_left_type, np.int32)
+    if keys.handle_right_type is not None:
+        _set(points, "handle_right_type", keys.handle_right_type, np.int32)
+    if keys.handle_left is not None:
+        _set(points, "handle_left", keys.handle_left)
+    if keys.handle_right is not None:
+        _set(points, "handle_right", keys.handle_right)
+    if keys.selected is not None:
+        _set(points, "select_control_point", keys.selected, bool)
+    fcurve.update()

@@ -1,0 +1,488 @@
+"""animio in real Blender: targets, bulk reads, the numpy evaluator against FCurve.evaluate, writes.
+
+Rigs are built in code; Blender itself (``FCurve.evaluate``, ``scene.frame_set``, the matrices of
+evaluated objects) is the oracle. Runs on bpy 4.2 (actions hold F-curves) and 4.4+ (slotted actions).
+"""
+
+import os
+
+import numpy as np
+import pytest
+
+import bpy
+
+from rotation_doctor import animio
+from rotation_doctor.animio import action_compat
+from rotation_doctor.animio.curve_eval import HANDLE_TYPE_VALUES, INTERPOLATION_VALUES
+
+SLOTTED = hasattr(bpy.types.Action, "layers") or "layers" in bpy.types.Action.bl_rna.properties
+QUOTED_BONE = 'Spine "upper" \\ back'
+
+
+# ---------------------------------------------------------------------------------------------
+# Building rigs
+
+
+def new_empty(name="Empty"):
+    obj = bpy.data.objects.new(name, None)
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+def new_armature(name="Rig", bone_names=("Root", QUOTED_BONE)):
+    """An armature object with one bone per name, made in edit mode (works headless)."""
+    armature = bpy.data.armatures.new(name)
+    obj = bpy.data.objects.new(name, armature)
+    bpy.context.scene.collection.objects.link(obj)
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.object.mode_set(mode='EDIT')
+    for i, bone_name in enumerate(bone_names):
+        edit_bone = armature.edit_bones.new(bone_name)
+        edit_bone.head = (i, 0, 0)
+        edit_bone.tail = (i, 1, 0)
+    bpy.ops.object.mode_set(mode='OBJECT')
+    return obj
+
+
+def key_rotation(rna, mode, frames_and_values, index=-1):
+    """keyframe_insert each (frame, value) of the rotation property of ``mode``."""
+    rna.rotation_mode = mode
+    prop = animio.rotation_property(mode)
+    for frame, value in frames_and_values:
+        if index < 0:
+            setattr(rna, prop, value)
+        else:
+            getattr(rna, prop)[index] = value
+        rna.keyframe_insert(prop, index=index, frame=frame)
+
+
+def fcurve_list(obj):
+    fcurves = action_compat.fcurves_of(obj)
+    return [] if fcurves is None else list(fcurves)
+
+
+def property_at(target, frame, prop):
+    """The rotation property's value after Blender evaluated the scene at ``frame``."""
+    bpy.context.scene.frame_set(int(np.floor(frame)), subframe=float(frame - np.floor(frame)))
+    return np.array(getattr(target.rna, prop), dtype=np.float64)
+
+
+def curve_snapshot(fcurve):
+    """Everything about a curve a write must leave alone, keys as raw bytes."""
+    points = fcurve.keyframe_points
+    n = len(points)
+    arrays = {}
+    for attribute, width in (("co", 2), ("handle_left", 2), ("handle_right", 2),
+                             ("interpolation", 1), ("handle_left_type", 1),
+                             ("handle_right_type", 1), ("easing", 1),
+                             ("select_control_point", 1), ("select_left_handle", 1),
+                             ("select_right_handle", 1)):
+        buffer = np.empty(n * width, dtype=np.float32)
+        points.foreach_get(attribute, buffer)
+        arrays[attribute] = buffer.tobytes()
+    return dict(
+        path=(fcurve.data_path, fcurve.array_index),
+        group=fcurve.group.name if fcurve.group else None,
+        flags=(fcurve.select, fcurve.hide, fcurve.lock, fcurve.mute, fcurve.extrapolation),
+        modifiers=[(m.type, m.mute) for m in fcurve.modifiers],
+        keys=arrays,
+    )
+
+
+def add_location_curve_with_details(obj, data_path="location"):
+    """A location curve with FREE handles, mixed selection and a modifier: a bystander."""
+    container = action_compat.ensure_channel_container(obj)
+    group = action_compat.ensure_group(container, "Bystanders")
+    fcurve = action_compat.new_fcurve(container, data_path, 1, group)
+    points = fcurve.keyframe_points
+    points.add(4)
+    points.foreach_set("co", np.array([1, 0, 5, 2, 9, -1, 13, 4], np.float32))
+    fcurve.update()
+    points.foreach_set("handle_left_type", np.zeros(4, np.int32))
+    points.foreach_set("handle_right_type", np.zeros(4, np.int32))
+    points.foreach_set("handle_left", np.array([0, 1, 4, 3, 8, -2, 12, 5], np.float32))
+    points.foreach_set("handle_right", np.array([2, -1, 6, 1, 10, 0, 14, 3], np.float32))
+    points.foreach_set("select_control_point", np.array([1, 0, 1, 0], bool))
+    fcurve.modifiers.new('NOISE')
+    group.color_set = 'THEME05'
+    return fcurve
+
+
+# ---------------------------------------------------------------------------------------------
+# The evaluator against FCurve.evaluate
+
+
+def random_curves(container, count, rng):
+    """``count`` random F-curves: random key times (some fractional), values, interpolation mixes
+    (mostly CONSTANT/LINEAR/BEZIER, some easing), handle types, free handles that often overlap,
+    and constant or linear extrapolation."""
+    easings = [INTERPOLATION_VALUES[n] for n in ("SINE", "BACK", "ELASTIC", "BOUNCE", "QUAD")]
+    curves = []
+    for c in range(count):
+        fcurve = container.fcurves.new(f'["prop_{c}"]', index=0)
+        n = int(rng.integers(1, 14))
+        x = np.sort(rng.choice(np.arange(-20, 140), n, replace=False)).astype(float)
+        if rng.random() < 0.5:
+            x += rng.uniform(0, 0.9, n)
+        y = rng.normal(0, 3, n)
+        points = fcurve.keyframe_points
+        points.add(n)
+        points.foreach_set("co", np.column_stack([x, y]).astype(np.float32).ravel())
+        interpolation = rng.integers(0, 3, n)
+        some_easing = rng.random(n) < 0.08
+        interpolation[some_easing] = rng.choice(easings, int(some_easing.sum()))
+        points.foreach_set("interpolation", interpolation.astype(np.int32))
+        points.foreach_set("easing", rng.integers(0, 4, n).astype(np.int32))
+        points.foreach_set("handle_left_type", rng.integers(0, 5, n).astype(np.int32))
+        points.foreach_set("handle_right_type", rng.integers(0, 5, n).astype(np.int32))
+        fcurve.extrapolation = 'LINEAR' if rng.random() < 0.5 else 'CONSTANT'
+        fcurve.update()
+        if rng.random() < 0.4:
+            # Free handles reaching up to 10 frames out: segments are 1 to ~40 frames, so many
+            # handles overlap or are longer than their segment.
+            points.foreach_set("handle_left_type", np.zeros(n, np.int32))
+            points.foreach_set("handle_right_type", np.zeros(n, np.int32))
+            left = np.column_stack([x - rng.uniform(0, 10, n), y + rng.normal(0, 3, n)])
+            right = np.column_stack([x + rng.uniform(0, 10, n), y + rng.normal(0, 3, n)])
+            points.foreach_set("handle_left", left.astype(np.float32).ravel())
+            points.foreach_set("handle_right", right.astype(np.float32).ravel())
+        curves.append(fcurve)
+    return curves
+
+
+def test_evaluator_matches_fcurve_evaluate_on_random_curves(empty_scene):
+    rng = np.random.default_rng(20240601)
+    obj = new_empty()
+    container = action_compat.ensure_channel_container(obj)
+    curves = random_curves(container, 400, rng)
+    frames = np.concatenate([np.linspace(-30, 150, 1201), np.arange(-20, 140), rng.uniform(-25, 145, 300)])
+
+    ours = animio.evaluate_fcurves(curves, frames)
+    blender = np.array([[fc.evaluate(float(f)) for f in frames] for fc in curves])
+
+    assert np.isfinite(blender).all()
+    assert np.max(np.abs(ours - blender)) <= 1e-5
+
+
+def test_curves_with_modifiers_are_evaluated_by_blender(empty_scene):
+    obj = new_empty()
+    key_rotation(obj, 'XYZ', [(1, (0, 0, 0)), (20, (1, 2, 3))])
+    fcurve = animio.rotation_fcurves(animio.RotationTarget(obj))[1]
+    modifier = fcurve.modifiers.new('NOISE')
+    modifier.strength = 3.0
+    frames = np.linspace(0, 25, 101)
+    ours = animio.evaluate_fcurves([fcurve], frames)[0]
+    np.testing.assert_allclose(ours, [fcurve.evaluate(f) for f in frames], atol=1e-6)
+    assert animio.inspect_rotation(animio.RotationTarget(obj)).channels_with_modifiers == (1,)
+
+
+# ---------------------------------------------------------------------------------------------
+# Targets
+
+
+def test_targets_are_the_animated_objects_and_bones_with_escaped_paths(empty_scene):
+    rig = new_armature(bone_names=("Root", QUOTED_BONE, "Still"))
+    prop = new_empty("Prop")
+    new_empty("Unanimated")
+    key_rotation(rig.pose.bones[QUOTED_BONE], 'QUATERNION', [(1, (1, 0, 0, 0)), (10, (0, 1, 0, 0))])
+    key_rotation(rig.pose.bones["Root"], 'ZXY', [(1, (0, 0, 0)), (10, (0, 1, 0))])
+    key_rotation(prop, 'AXIS_ANGLE', [(1, (0, 0, 1, 0)), (10, (1, 0, 1, 0))])
+    rig.keyframe_insert("location", frame=1)  # the rig object itself: location only
+
+    targets = list(animio.targets_with_rotation_animation(bpy.data.objects))
+    labels = sorted(t.label for t in targets)
+    assert labels == sorted(["Prop", "Rig / Root", f"Rig / {QUOTED_BONE}"])
+
+    bone = animio.RotationTarget(rig, QUOTED_BONE)
+    assert bone.path_prefix == 'pose.bones["Spine \\"upper\\" \\\\ back"].'
+    assert bone.group_name == QUOTED_BONE
+    assert bone.pose_bone == rig.pose.bones[QUOTED_BONE]
+    paths = {fc.data_path for fc in fcurve_list(rig)}
+    assert bone.data_path('QUATERNION') in paths
+    assert animio.RotationTarget(prop).group_name == "Object Transforms"
+    assert animio.RotationTarget(prop).data_path('XYZ') == "rotation_euler"
+
+    target = animio.RotationTarget(rig, "Root")
+    target.set_rotation_mode('QUATERNION')
+    assert rig.pose.bones["Root"].rotation_mode == 'QUATERNION'
+    np.testing.assert_allclose(target.current_value('AXIS_ANGLE'), rig.pose.bones["Root"].rotation_axis_angle)
+    assert [t.label for t in animio.object_and_bone_targets(rig)] == [
+        "Rig", "Rig / Root", f"Rig / {QUOTED_BONE}", "Rig / Still"]
+
+
+# ---------------------------------------------------------------------------------------------
+# Reading
+
+
+def test_reading_finds_keys_of_the_current_mode_and_reports_partial_channels(empty_scene):
+    rig = new_armature()
+    bone = rig.pose.bones[QUOTED_BONE]
+    key_rotation(bone, 'XYZ', [(1, 0.5), (8, -0.25), (15, 1.0)], index=2)  # Z only
+    target = animio.RotationTarget(rig, QUOTED_BONE)
+
+    keys = animio.read_rotation_keys(target)
+    assert keys.mode == 'XYZ' and keys.keyed_channels == (False, False, True)
+    np.testing.assert_allclose(keys.channels[2].co, [(1, 0.5), (8, -0.25), (15, 1.0)], atol=1e-7)
+    assert keys.channels[2].interpolation.tolist() == [INTERPOLATION_VALUES["BEZIER"]] * 3
+    assert keys.channels[2].selected.dtype == bool
+
+    info = animio.inspect_rotation(target)
+    assert info.keyed_channels == (False, False, True)
+    assert info.animated_properties == ("rotation_euler",)
+    assert info.key_count == 3 and info.nan_key_count == 0
+    assert info.editable and info.not_editable_reason is None
+
+
+def test_ungrouped_curves_are_found(empty_scene):
+    obj = new_empty()
+    container = action_compat.ensure_channel_container(obj)
+    for index in range(3):  # what 4.2's keyframe_insert makes for pose bones: no group
+        fcurve = action_compat.new_fcurve(container, "rotation_euler", index)
+        fcurve.keyframe_points.add(1)
+        fcurve.keyframe_points.foreach_set("co", np.array([1, index], np.float32))
+    obj.rotation_mode = 'XYZ'
+    info = animio.inspect_rotation(animio.RotationTarget(obj))
+    assert info.keyed_channels == (True, True, True)
+    assert info.ungrouped_channels == (0, 1, 2)
+
+
+def test_nan_keys_and_drivers_are_reported(empty_scene):
+    obj = new_empty()
+    key_rotation(obj, 'XYZ', [(1, (0, 0, 0)), (10, (1, 1, 1))])
+    fcurve = animio.rotation_fcurves(animio.RotationTarget(obj))[0]
+    fcurve.keyframe_points.foreach_set("co", np.array([1, np.nan, 10, 1], np.float32))
+    obj.driver_add("rotation_euler", 1)
+    info = animio.inspect_rotation(animio.RotationTarget(obj))
+    assert info.nan_key_count == 1
+    assert info.driven_channels == (1,)
+
+
+# ---------------------------------------------------------------------------------------------
+# Evaluating rotations
+
+
+def test_channels_keyed_on_different_frames_evaluate_like_blender(empty_scene):
+    rig = new_armature()
+    bone = rig.pose.bones[QUOTED_BONE]
+    bone.rotation_mode = 'YZX'
+    bone.rotation_euler = (0.0, 0.3, 0.0)  # Y is never keyed: it keeps this value
+    key_rotation(bone, 'YZX', [(1, 0.0), (7, 1.0), (30, -0.5)], index=0)
+    key_rotation(bone, 'YZX', [(4, 2.0), (18, 0.5)], index=2)
+    target = animio.RotationTarget(rig, QUOTED_BONE)
+
+    frames = np.array([0, 1, 2.5, 4, 7, 11.25, 18, 24, 31])
+    ours = animio.evaluate_rotation(target, frames)
+    blender = np.array([property_at(target, f, "rotation_euler") for f in frames])
+    np.testing.assert_allclose(ours, blender, atol=1e-5)
+    assert ours.shape == (9, 3)
+    np.testing.assert_array_equal(animio.rotation_keyed_frames(target), [1, 4, 7, 18, 30])
+
+
+def test_quaternions_evaluate_normalized_and_a_zero_quaternion_turns_180_about_x(empty_scene):
+    obj = new_empty()
+    key_rotation(obj, 'QUATERNION', [(1, (2, 0, 0, 2)), (11, (0, 0, 3, 0)), (21, (0, 0, 0, 0))])
+    target = animio.RotationTarget(obj)
+    frames = np.array([1, 4, 11, 16, 21])
+    ours = animio.evaluate_rotation(target, frames)
+    for frame, quaternion in zip(frames, ours):
+        property_at(target, frame, "rotation_quaternion")
+        world = np.array(obj.matrix_world.to_quaternion())
+        assert abs(abs(np.dot(world, quaternion)) - 1.0) < 1e-5, (frame, quaternion, world)
+    np.testing.assert_allclose(ours[-1], (0, 1, 0, 0))
+    raw = animio.evaluate_rotation(target, [1], normalize=False)
+    np.testing.assert_allclose(raw[0], (2, 0, 0, 2), atol=1e-6)
+
+
+def test_axis_angle_evaluates_with_a_unit_axis_and_a_zero_axis_is_identity(empty_scene):
+    obj = new_empty()
+    key_rotation(obj, 'AXIS_ANGLE', [(1, (1.0, 0, 0, 3)), (11, (0.5, 0, 0, 0))], )
+    target = animio.RotationTarget(obj)
+    ours = animio.evaluate_rotation(target, [1, 11])
+    np.testing.assert_allclose(ours, [(1.0, 0, 0, 1), (0, 0, 1, 0)], atol=1e-6)
+    for frame, expected_quaternion in ((1, (np.cos(0.5), 0, 0, np.sin(0.5))), (11, (1, 0, 0, 0))):
+        property_at(target, frame, "rotation_axis_angle")
+        np.testing.assert_allclose(obj.matrix_world.to_quaternion(), expected_quaternion, atol=1e-5)
+
+
+# ---------------------------------------------------------------------------------------------
+# Writing
+
+
+def test_round_trip_gives_back_the_same_keys_handles_and_types(empty_scene):
+    obj = new_empty()
+    target = animio.RotationTarget(obj)
+    k = 6
+    co = np.column_stack([np.arange(k) * 5.0 + 1, np.linspace(-1, 1, k)])
+    free = np.full(k, HANDLE_TYPE_VALUES["FREE"])
+    keys = animio.CurveKeys(
+        co=co, handle_left=co - (1.5, 0.25), handle_right=co + (1.5, -0.5),
+        interpolation=np.array([2, 1, 0, 2, 2, 1]),
+        handle_left_type=free, handle_right_type=free,
+        easing=np.zeros(k, int), selected=np.array([1, 0, 0, 1, 0, 1], bool))
+    auto = animio.keys_from_arrays([1, 3, 9], [0.0, 0.5, 0.25], "LINEAR")
+    result = animio.write_rotation_channels(target, 'XZY', [keys, None, auto], set_mode=True)
+    assert result == animio.WriteResult(curves_created=2, curves_rewritten=0, curves_removed=0,
+                                         keys_written=9)
+
+    back = animio.read_rotation_keys(target)
+    assert obj.rotation_mode == 'XZY' and back.keyed_channels == (True, False, True)
+    for name in ("co", "handle_left", "handle_right"):
+        np.testing.assert_allclose(getattr(back.channels[0], name), getattr(keys, name), atol=1e-6)
+    for name in ("interpolation", "handle_left_type", "handle_right_type", "selected"):
+        np.testing.assert_array_equal(getattr(back.channels[0], name), getattr(keys, name))
+    np.testing.assert_allclose(back.channels[2].co, auto.co, atol=1e-7)
+    assert set(back.channels[2].handle_left_type.tolist()) == {HANDLE_TYPE_VALUES["AUTO_CLAMPED"]}
+
+
+def test_mode_change_write_leaves_other_curves_byte_identical_and_keeps_the_group(empty_scene):
+    rig = new_armature(bone_names=("Root", QUOTED_BONE))
+    bone = rig.pose.bones[QUOTED_BONE]
+    key_rotation(bone, 'QUATERNION', [(1, (1, 0, 0, 0)), (10, (0.7, 0.7, 0, 0)), (20, (0, 1, 0, 0))])
+    key_rotation(rig.pose.bones["Root"], 'XYZ', [(1, (0, 0, 0)), (5, (1, 0, 0))])
+    bystander_path = f'{animio.RotationTarget(rig, QUOTED_BONE).path_prefix}location'
+    add_location_curve_with_details(rig, bystander_path)
+    target = animio.RotationTarget(rig, QUOTED_BONE)
+    rotation_group = animio.rotation_fcurves(target)[0].group
+    if rotation_group is None:  # 4.2's keyframe_insert leaves bone curves ungrouped
+        container = action_compat.channel_container(rig)
+        rotation_group = action_compat.ensure_group(container, QUOTED_BONE)
+        for fcurve in animio.rotation_fcurves(target):
+            fcurve.group = rotation_group
+    rotation_group.color_set = 'THEME09'
+    del rotation_group
+
+    rotation_paths = {target.data_path(p) for p in animio.ROTATION_PROPERTIES}
+    before = [curve_snapshot(fc) for fc in fcurve_list(rig) if fc.data_path not in rotation_paths]
+    groups_before = [g.name for g in action_compat.groups_of(rig)]
+
+    frames = np.array([1.0, 10.0, 20.0])
+    euler = np.array([(0, 0, 0), (np.pi / 2, 0, 0), (np.pi, 0, 0)])
+    result = animio.write_rotation(target, 'XYZ', frames, euler, set_mode=True)
+
+    assert (result.curves_created, result.curves_removed) == (3, 4)
+    after = [curve_snapshot(fc) for fc in fcurve_list(rig) if fc.data_path not in rotation_paths]
+    assert after == before
+    assert [g.name for g in action_compat.groups_of(rig)] == groups_before
+    group = action_compat.find_group(action_compat.channel_container(rig), QUOTED_BONE)
+    assert group.color_set == 'THEME09'
+    rotation_curves = animio.rotation_fcurves(target, 'XYZ')
+    assert all(fc.group.name == QUOTED_BONE for fc in rotation_curves)
+    assert animio.rotation_fcurves(target, 'QUATERNION') == [None] * 4
+    assert animio.inspect_rotation(target).animated_properties == ("rotation_euler",)
+    np.testing.assert_allclose([property_at(target, f, "rotation_euler") for f in frames], euler, atol=1e-6)
+
+
+def test_rewriting_the_same_mode_replaces_keys_in_place(empty_scene):
+    obj = new_empty()
+    key_rotation(obj, 'ZYX', [(1, (0, 0, 0)), (10, (1, 1, 1)), (20, (0, 2, 0))])
+    obj.keyframe_insert("location", frame=1)
+    target = animio.RotationTarget(obj)
+    animio.rotation_fcurves(target)[2].modifiers.new('CYCLES')
+    others_before = [curve_snapshot(fc) for fc in fcurve_list(obj) if fc.data_path != "rotation_euler"]
+    count_before = len(fcurve_list(obj))
+
+    result = animio.write_rotation(target, 'ZYX', [2, 4], [(0.1, 0.2, 0.3), (0.4, 0.5, 0.6)],
+                                   interpolation="LINEAR")
+
+    assert (result.curves_created, result.curves_rewritten, result.curves_removed) == (0, 3, 0)
+    assert len(fcurve_list(obj)) == count_before
+    assert [curve_snapshot(fc) for fc in fcurve_list(obj) if fc.data_path != "rotation_euler"] == others_before
+    z_curve = animio.rotation_fcurves(target)[2]
+    assert [m.type for m in z_curve.modifiers] == ['CYCLES']
+    np.testing.assert_allclose(animio.read_rotation_keys(target).channels[1].co, [(2, 0.2), (4, 0.5)], atol=1e-7)
+
+
+def test_mode_is_set_only_when_asked(empty_scene):
+    obj = new_empty()
+    obj.rotation_mode = 'QUATERNION'
+    animio.write_rotation(animio.RotationTarget(obj), 'XYZ', [1, 5], np.zeros((2, 3)))
+    assert obj.rotation_mode == 'QUATERNION'
+
+
+def test_writing_to_an_object_without_action_animates_it(empty_scene):
+    obj = new_empty("Fresh")
+    target = animio.RotationTarget(obj)
+    quaternions = np.array([(1, 0, 0, 0), (0.5, 0.5, 0.5, 0.5)])
+    animio.write_rotation(target, 'QUATERNION', [1, 9], quaternions, set_mode=True)
+    assert obj.animation_data.action.name == "FreshAction"
+    np.testing.assert_allclose(property_at(target, 9, "rotation_quaternion"), quaternions[1], atol=1e-6)
+    assert [fc.group.name for fc in animio.rotation_fcurves(target)] == ["Object Transforms"] * 4
+
+
+def test_bad_keys_are_refused_with_a_clear_message_and_nothing_changes(empty_scene):
+    obj = new_empty()
+    key_rotation(obj, 'XYZ', [(1, (0, 0, 0)), (10, (1, 1, 1))])
+    target = animio.RotationTarget(obj)
+    before = [curve_snapshot(fc) for fc in fcurve_list(obj)]
+    with pytest.raises(animio.InvalidKeysError, match="NaN"):
+        animio.write_rotation(target, 'QUATERNION', [1, 2], [(1, 0, 0, 0), (np.nan, 0, 0, 0)])
+    with pytest.raises(animio.InvalidKeysError, match="strictly increasing"):
+        animio.write_rotation(target, 'XYZ', [2, 1], np.zeros((2, 3)))
+    with pytest.raises(animio.InvalidKeysError, match=r"shape \(N, 4\)"):
+        animio.write_rotation(target, 'AXIS_ANGLE', [1, 2], np.zeros((2, 3)))
+    with pytest.raises(animio.InvalidKeysError, match="Unknown rotation mode"):
+        animio.write_rotation(target, 'EULER', [1], np.zeros((1, 3)))
+    assert [curve_snapshot(fc) for fc in fcurve_list(obj)] == before
+    assert obj.rotation_mode == 'XYZ'
+
+
+def test_a_linked_action_is_never_written(empty_scene, tmp_path):
+    source = new_empty("Source")
+    key_rotation(source, 'XYZ', [(1, (0, 0, 0)), (10, (1, 1, 1))])
+    action = source.animation_data.action
+    library_path = os.fspath(tmp_path / "library.blend")
+    bpy.data.libraries.write(library_path, {action}, fake_user=True)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+
+    with bpy.data.libraries.load(library_path, link=True) as (data_from, data_to):
+        data_to.actions = list(data_from.actions)
+    linked = data_to.actions[0]
+    obj = new_empty("User")
+    obj.animation_data_create()
+    obj.animation_data.action = linked
+    if SLOTTED:
+        obj.animation_data.action_slot = linked.slots[0]
+    obj.rotation_mode = 'XYZ'
+    target = animio.RotationTarget(obj)
+    assert animio.read_rotation_keys(target).keyed_channels == (True, True, True)
+    before = [curve_snapshot(fc) for fc in fcurve_list(obj)]
+
+    info = animio.inspect_rotation(target)
+    assert not info.editable and "linked from the library" in info.not_editable_reason
+    with pytest.raises(animio.NotEditableError, match="make it local"):
+        animio.write_rotation(target, 'QUATERNION', [1], [(1, 0, 0, 0)], set_mode=True)
+    assert [curve_snapshot(fc) for fc in fcurve_list(obj)] == before
+    assert obj.rotation_mode == 'XYZ'
+
+
+@pytest.mark.skipif(not SLOTTED, reason="4.2/4.3 actions have no slots: sharing IDs share curves")
+def test_an_action_shared_by_two_objects_gives_each_its_own_slot(empty_scene):
+    first = new_empty("First")
+    key_rotation(first, 'XYZ', [(1, (0, 0, 0)), (10, (1, 0, 0))])
+    second = new_empty("Second")
+    second.animation_data_create()
+    second.animation_data.action = first.animation_data.action
+    assert action_compat.channel_container(second) is None  # no slot yet: nothing animates it
+
+    second_target = animio.RotationTarget(second)
+    animio.write_rotation(second_target, 'XYZ', [1, 10], [(0, 0, 0), (0, 0, 2)], set_mode=True)
+
+    assert second.animation_data.action == first.animation_data.action
+    assert second.animation_data.action_slot != first.animation_data.action_slot
+    np.testing.assert_allclose(animio.evaluate_rotation(animio.RotationTarget(first), [10]), [(1, 0, 0)], atol=1e-6)
+    np.testing.assert_allclose(animio.evaluate_rotation(second_target, [10]), [(0, 0, 2)], atol=1e-6)
+    np.testing.assert_allclose(property_at(second_target, 10, "rotation_euler"), (0, 0, 2), atol=1e-6)
+    np.testing.assert_allclose(np.array(first.rotation_euler), (1, 0, 0), atol=1e-6)
+
+
+def test_bulk_written_bone_rotation_evaluates_like_blender_between_keys(empty_scene):
+    rig = new_armature()
+    target = animio.RotationTarget(rig, QUOTED_BONE)
+    rng = np.random.default_rng(3)
+    frames = np.arange(1, 60, 4, dtype=float)
+    quaternions = rng.normal(size=(frames.size, 4))  # deliberately not unit length
+    animio.write_rotation(target, 'QUATERNION', frames, quaternions, set_mode=True)
+    sample = np.linspace(0, 62, 125)
+    ours = animio.evaluate_rotation(target, sample, normalize=False)
+    blender = np.array([property_at(target, f, "rotation_quaternion") for f in sample])
+    np.testing.assert_allclose(ours, blender, atol=1e-5)
