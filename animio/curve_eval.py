@@ -416,7 +416,7 @@ def _accepted(root):
 
 
 def _cbrt_like_blender(d):
-    """sqrt3d of Blender's math_solvers: exp(log(|d|) / 3) with the sign of d."""
+    """Blender's sqrt3d (the real cube root, sign kept); np.cbrt computes the same, rounded better."""
     return np.cbrt(d)
 
 

@@ -15,7 +15,7 @@ from rotation_doctor import animio
 from rotation_doctor.animio import action_compat
 from rotation_doctor.animio.curve_eval import HANDLE_TYPE_VALUES, INTERPOLATION_VALUES
 
-SLOTTED = hasattr(bpy.types.Action, "layers") or "layers" in bpy.types.Action.bl_rna.properties
+SLOTTED = "layers" in bpy.types.Action.bl_rna.properties  # 4.4+ slotted actions
 QUOTED_BONE = 'Spine "upper" \\ back'
 
 
