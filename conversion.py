@@ -90,6 +90,8 @@ class TargetResult:
     worst_frame : float or None
     worst_between_keys : bool
         The worst sample is not on a key of the result.
+    worst_at_keys_deg : float
+        Largest angle over the key frames of the result alone.
     """
 
     label: str
@@ -102,6 +104,7 @@ class TargetResult:
     worst_deviation_deg: float = 0.0
     worst_frame: Optional[float] = None
     worst_between_keys: bool = False
+    worst_at_keys_deg: float = 0.0
     frame_range: tuple = ()
 
 
@@ -138,8 +141,11 @@ class ConversionReport:
                 f"{sum(r.keys_after for r in converted)} keys; worst {worst.worst_deviation_deg:.3g}°")
         if worst.worst_frame is not None and worst.worst_deviation_deg > 0:
             line += f" at frame {worst.worst_frame:g} on {worst.label}"
-            if worst.worst_between_keys and self.options.method == "KEYS" and worst.worst_deviation_deg > 0.01:
-                line += ", between keys: use Adaptive or Bake for an exact result"
+            if worst.worst_between_keys and worst.worst_deviation_deg > 0.01:
+                at_keys = max(r.worst_at_keys_deg for r in converted)
+                line += f", between keys (at keys {at_keys:.2g}°)"
+                if self.options.method == "KEYS":
+                    line += ": use Adaptive or Bake for an exact result"
         if self.skipped:
             line += f"; skipped {len(self.skipped)}"
         return line
@@ -279,7 +285,8 @@ def convert_target(target, options: ConversionOptions) -> TargetResult:
     return TargetResult(label=target.label, from_mode=from_mode, to_mode=to_mode,
                         keys_before=len(keyed), keys_after=len(key_index),
                         worst_deviation_deg=worst_deg, worst_frame=worst_frame,
-                        worst_between_keys=bool(worst_between), frame_range=(start, end))
+                        worst_between_keys=bool(worst_between),
+                        worst_at_keys_deg=float(deviation[key_index].max()), frame_range=(start, end))
 
 
 def convert_targets(targets: Iterable, options: ConversionOptions,
