@@ -69,7 +69,11 @@ def as_unit_quaternions(q):
     Blender evaluates quaternion curves. A zero quaternion has no rotation and is refused.
     """
     q = as_array(q, (4,), "quaternions")
-    norm = np.linalg.norm(q, axis=-1)
+    with np.errstate(over="ignore"):
+        norm = np.linalg.norm(q, axis=-1)
+    if not np.isfinite(norm).all():  # components beyond 1e154 overflow their squares: scale first
+        q = q / np.abs(q).max(axis=-1, keepdims=True)
+        norm = np.linalg.norm(q, axis=-1)
     _refuse_zero(norm, "zero quaternion", "cannot be normalized")
     return q / norm[..., None]
 

@@ -15,8 +15,8 @@ length; Euler results from :func:`quaternion_to_euler` lie on the principal bran
 import numpy as np
 
 from ._checks import (
-    EULER_ORDERS, ROTATION_MODES, _first_bad_index, as_array, as_unit_quaternions, as_unit_vectors, check_mode,
-    check_order,
+    _ZERO_NORM, EULER_ORDERS, ROTATION_MODES, _first_bad_index, as_array, as_unit_quaternions,
+    as_unit_vectors, check_mode, check_order,
 )
 
 _AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
@@ -210,26 +210,34 @@ def quaternion_to_euler(q, order):
     ndarray, shape (..., 3)
         Radians in the x, y, z slots; the middle angle in [-pi/2, pi/2], the others in [-pi, pi].
     """
-    q = as_unit_quaternions(q)
+    q = as_array(q, (4,), "quaternions")
     (i, j, k), parity = euler_axes(order)
     w, qi, qj, qk = q[..., 0], q[..., 1 + i], q[..., 1 + j], parity * q[..., 1 + k]
     # With sigma = (a + c) / 2 and delta = (c - a) / 2 (a, c: first and last angle, b: middle):
     #   w - qj = (cos b/2 - sin b/2) cos sigma,   qi + qk = (cos b/2 - sin b/2) sin sigma
     #   w + qj = (cos b/2 + sin b/2) cos delta,   qk - qi = (cos b/2 + sin b/2) sin delta
+    # (times |q|). Every angle is an arctan2 of two terms scaled alike, so q needs no normalizing.
     sum_cos, sum_sin = w - qj, qi + qk
     diff_cos, diff_sin = w + qj, qk - qi
-    sum_factor = np.hypot(sum_cos, sum_sin)
-    diff_factor = np.hypot(diff_cos, diff_sin)
-    middle = 2.0 * np.arctan2(diff_factor, sum_factor) - 0.5 * np.pi
+    with np.errstate(over="ignore"):
+        sum_squared = sum_cos * sum_cos + sum_sin * sum_sin
+        diff_squared = diff_cos * diff_cos + diff_sin * diff_sin
+        norm_squared = 0.5 * (sum_squared + diff_squared)
+    if not (norm_squared >= _ZERO_NORM ** 2).all() or not np.isfinite(norm_squared).all():
+        # zero quaternions are refused with their index; huge ones overflowed the squares above
+        return quaternion_to_euler(as_unit_quaternions(q), order)
+    middle = 2.0 * np.arctan2(np.sqrt(diff_squared), np.sqrt(sum_squared)) - 0.5 * np.pi
     half_sum = np.arctan2(sum_sin, sum_cos)
     half_diff = np.arctan2(diff_sin, diff_cos)
     first = half_sum - half_diff
     last = half_sum + half_diff
     # Exact lock: keep the defined combination in the first angle and zero the last one.
-    locked_positive = sum_factor < _LOCK_FACTOR   # middle = +90 degrees: only c - a is known
-    locked_negative = diff_factor < _LOCK_FACTOR  # middle = -90 degrees: only c + a is known
-    first = np.where(locked_positive, -2.0 * half_diff, np.where(locked_negative, 2.0 * half_sum, first))
-    last = np.where(locked_positive | locked_negative, 0.0, last)
+    lock_squared = _LOCK_FACTOR ** 2 * norm_squared
+    locked_positive = sum_squared < lock_squared   # middle = +90 degrees: only c - a is known
+    locked_negative = diff_squared < lock_squared  # middle = -90 degrees: only c + a is known
+    if locked_positive.any() or locked_negative.any():
+        first = np.where(locked_positive, -2.0 * half_diff, np.where(locked_negative, 2.0 * half_sum, first))
+        last = np.where(locked_positive | locked_negative, 0.0, last)
     euler = np.empty(q.shape[:-1] + (3,))
     euler[..., i] = _wrap_angle(first)
     euler[..., j] = middle

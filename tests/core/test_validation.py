@@ -73,3 +73,11 @@ def test_inputs_are_not_modified():
     rotmath.quaternion_continuous(q)
     rotmath.quaternion_to_euler(q, "YZX")
     np.testing.assert_array_equal(q, before)
+
+
+def test_huge_and_tiny_quaternions_are_still_rotations():
+    q = np.array([[1e200, 0, 1e200, 0], [1e-11, 0, 1e-11, 0], [3.0, 0, 3.0, 0]])
+    for order in ("XYZ", "ZXY"):
+        euler = rotmath.quaternion_to_euler(q, order)
+        np.testing.assert_allclose(euler, np.tile(euler[2], (3, 1)), atol=1e-12)
+    np.testing.assert_allclose(rotmath.quaternion_to_matrix(q), np.tile(rotmath.quaternion_to_matrix(q[2]), (3, 1, 1)), atol=1e-15)
