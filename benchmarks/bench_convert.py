@@ -1,0 +1,476 @@
+"""Speed and fidelity of ``conversion.convert_targets`` against Rigify, Blender's native converter and bare I/O.
+
+One run, one process, one rig builder; every contender starts from a freshly built rig.
+
+Part 1, speed: a 50-bone armature, quaternion keys on every frame 1..1000 (smooth random motion, fixed
+seed), converted QUATERNION -> XYZ by
+
+- Rigify's ``pose.convert_rotation`` (add-on enabled headless; pose mode, every bone selected), once;
+- Blender's ``anim.rotation_mode_convert(mode='XYZ', bake=False)`` where it exists (5.2+);
+- ours: ``conversion.convert_targets`` with method KEYS, and with ADAPTIVE;
+- the bare bulk I/O of the same job: ``foreach_get`` of the 4 source curves per bone, 3 new curves
+  with ``keyframe_points.add`` + ``foreach_set('co')`` + ``update()``, the old ones removed, no maths.
+
+Everything but Rigify is timed best of 3 (``time.perf_counter``, the operator or function call only).
+Goals: ours (KEYS) >= 150x faster than Rigify; at least as fast as the native converter (where it
+exists; "n/a" elsewhere); at most 2x the bare I/O.
+
+Part 2, fidelity: a second rig keyed every 5 frames (50 bones x 1000 frames, quaternion) converted to
+XYZ by our ADAPTIVE (tolerance 0.1 degrees) and KEYS, and by the native converter with bake=False and
+bake=True where it exists. For each: keys written and the worst angle from the original pose at every
+frame and half frame, measured with Blender's own evaluation (``scene.frame_set(f, subframe=)`` and
+``pose_bone.matrix_basis.to_quaternion()``), before and after. Goal: ADAPTIVE within its tolerance
+everywhere, with fewer keys than the native bake.
+
+When a goal about our speed fails (or with ``--profile``) our KEYS conversion is profiled with cProfile.
+Exit status: 0 when every goal that applies passes, 1 otherwise.
+
+Run: ``PYTHONPATH=<folder holding rotation_doctor> .venv/bin/python benchmarks/bench_convert.py``
+(options: ``--quick`` for 10 bones x 200 frames, ``--repeats R``, ``--profile``, ``--no-rigify``).
+"""
+
+import argparse
+import cProfile
+import io
+import math
+import os
+import pstats
+import sys
+import tempfile
+import time
+
+os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="rotation-doctor-bench-"))
+
+import numpy as np  # noqa: E402
+
+import bpy  # noqa: E402
+import addon_utils  # noqa: E402  (on sys.path once bpy is imported)
+
+from rotation_doctor import animio, conversion  # noqa: E402
+from rotation_doctor.animio import action_compat  # noqa: E402
+
+SEED = 20240917
+RIG_NAME = "BenchRig"
+TARGET_MODE = "XYZ"
+ADAPTIVE_TOLERANCE_DEG = 0.1
+# Blender's pose matrices are float32: allowance for that noise when checking a tolerance, in degrees.
+MEASUREMENT_NOISE_DEG = 1e-3
+
+GOAL_RIGIFY_RATIO = 150.0
+GOAL_BARE_IO_RATIO = 2.0
+
+
+# --------------------------------------------------------------------------------------------------
+# The rig
+
+
+def smooth_quaternions(rng, bone_count, frames):
+    """Smooth random bone rotations: a rotation vector made of three sinusoids per axis.
+
+    Returns
+    -------
+    ndarray of float64, shape (B, N, 4): (w, x, y, z), continuous in time (the exponential map is
+    smooth everywhere, so there is no sign flip).
+    """
+    harmonics = 3
+    amplitude = rng.uniform(-0.6, 0.6, (bone_count, harmonics, 3))
+    period = rng.uniform(60.0, 300.0, (bone_count, harmonics, 3))
+    phase = rng.uniform(0.0, 2.0 * np.pi, (bone_count, harmonics, 3))
+    t = np.asarray(frames, dtype=np.float64)[None, :, None, None]
+    rotvec = (amplitude[:, None] * np.sin(2.0 * np.pi * t / period[:, None] + phase[:, None])).sum(axis=2)
+    angle = np.linalg.norm(rotvec, axis=-1, keepdims=True)
+    axis = np.divide(rotvec, angle, out=np.zeros_like(rotvec), where=angle > 0)
+    return np.concatenate([np.cos(angle / 2.0), np.sin(angle / 2.0) * axis], axis=-1)
+
+
+def clear_scene():
+    obj = bpy.context.view_layer.objects.active
+    if obj is not None and obj.mode != 'OBJECT':
+        bpy.ops.object.mode_set(mode='OBJECT')
+    for obj in list(bpy.data.objects):
+        bpy.data.objects.remove(obj)
+    for armature in list(bpy.data.armatures):
+        bpy.data.armatures.remove(armature)
+    for action in list(bpy.data.actions):
+        bpy.data.actions.remove(action)
+
+
+def build_rig(bone_count, last_frame, step, seed=SEED):
+    """A fresh armature of `bone_count` bones (chains of 5) with quaternion keys every `step` frames.
+
+    Keys are written in bulk through ``animio.write_rotation`` (BEZIER, auto-clamped handles), in
+    the bone's own group. Returns (armature object, bone names).
+    """
+    clear_scene()
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = 1, last_frame
+    armature = bpy.data.armatures.new(RIG_NAME)
+    obj = bpy.data.objects.new(RIG_NAME, armature)
+    scene.collection.objects.link(obj)
+    bpy.context.view_layer.objects.active = obj
+    obj.select_set(True)
+    bpy.ops.object.mode_set(mode='EDIT')
+    names, previous = [], None
+    for i in range(bone_count):
+        edit_bone = armature.edit_bones.new(f"Bone.{i:03d}")
+        column, row = divmod(i, 5)
+        edit_bone.head = (column * 0.5, 0.0, row * 0.5)
+        edit_bone.tail = (column * 0.5, 0.0, row * 0.5 + 0.5)
+        if row and previous is not None:
+            edit_bone.parent = previous
+        previous = edit_bone
+        names.append(edit_bone.name)
+    bpy.ops.object.mode_set(mode='OBJECT')
+
+    frames = np.arange(1, last_frame + 1, step, dtype=np.float64)
+    rotations = smooth_quaternions(np.random.default_rng(seed), bone_count, frames)
+    for name, quaternions in zip(names, rotations):
+        obj.pose.bones[name].rotation_mode = 'QUATERNION'
+        animio.write_rotation(animio.RotationTarget(obj, name), 'QUATERNION', frames, quaternions)
+    scene.frame_set(1)
+    return obj, names
+
+
+def select_bones_in_pose_mode(obj, names):
+    """Pose mode with every bone selected: PoseBone.select on 5.0+, Bone.select before."""
+    bpy.context.view_layer.objects.active = obj
+    obj.select_set(True)
+    bpy.ops.object.mode_set(mode='POSE')
+    pose_bone_select = "select" in bpy.types.PoseBone.bl_rna.properties
+    for name in names:
+        pose_bone = obj.pose.bones[name]
+        if pose_bone_select:
+            pose_bone.select = True
+        else:
+            pose_bone.bone.select = True
+    selected = bpy.context.selected_pose_bones or []
+    if len(selected) != len(names):
+        raise RuntimeError(f"{len(selected)} of {len(names)} bones are selected in pose mode")
+
+
+def back_to_object_mode():
+    if bpy.context.object is not None and bpy.context.object.mode != 'OBJECT':
+        bpy.ops.object.mode_set(mode='OBJECT')
+
+
+# --------------------------------------------------------------------------------------------------
+# Contenders: each runs on a fresh rig; `pose_mode` contenders get every bone selected first.
+
+
+def operator_exists(operator):
+    """bpy.ops attributes always exist: ask for the RNA type, which only registered operators have."""
+    try:
+        operator.get_rna_type()
+    except (KeyError, AttributeError, RuntimeError):
+        return False
+    return True
+
+
+def enable_rigify():
+    try:
+        addon_utils.enable("rigify", default_set=True)
+    except Exception as error:  # an add-on that fails to register: say so and carry on without it
+        print(f"Rigify could not be enabled: {error}")
+        return False
+    return operator_exists(bpy.ops.pose.convert_rotation)
+
+
+def rigify_convert(obj, names):
+    action = action_compat.action_of(obj)
+    bpy.ops.pose.convert_rotation('EXEC_DEFAULT', target_rotation_mode=TARGET_MODE, affected_bones='SELECT',
+                                  affected_actions='SINGLE', selected_action=action.name)
+
+
+def native_convert(bake):
+    def run(obj, names):
+        bpy.ops.anim.rotation_mode_convert('EXEC_DEFAULT', mode=TARGET_MODE, bake=bake)
+    return run
+
+
+def ours_convert(method, tolerance_deg=ADAPTIVE_TOLERANCE_DEG):
+    def run(obj, names):
+        targets = [animio.RotationTarget(obj, name) for name in names]
+        report = conversion.convert_targets(
+            targets, conversion.ConversionOptions(TARGET_MODE, method, tolerance_deg, 1, None))
+        return report
+    return run
+
+
+def bare_io(obj, names):
+    """The same job without maths: read 4 curves per bone, write 3, remove the 4."""
+    container = action_compat.channel_container(obj)
+    for name in names:
+        target = animio.RotationTarget(obj, name)
+        source = animio.rotation_fcurves(target, 'QUATERNION')
+        coordinates = []
+        for fcurve in source:
+            buffer = np.empty(2 * len(fcurve.keyframe_points), dtype=np.float32)
+            fcurve.keyframe_points.foreach_get("co", buffer)
+            coordinates.append(buffer)
+        group = source[0].group
+        euler_path = target.data_path('rotation_euler')
+        for index in range(3):
+            fcurve = action_compat.new_fcurve(container, euler_path, index, group)
+            points = fcurve.keyframe_points
+            points.add(len(coordinates[index]) // 2)
+            points.foreach_set("co", coordinates[index])
+            fcurve.update()
+        for fcurve in source:
+            action_compat.remove_fcurve(container, fcurve)
+        del source, fcurve  # removed F-curves read garbage on 4.5+
+        target.set_rotation_mode(TARGET_MODE)
+
+
+def outcome(obj, names):
+    """What a conversion left behind: bones in the target mode, key points and keyed frames on the
+    target curves, quaternion curves still there."""
+    in_mode = key_points = keyed_frames = quaternion_left = 0
+    for name in names:
+        target = animio.RotationTarget(obj, name)
+        in_mode += target.rotation_mode == TARGET_MODE
+        curves = animio.rotation_fcurves(target, TARGET_MODE)
+        key_points += sum(len(fc.keyframe_points) for fc in curves if fc is not None)
+        keyed_frames += len(animio.rotation_keyed_frames(target, TARGET_MODE))
+        quaternion_left += sum(fc is not None for fc in animio.rotation_fcurves(target, 'QUATERNION'))
+    return dict(in_mode=in_mode, key_points=key_points, keyed_frames=keyed_frames,
+                quaternion_left=quaternion_left, bones=len(names))
+
+
+def run_contender(rig, function, pose_mode, repeats):
+    """Best time of `repeats` runs, each on a fresh rig; the outcome and return value of the last."""
+    best, result, state = math.inf, None, None
+    for _ in range(repeats):
+        obj, names = build_rig(*rig)
+        if pose_mode:
+            select_bones_in_pose_mode(obj, names)
+        start = time.perf_counter()
+        result = function(obj, names)
+        best = min(best, time.perf_counter() - start)
+        back_to_object_mode()
+        state = outcome(obj, names)
+    return best, result, state, (obj, names)
+
+
+# --------------------------------------------------------------------------------------------------
+# Blender's own evaluation
+
+
+def sample_frames(last_frame):
+    """Every frame and half frame from 1 to last_frame."""
+    return 1.0 + np.arange(2 * (last_frame - 1) + 1) / 2.0
+
+
+def blender_pose(obj, names, frames):
+    """Each bone's rotation as Blender evaluates it: ``matrix_basis.to_quaternion()`` after
+    ``frame_set``. Returns float64, shape (N, B, 4), unit quaternions."""
+    scene = bpy.context.scene
+    pose_bones = [obj.pose.bones[name] for name in names]
+    poses = np.empty((len(frames), len(names), 4))
+    for s, frame in enumerate(frames.tolist()):
+        whole = math.floor(frame)
+        scene.frame_set(whole, subframe=frame - whole)
+        poses[s] = [tuple(pose_bone.matrix_basis.to_quaternion()) for pose_bone in pose_bones]
+    scene.frame_set(1)
+    return poses / np.linalg.norm(poses, axis=-1, keepdims=True)
+
+
+def angle_deg(a, b):
+    """Angle between the rotations of unit quaternions, accurate near zero: 4 atan2(|a-b|, |a+b|)
+    with b in a's hemisphere. Shapes (..., 4) -> (...)."""
+    sign = np.where(np.einsum("...i,...i->...", a, b) < 0, -1.0, 1.0)[..., None]
+    return np.degrees(4.0 * np.arctan2(np.linalg.norm(a - sign * b, axis=-1),
+                                       np.linalg.norm(a + sign * b, axis=-1)))
+
+
+# --------------------------------------------------------------------------------------------------
+# Profiling
+
+
+def profile_ours(rig, method="KEYS", top=18):
+    obj, names = build_rig(*rig)
+    profiler = cProfile.Profile()
+    profiler.enable()
+    ours_convert(method)(obj, names)
+    profiler.disable()
+    text = io.StringIO()
+    stats = pstats.Stats(profiler, stream=text)
+    total = stats.total_tt
+    stats.sort_stats("tottime").print_stats(top)
+    print(f"\ncProfile of ours ({method}) on a fresh rig: {total:.3f} s under the profiler; "
+          f"top {top} by own time:")
+    print("\n".join(line for line in text.getvalue().splitlines()[4:] if line.strip()))
+    stats.sort_stats("cumulative")
+    text = io.StringIO()
+    stats.stream = text
+    stats.print_stats("rotation_doctor|conversion|animio|keyplan|rotmath", 15)
+    print(f"\nours ({method}), our functions by cumulative time:")
+    print("\n".join(line for line in text.getvalue().splitlines()[4:] if line.strip()))
+
+
+# --------------------------------------------------------------------------------------------------
+
+
+def verdict(passed):
+    return "PASS" if passed else "FAIL"
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="10 bones x 200 frames")
+    parser.add_argument("--repeats", type=int, default=3, help="best of R for all but Rigify")
+    parser.add_argument("--profile", action="store_true", help="always profile our KEYS conversion")
+    parser.add_argument("--no-rigify", action="store_true", help="skip Rigify (its goal is then n/a)")
+    args = parser.parse_args(argv)
+
+    bone_count, last_frame = (10, 200) if args.quick else (50, 1000)
+    dense_rig = (bone_count, last_frame, 1)
+    sparse_rig = (bone_count, last_frame, 5)
+    has_native = operator_exists(bpy.ops.anim.rotation_mode_convert)
+    has_rigify = not args.no_rigify and enable_rigify()
+    failures = []
+
+    print(f"bpy {bpy.app.version_string}, Python {sys.version.split()[0]}, numpy {np.__version__}; "
+          f"native anim.rotation_mode_convert: {'yes' if has_native else 'no'}; "
+          f"Rigify pose.convert_rotation: {'yes' if has_rigify else 'no'}")
+
+    # ---- Part 1: speed
+    print(f"\n1. Speed: {bone_count} bones x {last_frame} frames, quaternion keys on every frame "
+          f"({bone_count * last_frame * 4} keys), QUATERNION -> {TARGET_MODE}; best of {args.repeats} "
+          "unless said")
+    contenders = []
+    if has_rigify:
+        contenders.append(("Rigify pose.convert_rotation (once)", rigify_convert, True, 1))
+    if has_native:
+        contenders.append(("native rotation_mode_convert bake=False", native_convert(False), True, args.repeats))
+    contenders += [("ours KEYS", ours_convert("KEYS"), False, args.repeats),
+                   ("ours ADAPTIVE 0.1 deg", ours_convert("ADAPTIVE"), False, args.repeats),
+                   ("bare bulk I/O (no maths)", bare_io, False, args.repeats)]
+    timings = {}
+    rows = []
+    for label, function, pose_mode, repeats in contenders:
+        seconds, result, state, _ = run_contender(dense_rig, function, pose_mode, repeats)
+        timings[label] = seconds
+        note = ""
+        if isinstance(result, conversion.ConversionReport):
+            skipped = len(result.skipped)
+            worst = result.worst
+            note = f"own report: worst {worst.worst_deviation_deg:.2g} deg" if worst else "nothing converted"
+            if skipped:
+                note += f", {skipped} skipped"
+                failures.append(f"{label}: {skipped} targets skipped")
+        if state["in_mode"] != state["bones"] or state["quaternion_left"]:
+            note += (f" [{state['in_mode']}/{state['bones']} bones in {TARGET_MODE}, "
+                     f"{state['quaternion_left']} quaternion curves left]")
+        rows.append((label, seconds, state, note.strip()))
+
+    ours = timings["ours KEYS"]
+    print(f"  {'contender':<42}{'seconds':>9}{'vs ours KEYS':>14}{'keyed frames':>14}  notes")
+    for label, seconds, state, note in rows:
+        print(f"  {label:<42}{seconds:9.3f}{seconds / ours:13.2f}x{state['keyed_frames']:14d}  {note}")
+    bare = timings["bare bulk I/O (no maths)"]
+    print(f"  ours KEYS / bare bulk I/O: {ours / bare:.2f}x")
+
+    print("\n  Goals" + (" (set for the full 50 bones x 1000 frames; --quick is a smoke test)" if args.quick else ""))
+    speed_goal_failed = False
+    if has_rigify:
+        ratio = timings["Rigify pose.convert_rotation (once)"] / ours
+        passed = ratio >= GOAL_RIGIFY_RATIO
+        print(f"  ours KEYS >= {GOAL_RIGIFY_RATIO:g}x faster than Rigify: {ratio:.1f}x  {verdict(passed)}")
+    else:
+        passed = True
+        print(f"  ours KEYS >= {GOAL_RIGIFY_RATIO:g}x faster than Rigify: n/a (Rigify not run)")
+    speed_goal_failed |= not passed
+    if has_native:
+        native = timings["native rotation_mode_convert bake=False"]
+        passed = ours <= native
+        print(f"  ours KEYS at least as fast as the native converter: ours {ours:.3f} s, native {native:.3f} s "
+              f"({native / ours:.2f}x)  {verdict(passed)}")
+        speed_goal_failed |= not passed
+    else:
+        print("  ours KEYS at least as fast as the native converter: n/a (no anim.rotation_mode_convert in "
+              f"bpy {bpy.app.version_string})")
+    passed = ours <= GOAL_BARE_IO_RATIO * bare
+    print(f"  ours KEYS within {GOAL_BARE_IO_RATIO:g}x the bare bulk I/O: {ours / bare:.2f}x  {verdict(passed)}")
+    speed_goal_failed |= not passed
+    if speed_goal_failed:
+        failures.append("a speed goal")
+
+    # ---- Part 2: fidelity
+    print(f"\n2. Fidelity: {bone_count} bones x {last_frame} frames, quaternion keys every 5 frames, "
+          f"QUATERNION -> {TARGET_MODE}; deviation from the original at every frame and half frame, "
+          "by Blender's evaluation (frame_set + matrix_basis)")
+    frames = sample_frames(last_frame)
+    obj, names = build_rig(*sparse_rig)
+    start = time.perf_counter()
+    before = blender_pose(obj, names, frames)
+    measure_seconds = time.perf_counter() - start
+    print(f"  ({len(names)} bones x {len(frames)} samples measured in {measure_seconds:.2f} s; "
+          f"{outcome_keys(obj, names)} quaternion keyed frames before)")
+    fidelity = [("ours ADAPTIVE 0.1 deg", ours_convert("ADAPTIVE"), False),
+                ("ours KEYS", ours_convert("KEYS"), False)]
+    if has_native:
+        fidelity += [("native bake=False", native_convert(False), True),
+                     ("native bake=True", native_convert(True), True)]
+    print(f"  {'contender':<26}{'seconds':>9}{'key points':>12}{'keyed frames':>14}{'worst deg':>12}"
+          f"{'at frame':>10}{'mean deg':>11}  notes")
+    measured = {}
+    for label, function, pose_mode in fidelity:
+        seconds, result, state, (obj, names) = run_contender(sparse_rig, function, pose_mode, 1)
+        after = blender_pose(obj, names, frames)
+        deviation = angle_deg(before, after)  # (N, B)
+        worst_sample, worst_bone = np.unravel_index(np.argmax(deviation), deviation.shape)
+        worst = float(deviation[worst_sample, worst_bone])
+        measured[label] = (worst, state)
+        note = f"worst on {names[worst_bone]}"
+        if isinstance(result, conversion.ConversionReport) and result.worst is not None:
+            note += f"; own report {result.worst.worst_deviation_deg:.3g} deg"
+        if state["in_mode"] != state["bones"] or state["quaternion_left"]:
+            note += (f" [{state['in_mode']}/{state['bones']} bones in {TARGET_MODE}, "
+                     f"{state['quaternion_left']} quaternion curves left]")
+        print(f"  {label:<26}{seconds:9.3f}{state['key_points']:12d}{state['keyed_frames']:14d}{worst:12.4g}"
+              f"{frames[worst_sample]:10g}{float(deviation.mean()):11.3g}  {note}")
+
+    adaptive_worst, adaptive_state = measured["ours ADAPTIVE 0.1 deg"]
+    within = adaptive_worst <= ADAPTIVE_TOLERANCE_DEG + MEASUREMENT_NOISE_DEG
+    goal = "ADAPTIVE within its tolerance everywhere with fewer keys than the native bake"
+    detail = (f"worst {adaptive_worst:.4g} deg (tolerance {ADAPTIVE_TOLERANCE_DEG:g}, "
+              f"+{MEASUREMENT_NOISE_DEG:g} float32 allowance)")
+    if has_native:
+        native_points = measured["native bake=True"][1]["key_points"]
+        fewer = adaptive_state["key_points"] < native_points
+        passed = within and fewer
+        detail += f", {adaptive_state['key_points']} key points vs {native_points}"
+    else:
+        passed = within
+        detail += (f", {adaptive_state['key_points']} key points; no native converter here, "
+                   "so only the tolerance is checked")
+    print(f"\n  {goal}: {verdict(passed)} ({detail})")
+    if not passed:
+        failures.append("the fidelity goal")
+
+    if args.profile or speed_goal_failed:
+        profile_ours(dense_rig)
+
+    clear_scene()
+    sys.stdout.flush()
+    if failures:
+        print(f"\nFAILED: {', '.join(failures)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def outcome_keys(obj, names):
+    return sum(len(animio.rotation_keyed_frames(animio.RotationTarget(obj, name), 'QUATERNION'))
+               for name in names)
+
+
+if __name__ == "__main__":
+    status = main()
+    if "rigify" in sys.modules or any(name.startswith("rigify.") for name in sys.modules):
+        # bpy 4.2.23 as a module crashes (SIGSEGV) at process exit once Rigify has been enabled: a
+        # static SpaceType destructor frees a Python-registered class after Python is gone. Leave
+        # without running exit handlers, the output flushed first, so the exit status stays ours.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+    sys.exit(status)
