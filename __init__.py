@@ -19,6 +19,30 @@ def _modules():
     return (operators, panels)
 
 
+# The handle of `blender -c rotation_doctor ...`, kept to unregister it.
+_cli_command = None
+
+
+def _register_cli_command():
+    """`blender -b -c rotation_doctor SUBCOMMAND ...` runs the same front end as `python -m`."""
+    global _cli_command
+    import bpy
+
+    from .batch import cli_command
+
+    if hasattr(bpy.utils, "register_cli_command"):
+        _cli_command = bpy.utils.register_cli_command("rotation_doctor", cli_command)
+
+
+def _unregister_cli_command():
+    global _cli_command
+    import bpy
+
+    if _cli_command is not None:
+        bpy.utils.unregister_cli_command(_cli_command)
+        _cli_command = None
+
+
 def register():
     """Register every class of the add-on. If one module fails, undo the ones already registered."""
     done = []
@@ -26,6 +50,7 @@ def register():
         for module in _modules():
             module.register()
             done.append(module)
+        _register_cli_command()
     except Exception:
         for module in reversed(done):
             module.unregister()
@@ -34,5 +59,6 @@ def register():
 
 def unregister():
     """Unregister every class, in the reverse order of :func:`register`."""
+    _unregister_cli_command()
     for module in reversed(_modules()):
         module.unregister()

@@ -1,0 +1,322 @@
+"""The headless front end: `python -m rotation_doctor ...` and `blender -b -c rotation_doctor ...`.
+
+Both call :func:`main` with the same arguments, so they print the same and exit the same:
+0 done (and clean), 1 findings present with --strict, 2 bad usage or a file that cannot be read, with
+a one-line message and no traceback. The subcommands call the library functions the operators call
+(conversion, analysis, fixes, rebake), never our own bpy.ops.
+
+The JSON report is versioned (``"schema": 1``) and documented in README.md; keys may be added in
+later schema versions, the existing ones never change meaning.
+"""
+
+import argparse
+import contextlib
+import fnmatch
+import json
+import os
+import sys
+import uuid
+from pathlib import Path
+
+SCHEMA = 1
+EXIT_OK, EXIT_FINDINGS, EXIT_USAGE = 0, 1, 2
+READABLE = (".blend", ".bvh", ".fbx", ".gltf", ".glb")
+ROTATION_MODES = ("QUATERNION", "XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX", "AXIS_ANGLE")
+EULER_ORDERS = ROTATION_MODES[1:7]
+
+
+class UsageError(Exception):
+    """Bad arguments or an unreadable file: exit status 2 with this one-line message."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def build_parser():
+    parser = _Parser(prog="rotation_doctor",
+                     description="Analyse, convert, fix and re-bake animated rotations in Blender files.")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    commands.required = True
+
+    def common(sub, json_help="write the report as JSON to this file"):
+        sub.add_argument("--json", metavar="OUT", type=Path, help=json_help)
+        sub.add_argument("--objects", metavar="GLOB", help="only objects whose name matches (fnmatch)")
+        sub.add_argument("--bones", metavar="GLOB", help="only bones whose name matches (fnmatch)")
+        sub.add_argument("--quiet", action="store_true", help="no progress on stderr")
+        sub.add_argument("--bvh-rotate-mode", choices=("NATIVE", "QUATERNION"), default="NATIVE",
+                         help="rotation mode for imported .bvh files (default NATIVE)")
+
+    def output(sub):
+        where = sub.add_mutually_exclusive_group(required=True)
+        where.add_argument("-o", "--output", metavar="OUT.blend", type=Path, help="write the result here")
+        where.add_argument("--in-place", action="store_true", help="overwrite the input .blend")
+
+    analyze = commands.add_parser("analyze", help="find gimbal lock, sign flips and Euler discontinuities")
+    analyze.add_argument("files", nargs="+", type=Path, metavar="FILE", help=f"{', '.join(READABLE)} files")
+    analyze.add_argument("--threshold", type=float, default=10.0, metavar="DEG",
+                         help="gimbal margin, in degrees, below which frames count as near lock (default 10)")
+    analyze.add_argument("--order", choices=EULER_ORDERS, default="XYZ",
+                         help="Euler order in which quaternion and axis-angle targets are judged (default XYZ)")
+    analyze.add_argument("--strict", action="store_true", help="exit 1 when anything is found (a lint for CI)")
+    analyze.add_argument("--all-actions", action="store_true", help="also analyze actions in NLA tracks")
+    common(analyze)
+
+    convert = commands.add_parser("convert", help="change the rotation mode keeping the motion")
+    convert.add_argument("file", type=Path, metavar="FILE")
+    convert.add_argument("--to", required=True, choices=ROTATION_MODES, dest="target_mode")
+    convert.add_argument("--method", choices=("KEYS", "ADAPTIVE", "BAKE"), default="ADAPTIVE")
+    convert.add_argument("--tolerance", type=float, default=0.1, metavar="DEG")
+    convert.add_argument("--step", type=int, default=1, metavar="N")
+    output(convert)
+    common(convert)
+
+    fix = commands.add_parser("fix", help="fix quaternion sign flips and Euler discontinuities")
+    fix.add_argument("file", type=Path, metavar="FILE")
+    fix.add_argument("--flips", action="store_true", help="make quaternion keys continuous")
+    fix.add_argument("--euler", action="store_true", help="order-aware Euler filter")
+    output(fix)
+    common(fix)
+
+    rebake = commands.add_parser("rebake", help="re-bake rotations along SLERP, NLERP or SQUAD")
+    rebake.add_argument("file", type=Path, metavar="FILE")
+    rebake.add_argument("--interpolation", required=True, choices=("SLERP", "NLERP", "SQUAD"))
+    rebake.add_argument("--timing", choices=("UNIFORM", "ORIGINAL"), default="UNIFORM")
+    rebake.add_argument("--step", type=int, default=1, metavar="N")
+    output(rebake)
+    common(rebake)
+    return parser
+
+
+# --- files -------------------------------------------------------------------------------------------
+
+def _check_readable(path):
+    if not path.exists():
+        raise UsageError(f"{path}: no such file")
+    if path.is_dir():
+        raise UsageError(f"{path}: is a directory, not a file")
+    if path.suffix.lower() not in READABLE:
+        raise UsageError(f"{path}: unsupported file type {path.suffix or '(none)'}; "
+                         f"expected one of {', '.join(READABLE)}")
+
+
+def load(path, bvh_rotate_mode="NATIVE", quiet=False):
+    """Open a .blend, or import a .bvh / .fbx / .gltf / .glb into an empty scene."""
+    _check_readable(path)
+    with blender_output_to_stderr(quiet):
+        _load(path, bvh_rotate_mode)
+
+
+def _load(path, bvh_rotate_mode):
+    import bpy
+    import addon_utils  # importable once bpy is
+
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".blend":
+            bpy.ops.wm.open_mainfile(filepath=str(path), load_ui=False)
+            return
+        bpy.ops.wm.read_homefile(use_empty=True)
+        if suffix == ".bvh":
+            addon_utils.enable("io_anim_bvh", default_set=False)
+            bpy.ops.import_anim.bvh(filepath=str(path), rotate_mode=bvh_rotate_mode)
+        elif suffix == ".fbx":
+            addon_utils.enable("io_scene_fbx", default_set=False)
+            bpy.ops.import_scene.fbx(filepath=str(path))
+        else:
+            addon_utils.enable("io_scene_gltf2", default_set=False)
+            bpy.ops.import_scene.gltf(filepath=str(path))
+    except RuntimeError as error:
+        detail = str(error).strip().splitlines()[-1] if str(error).strip() else "unknown error"
+        raise UsageError(f"{path}: cannot be read ({detail.removeprefix('Error: ')})") from None
+
+
+@contextlib.contextmanager
+def blender_output_to_stderr(quiet=False):
+    """Send what Blender itself prints (file reads, saves, importers) to stderr, or nowhere.
+
+    Blender writes from C, past sys.stdout, so the file descriptor is redirected. stdout then holds
+    only the report tables, which scripts can read.
+    """
+    sys.stdout.flush()
+    saved = os.dup(1)
+    target = os.open(os.devnull, os.O_WRONLY) if quiet else os.dup(2)
+    try:
+        os.dup2(target, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(target)
+
+
+def _temporary_beside(path):
+    """A name in the same folder (so the final rename is atomic) that nothing uses yet."""
+    return path.with_name(f".{path.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.tmp{path.suffix}")
+
+
+def save(path, quiet=False):
+    """Save the open file to `path` through a temporary name, so a stopped run leaves no half file."""
+    import bpy
+
+    path = path.resolve()
+    temporary = _temporary_beside(path)
+    try:
+        with blender_output_to_stderr(quiet):
+            bpy.ops.wm.save_as_mainfile(filepath=str(temporary), copy=True, check_existing=False)
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+def write_json(report, path):
+    path = Path(path).resolve()
+    temporary = _temporary_beside(path)
+    try:
+        temporary.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+def _output_path(args):
+    _check_readable(args.file)
+    if args.in_place:
+        if args.file.suffix.lower() != ".blend":
+            raise UsageError(f"{args.file}: --in-place needs a .blend input; use -o OUT.blend")
+        return args.file
+    if args.output.suffix.lower() != ".blend":
+        raise UsageError(f"{args.output}: the output must be a .blend file")
+    if args.output.exists() and args.output.resolve() == args.file.resolve():
+        raise UsageError(f"{args.output}: -o points at the input; use --in-place to overwrite it")
+    if not args.output.resolve().parent.is_dir():
+        raise UsageError(f"{args.output}: its folder does not exist")
+    return args.output
+
+
+# --- targets and reports -----------------------------------------------------------------------------
+
+def select_targets(objects_glob=None, bones_glob=None):
+    """Every target with rotation animation in the open file, narrowed by name patterns."""
+    import bpy
+
+    from . import animio
+
+    targets = []
+    for target in animio.targets_with_rotation_animation(bpy.data.objects):
+        if objects_glob and not fnmatch.fnmatchcase(target.owner.name, objects_glob):
+            continue
+        if bones_glob and not (target.bone_name is not None and fnmatch.fnmatchcase(target.bone_name, bones_glob)):
+            continue
+        targets.append(target)
+    return targets
+
+
+def _version():
+    import tomllib
+    with open(Path(__file__).with_name("blender_manifest.toml"), "rb") as stream:
+        return tomllib.load(stream)["version"]
+
+
+def new_report(files):
+    import bpy
+
+    return {"schema": SCHEMA, "tool": "rotation_doctor", "version": _version(),
+            "blender": bpy.app.version_string.split()[0], "files": files}
+
+
+def target_identity(target):
+    """The report keys that say which rotation an entry is about."""
+    from . import animio
+
+    action = animio.action_compat.action_of(target.owner)
+    return {"object": target.owner.name, "bone": target.bone_name,
+            "action": action.name if action is not None else None}
+
+
+def _progress(args):
+    def show(done, total):
+        if not args.quiet and total:
+            print(f"\r  {done}/{total} targets", end="" if done < total else "\n", file=sys.stderr, flush=True)
+    return show
+
+
+def _print_table(rows, header, stream=sys.stdout):
+    if not rows:
+        return
+    widths = [max(len(str(cell)) for cell in column) for column in zip(header, *rows)]
+    pattern = "  ".join(f"{{:<{width}}}" for width in widths)
+    print("  " + pattern.format(*header), file=stream)
+    for row in rows:
+        print("  " + pattern.format(*(str(cell) for cell in row)), file=stream)
+
+
+# --- subcommands -------------------------------------------------------------------------------------
+
+def _run_convert(args):
+    from . import conversion
+
+    if not (args.tolerance > 0 and args.step >= 1):
+        raise UsageError("--tolerance must be positive and --step at least 1")
+    out = _output_path(args)
+    load(args.file, args.bvh_rotate_mode, args.quiet)
+    targets = select_targets(args.objects, args.bones)
+    identities = {target.label: target_identity(target) for target in targets}
+    options = conversion.ConversionOptions(args.target_mode, args.method, args.tolerance, args.step)
+    result = conversion.convert_targets(targets, options, progress=_progress(args))
+    entries = []
+    for item in result.results:
+        entry = dict(identities[item.label])
+        entry.update({"rotation_mode": item.to_mode if item.status == "CONVERTED" else item.from_mode,
+                      "from_mode": item.from_mode, "status": item.status.lower(), "reason": item.reason,
+                      "frame_range": list(item.frame_range), "keys": item.keys_after,
+                      "keys_before": item.keys_before, "worst_deviation_deg": item.worst_deviation_deg,
+                      "worst_frame": item.worst_frame, "worst_at_keys_deg": item.worst_at_keys_deg})
+        entries.append(entry)
+    print(f"{args.file}: {result.summary()}")
+    _print_table([(e["object"] + (f" / {e['bone']}" if e["bone"] else ""), e["from_mode"], e["status"],
+                   e["keys_before"], e["keys"], f"{e['worst_deviation_deg']:.3g}",
+                   "" if e["worst_frame"] is None else f"{e['worst_frame']:g}", e["reason"])
+                  for e in entries],
+                 ("target", "from", "status", "keys before", "keys", "worst deg", "at frame", "note"))
+    for warning in result.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    if result.converted:
+        save(out, args.quiet)
+        print(f"wrote {out}")
+    report = new_report([{"path": str(args.file), "output": str(out) if result.converted else None,
+                          "targets": entries}])
+    report["summary"] = {"files": 1, "targets": len(entries), "converted": len(result.converted),
+                         "worst_deviation_deg": max((e["worst_deviation_deg"] for e in entries), default=0.0)}
+    return report, EXIT_OK
+
+
+_COMMANDS = {"convert": _run_convert}
+
+
+def main(argv=None):
+    """Run one subcommand; returns the exit status (never raises for bad input)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        args = build_parser().parse_args(argv)
+        runner = _COMMANDS.get(args.command)
+        if runner is None:
+            raise UsageError(f"rotation_doctor {args.command}: not available yet")
+        report, status = runner(args)
+        if args.json is not None:
+            write_json(report, args.json)
+            if not args.quiet:
+                print(f"report: {args.json}", file=sys.stderr)
+        return status
+    except UsageError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    except SystemExit as exit_request:  # --help
+        return int(exit_request.code or 0)
+
+
+def cli_command(argv):
+    """Handler for ``bpy.utils.register_cli_command("rotation_doctor", ...)``."""
+    return main(argv)

@@ -1,0 +1,114 @@
+"""The headless front end: same arguments, output and exit codes through python -m and the CLI handler."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import bpy
+import numpy as np
+import pytest
+
+import rigs
+from rotation_doctor import animio, batch
+
+SHARED_DATA = Path(os.environ.get("SHARED", Path(__file__).resolve().parents[3] / "shared")) / "data"
+
+
+@pytest.fixture
+def spin_blend(empty_scene, tmp_path):
+    """A .blend with an XYZ spin of 720 degrees on an empty and a quaternion bone."""
+    spinner = rigs.new_empty("Spinner")
+    rigs.key_rotation(spinner, "XYZ", [1, 50, 100], np.radians([(20, 10, 0), (20, 10, 360), (20, 10, 720)]))
+    rig = rigs.new_armature(["Arm", "Leg"])
+    rigs.key_rotation(rig.pose.bones["Arm"], "QUATERNION", [1, 30], [(1, 0, 0, 0), (0.7, 0.7, 0, 0)])
+    path = tmp_path / "spin.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    return path
+
+
+def run_module(*args, cwd):
+    """`python -m rotation_doctor ARGS` in a fresh interpreter of this venv."""
+    return subprocess.run([sys.executable, "-m", "rotation_doctor", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_convert_through_python_m_writes_the_output_and_a_report(spin_blend, tmp_path):
+    out, report = tmp_path / "out.blend", tmp_path / "report.json"
+    before = spin_blend.read_bytes()
+    done = run_module("convert", spin_blend, "--to", "ZXY", "-o", out, "--json", report, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "Converted 2 targets to ZXY (adaptive)" in done.stdout
+    assert "Read blend" not in done.stdout  # Blender's own chatter goes to stderr
+    assert spin_blend.read_bytes() == before  # the input is never written without --in-place
+    data = json.loads(report.read_text())
+    assert data["schema"] == 1 and data["tool"] == "rotation_doctor" and data["blender"] == bpy.app.version_string.split()[0]
+    targets = {(t["object"], t["bone"]): t for t in data["files"][0]["targets"]}
+    assert targets[("Spinner", None)]["rotation_mode"] == "ZXY"
+    assert targets[("Spinner", None)]["worst_deviation_deg"] <= 0.1
+    assert targets[("Rig", "Arm")]["from_mode"] == "QUATERNION"
+    assert data["summary"] == {"files": 1, "targets": 2, "converted": 2,
+                               "worst_deviation_deg": max(t["worst_deviation_deg"] for t in targets.values())}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.blend", "report.json", "spin.blend"]
+
+    bpy.ops.wm.open_mainfile(filepath=str(out))
+    spinner = animio.RotationTarget(bpy.data.objects["Spinner"])
+    assert spinner.rotation_mode == "ZXY"
+    z_turn = np.degrees(np.ptp(animio.evaluate_rotation(spinner, np.arange(1, 101))[:, 2]))
+    assert z_turn == pytest.approx(720, abs=0.5)
+
+
+def test_the_cli_handler_gives_the_same_report_as_python_m(spin_blend, tmp_path):
+    module_report, handler_report = tmp_path / "m.json", tmp_path / "h.json"
+    assert run_module("convert", spin_blend, "--to", "QUATERNION", "-o", tmp_path / "m.blend",
+                      "--json", module_report, "--quiet", cwd=tmp_path).returncode == 0
+    assert batch.cli_command(["convert", str(spin_blend), "--to", "QUATERNION", "-o", str(tmp_path / "h.blend"),
+                              "--json", str(handler_report), "--quiet"]) == 0
+    first, second = json.loads(module_report.read_text()), json.loads(handler_report.read_text())
+    for report in (first, second):
+        report["files"][0].pop("output")
+    assert first == second
+
+
+def test_in_place_overwrites_the_input_atomically(spin_blend, tmp_path):
+    assert batch.main(["convert", str(spin_blend), "--to", "AXIS_ANGLE", "--in-place", "--quiet"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["spin.blend"]
+    bpy.ops.wm.open_mainfile(filepath=str(spin_blend))
+    assert bpy.data.objects["Spinner"].rotation_mode == "AXIS_ANGLE"
+
+
+@pytest.mark.parametrize("make_args, message", [
+    (lambda d: ["convert", d / "missing.blend", "--to", "XYZ", "--in-place"], "no such file"),
+    (lambda d: ["convert", d, "--to", "XYZ", "-o", d / "x.blend"], "is a directory"),
+    (lambda d: ["convert", d / "empty.blend", "--to", "XYZ", "-o", d / "x.blend"], "cannot be read"),
+    (lambda d: ["convert", d / "corrupt.blend", "--to", "XYZ", "-o", d / "x.blend"], "cannot be read"),
+    (lambda d: ["convert", d / "notes.txt", "--to", "XYZ", "-o", d / "x.blend"], "unsupported file type .txt"),
+    (lambda d: ["convert", d / "spin.blend", "--to", "EULER", "-o", d / "x.blend"], "invalid choice: 'EULER'"),
+    (lambda d: ["convert", d / "spin.blend", "--to", "XYZ", "-o", d / "spin.blend"], "-o points at the input"),
+    (lambda d: ["convert", d / "spin.blend", "--to", "XYZ"], "one of the arguments -o/--output --in-place is required"),
+    (lambda d: ["frobnicate", d / "spin.blend"], "invalid choice: 'frobnicate'"),
+])
+def test_bad_input_is_one_line_on_stderr_and_exit_2(spin_blend, tmp_path, make_args, message):
+    (tmp_path / "empty.blend").write_bytes(b"")
+    (tmp_path / "corrupt.blend").write_bytes(b"BLENDER-v500 but not really" * 10)
+    (tmp_path / "notes.txt").write_text("hello")
+    before = spin_blend.read_bytes()
+    done = run_module(*make_args(tmp_path), cwd=tmp_path)
+    assert done.returncode == 2
+    errors = [line for line in done.stderr.splitlines() if line.startswith("error: ")]
+    assert len(errors) == 1 and message in errors[0], done.stderr
+    assert "Traceback" not in done.stderr
+    assert spin_blend.read_bytes() == before
+    assert not (tmp_path / "x.blend").exists()
+
+
+@pytest.mark.skipif(not (SHARED_DATA / "01_01.bvh").exists() and os.environ.get("CI") != "true",
+                    reason="../shared/data is not here")
+def test_convert_imports_a_bvh_and_writes_a_blend(tmp_path):
+    out = tmp_path / "mocap.blend"
+    done = run_module("convert", SHARED_DATA / "01_01.bvh", "--to", "QUATERNION", "--method", "KEYS",
+                      "--bones", "*Arm*", "-o", out, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "Converted 4 targets to QUATERNION (keys)" in done.stdout  # LeftArm, LeftForeArm, RightArm, RightForeArm
+    assert out.exists()
