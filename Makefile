@@ -28,7 +28,7 @@ demo: venv
 	@$(VENV)/bin/python tools/demo.py
 
 test:
-	@bash tools/run_tests.sh 4.2 5.0 5.3
+	@bash tools/run_tests.sh 4.2 5.0 5.3 binary
 
 test-quick:
 	@bash tools/run_tests.sh 5.0

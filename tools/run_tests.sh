@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Run the whole test suite once per bpy version ("leg"), each in its own virtual environment.
 #
-#   tools/run_tests.sh LEG...      LEG is 4.2 (.venv-4.2), 5.0 (.venv) or 5.3 (.venv-5.3)
+#   tools/run_tests.sh LEG...      LEG is 4.2 (.venv-4.2), 5.0 (.venv), 5.3 (.venv-5.3) or binary
+#
+# binary: tests/blender/test_blender_binary.py with .venv, against the real Blender binary of the trixie
+# chroot (`blender -b -c rotation_doctor ...`); needs root, like 5.3.
 #
 # 4.2 and 5.0 run on this machine with Python 3.11 (PYTHON311, default python3.11). 5.3 needs Python
 # 3.13: its venv is made and run inside the trixie chroot of $SHARED/tools/trixie/py313.sh, which needs
@@ -15,18 +18,19 @@ SHARED="${SHARED:-$REPO/../shared}"
 PYTHON311="${PYTHON311:-python3.11}"
 read -r -a PYTEST_EXTRA <<< "${PYTEST_ARGS:-}"
 
-declare -A VENV=([4.2]=.venv-4.2 [5.0]=.venv [5.3]=.venv-5.3)
+declare -A VENV=([4.2]=.venv-4.2 [5.0]=.venv [5.3]=.venv-5.3 [binary]=.venv)
+declare -A REQUIREMENTS=([4.2]=4.2 [5.0]=5.0 [5.3]=5.3 [binary]=5.0)
 LEGS=()
 for leg in "$@"; do
-    [ -n "${VENV[$leg]:-}" ] || { echo "run_tests: unknown leg '$leg' (4.2, 5.0 or 5.3)" >&2; exit 2; }
-    if [ "$leg" = 5.3 ]; then
+    [ -n "${VENV[$leg]:-}" ] || { echo "run_tests: unknown leg '$leg' (4.2, 5.0, 5.3 or binary)" >&2; exit 2; }
+    if [ "$leg" = 5.3 ] || [ "$leg" = binary ]; then
         if [ "${SKIP_53:-0}" = 1 ]; then
-            echo "== bpy 5.3.0: SKIPPED (SKIP_53=1) =="
+            echo "== $leg: SKIPPED (SKIP_53=1) =="
             continue
         fi
         # Say it before spending minutes on the other legs.
         if [ "$(id -u)" != 0 ]; then
-            echo "run_tests: the bpy 5.3.0 leg needs root: it runs in a chroot (bind mounts) through" >&2
+            echo "run_tests: the $leg leg needs root: it runs in a chroot (bind mounts) through" >&2
             echo "run_tests: $SHARED/tools/trixie/py313.sh. Run as root, or set SKIP_53=1 to leave it out." >&2
             exit 1
         fi
@@ -43,13 +47,20 @@ SUMMARY=()
 FAILED=0
 for leg in "${LEGS[@]}"; do
     venv="${VENV[$leg]}"
-    requirements="tools/requirements-$leg.txt"
+    requirements="tools/requirements-${REQUIREMENTS[$leg]}.txt"
     label="bpy $(sed -n 's/^bpy==//p' "$requirements")"
+    [ "$leg" != binary ] || label="the Blender binary (trixie chroot) beside $label"
     echo
     echo "== $label =="
     start=$SECONDS
     rc=0
-    if [ "$leg" = 5.3 ]; then
+    if [ "$leg" = binary ]; then
+        bash tools/setup_venv.sh "$venv" "$PYTHON311" "$requirements" || rc=$?
+        [ "$rc" != 0 ] || bash tools/prepare_trixie_blender.sh "$SHARED" || rc=$?
+        setup=$((SECONDS - start))
+        [ "$rc" != 0 ] || RD_BLENDER_BINARY=1 SHARED="$SHARED" "$venv/bin/python" -m pytest \
+            tests/blender/test_blender_binary.py "${PYTEST_EXTRA[@]}" || rc=$?
+    elif [ "$leg" = 5.3 ]; then
         chroot_run=(bash "$SHARED/tools/trixie/py313.sh" "$REPO" "$SHARED" --)
         "${chroot_run[@]}" bash tools/setup_venv.sh "$venv" python3 "$requirements" || rc=$?
         setup=$((SECONDS - start))

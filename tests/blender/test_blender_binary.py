@@ -1,0 +1,67 @@
+"""The real Blender binary (Debian trixie's 4.3, in the chroot): `blender -b -c rotation_doctor ...`.
+
+The extension is built, installed and enabled by ../shared/tools/trixie/blender-gui.sh the way a user
+installs it; its command must print and report what `python -m rotation_doctor` does with the bpy
+wheel. Runs in the `binary` leg of `make test` (root, RD_BLENDER_BINARY=1); skipped elsewhere.
+"""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+SHARED = Path(os.environ.get("SHARED", REPO.parent / "shared"))
+GUI_TOOL = SHARED / "tools" / "trixie" / "blender-gui.sh"
+
+pytestmark = pytest.mark.skipif(os.environ.get("RD_BLENDER_BINARY") != "1",
+                                reason="needs the trixie chroot's Blender: the `binary` leg of make test")
+
+
+def _comparable(report):
+    """A report without what differs between two Blenders and two runs."""
+    report = json.loads(json.dumps(report))
+    report.pop("blender")
+    for entry in report["files"]:
+        entry.pop("output", None)
+        entry["path"] = Path(entry["path"]).name
+        for target in entry["targets"]:
+            target.pop("action")  # the glTF importer names actions differently in 4.3 and 5.0
+            for key, value in target.items():
+                if isinstance(value, float):
+                    target[key] = round(value, 3)
+    return report
+
+
+def test_blender_c_rotation_doctor_reports_what_python_m_reports(tmp_path):
+    data = tmp_path / "data"
+    data.mkdir()
+    shutil.copy(SHARED / "data" / "AnimatedTriangle.gltf", data)
+    arguments = ["convert", "AnimatedTriangle.gltf", "--to", "ZXY", "--method", "ADAPTIVE", "--quiet"]
+    binary = subprocess.run(["bash", str(GUI_TOOL), "cmd", str(REPO), str(data), "--", "-b", "-c", "rotation_doctor",
+                             *arguments, "-o", "binary.blend", "--json", "binary.json"],
+                            capture_output=True, text=True, timeout=600)
+    assert binary.returncode == 0, binary.stdout[-3000:] + binary.stderr[-3000:]
+    module = subprocess.run([sys.executable, "-m", "rotation_doctor", *arguments, "-o", "module.blend",
+                             "--json", "module.json"], cwd=data, capture_output=True, text=True, timeout=300)
+    assert module.returncode == 0, module.stderr
+    from_binary = json.loads((data / "binary.json").read_text())
+    from_module = json.loads((data / "module.json").read_text())
+    assert from_binary["blender"].startswith("4.3")
+    assert _comparable(from_binary) == _comparable(from_module)
+    summary = [line for line in module.stdout.splitlines() if line.startswith("AnimatedTriangle.gltf:")]
+    assert summary and summary[0] in binary.stdout
+    assert (data / "binary.blend").exists()
+
+
+def test_blender_c_bad_usage_exits_2_with_one_line(tmp_path):
+    done = subprocess.run(["bash", str(GUI_TOOL), "cmd", str(REPO), str(tmp_path), "--", "-b", "-c",
+                           "rotation_doctor", "convert", "missing.blend", "--to", "XYZ", "--in-place"],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 2
+    assert "error: missing.blend: no such file" in done.stderr + done.stdout
+    assert "Traceback" not in done.stderr + done.stdout
