@@ -36,9 +36,10 @@ test-quick:
 bench: venv
 	@shopt -s nullglob; scripts=(benchmarks/*.py); \
 	if [ $${#scripts[@]} -eq 0 ]; then echo "No benchmarks yet (benchmarks/*.py)."; fi; \
-	for script in "$${scripts[@]}"; do \
-		echo "== $$script =="; $(VENV)/bin/python "$$script" || exit 1; \
-	done
+	failed=(); for script in "$${scripts[@]}"; do \
+		echo "== $$script =="; $(VENV)/bin/python "$$script" || failed+=("$$script"); \
+	done; \
+	if [ $${#failed[@]} -gt 0 ]; then echo "== missed a goal or failed: $${failed[*]} =="; exit 1; fi
 
 build: venv
 	@cli="$$(find $(VENV)/lib -path '*/site-packages/bpy/*/scripts/addons_core/bl_pkg/cli/blender_ext.py' | head -n 1)"; \
