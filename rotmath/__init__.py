@@ -13,8 +13,8 @@ from .conversions import (
     quaternion_to_matrix, rotation_size, to_matrix, to_quaternion,
 )
 from .continuity import (
-    axis_angle_continuous, continuous_track, euler_compatible, euler_continuous, quaternion_compatible,
-    quaternion_continuous,
+    axis_angle_compatible, axis_angle_continuous, continuous_track, euler_compatible, euler_continuous,
+    quaternion_compatible, quaternion_continuous,
 )
 from .interpolation import nlerp, slerp
 from .measures import angle_between, gimbal_margin, gimbal_margin_of_quaternion
@@ -28,7 +28,30 @@ __all__ = [
     "axis_angle_to_quaternion", "quaternion_to_axis_angle", "quaternion_multiply",
     # continuity
     "euler_compatible", "euler_continuous", "quaternion_compatible", "quaternion_continuous",
-    "axis_angle_continuous", "continuous_track",
+    "axis_angle_compatible", "axis_angle_continuous", "continuous_track",
     # interpolation and measures
     "slerp", "nlerp", "angle_between", "gimbal_margin", "gimbal_margin_of_quaternion",
+]
+
+from .splines import (  # noqa: E402  (appended: paths through keys and their timing)
+    PATHS, interpolate_keys, quaternion_conjugate, quaternion_exp, quaternion_log, squad,
+    squad_control_points, squad_segment, turn_positions, uniform_positions,
+)
+
+__all__ += [
+    "PATHS", "quaternion_conjugate", "quaternion_log", "quaternion_exp", "squad_control_points",
+    "squad_segment", "squad", "interpolate_keys", "uniform_positions", "turn_positions",
+]
+
+from .diagnostics import (  # noqa: E402  (appended: gimbal regions, sign flips, Euler discontinuities)
+    BRANCH_FLIP_SAVING_DEG, EulerDiscontinuities, GimbalAnalysis, GimbalRegions, OrderRanking,
+    best_euler_order, euler_branch_flips, euler_discontinuities, euler_filtered, euler_wraps,
+    gimbal_analysis, gimbal_margins_by_order, gimbal_regions, quaternion_sign_flips, rank_euler_orders,
+)
+
+__all__ += [
+    "BRANCH_FLIP_SAVING_DEG", "GimbalRegions", "EulerDiscontinuities", "OrderRanking", "GimbalAnalysis",
+    "gimbal_regions", "gimbal_analysis", "quaternion_sign_flips", "euler_branch_flips", "euler_wraps",
+    "euler_filtered", "euler_discontinuities", "gimbal_margins_by_order", "rank_euler_orders",
+    "best_euler_order",
 ]

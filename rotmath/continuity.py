@@ -29,9 +29,22 @@ def _as_track(euler, name="Euler angles"):
     return euler
 
 
+_TWO_PI = 2.0 * np.pi
+
+
 def _l1_turn_distance(a, b):
-    """Sum over the last axis of |a - b|, each difference moved by whole turns into [-pi, pi]."""
-    return np.abs(_wrap_angle(a - b)).sum(axis=-1)
+    """Sum over the last axis (3) of |a - b|, each difference moved by whole turns into [-pi, pi].
+
+    The same numbers as ``np.abs(_wrap_angle(a - b)).sum(axis=-1)``, with fewer passes and
+    temporaries (numpy reduces a short last axis slowly).
+    """
+    difference = np.subtract(a, b)
+    turns = np.divide(difference, _TWO_PI)
+    np.rint(turns, out=turns)
+    turns *= _TWO_PI
+    difference -= turns
+    np.abs(difference, out=difference)
+    return difference[..., 0] + difference[..., 1] + difference[..., 2]
 
 
 def _split_at_lock(euler, reference, order):
@@ -158,15 +171,22 @@ def euler_continuous(euler, order, reference=None):
     # The branch choice chains over samples that are not locked; a locked sample has one rotation
     # for both branches and is placed afterwards.
     free = ~locked
-    previous_free = _forward_fill_index(free)
-    previous_free = np.concatenate([np.full_like(previous_free[:1], -1), previous_free[:-1]])
+    any_locked = bool(locked.any())
+    if any_locked:
+        previous_free = _forward_fill_index(free)
+        previous_free = np.concatenate([np.full_like(previous_free[:1], -1), previous_free[:-1]])
+        gather = np.maximum(previous_free, 0)[..., None]
+        previous_branches = np.take_along_axis(branches, np.broadcast_to(gather, (2,) + euler.shape), axis=1)
+    else:  # the usual case: the previous free sample is the previous sample
+        previous_free = np.arange(-1, euler.shape[0] - 1).reshape((-1,) + (1,) * (euler.ndim - 2))
+        previous_free = np.broadcast_to(previous_free, locked.shape)
+        previous_branches = np.concatenate([branches[:, :1], branches[:, :-1]], axis=1)
     has_previous = previous_free >= 0
-    gather = np.maximum(previous_free, 0)[..., None]
-    previous_branches = np.take_along_axis(branches, np.broadcast_to(gather, (2,) + euler.shape), axis=1)
-    # distance[p, q]: from branch p of the previous free sample to branch q of this one.
-    distance = _l1_turn_distance(branches[None, :], previous_branches[:, None])
-    next_if_0 = distance[0, 1] < distance[0, 0]
-    next_if_1 = distance[1, 1] < distance[1, 0]
+    # distance(p, q): from branch p of the previous free sample to branch q of this one.
+    next_if_0 = (_l1_turn_distance(other, previous_branches[0])
+                 < _l1_turn_distance(euler, previous_branches[0]))
+    next_if_1 = (_l1_turn_distance(other, previous_branches[1])
+                 < _l1_turn_distance(euler, previous_branches[1]))
     # Locked samples and samples with no free predecessor keep the state they are given.
     keep = locked | ~has_previous
     next_if_0 = np.where(keep, False, next_if_0)
@@ -181,14 +201,16 @@ def euler_continuous(euler, order, reference=None):
     if reference is None:
         next_if_0 = np.where(starts, False, next_if_0)
         next_if_1 = np.where(starts, False, next_if_1)
-    else:
+    elif any_locked:
         starts_other = _l1_turn_distance(other, reference) < _l1_turn_distance(euler, reference)
         next_if_0 = np.where(starts, starts_other, next_if_0)
         next_if_1 = np.where(starts, starts_other, next_if_1)
+    else:  # only the first sample starts a chain, and its state is first_state
+        next_if_0[0] = next_if_1[0] = first_state
     use_other = _chain_states(next_if_0, next_if_1, first_state)
     chosen = np.where(use_other[..., None], other, euler)
 
-    if locked.any():
+    if any_locked:
         # Split each locked sample to follow the last free sample before it; before the first free
         # sample, follow the reference, or else the first free sample after it.
         source = _forward_fill_index(free)
@@ -257,6 +279,43 @@ def quaternion_continuous(q, reference=None):
         crossings[0] = (q[0] * reference).sum(axis=-1) < 0.0
     flipped = np.cumsum(crossings, axis=0) % 2 == 1
     return np.where(flipped[..., None], -q, q), flipped
+
+
+def axis_angle_compatible(axis_angle, reference):
+    """For each sample, the stored axis-angle of the same rotation closest to its reference.
+
+    (angle, axis), (-angle, -axis) and (angle + 2 pi n, axis) are one rotation: the axis sign is
+    the one closer to the reference axis, then the angle the one within half a turn of the
+    reference angle, as one step of :func:`axis_angle_continuous` from the reference would choose.
+    Where the angle is a whole number of turns the axis does not matter and the reference's is taken.
+
+    Parameters
+    ----------
+    axis_angle : array_like, shape (..., 4)
+        (angle, x, y, z); axes are normalized here (a zero axis is refused).
+    reference : array_like, shape broadcastable to `axis_angle`
+        (angle, x, y, z) to be close to.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        With unit axes.
+    """
+    axis_angle = as_array(axis_angle, (4,), "axis-angle rotations")
+    reference = as_array(reference, (4,), "reference axis-angle")
+    axis_angle, reference = np.broadcast_arrays(axis_angle, reference)
+    axis_angle_to_quaternion(axis_angle)  # refuses zero axes and non-finite values with their index
+    angle = axis_angle[..., 0]
+    axis = axis_angle[..., 1:] / np.linalg.norm(axis_angle[..., 1:], axis=-1, keepdims=True)
+    reference_axis = reference[..., 1:]
+    reference_norm = np.linalg.norm(reference_axis, axis=-1, keepdims=True)
+    no_axis = (np.abs(np.sin(0.5 * angle)) <= 1e-9) & (reference_norm[..., 0] > 0.0)
+    if no_axis.any():
+        axis = np.where(no_axis[..., None], reference_axis / np.where(reference_norm > 0.0, reference_norm, 1.0),
+                        axis)
+    sign = np.where((axis * reference_axis).sum(axis=-1) < 0.0, -1.0, 1.0)
+    angle = reference[..., 0] + _wrap_angle(sign * angle - reference[..., 0])
+    return np.concatenate([angle[..., None], axis * sign[..., None]], axis=-1)
 
 
 def axis_angle_continuous(axis_angle, reference=None):
@@ -348,4 +407,4 @@ def continuous_track(q, mode, reference=None):
 
 
 __all__ = ["euler_compatible", "euler_continuous", "quaternion_compatible", "quaternion_continuous",
-           "axis_angle_continuous", "continuous_track"]
+           "axis_angle_compatible", "axis_angle_continuous", "continuous_track"]

@@ -1,0 +1,572 @@
+"""Diagnostics of rotation tracks: gimbal-lock regions, quaternion sign flips, Euler discontinuities,
+and a ranking of the six Euler orders by how close each comes to gimbal lock.
+
+Everything is vectorized: no Python loop runs over samples. Tracks have time along the first axis.
+Functions that return a variable number of findings (regions, discontinuities) take one track; the
+masks they are built from take any batch.
+
+Definitions used throughout
+---------------------------
+Gimbal margin
+    The angle, in degrees, between an Euler triple's middle angle and +-90 degrees (0 is locked);
+    see :func:`rotmath.gimbal_margin`.
+Quaternion sign flip
+    Consecutive quaternion samples with a negative dot product. q and -q are one rotation, but
+    Blender interpolates the four channels one by one, so such a pair swings the long way round.
+Whole-turn wrap
+    A channel of consecutive Euler samples that changes by more than 180 degrees: moving the later
+    value by whole turns would bring it within 180 degrees of the earlier one.
+Branch flip
+    Every rotation has two Euler triples in one order, (a, b, c) and (a + 180, 180 - b, c + 180)
+    degrees for first, middle and last angle, each with any number of whole turns per channel.
+    Measure the step between consecutive samples as the sum over the three channels of the
+    difference moved by whole turns into [-180, 180] degrees. For two triples of one rotation on
+    different branches, the two steps add up to at least 360 degrees (the first and the last angle
+    differ by 180 degrees between branches). The later sample is a *branch flip* when its other
+    branch would be *much closer*: its step is smaller by more than :data:`BRANCH_FLIP_SAVING_DEG`
+    (180 degrees) than the stored branch's step. For smooth motion (a summed step under 90 degrees
+    between samples) this flags exactly the samples that are on the wrong branch; a large step
+    between sparse keys, where neither branch is clearly right, is never flagged.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ._checks import EULER_ORDERS, as_array, check_order
+from .conversions import _wrap_angle, euler_axes, euler_other_branch
+
+#: How much smaller, in degrees, the summed channel step to the other Euler branch must be than the
+#: step to the stored branch for a sample to count as a branch flip (see the module docstring).
+BRANCH_FLIP_SAVING_DEG = 180.0
+
+# Worst margins closer than this (degrees) count as equal when orders are ranked: float noise of
+# mathematically equal margins (an identity rotation is 90 degrees from lock in every order) must
+# not decide the ranking.
+_RANKING_MARGIN_RESOLUTION_DEG = 1e-6
+
+
+class GimbalRegions(NamedTuple):
+    """Runs of consecutive samples within the threshold of gimbal lock, in time order.
+
+    Attributes
+    ----------
+    start, end : ndarray of int, shape (R,)
+        Index of the first and the last sample of each run (inclusive).
+    peak : ndarray of int, shape (R,)
+        Index of the sample with the smallest margin in each run (the first one on a tie).
+    min_margin_deg : ndarray of float, shape (R,)
+        That smallest margin, in degrees.
+    segment : ndarray of int, shape (R,)
+        Which track each run belongs to when several tracks were given (0 for one track).
+    """
+
+    start: np.ndarray
+    end: np.ndarray
+    peak: np.ndarray
+    min_margin_deg: np.ndarray
+    segment: np.ndarray
+
+
+class EulerDiscontinuities(NamedTuple):
+    """Discontinuous channels between consecutive Euler samples of one track, in time order.
+
+    Attributes
+    ----------
+    index : ndarray of int, shape (F,)
+        Index of the later sample of the pair (>= 1).
+    channel : ndarray of int, shape (F,)
+        0, 1 or 2 for the x, y, z slot.
+    jump_deg : ndarray of float, shape (F,)
+        The stored value's change in that channel, later minus earlier, in degrees.
+    branch_flip : ndarray of bool, shape (F,)
+        True where the later sample is a branch flip; False for a whole-turn wrap alone.
+    """
+
+    index: np.ndarray
+    channel: np.ndarray
+    jump_deg: np.ndarray
+    branch_flip: np.ndarray
+
+
+class OrderRanking(NamedTuple):
+    """How close a motion comes to gimbal lock in each Euler order.
+
+    Attributes
+    ----------
+    orders : tuple of str
+        :data:`rotmath.EULER_ORDERS`, the order of the first axis below.
+    worst_margin_deg : ndarray of float, shape (6,)
+        The smallest gimbal margin over the track, per order.
+    samples_in_lock : ndarray of int, shape (6,)
+        Samples whose margin is within the threshold, per order.
+    best : ndarray of int, shape ()
+        Index into `orders` of the best order: the largest worst margin, then the fewest samples in
+        lock, then the first in `orders` (worst margins within 1e-6 degrees count as equal).
+    """
+
+    orders: tuple
+    worst_margin_deg: np.ndarray
+    samples_in_lock: np.ndarray
+    best: np.ndarray
+
+
+def _check_threshold(threshold_deg):
+    threshold = float(threshold_deg)
+    if not np.isfinite(threshold) or not 0.0 <= threshold <= 90.0:
+        raise ValueError(f"the gimbal threshold must be between 0 and 90 degrees, got {threshold_deg!r}")
+    return threshold
+
+
+def _segment_starts(segment_starts, count):
+    if segment_starts is None:
+        return np.zeros(1, dtype=np.int64)
+    starts = np.asarray(segment_starts, dtype=np.int64)
+    if (starts.ndim != 1 or starts.size == 0 or starts[0] != 0 or np.any(np.diff(starts) <= 0)
+            or starts[-1] >= count):
+        raise ValueError("segment starts must be increasing sample indices starting at 0, each track at "
+                         f"least one sample long, for {count} samples; got {starts.tolist()[:10]}")
+    return starts
+
+
+def _runs(inside, starts):
+    """First and last index of each run of True in `inside`; runs never cross a segment start."""
+    boundary = np.zeros(inside.shape[0] + 1, dtype=bool)
+    boundary[starts] = True
+    boundary[-1] = True
+    previous_inside = np.concatenate([[False], inside[:-1]]) & ~boundary[:-1]
+    next_inside = np.concatenate([inside[1:], [False]]) & ~boundary[1:]
+    return np.flatnonzero(inside & ~previous_inside), np.flatnonzero(inside & ~next_inside)
+
+
+def _regions_from_runs(margin, run_start, run_end, starts):
+    """GimbalRegions of the given runs, with the minimum of `margin` (shape (N,)) over each."""
+    if run_start.size == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return GimbalRegions(empty, empty.copy(), empty.copy(), np.zeros(0), empty.copy())
+    lengths = run_end - run_start + 1
+    members = np.repeat(run_start - np.concatenate([[0], np.cumsum(lengths)[:-1]]), lengths) + np.arange(lengths.sum())
+    packed = margin[members]
+    packed_start = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    min_margin = np.minimum.reduceat(packed, packed_start)
+    at_minimum = np.flatnonzero(packed == np.repeat(min_margin, lengths))
+    first_minimum = at_minimum[np.searchsorted(at_minimum, packed_start)]
+    segment = np.searchsorted(starts, run_start, side="right") - 1
+    return GimbalRegions(run_start, run_end, members[first_minimum], min_margin, segment)
+
+
+def gimbal_regions(margin_deg, threshold_deg, segment_starts=None):
+    """Runs of samples whose gimbal margin is within `threshold_deg` (margin <= threshold).
+
+    Parameters
+    ----------
+    margin_deg : array_like, shape (N,)
+        Gimbal margin of each sample in degrees (:func:`rotmath.gimbal_margin`), in time order.
+    threshold_deg : float
+        In [0, 90].
+    segment_starts : array_like of int, shape (S,), optional
+        When several tracks are concatenated: the index of each one's first sample (increasing,
+        the first 0). Runs never cross from one track into the next.
+
+    Returns
+    -------
+    GimbalRegions
+        Arrays of shape (R,), one entry per run, indices into `margin_deg`.
+    """
+    margin = np.asarray(margin_deg, dtype=np.float64)
+    if margin.ndim != 1:
+        raise ValueError(f"gimbal margins must have shape (N,), got shape {margin.shape}")
+    if not np.isfinite(margin).all():
+        raise ValueError("gimbal margins contain NaN or infinity at index "
+                         f"{int(np.flatnonzero(~np.isfinite(margin))[0])}")
+    threshold = _check_threshold(threshold_deg)
+    if margin.shape[0] == 0:
+        return _regions_from_runs(margin, np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(1, np.int64))
+    starts = _segment_starts(segment_starts, margin.shape[0])
+    run_start, run_end = _runs(margin <= threshold, starts)
+    return _regions_from_runs(margin, run_start, run_end, starts)
+
+
+def quaternion_sign_flips(q):
+    """Which samples have a negative dot product with the sample before.
+
+    Parameters
+    ----------
+    q : array_like, shape (T, ..., 4)
+        Quaternions (w, x, y, z) as stored, time along the first axis; they need not be unit length
+        (the sign of a dot product does not depend on it). A zero quaternion flips nothing.
+
+    Returns
+    -------
+    ndarray of bool, shape (T, ...)
+        True at sample t >= 1 when ``q[t] . q[t - 1] < 0``; always False at t = 0. Negating every
+        sample after an odd number of flips (``np.cumsum(flips, axis=0) % 2 == 1``) makes the track
+        continuous and keeps every rotation.
+    """
+    q = as_array(q, (4,), "quaternions")
+    if q.ndim < 2:
+        raise ValueError(f"quaternions of a track must have shape (T, ..., 4), got shape {q.shape}")
+    flips = np.zeros(q.shape[:-1], dtype=bool)
+    flips[1:] = np.einsum("...i,...i->...", q[1:], q[:-1]) < 0.0
+    return flips
+
+
+def _as_euler_track(euler):
+    euler = as_array(euler, (3,), "Euler angles")
+    if euler.ndim < 2:
+        raise ValueError(f"Euler angles of a track must have shape (T, ..., 3), got shape {euler.shape}")
+    return euler
+
+
+def _abs_wrapped(difference):
+    """|difference| moved by whole turns into [0, pi]; only the rare entries beyond pi are wrapped."""
+    size = np.abs(difference)
+    beyond = size > np.pi
+    if beyond.any():
+        size[beyond] = np.abs(_wrap_angle(difference[beyond]))
+    return size
+
+
+def _branch_flip_steps(previous, current, order, step=None):
+    """Branch-flip test of each step from `previous` to `current`, shape (..., 3) -> (...).
+
+    With w() moving an angle by whole turns into [-pi, pi], the stored branch's summed step is
+    ``|w(d_i)| + |w(d_j)| + |w(d_k)|`` (d = current - previous; i, j, k first, middle, last axis).
+    The other branch adds pi to the first and last angle and maps the middle angle b to pi - b, and
+    ``|w(x + pi)| = pi - |w(x)|``, so its summed step is
+    ``3 pi - |w(d_i)| - |w(d_k)| - |w(previous_j + current_j)|``. The step is a flip when the second
+    is smaller than the first by more than pi:
+    ``2 |w(d_i)| + 2 |w(d_k)| + |w(d_j)| + |w(previous_j + current_j)| > 4 pi``. The last term is at
+    most pi, so it is only worked out where the other three exceed 3 pi. `step` may pass
+    ``_abs_wrapped(current - previous)`` if the caller has it.
+    """
+    (i, j, k), _ = euler_axes(order)
+    if step is None:
+        step = _abs_wrapped(current - previous)
+    partial = step[..., i] + step[..., k]
+    partial *= 2.0
+    partial += step[..., j]
+    limit = 3.0 * np.pi + np.radians(BRANCH_FLIP_SAVING_DEG)
+    flips = np.zeros(partial.shape, dtype=bool)
+    close = partial > limit - np.pi
+    if close.any():
+        middle_sum = np.abs(_wrap_angle(previous[..., j][close] + current[..., j][close]))
+        flips[close] = partial[close] + middle_sum > limit
+    return flips
+
+
+def euler_branch_flips(euler, order):
+    """Which Euler samples are branch flips relative to the sample before (see the module docstring).
+
+    Parameters
+    ----------
+    euler : array_like, shape (T, ..., 3)
+        Radians in the x, y, z slots as stored (any branch, any number of turns).
+    order : str
+        One of Blender's six Euler orders.
+
+    Returns
+    -------
+    ndarray of bool, shape (T, ...)
+        True at sample t >= 1 when its other branch is closer to sample t - 1 by more than
+        :data:`BRANCH_FLIP_SAVING_DEG`; always False at t = 0.
+    """
+    check_order(order)
+    euler = _as_euler_track(euler)
+    flips = np.zeros(euler.shape[:-1], dtype=bool)
+    flips[1:] = _branch_flip_steps(euler[:-1], euler[1:], order)
+    return flips
+
+
+def euler_wraps(euler):
+    """Which channels change by more than 180 degrees from the sample before.
+
+    Parameters
+    ----------
+    euler : array_like, shape (T, ..., 3)
+
+    Returns
+    -------
+    ndarray of bool, shape (T, ..., 3)
+        False for every channel at t = 0.
+    """
+    euler = _as_euler_track(euler)
+    wraps = np.zeros(euler.shape, dtype=bool)
+    wraps[1:] = np.abs(np.diff(euler, axis=0)) > np.pi
+    return wraps
+
+
+def euler_filtered(euler, order):
+    """An Euler track without whole-turn wraps and branch flips: the same rotations, continuous.
+
+    The first sample is kept as it is. Every branch flip (see the module docstring) toggles the
+    branch used from that sample on, so the samples after a flip follow the sample before it; then
+    each channel moves from the sample before by the shortest way round (whole turns keep counting).
+    Samples that need neither change are returned bit for bit as given.
+
+    Parameters
+    ----------
+    euler : array_like, shape (T, ..., 3)
+        Radians in the x, y, z slots, time along the first axis.
+    order : str
+
+    Returns
+    -------
+    ndarray, shape (T, ..., 3)
+        Every channel of consecutive samples within 180 degrees, and no branch flip left.
+    """
+    check_order(order)
+    euler = _as_euler_track(euler)
+    flips = euler_branch_flips(euler, order)
+    on_other_branch = np.cumsum(flips, axis=0) % 2 == 1
+    chosen = np.where(on_other_branch[..., None], euler_other_branch(euler, order), euler)
+    # Whole turns to add to each sample so that every step is the shortest way round.
+    turns = np.zeros(euler.shape)
+    turns[1:] = -np.cumsum(np.round(np.diff(chosen, axis=0) / (2.0 * np.pi)), axis=0)
+    return np.where(turns != 0.0, chosen + 2.0 * np.pi * turns, chosen)
+
+
+def euler_discontinuities(euler, order):
+    """Whole-turn wraps and branch flips between consecutive samples of one Euler track.
+
+    A channel is reported at sample t when the continuous choice for sample t (the other branch if
+    t is a branch flip, and each channel moved by whole turns to within 180 degrees of sample
+    t - 1) differs from the stored value in that channel. A pure wrap reports the channels that
+    jump by more than 180 degrees; a branch flip reports every channel the flip changes (all three,
+    except the middle one at exact lock).
+
+    Parameters
+    ----------
+    euler : array_like, shape (T, 3)
+        Radians, time along the first axis (for example the keys of a rotation).
+    order : str
+
+    Returns
+    -------
+    EulerDiscontinuities
+    """
+    check_order(order)
+    euler = _as_euler_track(euler)
+    if euler.ndim != 2:
+        raise ValueError(f"Euler angles of one track must have shape (T, 3), got shape {euler.shape}")
+    previous, current = euler[:-1], euler[1:]
+    difference = current - previous
+    wrapped = np.abs(difference) > np.pi  # (T - 1, 3)
+    step = np.abs(difference)
+    if wrapped.any():
+        step[wrapped] = np.abs(_wrap_angle(difference[wrapped]))
+    branch = _branch_flip_steps(previous, current, order, step)  # (T - 1,)
+    suspects = np.flatnonzero(branch | wrapped[:, 0] | wrapped[:, 1] | wrapped[:, 2])
+    # Only the few suspect steps are worked out in full.
+    before, after = previous[suspects], current[suspects]
+    flip = branch[suspects]
+    candidate = np.where(flip[:, None], euler_other_branch(after, order), after)
+    continuous = before + _wrap_angle(candidate - before)
+    # At the boundary of [-pi, pi] a step of exactly 180 degrees is not a wrap.
+    differs = (np.abs(continuous - after) > 1e-9) & (flip[:, None] | wrapped[suspects])
+    row, channel = np.nonzero(differs)
+    step = suspects[row]
+    jump = np.degrees(current[step, channel] - previous[step, channel])
+    return EulerDiscontinuities(step + 1, channel, jump, branch[step])
+
+
+def _lock_ratios(q, orders):
+    """Per order, min(S^2, D^2) / max(S^2, D^2) of quaternions: the gimbal margin is 2 atan(sqrt(ratio)).
+
+    S and D are the sum and difference factors of :func:`rotmath.quaternion_to_euler`; the middle
+    angle is ``2 atan2(D, S) - 90`` degrees, so the margin ``90 - |middle|`` is
+    ``2 atan2(min(S, D), max(S, D))``. The ratio is monotonic in the margin, cheap, free of
+    cancellation near lock and independent of the quaternion's length. Shape (len(orders), ...).
+    """
+    components = np.ascontiguousarray(np.moveaxis(q, -1, 0))
+    ratios = np.empty((len(orders),) + q.shape[:-1])
+    for row, order in enumerate(orders):
+        (i, j, k), parity = euler_axes(order)
+        w, qi, qj, qk = components[0], components[1 + i], components[1 + j], components[1 + k]
+        if parity < 0:
+            qk = -qk
+        sum_squared = np.square(w - qj)
+        sum_squared += np.square(qi + qk)
+        diff_squared = np.square(w + qj)
+        diff_squared += np.square(qk - qi)
+        low = np.minimum(sum_squared, diff_squared)
+        low /= np.maximum(sum_squared, diff_squared)
+        ratios[row] = low
+    return ratios
+
+
+def _ratio_to_margin_deg(ratio):
+    return np.degrees(2.0 * np.arctan(np.sqrt(ratio)))
+
+
+def _as_rotation_quaternions(q):
+    q = as_array(q, (4,), "quaternions")
+    if not np.einsum("...i,...i->...", q, q).all():
+        raise ValueError("a zero quaternion has no rotation: its gimbal margin is undefined")
+    return q
+
+
+def gimbal_margins_by_order(q, orders=EULER_ORDERS):
+    """Gimbal margin, in degrees, of quaternion rotations in several Euler orders at once.
+
+    The same values as :func:`rotmath.gimbal_margin_of_quaternion`, computed straight from the
+    quaternion's components without an Euler decomposition, accurate up to lock.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternions (w, x, y, z) of any length but zero (only their direction matters).
+    orders : sequence of str, length M
+        Euler orders; all six of :data:`rotmath.EULER_ORDERS` by default.
+
+    Returns
+    -------
+    ndarray, shape (M, ...)
+        Degrees in [0, 90], one row per order.
+    """
+    orders = tuple(check_order(order) for order in orders)
+    return _ratio_to_margin_deg(_lock_ratios(_as_rotation_quaternions(q), orders))
+
+
+class GimbalAnalysis(NamedTuple):
+    """Gimbal lock of one or many quaternion tracks: every order scored, regions in one order each.
+
+    Attributes
+    ----------
+    worst_margin_deg : ndarray, shape (6, S)
+        Per order of :data:`rotmath.EULER_ORDERS` and track, the smallest gimbal margin.
+    samples_in_lock : ndarray of int, shape (6, S)
+        Per order and track, the samples with a margin <= the threshold.
+    best : ndarray of int, shape (S,)
+        Per track, the index of its best order (see :func:`best_euler_order`).
+    regions : GimbalRegions
+        Each track's regions in its own region order; ``segment`` says which track.
+    """
+
+    worst_margin_deg: np.ndarray
+    samples_in_lock: np.ndarray
+    best: np.ndarray
+    regions: GimbalRegions
+
+
+def gimbal_analysis(q, threshold_deg, segment_starts=None, region_orders=None):
+    """Score the six Euler orders and find gimbal-lock regions, for one or many quaternion tracks.
+
+    For each order, ``|sin(middle angle)| = |2 (w q_j - parity q_i q_k)|`` of unit quaternions is
+    computed once for all samples: its largest value per track gives the worst margin (its arccos,
+    exact to 1e-6 degrees even at lock), the samples where it reaches cos(threshold) are in lock, and
+    where a track's region order is this order, the samples near and inside the threshold get exact
+    margins (:func:`gimbal_margins_by_order`) from which the regions are cut.
+
+    Parameters
+    ----------
+    q : array_like, shape (N, 4)
+        Quaternions (w, x, y, z), any length but zero; several tracks may be concatenated.
+    threshold_deg : float
+        In [0, 90]: a sample is in lock when its margin is <= this.
+    segment_starts : array_like of int, shape (S,), optional
+        The index of each track's first sample (increasing, the first 0); one track by default.
+    region_orders : sequence of str, length S, optional
+        The Euler order each track's regions are measured in; 'XYZ' by default.
+
+    Returns
+    -------
+    GimbalAnalysis
+    """
+    threshold = _check_threshold(threshold_deg)
+    q = _as_rotation_quaternions(q)
+    if q.ndim != 2 or q.shape[0] == 0:
+        raise ValueError(f"quaternion samples must have shape (N, 4) with N >= 1, got shape {q.shape}")
+    starts = _segment_starts(segment_starts, q.shape[0])
+    region_orders = ("XYZ",) * starts.size if region_orders is None else tuple(region_orders)
+    if len(region_orders) != starts.size:
+        raise ValueError(f"{starts.size} tracks but {len(region_orders)} region orders were given")
+    for order in set(region_orders):
+        check_order(order)
+    lengths = np.diff(np.append(starts, q.shape[0]))
+
+    components = np.ascontiguousarray(q.T)  # (4, N): each component contiguous, for speed
+    # w q_j - parity q_i q_k is quadratic in q: scaling it by 2 / |q|^2 normalizes it.
+    scale = 2.0 / np.einsum("cn,cn->n", components, components)
+    largest = np.empty((len(EULER_ORDERS), starts.size))
+    in_lock = np.empty((len(EULER_ORDERS), starts.size), dtype=np.int64)
+    cos_threshold = np.cos(np.radians(threshold))
+    # Screening bound for exact margins: a little looser than the threshold itself.
+    cos_screen = np.cos(np.radians(min(threshold + 0.01, 90.0))) - 1e-9
+    margin = np.full(q.shape[0], 90.0)
+    for row, order in enumerate(EULER_ORDERS):
+        (i, j, k), parity = euler_axes(order)
+        sine = components[0] * components[1 + j]
+        sine -= parity * components[1 + i] * components[1 + k]
+        sine = np.abs(sine, out=sine)
+        sine *= scale
+        largest[row] = np.maximum.reduceat(sine, starts)
+        in_lock[row] = np.add.reduceat(sine >= cos_threshold, starts, dtype=np.int64)
+        tracks = np.array([o == order for o in region_orders])
+        if tracks.any():
+            candidates = np.flatnonzero((sine >= cos_screen) & np.repeat(tracks, lengths))
+            if candidates.size:
+                margin[candidates] = gimbal_margins_by_order(q[candidates], (order,))[0]
+    worst = np.degrees(np.arccos(np.minimum(largest, 1.0)))
+    run_start, run_end = _runs(margin <= threshold, starts)
+    return GimbalAnalysis(worst, in_lock, best_euler_order(worst, in_lock),
+                          _regions_from_runs(margin, run_start, run_end, starts))
+
+
+def rank_euler_orders(q, threshold_deg):
+    """Rank the six Euler orders for a motion by how close each comes to gimbal lock.
+
+    Parameters
+    ----------
+    q : array_like, shape (T, 4)
+        Quaternion samples of the motion (every frame, say), in time order.
+    threshold_deg : float
+        A sample is in lock for an order when its margin is <= this, in [0, 90].
+
+    Returns
+    -------
+    OrderRanking
+        ``worst_margin_deg`` and ``samples_in_lock`` of shape (6,), ``best`` of shape ().
+    """
+    found = gimbal_analysis(q, threshold_deg)
+    return OrderRanking(EULER_ORDERS, found.worst_margin_deg[:, 0], found.samples_in_lock[:, 0],
+                        found.best[0])
+
+
+def best_euler_order(worst_margin_deg, samples_in_lock):
+    """The best of the six Euler orders from their scores, with a deterministic tie rule.
+
+    The largest worst margin wins; worst margins within 1e-6 degrees count as equal (float noise of
+    equal margins must not decide), then the fewest samples in lock, then the first order of
+    :data:`rotmath.EULER_ORDERS`.
+
+    Parameters
+    ----------
+    worst_margin_deg : array_like, shape (6, ...)
+    samples_in_lock : array_like of int, shape (6, ...)
+
+    Returns
+    -------
+    ndarray of int, shape (...)
+        Index into :data:`rotmath.EULER_ORDERS`.
+    """
+    worst = np.asarray(worst_margin_deg, dtype=np.float64)
+    in_lock = np.asarray(samples_in_lock)
+    if worst.ndim < 1 or worst.shape[0] != len(EULER_ORDERS) or in_lock.shape != worst.shape:
+        raise ValueError(f"order scores must both have shape (6, ...), got {worst.shape} and {in_lock.shape}")
+    if not np.isfinite(worst).all():
+        raise ValueError("worst margins contain NaN or infinity")
+    position = np.broadcast_to(np.arange(len(EULER_ORDERS)).reshape((-1,) + (1,) * (worst.ndim - 1)),
+                               worst.shape)
+    coarse = np.round(worst / _RANKING_MARGIN_RESOLUTION_DEG)
+    # lexsort sorts by the last key first: most margin, then fewest samples in lock, then position.
+    keys = np.stack([np.moveaxis(position, 0, -1), np.moveaxis(in_lock, 0, -1), np.moveaxis(-coarse, 0, -1)])
+    return np.lexsort(keys, axis=-1)[..., 0]
+
+
+__all__ = [
+    "BRANCH_FLIP_SAVING_DEG", "GimbalRegions", "EulerDiscontinuities", "OrderRanking", "gimbal_regions",
+    "GimbalAnalysis", "gimbal_analysis", "quaternion_sign_flips", "euler_branch_flips", "euler_wraps",
+    "euler_filtered", "euler_discontinuities", "gimbal_margins_by_order", "rank_euler_orders",
+    "best_euler_order",
+]
