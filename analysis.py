@@ -1,0 +1,464 @@
+"""Find where rotations are in trouble: gimbal lock, quaternion sign flips, Euler discontinuities.
+
+The library function behind the ``rotation_doctor.analyze`` operator and the batch front end. It
+changes nothing. For each target, over a frame range (each target's keyed range by default):
+
+- the rotation is evaluated at every whole frame of the range and at every key in it;
+- gimbal-lock regions: runs of those frames whose Euler middle angle is within the threshold of
+  +-90 degrees, in the target's own Euler order (a quaternion or axis-angle target is judged in
+  ``gimbal_order``), each with its first and last frame, its worst frame and margin;
+- quaternion sign flips: consecutive keys with a negative dot product (Blender interpolates those the
+  long way round);
+- Euler discontinuities: whole-turn wraps and branch flips between adjacent keys
+  (``rotmath.euler_discontinuities`` defines both);
+- the ranking of the six Euler orders by their worst margin over the range.
+
+Keys are the keyed frames of any channel of the rotation; where channels are keyed on different
+frames, the full rotation is evaluated at each of those frames.
+
+Findings are plain Python numbers and strings, so ``AnalysisReport.to_dict()`` is ready for JSON.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, Optional
+
+import numpy as np
+
+from . import animio, rotmath
+from .animio.keys_edit import keyed_frames_of, read_rotation_coordinates, sample_rotation
+
+DEFAULT_THRESHOLD_DEG = 10.0
+DEFAULT_GIMBAL_ORDER = "XYZ"
+
+
+@dataclass(frozen=True)
+class AnalysisOptions:
+    """What to analyse and how.
+
+    Attributes
+    ----------
+    frame_range : (float, float) or None
+        The frames to analyse; None uses each target's own keyed range.
+    threshold_deg : float
+        A frame is in gimbal lock when its middle Euler angle is within this many degrees of +-90.
+    gimbal_order : str
+        The Euler order quaternion and axis-angle targets are judged in (Euler targets use their own).
+    """
+
+    frame_range: Optional[tuple] = None
+    threshold_deg: float = DEFAULT_THRESHOLD_DEG
+    gimbal_order: str = DEFAULT_GIMBAL_ORDER
+
+    def validate(self):
+        if not (np.isfinite(self.threshold_deg) and 0.0 <= self.threshold_deg <= 90.0):
+            raise ValueError(f"the gimbal threshold must be between 0 and 90 degrees, got {self.threshold_deg}")
+        if self.gimbal_order not in rotmath.EULER_ORDERS:
+            raise ValueError(f"unknown Euler order {self.gimbal_order!r}; expected one of "
+                             f"{', '.join(rotmath.EULER_ORDERS)}")
+        if self.frame_range is not None:
+            start, end = self.frame_range
+            if not (np.isfinite(start) and np.isfinite(end) and start <= end):
+                raise ValueError(f"the frame range must not end before it starts, got {tuple(self.frame_range)}")
+
+
+@dataclass(frozen=True)
+class GimbalRegion:
+    """Consecutive frames within the threshold of gimbal lock."""
+
+    start: float
+    end: float
+    peak_frame: float
+    min_margin_deg: float
+
+    def to_dict(self) -> dict:
+        return {"start": self.start, "end": self.end, "peak_frame": self.peak_frame,
+                "min_margin_deg": self.min_margin_deg}
+
+
+@dataclass(frozen=True)
+class QuaternionFlip:
+    """Two consecutive quaternion keys with a negative dot product."""
+
+    frame_before: float
+    frame: float
+
+
+@dataclass(frozen=True)
+class EulerDiscontinuity:
+    """One channel that jumps between two adjacent keys."""
+
+    frame_before: float
+    frame: float
+    channel: int
+    jump_deg: float
+    kind: str  # 'WRAP' (whole turns) or 'BRANCH_FLIP'
+
+    def to_dict(self) -> dict:
+        return {"frame": self.frame, "channel": self.channel, "jump_deg": self.jump_deg}
+
+
+@dataclass(frozen=True)
+class OrderScore:
+    """How close the motion comes to gimbal lock in one Euler order."""
+
+    order: str
+    worst_margin_deg: float
+    frames_in_lock: int
+
+    def to_dict(self) -> dict:
+        return {"order": self.order, "worst_margin_deg": self.worst_margin_deg,
+                "frames_in_lock": self.frames_in_lock}
+
+
+@dataclass
+class TargetAnalysis:
+    """The findings for one target (or why it was skipped).
+
+    Attributes
+    ----------
+    label : str
+    object_name : str
+    bone_name : str or None
+    action_name : str or None
+    rotation_mode : str
+    status : str
+        'ANALYZED' or 'SKIPPED'.
+    reason : str
+        Why a target was skipped.
+    frame_range : tuple of float
+        (first, last) analysed frame.
+    keys : int
+        Keyed frames of the rotation in the range (any channel).
+    frames_analyzed : int
+    gimbal_order : str
+        The order the gimbal regions are measured in.
+    gimbal_regions, quaternion_flips, euler_discontinuities, order_ranking : list
+    best_order : str
+    frames_in_lock : int
+        Analysed frames inside gimbal regions.
+    notes : list of str
+        Things the user should know about this target (drivers override its keys, ...).
+    """
+
+    label: str
+    object_name: str
+    bone_name: Optional[str]
+    action_name: Optional[str]
+    rotation_mode: str
+    status: str = "ANALYZED"
+    reason: str = ""
+    frame_range: tuple = ()
+    keys: int = 0
+    frames_analyzed: int = 0
+    gimbal_order: str = DEFAULT_GIMBAL_ORDER
+    gimbal_regions: list = field(default_factory=list)
+    quaternion_flips: list = field(default_factory=list)
+    euler_discontinuities: list = field(default_factory=list)
+    order_ranking: list = field(default_factory=list)
+    best_order: str = ""
+    frames_in_lock: int = 0
+    notes: list = field(default_factory=list)
+
+    @property
+    def has_findings(self) -> bool:
+        return bool(self.gimbal_regions or self.quaternion_flips or self.euler_discontinuities)
+
+    @property
+    def discontinuity_frames(self) -> list:
+        """Frames with an Euler discontinuity, each once, in order."""
+        return sorted({d.frame for d in self.euler_discontinuities})
+
+    def to_dict(self) -> dict:
+        """The target's entry of the batch report (schema 1 of issue 7), plain JSON types only."""
+        return {
+            "object": self.object_name,
+            "bone": self.bone_name,
+            "action": self.action_name,
+            "rotation_mode": self.rotation_mode,
+            "frame_range": list(self.frame_range),
+            "keys": self.keys,
+            "gimbal_order": self.gimbal_order,
+            "gimbal_regions": [region.to_dict() for region in self.gimbal_regions],
+            "quaternion_flips": [flip.frame for flip in self.quaternion_flips],
+            "euler_discontinuities": [d.to_dict() for d in self.euler_discontinuities],
+            "order_ranking": [score.to_dict() for score in self.order_ranking],
+            "best_order": self.best_order,
+        }
+
+
+@dataclass
+class AnalysisReport:
+    """The outcome of one analysis run, for the operator's message, the panel and the batch report."""
+
+    options: AnalysisOptions
+    results: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
+    scene_name: Optional[str] = None
+
+    @property
+    def analyzed(self) -> list:
+        return [r for r in self.results if r.status == "ANALYZED"]
+
+    @property
+    def skipped(self) -> list:
+        return [r for r in self.results if r.status == "SKIPPED"]
+
+    def counts(self) -> dict:
+        analyzed = self.analyzed
+        return {
+            "targets": len(analyzed),
+            "gimbal_regions": sum(len(r.gimbal_regions) for r in analyzed),
+            "quaternion_flips": sum(len(r.quaternion_flips) for r in analyzed),
+            "euler_discontinuities": sum(len(r.discontinuity_frames) for r in analyzed),
+        }
+
+    def summary(self) -> str:
+        """One line for the status bar."""
+        analyzed = self.analyzed
+        if not analyzed:
+            reasons = "; ".join(f"{r.label}: {r.reason}" for r in self.skipped[:3])
+            return "Nothing analysed" + (f" ({reasons})" if reasons else "")
+        counts = self.counts()
+        parts = []
+        if counts["gimbal_regions"]:
+            frames = sum(r.frames_in_lock for r in analyzed)
+            on = sum(bool(r.gimbal_regions) for r in analyzed)
+            parts.append(f"{_plural(counts['gimbal_regions'], 'gimbal-lock region')} "
+                         f"({_plural(frames, 'frame')}) on {_plural(on, 'target')}")
+        if counts["quaternion_flips"]:
+            on = [r for r in analyzed if r.quaternion_flips]
+            parts.append(f"{_plural(counts['quaternion_flips'], 'quaternion sign flip')} on "
+                         + _names(on))
+        if counts["euler_discontinuities"]:
+            on = [r for r in analyzed if r.euler_discontinuities]
+            parts.append(f"{_plural(counts['euler_discontinuities'], 'Euler discontinuity', 'Euler discontinuities')}"
+                         " on " + _names(on))
+        line = f"Analysed {_plural(len(analyzed), 'target')}: "
+        line += "; ".join(parts) if parts else f"no gimbal lock within {self.options.threshold_deg:g}°, no flips, no jumps"
+        if self.skipped:
+            line += f"; skipped {len(self.skipped)}"
+        return line
+
+    def to_dict(self) -> dict:
+        """Plain JSON types: ``{"targets": [...], "summary": {...}, "skipped": [...]}``."""
+        return {
+            "targets": [r.to_dict() for r in self.analyzed],
+            "summary": self.counts(),
+            "skipped": [{"object": r.object_name, "bone": r.bone_name, "reason": r.reason}
+                        for r in self.skipped],
+        }
+
+
+def _plural(count, singular, plural=None):
+    return f"{count} {singular if count == 1 else (plural or singular + 's')}"
+
+
+def _names(results, limit=3):
+    names = [r.label for r in results[:limit]]
+    more = len(results) - limit
+    return ", ".join(names) + (f" and {more} more" if more > 0 else "")
+
+
+def _problem(target, coordinates) -> Optional[str]:
+    """Why `target` cannot be analysed, in a sentence, or None. Reading is allowed where editing is not."""
+    if not any(co is not None and len(co) for co in coordinates):
+        info = animio.inspect_rotation(target)
+        if info.animated_properties:
+            return (f"its rotation mode is {info.mode} but only "
+                    f"{', '.join(info.animated_properties)} is keyed: set the mode the curves were made for")
+        return "no rotation keys"
+    # One sum per curve is NaN exactly when a key is (the values are far from float32 overflow).
+    if any(co is not None and not np.isfinite(co.sum()) for co in coordinates):
+        nan_keys = sum(int(np.count_nonzero(~np.isfinite(co).all(axis=1))) for co in coordinates if co is not None)
+        return f"{nan_keys} of its keys are NaN: the rotation cannot be evaluated"
+    return None
+
+
+def _notes(target, curves) -> list:
+    notes = []
+    animation_data = target.owner.animation_data
+    data_path = target.data_path(target.rotation_mode)
+    if animation_data is not None and any(animation_data.drivers.find(data_path, index=i) is not None
+                                          for i in range(len(curves))):
+        notes.append("its rotation is driven by a driver: the keys analysed here are overridden")
+    if any(fc is not None and fc.mute for fc in curves):
+        notes.append("some of its rotation curves are muted")
+    return notes
+
+
+def _frames_to_analyse(keyed, frame_range):
+    """Every whole frame of the range and every keyed frame in it, sorted; and the range."""
+    start, end = (float(keyed[0]), float(keyed[-1])) if frame_range is None else map(float, frame_range)
+    whole = np.arange(np.ceil(start), np.floor(end) + 1.0)
+    keys_in = keyed[(keyed >= start) & (keyed <= end)]
+    if len(keys_in) == len(whole) and np.array_equal(keys_in, whole):
+        frames = keys_in  # a key on every frame (motion capture): nothing to merge
+    else:
+        frames = np.union1d(whole, keys_in) if len(keys_in) else whole
+    if frames.size == 0:  # a range between two whole frames without a key: analyse its start
+        frames = np.array([start])
+    return frames, keys_in, (start, end)
+
+
+def _read(target, coordinates, curves, options):
+    """Everything read from Blender for one target: frames, rotation samples and key positions."""
+    mode = target.rotation_mode
+    keyed = keyed_frames_of(coordinates)
+    frames, keys_in, frame_range = _frames_to_analyse(keyed, options.frame_range)
+    if mode == "QUATERNION":
+        # The maths normalizes for itself and sign tests do not care about length; only an all-zero
+        # quaternion needs Blender's meaning (a half turn about X).
+        values = sample_rotation(target, frames, mode, normalize=False, coordinates=coordinates,
+                                 curves=curves)
+        zero = np.einsum("ij,ij->i", values, values) == 0.0
+        if zero.any():
+            values[zero] = (0.0, 1.0, 0.0, 0.0)
+    else:
+        values = sample_rotation(target, frames, mode, normalize=True, coordinates=coordinates, curves=curves)
+    if frames is keys_in or (len(frames) == len(keys_in) and np.array_equal(frames, keys_in)):
+        key_index = np.arange(len(frames))  # a key on every analysed frame
+    else:
+        key_index = np.searchsorted(frames, keys_in)
+    return frames, values, key_index, frame_range
+
+
+def analyze_targets(targets: Iterable, options: AnalysisOptions = AnalysisOptions(),
+                    progress: Optional[Callable[[int, int], None]] = None) -> AnalysisReport:
+    """Analyse the rotation animation of many targets; changes nothing.
+
+    Parameters
+    ----------
+    targets : iterable of animio.RotationTarget
+    options : AnalysisOptions
+    progress : callable(done, total), optional
+
+    Returns
+    -------
+    AnalysisReport
+        One TargetAnalysis per target, in the order given (skipped ones with their reason).
+
+    Raises
+    ------
+    ValueError
+        Bad options, before anything is read.
+    """
+    options.validate()
+    report = AnalysisReport(options)
+    targets = list(targets)
+    pending = []  # (result, frames, quaternions, key positions, mode values)
+    for done, target in enumerate(targets):
+        if progress is not None:
+            progress(done, len(targets))
+        action = animio.action_compat.action_of(target.owner)
+        result = TargetAnalysis(label=target.label, object_name=target.owner.name, bone_name=target.bone_name,
+                                action_name=None if action is None else action.name,
+                                rotation_mode=target.rotation_mode)
+        report.results.append(result)
+        mode = target.rotation_mode
+        curves = animio.rotation_fcurves(target, mode)
+        coordinates = read_rotation_coordinates(target, mode, curves=curves)
+        problem = _problem(target, coordinates)
+        if problem is None:
+            frames, values, key_index, frame_range = _read(target, coordinates, curves, options)
+            if not np.all(np.isfinite(values)):
+                problem = "its rotation evaluates to NaN (a curve modifier or a driver?)"
+        if problem is not None:
+            result.status, result.reason = "SKIPPED", problem
+            continue
+        result.notes = _notes(target, curves)
+        for note in result.notes:
+            if "driver" in note:
+                report.warnings.append(f"{target.label}: {note}")
+        result.frame_range = frame_range
+        result.keys = int(len(key_index))
+        result.frames_analyzed = int(len(frames))
+        result.gimbal_order = mode if mode in rotmath.EULER_ORDERS else options.gimbal_order
+        pending.append((result, frames, values, key_index, mode))
+
+    if pending:
+        _find_everything(pending, options)
+    if progress is not None:
+        progress(len(targets), len(targets))
+    return report
+
+
+def _at_keys(samples, key_index):
+    """The samples at the keys; no copy when every sample is a key (motion capture)."""
+    if len(key_index) == len(samples):
+        return samples  # key_index is then 0, 1, ..., N - 1: frames are sorted and unique
+    return samples[key_index]
+
+
+def _concatenated(parts, width):
+    """Arrays of shape (n_i, width) stacked, and the index where each one starts."""
+    lengths = np.array([len(p) for p in parts], dtype=np.int64)
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+    stacked = np.concatenate(parts) if parts else np.zeros((0, width))
+    return stacked, starts, lengths
+
+
+def _find_everything(pending, options):
+    """The maths of every target at once, batched by mode: one numpy pass per kind of finding.
+
+    ``pending`` holds (result, frames, values, key positions, mode) per target.
+    """
+    threshold = options.threshold_deg
+    # Every sample of every target as a quaternion. One target at a time: blocks of a few thousand
+    # samples stay in cache, which is faster here than one conversion of everything at once.
+    sample_counts = np.array([len(frames) for _, frames, _, _, _ in pending], dtype=np.int64)
+    sample_starts = np.concatenate([[0], np.cumsum(sample_counts)[:-1]]).astype(np.int64)
+    # Stored component-major, (4, N), and used through its transpose: what the maths wants.
+    quaternions = np.empty((4, int(sample_counts.sum()))).T
+    for n, (_, _, values, _, mode) in enumerate(pending):
+        block = quaternions[sample_starts[n]:sample_starts[n] + sample_counts[n]]
+        block[:] = values if mode == "QUATERNION" else rotmath.to_quaternion(values, mode)
+    modes = [mode for *_, mode in pending]
+
+    found = rotmath.gimbal_analysis(quaternions, threshold, sample_starts,
+                                    [result.gimbal_order for result, *_ in pending])
+    worst, in_lock, best = found.worst_margin_deg, found.samples_in_lock, found.best
+    for n, (result, *_rest) in enumerate(pending):
+        scores = [OrderScore(order, float(worst[row, n]), int(in_lock[row, n]))
+                  for row, order in enumerate(rotmath.EULER_ORDERS)]
+        result.best_order = rotmath.EULER_ORDERS[int(best[n])]
+        # A ranking reads best first: the best order (by rotmath's tie rule), then most margin.
+        result.order_ranking = sorted(scores, key=lambda score: (
+            score.order != result.best_order, -score.worst_margin_deg, score.frames_in_lock,
+            rotmath.EULER_ORDERS.index(score.order)))
+        result.gimbal_regions, result.frames_in_lock = [], 0
+    for start, end, peak, margin, segment in zip(*(part.tolist() for part in found.regions)):
+        result, frames = pending[segment][0], pending[segment][1]
+        offset = sample_starts[segment]
+        result.gimbal_regions.append(GimbalRegion(float(frames[start - offset]), float(frames[end - offset]),
+                                                  float(frames[peak - offset]), margin))
+        result.frames_in_lock += end - start + 1
+
+    # Key-to-key findings, all targets of one mode in one track; steps across targets are dropped.
+    for mode in set(modes):
+        if mode not in rotmath.EULER_ORDERS and mode != "QUATERNION":
+            continue
+        members = [n for n, m in enumerate(modes) if m == mode]
+        keys, key_starts, _ = _concatenated([_at_keys(pending[n][2], pending[n][3]) for n in members],
+                                            4 if mode == "QUATERNION" else 3)
+        key_frames = np.concatenate([_at_keys(pending[n][1], pending[n][3]) for n in members])
+        if len(keys) < 2:
+            continue
+        if mode == "QUATERNION":
+            later = np.flatnonzero(rotmath.quaternion_sign_flips(keys))
+            later = later[~np.isin(later, key_starts)]
+            owner = np.searchsorted(key_starts, later, side="right") - 1
+            for member, index in zip(owner.tolist(), later.tolist()):
+                pending[members[member]][0].quaternion_flips.append(
+                    QuaternionFlip(float(key_frames[index - 1]), float(key_frames[index])))
+        else:
+            found = rotmath.euler_discontinuities(keys, mode)
+            keep = ~np.isin(found.index, key_starts)
+            owner = np.searchsorted(key_starts, found.index[keep], side="right") - 1
+            for member, index, channel, jump, branch in zip(
+                    owner.tolist(), found.index[keep].tolist(), found.channel[keep].tolist(),
+                    found.jump_deg[keep].tolist(), found.branch_flip[keep].tolist()):
+                pending[members[member]][0].euler_discontinuities.append(EulerDiscontinuity(
+                    float(key_frames[index - 1]), float(key_frames[index]), channel, jump,
+                    "BRANCH_FLIP" if branch else "WRAP"))

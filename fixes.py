@@ -1,0 +1,424 @@
+"""Fix what the analysis finds without changing the pose at any key: quaternion sign flips and Euler
+discontinuities (whole-turn wraps and branch flips, in the rotation's own Euler order).
+
+The library functions behind ``rotation_doctor.fix_quaternion_flips`` and
+``rotation_doctor.euler_filter`` and the batch front end. Both check every target before the first
+write (the conversion's checks: keys, an editable action, no driver, no NaN key, no curve modifier;
+and no muted rotation curve), then edit keys in place (``animio.keys_edit``): every other property of
+a key (its type, easing, selection) is kept.
+
+Channels keyed on different frames
+----------------------------------
+A rotation is only defined where all its channels have values, so both fixes work on the *keyed
+frames of any channel* (the union), evaluating each channel there. A channel that must change and
+lacks a key at one of those frames gets a key there, with the value the fix gives it: without it,
+its curve between its own keys would move and the pose at the other channels' keys would change
+with it. A channel the fix leaves alone is not touched at all.
+
+Handles
+-------
+A key that moves by whole turns (or, for a quaternion, is negated) takes its handles with it, so the
+curve keeps its shape wherever both ends of a segment moved alike. A key whose value changed
+otherwise (an Euler branch flip) gets AUTO_CLAMPED handles, which Blender recomputes; so do keys
+with automatic handles anyway.
+
+After writing, each target's pose at its keyed frames is evaluated again and compared with the pose
+before: the worst angle is in the report, measured, not assumed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, Optional
+
+import numpy as np
+
+from . import animio, rotmath
+from .animio.keys_edit import edit_rotation_keys
+from .conversion import _curve_identity, _problem as _conversion_problem
+
+_AUTO_CLAMPED = animio.HANDLE_TYPE_VALUES["AUTO_CLAMPED"]
+_KEEPS_ITS_HANDLES = (animio.HANDLE_TYPE_VALUES["FREE"], animio.HANDLE_TYPE_VALUES["ALIGNED"])
+_TURN = 2.0 * np.pi
+
+
+@dataclass
+class FixResult:
+    """What a fix did to one target.
+
+    Attributes
+    ----------
+    label : str
+    status : str
+        'FIXED', 'UNCHANGED' (nothing to fix) or 'SKIPPED'.
+    reason : str
+        Why it was skipped or left unchanged.
+    problems_fixed : int
+        Sign flips, or Euler discontinuities (wraps and branch flips) removed.
+    wraps_fixed, branch_flips_fixed : int
+        Euler filter: the two kinds separately (a step may have both).
+    keys_changed : int
+        Keyed frames whose values changed (negated quaternions, moved Euler keys).
+    keys_added : int
+        Keys added to channels keyed on fewer frames than the others.
+    worst_pose_change_deg : float
+        Largest angle between the pose before and after at the keyed frames, measured.
+    worst_frame : float or None
+    """
+
+    label: str
+    status: str = "FIXED"
+    reason: str = ""
+    problems_fixed: int = 0
+    wraps_fixed: int = 0
+    branch_flips_fixed: int = 0
+    keys_changed: int = 0
+    keys_added: int = 0
+    worst_pose_change_deg: float = 0.0
+    worst_frame: Optional[float] = None
+
+
+@dataclass
+class FixReport:
+    """The outcome of one fix run."""
+
+    operation: str  # 'QUATERNION_FLIPS' or 'EULER_FILTER'
+    frame_range: Optional[tuple] = None
+    results: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
+
+    def _with(self, status):
+        return [r for r in self.results if r.status == status]
+
+    @property
+    def fixed(self) -> list:
+        return self._with("FIXED")
+
+    @property
+    def unchanged(self) -> list:
+        return self._with("UNCHANGED")
+
+    @property
+    def skipped(self) -> list:
+        return self._with("SKIPPED")
+
+    @property
+    def worst_pose_change_deg(self) -> float:
+        return max((r.worst_pose_change_deg for r in self.fixed), default=0.0)
+
+    def summary(self) -> str:
+        """One line for the status bar."""
+        what = "quaternion sign flips" if self.operation == "QUATERNION_FLIPS" else "Euler discontinuities"
+        fixed = self.fixed
+        if not fixed:
+            if self.unchanged:
+                line = f"No {what} found on {_plural(len(self.unchanged), 'target')}"
+            else:
+                reasons = "; ".join(f"{r.label}: {r.reason}" for r in self.skipped[:3])
+                return f"Nothing to fix ({reasons})" if reasons else "Nothing to fix"
+        else:
+            changed = sum(r.keys_changed for r in fixed)
+            added = sum(r.keys_added for r in fixed)
+            if self.operation == "QUATERNION_FLIPS":
+                line = (f"Removed {_plural(sum(r.problems_fixed for r in fixed), 'sign flip')} on "
+                        f"{_names(fixed)}: {_plural(changed, 'key')} negated")
+            else:
+                wraps = sum(r.wraps_fixed for r in fixed)
+                flips = sum(r.branch_flips_fixed for r in fixed)
+                line = (f"Euler filter fixed {_names(fixed)}: {_plural(wraps, 'wrap')}, "
+                        f"{_plural(flips, 'branch flip')}, {_plural(changed, 'key')} changed")
+            if added:
+                line += f", {_plural(added, 'key')} added"
+            worst = max(fixed, key=lambda r: r.worst_pose_change_deg)
+            line += f"; pose at keys moved at most {worst.worst_pose_change_deg:.2g}°"
+        if self.skipped:
+            line += f"; skipped {len(self.skipped)}"
+        return line
+
+
+def _plural(count, singular):
+    return f"{count} {singular if count == 1 else singular + 's'}"
+
+
+def _names(results, limit=3):
+    names = [r.label for r in results[:limit]]
+    more = len(results) - limit
+    return ", ".join(names) + (f" and {more} more" if more > 0 else "")
+
+
+def _problem(target, wanted) -> Optional[str]:
+    """Why `target` cannot be fixed, in a sentence, or None. `wanted` is 'QUATERNION' or 'EULER'."""
+    problem = _conversion_problem(target, None)
+    if problem is not None:
+        return problem
+    mode = target.rotation_mode
+    if wanted == "QUATERNION" and mode != "QUATERNION":
+        return f"its rotation mode is {mode}, not quaternion"
+    if wanted == "EULER" and mode not in rotmath.EULER_ORDERS:
+        return f"its rotation mode is {mode}, not Euler"
+    if animio.inspect_rotation(target).muted_channels:
+        return "some of its rotation curves are muted: unmute them first"
+    return None
+
+
+@dataclass
+class _Plan:
+    """Everything one target's fix will write, worked out before anything is written."""
+
+    target: object
+    result: FixResult
+    mode: str
+    existing: list
+    added: list
+    check_frames: np.ndarray
+    pose_before: np.ndarray
+
+
+def _channel_edits(keys, frames, new_values, shift_is_whole, changed_channels, negate_handles=None):
+    """Per channel: the existing keys' new state and the keys to add, for the frames of a fix.
+
+    Parameters
+    ----------
+    keys : RotationKeys
+        The channels as read (with handle types).
+    frames : ndarray, shape (S,)
+        The frames the fix worked on (keyed frames of any channel), sorted.
+    new_values : ndarray, shape (S, C)
+        Each channel's value after the fix at those frames.
+    shift_is_whole : ndarray of bool, shape (S, C)
+        Where the new value is the old one moved by whole turns (or negated, for quaternions), so
+        the handles can follow.
+    changed_channels : sequence of bool, length C
+    negate_handles : ndarray of bool, shape (S,), optional
+        Quaternions: the frames whose keys are negated (handles are negated, not shifted).
+
+    Returns
+    -------
+    existing, added : lists of CurveKeys or None, length C; keys_changed, keys_added : int
+    """
+    existing, added = [], []
+    keys_changed = keys_added = 0
+    for channel, curve in enumerate(keys.channels):
+        if not changed_channels[channel]:
+            existing.append(None)
+            added.append(None)
+            continue
+        if curve is None or curve.key_count == 0:
+            key_frames = np.zeros(0)
+        else:
+            key_frames = curve.frames
+        position = np.searchsorted(frames, key_frames)
+        inside = (position < len(frames)) & (frames[np.minimum(position, len(frames) - 1)] == key_frames)
+        if curve is not None and curve.key_count:
+            rows = position[inside]
+            co = curve.co.copy()
+            left, right = curve.handle_left.copy(), curve.handle_right.copy()
+            left_type = np.asarray(curve.handle_left_type).copy()
+            right_type = np.asarray(curve.handle_right_type).copy()
+            old = co[inside, 1]
+            new = new_values[rows, channel]
+            moved = new != old
+            if negate_handles is not None:
+                flip = negate_handles[rows]
+                left[inside, 1] = np.where(flip, -left[inside, 1], left[inside, 1])
+                right[inside, 1] = np.where(flip, -right[inside, 1], right[inside, 1])
+            else:
+                offset = new - old
+                left[inside, 1] += offset
+                right[inside, 1] += offset
+                reshaped = moved & ~shift_is_whole[rows, channel]
+                # Branch flips: the old handle shape means nothing at the new value; let Blender decide.
+                index = np.flatnonzero(inside)[reshaped]
+                left_type[index] = np.where(np.isin(left_type[index], _KEEPS_ITS_HANDLES), _AUTO_CLAMPED,
+                                            left_type[index])
+                right_type[index] = np.where(np.isin(right_type[index], _KEEPS_ITS_HANDLES), _AUTO_CLAMPED,
+                                             right_type[index])
+            co[inside, 1] = new
+            keys_changed += int(np.count_nonzero(moved))
+            existing.append(animio.CurveKeys(co, left, right, curve.interpolation,
+                                             handle_left_type=left_type, handle_right_type=right_type))
+        else:
+            existing.append(None)
+        missing = np.ones(len(frames), dtype=bool)
+        missing[position[inside]] = False
+        if missing.any():
+            interpolation = _interpolation_before(curve, frames[missing])
+            added.append(animio.CurveKeys(np.column_stack([frames[missing], new_values[missing, channel]]),
+                                          None, None, interpolation))
+            keys_added += int(np.count_nonzero(missing))
+        else:
+            added.append(None)
+    return existing, added, keys_changed, keys_added
+
+
+def _interpolation_before(curve, frames):
+    """The interpolation of the segment each new key splits (the key at or before it), else BEZIER."""
+    bezier = animio.INTERPOLATION_VALUES["BEZIER"]
+    if curve is None or curve.key_count == 0:
+        return np.full(len(frames), bezier, dtype=np.int32)
+    index = np.clip(np.searchsorted(curve.frames, frames, side="right") - 1, 0, curve.key_count - 1)
+    return np.asarray(curve.interpolation, dtype=np.int32)[index]
+
+
+def _quaternions(target, frames, mode):
+    return rotmath.to_quaternion(animio.evaluate_rotation(target, frames, mode), mode)
+
+
+def _plan_quaternion_flips(target, result) -> Optional[_Plan]:
+    keys = animio.read_rotation_keys(target, "QUATERNION")
+    frames = animio.keyed_frames_union(keys.channels)
+    raw = animio.evaluate_rotation(target, frames, "QUATERNION", normalize=False)
+    flips = rotmath.quaternion_sign_flips(raw)
+    if not flips.any():
+        result.status, result.reason = "UNCHANGED", "no sign flips"
+        return None
+    negate = np.cumsum(flips) % 2 == 1
+    new_values = np.where(negate[:, None], -raw, raw)
+    changed = [bool(np.any(new_values[:, c] != raw[:, c])) for c in range(4)]
+    existing, added, changed_keys, added_keys = _channel_edits(
+        keys, frames, new_values, np.ones_like(new_values, dtype=bool), changed, negate_handles=negate)
+    result.problems_fixed = int(np.count_nonzero(flips))
+    result.keys_changed = int(np.count_nonzero(negate))
+    result.keys_added = added_keys
+    return _Plan(target, result, "QUATERNION", existing, added, frames, _quaternions(target, frames, "QUATERNION"))
+
+
+def _plan_euler_filter(target, result, frame_range) -> Optional[_Plan]:
+    order = target.rotation_mode
+    keys = animio.read_rotation_keys(target, order)
+    keyed = animio.keyed_frames_union(keys.channels)
+    if frame_range is None:
+        first, last = 0, len(keyed)
+    else:
+        inside = np.flatnonzero((keyed >= frame_range[0]) & (keyed <= frame_range[1]))
+        if inside.size == 0:
+            result.status, result.reason = "UNCHANGED", "no keys in the frame range"
+            return None
+        first, last = int(inside[0]), int(inside[-1]) + 1
+    # The last keyed frame before the range leads the way: the range continues from it, unchanged.
+    lead = max(first - 1, 0)
+    frames = keyed[lead:last]
+    euler = animio.evaluate_rotation(target, frames, order)
+    filtered = rotmath.euler_filtered(euler, order)
+    found = rotmath.euler_discontinuities(euler, order)
+    if not np.any(filtered != euler):
+        result.status, result.reason = "UNCHANGED", "no wraps or branch flips"
+        return None
+    offset = filtered - euler
+    whole = np.abs(offset - _TURN * np.round(offset / _TURN)) < 1e-9
+    changed = [bool(np.any(offset[:, c] != 0.0)) for c in range(3)]
+    # Only frames in the range get keys or new values; the lead frame is there to be followed.
+    in_range = np.ones(len(frames), dtype=bool)
+    if first > 0:
+        in_range[0] = False
+    existing, added, changed_keys, added_keys = _channel_edits(
+        keys, frames[in_range], filtered[in_range], whole[in_range], changed)
+    steps = np.unique(found.index)
+    result.branch_flips_fixed = int(np.count_nonzero(rotmath.euler_branch_flips(euler, order)))
+    result.wraps_fixed = int(len(np.unique(found.index[~found.branch_flip])))
+    result.problems_fixed = int(len(steps))
+    result.keys_changed = changed_keys
+    result.keys_added = added_keys
+    all_keyed = keyed  # the pose is checked at every keyed frame, inside the range and out
+    return _Plan(target, result, order, existing, added, all_keyed, _quaternions(target, all_keyed, order))
+
+
+def _run(targets, wanted, planner, operation, frame_range, progress):
+    report = FixReport(operation, frame_range)
+    plans, seen = [], set()
+    targets = list(targets)
+    for done, target in enumerate(targets):
+        if progress is not None:
+            progress(done, 2 * len(targets))
+        result = FixResult(target.label)
+        report.results.append(result)
+        problem = _problem(target, wanted)
+        if problem is not None:
+            result.status, result.reason = "SKIPPED", problem
+            if "driver" in problem:
+                report.warnings.append(f"{target.label} skipped: {problem}")
+            continue
+        identity = _curve_identity(target)
+        if identity in seen:
+            result.status, result.reason = "UNCHANGED", "shares its curves with a target fixed already"
+            continue
+        seen.add(identity)
+        plan = planner(target, result)
+        if plan is not None:
+            plans.append(plan)
+
+    # Everything is checked and worked out: now write.
+    for done, plan in enumerate(plans):
+        if progress is not None:
+            progress(len(targets) + done, 2 * len(targets))
+        try:
+            edit_rotation_keys(plan.target, plan.mode, plan.existing, plan.added)
+        except animio.AnimIOError as error:  # checked before, so only a surprise gets here
+            plan.result.status, plan.result.reason = "SKIPPED", str(error)
+            continue
+        after = _quaternions(plan.target, plan.check_frames, plan.mode)
+        deviation = rotmath.angle_between(plan.pose_before, after)
+        worst = int(np.argmax(deviation))
+        plan.result.worst_pose_change_deg = float(deviation[worst])
+        plan.result.worst_frame = float(plan.check_frames[worst])
+    if progress is not None:
+        progress(2 * len(targets), 2 * len(targets))
+    return report
+
+
+def fix_quaternion_flips(targets: Iterable,
+                         progress: Optional[Callable[[int, int], None]] = None) -> FixReport:
+    """Make each quaternion target's keys continuous by negating the keys after each sign flip.
+
+    q and -q are one rotation, so the pose at every key stays; the interpolation between two keys
+    that had a negative dot product now takes the short way. The first key keeps its sign. Handles
+    are negated with their keys, so curves keep their shapes.
+
+    Parameters
+    ----------
+    targets : iterable of animio.RotationTarget
+    progress : callable(done, total), optional
+
+    Returns
+    -------
+    FixReport
+        Per target: sign flips removed, keys negated, keys added (channels keyed on fewer frames),
+        and the measured worst pose change at the keyed frames.
+    """
+    return _run(targets, "QUATERNION", _plan_quaternion_flips, "QUATERNION_FLIPS", None, progress)
+
+
+def euler_filter(targets: Iterable, frame_range: Optional[tuple] = None,
+                 progress: Optional[Callable[[int, int], None]] = None) -> FixReport:
+    """Remove whole-turn wraps and branch flips from Euler targets, in each target's own order.
+
+    Works on the keyed frames of any channel (see the module docstring for channels keyed on
+    different frames). The first key (or, with a range, the last key before it) is kept; from there
+    each key takes the other Euler branch where the stored one is a branch flip
+    (``rotmath.euler_branch_flips``) and whole turns so that no channel jumps by more than 180
+    degrees. The pose at every key is unchanged.
+
+    Parameters
+    ----------
+    targets : iterable of animio.RotationTarget
+    frame_range : (float, float), optional
+        Only keys in this range change; the first key inside continues from the last key before it.
+        Keys outside are not touched (a range's end can leave a jump to the first key after it).
+    progress : callable(done, total), optional
+
+    Returns
+    -------
+    FixReport
+
+    Raises
+    ------
+    ValueError
+        A frame range that ends before it starts, before anything is read.
+    """
+    if frame_range is not None:
+        start, end = (float(f) for f in frame_range)
+        if not (np.isfinite(start) and np.isfinite(end) and start <= end):
+            raise ValueError(f"the frame range must not end before it starts, got {tuple(frame_range)}")
+        frame_range = (start, end)
+    return _run(targets, "EULER", lambda target, result: _plan_euler_filter(target, result, frame_range),
+                "EULER_FILTER", frame_range, progress)
