@@ -1,0 +1,202 @@
+"""Speed of ``rebake.rebake_targets`` (SLERP) against Blender's own ``nla.bake`` of the same rig.
+
+One run, one process, one rig builder: a 50-bone armature (chains of 5), quaternion keys every 10
+frames over 1..1000 (smooth random motion, fixed seed, written in bulk; BEZIER with auto-clamped
+handles), every contender on a freshly built rig:
+
+- Blender's ``bpy.ops.nla.bake`` (bl_operators/anim.py): pose mode, every bone selected,
+  frame_start=1, frame_end=1000, step=1, only_selected=True, visual_keying=False, bake_types={'POSE'},
+  channel_types={'ROTATION'} (only what we re-bake, which makes it faster, not slower);
+- ours: ``rebake.rebake_targets`` with SLERP, uniform timing, a LINEAR key on every frame (the same
+  density as nla.bake) and, beside it, adaptive at 0.1 degrees.
+
+Times are the best of R runs (``time.perf_counter`` around the call only). Goal: ours (a key every
+frame) at least 10 times faster than nla.bake; the adaptive run is held to the same goal. When a goal
+fails (or with ``--profile``) ours is profiled with cProfile. Exit status 0 when the goals pass.
+
+Run: ``PYTHONPATH=<folder holding rotation_doctor> .venv/bin/python benchmarks/bench_rebake.py``
+(options: ``--quick`` for 10 bones x 200 frames, ``--repeats R``, ``--profile``).
+"""
+
+import argparse
+import cProfile
+import io
+import math
+import os
+import pstats
+import sys
+import tempfile
+import time
+
+os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="rotation-doctor-bench-"))
+
+import numpy as np  # noqa: E402
+
+import bpy  # noqa: E402
+
+from rotation_doctor import animio, rebake  # noqa: E402
+
+SEED = 20240917
+RIG_NAME = "BenchRig"
+KEY_STEP = 10
+GOAL_RATIO = 10.0
+
+
+def smooth_quaternions(rng, bone_count, frames):
+    """Smooth random rotations (B, N, 4): a rotation vector of three sinusoids per axis."""
+    amplitude = rng.uniform(-0.8, 0.8, (bone_count, 3, 3))
+    period = rng.uniform(60.0, 300.0, (bone_count, 3, 3))
+    phase = rng.uniform(0.0, 2.0 * np.pi, (bone_count, 3, 3))
+    t = np.asarray(frames, dtype=np.float64)[None, :, None, None]
+    rotvec = (amplitude[:, None] * np.sin(2.0 * np.pi * t / period[:, None] + phase[:, None])).sum(axis=2)
+    angle = np.linalg.norm(rotvec, axis=-1, keepdims=True)
+    axis = np.divide(rotvec, angle, out=np.zeros_like(rotvec), where=angle > 0)
+    return np.concatenate([np.cos(angle / 2.0), np.sin(angle / 2.0) * axis], axis=-1)
+
+
+def clear_scene():
+    obj = bpy.context.view_layer.objects.active
+    if obj is not None and obj.mode != 'OBJECT':
+        bpy.ops.object.mode_set(mode='OBJECT')
+    for collection in (bpy.data.objects, bpy.data.armatures, bpy.data.actions):
+        for item in list(collection):
+            collection.remove(item)
+
+
+def build_rig(bone_count, last_frame, seed=SEED):
+    """A fresh armature with quaternion keys every KEY_STEP frames; returns (object, bone names)."""
+    clear_scene()
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = 1, last_frame
+    armature = bpy.data.armatures.new(RIG_NAME)
+    obj = bpy.data.objects.new(RIG_NAME, armature)
+    scene.collection.objects.link(obj)
+    bpy.context.view_layer.objects.active = obj
+    obj.select_set(True)
+    bpy.ops.object.mode_set(mode='EDIT')
+    names, previous = [], None
+    for i in range(bone_count):
+        edit_bone = armature.edit_bones.new(f"Bone.{i:03d}")
+        column, row = divmod(i, 5)
+        edit_bone.head = (column * 0.5, 0.0, row * 0.5)
+        edit_bone.tail = (column * 0.5, 0.0, row * 0.5 + 0.5)
+        if row and previous is not None:
+            edit_bone.parent = previous
+        previous = edit_bone
+        names.append(edit_bone.name)
+    bpy.ops.object.mode_set(mode='OBJECT')
+    frames = np.arange(1, last_frame + 1, KEY_STEP, dtype=np.float64)
+    if frames[-1] != last_frame:
+        frames = np.append(frames, float(last_frame))
+    rotations = smooth_quaternions(np.random.default_rng(seed), bone_count, frames)
+    for name, quaternions in zip(names, rotations):
+        obj.pose.bones[name].rotation_mode = 'QUATERNION'
+        animio.write_rotation(animio.RotationTarget(obj, name), 'QUATERNION', frames, quaternions)
+    scene.frame_set(1)
+    return obj, names
+
+
+def select_bones_in_pose_mode(obj, names):
+    bpy.context.view_layer.objects.active = obj
+    obj.select_set(True)
+    bpy.ops.object.mode_set(mode='POSE')
+    pose_bone_select = "select" in bpy.types.PoseBone.bl_rna.properties  # 5.0+
+    for name in names:
+        pose_bone = obj.pose.bones[name]
+        if pose_bone_select:
+            pose_bone.select = True
+        else:
+            pose_bone.bone.select = True
+    if len(bpy.context.selected_pose_bones or []) != len(names):
+        raise RuntimeError("not every bone is selected in pose mode")
+
+
+def nla_bake(obj, names, last_frame):
+    arguments = dict(frame_start=1, frame_end=last_frame, step=1, only_selected=True, visual_keying=False,
+                     bake_types={'POSE'})
+    if "channel_types" in bpy.ops.nla.bake.get_rna_type().properties:
+        arguments["channel_types"] = {'ROTATION'}
+    result = bpy.ops.nla.bake('EXEC_DEFAULT', **arguments)
+    if result != {'FINISHED'}:
+        raise RuntimeError(f"nla.bake returned {result}")
+    return None
+
+
+def ours(adaptive):
+    def run(obj, names, last_frame):
+        targets = [animio.RotationTarget(obj, name) for name in names]
+        return rebake.rebake_targets(targets, rebake.RebakeOptions("SLERP", "UNIFORM", 1, adaptive, 0.1))
+    return run
+
+
+def run_contender(rig, function, pose_mode, repeats):
+    best, result = math.inf, None
+    for _ in range(repeats):
+        obj, names = build_rig(*rig)
+        if pose_mode:
+            select_bones_in_pose_mode(obj, names)
+        start = time.perf_counter()
+        result = function(obj, names, rig[1])
+        best = min(best, time.perf_counter() - start)
+        if bpy.context.object is not None and bpy.context.object.mode != 'OBJECT':
+            bpy.ops.object.mode_set(mode='OBJECT')
+    return best, result
+
+
+def profile(rig, adaptive, top=20):
+    obj, names = build_rig(*rig)
+    profiler = cProfile.Profile()
+    profiler.enable()
+    ours(adaptive)(obj, names, rig[1])
+    profiler.disable()
+    text = io.StringIO()
+    pstats.Stats(profiler, stream=text).sort_stats("tottime").print_stats(top)
+    print(f"\ncProfile of ours ({'adaptive' if adaptive else 'a key every frame'}), top {top} by own time:")
+    print("\n".join(line for line in text.getvalue().splitlines()[4:] if line.strip()))
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="10 bones x 200 frames")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--profile", action="store_true")
+    args = parser.parse_args(argv)
+    rig = (10, 200) if args.quick else (50, 1000)
+    print(f"bpy {bpy.app.version_string}, Python {sys.version.split()[0]}, numpy {np.__version__}")
+    print(f"{rig[0]} bones x {rig[1]} frames, quaternion keys every {KEY_STEP} frames; SLERP re-bake; "
+          f"best of {args.repeats}")
+
+    contenders = [("Blender nla.bake (rotation, every frame)", nla_bake, True),
+                  ("ours SLERP, a LINEAR key every frame", ours(False), False),
+                  ("ours SLERP, adaptive 0.1 deg", ours(True), False)]
+    timings, notes = {}, {}
+    for label, function, pose_mode in contenders:
+        seconds, result = run_contender(rig, function, pose_mode, args.repeats)
+        timings[label] = seconds
+        if isinstance(result, rebake.RebakeReport):
+            worst = result.worst
+            notes[label] = (f"{len(result.rebaked)} bones, {sum(r.keys_written for r in result.rebaked)} keys "
+                            f"per channel in all, worst {worst.worst_deviation_deg:.3g} deg from the path")
+    baseline = timings[contenders[0][0]]
+    print(f"  {'contender':<42}{'seconds':>9}{'nla.bake / this':>17}  notes")
+    for label, _, _ in contenders:
+        print(f"  {label:<42}{timings[label]:9.3f}{baseline / timings[label]:16.1f}x  {notes.get(label, '')}")
+
+    failed = []
+    for label, adaptive in ((contenders[1][0], False), (contenders[2][0], True)):
+        ratio = baseline / timings[label]
+        passed = ratio >= GOAL_RATIO
+        print(f"  {label}: {ratio:.1f}x faster than nla.bake (goal >= {GOAL_RATIO:g}x)  "
+              f"{'PASS' if passed else 'FAIL'}")
+        if not passed:
+            failed.append(adaptive)
+    if args.quick:
+        print("  (the goal is set for 50 bones x 1000 frames; --quick is a smoke test)")
+    for adaptive in (set(failed) | ({False} if args.profile else set())):
+        profile(rig, adaptive)
+    clear_scene()
+    return 1 if failed and not args.quick else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

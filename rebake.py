@@ -1,0 +1,607 @@
+"""Re-bake rotation curves so that Blender plays a spherical path between the key poses.
+
+The library function behind the ``rotation_doctor.rebake`` operator and the batch front end. Blender
+interpolates a quaternion's four curves one by one and normalizes (NLERP in effect) and Euler curves
+channel by channel, so its in-betweens neither follow the shortest arc nor move at an even speed. For
+each target:
+
+1. the pose at every originally keyed frame of the range is read (Blender's evaluation of the curves);
+   those *key poses* are kept exactly;
+2. in between, the orientation follows the chosen *path* through them: SLERP (shortest great arcs),
+   NLERP (normalized linear blends along the same arcs, what many engines do) or SQUAD (a spherical
+   spline whose angular velocity is continuous across keys), see ``rotmath.interpolate_keys``.
+   Neighbours in opposite hemispheres (a sign flip) are joined the short way; identical neighbours
+   give a still pose;
+3. the *timing* says how far along the path each frame is: UNIFORM gives even progress between keys
+   (SLERP turns at constant angular speed); ORIGINAL gives, within each interval between keys, the
+   share of the interval's accumulated turn (the sum of the angles the original motion turns from
+   half frame to half frame) that the original motion has made by that frame, so its ease-in and
+   ease-out are kept and only the path changes (``rotmath.turn_positions``);
+4. the path is written in the target's own rotation mode as one continuous track
+   (``rotmath.continuous_track``, starting from the stored value at the first key): keys every `step`
+   frames and at every original key, LINEAR; or, with `adaptive`, keys at the original key frames with
+   Bezier handles along the path's own slopes, then more keys where Blender's evaluation of the
+   written curves strays from the path by more than the tolerance, until it stays within it at every
+   frame and half frame (LINEAR quaternion keys give NLERP between them, which needs a key every few
+   frames to pass for SLERP; Hermite handles follow the path to fourth order and need far fewer);
+5. the written curves are evaluated again at every frame and half frame and compared with the path:
+   the worst angle and where it is, per target, is the report.
+
+A frame range limits the re-bake to the intervals between keys that overlap it (the range is widened to
+the keys around it); keys outside stay exactly as they are, the boundary keys keep their value and
+their outer handle. Where that splice cannot be exact (a channel not keyed at the boundary, or the path
+arriving at the far boundary key in another sign or turn of the stored value) the range is widened to
+the curve's start or end and a warning says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, Optional
+
+import numpy as np
+
+from . import animio, conversion, keyplan, rotmath
+
+INTERPOLATIONS = rotmath.PATHS  # ('SLERP', 'NLERP', 'SQUAD')
+TIMINGS = ("UNIFORM", "ORIGINAL")
+DEFAULT_TOLERANCE_DEG = 0.1
+_MAX_REFINEMENT_PASSES = 12
+# Frames closer than this are one frame (Blender snaps frames within 0.0001 of a key onto it).
+_SAME_FRAME = 1e-4
+# Stored values that differ by less than this (radians or quaternion units) are one value.
+_SAME_VALUE = 1e-4
+
+
+@dataclass(frozen=True)
+class RebakeOptions:
+    """How to re-bake.
+
+    Attributes
+    ----------
+    interpolation : str
+        'SLERP', 'NLERP' or 'SQUAD': the path between key poses.
+    timing : str
+        'UNIFORM' (even progress between keys) or 'ORIGINAL' (the original motion's share of each turn).
+    step : int
+        Without `adaptive`: frames between keys.
+    adaptive : bool
+        Write only as many keys as needed to stay within `tolerance_deg` of the path.
+    tolerance_deg : float
+        Adaptive: the largest angle Blender's playback may differ from the path at any frame or
+        half frame.
+    frame_range : (float, float) or None
+        The frames to re-bake, widened to the keys around them; None re-bakes each target's whole
+        keyed range.
+    """
+
+    interpolation: str = "SLERP"
+    timing: str = "UNIFORM"
+    step: int = 1
+    adaptive: bool = False
+    tolerance_deg: float = DEFAULT_TOLERANCE_DEG
+    frame_range: Optional[tuple] = None
+
+    def validate(self):
+        if self.interpolation not in INTERPOLATIONS:
+            raise ValueError(f"unknown interpolation {self.interpolation!r}; expected one of "
+                             f"{', '.join(INTERPOLATIONS)}")
+        if self.timing not in TIMINGS:
+            raise ValueError(f"unknown timing {self.timing!r}; expected one of {', '.join(TIMINGS)}")
+        if int(self.step) != self.step or self.step < 1:
+            raise ValueError(f"the step must be a whole number of frames >= 1, got {self.step}")
+        if not self.tolerance_deg > 0:
+            raise ValueError(f"the tolerance must be a positive number of degrees, got {self.tolerance_deg}")
+        if self.frame_range is not None and not self.frame_range[0] < self.frame_range[1]:
+            raise ValueError(f"the frame range must start before it ends, got {tuple(self.frame_range)}")
+
+    @property
+    def description(self) -> str:
+        """"SLERP, uniform timing, adaptive 0.1°" or "..., a key every 2 frames"."""
+        keys = (f"adaptive {self.tolerance_deg:g}°" if self.adaptive
+                else "a key every frame" if self.step == 1 else f"a key every {self.step} frames")
+        return f"{self.interpolation}, {self.timing.lower()} timing, {keys}"
+
+
+@dataclass
+class RebakeResult:
+    """What happened to one target.
+
+    Attributes
+    ----------
+    label : str
+        "Object" or "Armature / Bone".
+    mode : str
+        The target's rotation mode, which the re-bake keeps.
+    status : str
+        'REBAKED', 'UNCHANGED' (nothing to re-bake, e.g. a single key) or 'SKIPPED' (cannot be).
+    reason : str
+        Why a target was left unchanged or skipped.
+    keys_before : int
+        Keyed frames of the rotation before (one count for all channels).
+    keys_written : int
+        Keys written per channel in the re-baked range.
+    keys_after : int
+        Keyed frames of the rotation after, the kept keys outside the range included.
+    worst_deviation_deg : float
+        Largest angle between Blender's playback of the written curves and the path, over every frame
+        and half frame of the range and every key.
+    worst_frame : float or None
+    worst_at_keys_deg : float
+        Largest angle between the playback and the original key poses, at the original key frames.
+    frame_range : tuple
+        (first, last) frame re-baked.
+    """
+
+    label: str
+    mode: str
+    status: str = "REBAKED"
+    reason: str = ""
+    keys_before: int = 0
+    keys_written: int = 0
+    keys_after: int = 0
+    worst_deviation_deg: float = 0.0
+    worst_frame: Optional[float] = None
+    worst_at_keys_deg: float = 0.0
+    frame_range: tuple = ()
+
+
+@dataclass
+class RebakeReport:
+    """The outcome of one re-bake run, for the operator's message, the panel and the batch report."""
+
+    options: RebakeOptions
+    results: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
+
+    def _with(self, status) -> list:
+        return [r for r in self.results if r.status == status]
+
+    @property
+    def rebaked(self) -> list:
+        return self._with("REBAKED")
+
+    @property
+    def unchanged(self) -> list:
+        return self._with("UNCHANGED")
+
+    @property
+    def skipped(self) -> list:
+        return self._with("SKIPPED")
+
+    @property
+    def worst(self) -> Optional[RebakeResult]:
+        rebaked = self.rebaked
+        return max(rebaked, key=lambda r: r.worst_deviation_deg) if rebaked else None
+
+    def summary(self) -> str:
+        """One line for the status bar."""
+        rebaked = self.rebaked
+        others = [r for r in self.results if r.status != "REBAKED"]
+        if not rebaked:
+            reasons = "; ".join(f"{r.label}: {r.reason}" for r in others[:3])
+            return "Nothing re-baked" + (f" ({reasons})" if reasons else "")
+        worst = self.worst
+        count = len(rebaked)
+        line = (f"Re-baked {count} target{'s' * (count != 1)} ({self.options.description}), "
+                f"{sum(r.keys_written for r in rebaked)} keys; worst {worst.worst_deviation_deg:.2g}° "
+                f"from the {self.options.interpolation} path")
+        if worst.worst_frame is not None and worst.worst_deviation_deg > 0:
+            line += f" at frame {worst.worst_frame:g} on {worst.label}"
+        if self.unchanged:
+            line += f"; {len(self.unchanged)} unchanged"
+        if self.skipped:
+            line += f"; skipped {len(self.skipped)}"
+        return line
+
+
+def _same_stored_value(a, b, mode):
+    """Whether two stored values of `mode` (shape (C,)) are one value, not just one rotation."""
+    a, b = (animio.normalize_rotation(np.asarray(v, dtype=np.float64)[None], mode)[0] for v in (a, b))
+    return bool(np.abs(a - b).max() < _SAME_VALUE)
+
+
+def _channel_keyed_at(keys: animio.CurveKeys, frame) -> bool:
+    return keys is None or keys.key_count == 0 or bool(np.any(np.abs(keys.frames - frame) < _SAME_FRAME))
+
+
+@dataclass
+class _Job:
+    """One target to re-bake over [lo, hi] (the whole keyed range is [first, last])."""
+
+    target: object
+    mode: str
+    keyed: np.ndarray
+    lo: float
+    hi: float
+    first: float
+    last: float
+    original: Optional[object] = None  # animio.RotationKeys with types, read when splicing
+    original_key_count: int = 0  # keyed frames before poses were added for long turns
+
+    @property
+    def key_frames(self):
+        keyed = self.keyed
+        return keyed[(keyed >= self.lo - _SAME_FRAME) & (keyed <= self.hi + _SAME_FRAME)]
+
+    @property
+    def group_key(self):
+        return (self.mode, self.lo, self.hi, self.key_frames.tobytes())
+
+
+def _stored_values(jobs, frames, normalize):
+    """Stored values of the jobs' curves at frames, shape (N, T, C), as ``animio.evaluate_rotation``.
+
+    When every channel of every job has an unmuted, keyed curve, all curves are evaluated in one
+    ``animio.evaluate_fcurves`` call; otherwise target by target.
+    """
+    mode = jobs[0].mode
+    curves = [animio.rotation_fcurves(job.target, mode) for job in jobs]
+    flat = [fcurve for target_curves in curves for fcurve in target_curves]
+    channels = len(curves[0])
+    if all(fc is not None and not fc.mute and len(fc.keyframe_points) for fc in flat):
+        values = animio.evaluate_fcurves(flat, frames).reshape(len(jobs), channels, -1)
+        values = np.ascontiguousarray(values.transpose(2, 0, 1))
+        if normalize:
+            values = animio.normalize_rotation(values.reshape(-1, channels), mode).reshape(values.shape)
+        return values
+    return np.stack([animio.evaluate_rotation(job.target, frames, mode, normalize=normalize)
+                     for job in jobs], axis=1)
+
+
+def _quaternions(jobs, frames):
+    """Blender's evaluation of the jobs' rotations at frames as quaternions, shape (N, T, 4)."""
+    return rotmath.to_quaternion(_stored_values(jobs, frames, normalize=True), jobs[0].mode)
+
+
+class _Plan:
+    """The path of jobs that share mode, range and key frames: samples, key poses, the path (batched
+    over the jobs, one column each), and slopes on demand."""
+
+    def __init__(self, jobs, options):
+        job = jobs[0]
+        self.mode, self.options = job.mode, options
+        self.key_frames = job.key_frames
+        self.frames = keyplan.dense_frames(self.key_frames, job.lo, job.hi)
+        self.key_index = keyplan.indices_of(self.frames, self.key_frames)
+        stored = _stored_values(jobs, self.key_frames, normalize=False)  # (K, T, C)
+        self.stored_lo, self.stored_hi = stored[0], stored[-1]
+        self.key_poses = rotmath.to_quaternion(
+            animio.normalize_rotation(stored.reshape(-1, stored.shape[-1]), self.mode), self.mode
+        ).reshape(stored.shape[:2] + (4,))
+        self.grid_positions = None
+        if options.timing == "UNIFORM":
+            positions = rotmath.uniform_positions(self.key_frames, self.frames)
+        else:
+            # The original motion's share of each turn, measured now (the curves are rewritten
+            # later) on every sample and, for the handles of adaptive keys, around every sample.
+            offsets = keyplan.slope_offsets() if options.adaptive else np.zeros(1)
+            grid = self.frames[None, :] + offsets[:, None]
+            times, where = np.unique(grid.ravel(), return_inverse=True)
+            turned = rotmath.turn_positions(self.key_frames, times, _quaternions(jobs, times))  # (M, T)
+            self.grid_positions = turned[where.reshape(-1)].reshape(grid.shape + (len(jobs),))
+            positions = self.grid_positions[len(offsets) // 2]
+        self.path = self._path(self.key_poses, positions)  # (N, T, 4)
+        self.track = rotmath.continuous_track(self.path, self.mode, self.stored_lo)  # (N, T, C)
+
+    def _path(self, key_poses, positions):
+        return rotmath.interpolate_keys(key_poses, positions, self.options.interpolation,
+                                        key_times=self.key_frames)
+
+    def slopes(self, column, indices):
+        """Left and right slopes per frame of job `column`'s track at samples `indices`, (M, C) each."""
+        offsets = keyplan.slope_offsets()
+        if self.grid_positions is None:
+            times = self.frames[indices][None, :] + offsets[:, None]  # (5, M)
+            positions = rotmath.uniform_positions(self.key_frames, times.ravel())
+        else:
+            positions = self.grid_positions[:, indices, column].ravel()
+        around = self._path(self.key_poses[:, column], positions).reshape(len(offsets), len(indices), 4)
+        return keyplan.one_sided_slopes(
+            rotmath.continuous_track(around, self.mode, self.track[indices, column]))
+
+
+def _combined_channels(ours, original, lo, hi, splice_lo, splice_hi):
+    """Our keys between lo and hi, the original keys outside, per channel.
+
+    The boundary keys keep their stored value (set by the caller), their outer handle (made FREE so
+    that Blender keeps it) and, at hi, the original's interpolation and easing after it.
+    """
+    if not (splice_lo or splice_hi):
+        return ours
+    free = animio.HANDLE_TYPE_VALUES["FREE"]
+    combined = []
+    for mine, theirs in zip(ours, original.channels):
+        if theirs is None or theirs.key_count == 0:
+            combined.append(mine)
+            continue
+        frames = theirs.frames
+        before = frames < lo - _SAME_FRAME
+        after = frames > hi + _SAME_FRAME
+        parts = {name: [getattr(theirs, name)[before], getattr(mine, name), getattr(theirs, name)[after]]
+                 for name in ("co", "handle_left", "handle_right", "interpolation",
+                              "handle_left_type", "handle_right_type")}
+        easing = [theirs.easing[before], np.zeros(mine.key_count, dtype=np.int32), theirs.easing[after]]
+        if splice_lo:
+            at = int(np.flatnonzero(np.abs(frames - lo) < _SAME_FRAME)[0])
+            parts["handle_left"][1] = parts["handle_left"][1].copy()
+            parts["handle_left"][1][0] = theirs.handle_left[at]
+            parts["handle_left_type"][1] = parts["handle_left_type"][1].copy()
+            parts["handle_left_type"][1][0] = free
+        if splice_hi:
+            at = int(np.flatnonzero(np.abs(frames - hi) < _SAME_FRAME)[0])
+            for name, value in (("handle_right", theirs.handle_right[at]), ("handle_right_type", free),
+                                ("interpolation", theirs.interpolation[at])):
+                parts[name][1] = parts[name][1].copy()
+                parts[name][1][-1] = value
+            easing[1][-1] = theirs.easing[at]
+        joined = {name: np.concatenate(arrays) for name, arrays in parts.items()}
+        combined.append(animio.CurveKeys(joined["co"], joined["handle_left"], joined["handle_right"],
+                                         joined["interpolation"].astype(np.int32),
+                                         handle_left_type=joined["handle_left_type"].astype(np.int32),
+                                         handle_right_type=joined["handle_right_type"].astype(np.int32),
+                                         easing=np.concatenate(easing).astype(np.int32)))
+    return combined
+
+
+def _linear_channels(frames, values):
+    """LINEAR keys, one animio.CurveKeys per channel, with auto-clamped handles (unused by LINEAR)."""
+    count = len(frames)
+    linear = np.full(count, animio.INTERPOLATION_VALUES["LINEAR"], dtype=np.int32)
+    auto = np.full(count, animio.HANDLE_TYPE_VALUES["AUTO_CLAMPED"], dtype=np.int32)
+    channels = []
+    for channel in range(values.shape[1]):
+        co = np.column_stack([frames, values[:, channel]])
+        channels.append(animio.CurveKeys(co=co, handle_left=co, handle_right=co, interpolation=linear,
+                                         handle_left_type=auto, handle_right_type=auto))
+    return channels
+
+
+def _prepare(target, options, warnings) -> tuple:
+    """(job, None) for a target to re-bake, or (None, result) for one left unchanged.
+
+    Where an Euler or axis-angle original spins whole extra turns between two keys, a path between
+    those two poses alone would take the short way (a spin of 360 degrees would stand still), so the
+    original's own poses are added as key poses there, at most a quarter turn apart.
+    """
+    job, unchanged = _prepare_range(target, options, warnings)
+    if job is None:
+        return job, unchanged
+    job.original_key_count = len(job.keyed)
+    if job.mode == "QUATERNION":
+        return job, None  # quaternion keys cannot mean an extra turn: a long way there is a sign flip
+    key_frames = job.key_frames
+    frames = keyplan.dense_frames(key_frames, job.lo, job.hi)
+    extra = _turn_keeping_cuts(keyplan.indices_of(frames, key_frames), _quaternions([job], frames)[:, 0])
+    if len(extra):
+        job.keyed = np.union1d(job.keyed, frames[extra])
+        warnings.append(f"{target.label}: spins more than half a turn further than the short way between "
+                        f"some keys; {len(extra)} of its own poses were kept as key poses so that it still does")
+    return job, None
+
+
+def _turn_keeping_cuts(key_index, q, piece_deg=90.0):
+    """Samples to add as key poses where the original turns whole extra turns between two keys.
+
+    A path between two poses takes the short way. Where the original's own path is longer than
+    that by more than half a turn (an Euler spin from 0 to 360 degrees: two identical poses), the
+    interval is cut at the samples where the original has turned by equal shares of at most
+    `piece_deg`, so the new path spins as the original does. Smaller detours are the path's to
+    straighten: that is what a re-bake is for.
+
+    Parameters
+    ----------
+    key_index : ndarray of int, shape (K,)
+    q : ndarray, shape (N, 4)
+        The original motion at the dense samples.
+    """
+    if len(key_index) < 2:
+        return np.zeros(0, dtype=int)
+    start, end = key_index[:-1], key_index[1:]
+    turned = keyplan.cumulative_turn(q)
+    path = turned[end] - turned[start]
+    cut = np.flatnonzero(path - rotmath.angle_between(q[start], q[end]) > 180.0)
+    if len(cut) == 0:
+        return np.zeros(0, dtype=int)
+    pieces = np.maximum(np.ceil(path[cut] / piece_deg).astype(int), 2)
+    owner = np.repeat(cut, pieces - 1)
+    share = np.arange(len(owner)) - np.repeat(np.cumsum(pieces - 1) - (pieces - 1), pieces - 1) + 1
+    goal = turned[start[owner]] + share * path[owner] / np.repeat(pieces, pieces - 1)
+    samples = np.clip(np.searchsorted(turned, goal), start[owner] + 1, end[owner] - 1)
+    return np.setdiff1d(samples, key_index)
+
+
+def _prepare_range(target, options, warnings) -> tuple:
+    """The job over the keys the frame range reaches, or (None, result) for a target left unchanged."""
+    mode = target.rotation_mode
+    keyed = animio.rotation_keyed_frames(target, mode)
+    if len(keyed) < 2:
+        return None, RebakeResult(target.label, mode, "UNCHANGED",
+                                  "a single key: there is nothing in between to re-bake",
+                                  keys_before=len(keyed), keys_after=len(keyed))
+    first, last = float(keyed[0]), float(keyed[-1])
+    job = _Job(target, mode, keyed, first, last, first, last)
+    if options.frame_range is None:
+        return job, None
+    start, end = (float(frame) for frame in options.frame_range)
+    if end <= first or start >= last:
+        return None, RebakeResult(
+            target.label, mode, "UNCHANGED",
+            f"no keyed interval in frames {start:g} to {end:g} (keys from {first:g} to {last:g})",
+            keys_before=len(keyed), keys_after=len(keyed))
+    job.lo = float(keyed[keyed <= start + _SAME_FRAME].max()) if start > first else first
+    job.hi = float(keyed[keyed >= end - _SAME_FRAME].min()) if end < last else last
+    job.original = animio.read_rotation_keys(target, mode, with_types=True)
+    for side in ("lo", "hi"):
+        boundary, edge = getattr(job, side), (first if side == "lo" else last)
+        if boundary != edge and not all(_channel_keyed_at(c, boundary) for c in job.original.channels):
+            warnings.append(f"{target.label}: its channels are not all keyed at frame {boundary:g}; "
+                            f"re-baked to frame {edge:g} instead")
+            setattr(job, side, edge)
+    return job, None
+
+
+def _rebake_group(jobs, options, warnings) -> list:
+    """Re-bake jobs that share mode, range and key frames; one RebakeResult per job, in order."""
+    plan = _Plan(jobs, options)
+    # A spliced range must arrive at its far boundary on the stored value the kept keys continue from.
+    misfits = [column for column, job in enumerate(jobs)
+               if job.hi != job.last and not _same_stored_value(plan.track[-1, column], plan.stored_hi[column],
+                                                                 job.mode)]
+    if misfits:
+        results = {}
+        for column in misfits:
+            job = jobs[column]
+            warnings.append(f"{job.target.label}: the new path reaches frame {job.hi:g} in another turn or "
+                            f"sign than the keys after it; re-baked to frame {job.last:g} instead")
+            job.hi = job.last
+            results[column] = _rebake_group([job], options, warnings)[0]
+        rest = [column for column in range(len(jobs)) if column not in results]
+        if rest:
+            for column, result in zip(rest, _rebake_group([jobs[c] for c in rest], options, warnings)):
+                results[column] = result
+        return [results[column] for column in range(len(jobs))]
+
+    frames = plan.frames
+    values = plan.track.copy()  # (N, T, C)
+    for column, job in enumerate(jobs):
+        if job.lo != job.first:
+            values[0, column] = plan.stored_lo[column]  # exact: the kept curve before lo arrives at it
+        if job.hi != job.last:
+            values[-1, column] = plan.stored_hi[column]
+
+    def write(column, indices):
+        job = jobs[column]
+        if options.adaptive:
+            bezier = np.full(len(indices), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)
+            left_slope, right_slope = plan.slopes(column, indices)
+            ours = conversion._bezier_channels(frames[indices], values[indices, column], left_slope,
+                                               right_slope, bezier)
+        else:
+            ours = _linear_channels(frames[indices], values[indices, column])
+        channels = _combined_channels(ours, job.original, job.lo, job.hi, job.lo != job.first,
+                                      job.hi != job.last)
+        animio.write_rotation_channels(job.target, job.mode, channels, set_mode=False, remove_other_modes=False)
+
+    def deviation_of(column):
+        return rotmath.angle_between(plan.path[:, column], _quaternions([jobs[column]], frames)[:, 0])
+
+    if options.adaptive:
+        first_keys = plan.key_index
+    else:
+        first_keys = np.union1d(keyplan.indices_of(frames, keyplan.bake_frames(jobs[0].lo, jobs[0].hi,
+                                                                               options.step)), plan.key_index)
+    for column in range(len(jobs)):
+        write(column, first_keys)
+    deviations = rotmath.angle_between(plan.path, _quaternions(jobs, frames))  # (N, T), one pass for all
+
+    results = []
+    for column, job in enumerate(jobs):
+        key_index, deviation = first_keys, deviations[:, column]
+        if options.adaptive:
+            for _ in range(_MAX_REFINEMENT_PASSES):
+                extra = keyplan.refinement(key_index, deviation, options.tolerance_deg)
+                if len(extra) == 0:
+                    break
+                key_index = np.union1d(key_index, extra)
+                write(column, key_index)
+                deviation = deviation_of(column)
+            else:
+                stubborn = keyplan.refinement(key_index, deviation, options.tolerance_deg)
+                if len(stubborn):  # key every sample of the intervals still out: exact there
+                    interval = np.searchsorted(frames[key_index], frames, side="right") - 1
+                    bad = np.unique(interval[stubborn])
+                    key_index = np.union1d(key_index, np.flatnonzero(np.isin(interval, bad)))
+                    write(column, key_index)
+                    deviation = deviation_of(column)
+        worst, worst_frame = keyplan.worst_point(frames, deviation)
+        kept = 0
+        if job.original is not None and (job.lo != job.first or job.hi != job.last):
+            kept = int(np.count_nonzero((job.keyed < job.lo - _SAME_FRAME) | (job.keyed > job.hi + _SAME_FRAME)))
+        results.append(RebakeResult(
+            job.target.label, job.mode, keys_before=job.original_key_count, keys_written=len(key_index),
+            keys_after=kept + len(key_index), worst_deviation_deg=worst, worst_frame=worst_frame,
+            worst_at_keys_deg=float(deviation[plan.key_index].max()), frame_range=(job.lo, job.hi)))
+    return results
+
+
+def rebake_target(target, options: RebakeOptions, warnings: Optional[list] = None) -> RebakeResult:
+    """Re-bake one target's rotation; validation is the caller's (see rebake_targets).
+
+    Returns
+    -------
+    RebakeResult
+    """
+    warnings = [] if warnings is None else warnings
+    job, result = _prepare(target, options, warnings)
+    return result if job is None else _rebake_group([job], options, warnings)[0]
+
+
+def rebake_targets(targets: Iterable, options: RebakeOptions,
+                   progress: Optional[Callable[[int, int], None]] = None) -> RebakeReport:
+    """Re-bake the rotation animation of many targets; the shared function of operator and batch.
+
+    Every target is checked before the first one is written; targets that cannot be re-baked are
+    skipped with their reason. Targets whose curves are the same curves (an action shared without
+    slots) are re-baked once.
+
+    Parameters
+    ----------
+    targets : iterable of animio.RotationTarget
+    options : RebakeOptions
+    progress : callable(done, total), optional
+
+    Returns
+    -------
+    RebakeReport
+
+    Raises
+    ------
+    ValueError
+        Bad options, before anything is written.
+    """
+    options.validate()
+    report = RebakeReport(options)
+    to_rebake, seen = [], {}
+    for target in targets:
+        problem = conversion._problem(target, None)
+        if problem is not None:
+            report.results.append(RebakeResult(target.label, target.rotation_mode, status="SKIPPED",
+                                               reason=problem))
+            if "driver" in problem:
+                report.warnings.append(f"{target.label} skipped: {problem}")
+            continue
+        identity = conversion._curve_identity(target)
+        if identity in seen:
+            seen[identity].append(target)
+            continue
+        seen[identity] = [target]
+        to_rebake.append(identity)
+
+    # Targets keyed on the same frames in the same mode share their maths (one batch each).
+    groups = {}
+    for identity in to_rebake:
+        target = seen[identity][0]
+        job, result = _prepare(target, options, report.warnings)
+        if job is None:
+            report.results.append(result)
+            continue
+        groups.setdefault(job.group_key, []).append(job)
+    done = 0
+    for jobs in groups.values():
+        if progress is not None:
+            progress(done, len(to_rebake))
+        try:
+            results = _rebake_group(jobs, options, report.warnings)
+        except animio.AnimIOError as error:  # checked before, so only a surprise gets here
+            results = [RebakeResult(job.target.label, job.mode, status="SKIPPED", reason=str(error))
+                       for job in jobs]
+        report.results.extend(results)
+        done += len(jobs)
+    for identity in to_rebake:
+        target, *sharers = seen[identity]
+        for sharer in sharers:
+            report.warnings.append(f"{sharer.label} shares its action with {target.label}: re-baked once")
+    if progress is not None:
+        progress(len(to_rebake), len(to_rebake))
+    return report
