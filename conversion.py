@@ -180,12 +180,18 @@ def _problem(target, to_mode) -> Optional[str]:
     return None
 
 
-def _interpolation_at(target, mode, frames):
+def _interpolation_at(keys, frames):
     """Per frame, the interpolation of the original key at or before it (first keyed channel).
 
-    Returns an int32 array of ``animio.INTERPOLATION_VALUES``.
+    Parameters
+    ----------
+    keys : animio.RotationKeys
+    frames : ndarray, shape (N,)
+
+    Returns
+    -------
+    ndarray of int32, shape (N,), as ``animio.INTERPOLATION_VALUES``.
     """
-    keys = animio.read_rotation_keys(target, mode, with_types=False)
     reference = next((channel for channel in keys.channels if channel is not None and channel.key_count),
                      None)
     bezier = animio.INTERPOLATION_VALUES["BEZIER"]
@@ -200,16 +206,34 @@ def _bezier_channels(key_frames, values, left_slope, right_slope, interpolation)
     """One animio.CurveKeys per channel, with handles along the given slopes.
 
     Handles are ALIGNED where the curve is smooth and FREE where it has a kink (the slopes on the
-    two sides differ), so that Blender keeps them as written.
+    two sides differ), so that Blender keeps them as written. The handles are those of
+    ``keyplan.hermite_handles``, built here channel by channel as the float32 (K, 2) arrays the
+    writer passes to Blender.
     """
-    handle_left, handle_right = keyplan.hermite_handles(key_frames, values, left_slope, right_slope)
-    smooth = np.isclose(left_slope, right_slope, rtol=1e-3, atol=1e-6)
-    handle_type = np.where(smooth, animio.HANDLE_TYPE_VALUES["ALIGNED"], animio.HANDLE_TYPE_VALUES["FREE"])
-    return [animio.CurveKeys(co=np.column_stack([key_frames, values[:, channel]]),
-                             handle_left=handle_left[:, channel], handle_right=handle_right[:, channel],
-                             interpolation=interpolation, handle_left_type=handle_type[:, channel],
-                             handle_right_type=handle_type[:, channel])
-            for channel in range(values.shape[1])]
+    frames = np.asarray(key_frames, dtype=np.float64)
+    values = np.asarray(values, dtype=np.float64)
+    left_slope = np.asarray(left_slope, dtype=np.float64)
+    right_slope = np.asarray(right_slope, dtype=np.float64)
+    gaps = np.diff(frames) if len(frames) > 1 else np.ones(1)
+    before = np.concatenate([gaps[:1], gaps]) / 3.0  # each handle reaches a third of the way
+    after = np.concatenate([gaps, gaps[-1:]]) / 3.0
+    # np.isclose(left_slope, right_slope, rtol=1e-3, atol=1e-6), for finite slopes
+    smooth = np.abs(left_slope - right_slope) <= 1e-6 + 1e-3 * np.abs(right_slope)
+    handle_type = np.where(smooth, animio.HANDLE_TYPE_VALUES["ALIGNED"],
+                           animio.HANDLE_TYPE_VALUES["FREE"]).astype(np.int32)
+    interpolation = np.asarray(interpolation, dtype=np.int32)
+    channels = []
+    for channel in range(values.shape[1]):
+        value = values[:, channel]
+        co, handle_left, handle_right = (np.empty((len(frames), 2), dtype=np.float32) for _ in range(3))
+        co[:, 0], co[:, 1] = frames, value
+        handle_left[:, 0], handle_left[:, 1] = frames - before, value - left_slope[:, channel] * before
+        handle_right[:, 0], handle_right[:, 1] = frames + after, value + right_slope[:, channel] * after
+        types = np.ascontiguousarray(handle_type[:, channel])
+        channels.append(animio.CurveKeys(co=co, handle_left=handle_left, handle_right=handle_right,
+                                         interpolation=interpolation, handle_left_type=types,
+                                         handle_right_type=types))
+    return channels
 
 
 def _evaluated_quaternions(target, mode, frames):
@@ -221,72 +245,269 @@ def _reference_value(mode):
     return np.zeros(3) if mode in rotmath.EULER_ORDERS else None
 
 
+# The identity rotation as each mode stores it.
+_IDENTITY = {"QUATERNION": (1.0, 0.0, 0.0, 0.0), "AXIS_ANGLE": (0.0, 0.0, 1.0, 0.0),
+             **{order: (0.0, 0.0, 0.0) for order in rotmath.EULER_ORDERS}}
+
+
+def _quaternions(values, mode):
+    """Quaternions of rotations evaluated in `mode` (animio's evaluation, so already normalized)."""
+    return values if mode == "QUATERNION" else rotmath.to_quaternion(values, mode)
+
+
+def _angle_deg(q_a, q_b):
+    """rotmath.angle_between for unit quaternions known to be finite (ours), without re-checking them.
+
+    4 atan2(|a - b|, |a + b|) with b in a's hemisphere, in degrees; shapes (..., 4) -> (...).
+    """
+    a0, a1, a2, a3 = (q_a[..., i] for i in range(4))
+    b0, b1, b2, b3 = (q_b[..., i] for i in range(4))
+    sign = np.where(a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3 < 0.0, -1.0, 1.0)
+    b0, b1, b2, b3 = b0 * sign, b1 * sign, b2 * sign, b3 * sign
+    apart = np.sqrt((a0 - b0) ** 2 + (a1 - b1) ** 2 + (a2 - b2) ** 2 + (a3 - b3) ** 2)
+    together = np.sqrt((a0 + b0) ** 2 + (a1 + b1) ** 2 + (a2 + b2) ** 2 + (a3 + b3) ** 2)
+    return np.degrees(4.0 * np.arctan2(apart, together))
+
+
+def _compatible(values, mode, reference):
+    """Each value in `mode` as the stored form closest to its reference (same shapes)."""
+    if mode == "QUATERNION":
+        return rotmath.quaternion_compatible(values, reference)
+    if mode == "AXIS_ANGLE":
+        return rotmath.axis_angle_compatible(values, reference)
+    return rotmath.euler_compatible(values, mode, reference)
+
+
+# At most this many samples (targets x dense frames) are worked on at once, which keeps a batch's
+# arrays to some tens of megabytes.
+_BATCH_SAMPLES = 1 << 14
+
+
+class _Job:
+    """One target's conversion: its original curves (read once, at the start) and its plan."""
+
+    def __init__(self, target, options: ConversionOptions):
+        self.target = target
+        self.from_mode = target.rotation_mode
+        self.source = animio.RotationSource(target, self.from_mode)
+        self.keyed = self.source.keyed_frames
+        start, end = float(self.keyed[0]), float(self.keyed[-1])
+        if options.method == "BAKE" and options.frame_range is not None:
+            start, end = (float(frame) for frame in options.frame_range)
+        if start == end:
+            end = start + 1.0  # one key: a constant pose; sample a frame past it to have a range
+        self.start, self.end = start, end
+        self.frames = keyplan.dense_frames(self.keyed, start, end)
+        self.key_index = None
+        self.interpolation = None
+        self.deviation = None
+        self.error = None
+
+    def result(self) -> TargetResult:
+        deviation, key_index = self.deviation, self.key_index
+        worst_deg, worst_frame = keyplan.worst_point(self.frames, deviation)
+        worst_between = worst_frame is not None and not np.isin(np.argmax(deviation), key_index)
+        return TargetResult(label=self.target.label, from_mode=self.from_mode, to_mode=self.to_mode,
+                            keys_before=len(self.keyed), keys_after=len(key_index),
+                            worst_deviation_deg=worst_deg, worst_frame=worst_frame,
+                            worst_between_keys=bool(worst_between),
+                            worst_at_keys_deg=float(deviation[key_index].max()),
+                            frame_range=(self.start, self.end))
+
+
+class _Batch:
+    """Targets of one original mode sampled on the same frames, converted together.
+
+    The arithmetic runs on all of them at once (samples x targets); only reading and writing
+    F-curves is per target. Per target and sample, the original is evaluated once ('before'), and
+    expressed in the new mode as one continuous track; the keys get handles along the original's
+    slopes (:meth:`slopes`); after each write Blender's curves are read back and evaluated at every
+    sample ('after') for the fidelity report and the adaptive refinement.
+    """
+
+    def __init__(self, jobs, options: ConversionOptions):
+        self.jobs, self.options = jobs, options
+        self.from_mode, self.to_mode = jobs[0].from_mode, options.target_mode
+        self.frames = frames = jobs[0].frames
+        self.sources = animio.RotationSourceGroup([job.source for job in jobs])
+        self.before = _quaternions(self.sources.evaluate(frames), self.from_mode)  # (N, B, 4)
+        self.track = rotmath.continuous_track(self.before, self.to_mode, _reference_value(self.to_mode))
+        self.left = np.zeros(self.track.shape)
+        self.right = np.zeros(self.track.shape)
+        self.measured = np.zeros(len(frames), dtype=bool)
+        for b, job in enumerate(jobs):
+            job.to_mode = self.to_mode
+            if options.method == "BAKE":
+                job.key_index = keyplan.indices_of(frames, keyplan.bake_frames(job.start, job.end, options.step))
+            else:
+                job.key_index = keyplan.indices_of(frames, job.keyed)
+                if self.to_mode == "QUATERNION":
+                    job.key_index = np.union1d(job.key_index, keyplan.split_long_turns(job.key_index, self.before[:, b]))
+            job.interpolation = _interpolation_at(job.source.keys, frames)
+            if options.method == "BAKE":
+                job.interpolation[:] = animio.INTERPOLATION_VALUES["BEZIER"]
+
+    def run(self, progress):
+        options, jobs = self.options, self.jobs
+        # The original curves are gone (or rewritten) after a target's first write: measure the
+        # slopes at the keys, and fetch what only Blender can evaluate where refinement may key.
+        self.slopes(np.unique(np.concatenate([job.key_index for job in jobs])))
+        for job in jobs:
+            if options.method == "ADAPTIVE":
+                before, after, _, _ = keyplan.offset_frames(self.frames)
+                job.source.prefetch(np.concatenate([before, after]))
+            job.source.detach()
+
+        written = []
+        for b, job in enumerate(jobs):
+            progress()
+            if self._write(b, job.key_index):
+                written.append(b)
+        self._measure_deviation(written)
+        if options.method != "ADAPTIVE":
+            return
+        pending = written
+        for _ in range(_MAX_REFINEMENT_PASSES):
+            extra = {b: keyplan.refinement(jobs[b].key_index, jobs[b].deviation, options.tolerance_deg)
+                     for b in pending}
+            pending = [b for b in pending if len(extra[b])]
+            if not pending:
+                return
+            for b in pending:
+                jobs[b].key_index = np.union1d(jobs[b].key_index, extra[b])
+            self.slopes(np.unique(np.concatenate([extra[b] for b in pending])))
+            pending = [b for b in pending if self._write(b, jobs[b].key_index)]
+            self._measure_deviation(pending)
+        stubborn_jobs = []
+        for b in pending:
+            job = jobs[b]
+            stubborn = keyplan.refinement(job.key_index, job.deviation, options.tolerance_deg)
+            if len(stubborn):
+                # Key every sample of the intervals that are still out: exact there by construction.
+                interval = np.searchsorted(self.frames[job.key_index], self.frames, side="right") - 1
+                bad_intervals = np.unique(interval[stubborn])
+                job.key_index = np.union1d(job.key_index, np.flatnonzero(np.isin(interval, bad_intervals)))
+                stubborn_jobs.append(b)
+        if stubborn_jobs:
+            self.slopes(np.unique(np.concatenate([jobs[b].key_index for b in stubborn_jobs])))
+            self._measure_deviation([b for b in stubborn_jobs if self._write(b, jobs[b].key_index)])
+
+    def slopes(self, indices):
+        """The original's (left, right) slopes in the new mode at sample `indices`, (K, B, C) each.
+
+        New keys get handles along them, so that Blender's Bezier segments follow the original
+        motion instead of the shape auto handles would guess. Measured once per sample for every
+        target of the batch: the original is evaluated a hundredth of a frame before and after,
+        from the keys read at the start (so this works after the original curves are gone), each
+        value expressed in the new mode next to the track's value at the sample.
+        """
+        missing = indices[~self.measured[indices]]
+        if len(missing):
+            count, targets = len(missing), len(self.jobs)
+            before, after, step_before, step_after = keyplan.offset_frames(self.frames[missing])
+            around = self.sources.evaluate(np.concatenate([before, after]))  # (2K, B, C of the original)
+            # NaN: Blender's own evaluation was needed there and the curves are gone (it was not
+            # fetched in time). Those samples take the slopes of the dense track instead.
+            lost = ~np.isfinite(around).all(axis=-1)
+            if lost.any():
+                around[lost] = _IDENTITY[self.from_mode]
+            lost = lost[:count] | lost[count:]  # (K, B)
+            values = self.track[missing]  # (K, B, C)
+            around = _compatible(rotmath.from_quaternion(_quaternions(around, self.from_mode), self.to_mode)
+                                 .reshape((2,) + values.shape), self.to_mode, values[None])
+            flat = (count, -1)
+            track = self.track.reshape(len(self.frames), -1)
+            left, right = keyplan.key_slopes(values.reshape(flat), around[0].reshape(flat),
+                                             around[1].reshape(flat), step_before, step_after,
+                                             keyplan.curvature_at(self.frames, track, missing))
+            if lost.any():
+                lost = np.repeat(lost, values.shape[-1], axis=1)  # per channel, as (K, B * C)
+                dense_left, dense_right = _dense_slopes(self.frames, track, missing)
+                left, right = np.where(lost, dense_left, left), np.where(lost, dense_right, right)
+            self.left[missing] = left.reshape(values.shape)
+            self.right[missing] = right.reshape(values.shape)
+            self.measured[missing] = True
+        return self.left[indices], self.right[indices]
+
+    def _write(self, b, indices) -> bool:
+        """Key target `b` at sample `indices`; False (and the error kept) if the write is refused."""
+        job = self.jobs[b]
+        try:
+            animio.write_rotation_channels(job.target, self.to_mode, _bezier_channels(
+                self.frames[indices], self.track[indices, b], self.left[indices, b], self.right[indices, b],
+                job.interpolation[indices]), set_mode=True, remove_other_modes=True)
+        except animio.AnimIOError as error:  # checked before, so only a surprise gets here
+            job.error = error
+            return False
+        return True
+
+    def _measure_deviation(self, members):
+        """Read back the curves Blender now has for targets `members` and compare at every sample."""
+        if not members:
+            return
+        written = [animio.RotationSource(self.jobs[b].target, self.to_mode) for b in members]
+        after = _quaternions(animio.RotationSourceGroup(written).evaluate(self.frames), self.to_mode)
+        for source in written:
+            source.detach()  # rewritten in place by the next pass
+        deviation = _angle_deg(self.before[:, members], after)  # (N, M)
+        for column, b in enumerate(members):
+            self.jobs[b].deviation = deviation[:, column]
+
+
+def _dense_slopes(frames, track, indices):
+    """One-sided slopes at sample `indices` from the neighbouring samples of a (N, C) track."""
+    previous = np.maximum(indices - 1, 0)
+    following = np.minimum(indices + 1, len(frames) - 1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        left = (track[indices] - track[previous]) / (frames[indices] - frames[previous])[:, None]
+        right = (track[following] - track[indices]) / (frames[following] - frames[indices])[:, None]
+    return np.nan_to_num(left), np.nan_to_num(right)
+
+
+def _batches(jobs):
+    """Jobs grouped by original mode and sample frames, in order, at most _BATCH_SAMPLES samples each."""
+    groups = {}
+    for job in jobs:
+        groups.setdefault((job.from_mode, len(job.frames), job.frames.tobytes()), []).append(job)
+    for group in groups.values():
+        size = max(1, _BATCH_SAMPLES // len(group[0].frames))
+        for first in range(0, len(group), size):
+            yield group[first:first + size]
+
+
+def _convert_all(targets, options: ConversionOptions, progress=None) -> list:
+    """Convert targets (validated, with distinct curves); per target a TargetResult or an AnimIOError."""
+    jobs = [_Job(target, options) for target in targets]
+    done = [0]
+
+    def advance():
+        if progress is not None:
+            progress(done[0], len(jobs))
+        done[0] += 1
+
+    for batch_jobs in _batches(jobs):
+        _Batch(batch_jobs, options).run(advance)
+        for job in batch_jobs:
+            job.source = None  # the keys are not needed any more
+    return [job.error if job.error is not None else job.result() for job in jobs]
+
+
 def convert_target(target, options: ConversionOptions) -> TargetResult:
     """Convert one target's rotation animation; validation is the caller's (see convert_targets).
 
     Returns
     -------
     TargetResult
+
+    Raises
+    ------
+    animio.AnimIOError
+        When Blender refuses a write.
     """
-    from_mode, to_mode = target.rotation_mode, options.target_mode
-    keyed = animio.rotation_keyed_frames(target, from_mode)
-    start, end = float(keyed[0]), float(keyed[-1])
-    if options.method == "BAKE" and options.frame_range is not None:
-        start, end = (float(frame) for frame in options.frame_range)
-    if start == end:
-        end = start + 1.0  # one key: a constant pose; sample a frame past it to have a range
-    frames = keyplan.dense_frames(keyed, start, end)
-    before = _evaluated_quaternions(target, from_mode, frames)
-    track = rotmath.continuous_track(before, to_mode, _reference_value(to_mode))
-
-    if options.method == "BAKE":
-        key_index = keyplan.indices_of(frames, keyplan.bake_frames(start, end, options.step))
-    else:
-        key_index = keyplan.indices_of(frames, keyed)
-        if to_mode == "QUATERNION":
-            key_index = np.union1d(key_index, keyplan.split_long_turns(key_index, before))
-
-    interpolation = _interpolation_at(target, from_mode, frames)
-    if options.method == "BAKE":
-        interpolation[:] = animio.INTERPOLATION_VALUES["BEZIER"]
-    # The original's slopes at every sample, measured now: the source curves may be gone after the
-    # first write. New keys get handles along those slopes, so that Blender's Bezier segments follow
-    # the original motion instead of the shape auto handles would guess.
-    offsets = keyplan.slope_offsets()
-    around = _evaluated_quaternions(target, from_mode, (frames[None, :] + offsets[:, None]).ravel())
-    around = rotmath.continuous_track(around.reshape(len(offsets), len(frames), 4), to_mode, track)
-    left_slope, right_slope = keyplan.one_sided_slopes(around)
-
-    def write(indices):
-        animio.write_rotation_channels(target, to_mode, _bezier_channels(
-            frames[indices], track[indices], left_slope[indices], right_slope[indices],
-            interpolation[indices]), set_mode=True, remove_other_modes=True)
-        return rotmath.angle_between(before, _evaluated_quaternions(target, to_mode, frames))
-
-    deviation = write(key_index)
-    if options.method == "ADAPTIVE":
-        for _ in range(_MAX_REFINEMENT_PASSES):
-            extra = keyplan.refinement(key_index, deviation, options.tolerance_deg)
-            if len(extra) == 0:
-                break
-            key_index = np.union1d(key_index, extra)
-            deviation = write(key_index)
-        else:
-            stubborn = keyplan.refinement(key_index, deviation, options.tolerance_deg)
-            if len(stubborn):
-                # Key every sample of the intervals that are still out: exact there by construction.
-                interval = np.searchsorted(frames[key_index], frames, side="right") - 1
-                bad_intervals = np.unique(interval[stubborn])
-                key_index = np.union1d(key_index, np.flatnonzero(np.isin(interval, bad_intervals)))
-                deviation = write(key_index)
-
-    worst_deg, worst_frame = keyplan.worst_point(frames, deviation)
-    worst_between = worst_frame is not None and not np.isin(np.argmax(deviation), key_index)
-    return TargetResult(label=target.label, from_mode=from_mode, to_mode=to_mode,
-                        keys_before=len(keyed), keys_after=len(key_index),
-                        worst_deviation_deg=worst_deg, worst_frame=worst_frame,
-                        worst_between_keys=bool(worst_between),
-                        worst_at_keys_deg=float(deviation[key_index].max()), frame_range=(start, end))
+    outcome = _convert_all([target], options)[0]
+    if isinstance(outcome, Exception):
+        raise outcome
+    return outcome
 
 
 def convert_targets(targets: Iterable, options: ConversionOptions,
@@ -325,16 +546,14 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
         seen[identity] = [target]
         to_convert.append(identity)
 
-    for done, identity in enumerate(to_convert):
-        if progress is not None:
-            progress(done, len(to_convert))
+    firsts = [seen[identity][0] for identity in to_convert]
+    for identity, outcome in zip(to_convert, _convert_all(firsts, options, progress)):
         target, *sharers = seen[identity]
-        try:
-            report.results.append(convert_target(target, options))
-        except animio.AnimIOError as error:  # checked before, so only a surprise gets here
+        if isinstance(outcome, animio.AnimIOError):
             report.results.append(TargetResult(target.label, target.rotation_mode, options.target_mode,
-                                               status="SKIPPED", reason=str(error)))
+                                               status="SKIPPED", reason=str(outcome)))
             continue
+        report.results.append(outcome)
         for sharer in sharers:
             sharer.set_rotation_mode(options.target_mode)
             report.warnings.append(f"{sharer.label} shares its action with {target.label}: "

@@ -175,6 +175,94 @@ def one_sided_slopes(values_around):
     return left, right
 
 
+def offset_frames(frames, offset=SLOPE_OFFSET):
+    """The frames `offset` before and after each frame, as Blender sees them (rounded to float32).
+
+    Blender evaluates at float32 frames: far from frame 0 an offset of 0.01 frame is rounded by
+    up to a few tenths of a percent, so slopes must divide by the steps actually taken.
+
+    Parameters
+    ----------
+    frames : array_like, shape (K,)
+        Frames that are float32 numbers (key frames and half frames are).
+
+    Returns
+    -------
+    before, after : ndarray, shape (K,)
+        The float32 frames just before and just after.
+    step_before, step_after : ndarray, shape (K,)
+        frames - before and after - frames (positive).
+    """
+    frames = np.asarray(frames, dtype=np.float64)
+    before = (frames - offset).astype(np.float32).astype(np.float64)
+    after = (frames + offset).astype(np.float32).astype(np.float64)
+    return before, after, frames - before, after - frames
+
+
+def curvature_at(frames, track, index):
+    """How strongly a dense track bends at some of its samples: |second divided difference|.
+
+    Measured from each sample's neighbours on the dense grid (at the ends, from the nearest three).
+
+    Parameters
+    ----------
+    frames : array_like, shape (N,)
+        Increasing sample frames, N >= 3 for a measurement (fewer give zeros).
+    track : array_like, shape (N, C)
+        Continuous values at the samples.
+    index : array_like of int, shape (K,)
+
+    Returns
+    -------
+    ndarray, shape (K, C)
+        Per frame squared.
+    """
+    frames = np.asarray(frames, dtype=np.float64)
+    track = np.asarray(track, dtype=np.float64)
+    index = np.asarray(index)
+    if len(frames) < 3:
+        return np.zeros((len(index), track.shape[1]))
+    middle = np.clip(index, 1, len(frames) - 2)
+    h0 = frames[middle] - frames[middle - 1]
+    h1 = frames[middle + 1] - frames[middle]
+    s0 = (track[middle] - track[middle - 1]) / h0[:, None]
+    s1 = (track[middle + 1] - track[middle]) / h1[:, None]
+    return np.abs(2.0 * (s1 - s0) / (h0 + h1)[:, None])
+
+
+def key_slopes(values, before, after, step_before, step_after, curvature):
+    """Slopes per frame on the left and on the right of keys, from one value on each side.
+
+    The one-sided first-order differences differ by about step * curvature where the curve is
+    smooth, and by the kink where it has one. Where they differ by no more than smoothness explains
+    (2 * step * curvature, plus 0.1% of the slope, plus 1e-6), both sides get the central
+    difference, accurate to second order and equal on both sides; at a kink each side keeps its own.
+
+    Parameters
+    ----------
+    values, before, after : array_like, shape (K, C)
+        Continuous values at the keys and at the frames just before and after (:func:`offset_frames`).
+    step_before, step_after : array_like, shape (K,)
+        The frame steps to those samples (positive).
+    curvature : array_like, shape (K, C)
+        Bending of the curve near each key (:func:`curvature_at`), per frame squared.
+
+    Returns
+    -------
+    left, right : ndarray, shape (K, C)
+        Slopes of the curve arriving at and leaving each key.
+    """
+    values, before, after = (np.asarray(v, dtype=np.float64) for v in (values, before, after))
+    step_before = np.asarray(step_before, dtype=np.float64)[:, None]
+    step_after = np.asarray(step_after, dtype=np.float64)[:, None]
+    left = (values - before) / step_before
+    right = (after - values) / step_after
+    central = (after - before) / (step_before + step_after)
+    smooth = (np.abs(right - left)
+              <= 2.0 * np.maximum(step_before, step_after) * np.abs(curvature) + 1e-3 * np.abs(central) + 1e-6)
+    return np.where(smooth, central, left), np.where(smooth, central, right)
+
+
 def hermite_handles(key_frames, values, left_slope, right_slope):
     """Bezier handles that give each key the curve's own tangents (cubic Hermite segments).
 

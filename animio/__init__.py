@@ -14,7 +14,7 @@ Reading (``reading``)
     inspect_rotation, RotationAnimationInfo
 Evaluation (``evaluation``, pure numpy core in ``curve_eval``)
     evaluate_fcurves, evaluate_rotation, normalize_rotation, rotation_keyed_frames,
-    CurveKeys, evaluate_curves
+    RotationSource, RotationSourceGroup, CurveKeys, PreparedCurves, evaluate_curves
 Writing (``writing``)
     write_rotation, write_rotation_channels, keys_from_arrays, WriteResult
 Errors (``errors``)
@@ -30,6 +30,7 @@ from .curve_eval import (
     HANDLE_TYPE_VALUES,
     INTERPOLATION_VALUES,
     CurveKeys,
+    PreparedCurves,
     evaluate_curve,
     evaluate_curves,
     keyed_frames_union,
@@ -38,7 +39,7 @@ from .errors import AnimIOError, InvalidKeysError, NotEditableError
 
 _BPY_MODULE_OF = {
     **dict.fromkeys(("evaluate_fcurves", "evaluate_rotation", "normalize_rotation",
-                     "rotation_keyed_frames"), "evaluation"),
+                     "rotation_keyed_frames", "RotationSource", "RotationSourceGroup"), "evaluation"),
     **dict.fromkeys(("RotationAnimationInfo", "RotationKeys", "inspect_rotation",
                      "read_fcurve_keys", "read_rotation_keys", "rotation_fcurves"), "reading"),
     **dict.fromkeys(("AXIS_ANGLE", "EULER_ORDERS", "OBJECT_TRANSFORMS_GROUP", "QUATERNION",
@@ -65,10 +66,10 @@ def __dir__():
 
 __all__ = [
     "AnimIOError", "NotEditableError", "InvalidKeysError",
-    "CurveKeys", "evaluate_curve", "evaluate_curves", "keyed_frames_union",
+    "CurveKeys", "PreparedCurves", "evaluate_curve", "evaluate_curves", "keyed_frames_union",
     "INTERPOLATION_VALUES", "HANDLE_TYPE_VALUES", "EASING_VALUES",
     "evaluate_fcurves", "evaluate_rotation", "normalize_rotation", "rotation_keyed_frames",
-    "RotationAnimationInfo", "RotationKeys", "inspect_rotation", "read_fcurve_keys",
+    "RotationSource", "RotationSourceGroup", "RotationAnimationInfo", "RotationKeys", "inspect_rotation", "read_fcurve_keys",
     "read_rotation_keys", "rotation_fcurves",
     "QUATERNION", "AXIS_ANGLE", "EULER_ORDERS", "ROTATION_MODES", "ROTATION_PROPERTIES",
     "OBJECT_TRANSFORMS_GROUP", "RotationTarget", "channel_count", "object_and_bone_targets",

@@ -30,6 +30,7 @@ __all__ = [
     "LINEAR",
     "BEZIER",
     "CurveKeys",
+    "PreparedCurves",
     "evaluate_curve",
     "evaluate_curves",
     "keyed_frames_union",
@@ -141,18 +142,76 @@ def evaluate_curves(curves: Sequence[CurveKeys], frames) -> tuple[np.ndarray, np
         NaN where ``needs_fallback`` is True.
     needs_fallback : ndarray of bool, shape (C, N)
     """
-    frames32 = np.asarray(frames, dtype=np.float64).astype(np.float32).reshape(-1)
-    curve_count, frame_count = len(curves), frames32.shape[0]
-    values = np.zeros((curve_count, frame_count), dtype=np.float64)
-    needs_fallback = np.zeros((curve_count, frame_count), dtype=bool)
-    keyed = [i for i, curve in enumerate(curves) if curve.key_count > 0]
-    if not keyed or frame_count == 0:
-        return values, needs_fallback  # curves without keys stay 0.0, like FCurve.evaluate
-    table = _SegmentTable([curves[i] for i in keyed])
-    keyed_values, keyed_fallback = table.evaluate(frames32)
-    values[keyed] = keyed_values
-    needs_fallback[keyed] = keyed_fallback
-    return values, needs_fallback
+    values, needs_fallback = PreparedCurves(curves).evaluate(frames)
+    return np.ascontiguousarray(values), np.ascontiguousarray(needs_fallback)
+
+
+class PreparedCurves:
+    """Curves made ready once for evaluation at many sets of frames.
+
+    The per-segment work of :func:`evaluate_curves` (handle correction, the cubic's coefficients)
+    is done here once; each :meth:`evaluate` then only looks segments up and solves for the frames.
+    Holds copies of the key data only: it keeps working after the F-curves it was read from are gone.
+
+    Parameters
+    ----------
+    curves : sequence of CurveKeys, length C
+        As for :func:`evaluate_curves`.
+    """
+
+    def __init__(self, curves: Sequence[CurveKeys]):
+        self.curve_count = len(curves)
+        self._keyed = [i for i, curve in enumerate(curves) if curve.key_count > 0]
+        self._table = _SegmentTable([curves[i] for i in self._keyed]) if self._keyed else None
+
+    @property
+    def may_need_fallback(self) -> bool:
+        """Whether some segment is left to ``FCurve.evaluate`` (an easing, overlapping handles, ...).
+
+        When False, :meth:`structural_fallback` is False everywhere; :meth:`evaluate` can then still
+        flag a pair only if Blender's cubic solver finds no root there, which a monotonic segment
+        does not give.
+        """
+        return self._table is not None and bool(np.any(self._table.kind == _FALLBACK))
+
+    def evaluate(self, frames, *, frame_major: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Values and fallback flags at `frames`, as :func:`evaluate_curves` returns them.
+
+        Parameters
+        ----------
+        frames : array_like, shape (N,)
+        frame_major : bool
+            Return C-contiguous arrays of shape (N, C) instead (one row per frame).
+
+        Returns
+        -------
+        values : ndarray of float64, shape (C, N)
+            NaN where ``needs_fallback`` is True.
+        needs_fallback : ndarray of bool, shape (C, N)
+        """
+        frames32 = np.asarray(frames, dtype=np.float64).astype(np.float32).reshape(-1)
+        shape = (frames32.shape[0], self.curve_count)
+        if self._table is None or frames32.shape[0] == 0:
+            # curves without keys stay 0.0, like FCurve.evaluate
+            values, needs_fallback = np.zeros(shape), np.zeros(shape, dtype=bool)
+        elif len(self._keyed) == self.curve_count:
+            values, needs_fallback = self._table.evaluate(frames32)
+        else:
+            values, needs_fallback = np.zeros(shape), np.zeros(shape, dtype=bool)
+            values[:, self._keyed], needs_fallback[:, self._keyed] = self._table.evaluate(frames32)
+        return (values, needs_fallback) if frame_major else (values.T, needs_fallback.T)
+
+    def structural_fallback(self, frames) -> np.ndarray:
+        """Which (curve, frame) pairs fall in a segment this module leaves to Blender, shape (C, N).
+
+        The cheap part of :meth:`evaluate`: no value is computed. Use it to evaluate those pairs
+        with ``FCurve.evaluate`` while the F-curves still exist.
+        """
+        frames32 = np.asarray(frames, dtype=np.float64).astype(np.float32).reshape(-1)
+        mask = np.zeros((frames32.shape[0], self.curve_count), dtype=bool)
+        if self.may_need_fallback and frames32.shape[0]:
+            mask[:, self._keyed] = self._table.structural_fallback(frames32)
+        return mask.T
 
 
 def keyed_frames_union(curves: Sequence[Optional[CurveKeys]]) -> np.ndarray:
@@ -173,8 +232,18 @@ def keyed_frames_union(curves: Sequence[Optional[CurveKeys]]) -> np.ndarray:
     return np.unique(frames[np.isfinite(frames)])
 
 
-# Kinds of segment in _SegmentTable.
-_LINE, _CUBIC, _QUADRATIC, _FALLBACK = 0, 1, 2, 3
+# Kinds of segment in _SegmentTable. _LINEAR_X: a Bezier segment whose x(t) is a straight line but
+# for float32 rounding (its handles sit at a third of the segment in time, as Blender's auto
+# handles on F-curves and Rotation Doctor's Hermite keys do); t then needs no cubic formula.
+_LINE, _CUBIC, _QUADRATIC, _FALLBACK, _LINEAR_X = 0, 1, 2, 3, 4
+# x(t) = x0 + c1 t + c2 t^2 + c3 t^3 counts as a line when r = (|c2| + |c3|) / c1 <= this. Newton
+# steps from t = (frame - x0) / c1 then converge at once: the first error is below 1.01 r, and
+# each step leaves about 3 r times the square of the error before it, so one step is within 1e-8
+# of the root for r <= 1e-3 and two for r <= 3e-2 (Blender rounds t to float32 after its solve).
+# Handles at thirds give c2 and c3 of float32 rounding size, about 1e-7 of the frame number: so
+# segments down to 0.03 frames long near frame 2000, 0.3 near frame 20000.
+_LINEAR_X_NONLINEARITY = 3e-2
+_ONE_NEWTON_STEP = 1e-3
 
 
 class _SegmentTable:
@@ -185,184 +254,261 @@ class _SegmentTable:
     or after the last key, and 1 <= j < K the segment that starts at key j - 1. Per pair (curve,
     frame) there is then only a lookup and a few array operations; Blender's per-segment work
     (handle correction, the cubic's coefficients and what only depends on them) is done here.
+
+    The keys are laid out *padded*: row base[c] is a placeholder and rows base[c] + 1 ... base[c] + K
+    hold curve c's keys, so that extended segment j starts at row j and ends at row j + 1, and the
+    work on all segments is done on contiguous slices (no gathers).
     """
 
     def __init__(self, curves: Sequence[CurveKeys]):
         counts = np.array([c.key_count for c in curves], dtype=np.int64)
-        self.curve_count = len(curves)
-        self.key_frames = [np.asarray(c.co, dtype=np.float32)[:, 0] for c in curves]
-        co = np.concatenate([np.asarray(c.co, dtype=np.float32) for c in curves])
-        left = np.concatenate([np.asarray(c.handle_left, dtype=np.float32) for c in curves])
-        right = np.concatenate([np.asarray(c.handle_right, dtype=np.float32) for c in curves])
-        ipo = np.concatenate([np.asarray(c.interpolation, dtype=np.int64) for c in curves])
+        self.curve_count = curve_count = len(curves)
+        key_start = np.concatenate([[0], np.cumsum(counts)[:-1]])  # first key of each curve
+        self.base = base = key_start + np.arange(curve_count)  # first extended segment of each curve
+        total = int(counts.sum()) + curve_count
+
+        starts = (base + 1).tolist()
+
+        def padded(name, dtype):
+            """The (frame, value) columns of one array of every curve, padded, as `dtype`."""
+            columns = np.zeros((2, total + 1), dtype=dtype)
+            for first, curve in zip(starts, curves):  # slices: faster than a scatter
+                columns[:, first:first + curve.key_count] = np.asarray(getattr(curve, name)).T
+            return columns  # float32: rounded here, as Blender stores them
+
+        px, py = padded("co", np.float32)
+        plx, ply = padded("handle_left", np.float32)
+        prx, pry = padded("handle_right", np.float32)
+        pipo = np.zeros(total + 1, dtype=np.int64)
+        for first, curve in zip(starts, curves):
+            pipo[first:first + curve.key_count] = curve.interpolation
+        is_key = np.ones(total + 1, dtype=bool)
+        is_key[base] = False
+        is_key[total] = False
+        # Curves keyed on the same frames (the channels of one rotation, often whole rigs) share
+        # the search for each frame's segment and the test for frames on keys.
+        self.key_frame_groups = []  # (key frames, indices of the curves keyed on them)
+        for c, (b, k) in enumerate(zip(base.tolist(), counts.tolist())):
+            key_frames = px[b + 1:b + 1 + k]
+            for group_frames, members in self.key_frame_groups:
+                if group_frames.shape == key_frames.shape and np.array_equal(group_frames, key_frames):
+                    members.append(c)
+                    break
+            else:
+                self.key_frame_groups.append((key_frames, [c]))
+        self.key_frame_groups = [(frames, np.array(members)) for frames, members in self.key_frame_groups]
         linear_extrapolation = np.array([bool(c.linear_extrapolation) for c in curves])
 
-        key_start = np.concatenate([[0], np.cumsum(counts)[:-1]])  # first key of each curve
-        self.base = key_start + np.arange(self.curve_count)  # first extended segment of each curve
-        total = int(counts.sum()) + self.curve_count
-        curve_of_key = np.repeat(np.arange(self.curve_count), counts)
-        first_key, last_key = key_start, key_start + counts - 1
-
         # Curves Blender must evaluate itself: NaN key frames, or keys not in increasing order.
-        x, y = co[:, 0], co[:, 1]
-        bad_key = ~np.isfinite(x)
-        not_increasing = np.diff(x) <= 0
-        not_increasing &= curve_of_key[1:] == curve_of_key[:-1]
-        bad_key[1:] |= not_increasing
-        bad_curve = np.zeros(self.curve_count, dtype=bool)
-        np.logical_or.at(bad_curve, curve_of_key, bad_key)
+        interior = is_key[:-1] & is_key[1:]  # segment j runs from the key at row j to row j + 1
+        with np.errstate(invalid="ignore"):
+            bad_row = (is_key & ~np.isfinite(px))
+            bad_row[1:] |= interior & ~(px[1:] > px[:-1])
+        bad_curve = np.add.reduceat(bad_row[:-1], base) > 0 if curve_count else np.zeros(0, dtype=bool)
 
-        self.kind = np.full(total, _LINE, dtype=np.int8)
-        self.x_start = np.zeros(total, dtype=np.float32)
         # Segments that are lines: value = change * (frame - x_start) / duration + line_value, all
         # in float32 and in that order, because that is how Blender rounds (duration 1 off the keys).
-        self.line_value = np.zeros(total, dtype=np.float32)
+        v1x, v1y, v4x, v4y = px[:-1], py[:-1], px[1:], py[1:]
+        ipo = pipo[:-1]
+        self.x_start = v1x.copy()
+        self.line_value = v1y.copy()
         self.line_change = np.zeros(total, dtype=np.float32)
         self.line_duration = np.ones(total, dtype=np.float32)
-        self.interior = np.zeros(total, dtype=bool)
-        self.x_end = np.full(total, np.nan, dtype=np.float32)  # the key ending the segment, if any
-        self.y_end = np.zeros(total, dtype=np.float32)
-
-        # Before the first key and after the last: fcurve_eval_keyframes_extrapolate.
-        before, after = self.base, self.base + counts
-        for entry, end, neighbour, handles in ((before, first_key, first_key + 1, left),
-                                               (after, last_key, last_key - 1, right)):
-            self.x_start[entry] = x[end]
-            self.line_value[entry] = y[end]
-            slope = np.zeros(self.curve_count, dtype=np.float32)
-            extrapolate = linear_extrapolation & (ipo[end] != CONSTANT)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                # LINEAR end key: towards the neighbouring key (a single key has none: flat).
-                lin = extrapolate & (ipo[end] == LINEAR) & (counts > 1)
-                nb = np.where(lin, neighbour, end)
-                span = x[nb] - x[end]
-                slope = np.where(lin & (span != 0), (y[nb] - y[end]) / span, slope)
-                # Any other interpolation (BEZIER and the easings): the outer handle's slope.
-                other = extrapolate & (ipo[end] != LINEAR)
-                span = x[end] - handles[end, 0]
-                slope = np.where(other & (span != 0), (y[end] - handles[end, 1]) / span, slope)
-            self.line_change[entry] = slope
+        self.y_end = v4y.copy()
 
         # Interior segments: from key i to key i + 1 of the same curve.
-        start = np.nonzero(curve_of_key[:-1] == curve_of_key[1:])[0] if co.shape[0] > 1 else np.zeros(0, int)
-        stop = start + 1
-        entry = start + curve_of_key[start] + 1
-        self.interior[entry] = True
-        self.x_start[entry] = x[start]
-        self.line_value[entry] = y[start]
-        self.x_end[entry] = x[stop]
-        self.y_end[entry] = y[stop]
-        duration = x[stop] - x[start]
-        seg_ipo = ipo[start]
-        kind = np.full(start.shape[0], _FALLBACK, dtype=np.int8)  # the easings, unless below
-        kind[(seg_ipo == CONSTANT) | (duration == 0)] = _LINE  # slope 0: the first key's value
-        linear = (seg_ipo == LINEAR) & (duration != 0)
+        duration = v4x - v1x
+        kind = np.full(total, _FALLBACK, dtype=np.int8)  # the easings, unless below
+        kind[(ipo == CONSTANT) | (duration == 0)] = _LINE  # slope 0: the first key's value
+        linear = np.nonzero(interior & (ipo == LINEAR) & (duration != 0))[0]
         kind[linear] = _LINE
-        self.line_change[entry[linear]] = (y[stop] - y[start])[linear]
-        self.line_duration[entry[linear]] = duration[linear]
-        bezier = np.nonzero((seg_ipo == BEZIER) & (duration != 0))[0]
-        kind[bezier] = self._prepare_bezier(entry[bezier], co, left, right, start[bezier], stop[bezier])
-        self.kind[entry] = kind
-        self.kind[np.repeat(bad_curve, counts + 1)] = _FALLBACK
+        self.line_change[linear] = (v4y - v1y)[linear]
+        self.line_duration[linear] = duration[linear]
+        bezier = interior & (ipo == BEZIER) & (duration != 0)
+        self._prepare_bezier(kind, bezier, v1x, v1y, prx[:-1], pry[:-1], plx[1:], ply[1:], v4x, v4y)
 
-    def _prepare_bezier(self, entry, co, left, right, start, stop):
-        """Blender's per-segment Bezier work, in float32 like Blender; returns each segment's kind."""
-        v1x, v1y = co[start, 0], co[start, 1]
-        v2x, v2y = right[start, 0], right[start, 1]
-        v3x, v3y = left[stop, 0], left[stop, 1]
-        v4x, v4y = co[stop, 0], co[stop, 1]
+        # Before the first key and after the last: fcurve_eval_keyframes_extrapolate.
+        first_key, last_key = base + 1, base + counts  # their rows
+        before, after = base, base + counts
+        for entry, end, neighbour, hx, hy in ((before, first_key, first_key + 1, plx, ply),
+                                              (after, last_key, last_key - 1, prx, pry)):
+            kind[entry] = _LINE
+            self.x_start[entry] = px[end]
+            self.line_value[entry] = py[end]
+            self.line_duration[entry] = 1.0
+            slope = np.zeros(curve_count, dtype=np.float32)
+            extrapolate = linear_extrapolation & (pipo[end] != CONSTANT)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                # LINEAR end key: towards the neighbouring key (a single key has none: flat).
+                lin = extrapolate & (pipo[end] == LINEAR) & (counts > 1)
+                nb = np.where(lin, neighbour, end)
+                span = px[nb] - px[end]
+                slope = np.where(lin & (span != 0), (py[nb] - py[end]) / span, slope)
+                # Any other interpolation (BEZIER and the easings): the outer handle's slope.
+                other = extrapolate & (pipo[end] != LINEAR)
+                span = px[end] - hx[end]
+                slope = np.where(other & (span != 0), (py[end] - hy[end]) / span, slope)
+            self.line_change[entry] = slope
+        kind[np.repeat(bad_curve, counts + 1)] = _FALLBACK
+        self.kind = kind
 
-        flat = ((np.abs(v1y - v4y) < _F32_EPSILON) & (np.abs(v2y - v3y) < _F32_EPSILON)
-                & (np.abs(v3y - v4y) < _F32_EPSILON))
+    def _prepare_bezier(self, kind, bezier, v1x, v1y, v2x, v2y, v3x, v3y, v4x, v4y):
+        """Blender's per-segment Bezier work, in float32 like Blender, for the `bezier` segments.
 
-        # BKE_fcurve_correct_bezpart: each handle on its own is shortened to the segment's length.
-        h1x, h1y = v1x - v2x, v1y - v2y
-        h2x, h2y = v4x - v3x, v4y - v3y
-        length = v4x - v1x
-        len1, len2 = np.abs(h1x), np.abs(h2x)
-        has_length = (len1 + len2) != 0
-        shorten1 = has_length & (len1 > length)
-        shorten2 = has_length & (len2 > length)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # where() drops those lanes
-            fac1 = length / len1
-            fac2 = length / len2
-            v2x = np.where(shorten1, v1x - fac1 * h1x, v2x)
-            v2y = np.where(shorten1, v1y - fac1 * h1y, v2y)
-            v3x = np.where(shorten2, v4x - fac2 * h2x, v3x)
-            v3y = np.where(shorten2, v4y - fac2 * h2y, v3y)
+        Sets their `kind`. Works on all segments at once (contiguous) when most are Bezier, else on
+        those alone; the results of the others are not used.
+        """
+        total = kind.shape[0]
+        selection = np.nonzero(bezier)[0]
+        if selection.size == 0:
+            return
+        if selection.size * 2 < total:
+            v1x, v1y, v2x, v2y, v3x, v3y, v4x, v4y = (
+                v[selection] for v in (v1x, v1y, v2x, v2y, v3x, v3y, v4x, v4y))
+            select = selection
+        else:
+            select = slice(None)
 
-        # x(t) is monotonic when both handles point into the segment and do not cross in time.
-        # Otherwise Blender takes the first root its solver happens to find: leave those to it.
-        monotonic = (v2x >= v1x) & (v3x <= v4x) & (v2x <= v3x)
-
-        # findzero's coefficients, in float32 as Blender computes them (c0 depends on the frame).
-        c1 = (np.float32(3.0) * (v2x - v1x)).astype(np.float64)
-        c2 = (np.float32(3.0) * (v1x - np.float32(2.0) * v2x + v3x)).astype(np.float64)
-        c3 = (v4x - v1x + np.float32(3.0) * (v2x - v3x)).astype(np.float64)
-        # What solve_cubic computes from them before it needs the frame (c3 != 0):
-        # a = c2 / (3 c3), p = c1 / (3 c3) - a^2, q = (2 a^3 - a c1 / c3) / 2 + c0 / (2 c3).
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            a = c2 / c3 / 3.0
-            b = c1 / c3
-            p = b / 3.0 - a * a
-            self._store(entry, cubic_a=a, cubic_q_base=(2.0 * a * a * a - a * b) / 2.0,
-                        cubic_half_inv_c3=0.5 / c3, cubic_p3=p * p * p,
-                        cubic_inv_sqrt_neg_p3=1.0 / np.sqrt(-(p * p * p)),
-                        cubic_sqrt_neg_p=np.sqrt(-p), quad_c1=c1, quad_c2=c2)
-        self._store(entry, x_first=v1x)
-        # berekeny's coefficients of y(t), in float32.
-        self._store(entry, y0=v1y, y1=np.float32(3.0) * (v2y - v1y),
-                    y2=np.float32(3.0) * (v1y - np.float32(2.0) * v2y + v3y),
-                    y3=v4y - v1y + np.float32(3.0) * (v2y - v3y))
+            # Blender's shortcut for flat segments (all four values within FLT_EPSILON): the first
+            # key's value. Tested on the few candidates only.
+            flat = np.nonzero(np.abs(v1y - v4y) < _F32_EPSILON)[0]
+            flat = flat[(np.abs(v2y[flat] - v3y[flat]) < _F32_EPSILON) & (np.abs(v3y[flat] - v4y[flat]) < _F32_EPSILON)]
 
-        kind = np.where(c3 != 0.0, _CUBIC, _QUADRATIC).astype(np.int8)
-        kind[~monotonic] = _FALLBACK
-        kind[flat] = _LINE  # Blender's shortcut: the first key's value
-        return kind
+            # BKE_fcurve_correct_bezpart: each handle on its own is shortened to the segment's length
+            # (a handle longer than it has a length; Blender's test that one of them does is implied).
+            length = v4x - v1x
+            len1, len2 = np.abs(v1x - v2x), np.abs(v4x - v3x)
+            shorten1 = np.nonzero(len1 > length)[0]
+            shorten2 = np.nonzero(len2 > length)[0]
+            if shorten1.size:
+                fac = length[shorten1] / len1[shorten1]
+                v2x, v2y = v2x.copy(), v2y.copy()
+                v2x[shorten1] = v1x[shorten1] - fac * (v1x[shorten1] - v2x[shorten1])
+                v2y[shorten1] = v1y[shorten1] - fac * (v1y[shorten1] - v2y[shorten1])
+            if shorten2.size:
+                fac = length[shorten2] / len2[shorten2]
+                v3x, v3y = v3x.copy(), v3y.copy()
+                v3x[shorten2] = v4x[shorten2] - fac * (v4x[shorten2] - v3x[shorten2])
+                v3y[shorten2] = v4y[shorten2] - fac * (v4y[shorten2] - v3y[shorten2])
 
-    def _store(self, entry, **arrays):
-        total = self.kind.shape[0]
+            # x(t) is monotonic when both handles point into the segment and do not cross in time.
+            # Otherwise Blender takes the first root its solver happens to find: leave those to it.
+            monotonic = (v2x >= v1x) & (v3x <= v4x) & (v2x <= v3x)
+            # findzero's coefficients, in float32 as Blender computes them (c0 depends on the frame).
+            c1 = (np.float32(3.0) * (v2x - v1x)).astype(np.float64)
+            c2 = (np.float32(3.0) * (v1x - np.float32(2.0) * v2x + v3x)).astype(np.float64)
+            c3 = (v4x - v1x + np.float32(3.0) * (v2x - v3x)).astype(np.float64)
+            nonlinearity = np.abs(c2) + np.abs(c3)
+            self._store(select, total, x_c1=c1, x_c2=c2, x_c3=c3, x_d2=2.0 * c2, x_d3=3.0 * c3,
+                        x_two_steps=nonlinearity > _ONE_NEWTON_STEP * c1)
+            segment_kind = np.where(c3 != 0.0, _CUBIC, _QUADRATIC).astype(np.int8)
+            # Handles at a third of the segment in time: x(t) is (nearly) the line x0 + c1 t.
+            segment_kind[nonlinearity <= _LINEAR_X_NONLINEARITY * c1] = _LINEAR_X
+            segment_kind[~monotonic] = _FALLBACK
+            # What solve_cubic computes from them before it needs the frame (c3 != 0), for the
+            # segments that need Cardano's formula:
+            # a = c2 / (3 c3), p = c1 / (3 c3) - a^2, q = (2 a^3 - a c1 / c3) / 2 + c0 / (2 c3).
+            cubic = np.nonzero(segment_kind == _CUBIC)[0]
+            if cubic.size:
+                c1, c2, c3 = c1[cubic], c2[cubic], c3[cubic]
+                a = c2 / c3 / 3.0
+                b = c1 / c3
+                p = b / 3.0 - a * a
+                self._store(np.arange(total)[select][cubic], total, cubic_a=a,
+                            cubic_q_base=(2.0 * a * a * a - a * b) / 2.0, cubic_half_inv_c3=0.5 / c3,
+                            cubic_p3=p * p * p, cubic_inv_sqrt_neg_p3=1.0 / np.sqrt(-(p * p * p)),
+                            cubic_sqrt_neg_p=np.sqrt(-p))
+            # berekeny's coefficients of y(t), in float32.
+            self._store(select, total, y0=v1y, y1=np.float32(3.0) * (v2y - v1y),
+                        y2=np.float32(3.0) * (v1y - np.float32(2.0) * v2y + v3y),
+                        y3=v4y - v1y + np.float32(3.0) * (v2y - v3y))
+        segment_kind[flat] = _LINE  # Blender's shortcut: the first key's value
+        if isinstance(select, slice):
+            kind[bezier] = segment_kind[bezier]
+        else:
+            kind[select] = segment_kind
+
+    def _store(self, select, total, **arrays):
         for name, values in arrays.items():
-            if not hasattr(self, name):
-                setattr(self, name, np.zeros(total, dtype=values.dtype))
-            getattr(self, name)[entry] = values
+            if isinstance(select, slice):
+                setattr(self, name, values)  # computed for every segment already
+            else:
+                array = np.zeros(total, dtype=values.dtype)
+                array[select] = values
+                setattr(self, name, array)
+
+    def _entries(self, frames32: np.ndarray):
+        """Per (frame, curve) pair, flattened frame-major: its extended segment, and whether the
+        frame is on the key that ends (near_end) or else starts (near_start) an interior segment.
+
+        Blender's binary search treats a frame within 0.0001 of a key as on it. Curves with the
+        same key frames share the search.
+        """
+        shape = (frames32.shape[0], self.curve_count)
+        entry = np.empty(shape, dtype=np.int64)
+        near_end = np.empty(shape, dtype=bool)
+        near_start = np.empty(shape, dtype=bool)
+        for key_frames, members in self.key_frame_groups:
+            j = np.searchsorted(key_frames, frames32, side="right")  # keys at or before each frame
+            count = key_frames.shape[0]
+            interior = (j >= 1) & (j < count)
+            with np.errstate(invalid="ignore"):
+                on_end = interior & (key_frames[np.minimum(j, count - 1)] - frames32 <= _KEY_SNAP_THRESHOLD)
+                on_start = interior & ~on_end & (frames32 - key_frames[np.maximum(j - 1, 0)] <= _KEY_SNAP_THRESHOLD)
+            if len(self.key_frame_groups) == 1:  # every curve keyed on the same frames
+                return ((j[:, None] + self.base[None, :]).ravel(), np.repeat(on_end, self.curve_count),
+                        np.repeat(on_start, self.curve_count))
+            entry[:, members] = j[:, None] + self.base[None, members]
+            near_end[:, members] = on_end[:, None]
+            near_start[:, members] = on_start[:, None]
+        return entry.ravel(), near_end.ravel(), near_start.ravel()
+
+    def structural_fallback(self, frames32: np.ndarray) -> np.ndarray:
+        """Pairs in segments left to Blender (not on a key), shape (N, C)."""
+        entry, near_end, near_start = self._entries(frames32)
+        fallback = (self.kind[entry] == _FALLBACK) & ~near_end & ~near_start
+        return fallback.reshape(frames32.shape[0], self.curve_count)
 
     def evaluate(self, frames32: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Values and fallback flags of every curve at every frame, shape (C, N) each."""
+        """Values and fallback flags of every curve at every frame, shape (N, C) each."""
+        entry, near_end, near_start = self._entries(frames32)
         frame_count = frames32.shape[0]
-        entry = np.empty((self.curve_count, frame_count), dtype=np.int64)
-        for c, key_frames in enumerate(self.key_frames):  # one O(N log K) call per curve
-            entry[c] = np.searchsorted(key_frames, frames32, side="right")
-        entry += self.base[:, None]
-        entry = entry.ravel()
-        f32 = np.broadcast_to(frames32, (self.curve_count, frame_count)).ravel()
-
+        f32 = np.repeat(frames32, self.curve_count)
         kind = self.kind[entry]
-        from_start = f32 - self.x_start[entry]  # float32, as Blender's `time`
-        values = (self.line_change[entry] * from_start / self.line_duration[entry]
-                  + self.line_value[entry]).astype(np.float64)
+        values = np.empty(entry.shape[0], dtype=np.float64)
 
-        # On a key (Blender's 0.0001-frame binary-search threshold): that key's value, exactly.
-        near_end = np.abs(f32 - self.x_end[entry]) <= _KEY_SNAP_THRESHOLD  # NaN x_end: False
-        near_start = ~near_end & self.interior[entry] & (np.abs(from_start) <= _KEY_SNAP_THRESHOLD)
-        on_key = near_end | near_start
-        fallback = (kind == _FALLBACK) & ~on_key
-
-        for solver, solver_kind in ((self._solve_cubic, _CUBIC), (self._solve_quadratic, _QUADRATIC)):
-            pairs = np.nonzero((kind == solver_kind) & ~on_key)[0]
+        # On a key: that key's value, exactly, and no solve. (Index arrays, not masks, from here:
+        # numpy's masked indexing is slow on patterns such as every other frame.)
+        off_key = ~(near_end | near_start)
+        fallback = np.nonzero((kind == _FALLBACK) & off_key)[0]
+        lines = np.nonzero(kind == _LINE)[0]
+        if lines.size:
+            seg = entry[lines]
+            from_start = f32[lines] - self.x_start[seg]  # float32, as Blender's `time`
+            values[lines] = self.line_change[seg] * from_start / self.line_duration[seg] + self.line_value[seg]
+        unsolved = []
+        for solver, solver_kind in ((self._solve_linear_x, _LINEAR_X), (self._solve_cubic, _CUBIC),
+                                    (self._solve_quadratic, _QUADRATIC)):
+            pairs = np.nonzero((kind == solver_kind) & off_key)[0]
             if pairs.size:
                 seg = entry[pairs]
                 # findzero's c0 = q0 - x, a float32 difference in Blender.
-                c0 = (self.x_first[seg] - f32[pairs]).astype(np.float64)
+                c0 = (self.x_start[seg] - f32[pairs]).astype(np.float64)
                 t, found = solver(seg, c0)
                 values[pairs] = self._y(seg, t.astype(np.float32))
-                fallback[pairs[~found]] = True
+                unsolved.append(pairs[~found])
 
-        values[near_end] = self.y_end[entry[near_end]]
-        values[near_start] = self.line_value[entry[near_start]]
+        on_end = np.nonzero(near_end)[0]
+        values[on_end] = self.y_end[entry[on_end]]
+        on_start = np.nonzero(near_start)[0]
+        values[on_start] = self.line_value[entry[on_start]]
+        fallback = np.concatenate([fallback] + unsolved)
         values[fallback] = np.nan
-        shape = (self.curve_count, frame_count)
-        return values.reshape(shape), fallback.reshape(shape)
+        needs_fallback = np.zeros(entry.shape[0], dtype=bool)
+        needs_fallback[fallback] = True
+        shape = (frame_count, self.curve_count)
+        return values.reshape(shape), needs_fallback.reshape(shape)
 
     def _y(self, seg, t):
         """berekeny: y(t) in float32, as Blender evaluates it."""
@@ -404,9 +550,45 @@ class _SegmentTable:
         return np.where(found, root, 0.0), found
 
     def _solve_quadratic(self, seg, c0):
-        """solve_cubic when c3 == 0 (handles at exact thirds, for example): the general port."""
+        """solve_cubic when c3 == 0: the general port."""
         zeros = np.zeros_like(c0)
-        return _solve_cubic_first_root(c0, self.quad_c1[seg], self.quad_c2[seg], zeros)
+        return _solve_cubic_first_root(c0, self.x_c1[seg], self.x_c2[seg], zeros)
+
+    def _solve_linear_x(self, seg, c0):
+        """The root of Blender's cubic where x(t) is nearly a line: Newton from the line.
+
+        The same cubic as solve_cubic's (the float32 coefficients), so the same root, within 1e-8
+        (see _LINEAR_X_NONLINEARITY): one step, two where the segment needs them. Pairs whose root
+        is outside [0, 1] take solve_cubic.
+        """
+        c1, c2, c3 = self.x_c1[seg], self.x_c2[seg], self.x_c3[seg]
+        d2, d3 = self.x_d2[seg], self.x_d3[seg]
+        t = _newton_step(-c0 / c1, c0, c1, c2, c3, d2, d3)
+        again = np.nonzero(self.x_two_steps[seg])[0]
+        if again.size:
+            t[again] = _newton_step(t[again], c0[again], c1[again], c2[again], c3[again], d2[again], d3[again])
+        found = _accepted(t)
+        if not found.all():
+            rest = np.nonzero(~found)[0]
+            t[rest], found[rest] = _solve_cubic_first_root(c0[rest], c1[rest], c2[rest], c3[rest])
+        return np.where(found, t, 0.0), found
+
+
+def _newton_step(t, c0, c1, c2, c3, d2, d3):
+    """t - x(t) / x'(t) for x(t) = c0 + c1 t + c2 t^2 + c3 t^3 (d2 = 2 c2, d3 = 3 c3); t is reused."""
+    value = c3 * t
+    value += c2
+    value *= t
+    value += c1
+    value *= t
+    value += c0
+    slope = d3 * t
+    slope += d2
+    slope *= t
+    slope += c1
+    value /= slope
+    t -= value
+    return t
 
 
 def _accepted(root):

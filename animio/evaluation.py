@@ -12,8 +12,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from .curve_eval import evaluate_curves, keyed_frames_union
-from .reading import read_fcurve_keys, rotation_fcurves
+from .curve_eval import PreparedCurves, evaluate_curves, keyed_frames_union
+from .reading import RotationKeys, read_fcurve_keys, rotation_fcurves
 from .targets import AXIS_ANGLE, QUATERNION, RotationTarget
 
 __all__ = [
@@ -21,6 +21,8 @@ __all__ = [
     "evaluate_rotation",
     "normalize_rotation",
     "rotation_keyed_frames",
+    "RotationSource",
+    "RotationSourceGroup",
 ]
 
 # Blender's normalize_v3 treats an axis with a squared length at or below this as zero.
@@ -71,16 +73,27 @@ def normalize_rotation(values: np.ndarray, mode: str) -> np.ndarray:
     -------
     ndarray of float64, same shape
     """
-    values = np.array(values, dtype=np.float64)
+    return _normalize_in_place(np.array(values, dtype=np.float64), mode)
+
+
+def _normalize_in_place(values: np.ndarray, mode: str) -> np.ndarray:
+    """normalize_rotation on a C-contiguous float64 array of shape (N, C), in place; returns it."""
     if mode == QUATERNION:
-        norm = np.linalg.norm(values, axis=1)
+        # |q| summed column by column (the order np.linalg.norm uses), without its slow reduction.
+        norm = np.sqrt(values[:, 0] * values[:, 0] + values[:, 1] * values[:, 1]
+                       + values[:, 2] * values[:, 2] + values[:, 3] * values[:, 3])
         zero = norm == 0.0
-        values[~zero] /= norm[~zero, None]
-        values[zero] = (0.0, 1.0, 0.0, 0.0)
+        if zero.any():
+            norm[zero] = 1.0
+            values /= norm[:, None]
+            values[zero] = (0.0, 1.0, 0.0, 0.0)
+        else:
+            values /= norm[:, None]
     elif mode == AXIS_ANGLE:
-        squared = np.einsum("ij,ij->i", values[:, 1:], values[:, 1:])
+        squared = values[:, 1] * values[:, 1] + values[:, 2] * values[:, 2] + values[:, 3] * values[:, 3]
         zero = squared <= _ZERO_AXIS_SQUARED
-        values[~zero, 1:] /= np.sqrt(squared[~zero])[:, None]
+        squared[zero] = 1.0
+        values[:, 1:] /= np.sqrt(squared)[:, None]
         values[zero] = (0.0, 0.0, 1.0, 0.0)
     return values
 
@@ -108,16 +121,153 @@ def evaluate_rotation(target: RotationTarget, frames, mode: Optional[str] = None
     ndarray of float64, shape (N, 4) for QUATERNION (w, x, y, z) and AXIS_ANGLE (angle, x, y, z),
     (N, 3) for the Euler orders (x, y, z angles in radians).
     """
-    mode = mode or target.rotation_mode
-    frames = np.asarray(frames, dtype=np.float64).reshape(-1)
-    current = target.current_value(mode)
-    values = np.repeat(current[None, :], frames.shape[0], axis=0)
-    curves = rotation_fcurves(target, mode)
-    animating = [i for i, fc in enumerate(curves)
-                 if fc is not None and not fc.mute and len(fc.keyframe_points) + len(fc.sampled_points)]
-    if animating:
-        values[:, animating] = evaluate_fcurves([curves[i] for i in animating], frames).T
-    return normalize_rotation(values, mode) if normalize else values
+    return RotationSource(target, mode).evaluate(frames, normalize=normalize)
+
+
+class RotationSource:
+    """A target's rotation curves of one mode, read once, then evaluated from memory.
+
+    The keys are read in bulk once; :meth:`evaluate` then gives the rotation at any frames, as
+    often as needed, also after the F-curves have been rewritten or removed (a conversion replaces
+    them). Only the (curve, frame) pairs the numpy evaluator leaves to Blender (``curve_eval``:
+    easings, overlapping handles; curves with modifiers or baked samples) need the F-curves: while
+    attached, :meth:`evaluate` asks ``FCurve.evaluate`` for them; :meth:`prefetch` does that ahead
+    for frames that will be needed later; after :meth:`detach` the F-curves are never touched again
+    and pairs not fetched before are NaN. :class:`RotationSourceGroup` evaluates many at once.
+
+    Parameters
+    ----------
+    target : RotationTarget
+    mode : str, optional
+        Which property's curves; defaults to the target's rotation mode.
+
+    Attributes
+    ----------
+    target : RotationTarget
+    mode : str
+    keys : RotationKeys
+        The keys of every channel (muted ones too; None where there is no curve).
+    current : ndarray, shape (3,) or (4,)
+        The property's value, which channels without an animating curve keep.
+    """
+
+    def __init__(self, target: RotationTarget, mode: Optional[str] = None):
+        self.target = target
+        self.mode = mode or target.rotation_mode
+        curves = rotation_fcurves(target, self.mode)
+        channels = tuple(None if fc is None else read_fcurve_keys(fc, with_types=False) for fc in curves)
+        self.keys = RotationKeys(target, self.mode, channels)
+        self.current = target.current_value(self.mode)
+        self.animating = tuple(i for i, fc in enumerate(curves)
+                               if fc is not None and not fc.mute
+                               and (channels[i].key_count or len(fc.sampled_points)))
+        self._fcurves = [curves[i] for i in self.animating]
+        # Modifiers reshape the curve and baked curves have samples instead of keys: Blender's job.
+        self.whole_curve_fallback = np.array(
+            [bool(len(fc.modifiers)) or channels[i].key_count == 0
+             for i, fc in zip(self.animating, self._fcurves)], dtype=bool)
+        self._fetched = [dict() for _ in self.animating]  # per animating curve: float32 frame -> value
+        self._keyed_frames = None
+        self._group = None
+
+    @property
+    def attached(self) -> bool:
+        """Whether the F-curves may still be asked (see :meth:`detach`)."""
+        return self._fcurves is not None
+
+    @property
+    def keyed_frames(self) -> np.ndarray:
+        """Sorted unique frames keyed on any component, shape (M,) (as ``rotation_keyed_frames``)."""
+        if self._keyed_frames is None:
+            self._keyed_frames = keyed_frames_union(self.keys.channels)
+        return self._keyed_frames
+
+    def detach(self) -> None:
+        """Never touch the F-curves again: call before they are rewritten or removed."""
+        self._fcurves = None  # a removed FCurve reads garbage on 4.5+; keep no reference
+
+    def prefetch(self, frames) -> None:
+        """Evaluate with Blender, now, the pairs at `frames` that will need it (see the class)."""
+        if not self.animating or not self.attached:
+            return
+        frames = np.asarray(frames, dtype=np.float64).reshape(-1)
+        needed = self._single().prepared.structural_fallback(frames)
+        needed[self.whole_curve_fallback] = True
+        for curve_index, frame_index in zip(*np.nonzero(needed)):
+            self.fetch(curve_index, frames[frame_index])
+
+    def evaluate(self, frames, *, normalize: bool = True) -> np.ndarray:
+        """The rotation at `frames`, shape (N, 4) or (N, 3), as :func:`evaluate_rotation` gives it.
+
+        After :meth:`detach`, pairs that need Blender and were not fetched before are NaN.
+        """
+        return self._single().evaluate(frames, normalize=normalize)[:, 0]
+
+    def fetch(self, curve_index: int, frame) -> float:
+        """Blender's value of animating curve `curve_index` at `frame` (fetched once; NaN once detached)."""
+        fetched = self._fetched[curve_index]
+        key = float(np.float32(frame))
+        if key not in fetched:
+            if not self.attached:
+                return np.nan
+            fetched[key] = self._fcurves[curve_index].evaluate(float(frame))
+        return fetched[key]
+
+    def _single(self) -> "RotationSourceGroup":
+        if self._group is None:
+            self._group = RotationSourceGroup([self])
+        return self._group
+
+
+class RotationSourceGroup:
+    """Several :class:`RotationSource` of one mode, evaluated together in one vectorized pass.
+
+    Parameters
+    ----------
+    sources : sequence of RotationSource, length B
+        All of the same mode.
+    """
+
+    def __init__(self, sources: Sequence[RotationSource]):
+        self.sources = list(sources)
+        modes = {source.mode for source in self.sources}
+        if len(modes) > 1:
+            raise ValueError(f"sources of one mode only, got {sorted(modes)}")
+        self.mode = modes.pop() if modes else QUATERNION
+        self.channel_count = len(self.sources[0].current) if self.sources else 4
+        curves, columns, owners = [], [], []
+        for b, source in enumerate(self.sources):
+            curves += [source.keys.channels[i] for i in source.animating]
+            columns += [b * self.channel_count + i for i in source.animating]
+            owners += [(source, local) for local in range(len(source.animating))]
+        self.prepared = PreparedCurves(curves)
+        self._columns = np.array(columns, dtype=np.int64)
+        self._owners = owners
+        self._whole_curve_fallback = (np.concatenate([source.whole_curve_fallback for source in self.sources])
+                                      if curves else np.zeros(0, dtype=bool))
+        self._current = (np.stack([source.current for source in self.sources]) if self.sources
+                         else np.zeros((0, self.channel_count)))
+
+    def evaluate(self, frames, *, normalize: bool = True) -> np.ndarray:
+        """Every source's rotation at `frames`, shape (N, B, C); see :meth:`RotationSource.evaluate`."""
+        frames = np.asarray(frames, dtype=np.float64).reshape(-1)
+        frame_count, width = frames.shape[0], len(self.sources) * self.channel_count
+        if len(self._columns):
+            curve_values, needs_fallback = self.prepared.evaluate(frames, frame_major=True)  # (N, curves)
+            needs_fallback[:, self._whole_curve_fallback] = True
+            for frame_index, curve_index in zip(*np.nonzero(needs_fallback)):
+                source, local = self._owners[curve_index]
+                curve_values[frame_index, curve_index] = source.fetch(local, frames[frame_index])
+        if len(self._columns) == width:  # every channel animated: the curves' values are the rotation
+            values = curve_values
+        else:
+            values = np.repeat(self._current.reshape(1, width), frame_count, axis=0)
+            if len(self._columns):
+                values[:, self._columns] = curve_values
+        values = values.reshape(frame_count * len(self.sources), self.channel_count)
+        if normalize:
+            _normalize_in_place(values, self.mode)
+        return values.reshape(frame_count, len(self.sources), self.channel_count)
 
 
 def rotation_keyed_frames(target: RotationTarget, mode: Optional[str] = None) -> np.ndarray:
