@@ -12,11 +12,12 @@ importable, and testable, without Blender.
 def _modules():
     """The modules that own Blender classes, in registration order.
 
-    Operators come first because panels draw their buttons.
+    The settings come first because operators and panels read them, operators before panels because
+    panels draw their buttons.
     """
-    from . import operators, panels
+    from . import operators, panels, properties
 
-    return (operators, panels)
+    return (properties, operators, panels)
 
 
 # The handle of `blender -c rotation_doctor ...`, kept to unregister it.

@@ -7,9 +7,11 @@ pose_library). Add a module to ``_MODULES`` to have it registered, in that order
 reverse. An operator reads its properties into options, validates, calls a library function, reports.
 """
 
-from . import convert
+from . import convert, rebake
+from . import findings
+from . import analyze, fix
 
-_MODULES = (convert,)
+_MODULES = (convert, rebake, findings, analyze, fix)
 
 
 def register():

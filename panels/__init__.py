@@ -1,13 +1,15 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The "Rotation" tab of the 3D Viewport's sidebar (N panel).
+"""The "Rotation" tab of the sidebar (N panel) of the 3D Viewport, the Graph Editor and the Dope Sheet,
+and the findings drawn on the Timeline and the Dope Sheet.
 
 Each panel module owns a ``classes`` tuple and its own ``register`` / ``unregister``; they are
-registered in the order of ``_MODULES`` and unregistered in reverse.
+registered in the order of ``_MODULES`` (the order of the panels in the tab) and unregistered in
+reverse. ``common.panels_for_every_space`` makes each panel once per editor.
 """
 
-from . import inspect
+from . import diagnose, inspect, operations, timeline
 
-_MODULES = (inspect,)
+_MODULES = (inspect, diagnose, operations, timeline)
 
 
 def register():

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The "Inspect" panel: the active object's or pose bone's rotation at the current frame, shown in
+"""The "Inspect" panel (in the 3D Viewport, the Graph Editor and the Dope Sheet): the active object's or pose bone's rotation at the current frame, shown in
 every rotation mode at once, with how close each Euler order is to gimbal lock.
 
 The numbers come from :func:`summarize_rotation` (numpy and rotmath, no bpy), so what the panel shows
@@ -12,6 +12,7 @@ import bpy
 import numpy as np
 
 from .. import rotmath
+from .common import panels_for_every_space
 
 #: Below this gimbal margin (degrees) an Euler order is flagged: two of its axes almost line up.
 GIMBAL_ALERT_DEGREES = 10.0
@@ -125,14 +126,23 @@ def _numbers(layout, names, values, digits, unit=""):
         row.label(text=f"{name} {value:.{digits}f}{unit}")
 
 
-class _RotationPanel:
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "Rotation"
+def _table_row(layout, alert=False):
+    """Two layouts for a row of the Euler table: the order and its three angles, and the margin.
+
+    Columns sized so that the default sidebar width shows "XYZ" with its icon and "-170.0°" in full:
+    the order gets about 26%, the angles 19% each and the margin 17%.
+    """
+    row = layout.split(factor=0.83, align=True)
+    row.alert = alert
+    cells = row.split(factor=0.31, align=True)
+    cells.alert = alert
+    margin = row.row(align=True)
+    margin.alert = alert
+    return cells, margin
 
 
-class VIEW3D_PT_rotation_doctor_inspect(_RotationPanel, bpy.types.Panel):
-    bl_idname = "VIEW3D_PT_rotation_doctor_inspect"
+class InspectPanel:
+    panel_name = "inspect"
     bl_label = "Inspect"
     bl_description = (
         "The rotation of the active object (or of the active bone in Pose Mode) at the current frame, "
@@ -164,9 +174,9 @@ class VIEW3D_PT_rotation_doctor_inspect(_RotationPanel, bpy.types.Panel):
             layout.label(text="Bone rotations show in Pose Mode", icon="INFO")
 
 
-class VIEW3D_PT_rotation_doctor_inspect_euler(_RotationPanel, bpy.types.Panel):
-    bl_idname = "VIEW3D_PT_rotation_doctor_inspect_euler"
-    bl_parent_id = VIEW3D_PT_rotation_doctor_inspect.bl_idname
+class InspectEulerPanel:
+    panel_name = "inspect_euler"
+    parent_name = "inspect"
     bl_label = "Euler Orders"
     bl_description = (
         "This rotation in each of the six Euler orders, in degrees. Margin: how far the order's middle "
@@ -184,25 +194,26 @@ class VIEW3D_PT_rotation_doctor_inspect_euler(_RotationPanel, bpy.types.Panel):
         if summary is None:
             return
         column = layout.column(align=True)
-        header = column.row(align=True)
-        for text in ("Order", "X", "Y", "Z", "Margin"):
-            header.label(text=text)
+        header_cells, header_margin = _table_row(column)
+        for text in ("Order", "X", "Y", "Z"):
+            header_cells.label(text=text)
+        header_margin.label(text="Margin")
         near_lock = False
         for euler in summary.eulers:
-            row = column.row(align=True)
-            row.alert = euler.margin < GIMBAL_ALERT_DEGREES
-            near_lock |= row.alert
-            row.label(text=euler.order, icon="RADIOBUT_ON" if euler.is_current else "RADIOBUT_OFF")
+            alert = euler.margin < GIMBAL_ALERT_DEGREES
+            near_lock |= alert
+            cells, margin = _table_row(column, alert)
+            cells.label(text=euler.order, icon="RADIOBUT_ON" if euler.is_current else "RADIOBUT_OFF")
             for angle in euler.degrees:
-                row.label(text=f"{angle:.1f}\u00b0")
-            row.label(text=f"{euler.margin:.1f}\u00b0", icon="ERROR" if row.alert else "NONE")
+                cells.label(text=f"{angle:.1f}\u00b0")
+            margin.label(text=f"{euler.margin:.1f}\u00b0")  # the red row and the note below flag it
         if near_lock:
             layout.label(text=f"Red: within {GIMBAL_ALERT_DEGREES:g}\u00b0 of gimbal lock", icon="ERROR")
 
 
-class VIEW3D_PT_rotation_doctor_inspect_quaternion(_RotationPanel, bpy.types.Panel):
-    bl_idname = "VIEW3D_PT_rotation_doctor_inspect_quaternion"
-    bl_parent_id = VIEW3D_PT_rotation_doctor_inspect.bl_idname
+class InspectQuaternionPanel:
+    panel_name = "inspect_quaternion"
+    parent_name = "inspect"
     bl_label = "Quaternion"
     bl_description = (
         "This rotation as a unit quaternion (W, X, Y, Z). Q and -Q are the same pose, but keys of "
@@ -220,9 +231,9 @@ class VIEW3D_PT_rotation_doctor_inspect_quaternion(_RotationPanel, bpy.types.Pan
             _numbers(self.layout, "WXYZ", summary.quaternion, 4)
 
 
-class VIEW3D_PT_rotation_doctor_inspect_axis_angle(_RotationPanel, bpy.types.Panel):
-    bl_idname = "VIEW3D_PT_rotation_doctor_inspect_axis_angle"
-    bl_parent_id = VIEW3D_PT_rotation_doctor_inspect.bl_idname
+class InspectAxisAnglePanel:
+    panel_name = "inspect_axis_angle"
+    parent_name = "inspect"
     bl_label = "Axis-Angle"
     bl_description = "This rotation as one turn by an angle (degrees) about an axis"
     bl_options = {"DEFAULT_CLOSED"}
@@ -240,9 +251,9 @@ class VIEW3D_PT_rotation_doctor_inspect_axis_angle(_RotationPanel, bpy.types.Pan
         _numbers(layout, "XYZ", summary.axis_angle[1:], 3)
 
 
-class VIEW3D_PT_rotation_doctor_inspect_matrix(_RotationPanel, bpy.types.Panel):
-    bl_idname = "VIEW3D_PT_rotation_doctor_inspect_matrix"
-    bl_parent_id = VIEW3D_PT_rotation_doctor_inspect.bl_idname
+class InspectMatrixPanel:
+    panel_name = "inspect_matrix"
+    parent_name = "inspect"
     bl_label = "Local Axes"
     bl_description = (
         "Where the rotated local X, Y and Z axes point (the columns of the rotation matrix), in the "
@@ -267,12 +278,9 @@ class VIEW3D_PT_rotation_doctor_inspect_matrix(_RotationPanel, bpy.types.Panel):
                 row.label(text=f"{value:.3f}")
 
 
-classes = (
-    VIEW3D_PT_rotation_doctor_inspect,
-    VIEW3D_PT_rotation_doctor_inspect_euler,
-    VIEW3D_PT_rotation_doctor_inspect_quaternion,
-    VIEW3D_PT_rotation_doctor_inspect_axis_angle,
-    VIEW3D_PT_rotation_doctor_inspect_matrix,
-)
+_PANELS = panels_for_every_space(
+    InspectPanel, InspectEulerPanel, InspectQuaternionPanel, InspectAxisAnglePanel, InspectMatrixPanel)
+globals().update(_PANELS)  # VIEW3D_PT_rotation_doctor_inspect, GRAPH_PT_..., DOPESHEET_PT_...
+classes = tuple(_PANELS.values())
 
 register, unregister = bpy.utils.register_classes_factory(classes)

@@ -1,0 +1,250 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Operators behind the Diagnose panel: jump to a finding, convert the active target to an Euler order,
+clear the findings; and what the panels need to know about the active target.
+"""
+
+import math
+
+import bpy
+
+from .. import animio, conversion, rotmath
+from .convert import METHOD_ITEMS
+from .scope import LAST_REPORTS
+
+_EULER_ITEMS = tuple((order, f"{order} Euler", f"Convert to the {order} Euler order")
+                     for order in rotmath.EULER_ORDERS)
+_KIND_NAMES = {"GIMBAL": "Gimbal lock", "FLIP": "Sign flip", "DISCONTINUITY": "Euler jump"}
+
+
+def active_target(context):
+    """The target the panels work on: the active pose bone in Pose Mode, otherwise the active object.
+
+    Returns
+    -------
+    (animio.RotationTarget, None) or (None, message)
+        ``message`` says why there is none, for a label or a poll.
+    """
+    if getattr(context, "mode", None) == "POSE":
+        pose_bone = getattr(context, "active_pose_bone", None)
+        if pose_bone is None:
+            return None, "No active bone: click a bone first"
+        return animio.RotationTarget(pose_bone.id_data, pose_bone.name), None
+    obj = getattr(context, "active_object", None)
+    if obj is None:
+        return None, "No active object: select one first"
+    return animio.RotationTarget(obj), None
+
+
+def target_problem(target):
+    """Why the target's rotation animation cannot be changed, in a sentence, or None if it can.
+
+    Reading (Analyze) works where this says no; converting, fixing and re-baking do not.
+    """
+    info = animio.inspect_rotation(target)
+    if not info.key_count:
+        if info.animated_properties:
+            return (f"Keys are on {', '.join(info.animated_properties)} but the mode is "
+                    f"{info.mode}: set the mode the curves were made for")
+        return "No rotation keys"
+    if not info.editable:
+        return info.not_editable_reason or "Its action cannot be edited"
+    if info.driven_channels:
+        return "Its rotation is driven by a driver"
+    return None
+
+
+def _select_bone(rig, bone_name):
+    """Select only ``bone_name`` among the rig's bones and make it active (PoseBone.select on 5.0+)."""
+    for pose_bone in rig.pose.bones:
+        selected = pose_bone.name == bone_name
+        if hasattr(pose_bone, "select"):
+            pose_bone.select = selected
+        else:
+            pose_bone.bone.select = selected
+    rig.data.bones.active = rig.data.bones[bone_name]
+
+
+class ROTATION_DOCTOR_OT_jump_to_finding(bpy.types.Operator):
+    """Select the finding's object or bone and go to its frame"""
+
+    bl_idname = "rotation_doctor.jump_to_finding"
+    bl_label = "Jump to Finding"
+    bl_options = {"REGISTER", "UNDO"}
+
+    index: bpy.props.IntProperty(
+        name="Finding", default=0, min=0,
+        description="Which finding of the scene's last analysis (its row in the list, from 0)")
+
+    @classmethod
+    def description(cls, context, properties):
+        findings = getattr(getattr(context.scene, "rotation_doctor", None), "findings", ())
+        if not 0 <= properties.index < len(findings):
+            return cls.__doc__
+        finding = findings[properties.index]
+        frames = _frames_text(finding)
+        return (f"{_KIND_NAMES[finding.kind]} on {finding.label}, {frames}: {finding.severity_text}.\n"
+                f"Click to select it and go to frame {finding.peak_frame:g}")
+
+    @classmethod
+    def poll(cls, context):
+        scene = context.scene
+        if scene is None or not len(scene.rotation_doctor.findings):
+            cls.poll_message_set("No findings: run Analyze first")
+            return False
+        if context.mode not in {"OBJECT", "POSE"}:
+            cls.poll_message_set("Switch to Object Mode or Pose Mode first")
+            return False
+        return True
+
+    def draw(self, context):
+        self.layout.prop(self, "index")
+
+    def execute(self, context):
+        scene = context.scene
+        settings = scene.rotation_doctor
+        if not self.index < len(settings.findings):
+            self.report({"ERROR"}, f"There is no finding {self.index}: run Analyze again")
+            return {"CANCELLED"}
+        finding = settings.findings[self.index]
+        obj = scene.objects.get(finding.object_name)
+        problem = _cannot_select(context, obj, finding)
+        if problem:
+            self.report({"ERROR"}, problem)
+            return {"CANCELLED"}
+
+        settings.findings_index = self.index
+        if finding.bone_name:
+            if not (context.mode == "POSE" and context.active_object == obj):
+                self._make_active(context, obj)
+                bpy.ops.object.mode_set(mode="POSE")
+            _select_bone(obj, finding.bone_name)
+        else:
+            self._make_active(context, obj)
+        whole = math.floor(finding.peak_frame)
+        scene.frame_set(int(whole), subframe=float(finding.peak_frame - whole))
+        self.report({"INFO"}, f"{finding.label}: {_KIND_NAMES[finding.kind].lower()} at frame "
+                              f"{finding.peak_frame:g} ({finding.severity_text})")
+        return {"FINISHED"}
+
+    @staticmethod
+    def _make_active(context, obj):
+        """Object Mode, ``obj`` the only selected object and the active one."""
+        if context.mode != "OBJECT":
+            bpy.ops.object.mode_set(mode="OBJECT")
+        for other in context.view_layer.objects:
+            if other.select_get():
+                other.select_set(False)
+        obj.select_set(True)
+        context.view_layer.objects.active = obj
+
+
+def _frames_text(finding):
+    if finding.kind == "GIMBAL":
+        if finding.frame_start == finding.frame_end:
+            return f"frame {finding.frame_start:g}"
+        return f"frames {finding.frame_start:g}–{finding.frame_end:g}"
+    return f"between keys {finding.frame_start:g} and {finding.frame_end:g}"
+
+
+def _cannot_select(context, obj, finding):
+    if obj is None:
+        return f"'{finding.object_name}' is no longer in the scene: run Analyze again"
+    if context.view_layer.objects.get(obj.name) is None or not obj.visible_get():
+        return f"'{obj.name}' is hidden or not in this view layer: show it first"
+    if finding.bone_name:
+        if obj.type != "ARMATURE" or obj.pose is None or obj.pose.bones.get(finding.bone_name) is None:
+            return f"'{obj.name}' has no bone '{finding.bone_name}' any more: run Analyze again"
+    return None
+
+
+class ROTATION_DOCTOR_OT_convert_to_order(bpy.types.Operator):
+    """Convert the active object's or bone's rotation animation to this Euler order, keeping the motion.
+    Only the active one, whatever else is selected"""
+
+    bl_idname = "rotation_doctor.convert_to_order"
+    bl_label = "Convert to Order"
+    bl_options = {"REGISTER", "UNDO"}
+
+    order: bpy.props.EnumProperty(
+        name="Order", items=_EULER_ITEMS, default="XYZ", description="The Euler order to convert to")
+    method: bpy.props.EnumProperty(
+        name="Method", items=METHOD_ITEMS, default="ADAPTIVE", description="Which frames get keys in the new mode")
+    tolerance: bpy.props.FloatProperty(
+        name="Tolerance", default=conversion.DEFAULT_TOLERANCE_DEG, min=0.001, soft_max=5.0, precision=3,
+        description="Adaptive: the largest angle, in degrees, that the converted motion may differ from the "
+                    "original at any frame or half frame")
+    step: bpy.props.IntProperty(name="Step", default=1, min=1, soft_max=10, description="Bake: frames between keys")
+
+    @classmethod
+    def poll(cls, context):
+        if context.mode not in {"OBJECT", "POSE"}:
+            cls.poll_message_set("Switch to Object Mode or Pose Mode first")
+            return False
+        target, message = active_target(context)
+        if target is None:
+            cls.poll_message_set(message)
+            return False
+        return True
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(self, "order")
+        layout.prop(self, "method")
+        if self.method == "ADAPTIVE":
+            layout.prop(self, "tolerance", text="Tolerance (°)")
+        elif self.method == "BAKE":
+            layout.prop(self, "step")
+
+    def execute(self, context):
+        target, message = active_target(context)
+        if target is None:
+            self.report({"ERROR"}, message)
+            return {"CANCELLED"}
+        options = conversion.ConversionOptions(target_mode=self.order, method=self.method,
+                                               tolerance_deg=self.tolerance, step=self.step)
+        try:
+            report = conversion.convert_targets([target], options)
+        except ValueError as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        LAST_REPORTS["convert"] = report
+        for warning in report.warnings:
+            self.report({"WARNING"}, warning)
+        if not report.converted:
+            self.report({"WARNING"}, report.summary())
+            return {"CANCELLED"}
+        self.report({"INFO"}, report.summary())
+        return {"FINISHED"}
+
+
+class ROTATION_DOCTOR_OT_clear_findings(bpy.types.Operator):
+    """Forget the findings of the last analysis (the list and the timeline marks)"""
+
+    bl_idname = "rotation_doctor.clear_findings"
+    bl_label = "Clear Findings"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        if context.scene is None or not context.scene.rotation_doctor.has_analysis:
+            cls.poll_message_set("Nothing to clear: no analysis stored")
+            return False
+        return True
+
+    def execute(self, context):
+        from ..properties import clear_analysis
+
+        count = len(context.scene.rotation_doctor.findings)
+        clear_analysis(context.scene)
+        LAST_REPORTS.pop("analyze", None)
+        self.report({"INFO"}, f"Cleared {count} finding{'s' * (count != 1)}")
+        return {"FINISHED"}
+
+
+classes = (
+    ROTATION_DOCTOR_OT_jump_to_finding,
+    ROTATION_DOCTOR_OT_convert_to_order,
+    ROTATION_DOCTOR_OT_clear_findings,
+)
+register, unregister = bpy.utils.register_classes_factory(classes)

@@ -1,0 +1,188 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The findings on the Timeline and the Dope Sheet: a red band over each gimbal-lock region (a darker
+line at its worst frame), a violet tick at each quaternion sign flip and a yellow tick at each Euler jump.
+
+Which rectangles go where is :func:`timeline_rectangles`, plain arithmetic on frames and pixels that
+tests check without a GPU; :func:`_draw` only hands them to the ``gpu`` module. The draw handler lives
+from :func:`register` to :func:`unregister`, so the marks go when the add-on is disabled.
+"""
+
+import math
+from typing import NamedTuple
+
+import bpy
+
+#: RGBA of each kind of mark. Bands are see-through so the keys under them stay readable.
+COLORS = {
+    "GIMBAL": (0.93, 0.22, 0.18, 0.22),
+    "GIMBAL_PEAK": (0.93, 0.22, 0.18, 0.8),
+    "FLIP": (0.72, 0.42, 1.0, 0.9),
+    "DISCONTINUITY": (1.0, 0.78, 0.12, 0.9),
+}
+TICK_WIDTH = 2.0  # pixels, at UI scale 1
+SCRUB_HEIGHT = 1.8 * 20  # Blender's time scrubbing strip at the top of the region, pixels at UI scale 1
+
+
+class Rect(NamedTuple):
+    kind: str  # a key of COLORS
+    x0: float
+    y0: float
+    x1: float
+    y1: float
+
+
+def timeline_rectangles(findings, kinds, frame_to_x, width, height, top=SCRUB_HEIGHT, scale=1.0):
+    """The rectangles that mark the findings in a region, in region pixels (origin bottom left).
+
+    Parameters
+    ----------
+    findings : iterable
+        Objects with ``kind`` ('GIMBAL', 'FLIP', 'DISCONTINUITY'), ``frame_start``, ``frame_end`` and
+        ``peak_frame``.
+    kinds : set of str
+        The kinds to draw.
+    frame_to_x : callable(frame) -> float
+        The region's x of a frame (``region.view2d.view_to_region(frame, 0, clip=False)[0]``).
+    width, height : float
+        The region's size.
+    top : float
+        Pixels at the top left free (Blender's scrubbing strip with the frame numbers).
+    scale : float
+        The UI scale (line widths).
+
+    Returns
+    -------
+    list of Rect
+        Bands first, then ticks, so ticks draw on top; nothing outside ``0..width``; a tick once per
+        kind and pixel column.
+    """
+    y1 = max(0.0, height - top)
+    if y1 <= 0 or width <= 0:
+        return []
+    half_tick = TICK_WIDTH * scale / 2.0
+    bands, ticks, seen = [], [], set()
+
+    def clipped(kind, x0, x1):
+        if x1 < 0 or x0 > width:
+            return None
+        return Rect(kind, max(0.0, x0), 0.0, min(float(width), x1), y1)
+
+    for finding in findings:
+        if finding.kind not in kinds:
+            continue
+        if finding.kind == "GIMBAL":
+            # A region covers its frames: half a frame either side of the first and the last.
+            x0, x1 = frame_to_x(finding.frame_start - 0.5), frame_to_x(finding.frame_end + 0.5)
+            rect = clipped("GIMBAL", x0, x1)
+            if rect is not None:
+                bands.append(rect)
+            marks = (("GIMBAL_PEAK", finding.peak_frame),)
+        else:
+            marks = ((finding.kind, finding.frame_end),)
+        for kind, frame in marks:
+            x = frame_to_x(frame)
+            column = (kind, int(math.floor(x)))
+            if column in seen:
+                continue
+            seen.add(column)
+            rect = clipped(kind, x - half_tick, x + half_tick)
+            if rect is not None:
+                ticks.append(rect)
+    return bands + ticks
+
+
+def findings_in_view(context, space):
+    """The scene's findings the editor shows keys for.
+
+    With the editor's "Only Show Selected" on (the Timeline's default), only those of selected objects,
+    and in Pose Mode of selected bones; all of them otherwise.
+    """
+    findings = context.scene.rotation_doctor.findings
+    dopesheet = getattr(space, "dopesheet", None)
+    if dopesheet is None or not dopesheet.show_only_selected:
+        return list(findings)
+    objects = context.scene.objects
+    shown = []
+    for finding in findings:
+        obj = objects.get(finding.object_name)
+        if obj is None or not obj.select_get():
+            continue
+        if finding.bone_name and obj.mode == "POSE" and not _bone_selected(obj, finding.bone_name):
+            continue
+        shown.append(finding)
+    return shown
+
+
+def _bone_selected(rig, bone_name):
+    pose_bone = rig.pose.bones.get(bone_name) if rig.pose is not None else None
+    if pose_bone is None:
+        return False
+    return pose_bone.select if hasattr(pose_bone, "select") else pose_bone.bone.select
+
+
+_shader = None
+
+
+def _draw():
+    """The draw handler of the Dope Sheet's (and Timeline's) main region, in region pixels."""
+    context = bpy.context
+    settings = getattr(context.scene, "rotation_doctor", None)
+    if settings is None or not settings.show_timeline_bands or not len(settings.findings):
+        return
+    region, space = context.region, context.space_data
+    if region is None or region.type != "WINDOW":
+        return
+    view2d = region.view2d
+    scale = context.preferences.system.ui_scale
+    rects = timeline_rectangles(findings_in_view(context, space), set(settings.findings_filter),
+                                lambda frame: view2d.view_to_region(frame, 0.0, clip=False)[0],
+                                region.width, region.height, top=SCRUB_HEIGHT * scale, scale=scale)
+    if not rects:
+        return
+    import gpu
+    from gpu_extras.batch import batch_for_shader
+
+    global _shader
+    if _shader is None:
+        _shader = gpu.shader.from_builtin("UNIFORM_COLOR")
+    by_kind = {}
+    for rect in rects:
+        by_kind.setdefault(rect.kind, []).append(rect)
+    gpu.state.blend_set("ALPHA")
+    for kind, group in by_kind.items():
+        vertices, indices = [], []
+        for rect in group:
+            n = len(vertices)
+            vertices += [(rect.x0, rect.y0), (rect.x1, rect.y0), (rect.x1, rect.y1), (rect.x0, rect.y1)]
+            indices += [(n, n + 1, n + 2), (n, n + 2, n + 3)]
+        batch = batch_for_shader(_shader, "TRIS", {"pos": vertices}, indices=indices)
+        _shader.bind()
+        _shader.uniform_float("color", COLORS[kind])
+        batch.draw(_shader)
+    gpu.state.blend_set("NONE")
+
+
+_handle = None
+
+
+def is_drawing():
+    """True while the draw handler is installed."""
+    return _handle is not None
+
+
+def register():
+    global _handle
+    if _handle is None:
+        _handle = bpy.types.SpaceDopeSheetEditor.draw_handler_add(_draw, (), "WINDOW", "POST_PIXEL")
+
+
+def unregister():
+    global _handle, _shader
+    if _handle is not None:
+        bpy.types.SpaceDopeSheetEditor.draw_handler_remove(_handle, "WINDOW")
+        _handle = None
+    _shader = None
+    for window in getattr(bpy.context.window_manager, "windows", ()):
+        for area in window.screen.areas:
+            if area.type == "DOPESHEET_EDITOR":
+                area.tag_redraw()

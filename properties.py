@@ -1,0 +1,340 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""What the sidebar remembers: one settings group on the Scene (``scene.rotation_doctor``), the findings
+of the last analysis for its list and the timeline, and the add-on's preferences.
+
+The settings hold the choices an animator makes in the panels (they are saved with the file); the
+panels hand them to the operators as operator properties, so the operators and their redo panel work
+the same from a button, from F3 search and from a script. The gimbal threshold and the tolerances
+follow the add-on preferences until they are changed in a scene.
+
+:func:`store_analysis` turns an ``analysis.AnalysisReport`` into findings; the analyze operator calls it.
+"""
+
+import bpy
+
+from . import analysis, conversion, rebake
+from .operators.convert import METHOD_ITEMS, MODE_ITEMS
+from .operators.rebake import INTERPOLATION_ITEMS, TIMING_ITEMS
+from .operators.scope import SCOPE_ITEMS
+
+EULER_ORDER_ITEMS = tuple(item for item in MODE_ITEMS if item[0] in analysis.rotmath.EULER_ORDERS)
+
+FINDING_KIND_ITEMS = (
+    ("GIMBAL", "Gimbal Lock",
+     "Frames where the Euler order's middle axis is within the threshold of +-90 degrees: two axes "
+     "line up and curves flip or jitter", "ORIENTATION_GIMBAL", 1),
+    ("FLIP", "Sign Flip",
+     "Two quaternion keys of opposite sign: the same poses, but Blender swings the long way between them",
+     "ARROW_LEFTRIGHT", 2),
+    ("DISCONTINUITY", "Euler Jump",
+     "An Euler channel that jumps between adjacent keys (a whole-turn wrap or a branch flip)",
+     "IPO_CONSTANT", 4),
+)
+KIND_ICONS = {identifier: icon for identifier, _name, _description, icon, _value in FINDING_KIND_ITEMS}
+KIND_NAMES = {identifier: name for identifier, name, _description, _icon, _value in FINDING_KIND_ITEMS}
+
+
+# --- add-on preferences ------------------------------------------------------------------------------
+
+class RotationDoctorPreferences(bpy.types.AddonPreferences):
+    """Defaults for every new scene; a scene's own settings win once changed in the sidebar."""
+
+    # The root package: "rotation_doctor" in development, "bl_ext.<repository>.rotation_doctor" installed.
+    bl_idname = __package__
+
+    default_threshold: bpy.props.FloatProperty(
+        name="Gimbal Threshold", default=analysis.DEFAULT_THRESHOLD_DEG, min=0.0, max=90.0, precision=1,
+        description="Default for Analyze: a frame counts as gimbal lock when the middle Euler angle is "
+                    "within this many degrees of +-90")
+    default_tolerance: bpy.props.FloatProperty(
+        name="Tolerance", default=conversion.DEFAULT_TOLERANCE_DEG, min=0.001, soft_max=5.0, precision=3,
+        description="Default for Convert (Adaptive) and Re-bake (Adaptive): the largest angle, in degrees, "
+                    "that the result may stray from the motion at any frame or half frame")
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.label(text="Defaults for scenes whose sidebar settings were never changed:")
+        layout.prop(self, "default_threshold", text="Gimbal Threshold (°)")
+        layout.prop(self, "default_tolerance", text="Tolerance (°)")
+
+
+def preferences():
+    """The add-on's preferences, or None when the add-on is registered without being enabled (tests)."""
+    addon = bpy.context.preferences.addons.get(__package__)
+    return None if addon is None else addon.preferences
+
+
+def _follows_preference(key, preference, fallback):
+    """get/set for a scene setting that reads the preference until the scene stores a value of its own."""
+    def get(self):
+        if key in self:
+            return self[key]
+        prefs = preferences()
+        return fallback if prefs is None else getattr(prefs, preference)
+
+    def set(self, value):
+        self[key] = value
+
+    return {"get": get, "set": set}
+
+
+# --- findings ----------------------------------------------------------------------------------------
+
+class RotationDoctorFinding(bpy.types.PropertyGroup):
+    """One problem found by the analysis: a gimbal-lock region, a quaternion sign flip or an Euler jump."""
+
+    label: bpy.props.StringProperty(name="Target", description="The object, or \"Armature / Bone\"")
+    object_name: bpy.props.StringProperty(name="Object", description="The object that holds the rotation")
+    bone_name: bpy.props.StringProperty(name="Bone", description="The pose bone, empty for the object itself")
+    kind: bpy.props.EnumProperty(
+        name="Kind", items=FINDING_KIND_ITEMS, default="GIMBAL",
+        description="What kind of problem this is")
+    frame_start: bpy.props.FloatProperty(
+        name="Start", description="First frame of the region (the key before, for a flip or a jump)")
+    frame_end: bpy.props.FloatProperty(
+        name="End", description="Last frame of the region (the key after, for a flip or a jump)")
+    peak_frame: bpy.props.FloatProperty(
+        name="Frame", description="The frame to look at: the worst frame of a region, the key after a flip "
+                                  "or a jump")
+    severity: bpy.props.FloatProperty(
+        name="Severity",
+        description="Gimbal lock: the smallest margin in degrees (smaller is worse); jump: its size in "
+                    "degrees; sign flip: 180")
+    severity_text: bpy.props.StringProperty(name="Severity", description="The severity, for people")
+
+
+class RotationDoctorOrderScore(bpy.types.PropertyGroup):
+    """How close one target comes to gimbal lock in one Euler order."""
+
+    order: bpy.props.StringProperty(name="Order", description="An Euler order, e.g. XYZ")
+    worst_margin_deg: bpy.props.FloatProperty(
+        name="Worst Margin", description="The smallest gimbal margin in degrees over the analysed frames")
+    frames_in_lock: bpy.props.IntProperty(
+        name="Frames in Lock", description="Analysed frames within the threshold of gimbal lock")
+
+
+class RotationDoctorAnalyzedTarget(bpy.types.PropertyGroup):
+    """One target of the last analysis: its Euler order ranking, or why it was skipped."""
+
+    label: bpy.props.StringProperty(name="Target", description="The object, or \"Armature / Bone\"")
+    object_name: bpy.props.StringProperty(name="Object", description="The object that holds the rotation")
+    bone_name: bpy.props.StringProperty(name="Bone", description="The pose bone, empty for the object itself")
+    rotation_mode: bpy.props.StringProperty(name="Mode", description="Its rotation mode when analysed")
+    gimbal_order: bpy.props.StringProperty(
+        name="Gimbal Order", description="The Euler order its gimbal-lock regions were measured in")
+    skipped_reason: bpy.props.StringProperty(name="Skipped", description="Why it was not analysed")
+    best_order: bpy.props.StringProperty(
+        name="Best Order", description="The Euler order that stays farthest from gimbal lock")
+    first_frame: bpy.props.FloatProperty(name="First Frame", description="First analysed frame")
+    last_frame: bpy.props.FloatProperty(name="Last Frame", description="Last analysed frame")
+    orders: bpy.props.CollectionProperty(type=RotationDoctorOrderScore, name="Order Ranking",
+                                         description="The six Euler orders, best first")
+
+
+# --- the scene's settings ----------------------------------------------------------------------------
+
+class RotationDoctorSettings(bpy.types.PropertyGroup):
+    """The Rotation tab's choices for this scene, and the findings of its last analysis."""
+
+    # Convert
+    convert_target_mode: bpy.props.EnumProperty(
+        name="Mode", items=MODE_ITEMS, default="QUATERNION",
+        description="Rotation mode to convert the animation to")
+    convert_method: bpy.props.EnumProperty(
+        name="Method", items=METHOD_ITEMS, default="ADAPTIVE",
+        description="Which frames get keys in the new mode")
+    convert_tolerance: bpy.props.FloatProperty(
+        name="Tolerance", min=0.001, soft_max=5.0, precision=3,
+        description="Adaptive: the largest angle, in degrees, that the converted motion may differ from the "
+                    "original at any frame or half frame",
+        **_follows_preference("_convert_tolerance", "default_tolerance", conversion.DEFAULT_TOLERANCE_DEG))
+    convert_step: bpy.props.IntProperty(
+        name="Step", default=1, min=1, soft_max=10, description="Bake: frames between keys")
+    convert_scope: bpy.props.EnumProperty(
+        name="Scope", items=SCOPE_ITEMS, default="SELECTED", description="Which objects and bones to convert")
+
+    # Analyze
+    analysis_threshold: bpy.props.FloatProperty(
+        name="Threshold", min=0.0, max=90.0, precision=1,
+        description="A frame counts as gimbal lock when the middle Euler angle is within this many "
+                    "degrees of +-90",
+        **_follows_preference("_analysis_threshold", "default_threshold", analysis.DEFAULT_THRESHOLD_DEG))
+    analysis_gimbal_order: bpy.props.EnumProperty(
+        name="Gimbal Order", items=EULER_ORDER_ITEMS, default=analysis.DEFAULT_GIMBAL_ORDER,
+        description="The Euler order quaternion and axis-angle rotations are judged in (Euler rotations "
+                    "use their own)")
+    analysis_scope: bpy.props.EnumProperty(
+        name="Scope", items=SCOPE_ITEMS, default="ALL", description="Which objects and bones to analyse")
+    analysis_use_frame_range: bpy.props.BoolProperty(
+        name="Frame Range", default=False,
+        description="Analyse only from Start to End; off analyses each rotation's keyed range. Every frame "
+                    "is checked, not only keys")
+    analysis_frame_start: bpy.props.IntProperty(
+        name="Start", default=1, description="Frame Range: the first frame to analyse")
+    analysis_frame_end: bpy.props.IntProperty(
+        name="End", default=250, description="Frame Range: the last frame to analyse")
+
+    # Fix
+    fix_scope: bpy.props.EnumProperty(
+        name="Scope", items=SCOPE_ITEMS, default="SELECTED",
+        description="Which objects and bones to fix")
+    fix_use_frame_range: bpy.props.BoolProperty(
+        name="Frame Range", default=False,
+        description="Euler Filter: change only the keys from Start to End (the first continues from the key "
+                    "before it); off filters each rotation's whole curves")
+    fix_frame_start: bpy.props.IntProperty(name="Start", default=1, description="Euler Filter with Frame Range: the first frame whose keys may change")
+    fix_frame_end: bpy.props.IntProperty(name="End", default=250, description="Euler Filter with Frame Range: the last frame whose keys may change")
+
+    # Re-bake
+    rebake_interpolation: bpy.props.EnumProperty(
+        name="Interpolation", items=INTERPOLATION_ITEMS, default="SLERP",
+        description="The path the rotation follows between key poses")
+    rebake_timing: bpy.props.EnumProperty(
+        name="Timing", items=TIMING_ITEMS, default="UNIFORM", description="How far along the path each frame is")
+    rebake_adaptive: bpy.props.BoolProperty(
+        name="Adaptive", default=True,
+        description="Write only as many keys as needed to stay within the tolerance of the path; off keys "
+                    "every Step frames")
+    rebake_tolerance: bpy.props.FloatProperty(
+        name="Tolerance", min=0.001, soft_max=5.0, precision=3,
+        description="Adaptive: the largest angle, in degrees, that the playback may differ from the path at "
+                    "any frame or half frame",
+        **_follows_preference("_rebake_tolerance", "default_tolerance", rebake.DEFAULT_TOLERANCE_DEG))
+    rebake_step: bpy.props.IntProperty(
+        name="Step", default=1, min=1, soft_max=10,
+        description="Without Adaptive: frames between keys (the original key frames are always keyed)")
+    rebake_scope: bpy.props.EnumProperty(
+        name="Scope", items=SCOPE_ITEMS, default="SELECTED", description="Which objects and bones to re-bake")
+
+    # Findings
+    show_timeline_bands: bpy.props.BoolProperty(
+        name="Show on Timeline", default=True,
+        description="Draw the findings in the Timeline and the Dope Sheet: red bands for gimbal lock, "
+                    "violet ticks for sign flips, yellow ticks for Euler jumps",
+        update=lambda self, context: _redraw_timelines(context))
+    findings_filter: bpy.props.EnumProperty(
+        name="Show", items=FINDING_KIND_ITEMS, options={"ENUM_FLAG"},
+        default={"GIMBAL", "FLIP", "DISCONTINUITY"},
+        description="Which kinds of findings the list and the timeline show",
+        update=lambda self, context: _redraw_timelines(context))
+    findings: bpy.props.CollectionProperty(
+        type=RotationDoctorFinding, name="Findings", description="What the last analysis found")
+    findings_index: bpy.props.IntProperty(
+        name="Finding", default=0, min=0, description="The finding last jumped to")
+    analyzed_targets: bpy.props.CollectionProperty(
+        type=RotationDoctorAnalyzedTarget, name="Analysed Targets",
+        description="Every target of the last analysis, with its Euler order ranking")
+    has_analysis: bpy.props.BoolProperty(
+        name="Analysed", default=False, description="An analysis has been stored for this scene")
+    analysis_summary: bpy.props.StringProperty(
+        name="Summary", description="The result line of the last analysis")
+
+
+def _redraw_timelines(context):
+    screen = getattr(context, "screen", None)
+    for area in (screen.areas if screen is not None else ()):
+        if area.type in {"DOPESHEET_EDITOR", "GRAPH_EDITOR"}:
+            area.tag_redraw()
+
+
+# --- from an analysis report to findings -------------------------------------------------------------
+
+_AXES = "XYZ"
+
+
+def _finding_rows(result):
+    """(kind, start, end, peak, severity, text) for each finding of one TargetAnalysis, in frame order."""
+    rows = []
+    for region in result.gimbal_regions:
+        rows.append(("GIMBAL", region.start, region.end, region.peak_frame, region.min_margin_deg,
+                     f"{region.min_margin_deg:.1f}° from lock in {result.gimbal_order}"))
+    for flip in result.quaternion_flips:
+        rows.append(("FLIP", flip.frame_before, flip.frame, flip.frame, 180.0, "swings the long way round"))
+    jumps = {}
+    for jump in result.euler_discontinuities:  # one finding per pair of keys, every channel that jumps
+        jumps.setdefault((jump.frame_before, jump.frame), []).append(jump)
+    for (before, frame), channels in jumps.items():
+        size = max(abs(c.jump_deg) for c in channels)
+        kind = "wrap" if all(c.kind == "WRAP" for c in channels) else "branch flip"
+        axes = "".join(_AXES[c.channel] for c in sorted(channels, key=lambda c: c.channel))
+        rows.append(("DISCONTINUITY", before, frame, frame, size, f"{size:.0f}° {kind} on {axes}"))
+    rows.sort(key=lambda row: (row[3], row[0]))
+    return rows
+
+
+def store_analysis(scene, report):
+    """Replace the scene's findings with those of ``report`` (an ``analysis.AnalysisReport``).
+
+    Findings are stored target by target (in the report's order), each target's in frame order.
+    Skipped targets are kept with their reason, without findings.
+    """
+    settings = scene.rotation_doctor
+    settings.findings.clear()
+    settings.analyzed_targets.clear()
+    for result in report.results:
+        stored = settings.analyzed_targets.add()
+        stored.label, stored.object_name = result.label, result.object_name
+        stored.bone_name = result.bone_name or ""
+        stored.rotation_mode = result.rotation_mode
+        if result.status != "ANALYZED":
+            stored.skipped_reason = result.reason or "skipped"
+            continue
+        stored.gimbal_order, stored.best_order = result.gimbal_order, result.best_order
+        if result.frame_range:
+            stored.first_frame, stored.last_frame = result.frame_range
+        for score in result.order_ranking:  # best first, as analysis ranks them
+            row = stored.orders.add()
+            row.order, row.worst_margin_deg, row.frames_in_lock = (
+                score.order, score.worst_margin_deg, score.frames_in_lock)
+        for kind, start, end, peak, severity, text in _finding_rows(result):
+            finding = settings.findings.add()
+            finding.label, finding.object_name, finding.bone_name = (
+                result.label, result.object_name, result.bone_name or "")
+            finding.kind = kind
+            finding.frame_start, finding.frame_end, finding.peak_frame = start, end, peak
+            finding.severity, finding.severity_text = severity, text
+    settings.findings_index = 0
+    settings.has_analysis = True
+    settings.analysis_summary = report.summary()
+
+
+def clear_analysis(scene):
+    """Forget the scene's findings (the list and the timeline bands go empty)."""
+    settings = scene.rotation_doctor
+    settings.findings.clear()
+    settings.analyzed_targets.clear()
+    settings.findings_index = 0
+    settings.has_analysis = False
+    settings.analysis_summary = ""
+
+
+def analyzed_target(scene, object_name, bone_name):
+    """The stored analysis of one target, or None."""
+    for stored in scene.rotation_doctor.analyzed_targets:
+        if stored.object_name == object_name and stored.bone_name == (bone_name or ""):
+            return stored
+    return None
+
+
+classes = (
+    RotationDoctorPreferences,
+    RotationDoctorFinding,
+    RotationDoctorOrderScore,
+    RotationDoctorAnalyzedTarget,
+    RotationDoctorSettings,
+)
+
+_register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)
+
+
+def register():
+    _register_classes()
+    bpy.types.Scene.rotation_doctor = bpy.props.PointerProperty(
+        type=RotationDoctorSettings, name="Rotation Doctor",
+        description="The Rotation tab's settings and the last analysis of this scene")
+
+
+def unregister():
+    del bpy.types.Scene.rotation_doctor
+    _unregister_classes()

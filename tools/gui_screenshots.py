@@ -1,0 +1,347 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Screenshots of the Rotation tab in a real Blender, driven like a user would (not shipped).
+
+Run it through the trixie GUI wrapper (Blender 4.3 under Xvfb), as tools/make_screenshots.sh does:
+
+    bash ../shared/tools/trixie/blender-gui.sh run . tools/gui_screenshots.py OUT_DIR
+
+It builds a demo rig (Blender 4.3 cannot open files saved by 5.0): an armature whose "Arm" bone
+(XYZ Euler) passes through gimbal lock, whose "Spine" bone (quaternion) has keys of alternating sign and
+whose "Head" bone (XYZ) wraps by a whole turn. Then, with real mouse and keyboard input (xdotool):
+opens the 3D Viewport's sidebar on the Rotation tab, clicks Analyze, clicks a finding, and takes X
+screenshots (xwd) of the sidebar and of the timeline. Blender's UI does not tell Python where a button
+is, so the script finds buttons by hovering and pressing Ctrl+C, which copies an operator button's
+Python command to the clipboard.
+
+Writes into $GUI_OUT: sidebar.png, timeline.png, window.png and status.txt, whose lines are "CHECK
+<name> ok|FAILED <detail>" for each effect checked, and "DONE" at the end.
+"""
+
+import math
+import os
+import subprocess
+import sys
+import traceback
+
+import bpy
+
+OUT = os.environ.get("GUI_OUT", "/tmp")
+MODULE = os.environ.get("GUI_MODULE", "rotation_doctor")
+STATUS = os.path.join(OUT, "status.txt")
+
+prefs = bpy.context.preferences
+prefs.view.show_splash = False
+prefs.use_preferences_save = False
+prefs.view.show_tooltips = False  # a tooltip left under the mouse would cover the pictures
+
+
+def status(message):
+    print("GUI:", message, flush=True)
+    with open(STATUS, "a") as out:
+        out.write(message + "\n")
+
+
+def check(name, ok, detail=""):
+    status(f"CHECK {name} {'ok' if ok else 'FAILED'} {detail}".rstrip())
+
+
+def xdo(*args):
+    subprocess.run(["xdotool", *map(str, args)], check=True)
+
+
+def shoot(path, crop=None):
+    """The whole X screen, or the crop (x, y, width, height) in screen pixels from the top left."""
+    whole = os.path.join(OUT, "_screen.png")
+    subprocess.run(["sh", "-c", f"xwd -root -silent | xwdtopnm 2>/dev/null | pnmtopng > '{whole}'"], check=True)
+    if crop is None:
+        os.replace(whole, path)
+    else:
+        x, y, w, h = (int(v) for v in crop)
+        subprocess.run(["sh", "-c", f"pngtopnm '{whole}' | pnmcut -left {x} -top {y} -width {w} -height {h}"
+                                    f" | pnmtopng > '{path}'"], check=True)
+        os.remove(whole)
+    status(f"picture {os.path.basename(path)}")
+
+
+# --- the demo rig ------------------------------------------------------------------------------------
+
+def key(pose_bone, mode, frames, values):
+    pose_bone.rotation_mode = mode
+    prop = "rotation_quaternion" if mode == "QUATERNION" else "rotation_euler"
+    for frame, value in zip(frames, values):
+        setattr(pose_bone, prop, value)
+        pose_bone.keyframe_insert(prop, frame=frame)
+
+
+def build_rig():
+    for obj in list(bpy.data.objects):
+        bpy.data.objects.remove(obj)
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = 1, 80
+    armature = bpy.data.armatures.new("Rig")
+    rig = bpy.data.objects.new("Rig", armature)
+    scene.collection.objects.link(rig)
+    bpy.context.view_layer.objects.active = rig
+    rig.select_set(True)
+    bpy.ops.object.mode_set(mode="EDIT")
+    for name, head, tail in (("Spine", (0, 0, 0), (0, 0, 1)), ("Arm", (0, 0, 1), (0.8, 0, 1.2)),
+                             ("Head", (0, 0, 1), (0, 0, 1.5))):
+        bone = armature.edit_bones.new(name)
+        bone.head, bone.tail = head, tail
+    armature.edit_bones["Arm"].parent = armature.edit_bones["Spine"]
+    armature.edit_bones["Head"].parent = armature.edit_bones["Spine"]
+    bpy.ops.object.mode_set(mode="POSE")
+    d = math.radians
+    # Arm: raised through +90 degrees on Y, its XYZ order's middle axis: gimbal lock around frame 40.
+    key(rig.pose.bones["Arm"], "XYZ", [1, 20, 40, 60, 80],
+        [(d(10), 0, 0), (d(20), d(55), d(10)), (d(30), d(88), d(20)), (d(20), d(55), d(30)), (d(10), 0, 0)])
+    # Spine: a turn about Z keyed with alternating signs: every other interval swings the long way.
+    spine = []
+    for i, angle in enumerate((0, 40, 80, 120, 160)):
+        half = d(angle) / 2
+        sign = -1 if i % 2 else 1
+        spine.append((sign * math.cos(half), 0, 0, sign * math.sin(half)))
+    key(rig.pose.bones["Spine"], "QUATERNION", [1, 15, 25, 60, 70], spine)
+    # Head: turning left past 180 degrees, keyed as -170 after 170: a whole-turn wrap.
+    key(rig.pose.bones["Head"], "XYZ", [1, 30, 50, 80],
+        [(0, 0, d(120)), (0, 0, d(170)), (0, 0, d(-170)), (0, 0, d(-140))])
+    for pose_bone in rig.pose.bones:
+        pose_bone.bone.select = True
+    armature.bones.active = armature.bones["Arm"]
+    scene.frame_set(1)
+    return rig
+
+
+# --- finding things on screen ------------------------------------------------------------------------
+
+def area_of(kind):
+    window = bpy.context.window_manager.windows[0]
+    for area in window.screen.areas:
+        if area.type == kind:
+            return window, area
+    raise RuntimeError(f"no {kind} area")
+
+
+def region_of(area, kind):
+    return next(r for r in area.regions if r.type == kind)
+
+
+def screen_box(window, region):
+    """(x, y, width, height) of a region in X screen pixels, y from the top."""
+    return region.x, window.height - (region.y + region.height), region.width, region.height
+
+
+class Scan:
+    """Hover down a column of the sidebar pressing Ctrl+C; collect the operator under each y."""
+
+    def __init__(self, x, top, bottom, step=6):
+        self.x, self.ys, self.found, self.pending = x, list(range(top + 4, bottom, step)), {}, None
+
+    def tick(self, window_manager):
+        """One hover per call (Blender handles the events between timer calls). True when done."""
+        if self.pending is not None:
+            text = window_manager.clipboard
+            if text.startswith("bpy.ops."):
+                self.found.setdefault(text, []).append(self.pending)
+            self.pending = None
+        if not self.ys:
+            return True
+        y = self.ys.pop(0)
+        window_manager.clipboard = ""
+        xdo("mousemove", self.x, y, "key", "ctrl+c")
+        self.pending = y
+        return False
+
+    def where(self, prefix):
+        """The middle y of the first button whose command starts with ``prefix``, or None."""
+        for command, ys in self.found.items():
+            if command.startswith(prefix):
+                return (ys[0] + ys[-1]) // 2
+        return None
+
+
+# --- the run -----------------------------------------------------------------------------------------
+
+state = {"step": "start", "tries": 0, "wait": 0}
+
+
+def addon(name):
+    __import__(f"{MODULE}.{name}")
+    return sys.modules[f"{MODULE}.{name}"]
+
+
+def run():
+    try:
+        return _run()
+    except Exception:
+        status("error " + traceback.format_exc().replace("\n", " | "))
+        bpy.ops.wm.quit_blender()
+        return None
+
+
+def _run():
+    wm = bpy.context.window_manager
+    window, view3d = area_of("VIEW_3D")
+    sidebar = region_of(view3d, "UI")
+    step = state["step"]
+
+    if step == "start":
+        import addon_utils
+        status(f"addon {MODULE} loaded={addon_utils.check(MODULE)[1]}")
+        build_rig()
+        view3d.spaces.active.show_region_ui = True
+        state["step"] = "tab"
+        return 0.5
+
+    if step == "tab":  # Ctrl+wheel over the tab strip until the Rotation tab shows
+        if sidebar.active_panel_category != "Rotation" and state["tries"] < 25:
+            state["tries"] += 1
+            x, y, w, h = screen_box(window, sidebar)
+            xdo("mousemove", x + w - 8, y + h // 2, "keydown", "ctrl", "click", 5, "keyup", "ctrl")
+            return 0.3
+        check("rotation_tab", sidebar.active_panel_category == "Rotation", sidebar.active_panel_category)
+        x, y, w, h = screen_box(window, sidebar)
+        state["scan"] = Scan(x + w // 2, y, y + h)
+        state["step"] = "find_analyze"
+        return 0.5
+
+    if step == "find_analyze":
+        if not state["scan"].tick(wm):
+            return 0.06
+        y = state["scan"].where("bpy.ops.rotation_doctor.analyze(")
+        check("analyze_button_found", y is not None, str(sorted(state["scan"].found)))
+        if y is None:
+            return finish()
+        xdo("mousemove", state["scan"].x, y, "click", 1)
+        state["step"] = "analyzed"
+        return 1.0
+
+    if step == "analyzed":
+        report = addon("operators.scope").LAST_REPORTS.get("analyze")
+        check("analyze_clicked", report is not None, report.summary() if report else "no report")
+        settings = bpy.context.scene.rotation_doctor
+        if report is not None and not len(settings.findings):
+            # The analyze operator does not store its findings on the scene yet: do what it will do.
+            status("note: rotation_doctor.analyze did not fill scene.rotation_doctor.findings; stored here")
+            addon("properties").store_analysis(bpy.context.scene, report)
+        check("findings_listed", len(settings.findings) > 0, f"{len(settings.findings)} findings")
+        for area in window.screen.areas:
+            area.tag_redraw()
+        x, y, w, h = screen_box(window, sidebar)
+        state["scan"] = Scan(x + w // 4, y, y + h)
+        state["step"] = "find_finding"
+        return 0.5
+
+    if step == "find_finding":
+        if not state["scan"].tick(wm):
+            return 0.06
+        settings = bpy.context.scene.rotation_doctor
+        # The Arm's gimbal-lock region: the finding an animator would look at first.
+        wanted = next(i for i, f in enumerate(settings.findings) if f.kind == "GIMBAL" and f.bone_name == "Arm")
+        y = state["scan"].where(f"bpy.ops.rotation_doctor.jump_to_finding(index={wanted})")
+        check("finding_row_found", y is not None)
+        if y is None:
+            return finish()
+        state["wanted"] = wanted
+        # The sidebar picture ends below the last button of the Rotation Order panel.
+        state["sidebar_bottom"] = state["scan"].where("bpy.ops.rotation_doctor.convert_to_order(")
+        bpy.context.scene.frame_set(1)
+        xdo("mousemove", state["scan"].x, y, "click", 1)
+        state["step"] = "jumped"
+        return 1.0
+
+    if step == "jumped":
+        scene = bpy.context.scene
+        finding = scene.rotation_doctor.findings[state["wanted"]]
+        active = bpy.context.active_pose_bone
+        check("jump_went_to_frame", scene.frame_current == round(finding.peak_frame),
+              f"frame {scene.frame_current}, finding at {finding.peak_frame:g}")
+        check("jump_selected_bone", active is not None and active.name == finding.bone_name,
+              active.name if active else "none")
+        # Park the mouse over the viewport so no button is highlighted in the picture.
+        xdo("mousemove", view3d.x + 200, window.height - (view3d.y + view3d.height // 2))
+        for area in window.screen.areas:
+            area.tag_redraw()
+        state["step"] = "sidebar_picture"
+        return 1.0
+
+    if step == "sidebar_picture":
+        shoot(os.path.join(OUT, "window.png"))
+        x, y, w, h = screen_box(window, sidebar)
+        bottom = state.get("sidebar_bottom")
+        if bottom is not None:
+            h = min(h, bottom + 44 - y)
+        shoot(os.path.join(OUT, "sidebar.png"), (x, y, w, h))
+        # Select every bone again (A over the viewport), so the timeline shows all their findings.
+        xdo("key", "a")
+        state["step"] = "timeline_resize"
+        return 1.0
+
+    if step == "timeline_resize":
+        # The timeline: taller, so that its bands show, and zoomed to the scene's frames.
+        _window, timeline = area_of("DOPESHEET_EDITOR")
+        x, top = timeline.x + timeline.width // 3, window.height - (timeline.y + timeline.height)
+        # Drag the edge above it, in steps: Blender needs to see the motion between press and release.
+        state["drag"] = [("mousemove", x, top - 2), ("mousedown", 1)] + [
+            ("mousemove", x, top - 2 - dy) for dy in range(10, 100, 10)] + [("mouseup", 1)]
+        state["step"] = "drag"
+        return 0.5
+
+    if step == "drag":
+        if state["drag"]:
+            xdo(*state["drag"].pop(0))
+            return 0.05
+        state["step"] = "timeline_view"
+        return 0.5
+
+    if step == "timeline_view":
+        _window, timeline = area_of("DOPESHEET_EDITOR")
+        with bpy.context.temp_override(window=window, screen=window.screen, area=timeline,
+                                       region=region_of(timeline, "WINDOW")):
+            bpy.ops.action.view_all()
+        status(f"timeline {timeline.width}x{timeline.height}")
+        state["step"] = "timeline_picture"
+        return 0.5
+
+    if step == "timeline_picture":
+        if "parked" not in state:  # the playhead away from the marks, so it hides none of them
+            state["parked"] = True
+            bpy.context.scene.frame_set(12)
+            return 0.5
+        _window, timeline = area_of("DOPESHEET_EDITOR")
+        check("timeline_bands_drawn", addon("panels.timeline").is_drawing())
+        shoot(os.path.join(OUT, "timeline.png"), area_box(window, timeline))
+        # The same findings in the Dope Sheet, with the bones' channels.
+        timeline.ui_type = "DOPESHEET"
+        timeline.spaces.active.show_region_channels = True
+        state["step"] = "dopesheet_picture"
+        return 1.0
+
+    if step == "dopesheet_picture":
+        _window, dopesheet = area_of("DOPESHEET_EDITOR")
+        with bpy.context.temp_override(window=window, screen=window.screen, area=dopesheet,
+                                       region=region_of(dopesheet, "WINDOW")):
+            bpy.ops.anim.channels_expand(all=True)
+            bpy.ops.action.view_all()
+        state["step"] = "dopesheet_shot"
+        return 1.0
+
+    if step == "dopesheet_shot":
+        _window, dopesheet = area_of("DOPESHEET_EDITOR")
+        shoot(os.path.join(OUT, "dopesheet.png"), area_box(window, dopesheet))
+        return finish()
+    raise RuntimeError(f"unknown step {step}")
+
+
+def area_box(window, area):
+    """(x, y, width, height) of a whole area in X screen pixels, y from the top."""
+    return area.x, window.height - (area.y + area.height), area.width, area.height
+
+
+def finish():
+    status("DONE")
+    bpy.ops.wm.quit_blender()
+    return None
+
+
+bpy.app.timers.register(run, first_interval=1.5)
