@@ -83,7 +83,9 @@ def build_parser():
     rebake.add_argument("file", type=Path, metavar="FILE")
     rebake.add_argument("--interpolation", required=True, choices=("SLERP", "NLERP", "SQUAD"))
     rebake.add_argument("--timing", choices=("UNIFORM", "ORIGINAL"), default="UNIFORM")
-    rebake.add_argument("--step", type=int, default=1, metavar="N")
+    rebake.add_argument("--step", type=int, default=1, metavar="N", help="frames between keys (default 1)")
+    rebake.add_argument("--adaptive", action="store_true", help="only as many keys as --tolerance needs")
+    rebake.add_argument("--tolerance", type=float, default=0.1, metavar="DEG")
     output(rebake)
     common(rebake)
     return parser
@@ -293,7 +295,162 @@ def _run_convert(args):
     return report, EXIT_OK
 
 
-_COMMANDS = {"convert": _run_convert}
+def _analysis_passes(targets, all_actions):
+    """(action name, targets) to analyse: the active actions, then with --all-actions each NLA action."""
+    from . import animio
+
+    yield None, targets
+    if not all_actions:
+        return
+    owners = {}
+    for target in targets:
+        owners.setdefault(target.owner.name, target.owner)
+    import bpy
+    for obj in bpy.data.objects:
+        for action, slot in animio.action_compat.nla_actions(obj):
+            if action == animio.action_compat.action_of(obj):
+                continue
+            with animio.action_compat.action_assigned(obj, action, slot):
+                yield action.name, list(animio.targets_with_rotation_animation([obj]))
+
+
+def _run_analyze(args):
+    from . import analysis
+
+    if not 0 <= args.threshold <= 90:
+        raise UsageError("--threshold must be between 0 and 90 degrees")
+    for path in args.files:
+        _check_readable(path)
+    options = analysis.AnalysisOptions(threshold_deg=args.threshold, gimbal_order=args.order)
+    files, totals, skipped = [], {"targets": 0, "gimbal_regions": 0, "quaternion_flips": 0,
+                                  "euler_discontinuities": 0}, 0
+    for path in args.files:
+        load(path, args.bvh_rotate_mode, args.quiet)
+        targets = select_targets(args.objects, args.bones)
+        entries, rows = [], []
+        for action_name, pass_targets in _analysis_passes(targets, args.all_actions):
+            if args.objects or args.bones:
+                names = {(t.owner.name, t.bone_name) for t in targets}
+                pass_targets = [t for t in pass_targets if (t.owner.name, t.bone_name) in names or
+                                (action_name is not None and _matches(t, args))]
+            report = analysis.analyze_targets(pass_targets, options, progress=_progress(args))
+            skipped += len(report.skipped)
+            for result in report.analyzed:
+                entry = result.to_dict()
+                entries.append(entry)
+                if result.has_findings or len(report.analyzed) <= 12:
+                    rows.append((result.label, entry["action"] or "", entry["rotation_mode"], entry["keys"],
+                                 len(entry["gimbal_regions"]), len(entry["quaternion_flips"]),
+                                 len(result.discontinuity_frames), entry["best_order"]))
+            for warning in report.warnings:
+                print(f"warning: {warning}", file=sys.stderr)
+        counts = {"targets": len(entries),
+                  "gimbal_regions": sum(len(e["gimbal_regions"]) for e in entries),
+                  "quaternion_flips": sum(len(e["quaternion_flips"]) for e in entries),
+                  "euler_discontinuities": sum(len({d["frame"] for d in e["euler_discontinuities"]})
+                                               for e in entries)}
+        for key in totals:
+            totals[key] += counts[key]
+        print(f"{path}: {counts['targets']} targets; {counts['gimbal_regions']} gimbal-lock regions, "
+              f"{counts['quaternion_flips']} quaternion sign flips, "
+              f"{counts['euler_discontinuities']} Euler discontinuities")
+        _print_table(rows, ("target", "action", "mode", "keys", "gimbal regions", "sign flips",
+                            "discontinuities", "best order"))
+        files.append({"path": str(path), "targets": entries})
+    report = new_report(files)
+    report["summary"] = {"files": len(files), **totals}
+    findings = totals["gimbal_regions"] + totals["quaternion_flips"] + totals["euler_discontinuities"]
+    return report, (EXIT_FINDINGS if args.strict and findings else EXIT_OK)
+
+
+def _matches(target, args):
+    if args.objects and not fnmatch.fnmatchcase(target.owner.name, args.objects):
+        return False
+    if args.bones and not (target.bone_name is not None and fnmatch.fnmatchcase(target.bone_name, args.bones)):
+        return False
+    return True
+
+
+def _fidelity_entries(results, identities, worst_key="worst_deviation_deg"):
+    entries = []
+    for item in results:
+        entry = dict(identities[item.label])
+        entry.update({"status": item.status.lower(), "reason": item.reason,
+                      "worst_deviation_deg": getattr(item, worst_key), "worst_frame": item.worst_frame})
+        entries.append(entry)
+    return entries
+
+
+def _run_fix(args):
+    from . import fixes
+
+    out = _output_path(args)
+    load(args.file, args.bvh_rotate_mode, args.quiet)
+    targets = select_targets(args.objects, args.bones)
+    identities = {target.label: target_identity(target) for target in targets}
+    modes = {target.label: target.rotation_mode for target in targets}
+    both = not (args.flips or args.euler)
+    entries, changed = [], False
+    for wanted, run in (("flips", fixes.fix_quaternion_flips), ("euler", fixes.euler_filter)):
+        if not (both or getattr(args, wanted)):
+            continue
+        result = run(targets, progress=_progress(args))
+        if not both or result.fixed or result.unchanged:  # by default, each fix speaks for its own targets
+            print(f"{args.file}: {result.summary()}")
+        changed |= bool(result.fixed)
+        for warning in result.warnings:
+            print(f"warning: {warning}", file=sys.stderr)
+        for entry, item in zip(_fidelity_entries(result.results, identities, "worst_pose_change_deg"),
+                               result.results):
+            if item.status == "SKIPPED" and both:
+                continue  # a quaternion target is not for the Euler filter, and the other way round
+            entry.update({"fix": wanted, "rotation_mode": modes[item.label], "problems_fixed": item.problems_fixed,
+                          "keys_changed": item.keys_changed, "keys_added": item.keys_added})
+            entries.append(entry)
+    if changed:
+        save(out, args.quiet)
+        print(f"wrote {out}")
+    report = new_report([{"path": str(args.file), "output": str(out) if changed else None, "targets": entries}])
+    report["summary"] = {"files": 1, "targets": len(entries),
+                         "problems_fixed": sum(e["problems_fixed"] for e in entries),
+                         "worst_deviation_deg": max((e["worst_deviation_deg"] for e in entries), default=0.0)}
+    return report, EXIT_OK
+
+
+def _run_rebake(args):
+    from . import rebake
+
+    if args.step < 1:
+        raise UsageError("--step must be at least 1")
+    out = _output_path(args)
+    load(args.file, args.bvh_rotate_mode, args.quiet)
+    targets = select_targets(args.objects, args.bones)
+    identities = {target.label: target_identity(target) for target in targets}
+    options = rebake.RebakeOptions(interpolation=args.interpolation, timing=args.timing, step=args.step,
+                                   adaptive=args.adaptive, tolerance_deg=args.tolerance)
+    result = rebake.rebake_targets(targets, options, progress=_progress(args))
+    print(f"{args.file}: {result.summary()}")
+    for warning in result.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    entries = _fidelity_entries(result.results, identities)
+    for entry, item in zip(entries, result.results):
+        entry.update({"rotation_mode": item.mode, "frame_range": list(item.frame_range),
+                      "keys": item.keys_after, "keys_before": item.keys_before,
+                      "worst_at_keys_deg": item.worst_at_keys_deg})
+    _print_table([(e["object"] + (f" / {e['bone']}" if e["bone"] else ""), e["rotation_mode"], e["status"],
+                   e["keys_before"], e["keys"], f"{e['worst_deviation_deg']:.3g}", e["reason"]) for e in entries],
+                 ("target", "mode", "status", "keys before", "keys", "worst deg", "note"))
+    if result.rebaked:
+        save(out, args.quiet)
+        print(f"wrote {out}")
+    report = new_report([{"path": str(args.file), "output": str(out) if result.rebaked else None,
+                          "targets": entries}])
+    report["summary"] = {"files": 1, "targets": len(entries), "rebaked": len(result.rebaked),
+                         "worst_deviation_deg": max((e["worst_deviation_deg"] for e in entries), default=0.0)}
+    return report, EXIT_OK
+
+
+_COMMANDS = {"analyze": _run_analyze, "convert": _run_convert, "fix": _run_fix, "rebake": _run_rebake}
 
 
 def main(argv=None):

@@ -24,6 +24,7 @@ Rules this module follows, because the API punishes the other way:
 
 from __future__ import annotations
 
+import contextlib
 from typing import Optional
 
 import bpy
@@ -44,6 +45,8 @@ __all__ = [
     "ensure_group",
     "action_not_editable_reason",
     "require_editable_action",
+    "nla_actions",
+    "action_assigned",
 ]
 
 
@@ -204,3 +207,50 @@ def require_editable_action(action: Optional[bpy.types.Action]) -> None:
     reason = action_not_editable_reason(action)
     if reason is not None:
         raise NotEditableError(reason)
+
+
+def nla_actions(id_data: bpy.types.ID) -> list:
+    """The actions of the ID's NLA strips, each once, as (action, slot) pairs (slot None before 4.4).
+
+    The active action is not included. On 4.4+ a strip names the slot it plays.
+    """
+    animation_data = getattr(id_data, "animation_data", None)
+    if animation_data is None:
+        return []
+    found, seen = [], set()
+    for track in animation_data.nla_tracks:
+        for strip in track.strips:
+            action = strip.action
+            if action is None:
+                continue
+            slot = getattr(strip, "action_slot", None)
+            key = (action.name_full, getattr(slot, "identifier", None))
+            if key not in seen:
+                seen.add(key)
+                found.append((action, slot))
+    return found
+
+
+@contextlib.contextmanager
+def action_assigned(id_data: bpy.types.ID, action: bpy.types.Action, slot=None):
+    """Make `action` (and on 4.4+ its `slot`) the ID's active action for a while, then put back what was.
+
+    Used to read actions that sit in NLA tracks with the functions that read the active action.
+    Raises NotEditableError when the ID cannot take another action (linked from a library).
+    """
+    if getattr(id_data, "library", None) is not None:
+        raise NotEditableError(f"'{id_data.name}' is linked from a library: its actions cannot be switched here.")
+    animation_data = id_data.animation_data or id_data.animation_data_create()
+    previous_action = animation_data.action
+    previous_slot = getattr(animation_data, "action_slot", None)
+    animation_data.action = action
+    if uses_slotted_actions(action):
+        if slot is None and len(animation_data.action_suitable_slots):
+            slot = animation_data.action_suitable_slots[0]
+        animation_data.action_slot = slot
+    try:
+        yield
+    finally:
+        animation_data.action = previous_action
+        if previous_action is not None and uses_slotted_actions(previous_action):
+            animation_data.action_slot = previous_slot

@@ -13,7 +13,8 @@ import pytest
 import rigs
 from rotation_doctor import animio, batch
 
-SHARED_DATA = Path(os.environ.get("SHARED", Path(__file__).resolve().parents[3] / "shared")) / "data"
+# Absolute: the commands below run in a temporary folder, and make passes SHARED=../shared.
+SHARED_DATA = Path(os.environ.get("SHARED", Path(__file__).resolve().parents[3] / "shared")).resolve() / "data"
 
 
 @pytest.fixture
@@ -112,3 +113,120 @@ def test_convert_imports_a_bvh_and_writes_a_blend(tmp_path):
     assert done.returncode == 0, done.stderr
     assert "Converted 4 targets to QUATERNION (keys)" in done.stdout  # LeftArm, LeftForeArm, RightArm, RightForeArm
     assert out.exists()
+
+
+# --- analyze, fix, rebake, and the documented report schema ------------------------------------------
+
+NUMBER = (int, float)
+ANALYSIS_TARGET_KEYS = {"object": str, "bone": (str, type(None)), "action": (str, type(None)),
+                        "rotation_mode": str, "frame_range": list, "keys": int, "gimbal_order": str,
+                        "gimbal_regions": list, "quaternion_flips": list, "euler_discontinuities": list,
+                        "order_ranking": list, "best_order": str}
+
+
+def check_schema(report, target_keys, summary_keys):
+    """The report's shape as README.md documents it (schema 1): keys present with the right types."""
+    assert report["schema"] == 1 and report["tool"] == "rotation_doctor"
+    assert isinstance(report["version"], str) and isinstance(report["blender"], str)
+    assert set(summary_keys) <= set(report["summary"]) and report["summary"]["files"] == len(report["files"])
+    for entry in report["files"]:
+        assert isinstance(entry["path"], str)
+        for target in entry["targets"]:
+            for key, kind in target_keys.items():
+                assert isinstance(target[key], kind), (key, target[key])
+            for region in target.get("gimbal_regions", []):
+                assert set(region) == {"start", "end", "peak_frame", "min_margin_deg"}
+                assert region["start"] <= region["peak_frame"] <= region["end"]
+            for jump in target.get("euler_discontinuities", []):
+                assert {"frame", "channel", "jump_deg"} <= set(jump) and jump["channel"] in (0, 1, 2)
+            for score in target.get("order_ranking", []):
+                assert set(score) == {"order", "worst_margin_deg", "frames_in_lock"}
+            if "order_ranking" in target:
+                assert [s["order"] for s in target["order_ranking"]][0] == target["best_order"]
+
+
+def _needs_shared():
+    return pytest.mark.skipif(not (SHARED_DATA / "01_01.bvh").exists() and os.environ.get("CI") != "true",
+                              reason="../shared/data is not here")
+
+
+@_needs_shared()
+@pytest.mark.parametrize("rotate_mode, flips, regions", [("QUATERNION", 16, True), ("NATIVE", 0, True)])
+def test_analyze_mocap_in_both_rotate_modes_with_strict(tmp_path, rotate_mode, flips, regions):
+    report_path = tmp_path / "analysis.json"
+    done = run_module("analyze", SHARED_DATA / "01_01.bvh", "--bvh-rotate-mode", rotate_mode,
+                      "--json", report_path, "--strict", "--quiet", cwd=tmp_path)
+    assert done.returncode == 1, done.stderr  # findings present, and --strict makes that a failure
+    report = json.loads(report_path.read_text())
+    check_schema(report, ANALYSIS_TARGET_KEYS,
+                 ("targets", "gimbal_regions", "quaternion_flips", "euler_discontinuities"))
+    assert report["summary"]["targets"] == 31
+    assert report["summary"]["quaternion_flips"] == flips
+    hips = next(t for t in report["files"][0]["targets"] if t["bone"] == "Hips")
+    assert len(hips["quaternion_flips"]) == flips
+    assert bool(report["summary"]["gimbal_regions"]) == regions
+    assert f"{flips} quaternion sign flips" in done.stdout
+    without_strict = run_module("analyze", SHARED_DATA / "01_01.bvh", "--bvh-rotate-mode", rotate_mode,
+                                "--quiet", cwd=tmp_path)
+    assert without_strict.returncode == 0
+
+
+@_needs_shared()
+def test_analyze_all_actions_of_a_gltf_with_several_animations(tmp_path):
+    only_active = tmp_path / "active.json"
+    every_action = tmp_path / "all.json"
+    assert run_module("analyze", SHARED_DATA / "Fox.glb", "--json", only_active, "--quiet", cwd=tmp_path).returncode == 0
+    assert run_module("analyze", SHARED_DATA / "Fox.glb", "--all-actions", "--json", every_action, "--quiet",
+                      cwd=tmp_path).returncode == 0
+    active = json.loads(only_active.read_text())["files"][0]["targets"]
+    every = json.loads(every_action.read_text())["files"][0]["targets"]
+    assert len({t["action"] for t in active}) == 1
+    assert len({t["action"] for t in every}) == 3  # Survey, Walk and Run
+    assert len(every) > len(active)
+    check_schema(json.loads(every_action.read_text()), ANALYSIS_TARGET_KEYS, ("targets",))
+
+
+@_needs_shared()
+def test_analyze_the_animated_triangle_finds_its_two_locked_keys(tmp_path):
+    done = run_module("analyze", SHARED_DATA / "AnimatedTriangle.gltf", "--json", tmp_path / "t.json",
+                      "--quiet", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    target = json.loads((tmp_path / "t.json").read_text())["files"][0]["targets"][0]
+    assert target["rotation_mode"] == "QUATERNION" and target["gimbal_order"] == "XYZ"
+    assert len(target["gimbal_regions"]) == 2
+    assert min(r["min_margin_deg"] for r in target["gimbal_regions"]) < 1e-3
+
+
+@_needs_shared()
+def test_fix_removes_the_mocap_sign_flips_and_keeps_every_pose(tmp_path):
+    fixed, report_path = tmp_path / "fixed.blend", tmp_path / "fix.json"
+    done = run_module("fix", SHARED_DATA / "01_01.bvh", "--bvh-rotate-mode", "QUATERNION", "--flips",
+                      "-o", fixed, "--json", report_path, "--quiet", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "Removed 16 sign flips on 01_01 / Hips" in done.stdout
+    report = json.loads(report_path.read_text())
+    check_schema(report, {"object": str, "worst_deviation_deg": NUMBER}, ("targets", "worst_deviation_deg"))
+    assert report["summary"]["problems_fixed"] == 16
+    assert report["summary"]["worst_deviation_deg"] < 1e-4
+    again = run_module("analyze", fixed, "--strict", "--quiet", "--json", tmp_path / "again.json", cwd=tmp_path)
+    assert json.loads((tmp_path / "again.json").read_text())["summary"]["quaternion_flips"] == 0
+
+
+def test_rebake_writes_slerp_curves_and_reports_the_deviation(spin_blend, tmp_path):
+    out, report_path = tmp_path / "slerp.blend", tmp_path / "rebake.json"
+    done = run_module("rebake", spin_blend, "--interpolation", "SLERP", "--step", "2", "-o", out,
+                      "--json", report_path, "--quiet", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(report_path.read_text())
+    check_schema(report, {"object": str, "worst_deviation_deg": NUMBER, "worst_frame": (float, int, type(None))},
+                 ("targets", "rebaked"))
+    arm = next(t for t in report["files"][0]["targets"] if t["bone"] == "Arm")
+    assert arm["status"] == "rebaked" and arm["worst_deviation_deg"] < 0.1
+    assert out.exists()
+
+
+def test_bad_analysis_options_exit_2(spin_blend, tmp_path):
+    for args in (["analyze", spin_blend, "--threshold", "120"], ["analyze", spin_blend, "--order", "QUATERNION"],
+                 ["analyze", spin_blend, tmp_path / "missing.bvh"]):
+        done = run_module(*args, cwd=tmp_path)
+        assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
