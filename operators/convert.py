@@ -4,7 +4,7 @@
 import bpy
 
 from .. import conversion
-from .scope import LAST_REPORTS, SCOPE_ITEMS, poll_editable_mode, targets_in_scope
+from .scope import SCOPE_ITEMS, finish, poll_editable_mode, targets_in_scope
 
 MODE_ITEMS = (
     ("QUATERNION", "Quaternion (WXYZ)", "No gimbal lock; interpolates the shortest way between keys"),
@@ -94,14 +94,7 @@ class ROTATION_DOCTOR_OT_convert_rotation_mode(bpy.types.Operator):
         finally:
             window_manager.progress_end()
 
-        LAST_REPORTS["convert"] = report
-        for warning in report.warnings:
-            self.report({"WARNING"}, warning)
-        if not report.converted:
-            self.report({"WARNING"}, report.summary())
-            return {"CANCELLED"}
-        self.report({"INFO"}, report.summary())
-        return {"FINISHED"}
+        return finish(self, context, "convert", report, report.converted)
 
 
 classes = (ROTATION_DOCTOR_OT_convert_rotation_mode,)

@@ -9,7 +9,7 @@ import bpy
 
 from .. import animio, conversion, rotmath
 from .convert import METHOD_ITEMS
-from .scope import LAST_REPORTS
+from .scope import LAST_REPORTS, finish
 
 _EULER_ITEMS = tuple((order, f"{order} Euler", f"Convert to the {order} Euler order")
                      for order in rotmath.EULER_ORDERS)
@@ -208,14 +208,8 @@ class ROTATION_DOCTOR_OT_convert_to_order(bpy.types.Operator):
         except ValueError as error:
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
-        LAST_REPORTS["convert"] = report
-        for warning in report.warnings:
-            self.report({"WARNING"}, warning)
-        if not report.converted:
-            self.report({"WARNING"}, report.summary())
-            return {"CANCELLED"}
-        self.report({"INFO"}, report.summary())
-        return {"FINISHED"}
+        # The Rotation Order panel shows this target as converted since its analysis.
+        return finish(self, context, "convert", report, report.converted, keep_analysis=True)
 
 
 class ROTATION_DOCTOR_OT_clear_findings(bpy.types.Operator):

@@ -6,20 +6,9 @@ import bpy
 
 from .. import fixes
 from .analyze import RANGE_ITEMS, draw_range, frame_range_of
-from .scope import LAST_REPORTS, SCOPE_ITEMS, poll_editable_mode, targets_in_scope
+from .scope import SCOPE_ITEMS, finish, poll_editable_mode, targets_in_scope
 
 FILTER_RANGE_ITEMS = (("ALL", "Whole Curves", "Every key of each rotation may change"),) + RANGE_ITEMS[1:]
-
-def _finish(operator, report, key):
-    LAST_REPORTS[key] = report
-    for warning in report.warnings:
-        operator.report({"WARNING"}, warning)
-    if not report.fixed:
-        operator.report({"INFO"} if report.unchanged else {"WARNING"}, report.summary())
-        return {"CANCELLED"}
-    operator.report({"INFO"}, report.summary())
-    return {"FINISHED"}
-
 
 def _no_targets(operator, context, verb):
     where = "selected bones" if context.mode == "POSE" else "selected objects"
@@ -47,7 +36,8 @@ class ROTATION_DOCTOR_OT_fix_quaternion_flips(bpy.types.Operator):
         targets = targets_in_scope(context, self.scope)
         if not targets:
             return _no_targets(self, context, "fix")
-        return _finish(self, fixes.fix_quaternion_flips(targets), "fix_quaternion_flips")
+        report = fixes.fix_quaternion_flips(targets)
+        return finish(self, context, "fix_quaternion_flips", report, report.fixed)
 
 
 class ROTATION_DOCTOR_OT_euler_filter(bpy.types.Operator):
@@ -87,7 +77,7 @@ class ROTATION_DOCTOR_OT_euler_filter(bpy.types.Operator):
         except ValueError as error:  # a bad range, refused before anything is written
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
-        return _finish(self, report, "euler_filter")
+        return finish(self, context, "euler_filter", report, report.fixed)
 
 
 classes = (ROTATION_DOCTOR_OT_fix_quaternion_flips, ROTATION_DOCTOR_OT_euler_filter)

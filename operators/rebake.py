@@ -4,7 +4,7 @@
 import bpy
 
 from .. import rebake
-from .scope import LAST_REPORTS, SCOPE_ITEMS, poll_editable_mode, targets_in_scope
+from .scope import SCOPE_ITEMS, finish, poll_editable_mode, targets_in_scope
 
 INTERPOLATION_ITEMS = (
     ("SLERP", "SLERP",
@@ -110,14 +110,7 @@ class ROTATION_DOCTOR_OT_rebake(bpy.types.Operator):
         finally:
             window_manager.progress_end()
 
-        LAST_REPORTS["rebake"] = report
-        for warning in report.warnings:
-            self.report({"WARNING"}, warning)
-        if not report.rebaked:
-            self.report({"WARNING"}, report.summary())
-            return {"CANCELLED"}
-        self.report({"INFO"}, report.summary())
-        return {"FINISHED"}
+        return finish(self, context, "rebake", report, report.rebaked)
 
 
 classes = (ROTATION_DOCTOR_OT_rebake,)

@@ -37,3 +37,30 @@ def poll_editable_mode(operator_class, context):
         operator_class.poll_message_set("Switch to Object Mode or Pose Mode first")
         return False
     return True
+
+
+def finish(operator, context, key, report, changed, keep_analysis=False):
+    """End an operator: keep its report for the sidebar, say what it did, and return its result set.
+
+    `changed` lists what the operation changed (converted, fixed, re-baked targets). When it changed
+    animation, findings of an earlier analysis no longer describe the curves and are cleared, so
+    the sidebar and the timeline do not show problems that were just fixed (or hide new ones);
+    `keep_analysis` keeps them for an operation the panel marks as done since the analysis.
+    """
+    LAST_REPORTS[key] = report
+    for warning in report.warnings:
+        operator.report({"WARNING"}, warning)
+    if not changed:
+        nothing_to_do = bool(getattr(report, "unchanged", ()))
+        operator.report({"INFO"} if nothing_to_do else {"WARNING"}, report.summary())
+        return {"CANCELLED"}
+    if not keep_analysis and (LAST_REPORTS.pop("analyze", None) is not None or _has_findings(context.scene)):
+        from ..properties import clear_analysis
+        clear_analysis(context.scene)
+    operator.report({"INFO"}, report.summary())
+    return {"FINISHED"}
+
+
+def _has_findings(scene):
+    settings = getattr(scene, "rotation_doctor", None)
+    return settings is not None and bool(settings.has_analysis)

@@ -631,3 +631,13 @@ def test_unregister_leaves_no_class_no_draw_handler_and_no_scene_settings(empty_
         assert not hasattr(bpy.types.Scene, "rotation_doctor")
         assert operations._forget_reports not in bpy.app.handlers.load_post
         assert not hasattr(bpy.types, "DOPESHEET_PT_rotation_doctor_diagnose")
+
+
+def test_fixing_clears_findings_that_no_longer_describe_the_curves(registered):
+    troubled_rig()
+    analysed(registered)
+    assert registered.rotation_doctor.has_analysis and len(registered.rotation_doctor.findings)
+    assert bpy.ops.rotation_doctor.fix_quaternion_flips(scope="ALL") == {"FINISHED"}
+    assert not registered.rotation_doctor.has_analysis
+    assert len(registered.rotation_doctor.findings) == 0
+    assert "analyze" not in LAST_REPORTS
