@@ -115,3 +115,30 @@ def test_cmu_mocap_from_zyx_to_quaternion_and_back_keeps_every_pose_and_stays_co
         euler = animio.evaluate_rotation(target, frames)
         assert np.abs(np.diff(euler, axis=0)).max() < np.pi, f"{target.label} wraps"
     assert max(r.keys_after for r in back.converted) == len(frames)  # a key on every frame, as before
+
+
+def test_a_linked_action_is_reported_and_left_unchanged(registered, tmp_path):
+    source = rigs.new_empty("Source")
+    rigs.key_rotation(source, "XYZ", [1, 10], [(0, 0, 0), (1, 1, 1)])
+    library = tmp_path / "library.blend"
+    bpy.data.libraries.write(str(library), {source.animation_data.action}, fake_user=True)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    with bpy.data.libraries.load(str(library), link=True) as (data_from, data_to):
+        data_to.actions = list(data_from.actions)
+    user = rigs.new_empty("User")
+    user.animation_data_create()
+    user.animation_data.action = data_to.actions[0]
+    if hasattr(user.animation_data, "action_slot"):
+        user.animation_data.action_slot = data_to.actions[0].slots[0]
+    user.rotation_mode = "XYZ"
+    user.select_set(True)
+    bpy.context.view_layer.objects.active = user
+    samples = np.arange(1, 10.5, 0.5)
+    before = rigs.evaluated_rotations([user], samples)
+
+    assert bpy.ops.rotation_doctor.convert_rotation_mode(target_mode="QUATERNION") == {"CANCELLED"}
+    report = LAST_REPORTS["convert"]
+    assert not report.converted and "linked" in report.skipped[0].reason
+    assert "Nothing converted (User:" in report.summary()
+    assert user.rotation_mode == "XYZ"
+    np.testing.assert_allclose(rigs.evaluated_rotations([user], samples), before)
