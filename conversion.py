@@ -13,6 +13,12 @@ sign flips, extra turns kept), and keyed:
 
 Then the written curves are evaluated at every sample again and compared with the original: the
 worst angle and where it is, per target, is the fidelity report.
+
+How, for speed: each target's original curves are read once and evaluated from memory with the
+numpy evaluator (``animio.RotationSource``), so keys added after the first write still see the
+original. New keys get handles along the original's slopes, measured only where keys go, a
+hundredth of a frame to each side. Targets of one mode sampled on the same frames are worked on
+together, as one batch of arrays; only reading and writing F-curves is per target.
 """
 
 from __future__ import annotations
@@ -237,6 +243,7 @@ def _bezier_channels(key_frames, values, left_slope, right_slope, interpolation)
 
 
 def _evaluated_quaternions(target, mode, frames):
+    """Quaternions of the target's rotation evaluated from its curves of `mode` (rebake uses it)."""
     return rotmath.to_quaternion(animio.evaluate_rotation(target, frames, mode), mode)
 
 
@@ -298,6 +305,7 @@ class _Job:
             end = start + 1.0  # one key: a constant pose; sample a frame past it to have a range
         self.start, self.end = start, end
         self.frames = keyplan.dense_frames(self.keyed, start, end)
+        self.to_mode = options.target_mode
         self.key_index = None
         self.interpolation = None
         self.deviation = None
@@ -336,7 +344,6 @@ class _Batch:
         self.right = np.zeros(self.track.shape)
         self.measured = np.zeros(len(frames), dtype=bool)
         for b, job in enumerate(jobs):
-            job.to_mode = self.to_mode
             if options.method == "BAKE":
                 job.key_index = keyplan.indices_of(frames, keyplan.bake_frames(job.start, job.end, options.step))
             else:
@@ -352,10 +359,11 @@ class _Batch:
         # The original curves are gone (or rewritten) after a target's first write: measure the
         # slopes at the keys, and fetch what only Blender can evaluate where refinement may key.
         self.slopes(np.unique(np.concatenate([job.key_index for job in jobs])))
-        for job in jobs:
-            if options.method == "ADAPTIVE":
-                before, after, _, _ = keyplan.offset_frames(self.frames)
+        if options.method == "ADAPTIVE":
+            before, after, _, _ = keyplan.offset_frames(self.frames)
+            for job in jobs:
                 job.source.prefetch(np.concatenate([before, after]))
+        for job in jobs:
             job.source.detach()
 
         written = []
@@ -403,7 +411,7 @@ class _Batch:
         """
         missing = indices[~self.measured[indices]]
         if len(missing):
-            count, targets = len(missing), len(self.jobs)
+            count = len(missing)
             before, after, step_before, step_after = keyplan.offset_frames(self.frames[missing])
             around = self.sources.evaluate(np.concatenate([before, after]))  # (2K, B, C of the original)
             # NaN: Blender's own evaluation was needed there and the curves are gone (it was not
@@ -419,7 +427,7 @@ class _Batch:
             track = self.track.reshape(len(self.frames), -1)
             left, right = keyplan.key_slopes(values.reshape(flat), around[0].reshape(flat),
                                              around[1].reshape(flat), step_before, step_after,
-                                             keyplan.curvature_at(self.frames, track, missing))
+                                             *keyplan.side_bends(self.frames, track, missing))
             if lost.any():
                 lost = np.repeat(lost, values.shape[-1], axis=1)  # per channel, as (K, B * C)
                 dense_left, dense_right = _dense_slopes(self.frames, track, missing)

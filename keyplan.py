@@ -199,44 +199,54 @@ def offset_frames(frames, offset=SLOPE_OFFSET):
     return before, after, frames - before, after - frames
 
 
-def curvature_at(frames, track, index):
-    """How strongly a dense track bends at some of its samples: |second divided difference|.
+def side_bends(frames, track, index):
+    """How a dense track bends on each side of some of its samples: second divided differences.
 
-    Measured from each sample's neighbours on the dense grid (at the ends, from the nearest three).
+    On the left of sample i from samples i - 2, i - 1, i; on the right from i, i + 1, i + 2: each
+    side's own bend, so a kink at the sample itself does not enter it. Zero where the track has no
+    two samples on that side.
 
     Parameters
     ----------
     frames : array_like, shape (N,)
-        Increasing sample frames, N >= 3 for a measurement (fewer give zeros).
+        Increasing sample frames.
     track : array_like, shape (N, C)
         Continuous values at the samples.
     index : array_like of int, shape (K,)
 
     Returns
     -------
-    ndarray, shape (K, C)
+    before, after : ndarray, shape (K, C)
         Per frame squared.
     """
     frames = np.asarray(frames, dtype=np.float64)
     track = np.asarray(track, dtype=np.float64)
-    index = np.asarray(index)
-    if len(frames) < 3:
-        return np.zeros((len(index), track.shape[1]))
-    middle = np.clip(index, 1, len(frames) - 2)
-    h0 = frames[middle] - frames[middle - 1]
-    h1 = frames[middle + 1] - frames[middle]
-    s0 = (track[middle] - track[middle - 1]) / h0[:, None]
-    s1 = (track[middle + 1] - track[middle]) / h1[:, None]
-    return np.abs(2.0 * (s1 - s0) / (h0 + h1)[:, None])
+    index = np.asarray(index, dtype=np.int64)
+    count = len(frames)
+
+    def bend(first):
+        """Second divided difference of samples first, first + 1, first + 2 (zero out of range)."""
+        valid = (first >= 0) & (first + 2 < count)
+        a = np.clip(first, 0, max(count - 3, 0))
+        b, c = np.minimum(a + 1, count - 1), np.minimum(a + 2, count - 1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            h0, h1 = frames[b] - frames[a], frames[c] - frames[b]
+            second = 2.0 * ((track[c] - track[b]) / h1[:, None] - (track[b] - track[a]) / h0[:, None]) \
+                / (h0 + h1)[:, None]
+        return np.where(valid[:, None], second, 0.0)
+
+    return bend(index - 2), bend(index)
 
 
-def key_slopes(values, before, after, step_before, step_after, curvature):
+def key_slopes(values, before, after, step_before, step_after, bend_before, bend_after):
     """Slopes per frame on the left and on the right of keys, from one value on each side.
 
-    The one-sided first-order differences differ by about step * curvature where the curve is
-    smooth, and by the kink where it has one. Where they differ by no more than smoothness explains
-    (2 * step * curvature, plus 0.1% of the slope, plus 1e-6), both sides get the central
-    difference, accurate to second order and equal on both sides; at a kink each side keeps its own.
+    Each side's first-order difference is corrected to second order by that side's bend
+    (f' = (f(x + h) - f(x)) / h - h f'' / 2). The raw differences differ by about step * bend where
+    the curve is smooth, and by the kink where it has one. Where they differ by no more than
+    smoothness explains (2 * step * bend, plus 0.1% of the slope, plus 1e-6), both sides get the
+    mean of the corrected ones (the central difference where both sides bend alike, and right too
+    where the bend jumps, as at a curve's flat first key); at a kink each side keeps its own.
 
     Parameters
     ----------
@@ -244,8 +254,8 @@ def key_slopes(values, before, after, step_before, step_after, curvature):
         Continuous values at the keys and at the frames just before and after (:func:`offset_frames`).
     step_before, step_after : array_like, shape (K,)
         The frame steps to those samples (positive).
-    curvature : array_like, shape (K, C)
-        Bending of the curve near each key (:func:`curvature_at`), per frame squared.
+    bend_before, bend_after : array_like, shape (K, C)
+        Second derivatives of the curve on each side of the keys (:func:`side_bends`).
 
     Returns
     -------
@@ -253,14 +263,18 @@ def key_slopes(values, before, after, step_before, step_after, curvature):
         Slopes of the curve arriving at and leaving each key.
     """
     values, before, after = (np.asarray(v, dtype=np.float64) for v in (values, before, after))
+    bend_before, bend_after = (np.asarray(v, dtype=np.float64) for v in (bend_before, bend_after))
     step_before = np.asarray(step_before, dtype=np.float64)[:, None]
     step_after = np.asarray(step_after, dtype=np.float64)[:, None]
     left = (values - before) / step_before
     right = (after - values) / step_after
-    central = (after - before) / (step_before + step_after)
-    smooth = (np.abs(right - left)
-              <= 2.0 * np.maximum(step_before, step_after) * np.abs(curvature) + 1e-3 * np.abs(central) + 1e-6)
-    return np.where(smooth, central, left), np.where(smooth, central, right)
+    central = (after - before) / (step_before + step_after)  # only to scale the test
+    bend = np.maximum(np.abs(bend_before), np.abs(bend_after))
+    smooth = np.abs(right - left) <= 2.0 * np.maximum(step_before, step_after) * bend + 1e-3 * np.abs(central) + 1e-6
+    left = left + 0.5 * step_before * bend_before
+    right = right - 0.5 * step_after * bend_after
+    mean = 0.5 * (left + right)
+    return np.where(smooth, mean, left), np.where(smooth, mean, right)
 
 
 def hermite_handles(key_frames, values, left_slope, right_slope):

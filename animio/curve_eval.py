@@ -181,12 +181,13 @@ class PreparedCurves:
         ----------
         frames : array_like, shape (N,)
         frame_major : bool
-            Return C-contiguous arrays of shape (N, C) instead (one row per frame).
+            Return arrays of shape (N, C) instead (one row per frame).
 
         Returns
         -------
         values : ndarray of float64, shape (C, N)
-            NaN where ``needs_fallback`` is True.
+            NaN where ``needs_fallback`` is True. Either shape may be a transposed view (C-contiguous
+            as (N, C) when every curve is keyed on the same frames, as (C, N) otherwise).
         needs_fallback : ndarray of bool, shape (C, N)
         """
         frames32 = np.asarray(frames, dtype=np.float64).astype(np.float32).reshape(-1)
@@ -315,6 +316,10 @@ class _SegmentTable:
         self.line_change = np.zeros(total, dtype=np.float32)
         self.line_duration = np.ones(total, dtype=np.float32)
         self.y_end = v4y.copy()
+        # For frames on keys, pair by pair when curves are keyed on different frames: the key ending
+        # an interior segment and the one starting it (NaN elsewhere).
+        self.x_end = np.where(interior, v4x, np.float32(np.nan))
+        self.snap_start = np.where(interior, v1x, np.float32(np.nan))
 
         # Interior segments: from key i to key i + 1 of the same curve.
         duration = v4x - v1x
@@ -439,42 +444,47 @@ class _SegmentTable:
                 setattr(self, name, array)
 
     def _entries(self, frames32: np.ndarray):
-        """Per (frame, curve) pair, flattened frame-major: its extended segment, and whether the
+        """Every (curve, frame) pair, flattened: its extended segment, its frame, and whether the
         frame is on the key that ends (near_end) or else starts (near_start) an interior segment.
 
-        Blender's binary search treats a frame within 0.0001 of a key as on it. Curves with the
-        same key frames share the search.
+        Blender's binary search treats a frame within 0.0001 of a key as on it. When every curve is
+        keyed on the same frames they share the search and the test, and the pairs are in frame-major
+        order; otherwise in curve-major order. Returns (entry, frame, near_end, near_start, frame_major).
         """
-        shape = (frames32.shape[0], self.curve_count)
-        entry = np.empty(shape, dtype=np.int64)
-        near_end = np.empty(shape, dtype=bool)
-        near_start = np.empty(shape, dtype=bool)
-        for key_frames, members in self.key_frame_groups:
+        if len(self.key_frame_groups) == 1:
+            key_frames, _ = self.key_frame_groups[0]
             j = np.searchsorted(key_frames, frames32, side="right")  # keys at or before each frame
             count = key_frames.shape[0]
             interior = (j >= 1) & (j < count)
             with np.errstate(invalid="ignore"):
                 on_end = interior & (key_frames[np.minimum(j, count - 1)] - frames32 <= _KEY_SNAP_THRESHOLD)
                 on_start = interior & ~on_end & (frames32 - key_frames[np.maximum(j - 1, 0)] <= _KEY_SNAP_THRESHOLD)
-            if len(self.key_frame_groups) == 1:  # every curve keyed on the same frames
-                return ((j[:, None] + self.base[None, :]).ravel(), np.repeat(on_end, self.curve_count),
-                        np.repeat(on_start, self.curve_count))
-            entry[:, members] = j[:, None] + self.base[None, members]
-            near_end[:, members] = on_end[:, None]
-            near_start[:, members] = on_start[:, None]
-        return entry.ravel(), near_end.ravel(), near_start.ravel()
+            return ((j[:, None] + self.base[None, :]).ravel(), np.repeat(frames32, self.curve_count),
+                    np.repeat(on_end, self.curve_count), np.repeat(on_start, self.curve_count), True)
+        entry = np.empty((self.curve_count, frames32.shape[0]), dtype=np.int64)
+        for key_frames, members in self.key_frame_groups:
+            entry[members] = np.searchsorted(key_frames, frames32, side="right") + self.base[members, None]
+        entry = entry.ravel()
+        f32 = np.tile(frames32, self.curve_count)
+        near_end = np.abs(f32 - self.x_end[entry]) <= _KEY_SNAP_THRESHOLD  # NaN: not an interior segment
+        near_start = ~near_end & (np.abs(f32 - self.snap_start[entry]) <= _KEY_SNAP_THRESHOLD)
+        return entry, f32, near_end, near_start, False
+
+    def _as_frame_major(self, flat, frame_major, frame_count):
+        """A flat per-pair array from :meth:`_entries` as shape (N, C)."""
+        return flat.reshape(frame_count, self.curve_count) if frame_major else \
+            flat.reshape(self.curve_count, frame_count).T
 
     def structural_fallback(self, frames32: np.ndarray) -> np.ndarray:
         """Pairs in segments left to Blender (not on a key), shape (N, C)."""
-        entry, near_end, near_start = self._entries(frames32)
+        entry, _, near_end, near_start, frame_major = self._entries(frames32)
         fallback = (self.kind[entry] == _FALLBACK) & ~near_end & ~near_start
-        return fallback.reshape(frames32.shape[0], self.curve_count)
+        return self._as_frame_major(fallback, frame_major, frames32.shape[0])
 
     def evaluate(self, frames32: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Values and fallback flags of every curve at every frame, shape (N, C) each."""
-        entry, near_end, near_start = self._entries(frames32)
+        """Values and fallback flags of every curve at every frame, shape (N, C) each (views)."""
+        entry, f32, near_end, near_start, frame_major = self._entries(frames32)
         frame_count = frames32.shape[0]
-        f32 = np.repeat(frames32, self.curve_count)
         kind = self.kind[entry]
         values = np.empty(entry.shape[0], dtype=np.float64)
 
@@ -507,8 +517,8 @@ class _SegmentTable:
         values[fallback] = np.nan
         needs_fallback = np.zeros(entry.shape[0], dtype=bool)
         needs_fallback[fallback] = True
-        shape = (frame_count, self.curve_count)
-        return values.reshape(shape), needs_fallback.reshape(shape)
+        return (self._as_frame_major(values, frame_major, frame_count),
+                self._as_frame_major(needs_fallback, frame_major, frame_count))
 
     def _y(self, seg, t):
         """berekeny: y(t) in float32, as Blender evaluates it."""

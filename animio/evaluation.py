@@ -252,6 +252,8 @@ class RotationSourceGroup:
         """Every source's rotation at `frames`, shape (N, B, C); see :meth:`RotationSource.evaluate`."""
         frames = np.asarray(frames, dtype=np.float64).reshape(-1)
         frame_count, width = frames.shape[0], len(self.sources) * self.channel_count
+        if not self.sources:
+            return np.zeros((frame_count, 0, self.channel_count))
         if len(self._columns):
             curve_values, needs_fallback = self.prepared.evaluate(frames, frame_major=True)  # (N, curves)
             needs_fallback[:, self._whole_curve_fallback] = True

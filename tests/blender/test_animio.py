@@ -12,7 +12,7 @@ import pytest
 import bpy
 
 from rotation_doctor import animio
-from rotation_doctor.animio import action_compat
+from rotation_doctor.animio import action_compat, curve_eval
 from rotation_doctor.animio.curve_eval import HANDLE_TYPE_VALUES, INTERPOLATION_VALUES
 
 SLOTTED = "layers" in bpy.types.Action.bl_rna.properties  # 4.4+ slotted actions
@@ -164,6 +164,116 @@ def test_evaluator_matches_fcurve_evaluate_on_random_curves(empty_scene):
     assert np.max(np.abs(ours - blender)) <= 1e-5
 
 
+def _set_keys(fcurve, co, left=None, right=None, handle_type=None):
+    """Replace a curve's keys in bulk: co (K, 2); handles with their type (FREE keeps them)."""
+    points = fcurve.keyframe_points
+    points.clear()
+    points.add(len(co))
+    points.foreach_set("co", np.asarray(co, np.float32).ravel())
+    if handle_type is not None:
+        types = np.full(len(co), HANDLE_TYPE_VALUES[handle_type], np.int32)
+        points.foreach_set("handle_left_type", types)
+        points.foreach_set("handle_right_type", types)
+    if left is not None:
+        points.foreach_set("handle_left", np.asarray(left, np.float32).ravel())
+        points.foreach_set("handle_right", np.asarray(right, np.float32).ravel())
+    fcurve.update()
+
+
+def _kinds(fcurves):
+    """The evaluator's kind of each interior segment of the curves (curve_eval internals)."""
+    table = curve_eval._SegmentTable([animio.read_fcurve_keys(fc, with_types=False) for fc in fcurves])
+    interior = np.ones(table.kind.shape[0], dtype=bool)
+    counts = np.array([len(fc.keyframe_points) for fc in fcurves])
+    interior[table.base] = False
+    interior[table.base + counts] = False
+    return table.kind[interior]
+
+
+def _blender_values(fcurves, frames):
+    return np.array([[fc.evaluate(float(f)) for f in frames] for fc in fcurves])
+
+
+@pytest.mark.parametrize("start", [0.0, 1000.0, 5000.0, 20000.0])
+def test_evaluator_matches_fcurve_evaluate_where_handles_sit_at_thirds(empty_scene, start):
+    # Blender's automatic handles on F-curves reach a third of the way to each neighbour in time,
+    # and so do Rotation Doctor's Hermite keys: x(t) is a line there, solved without Cardano.
+    rng = np.random.default_rng(int(start) + 7)
+    container = action_compat.ensure_channel_container(new_empty())
+    curves = []
+    for c in range(40):
+        fcurve = container.fcurves.new(f'["prop_{c}"]', index=0)
+        n = int(rng.integers(2, 60))
+        x = start + np.cumsum(rng.choice([0.5, 1.0, 1.0, 2.0, 5.0, rng.uniform(0.5, 12)], n))
+        y = np.cumsum(rng.normal(0, 0.5, n))
+        if c % 2:  # automatic handles, evenly spaced keys or not
+            _set_keys(fcurve, np.column_stack([x, y]))
+            fcurve.keyframe_points.foreach_set(
+                "handle_left_type", np.full(n, HANDLE_TYPE_VALUES[rng.choice(["AUTO", "AUTO_CLAMPED"])], np.int32))
+            fcurve.update()
+        else:  # FREE handles at thirds along random slopes, as conversion writes them
+            gaps = np.diff(x)
+            before, after = np.concatenate([gaps[:1], gaps]) / 3, np.concatenate([gaps, gaps[-1:]]) / 3
+            slope = rng.normal(0, 1, n)
+            _set_keys(fcurve, np.column_stack([x, y]), np.column_stack([x - before, y - slope * before]),
+                      np.column_stack([x + after, y + slope * after]), "FREE")
+        fcurve.extrapolation = 'LINEAR' if rng.random() < 0.5 else 'CONSTANT'
+        curves.append(fcurve)
+    first, last = start, max(fc.keyframe_points[-1].co[0] for fc in curves)
+    frames = np.concatenate([np.linspace(first - 3, last + 3, 2001), rng.uniform(first, last, 500)])
+    frames = np.concatenate([frames, np.round(frames * 2) / 2])  # half frames: on many keys
+
+    kinds = _kinds(curves)
+    assert np.mean(kinds == curve_eval._LINEAR_X) > (0.99 if start < 10000 else 0.9)
+    ours = animio.evaluate_fcurves(curves, frames)
+    assert np.max(np.abs(ours - _blender_values(curves, frames))) <= 1e-5
+
+
+def test_evaluator_matches_fcurve_evaluate_where_handles_do_not_sit_at_thirds(empty_scene):
+    rng = np.random.default_rng(20250101)
+    container = action_compat.ensure_channel_container(new_empty())
+    curves = []
+    for c in range(60):
+        fcurve = container.fcurves.new(f'["prop_{c}"]', index=0)
+        n = int(rng.integers(2, 30))
+        x = rng.choice([0.0, 500.0, 3000.0]) + np.cumsum(rng.uniform(0.5, 15, n))
+        y = rng.normal(0, 2, n)
+        gaps = np.diff(x)
+        # handles a random share (not a third) of the way to each neighbour: no overlap, x(t) curved
+        reach_left = np.concatenate([gaps[:1], gaps]) * rng.uniform(0.02, 0.49, n)
+        reach_right = np.concatenate([gaps, gaps[-1:]]) * rng.uniform(0.02, 0.49, n)
+        _set_keys(fcurve, np.column_stack([x, y]), np.column_stack([x - reach_left, y + rng.normal(0, 2, n)]),
+                  np.column_stack([x + reach_right, y + rng.normal(0, 2, n)]), "FREE")
+        curves.append(fcurve)
+    frames = np.concatenate([np.linspace(-5, 3500, 6001), rng.uniform(0, 3500, 1000)])
+    kinds = _kinds(curves)
+    assert np.mean(kinds == curve_eval._CUBIC) > 0.9
+    ours = animio.evaluate_fcurves(curves, frames)
+    assert np.max(np.abs(ours - _blender_values(curves, frames))) <= 1e-5
+
+
+@pytest.mark.parametrize("a, b, y1, y2, y3, length, t, agreement", [
+    (1.0, 0.9572153155987486, 0.0, 0.0, 2.0, 7.0, 0.9375, 1e-6),  # x(t) nearly flat near the end key
+    # x(t) quadratic, c3 float32 noise: Cardano's formula loses its precision, and Blender 4.2 and
+    # 5.x round differently there (0.241936 and 0.243999 at frame 1.59, the exact curve 0.2424);
+    # the evaluator gives 5.x's value.
+    (0.0, 1 / 3, 0.0, 0.0, 1.0, 12.73542468069379, 0.5, 5e-3),
+])
+def test_evaluator_matches_fcurve_evaluate_on_ill_conditioned_segments(empty_scene, a, b, y1, y2, y3, length, t,
+                                                                         agreement):
+    # Where float32 rounding decides Blender's result (tests/core/test_curve_eval.py leaves these
+    # out of its comparison with the exact curve), the evaluator must still give Blender's value.
+    a, b = min(a, b), max(a, b)
+    container = action_compat.ensure_channel_container(new_empty())
+    fcurve = container.fcurves.new('["prop"]', index=0)
+    _set_keys(fcurve, [(0.0, y1), (length, 0.0)], [(-1, y1), (b * length, y3)], [(a * length, y2), (length + 1, 0)],
+              "FREE")
+    frame = 3 * (1 - t) ** 2 * t * a * length + 3 * (1 - t) * t * t * b * length + t**3 * length
+    frames = np.array([frame, frame * 0.999, frame * 0.5, frame * 1.0002])
+    np.testing.assert_allclose(animio.evaluate_fcurves([fcurve], frames)[0], _blender_values([fcurve], frames)[0],
+                               rtol=0, atol=agreement)
+
+
 def test_curves_with_modifiers_are_evaluated_by_blender(empty_scene):
     obj = new_empty()
     key_rotation(obj, 'XYZ', [(1, (0, 0, 0)), (20, (1, 2, 3))])
@@ -276,6 +386,55 @@ def test_channels_keyed_on_different_frames_evaluate_like_blender(empty_scene):
     np.testing.assert_allclose(ours, blender, atol=1e-5)
     assert ours.shape == (9, 3)
     np.testing.assert_array_equal(animio.rotation_keyed_frames(target), [1, 4, 7, 18, 30])
+
+
+def test_a_rotation_source_evaluates_from_memory_after_its_curves_are_gone(empty_scene):
+    obj = new_empty()
+    key_rotation(obj, 'XYZ', [(1, (0, 0, 0)), (11, (1.0, -0.5, 2.0)), (21, (0.2, 0.4, -1.0))])
+    fcurves = animio.rotation_fcurves(animio.RotationTarget(obj))
+    fcurves[1].keyframe_points[0].interpolation = 'SINE'  # left to FCurve.evaluate: frames 1 to 11 on Y
+    target = animio.RotationTarget(obj)
+    frames = np.linspace(0, 22, 89)
+    expected = animio.evaluate_rotation(target, frames)
+    source = animio.RotationSource(target)
+    np.testing.assert_array_equal(source.keyed_frames, [1, 11, 21])
+    assert [channel.key_count for channel in source.keys.channels] == [3, 3, 3]
+    fetched = frames[::2]
+    source.prefetch(fetched)
+
+    animio.write_rotation(target, 'QUATERNION', [1, 21], [(1, 0, 0, 0), (0, 1, 0, 0)], set_mode=True)
+    del fcurves
+    assert all(fc is None for fc in animio.rotation_fcurves(target, 'XYZ'))
+    source.detach()
+    assert not source.attached
+    after = source.evaluate(frames)
+    np.testing.assert_allclose(after[::2], expected[::2], atol=1e-12)  # fetched in time
+    easing = (frames[1::2] > 1) & (frames[1::2] < 11)
+    assert np.isnan(after[1::2][easing, 1]).all()  # needed Blender, not fetched: NaN, not a guess
+    np.testing.assert_allclose(after[1::2][~easing], expected[1::2][~easing], atol=1e-12)
+    np.testing.assert_allclose(after[1::2][:, [0, 2]], expected[1::2][:, [0, 2]], atol=1e-12)
+
+
+def test_a_source_group_evaluates_every_target_as_evaluate_rotation_does(empty_scene):
+    rig = new_armature(bone_names=("A", "B", "C"))
+    rng = np.random.default_rng(5)
+    for name in ("A", "B", "C"):
+        key_rotation(rig.pose.bones[name], 'QUATERNION',
+                     [(f, tuple(rng.normal(size=4))) for f in (1, 6, 9, 20)])
+    bone = rig.pose.bones["B"]
+    animio.rotation_fcurves(animio.RotationTarget(rig, "B"))[2].mute = True  # keeps its current value
+    bone.rotation_quaternion[2] = 0.7
+    container = action_compat.channel_container(rig)
+    action_compat.remove_fcurve(container, animio.rotation_fcurves(animio.RotationTarget(rig, "C"))[3])
+    targets = [animio.RotationTarget(rig, name) for name in ("A", "B", "C")]
+    frames = np.linspace(0, 22, 45)
+    group = animio.RotationSourceGroup([animio.RotationSource(t) for t in targets])
+    values = group.evaluate(frames)
+    assert values.shape == (45, 3, 4)
+    for column, target in enumerate(targets):
+        np.testing.assert_allclose(values[:, column], animio.evaluate_rotation(target, frames), atol=1e-12)
+        np.testing.assert_allclose(group.evaluate(frames, normalize=False)[:, column],
+                                   animio.evaluate_rotation(target, frames, normalize=False), atol=1e-12)
 
 
 def test_quaternions_evaluate_normalized_and_a_zero_quaternion_turns_180_about_x(empty_scene):

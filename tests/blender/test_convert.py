@@ -66,6 +66,78 @@ def test_every_mode_pair_keeps_the_evaluated_pose(to_mode, method):
         assert max(r.keys_after for r in report.converted) < baked_keys / 2
 
 
+def _mixed_rig(seed):
+    """Bones in several modes; most keyed on the same frames (converted together), some not."""
+    names = ["Q1", "Q2", "Q3", "Qodd", "E", "AA"]
+    rig = rigs.new_armature(names)
+    rng = np.random.default_rng(seed)
+    shared = np.arange(FRAMES[0], FRAMES[1] + 1, 6)
+    for name, mode, frames in [("Q1", "QUATERNION", shared), ("Q2", "QUATERNION", shared),
+                               ("Q3", "QUATERNION", shared), ("Qodd", "QUATERNION", np.array([1, 4, 30, 61])),
+                               ("E", "XYZ", shared), ("AA", "AXIS_ANGLE", shared)]:
+        rigs.key_rotation(rig.pose.bones[name], mode, frames, rigs.random_smooth_values(mode, len(frames), rng))
+    return rig, names
+
+
+def _rotation_keys(rig, name, mode):
+    keys = animio.read_rotation_keys(animio.RotationTarget(rig, name), mode)
+    return [(k.co, k.handle_left, k.handle_right, k.interpolation, k.handle_left_type) for k in keys.channels]
+
+
+@pytest.mark.parametrize("method", ["KEYS", "ADAPTIVE"])
+def test_converting_many_targets_together_gives_what_converting_each_alone_gives(method):
+    rig, names = _mixed_rig(seed=3)
+    together = _convert([animio.RotationTarget(rig, name) for name in names], "ZXY", method)
+    keys_together = {name: _rotation_keys(rig, name, "ZXY") for name in names}
+    for obj in list(bpy.data.objects):
+        bpy.data.objects.remove(obj)
+    for action in list(bpy.data.actions):
+        bpy.data.actions.remove(action)
+    rig, names = _mixed_rig(seed=3)
+    alone = [conversion.convert_target(animio.RotationTarget(rig, name), conversion.ConversionOptions("ZXY", method))
+             for name in names]
+    assert len(together.converted) == len(names)
+    for result, single in zip(together.converted, alone):
+        assert (result.label, result.keys_after) == (single.label, single.keys_after)
+        assert result.worst_frame == single.worst_frame
+        assert result.worst_deviation_deg == pytest.approx(single.worst_deviation_deg, abs=1e-9)
+    for name in names:
+        for channel_together, channel_alone in zip(keys_together[name], _rotation_keys(rig, name, "ZXY")):
+            for array_together, array_alone in zip(channel_together, channel_alone):
+                np.testing.assert_allclose(array_together, array_alone, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("from_mode, to_mode", [("XYZ", "ZXY"), ("QUATERNION", "YXZ"), ("XYZ", "AXIS_ANGLE")])
+def test_adaptive_keys_follow_an_original_that_only_blender_can_evaluate(from_mode, to_mode):
+    # Easing segments are left to FCurve.evaluate; refinement keys come after the original curves
+    # were rewritten (Euler to Euler: the same curves) or removed, so what they need is fetched first.
+    obj = rigs.new_empty()
+    key_frames = np.arange(1, 62, 15)
+    rigs.key_rotation(obj, from_mode, key_frames,
+                      rigs.random_smooth_values(from_mode, len(key_frames), np.random.default_rng(8), step_deg=40))
+    for fcurve in animio.rotation_fcurves(animio.RotationTarget(obj)):
+        for point, easing in zip(fcurve.keyframe_points, ["SINE", "BACK", "ELASTIC", "BEZIER", "QUAD"]):
+            point.interpolation = easing
+    samples = keyplan.dense_frames(key_frames, *FRAMES)
+    before = rigs.evaluated_rotations([obj], samples)
+    report = _convert([animio.RotationTarget(obj)], to_mode, "ADAPTIVE", tolerance_deg=0.05)
+    deviation = _angles(before, rigs.evaluated_rotations([obj], samples))[:, 0]
+    assert obj.rotation_mode == to_mode
+    assert deviation.max() <= 0.05 + 1e-3
+    assert report.converted[0].worst_deviation_deg == pytest.approx(deviation.max(), abs=2e-3)
+    assert report.converted[0].keys_after > len(key_frames)  # easings need more keys than there were
+
+
+def test_progress_counts_every_target_once_and_ends_at_the_total():
+    rig, names = _mixed_rig(seed=4)
+    calls = []
+    conversion.convert_targets([animio.RotationTarget(rig, name) for name in names],
+                               conversion.ConversionOptions("ZYX", "KEYS"), progress=lambda *c: calls.append(c))
+    assert calls[-1] == (6, 6) and all(total == 6 for _, total in calls)
+    done = [d for d, _ in calls]
+    assert done == sorted(done) and set(range(7)) <= set(done)
+
+
 def _blender_evaluated_turn(rna, frames):
     q = rigs.evaluated_rotations([rna], frames)[:, 0]
     return keyplan.cumulative_turn(q)[-1]

@@ -184,6 +184,39 @@ def test_axis_angle_continuity_keeps_rotations(seed):
     assert np.abs(np.diff(continuous[:, 0])).max() < 0.5
 
 
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_axis_angle_compatible_keeps_rotations_and_comes_closest_to_the_reference(seed):
+    rng = np.random.default_rng(seed)
+    stored = values_in_mode(random_rotations(50, seed), "AXIS_ANGLE")
+    stored[:, 0] += 2 * np.pi * rng.integers(-3, 4, 50)  # whole turns
+    stored[rng.random(50) < 0.5] *= -1.0  # the same rotation with the axis and angle negated
+    stored[:, 1:] *= rng.uniform(0.5, 2.0, (50, 1))  # axes need not be unit
+    reference = values_in_mode(random_rotations(50, (seed + 1) % 2**32), "AXIS_ANGLE")
+    reference[:, 0] += 2 * np.pi * rng.integers(-3, 4, 50)
+    result = rotmath.axis_angle_compatible(stored, reference)
+    _same_rotations(result, "AXIS_ANGLE", stored, "AXIS_ANGLE", atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(result[:, 1:], axis=1), 1.0)
+    assert np.all((result[:, 1:] * reference[:, 1:]).sum(axis=1) >= 0)  # the axis sign nearer the reference
+    assert np.all(np.abs(result[:, 0] - reference[:, 0]) <= np.pi + 1e-12)  # the nearest turn
+    # one step of the continuous track from the reference chooses the same
+    for sample, ref in zip(stored[:5], reference[:5]):
+        np.testing.assert_allclose(rotmath.axis_angle_compatible(sample, ref),
+                                   rotmath.axis_angle_continuous(np.stack([ref, sample]))[1], atol=1e-12)
+
+
+def test_axis_angle_compatible_of_a_whole_turn_takes_the_reference_axis_and_broadcasts():
+    reference = np.array([2 * np.pi + 0.3, 0.0, 0.6, 0.8])
+    whole_turns = np.array([[0.0, 1.0, 0.0, 0.0], [4 * np.pi, 0.0, 0.0, -2.0]])  # identity, any axis
+    result = rotmath.axis_angle_compatible(whole_turns, reference)
+    np.testing.assert_allclose(result, [[2 * np.pi, 0.0, 0.6, 0.8], [2 * np.pi, 0.0, 0.6, 0.8]], atol=1e-12)
+    tracks = values_in_mode(random_rotations(12, 5), "AXIS_ANGLE").reshape(3, 4, 4)
+    assert rotmath.axis_angle_compatible(tracks, tracks[0]).shape == (3, 4, 4)
+    np.testing.assert_allclose(rotmath.axis_angle_compatible(tracks, tracks[0])[0], tracks[0], atol=1e-12)
+    with pytest.raises(ValueError):
+        rotmath.axis_angle_compatible([1.0, 0.0, 0.0, 0.0], reference)  # a zero axis is no rotation
+
+
 @pytest.mark.parametrize("mode", ("QUATERNION", "AXIS_ANGLE") + EULER_ORDERS)
 def test_continuous_track_in_any_mode_keeps_rotations_and_steps_small(mode):
     q = _smooth_quaternion_track(400, seed=31) * np.where(np.arange(400) % 7 == 3, -1.0, 1.0)[:, None]

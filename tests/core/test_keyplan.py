@@ -78,3 +78,77 @@ def test_one_sided_slopes_see_a_kink():
     values = np.where(offsets < 0, 2.0 * offsets, -0.5 * offsets)[:, None, None]
     left, right = keyplan.one_sided_slopes(values)
     assert left[0, 0] == pytest.approx(2.0) and right[0, 0] == pytest.approx(-0.5)
+
+
+def test_offset_frames_are_the_float32_frames_blender_evaluates_at():
+    frames = np.array([1.0, 1000.0, 1000.5, 12345.0])
+    before, after, step_before, step_after = keyplan.offset_frames(frames)
+    np.testing.assert_array_equal(before, before.astype(np.float32))
+    np.testing.assert_array_equal(after, after.astype(np.float32))
+    np.testing.assert_array_equal(step_before, frames - before)
+    np.testing.assert_array_equal(step_after, after - frames)
+    assert np.all(step_before > 0) and np.all(step_after > 0)
+    np.testing.assert_allclose(step_after, keyplan.SLOPE_OFFSET, rtol=0.05)
+    assert step_after[3] != keyplan.SLOPE_OFFSET  # rounded far from frame 0: divide by the real step
+
+
+def test_key_slopes_of_a_smooth_curve_are_one_tangent_close_to_the_true_one():
+    def curve(x):
+        return np.stack([np.sin(0.3 * x), 0.2 * x**3 - x], axis=-1)
+
+    def slope(x):
+        return np.stack([0.3 * np.cos(0.3 * x), 0.6 * x**2 - 1], axis=-1)
+
+    keys = np.array([2.0, 3.5, 7.0, 1000.0])
+    before, after, step_before, step_after = keyplan.offset_frames(keys)
+    frames = np.unique(np.concatenate([keys, keys - 0.5, keys - 1.0, keys + 0.5, keys + 1.0]))
+    bends = keyplan.side_bends(frames, curve(frames), np.searchsorted(frames, keys))
+    left, right = keyplan.key_slopes(curve(keys), curve(before), curve(after), step_before, step_after, *bends)
+    np.testing.assert_array_equal(left, right)  # smooth: one tangent, so ALIGNED handles stay as written
+    # Off by the bends' own error (each measured half a frame from the key): at most
+    # step * 0.5 * |f'''| / 2, less than a first-order difference's step * |f''| / 2.
+    third_derivative = np.array([0.3**3, 1.2])
+    one_sided_error = np.abs((curve(keys) - curve(before)) / step_before[:, None] - slope(keys))
+    error = np.abs(left - slope(keys))
+    assert np.all(error <= 1.05 * step_after[:, None] * 0.25 * third_derivative + 1e-9)
+    assert np.all(error < 0.3 * one_sided_error)
+
+
+def test_key_slopes_where_the_bend_jumps_are_the_tangent_not_the_central_difference():
+    # Two parabolas meeting with one tangent, as Bezier segments meet at a key: the central
+    # difference is off by step * (jump of f'') / 4 there; the bend-corrected sides are not.
+    def curve(x):
+        d = x - 10.0
+        return np.where(d < 0, 0.7 * d + 0.4 * d * d, 0.7 * d - 0.3 * d * d)[..., None]
+
+    keys = np.array([10.0])
+    before, after, step_before, step_after = keyplan.offset_frames(keys)
+    frames = np.array([9.0, 9.5, 10.0, 10.5, 11.0])
+    bends = keyplan.side_bends(frames, curve(frames), [2])
+    left, right = keyplan.key_slopes(curve(keys), curve(before), curve(after), step_before, step_after, *bends)
+    central = (curve(after) - curve(before)) / (step_before + step_after)[:, None]
+    assert abs(central[0, 0] - 0.7) > 1e-3
+    assert left[0, 0] == right[0, 0] == pytest.approx(0.7, abs=1e-9)
+
+
+def test_key_slopes_keep_each_side_of_a_kink_to_second_order():
+    def curve(x):  # slope 2 before frame 10, -0.5 after, each side bending differently
+        d = x - 10.0
+        return np.where(d < 0, 2.0 * d + 0.3 * d * d, -0.5 * d - 0.2 * d * d)[..., None]
+
+    keys = np.array([10.0])
+    before, after, step_before, step_after = keyplan.offset_frames(keys)
+    frames = np.array([9.0, 9.5, 10.0, 10.5, 11.0])
+    bends = keyplan.side_bends(frames, curve(frames), [2])
+    np.testing.assert_allclose(np.concatenate(bends)[:, 0], [0.6, -0.4])  # each side's own
+    left, right = keyplan.key_slopes(curve(keys), curve(before), curve(after), step_before, step_after, *bends)
+    # first-order differences would be 0.003 and 0.002 off; corrected by each side's bend
+    assert left[0, 0] == pytest.approx(2.0, abs=1e-9) and right[0, 0] == pytest.approx(-0.5, abs=1e-9)
+
+
+def test_side_bends_of_a_parabola_are_twice_its_leading_coefficient_and_zero_past_the_ends():
+    frames = np.array([0.0, 0.5, 1.0, 1.25, 2.0, 3.0])
+    track = np.stack([1.5 * frames**2 - frames, -0.25 * frames**2], axis=1)
+    before, after = keyplan.side_bends(frames, track, [0, 1, 2, 3, 5])
+    np.testing.assert_allclose(before, [[0, 0], [0, 0], [3.0, -0.5], [3.0, -0.5], [3.0, -0.5]], rtol=1e-12)
+    np.testing.assert_allclose(after, [[3.0, -0.5], [3.0, -0.5], [3.0, -0.5], [3.0, -0.5], [0, 0]], rtol=1e-12)
