@@ -1,4 +1,4 @@
-"""The real Blender binary (Debian trixie's 4.3, in the chroot): `blender -b -c rotation_doctor ...`.
+"""The real Blender binary (Debian trixie's 4.3, in the chroot): the CLI and the sidebar in a real GUI.
 
 The extension is built, installed and enabled by ../shared/tools/trixie/blender-gui.sh the way a user
 installs it; its command must print and report what `python -m rotation_doctor` does with the bpy
@@ -65,3 +65,18 @@ def test_blender_c_bad_usage_exits_2_with_one_line(tmp_path):
     assert done.returncode == 2
     assert "error: missing.blend: no such file" in done.stderr + done.stdout
     assert "Traceback" not in done.stderr + done.stdout
+
+
+def test_the_sidebar_in_a_real_gui_analyzes_and_jumps_to_a_finding_on_real_clicks(tmp_path):
+    """tools/gui_screenshots.py in Blender 4.3 under Xvfb: real mouse clicks on Analyze and a finding."""
+    done = subprocess.run(["bash", str(GUI_TOOL), "run", str(REPO), str(REPO / "tools" / "gui_screenshots.py"),
+                           str(tmp_path)], capture_output=True, text=True, timeout=600,
+                          env={**os.environ, "SIZE": "1600x1300"})
+    status = (tmp_path / "status.txt").read_text() if (tmp_path / "status.txt").exists() else ""
+    log = (tmp_path / "blender.log").read_text(errors="replace") if (tmp_path / "blender.log").exists() else ""
+    assert done.returncode == 0 and "DONE" in status, status + done.stderr[-2000:]
+    assert "FAILED" not in status
+    for check in ("analyze_clicked ok", "jump_went_to_frame ok", "jump_selected_bone ok", "timeline_bands_drawn ok"):
+        assert f"CHECK {check}" in status, status
+    assert "Traceback" not in log
+    assert (tmp_path / "sidebar.png").stat().st_size > 10_000
