@@ -183,6 +183,12 @@ def _problem(target, to_mode) -> Optional[str]:
         return f"{info.nan_key_count} of its keys are NaN"
     if info.channels_with_modifiers:
         return "its rotation curves have F-curve modifiers: apply or remove them first"
+    nla = animio.action_compat.nla_animated_paths(target.owner)
+    in_strips = sorted({name for prop in animio.ROTATION_PROPERTIES
+                        for name in nla.get(target.data_path(prop), ())})
+    if in_strips and to_mode is not None:
+        return (f"NLA strips also animate its rotation ({', '.join(in_strips)}): a new rotation mode "
+                "would stop them; bake the NLA into one action first")
     return None
 
 

@@ -47,6 +47,7 @@ __all__ = [
     "require_editable_action",
     "nla_actions",
     "action_assigned",
+    "nla_animated_paths",
 ]
 
 
@@ -254,3 +255,23 @@ def action_assigned(id_data: bpy.types.ID, action: bpy.types.Action, slot=None):
         animation_data.action = previous_action
         if previous_action is not None and uses_slotted_actions(previous_action):
             animation_data.action_slot = previous_slot
+
+
+def nla_animated_paths(id_data: bpy.types.ID) -> dict:
+    """Data paths animated by the actions of the ID's NLA strips, each with the names of those actions.
+
+    The active action is not included. Used to refuse edits that would change what the NLA plays (a
+    new rotation mode stops the old mode's curves in every strip).
+    """
+    paths = {}
+    active = action_of(id_data)
+    for action, slot in nla_actions(id_data):
+        if action == active:
+            continue
+        if uses_slotted_actions(action):
+            container = _channelbag_for_slot(action, slot)
+        else:
+            container = action
+        for fcurve in (container.fcurves if container is not None else ()):
+            paths.setdefault(fcurve.data_path, set()).add(action.name)
+    return paths

@@ -142,3 +142,20 @@ def test_a_linked_action_is_reported_and_left_unchanged(registered, tmp_path):
     assert "Nothing converted (User:" in report.summary()
     assert user.rotation_mode == "XYZ"
     np.testing.assert_allclose(rigs.evaluated_rotations([user], samples), before)
+
+
+def test_rotation_animated_by_nla_strips_too_is_refused_and_left_unchanged(registered):
+    from rotation_doctor import conversion
+    dancer = rigs.new_empty("Dancer")
+    rigs.key_rotation(dancer, "XYZ", [1, 10], [(0, 0, 0), (0, 0, 1)])
+    walk = dancer.animation_data.action
+    walk.name = "Walk"
+    track = dancer.animation_data.nla_tracks.new()
+    track.strips.new("Walk", 1, walk)
+    dancer.animation_data.action = None
+    rigs.key_rotation(dancer, "XYZ", [1, 10], [(0, 0, 0), (1, 0, 0)])  # a new active action on top
+    report = conversion.convert_targets([animio.RotationTarget(dancer)], conversion.ConversionOptions("QUATERNION"))
+    assert not report.converted
+    assert "NLA strips also animate its rotation (Walk)" in report.skipped[0].reason
+    assert dancer.rotation_mode == "XYZ"
+    assert {path for path, _ in rigs.fcurve_paths(dancer)} == {"rotation_euler"}
