@@ -42,6 +42,7 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from . import animio, conversion, keyplan, rotmath
+from .animio.evaluation import _normalize_in_place
 
 INTERPOLATIONS = rotmath.PATHS  # ('SLERP', 'NLERP', 'SQUAD')
 TIMINGS = ("UNIFORM", "ORIGINAL")
@@ -240,10 +241,14 @@ def _stored_values(jobs, frames, normalize):
     flat = [fcurve for target_curves in curves for fcurve in target_curves]
     channels = len(curves[0])
     if all(fc is not None and not fc.mute and len(fc.keyframe_points) for fc in flat):
-        values = animio.evaluate_fcurves(flat, frames).reshape(len(jobs), channels, -1)
-        values = np.ascontiguousarray(values.transpose(2, 0, 1))
+        values = animio.evaluate_fcurves(flat, frames, frame_major=True).reshape(-1, len(jobs), channels)
         if normalize:
-            values = animio.normalize_rotation(values.reshape(-1, channels), mode).reshape(values.shape)
+            flat_values = values.reshape(-1, channels)
+            if flat_values.flags.c_contiguous and flat_values.flags.writeable and flat_values.base is not None:
+                # a fresh array of the evaluator's: normalized in place (normalize_rotation copies first)
+                _normalize_in_place(flat_values, mode)
+            else:
+                values = animio.normalize_rotation(flat_values, mode).reshape(values.shape)
         return values
     return np.stack([animio.evaluate_rotation(job.target, frames, mode, normalize=normalize)
                      for job in jobs], axis=1)
@@ -251,7 +256,26 @@ def _stored_values(jobs, frames, normalize):
 
 def _quaternions(jobs, frames):
     """Blender's evaluation of the jobs' rotations at frames as quaternions, shape (N, T, 4)."""
-    return rotmath.to_quaternion(_stored_values(jobs, frames, normalize=True), jobs[0].mode)
+    values = _stored_values(jobs, frames, normalize=True)
+    if jobs[0].mode == "QUATERNION" and np.isfinite(values).all():
+        return values  # unit already (normalized as Blender does); to_quaternion would only check that
+    return rotmath.to_quaternion(values, jobs[0].mode)
+
+
+def _deviation_deg(path, q):
+    """rotmath.angle_between(path, q) for unit quaternions of shape (..., 4), without re-validating.
+
+    Both come from this module's own unit-length arithmetic (the path, Blender's normalized
+    evaluation); a NaN would fail to compare below and be reported as is.
+    """
+    dot = np.einsum("...i,...i->...", path, q)
+    difference, total = path - q, path + q
+    difference = np.einsum("...i,...i->...", difference, difference)
+    total = np.einsum("...i,...i->...", total, total)
+    # q in path's hemisphere: -q swaps the difference and the sum
+    opposite = dot < 0.0
+    half = np.arctan2(np.sqrt(np.where(opposite, total, difference)), np.sqrt(np.where(opposite, difference, total)))
+    return np.degrees(4.0 * half)
 
 
 class _Plan:
@@ -287,6 +311,17 @@ class _Plan:
     def _path(self, key_poses, positions):
         return rotmath.interpolate_keys(key_poses, positions, self.options.interpolation,
                                         key_times=self.key_frames)
+
+    def slopes_all(self, indices):
+        """Left and right slopes per frame of every job's track at samples `indices`, (M, T, C) each."""
+        offsets = keyplan.slope_offsets()
+        if self.grid_positions is None:
+            times = self.frames[indices][None, :] + offsets[:, None]  # (5, M)
+            positions = rotmath.uniform_positions(self.key_frames, times.ravel())
+        else:
+            positions = self.grid_positions[:, indices].reshape(len(offsets) * len(indices), -1)
+        around = self._path(self.key_poses, positions).reshape((len(offsets), len(indices)) + self.key_poses.shape[1:])
+        return keyplan.one_sided_slopes(rotmath.continuous_track(around, self.mode, self.track[indices]))
 
     def slopes(self, column, indices):
         """Left and right slopes per frame of job `column`'s track at samples `indices`, (M, C) each."""
@@ -344,16 +379,23 @@ def _combined_channels(ours, original, lo, hi, splice_lo, splice_hi):
     return combined
 
 
-def _linear_channels(frames, values):
-    """LINEAR keys, one animio.CurveKeys per channel, with auto-clamped handles (unused by LINEAR)."""
+def _linear_channels(frames, values, with_handles=True):
+    """LINEAR keys, one animio.CurveKeys per channel, with auto-clamped handles (unused by LINEAR).
+
+    Without `with_handles` the handle positions are left to Blender, which computes auto-clamped
+    handles from the keys alone (``FCurve.update()``) wherever they start.
+    """
     count = len(frames)
     linear = np.full(count, animio.INTERPOLATION_VALUES["LINEAR"], dtype=np.int32)
     auto = np.full(count, animio.HANDLE_TYPE_VALUES["AUTO_CLAMPED"], dtype=np.int32)
+    co = np.empty((values.shape[1], count, 2))
+    co[:, :, 0] = frames
+    co[:, :, 1] = values.T
     channels = []
     for channel in range(values.shape[1]):
-        co = np.column_stack([frames, values[:, channel]])
-        channels.append(animio.CurveKeys(co=co, handle_left=co, handle_right=co, interpolation=linear,
-                                         handle_left_type=auto, handle_right_type=auto))
+        handle = co[channel] if with_handles else None
+        channels.append(animio.CurveKeys(co=co[channel], handle_left=handle, handle_right=handle,
+                                         interpolation=linear, handle_left_type=auto, handle_right_type=auto))
     return channels
 
 
@@ -470,50 +512,72 @@ def _rebake_group(jobs, options, warnings) -> list:
         if job.hi != job.last:
             values[-1, column] = plan.stored_hi[column]
 
-    def write(column, indices):
+    def write(column, indices, slopes=None):
         job = jobs[column]
         if options.adaptive:
             bezier = np.full(len(indices), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)
-            left_slope, right_slope = plan.slopes(column, indices)
+            left_slope, right_slope = plan.slopes(column, indices) if slopes is None else slopes
             ours = conversion._bezier_channels(frames[indices], values[indices, column], left_slope,
                                                right_slope, bezier)
         else:
-            ours = _linear_channels(frames[indices], values[indices, column])
+            ours = _linear_channels(frames[indices], values[indices, column],
+                                    with_handles=job.lo != job.first or job.hi != job.last)
         channels = _combined_channels(ours, job.original, job.lo, job.hi, job.lo != job.first,
                                       job.hi != job.last)
         animio.write_rotation_channels(job.target, job.mode, channels, set_mode=False, remove_other_modes=False)
-
-    def deviation_of(column):
-        return rotmath.angle_between(plan.path[:, column], _quaternions([jobs[column]], frames)[:, 0])
 
     if options.adaptive:
         first_keys = plan.key_index
     else:
         first_keys = np.union1d(keyplan.indices_of(frames, keyplan.bake_frames(jobs[0].lo, jobs[0].hi,
                                                                                options.step)), plan.key_index)
+    first_slopes = plan.slopes_all(first_keys) if options.adaptive else None  # all targets at once
     for column in range(len(jobs)):
-        write(column, first_keys)
-    deviations = rotmath.angle_between(plan.path, _quaternions(jobs, frames))  # (N, T), one pass for all
+        write(column, first_keys, None if first_slopes is None else
+              (first_slopes[0][:, column], first_slopes[1][:, column]))
+    deviations = _deviation_deg(plan.path, _quaternions(jobs, frames))  # (N, T), one pass for all
+
+    key_indices = [first_keys] * len(jobs)
+    deviation_by_column = [deviations[:, column] for column in range(len(jobs))]
+
+    def rewrite_and_check(columns):
+        """Write the key_indices of `columns`, then check Blender's playback of them in one pass."""
+        for column in columns:
+            write(column, key_indices[column])
+        checked = _deviation_deg(plan.path[:, columns], _quaternions([jobs[c] for c in columns], frames))
+        for at, column in enumerate(columns):
+            deviation_by_column[column] = checked[:, at]
+
+    if options.adaptive:
+        # Every target refines on its own (up to _MAX_REFINEMENT_PASSES passes, each adding the worst
+        # sample of every interval out of tolerance); the targets of one pass are checked together.
+        pending = list(range(len(jobs)))
+        for _ in range(_MAX_REFINEMENT_PASSES):
+            still = []
+            for column in pending:
+                extra = keyplan.refinement(key_indices[column], deviation_by_column[column], options.tolerance_deg)
+                if len(extra):
+                    key_indices[column] = np.union1d(key_indices[column], extra)
+                    still.append(column)
+            pending = still
+            if not pending:
+                break
+            rewrite_and_check(pending)
+        stubborn_columns = []
+        for column in pending:  # refined in every pass and maybe still out
+            key_index = key_indices[column]
+            stubborn = keyplan.refinement(key_index, deviation_by_column[column], options.tolerance_deg)
+            if len(stubborn):  # key every sample of the intervals still out: exact there
+                interval = np.searchsorted(frames[key_index], frames, side="right") - 1
+                bad = np.unique(interval[stubborn])
+                key_indices[column] = np.union1d(key_index, np.flatnonzero(np.isin(interval, bad)))
+                stubborn_columns.append(column)
+        if stubborn_columns:
+            rewrite_and_check(stubborn_columns)
 
     results = []
     for column, job in enumerate(jobs):
-        key_index, deviation = first_keys, deviations[:, column]
-        if options.adaptive:
-            for _ in range(_MAX_REFINEMENT_PASSES):
-                extra = keyplan.refinement(key_index, deviation, options.tolerance_deg)
-                if len(extra) == 0:
-                    break
-                key_index = np.union1d(key_index, extra)
-                write(column, key_index)
-                deviation = deviation_of(column)
-            else:
-                stubborn = keyplan.refinement(key_index, deviation, options.tolerance_deg)
-                if len(stubborn):  # key every sample of the intervals still out: exact there
-                    interval = np.searchsorted(frames[key_index], frames, side="right") - 1
-                    bad = np.unique(interval[stubborn])
-                    key_index = np.union1d(key_index, np.flatnonzero(np.isin(interval, bad)))
-                    write(column, key_index)
-                    deviation = deviation_of(column)
+        key_index, deviation = key_indices[column], deviation_by_column[column]
         worst, worst_frame = keyplan.worst_point(frames, deviation)
         kept = 0
         if job.original is not None and (job.lo != job.first or job.hi != job.last):

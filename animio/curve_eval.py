@@ -270,26 +270,49 @@ class _SegmentTable:
 
         starts = (base + 1).tolist()
 
+        same_count = curve_count > 0 and bool(np.all(counts == counts[0]))
+
         def padded(name, dtype):
             """The (frame, value) columns of one array of every curve, padded, as `dtype`."""
             columns = np.zeros((2, total + 1), dtype=dtype)
+            if same_count:  # one block copy: rows (C, K + 1), the first of each the placeholder
+                k = int(counts[0])
+                block = columns[:, :total].reshape(2, curve_count, k + 1)
+                block[:, :, 1:] = np.stack([np.asarray(getattr(curve, name)) for curve in curves]).transpose(2, 0, 1)
+                return columns
             for first, curve in zip(starts, curves):  # slices: faster than a scatter
                 columns[:, first:first + curve.key_count] = np.asarray(getattr(curve, name)).T
             return columns  # float32: rounded here, as Blender stores them
 
         px, py = padded("co", np.float32)
-        plx, ply = padded("handle_left", np.float32)
-        prx, pry = padded("handle_right", np.float32)
         pipo = np.zeros(total + 1, dtype=np.int64)
-        for first, curve in zip(starts, curves):
-            pipo[first:first + curve.key_count] = curve.interpolation
+        if same_count:
+            pipo[:total].reshape(curve_count, int(counts[0]) + 1)[:, 1:] = np.stack(
+                [np.asarray(curve.interpolation) for curve in curves])
+        else:
+            for first, curve in zip(starts, curves):
+                pipo[first:first + curve.key_count] = curve.interpolation
+        # Handles shape only Bezier segments and the extrapolation past an end key that is neither
+        # LINEAR nor CONSTANT: curves of LINEAR and CONSTANT keys alone (dense bakes) never read them.
+        if np.any((pipo != LINEAR) & (pipo != CONSTANT)):
+            plx, ply = padded("handle_left", np.float32)
+            prx, pry = padded("handle_right", np.float32)
+        else:
+            plx, ply = prx, pry = px, py
         is_key = np.ones(total + 1, dtype=bool)
         is_key[base] = False
         is_key[total] = False
         # Curves keyed on the same frames (the channels of one rotation, often whole rigs) share
         # the search for each frame's segment and the test for frames on keys.
         self.key_frame_groups = []  # (key frames, indices of the curves keyed on them)
+        if same_count:
+            k = int(counts[0])
+            frames_by_curve = px[:total].reshape(curve_count, k + 1)[:, 1:]
+            if np.array_equal(frames_by_curve, np.broadcast_to(frames_by_curve[0], frames_by_curve.shape)):
+                self.key_frame_groups.append((px[1:1 + k], list(range(curve_count))))
         for c, (b, k) in enumerate(zip(base.tolist(), counts.tolist())):
+            if self.key_frame_groups and same_count and len(self.key_frame_groups[0][1]) == curve_count:
+                break
             key_frames = px[b + 1:b + 1 + k]
             for group_frames, members in self.key_frame_groups:
                 if group_frames.shape == key_frames.shape and np.array_equal(group_frames, key_frames):
@@ -325,10 +348,10 @@ class _SegmentTable:
         duration = v4x - v1x
         kind = np.full(total, _FALLBACK, dtype=np.int8)  # the easings, unless below
         kind[(ipo == CONSTANT) | (duration == 0)] = _LINE  # slope 0: the first key's value
-        linear = np.nonzero(interior & (ipo == LINEAR) & (duration != 0))[0]
+        linear = interior & (ipo == LINEAR) & (duration != 0)
         kind[linear] = _LINE
-        self.line_change[linear] = (v4y - v1y)[linear]
-        self.line_duration[linear] = duration[linear]
+        np.copyto(self.line_change, v4y - v1y, where=linear)
+        np.copyto(self.line_duration, duration, where=linear)
         bezier = interior & (ipo == BEZIER) & (duration != 0)
         self._prepare_bezier(kind, bezier, v1x, v1y, prx[:-1], pry[:-1], plx[1:], ply[1:], v4x, v4y)
 
@@ -354,8 +377,23 @@ class _SegmentTable:
                 span = px[end] - hx[end]
                 slope = np.where(other & (span != 0), (py[end] - hy[end]) / span, slope)
             self.line_change[entry] = slope
-        kind[np.repeat(bad_curve, counts + 1)] = _FALLBACK
+        if bad_curve.any():
+            kind[np.repeat(bad_curve, counts + 1)] = _FALLBACK
         self.kind = kind
+        self.all_lines = bool(np.all(kind == _LINE))
+        # Curves keyed on the same frames whose Bezier segments have the same x(t) (handles at the
+        # same times: auto handles, Hermite keys at thirds) share the solve for t at each frame.
+        self.shared_x = False
+        if (same_count and curve_count > 1 and len(self.key_frame_groups) == 1 and hasattr(self, "x_kind")
+                and not bad_curve.any()):
+            shape = (curve_count, int(counts[0]) + 1)
+            x_kind = self.x_kind.reshape(shape)
+            if np.array_equal(x_kind, np.broadcast_to(x_kind[:1], shape)):
+                bezier_column = x_kind[0] >= 0  # other segments hold no x(t) of their own
+                self.shared_x = all(
+                    np.array_equal(rows, np.broadcast_to(rows[:1], rows.shape))
+                    for rows in (a.reshape(shape)[:, bezier_column] for a in (
+                        self.x_start, self.x_c1, self.x_c2, self.x_c3, self.x_two_steps)))
 
     def _prepare_bezier(self, kind, bezier, v1x, v1y, v2x, v2y, v3x, v3y, v4x, v4y):
         """Blender's per-segment Bezier work, in float32 like Blender, for the `bezier` segments.
@@ -428,6 +466,12 @@ class _SegmentTable:
             self._store(select, total, y0=v1y, y1=np.float32(3.0) * (v2y - v1y),
                         y2=np.float32(3.0) * (v1y - np.float32(2.0) * v2y + v3y),
                         y3=v4y - v1y + np.float32(3.0) * (v2y - v3y))
+        # The kind as x(t) alone decides it (before the flat shortcut, which depends on y).
+        self.x_kind = np.full(total, -1, dtype=np.int8)
+        if isinstance(select, slice):
+            self.x_kind[bezier] = segment_kind[bezier]
+        else:
+            self.x_kind[select] = segment_kind
         segment_kind[flat] = _LINE  # Blender's shortcut: the first key's value
         if isinstance(select, slice):
             kind[bezier] = segment_kind[bezier]
@@ -485,6 +529,16 @@ class _SegmentTable:
         """Values and fallback flags of every curve at every frame, shape (N, C) each (views)."""
         entry, f32, near_end, near_start, frame_major = self._entries(frames32)
         frame_count = frames32.shape[0]
+        if self.all_lines:  # LINEAR and CONSTANT curves (dense bakes): the line formula, no dispatch
+            values = (self.line_change[entry] * (f32 - self.x_start[entry]) / self.line_duration[entry]
+                      + self.line_value[entry]).astype(np.float64)
+            on_end = np.nonzero(near_end)[0]
+            values[on_end] = self.y_end[entry[on_end]]
+            on_start = np.nonzero(near_start)[0]
+            values[on_start] = self.line_value[entry[on_start]]
+            needs_fallback = np.zeros(entry.shape[0], dtype=bool)
+            return (self._as_frame_major(values, frame_major, frame_count),
+                    self._as_frame_major(needs_fallback, frame_major, frame_count))
         kind = self.kind[entry]
         values = np.empty(entry.shape[0], dtype=np.float64)
 
@@ -503,9 +557,13 @@ class _SegmentTable:
             pairs = np.nonzero((kind == solver_kind) & off_key)[0]
             if pairs.size:
                 seg = entry[pairs]
-                # findzero's c0 = q0 - x, a float32 difference in Blender.
-                c0 = (self.x_start[seg] - f32[pairs]).astype(np.float64)
-                t, found = solver(seg, c0)
+                if self.shared_x and frame_major:
+                    # The same t for every curve at a frame: solved once per frame, on the first curve.
+                    t, found = self._shared_solve(solver, solver_kind, entry, frames32, pairs)
+                else:
+                    # findzero's c0 = q0 - x, a float32 difference in Blender.
+                    c0 = (self.x_start[seg] - f32[pairs]).astype(np.float64)
+                    t, found = solver(seg, c0)
                 values[pairs] = self._y(seg, t.astype(np.float32))
                 unsolved.append(pairs[~found])
 
@@ -520,10 +578,29 @@ class _SegmentTable:
         return (self._as_frame_major(values, frame_major, frame_count),
                 self._as_frame_major(needs_fallback, frame_major, frame_count))
 
+    def _shared_solve(self, solver, solver_kind, entry, frames32, pairs):
+        """`solver`'s t and found for frame-major `pairs`, solved once per frame on the first curve
+        (valid when every curve has the first one's x(t) in every segment: ``shared_x``)."""
+        first_segment = entry[::self.curve_count]  # (N,): the first curve's segment at each frame
+        frame_count = frames32.shape[0]
+        t_by_frame = np.zeros(frame_count)
+        found_by_frame = np.zeros(frame_count, dtype=bool)
+        at = np.nonzero(self.x_kind[first_segment] == solver_kind)[0]
+        if at.size:
+            seg = first_segment[at]
+            c0 = (self.x_start[seg] - frames32[at]).astype(np.float64)
+            t_by_frame[at], found_by_frame[at] = solver(seg, c0)
+        frame = pairs // self.curve_count
+        return t_by_frame[frame], found_by_frame[frame]
+
     def _y(self, seg, t):
         """berekeny: y(t) in float32, as Blender evaluates it."""
-        return (self.y0[seg] + t * self.y1[seg] + t * t * self.y2[seg]
-                + t * t * t * self.y3[seg]).astype(np.float64)
+        coefficients = getattr(self, "_y_rows", None)
+        if coefficients is None:  # one gather of four float32 per pair beats four gathers
+            coefficients = self._y_rows = np.stack([self.y0, self.y1, self.y2, self.y3], axis=1)
+        y0, y1, y2, y3 = coefficients.take(seg, axis=0).T
+        t2 = t * t
+        return (y0 + t * y1 + t2 * y2 + t2 * t * y3).astype(np.float64)
 
     def _solve_cubic(self, seg, c0):
         """solve_cubic's c3 != 0 branch, with its per-segment parts taken from the table.

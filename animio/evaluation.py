@@ -12,7 +12,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from .curve_eval import PreparedCurves, evaluate_curves, keyed_frames_union
+from .curve_eval import CONSTANT, LINEAR, CurveKeys, PreparedCurves, evaluate_curves, keyed_frames_union
 from .reading import RotationKeys, read_fcurve_keys, rotation_fcurves
 from .targets import AXIS_ANGLE, QUATERNION, RotationTarget
 
@@ -29,13 +29,15 @@ __all__ = [
 _ZERO_AXIS_SQUARED = 1.0e-35
 
 
-def evaluate_fcurves(fcurves: Sequence, frames) -> np.ndarray:
+def evaluate_fcurves(fcurves: Sequence, frames, *, frame_major: bool = False) -> np.ndarray:
     """Evaluate F-curves at many frames, matching ``FCurve.evaluate``.
 
     Parameters
     ----------
     fcurves : sequence of bpy.types.FCurve, length C
     frames : array_like, shape (N,)
+    frame_major : bool
+        Return shape (N, C) instead (one row per frame; no copy when the curves share key frames).
 
     Returns
     -------
@@ -46,15 +48,50 @@ def evaluate_fcurves(fcurves: Sequence, frames) -> np.ndarray:
     keys = []
     whole_curve_fallback = np.zeros(len(fcurves), dtype=bool)
     for i, fcurve in enumerate(fcurves):
-        keys.append(read_fcurve_keys(fcurve, with_types=False))
+        keys.append(_keys_to_evaluate(fcurve))
         # Modifiers reshape the curve and baked curves have samples instead of keys: Blender's job.
         if len(fcurve.modifiers) or (len(fcurve.keyframe_points) == 0 and len(fcurve.sampled_points)):
             whole_curve_fallback[i] = True
-    values, needs_fallback = evaluate_curves(keys, frames)
-    needs_fallback[whole_curve_fallback] = True
-    for curve_index, frame_index in zip(*np.nonzero(needs_fallback)):
-        values[curve_index, frame_index] = fcurves[curve_index].evaluate(float(frames[frame_index]))
+    if not frame_major:
+        values, needs_fallback = evaluate_curves(keys, frames)
+        needs_fallback[whole_curve_fallback] = True
+        for curve_index, frame_index in zip(*np.nonzero(needs_fallback)):
+            values[curve_index, frame_index] = fcurves[curve_index].evaluate(float(frames[frame_index]))
+        return values
+    values, needs_fallback = PreparedCurves(keys).evaluate(frames, frame_major=True)  # (N, C) each
+    needs_fallback = needs_fallback.copy()
+    needs_fallback[:, whole_curve_fallback] = True
+    if needs_fallback.any():
+        values = values.copy()
+        for frame_index, curve_index in zip(*np.nonzero(needs_fallback)):
+            values[frame_index, curve_index] = fcurves[curve_index].evaluate(float(frames[frame_index]))
     return values
+
+
+def _keys_to_evaluate(fcurve) -> CurveKeys:
+    """``read_fcurve_keys(fcurve, with_types=False)`` as far as evaluation can tell.
+
+    Curves whose keys are all LINEAR or CONSTANT (dense bakes) never use their handles, so those are
+    not read: the keys' own positions stand in for them.
+    """
+    points = fcurve.keyframe_points
+    count = len(points)
+    interpolation = np.empty(count, dtype=np.int32)
+    points.foreach_get("interpolation", interpolation)
+    if count == 0:
+        return read_fcurve_keys(fcurve, with_types=False)
+
+    def get(attribute):
+        buffer = np.empty(count * 2, dtype=np.float32)  # float32: the fast path of foreach_get
+        points.foreach_get(attribute, buffer)
+        return buffer.astype(np.float64).reshape(count, 2)
+
+    co = get("co")
+    if np.all((interpolation == LINEAR) | (interpolation == CONSTANT)):
+        left = right = co
+    else:
+        left, right = get("handle_left"), get("handle_right")
+    return CurveKeys(co, left, right, interpolation, fcurve.extrapolation == 'LINEAR')
 
 
 def normalize_rotation(values: np.ndarray, mode: str) -> np.ndarray:

@@ -191,33 +191,58 @@ def _validate_keys(keys: CurveKeys, where: str) -> None:
     if co.ndim != 2 or co.shape[1] != 2:
         raise InvalidKeysError(f"{where}: keys need (frame, value) pairs of shape (K, 2); got {co.shape}.")
     k = co.shape[0]
-    if not np.all(np.isfinite(co)):
+    if not np.isfinite(co).all():
         bad = int(np.count_nonzero(~np.isfinite(co).all(axis=1)))
         raise InvalidKeysError(f"{where}: {bad} of {k} keys have a NaN or infinite frame or value.")
-    if np.any(np.diff(co[:, 0]) <= 0):
+    if k > 1 and not (co[1:, 0] > co[:-1, 0]).all():
         raise InvalidKeysError(f"{where}: key frames must be strictly increasing.")
-    per_key = {
-        "interpolation": (keys.interpolation, set(INTERPOLATION_VALUES.values())),
-        "handle_left_type": (keys.handle_left_type, set(HANDLE_TYPE_VALUES.values())),
-        "handle_right_type": (keys.handle_right_type, set(HANDLE_TYPE_VALUES.values())),
-        "easing": (keys.easing, set(EASING_VALUES.values())),
-        "selected": (keys.selected, None),
-    }
-    for name, (array, allowed) in per_key.items():
+    checked = set()  # arrays shared between fields (one type array for both handles) are checked once
+    for name, allowed in _PER_KEY_ALLOWED:
+        array = getattr(keys, name)
         if array is None:
+            continue
+        if (id(array), allowed) in checked:
             continue
         array = np.asarray(array)
         if array.shape != (k,):
             raise InvalidKeysError(f"{where}: {name} needs shape ({k},); got {array.shape}.")
-        if allowed is not None and not set(np.unique(array).tolist()) <= allowed:
+        if allowed is not None and not _only_allowed(array, allowed):
             raise InvalidKeysError(f"{where}: {name} holds values outside {sorted(allowed)}.")
+        if isinstance(getattr(keys, name), np.ndarray):
+            checked.add((id(getattr(keys, name)), allowed))
     for name in ("handle_left", "handle_right"):
         array = getattr(keys, name)
-        if array is None:
+        if array is None or array is keys.co:  # handles at the keys: checked as the keys were
             continue
         array = np.asarray(array, dtype=np.float64)
-        if array.shape != (k, 2) or not np.all(np.isfinite(array)):
+        if array.shape != (k, 2) or not np.isfinite(array).all():
             raise InvalidKeysError(f"{where}: {name} needs finite values of shape ({k}, 2).")
+
+
+_PER_KEY_ALLOWED = (
+    ("interpolation", frozenset(INTERPOLATION_VALUES.values())),
+    ("handle_left_type", frozenset(HANDLE_TYPE_VALUES.values())),
+    ("handle_right_type", frozenset(HANDLE_TYPE_VALUES.values())),
+    ("easing", frozenset(EASING_VALUES.values())),
+    ("selected", None),
+)
+_ALLOWED_TABLES = {}
+
+
+def _only_allowed(array: np.ndarray, allowed: frozenset) -> bool:
+    """Whether every value of `array` is in `allowed` (small non-negative integers)."""
+    if array.size == 0:
+        return True
+    if array.dtype.kind not in "iu":  # floats, bools, objects: compare the values themselves
+        return set(np.unique(array).tolist()) <= allowed
+    table = _ALLOWED_TABLES.get(allowed)
+    if table is None:
+        table = _ALLOWED_TABLES[allowed] = np.zeros(max(allowed) + 1, dtype=bool)
+        table[sorted(allowed)] = True
+    low, high = int(array.min()), int(array.max())
+    if low < 0 or high >= table.shape[0]:
+        return False
+    return bool(table[array].all())
 
 
 def _validate_editable(target: RotationTarget, set_mode: bool) -> None:
@@ -244,6 +269,9 @@ def _set(points, attribute: str, array, dtype=np.float32) -> None:
     points.foreach_set(attribute, np.ascontiguousarray(array, dtype=dtype).reshape(-1))
 
 
+_NEW_KEY_HANDLE_TYPE = HANDLE_TYPE_VALUES["AUTO_CLAMPED"]  # of new keys (ED_keyframes_add), 4.2 to 5.3
+
+
 def _fill_keys(fcurve, keys: CurveKeys) -> None:
     """Add the keys to an empty curve in bulk, then let Blender sort them and compute handles."""
     points = fcurve.keyframe_points
@@ -254,10 +282,11 @@ def _fill_keys(fcurve, keys: CurveKeys) -> None:
     if keys.easing is not None:
         _set(points, "easing", keys.easing, np.int32)
     # Types before positions: update() keeps FREE/ALIGNED handles and recomputes the auto ones.
-    if keys.handle_left_type is not None:
-        _set(points, "handle_left_type", keys.handle_left_type, np.int32)
-    if keys.handle_right_type is not None:
-        _set(points, "handle_right_type", keys.handle_right_type, np.int32)
+    # Keys that keyframe_points.add() creates are AUTO_CLAMPED already (whatever the preferences).
+    for attribute, types in (("handle_left_type", keys.handle_left_type),
+                             ("handle_right_type", keys.handle_right_type)):
+        if types is not None and not (np.asarray(types) == _NEW_KEY_HANDLE_TYPE).all():
+            _set(points, attribute, types, np.int32)
     if keys.handle_left is not None:
         _set(points, "handle_left", keys.handle_left)
     if keys.handle_right is not None:

@@ -295,8 +295,31 @@ def interpolate_keys(keys, positions, path="SLERP", key_times=None):
     segment, fraction = _segments(positions, keys.shape[0])
     if keys.shape[0] == 1:
         return np.broadcast_to(keys[0], segment.shape + keys.shape[1:]).copy()
-    blend = slerp if path == "SLERP" else nlerp
-    return blend(_gather(keys, segment), _gather(keys, segment + 1), _fraction_axes(fraction, keys.ndim))
+    if path == "SLERP":
+        return _slerp_segments(keys, segment, fraction)
+    return nlerp(_gather(keys, segment), _gather(keys, segment + 1), _fraction_axes(fraction, keys.ndim))
+
+
+def _slerp_segments(keys, segment, fraction):
+    """slerp(keys[segment], keys[segment + 1], fraction) on validated unit keys, unchecked.
+
+    The half-angle of each key interval (and the weights' denominator) is computed once per interval,
+    not once per sample; the rest is slerp's arithmetic, component by component.
+    """
+    start, end = keys[:-1], keys[1:]
+    end = np.where(((start * end).sum(axis=-1) < 0.0)[..., None], -end, end)
+    half_angle = 2.0 * np.arctan2(np.sqrt(((start - end) ** 2).sum(axis=-1)),
+                                  np.sqrt(((start + end) ** 2).sum(axis=-1)))  # (K - 1, ...)
+    denominator = np.sinc(half_angle / np.pi)
+    half_angle, denominator = _gather(half_angle, segment), _gather(denominator, segment)
+    t = _fraction_axes(fraction, keys.ndim)
+    t = np.broadcast_to(t, half_angle.shape)
+    weight0 = ((1.0 - t) * np.sinc((1.0 - t) * half_angle / np.pi) / denominator)[..., None]
+    weight1 = (t * np.sinc(t * half_angle / np.pi) / denominator)[..., None]
+    result = weight0 * _gather(start, segment) + weight1 * _gather(end, segment)
+    norm = np.sqrt(result[..., 0] ** 2 + result[..., 1] ** 2 + result[..., 2] ** 2 + result[..., 3] ** 2)
+    result /= norm[..., None]
+    return result
 
 
 def uniform_positions(key_times, times):
