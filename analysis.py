@@ -280,8 +280,9 @@ def _notes(target, curves) -> list:
     notes = []
     animation_data = target.owner.animation_data
     data_path = target.data_path(target.rotation_mode)
-    if animation_data is not None and any(animation_data.drivers.find(data_path, index=i) is not None
-                                          for i in range(len(curves))):
+    # Most owners have no driver at all: one length test spares a search per channel.
+    if animation_data is not None and len(animation_data.drivers) and any(
+            animation_data.drivers.find(data_path, index=i) is not None for i in range(len(curves))):
         notes.append("its rotation is driven by a driver: the keys analysed here are overridden")
     if any(fc is not None and fc.mute for fc in curves):
         notes.append("some of its rotation curves are muted")
@@ -292,8 +293,9 @@ def _frames_to_analyse(keyed, frame_range):
     """Every whole frame of the range and every keyed frame in it, sorted; and the range."""
     start, end = (float(keyed[0]), float(keyed[-1])) if frame_range is None else map(float, frame_range)
     whole = np.arange(np.ceil(start), np.floor(end) + 1.0)
-    keys_in = keyed[(keyed >= start) & (keyed <= end)]
-    if len(keys_in) == len(whole) and np.array_equal(keys_in, whole):
+    # The keyed range holds every (sorted, finite) keyed frame: no mask needed.
+    keys_in = keyed if frame_range is None else keyed[(keyed >= start) & (keyed <= end)]
+    if len(keys_in) == len(whole) and (keys_in == whole).all():
         frames = keys_in  # a key on every frame (motion capture): nothing to merge
     else:
         frames = np.union1d(whole, keys_in) if len(keys_in) else whole
@@ -362,7 +364,9 @@ def analyze_targets(targets: Iterable, options: AnalysisOptions = AnalysisOption
         problem = _problem(target, coordinates)
         if problem is None:
             frames, values, key_index, frame_range = _read(target, coordinates, curves, options)
-            if not np.all(np.isfinite(values)):
+            # One finite sum means every value is finite; only when it is not (a NaN, or an overflow
+            # of huge values) are the values looked at one by one.
+            if not np.isfinite(values.sum()) and not np.isfinite(values).all():
                 problem = "its rotation evaluates to NaN (a curve modifier or a driver?)"
         if problem is not None:
             result.status, result.reason = "SKIPPED", problem
@@ -405,16 +409,22 @@ def _find_everything(pending, options):
     ``pending`` holds (result, frames, values, key positions, mode) per target.
     """
     threshold = options.threshold_deg
-    # Every sample of every target as a quaternion. One target at a time: blocks of a few thousand
-    # samples stay in cache, which is faster here than one conversion of everything at once.
+    # Targets of one mode side by side (their order within a mode kept): each mode's samples are then
+    # one block of the concatenated track, converted in one call (which works in cache-sized blocks).
+    pending = sorted(pending, key=lambda entry: entry[4])
+    modes = [mode for *_, mode in pending]
     sample_counts = np.array([len(frames) for _, frames, _, _, _ in pending], dtype=np.int64)
     sample_starts = np.concatenate([[0], np.cumsum(sample_counts)[:-1]]).astype(np.int64)
-    # Stored component-major, (4, N), and used through its transpose: what the maths wants.
-    quaternions = np.empty((4, int(sample_counts.sum()))).T
-    for n, (_, _, values, _, mode) in enumerate(pending):
-        block = quaternions[sample_starts[n]:sample_starts[n] + sample_counts[n]]
-        block[:] = values if mode == "QUATERNION" else rotmath.to_quaternion(values, mode)
-    modes = [mode for *_, mode in pending]
+    samples_of_mode = {}  # mode -> (its members, their samples concatenated)
+    quaternions_of_mode = []
+    for mode in dict.fromkeys(modes):
+        members = [n for n, m in enumerate(modes) if m == mode]
+        samples = np.concatenate([pending[n][2] for n in members])
+        quaternions_of_mode.append(samples if mode == "QUATERNION" else rotmath.to_quaternion(samples, mode))
+        samples_of_mode[mode] = members, samples
+    # One mode (the usual case) needs no second copy.
+    quaternions = (quaternions_of_mode[0] if len(quaternions_of_mode) == 1
+                   else np.concatenate(quaternions_of_mode))
 
     found = rotmath.gimbal_analysis(quaternions, threshold, sample_starts,
                                     [result.gimbal_order for result, *_ in pending])
@@ -436,12 +446,15 @@ def _find_everything(pending, options):
         result.frames_in_lock += end - start + 1
 
     # Key-to-key findings, all targets of one mode in one track; steps across targets are dropped.
-    for mode in set(modes):
+    for mode, (members, samples) in samples_of_mode.items():
         if mode not in rotmath.EULER_ORDERS and mode != "QUATERNION":
             continue
-        members = [n for n, m in enumerate(modes) if m == mode]
-        keys, key_starts, _ = _concatenated([_at_keys(pending[n][2], pending[n][3]) for n in members],
-                                            4 if mode == "QUATERNION" else 3)
+        if all(len(pending[n][3]) == len(pending[n][1]) for n in members):
+            # A key on every sample (motion capture): the keys are the samples, already concatenated.
+            keys, key_starts = samples, sample_starts[members] - sample_starts[members[0]]
+        else:
+            keys, key_starts, _ = _concatenated([_at_keys(pending[n][2], pending[n][3]) for n in members],
+                                                4 if mode == "QUATERNION" else 3)
         key_frames = np.concatenate([_at_keys(pending[n][1], pending[n][3]) for n in members])
         if len(keys) < 2:
             continue

@@ -21,7 +21,7 @@ import numpy as np
 from . import action_compat
 from .curve_eval import HANDLE_TYPE_VALUES, INTERPOLATION_VALUES, CurveKeys
 from .errors import InvalidKeysError
-from .evaluation import evaluate_rotation, normalize_rotation
+from .evaluation import _normalize_in_place, evaluate_rotation
 from .reading import rotation_fcurves
 from .targets import RotationTarget, channel_count, rotation_property
 from .writing import write_rotation_channels
@@ -57,9 +57,10 @@ def keyed_frames_of(coordinates: Sequence[Optional[np.ndarray]]) -> np.ndarray:
     frames = [co[:, 0] for co in coordinates if co is not None and len(co)]
     if not frames:
         return np.zeros(0)
-    if all(len(f) == len(frames[0]) and np.array_equal(f, frames[0]) for f in frames[1:]) \
-            and np.all(np.diff(frames[0]) > 0):
-        return frames[0].astype(np.float64)  # every channel keyed on the same frames: no sort needed
+    # Elementwise comparisons rather than np.array_equal / np.diff: this runs once per target.
+    first = frames[0]
+    if all(len(f) == len(first) and (f == first).all() for f in frames[1:]) and (first[1:] > first[:-1]).all():
+        return first.astype(np.float64)  # every channel keyed on the same frames: no sort needed
     merged = np.concatenate(frames).astype(np.float64)
     return np.unique(merged[np.isfinite(merged)])
 
@@ -92,24 +93,30 @@ def sample_rotation(target: RotationTarget, frames, mode: Optional[str] = None,
         curves = rotation_fcurves(target, mode)
     if coordinates is None:
         coordinates = [None if fcurve is None else _read_co(fcurve) for fcurve in curves]
-    values = np.repeat(target.current_value(mode)[None, :], frames.shape[0], axis=0)
+    # Channels without keys keep the property's current value; filled in at the end, only if any.
+    values = np.empty((frames.shape[0], len(curves)))
+    unkeyed = []
     frames32 = frames.astype(np.float32)
     for index, fcurve in enumerate(curves):
         if fcurve is None or fcurve.mute or len(coordinates[index]) == 0:
             if fcurve is not None and not fcurve.mute and len(fcurve.sampled_points):
                 return evaluate_rotation(target, frames, mode, normalize=normalize)
+            unkeyed.append(index)
             continue
         if len(fcurve.modifiers):
             return evaluate_rotation(target, frames, mode, normalize=normalize)
         co = coordinates[index]
-        if co.shape[0] == frames32.shape[0] and np.array_equal(co[:, 0], frames32):
+        if co.shape[0] == frames32.shape[0] and (co[:, 0] == frames32).all():
             values[:, index] = co[:, 1]
             continue
         position = np.minimum(np.searchsorted(co[:, 0], frames32), co.shape[0] - 1)
         if not np.array_equal(co[position, 0], frames32):
             return evaluate_rotation(target, frames, mode, normalize=normalize)
         values[:, index] = co[position, 1]
-    return normalize_rotation(values, mode) if normalize else values
+    if unkeyed:
+        values[:, unkeyed] = target.current_value(mode)[unkeyed]
+    # `values` is ours (a fresh C-contiguous float64 array): normalized in place, without a copy.
+    return _normalize_in_place(values, mode) if normalize else values
 
 
 def _check_same_length(array, count, name, where, width=None):

@@ -40,6 +40,9 @@ from .conversions import _wrap_angle, euler_axes, euler_other_branch
 #: step to the stored branch for a sample to count as a branch flip (see the module docstring).
 BRANCH_FLIP_SAVING_DEG = 180.0
 
+# Steps per block of euler_discontinuities: its (n, 3) temporaries then fit in a core's cache.
+_STEP_BLOCK = 8192
+
 # Worst margins closer than this (degrees) count as equal when orders are ranked: float noise of
 # mathematically equal margins (an identity rotation is 90 degrees from lock in every order) must
 # not decide the ranking.
@@ -139,6 +142,15 @@ def _runs(inside, starts):
     return np.flatnonzero(inside & ~previous_inside), np.flatnonzero(inside & ~next_inside)
 
 
+def _runs_of_indices(inside, starts):
+    """_runs from the sorted indices of the True entries instead of a mask: runs of consecutive
+    indices, never crossing a segment start."""
+    if inside.size == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    breaks = np.flatnonzero((np.diff(inside) != 1) | np.isin(inside[1:], starts)) + 1
+    return inside[np.concatenate([[0], breaks])], inside[np.append(breaks - 1, inside.size - 1)]
+
+
 def _regions_from_runs(margin, run_start, run_end, starts):
     """GimbalRegions of the given runs, with the minimum of `margin` (shape (N,)) over each."""
     if run_start.size == 0:
@@ -212,7 +224,13 @@ def quaternion_sign_flips(q):
 
 
 def _as_euler_track(euler):
-    euler = as_array(euler, (3,), "Euler angles")
+    euler = np.asarray(euler, dtype=np.float64)
+    # One sum is finite when every angle is (a sum of huge finite angles may overflow: then the full
+    # check runs, and passes); as_array, with its messages, runs only when this quick check fails.
+    with np.errstate(over="ignore"):
+        quick_sum = euler.sum() if euler.ndim and euler.shape[-1] == 3 else np.nan
+    if not np.isfinite(quick_sum):
+        euler = as_array(euler, (3,), "Euler angles")
     if euler.ndim < 2:
         raise ValueError(f"Euler angles of a track must have shape (T, ..., 3), got shape {euler.shape}")
     return euler
@@ -350,24 +368,33 @@ def euler_discontinuities(euler, order):
     if euler.ndim != 2:
         raise ValueError(f"Euler angles of one track must have shape (T, 3), got shape {euler.shape}")
     previous, current = euler[:-1], euler[1:]
-    difference = current - previous
-    wrapped = np.abs(difference) > np.pi  # (T - 1, 3)
-    step = np.abs(difference)
-    if wrapped.any():
-        step[wrapped] = np.abs(_wrap_angle(difference[wrapped]))
-    branch = _branch_flip_steps(previous, current, order, step)  # (T - 1,)
-    suspects = np.flatnonzero(branch | wrapped[:, 0] | wrapped[:, 1] | wrapped[:, 2])
-    # Only the few suspect steps are worked out in full.
+    # Steps are screened in blocks: the temporaries stay in cache. Only the few suspect steps (a
+    # wrap or a branch flip) are kept, and worked out in full below.
+    suspect_parts, flip_parts, wrapped_parts = [], [], []
+    for first in range(0, previous.shape[0], _STEP_BLOCK):
+        block = slice(first, first + _STEP_BLOCK)
+        difference = current[block] - previous[block]
+        step = np.abs(difference)
+        wrapped = step > np.pi  # (n, 3)
+        if wrapped.any():
+            step[wrapped] = np.abs(_wrap_angle(difference[wrapped]))
+        branch = _branch_flip_steps(previous[block], current[block], order, step)  # (n,)
+        suspect = np.flatnonzero(branch | wrapped[:, 0] | wrapped[:, 1] | wrapped[:, 2])
+        suspect_parts.append(suspect + first)
+        flip_parts.append(branch[suspect])
+        wrapped_parts.append(wrapped[suspect])
+    suspects = np.concatenate(suspect_parts) if suspect_parts else np.zeros(0, dtype=np.int64)
+    flip = np.concatenate(flip_parts) if flip_parts else np.zeros(0, dtype=bool)
+    wrapped_suspects = np.concatenate(wrapped_parts) if wrapped_parts else np.zeros((0, 3), dtype=bool)
     before, after = previous[suspects], current[suspects]
-    flip = branch[suspects]
     candidate = np.where(flip[:, None], euler_other_branch(after, order), after)
     continuous = before + _wrap_angle(candidate - before)
     # At the boundary of [-pi, pi] a step of exactly 180 degrees is not a wrap.
-    differs = (np.abs(continuous - after) > 1e-9) & (flip[:, None] | wrapped[suspects])
+    differs = (np.abs(continuous - after) > 1e-9) & (flip[:, None] | wrapped_suspects)
     row, channel = np.nonzero(differs)
     step = suspects[row]
     jump = np.degrees(current[step, channel] - previous[step, channel])
-    return EulerDiscontinuities(step + 1, channel, jump, branch[step])
+    return EulerDiscontinuities(step + 1, channel, jump, flip[row])
 
 
 def _lock_ratios(q, orders):
@@ -449,6 +476,25 @@ class GimbalAnalysis(NamedTuple):
     regions: GimbalRegions
 
 
+# Samples per chunk of gimbal_analysis: its (6, n) working arrays then fit in a core's cache.
+_GIMBAL_CHUNK_SAMPLES = 8192
+
+
+def _track_chunks(starts, count, samples_per_chunk):
+    """Consecutive whole tracks of about `samples_per_chunk` samples together (at least one each).
+
+    Returns a list of (first sample, end sample, first track, end track), ends exclusive.
+    """
+    ends = np.append(starts[1:], count)
+    chunks, first_track = [], 0
+    for track in range(starts.size):
+        is_last = track + 1 == starts.size
+        if is_last or ends[track + 1] - starts[first_track] > samples_per_chunk:
+            chunks.append((int(starts[first_track]), int(ends[track]), first_track, track + 1))
+            first_track = track + 1
+    return chunks
+
+
 def gimbal_analysis(q, threshold_deg, segment_starts=None, region_orders=None):
     """Score the six Euler orders and find gimbal-lock regions, for one or many quaternion tracks.
 
@@ -474,41 +520,86 @@ def gimbal_analysis(q, threshold_deg, segment_starts=None, region_orders=None):
     GimbalAnalysis
     """
     threshold = _check_threshold(threshold_deg)
-    q = _as_rotation_quaternions(q)
+    q = np.asarray(q, dtype=np.float64)
+    if q.ndim != 2 or q.shape[-1] != 4:
+        q = _as_rotation_quaternions(q)  # refuses a wrong shape with the message every function gives
     if q.ndim != 2 or q.shape[0] == 0:
         raise ValueError(f"quaternion samples must have shape (N, 4) with N >= 1, got shape {q.shape}")
-    starts = _segment_starts(segment_starts, q.shape[0])
-    region_orders = ("XYZ",) * starts.size if region_orders is None else tuple(region_orders)
-    if len(region_orders) != starts.size:
-        raise ValueError(f"{starts.size} tracks but {len(region_orders)} region orders were given")
-    for order in set(region_orders):
-        check_order(order)
-    lengths = np.diff(np.append(starts, q.shape[0]))
+    try:
+        starts = _segment_starts(segment_starts, q.shape[0])
+        region_orders = ("XYZ",) * starts.size if region_orders is None else tuple(region_orders)
+        if len(region_orders) != starts.size:
+            raise ValueError(f"{starts.size} tracks but {len(region_orders)} region orders were given")
+        for order in set(region_orders):
+            check_order(order)
+    except ValueError:
+        _as_rotation_quaternions(q)  # bad quaternions are named first, before bad tracks
+        raise
 
-    components = np.ascontiguousarray(q.T)  # (4, N): each component contiguous, for speed
-    # w q_j - parity q_i q_k is quadratic in q: scaling it by 2 / |q|^2 normalizes it.
-    scale = 2.0 / np.einsum("cn,cn->n", components, components)
-    largest = np.empty((len(EULER_ORDERS), starts.size))
-    in_lock = np.empty((len(EULER_ORDERS), starts.size), dtype=np.int64)
+    # |sin(middle angle)| = |2 (w q_j - parity q_i q_k)| / |q|^2 in each order. Orders come in pairs
+    # with one middle axis j and opposite parities (XYZ and ZYX share Y): per middle axis, w q_j and
+    # the product of the other two components give both orders' sines, one the difference, one the
+    # sum. All six rows are worked out together, a few whole tracks at a time, in buffers reused
+    # from chunk to chunk: they stay in cache and fresh memory is not touched page by page.
     cos_threshold = np.cos(np.radians(threshold))
-    # Screening bound for exact margins: a little looser than the threshold itself.
+    # Screening bound for exact margins: a little looser than the threshold itself, so the samples it
+    # lets through include every one in lock. They are few: counts and regions come from them alone.
     cos_screen = np.cos(np.radians(min(threshold + 0.01, 90.0))) - 1e-9
-    margin = np.full(q.shape[0], 90.0)
-    for row, order in enumerate(EULER_ORDERS):
-        (i, j, k), parity = euler_axes(order)
-        sine = components[0] * components[1 + j]
-        sine -= parity * components[1 + i] * components[1 + k]
-        sine = np.abs(sine, out=sine)
-        sine *= scale
-        largest[row] = np.maximum.reduceat(sine, starts)
-        in_lock[row] = np.add.reduceat(sine >= cos_threshold, starts, dtype=np.int64)
-        tracks = np.array([o == order for o in region_orders])
-        if tracks.any():
-            candidates = np.flatnonzero((sine >= cos_screen) & np.repeat(tracks, lengths))
-            if candidates.size:
-                margin[candidates] = gimbal_margins_by_order(q[candidates], (order,))[0]
+    middle_of_row = [euler_axes(order)[0][1] for order in EULER_ORDERS]
+    add_for_row = [euler_axes(order)[1] < 0 for order in EULER_ORDERS]
+    largest = np.empty((len(EULER_ORDERS), starts.size))
+    screened = []  # per chunk: (order row, sample, sine) of the sines that pass the screen
+    chunks = _track_chunks(starts, q.shape[0], _GIMBAL_CHUNK_SAMPLES)
+    buffer_size = max(last - first for first, last, _, _ in chunks)
+    components = np.empty((4, buffer_size))  # the chunk's w, x, y, z, each contiguous
+    norm_squared = np.empty(buffer_size)
+    w_times_middle = np.empty((3, buffer_size))  # row j: w q_j
+    other_two = np.empty((3, buffer_size))  # row j: the product of the two components other than q_j
+    sines_buffer = np.empty((len(EULER_ORDERS), buffer_size))
+    for first, last, first_track, end_track in chunks:
+        n = last - first
+        chunk = components[:, :n]
+        chunk[...] = q[first:last].T
+        np.einsum("cn,cn->n", chunk, chunk, out=norm_squared[:n])  # w^2 + x^2 + y^2 + z^2, in that order
+        # |q|^2 is finite and non-zero exactly when every component is finite and q is not zero (or
+        # when huge components overflowed, which the full check lets through as well): the full
+        # check, with its messages, only runs when this quick one fails.
+        if not (np.isfinite(norm_squared[:n]).all() and norm_squared[:n].all()):
+            _as_rotation_quaternions(q)
+        w, x, y, z = chunk
+        np.multiply(w, chunk[1:], out=w_times_middle[:, :n])
+        np.multiply(y, z, out=other_two[0, :n])
+        np.multiply(x, z, out=other_two[1, :n])
+        np.multiply(x, y, out=other_two[2, :n])
+        sines = sines_buffer[:, :n]
+        for row, (j, add) in enumerate(zip(middle_of_row, add_for_row)):
+            (np.add if add else np.subtract)(w_times_middle[j, :n], other_two[j, :n], out=sines[row])
+        np.abs(sines, out=sines)
+        # w q_j - parity q_i q_k is quadratic in q: scaling it by 2 / |q|^2 normalizes it.
+        sines *= 2.0 / norm_squared[:n]
+        largest[:, first_track:end_track] = np.maximum.reduceat(sines, starts[first_track:end_track] - first,
+                                                                axis=1)
+        hits = np.flatnonzero(sines >= cos_screen)
+        row, sample = np.divmod(hits, n)
+        screened.append((row, sample + first, sines.reshape(-1)[hits]))
     worst = np.degrees(np.arccos(np.minimum(largest, 1.0)))
-    run_start, run_end = _runs(margin <= threshold, starts)
+    order_row, sample, sine = (np.concatenate(parts) for parts in zip(*screened))
+    track = np.searchsorted(starts, sample, side="right") - 1
+    locked = sine >= cos_threshold
+    in_lock = np.bincount(order_row[locked] * starts.size + track[locked],
+                          minlength=len(EULER_ORDERS) * starts.size).reshape(len(EULER_ORDERS), starts.size)
+
+    # Exact margins for the candidates in their track's region order. Every other sample is beyond
+    # the screening bound, so outside every region: 90 degrees stands for its margin.
+    margin = np.full(q.shape[0], 90.0)
+    region_row = np.array([EULER_ORDERS.index(order) for order in region_orders])
+    in_region_order = order_row == region_row[track]
+    for row in np.unique(order_row[in_region_order]).tolist():
+        candidates = sample[in_region_order & (order_row == row)]
+        margin[candidates] = gimbal_margins_by_order(q[candidates], (EULER_ORDERS[row],))[0]
+    region_candidates = sample[in_region_order]
+    inside = np.sort(region_candidates[margin[region_candidates] <= threshold])
+    run_start, run_end = _runs_of_indices(inside, starts)
     return GimbalAnalysis(worst, in_lock, best_euler_order(worst, in_lock),
                           _regions_from_runs(margin, run_start, run_end, starts))
 
