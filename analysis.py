@@ -27,6 +27,7 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from . import animio, rotmath
+from .checks import plural as _plural, some_names as _names
 from .animio.keys_edit import keyed_frames_of, read_rotation_coordinates, sample_rotation
 
 DEFAULT_THRESHOLD_DEG = 10.0
@@ -249,16 +250,6 @@ class AnalysisReport:
             "skipped": [{"object": r.object_name, "bone": r.bone_name, "reason": r.reason}
                         for r in self.skipped],
         }
-
-
-def _plural(count, singular, plural=None):
-    return f"{count} {singular if count == 1 else (plural or singular + 's')}"
-
-
-def _names(results, limit=3):
-    names = [r.label for r in results[:limit]]
-    more = len(results) - limit
-    return ", ".join(names) + (f" and {more} more" if more > 0 else "")
 
 
 def _problem(target, coordinates) -> Optional[str]:

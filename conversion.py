@@ -28,7 +28,7 @@ from typing import Callable, Iterable, Optional
 
 import numpy as np
 
-from . import animio, keyplan, rotmath
+from . import animio, checks, keyplan, rotmath
 
 METHODS = ("KEYS", "ADAPTIVE", "BAKE")
 DEFAULT_TOLERANCE_DEG = 0.1
@@ -157,41 +157,6 @@ class ConversionReport:
         return line
 
 
-def _curve_identity(target):
-    """Targets whose rotation curves are the same curves (a shared action and slot) share this."""
-    container = animio.action_compat.channel_container(target.owner)
-    return (None if container is None else container.as_pointer(), target.path_prefix)
-
-
-def _problem(target, to_mode) -> Optional[str]:
-    """Why `target` cannot be converted, in a sentence, or None."""
-    info = animio.inspect_rotation(target)
-    if not info.is_keyed:
-        if info.animated_properties:
-            return (f"its rotation mode is {info.mode} but only "
-                    f"{', '.join(info.animated_properties)} is keyed: set the mode the curves were made for")
-        return "no rotation keys"
-    if info.mode == to_mode:
-        return f"already {to_mode}"
-    if not info.editable:
-        return info.not_editable_reason or "its action cannot be edited"
-    if not target.is_editable:
-        return "it is linked from a library"
-    if info.driven_channels:
-        return "its rotation is driven by a driver (drivers override keys)"
-    if info.nan_key_count:
-        return f"{info.nan_key_count} of its keys are NaN"
-    if info.channels_with_modifiers:
-        return "its rotation curves have F-curve modifiers: apply or remove them first"
-    nla = animio.action_compat.nla_animated_paths(target.owner)
-    in_strips = sorted({name for prop in animio.ROTATION_PROPERTIES
-                        for name in nla.get(target.data_path(prop), ())})
-    if in_strips and to_mode is not None:
-        return (f"NLA strips also animate its rotation ({', '.join(in_strips)}): a new rotation mode "
-                "would stop them; bake the NLA into one action first")
-    return None
-
-
 def _interpolation_at(keys, frames):
     """Per frame, the interpolation of the original key at or before it (first keyed channel).
 
@@ -214,7 +179,7 @@ def _interpolation_at(keys, frames):
     return np.asarray(reference.interpolation, dtype=np.int32)[index]
 
 
-def _bezier_channels(key_frames, values, left_slope, right_slope, interpolation):
+def bezier_channels(key_frames, values, left_slope, right_slope, interpolation):
     """One animio.CurveKeys per channel, with handles along the given slopes.
 
     Handles are ALIGNED where the curve is smooth and FREE where it has a kink (the slopes on the
@@ -447,7 +412,7 @@ class _Batch:
         """Key target `b` at sample `indices`; False (and the error kept) if the write is refused."""
         job = self.jobs[b]
         try:
-            animio.write_rotation_channels(job.target, self.to_mode, _bezier_channels(
+            animio.write_rotation_channels(job.target, self.to_mode, bezier_channels(
                 self.frames[indices], self.track[indices, b], self.left[indices, b], self.right[indices, b],
                 job.interpolation[indices]), set_mode=True, remove_other_modes=True)
         except animio.AnimIOError as error:  # checked before, so only a surprise gets here
@@ -546,14 +511,14 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
     report = ConversionReport(options)
     to_convert, seen = [], {}
     for target in targets:
-        problem = _problem(target, options.target_mode)
+        problem = checks.edit_problem(target, options.target_mode)
         if problem is not None:
             report.results.append(TargetResult(target.label, target.rotation_mode, options.target_mode,
                                                status="SKIPPED", reason=problem))
             if "driver" in problem:
                 report.warnings.append(f"{target.label} skipped: {problem}")
             continue
-        identity = _curve_identity(target)
+        identity = checks.shared_curves_key(target)
         if identity in seen:
             seen[identity].append(target)
             continue

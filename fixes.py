@@ -35,7 +35,7 @@ import numpy as np
 
 from . import animio, rotmath
 from .animio.keys_edit import edit_rotation_keys
-from .conversion import _curve_identity, _problem as _conversion_problem
+from .checks import edit_problem, plural as _plural, shared_curves_key, some_names as _names
 
 _AUTO_CLAMPED = animio.HANDLE_TYPE_VALUES["AUTO_CLAMPED"]
 _KEEPS_ITS_HANDLES = (animio.HANDLE_TYPE_VALUES["FREE"], animio.HANDLE_TYPE_VALUES["ALIGNED"])
@@ -136,19 +136,9 @@ class FixReport:
         return line
 
 
-def _plural(count, singular):
-    return f"{count} {singular if count == 1 else singular + 's'}"
-
-
-def _names(results, limit=3):
-    names = [r.label for r in results[:limit]]
-    more = len(results) - limit
-    return ", ".join(names) + (f" and {more} more" if more > 0 else "")
-
-
 def _problem(target, wanted) -> Optional[str]:
     """Why `target` cannot be fixed, in a sentence, or None. `wanted` is 'QUATERNION' or 'EULER'."""
-    problem = _conversion_problem(target, None)
+    problem = edit_problem(target)
     if problem is not None:
         return problem
     mode = target.rotation_mode
@@ -338,7 +328,7 @@ def _run(targets, wanted, planner, operation, frame_range, progress):
             if "driver" in problem:
                 report.warnings.append(f"{target.label} skipped: {problem}")
             continue
-        identity = _curve_identity(target)
+        identity = shared_curves_key(target)
         if identity in seen:
             result.status, result.reason = "UNCHANGED", "shares its curves with a target fixed already"
             continue

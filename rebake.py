@@ -41,8 +41,7 @@ from typing import Callable, Iterable, Optional
 
 import numpy as np
 
-from . import animio, conversion, keyplan, rotmath
-from .animio.evaluation import _normalize_in_place
+from . import animio, checks, conversion, keyplan, rotmath
 
 INTERPOLATIONS = rotmath.PATHS  # ('SLERP', 'NLERP', 'SQUAD')
 TIMINGS = ("UNIFORM", "ORIGINAL")
@@ -246,7 +245,7 @@ def _stored_values(jobs, frames, normalize):
             flat_values = values.reshape(-1, channels)
             if flat_values.flags.c_contiguous and flat_values.flags.writeable and flat_values.base is not None:
                 # a fresh array of the evaluator's: normalized in place (normalize_rotation copies first)
-                _normalize_in_place(flat_values, mode)
+                animio.normalize_rotation_in_place(flat_values, mode)
             else:
                 values = animio.normalize_rotation(flat_values, mode).reshape(values.shape)
         return values
@@ -517,7 +516,7 @@ def _rebake_group(jobs, options, warnings) -> list:
         if options.adaptive:
             bezier = np.full(len(indices), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)
             left_slope, right_slope = plan.slopes(column, indices) if slopes is None else slopes
-            ours = conversion._bezier_channels(frames[indices], values[indices, column], left_slope,
+            ours = conversion.bezier_channels(frames[indices], values[indices, column], left_slope,
                                                right_slope, bezier)
         else:
             ours = _linear_channels(frames[indices], values[indices, column],
@@ -628,14 +627,14 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
     report = RebakeReport(options)
     to_rebake, seen = [], {}
     for target in targets:
-        problem = conversion._problem(target, None)
+        problem = checks.edit_problem(target)
         if problem is not None:
             report.results.append(RebakeResult(target.label, target.rotation_mode, status="SKIPPED",
                                                reason=problem))
             if "driver" in problem:
                 report.warnings.append(f"{target.label} skipped: {problem}")
             continue
-        identity = conversion._curve_identity(target)
+        identity = checks.shared_curves_key(target)
         if identity in seen:
             seen[identity].append(target)
             continue

@@ -39,7 +39,8 @@ from .errors import AnimIOError, InvalidKeysError, NotEditableError
 
 _BPY_MODULE_OF = {
     **dict.fromkeys(("evaluate_fcurves", "evaluate_rotation", "normalize_rotation",
-                     "rotation_keyed_frames", "RotationSource", "RotationSourceGroup"), "evaluation"),
+                     "rotation_keyed_frames", "RotationSource", "RotationSourceGroup",
+                     "normalize_rotation_in_place"), "evaluation"),
     **dict.fromkeys(("RotationAnimationInfo", "RotationKeys", "inspect_rotation",
                      "read_fcurve_keys", "read_rotation_keys", "rotation_fcurves"), "reading"),
     **dict.fromkeys(("AXIS_ANGLE", "EULER_ORDERS", "OBJECT_TRANSFORMS_GROUP", "QUATERNION",
@@ -68,7 +69,8 @@ __all__ = [
     "AnimIOError", "NotEditableError", "InvalidKeysError",
     "CurveKeys", "PreparedCurves", "evaluate_curve", "evaluate_curves", "keyed_frames_union",
     "INTERPOLATION_VALUES", "HANDLE_TYPE_VALUES", "EASING_VALUES",
-    "evaluate_fcurves", "evaluate_rotation", "normalize_rotation", "rotation_keyed_frames",
+    "evaluate_fcurves", "evaluate_rotation", "normalize_rotation", "normalize_rotation_in_place",
+    "rotation_keyed_frames",
     "RotationSource", "RotationSourceGroup",
     "RotationAnimationInfo", "RotationKeys", "inspect_rotation", "read_fcurve_keys",
     "read_rotation_keys", "rotation_fcurves",

@@ -110,10 +110,10 @@ def normalize_rotation(values: np.ndarray, mode: str) -> np.ndarray:
     -------
     ndarray of float64, same shape
     """
-    return _normalize_in_place(np.array(values, dtype=np.float64), mode)
+    return normalize_rotation_in_place(np.array(values, dtype=np.float64), mode)
 
 
-def _normalize_in_place(values: np.ndarray, mode: str) -> np.ndarray:
+def normalize_rotation_in_place(values: np.ndarray, mode: str) -> np.ndarray:
     """normalize_rotation on a C-contiguous float64 array of shape (N, C), in place; returns it."""
     if mode == QUATERNION:
         # |q| summed column by column (the order np.linalg.norm uses), without its slow reduction.
@@ -305,7 +305,7 @@ class RotationSourceGroup:
                 values[:, self._columns] = curve_values
         values = values.reshape(frame_count * len(self.sources), self.channel_count)
         if normalize:
-            _normalize_in_place(values, self.mode)
+            normalize_rotation_in_place(values, self.mode)
         return values.reshape(frame_count, len(self.sources), self.channel_count)
 
 

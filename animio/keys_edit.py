@@ -21,7 +21,7 @@ import numpy as np
 from . import action_compat
 from .curve_eval import HANDLE_TYPE_VALUES, INTERPOLATION_VALUES, CurveKeys
 from .errors import InvalidKeysError
-from .evaluation import _normalize_in_place, evaluate_rotation
+from .evaluation import normalize_rotation_in_place, evaluate_rotation
 from .reading import rotation_fcurves
 from .targets import RotationTarget, channel_count, rotation_property
 from .writing import write_rotation_channels
@@ -116,7 +116,7 @@ def sample_rotation(target: RotationTarget, frames, mode: Optional[str] = None,
     if unkeyed:
         values[:, unkeyed] = target.current_value(mode)[unkeyed]
     # `values` is ours (a fresh C-contiguous float64 array): normalized in place, without a copy.
-    return _normalize_in_place(values, mode) if normalize else values
+    return normalize_rotation_in_place(values, mode) if normalize else values
 
 
 def _check_same_length(array, count, name, where, width=None):

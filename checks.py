@@ -1,0 +1,62 @@
+"""What the library operations share before they touch anything: may a target be edited, which targets
+share their curves, and the wording of their reports."""
+
+from typing import Optional
+
+from . import animio
+
+
+def edit_problem(target, new_mode: Optional[str] = None) -> Optional[str]:
+    """Why `target`'s rotation curves cannot be edited, in a sentence for the user, or None.
+
+    Parameters
+    ----------
+    target : animio.RotationTarget
+    new_mode : str, optional
+        The rotation mode the edit would set (conversion). A target already in it is not edited, and
+        a mode change is refused where NLA strips animate the rotation too (it would stop them).
+    """
+    info = animio.inspect_rotation(target)
+    if not info.is_keyed:
+        if info.animated_properties:
+            return (f"its rotation mode is {info.mode} but only "
+                    f"{', '.join(info.animated_properties)} is keyed: set the mode the curves were made for")
+        return "no rotation keys"
+    if info.mode == new_mode:
+        return f"already {new_mode}"
+    if not info.editable:
+        return info.not_editable_reason or "its action cannot be edited"
+    if not target.is_editable:
+        return "it is linked from a library"
+    if info.driven_channels:
+        return "its rotation is driven by a driver (drivers override keys)"
+    if info.nan_key_count:
+        return f"{info.nan_key_count} of its keys are NaN"
+    if info.channels_with_modifiers:
+        return "its rotation curves have F-curve modifiers: apply or remove them first"
+    if new_mode is not None:
+        nla = animio.action_compat.nla_animated_paths(target.owner)
+        in_strips = sorted({name for prop in animio.ROTATION_PROPERTIES
+                            for name in nla.get(target.data_path(prop), ())})
+        if in_strips:
+            return (f"NLA strips also animate its rotation ({', '.join(in_strips)}): a new rotation mode "
+                    "would stop them; bake the NLA into one action first")
+    return None
+
+
+def shared_curves_key(target):
+    """Targets whose rotation curves are the same curves (a shared action and slot) share this key."""
+    container = animio.action_compat.channel_container(target.owner)
+    return (None if container is None else container.as_pointer(), target.path_prefix)
+
+
+def plural(count, singular, plural_form=None):
+    """'1 key', '3 keys', '2 Euler discontinuities'."""
+    return f"{count} {singular if count == 1 else (plural_form or singular + 's')}"
+
+
+def some_names(results, limit=3):
+    """The labels of the first few results, 'and N more' for the rest."""
+    names = [result.label for result in results[:limit]]
+    more = len(results) - limit
+    return ", ".join(names) + (f" and {more} more" if more > 0 else "")
