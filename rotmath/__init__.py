@@ -6,18 +6,27 @@ functions take time along the first axis. See DEVELOPERS.md for Blender's conven
 """
 
 from ._checks import EULER_ORDERS, ROTATION_MODES
+from .continuity import (
+    axis_angle_compatible, axis_angle_continuous, continuous_track, euler_compatible, euler_continuous,
+    quaternion_compatible, quaternion_continuous,
+)
 from .conversions import (
     as_rotation_matrices, axis_angle_to_quaternion, convert, euler_axes, euler_other_branch,
     euler_to_matrix, euler_to_quaternion, from_matrix, from_quaternion, matrix_to_euler,
     matrix_to_quaternion, quaternion_multiply, quaternion_to_axis_angle, quaternion_to_euler,
     quaternion_to_matrix, rotation_size, to_matrix, to_quaternion,
 )
-from .continuity import (
-    axis_angle_compatible, axis_angle_continuous, continuous_track, euler_compatible, euler_continuous,
-    quaternion_compatible, quaternion_continuous,
+from .diagnostics import (
+    BRANCH_FLIP_SAVING_DEG, EulerDiscontinuities, GimbalAnalysis, GimbalRegions, OrderRanking,
+    best_euler_order, euler_branch_flips, euler_discontinuities, euler_filtered, euler_wraps,
+    gimbal_analysis, gimbal_margins_by_order, gimbal_regions, quaternion_sign_flips, rank_euler_orders,
 )
 from .interpolation import nlerp, slerp
 from .measures import angle_between, gimbal_margin, gimbal_margin_of_quaternion
+from .splines import (
+    PATHS, interpolate_keys, quaternion_conjugate, quaternion_exp, quaternion_log, squad,
+    squad_control_points, squad_segment, turn_positions, uniform_positions,
+)
 
 __all__ = [
     "EULER_ORDERS", "ROTATION_MODES",
@@ -31,25 +40,10 @@ __all__ = [
     "axis_angle_compatible", "axis_angle_continuous", "continuous_track",
     # interpolation and measures
     "slerp", "nlerp", "angle_between", "gimbal_margin", "gimbal_margin_of_quaternion",
-]
-
-from .splines import (  # noqa: E402  (appended: paths through keys and their timing)
-    PATHS, interpolate_keys, quaternion_conjugate, quaternion_exp, quaternion_log, squad,
-    squad_control_points, squad_segment, turn_positions, uniform_positions,
-)
-
-__all__ += [
+    # paths through keys and their timing
     "PATHS", "quaternion_conjugate", "quaternion_log", "quaternion_exp", "squad_control_points",
     "squad_segment", "squad", "interpolate_keys", "uniform_positions", "turn_positions",
-]
-
-from .diagnostics import (  # noqa: E402  (appended: gimbal regions, sign flips, Euler discontinuities)
-    BRANCH_FLIP_SAVING_DEG, EulerDiscontinuities, GimbalAnalysis, GimbalRegions, OrderRanking,
-    best_euler_order, euler_branch_flips, euler_discontinuities, euler_filtered, euler_wraps,
-    gimbal_analysis, gimbal_margins_by_order, gimbal_regions, quaternion_sign_flips, rank_euler_orders,
-)
-
-__all__ += [
+    # diagnostics: gimbal regions, sign flips, Euler discontinuities, order ranking
     "BRANCH_FLIP_SAVING_DEG", "GimbalRegions", "EulerDiscontinuities", "OrderRanking", "GimbalAnalysis",
     "gimbal_regions", "gimbal_analysis", "quaternion_sign_flips", "euler_branch_flips", "euler_wraps",
     "euler_filtered", "euler_discontinuities", "gimbal_margins_by_order", "rank_euler_orders",
