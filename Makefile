@@ -34,8 +34,8 @@ test-quick:
 	@bash tools/run_tests.sh 5.0
 
 bench: venv
-	@shopt -s nullglob; scripts=(benchmarks/*.py); \
-	if [ $${#scripts[@]} -eq 0 ]; then echo "No benchmarks yet (benchmarks/*.py)."; fi; \
+	@shopt -s nullglob; scripts=(benchmarks/bench_*.py); \
+	if [ $${#scripts[@]} -eq 0 ]; then echo "No benchmarks yet (benchmarks/bench_*.py)."; fi; \
 	failed=(); for script in "$${scripts[@]}"; do \
 		echo "== $$script =="; $(VENV)/bin/python "$$script" || failed+=("$$script"); \
 	done; \

@@ -47,10 +47,9 @@ import bpy  # noqa: E402
 import addon_utils  # noqa: E402  (on sys.path once bpy is imported)
 
 from rotation_doctor import animio, conversion  # noqa: E402
+from rigs_for_benchmarks import RIG_NAME, SEED, build_rig, clear_scene, select_bones_in_pose_mode  # noqa: E402,F401
 from rotation_doctor.animio import action_compat  # noqa: E402
 
-SEED = 20240917
-RIG_NAME = "BenchRig"
 TARGET_MODE = "XYZ"
 ADAPTIVE_TOLERANCE_DEG = 0.1
 # Blender's pose matrices are float32: allowance for that noise when checking a tolerance, in degrees.
@@ -62,90 +61,6 @@ GOAL_BARE_IO_RATIO = 2.0
 
 # --------------------------------------------------------------------------------------------------
 # The rig
-
-
-def smooth_quaternions(rng, bone_count, frames):
-    """Smooth random bone rotations: a rotation vector made of three sinusoids per axis.
-
-    Returns
-    -------
-    ndarray of float64, shape (B, N, 4): (w, x, y, z), continuous in time (the exponential map is
-    smooth everywhere, so there is no sign flip).
-    """
-    harmonics = 3
-    amplitude = rng.uniform(-0.6, 0.6, (bone_count, harmonics, 3))
-    period = rng.uniform(60.0, 300.0, (bone_count, harmonics, 3))
-    phase = rng.uniform(0.0, 2.0 * np.pi, (bone_count, harmonics, 3))
-    t = np.asarray(frames, dtype=np.float64)[None, :, None, None]
-    rotvec = (amplitude[:, None] * np.sin(2.0 * np.pi * t / period[:, None] + phase[:, None])).sum(axis=2)
-    angle = np.linalg.norm(rotvec, axis=-1, keepdims=True)
-    axis = np.divide(rotvec, angle, out=np.zeros_like(rotvec), where=angle > 0)
-    return np.concatenate([np.cos(angle / 2.0), np.sin(angle / 2.0) * axis], axis=-1)
-
-
-def clear_scene():
-    obj = bpy.context.view_layer.objects.active
-    if obj is not None and obj.mode != 'OBJECT':
-        bpy.ops.object.mode_set(mode='OBJECT')
-    for obj in list(bpy.data.objects):
-        bpy.data.objects.remove(obj)
-    for armature in list(bpy.data.armatures):
-        bpy.data.armatures.remove(armature)
-    for action in list(bpy.data.actions):
-        bpy.data.actions.remove(action)
-
-
-def build_rig(bone_count, last_frame, step, seed=SEED):
-    """A fresh armature of `bone_count` bones (chains of 5) with quaternion keys every `step` frames.
-
-    Keys are written in bulk through ``animio.write_rotation`` (BEZIER, auto-clamped handles), in
-    the bone's own group. Returns (armature object, bone names).
-    """
-    clear_scene()
-    scene = bpy.context.scene
-    scene.frame_start, scene.frame_end = 1, last_frame
-    armature = bpy.data.armatures.new(RIG_NAME)
-    obj = bpy.data.objects.new(RIG_NAME, armature)
-    scene.collection.objects.link(obj)
-    bpy.context.view_layer.objects.active = obj
-    obj.select_set(True)
-    bpy.ops.object.mode_set(mode='EDIT')
-    names, previous = [], None
-    for i in range(bone_count):
-        edit_bone = armature.edit_bones.new(f"Bone.{i:03d}")
-        column, row = divmod(i, 5)
-        edit_bone.head = (column * 0.5, 0.0, row * 0.5)
-        edit_bone.tail = (column * 0.5, 0.0, row * 0.5 + 0.5)
-        if row and previous is not None:
-            edit_bone.parent = previous
-        previous = edit_bone
-        names.append(edit_bone.name)
-    bpy.ops.object.mode_set(mode='OBJECT')
-
-    frames = np.arange(1, last_frame + 1, step, dtype=np.float64)
-    rotations = smooth_quaternions(np.random.default_rng(seed), bone_count, frames)
-    for name, quaternions in zip(names, rotations):
-        obj.pose.bones[name].rotation_mode = 'QUATERNION'
-        animio.write_rotation(animio.RotationTarget(obj, name), 'QUATERNION', frames, quaternions)
-    scene.frame_set(1)
-    return obj, names
-
-
-def select_bones_in_pose_mode(obj, names):
-    """Pose mode with every bone selected: PoseBone.select on 5.0+, Bone.select before."""
-    bpy.context.view_layer.objects.active = obj
-    obj.select_set(True)
-    bpy.ops.object.mode_set(mode='POSE')
-    pose_bone_select = "select" in bpy.types.PoseBone.bl_rna.properties
-    for name in names:
-        pose_bone = obj.pose.bones[name]
-        if pose_bone_select:
-            pose_bone.select = True
-        else:
-            pose_bone.bone.select = True
-    selected = bpy.context.selected_pose_bones or []
-    if len(selected) != len(names):
-        raise RuntimeError(f"{len(selected)} of {len(names)} bones are selected in pose mode")
 
 
 def back_to_object_mode():

@@ -35,80 +35,11 @@ import numpy as np  # noqa: E402
 import bpy  # noqa: E402
 
 from rotation_doctor import animio, rebake  # noqa: E402
+import rigs_for_benchmarks  # noqa: E402
+from rigs_for_benchmarks import RIG_NAME, SEED, clear_scene, select_bones_in_pose_mode  # noqa: E402,F401
 
-SEED = 20240917
-RIG_NAME = "BenchRig"
 KEY_STEP = 10
 GOAL_RATIO = 10.0
-
-
-def smooth_quaternions(rng, bone_count, frames):
-    """Smooth random rotations (B, N, 4): a rotation vector of three sinusoids per axis."""
-    amplitude = rng.uniform(-0.8, 0.8, (bone_count, 3, 3))
-    period = rng.uniform(60.0, 300.0, (bone_count, 3, 3))
-    phase = rng.uniform(0.0, 2.0 * np.pi, (bone_count, 3, 3))
-    t = np.asarray(frames, dtype=np.float64)[None, :, None, None]
-    rotvec = (amplitude[:, None] * np.sin(2.0 * np.pi * t / period[:, None] + phase[:, None])).sum(axis=2)
-    angle = np.linalg.norm(rotvec, axis=-1, keepdims=True)
-    axis = np.divide(rotvec, angle, out=np.zeros_like(rotvec), where=angle > 0)
-    return np.concatenate([np.cos(angle / 2.0), np.sin(angle / 2.0) * axis], axis=-1)
-
-
-def clear_scene():
-    obj = bpy.context.view_layer.objects.active
-    if obj is not None and obj.mode != 'OBJECT':
-        bpy.ops.object.mode_set(mode='OBJECT')
-    for collection in (bpy.data.objects, bpy.data.armatures, bpy.data.actions):
-        for item in list(collection):
-            collection.remove(item)
-
-
-def build_rig(bone_count, last_frame, seed=SEED):
-    """A fresh armature with quaternion keys every KEY_STEP frames; returns (object, bone names)."""
-    clear_scene()
-    scene = bpy.context.scene
-    scene.frame_start, scene.frame_end = 1, last_frame
-    armature = bpy.data.armatures.new(RIG_NAME)
-    obj = bpy.data.objects.new(RIG_NAME, armature)
-    scene.collection.objects.link(obj)
-    bpy.context.view_layer.objects.active = obj
-    obj.select_set(True)
-    bpy.ops.object.mode_set(mode='EDIT')
-    names, previous = [], None
-    for i in range(bone_count):
-        edit_bone = armature.edit_bones.new(f"Bone.{i:03d}")
-        column, row = divmod(i, 5)
-        edit_bone.head = (column * 0.5, 0.0, row * 0.5)
-        edit_bone.tail = (column * 0.5, 0.0, row * 0.5 + 0.5)
-        if row and previous is not None:
-            edit_bone.parent = previous
-        previous = edit_bone
-        names.append(edit_bone.name)
-    bpy.ops.object.mode_set(mode='OBJECT')
-    frames = np.arange(1, last_frame + 1, KEY_STEP, dtype=np.float64)
-    if frames[-1] != last_frame:
-        frames = np.append(frames, float(last_frame))
-    rotations = smooth_quaternions(np.random.default_rng(seed), bone_count, frames)
-    for name, quaternions in zip(names, rotations):
-        obj.pose.bones[name].rotation_mode = 'QUATERNION'
-        animio.write_rotation(animio.RotationTarget(obj, name), 'QUATERNION', frames, quaternions)
-    scene.frame_set(1)
-    return obj, names
-
-
-def select_bones_in_pose_mode(obj, names):
-    bpy.context.view_layer.objects.active = obj
-    obj.select_set(True)
-    bpy.ops.object.mode_set(mode='POSE')
-    pose_bone_select = "select" in bpy.types.PoseBone.bl_rna.properties  # 5.0+
-    for name in names:
-        pose_bone = obj.pose.bones[name]
-        if pose_bone_select:
-            pose_bone.select = True
-        else:
-            pose_bone.bone.select = True
-    if len(bpy.context.selected_pose_bones or []) != len(names):
-        raise RuntimeError("not every bone is selected in pose mode")
 
 
 def nla_bake(obj, names, last_frame):
@@ -198,5 +129,12 @@ def main(argv=None):
     return 1 if failed and not args.quick else 0
 
 
+def build_rig(bone_count, last_frame, seed=SEED):
+    """The shared rig, keyed every KEY_STEP frames and on the last frame, with wider motion."""
+    return rigs_for_benchmarks.build_rig(bone_count, last_frame, KEY_STEP, seed, amplitude=0.8,
+                                         key_last_frame=True)
+
+
 if __name__ == "__main__":
     sys.exit(main())
+
