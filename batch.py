@@ -271,6 +271,8 @@ def _run_convert(args):
     entries = []
     for item in result.results:
         entry = dict(identities[item.label])
+        if item.action is not None:  # an action of the target's NLA strips, converted with it
+            entry["action"] = item.action
         entry.update({"rotation_mode": item.to_mode if item.status == "CONVERTED" else item.from_mode,
                       "from_mode": item.from_mode, "status": item.status.lower(), "reason": item.reason,
                       "frame_range": list(item.frame_range), "keys": item.keys_after,
@@ -470,6 +472,9 @@ def main(argv=None):
     except UsageError as error:
         print(f"error: {error}", file=sys.stderr)
         return EXIT_USAGE
+    except BrokenPipeError:  # the reader of stdout went away (`| head`): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_FINDINGS
     except SystemExit as exit_request:  # --help
         return int(exit_request.code or 0)
 

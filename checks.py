@@ -6,7 +6,7 @@ from typing import Optional
 from . import animio
 
 
-def edit_problem(target, new_mode: Optional[str] = None) -> Optional[str]:
+def edit_problem(target, new_mode: Optional[str] = None, nla_converted_too=False) -> Optional[str]:
     """Why `target`'s rotation curves cannot be edited, in a sentence for the user, or None.
 
     Parameters
@@ -14,7 +14,8 @@ def edit_problem(target, new_mode: Optional[str] = None) -> Optional[str]:
     target : animio.RotationTarget
     new_mode : str, optional
         The rotation mode the edit would set (conversion). A target already in it is not edited, and
-        a mode change is refused where NLA strips animate the rotation too (it would stop them).
+        a mode change is refused where NLA strips animate the rotation too (it would stop them),
+        unless `nla_converted_too` says the caller converts the strips' actions as well.
     """
     info = animio.inspect_rotation(target)
     if not info.is_keyed:
@@ -34,7 +35,7 @@ def edit_problem(target, new_mode: Optional[str] = None) -> Optional[str]:
         return f"{info.nan_key_count} of its keys are NaN"
     if info.channels_with_modifiers:
         return "its rotation curves have F-curve modifiers: apply or remove them first"
-    if new_mode is not None:
+    if new_mode is not None and not nla_converted_too:
         nla = animio.action_compat.nla_animated_paths(target.owner)
         in_strips = sorted({name for prop in animio.ROTATION_PROPERTIES
                             for name in nla.get(target.data_path(prop), ())})

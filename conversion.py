@@ -98,6 +98,8 @@ class TargetResult:
         The worst sample is not on a key of the result.
     worst_at_keys_deg : float
         Largest angle over the key frames of the result alone.
+    action : str or None
+        The action converted, when it is one in the target's NLA strips (None: the active action).
     """
 
     label: str
@@ -112,6 +114,7 @@ class TargetResult:
     worst_between_keys: bool = False
     worst_at_keys_deg: float = 0.0
     frame_range: tuple = ()
+    action: Optional[str] = None
 
 
 @dataclass
@@ -142,11 +145,16 @@ class ConversionReport:
             reasons = "; ".join(f"{r.label}: {r.reason}" for r in self.skipped[:3])
             return "Nothing converted" + (f" ({reasons})" if reasons else "")
         worst = self.worst
-        line = (f"Converted {len(converted)} target{'s' * (len(converted) != 1)} to "
-                f"{self.options.target_mode} ({self.options.method.lower()}), "
-                f"{sum(r.keys_after for r in converted)} keys; worst {worst.worst_deviation_deg:.3g}°")
+        targets = len({r.label for r in converted})
+        nla_actions = len({r.action for r in converted if r.action is not None})
+        line = (f"Converted {checks.plural(targets, 'target')} to "
+                f"{self.options.target_mode} ({self.options.method.lower()})"
+                + (f", with {checks.plural(nla_actions, 'NLA action')}" if nla_actions else "")
+                + f", {sum(r.keys_after for r in converted)} keys; worst {worst.worst_deviation_deg:.3g}°")
         if worst.worst_frame is not None and worst.worst_deviation_deg > 0:
             line += f" at frame {worst.worst_frame:g} on {worst.label}"
+            if worst.action is not None:
+                line += f" in {worst.action}"
             if worst.worst_between_keys and worst.worst_deviation_deg > 0.01:
                 at_keys = max(r.worst_at_keys_deg for r in converted)
                 line += f", between keys (at keys {at_keys:.2g}°)"
@@ -264,8 +272,9 @@ _BATCH_SAMPLES = 1 << 14
 class _Job:
     """One target's conversion: its original curves (read once, at the start) and its plan."""
 
-    def __init__(self, target, options: ConversionOptions):
+    def __init__(self, target, options: ConversionOptions, set_mode=True):
         self.target = target
+        self.set_mode = set_mode  # False for NLA actions: the mode changes with the active action, last
         self.from_mode = target.rotation_mode
         self.source = animio.RotationSource(target, self.from_mode)
         self.keyed = self.source.keyed_frames
@@ -414,7 +423,7 @@ class _Batch:
         try:
             animio.write_rotation_channels(job.target, self.to_mode, bezier_channels(
                 self.frames[indices], self.track[indices, b], self.left[indices, b], self.right[indices, b],
-                job.interpolation[indices]), set_mode=True, remove_other_modes=True)
+                job.interpolation[indices]), set_mode=job.set_mode, remove_other_modes=True)
         except animio.AnimIOError as error:  # checked before, so only a surprise gets here
             job.error = error
             return False
@@ -454,9 +463,9 @@ def _batches(jobs):
             yield group[first:first + size]
 
 
-def _convert_all(targets, options: ConversionOptions, progress=None) -> list:
+def _convert_all(targets, options: ConversionOptions, progress=None, set_mode=True) -> list:
     """Convert targets (validated, with distinct curves); per target a TargetResult or an AnimIOError."""
-    jobs = [_Job(target, options) for target in targets]
+    jobs = [_Job(target, options, set_mode) for target in targets]
     done = [0]
 
     def advance():
@@ -495,7 +504,9 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
 
     Every target is checked before the first one is written. Targets that cannot be converted are
     skipped with their reason in the report; targets whose curves are the same curves (an action
-    shared by several objects without slots) are converted once and all get the new mode.
+    shared by several objects without slots) are converted once and all get the new mode. Actions in
+    a target's NLA strips that animate its rotation are converted too (the new mode would stop their
+    old curves), each reported as a result of its own with ``action`` set.
 
     Parameters
     ----------
@@ -509,9 +520,11 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
     """
     options.validate()
     report = ConversionReport(options)
-    to_convert, seen = [], {}
+    to_convert, seen, strips = [], {}, {}
     for target in targets:
-        problem = checks.edit_problem(target, options.target_mode)
+        problem = checks.edit_problem(target, options.target_mode, nla_converted_too=True)
+        if problem is None:
+            strips[target], problem = _nla_plan(target, options.target_mode)
         if problem is not None:
             report.results.append(TargetResult(target.label, target.rotation_mode, options.target_mode,
                                                status="SKIPPED", reason=problem))
@@ -526,6 +539,23 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
         to_convert.append(identity)
 
     firsts = [seen[identity][0] for identity in to_convert]
+    # The actions in NLA strips first, while the targets still have their old mode; the active
+    # action last, which sets the new mode.
+    failed = set()
+    for owner, (action, slot), owned in _nla_passes(firsts, strips):
+        with animio.action_compat.action_assigned(owner, action, slot):
+            outcomes = _convert_all(owned, options, set_mode=False)
+        for target, outcome in zip(owned, outcomes):
+            if isinstance(outcome, animio.AnimIOError):
+                failed.add(target)
+                report.warnings.append(f"{target.label}: its NLA action {action.name} could not be converted: "
+                                       f"{outcome}")
+                continue
+            outcome.action = action.name
+            report.results.append(outcome)
+    if failed:  # a surprise (everything was checked): keep such targets in their mode, untouched further
+        to_convert = [identity for identity in to_convert if seen[identity][0] not in failed]
+        firsts = [seen[identity][0] for identity in to_convert]
     for identity, outcome in zip(to_convert, _convert_all(firsts, options, progress)):
         target, *sharers = seen[identity]
         if isinstance(outcome, animio.AnimIOError):
@@ -540,3 +570,29 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
     if progress is not None:
         progress(len(to_convert), len(to_convert))
     return report
+
+
+def _nla_plan(target, to_mode):
+    """The NLA actions that animate `target`'s rotation, checked as the active one is: (pairs, problem)."""
+    owner = target.owner
+    pairs = animio.action_compat.nla_actions_animating(
+        owner, [target.data_path(prop) for prop in animio.ROTATION_PROPERTIES])
+    for action, slot in pairs:
+        try:
+            with animio.action_compat.action_assigned(owner, action, slot):
+                problem = checks.edit_problem(target, to_mode, nla_converted_too=True)
+        except animio.AnimIOError as error:
+            problem = str(error)
+        if problem is not None and not problem.startswith("already"):
+            return pairs, f"in its NLA action {action.name}: {problem}"
+    return pairs, None
+
+
+def _nla_passes(targets, strips):
+    """(owner, (action, slot), targets of that owner the action animates), each action of an owner once."""
+    passes = {}
+    for target in targets:
+        for action, slot in strips.get(target, ()):
+            key = (target.owner.name_full, action.name_full, getattr(slot, "identifier", None))
+            passes.setdefault(key, (target.owner, (action, slot), []))[2].append(target)
+    return list(passes.values())

@@ -230,3 +230,20 @@ def test_bad_analysis_options_exit_2(spin_blend, tmp_path):
                  ["analyze", spin_blend, tmp_path / "missing.bvh"]):
         done = run_module(*args, cwd=tmp_path)
         assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+
+
+@_needs_shared()
+def test_convert_a_gltf_converts_the_actions_in_its_nla_strips_too(tmp_path):
+    out, report_path, again = tmp_path / "fox.blend", tmp_path / "convert.json", tmp_path / "again.json"
+    done = run_module("convert", SHARED_DATA / "Fox.glb", "--to", "ZXY", "-o", out, "--json", report_path,
+                      "--quiet", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "with 2 NLA actions" in done.stdout
+    targets = json.loads(report_path.read_text())["files"][0]["targets"]
+    animation = lambda t: t["action"].split("_")[0]  # the 4.2 importer names them "Walk_root"
+    assert {animation(t) for t in targets} == {"Survey", "Walk", "Run"}
+    assert all(t["status"] == "converted" and t["worst_deviation_deg"] <= 0.1 + 1e-3 for t in targets)
+    assert run_module("analyze", out, "--all-actions", "--json", again, "--quiet", cwd=tmp_path).returncode == 0
+    analysed = json.loads(again.read_text())["files"][0]["targets"]
+    assert {animation(t) for t in analysed} == {"Survey", "Walk", "Run"}
+    assert {t["rotation_mode"] for t in analysed} == {"ZXY"}

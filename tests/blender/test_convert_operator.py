@@ -144,18 +144,31 @@ def test_a_linked_action_is_reported_and_left_unchanged(registered, tmp_path):
     np.testing.assert_allclose(rigs.evaluated_rotations([user], samples), before)
 
 
-def test_rotation_animated_by_nla_strips_too_is_refused_and_left_unchanged(registered):
+def test_actions_in_nla_strips_are_converted_too_so_they_keep_playing(registered):
     from rotation_doctor import conversion
     dancer = rigs.new_empty("Dancer")
-    rigs.key_rotation(dancer, "XYZ", [1, 10], [(0, 0, 0), (0, 0, 1)])
+    rigs.key_rotation(dancer, "XYZ", [1, 21], [(0, 0, 0), (0.3, 0.2, 2.5)])
     walk = dancer.animation_data.action
     walk.name = "Walk"
     track = dancer.animation_data.nla_tracks.new()
     track.strips.new("Walk", 1, walk)
     dancer.animation_data.action = None
-    rigs.key_rotation(dancer, "XYZ", [1, 10], [(0, 0, 0), (1, 0, 0)])  # a new active action on top
-    report = conversion.convert_targets([animio.RotationTarget(dancer)], conversion.ConversionOptions("QUATERNION"))
-    assert not report.converted
-    assert "NLA strips also animate its rotation (Walk)" in report.skipped[0].reason
-    assert dancer.rotation_mode == "XYZ"
-    assert {path for path, _ in rigs.fcurve_paths(dancer)} == {"rotation_euler"}
+    rigs.key_rotation(dancer, "XYZ", [1, 21], [(0, 0, 0), (1.0, 0, 0)])  # a new active action on top
+    target = animio.RotationTarget(dancer)
+    frames = np.arange(1, 21.5, 0.5)
+    slot = getattr(track.strips[0], "action_slot", None)
+
+    def played(action_mode):
+        with animio.action_compat.action_assigned(dancer, walk, slot):
+            walk_q = rotmath.to_quaternion(animio.evaluate_rotation(target, frames, action_mode), action_mode)
+        return walk_q, rotmath.to_quaternion(animio.evaluate_rotation(target, frames, action_mode), action_mode)
+
+    walk_before, active_before = played("XYZ")
+    report = conversion.convert_targets([target], conversion.ConversionOptions("QUATERNION"))
+    assert sorted((r.action or "active") for r in report.converted) == ["Walk", "active"]
+    assert dancer.rotation_mode == "QUATERNION"
+    walk_after, active_after = played("QUATERNION")
+    assert rotmath.angle_between(walk_before, walk_after).max() <= 0.1 + 1e-3
+    assert rotmath.angle_between(active_before, active_after).max() <= 0.1 + 1e-3
+    with animio.action_compat.action_assigned(dancer, walk, slot):
+        assert {path for path, _ in rigs.fcurve_paths(dancer)} == {"rotation_quaternion"}
