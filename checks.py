@@ -61,3 +61,33 @@ def some_names(results, limit=3):
     names = [result.label for result in results[:limit]]
     more = len(results) - limit
     return ", ".join(names) + (f" and {more} more" if more > 0 else "")
+
+
+def screen(targets, problem_of):
+    """Check every target before anything is written, and group the targets that share their curves.
+
+    Parameters
+    ----------
+    targets : iterable of animio.RotationTarget
+    problem_of : callable(target) -> str or None
+        Why a target cannot be edited (for example :func:`edit_problem`).
+
+    Returns
+    -------
+    groups : list of lists of targets
+        One list per set of curves, in order: the first target is the one to edit, the others share
+        its curves (an action shared by several objects without slots).
+    refused : list of (target, reason)
+    warnings : list of str
+        Refusals the user should hear about even in a long list (drivers override keys).
+    """
+    groups, refused, warnings = {}, [], []
+    for target in targets:
+        problem = problem_of(target)
+        if problem is not None:
+            refused.append((target, problem))
+            if "driver" in problem:
+                warnings.append(f"{target.label} skipped: {problem}")
+            continue
+        groups.setdefault(shared_curves_key(target), []).append(target)
+    return list(groups.values()), refused, warnings

@@ -520,25 +520,19 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
     """
     options.validate()
     report = ConversionReport(options)
-    to_convert, seen, strips = [], {}, {}
-    for target in targets:
+    strips = {}
+
+    def problem_of(target):
         problem = checks.edit_problem(target, options.target_mode, nla_converted_too=True)
         if problem is None:
             strips[target], problem = _nla_plan(target, options.target_mode)
-        if problem is not None:
-            report.results.append(TargetResult(target.label, target.rotation_mode, options.target_mode,
-                                               status="SKIPPED", reason=problem))
-            if "driver" in problem:
-                report.warnings.append(f"{target.label} skipped: {problem}")
-            continue
-        identity = checks.shared_curves_key(target)
-        if identity in seen:
-            seen[identity].append(target)
-            continue
-        seen[identity] = [target]
-        to_convert.append(identity)
+        return problem
 
-    firsts = [seen[identity][0] for identity in to_convert]
+    groups, refused, report.warnings = checks.screen(targets, problem_of)
+    for target, problem in refused:
+        report.results.append(TargetResult(target.label, target.rotation_mode, options.target_mode,
+                                           status="SKIPPED", reason=problem))
+    firsts = [group[0] for group in groups]
     # The actions in NLA strips first, while the targets still have their old mode; the active
     # action last, which sets the new mode.
     failed = set()
@@ -554,10 +548,9 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
             outcome.action = action.name
             report.results.append(outcome)
     if failed:  # a surprise (everything was checked): keep such targets in their mode, untouched further
-        to_convert = [identity for identity in to_convert if seen[identity][0] not in failed]
-        firsts = [seen[identity][0] for identity in to_convert]
-    for identity, outcome in zip(to_convert, _convert_all(firsts, options, progress)):
-        target, *sharers = seen[identity]
+        groups = [group for group in groups if group[0] not in failed]
+        firsts = [group[0] for group in groups]
+    for (target, *sharers), outcome in zip(groups, _convert_all(firsts, options, progress)):
         if isinstance(outcome, animio.AnimIOError):
             report.results.append(TargetResult(target.label, target.rotation_mode, options.target_mode,
                                                status="SKIPPED", reason=str(outcome)))
@@ -568,7 +561,7 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
             report.warnings.append(f"{sharer.label} shares its action with {target.label}: "
                                    "converted once, both now use the new mode")
     if progress is not None:
-        progress(len(to_convert), len(to_convert))
+        progress(len(groups), len(groups))
     return report
 
 

@@ -625,26 +625,14 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
     """
     options.validate()
     report = RebakeReport(options)
-    to_rebake, seen = [], {}
-    for target in targets:
-        problem = checks.edit_problem(target)
-        if problem is not None:
-            report.results.append(RebakeResult(target.label, target.rotation_mode, status="SKIPPED",
-                                               reason=problem))
-            if "driver" in problem:
-                report.warnings.append(f"{target.label} skipped: {problem}")
-            continue
-        identity = checks.shared_curves_key(target)
-        if identity in seen:
-            seen[identity].append(target)
-            continue
-        seen[identity] = [target]
-        to_rebake.append(identity)
+    shared, refused, report.warnings = checks.screen(targets, checks.edit_problem)
+    for target, problem in refused:
+        report.results.append(RebakeResult(target.label, target.rotation_mode, status="SKIPPED",
+                                           reason=problem))
 
     # Targets keyed on the same frames in the same mode share their maths (one batch each).
     groups = {}
-    for identity in to_rebake:
-        target = seen[identity][0]
+    for target, *_ in shared:
         job, result = _prepare(target, options, report.warnings)
         if job is None:
             report.results.append(result)
@@ -653,7 +641,7 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
     done = 0
     for jobs in groups.values():
         if progress is not None:
-            progress(done, len(to_rebake))
+            progress(done, len(shared))
         try:
             results = _rebake_group(jobs, options, report.warnings)
         except animio.AnimIOError as error:  # checked before, so only a surprise gets here
@@ -661,10 +649,9 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
                        for job in jobs]
         report.results.extend(results)
         done += len(jobs)
-    for identity in to_rebake:
-        target, *sharers = seen[identity]
+    for target, *sharers in shared:
         for sharer in sharers:
             report.warnings.append(f"{sharer.label} shares its action with {target.label}: re-baked once")
     if progress is not None:
-        progress(len(to_rebake), len(to_rebake))
+        progress(len(shared), len(shared))
     return report
