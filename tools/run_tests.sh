@@ -64,7 +64,7 @@ for leg in "${LEGS[@]}"; do
         chroot_run=(bash "$SHARED/tools/trixie/py313.sh" "$REPO" "$SHARED" --)
         "${chroot_run[@]}" bash tools/setup_venv.sh "$venv" python3 "$requirements" || rc=$?
         setup=$((SECONDS - start))
-        [ "$rc" != 0 ] || "${chroot_run[@]}" "$venv/bin/python" -m pytest "${PYTEST_EXTRA[@]}" || rc=$?
+        [ "$rc" != 0 ] || "${chroot_run[@]}" env SHARED="$SHARED" "$venv/bin/python" -m pytest "${PYTEST_EXTRA[@]}" || rc=$?
     else
         bash tools/setup_venv.sh "$venv" "$PYTHON311" "$requirements" || rc=$?
         setup=$((SECONDS - start))
