@@ -12,7 +12,8 @@ sign flips, extra turns kept), and keyed:
 - BAKE: every `step` frames over the range.
 
 Then the written curves are evaluated at every sample again and compared with the original: the
-worst angle and where it is, per target, is the fidelity report.
+worst angle and where it is, per target, is the fidelity report. They are evaluated from the keys the
+writer says Blender now holds (``WriteResult.stored``), not read back.
 
 How, for speed: each target's original curves are read once and evaluated from memory with the
 numpy evaluator (``animio.RotationSource``), so keys added after the first write still see the
@@ -289,12 +290,13 @@ class _Job:
         self.key_index = None
         self.interpolation = None
         self.deviation = None
+        self.stored = ()  # the keys of the last write, as Blender holds them
         self.error = None
 
     def result(self) -> TargetResult:
         deviation, key_index = self.deviation, self.key_index
         worst_deg, worst_frame = keyplan.worst_point(self.frames, deviation)
-        worst_between = worst_frame is not None and not np.isin(np.argmax(deviation), key_index)
+        worst_between = worst_frame is not None and not (key_index == np.argmax(deviation)).any()
         return TargetResult(label=self.target.label, from_mode=self.from_mode, to_mode=self.to_mode,
                             keys_before=len(self.keyed), keys_after=len(key_index),
                             worst_deviation_deg=worst_deg, worst_frame=worst_frame,
@@ -309,7 +311,7 @@ class _Batch:
     The arithmetic runs on all of them at once (samples x targets); only reading and writing
     F-curves is per target. Per target and sample, the original is evaluated once ('before'), and
     expressed in the new mode as one continuous track; the keys get handles along the original's
-    slopes (:meth:`slopes`); after each write Blender's curves are read back and evaluated at every
+    slopes (:meth:`slopes`); after each write the curves Blender now holds are evaluated at every
     sample ('after') for the fidelity report and the adaptive refinement.
     """
 
@@ -421,19 +423,24 @@ class _Batch:
         """Key target `b` at sample `indices`; False (and the error kept) if the write is refused."""
         job = self.jobs[b]
         try:
-            animio.write_rotation_channels(job.target, self.to_mode, bezier_channels(
+            job.stored = animio.write_rotation_channels(job.target, self.to_mode, bezier_channels(
                 self.frames[indices], self.track[indices, b], self.left[indices, b], self.right[indices, b],
-                job.interpolation[indices]), set_mode=job.set_mode, remove_other_modes=True)
+                job.interpolation[indices]), set_mode=job.set_mode, remove_other_modes=True).stored
         except animio.AnimIOError as error:  # checked before, so only a surprise gets here
             job.error = error
             return False
         return True
 
     def _measure_deviation(self, members):
-        """Read back the curves Blender now has for targets `members` and compare at every sample."""
+        """Evaluate the curves Blender now has for targets `members` and compare at every sample.
+
+        The keys are those the writer says Blender holds (``WriteResult.stored``: what was written,
+        as float32, and any handles Blender computed), so nothing is read back.
+        """
         if not members:
             return
-        written = [animio.RotationSource(self.jobs[b].target, self.to_mode) for b in members]
+        written = [animio.RotationSource(self.jobs[b].target, self.to_mode, known_keys=self.jobs[b].stored)
+                   for b in members]
         after = _quaternions(animio.RotationSourceGroup(written).evaluate(self.frames), self.to_mode)
         for source in written:
             source.detach()  # rewritten in place by the next pass

@@ -25,7 +25,8 @@ each target:
    frame and half frame (LINEAR quaternion keys give NLERP between them, which needs a key every few
    frames to pass for SLERP; Hermite handles follow the path to fourth order and need far fewer);
 5. the written curves are evaluated again at every frame and half frame and compared with the path:
-   the worst angle and where it is, per target, is the report.
+   the worst angle and where it is, per target, is the report. They are evaluated from the keys the
+   writer says Blender now holds (``WriteResult.stored``), not read back.
 
 A frame range limits the re-bake to the intervals between keys that overlap it (the range is widened to
 the keys around it); keys outside stay exactly as they are, the boundary keys keep their value and
@@ -523,7 +524,18 @@ def _rebake_group(jobs, options, warnings) -> list:
                                     with_handles=job.lo != job.first or job.hi != job.last)
         channels = _combined_channels(ours, job.original, job.lo, job.hi, job.lo != job.first,
                                       job.hi != job.last)
-        animio.write_rotation_channels(job.target, job.mode, channels, set_mode=False, remove_other_modes=False)
+        stored[column] = animio.write_rotation_channels(job.target, job.mode, channels, set_mode=False,
+                                                        remove_other_modes=False).stored
+
+    def played(columns):
+        """What Blender now plays for `columns` at every sample, as quaternions (N, M, 4): the keys
+        the writer says Blender holds, evaluated without reading them back."""
+        sources = [animio.RotationSource(jobs[c].target, jobs[c].mode, known_keys=stored[c]) for c in columns]
+        values = animio.RotationSourceGroup(sources).evaluate(frames)
+        for source in sources:
+            source.detach()
+        mode = jobs[0].mode
+        return values if mode == "QUATERNION" else rotmath.to_quaternion(values, mode)
 
     if options.adaptive:
         first_keys = plan.key_index
@@ -531,10 +543,11 @@ def _rebake_group(jobs, options, warnings) -> list:
         first_keys = np.union1d(keyplan.indices_of(frames, keyplan.bake_frames(jobs[0].lo, jobs[0].hi,
                                                                                options.step)), plan.key_index)
     first_slopes = plan.slopes_all(first_keys) if options.adaptive else None  # all targets at once
+    stored = [()] * len(jobs)  # per column, the keys of its last write as Blender holds them
     for column in range(len(jobs)):
         write(column, first_keys, None if first_slopes is None else
               (first_slopes[0][:, column], first_slopes[1][:, column]))
-    deviations = _deviation_deg(plan.path, _quaternions(jobs, frames))  # (N, T), one pass for all
+    deviations = _deviation_deg(plan.path, played(range(len(jobs))))  # (N, T), one pass for all
 
     key_indices = [first_keys] * len(jobs)
     deviation_by_column = [deviations[:, column] for column in range(len(jobs))]
@@ -543,7 +556,7 @@ def _rebake_group(jobs, options, warnings) -> list:
         """Write the key_indices of `columns`, then check Blender's playback of them in one pass."""
         for column in columns:
             write(column, key_indices[column])
-        checked = _deviation_deg(plan.path[:, columns], _quaternions([jobs[c] for c in columns], frames))
+        checked = _deviation_deg(plan.path[:, columns], played(columns))
         for at, column in enumerate(columns):
             deviation_by_column[column] = checked[:, at]
 

@@ -177,6 +177,9 @@ class RotationSource:
     target : RotationTarget
     mode : str, optional
         Which property's curves; defaults to the target's rotation mode.
+    known_keys : sequence of (CurveKeys or None), optional
+        Per component, keys already known to be what Blender holds (``WriteResult.stored`` of the
+        write that made the curve): used instead of reading that curve again.
 
     Attributes
     ----------
@@ -188,11 +191,13 @@ class RotationSource:
         The property's value, which channels without an animating curve keep.
     """
 
-    def __init__(self, target: RotationTarget, mode: Optional[str] = None):
+    def __init__(self, target: RotationTarget, mode: Optional[str] = None, known_keys: Sequence = ()):
         self.target = target
         self.mode = mode or target.rotation_mode
         curves = rotation_fcurves(target, self.mode)
-        channels = tuple(None if fc is None else read_fcurve_keys(fc, with_types=False) for fc in curves)
+        known_keys = tuple(known_keys) + (None,) * (len(curves) - len(known_keys))
+        channels = tuple(None if fc is None else read_fcurve_keys(fc, with_types=False) if known is None else known
+                         for fc, known in zip(curves, known_keys))
         self.keys = RotationKeys(target, self.mode, channels)
         self.current = target.current_value(self.mode)
         self.animating = tuple(i for i, fc in enumerate(curves)

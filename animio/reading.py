@@ -21,9 +21,10 @@ __all__ = [
 ]
 
 
-def _get(keyframe_points, attribute: str, count: int, width: int = 1) -> np.ndarray:
-    # float32 of the exact length: float64 buffers work but are about 4 times slower.
-    buffer = np.empty(count * width, dtype=np.float32)
+def _get(keyframe_points, attribute: str, count: int, width: int = 1, dtype=np.float32) -> np.ndarray:
+    # float32 (int32 for enums) of the exact length: the fast path of foreach_get; float64 buffers
+    # work but are about 4 times slower.
+    buffer = np.empty(count * width, dtype=dtype)
     keyframe_points.foreach_get(attribute, buffer)
     return buffer.reshape(count, width) if width > 1 else buffer
 
@@ -49,13 +50,13 @@ def read_fcurve_keys(fcurve, *, with_types: bool = True) -> CurveKeys:
     co = _get(points, "co", count, 2).astype(np.float64)
     left = _get(points, "handle_left", count, 2).astype(np.float64)
     right = _get(points, "handle_right", count, 2).astype(np.float64)
-    interpolation = _get(points, "interpolation", count).astype(np.int32)
+    interpolation = _get(points, "interpolation", count, dtype=np.int32)
     extras = {}
     if with_types:
         extras = dict(
-            handle_left_type=_get(points, "handle_left_type", count).astype(np.int32),
-            handle_right_type=_get(points, "handle_right_type", count).astype(np.int32),
-            easing=_get(points, "easing", count).astype(np.int32),
+            handle_left_type=_get(points, "handle_left_type", count, dtype=np.int32),
+            handle_right_type=_get(points, "handle_right_type", count, dtype=np.int32),
+            easing=_get(points, "easing", count, dtype=np.int32),
             selected=_get(points, "select_control_point", count).astype(bool),
         )
     return CurveKeys(co.reshape(count, 2), left.reshape(count, 2), right.reshape(count, 2),

@@ -35,12 +35,18 @@ class WriteResult:
     Attributes
     ----------
     curves_created, curves_rewritten, curves_removed, keys_written : int
+    stored : tuple of (CurveKeys or None)
+        Per component, the keys of the written curve as Blender now holds them for evaluation
+        (float32-rounded positions, the handles Blender kept or computed, the curve's extrapolation);
+        None for a component that was not written. ``RotationSource(..., known_keys=stored)``
+        evaluates the new curves from these without reading them back.
     """
 
     curves_created: int
     curves_rewritten: int
     curves_removed: int
     keys_written: int
+    stored: tuple = ()
 
 
 def keys_from_arrays(frames, values, interpolation="BEZIER") -> CurveKeys:
@@ -139,6 +145,7 @@ def write_rotation_channels(target: RotationTarget, mode: str,
     data_path = target.data_path(prop)
     group = _group_for_new_curves(target, container)
     created = rewritten = keys_written = 0
+    stored = [None] * count
     for index, keys in enumerate(channels):
         if keys is None:
             continue
@@ -149,7 +156,7 @@ def write_rotation_channels(target: RotationTarget, mode: str,
         else:
             fcurve.keyframe_points.clear()
             rewritten += 1
-        _fill_keys(fcurve, keys)
+        stored[index] = _fill_keys(fcurve, keys)
         keys_written += keys.key_count
 
     removed = 0
@@ -167,7 +174,7 @@ def write_rotation_channels(target: RotationTarget, mode: str,
 
     if set_mode:
         target.set_rotation_mode(mode)
-    return WriteResult(created, rewritten, removed, keys_written)
+    return WriteResult(created, rewritten, removed, keys_written, tuple(stored))
 
 
 def _checked_mode(mode: str) -> str:
@@ -269,28 +276,103 @@ def _set(points, attribute: str, array, dtype=np.float32) -> None:
     points.foreach_set(attribute, np.ascontiguousarray(array, dtype=dtype).reshape(-1))
 
 
-_NEW_KEY_HANDLE_TYPE = HANDLE_TYPE_VALUES["AUTO_CLAMPED"]  # of new keys (ED_keyframes_add), 4.2 to 5.3
+# What keyframe_points.add() gives new keys whatever the preferences (ED_keyframes_add, 4.2 to 5.3).
+_NEW_KEY_HANDLE_TYPE = HANDLE_TYPE_VALUES["AUTO_CLAMPED"]
+_NEW_KEY_INTERPOLATION = INTERPOLATION_VALUES["BEZIER"]
+# Handle types that FCurve.update() keeps where they are written (ALIGNED to within a float32 ulp:
+# Blender re-aligns the pair, which written collinear stays collinear).
+_KEPT_HANDLE_TYPES = (HANDLE_TYPE_VALUES["FREE"], HANDLE_TYPE_VALUES["ALIGNED"])
 
 
-def _fill_keys(fcurve, keys: CurveKeys) -> None:
-    """Add the keys to an empty curve in bulk, then let Blender sort them and compute handles."""
+def _float32(array) -> np.ndarray:
+    return np.ascontiguousarray(array, dtype=np.float32)
+
+
+def _fill_keys(fcurve, keys: CurveKeys) -> CurveKeys:
+    """Add the keys to an empty curve in bulk, then let Blender sort them and compute handles.
+
+    Returns the keys as Blender now holds them for evaluation: what was written, float32-rounded,
+    and the handles Blender computed where it computes them (read back, those curves only).
+    """
     points = fcurve.keyframe_points
-    points.add(keys.key_count)
-    _set(points, "co", keys.co)
-    if keys.interpolation is not None:
-        _set(points, "interpolation", keys.interpolation, np.int32)
+    count = keys.key_count
+    points.add(count)
+    co = _float32(keys.co)
+    points.foreach_set("co", co.reshape(-1))
+    interpolation = keys.interpolation
+    if interpolation is None:
+        interpolation = np.full(count, _NEW_KEY_INTERPOLATION, dtype=np.int32)
+    else:
+        interpolation = np.ascontiguousarray(interpolation, dtype=np.int32)
+        if not (interpolation == _NEW_KEY_INTERPOLATION).all():
+            points.foreach_set("interpolation", interpolation)
     if keys.easing is not None:
         _set(points, "easing", keys.easing, np.int32)
     # Types before positions: update() keeps FREE/ALIGNED handles and recomputes the auto ones.
-    # Keys that keyframe_points.add() creates are AUTO_CLAMPED already (whatever the preferences).
+    handles_kept = True
     for attribute, types in (("handle_left_type", keys.handle_left_type),
                              ("handle_right_type", keys.handle_right_type)):
-        if types is not None and not (np.asarray(types) == _NEW_KEY_HANDLE_TYPE).all():
-            _set(points, attribute, types, np.int32)
+        if types is None or (np.asarray(types) == _NEW_KEY_HANDLE_TYPE).all():
+            handles_kept = False
+            continue
+        types = np.ascontiguousarray(types, dtype=np.int32)
+        points.foreach_set(attribute, types)
+        handles_kept &= bool(((types == _KEPT_HANDLE_TYPES[0]) | (types == _KEPT_HANDLE_TYPES[1])).all())
+    left = right = None
     if keys.handle_left is not None:
-        _set(points, "handle_left", keys.handle_left)
+        left = _float32(keys.handle_left)
+        points.foreach_set("handle_left", left.reshape(-1))
     if keys.handle_right is not None:
-        _set(points, "handle_right", keys.handle_right)
+        right = _float32(keys.handle_right)
+        points.foreach_set("handle_right", right.reshape(-1))
     if keys.selected is not None:
         _set(points, "select_control_point", keys.selected, bool)
     fcurve.update()
+
+    co32, co = co, co.astype(np.float64)
+    if count == 0 or not (interpolation == INTERPOLATION_VALUES["BEZIER"]).any():
+        left = right = co  # no Bezier segment: the handles are never evaluated
+    elif handles_kept and left is not None and right is not None:
+        left, right = _handles_as_kept(co32, left, right, keys.handle_left_type, keys.handle_right_type)
+    else:  # Blender's own handles (auto, auto-clamped, vector): only Blender knows them
+        left, right = (_read_pairs(points, attribute, count) for attribute in ("handle_left", "handle_right"))
+    return CurveKeys(co, left, right, interpolation, fcurve.extrapolation == 'LINEAR')
+
+
+def _handles_as_kept(co, left, right, left_types, right_types):
+    """The FREE and ALIGNED handles as ``FCurve.update()`` leaves them, float32 in, float64 out.
+
+    A port of what ``BKE_fcurve_handles_recalc`` does to them (curves of two keys or more): each
+    handle's time is clamped to its side of the key; a key with both handles ALIGNED gets them
+    re-aligned, the right one along the left (keys made by ``keyframe_points.add()`` have the left
+    handle selected, which decides the order), then the left along the new right, each keeping its
+    length; all in float32 as ``calchandleNurb_intern`` computes it.
+    """
+    left, right = left.copy(), right.copy()
+    if co.shape[0] >= 2:
+        np.minimum(left[:, 0], co[:, 0], out=left[:, 0])
+        np.maximum(right[:, 0], co[:, 0], out=right[:, 0])
+        aligned = HANDLE_TYPE_VALUES["ALIGNED"]
+        both = np.flatnonzero((np.asarray(left_types) == aligned) & (np.asarray(right_types) == aligned))
+        if both.size:
+            key, h1, h2 = co[both], left[both], right[both]
+            one, eps = np.float32(1.0), np.float32(1e-5)
+
+            def length(a, b):
+                d = a - b
+                return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+
+            len_a, len_b = length(key, h1), length(key, h2)
+            len_a[len_a == 0] = one
+            len_b[len_b == 0] = one
+            ratio = len_a / len_b
+            h2 = np.where((len_a > eps)[:, None], key + (one / ratio)[:, None] * (key - h1), h2)
+            h1 = np.where((len_b > eps)[:, None], key + ratio[:, None] * (key - h2), h1)
+            left[both], right[both] = h1, h2
+    return left.astype(np.float64), right.astype(np.float64)
+
+
+def _read_pairs(points, attribute: str, count: int) -> np.ndarray:
+    buffer = np.empty(2 * count, dtype=np.float32)
+    points.foreach_get(attribute, buffer)
+    return buffer.astype(np.float64).reshape(count, 2)

@@ -3,7 +3,7 @@
 import bpy
 import numpy as np
 
-from rotation_doctor import rotmath
+from rotation_doctor import animio, rotmath
 
 ALL_MODES = rotmath.ROTATION_MODES
 
@@ -68,3 +68,51 @@ def fcurve_paths(obj):
     """(data_path, index) of every F-curve of the object's action, through the I/O layer."""
     from rotation_doctor.animio import action_compat
     return sorted((fc.data_path, fc.array_index) for fc in action_compat.fcurves_of(obj) or ())
+
+
+def _as_read(fcurve):
+    keys = animio.read_fcurve_keys(fcurve, with_types=False)
+    return {"co": keys.co, "handle_left": keys.handle_left, "handle_right": keys.handle_right,
+            "interpolation": keys.interpolation, "linear_extrapolation": keys.linear_extrapolation}
+
+
+def assert_stored_is_what_blender_holds(target, mode, stored):
+    """Every written channel's WriteResult.stored equals a read-back, bit for bit, where it matters.
+
+    Handles of a curve without Bezier segments are never evaluated: stored gives the keys there.
+    """
+    for index, (fcurve, keys) in enumerate(zip(animio.rotation_fcurves(target, mode), stored)):
+        if keys is None:
+            continue
+        back = _as_read(fcurve)
+        where = f"{mode}[{index}]"
+        np.testing.assert_array_equal(keys.co, back["co"], err_msg=where)
+        np.testing.assert_array_equal(keys.interpolation, back["interpolation"], err_msg=where)
+        assert keys.linear_extrapolation == back["linear_extrapolation"], where
+        if (back["interpolation"] == animio.INTERPOLATION_VALUES["BEZIER"]).any():
+            np.testing.assert_array_equal(keys.handle_left, back["handle_left"], err_msg=where)
+            np.testing.assert_array_equal(keys.handle_right, back["handle_right"], err_msg=where)
+
+
+def recording_writes(monkeypatch, module):
+    """Record every animio.write_rotation_channels call `module` makes: a list of (target, mode, result)."""
+    calls = []
+    write = animio.write_rotation_channels
+
+    def recorded(target, mode, channels, **options):
+        result = write(target, mode, channels, **options)
+        calls.append((target, mode, result))
+        return result
+
+    monkeypatch.setattr(module.animio, "write_rotation_channels", recorded)
+    return calls
+
+
+def assert_last_writes_are_what_blender_holds(calls):
+    """The last write of each target's curves, as the writer reported it, is what Blender holds."""
+    last = {}
+    for target, mode, result in calls:
+        last[(target.label, mode)] = (target, mode, result)
+    assert last
+    for target, mode, result in last.values():
+        assert_stored_is_what_blender_holds(target, mode, result.stored)

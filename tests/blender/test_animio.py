@@ -11,6 +11,7 @@ import pytest
 
 import bpy
 
+import rigs
 from rotation_doctor import animio
 from rotation_doctor.animio import action_compat, curve_eval
 from rotation_doctor.animio.curve_eval import HANDLE_TYPE_VALUES, INTERPOLATION_VALUES
@@ -480,8 +481,8 @@ def test_round_trip_gives_back_the_same_keys_handles_and_types(empty_scene):
         easing=np.zeros(k, int), selected=np.array([1, 0, 0, 1, 0, 1], bool))
     auto = animio.keys_from_arrays([1, 3, 9], [0.0, 0.5, 0.25], "LINEAR")
     result = animio.write_rotation_channels(target, 'XZY', [keys, None, auto], set_mode=True)
-    assert result == animio.WriteResult(curves_created=2, curves_rewritten=0, curves_removed=0,
-                                         keys_written=9)
+    assert (result.curves_created, result.curves_rewritten, result.curves_removed, result.keys_written) == \
+        (2, 0, 0, 9)
 
     back = animio.read_rotation_keys(target)
     assert obj.rotation_mode == 'XZY' and back.keyed_channels == (True, False, True)
@@ -491,6 +492,46 @@ def test_round_trip_gives_back_the_same_keys_handles_and_types(empty_scene):
         np.testing.assert_array_equal(getattr(back.channels[0], name), getattr(keys, name))
     np.testing.assert_allclose(back.channels[2].co, auto.co, atol=1e-7)
     assert set(back.channels[2].handle_left_type.tolist()) == {HANDLE_TYPE_VALUES["AUTO_CLAMPED"]}
+
+
+@pytest.mark.parametrize("handle_types", [("FREE", "FREE"), ("ALIGNED", "ALIGNED"), ("ALIGNED", "FREE"),
+                                          ("AUTO_CLAMPED", "AUTO_CLAMPED"), ("AUTO", "VECTOR"), ("mixed", "mixed")])
+@pytest.mark.parametrize("key_count", [1, 2, 40])
+def test_the_writer_says_exactly_which_keys_blender_now_holds(empty_scene, handle_types, key_count):
+    """WriteResult.stored is what evaluation needs without a read-back: checked against one."""
+    rng = np.random.default_rng(key_count)
+    obj = new_empty()
+    obj.rotation_mode = 'QUATERNION'
+    target = animio.RotationTarget(obj)
+    frames = 1000.0 + np.cumsum(rng.uniform(0.5, 7.0, key_count))  # far from 0: float32 rounding shows
+    channels = []
+    for channel in range(4):
+        values = rng.normal(size=key_count)
+        co = np.column_stack([frames, values])
+        reach = rng.uniform(0.1, 2.5, (key_count, 1))
+        slope_left, slope_right = rng.normal(size=(2, key_count, 1))
+        if channel % 2:  # smooth keys: collinear handles of different lengths
+            slope_right = slope_left * (1 + rng.normal(scale=1e-4, size=(key_count, 1)))
+        left = co - reach * np.column_stack([np.ones(key_count), slope_left[:, 0]])
+        right = co + reach[::-1] * np.column_stack([np.ones(key_count), slope_right[:, 0]])
+        if handle_types[0] == "mixed":
+            types = rng.choice(list(HANDLE_TYPE_VALUES.values()), size=(2, key_count))
+        else:
+            types = np.array([np.full(key_count, HANDLE_TYPE_VALUES[name]) for name in handle_types])
+        interpolation = rng.choice([0, 1, 2, 2, 2], size=key_count) if channel == 3 else np.full(key_count, 2)
+        channels.append(animio.CurveKeys(co=co, handle_left=left, handle_right=right,
+                                         interpolation=interpolation.astype(np.int32),
+                                         handle_left_type=types[0].astype(np.int32),
+                                         handle_right_type=types[1].astype(np.int32)))
+    result = animio.write_rotation_channels(target, 'QUATERNION', channels)
+    rigs.assert_stored_is_what_blender_holds(target, 'QUATERNION', result.stored)
+    # Rewritten in place, on a curve with linear extrapolation: the stored keys say so too.
+    fcurve = animio.rotation_fcurves(target, 'QUATERNION')[0]
+    fcurve.extrapolation = 'LINEAR'
+    del fcurve
+    result = animio.write_rotation_channels(target, 'QUATERNION', [channels[1], None, None, channels[3]])
+    assert result.stored[1] is None and result.stored[0].linear_extrapolation
+    rigs.assert_stored_is_what_blender_holds(target, 'QUATERNION', result.stored)
 
 
 def test_mode_change_write_leaves_other_curves_byte_identical_and_keeps_the_group(empty_scene):

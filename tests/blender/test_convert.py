@@ -37,8 +37,9 @@ def _angles(before, after):
 
 @pytest.mark.parametrize("method", ["BAKE", "KEYS", "ADAPTIVE"])
 @pytest.mark.parametrize("to_mode", MODES)
-def test_every_mode_pair_keeps_the_evaluated_pose(to_mode, method):
+def test_every_mode_pair_keeps_the_evaluated_pose(to_mode, method, monkeypatch):
     rig, key_frames = _rig_with_one_bone_per_mode(seed=MODES.index(to_mode))
+    writes = rigs.recording_writes(monkeypatch, conversion)
     bones = [rig.pose.bones[mode] for mode in MODES]
     samples = keyplan.dense_frames(key_frames, *FRAMES)
     whole_frames = samples[samples == np.round(samples)]
@@ -57,7 +58,9 @@ def test_every_mode_pair_keeps_the_evaluated_pose(to_mode, method):
         assert deviation[np.isin(samples, key_frames)].max() < 1e-4
     else:
         assert deviation.max() <= 0.1 + 1e-3  # the tolerance, everywhere, half frames included
-    # the report tells the truth about what Blender now plays
+    # the report tells the truth about what Blender now plays: it evaluates the keys the writer
+    # says Blender holds (no read-back), and those are Blender's, bit for bit
+    rigs.assert_last_writes_are_what_blender_holds(writes)
     for result in report.converted:
         column = MODES.index(result.label.split(" / ")[1])
         assert result.worst_deviation_deg == pytest.approx(deviation[:, column].max(), abs=2e-3)

@@ -143,7 +143,8 @@ def test_original_timing_keeps_the_slow_in_and_slow_out(mode):
 
 
 @pytest.mark.parametrize("mode", ["QUATERNION", "XYZ", "ZXY", "YZX", "AXIS_ANGLE"])
-def test_every_kind_of_target_plays_slerp_in_its_own_mode(mode):
+def test_every_kind_of_target_plays_slerp_in_its_own_mode(mode, monkeypatch):
+    writes = rigs.recording_writes(monkeypatch, rebake)
     rig = rigs.new_armature(["Bone"])
     bone = rig.pose.bones["Bone"]
     values = rotmath.continuous_track(np.stack([START, END_170]), mode,
@@ -156,6 +157,7 @@ def test_every_kind_of_target_plays_slerp_in_its_own_mode(mode):
     prop = animio.rotation_property(mode)
     assert {path for path, _ in rigs.fcurve_paths(rig)} == {f'pose.bones["Bone"].{prop}'}
     assert report.rebaked[0].keys_written < 20
+    rigs.assert_last_writes_are_what_blender_holds(writes)
 
 
 def test_a_sign_flip_between_keys_takes_the_short_way():
@@ -179,7 +181,8 @@ def test_identical_neighbouring_poses_stay_still():
         assert rotmath.angle_between(held, END_170).max() < TOLERANCE + NOISE, interpolation
 
 
-def test_adaptive_writes_fewer_keys_than_dense_for_the_same_tolerance():
+def test_adaptive_writes_fewer_keys_than_dense_for_the_same_tolerance(monkeypatch):
+    writes = rigs.recording_writes(monkeypatch, rebake)
     frames = [1, 11, 21, 31, 41, 51, 61]
     rng = np.random.default_rng(7)
     poses = rotmath.to_quaternion(rigs.random_smooth_values("XYZ", len(frames), rng, step_deg=20), "XYZ")
@@ -196,6 +199,8 @@ def test_adaptive_writes_fewer_keys_than_dense_for_the_same_tolerance():
     played_dense, played_adaptive = _played(dense_obj), _played(adaptive_obj)
     assert rotmath.angle_between(played_dense, played_adaptive).max() <= TOLERANCE + dense.worst_deviation_deg + NOISE
     assert len(animio.rotation_keyed_frames(animio.RotationTarget(dense_obj))) == 61
+    # the reports evaluate the keys the writer says Blender holds: Blender's, bit for bit
+    rigs.assert_last_writes_are_what_blender_holds(writes)
 
 
 def test_dense_keys_every_step_frames_are_linear_and_include_the_original_keys():
@@ -223,7 +228,8 @@ def test_a_single_key_leaves_the_target_unchanged():
         np.testing.assert_array_equal(a.handle_right, b.handle_right)
 
 
-def test_a_frame_range_keeps_the_keys_and_the_motion_outside_it():
+def test_a_frame_range_keeps_the_keys_and_the_motion_outside_it(monkeypatch):
+    writes = rigs.recording_writes(monkeypatch, rebake)
     frames = [1, 11, 21, 31, 41, 51, 61]
     rng = np.random.default_rng(3)
     poses = rotmath.to_quaternion(rigs.random_smooth_values("XYZ", len(frames), rng, step_deg=40), "XYZ")
@@ -247,6 +253,7 @@ def test_a_frame_range_keeps_the_keys_and_the_motion_outside_it():
     k = np.where(SAMPLES[inside] <= 31, 2, 3)
     expected = np.array([rotmath.slerp(poses[i], poses[i + 1], s) for i, s in zip(k, t)])
     assert rotmath.angle_between(after[inside], expected).max() <= TOLERANCE + NOISE
+    rigs.assert_last_writes_are_what_blender_holds(writes)  # spliced: kept keys, FREE boundary handles
 
 
 def test_bad_targets_are_skipped_and_bad_options_refused():
