@@ -191,8 +191,8 @@ def _interpolation_at(keys, frames):
 def bezier_channels(key_frames, values, left_slope, right_slope, interpolation):
     """One animio.CurveKeys per channel, with handles along the given slopes.
 
-    Handles are ALIGNED where the curve is smooth and FREE where it has a kink (the slopes on the
-    two sides differ), so that Blender keeps them as written. The handles are those of
+    Handles are ALIGNED where the curve is smooth (one slope, the mean, on both sides) and FREE where
+    it has a kink (the slopes on the two sides differ), so that Blender keeps them as written. The handles are those of
     ``keyplan.hermite_handles``, built here channel by channel as the float32 (K, 2) arrays the
     writer passes to Blender.
     """
@@ -203,8 +203,12 @@ def bezier_channels(key_frames, values, left_slope, right_slope, interpolation):
     gaps = np.diff(frames) if len(frames) > 1 else np.ones(1)
     before = np.concatenate([gaps[:1], gaps]) / 3.0  # each handle reaches a third of the way
     after = np.concatenate([gaps, gaps[-1:]]) / 3.0
-    # np.isclose(left_slope, right_slope, rtol=1e-3, atol=1e-6), for finite slopes
+    # np.isclose(left_slope, right_slope, rtol=1e-3, atol=1e-6), for finite slopes. Smooth keys get
+    # one slope on both sides, so that their ALIGNED handles are collinear as Blender keeps them.
     smooth = np.abs(left_slope - right_slope) <= 1e-6 + 1e-3 * np.abs(right_slope)
+    if smooth.any():
+        mean = 0.5 * (left_slope + right_slope)
+        left_slope, right_slope = np.where(smooth, mean, left_slope), np.where(smooth, mean, right_slope)
     handle_type = np.where(smooth, animio.HANDLE_TYPE_VALUES["ALIGNED"],
                            animio.HANDLE_TYPE_VALUES["FREE"]).astype(np.int32)
     interpolation = np.asarray(interpolation, dtype=np.int32)

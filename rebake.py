@@ -218,6 +218,7 @@ class _Job:
     first: float
     last: float
     original: Optional[object] = None  # animio.RotationKeys with types, read when splicing
+    source: Optional[object] = None  # animio.RotationSource of the original curves, read once
     original_key_count: int = 0  # keyed frames before poses were added for long turns
 
     @property
@@ -231,31 +232,13 @@ class _Job:
 
 
 def _stored_values(jobs, frames, normalize):
-    """Stored values of the jobs' curves at frames, shape (N, T, C), as ``animio.evaluate_rotation``.
-
-    When every channel of every job has an unmuted, keyed curve, all curves are evaluated in one
-    ``animio.evaluate_fcurves`` call; otherwise target by target.
-    """
-    mode = jobs[0].mode
-    curves = [animio.rotation_fcurves(job.target, mode) for job in jobs]
-    flat = [fcurve for target_curves in curves for fcurve in target_curves]
-    channels = len(curves[0])
-    if all(fc is not None and not fc.mute and len(fc.keyframe_points) for fc in flat):
-        values = animio.evaluate_fcurves(flat, frames, frame_major=True).reshape(-1, len(jobs), channels)
-        if normalize:
-            flat_values = values.reshape(-1, channels)
-            if flat_values.flags.c_contiguous and flat_values.flags.writeable and flat_values.base is not None:
-                # a fresh array of the evaluator's: normalized in place (normalize_rotation copies first)
-                animio.normalize_rotation_in_place(flat_values, mode)
-            else:
-                values = animio.normalize_rotation(flat_values, mode).reshape(values.shape)
-        return values
-    return np.stack([animio.evaluate_rotation(job.target, frames, mode, normalize=normalize)
-                     for job in jobs], axis=1)
+    """Stored values of the jobs' original curves at frames, shape (N, T, C), as
+    ``animio.evaluate_rotation`` gives them, from the keys each job read once (``_Job.source``)."""
+    return animio.RotationSourceGroup([job.source for job in jobs]).evaluate(frames, normalize=normalize)
 
 
 def _quaternions(jobs, frames):
-    """Blender's evaluation of the jobs' rotations at frames as quaternions, shape (N, T, 4)."""
+    """Blender's evaluation of the jobs' original rotations at frames as quaternions, shape (N, T, 4)."""
     values = _stored_values(jobs, frames, normalize=True)
     if jobs[0].mode == "QUATERNION" and np.isfinite(values).all():
         return values  # unit already (normalized as Blender does); to_quaternion would only check that
@@ -456,13 +439,14 @@ def _turn_keeping_cuts(key_index, q, piece_deg=90.0):
 def _prepare_range(target, options, warnings) -> tuple:
     """The job over the keys the frame range reaches, or (None, result) for a target left unchanged."""
     mode = target.rotation_mode
-    keyed = animio.rotation_keyed_frames(target, mode)
+    source = animio.RotationSource(target, mode)
+    keyed = source.keyed_frames
     if len(keyed) < 2:
         return None, RebakeResult(target.label, mode, "UNCHANGED",
                                   "a single key: there is nothing in between to re-bake",
                                   keys_before=len(keyed), keys_after=len(keyed))
     first, last = float(keyed[0]), float(keyed[-1])
-    job = _Job(target, mode, keyed, first, last, first, last)
+    job = _Job(target, mode, keyed, first, last, first, last, source=source)
     if options.frame_range is None:
         return job, None
     start, end = (float(frame) for frame in options.frame_range)
@@ -511,6 +495,9 @@ def _rebake_group(jobs, options, warnings) -> list:
             values[0, column] = plan.stored_lo[column]  # exact: the kept curve before lo arrives at it
         if job.hi != job.last:
             values[-1, column] = plan.stored_hi[column]
+
+    for job in jobs:
+        job.source.detach()  # the original curves are rewritten from here on
 
     def write(column, indices, slopes=None):
         job = jobs[column]

@@ -143,7 +143,7 @@ def write_rotation_channels(target: RotationTarget, mode: str,
 
     container = action_compat.ensure_channel_container(target.owner)
     data_path = target.data_path(prop)
-    group = _group_for_new_curves(target, container)
+    group = None  # looked up when a curve has to be created
     created = rewritten = keys_written = 0
     stored = [None] * count
     for index, keys in enumerate(channels):
@@ -151,6 +151,8 @@ def write_rotation_channels(target: RotationTarget, mode: str,
             continue
         fcurve = action_compat.find_fcurve(container, data_path, index)
         if fcurve is None:
+            if group is None:
+                group = _group_for_new_curves(target, container)
             fcurve = action_compat.new_fcurve(container, data_path, index, group)
             created += 1
         else:
@@ -194,34 +196,33 @@ def _interpolation_value(name: str) -> int:
 
 
 def _validate_keys(keys: CurveKeys, where: str) -> None:
-    co = np.asarray(keys.co, dtype=np.float64)
+    co = np.asarray(keys.co)
     if co.ndim != 2 or co.shape[1] != 2:
         raise InvalidKeysError(f"{where}: keys need (frame, value) pairs of shape (K, 2); got {co.shape}.")
     k = co.shape[0]
     if not np.isfinite(co).all():
         bad = int(np.count_nonzero(~np.isfinite(co).all(axis=1)))
         raise InvalidKeysError(f"{where}: {bad} of {k} keys have a NaN or infinite frame or value.")
-    if k > 1 and not (co[1:, 0] > co[:-1, 0]).all():
-        raise InvalidKeysError(f"{where}: key frames must be strictly increasing.")
-    checked = set()  # arrays shared between fields (one type array for both handles) are checked once
+    if k > 1:
+        frames = co[:, 0]
+        if not (frames[1:] > frames[:-1]).all():
+            raise InvalidKeysError(f"{where}: key frames must be strictly increasing.")
+    checked = []  # arrays shared between fields (one type array for both handles) are checked once
     for name, allowed in _PER_KEY_ALLOWED:
         array = getattr(keys, name)
-        if array is None:
-            continue
-        if (id(array), allowed) in checked:
+        if array is None or any(array is done for done in checked):
             continue
         array = np.asarray(array)
         if array.shape != (k,):
             raise InvalidKeysError(f"{where}: {name} needs shape ({k},); got {array.shape}.")
         if allowed is not None and not _only_allowed(array, allowed):
             raise InvalidKeysError(f"{where}: {name} holds values outside {sorted(allowed)}.")
-        if isinstance(getattr(keys, name), np.ndarray):
-            checked.add((id(getattr(keys, name)), allowed))
+        checked.append(getattr(keys, name))
     for name in ("handle_left", "handle_right"):
         array = getattr(keys, name)
         if array is None or array is keys.co:  # handles at the keys: checked as the keys were
             continue
-        array = np.asarray(array, dtype=np.float64)
+        array = np.asarray(array)
         if array.shape != (k, 2) or not np.isfinite(array).all():
             raise InvalidKeysError(f"{where}: {name} needs finite values of shape ({k}, 2).")
 
@@ -242,6 +243,9 @@ def _only_allowed(array: np.ndarray, allowed: frozenset) -> bool:
         return True
     if array.dtype.kind not in "iu":  # floats, bools, objects: compare the values themselves
         return set(np.unique(array).tolist()) <= allowed
+    first = array.flat[0]
+    if (array == first).all():  # the usual case: one interpolation or handle type for every key
+        return int(first) in allowed
     table = _ALLOWED_TABLES.get(allowed)
     if table is None:
         table = _ALLOWED_TABLES[allowed] = np.zeros(max(allowed) + 1, dtype=bool)
@@ -279,8 +283,8 @@ def _set(points, attribute: str, array, dtype=np.float32) -> None:
 # What keyframe_points.add() gives new keys whatever the preferences (ED_keyframes_add, 4.2 to 5.3).
 _NEW_KEY_HANDLE_TYPE = HANDLE_TYPE_VALUES["AUTO_CLAMPED"]
 _NEW_KEY_INTERPOLATION = INTERPOLATION_VALUES["BEZIER"]
-# Handle types that FCurve.update() keeps where they are written (ALIGNED to within a float32 ulp:
-# Blender re-aligns the pair, which written collinear stays collinear).
+# Handle types that Blender keeps where they are written (update() re-aligns an ALIGNED pair when it
+# runs, which a pair written collinear survives; curves with only these handles are not updated).
 _KEPT_HANDLE_TYPES = (HANDLE_TYPE_VALUES["FREE"], HANDLE_TYPE_VALUES["ALIGNED"])
 
 
@@ -289,10 +293,13 @@ def _float32(array) -> np.ndarray:
 
 
 def _fill_keys(fcurve, keys: CurveKeys) -> CurveKeys:
-    """Add the keys to an empty curve in bulk, then let Blender sort them and compute handles.
+    """Add the keys to an empty curve in bulk; returns them as Blender now holds them for evaluation.
 
-    Returns the keys as Blender now holds them for evaluation: what was written, float32-rounded,
-    and the handles Blender computed where it computes them (read back, those curves only).
+    A curve whose every handle is given, with a type Blender keeps where it is written (FREE or
+    ALIGNED), is stored as written, float32-rounded: it needs no ``FCurve.update()`` (the keys are
+    validated strictly increasing, so there is nothing to sort; each handle's time is kept on its
+    side of the key here, as update() would; adding keys tags the animation for re-evaluation). Any
+    other curve gets update(), which computes its auto and vector handles, and those are read back.
     """
     points = fcurve.keyframe_points
     count = keys.key_count
@@ -309,67 +316,49 @@ def _fill_keys(fcurve, keys: CurveKeys) -> CurveKeys:
     if keys.easing is not None:
         _set(points, "easing", keys.easing, np.int32)
     # Types before positions: update() keeps FREE/ALIGNED handles and recomputes the auto ones.
-    handles_kept = True
+    explicit = keys.handle_left is not None and keys.handle_right is not None
     for attribute, types in (("handle_left_type", keys.handle_left_type),
                              ("handle_right_type", keys.handle_right_type)):
         if types is None or (np.asarray(types) == _NEW_KEY_HANDLE_TYPE).all():
-            handles_kept = False
+            explicit = False
             continue
         types = np.ascontiguousarray(types, dtype=np.int32)
         points.foreach_set(attribute, types)
-        handles_kept &= bool(((types == _KEPT_HANDLE_TYPES[0]) | (types == _KEPT_HANDLE_TYPES[1])).all())
+        explicit &= bool(((types == _KEPT_HANDLE_TYPES[0]) | (types == _KEPT_HANDLE_TYPES[1])).all())
     left = right = None
     if keys.handle_left is not None:
         left = _float32(keys.handle_left)
+        if explicit:
+            left = _kept_on_its_side(left, co, np.minimum)
         points.foreach_set("handle_left", left.reshape(-1))
     if keys.handle_right is not None:
         right = _float32(keys.handle_right)
+        if explicit:
+            right = _kept_on_its_side(right, co, np.maximum)
         points.foreach_set("handle_right", right.reshape(-1))
     if keys.selected is not None:
         _set(points, "select_control_point", keys.selected, bool)
-    fcurve.update()
+    if not explicit:
+        fcurve.update()
 
-    co32, co = co, co.astype(np.float64)
+    co = co.astype(np.float64)
     if count == 0 or not (interpolation == INTERPOLATION_VALUES["BEZIER"]).any():
         left = right = co  # no Bezier segment: the handles are never evaluated
-    elif handles_kept and left is not None and right is not None:
-        left, right = _handles_as_kept(co32, left, right, keys.handle_left_type, keys.handle_right_type)
+    elif explicit:
+        left, right = left.astype(np.float64), right.astype(np.float64)
     else:  # Blender's own handles (auto, auto-clamped, vector): only Blender knows them
         left, right = (_read_pairs(points, attribute, count) for attribute in ("handle_left", "handle_right"))
     return CurveKeys(co, left, right, interpolation, fcurve.extrapolation == 'LINEAR')
 
 
-def _handles_as_kept(co, left, right, left_types, right_types):
-    """The FREE and ALIGNED handles as ``FCurve.update()`` leaves them, float32 in, float64 out.
-
-    A port of what ``BKE_fcurve_handles_recalc`` does to them (curves of two keys or more): each
-    handle's time is clamped to its side of the key; a key with both handles ALIGNED gets them
-    re-aligned, the right one along the left (keys made by ``keyframe_points.add()`` have the left
-    handle selected, which decides the order), then the left along the new right, each keeping its
-    length; all in float32 as ``calchandleNurb_intern`` computes it.
-    """
-    left, right = left.copy(), right.copy()
-    if co.shape[0] >= 2:
-        np.minimum(left[:, 0], co[:, 0], out=left[:, 0])
-        np.maximum(right[:, 0], co[:, 0], out=right[:, 0])
-        aligned = HANDLE_TYPE_VALUES["ALIGNED"]
-        both = np.flatnonzero((np.asarray(left_types) == aligned) & (np.asarray(right_types) == aligned))
-        if both.size:
-            key, h1, h2 = co[both], left[both], right[both]
-            one, eps = np.float32(1.0), np.float32(1e-5)
-
-            def length(a, b):
-                d = a - b
-                return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
-
-            len_a, len_b = length(key, h1), length(key, h2)
-            len_a[len_a == 0] = one
-            len_b[len_b == 0] = one
-            ratio = len_a / len_b
-            h2 = np.where((len_a > eps)[:, None], key + (one / ratio)[:, None] * (key - h1), h2)
-            h1 = np.where((len_b > eps)[:, None], key + ratio[:, None] * (key - h2), h1)
-            left[both], right[both] = h1, h2
-    return left.astype(np.float64), right.astype(np.float64)
+def _kept_on_its_side(handle, co, side):
+    """A handle's time clamped to its side of the key (``side`` np.minimum on the left), as
+    ``BKE_fcurve_handles_recalc`` does before anything else; the same array when nothing moves."""
+    if (side(handle[:, 0], co[:, 0]) == handle[:, 0]).all():
+        return handle
+    handle = handle.copy()
+    handle[:, 0] = side(handle[:, 0], co[:, 0])
+    return handle
 
 
 def _read_pairs(points, attribute: str, count: int) -> np.ndarray:

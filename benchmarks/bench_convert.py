@@ -8,12 +8,17 @@ seed), converted QUATERNION -> XYZ by
 - Rigify's ``pose.convert_rotation`` (add-on enabled headless; pose mode, every bone selected), once;
 - Blender's ``anim.rotation_mode_convert(mode='XYZ', bake=False)`` where it exists (5.2+);
 - ours: ``conversion.convert_targets`` with method KEYS, and with ADAPTIVE;
-- the bare bulk I/O of the same job: ``foreach_get`` of the 4 source curves per bone, 3 new curves
-  with ``keyframe_points.add`` + ``foreach_set('co')`` + ``update()``, the old ones removed, no maths.
+- the bare bulk I/O of the same job, no maths, twice: with the attributes our conversion must read
+  and write (source co, handles and interpolation read; co, handles and the handle types that keep
+  those handles written), which the goal is measured against; and ``co`` alone (a lower bound:
+  ``foreach_get('co')`` of the 4 source curves per bone, 3 new curves with ``keyframe_points.add`` +
+  ``foreach_set('co')`` + ``update()``), the old ones removed.
 
 Everything but Rigify is timed best of 3 (``time.perf_counter``, the operator or function call only).
 Goals: ours (KEYS) >= 150x faster than Rigify; at least as fast as the native converter (where it
-exists; "n/a" elsewhere); at most 2x the bare I/O.
+exists; "n/a" elsewhere); at most 2x the bare I/O of the same attributes. The Rigify line also says how
+much faster than Rigify the same-attribute I/O alone is: no conversion that reads and writes those can
+be faster than that.
 
 Part 2, fidelity: a second rig keyed every 5 frames (50 bones x 1000 frames, quaternion) converted to
 XYZ by our ADAPTIVE (tolerance 0.1 degrees) and KEYS, and by the native converter with bake=False and
@@ -129,6 +134,47 @@ def bare_io(obj, names):
             points = fcurve.keyframe_points
             points.add(len(coordinates[index]) // 2)
             points.foreach_set("co", coordinates[index])
+            fcurve.update()
+        for fcurve in source:
+            action_compat.remove_fcurve(container, fcurve)
+        del source, fcurve  # removed F-curves read garbage on 4.5+
+        target.set_rotation_mode(TARGET_MODE)
+
+
+def bare_io_same_attributes(obj, names):
+    """The I/O our conversion cannot do without, and no maths: per bone, read the 4 source curves as
+    they must be read to evaluate them between keys (co, both handles, interpolation), write 3 curves
+    as ours are written (co, both handles, both handle types so that Blender keeps those handles;
+    BEZIER is what new keys have already), remove the 4. The written values are the source's own."""
+    container = action_compat.channel_container(obj)
+    aligned = animio.HANDLE_TYPE_VALUES["ALIGNED"]
+    for name in names:
+        target = animio.RotationTarget(obj, name)
+        source = animio.rotation_fcurves(target, 'QUATERNION')
+        read = []
+        for fcurve in source:
+            points = fcurve.keyframe_points
+            count = len(points)
+            arrays = {attribute: np.empty(2 * count, dtype=np.float32)
+                      for attribute in ("co", "handle_left", "handle_right")}
+            for attribute, buffer in arrays.items():
+                points.foreach_get(attribute, buffer)
+            interpolation = np.empty(count, dtype=np.int32)
+            points.foreach_get("interpolation", interpolation)
+            read.append((count, arrays))
+        group = source[0].group
+        euler_path = target.data_path('rotation_euler')
+        for index in range(3):
+            count, arrays = read[index]
+            fcurve = action_compat.new_fcurve(container, euler_path, index, group)
+            points = fcurve.keyframe_points
+            points.add(count)
+            points.foreach_set("co", arrays["co"])
+            types = np.full(count, aligned, dtype=np.int32)
+            points.foreach_set("handle_left_type", types)
+            points.foreach_set("handle_right_type", types)
+            points.foreach_set("handle_left", arrays["handle_left"])
+            points.foreach_set("handle_right", arrays["handle_right"])
             fcurve.update()
         for fcurve in source:
             action_compat.remove_fcurve(container, fcurve)
@@ -259,7 +305,8 @@ def main(argv=None):
         contenders.append(("native rotation_mode_convert bake=False", native_convert(False), True, args.repeats))
     contenders += [("ours KEYS", ours_convert("KEYS"), False, args.repeats),
                    ("ours ADAPTIVE 0.1 deg", ours_convert("ADAPTIVE"), False, args.repeats),
-                   ("bare bulk I/O (no maths)", bare_io, False, args.repeats)]
+                   ("bare bulk I/O, same attributes (no maths)", bare_io_same_attributes, False, args.repeats),
+                   ("bare bulk I/O, co only (no maths)", bare_io, False, args.repeats)]
     timings = {}
     rows = []
     for label, function, pose_mode, repeats in contenders:
@@ -282,15 +329,19 @@ def main(argv=None):
     print(f"  {'contender':<42}{'seconds':>9}{'vs ours KEYS':>14}{'keyed frames':>14}  notes")
     for label, seconds, state, note in rows:
         print(f"  {label:<42}{seconds:9.3f}{seconds / ours:13.2f}x{state['keyed_frames']:14d}  {note}")
-    bare = timings["bare bulk I/O (no maths)"]
-    print(f"  ours KEYS / bare bulk I/O: {ours / bare:.2f}x")
+    bare = timings["bare bulk I/O, same attributes (no maths)"]
+    bare_co = timings["bare bulk I/O, co only (no maths)"]
+    print(f"  ours KEYS / bare bulk I/O of the same attributes: {ours / bare:.2f}x "
+          f"(/ co-only I/O: {ours / bare_co:.2f}x; the same attributes cost {bare / bare_co:.2f}x co only)")
 
     print("\n  Goals" + (" (set for the full 50 bones x 1000 frames; --quick is a smoke test)" if args.quick else ""))
     speed_goal_failed = False
     if has_rigify:
-        ratio = timings["Rigify pose.convert_rotation (once)"] / ours
+        rigify = timings["Rigify pose.convert_rotation (once)"]
+        ratio = rigify / ours
         passed = ratio >= GOAL_RIGIFY_RATIO
-        print(f"  ours KEYS >= {GOAL_RIGIFY_RATIO:g}x faster than Rigify: {ratio:.1f}x  {verdict(passed)}")
+        print(f"  ours KEYS >= {GOAL_RIGIFY_RATIO:g}x faster than Rigify: {ratio:.1f}x  {verdict(passed)}"
+              f"  (the same-attribute I/O alone is {rigify / bare:.0f}x faster than Rigify)")
     else:
         passed = True
         print(f"  ours KEYS >= {GOAL_RIGIFY_RATIO:g}x faster than Rigify: n/a (Rigify not run)")
@@ -305,7 +356,8 @@ def main(argv=None):
         print("  ours KEYS at least as fast as the native converter: n/a (no anim.rotation_mode_convert in "
               f"bpy {bpy.app.version_string})")
     passed = ours <= GOAL_BARE_IO_RATIO * bare
-    print(f"  ours KEYS within {GOAL_BARE_IO_RATIO:g}x the bare bulk I/O: {ours / bare:.2f}x  {verdict(passed)}")
+    print(f"  ours KEYS within {GOAL_BARE_IO_RATIO:g}x the bare bulk I/O (same attributes): {ours / bare:.2f}x  "
+          f"{verdict(passed)}")
     speed_goal_failed |= not passed
     if speed_goal_failed:
         failures.append("a speed goal")

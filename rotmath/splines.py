@@ -303,23 +303,30 @@ def interpolate_keys(keys, positions, path="SLERP", key_times=None):
 def _slerp_segments(keys, segment, fraction):
     """slerp(keys[segment], keys[segment + 1], fraction) on validated unit keys, unchecked.
 
-    The half-angle of each key interval (and the weights' denominator) is computed once per interval,
-    not once per sample; the rest is slerp's arithmetic, component by component.
+    Per key interval, once: the short way (end in start's hemisphere), its angle theta and
+    1 / sin(theta). Per sample: the weights sin((1 - t) theta) / sin(theta) and sin(t theta) / sin(theta),
+    or their limits 1 - t and t where the interval hardly turns (their difference is of order
+    theta^2 there, below 1e-12).
     """
     start, end = keys[:-1], keys[1:]
     end = np.where(((start * end).sum(axis=-1) < 0.0)[..., None], -end, end)
-    half_angle = 2.0 * np.arctan2(np.sqrt(((start - end) ** 2).sum(axis=-1)),
-                                  np.sqrt(((start + end) ** 2).sum(axis=-1)))  # (K - 1, ...)
-    denominator = np.sinc(half_angle / np.pi)
-    half_angle, denominator = _gather(half_angle, segment), _gather(denominator, segment)
-    t = _fraction_axes(fraction, keys.ndim)
-    t = np.broadcast_to(t, half_angle.shape)
-    weight0 = ((1.0 - t) * np.sinc((1.0 - t) * half_angle / np.pi) / denominator)[..., None]
-    weight1 = (t * np.sinc(t * half_angle / np.pi) / denominator)[..., None]
-    result = weight0 * _gather(start, segment) + weight1 * _gather(end, segment)
-    norm = np.sqrt(result[..., 0] ** 2 + result[..., 1] ** 2 + result[..., 2] ** 2 + result[..., 3] ** 2)
+    theta = 2.0 * np.arctan2(np.sqrt(((start - end) ** 2).sum(axis=-1)),
+                             np.sqrt(((start + end) ** 2).sum(axis=-1)))  # (K - 1, ...)
+    turns = theta > _STILL_INTERVAL
+    inverse_sine = np.divide(1.0, np.sin(theta), out=np.zeros_like(theta), where=turns)
+    theta, inverse_sine, turns = (_gather(a, segment) for a in (theta, inverse_sine, turns))
+    t = np.broadcast_to(_fraction_axes(fraction, keys.ndim), theta.shape)
+    weight0 = np.where(turns, np.sin((1.0 - t) * theta) * inverse_sine, 1.0 - t)[..., None]
+    weight1 = np.where(turns, np.sin(t * theta) * inverse_sine, t)[..., None]
+    result = weight0 * _gather(start, segment)
+    result += weight1 * _gather(end, segment)
+    norm = np.sqrt(np.einsum("...i,...i->...", result, result))
     result /= norm[..., None]
     return result
+
+
+# Key intervals that turn less than this (radians, between the quaternions) take linear weights.
+_STILL_INTERVAL = 1e-6
 
 
 def uniform_positions(key_times, times):
