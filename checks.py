@@ -6,7 +6,7 @@ from typing import Optional
 from . import animio
 
 
-def edit_problem(target, new_mode: Optional[str] = None, nla_converted_too=False) -> Optional[str]:
+def edit_problem(target, new_mode: Optional[str] = None, nla_converted_too=False, keys=None) -> Optional[str]:
     """Why `target`'s rotation curves cannot be edited, in a sentence for the user, or None.
 
     Parameters
@@ -16,8 +16,10 @@ def edit_problem(target, new_mode: Optional[str] = None, nla_converted_too=False
         The rotation mode the edit would set (conversion). A target already in it is not edited, and
         a mode change is refused where NLA strips animate the rotation too (it would stop them),
         unless `nla_converted_too` says the caller converts the strips' actions as well.
+    keys : animio.RotationKeys, optional
+        The target's keys, when the caller has read them already.
     """
-    info = animio.inspect_rotation(target)
+    info = animio.inspect_rotation(target, keys)
     if not info.is_keyed:
         if info.animated_properties:
             return (f"its rotation mode is {info.mode} but only "

@@ -277,11 +277,13 @@ _BATCH_SAMPLES = 1 << 14
 class _Job:
     """One target's conversion: its original curves (read once, at the start) and its plan."""
 
-    def __init__(self, target, options: ConversionOptions, set_mode=True):
+    def __init__(self, target, options: ConversionOptions, set_mode=True, source=None):
         self.target = target
         self.set_mode = set_mode  # False for NLA actions: the mode changes with the active action, last
         self.from_mode = target.rotation_mode
-        self.source = animio.RotationSource(target, self.from_mode)
+        if source is None or source.mode != self.from_mode or not source.attached:
+            source = animio.RotationSource(target, self.from_mode)
+        self.source = source
         self.keyed = self.source.keyed_frames
         start, end = float(self.keyed[0]), float(self.keyed[-1])
         if options.method == "BAKE" and options.frame_range is not None:
@@ -474,9 +476,13 @@ def _batches(jobs):
             yield group[first:first + size]
 
 
-def _convert_all(targets, options: ConversionOptions, progress=None, set_mode=True) -> list:
-    """Convert targets (validated, with distinct curves); per target a TargetResult or an AnimIOError."""
-    jobs = [_Job(target, options, set_mode) for target in targets]
+def _convert_all(targets, options: ConversionOptions, progress=None, set_mode=True, sources=None) -> list:
+    """Convert targets (validated, with distinct curves); per target a TargetResult or an AnimIOError.
+
+    `sources` may hold targets' RotationSource of their current curves, read before (not read again).
+    """
+    sources = sources or {}
+    jobs = [_Job(target, options, set_mode, sources.get(target)) for target in targets]
     done = [0]
 
     def advance():
@@ -532,9 +538,11 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
     options.validate()
     report = ConversionReport(options)
     strips = {}
+    sources = {}  # each target's curves, read once: for the checks, then for the conversion
 
     def problem_of(target):
-        problem = checks.edit_problem(target, options.target_mode, nla_converted_too=True)
+        source = sources[target] = animio.RotationSource(target)
+        problem = checks.edit_problem(target, options.target_mode, nla_converted_too=True, keys=source.keys)
         if problem is None:
             strips[target], problem = _nla_plan(target, options.target_mode)
         return problem
@@ -561,7 +569,7 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
     if failed:  # a surprise (everything was checked): keep such targets in their mode, untouched further
         groups = [group for group in groups if group[0] not in failed]
         firsts = [group[0] for group in groups]
-    for (target, *sharers), outcome in zip(groups, _convert_all(firsts, options, progress)):
+    for (target, *sharers), outcome in zip(groups, _convert_all(firsts, options, progress, sources=sources)):
         if isinstance(outcome, animio.AnimIOError):
             report.results.append(TargetResult(target.label, target.rotation_mode, options.target_mode,
                                                status="SKIPPED", reason=str(outcome)))

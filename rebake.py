@@ -382,14 +382,14 @@ def _linear_channels(frames, values, with_handles=True):
     return channels
 
 
-def _prepare(target, options, warnings) -> tuple:
+def _prepare(target, options, warnings, source=None) -> tuple:
     """(job, None) for a target to re-bake, or (None, result) for one left unchanged.
 
     Where an Euler or axis-angle original spins whole extra turns between two keys, a path between
     those two poses alone would take the short way (a spin of 360 degrees would stand still), so the
     original's own poses are added as key poses there, at most a quarter turn apart.
     """
-    job, unchanged = _prepare_range(target, options, warnings)
+    job, unchanged = _prepare_range(target, options, warnings, source)
     if job is None:
         return job, unchanged
     job.original_key_count = len(job.keyed)
@@ -436,10 +436,13 @@ def _turn_keeping_cuts(key_index, q, piece_deg=90.0):
     return np.setdiff1d(samples, key_index)
 
 
-def _prepare_range(target, options, warnings) -> tuple:
-    """The job over the keys the frame range reaches, or (None, result) for a target left unchanged."""
+def _prepare_range(target, options, warnings, source=None) -> tuple:
+    """The job over the keys the frame range reaches, or (None, result) for a target left unchanged.
+
+    `source` is the target's RotationSource when it was read already."""
     mode = target.rotation_mode
-    source = animio.RotationSource(target, mode)
+    if source is None or source.mode != mode or not source.attached:
+        source = animio.RotationSource(target, mode)
     keyed = source.keyed_frames
     if len(keyed) < 2:
         return None, RebakeResult(target.label, mode, "UNCHANGED",
@@ -625,7 +628,13 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
     """
     options.validate()
     report = RebakeReport(options)
-    shared, refused, report.warnings = checks.screen(targets, checks.edit_problem)
+    sources = {}  # each target's curves, read once: for the checks, then for the re-bake
+
+    def problem_of(target):
+        source = sources[target] = animio.RotationSource(target)
+        return checks.edit_problem(target, keys=source.keys)
+
+    shared, refused, report.warnings = checks.screen(targets, problem_of)
     for target, problem in refused:
         report.results.append(RebakeResult(target.label, target.rotation_mode, status="SKIPPED",
                                            reason=problem))
@@ -633,7 +642,7 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
     # Targets keyed on the same frames in the same mode share their maths (one batch each).
     groups = {}
     for target, *_ in shared:
-        job, result = _prepare(target, options, report.warnings)
+        job, result = _prepare(target, options, report.warnings, sources.get(target))
         if job is None:
             report.results.append(result)
             continue

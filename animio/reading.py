@@ -164,9 +164,19 @@ class RotationAnimationInfo:
         return any(self.keyed_channels)
 
 
-def inspect_rotation(target: RotationTarget) -> RotationAnimationInfo:
-    """Describe the target's rotation animation without changing anything."""
+def inspect_rotation(target: RotationTarget, keys: Optional[RotationKeys] = None) -> RotationAnimationInfo:
+    """Describe the target's rotation animation without changing anything.
+
+    Parameters
+    ----------
+    target : RotationTarget
+    keys : RotationKeys, optional
+        The keys of the target's current mode, when the caller has read them already (they are
+        then not read again to count NaN keys).
+    """
     mode = target.rotation_mode
+    if keys is not None and keys.mode != mode:
+        keys = None
     prop = rotation_property(mode)
     container = action_compat.channel_container(target.owner)
     curves = rotation_fcurves(target, mode)
@@ -186,7 +196,9 @@ def inspect_rotation(target: RotationTarget) -> RotationAnimationInfo:
         if fcurve.group is None:
             ungrouped.append(index)
         if count:
-            co = _get(fcurve.keyframe_points, "co", count, 2)
+            known = None if keys is None else keys.channels[index]
+            co = _get(fcurve.keyframe_points, "co", count, 2) if known is None or known.key_count != count \
+                else known.co
             nan_keys += int(np.count_nonzero(np.isnan(co).any(axis=1)))
 
     animated = tuple(p for p in ROTATION_PROPERTIES
