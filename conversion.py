@@ -192,9 +192,9 @@ def bezier_channels(key_frames, values, left_slope, right_slope, interpolation):
     """One animio.CurveKeys per channel, with handles along the given slopes.
 
     Handles are ALIGNED where the curve is smooth (one slope, the mean, on both sides) and FREE where
-    it has a kink (the slopes on the two sides differ), so that Blender keeps them as written. The handles are those of
-    ``keyplan.hermite_handles``, built here channel by channel as the float32 (K, 2) arrays the
-    writer passes to Blender.
+    it has a kink (the slopes on the two sides differ), so that Blender keeps them as written. The
+    handles are those of ``keyplan.hermite_handles``, built here for all channels at once as the
+    float32 (K, 2) arrays the writer passes to Blender.
     """
     frames = np.asarray(key_frames, dtype=np.float64)
     values = np.asarray(values, dtype=np.float64)
@@ -210,20 +210,18 @@ def bezier_channels(key_frames, values, left_slope, right_slope, interpolation):
         mean = 0.5 * (left_slope + right_slope)
         left_slope, right_slope = np.where(smooth, mean, left_slope), np.where(smooth, mean, right_slope)
     handle_type = np.where(smooth, animio.HANDLE_TYPE_VALUES["ALIGNED"],
-                           animio.HANDLE_TYPE_VALUES["FREE"]).astype(np.int32)
+                           animio.HANDLE_TYPE_VALUES["FREE"]).astype(np.int32).T.copy()  # (C, K)
     interpolation = np.asarray(interpolation, dtype=np.int32)
-    channels = []
-    for channel in range(values.shape[1]):
-        value = values[:, channel]
-        co, handle_left, handle_right = (np.empty((len(frames), 2), dtype=np.float32) for _ in range(3))
-        co[:, 0], co[:, 1] = frames, value
-        handle_left[:, 0], handle_left[:, 1] = frames - before, value - left_slope[:, channel] * before
-        handle_right[:, 0], handle_right[:, 1] = frames + after, value + right_slope[:, channel] * after
-        types = np.ascontiguousarray(handle_type[:, channel])
-        channels.append(animio.CurveKeys(co=co, handle_left=handle_left, handle_right=handle_right,
-                                         interpolation=interpolation, handle_left_type=types,
-                                         handle_right_type=types))
-    return channels
+    # All channels at once, channel-major, so that each channel's arrays are contiguous views.
+    count, channel_count = values.shape
+    co, handle_left, handle_right = (np.empty((channel_count, count, 2), dtype=np.float32) for _ in range(3))
+    co[:, :, 0], co[:, :, 1] = frames, values.T
+    handle_left[:, :, 0], handle_left[:, :, 1] = frames - before, (values - left_slope * before[:, None]).T
+    handle_right[:, :, 0], handle_right[:, :, 1] = frames + after, (values + right_slope * after[:, None]).T
+    return [animio.CurveKeys(co=co[c], handle_left=handle_left[c], handle_right=handle_right[c],
+                             interpolation=interpolation, handle_left_type=handle_type[c],
+                             handle_right_type=handle_type[c])
+            for c in range(channel_count)]
 
 
 def _evaluated_quaternions(target, mode, frames):
