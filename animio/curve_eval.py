@@ -172,7 +172,7 @@ class PreparedCurves:
         flag a pair only if Blender's cubic solver finds no root there, which a monotonic segment
         does not give.
         """
-        return self._table is not None and bool(np.any(self._table.kind == _FALLBACK))
+        return self._table is not None and self._table.has_fallback
 
     def evaluate(self, frames, *, frame_major: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Values and fallback flags at `frames`, as :func:`evaluate_curves` returns them.
@@ -259,6 +259,12 @@ class _SegmentTable:
     The keys are laid out *padded*: row base[c] is a placeholder and rows base[c] + 1 ... base[c] + K
     hold curve c's keys, so that extended segment j starts at row j and ends at row j + 1, and the
     work on all segments is done on contiguous slices (no gathers).
+
+    What a pair reads together is stored together, one row per quantity and one column per segment
+    (``take(seg, axis=1)`` gathers them in one pass, much faster than one gather per quantity):
+    ``_line_rows`` (x_start, line_change, line_duration, line_value), ``_y_rows`` (berekeny's four
+    coefficients), ``_x_rows`` (c1, c2, c3 of x(t)) and ``_cubic_rows`` (what solve_cubic computes
+    before it needs the frame).
     """
 
     def __init__(self, curves: Sequence[CurveKeys]):
@@ -267,36 +273,34 @@ class _SegmentTable:
         key_start = np.concatenate([[0], np.cumsum(counts)[:-1]])  # first key of each curve
         self.base = base = key_start + np.arange(curve_count)  # first extended segment of each curve
         total = int(counts.sum()) + curve_count
-
-        starts = (base + 1).tolist()
-
         same_count = curve_count > 0 and bool(np.all(counts == counts[0]))
+        key_rows = list(zip((base + 1).tolist(), (base + 1 + counts).tolist()))  # each curve's keys
 
-        def padded(name, dtype):
-            """The (frame, value) columns of one array of every curve, padded, as `dtype`."""
-            columns = np.zeros((2, total + 1), dtype=dtype)
-            if same_count:  # one block copy: rows (C, K + 1), the first of each the placeholder
-                k = int(counts[0])
-                block = columns[:, :total].reshape(2, curve_count, k + 1)
-                block[:, :, 1:] = np.stack([np.asarray(getattr(curve, name)) for curve in curves]).transpose(2, 0, 1)
-                return columns
-            for first, curve in zip(starts, curves):  # slices: faster than a scatter
-                columns[:, first:first + curve.key_count] = np.asarray(getattr(curve, name)).T
-            return columns  # float32: rounded here, as Blender stores them
+        def padded(name):
+            """The (frame, value) columns of one array of every curve, padded, as float32 (rounded
+            here, as Blender stores them). One slice per curve: faster than np.stack and a
+            transposed copy, or a scatter."""
+            columns = np.empty((2, total + 1), dtype=np.float32)
+            columns[:, base] = 0.0  # the placeholders
+            columns[:, total] = 0.0
+            for (first, end), curve in zip(key_rows, curves):
+                columns[:, first:end] = np.asarray(getattr(curve, name)).T
+            return columns
 
-        px, py = padded("co", np.float32)
-        pipo = np.zeros(total + 1, dtype=np.int64)
-        if same_count:
-            pipo[:total].reshape(curve_count, int(counts[0]) + 1)[:, 1:] = np.stack(
-                [np.asarray(curve.interpolation) for curve in curves])
-        else:
-            for first, curve in zip(starts, curves):
-                pipo[first:first + curve.key_count] = curve.interpolation
+        px, py = padded("co")
+        interpolations = [np.asarray(curve.interpolation) for curve in curves]
+        # int32 holds every interpolation exactly when they come as integers of 32 bits or fewer (as
+        # foreach_get gives them): half the memory of the int64 used otherwise.
+        fits_int32 = all(a.dtype.kind == "i" and a.dtype.itemsize <= 4 or a.dtype.kind == "u" and a.dtype.itemsize <= 2
+                         for a in interpolations)
+        pipo = np.zeros(total + 1, dtype=np.int32 if fits_int32 else np.int64)
+        for (first, end), interpolation in zip(key_rows, interpolations):
+            pipo[first:end] = interpolation
         # Handles shape only Bezier segments and the extrapolation past an end key that is neither
         # LINEAR nor CONSTANT: curves of LINEAR and CONSTANT keys alone (dense bakes) never read them.
         if np.any((pipo != LINEAR) & (pipo != CONSTANT)):
-            plx, ply = padded("handle_left", np.float32)
-            prx, pry = padded("handle_right", np.float32)
+            plx, ply = padded("handle_left")
+            prx, pry = padded("handle_right")
         else:
             plx, ply = prx, pry = px, py
         is_key = np.ones(total + 1, dtype=bool)
@@ -304,23 +308,7 @@ class _SegmentTable:
         is_key[total] = False
         # Curves keyed on the same frames (the channels of one rotation, often whole rigs) share
         # the search for each frame's segment and the test for frames on keys.
-        self.key_frame_groups = []  # (key frames, indices of the curves keyed on them)
-        if same_count:
-            k = int(counts[0])
-            frames_by_curve = px[:total].reshape(curve_count, k + 1)[:, 1:]
-            if np.array_equal(frames_by_curve, np.broadcast_to(frames_by_curve[0], frames_by_curve.shape)):
-                self.key_frame_groups.append((px[1:1 + k], list(range(curve_count))))
-        for c, (b, k) in enumerate(zip(base.tolist(), counts.tolist())):
-            if self.key_frame_groups and same_count and len(self.key_frame_groups[0][1]) == curve_count:
-                break
-            key_frames = px[b + 1:b + 1 + k]
-            for group_frames, members in self.key_frame_groups:
-                if group_frames.shape == key_frames.shape and np.array_equal(group_frames, key_frames):
-                    members.append(c)
-                    break
-            else:
-                self.key_frame_groups.append((key_frames, [c]))
-        self.key_frame_groups = [(frames, np.array(members)) for frames, members in self.key_frame_groups]
+        self.key_frame_groups = _key_frame_groups(px, base, counts, same_count)
         linear_extrapolation = np.array([bool(c.linear_extrapolation) for c in curves])
 
         # Curves Blender must evaluate itself: NaN key frames, or keys not in increasing order.
@@ -328,164 +316,208 @@ class _SegmentTable:
         with np.errstate(invalid="ignore"):
             bad_row = (is_key & ~np.isfinite(px))
             bad_row[1:] |= interior & ~(px[1:] > px[:-1])
-        bad_curve = np.add.reduceat(bad_row[:-1], base) > 0 if curve_count else np.zeros(0, dtype=bool)
+        bad_curve = np.zeros(curve_count, dtype=bool)
+        bad_curve[np.searchsorted(base, np.flatnonzero(bad_row[:-1]), side="right") - 1] = True  # their curves
 
         # Segments that are lines: value = change * (frame - x_start) / duration + line_value, all
         # in float32 and in that order, because that is how Blender rounds (duration 1 off the keys).
         v1x, v1y, v4x, v4y = px[:-1], py[:-1], px[1:], py[1:]
         ipo = pipo[:-1]
-        self.x_start = v1x.copy()
-        self.line_value = v1y.copy()
-        self.line_change = np.zeros(total, dtype=np.float32)
-        self.line_duration = np.ones(total, dtype=np.float32)
-        self.y_end = v4y.copy()
-        # For frames on keys, pair by pair when curves are keyed on different frames: the key ending
-        # an interior segment and the one starting it (NaN elsewhere).
-        self.x_end = np.where(interior, v4x, np.float32(np.nan))
-        self.snap_start = np.where(interior, v1x, np.float32(np.nan))
+        self._line_rows = np.empty((4, total), dtype=np.float32)
+        self.x_start, self.line_change, self.line_duration, self.line_value = self._line_rows  # views
+        self.x_start[:] = v1x
+        self.line_change.fill(0.0)
+        self.line_duration.fill(1.0)
+        self.line_value[:] = v1y
+        self.y_end = v4y  # a view: py is not written to
+        if len(self.key_frame_groups) > 1:
+            # For frames on keys, pair by pair when curves are keyed on different frames: the key
+            # ending an interior segment and the one starting it (NaN elsewhere).
+            self.x_end = np.where(interior, v4x, np.float32(np.nan))
+            self.snap_start = np.where(interior, v1x, np.float32(np.nan))
 
         # Interior segments: from key i to key i + 1 of the same curve.
         duration = v4x - v1x
-        kind = np.full(total, _FALLBACK, dtype=np.int8)  # the easings, unless below
-        kind[(ipo == CONSTANT) | (duration == 0)] = _LINE  # slope 0: the first key's value
-        linear = interior & (ipo == LINEAR) & (duration != 0)
-        kind[linear] = _LINE
-        np.copyto(self.line_change, v4y - v1y, where=linear)
+        has_duration = duration != 0  # (NaN too)
+        linear = interior & (ipo == LINEAR) & has_duration
+        bezier = interior & (ipo == BEZIER) & has_duration
+        # LINE: CONSTANT and zero durations (slope 0: the first key's value) and LINEAR; FALLBACK:
+        # the easings; Bezier segments get theirs in _prepare_bezier, the extrapolation below.
+        kind = np.where((ipo == CONSTANT) | ~has_duration | linear, np.int8(_LINE), np.int8(_FALLBACK))
+        np.subtract(v4y, v1y, out=self.line_change, where=linear)
         np.copyto(self.line_duration, duration, where=linear)
-        bezier = interior & (ipo == BEZIER) & (duration != 0)
-        self._prepare_bezier(kind, bezier, v1x, v1y, prx[:-1], pry[:-1], plx[1:], ply[1:], v4x, v4y)
+        # Curves keyed on the same frames with their handles at the same times and the same
+        # interpolations (auto handles, Hermite keys at thirds) have the same x(t) in every segment:
+        # they share the solve for t at each frame, and x(t) is prepared on the first curve alone.
+        period = int(counts[0]) + 1 if same_count else 0  # extended segments of each curve
+        self.shared_x = bool(
+            same_count and curve_count > 1 and len(self.key_frame_groups) == 1 and not bad_curve.any()
+            and bezier.any() and all(_same_in_every_curve(a, curve_count, period) for a in (pipo, prx, plx)))
+        self._prepare_bezier(kind, bezier, px, py, plx, ply, prx, pry, period if self.shared_x else 0)
 
-        # Before the first key and after the last: fcurve_eval_keyframes_extrapolate.
+        # Before the first key and after the last, both ends of every curve at once:
+        # fcurve_eval_keyframes_extrapolate.
         first_key, last_key = base + 1, base + counts  # their rows
-        before, after = base, base + counts
-        for entry, end, neighbour, hx, hy in ((before, first_key, first_key + 1, plx, ply),
-                                              (after, last_key, last_key - 1, prx, pry)):
-            kind[entry] = _LINE
-            self.x_start[entry] = px[end]
-            self.line_value[entry] = py[end]
-            self.line_duration[entry] = 1.0
-            slope = np.zeros(curve_count, dtype=np.float32)
-            extrapolate = linear_extrapolation & (pipo[end] != CONSTANT)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                # LINEAR end key: towards the neighbouring key (a single key has none: flat).
-                lin = extrapolate & (pipo[end] == LINEAR) & (counts > 1)
-                nb = np.where(lin, neighbour, end)
-                span = px[nb] - px[end]
-                slope = np.where(lin & (span != 0), (py[nb] - py[end]) / span, slope)
-                # Any other interpolation (BEZIER and the easings): the outer handle's slope.
-                other = extrapolate & (pipo[end] != LINEAR)
-                span = px[end] - hx[end]
-                slope = np.where(other & (span != 0), (py[end] - hy[end]) / span, slope)
-            self.line_change[entry] = slope
+        entry = np.concatenate([base, last_key])  # the extended segments before and after the keys
+        end = np.concatenate([first_key, last_key])  # their end keys
+        neighbour = np.concatenate([first_key + 1, last_key - 1])
+        handle_x = np.concatenate([plx[first_key], prx[last_key]])  # the outer handles
+        handle_y = np.concatenate([ply[first_key], pry[last_key]])
+        kind[entry] = _LINE
+        self.x_start[entry] = px[end]
+        self.line_value[entry] = py[end]
+        self.line_duration[entry] = 1.0
+        end_interpolation = pipo[end]
+        extrapolate = np.tile(linear_extrapolation, 2) & (end_interpolation != CONSTANT)
+        slope = np.zeros(2 * curve_count, dtype=np.float32)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # LINEAR end key: towards the neighbouring key (a single key has none: flat).
+            lin = extrapolate & (end_interpolation == LINEAR) & np.tile(counts > 1, 2)
+            nb = np.where(lin, neighbour, end)
+            span = px[nb] - px[end]
+            slope = np.where(lin & (span != 0), (py[nb] - py[end]) / span, slope)
+            # Any other interpolation (BEZIER and the easings): the outer handle's slope.
+            other = extrapolate & (end_interpolation != LINEAR)
+            span = px[end] - handle_x
+            slope = np.where(other & (span != 0), (py[end] - handle_y) / span, slope)
+        self.line_change[entry] = slope
         if bad_curve.any():
             kind[np.repeat(bad_curve, counts + 1)] = _FALLBACK
         self.kind = kind
         self.all_lines = bool(np.all(kind == _LINE))
-        # Curves keyed on the same frames whose Bezier segments have the same x(t) (handles at the
-        # same times: auto handles, Hermite keys at thirds) share the solve for t at each frame.
-        self.shared_x = False
-        if (same_count and curve_count > 1 and len(self.key_frame_groups) == 1 and hasattr(self, "x_kind")
-                and not bad_curve.any()):
-            shape = (curve_count, int(counts[0]) + 1)
-            x_kind = self.x_kind.reshape(shape)
-            if np.array_equal(x_kind, np.broadcast_to(x_kind[:1], shape)):
-                bezier_column = x_kind[0] >= 0  # other segments hold no x(t) of their own
-                self.shared_x = all(
-                    np.array_equal(rows, np.broadcast_to(rows[:1], rows.shape))
-                    for rows in (a.reshape(shape)[:, bezier_column] for a in (
-                        self.x_start, self.x_c1, self.x_c2, self.x_c3, self.x_two_steps)))
+        self.has_fallback = bool(np.any(kind == _FALLBACK))
 
-    def _prepare_bezier(self, kind, bezier, v1x, v1y, v2x, v2y, v3x, v3y, v4x, v4y):
+    def _prepare_bezier(self, kind, bezier, px, py, plx, ply, prx, pry, shared_period):
         """Blender's per-segment Bezier work, in float32 like Blender, for the `bezier` segments.
 
-        Sets their `kind`. Works on all segments at once (contiguous) when most are Bezier, else on
-        those alone; the results of the others are not used.
+        Segment i runs from the key at row i (v1; v2 its right handle) to the key at row i + 1 (v4;
+        v3 its left handle). Sets the segments' `kind` and the tables of x(t) and y(t).
+
+        The x(t) work covers the first `shared_period` segments alone when the curves share x(t)
+        (``shared_x``: those are the first curve's, and the shared solve reads no other), else every
+        segment. Either is done on all segments at once (contiguous slices) when most are Bezier,
+        else on the Bezier ones alone; the results of the others are not used.
         """
+        self.x_kind = None  # the first curve's kinds as x(t) alone decides them (shared_x only)
+        self._y_rows = self._x_rows = self._cubic_rows = None
         total = kind.shape[0]
-        selection = np.nonzero(bezier)[0]
-        if selection.size == 0:
-            return
-        if selection.size * 2 < total:
-            v1x, v1y, v2x, v2y, v3x, v3y, v4x, v4y = (
-                v[selection] for v in (v1x, v1y, v2x, v2y, v3x, v3y, v4x, v4y))
-            select = selection
-        else:
-            select = slice(None)
+        x_size = shared_period or total  # segments the x(t) tables cover
+        x_bezier = bezier[:x_size]
+        x_work = _rows_to_work_on(x_bezier)
+        if x_work is None:
+            return  # no Bezier segment
+        v1x, v2x, v3x, v4x = (a[x_work] for a in (px[:x_size], prx[:x_size], plx[1:x_size + 1], px[1:x_size + 1]))
+        is_bezier = x_bezier[x_work]  # all True unless working on every segment
 
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            # Blender's shortcut for flat segments (all four values within FLT_EPSILON): the first
-            # key's value. Tested on the few candidates only.
-            flat = np.nonzero(np.abs(v1y - v4y) < _F32_EPSILON)[0]
-            flat = flat[(np.abs(v2y[flat] - v3y[flat]) < _F32_EPSILON) & (np.abs(v3y[flat] - v4y[flat]) < _F32_EPSILON)]
-
             # BKE_fcurve_correct_bezpart: each handle on its own is shortened to the segment's length
             # (a handle longer than it has a length; Blender's test that one of them does is implied).
             length = v4x - v1x
             len1, len2 = np.abs(v1x - v2x), np.abs(v4x - v3x)
-            shorten1 = np.nonzero(len1 > length)[0]
-            shorten2 = np.nonzero(len2 > length)[0]
+            shorten1 = np.flatnonzero((len1 > length) & is_bezier)
+            shorten2 = np.flatnonzero((len2 > length) & is_bezier)
+            fac1 = length[shorten1] / len1[shorten1]
+            fac2 = length[shorten2] / len2[shorten2]
             if shorten1.size:
-                fac = length[shorten1] / len1[shorten1]
-                v2x, v2y = v2x.copy(), v2y.copy()
-                v2x[shorten1] = v1x[shorten1] - fac * (v1x[shorten1] - v2x[shorten1])
-                v2y[shorten1] = v1y[shorten1] - fac * (v1y[shorten1] - v2y[shorten1])
+                v2x = v2x.copy()
+                v2x[shorten1] = v1x[shorten1] - fac1 * (v1x[shorten1] - v2x[shorten1])
             if shorten2.size:
-                fac = length[shorten2] / len2[shorten2]
-                v3x, v3y = v3x.copy(), v3y.copy()
-                v3x[shorten2] = v4x[shorten2] - fac * (v4x[shorten2] - v3x[shorten2])
-                v3y[shorten2] = v4y[shorten2] - fac * (v4y[shorten2] - v3y[shorten2])
+                v3x = v3x.copy()
+                v3x[shorten2] = v4x[shorten2] - fac2 * (v4x[shorten2] - v3x[shorten2])
 
             # x(t) is monotonic when both handles point into the segment and do not cross in time.
             # Otherwise Blender takes the first root its solver happens to find: leave those to it.
             monotonic = (v2x >= v1x) & (v3x <= v4x) & (v2x <= v3x)
-            # findzero's coefficients, in float32 as Blender computes them (c0 depends on the frame).
-            c1 = (np.float32(3.0) * (v2x - v1x)).astype(np.float64)
-            c2 = (np.float32(3.0) * (v1x - np.float32(2.0) * v2x + v3x)).astype(np.float64)
-            c3 = (v4x - v1x + np.float32(3.0) * (v2x - v3x)).astype(np.float64)
-            nonlinearity = np.abs(c2) + np.abs(c3)
-            self._store(select, total, x_c1=c1, x_c2=c2, x_c3=c3, x_d2=2.0 * c2, x_d3=3.0 * c3,
-                        x_two_steps=nonlinearity > _ONE_NEWTON_STEP * c1)
-            segment_kind = np.where(c3 != 0.0, _CUBIC, _QUADRATIC).astype(np.int8)
+            # findzero's coefficients, in float32 as Blender computes them (c0 depends on the frame),
+            # worked out in place in the same order of operations. Kept as float32: the solvers take
+            # them as float64, which holds them exactly.
+            x_rows = np.empty((3, v1x.shape[0]), dtype=np.float32)
+            c1, c2, c3 = x_rows  # views
+            np.subtract(v2x, v1x, out=c1)
+            c1 *= np.float32(3.0)  # 3 (v2x - v1x)
+            np.multiply(np.float32(2.0), v2x, out=c2)
+            np.subtract(v1x, c2, out=c2)
+            c2 += v3x
+            c2 *= np.float32(3.0)  # 3 (v1x - 2 v2x + v3x)
+            np.subtract(v2x, v3x, out=c3)
+            c3 *= np.float32(3.0)
+            np.add(length, c3, out=c3)  # v4x - v1x + 3 (v2x - v3x)
+            nonlinearity = np.add(np.abs(c2), np.abs(c3), dtype=np.float64)  # |c2| + |c3|, in float64
+            c1_64 = c1.astype(np.float64)
+            two_steps = nonlinearity > _ONE_NEWTON_STEP * c1_64
+            segment_kind = np.where(c3 != 0.0, np.int8(_CUBIC), np.int8(_QUADRATIC))
             # Handles at a third of the segment in time: x(t) is (nearly) the line x0 + c1 t.
-            segment_kind[nonlinearity <= _LINEAR_X_NONLINEARITY * c1] = _LINEAR_X
-            segment_kind[~monotonic] = _FALLBACK
+            np.copyto(segment_kind, _LINEAR_X, where=nonlinearity <= _LINEAR_X_NONLINEARITY * c1_64)
+            np.copyto(segment_kind, _FALLBACK, where=~monotonic)
+            # Whether _solve_linear_x ever takes a second step (handles at thirds far from frame 0).
+            self._two_steps_anywhere = bool(np.any(two_steps & is_bezier))
             # What solve_cubic computes from them before it needs the frame (c3 != 0), for the
             # segments that need Cardano's formula:
             # a = c2 / (3 c3), p = c1 / (3 c3) - a^2, q = (2 a^3 - a c1 / c3) / 2 + c0 / (2 c3).
-            cubic = np.nonzero(segment_kind == _CUBIC)[0]
+            cubic = np.flatnonzero((segment_kind == _CUBIC) & is_bezier)
             if cubic.size:
-                c1, c2, c3 = c1[cubic], c2[cubic], c3[cubic]
+                c1, c2, c3 = (c.take(cubic).astype(np.float64) for c in (c1, c2, c3))
                 a = c2 / c3 / 3.0
                 b = c1 / c3
                 p = b / 3.0 - a * a
-                self._store(np.arange(total)[select][cubic], total, cubic_a=a,
-                            cubic_q_base=(2.0 * a * a * a - a * b) / 2.0, cubic_half_inv_c3=0.5 / c3,
-                            cubic_p3=p * p * p, cubic_inv_sqrt_neg_p3=1.0 / np.sqrt(-(p * p * p)),
-                            cubic_sqrt_neg_p=np.sqrt(-p))
-            # berekeny's coefficients of y(t), in float32.
-            self._store(select, total, y0=v1y, y1=np.float32(3.0) * (v2y - v1y),
-                        y2=np.float32(3.0) * (v1y - np.float32(2.0) * v2y + v3y),
-                        y3=v4y - v1y + np.float32(3.0) * (v2y - v3y))
-        # The kind as x(t) alone decides it (before the flat shortcut, which depends on y).
-        self.x_kind = np.full(total, -1, dtype=np.int8)
-        if isinstance(select, slice):
-            self.x_kind[bezier] = segment_kind[bezier]
-        else:
-            self.x_kind[select] = segment_kind
-        segment_kind[flat] = _LINE  # Blender's shortcut: the first key's value
-        if isinstance(select, slice):
-            kind[bezier] = segment_kind[bezier]
-        else:
-            kind[select] = segment_kind
+                self._cubic_rows = np.zeros((6, x_size))
+                self._cubic_rows[:, _absolute(x_work, cubic)] = (
+                    a, (2.0 * a * a * a - a * b) / 2.0, 0.5 / c3, p * p * p, 1.0 / np.sqrt(-(p * p * p)),
+                    np.sqrt(-p))
+        self._x_rows = _scattered(x_rows, x_work, x_size)
+        self.x_c1, self.x_c2, self.x_c3 = self._x_rows  # views
+        self.x_two_steps = _scattered(two_steps, x_work, x_size)
 
-    def _store(self, select, total, **arrays):
-        for name, values in arrays.items():
-            if isinstance(select, slice):
-                setattr(self, name, values)  # computed for every segment already
-            else:
-                array = np.zeros(total, dtype=values.dtype)
-                array[select] = values
-                setattr(self, name, array)
+        # y(t), per curve. The shortened handles' values move by the same factors (for shared
+        # x(t), those of the first curve's segment in every curve).
+        v2y, v3y = pry[:-1], ply[1:]
+        corrected = []
+        for handle, shortened, fac, key_y in ((v2y, shorten1, fac1, py[:-1]), (v3y, shorten2, fac2, py[1:])):
+            if shortened.size:
+                rows = _absolute(x_work, shortened)
+                if shared_period:
+                    rows = (rows[None, :] + self.base[:, None]).ravel()
+                    fac = np.tile(fac, self.curve_count)
+                handle = handle.copy()
+                with np.errstate(invalid="ignore", over="ignore"):
+                    handle[rows] = key_y[rows] - fac * (key_y[rows] - handle[rows])
+            corrected.append(handle)
+        y_work = _rows_to_work_on(bezier)
+        v1y, v4y = py[:-1][y_work], py[1:][y_work]
+        v2y, v3y = corrected[0][y_work], corrected[1][y_work]
+        with np.errstate(invalid="ignore", over="ignore"):
+            # berekeny's coefficients of y(t), in float32, worked out in place (in the same order of
+            # operations as 3 (v2y - v1y), 3 (v1y - 2 v2y + v3y), v4y - v1y + 3 (v2y - v3y)).
+            y_rows = np.empty((4, v1y.shape[0]), dtype=np.float32)
+            y0, y1, y2, y3 = y_rows  # views
+            y0[:] = v1y
+            np.subtract(v2y, v1y, out=y1)
+            y1 *= np.float32(3.0)
+            np.multiply(np.float32(2.0), v2y, out=y2)
+            np.subtract(v1y, y2, out=y2)
+            y2 += v3y
+            y2 *= np.float32(3.0)
+            np.subtract(v2y, v3y, out=y3)
+            y3 *= np.float32(3.0)
+            change = np.subtract(v4y, v1y)
+            np.add(change, y3, out=y3)
+            # Blender's shortcut for flat segments (all four values within FLT_EPSILON, its handles
+            # as they were before the correction): the first key's value. Tested on few candidates.
+            flat = np.flatnonzero(np.abs(change, out=change) < _F32_EPSILON)
+            flat = flat[bezier[_absolute(y_work, flat)]]
+            v2y_flat, v3y_flat = pry[:-1][_absolute(y_work, flat)], ply[1:][_absolute(y_work, flat)]
+            flat = flat[(np.abs(v2y_flat - v3y_flat) < _F32_EPSILON) & (np.abs(v3y_flat - v4y[flat]) < _F32_EPSILON)]
+        self._y_rows = _scattered(y_rows, y_work, total)
+
+        # The kinds as x(t) alone decides them, then Blender's flat shortcut (which depends on y).
+        x_kind = _scattered(segment_kind, x_work, x_size, fill=-1)
+        x_kind[~x_bezier] = -1
+        if shared_period:
+            self.x_kind = x_kind
+            np.copyto(kind.reshape(self.curve_count, shared_period), x_kind, where=x_kind >= 0)
+        else:
+            np.copyto(kind, x_kind, where=bezier)
+        kind[_absolute(y_work, flat)] = _LINE  # slope 0, duration 1: the first key's value
 
     def _entries(self, frames32: np.ndarray):
         """Every (curve, frame) pair, flattened: its extended segment, its frame, and whether the
@@ -496,13 +528,7 @@ class _SegmentTable:
         order; otherwise in curve-major order. Returns (entry, frame, near_end, near_start, frame_major).
         """
         if len(self.key_frame_groups) == 1:
-            key_frames, _ = self.key_frame_groups[0]
-            j = np.searchsorted(key_frames, frames32, side="right")  # keys at or before each frame
-            count = key_frames.shape[0]
-            interior = (j >= 1) & (j < count)
-            with np.errstate(invalid="ignore"):
-                on_end = interior & (key_frames[np.minimum(j, count - 1)] - frames32 <= _KEY_SNAP_THRESHOLD)
-                on_start = interior & ~on_end & (frames32 - key_frames[np.maximum(j - 1, 0)] <= _KEY_SNAP_THRESHOLD)
+            j, on_end, on_start = self._frame_segments(frames32)
             return ((j[:, None] + self.base[None, :]).ravel(), np.repeat(frames32, self.curve_count),
                     np.repeat(on_end, self.curve_count), np.repeat(on_start, self.curve_count), True)
         entry = np.empty((self.curve_count, frames32.shape[0]), dtype=np.int64)
@@ -510,97 +536,164 @@ class _SegmentTable:
             entry[members] = np.searchsorted(key_frames, frames32, side="right") + self.base[members, None]
         entry = entry.ravel()
         f32 = np.tile(frames32, self.curve_count)
-        near_end = np.abs(f32 - self.x_end[entry]) <= _KEY_SNAP_THRESHOLD  # NaN: not an interior segment
-        near_start = ~near_end & (np.abs(f32 - self.snap_start[entry]) <= _KEY_SNAP_THRESHOLD)
+        near_end = np.abs(f32 - self.x_end.take(entry)) <= _KEY_SNAP_THRESHOLD  # NaN: not an interior segment
+        near_start = ~near_end & (np.abs(f32 - self.snap_start.take(entry)) <= _KEY_SNAP_THRESHOLD)
         return entry, f32, near_end, near_start, False
 
-    def _as_frame_major(self, flat, frame_major, frame_count):
-        """A flat per-pair array from :meth:`_entries` as shape (N, C)."""
-        return flat.reshape(frame_count, self.curve_count) if frame_major else \
-            flat.reshape(self.curve_count, frame_count).T
+    def _frame_segments(self, frames32):
+        """For curves all keyed on the same frames: each frame's extended segment j (shape (N,)),
+        and whether the frame is on the key that ends (on_end) or else starts (on_start) it."""
+        key_frames, _ = self.key_frame_groups[0]
+        j = np.searchsorted(key_frames, frames32, side="right")  # keys at or before each frame
+        count = key_frames.shape[0]
+        interior = (j >= 1) & (j < count)
+        with np.errstate(invalid="ignore"):
+            on_end = interior & (key_frames[np.minimum(j, count - 1)] - frames32 <= _KEY_SNAP_THRESHOLD)
+            on_start = interior & ~on_end & (frames32 - key_frames[np.maximum(j - 1, 0)] <= _KEY_SNAP_THRESHOLD)
+        return j, on_end, on_start
 
     def structural_fallback(self, frames32: np.ndarray) -> np.ndarray:
         """Pairs in segments left to Blender (not on a key), shape (N, C)."""
         entry, _, near_end, near_start, frame_major = self._entries(frames32)
         fallback = (self.kind[entry] == _FALLBACK) & ~near_end & ~near_start
-        return self._as_frame_major(fallback, frame_major, frames32.shape[0])
+        frame_count = frames32.shape[0]
+        return fallback.reshape(frame_count, self.curve_count) if frame_major else \
+            fallback.reshape(self.curve_count, frame_count).T
 
     def evaluate(self, frames32: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Values and fallback flags of every curve at every frame, shape (N, C) each (views)."""
-        entry, f32, near_end, near_start, frame_major = self._entries(frames32)
-        frame_count = frames32.shape[0]
-        if self.all_lines:  # LINEAR and CONSTANT curves (dense bakes): the line formula, no dispatch
-            values = (self.line_change[entry] * (f32 - self.x_start[entry]) / self.line_duration[entry]
-                      + self.line_value[entry]).astype(np.float64)
-            on_end = np.nonzero(near_end)[0]
-            values[on_end] = self.y_end[entry[on_end]]
-            on_start = np.nonzero(near_start)[0]
-            values[on_start] = self.line_value[entry[on_start]]
-            needs_fallback = np.zeros(entry.shape[0], dtype=bool)
-            return (self._as_frame_major(values, frame_major, frame_count),
-                    self._as_frame_major(needs_fallback, frame_major, frame_count))
-        kind = self.kind[entry]
-        values = np.empty(entry.shape[0], dtype=np.float64)
+        """Values and fallback flags of every curve at every frame, shape (N, C) each (views).
 
-        # On a key: that key's value, exactly, and no solve. (Index arrays, not masks, from here:
-        # numpy's masked indexing is slow on patterns such as every other frame.)
-        off_key = ~(near_end | near_start)
-        fallback = np.nonzero((kind == _FALLBACK) & off_key)[0]
-        lines = np.nonzero(kind == _LINE)[0]
-        if lines.size:
-            seg = entry[lines]
-            from_start = f32[lines] - self.x_start[seg]  # float32, as Blender's `time`
-            values[lines] = self.line_change[seg] * from_start / self.line_duration[seg] + self.line_value[seg]
-        unsolved = []
+        On a key: that key's value, exactly, and no solve; the other pairs by the kind of their
+        segment.
+        """
+        if len(self.key_frame_groups) == 1:
+            return self._evaluate_frame_major(frames32)
+        entry, f32, near_end, near_start, _ = self._entries(frames32)
+        values = np.empty(entry.shape[0], dtype=np.float64)
+        needs_fallback = np.zeros(entry.shape[0], dtype=bool)
+        on_end = np.flatnonzero(near_end)
+        values[on_end] = self.y_end.take(entry.take(on_end))
+        on_start = np.flatnonzero(near_start)
+        values[on_start] = self.line_value.take(entry.take(on_start))
+        off_key = np.flatnonzero(~(near_end | near_start))
+        seg, pair_frames = entry.take(off_key), f32.take(off_key)
+        if self.all_lines:  # LINEAR and CONSTANT curves (dense bakes): the line formula, no dispatch
+            values[off_key] = self._line(seg, pair_frames)
+        else:
+            values[off_key], needs_fallback[off_key] = self._pair_values(seg, pair_frames, self.kind.take(seg))
+        frame_count = frames32.shape[0]
+        return (values.reshape(self.curve_count, frame_count).T,
+                needs_fallback.reshape(self.curve_count, frame_count).T)
+
+    def _by_curve(self, table):
+        """A per-segment table of curves all keyed on the same frames as (..., C, K + 1): curve c's
+        extended segment j at [..., c, j]. Indexing its last axis with the frames' j gathers faster
+        than a take of one index per pair."""
+        return table.reshape(table.shape[:-1] + (self.curve_count, -1))
+
+    def _evaluate_frame_major(self, frames32):
+        """:meth:`evaluate` for curves all keyed on the same frames: each frame is in the same
+        extended segment j of every curve. Frames on keys take the keys' values, whole rows."""
+        frame_count, curve_count = frames32.shape[0], self.curve_count
+        j, on_end, on_start = self._frame_segments(frames32)
+        values = np.empty((frame_count, curve_count), dtype=np.float64)
+        needs_fallback = np.zeros((frame_count, curve_count), dtype=bool)
+        off_key = np.flatnonzero(~(on_end | on_start))
+        if off_key.size:
+            off_values, off_fallback = self._frame_major_off_key(j[off_key], frames32[off_key])
+            values[off_key], needs_fallback[off_key] = off_values.T, off_fallback.T
+        for rows, on_key_values in ((on_end, self.y_end), (on_start, self.line_value)):
+            rows = np.flatnonzero(rows)
+            if rows.size:
+                values[rows] = self._by_curve(on_key_values).take(j[rows], axis=1).T
+        return values, needs_fallback
+
+    def _frame_major_off_key(self, j, frames):
+        """Values (float64, NaN where Blender must evaluate) and fallback flags of every curve at
+        frames on no key, in extended segments `j` (the same in every curve), shape (C, R)."""
+        if self.all_lines:  # LINEAR and CONSTANT curves (dense bakes): the line formula, no dispatch
+            x_start, change, duration, start_value = self._by_curve(self._line_rows).take(j, axis=2)
+            values = (change * (frames - x_start) / duration + start_value).astype(np.float64)
+            return values, np.zeros(values.shape, dtype=bool)
+        kind = self._by_curve(self.kind).take(j, axis=1)
+        if self.shared_x:
+            return self._shared_x_values(j, frames, kind)
+        seg = (self.base[:, None] + j).ravel()
+        values, needs_fallback = self._pair_values(seg, np.tile(frames, self.curve_count), kind.ravel())
+        return values.reshape(kind.shape), needs_fallback.reshape(kind.shape)
+
+    def _pair_values(self, seg, pair_frames, kind):
+        """Values (float64, NaN where Blender must evaluate) and fallback flags of pairs whose frame
+        is on no key, pair by pair (flat arrays: their segments, frames and kinds), each solved on
+        its own."""
+        pair_count = seg.shape[0]
+        values = np.empty(pair_count, dtype=np.float64)
+        needs_fallback = kind == _FALLBACK if self.has_fallback else np.zeros(pair_count, dtype=bool)
+
+        def pairs_of(segment_kind):
+            """Index array of the pairs of that kind, or None when there is none; a slice when all are."""
+            of_kind = kind == segment_kind
+            count = np.count_nonzero(of_kind)
+            return None if count == 0 else slice(None) if count == pair_count else np.flatnonzero(of_kind)
+
+        lines = pairs_of(_LINE)
+        if lines is not None:
+            values[lines] = self._line(seg[lines], pair_frames[lines])
         for solver, solver_kind in ((self._solve_linear_x, _LINEAR_X), (self._solve_cubic, _CUBIC),
                                     (self._solve_quadratic, _QUADRATIC)):
-            pairs = np.nonzero((kind == solver_kind) & off_key)[0]
-            if pairs.size:
-                seg = entry[pairs]
-                if self.shared_x and frame_major:
-                    # The same t for every curve at a frame: solved once per frame, on the first curve.
-                    t, found = self._shared_solve(solver, solver_kind, entry, frames32, pairs)
-                else:
-                    # findzero's c0 = q0 - x, a float32 difference in Blender.
-                    c0 = (self.x_start[seg] - f32[pairs]).astype(np.float64)
-                    t, found = solver(seg, c0)
-                values[pairs] = self._y(seg, t.astype(np.float32))
-                unsolved.append(pairs[~found])
+            pairs = pairs_of(solver_kind)
+            if pairs is None:
+                continue
+            pair_seg = seg[pairs]
+            # findzero's c0 = q0 - x, a float32 difference in Blender.
+            c0 = (self.x_start.take(pair_seg) - pair_frames[pairs]).astype(np.float64)
+            t, found = solver(pair_seg, c0)
+            values[pairs] = _berekeny(*self._y_rows.take(pair_seg, axis=1), t.astype(np.float32))
+            if not found.all():
+                unsolved = np.flatnonzero(~found)
+                needs_fallback[unsolved if isinstance(pairs, slice) else pairs[unsolved]] = True
+        if needs_fallback.any():
+            values[needs_fallback] = np.nan
+        return values, needs_fallback
 
-        on_end = np.nonzero(near_end)[0]
-        values[on_end] = self.y_end[entry[on_end]]
-        on_start = np.nonzero(near_start)[0]
-        values[on_start] = self.line_value[entry[on_start]]
-        fallback = np.concatenate([fallback] + unsolved)
-        values[fallback] = np.nan
-        needs_fallback = np.zeros(entry.shape[0], dtype=bool)
-        needs_fallback[fallback] = True
-        return (self._as_frame_major(values, frame_major, frame_count),
-                self._as_frame_major(needs_fallback, frame_major, frame_count))
+    def _shared_x_values(self, j, frames, kind):
+        """:meth:`_frame_major_off_key` for curves sharing x(t) (``shared_x``): t is solved once per
+        frame on the first curve's segment, y(t) for every curve at once (no index arrays), then
+        the LINE pairs (flat segments, the extrapolation) are put in.
 
-    def _shared_solve(self, solver, solver_kind, entry, frames32, pairs):
-        """`solver`'s t and found for frame-major `pairs`, solved once per frame on the first curve
-        (valid when every curve has the first one's x(t) in every segment: ``shared_x``)."""
-        first_segment = entry[::self.curve_count]  # (N,): the first curve's segment at each frame
-        frame_count = frames32.shape[0]
-        t_by_frame = np.zeros(frame_count)
-        found_by_frame = np.zeros(frame_count, dtype=bool)
-        at = np.nonzero(self.x_kind[first_segment] == solver_kind)[0]
-        if at.size:
-            seg = first_segment[at]
-            c0 = (self.x_start[seg] - frames32[at]).astype(np.float64)
-            t_by_frame[at], found_by_frame[at] = solver(seg, c0)
-        frame = pairs // self.curve_count
-        return t_by_frame[frame], found_by_frame[frame]
+        Every pair has its frame's x(t) kind (the first curve's) or is LINE (Blender's flat
+        shortcut): kind alone tells which pairs the frame's t is for.
+        """
+        frame_x_kind = self.x_kind.take(j)  # the first curve's extended segments are 0 ... K: j itself
+        t_by_frame = np.zeros(j.shape[0])
+        found_by_frame = np.ones(j.shape[0], dtype=bool)
+        for solver, solver_kind in ((self._solve_linear_x, _LINEAR_X), (self._solve_cubic, _CUBIC),
+                                    (self._solve_quadratic, _QUADRATIC)):
+            at = np.flatnonzero(frame_x_kind == solver_kind)
+            if at.size:
+                c0 = (self.x_start.take(j[at]) - frames[at]).astype(np.float64)  # a float32 difference
+                t_by_frame[at], found_by_frame[at] = solver(j[at], c0)
+        # y(t) everywhere (the pairs of other kinds are overwritten below; their tables' values
+        # are harmless numbers).
+        with np.errstate(invalid="ignore", over="ignore"):
+            y0, y1, y2, y3 = self._by_curve(self._y_rows).take(j, axis=2)
+            values = _berekeny(y0, y1, y2, y3, t_by_frame.astype(np.float32)).astype(np.float64)
+        lines = np.flatnonzero(kind == _LINE)
+        if lines.size:
+            curve, at = np.divmod(lines, j.shape[0])
+            values[curve, at] = self._line(self.base[curve] + j[at], frames[at])
+        needs_fallback = kind == _FALLBACK if self.has_fallback else np.zeros(kind.shape, dtype=bool)
+        if not found_by_frame.all():  # the solver found no root: the frame's pairs of its kind
+            needs_fallback |= ~found_by_frame & (kind == frame_x_kind)
+        if needs_fallback.any():
+            values[needs_fallback] = np.nan
+        return values, needs_fallback
 
-    def _y(self, seg, t):
-        """berekeny: y(t) in float32, as Blender evaluates it."""
-        coefficients = getattr(self, "_y_rows", None)
-        if coefficients is None:  # one gather of four float32 per pair beats four gathers
-            coefficients = self._y_rows = np.stack([self.y0, self.y1, self.y2, self.y3], axis=1)
-        y0, y1, y2, y3 = coefficients.take(seg, axis=0).T
-        t2 = t * t
-        return (y0 + t * y1 + t2 * y2 + t2 * t * y3).astype(np.float64)
+    def _line(self, seg, frames):
+        """A LINE segment's value: change * (frame - x_start) / duration + line_value, in float32."""
+        x_start, change, duration, start_value = self._line_rows.take(seg, axis=1)
+        from_start = frames - x_start  # float32, as Blender's `time`
+        return change * from_start / duration + start_value
 
     def _solve_cubic(self, seg, c0):
         """solve_cubic's c3 != 0 branch, with its per-segment parts taken from the table.
@@ -608,24 +701,23 @@ class _SegmentTable:
         Returns the first root Blender would accept (0.0 where none), shape (P,), and whether
         there was one. Each branch's transcendental functions run on its own pairs only.
         """
-        a = self.cubic_a[seg]
-        q = self.cubic_q_base[seg] + c0 * self.cubic_half_inv_c3[seg]
-        d = q * q + self.cubic_p3[seg]
+        a, q_base, half_inv_c3, p3, inv_sqrt_neg_p3, sqrt_neg_p = self._cubic_rows.take(seg, axis=1)
+        q = q_base + c0 * half_inv_c3
+        d = q * q + p3
         root = np.empty_like(q)
 
-        one = np.nonzero(d > 0.0)[0]  # one real root: Cardano
+        one = np.flatnonzero(d > 0.0)  # one real root: Cardano
         if one.size:
             q_one = q[one]
             sqrt_d = np.sqrt(d[one])
             root[one] = np.cbrt(-q_one + sqrt_d) + np.cbrt(-q_one - sqrt_d) - a[one]
 
-        three = np.nonzero(~(d > 0.0))[0]  # three real roots: trigonometric form, Blender's order
+        three = np.flatnonzero(~(d > 0.0))  # three real roots: trigonometric form, Blender's order
         if three.size:
-            s3 = seg[three]
             a3 = a[three]
             with np.errstate(invalid="ignore"):
-                phi = np.arccos(np.clip(-q[three] * self.cubic_inv_sqrt_neg_p3[s3], -1.0, 1.0))
-                t = self.cubic_sqrt_neg_p[s3]
+                phi = np.arccos(np.clip(-q[three] * inv_sqrt_neg_p3[three], -1.0, 1.0))
+                t = sqrt_neg_p[three]
                 cos_third = np.cos(phi / 3.0)
                 q3 = np.sqrt(3.0 - 3.0 * cos_third * cos_third)
             r0 = 2.0 * t * cos_third - a3
@@ -639,7 +731,8 @@ class _SegmentTable:
     def _solve_quadratic(self, seg, c0):
         """solve_cubic when c3 == 0: the general port."""
         zeros = np.zeros_like(c0)
-        return _solve_cubic_first_root(c0, self.x_c1[seg], self.x_c2[seg], zeros)
+        return _solve_cubic_first_root(c0, self.x_c1.take(seg).astype(np.float64),
+                                       self.x_c2.take(seg).astype(np.float64), zeros)
 
     def _solve_linear_x(self, seg, c0):
         """The root of Blender's cubic where x(t) is nearly a line: Newton from the line.
@@ -648,17 +741,81 @@ class _SegmentTable:
         (see _LINEAR_X_NONLINEARITY): one step, two where the segment needs them. Pairs whose root
         is outside [0, 1] take solve_cubic.
         """
-        c1, c2, c3 = self.x_c1[seg], self.x_c2[seg], self.x_c3[seg]
-        d2, d3 = self.x_d2[seg], self.x_d3[seg]
+        c1, c2, c3 = self._x_rows.take(seg, axis=1).astype(np.float64)
+        d2, d3 = 2.0 * c2, 3.0 * c3
         t = _newton_step(-c0 / c1, c0, c1, c2, c3, d2, d3)
-        again = np.nonzero(self.x_two_steps[seg])[0]
-        if again.size:
-            t[again] = _newton_step(t[again], c0[again], c1[again], c2[again], c3[again], d2[again], d3[again])
+        if self._two_steps_anywhere:
+            again = np.flatnonzero(self.x_two_steps.take(seg))
+            if again.size:
+                t[again] = _newton_step(t[again], c0[again], c1[again], c2[again], c3[again], d2[again], d3[again])
         found = _accepted(t)
         if not found.all():
-            rest = np.nonzero(~found)[0]
+            rest = np.flatnonzero(~found)
             t[rest], found[rest] = _solve_cubic_first_root(c0[rest], c1[rest], c2[rest], c3[rest])
         return np.where(found, t, 0.0), found
+
+
+def _key_frame_groups(px, base, counts, same_count):
+    """The curves grouped by their key frames: [(key frames, indices of the curves keyed on them)],
+    in order of first appearance, as ``np.array_equal`` tells frames apart (NaN frames match no
+    curve, not even their own)."""
+    curve_count = base.shape[0]
+    if same_count:  # the common case first: every curve keyed on the same frames
+        k = int(counts[0])
+        frames_by_curve = px[:curve_count * (k + 1)].reshape(curve_count, k + 1)[:, 1:]
+        if (frames_by_curve[1:] == frames_by_curve[0]).all():  # (NaN != NaN)
+            return [(px[1:1 + k], np.arange(curve_count))]
+    # Else by the bytes of the frames (-0.0 made 0.0, as they compare equal): one dict lookup per
+    # curve instead of a comparison with every group.
+    has_nan = np.logical_or.reduceat(np.isnan(px[:-1]), base)
+    comparable = px + np.float32(0.0)
+    groups = {}
+    for c, (b, k) in enumerate(zip(base.tolist(), counts.tolist())):
+        key = ("NaN", c) if has_nan[c] else comparable[b + 1:b + 1 + k].tobytes()
+        groups.setdefault(key, (px[b + 1:b + 1 + k], []))[1].append(c)
+    return [(frames, np.array(members)) for frames, members in groups.values()]
+
+
+def _same_in_every_curve(padded, curve_count, period):
+    """Whether the first curve_count * period rows of `padded` repeat the first curve's (NaN never does)."""
+    rows = padded[:curve_count * period].reshape(curve_count, period)
+    return bool((rows[1:] == rows[0]).all())
+
+
+def _rows_to_work_on(selected):
+    """Where to do per-segment work for the `selected` segments: slice(None) (every segment, on
+    contiguous slices) when most are selected, else their indices; None when none is."""
+    count = np.count_nonzero(selected)
+    if count == 0:
+        return None
+    return slice(None) if count * 2 >= selected.shape[0] else np.flatnonzero(selected)
+
+
+def _absolute(work, positions):
+    """Segment indices of `positions` in the arrays worked on with `work` (see _rows_to_work_on)."""
+    return positions if isinstance(work, slice) else work[positions]
+
+
+def _scattered(values, work, size, fill=0):
+    """Per-segment `values` (last axis) worked out on `work`, as a table of all `size` segments."""
+    if isinstance(work, slice):
+        return values
+    table = np.full(values.shape[:-1] + (size,), fill, dtype=values.dtype)
+    table[..., work] = values
+    return table
+
+
+def _berekeny(y0, y1, y2, y3, t):
+    """Blender's berekeny: y0 + t y1 + t^2 y2 + t^3 y3 in float32, evaluated in that order (t float32,
+    broadcast against the coefficients). Works in place on y2 and y3: pass new arrays."""
+    t2 = t * t
+    y = t * y1  # each sum commutes exactly: the same as y0 + t * y1 + t2 * y2 + t2 * t * y3
+    y += y0
+    y2 *= t2
+    y += y2
+    y3 *= t2 * t
+    y += y3
+    return y
 
 
 def _newton_step(t, c0, c1, c2, c3, d2, d3):
