@@ -312,16 +312,23 @@ def _slerp_segments(keys, segment, fraction):
     end = np.where(((start * end).sum(axis=-1) < 0.0)[..., None], -end, end)
     theta = 2.0 * np.arctan2(np.sqrt(((start - end) ** 2).sum(axis=-1)),
                              np.sqrt(((start + end) ** 2).sum(axis=-1)))  # (K - 1, ...)
-    turns = theta > _STILL_INTERVAL
-    inverse_sine = np.divide(1.0, np.sin(theta), out=np.zeros_like(theta), where=turns)
-    theta, inverse_sine, turns = (_gather(a, segment) for a in (theta, inverse_sine, turns))
+    still = ~(theta > _STILL_INTERVAL)
+    inverse_sine = np.divide(1.0, np.sin(theta), out=np.zeros_like(theta), where=~still)
+    theta, inverse_sine = _gather(theta, segment), _gather(inverse_sine, segment)
     t = np.broadcast_to(_fraction_axes(fraction, keys.ndim), theta.shape)
-    weight0 = np.where(turns, np.sin((1.0 - t) * theta) * inverse_sine, 1.0 - t)[..., None]
-    weight1 = np.where(turns, np.sin(t * theta) * inverse_sine, t)[..., None]
-    result = weight0 * _gather(start, segment)
-    result += weight1 * _gather(end, segment)
-    norm = np.sqrt(np.einsum("...i,...i->...", result, result))
-    result /= norm[..., None]
+    weight0 = np.subtract(1.0, t)
+    weight0 *= theta
+    np.sin(weight0, out=weight0)
+    weight0 *= inverse_sine
+    weight1 = t * theta
+    np.sin(weight1, out=weight1)
+    weight1 *= inverse_sine
+    if still.any():
+        at = np.nonzero(_gather(still, segment))
+        weight0[at], weight1[at] = 1.0 - t[at], t[at]
+    result = weight0[..., None] * _gather(start, segment)
+    result += weight1[..., None] * _gather(end, segment)
+    result /= np.sqrt(np.einsum("...i,...i->...", result, result))[..., None]
     return result
 
 
