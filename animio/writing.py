@@ -317,14 +317,22 @@ def _fill_keys(fcurve, keys: CurveKeys) -> CurveKeys:
         _set(points, "easing", keys.easing, np.int32)
     # Types before positions: update() keeps FREE/ALIGNED handles and recomputes the auto ones.
     explicit = keys.handle_left is not None and keys.handle_right is not None
+    seen = {}  # one array for both sides (the usual case) is looked at once
     for attribute, types in (("handle_left_type", keys.handle_left_type),
                              ("handle_right_type", keys.handle_right_type)):
-        if types is None or (np.asarray(types) == _NEW_KEY_HANDLE_TYPE).all():
+        if types is None:
             explicit = False
             continue
-        types = np.ascontiguousarray(types, dtype=np.int32)
-        points.foreach_set(attribute, types)
-        explicit &= bool(((types == _KEPT_HANDLE_TYPES[0]) | (types == _KEPT_HANDLE_TYPES[1])).all())
+        if id(types) not in seen:
+            array = np.ascontiguousarray(types, dtype=np.int32)
+            seen[id(types)] = (array, bool((array == _NEW_KEY_HANDLE_TYPE).all()),
+                               bool(((array == _KEPT_HANDLE_TYPES[0]) | (array == _KEPT_HANDLE_TYPES[1])).all()))
+        array, as_new_keys_have, kept = seen[id(types)]
+        if as_new_keys_have:
+            explicit = False
+            continue
+        points.foreach_set(attribute, array)
+        explicit &= kept
     left = right = None
     if keys.handle_left is not None:
         left = _float32(keys.handle_left)
@@ -354,7 +362,8 @@ def _fill_keys(fcurve, keys: CurveKeys) -> CurveKeys:
 def _kept_on_its_side(handle, co, side):
     """A handle's time clamped to its side of the key (``side`` np.minimum on the left), as
     ``BKE_fcurve_handles_recalc`` does before anything else; the same array when nothing moves."""
-    if (side(handle[:, 0], co[:, 0]) == handle[:, 0]).all():
+    on_its_side = handle[:, 0] <= co[:, 0] if side is np.minimum else handle[:, 0] >= co[:, 0]
+    if on_its_side.all():
         return handle
     handle = handle.copy()
     handle[:, 0] = side(handle[:, 0], co[:, 0])
