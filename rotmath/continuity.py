@@ -7,13 +7,25 @@ Python loop: the choice at each sample depends on the choice before, but only th
 branch bit, and a chain of bits is solved with cumulative sums.
 
 Tracks have time along the first axis: shape (T, ..., n) holds independent tracks in the middle axes.
+
+How it is made fast, with the same results to the last bit as the straightforward formulation:
+
+- Tracks are worked on in blocks of about 16 000 samples (:func:`_by_track_blocks`), and inside a
+  block component first, as (c, T, n) (:func:`_components`): numpy runs an operation that broadcasts
+  a per-sample value (a sign, a branch mask, a norm) against a short last axis in inner loops of 3 or 4
+  elements, many times slower than on whole slabs, and it is slow on temporaries that do not stay in
+  the processor's cache. The arithmetic is that of the (T, ..., c) layout, operation for operation.
+- Euler tracks that come from quaternions (no exact lock, angles within [-pi, pi]) decide each step
+  from two distances instead of four (:func:`_euler_continuous_free`).
+- Slow functions (cos, sin) are only taken where their value can matter.
 """
 
 import numpy as np
 
-from ._checks import as_array, as_unit_quaternions, check_mode, check_order
+from ._checks import _ZERO_NORM, as_array, as_unit_quaternions, as_unit_vectors, check_mode, check_order
 from .conversions import (
     _wrap_angle, axis_angle_to_quaternion, euler_axes, euler_other_branch, from_quaternion,
+    quaternion_to_axis_angle, quaternion_to_euler, rotation_size,
 )
 
 # |cos(middle angle)| below which an Euler triple is exactly at gimbal lock (float64 noise of an exact
@@ -64,9 +76,19 @@ def _split_at_lock(euler, reference, order):
     return result
 
 
+# |cos(angle)| >= 2.6e-8 wherever |angle| <= 1.5707963: far above _LOCKED_COS, no cos is needed there.
+_SURELY_FREE_ANGLE = 1.5707963
+
+
 def _is_locked(euler, order):
+    """Which Euler triples (..., 3) are at exact gimbal lock, |cos(middle angle)| < _LOCKED_COS."""
     (_, j, _), _ = euler_axes(order)
-    return np.abs(np.cos(euler[..., j])) < _LOCKED_COS
+    middle = euler[..., j]
+    locked = np.zeros(middle.shape, dtype=bool)
+    near_lock = np.abs(middle) > _SURELY_FREE_ANGLE  # cos is slow: take it only where it can be small
+    if near_lock.any():
+        locked[near_lock] = np.abs(np.cos(middle[near_lock])) < _LOCKED_COS
+    return locked
 
 
 def euler_compatible(euler, order, reference):
@@ -103,6 +125,105 @@ def euler_compatible(euler, order, reference):
     return result
 
 
+# --- the component-first layout --------------------------------------------------------------------
+
+def _track_count(values):
+    """Number of independent tracks in a (T, ..., c) array: the product of its middle axes."""
+    return int(np.prod(values.shape[1:-1], dtype=np.intp))
+
+
+def _components(values):
+    """A (T, ..., c) track as a new C-contiguous array (c, T, n), n the number of tracks."""
+    # a block of tracks (strided) is copied whole first: numpy copies its components one by one slowly
+    rows = np.ascontiguousarray(values).reshape(values.shape[0], _track_count(values), values.shape[-1])
+    # always a copy (callers work on it in place), made of 2-d slices: numpy copies those fastest
+    return np.stack([rows[..., component] for component in range(rows.shape[-1])])
+
+
+def _new_track(time_count, track_count, size):
+    """A new (T, n, size) result and its components (T, n) as views, to be written one by one.
+
+    numpy writes a strided component several times faster one at a time than all of them at once
+    through a transposed view.
+    """
+    track = np.empty((time_count, track_count, size))
+    return track, [track[..., component] for component in range(size)]
+
+
+def _reference_rows(reference, shape, name, q=None):
+    """A validated reference broadcast to a track's sample shape (..., c), as rows (n, c).
+
+    Given the track's quaternions `q`, a zero one among them is reported before a bad reference.
+    """
+    try:
+        reference = np.broadcast_to(as_array(reference, shape[-1:], name), shape)
+    except ValueError:
+        if q is not None:
+            as_unit_quaternions(q)
+        raise
+    return reference.reshape(-1, shape[-1])
+
+
+def _sum_of_products(a, b):
+    """Sum over the first axis (the components) of a * b, added in sequence.
+
+    numpy adds a short last axis in sequence too, so these are the sums that ``(a * b).sum(axis=-1)``
+    and ``np.linalg.norm(a, axis=-1)`` (under its square root) make in the (..., c) layout.
+    """
+    total = a[0] * b[0]
+    for component in range(1, len(a)):
+        total += a[component] * b[component]
+    return total
+
+
+def _normalized(components):
+    """Components (c, T, n) divided by their norm: what as_unit_quaternions or as_unit_vectors give."""
+    return components / np.sqrt(_sum_of_products(components, components))
+
+
+def _unit_quaternion_components(rows, q):
+    """as_unit_quaternions of rows (T, m, 4) of the validated track `q`, as components (4, T, m)."""
+    components = _components(rows)
+    with np.errstate(over="ignore"):
+        norm = np.sqrt(_sum_of_products(components, components))
+    if not (norm >= _ZERO_NORM).all() or not np.isfinite(norm).all():
+        # rare: the shared check refuses a zero quaternion (with its index in `q`) or scales huge ones
+        as_unit_quaternions(q)
+        return _components(as_unit_quaternions(rows))
+    components /= norm
+    return components
+
+
+# Samples per block of tracks: see _by_track_blocks.
+_BLOCK_SAMPLES = 16384
+
+
+def _by_track_blocks(solve, rows, reference, *args):
+    """``solve(rows, reference, *args)`` of rows (T, n, c), reference rows (n, c) or None, by tracks.
+
+    Tracks are independent. numpy is several times faster on blocks of some ten thousand samples, whose
+    temporaries stay in the processor's cache and in memory the allocator keeps, than on a wide batch
+    at once; much smaller blocks would pay numpy's cost per call too often. The results, arrays (T, m, ...)
+    or tuples of them, are gathered along the tracks.
+    """
+    time_count, track_count = rows.shape[:2]
+    per_block = max(1, _BLOCK_SAMPLES // max(time_count, 1))
+    if track_count <= per_block:
+        return solve(rows, reference, *args)
+    outputs = None
+    for start in range(0, track_count, per_block):
+        tracks = slice(start, start + per_block)
+        parts = solve(rows[:, tracks], None if reference is None else reference[tracks], *args)
+        parts = parts if isinstance(parts, tuple) else (parts,)
+        if outputs is None:
+            outputs = [np.empty((time_count, track_count) + part.shape[2:], part.dtype) for part in parts]
+        for output, part in zip(outputs, parts):
+            output[:, tracks] = part
+    return tuple(outputs) if len(outputs) > 1 else outputs[0]
+
+
+# --- chains of branch and sign choices -------------------------------------------------------------
+
 def _chain_states(next_state_if_0, next_state_if_1, first_state):
     """States of a chain of two-state maps, without a loop.
 
@@ -121,16 +242,19 @@ def _chain_states(next_state_if_0, next_state_if_1, first_state):
     ndarray of bool, shape (T, ...)
     """
     resets = next_state_if_0 == next_state_if_1
-    swaps = next_state_if_0 & ~next_state_if_1
     resets[0] = True
+    swaps = next_state_if_0 > next_state_if_1  # f(0) = 1 and f(1) = 0
     swaps[0] = False
-    reset_value = np.where(resets, next_state_if_0, False)
-    reset_value[0] = first_state
-    time = np.arange(resets.shape[0]).reshape((-1,) + (1,) * (resets.ndim - 1))
-    last_reset = np.maximum.accumulate(np.where(resets, time, 0), axis=0)
-    swap_count = np.cumsum(swaps, axis=0)
-    swaps_since_reset = swap_count - np.take_along_axis(swap_count, last_reset, axis=0)
-    return np.take_along_axis(reset_value, last_reset, axis=0) ^ (swaps_since_reset % 2 == 1)
+    swap_parity = np.logical_xor.accumulate(swaps, axis=0)  # of the swaps up to and including t
+    # With r the last reset at or before t, state[t] = value[r] ^ parity[t] ^ parity[r]. Carry
+    # value[r] ^ parity[r] forward from every reset: in the lowest bit of 2 r + bit, so that a running
+    # maximum keeps the last reset's (a gather by the index of the last reset is several times slower).
+    carried = next_state_if_0 ^ swap_parity
+    carried[0] = first_state
+    twice_time = np.arange(0, 2 * len(resets), 2).reshape((-1,) + (1,) * (resets.ndim - 1))
+    tagged = np.where(resets, twice_time + carried, 0)
+    np.maximum.accumulate(tagged, axis=0, out=tagged)
+    return (tagged & 1).astype(bool) ^ swap_parity
 
 
 def _forward_fill_index(valid):
@@ -138,6 +262,8 @@ def _forward_fill_index(valid):
     time = np.arange(valid.shape[0]).reshape((-1,) + (1,) * (valid.ndim - 1))
     return np.maximum.accumulate(np.where(valid, time, -1), axis=0)
 
+
+# --- Euler -----------------------------------------------------------------------------------------
 
 def euler_continuous(euler, order, reference=None):
     """Make an Euler track continuous: each sample the triple closest to the one before.
@@ -164,8 +290,128 @@ def euler_continuous(euler, order, reference=None):
     """
     check_order(order)
     euler = _as_track(euler)
+    if reference is not None:
+        reference = _reference_rows(reference, euler.shape[1:], "reference Euler angles")
+    rows = euler.reshape(euler.shape[0], _track_count(euler), 3)
+    return _by_track_blocks(_euler_continuous, rows, reference, order).reshape(euler.shape)
+
+
+def _euler_continuous(euler, reference, order):
+    """euler_continuous of validated angles (T, n, 3) and reference rows (n, 3) or None, as (T, n, 3).
+
+    Tracks within [-pi, pi] without a sample at exact lock (as quaternion_to_euler gives them, but for
+    rare exact locks) take :func:`_euler_continuous_free`, the others :func:`_euler_continuous_general`.
+    """
+    general = np.abs(euler).max(axis=0, initial=0.0).max(axis=-1) > np.pi  # (n,)
+    if not general.all():
+        general |= _is_locked(euler, order).any(axis=0)
+    if general.all():
+        return _euler_continuous_general(euler, order, reference)
+    result = _euler_continuous_free(euler, order, reference)
+    general_tracks = np.flatnonzero(general)
+    if general_tracks.size:
+        result[:, general_tracks] = _euler_continuous_general(
+            euler[:, general_tracks], order, None if reference is None else reference[general_tracks])
+    return result
+
+
+# Where the two candidate distances of a step differ by less than this, _euler_continuous_free
+# compares them as computed; rounding makes them differ from their exact values by a few 1e-15.
+_NEAR_TIE = 1e-9
+
+
+def _euler_continuous_free(euler, order, reference):
+    """euler_continuous of tracks (T, n, 3) within [-pi, pi] and without lock; reference (n, 3) or None.
+
+    The general solution compares four distances per step (_l1_turn_distance from either branch of the
+    sample before to either branch of this one). In exact arithmetic they are two: the other branch
+    adds pi to the first and last angle and turns the middle one b into pi - b, so staying on a branch
+    costs `stay` and changing it `switch` whichever branch the track is on. Each step then keeps or
+    swaps the branch, and the chain is a running parity. Only near a tie, where rounding could decide,
+    are the four distances computed as the general solution computes them.
+    """
+    (i, j, k), _ = euler_axes(order)
+    time_count, track_count, _ = euler.shape
+    angles = np.moveaxis(euler, -1, 0)  # (3, T, n) strided: only read a few times, not worth a copy
+    delta = np.subtract(angles[:, 1:], angles[:, :-1])  # (3, T - 1, n): the steps on the given branch
+    # each axis' shortest way round: |delta| <= 2 pi here, so it is min(|delta|, 2 pi - |delta|)
+    size = np.abs(delta)
+    folded = np.subtract(_TWO_PI, size)
+    np.minimum(size, folded, out=size)
+    stay = size[0] + size[1]
+    stay += size[2]
+    middle_sum = np.add(angles[j, 1:], angles[j, :-1])
+    switch = np.add(size[i], size[k], out=folded[0])
+    np.subtract(_TWO_PI, switch, out=switch)
+    switch += np.abs(_wrap_angle(np.subtract(np.pi, middle_sum, out=middle_sum)))
+    swaps = np.empty((time_count, track_count), dtype=bool)  # swaps[t]: sample t changes branch
+    np.less(switch, stay, out=swaps[1:])
+    stay -= switch
+    near_tie = np.abs(stay, out=stay) <= _NEAR_TIE
+    if reference is None:
+        first_state = np.zeros(track_count, dtype=bool)
+    else:
+        first_branches = np.stack([angles[:, 0], _other_branch(angles[:, 0], order)])  # (2, 3, n)
+        to_reference = _l1_turn_distance(first_branches.transpose(0, 2, 1), reference)
+        first_state = to_reference[1] < to_reference[0]
+    if near_tie.any():
+        use_other = _chain_states(*_exact_branch_maps(euler, order, swaps, near_tie), first_state)
+    else:
+        swaps[0] = first_state
+        use_other = np.logical_xor.accumulate(swaps, axis=0)
+
+    # Whole turns: each step is the shortest way round, added up from the first sample.
+    if use_other.any():
+        chosen = np.where(use_other, _other_branch(angles, order), angles)
+        steps = np.subtract(chosen[:, 1:], chosen[:, :-1], out=delta)
+    else:  # every sample keeps the given branch
+        chosen, steps = angles, delta
+    turns = np.divide(steps, _TWO_PI, out=folded)
+    np.rint(turns, out=turns)
+    turns *= _TWO_PI
+    steps -= turns  # as _wrap_angle
+    np.cumsum(steps, axis=1, out=steps)
+    start = chosen[:, 0]
+    if reference is not None:
+        start = reference.T + _wrap_angle(start - reference.T)
+    result, result_components = _new_track(time_count, track_count, 3)
+    for component, (track, first) in enumerate(zip(result_components, start)):
+        np.add(first, steps[component], out=track[1:])
+        track[0] = first
+    return result
+
+
+def _other_branch(angles, order):
+    """euler_other_branch of component-first angles (3, ...): the same numbers in fewer numpy calls."""
+    (_, j, _), _ = euler_axes(order)
+    other = np.add(angles, np.pi)
+    np.subtract(np.pi, angles[j], out=other[j])
+    return _wrap_angle(other)
+
+
+def _exact_branch_maps(euler, order, swaps, near_tie):
+    """The branch maps of a chain of steps (T, n) that swap or keep the branch, exact at near ties.
+
+    Returns next_if_0 and next_if_1 for _chain_states: `swaps` where stay and switch are clearly apart,
+    and at the near ties (T - 1, n) the comparisons of _euler_continuous_general, which may send both
+    branches to one.
+    """
+    next_if_0, next_if_1 = swaps.copy(), ~swaps
+    later, track = np.nonzero(near_tie)
+    later += 1
+    current, previous = euler[later, track], euler[later - 1, track]
+    current_other, previous_other = euler_other_branch(current, order), euler_other_branch(previous, order)
+    next_if_0[later, track] = (_l1_turn_distance(current_other, previous)
+                               < _l1_turn_distance(current, previous))
+    next_if_1[later, track] = (_l1_turn_distance(current_other, previous_other)
+                               < _l1_turn_distance(current, previous_other))
+    return next_if_0, next_if_1
+
+
+def _euler_continuous_general(euler, order, reference):
+    """euler_continuous of any tracks (T, n, 3), reference (n, 3) or None: at exact gimbal lock too."""
     other = euler_other_branch(euler, order)
-    branches = np.stack([euler, other])  # (2, T, ..., 3)
+    branches = np.stack([euler, other])  # (2, T, n, 3)
     locked = _is_locked(euler, order)
 
     # The branch choice chains over samples that are not locked; a locked sample has one rotation
@@ -194,7 +440,6 @@ def euler_continuous(euler, order, reference=None):
     if reference is None:
         first_state = np.zeros(euler.shape[1:-1], dtype=bool)
     else:
-        reference = np.broadcast_to(as_array(reference, (3,), "reference Euler angles"), euler.shape[1:])
         first_state = _l1_turn_distance(other[0], reference) < _l1_turn_distance(euler[0], reference)
     # A free sample without a free predecessor starts the chain afresh from its own best branch.
     starts = free & ~has_previous
@@ -228,6 +473,8 @@ def euler_continuous(euler, order, reference=None):
     steps = _wrap_angle(np.diff(chosen, axis=0))
     return np.concatenate([start, start + np.cumsum(steps, axis=0)], axis=0)
 
+
+# --- quaternions -----------------------------------------------------------------------------------
 
 def quaternion_compatible(q, reference):
     """Each quaternion, negated where that brings it into its reference's hemisphere.
@@ -267,19 +514,39 @@ def quaternion_continuous(q, reference=None):
     flipped : ndarray of bool, shape (T, ...)
         Which samples were negated.
     """
-    q = as_unit_quaternions(q)
+    q = as_array(q, (4,), "quaternions")
     if q.ndim < 2:
+        as_unit_quaternions(q)  # a zero quaternion is refused first
         raise ValueError(f"quaternions of a track must have shape (T, ..., 4), got shape {q.shape}")
-    crossings = np.empty(q.shape[:-1], dtype=bool)
-    crossings[1:] = (q[1:] * q[:-1]).sum(axis=-1) < 0.0
-    if reference is None:
-        crossings[0] = False
-    else:
-        reference = as_array(reference, (4,), "reference quaternions")
-        crossings[0] = (q[0] * reference).sum(axis=-1) < 0.0
-    flipped = np.cumsum(crossings, axis=0) % 2 == 1
-    return np.where(flipped[..., None], -q, q), flipped
+    if reference is not None:
+        reference = _reference_rows(reference, q.shape[1:], "reference quaternions", q)
+    rows = q.reshape(q.shape[0], _track_count(q), 4)
+    continuous, flipped = _by_track_blocks(_unit_quaternion_continuous, rows, reference, q)
+    return continuous.reshape(q.shape), flipped.reshape(q.shape[:-1])
 
+
+def _unit_quaternion_continuous(rows, reference, q):
+    """quaternion_continuous of rows (T, m, 4) of the validated track `q`, reference rows or None."""
+    return _quaternion_continuous(_unit_quaternion_components(rows, q), reference)
+
+
+def _quaternion_continuous(q, reference):
+    """quaternion_continuous of unit components (4, T, n), reference rows (n, 4) or None.
+
+    Returns the track (T, n, 4) and which samples were negated (T, n).
+    """
+    crossings = np.empty(q.shape[1:], dtype=bool)
+    np.less(_sum_of_products(q[:, 1:], q[:, :-1]), 0.0, out=crossings[1:])
+    crossings[0] = False if reference is None else _sum_of_products(q[:, 0], reference.T) < 0.0
+    flipped = np.logical_xor.accumulate(crossings, axis=0)
+    sign = np.where(flipped, -1.0, 1.0)  # negation is exact
+    result, result_components = _new_track(q.shape[1], q.shape[2], 4)
+    for component, track in enumerate(result_components):
+        np.multiply(q[component], sign, out=track)
+    return result, flipped
+
+
+# --- axis-angle ------------------------------------------------------------------------------------
 
 def axis_angle_compatible(axis_angle, reference):
     """For each sample, the stored axis-angle of the same rotation closest to its reference.
@@ -342,34 +609,67 @@ def axis_angle_continuous(axis_angle, reference=None):
     if axis_angle.ndim < 2:
         raise ValueError(f"axis-angle rotations of a track must have shape (T, ..., 4), "
                          f"got shape {axis_angle.shape}")
-    axis_angle_to_quaternion(axis_angle)  # refuses zero axes and non-finite values with their index
-    angle = axis_angle[..., 0]
-    axis = axis_angle[..., 1:] / np.linalg.norm(axis_angle[..., 1:], axis=-1, keepdims=True)
-    # Samples at a whole turn carry no axis: give them the axis of the last sample that has one.
-    has_axis = np.abs(np.sin(0.5 * angle)) > 1e-9
-    source = _forward_fill_index(has_axis)
-    first_with_axis = np.argmax(has_axis, axis=0)
-    source = np.where(source >= 0, source, first_with_axis)
-    axis = np.where(has_axis[..., None], axis, np.take_along_axis(axis, source[..., None], axis=0))
+    # refuses zero axes with their index, as axis_angle_to_quaternion does (values are finite)
+    axis = as_unit_vectors(axis_angle[..., 1:], "zero rotation axis")
     if reference is not None:
-        reference = np.broadcast_to(as_array(reference, (4,), "reference axis-angle"), axis_angle.shape[1:])
+        reference = _reference_rows(reference, axis_angle.shape[1:], "reference axis-angle")
+    rows = np.concatenate([axis_angle[..., :1], axis], axis=-1).reshape(
+        axis_angle.shape[0], _track_count(axis_angle), 4)
+    return _by_track_blocks(_axis_angle_rows_continuous, rows, reference).reshape(axis_angle.shape)
+
+
+def _axis_angle_rows_continuous(rows, reference):
+    """axis_angle_continuous of rows (T, m, 4) with unit axes, reference rows (m, 4) or None."""
+    components = _components(rows)
+    return _axis_angle_continuous(components[0], components[1:], reference)
+
+
+def _has_axis(angle):
+    """|sin(angle / 2)| > 1e-9: the angle is not a whole number of turns, and the axis matters."""
+    half = np.abs(0.5 * angle)
+    # |sin(x)| >= 6e-7 wherever 1e-6 <= |x| <= pi - 1e-6, and sin is slow: take it only elsewhere
+    uncertain = (half < 1e-6) | (half > np.pi - 1e-6)
+    has_axis = np.ones(angle.shape, dtype=bool)
+    if uncertain.any():
+        has_axis[uncertain] = np.abs(np.sin(0.5 * angle[uncertain])) > 1e-9
+    return has_axis
+
+
+def _axis_angle_continuous(angle, axis, reference):
+    """axis_angle_continuous of angles (T, n), unit axes (3, T, n), reference rows (n, 4) or None.
+
+    Returns (T, n, 4).
+    """
+    # Samples at a whole turn carry no axis: give them the axis of the last sample that has one.
+    has_axis = _has_axis(angle)
+    if not has_axis.all():
+        source = _forward_fill_index(has_axis)
+        first_with_axis = np.argmax(has_axis, axis=0)
+        source = np.where(source >= 0, source, first_with_axis)
+        axis = np.where(has_axis, axis, np.take_along_axis(axis, source[None], axis=1))
     crossings = np.empty(angle.shape, dtype=bool)
-    crossings[1:] = (axis[1:] * axis[:-1]).sum(axis=-1) < 0.0
-    crossings[0] = False if reference is None else (axis[0] * reference[..., 1:]).sum(axis=-1) < 0.0
-    negate = np.cumsum(crossings, axis=0) % 2 == 1
-    sign = np.where(negate, -1.0, 1.0)
-    axis = axis * sign[..., None]
+    np.less(_sum_of_products(axis[:, 1:], axis[:, :-1]), 0.0, out=crossings[1:])
+    crossings[0] = False if reference is None else _sum_of_products(axis[:, 0], reference.T[1:]) < 0.0
+    sign = np.where(np.logical_xor.accumulate(crossings, axis=0), -1.0, 1.0)
+    result, result_components = _new_track(angle.shape[0], angle.shape[1], 4)
+    for component, track in enumerate(result_components[1:]):
+        np.multiply(axis[component], sign, out=track)
     angle = angle * sign
     # Angles are periodic with 2 pi only together with the axis: unwrap them by whole turns.
     if reference is None:
-        start = angle[:1]
+        start = angle[0]
     else:
-        start = (reference[..., 0] + _wrap_angle(angle[0] - reference[..., 0]))[None]
+        start = reference[:, 0] + _wrap_angle(angle[0] - reference[:, 0])
     steps = _wrap_angle(np.diff(angle, axis=0))
-    angle = np.concatenate([start, start + np.cumsum(steps, axis=0)], axis=0)
-    return np.concatenate([angle[..., None], axis], axis=-1)
+    np.cumsum(steps, axis=0, out=steps)
+    np.add(start, steps, out=result_components[0][1:])
+    result_components[0][0] = start
+    return result
 
 
+# --- any mode --------------------------------------------------------------------------------------
+
+_REFERENCE_NAMES = {"QUATERNION": "reference quaternions", "AXIS_ANGLE": "reference axis-angle"}
 
 
 def continuous_track(q, mode, reference=None):
@@ -396,14 +696,38 @@ def continuous_track(q, mode, reference=None):
     ndarray, shape (T, ..., 3) or (T, ..., 4)
     """
     check_mode(mode)
-    q = as_unit_quaternions(q)
+    q = as_array(q, (4,), "quaternions")
+    if q.ndim < 2:  # not a track: refused by the function for the mode, with its message
+        q = as_unit_quaternions(q)
+        if mode == "QUATERNION":
+            return quaternion_continuous(q, reference)[0]
+        if mode == "AXIS_ANGLE":
+            return axis_angle_continuous(from_quaternion(q, mode), reference)
+        return euler_continuous(from_quaternion(q, mode), mode, reference)
+    if q.shape[0] == 0:
+        raise ValueError("a track needs at least one sample; got none")
+    size = rotation_size(mode)
+    if reference is not None:
+        reference = _reference_rows(reference, q.shape[1:-1] + (size,),
+                                    _REFERENCE_NAMES.get(mode, "reference Euler angles"), q)
+    rows = q.reshape(q.shape[0], _track_count(q), 4)
+    return _by_track_blocks(_continuous_rows, rows, reference, mode, q).reshape(q.shape[:-1] + (size,))
+
+
+def _continuous_rows(rows, reference, mode, q):
+    """continuous_track of rows (T, m, 4) of the validated track `q`, reference rows (m, c) or None."""
+    unit = _unit_quaternion_components(rows, q)  # (4, T, m)
+    # These tracks are quaternion_continuous and axis_angle_continuous of the converted track, and those
+    # normalize their input again: a unit vector normalized again changes in its last bit in about a
+    # third of the samples, so the second normalization stays, for the same numbers.
     if mode == "QUATERNION":
-        if reference is None:
-            reference = np.where(q[:1, ..., :1] < 0.0, -q[:1], q[:1])[0]
-        return quaternion_continuous(q, reference)[0]
+        if reference is None:  # the principal form of the first sample, w >= 0
+            reference = (unit[:, 0] * np.where(unit[0, 0] < 0.0, -1.0, 1.0)).T
+        return _quaternion_continuous(_normalized(unit), reference)[0]
     if mode == "AXIS_ANGLE":
-        return axis_angle_continuous(from_quaternion(q, mode), reference)
-    return euler_continuous(from_quaternion(q, mode), mode, reference)
+        axis_angle = _components(quaternion_to_axis_angle(np.moveaxis(unit, 0, -1)))
+        return _axis_angle_continuous(axis_angle[0], _normalized(axis_angle[1:]), reference)
+    return _euler_continuous(quaternion_to_euler(np.moveaxis(unit, 0, -1), mode), reference, mode)
 
 
 __all__ = ["euler_compatible", "euler_continuous", "quaternion_compatible", "quaternion_continuous",
