@@ -29,6 +29,7 @@ import numpy as np
 from . import animio, rotmath
 from .checks import plural as _plural, some_names as _names
 from .animio.keys_edit import keyed_frames_of, read_rotation_coordinates, sample_rotation
+from .rotmath.diagnostics import _gimbal_analysis_of_euler
 
 DEFAULT_THRESHOLD_DEG = 10.0
 DEFAULT_GIMBAL_ORDER = "XYZ"
@@ -407,23 +408,27 @@ def _find_everything(pending, options):
     sample_counts = np.array([len(frames) for _, frames, _, _, _ in pending], dtype=np.int64)
     sample_starts = np.concatenate([[0], np.cumsum(sample_counts)[:-1]]).astype(np.int64)
     samples_of_mode = {}  # mode -> (its members, their samples concatenated)
-    quaternions_of_mode = []
     for mode in dict.fromkeys(modes):
         members = [n for n, m in enumerate(modes) if m == mode]
-        samples = np.concatenate([pending[n][2] for n in members])
-        quaternions_of_mode.append(samples if mode == "QUATERNION" else rotmath.to_quaternion(samples, mode))
-        samples_of_mode[mode] = members, samples
-    # One mode (the usual case) needs no second copy.
-    quaternions = (quaternions_of_mode[0] if len(quaternions_of_mode) == 1
-                   else np.concatenate(quaternions_of_mode))
-
-    found = rotmath.gimbal_analysis(quaternions, threshold, sample_starts,
-                                    [result.gimbal_order for result, *_ in pending])
-    worst, in_lock, best = found.worst_margin_deg, found.samples_in_lock, found.best
+        samples_of_mode[mode] = members, np.concatenate([pending[n][2] for n in members])
+    region_orders = [result.gimbal_order for result, *_ in pending]
+    if len(samples_of_mode) == 1 and modes[0] in rotmath.EULER_ORDERS:
+        # One Euler mode (the usual case): converted to quaternions chunk by chunk inside the analysis,
+        # the same bits as through to_quaternion. The samples are finite (checked target by target).
+        found = _gimbal_analysis_of_euler(samples_of_mode[modes[0]][1], modes[0], threshold, sample_starts,
+                                          region_orders)
+    else:
+        quaternions = [samples if mode == "QUATERNION" else rotmath.to_quaternion(samples, mode)
+                       for mode, (_, samples) in samples_of_mode.items()]
+        # One mode needs no second copy.
+        quaternions = quaternions[0] if len(quaternions) == 1 else np.concatenate(quaternions)
+        found = rotmath.gimbal_analysis(quaternions, threshold, sample_starts, region_orders)
+    # Python floats and ints, target by target (the values float() and int() give).
+    worst, in_lock, best = found.worst_margin_deg.T.tolist(), found.samples_in_lock.T.tolist(), found.best.tolist()
     for n, (result, *_rest) in enumerate(pending):
-        scores = [OrderScore(order, float(worst[row, n]), int(in_lock[row, n]))
-                  for row, order in enumerate(rotmath.EULER_ORDERS)]
-        result.best_order = rotmath.EULER_ORDERS[int(best[n])]
+        scores = [OrderScore(order, margin, frames_in_lock)
+                  for order, margin, frames_in_lock in zip(rotmath.EULER_ORDERS, worst[n], in_lock[n])]
+        result.best_order = rotmath.EULER_ORDERS[best[n]]
         # A ranking reads best first: the best order (by rotmath's tie rule), then most margin.
         result.order_ranking = sorted(scores, key=lambda score: (
             score.order != result.best_order, -score.worst_margin_deg, score.frames_in_lock,
@@ -446,16 +451,24 @@ def _find_everything(pending, options):
         else:
             keys, key_starts, _ = _concatenated([_at_keys(pending[n][2], pending[n][3]) for n in members],
                                                 4 if mode == "QUATERNION" else 3)
-        key_frames = np.concatenate([_at_keys(pending[n][1], pending[n][3]) for n in members])
         if len(keys) < 2:
             continue
+        key_frames_of_member = {}  # the keyed frames of the members with findings, looked up once each
+
+        def frames_of_step(member, index):
+            """The frames before and at key `index` of the concatenation, a key of `member` (not its first)."""
+            if member not in key_frames_of_member:
+                n = members[member]
+                key_frames_of_member[member] = _at_keys(pending[n][1], pending[n][3])
+            frames, position = key_frames_of_member[member], index - int(key_starts[member])
+            return float(frames[position - 1]), float(frames[position])
+
         if mode == "QUATERNION":
             later = np.flatnonzero(rotmath.quaternion_sign_flips(keys))
             later = later[~np.isin(later, key_starts)]
             owner = np.searchsorted(key_starts, later, side="right") - 1
             for member, index in zip(owner.tolist(), later.tolist()):
-                pending[members[member]][0].quaternion_flips.append(
-                    QuaternionFlip(float(key_frames[index - 1]), float(key_frames[index])))
+                pending[members[member]][0].quaternion_flips.append(QuaternionFlip(*frames_of_step(member, index)))
         else:
             found = rotmath.euler_discontinuities(keys, mode)
             keep = ~np.isin(found.index, key_starts)
@@ -464,5 +477,4 @@ def _find_everything(pending, options):
                     owner.tolist(), found.index[keep].tolist(), found.channel[keep].tolist(),
                     found.jump_deg[keep].tolist(), found.branch_flip[keep].tolist()):
                 pending[members[member]][0].euler_discontinuities.append(EulerDiscontinuity(
-                    float(key_frames[index - 1]), float(key_frames[index]), channel, jump,
-                    "BRANCH_FLIP" if branch else "WRAP"))
+                    *frames_of_step(member, index), channel, jump, "BRANCH_FLIP" if branch else "WRAP"))

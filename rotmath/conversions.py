@@ -181,36 +181,60 @@ def euler_to_quaternion(euler, order):
         quick_sum = euler.sum() if euler.ndim and euler.shape[-1] == 3 else np.nan
     if not np.isfinite(quick_sum):
         euler = as_array(euler, (3,), "Euler angles")
-    order_axes = euler_axes(order)
     rows = euler.reshape(-1, 3)
     q = np.empty((rows.shape[0], 4))
-    # Blocks of a few thousand rows keep the temporaries in cache: about 20% faster than one pass.
-    for start in range(0, rows.shape[0], _EULER_BLOCK_ROWS):
-        block = slice(start, start + _EULER_BLOCK_ROWS)
-        _euler_rows_to_quaternion(rows[block], order_axes, q[block])
+    _euler_rows_to_quaternion(rows, euler_axes(order), q.T)
     return q.reshape(euler.shape[:-1] + (4,))
 
 
-# Rows per block of euler_to_quaternion (see there).
-_EULER_BLOCK_ROWS = 4096
+# Rows per block of _euler_rows_to_quaternion: its fifteen working rows of this length stay in a
+# core's cache, and the per-block overhead is spread over enough rows.
+_EULER_BLOCK_ROWS = 8192
+# Working rows of a block of _euler_rows_to_quaternion.
+_EULER_SCRATCH_ROWS = 15
 
 
-def _euler_rows_to_quaternion(euler, order_axes, out):
-    """euler_to_quaternion of finite angles of shape (n, 3), written into `out`, shape (n, 4)."""
+def _euler_rows_to_quaternion(euler, order_axes, out, scratch=None):
+    """Quaternions of finite angles `euler`, shape (n, 3), written into `out`, shape (4, n), any strides.
+
+    Worked out a block of rows at a time, component first: each block's angles are copied into
+    contiguous rows of x, y and z, so that every operation below runs on contiguous rows that stay
+    in cache, in buffers reused from block to block. `scratch` may lend those buffers: a contiguous
+    float64 array of at least ``_EULER_SCRATCH_ROWS * min(n, _EULER_BLOCK_ROWS)`` elements.
+    """
     (i, j, k), parity = order_axes
-    half = 0.5 * euler
-    cos_h, sin_h = np.cos(half), np.sin(half)
-    ca, sa = cos_h[:, i], sin_h[:, i]
-    cb, sb = cos_h[:, j], sin_h[:, j]
-    cc, sc = cos_h[:, k], sin_h[:, k]
-    # q = q_k(c) * q_j(b) * q_i(a), multiplied out once; `parity` carries the cross products. Each
-    # triple product is (first two) * third, so the four pairs below are shared bit for bit.
-    cc_cb, sc_sb, cc_sb, sc_cb = cc * cb, sc * sb, cc * sb, sc * cb
+    count = euler.shape[0]
+    size = min(count, _EULER_BLOCK_ROWS)
+    if scratch is None:
+        scratch = np.empty(_EULER_SCRATCH_ROWS * size)
+    else:
+        scratch = scratch.reshape(-1)
     plus, minus = (np.add, np.subtract) if parity > 0 else (np.subtract, np.add)
-    plus(cc_cb * ca, sc_sb * sa, out=out[:, 0])
-    minus(cc_cb * sa, sc_sb * ca, out=out[:, 1 + i])
-    plus(cc_sb * ca, sc_cb * sa, out=out[:, 1 + j])
-    minus(sc_cb * ca, cc_sb * sa, out=out[:, 1 + k])
+    for start in range(0, count, _EULER_BLOCK_ROWS):
+        stop = min(start + _EULER_BLOCK_ROWS, count)
+        n = stop - start
+        rows = scratch[:_EULER_SCRATCH_ROWS * n].reshape(_EULER_SCRATCH_ROWS, n)
+        half, cos_h, sin_h = rows[0:3], rows[3:6], rows[6:9]
+        cc_cb, sc_sb, cc_sb, sc_cb, first, second = rows[9:15]
+        np.multiply(euler[start:stop].T, 0.5, out=half)
+        np.cos(half, out=cos_h)
+        np.sin(half, out=sin_h)
+        ca, sa = cos_h[i], sin_h[i]
+        cb, sb = cos_h[j], sin_h[j]
+        cc, sc = cos_h[k], sin_h[k]
+        # q = q_k(c) * q_j(b) * q_i(a), multiplied out once; `parity` carries the cross products. Each
+        # triple product is (first two) * third, so the four pairs below are shared bit for bit.
+        np.multiply(cc, cb, out=cc_cb)
+        np.multiply(sc, sb, out=sc_sb)
+        np.multiply(cc, sb, out=cc_sb)
+        np.multiply(sc, cb, out=sc_cb)
+        plus(np.multiply(cc_cb, ca, out=first), np.multiply(sc_sb, sa, out=second), out=out[0, start:stop])
+        minus(np.multiply(cc_cb, sa, out=first), np.multiply(sc_sb, ca, out=second),
+              out=out[1 + i, start:stop])
+        plus(np.multiply(cc_sb, ca, out=first), np.multiply(sc_cb, sa, out=second),
+             out=out[1 + j, start:stop])
+        minus(np.multiply(sc_cb, ca, out=first), np.multiply(cc_sb, sa, out=second),
+              out=out[1 + k, start:stop])
 
 
 def quaternion_to_euler(q, order):

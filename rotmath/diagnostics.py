@@ -34,7 +34,10 @@ from typing import NamedTuple
 import numpy as np
 
 from ._checks import EULER_ORDERS, as_array, check_order
-from .conversions import _wrap_angle, euler_axes, euler_other_branch
+from .conversions import (
+    _EULER_SCRATCH_ROWS, _euler_rows_to_quaternion, _wrap_angle, euler_axes, euler_other_branch,
+    euler_to_quaternion,
+)
 
 #: How much smaller, in degrees, the summed channel step to the other Euler branch must be than the
 #: step to the stored branch for a sample to count as a branch flip (see the module docstring).
@@ -152,13 +155,17 @@ def _runs_of_indices(inside, starts):
 
 
 def _regions_from_runs(margin, run_start, run_end, starts):
-    """GimbalRegions of the given runs, with the minimum of `margin` (shape (N,)) over each."""
+    """GimbalRegions of the given runs, with the minimum of `margin` over each.
+
+    `margin` is the margin of every sample, shape (N,), or a function that gives the margins of the
+    samples it is given (indices of samples inside the runs).
+    """
     if run_start.size == 0:
         empty = np.zeros(0, dtype=np.int64)
         return GimbalRegions(empty, empty.copy(), empty.copy(), np.zeros(0), empty.copy())
     lengths = run_end - run_start + 1
     members = np.repeat(run_start - np.concatenate([[0], np.cumsum(lengths)[:-1]]), lengths) + np.arange(lengths.sum())
-    packed = margin[members]
+    packed = margin(members) if callable(margin) else margin[members]
     packed_start = np.concatenate([[0], np.cumsum(lengths)[:-1]])
     min_margin = np.minimum.reduceat(packed, packed_start)
     at_minimum = np.flatnonzero(packed == np.repeat(min_margin, lengths))
@@ -479,6 +486,13 @@ class GimbalAnalysis(NamedTuple):
 # Samples per chunk of gimbal_analysis: its (6, n) working arrays then fit in a core's cache.
 _GIMBAL_CHUNK_SAMPLES = 8192
 
+# The order (index into EULER_ORDERS) of each row of gimbal_analysis' sines: rows 0-2 are
+# w q_j - q_i q_k for middle axis j = x, y, z (the even orders), rows 3-5 w q_j + q_i q_k (the odd ones).
+_SINE_ROW_ORDERS = np.array([
+    next(row for row, order in enumerate(EULER_ORDERS)
+         if euler_axes(order)[0][1] == j and (euler_axes(order)[1] < 0) == add)
+    for add in (False, True) for j in range(3)])
+
 
 def _track_chunks(starts, count, samples_per_chunk):
     """Consecutive whole tracks of about `samples_per_chunk` samples together (at least one each).
@@ -536,6 +550,60 @@ def gimbal_analysis(q, threshold_deg, segment_starts=None, region_orders=None):
         _as_rotation_quaternions(q)  # bad quaternions are named first, before bad tracks
         raise
 
+    # Component-first samples (a transposed view of a (4, N) array) are read in place; otherwise each
+    # chunk's w, x, y, z are copied into contiguous rows first.
+    by_component = q.T if q.T.flags.c_contiguous else None
+
+    def chunk_components(first, last, buffer, scratch):
+        if by_component is not None:
+            return by_component[:, first:last]
+        chunk = buffer[:, :last - first]
+        chunk[...] = q[first:last].T
+        return chunk
+
+    return _gimbal_analysis(q.shape[0], chunk_components, lambda samples: q[samples],
+                            lambda: _as_rotation_quaternions(q), threshold, starts, region_orders)
+
+
+def _gimbal_analysis_of_euler(euler, order, threshold_deg, segment_starts, region_orders):
+    """``gimbal_analysis(euler_to_quaternion(euler, order), ...)`` of finite angles of shape (N, 3).
+
+    The same result, bit for bit, without the (N, 4) quaternions: each chunk of samples is converted
+    into the analysis' own buffer (while it is in cache) and the few samples near lock again.
+    """
+    threshold = _check_threshold(threshold_deg)
+    order_axes = euler_axes(order)
+    starts = _segment_starts(segment_starts, euler.shape[0])
+    region_orders = tuple(region_orders)
+    if len(region_orders) != starts.size:
+        raise ValueError(f"{starts.size} tracks but {len(region_orders)} region orders were given")
+    for region_order in set(region_orders):
+        check_order(region_order)
+
+    def chunk_components(first, last, buffer, scratch):
+        chunk = buffer[:, :last - first]
+        _euler_rows_to_quaternion(euler[first:last], order_axes, chunk, scratch)
+        return chunk
+
+    def no_check():
+        raise AssertionError("quaternions of finite Euler angles have a finite, non-zero length")
+
+    return _gimbal_analysis(euler.shape[0], chunk_components,
+                            lambda samples: euler_to_quaternion(euler[samples], order), no_check, threshold,
+                            starts, region_orders)
+
+
+def _gimbal_analysis(count, chunk_components, quaternions_at, check_quaternions, threshold, starts,
+                     region_orders):
+    """The work of gimbal_analysis on `count` samples given chunk by chunk.
+
+    ``chunk_components(first, last, buffer, scratch)`` returns the samples first:last component
+    first, shape (4, last - first), possibly written into `buffer` (shape (4, at least last - first)),
+    with `scratch` for its working rows (see _euler_rows_to_quaternion);
+    ``quaternions_at(samples)`` returns the quaternions of some samples, shape (n, 4);
+    ``check_quaternions()`` raises the error of bad quaternions (called when a chunk holds one).
+    """
+
     # |sin(middle angle)| = |2 (w q_j - parity q_i q_k)| / |q|^2 in each order. Orders come in pairs
     # with one middle axis j and opposite parities (XYZ and ZYX share Y): per middle axis, w q_j and
     # the product of the other two components give both orders' sines, one the difference, one the
@@ -545,63 +613,77 @@ def gimbal_analysis(q, threshold_deg, segment_starts=None, region_orders=None):
     # Screening bound for exact margins: a little looser than the threshold itself, so the samples it
     # lets through include every one in lock. They are few: counts and regions come from them alone.
     cos_screen = np.cos(np.radians(min(threshold + 0.01, 90.0))) - 1e-9
-    middle_of_row = [euler_axes(order)[0][1] for order in EULER_ORDERS]
-    add_for_row = [euler_axes(order)[1] < 0 for order in EULER_ORDERS]
     largest = np.empty((len(EULER_ORDERS), starts.size))
     screened = []  # per chunk: (order row, sample, sine) of the sines that pass the screen
-    chunks = _track_chunks(starts, q.shape[0], _GIMBAL_CHUNK_SAMPLES)
+    chunks = _track_chunks(starts, count, _GIMBAL_CHUNK_SAMPLES)
     buffer_size = max(last - first for first, last, _, _ in chunks)
-    components = np.empty((4, buffer_size))  # the chunk's w, x, y, z, each contiguous
+    components = np.empty((4, buffer_size))  # the chunk's w, x, y, z, each contiguous (if not read in place)
     norm_squared = np.empty(buffer_size)
-    w_times_middle = np.empty((3, buffer_size))  # row j: w q_j
-    other_two = np.empty((3, buffer_size))  # row j: the product of the two components other than q_j
-    sines_buffer = np.empty((len(EULER_ORDERS), buffer_size))
+    # Working rows, lent to chunk_components first (one allocation, reused: it stays in cache):
+    # rows 0-5 of `products` hold w q_j for j = x, y, z, then the product of the two components other
+    # than q_j; the sines, in _SINE_ROW_ORDERS, are rows 0-2 w q_j - q_i q_k, rows 3-5 w q_j + q_i q_k.
+    work = np.empty(max(12, _EULER_SCRATCH_ROWS) * buffer_size)
+    products = work[:6 * buffer_size].reshape(6, buffer_size)
+    sines_buffer = work[6 * buffer_size:12 * buffer_size].reshape(6, buffer_size)
     for first, last, first_track, end_track in chunks:
         n = last - first
-        chunk = components[:, :n]
-        chunk[...] = q[first:last].T
+        chunk = chunk_components(first, last, components, work)
         np.einsum("cn,cn->n", chunk, chunk, out=norm_squared[:n])  # w^2 + x^2 + y^2 + z^2, in that order
         # |q|^2 is finite and non-zero exactly when every component is finite and q is not zero (or
         # when huge components overflowed, which the full check lets through as well): the full
         # check, with its messages, only runs when this quick one fails.
         if not (np.isfinite(norm_squared[:n]).all() and norm_squared[:n].all()):
-            _as_rotation_quaternions(q)
+            check_quaternions()
         w, x, y, z = chunk
-        np.multiply(w, chunk[1:], out=w_times_middle[:, :n])
-        np.multiply(y, z, out=other_two[0, :n])
-        np.multiply(x, z, out=other_two[1, :n])
-        np.multiply(x, y, out=other_two[2, :n])
+        product = products[:, :n]
+        np.multiply(w, chunk[1:], out=product[:3])
+        np.multiply(y, z, out=product[3])
+        np.multiply(x, z, out=product[4])
+        np.multiply(x, y, out=product[5])
         sines = sines_buffer[:, :n]
-        for row, (j, add) in enumerate(zip(middle_of_row, add_for_row)):
-            (np.add if add else np.subtract)(w_times_middle[j, :n], other_two[j, :n], out=sines[row])
+        np.subtract(product[:3], product[3:], out=sines[:3])
+        np.add(product[:3], product[3:], out=sines[3:])
         np.abs(sines, out=sines)
         # w q_j - parity q_i q_k is quadratic in q: scaling it by 2 / |q|^2 normalizes it.
         sines *= 2.0 / norm_squared[:n]
-        largest[:, first_track:end_track] = np.maximum.reduceat(sines, starts[first_track:end_track] - first,
-                                                                axis=1)
-        hits = np.flatnonzero(sines >= cos_screen)
-        row, sample = np.divmod(hits, n)
-        screened.append((row, sample + first, sines.reshape(-1)[hits]))
+        chunk_largest = np.maximum.reduceat(sines, starts[first_track:end_track] - first, axis=1)
+        largest[_SINE_ROW_ORDERS, first_track:end_track] = chunk_largest
+        # Only rows where some track's largest sine reaches the screen (or is NaN) can have hits.
+        rows = np.flatnonzero(~(chunk_largest < cos_screen).all(axis=1))
+        if rows.size:
+            candidates = sines[rows]
+            hits = np.flatnonzero(candidates >= cos_screen)
+            row, sample = np.divmod(hits, n)
+            screened.append((_SINE_ROW_ORDERS[rows[row]], sample + first, candidates.reshape(-1)[hits]))
     worst = np.degrees(np.arccos(np.minimum(largest, 1.0)))
-    order_row, sample, sine = (np.concatenate(parts) for parts in zip(*screened))
+    if screened:
+        order_row, sample, sine = (np.concatenate(parts) for parts in zip(*screened))
+    else:
+        order_row, sample, sine = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0)
     track = np.searchsorted(starts, sample, side="right") - 1
     locked = sine >= cos_threshold
     in_lock = np.bincount(order_row[locked] * starts.size + track[locked],
                           minlength=len(EULER_ORDERS) * starts.size).reshape(len(EULER_ORDERS), starts.size)
 
-    # Exact margins for the candidates in their track's region order. Every other sample is beyond
-    # the screening bound, so outside every region: 90 degrees stands for its margin.
-    margin = np.full(q.shape[0], 90.0)
+    # Exact margins for the candidates in their track's region order (each sample is a candidate of
+    # one order at most), kept in sample order. Every other sample is beyond the screening bound, so
+    # outside every region: the regions are cut from the candidates alone.
     region_row = np.array([EULER_ORDERS.index(order) for order in region_orders])
     in_region_order = order_row == region_row[track]
-    for row in np.unique(order_row[in_region_order]).tolist():
-        candidates = sample[in_region_order & (order_row == row)]
-        margin[candidates] = gimbal_margins_by_order(q[candidates], (EULER_ORDERS[row],))[0]
     region_candidates = sample[in_region_order]
-    inside = np.sort(region_candidates[margin[region_candidates] <= threshold])
+    by_sample = np.argsort(region_candidates, kind="stable")
+    region_candidates = region_candidates[by_sample]
+    candidate_margin = np.empty(region_candidates.size)
+    candidate_row = order_row[in_region_order][by_sample]
+    for row in np.unique(candidate_row).tolist():
+        of_row = candidate_row == row
+        candidate_margin[of_row] = gimbal_margins_by_order(quaternions_at(region_candidates[of_row]),
+                                                           (EULER_ORDERS[row],))[0]
+    inside = region_candidates[candidate_margin <= threshold]
     run_start, run_end = _runs_of_indices(inside, starts)
-    return GimbalAnalysis(worst, in_lock, best_euler_order(worst, in_lock),
-                          _regions_from_runs(margin, run_start, run_end, starts))
+    regions = _regions_from_runs(
+        lambda members: candidate_margin[np.searchsorted(region_candidates, members)], run_start, run_end, starts)
+    return GimbalAnalysis(worst, in_lock, best_euler_order(worst, in_lock), regions)
 
 
 def rank_euler_orders(q, threshold_deg):
