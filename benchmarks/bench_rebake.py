@@ -8,7 +8,10 @@ handles), every contender on a freshly built rig:
   frame_start=1, frame_end=1000, step=1, only_selected=True, visual_keying=False, bake_types={'POSE'},
   channel_types={'ROTATION'} (only what we re-bake, which makes it faster, not slower);
 - ours: ``rebake.rebake_targets`` with SLERP, uniform timing, a LINEAR key on every frame (the same
-  density as nla.bake) and, beside it, adaptive at 0.1 degrees.
+  density as nla.bake) and, beside it, adaptive at 0.1 degrees;
+- the bare write a re-bake with a key every frame cannot do without (the 4 curves of every bone
+  rewritten with a LINEAR key on every frame, no maths), whose ratio to nla.bake is the ceiling of
+  that mode.
 
 Times are the best of R runs (``time.perf_counter`` around the call only). Goal: ours (a key every
 frame) at least 10 times faster than nla.bake; the adaptive run is held to the same goal. When a goal
@@ -60,6 +63,23 @@ def ours(adaptive):
     return run
 
 
+def bare_io_dense(obj, names, last_frame):
+    """The write a re-bake with a key every frame cannot do without, and no maths: per bone, the 4
+    quaternion curves rewritten in place with a LINEAR key on every frame (add, co, interpolation,
+    update for the auto handles Blender gives LINEAR keys); the values are the frame numbers."""
+    count = last_frame
+    co = np.repeat(np.arange(1, count + 1, dtype=np.float32), 2)
+    linear = np.full(count, animio.INTERPOLATION_VALUES["LINEAR"], dtype=np.int32)
+    for name in names:
+        for fcurve in animio.rotation_fcurves(animio.RotationTarget(obj, name), 'QUATERNION'):
+            points = fcurve.keyframe_points
+            points.clear()
+            points.add(count)
+            points.foreach_set("co", co)
+            points.foreach_set("interpolation", linear)
+            fcurve.update()
+
+
 def run_contender(rig, function, pose_mode, repeats):
     best, result = math.inf, None
     for _ in range(repeats):
@@ -99,7 +119,8 @@ def main(argv=None):
 
     contenders = [("Blender nla.bake (rotation, every frame)", nla_bake, True),
                   ("ours SLERP, a LINEAR key every frame", ours(False), False),
-                  ("ours SLERP, adaptive 0.1 deg", ours(True), False)]
+                  ("ours SLERP, adaptive 0.1 deg", ours(True), False),
+                  ("bare write of a LINEAR key every frame", bare_io_dense, False)]
     timings, notes = {}, {}
     for label, function, pose_mode in contenders:
         seconds, result = run_contender(rig, function, pose_mode, args.repeats)
@@ -113,6 +134,9 @@ def main(argv=None):
     for label, _, _ in contenders:
         print(f"  {label:<42}{timings[label]:9.3f}{baseline / timings[label]:16.1f}x  {notes.get(label, '')}")
 
+    floor = timings[contenders[3][0]]
+    print(f"  (the bare write alone is {baseline / floor:.0f}x faster than nla.bake: the ceiling of a re-bake "
+          "with a key every frame)")
     failed = []
     for label, adaptive in ((contenders[1][0], False), (contenders[2][0], True)):
         ratio = baseline / timings[label]
