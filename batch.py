@@ -222,6 +222,20 @@ def _version():
         return tomllib.load(stream)["version"]
 
 
+def _edited_file_report(args, out, entries, changed, **counts):
+    """The end of a command that edits one file: save it to `out` if anything changed, and the report.
+
+    `counts` go into the summary between the target count and the worst deviation, in that order.
+    """
+    if changed:
+        save(out, args.quiet)
+        print(f"wrote {out}")
+    report = new_report([{"path": str(args.file), "output": str(out) if changed else None, "targets": entries}])
+    report["summary"] = {"files": 1, "targets": len(entries), **counts,
+                         "worst_deviation_deg": max((e["worst_deviation_deg"] for e in entries), default=0.0)}
+    return report, EXIT_OK
+
+
 def new_report(files):
     import bpy
 
@@ -287,14 +301,7 @@ def _run_convert(args):
                  ("target", "from", "status", "keys before", "keys", "worst deg", "at frame", "note"))
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
-    if result.converted:
-        save(out, args.quiet)
-        print(f"wrote {out}")
-    report = new_report([{"path": str(args.file), "output": str(out) if result.converted else None,
-                          "targets": entries}])
-    report["summary"] = {"files": 1, "targets": len(entries), "converted": len(result.converted),
-                         "worst_deviation_deg": max((e["worst_deviation_deg"] for e in entries), default=0.0)}
-    return report, EXIT_OK
+    return _edited_file_report(args, out, entries, bool(result.converted), converted=len(result.converted))
 
 
 def _analysis_passes(targets, all_actions):
@@ -409,14 +416,8 @@ def _run_fix(args):
             entry.update({"fix": wanted, "rotation_mode": modes[item.label], "problems_fixed": item.problems_fixed,
                           "keys_changed": item.keys_changed, "keys_added": item.keys_added})
             entries.append(entry)
-    if changed:
-        save(out, args.quiet)
-        print(f"wrote {out}")
-    report = new_report([{"path": str(args.file), "output": str(out) if changed else None, "targets": entries}])
-    report["summary"] = {"files": 1, "targets": len(entries),
-                         "problems_fixed": sum(e["problems_fixed"] for e in entries),
-                         "worst_deviation_deg": max((e["worst_deviation_deg"] for e in entries), default=0.0)}
-    return report, EXIT_OK
+    return _edited_file_report(args, out, entries, changed,
+                               problems_fixed=sum(e["problems_fixed"] for e in entries))
 
 
 def _run_rebake(args):
@@ -442,14 +443,7 @@ def _run_rebake(args):
     _print_table([(e["object"] + (f" / {e['bone']}" if e["bone"] else ""), e["rotation_mode"], e["status"],
                    e["keys_before"], e["keys"], f"{e['worst_deviation_deg']:.3g}", e["reason"]) for e in entries],
                  ("target", "mode", "status", "keys before", "keys", "worst deg", "note"))
-    if result.rebaked:
-        save(out, args.quiet)
-        print(f"wrote {out}")
-    report = new_report([{"path": str(args.file), "output": str(out) if result.rebaked else None,
-                          "targets": entries}])
-    report["summary"] = {"files": 1, "targets": len(entries), "rebaked": len(result.rebaked),
-                         "worst_deviation_deg": max((e["worst_deviation_deg"] for e in entries), default=0.0)}
-    return report, EXIT_OK
+    return _edited_file_report(args, out, entries, bool(result.rebaked), rebaked=len(result.rebaked))
 
 
 _COMMANDS = {"analyze": _run_analyze, "convert": _run_convert, "fix": _run_fix, "rebake": _run_rebake}
