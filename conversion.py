@@ -224,11 +224,6 @@ def bezier_channels(key_frames, values, left_slope, right_slope, interpolation):
             for c in range(channel_count)]
 
 
-def _evaluated_quaternions(target, mode, frames):
-    """Quaternions of the target's rotation evaluated from its curves of `mode` (rebake uses it)."""
-    return rotmath.to_quaternion(animio.evaluate_rotation(target, frames, mode), mode)
-
-
 def _reference_value(mode):
     """Where a continuous track starts: the Euler triple closest to zero, like ``to_euler()``."""
     return np.zeros(3) if mode in rotmath.EULER_ORDERS else None

@@ -183,8 +183,7 @@ class RebakeReport:
             reasons = "; ".join(f"{r.label}: {r.reason}" for r in others[:3])
             return "Nothing re-baked" + (f" ({reasons})" if reasons else "")
         worst = self.worst
-        count = len(rebaked)
-        line = (f"Re-baked {count} target{'s' * (count != 1)} ({self.options.description}), "
+        line = (f"Re-baked {checks.plural(len(rebaked), 'target')} ({self.options.description}), "
                 f"{sum(r.keys_written for r in rebaked)} keys; worst {worst.worst_deviation_deg:.2g}° "
                 f"from the {self.options.interpolation} path")
         if worst.worst_frame is not None and worst.worst_deviation_deg > 0:

@@ -94,8 +94,9 @@ def assert_stored_is_what_blender_holds(target, mode, stored):
             np.testing.assert_array_equal(keys.handle_right, back["handle_right"], err_msg=where)
 
 
-def recording_writes(monkeypatch, module):
-    """Record every animio.write_rotation_channels call `module` makes: a list of (target, mode, result)."""
+def recording_writes(monkeypatch):
+    """Record every animio.write_rotation_channels call (the library modules call it through the
+    animio package): a list of (target, mode, result)."""
     calls = []
     write = animio.write_rotation_channels
 
@@ -104,7 +105,7 @@ def recording_writes(monkeypatch, module):
         calls.append((target, mode, result))
         return result
 
-    monkeypatch.setattr(module.animio, "write_rotation_channels", recorded)
+    monkeypatch.setattr(animio, "write_rotation_channels", recorded)
     return calls
 
 

@@ -39,7 +39,7 @@ def _angles(before, after):
 @pytest.mark.parametrize("to_mode", MODES)
 def test_every_mode_pair_keeps_the_evaluated_pose(to_mode, method, monkeypatch):
     rig, key_frames = _rig_with_one_bone_per_mode(seed=MODES.index(to_mode))
-    writes = rigs.recording_writes(monkeypatch, conversion)
+    writes = rigs.recording_writes(monkeypatch)
     bones = [rig.pose.bones[mode] for mode in MODES]
     samples = keyplan.dense_frames(key_frames, *FRAMES)
     whole_frames = samples[samples == np.round(samples)]

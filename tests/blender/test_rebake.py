@@ -144,7 +144,7 @@ def test_original_timing_keeps_the_slow_in_and_slow_out(mode):
 
 @pytest.mark.parametrize("mode", ["QUATERNION", "XYZ", "ZXY", "YZX", "AXIS_ANGLE"])
 def test_every_kind_of_target_plays_slerp_in_its_own_mode(mode, monkeypatch):
-    writes = rigs.recording_writes(monkeypatch, rebake)
+    writes = rigs.recording_writes(monkeypatch)
     rig = rigs.new_armature(["Bone"])
     bone = rig.pose.bones["Bone"]
     values = rotmath.continuous_track(np.stack([START, END_170]), mode,
@@ -182,7 +182,7 @@ def test_identical_neighbouring_poses_stay_still():
 
 
 def test_adaptive_writes_fewer_keys_than_dense_for_the_same_tolerance(monkeypatch):
-    writes = rigs.recording_writes(monkeypatch, rebake)
+    writes = rigs.recording_writes(monkeypatch)
     frames = [1, 11, 21, 31, 41, 51, 61]
     rng = np.random.default_rng(7)
     poses = rotmath.to_quaternion(rigs.random_smooth_values("XYZ", len(frames), rng, step_deg=20), "XYZ")
@@ -229,7 +229,7 @@ def test_a_single_key_leaves_the_target_unchanged():
 
 
 def test_a_frame_range_keeps_the_keys_and_the_motion_outside_it(monkeypatch):
-    writes = rigs.recording_writes(monkeypatch, rebake)
+    writes = rigs.recording_writes(monkeypatch)
     frames = [1, 11, 21, 31, 41, 51, 61]
     rng = np.random.default_rng(3)
     poses = rotmath.to_quaternion(rigs.random_smooth_values("XYZ", len(frames), rng, step_deg=40), "XYZ")
