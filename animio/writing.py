@@ -207,17 +207,17 @@ def _validate_keys(keys: CurveKeys, where: str) -> None:
         frames = co[:, 0]
         if not (frames[1:] > frames[:-1]).all():
             raise InvalidKeysError(f"{where}: key frames must be strictly increasing.")
-    checked = []  # arrays shared between fields (one type array for both handles) are checked once
+    checked = []  # an array shared by fields with one rule (a type array for both handles): checked once
     for name, allowed in _PER_KEY_ALLOWED:
         array = getattr(keys, name)
-        if array is None or any(array is done for done in checked):
+        if array is None or any(array is done and allowed == rule for done, rule in checked):
             continue
         array = np.asarray(array)
         if array.shape != (k,):
             raise InvalidKeysError(f"{where}: {name} needs shape ({k},); got {array.shape}.")
         if allowed is not None and not _only_allowed(array, allowed):
             raise InvalidKeysError(f"{where}: {name} holds values outside {sorted(allowed)}.")
-        checked.append(getattr(keys, name))
+        checked.append((getattr(keys, name), allowed))
     for name in ("handle_left", "handle_right"):
         array = getattr(keys, name)
         if array is None or array is keys.co:  # handles at the keys: checked as the keys were
