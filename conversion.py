@@ -189,20 +189,51 @@ def _interpolation_at(keys, frames):
 
 
 def bezier_channels(key_frames, values, left_slope, right_slope, interpolation):
-    """One animio.CurveKeys per channel, with handles along the given slopes.
+    """One animio.CurveKeys per channel, with handles along the given slopes: ``bezier_block`` of
+    one target.
+
+    Parameters
+    ----------
+    key_frames : array_like, shape (K,)
+    values, left_slope, right_slope : array_like, shape (K, C)
+    interpolation : array_like of int, shape (K,)
+    """
+    block = bezier_block(key_frames, np.asarray(values, dtype=np.float64)[None],
+                         np.asarray(left_slope, dtype=np.float64)[None],
+                         np.asarray(right_slope, dtype=np.float64)[None], interpolation)
+    return [block.channel(0, channel) for channel in range(block.co.shape[1])]
+
+
+def bezier_block(key_frames, values, left_slope, right_slope, interpolation):
+    """The keys of many targets' channels with handles along the given slopes, as one animio.KeyBlock.
 
     Handles are ALIGNED where the curve is smooth (one slope, the mean, on both sides) and FREE where
     it has a kink (the slopes on the two sides differ), so that Blender keeps them as written. The
-    handles are those of ``keyplan.hermite_handles``, built here for all channels at once as the
-    float32 (K, 2) arrays the writer passes to Blender.
+    handles are those of ``keyplan.hermite_handles``, built here for all curves at once as the float32
+    arrays the writer passes to Blender.
+
+    Parameters
+    ----------
+    key_frames : array_like, shape (K,) or (T, K)
+        The key frames, the same for every target or per target.
+    values, left_slope, right_slope : array_like, shape (T, K, C)
+    interpolation : array_like of int, shape (K,)
+
+    Returns
+    -------
+    animio.KeyBlock
+        Keys of shape (T, C, K, 2).
     """
-    frames = np.asarray(key_frames, dtype=np.float64)
     values = np.asarray(values, dtype=np.float64)
+    frames = np.broadcast_to(np.asarray(key_frames, dtype=np.float64), values.shape[:2])  # (T, K)
     left_slope = np.asarray(left_slope, dtype=np.float64)
     right_slope = np.asarray(right_slope, dtype=np.float64)
-    gaps = np.diff(frames) if len(frames) > 1 else np.ones(1)
-    before = np.concatenate([gaps[:1], gaps]) / 3.0  # each handle reaches a third of the way
-    after = np.concatenate([gaps, gaps[-1:]]) / 3.0
+    if frames.shape[1] > 1:
+        gaps = np.diff(frames, axis=-1)
+        before = np.concatenate([gaps[:, :1], gaps], axis=1) / 3.0  # each handle reaches a third of the way
+        after = np.concatenate([gaps, gaps[:, -1:]], axis=1) / 3.0
+    else:  # a single key: handles a third of a frame away
+        before = after = np.full(frames.shape, 1.0 / 3.0)
     # np.isclose(left_slope, right_slope, rtol=1e-3, atol=1e-6), for finite slopes. Smooth keys get
     # one slope on both sides, so that their ALIGNED handles are collinear as Blender keeps them.
     smooth = np.abs(left_slope - right_slope) <= 1e-6 + 1e-3 * np.abs(right_slope)
@@ -210,18 +241,17 @@ def bezier_channels(key_frames, values, left_slope, right_slope, interpolation):
         mean = 0.5 * (left_slope + right_slope)
         left_slope, right_slope = np.where(smooth, mean, left_slope), np.where(smooth, mean, right_slope)
     handle_type = np.where(smooth, animio.HANDLE_TYPE_VALUES["ALIGNED"],
-                           animio.HANDLE_TYPE_VALUES["FREE"]).astype(np.int32).T.copy()  # (C, K)
-    interpolation = np.asarray(interpolation, dtype=np.int32)
-    # All channels at once, channel-major, so that each channel's arrays are contiguous views.
-    count, channel_count = values.shape
-    co, handle_left, handle_right = (np.empty((channel_count, count, 2), dtype=np.float32) for _ in range(3))
-    co[:, :, 0], co[:, :, 1] = frames, values.T
-    handle_left[:, :, 0], handle_left[:, :, 1] = frames - before, (values - left_slope * before[:, None]).T
-    handle_right[:, :, 0], handle_right[:, :, 1] = frames + after, (values + right_slope * after[:, None]).T
-    return [animio.CurveKeys(co=co[c], handle_left=handle_left[c], handle_right=handle_right[c],
-                             interpolation=interpolation, handle_left_type=handle_type[c],
-                             handle_right_type=handle_type[c])
-            for c in range(channel_count)]
+                           animio.HANDLE_TYPE_VALUES["FREE"]).astype(np.int32).transpose(0, 2, 1).copy()
+    # Channel-major (T, C, K, 2), so that each curve's arrays are contiguous views.
+    shape = values.shape[:1] + values.shape[2:] + values.shape[1:2] + (2,)
+    co, handle_left, handle_right = (np.empty(shape, dtype=np.float32) for _ in range(3))
+    co[..., 0], co[..., 1] = frames[:, None], values.transpose(0, 2, 1)
+    handle_left[..., 0] = (frames - before)[:, None]
+    handle_left[..., 1] = (values - left_slope * before[:, :, None]).transpose(0, 2, 1)
+    handle_right[..., 0] = (frames + after)[:, None]
+    handle_right[..., 1] = (values + right_slope * after[:, :, None]).transpose(0, 2, 1)
+    return animio.KeyBlock(co, handle_left, handle_right, np.asarray(interpolation, dtype=np.int32),
+                           handle_type, handle_type)
 
 
 def _reference_value(mode):

@@ -361,24 +361,31 @@ def _combined_channels(ours, original, lo, hi, splice_lo, splice_hi):
     return combined
 
 
-def _linear_channels(frames, values, with_handles=True):
-    """LINEAR keys, one animio.CurveKeys per channel, with auto-clamped handles (unused by LINEAR).
-
-    Without `with_handles` the handle positions are left to Blender, which computes auto-clamped
-    handles from the keys alone (``FCurve.update()``) wherever they start.
-    """
+def _linear_channels(frames, values):
+    """LINEAR keys, one animio.CurveKeys per channel, with auto-clamped handles at the keys (unused
+    by LINEAR keys; a spliced boundary key takes its outer handle from the original)."""
     count = len(frames)
     linear = np.full(count, animio.INTERPOLATION_VALUES["LINEAR"], dtype=np.int32)
     auto = np.full(count, animio.HANDLE_TYPE_VALUES["AUTO_CLAMPED"], dtype=np.int32)
     co = np.empty((values.shape[1], count, 2))
     co[:, :, 0] = frames
     co[:, :, 1] = values.T
-    channels = []
-    for channel in range(values.shape[1]):
-        handle = co[channel] if with_handles else None
-        channels.append(animio.CurveKeys(co=co[channel], handle_left=handle, handle_right=handle,
-                                         interpolation=linear, handle_left_type=auto, handle_right_type=auto))
-    return channels
+    return [animio.CurveKeys(co=co[channel], handle_left=co[channel], handle_right=co[channel],
+                             interpolation=linear, handle_left_type=auto, handle_right_type=auto)
+            for channel in range(values.shape[1])]
+
+
+def _linear_block(frames, values):
+    """LINEAR keys of many targets as one animio.KeyBlock, handles left to Blender (auto-clamped,
+    computed by ``FCurve.update()`` from the keys alone; LINEAR keys never use them).
+
+    frames (T, K) and values (T, K, C) give keys of shape (T, C, K, 2).
+    """
+    co = np.empty((values.shape[0], values.shape[2], values.shape[1], 2), dtype=np.float32)
+    co[..., 0] = frames[:, None]
+    co[..., 1] = values.transpose(0, 2, 1)
+    return animio.KeyBlock(co, interpolation=np.full(values.shape[1], animio.INTERPOLATION_VALUES["LINEAR"],
+                                                     dtype=np.int32))
 
 
 def _prepare(target, options, warnings, source=None) -> tuple:
@@ -501,16 +508,45 @@ def _rebake_group(jobs, options, warnings) -> list:
     for job in jobs:
         job.source.detach()  # the original curves are rewritten from here on
 
-    def write(column, indices, slopes=None):
-        job = jobs[column]
+    spliced = [job.lo != job.first or job.hi != job.last for job in jobs]
+
+    def write(columns, first_slopes=None):
+        """Write key_indices[column] of each of `columns`: a spliced job on its own, the others in one
+        block per key count (the writer's numpy work is then done once for many curves).
+        `first_slopes`: the slopes of every job at first_keys, (K, T, C) each, when those are the keys."""
+        blocks = {}
+        for column in columns:
+            if spliced[column]:
+                write_spliced(column)
+            else:
+                blocks.setdefault(len(key_indices[column]), []).append(column)
+        for block_columns in blocks.values():
+            indices = np.stack([key_indices[column] for column in block_columns])  # (M, K)
+            block_values = values[indices, np.array(block_columns)[:, None]]  # (M, K, C)
+            if options.adaptive:
+                if first_slopes is not None:
+                    left_slope, right_slope = (slope.transpose(1, 0, 2)[block_columns] for slope in first_slopes)
+                else:
+                    left_slope, right_slope = (np.stack(side) for side in zip(
+                        *(plan.slopes(column, key_indices[column]) for column in block_columns)))
+                bezier = np.full(indices.shape[1], animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)
+                block = conversion.bezier_block(frames[indices], block_values, left_slope, right_slope, bezier)
+            else:
+                block = _linear_block(frames[indices], block_values)
+            results = animio.write_rotation_block([jobs[column].target for column in block_columns], plan.mode,
+                                                  block, set_mode=False, remove_other_modes=False)
+            for column, result in zip(block_columns, results):
+                stored[column] = result.stored
+
+    def write_spliced(column):
+        job, indices = jobs[column], key_indices[column]
         if options.adaptive:
             bezier = np.full(len(indices), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)
-            left_slope, right_slope = plan.slopes(column, indices) if slopes is None else slopes
+            left_slope, right_slope = plan.slopes(column, indices)
             ours = conversion.bezier_channels(frames[indices], values[indices, column], left_slope,
                                                right_slope, bezier)
         else:
-            ours = _linear_channels(frames[indices], values[indices, column],
-                                    with_handles=job.lo != job.first or job.hi != job.last)
+            ours = _linear_channels(frames[indices], values[indices, column])
         channels = _combined_channels(ours, job.original, job.lo, job.hi, job.lo != job.first,
                                       job.hi != job.last)
         stored[column] = animio.write_rotation_channels(job.target, job.mode, channels, set_mode=False,
@@ -531,20 +567,15 @@ def _rebake_group(jobs, options, warnings) -> list:
     else:
         first_keys = np.union1d(keyplan.indices_of(frames, keyplan.bake_frames(jobs[0].lo, jobs[0].hi,
                                                                                options.step)), plan.key_index)
-    first_slopes = plan.slopes_all(first_keys) if options.adaptive else None  # all targets at once
     stored = [()] * len(jobs)  # per column, the keys of its last write as Blender holds them
-    for column in range(len(jobs)):
-        write(column, first_keys, None if first_slopes is None else
-              (first_slopes[0][:, column], first_slopes[1][:, column]))
-    deviations = _deviation_deg(plan.path, played(range(len(jobs))))  # (N, T), one pass for all
-
     key_indices = [first_keys] * len(jobs)
+    write(range(len(jobs)), plan.slopes_all(first_keys) if options.adaptive else None)  # all slopes at once
+    deviations = _deviation_deg(plan.path, played(range(len(jobs))))  # (N, T), one pass for all
     deviation_by_column = [deviations[:, column] for column in range(len(jobs))]
 
     def rewrite_and_check(columns):
         """Write the key_indices of `columns`, then check Blender's playback of them in one pass."""
-        for column in columns:
-            write(column, key_indices[column])
+        write(columns)
         checked = _deviation_deg(plan.path[:, columns], played(columns))
         for at, column in enumerate(columns):
             deviation_by_column[column] = checked[:, at]

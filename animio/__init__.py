@@ -16,7 +16,8 @@ Evaluation (``evaluation``, pure numpy core in ``curve_eval``)
     evaluate_fcurves, evaluate_rotation, normalize_rotation, rotation_keyed_frames,
     RotationSource, RotationSourceGroup, CurveKeys, PreparedCurves, evaluate_curves
 Writing (``writing``)
-    write_rotation, write_rotation_channels, keys_from_arrays, WriteResult
+    write_rotation, write_rotation_channels, write_rotation_block, KeyBlock, keys_from_arrays,
+    WriteResult
 Errors (``errors``)
     AnimIOError, NotEditableError, InvalidKeysError
 """
@@ -47,8 +48,8 @@ _BPY_MODULE_OF = {
                      "ROTATION_MODES", "ROTATION_PROPERTIES", "RotationTarget", "channel_count",
                      "object_and_bone_targets", "rotation_property",
                      "targets_with_rotation_animation"), "targets"),
-    **dict.fromkeys(("WriteResult", "keys_from_arrays", "write_rotation",
-                     "write_rotation_channels"), "writing"),
+    **dict.fromkeys(("WriteResult", "KeyBlock", "keys_from_arrays", "write_rotation",
+                     "write_rotation_channels", "write_rotation_block"), "writing"),
 }
 
 
@@ -77,5 +78,6 @@ __all__ = [
     "QUATERNION", "AXIS_ANGLE", "EULER_ORDERS", "ROTATION_MODES", "ROTATION_PROPERTIES",
     "OBJECT_TRANSFORMS_GROUP", "RotationTarget", "channel_count", "object_and_bone_targets",
     "rotation_property", "targets_with_rotation_animation",
-    "WriteResult", "keys_from_arrays", "write_rotation", "write_rotation_channels",
+    "WriteResult", "KeyBlock", "keys_from_arrays", "write_rotation", "write_rotation_channels",
+    "write_rotation_block",
 ]

@@ -13,7 +13,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .curve_eval import CONSTANT, LINEAR, CurveKeys, PreparedCurves, evaluate_curves, keyed_frames_union
-from .reading import RotationKeys, read_fcurve_keys, rotation_fcurves
+from .reading import RotationKeys, read_key_enum, read_fcurve_keys, rotation_fcurves
 from .targets import AXIS_ANGLE, QUATERNION, RotationTarget
 
 __all__ = [
@@ -76,8 +76,7 @@ def _keys_to_evaluate(fcurve) -> CurveKeys:
     """
     points = fcurve.keyframe_points
     count = len(points)
-    interpolation = np.empty(count, dtype=np.int32)
-    points.foreach_get("interpolation", interpolation)
+    interpolation = read_key_enum(points, "interpolation", count)
     if count == 0:
         return read_fcurve_keys(fcurve, with_types=False)
 

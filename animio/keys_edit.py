@@ -22,7 +22,7 @@ from . import action_compat
 from .curve_eval import HANDLE_TYPE_VALUES, INTERPOLATION_VALUES, CurveKeys
 from .errors import InvalidKeysError
 from .evaluation import normalize_rotation_in_place, evaluate_rotation
-from .reading import rotation_fcurves
+from .reading import ENUM_BUFFER_DTYPE, rotation_fcurves
 from .targets import RotationTarget, channel_count, rotation_property
 from .writing import write_rotation_channels
 
@@ -211,7 +211,7 @@ def edit_rotation_keys(target: RotationTarget, mode: str, existing: Sequence[Opt
             # Types before positions: update() keeps FREE/ALIGNED handles and recomputes the rest.
             for name in ("handle_left_type", "handle_right_type"):
                 if getattr(keys, name) is not None:
-                    points.foreach_set(name, np.ascontiguousarray(getattr(keys, name), dtype=np.int32))
+                    points.foreach_set(name, np.ascontiguousarray(getattr(keys, name), dtype=ENUM_BUFFER_DTYPE))
             for name, array in (("co", keys.co), ("handle_left", keys.handle_left),
                                 ("handle_right", keys.handle_right)):
                 if array is not None:
@@ -219,7 +219,7 @@ def edit_rotation_keys(target: RotationTarget, mode: str, existing: Sequence[Opt
             written += key_count
         if extra is not None and len(extra.co):
             co = np.empty((key_count + len(extra.co), 2), dtype=np.float32)
-            interpolation = np.empty(co.shape[0], dtype=np.int32)
+            interpolation = np.empty(co.shape[0], dtype=ENUM_BUFFER_DTYPE)
             points.foreach_get("co", co[:key_count].reshape(-1))
             points.foreach_get("interpolation", interpolation[:key_count])
             co[key_count:] = extra.co

@@ -23,9 +23,11 @@ import numpy as np
 from . import action_compat
 from .curve_eval import CurveKeys, EASING_VALUES, HANDLE_TYPE_VALUES, INTERPOLATION_VALUES
 from .errors import InvalidKeysError, NotEditableError
+from .reading import ENUM_BUFFER_DTYPE
 from .targets import ROTATION_PROPERTIES, RotationTarget, channel_count, rotation_property
 
-__all__ = ["WriteResult", "write_rotation", "write_rotation_channels", "keys_from_arrays"]
+__all__ = ["WriteResult", "KeyBlock", "write_rotation", "write_rotation_channels", "write_rotation_block",
+           "keys_from_arrays"]
 
 
 @dataclass(frozen=True)
@@ -140,14 +142,89 @@ def write_rotation_channels(target: RotationTarget, mode: str,
         if keys is not None:
             _validate_keys(keys, f"{target.label}: {prop}[{index}]")
     _validate_editable(target, set_mode)
+    return _write_ready(target, mode, [None if keys is None else _ready(keys) for keys in channels],
+                        set_mode, remove_other_modes)
 
+
+@dataclass(frozen=True)
+class KeyBlock:
+    """The keys of many targets' rotation curves with one key count, as stacked arrays, for
+    :func:`write_rotation_block`: row [t, c] is channel c of target t.
+
+    Attributes
+    ----------
+    co : ndarray, shape (T, C, K, 2)
+        (frame, value) of each key; each curve's frames strictly increasing.
+    handle_left, handle_right : ndarray, shape (T, C, K, 2), optional
+    interpolation : ndarray of int, shape (K,) or (T, C, K), optional
+        As ``INTERPOLATION_VALUES``; (K,) is the same for every curve. None: BEZIER.
+    handle_left_type, handle_right_type : ndarray of int, shape (K,) or (T, C, K), optional
+        As ``HANDLE_TYPE_VALUES``; one array may serve both sides. None: AUTO_CLAMPED.
+    """
+
+    co: np.ndarray
+    handle_left: Optional[np.ndarray] = None
+    handle_right: Optional[np.ndarray] = None
+    interpolation: Optional[np.ndarray] = None
+    handle_left_type: Optional[np.ndarray] = None
+    handle_right_type: Optional[np.ndarray] = None
+
+    def channel(self, target_index: int, channel_index: int) -> CurveKeys:
+        """The keys of one curve of the block."""
+        def row(array):
+            return None if array is None else array if np.ndim(array) == 1 else array[target_index, channel_index]
+        return CurveKeys(self.co[target_index, channel_index], row(self.handle_left), row(self.handle_right),
+                         row(self.interpolation), handle_left_type=row(self.handle_left_type),
+                         handle_right_type=row(self.handle_right_type))
+
+
+def write_rotation_block(targets: Sequence[RotationTarget], mode: str, block: KeyBlock, *,
+                         set_mode: bool = False, remove_other_modes: bool = True) -> list:
+    """``write_rotation_channels`` for many targets whose curves have one key count, in one pass.
+
+    What the two write is the same; this validates and converts the keys of all the curves at once
+    (numpy's cost per call, paid per curve, is most of a write of short curves), then makes only
+    Blender's calls per curve. Every target is checked before the first is written.
+
+    Parameters
+    ----------
+    targets : sequence of RotationTarget, length T
+    mode : str
+    block : KeyBlock
+        Keys of shape (T, C, K, 2), C the channel count of `mode`.
+    set_mode, remove_other_modes : bool
+        As for ``write_rotation_channels``, for every target.
+
+    Returns
+    -------
+    list of WriteResult, one per target, in order.
+
+    Raises
+    ------
+    NotEditableError, InvalidKeysError
+        As ``write_rotation_channels``, before anything is written.
+    """
+    targets = list(targets)
+    prop = rotation_property(_checked_mode(mode))
+    readies = _ready_block(block, targets, prop)
+    for target in targets:
+        _validate_editable(target, set_mode)
+    return [_write_ready(target, mode, list(row), set_mode, remove_other_modes)
+            for target, row in zip(targets, readies)]
+
+
+def _write_ready(target: RotationTarget, mode: str, readies: list, set_mode: bool,
+                 remove_other_modes: bool) -> WriteResult:
+    """Write validated keys (_ReadyKeys or None per component) of one target; see write_rotation_channels."""
+    prop = rotation_property(mode)
+    count = len(readies)
     container = action_compat.ensure_channel_container(target.owner)
     data_path = target.data_path(prop)
     group = None  # looked up when a curve has to be created
     created = rewritten = keys_written = 0
     stored = [None] * count
-    for index, keys in enumerate(channels):
-        if keys is None:
+    for index, ready in enumerate(readies):
+        if ready is None:
             continue
         fcurve = action_compat.find_fcurve(container, data_path, index)
         if fcurve is None:
@@ -158,8 +235,8 @@ def write_rotation_channels(target: RotationTarget, mode: str,
         else:
             fcurve.keyframe_points.clear()
             rewritten += 1
-        stored[index] = _fill_keys(fcurve, keys)
-        keys_written += keys.key_count
+        stored[index] = _fill_keys(fcurve, ready)
+        keys_written += ready.count
 
     removed = 0
     if remove_other_modes:
@@ -275,11 +352,6 @@ def _group_for_new_curves(target: RotationTarget, container):
     return action_compat.ensure_group(container, target.group_name)
 
 
-def _set(points, attribute: str, array, dtype=np.float32) -> None:
-    # float32 buffers of the exact length: the fast path of foreach_set.
-    points.foreach_set(attribute, np.ascontiguousarray(array, dtype=dtype).reshape(-1))
-
-
 # What keyframe_points.add() gives new keys whatever the preferences (ED_keyframes_add, 4.2 to 5.3).
 _NEW_KEY_HANDLE_TYPE = HANDLE_TYPE_VALUES["AUTO_CLAMPED"]
 _NEW_KEY_INTERPOLATION = INTERPOLATION_VALUES["BEZIER"]
@@ -292,71 +364,223 @@ def _float32(array) -> np.ndarray:
     return np.ascontiguousarray(array, dtype=np.float32)
 
 
-def _fill_keys(fcurve, keys: CurveKeys) -> CurveKeys:
-    """Add the keys to an empty curve in bulk; returns them as Blender now holds them for evaluation.
+@dataclass(frozen=True)
+class _ReadyKeys:
+    """One curve's keys, validated, in the buffers ``foreach_set`` takes, with what the write needs
+    to know about them. Arrays of a KeyBlock's curves are views of the block's buffers."""
+
+    count: int
+    co: np.ndarray  # float32 (K, 2)
+    interpolation: np.ndarray  # int32 (K,), as Blender will hold it
+    interpolation_buffer: Optional[np.ndarray]  # ENUM_BUFFER_DTYPE (K,); None: what add() gives new keys
+    left_type: Optional[np.ndarray]  # ENUM_BUFFER_DTYPE (K,); None: not written (new keys' type or not given)
+    right_type: Optional[np.ndarray]
+    left: Optional[np.ndarray]  # float32 (K, 2) or None: not written
+    right: Optional[np.ndarray]
+    explicit: bool  # every handle given, of a type Blender keeps where it is written: no update()
+    stored_co: np.ndarray  # float64 (K, 2): co as Blender holds it
+    stored_left: Optional[np.ndarray]  # float64 (K, 2) when explicit
+    stored_right: Optional[np.ndarray]
+    any_bezier: bool
+    easing: Optional[np.ndarray] = None  # ENUM_BUFFER_DTYPE (K,)
+    selected: Optional[np.ndarray] = None  # bool (K,)
+
+
+def _kept_handle_types(array) -> bool:
+    return bool(((array == _KEPT_HANDLE_TYPES[0]) | (array == _KEPT_HANDLE_TYPES[1])).all())
+
+
+def _ready(keys: CurveKeys) -> _ReadyKeys:
+    """The buffers and flags of one validated CurveKeys (see _fill_keys for what they mean)."""
+    count = keys.key_count
+    co = _float32(keys.co)
+    interpolation = keys.interpolation
+    interpolation_buffer = None
+    if interpolation is None:
+        interpolation = np.full(count, _NEW_KEY_INTERPOLATION, dtype=np.int32)
+    else:
+        interpolation = np.ascontiguousarray(interpolation, dtype=np.int32)
+        if not (interpolation == _NEW_KEY_INTERPOLATION).all():
+            interpolation_buffer = interpolation.astype(ENUM_BUFFER_DTYPE)
+    explicit = keys.handle_left is not None and keys.handle_right is not None
+    types = []
+    seen = {}  # one array for both sides (the usual case) is looked at once
+    for given in (keys.handle_left_type, keys.handle_right_type):
+        if given is None:
+            explicit = False
+            types.append(None)
+            continue
+        if id(given) not in seen:
+            array = np.ascontiguousarray(given, dtype=ENUM_BUFFER_DTYPE)  # validated: small values
+            seen[id(given)] = (array, bool((array == _NEW_KEY_HANDLE_TYPE).all()), _kept_handle_types(array))
+        array, as_new_keys_have, kept = seen[id(given)]
+        if as_new_keys_have:
+            explicit = False
+            types.append(None)
+            continue
+        types.append(array)
+        explicit &= kept
+    left = right = stored_left = stored_right = None
+    if keys.handle_left is not None:
+        left = _float32(keys.handle_left)
+        if explicit:
+            left = _kept_on_its_side(left, co, np.minimum)
+    if keys.handle_right is not None:
+        right = _float32(keys.handle_right)
+        if explicit:
+            right = _kept_on_its_side(right, co, np.maximum)
+    if explicit:
+        stored_left, stored_right = left.astype(np.float64), right.astype(np.float64)
+    return _ReadyKeys(count, co, interpolation, interpolation_buffer, types[0], types[1], left, right, explicit,
+                      co.astype(np.float64), stored_left, stored_right,
+                      bool((interpolation == INTERPOLATION_VALUES["BEZIER"]).any()),
+                      None if keys.easing is None else np.ascontiguousarray(keys.easing, dtype=ENUM_BUFFER_DTYPE),
+                      None if keys.selected is None else np.ascontiguousarray(keys.selected, dtype=bool))
+
+
+def _ready_block(block: KeyBlock, targets: list, prop: str) -> list:
+    """Per target, per channel, the _ReadyKeys of a KeyBlock, validated as _validate_keys validates
+    one curve's keys and converted as _ready converts them (the same numbers), for all curves at once;
+    the arrays are views of block-wide buffers."""
+    co = np.asarray(block.co)
+    count = channel_count(prop)
+    if co.ndim != 4 or co.shape[:2] != (len(targets), count) or co.shape[3] != 2:
+        raise InvalidKeysError(f"{prop} keys of {len(targets)} targets need shape ({len(targets)}, {count}, K, 2); "
+                               f"got {co.shape}.")
+    rows, keys = co.shape[:2], co.shape[2]
+    per_key = {name: getattr(block, name) for name, _ in _PER_KEY_ALLOWED if hasattr(block, name)}
+    for name, array in per_key.items():
+        if array is not None and np.shape(array) not in ((keys,), rows + (keys,)):
+            raise InvalidKeysError(f"{prop}: {name} needs shape ({keys},) or {rows + (keys,)}; got {np.shape(array)}.")
+    for name in ("handle_left", "handle_right"):
+        array = getattr(block, name)
+        if array is not None and np.shape(array) != co.shape:
+            raise InvalidKeysError(f"{prop}: {name} needs shape {co.shape}; got {np.shape(array)}.")
+    if not _block_is_valid(block, co):
+        # the slow way, curve by curve, says which curve is wrong and how
+        for t, target in enumerate(targets):
+            for c in range(count):
+                _validate_keys(block.channel(t, c), f"{target.label}: {prop}[{c}]")
+        raise InvalidKeysError(f"{prop}: the keys are not valid.")  # not reached: the checks are the same
+
+    co32 = _float32(co)
+    stored_co = co32.astype(np.float64)
+    bezier = INTERPOLATION_VALUES["BEZIER"]
+    if block.interpolation is None:
+        interpolation, write_interpolation = np.full(keys, _NEW_KEY_INTERPOLATION, dtype=np.int32), np.bool_(False)
+    else:
+        interpolation = np.ascontiguousarray(block.interpolation, dtype=np.int32)
+        write_interpolation = ~(interpolation == _NEW_KEY_INTERPOLATION).all(axis=-1)
+    interpolation_buffer = interpolation.astype(ENUM_BUFFER_DTYPE) if write_interpolation.any() else None
+    any_bezier = (interpolation == bezier).any(axis=-1)
+    explicit = np.full(rows, block.handle_left is not None and block.handle_right is not None)
+    types, seen = [], {}  # per side: (types to write, whether they are what new keys get)
+    for given in (block.handle_left_type, block.handle_right_type):
+        if given is None:
+            explicit[:] = False
+            types.append((None, np.bool_(True)))
+            continue
+        if id(given) not in seen:
+            array = np.ascontiguousarray(given, dtype=ENUM_BUFFER_DTYPE)  # validated: small values
+            kept = ((array == _KEPT_HANDLE_TYPES[0]) | (array == _KEPT_HANDLE_TYPES[1])).all(axis=-1)
+            seen[id(given)] = (array, (array == _NEW_KEY_HANDLE_TYPE).all(axis=-1), kept)
+        array, as_new_keys_have, kept = seen[id(given)]
+        explicit &= ~as_new_keys_have & kept
+        types.append((array, as_new_keys_have))
+    handles = []
+    for given, side in ((block.handle_left, np.minimum), (block.handle_right, np.maximum)):
+        if given is None:
+            handles.append(None)
+            continue
+        handle = np.array(given, dtype=np.float32)  # a copy: clamped in place
+        # each explicit handle's time on its side of the key, as _kept_on_its_side does
+        handle[..., 0] = np.where(explicit[..., None], side(handle[..., 0], co32[..., 0]), handle[..., 0])
+        handles.append(handle)
+    stored_handles = ([h.astype(np.float64) for h in handles] if explicit.any() else [None, None])
+
+    def of(array, t, c):
+        return array if array.ndim < 3 else array[t, c]
+
+    def flag(array, t, c):
+        return bool(array if array.ndim == 0 else array[t, c])
+
+    readies = []
+    for t in range(rows[0]):
+        row = []
+        for c in range(rows[1]):
+            is_explicit = bool(explicit[t, c])
+            side_types = [None if flag(as_new, t, c) else of(array, t, c) for array, as_new in types]
+            row.append(_ReadyKeys(
+                keys, co32[t, c], of(interpolation, t, c),
+                of(interpolation_buffer, t, c) if flag(write_interpolation, t, c) else None, side_types[0],
+                side_types[1], None if handles[0] is None else handles[0][t, c],
+                None if handles[1] is None else handles[1][t, c], is_explicit, stored_co[t, c],
+                stored_handles[0][t, c] if is_explicit else None, stored_handles[1][t, c] if is_explicit else None,
+                flag(any_bezier, t, c)))
+        readies.append(row)
+    return readies
+
+
+def _block_is_valid(block: KeyBlock, co: np.ndarray) -> bool:
+    """Whether every curve of a block of the right shapes passes _validate_keys."""
+    if not np.isfinite(co).all():
+        return False
+    if co.shape[2] > 1 and not (co[:, :, 1:, 0] > co[:, :, :-1, 0]).all():
+        return False
+    checked = []
+    for name, allowed in _PER_KEY_ALLOWED:
+        array = getattr(block, name, None)
+        if array is None or allowed is None or any(array is done and allowed == rule for done, rule in checked):
+            continue
+        if not _only_allowed(np.asarray(array), allowed):
+            return False
+        checked.append((array, allowed))
+    return all(getattr(block, name) is None or getattr(block, name) is block.co
+               or np.isfinite(getattr(block, name)).all() for name in ("handle_left", "handle_right"))
+
+
+def _fill_keys(fcurve, keys) -> CurveKeys:
+    """Add the keys (CurveKeys, or _ReadyKeys) to an empty curve in bulk; returns them as Blender
+    now holds them for evaluation.
 
     A curve whose every handle is given, with a type Blender keeps where it is written (FREE or
     ALIGNED), is stored as written, float32-rounded: it needs no ``FCurve.update()`` (the keys are
     validated strictly increasing, so there is nothing to sort; each handle's time is kept on its
     side of the key here, as update() would; adding keys tags the animation for re-evaluation). Any
     other curve gets update(), which computes its auto and vector handles, and those are read back.
+    Interpolations and handle types equal to what new keys get are not written.
     """
+    ready = keys if isinstance(keys, _ReadyKeys) else _ready(keys)
     points = fcurve.keyframe_points
-    count = keys.key_count
+    count = ready.count
     points.add(count)
-    co = _float32(keys.co)
-    points.foreach_set("co", co.reshape(-1))
-    interpolation = keys.interpolation
-    if interpolation is None:
-        interpolation = np.full(count, _NEW_KEY_INTERPOLATION, dtype=np.int32)
-    else:
-        interpolation = np.ascontiguousarray(interpolation, dtype=np.int32)
-        if not (interpolation == _NEW_KEY_INTERPOLATION).all():
-            points.foreach_set("interpolation", interpolation)
-    if keys.easing is not None:
-        _set(points, "easing", keys.easing, np.int32)
+    points.foreach_set("co", ready.co.reshape(-1))
+    if ready.interpolation_buffer is not None:
+        points.foreach_set("interpolation", ready.interpolation_buffer)
+    if ready.easing is not None:
+        points.foreach_set("easing", ready.easing)
     # Types before positions: update() keeps FREE/ALIGNED handles and recomputes the auto ones.
-    explicit = keys.handle_left is not None and keys.handle_right is not None
-    seen = {}  # one array for both sides (the usual case) is looked at once
-    for attribute, types in (("handle_left_type", keys.handle_left_type),
-                             ("handle_right_type", keys.handle_right_type)):
-        if types is None:
-            explicit = False
-            continue
-        if id(types) not in seen:
-            array = np.ascontiguousarray(types, dtype=np.int32)
-            seen[id(types)] = (array, bool((array == _NEW_KEY_HANDLE_TYPE).all()),
-                               bool(((array == _KEPT_HANDLE_TYPES[0]) | (array == _KEPT_HANDLE_TYPES[1])).all()))
-        array, as_new_keys_have, kept = seen[id(types)]
-        if as_new_keys_have:
-            explicit = False
-            continue
-        points.foreach_set(attribute, array)
-        explicit &= kept
-    left = right = None
-    if keys.handle_left is not None:
-        left = _float32(keys.handle_left)
-        if explicit:
-            left = _kept_on_its_side(left, co, np.minimum)
-        points.foreach_set("handle_left", left.reshape(-1))
-    if keys.handle_right is not None:
-        right = _float32(keys.handle_right)
-        if explicit:
-            right = _kept_on_its_side(right, co, np.maximum)
-        points.foreach_set("handle_right", right.reshape(-1))
-    if keys.selected is not None:
-        _set(points, "select_control_point", keys.selected, bool)
-    if not explicit:
+    if ready.left_type is not None:
+        points.foreach_set("handle_left_type", ready.left_type)
+    if ready.right_type is not None:
+        points.foreach_set("handle_right_type", ready.right_type)
+    if ready.left is not None:
+        points.foreach_set("handle_left", ready.left.reshape(-1))
+    if ready.right is not None:
+        points.foreach_set("handle_right", ready.right.reshape(-1))
+    if ready.selected is not None:
+        points.foreach_set("select_control_point", ready.selected)
+    if not ready.explicit:
         fcurve.update()
 
-    co = co.astype(np.float64)
-    if count == 0 or not (interpolation == INTERPOLATION_VALUES["BEZIER"]).any():
+    co = ready.stored_co
+    if count == 0 or not ready.any_bezier:
         left = right = co  # no Bezier segment: the handles are never evaluated
-    elif explicit:
-        left, right = left.astype(np.float64), right.astype(np.float64)
+    elif ready.explicit:
+        left, right = ready.stored_left, ready.stored_right
     else:  # Blender's own handles (auto, auto-clamped, vector): only Blender knows them
         left, right = (_read_pairs(points, attribute, count) for attribute in ("handle_left", "handle_right"))
-    return CurveKeys(co, left, right, interpolation, fcurve.extrapolation == 'LINEAR')
+    return CurveKeys(co, left, right, ready.interpolation, fcurve.extrapolation == 'LINEAR')
 
 
 def _kept_on_its_side(handle, co, side):

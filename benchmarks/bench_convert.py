@@ -159,7 +159,7 @@ def bare_io_same_attributes(obj, names):
                       for attribute in ("co", "handle_left", "handle_right")}
             for attribute, buffer in arrays.items():
                 points.foreach_get(attribute, buffer)
-            interpolation = np.empty(count, dtype=np.int32)
+            interpolation = np.empty(count, dtype=np.uint8)  # enums: uint8 buffers are fastest
             points.foreach_get("interpolation", interpolation)
             read.append((count, arrays))
         group = source[0].group
@@ -170,7 +170,7 @@ def bare_io_same_attributes(obj, names):
             points = fcurve.keyframe_points
             points.add(count)
             points.foreach_set("co", arrays["co"])
-            types = np.full(count, aligned, dtype=np.int32)
+            types = np.full(count, aligned, dtype=np.uint8)
             points.foreach_set("handle_left_type", types)
             points.foreach_set("handle_right_type", types)
             points.foreach_set("handle_left", arrays["handle_left"])

@@ -69,7 +69,7 @@ def bare_io_dense(obj, names, last_frame):
     update for the auto handles Blender gives LINEAR keys); the values are the frame numbers."""
     count = last_frame
     co = np.repeat(np.arange(1, count + 1, dtype=np.float32), 2)
-    linear = np.full(count, animio.INTERPOLATION_VALUES["LINEAR"], dtype=np.int32)
+    linear = np.full(count, animio.INTERPOLATION_VALUES["LINEAR"], dtype=np.uint8)  # enums: uint8 is fastest
     for name in names:
         for fcurve in animio.rotation_fcurves(animio.RotationTarget(obj, name), 'QUATERNION'):
             points = fcurve.keyframe_points

@@ -95,17 +95,24 @@ def assert_stored_is_what_blender_holds(target, mode, stored):
 
 
 def recording_writes(monkeypatch):
-    """Record every animio.write_rotation_channels call (the library modules call it through the
-    animio package): a list of (target, mode, result)."""
+    """Record every animio.write_rotation_channels and write_rotation_block call (the library
+    modules call them through the animio package): a list of (target, mode, result), one per target."""
     calls = []
-    write = animio.write_rotation_channels
+    write, write_block = animio.write_rotation_channels, animio.write_rotation_block
 
     def recorded(target, mode, channels, **options):
         result = write(target, mode, channels, **options)
         calls.append((target, mode, result))
         return result
 
+    def recorded_block(targets, mode, block, **options):
+        targets = list(targets)
+        results = write_block(targets, mode, block, **options)
+        calls.extend((target, mode, result) for target, result in zip(targets, results))
+        return results
+
     monkeypatch.setattr(animio, "write_rotation_channels", recorded)
+    monkeypatch.setattr(animio, "write_rotation_block", recorded_block)
     return calls
 
 

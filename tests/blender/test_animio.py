@@ -4,6 +4,7 @@ Rigs are built in code; Blender itself (``FCurve.evaluate``, ``scene.frame_set``
 evaluated objects) is the oracle. Runs on bpy 4.2 (actions hold F-curves) and 4.4+ (slotted actions).
 """
 
+import dataclasses
 import os
 
 import numpy as np
@@ -534,6 +535,80 @@ def test_the_writer_says_exactly_which_keys_blender_now_holds(empty_scene, handl
     rigs.assert_stored_is_what_blender_holds(target, 'QUATERNION', result.stored)
 
 
+def random_key_block(rng, target_count, key_count, handle_types):
+    """A KeyBlock of quaternion keys (T, 4, K, 2): per-target frames far from 0, random handles, every
+    interpolation (easings too) and the given handle types ('mixed': any, per key and side)."""
+    frames = 1000.0 + np.cumsum(rng.uniform(0.5, 7.0, (target_count, 1, key_count)), axis=-1)
+    co = np.stack(np.broadcast_arrays(frames, rng.normal(size=(target_count, 4, key_count))), axis=-1)
+    reach = rng.uniform(0.1, 2.5, co.shape)
+    left, right = co - reach, co + reach[..., ::-1, :]
+    interpolation = rng.choice(list(INTERPOLATION_VALUES.values()), size=key_count).astype(np.int32)
+    if handle_types == "mixed":
+        types = rng.choice(list(HANDLE_TYPE_VALUES.values()), size=(2, target_count, 4, key_count)).astype(np.int32)
+    else:
+        types = np.full((2, key_count), HANDLE_TYPE_VALUES[handle_types], dtype=np.int32)
+    return animio.KeyBlock(co, left, right, interpolation, types[0], types[1])
+
+
+@pytest.mark.parametrize("handle_types", ["FREE", "ALIGNED", "AUTO_CLAMPED", "mixed"])
+def test_a_block_write_leaves_what_writing_each_target_leaves(empty_scene, handle_types):
+    """write_rotation_block and write_rotation_channels give the same curves and the same stored keys;
+    curves are created or rewritten in place alike."""
+    rng = np.random.default_rng(len(handle_types))
+    block = random_key_block(rng, 3, 25, handle_types)
+    pairs = []
+    for t in range(3):
+        both = [new_empty(f"Block{t}"), new_empty(f"One{t}")]
+        for obj in both:
+            if t == 0:  # curves that exist already: rewritten in place
+                key_rotation(obj, 'QUATERNION', [(1, (1, 0, 0, 0)), (5, (0, 1, 0, 0))])
+            obj.rotation_mode = 'QUATERNION'
+        pairs.append([animio.RotationTarget(obj) for obj in both])
+    results = animio.write_rotation_block([pair[0] for pair in pairs], 'QUATERNION', block,
+                                          remove_other_modes=False)
+    for t, (in_block, alone) in enumerate(pairs):
+        one = animio.write_rotation_channels(alone, 'QUATERNION', [block.channel(t, c) for c in range(4)],
+                                             remove_other_modes=False)
+        assert (results[t].curves_created, results[t].curves_rewritten, results[t].keys_written) == \
+            (one.curves_created, one.curves_rewritten, one.keys_written) == ((0, 4) if t == 0 else (4, 0)) + (100,)
+        rigs.assert_stored_is_what_blender_holds(in_block, 'QUATERNION', results[t].stored)
+        for ours, theirs in zip(results[t].stored, one.stored):
+            for name in ("co", "handle_left", "handle_right", "interpolation"):
+                np.testing.assert_array_equal(getattr(ours, name), getattr(theirs, name), err_msg=name)
+        read_block = animio.read_rotation_keys(in_block, 'QUATERNION', with_types=True)
+        read_one = animio.read_rotation_keys(alone, 'QUATERNION', with_types=True)
+        for ours, theirs in zip(read_block.channels, read_one.channels):
+            for name in ("co", "handle_left", "handle_right", "interpolation", "handle_left_type",
+                         "handle_right_type", "easing"):
+                np.testing.assert_array_equal(getattr(ours, name), getattr(theirs, name), err_msg=name)
+        np.testing.assert_array_equal(read_block.channels[1].interpolation, block.interpolation)
+
+
+def test_a_block_write_checks_every_target_before_writing_any(empty_scene):
+    targets, before = [], []
+    for t in range(3):
+        obj = new_empty(f"Target{t}")
+        key_rotation(obj, 'QUATERNION', [(1, (1, 0, 0, 0)), (5, (0, 1, 0, 0))])
+        targets.append(animio.RotationTarget(obj))
+    before = [[curve_snapshot(fc) for fc in fcurve_list(target.owner)] for target in targets]
+    block = random_key_block(np.random.default_rng(3), 3, 6, "FREE")
+    co = block.co.copy()
+    co[1, 2, 4, 1] = np.nan
+    with pytest.raises(animio.InvalidKeysError, match=r"Target1: rotation_quaternion\[2\]: 1 of 6 keys have a NaN"):
+        animio.write_rotation_block(targets, 'QUATERNION', dataclasses.replace(block, co=co))
+    co = block.co.copy()
+    co[2, 0, 3, 0] = co[2, 0, 2, 0]
+    with pytest.raises(animio.InvalidKeysError, match=r"Target2: rotation_quaternion\[0\]: key frames must be strictly"):
+        animio.write_rotation_block(targets, 'QUATERNION', dataclasses.replace(block, co=co))
+    with pytest.raises(animio.InvalidKeysError, match="interpolation holds values outside"):
+        animio.write_rotation_block(targets, 'QUATERNION', dataclasses.replace(block, interpolation=np.full(6, 99)))
+    with pytest.raises(animio.InvalidKeysError, match=r"need shape \(3, 4, K, 2\)"):
+        animio.write_rotation_block(targets, 'QUATERNION', dataclasses.replace(block, co=block.co[:2]))
+    with pytest.raises(animio.InvalidKeysError, match=r"handle_left needs shape"):
+        animio.write_rotation_block(targets, 'QUATERNION', dataclasses.replace(block, handle_left=block.co[..., :1]))
+    assert [[curve_snapshot(fc) for fc in fcurve_list(target.owner)] for target in targets] == before
+
+
 def test_mode_change_write_leaves_other_curves_byte_identical_and_keeps_the_group(empty_scene):
     rig = new_armature(bone_names=("Root", QUOTED_BONE))
     bone = rig.pose.bones[QUOTED_BONE]
@@ -651,6 +726,14 @@ def test_a_linked_action_is_never_written(empty_scene, tmp_path):
     assert not info.editable and "linked from the library" in info.not_editable_reason
     with pytest.raises(animio.NotEditableError, match="make it local"):
         animio.write_rotation(target, 'QUATERNION', [1], [(1, 0, 0, 0)], set_mode=True)
+    # In a block after a local target: refused before the local one is written.
+    local = new_empty("Local")
+    key_rotation(local, 'QUATERNION', [(1, (1, 0, 0, 0)), (5, (0, 1, 0, 0))])
+    local_before = [curve_snapshot(fc) for fc in fcurve_list(local)]
+    with pytest.raises(animio.NotEditableError, match="make it local"):
+        animio.write_rotation_block([animio.RotationTarget(local), target], 'QUATERNION',
+                                    random_key_block(np.random.default_rng(0), 2, 3, "FREE"))
+    assert [curve_snapshot(fc) for fc in fcurve_list(local)] == local_before
     assert [curve_snapshot(fc) for fc in fcurve_list(obj)] == before
     assert obj.rotation_mode == 'XYZ'
 
