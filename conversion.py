@@ -269,20 +269,6 @@ def _quaternions(values, mode):
     return values if mode == "QUATERNION" else rotmath.to_quaternion(values, mode)
 
 
-def _angle_deg(q_a, q_b):
-    """rotmath.angle_between for unit quaternions known to be finite (ours), without re-checking them.
-
-    4 atan2(|a - b|, |a + b|) with b in a's hemisphere, in degrees; shapes (..., 4) -> (...).
-    """
-    a0, a1, a2, a3 = (q_a[..., i] for i in range(4))
-    b0, b1, b2, b3 = (q_b[..., i] for i in range(4))
-    sign = np.where(a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3 < 0.0, -1.0, 1.0)
-    b0, b1, b2, b3 = b0 * sign, b1 * sign, b2 * sign, b3 * sign
-    apart = np.sqrt((a0 - b0) ** 2 + (a1 - b1) ** 2 + (a2 - b2) ** 2 + (a3 - b3) ** 2)
-    together = np.sqrt((a0 + b0) ** 2 + (a1 + b1) ** 2 + (a2 + b2) ** 2 + (a3 + b3) ** 2)
-    return np.degrees(4.0 * np.arctan2(apart, together))
-
-
 def _compatible(values, mode, reference):
     """Each value in `mode` as the stored form closest to its reference (same shapes)."""
     if mode == "QUATERNION":
@@ -473,7 +459,7 @@ class _Batch:
         after = _quaternions(animio.RotationSourceGroup(written).evaluate(self.frames), self.to_mode)
         for source in written:
             source.detach()  # rewritten in place by the next pass
-        deviation = _angle_deg(self.before[:, members], after)  # (N, M)
+        deviation = rotmath.unit_angle_between(self.before[:, members], after)  # (N, M)
         for column, b in enumerate(members):
             self.jobs[b].deviation = deviation[:, column]
 

@@ -244,22 +244,6 @@ def _quaternions(jobs, frames):
     return rotmath.to_quaternion(values, jobs[0].mode)
 
 
-def _deviation_deg(path, q):
-    """rotmath.angle_between(path, q) for unit quaternions of shape (..., 4), without re-validating.
-
-    Both come from this module's own unit-length arithmetic (the path, Blender's normalized
-    evaluation); a NaN would fail to compare below and be reported as is.
-    """
-    dot = np.einsum("...i,...i->...", path, q)
-    difference, total = path - q, path + q
-    difference = np.einsum("...i,...i->...", difference, difference)
-    total = np.einsum("...i,...i->...", total, total)
-    # q in path's hemisphere: -q swaps the difference and the sum
-    opposite = dot < 0.0
-    half = np.arctan2(np.sqrt(np.where(opposite, total, difference)), np.sqrt(np.where(opposite, difference, total)))
-    return np.degrees(4.0 * half)
-
-
 class _Plan:
     """The path of jobs that share mode, range and key frames: samples, key poses, the path (batched
     over the jobs, one column each), and slopes on demand."""
@@ -570,13 +554,13 @@ def _rebake_group(jobs, options, warnings) -> list:
     stored = [()] * len(jobs)  # per column, the keys of its last write as Blender holds them
     key_indices = [first_keys] * len(jobs)
     write(range(len(jobs)), plan.slopes_all(first_keys) if options.adaptive else None)  # all slopes at once
-    deviations = _deviation_deg(plan.path, played(range(len(jobs))))  # (N, T), one pass for all
+    deviations = rotmath.unit_angle_between(plan.path, played(range(len(jobs))))  # (N, T), one pass for all
     deviation_by_column = [deviations[:, column] for column in range(len(jobs))]
 
     def rewrite_and_check(columns):
         """Write the key_indices of `columns`, then check Blender's playback of them in one pass."""
         write(columns)
-        checked = _deviation_deg(plan.path[:, columns], played(columns))
+        checked = rotmath.unit_angle_between(plan.path[:, columns], played(columns))
         for at, column in enumerate(columns):
             deviation_by_column[column] = checked[:, at]
 

@@ -22,7 +22,7 @@ from .diagnostics import (
     gimbal_analysis, gimbal_margins_by_order, gimbal_regions, quaternion_sign_flips, rank_euler_orders,
 )
 from .interpolation import nlerp, slerp
-from .measures import angle_between, gimbal_margin, gimbal_margin_of_quaternion
+from .measures import angle_between, gimbal_margin, gimbal_margin_of_quaternion, unit_angle_between
 from .splines import (
     PATHS, interpolate_keys, quaternion_conjugate, quaternion_exp, quaternion_log, squad,
     squad_control_points, squad_segment, turn_positions, uniform_positions,
@@ -39,7 +39,7 @@ __all__ = [
     "euler_compatible", "euler_continuous", "quaternion_compatible", "quaternion_continuous",
     "axis_angle_compatible", "axis_angle_continuous", "continuous_track",
     # interpolation and measures
-    "slerp", "nlerp", "angle_between", "gimbal_margin", "gimbal_margin_of_quaternion",
+    "slerp", "nlerp", "angle_between", "unit_angle_between", "gimbal_margin", "gimbal_margin_of_quaternion",
     # paths through keys and their timing
     "PATHS", "quaternion_conjugate", "quaternion_log", "quaternion_exp", "squad_control_points",
     "squad_segment", "squad", "interpolate_keys", "uniform_positions", "turn_positions",

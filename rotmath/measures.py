@@ -29,6 +29,64 @@ def angle_between(q_a, q_b):
     return np.degrees(4.0 * half)
 
 
+def unit_angle_between(q_a, q_b):
+    """:func:`angle_between` of unit quaternions already known finite and of unit length (this
+    package's own results, Blender's normalized evaluation): not validated again.
+
+    The same formula, component by component, on blocks of samples that stay in the processor's
+    cache: several times faster on large batches than the validated function.
+
+    Parameters
+    ----------
+    q_a, q_b : array_like, shape (..., 4)
+        Broadcast against each other.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        Degrees in [0, 180].
+    """
+    q_a, q_b = np.broadcast_arrays(np.asarray(q_a, dtype=np.float64), np.asarray(q_b, dtype=np.float64))
+    shape = q_a.shape[:-1]
+    q_a, q_b = q_a.reshape(-1, 4), q_b.reshape(-1, 4)
+    degrees = np.empty(q_a.shape[0])
+    for start in range(0, q_a.shape[0], _ANGLE_BLOCK):
+        block = slice(start, start + _ANGLE_BLOCK)
+        degrees[block] = _unit_angle_deg(q_a[block], q_b[block])
+    return degrees.reshape(shape)
+
+
+# Quaternions per block of unit_angle_between: its temporaries (a few arrays of this many floats) stay
+# in the processor's cache.
+_ANGLE_BLOCK = 8192
+
+
+def _unit_angle_deg(a, b):
+    """4 atan2(|a - b|, |a + b|) in degrees, b negated where it is not in a's hemisphere; (M, 4) -> (M,)."""
+    a = [a[:, i] for i in range(4)]
+    b = [b[:, i] for i in range(4)]
+    dot = a[0] * b[0]
+    for i in range(1, 4):
+        dot += a[i] * b[i]
+    sign = np.where(dot < 0.0, -1.0, 1.0)
+    apart = together = None
+    for i in range(4):
+        signed = b[i] * sign
+        difference, total = a[i] - signed, a[i] + signed
+        difference *= difference
+        total *= total
+        if apart is None:
+            apart, together = difference, total
+        else:
+            apart += difference
+            together += total
+    np.sqrt(apart, out=apart)
+    np.sqrt(together, out=together)
+    half = np.arctan2(apart, together, out=apart)
+    half *= 4.0 * 180.0 / np.pi
+    return half
+
+
 def gimbal_margin(euler, order):
     """Degrees between the middle angle of Euler samples and gimbal lock (+-90 degrees).
 
@@ -68,4 +126,4 @@ def gimbal_margin_of_quaternion(q, order):
     return gimbal_margin(quaternion_to_euler(q, order), order)
 
 
-__all__ = ["angle_between", "gimbal_margin", "gimbal_margin_of_quaternion"]
+__all__ = ["angle_between", "unit_angle_between", "gimbal_margin", "gimbal_margin_of_quaternion"]

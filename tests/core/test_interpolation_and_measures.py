@@ -67,6 +67,21 @@ def test_angle_between_matches_scipy_and_is_accurate_near_zero_and_180():
     assert rotmath.angle_between(_about_z(30), -_about_z(30)) == 0.0
 
 
+def test_unit_angle_between_is_angle_between_for_unit_quaternions():
+    """The unchecked form for the package's own unit quaternions: the same angles, in blocks or not."""
+    rng = np.random.default_rng(5)
+    a = Rotation.random(30000, random_state=6).as_quat(scalar_first=True).reshape(100, 300, 4)
+    b = Rotation.from_rotvec(rng.normal(scale=1e-3, size=(100, 300, 3))).as_quat(scalar_first=True)
+    b = rotmath.quaternion_multiply(a, b)
+    b[::3] *= -1.0  # the other hemisphere is the same rotation
+    b[5, 7], b[6, 8] = a[5, 7], -a[6, 8]
+    np.testing.assert_allclose(rotmath.unit_angle_between(a, b), rotmath.angle_between(a, b), rtol=1e-12, atol=1e-12)
+    assert rotmath.unit_angle_between(a, b)[5, 7] == 0.0 and rotmath.unit_angle_between(a, b)[6, 8] == 0.0
+    np.testing.assert_allclose(rotmath.unit_angle_between(a[:, :1], b), rotmath.angle_between(a[:, :1], b),
+                               rtol=1e-12, atol=1e-12)  # broadcast
+    assert rotmath.unit_angle_between(a[0, 0], b[0, 0]).shape == ()
+
+
 @pytest.mark.parametrize("order", EULER_ORDERS)
 def test_gimbal_margin_is_the_middle_angles_distance_from_lock(order):
     (_, middle, _), _ = rotmath.euler_axes(order)
