@@ -210,11 +210,14 @@ def inspect_rotation(target: RotationTarget, keys: Optional[RotationKeys] = None
             known = None if keys is None else keys.channels[index]
             co = _get(fcurve.keyframe_points, "co", count, 2) if known is None or known.key_count != count \
                 else known.co
-            nan_keys += int(np.count_nonzero(np.isnan(co).any(axis=1)))
+            if np.isnan(co.sum()):  # one pass for the usual answer, none (+inf and -inf also sum to
+                # NaN: the count then finds no NaN key)
+                nan_keys += int(np.count_nonzero(np.isnan(co).any(axis=1)))
 
     animated = tuple(p for p in ROTATION_PROPERTIES
-                     if any(action_compat.find_fcurve(container, target.data_path(p), i) is not None
-                            for i in range(channel_count(p))))
+                     if (any(fcurve is not None for fcurve in curves) if p == prop else
+                         any(action_compat.find_fcurve(container, target.data_path(p), i) is not None
+                             for i in range(channel_count(p)))))
 
     driven = []
     animation_data = target.owner.animation_data
