@@ -15,6 +15,9 @@ How it is made fast, with the same results to the last bit as the straightforwar
   a per-sample value (a sign, a branch mask, a norm) against a short last axis in inner loops of 3 or 4
   elements, many times slower than on whole slabs, and it is slow on temporaries that do not stay in
   the processor's cache. The arithmetic is that of the (T, ..., c) layout, operation for operation.
+- Quaternion tracks, whose chain of signs is easily carried from one block to the next, are worked
+  on in blocks of consecutive samples of all tracks instead (:func:`_quaternion_rows_by_time_blocks`):
+  each block is one contiguous piece of the track and of the result, and nothing is copied whole.
 - Euler tracks that come from quaternions (no exact lock, angles within [-pi, pi]) decide each step
   from two distances instead of four (:func:`_euler_continuous_free`).
 - Slow functions (cos, sin) are only taken where their value can matter.
@@ -521,7 +524,10 @@ def quaternion_continuous(q, reference=None):
     if reference is not None:
         reference = _reference_rows(reference, q.shape[1:], "reference quaternions", q)
     rows = q.reshape(q.shape[0], _track_count(q), 4)
-    continuous, flipped = _by_track_blocks(_unit_quaternion_continuous, rows, reference, q)
+    solved = _quaternion_rows_by_time_blocks(rows, reference)
+    if solved is None:  # a zero quaternion (refused with its index) or one so large its square overflows
+        solved = _by_track_blocks(_unit_quaternion_continuous, rows, reference, q)
+    continuous, flipped = solved
     return continuous.reshape(q.shape), flipped.reshape(q.shape[:-1])
 
 
@@ -543,6 +549,89 @@ def _quaternion_continuous(q, reference):
     result, result_components = _new_track(q.shape[1], q.shape[2], 4)
     for component, track in enumerate(result_components):
         np.multiply(q[component], sign, out=track)
+    return result, flipped
+
+
+def _sum_components(terms, out):
+    """Sum over the first axis of `terms` (c, ...), c >= 2, into `out`, added in sequence as _sum_of_products."""
+    np.add(terms[0], terms[1], out=out)
+    for component in range(2, len(terms)):
+        out += terms[component]
+    return out
+
+
+def _xor_accumulate_rows(flags):
+    """np.logical_xor.accumulate(flags, axis=0, out=flags) for flags (t, n)."""
+    if 32 * flags.shape[0] < flags.shape[1]:
+        # numpy accumulates along the first axis with one short inner loop per column: row after row
+        # is faster for a few long rows
+        for row in range(1, flags.shape[0]):
+            np.not_equal(flags[row - 1], flags[row], out=flags[row])
+    else:
+        np.logical_xor.accumulate(flags, axis=0, out=flags)
+    return flags
+
+
+def _quaternion_rows_by_time_blocks(rows, reference, principal_start=False, renormalize=False):
+    """quaternion_continuous of rows (T, n, 4), reference rows (n, 4) or None, by blocks of samples.
+
+    Returns the track (T, n, 4) and which samples were negated (T, n), the same numbers as
+    ``_by_track_blocks(_unit_quaternion_continuous, ...)``; or None where that must decide: for no
+    samples or tracks, a zero or non-finite quaternion (refused there, with its index), or components so
+    large that their squares overflow (scaled there, with the other tracks of their block).
+
+    With `principal_start` and no reference, the first sample is brought to w >= 0 as
+    continuous_track does; with `renormalize`, the unit quaternions are normalized once more first
+    (see _continuous_rows).
+
+    Blocks hold consecutive samples of all tracks rather than all samples of some tracks: a block of
+    rows (t, n, 4) is one contiguous piece of the input and of the result, so neither is copied
+    whole, and the chain of signs continues from one block to the next through the last sample's
+    quaternion and sign. Per sample the arithmetic is that of the track blocks, operation for operation.
+    """
+    time_count, track_count = rows.shape[:2]
+    if time_count == 0 or track_count == 0:
+        return None
+    per_block = max(1, _BLOCK_SAMPLES // track_count)
+    block_shape = (min(per_block, time_count), track_count)
+    # work arrays, reused by every block: the block's components, products of them, a norm or a dot
+    unit_buffer, products_buffer = np.empty((4,) + block_shape), np.empty((4,) + block_shape)
+    sums_buffer = np.empty(block_shape)
+    result = np.empty(rows.shape)
+    flipped = np.empty(rows.shape[:2], dtype=bool)
+    before = None if reference is None else reference.T  # (4, n): the sample each block's first follows
+    flipped_before = None
+    for start in range(0, time_count, per_block):
+        block = rows[start:start + per_block]
+        count = block.shape[0]
+        unit, products, sums = unit_buffer[:, :count], products_buffer[:, :count], sums_buffer[:count]
+        # as _unit_quaternion_components
+        np.copyto(unit, block.transpose(2, 0, 1))
+        with np.errstate(over="ignore", invalid="ignore"):  # (such tracks are left to the general path)
+            np.multiply(unit, unit, out=products)
+            norm = np.sqrt(_sum_components(products, out=sums), out=sums)
+            normalizable = norm.min() >= _ZERO_NORM and norm.max() < np.inf  # NaN fails both
+        if not normalizable:
+            return None
+        np.divide(unit, norm, out=unit)
+        if start == 0 and before is None and principal_start:
+            before = unit[:, 0] * np.where(unit[0, 0] < 0.0, -1.0, 1.0)
+        if renormalize:  # as _normalized
+            np.multiply(unit, unit, out=products)
+            np.divide(unit, np.sqrt(_sum_components(products, out=sums), out=sums), out=unit)
+        # as _quaternion_continuous: a crossing where a sample's dot with the one before is negative
+        np.multiply(unit[:, 1:], unit[:, :-1], out=products[:, 1:])
+        dots = _sum_components(products[:, 1:], out=sums[1:])
+        block_flipped = flipped[start:start + count]
+        np.less(dots, 0.0, out=block_flipped[1:])
+        block_flipped[0] = False if before is None else _sum_of_products(unit[:, 0], before) < 0.0
+        if flipped_before is not None:  # the chain goes on from the sign of the sample before
+            block_flipped[0] ^= flipped_before
+        _xor_accumulate_rows(block_flipped)
+        flipped_before = block_flipped[-1]
+        before = unit[:, -1].copy()  # the buffer is overwritten by the next block
+        sign = np.where(block_flipped, -1.0, 1.0)  # negation is exact
+        np.multiply(unit, sign, out=result[start:start + count].transpose(2, 0, 1))
     return result, flipped
 
 
@@ -696,6 +785,10 @@ def continuous_track(q, mode, reference=None):
     ndarray, shape (T, ..., 3) or (T, ..., 4)
     """
     check_mode(mode)
+    if mode == "QUATERNION":
+        track = _continuous_quaternion_track(q, reference)
+        if track is not None:
+            return track
     q = as_array(q, (4,), "quaternions")
     if q.ndim < 2:  # not a track: refused by the function for the mode, with its message
         q = as_unit_quaternions(q)
@@ -712,6 +805,25 @@ def continuous_track(q, mode, reference=None):
                                     _REFERENCE_NAMES.get(mode, "reference Euler angles"), q)
     rows = q.reshape(q.shape[0], _track_count(q), 4)
     return _by_track_blocks(_continuous_rows, rows, reference, mode, q).reshape(q.shape[:-1] + (size,))
+
+
+def _continuous_quaternion_track(q, reference):
+    """continuous_track(q, 'QUATERNION', reference) by blocks of samples, or None to leave it to the rest.
+
+    The same numbers as _continuous_rows (see _quaternion_rows_by_time_blocks). None for anything that
+    is not a track of finite quaternions that can be normalized: the general path then refuses it, or
+    handles it, with its messages. A non-finite value makes a norm non-finite, so the separate check
+    of every value that as_array makes is left out (one pass less over the track); a bad reference is
+    reported after a bad track, as there.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    if q.ndim < 2 or q.shape[-1] != 4 or q.shape[0] == 0:
+        return None
+    if reference is not None:
+        reference = _reference_rows(reference, q.shape[1:], "reference quaternions", q)
+    rows = q.reshape(q.shape[0], _track_count(q), 4)
+    solved = _quaternion_rows_by_time_blocks(rows, reference, principal_start=True, renormalize=True)
+    return None if solved is None else solved[0].reshape(q.shape)
 
 
 def _continuous_rows(rows, reference, mode, q):

@@ -24,7 +24,7 @@ the middle axes.
 import numpy as np
 
 from ._checks import as_array, as_unit_quaternions
-from .continuity import quaternion_continuous
+from .continuity import _quaternion_rows_by_time_blocks, _sum_of_products, quaternion_continuous
 from .conversions import quaternion_multiply
 from .interpolation import nlerp, slerp
 from .measures import angle_between
@@ -107,6 +107,23 @@ def _as_key_track(keys):
     if keys.ndim < 2 or keys.shape[0] < 1:
         raise ValueError(f"key quaternions must have shape (K, ..., 4) with K >= 1, got shape {keys.shape}")
     return keys
+
+
+def _continuous_key_track(keys):
+    """``quaternion_continuous(_as_key_track(keys))[0]``: the keys as every path joins them.
+
+    The same numbers in one pass over the keys instead of two with their own checks: the blocks of
+    _quaternion_rows_by_time_blocks normalize as as_unit_quaternions does, then once more as
+    quaternion_continuous does. Keys that are refused, or so large that their squares overflow, take
+    the two functions themselves.
+    """
+    array = as_array(keys, (4,), "quaternions")
+    if array.ndim >= 2:
+        rows = array.reshape(array.shape[0], int(np.prod(array.shape[1:-1], dtype=np.intp)), 4)
+        solved = _quaternion_rows_by_time_blocks(rows, None, renormalize=True)
+        if solved is not None:
+            return solved[0].reshape(array.shape)
+    return quaternion_continuous(_as_key_track(keys))[0]
 
 
 def _as_key_times(key_times, count=None):
@@ -291,22 +308,157 @@ def interpolate_keys(keys, positions, path="SLERP", key_times=None):
         raise ValueError(f"unknown path {path!r}; expected one of {', '.join(PATHS)}")
     if path == "SQUAD":
         return squad(keys, positions, key_times)
-    keys, _ = quaternion_continuous(_as_key_track(keys))
+    keys = _continuous_key_track(keys)
     segment, fraction = _segments(positions, keys.shape[0])
     if keys.shape[0] == 1:
         return np.broadcast_to(keys[0], segment.shape + keys.shape[1:]).copy()
+    if segment.ndim > 1 and segment.shape[1:] != keys.shape[1:-1]:
+        # positions that broadcast against the tracks (or do not fit them): the general formulation
+        if path == "SLERP":
+            return _slerp_gathered(keys, segment, fraction)
+        return nlerp(_gather(keys, segment), _gather(keys, segment + 1), _fraction_axes(fraction, keys.ndim))
     if path == "SLERP":
         return _slerp_segments(keys, segment, fraction)
-    return nlerp(_gather(keys, segment), _gather(keys, segment + 1), _fraction_axes(fraction, keys.ndim))
+    return _nlerp_segments(keys, segment, fraction)
+
+
+# Samples (positions times tracks) per block in _sample_blocks.
+_BLOCK_SAMPLES = 16384
+
+
+def _sample_blocks(segment, fraction, track_count):
+    """Blocks of consecutive samples: (rows, gather, t) for each.
+
+    `segment` and `fraction` are (N,), shared by all tracks, or (N, ...) with one per track (T tracks
+    in all). `rows` is the block's slice of the N samples; ``gather(values)`` takes per-interval values
+    (K - 1, T) at the block's segments, as a new (n, T) array; `t` is the block's fractions, (n, T).
+
+    numpy is several times faster on blocks of some ten thousand samples, whose temporaries stay in
+    the processor's cache, than on all N x T samples at once (see continuity._by_track_blocks); and a
+    block of consecutive samples is one contiguous piece of the (N, T, 4) result.
+    """
+    per_block = max(1, _BLOCK_SAMPLES // max(track_count, 1))
+    shared = segment.ndim == 1
+    if not shared:
+        shape = (segment.shape[0], track_count)
+        segment, fraction = segment.reshape(shape), fraction.reshape(shape)
+        columns = np.arange(track_count)
+    for start in range(0, segment.shape[0], per_block):
+        rows = slice(start, start + per_block)
+        if shared:
+            # the fractions spread over the tracks once: numpy broadcasts an (n, 1) operand slowly
+            yield rows, _rows_gather(segment[rows]), np.repeat(fraction[rows, None], track_count, axis=1)
+        else:
+            yield rows, _flat_gather(segment[rows] * track_count + columns), fraction[rows]
+
+
+def _rows_gather(index):
+    """gather of _sample_blocks for segments shared by the tracks: whole rows of (K - 1, T) values."""
+    return lambda values: values.take(index, axis=0)
+
+
+def _flat_gather(index):
+    """gather of _sample_blocks for a segment per track: `index` (n, T) into the flattened (K - 1, T)."""
+    return lambda values: values.reshape(-1).take(index)
+
+
+def _interval_components(keys):
+    """Start and end keys of every interval of keys (K, ..., 4), as new components (4, K - 1, T)."""
+    track_count = int(np.prod(keys.shape[1:-1], dtype=np.intp))
+    components = np.moveaxis(keys.reshape(keys.shape[0], track_count, 4), -1, 0)
+    return np.ascontiguousarray(components[:, :-1]), np.ascontiguousarray(components[:, 1:])
 
 
 def _slerp_segments(keys, segment, fraction):
     """slerp(keys[segment], keys[segment + 1], fraction) on validated unit keys, unchecked.
 
-    Per key interval, once: the short way (end in start's hemisphere), its angle theta and
-    1 / sin(theta). Per sample: the weights sin((1 - t) theta) / sin(theta) and sin(t theta) / sin(theta),
-    or their limits 1 - t and t where the interval hardly turns (their difference is of order
-    theta^2 there, below 1e-12).
+    `segment` and `fraction` are (N,) or (N, ...) with the keys' middle axes. Per key interval, once:
+    the short way (end in start's hemisphere), its angle theta and 1 / sin(theta). Per sample: the
+    weights sin((1 - t) theta) / sin(theta) and sin(t theta) / sin(theta), or their limits 1 - t and t
+    where the interval hardly turns (their difference is of order theta^2 there, below 1e-12).
+
+    The same numbers as :func:`_slerp_gathered`, operation for operation, made by blocks of samples
+    (:func:`_sample_blocks`) and component by component: numpy runs an operation that broadcasts a
+    per-sample weight against the last axis (4) of whole gathered (N, T, 4) arrays many times slower.
+    """
+    start, end = _interval_components(keys)  # (4, K - 1, T)
+    end = np.where(_sum_of_products(start, end) < 0.0, -end, end)
+    difference, total = start - end, start + end
+    theta = 2.0 * np.arctan2(np.sqrt(_sum_of_products(difference, difference)),
+                             np.sqrt(_sum_of_products(total, total)))  # (K - 1, T)
+    still = ~(theta > _STILL_INTERVAL)
+    inverse_sine = np.divide(1.0, np.sin(theta), out=np.zeros_like(theta), where=~still)
+    any_still = still.any()
+    track_count = theta.shape[1]
+    result = np.empty(segment.shape[:1] + keys.shape[1:])
+    rows_result = result.reshape(segment.shape[0], track_count, 4)  # a view
+    for rows, gather, t in _sample_blocks(segment, fraction, track_count):
+        block_theta, block_inverse_sine = gather(theta), gather(inverse_sine)
+        weight0 = np.subtract(1.0, t)
+        weight0 *= block_theta
+        np.sin(weight0, out=weight0)
+        weight0 *= block_inverse_sine
+        weight1 = t * block_theta
+        np.sin(weight1, out=weight1)
+        weight1 *= block_inverse_sine
+        if any_still:
+            block_still = gather(still)
+            np.copyto(weight0, np.subtract(1.0, t), where=block_still)
+            np.copyto(weight1, t, where=block_still)
+        parts = []
+        for component in range(4):
+            part = gather(start[component])
+            part *= weight0
+            other = gather(end[component])
+            other *= weight1
+            part += other
+            parts.append(part)
+        block = rows_result[rows]
+        # |q| with the squares added as (w² + y²) + (x² + z²): the order of the einsum this replaced
+        # (on x86 builds of numpy), so the numbers stayed the same; any order is as exact.
+        squares = [part * part for part in parts]
+        squares[0] += squares[2]
+        squares[1] += squares[3]
+        squares[0] += squares[1]
+        norm = np.sqrt(squares[0], out=squares[0])
+        for component, part in enumerate(parts):
+            np.divide(part, norm, out=block[..., component])
+    return result
+
+
+def _nlerp_segments(keys, segment, fraction):
+    """nlerp(keys[segment], keys[segment + 1], fraction) on validated unit keys, unchecked.
+
+    `segment` and `fraction` as for :func:`_slerp_segments`. The same numbers as nlerp of the gathered
+    keys, operation for operation (it normalizes its ends once more, takes the short way, and divides
+    the blend by np.linalg.norm, whose squares are added in sequence), by blocks of samples.
+    """
+    start, end = _interval_components(as_unit_quaternions(keys))  # (4, K - 1, T)
+    end = np.where(_sum_of_products(start, end) < 0.0, -end, end)
+    track_count = start.shape[2]
+    result = np.empty(segment.shape[:1] + keys.shape[1:])
+    rows_result = result.reshape(segment.shape[0], track_count, 4)  # a view
+    for rows, gather, t in _sample_blocks(segment, fraction, track_count):
+        weight0 = np.subtract(1.0, t)
+        parts = []
+        for component in range(4):
+            part = gather(start[component])
+            part *= weight0
+            other = gather(end[component])
+            other *= t
+            part += other
+            parts.append(part)
+        norm = np.sqrt(_sum_of_products(parts, parts))
+        block = rows_result[rows]
+        for component, part in enumerate(parts):
+            np.divide(part, norm, out=block[..., component])
+    return result
+
+
+def _slerp_gathered(keys, segment, fraction):
+    """:func:`_slerp_segments` for positions (N, ...) that broadcast against the keys' middle axes.
+
+    The general formulation, on whole gathered (N, ..., 4) arrays of start and end keys.
     """
     start, end = keys[:-1], keys[1:]
     end = np.where(((start * end).sum(axis=-1) < 0.0)[..., None], -end, end)
