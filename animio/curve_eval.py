@@ -56,6 +56,7 @@ _KEY_SNAP_THRESHOLD = 0.0001
 _ROOT_MIN = np.float32(-1.0e-10)
 _ROOT_MAX = np.float32(1.000001)
 _F32_EPSILON = np.float32(np.finfo(np.float32).eps)
+_FLOAT_DTYPES = {np.dtype(np.float32), np.dtype(np.float64)}
 
 
 @dataclass(frozen=True)
@@ -150,7 +151,8 @@ class PreparedCurves:
     """Curves made ready once for evaluation at many sets of frames.
 
     The per-segment work of :func:`evaluate_curves` (handle correction, the cubic's coefficients)
-    is done here once; each :meth:`evaluate` then only looks segments up and solves for the frames.
+    is done once, here or (that of the Bezier segments) in the first :meth:`evaluate` with a frame in
+    one; each :meth:`evaluate` then only looks segments up and solves for the frames.
     Holds copies of the key data only: it keeps working after the F-curves it was read from are gone.
 
     Parameters
@@ -161,8 +163,11 @@ class PreparedCurves:
 
     def __init__(self, curves: Sequence[CurveKeys]):
         self.curve_count = len(curves)
-        self._keyed = [i for i, curve in enumerate(curves) if curve.key_count > 0]
-        self._table = _SegmentTable([curves[i] for i in self._keyed]) if self._keyed else None
+        key_counts = [curve.key_count for curve in curves]
+        self._keyed = [i for i, count in enumerate(key_counts) if count > 0]
+        if len(self._keyed) < self.curve_count:
+            curves, key_counts = [curves[i] for i in self._keyed], [key_counts[i] for i in self._keyed]
+        self._table = _SegmentTable(curves, key_counts) if self._keyed else None
 
     @property
     def may_need_fallback(self) -> bool:
@@ -256,19 +261,22 @@ class _SegmentTable:
     frame) there is then only a lookup and a few array operations; Blender's per-segment work
     (handle correction, the cubic's coefficients and what only depends on them) is done here.
 
-    The keys are laid out *padded*: row base[c] is a placeholder and rows base[c] + 1 ... base[c] + K
-    hold curve c's keys, so that extended segment j starts at row j and ends at row j + 1, and the
-    work on all segments is done on contiguous slices (no gathers).
+    The keys are laid out *padded*: row base[c] is a placeholder (a copy of the first key, 0 for
+    the interpolations) and rows base[c] + 1 ... base[c] + K hold curve c's keys, so that extended
+    segment j starts at row j and ends at row j + 1, and the work on all segments is done on
+    contiguous slices (no gathers).
 
     What a pair reads together is stored together, one row per quantity and one column per segment
     (``take(seg, axis=1)`` gathers them in one pass, much faster than one gather per quantity):
-    ``_line_rows`` (x_start, line_change, line_duration, line_value), ``_y_rows`` (berekeny's four
+    ``_line_rows`` (x_start, line_value, line_change, line_duration), ``_y_rows`` (berekeny's four
     coefficients), ``_x_rows`` (c1, c2, c3 of x(t)) and ``_cubic_rows`` (what solve_cubic computes
     before it needs the frame).
     """
 
-    def __init__(self, curves: Sequence[CurveKeys]):
-        counts = np.array([c.key_count for c in curves], dtype=np.int64)
+    def __init__(self, curves: Sequence[CurveKeys], key_counts: Optional[Sequence[int]] = None):
+        if key_counts is None:
+            key_counts = [c.key_count for c in curves]
+        counts = np.array(key_counts, dtype=np.int64)
         self.curve_count = curve_count = len(curves)
         key_start = np.concatenate([[0], np.cumsum(counts)[:-1]])  # first key of each curve
         self.base = base = key_start + np.arange(curve_count)  # first extended segment of each curve
@@ -276,29 +284,48 @@ class _SegmentTable:
         same_count = curve_count > 0 and bool(np.all(counts == counts[0]))
         key_rows = list(zip((base + 1).tolist(), (base + 1 + counts).tolist()))  # each curve's keys
 
-        def padded(name):
+        def padded(name, columns=None):
             """The (frame, value) columns of one array of every curve, padded, as float32 (rounded
-            here, as Blender stores them). One slice per curve: faster than np.stack and a
-            transposed copy, or a scatter."""
-            columns = np.empty((2, total + 1), dtype=np.float32)
-            columns[:, base] = 0.0  # the placeholders
+            here, as Blender stores them), into `columns` (2, total + 1) when given."""
+            if columns is None:
+                columns = np.empty((2, total + 1), dtype=np.float32)
+            arrays = [getattr(curve, name) for curve in curves]
             columns[:, total] = 0.0
-            for (first, end), curve in zip(key_rows, curves):
-                columns[:, first:end] = np.asarray(getattr(curve, name)).T
+            if same_count and _stackable(arrays, (int(counts[0]), 2), _FLOAT_DTYPES):
+                # (float32 and float64 keys concatenate exactly: the same rounding to float32)
+                by_curve = columns[:, :total].reshape(2, curve_count, -1)
+                _fill_by_curve(by_curve.transpose(1, 2, 0), arrays)
+                by_curve[:, :, 0] = by_curve[:, :, 1]  # the placeholders
+            else:  # one slice per curve
+                for (first, end), array in zip(key_rows, arrays):
+                    columns[:, first:end] = np.asarray(array).T
+                columns[:, base] = columns[:, base + 1]  # the placeholders
             return columns
 
-        px, py = padded("co")
-        interpolations = [np.asarray(curve.interpolation) for curve in curves]
+        # Segments that are lines: value = change * (frame - x_start) / duration + line_value, all
+        # in float32 and in that order, because that is how Blender rounds (duration 1 off the keys).
+        # x_start and line_value are the keys' frames and values themselves (the first key's before
+        # it: the placeholders), so the padded keys are the table's first two rows.
+        line_rows = np.empty((4, total + 1), dtype=np.float32)
+        px, py = padded("co", line_rows[:2])
+        self._line_rows = line_rows[:, :-1]
+        self.x_start, self.line_value, self.line_change, self.line_duration = self._line_rows  # views
+        interpolations = [curve.interpolation for curve in curves]
         # int32 holds every interpolation exactly when they come as integers of 32 bits or fewer (as
         # foreach_get gives them): half the memory of the int64 used otherwise.
-        fits_int32 = all(a.dtype.kind == "i" and a.dtype.itemsize <= 4 or a.dtype.kind == "u" and a.dtype.itemsize <= 2
-                         for a in interpolations)
+        dtypes = {np.asarray(a).dtype for a in interpolations}
+        fits_int32 = all(d.kind == "i" and d.itemsize <= 4 or d.kind == "u" and d.itemsize <= 2 for d in dtypes)
         pipo = np.zeros(total + 1, dtype=np.int32 if fits_int32 else np.int64)
-        for (first, end), interpolation in zip(key_rows, interpolations):
-            pipo[first:end] = interpolation
+        # (integers of one kind or of 32 bits or fewer concatenate exactly)
+        if same_count and (fits_int32 or len(dtypes) == 1) and _stackable(interpolations, (int(counts[0]),), dtypes):
+            _fill_by_curve(pipo[:total].reshape(curve_count, -1), interpolations)  # (placeholders left 0)
+        else:
+            for (first, end), interpolation in zip(key_rows, interpolations):
+                pipo[first:end] = interpolation
         # Handles shape only Bezier segments and the extrapolation past an end key that is neither
         # LINEAR nor CONSTANT: curves of LINEAR and CONSTANT keys alone (dense bakes) never read them.
-        if np.any((pipo != LINEAR) & (pipo != CONSTANT)):
+        lines_only = pipo.min() >= CONSTANT and pipo.max() <= LINEAR  # (CONSTANT is 0, LINEAR 1)
+        if not lines_only:
             plx, ply = padded("handle_left")
             prx, pry = padded("handle_right")
         else:
@@ -313,22 +340,20 @@ class _SegmentTable:
 
         # Curves Blender must evaluate itself: NaN key frames, or keys not in increasing order.
         interior = is_key[:-1] & is_key[1:]  # segment j runs from the key at row j to row j + 1
-        with np.errstate(invalid="ignore"):
-            bad_row = (is_key & ~np.isfinite(px))
-            bad_row[1:] |= interior & ~(px[1:] > px[:-1])
-        bad_curve = np.zeros(curve_count, dtype=bool)
-        bad_curve[np.searchsorted(base, np.flatnonzero(bad_row[:-1]), side="right") - 1] = True  # their curves
+        if len(self.key_frame_groups) == 1 and curve_count > 1:
+            # Several curves on the same frames (NaN frames would have split them): all bad or none.
+            key_frames = self.key_frame_groups[0][0]
+            bad_curve = np.full(curve_count, not (np.isfinite(key_frames).all() and (key_frames[1:] > key_frames[:-1]).all()))
+        else:
+            with np.errstate(invalid="ignore"):
+                bad_row = (is_key & ~np.isfinite(px))
+                bad_row[1:] |= interior & ~(px[1:] > px[:-1])
+            bad_curve = np.zeros(curve_count, dtype=bool)
+            bad_curve[np.searchsorted(base, np.flatnonzero(bad_row[:-1]), side="right") - 1] = True  # their curves
 
-        # Segments that are lines: value = change * (frame - x_start) / duration + line_value, all
-        # in float32 and in that order, because that is how Blender rounds (duration 1 off the keys).
         v1x, v1y, v4x, v4y = px[:-1], py[:-1], px[1:], py[1:]
         ipo = pipo[:-1]
-        self._line_rows = np.empty((4, total), dtype=np.float32)
-        self.x_start, self.line_change, self.line_duration, self.line_value = self._line_rows  # views
-        self.x_start[:] = v1x
         self.line_change.fill(0.0)
-        self.line_duration.fill(1.0)
-        self.line_value[:] = v1y
         self.y_end = v4y  # a view: py is not written to
         if len(self.key_frame_groups) > 1:
             # For frames on keys, pair by pair when curves are keyed on different frames: the key
@@ -337,23 +362,27 @@ class _SegmentTable:
             self.snap_start = np.where(interior, v1x, np.float32(np.nan))
 
         # Interior segments: from key i to key i + 1 of the same curve.
-        duration = v4x - v1x
+        with np.errstate(invalid="ignore"):  # (segments from a curve's last key to the next curve's)
+            duration = np.subtract(v4x, v1x, out=self.line_duration)  # made 1 off the LINEAR segments below
         has_duration = duration != 0  # (NaN too)
         linear = interior & (ipo == LINEAR) & has_duration
-        bezier = interior & (ipo == BEZIER) & has_duration
         # LINE: CONSTANT and zero durations (slope 0: the first key's value) and LINEAR; FALLBACK:
         # the easings; Bezier segments get theirs in _prepare_bezier, the extrapolation below.
-        kind = np.where((ipo == CONSTANT) | ~has_duration | linear, np.int8(_LINE), np.int8(_FALLBACK))
+        if lines_only:  # (the segments not interior are the extrapolation's)
+            bezier = None
+            kind = np.full(total, _LINE, dtype=np.int8)
+        else:
+            bezier = interior & (ipo == BEZIER) & has_duration
+            kind = np.where((ipo == CONSTANT) | ~has_duration | linear, np.int8(_LINE), np.int8(_FALLBACK))
         np.subtract(v4y, v1y, out=self.line_change, where=linear)
-        np.copyto(self.line_duration, duration, where=linear)
-        # Curves keyed on the same frames with their handles at the same times and the same
-        # interpolations (auto handles, Hermite keys at thirds) have the same x(t) in every segment:
-        # they share the solve for t at each frame, and x(t) is prepared on the first curve alone.
-        period = int(counts[0]) + 1 if same_count else 0  # extended segments of each curve
-        self.shared_x = bool(
-            same_count and curve_count > 1 and len(self.key_frame_groups) == 1 and not bad_curve.any()
-            and bezier.any() and all(_same_in_every_curve(a, curve_count, period) for a in (pipo, prx, plx)))
-        self._prepare_bezier(kind, bezier, px, py, plx, ply, prx, pry, period if self.shared_x else 0)
+        np.copyto(self.line_duration, np.float32(1.0), where=~linear)
+        self.period = int(counts[0]) + 1 if same_count else 0  # extended segments of each curve
+        # The Bezier segments' own work waits until a frame falls in one (_prepare_bezier_segments):
+        # curves are often evaluated at their keys alone. Until then their kind is _FALLBACK, and
+        # what the work needs is kept (the padded copies of the keys).
+        self.shared_x = False
+        self._unprepared_bezier = (bezier, px, py, plx, ply, prx, pry, pipo, bad_curve, counts) \
+            if bezier is not None and bezier.any() else None
 
         # Before the first key and after the last, both ends of every curve at once:
         # fcurve_eval_keyframes_extrapolate.
@@ -363,10 +392,7 @@ class _SegmentTable:
         neighbour = np.concatenate([first_key + 1, last_key - 1])
         handle_x = np.concatenate([plx[first_key], prx[last_key]])  # the outer handles
         handle_y = np.concatenate([ply[first_key], pry[last_key]])
-        kind[entry] = _LINE
-        self.x_start[entry] = px[end]
-        self.line_value[entry] = py[end]
-        self.line_duration[entry] = 1.0
+        kind[entry] = _LINE  # (x_start and line_value: the end key's already, see above; duration 1)
         end_interpolation = pipo[end]
         extrapolate = np.tile(linear_extrapolation, 2) & (end_interpolation != CONSTANT)
         slope = np.zeros(2 * curve_count, dtype=np.float32)
@@ -381,11 +407,48 @@ class _SegmentTable:
             span = px[end] - handle_x
             slope = np.where(other & (span != 0), (py[end] - handle_y) / span, slope)
         self.line_change[entry] = slope
+        self._has_bad_curve = bool(bad_curve.any())
+        if self._has_bad_curve:
+            kind[np.repeat(bad_curve, counts + 1)] = _FALLBACK
+        self._kind = kind  # see the kind property
+        self.all_lines = bool(np.all(kind == _LINE))
+        self._has_fallback = bool(np.any(kind == _FALLBACK))
+
+    @property
+    def kind(self) -> np.ndarray:
+        """The kind of every extended segment (_LINE, _CUBIC, ...), shape (total,)."""
+        self._prepare_bezier_segments()
+        return self._kind
+
+    @property
+    def has_fallback(self) -> bool:
+        """Whether some segment is left to Blender (_FALLBACK)."""
+        self._prepare_bezier_segments()
+        return self._has_fallback
+
+    def _prepare_bezier_segments(self):
+        """The Bezier segments' work (_prepare_bezier), once, when it is still to be done.
+
+        Until then _kind holds _FALLBACK for them (the other segments' kinds are final): code that
+        reads _kind, _has_fallback, all_lines or shared_x for a pair in a Bezier segment must call
+        this first.
+        """
+        if self._unprepared_bezier is None:
+            return
+        bezier, px, py, plx, ply, prx, pry, pipo, bad_curve, counts = self._unprepared_bezier
+        self._unprepared_bezier = None
+        kind, curve_count, period = self._kind, self.curve_count, self.period
+        # Curves keyed on the same frames with their handles at the same times and the same
+        # interpolations (auto handles, Hermite keys at thirds) have the same x(t) in every segment:
+        # they share the solve for t at each frame, and x(t) is prepared on the first curve alone.
+        self.shared_x = bool(
+            period and curve_count > 1 and len(self.key_frame_groups) == 1 and not bad_curve.any()
+            and all(_same_in_every_curve(a, curve_count, period) for a in (pipo, prx, plx)))
+        self._prepare_bezier(kind, bezier, px, py, plx, ply, prx, pry, period if self.shared_x else 0)
         if bad_curve.any():
             kind[np.repeat(bad_curve, counts + 1)] = _FALLBACK
-        self.kind = kind
         self.all_lines = bool(np.all(kind == _LINE))
-        self.has_fallback = bool(np.any(kind == _FALLBACK))
+        self._has_fallback = bool(np.any(kind == _FALLBACK))
 
     def _prepare_bezier(self, kind, bezier, px, py, plx, ply, prx, pry, shared_period):
         """Blender's per-segment Bezier work, in float32 like Blender, for the `bezier` segments.
@@ -577,50 +640,165 @@ class _SegmentTable:
         values[on_start] = self.line_value.take(entry.take(on_start))
         off_key = np.flatnonzero(~(near_end | near_start))
         seg, pair_frames = entry.take(off_key), f32.take(off_key)
+        if self._unprepared_bezier is not None and self._unprepared_bezier[0].take(seg).any():
+            self._prepare_bezier_segments()
         if self.all_lines:  # LINEAR and CONSTANT curves (dense bakes): the line formula, no dispatch
             values[off_key] = self._line(seg, pair_frames)
         else:
-            values[off_key], needs_fallback[off_key] = self._pair_values(seg, pair_frames, self.kind.take(seg))
+            values[off_key], needs_fallback[off_key] = self._pair_values(seg, pair_frames, self._kind.take(seg))
         frame_count = frames32.shape[0]
         return (values.reshape(self.curve_count, frame_count).T,
                 needs_fallback.reshape(self.curve_count, frame_count).T)
 
     def _by_curve(self, table):
         """A per-segment table of curves all keyed on the same frames as (..., C, K + 1): curve c's
-        extended segment j at [..., c, j]. Indexing its last axis with the frames' j gathers faster
-        than a take of one index per pair."""
+        extended segment j at [..., c, j]."""
         return table.reshape(table.shape[:-1] + (self.curve_count, -1))
+
+    def _pair_entries(self, table, seg):
+        """For curves all keyed on the same frames: every curve's entries of per-segment `table`
+        (last axis the segments) in extended segments `seg` (shape (R,)), one row per segment,
+        shape (..., R, C), gathered pair by pair."""
+        return table.take(seg[:, None] + self.base, axis=-1)
+
+    def _row_blocks(self, table, seg):
+        """For curves all keyed on the same frames: every curve's entries of per-segment `table`
+        (last axis the segments) in extended segments `seg` (shape (R,)), block by block. Yields
+        (at, rows): `at` indexes `seg` (a slice when `seg` is sorted, as it is for sorted frames,
+        else an index array), `rows` (shape (..., number of seg[at], C), contiguous) has one row
+        per segment seg[at].
+
+        The blocks go in the order of the segments, so that each reads a few neighbouring segments
+        of every curve: those columns of the table are laid out frame-major (a small transposed
+        copy, in cache) and each row is then one copy. Blocks of frames sparser than the segments
+        are gathered pair by pair. No large array is made: fresh memory costs page faults.
+        """
+        by_curve = self._by_curve(table)
+        in_order = bool(np.all(seg[:-1] <= seg[1:]))
+        order = None if in_order else np.argsort(seg, kind="stable")
+        for block in _blocks(seg.shape[0], self.curve_count):
+            at = block if in_order else order[block]
+            block_seg = seg[at]
+            first, last = int(block_seg[0]), int(block_seg[-1])
+            if last - first < block_seg.shape[0]:
+                columns = np.ascontiguousarray(np.swapaxes(by_curve[..., first:last + 1], -1, -2))
+                yield at, columns.take(block_seg - first, axis=-2)
+            else:
+                yield at, self._pair_entries(table, block_seg)
 
     def _evaluate_frame_major(self, frames32):
         """:meth:`evaluate` for curves all keyed on the same frames: each frame is in the same
         extended segment j of every curve. Frames on keys take the keys' values, whole rows."""
         frame_count, curve_count = frames32.shape[0], self.curve_count
         j, on_end, on_start = self._frame_segments(frames32)
+        if self._unprepared_bezier is not None and np.any(~(on_end | on_start) & (j >= 1) & (j < self.period - 1)):
+            self._prepare_bezier_segments()  # a frame in an interior segment, on no key
         values = np.empty((frame_count, curve_count), dtype=np.float64)
         needs_fallback = np.zeros((frame_count, curve_count), dtype=bool)
-        off_key = np.flatnonzero(~(on_end | on_start))
+        if self.all_lines:  # the frames on keys with the others: their values are in the line table
+            self._frame_major_lines(values, None, j, frames32, on_end, on_start)
+            return values, needs_fallback
+        # Frames before the first key or after the last are LINE in every curve, unless some curve
+        # has bad keys (then all of its segments are FALLBACK): the line formula alone.
+        outside = np.zeros(frame_count, dtype=bool) if self._has_bad_curve else (j == 0) | (j == self.period - 1)
+        if outside.any():
+            self._frame_major_lines(values, np.flatnonzero(outside), j, frames32, on_end, on_start)
+        off_key = np.flatnonzero(~(on_end | on_start | outside))
         if off_key.size:
-            off_values, off_fallback = self._frame_major_off_key(j[off_key], frames32[off_key])
-            values[off_key], needs_fallback[off_key] = off_values.T, off_fallback.T
+            if self.shared_x:
+                self._frame_major_shared_x(values, needs_fallback, off_key, j, frames32)
+            else:
+                self._frame_major_pairs(values, needs_fallback, off_key, j, frames32)
         for rows, on_key_values in ((on_end, self.y_end), (on_start, self.line_value)):
             rows = np.flatnonzero(rows)
             if rows.size:
-                values[rows] = self._by_curve(on_key_values).take(j[rows], axis=1).T
+                for at, key_values in self._row_blocks(on_key_values, j[rows]):
+                    values[rows[at]] = key_values
         return values, needs_fallback
 
-    def _frame_major_off_key(self, j, frames):
-        """Values (float64, NaN where Blender must evaluate) and fallback flags of every curve at
-        frames on no key, in extended segments `j` (the same in every curve), shape (C, R)."""
-        if self.all_lines:  # LINEAR and CONSTANT curves (dense bakes): the line formula, no dispatch
-            x_start, change, duration, start_value = self._by_curve(self._line_rows).take(j, axis=2)
-            values = (change * (frames - x_start) / duration + start_value).astype(np.float64)
-            return values, np.zeros(values.shape, dtype=bool)
-        kind = self._by_curve(self.kind).take(j, axis=1)
-        if self.shared_x:
-            return self._shared_x_values(j, frames, kind)
-        seg = (self.base[:, None] + j).ravel()
-        values, needs_fallback = self._pair_values(seg, np.tile(frames, self.curve_count), kind.ravel())
-        return values.reshape(kind.shape), needs_fallback.reshape(kind.shape)
+    def _frame_major_lines(self, values, rows, j, frames32, on_end, on_start):
+        """The `rows` of `values` (frames; None: every frame) where every curve's segment is a line
+        (always for curves of LINEAR and CONSTANT keys alone, dense bakes): the line formula of
+        _line, no dispatch; frames on keys take the keys' values.
+
+        The formula runs on the frames on keys too (their rows are replaced before the block is
+        written: one pass over the values, in order), where it may overflow or divide 0 by 0: its
+        warnings are silenced.
+        """
+        seg = j if rows is None else j[rows]
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            for at, (x_start, start_value, change, duration) in self._row_blocks(self._line_rows, seg):
+                frames_at = at if rows is None else rows[at]
+                value = np.subtract(frames32[frames_at, None], x_start, out=x_start)  # float32, as Blender's `time`
+                value *= change  # change * (frame - x_start) (the product commutes exactly)
+                value /= duration
+                value += start_value
+                # Frames on keys: the value of the key starting the segment (its line_value), or
+                # of the key ending it.
+                at_start = np.flatnonzero(on_start[frames_at])
+                value[at_start] = start_value[at_start]
+                at_end = np.flatnonzero(on_end[frames_at])
+                if at_end.size:
+                    value[at_end] = self._pair_entries(self.y_end, seg[at][at_end])
+                values[frames_at] = value
+
+    def _frame_major_shared_x(self, values, needs_fallback, off_key, j, frames32):
+        """The `off_key` rows (frames in interior segments, on no key) of `values` and
+        `needs_fallback` for curves sharing x(t) (``shared_x``): t is solved once per frame on the
+        first curve's segment, y(t) for every curve at once, then the LINE pairs (flat segments)
+        are put in.
+
+        Every pair has its frame's x(t) kind (the first curve's) or is LINE (Blender's flat
+        shortcut): kind alone tells which pairs the frame's t is for.
+        """
+        seg, frames = j[off_key], frames32[off_key]
+        frame_x_kind = self.x_kind.take(seg)  # the first curve's extended segments are 0 ... K: j itself
+        t_by_frame = np.zeros(seg.shape[0])
+        found_by_frame = np.ones(seg.shape[0], dtype=bool)
+        for solver, solver_kind in ((self._solve_linear_x, _LINEAR_X), (self._solve_cubic, _CUBIC),
+                                    (self._solve_quadratic, _QUADRATIC)):
+            at = np.flatnonzero(frame_x_kind == solver_kind)
+            if at.size:
+                c0 = (self.x_start.take(seg[at]) - frames[at]).astype(np.float64)  # a float32 difference
+                t_by_frame[at], found_by_frame[at] = solver(seg[at], c0)
+        # _berekeny's powers of t, in float32, once per frame: t, t * t, and that times t.
+        t = t_by_frame.astype(np.float32)[:, None]
+        t2 = t * t
+        t3 = t2 * t
+        # y(t) for every pair (the LINE pairs are replaced below; their tables' values are harmless
+        # numbers), in _berekeny's order: t y1 + y0, + t^2 y2, + t^3 y3, block by block.
+        with np.errstate(invalid="ignore", over="ignore"):
+            for at, (y0, value, y2, y3) in self._row_blocks(self._y_rows, seg):
+                value *= t[at]  # (the product commutes exactly)
+                value += y0
+                y2 *= t2[at]
+                value += y2
+                y3 *= t3[at]
+                value += y3
+                values[off_key[at]] = value
+        # The LINE pairs, pair by pair, in the frames whose segment is LINE in some curve.
+        with_line = np.flatnonzero((self._by_curve(self._kind) == _LINE).any(axis=0).take(seg))
+        if with_line.size:
+            at, curve = np.nonzero(self._pair_entries(self._kind, seg[with_line]) == _LINE)
+            rows = off_key[with_line[at]]
+            values[rows, curve] = self._line(self.base[curve] + j[rows], frames32[rows])
+        if self._has_fallback:
+            needs_fallback[off_key] = self._pair_entries(self._kind, seg) == _FALLBACK
+        if not found_by_frame.all():  # the solver found no root: the frame's pairs of its kind
+            unsolved = np.flatnonzero(~found_by_frame)
+            needs_fallback[off_key[unsolved]] |= self._pair_entries(self._kind, seg[unsolved]) == frame_x_kind[unsolved, None]
+        if (self._has_fallback or not found_by_frame.all()) and needs_fallback.any():
+            values[needs_fallback] = np.nan
+
+    def _frame_major_pairs(self, values, needs_fallback, off_key, j, frames32):
+        """The `off_key` rows (frames on no key) of `values` and `needs_fallback` for curves keyed on
+        the same frames that do not share x(t): pair by pair, taken in frame-major order (the
+        results are the rows)."""
+        seg = (j[off_key, None] + self.base).ravel()
+        pair_values, pair_fallback = self._pair_values(seg, np.repeat(frames32[off_key], self.curve_count),
+                                                       self._kind.take(seg))
+        values[off_key] = pair_values.reshape(off_key.shape[0], self.curve_count)
+        needs_fallback[off_key] = pair_fallback.reshape(off_key.shape[0], self.curve_count)
 
     def _pair_values(self, seg, pair_frames, kind):
         """Values (float64, NaN where Blender must evaluate) and fallback flags of pairs whose frame
@@ -628,7 +806,7 @@ class _SegmentTable:
         its own."""
         pair_count = seg.shape[0]
         values = np.empty(pair_count, dtype=np.float64)
-        needs_fallback = kind == _FALLBACK if self.has_fallback else np.zeros(pair_count, dtype=bool)
+        needs_fallback = kind == _FALLBACK if self._has_fallback else np.zeros(pair_count, dtype=bool)
 
         def pairs_of(segment_kind):
             """Index array of the pairs of that kind, or None when there is none; a slice when all are."""
@@ -656,42 +834,9 @@ class _SegmentTable:
             values[needs_fallback] = np.nan
         return values, needs_fallback
 
-    def _shared_x_values(self, j, frames, kind):
-        """:meth:`_frame_major_off_key` for curves sharing x(t) (``shared_x``): t is solved once per
-        frame on the first curve's segment, y(t) for every curve at once (no index arrays), then
-        the LINE pairs (flat segments, the extrapolation) are put in.
-
-        Every pair has its frame's x(t) kind (the first curve's) or is LINE (Blender's flat
-        shortcut): kind alone tells which pairs the frame's t is for.
-        """
-        frame_x_kind = self.x_kind.take(j)  # the first curve's extended segments are 0 ... K: j itself
-        t_by_frame = np.zeros(j.shape[0])
-        found_by_frame = np.ones(j.shape[0], dtype=bool)
-        for solver, solver_kind in ((self._solve_linear_x, _LINEAR_X), (self._solve_cubic, _CUBIC),
-                                    (self._solve_quadratic, _QUADRATIC)):
-            at = np.flatnonzero(frame_x_kind == solver_kind)
-            if at.size:
-                c0 = (self.x_start.take(j[at]) - frames[at]).astype(np.float64)  # a float32 difference
-                t_by_frame[at], found_by_frame[at] = solver(j[at], c0)
-        # y(t) everywhere (the pairs of other kinds are overwritten below; their tables' values
-        # are harmless numbers).
-        with np.errstate(invalid="ignore", over="ignore"):
-            y0, y1, y2, y3 = self._by_curve(self._y_rows).take(j, axis=2)
-            values = _berekeny(y0, y1, y2, y3, t_by_frame.astype(np.float32)).astype(np.float64)
-        lines = np.flatnonzero(kind == _LINE)
-        if lines.size:
-            curve, at = np.divmod(lines, j.shape[0])
-            values[curve, at] = self._line(self.base[curve] + j[at], frames[at])
-        needs_fallback = kind == _FALLBACK if self.has_fallback else np.zeros(kind.shape, dtype=bool)
-        if not found_by_frame.all():  # the solver found no root: the frame's pairs of its kind
-            needs_fallback |= ~found_by_frame & (kind == frame_x_kind)
-        if needs_fallback.any():
-            values[needs_fallback] = np.nan
-        return values, needs_fallback
-
     def _line(self, seg, frames):
         """A LINE segment's value: change * (frame - x_start) / duration + line_value, in float32."""
-        x_start, change, duration, start_value = self._line_rows.take(seg, axis=1)
+        x_start, start_value, change, duration = self._line_rows.take(seg, axis=1)
         from_start = frames - x_start  # float32, as Blender's `time`
         return change * from_start / duration + start_value
 
@@ -774,6 +919,49 @@ def _key_frame_groups(px, base, counts, same_count):
         key = ("NaN", c) if has_nan[c] else comparable[b + 1:b + 1 + k].tobytes()
         groups.setdefault(key, (px[b + 1:b + 1 + k], []))[1].append(c)
     return [(frames, np.array(members)) for frames, members in groups.values()]
+
+
+# Pairs worked on at once in frame-major evaluation: a block's few temporaries (float32) stay in the
+# L2 cache, and the loop's overhead is small.
+_BLOCK_PAIRS = 16384
+
+
+def _blocks(row_count, curve_count):
+    """Slices of `row_count` rows of `curve_count` pairs each, about _BLOCK_PAIRS pairs a slice."""
+    step = max(1, _BLOCK_PAIRS // max(curve_count, 1))
+    return [slice(start, min(start + step, row_count)) for start in range(0, row_count, step)]
+
+
+# Curves that all have as many keys are copied into the padded tables a few at a time, by one
+# np.concatenate of at most _STACKED_KEYS keys (few Python steps, and the stacked copy stays small:
+# in cache, no fresh pages), or one by one when they have more than _PER_CURVE_KEYS keys (the
+# overhead of a copy per curve is then small beside the copying itself).
+_STACKED_KEYS = 8192
+_PER_CURVE_KEYS = 500
+
+
+def _stackable(arrays, shape, dtypes):
+    """Whether `arrays` are all arrays of `shape` and of one of `dtypes` (a set): then
+    _fill_by_curve takes them."""
+    try:
+        return all(a.shape == shape for a in arrays) and {a.dtype for a in arrays} <= dtypes
+    except AttributeError:  # not arrays
+        return False
+
+
+def _fill_by_curve(by_curve, arrays):
+    """Copy arrays[c] (all of shape (K, ...)) into by_curve[c, 1:] (shape (C, K + 1, ...));
+    by_curve[:, 0] (the placeholders) is left as it was."""
+    curve_count, key_count = by_curve.shape[0], by_curve.shape[1] - 1
+    if key_count > _PER_CURVE_KEYS:
+        for keys, array in zip(by_curve, arrays):
+            keys[1:] = array
+        return
+    step = max(1, _STACKED_KEYS // max(key_count, 1))
+    for start in range(0, curve_count, step):
+        stop = min(start + step, curve_count)
+        stacked = np.concatenate(arrays[start:stop])
+        by_curve[start:stop, 1:] = stacked.reshape((stop - start, key_count) + by_curve.shape[2:])
 
 
 def _same_in_every_curve(padded, curve_count, period):
