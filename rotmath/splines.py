@@ -373,13 +373,16 @@ def _slerp_segments(keys, segment, fraction):
     """slerp(keys[segment], keys[segment + 1], fraction) on validated unit keys, unchecked.
 
     `segment` and `fraction` are (N,) or (N, ...) with the keys' middle axes. Per key interval, once:
-    the short way (end in start's hemisphere), its angle theta and 1 / sin(theta). Per sample: the
-    weights sin((1 - t) theta) / sin(theta) and sin(t theta) / sin(theta), or their limits 1 - t and t
-    where the interval hardly turns (their difference is of order theta^2 there, below 1e-12).
+    the short way (end in start's hemisphere), its angle theta, and the unit quaternion `across`
+    orthogonal to the start in the plane of the arc, (end - cos(theta) start) / sin(theta). Per sample:
+    cos(t theta) start + sin(t theta) across, which is of unit length without a division (it equals
+    the usual sin((1 - t) theta) / sin(theta) start + sin(t theta) / sin(theta) end, to a few ulps).
+    Where an interval hardly turns (theta <= _STILL_INTERVAL) `across` is (end - start) / theta:
+    the linear blend of its ends, off unit length by theta squared, below 1e-12.
 
-    The same numbers as :func:`_slerp_gathered`, operation for operation, made by blocks of samples
-    (:func:`_sample_blocks`) and component by component: numpy runs an operation that broadcasts a
-    per-sample weight against the last axis (4) of whole gathered (N, T, 4) arrays many times slower.
+    Made by blocks of samples (:func:`_sample_blocks`) and component by component: numpy runs an
+    operation that broadcasts a per-sample weight against the last axis (4) of whole gathered
+    (N, T, 4) arrays many times slower. :func:`_slerp_gathered` is the general formulation.
     """
     start, end = _interval_components(keys)  # (4, K - 1, T)
     end = np.where(_sum_of_products(start, end) < 0.0, -end, end)
@@ -387,42 +390,23 @@ def _slerp_segments(keys, segment, fraction):
     theta = 2.0 * np.arctan2(np.sqrt(_sum_of_products(difference, difference)),
                              np.sqrt(_sum_of_products(total, total)))  # (K - 1, T)
     still = ~(theta > _STILL_INTERVAL)
-    inverse_sine = np.divide(1.0, np.sin(theta), out=np.zeros_like(theta), where=~still)
-    any_still = still.any()
+    with np.errstate(divide="ignore", invalid="ignore"):  # (the other branch's values are not taken)
+        across = np.where(still, np.where(theta > 0.0, difference / -theta, 0.0),
+                          (end - np.cos(theta) * start) / np.sin(theta))
     track_count = theta.shape[1]
     result = np.empty(segment.shape[:1] + keys.shape[1:])
     rows_result = result.reshape(segment.shape[0], track_count, 4)  # a view
     for rows, gather, t in _sample_blocks(segment, fraction, track_count):
-        block_theta, block_inverse_sine = gather(theta), gather(inverse_sine)
-        weight0 = np.subtract(1.0, t)
-        weight0 *= block_theta
-        np.sin(weight0, out=weight0)
-        weight0 *= block_inverse_sine
-        weight1 = t * block_theta
-        np.sin(weight1, out=weight1)
-        weight1 *= block_inverse_sine
-        if any_still:
-            block_still = gather(still)
-            np.copyto(weight0, np.subtract(1.0, t), where=block_still)
-            np.copyto(weight1, t, where=block_still)
-        parts = []
+        angle = gather(theta)
+        angle *= t
+        cosine, sine = np.cos(angle), np.sin(angle, out=angle)
+        block = rows_result[rows]
         for component in range(4):
             part = gather(start[component])
-            part *= weight0
-            other = gather(end[component])
-            other *= weight1
-            part += other
-            parts.append(part)
-        block = rows_result[rows]
-        # |q| with the squares added as (w² + y²) + (x² + z²): the order of the einsum this replaced
-        # (on x86 builds of numpy), so the numbers stayed the same; any order is as exact.
-        squares = [part * part for part in parts]
-        squares[0] += squares[2]
-        squares[1] += squares[3]
-        squares[0] += squares[1]
-        norm = np.sqrt(squares[0], out=squares[0])
-        for component, part in enumerate(parts):
-            np.divide(part, norm, out=block[..., component])
+            part *= cosine
+            other = gather(across[component])
+            other *= sine
+            np.add(part, other, out=block[..., component])
     return result
 
 
