@@ -272,11 +272,26 @@ class _Plan:
             self.grid_positions = turned[where.reshape(-1)].reshape(grid.shape + (len(jobs),))
             positions = self.grid_positions[len(offsets) // 2]
         self.path = self._path(self.key_poses, positions)  # (N, T, 4)
-        self.track = rotmath.continuous_track(self.path, self.mode, self.stored_lo)  # (N, T, C)
+        # A SLERP or NLERP path joins key poses made continuous in hemisphere by short arcs: it is
+        # continuous sample to sample already, and a quaternion track of it needs only the sign
+        # (per job) that brings its first sample next to the stored value it starts from.
+        self.path_sign = None
+        if self.mode == "QUATERNION" and options.interpolation != "SQUAD":
+            self.path_sign = np.where(np.einsum("ti,ti->t", self.path[0], self.stored_lo) < 0.0, -1.0, 1.0)
+            self.track = self.path * self.path_sign[:, None]
+        else:
+            self.track = rotmath.continuous_track(self.path, self.mode, self.stored_lo)  # (N, T, C)
 
     def _path(self, key_poses, positions):
         return rotmath.interpolate_keys(key_poses, positions, self.options.interpolation,
                                         key_times=self.key_frames)
+
+    def _track_around(self, around, reference, sign):
+        """The track at samples `around` (5, M, ..., 4) of the path near samples whose track values
+        are `reference` (M, ..., C); `sign` (...) is the path's sign in the track when it has one."""
+        if sign is not None:
+            return around * sign[..., None]
+        return rotmath.continuous_track(around, self.mode, reference)
 
     def slopes_all(self, indices):
         """Left and right slopes per frame of every job's track at samples `indices`, (M, T, C) each."""
@@ -287,7 +302,7 @@ class _Plan:
         else:
             positions = self.grid_positions[:, indices].reshape(len(offsets) * len(indices), -1)
         around = self._path(self.key_poses, positions).reshape((len(offsets), len(indices)) + self.key_poses.shape[1:])
-        return keyplan.one_sided_slopes(rotmath.continuous_track(around, self.mode, self.track[indices]))
+        return keyplan.one_sided_slopes(self._track_around(around, self.track[indices], self.path_sign))
 
     def slopes(self, column, indices):
         """Left and right slopes per frame of job `column`'s track at samples `indices`, (M, C) each."""
@@ -298,8 +313,8 @@ class _Plan:
         else:
             positions = self.grid_positions[:, indices, column].ravel()
         around = self._path(self.key_poses[:, column], positions).reshape(len(offsets), len(indices), 4)
-        return keyplan.one_sided_slopes(
-            rotmath.continuous_track(around, self.mode, self.track[indices, column]))
+        return keyplan.one_sided_slopes(self._track_around(
+            around, self.track[indices, column], None if self.path_sign is None else self.path_sign[column]))
 
 
 def _combined_channels(ours, original, lo, hi, splice_lo, splice_hi):

@@ -140,6 +140,19 @@ def test_paths_take_the_short_way_across_a_sign_flip():
         assert rotmath.angle_between(track[:-1], track[1:]).sum() == pytest.approx(170.0, abs=1e-9)
 
 
+@pytest.mark.parametrize("path", ["SLERP", "NLERP"])
+def test_slerp_and_nlerp_paths_are_continuous_quaternion_tracks(path):
+    """Re-bake keys a quaternion track straight from these paths (with one sign per track): they
+    must already be continuous in hemisphere, whatever the signs of the keys, and unit length."""
+    keys = np.stack([_random_keys(12, seed=s, step_deg=80) for s in range(6)], axis=1)  # (12, 6, 4)
+    keys[4] = keys[3]  # a still interval
+    positions = np.linspace(0.0, 11.0, 400)
+    track = rotmath.interpolate_keys(keys, positions, path)
+    assert (np.einsum("nti,nti->nt", track[1:], track[:-1]) > 0.0).all()
+    np.testing.assert_allclose(np.linalg.norm(track, axis=-1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(track, rotmath.continuous_track(track, "QUATERNION", track[0]), rtol=0, atol=1e-15)
+
+
 def test_nlerp_path_is_the_normalized_linear_blend():
     keys = _random_keys(4, seed=9, step_deg=40)
     continuous, _ = rotmath.quaternion_continuous(keys)
