@@ -278,7 +278,9 @@ class _Plan:
         self.path_sign = None
         if self.mode == "QUATERNION" and options.interpolation != "SQUAD":
             self.path_sign = np.where(np.einsum("ti,ti->t", self.path[0], self.stored_lo) < 0.0, -1.0, 1.0)
-            self.track = self.path * self.path_sign[:, None]
+            # the path itself where no job needs the other sign (a new large array costs page faults);
+            # neither is written to
+            self.track = self.path if (self.path_sign > 0.0).all() else self.path * self.path_sign[:, None]
         else:
             self.track = rotmath.continuous_track(self.path, self.mode, self.stored_lo)  # (N, T, C)
 
@@ -497,8 +499,10 @@ def _rebake_group(jobs, options, warnings) -> list:
         return [results[column] for column in range(len(jobs))]
 
     frames = plan.frames
-    values = plan.track.copy()  # (N, T, C)
+    values = plan.track  # (N, T, C); copied before a spliced job's boundary values are put in
     for column, job in enumerate(jobs):
+        if job.lo != job.first or job.hi != job.last:
+            values = plan.track.copy() if values is plan.track else values
         if job.lo != job.first:
             values[0, column] = plan.stored_lo[column]  # exact: the kept curve before lo arrives at it
         if job.hi != job.last:
