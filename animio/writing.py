@@ -39,7 +39,8 @@ class WriteResult:
     curves_created, curves_rewritten, curves_removed, keys_written : int
     stored : tuple of (CurveKeys or None)
         Per component, the keys of the written curve as Blender now holds them for evaluation
-        (float32-rounded positions, the handles Blender kept or computed, the curve's extrapolation);
+        (positions and handles as float32 arrays, the numbers Blender stores: the handles it kept or
+        computed, and the curve's extrapolation);
         None for a component that was not written. ``RotationSource(..., known_keys=stored)``
         evaluates the new curves from these without reading them back.
     """
@@ -360,10 +361,6 @@ _NEW_KEY_INTERPOLATION = INTERPOLATION_VALUES["BEZIER"]
 _KEPT_HANDLE_TYPES = (HANDLE_TYPE_VALUES["FREE"], HANDLE_TYPE_VALUES["ALIGNED"])
 
 
-def _float32(array) -> np.ndarray:
-    return np.ascontiguousarray(array, dtype=np.float32)
-
-
 @dataclass(frozen=True)
 class _ReadyKeys:
     """One curve's keys, validated, in the buffers ``foreach_set`` takes, with what the write needs
@@ -378,9 +375,6 @@ class _ReadyKeys:
     left: Optional[np.ndarray]  # float32 (K, 2) or None: not written
     right: Optional[np.ndarray]
     explicit: bool  # every handle given, of a type Blender keeps where it is written: no update()
-    stored_co: np.ndarray  # float64 (K, 2): co as Blender holds it
-    stored_left: Optional[np.ndarray]  # float64 (K, 2) when explicit
-    stored_right: Optional[np.ndarray]
     any_bezier: bool
     easing: Optional[np.ndarray] = None  # ENUM_BUFFER_DTYPE (K,)
     selected: Optional[np.ndarray] = None  # bool (K,)
@@ -393,7 +387,7 @@ def _kept_handle_types(array) -> bool:
 def _ready(keys: CurveKeys) -> _ReadyKeys:
     """The buffers and flags of one validated CurveKeys (see _fill_keys for what they mean)."""
     count = keys.key_count
-    co = _float32(keys.co)
+    co = np.array(keys.co, dtype=np.float32)  # a copy: the stored keys are these arrays
     interpolation = keys.interpolation
     interpolation_buffer = None
     if interpolation is None:
@@ -420,19 +414,16 @@ def _ready(keys: CurveKeys) -> _ReadyKeys:
             continue
         types.append(array)
         explicit &= kept
-    left = right = stored_left = stored_right = None
+    left = right = None
     if keys.handle_left is not None:
-        left = _float32(keys.handle_left)
+        left = np.array(keys.handle_left, dtype=np.float32)
         if explicit:
             left = _kept_on_its_side(left, co, np.minimum)
     if keys.handle_right is not None:
-        right = _float32(keys.handle_right)
+        right = np.array(keys.handle_right, dtype=np.float32)
         if explicit:
             right = _kept_on_its_side(right, co, np.maximum)
-    if explicit:
-        stored_left, stored_right = left.astype(np.float64), right.astype(np.float64)
     return _ReadyKeys(count, co, interpolation, interpolation_buffer, types[0], types[1], left, right, explicit,
-                      co.astype(np.float64), stored_left, stored_right,
                       bool((interpolation == INTERPOLATION_VALUES["BEZIER"]).any()),
                       None if keys.easing is None else np.ascontiguousarray(keys.easing, dtype=ENUM_BUFFER_DTYPE),
                       None if keys.selected is None else np.ascontiguousarray(keys.selected, dtype=bool))
@@ -463,8 +454,7 @@ def _ready_block(block: KeyBlock, targets: list, prop: str) -> list:
                 _validate_keys(block.channel(t, c), f"{target.label}: {prop}[{c}]")
         raise InvalidKeysError(f"{prop}: the keys are not valid.")  # not reached: the checks are the same
 
-    co32 = _float32(co)
-    stored_co = co32.astype(np.float64)
+    co32 = np.array(co, dtype=np.float32)  # a copy: the stored keys are views of it
     bezier = INTERPOLATION_VALUES["BEZIER"]
     if block.interpolation is None:
         interpolation, write_interpolation = np.full(keys, _NEW_KEY_INTERPOLATION, dtype=np.int32), np.bool_(False)
@@ -496,7 +486,6 @@ def _ready_block(block: KeyBlock, targets: list, prop: str) -> list:
         # each explicit handle's time on its side of the key, as _kept_on_its_side does
         handle[..., 0] = np.where(explicit[..., None], side(handle[..., 0], co32[..., 0]), handle[..., 0])
         handles.append(handle)
-    stored_handles = ([h.astype(np.float64) for h in handles] if explicit.any() else [None, None])
 
     def of(array, t, c):
         return array if array.ndim < 3 else array[t, c]
@@ -514,9 +503,7 @@ def _ready_block(block: KeyBlock, targets: list, prop: str) -> list:
                 keys, co32[t, c], of(interpolation, t, c),
                 of(interpolation_buffer, t, c) if flag(write_interpolation, t, c) else None, side_types[0],
                 side_types[1], None if handles[0] is None else handles[0][t, c],
-                None if handles[1] is None else handles[1][t, c], is_explicit, stored_co[t, c],
-                stored_handles[0][t, c] if is_explicit else None, stored_handles[1][t, c] if is_explicit else None,
-                flag(any_bezier, t, c)))
+                None if handles[1] is None else handles[1][t, c], is_explicit, flag(any_bezier, t, c)))
         readies.append(row)
     return readies
 
@@ -573,11 +560,11 @@ def _fill_keys(fcurve, keys) -> CurveKeys:
     if not ready.explicit:
         fcurve.update()
 
-    co = ready.stored_co
+    co = ready.co
     if count == 0 or not ready.any_bezier:
         left = right = co  # no Bezier segment: the handles are never evaluated
     elif ready.explicit:
-        left, right = ready.stored_left, ready.stored_right
+        left, right = ready.left, ready.right
     else:  # Blender's own handles (auto, auto-clamped, vector): only Blender knows them
         left, right = (_read_pairs(points, attribute, count) for attribute in ("handle_left", "handle_right"))
     return CurveKeys(co, left, right, ready.interpolation, fcurve.extrapolation == 'LINEAR')
@@ -597,4 +584,4 @@ def _kept_on_its_side(handle, co, side):
 def _read_pairs(points, attribute: str, count: int) -> np.ndarray:
     buffer = np.empty(2 * count, dtype=np.float32)
     points.foreach_get(attribute, buffer)
-    return buffer.astype(np.float64).reshape(count, 2)
+    return buffer.reshape(count, 2)
