@@ -114,6 +114,18 @@ def normalize_rotation(values: np.ndarray, mode: str) -> np.ndarray:
 
 def normalize_rotation_in_place(values: np.ndarray, mode: str) -> np.ndarray:
     """normalize_rotation on a C-contiguous float64 array of shape (N, C), in place; returns it."""
+    if mode == QUATERNION or mode == AXIS_ANGLE:
+        # by blocks of rows, whose temporaries stay in the processor's cache
+        for start in range(0, values.shape[0], _NORMALIZE_BLOCK):
+            _normalize_rows(values[start:start + _NORMALIZE_BLOCK], mode)
+    return values
+
+
+_NORMALIZE_BLOCK = 4096
+
+
+def _normalize_rows(values: np.ndarray, mode: str) -> None:
+    """normalize_rotation_in_place of some rows, a quaternion or axis-angle mode."""
     if mode == QUATERNION:
         # |q| summed column by column (the order np.linalg.norm uses), without its slow reduction.
         norm = np.sqrt(values[:, 0] * values[:, 0] + values[:, 1] * values[:, 1]
@@ -131,7 +143,6 @@ def normalize_rotation_in_place(values: np.ndarray, mode: str) -> np.ndarray:
         squared[zero] = 1.0
         values[:, 1:] /= np.sqrt(squared)[:, None]
         values[zero] = (0.0, 0.0, 1.0, 0.0)
-    return values
 
 
 def evaluate_rotation(target: RotationTarget, frames, mode: Optional[str] = None,
@@ -297,10 +308,12 @@ class RotationSourceGroup:
             return np.zeros((frame_count, 0, self.channel_count))
         if len(self._columns):
             curve_values, needs_fallback = self.prepared.evaluate(frames, frame_major=True)  # (N, curves)
-            needs_fallback[:, self._whole_curve_fallback] = True
-            for frame_index, curve_index in zip(*np.nonzero(needs_fallback)):
-                source, local = self._owners[curve_index]
-                curve_values[frame_index, curve_index] = source.fetch(local, frames[frame_index])
+            if self._whole_curve_fallback.any():
+                needs_fallback[:, self._whole_curve_fallback] = True
+            if needs_fallback.any():  # (rare: a scan for the pairs only then)
+                for frame_index, curve_index in zip(*np.nonzero(needs_fallback)):
+                    source, local = self._owners[curve_index]
+                    curve_values[frame_index, curve_index] = source.fetch(local, frames[frame_index])
         if len(self._columns) == width:  # every channel animated: the curves' values are the rotation
             values = curve_values
         else:
