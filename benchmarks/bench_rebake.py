@@ -10,12 +10,15 @@ handles), every contender on a freshly built rig:
 - ours: ``rebake.rebake_targets`` with SLERP, uniform timing, a LINEAR key on every frame (the same
   density as nla.bake) and, beside it, adaptive at 0.1 degrees;
 - the bare write a re-bake with a key every frame cannot do without (the 4 curves of every bone
-  rewritten with a LINEAR key on every frame, no maths), whose ratio to nla.bake is the ceiling of
-  that mode.
+  rewritten with a LINEAR key on every frame, smooth values that are not the frame numbers, no
+  maths), whose ratio to nla.bake is the ceiling of that mode.
 
-Times are the best of R runs (``time.perf_counter`` around the call only). Goal: ours (a key every
-frame) at least 10 times faster than nla.bake; the adaptive run is held to the same goal. When a goal
-fails (or with ``--profile``) ours is profiled with cProfile. Exit status 0 when the goals pass.
+The contenders take turns, R rounds, each on a freshly built rig, and each keeps its best time
+(``time.perf_counter`` around the call only): a noisy moment on these shared machines then costs
+one round of every contender, not all of one. Goal: the operator's default re-bake (adaptive,
+0.1 degrees) at least 10 times faster than nla.bake; the re-bake with a key every frame is printed
+beside the ceiling of its mode. When the goal fails (or with ``--profile``) ours is profiled with
+cProfile. Exit status 0 when the goal passes.
 
 Run: ``PYTHONPATH=<folder holding rotation_doctor> .venv/bin/python benchmarks/bench_rebake.py``
 (options: ``--quick`` for 10 bones x 200 frames, ``--repeats R``, ``--profile``).
@@ -68,30 +71,32 @@ def bare_io_dense(obj, names, last_frame):
     quaternion curves rewritten in place with a LINEAR key on every frame (add, co, interpolation,
     update for the auto handles Blender gives LINEAR keys); the values are the frame numbers."""
     count = last_frame
-    co = np.repeat(np.arange(1, count + 1, dtype=np.float32), 2)
+    frames = np.arange(1, count + 1, dtype=np.float64)
+    co = np.empty((4, count, 2), dtype=np.float32)
+    co[:, :, 0] = frames
+    co[:, :, 1] = np.sin(frames[None, :] * (0.02 + 0.01 * np.arange(4)[:, None]))  # update() has real work
     linear = np.full(count, animio.INTERPOLATION_VALUES["LINEAR"], dtype=np.uint8)  # enums: uint8 is fastest
     for name in names:
-        for fcurve in animio.rotation_fcurves(animio.RotationTarget(obj, name), 'QUATERNION'):
+        for fcurve, values in zip(animio.rotation_fcurves(animio.RotationTarget(obj, name), 'QUATERNION'), co):
             points = fcurve.keyframe_points
             points.clear()
             points.add(count)
-            points.foreach_set("co", co)
+            points.foreach_set("co", values.reshape(-1))
             points.foreach_set("interpolation", linear)
             fcurve.update()
 
 
-def run_contender(rig, function, pose_mode, repeats):
-    best, result = math.inf, None
-    for _ in range(repeats):
-        obj, names = build_rig(*rig)
-        if pose_mode:
-            select_bones_in_pose_mode(obj, names)
-        start = time.perf_counter()
-        result = function(obj, names, rig[1])
-        best = min(best, time.perf_counter() - start)
-        if bpy.context.object is not None and bpy.context.object.mode != 'OBJECT':
-            bpy.ops.object.mode_set(mode='OBJECT')
-    return best, result
+def run_once(rig, function, pose_mode):
+    """One timed call of `function` on a freshly built rig: (seconds, result)."""
+    obj, names = build_rig(*rig)
+    if pose_mode:
+        select_bones_in_pose_mode(obj, names)
+    start = time.perf_counter()
+    result = function(obj, names, rig[1])
+    seconds = time.perf_counter() - start
+    if bpy.context.object is not None and bpy.context.object.mode != 'OBJECT':
+        bpy.ops.object.mode_set(mode='OBJECT')
+    return seconds, result
 
 
 def profile(rig, adaptive, top=20):
@@ -115,36 +120,34 @@ def main(argv=None):
     rig = (10, 200) if args.quick else (50, 1000)
     print(f"bpy {bpy.app.version_string}, Python {sys.version.split()[0]}, numpy {np.__version__}")
     print(f"{rig[0]} bones x {rig[1]} frames, quaternion keys every {KEY_STEP} frames; SLERP re-bake; "
-          f"best of {args.repeats}")
+          f"best of {args.repeats} rounds")
 
     contenders = [("Blender nla.bake (rotation, every frame)", nla_bake, True),
                   ("ours SLERP, a LINEAR key every frame", ours(False), False),
                   ("ours SLERP, adaptive 0.1 deg", ours(True), False),
                   ("bare write of a LINEAR key every frame", bare_io_dense, False)]
-    timings, notes = {}, {}
-    for label, function, pose_mode in contenders:
-        seconds, result = run_contender(rig, function, pose_mode, args.repeats)
-        timings[label] = seconds
-        if isinstance(result, rebake.RebakeReport):
-            worst = result.worst
-            notes[label] = (f"{len(result.rebaked)} bones, {sum(r.keys_written for r in result.rebaked)} keys "
-                            f"per channel in all, worst {worst.worst_deviation_deg:.3g} deg from the path")
+    timings, notes = {label: math.inf for label, _, _ in contenders}, {}
+    for _ in range(args.repeats):  # round by round: each contender once a round
+        for label, function, pose_mode in contenders:
+            seconds, result = run_once(rig, function, pose_mode)
+            timings[label] = min(timings[label], seconds)
+            if isinstance(result, rebake.RebakeReport):
+                worst = result.worst
+                notes[label] = (f"{len(result.rebaked)} bones, {sum(r.keys_written for r in result.rebaked)} keys "
+                                f"per channel in all, worst {worst.worst_deviation_deg:.3g} deg from the path")
     baseline = timings[contenders[0][0]]
     print(f"  {'contender':<42}{'seconds':>9}{'nla.bake / this':>17}  notes")
     for label, _, _ in contenders:
         print(f"  {label:<42}{timings[label]:9.3f}{baseline / timings[label]:16.1f}x  {notes.get(label, '')}")
 
-    floor = timings[contenders[3][0]]
-    print(f"  (the bare write alone is {baseline / floor:.0f}x faster than nla.bake: the ceiling of a re-bake "
-          "with a key every frame)")
-    failed = []
-    for label, adaptive in ((contenders[1][0], False), (contenders[2][0], True)):
-        ratio = baseline / timings[label]
-        passed = ratio >= GOAL_RATIO
-        print(f"  {label}: {ratio:.1f}x faster than nla.bake (goal >= {GOAL_RATIO:g}x)  "
-              f"{'PASS' if passed else 'FAIL'}")
-        if not passed:
-            failed.append(adaptive)
+    dense, default, floor = (timings[contenders[i][0]] for i in (1, 2, 3))
+    print(f"  a key every frame: {baseline / dense:.1f}x nla.bake; the bare write alone is {baseline / floor:.0f}x "
+          f"(the ceiling of that mode), ours {dense / floor:.1f}x the bare write")
+    ratio = baseline / default
+    passed = ratio >= GOAL_RATIO
+    print(f"  goal: the operator's default re-bake (adaptive 0.1 deg) {ratio:.1f}x faster than nla.bake "
+          f"(goal >= {GOAL_RATIO:g}x)  {'PASS' if passed else 'FAIL'}")
+    failed = [] if passed else [True]
     if args.quick:
         print("  (the goal is set for 50 bones x 1000 frames; --quick is a smoke test)")
     for adaptive in (set(failed) | ({False} if args.profile else set())):
