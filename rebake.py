@@ -499,10 +499,9 @@ def _rebake_group(jobs, options, warnings) -> list:
         return [results[column] for column in range(len(jobs))]
 
     frames = plan.frames
-    values = plan.track  # (N, T, C); copied before a spliced job's boundary values are put in
+    spliced = [job.lo != job.first or job.hi != job.last for job in jobs]
+    values = plan.track.copy() if any(spliced) else plan.track  # (N, T, C); boundary values go in below
     for column, job in enumerate(jobs):
-        if job.lo != job.first or job.hi != job.last:
-            values = plan.track.copy() if values is plan.track else values
         if job.lo != job.first:
             values[0, column] = plan.stored_lo[column]  # exact: the kept curve before lo arrives at it
         if job.hi != job.last:
@@ -510,8 +509,6 @@ def _rebake_group(jobs, options, warnings) -> list:
 
     for job in jobs:
         job.source.detach()  # the original curves are rewritten from here on
-
-    spliced = [job.lo != job.first or job.hi != job.last for job in jobs]
 
     def write(columns, first_slopes=None):
         """Write key_indices[column] of each of `columns`: a spliced job on its own, the others in one
