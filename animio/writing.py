@@ -161,6 +161,9 @@ class KeyBlock:
         As ``INTERPOLATION_VALUES``; (K,) is the same for every curve. None: BEZIER.
     handle_left_type, handle_right_type : ndarray of int, shape (K,) or (T, C, K), optional
         As ``HANDLE_TYPE_VALUES``; one array may serve both sides. None: AUTO_CLAMPED.
+    easing : ndarray of int, shape (K,) or (T, C, K), optional
+        As ``EASING_VALUES``.
+    selected : ndarray of bool, shape (K,) or (T, C, K), optional
     """
 
     co: np.ndarray
@@ -169,6 +172,8 @@ class KeyBlock:
     interpolation: Optional[np.ndarray] = None
     handle_left_type: Optional[np.ndarray] = None
     handle_right_type: Optional[np.ndarray] = None
+    easing: Optional[np.ndarray] = None
+    selected: Optional[np.ndarray] = None
 
     def channel(self, target_index: int, channel_index: int) -> CurveKeys:
         """The keys of one curve of the block."""
@@ -176,7 +181,8 @@ class KeyBlock:
             return None if array is None else array if np.ndim(array) == 1 else array[target_index, channel_index]
         return CurveKeys(self.co[target_index, channel_index], row(self.handle_left), row(self.handle_right),
                          row(self.interpolation), handle_left_type=row(self.handle_left_type),
-                         handle_right_type=row(self.handle_right_type))
+                         handle_right_type=row(self.handle_right_type), easing=row(self.easing),
+                         selected=row(self.selected))
 
 
 def write_rotation_block(targets: Sequence[RotationTarget], mode: str, block: KeyBlock, *,
@@ -380,67 +386,26 @@ class _ReadyKeys:
     selected: Optional[np.ndarray] = None  # bool (K,)
 
 
-def _kept_handle_types(array) -> bool:
-    return bool(((array == _KEPT_HANDLE_TYPES[0]) | (array == _KEPT_HANDLE_TYPES[1])).all())
-
-
 def _ready(keys: CurveKeys) -> _ReadyKeys:
-    """The buffers and flags of one validated CurveKeys (see _fill_keys for what they mean)."""
-    count = keys.key_count
-    co = np.array(keys.co, dtype=np.float32)  # a copy: the stored keys are these arrays
-    interpolation = keys.interpolation
-    interpolation_buffer = None
-    if interpolation is None:
-        interpolation = np.full(count, _NEW_KEY_INTERPOLATION, dtype=np.int32)
-    else:
-        interpolation = np.ascontiguousarray(interpolation, dtype=np.int32)
-        if not (interpolation == _NEW_KEY_INTERPOLATION).all():
-            interpolation_buffer = interpolation.astype(ENUM_BUFFER_DTYPE)
-    explicit = keys.handle_left is not None and keys.handle_right is not None
-    types = []
-    seen = {}  # one array for both sides (the usual case) is looked at once
-    for given in (keys.handle_left_type, keys.handle_right_type):
-        if given is None:
-            explicit = False
-            types.append(None)
-            continue
-        if id(given) not in seen:
-            array = np.ascontiguousarray(given, dtype=ENUM_BUFFER_DTYPE)  # validated: small values
-            seen[id(given)] = (array, bool((array == _NEW_KEY_HANDLE_TYPE).all()), _kept_handle_types(array))
-        array, as_new_keys_have, kept = seen[id(given)]
-        if as_new_keys_have:
-            explicit = False
-            types.append(None)
-            continue
-        types.append(array)
-        explicit &= kept
-    left = right = None
-    if keys.handle_left is not None:
-        left = np.array(keys.handle_left, dtype=np.float32)
-        if explicit:
-            left = _kept_on_its_side(left, co, np.minimum)
-    if keys.handle_right is not None:
-        right = np.array(keys.handle_right, dtype=np.float32)
-        if explicit:
-            right = _kept_on_its_side(right, co, np.maximum)
-    return _ReadyKeys(count, co, interpolation, interpolation_buffer, types[0], types[1], left, right, explicit,
-                      bool((interpolation == INTERPOLATION_VALUES["BEZIER"]).any()),
-                      None if keys.easing is None else np.ascontiguousarray(keys.easing, dtype=ENUM_BUFFER_DTYPE),
-                      None if keys.selected is None else np.ascontiguousarray(keys.selected, dtype=bool))
+    """The buffers and flags of one validated CurveKeys: those of a block of one curve."""
+    def pairs(array):  # (K, 2) -> (1, 1, K, 2); per-key arrays stay (K,), the form shared by all curves
+        return None if array is None else np.asarray(array)[None, None]
+    return _ready_rows(KeyBlock(pairs(keys.co), pairs(keys.handle_left), pairs(keys.handle_right),
+                                keys.interpolation, keys.handle_left_type, keys.handle_right_type,
+                                keys.easing, keys.selected))[0][0]
 
 
 def _ready_block(block: KeyBlock, targets: list, prop: str) -> list:
     """Per target, per channel, the _ReadyKeys of a KeyBlock, validated as _validate_keys validates
-    one curve's keys and converted as _ready converts them (the same numbers), for all curves at once;
-    the arrays are views of block-wide buffers."""
+    one curve's keys, for all curves at once."""
     co = np.asarray(block.co)
     count = channel_count(prop)
     if co.ndim != 4 or co.shape[:2] != (len(targets), count) or co.shape[3] != 2:
         raise InvalidKeysError(f"{prop} keys of {len(targets)} targets need shape ({len(targets)}, {count}, K, 2); "
                                f"got {co.shape}.")
     rows, keys = co.shape[:2], co.shape[2]
-    per_key = {name: getattr(block, name) for name, _ in _PER_KEY_ALLOWED if hasattr(block, name)}
-    for name, array in per_key.items():
+    for name, _ in _PER_KEY_ALLOWED:
+        array = getattr(block, name)
         if array is not None and np.shape(array) not in ((keys,), rows + (keys,)):
             raise InvalidKeysError(f"{prop}: {name} needs shape ({keys},) or {rows + (keys,)}; got {np.shape(array)}.")
     for name in ("handle_left", "handle_right"):
@@ -453,8 +418,21 @@ def _ready_block(block: KeyBlock, targets: list, prop: str) -> list:
             for c in range(count):
                 _validate_keys(block.channel(t, c), f"{target.label}: {prop}[{c}]")
         raise InvalidKeysError(f"{prop}: the keys are not valid.")  # not reached: the checks are the same
+    return _ready_rows(block)
 
-    co32 = np.array(co, dtype=np.float32)  # a copy: the stored keys are views of it
+
+def _ready_rows(block: KeyBlock) -> list:
+    """Per target, per channel, the _ReadyKeys of a validated KeyBlock, for all curves at once: the
+    arrays are views of block-wide buffers (copies of the block's arrays: the stored keys are these).
+
+    Interpolations and handle types equal to what new keys get are left unwritten; a curve is
+    `explicit` (needs no ``FCurve.update()``) when both its handles are given, with types Blender
+    keeps, and then each handle's time is clamped to its side of the key, as
+    ``BKE_fcurve_handles_recalc`` does before anything else.
+    """
+    co = np.asarray(block.co)
+    rows, keys = co.shape[:2], co.shape[2]
+    co32 = np.array(co, dtype=np.float32)
     bezier = INTERPOLATION_VALUES["BEZIER"]
     if block.interpolation is None:
         interpolation, write_interpolation = np.full(keys, _NEW_KEY_INTERPOLATION, dtype=np.int32), np.bool_(False)
@@ -483,9 +461,10 @@ def _ready_block(block: KeyBlock, targets: list, prop: str) -> list:
             handles.append(None)
             continue
         handle = np.array(given, dtype=np.float32)  # a copy: clamped in place
-        # each explicit handle's time on its side of the key, as _kept_on_its_side does
         handle[..., 0] = np.where(explicit[..., None], side(handle[..., 0], co32[..., 0]), handle[..., 0])
         handles.append(handle)
+    easing = None if block.easing is None else np.ascontiguousarray(block.easing, dtype=ENUM_BUFFER_DTYPE)
+    selected = None if block.selected is None else np.ascontiguousarray(block.selected, dtype=bool)
 
     def of(array, t, c):
         return array if array.ndim < 3 else array[t, c]
@@ -503,7 +482,8 @@ def _ready_block(block: KeyBlock, targets: list, prop: str) -> list:
                 keys, co32[t, c], of(interpolation, t, c),
                 of(interpolation_buffer, t, c) if flag(write_interpolation, t, c) else None, side_types[0],
                 side_types[1], None if handles[0] is None else handles[0][t, c],
-                None if handles[1] is None else handles[1][t, c], is_explicit, flag(any_bezier, t, c)))
+                None if handles[1] is None else handles[1][t, c], is_explicit, flag(any_bezier, t, c),
+                None if easing is None else of(easing, t, c), None if selected is None else of(selected, t, c)))
         readies.append(row)
     return readies
 
@@ -516,7 +496,7 @@ def _block_is_valid(block: KeyBlock, co: np.ndarray) -> bool:
         return False
     checked = []
     for name, allowed in _PER_KEY_ALLOWED:
-        array = getattr(block, name, None)
+        array = getattr(block, name)
         if array is None or allowed is None or any(array is done and allowed == rule for done, rule in checked):
             continue
         if not _only_allowed(np.asarray(array), allowed):
@@ -526,18 +506,15 @@ def _block_is_valid(block: KeyBlock, co: np.ndarray) -> bool:
                or np.isfinite(getattr(block, name)).all() for name in ("handle_left", "handle_right"))
 
 
-def _fill_keys(fcurve, keys) -> CurveKeys:
-    """Add the keys (CurveKeys, or _ReadyKeys) to an empty curve in bulk; returns them as Blender
-    now holds them for evaluation.
+def _fill_keys(fcurve, ready: _ReadyKeys) -> CurveKeys:
+    """Add the keys to an empty curve in bulk; returns them as Blender now holds them for evaluation.
 
     A curve whose every handle is given, with a type Blender keeps where it is written (FREE or
     ALIGNED), is stored as written, float32-rounded: it needs no ``FCurve.update()`` (the keys are
     validated strictly increasing, so there is nothing to sort; each handle's time is kept on its
-    side of the key here, as update() would; adding keys tags the animation for re-evaluation). Any
+    side of the key, as update() would; adding keys tags the animation for re-evaluation). Any
     other curve gets update(), which computes its auto and vector handles, and those are read back.
-    Interpolations and handle types equal to what new keys get are not written.
     """
-    ready = keys if isinstance(keys, _ReadyKeys) else _ready(keys)
     points = fcurve.keyframe_points
     count = ready.count
     points.add(count)
@@ -568,17 +545,6 @@ def _fill_keys(fcurve, keys) -> CurveKeys:
     else:  # Blender's own handles (auto, auto-clamped, vector): only Blender knows them
         left, right = (_read_pairs(points, attribute, count) for attribute in ("handle_left", "handle_right"))
     return CurveKeys(co, left, right, ready.interpolation, fcurve.extrapolation == 'LINEAR')
-
-
-def _kept_on_its_side(handle, co, side):
-    """A handle's time clamped to its side of the key (``side`` np.minimum on the left), as
-    ``BKE_fcurve_handles_recalc`` does before anything else; the same array when nothing moves."""
-    on_its_side = handle[:, 0] <= co[:, 0] if side is np.minimum else handle[:, 0] >= co[:, 0]
-    if on_its_side.all():
-        return handle
-    handle = handle.copy()
-    handle[:, 0] = side(handle[:, 0], co[:, 0])
-    return handle
 
 
 def _read_pairs(points, attribute: str, count: int) -> np.ndarray:
