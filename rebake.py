@@ -363,30 +363,27 @@ def _combined_channels(ours, original, lo, hi, splice_lo, splice_hi):
 
 
 def _linear_channels(frames, values):
-    """LINEAR keys, one animio.CurveKeys per channel, with auto-clamped handles at the keys (unused
-    by LINEAR keys; a spliced boundary key takes its outer handle from the original)."""
-    count = len(frames)
-    linear = np.full(count, animio.INTERPOLATION_VALUES["LINEAR"], dtype=np.int32)
-    auto = np.full(count, animio.HANDLE_TYPE_VALUES["AUTO_CLAMPED"], dtype=np.int32)
-    co = np.empty((values.shape[1], count, 2))
-    co[:, :, 0] = frames
-    co[:, :, 1] = values.T
-    return [animio.CurveKeys(co=co[channel], handle_left=co[channel], handle_right=co[channel],
-                             interpolation=linear, handle_left_type=auto, handle_right_type=auto)
-            for channel in range(values.shape[1])]
+    """LINEAR keys of one target, one animio.CurveKeys per channel, with auto-clamped handles at the
+    keys (unused by LINEAR keys; a spliced boundary key takes its outer handle from the original).
+
+    frames (K,) and values (K, C)."""
+    block = _linear_block(frames[None], values[None], handles_at_keys=True)
+    return [block.channel(0, channel) for channel in range(values.shape[1])]
 
 
-def _linear_block(frames, values):
-    """LINEAR keys of many targets as one animio.KeyBlock, handles left to Blender (auto-clamped,
-    computed by ``FCurve.update()`` from the keys alone; LINEAR keys never use them).
-
-    frames (T, K) and values (T, K, C) give keys of shape (T, C, K, 2).
-    """
+def _linear_block(frames, values, handles_at_keys=False):
+    """LINEAR keys of many targets as one animio.KeyBlock of shape (T, C, K, 2), from frames (T, K)
+    and values (T, K, C). Handles are left to Blender (auto-clamped, computed by ``FCurve.update()``
+    from the keys alone; LINEAR keys never use them), or with `handles_at_keys` given at the keys,
+    auto-clamped, for a splice that replaces some of them."""
     co = np.empty((values.shape[0], values.shape[2], values.shape[1], 2), dtype=np.float32)
     co[..., 0] = frames[:, None]
     co[..., 1] = values.transpose(0, 2, 1)
-    return animio.KeyBlock(co, interpolation=np.full(values.shape[1], animio.INTERPOLATION_VALUES["LINEAR"],
-                                                     dtype=np.int32))
+    linear = np.full(values.shape[1], animio.INTERPOLATION_VALUES["LINEAR"], dtype=np.int32)
+    if not handles_at_keys:
+        return animio.KeyBlock(co, interpolation=linear)
+    auto = np.full(values.shape[1], animio.HANDLE_TYPE_VALUES["AUTO_CLAMPED"], dtype=np.int32)
+    return animio.KeyBlock(co, co, co, linear, auto, auto)
 
 
 def _prepare(target, options, warnings, source=None) -> tuple:

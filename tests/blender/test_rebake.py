@@ -228,7 +228,8 @@ def test_a_single_key_leaves_the_target_unchanged():
         np.testing.assert_array_equal(a.handle_right, b.handle_right)
 
 
-def test_a_frame_range_keeps_the_keys_and_the_motion_outside_it(monkeypatch):
+@pytest.mark.parametrize("adaptive", [True, False], ids=["adaptive", "a key every frame"])
+def test_a_frame_range_keeps_the_keys_and_the_motion_outside_it(monkeypatch, adaptive):
     writes = rigs.recording_writes(monkeypatch)
     frames = [1, 11, 21, 31, 41, 51, 61]
     rng = np.random.default_rng(3)
@@ -237,7 +238,7 @@ def test_a_frame_range_keeps_the_keys_and_the_motion_outside_it(monkeypatch):
     target = animio.RotationTarget(obj)
     before_keys = animio.read_rotation_keys(target)
     before = _played(obj)
-    result = _rebake([target], interpolation="SLERP", adaptive=True, frame_range=(25, 35)).rebaked[0]
+    result = _rebake([target], interpolation="SLERP", adaptive=adaptive, frame_range=(25, 35)).rebaked[0]
     assert result.frame_range == (21, 41)
     after = _played(obj)
     outside = (SAMPLES <= 21) | (SAMPLES >= 41)
