@@ -26,7 +26,6 @@ import numpy as np
 from ._checks import as_array, as_unit_quaternions
 from .continuity import _quaternion_rows_by_time_blocks, _sum_of_products, quaternion_continuous
 from .conversions import quaternion_multiply
-from .interpolation import nlerp, slerp
 from .measures import angle_between
 
 PATHS = ("SLERP", "NLERP", "SQUAD")
@@ -312,11 +311,13 @@ def interpolate_keys(keys, positions, path="SLERP", key_times=None):
     segment, fraction = _segments(positions, keys.shape[0])
     if keys.shape[0] == 1:
         return np.broadcast_to(keys[0], segment.shape + keys.shape[1:]).copy()
-    if segment.ndim > 1 and segment.shape[1:] != keys.shape[1:-1]:
-        # positions that broadcast against the tracks (or do not fit them): the general formulation
-        if path == "SLERP":
-            return _slerp_gathered(keys, segment, fraction)
-        return nlerp(_gather(keys, segment), _gather(keys, segment + 1), _fraction_axes(fraction, keys.ndim))
+    if segment.ndim > 1 and segment.shape[1:] != keys.shape[1:-1]:  # positions that broadcast to the tracks
+        shape = segment.shape[:1] + keys.shape[1:-1]
+        try:
+            segment, fraction = np.broadcast_to(segment, shape), np.broadcast_to(fraction, shape)
+        except ValueError:
+            raise ValueError(f"key positions of shape {np.shape(positions)} do not fit tracks of keys of "
+                             f"shape {keys.shape}") from None
     if path == "SLERP":
         return _slerp_segments(keys, segment, fraction)
     return _nlerp_segments(keys, segment, fraction)
@@ -382,7 +383,7 @@ def _slerp_segments(keys, segment, fraction):
 
     Made by blocks of samples (:func:`_sample_blocks`) and component by component: numpy runs an
     operation that broadcasts a per-sample weight against the last axis (4) of whole gathered
-    (N, T, 4) arrays many times slower. :func:`_slerp_gathered` is the general formulation.
+    (N, T, 4) arrays many times slower.
     """
     start, end = _interval_components(keys)  # (4, K - 1, T)
     end = np.where(_sum_of_products(start, end) < 0.0, -end, end)
@@ -436,35 +437,6 @@ def _nlerp_segments(keys, segment, fraction):
         block = rows_result[rows]
         for component, part in enumerate(parts):
             np.divide(part, norm, out=block[..., component])
-    return result
-
-
-def _slerp_gathered(keys, segment, fraction):
-    """:func:`_slerp_segments` for positions (N, ...) that broadcast against the keys' middle axes.
-
-    The general formulation, on whole gathered (N, ..., 4) arrays of start and end keys.
-    """
-    start, end = keys[:-1], keys[1:]
-    end = np.where(((start * end).sum(axis=-1) < 0.0)[..., None], -end, end)
-    theta = 2.0 * np.arctan2(np.sqrt(((start - end) ** 2).sum(axis=-1)),
-                             np.sqrt(((start + end) ** 2).sum(axis=-1)))  # (K - 1, ...)
-    still = ~(theta > _STILL_INTERVAL)
-    inverse_sine = np.divide(1.0, np.sin(theta), out=np.zeros_like(theta), where=~still)
-    theta, inverse_sine = _gather(theta, segment), _gather(inverse_sine, segment)
-    t = np.broadcast_to(_fraction_axes(fraction, keys.ndim), theta.shape)
-    weight0 = np.subtract(1.0, t)
-    weight0 *= theta
-    np.sin(weight0, out=weight0)
-    weight0 *= inverse_sine
-    weight1 = t * theta
-    np.sin(weight1, out=weight1)
-    weight1 *= inverse_sine
-    if still.any():
-        at = np.nonzero(_gather(still, segment))
-        weight0[at], weight1[at] = 1.0 - t[at], t[at]
-    result = weight0[..., None] * _gather(start, segment)
-    result += weight1[..., None] * _gather(end, segment)
-    result /= np.sqrt(np.einsum("...i,...i->...", result, result))[..., None]
     return result
 
 
