@@ -173,6 +173,12 @@ def test_paths_work_on_batches_of_tracks_with_their_own_positions():
         for track in range(3):
             alone = rotmath.interpolate_keys(keys[:, track], positions[:, track], path)
             np.testing.assert_allclose(rotmath.angle_between(batch[:, track], alone), 0.0, atol=1e-7)
+        # positions (N, 1) are every track's
+        shared = rotmath.interpolate_keys(keys, positions[:, :1], path)
+        np.testing.assert_allclose(shared, rotmath.interpolate_keys(keys, np.repeat(positions[:, :1], 3, axis=1), path),
+                                   atol=1e-12)
+    with pytest.raises(ValueError, match="do not fit"):
+        rotmath.interpolate_keys(keys, np.zeros((2, 4)), "SLERP")
 
 
 def test_uniform_positions_are_linear_between_keys():
