@@ -188,6 +188,44 @@ def _interpolation_at(keys, frames):
     return np.asarray(reference.interpolation, dtype=np.int32)[index]
 
 
+def _split_easings_as_bezier(interpolation, key_frames, original_key_frames):
+    """The interpolation of new keys: the original's, but BEZIER for a key that starts a piece of an
+    eased segment (SINE ... ELASTIC) that new keys split, whose easing would span only that piece.
+
+    Parameters
+    ----------
+    interpolation : ndarray of int, shape (K,)
+        Per new key, the original's interpolation at its frame (``_interpolation_at``).
+    key_frames : ndarray, shape (K,)
+    original_key_frames : ndarray, shape (M,)
+    """
+    plain = np.isin(interpolation, (animio.INTERPOLATION_VALUES["CONSTANT"], animio.INTERPOLATION_VALUES["LINEAR"],
+                                    animio.INTERPOLATION_VALUES["BEZIER"]))
+    if plain.all() or len(key_frames) < 2:
+        return interpolation
+    following = np.searchsorted(original_key_frames, key_frames[:-1] + 1e-4, side="left")
+    next_original = original_key_frames[np.minimum(following, len(original_key_frames) - 1)]
+    split = np.append(key_frames[1:] < next_original - 1e-4, False)
+    return np.where(split & ~plain, animio.INTERPOLATION_VALUES["BEZIER"], interpolation).astype(interpolation.dtype)
+
+
+def _eased_segments(keys):
+    """(starts, ends) of the segments of any channel whose interpolation is an easing (SINE ... ELASTIC)."""
+    plain = (animio.INTERPOLATION_VALUES["CONSTANT"], animio.INTERPOLATION_VALUES["LINEAR"],
+             animio.INTERPOLATION_VALUES["BEZIER"])
+    starts, ends = [], []
+    for channel in keys.channels:
+        if channel is None or channel.key_count < 2 or channel.interpolation is None:
+            continue
+        eased = ~np.isin(np.asarray(channel.interpolation[:-1]), plain)
+        if eased.any():
+            starts.append(channel.frames[:-1][eased])
+            ends.append(channel.frames[1:][eased])
+    if not starts:
+        return np.zeros(0), np.zeros(0)
+    return np.concatenate(starts), np.concatenate(ends)
+
+
 def bezier_channels(key_frames, values, left_slope, right_slope, interpolation):
     """One animio.CurveKeys per channel, with handles along the given slopes: ``bezier_block`` of
     one target.
@@ -301,6 +339,10 @@ class _Job:
             end = start + 1.0  # one key: a constant pose; sample a frame past it to have a range
         self.start, self.end = start, end
         self.frames = keyplan.dense_frames(self.keyed, start, end)
+        eased = _eased_segments(self.source.keys)
+        if len(eased[0]):
+            fine = keyplan.segment_frames(*eased)
+            self.frames = np.union1d(self.frames, fine[(fine >= start) & (fine <= end)])
         self.to_mode = options.target_mode
         self.key_index = None
         self.interpolation = None
@@ -310,7 +352,7 @@ class _Job:
 
     def result(self) -> TargetResult:
         deviation, key_index = self.deviation, self.key_index
-        worst_deg, worst_frame = keyplan.worst_point(self.frames, deviation)
+        worst_deg, worst_frame = keyplan.worst_point(self.frames, keyplan.deviation_envelope(self.frames, deviation))
         worst_between = worst_frame is not None and not (key_index == np.argmax(deviation)).any()
         return TargetResult(label=self.target.label, from_mode=self.from_mode, to_mode=self.to_mode,
                             keys_before=len(self.keyed), keys_after=len(key_index),
@@ -330,13 +372,12 @@ class _Batch:
     sample ('after') for the fidelity report and the adaptive refinement.
     """
 
-    def __init__(self, jobs, options: ConversionOptions):
+    def __init__(self, jobs, options: ConversionOptions, sampled):
         self.jobs, self.options = jobs, options
         self.from_mode, self.to_mode = jobs[0].from_mode, options.target_mode
-        self.frames = frames = jobs[0].frames
         self.sources = animio.RotationSourceGroup([job.source for job in jobs])
-        self.before = _quaternions(self.sources.evaluate(frames), self.from_mode)  # (N, B, 4)
-        self.track = rotmath.continuous_track(self.before, self.to_mode, _reference_value(self.to_mode))
+        self.frames = frames = jobs[0].frames
+        self.before, self.track = sampled  # (N, B, 4), (N, B, C)
         self.left = np.zeros(self.track.shape)
         self.right = np.zeros(self.track.shape)
         self.measured = np.zeros(len(frames), dtype=bool)
@@ -373,7 +414,7 @@ class _Batch:
             return
         pending = written
         for _ in range(_MAX_REFINEMENT_PASSES):
-            extra = {b: keyplan.refinement(jobs[b].key_index, jobs[b].deviation, options.tolerance_deg)
+            extra = {b: keyplan.refinement(jobs[b].key_index, self._envelope(b), options.tolerance_deg)
                      for b in pending}
             pending = [b for b in pending if len(extra[b])]
             if not pending:
@@ -386,7 +427,7 @@ class _Batch:
         stubborn_jobs = []
         for b in pending:
             job = jobs[b]
-            stubborn = keyplan.refinement(job.key_index, job.deviation, options.tolerance_deg)
+            stubborn = keyplan.refinement(job.key_index, self._envelope(b), options.tolerance_deg)
             if len(stubborn):
                 # Key every sample of the intervals that are still out: exact there by construction.
                 interval = np.searchsorted(self.frames[job.key_index], self.frames, side="right") - 1
@@ -396,6 +437,10 @@ class _Batch:
         if stubborn_jobs:
             self.slopes(np.unique(np.concatenate([jobs[b].key_index for b in stubborn_jobs])))
             self._measure_deviation([b for b in stubborn_jobs if self._write(b, jobs[b].key_index)])
+
+    def _envelope(self, b):
+        """Target `b`'s deviation with the peaks between samples estimated (keyplan.deviation_envelope)."""
+        return keyplan.deviation_envelope(self.frames, self.jobs[b].deviation)
 
     def slopes(self, indices):
         """The original's (left, right) slopes in the new mode at sample `indices`, (K, B, C) each.
@@ -437,10 +482,12 @@ class _Batch:
     def _write(self, b, indices) -> bool:
         """Key target `b` at sample `indices`; False (and the error kept) if the write is refused."""
         job = self.jobs[b]
+        key_frames = self.frames[indices]
         try:
             job.stored = animio.write_rotation_channels(job.target, self.to_mode, bezier_channels(
-                self.frames[indices], self.track[indices, b], self.left[indices, b], self.right[indices, b],
-                job.interpolation[indices]), set_mode=job.set_mode, remove_other_modes=True).stored
+                key_frames, self.track[indices, b], self.left[indices, b], self.right[indices, b],
+                _split_easings_as_bezier(job.interpolation[indices], key_frames, job.keyed)),
+                set_mode=job.set_mode, remove_other_modes=True).stored
         except animio.AnimIOError as error:  # checked before, so only a surprise gets here
             job.error = error
             return False
@@ -485,6 +532,38 @@ def _batches(jobs):
             yield group[first:first + size]
 
 
+def _sampled_batches(jobs, options, refinements=2):
+    """(jobs, (before, track)) per batch of jobs sampled on the same frames: the original as quaternions
+    (N, B, 4) and its continuous track in the new mode (N, B, C) at the jobs' frames.
+
+    Each job's frames are refined on their own wherever its original or its track moves further than
+    keyplan.MAX_SAMPLE_TURN_DEG between two samples (twice at most), so a target is checked at the same
+    samples whatever it is converted with; jobs that end on the same frames are batched again.
+    """
+    frames = jobs[0].frames
+    sources = animio.RotationSourceGroup([job.source for job in jobs])
+    from_mode, to_mode = jobs[0].from_mode, options.target_mode
+    stored = sources.evaluate(frames)  # (N, B, C of the original)
+    before = _quaternions(stored, from_mode)
+    track = rotmath.continuous_track(before, to_mode, _reference_value(to_mode))
+    if refinements == 0:
+        yield jobs, (before, track)
+        return
+    travel = np.maximum(keyplan.channel_travel_deg(stored, from_mode), keyplan.channel_travel_deg(track, to_mode))
+    by_frames = {}
+    for b, job in enumerate(jobs):
+        refined = keyplan.refined_frames(frames, travel[:, b])
+        by_frames.setdefault(refined.tobytes(), (refined, []))[1].append(b)
+    for refined, columns in by_frames.values():
+        members = [jobs[b] for b in columns]
+        if len(refined) == len(frames):
+            yield members, (before[:, columns], track[:, columns])
+            continue
+        for job in members:
+            job.frames = refined
+        yield from _sampled_batches(members, options, refinements - 1)
+
+
 def _convert_all(targets, options: ConversionOptions, progress=None, set_mode=True, sources=None) -> list:
     """Convert targets (validated, with distinct curves); per target a TargetResult or an AnimIOError.
 
@@ -499,10 +578,11 @@ def _convert_all(targets, options: ConversionOptions, progress=None, set_mode=Tr
             progress(done[0], len(jobs))
         done[0] += 1
 
-    for batch_jobs in _batches(jobs):
-        _Batch(batch_jobs, options).run(advance)
-        for job in batch_jobs:
-            job.source = None  # the keys are not needed any more
+    for base_batch in _batches(jobs):
+        for batch_jobs, sampled in _sampled_batches(base_batch, options):
+            _Batch(batch_jobs, options, sampled).run(advance)
+            for job in batch_jobs:
+                job.source = None  # the keys are not needed any more
     return [job.error if job.error is not None else job.result() for job in jobs]
 
 

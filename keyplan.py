@@ -305,3 +305,163 @@ def hermite_handles(key_frames, values, left_slope, right_slope):
     left = np.stack(np.broadcast_arrays((frames - before)[:, None], values - left_slope * before[:, None]), axis=-1)
     right = np.stack(np.broadcast_arrays((frames + after)[:, None], values + right_slope * after[:, None]), axis=-1)
     return left, right
+
+
+# The sample grid of every fidelity check: every frame and half frame, and, wherever a motion turns
+# faster than this between two samples, as many more samples as it takes to bring each step below it.
+# Between samples a smooth motion that turns at most this far cannot hide a deviation the samples miss
+# by more than a small fraction of it; the worst between samples is estimated from a parabola through
+# the samples around each peak (:func:`deviation_envelope`).
+MAX_SAMPLE_TURN_DEG = 2.0
+# An interval between two samples is cut into at most this many pieces per refinement.
+MAX_PIECES_PER_INTERVAL = 256
+
+
+def channel_travel_deg(values, mode):
+    """How far a stored rotation track moves between consecutive samples, in degrees, at most.
+
+    Measured on the stored channels, not on the rotations they give: an Euler track that swings two
+    axes against each other near gimbal lock, or a quaternion track whose sign flips, moves far between
+    two samples whose rotations are close, and Blender's per-channel interpolation follows the
+    channels. Euler: the sum of the three angle steps (a bound of the rotation's turn). Quaternion: twice
+    the angle of the 4D step (the turn of the normalized blend). Axis-angle: through its quaternion,
+    plus the step of the angle.
+
+    Parameters
+    ----------
+    values : array_like, shape (N, ..., C)
+        Continuous stored values in `mode`, samples first.
+    mode : str
+
+    Returns
+    -------
+    ndarray, shape (N - 1, ...)
+    """
+    values = np.asarray(values, dtype=np.float64)
+    if mode in rotmath.EULER_ORDERS:
+        return np.degrees(np.abs(np.diff(values, axis=0)).sum(axis=-1))
+    if mode == "AXIS_ANGLE":
+        q = rotmath.to_quaternion(values, "AXIS_ANGLE")
+        return _quaternion_step_deg(q) + np.degrees(np.abs(np.diff(values[..., 0], axis=0)))
+    norm = np.linalg.norm(values, axis=-1, keepdims=True)
+    unit = values / np.where(norm > 0.0, norm, 1.0)
+    return _quaternion_step_deg(unit)
+
+
+def _quaternion_step_deg(unit):
+    """Twice the 4D angle between consecutive unit quaternions (the sign counts), in degrees."""
+    chord = np.linalg.norm(np.diff(unit, axis=0), axis=-1)
+    return np.degrees(4.0 * np.arcsin(np.clip(0.5 * chord, 0.0, 1.0)))
+
+
+def rotation_travel_deg(q):
+    """The angle each unit-quaternion track turns between consecutive samples (either sign), degrees.
+
+    Parameters
+    ----------
+    q : array_like, shape (N, ..., 4)
+
+    Returns
+    -------
+    ndarray, shape (N - 1, ...)
+    """
+    q = np.asarray(q, dtype=np.float64)
+    dot = np.abs(np.einsum("...i,...i->...", q[:-1], q[1:]))
+    return np.degrees(2.0 * np.arccos(np.clip(dot, 0.0, 1.0)))
+
+
+def refined_frames(frames, travel_deg, max_turn_deg=MAX_SAMPLE_TURN_DEG):
+    """`frames` with every interval cut into equal pieces that each turn at most `max_turn_deg`.
+
+    Parameters
+    ----------
+    frames : array_like, shape (N,)
+        Increasing sample frames.
+    travel_deg : array_like, shape (N - 1, ...)
+        How far the motions measured turn over each interval (the largest over the trailing axes
+        counts), from :func:`channel_travel_deg` or :func:`rotation_travel_deg`.
+
+    Returns
+    -------
+    ndarray, shape (M,)
+        The same array when no interval turns too far.
+    """
+    frames = np.asarray(frames, dtype=np.float64)
+    travel = np.asarray(travel_deg, dtype=np.float64).reshape(len(frames) - 1, -1) if len(frames) > 1 \
+        else np.zeros((0, 1))
+    travel = np.where(np.isfinite(travel), travel, 0.0).max(axis=1, initial=0.0)
+    pieces = np.clip(np.ceil(travel / max_turn_deg), 1, MAX_PIECES_PER_INTERVAL).astype(np.int64)
+    long_intervals = np.flatnonzero(pieces > 1)
+    if len(long_intervals) == 0:
+        return frames
+    counts = pieces[long_intervals] - 1
+    interval = np.repeat(long_intervals, counts)
+    share = (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) + 1) \
+        / np.repeat(pieces[long_intervals], counts)
+    extra = frames[interval] + share * (frames[interval + 1] - frames[interval])
+    # Blender evaluates at float32 frames: keep the new samples distinct once rounded.
+    extra = extra.astype(np.float32).astype(np.float64)
+    return np.unique(np.concatenate([frames, extra]))
+
+
+def deviation_envelope(frames, deviation_deg):
+    """Per sample, the deviation there or the peak a parabola through it and its neighbours reaches.
+
+    Sampled deviations miss the top of a peak that falls between two samples; a parabola through the
+    three samples around each local maximum estimates it. Each estimate is at least the sample's own
+    value, so the worst of the envelope never under-states the worst of the samples.
+
+    Parameters
+    ----------
+    frames : array_like, shape (N,)
+    deviation_deg : array_like, shape (N, ...)
+
+    Returns
+    -------
+    ndarray, shape (N, ...)
+    """
+    d = np.asarray(deviation_deg, dtype=np.float64)
+    envelope = d.copy()
+    if len(d) < 3:
+        return envelope
+    x = np.asarray(frames, dtype=np.float64).reshape((-1,) + (1,) * (d.ndim - 1))
+    h0, h1 = x[1:-1] - x[:-2], x[2:] - x[1:-1]
+    left, middle, right = d[:-2], d[1:-1], d[2:]
+    peak = (middle >= left) & (middle >= right) & ((middle > left) | (middle > right))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slope0, slope1 = (middle - left) / h0, (right - middle) / h1
+        curvature = (slope1 - slope0) / (h0 + h1)  # half the second derivative, negative at a peak
+        # The vertex of the parabola through the three samples, relative to the middle one.
+        shift = -(slope0 * h1 + slope1 * h0) / (h0 + h1) / (2.0 * curvature)
+        top = middle + (slope0 * h1 + slope1 * h0) / (h0 + h1) * shift + curvature * shift ** 2
+    usable = peak & (curvature < 0.0) & np.isfinite(top) & (np.abs(shift) <= np.maximum(h0, h1))
+    envelope[1:-1] = np.where(usable, np.maximum(top, middle), middle)
+    return envelope
+
+
+# Samples per frame inside segments whose shape no sample chord reveals (easing interpolations such as
+# ELASTIC and BOUNCE wiggle between half frames).
+EASED_SAMPLES_PER_FRAME = 8
+
+
+def segment_frames(segment_starts, segment_ends, samples_per_frame=EASED_SAMPLES_PER_FRAME):
+    """Every 1/samples_per_frame of a frame inside each segment [start, end], ends included.
+
+    Parameters
+    ----------
+    segment_starts, segment_ends : array_like, shape (S,)
+
+    Returns
+    -------
+    ndarray, shape (M,), sorted and unique
+    """
+    starts = np.asarray(segment_starts, dtype=np.float64)
+    ends = np.asarray(segment_ends, dtype=np.float64)
+    if len(starts) == 0:
+        return np.zeros(0)
+    counts = np.maximum(np.ceil((ends - starts) * samples_per_frame).astype(np.int64), 1)
+    owner = np.repeat(np.arange(len(starts)), counts + 1)
+    share = (np.arange(owner.size) - np.repeat(np.cumsum(counts + 1) - (counts + 1), counts + 1)) \
+        / np.repeat(counts, counts + 1)
+    frames = starts[owner] + share * (ends[owner] - starts[owner])
+    return np.unique(frames.astype(np.float32).astype(np.float64))

@@ -252,13 +252,30 @@ class _Plan:
         job = jobs[0]
         self.mode, self.options = job.mode, options
         self.key_frames = job.key_frames
-        self.frames = keyplan.dense_frames(self.key_frames, job.lo, job.hi)
-        self.key_index = keyplan.indices_of(self.frames, self.key_frames)
         stored = _stored_values(jobs, self.key_frames, normalize=False)  # (K, T, C)
         self.stored_lo, self.stored_hi = stored[0], stored[-1]
         self.key_poses = rotmath.to_quaternion(
             animio.normalize_rotation(stored.reshape(-1, stored.shape[-1]), self.mode), self.mode
         ).reshape(stored.shape[:2] + (4,))
+        frames = keyplan.dense_frames(self.key_frames, job.lo, job.hi)
+        # Checked wherever the path or its track turns further than keyplan.MAX_SAMPLE_TURN_DEG
+        # between two samples, more finely there (SLERP and NLERP agree at the middle of an interval).
+        for refinements_left in (2, 1, 0):
+            self._sample(jobs, frames)
+            if not refinements_left:
+                break
+            travel = np.maximum(keyplan.rotation_travel_deg(self.path),
+                                keyplan.channel_travel_deg(self.track, self.mode))
+            refined = keyplan.refined_frames(frames, travel)
+            if len(refined) == len(frames):
+                break
+            frames = refined
+
+    def _sample(self, jobs, frames):
+        """The path and its track at `frames`."""
+        options = self.options
+        self.frames = frames
+        self.key_index = keyplan.indices_of(self.frames, self.key_frames)
         self.grid_positions = None
         if options.timing == "UNIFORM":
             positions = rotmath.uniform_positions(self.key_frames, self.frames)
@@ -577,6 +594,10 @@ def _rebake_group(jobs, options, warnings) -> list:
         for at, column in enumerate(columns):
             deviation_by_column[column] = checked[:, at]
 
+    def envelope(column):
+        """The deviation of `column` with the peaks between samples estimated."""
+        return keyplan.deviation_envelope(frames, deviation_by_column[column])
+
     if options.adaptive:
         # Every target refines on its own (up to _MAX_REFINEMENT_PASSES passes, each adding the worst
         # sample of every interval out of tolerance); the targets of one pass are checked together.
@@ -584,7 +605,7 @@ def _rebake_group(jobs, options, warnings) -> list:
         for _ in range(_MAX_REFINEMENT_PASSES):
             still = []
             for column in pending:
-                extra = keyplan.refinement(key_indices[column], deviation_by_column[column], options.tolerance_deg)
+                extra = keyplan.refinement(key_indices[column], envelope(column), options.tolerance_deg)
                 if len(extra):
                     key_indices[column] = np.union1d(key_indices[column], extra)
                     still.append(column)
@@ -595,7 +616,7 @@ def _rebake_group(jobs, options, warnings) -> list:
         stubborn_columns = []
         for column in pending:  # refined in every pass and maybe still out
             key_index = key_indices[column]
-            stubborn = keyplan.refinement(key_index, deviation_by_column[column], options.tolerance_deg)
+            stubborn = keyplan.refinement(key_index, envelope(column), options.tolerance_deg)
             if len(stubborn):  # key every sample of the intervals still out: exact there
                 interval = np.searchsorted(frames[key_index], frames, side="right") - 1
                 bad = np.unique(interval[stubborn])
@@ -607,7 +628,7 @@ def _rebake_group(jobs, options, warnings) -> list:
     results = []
     for column, job in enumerate(jobs):
         key_index, deviation = key_indices[column], deviation_by_column[column]
-        worst, worst_frame = keyplan.worst_point(frames, deviation)
+        worst, worst_frame = keyplan.worst_point(frames, envelope(column))
         kept = 0
         if job.original is not None and (job.lo != job.first or job.hi != job.last):
             kept = int(np.count_nonzero((job.keyed < job.lo - _SAME_FRAME) | (job.keyed > job.hi + _SAME_FRAME)))

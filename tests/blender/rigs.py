@@ -124,3 +124,19 @@ def assert_last_writes_are_what_blender_holds(calls):
     assert last
     for target, mode, result in last.values():
         assert_stored_is_what_blender_holds(target, mode, result.stored)
+
+
+def check_frames(key_frames, start, end, seed=0, random_count=60):
+    """Frames at which a test compares Blender's playback: every key, every quarter frame of [start,
+    end], and random sub-frames (the report must hold between the samples it looks at too)."""
+    quarters = np.arange(np.floor(start), np.ceil(end) + 1e-9, 0.25)
+    random = np.random.default_rng(seed).uniform(start, end, random_count)
+    frames = np.concatenate([quarters, random, np.asarray(key_frames, dtype=np.float64)])
+    return np.unique(frames[(frames >= start) & (frames <= end)])
+
+
+def assert_reported_worst_is_honest(reported_deg, measured_deg, slack=2e-3):
+    """The reported worst is at least what Blender was measured to play (within float32 noise), and no
+    more than a little above it (the estimate of peaks between samples)."""
+    assert reported_deg >= measured_deg - slack, (reported_deg, measured_deg)
+    assert reported_deg <= 1.1 * measured_deg + slack, (reported_deg, measured_deg)

@@ -41,7 +41,7 @@ def test_every_mode_pair_keeps_the_evaluated_pose(to_mode, method, monkeypatch):
     rig, key_frames = _rig_with_one_bone_per_mode(seed=MODES.index(to_mode))
     writes = rigs.recording_writes(monkeypatch)
     bones = [rig.pose.bones[mode] for mode in MODES]
-    samples = keyplan.dense_frames(key_frames, *FRAMES)
+    samples = rigs.check_frames(key_frames, *FRAMES, seed=MODES.index(to_mode))
     whole_frames = samples[samples == np.round(samples)]
     before = rigs.evaluated_rotations(bones, samples)
 
@@ -57,13 +57,13 @@ def test_every_mode_pair_keeps_the_evaluated_pose(to_mode, method, monkeypatch):
     elif method == "KEYS":
         assert deviation[np.isin(samples, key_frames)].max() < 1e-4
     else:
-        assert deviation.max() <= 0.1 + 1e-3  # the tolerance, everywhere, half frames included
+        assert deviation.max() <= 0.1 + 1e-3  # the tolerance, everywhere, sub-frames included
     # the report tells the truth about what Blender now plays: it evaluates the keys the writer
     # says Blender holds (no read-back), and those are Blender's, bit for bit
     rigs.assert_last_writes_are_what_blender_holds(writes)
     for result in report.converted:
         column = MODES.index(result.label.split(" / ")[1])
-        assert result.worst_deviation_deg == pytest.approx(deviation[:, column].max(), abs=2e-3)
+        rigs.assert_reported_worst_is_honest(result.worst_deviation_deg, deviation[:, column].max())
     if method == "ADAPTIVE":
         baked_keys = len(keyplan.bake_frames(*FRAMES, 1))
         assert max(r.keys_after for r in report.converted) < baked_keys / 2
@@ -121,13 +121,13 @@ def test_adaptive_keys_follow_an_original_that_only_blender_can_evaluate(from_mo
     for fcurve in animio.rotation_fcurves(animio.RotationTarget(obj)):
         for point, easing in zip(fcurve.keyframe_points, ["SINE", "BACK", "ELASTIC", "BEZIER", "QUAD"]):
             point.interpolation = easing
-    samples = keyplan.dense_frames(key_frames, *FRAMES)
+    samples = rigs.check_frames(key_frames, *FRAMES)
     before = rigs.evaluated_rotations([obj], samples)
     report = _convert([animio.RotationTarget(obj)], to_mode, "ADAPTIVE", tolerance_deg=0.05)
     deviation = _angles(before, rigs.evaluated_rotations([obj], samples))[:, 0]
     assert obj.rotation_mode == to_mode
     assert deviation.max() <= 0.05 + 1e-3
-    assert report.converted[0].worst_deviation_deg == pytest.approx(deviation.max(), abs=2e-3)
+    rigs.assert_reported_worst_is_honest(report.converted[0].worst_deviation_deg, deviation.max())
     assert report.converted[0].keys_after > len(key_frames)  # easings need more keys than there were
 
 
