@@ -333,6 +333,13 @@ class _Job:
         self.source = source
         self.keyed = self.source.keyed_frames
         start, end = float(self.keyed[0]), float(self.keyed[-1])
+        # Curves that extrapolate linearly keep moving before the first key and after the last: the
+        # scene plays that, so it is converted and checked over the scene's range (and NLA strips').
+        self.linear_extrapolation = any(channel is not None and channel.key_count and channel.linear_extrapolation
+                                        for channel in self.source.keys.channels)
+        if self.linear_extrapolation:
+            played_start, played_end = animio.played_frame_range([target])
+            start, end = min(start, played_start), max(end, played_end)
         if options.method == "BAKE" and options.frame_range is not None:
             start, end = (float(frame) for frame in options.frame_range)
         if start == end:
@@ -487,7 +494,8 @@ class _Batch:
             job.stored = animio.write_rotation_channels(job.target, self.to_mode, bezier_channels(
                 key_frames, self.track[indices, b], self.left[indices, b], self.right[indices, b],
                 _split_easings_as_bezier(job.interpolation[indices], key_frames, job.keyed)),
-                set_mode=job.set_mode, remove_other_modes=True).stored
+                set_mode=job.set_mode, remove_other_modes=True,
+                extrapolation='LINEAR' if job.linear_extrapolation else None).stored
         except animio.AnimIOError as error:  # checked before, so only a surprise gets here
             job.error = error
             return False

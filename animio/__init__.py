@@ -15,6 +15,8 @@ Reading (``reading``)
 Evaluation (``evaluation``, pure numpy core in ``curve_eval``)
     evaluate_fcurves, evaluate_rotation, normalize_rotation, rotation_keyed_frames,
     RotationSource, RotationSourceGroup, CurveKeys, PreparedCurves, evaluate_curves
+Playback (``playback``)
+    plays_through_nla, nla_mixing, players_of_curves, played_frame_range, sample_played_rotations
 Writing (``writing``)
     write_rotation, write_rotation_channels, write_rotation_block, KeyBlock, keys_from_arrays,
     WriteResult
@@ -48,6 +50,8 @@ _BPY_MODULE_OF = {
                      "ROTATION_MODES", "ROTATION_PROPERTIES", "RotationTarget", "channel_count",
                      "object_and_bone_targets", "rotation_property",
                      "targets_with_rotation_animation"), "targets"),
+    **dict.fromkeys(("plays_through_nla", "nla_mixing", "players_of_curves", "played_frame_range",
+                     "sample_played_rotations"), "playback"),
     **dict.fromkeys(("WriteResult", "KeyBlock", "keys_from_arrays", "write_rotation",
                      "write_rotation_channels", "write_rotation_block"), "writing"),
 }
@@ -78,6 +82,7 @@ __all__ = [
     "QUATERNION", "AXIS_ANGLE", "EULER_ORDERS", "ROTATION_MODES", "ROTATION_PROPERTIES",
     "OBJECT_TRANSFORMS_GROUP", "RotationTarget", "channel_count", "object_and_bone_targets",
     "rotation_property", "targets_with_rotation_animation",
+    "plays_through_nla", "nla_mixing", "players_of_curves", "played_frame_range", "sample_played_rotations",
     "WriteResult", "KeyBlock", "keys_from_arrays", "write_rotation", "write_rotation_channels",
     "write_rotation_block",
 ]

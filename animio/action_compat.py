@@ -49,6 +49,8 @@ __all__ = [
     "action_assigned",
     "nla_animated_paths",
     "nla_actions_animating",
+    "active_slot",
+    "ids_playing",
 ]
 
 
@@ -291,3 +293,39 @@ def nla_animated_paths(id_data: bpy.types.ID) -> dict:
         for fcurve in (container.fcurves if container is not None else ()):
             paths.setdefault(fcurve.data_path, set()).add(action.name)
     return paths
+
+
+def _same_slot(a, b) -> bool:
+    """Whether two action slots (or None, before 4.4) are the same slot of one action."""
+    if a is None or b is None:
+        return a is None and b is None
+    return a.identifier == b.identifier
+
+
+def active_slot(id_data):
+    """The ID's action slot (4.4+), or None (no slot, or 4.2/4.3 where an action has no slots)."""
+    animation_data = getattr(id_data, "animation_data", None)
+    return None if animation_data is None else getattr(animation_data, "action_slot", None)
+
+
+def ids_playing(action, slot, id_collection) -> list:
+    """The IDs of `id_collection` that play `action` (and on 4.4+ its `slot`), as (id, how) pairs.
+
+    `how` is 'ACTIVE' (the ID's action) or 'NLA' (one of its NLA strips plays it). On 4.2/4.3 an
+    action has no slots: every ID that plays it plays all its curves.
+    """
+    slotted = uses_slotted_actions(action)
+    found = []
+    for id_data in id_collection:
+        animation_data = getattr(id_data, "animation_data", None)
+        if animation_data is None:
+            continue
+        if animation_data.action == action and (not slotted or _same_slot(animation_data.action_slot, slot)):
+            found.append((id_data, "ACTIVE"))
+            continue
+        for track in animation_data.nla_tracks:
+            if any(strip.action == action and (not slotted or _same_slot(getattr(strip, "action_slot", None), slot))
+                   for strip in track.strips):
+                found.append((id_data, "NLA"))
+                break
+    return found

@@ -105,7 +105,7 @@ def write_rotation(target: RotationTarget, mode: str, frames, values, *,
 
 def write_rotation_channels(target: RotationTarget, mode: str,
                             channels: Sequence[Optional[CurveKeys]], *, set_mode: bool = False,
-                            remove_other_modes: bool = True) -> WriteResult:
+                            remove_other_modes: bool = True, extrapolation: Optional[str] = None) -> WriteResult:
     """Write the keys of each component of the target's rotation in ``mode``.
 
     Parameters
@@ -122,6 +122,9 @@ def write_rotation_channels(target: RotationTarget, mode: str,
         Also set the target's ``rotation_mode``.
     remove_other_modes : bool
         Remove the rotation curves of the other rotation properties after the new ones exist.
+    extrapolation : str, optional
+        'CONSTANT' or 'LINEAR': set on every written curve. None keeps a rewritten curve's own and
+        gives a new curve Blender's default (CONSTANT).
 
     Returns
     -------
@@ -142,9 +145,11 @@ def write_rotation_channels(target: RotationTarget, mode: str,
     for index, keys in enumerate(channels):
         if keys is not None:
             _validate_keys(keys, f"{target.label}: {prop}[{index}]")
+    if extrapolation not in (None, 'CONSTANT', 'LINEAR'):
+        raise InvalidKeysError(f"extrapolation must be 'CONSTANT' or 'LINEAR', got {extrapolation!r}.")
     _validate_editable(target, set_mode)
     return _write_ready(target, mode, [None if keys is None else _ready(keys) for keys in channels],
-                        set_mode, remove_other_modes)
+                        set_mode, remove_other_modes, extrapolation)
 
 
 @dataclass(frozen=True)
@@ -221,7 +226,7 @@ def write_rotation_block(targets: Sequence[RotationTarget], mode: str, block: Ke
 
 
 def _write_ready(target: RotationTarget, mode: str, readies: list, set_mode: bool,
-                 remove_other_modes: bool) -> WriteResult:
+                 remove_other_modes: bool, extrapolation: Optional[str] = None) -> WriteResult:
     """Write validated keys (_ReadyKeys or None per component) of one target; see write_rotation_channels."""
     prop = rotation_property(mode)
     count = len(readies)
@@ -242,6 +247,8 @@ def _write_ready(target: RotationTarget, mode: str, readies: list, set_mode: boo
         else:
             fcurve.keyframe_points.clear()
             rewritten += 1
+        if extrapolation is not None:
+            fcurve.extrapolation = extrapolation
         stored[index] = _fill_keys(fcurve, ready)
         keys_written += ready.count
 

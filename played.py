@@ -1,0 +1,164 @@
+"""The one measurement of what an edit did to the motion Blender plays.
+
+Every editing operation samples the rotation its targets play before it writes anything and compares
+with what they play afterwards (:class:`PlayedMotion`). What is sampled is what the scene plays:
+
+- a target whose owner plays its active action's curves as they are (no NLA strips) is evaluated from
+  its curves with the numpy evaluator (``animio.RotationSource``, which matches ``FCurve.evaluate``),
+  over its keyed range and, where a curve extrapolates linearly, the scene's range;
+- a target whose owner plays through its NLA stack is sampled through Blender itself
+  (``animio.sample_played_rotations``: ``scene.frame_set``, sub-frames included), over the scene's
+  range and its strips' ranges.
+
+The samples are every frame and half frame, refined wherever a motion turns further than
+``keyplan.MAX_SAMPLE_TURN_DEG`` between two samples, and the worst deviation is the envelope of the
+sampled one (``keyplan.deviation_envelope``), so that it does not under-state the peaks between samples.
+
+Conversion and re-bake measure the targets that play their curves directly themselves, from the keys
+they write (faster: nothing is read back); they use this for the targets that play through NLA.
+"""
+
+from __future__ import annotations
+
+from typing import Optional, Sequence
+
+import numpy as np
+
+from . import animio, keyplan, rotmath
+
+# A motion sampled through frame_set costs a scene evaluation per sample: at most this many samples
+# per measurement (whole frames only past it, then a coarser grid).
+MAX_PLAYED_SAMPLES = 40_000
+
+
+def _quaternions(values, mode):
+    return values if mode == "QUATERNION" else rotmath.to_quaternion(values, mode)
+
+
+def _has_linear_extrapolation(keys) -> bool:
+    return any(channel is not None and channel.key_count and channel.linear_extrapolation
+               for channel in keys.channels)
+
+
+class _DirectTarget:
+    """A target that plays its own curves: read now, evaluated from memory at any frame."""
+
+    def __init__(self, target, frame_range, scene_range):
+        self.target = target
+        self.source = animio.RotationSource(target)
+        keyed = self.source.keyed_frames
+        if len(keyed):
+            start, end = float(keyed[0]), float(keyed[-1])
+        else:
+            start, end = scene_range
+        if frame_range is not None:
+            start, end = min(start, frame_range[0]), max(end, frame_range[1])
+        if _has_linear_extrapolation(self.source.keys):
+            start, end = min(start, scene_range[0]), max(end, scene_range[1])
+        if end <= start:
+            end = start + 1.0
+        frames = keyplan.dense_frames(keyed, start, end)
+        for refinements_left in (2, 1, 0):
+            stored = self.source.evaluate(frames)
+            if not refinements_left:
+                break
+            refined = keyplan.refined_frames(frames, keyplan.channel_travel_deg(stored, self.source.mode))
+            if len(refined) == len(frames):
+                break
+            frames = refined
+        self.frames = frames
+        self.before = _quaternions(stored, self.source.mode)
+        # Pairs only Blender evaluates (easings, overlapping handles), fetched while the curves exist.
+        self.source.prefetch(frames)
+        self.source.detach()
+
+    def compare(self):
+        """(deviation per sample, frames) against the curves the target has now."""
+        after_source = animio.RotationSource(self.target)
+        after = after_source.evaluate(self.frames)
+        frames, before = self.frames, self.before
+        refined = keyplan.refined_frames(frames, keyplan.channel_travel_deg(after, after_source.mode))
+        if len(refined) > len(frames):
+            extra = np.setdiff1d(refined, frames)
+            extra_before = _quaternions(self.source.evaluate(extra), self.source.mode)  # NaN where lost
+            frames = np.concatenate([frames, extra])
+            before = np.concatenate([before, extra_before])
+            after = np.concatenate([after, after_source.evaluate(extra)])
+            order = np.argsort(frames, kind="stable")
+            frames, before, after = frames[order], before[order], after[order]
+        deviation = rotmath.unit_angle_between(before, _quaternions(after, after_source.mode))
+        after_source.detach()
+        known = np.isfinite(deviation)
+        return deviation[known], frames[known]
+
+
+class PlayedMotion:
+    """The rotation that targets play, sampled now, to compare with what they play after an edit.
+
+    Parameters
+    ----------
+    targets : sequence of animio.RotationTarget
+        Every target the edit may change, and every other one that plays the same curves.
+    frame_range : (float, float), optional
+        Frames to cover besides the targets' keys (an operation's range).
+    scene : bpy.types.Scene, optional
+    """
+
+    def __init__(self, targets: Sequence, frame_range: Optional[tuple] = None, scene=None):
+        import bpy  # only here: the module's pure parts stay importable without Blender
+
+        self.scene = scene or bpy.context.scene
+        scene_range = (float(self.scene.frame_start), float(self.scene.frame_end))
+        targets = list(dict.fromkeys(targets))
+        self._direct = {}
+        played = []
+        for target in targets:
+            if animio.plays_through_nla(target.owner):
+                played.append(target)
+            else:
+                self._direct[target] = _DirectTarget(target, frame_range, scene_range)
+        self._played = played
+        if played:
+            start, end = animio.played_frame_range(played, self.scene)
+            for target in played:
+                keyed = animio.RotationSource(target).keyed_frames
+                if len(keyed):
+                    start, end = min(start, float(keyed[0])), max(end, float(keyed[-1]))
+            if frame_range is not None:
+                start, end = min(start, frame_range[0]), max(end, frame_range[1])
+            per_frame = keyplan.SAMPLES_PER_FRAME
+            while per_frame > 1 and (end - start) * per_frame > MAX_PLAYED_SAMPLES:
+                per_frame //= 2
+            frames = keyplan.dense_frames(np.zeros(0), start, end, samples_per_frame=per_frame)
+            if len(frames) > MAX_PLAYED_SAMPLES:
+                frames = np.linspace(start, end, MAX_PLAYED_SAMPLES)
+            before = animio.sample_played_rotations(played, frames, self.scene)
+            refined = keyplan.refined_frames(frames, keyplan.rotation_travel_deg(before))
+            if MAX_PLAYED_SAMPLES >= len(refined) > len(frames):
+                extra = np.setdiff1d(refined, frames)
+                before = np.concatenate([before, animio.sample_played_rotations(played, extra, self.scene)])
+                frames = np.concatenate([frames, extra])
+                order = np.argsort(frames, kind="stable")
+                frames, before = frames[order], before[order]
+            self._played_frames, self._played_before = frames, before
+
+    @property
+    def targets(self) -> list:
+        return list(self._direct) + self._played
+
+    def compare(self) -> dict:
+        """Per target, (worst angle in degrees between before and now, at any time; its frame or None).
+
+        The worst is the envelope of the sampled deviation (peaks between samples estimated).
+        """
+        worst = {}
+        for target, direct in self._direct.items():
+            deviation, frames = direct.compare()
+            worst[target] = keyplan.worst_point(frames, keyplan.deviation_envelope(frames, deviation))
+        if self._played:
+            after = animio.sample_played_rotations(self._played, self._played_frames, self.scene)
+            deviation = rotmath.unit_angle_between(self._played_before, after)  # (N, T)
+            envelope = keyplan.deviation_envelope(self._played_frames, deviation)
+            for column, target in enumerate(self._played):
+                worst[target] = keyplan.worst_point(self._played_frames, envelope[:, column])
+        return worst
