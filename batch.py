@@ -284,7 +284,8 @@ def _run_convert(args):
     result = conversion.convert_targets(targets, options, progress=_progress(args))
     entries = []
     for item in result.results:
-        entry = dict(identities[item.label])
+        # (a target that plays the same curves as a selected one may be in the results unselected)
+        entry = dict(identities.get(item.label) or dict(zip(("object", "bone"), (item.label.split(" / ", 1) + [None])[:2])))
         if item.action is not None:  # an action of the target's NLA strips, converted with it
             entry["action"] = item.action
         entry.update({"rotation_mode": item.to_mode if item.status == "CONVERTED" else item.from_mode,
@@ -383,7 +384,8 @@ def _matches(target, args):
 def _fidelity_entries(results, identities, worst_key="worst_deviation_deg"):
     entries = []
     for item in results:
-        entry = dict(identities[item.label])
+        # (a target that plays the same curves as a selected one may be in the results unselected)
+        entry = dict(identities.get(item.label) or dict(zip(("object", "bone"), (item.label.split(" / ", 1) + [None])[:2])))
         entry.update({"status": item.status.lower(), "reason": item.reason,
                       "worst_deviation_deg": getattr(item, worst_key), "worst_frame": item.worst_frame})
         entries.append(entry)
@@ -409,11 +411,11 @@ def _run_fix(args):
         changed |= bool(result.fixed)
         for warning in result.warnings:
             print(f"warning: {warning}", file=sys.stderr)
-        for entry, item in zip(_fidelity_entries(result.results, identities, "worst_pose_change_deg"),
-                               result.results):
+        for entry, item in zip(_fidelity_entries(result.results, identities), result.results):
             if item.status == "SKIPPED" and both:
                 continue  # a quaternion target is not for the Euler filter, and the other way round
-            entry.update({"fix": wanted, "rotation_mode": modes[item.label], "problems_fixed": item.problems_fixed,
+            entry.update({"fix": wanted, "rotation_mode": modes.get(item.label, entry.get("rotation_mode")),
+                          "worst_at_keys_deg": item.worst_pose_change_deg, "problems_fixed": item.problems_fixed,
                           "keys_changed": item.keys_changed, "keys_added": item.keys_added})
             entries.append(entry)
     return _edited_file_report(args, out, entries, changed,

@@ -29,7 +29,7 @@ from typing import Callable, Iterable, Optional
 
 import numpy as np
 
-from . import animio, checks, keyplan, rotmath
+from . import animio, checks, keyplan, played, rotmath
 
 METHODS = ("KEYS", "ADAPTIVE", "BAKE")
 DEFAULT_TOLERANCE_DEG = 0.1
@@ -101,6 +101,9 @@ class TargetResult:
         Largest angle over the key frames of the result alone.
     action : str or None
         The action converted, when it is one in the target's NLA strips (None: the active action).
+    played_by : str or None
+        Where the worst is what the NLA stack plays (measured through Blender), the target (or
+        sharer) that plays it; None where it is the converted curves' own.
     """
 
     label: str
@@ -116,6 +119,7 @@ class TargetResult:
     worst_at_keys_deg: float = 0.0
     frame_range: tuple = ()
     action: Optional[str] = None
+    played_by: Optional[str] = None
 
 
 @dataclass
@@ -637,48 +641,111 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
     strips = {}
     sources = {}  # each target's curves, read once: for the checks, then for the conversion
 
+    strips_only = set()  # targets whose rotation only NLA strips animate: their actions are converted
+
     def problem_of(target):
         source = sources[target] = animio.RotationSource(target)
-        problem = checks.edit_problem(target, options.target_mode, nla_converted_too=True, keys=source.keys)
-        if problem is None:
-            strips[target], problem = _nla_plan(target, options.target_mode)
-        return problem
+        strips[target], strip_problem = _nla_plan(target, options.target_mode)
+        if strips[target] and not len(source.keyed_frames) and strip_problem is None:
+            if target.rotation_mode == options.target_mode:
+                return f"already {options.target_mode}"
+            if not target.is_editable:
+                return "it is linked from a library"
+            strips_only.add(target)
+            return None
+        return checks.edit_problem(target, options.target_mode, nla_converted_too=True, keys=source.keys) \
+            or strip_problem
 
-    groups, refused, report.warnings = checks.screen(targets, problem_of)
+    groups, refused, report.warnings = checks.screen(targets, problem_of, new_mode=options.target_mode)
+    screened = []
+    for group in groups:
+        # A sharer with NLA strips of its own would keep them in the old mode, stopped.
+        problem = next((f"{player.label} plays the same curves and has NLA strips of its own that animate "
+                        "its rotation: convert it on its own first" for player in group[1:]
+                        if _nla_plan(player, options.target_mode)[0]), None)
+        if problem is None:
+            screened.append(group)
+        else:
+            refused.extend((target, problem) for target in group if target in strips)
+    groups = screened
     for target, problem in refused:
         report.results.append(TargetResult(target.label, target.rotation_mode, options.target_mode,
                                            status="SKIPPED", reason=problem))
     firsts = [group[0] for group in groups]
+    # Everything a target's conversion may change, as it is now: put back whole if any part fails.
+    snapshots = {target: _snapshots(target, strips.get(target, ())) for target in firsts}
+    # What the scene plays, through Blender, for the targets (and sharers) whose NLA blends the curves.
+    through_nla = [member for group in groups for member in group if animio.plays_through_nla(member.owner)]
+    measured = played.PlayedMotion(through_nla) if through_nla else None
+    outcomes = {target: [] for target in firsts}
+    failed = {}
+
     # The actions in NLA strips first, while the targets still have their old mode; the active
     # action last, which sets the new mode.
-    failed = set()
     for owner, (action, slot), owned in _nla_passes(firsts, strips):
         with animio.action_compat.action_assigned(owner, action, slot):
-            outcomes = _convert_all(owned, options, set_mode=False)
-        for target, outcome in zip(owned, outcomes):
+            converted = _convert_all(owned, options, set_mode=False)
+        for target, outcome in zip(owned, converted):
             if isinstance(outcome, animio.AnimIOError):
-                failed.add(target)
-                report.warnings.append(f"{target.label}: its NLA action {action.name} could not be converted: "
-                                       f"{outcome}")
+                failed[target] = f"its NLA action {action.name} could not be converted: {outcome}"
                 continue
             outcome.action = action.name
-            report.results.append(outcome)
-    if failed:  # a surprise (everything was checked): keep such targets in their mode, untouched further
-        groups = [group for group in groups if group[0] not in failed]
-        firsts = [group[0] for group in groups]
-    for (target, *sharers), outcome in zip(groups, _convert_all(firsts, options, progress, sources=sources)):
+            outcomes[target].append(outcome)
+    actives = [target for target in firsts if target not in failed and target not in strips_only]
+    for target, outcome in zip(actives, _convert_all(actives, options, progress, sources=sources)):
         if isinstance(outcome, animio.AnimIOError):
-            report.results.append(TargetResult(target.label, target.rotation_mode, options.target_mode,
-                                               status="SKIPPED", reason=str(outcome)))
+            failed[target] = str(outcome)
+        else:
+            outcomes[target].append(outcome)
+    for target, reason in failed.items():  # a surprise (everything was checked): all or nothing
+        _restore(snapshots[target])
+        outcomes[target] = []
+        report.results.append(TargetResult(target.label, target.rotation_mode, options.target_mode,
+                                           status="SKIPPED", reason=f"{reason}; nothing of it was changed"))
+    worst_played = measured.compare() if measured is not None else {}
+    for target, *sharers in groups:
+        if target in failed:
             continue
-        report.results.append(outcome)
-        for sharer in sharers:
-            sharer.set_rotation_mode(options.target_mode)
-            report.warnings.append(f"{sharer.label} shares its action with {target.label}: "
-                                   "converted once, both now use the new mode")
+        for member in (target, *sharers):
+            member.set_rotation_mode(options.target_mode)  # (the active action's write set the target's)
+        results = outcomes[target]
+        if not results:
+            continue
+        # The active action's result, or the worst NLA action's where only strips animate the target.
+        main = next((result for result in results if result.action is None),
+                    max(results, key=lambda result: result.worst_deviation_deg))
+        for member in (target, *sharers):
+            if member in worst_played:  # what the NLA plays, beside each action's own check
+                _include_played(main, *worst_played[member], member)
+        report.results.extend(results)
     if progress is not None:
         progress(len(groups), len(groups))
     return report
+
+
+def _include_played(result, worst_deg, worst_frame, member):
+    """Make `result`'s worst the worst of its own check and of what `member` plays through the NLA."""
+    if worst_frame is not None and worst_deg > result.worst_deviation_deg:
+        result.worst_deviation_deg, result.worst_frame = worst_deg, worst_frame
+        result.worst_between_keys = True
+        result.played_by = member.label
+
+
+def _snapshots(target, strip_actions):
+    """Snapshots of the target's rotation curves in its active action and in each of its NLA actions."""
+    found = [(None, None, animio.snapshot_rotation(target))]
+    for action, slot in strip_actions:
+        with animio.action_compat.action_assigned(target.owner, action, slot):
+            found.append((action, slot, animio.snapshot_rotation(target)))
+    return found
+
+
+def _restore(snapshots):
+    """Put back every action of a target as its snapshots say; the active one last (it sets the mode)."""
+    for action, slot, snapshot in snapshots[1:]:
+        with animio.action_compat.action_assigned(snapshot.target.owner, action, slot):
+            animio.restore_rotation(snapshot)
+    animio.restore_rotation(snapshots[0][2])
 
 
 def _nla_plan(target, to_mode):
@@ -694,6 +761,10 @@ def _nla_plan(target, to_mode):
             problem = str(error)
         if problem is not None and not problem.startswith("already"):
             return pairs, f"in its NLA action {action.name}: {problem}"
+        others = animio.other_players_of_action(action, slot, owner)
+        if others:
+            return pairs, (f"its NLA action {action.name} is also played by {', '.join(o.name for o in others[:3])}: "
+                           "converting it would change them too; give each its own copy of the action first")
     return pairs, None
 
 

@@ -23,7 +23,10 @@ otherwise (an Euler branch flip) gets AUTO_CLAMPED handles, which Blender recomp
 with automatic handles anyway.
 
 After writing, each target's pose at its keyed frames is evaluated again and compared with the pose
-before: the worst angle is in the report, measured, not assumed.
+before: the worst angle is in the report, measured, not assumed. So is the worst change of the motion at
+any time (``played.PlayedMotion``): a fixed sign flip turns its interval's in-betweens the short way,
+which is the point, and the report says how far. Other objects that play the same curves in the same
+mode change with the target and are named; one that plays them in another mode stops the fix.
 """
 
 from __future__ import annotations
@@ -35,7 +38,8 @@ import numpy as np
 
 from . import animio, rotmath
 from .animio.keys_edit import edit_rotation_keys
-from .checks import edit_problem, plural as _plural, shared_curves_key, some_names as _names
+from .checks import edit_problem, plural as _plural, screen, some_names as _names
+from .played import PlayedMotion
 
 _AUTO_CLAMPED = animio.HANDLE_TYPE_VALUES["AUTO_CLAMPED"]
 _KEEPS_ITS_HANDLES = (animio.HANDLE_TYPE_VALUES["FREE"], animio.HANDLE_TYPE_VALUES["ALIGNED"])
@@ -62,8 +66,15 @@ class FixResult:
     keys_added : int
         Keys added to channels keyed on fewer frames than the others.
     worst_pose_change_deg : float
-        Largest angle between the pose before and after at the keyed frames, measured.
+        Largest angle between the pose before and after at the keyed frames, measured (a fix keeps
+        them: this is a check).
+    worst_deviation_deg : float
+        Largest angle between the rotation played before and after at any time (``played``: the
+        in-betweens of a flipped interval now take the short way, for example).
     worst_frame : float or None
+        Where `worst_deviation_deg` is.
+    shares_with : str or None
+        For a target that plays the same curves as another one: that one's label.
     """
 
     label: str
@@ -75,7 +86,9 @@ class FixResult:
     keys_changed: int = 0
     keys_added: int = 0
     worst_pose_change_deg: float = 0.0
+    worst_deviation_deg: float = 0.0
     worst_frame: Optional[float] = None
+    shares_with: Optional[str] = None
 
 
 @dataclass
@@ -129,8 +142,12 @@ class FixReport:
                         f"{_plural(flips, 'branch flip')}, {_plural(changed, 'key')} changed")
             if added:
                 line += f", {_plural(added, 'key')} added"
-            worst = max(fixed, key=lambda r: r.worst_pose_change_deg)
-            line += f"; pose at keys moved at most {worst.worst_pose_change_deg:.2g}°"
+            at_keys = max(r.worst_pose_change_deg for r in fixed)
+            worst = max(fixed, key=lambda r: r.worst_deviation_deg)
+            line += f"; pose at keys moved at most {at_keys:.2g}°"
+            if worst.worst_frame is not None and worst.worst_deviation_deg > at_keys:
+                line += (f", in-betweens up to {worst.worst_deviation_deg:.3g}° "
+                         f"(frame {worst.worst_frame:g} on {worst.label})")
         if self.skipped:
             line += f"; skipped {len(self.skipped)}"
         return line
@@ -315,44 +332,59 @@ def _plan_euler_filter(target, result, frame_range) -> Optional[_Plan]:
 
 def _run(targets, wanted, planner, operation, frame_range, progress):
     report = FixReport(operation, frame_range)
-    plans, seen = [], set()
     targets = list(targets)
-    for done, target in enumerate(targets):
+    results = {target: FixResult(target.label) for target in targets}
+    report.results.extend(results.values())
+    groups, refused, report.warnings = screen(targets, lambda target: _problem(target, wanted))
+    for target, problem in refused:
+        results[target].status, results[target].reason = "SKIPPED", problem
+    plans = []
+    for done, group in enumerate(groups):
         if progress is not None:
-            progress(done, 2 * len(targets))
-        result = FixResult(target.label)
-        report.results.append(result)
-        problem = _problem(target, wanted)
-        if problem is not None:
-            result.status, result.reason = "SKIPPED", problem
-            if "driver" in problem:
-                report.warnings.append(f"{target.label} skipped: {problem}")
-            continue
-        identity = shared_curves_key(target)
-        if identity in seen:
-            result.status, result.reason = "UNCHANGED", "shares its curves with a target fixed already"
-            continue
-        seen.add(identity)
-        plan = planner(target, result)
+            progress(done, 2 * len(groups))
+        for member in group:
+            if member not in results:  # plays the same curves without being asked: changes with them
+                results[member] = FixResult(member.label)
+                report.results.append(results[member])
+        plan = planner(group[0], results[group[0]])
         if plan is not None:
-            plans.append(plan)
+            plans.append((plan, group))
+    # What every target that may change plays now, to compare with afterwards.
+    measured = PlayedMotion([member for _, group in plans for member in group], frame_range) if plans else None
 
     # Everything is checked and worked out: now write.
-    for done, plan in enumerate(plans):
+    for done, (plan, group) in enumerate(plans):
         if progress is not None:
-            progress(len(targets) + done, 2 * len(targets))
+            progress(len(groups) + done, 2 * len(groups))
         try:
             edit_rotation_keys(plan.target, plan.mode, plan.existing, plan.added)
         except animio.AnimIOError as error:  # checked before, so only a surprise gets here
             plan.result.status, plan.result.reason = "SKIPPED", str(error)
             continue
         after = _quaternions(plan.target, plan.check_frames, plan.mode)
-        deviation = rotmath.angle_between(plan.pose_before, after)
-        worst = int(np.argmax(deviation))
-        plan.result.worst_pose_change_deg = float(deviation[worst])
-        plan.result.worst_frame = float(plan.check_frames[worst])
+        plan.result.worst_pose_change_deg = float(rotmath.angle_between(plan.pose_before, after).max())
+    worst = measured.compare() if measured is not None else {}
+    for plan, group in plans:
+        first = plan.result
+        for member in group:
+            result = results[member]
+            if member != plan.target:
+                if first.status != "FIXED":
+                    result.status, result.reason = first.status, first.reason
+                    continue
+                for name in ("status", "problems_fixed", "wraps_fixed", "branch_flips_fixed", "keys_changed",
+                             "keys_added", "worst_pose_change_deg"):
+                    setattr(result, name, getattr(first, name))
+                result.shares_with = first.label
+            if result.status == "FIXED":
+                result.worst_deviation_deg, result.worst_frame = worst[member]
+    for group in groups:  # a sharer of a target with nothing to fix has nothing to fix either
+        first = results[group[0]]
+        for member in group[1:]:
+            if results[member].status == "FIXED" and first.status != "FIXED":
+                results[member].status, results[member].reason = first.status, first.reason
     if progress is not None:
-        progress(2 * len(targets), 2 * len(targets))
+        progress(2 * len(groups), 2 * len(groups))
     return report
 
 

@@ -706,9 +706,6 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
                        for job in jobs]
         report.results.extend(results)
         done += len(jobs)
-    for target, *sharers in shared:
-        for sharer in sharers:
-            report.warnings.append(f"{sharer.label} shares its action with {target.label}: re-baked once")
     if progress is not None:
         progress(len(shared), len(shared))
     return report

@@ -19,7 +19,7 @@ Playback (``playback``)
     plays_through_nla, nla_mixing, players_of_curves, played_frame_range, sample_played_rotations
 Writing (``writing``)
     write_rotation, write_rotation_channels, write_rotation_block, KeyBlock, keys_from_arrays,
-    WriteResult
+    WriteResult, RotationSnapshot, snapshot_rotation, restore_rotation
 Errors (``errors``)
     AnimIOError, NotEditableError, InvalidKeysError
 """
@@ -51,8 +51,9 @@ _BPY_MODULE_OF = {
                      "object_and_bone_targets", "rotation_property",
                      "targets_with_rotation_animation"), "targets"),
     **dict.fromkeys(("plays_through_nla", "nla_mixing", "players_of_curves", "played_frame_range",
-                     "sample_played_rotations"), "playback"),
-    **dict.fromkeys(("WriteResult", "KeyBlock", "keys_from_arrays", "write_rotation",
+                     "sample_played_rotations", "other_players_of_action"), "playback"),
+    **dict.fromkeys(("WriteResult", "KeyBlock", "RotationSnapshot", "snapshot_rotation", "restore_rotation",
+                     "keys_from_arrays", "write_rotation",
                      "write_rotation_channels", "write_rotation_block"), "writing"),
 }
 
@@ -83,6 +84,8 @@ __all__ = [
     "OBJECT_TRANSFORMS_GROUP", "RotationTarget", "channel_count", "object_and_bone_targets",
     "rotation_property", "targets_with_rotation_animation",
     "plays_through_nla", "nla_mixing", "players_of_curves", "played_frame_range", "sample_played_rotations",
-    "WriteResult", "KeyBlock", "keys_from_arrays", "write_rotation", "write_rotation_channels",
+    "other_players_of_action",
+    "WriteResult", "KeyBlock", "RotationSnapshot", "snapshot_rotation", "restore_rotation",
+    "keys_from_arrays", "write_rotation", "write_rotation_channels",
     "write_rotation_block",
 ]

@@ -32,6 +32,7 @@ __all__ = [
     "players_of_curves",
     "played_frame_range",
     "sample_played_rotations",
+    "other_players_of_action",
 ]
 
 
@@ -173,3 +174,9 @@ def sample_played_rotations(targets: Sequence[RotationTarget], frames, scene=Non
         values = normalize_rotation_in_place(raw[j], mode)
         result[:, j] = values if mode == "QUATERNION" else rotmath.to_quaternion(values, mode)
     return result
+
+
+def other_players_of_action(action, slot, id_data) -> list:
+    """The IDs other than `id_data` that play `action` (and on 4.4+ its `slot`), as active action or
+    in NLA strips."""
+    return [other for other, _how in action_compat.ids_playing(action, slot, bpy.data.objects) if other != id_data]

@@ -23,7 +23,7 @@ import numpy as np
 from . import action_compat
 from .curve_eval import CurveKeys, EASING_VALUES, HANDLE_TYPE_VALUES, INTERPOLATION_VALUES
 from .errors import InvalidKeysError, NotEditableError
-from .reading import ENUM_BUFFER_DTYPE
+from .reading import ENUM_BUFFER_DTYPE, read_fcurve_keys, rotation_fcurves
 from .targets import ROTATION_PROPERTIES, RotationTarget, channel_count, rotation_property
 
 __all__ = ["WriteResult", "KeyBlock", "write_rotation", "write_rotation_channels", "write_rotation_block",
@@ -558,3 +558,64 @@ def _read_pairs(points, attribute: str, count: int) -> np.ndarray:
     buffer = np.empty(2 * count, dtype=np.float32)
     points.foreach_get(attribute, buffer)
     return buffer.reshape(count, 2)
+
+
+@dataclass(frozen=True)
+class RotationSnapshot:
+    """A target's rotation curves of every rotation property and its mode, as they were (see
+    :func:`snapshot_rotation`).
+
+    Attributes
+    ----------
+    target : RotationTarget
+    rotation_mode : str
+    curves : dict
+        Rotation property -> per channel, CurveKeys with types (None where there was no curve).
+    extrapolation : dict
+        Rotation property -> per channel, 'CONSTANT' or 'LINEAR' (None where there was no curve).
+    """
+
+    target: RotationTarget
+    rotation_mode: str
+    curves: dict
+    extrapolation: dict
+
+
+# A mode that reads and writes each rotation property (the Euler order does not change its curves).
+_MODE_OF_PROPERTY = {"rotation_quaternion": "QUATERNION", "rotation_euler": "XYZ",
+                     "rotation_axis_angle": "AXIS_ANGLE"}
+
+
+def snapshot_rotation(target: RotationTarget) -> RotationSnapshot:
+    """Everything :func:`restore_rotation` needs to put the target's rotation curves back as they are now.
+
+    Of the target's active action (and slot): see ``action_compat.action_assigned`` to take one of
+    another action.
+    """
+    curves, extrapolation = {}, {}
+    for prop in ROTATION_PROPERTIES:
+        fcurves = rotation_fcurves(target, prop)
+        curves[prop] = tuple(None if fc is None else read_fcurve_keys(fc, with_types=True) for fc in fcurves)
+        extrapolation[prop] = tuple(None if fc is None else fc.extrapolation for fc in fcurves)
+    return RotationSnapshot(target, target.rotation_mode, curves, extrapolation)
+
+
+def restore_rotation(snapshot: RotationSnapshot) -> None:
+    """Put back the rotation curves and mode of :func:`snapshot_rotation`: curves that were there get
+    their keys, handles, types and extrapolation again; curves made since are removed."""
+    target = snapshot.target
+    container = action_compat.ensure_channel_container(target.owner)
+    for prop in ROTATION_PROPERTIES:
+        mode = _MODE_OF_PROPERTY[prop]
+        for index, (keys, extrapolation) in enumerate(zip(snapshot.curves[prop], snapshot.extrapolation[prop])):
+            if keys is None:
+                fcurve = action_compat.find_fcurve(container, target.data_path(prop), index)
+                if fcurve is not None:
+                    action_compat.remove_fcurve(container, fcurve)
+                del fcurve  # a removed FCurve reads garbage on 4.5+; keep no reference
+                continue
+            channels = [None] * channel_count(prop)
+            channels[index] = keys
+            write_rotation_channels(target, mode, channels, set_mode=False, remove_other_modes=False,
+                                    extrapolation=extrapolation)
+    target.set_rotation_mode(snapshot.rotation_mode)

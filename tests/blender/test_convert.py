@@ -228,7 +228,7 @@ def test_an_action_shared_by_two_objects_is_converted_once():
     second.rotation_mode = "XYZ"
     before = rigs.evaluated_rotations([first, second], [1, 6, 11])
     report = _convert([animio.RotationTarget(first), animio.RotationTarget(second)], "QUATERNION", "ADAPTIVE")
-    assert len(report.converted) == 1 and "shares its action" in report.warnings[0]
+    assert len(report.converted) == 1 and "Second plays the same curves as First" in report.warnings[0]
     assert first.rotation_mode == second.rotation_mode == "QUATERNION"
     assert _angles(before, rigs.evaluated_rotations([first, second], [1, 6, 11])).max() < 0.1
 

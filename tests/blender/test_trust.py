@@ -103,3 +103,184 @@ def test_conversion_keeps_what_linear_extrapolation_plays_before_and_after_the_k
     measured = _worst(before, _played([obj], check))[0]
     assert measured <= 0.1 + 1e-3
     rigs.assert_reported_worst_is_honest(report.converted[0].worst_deviation_deg, measured)
+
+
+# --- Shared actions -------------------------------------------------------------------------------
+
+SLOTTED = "layers" in bpy.types.Action.bl_rna.properties
+
+
+def _share_action(source, other):
+    """`other` plays `source`'s action (and on 4.4+ its slot)."""
+    other.animation_data_create()
+    other.animation_data.action = source.animation_data.action
+    if SLOTTED:
+        other.animation_data.action_slot = source.animation_data.action_slot
+
+
+def _curves_of(obj):
+    container = animio.action_compat.channel_container(obj)
+    return {(fc.data_path, fc.array_index): animio.read_fcurve_keys(fc).co.copy() for fc in container.fcurves}
+
+
+def test_an_object_that_plays_the_same_action_in_another_mode_is_never_changed_behind_its_back():
+    a, b = rigs.new_empty("A"), rigs.new_empty("B")
+    rng = np.random.default_rng(11)
+    rigs.key_rotation(a, "QUATERNION", [1, 11, 21], rigs.random_smooth_values("QUATERNION", 3, rng))
+    _share_action(a, b)
+    rigs.key_rotation(b, "XYZ", [1, 11, 21], rigs.random_smooth_values("XYZ", 3, rng))  # into the same action
+    check = rigs.check_frames([1, 11, 21], *SCENE)
+    before, curves = _played([a, b], check), _curves_of(a)
+
+    report = conversion.convert_targets([animio.RotationTarget(a)], conversion.ConversionOptions("XYZ"))
+
+    assert not report.converted and "B (XYZ)" in report.skipped[0].reason
+    assert "Make Single User" in report.skipped[0].reason
+    assert (a.rotation_mode, b.rotation_mode) == ("QUATERNION", "XYZ")
+    assert _worst(before, _played([a, b], check)).max() == 0.0
+    after = _curves_of(a)
+    assert after.keys() == curves.keys() and all((after[k] == curves[k]).all() for k in curves)
+
+
+def test_an_object_that_plays_the_same_curves_in_the_same_mode_is_converted_with_it_and_named():
+    a, b = rigs.new_empty("A"), rigs.new_empty("B")
+    rigs.key_rotation(a, "QUATERNION", [1, 11, 21],
+                      rigs.random_smooth_values("QUATERNION", 3, np.random.default_rng(12)))
+    _share_action(a, b)
+    b.rotation_mode = "QUATERNION"
+    check = rigs.check_frames([1, 11, 21], *SCENE)
+    before = _played([a, b], check)
+
+    report = conversion.convert_targets([animio.RotationTarget(a)], conversion.ConversionOptions("XYZ"))
+
+    assert (a.rotation_mode, b.rotation_mode) == ("XYZ", "XYZ")  # B would have stopped in QUATERNION
+    assert any("B plays the same curves as A" in w and "not selected" in w for w in report.warnings)
+    measured = _worst(before, _played([a, b], check))
+    assert measured.max() <= 0.1 + 1e-3
+    rigs.assert_reported_worst_is_honest(report.converted[0].worst_deviation_deg, measured.max())
+
+
+@pytest.mark.parametrize("other_mode", ["QUATERNION", "XYZ"])
+def test_fixing_flips_names_what_else_it_changed(other_mode):
+    a, b = rigs.new_empty("A"), rigs.new_empty("B")
+    q = rigs.random_smooth_values("QUATERNION", 4, np.random.default_rng(13))
+    q[2:] *= -1.0  # a sign flip between the second and third key
+    rigs.key_rotation(a, "QUATERNION", [1, 11, 21, 31], q)
+    _share_action(a, b)
+    b.rotation_mode = other_mode
+    rigs.key_rotation(b, "XYZ", [1, 31], [(0, 0, 0), (1, 0, 0)]) if other_mode == "XYZ" else None
+    _share_action(a, b)
+    check = rigs.check_frames([1, 11, 21, 31], *SCENE)
+    before = _played([a, b], check)
+
+    report = fixes.fix_quaternion_flips([animio.RotationTarget(a)])
+
+    assert report.fixed and report.fixed[0].label == "A"
+    moved = _worst(before, _played([a, b], check))
+    assert moved[0] > 1.0  # the in-betweens around the flip now take the short way
+    if other_mode == "QUATERNION":  # B plays the same curves: it changed with A, and the report says so
+        assert any("B plays the same curves as A" in w for w in report.warnings)
+        assert [r.label for r in report.fixed] == ["A", "B"]
+        rigs.assert_reported_worst_is_honest(report.fixed[1].worst_deviation_deg, moved[1])
+    else:  # B plays the Euler curves, which the fix does not touch
+        assert moved[1] == 0.0 and [r.label for r in report.fixed] == ["A"]
+    rigs.assert_reported_worst_is_honest(report.fixed[0].worst_deviation_deg, moved[0])
+
+
+# --- NLA stacks -----------------------------------------------------------------------------------
+
+def _nla_object(blend_types, active_blend, mode="QUATERNION", seed=21):
+    """An object whose rotation is played by NLA strips (one track each, blend types as given) under
+    an active action blending as `active_blend`."""
+    obj = rigs.new_empty("Stacked")
+    rng = np.random.default_rng(seed)
+    strips = []
+    for index, blend in enumerate(blend_types):
+        rigs.key_rotation(obj, mode, [1, 20, 40], rigs.random_smooth_values(mode, 3, rng))
+        action = obj.animation_data.action
+        action.name = f"Take{index}"
+        track = obj.animation_data.nla_tracks.new()
+        strip = track.strips.new(action.name, 1, action)
+        strip.blend_type = blend
+        strips.append(strip)
+        obj.animation_data.action = None
+    rigs.key_rotation(obj, mode, [1, 20, 40], rigs.random_smooth_values(mode, 3, rng))
+    obj.animation_data.action_blend_type = active_blend
+    return obj, strips
+
+
+@pytest.mark.parametrize("blend_types, active_blend, mode", [
+    (("REPLACE", "ADD"), "COMBINE", "QUATERNION"),
+    (("REPLACE",), "MULTIPLY", "XYZ"),
+])
+def test_an_nla_stack_that_mixes_the_rotation_is_refused_and_left_as_it_is(blend_types, active_blend, mode):
+    obj, _ = _nla_object(blend_types, active_blend, mode)
+    check = rigs.check_frames([1, 20, 40], *SCENE)
+    before = _played([obj], check)
+    to_mode = "XYZ" if mode == "QUATERNION" else "QUATERNION"
+
+    report = conversion.convert_targets([animio.RotationTarget(obj)], conversion.ConversionOptions(to_mode))
+
+    assert not report.converted
+    assert "mixes its rotation" in report.skipped[0].reason and "Bake Action" in report.skipped[0].reason
+    assert obj.rotation_mode == mode
+    assert _worst(before, _played([obj], check))[0] == 0.0
+
+
+def test_replace_strips_at_full_influence_are_converted_and_what_the_nla_plays_is_measured():
+    obj, strips = _nla_object(("REPLACE", "REPLACE"), "REPLACE")
+    strips[1].frame_start, strips[1].frame_end = 15.0, 33.0  # the top strip plays part of the time
+    strips[1].scale = 0.45  # and faster than its action
+    obj.animation_data.action = None  # the strips alone play
+    check = rigs.check_frames([1, 15, 20, 33, 40], *SCENE)
+    before = _played([obj], check)
+
+    report = conversion.convert_targets([animio.RotationTarget(obj)],
+                                        conversion.ConversionOptions("ZXY", "ADAPTIVE", tolerance_deg=0.1))
+
+    assert obj.rotation_mode == "ZXY"
+    assert sorted(r.action for r in report.converted) == ["Take0", "Take1"]
+    measured = _worst(before, _played([obj], check))[0]
+    assert measured <= 0.1 + 1e-3
+    assert report.worst.worst_deviation_deg >= measured - 2e-3
+
+
+# --- All or nothing -------------------------------------------------------------------------------
+
+def _every_curve(obj):
+    """(action, data_path, index) -> (co, handles, types, extrapolation) of every action the object plays."""
+    actions = [(obj.animation_data.action, animio.action_compat.active_slot(obj))]
+    actions += animio.action_compat.nla_actions(obj)
+    found = {}
+    for action, slot in actions:
+        with animio.action_compat.action_assigned(obj, action, slot):
+            for fcurve in animio.action_compat.fcurves_of(obj):
+                keys = animio.read_fcurve_keys(fcurve)
+                found[(action.name, fcurve.data_path, fcurve.array_index)] = (
+                    keys.co.tobytes(), keys.handle_left.tobytes(), keys.handle_right.tobytes(),
+                    keys.interpolation.tobytes(), keys.handle_left_type.tobytes(), fcurve.extrapolation)
+    return found
+
+
+def test_a_target_whose_last_write_is_refused_is_put_back_whole(monkeypatch):
+    # Its NLA action converts fine, then the active action's write is refused (a surprise: everything
+    # was checked): nothing of the target may stay converted.
+    obj, _ = _nla_object(("REPLACE",), "REPLACE")
+    active = obj.animation_data.action
+    before = _every_curve(obj)
+    real_write = animio.write_rotation_channels
+
+    def refuse_the_active_action(target, *args, **kwargs):
+        if animio.action_compat.action_of(target.owner) == active:
+            raise animio.InvalidKeysError("refused here for the test")
+        return real_write(target, *args, **kwargs)
+
+    monkeypatch.setattr(animio, "write_rotation_channels", refuse_the_active_action)
+    report = conversion.convert_targets([animio.RotationTarget(obj)], conversion.ConversionOptions("XYZ"))
+    monkeypatch.undo()
+
+    assert not report.converted
+    assert "refused here for the test" in report.skipped[0].reason
+    assert "nothing of it was changed" in report.skipped[0].reason
+    assert obj.rotation_mode == "QUATERNION" and obj.animation_data.action == active
+    assert _every_curve(obj) == before
