@@ -192,6 +192,10 @@ def _interpolation_at(keys, frames):
     return np.asarray(reference.interpolation, dtype=np.int32)[index]
 
 
+# CONSTANT, LINEAR and BEZIER are 0, 1 and 2; the easings (SINE ... ELASTIC) come after them.
+_LAST_PLAIN_INTERPOLATION = max(animio.INTERPOLATION_VALUES[name] for name in ("CONSTANT", "LINEAR", "BEZIER"))
+
+
 def _split_easings_as_bezier(interpolation, key_frames, original_key_frames):
     """The interpolation of new keys: the original's, but BEZIER for a key that starts a piece of an
     eased segment (SINE ... ELASTIC) that new keys split, whose easing would span only that piece.
@@ -203,9 +207,8 @@ def _split_easings_as_bezier(interpolation, key_frames, original_key_frames):
     key_frames : ndarray, shape (K,)
     original_key_frames : ndarray, shape (M,)
     """
-    plain = np.isin(interpolation, (animio.INTERPOLATION_VALUES["CONSTANT"], animio.INTERPOLATION_VALUES["LINEAR"],
-                                    animio.INTERPOLATION_VALUES["BEZIER"]))
-    if plain.all() or len(key_frames) < 2:
+    plain = interpolation <= _LAST_PLAIN_INTERPOLATION
+    if len(key_frames) < 2 or plain.all():
         return interpolation
     following = np.searchsorted(original_key_frames, key_frames[:-1] + 1e-4, side="left")
     next_original = original_key_frames[np.minimum(following, len(original_key_frames) - 1)]
@@ -215,13 +218,11 @@ def _split_easings_as_bezier(interpolation, key_frames, original_key_frames):
 
 def _eased_segments(keys):
     """(starts, ends) of the segments of any channel whose interpolation is an easing (SINE ... ELASTIC)."""
-    plain = (animio.INTERPOLATION_VALUES["CONSTANT"], animio.INTERPOLATION_VALUES["LINEAR"],
-             animio.INTERPOLATION_VALUES["BEZIER"])
     starts, ends = [], []
     for channel in keys.channels:
         if channel is None or channel.key_count < 2 or channel.interpolation is None:
             continue
-        eased = ~np.isin(np.asarray(channel.interpolation[:-1]), plain)
+        eased = np.asarray(channel.interpolation[:-1]) > _LAST_PLAIN_INTERPOLATION
         if eased.any():
             starts.append(channel.frames[:-1][eased])
             ends.append(channel.frames[1:][eased])
@@ -544,36 +545,36 @@ def _batches(jobs):
             yield group[first:first + size]
 
 
-def _sampled_batches(jobs, options, refinements=2):
+def _sampled_batches(jobs, options):
     """(jobs, (before, track)) per batch of jobs sampled on the same frames: the original as quaternions
     (N, B, 4) and its continuous track in the new mode (N, B, C) at the jobs' frames.
 
-    Each job's frames are refined on their own wherever its original or its track moves further than
-    keyplan.MAX_SAMPLE_TURN_DEG between two samples (twice at most), so a target is checked at the same
-    samples whatever it is converted with; jobs that end on the same frames are batched again.
+    The frames are refined (twice at most) wherever the original or its track, for any job of the
+    batch, moves further than keyplan.MAX_SAMPLE_TURN_DEG between two samples: each target is checked
+    at least as finely as it needs, and a target converted with others may be checked at more samples.
     """
     frames = jobs[0].frames
     sources = animio.RotationSourceGroup([job.source for job in jobs])
     from_mode, to_mode = jobs[0].from_mode, options.target_mode
     stored = sources.evaluate(frames)  # (N, B, C of the original)
-    before = _quaternions(stored, from_mode)
-    track = rotmath.continuous_track(before, to_mode, _reference_value(to_mode))
-    if refinements == 0:
-        yield jobs, (before, track)
-        return
-    travel = np.maximum(keyplan.channel_travel_deg(stored, from_mode), keyplan.channel_travel_deg(track, to_mode))
-    by_frames = {}
-    for b, job in enumerate(jobs):
-        refined = keyplan.refined_frames(frames, travel[:, b])
-        by_frames.setdefault(refined.tobytes(), (refined, []))[1].append(b)
-    for refined, columns in by_frames.values():
-        members = [jobs[b] for b in columns]
+    for refinements_left in (2, 1, 0):
+        before = _quaternions(stored, from_mode)
+        track = rotmath.continuous_track(before, to_mode, _reference_value(to_mode))
+        if not refinements_left:
+            break
+        travel = np.maximum(keyplan.channel_travel_deg(stored, from_mode), keyplan.channel_travel_deg(track, to_mode))
+        refined = keyplan.refined_frames(frames, travel)
         if len(refined) == len(frames):
-            yield members, (before[:, columns], track[:, columns])
-            continue
-        for job in members:
-            job.frames = refined
-        yield from _sampled_batches(members, options, refinements - 1)
+            break
+        # Only the new samples are evaluated, then merged in frame order.
+        is_new = ~np.isin(refined, frames, assume_unique=True)
+        merged = np.empty((len(refined),) + stored.shape[1:])
+        merged[~is_new] = stored
+        merged[is_new] = sources.evaluate(refined[is_new])
+        frames, stored = refined, merged
+    for job in jobs:
+        job.frames = frames
+    yield jobs, (before, track)
 
 
 def _convert_all(targets, options: ConversionOptions, progress=None, set_mode=True, sources=None) -> list:
@@ -642,9 +643,13 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
     sources = {}  # each target's curves, read once: for the checks, then for the conversion
 
     strips_only = set()  # targets whose rotation only NLA strips animate: their actions are converted
+    # One validated write per target (KEYS, BAKE) changes nothing when it is refused; adaptive passes
+    # and NLA actions write several times, and a refusal after the first must put everything back.
+    snapshot_needed = options.method == "ADAPTIVE"
 
     def problem_of(target):
-        source = sources[target] = animio.RotationSource(target)
+        # with types: what a snapshot of the curves needs, should the conversion have to be undone
+        source = sources[target] = animio.RotationSource(target, with_types=snapshot_needed)
         strips[target], strip_problem = _nla_plan(target, options.target_mode)
         if strips[target] and not len(source.keyed_frames) and strip_problem is None:
             if target.rotation_mode == options.target_mode:
@@ -673,7 +678,8 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
                                            status="SKIPPED", reason=problem))
     firsts = [group[0] for group in groups]
     # Everything a target's conversion may change, as it is now: put back whole if any part fails.
-    snapshots = {target: _snapshots(target, strips.get(target, ())) for target in firsts}
+    snapshots = {target: _snapshots(target, strips.get(target, ()), sources[target].keys)
+                 for target in firsts if snapshot_needed or strips.get(target)}
     # What the scene plays, through Blender, for the targets (and sharers) whose NLA blends the curves.
     through_nla = [member for group in groups for member in group if animio.plays_through_nla(member.owner)]
     measured = played.PlayedMotion(through_nla) if through_nla else None
@@ -698,7 +704,8 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
         else:
             outcomes[target].append(outcome)
     for target, reason in failed.items():  # a surprise (everything was checked): all or nothing
-        _restore(snapshots[target])
+        if target in snapshots:  # (else its one write was refused before it changed anything)
+            _restore(snapshots[target])
         outcomes[target] = []
         report.results.append(TargetResult(target.label, target.rotation_mode, options.target_mode,
                                            status="SKIPPED", reason=f"{reason}; nothing of it was changed"))
@@ -731,9 +738,10 @@ def _include_played(result, worst_deg, worst_frame, member):
         result.played_by = member.label
 
 
-def _snapshots(target, strip_actions):
-    """Snapshots of the target's rotation curves in its active action and in each of its NLA actions."""
-    found = [(None, None, animio.snapshot_rotation(target))]
+def _snapshots(target, strip_actions, keys=None):
+    """Snapshots of the target's rotation curves in its active action and in each of its NLA actions.
+    `keys`: the active action's keys of the target's mode, when read with types already."""
+    found = [(None, None, animio.snapshot_rotation(target, keys))]
     for action, slot in strip_actions:
         with animio.action_compat.action_assigned(target.owner, action, slot):
             found.append((action, slot, animio.snapshot_rotation(target)))

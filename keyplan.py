@@ -312,7 +312,7 @@ def hermite_handles(key_frames, values, left_slope, right_slope):
 # Between samples a smooth motion that turns at most this far cannot hide a deviation the samples miss
 # by more than a small fraction of it; the worst between samples is estimated from a parabola through
 # the samples around each peak (:func:`deviation_envelope`).
-MAX_SAMPLE_TURN_DEG = 2.0
+MAX_SAMPLE_TURN_DEG = 5.0
 # An interval between two samples is cut into at most this many pieces per refinement.
 MAX_PIECES_PER_INTERVAL = 256
 

@@ -190,6 +190,8 @@ class RotationSource:
     known_keys : sequence of (CurveKeys or None), optional
         Per component, keys already known to be what Blender holds (``WriteResult.stored`` of the
         write that made the curve): used instead of reading that curve again.
+    with_types : bool
+        Also read the keys' handle types, easing and selection (for a snapshot of the curves).
 
     Attributes
     ----------
@@ -201,13 +203,14 @@ class RotationSource:
         The property's value, which channels without an animating curve keep.
     """
 
-    def __init__(self, target: RotationTarget, mode: Optional[str] = None, known_keys: Sequence = ()):
+    def __init__(self, target: RotationTarget, mode: Optional[str] = None, known_keys: Sequence = (),
+                 with_types: bool = False):
         self.target = target
         self.mode = mode or target.rotation_mode
         curves = rotation_fcurves(target, self.mode)
         known_keys = tuple(known_keys) + (None,) * (len(curves) - len(known_keys))
-        channels = tuple(None if fc is None else read_fcurve_keys(fc, with_types=False) if known is None else known
-                         for fc, known in zip(curves, known_keys))
+        channels = tuple(None if fc is None else read_fcurve_keys(fc, with_types=with_types) if known is None
+                         else known for fc, known in zip(curves, known_keys))
         self.keys = RotationKeys(target, self.mode, channels)
         self.current = target.current_value(self.mode)
         self.animating = tuple(i for i, fc in enumerate(curves)

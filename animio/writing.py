@@ -586,16 +586,23 @@ _MODE_OF_PROPERTY = {"rotation_quaternion": "QUATERNION", "rotation_euler": "XYZ
                      "rotation_axis_angle": "AXIS_ANGLE"}
 
 
-def snapshot_rotation(target: RotationTarget) -> RotationSnapshot:
+def snapshot_rotation(target: RotationTarget, known_keys=None) -> RotationSnapshot:
     """Everything :func:`restore_rotation` needs to put the target's rotation curves back as they are now.
 
     Of the target's active action (and slot): see ``action_compat.action_assigned`` to take one of
-    another action.
+    another action. `known_keys` (a RotationKeys read with types, of the curves as they are now)
+    spares reading that property's curves again.
     """
     curves, extrapolation = {}, {}
     for prop in ROTATION_PROPERTIES:
         fcurves = rotation_fcurves(target, prop)
-        curves[prop] = tuple(None if fc is None else read_fcurve_keys(fc, with_types=True) for fc in fcurves)
+        known = None
+        if known_keys is not None and rotation_property(known_keys.mode) == prop:
+            known = known_keys.channels
+            if any(keys is not None and keys.handle_left_type is None for keys in known):
+                known = None  # read without types: not enough to restore
+        curves[prop] = known if known is not None else tuple(
+            None if fc is None else read_fcurve_keys(fc, with_types=True) for fc in fcurves)
         extrapolation[prop] = tuple(None if fc is None else fc.extrapolation for fc in fcurves)
     return RotationSnapshot(target, target.rotation_mode, curves, extrapolation)
 
