@@ -18,6 +18,8 @@ import sys
 import uuid
 from pathlib import Path
 
+from . import translate_cli
+
 SCHEMA = 1
 EXIT_OK, EXIT_FINDINGS, EXIT_USAGE = 0, 1, 2
 READABLE = (".blend", ".bvh", ".fbx", ".gltf", ".glb")
@@ -88,6 +90,8 @@ def build_parser():
     rebake.add_argument("--tolerance", type=float, default=0.1, metavar="DEG")
     output(rebake)
     common(rebake)
+
+    translate_cli.add_parser(commands)  # `translate --from unity --to blender 10 20 30`: no file, no bpy
     return parser
 
 
@@ -447,6 +451,7 @@ def _run_rebake(args):
 
 
 _COMMANDS = {"analyze": _run_analyze, "convert": _run_convert, "fix": _run_fix, "rebake": _run_rebake}
+_COMMANDS["translate"] = translate_cli.run
 
 
 def main(argv=None):
