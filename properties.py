@@ -13,6 +13,7 @@ follow the add-on preferences until they are changed in a scene.
 import bpy
 
 from . import analysis, conversion, rebake
+from .operators.clipboard import CONVENTION_ITEMS
 from .operators.convert import METHOD_ITEMS, MODE_ITEMS
 from .operators.rebake import INTERPOLATION_ITEMS, TIMING_ITEMS
 from .operators.scope import SCOPE_ITEMS
@@ -136,6 +137,12 @@ class RotationDoctorAnalyzedTarget(bpy.types.PropertyGroup):
 
 class RotationDoctorSettings(bpy.types.PropertyGroup):
     """The Rotation tab's choices for this scene, and the findings of its last analysis."""
+
+    # Inspect: Copy As and Paste From
+    clipboard_convention: bpy.props.EnumProperty(
+        name="Convention", items=CONVENTION_ITEMS, default="unity",
+        description="The tool whose terms Copy As writes and Paste From reads (its axes, Euler order or "
+                    "quaternion layout, and units)")
 
     # Convert
     convert_target_mode: bpy.props.EnumProperty(

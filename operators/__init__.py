@@ -10,8 +10,9 @@ reverse. An operator reads its properties into options, validates, calls a libra
 from . import convert, rebake
 from . import findings
 from . import analyze, fix
+from . import clipboard
 
-_MODULES = (convert, rebake, findings, analyze, fix)
+_MODULES = (convert, rebake, findings, analyze, fix, clipboard)
 
 
 def register():

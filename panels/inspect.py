@@ -12,7 +12,7 @@ import bpy
 import numpy as np
 
 from .. import rotmath
-from .common import panels_for_every_space
+from .common import operator_button, panels_for_every_space
 
 #: Below this gimbal margin (degrees) an Euler order is flagged: two of its axes almost line up.
 GIMBAL_ALERT_DEGREES = 10.0
@@ -172,6 +172,20 @@ class InspectPanel:
             layout.label(text="Relative to the bone's rest pose")
         elif getattr(context, "mode", None) == "EDIT_ARMATURE":
             layout.label(text="Bone rotations show in Pose Mode", icon="INFO")
+        _draw_clipboard(layout, context)
+
+
+def _draw_clipboard(layout, context):
+    """Copy As / Paste From (operators/clipboard.py): the tool's convention, then the two buttons."""
+    settings = getattr(getattr(context, "scene", None), "rotation_doctor", None)
+    if settings is None:
+        return
+    column = layout.column(align=True)
+    column.prop(settings, "clipboard_convention", text="")
+    row = column.row(align=True)
+    convention = settings.clipboard_convention
+    operator_button(row, "rotation_doctor.copy_rotation_as", "Copy As", "COPYDOWN", convention=convention)
+    operator_button(row, "rotation_doctor.paste_rotation_from", "Paste From", "PASTEDOWN", convention=convention)
 
 
 class InspectEulerPanel:

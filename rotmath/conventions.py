@@ -395,15 +395,16 @@ _NUMBER = re.compile(r"(?<![\w.])[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?(?:[fF
 _QUOTED_ORDER = re.compile(r"""['"]([XYZxyz]{3})['"]""")
 
 
-def format_literal(values, target, digits=6):
+def format_literal(values, target, digits=None):
     """One rotation, already in `target`'s convention, written as the tool's code.
 
     Parameters
     ----------
     values : array_like, shape (n,) (or (3, 3) for a matrix)
     target : str or Convention
-    digits : int
-        Digits after the point (trailing zeros dropped).
+    digits : int, optional
+        Digits after the point, trailing zeros dropped; by default 6 for degrees (about 1e-8 radians)
+        and 8 otherwise.
 
     Returns
     -------
@@ -418,6 +419,8 @@ def format_literal(values, target, digits=6):
     array = _read_values(values, conv).reshape(-1)
     if array.size != conv.size:
         raise ValueError(f"{conv.name}: a literal is one rotation of {conv.size} values, got {array.size}")
+    if digits is None:
+        digits = 6 if conv.representation == "euler" and conv.degrees else 8
     numbers = [_format_number(value, digits) for value in array]
     if conv.literal:
         return conv.literal.format(*numbers)

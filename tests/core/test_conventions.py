@@ -367,11 +367,12 @@ def test_unknown_presets_and_bad_conventions_are_refused():
 def test_each_preset_writes_its_tools_literal():
     assert format_literal([10, 20, 30], "unity") == "Quaternion.Euler(10f, 20f, 30f)"
     assert format_literal([0.1, 0.2, 0.3], "threejs") == "new THREE.Euler(0.1, 0.2, 0.3, 'XYZ')"
-    assert format_literal([0, 0, 0.5, 0.8660254], "scipy") == "Rotation.from_quat([0, 0, 0.5, 0.866025])"
+    assert format_literal([0, 0, 0.5, 0.8660254], "scipy") == "Rotation.from_quat([0, 0, 0.5, 0.8660254])"
     assert format_literal([-20, 45.5, 0], "unreal") == "FRotator(-20, 45.5, 0)"
     assert format_literal([1, 0, 0, 0], "blender") == "Quaternion((1, 0, 0, 0))"
     assert format_literal([0, 0, 0, 1], "gltf") == '"rotation": [0, 0, 0, 1]'
     assert format_literal([1, 2, 3], "maya") == "cmds.xform(rotation=(1, 2, 3))"
+    assert format_literal([1 / 3, 0, 0], "threejs", digits=3) == "new THREE.Euler(0.333, 0, 0, 'XYZ')"
     assert format_literal(np.eye(3), Convention("m", "matrix")) == "1, 0, 0, 0, 1, 0, 0, 0, 1"
 
 
