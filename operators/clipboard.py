@@ -15,7 +15,7 @@ pose), read as if that frame had Blender's world axes; see rotmath.conventions.
 import bpy
 import numpy as np
 
-from .. import rotmath
+from .. import animio, rotmath
 from ..rotmath import conventions
 
 _LABELS = {"blender": "Blender", "gltf": "glTF", "threejs": "three.js", "unity": "Unity", "unreal": "Unreal",
@@ -53,6 +53,14 @@ def _poll(cls, context):
 def _stored(rna):
     mode = rna.rotation_mode
     return mode, np.array(getattr(rna, _STORAGE.get(mode, "rotation_euler")), dtype=np.float64)
+
+
+def _is_animated(rna, mode):
+    """True when the rotation of `mode` has F-curves in the owner's action (so a frame change resets it)."""
+    owner = rna.id_data
+    bone_name = None if rna == owner else rna.name
+    path = animio.RotationTarget(owner, bone_name).data_path(mode)
+    return any(fcurve.data_path == path for fcurve in (animio.action_compat.fcurves_of(owner) or ()))
 
 
 def literal_of(rna, convention_name):
@@ -150,8 +158,10 @@ class ROTATION_DOCTOR_OT_paste_rotation_from(bpy.types.Operator):
             return {"CANCELLED"}
         setattr(rna, _STORAGE.get(mode, "rotation_euler"), tuple(float(v) for v in value))
         self.text = text  # the redo panel shows what was read
+        keys = ("keyframes unchanged: insert a key to keep it past this frame" if _is_animated(rna, mode)
+                else "not animated")
         self.report({"INFO"}, f"Set {label} from {_LABELS.get(self.convention, self.convention)} "
-                              f"{text.strip()[:60]} in its own mode {mode} (keyframes unchanged)")
+                              f"{text.strip()[:60]} in its own mode {mode} ({keys})")
         return {"FINISHED"}
 
 

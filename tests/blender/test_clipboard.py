@@ -65,7 +65,7 @@ def key_values(obj):
     """Every key of the object's curves: (path, index, frame, value, handles)."""
     return sorted((fcurve.data_path, fcurve.array_index, tuple(point.co), tuple(point.handle_left),
                    tuple(point.handle_right))
-                  for fcurve in animio.action_compat.fcurves_of(obj) for point in fcurve.keyframe_points)
+                  for fcurve in (animio.action_compat.fcurves_of(obj) or ()) for point in fcurve.keyframe_points)
 
 
 # --- Copy As -----------------------------------------------------------------------------------------
@@ -120,10 +120,11 @@ def test_copy_as_needs_an_active_object(registered):
 # --- Paste From --------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("mode", ["QUATERNION", "XYZ", "ZXY", "AXIS_ANGLE"])
-def test_paste_from_sets_the_rotation_in_the_targets_own_mode_and_leaves_keys(registered, mode):
+def test_paste_from_sets_the_rotation_in_the_targets_own_mode_and_leaves_keys(registered, capfd, mode):
     obj = active_empty()
     rigs.key_rotation(obj, mode, [1, 10], rigs.random_smooth_values(mode, 2, np.random.default_rng(1)))
     keys_before = key_values(obj)
+    capfd.readouterr()
 
     done = bpy.ops.rotation_doctor.paste_rotation_from(convention="unity", text="Quaternion.Euler(10f, 20f, 30f)")
 
@@ -131,6 +132,25 @@ def test_paste_from_sets_the_rotation_in_the_targets_own_mode_and_leaves_keys(re
     assert obj.rotation_mode == mode
     assert_same_rotation(quaternion_of(obj), translate([10, 20, 30], "unity", "blender"))
     assert key_values(obj) == keys_before
+    assert (f"Info: Set Thing from Unity Quaternion.Euler(10f, 20f, 30f) in its own mode {mode} "
+            "(keyframes unchanged: insert a key to keep it past this frame)") in capfd.readouterr().out
+
+
+def test_paste_from_sets_the_active_bone_in_pose_mode(registered, capfd):
+    rig = rigs.new_armature(["Arm", "Leg"])
+    rigs.key_rotation(rig.pose.bones["Leg"], "XYZ", [1, 10], [(0, 0, 0), (1, 0, 0)])  # another bone's keys
+    bpy.ops.object.mode_set(mode="POSE")
+    rig.data.bones.active = rig.data.bones["Arm"]
+    arm = rig.pose.bones["Arm"]
+    arm.rotation_mode = "YZX"
+    capfd.readouterr()
+
+    bpy.ops.rotation_doctor.paste_rotation_from(convention="unreal", text="FRotator(10, 20, 30)")
+
+    assert_same_rotation(quaternion_of(arm), translate([10, 20, 30], "unreal", "blender"))
+    assert arm.rotation_mode == "YZX"
+    assert "Info: Set Rig / Arm from Unreal FRotator(10, 20, 30) in its own mode YZX (not animated)" in \
+        capfd.readouterr().out
 
 
 def test_paste_from_reads_plain_numbers_and_keeps_the_extra_turns_of_euler(registered):

@@ -323,6 +323,12 @@ def test_every_pair_keeps_the_rotation_and_round_trips(samples, source, target):
         np.testing.assert_allclose(difference, 0.0, atol=TOLERANCE * full_turn / (2 * np.pi))
 
 
+def test_the_docstring_examples_hold():
+    import doctest
+
+    assert doctest.testmod(rotmath.conventions).failed == 0
+
+
 def test_values_keep_any_leading_shape():
     q = Rotation.random(24, random_state=1).as_quat().reshape(2, 3, 4, 4)
     assert translate(q, "gltf", "unity").shape == (2, 3, 4, 3)
