@@ -562,7 +562,9 @@ def _sampled_batches(jobs, options):
         track = rotmath.continuous_track(before, to_mode, _reference_value(to_mode))
         if not refinements_left:
             break
-        travel = np.maximum(keyplan.channel_travel_deg(stored, from_mode), keyplan.channel_travel_deg(track, to_mode))
+        least = keyplan.MAX_SAMPLE_TURN_DEG  # (evaluated quaternions are unit: Blender's normalization)
+        travel = np.maximum(keyplan.channel_travel_deg(stored, from_mode, at_least=least, unit=True),
+                            keyplan.channel_travel_deg(track, to_mode, at_least=least, unit=True))
         refined = keyplan.refined_frames(frames, travel)
         if len(refined) == len(frames):
             break

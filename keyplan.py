@@ -317,7 +317,7 @@ MAX_SAMPLE_TURN_DEG = 5.0
 MAX_PIECES_PER_INTERVAL = 256
 
 
-def channel_travel_deg(values, mode):
+def channel_travel_deg(values, mode, at_least=0.0, unit=False):
     """How far a stored rotation track moves between consecutive samples, in degrees, at most.
 
     Measured on the stored channels, not on the rotations they give: an Euler track that swings two
@@ -332,6 +332,10 @@ def channel_travel_deg(values, mode):
     values : array_like, shape (N, ..., C)
         Continuous stored values in `mode`, samples first.
     mode : str
+    at_least : float
+        Steps shorter than this many degrees may be given as 0 (they are not worked out exactly).
+    unit : bool
+        Quaternions only: the values are unit already.
 
     Returns
     -------
@@ -342,20 +346,29 @@ def channel_travel_deg(values, mode):
         return np.degrees(np.abs(np.diff(values, axis=0)).sum(axis=-1))
     if mode == "AXIS_ANGLE":
         q = rotmath.to_quaternion(values, "AXIS_ANGLE")
-        return _quaternion_step_deg(q) + np.degrees(np.abs(np.diff(values[..., 0], axis=0)))
-    norm = np.linalg.norm(values, axis=-1, keepdims=True)
-    unit = values / np.where(norm > 0.0, norm, 1.0)
-    return _quaternion_step_deg(unit)
+        return _quaternion_step_deg(q, at_least) + np.degrees(np.abs(np.diff(values[..., 0], axis=0)))
+    if not unit:
+        norm = np.linalg.norm(values, axis=-1, keepdims=True)
+        values = values / np.where(norm > 0.0, norm, 1.0)
+    return _quaternion_step_deg(values, at_least)
 
 
-def _quaternion_step_deg(unit):
-    """Twice the 4D angle between consecutive unit quaternions (the sign counts), in degrees."""
-    chord = np.linalg.norm(np.diff(unit, axis=0), axis=-1)
-    return np.degrees(4.0 * np.arcsin(np.clip(0.5 * chord, 0.0, 1.0)))
+def _quaternion_step_deg(unit, at_least=0.0):
+    """Twice the 4D angle between consecutive unit quaternions (the sign counts), in degrees; steps
+    below `at_least` degrees may be 0 (only the squared chord is worked out for them)."""
+    step = np.diff(unit, axis=0)
+    chord_squared = np.einsum("...i,...i->...", step, step)
+    travel = np.zeros(chord_squared.shape)
+    longer = chord_squared > (2.0 * np.sin(np.radians(at_least) / 4.0)) ** 2 if at_least > 0.0 \
+        else np.ones(chord_squared.shape, dtype=bool)
+    if longer.any():
+        travel[longer] = np.degrees(4.0 * np.arcsin(np.clip(0.5 * np.sqrt(chord_squared[longer]), 0.0, 1.0)))
+    return travel
 
 
-def rotation_travel_deg(q):
-    """The angle each unit-quaternion track turns between consecutive samples (either sign), degrees.
+def rotation_travel_deg(q, at_least=0.0):
+    """The angle each unit-quaternion track turns between consecutive samples (either sign), degrees;
+    steps below `at_least` degrees may be 0 (only their dot product is worked out).
 
     Parameters
     ----------
@@ -367,7 +380,11 @@ def rotation_travel_deg(q):
     """
     q = np.asarray(q, dtype=np.float64)
     dot = np.abs(np.einsum("...i,...i->...", q[:-1], q[1:]))
-    return np.degrees(2.0 * np.arccos(np.clip(dot, 0.0, 1.0)))
+    travel = np.zeros(dot.shape)
+    longer = dot < np.cos(np.radians(at_least) / 2.0) if at_least > 0.0 else np.ones(dot.shape, dtype=bool)
+    if longer.any():
+        travel[longer] = np.degrees(2.0 * np.arccos(np.clip(dot[longer], 0.0, 1.0)))
+    return travel
 
 
 def refined_frames(frames, travel_deg, max_turn_deg=MAX_SAMPLE_TURN_DEG):

@@ -264,8 +264,12 @@ class _Plan:
             self._sample(jobs, frames)
             if not refinements_left:
                 break
-            travel = np.maximum(keyplan.rotation_travel_deg(self.path),
-                                keyplan.channel_travel_deg(self.track, self.mode))
+            least = keyplan.MAX_SAMPLE_TURN_DEG
+            if self.path_sign is not None:  # the track is the path, signed: one travel for both
+                travel = keyplan.channel_travel_deg(self.track, self.mode, at_least=least, unit=True)
+            else:
+                travel = np.maximum(keyplan.rotation_travel_deg(self.path, at_least=least),
+                                    keyplan.channel_travel_deg(self.track, self.mode, at_least=least, unit=True))
             refined = keyplan.refined_frames(frames, travel)
             if len(refined) == len(frames):
                 break
