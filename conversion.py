@@ -300,7 +300,8 @@ class _Job:
         if start == end:
             end = start + 1.0  # one key: a constant pose; sample a frame past it to have a range
         self.start, self.end = start, end
-        self.frames = keyplan.dense_frames(self.keyed, start, end)
+        self.frames = keyplan.dense_frames(self.keyed, start, end,
+                                           bake_step=options.step if options.method == "BAKE" else None)
         self.to_mode = options.target_mode
         self.key_index = None
         self.interpolation = None
@@ -342,7 +343,8 @@ class _Batch:
         self.measured = np.zeros(len(frames), dtype=bool)
         for b, job in enumerate(jobs):
             if options.method == "BAKE":
-                job.key_index = keyplan.indices_of(frames, keyplan.bake_frames(job.start, job.end, options.step))
+                job.key_index = keyplan.indices_of(frames, keyplan.bake_frames(job.start, job.end, options.step,
+                                                                              job.keyed))
             else:
                 job.key_index = keyplan.indices_of(frames, job.keyed)
                 if self.to_mode == "QUATERNION":

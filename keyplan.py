@@ -13,33 +13,114 @@ from . import rotmath
 SAMPLES_PER_FRAME = 2  # every frame and half frame: the resolution of the fidelity check
 
 
-def dense_frames(key_frames, start, end, samples_per_frame=SAMPLES_PER_FRAME):
+# Bounds on the frames one job may sample. Blender stores frames as float32 numbers, which hold no
+# half frame from 2**23 (8,388,608) on; and every frame and half frame of a range is sampled, so a
+# range's length is what a job allocates.
+LARGEST_FRAME = 8_000_000
+MAX_FRAME_SPAN = 1_000_000
+
+
+def frame_range_problem(start, end, what="the frame range") -> "str | None":
+    """Why frames `start` to `end` cannot be sampled, in a sentence naming `what`, or None.
+
+    Finite, at most :data:`LARGEST_FRAME` from frame 0 (float32 still holds half frames there) and
+    at most :data:`MAX_FRAME_SPAN` frames long (each frame and half frame becomes a sample).
+    """
+    start, end = float(start), float(end)
+    if not (np.isfinite(start) and np.isfinite(end)):
+        return f"{what} must be finite numbers, got {start:g} to {end:g}"
+    if max(abs(start), abs(end)) > LARGEST_FRAME:
+        return (f"{what} ({start:g} to {end:g}) goes beyond frame {LARGEST_FRAME:,} from frame 0: Blender "
+                "stores frames as 32-bit floats, which cannot hold the half frames checked there; move the "
+                "keys nearer to frame 0 (or use a smaller range)")
+    if end - start > MAX_FRAME_SPAN:
+        return (f"{what} ({start:g} to {end:g}) spans {end - start:,.0f} frames, more than the "
+                f"{MAX_FRAME_SPAN:,} that one run samples (every frame and half frame): use a smaller range "
+                "or split the job into several ranges")
+    return None
+
+
+def validate_frame_range(frame_range, what="the frame range"):
+    """Raise ValueError with :func:`frame_range_problem`'s sentence when `frame_range` cannot be sampled."""
+    if frame_range is None:
+        return
+    problem = frame_range_problem(*frame_range, what=what)
+    if problem is not None:
+        raise ValueError(problem)
+
+
+def as_float32_frames(frames):
+    """Frames as Blender stores them: rounded to float32 (returned as float64), shape kept."""
+    return np.asarray(frames, dtype=np.float64).astype(np.float32).astype(np.float64)
+
+
+def dense_frames(key_frames, start, end, samples_per_frame=SAMPLES_PER_FRAME, bake_step=None):
     """Sorted unique frames: every 1/samples_per_frame of a frame in [start, end], plus the keys.
 
     Parameters
     ----------
     key_frames : array_like, shape (K,)
+        Float32 numbers (frames read from Blender are).
     start, end : float
         Range to sample; the grid starts at floor(start) and ends at ceil(end).
+    bake_step : int, optional
+        Also the frames :func:`bake_frames` gives for this range and step, so that they are samples.
 
     Returns
     -------
     ndarray, shape (N,)
+        Float32 numbers (half frames are, up to :data:`LARGEST_FRAME`), in float64.
     """
     first, last = np.floor(start), np.ceil(end)
     count = int(round((last - first) * samples_per_frame)) + 1
     grid = first + np.arange(count) / samples_per_frame
     keys = np.asarray(key_frames, dtype=np.float64)
     keys = keys[(keys >= start) & (keys <= end)]
-    return np.unique(np.concatenate([grid[(grid >= start) & (grid <= end)], keys]))
+    parts = [grid[(grid >= start) & (grid <= end)], keys]
+    if bake_step is not None:
+        parts.append(bake_frames(start, end, bake_step, key_frames))
+    return np.unique(np.concatenate(parts))
 
 
-def bake_frames(start, end, step):
-    """Frames start, start + step, ... and always `end` itself, so the last pose is kept."""
+# Planned frames closer than this to a key are the key's frame (Blender snaps frames within 0.0001 of a
+# key onto it).
+_SAME_FRAME = 1e-4
+
+
+def bake_frames(start, end, step, key_frames=None):
+    """Frames start, start + step, ... and always `end` itself, so the last pose is kept.
+
+    Worked out in float64 (a start such as 1.99999 plus 358 steps is not a float32 number), then
+    rounded to the float32 frames keys are stored at; frames that round to one float32 frame, or that
+    fall within 0.0001 of one of `key_frames`, become one frame (that key's). `end` is kept.
+
+    Parameters
+    ----------
+    start, end : float
+    step : float
+        Positive.
+    key_frames : array_like, shape (K,), optional
+        Float32 frames of the keys already there (sorted).
+
+    Returns
+    -------
+    ndarray, shape (M,)
+        Strictly increasing float32 numbers, in float64, distinct as float32.
+    """
     if step <= 0:
         raise ValueError(f"the bake step must be positive, got {step}")
-    frames = np.arange(start, end + 1e-9, step, dtype=np.float64)
-    return np.unique(np.append(frames, float(end)))
+    start, end = float(start), float(end)
+    count = int(np.floor((end - start) / step + 1e-9)) + 1
+    frames = start + np.arange(count, dtype=np.float64) * step
+    frames = frames[frames < end - _SAME_FRAME]  # `end` itself is appended below
+    if key_frames is not None and len(key_frames) and len(frames):
+        keys = np.asarray(key_frames, dtype=np.float64)
+        nearest = np.clip(np.searchsorted(keys, frames), 1, max(len(keys) - 1, 1))
+        for candidate in (nearest - 1, np.minimum(nearest, len(keys) - 1)):
+            close = np.abs(keys[candidate] - frames) <= _SAME_FRAME
+            frames = np.where(close, keys[candidate], frames)
+    frames = as_float32_frames(np.append(frames, end))
+    return np.unique(frames)
 
 
 def indices_of(frames, subset):
@@ -47,7 +128,8 @@ def indices_of(frames, subset):
     frames = np.asarray(frames)
     index = np.searchsorted(frames, subset)
     index = np.clip(index, 0, len(frames) - 1)
-    if not np.allclose(frames[index], subset, atol=1e-6):
+    # An absolute tolerance only: a relative one would match frames a whole frame apart near 1e5.
+    if not np.allclose(frames[index], subset, rtol=0.0, atol=1e-6):
         raise ValueError("key frames must be among the sampled frames")
     return index
 
@@ -151,18 +233,49 @@ def refinement(key_index, deviation_deg, tolerance_deg):
 SLOPE_OFFSET = 0.01
 
 
-def slope_offsets():
-    """Frame offsets around a key for :func:`one_sided_slopes`: -2d, -d, 0, d, 2d."""
-    return SLOPE_OFFSET * np.array([-2.0, -1.0, 0.0, 1.0, 2.0])
+def slope_offset_at(frames, offset=SLOPE_OFFSET):
+    """Per frame, the offset to sample either side of it: `offset`, or one float32 step of the frame
+    where that is larger (from frame 262,144 on, frame + 0.01 rounds back to the frame in float32).
+
+    Parameters
+    ----------
+    frames : array_like, shape (K,)
+
+    Returns
+    -------
+    ndarray, shape (K,)
+    """
+    frames = np.asarray(frames, dtype=np.float64)
+    float32_step = np.spacing(np.abs(frames).astype(np.float32)).astype(np.float64)
+    return np.maximum(offset, float32_step)
 
 
-def one_sided_slopes(values_around):
+def slope_offsets(frames=None):
+    """Frame offsets around a key for :func:`one_sided_slopes`: -2d, -d, 0, d, 2d.
+
+    Without `frames`, shape (5,) with d = SLOPE_OFFSET (for a path evaluated in float64). With
+    `frames` (K,), shape (5, K): the offsets Blender's float32 evaluation actually takes around each
+    frame (d from :func:`slope_offset_at`, each frame + offset rounded to float32), for curves
+    evaluated as Blender does; pass them on to :func:`one_sided_slopes`.
+    """
+    factors = np.array([-2.0, -1.0, 0.0, 1.0, 2.0])
+    if frames is None:
+        return SLOPE_OFFSET * factors
+    frames = np.asarray(frames, dtype=np.float64)
+    around = frames[None, :] + factors[:, None] * slope_offset_at(frames)[None, :]
+    return as_float32_frames(around) - frames[None, :]
+
+
+def one_sided_slopes(values_around, offsets=None):
     """Slopes per frame on the left and on the right of keys, second-order one-sided differences.
 
     Parameters
     ----------
     values_around : array_like, shape (5, K, C)
         Values at the offsets of :func:`slope_offsets` around each of K keys, C channels, continuous.
+    offsets : array_like, shape (5,) or (5, K), optional
+        The offsets the values were taken at, when they are not the default ones (non-uniform
+        steps are fine: three-point differences on each side).
 
     Returns
     -------
@@ -170,16 +283,27 @@ def one_sided_slopes(values_around):
         Slopes of the curve arriving at and leaving each key (they differ at a kink).
     """
     v = np.asarray(values_around, dtype=np.float64)
-    left = (3.0 * v[2] - 4.0 * v[1] + v[0]) / (2.0 * SLOPE_OFFSET)
-    right = (-3.0 * v[2] + 4.0 * v[3] - v[4]) / (2.0 * SLOPE_OFFSET)
-    return left, right
+    if offsets is None:
+        left = (3.0 * v[2] - 4.0 * v[1] + v[0]) / (2.0 * SLOPE_OFFSET)
+        right = (-3.0 * v[2] + 4.0 * v[3] - v[4]) / (2.0 * SLOPE_OFFSET)
+        return left, right
+    h = np.asarray(offsets, dtype=np.float64).reshape(5, -1)[:, :, None]  # (5, K or 1, 1)
+
+    def side(near, far, v_near, v_far):
+        """f'(0) from f(0), f(near), f(far): the derivative of the parabola through the three points."""
+        return (-(near + far) / (near * far) * v[2] + far / (near * (far - near)) * v_near
+                - near / (far * (far - near)) * v_far)
+
+    return side(h[1], h[0], v[1], v[0]), side(h[3], h[4], v[3], v[4])
 
 
 def offset_frames(frames, offset=SLOPE_OFFSET):
     """The frames `offset` before and after each frame, as Blender sees them (rounded to float32).
 
     Blender evaluates at float32 frames: far from frame 0 an offset of 0.01 frame is rounded by
-    up to a few tenths of a percent, so slopes must divide by the steps actually taken.
+    up to a few tenths of a percent, so slopes must divide by the steps actually taken; from frame
+    262,144 on it would round to nothing, so the offset there is one float32 step of the frame
+    (:func:`slope_offset_at`).
 
     Parameters
     ----------
@@ -194,8 +318,9 @@ def offset_frames(frames, offset=SLOPE_OFFSET):
         frames - before and after - frames (positive).
     """
     frames = np.asarray(frames, dtype=np.float64)
-    before = (frames - offset).astype(np.float32).astype(np.float64)
-    after = (frames + offset).astype(np.float32).astype(np.float64)
+    offset = slope_offset_at(frames, offset)
+    before = as_float32_frames(frames - offset)
+    after = as_float32_frames(frames + offset)
     return before, after, frames - before, after - frames
 
 

@@ -252,21 +252,24 @@ class _Plan:
         job = jobs[0]
         self.mode, self.options = job.mode, options
         self.key_frames = job.key_frames
-        self.frames = keyplan.dense_frames(self.key_frames, job.lo, job.hi)
+        self.frames = keyplan.dense_frames(self.key_frames, job.lo, job.hi,
+                                           bake_step=None if options.adaptive else options.step)
         self.key_index = keyplan.indices_of(self.frames, self.key_frames)
         stored = _stored_values(jobs, self.key_frames, normalize=False)  # (K, T, C)
         self.stored_lo, self.stored_hi = stored[0], stored[-1]
         self.key_poses = rotmath.to_quaternion(
             animio.normalize_rotation(stored.reshape(-1, stored.shape[-1]), self.mode), self.mode
         ).reshape(stored.shape[:2] + (4,))
-        self.grid_positions = None
+        self.grid_positions = self.grid_offsets = None
         if options.timing == "UNIFORM":
             positions = rotmath.uniform_positions(self.key_frames, self.frames)
         else:
             # The original motion's share of each turn, measured now (the curves are rewritten
             # later) on every sample and, for the handles of adaptive keys, around every sample.
-            offsets = keyplan.slope_offsets() if options.adaptive else np.zeros(1)
-            grid = self.frames[None, :] + offsets[:, None]
+            # (offsets as Blender's float32 evaluation of the original takes them, also far from frame 0)
+            offsets = keyplan.slope_offsets(self.frames) if options.adaptive else np.zeros((1, len(self.frames)))
+            self.grid_offsets = offsets if options.adaptive else None
+            grid = self.frames[None, :] + offsets
             times, where = np.unique(grid.ravel(), return_inverse=True)
             turned = rotmath.turn_positions(self.key_frames, times, _quaternions(jobs, times))  # (M, T)
             self.grid_positions = turned[where.reshape(-1)].reshape(grid.shape + (len(jobs),))
@@ -304,7 +307,8 @@ class _Plan:
         else:
             positions = self.grid_positions[:, indices].reshape(len(offsets) * len(indices), -1)
         around = self._path(self.key_poses, positions).reshape((len(offsets), len(indices)) + self.key_poses.shape[1:])
-        return keyplan.one_sided_slopes(self._track_around(around, self.track[indices], self.path_sign))
+        return keyplan.one_sided_slopes(self._track_around(around, self.track[indices], self.path_sign),
+                                        self._offsets_at(indices))
 
     def slopes(self, column, indices):
         """Left and right slopes per frame of job `column`'s track at samples `indices`, (M, C) each."""
@@ -316,7 +320,12 @@ class _Plan:
             positions = self.grid_positions[:, indices, column].ravel()
         around = self._path(self.key_poses[:, column], positions).reshape(len(offsets), len(indices), 4)
         return keyplan.one_sided_slopes(self._track_around(
-            around, self.track[indices, column], None if self.path_sign is None else self.path_sign[column]))
+            around, self.track[indices, column], None if self.path_sign is None else self.path_sign[column]),
+            self._offsets_at(indices))
+
+    def _offsets_at(self, indices):
+        """The offsets the slopes at samples `indices` were sampled at, (5, M); None: the default ones."""
+        return None if self.grid_offsets is None else self.grid_offsets[:, indices]
 
 
 def _combined_channels(ours, original, lo, hi, splice_lo, splice_hi):
@@ -562,8 +571,8 @@ def _rebake_group(jobs, options, warnings) -> list:
     if options.adaptive:
         first_keys = plan.key_index
     else:
-        first_keys = np.union1d(keyplan.indices_of(frames, keyplan.bake_frames(jobs[0].lo, jobs[0].hi,
-                                                                               options.step)), plan.key_index)
+        first_keys = np.union1d(keyplan.indices_of(frames, keyplan.bake_frames(
+            jobs[0].lo, jobs[0].hi, options.step, plan.key_frames)), plan.key_index)
     stored = [()] * len(jobs)  # per column, the keys of its last write as Blender holds them
     key_indices = [first_keys] * len(jobs)
     write(range(len(jobs)), plan.slopes_all(first_keys) if options.adaptive else None)  # all slopes at once
