@@ -26,7 +26,7 @@ from typing import Callable, Iterable, Optional
 
 import numpy as np
 
-from . import animio, rotmath
+from . import animio, keyplan, rotmath
 from .checks import plural as _plural, some_names as _names
 from .animio.keys_edit import keyed_frames_of, read_rotation_coordinates, sample_rotation
 from .rotmath.diagnostics import _gimbal_analysis_of_euler
@@ -63,6 +63,7 @@ class AnalysisOptions:
             start, end = self.frame_range
             if not (np.isfinite(start) and np.isfinite(end) and start <= end):
                 raise ValueError(f"the frame range must not end before it starts, got {tuple(self.frame_range)}")
+            keyplan.validate_frame_range(self.frame_range)
 
 
 @dataclass(frozen=True)
@@ -253,19 +254,35 @@ class AnalysisReport:
         }
 
 
-def _problem(target, coordinates) -> Optional[str]:
-    """Why `target` cannot be analysed, in a sentence, or None. Reading is allowed where editing is not."""
+def _problem(target, coordinates, curves, frame_range=None) -> Optional[str]:
+    """Why `target` cannot be analysed, in a sentence, or None. Reading is allowed where editing is not,
+    but not from keys that are NaN, infinite (values or handles), out of time order or repeated: the
+    findings are about consecutive keys, and Blender does not play such keys as keyed."""
     if not any(co is not None and len(co) for co in coordinates):
         info = animio.inspect_rotation(target)
         if info.animated_properties:
             return (f"its rotation mode is {info.mode} but only "
                     f"{', '.join(info.animated_properties)} is keyed: set the mode the curves were made for")
         return "no rotation keys"
-    # One sum per curve is NaN exactly when a key is (the values are far from float32 overflow).
-    if any(co is not None and not np.isfinite(co.sum()) for co in coordinates):
-        nan_keys = sum(int(np.count_nonzero(~np.isfinite(co).all(axis=1))) for co in coordinates if co is not None)
-        return f"{nan_keys} of its keys are NaN: the rotation cannot be evaluated"
+    first, last = np.inf, -np.inf
+    for index, (co, fcurve) in enumerate(zip(coordinates, curves)):
+        if co is None or not len(co):
+            continue
+        handle_left, handle_right = (_read_handles(fcurve, side, len(co)) for side in ("left", "right"))
+        bad = animio.bad_keys(f"{fcurve.data_path}[{index}]", co, handle_left, handle_right)
+        if bad is not None:
+            return bad.sentence
+        first, last = min(first, float(co[0, 0])), max(last, float(co[-1, 0]))
+    if frame_range is None:
+        return keyplan.frame_range_problem(first, last, what="its keys", plural=True)
     return None
+
+
+def _read_handles(fcurve, side, count):
+    """One handle of every key, float32 (K, 2): a foreach_get on the fast float32 path."""
+    buffer = np.empty(2 * count, dtype=np.float32)
+    fcurve.keyframe_points.foreach_get(f"handle_{side}", buffer)
+    return buffer.reshape(count, 2)
 
 
 def _notes(target, curves) -> list:
@@ -353,7 +370,7 @@ def analyze_targets(targets: Iterable, options: AnalysisOptions = AnalysisOption
         mode = target.rotation_mode
         curves = animio.rotation_fcurves(target, mode)
         coordinates = read_rotation_coordinates(target, mode, curves=curves)
-        problem = _problem(target, coordinates)
+        problem = _problem(target, coordinates, curves, options.frame_range)
         if problem is None:
             frames, values, key_index, frame_range = _read(target, coordinates, curves, options)
             # One finite sum means every value is finite; only when it is not (a NaN, or an overflow

@@ -3,7 +3,7 @@ share their curves, and the wording of their reports."""
 
 from typing import Optional
 
-from . import animio
+from . import animio, keyplan
 
 
 def edit_problem(target, new_mode: Optional[str] = None, nla_converted_too=False, keys=None) -> Optional[str]:
@@ -33,8 +33,12 @@ def edit_problem(target, new_mode: Optional[str] = None, nla_converted_too=False
         return "it is linked from a library"
     if info.driven_channels:
         return "its rotation is driven by a driver (drivers override keys)"
-    if info.nan_key_count:
-        return f"{info.nan_key_count} of its keys are NaN"
+    if info.bad_keys is not None:
+        return info.bad_keys
+    if info.key_frame_range:
+        span = keyplan.frame_range_problem(*info.key_frame_range, what="its keys", plural=True)
+        if span is not None:
+            return span
     if info.channels_with_modifiers:
         return "its rotation curves have F-curve modifiers: apply or remove them first"
     if new_mode is not None and not nla_converted_too:

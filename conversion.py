@@ -75,6 +75,7 @@ class ConversionOptions:
             raise ValueError(f"the bake step must be a whole number of frames >= 1, got {self.step}")
         if self.frame_range is not None and not self.frame_range[0] < self.frame_range[1]:
             raise ValueError(f"the frame range must start before it ends, got {tuple(self.frame_range)}")
+        keyplan.validate_frame_range(self.frame_range)
 
 
 @dataclass

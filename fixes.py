@@ -33,7 +33,7 @@ from typing import Callable, Iterable, Optional
 
 import numpy as np
 
-from . import animio, rotmath
+from . import animio, keyplan, rotmath
 from .animio.keys_edit import edit_rotation_keys
 from .checks import edit_problem, plural as _plural, shared_curves_key, some_names as _names
 
@@ -409,6 +409,7 @@ def euler_filter(targets: Iterable, frame_range: Optional[tuple] = None,
         start, end = (float(f) for f in frame_range)
         if not (np.isfinite(start) and np.isfinite(end) and start <= end):
             raise ValueError(f"the frame range must not end before it starts, got {tuple(frame_range)}")
+        keyplan.validate_frame_range((start, end))
         frame_range = (start, end)
     return _run(targets, "EULER", lambda target, result: _plan_euler_filter(target, result, frame_range),
                 "EULER_FILTER", frame_range, progress)

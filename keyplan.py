@@ -20,23 +20,26 @@ LARGEST_FRAME = 8_000_000
 MAX_FRAME_SPAN = 1_000_000
 
 
-def frame_range_problem(start, end, what="the frame range") -> "str | None":
-    """Why frames `start` to `end` cannot be sampled, in a sentence naming `what`, or None.
+def frame_range_problem(start, end, what="the frame range", plural=False) -> "str | None":
+    """Why frames `start` to `end` cannot be sampled, in a sentence about `what`, or None.
 
     Finite, at most :data:`LARGEST_FRAME` from frame 0 (float32 still holds half frames there) and
     at most :data:`MAX_FRAME_SPAN` frames long (each frame and half frame becomes a sample).
+    `plural` says `what` takes a plural verb ("its keys span").
     """
     start, end = float(start), float(end)
     if not (np.isfinite(start) and np.isfinite(end)):
         return f"{what} must be finite numbers, got {start:g} to {end:g}"
     if max(abs(start), abs(end)) > LARGEST_FRAME:
-        return (f"{what} ({start:g} to {end:g}) goes beyond frame {LARGEST_FRAME:,} from frame 0: Blender "
-                "stores frames as 32-bit floats, which cannot hold the half frames checked there; move the "
-                "keys nearer to frame 0 (or use a smaller range)")
+        return (f"{what} {'reach' if plural else 'reaches'} beyond frame {LARGEST_FRAME:,} from frame 0 "
+                f"(frames {start:g} to {end:g}): Blender stores frames as 32-bit floats, which cannot hold "
+                "the half frames checked there; "
+                + ("move the keys nearer to frame 0" if plural else f"use a range within {LARGEST_FRAME:,} frames of 0"))
     if end - start > MAX_FRAME_SPAN:
-        return (f"{what} ({start:g} to {end:g}) spans {end - start:,.0f} frames, more than the "
-                f"{MAX_FRAME_SPAN:,} that one run samples (every frame and half frame): use a smaller range "
-                "or split the job into several ranges")
+        return (f"{what} {'span' if plural else 'spans'} frames {start:g} to {end:g} ({end - start:,.0f} "
+                f"frames), more than the {MAX_FRAME_SPAN:,} frames one run samples (every frame and half "
+                "frame): " + ("split the animation into several actions" if plural
+                            else "use a smaller range, or split the job into several ranges"))
     return None
 
 

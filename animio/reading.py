@@ -18,6 +18,8 @@ __all__ = [
     "read_rotation_keys",
     "RotationAnimationInfo",
     "inspect_rotation",
+    "bad_keys",
+    "BadKeys",
 ]
 
 
@@ -127,6 +129,111 @@ def read_rotation_keys(target: RotationTarget, mode: Optional[str] = None,
 
 
 @dataclass(frozen=True)
+class BadKeys:
+    """Keys of one curve that no edit may start from, and the first of them in a sentence.
+
+    Attributes
+    ----------
+    count : int
+        Keys with a NaN or infinite frame, value or handle coordinate, or (when none has) keys out of
+        time order or on the frame of the key before.
+    sentence : str
+        Names the curve (data path and index), the first bad key (its index and frame) and the fix.
+    """
+
+    count: int
+    sentence: str
+
+
+# Blender stores an infinity set through RNA (``key.co[1] = float("inf")``) as the largest float32:
+# that number counts as infinite too (no rotation curve means it, and evaluating it overflows).
+_LARGEST_FLOAT32 = float(np.finfo(np.float32).max)
+
+
+def _number(value) -> str:
+    """A key coordinate for a message: 'nan', 'inf', '-inf', or the number ('inf' for the largest float32)."""
+    value = float(value)
+    if abs(value) >= _LARGEST_FLOAT32 and np.isfinite(value):
+        return f"{'-' if value < 0 else ''}inf (stored as the largest float)"
+    return f"{value:g}"
+
+
+def _not_finite(array):
+    """Per row of a (K, 2) array: a NaN, an infinity or the largest float32 in it."""
+    return ~(np.abs(array) < _LARGEST_FLOAT32).all(axis=1)
+
+
+def _any_not_finite(array) -> bool:
+    """Whether a (K, 2) array holds a NaN, an infinity or the largest float32: two reductions, no
+    temporary array (a NaN makes max() NaN, and NaN compares False)."""
+    return array is not None and len(array) and not (array.max() < _LARGEST_FLOAT32
+                                                     and array.min() > -_LARGEST_FLOAT32)
+
+
+def bad_keys(curve_name: str, co, handle_left=None, handle_right=None) -> Optional[BadKeys]:
+    """The keys of one curve that cannot be edited safely, or None when every key is fine.
+
+    A key is bad when its frame, its value or a coordinate of one of its handles is NaN or infinite
+    (Blender then plays NaN, or a curve shaped by the infinity; the largest float32 counts as
+    infinite, as Blender stores an infinity set through RNA that way), or when its frame is not after the
+    frame of the key before it: keys that scripts add with ``keyframe_points.add`` and ``foreach_set``
+    stay in the order written until ``FCurve.update()``, and Blender plays them as stored, not in
+    time order. A whole scan per array, no per-key Python loop.
+
+    Parameters
+    ----------
+    curve_name : str
+        How the message names the curve, e.g. ``pose.bones["Arm"].rotation_quaternion[2]``.
+    co, handle_left, handle_right : array_like, shape (K, 2), optional handles
+
+    Returns
+    -------
+    BadKeys or None
+    """
+    co = np.asarray(co)
+    if not len(co):
+        return None
+    handles = [None if h is None else np.asarray(h) for h in (handle_left, handle_right)]
+    if _any_not_finite(co) or any(_any_not_finite(h) for h in handles):
+        bad = _not_finite(co)
+        for handle in handles:
+            if handle is not None:
+                bad |= _not_finite(handle)
+        key = int(np.argmax(bad))
+        count = int(np.count_nonzero(bad))
+        frame = float(co[key, 0])
+        at = f"key {key} at frame {frame:g}" if abs(frame) < _LARGEST_FLOAT32 else f"key {key}"
+        if _not_finite(co[key:key + 1])[0]:
+            what = (f"has the frame {_number(frame)}" if not abs(frame) < _LARGEST_FLOAT32
+                    else f"has the value {_number(co[key, 1])}")
+            fix = "type a number into it (Graph Editor > Sidebar > F-Curve > Active Keyframe) or delete it"
+        else:
+            side = "left" if handles[0] is not None and _not_finite(handles[0][key:key + 1])[0] else "right"
+            handle = handles[0 if side == "left" else 1][key]
+            what = f"has its {side} handle at ({_number(handle[0])}, {_number(handle[1])})"
+            fix = ("set its handle type to Auto Clamped (Graph Editor > Key > Handle Type) so that Blender "
+                   "computes the handle again")
+        more = f" ({count} keys of this curve are NaN or infinite)" if count > 1 else ""
+        return BadKeys(count, f"{curve_name}: {at} {what}{more}: {fix}")
+    frames = co[:, 0]
+    increasing = frames[1:] > frames[:-1]
+    if increasing.all():
+        return None
+    out = ~increasing
+    first = int(np.argmax(out))
+    previous, key = float(frames[first]), float(frames[first + 1])
+    if key == previous:
+        what = f"keys {first} and {first + 1} are both at frame {key:g}"
+    else:
+        what = f"key {first + 1} at frame {key:g} comes after key {first} at frame {previous:g}"
+    count = int(np.count_nonzero(out))
+    more = f" ({count} keys of this curve are out of order or repeated)" if count > 1 else ""
+    return BadKeys(count, f"{curve_name}: {what}{more}; Blender plays such keys as stored, not in time order: "
+                          "sort them first with fcurve.update() in Python (it sorts the keys and merges "
+                          "keys on one frame)")
+
+
+@dataclass(frozen=True)
 class RotationAnimationInfo:
     """What a user (or an operator's validation) needs to know about a target's rotation animation.
 
@@ -146,7 +253,13 @@ class RotationAnimationInfo:
     muted_channels : tuple of int
         Components whose curves are muted.
     nan_key_count : int
-        Keys of the current mode's curves whose frame or value is NaN.
+        Keys of the current mode's curves that no edit may start from (:func:`bad_keys`): a NaN or
+        infinite frame, value or handle; or, on a curve without those, keys out of time order or
+        repeated.
+    bad_keys : str or None
+        The first of them in a sentence that names the curve, the key, its frame and the fix.
+    key_frame_range : tuple
+        (first, last) keyed frame of the current mode's curves; () without keys or with bad keys.
     key_count : int
         Keys on the current mode's curves, all components together.
     editable : bool
@@ -169,6 +282,8 @@ class RotationAnimationInfo:
     editable: bool
     not_editable_reason: Optional[str]
     ungrouped_channels: tuple = field(default=())
+    bad_keys: Optional[str] = None
+    key_frame_range: tuple = ()
 
     @property
     def is_keyed(self) -> bool:
@@ -183,7 +298,7 @@ def inspect_rotation(target: RotationTarget, keys: Optional[RotationKeys] = None
     target : RotationTarget
     keys : RotationKeys, optional
         The keys of the target's current mode, when the caller has read them already (they are
-        then not read again to count NaN keys).
+        then not read again to look for bad keys).
     """
     mode = target.rotation_mode
     if keys is not None and keys.mode != mode:
@@ -194,6 +309,7 @@ def inspect_rotation(target: RotationTarget, keys: Optional[RotationKeys] = None
 
     keyed, with_modifiers, muted, ungrouped = [], [], [], []
     nan_keys = key_count = 0
+    first_bad, first_frame, last_frame = None, np.inf, -np.inf
     for index, fcurve in enumerate(curves):
         count = 0 if fcurve is None else len(fcurve.keyframe_points)
         keyed.append(count > 0)
@@ -208,11 +324,17 @@ def inspect_rotation(target: RotationTarget, keys: Optional[RotationKeys] = None
             ungrouped.append(index)
         if count:
             known = None if keys is None else keys.channels[index]
-            co = _get(fcurve.keyframe_points, "co", count, 2) if known is None or known.key_count != count \
-                else known.co
-            if np.isnan(co.sum()):  # one pass for the usual answer, none (+inf and -inf also sum to
-                # NaN: the count then finds no NaN key)
-                nan_keys += int(np.count_nonzero(np.isnan(co).any(axis=1)))
+            if known is None or known.key_count != count:
+                points = fcurve.keyframe_points
+                known = CurveKeys(_get(points, "co", count, 2), _get(points, "handle_left", count, 2),
+                                  _get(points, "handle_right", count, 2), None)
+            bad = bad_keys(f"{fcurve.data_path}[{index}]", known.co, known.handle_left, known.handle_right)
+            if bad is not None:
+                nan_keys += bad.count
+                first_bad = first_bad or bad.sentence
+            else:
+                first_frame = min(first_frame, float(known.co[0, 0]))
+                last_frame = max(last_frame, float(known.co[-1, 0]))
 
     animated = tuple(p for p in ROTATION_PROPERTIES
                      if (any(fcurve is not None for fcurve in curves) if p == prop else
@@ -232,4 +354,6 @@ def inspect_rotation(target: RotationTarget, keys: Optional[RotationKeys] = None
         target=target, mode=mode, keyed_channels=tuple(keyed), animated_properties=animated,
         driven_channels=tuple(driven), channels_with_modifiers=tuple(with_modifiers),
         muted_channels=tuple(muted), nan_key_count=nan_keys, key_count=key_count,
-        editable=reason is None, not_editable_reason=reason, ungrouped_channels=tuple(ungrouped))
+        editable=reason is None, not_editable_reason=reason, ungrouped_channels=tuple(ungrouped),
+        bad_keys=first_bad,
+        key_frame_range=() if first_bad is not None or first_frame > last_frame else (first_frame, last_frame))
