@@ -29,6 +29,7 @@ import numpy as np
 from . import animio, keyplan, rotmath
 from .checks import plural as _plural, some_names as _names
 from .animio.keys_edit import keyed_frames_of, read_rotation_coordinates, sample_rotation
+from .animio.reading import has_bad_number
 from .rotmath.diagnostics import _gimbal_analysis_of_euler
 
 DEFAULT_THRESHOLD_DEG = 10.0
@@ -264,18 +265,39 @@ def _problem(target, coordinates, curves, frame_range=None) -> Optional[str]:
             return (f"its rotation mode is {info.mode} but only "
                     f"{', '.join(info.animated_properties)} is keyed: set the mode the curves were made for")
         return "no rotation keys"
-    first, last = np.inf, -np.inf
-    for index, (co, fcurve) in enumerate(zip(coordinates, curves)):
-        if co is None or not len(co):
-            continue
-        handle_left, handle_right = (_read_handles(fcurve, side, len(co)) for side in ("left", "right"))
-        bad = animio.bad_keys(f"{fcurve.data_path}[{index}]", co, handle_left, handle_right)
-        if bad is not None:
-            return bad.sentence
-        first, last = min(first, float(co[0, 0])), max(last, float(co[-1, 0]))
+    keyed = [(index, co, fcurve) for index, (co, fcurve) in enumerate(zip(coordinates, curves))
+             if co is not None and len(co)]
+    keys_every_frame = _keys_on_every_frame([co for _, co, _ in keyed], frame_range)
+    if not keys_every_frame or has_bad_number(
+            keyed[0][1] if len(keyed) == 1 else np.concatenate([co for _, co, _ in keyed])):
+        for index, co, fcurve in keyed:
+            handles = (None, None) if keys_every_frame else \
+                (_read_handles(fcurve, "left", len(co)), _read_handles(fcurve, "right", len(co)))
+            bad = animio.bad_keys(f"{fcurve.data_path}[{index}]", co, *handles)
+            if bad is not None:
+                return bad.sentence
     if frame_range is None:
+        first = min(float(co[0, 0]) for _, co, _ in keyed)
+        last = max(float(co[-1, 0]) for _, co, _ in keyed)
         return keyplan.frame_range_problem(first, last, what="its keys", plural=True)
     return None
+
+
+def _keys_on_every_frame(coordinates, frame_range) -> bool:
+    """Whether every channel is keyed on the same whole frames one after the other (motion capture),
+    over all the frames analysed.
+
+    Every frame analysed is then a key, whose value is the key's own: the handles do not enter the
+    analysis (and need not be read), and the keys are in time order."""
+    frames = coordinates[0][:, 0]
+    count = len(frames)
+    if count < 2 or frames[-1] - frames[0] != count - 1 or not float(frames[0]).is_integer():
+        return False
+    if frame_range is not None and not frames[0] <= frame_range[0] <= frame_range[1] <= frames[-1]:
+        return False
+    if not ((frames[1:] - frames[:-1]) == 1.0).all():
+        return False
+    return all(len(co) == count and (co[:, 0] == frames).all() for co in coordinates[1:])
 
 
 def _read_handles(fcurve, side, count):

@@ -163,8 +163,8 @@ def _not_finite(array):
     return ~(np.abs(array) < _LARGEST_FLOAT32).all(axis=1)
 
 
-def _any_not_finite(array) -> bool:
-    """Whether a (K, 2) array holds a NaN, an infinity or the largest float32: two reductions, no
+def has_bad_number(array) -> bool:
+    """Whether an array holds a NaN, an infinity or the largest float32: two reductions, no
     temporary array (a NaN makes max() NaN, and NaN compares False)."""
     return array is not None and len(array) and not (array.max() < _LARGEST_FLOAT32
                                                      and array.min() > -_LARGEST_FLOAT32)
@@ -194,7 +194,7 @@ def bad_keys(curve_name: str, co, handle_left=None, handle_right=None) -> Option
     if not len(co):
         return None
     handles = [None if h is None else np.asarray(h) for h in (handle_left, handle_right)]
-    if _any_not_finite(co) or any(_any_not_finite(h) for h in handles):
+    if has_bad_number(co) or any(has_bad_number(h) for h in handles):
         bad = _not_finite(co)
         for handle in handles:
             if handle is not None:

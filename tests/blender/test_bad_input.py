@@ -379,3 +379,17 @@ def test_operators_refuse_a_huge_frame_range_with_the_message(registered):
         bpy.ops.rotation_doctor.analyze(range_mode="CUSTOM", frame_start=-2_000_000_000,
                                         frame_end=2_000_000_000, scope="ALL")
     assert _curves_bit_for_bit() == before
+
+
+def test_keys_on_every_frame_are_analysed_by_their_values_alone_and_a_bad_one_is_still_refused():
+    """Motion capture keys every frame: the analysis reads only the keys' own values, so their
+    handles, which no analysed frame uses, are not read; an edit, which keeps or rewrites them, refuses."""
+    obj = _keyed_object("Mocap", "XYZ", frames=range(1, 41))
+    _poke(obj, 0, "handle_right", 5, 1, np.nan)
+    target = animio.RotationTarget(obj)
+    assert analysis.analyze_targets([target]).analyzed
+    assert conversion.convert_targets([target], conversion.ConversionOptions("QUATERNION")).skipped[0].reason \
+        .startswith("rotation_euler[0]: key 5 at frame 6 has its right handle at (")
+    _poke(obj, 2, "co", 7, 1, -np.inf)
+    assert analysis.analyze_targets([target]).skipped[0].reason.startswith(
+        "rotation_euler[2]: key 7 at frame 8 has the value -inf")
