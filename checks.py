@@ -9,6 +9,10 @@ from . import animio, keyplan
 def edit_problem(target, new_mode: Optional[str] = None, nla_converted_too=False, keys=None) -> Optional[str]:
     """Why `target`'s rotation curves cannot be edited, in a sentence for the user, or None.
 
+    Bad keys (``animio.bad_keys``: NaN or infinite values, frames or handles; keys out of time order
+    or repeated) get a sentence that names the curve, the key, its frame and the fix; keys spread
+    over more frames than one run samples (``keyplan.frame_range_problem``) are refused too.
+
     Parameters
     ----------
     target : animio.RotationTarget
