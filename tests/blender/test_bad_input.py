@@ -15,7 +15,7 @@ import pytest
 
 import rigs
 import rotation_doctor
-from rotation_doctor import analysis, animio, conversion, fixes, keyplan, rebake, rotmath
+from rotation_doctor import analysis, animio, conversion, fixes, rebake, rotmath
 from rotation_doctor.animio import action_compat
 
 NOISE = 2e-3  # degrees: Blender's pose matrices are float32
@@ -254,15 +254,6 @@ def test_bake_and_rebake_step_frames_from_fractional_frames_are_increasing_float
             assert np.diff(written).min() > 1e-4
 
 
-def test_bake_frames_are_distinct_float32_numbers_worked_out_in_float64():
-    frames = keyplan.bake_frames(np.float32(1.99999), 360.0, 1)
-    assert frames[-1] == 360.0 and len(frames) == 359
-    assert np.array_equal(frames, frames.astype(np.float32).astype(np.float64))
-    assert (np.diff(frames.astype(np.float32)) > 0).all()
-    keys = np.array([1.0, 3.0, 5.0])
-    np.testing.assert_array_equal(keyplan.bake_frames(1.00002, 5.0, 2, keys), keys)  # snapped onto the keys
-
-
 # ---------------------------------------------------------------------------------------------
 # Issue 13 item 8: large frame numbers
 
@@ -311,21 +302,6 @@ def test_keys_near_frame_500000_and_1e6_convert_and_rebake_keeping_the_motion(fi
         assert [r.keys_written for r in far_report.rebaked] == pytest.approx(
             [r.keys_written for r in near_report.rebaked], rel=0.25), timing
         assert rotmath.angle_between(far, near).max() <= 2 * TOLERANCE + NOISE, timing
-
-
-def test_slope_offsets_far_from_frame_0_are_steps_float32_can_take():
-    frames = np.array([1.0, 1000.0, 262_144.0, 500_000.5, 1_000_000.0])
-    before, after, step_before, step_after = keyplan.offset_frames(frames)
-    assert (step_before > 0).all() and (step_after > 0).all()
-    assert np.array_equal(after, after.astype(np.float32).astype(np.float64))
-    offsets = keyplan.slope_offsets(frames)
-    assert np.array_equal(frames + offsets, (frames + offsets).astype(np.float32).astype(np.float64))
-    assert (np.diff(offsets, axis=0) > 0).all()
-    # the one-sided differences are exact on parabolas whatever the steps
-    values = (2.0 * offsets + 3.0 * offsets ** 2)[:, :, None]
-    left, right = keyplan.one_sided_slopes(values, offsets)
-    np.testing.assert_allclose(left, 2.0, rtol=1e-9)
-    np.testing.assert_allclose(right, 2.0, rtol=1e-9)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -152,3 +152,38 @@ def test_side_bends_of_a_parabola_are_twice_its_leading_coefficient_and_zero_pas
     before, after = keyplan.side_bends(frames, track, [0, 1, 2, 3, 5])
     np.testing.assert_allclose(before, [[0, 0], [0, 0], [3.0, -0.5], [3.0, -0.5], [3.0, -0.5]], rtol=1e-12)
     np.testing.assert_allclose(after, [[3.0, -0.5], [3.0, -0.5], [3.0, -0.5], [3.0, -0.5], [0, 0]], rtol=1e-12)
+
+
+def test_bake_frames_are_distinct_float32_numbers_worked_out_in_float64():
+    frames = keyplan.bake_frames(np.float32(1.99999), 360.0, 1)
+    assert frames[-1] == 360.0 and len(frames) == 359
+    assert np.array_equal(frames, frames.astype(np.float32).astype(np.float64))
+    assert (np.diff(frames.astype(np.float32)) > 0).all()
+    keys = np.array([1.0, 3.0, 5.0])
+    np.testing.assert_array_equal(keyplan.bake_frames(1.00002, 5.0, 2, keys), keys)  # snapped onto the keys
+
+
+def test_slope_offsets_far_from_frame_0_are_steps_float32_can_take():
+    frames = np.array([1.0, 1000.0, 262_144.0, 500_000.5, 1_000_000.0])
+    before, after, step_before, step_after = keyplan.offset_frames(frames)
+    assert (step_before > 0).all() and (step_after > 0).all()
+    assert np.array_equal(after, after.astype(np.float32).astype(np.float64))
+    offsets = keyplan.slope_offsets(frames)
+    assert np.array_equal(frames + offsets, (frames + offsets).astype(np.float32).astype(np.float64))
+    assert (np.diff(offsets, axis=0) > 0).all()
+    # the one-sided differences are exact on parabolas whatever the steps
+    values = (2.0 * offsets + 3.0 * offsets ** 2)[:, :, None]
+    left, right = keyplan.one_sided_slopes(values, offsets)
+    np.testing.assert_allclose(left, 2.0, rtol=1e-9)
+    np.testing.assert_allclose(right, 2.0, rtol=1e-9)
+
+
+def test_frame_ranges_past_float32_half_frames_or_longer_than_a_run_samples_are_refused_in_words():
+    assert keyplan.frame_range_problem(-500_000, 499_999) is None
+    assert "beyond frame 8,000,000 from frame 0" in keyplan.frame_range_problem(-2e9, 2e9)
+    assert "must be finite" in keyplan.frame_range_problem(0, float("inf"))
+    assert keyplan.frame_range_problem(1, 1_500_001, what="its keys", plural=True).startswith(
+        "its keys span frames 1 to 1.5e+06 (1,500,000 frames), more than the 1,000,000")
+    with pytest.raises(ValueError, match="spans frames 0 to 2e"):
+        keyplan.validate_frame_range((0, 2e6))
+    keyplan.validate_frame_range(None)
