@@ -159,15 +159,16 @@ def _number(value) -> str:
 
 
 def _not_finite(array):
-    """Per row of a (K, 2) array: a NaN, an infinity or the largest float32 in it."""
+    """Per row of a (K, 2) array, shape (K,): a NaN, an infinity or the largest float32 in it."""
     return ~(np.abs(array) < _LARGEST_FLOAT32).all(axis=1)
 
 
 def has_bad_number(array) -> bool:
     """Whether an array holds a NaN, an infinity or the largest float32: two reductions, no
     temporary array (a NaN makes max() NaN, and NaN compares False)."""
-    return array is not None and len(array) and not (array.max() < _LARGEST_FLOAT32
-                                                     and array.min() > -_LARGEST_FLOAT32)
+    if array is None or not len(array):
+        return False
+    return not (array.max() < _LARGEST_FLOAT32 and array.min() > -_LARGEST_FLOAT32)
 
 
 def bad_keys(curve_name: str, co, handle_left=None, handle_right=None) -> Optional[BadKeys]:
@@ -229,8 +230,8 @@ def bad_keys(curve_name: str, co, handle_left=None, handle_right=None) -> Option
     count = int(np.count_nonzero(out))
     more = f" ({count} keys of this curve are out of order or repeated)" if count > 1 else ""
     return BadKeys(count, f"{curve_name}: {what}{more}; Blender plays such keys as stored, not in time order: "
-                          "sort them first with fcurve.update() in Python (it sorts the keys and merges "
-                          "keys on one frame)")
+                          "sort them first with fcurve.update() in Python (it sorts the keys, and of keys "
+                          "on one frame keeps the last one stored)")
 
 
 @dataclass(frozen=True)
