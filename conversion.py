@@ -75,6 +75,7 @@ class ConversionOptions:
             raise ValueError(f"the bake step must be a whole number of frames >= 1, got {self.step}")
         if self.frame_range is not None and not self.frame_range[0] < self.frame_range[1]:
             raise ValueError(f"the frame range must start before it ends, got {tuple(self.frame_range)}")
+        keyplan.validate_frame_range(self.frame_range)
 
 
 @dataclass
@@ -350,7 +351,8 @@ class _Job:
         if start == end:
             end = start + 1.0  # one key: a constant pose; sample a frame past it to have a range
         self.start, self.end = start, end
-        self.frames = keyplan.dense_frames(self.keyed, start, end)
+        self.frames = keyplan.dense_frames(self.keyed, start, end,
+                                           bake_step=options.step if options.method == "BAKE" else None)
         eased = _eased_segments(self.source.keys)
         if len(eased[0]):
             fine = keyplan.segment_frames(*eased)
@@ -395,7 +397,8 @@ class _Batch:
         self.measured = np.zeros(len(frames), dtype=bool)
         for b, job in enumerate(jobs):
             if options.method == "BAKE":
-                job.key_index = keyplan.indices_of(frames, keyplan.bake_frames(job.start, job.end, options.step))
+                job.key_index = keyplan.indices_of(frames, keyplan.bake_frames(job.start, job.end, options.step,
+                                                                              job.keyed))
             else:
                 job.key_index = keyplan.indices_of(frames, job.keyed)
                 if self.to_mode == "QUATERNION":
