@@ -207,7 +207,10 @@ def test_fix_removes_the_mocap_sign_flips_and_keeps_every_pose(tmp_path):
     report = json.loads(report_path.read_text())
     check_schema(report, {"object": str, "worst_deviation_deg": NUMBER}, ("targets", "worst_deviation_deg"))
     assert report["summary"]["problems_fixed"] == 16
-    assert report["summary"]["worst_deviation_deg"] < 1e-4
+    # every pose at a key kept; in between, the flipped intervals now take the short way (that is the
+    # fix), and the report says how far the motion moved there
+    assert max(target["worst_at_keys_deg"] for target in report["files"][0]["targets"]) < 1e-4
+    assert report["summary"]["worst_deviation_deg"] > 90.0
     again = run_module("analyze", fixed, "--strict", "--quiet", "--json", tmp_path / "again.json", cwd=tmp_path)
     assert json.loads((tmp_path / "again.json").read_text())["summary"]["quaternion_flips"] == 0
 
