@@ -9,8 +9,9 @@ changes nothing. For each target, over a frame range (each target's keyed range 
   ``gimbal_order``), each with its first and last frame, its worst frame and margin;
 - quaternion sign flips: consecutive keys with a negative dot product (Blender interpolates those the
   long way round);
-- Euler discontinuities: whole-turn wraps and branch flips between adjacent keys
-  (``rotmath.euler_discontinuities`` defines both);
+- Euler discontinuities: whole-turn wraps and branch flips between adjacent keys that are
+  implausible as motion (``rotmath.euler_discontinuities`` with the keys' frames defines both): a
+  wrap between keys a frame or two apart is one, a turn over many frames between two keys is not;
 - the ranking of the six Euler orders by their worst margin over the range.
 
 Keys are the keyed frames of any channel of the rotation; where channels are keyed on different
@@ -33,6 +34,8 @@ from .rotmath.diagnostics import _gimbal_analysis_of_euler
 
 DEFAULT_THRESHOLD_DEG = 10.0
 DEFAULT_GIMBAL_ORDER = "XYZ"
+# Frames between targets whose keys are judged as one Euler track (see _track_frames).
+_GAP_BETWEEN_TARGETS = 1.0e6
 
 
 @dataclass(frozen=True)
@@ -395,6 +398,21 @@ def _concatenated(parts, width):
     return stacked, starts, lengths
 
 
+def _track_frames(frames_of_members):
+    """The keyed frames of targets whose keys are concatenated into one track, strictly increasing.
+
+    Each target's frames are shifted past the previous target's by a gap so long that the step
+    across targets is a slow turn (never a discontinuity) and, to its neighbours, a hold: the
+    Euler test of plausible motion then judges each target's keys by its own.
+    """
+    shifted, end = [], 0.0
+    for frames in frames_of_members:
+        offset = end - float(frames[0]) + _GAP_BETWEEN_TARGETS if shifted else 0.0
+        shifted.append(frames + offset)
+        end = float(shifted[-1][-1])
+    return np.concatenate(shifted)
+
+
 def _find_everything(pending, options):
     """The maths of every target at once, batched by mode: one numpy pass per kind of finding.
 
@@ -470,7 +488,8 @@ def _find_everything(pending, options):
             for member, index in zip(owner.tolist(), later.tolist()):
                 pending[members[member]][0].quaternion_flips.append(QuaternionFlip(*frames_of_step(member, index)))
         else:
-            found = rotmath.euler_discontinuities(keys, mode)
+            found = rotmath.euler_discontinuities(keys, mode, _track_frames(
+                [_at_keys(pending[n][1], pending[n][3]) for n in members]))
             keep = ~np.isin(found.index, key_starts)
             owner = np.searchsorted(key_starts, found.index[keep], side="right") - 1
             for member, index, channel, jump, branch in zip(

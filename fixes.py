@@ -289,8 +289,10 @@ def _plan_euler_filter(target, result, frame_range) -> Optional[_Plan]:
     lead = max(first - 1, 0)
     frames = keyed[lead:last]
     euler = animio.evaluate_rotation(target, frames, order)
-    filtered = rotmath.euler_filtered(euler, order)
-    found = rotmath.euler_discontinuities(euler, order)
+    # With the keys' frames, only jumps implausible as motion are discontinuities: a turn over many
+    # frames between two keys is kept.
+    filtered = rotmath.euler_filtered(euler, order, frames)
+    found = rotmath.euler_discontinuities(euler, order, frames)
     if not np.any(filtered != euler):
         result.status, result.reason = "UNCHANGED", "no wraps or branch flips"
         return None
@@ -304,7 +306,7 @@ def _plan_euler_filter(target, result, frame_range) -> Optional[_Plan]:
     existing, added, changed_keys, added_keys = _channel_edits(
         keys, frames[in_range], filtered[in_range], whole[in_range], changed)
     steps = np.unique(found.index)
-    result.branch_flips_fixed = int(np.count_nonzero(rotmath.euler_branch_flips(euler, order)))
+    result.branch_flips_fixed = int(np.count_nonzero(rotmath.euler_branch_flips(euler, order, frames)))
     result.wraps_fixed = int(len(np.unique(found.index[~found.branch_flip])))
     result.problems_fixed = int(len(steps))
     result.keys_changed = changed_keys
@@ -385,8 +387,10 @@ def euler_filter(targets: Iterable, frame_range: Optional[tuple] = None,
     Works on the keyed frames of any channel (see the module docstring for channels keyed on
     different frames). The first key (or, with a range, the last key before it) is kept; from there
     each key takes the other Euler branch where the stored one is a branch flip
-    (``rotmath.euler_branch_flips``) and whole turns so that no channel jumps by more than 180
-    degrees. The pose at every key is unchanged.
+    (``rotmath.euler_branch_flips``) and whole turns where a channel wraps by more than 180
+    degrees. Only jumps that are implausible as motion count (``rotmath.euler_filtered`` with the
+    keys' frames): a wrap between keys a frame or two apart is removed, a turn over many frames
+    between two keys stays. The pose at every key is unchanged.
 
     Parameters
     ----------

@@ -27,6 +27,16 @@ Branch flip
     (180 degrees) than the stored branch's step. For smooth motion (a summed step under 90 degrees
     between samples) this flags exactly the samples that are on the wrong branch; a large step
     between sparse keys, where neither branch is clearly right, is never flagged.
+Discontinuity or deliberate turn (when the frames of the samples are given)
+    Without frames, samples are taken for a dense track (each step one sample): every wrap and
+    branch flip above counts. With the samples' frames, such a jump counts only where it is
+    implausible as motion: the stored step is faster than :data:`WRAP_MIN_SPEED_DEG` degrees per
+    frame, *and* the short way (for a wrap) or the other branch (for a flip) agrees better with the
+    angular velocity of the neighbouring intervals (their mean, per channel for a wrap, summed over
+    the channels for a flip; a neighbour counts the short way itself only if its own stored step is
+    that fast, and a missing neighbour is a hold, as Blender's constant extrapolation plays it).
+    So a wrap between frames of densely keyed motion is a discontinuity, while a turn of 360 degrees
+    over many frames between two keys is motion and stays.
 """
 
 from typing import NamedTuple
@@ -42,6 +52,12 @@ from .conversions import (
 #: How much smaller, in degrees, the summed channel step to the other Euler branch must be than the
 #: step to the stored branch for a sample to count as a branch flip (see the module docstring).
 BRANCH_FLIP_SAVING_DEG = 180.0
+
+#: With frames given, a jump (a channel's step beyond 180 degrees, or a branch flip's summed step) no
+#: faster than this many degrees per frame is a deliberate turn, never a discontinuity: a whole turn
+#: over 8 frames or more stays. 45 degrees a frame is a whole turn in 8 frames; a wrap between keys a
+#: frame or two apart (dense keys, bakes) is far faster.
+WRAP_MIN_SPEED_DEG = 45.0
 
 # Steps per block of euler_discontinuities: its (n, 3) temporaries then fit in a core's cache.
 _STEP_BLOCK = 8192
@@ -280,7 +296,119 @@ def _branch_flip_steps(previous, current, order, step=None):
     return flips
 
 
-def euler_branch_flips(euler, order):
+def _track_gaps(frames, euler):
+    """Frames between consecutive samples, shape (T - 1, ...) like ``euler.shape[:-1]``; None stays None.
+
+    `frames` has shape (T,) (shared by every track of a batch) or the track's (T, ...); it must be
+    finite and strictly increasing along the first axis.
+    """
+    if frames is None:
+        return None
+    frames = np.asarray(frames, dtype=np.float64)
+    lead = euler.shape[:-1]
+    if frames.ndim == 1 and len(lead) > 1:
+        frames = frames.reshape(frames.shape + (1,) * (len(lead) - 1))
+    try:
+        frames = np.broadcast_to(frames, lead)
+    except ValueError:
+        raise ValueError(f"frames of an Euler track of shape {euler.shape} must have shape ({lead[0]},) "
+                         f"or {lead}, got shape {np.shape(frames)}") from None
+    if not np.isfinite(frames).all():
+        raise ValueError("frames contain NaN or infinity")
+    gaps = np.diff(frames, axis=0)
+    if (gaps <= 0.0).any():
+        raise ValueError("frames must be strictly increasing along the track")
+    return gaps
+
+
+def _other_branch_unwrapped(euler, order):
+    """(a + pi, pi - b, c + pi) for first, middle, last angle, without wrapping: whole turns of a
+    track survive the change of branch (see :func:`rotmath.euler_other_branch`)."""
+    (i, j, k), _ = euler_axes(order)
+    other = np.empty_like(euler)
+    other[..., i] = euler[..., i] + np.pi
+    other[..., j] = np.pi - euler[..., j]
+    other[..., k] = euler[..., k] + np.pi
+    return other
+
+
+class _Steps(NamedTuple):
+    """What the plausibility test needs of steps between consecutive samples, shape (S, ...)."""
+
+    change: np.ndarray       # (S, ..., 3) stored change per channel
+    short: np.ndarray        # (S, ..., 3) the change moved by whole turns into [-pi, pi]
+    travel: np.ndarray       # (S, ...) summed |stored change| over the channels
+    other_branch: np.ndarray  # (S, ...) summed short-way step to the other branch of the later sample
+    gap: np.ndarray          # (S, ...) frames
+
+
+def _steps(previous, current, gap, order):
+    (i, j, k), _ = euler_axes(order)
+    change = current - previous
+    short = _wrap_angle(change)
+    size = np.abs(short)
+    other = 3.0 * np.pi - size[..., i] - size[..., k] - np.abs(_wrap_angle(previous[..., j] + current[..., j]))
+    return _Steps(change, short, np.abs(change).sum(axis=-1), other, gap)
+
+
+def _plausible_velocities(steps):
+    """Each step's velocity taken as motion: as stored where no faster than WRAP_MIN_SPEED_DEG a frame,
+    else the short way (the other branch if closer). Per channel (S, ..., 3), and summed (S, ...)."""
+    limit = np.radians(WRAP_MIN_SPEED_DEG) * steps.gap
+    per_channel = np.where(np.abs(steps.change) <= limit[..., None], steps.change, steps.short)
+    same_branch = np.abs(steps.short).sum(axis=-1)
+    summed = np.where(steps.travel <= limit, steps.travel, np.minimum(same_branch, steps.other_branch))
+    return per_channel / steps.gap[..., None], summed / steps.gap
+
+
+def _implausible_jumps(euler, gaps, order):
+    """Which steps would be discontinuities if they jump: (wraps (T - 1, ..., 3), flips (T - 1, ...)).
+
+    The test of the module docstring ("Discontinuity or deliberate turn") on every step of the
+    track as given. True only says the step is too fast to be motion and the other choice fits its
+    neighbours better; whether the step jumps at all is tested elsewhere.
+    """
+    steps = _steps(euler[:-1], euler[1:], gaps, order)
+    velocity, speed = _plausible_velocities(steps)
+    # The neighbours' mean; a missing neighbour is a hold (velocity 0).
+    mean_velocity = np.zeros_like(velocity)
+    mean_velocity[1:] += velocity[:-1]
+    mean_velocity[:-1] += velocity[1:]
+    mean_velocity *= 0.5
+    mean_speed = np.zeros_like(speed)
+    mean_speed[1:] += speed[:-1]
+    mean_speed[:-1] += speed[1:]
+    mean_speed *= 0.5
+    limit = np.radians(WRAP_MIN_SPEED_DEG) * steps.gap
+    gap = steps.gap[..., None]
+    wraps = (np.abs(steps.change) > limit[..., None]) & (
+        np.abs(steps.short / gap - mean_velocity) < np.abs(steps.change / gap - mean_velocity))
+    flips = (steps.travel > limit) & (
+        np.abs(steps.other_branch / steps.gap - mean_speed) < np.abs(steps.travel / steps.gap - mean_speed))
+    return wraps, flips
+
+
+def _continuity_plan(euler, gaps, order):
+    """What the filter does to a track with frames: (flips (T, ...), chosen (T, ..., 3), wrapping (T - 1, ..., 3)).
+
+    `flips` are the branch flips implausible as motion; `chosen` holds each sample on the branch the
+    flips lead to (unwrapped, so that whole turns of deliberate turns survive); `wrapping` the
+    channels whose step in `chosen` jumps by more than 180 degrees and is implausible as motion,
+    judged on `chosen`, where every neighbour is measured on the branch the filter gives it.
+    """
+    flips = np.zeros(euler.shape[:-1], dtype=bool)
+    flips[1:] = _branch_flip_steps(euler[:-1], euler[1:], order)
+    if flips.any():
+        flips[1:] &= _implausible_jumps(euler, gaps, order)[1]
+    on_other_branch = np.cumsum(flips, axis=0) % 2 == 1
+    chosen = np.where(on_other_branch[..., None], _other_branch_unwrapped(euler, order), euler)
+    wrapping = np.abs(np.diff(chosen, axis=0)) > np.pi
+    if wrapping.any():
+        wrapping &= _implausible_jumps(chosen, gaps, order)[0]
+    return flips, chosen, wrapping
+
+
+def euler_branch_flips(euler, order, frames=None):
     """Which Euler samples are branch flips relative to the sample before (see the module docstring).
 
     Parameters
@@ -289,26 +417,37 @@ def euler_branch_flips(euler, order):
         Radians in the x, y, z slots as stored (any branch, any number of turns).
     order : str
         One of Blender's six Euler orders.
+    frames : array_like, shape (T,) or (T, ...), optional
+        The samples' frames, strictly increasing. When given, a flip counts only where it is
+        implausible as motion (module docstring: "Discontinuity or deliberate turn").
 
     Returns
     -------
     ndarray of bool, shape (T, ...)
         True at sample t >= 1 when its other branch is closer to sample t - 1 by more than
-        :data:`BRANCH_FLIP_SAVING_DEG`; always False at t = 0.
+        :data:`BRANCH_FLIP_SAVING_DEG` (and, with frames, the flip is no plausible motion); always
+        False at t = 0.
     """
     check_order(order)
     euler = _as_euler_track(euler)
+    gaps = _track_gaps(frames, euler)
+    if gaps is not None:
+        return _continuity_plan(euler, gaps, order)[0]
     flips = np.zeros(euler.shape[:-1], dtype=bool)
     flips[1:] = _branch_flip_steps(euler[:-1], euler[1:], order)
     return flips
 
 
-def euler_wraps(euler):
+def euler_wraps(euler, frames=None):
     """Which channels change by more than 180 degrees from the sample before.
 
     Parameters
     ----------
     euler : array_like, shape (T, ..., 3)
+    frames : array_like, shape (T,) or (T, ...), optional
+        The samples' frames, strictly increasing. When given, a wrap counts only where it is
+        implausible as motion (module docstring: "Discontinuity or deliberate turn"); the test of
+        the neighbours' velocity does not depend on the Euler order.
 
     Returns
     -------
@@ -316,42 +455,57 @@ def euler_wraps(euler):
         False for every channel at t = 0.
     """
     euler = _as_euler_track(euler)
+    gaps = _track_gaps(frames, euler)
     wraps = np.zeros(euler.shape, dtype=bool)
     wraps[1:] = np.abs(np.diff(euler, axis=0)) > np.pi
+    if gaps is not None and wraps.any():
+        wraps[1:] &= _implausible_jumps(euler, gaps, "XYZ")[0]
     return wraps
 
 
-def euler_filtered(euler, order):
+def euler_filtered(euler, order, frames=None):
     """An Euler track without whole-turn wraps and branch flips: the same rotations, continuous.
 
     The first sample is kept as it is. Every branch flip (see the module docstring) toggles the
     branch used from that sample on, so the samples after a flip follow the sample before it; then
-    each channel moves from the sample before by the shortest way round (whole turns keep counting).
-    Samples that need neither change are returned bit for bit as given.
+    each channel that wraps moves from the sample before by the shortest way round (whole turns keep
+    counting). Samples that need neither change are returned bit for bit as given.
 
     Parameters
     ----------
     euler : array_like, shape (T, ..., 3)
         Radians in the x, y, z slots, time along the first axis.
     order : str
+    frames : array_like, shape (T,) or (T, ...), optional
+        The samples' frames, strictly increasing. Without them every jump is removed (a dense track);
+        with them only the jumps that are implausible as motion (module docstring: "Discontinuity or
+        deliberate turn"): a turn over many frames between two keys stays.
 
     Returns
     -------
     ndarray, shape (T, ..., 3)
-        Every channel of consecutive samples within 180 degrees, and no branch flip left.
+        No wrap and no branch flip left that the same test would report; without frames, every
+        channel of consecutive samples within 180 degrees.
     """
     check_order(order)
     euler = _as_euler_track(euler)
-    flips = euler_branch_flips(euler, order)
-    on_other_branch = np.cumsum(flips, axis=0) % 2 == 1
-    chosen = np.where(on_other_branch[..., None], euler_other_branch(euler, order), euler)
-    # Whole turns to add to each sample so that every step is the shortest way round.
+    gaps = _track_gaps(frames, euler)
+    if gaps is None:
+        flips = euler_branch_flips(euler, order)
+        on_other_branch = np.cumsum(flips, axis=0) % 2 == 1
+        chosen = np.where(on_other_branch[..., None], euler_other_branch(euler, order), euler)
+        # Whole turns to add to each sample so that every step is the shortest way round.
+        turns = np.zeros(euler.shape)
+        turns[1:] = -np.cumsum(np.round(np.diff(chosen, axis=0) / (2.0 * np.pi)), axis=0)
+        return np.where(turns != 0.0, chosen + 2.0 * np.pi * turns, chosen)
+    flips, chosen, wrapping = _continuity_plan(euler, gaps, order)
+    corrected = wrapping | flips[1:, ..., None]  # a flip's step takes the short way on every channel
     turns = np.zeros(euler.shape)
-    turns[1:] = -np.cumsum(np.round(np.diff(chosen, axis=0) / (2.0 * np.pi)), axis=0)
+    turns[1:] = -np.cumsum(np.where(corrected, np.round(np.diff(chosen, axis=0) / (2.0 * np.pi)), 0.0), axis=0)
     return np.where(turns != 0.0, chosen + 2.0 * np.pi * turns, chosen)
 
 
-def euler_discontinuities(euler, order):
+def euler_discontinuities(euler, order, frames=None):
     """Whole-turn wraps and branch flips between consecutive samples of one Euler track.
 
     A channel is reported at sample t when the continuous choice for sample t (the other branch if
@@ -365,6 +519,10 @@ def euler_discontinuities(euler, order):
     euler : array_like, shape (T, 3)
         Radians, time along the first axis (for example the keys of a rotation).
     order : str
+    frames : array_like, shape (T,), optional
+        The samples' frames, strictly increasing. When given, only jumps that are implausible as
+        motion count (module docstring: "Discontinuity or deliberate turn"): a turn over many frames
+        between two keys is no discontinuity.
 
     Returns
     -------
@@ -374,6 +532,7 @@ def euler_discontinuities(euler, order):
     euler = _as_euler_track(euler)
     if euler.ndim != 2:
         raise ValueError(f"Euler angles of one track must have shape (T, 3), got shape {euler.shape}")
+    gaps = _track_gaps(frames, euler)
     previous, current = euler[:-1], euler[1:]
     # Steps are screened in blocks: the temporaries stay in cache. Only the few suspect steps (a
     # wrap or a branch flip) are kept, and worked out in full below.
@@ -393,6 +552,12 @@ def euler_discontinuities(euler, order):
     suspects = np.concatenate(suspect_parts) if suspect_parts else np.zeros(0, dtype=np.int64)
     flip = np.concatenate(flip_parts) if flip_parts else np.zeros(0, dtype=bool)
     wrapped_suspects = np.concatenate(wrapped_parts) if wrapped_parts else np.zeros((0, 3), dtype=bool)
+    if gaps is not None and suspects.size:
+        # Plausibility as motion needs the neighbours on the branches the filter gives them: the
+        # filter's plan of the whole track, worked out only when there is a suspect at all.
+        flips, _, wrapping = _continuity_plan(euler, gaps, order)
+        flip = flips[1:][suspects]
+        wrapped_suspects = wrapped_suspects & wrapping[suspects]
     before, after = previous[suspects], current[suspects]
     candidate = np.where(flip[:, None], euler_other_branch(after, order), after)
     continuous = before + _wrap_angle(candidate - before)

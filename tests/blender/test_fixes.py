@@ -160,6 +160,45 @@ def test_bad_targets_are_skipped_before_anything_is_written():
         np.testing.assert_array_equal(keys_of(t).channels[0].co, before[t.bone_name])
 
 
+# --- deliberate turns stay, wraps between frames of dense keys go ----------------------------------
+
+def test_a_360_degree_turn_between_two_keys_100_frames_apart_is_kept_by_the_filter_and_not_reported():
+    obj = rigs.new_empty("Turn")
+    rigs.key_rotation(obj, "XYZ", [1, 101], np.radians([[0.0, 0.0, 0.0], [0.0, 0.0, 360.0]]))
+    frames = np.concatenate([np.arange(1.0, 102.0), np.arange(1.0, 101.0) + 0.37])  # frames and in-betweens
+    before = rigs.evaluated_rotations([obj], frames)
+    target = animio.RotationTarget(obj)
+
+    assert analyze([target]).results[0].euler_discontinuities == []
+    report = fixes.euler_filter([target])
+
+    assert report.fixed == [] and report.unchanged[0].reason == "no wraps or branch flips"
+    assert pose_change([obj], frames, before).max() < POSE_TOLERANCE_DEG  # in-betweens too
+    bpy.context.scene.frame_set(51)
+    assert np.degrees(obj.rotation_euler.z) == pytest.approx(180.0, abs=1e-3)  # halfway round, still turning
+    assert keys_of(target).channels[2].co[:, 1].tolist() == pytest.approx([0.0, 2 * np.pi])
+
+
+def test_a_wrap_between_consecutive_frames_of_dense_keys_is_still_fixed_and_every_key_keeps_its_pose():
+    obj = rigs.new_empty("Dense")
+    degrees = np.linspace(150.0, 210.0, 31)  # 2 degrees a frame, wrapped into [-180, 180] from frame 17
+    euler = np.zeros((31, 3))
+    euler[:, 0] = np.radians(np.where(degrees > 180.0, degrees - 360.0, degrees))
+    euler[:, 1] = np.radians(np.linspace(0.0, 20.0, 31))
+    frames = np.arange(1.0, 32.0)
+    rigs.key_rotation(obj, "YZX", frames, euler)
+    before = rigs.evaluated_rotations([obj], frames)
+    target = animio.RotationTarget(obj)
+    assert [d.frame for d in analyze([target]).results[0].euler_discontinuities] == [17.0]
+
+    report = fixes.euler_filter([target])
+
+    assert report.fixed[0].wraps_fixed == 1 and report.fixed[0].branch_flips_fixed == 0
+    assert pose_change([obj], frames, before).max() < POSE_TOLERANCE_DEG
+    np.testing.assert_allclose(np.degrees(keys_of(target).channels[0].co[:, 1]), degrees, atol=1e-4)
+    assert analyze([target]).results[0].euler_discontinuities == []
+
+
 # --- Blender's own Euler filter, headless --------------------------------------------------------
 
 def blender_euler_filter(obj):

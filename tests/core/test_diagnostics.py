@@ -127,6 +127,113 @@ def test_branch_flips_follow_their_definition_and_the_filter_leaves_none(order, 
     np.testing.assert_array_equal(filtered[0], euler[0])
 
 
+# --- a jump with the keys' frames: discontinuity or deliberate turn --------------------------------
+
+def test_a_whole_turn_between_two_keys_100_frames_apart_is_motion_and_stays():
+    turn = np.radians([[0.0, 0.0, 0.0], [0.0, 0.0, 360.0]])
+    frames = [1.0, 101.0]
+    assert rotmath.euler_discontinuities(turn, "XYZ", frames).index.size == 0
+    assert not rotmath.euler_wraps(turn, frames).any()
+    np.testing.assert_array_equal(rotmath.euler_filtered(turn, "XYZ", frames), turn)  # 360 degrees of travel kept
+    # Without frames the two samples are taken for a dense track: there the jump is a wrap.
+    assert rotmath.euler_discontinuities(turn, "XYZ").index.tolist() == [1]
+
+
+def test_a_turn_between_holds_over_many_frames_stays_and_one_between_frames_does_not():
+    held_turn = np.radians([[0, 0, 0], [0, 0, 0], [0, 0, 360], [0, 0, 360]])
+    assert rotmath.euler_discontinuities(held_turn, "ZXY", [1, 11, 21, 31]).index.size == 0
+    # The same values one frame apart: 360 degrees in a frame is a wrap (a bake flickering at 180).
+    found = rotmath.euler_discontinuities(held_turn, "ZXY", [1, 2, 3, 4])
+    assert (found.index.tolist(), found.channel.tolist()) == ([2], [2])
+    np.testing.assert_allclose(rotmath.euler_filtered(held_turn, "ZXY", [1, 2, 3, 4]), 0.0, atol=1e-12)
+    # The floor between the two: a whole turn is motion from 360 / WRAP_MIN_SPEED_DEG frames on.
+    frames_for_a_turn = 360.0 / rotmath.WRAP_MIN_SPEED_DEG
+    assert rotmath.euler_wraps(held_turn, [1, 2, 2 + frames_for_a_turn, 3 + frames_for_a_turn]).sum() == 0
+    assert rotmath.euler_wraps(held_turn, [1, 2, 1.9 + frames_for_a_turn, 3 + frames_for_a_turn]).sum() == 1
+
+
+@pytest.mark.parametrize("key_spacing", [1.0, 0.25, 2.0])
+def test_a_wrap_between_frames_of_dense_keys_is_still_found_and_fixed(key_spacing):
+    degrees = np.linspace(150.0, 210.0, 31)  # 2 degrees a key, wrapped into [-180, 180] at key 16
+    wrapped = np.where(degrees > 180.0, degrees - 360.0, degrees)
+    track = np.zeros((31, 3))
+    track[:, 0] = np.radians(wrapped)
+    frames = 1.0 + key_spacing * np.arange(31)
+    found = rotmath.euler_discontinuities(track, "XYZ", frames)
+    assert (found.index.tolist(), found.channel.tolist()) == ([16], [0])
+    assert found.jump_deg[0] == pytest.approx(-358.0)
+    np.testing.assert_allclose(np.degrees(rotmath.euler_filtered(track, "XYZ", frames)[:, 0]), degrees, atol=1e-9)
+
+
+def test_a_fast_spin_keeps_its_steps_beyond_180_degrees_where_they_agree_with_its_neighbours():
+    # 100 degrees a frame, and one frame of 200: the short way (-160) would turn the spin round.
+    z = np.cumsum([0.0, 100, 100, 100, 200, 100, 100])
+    track = np.radians(np.stack([np.zeros(7), np.zeros(7), z], axis=1))
+    frames = np.arange(7.0)
+    assert rotmath.euler_discontinuities(track, "XYZ", frames).index.size == 0
+    np.testing.assert_array_equal(rotmath.euler_filtered(track, "XYZ", frames), track)
+
+
+def test_a_single_key_off_by_a_whole_turn_in_dense_keys_is_put_back():
+    track = np.zeros((9, 3))
+    track[:, 1] = np.radians(np.linspace(0.0, 16.0, 9))
+    spiked = track.copy()
+    spiked[4, 1] += TURN
+    frames = np.arange(9.0)
+    assert rotmath.euler_discontinuities(spiked, "YXZ", frames).index.tolist() == [4, 5]
+    np.testing.assert_allclose(rotmath.euler_filtered(spiked, "YXZ", frames), track, atol=1e-12)
+
+
+@pytest.mark.parametrize("order", EULER_ORDERS)
+def test_injected_wraps_and_branch_flips_of_a_track_keyed_every_frame_are_found_with_its_frames(order):
+    track = _smooth_track(order, 400, seed=EULER_ORDERS.index(order))
+    (first, middle, last), _ = rotmath.euler_axes(order)
+    broken = _inject(track, order, [(40, first, 1), (90, middle, -1), (150, last, 2), (151, first, -3)],
+                     [(220, 260), (300, 400)])
+    frames = 1.0 + np.arange(400)
+    with_frames, without = (rotmath.euler_discontinuities(broken, order, f) for f in (frames, None))
+    for part in range(4):
+        np.testing.assert_array_equal(with_frames[part], without[part])
+    np.testing.assert_allclose(rotmath.euler_filtered(broken, order, frames), track, atol=1e-9)
+    np.testing.assert_array_equal(rotmath.euler_branch_flips(broken, order, frames),
+                                  rotmath.euler_branch_flips(broken, order))
+
+
+def test_a_branch_flip_between_sparse_keys_is_motion_and_one_between_frames_is_not():
+    near = np.radians([10.0, 30.0, -5.0])
+    flipped = np.stack([np.zeros(3), rotmath.euler_other_branch(near, "XYZ")])
+    assert rotmath.euler_branch_flips(flipped, "XYZ", [1.0, 2.0]).tolist() == [False, True]
+    assert rotmath.euler_branch_flips(flipped, "XYZ", [1.0, 101.0]).tolist() == [False, False]
+    np.testing.assert_array_equal(rotmath.euler_filtered(flipped, "XYZ", [1.0, 101.0]), flipped)
+    _same_rotations(rotmath.euler_filtered(flipped, "XYZ", [1.0, 2.0]), flipped, "XYZ")
+
+
+def test_frames_may_be_shared_by_a_batch_of_tracks():
+    turn = np.radians([[0.0, 0.0, 0.0], [0.0, 0.0, 360.0]])
+    batch = np.stack([turn, turn[:, ::-1]], axis=1)  # (2 samples, 2 tracks, 3)
+    assert not rotmath.euler_wraps(batch, [1.0, 101.0]).any()
+    assert rotmath.euler_wraps(batch, [[1.0, 1.0], [101.0, 2.0]])[1].tolist() == [[False] * 3, [True, False, False]]
+    np.testing.assert_array_equal(rotmath.euler_filtered(batch, "XYZ", [1.0, 101.0]), batch)
+
+
+@settings(max_examples=80, deadline=None)
+@given(order=orders, seed=st.integers(0, 2**32 - 1), count=st.integers(2, 60), step_deg=st.floats(1.0, 150.0),
+       spacing=st.sampled_from([0.25, 1.0, 3.0, 20.0]))
+def test_with_frames_the_filter_keeps_every_rotation_and_leaves_nothing_the_test_would_report(
+        order, seed, count, step_deg, spacing):
+    # Principal values and random extra turns, keys a quarter frame to 20 frames apart.
+    rng = np.random.default_rng(seed)
+    euler = np.cumsum(rng.normal(scale=np.radians(step_deg), size=(count, 3)), axis=0)
+    euler = rotmath.quaternion_to_euler(rotmath.euler_to_quaternion(euler, order), order)
+    euler += TURN * rng.integers(-2, 3, size=euler.shape)
+    frames = np.cumsum(rng.uniform(0.5, 1.5, size=count) * spacing)
+    filtered = rotmath.euler_filtered(euler, order, frames)
+    _same_rotations(filtered, euler, order, atol=1e-8)
+    np.testing.assert_array_equal(filtered[0], euler[0])
+    assert rotmath.euler_discontinuities(filtered, order, frames).index.size == 0
+    assert not rotmath.euler_branch_flips(filtered, order, frames).any()
+
+
 def test_quaternion_sign_flips_are_found_where_injected_and_negating_fixes_them():
     rng = np.random.default_rng(3)
     euler = np.cumsum(rng.normal(scale=0.05, size=(500, 3)), axis=0)
@@ -271,6 +378,9 @@ def test_ties_go_to_more_margin_then_fewer_frames_then_the_first_order():
     (lambda: rotmath.euler_discontinuities(np.zeros((3, 3)), "XYY"), "unknown Euler order"),
     (lambda: rotmath.euler_filtered(np.zeros(3), "XYZ"), "shape"),
     (lambda: rotmath.euler_branch_flips([[0, 0, np.inf], [0, 0, 0]], "XYZ"), "NaN or infinity"),
+    (lambda: rotmath.euler_filtered(np.zeros((3, 3)), "XYZ", frames=[1, 2]), "frames of an Euler track"),
+    (lambda: rotmath.euler_discontinuities(np.zeros((3, 3)), "XYZ", frames=[1, 3, 3]), "strictly increasing"),
+    (lambda: rotmath.euler_wraps(np.zeros((2, 3)), frames=[1, np.nan]), "frames contain NaN"),
     (lambda: rotmath.gimbal_margins_by_order(np.zeros((2, 4))), "zero quaternion"),
     (lambda: rotmath.rank_euler_orders(np.zeros((0, 4)), 10), "N >= 1"),
     (lambda: rotmath.gimbal_analysis(np.ones((3, 4)), 10, [0], ["XYZ", "XYZ"]), "region orders"),
