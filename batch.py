@@ -60,7 +60,8 @@ def build_parser():
     analyze.add_argument("--order", choices=EULER_ORDERS, default="XYZ",
                          help="Euler order in which quaternion and axis-angle targets are judged (default XYZ)")
     analyze.add_argument("--strict", action="store_true", help="exit 1 when anything is found (a lint for CI)")
-    analyze.add_argument("--all-actions", action="store_true", help="also analyze actions in NLA tracks")
+    analyze.add_argument("--all-actions", action="store_true",
+                         help="also analyze actions in NLA tracks and unused takes (an FBX file's other takes)")
     common(analyze)
 
     convert = commands.add_parser("convert", help="change the rotation mode keeping the motion")
@@ -305,7 +306,8 @@ def _run_convert(args):
 
 
 def _analysis_passes(targets, all_actions):
-    """(action name, targets) to analyse: the active actions, then with --all-actions each NLA action."""
+    """(action name, targets) to analyse: the active actions, then with --all-actions each other take
+    (NLA strip actions, and unused actions such as an FBX file's other takes)."""
     from . import animio
 
     yield None, targets
@@ -316,8 +318,10 @@ def _analysis_passes(targets, all_actions):
         owners.setdefault(target.owner.name, target.owner)
     import bpy
     for obj in bpy.data.objects:
-        for action, slot in animio.action_compat.nla_actions(obj):
-            if action == animio.action_compat.action_of(obj):
+        paths = [target.data_path(prop) for target in animio.object_and_bone_targets(obj)
+                 for prop in animio.ROTATION_PROPERTIES]
+        for action, slot, kind in animio.action_compat.takes_of(obj, paths):
+            if kind == animio.action_compat.TAKE_ACTIVE:
                 continue
             with animio.action_compat.action_assigned(obj, action, slot):
                 yield action.name, list(animio.targets_with_rotation_animation([obj]))

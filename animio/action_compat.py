@@ -25,7 +25,8 @@ Rules this module follows, because the API punishes the other way:
 from __future__ import annotations
 
 import contextlib
-from typing import Optional
+import re
+from typing import NamedTuple, Optional
 
 import bpy
 
@@ -49,6 +50,11 @@ __all__ = [
     "action_assigned",
     "nla_animated_paths",
     "nla_actions_animating",
+    "TAKE_ACTIVE",
+    "TAKE_NLA",
+    "TAKE_UNUSED",
+    "Take",
+    "takes_of",
 ]
 
 
@@ -291,3 +297,162 @@ def nla_animated_paths(id_data: bpy.types.ID) -> dict:
         for fcurve in (container.fcurves if container is not None else ()):
             paths.setdefault(fcurve.data_path, set()).add(action.name)
     return paths
+
+
+# --- every take of an ID: the active action, its NLA strips' actions, unused actions naming it ------
+
+TAKE_ACTIVE, TAKE_NLA, TAKE_UNUSED = "ACTIVE", "NLA", "UNUSED"
+
+# The bpy.data collection of each ID type whose slots may name another ID (see _id_named).
+_COLLECTION_OF_ID_TYPE = {
+    "OBJECT": "objects", "ARMATURE": "armatures", "MESH": "meshes", "KEY": "shape_keys",
+    "MATERIAL": "materials", "CAMERA": "cameras", "LIGHT": "lights", "WORLD": "worlds",
+    "SCENE": "scenes", "NODETREE": "node_groups",
+}
+
+
+class Take(NamedTuple):
+    """One action that an ID plays or was made for (an FBX or glTF take, for example).
+
+    Attributes
+    ----------
+    action : bpy.types.Action
+    slot : bpy.types.ActionSlot or None
+        The slot the ID plays (ACTIVE, NLA) or would play (UNUSED); None before 4.4.
+    kind : str
+        TAKE_ACTIVE (the ID's active action), TAKE_NLA (an action of one of its NLA strips) or
+        TAKE_UNUSED (an action nothing uses, a fake user aside, whose slot or curves name the ID).
+    """
+
+    action: object
+    slot: object
+    kind: str
+
+
+def _animates_any(container, wanted) -> bool:
+    return container is not None and any(fcurve.data_path in wanted for fcurve in container.fcurves)
+
+
+def _is_unused(action) -> bool:
+    """Nothing uses the action (no ID assigns it, no NLA strip plays it); a fake user does not count."""
+    return action.users - int(action.use_fake_user) == 0
+
+
+def _slot_name(slot) -> str:
+    name = getattr(slot, "name_display", None)
+    return name if name is not None else slot.identifier[2:]  # the identifier is a 2-letter type + name
+
+
+def _id_named(name, id_data):
+    """'SELF' when `name` is the ID's name, 'OTHER' when it is another existing ID's of its type, else None."""
+    if name == id_data.name:
+        return "SELF"
+    collection = getattr(bpy.data, _COLLECTION_OF_ID_TYPE.get(id_data.id_type, ""), None)
+    if collection is not None and collection.get(name) is not None:
+        return "OTHER"
+    return None
+
+
+# Action names that name the ID they were made for: the FBX importer's "<ID>|<take>", and Blender's
+# own "<ID>Action" (with a ".001" suffix when the name was taken).
+_ACTION_NAMED_FOR = re.compile(r"(?P<fbx>.+?)\|.*|(?P<blender>.+?)Action(\.\d{3})?")
+
+
+def _action_names(action, id_data):
+    """'SELF', 'OTHER' or None: which ID the action's name says it was made for (see _ACTION_NAMED_FOR)."""
+    match = _ACTION_NAMED_FOR.fullmatch(action.name)
+    if match is None:
+        return None
+    return _id_named(match.group("fbx") or match.group("blender"), id_data)
+
+
+def _unused_take_slot(action, id_data, wanted):
+    """The slot of an unused slotted action that the ID would play, or None.
+
+    A slot qualifies when it is for the ID's type (or not yet for any type), its channelbag has
+    curves on the wanted paths, and it does not name another existing ID. The slot naming the ID
+    comes first; then a generic one (the FBX importer's "Slot", or one named after an ID that is
+    gone), in the action's slot order, unless the action's name says it was made for another ID.
+    """
+    generic = None
+    for slot in action.slots:
+        if slot.target_id_type not in (id_data.id_type, "UNSPECIFIED"):
+            continue
+        owner = _id_named(_slot_name(slot), id_data)
+        if owner == "OTHER" or not _animates_any(_channelbag_for_slot(action, slot), wanted):
+            continue
+        if owner == "SELF":
+            return slot
+        if generic is None:
+            generic = slot
+    if generic is not None and _action_names(action, id_data) == "OTHER":
+        return None
+    return generic
+
+
+def _unused_take_fits(action, id_data, wanted) -> bool:
+    """Before 4.4: the action's curves are on the wanted paths, it is for the ID's type (or for no
+    type yet: the FBX importer leaves id_root unset on the takes it does not assign), and its name
+    does not say it was made for another ID."""
+    named = _action_names(action, id_data)
+    if named == "OTHER" or not _animates_any(action, wanted):
+        return False
+    # An action named for the ID is the ID's whatever its id_root; only the others have it read (an
+    # unset id_root warns on stderr when read).
+    return named == "SELF" or action.id_root in ("", id_data.id_type)
+
+
+def takes_of(id_data: bpy.types.ID, data_paths) -> list:
+    """Every take of the ID that has curves on any of `data_paths`, as Take records in a stable order.
+
+    First the active action (TAKE_ACTIVE), then the actions of its NLA strips in track and strip
+    order (TAKE_NLA; an action and slot that is also the active one is listed once, as active), then
+    the unused actions (TAKE_UNUSED), by name: actions nothing uses (a fake user aside, as importers
+    leave the takes they do not assign) that name the ID. On 4.4+ such an action names the ID by a
+    slot for the ID's type, with curves on the paths, whose name is the ID's (preferred), or by a
+    generic slot (the FBX importer names them "Slot") that no other existing ID is named after.
+    Before 4.4 it names the ID by its curves on the paths and an id_root of the ID's type (or unset).
+    A generic slot or a 4.2 action whose name says it was made for another existing ID (the FBX
+    importer's "<object>|<take>", Blender's "<object>Action") is not the ID's; one whose name names
+    no ID is listed for every ID with those paths, as nothing tells them apart.
+
+    To read or edit an UNUSED take, assign it for a while: ``action_assigned(id_data, take.action,
+    take.slot)`` (pass the slot: on 4.4+ it is the one this function chose).
+
+    Parameters
+    ----------
+    id_data : bpy.types.ID
+        An object, for example; for a pose bone pass its armature object and the bone's paths.
+    data_paths : iterable of str
+        F-curve data paths, e.g. ``["rotation_euler", 'pose.bones["Arm"].rotation_quaternion']``.
+
+    Returns
+    -------
+    list of Take
+    """
+    wanted = set(data_paths)
+    takes, seen = [], set()
+    active = action_of(id_data)
+    if active is not None:
+        slot = getattr(id_data.animation_data, "action_slot", None)
+        if _animates_any(channel_container(id_data), wanted):
+            takes.append(Take(active, slot, TAKE_ACTIVE))
+        seen.add((active.name_full, getattr(slot, "identifier", None)))
+    for action, slot in nla_actions(id_data):
+        key = (action.name_full, getattr(slot, "identifier", None))
+        if key in seen:
+            continue
+        seen.add(key)
+        container = _channelbag_for_slot(action, slot) if uses_slotted_actions(action) else action
+        if _animates_any(container, wanted):
+            takes.append(Take(action, slot, TAKE_NLA))
+    for action in sorted(bpy.data.actions, key=lambda a: a.name_full):
+        if not _is_unused(action):
+            continue
+        if uses_slotted_actions(action):
+            slot = _unused_take_slot(action, id_data, wanted)
+            if slot is not None:
+                takes.append(Take(action, slot, TAKE_UNUSED))
+        elif _unused_take_fits(action, id_data, wanted):
+            takes.append(Take(action, None, TAKE_UNUSED))
+    return takes
