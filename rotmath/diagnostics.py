@@ -408,6 +408,22 @@ def _continuity_plan(euler, gaps, order):
     return flips, chosen, wrapping
 
 
+def _plan_around(euler, frames, order, steps):
+    """The filter's plan (``_continuity_plan``) at some steps of one track: (flips (S,), wrapping (S, 3)).
+
+    Each step is judged in a window of six samples, from two before the step to three after it: the
+    flips of the step and of its neighbours (each judged against its own neighbours) set the
+    branches of the four samples that the wrap test of the step looks at, and the plan does not
+    change when every sample of a window changes branch. A window running past an end of the track
+    repeats the end sample: a hold, as a missing neighbour is taken to be.
+    """
+    index = np.clip(steps[None, :] + np.arange(-2, 4)[:, None], 0, euler.shape[0] - 1)  # (6, S)
+    gaps = np.diff(frames[index], axis=0)
+    gaps[gaps == 0.0] = 1.0  # a repeated end sample: a step of zero change, any gap
+    flips, _, wrapping = _continuity_plan(euler[index], gaps, order)
+    return flips[3], wrapping[2]
+
+
 def euler_branch_flips(euler, order, frames=None):
     """Which Euler samples are branch flips relative to the sample before (see the module docstring).
 
@@ -553,11 +569,8 @@ def euler_discontinuities(euler, order, frames=None):
     flip = np.concatenate(flip_parts) if flip_parts else np.zeros(0, dtype=bool)
     wrapped_suspects = np.concatenate(wrapped_parts) if wrapped_parts else np.zeros((0, 3), dtype=bool)
     if gaps is not None and suspects.size:
-        # Plausibility as motion needs the neighbours on the branches the filter gives them: the
-        # filter's plan of the whole track, worked out only when there is a suspect at all.
-        flips, _, wrapping = _continuity_plan(euler, gaps, order)
-        flip = flips[1:][suspects]
-        wrapped_suspects = wrapped_suspects & wrapping[suspects]
+        flip, wrapping = _plan_around(euler, np.asarray(frames, dtype=np.float64), order, suspects)
+        wrapped_suspects = wrapped_suspects & wrapping
     before, after = previous[suspects], current[suspects]
     candidate = np.where(flip[:, None], euler_other_branch(after, order), after)
     continuous = before + _wrap_angle(candidate - before)

@@ -234,6 +234,29 @@ def test_with_frames_the_filter_keeps_every_rotation_and_leaves_nothing_the_test
     assert not rotmath.euler_branch_flips(filtered, order, frames).any()
 
 
+@settings(max_examples=80, deadline=None)
+@given(order=orders, seed=st.integers(0, 2**32 - 1), count=st.integers(2, 60), step_deg=st.floats(1.0, 150.0),
+       spacing=st.sampled_from([0.25, 1.0, 3.0, 20.0]))
+def test_with_frames_the_discontinuities_reported_are_exactly_what_the_filter_changes(
+        order, seed, count, step_deg, spacing):
+    rng = np.random.default_rng(seed)
+    euler = np.cumsum(rng.normal(scale=np.radians(step_deg), size=(count, 3)), axis=0)
+    euler = rotmath.quaternion_to_euler(rotmath.euler_to_quaternion(euler, order), order)
+    euler += TURN * rng.integers(-2, 3, size=euler.shape)
+    frames = np.cumsum(rng.uniform(0.5, 1.5, size=count) * spacing)
+    found = rotmath.euler_discontinuities(euler, order, frames)
+    flips = rotmath.euler_branch_flips(euler, order, frames)
+    assert sorted(set(found.index[found.branch_flip].tolist())) == np.flatnonzero(flips).tolist()
+    # Away from flips, the filter moves a step by whole turns exactly on the channels reported as wraps
+    # (a change of branch before the step keeps the size of its steps).
+    filtered = rotmath.euler_filtered(euler, order, frames)
+    turned = np.abs(np.abs(np.diff(filtered, axis=0)) - np.abs(np.diff(euler, axis=0))) > 1e-6
+    turned[flips[1:]] = False
+    wraps = ~found.branch_flip
+    assert sorted(zip((found.index[wraps] - 1).tolist(), found.channel[wraps].tolist())) == \
+        sorted(zip(*(part.tolist() for part in np.nonzero(turned))))
+
+
 def test_quaternion_sign_flips_are_found_where_injected_and_negating_fixes_them():
     rng = np.random.default_rng(3)
     euler = np.cumsum(rng.normal(scale=0.05, size=(500, 3)), axis=0)
