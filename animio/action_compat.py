@@ -243,7 +243,9 @@ def nla_actions(id_data: bpy.types.ID) -> list:
 def action_assigned(id_data: bpy.types.ID, action: bpy.types.Action, slot=None):
     """Make `action` (and on 4.4+ its `slot`) the ID's active action for a while, then put back what was.
 
-    Used to read actions that sit in NLA tracks with the functions that read the active action.
+    Used to read actions that sit in NLA tracks, and unused takes (``takes_of``), with the functions
+    that read the active action. Without `slot` (4.4+) the slot naming the ID is taken if there is
+    one, else the slot Blender assigns, else the first suitable one; pass a take's slot to be sure.
     Raises NotEditableError when the ID cannot take another action (linked from a library).
     """
     if getattr(id_data, "library", None) is not None:
@@ -253,8 +255,12 @@ def action_assigned(id_data: bpy.types.ID, action: bpy.types.Action, slot=None):
     previous_slot = getattr(animation_data, "action_slot", None)
     animation_data.action = action
     if uses_slotted_actions(action):
-        if slot is None and len(animation_data.action_suitable_slots):
-            slot = animation_data.action_suitable_slots[0]
+        if slot is None:
+            # The slot naming the ID (an unused take's, see takes_of), else the one Blender picked on
+            # assignment, else the first suitable one.
+            suitable = list(animation_data.action_suitable_slots)
+            slot = next((s for s in suitable if _slot_name(s) == id_data.name), None) or \
+                animation_data.action_slot or (suitable[0] if suitable else None)
         animation_data.action_slot = slot
     try:
         yield

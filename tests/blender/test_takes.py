@@ -140,6 +140,32 @@ def test_an_unused_action_named_for_nobody_is_told_apart_by_its_slot_and_before_
         assert takes_of_target == takes_of_other == [spare, for_other]
 
 
+def test_an_unused_action_with_a_slot_for_each_of_two_objects_is_a_take_of_each_with_its_own_slot():
+    target, other = new_empty("Target"), new_empty("Other")
+    shared = keyed_action(target, "Shared", 40.0)
+    if not action_compat.uses_slotted_actions(shared):
+        pytest.skip("before 4.4 an action has no slots")
+    other.animation_data_create()
+    other.animation_data.action = shared
+    action_compat.ensure_channel_container(other)  # a slot of its own
+    for frame, z_deg in ((1, 0.0), (11, 70.0)):
+        other.rotation_euler = (0.0, 0.0, np.radians(z_deg))
+        other.keyframe_insert("rotation_euler", frame=frame)
+    unassigned(other, shared)
+    target.animation_data.action = None
+    assert shared.users == 1
+
+    take_of_target, = action_compat.takes_of(target, ROTATION)
+    take_of_other, = action_compat.takes_of(other, ROTATION)
+
+    assert (take_of_target.slot.identifier, take_of_other.slot.identifier) == ("OBTarget", "OBOther")
+    assert last_z_deg(target, take_of_target) == pytest.approx(40.0, abs=1e-3)
+    assert last_z_deg(other, take_of_other) == pytest.approx(70.0, abs=1e-3)
+    # Without a slot, action_assigned takes the one naming the ID.
+    assert last_z_deg(other, take_of_other._replace(slot=None)) == pytest.approx(70.0, abs=1e-3)
+    assert target.animation_data.action is None and shared.users == 1
+
+
 def test_analyze_all_actions_sees_every_take_of_an_fbx_file(tmp_path):
     path = tmp_path / "three_takes.fbx"
     export_three_takes(path)
