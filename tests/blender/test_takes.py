@@ -12,7 +12,7 @@ import bpy
 import numpy as np
 import pytest
 
-from rotation_doctor import animio
+from rotation_doctor import animio, rotmath
 from rotation_doctor.animio import action_compat
 from rotation_doctor.animio.action_compat import TAKE_ACTIVE, TAKE_NLA, TAKE_UNUSED
 from test_batch import run_module
@@ -98,6 +98,51 @@ def test_an_fbx_file_with_three_takes_imports_as_three_actions_and_all_are_takes
     assert dancer.animation_data.action == takes[0].action  # put back after each read
     assert [a.users - a.use_fake_user for a in made].count(0) == 2
     assert action_compat.takes_of(dancer, ROTATION) == takes  # a stable order
+
+
+def test_the_takes_of_an_armature_from_fbx_are_found_by_its_bones_paths(tmp_path):
+    armature = bpy.data.armatures.new("Rig")
+    rig = bpy.data.objects.new("Rig", armature)
+    bpy.context.scene.collection.objects.link(rig)
+    bpy.context.view_layer.objects.active = rig
+    bpy.ops.object.mode_set(mode="EDIT")
+    for name, z in (("Hip", 0.0), ("Arm", 1.0)):
+        bone = armature.edit_bones.new(name)
+        bone.head, bone.tail = (0.0, 0.0, z), (0.0, 0.0, z + 1.0)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    arm = rig.pose.bones["Arm"]
+    arm.rotation_mode = "XYZ"
+    rig.animation_data_create()
+    for name, z_deg in TAKES.items():
+        rig.animation_data.action = bpy.data.actions.new(name)
+        for frame, z in ((1, 0.0), (11, np.radians(z_deg))):
+            arm.rotation_euler = (0.0, 0.0, z)
+            arm.keyframe_insert("rotation_euler", frame=frame)
+        unassigned(rig, rig.animation_data.action)
+    rig.animation_data.action = bpy.data.actions["Walk"]
+    path = tmp_path / "rig.fbx"
+    assert bpy.ops.export_scene.fbx(filepath=str(path), object_types={"ARMATURE"}, add_leaf_bones=False,
+                                    bake_anim=True, bake_anim_use_all_actions=True,
+                                    bake_anim_use_nla_strips=False) == {"FINISHED"}
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    addon_utils.enable("io_scene_fbx", default_set=False)
+    bpy.ops.import_scene.fbx(filepath=str(path))
+    rig = bpy.data.objects["Rig"]
+    paths = [target.data_path(prop) for target in animio.object_and_bone_targets(rig)
+             for prop in animio.ROTATION_PROPERTIES]
+
+    takes = action_compat.takes_of(rig, paths)
+
+    assert len(takes) == len(bpy.data.actions) == 3
+    assert [take.kind for take in takes] == [TAKE_ACTIVE, TAKE_UNUSED, TAKE_UNUSED]
+    for take in takes:  # each take turns the arm by its own angle
+        z_deg = next(z_deg for name, z_deg in TAKES.items() if name in take.action.name)
+        with action_compat.action_assigned(rig, take.action, take.slot):
+            assert "Arm" in [t.bone_name for t in animio.targets_with_rotation_animation([rig])]
+            arm = animio.RotationTarget(rig, "Arm")
+            turn = rotmath.to_quaternion(animio.evaluate_rotation(arm, [1.0, 11.0]), arm.rotation_mode)
+        assert rotmath.angle_between(turn[0], turn[1]) == pytest.approx(z_deg, abs=0.01)  # degrees
+    assert action_compat.takes_of(rig, ['pose.bones["Nobody"].rotation_quaternion']) == []
 
 
 def test_unused_actions_are_takes_only_of_the_id_they_are_for():
