@@ -17,8 +17,8 @@ from .conversions import (
     quaternion_to_matrix, rotation_size, to_matrix, to_quaternion,
 )
 from .diagnostics import (
-    BRANCH_FLIP_SAVING_DEG, WRAP_MIN_SPEED_DEG, EulerDiscontinuities, GimbalAnalysis, GimbalRegions,
-    OrderRanking, best_euler_order, euler_branch_flips, euler_discontinuities, euler_filtered, euler_wraps,
+    BRANCH_FLIP_SAVING_DEG, TURN_SPEED_DEG, WRAP_MIN_SPEED_DEG, WRAP_SPEED_RATIO, EulerDiscontinuities,
+    GimbalAnalysis, GimbalRegions, OrderRanking, best_euler_order, euler_branch_flips, euler_discontinuities, euler_filtered, euler_wraps,
     gimbal_analysis, gimbal_margins_by_order, gimbal_regions, quaternion_sign_flips, rank_euler_orders,
 )
 from .interpolation import nlerp, slerp
@@ -44,8 +44,8 @@ __all__ = [
     "PATHS", "quaternion_conjugate", "quaternion_log", "quaternion_exp", "squad_control_points",
     "squad_segment", "squad", "interpolate_keys", "uniform_positions", "turn_positions",
     # diagnostics: gimbal regions, sign flips, Euler discontinuities, order ranking
-    "BRANCH_FLIP_SAVING_DEG", "WRAP_MIN_SPEED_DEG", "GimbalRegions", "EulerDiscontinuities", "OrderRanking",
-    "GimbalAnalysis",
+    "BRANCH_FLIP_SAVING_DEG", "WRAP_MIN_SPEED_DEG", "WRAP_SPEED_RATIO", "TURN_SPEED_DEG", "GimbalRegions",
+    "EulerDiscontinuities", "OrderRanking", "GimbalAnalysis",
     "gimbal_regions", "gimbal_analysis", "quaternion_sign_flips", "euler_branch_flips", "euler_wraps",
     "euler_filtered", "euler_discontinuities", "gimbal_margins_by_order", "rank_euler_orders",
     "best_euler_order",

@@ -30,13 +30,22 @@ Branch flip
 Discontinuity or deliberate turn (when the frames of the samples are given)
     Without frames, samples are taken for a dense track (each step one sample): every wrap and
     branch flip above counts. With the samples' frames, such a jump counts only where it is
-    implausible as motion: the stored step is faster than :data:`WRAP_MIN_SPEED_DEG` degrees per
-    frame, *and* the short way (for a wrap) or the other branch (for a flip) agrees better with the
-    angular velocity of the neighbouring intervals (their mean, per channel for a wrap, summed over
-    the channels for a flip; a neighbour counts the short way itself only if its own stored step is
-    that fast, and a missing neighbour is a hold, as Blender's constant extrapolation plays it).
-    So a wrap between frames of densely keyed motion is a discontinuity, while a turn of 360 degrees
-    over many frames between two keys is motion and stays.
+    implausible as motion, which takes both:
+
+    - the stored step is too fast: its speed (degrees per frame; per channel for a wrap, summed
+      over the channels for a flip) is above :data:`WRAP_SPEED_RATIO` times the faster
+      neighbouring interval's speed, and above :data:`TURN_SPEED_DEG`, and at most
+      :data:`WRAP_MIN_SPEED_DEG` is asked; where the neighbours hold still or there are none (a
+      missing neighbour is a hold, as Blender's constant extrapolation plays it) it must be above
+      :data:`WRAP_MIN_SPEED_DEG`;
+    - the short way (for a wrap) or the other branch (for a flip) agrees better with the mean
+      velocity of the two neighbouring intervals.
+
+    A neighbour's velocity is its step the short way round (on the closer branch, for a flip), so
+    that the filter's result is judged as its input was. So a wrap between frames of densely keyed motion
+    is a discontinuity, and so is a jump between sparse keys that is many times faster than the
+    steady motion around it, while a turn of 360 degrees over 100 frames between two keys, or
+    between held keys over 8 frames or more, is motion and stays.
 """
 
 from typing import NamedTuple
@@ -53,11 +62,18 @@ from .conversions import (
 #: step to the stored branch for a sample to count as a branch flip (see the module docstring).
 BRANCH_FLIP_SAVING_DEG = 180.0
 
-#: With frames given, a jump (a channel's step beyond 180 degrees, or a branch flip's summed step) no
-#: faster than this many degrees per frame is a deliberate turn, never a discontinuity: a whole turn
-#: over 8 frames or more stays. 45 degrees a frame is a whole turn in 8 frames; a wrap between keys a
-#: frame or two apart (dense keys, bakes) is far faster.
+#: With frames given (see "Discontinuity or deliberate turn" above), degrees per frame: a jump (a
+#: channel's step beyond 180 degrees, or a branch flip's summed step) no faster than this is a turn
+#: where the neighbouring keys hold still or there are none: a whole turn over 8 frames or more stays.
+#: A wrap between keys a frame or two apart (dense keys, bakes) is far faster.
 WRAP_MIN_SPEED_DEG = 45.0
+
+#: Where the neighbouring intervals move, a jump is too fast when it is this many times faster than
+#: the faster of them (and faster than TURN_SPEED_DEG).
+WRAP_SPEED_RATIO = 4.0
+
+#: Degrees per frame: a jump no faster than this is always a turn (a whole turn over 72 frames or more).
+TURN_SPEED_DEG = 5.0
 
 # Steps per block of euler_discontinuities: its (n, 3) temporaries then fit in a core's cache.
 _STEP_BLOCK = 8192
@@ -351,14 +367,12 @@ def _steps(previous, current, gap, order):
     return _Steps(change, short, np.abs(change).sum(axis=-1), other, gap)
 
 
-def _plausible_velocities(steps):
-    """Each step's velocity taken as motion: as stored where no faster than WRAP_MIN_SPEED_DEG a frame,
-    else the short way (the other branch if closer). Per channel (S, ..., 3), and summed (S, ...)."""
-    limit = np.radians(WRAP_MIN_SPEED_DEG) * steps.gap
-    per_channel = np.where(np.abs(steps.change) <= limit[..., None], steps.change, steps.short)
+def _short_velocities(steps):
+    """Each step's velocity the short way round, per channel (S, ..., 3), and its speed summed over the
+    channels on the closer branch (S, ...), per frame. Neither changes when the filter moves samples
+    by whole turns or changes their branch: the filter's result is judged as its input was."""
     same_branch = np.abs(steps.short).sum(axis=-1)
-    summed = np.where(steps.travel <= limit, steps.travel, np.minimum(same_branch, steps.other_branch))
-    return per_channel / steps.gap[..., None], summed / steps.gap
+    return steps.short / steps.gap[..., None], np.minimum(same_branch, steps.other_branch) / steps.gap
 
 
 def _implausible_jumps(euler, gaps, order):
@@ -369,23 +383,28 @@ def _implausible_jumps(euler, gaps, order):
     neighbours better; whether the step jumps at all is tested elsewhere.
     """
     steps = _steps(euler[:-1], euler[1:], gaps, order)
-    velocity, speed = _plausible_velocities(steps)
-    # The neighbours' mean; a missing neighbour is a hold (velocity 0).
-    mean_velocity = np.zeros_like(velocity)
-    mean_velocity[1:] += velocity[:-1]
-    mean_velocity[:-1] += velocity[1:]
-    mean_velocity *= 0.5
-    mean_speed = np.zeros_like(speed)
-    mean_speed[1:] += speed[:-1]
-    mean_speed[:-1] += speed[1:]
-    mean_speed *= 0.5
-    limit = np.radians(WRAP_MIN_SPEED_DEG) * steps.gap
+    velocity, speed = _short_velocities(steps)
+    # The neighbours' velocity before and after each step; a missing neighbour is a hold (0).
+    before_v, after_v = np.zeros_like(velocity), np.zeros_like(velocity)
+    before_v[1:], after_v[:-1] = velocity[:-1], velocity[1:]
+    before_s, after_s = np.zeros_like(speed), np.zeros_like(speed)
+    before_s[1:], after_s[:-1] = speed[:-1], speed[1:]
     gap = steps.gap[..., None]
-    wraps = (np.abs(steps.change) > limit[..., None]) & (
-        np.abs(steps.short / gap - mean_velocity) < np.abs(steps.change / gap - mean_velocity))
-    flips = (steps.travel > limit) & (
+    wraps = (np.abs(steps.change) / gap > _too_fast(np.maximum(np.abs(before_v), np.abs(after_v)))) & (
+        np.abs(steps.short / gap - 0.5 * (before_v + after_v)) <
+        np.abs(steps.change / gap - 0.5 * (before_v + after_v)))
+    mean_speed = 0.5 * (before_s + after_s)
+    flips = (steps.travel / steps.gap > _too_fast(np.maximum(before_s, after_s))) & (
         np.abs(steps.other_branch / steps.gap - mean_speed) < np.abs(steps.travel / steps.gap - mean_speed))
     return wraps, flips
+
+
+def _too_fast(neighbour_speed):
+    """The speed (radians per frame) above which a jump is too fast to be motion, given the faster
+    neighbour's speed: WRAP_SPEED_RATIO times it within [TURN_SPEED_DEG, WRAP_MIN_SPEED_DEG], and
+    WRAP_MIN_SPEED_DEG next to holds."""
+    ratio = np.clip(WRAP_SPEED_RATIO * neighbour_speed, np.radians(TURN_SPEED_DEG), np.radians(WRAP_MIN_SPEED_DEG))
+    return np.where(neighbour_speed > 0.0, ratio, np.radians(WRAP_MIN_SPEED_DEG))
 
 
 def _continuity_plan(euler, gaps, order):

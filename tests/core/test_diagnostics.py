@@ -152,6 +152,26 @@ def test_a_turn_between_holds_over_many_frames_stays_and_one_between_frames_does
     assert rotmath.euler_wraps(held_turn, [1, 2, 1.9 + frames_for_a_turn, 3 + frames_for_a_turn]).sum() == 1
 
 
+def test_a_jump_between_sparse_keys_many_times_faster_than_the_steady_motion_around_it_is_a_wrap():
+    # 120, 170, -170, -140 degrees at frames 1, 30, 50, 80: about 1.5 degrees a frame, and -340 over 20
+    # frames (17 a frame) where the short way (+20) goes on at the same speed.
+    track = np.zeros((4, 3))
+    track[:, 2] = np.radians([120.0, 170.0, -170.0, -140.0])
+    frames = [1.0, 30.0, 50.0, 80.0]
+    found = rotmath.euler_discontinuities(track, "XYZ", frames)
+    assert (found.index.tolist(), found.channel.tolist()) == ([2], [2])
+    np.testing.assert_allclose(np.degrees(rotmath.euler_filtered(track, "XYZ", frames)[:, 2]), [120, 170, 190, 220])
+
+
+def test_a_whole_turn_over_100_frames_stays_between_keys_that_move_slowly_too():
+    track = np.zeros((4, 3))
+    track[:, 0] = np.radians([0.0, 5.0, 365.0, 370.0])  # 0.5 degrees a frame, 3.6 in the turn
+    frames = [1.0, 11.0, 111.0, 121.0]
+    assert 360.0 / 100.0 <= rotmath.TURN_SPEED_DEG
+    assert rotmath.euler_discontinuities(track, "XYZ", frames).index.size == 0
+    np.testing.assert_array_equal(rotmath.euler_filtered(track, "XYZ", frames), track)
+
+
 @pytest.mark.parametrize("key_spacing", [1.0, 0.25, 2.0])
 def test_a_wrap_between_frames_of_dense_keys_is_still_found_and_fixed(key_spacing):
     degrees = np.linspace(150.0, 210.0, 31)  # 2 degrees a key, wrapped into [-180, 180] at key 16
