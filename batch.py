@@ -72,6 +72,10 @@ def build_parser():
     convert.add_argument("--method", choices=("KEYS", "ADAPTIVE", "BAKE"), default="ADAPTIVE")
     convert.add_argument("--tolerance", type=float, default=0.1, metavar="DEG")
     convert.add_argument("--step", type=int, default=1, metavar="N")
+    convert.add_argument("--all-actions", action=argparse.BooleanOptionalAction, default=True,
+                         help="convert every take of each target (its NLA strips' actions and unused actions "
+                              "made for it), so they still play in the new mode (default); "
+                              "--no-all-actions: the active action alone")
     output(convert)
     common(convert)
 
@@ -285,7 +289,8 @@ def _run_convert(args):
     load(args.file, args.bvh_rotate_mode, args.quiet)
     targets = select_targets(args.objects, args.bones)
     identities = {target.label: target_identity(target) for target in targets}
-    options = conversion.ConversionOptions(args.target_mode, args.method, args.tolerance, args.step)
+    options = conversion.ConversionOptions(args.target_mode, args.method, args.tolerance, args.step,
+                                           all_takes=args.all_actions)
     result = conversion.convert_targets(targets, options, progress=_progress(args))
     entries = []
     for item in result.results:

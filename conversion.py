@@ -55,6 +55,10 @@ class ConversionOptions:
     frame_range : (float, float) or None
         BAKE: the frames to bake; None uses each target's own keyed range. KEYS and ADAPTIVE always
         convert the whole curves (one curve cannot be in two modes).
+    all_takes : bool
+        Also convert the target's other takes: the actions of its NLA strips and the unused actions
+        made for it (an FBX or glTF file's other takes), which would not play in the new mode. False
+        converts the active action alone (refused where NLA strips animate the rotation).
     """
 
     target_mode: str
@@ -62,6 +66,7 @@ class ConversionOptions:
     tolerance_deg: float = DEFAULT_TOLERANCE_DEG
     step: int = 1
     frame_range: Optional[tuple] = None
+    all_takes: bool = True
 
     def validate(self):
         if self.target_mode not in rotmath.ROTATION_MODES:
@@ -628,9 +633,10 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
 
     Every target is checked before the first one is written. Targets that cannot be converted are
     skipped with their reason in the report; targets whose curves are the same curves (an action
-    shared by several objects without slots) are converted once and all get the new mode. Actions in
-    a target's NLA strips that animate its rotation are converted too (the new mode would stop their
-    old curves), each reported as a result of its own with ``action`` set.
+    shared by several objects without slots) are converted once and all get the new mode. A target's
+    other takes that animate its rotation (the actions of its NLA strips, unused actions made for it)
+    are converted too unless ``options.all_takes`` is off (the new mode would stop their old curves),
+    each reported as a result of its own with ``action`` set.
 
     Parameters
     ----------
@@ -655,6 +661,9 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
     def problem_of(target):
         # with types: what a snapshot of the curves needs, should the conversion have to be undone
         source = sources[target] = animio.RotationSource(target, with_types=snapshot_needed)
+        if not options.all_takes:  # the active action alone; NLA strips that animate it refuse that
+            strips[target] = []
+            return checks.edit_problem(target, options.target_mode, keys=source.keys)
         strips[target], strip_problem = _nla_plan(target, options.target_mode)
         if strips[target] and not len(source.keyed_frames) and strip_problem is None:
             if target.rotation_mode == options.target_mode:
@@ -762,10 +771,12 @@ def _restore(snapshots):
 
 
 def _nla_plan(target, to_mode):
-    """The NLA actions that animate `target`'s rotation, checked as the active one is: (pairs, problem)."""
+    """The target's other takes that animate its rotation (the actions of its NLA strips, and unused
+    actions made for it, such as an FBX file's other takes), each checked as the active one is:
+    (list of (action, slot), problem)."""
     owner = target.owner
-    pairs = animio.action_compat.nla_actions_animating(
-        owner, [target.data_path(prop) for prop in animio.ROTATION_PROPERTIES])
+    takes = animio.action_compat.takes_of(owner, [target.data_path(prop) for prop in animio.ROTATION_PROPERTIES])
+    pairs = [(take.action, take.slot) for take in takes if take.kind != animio.action_compat.TAKE_ACTIVE]
     for action, slot in pairs:
         try:
             with animio.action_compat.action_assigned(owner, action, slot):

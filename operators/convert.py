@@ -51,6 +51,11 @@ class ROTATION_DOCTOR_OT_convert_rotation_mode(bpy.types.Operator):
     scope: bpy.props.EnumProperty(
         name="Scope", items=SCOPE_ITEMS, default="SELECTED",
         description="Which objects and bones to convert")
+    all_takes: bpy.props.BoolProperty(
+        name="All Takes", default=True,
+        description="Also convert the target's other takes (the actions of its NLA strips, and unused "
+                    "actions made for it, such as an FBX file's other takes), so that they still play in "
+                    "the new mode. Off: the active action alone")
     use_scene_range: bpy.props.BoolProperty(
         name="Scene Range", default=False,
         description="Bake: bake the scene's frame range instead of each rotation's keyed range")
@@ -69,6 +74,7 @@ class ROTATION_DOCTOR_OT_convert_rotation_mode(bpy.types.Operator):
         elif self.method == "BAKE":
             layout.prop(self, "step")
             layout.prop(self, "use_scene_range")
+        layout.prop(self, "all_takes")
         layout.prop(self, "scope", expand=True)
 
     def execute(self, context):
@@ -76,7 +82,7 @@ class ROTATION_DOCTOR_OT_convert_rotation_mode(bpy.types.Operator):
         frame_range = (scene.frame_start, scene.frame_end) if self.use_scene_range else None
         options = conversion.ConversionOptions(
             target_mode=self.target_mode, method=self.method, tolerance_deg=self.tolerance,
-            step=self.step, frame_range=frame_range)
+            step=self.step, frame_range=frame_range, all_takes=self.all_takes)
         targets = targets_in_scope(context, self.scope)
         if not targets:
             where = "selected bones" if context.mode == "POSE" else "selected objects"

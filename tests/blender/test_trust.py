@@ -239,7 +239,8 @@ def test_replace_strips_at_full_influence_are_converted_and_what_the_nla_plays_i
                                         conversion.ConversionOptions("ZXY", "ADAPTIVE", tolerance_deg=0.1))
 
     assert obj.rotation_mode == "ZXY"
-    assert sorted(r.action for r in report.converted) == ["Take0", "Take1"]
+    # the strips' actions, and the action that was active, now unused but made for it: every take
+    assert sorted(r.action for r in report.converted) == ["StackedAction", "Take0", "Take1"]
     measured = _worst(before, _played([obj], check))[0]
     assert measured <= 0.1 + 1e-3
     assert report.worst.worst_deviation_deg >= measured - 2e-3
@@ -284,3 +285,59 @@ def test_a_target_whose_last_write_is_refused_is_put_back_whole(monkeypatch):
     assert "nothing of it was changed" in report.skipped[0].reason
     assert obj.rotation_mode == "QUATERNION" and obj.animation_data.action == active
     assert _every_curve(obj) == before
+
+
+# --- Several takes --------------------------------------------------------------------------------
+
+def test_converting_an_object_converts_every_take_an_fbx_file_gave_it(tmp_path):
+    import addon_utils
+    from test_takes import TAKES, export_three_takes
+
+    addon_utils.enable("io_scene_fbx", default_set=False)
+    path = tmp_path / "three_takes.fbx"
+    export_three_takes(path)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    addon_utils.enable("io_scene_fbx", default_set=False)
+    assert bpy.ops.import_scene.fbx(filepath=str(path)) == {"FINISHED"}
+    dancer = bpy.data.objects["Dancer"]
+    paths = [animio.RotationTarget(dancer).data_path(prop) for prop in animio.ROTATION_PROPERTIES]
+    takes = animio.action_compat.takes_of(dancer, paths)
+    assert len(takes) == len(TAKES) == len(bpy.data.actions)
+    check = rigs.check_frames([1, 11], 1, 11)
+
+    def played_by_each_take():
+        played = []
+        for take in takes:
+            with animio.action_compat.action_assigned(dancer, take.action, take.slot):
+                played.append(_played([dancer], check)[:, 0])
+        return np.stack(played, axis=1)
+
+    before = played_by_each_take()
+
+    report = conversion.convert_targets([animio.RotationTarget(dancer)],
+                                        conversion.ConversionOptions("QUATERNION", "ADAPTIVE"))
+
+    assert dancer.rotation_mode == "QUATERNION"
+    assert len(report.converted) == len(TAKES)  # the assigned one and the two the importer left unused
+    measured = _worst(before, played_by_each_take())
+    assert measured.max() <= 0.1 + 1e-3
+    assert report.worst.worst_deviation_deg >= measured.max() - 2e-3
+    for take in takes:  # each take now plays in the new mode: its curves are quaternion curves
+        with animio.action_compat.action_assigned(dancer, take.action, take.slot):
+            assert {fc.data_path for fc in animio.action_compat.fcurves_of(dancer)} >= {"rotation_quaternion"}
+            assert "rotation_euler" not in {fc.data_path for fc in animio.action_compat.fcurves_of(dancer)}
+
+
+def test_keeping_a_conversion_to_the_active_action_leaves_the_other_takes_alone():
+    obj = rigs.new_empty("Dancer")
+    rigs.key_rotation(obj, "XYZ", [1, 11], [(0, 0, 0), (0, 0, 1)])
+    other = obj.animation_data.action
+    other.name, other.use_fake_user = "Dancer|Run", True
+    obj.animation_data.action = None
+    rigs.key_rotation(obj, "XYZ", [1, 11], [(0, 0, 0), (1, 0, 0)])
+    report = conversion.convert_targets([animio.RotationTarget(obj)],
+                                        conversion.ConversionOptions("QUATERNION", all_takes=False))
+    assert [r.action for r in report.converted] == [None]
+    take = next(t for t in animio.action_compat.takes_of(obj, ["rotation_euler"]) if t.action == other)
+    with animio.action_compat.action_assigned(obj, take.action, take.slot):
+        assert {fc.data_path for fc in animio.action_compat.fcurves_of(obj)} == {"rotation_euler"}
