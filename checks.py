@@ -3,6 +3,8 @@ share their curves, and the wording of their reports."""
 
 from typing import Optional
 
+import numpy as np
+
 from . import animio, keyplan
 
 
@@ -120,6 +122,14 @@ def shared_curves_key(target):
     """Targets whose rotation curves are the same curves (a shared action and slot) share this key."""
     container = animio.action_compat.channel_container(target.owner)
     return (None if container is None else container.as_pointer(), target.path_prefix)
+
+
+def degrees_up(value, digits=3) -> str:
+    """An angle for a message, rounded up (never below the value) to `digits` significant digits."""
+    if not value > 0 or not np.isfinite(value):
+        return f"{value:g}"
+    scale = 10.0 ** (np.floor(np.log10(value)) - digits + 1)
+    return f"{np.ceil(value / scale - 1e-9) * scale:.{digits}g}"
 
 
 def plural(count, singular, plural_form=None):

@@ -487,6 +487,8 @@ def _quaternion_step_deg(unit, at_least=0.0):
     step = np.diff(unit, axis=0)
     chord_squared = np.einsum("...i,...i->...", step, step)
     travel = np.zeros(chord_squared.shape)
+    if at_least >= 360.0:  # no step of unit quaternions is longer
+        return travel
     longer = chord_squared > (2.0 * np.sin(np.radians(at_least) / 4.0)) ** 2 if at_least > 0.0 \
         else np.ones(chord_squared.shape, dtype=bool)
     if longer.any():
@@ -509,13 +511,15 @@ def rotation_travel_deg(q, at_least=0.0):
     q = np.asarray(q, dtype=np.float64)
     dot = np.abs(np.einsum("...i,...i->...", q[:-1], q[1:]))
     travel = np.zeros(dot.shape)
+    if at_least >= 180.0:  # no turn between two rotations is longer
+        return travel
     longer = dot < np.cos(np.radians(at_least) / 2.0) if at_least > 0.0 else np.ones(dot.shape, dtype=bool)
     if longer.any():
         travel[longer] = np.degrees(2.0 * np.arccos(np.clip(dot[longer], 0.0, 1.0)))
     return travel
 
 
-def refined_frames(frames, travel_deg, max_turn_deg=MAX_SAMPLE_TURN_DEG):
+def refined_frames(frames, travel_deg, max_turn_deg=None):
     """`frames` with every interval cut into equal pieces that each turn at most `max_turn_deg`.
 
     Parameters
@@ -531,6 +535,7 @@ def refined_frames(frames, travel_deg, max_turn_deg=MAX_SAMPLE_TURN_DEG):
     ndarray, shape (M,)
         The same array when no interval turns too far.
     """
+    max_turn_deg = MAX_SAMPLE_TURN_DEG if max_turn_deg is None else max_turn_deg
     frames = np.asarray(frames, dtype=np.float64)
     travel = np.asarray(travel_deg, dtype=np.float64).reshape(len(frames) - 1, -1) if len(frames) > 1 \
         else np.zeros((0, 1))

@@ -709,6 +709,7 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
             report.results.append(result)
             continue
         groups.setdefault(job.group_key, []).append(job)
+    outside = _OutsideTheKeys([job for jobs in groups.values() for job in jobs])
     done = 0
     for jobs in groups.values():
         if progress is not None:
@@ -720,6 +721,44 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
                        for job in jobs]
         report.results.extend(results)
         done += len(jobs)
+    report.warnings.extend(outside.changes())
     if progress is not None:
         progress(len(shared), len(shared))
     return report
+
+
+class _OutsideTheKeys:
+    """What curves that extrapolate linearly play before their first key and after their last.
+
+    A re-bake changes the path between keys, which is what it is for, and keeps the keys and each
+    curve's extrapolation; but a linear extrapolation follows the end keys' slopes, which a new path
+    changes, so the scene's frames outside the keys may play another motion: measured here, and said.
+    """
+
+    def __init__(self, jobs):
+        self._before = {}
+        for job in jobs:
+            if not any(channel is not None and channel.key_count and channel.linear_extrapolation
+                       for channel in job.source.keys.channels):
+                continue
+            start, end = animio.played_frame_range([job.target])
+            frames = np.concatenate([keyplan.dense_frames(np.zeros(0), start, job.first)[:-1] if start < job.first
+                                     else np.zeros(0),
+                                     keyplan.dense_frames(np.zeros(0), job.last, end)[1:] if end > job.last
+                                     else np.zeros(0)])
+            if len(frames):
+                self._before[job.target] = (frames, _quaternions([job], frames)[:, 0])
+
+    def changes(self) -> list:
+        """A warning per target whose motion outside its keys moved by more than a thousandth of a degree."""
+        warnings = []
+        for target, (frames, before) in self._before.items():
+            mode = target.rotation_mode
+            after = animio.RotationSource(target, mode).evaluate(frames)
+            after = after if mode == "QUATERNION" else rotmath.to_quaternion(after, mode)
+            worst, frame = keyplan.worst_point(frames, rotmath.angle_between(before, after))
+            if worst > 1e-3:
+                warnings.append(f"{target.label}: its curves extrapolate linearly, and outside its keys the motion "
+                                f"now differs by up to {checks.degrees_up(worst)}° (frame {frame:g}): set its extrapolation to "
+                                "Constant, or key the scene's range first")
+        return warnings

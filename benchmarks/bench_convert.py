@@ -15,10 +15,11 @@ seed), converted QUATERNION -> XYZ by
   ``foreach_set('co')`` + ``update()``), the old ones removed.
 
 Everything but Rigify is timed best of 3 (``time.perf_counter``, the operator or function call only).
-Goals: ours (KEYS) >= 150x faster than Rigify; at least as fast as the native converter (where it
-exists; "n/a" elsewhere); at most 2x the bare I/O of the same attributes. The Rigify line also says how
-much faster than Rigify the same-attribute I/O alone is: no conversion that reads and writes those can
-be faster than that.
+Goal (issue 12): ours (KEYS), with its check of the played motion at any sub-frame, at least 1.3x faster
+than the native converter without bake (where it exists; "n/a" elsewhere). Also printed, not goals
+(issue 3 ended blocked on them): the ratios to Rigify and to the bare I/O of the same attributes; the
+Rigify line says how much faster than Rigify the same-attribute I/O alone is: no conversion that reads
+and writes those can be faster than that.
 
 Part 2, fidelity: a second rig keyed every 5 frames (50 bones x 1000 frames, quaternion) converted to
 XYZ by our ADAPTIVE (tolerance 0.1 degrees) and KEYS, and by the native converter with bake=False and
@@ -26,6 +27,12 @@ bake=True where it exists. For each: keys written and the worst angle from the o
 frame and half frame, measured with Blender's own evaluation (``scene.frame_set(f, subframe=)`` and
 ``pose_bone.matrix_basis.to_quaternion()``), before and after. Goal: ADAPTIVE within its tolerance
 everywhere, with fewer keys than the native bake.
+
+Part 3, mocap: CMU's 01_01.bvh (120 fps, 31 bones, Euler ZYX keys on every frame, from ../shared/data)
+converted to QUATERNION by ADAPTIVE, timed with the check refined wherever a motion turns fast (the
+check since issue 12) and with the same conversion checked at frames and half frames only (the grid
+before it), alternating, best of 3 each (CPU time). Goal (issue 12): at most 2x. The same for 120 fps
+fingers that turn 60 to 178 degrees a frame (built in code), where the finer check does work.
 
 When a goal about our speed fails (or with ``--profile``) our KEYS conversion is profiled with cProfile.
 Exit status: 0 when every goal that applies passes, 1 otherwise.
@@ -35,6 +42,7 @@ Run: ``PYTHONPATH=<folder holding rotation_doctor> .venv/bin/python benchmarks/b
 """
 
 import argparse
+import contextlib
 import cProfile
 import io
 import math
@@ -60,8 +68,12 @@ ADAPTIVE_TOLERANCE_DEG = 0.1
 # Blender's pose matrices are float32: allowance for that noise when checking a tolerance, in degrees.
 MEASUREMENT_NOISE_DEG = 1e-3
 
-GOAL_RIGIFY_RATIO = 150.0
-GOAL_BARE_IO_RATIO = 2.0
+GOAL_RIGIFY_RATIO = 150.0  # issue 3 (ended blocked): printed, not a goal any more
+GOAL_BARE_IO_RATIO = 2.0  # likewise
+GOAL_NATIVE_RATIO = 1.3  # issue 12: ours KEYS this many times faster than the native converter (bake=False)
+GOAL_MOCAP_RATIO = 2.0  # issue 12: adaptive conversion of mocap with the finer check, at most this x before
+MOCAP = os.path.join(os.environ.get("SHARED", os.path.join(os.path.dirname(__file__), "..", "..", "shared")),
+                     "data", "01_01.bvh")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -336,29 +348,22 @@ def main(argv=None):
 
     print("\n  Goals" + (" (set for the full 50 bones x 1000 frames; --quick is a smoke test)" if args.quick else ""))
     speed_goal_failed = False
-    if has_rigify:
-        rigify = timings["Rigify pose.convert_rotation (once)"]
-        ratio = rigify / ours
-        passed = ratio >= GOAL_RIGIFY_RATIO
-        print(f"  ours KEYS >= {GOAL_RIGIFY_RATIO:g}x faster than Rigify: {ratio:.1f}x  {verdict(passed)}"
-              f"  (the same-attribute I/O alone is {rigify / bare:.0f}x faster than Rigify)")
-    else:
-        passed = True
-        print(f"  ours KEYS >= {GOAL_RIGIFY_RATIO:g}x faster than Rigify: n/a (Rigify not run)")
-    speed_goal_failed |= not passed
     if has_native:
         native = timings["native rotation_mode_convert bake=False"]
-        passed = ours <= native
-        print(f"  ours KEYS at least as fast as the native converter: ours {ours:.3f} s, native {native:.3f} s "
-              f"({native / ours:.2f}x)  {verdict(passed)}")
+        passed = ours * GOAL_NATIVE_RATIO <= native
+        print(f"  ours KEYS >= {GOAL_NATIVE_RATIO:g}x faster than the native converter (bake=False): ours "
+              f"{ours:.3f} s, native {native:.3f} s ({native / ours:.2f}x)  {verdict(passed)}")
         speed_goal_failed |= not passed
     else:
-        print("  ours KEYS at least as fast as the native converter: n/a (no anim.rotation_mode_convert in "
-              f"bpy {bpy.app.version_string})")
-    passed = ours <= GOAL_BARE_IO_RATIO * bare
-    print(f"  ours KEYS within {GOAL_BARE_IO_RATIO:g}x the bare bulk I/O (same attributes): {ours / bare:.2f}x  "
-          f"{verdict(passed)}")
-    speed_goal_failed |= not passed
+        print(f"  ours KEYS >= {GOAL_NATIVE_RATIO:g}x faster than the native converter: n/a (no "
+              f"anim.rotation_mode_convert in bpy {bpy.app.version_string})")
+    print("  Not goals (issue 3 ended blocked on them), for the record:")
+    if has_rigify:
+        rigify = timings["Rigify pose.convert_rotation (once)"]
+        print(f"    ours KEYS vs Rigify: {rigify / ours:.1f}x faster (the same-attribute I/O alone is "
+              f"{rigify / bare:.0f}x faster than Rigify; issue 3 asked {GOAL_RIGIFY_RATIO:g}x)")
+    print(f"    ours KEYS / the bare bulk I/O of the same attributes: {ours / bare:.2f}x "
+          f"(issue 3 asked {GOAL_BARE_IO_RATIO:g}x)")
     if speed_goal_failed:
         failures.append("a speed goal")
 
@@ -415,6 +420,25 @@ def main(argv=None):
     if not passed:
         failures.append("the fidelity goal")
 
+    # ---- Part 3: mocap, the finer check against the grid before it
+    if os.path.exists(MOCAP) and not args.quick:
+        print(f"\n3. Mocap: ADAPTIVE {ADAPTIVE_TOLERANCE_DEG:g} deg to QUATERNION, checked where motion turns "
+              "fast vs at frames and half frames only; CPU seconds, best of 3, alternating")
+        for label, load in (("01_01.bvh (CMU, 120 fps, 31 bones, ZYX)", load_mocap),
+                            ("fingers turning 60-178 deg a frame (8 bones, 120 frames)", fast_fingers)):
+            fine, coarse, report = mocap_times(load, "QUATERNION")
+            if load is load_mocap:
+                passed = fine <= GOAL_MOCAP_RATIO * coarse
+                judged = f"(goal <= {GOAL_MOCAP_RATIO:g}x)  {verdict(passed)}"
+                if not passed:
+                    failures.append("the mocap goal")
+            else:
+                judged = "(not a goal: checked at half frames only, this stayed 20-37 degrees off between them)"
+            print(f"  {label}: finer check {fine:.3f} s, half frames only {coarse:.3f} s: {fine / coarse:.2f}x "
+                  f"{judged}; {report}")
+    else:
+        print(f"\n3. Mocap: skipped ({MOCAP} not here, or --quick)")
+
     if args.profile or speed_goal_failed:
         profile_ours(dense_rig)
 
@@ -424,6 +448,62 @@ def main(argv=None):
         print(f"\nFAILED: {', '.join(failures)}", file=sys.stderr)
         return 1
     return 0
+
+
+def load_mocap():
+    """CMU 01_01 as the BVH importer makes it (Euler ZYX on every frame); its animated targets."""
+    clear_scene()
+    with contextlib.redirect_stdout(io.StringIO()):  # the importer's progress lines
+        bpy.ops.import_anim.bvh(filepath=MOCAP, rotate_mode='NATIVE')
+    obj = bpy.context.selected_objects[0]
+    return list(animio.targets_with_rotation_animation([obj]))
+
+
+def fast_fingers():
+    """8 bones keyed on every frame of 120, each turning 60 to 178 degrees from one frame to the next."""
+    from rotation_doctor import rotmath
+
+    rng = np.random.default_rng(SEED)
+    frame_count, bone_count = 120, 8
+    obj, names = build_rig(bone_count, frame_count, 1)
+    targets = [animio.RotationTarget(obj, name) for name in names]
+    for target in targets:
+        axes = rng.normal(size=(frame_count, 3))
+        axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+        half = np.radians(rng.uniform(60.0, 178.0, frame_count)) / 2.0
+        steps = np.concatenate([np.cos(half)[:, None], np.sin(half)[:, None] * axes], axis=1)
+        q = np.empty((frame_count, 4))
+        q[0] = (1.0, 0.0, 0.0, 0.0)
+        for i in range(1, frame_count):
+            q[i] = rotmath.quaternion_multiply(steps[i], q[i - 1])
+        animio.write_rotation(target, "QUATERNION", np.arange(1, frame_count + 1, dtype=float),
+                              rotmath.continuous_track(q, "QUATERNION"))
+        target.set_rotation_mode("QUATERNION")
+    return targets
+
+
+def mocap_times(load, to_mode, rounds=3):
+    """(CPU s with the finer check, CPU s at half frames only, the finer run's summary), best of `rounds`."""
+    from rotation_doctor import keyplan
+
+    limit = keyplan.MAX_SAMPLE_TURN_DEG
+    best = {True: math.inf, False: math.inf}
+    summary = ""
+    try:
+        for _ in range(rounds):
+            for finer in (True, False):
+                targets = load()
+                if targets[0].rotation_mode == to_mode:
+                    to_mode = "XYZ"
+                keyplan.MAX_SAMPLE_TURN_DEG = limit if finer else math.inf
+                start = time.process_time()
+                report = conversion.convert_targets(targets, conversion.ConversionOptions(to_mode, "ADAPTIVE"))
+                best[finer] = min(best[finer], time.process_time() - start)
+                if finer:
+                    summary = report.summary()
+    finally:
+        keyplan.MAX_SAMPLE_TURN_DEG = limit
+    return best[True], best[False], summary
 
 
 def outcome_keys(obj, names):

@@ -341,3 +341,25 @@ def test_keeping_a_conversion_to_the_active_action_leaves_the_other_takes_alone(
     take = next(t for t in animio.action_compat.takes_of(obj, ["rotation_euler"]) if t.action == other)
     with animio.action_compat.action_assigned(obj, take.action, take.slot):
         assert {fc.data_path for fc in animio.action_compat.fcurves_of(obj)} == {"rotation_euler"}
+
+
+def test_a_rebake_says_how_far_linear_extrapolation_now_plays_outside_the_keys(_scene):
+    _scene.frame_start, _scene.frame_end = 0, 60
+    obj = rigs.new_empty()
+    rigs.key_rotation(obj, "QUATERNION", [10, 20, 30, 40],
+                      rigs.random_smooth_values("QUATERNION", 4, np.random.default_rng(31), step_deg=40))
+    for fcurve in animio.rotation_fcurves(animio.RotationTarget(obj)):
+        fcurve.extrapolation = 'LINEAR'
+    outside = np.concatenate([np.arange(0, 10, 0.5), np.arange(40.5, 60.01, 0.5)])
+    before = _played([obj], outside)
+
+    report = rebake.rebake_targets([animio.RotationTarget(obj)], rebake.RebakeOptions("SLERP", adaptive=True))
+
+    moved = _worst(before, _played([obj], outside))[0]
+    warning = next((w for w in report.warnings if "extrapolate linearly" in w), None)
+    if moved > 1e-3:
+        assert warning is not None
+        said = float(warning.split("up to ")[1].split("°")[0])
+        assert said >= moved - 2e-3
+    else:
+        assert warning is None
