@@ -66,4 +66,9 @@ def test_json_and_literal_output():
 def test_bad_input_exits_2_with_one_line_on_stderr(args, message):
     done = run(*args)
     assert (done.returncode, done.stdout) == (2, "")
-    assert done.stderr.splitlines() == [message]
+    # (argparse quotes the choices it lists up to Python 3.12, not from 3.13 on)
+    choices = message.split("(choose from ")
+    lines = done.stderr.splitlines()
+    if len(choices) == 2 and len(lines) == 1:
+        lines = [lines[0].replace(choices[1].replace("'", ""), choices[1])]
+    assert lines == [message]
