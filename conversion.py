@@ -678,10 +678,12 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
     groups, refused, report.warnings = checks.screen(targets, problem_of, new_mode=options.target_mode)
     screened = []
     for group in groups:
-        # A sharer with NLA strips of its own would keep them in the old mode, stopped.
-        problem = next((f"{player.label} plays the same curves and has NLA strips of its own that animate "
+        # A sharer with takes of its own (beside the shared action) would keep them in the old mode.
+        shared_action = animio.action_compat.action_of(group[0].owner)
+        problem = next((f"{player.label} plays the same curves and has other takes of its own that animate "
                         "its rotation: convert it on its own first" for player in group[1:]
-                        if _nla_plan(player, options.target_mode)[0]), None)
+                        if any(action != shared_action for action, _ in _nla_plan(player, options.target_mode)[0])),
+                       None)
         if problem is None:
             screened.append(group)
         else:

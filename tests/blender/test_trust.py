@@ -363,3 +363,27 @@ def test_a_rebake_says_how_far_linear_extrapolation_now_plays_outside_the_keys(_
         assert said >= moved - 2e-3
     else:
         assert warning is None
+
+
+def test_an_object_that_plays_the_action_in_an_nla_strip_is_converted_with_it_and_measured_through_blender():
+    a, b = rigs.new_empty("A"), rigs.new_empty("B")
+    rigs.key_rotation(a, "QUATERNION", [1, 20, 40],
+                      rigs.random_smooth_values("QUATERNION", 3, np.random.default_rng(41)))
+    action = a.animation_data.action
+    b.animation_data_create()
+    b.rotation_mode = "QUATERNION"
+    strip = b.animation_data.nla_tracks.new().strips.new("Shared", 5, action)
+    if SLOTTED:
+        strip.action_slot = a.animation_data.action_slot
+    strip.scale = 0.5  # B plays it twice as fast, from frame 5
+    check = rigs.check_frames([1, 5, 20, 24.5, 40], *SCENE)
+    before = _played([a, b], check)
+
+    report = conversion.convert_targets([animio.RotationTarget(a)],
+                                        conversion.ConversionOptions("XYZ", "ADAPTIVE", tolerance_deg=0.1))
+
+    assert (a.rotation_mode, b.rotation_mode) == ("XYZ", "XYZ")
+    assert any("B plays the same curves as A" in w for w in report.warnings)
+    measured = _worst(before, _played([a, b], check))
+    assert measured.max() <= 0.1 + 1e-3
+    assert report.worst.worst_deviation_deg >= measured.max() - 2e-3
