@@ -387,3 +387,24 @@ def test_an_object_that_plays_the_action_in_an_nla_strip_is_converted_with_it_an
     measured = _worst(before, _played([a, b], check))
     assert measured.max() <= 0.1 + 1e-3
     assert report.worst.worst_deviation_deg >= measured.max() - 2e-3
+
+
+def test_the_euler_filter_reports_how_far_it_moved_the_in_betweens():
+    # A wrap between keys one frame apart (dense keys): the filter removes it; the in-betweens of that
+    # interval no longer spin the long way round, and the report says how far they moved.
+    obj = rigs.new_empty()
+    frames = np.arange(1, 21)
+    z = np.radians(np.linspace(0.0, 95.0, len(frames)))
+    z[10:] += 2.0 * np.pi  # a whole-turn wrap between frames 10 and 11
+    rigs.key_rotation(obj, "ZXY", frames, np.column_stack([0.3 * np.sin(z), 0.2 * np.cos(z), z]))
+    check = rigs.check_frames(frames, 1, 20, seed=5)
+    before = _played([obj], check)
+
+    report = fixes.euler_filter([animio.RotationTarget(obj)])
+
+    result = report.fixed[0]
+    assert result.wraps_fixed == 1 and result.worst_pose_change_deg < 1e-4
+    moved = _worst(before, _played([obj], check))[0]
+    assert moved > 90.0  # the interval with the wrap used to spin a whole turn
+    rigs.assert_reported_worst_is_honest(result.worst_deviation_deg, moved)
+    assert "in-betweens up to" in report.summary()
