@@ -55,14 +55,18 @@ def main(argv=None):
 
     before = json.loads((out / "01_01_before.json").read_text())["summary"]
     after = json.loads((out / "01_01_after.json").read_text())["summary"]
-    fixed = json.loads((out / "01_01_fix.json").read_text())["summary"]
+    fix_report = json.loads((out / "01_01_fix.json").read_text())
+    fixed = fix_report["summary"]
+    at_keys = max((target.get("worst_at_keys_deg", 0.0) for entry in fix_report["files"]
+                   for target in entry["targets"] if target["status"] == "fixed"), default=0.0)
     print("\n== before and after the fix ==")
     batch._print_table([(name, before[key], after[key]) for name, key in (
         ("gimbal-lock regions", "gimbal_regions"), ("quaternion sign flips", "quaternion_flips"),
         ("Euler discontinuities", "euler_discontinuities"))], ("CMU 01_01 (quaternion import)", "before", "after"))
-    print(f"  The fix moved the pose at its keys by at most {fixed['worst_deviation_deg']:.2g} degrees. "
-          "The gimbal-lock regions stay:\n  they are where the motion itself passes near lock in XYZ; "
-          "see each target's best order in the report.")
+    print(f"  The fix kept every pose at its keys (moved by at most {at_keys:.2g} degrees); in between, the "
+          f"flipped intervals\n  now turn the short way (up to {fixed['worst_deviation_deg']:.3g} degrees from "
+          "the long way they took). The gimbal-lock regions stay:\n  they are where the motion itself passes "
+          "near lock in XYZ; see each target's best order in the report.")
     print(f"\nResults in {out}:")
     for path in sorted(out.iterdir()):
         print(f"  {path.name}")
