@@ -58,3 +58,29 @@ def empty_scene():
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     yield bpy.context.scene
+
+
+# Add-ons that leave bpy 4.2.23 (as a module) crashing with SIGSEGV when the interpreter exits after
+# they ran (a static destructor frees a class Python registered, once Python is gone): the glTF
+# exporter, Rigify. The tests have passed by then; the crash would turn pytest's exit status into 139.
+_CRASH_AT_EXIT_MODULES = ("io_scene_gltf2", "rigify")
+_exit_status = []
+
+
+def pytest_sessionfinish(session, exitstatus):
+    _exit_status.append(int(exitstatus))
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config):
+    import sys
+
+    if not _exit_status or "bpy" not in sys.modules:
+        return
+    if not any(name == module or name.startswith(module + ".") for name in sys.modules
+               for module in _CRASH_AT_EXIT_MODULES):
+        return
+    # Everything is reported: leave without the interpreter's teardown, keeping pytest's exit status.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(_exit_status[-1])

@@ -24,7 +24,9 @@ BLENDER_EULER = {order: Convention(f"Blender {order} Euler", "euler", euler_sequ
 @pytest.fixture
 def gltf_exporter(empty_scene):
     addon_utils.enable("io_scene_gltf2", default_set=False)
-    return empty_scene
+    yield empty_scene
+    # bpy 4.2 as a module crashes at process exit (SIGSEGV) when the add-on is still enabled then
+    addon_utils.disable("io_scene_gltf2", default_set=False)
 
 
 def _export(path):
