@@ -22,6 +22,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from ..rotmath._blocks import CACHE_BLOCK_SAMPLES
+
 __all__ = [
     "INTERPOLATION_VALUES",
     "HANDLE_TYPE_VALUES",
@@ -923,7 +925,7 @@ def _key_frame_groups(px, base, counts, same_count):
 
 # Pairs worked on at once in frame-major evaluation: a block's few temporaries (float32) stay in the
 # L2 cache, and the loop's overhead is small.
-_BLOCK_PAIRS = 16384
+_BLOCK_PAIRS = CACHE_BLOCK_SAMPLES
 
 
 def _blocks(row_count, curve_count):

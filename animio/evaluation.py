@@ -12,6 +12,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from ..rotmath._blocks import NORMALIZE_BLOCK_ROWS
 from .curve_eval import CONSTANT, LINEAR, CurveKeys, PreparedCurves, evaluate_curves, keyed_frames_union
 from .reading import RotationKeys, read_key_enum, read_fcurve_keys, rotation_fcurves
 from .targets import AXIS_ANGLE, QUATERNION, RotationTarget
@@ -121,7 +122,7 @@ def normalize_rotation_in_place(values: np.ndarray, mode: str) -> np.ndarray:
     return values
 
 
-_NORMALIZE_BLOCK = 4096
+_NORMALIZE_BLOCK = NORMALIZE_BLOCK_ROWS
 
 
 def _normalize_rows(values: np.ndarray, mode: str) -> None:

@@ -25,6 +25,7 @@ How it is made fast, with the same results to the last bit as the straightforwar
 
 import numpy as np
 
+from ._blocks import CACHE_BLOCK_SAMPLES
 from ._checks import _ZERO_NORM, as_array, as_unit_quaternions, as_unit_vectors, check_mode, check_order
 from .conversions import (
     _wrap_angle, axis_angle_to_quaternion, euler_axes, euler_other_branch, from_quaternion,
@@ -198,7 +199,7 @@ def _unit_quaternion_components(rows, q):
 
 
 # Samples per block of tracks: see _by_track_blocks.
-_BLOCK_SAMPLES = 16384
+_BLOCK_SAMPLES = CACHE_BLOCK_SAMPLES
 
 
 def _by_track_blocks(solve, rows, reference, *args):

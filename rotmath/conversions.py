@@ -14,6 +14,7 @@ length; Euler results from :func:`quaternion_to_euler` lie on the principal bran
 
 import numpy as np
 
+from ._blocks import CACHE_BLOCK_ROWS
 from ._checks import (
     _ZERO_NORM, EULER_ORDERS, ROTATION_MODES, _first_bad_index, as_array, as_unit_quaternions,
     as_unit_vectors, check_mode, check_order,
@@ -189,7 +190,7 @@ def euler_to_quaternion(euler, order):
 
 # Rows per block of _euler_rows_to_quaternion: its fifteen working rows of this length stay in a
 # core's cache, and the per-block overhead is spread over enough rows.
-_EULER_BLOCK_ROWS = 8192
+_EULER_BLOCK_ROWS = CACHE_BLOCK_ROWS
 # Working rows of a block of _euler_rows_to_quaternion.
 _EULER_SCRATCH_ROWS = 15
 

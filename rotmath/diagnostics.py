@@ -52,6 +52,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ._blocks import CACHE_BLOCK_ROWS
 from ._checks import EULER_ORDERS, as_array, check_order
 from .conversions import (
     _EULER_SCRATCH_ROWS, _euler_rows_to_quaternion, _wrap_angle, euler_axes, euler_other_branch,
@@ -76,7 +77,7 @@ WRAP_SPEED_RATIO = 4.0
 TURN_SPEED_DEG = 5.0
 
 # Steps per block of euler_discontinuities: its (n, 3) temporaries then fit in a core's cache.
-_STEP_BLOCK = 8192
+_STEP_BLOCK = CACHE_BLOCK_ROWS
 
 # Worst margins closer than this (degrees) count as equal when orders are ranked: float noise of
 # mathematically equal margins (an identity rotation is 90 degrees from lock in every order) must
@@ -681,7 +682,7 @@ class GimbalAnalysis(NamedTuple):
 
 
 # Samples per chunk of gimbal_analysis: its (6, n) working arrays then fit in a core's cache.
-_GIMBAL_CHUNK_SAMPLES = 8192
+_GIMBAL_CHUNK_SAMPLES = CACHE_BLOCK_ROWS
 
 # The order (index into EULER_ORDERS) of each row of gimbal_analysis' sines: rows 0-2 are
 # w q_j - q_i q_k for middle axis j = x, y, z (the even orders), rows 3-5 w q_j + q_i q_k (the odd ones).

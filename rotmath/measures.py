@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from ._blocks import CACHE_BLOCK_ROWS
 from ._checks import as_array, as_unit_quaternions
 from .conversions import euler_axes, quaternion_to_euler
 
@@ -58,7 +59,7 @@ def unit_angle_between(q_a, q_b):
 
 # Quaternions per block of unit_angle_between: its temporaries (a few arrays of this many floats) stay
 # in the processor's cache.
-_ANGLE_BLOCK = 8192
+_ANGLE_BLOCK = CACHE_BLOCK_ROWS
 
 
 def _unit_angle_deg(a, b):

@@ -23,6 +23,7 @@ the middle axes.
 
 import numpy as np
 
+from ._blocks import CACHE_BLOCK_SAMPLES
 from ._checks import as_array, as_unit_quaternions
 from .continuity import _quaternion_rows_by_time_blocks, _sum_of_products, quaternion_continuous
 from .conversions import quaternion_multiply
@@ -323,10 +324,6 @@ def interpolate_keys(keys, positions, path="SLERP", key_times=None):
     return _nlerp_segments(keys, segment, fraction)
 
 
-# Samples (positions times tracks) per block in _sample_blocks.
-_BLOCK_SAMPLES = 16384
-
-
 def _sample_blocks(segment, fraction, track_count):
     """Blocks of consecutive samples: (rows, gather, t) for each.
 
@@ -338,7 +335,7 @@ def _sample_blocks(segment, fraction, track_count):
     the processor's cache, than on all N x T samples at once (see continuity._by_track_blocks); and a
     block of consecutive samples is one contiguous piece of the (N, T, 4) result.
     """
-    per_block = max(1, _BLOCK_SAMPLES // max(track_count, 1))
+    per_block = max(1, CACHE_BLOCK_SAMPLES // max(track_count, 1))
     shared = segment.ndim == 1
     if not shared:
         shape = (segment.shape[0], track_count)
