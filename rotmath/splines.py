@@ -23,10 +23,11 @@ the middle axes.
 
 import numpy as np
 
-from ._blocks import CACHE_BLOCK_SAMPLES
 from ._checks import as_array, as_unit_quaternions
+from ._blocks import CACHE_BLOCK_SAMPLES
 from .continuity import _quaternion_rows_by_time_blocks, _sum_of_products, quaternion_continuous
 from .conversions import quaternion_multiply
+from .interpolation import _arcs, _blends, _points_on_arcs, _slerp_as_given
 from .measures import angle_between
 
 PATHS = ("SLERP", "NLERP", "SQUAD")
@@ -218,18 +219,6 @@ def squad_segment(q0, q1, s0, s1, t):
     return _slerp_as_given(_slerp_as_given(q0, q1, t), _slerp_as_given(s0, s1, t), 2.0 * t * (1.0 - t))
 
 
-def _slerp_as_given(q0, q1, t):
-    """SLERP from q0 to q1 as given, without negating q1 into q0's hemisphere; shapes as slerp's."""
-    q0 = as_unit_quaternions(q0)
-    q1 = as_unit_quaternions(q1)
-    t = np.asarray(t, dtype=np.float64)[..., None]
-    half_angle = 2.0 * np.arctan2(np.linalg.norm(q0 - q1, axis=-1), np.linalg.norm(q0 + q1, axis=-1))[..., None]
-    denominator = np.maximum(np.sinc(half_angle / np.pi), 1e-12)  # only opposite quaternions come near 0
-    result = ((1.0 - t) * np.sinc((1.0 - t) * half_angle / np.pi) * q0
-              + t * np.sinc(t * half_angle / np.pi) * q1) / denominator
-    return result / np.linalg.norm(result, axis=-1, keepdims=True)
-
-
 def _segments(positions, count):
     """Segment index (K - 1 segments) and fraction within it of each position in [0, K - 1]."""
     positions = as_array(positions, (), "key positions")
@@ -371,40 +360,19 @@ def _slerp_segments(keys, segment, fraction):
     """slerp(keys[segment], keys[segment + 1], fraction) on validated unit keys, unchecked.
 
     `segment` and `fraction` are (N,) or (N, ...) with the keys' middle axes. Per key interval, once:
-    the short way (end in start's hemisphere), its angle theta, and the unit quaternion `across`
-    orthogonal to the start in the plane of the arc, (end - cos(theta) start) / sin(theta). Per sample:
-    cos(t theta) start + sin(t theta) across, which is of unit length without a division (it equals
-    the usual sin((1 - t) theta) / sin(theta) start + sin(t theta) / sin(theta) end, to a few ulps).
-    Where an interval hardly turns (theta <= _STILL_INTERVAL) `across` is (end - start) / theta:
-    the linear blend of its ends, off unit length by theta squared, below 1e-12.
-
-    Made by blocks of samples (:func:`_sample_blocks`) and component by component: numpy runs an
-    operation that broadcasts a per-sample weight against the last axis (4) of whole gathered
-    (N, T, 4) arrays many times slower.
+    the short way and the arc (:func:`interpolation._arcs`); per sample, the point on it
+    (:func:`interpolation._points_on_arcs`): the one SLERP of rotmath, made by blocks of samples
+    (:func:`_sample_blocks`).
     """
     start, end = _interval_components(keys)  # (4, K - 1, T)
-    end = np.where(_sum_of_products(start, end) < 0.0, -end, end)
-    difference, total = start - end, start + end
-    theta = 2.0 * np.arctan2(np.sqrt(_sum_of_products(difference, difference)),
-                             np.sqrt(_sum_of_products(total, total)))  # (K - 1, T)
-    still = ~(theta > _STILL_INTERVAL)
-    with np.errstate(divide="ignore", invalid="ignore"):  # (the other branch's values are not taken)
-        across = np.where(still, np.where(theta > 0.0, difference / -theta, 0.0),
-                          (end - np.cos(theta) * start) / np.sin(theta))
+    _, theta, across = _arcs(start, end)  # (K - 1, T) and (4, K - 1, T)
     track_count = theta.shape[1]
     result = np.empty(segment.shape[:1] + keys.shape[1:])
     rows_result = result.reshape(segment.shape[0], track_count, 4)  # a view
     for rows, gather, t in _sample_blocks(segment, fraction, track_count):
         angle = gather(theta)
         angle *= t
-        cosine, sine = np.cos(angle), np.sin(angle, out=angle)
-        block = rows_result[rows]
-        for component in range(4):
-            part = gather(start[component])
-            part *= cosine
-            other = gather(across[component])
-            other *= sine
-            np.add(part, other, out=block[..., component])
+        _points_on_arcs(start, across, angle, gather, rows_result[rows])
     return result
 
 
@@ -412,8 +380,8 @@ def _nlerp_segments(keys, segment, fraction):
     """nlerp(keys[segment], keys[segment + 1], fraction) on validated unit keys, unchecked.
 
     `segment` and `fraction` as for :func:`_slerp_segments`. The same numbers as nlerp of the gathered
-    keys, operation for operation (it normalizes its ends once more, takes the short way, and divides
-    the blend by np.linalg.norm, whose squares are added in sequence), by blocks of samples.
+    keys, operation for operation (it normalizes its ends once more, takes the short way and blends
+    them with :func:`interpolation._blends`), by blocks of samples.
     """
     start, end = _interval_components(as_unit_quaternions(keys))  # (4, K - 1, T)
     end = np.where(_sum_of_products(start, end) < 0.0, -end, end)
@@ -421,24 +389,8 @@ def _nlerp_segments(keys, segment, fraction):
     result = np.empty(segment.shape[:1] + keys.shape[1:])
     rows_result = result.reshape(segment.shape[0], track_count, 4)  # a view
     for rows, gather, t in _sample_blocks(segment, fraction, track_count):
-        weight0 = np.subtract(1.0, t)
-        parts = []
-        for component in range(4):
-            part = gather(start[component])
-            part *= weight0
-            other = gather(end[component])
-            other *= t
-            part += other
-            parts.append(part)
-        norm = np.sqrt(_sum_of_products(parts, parts))
-        block = rows_result[rows]
-        for component, part in enumerate(parts):
-            np.divide(part, norm, out=block[..., component])
+        _blends(start, end, t, gather, rows_result[rows])
     return result
-
-
-# Key intervals that turn less than this (radians, between the quaternions) take linear weights.
-_STILL_INTERVAL = 1e-6
 
 
 def uniform_positions(key_times, times):
