@@ -534,23 +534,8 @@ def quaternion_continuous(q, reference=None):
 
 def _unit_quaternion_continuous(rows, reference, q):
     """quaternion_continuous of rows (T, m, 4) of the validated track `q`, reference rows or None."""
-    return _quaternion_continuous(_unit_quaternion_components(rows, q), reference)
-
-
-def _quaternion_continuous(q, reference):
-    """quaternion_continuous of unit components (4, T, n), reference rows (n, 4) or None.
-
-    Returns the track (T, n, 4) and which samples were negated (T, n).
-    """
-    crossings = np.empty(q.shape[1:], dtype=bool)
-    np.less(_sum_of_products(q[:, 1:], q[:, :-1]), 0.0, out=crossings[1:])
-    crossings[0] = False if reference is None else _sum_of_products(q[:, 0], reference.T) < 0.0
-    flipped = np.logical_xor.accumulate(crossings, axis=0)
-    sign = np.where(flipped, -1.0, 1.0)  # negation is exact
-    result, result_components = _new_track(q.shape[1], q.shape[2], 4)
-    for component, track in enumerate(result_components):
-        np.multiply(q[component], sign, out=track)
-    return result, flipped
+    unit = np.moveaxis(_unit_quaternion_components(rows, q), 0, -1)  # (T, m, 4), a view
+    return _quaternion_rows_by_time_blocks(unit, reference, normalize=False)
 
 
 def _sum_components(terms, out):
@@ -573,13 +558,17 @@ def _xor_accumulate_rows(flags):
     return flags
 
 
-def _quaternion_rows_by_time_blocks(rows, reference, principal_start=False, renormalize=False):
+def _quaternion_rows_by_time_blocks(rows, reference, principal_start=False, renormalize=False,
+                                    normalize=True):
     """quaternion_continuous of rows (T, n, 4), reference rows (n, 4) or None, by blocks of samples.
 
-    Returns the track (T, n, 4) and which samples were negated (T, n), the same numbers as
-    ``_by_track_blocks(_unit_quaternion_continuous, ...)``; or None where that must decide: for no
-    samples or tracks, a zero or non-finite quaternion (refused there, with its index), or components so
-    large that their squares overflow (scaled there, with the other tracks of their block).
+    The one sign-chain solver of quaternion tracks: a crossing where a sample's dot product with the
+    one before is negative, and the sign flips at every crossing. Returns the track (T, n, 4) and which
+    samples were negated (T, n). With `normalize` (the default) the rows are normalized here, and None
+    is returned where the callers' general path must decide: for no samples or tracks, a zero or
+    non-finite quaternion (refused there, with its index), or components so large that their squares
+    overflow (scaled there, with the other tracks of their block, see _unit_quaternion_components);
+    without it the rows are unit quaternions already (that path's) and are taken as they are.
 
     With `principal_start` and no reference, the first sample is brought to w >= 0 as
     continuous_track does; with `renormalize`, the unit quaternions are normalized once more first
@@ -592,7 +581,7 @@ def _quaternion_rows_by_time_blocks(rows, reference, principal_start=False, reno
     """
     time_count, track_count = rows.shape[:2]
     if time_count == 0 or track_count == 0:
-        return None
+        return None if normalize else (np.empty(rows.shape), np.empty(rows.shape[:2], dtype=bool))
     per_block = max(1, _BLOCK_SAMPLES // track_count)
     block_shape = (min(per_block, time_count), track_count)
     # work arrays, reused by every block: the block's components, products of them, a norm or a dot
@@ -606,21 +595,21 @@ def _quaternion_rows_by_time_blocks(rows, reference, principal_start=False, reno
         block = rows[start:start + per_block]
         count = block.shape[0]
         unit, products, sums = unit_buffer[:, :count], products_buffer[:, :count], sums_buffer[:count]
-        # as _unit_quaternion_components
         np.copyto(unit, block.transpose(2, 0, 1))
-        with np.errstate(over="ignore", invalid="ignore"):  # (such tracks are left to the general path)
-            np.multiply(unit, unit, out=products)
-            norm = np.sqrt(_sum_components(products, out=sums), out=sums)
-            normalizable = norm.min() >= _ZERO_NORM and norm.max() < np.inf  # NaN fails both
-        if not normalizable:
-            return None
-        np.divide(unit, norm, out=unit)
+        if normalize:  # as _unit_quaternion_components
+            with np.errstate(over="ignore", invalid="ignore"):  # (such tracks are left to the general path)
+                np.multiply(unit, unit, out=products)
+                norm = np.sqrt(_sum_components(products, out=sums), out=sums)
+                normalizable = norm.min() >= _ZERO_NORM and norm.max() < np.inf  # NaN fails both
+            if not normalizable:
+                return None
+            np.divide(unit, norm, out=unit)
         if start == 0 and before is None and principal_start:
             before = unit[:, 0] * np.where(unit[0, 0] < 0.0, -1.0, 1.0)
         if renormalize:  # as _normalized
             np.multiply(unit, unit, out=products)
             np.divide(unit, np.sqrt(_sum_components(products, out=sums), out=sums), out=unit)
-        # as _quaternion_continuous: a crossing where a sample's dot with the one before is negative
+        # a crossing where a sample's dot with the one before is negative
         np.multiply(unit[:, 1:], unit[:, :-1], out=products[:, 1:])
         dots = _sum_components(products[:, 1:], out=sums[1:])
         block_flipped = flipped[start:start + count]
@@ -833,10 +822,9 @@ def _continuous_rows(rows, reference, mode, q):
     # These tracks are quaternion_continuous and axis_angle_continuous of the converted track, and those
     # normalize their input again: a unit vector normalized again changes in its last bit in about a
     # third of the samples, so the second normalization stays, for the same numbers.
-    if mode == "QUATERNION":
-        if reference is None:  # the principal form of the first sample, w >= 0
-            reference = (unit[:, 0] * np.where(unit[0, 0] < 0.0, -1.0, 1.0)).T
-        return _quaternion_continuous(_normalized(unit), reference)[0]
+    if mode == "QUATERNION":  # without a reference, the first sample takes the principal form, w >= 0
+        return _quaternion_rows_by_time_blocks(np.moveaxis(unit, 0, -1), reference, principal_start=True,
+                                               renormalize=True, normalize=False)[0]
     if mode == "AXIS_ANGLE":
         axis_angle = _components(quaternion_to_axis_angle(np.moveaxis(unit, 0, -1)))
         return _axis_angle_continuous(axis_angle[0], _normalized(axis_angle[1:]), reference)
