@@ -31,7 +31,6 @@ from . import animio, keyplan, rotmath
 from .checks import plural as _plural, some_names as _names
 from .animio.keys_edit import keyed_frames_of, read_rotation_coordinates, sample_rotation
 from .animio.reading import has_bad_number
-from .rotmath.diagnostics import _gimbal_analysis_of_euler
 
 DEFAULT_THRESHOLD_DEG = 10.0
 DEFAULT_GIMBAL_ORDER = "XYZ"
@@ -472,8 +471,8 @@ def _find_everything(pending, options):
     if len(samples_of_mode) == 1 and modes[0] in rotmath.EULER_ORDERS:
         # One Euler mode (the usual case): converted to quaternions chunk by chunk inside the analysis,
         # the same bits as through to_quaternion. The samples are finite (checked target by target).
-        found = _gimbal_analysis_of_euler(samples_of_mode[modes[0]][1], modes[0], threshold, sample_starts,
-                                          region_orders)
+        found = rotmath.gimbal_analysis(samples_of_mode[modes[0]][1], threshold, sample_starts, region_orders,
+                                        mode=modes[0])
     else:
         quaternions = [samples if mode == "QUATERNION" else rotmath.to_quaternion(samples, mode)
                        for mode, (_, samples) in samples_of_mode.items()]

@@ -707,8 +707,8 @@ def _track_chunks(starts, count, samples_per_chunk):
     return chunks
 
 
-def gimbal_analysis(q, threshold_deg, segment_starts=None, region_orders=None):
-    """Score the six Euler orders and find gimbal-lock regions, for one or many quaternion tracks.
+def gimbal_analysis(samples, threshold_deg, segment_starts=None, region_orders=None, mode="QUATERNION"):
+    """Score the six Euler orders and find gimbal-lock regions, for one or many rotation tracks.
 
     For each order, ``|sin(middle angle)| = |2 (w q_j - parity q_i q_k)|`` of unit quaternions is
     computed once for all samples: its largest value per track gives the worst margin (its arccos,
@@ -718,77 +718,90 @@ def gimbal_analysis(q, threshold_deg, segment_starts=None, region_orders=None):
 
     Parameters
     ----------
-    q : array_like, shape (N, 4)
-        Quaternions (w, x, y, z), any length but zero; several tracks may be concatenated.
+    samples : array_like, shape (N, 4) or (N, 3)
+        Quaternions (w, x, y, z) of any length but zero, or, when `mode` is an Euler order, Euler
+        angles in radians in that order (converted chunk by chunk as they are analysed: the same
+        result, bit for bit, as ``euler_to_quaternion`` first); several tracks may be concatenated.
     threshold_deg : float
         In [0, 90]: a sample is in lock when its margin is <= this.
     segment_starts : array_like of int, shape (S,), optional
         The index of each track's first sample (increasing, the first 0); one track by default.
     region_orders : sequence of str, length S, optional
         The Euler order each track's regions are measured in; 'XYZ' by default.
+    mode : str
+        'QUATERNION' (the default) or one of :data:`rotmath.EULER_ORDERS`: what the samples are.
 
     Returns
     -------
     GimbalAnalysis
+
+    Examples
+    --------
+    A turn of 85 degrees about Y is 5 degrees from lock in XYZ and ZYX (Y is their middle axis) and
+    far from it in the other orders; a threshold of 10 degrees finds one region, one sample long:
+
+    >>> import numpy as np
+    >>> euler = np.radians([[0.0, 0.0, 0.0], [0.0, 85.0, 0.0], [0.0, 40.0, 0.0]])
+    >>> found = gimbal_analysis(euler, 10.0, mode="XYZ")
+    >>> print(EULER_ORDERS, np.round(found.worst_margin_deg[:, 0], 3))
+    ('XYZ', 'XZY', 'YXZ', 'YZX', 'ZXY', 'ZYX') [ 5. 90. 90. 90. 90.  5.]
+    >>> print(EULER_ORDERS[int(found.best[0])], found.samples_in_lock[:, 0])
+    XZY [1 0 0 0 0 1]
+    >>> print(found.regions.start, found.regions.end, np.round(found.regions.min_margin_deg, 3))
+    [1] [1] [5.]
     """
     threshold = _check_threshold(threshold_deg)
-    q = np.asarray(q, dtype=np.float64)
-    if q.ndim != 2 or q.shape[-1] != 4:
-        q = _as_rotation_quaternions(q)  # refuses a wrong shape with the message every function gives
-    if q.ndim != 2 or q.shape[0] == 0:
-        raise ValueError(f"quaternion samples must have shape (N, 4) with N >= 1, got shape {q.shape}")
+    if mode == "QUATERNION":
+        size, what, check_samples = 4, "quaternion samples", _as_rotation_quaternions
+    else:
+        size, what = 3, "Euler angle samples"
+        order_axes = euler_axes(check_order(mode))
+
+        def check_samples(values):
+            return as_array(values, (3,), "Euler angles")
+    samples = np.asarray(samples, dtype=np.float64)
+    if samples.ndim != 2 or samples.shape[-1] != size:
+        samples = check_samples(samples)  # refuses a wrong shape with the message every function gives
+    if samples.ndim != 2 or samples.shape[0] == 0:
+        raise ValueError(f"{what} must have shape (N, {size}) with N >= 1, got shape {samples.shape}")
     try:
-        starts = _segment_starts(segment_starts, q.shape[0])
+        starts = _segment_starts(segment_starts, samples.shape[0])
         region_orders = ("XYZ",) * starts.size if region_orders is None else tuple(region_orders)
         if len(region_orders) != starts.size:
             raise ValueError(f"{starts.size} tracks but {len(region_orders)} region orders were given")
         for order in set(region_orders):
             check_order(order)
     except ValueError:
-        _as_rotation_quaternions(q)  # bad quaternions are named first, before bad tracks
+        check_samples(samples)  # bad samples are named first, before bad tracks
         raise
 
-    # Component-first samples (a transposed view of a (4, N) array) are read in place; otherwise each
-    # chunk's w, x, y, z are copied into contiguous rows first.
-    by_component = q.T if q.T.flags.c_contiguous else None
+    if mode == "QUATERNION":
+        # Component-first samples (a transposed view of a (4, N) array) are read in place; otherwise
+        # each chunk's w, x, y, z are copied into contiguous rows first.
+        by_component = samples.T if samples.T.flags.c_contiguous else None
 
-    def chunk_components(first, last, buffer, scratch):
-        if by_component is not None:
-            return by_component[:, first:last]
-        chunk = buffer[:, :last - first]
-        chunk[...] = q[first:last].T
-        return chunk
+        def chunk_components(first, last, buffer, scratch):
+            if by_component is not None:
+                return by_component[:, first:last]
+            chunk = buffer[:, :last - first]
+            chunk[...] = samples[first:last].T
+            return chunk
 
-    return _gimbal_analysis(q.shape[0], chunk_components, lambda samples: q[samples],
-                            lambda: _as_rotation_quaternions(q), threshold, starts, region_orders)
+        def quaternions_at(indices):
+            return samples[indices]
+    else:
+        # Without the (N, 4) quaternions: each chunk of samples is converted into the analysis' own
+        # buffer (while it is in cache), and the few samples near lock again.
+        def chunk_components(first, last, buffer, scratch):
+            chunk = buffer[:, :last - first]
+            _euler_rows_to_quaternion(samples[first:last], order_axes, chunk, scratch)
+            return chunk
 
+        def quaternions_at(indices):
+            return euler_to_quaternion(samples[indices], mode)
 
-def _gimbal_analysis_of_euler(euler, order, threshold_deg, segment_starts, region_orders):
-    """``gimbal_analysis(euler_to_quaternion(euler, order), ...)`` of finite angles of shape (N, 3).
-
-    The same result, bit for bit, without the (N, 4) quaternions: each chunk of samples is converted
-    into the analysis' own buffer (while it is in cache) and the few samples near lock again.
-    """
-    threshold = _check_threshold(threshold_deg)
-    order_axes = euler_axes(order)
-    starts = _segment_starts(segment_starts, euler.shape[0])
-    region_orders = tuple(region_orders)
-    if len(region_orders) != starts.size:
-        raise ValueError(f"{starts.size} tracks but {len(region_orders)} region orders were given")
-    for region_order in set(region_orders):
-        check_order(region_order)
-
-    def chunk_components(first, last, buffer, scratch):
-        chunk = buffer[:, :last - first]
-        _euler_rows_to_quaternion(euler[first:last], order_axes, chunk, scratch)
-        return chunk
-
-    def no_check():
-        raise AssertionError("quaternions of finite Euler angles have a finite, non-zero length")
-
-    return _gimbal_analysis(euler.shape[0], chunk_components,
-                            lambda samples: euler_to_quaternion(euler[samples], order), no_check, threshold,
-                            starts, region_orders)
+    return _gimbal_analysis(samples.shape[0], chunk_components, quaternions_at, lambda: check_samples(samples),
+                            threshold, starts, region_orders)
 
 
 def _gimbal_analysis(count, chunk_components, quaternions_at, check_quaternions, threshold, starts,
@@ -799,7 +812,8 @@ def _gimbal_analysis(count, chunk_components, quaternions_at, check_quaternions,
     first, shape (4, last - first), possibly written into `buffer` (shape (4, at least last - first)),
     with `scratch` for its working rows (see _euler_rows_to_quaternion);
     ``quaternions_at(samples)`` returns the quaternions of some samples, shape (n, 4);
-    ``check_quaternions()`` raises the error of bad quaternions (called when a chunk holds one).
+    ``check_quaternions()`` raises the error of bad samples (called when a chunk's quaternions hold a
+    zero or non-finite one).
     """
 
     # |sin(middle angle)| = |2 (w q_j - parity q_i q_k)| / |q|^2 in each order. Orders come in pairs

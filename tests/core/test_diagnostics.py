@@ -400,6 +400,24 @@ def test_gimbal_analysis_of_many_tracks_equals_each_track_on_its_own(seed, thres
             np.testing.assert_allclose(found.regions.min_margin_deg[mine], [r[3] for r in expected], atol=1e-6)
 
 
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), threshold=st.floats(0.5, 45.0), order=orders)
+def test_gimbal_analysis_of_euler_angles_is_that_of_their_quaternions_bit_for_bit(seed, threshold, order):
+    rng = np.random.default_rng(seed)
+    lengths = rng.integers(1, 60, size=rng.integers(1, 6))
+    euler = np.cumsum(rng.normal(scale=0.3, size=(int(lengths.sum()), 3)), axis=0)
+    euler[::5, rng.integers(3)] = np.pi / 2 + rng.normal(scale=0.05, size=euler[::5].shape[0])  # near lock
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    region_orders = [EULER_ORDERS[n % 6] for n in range(lengths.size)]
+    of_euler = rotmath.gimbal_analysis(euler, threshold, starts, region_orders, mode=order)
+    of_quaternions = rotmath.gimbal_analysis(rotmath.euler_to_quaternion(euler, order), threshold, starts,
+                                             region_orders)
+    for name in ("worst_margin_deg", "samples_in_lock", "best"):
+        np.testing.assert_array_equal(getattr(of_euler, name), getattr(of_quaternions, name))
+    for name in rotmath.GimbalRegions._fields:
+        np.testing.assert_array_equal(getattr(of_euler.regions, name), getattr(of_quaternions.regions, name))
+
+
 def test_ties_go_to_more_margin_then_fewer_frames_then_the_first_order():
     identity = np.tile([1.0, 0.0, 0.0, 0.0], (10, 1))
     ranking = rotmath.rank_euler_orders(identity, 10)
@@ -427,6 +445,10 @@ def test_ties_go_to_more_margin_then_fewer_frames_then_the_first_order():
     (lambda: rotmath.gimbal_margins_by_order(np.zeros((2, 4))), "zero quaternion"),
     (lambda: rotmath.rank_euler_orders(np.zeros((0, 4)), 10), "N >= 1"),
     (lambda: rotmath.gimbal_analysis(np.ones((3, 4)), 10, [0], ["XYZ", "XYZ"]), "region orders"),
+    (lambda: rotmath.gimbal_analysis(np.ones((3, 4)), 10, mode="XYZ"), "shape"),
+    (lambda: rotmath.gimbal_analysis([[0, 0, np.nan]], 10, mode="ZYX"), "NaN or infinity"),
+    (lambda: rotmath.gimbal_analysis(np.ones((3, 3)), 10, mode="AXIS_ANGLE"), "unknown Euler order"),
+    (lambda: rotmath.gimbal_analysis(np.zeros((0, 3)), 10, mode="XYZ"), "N >= 1"),
     (lambda: rotmath.best_euler_order(np.zeros(5), np.zeros(5)), "shape"),
 ])
 def test_bad_input_is_refused_with_a_message_that_names_the_problem(call, message):
