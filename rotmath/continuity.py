@@ -114,6 +114,14 @@ def euler_compatible(euler, order, reference):
     Returns
     -------
     ndarray, shape (..., 3)
+
+    Examples
+    --------
+    A Z angle of -170 degrees next to a reference of 170 becomes 190 (the same rotation):
+
+    >>> import numpy as np
+    >>> (np.round(np.degrees(euler_compatible(np.radians([0.0, 0.0, -170.0]), 'XYZ', np.radians([0.0, 0.0, 170.0]))), 4) + 0.0).tolist()
+    [0.0, 0.0, 190.0]
     """
     check_order(order)
     euler = as_array(euler, (3,), "Euler angles")
@@ -291,6 +299,14 @@ def euler_continuous(euler, order, reference=None):
     -------
     ndarray, shape (T, ..., 3)
         The same rotations, continuous along the first axis.
+
+    Examples
+    --------
+    A Z channel that wraps from 170 to -170 degrees keeps counting instead:
+
+    >>> import numpy as np
+    >>> (np.round(np.degrees(euler_continuous(np.radians([[0.0, 0.0, 170.0], [0.0, 0.0, -170.0]]), 'XYZ')), 4) + 0.0).tolist()
+    [[0.0, 0.0, 170.0], [0.0, 0.0, 190.0]]
     """
     check_order(order)
     euler = _as_track(euler)
@@ -491,6 +507,14 @@ def quaternion_compatible(q, reference):
     Returns
     -------
     ndarray, shape (..., 4)
+
+    Examples
+    --------
+    -q is the same rotation as q, brought into the reference's hemisphere:
+
+    >>> import numpy as np
+    >>> (np.round(quaternion_compatible([-1.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]), 4) + 0.0).tolist()
+    [1.0, 0.0, 0.0, 0.0]
     """
     q = as_unit_quaternions(q)
     reference = as_array(reference, (4,), "reference quaternions")
@@ -517,6 +541,17 @@ def quaternion_continuous(q, reference=None):
     continuous : ndarray, shape (T, ..., 4)
     flipped : ndarray of bool, shape (T, ...)
         Which samples were negated.
+
+    Examples
+    --------
+    The second sample is negated: it was in the other hemisphere:
+
+    >>> import numpy as np
+    >>> track, flipped = quaternion_continuous([[1.0, 0.0, 0.0, 0.0], [-0.9, 0.0, 0.0, -0.1]])
+    >>> (np.round(track, 4) + 0.0).tolist()
+    [[1.0, 0.0, 0.0, 0.0], [0.9939, 0.0, 0.0, 0.1104]]
+    >>> flipped.tolist()
+    [False, True]
     """
     q = as_array(q, (4,), "quaternions")
     if q.ndim < 2:
@@ -646,6 +681,14 @@ def axis_angle_compatible(axis_angle, reference):
     -------
     ndarray, shape (..., 4)
         With unit axes.
+
+    Examples
+    --------
+    A turn of 90 degrees about -Z, next to one about +Z, is a turn of -90 about +Z:
+
+    >>> import numpy as np
+    >>> (np.round(axis_angle_compatible([np.pi / 2, 0.0, 0.0, -1.0], [np.pi / 2, 0.0, 0.0, 1.0]), 4) + 0.0).tolist()
+    [-1.5708, 0.0, 0.0, 1.0]
     """
     axis_angle = as_array(axis_angle, (4,), "axis-angle rotations")
     reference = as_array(reference, (4,), "reference axis-angle")
@@ -683,6 +726,14 @@ def axis_angle_continuous(axis_angle, reference=None):
     Returns
     -------
     ndarray, shape (T, ..., 4)
+
+    Examples
+    --------
+    The axis that jumps from +Z to -Z at the second sample is kept, the angle negated:
+
+    >>> import numpy as np
+    >>> (np.round(axis_angle_continuous([[0.5, 0.0, 0.0, 1.0], [0.5, 0.0, 0.0, -1.0]]), 4) + 0.0).tolist()
+    [[0.5, 0.0, 0.0, 1.0], [-0.5, 0.0, 0.0, 1.0]]
     """
     axis_angle = as_array(axis_angle, (4,), "axis-angle rotations")
     if axis_angle.ndim < 2:
@@ -773,6 +824,16 @@ def continuous_track(q, mode, reference=None):
     Returns
     -------
     ndarray, shape (T, ..., 3) or (T, ..., 4)
+
+    Examples
+    --------
+    Quarter-turn steps about Z as continuous XYZ Euler angles (degrees) keep counting:
+
+    >>> import numpy as np
+    >>> angles = np.radians([0.0, 90.0, 180.0, 270.0])
+    >>> q = np.stack([np.cos(angles / 2), 0 * angles, 0 * angles, np.sin(angles / 2)], axis=-1)
+    >>> (np.round(np.degrees(continuous_track(q, 'XYZ'))[:, 2], 4) + 0.0).tolist()
+    [0.0, 90.0, 180.0, 270.0]
     """
     check_mode(mode)
     if mode == "QUATERNION":

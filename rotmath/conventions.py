@@ -329,6 +329,15 @@ def to_blender_quaternion(values, source):
     Returns
     -------
     ndarray, shape (..., 4)
+
+    Examples
+    --------
+    glTF writes (x, y, z, w) with Y up; Blender (w, x, y, z) with Z up:
+
+    >>> import numpy as np
+    >>> q = to_blender_quaternion([0.0, 0.0, 0.0, 1.0], 'gltf')
+    >>> (np.round(q, 4) + 0.0).tolist()
+    [1.0, 0.0, 0.0, 0.0]
     """
     conv = convention(source)
     q = _quaternion_in_own_frame(_read_values(values, conv), conv)
@@ -346,6 +355,14 @@ def from_blender_quaternion(q, target):
     Returns
     -------
     ndarray, shape (..., n), or (..., 3, 3) for a matrix convention
+
+    Examples
+    --------
+    Blender's identity written as glTF stores it, (x, y, z, w):
+
+    >>> import numpy as np
+    >>> (np.round(from_blender_quaternion([1.0, 0.0, 0.0, 0.0], 'gltf'), 4) + 0.0).tolist()
+    [0.0, 0.0, 0.0, 1.0]
     """
     conv = convention(target)
     q = _quaternion_in_own_frame(_read_values(q, PRESETS["blender"]), PRESETS["blender"])

@@ -42,6 +42,16 @@ def euler_axes(order):
         Slots of the first, middle and last axis (0 = X, 1 = Y, 2 = Z). ``j`` is the axis that locks.
     parity : int
         +1 when (i, j, k) is an even permutation of (0, 1, 2) (XYZ, YZX, ZXY), -1 otherwise.
+
+    Examples
+    --------
+    XYZ applies X, then Y, then Z (indices 0, 1, 2), an even order:
+
+    >>> import numpy as np
+    >>> euler_axes('XYZ')
+    ((0, 1, 2), 1)
+    >>> euler_axes('ZYX')
+    ((2, 1, 0), -1)
     """
     check_order(order)
     i, j, k = (_AXIS_INDEX[axis] for axis in order)
@@ -67,6 +77,15 @@ def quaternion_multiply(p, q):
     Returns
     -------
     ndarray, shape (..., 4)
+
+    Examples
+    --------
+    Two quarter turns about Z make a half turn:
+
+    >>> import numpy as np
+    >>> quarter = [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]
+    >>> (np.round(quaternion_multiply(quarter, quarter), 4) + 0.0).tolist()
+    [0.0, 0.0, 0.0, 1.0]
     """
     p = as_array(p, (4,), "quaternions")
     q = as_array(q, (4,), "quaternions")
@@ -92,6 +111,14 @@ def quaternion_to_matrix(q):
     -------
     ndarray, shape (..., 3, 3)
         Matrices that rotate column vectors: ``v' = R @ v``.
+
+    Examples
+    --------
+    A half turn about X flips Y and Z:
+
+    >>> import numpy as np
+    >>> (np.round(quaternion_to_matrix([0.0, 1.0, 0.0, 0.0]), 4) + 0.0).tolist()
+    [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]
     """
     q = as_unit_quaternions(q)
     w, x, y, z = np.moveaxis(q, -1, 0)
@@ -112,7 +139,21 @@ def quaternion_to_matrix(q):
 
 
 def as_rotation_matrices(m):
-    """Matrices of shape (..., 3, 3), validated to be rotations (orthonormal, determinant +1)."""
+    """Matrices of shape (..., 3, 3), validated to be rotations (orthonormal, determinant +1).
+
+    Examples
+    --------
+    A rotation passes; a mirror does not:
+
+    >>> import numpy as np
+    >>> as_rotation_matrices(np.eye(3)).shape
+    (3, 3)
+    >>> try:
+    ...     as_rotation_matrices(np.diag([1.0, 1.0, -1.0]))
+    ... except ValueError:
+    ...     print('refused')
+    refused
+    """
     m = as_array(m, (3, 3), "rotation matrices")
     gram_error = np.abs(np.swapaxes(m, -1, -2) @ m - np.eye(3)).max(axis=(-2, -1))
     bad = (gram_error > _ORTHONORMAL_TOLERANCE) | (np.linalg.det(m) <= 0.0)
@@ -137,6 +178,14 @@ def matrix_to_quaternion(m):
     Returns
     -------
     ndarray, shape (..., 4)
+
+    Examples
+    --------
+    The same half turn back (w >= 0):
+
+    >>> import numpy as np
+    >>> (np.round(matrix_to_quaternion([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]), 4) + 0.0).tolist()
+    [0.0, 1.0, 0.0, 0.0]
     """
     m = as_rotation_matrices(m)
     m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
@@ -174,6 +223,14 @@ def euler_to_quaternion(euler, order):
     -------
     ndarray, shape (..., 4)
         (w, x, y, z); w may be negative (as with mathutils' ``Euler.to_quaternion``).
+
+    Examples
+    --------
+    A quarter turn about X:
+
+    >>> import numpy as np
+    >>> (np.round(euler_to_quaternion([np.pi / 2, 0.0, 0.0], 'XYZ'), 4) + 0.0).tolist()
+    [0.7071, 0.7071, 0.0, 0.0]
     """
     euler = np.asarray(euler, dtype=np.float64)
     # One sum is finite when every angle is (a sum of huge finite angles may overflow: then the full
@@ -257,6 +314,18 @@ def quaternion_to_euler(q, order):
     -------
     ndarray, shape (..., 3)
         Radians in the x, y, z slots; the middle angle in [-pi/2, pi/2], the others in [-pi, pi].
+
+    Examples
+    --------
+    A turn of 45 degrees about Y, then the same turn about X first (XYZ applies X first):
+
+    >>> import numpy as np
+    >>> q = [np.cos(np.pi / 8), 0.0, np.sin(np.pi / 8), 0.0]
+    >>> (np.round(np.degrees(quaternion_to_euler(q, 'XYZ')), 4) + 0.0).tolist()
+    [0.0, 45.0, 0.0]
+    >>> p = quaternion_multiply(q, [np.cos(np.pi / 8), np.sin(np.pi / 8), 0.0, 0.0])
+    >>> (np.round(np.degrees(quaternion_to_euler(p, 'XYZ')), 4) + 0.0).tolist()
+    [45.0, 45.0, 0.0]
     """
     q = as_array(q, (4,), "quaternions")
     (i, j, k), parity = euler_axes(order)
@@ -294,12 +363,30 @@ def quaternion_to_euler(q, order):
 
 
 def euler_to_matrix(euler, order):
-    """Rotation matrices of Euler angles, shape (..., 3) -> (..., 3, 3); see :func:`euler_to_quaternion`."""
+    """Rotation matrices of Euler angles, shape (..., 3) -> (..., 3, 3); see :func:`euler_to_quaternion`.
+
+    Examples
+    --------
+    A quarter turn about X takes Y to Z:
+
+    >>> import numpy as np
+    >>> (np.round(euler_to_matrix([np.pi / 2, 0.0, 0.0], 'XYZ'), 4) + 0.0).tolist()
+    [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]
+    """
     return quaternion_to_matrix(euler_to_quaternion(euler, order))
 
 
 def matrix_to_euler(m, order):
-    """Principal-branch Euler angles of rotation matrices, shape (..., 3, 3) -> (..., 3)."""
+    """Principal-branch Euler angles of rotation matrices, shape (..., 3, 3) -> (..., 3).
+
+    Examples
+    --------
+    The matrix of a quarter turn about X, back to degrees:
+
+    >>> import numpy as np
+    >>> (np.round(np.degrees(matrix_to_euler([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]], 'XYZ')), 4) + 0.0).tolist()
+    [90.0, 0.0, 0.0]
+    """
     return quaternion_to_euler(matrix_to_quaternion(m), order)
 
 
@@ -317,6 +404,14 @@ def euler_other_branch(euler, order):
     Returns
     -------
     ndarray, shape (..., 3)
+
+    Examples
+    --------
+    (0, 0, 0) and (180, 180, 180) degrees are one rotation in XYZ:
+
+    >>> import numpy as np
+    >>> (np.round(np.degrees(euler_other_branch([0.0, 0.0, 0.0], 'XYZ')), 4) + 0.0).tolist()
+    [180.0, 180.0, 180.0]
     """
     euler = as_array(euler, (3,), "Euler angles")
     (i, j, k), _ = euler_axes(order)
@@ -340,6 +435,14 @@ def axis_angle_to_quaternion(axis_angle):
     Returns
     -------
     ndarray, shape (..., 4)
+
+    Examples
+    --------
+    A half turn about Z:
+
+    >>> import numpy as np
+    >>> (np.round(axis_angle_to_quaternion([np.pi, 0.0, 0.0, 1.0]), 4) + 0.0).tolist()
+    [0.0, 0.0, 0.0, 1.0]
     """
     axis_angle = as_array(axis_angle, (4,), "axis-angle rotations")
     axis = as_unit_vectors(axis_angle[..., 1:], "zero rotation axis")
@@ -362,6 +465,14 @@ def quaternion_to_axis_angle(q):
     -------
     ndarray, shape (..., 4)
         (angle, x, y, z) with a unit axis.
+
+    Examples
+    --------
+    A quarter turn about Y, as (angle, x, y, z):
+
+    >>> import numpy as np
+    >>> (np.round(quaternion_to_axis_angle([np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0]), 4) + 0.0).tolist()
+    [1.5708, 0.0, 1.0, 0.0]
     """
     q = as_unit_quaternions(q)
     vector = q[..., 1:]
@@ -376,7 +487,15 @@ def quaternion_to_axis_angle(q):
 # --- any mode --------------------------------------------------------------------------------------
 
 def rotation_size(mode):
-    """Number of values of one rotation in `mode`: 4 for QUATERNION and AXIS_ANGLE, 3 for Euler."""
+    """Number of values of one rotation in `mode`: 4 for QUATERNION and AXIS_ANGLE, 3 for Euler.
+
+    Examples
+    --------
+
+    >>> import numpy as np
+    >>> rotation_size('QUATERNION'), rotation_size('XYZ')
+    (4, 3)
+    """
     return 3 if check_mode(mode) in EULER_ORDERS else 4
 
 
@@ -393,6 +512,16 @@ def to_quaternion(values, mode):
     Returns
     -------
     ndarray, shape (..., 4)
+
+    Examples
+    --------
+    A quarter turn about Z, from Euler angles and from axis-angle:
+
+    >>> import numpy as np
+    >>> (np.round(to_quaternion([0.0, 0.0, np.pi / 2], 'XYZ'), 4) + 0.0).tolist()
+    [0.7071, 0.0, 0.0, 0.7071]
+    >>> (np.round(to_quaternion([np.pi / 2, 0.0, 0.0, 1.0], 'AXIS_ANGLE'), 4) + 0.0).tolist()
+    [0.7071, 0.0, 0.0, 0.7071]
     """
     check_mode(mode)
     if mode == "QUATERNION":
@@ -413,6 +542,17 @@ def from_quaternion(q, mode):
     Returns
     -------
     ndarray, shape (..., 4) or (..., 3)
+
+    Examples
+    --------
+    The same quarter turn about Z as XYZ Euler angles (radians) and as axis-angle:
+
+    >>> import numpy as np
+    >>> q = [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]
+    >>> (np.round(np.degrees(from_quaternion(q, 'XYZ')), 4) + 0.0).tolist()
+    [0.0, 0.0, 90.0]
+    >>> (np.round(from_quaternion(q, 'AXIS_ANGLE'), 4) + 0.0).tolist()
+    [1.5708, 0.0, 0.0, 1.0]
     """
     check_mode(mode)
     if mode == "QUATERNION":
@@ -423,12 +563,31 @@ def from_quaternion(q, mode):
 
 
 def to_matrix(values, mode):
-    """Rotation matrices (..., 3, 3) of rotations stored in `mode`."""
+    """Rotation matrices (..., 3, 3) of rotations stored in `mode`.
+
+    Examples
+    --------
+    A quarter turn about Z takes X to Y:
+
+    >>> import numpy as np
+    >>> (np.round(to_matrix([0.0, 0.0, np.pi / 2], 'XYZ'), 4) + 0.0).tolist()
+    [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    """
     return quaternion_to_matrix(to_quaternion(values, mode))
 
 
 def from_matrix(m, mode):
-    """Rotations in `mode` from rotation matrices (..., 3, 3)."""
+    """Rotations in `mode` from rotation matrices (..., 3, 3).
+
+    Examples
+    --------
+    The matrix of a quarter turn about Z, back to Euler angles in degrees:
+
+    >>> import numpy as np
+    >>> m = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    >>> (np.round(np.degrees(from_matrix(m, 'XYZ')), 4) + 0.0).tolist()
+    [0.0, 0.0, 90.0]
+    """
     return from_quaternion(matrix_to_quaternion(m), mode)
 
 
@@ -438,6 +597,15 @@ def convert(values, from_mode, to_mode):
     This keeps every rotation; for a track that must stay continuous in time, pass the result through
     :func:`rotmath.euler_continuous`, :func:`rotmath.quaternion_continuous` or
     :func:`rotmath.axis_angle_continuous`.
+
+    Examples
+    --------
+    Euler angles in XYZ to the same rotation in ZYX (degrees):
+
+    >>> import numpy as np
+    >>> zyx = convert(np.radians([90.0, 0.0, 90.0]), 'XYZ', 'ZYX')
+    >>> (np.round(np.degrees(zyx), 4) + 0.0).tolist()
+    [0.0, 90.0, 90.0]
     """
     return from_quaternion(to_quaternion(values, from_mode), to_mode)
 

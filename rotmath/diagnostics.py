@@ -224,6 +224,15 @@ def gimbal_regions(margin_deg, threshold_deg, segment_starts=None):
     -------
     GimbalRegions
         Arrays of shape (R,), one entry per run, indices into `margin_deg`.
+
+    Examples
+    --------
+    Margins (degrees) below a threshold of 10 in two runs:
+
+    >>> import numpy as np
+    >>> found = gimbal_regions([30.0, 8.0, 5.0, 20.0, 9.0], 10.0)
+    >>> found.start.tolist(), found.end.tolist(), found.peak.tolist(), found.min_margin_deg.tolist()
+    ([1, 4], [2, 4], [2, 4], [5.0, 9.0])
     """
     margin = np.asarray(margin_deg, dtype=np.float64)
     if margin.ndim != 1:
@@ -254,6 +263,14 @@ def quaternion_sign_flips(q):
         True at sample t >= 1 when ``q[t] . q[t - 1] < 0``; always False at t = 0. Negating every
         sample after an odd number of flips (``np.cumsum(flips, axis=0) % 2 == 1``) makes the track
         continuous and keeps every rotation.
+
+    Examples
+    --------
+    The third sample is in the other hemisphere from the second:
+
+    >>> import numpy as np
+    >>> quaternion_sign_flips([[1.0, 0.0, 0.0, 0.0], [0.9, 0.1, 0.0, 0.0], [-0.9, -0.1, 0.0, 0.0]]).tolist()
+    [False, False, True]
     """
     q = as_array(q, (4,), "quaternions")
     if q.ndim < 2:
@@ -463,6 +480,15 @@ def euler_branch_flips(euler, order, frames=None):
         True at sample t >= 1 when its other branch is closer to sample t - 1 by more than
         :data:`BRANCH_FLIP_SAVING_DEG` (and, with frames, the flip is no plausible motion); always
         False at t = 0.
+
+    Examples
+    --------
+    (10, 170, 10) degrees and (-170, 10, -170) are one rotation in XYZ; between them is a branch
+    flip:
+
+    >>> import numpy as np
+    >>> euler_branch_flips(np.radians([[10.0, 170.0, 10.0], [-170.0, 10.0, -170.0]]), 'XYZ').tolist()
+    [False, True]
     """
     check_order(order)
     euler = _as_euler_track(euler)
@@ -489,6 +515,14 @@ def euler_wraps(euler, frames=None):
     -------
     ndarray of bool, shape (T, ..., 3)
         False for every channel at t = 0.
+
+    Examples
+    --------
+    The Z channel wraps from 170 to -170 degrees:
+
+    >>> import numpy as np
+    >>> euler_wraps(np.radians([[0.0, 0.0, 170.0], [0.0, 0.0, -170.0]])).tolist()
+    [[False, False, False], [False, False, True]]
     """
     euler = _as_euler_track(euler)
     gaps = _track_gaps(frames, euler)
@@ -522,6 +556,14 @@ def euler_filtered(euler, order, frames=None):
     ndarray, shape (T, ..., 3)
         No wrap and no branch flip left that the same test would report; without frames, every
         channel of consecutive samples within 180 degrees.
+
+    Examples
+    --------
+    The wrap is removed: Z keeps counting past 180 degrees:
+
+    >>> import numpy as np
+    >>> (np.round(np.degrees(euler_filtered(np.radians([[0.0, 0.0, 170.0], [0.0, 0.0, -170.0]]), 'XYZ')), 4) + 0.0).tolist()
+    [[0.0, 0.0, 170.0], [0.0, 0.0, 190.0]]
     """
     check_order(order)
     euler = _as_euler_track(euler)
@@ -563,6 +605,15 @@ def euler_discontinuities(euler, order, frames=None):
     Returns
     -------
     EulerDiscontinuities
+
+    Examples
+    --------
+    One wrap, in the Z channel (2) at sample 1, a jump of -340 degrees:
+
+    >>> import numpy as np
+    >>> found = euler_discontinuities(np.radians([[0.0, 0.0, 170.0], [0.0, 0.0, -170.0]]), 'XYZ')
+    >>> found.index.tolist(), found.channel.tolist(), (np.round(found.jump_deg, 3) + 0.0).tolist(), found.branch_flip.tolist()
+    ([1], [2], [-340.0], [False])
     """
     check_order(order)
     euler = _as_euler_track(euler)
@@ -655,6 +706,15 @@ def gimbal_margins_by_order(q, orders=EULER_ORDERS):
     -------
     ndarray, shape (M, ...)
         Degrees in [0, 90], one row per order.
+
+    Examples
+    --------
+    A turn of 80 degrees about Y, in the six orders of EULER_ORDERS:
+
+    >>> import numpy as np
+    >>> q = [np.cos(np.radians(40.0)), 0.0, np.sin(np.radians(40.0)), 0.0]
+    >>> (np.round(gimbal_margins_by_order(q), 4) + 0.0).tolist()
+    [10.0, 90.0, 90.0, 90.0, 90.0, 10.0]
     """
     orders = tuple(check_order(order) for order in orders)
     return _ratio_to_margin_deg(_lock_ratios(_as_rotation_quaternions(q), orders))
@@ -912,6 +972,19 @@ def rank_euler_orders(q, threshold_deg):
     -------
     OrderRanking
         ``worst_margin_deg`` and ``samples_in_lock`` of shape (6,), ``best`` of shape ().
+
+    Examples
+    --------
+    A motion that turns up to 85 degrees about Y: 5 degrees from lock where Y is the middle axis:
+
+    >>> import numpy as np
+    >>> angles = np.radians(np.linspace(0.0, 85.0, 18))
+    >>> q = np.stack([np.cos(angles / 2), 0 * angles, np.sin(angles / 2), 0 * angles], axis=-1)
+    >>> ranking = rank_euler_orders(q, 10.0)
+    >>> (np.round(ranking.worst_margin_deg, 3) + 0.0).tolist()
+    [5.0, 90.0, 90.0, 90.0, 90.0, 5.0]
+    >>> ranking.samples_in_lock.tolist(), EULER_ORDERS[int(ranking.best)]
+    ([2, 0, 0, 0, 0, 2], 'XZY')
     """
     found = gimbal_analysis(q, threshold_deg)
     return OrderRanking(EULER_ORDERS, found.worst_margin_deg[:, 0], found.samples_in_lock[:, 0],
@@ -934,6 +1007,14 @@ def best_euler_order(worst_margin_deg, samples_in_lock):
     -------
     ndarray of int, shape (...)
         Index into :data:`rotmath.EULER_ORDERS`.
+
+    Examples
+    --------
+    Equal worst margins: the fewer samples in lock win:
+
+    >>> import numpy as np
+    >>> best_euler_order([10.0, 40.0, 40.0, 5.0, 5.0, 5.0], [9, 3, 1, 9, 9, 9]).tolist()
+    2
     """
     worst = np.asarray(worst_margin_deg, dtype=np.float64)
     in_lock = np.asarray(samples_in_lock)

@@ -22,6 +22,15 @@ def angle_between(q_a, q_b):
     -------
     ndarray, shape (...)
         Degrees in [0, 180].
+
+    Examples
+    --------
+    A quaternion and its negation are one rotation; a quarter turn is 90 degrees away:
+
+    >>> import numpy as np
+    >>> identity = [1.0, 0.0, 0.0, 0.0]
+    >>> (np.round(angle_between(identity, [[-1.0, 0.0, 0.0, 0.0], [np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0]]), 4) + 0.0).tolist()
+    [0.0, 90.0]
     """
     q_a = as_unit_quaternions(q_a)
     q_b = as_unit_quaternions(q_b)
@@ -46,6 +55,14 @@ def unit_angle_between(q_a, q_b):
     -------
     ndarray, shape (...)
         Degrees in [0, 180].
+
+    Examples
+    --------
+    Unit quaternions a quarter turn apart:
+
+    >>> import numpy as np
+    >>> (np.round(unit_angle_between(np.array([[1.0, 0.0, 0.0, 0.0]]), np.array([[np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]])), 4) + 0.0).tolist()
+    [90.0]
     """
     q_a, q_b = np.broadcast_arrays(np.asarray(q_a, dtype=np.float64), np.asarray(q_b, dtype=np.float64))
     shape = q_a.shape[:-1]
@@ -105,6 +122,14 @@ def gimbal_margin(euler, order):
     -------
     ndarray, shape (...)
         Degrees in [0, 90]; 0 is exactly locked.
+
+    Examples
+    --------
+    A middle (Y) angle of 80 degrees in XYZ is 10 degrees from lock:
+
+    >>> import numpy as np
+    >>> (np.round(gimbal_margin(np.radians([[0.0, 80.0, 30.0]]), 'XYZ'), 4) + 0.0).tolist()
+    [10.0]
     """
     euler = as_array(euler, (3,), "Euler angles")
     (_, middle, _), _ = euler_axes(order)
@@ -123,6 +148,17 @@ def gimbal_margin_of_quaternion(q, order):
     Returns
     -------
     ndarray, shape (...)
+
+    Examples
+    --------
+    A turn of 80 degrees about Y: 10 degrees from lock in XYZ, 90 in ZXY:
+
+    >>> import numpy as np
+    >>> q = [np.cos(np.radians(40.0)), 0.0, np.sin(np.radians(40.0)), 0.0]
+    >>> (np.round(gimbal_margin_of_quaternion(q, 'XYZ'), 4) + 0.0).tolist()
+    10.0
+    >>> (np.round(gimbal_margin_of_quaternion(q, 'ZXY'), 4) + 0.0).tolist()
+    90.0
     """
     return gimbal_margin(quaternion_to_euler(q, order), order)
 

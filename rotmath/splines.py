@@ -49,6 +49,13 @@ def quaternion_conjugate(q):
     Returns
     -------
     ndarray, shape (..., 4)
+
+    Examples
+    --------
+
+    >>> import numpy as np
+    >>> (np.round(quaternion_conjugate([0.5, 0.5, 0.5, 0.5]), 4) + 0.0).tolist()
+    [0.5, -0.5, -0.5, -0.5]
     """
     q = as_array(q, (4,), "quaternions")
     return q * np.array([1.0, -1.0, -1.0, -1.0])
@@ -70,6 +77,14 @@ def quaternion_log(q):
     Returns
     -------
     ndarray, shape (..., 3)
+
+    Examples
+    --------
+    A quarter turn about Z has half its angle, pi / 4, along Z:
+
+    >>> import numpy as np
+    >>> (np.round(quaternion_log([np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]), 4) + 0.0).tolist()
+    [0.0, 0.0, 0.7854]
     """
     q = as_unit_quaternions(q)
     w, u = q[..., 0], q[..., 1:]
@@ -97,6 +112,14 @@ def quaternion_exp(v):
     Returns
     -------
     ndarray, shape (..., 4)
+
+    Examples
+    --------
+    The inverse of quaternion_log:
+
+    >>> import numpy as np
+    >>> (np.round(quaternion_exp([0.0, 0.0, np.pi / 4]), 4) + 0.0).tolist()
+    [0.7071, 0.0, 0.0, 0.7071]
     """
     v = as_array(v, (3,), "quaternion logarithms")
     half = np.linalg.norm(v, axis=-1)
@@ -161,6 +184,17 @@ def squad_control_points(keys, key_times=None):
     outgoing : ndarray, shape (K, ..., 4)
         Control point of each key for the segment that starts at it. Equal to `incoming` for evenly
         spaced keys; the end keys are their own control points.
+
+    Examples
+    --------
+    Keys turning about Z at an even pace need no correction: the control points are the keys:
+
+    >>> import numpy as np
+    >>> angles = np.radians([0.0, 30.0, 60.0])
+    >>> keys = np.stack([np.cos(angles / 2), 0 * angles, 0 * angles, np.sin(angles / 2)], axis=-1)
+    >>> keys, incoming, outgoing = squad_control_points(keys)
+    >>> (np.round(incoming[1] - keys[1], 4) + 0.0).tolist()
+    [0.0, 0.0, 0.0, 0.0]
     """
     keys = _as_key_track(keys)
     count = keys.shape[0]
@@ -212,6 +246,15 @@ def squad_segment(q0, q1, s0, s1, t):
     -------
     ndarray, shape (..., 4)
         Unit quaternions; t = 0 gives q0 and t = 1 gives q1 (up to sign).
+
+    Examples
+    --------
+    With the ends as their own control points, SQUAD is SLERP:
+
+    >>> import numpy as np
+    >>> q0, q1 = [1.0, 0.0, 0.0, 0.0], [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]
+    >>> (np.round(squad_segment(q0, q1, q0, q1, 0.5), 4) + 0.0).tolist()
+    [0.9239, 0.0, 0.0, 0.3827]
     """
     t = as_array(t, (), "interpolation fractions")
     # No short-way flips inside: the two arcs' points may drift more than 90 degrees apart in a long
@@ -263,6 +306,17 @@ def squad(keys, positions, key_times=None):
     -------
     ndarray, shape (N, ..., 4)
         Unit quaternions in the hemisphere of the continuous keys; a whole position gives its key.
+
+    Examples
+    --------
+    Half way between keys 0 and 1 of three keys turning about Z by 0, 30 and 60 degrees:
+
+    >>> import numpy as np
+    >>> angles = np.radians([0.0, 30.0, 60.0])
+    >>> keys = np.stack([np.cos(angles / 2), 0 * angles, 0 * angles, np.sin(angles / 2)], axis=-1)
+    >>> q = squad(keys, [0.5])
+    >>> (np.round(np.degrees(2 * np.arctan2(q[:, 3], q[:, 0])), 4) + 0.0).tolist()
+    [15.0]
     """
     keys, incoming, outgoing = squad_control_points(keys, key_times)
     segment, fraction = _segments(positions, keys.shape[0])
@@ -292,6 +346,16 @@ def interpolate_keys(keys, positions, path="SLERP", key_times=None):
     Returns
     -------
     ndarray, shape (N, ..., 4)
+
+    Examples
+    --------
+    A track of two keys, turning 0 and 90 degrees about Z, at positions 0, 0.5 and 1:
+
+    >>> import numpy as np
+    >>> keys = [[1.0, 0.0, 0.0, 0.0], [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]]
+    >>> path = interpolate_keys(keys, [0.0, 0.5, 1.0], 'SLERP')
+    >>> (np.round(np.degrees(2 * np.arctan2(path[:, 3], path[:, 0])), 4) + 0.0).tolist()
+    [0.0, 45.0, 90.0]
     """
     if path not in PATHS:
         raise ValueError(f"unknown path {path!r}; expected one of {', '.join(PATHS)}")
@@ -407,6 +471,14 @@ def uniform_positions(key_times, times):
     -------
     ndarray, shape (N,)
         Fractional key indices in [0, K - 1].
+
+    Examples
+    --------
+    Keys at frames 1, 11 and 31:
+
+    >>> import numpy as np
+    >>> (np.round(uniform_positions([1.0, 11.0, 31.0], [1.0, 6.0, 21.0, 40.0]), 4) + 0.0).tolist()
+    [0.0, 0.5, 1.5, 2.0]
     """
     key_times = _as_key_times(key_times)
     times = as_array(times, (), "times")
@@ -437,6 +509,17 @@ def turn_positions(key_times, times, q):
     -------
     ndarray, shape (N, ...)
         Fractional key indices in [0, K - 1]; samples before the first key get 0, after the last K - 1.
+
+    Examples
+    --------
+    A motion that turns only in the second half of its interval (degrees about Z):
+
+    >>> import numpy as np
+    >>> times = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    >>> angles = np.radians([0.0, 0.0, 0.0, 45.0, 90.0])
+    >>> q = np.stack([np.cos(angles / 2), 0 * angles, 0 * angles, np.sin(angles / 2)], axis=-1)
+    >>> (np.round(turn_positions([0.0, 4.0], times, q), 4) + 0.0).tolist()
+    [0.0, 0.0, 0.0, 0.5, 1.0]
     """
     key_times = _as_key_times(key_times)
     times = as_array(times, (), "times")
