@@ -1,20 +1,21 @@
 # Rotation Doctor: development tasks (see README.md and DEVELOPERS.md).
 #
 #   make demo        a short demo of the core (creates .venv on first use)
-#   make test        the whole suite on bpy 4.2.23, 5.0.1 and 5.3.0 (5.3 needs root; SKIP_53=1 skips it)
+#   make test        the whole suite on bpy 4.2.23, 5.0.1 and 5.3.0, the Blender tests on the LTS 4.5.18
+#                    and 5.2.6 (5.2 and 5.3 need root; SKIP_53=1 skips them)
 #   make test-quick  the whole suite on bpy 5.0.1 only
 #   make bench       the speed scripts in benchmarks/
 #   make build       Blender's validator, then the installable zip in dist/
 #
 # Variables: SHARED (the shared/ folder, default ../shared), PYTHON311 (default python3.11),
-# PYTEST_ARGS (extra pytest arguments), SKIP_53=1.
+# PYTEST_ARGS (extra pytest arguments), SKIP_53=1, FULL_LTS=1 (the whole suite on 4.5 and 5.2 too).
 
 SHELL := /bin/bash
 SHARED ?= ../shared
 PYTHON311 ?= python3.11
 PYTEST_ARGS ?=
 VENV := .venv
-export SHARED PYTHON311 PYTEST_ARGS SKIP_53
+export SHARED PYTHON311 PYTEST_ARGS SKIP_53 FULL_LTS
 
 .PHONY: help venv demo test test-quick bench build clean
 
@@ -28,7 +29,7 @@ demo: venv
 	@$(VENV)/bin/python tools/demo.py
 
 test:
-	@bash tools/run_tests.sh 4.2 5.0 5.3 binary
+	@bash tools/run_tests.sh 4.2 4.5 5.0 5.2 5.3 binary
 
 test-quick:
 	@bash tools/run_tests.sh 5.0

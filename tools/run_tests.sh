@@ -1,16 +1,20 @@
 #!/usr/bin/env bash
-# Run the whole test suite once per bpy version ("leg"), each in its own virtual environment.
+# Run the test suite once per bpy version ("leg"), each in its own virtual environment.
 #
-#   tools/run_tests.sh LEG...      LEG is 4.2 (.venv-4.2), 5.0 (.venv), 5.3 (.venv-5.3) or binary
+#   tools/run_tests.sh LEG...      LEG is 4.2 (.venv-4.2), 4.5 (.venv-4.5), 5.0 (.venv), 5.2 (.venv-5.2),
+#                                  5.3 (.venv-5.3) or binary
 #
 # binary: tests/blender/test_blender_binary.py with .venv, against the real Blender binary of the trixie
-# chroot (`blender -b -c rotation_doctor ...`); needs root, like 5.3.
+# chroot (`blender -b -c rotation_doctor ...`); needs root, like 5.2 and 5.3.
 #
-# 4.2 and 5.0 run on this machine with Python 3.11 (PYTHON311, default python3.11). 5.3 needs Python
-# 3.13: its venv is made and run inside the trixie chroot of $SHARED/tools/trixie/py313.sh, which needs
-# root. Environment: SHARED (default ../shared beside the repository), SKIP_53=1 (leave out the 5.3
-# leg), PYTEST_ARGS (extra pytest arguments, e.g. "-x tests/core"). Every leg runs even when one fails;
-# the exit status is non-zero when any leg failed, collected no tests, or could not be set up.
+# 4.2, 4.5 and 5.0 run on this machine with Python 3.11 (PYTHON311, default python3.11). 5.2 and 5.3 need
+# Python 3.13: their venvs are made and run inside the trixie chroot of $SHARED/tools/trixie/py313.sh,
+# which needs root. The LTS legs 4.5 and 5.2 run the Blender tests only (tests/blender: what differs
+# between versions; the pure maths is covered by the others), to keep a full run short; FULL_LTS=1 runs
+# the whole suite there too. Environment: SHARED (default ../shared beside the repository), SKIP_53=1
+# (leave out the legs that need the chroot: 5.2, 5.3 and binary), PYTEST_ARGS (extra pytest arguments,
+# e.g. "-x tests/core"). Every leg runs even when one fails; the exit status is non-zero when any leg
+# failed, collected no tests, or could not be set up.
 set -euo pipefail
 REPO="$(cd "$(dirname "$0")/.." && pwd -P)"
 cd "$REPO"
@@ -18,12 +22,16 @@ SHARED="${SHARED:-$REPO/../shared}"
 PYTHON311="${PYTHON311:-python3.11}"
 read -r -a PYTEST_EXTRA <<< "${PYTEST_ARGS:-}"
 
-declare -A VENV=([4.2]=.venv-4.2 [5.0]=.venv [5.3]=.venv-5.3 [binary]=.venv)
-declare -A REQUIREMENTS=([4.2]=4.2 [5.0]=5.0 [5.3]=5.3 [binary]=5.0)
+declare -A VENV=([4.2]=.venv-4.2 [4.5]=.venv-4.5 [5.0]=.venv [5.2]=.venv-5.2 [5.3]=.venv-5.3 [binary]=.venv)
+declare -A REQUIREMENTS=([4.2]=4.2 [4.5]=4.5 [5.0]=5.0 [5.2]=5.2 [5.3]=5.3 [binary]=5.0)
+# Legs made and run in the trixie chroot (Python 3.13), and what the LTS legs run by default.
+declare -A IN_CHROOT=([5.2]=1 [5.3]=1)
+declare -A DEFAULT_TESTS=([4.5]=tests/blender [5.2]=tests/blender)
+[ "${FULL_LTS:-0}" != 1 ] || DEFAULT_TESTS=()
 LEGS=()
 for leg in "$@"; do
-    [ -n "${VENV[$leg]:-}" ] || { echo "run_tests: unknown leg '$leg' (4.2, 5.0, 5.3 or binary)" >&2; exit 2; }
-    if [ "$leg" = 5.3 ] || [ "$leg" = binary ]; then
+    [ -n "${VENV[$leg]:-}" ] || { echo "run_tests: unknown leg '$leg' (4.2, 4.5, 5.0, 5.2, 5.3 or binary)" >&2; exit 2; }
+    if [ -n "${IN_CHROOT[$leg]:-}" ] || [ "$leg" = binary ]; then
         if [ "${SKIP_53:-0}" = 1 ]; then
             echo "== $leg: SKIPPED (SKIP_53=1) =="
             continue
@@ -49,6 +57,7 @@ for leg in "${LEGS[@]}"; do
     venv="${VENV[$leg]}"
     requirements="tools/requirements-${REQUIREMENTS[$leg]}.txt"
     label="bpy $(sed -n 's/^bpy==//p' "$requirements")"
+    [ -z "${DEFAULT_TESTS[$leg]:-}" ] || label="$label (${DEFAULT_TESTS[$leg]})"
     [ "$leg" != binary ] || label="the Blender binary (trixie chroot) beside $label"
     echo
     echo "== $label =="
@@ -60,15 +69,16 @@ for leg in "${LEGS[@]}"; do
         setup=$((SECONDS - start))
         [ "$rc" != 0 ] || RD_BLENDER_BINARY=1 SHARED="$SHARED" "$venv/bin/python" -m pytest \
             tests/blender/test_blender_binary.py "${PYTEST_EXTRA[@]}" || rc=$?
-    elif [ "$leg" = 5.3 ]; then
+    elif [ -n "${IN_CHROOT[$leg]:-}" ]; then
         chroot_run=(bash "$SHARED/tools/trixie/py313.sh" "$REPO" "$SHARED" --)
         "${chroot_run[@]}" bash tools/setup_venv.sh "$venv" python3 "$requirements" || rc=$?
         setup=$((SECONDS - start))
-        [ "$rc" != 0 ] || "${chroot_run[@]}" env SHARED="$SHARED" "$venv/bin/python" -m pytest "${PYTEST_EXTRA[@]}" || rc=$?
+        [ "$rc" != 0 ] || "${chroot_run[@]}" env SHARED="$SHARED" "$venv/bin/python" -m pytest \
+            ${DEFAULT_TESTS[$leg]:-} "${PYTEST_EXTRA[@]}" || rc=$?
     else
         bash tools/setup_venv.sh "$venv" "$PYTHON311" "$requirements" || rc=$?
         setup=$((SECONDS - start))
-        [ "$rc" != 0 ] || "$venv/bin/python" -m pytest "${PYTEST_EXTRA[@]}" || rc=$?
+        [ "$rc" != 0 ] || "$venv/bin/python" -m pytest ${DEFAULT_TESTS[$leg]:-} "${PYTEST_EXTRA[@]}" || rc=$?
     fi
     took="$((SECONDS - start)) s, set-up $setup s"
     case "$rc" in
