@@ -54,7 +54,7 @@ def unit_angle_between(q_a, q_b):
     Returns
     -------
     ndarray, shape (...)
-        Degrees in [0, 180].
+        Degrees in [0, 180], the values angle_between gives.
 
     Examples
     --------
