@@ -120,7 +120,8 @@ def euler_compatible(euler, order, reference):
     A Z angle of -170 degrees next to a reference of 170 becomes 190 (the same rotation):
 
     >>> import numpy as np
-    >>> (np.round(np.degrees(euler_compatible(np.radians([0.0, 0.0, -170.0]), 'XYZ', np.radians([0.0, 0.0, 170.0]))), 4) + 0.0).tolist()
+    >>> near = euler_compatible(np.radians([0.0, 0.0, -170.0]), 'XYZ', np.radians([0.0, 0.0, 170.0]))
+    >>> (np.round(np.degrees(near), 4) + 0.0).tolist()
     [0.0, 0.0, 190.0]
     """
     check_order(order)
@@ -305,7 +306,8 @@ def euler_continuous(euler, order, reference=None):
     A Z channel that wraps from 170 to -170 degrees keeps counting instead:
 
     >>> import numpy as np
-    >>> (np.round(np.degrees(euler_continuous(np.radians([[0.0, 0.0, 170.0], [0.0, 0.0, -170.0]]), 'XYZ')), 4) + 0.0).tolist()
+    >>> track = euler_continuous(np.radians([[0.0, 0.0, 170.0], [0.0, 0.0, -170.0]]), 'XYZ')
+    >>> (np.round(np.degrees(track), 4) + 0.0).tolist()
     [[0.0, 0.0, 170.0], [0.0, 0.0, 190.0]]
     """
     check_order(order)
@@ -687,7 +689,8 @@ def axis_angle_compatible(axis_angle, reference):
     A turn of 90 degrees about -Z, next to one about +Z, is a turn of -90 about +Z:
 
     >>> import numpy as np
-    >>> (np.round(axis_angle_compatible([np.pi / 2, 0.0, 0.0, -1.0], [np.pi / 2, 0.0, 0.0, 1.0]), 4) + 0.0).tolist()
+    >>> near = axis_angle_compatible([np.pi / 2, 0.0, 0.0, -1.0], [np.pi / 2, 0.0, 0.0, 1.0])
+    >>> (np.round(near, 4) + 0.0).tolist()
     [-1.5708, 0.0, 0.0, 1.0]
     """
     axis_angle = as_array(axis_angle, (4,), "axis-angle rotations")

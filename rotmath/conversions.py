@@ -184,7 +184,8 @@ def matrix_to_quaternion(m):
     The same half turn back (w >= 0):
 
     >>> import numpy as np
-    >>> (np.round(matrix_to_quaternion([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]), 4) + 0.0).tolist()
+    >>> half_turn_about_x = [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]
+    >>> (np.round(matrix_to_quaternion(half_turn_about_x), 4) + 0.0).tolist()
     [0.0, 1.0, 0.0, 0.0]
     """
     m = as_rotation_matrices(m)
@@ -384,7 +385,8 @@ def matrix_to_euler(m, order):
     The matrix of a quarter turn about X, back to degrees:
 
     >>> import numpy as np
-    >>> (np.round(np.degrees(matrix_to_euler([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]], 'XYZ')), 4) + 0.0).tolist()
+    >>> quarter_turn_about_x = [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]
+    >>> (np.round(np.degrees(matrix_to_euler(quarter_turn_about_x, 'XYZ')), 4) + 0.0).tolist()
     [90.0, 0.0, 0.0]
     """
     return quaternion_to_euler(matrix_to_quaternion(m), order)
@@ -471,7 +473,8 @@ def quaternion_to_axis_angle(q):
     A quarter turn about Y, as (angle, x, y, z):
 
     >>> import numpy as np
-    >>> (np.round(quaternion_to_axis_angle([np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0]), 4) + 0.0).tolist()
+    >>> q = [np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0]
+    >>> (np.round(quaternion_to_axis_angle(q), 4) + 0.0).tolist()
     [1.5708, 0.0, 1.0, 0.0]
     """
     q = as_unit_quaternions(q)

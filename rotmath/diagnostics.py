@@ -487,7 +487,8 @@ def euler_branch_flips(euler, order, frames=None):
     flip:
 
     >>> import numpy as np
-    >>> euler_branch_flips(np.radians([[10.0, 170.0, 10.0], [-170.0, 10.0, -170.0]]), 'XYZ').tolist()
+    >>> euler = np.radians([[10.0, 170.0, 10.0], [-170.0, 10.0, -170.0]])
+    >>> euler_branch_flips(euler, 'XYZ').tolist()
     [False, True]
     """
     check_order(order)
@@ -562,7 +563,8 @@ def euler_filtered(euler, order, frames=None):
     The wrap is removed: Z keeps counting past 180 degrees:
 
     >>> import numpy as np
-    >>> (np.round(np.degrees(euler_filtered(np.radians([[0.0, 0.0, 170.0], [0.0, 0.0, -170.0]]), 'XYZ')), 4) + 0.0).tolist()
+    >>> filtered = euler_filtered(np.radians([[0.0, 0.0, 170.0], [0.0, 0.0, -170.0]]), 'XYZ')
+    >>> (np.round(np.degrees(filtered), 4) + 0.0).tolist()
     [[0.0, 0.0, 170.0], [0.0, 0.0, 190.0]]
     """
     check_order(order)
@@ -612,8 +614,10 @@ def euler_discontinuities(euler, order, frames=None):
 
     >>> import numpy as np
     >>> found = euler_discontinuities(np.radians([[0.0, 0.0, 170.0], [0.0, 0.0, -170.0]]), 'XYZ')
-    >>> found.index.tolist(), found.channel.tolist(), (np.round(found.jump_deg, 3) + 0.0).tolist(), found.branch_flip.tolist()
-    ([1], [2], [-340.0], [False])
+    >>> found.index.tolist(), found.channel.tolist(), found.branch_flip.tolist()
+    ([1], [2], [False])
+    >>> (np.round(found.jump_deg, 3) + 0.0).tolist()
+    [-340.0]
     """
     check_order(order)
     euler = _as_euler_track(euler)

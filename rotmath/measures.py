@@ -29,7 +29,8 @@ def angle_between(q_a, q_b):
 
     >>> import numpy as np
     >>> identity = [1.0, 0.0, 0.0, 0.0]
-    >>> (np.round(angle_between(identity, [[-1.0, 0.0, 0.0, 0.0], [np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0]]), 4) + 0.0).tolist()
+    >>> others = [[-1.0, 0.0, 0.0, 0.0], [np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0]]
+    >>> (np.round(angle_between(identity, others), 4) + 0.0).tolist()
     [0.0, 90.0]
     """
     q_a = as_unit_quaternions(q_a)
@@ -61,7 +62,9 @@ def unit_angle_between(q_a, q_b):
     Unit quaternions a quarter turn apart:
 
     >>> import numpy as np
-    >>> (np.round(unit_angle_between(np.array([[1.0, 0.0, 0.0, 0.0]]), np.array([[np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]])), 4) + 0.0).tolist()
+    >>> q_a = np.array([[1.0, 0.0, 0.0, 0.0]])
+    >>> q_b = np.array([[np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]])
+    >>> (np.round(unit_angle_between(q_a, q_b), 4) + 0.0).tolist()
     [90.0]
     """
     q_a, q_b = np.broadcast_arrays(np.asarray(q_a, dtype=np.float64), np.asarray(q_b, dtype=np.float64))
