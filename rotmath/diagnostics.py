@@ -560,12 +560,13 @@ def euler_filtered(euler, order, frames=None):
 
     Examples
     --------
-    The wrap is removed: Z keeps counting past 180 degrees:
+    A branch flip is removed: the second sample, the same rotation as the first, becomes its triple:
 
     >>> import numpy as np
-    >>> filtered = euler_filtered(np.radians([[0.0, 0.0, 170.0], [0.0, 0.0, -170.0]]), 'XYZ')
-    >>> (np.round(np.degrees(filtered), 4) + 0.0).tolist()
-    [[0.0, 0.0, 170.0], [0.0, 0.0, 190.0]]
+    >>> euler = np.radians([[10.0, 170.0, 10.0], [-170.0, 10.0, -170.0]])
+    >>> print(np.round(np.degrees(euler_filtered(euler, 'XYZ')), 4) + 0.0)
+    [[ 10. 170.  10.]
+     [ 10. 170.  10.]]
     """
     check_order(order)
     euler = _as_euler_track(euler)
