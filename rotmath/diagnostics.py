@@ -52,6 +52,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ._blocks import CACHE_BLOCK_ROWS
 from ._checks import EULER_ORDERS, as_array, check_order
 from .conversions import (
     _EULER_SCRATCH_ROWS, _euler_rows_to_quaternion, _wrap_angle, euler_axes, euler_other_branch,
@@ -76,7 +77,7 @@ WRAP_SPEED_RATIO = 4.0
 TURN_SPEED_DEG = 5.0
 
 # Steps per block of euler_discontinuities: its (n, 3) temporaries then fit in a core's cache.
-_STEP_BLOCK = 8192
+_STEP_BLOCK = CACHE_BLOCK_ROWS
 
 # Worst margins closer than this (degrees) count as equal when orders are ranked: float noise of
 # mathematically equal margins (an identity rotation is 90 degrees from lock in every order) must
@@ -223,6 +224,15 @@ def gimbal_regions(margin_deg, threshold_deg, segment_starts=None):
     -------
     GimbalRegions
         Arrays of shape (R,), one entry per run, indices into `margin_deg`.
+
+    Examples
+    --------
+    Margins (degrees) below a threshold of 10 in two runs:
+
+    >>> import numpy as np
+    >>> found = gimbal_regions([30.0, 8.0, 5.0, 20.0, 9.0], 10.0)
+    >>> found.start.tolist(), found.end.tolist(), found.peak.tolist(), found.min_margin_deg.tolist()
+    ([1, 4], [2, 4], [2, 4], [5.0, 9.0])
     """
     margin = np.asarray(margin_deg, dtype=np.float64)
     if margin.ndim != 1:
@@ -253,6 +263,14 @@ def quaternion_sign_flips(q):
         True at sample t >= 1 when ``q[t] . q[t - 1] < 0``; always False at t = 0. Negating every
         sample after an odd number of flips (``np.cumsum(flips, axis=0) % 2 == 1``) makes the track
         continuous and keeps every rotation.
+
+    Examples
+    --------
+    The third sample is in the other hemisphere from the second:
+
+    >>> import numpy as np
+    >>> quaternion_sign_flips([[1.0, 0.0, 0.0, 0.0], [0.9, 0.1, 0.0, 0.0], [-0.9, -0.1, 0.0, 0.0]]).tolist()
+    [False, False, True]
     """
     q = as_array(q, (4,), "quaternions")
     if q.ndim < 2:
@@ -462,6 +480,16 @@ def euler_branch_flips(euler, order, frames=None):
         True at sample t >= 1 when its other branch is closer to sample t - 1 by more than
         :data:`BRANCH_FLIP_SAVING_DEG` (and, with frames, the flip is no plausible motion); always
         False at t = 0.
+
+    Examples
+    --------
+    (10, 170, 10) degrees and (-170, 10, -170) are one rotation in XYZ; between them is a branch
+    flip:
+
+    >>> import numpy as np
+    >>> euler = np.radians([[10.0, 170.0, 10.0], [-170.0, 10.0, -170.0]])
+    >>> euler_branch_flips(euler, 'XYZ').tolist()
+    [False, True]
     """
     check_order(order)
     euler = _as_euler_track(euler)
@@ -488,6 +516,14 @@ def euler_wraps(euler, frames=None):
     -------
     ndarray of bool, shape (T, ..., 3)
         False for every channel at t = 0.
+
+    Examples
+    --------
+    The Z channel wraps from 170 to -170 degrees:
+
+    >>> import numpy as np
+    >>> euler_wraps(np.radians([[0.0, 0.0, 170.0], [0.0, 0.0, -170.0]])).tolist()
+    [[False, False, False], [False, False, True]]
     """
     euler = _as_euler_track(euler)
     gaps = _track_gaps(frames, euler)
@@ -521,6 +557,16 @@ def euler_filtered(euler, order, frames=None):
     ndarray, shape (T, ..., 3)
         No wrap and no branch flip left that the same test would report; without frames, every
         channel of consecutive samples within 180 degrees.
+
+    Examples
+    --------
+    A branch flip is removed: the second sample, the same rotation as the first, becomes its triple:
+
+    >>> import numpy as np
+    >>> euler = np.radians([[10.0, 170.0, 10.0], [-170.0, 10.0, -170.0]])
+    >>> print(np.round(np.degrees(euler_filtered(euler, 'XYZ')), 4) + 0.0)
+    [[ 10. 170.  10.]
+     [ 10. 170.  10.]]
     """
     check_order(order)
     euler = _as_euler_track(euler)
@@ -562,6 +608,17 @@ def euler_discontinuities(euler, order, frames=None):
     Returns
     -------
     EulerDiscontinuities
+
+    Examples
+    --------
+    One wrap, in the Z channel (2) at sample 1, a jump of -340 degrees:
+
+    >>> import numpy as np
+    >>> found = euler_discontinuities(np.radians([[0.0, 0.0, 170.0], [0.0, 0.0, -170.0]]), 'XYZ')
+    >>> found.index.tolist(), found.channel.tolist(), found.branch_flip.tolist()
+    ([1], [2], [False])
+    >>> (np.round(found.jump_deg, 3) + 0.0).tolist()
+    [-340.0]
     """
     check_order(order)
     euler = _as_euler_track(euler)
@@ -654,6 +711,15 @@ def gimbal_margins_by_order(q, orders=EULER_ORDERS):
     -------
     ndarray, shape (M, ...)
         Degrees in [0, 90], one row per order.
+
+    Examples
+    --------
+    A turn of 80 degrees about Y, in the six orders of EULER_ORDERS:
+
+    >>> import numpy as np
+    >>> q = [np.cos(np.radians(40.0)), 0.0, np.sin(np.radians(40.0)), 0.0]
+    >>> (np.round(gimbal_margins_by_order(q), 4) + 0.0).tolist()
+    [10.0, 90.0, 90.0, 90.0, 90.0, 10.0]
     """
     orders = tuple(check_order(order) for order in orders)
     return _ratio_to_margin_deg(_lock_ratios(_as_rotation_quaternions(q), orders))
@@ -681,7 +747,7 @@ class GimbalAnalysis(NamedTuple):
 
 
 # Samples per chunk of gimbal_analysis: its (6, n) working arrays then fit in a core's cache.
-_GIMBAL_CHUNK_SAMPLES = 8192
+_GIMBAL_CHUNK_SAMPLES = CACHE_BLOCK_ROWS
 
 # The order (index into EULER_ORDERS) of each row of gimbal_analysis' sines: rows 0-2 are
 # w q_j - q_i q_k for middle axis j = x, y, z (the even orders), rows 3-5 w q_j + q_i q_k (the odd ones).
@@ -706,8 +772,8 @@ def _track_chunks(starts, count, samples_per_chunk):
     return chunks
 
 
-def gimbal_analysis(q, threshold_deg, segment_starts=None, region_orders=None):
-    """Score the six Euler orders and find gimbal-lock regions, for one or many quaternion tracks.
+def gimbal_analysis(samples, threshold_deg, segment_starts=None, region_orders=None, mode="QUATERNION"):
+    """Score the six Euler orders and find gimbal-lock regions, for one or many rotation tracks.
 
     For each order, ``|sin(middle angle)| = |2 (w q_j - parity q_i q_k)|`` of unit quaternions is
     computed once for all samples: its largest value per track gives the worst margin (its arccos,
@@ -717,77 +783,90 @@ def gimbal_analysis(q, threshold_deg, segment_starts=None, region_orders=None):
 
     Parameters
     ----------
-    q : array_like, shape (N, 4)
-        Quaternions (w, x, y, z), any length but zero; several tracks may be concatenated.
+    samples : array_like, shape (N, 4) or (N, 3)
+        Quaternions (w, x, y, z) of any length but zero, or, when `mode` is an Euler order, Euler
+        angles in radians in that order (converted chunk by chunk as they are analysed: the same
+        result, bit for bit, as ``euler_to_quaternion`` first); several tracks may be concatenated.
     threshold_deg : float
         In [0, 90]: a sample is in lock when its margin is <= this.
     segment_starts : array_like of int, shape (S,), optional
         The index of each track's first sample (increasing, the first 0); one track by default.
     region_orders : sequence of str, length S, optional
         The Euler order each track's regions are measured in; 'XYZ' by default.
+    mode : str
+        'QUATERNION' (the default) or one of :data:`rotmath.EULER_ORDERS`: what the samples are.
 
     Returns
     -------
     GimbalAnalysis
+
+    Examples
+    --------
+    A turn of 85 degrees about Y is 5 degrees from lock in XYZ and ZYX (Y is their middle axis) and
+    far from it in the other orders; a threshold of 10 degrees finds one region, one sample long:
+
+    >>> import numpy as np
+    >>> euler = np.radians([[0.0, 0.0, 0.0], [0.0, 85.0, 0.0], [0.0, 40.0, 0.0]])
+    >>> found = gimbal_analysis(euler, 10.0, mode="XYZ")
+    >>> print(EULER_ORDERS, np.round(found.worst_margin_deg[:, 0], 3))
+    ('XYZ', 'XZY', 'YXZ', 'YZX', 'ZXY', 'ZYX') [ 5. 90. 90. 90. 90.  5.]
+    >>> print(EULER_ORDERS[int(found.best[0])], found.samples_in_lock[:, 0])
+    XZY [1 0 0 0 0 1]
+    >>> print(found.regions.start, found.regions.end, np.round(found.regions.min_margin_deg, 3))
+    [1] [1] [5.]
     """
     threshold = _check_threshold(threshold_deg)
-    q = np.asarray(q, dtype=np.float64)
-    if q.ndim != 2 or q.shape[-1] != 4:
-        q = _as_rotation_quaternions(q)  # refuses a wrong shape with the message every function gives
-    if q.ndim != 2 or q.shape[0] == 0:
-        raise ValueError(f"quaternion samples must have shape (N, 4) with N >= 1, got shape {q.shape}")
+    if mode == "QUATERNION":
+        size, what, check_samples = 4, "quaternion samples", _as_rotation_quaternions
+    else:
+        size, what = 3, "Euler angle samples"
+        order_axes = euler_axes(check_order(mode))
+
+        def check_samples(values):
+            return as_array(values, (3,), "Euler angles")
+    samples = np.asarray(samples, dtype=np.float64)
+    if samples.ndim != 2 or samples.shape[-1] != size:
+        samples = check_samples(samples)  # refuses a wrong shape with the message every function gives
+    if samples.ndim != 2 or samples.shape[0] == 0:
+        raise ValueError(f"{what} must have shape (N, {size}) with N >= 1, got shape {samples.shape}")
     try:
-        starts = _segment_starts(segment_starts, q.shape[0])
+        starts = _segment_starts(segment_starts, samples.shape[0])
         region_orders = ("XYZ",) * starts.size if region_orders is None else tuple(region_orders)
         if len(region_orders) != starts.size:
             raise ValueError(f"{starts.size} tracks but {len(region_orders)} region orders were given")
         for order in set(region_orders):
             check_order(order)
     except ValueError:
-        _as_rotation_quaternions(q)  # bad quaternions are named first, before bad tracks
+        check_samples(samples)  # bad samples are named first, before bad tracks
         raise
 
-    # Component-first samples (a transposed view of a (4, N) array) are read in place; otherwise each
-    # chunk's w, x, y, z are copied into contiguous rows first.
-    by_component = q.T if q.T.flags.c_contiguous else None
+    if mode == "QUATERNION":
+        # Component-first samples (a transposed view of a (4, N) array) are read in place; otherwise
+        # each chunk's w, x, y, z are copied into contiguous rows first.
+        by_component = samples.T if samples.T.flags.c_contiguous else None
 
-    def chunk_components(first, last, buffer, scratch):
-        if by_component is not None:
-            return by_component[:, first:last]
-        chunk = buffer[:, :last - first]
-        chunk[...] = q[first:last].T
-        return chunk
+        def chunk_components(first, last, buffer, scratch):
+            if by_component is not None:
+                return by_component[:, first:last]
+            chunk = buffer[:, :last - first]
+            chunk[...] = samples[first:last].T
+            return chunk
 
-    return _gimbal_analysis(q.shape[0], chunk_components, lambda samples: q[samples],
-                            lambda: _as_rotation_quaternions(q), threshold, starts, region_orders)
+        def quaternions_at(indices):
+            return samples[indices]
+    else:
+        # Without the (N, 4) quaternions: each chunk of samples is converted into the analysis' own
+        # buffer (while it is in cache), and the few samples near lock again.
+        def chunk_components(first, last, buffer, scratch):
+            chunk = buffer[:, :last - first]
+            _euler_rows_to_quaternion(samples[first:last], order_axes, chunk, scratch)
+            return chunk
 
+        def quaternions_at(indices):
+            return euler_to_quaternion(samples[indices], mode)
 
-def _gimbal_analysis_of_euler(euler, order, threshold_deg, segment_starts, region_orders):
-    """``gimbal_analysis(euler_to_quaternion(euler, order), ...)`` of finite angles of shape (N, 3).
-
-    The same result, bit for bit, without the (N, 4) quaternions: each chunk of samples is converted
-    into the analysis' own buffer (while it is in cache) and the few samples near lock again.
-    """
-    threshold = _check_threshold(threshold_deg)
-    order_axes = euler_axes(order)
-    starts = _segment_starts(segment_starts, euler.shape[0])
-    region_orders = tuple(region_orders)
-    if len(region_orders) != starts.size:
-        raise ValueError(f"{starts.size} tracks but {len(region_orders)} region orders were given")
-    for region_order in set(region_orders):
-        check_order(region_order)
-
-    def chunk_components(first, last, buffer, scratch):
-        chunk = buffer[:, :last - first]
-        _euler_rows_to_quaternion(euler[first:last], order_axes, chunk, scratch)
-        return chunk
-
-    def no_check():
-        raise AssertionError("quaternions of finite Euler angles have a finite, non-zero length")
-
-    return _gimbal_analysis(euler.shape[0], chunk_components,
-                            lambda samples: euler_to_quaternion(euler[samples], order), no_check, threshold,
-                            starts, region_orders)
+    return _gimbal_analysis(samples.shape[0], chunk_components, quaternions_at, lambda: check_samples(samples),
+                            threshold, starts, region_orders)
 
 
 def _gimbal_analysis(count, chunk_components, quaternions_at, check_quaternions, threshold, starts,
@@ -798,7 +877,8 @@ def _gimbal_analysis(count, chunk_components, quaternions_at, check_quaternions,
     first, shape (4, last - first), possibly written into `buffer` (shape (4, at least last - first)),
     with `scratch` for its working rows (see _euler_rows_to_quaternion);
     ``quaternions_at(samples)`` returns the quaternions of some samples, shape (n, 4);
-    ``check_quaternions()`` raises the error of bad quaternions (called when a chunk holds one).
+    ``check_quaternions()`` raises the error of bad samples (called when a chunk's quaternions hold a
+    zero or non-finite one).
     """
 
     # |sin(middle angle)| = |2 (w q_j - parity q_i q_k)| / |q|^2 in each order. Orders come in pairs
@@ -897,6 +977,19 @@ def rank_euler_orders(q, threshold_deg):
     -------
     OrderRanking
         ``worst_margin_deg`` and ``samples_in_lock`` of shape (6,), ``best`` of shape ().
+
+    Examples
+    --------
+    A motion that turns up to 85 degrees about Y: 5 degrees from lock where Y is the middle axis:
+
+    >>> import numpy as np
+    >>> angles = np.radians(np.linspace(0.0, 85.0, 18))
+    >>> q = np.stack([np.cos(angles / 2), 0 * angles, np.sin(angles / 2), 0 * angles], axis=-1)
+    >>> ranking = rank_euler_orders(q, 10.0)
+    >>> (np.round(ranking.worst_margin_deg, 3) + 0.0).tolist()
+    [5.0, 90.0, 90.0, 90.0, 90.0, 5.0]
+    >>> ranking.samples_in_lock.tolist(), EULER_ORDERS[int(ranking.best)]
+    ([2, 0, 0, 0, 0, 2], 'XZY')
     """
     found = gimbal_analysis(q, threshold_deg)
     return OrderRanking(EULER_ORDERS, found.worst_margin_deg[:, 0], found.samples_in_lock[:, 0],
@@ -919,6 +1012,14 @@ def best_euler_order(worst_margin_deg, samples_in_lock):
     -------
     ndarray of int, shape (...)
         Index into :data:`rotmath.EULER_ORDERS`.
+
+    Examples
+    --------
+    Equal worst margins: the fewer samples in lock win:
+
+    >>> import numpy as np
+    >>> best_euler_order([10.0, 40.0, 40.0, 5.0, 5.0, 5.0], [9, 3, 1, 9, 9, 9]).tolist()
+    2
     """
     worst = np.asarray(worst_margin_deg, dtype=np.float64)
     in_lock = np.asarray(samples_in_lock)

@@ -24,8 +24,10 @@ the middle axes.
 import numpy as np
 
 from ._checks import as_array, as_unit_quaternions
+from ._blocks import CACHE_BLOCK_SAMPLES
 from .continuity import _quaternion_rows_by_time_blocks, _sum_of_products, quaternion_continuous
 from .conversions import quaternion_multiply
+from .interpolation import _arcs, _blends, _points_on_arcs, _slerp_as_given
 from .measures import angle_between
 
 PATHS = ("SLERP", "NLERP", "SQUAD")
@@ -47,6 +49,13 @@ def quaternion_conjugate(q):
     Returns
     -------
     ndarray, shape (..., 4)
+
+    Examples
+    --------
+
+    >>> import numpy as np
+    >>> (np.round(quaternion_conjugate([0.5, 0.5, 0.5, 0.5]), 4) + 0.0).tolist()
+    [0.5, -0.5, -0.5, -0.5]
     """
     q = as_array(q, (4,), "quaternions")
     return q * np.array([1.0, -1.0, -1.0, -1.0])
@@ -68,6 +77,14 @@ def quaternion_log(q):
     Returns
     -------
     ndarray, shape (..., 3)
+
+    Examples
+    --------
+    A quarter turn about Z has half its angle, pi / 4, along Z:
+
+    >>> import numpy as np
+    >>> (np.round(quaternion_log([np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]), 4) + 0.0).tolist()
+    [0.0, 0.0, 0.7854]
     """
     q = as_unit_quaternions(q)
     w, u = q[..., 0], q[..., 1:]
@@ -95,6 +112,14 @@ def quaternion_exp(v):
     Returns
     -------
     ndarray, shape (..., 4)
+
+    Examples
+    --------
+    The inverse of quaternion_log:
+
+    >>> import numpy as np
+    >>> (np.round(quaternion_exp([0.0, 0.0, np.pi / 4]), 4) + 0.0).tolist()
+    [0.7071, 0.0, 0.0, 0.7071]
     """
     v = as_array(v, (3,), "quaternion logarithms")
     half = np.linalg.norm(v, axis=-1)
@@ -159,6 +184,17 @@ def squad_control_points(keys, key_times=None):
     outgoing : ndarray, shape (K, ..., 4)
         Control point of each key for the segment that starts at it. Equal to `incoming` for evenly
         spaced keys; the end keys are their own control points.
+
+    Examples
+    --------
+    Keys turning about Z at an even pace need no correction: the control points are the keys:
+
+    >>> import numpy as np
+    >>> angles = np.radians([0.0, 30.0, 60.0])
+    >>> keys = np.stack([np.cos(angles / 2), 0 * angles, 0 * angles, np.sin(angles / 2)], axis=-1)
+    >>> keys, incoming, outgoing = squad_control_points(keys)
+    >>> (np.round(incoming[1] - keys[1], 4) + 0.0).tolist()
+    [0.0, 0.0, 0.0, 0.0]
     """
     keys = _as_key_track(keys)
     count = keys.shape[0]
@@ -210,23 +246,20 @@ def squad_segment(q0, q1, s0, s1, t):
     -------
     ndarray, shape (..., 4)
         Unit quaternions; t = 0 gives q0 and t = 1 gives q1 (up to sign).
+
+    Examples
+    --------
+    With the ends as their own control points, SQUAD is SLERP:
+
+    >>> import numpy as np
+    >>> q0, q1 = [1.0, 0.0, 0.0, 0.0], [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]
+    >>> (np.round(squad_segment(q0, q1, q0, q1, 0.5), 4) + 0.0).tolist()
+    [0.9239, 0.0, 0.0, 0.3827]
     """
     t = as_array(t, (), "interpolation fractions")
     # No short-way flips inside: the two arcs' points may drift more than 90 degrees apart in a long
     # segment, and flipping one of them there would make the path jump.
     return _slerp_as_given(_slerp_as_given(q0, q1, t), _slerp_as_given(s0, s1, t), 2.0 * t * (1.0 - t))
-
-
-def _slerp_as_given(q0, q1, t):
-    """SLERP from q0 to q1 as given, without negating q1 into q0's hemisphere; shapes as slerp's."""
-    q0 = as_unit_quaternions(q0)
-    q1 = as_unit_quaternions(q1)
-    t = np.asarray(t, dtype=np.float64)[..., None]
-    half_angle = 2.0 * np.arctan2(np.linalg.norm(q0 - q1, axis=-1), np.linalg.norm(q0 + q1, axis=-1))[..., None]
-    denominator = np.maximum(np.sinc(half_angle / np.pi), 1e-12)  # only opposite quaternions come near 0
-    result = ((1.0 - t) * np.sinc((1.0 - t) * half_angle / np.pi) * q0
-              + t * np.sinc(t * half_angle / np.pi) * q1) / denominator
-    return result / np.linalg.norm(result, axis=-1, keepdims=True)
 
 
 def _segments(positions, count):
@@ -273,6 +306,17 @@ def squad(keys, positions, key_times=None):
     -------
     ndarray, shape (N, ..., 4)
         Unit quaternions in the hemisphere of the continuous keys; a whole position gives its key.
+
+    Examples
+    --------
+    Half way between keys 0 and 1 of three keys turning about Z by 0, 30 and 60 degrees:
+
+    >>> import numpy as np
+    >>> angles = np.radians([0.0, 30.0, 60.0])
+    >>> keys = np.stack([np.cos(angles / 2), 0 * angles, 0 * angles, np.sin(angles / 2)], axis=-1)
+    >>> q = squad(keys, [0.5])
+    >>> (np.round(np.degrees(2 * np.arctan2(q[:, 3], q[:, 0])), 4) + 0.0).tolist()
+    [15.0]
     """
     keys, incoming, outgoing = squad_control_points(keys, key_times)
     segment, fraction = _segments(positions, keys.shape[0])
@@ -302,6 +346,16 @@ def interpolate_keys(keys, positions, path="SLERP", key_times=None):
     Returns
     -------
     ndarray, shape (N, ..., 4)
+
+    Examples
+    --------
+    A track of two keys, turning 0 and 90 degrees about Z, at positions 0, 0.5 and 1:
+
+    >>> import numpy as np
+    >>> keys = [[1.0, 0.0, 0.0, 0.0], [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]]
+    >>> path = interpolate_keys(keys, [0.0, 0.5, 1.0], 'SLERP')
+    >>> (np.round(np.degrees(2 * np.arctan2(path[:, 3], path[:, 0])), 4) + 0.0).tolist()
+    [0.0, 45.0, 90.0]
     """
     if path not in PATHS:
         raise ValueError(f"unknown path {path!r}; expected one of {', '.join(PATHS)}")
@@ -323,10 +377,6 @@ def interpolate_keys(keys, positions, path="SLERP", key_times=None):
     return _nlerp_segments(keys, segment, fraction)
 
 
-# Samples (positions times tracks) per block in _sample_blocks.
-_BLOCK_SAMPLES = 16384
-
-
 def _sample_blocks(segment, fraction, track_count):
     """Blocks of consecutive samples: (rows, gather, t) for each.
 
@@ -338,7 +388,7 @@ def _sample_blocks(segment, fraction, track_count):
     the processor's cache, than on all N x T samples at once (see continuity._by_track_blocks); and a
     block of consecutive samples is one contiguous piece of the (N, T, 4) result.
     """
-    per_block = max(1, _BLOCK_SAMPLES // max(track_count, 1))
+    per_block = max(1, CACHE_BLOCK_SAMPLES // max(track_count, 1))
     shared = segment.ndim == 1
     if not shared:
         shape = (segment.shape[0], track_count)
@@ -374,40 +424,19 @@ def _slerp_segments(keys, segment, fraction):
     """slerp(keys[segment], keys[segment + 1], fraction) on validated unit keys, unchecked.
 
     `segment` and `fraction` are (N,) or (N, ...) with the keys' middle axes. Per key interval, once:
-    the short way (end in start's hemisphere), its angle theta, and the unit quaternion `across`
-    orthogonal to the start in the plane of the arc, (end - cos(theta) start) / sin(theta). Per sample:
-    cos(t theta) start + sin(t theta) across, which is of unit length without a division (it equals
-    the usual sin((1 - t) theta) / sin(theta) start + sin(t theta) / sin(theta) end, to a few ulps).
-    Where an interval hardly turns (theta <= _STILL_INTERVAL) `across` is (end - start) / theta:
-    the linear blend of its ends, off unit length by theta squared, below 1e-12.
-
-    Made by blocks of samples (:func:`_sample_blocks`) and component by component: numpy runs an
-    operation that broadcasts a per-sample weight against the last axis (4) of whole gathered
-    (N, T, 4) arrays many times slower.
+    the short way and the arc (:func:`interpolation._arcs`); per sample, the point on it
+    (:func:`interpolation._points_on_arcs`): the one SLERP of rotmath, made by blocks of samples
+    (:func:`_sample_blocks`).
     """
     start, end = _interval_components(keys)  # (4, K - 1, T)
-    end = np.where(_sum_of_products(start, end) < 0.0, -end, end)
-    difference, total = start - end, start + end
-    theta = 2.0 * np.arctan2(np.sqrt(_sum_of_products(difference, difference)),
-                             np.sqrt(_sum_of_products(total, total)))  # (K - 1, T)
-    still = ~(theta > _STILL_INTERVAL)
-    with np.errstate(divide="ignore", invalid="ignore"):  # (the other branch's values are not taken)
-        across = np.where(still, np.where(theta > 0.0, difference / -theta, 0.0),
-                          (end - np.cos(theta) * start) / np.sin(theta))
+    _, theta, across = _arcs(start, end)  # (K - 1, T) and (4, K - 1, T)
     track_count = theta.shape[1]
     result = np.empty(segment.shape[:1] + keys.shape[1:])
     rows_result = result.reshape(segment.shape[0], track_count, 4)  # a view
     for rows, gather, t in _sample_blocks(segment, fraction, track_count):
         angle = gather(theta)
         angle *= t
-        cosine, sine = np.cos(angle), np.sin(angle, out=angle)
-        block = rows_result[rows]
-        for component in range(4):
-            part = gather(start[component])
-            part *= cosine
-            other = gather(across[component])
-            other *= sine
-            np.add(part, other, out=block[..., component])
+        _points_on_arcs(start, across, angle, gather, rows_result[rows])
     return result
 
 
@@ -415,8 +444,8 @@ def _nlerp_segments(keys, segment, fraction):
     """nlerp(keys[segment], keys[segment + 1], fraction) on validated unit keys, unchecked.
 
     `segment` and `fraction` as for :func:`_slerp_segments`. The same numbers as nlerp of the gathered
-    keys, operation for operation (it normalizes its ends once more, takes the short way, and divides
-    the blend by np.linalg.norm, whose squares are added in sequence), by blocks of samples.
+    keys, operation for operation (it normalizes its ends once more, takes the short way and blends
+    them with :func:`interpolation._blends`), by blocks of samples.
     """
     start, end = _interval_components(as_unit_quaternions(keys))  # (4, K - 1, T)
     end = np.where(_sum_of_products(start, end) < 0.0, -end, end)
@@ -424,24 +453,8 @@ def _nlerp_segments(keys, segment, fraction):
     result = np.empty(segment.shape[:1] + keys.shape[1:])
     rows_result = result.reshape(segment.shape[0], track_count, 4)  # a view
     for rows, gather, t in _sample_blocks(segment, fraction, track_count):
-        weight0 = np.subtract(1.0, t)
-        parts = []
-        for component in range(4):
-            part = gather(start[component])
-            part *= weight0
-            other = gather(end[component])
-            other *= t
-            part += other
-            parts.append(part)
-        norm = np.sqrt(_sum_of_products(parts, parts))
-        block = rows_result[rows]
-        for component, part in enumerate(parts):
-            np.divide(part, norm, out=block[..., component])
+        _blends(start, end, t, gather, rows_result[rows])
     return result
-
-
-# Key intervals that turn less than this (radians, between the quaternions) take linear weights.
-_STILL_INTERVAL = 1e-6
 
 
 def uniform_positions(key_times, times):
@@ -458,6 +471,14 @@ def uniform_positions(key_times, times):
     -------
     ndarray, shape (N,)
         Fractional key indices in [0, K - 1].
+
+    Examples
+    --------
+    Keys at frames 1, 11 and 31:
+
+    >>> import numpy as np
+    >>> (np.round(uniform_positions([1.0, 11.0, 31.0], [1.0, 6.0, 21.0, 40.0]), 4) + 0.0).tolist()
+    [0.0, 0.5, 1.5, 2.0]
     """
     key_times = _as_key_times(key_times)
     times = as_array(times, (), "times")
@@ -488,6 +509,17 @@ def turn_positions(key_times, times, q):
     -------
     ndarray, shape (N, ...)
         Fractional key indices in [0, K - 1]; samples before the first key get 0, after the last K - 1.
+
+    Examples
+    --------
+    A motion that turns only in the second half of its interval (degrees about Z):
+
+    >>> import numpy as np
+    >>> times = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    >>> angles = np.radians([0.0, 0.0, 0.0, 45.0, 90.0])
+    >>> q = np.stack([np.cos(angles / 2), 0 * angles, 0 * angles, np.sin(angles / 2)], axis=-1)
+    >>> (np.round(turn_positions([0.0, 4.0], times, q), 4) + 0.0).tolist()
+    [0.0, 0.0, 0.0, 0.5, 1.0]
     """
     key_times = _as_key_times(key_times)
     times = as_array(times, (), "times")
