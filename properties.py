@@ -15,7 +15,7 @@ import bpy
 from . import analysis, conversion, rebake
 from .operators.convert import METHOD_ITEMS, MODE_ITEMS
 from .operators.rebake import INTERPOLATION_ITEMS, TIMING_ITEMS
-from .operators.scope import SCOPE_ITEMS
+from .operators.scope import DEFAULT_SCOPE, SCOPE_ITEMS
 
 EULER_ORDER_ITEMS = tuple(item for item in MODE_ITEMS if item[0] in analysis.rotmath.EULER_ORDERS)
 
@@ -117,6 +117,10 @@ class RotationDoctorOrderScore(bpy.types.PropertyGroup):
 class RotationDoctorAnalyzedTarget(bpy.types.PropertyGroup):
     """One target of the last analysis: its Euler order ranking, or why it was skipped."""
 
+    fingerprint: bpy.props.StringProperty(
+        name="Fingerprint",
+        description="Its rotation curves when analysed (key counts and a checksum of the keys): the "
+                    "findings describe the curves while they still match")
     label: bpy.props.StringProperty(name="Target", description="The object, or \"Armature / Bone\"")
     object_name: bpy.props.StringProperty(name="Object", description="The object that holds the rotation")
     bone_name: bpy.props.StringProperty(name="Bone", description="The pose bone, empty for the object itself")
@@ -130,6 +134,40 @@ class RotationDoctorAnalyzedTarget(bpy.types.PropertyGroup):
     last_frame: bpy.props.FloatProperty(name="Last Frame", description="Last analysed frame")
     orders: bpy.props.CollectionProperty(type=RotationDoctorOrderScore, name="Order Ranking",
                                          description="The six Euler orders, best first")
+
+
+# --- the result of the last run of an operation ------------------------------------------------------
+
+class RotationDoctorResultLine(bpy.types.PropertyGroup):
+    """One line of a result box in the sidebar."""
+
+    text: bpy.props.StringProperty(name="Text", description="What the line says")
+    icon: bpy.props.StringProperty(name="Icon", default="NONE", description="The icon before it")
+
+
+class RotationDoctorResult(bpy.types.PropertyGroup):
+    """What the last Convert, Fix or Re-bake did, as its panel shows it.
+
+    Kept on the scene, not in Python, so that Ctrl+Z brings back what the panel showed before the
+    operation and Ctrl+Shift+Z the result again.
+    """
+
+    has_result: bpy.props.BoolProperty(name="Has Result", default=False, description="The operation ran")
+    summary: bpy.props.StringProperty(
+        name="Summary", description="The whole result line of the operation (its status-bar message)")
+    lines: bpy.props.CollectionProperty(
+        type=RotationDoctorResultLine, name="Lines", description="The short lines the panel shows")
+    changed: bpy.props.IntProperty(
+        name="Changed", description="Targets converted, fixed or re-baked")
+    skipped: bpy.props.IntProperty(name="Skipped", description="Targets left alone, with a reason")
+    worst_deg: bpy.props.FloatProperty(
+        name="Worst", description="The largest change, in degrees (from the original motion, the path, or "
+                                  "of the pose at keys for a fix)")
+    worst_frame: bpy.props.FloatProperty(name="Worst Frame", description="Where the largest change is")
+    has_worst_frame: bpy.props.BoolProperty(
+        name="Has Worst Frame", description="The largest change has a frame (it is not zero)")
+    worst_label: bpy.props.StringProperty(
+        name="Worst Target", description="The object, or \"Armature / Bone\", with the largest change")
 
 
 # --- the scene's settings ----------------------------------------------------------------------------
@@ -152,7 +190,7 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
     convert_step: bpy.props.IntProperty(
         name="Step", default=1, min=1, soft_max=10, description="Bake: frames between keys")
     convert_scope: bpy.props.EnumProperty(
-        name="Scope", items=SCOPE_ITEMS, default="SELECTED", description="Which objects and bones to convert")
+        name="Scope", items=SCOPE_ITEMS, default=DEFAULT_SCOPE, description="Which objects and bones to convert")
 
     # Analyze
     analysis_threshold: bpy.props.FloatProperty(
@@ -165,7 +203,7 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
         description="The Euler order quaternion and axis-angle rotations are judged in (Euler rotations "
                     "use their own)")
     analysis_scope: bpy.props.EnumProperty(
-        name="Scope", items=SCOPE_ITEMS, default="ALL", description="Which objects and bones to analyse")
+        name="Scope", items=SCOPE_ITEMS, default=DEFAULT_SCOPE, description="Which objects and bones to analyse")
     analysis_use_frame_range: bpy.props.BoolProperty(
         name="Frame Range", default=False,
         description="Analyse only from Start to End; off analyses each rotation's keyed range. Every frame "
@@ -177,7 +215,7 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
 
     # Fix
     fix_scope: bpy.props.EnumProperty(
-        name="Scope", items=SCOPE_ITEMS, default="SELECTED",
+        name="Scope", items=SCOPE_ITEMS, default=DEFAULT_SCOPE,
         description="Which objects and bones to fix")
     fix_use_frame_range: bpy.props.BoolProperty(
         name="Frame Range", default=False,
@@ -205,7 +243,7 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
         name="Step", default=1, min=1, soft_max=10,
         description="Without Adaptive: frames between keys (the original key frames are always keyed)")
     rebake_scope: bpy.props.EnumProperty(
-        name="Scope", items=SCOPE_ITEMS, default="SELECTED", description="Which objects and bones to re-bake")
+        name="Scope", items=SCOPE_ITEMS, default=DEFAULT_SCOPE, description="Which objects and bones to re-bake")
 
     # Findings
     show_timeline_bands: bpy.props.BoolProperty(
@@ -221,7 +259,8 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
     findings: bpy.props.CollectionProperty(
         type=RotationDoctorFinding, name="Findings", description="What the last analysis found")
     findings_index: bpy.props.IntProperty(
-        name="Finding", default=0, min=0, description="The finding last jumped to")
+        name="Finding", default=-1, min=-1,
+        description="The finding last clicked (-1: none yet, so no row looks chosen before a click)")
     analyzed_targets: bpy.props.CollectionProperty(
         type=RotationDoctorAnalyzedTarget, name="Analysed Targets",
         description="Every target of the last analysis, with its Euler order ranking")
@@ -229,6 +268,16 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
         name="Analysed", default=False, description="An analysis has been stored for this scene")
     analysis_summary: bpy.props.StringProperty(
         name="Summary", description="The result line of the last analysis")
+
+    # The last run of each operation, as its panel shows it (see RotationDoctorResult)
+    result_convert: bpy.props.PointerProperty(
+        type=RotationDoctorResult, name="Convert Result", description="What the last Convert did")
+    result_fix_quaternion_flips: bpy.props.PointerProperty(
+        type=RotationDoctorResult, name="Sign Flip Fix Result", description="What the last Fix Sign Flips did")
+    result_euler_filter: bpy.props.PointerProperty(
+        type=RotationDoctorResult, name="Euler Filter Result", description="What the last Euler Filter did")
+    result_rebake: bpy.props.PointerProperty(
+        type=RotationDoctorResult, name="Re-bake Result", description="What the last Re-bake did")
 
 
 def _redraw_timelines(context):
@@ -263,12 +312,16 @@ def _finding_rows(result):
     return rows
 
 
-def store_analysis(scene, report):
+def store_analysis(scene, report, fingerprints=None):
     """Replace the scene's findings with those of ``report`` (an ``analysis.AnalysisReport``).
 
-    Findings are stored target by target (in the report's order), each target's in frame order.
-    Skipped targets are kept with their reason, without findings.
+    Findings are stored ordered by target (in the report's order), each target's in frame order.
+    Skipped targets are kept with their reason, without findings. ``fingerprints`` maps a result's
+    (object name, bone name or "") to the fingerprint of its curves as analysed
+    (``operators.freshness.curves_fingerprint``); computed here when not given.
     """
+    from .operators import freshness
+
     settings = scene.rotation_doctor
     settings.findings.clear()
     settings.analyzed_targets.clear()
@@ -277,6 +330,9 @@ def store_analysis(scene, report):
         stored.label, stored.object_name = result.label, result.object_name
         stored.bone_name = result.bone_name or ""
         stored.rotation_mode = result.rotation_mode
+        key = (result.object_name, result.bone_name or "")
+        stored.fingerprint = (fingerprints[key] if fingerprints and key in fingerprints
+                              else freshness.fingerprint_of(scene, *key))
         if result.status != "ANALYZED":
             stored.skipped_reason = result.reason or "skipped"
             continue
@@ -294,9 +350,10 @@ def store_analysis(scene, report):
             finding.kind = kind
             finding.frame_start, finding.frame_end, finding.peak_frame = start, end, peak
             finding.severity, finding.severity_text = severity, text
-    settings.findings_index = 0
+    settings.findings_index = -1
     settings.has_analysis = True
     settings.analysis_summary = report.summary()
+    freshness.forget()
 
 
 def clear_analysis(scene):
@@ -304,7 +361,7 @@ def clear_analysis(scene):
     settings = scene.rotation_doctor
     settings.findings.clear()
     settings.analyzed_targets.clear()
-    settings.findings_index = 0
+    settings.findings_index = -1
     settings.has_analysis = False
     settings.analysis_summary = ""
 
@@ -322,6 +379,8 @@ classes = (
     RotationDoctorFinding,
     RotationDoctorOrderScore,
     RotationDoctorAnalyzedTarget,
+    RotationDoctorResultLine,
+    RotationDoctorResult,
     RotationDoctorSettings,
 )
 

@@ -9,9 +9,9 @@ reverse. An operator reads its properties into options, validates, calls a libra
 
 from . import convert, rebake
 from . import findings
-from . import analyze, fix
+from . import analyze, fix, freshness
 
-_MODULES = (convert, rebake, findings, analyze, fix)
+_MODULES = (convert, rebake, findings, analyze, fix, freshness)
 
 
 def register():

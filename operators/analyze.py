@@ -4,7 +4,7 @@
 import bpy
 
 from .. import analysis
-from .scope import LAST_REPORTS, SCOPE_ITEMS, poll_editable_mode, targets_in_scope
+from .scope import LAST_REPORTS, SCOPE_ITEMS, Progress, describe_scope, poll_editable_mode, targets_in_scope
 
 ORDER_ITEMS = (
     ("XYZ", "XYZ", "Judge quaternion and axis-angle rotations as XYZ Euler (Y locks)"),
@@ -44,13 +44,13 @@ def draw_range(operator, layout):
         column.prop(operator, "frame_end", text="End")
 
 
-def _store_for_the_panel(scene, report):
-    """Keep the report for the sidebar: in LAST_REPORTS, and as the scene's findings where the
-    add-on's scene settings are registered (``properties.store_analysis``)."""
+def _store_for_the_panel(scene, report, fingerprints):
+    """Keep the report for the sidebar: as the scene's findings where the add-on's scene settings are
+    registered (``properties.store_analysis``), undone and redone with the scene; and in LAST_REPORTS."""
     LAST_REPORTS["analyze"] = report
     if hasattr(scene, "rotation_doctor"):
         from ..properties import store_analysis
-        store_analysis(scene, report)
+        store_analysis(scene, report, fingerprints)
 
 
 class ROTATION_DOCTOR_OT_analyze(bpy.types.Operator):
@@ -59,7 +59,9 @@ class ROTATION_DOCTOR_OT_analyze(bpy.types.Operator):
 
     bl_idname = "rotation_doctor.analyze"
     bl_label = "Analyze Rotations"
-    bl_options = {"REGISTER"}  # it changes nothing, so there is nothing to undo
+    # It changes no animation, but it replaces the scene's findings: an undo step of its own, so that
+    # undoing a later Fix brings back these findings, not those of the analysis before.
+    bl_options = {"REGISTER", "UNDO"}
 
     scope: bpy.props.EnumProperty(
         name="Scope", items=SCOPE_ITEMS, default="SELECTED",
@@ -83,6 +85,10 @@ class ROTATION_DOCTOR_OT_analyze(bpy.types.Operator):
     def poll(cls, context):
         return poll_editable_mode(cls, context)
 
+    @classmethod
+    def description(cls, context, properties):
+        return "\n".join(filter(None, (cls.__doc__, describe_scope(context, properties.scope))))
+
     def draw(self, context):
         layout = self.layout
         layout.use_property_split = True
@@ -100,12 +106,15 @@ class ROTATION_DOCTOR_OT_analyze(bpy.types.Operator):
         try:
             options = analysis.AnalysisOptions(frame_range=frame_range_of(self, context),
                                                threshold_deg=self.threshold, gimbal_order=self.gimbal_order)
-            report = analysis.analyze_targets(targets, options)
+            with Progress(context, "Analysing", len(targets)) as progress:
+                report = analysis.analyze_targets(targets, options, progress=progress)
         except ValueError as error:  # bad options, refused before anything is read
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
         report.scene_name = context.scene.name
-        _store_for_the_panel(context.scene, report)
+        from .freshness import curves_fingerprint
+        fingerprints = {(t.owner.name, t.bone_name or ""): curves_fingerprint(t) for t in targets}
+        _store_for_the_panel(context.scene, report, fingerprints)
         for warning in report.warnings:
             self.report({"WARNING"}, warning)
         if not report.analyzed:

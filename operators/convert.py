@@ -4,7 +4,7 @@
 import bpy
 
 from .. import conversion
-from .scope import SCOPE_ITEMS, finish, poll_editable_mode, targets_in_scope
+from .scope import SCOPE_ITEMS, Progress, describe_scope, finish, poll_editable_mode, targets_in_scope
 
 MODE_ITEMS = (
     ("QUATERNION", "Quaternion (WXYZ)", "No gimbal lock; interpolates the shortest way between keys"),
@@ -59,6 +59,10 @@ class ROTATION_DOCTOR_OT_convert_rotation_mode(bpy.types.Operator):
     def poll(cls, context):
         return poll_editable_mode(cls, context)
 
+    @classmethod
+    def description(cls, context, properties):
+        return "\n".join(filter(None, (cls.__doc__, describe_scope(context, properties.scope))))
+
     def draw(self, context):
         layout = self.layout
         layout.use_property_split = True
@@ -83,16 +87,12 @@ class ROTATION_DOCTOR_OT_convert_rotation_mode(bpy.types.Operator):
             self.report({"ERROR"}, f"No {where} to convert: select some, or set Scope to All")
             return {"CANCELLED"}
 
-        window_manager = context.window_manager
-        window_manager.progress_begin(0, len(targets))
         try:
-            report = conversion.convert_targets(
-                targets, options, progress=lambda done, total: window_manager.progress_update(done))
+            with Progress(context, "Converting", len(targets)) as progress:
+                report = conversion.convert_targets(targets, options, progress=progress)
         except ValueError as error:  # bad options, refused before anything is written
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
-        finally:
-            window_manager.progress_end()
 
         return finish(self, context, "convert", report, report.converted)
 

@@ -9,7 +9,7 @@ import bpy
 
 from .. import animio, conversion, rotmath
 from .convert import METHOD_ITEMS
-from .scope import LAST_REPORTS, finish
+from .scope import LAST_REPORTS, Progress, finish
 
 _EULER_ITEMS = tuple((order, f"{order} Euler", f"Convert to the {order} Euler order")
                      for order in rotmath.EULER_ORDERS)
@@ -64,8 +64,75 @@ def _select_bone(rig, bone_name):
     rig.data.bones.active = rig.data.bones[bone_name]
 
 
+def view_change(view_start, view_end, width, start, end):
+    """How an editor's view must move so that frames ``start`` to ``end`` are in it (as View Frame does).
+
+    Parameters
+    ----------
+    view_start, view_end : float
+        The frames at the left and right edges of the region.
+    width : float
+        The region's width in pixels.
+    start, end : float
+        The finding's first and last frame (a frame covers half a frame either side).
+
+    Returns
+    -------
+    None, ('PAN', pixels) or ('ZOOM', (x0, x1))
+        None when the frames are in view already; PAN by that many pixels (positive: to later frames)
+        keeping the zoom, when they fit; otherwise ZOOM to the pixels x0..x1 of the current view (which
+        may lie outside the region), the frames with a margin.
+    """
+    span = view_end - view_start
+    if span <= 0 or width <= 0:
+        return None
+    low, high = start - 0.5, end + 0.5
+    margin = max(2.0, 0.05 * span)
+    pixels_per_frame = width / span
+    if low >= view_start + 0.01 * span and high <= view_end - 0.01 * span:
+        return None
+    if high - low + 2.0 * margin <= span:
+        middle = (low + high) / 2.0
+        return ("PAN", (middle - (view_start + view_end) / 2.0) * pixels_per_frame)
+    return ("ZOOM", ((low - margin - view_start) * pixels_per_frame,
+                     (high + margin - view_start) * pixels_per_frame))
+
+
+def frame_in_editors(context, start, end):
+    """Scroll every Timeline, Dope Sheet and Graph Editor so that frames ``start``..``end`` are in view.
+
+    Returns the ``ui_type`` of each editor that moved. Blender's view operators need a window that
+    draws: in the background (tests, batch) nothing moves.
+    """
+    if bpy.app.background:
+        return []
+    moved = []
+    for window in context.window_manager.windows:
+        for area in window.screen.areas:
+            if area.type not in {"DOPESHEET_EDITOR", "GRAPH_EDITOR"}:
+                continue
+            region = next((r for r in area.regions if r.type == "WINDOW"), None)
+            if region is None or region.width < 2:
+                continue
+            view2d = region.view2d
+            change = view_change(view2d.region_to_view(0, 0)[0], view2d.region_to_view(region.width, 0)[0],
+                                 region.width, start, end)
+            if change is None:
+                continue
+            with context.temp_override(window=window, screen=window.screen, area=area, region=region):
+                if change[0] == "PAN":
+                    bpy.ops.view2d.pan(deltax=round(change[1]), deltay=0)
+                else:
+                    x0, x1 = change[1]
+                    bpy.ops.view2d.zoom_border(xmin=round(x0), xmax=round(x1), ymin=0, ymax=region.height,
+                                               wait_for_input=False)
+            moved.append(area.ui_type)
+    return moved
+
+
 class ROTATION_DOCTOR_OT_jump_to_finding(bpy.types.Operator):
-    """Select the finding's object or bone and go to its frame"""
+    """Select the finding's object or bone, go to its frame and bring its frames into view in the
+    Timeline, the Dope Sheet and the Graph Editor"""
 
     bl_idname = "rotation_doctor.jump_to_finding"
     bl_label = "Jump to Finding"
@@ -122,6 +189,7 @@ class ROTATION_DOCTOR_OT_jump_to_finding(bpy.types.Operator):
             self._make_active(context, obj)
         whole = math.floor(finding.peak_frame)
         scene.frame_set(int(whole), subframe=float(finding.peak_frame - whole))
+        frame_in_editors(context, finding.frame_start, finding.frame_end)
         self.report({"INFO"}, f"{finding.label}: {_KIND_NAMES[finding.kind].lower()} at frame "
                               f"{finding.peak_frame:g} ({finding.severity_text})")
         return {"FINISHED"}
@@ -204,12 +272,12 @@ class ROTATION_DOCTOR_OT_convert_to_order(bpy.types.Operator):
         options = conversion.ConversionOptions(target_mode=self.order, method=self.method,
                                                tolerance_deg=self.tolerance, step=self.step)
         try:
-            report = conversion.convert_targets([target], options)
+            with Progress(context, "Converting", 1) as progress:
+                report = conversion.convert_targets([target], options, progress=progress)
         except ValueError as error:
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
-        # The Rotation Order panel shows this target as converted since its analysis.
-        return finish(self, context, "convert", report, report.converted, keep_analysis=True)
+        return finish(self, context, "convert", report, report.converted)
 
 
 class ROTATION_DOCTOR_OT_clear_findings(bpy.types.Operator):
@@ -236,7 +304,44 @@ class ROTATION_DOCTOR_OT_clear_findings(bpy.types.Operator):
         return {"FINISHED"}
 
 
+class ROTATION_DOCTOR_OT_result_details(bpy.types.Operator):
+    """The whole result of the last run: every target, what was skipped and why, the warnings"""
+
+    bl_idname = "rotation_doctor.result_details"
+    bl_label = "Result Details"
+    bl_options = {"REGISTER", "INTERNAL"}
+
+    result: bpy.props.StringProperty(
+        name="Result", description="Which operation's result: convert, fix_quaternion_flips, euler_filter, "
+                                   "rebake, or analyze for the last analysis",
+        options={"SKIP_SAVE"})
+
+    @classmethod
+    def description(cls, context, properties):
+        return _details_text(context.scene, properties.result) or cls.__doc__
+
+    def execute(self, context):
+        text = _details_text(context.scene, self.result)
+        if not text:
+            self.report({"WARNING"}, "No result to show")
+            return {"CANCELLED"}
+        for line in text.splitlines():
+            self.report({"INFO"}, line)
+        return {"FINISHED"}
+
+
+def _details_text(scene, key):
+    from .results import stored_result
+
+    if key == "analyze":
+        settings = getattr(scene, "rotation_doctor", None)
+        return settings.analysis_summary if settings is not None and settings.has_analysis else ""
+    result = stored_result(scene, key)
+    return result.summary if result is not None else ""
+
+
 classes = (
+    ROTATION_DOCTOR_OT_result_details,
     ROTATION_DOCTOR_OT_jump_to_finding,
     ROTATION_DOCTOR_OT_convert_to_order,
     ROTATION_DOCTOR_OT_clear_findings,

@@ -6,7 +6,7 @@ import bpy
 
 from .. import fixes
 from .analyze import RANGE_ITEMS, draw_range, frame_range_of
-from .scope import SCOPE_ITEMS, finish, poll_editable_mode, targets_in_scope
+from .scope import SCOPE_ITEMS, Progress, describe_scope, finish, poll_editable_mode, targets_in_scope
 
 FILTER_RANGE_ITEMS = (("ALL", "Whole Curves", "Every key of each rotation may change"),) + RANGE_ITEMS[1:]
 
@@ -32,11 +32,16 @@ class ROTATION_DOCTOR_OT_fix_quaternion_flips(bpy.types.Operator):
     def poll(cls, context):
         return poll_editable_mode(cls, context)
 
+    @classmethod
+    def description(cls, context, properties):
+        return "\n".join(filter(None, (cls.__doc__, describe_scope(context, properties.scope))))
+
     def execute(self, context):
         targets = targets_in_scope(context, self.scope)
         if not targets:
             return _no_targets(self, context, "fix")
-        report = fixes.fix_quaternion_flips(targets)
+        with Progress(context, "Fixing sign flips", len(targets)) as progress:
+            report = fixes.fix_quaternion_flips(targets, progress=progress)
         return finish(self, context, "fix_quaternion_flips", report, report.fixed)
 
 
@@ -62,6 +67,10 @@ class ROTATION_DOCTOR_OT_euler_filter(bpy.types.Operator):
     def poll(cls, context):
         return poll_editable_mode(cls, context)
 
+    @classmethod
+    def description(cls, context, properties):
+        return "\n".join(filter(None, (cls.__doc__, describe_scope(context, properties.scope))))
+
     def draw(self, context):
         layout = self.layout
         layout.use_property_split = True
@@ -73,7 +82,8 @@ class ROTATION_DOCTOR_OT_euler_filter(bpy.types.Operator):
         if not targets:
             return _no_targets(self, context, "filter")
         try:
-            report = fixes.euler_filter(targets, frame_range_of(self, context))
+            with Progress(context, "Euler filter", len(targets)) as progress:
+                report = fixes.euler_filter(targets, frame_range_of(self, context), progress=progress)
         except ValueError as error:  # a bad range, refused before anything is written
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}

@@ -4,7 +4,7 @@
 import bpy
 
 from .. import rebake
-from .scope import SCOPE_ITEMS, finish, poll_editable_mode, targets_in_scope
+from .scope import SCOPE_ITEMS, Progress, describe_scope, finish, poll_editable_mode, targets_in_scope
 
 INTERPOLATION_ITEMS = (
     ("SLERP", "SLERP",
@@ -62,6 +62,10 @@ class ROTATION_DOCTOR_OT_rebake(bpy.types.Operator):
     def poll(cls, context):
         return poll_editable_mode(cls, context)
 
+    @classmethod
+    def description(cls, context, properties):
+        return "\n".join(filter(None, (cls.__doc__, describe_scope(context, properties.scope))))
+
     def invoke(self, context, event):
         if not self.properties.is_property_set("frame_start"):
             self.frame_start = context.scene.frame_start
@@ -102,13 +106,8 @@ class ROTATION_DOCTOR_OT_rebake(bpy.types.Operator):
             self.report({"ERROR"}, f"No {where} to re-bake: select some, or set Scope to All")
             return {"CANCELLED"}
 
-        window_manager = context.window_manager
-        window_manager.progress_begin(0, len(targets))
-        try:
-            report = rebake.rebake_targets(
-                targets, options, progress=lambda done, total: window_manager.progress_update(done))
-        finally:
-            window_manager.progress_end()
+        with Progress(context, "Re-baking", len(targets)) as progress:
+            report = rebake.rebake_targets(targets, options, progress=progress)
 
         return finish(self, context, "rebake", report, report.rebaked)
 

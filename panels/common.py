@@ -9,7 +9,10 @@ A panel is written once, as a mixin with ``panel_name`` (and ``parent_name`` for
 
 import bpy
 
+from ..operators.results import fidelity_lines, fix_lines, stored_result  # noqa: F401  (re-exported)
+
 CATEGORY = "Rotation"
+RESULT_DETAILS = "rotation_doctor.result_details"
 
 #: (space type, class-name prefix) of each editor whose sidebar has the Rotation tab.
 SPACES = (
@@ -75,94 +78,47 @@ def operator_button(layout, idname, text, icon="NONE", **properties):
     return button
 
 
-def report_lines(layout, lines):
-    """Draw ``[(text, icon), ...]`` as labels in a box, or nothing for no lines."""
+def report_lines(layout, lines, details=None):
+    """Draw ``[(text, icon), ...]`` as labels in a box, or nothing for no lines.
+
+    ``details``: the key of a kept result (``operators.results``); an (i) button beside the first line
+    then shows the long form as its tooltip, and in the status bar when clicked.
+    """
     if not lines:
         return
     box = layout.box()
     column = box.column(align=True)
-    for text, icon in lines:
-        column.label(text=text, icon=icon)
+    for number, (text, icon) in enumerate(lines):
+        if number == 0 and details:
+            row = column.row(align=True)
+            row.label(text=text, icon=icon)
+            button = row.operator(RESULT_DETAILS, text="", icon="INFO", emboss=False)
+            button.result = details
+        else:
+            column.label(text=text, icon=icon)
+
+
+def stored_lines(scene, key):
+    """The lines of the result kept on the scene for operation ``key``, [] when there is none."""
+    result = stored_result(scene, key)
+    return [] if result is None else [(line.text, line.icon) for line in result.lines]
 
 
 def plural(count, singular, plural_form=None):
     return f"{count} {singular if count == 1 else (plural_form or singular + 's')}"
 
 
-def fidelity_lines(report, verb, path="the original"):
-    """The last run of convert or re-bake in a few short lines: what, how many, the worst and where.
+def scope_and_button(layout, settings, scope_name, idname, text, icon, scale_y=1.2, **properties):
+    """The operator's button with its scope beside it (a drop-down: All or Selected).
 
-    Parameters
-    ----------
-    report : conversion.ConversionReport or rebake.RebakeReport, or None
-    verb : str
-        "Converted" or "Re-baked".
-
-    Returns
-    -------
-    list of (text, icon)
+    Returns what ``layout.operator`` returns.
     """
-    if report is None:
-        return []
-    done = [r for r in report.results if r.status in {"CONVERTED", "REBAKED"}]
-    skipped = [r for r in report.results if r.status == "SKIPPED"]
-    lines = []
-    if not done:
-        lines.append((f"Nothing {verb.lower()}", "INFO"))
-    else:
-        lines.append((f"{verb} {plural(len(done), 'target')}", "CHECKMARK"))
-        worst = max(done, key=lambda r: r.worst_deviation_deg)
-        # Keys Only may move the in-betweens: say so where it shows.
-        moved = (getattr(report.options, "method", "") == "KEYS" and worst.worst_deviation_deg > 0.01
-                 and getattr(worst, "worst_between_keys", False))
-        lines.append((f"Worst {worst.worst_deviation_deg:.3g}° from {path}", "ERROR" if moved else "NONE"))
-        if worst.worst_frame is not None and worst.worst_deviation_deg > 0:
-            where = f"at frame {worst.worst_frame:g}"
-            if getattr(worst, "worst_between_keys", False):
-                where += ", between keys"
-            lines.append((f"{where} on {worst.label}", "BLANK1"))
-        if moved:
-            lines.append(("Use Adaptive or Bake for an exact result", "BLANK1"))
-    if skipped:
-        lines.append((f"Skipped {len(skipped)}: {skipped[0].reason}", "INFO"))
-    for warning in report.warnings[:2]:
-        lines.append((warning, "ERROR"))
-    return lines
-
-
-def fix_lines(report):
-    """The last run of a fix (``fixes.FixReport``) in a few short lines: what was fixed, the pose kept.
-
-    Returns
-    -------
-    list of (text, icon)
-    """
-    if report is None:
-        return []
-    fixed, unchanged, skipped = report.fixed, report.unchanged, report.skipped
-    lines = []
-    if not fixed:
-        if unchanged:
-            lines.append((f"Nothing to fix on {plural(len(unchanged), 'target')}", "CHECKMARK"))
-        else:
-            lines.append(("Nothing fixed", "INFO"))
-    else:
-        targets = plural(len(fixed), "target")
-        if report.operation == "QUATERNION_FLIPS":
-            flips = sum(r.problems_fixed for r in fixed)
-            lines.append((f"Removed {plural(flips, 'sign flip')} on {targets}", "CHECKMARK"))
-        else:
-            wraps = sum(r.wraps_fixed for r in fixed)
-            branch_flips = sum(r.branch_flips_fixed for r in fixed)
-            lines.append((f"Filtered {targets}", "CHECKMARK"))
-            lines.append((f"{plural(wraps, 'wrap')}, {plural(branch_flips, 'branch flip')}", "BLANK1"))
-        worst = max(r.worst_pose_change_deg for r in fixed)
-        lines.append((f"Pose at keys moved at most {worst:.2g}°", "BLANK1"))
-    if skipped:
-        lines.append((f"Skipped {len(skipped)}: {skipped[0].reason}", "INFO"))
-    for warning in report.warnings[:2]:
-        lines.append((warning, "ERROR"))
-    return lines
+    row = layout.row(align=True)
+    row.scale_y = scale_y
+    split = row.split(factor=0.68, align=True)
+    button = operator_button(split, idname, text, icon, **properties)
+    split.prop(settings, scope_name, text="")
+    return button
 
 
 def mode_note(layout, context):

@@ -12,8 +12,10 @@ from typing import NamedTuple
 import bpy
 
 from .. import properties
+from ..operators import freshness
 from ..operators.findings import active_target
-from .common import mode_note, operator_button, panels_for_every_space, plural
+from . import timeline
+from .common import RESULT_DETAILS, mode_note, operator_button, panels_for_every_space, plural, scope_and_button
 
 ANALYZE = "rotation_doctor.analyze"
 JUMP = "rotation_doctor.jump_to_finding"
@@ -31,13 +33,10 @@ def finding_counts(findings):
     return counts, len(targets)
 
 
-_COUNT_WORDS = {"GIMBAL": ("Gimbal", "Gimbal"), "FLIP": ("Flip", "Flips"), "DISCONTINUITY": ("Jump", "Jumps")}
-
-
 def count_text(kind, count):
-    """The text of a kind's filter toggle: "1 Gimbal", "4 Flips", "0 Jumps"."""
-    singular, many = _COUNT_WORDS[kind]
-    return f"{count} {singular if count == 1 else many}"
+    """The text of a kind's filter toggle: the count alone; its icon says the kind, and its tooltip
+    the kind's name and what it means (so that "30" fits where "30 Gimbal" did not)."""
+    return f"{count}"
 
 
 def frames_text(finding):
@@ -73,20 +72,66 @@ def ranking_rows(stored, current_mode, threshold):
             for score in stored.orders]
 
 
+SORT_ITEMS = (
+    ("TARGET", "Target", "By target, then frame", "OUTLINER_OB_ARMATURE", 0),
+    ("FRAME", "Frame", "By frame, then target", "TIME", 1),
+    ("SEVERITY", "Severity", "Worst first: sign flips, then jumps by size, then gimbal lock by margin",
+     "ERROR", 2),
+)
+
+
+def severity_rank(finding):
+    """Smaller is worse: a sign flip, then Euler jumps by size, then gimbal-lock regions by margin."""
+    if finding.kind == "FLIP":
+        return (0, 0.0)
+    if finding.kind == "DISCONTINUITY":
+        return (1, -finding.severity)
+    return (2, finding.severity)
+
+
+def sort_keys(sort_by):
+    """The key function for each way of sorting the list (by name is Blender's own sort, A-Z)."""
+    if sort_by == "FRAME":
+        return lambda f: (f.frame_start, f.label.lower(), f.frame_end)
+    if sort_by == "SEVERITY":
+        return lambda f: (severity_rank(f), f.label.lower(), f.frame_start)
+    if sort_by == "NAME":
+        return lambda f: ((f.bone_name or f.object_name).lower(), f.label.lower(), f.frame_start)
+    return lambda f: (f.label.lower(), f.frame_start, f.frame_end)
+
+
 class ROTATION_DOCTOR_UL_findings(bpy.types.UIList):
-    """The findings of the last analysis; click one to select its object or bone and go to its frame."""
+    """The findings of the last analysis; click one to select its object or bone, go to its frame and bring
+    it into view. Sort by target, frame or severity, or A-Z by name, in the list's filter options"""
+
+    sort_by: bpy.props.EnumProperty(
+        name="Sort By", items=SORT_ITEMS, default="TARGET",
+        description="The order of the list (Sort by Name, A-Z, wins when it is on)")
 
     def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index=0):
-        split = layout.split(factor=0.56, align=True)
-        button = split.operator(JUMP, text=item.bone_name or item.object_name,
-                                icon=properties.KIND_ICONS[item.kind], emboss=False)
+        split = layout.split(factor=0.5, align=True)
+        name = split.row(align=True)
+        name.alignment = "LEFT"
+        button = name.operator(JUMP, text=item.bone_name or item.object_name,
+                               icon=properties.KIND_ICONS[item.kind], emboss=False)
         button.index = index
-        right = split.row(align=True)
-        right.alignment = "RIGHT"
+        right = split.split(factor=0.72, align=True)
         right.label(text=frames_text(item))
         right.label(text=short_severity(item))
 
+    def draw_filter(self, context, layout):
+        row = layout.row(align=True)
+        row.prop(self, "filter_name", text="")
+        row.prop(self, "use_filter_invert", text="", icon="ARROW_LEFTRIGHT")
+        row = layout.row(align=True)
+        row.prop(self, "sort_by", expand=True)
+        row.prop(self, "use_filter_sort_alpha", text="", icon="SORTALPHA")
+        row.prop(self, "use_filter_sort_reverse", text="", icon="SORT_DESC" if self.use_filter_sort_reverse
+                 else "SORT_ASC")
+
     def filter_items(self, context, data, propname):
+        """Flags: the kinds the count toggles show, the name filter. Order: a real one (Blender reverses it
+        itself when Reverse is on)."""
         items = getattr(data, propname)
         kinds = data.findings_filter
         if self.filter_name:
@@ -94,7 +139,11 @@ class ROTATION_DOCTOR_UL_findings(bpy.types.UIList):
                 self.filter_name, self.bitflag_filter_item, items, "label")
         else:
             flags = [self.bitflag_filter_item] * len(items)
-        return [flag if item.kind in kinds else 0 for flag, item in zip(flags, items)], []
+        flags = [flag if item.kind in kinds else 0 for flag, item in zip(flags, items)]
+        key = sort_keys("NAME" if self.use_filter_sort_alpha else self.sort_by)
+        order = bpy.types.UI_UL_list.sort_items_helper(
+            [(index, item) for index, item in enumerate(items)], lambda pair: key(pair[1]))
+        return flags, order
 
 
 class DiagnosePanel:
@@ -112,17 +161,21 @@ class DiagnosePanel:
         if settings is None:
             layout.label(text="No scene", icon="INFO")
             return
-        row = layout.row(align=True)
-        row.scale_y = 1.3
-        operator_button(row, ANALYZE, "Analyze", "VIEWZOOM", scope=settings.analysis_scope,
-                        threshold=settings.analysis_threshold, gimbal_order=settings.analysis_gimbal_order,
-                        use_frame_range=settings.analysis_use_frame_range,
-                        range_mode="CUSTOM" if settings.analysis_use_frame_range else "KEYED",
-                        frame_start=settings.analysis_frame_start, frame_end=settings.analysis_frame_end)
-        layout.row().prop(settings, "analysis_scope", expand=True)
+        scope_and_button(layout, settings, "analysis_scope", ANALYZE, "Analyze", "VIEWZOOM", scale_y=1.3,
+                         scope=settings.analysis_scope, threshold=settings.analysis_threshold,
+                         gimbal_order=settings.analysis_gimbal_order,
+                         use_frame_range=settings.analysis_use_frame_range,
+                         range_mode="CUSTOM" if settings.analysis_use_frame_range else "KEYED",
+                         frame_start=settings.analysis_frame_start, frame_end=settings.analysis_frame_end)
 
         if not settings.has_analysis:
             layout.label(text="Not analysed yet", icon="INFO")
+            return
+        changed = freshness.changed_targets(scene)
+        if changed:
+            # The findings describe curves that are no longer there: show none of them.
+            layout.label(text="Animation changed since the analysis", icon="ERROR")
+            layout.label(text=f"{plural(len(changed), 'target')} changed: analyse again", icon="BLANK1")
             return
         counts, with_findings = finding_counts(settings.findings)
         analysed = sum(not t.skipped_reason for t in settings.analyzed_targets)
@@ -130,9 +183,11 @@ class DiagnosePanel:
         line = f"{plural(analysed, 'target')} analysed"
         if skipped:
             line += f", {skipped} skipped"
-        layout.label(text=line, icon="CHECKMARK" if not any(counts.values()) else "ERROR")
+        row = layout.row(align=True)
+        row.label(text=line, icon="CHECKMARK" if not any(counts.values()) else "ERROR")
+        row.operator(RESULT_DETAILS, text="", icon="INFO", emboss=False).result = "analyze"
         if not settings.findings:
-            layout.label(text=f"No gimbal lock within {settings.analysis_threshold:g}°, no flips, no jumps")
+            layout.label(text="No lock, flips or jumps", icon="BLANK1")
         else:
             # The kind toggles are the list's filter and show the counts.
             row = layout.row(align=True)
@@ -143,6 +198,11 @@ class DiagnosePanel:
         row = layout.row(align=True)
         row.prop(settings, "show_timeline_bands")
         row.operator(CLEAR, text="", icon="X")
+        if settings.findings and settings.show_timeline_bands:
+            why = timeline.why_none_drawn(context)
+            if why:
+                for number, text in enumerate(why):
+                    layout.label(text=text, icon="INFO" if number == 0 else "BLANK1")
 
 
 class DiagnoseOptionsPanel:
@@ -187,6 +247,11 @@ class DiagnoseOrderPanel:
             layout.label(text=message, icon="INFO")
             return
         stored = properties.analyzed_target(scene, target.owner.name, target.bone_name)
+        if stored is None and not target.is_bone and _analysed_bones_of(settings, target.owner.name):
+            # The rig's bones were analysed, its own rotation not: the animator wants a bone.
+            layout.label(text="Select a bone in Pose Mode", icon="INFO")
+            layout.label(text="to rank its Euler orders", icon="BLANK1")
+            return
         layout.label(text=target.bone_name or target.owner.name,
                      icon="BONE_DATA" if target.is_bone else "OBJECT_DATA")
         if stored is None:
@@ -208,7 +273,8 @@ class DiagnoseOrderPanel:
             row.label(text=row_data.margin_text)
             row.label(text=plural(row_data.frames_in_lock, "frame"))
         if mode != stored.rotation_mode:
-            layout.label(text=f"Now {mode}: analysed as {stored.rotation_mode}, analyse again", icon="INFO")
+            # A conversion keeps the motion, so the ranking still holds; the findings do not.
+            layout.label(text=f"Analysed as {stored.rotation_mode}, now {mode}", icon="INFO")
         if mode == stored.best_order:
             layout.label(text=f"Already in its best order, {mode}", icon="CHECKMARK")
             return
@@ -219,6 +285,10 @@ class DiagnoseOrderPanel:
         operator_button(row, CONVERT_TO_ORDER, f"Convert to {stored.best_order}", "CON_ROTLIKE",
                         order=stored.best_order, method=settings.convert_method,
                         tolerance=settings.convert_tolerance, step=settings.convert_step)
+
+
+def _analysed_bones_of(settings, object_name):
+    return any(t.object_name == object_name and t.bone_name for t in settings.analyzed_targets)
 
 
 _PANELS = panels_for_every_space(DiagnosePanel, DiagnoseOptionsPanel, DiagnoseOrderPanel)

@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The "Convert", "Fix" and "Re-bake" panels: each operator's main options (kept on the scene), its button,
-and the report of its last run (how many targets, the worst deviation in degrees and where).
+"""The "Convert", "Fix" and "Re-bake" panels: each operator's main options (kept on the scene), its button
+with its scope beside it, and the result of its last run (how many targets, the worst deviation in
+degrees and where), as kept on the scene by ``operators.results`` so that undo and redo show the right one.
 """
 
 import bpy
@@ -8,24 +9,12 @@ from bpy.app.handlers import persistent
 
 from ..operators.findings import active_target, target_problem
 from ..operators.scope import LAST_REPORTS
-from .common import (fidelity_lines, fix_lines, mode_note, operator_button, panels_for_every_space,
-                     report_lines)
+from .common import mode_note, panels_for_every_space, report_lines, scope_and_button, stored_lines
 
 CONVERT = "rotation_doctor.convert_rotation_mode"
 FIX_FLIPS = "rotation_doctor.fix_quaternion_flips"
 EULER_FILTER = "rotation_doctor.euler_filter"
 REBAKE = "rotation_doctor.rebake"
-
-# Where the fix operators leave their last report in LAST_REPORTS (the first key found is shown).
-FIX_FLIPS_REPORT_KEYS = ("fix_quaternion_flips",)
-EULER_FILTER_REPORT_KEYS = ("euler_filter",)
-
-
-def _last_report(keys):
-    for key in keys:
-        if LAST_REPORTS.get(key) is not None:
-            return LAST_REPORTS[key]
-    return None
 
 
 def _active_note(layout, context, scope):
@@ -68,15 +57,13 @@ class ConvertPanel:
             layout.prop(settings, "convert_tolerance", text="Tolerance (°)")
         elif settings.convert_method == "BAKE":
             layout.prop(settings, "convert_step")
-        layout.row().prop(settings, "convert_scope", expand=True)
         if not mode_note(layout, context):
             _active_note(layout, context, settings.convert_scope)
-        row = layout.row()
-        row.scale_y = 1.2
-        operator_button(row, CONVERT, "Convert", "FILE_REFRESH", target_mode=settings.convert_target_mode,
-                        method=settings.convert_method, tolerance=settings.convert_tolerance,
-                        step=settings.convert_step, scope=settings.convert_scope)
-        report_lines(layout, fidelity_lines(LAST_REPORTS.get("convert"), "Converted"))
+        scope_and_button(layout, settings, "convert_scope", CONVERT, "Convert", "FILE_REFRESH",
+                         target_mode=settings.convert_target_mode, method=settings.convert_method,
+                         tolerance=settings.convert_tolerance, step=settings.convert_step,
+                         scope=settings.convert_scope)
+        report_lines(layout, stored_lines(context.scene, "convert"), "convert")
 
 
 class FixPanel:
@@ -91,22 +78,22 @@ class FixPanel:
         if settings is None:
             return
         layout = _split(self.layout)
-        layout.row().prop(settings, "fix_scope", expand=True)
         if not mode_note(layout, context):
             _active_note(layout, context, settings.fix_scope)
-        operator_button(layout, FIX_FLIPS, "Fix Sign Flips", "ARROW_LEFTRIGHT", scope=settings.fix_scope)
-        report_lines(layout, fix_lines(_last_report(FIX_FLIPS_REPORT_KEYS)))
+        scope_and_button(layout, settings, "fix_scope", FIX_FLIPS, "Fix Sign Flips", "ARROW_LEFTRIGHT",
+                         scale_y=1.0, scope=settings.fix_scope)
+        report_lines(layout, stored_lines(context.scene, "fix_quaternion_flips"), "fix_quaternion_flips")
         layout.separator()
         layout.prop(settings, "fix_use_frame_range")
         if settings.fix_use_frame_range:
             column = layout.column(align=True)
             column.prop(settings, "fix_frame_start")
             column.prop(settings, "fix_frame_end", text="End")
-        operator_button(layout, EULER_FILTER, "Euler Filter", "IPO_CONSTANT", scope=settings.fix_scope,
-                        use_frame_range=settings.fix_use_frame_range,
-                        range_mode="CUSTOM" if settings.fix_use_frame_range else "ALL",
-                        frame_start=settings.fix_frame_start, frame_end=settings.fix_frame_end)
-        report_lines(layout, fix_lines(_last_report(EULER_FILTER_REPORT_KEYS)))
+        scope_and_button(layout, settings, "fix_scope", EULER_FILTER, "Euler Filter", "IPO_CONSTANT",
+                         scale_y=1.0, scope=settings.fix_scope, use_frame_range=settings.fix_use_frame_range,
+                         range_mode="CUSTOM" if settings.fix_use_frame_range else "ALL",
+                         frame_start=settings.fix_frame_start, frame_end=settings.fix_frame_end)
+        report_lines(layout, stored_lines(context.scene, "euler_filter"), "euler_filter")
 
 
 class RebakePanel:
@@ -128,18 +115,13 @@ class RebakePanel:
             layout.prop(settings, "rebake_tolerance", text="Tolerance (°)")
         else:
             layout.prop(settings, "rebake_step")
-        layout.row().prop(settings, "rebake_scope", expand=True)
         if not mode_note(layout, context):
             _active_note(layout, context, settings.rebake_scope)
-        row = layout.row()
-        row.scale_y = 1.2
-        operator_button(row, REBAKE, "Re-bake", "IPO_EASE_IN_OUT", interpolation=settings.rebake_interpolation,
-                        timing=settings.rebake_timing, adaptive=settings.rebake_adaptive,
-                        tolerance=settings.rebake_tolerance, step=settings.rebake_step,
-                        scope=settings.rebake_scope)
-        report = LAST_REPORTS.get("rebake")
-        path = f"the {report.options.interpolation} path" if report is not None else ""
-        report_lines(layout, fidelity_lines(report, "Re-baked", path))
+        scope_and_button(layout, settings, "rebake_scope", REBAKE, "Re-bake", "IPO_EASE_IN_OUT",
+                         interpolation=settings.rebake_interpolation, timing=settings.rebake_timing,
+                         adaptive=settings.rebake_adaptive, tolerance=settings.rebake_tolerance,
+                         step=settings.rebake_step, scope=settings.rebake_scope)
+        report_lines(layout, stored_lines(context.scene, "rebake"), "rebake")
 
 
 @persistent

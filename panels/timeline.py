@@ -91,13 +91,22 @@ def timeline_rectangles(findings, kinds, frame_to_x, width, height, top=SCRUB_HE
     return bands + ticks
 
 
+def current_findings(scene):
+    """The scene's findings whose target's curves are still those analysed (``operators.freshness``)."""
+    from ..operators import freshness
+
+    changed = freshness.changed_targets(scene)
+    return [f for f in scene.rotation_doctor.findings if (f.object_name, f.bone_name) not in changed]
+
+
 def findings_in_view(context, space):
-    """The scene's findings the editor shows keys for.
+    """The scene's current findings the editor shows keys for.
 
     With the editor's "Only Show Selected" on (the Timeline's default), only those of selected objects,
-    and in Pose Mode of selected bones; all of them otherwise.
+    and in Pose Mode of selected bones; all of them otherwise. Findings of curves changed since the
+    analysis are never drawn: they would mark problems that are gone, or hide new ones.
     """
-    findings = context.scene.rotation_doctor.findings
+    findings = current_findings(context.scene)
     dopesheet = getattr(space, "dopesheet", None)
     if dopesheet is None or not dopesheet.show_only_selected:
         return list(findings)
@@ -111,6 +120,29 @@ def findings_in_view(context, space):
             continue
         shown.append(finding)
     return shown
+
+
+def why_none_drawn(context):
+    """Lines for the panel when the Timeline or Dope Sheet draws none of the findings it could, or None.
+
+    That happens with the editor's "Only Show Selected" on (the Timeline's default) and none of the
+    targets with findings selected, e.g. after analysing in Object Mode with nothing selected.
+    """
+    settings = context.scene.rotation_doctor
+    kinds = set(settings.findings_filter)
+    if not any(f.kind in kinds for f in current_findings(context.scene)):
+        return None
+    screen = getattr(context, "screen", None)
+    editors = [area for area in (screen.areas if screen is not None else ()) if area.type == "DOPESHEET_EDITOR"]
+    if not editors:
+        return None
+    for area in editors:
+        space = area.spaces.active
+        if any(f.kind in kinds for f in findings_in_view(context, space)):
+            return None
+    name = "Timeline" if editors[0].ui_type == "TIMELINE" else "Dope Sheet"
+    what = "bones" if any(f.bone_name for f in settings.findings) else "objects"
+    return [f"{name}: Only Show Selected", f"Select {what} to see their marks"]
 
 
 def _bone_selected(rig, bone_name):

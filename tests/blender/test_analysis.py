@@ -271,7 +271,8 @@ def test_the_operator_changes_no_animation_and_keeps_the_report_for_the_panel(re
     report = LAST_REPORTS["analyze"]
     assert isinstance(report, analysis.AnalysisReport) and len(report.analyzed) == 7
     assert report.scene_name == bpy.context.scene.name
-    assert "UNDO" not in bpy.types.ROTATION_DOCTOR_OT_analyze.bl_options
+    # It replaces the scene's stored findings: an undo step of its own (test_sidebar_undo.py).
+    assert "UNDO" in bpy.types.ROTATION_DOCTOR_OT_analyze.bl_options
     assert bpy.ops.rotation_doctor.analyze(scope="ALL", range_mode="CUSTOM", frame_start=20,
                                            frame_end=40) == {"FINISHED"}
     assert by_bone(LAST_REPORTS["analyze"])["XYZ"].frame_range == (20.0, 40.0)

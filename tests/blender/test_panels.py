@@ -323,11 +323,18 @@ def test_diagnose_shows_counts_the_list_and_the_timeline_switch(registered):
     record = draw(panel(diagnose, "diagnose"))
     assert "3 targets analysed" in texts(record)
     toggles = [(item.value, item.text) for item in record if item.call == "prop_enum"]
-    assert toggles == [("GIMBAL", "1 Gimbal"), ("FLIP", "4 Flips"), ("DISCONTINUITY", "1 Jump")]
+    # The counts alone: "30 Gimbal" did not fit at the default width; the icon and tooltip say the kind.
+    assert toggles == [("GIMBAL", "1"), ("FLIP", "4"), ("DISCONTINUITY", "1")]
     [listed] = [item for item in record if item.call == "template_list"]
     assert listed.list_type == "ROTATION_DOCTOR_UL_findings" and len(listed.items) == 6
     assert "show_timeline_bands" in [item.name for item in record if item.call == "prop"]
     assert "rotation_doctor.clear_findings" in buttons(record)
+
+
+def list_stand_in(**overrides):
+    """The UIList's own settings as a fresh list has them (filter options closed, nothing set)."""
+    return SimpleNamespace(**{"filter_name": "", "bitflag_filter_item": 1 << 30, "use_filter_sort_alpha": False,
+                              "use_filter_sort_reverse": False, "sort_by": "TARGET", **overrides})
 
 
 def _list_row(index):
@@ -358,9 +365,9 @@ def test_the_kind_toggles_filter_the_list(registered):
     troubled_rig()
     analysed(registered)
     settings = registered.rotation_doctor
-    stand_in = SimpleNamespace(filter_name="", bitflag_filter_item=1 << 30)
+    stand_in = list_stand_in()
     flags, order = diagnose.ROTATION_DOCTOR_UL_findings.filter_items(stand_in, bpy.context, settings, "findings")
-    assert all(flags) and order == []
+    assert all(flags) and sorted(order) == list(range(len(settings.findings)))
     settings.findings_filter = {"FLIP"}
     flags, _ = diagnose.ROTATION_DOCTOR_UL_findings.filter_items(stand_in, bpy.context, settings, "findings")
     assert [f.kind for f, flag in zip(settings.findings, flags) if flag] == ["FLIP"] * 4
@@ -414,7 +421,7 @@ def test_order_ranking_and_the_best_order_button_convert_only_the_active_bone(re
     assert [r.label for r in report.converted] == ["Rig / Arm"]
     labels = texts(draw(panel(diagnose, "diagnose_order")))
     assert f"Already in its best order, {best}" in labels
-    assert f"Now {best}: analysed as XYZ, analyse again" in labels
+    assert f"Analysed as XYZ, now {best}" in labels
 
 
 # --- Convert, Fix, Re-bake ---------------------------------------------------------------------------
@@ -423,6 +430,7 @@ def test_convert_panel_runs_with_its_settings_and_shows_the_fidelity_report(regi
     rig = troubled_rig()
     _select_bones(rig, {"Arm"})
     settings = registered.rotation_doctor
+    settings.convert_scope = "SELECTED"
     settings.convert_target_mode, settings.convert_method, settings.convert_tolerance = "QUATERNION", "ADAPTIVE", 0.05
     record = draw(panel(operations, "convert"))
     assert [item.name for item in record if item.call == "prop"] == [
@@ -434,21 +442,26 @@ def test_convert_panel_runs_with_its_settings_and_shows_the_fidelity_report(regi
     assert rig.pose.bones["Arm"].rotation_mode == "QUATERNION"
     report = LAST_REPORTS["convert"].worst
     labels = texts(draw(panel(operations, "convert")))
-    assert labels[-3:-1] == ["Converted 1 target", f"Worst {report.worst_deviation_deg:.3g}° from the original"]
-    assert labels[-1].startswith(f"at frame {report.worst_frame:g}") and labels[-1].endswith(" on Rig / Arm")
+    assert labels[-3:] == ["Converted 1 target", f"Worst {report.worst_deviation_deg:.3g}° from the original",
+                           f"at frame {report.worst_frame:g} on Arm"]
     assert report.worst_deviation_deg <= 0.05 + 1e-3
+    kept = registered.rotation_doctor.result_convert  # what the panel shows, kept on the scene
+    assert (kept.changed, kept.worst_label, kept.worst_frame) == (1, "Rig / Arm", report.worst_frame)
+    assert kept.worst_deg == pytest.approx(report.worst_deviation_deg)
+    assert kept.summary.startswith(LAST_REPORTS["convert"].summary())
 
 
 @needs("rotation_doctor.fix_quaternion_flips")
 def test_fix_panel_removes_the_sign_flips_and_filters_the_jump(registered):
     rig = troubled_rig()
     _select_bones(rig, {"Spine", "Head"})
+    registered.rotation_doctor.fix_scope = "SELECTED"
     record = draw(panel(operations, "fix"))
     fix = buttons(record)["rotation_doctor.fix_quaternion_flips"]
     assert fix.text == "Fix Sign Flips" and fix.properties == {"scope": "SELECTED"}
     assert fix.run() == {"FINISHED"}
     labels = texts(draw(panel(operations, "fix")))
-    assert "Removed 4 sign flips on 1 target" in labels
+    assert "Removed 4 flips on 1 target" in labels
 
     euler_filter = buttons(draw(panel(operations, "fix")))["rotation_doctor.euler_filter"]
     assert euler_filter.run() == {"FINISHED"}
@@ -462,6 +475,7 @@ def test_rebake_panel_runs_with_its_settings_and_shows_the_report(registered):
     rig = troubled_rig()
     _select_bones(rig, {"Spine"})
     settings = registered.rotation_doctor
+    settings.rebake_scope = "SELECTED"
     settings.rebake_interpolation, settings.rebake_adaptive, settings.rebake_step = "NLERP", False, 2
     record = draw(panel(operations, "rebake"))
     assert "rebake_step" in [item.name for item in record if item.call == "prop"]
@@ -484,6 +498,7 @@ def test_edit_mode_says_why_the_buttons_are_grey(registered):
 
 
 def test_an_unanimated_object_and_a_linked_action_are_named_in_the_panels(registered, tmp_path):
+    registered.rotation_doctor.convert_scope = registered.rotation_doctor.rebake_scope = "SELECTED"
     new_object()
     assert "Thing: No rotation keys" in texts(draw(panel(operations, "convert")))
     linked_action_object(tmp_path)
@@ -496,6 +511,7 @@ def test_an_unanimated_object_and_a_linked_action_are_named_in_the_panels(regist
 
 
 def test_no_active_object_says_so(registered):
+    registered.rotation_doctor.convert_scope = "SELECTED"
     assert texts(draw(panel(diagnose, "diagnose_order"))) == ["No active object: select one first"]
     assert "No active object: select one first" in texts(draw(panel(operations, "convert")))
     assert not bpy.ops.rotation_doctor.convert_to_order.poll()
@@ -633,11 +649,3 @@ def test_unregister_leaves_no_class_no_draw_handler_and_no_scene_settings(empty_
         assert not hasattr(bpy.types, "DOPESHEET_PT_rotation_doctor_diagnose")
 
 
-def test_fixing_clears_findings_that_no_longer_describe_the_curves(registered):
-    troubled_rig()
-    analysed(registered)
-    assert registered.rotation_doctor.has_analysis and len(registered.rotation_doctor.findings)
-    assert bpy.ops.rotation_doctor.fix_quaternion_flips(scope="ALL") == {"FINISHED"}
-    assert not registered.rotation_doctor.has_analysis
-    assert len(registered.rotation_doctor.findings) == 0
-    assert "analyze" not in LAST_REPORTS
