@@ -109,13 +109,15 @@ class ROTATION_DOCTOR_UL_findings(bpy.types.UIList):
         description="The order of the list (Sort by Name, A-Z, wins when it is on)")
 
     def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index=0):
-        split = layout.split(factor=0.5, align=True)
+        # At the default sidebar width (291 px) the frames ("2081–2095") and the severity ("340°") must
+        # fit whole: they are the information. A long name is cut instead; its tooltip has it.
+        split = layout.split(factor=0.42, align=True)
         name = split.row(align=True)
         name.alignment = "LEFT"
         button = name.operator(JUMP, text=item.bone_name or item.object_name,
                                icon=properties.KIND_ICONS[item.kind], emboss=False)
         button.index = index
-        right = split.split(factor=0.72, align=True)
+        right = split.split(factor=0.64, align=True)
         right.label(text=frames_text(item))
         right.label(text=short_severity(item))
 
@@ -194,7 +196,7 @@ class DiagnosePanel:
             for kind, icon in properties.KIND_ICONS.items():
                 row.prop_enum(settings, "findings_filter", kind, text=count_text(kind, counts[kind]), icon=icon)
             layout.template_list("ROTATION_DOCTOR_UL_findings", "", settings, "findings",
-                                 settings, "findings_index", rows=6)
+                                 settings, "findings_index", rows=min(8, max(3, len(settings.findings))))
         row = layout.row(align=True)
         row.prop(settings, "show_timeline_bands")
         row.operator(CLEAR, text="", icon="X")

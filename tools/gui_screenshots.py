@@ -6,22 +6,30 @@ Run it through the trixie GUI wrapper (Blender 4.3 under Xvfb), as tools/make_sc
     bash ../shared/tools/trixie/blender-gui.sh run . tools/gui_screenshots.py OUT_DIR
 
 It builds a demo rig (Blender 4.3 cannot open files saved by 5.0): an armature whose "Arm" bone
-(XYZ Euler) passes through gimbal lock, whose "Spine" bone (quaternion) has keys of alternating sign and
-whose "Head" bone (XYZ) wraps by a whole turn. Then, with real mouse and keyboard input (xdotool):
-opens the 3D Viewport's sidebar on the Rotation tab, clicks Analyze, clicks a finding, and takes X
-screenshots (xwd) of the sidebar and of the timeline. Blender's UI does not tell Python where a button
-is, so the script finds buttons by hovering and pressing Ctrl+C, which copies an operator button's
-Python command to the clipboard.
+(XYZ Euler) passes through gimbal lock, whose "Spine" bone (quaternion) has keys of alternating sign,
+whose "Head" bone (XYZ) wraps by a whole turn, and whose "Tail" bone jumps far away, between frames 2081
+and 2095. Then, with real mouse and keyboard input (xdotool): opens the 3D Viewport's sidebar on the
+Rotation tab (at its default width), clicks Analyze, clicks a finding, and takes X screenshots (xwd) of
+the sidebar and of the timeline. Then, for Fix, Convert and Re-bake: runs the operation as a button does
+(with an undo step), presses Ctrl+Z and checks that the curves and the texts of the panels are what
+they were before, presses Ctrl+Shift+Z and checks that the result is back. Last, it clicks the finding
+at frame 2081 and checks that the Timeline scrolled it into view.
 
-Writes into $GUI_OUT: sidebar.png, timeline.png, window.png and status.txt, whose lines are "CHECK
-<name> ok|FAILED <detail>" for each effect checked, and "DONE" at the end.
+Blender's UI does not tell Python where a button is, so the script finds buttons by hovering and
+pressing Ctrl+C, which copies an operator button's Python command to the clipboard. The panels' texts
+are read by calling each panel's draw() with a layout that records them, in the real window's context.
+
+Writes into $GUI_OUT: sidebar.png, sidebar_wide.png, timeline.png, window.png and status.txt, whose
+lines are "CHECK <name> ok|FAILED <detail>" for each effect checked, and "DONE" at the end.
 """
 
+import hashlib
 import math
 import os
 import subprocess
 import sys
 import traceback
+from types import SimpleNamespace
 
 import bpy
 
@@ -85,11 +93,12 @@ def build_rig():
     rig.select_set(True)
     bpy.ops.object.mode_set(mode="EDIT")
     for name, head, tail in (("Spine", (0, 0, 0), (0, 0, 1)), ("Arm", (0, 0, 1), (0.8, 0, 1.2)),
-                             ("Head", (0, 0, 1), (0, 0, 1.5))):
+                             ("Head", (0, 0, 1), (0, 0, 1.5)), ("Tail", (0, 0, 0), (0, -0.6, -0.3))):
         bone = armature.edit_bones.new(name)
         bone.head, bone.tail = head, tail
     armature.edit_bones["Arm"].parent = armature.edit_bones["Spine"]
     armature.edit_bones["Head"].parent = armature.edit_bones["Spine"]
+    armature.edit_bones["Tail"].parent = armature.edit_bones["Spine"]
     bpy.ops.object.mode_set(mode="POSE")
     d = math.radians
     # Arm: raised through +90 degrees on Y, its XYZ order's middle axis: gimbal lock around frame 40.
@@ -105,6 +114,10 @@ def build_rig():
     # Head: turning left past 180 degrees, keyed as -170 after 170: a whole-turn wrap.
     key(rig.pose.bones["Head"], "XYZ", [1, 30, 50, 80],
         [(0, 0, d(120)), (0, 0, d(170)), (0, 0, d(-170)), (0, 0, d(-140))])
+    # Tail: still, then a wrap far from the start, where a 4-digit frame range must still be readable and
+    # a click must bring it into the Timeline's view.
+    key(rig.pose.bones["Tail"], "XYZ", [1, 2081, 2095],
+        [(0, 0, d(160)), (0, 0, d(175)), (0, 0, d(-175))])
     for pose_bone in rig.pose.bones:
         pose_bone.bone.select = True
     armature.bones.active = armature.bones["Arm"]
@@ -158,6 +171,82 @@ class Scan:
             if command.startswith(prefix):
                 return (ys[0] + ys[-1]) // 2
         return None
+
+
+# --- what the panels say, and the curves -------------------------------------------------------------
+
+class Recorder:
+    """A layout that keeps the text of every label and button the panel draws, in order."""
+
+    def __init__(self, texts):
+        self.__dict__["texts"] = texts
+
+    def __setattr__(self, name, value):  # use_property_split, scale_y, alignment, ...
+        pass
+
+    def label(self, text="", **_kwargs):
+        self.texts.append(text)
+
+    def operator(self, idname, text="", **_kwargs):
+        self.texts.append(f"[{text or idname}]")
+        return SimpleNamespace()
+
+    def prop(self, data, name, text=None, **_kwargs):
+        self.texts.append(f"<{name}={getattr(data, name, '')}>")
+
+    def prop_enum(self, data, name, value, text="", **_kwargs):
+        self.texts.append(f"<{name}:{value} {text}>")
+
+    def template_list(self, list_type, list_id, data, name, *_args, **_kwargs):
+        for item in getattr(data, name):
+            self.texts.append(f"row {item.label} {item.kind} {item.frame_start:g}-{item.frame_end:g}")
+
+    def __getattr__(self, name):  # row(), column(), box(), split(), separator() ...
+        return lambda *args, **kwargs: Recorder(self.texts)
+
+
+def panel_texts(window, view3d, sidebar):
+    """{panel label: [texts]} of every Rotation panel of the 3D Viewport, drawn in the window's context."""
+    shown = {}
+    panels = [cls for cls in bpy.types.Panel.__subclasses__()
+              if getattr(cls, "bl_idname", "").startswith("VIEW3D_PT_rotation_doctor_")]
+    with bpy.context.temp_override(window=window, screen=window.screen, area=view3d, region=sidebar):
+        for cls in panels:
+            texts = []
+            cls.draw(SimpleNamespace(layout=Recorder(texts)), bpy.context)
+            shown[cls.bl_label] = texts
+    return shown
+
+
+def curves_digest():
+    """A digest of every key of the rig's rotation curves (frames, values, handles)."""
+    rig = bpy.data.objects["Rig"]
+    digest = hashlib.sha256()
+    fcurves = rig.animation_data.action.fcurves
+    for fcurve in sorted(fcurves, key=lambda f: (f.data_path, f.array_index)):
+        digest.update(f"{fcurve.data_path}[{fcurve.array_index}]{len(fcurve.keyframe_points)}".encode())
+        for point in fcurve.keyframe_points:
+            digest.update(repr((tuple(point.co), tuple(point.handle_left), tuple(point.handle_right))).encode())
+    return digest.hexdigest()[:16]
+
+
+def first_difference(a, b):
+    for name in sorted(set(a) | set(b)):
+        if a.get(name) != b.get(name):
+            return f"{name}: {a.get(name)} vs {b.get(name)}"
+    return ""
+
+
+def view_frames(area):
+    region = region_of(area, "WINDOW")
+    return region.view2d.region_to_view(0, 0)[0], region.view2d.region_to_view(region.width, 0)[0]
+
+
+UNDO_OPERATIONS = (
+    ("fix", "fix_quaternion_flips", "Fix", "Removed"),
+    ("convert", "convert_rotation_mode", "Convert", "Converted"),
+    ("rebake", "rebake", "Re-bake", "Re-baked"),
+)
 
 
 # --- the run -----------------------------------------------------------------------------------------
@@ -228,7 +317,7 @@ def _run():
         for area in window.screen.areas:
             area.tag_redraw()
         x, y, w, h = screen_box(window, sidebar)
-        state["scan"] = Scan(x + w // 4, y, y + h)
+        state["scan"] = Scan(x + 40, y, y + h)  # over the names, which start at the list's left edge
         state["step"] = "find_finding"
         return 0.5
 
@@ -268,6 +357,7 @@ def _run():
     if step == "sidebar_picture":
         shoot(os.path.join(OUT, "window.png"))
         x, y, w, h = screen_box(window, sidebar)
+        status(f"sidebar {w}x{h} at UI scale {prefs.view.ui_scale:g}")
         bottom = state.get("sidebar_bottom")
         if bottom is not None:
             h = min(h, bottom + 44 - y)
@@ -296,9 +386,12 @@ def _run():
 
     if step == "timeline_view":
         _window, timeline = area_of("DOPESHEET_EDITOR")
-        with bpy.context.temp_override(window=window, screen=window.screen, area=timeline,
-                                       region=region_of(timeline, "WINDOW")):
-            bpy.ops.action.view_all()
+        region = region_of(timeline, "WINDOW")
+        with bpy.context.temp_override(window=window, screen=window.screen, area=timeline, region=region):
+            # The demo's first 85 frames (Tail's far finding would squeeze them into a few pixels).
+            to_x = region.view2d.view_to_region
+            bpy.ops.view2d.zoom_border(xmin=int(to_x(-4, 0, clip=False)[0]), xmax=int(to_x(86, 0, clip=False)[0]),
+                                       ymin=0, ymax=region.height, wait_for_input=False)
         status(f"timeline {timeline.width}x{timeline.height}")
         state["step"] = "timeline_picture"
         return 0.5
@@ -329,8 +422,170 @@ def _run():
     if step == "dopesheet_shot":
         _window, dopesheet = area_of("DOPESHEET_EDITOR")
         shoot(os.path.join(OUT, "dopesheet.png"), area_box(window, dopesheet))
+        dopesheet.ui_type = "TIMELINE"
+        state["step"] = "far_analyze"
+        return 1.0
+
+    # --- for Fix, Convert and Re-bake: the operation, a real Ctrl+Z, a real Ctrl+Shift+Z --------------
+    if step == "undo_park":  # the mouse over the viewport, so that no button is highlighted in the pictures
+        return settle(window, view3d, "undo_before")
+
+    if step == "undo_before":
+        if not state["undo_todo"]:
+            state["step"] = "wide_sidebar"
+            return 0.3
+        name, operator, label, verb = state["undo_todo"][0]
+        state["before"] = (curves_digest(), panel_texts(window, view3d, sidebar))
+        state["before_pixels"] = sidebar_pixels(window, sidebar, f"{name}_before")
+        with bpy.context.temp_override(window=window, screen=window.screen, area=view3d,
+                                       region=region_of(view3d, "WINDOW")):
+            # As its button does: with the panel's settings, and an undo step of its own.
+            result = getattr(bpy.ops.rotation_doctor, operator)("EXEC_DEFAULT", True, scope="ALL")
+        check(f"{name}_ran", result == {"FINISHED"}, str(result))
+        state["step"] = "undo_after"
+        return 1.0
+
+    if step == "undo_after":
+        name, operator, label, verb = state["undo_todo"][0]
+        state["after"] = (curves_digest(), panel_texts(window, view3d, sidebar))
+        result_lines = state["after"][1].get(label, [])
+        check(f"{name}_result_shown", any(text.startswith(verb) for text in result_lines), str(result_lines))
+        check(f"{name}_changed_curves", state["after"][0] != state["before"][0])
+        xdo("key", "ctrl+z")
+        state["step"] = "undone_settle"
+        return 1.0
+
+    if step == "undone_settle":
+        return settle(window, view3d, "undone")
+
+    if step == "undone":
+        name, operator, label, verb = state["undo_todo"][0]
+        now = (curves_digest(), panel_texts(window, view3d, sidebar))
+        check(f"{name}_undo_curves", now[0] == state["before"][0], f"{now[0]} vs {state['before'][0]}")
+        check(f"{name}_undo_panel_texts", now[1] == state["before"][1], first_difference(now[1], state["before"][1]))
+        # The sidebar looks as it did, to the pixel but where the viewport shows through between panels.
+        differing = pixels_differing(sidebar_pixels(window, sidebar, f"{name}_undone"), state["before_pixels"])
+        check(f"{name}_undo_sidebar_pixels", differing <= 20, f"{differing} pixels differ")
+        xdo("key", "ctrl+shift+z")
+        state["step"] = "redone"
+        return 1.5
+
+    if step == "redone":
+        name, operator, label, verb = state["undo_todo"].pop(0)
+        now = (curves_digest(), panel_texts(window, view3d, sidebar))
+        check(f"{name}_redo_curves", now[0] == state["after"][0])
+        check(f"{name}_redo_panel_texts", now[1] == state["after"][1], first_difference(now[1], state["after"][1]))
+        state["step"] = "undo_before"
+        return 0.5
+
+    # --- a finding far away: a real click brings it into the Timeline's view -------------------------
+    if step == "far_analyze":
+        scene = bpy.context.scene
+        scene.frame_set(1)
+        _window, timeline = area_of("DOPESHEET_EDITOR")
+        region = region_of(timeline, "WINDOW")
+        with bpy.context.temp_override(window=window, screen=window.screen, area=timeline, region=region):
+            # The Timeline's start-up view, frames 0 to 250: the far finding is out of it.
+            to_x = region.view2d.view_to_region
+            bpy.ops.view2d.zoom_border(xmin=int(to_x(0, 0, clip=False)[0]), xmax=int(to_x(250, 0, clip=False)[0]),
+                                       ymin=0, ymax=region.height, wait_for_input=False)
+        state["step"] = "far_scan"
+        return 1.0
+
+    if step == "far_scan":
+        _window, timeline = area_of("DOPESHEET_EDITOR")
+        status(f"timeline shows frames {view_frames(timeline)[0]:.0f} to {view_frames(timeline)[1]:.0f}")
+        x, y, w, h = screen_box(window, sidebar)
+        state["scan"] = Scan(x + 40, y, y + h)
+        state["step"] = "find_far"
+        return 0.5
+
+    if step == "find_far":
+        if not state["scan"].tick(wm):
+            return 0.06
+        settings = bpy.context.scene.rotation_doctor
+        far = next((i for i, f in enumerate(settings.findings) if f.frame_start > 900), None)
+        check("far_finding_listed", far is not None, f"{len(settings.findings)} findings")
+        y = state["scan"].where(f"bpy.ops.rotation_doctor.jump_to_finding(index={far})") if far is not None else None
+        check("far_finding_row_found", y is not None)
+        if y is None:
+            return finish()
+        state["far"] = far
+        xdo("mousemove", state["scan"].x, y, "click", 1)
+        state["step"] = "far_clicked"
+        return 1.5
+
+    if step == "far_clicked":
+        scene = bpy.context.scene
+        finding = scene.rotation_doctor.findings[state["far"]]
+        _window, timeline = area_of("DOPESHEET_EDITOR")
+        first, last = view_frames(timeline)
+        check("far_finding_went_to_frame", scene.frame_current == round(finding.peak_frame),
+              f"frame {scene.frame_current}")
+        check("far_finding_in_timeline_view", first <= finding.frame_start and finding.frame_end <= last,
+              f"finding {finding.frame_start:g}-{finding.frame_end:g}, view {first:.1f}-{last:.1f}")
+        state["undo_todo"] = list(UNDO_OPERATIONS)
+        state["step"] = "undo_park"
+        return 0.5
+
+    if step == "wide_sidebar":  # the same sidebar dragged 150 pixels wider: nothing may break there either
+        x, y, w, h = screen_box(window, sidebar)
+        state["drag"] = [("mousemove", x + 3, y + h // 2), ("mousedown", 1)] + [
+            ("mousemove", x + 3 - dx, y + h // 2) for dx in range(15, 165, 15)] + [("mouseup", 1)]
+        state["step"] = "wide_drag"
+        return 0.3
+
+    if step == "wide_drag":
+        if state["drag"]:
+            xdo(*state["drag"].pop(0))
+            return 0.05
+        xdo("mousemove", view3d.x + 100, window.height - (view3d.y + view3d.height // 2))
+        state["step"] = "wide_picture"
+        return 1.0
+
+    if step == "wide_picture":
+        x, y, w, h = screen_box(window, sidebar)
+        status(f"wide sidebar {w}x{h}")
+        shoot(os.path.join(OUT, "sidebar_wide.png"), (x, y, w, h))
         return finish()
     raise RuntimeError(f"unknown step {step}")
+
+
+def settle(window, view3d, next_step, ticks=8):
+    """Panels slide to their new heights after a change, a step per redraw, and Blender redraws only
+    between timer calls: move the mouse over the viewport (no button highlighted) and redraw, a tick at
+    a time, then go on with ``next_step``. Returns the timer's next interval."""
+    left = state.setdefault("settle", ticks)
+    if left <= 0:
+        del state["settle"]
+        state["step"] = next_step
+        return 0.2
+    state["settle"] = left - 1
+    xdo("mousemove", view3d.x + 200 + 10 * (left % 2), window.height - (view3d.y + view3d.height // 2))
+    for area in window.screen.areas:
+        area.tag_redraw()
+    return 0.25
+
+
+def sidebar_pixels(window, sidebar, name):
+    """The sidebar's pixels as on screen now, a numpy array (the picture stays in GUI_OUT)."""
+    import numpy as np
+
+    path = os.path.join(OUT, f"_sidebar_{name}.png")
+    shoot(path, screen_box(window, sidebar))
+    image = bpy.data.images.load(path)
+    width, height = image.size
+    pixels = np.empty(width * height * image.channels, dtype=np.float32)
+    image.pixels.foreach_get(pixels)
+    bpy.data.images.remove(image)
+    return pixels.reshape(height, width, -1)
+
+
+def pixels_differing(a, b):
+    """How many pixels differ between two pictures of the same size (all of them if the sizes differ)."""
+    if a.shape != b.shape:
+        return max(a.size, b.size)
+    return int((abs(a - b).max(axis=2) > 1.5 / 255).sum())
 
 
 def area_box(window, area):

@@ -67,16 +67,24 @@ def test_blender_c_bad_usage_exits_2_with_one_line(tmp_path):
     assert "Traceback" not in done.stderr + done.stdout
 
 
-def test_the_sidebar_in_a_real_gui_analyzes_and_jumps_to_a_finding_on_real_clicks(tmp_path):
-    """tools/gui_screenshots.py in Blender 4.3 under Xvfb: real mouse clicks on Analyze and a finding."""
+def test_the_sidebar_in_a_real_gui_analyzes_jumps_undoes_and_redoes_on_real_input(tmp_path):
+    """tools/gui_screenshots.py in Blender 4.3 under Xvfb: real mouse clicks on Analyze and on findings, a
+    finding beyond frame 900 scrolled into the Timeline's view, and for Fix, Convert and Re-bake a real
+    Ctrl+Z that brings back the curves and the panels' texts, and a real Ctrl+Shift+Z the result."""
     done = subprocess.run(["bash", str(GUI_TOOL), "run", str(REPO), str(REPO / "tools" / "gui_screenshots.py"),
                            str(tmp_path)], capture_output=True, text=True, timeout=600,
-                          env={**os.environ, "SIZE": "1600x1300"})
+                          env={**os.environ, "SIZE": "1600x1300", "GUI_TIMEOUT": "300"})
     status = (tmp_path / "status.txt").read_text() if (tmp_path / "status.txt").exists() else ""
     log = (tmp_path / "blender.log").read_text(errors="replace") if (tmp_path / "blender.log").exists() else ""
     assert done.returncode == 0 and "DONE" in status, status + done.stderr[-2000:]
     assert "FAILED" not in status
-    for check in ("analyze_clicked ok", "jump_went_to_frame ok", "jump_selected_bone ok", "timeline_bands_drawn ok"):
-        assert f"CHECK {check}" in status, status
+    checks = ["analyze_clicked", "jump_went_to_frame", "jump_selected_bone", "timeline_bands_drawn",
+              "far_finding_went_to_frame", "far_finding_in_timeline_view"]
+    for operation in ("fix", "convert", "rebake"):
+        checks += [f"{operation}_{what}" for what in ("ran", "result_shown", "changed_curves", "undo_curves",
+                                                      "undo_panel_texts", "undo_sidebar_pixels", "redo_curves",
+                                                      "redo_panel_texts")]
+    for check in checks:
+        assert f"CHECK {check} ok" in status, status
     assert "Traceback" not in log
     assert (tmp_path / "sidebar.png").stat().st_size > 10_000
