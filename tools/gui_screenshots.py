@@ -278,6 +278,7 @@ def _run():
         import addon_utils
         status(f"addon {MODULE} loaded={addon_utils.check(MODULE)[1]}")
         build_rig()
+        open_result_panels()
         view3d.spaces.active.show_region_ui = True
         state["step"] = "tab"
         return 0.5
@@ -432,7 +433,7 @@ def _run():
 
     if step == "undo_before":
         if not state["undo_todo"]:
-            state["step"] = "wide_sidebar"
+            state["step"] = "results_scroll"
             return 0.3
         name, operator, label, verb = state["undo_todo"][0]
         state["before"] = (curves_digest(), panel_texts(window, view3d, sidebar))
@@ -467,8 +468,11 @@ def _run():
         differing = pixels_differing(sidebar_pixels(window, sidebar, f"{name}_undone"), state["before_pixels"])
         check(f"{name}_undo_sidebar_pixels", differing <= 20, f"{differing} pixels differ")
         xdo("key", "ctrl+shift+z")
-        state["step"] = "redone"
-        return 1.5
+        state["step"] = "redone_settle"
+        return 1.0
+
+    if step == "redone_settle":
+        return settle(window, view3d, "redone")
 
     if step == "redone":
         name, operator, label, verb = state["undo_todo"].pop(0)
@@ -528,10 +532,29 @@ def _run():
         state["step"] = "undo_park"
         return 0.5
 
+    if step == "results_scroll":  # scroll the sidebar to its end: the result boxes of the three panels
+        x, y, w, h = screen_box(window, sidebar)
+        xdo("mousemove", x + w - 40, y + h // 2)
+        for _ in range(40):
+            xdo("click", 5)
+        state["step"] = "results_settle"
+        return 0.5
+
+    if step == "results_settle":
+        return settle(window, view3d, "results_picture")
+
+    if step == "results_picture":
+        x, y, w, h = screen_box(window, sidebar)
+        shoot(os.path.join(OUT, "sidebar_results.png"), (x, y, w, h))
+        state["step"] = "wide_sidebar"
+        return 0.3
+
     if step == "wide_sidebar":  # the same sidebar dragged 150 pixels wider: nothing may break there either
         x, y, w, h = screen_box(window, sidebar)
-        state["drag"] = [("mousemove", x + 3, y + h // 2), ("mousedown", 1)] + [
-            ("mousemove", x + 3 - dx, y + h // 2) for dx in range(15, 165, 15)] + [("mouseup", 1)]
+        # Blender takes a press on the region's edge as a resize once the mouse has moved onto the edge.
+        state["drag"] = [("mousemove", x + 8, y + h // 2), ("mousemove", x + 4, y + h // 2),
+                         ("mousemove", x + 1, y + h // 2), ("mousedown", 1)] + [
+            ("mousemove", x + 1 - dx, y + h // 2) for dx in range(10, 160, 10)] + [("mouseup", 1)]
         state["step"] = "wide_drag"
         return 0.3
 
@@ -551,20 +574,39 @@ def _run():
     raise RuntimeError(f"unknown step {step}")
 
 
-def settle(window, view3d, next_step, ticks=8):
+def open_result_panels():
+    """Convert, Fix and Re-bake start closed; the pictures want their result boxes, so register their
+    3D Viewport panels again without DEFAULT_CLOSED (before the sidebar is first drawn)."""
+    for name in ("convert", "fix", "rebake"):
+        cls = getattr(bpy.types, f"VIEW3D_PT_rotation_doctor_{name}")
+        bpy.utils.unregister_class(cls)
+        cls.bl_options = set()
+        bpy.utils.register_class(cls)
+
+
+def settle(window, view3d, next_step, most=30):
     """Panels slide to their new heights after a change, a step per redraw, and Blender redraws only
     between timer calls: move the mouse over the viewport (no button highlighted) and redraw, a tick at
-    a time, then go on with ``next_step``. Returns the timer's next interval."""
-    left = state.setdefault("settle", ticks)
-    if left <= 0:
-        del state["settle"]
+    a time, until two pictures of the sidebar in a row are the same; then go on with ``next_step``.
+    Returns the timer's next interval."""
+    sidebar = region_of(view3d, "UI")
+    ticks = state.setdefault("settle_ticks", 0)
+    if ticks == 0:
+        status(f"settling before {next_step}")
+    picture = sidebar_pixels(window, sidebar, "settle") if ticks >= 2 else None
+    previous = state.get("settle_picture")
+    if picture is not None and previous is not None and pixels_differing(picture, previous) == 0 or ticks >= most:
+        state.pop("settle_ticks"), state.pop("settle_picture", None)
         state["step"] = next_step
-        return 0.2
-    state["settle"] = left - 1
-    xdo("mousemove", view3d.x + 200 + 10 * (left % 2), window.height - (view3d.y + view3d.height // 2))
+        return 0.1
+    state["settle_ticks"], state["settle_picture"] = ticks + 1, picture
+    # Over the empty foot of the sidebar's tab strip: the sidebar gets the events that move its panels
+    # on, and no button lights up.
+    x, y, w, h = screen_box(window, sidebar)
+    xdo("mousemove", x + w - 10 - 2 * (ticks % 2), y + h - 40)
     for area in window.screen.areas:
         area.tag_redraw()
-    return 0.25
+    return 0.3
 
 
 def sidebar_pixels(window, sidebar, name):
