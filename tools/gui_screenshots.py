@@ -550,20 +550,23 @@ def _run():
         return 0.3
 
     if step == "wide_sidebar":  # the same sidebar dragged 150 pixels wider: nothing may break there either
+        offsets = state.setdefault("wide_offsets", [1, 4, 7, 0, 10])
         x, y, w, h = screen_box(window, sidebar)
-        # Blender takes a press on the region's edge as a resize once the mouse has moved onto the edge.
-        state["drag"] = [("mousemove", x + 8, y + h // 2), ("mousemove", x + 4, y + h // 2),
-                         ("mousemove", x + 1, y + h // 2), ("mousedown", 1)] + [
-            ("mousemove", x + 1 - dx, y + h // 2) for dx in range(10, 160, 10)] + [("mouseup", 1)]
+        if w > state.setdefault("narrow_width", w) + 50 or not offsets:
+            state["step"] = "wide_picture"
+            return 0.5
+        edge = x + offsets.pop(0)  # where on the edge a press starts a resize: tried in turn
+        state["drag"] = [("mousemove", edge + 6, y + h // 2), ("mousemove", edge, y + h // 2), ("mousedown", 1)] + [
+            ("mousemove", edge - dx, y + h // 2) for dx in range(10, 160, 10)] + [("mouseup", 1)]
         state["step"] = "wide_drag"
         return 0.3
 
     if step == "wide_drag":
         if state["drag"]:
             xdo(*state["drag"].pop(0))
-            return 0.05
+            return 0.08
         xdo("mousemove", view3d.x + 100, window.height - (view3d.y + view3d.height // 2))
-        state["step"] = "wide_picture"
+        state["step"] = "wide_sidebar"
         return 1.0
 
     if step == "wide_picture":
