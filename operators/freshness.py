@@ -7,9 +7,11 @@ property, since a conversion moves the keys from one to another) and a CRC-32 of
 handles. It changes when an operation or a hand edit changes the curves, and comes back when Ctrl+Z
 brings the curves back, so the panels need no bookkeeping of what ran.
 
-Reading the curves costs about 0.2 s per million keys, too much for every redraw of a panel on a big
-rig: :func:`changed_targets` caches its answer until an action changes (a depsgraph update of an
-Action), an undo or redo, a file load, or :func:`forget`.
+Reading the curves costs about 0.4 s per million keys (136 ms for CMU 01_01's 341,248 rotation keys),
+too much for every redraw of a panel: :func:`changed_targets` caches its answer (then 1.5 ms) until an
+undo or redo, a file load, an operation of ours (:func:`forget`), or an edit of an action. Edits come
+in bursts (a key dragged in the Graph Editor updates the action at every mouse move), so in a window
+an edit drops the answer only once the edits have paused for ``EDIT_PAUSE_SECONDS``.
 """
 
 import zlib
@@ -22,6 +24,7 @@ from .. import animio
 
 _ROTATION_PROPERTIES = ("rotation_quaternion", "rotation_euler", "rotation_axis_angle")
 GONE = "gone"
+EDIT_PAUSE_SECONDS = 0.3
 
 
 def curves_fingerprint(target):
@@ -90,10 +93,25 @@ def forget():
     _cache["key"] = None
 
 
+def _forget_and_redraw():
+    forget()
+    for window in bpy.context.window_manager.windows:
+        for area in window.screen.areas:
+            if area.type in {"VIEW_3D", "GRAPH_EDITOR", "DOPESHEET_EDITOR"}:
+                area.tag_redraw()
+    return None  # once
+
+
 @persistent
 def _after_depsgraph_update(_scene, depsgraph):
-    if depsgraph.id_type_updated("ACTION"):
+    if not depsgraph.id_type_updated("ACTION"):
+        return
+    if bpy.app.background:  # no event loop, no timers: at once
         forget()
+        return
+    if bpy.app.timers.is_registered(_forget_and_redraw):  # still editing: wait for the pause
+        bpy.app.timers.unregister(_forget_and_redraw)
+    bpy.app.timers.register(_forget_and_redraw, first_interval=EDIT_PAUSE_SECONDS)
 
 
 @persistent
@@ -120,4 +138,6 @@ def unregister():
         handlers = getattr(bpy.app.handlers, name)
         if handler in handlers:
             handlers.remove(handler)
+    if bpy.app.timers.is_registered(_forget_and_redraw):
+        bpy.app.timers.unregister(_forget_and_redraw)
     forget()
