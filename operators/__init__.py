@@ -9,10 +9,10 @@ reverse. An operator reads its properties into options, validates, calls a libra
 
 from . import convert, rebake
 from . import findings
-from . import analyze, fix
+from . import analyze, fix, freshness
 from . import clipboard
 
-_MODULES = (convert, rebake, findings, analyze, fix, clipboard)
+_MODULES = (convert, rebake, findings, analyze, fix, freshness, clipboard)
 
 
 def register():
