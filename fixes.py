@@ -337,13 +337,20 @@ def _run(targets, wanted, planner, operation, frame_range, progress):
     targets = list(targets)
     results = {target: FixResult(target.label) for target in targets}
     report.results.extend(results.values())
-    groups, refused, report.warnings = screen(targets, lambda target: _problem(target, wanted))
+    # Progress counts targets: each is checked (and planned), then written.
+    total = 2 * len(targets)
+    position = {target: index for index, target in enumerate(targets)}
+
+    def problem_of(target):
+        if progress is not None:
+            progress(position[target], total)
+        return _problem(target, wanted)
+
+    groups, refused, report.warnings = screen(targets, problem_of)
     for target, problem in refused:
         results[target].status, results[target].reason = "SKIPPED", problem
     plans = []
-    for done, group in enumerate(groups):
-        if progress is not None:
-            progress(done, 2 * len(groups))
+    for group in groups:
         for member in group:
             if member not in results:  # plays the same curves without being asked: changes with them
                 results[member] = FixResult(member.label)
@@ -355,9 +362,9 @@ def _run(targets, wanted, planner, operation, frame_range, progress):
     measured = PlayedMotion([member for _, group in plans for member in group], frame_range) if plans else None
 
     # Everything is checked and worked out: now write.
-    for done, (plan, group) in enumerate(plans):
+    for plan, group in plans:
         if progress is not None:
-            progress(len(groups) + done, 2 * len(groups))
+            progress(len(targets) + position.get(plan.target, 0), total)
         try:
             edit_rotation_keys(plan.target, plan.mode, plan.existing, plan.added)
         except animio.AnimIOError as error:  # checked before, so only a surprise gets here
@@ -386,7 +393,7 @@ def _run(targets, wanted, planner, operation, frame_range, progress):
             if results[member].status == "FIXED" and first.status != "FIXED":
                 results[member].status, results[member].reason = first.status, first.reason
     if progress is not None:
-        progress(2 * len(groups), 2 * len(groups))
+        progress(total, total)
     return report
 
 

@@ -325,9 +325,9 @@ def store_analysis(scene, report, fingerprints=None):
     Findings are stored ordered by target (in the report's order), each target's in frame order.
     Skipped targets are kept with their reason, without findings. ``fingerprints`` maps a result's
     (object name, bone name or "") to the fingerprint of its curves as analysed
-    (``operators.freshness.curves_fingerprint``); computed here when not given.
+    (``freshness.curves_fingerprint``); computed here when not given.
     """
-    from .operators import freshness
+    from . import freshness
 
     settings = scene.rotation_doctor
     settings.findings.clear()

@@ -9,7 +9,8 @@ reverse. An operator reads its properties into options, validates, calls a libra
 
 from . import convert, rebake
 from . import findings
-from . import analyze, fix, freshness
+from .. import freshness
+from . import analyze, fix
 from . import clipboard
 
 _MODULES = (convert, rebake, findings, analyze, fix, freshness, clipboard)

@@ -112,7 +112,7 @@ class ROTATION_DOCTOR_OT_analyze(bpy.types.Operator):
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
         report.scene_name = context.scene.name
-        from .freshness import curves_fingerprint
+        from ..freshness import curves_fingerprint
         fingerprints = {(t.owner.name, t.bone_name or ""): curves_fingerprint(t) for t in targets}
         _store_for_the_panel(context.scene, report, fingerprints)
         for warning in report.warnings:

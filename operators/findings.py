@@ -331,7 +331,7 @@ class ROTATION_DOCTOR_OT_result_details(bpy.types.Operator):
 
 
 def _details_text(scene, key):
-    from .results import stored_result
+    from ..shown_results import stored_result
 
     if key == "analyze":
         settings = getattr(scene, "rotation_doctor", None)

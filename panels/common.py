@@ -9,7 +9,7 @@ A panel is written once, as a mixin with ``panel_name`` (and ``parent_name`` for
 
 import bpy
 
-from ..operators.results import fidelity_lines, fix_lines, stored_result  # noqa: F401  (re-exported)
+from ..shown_results import fidelity_lines, fix_lines, stored_result  # noqa: F401  (re-exported)
 
 CATEGORY = "Rotation"
 RESULT_DETAILS = "rotation_doctor.result_details"
@@ -81,7 +81,7 @@ def operator_button(layout, idname, text, icon="NONE", **properties):
 def report_lines(layout, lines, details=None):
     """Draw ``[(text, icon), ...]`` as labels in a box, or nothing for no lines.
 
-    ``details``: the key of a kept result (``operators.results``); an (i) button beside the first line
+    ``details``: the key of a kept result (``shown_results``); an (i) button beside the first line
     then shows the long form as its tooltip, and in the status bar when clicked.
     """
     if not lines:

@@ -12,7 +12,7 @@ from typing import NamedTuple
 import bpy
 
 from .. import properties
-from ..operators import freshness
+from .. import freshness
 from ..operators.findings import active_target
 from . import timeline
 from .common import RESULT_DETAILS, mode_note, operator_button, panels_for_every_space, plural, scope_and_button

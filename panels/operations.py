@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """The "Convert", "Fix" and "Re-bake" panels: each operator's main options (kept on the scene), its button
 with its scope beside it, and the result of its last run (how many targets, the worst deviation in
-degrees and where), as kept on the scene by ``operators.results`` so that undo and redo show the right one.
+degrees and where), as kept on the scene by ``shown_results`` so that undo and redo show the right one.
 """
 
 import bpy
