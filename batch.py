@@ -96,6 +96,14 @@ def build_parser():
     output(rebake)
     common(rebake)
 
+    simplify = commands.add_parser("simplify", help="keep as few rotation keys as hold the motion within a tolerance")
+    simplify.add_argument("file", type=Path, metavar="FILE")
+    simplify.add_argument("--tolerance", type=float, default=0.1, metavar="DEG",
+                          help="largest angle the played rotation may move, at any time (default 0.1)")
+    simplify.add_argument("--keep-selected", action="store_true", help="keep the frames of selected keys")
+    output(simplify)
+    common(simplify)
+
     translate_cli.add_parser(commands)  # `translate --from unity --to blender 10 20 30`: no file, no bpy
     return parser
 
@@ -461,7 +469,31 @@ def _run_rebake(args):
     return _edited_file_report(args, out, entries, bool(result.rebaked), rebaked=len(result.rebaked))
 
 
+def _run_simplify(args):
+    from . import simplify
+
+    if not args.tolerance > 0:
+        raise UsageError("--tolerance must be positive")
+    out = _output_path(args)
+    load(args.file, args.bvh_rotate_mode, args.quiet)
+    targets = select_targets(args.objects, args.bones)
+    identities = {target.label: target_identity(target) for target in targets}
+    options = simplify.SimplifyOptions(tolerance_deg=args.tolerance, keep_selected=args.keep_selected)
+    result = simplify.simplify_targets(targets, options, progress=_progress(args))
+    print(f"{args.file}: {result.summary()}")
+    for warning in result.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    entries = _fidelity_entries(result.results, identities)
+    for entry, item in zip(entries, result.results):
+        entry.update({"rotation_mode": item.mode, "keys": item.keys_after, "keys_before": item.keys_before})
+    _print_table([(e["object"] + (f" / {e['bone']}" if e["bone"] else ""), e["rotation_mode"], e["status"],
+                   e["keys_before"], e["keys"], f"{e['worst_deviation_deg']:.3g}", e["reason"]) for e in entries],
+                 ("target", "mode", "status", "keys before", "keys", "worst deg", "note"))
+    return _edited_file_report(args, out, entries, bool(result.simplified), simplified=len(result.simplified))
+
+
 _COMMANDS = {"analyze": _run_analyze, "convert": _run_convert, "fix": _run_fix, "rebake": _run_rebake}
+_COMMANDS["simplify"] = _run_simplify
 _COMMANDS["translate"] = translate_cli.run
 
 

@@ -610,3 +610,121 @@ def segment_frames(segment_starts, segment_ends, samples_per_frame=EASED_SAMPLES
         / np.repeat(counts, counts + 1)
     frames = starts[owner] + share * (ends[owner] - starts[owner])
     return np.unique(frames.astype(np.float32).astype(np.float64))
+
+
+def _hermite_basis(t):
+    """(h00, h01, h10, h11) of cubic Hermite segments at parameters t in [0, 1]."""
+    t2, t3 = t * t, t * t * t
+    return 2.0 * t3 - 3.0 * t2 + 1.0, -2.0 * t3 + 3.0 * t2, t3 - 2.0 * t2 + t, t3 - t2
+
+
+def hermite_track(frames, key_index, track, left, right, constant=None, linear_extrapolation=False):
+    """The curves that keys at samples `key_index` give at every sample, with handles along `left` and
+    `right` reaching a third of the way (Bezier segments that are cubic Hermite segments, as
+    :func:`hermite_handles` builds them).
+
+    Parameters
+    ----------
+    frames : array_like, shape (N,)
+    key_index : array_like of int, shape (K,)
+        Sorted sample indices of the keys.
+    track : array_like, shape (N, C)
+        Values at the samples (the keys take theirs).
+    left, right : array_like, shape (K, C)
+        Slopes per frame arriving at and leaving each key.
+    constant : array_like of bool, shape (K,), optional
+        Keys whose segment holds its value (CONSTANT interpolation).
+    linear_extrapolation : bool
+        Before the first and after the last key the curves go on along the end slopes (else they hold).
+
+    Returns
+    -------
+    ndarray, shape (N, C)
+    """
+    frames = np.asarray(frames, dtype=np.float64)
+    track = np.asarray(track, dtype=np.float64)
+    key_index = np.asarray(key_index)
+    key_frames, key_values = frames[key_index], track[key_index]
+    segment = np.clip(np.searchsorted(key_frames, frames, side="right") - 1, 0, max(len(key_index) - 2, 0))
+    if len(key_index) < 2:
+        values = np.repeat(key_values[:1], len(frames), axis=0)
+    else:
+        gap = key_frames[segment + 1] - key_frames[segment]
+        t = np.clip((frames - key_frames[segment]) / gap, 0.0, 1.0)
+        h00, h01, h10, h11 = (basis[:, None] for basis in _hermite_basis(t))
+        values = (h00 * key_values[segment] + h01 * key_values[segment + 1]
+                  + gap[:, None] * (h10 * right[segment] + h11 * left[segment + 1]))
+        if constant is not None and np.any(constant):
+            holds = np.asarray(constant)[segment] & (frames < key_frames[segment + 1])
+            values[holds] = key_values[segment[holds]]
+    before, after = frames < key_frames[0], frames > key_frames[-1]
+    values[before] = key_values[0] + (np.asarray(left)[0] * (frames[before] - key_frames[0])[:, None]
+                                      if linear_extrapolation else 0.0)
+    values[after] = key_values[-1] + (np.asarray(right)[-1] * (frames[after] - key_frames[-1])[:, None]
+                                      if linear_extrapolation else 0.0)
+    return values
+
+
+def fitted_slopes(frames, key_index, track, left, right, smooth):
+    """Slopes at keys that make the Hermite segments between them follow a dense track best.
+
+    For each segment, its two inner slopes are the least-squares fit of the segment's cubic to the
+    samples inside it (values at the keys fixed), drawn a little towards the given slopes so that a
+    segment with few samples stays determined; at a key where the track is smooth the two sides get
+    their mean (one tangent, no kink). The first key's left slope and the last key's right slope are
+    the given ones (what extrapolation follows).
+
+    Parameters
+    ----------
+    frames : array_like, shape (N,)
+    key_index : array_like of int, shape (K,)
+    track : array_like, shape (N, C)
+    left, right : array_like, shape (K, C)
+        The track's own slopes at the keys (:func:`key_slopes`).
+    smooth : array_like of bool, shape (K, C)
+        Where the track has one tangent at the key.
+
+    Returns
+    -------
+    left, right : ndarray, shape (K, C)
+    """
+    frames = np.asarray(frames, dtype=np.float64)
+    track = np.asarray(track, dtype=np.float64)
+    key_index = np.asarray(key_index)
+    left, right = np.array(left, dtype=np.float64), np.array(right, dtype=np.float64)
+    if len(key_index) < 2:
+        return left, right
+    key_frames, key_values = frames[key_index], track[key_index]
+    inside = np.arange(key_index[0] + 1, key_index[-1])
+    inside = inside[~np.isin(inside, key_index)]
+    segment = np.searchsorted(key_index, inside, side="right") - 1
+    gap = key_frames[1:] - key_frames[:-1]
+    t = (frames[inside] - key_frames[segment]) / gap[segment]
+    h00, h01, h10, h11 = (basis[:, None] for basis in _hermite_basis(t))
+    residual = track[inside] - h00 * key_values[segment] - h01 * key_values[segment + 1]
+    a, b = gap[segment, None] * h10, gap[segment, None] * h11
+    count = len(gap)
+
+    bounds = np.searchsorted(segment, np.arange(count + 1))  # samples of segment i: bounds[i]:bounds[i + 1]
+
+    def per_segment(x):
+        running = np.concatenate([np.zeros((1, x.shape[1])), np.cumsum(x, axis=0)])
+        return running[bounds[1:]] - running[bounds[:-1]]
+
+    aa, ab, bb = per_segment(a * a), per_segment(a * b), per_segment(b * b)
+    ar, br = per_segment(a * residual), per_segment(b * residual)
+    # Ridge towards the track's own slopes: weight a small share of the segment's own.
+    weight = 1e-3 * (aa + bb) + 1e-9 * gap[:, None] ** 2
+    prior_right, prior_left = right[:-1], left[1:]
+    aa, bb = aa + weight, bb + weight
+    ar, br = ar + weight * prior_right, br + weight * prior_left
+    determinant = aa * bb - ab * ab
+    fit_right = (bb * ar - ab * br) / determinant
+    fit_left = (aa * br - ab * ar) / determinant
+    new_right, new_left = right.copy(), left.copy()
+    new_right[:-1], new_left[1:] = fit_right, fit_left
+    mean = 0.5 * (new_left + new_right)
+    interior = np.zeros(len(key_index), dtype=bool)
+    interior[1:-1] = True
+    one_tangent = np.asarray(smooth) & interior[:, None]
+    return np.where(one_tangent, mean, new_left), np.where(one_tangent, mean, new_right)

@@ -43,7 +43,7 @@ def _has_linear_extrapolation(keys) -> bool:
 class _DirectTarget:
     """A target that plays its own curves: read now, evaluated from memory at any frame."""
 
-    def __init__(self, target, frame_range, scene_range):
+    def __init__(self, target, frame_range, scene_range, samples_per_frame=keyplan.SAMPLES_PER_FRAME):
         self.target = target
         self.source = animio.RotationSource(target)
         keyed = self.source.keyed_frames
@@ -57,7 +57,7 @@ class _DirectTarget:
             start, end = min(start, scene_range[0]), max(end, scene_range[1])
         if end <= start:
             end = start + 1.0
-        frames = keyplan.dense_frames(keyed, start, end)
+        frames = keyplan.dense_frames(keyed, start, end, samples_per_frame=samples_per_frame)
         for refinements_left in (2, 1, 0):
             stored = self.source.evaluate(frames)
             if not refinements_left:
@@ -102,9 +102,13 @@ class PlayedMotion:
     frame_range : (float, float), optional
         Frames to cover besides the targets' keys (an operation's range).
     scene : bpy.types.Scene, optional
+    samples_per_frame : int
+        The grid before refinement (every half frame by default; an edit of dense keys, which wiggle
+        between half frames, may ask for quarter frames).
     """
 
-    def __init__(self, targets: Sequence, frame_range: Optional[tuple] = None, scene=None):
+    def __init__(self, targets: Sequence, frame_range: Optional[tuple] = None, scene=None,
+                 samples_per_frame: int = keyplan.SAMPLES_PER_FRAME):
         import bpy  # only here: the module's pure parts stay importable without Blender
 
         self.scene = scene or bpy.context.scene
@@ -116,7 +120,7 @@ class PlayedMotion:
             if animio.plays_through_nla(target.owner):
                 played.append(target)
             else:
-                self._direct[target] = _DirectTarget(target, frame_range, scene_range)
+                self._direct[target] = _DirectTarget(target, frame_range, scene_range, samples_per_frame)
         self._played = played
         if played:
             start, end = animio.played_frame_range(played, self.scene)
@@ -126,7 +130,7 @@ class PlayedMotion:
                     start, end = min(start, float(keyed[0])), max(end, float(keyed[-1]))
             if frame_range is not None:
                 start, end = min(start, frame_range[0]), max(end, frame_range[1])
-            per_frame = keyplan.SAMPLES_PER_FRAME
+            per_frame = samples_per_frame
             while per_frame > 1 and (end - start) * per_frame > MAX_PLAYED_SAMPLES:
                 per_frame //= 2
             frames = keyplan.dense_frames(np.zeros(0), start, end, samples_per_frame=per_frame)

@@ -11,8 +11,9 @@ from . import convert, rebake
 from . import findings
 from . import analyze, fix
 from . import clipboard
+from . import simplify
 
-_MODULES = (convert, rebake, findings, analyze, fix, clipboard)
+_MODULES = (convert, rebake, findings, analyze, fix, clipboard, simplify)
 
 
 def register():

@@ -1,0 +1,162 @@
+"""Key reduction on real motion capture: ``simplify.simplify_targets`` against ``graph.decimate``.
+
+One run, one process: ``../shared/data/01_01.bvh`` (CMU, 120 fps, 31 bones, keys on every frame) is
+imported fresh for each contender (QUATERNION by default, as Blender's BVH importer offers it) and
+
+- ours: ``simplify.simplify_targets`` on every bone, tolerance 0.1 degrees;
+- Blender's: ``graph.decimate(mode='ERROR', remove_error_margin=m)`` on every rotation curve, in a
+  GRAPH_EDITOR area override, for each margin given (default 0.0005 and 0.001).
+
+For each: rotation keys kept (every F-curve key counted), the time of the call alone, and the worst angle
+between the played rotation before and after, measured with Blender's own evaluation
+(``scene.frame_set(f, subframe=s)``, ``pose_bone.matrix_basis``) at every quarter frame and at random
+sub-frames (fixed seed). Goals: ours within 0.1 degrees everywhere; no more keys than a decimate run whose
+measured worst is at least ours; at least 20x faster than that run.
+
+Run: ``PYTHONPATH=<folder holding rotation_doctor> .venv/bin/python benchmarks/bench_simplify.py``
+(options: ``--rotate-mode NATIVE``, ``--margins 0.0005 0.001``, ``--random N``).
+Exit status 0 when every goal passes, 1 otherwise.
+"""
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="rotation-doctor-bench-"))
+
+import numpy as np  # noqa: E402
+
+import bpy  # noqa: E402
+import addon_utils  # noqa: E402
+
+from rotation_doctor import animio, rotmath, simplify  # noqa: E402
+from rotation_doctor.animio import action_compat  # noqa: E402
+
+MOCAP = Path(os.environ.get("ROTATION_DOCTOR_SHARED", "/work/shared")) / "data" / "01_01.bvh"
+TOLERANCE_DEG = 0.1
+MEASUREMENT_NOISE_DEG = 1e-3
+GOAL_SPEED_RATIO = 20.0
+
+
+def load(path, rotate_mode):
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    addon_utils.enable("io_anim_bvh")
+    bpy.ops.import_anim.bvh(filepath=str(path), rotate_mode=rotate_mode)
+    rig = bpy.context.object
+    action = action_compat.action_of(rig)
+    start, end = (int(round(f)) for f in action.frame_range)
+    bpy.context.scene.frame_start, bpy.context.scene.frame_end = start, end
+    return rig, (start, end)
+
+
+def rotation_key_count(rig):
+    targets = animio.targets_with_rotation_animation([rig])
+    return sum(len(fc.keyframe_points) for t in targets for fc in animio.rotation_fcurves(t) if fc is not None)
+
+
+def check_frames(frame_range, random_count, seed=0):
+    start, end = frame_range
+    quarters = np.arange(start, end + 1e-9, 0.25)
+    random = np.random.default_rng(seed).uniform(start, end, random_count)
+    return np.unique(np.concatenate([quarters, random]))
+
+
+def played(rig, frames):
+    """(N, bones, 4): the local rotation of every bone at each frame, as Blender plays it."""
+    scene, bones = bpy.context.scene, rig.pose.bones
+    buffer = np.empty(len(bones) * 16, dtype=np.float32)
+    result = np.empty((len(frames), len(bones), 4))
+    for i, frame in enumerate(frames):
+        whole = int(np.floor(frame))
+        scene.frame_set(whole, subframe=float(frame - whole))
+        bones.foreach_get("matrix_basis", buffer)
+        matrices = buffer.reshape(len(bones), 4, 4).transpose(0, 2, 1)[:, :3, :3].astype(np.float64)
+        result[i] = rotmath.matrix_to_quaternion(matrices)
+    return result
+
+
+def run_ours(rig):
+    targets = list(animio.targets_with_rotation_animation([rig]))
+    started = time.perf_counter()
+    report = simplify.simplify_targets(targets, simplify.SimplifyOptions(tolerance_deg=TOLERANCE_DEG))
+    elapsed = time.perf_counter() - started
+    return elapsed, report
+
+
+def run_decimate(rig, margin):
+    bpy.ops.object.mode_set(mode="POSE")
+    for bone in rig.pose.bones:
+        (bone if hasattr(bone, "select") else bone.bone).select = True
+        bone.bone.select = True
+    for fc in action_compat.fcurves_of(rig):
+        fc.select = "rotation" in fc.data_path
+        for point in fc.keyframe_points:
+            point.select_control_point = fc.select
+    window = bpy.context.window_manager.windows[0]
+    area = window.screen.areas[0]
+    area.type = "GRAPH_EDITOR"
+    region = next(r for r in area.regions if r.type == "WINDOW")
+    started = time.perf_counter()
+    with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
+        result = bpy.ops.graph.decimate(mode="ERROR", remove_error_margin=margin)
+    elapsed = time.perf_counter() - started
+    bpy.ops.object.mode_set(mode="OBJECT")
+    assert result == {"FINISHED"}, result
+    return elapsed
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--rotate-mode", choices=("QUATERNION", "NATIVE"), default="QUATERNION")
+    parser.add_argument("--margins", type=float, nargs="+", default=[0.0005, 0.001])
+    parser.add_argument("--random", type=int, default=4000, help="random sub-frames checked")
+    parser.add_argument("--file", type=Path, default=MOCAP)
+    args = parser.parse_args()
+    if not args.file.exists():
+        print(f"{args.file} not found", file=sys.stderr)
+        return 1
+
+    rig, frame_range = load(args.file, args.rotate_mode)
+    frames = check_frames(frame_range, args.random)
+    keys_before = rotation_key_count(rig)
+    print(f"{args.file.name} ({args.rotate_mode}): {len(rig.pose.bones)} bones, frames {frame_range[0]}..{frame_range[1]}, "
+          f"{keys_before} rotation keys; checked at {len(frames)} frames (quarter frames and random sub-frames)")
+    reference = played(rig, frames)
+
+    rows = []
+    seconds, report = run_ours(rig)
+    worst = float(rotmath.angle_between(reference, played(rig, frames)).max())
+    reported = max(r.worst_deviation_deg for r in report.results)
+    rows.append(("ours (simplify 0.1°)", rotation_key_count(rig), worst, seconds))
+    print(f"  ours: {report.summary()}; reported worst {reported:.4f}°")
+    for margin in args.margins:
+        rig, _ = load(args.file, args.rotate_mode)
+        seconds = run_decimate(rig, margin)
+        rows.append((f"graph.decimate {margin:g}", rotation_key_count(rig),
+                     float(rotmath.angle_between(reference, played(rig, frames)).max()), seconds))
+
+    print(f"  {'contender':26s} {'keys':>8s} {'kept':>7s} {'worst deg':>10s} {'seconds':>8s}")
+    for name, keys, worst_deg, secs in rows:
+        print(f"  {name:26s} {keys:8d} {100.0 * keys / keys_before:6.1f}% {worst_deg:10.4f} {secs:8.2f}")
+    ours = rows[0]
+    ok = ours[2] <= TOLERANCE_DEG + MEASUREMENT_NOISE_DEG
+    print(f"goal: ours within {TOLERANCE_DEG}° at every checked frame: {'PASS' if ok else 'FAIL'} ({ours[2]:.4f}°)")
+    looser = [row for row in rows[1:] if row[2] >= ours[2]]
+    if not looser:
+        print("goal: no decimate run measured as loose as ours: add a larger --margins value: FAIL")
+        return 1
+    closest = min(looser, key=lambda row: row[2])
+    fewer = ours[1] <= closest[1]
+    ratio = closest[3] / ours[3]
+    print(f"goal: no more keys than {closest[0]} (worst {closest[2]:.4f}°): {ours[1]} vs {closest[1]} "
+          f"(ratio {closest[1] / max(ours[1], 1):.2f}): {'PASS' if fewer else 'FAIL'}")
+    print(f"goal: >= {GOAL_SPEED_RATIO:g}x faster than {closest[0]}: {ratio:.1f}x: "
+          f"{'PASS' if ratio >= GOAL_SPEED_RATIO else 'FAIL'}")
+    return 0 if ok and fewer and ratio >= GOAL_SPEED_RATIO else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,468 @@
+"""Simplify: as few rotation keys as the motion needs, within a tolerance in degrees.
+
+The library function behind the ``rotation_doctor.simplify`` operator and the batch front end. Each
+target keeps its rotation mode and its curves' values (extra turns, a quaternion's signs); only keys
+go. Per target:
+
+1. the rotation is sampled as the conversion samples it (every frame and half frame of its keyed
+   range and every key, refined wherever it turns further than ``keyplan.MAX_SAMPLE_TURN_DEG`` between
+   two samples; the scene's range too where a curve extrapolates linearly);
+2. keys start at the first and last keyed frames (and, when asked, at every frame with a selected key:
+   contact poses), each with Bezier handles along the original's own slopes there (``keyplan.key_slopes``,
+   ``conversion.bezier_channels``);
+3. the written curves are evaluated in memory exactly as Blender will hold them, compared with the
+   original at every sample (the envelope: peaks between samples estimated), and a key is added at the
+   worst sample of each interval beyond the tolerance (``keyplan.refinement``), until none is; then
+   every other key is tried without it, and dropped where its two neighbours still hold the tolerance;
+4. the keys are written once, and what the scene now plays is measured against what it played before
+   (``played.PlayedMotion``, through Blender's ``frame_set`` where NLA strips play): a target whose
+   measured worst is above the tolerance is planned again with a tighter one, or put back as it was.
+
+Checks are the other edits' (``checks.screen``): bad keys, linked or driven curves, modifiers, sharing
+and NLA mixing refuse a target before anything is written.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, Optional
+
+import numpy as np
+
+from . import animio, checks, conversion, keyplan, played, rotmath
+
+DEFAULT_TOLERANCE_DEG = 0.1
+# Each pass adds at most one key per interval beyond the tolerance: the key count can double per pass.
+_MAX_REFINEMENT_PASSES = 40
+# A target whose measured worst is above the tolerance is planned again at most this many times.
+_MAX_RETRIES = 2
+# Rounds of dropping every other key that is not needed (each round can halve the keys).
+_MAX_DROP_ROUNDS = 8
+# Dense keys (motion capture) wiggle between half frames: the plan looks at every quarter frame.
+_SAMPLES_PER_FRAME = 4
+# Refinement starts from an original key about every this many frames.
+_START_SPACING_FRAMES = 8.0
+# Keys are planned to this share of the tolerance: what Blender plays between the samples, and the
+# float32 keys it stores, may differ from the plan by a little (measured afterwards).
+_PLANNING_SHARE = 0.95
+_BEZIER = animio.INTERPOLATION_VALUES["BEZIER"]
+_CONSTANT = animio.INTERPOLATION_VALUES["CONSTANT"]
+
+
+@dataclass(frozen=True)
+class SimplifyOptions:
+    """How far the simplified motion may stray, and which keys must stay.
+
+    Attributes
+    ----------
+    tolerance_deg : float
+        The largest angle between the rotation played before and after, at any time.
+    keep_selected : bool
+        Keep a key (its frame and pose) wherever any rotation channel has a selected key.
+    """
+
+    tolerance_deg: float = DEFAULT_TOLERANCE_DEG
+    keep_selected: bool = False
+
+    def validate(self):
+        if not (np.isfinite(self.tolerance_deg) and self.tolerance_deg > 0):
+            raise ValueError(f"the tolerance must be a positive number of degrees, got {self.tolerance_deg}")
+
+
+@dataclass
+class SimplifyResult:
+    """What simplify did to one target.
+
+    Attributes
+    ----------
+    label : str
+    mode : str
+    status : str
+        'SIMPLIFIED', 'UNCHANGED' (no key could go) or 'SKIPPED'.
+    reason : str
+    keys_before, keys_after : int
+        Keyed frames of the rotation (any channel) before and after.
+    kept_selected : int
+        Keys kept because they were selected.
+    worst_deviation_deg : float
+        Largest angle between the rotation played before and after, at any time (measured).
+    worst_frame : float or None
+    shares_with : str or None
+        For a target that plays the same curves as another one: that one's label.
+    """
+
+    label: str
+    mode: str = ""
+    status: str = "SIMPLIFIED"
+    reason: str = ""
+    keys_before: int = 0
+    keys_after: int = 0
+    kept_selected: int = 0
+    worst_deviation_deg: float = 0.0
+    worst_frame: Optional[float] = None
+    shares_with: Optional[str] = None
+
+
+@dataclass
+class SimplifyReport:
+    """The outcome of one simplify run."""
+
+    options: SimplifyOptions
+    results: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
+
+    def _with(self, status) -> list:
+        return [r for r in self.results if r.status == status]
+
+    @property
+    def simplified(self) -> list:
+        return self._with("SIMPLIFIED")
+
+    @property
+    def unchanged(self) -> list:
+        return self._with("UNCHANGED")
+
+    @property
+    def skipped(self) -> list:
+        return self._with("SKIPPED")
+
+    @property
+    def worst(self) -> Optional[SimplifyResult]:
+        done = self.simplified
+        return max(done, key=lambda r: r.worst_deviation_deg) if done else None
+
+    def summary(self) -> str:
+        """One line for the status bar."""
+        done = self.simplified
+        if not done:
+            if self.unchanged:
+                line = f"No key could go on {checks.plural(len(self.unchanged), 'target')}"
+            else:
+                reasons = "; ".join(f"{r.label}: {r.reason}" for r in self.skipped[:3])
+                return "Nothing simplified" + (f" ({reasons})" if reasons else "")
+        else:
+            before, after = sum(r.keys_before for r in done), sum(r.keys_after for r in done)
+            worst = self.worst
+            line = (f"Simplified {checks.plural(len(done), 'target')}: {before} keyed frames to {after} "
+                    f"({100.0 * after / max(before, 1):.1f}%), worst {worst.worst_deviation_deg:.3g}°")
+            if worst.worst_frame is not None and worst.worst_deviation_deg > 0:
+                line += f" at frame {worst.worst_frame:g} on {worst.label}"
+            line += f" (tolerance {self.options.tolerance_deg:g}°)"
+        if self.skipped:
+            line += f"; skipped {len(self.skipped)}"
+        return line
+
+
+def _selected_frames(keys) -> np.ndarray:
+    """Frames with a selected key in any channel, sorted (keys read with types)."""
+    frames = [channel.frames[channel.selected] for channel in keys.channels
+              if channel is not None and channel.key_count and channel.selected is not None]
+    return np.unique(np.concatenate(frames)) if frames else np.zeros(0)
+
+
+class _Job:
+    """One target: its original curves (read once), its samples and its keys."""
+
+    def __init__(self, target, source, options: SimplifyOptions):
+        self.target, self.source = target, source
+        self.from_mode = source.mode  # (conversion._batches groups jobs by it)
+        self.keyed = source.keyed_frames
+        start, end = float(self.keyed[0]), float(self.keyed[-1])
+        self.linear_extrapolation = any(channel is not None and channel.key_count and channel.linear_extrapolation
+                                        for channel in source.keys.channels)
+        if self.linear_extrapolation:  # the scene plays the extrapolated motion: keep it too
+            played_start, played_end = animio.played_frame_range([target])
+            start, end = min(start, played_start), max(end, played_end)
+        frames = keyplan.dense_frames(self.keyed, start, end, samples_per_frame=_SAMPLES_PER_FRAME)
+        for _ in range(2):
+            refined = keyplan.refined_frames(frames, keyplan.channel_travel_deg(source.evaluate(frames), self.from_mode))
+            if len(refined) == len(frames):
+                break
+            frames = refined
+        self.frames = frames
+        kept = [self.keyed[0], self.keyed[-1]]
+        self.selected = _selected_frames(source.keys) if options.keep_selected else np.zeros(0)
+        self.protected = np.union1d(keyplan.indices_of(frames, kept),
+                                    keyplan.indices_of(frames, self.selected))
+        self.key_index = self.start_keys()
+        self.is_key_sample = np.zeros(len(frames), dtype=bool)
+        self.is_key_sample[keyplan.indices_of(frames, self.keyed)] = True
+        self.tolerance_deg = _PLANNING_SHARE * options.tolerance_deg
+        self.stored = ()
+
+
+    def start_keys(self):
+        """Where refinement starts: the kept keys and an original key every few frames (refinement then
+        needs a few passes, not one per doubling of the keys; dropping takes out those not needed)."""
+        gap = np.median(np.diff(self.keyed)) if len(self.keyed) > 1 else 1.0
+        every = max(1, int(round(_START_SPACING_FRAMES / max(gap, 1e-6))))
+        return np.union1d(self.protected, keyplan.indices_of(self.frames, self.keyed[::every]))
+
+
+class _Plan:
+    """Targets of one mode sampled on the same frames, planned together in memory.
+
+    Per sample and target: the original's stored values (the track the new keys follow, in the
+    target's own mode), its rotation (unit quaternions) and its slopes on each side.
+    """
+
+    def __init__(self, jobs):
+        self.jobs = jobs
+        self.mode = jobs[0].from_mode
+        self.frames = frames = jobs[0].frames
+        sources = animio.RotationSourceGroup([job.source for job in jobs])
+        self.track = sources.evaluate(frames, normalize=False)  # (N, B, C), as stored
+        self.before = conversion._quaternions(animio.normalize_rotation(self.track.reshape(-1, self.track.shape[-1]),
+                                                                        self.mode).reshape(self.track.shape), self.mode)
+        before_frames, after_frames, step_before, step_after = keyplan.offset_frames(frames)
+        around = sources.evaluate(np.concatenate([before_frames, after_frames]), normalize=False)
+        count, flat = len(frames), (len(frames), -1)
+        track = self.track.reshape(flat)
+        left, right = keyplan.key_slopes(track, around[:count].reshape(flat), around[count:].reshape(flat),
+                                         step_before, step_after,
+                                         *keyplan.side_bends(frames, track, np.arange(count)))
+        self.left, self.right = left.reshape(self.track.shape), right.reshape(self.track.shape)
+        self.smooth = self.left == self.right  # key_slopes gives both sides one slope where it is smooth
+        self.interpolation = [np.where(conversion._interpolation_at(job.source.keys, frames) == _CONSTANT,
+                                       _CONSTANT, _BEZIER).astype(np.int32) for job in jobs]
+        self.current = np.stack([job.source.current for job in jobs])
+        self.animating = [job.source.animating for job in jobs]
+
+    def slopes(self, b, key_index):
+        """Target `b`'s slopes at keys on sample `key_index`, fitted to the original between them."""
+        left, right = self.left[key_index, b], self.right[key_index, b]
+        return keyplan.fitted_slopes(self.frames, key_index, self.track[:, b], left, right, self.smooth[key_index, b])
+
+    def channels(self, b, key_index):
+        """Target `b`'s curves keyed at sample `key_index`: CurveKeys per channel (None if not animated)."""
+        keys = conversion.bezier_channels(self.frames[key_index], self.track[key_index, b],
+                                          *self.slopes(b, key_index), self.interpolation[b][key_index])
+        return [keys[i] if i in self.animating[b] else None for i in range(len(keys))]
+
+    def deviation(self, members, key_indices):
+        """(N, M): the angle between the original and the curves keyed at `key_indices`, per member.
+
+        Evaluated as the cubic Hermite segments the Bezier keys are (``keyplan.hermite_track``); the
+        written curves are measured as Blender plays them afterwards.
+        """
+        values = np.empty((len(self.frames), len(members), self.track.shape[-1]))
+        for m, (b, key_index) in enumerate(zip(members, key_indices)):
+            values[:, m] = keyplan.hermite_track(self.frames, key_index, self.track[:, b], *self.slopes(b, key_index),
+                                                 constant=self.interpolation[b][key_index] == _CONSTANT,
+                                                 linear_extrapolation=self.jobs[b].linear_extrapolation)
+            missing = [i for i in range(values.shape[-1]) if i not in self.animating[b]]
+            values[:, m, missing] = self.current[b, missing]
+        shape = values.shape
+        after = conversion._quaternions(animio.normalize_rotation(values.reshape(-1, shape[-1]), self.mode)
+                                        .reshape(shape), self.mode)
+        deviation = rotmath.unit_angle_between(self.before[:, members], after)
+        return np.where(np.isfinite(deviation), deviation, np.inf)
+
+    def envelope(self, deviation):
+        return keyplan.deviation_envelope(self.frames, deviation)
+
+    def run(self, members):
+        """Plan the keys of `members` (indices into the jobs), each within its job's tolerance.
+
+        Keys are added until every interval holds the tolerance, then every other key is dropped
+        where it is not needed; a key dropped changes its neighbours' fitted slopes a little, so the
+        refinement runs once more at the end.
+        """
+        self._refine(members)
+        for _ in range(_MAX_DROP_ROUNDS):
+            if not sum(self._drop_keys(members, parity) for parity in (1, 0)):
+                break
+        self._refine(members)
+
+    def _refine(self, members):
+        jobs = self.jobs
+        pending = list(members)
+        for _ in range(_MAX_REFINEMENT_PASSES):
+            if not pending:
+                break
+            envelope = self.envelope(self.deviation(pending, [jobs[b].key_index for b in pending]))
+            still = []
+            for column, b in enumerate(pending):
+                extra = self._new_keys(jobs[b], envelope[:, column])
+                if len(extra):
+                    jobs[b].key_index = np.union1d(jobs[b].key_index, extra)
+                    still.append(b)
+            pending = still
+        if pending:  # intervals still out after every pass: keyed on every sample (the slopes there are the original's)
+            envelope = self.envelope(self.deviation(pending, [jobs[b].key_index for b in pending]))
+            for column, b in enumerate(pending):
+                key_index = jobs[b].key_index
+                bad = keyplan.refinement(key_index, envelope[:, column], jobs[b].tolerance_deg)
+                interval = np.searchsorted(key_index, np.arange(len(self.frames)), side="right") - 1
+                jobs[b].key_index = np.union1d(key_index, np.flatnonzero(np.isin(interval, interval[bad])))
+
+    def _new_keys(self, job, envelope):
+        """The sample indices to key next for one job: in each interval beyond its tolerance, the worst
+        of the original's key frames there (keys stay on the frames the animator keyed), or the worst
+        sample where the interval holds no original key."""
+        worst = keyplan.refinement(job.key_index, envelope, job.tolerance_deg)
+        if len(worst) == 0:
+            return worst
+        interval = np.searchsorted(job.key_index, np.arange(len(self.frames)), side="right") - 1
+        bad = np.isin(interval, interval[worst])
+        at_keys = np.where(bad & job.is_key_sample, envelope, -np.inf)
+        chosen = keyplan.refinement(job.key_index, at_keys, -np.finfo(float).max)
+        without_keys = ~np.isin(interval[worst], interval[chosen])
+        return np.union1d(chosen, worst[without_keys])
+
+    def _drop_keys(self, members, parity):
+        """Drop every other removable key (by `parity`) whose two neighbours still hold the tolerance.
+
+        Removing a key changes only the segment between its neighbours (handles follow the
+        original's slopes and reach a third of the way), so keys that are not neighbours are tried
+        together and each is judged on its own merged interval.
+        """
+        jobs = self.jobs
+        trials, members_tried = [], []
+        for b in members:
+            key_index = jobs[b].key_index
+            position = np.arange(len(key_index))
+            removable = (position % 2 == parity) & ~np.isin(key_index, jobs[b].protected)
+            removable[[0, -1]] = False
+            if removable.any():
+                trials.append((key_index, removable))
+                members_tried.append(b)
+        if not members_tried:
+            return 0
+        dropped = 0
+        envelope = self.envelope(self.deviation(members_tried, [k[~r] for k, r in trials]))
+        for column, (b, (key_index, removable)) in enumerate(zip(members_tried, trials)):
+            candidates = np.flatnonzero(removable)
+            lo, hi = key_index[candidates - 1], key_index[candidates + 1]
+            # The worst of each merged interval [lo, hi]: a maximum over each slice, in one call.
+            padded = np.append(envelope[:, column], -np.inf)
+            worst = np.maximum.reduceat(padded, np.column_stack([lo, hi + 1]).reshape(-1))[::2]
+            drop = candidates[worst <= jobs[b].tolerance_deg]
+            jobs[b].key_index = np.delete(key_index, drop)
+            dropped += len(drop)
+        return dropped
+
+
+def _problem(target) -> Optional[str]:
+    problem = checks.edit_problem(target)
+    if problem is not None:
+        return problem
+    if animio.inspect_rotation(target).muted_channels:
+        return "some of its rotation curves are muted: unmute them first"
+    return None
+
+
+def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptions(),
+                     progress: Optional[Callable[[int, int], None]] = None) -> SimplifyReport:
+    """Reduce each target's rotation keys to as few as keep the played motion within the tolerance.
+
+    Every target is checked before the first write (``checks.screen``: bad keys, linked, driven or
+    modified curves, sharing and NLA mixing); targets that play the same curves change together. The
+    mode, the first and last keys and (with ``keep_selected``) the selected keys' frames and poses are
+    kept. The report's worst is measured on what the scene plays (``played.PlayedMotion``), never above
+    the tolerance: a target that would exceed it is planned again, or left as it was.
+
+    Parameters
+    ----------
+    targets : iterable of animio.RotationTarget
+    options : SimplifyOptions
+    progress : callable(done, total), optional
+
+    Returns
+    -------
+    SimplifyReport
+    """
+    options.validate()
+    report = SimplifyReport(options)
+    targets = list(targets)
+    results = {target: SimplifyResult(target.label, target.rotation_mode) for target in targets}
+    report.results.extend(results.values())
+    sources = {}
+
+    def problem_of(target):
+        problem = _problem(target)
+        if problem is None:
+            sources[target] = animio.RotationSource(target, with_types=True)
+        return problem
+
+    groups, refused, report.warnings = checks.screen(targets, problem_of)
+    for target, problem in refused:
+        results[target].status, results[target].reason = "SKIPPED", problem
+    for group in groups:
+        for member in group:
+            if member not in results:  # plays the same curves without being asked: changes with them
+                results[member] = SimplifyResult(member.label, member.rotation_mode)
+                report.results.append(results[member])
+    jobs = [_Job(group[0], sources[group[0]], options) for group in groups]
+    for job in jobs:
+        results[job.target].keys_before = len(job.keyed)
+        results[job.target].kept_selected = len(job.selected)
+    batches = {}
+    for job in jobs:  # one plan per mode and sample frames: its arithmetic runs on all of them at once
+        batches.setdefault((job.from_mode, len(job.frames), job.frames.tobytes()), []).append(job)
+    plans = [(_Plan(batch), batch) for batch in batches.values()]
+    for done, (plan, batch) in enumerate(plans):
+        if progress is not None:
+            progress(done, len(plans) + 1)
+        plan.run(range(len(batch)))
+    # Only targets that lose keys are written.
+    to_write = [(plan, b) for plan, batch in plans for b, job in enumerate(batch) if len(job.key_index) < len(job.keyed)]
+    group_of = {group[0]: group for group in groups}
+    members = [member for plan, b in to_write for member in group_of[plan.jobs[b].target]]
+    measured = played.PlayedMotion(members, samples_per_frame=_SAMPLES_PER_FRAME) if members else None
+    snapshots = {plan.jobs[b].target: animio.snapshot_rotation(plan.jobs[b].target, plan.jobs[b].source.keys)
+                 for plan, b in to_write}
+    for plan, _ in plans:
+        for job in plan.jobs:
+            job.source.detach()
+    worst, written = {}, set()
+    for attempt in range(_MAX_RETRIES + 1):
+        for plan, b in to_write:
+            job = plan.jobs[b]
+            try:
+                animio.write_rotation_channels(job.target, job.from_mode, plan.channels(b, job.key_index),
+                                               set_mode=False, remove_other_modes=False,
+                                               extrapolation="LINEAR" if job.linear_extrapolation else None)
+                written.add(job.target)
+            except animio.AnimIOError as error:  # checked before, so only a surprise gets here
+                animio.restore_rotation(snapshots[job.target])
+                written.discard(job.target)
+                results[job.target].status = "SKIPPED"
+                results[job.target].reason = f"{error}; nothing of it was changed"
+        worst = measured.compare() if measured is not None else {}
+        over = [(plan, b) for plan, b in to_write if plan.jobs[b].target in written and
+                max(worst[member][0] for member in group_of[plan.jobs[b].target]) > options.tolerance_deg]
+        if not over:
+            break
+        if attempt == _MAX_RETRIES:  # put back as it was: the report never exceeds the tolerance
+            for plan, b in over:
+                animio.restore_rotation(snapshots[plan.jobs[b].target])
+                written.discard(plan.jobs[b].target)
+            break
+        # Plan those again, tighter by how far they went over (what Blender plays decides).
+        to_write = over
+        for plan, b in over:
+            job = plan.jobs[b]
+            measured_worst = max(worst[member][0] for member in group_of[job.target])
+            job.tolerance_deg *= 0.9 * options.tolerance_deg / measured_worst
+            job.key_index = job.start_keys()
+        for plan in {id(plan): plan for plan, _ in over}.values():
+            plan.run([b for p, b in over if p is plan])
+    for job in jobs:
+        first = results[job.target]
+        if first.status == "SIMPLIFIED" and job.target not in written:
+            first.status = "UNCHANGED"
+            first.reason = ("every key is needed to hold the tolerance" if len(job.key_index) >= len(job.keyed)
+                            else "no simpler curves held the tolerance as Blender plays them")
+        first.keys_after = len(job.key_index) if first.status == "SIMPLIFIED" else first.keys_before
+        for member in group_of[job.target]:
+            result = results[member]
+            if member is not job.target:
+                for name in ("status", "reason", "keys_before", "keys_after", "kept_selected"):
+                    setattr(result, name, getattr(first, name))
+                result.shares_with = first.label
+            if result.status == "SIMPLIFIED":
+                result.worst_deviation_deg, result.worst_frame = worst[member]
+    if progress is not None:
+        progress(len(plans) + 1, len(plans) + 1)
+    return report
