@@ -695,8 +695,10 @@ def fitted_slopes(frames, key_index, track, left, right, smooth):
     if len(key_index) < 2:
         return left, right
     key_frames, key_values = frames[key_index], track[key_index]
-    inside = np.arange(key_index[0] + 1, key_index[-1])
-    inside = inside[~np.isin(inside, key_index)]
+    between = np.zeros(len(frames), dtype=bool)
+    between[key_index[0] + 1:key_index[-1]] = True
+    between[key_index] = False
+    inside = np.flatnonzero(between)
     segment = np.searchsorted(key_index, inside, side="right") - 1
     gap = key_frames[1:] - key_frames[:-1]
     t = (frames[inside] - key_frames[segment]) / gap[segment]
@@ -706,13 +708,14 @@ def fitted_slopes(frames, key_index, track, left, right, smooth):
     count = len(gap)
 
     bounds = np.searchsorted(segment, np.arange(count + 1))  # samples of segment i: bounds[i]:bounds[i + 1]
-
-    def per_segment(x):
-        running = np.concatenate([np.zeros((1, x.shape[1])), np.cumsum(x, axis=0)])
-        return running[bounds[1:]] - running[bounds[:-1]]
-
-    aa, ab, bb = per_segment(a * a), per_segment(a * b), per_segment(b * b)
-    ar, br = per_segment(a * residual), per_segment(b * residual)
+    # Every per-segment sum at once, from one running sum: a*a, a*b, b*b (one column), a*r, b*r (C each).
+    terms = np.concatenate([a * a, a * b, b * b, a * residual, b * residual], axis=1)
+    running = np.zeros((len(terms) + 1, terms.shape[1]))
+    np.cumsum(terms, axis=0, out=running[1:])
+    sums = running[bounds[1:]] - running[bounds[:-1]]
+    aa, ab, bb = sums[:, 0:1], sums[:, 1:2], sums[:, 2:3]
+    channels = track.shape[1]
+    ar, br = sums[:, 3:3 + channels], sums[:, 3 + channels:]
     # Ridge towards the track's own slopes: weight a small share of the segment's own.
     weight = 1e-3 * (aa + bb) + 1e-9 * gap[:, None] ** 2
     prior_right, prior_left = right[:-1], left[1:]

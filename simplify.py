@@ -199,34 +199,54 @@ class _Job:
         return np.union1d(self.protected, keyplan.indices_of(self.frames, self.keyed[::every]))
 
 
-class _Plan:
-    """Targets of one mode sampled on the same frames, planned together in memory.
+class KeyFit:
+    """Keys for targets of one mode sampled on the same frames, planned together in memory.
 
-    Per sample and target: the original's stored values (the track the new keys follow, in the
-    target's own mode), its rotation (unit quaternions) and its slopes on each side.
+    Per sample and target: the track the keys follow (stored values in the targets' mode), its
+    rotation (unit quaternions) and its slopes on each side. Keys go where :meth:`run` finds them
+    needed; each job says where to start, which keys must stay and its tolerance (``_Job``; the
+    visual bake has its own). Shared by simplify and ``visualbake``.
+
+    Parameters
+    ----------
+    jobs : list, length B
+        Objects with ``key_index``, ``protected``, ``is_key_sample``, ``tolerance_deg``,
+        ``linear_extrapolation`` and ``start_keys()``.
+    mode : str
+    frames : ndarray, shape (N,)
+    track : ndarray, shape (N, B, C)
+    left, right : ndarray, shape (N, B, C)
+        The track's slopes on each side of every sample (equal where it is smooth: ``keyplan.key_slopes``).
+    interpolation : list of ndarray of int32, shape (N,)
+        Per job, the interpolation a key at each sample gets (CONSTANT holds, else BEZIER).
+    current : ndarray, shape (B, C)
+        The values of channels no curve animates.
+    animating : list of tuples of int
+        Per job, the channels its curves animate (the others are not written).
     """
 
-    def __init__(self, jobs):
-        self.jobs = jobs
-        self.mode = jobs[0].from_mode
-        self.frames = frames = jobs[0].frames
+    def __init__(self, jobs, mode, frames, track, left, right, interpolation, current, animating):
+        self.jobs, self.mode, self.frames, self.track = jobs, mode, frames, track
+        shape = track.shape
+        self.before = conversion._quaternions(animio.normalize_rotation(track.reshape(-1, shape[-1]), mode)
+                                              .reshape(shape), mode)
+        self.left, self.right = left, right
+        self.smooth = left == right
+        self.interpolation, self.current, self.animating = interpolation, current, animating
+
+    @classmethod
+    def from_sources(cls, jobs):
+        """The plan of simplify's jobs: the track is each original's curves (``job.source``)."""
+        mode, frames = jobs[0].from_mode, jobs[0].frames
         sources = animio.RotationSourceGroup([job.source for job in jobs])
-        self.track = sources.evaluate(frames, normalize=False)  # (N, B, C), as stored
-        self.before = conversion._quaternions(animio.normalize_rotation(self.track.reshape(-1, self.track.shape[-1]),
-                                                                        self.mode).reshape(self.track.shape), self.mode)
+        track = sources.evaluate(frames, normalize=False)  # (N, B, C), as stored
         before_frames, after_frames, step_before, step_after = keyplan.offset_frames(frames)
         around = sources.evaluate(np.concatenate([before_frames, after_frames]), normalize=False)
-        count, flat = len(frames), (len(frames), -1)
-        track = self.track.reshape(flat)
-        left, right = keyplan.key_slopes(track, around[:count].reshape(flat), around[count:].reshape(flat),
-                                         step_before, step_after,
-                                         *keyplan.side_bends(frames, track, np.arange(count)))
-        self.left, self.right = left.reshape(self.track.shape), right.reshape(self.track.shape)
-        self.smooth = self.left == self.right  # key_slopes gives both sides one slope where it is smooth
-        self.interpolation = [np.where(conversion._interpolation_at(job.source.keys, frames) == _CONSTANT,
-                                       _CONSTANT, _BEZIER).astype(np.int32) for job in jobs]
-        self.current = np.stack([job.source.current for job in jobs])
-        self.animating = [job.source.animating for job in jobs]
+        left, right = sample_slopes(frames, track, around[:len(frames)], around[len(frames):], step_before, step_after)
+        interpolation = [np.where(conversion._interpolation_at(job.source.keys, frames) == _CONSTANT,
+                                  _CONSTANT, _BEZIER).astype(np.int32) for job in jobs]
+        return cls(jobs, mode, frames, track, left, right, interpolation,
+                   np.stack([job.source.current for job in jobs]), [job.source.animating for job in jobs])
 
     def slopes(self, b, key_index):
         """Target `b`'s slopes at keys on sample `key_index`, fitted to the original between them."""
@@ -269,8 +289,14 @@ class _Plan:
         refinement runs once more at the end.
         """
         self._refine(members)
-        for _ in range(_MAX_DROP_ROUNDS):
-            if not sum(self._drop_keys(members, parity) for parity in (1, 0)):
+        trying = list(members)
+        for _ in range(_MAX_DROP_ROUNDS):  # (only the targets that lost keys in the last round again)
+            dropped = {b: 0 for b in trying}
+            for parity in (1, 0):
+                for b, count in self._drop_keys(trying, parity).items():
+                    dropped[b] += count
+            trying = [b for b in trying if dropped[b]]
+            if not trying:
                 break
         self._refine(members)
 
@@ -313,9 +339,10 @@ class _Plan:
     def _drop_keys(self, members, parity):
         """Drop every other removable key (by `parity`) whose two neighbours still hold the tolerance.
 
-        Removing a key changes only the segment between its neighbours (handles follow the
-        original's slopes and reach a third of the way), so keys that are not neighbours are tried
-        together and each is judged on its own merged interval.
+        Removing a key changes mostly the segment between its neighbours, so keys that are not
+        neighbours are tried together and each is judged on its own merged interval (the neighbours'
+        fitted slopes move a little too: :meth:`run` refines once more afterwards). Returns, per
+        target tried, how many keys went.
         """
         jobs = self.jobs
         trials, members_tried = [], []
@@ -327,9 +354,9 @@ class _Plan:
             if removable.any():
                 trials.append((key_index, removable))
                 members_tried.append(b)
+        dropped = {}
         if not members_tried:
-            return 0
-        dropped = 0
+            return dropped
         envelope = self.envelope(self.deviation(members_tried, [k[~r] for k, r in trials]))
         for column, (b, (key_index, removable)) in enumerate(zip(members_tried, trials)):
             candidates = np.flatnonzero(removable)
@@ -339,8 +366,18 @@ class _Plan:
             worst = np.maximum.reduceat(padded, np.column_stack([lo, hi + 1]).reshape(-1))[::2]
             drop = candidates[worst <= jobs[b].tolerance_deg]
             jobs[b].key_index = np.delete(key_index, drop)
-            dropped += len(drop)
+            dropped[b] = len(drop)
         return dropped
+
+
+def sample_slopes(frames, track, before, after, step_before, step_after):
+    """The slopes of a dense track on each side of every sample, (N, B, C) each (``keyplan.key_slopes``
+    with the track's own bends), from its values `step_before` before and `step_after` after each sample."""
+    count, flat = len(frames), (len(frames), -1)
+    values = track.reshape(flat)
+    left, right = keyplan.key_slopes(values, before.reshape(flat), after.reshape(flat), step_before, step_after,
+                                     *keyplan.side_bends(frames, values, np.arange(count)))
+    return left.reshape(track.shape), right.reshape(track.shape)
 
 
 def _problem(target) -> Optional[str]:
@@ -400,7 +437,7 @@ def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptio
     batches = {}
     for job in jobs:  # one plan per mode and sample frames: its arithmetic runs on all of them at once
         batches.setdefault((job.from_mode, len(job.frames), job.frames.tobytes()), []).append(job)
-    plans = [(_Plan(batch), batch) for batch in batches.values()]
+    plans = [(KeyFit.from_sources(batch), batch) for batch in batches.values()]
     for done, (plan, batch) in enumerate(plans):
         if progress is not None:
             progress(done, len(plans) + 1)

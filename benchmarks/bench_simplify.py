@@ -34,6 +34,7 @@ import addon_utils  # noqa: E402
 
 from rotation_doctor import animio, rotmath, simplify  # noqa: E402
 from rotation_doctor.animio import action_compat  # noqa: E402
+from rigs_for_benchmarks import select_bones_in_pose_mode  # noqa: E402
 
 MOCAP = Path(os.environ.get("ROTATION_DOCTOR_SHARED", "/work/shared")) / "data" / "01_01.bvh"
 TOLERANCE_DEG = 0.1
@@ -87,10 +88,7 @@ def run_ours(rig):
 
 
 def run_decimate(rig, margin):
-    bpy.ops.object.mode_set(mode="POSE")
-    for bone in rig.pose.bones:
-        (bone if hasattr(bone, "select") else bone.bone).select = True
-        bone.bone.select = True
+    select_bones_in_pose_mode(rig, [bone.name for bone in rig.pose.bones])
     for fc in action_compat.fcurves_of(rig):
         fc.select = "rotation" in fc.data_path
         for point in fc.keyframe_points:

@@ -90,9 +90,9 @@ def test_a_720_degree_spin_keeps_both_turns(mode):
     after = played([obj], frames)
     assert report.results[0].status == "SIMPLIFIED"
     assert rotmath.angle_between(before, after).max() <= TOLERANCE_DEG + FLOAT_NOISE_DEG
-    turned = np.degrees(np.sum(rotmath.angle_between(after[:-1, 0], after[1:, 0])))
-    assert turned == pytest.approx(np.degrees(np.sum(rotmath.angle_between(before[:-1, 0], before[1:, 0]))), rel=1e-3)
-    assert turned > 720.0
+    turned = np.sum(rotmath.angle_between(after[:-1, 0], after[1:, 0]))
+    assert turned == pytest.approx(np.sum(rotmath.angle_between(before[:-1, 0], before[1:, 0])), rel=1e-3)
+    assert 720.0 < turned < 800.0
     if mode == "ZYX":  # the stored turns stay: Z still ends two turns (and a bit) on
         assert animio.evaluate_rotation(target, [FRAMES[-1]])[0, 2] == pytest.approx(angle[-1], abs=1e-5)
 
