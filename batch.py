@@ -104,6 +104,17 @@ def build_parser():
     output(simplify)
     common(simplify)
 
+    bake = commands.add_parser("bake", help="bake what constraints show into each target's own rotation curves")
+    bake.add_argument("file", type=Path, metavar="FILE")
+    bake.add_argument("--step", type=int, default=None, metavar="N",
+                      help="a key every N frames (default: as few keys as --tolerance allows)")
+    bake.add_argument("--tolerance", type=float, default=0.1, metavar="DEG")
+    bake.add_argument("--frames", type=int, nargs=2, default=None, metavar=("START", "END"),
+                      help="frames to bake (default: the scene's range)")
+    bake.add_argument("--clear-constraints", action="store_true", help="remove the baked targets' constraints")
+    output(bake)
+    common(bake)
+
     translate_cli.add_parser(commands)  # `translate --from unity --to blender 10 20 30`: no file, no bpy
     return parser
 
@@ -494,6 +505,40 @@ def _run_simplify(args):
 
 _COMMANDS = {"analyze": _run_analyze, "convert": _run_convert, "fix": _run_fix, "rebake": _run_rebake}
 _COMMANDS["simplify"] = _run_simplify
+
+
+def _run_bake(args):
+    import bpy
+
+    from . import visualbake
+
+    if not (args.tolerance > 0 and (args.step is None or args.step >= 1)):
+        raise UsageError("--tolerance must be positive and --step at least 1")
+    out = _output_path(args)
+    load(args.file, args.bvh_rotate_mode, args.quiet)
+    targets = [target for target in visualbake.constrained_targets(bpy.data.objects) if _matches(target, args)]
+    identities = {target.label: target_identity(target) for target in targets}
+    try:
+        options = visualbake.BakeOptions(tolerance_deg=args.tolerance, step=args.step,
+                                         frame_range=tuple(args.frames) if args.frames else None,
+                                         clear_constraints=args.clear_constraints)
+        result = visualbake.bake_visual(targets, options, progress=_progress(args))
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    print(f"{args.file}: {result.summary()}")
+    for warning in result.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    entries = _fidelity_entries(result.results, identities)
+    for entry, item in zip(entries, result.results):
+        entry.update({"rotation_mode": item.mode, "keys": item.keys_after, "frames": item.frames_sampled,
+                      "constraints_removed": item.constraints_removed})
+    _print_table([(e["object"] + (f" / {e['bone']}" if e["bone"] else ""), e["rotation_mode"], e["status"],
+                   e["keys"], f"{e['worst_deviation_deg']:.3g}", e["reason"]) for e in entries],
+                 ("target", "mode", "status", "keys", "worst deg", "note"))
+    return _edited_file_report(args, out, entries, bool(result.baked), baked=len(result.baked))
+
+
+_COMMANDS["bake"] = _run_bake
 _COMMANDS["translate"] = translate_cli.run
 
 

@@ -38,8 +38,11 @@ _MAX_REFINEMENT_PASSES = 40
 _MAX_RETRIES = 2
 # Rounds of dropping every other key that is not needed (each round can halve the keys).
 _MAX_DROP_ROUNDS = 8
-# Dense keys (motion capture) wiggle between half frames: the plan looks at every quarter frame.
+# Dense keys (motion capture) wiggle between half frames: the plan looks at every quarter frame, and so
+# does the measurement of what the scene plays afterwards (a target over the tolerance there is planned
+# again with a tighter one).
 _SAMPLES_PER_FRAME = 4
+_MEASURED_SAMPLES_PER_FRAME = 4
 # Refinement starts from an original key about every this many frames.
 _START_SPACING_FRAMES = 8.0
 # Keys are planned to this share of the tolerance: what Blender plays between the samples, and the
@@ -278,96 +281,135 @@ class KeyFit:
         deviation = rotmath.unit_angle_between(self.before[:, members], after)
         return np.where(np.isfinite(deviation), deviation, np.inf)
 
-    def envelope(self, deviation):
-        return keyplan.deviation_envelope(self.frames, deviation)
-
     def run(self, members):
         """Plan the keys of `members` (indices into the jobs), each within its job's tolerance.
 
         Keys are added until every interval holds the tolerance, then every other key is dropped
         where it is not needed; a key dropped changes its neighbours' fitted slopes a little, so the
-        refinement runs once more at the end.
+        refinement runs once more at the end. All the jobs are worked on as one chain of samples
+        (target after target), so that each step is a few array operations for all of them.
         """
-        self._refine(members)
-        trying = list(members)
-        for _ in range(_MAX_DROP_ROUNDS):  # (only the targets that lost keys in the last round again)
-            dropped = {b: 0 for b in trying}
+        chain = self._chain()
+        count = len(self.frames)
+        members = set(members)
+        keys = np.concatenate([job.key_index + b * count for b, job in enumerate(self.jobs)])
+        fixed = np.zeros(len(chain.frames), dtype=bool)  # keys that stay
+        tolerance = np.empty(len(chain.frames))
+        for b, job in enumerate(self.jobs):
+            if b in members:
+                fixed[job.protected + b * count] = True
+                tolerance[b * count:(b + 1) * count] = job.tolerance_deg
+            else:  # planned already: its keys stay and its deviation does not count
+                fixed[job.key_index + b * count] = True
+                tolerance[b * count:(b + 1) * count] = np.inf
+        keys = self._refine(keys, tolerance)
+        for _ in range(_MAX_DROP_ROUNDS):
+            dropped = 0
             for parity in (1, 0):
-                for b, count in self._drop_keys(trying, parity).items():
-                    dropped[b] += count
-            trying = [b for b in trying if dropped[b]]
-            if not trying:
+                keys, count_dropped = self._drop_keys(keys, fixed, tolerance, parity)
+                dropped += count_dropped
+            if not dropped:
                 break
-        self._refine(members)
+        keys = self._refine(keys, tolerance)
+        for b, job in enumerate(self.jobs):
+            if b in members:
+                job.key_index = keys[(keys >= b * count) & (keys < (b + 1) * count)] - b * count
 
-    def _refine(self, members):
-        jobs = self.jobs
-        pending = list(members)
+    def _chain(self):
+        """The jobs' samples one after another, as one track (each job's first and last samples are
+        keys: nothing is evaluated across the seam between two jobs)."""
+        if getattr(self, "_chained", None) is not None:
+            return self._chained
+        jobs, frames = self.jobs, self.frames
+        count, width = len(frames), self.track.shape[-1]
+        if len(jobs) > 1 and not all(np.isin([0, count - 1], job.protected).all() for job in jobs):
+            raise ValueError("jobs planned together must keep their first and last samples")
+
+        def chained(array):  # (N, B, ...) -> (B * N, ...)
+            return np.swapaxes(array, 0, 1).reshape((-1,) + array.shape[2:])
+
+        boundary = np.zeros(len(jobs) * count, dtype=bool)
+        boundary[0::count] = boundary[count - 1::count] = True
+        animating = np.zeros((len(jobs), width), dtype=bool)
+        for b, channels in enumerate(self.animating):
+            animating[b, list(channels)] = True
+
+        class Chain:
+            pass
+
+        chain = Chain()
+        span = frames[-1] - frames[0] + 1.0
+        chain.frames = (frames[None, :] + span * np.arange(len(jobs))[:, None]).reshape(-1)
+        chain.track, chain.before = chained(self.track), chained(self.before)
+        chain.left, chain.right = chained(self.left), chained(self.right)
+        chain.smooth = chained(self.smooth) & ~boundary[:, None]  # no tangent across a seam
+        chain.constant = np.concatenate(self.interpolation) == _CONSTANT
+        chain.is_key_sample = np.concatenate([job.is_key_sample for job in jobs])
+        chain.animating = np.repeat(animating, count, axis=0)
+        chain.current = np.repeat(self.current, count, axis=0)
+        chain.linear_extrapolation = len(jobs) == 1 and jobs[0].linear_extrapolation
+        self._chained = chain
+        return chain
+
+    def _envelope(self, keys):
+        """The deviation envelope (degrees) of the chain keyed at `keys`, shape (B * N,)."""
+        chain = self._chain()
+        left, right = keyplan.fitted_slopes(chain.frames, keys, chain.track, chain.left[keys], chain.right[keys],
+                                            chain.smooth[keys])
+        values = keyplan.hermite_track(chain.frames, keys, chain.track, left, right, constant=chain.constant[keys],
+                                       linear_extrapolation=chain.linear_extrapolation)
+        values = np.where(chain.animating, values, chain.current)
+        after = conversion._quaternions(animio.normalize_rotation(values, self.mode), self.mode)
+        deviation = rotmath.unit_angle_between(chain.before, after)
+        return keyplan.deviation_envelope(chain.frames, np.where(np.isfinite(deviation), deviation, np.inf))
+
+    def _refine(self, keys, tolerance):
         for _ in range(_MAX_REFINEMENT_PASSES):
-            if not pending:
-                break
-            envelope = self.envelope(self.deviation(pending, [jobs[b].key_index for b in pending]))
-            still = []
-            for column, b in enumerate(pending):
-                extra = self._new_keys(jobs[b], envelope[:, column])
-                if len(extra):
-                    jobs[b].key_index = np.union1d(jobs[b].key_index, extra)
-                    still.append(b)
-            pending = still
-        if pending:  # intervals still out after every pass: keyed on every sample (the slopes there are the original's)
-            envelope = self.envelope(self.deviation(pending, [jobs[b].key_index for b in pending]))
-            for column, b in enumerate(pending):
-                key_index = jobs[b].key_index
-                bad = keyplan.refinement(key_index, envelope[:, column], jobs[b].tolerance_deg)
-                interval = np.searchsorted(key_index, np.arange(len(self.frames)), side="right") - 1
-                jobs[b].key_index = np.union1d(key_index, np.flatnonzero(np.isin(interval, interval[bad])))
+            extra = self._new_keys(keys, self._envelope(keys) / tolerance)
+            if not len(extra):
+                return keys
+            keys = np.union1d(keys, extra)
+        # Intervals still out after every pass: keyed on every sample (the slopes there are the original's).
+        bad = keyplan.refinement(keys, self._envelope(keys) / tolerance, 1.0)
+        if len(bad):
+            interval = np.searchsorted(keys, np.arange(len(tolerance)), side="right") - 1
+            keys = np.union1d(keys, np.flatnonzero(np.isin(interval, interval[bad])))
+        return keys
 
-    def _new_keys(self, job, envelope):
-        """The sample indices to key next for one job: in each interval beyond its tolerance, the worst
-        of the original's key frames there (keys stay on the frames the animator keyed), or the worst
-        sample where the interval holds no original key."""
-        worst = keyplan.refinement(job.key_index, envelope, job.tolerance_deg)
+    def _new_keys(self, keys, ratio):
+        """The samples to key next: in each interval beyond its tolerance (`ratio` > 1), the worst of the
+        original's key frames there (keys stay on the frames the animator keyed), or the worst sample
+        where the interval holds no original key."""
+        worst = keyplan.refinement(keys, ratio, 1.0)
         if len(worst) == 0:
             return worst
-        interval = np.searchsorted(job.key_index, np.arange(len(self.frames)), side="right") - 1
+        interval = np.searchsorted(keys, np.arange(len(ratio)), side="right") - 1
         bad = np.isin(interval, interval[worst])
-        at_keys = np.where(bad & job.is_key_sample, envelope, -np.inf)
-        chosen = keyplan.refinement(job.key_index, at_keys, -np.finfo(float).max)
+        at_keys = np.where(bad & self._chain().is_key_sample, ratio, -np.inf)
+        chosen = keyplan.refinement(keys, at_keys, -np.finfo(float).max)
         without_keys = ~np.isin(interval[worst], interval[chosen])
         return np.union1d(chosen, worst[without_keys])
 
-    def _drop_keys(self, members, parity):
-        """Drop every other removable key (by `parity`) whose two neighbours still hold the tolerance.
+    def _drop_keys(self, keys, fixed, tolerance, parity):
+        """Drop every other key (by `parity`) that is not fixed and whose two neighbours still hold the
+        tolerance without it; returns (keys, how many went).
 
         Removing a key changes mostly the segment between its neighbours, so keys that are not
         neighbours are tried together and each is judged on its own merged interval (the neighbours'
-        fitted slopes move a little too: :meth:`run` refines once more afterwards). Returns, per
-        target tried, how many keys went.
+        fitted slopes move a little too: :meth:`run` refines once more afterwards).
         """
-        jobs = self.jobs
-        trials, members_tried = [], []
-        for b in members:
-            key_index = jobs[b].key_index
-            position = np.arange(len(key_index))
-            removable = (position % 2 == parity) & ~np.isin(key_index, jobs[b].protected)
-            removable[[0, -1]] = False
-            if removable.any():
-                trials.append((key_index, removable))
-                members_tried.append(b)
-        dropped = {}
-        if not members_tried:
-            return dropped
-        envelope = self.envelope(self.deviation(members_tried, [k[~r] for k, r in trials]))
-        for column, (b, (key_index, removable)) in enumerate(zip(members_tried, trials)):
-            candidates = np.flatnonzero(removable)
-            lo, hi = key_index[candidates - 1], key_index[candidates + 1]
-            # The worst of each merged interval [lo, hi]: a maximum over each slice, in one call.
-            padded = np.append(envelope[:, column], -np.inf)
-            worst = np.maximum.reduceat(padded, np.column_stack([lo, hi + 1]).reshape(-1))[::2]
-            drop = candidates[worst <= jobs[b].tolerance_deg]
-            jobs[b].key_index = np.delete(key_index, drop)
-            dropped[b] = len(drop)
-        return dropped
+        removable = (np.arange(len(keys)) % 2 == parity) & ~fixed[keys]
+        removable[[0, -1]] = False
+        if not removable.any():
+            return keys, 0
+        ratio = self._envelope(keys[~removable]) / tolerance
+        candidates = np.flatnonzero(removable)
+        lo, hi = keys[candidates - 1], keys[candidates + 1]
+        # The worst of each merged interval [lo, hi]: a maximum over each slice, in one call.
+        padded = np.append(ratio, -np.inf)
+        worst = np.maximum.reduceat(padded, np.column_stack([lo, hi + 1]).reshape(-1))[::2]
+        drop = candidates[worst <= 1.0]
+        return np.delete(keys, drop), len(drop)
 
 
 def sample_slopes(frames, track, before, after, step_before, step_after):
@@ -436,7 +478,8 @@ def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptio
         results[job.target].kept_selected = len(job.selected)
     batches = {}
     for job in jobs:  # one plan per mode and sample frames: its arithmetic runs on all of them at once
-        batches.setdefault((job.from_mode, len(job.frames), job.frames.tobytes()), []).append(job)
+        alone = id(job) if job.linear_extrapolation else None  # (its samples reach beyond its keys)
+        batches.setdefault((job.from_mode, len(job.frames), job.frames.tobytes(), alone), []).append(job)
     plans = [(KeyFit.from_sources(batch), batch) for batch in batches.values()]
     for done, (plan, batch) in enumerate(plans):
         if progress is not None:
@@ -446,7 +489,7 @@ def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptio
     to_write = [(plan, b) for plan, batch in plans for b, job in enumerate(batch) if len(job.key_index) < len(job.keyed)]
     group_of = {group[0]: group for group in groups}
     members = [member for plan, b in to_write for member in group_of[plan.jobs[b].target]]
-    measured = played.PlayedMotion(members, samples_per_frame=_SAMPLES_PER_FRAME) if members else None
+    measured = played.PlayedMotion(members, samples_per_frame=_MEASURED_SAMPLES_PER_FRAME) if members else None
     snapshots = {plan.jobs[b].target: animio.snapshot_rotation(plan.jobs[b].target, plan.jobs[b].source.keys)
                  for plan, b in to_write}
     for plan, _ in plans:

@@ -347,3 +347,26 @@ def _constraints_left_acting(baked) -> list:
                     warnings.append(f"the IK constraint {constraint.name} of {owner.name} / {pose_bone.name} "
                                     f"still moves {', '.join(moved[:3])}: bake and clear {pose_bone.name} too")
     return warnings
+
+
+def constrained_targets(objects) -> list:
+    """The targets among `objects` whose rotation constraints may change: objects and pose bones with
+    constraints, and the bones an IK constraint moves (its chain), in object and bone order."""
+    targets = []
+    for obj in objects:
+        if len(obj.constraints):
+            targets.append(animio.RotationTarget(obj))
+        if obj.type != "ARMATURE" or obj.pose is None:
+            continue
+        moved = set()
+        for pose_bone in obj.pose.bones:
+            if len(pose_bone.constraints):
+                moved.add(pose_bone.name)
+            for constraint in pose_bone.constraints:
+                if constraint.type == "IK":
+                    bone, count = pose_bone, 0
+                    while bone is not None and (constraint.chain_count == 0 or count < constraint.chain_count):
+                        moved.add(bone.name)
+                        bone, count = bone.parent, count + 1
+        targets.extend(animio.RotationTarget(obj, bone.name) for bone in obj.pose.bones if bone.name in moved)
+    return targets

@@ -1,7 +1,9 @@
 """Key reduction on real motion capture: ``simplify.simplify_targets`` against ``graph.decimate``.
 
 One run, one process: ``../shared/data/01_01.bvh`` (CMU, 120 fps, 31 bones, keys on every frame) is
-imported fresh for each contender (QUATERNION by default, as Blender's BVH importer offers it) and
+imported fresh for each contender (QUATERNION by default, as Blender's BVH importer offers it; its
+quaternion sign flips fixed first with ``fixes.fix_quaternion_flips``, as Clean Up does, since
+``graph.decimate`` turns a flipped interval the long way: 9 degrees off at any margin) and
 
 - ours: ``simplify.simplify_targets`` on every bone, tolerance 0.1 degrees;
 - Blender's: ``graph.decimate(mode='ERROR', remove_error_margin=m)`` on every rotation curve, in a
@@ -32,7 +34,7 @@ import numpy as np  # noqa: E402
 import bpy  # noqa: E402
 import addon_utils  # noqa: E402
 
-from rotation_doctor import animio, rotmath, simplify  # noqa: E402
+from rotation_doctor import animio, fixes, rotmath, simplify  # noqa: E402
 from rotation_doctor.animio import action_compat  # noqa: E402
 from rigs_for_benchmarks import select_bones_in_pose_mode  # noqa: E402
 
@@ -50,6 +52,8 @@ def load(path, rotate_mode):
     action = action_compat.action_of(rig)
     start, end = (int(round(f)) for f in action.frame_range)
     bpy.context.scene.frame_start, bpy.context.scene.frame_end = start, end
+    if rotate_mode == "QUATERNION":  # the import has sign flips (16 on Hips), which decimate cannot keep
+        fixes.fix_quaternion_flips(list(animio.targets_with_rotation_animation([rig])))
     return rig, (start, end)
 
 
