@@ -115,6 +115,14 @@ def build_parser():
     output(bake)
     common(bake)
 
+    cleanup = commands.add_parser("cleanup", help="fix sign flips, Euler filter, then simplify")
+    cleanup.add_argument("file", type=Path, metavar="FILE")
+    cleanup.add_argument("--tolerance", type=float, default=0.1, metavar="DEG",
+                         help="simplify: largest angle the played rotation may move (default 0.1)")
+    cleanup.add_argument("--keep-selected", action="store_true", help="simplify: keep the frames of selected keys")
+    output(cleanup)
+    common(cleanup)
+
     translate_cli.add_parser(commands)  # `translate --from unity --to blender 10 20 30`: no file, no bpy
     return parser
 
@@ -539,6 +547,45 @@ def _run_bake(args):
 
 
 _COMMANDS["bake"] = _run_bake
+
+
+def _run_cleanup(args):
+    from . import cleanup, simplify
+
+    if not args.tolerance > 0:
+        raise UsageError("--tolerance must be positive")
+    out = _output_path(args)
+    load(args.file, args.bvh_rotate_mode, args.quiet)
+    targets = select_targets(args.objects, args.bones)
+    identities = {target.label: target_identity(target) for target in targets}
+    options = simplify.SimplifyOptions(tolerance_deg=args.tolerance, keep_selected=args.keep_selected)
+    result = cleanup.clean_up(targets, options, progress=_progress(args))
+    steps, entries = {}, []
+    for name, report in result.steps:
+        print(f"{args.file}: {name}: {report.summary()}")
+        step_entries = _fidelity_entries(report.results, identities)
+        for entry, item in zip(step_entries, report.results):
+            entry["step"] = name
+            if name == "simplify":
+                entry.update({"rotation_mode": item.mode, "keys": item.keys_after, "keys_before": item.keys_before})
+            else:
+                entry.update({"problems_fixed": item.problems_fixed, "keys_changed": item.keys_changed})
+        steps[name] = {"summary": report.summary(), "targets": step_entries}
+        entries.extend(step_entries)
+    for warning in result.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    simplified = [e for e in steps["simplify"]["targets"] if e["status"] == "simplified"]
+    _print_table([(e["object"] + (f" / {e['bone']}" if e["bone"] else ""), e["rotation_mode"], e["keys_before"],
+                   e["keys"], f"{e['worst_deviation_deg']:.3g}") for e in simplified],
+                 ("target", "mode", "keys before", "keys", "worst deg"))
+    report, status = _edited_file_report(args, out, entries, bool(result.changed),
+                                         problems_fixed=sum(e.get("problems_fixed", 0) for e in entries),
+                                         simplified=len(simplified))
+    report["files"][0]["steps"] = steps
+    return report, status
+
+
+_COMMANDS["cleanup"] = _run_cleanup
 _COMMANDS["translate"] = translate_cli.run
 
 

@@ -303,12 +303,12 @@ class KeyFit:
                 fixed[job.key_index + b * count] = True
                 tolerance[b * count:(b + 1) * count] = np.inf
         keys = self._refine(keys, tolerance)
-        for _ in range(_MAX_DROP_ROUNDS):
+        for _ in range(_MAX_DROP_ROUNDS):  # until a round takes out less than one key in a hundred
             dropped = 0
             for parity in (1, 0):
                 keys, count_dropped = self._drop_keys(keys, fixed, tolerance, parity)
                 dropped += count_dropped
-            if not dropped:
+            if dropped * 100 < len(keys):
                 break
         keys = self._refine(keys, tolerance)
         for b, job in enumerate(self.jobs):

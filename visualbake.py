@@ -7,7 +7,9 @@ The library function behind the ``rotation_doctor.bake_visual`` operator and the
    ``convert_space`` (world to local). A bone's local rotation is worked out in numpy from its
    armature-space pose matrix, its parent's and the rest matrices
    (``pose = parent_pose @ (parent_rest^-1 @ rest) @ basis``, so ``basis = (parent_rest^-1 @ rest)^-1
-   @ parent_pose^-1 @ pose``, rotation part with the scale divided out).
+   @ parent_pose^-1 @ pose``; on the rotation parts, with each matrix's scale divided out, the inverses
+   are transposes). Bones that do not inherit their parent's rotation, or whose parents scale unevenly,
+   are not worked out that way: bake those through Blender's own bake.
 2. The rotations become one continuous track in the target's own rotation mode
    (``rotmath.continuous_track``: no sign flips, no wraps; a turn keeps counting, so extra turns stay).
 3. Keys: by default as few as keep the baked curves within the tolerance of the visual rotation at
@@ -186,21 +188,20 @@ def _sample_visual_rotations(targets, frames, scene):
         rotations[:, column] = object_matrices[:, j]
     for name, (owner, wanted) in armatures.items():
         bones = owner.pose.bones
-        # foreach_get gives each matrix column by column.
+        # foreach_get gives each matrix column by column; the rotation part has the scale divided out.
         pose = buffers[name].reshape(len(frames), len(bones), 4, 4).transpose(0, 1, 3, 2)[..., :3, :3].astype(np.float64)
+        pose /= np.linalg.norm(pose, axis=-2, keepdims=True)
+        rest = np.array([np.array(bone.bone.matrix_local)[:3, :3] for bone in bones])  # rigid
         index = {bone.name: i for i, bone in enumerate(bones)}
-        rest = np.array([np.array(bone.bone.matrix_local)[:3, :3] for bone in bones])
-        for column, bone_name in wanted:
-            bone = bones[bone_name]
-            b = index[bone_name]
-            if bone.parent is None:
-                rotations[:, column] = np.linalg.solve(rest[b], pose[:, b])
-            else:
-                p = index[bone.parent.name]
-                offset = np.linalg.solve(rest[p], rest[b])  # parent_rest^-1 @ rest
-                rotations[:, column] = np.linalg.solve(pose[:, p] @ offset, pose[:, b])
-    # The rotation part: each column is the rotated axis times that axis's scale.
-    rotations = rotations / np.linalg.norm(rotations, axis=-2, keepdims=True)
+        parent = np.array([index[bone.parent.name] if bone.parent is not None else -1 for bone in bones])
+        columns = [column for column, _ in wanted]
+        chosen = np.array([index[bone_name] for _, bone_name in wanted])
+        has_parent = parent[chosen] >= 0
+        # basis = rest^T @ parent_rest @ parent_pose^T @ pose (rotations: inverses are transposes)
+        parent_rest = np.where(has_parent[:, None, None], rest[parent[chosen]], np.eye(3))
+        parent_pose = np.where(has_parent[None, :, None, None], pose[:, parent[chosen]], np.eye(3))
+        offset = np.swapaxes(rest[chosen], -1, -2) @ parent_rest  # (T, 3, 3)
+        rotations[:, columns] = offset[None] @ np.swapaxes(parent_pose, -1, -2) @ pose[:, chosen]
     return rotmath.matrix_to_quaternion(rotations)
 
 

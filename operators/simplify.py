@@ -1,9 +1,10 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The operator that keeps as few rotation keys as hold the motion within a tolerance in degrees."""
+"""The operators that keep as few rotation keys as hold the motion within a tolerance in degrees: Simplify,
+and Clean Up (fix sign flips, Euler filter, then simplify)."""
 
 import bpy
 
-from .. import simplify
+from .. import cleanup, simplify
 from .scope import SCOPE_ITEMS, finish, poll_editable_mode, targets_in_scope
 
 
@@ -48,5 +49,39 @@ class ROTATION_DOCTOR_OT_simplify(bpy.types.Operator):
         return finish(self, context, "simplify", report, report.simplified)
 
 
-classes = (ROTATION_DOCTOR_OT_simplify,)
+class ROTATION_DOCTOR_OT_clean_up(bpy.types.Operator):
+    """Fix quaternion sign flips, remove Euler discontinuities (in each rotation's own order), then
+    simplify within the tolerance: one click for motion capture"""
+
+    bl_idname = "rotation_doctor.clean_up"
+    bl_label = "Clean Up Rotations"
+    bl_options = {"REGISTER", "UNDO"}
+
+    scope: bpy.props.EnumProperty(
+        name="Scope", items=SCOPE_ITEMS, default="SELECTED", description="Which objects and bones to clean up")
+    tolerance: bpy.props.FloatProperty(
+        name="Tolerance", default=simplify.DEFAULT_TOLERANCE_DEG, min=0.001, soft_max=5.0, precision=3,
+        description="Simplify: the largest angle, in degrees, the played rotation may differ at any time")
+    keep_selected: bpy.props.BoolProperty(
+        name="Keep Selected Keys", default=False, description="Simplify: keep the frames of selected keys")
+
+    @classmethod
+    def poll(cls, context):
+        return poll_editable_mode(cls, context)
+
+    def draw(self, context):
+        ROTATION_DOCTOR_OT_simplify.draw(self, context)
+
+    def execute(self, context):
+        targets = targets_in_scope(context, self.scope)
+        if not targets:
+            where = "selected bones" if context.mode == "POSE" else "selected objects"
+            self.report({"ERROR"}, f"No {where} to clean up: select some, or set Scope to All")
+            return {"CANCELLED"}
+        options = simplify.SimplifyOptions(tolerance_deg=self.tolerance, keep_selected=self.keep_selected)
+        report = cleanup.clean_up(targets, options)
+        return finish(self, context, "clean_up", report, report.changed)
+
+
+classes = (ROTATION_DOCTOR_OT_simplify, ROTATION_DOCTOR_OT_clean_up)
 register, unregister = bpy.utils.register_classes_factory(classes)

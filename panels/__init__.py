@@ -8,8 +8,9 @@ reverse. ``common.panels_for_every_space`` makes each panel once per editor.
 """
 
 from . import diagnose, inspect, operations, timeline
+from . import cleanup
 
-_MODULES = (inspect, diagnose, operations, timeline)
+_MODULES = (inspect, diagnose, operations, cleanup, timeline)
 
 
 def register():

@@ -148,3 +148,22 @@ def test_driven_rotation_and_nla_are_refused_and_nothing_is_written():
     assert len(animio.rotation_keyed_frames(animio.RotationTarget(stacked))) == 2
     with pytest.raises(ValueError, match="step"):
         visualbake.bake_visual([], visualbake.BakeOptions(step=0))
+
+
+def test_bake_on_the_command_line_bakes_what_constraints_move_and_clears_them(tmp_path):
+    import json
+
+    from rotation_doctor import batch
+
+    rig = ik_rig(np.random.default_rng(3))
+    path, out, report_path = tmp_path / "ik.blend", tmp_path / "baked.blend", tmp_path / "baked.json"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    assert batch.main(["bake", str(path), "--step", "2", "--clear-constraints", "-o", str(out),
+                       "--json", str(report_path), "--quiet"]) == 0
+    report = json.loads(report_path.read_text())
+    entries = report["files"][0]["targets"]
+    assert [e["bone"] for e in entries] == ["Upper", "Lower", "Hand"]  # the IK chain
+    assert all(e["status"] == "baked" and e["keys"] == 31 for e in entries)
+    assert [e["constraints_removed"] for e in entries] == [0, 0, 1]
+    bpy.ops.wm.open_mainfile(filepath=str(out))
+    assert len(bpy.data.objects["Rig"].pose.bones["Hand"].constraints) == 0

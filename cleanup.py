@@ -1,0 +1,77 @@
+"""Clean Up: the one-click treatment of dense rotation animation (motion capture, baked rigs).
+
+Three steps, each the library function its own operator calls, on the same targets: fix quaternion sign
+flips (``fixes.fix_quaternion_flips``), the order-aware Euler filter (``fixes.euler_filter``), then
+``simplify.simplify_targets`` within the tolerance. Each step checks its targets before it writes (a
+target one step refuses, such as an Euler rotation for the sign-flip fix, is that step's skip only), and
+the report keeps each step's own report.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, Optional
+
+from . import fixes, simplify
+
+
+@dataclass
+class CleanupReport:
+    """The reports of the three steps, in order: (name, report)."""
+
+    steps: list = field(default_factory=list)
+
+    @property
+    def warnings(self) -> list:
+        return [warning for _, report in self.steps for warning in report.warnings]
+
+    @property
+    def changed(self) -> list:
+        """The results of every step that changed a target."""
+        return [result for _, report in self.steps
+                for result in getattr(report, "fixed", None) or getattr(report, "simplified", [])]
+
+    def step(self, name):
+        return next(report for step_name, report in self.steps if step_name == name)
+
+    def summary(self) -> str:
+        """One line: what each step did."""
+        flips, euler, reduced = (self.step(name) for name in ("flips", "euler", "simplify"))
+        parts = []
+        parts.append(f"{sum(r.problems_fixed for r in flips.fixed)} sign flips fixed" if flips.fixed
+                     else "no sign flips")
+        parts.append(f"{sum(r.problems_fixed for r in euler.fixed)} Euler discontinuities fixed" if euler.fixed
+                     else "no Euler discontinuities")
+        parts.append(reduced.summary())
+        return "Clean Up: " + "; ".join(parts)
+
+
+def clean_up(targets: Iterable, options: simplify.SimplifyOptions = simplify.SimplifyOptions(),
+             progress: Optional[Callable[[int, int], None]] = None) -> CleanupReport:
+    """Fix sign flips, filter Euler discontinuities, then simplify; see the module docstring.
+
+    Parameters
+    ----------
+    targets : iterable of animio.RotationTarget
+    options : SimplifyOptions
+        The simplify step's tolerance and whether selected keys stay.
+    progress : callable(done, total), optional
+        Called with the step's own progress, scaled into three thirds.
+
+    Returns
+    -------
+    CleanupReport
+    """
+    options.validate()
+    targets = list(targets)
+
+    def part(index):
+        if progress is None:
+            return None
+        return lambda done, total: progress(index * max(total, 1) + done, 3 * max(total, 1))
+
+    report = CleanupReport()
+    report.steps.append(("flips", fixes.fix_quaternion_flips(targets, progress=part(0))))
+    report.steps.append(("euler", fixes.euler_filter(targets, progress=part(1))))
+    report.steps.append(("simplify", simplify.simplify_targets(targets, options, progress=part(2))))
+    return report

@@ -1,0 +1,130 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The "Clean Up" panel: Simplify, Bake Visual and Clean Up (fix flips, Euler filter, simplify), their main
+options (kept on the scene, in a settings group of this panel's own) and the report of each one's last run.
+"""
+
+import bpy
+
+from .. import simplify
+from ..operators.scope import LAST_REPORTS, SCOPE_ITEMS
+from .common import mode_note, operator_button, panels_for_every_space, plural, report_lines
+
+SIMPLIFY = "rotation_doctor.simplify"
+BAKE_VISUAL = "rotation_doctor.bake_visual"
+CLEAN_UP = "rotation_doctor.clean_up"
+
+
+class ROTATION_DOCTOR_PG_cleanup(bpy.types.PropertyGroup):
+    """The Clean Up panel's settings, on the scene."""
+
+    tolerance: bpy.props.FloatProperty(
+        name="Tolerance", default=simplify.DEFAULT_TOLERANCE_DEG, min=0.001, soft_max=5.0, precision=3,
+        description="Simplify, Clean Up and the adaptive bake: the largest angle, in degrees, the rotation may "
+                    "differ from the original (or from what constraints show) at any time")
+    keep_selected: bpy.props.BoolProperty(
+        name="Keep Selected Keys", default=False,
+        description="Simplify and Clean Up keep every frame where a rotation channel has a selected key")
+    scope: bpy.props.EnumProperty(name="Scope", items=SCOPE_ITEMS, default="SELECTED",
+                                  description="Which objects and bones the buttons work on")
+    bake_step: bpy.props.IntProperty(
+        name="Bake Step", default=0, min=0, soft_max=10,
+        description="Bake Visual: a key every this many frames; 0 keys only where the tolerance needs one")
+    bake_clear_constraints: bpy.props.BoolProperty(
+        name="Clear Constraints", default=False,
+        description="Bake Visual: remove the constraints of the baked objects and bones afterwards")
+
+
+def simplify_lines(report):
+    """The last Simplify (or Clean Up's simplify step) in a few lines: keys before and after, the worst."""
+    if report is None:
+        return []
+    done = report.simplified
+    if not done:
+        return [(report.summary()[:80], "INFO")]
+    before, after = sum(r.keys_before for r in done), sum(r.keys_after for r in done)
+    worst = report.worst
+    lines = [(f"Simplified {plural(len(done), 'target')}: {before} to {after} keys", "CHECKMARK"),
+             (f"Worst {worst.worst_deviation_deg:.3g}° (tolerance {report.options.tolerance_deg:g}°)", "BLANK1")]
+    if worst.worst_frame is not None:
+        lines.append((f"at frame {worst.worst_frame:g} on {worst.label}", "BLANK1"))
+    if report.skipped:
+        lines.append((f"Skipped {len(report.skipped)}: {report.skipped[0].reason}"[:80], "ERROR"))
+    return lines
+
+
+def bake_lines(report):
+    if report is None:
+        return []
+    baked = report.baked
+    if not baked:
+        return [(report.summary()[:80], "INFO")]
+    worst = max(baked, key=lambda r: r.worst_deviation_deg)
+    lines = [(f"Baked {plural(len(baked), 'target')}: {sum(r.keys_after for r in baked)} keys", "CHECKMARK"),
+             (f"Worst {worst.worst_deviation_deg:.3g}° from what was shown", "BLANK1")]
+    removed = sum(r.constraints_removed for r in baked)
+    if removed:
+        lines.append((f"Removed {plural(removed, 'constraint')}", "BLANK1"))
+    if report.skipped:
+        lines.append((f"Skipped {len(report.skipped)}: {report.skipped[0].reason}"[:80], "ERROR"))
+    return lines
+
+
+def cleanup_lines(report):
+    if report is None:
+        return []
+    flips, euler = report.step("flips"), report.step("euler")
+    return ([(f"Sign flips fixed: {sum(r.problems_fixed for r in flips.fixed)}", "BLANK1"),
+             (f"Euler discontinuities fixed: {sum(r.problems_fixed for r in euler.fixed)}", "BLANK1")]
+            + simplify_lines(report.step("simplify")))
+
+
+class CleanupPanel:
+    """Fewer keys within a tolerance in degrees, bake what constraints show, or both fixes and simplify in one"""
+
+    panel_name = "cleanup"
+    bl_label = "Clean Up"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        settings = getattr(getattr(context, "scene", None), "rotation_doctor_cleanup", None)
+        if settings is None:
+            return
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        layout.prop(settings, "tolerance", text="Tolerance (°)")
+        layout.prop(settings, "keep_selected")
+        layout.row().prop(settings, "scope", expand=True)
+        mode_note(layout, context)
+        row = layout.row()
+        row.scale_y = 1.2
+        operator_button(row, CLEAN_UP, "Clean Up", "BRUSH_DATA", tolerance=settings.tolerance,
+                        keep_selected=settings.keep_selected, scope=settings.scope)
+        report_lines(layout, cleanup_lines(LAST_REPORTS.get("clean_up")))
+        operator_button(layout, SIMPLIFY, "Simplify", "IPO_BEZIER", tolerance=settings.tolerance,
+                        keep_selected=settings.keep_selected, scope=settings.scope)
+        report_lines(layout, simplify_lines(LAST_REPORTS.get("simplify")))
+        layout.separator()
+        layout.prop(settings, "bake_step")
+        layout.prop(settings, "bake_clear_constraints")
+        operator_button(layout, BAKE_VISUAL, "Bake Visual", "CONSTRAINT", tolerance=settings.tolerance,
+                        step=settings.bake_step, clear_constraints=settings.bake_clear_constraints,
+                        scope=settings.scope)
+        report_lines(layout, bake_lines(LAST_REPORTS.get("bake_visual")))
+
+
+_PANELS = panels_for_every_space(CleanupPanel)
+globals().update(_PANELS)
+classes = (ROTATION_DOCTOR_PG_cleanup,) + tuple(_PANELS.values())
+
+_register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)
+
+
+def register():
+    _register_classes()
+    bpy.types.Scene.rotation_doctor_cleanup = bpy.props.PointerProperty(type=ROTATION_DOCTOR_PG_cleanup)
+
+
+def unregister():
+    del bpy.types.Scene.rotation_doctor_cleanup
+    _unregister_classes()

@@ -1,0 +1,105 @@
+"""Clean Up: sign flips fixed, Euler discontinuities filtered, then simplified, one report per step; from
+the sidebar's Clean Up panel and from `cleanup FILE`."""
+
+import json
+
+import bpy
+import numpy as np
+import pytest
+
+import rigs
+from rotation_doctor import animio, batch, cleanup, rotmath, simplify
+from rotation_doctor.operators.scope import LAST_REPORTS
+from rotation_doctor.panels import cleanup as cleanup_panel
+from test_panels import buttons, draw, panel, registered, texts  # noqa: F401  (registered: a fixture)
+from test_simplify import FRAMES, dense_motion
+
+
+@pytest.fixture(autouse=True)
+def _scene(empty_scene):
+    empty_scene.frame_start, empty_scene.frame_end = 1, 120
+    yield empty_scene
+
+
+def troubled_mocap():
+    """Spine (quaternion, keyed every frame) with its keys negated from frame 40 on (a sign flip), Head
+    (XYZ, every frame) with Z a whole turn higher from frame 70 on (a wrap)."""
+    rng = np.random.default_rng(7)
+    rig = rigs.new_armature(["Spine", "Head"])
+    spine = dense_motion("QUATERNION", rng)
+    spine[39:] *= -1.0
+    head = dense_motion("XYZ", rng)
+    head[69:, 2] += 2.0 * np.pi
+    rigs.key_rotation(rig.pose.bones["Spine"], "QUATERNION", FRAMES, spine)
+    rigs.key_rotation(rig.pose.bones["Head"], "XYZ", FRAMES, head)
+    return rig, [animio.RotationTarget(rig, "Spine"), animio.RotationTarget(rig, "Head")]
+
+
+def test_clean_up_fixes_the_flip_and_the_wrap_then_simplifies_keeping_every_key_pose_close():
+    rig, targets = troubled_mocap()
+    bones = [rig.pose.bones["Spine"], rig.pose.bones["Head"]]
+    poses_at_keys = rigs.evaluated_rotations(bones, FRAMES)
+
+    report = cleanup.clean_up(targets)
+
+    flips, euler, reduced = (report.step(name) for name in ("flips", "euler", "simplify"))
+    assert [r.label for r in flips.fixed] == ["Rig / Spine"] and flips.fixed[0].problems_fixed == 1
+    assert [r.label for r in euler.fixed] == ["Rig / Head"] and euler.fixed[0].wraps_fixed == 1
+    assert [r.status for r in reduced.results] == ["SIMPLIFIED", "SIMPLIFIED"]
+    assert all(len(animio.rotation_keyed_frames(t)) < len(FRAMES) / 2 for t in targets)
+    # the key poses are what they were, within the tolerance (the fixes keep them, simplify stays within)
+    moved = rotmath.angle_between(poses_at_keys, rigs.evaluated_rotations(bones, FRAMES)).max()
+    assert moved <= simplify.DEFAULT_TOLERANCE_DEG + 2e-3
+    q = animio.evaluate_rotation(targets[0], FRAMES, normalize=False)
+    assert (np.einsum("ij,ij->i", q[:-1], q[1:]) > 0).all()  # no flip left between frames
+    line = report.summary()
+    assert line.startswith("Clean Up: 1 sign flips fixed; 1 Euler discontinuities fixed; Simplified 2 targets")
+
+
+def test_the_clean_up_panel_runs_its_three_buttons_with_its_settings_and_shows_each_report(registered):
+    rig, targets = troubled_mocap()
+    goal = rigs.new_empty("Goal")
+    rigs.key_rotation(goal, "XYZ", [1, 120], [(0, 0, 0), (0, 0, 2.0)])
+    copy = rig.pose.bones["Head"].constraints.new("COPY_ROTATION")
+    copy.target = goal
+    settings = registered.rotation_doctor_cleanup
+    settings.tolerance, settings.scope, settings.bake_clear_constraints = 0.2, "ALL", True
+    view3d = panel(cleanup_panel, "cleanup")
+    record = draw(view3d)
+    assert [item.name for item in record if item.call == "prop"] == [
+        "tolerance", "keep_selected", "scope", "bake_step", "bake_clear_constraints"]
+    pressed = buttons(record)
+    assert set(pressed) == {"rotation_doctor.clean_up", "rotation_doctor.simplify", "rotation_doctor.bake_visual"}
+    assert pressed["rotation_doctor.clean_up"].properties == {"tolerance": pytest.approx(0.2), "keep_selected": False,
+                                                              "scope": "ALL"}
+
+    assert pressed["rotation_doctor.clean_up"].run() == {"FINISHED"}
+    labels = texts(draw(view3d))
+    assert labels[:2] == ["Sign flips fixed: 1", "Euler discontinuities fixed: 1"]
+    assert labels[2].startswith("Simplified 2 targets: 240 to ")
+
+    assert pressed["rotation_doctor.bake_visual"].run() == {"FINISHED"}
+    report = LAST_REPORTS["bake_visual"]
+    assert [r.label for r in report.baked] == ["Rig / Head"]  # All: what constraints move
+    assert len(rig.pose.bones["Head"].constraints) == 0
+    assert "Removed 1 constraint" in texts(draw(view3d))
+    assert pressed["rotation_doctor.simplify"].run() in ({"FINISHED"}, {"CANCELLED"})
+    assert any(label.startswith(("Simplified", "No key could go")) for label in texts(draw(view3d)))
+
+
+def test_cleanup_on_the_command_line_writes_each_steps_report(tmp_path):
+    troubled_mocap()
+    path, out, report_path = tmp_path / "mocap.blend", tmp_path / "clean.blend", tmp_path / "clean.json"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    assert batch.main(["cleanup", str(path), "-o", str(out), "--json", str(report_path), "--quiet"]) == 0
+    report = json.loads(report_path.read_text())
+    steps = report["files"][0]["steps"]
+    assert list(steps) == ["flips", "euler", "simplify"]
+    assert [e["status"] for e in steps["flips"]["targets"]] == ["fixed", "skipped"]
+    assert [e["status"] for e in steps["simplify"]["targets"]] == ["simplified", "simplified"]
+    assert report["summary"]["problems_fixed"] == 2 and report["summary"]["simplified"] == 2
+    assert report["summary"]["worst_deviation_deg"] < 180.0
+    bpy.ops.wm.open_mainfile(filepath=str(out))
+    rig = bpy.data.objects["Rig"]
+    assert all(len(animio.rotation_keyed_frames(t)) < len(FRAMES) / 2
+               for t in animio.targets_with_rotation_animation([rig]))
