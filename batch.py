@@ -488,61 +488,81 @@ def _run_rebake(args):
     return _edited_file_report(args, out, entries, bool(result.rebaked), rebaked=len(result.rebaked))
 
 
-def _run_simplify(args):
-    from . import simplify
+_COMMANDS = {"analyze": _run_analyze, "convert": _run_convert, "fix": _run_fix, "rebake": _run_rebake}
+
+
+def _opened_for_edit(args, constrained=False):
+    """Check the tolerance, load the file; (output path, targets, their report identities).
+    `constrained`: the targets are what constraints move (``visualbake.constrained_targets``)."""
+    import bpy
+
+    from . import visualbake
 
     if not args.tolerance > 0:
         raise UsageError("--tolerance must be positive")
     out = _output_path(args)
     load(args.file, args.bvh_rotate_mode, args.quiet)
-    targets = select_targets(args.objects, args.bones)
-    identities = {target.label: target_identity(target) for target in targets}
-    options = simplify.SimplifyOptions(tolerance_deg=args.tolerance, keep_selected=args.keep_selected)
-    result = simplify.simplify_targets(targets, options, progress=_progress(args))
-    print(f"{args.file}: {result.summary()}")
+    targets = ([t for t in visualbake.constrained_targets(bpy.data.objects) if _matches(t, args)] if constrained
+               else select_targets(args.objects, args.bones))
+    return out, targets, {target.label: target_identity(target) for target in targets}
+
+
+def _said(args, result, step=None):
+    """Print a library report's summary line (of one `step`) and its warnings."""
+    print(f"{args.file}: {step + ': ' if step else ''}{result.summary()}")
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
-    entries = _fidelity_entries(result.results, identities)
-    for entry, item in zip(entries, result.results):
-        entry.update({"rotation_mode": item.mode, "keys": item.keys_after, "keys_before": item.keys_before})
-    _print_table([(e["object"] + (f" / {e['bone']}" if e["bone"] else ""), e["rotation_mode"], e["status"],
-                   e["keys_before"], e["keys"], f"{e['worst_deviation_deg']:.3g}", e["reason"]) for e in entries],
-                 ("target", "mode", "status", "keys before", "keys", "worst deg", "note"))
+
+
+def _keys_entries(results, identities):
+    entries = _fidelity_entries(results, identities)
+    for entry, item in zip(entries, results):
+        entry.update({"rotation_mode": item.mode, "keys": item.keys_after})
+        if hasattr(item, "keys_before"):
+            entry["keys_before"] = item.keys_before
+    return entries
+
+
+def _keys_table(entries, before=True):
+    rows = [(e["object"] + (f" / {e['bone']}" if e["bone"] else ""), e["rotation_mode"], e["status"])
+            + ((e["keys_before"],) if before else ()) + (e["keys"], f"{e['worst_deviation_deg']:.3g}", e["reason"])
+            for e in entries]
+    _print_table(rows, ("target", "mode", "status") + (("keys before",) if before else ())
+                 + ("keys", "worst deg", "note"))
+
+
+def _run_simplify(args):
+    from . import simplify
+
+    out, targets, identities = _opened_for_edit(args)
+    result = simplify.simplify_targets(targets, simplify.SimplifyOptions(args.tolerance, args.keep_selected),
+                                       progress=_progress(args))
+    _said(args, result)
+    entries = _keys_entries(result.results, identities)
+    _keys_table(entries)
     return _edited_file_report(args, out, entries, bool(result.simplified), simplified=len(result.simplified))
 
 
-_COMMANDS = {"analyze": _run_analyze, "convert": _run_convert, "fix": _run_fix, "rebake": _run_rebake}
 _COMMANDS["simplify"] = _run_simplify
 
 
 def _run_bake(args):
-    import bpy
-
     from . import visualbake
 
-    if not (args.tolerance > 0 and (args.step is None or args.step >= 1)):
-        raise UsageError("--tolerance must be positive and --step at least 1")
-    out = _output_path(args)
-    load(args.file, args.bvh_rotate_mode, args.quiet)
-    targets = [target for target in visualbake.constrained_targets(bpy.data.objects) if _matches(target, args)]
-    identities = {target.label: target_identity(target) for target in targets}
+    if args.step is not None and args.step < 1:
+        raise UsageError("--step must be at least 1")
+    out, targets, identities = _opened_for_edit(args, constrained=True)
     try:
-        options = visualbake.BakeOptions(tolerance_deg=args.tolerance, step=args.step,
-                                         frame_range=tuple(args.frames) if args.frames else None,
-                                         clear_constraints=args.clear_constraints)
+        options = visualbake.BakeOptions(args.tolerance, args.step, tuple(args.frames) if args.frames else None,
+                                         args.clear_constraints)
         result = visualbake.bake_visual(targets, options, progress=_progress(args))
     except ValueError as error:
         raise UsageError(str(error)) from None
-    print(f"{args.file}: {result.summary()}")
-    for warning in result.warnings:
-        print(f"warning: {warning}", file=sys.stderr)
-    entries = _fidelity_entries(result.results, identities)
+    _said(args, result)
+    entries = _keys_entries(result.results, identities)
     for entry, item in zip(entries, result.results):
-        entry.update({"rotation_mode": item.mode, "keys": item.keys_after, "frames": item.frames_sampled,
-                      "constraints_removed": item.constraints_removed})
-    _print_table([(e["object"] + (f" / {e['bone']}" if e["bone"] else ""), e["rotation_mode"], e["status"],
-                   e["keys"], f"{e['worst_deviation_deg']:.3g}", e["reason"]) for e in entries],
-                 ("target", "mode", "status", "keys", "worst deg", "note"))
+        entry.update({"frames": item.frames_sampled, "constraints_removed": item.constraints_removed})
+    _keys_table(entries, before=False)
     return _edited_file_report(args, out, entries, bool(result.baked), baked=len(result.baked))
 
 
@@ -552,35 +572,26 @@ _COMMANDS["bake"] = _run_bake
 def _run_cleanup(args):
     from . import cleanup, simplify
 
-    if not args.tolerance > 0:
-        raise UsageError("--tolerance must be positive")
-    out = _output_path(args)
-    load(args.file, args.bvh_rotate_mode, args.quiet)
-    targets = select_targets(args.objects, args.bones)
-    identities = {target.label: target_identity(target) for target in targets}
-    options = simplify.SimplifyOptions(tolerance_deg=args.tolerance, keep_selected=args.keep_selected)
-    result = cleanup.clean_up(targets, options, progress=_progress(args))
+    out, targets, identities = _opened_for_edit(args)
+    result = cleanup.clean_up(targets, simplify.SimplifyOptions(args.tolerance, args.keep_selected),
+                              progress=_progress(args))
     steps, entries = {}, []
     for name, report in result.steps:
-        print(f"{args.file}: {name}: {report.summary()}")
-        step_entries = _fidelity_entries(report.results, identities)
-        for entry, item in zip(step_entries, report.results):
-            entry["step"] = name
-            if name == "simplify":
-                entry.update({"rotation_mode": item.mode, "keys": item.keys_after, "keys_before": item.keys_before})
-            else:
+        _said(args, report, name)
+        if name == "simplify":
+            step_entries = _keys_entries(report.results, identities)
+        else:
+            step_entries = _fidelity_entries(report.results, identities)
+            for entry, item in zip(step_entries, report.results):
                 entry.update({"problems_fixed": item.problems_fixed, "keys_changed": item.keys_changed})
+        for entry in step_entries:
+            entry["step"] = name
         steps[name] = {"summary": report.summary(), "targets": step_entries}
         entries.extend(step_entries)
-    for warning in result.warnings:
-        print(f"warning: {warning}", file=sys.stderr)
-    simplified = [e for e in steps["simplify"]["targets"] if e["status"] == "simplified"]
-    _print_table([(e["object"] + (f" / {e['bone']}" if e["bone"] else ""), e["rotation_mode"], e["keys_before"],
-                   e["keys"], f"{e['worst_deviation_deg']:.3g}") for e in simplified],
-                 ("target", "mode", "keys before", "keys", "worst deg"))
+    _keys_table([e for e in steps["simplify"]["targets"] if e["status"] == "simplified"])
     report, status = _edited_file_report(args, out, entries, bool(result.changed),
                                          problems_fixed=sum(e.get("problems_fixed", 0) for e in entries),
-                                         simplified=len(simplified))
+                                         simplified=len(result.step("simplify").simplified))
     report["files"][0]["steps"] = steps
     return report, status
 

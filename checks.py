@@ -122,6 +122,16 @@ def shared_curves_key(target):
     return (None if container is None else container.as_pointer(), target.path_prefix)
 
 
+class ResultsByStatus:
+    """For a report dataclass with ``results`` whose items have a ``status``: its results by status."""
+
+    def of_status(self, status) -> list:
+        return [result for result in self.results if result.status == status]
+
+    skipped = property(lambda self: self.of_status("SKIPPED"), doc="The results of the targets left alone.")
+    unchanged = property(lambda self: self.of_status("UNCHANGED"), doc="The results with nothing to do.")
+
+
 def plural(count, singular, plural_form=None):
     """'1 key', '3 keys', '2 Euler discontinuities'."""
     return f"{count} {singular if count == 1 else (plural_form or singular + 's')}"

@@ -107,32 +107,20 @@ class SimplifyResult:
 
 
 @dataclass
-class SimplifyReport:
-    """The outcome of one simplify run."""
+class SimplifyReport(checks.ResultsByStatus):
+    """The outcome of one simplify run: the options, a result per target (``simplified``, ``unchanged``,
+    ``skipped`` by status) and warnings (sharers changed with a target, refusals because of drivers)."""
 
     options: SimplifyOptions
     results: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
 
-    def _with(self, status) -> list:
-        return [r for r in self.results if r.status == status]
-
-    @property
-    def simplified(self) -> list:
-        return self._with("SIMPLIFIED")
-
-    @property
-    def unchanged(self) -> list:
-        return self._with("UNCHANGED")
-
-    @property
-    def skipped(self) -> list:
-        return self._with("SKIPPED")
+    simplified = property(lambda self: self.of_status("SIMPLIFIED"))
 
     @property
     def worst(self) -> Optional[SimplifyResult]:
-        done = self.simplified
-        return max(done, key=lambda r: r.worst_deviation_deg) if done else None
+        """The simplified target whose played motion moved the most, or None."""
+        return max(self.simplified, key=lambda r: r.worst_deviation_deg, default=None)
 
     def summary(self) -> str:
         """One line for the status bar."""
@@ -433,23 +421,15 @@ def _problem(target) -> Optional[str]:
 
 def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptions(),
                      progress: Optional[Callable[[int, int], None]] = None) -> SimplifyReport:
-    """Reduce each target's rotation keys to as few as keep the played motion within the tolerance.
+    """Reduce each target's rotation keys (animio.RotationTarget's) to as few as keep the played motion
+    within ``options.tolerance_deg``; `progress(done, total)` hears how far it got. Returns a
+    SimplifyReport.
 
     Every target is checked before the first write (``checks.screen``: bad keys, linked, driven or
     modified curves, sharing and NLA mixing); targets that play the same curves change together. The
     mode, the first and last keys and (with ``keep_selected``) the selected keys' frames and poses are
     kept. The report's worst is measured on what the scene plays (``played.PlayedMotion``), never above
     the tolerance: a target that would exceed it is planned again, or left as it was.
-
-    Parameters
-    ----------
-    targets : iterable of animio.RotationTarget
-    options : SimplifyOptions
-    progress : callable(done, total), optional
-
-    Returns
-    -------
-    SimplifyReport
     """
     options.validate()
     report = SimplifyReport(options)

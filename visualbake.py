@@ -38,7 +38,6 @@ from . import animio, checks, keyplan, rotmath, simplify
 DEFAULT_TOLERANCE_DEG = 0.1
 # Refinement starts from a key about every this many frames (then drops those not needed).
 _START_SPACING_FRAMES = 8
-_BEZIER = animio.INTERPOLATION_VALUES["BEZIER"]
 
 
 @dataclass(frozen=True)
@@ -69,9 +68,10 @@ class BakeOptions:
         if self.step is not None and (int(self.step) != self.step or self.step < 1):
             raise ValueError(f"the bake step must be a whole number of frames >= 1, got {self.step}")
         if self.frame_range is not None:
-            if not self.frame_range[0] < self.frame_range[1]:
-                raise ValueError(f"the frame range must start before it ends, got {tuple(self.frame_range)}")
-            keyplan.validate_frame_range(self.frame_range)
+            start, end = self.frame_range
+            if end <= start:
+                raise ValueError(f"the frames to bake must start before they end, got {start} to {end}")
+            keyplan.validate_frame_range(self.frame_range, "the frames to bake")
 
 
 @dataclass
@@ -103,21 +103,16 @@ class BakeResult:
 
 
 @dataclass
-class BakeReport:
-    """The outcome of one visual bake."""
+class BakeReport(checks.ResultsByStatus):
+    """The outcome of one visual bake: the options, the frames baked, a result per target (``baked``,
+    ``skipped``) and warnings (constraints left acting on baked bones)."""
 
     options: BakeOptions
     frame_range: tuple = ()
     results: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
 
-    @property
-    def baked(self) -> list:
-        return [r for r in self.results if r.status == "BAKED"]
-
-    @property
-    def skipped(self) -> list:
-        return [r for r in self.results if r.status == "SKIPPED"]
+    baked = property(lambda self: self.of_status("BAKED"))
 
     def summary(self) -> str:
         """One line for the status bar."""
@@ -223,19 +218,9 @@ class _Job:
 
 def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
                 progress: Optional[Callable[[int, int], None]] = None, scene=None) -> BakeReport:
-    """Bake the rotation each target shows into keys of its own rotation mode.
-
-    Parameters
-    ----------
-    targets : iterable of animio.RotationTarget
-    options : BakeOptions
-    progress : callable(done, total), optional
-    scene : bpy.types.Scene, optional
-
-    Returns
-    -------
-    BakeReport
-    """
+    """Bake the rotation each target (animio.RotationTarget) shows in `scene` (the context's by default)
+    into keys of its own rotation mode, as `options` say; `progress(done, total)` hears how far it got.
+    Returns a BakeReport (see the module docstring for what is refused)."""
     import bpy
 
     options.validate()
@@ -290,7 +275,7 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
         jobs = [_Job(chosen[column], len(frames), options) for column in columns]
         count = track.shape[-1]
         fit = simplify.KeyFit(jobs, mode, frames, track, left, right,
-                              [np.full(len(frames), _BEZIER, dtype=np.int32)] * len(jobs),
+                              [np.full(len(frames), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)] * len(jobs),
                               np.zeros((len(jobs), count)), [tuple(range(count))] * len(jobs))
         if options.step is None:
             fit.run(range(len(jobs)))

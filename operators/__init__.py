@@ -11,9 +11,9 @@ from . import convert, rebake
 from . import findings
 from . import analyze, fix
 from . import clipboard
-from . import simplify, bake_visual
+from . import simplify
 
-_MODULES = (convert, rebake, findings, analyze, fix, clipboard, simplify, bake_visual)
+_MODULES = (convert, rebake, findings, analyze, fix, clipboard, simplify)
 
 
 def register():

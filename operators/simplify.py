@@ -1,28 +1,33 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The operators that keep as few rotation keys as hold the motion within a tolerance in degrees: Simplify,
-and Clean Up (fix sign flips, Euler filter, then simplify)."""
+"""The operators of the Clean Up panel: Simplify (as few rotation keys as hold the motion within a
+tolerance in degrees), Clean Up (fix sign flips, Euler filter, then simplify) and Bake Visual (what
+constraints show, keyed in each target's own mode)."""
 
 import bpy
 
-from .. import cleanup, simplify
+from .. import cleanup, simplify, visualbake
+from .fix import _no_targets
 from .scope import SCOPE_ITEMS, finish, poll_editable_mode, targets_in_scope
 
 
-class ROTATION_DOCTOR_OT_simplify(bpy.types.Operator):
-    """Remove rotation keys that the motion does not need: the rotation Blender plays stays within the
-    tolerance (degrees) of the original at any time, in each target's own rotation mode; the first and
-    last keys (and, when asked, the selected ones) stay"""
+def _scope_property(verb):
+    return bpy.props.EnumProperty(name="Scope", items=SCOPE_ITEMS, default="SELECTED",
+                                  description=f"Which objects and bones to {verb}")
 
-    bl_idname = "rotation_doctor.simplify"
-    bl_label = "Simplify Rotation Keys"
-    bl_options = {"REGISTER", "UNDO"}
 
-    scope: bpy.props.EnumProperty(
-        name="Scope", items=SCOPE_ITEMS, default="SELECTED",
-        description="Which objects and bones to simplify")
-    tolerance: bpy.props.FloatProperty(
+def _tolerance_property(what):
+    return bpy.props.FloatProperty(
         name="Tolerance", default=simplify.DEFAULT_TOLERANCE_DEG, min=0.001, soft_max=5.0, precision=3,
-        description="The largest angle, in degrees, the played rotation may differ from the original at any time")
+        description=f"The largest angle, in degrees, {what}")
+
+
+class _KeyReducing:
+    """What Simplify and Clean Up share: the tolerance, kept keys and scope, drawn in the redo panel."""
+
+    bl_options = {"REGISTER", "UNDO"}
+    verb = "simplify"
+
+    tolerance: _tolerance_property("the played rotation may differ from the original at any time")
     keep_selected: bpy.props.BoolProperty(
         name="Keep Selected Keys", default=False,
         description="Keep every frame where a rotation channel has a selected key, with its pose (contacts)")
@@ -32,56 +37,107 @@ class ROTATION_DOCTOR_OT_simplify(bpy.types.Operator):
         return poll_editable_mode(cls, context)
 
     def draw(self, context):
-        layout = self.layout
-        layout.use_property_split = True
-        layout.prop(self, "tolerance")
-        layout.prop(self, "keep_selected")
-        layout.prop(self, "scope", expand=True)
+        self.layout.use_property_split = True
+        for name in ("tolerance", "keep_selected"):
+            self.layout.prop(self, name)
+        self.layout.prop(self, "scope", expand=True)
 
     def execute(self, context):
         targets = targets_in_scope(context, self.scope)
         if not targets:
-            where = "selected bones" if context.mode == "POSE" else "selected objects"
-            self.report({"ERROR"}, f"No {where} to simplify: select some, or set Scope to All")
-            return {"CANCELLED"}
-        options = simplify.SimplifyOptions(tolerance_deg=self.tolerance, keep_selected=self.keep_selected)
-        report = simplify.simplify_targets(targets, options)
-        return finish(self, context, "simplify", report, report.simplified)
+            return _no_targets(self, context, self.verb)
+        report = self.run(targets, simplify.SimplifyOptions(self.tolerance, self.keep_selected))
+        return finish(self, context, self.report_key, report, self.changed(report))
 
 
-class ROTATION_DOCTOR_OT_clean_up(bpy.types.Operator):
+class ROTATION_DOCTOR_OT_simplify(_KeyReducing, bpy.types.Operator):
+    """Remove rotation keys that the motion does not need: the rotation Blender plays stays within the
+    tolerance (degrees) of the original at any time, in each target's own rotation mode; the first and
+    last keys (and, when asked, the selected ones) stay"""
+
+    bl_idname = "rotation_doctor.simplify"
+    bl_label = "Simplify Rotation Keys"
+    report_key = "simplify"
+    scope: _scope_property("simplify")
+
+    run = staticmethod(simplify.simplify_targets)
+
+    @staticmethod
+    def changed(report):
+        return report.simplified
+
+
+class ROTATION_DOCTOR_OT_clean_up(_KeyReducing, bpy.types.Operator):
     """Fix quaternion sign flips, remove Euler discontinuities (in each rotation's own order), then
     simplify within the tolerance: one click for motion capture"""
 
     bl_idname = "rotation_doctor.clean_up"
     bl_label = "Clean Up Rotations"
+    report_key = "clean_up"
+    verb = "clean up"
+    scope: _scope_property("clean up")
+
+    run = staticmethod(cleanup.clean_up)
+
+    @staticmethod
+    def changed(report):
+        return report.changed
+
+
+class ROTATION_DOCTOR_OT_bake_visual(bpy.types.Operator):
+    """Key the rotation Blender shows (constraints, IK, drivers) in each target's own rotation mode,
+    continuous (no flips, no wraps), with as few keys as the tolerance allows or a key every Step frames"""
+
+    bl_idname = "rotation_doctor.bake_visual"
+    bl_label = "Bake Visual Rotation"
     bl_options = {"REGISTER", "UNDO"}
 
     scope: bpy.props.EnumProperty(
-        name="Scope", items=SCOPE_ITEMS, default="SELECTED", description="Which objects and bones to clean up")
-    tolerance: bpy.props.FloatProperty(
-        name="Tolerance", default=simplify.DEFAULT_TOLERANCE_DEG, min=0.001, soft_max=5.0, precision=3,
-        description="Simplify: the largest angle, in degrees, the played rotation may differ at any time")
-    keep_selected: bpy.props.BoolProperty(
-        name="Keep Selected Keys", default=False, description="Simplify: keep the frames of selected keys")
+        name="Scope", items=SCOPE_ITEMS, default="SELECTED",
+        description="Which objects and bones to bake (All: those with constraints, and the bones IK moves)")
+    step: bpy.props.IntProperty(
+        name="Step", default=0, min=0, soft_max=10,
+        description="A key every this many frames; 0 keys only where the tolerance needs one")
+    tolerance: _tolerance_property("the keys may differ from what is shown at a frame (with Step 0)")
+    use_frame_range: bpy.props.BoolProperty(
+        name="Custom Range", default=False, description="Bake Start to End instead of the scene's range")
+    frame_start: bpy.props.IntProperty(name="Start", default=1, description="First frame to bake")
+    frame_end: bpy.props.IntProperty(name="End", default=250, description="Last frame to bake")
+    clear_constraints: bpy.props.BoolProperty(
+        name="Clear Constraints", default=False,
+        description="Remove the constraints of the baked objects and bones afterwards")
 
-    @classmethod
-    def poll(cls, context):
-        return poll_editable_mode(cls, context)
+    poll = _KeyReducing.poll
 
     def draw(self, context):
-        ROTATION_DOCTOR_OT_simplify.draw(self, context)
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(self, "step")
+        tolerance = layout.row()
+        tolerance.active = self.step == 0
+        tolerance.prop(self, "tolerance")
+        layout.prop(self, "use_frame_range")
+        if self.use_frame_range:
+            column = layout.column(align=True)
+            for name in ("frame_start", "frame_end"):
+                column.prop(self, name)
+        layout.prop(self, "clear_constraints")
+        layout.prop(self, "scope", expand=True)
 
     def execute(self, context):
-        targets = targets_in_scope(context, self.scope)
+        targets = (visualbake.constrained_targets(context.scene.objects) if self.scope == "ALL"
+                   else targets_in_scope(context, self.scope))
         if not targets:
-            where = "selected bones" if context.mode == "POSE" else "selected objects"
-            self.report({"ERROR"}, f"No {where} to clean up: select some, or set Scope to All")
+            return _no_targets(self, context, "bake")
+        frames = (self.frame_start, self.frame_end) if self.use_frame_range else None
+        try:
+            report = visualbake.bake_visual(targets, visualbake.BakeOptions(
+                self.tolerance, self.step or None, frames, self.clear_constraints), scene=context.scene)
+        except ValueError as error:  # a bad range, refused before anything is written
+            self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
-        options = simplify.SimplifyOptions(tolerance_deg=self.tolerance, keep_selected=self.keep_selected)
-        report = cleanup.clean_up(targets, options)
-        return finish(self, context, "clean_up", report, report.changed)
+        return finish(self, context, "bake_visual", report, report.baked)
 
 
-classes = (ROTATION_DOCTOR_OT_simplify, ROTATION_DOCTOR_OT_clean_up)
+classes = (ROTATION_DOCTOR_OT_simplify, ROTATION_DOCTOR_OT_clean_up, ROTATION_DOCTOR_OT_bake_visual)
 register, unregister = bpy.utils.register_classes_factory(classes)
