@@ -96,32 +96,26 @@ def build_parser():
     output(rebake)
     common(rebake)
 
-    simplify = commands.add_parser("simplify", help="keep as few rotation keys as hold the motion within a tolerance")
-    simplify.add_argument("file", type=Path, metavar="FILE")
-    simplify.add_argument("--tolerance", type=float, default=0.1, metavar="DEG",
-                          help="largest angle the played rotation may move, at any time (default 0.1)")
-    simplify.add_argument("--keep-selected", action="store_true", help="keep the frames of selected keys")
-    output(simplify)
-    common(simplify)
+    def file_command(name, help_text, *arguments):
+        """A subcommand that edits FILE: its own (flags, options) arguments, then -o/--in-place and the rest."""
+        sub = commands.add_parser(name, help=help_text)
+        sub.add_argument("file", type=Path, metavar="FILE")
+        for flags, options in arguments:
+            sub.add_argument(*flags, **options)
+        output(sub)
+        common(sub)
 
-    bake = commands.add_parser("bake", help="bake what constraints show into each target's own rotation curves")
-    bake.add_argument("file", type=Path, metavar="FILE")
-    bake.add_argument("--step", type=int, default=None, metavar="N",
-                      help="a key every N frames (default: as few keys as --tolerance allows)")
-    bake.add_argument("--tolerance", type=float, default=0.1, metavar="DEG")
-    bake.add_argument("--frames", type=int, nargs=2, default=None, metavar=("START", "END"),
-                      help="frames to bake (default: the scene's range)")
-    bake.add_argument("--clear-constraints", action="store_true", help="remove the baked targets' constraints")
-    output(bake)
-    common(bake)
-
-    cleanup = commands.add_parser("cleanup", help="fix sign flips, Euler filter, then simplify")
-    cleanup.add_argument("file", type=Path, metavar="FILE")
-    cleanup.add_argument("--tolerance", type=float, default=0.1, metavar="DEG",
-                         help="simplify: largest angle the played rotation may move (default 0.1)")
-    cleanup.add_argument("--keep-selected", action="store_true", help="simplify: keep the frames of selected keys")
-    output(cleanup)
-    common(cleanup)
+    tolerance = (("--tolerance",), dict(type=float, default=0.1, metavar="DEG",
+                                         help="largest angle the rotation may move, at any time (default 0.1)"))
+    keep_selected = (("--keep-selected",), dict(action="store_true", help="keep the frames of selected keys"))
+    file_command("simplify", "keep as few rotation keys as hold the motion within a tolerance", tolerance, keep_selected)
+    file_command("bake", "bake what constraints show into each target's own rotation curves", tolerance,
+                 (("--step",), dict(type=int, default=None, metavar="N",
+                                    help="a key every N frames (default: as few keys as --tolerance allows)")),
+                 (("--frames",), dict(type=int, nargs=2, default=None, metavar=("START", "END"),
+                                      help="frames to bake (default: the scene's range)")),
+                 (("--clear-constraints",), dict(action="store_true", help="remove the baked targets' constraints")))
+    file_command("cleanup", "fix sign flips, Euler filter, then simplify", tolerance, keep_selected)
 
     translate_cli.add_parser(commands)  # `translate --from unity --to blender 10 20 30`: no file, no bpy
     return parser

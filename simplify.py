@@ -98,9 +98,11 @@ class SimplifyResult:
     mode: str = ""
     status: str = "SIMPLIFIED"
     reason: str = ""
+    # the keys
     keys_before: int = 0
     keys_after: int = 0
     kept_selected: int = 0
+    # the measurement
     worst_deviation_deg: float = 0.0
     worst_frame: Optional[float] = None
     shares_with: Optional[str] = None

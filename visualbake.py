@@ -95,8 +95,10 @@ class BakeResult:
     mode: str = ""
     status: str = "BAKED"
     reason: str = ""
+    # what was sampled and keyed
     frames_sampled: int = 0
     keys_after: int = 0
+    # the measurement
     worst_deviation_deg: float = 0.0
     worst_frame: Optional[float] = None
     constraints_removed: int = 0

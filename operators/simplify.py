@@ -50,38 +50,24 @@ class _KeyReducing:
         return finish(self, context, self.report_key, report, self.changed(report))
 
 
-class ROTATION_DOCTOR_OT_simplify(_KeyReducing, bpy.types.Operator):
-    """Remove rotation keys that the motion does not need: the rotation Blender plays stays within the
-    tolerance (degrees) of the original at any time, in each target's own rotation mode; the first and
-    last keys (and, when asked, the selected ones) stay"""
-
-    bl_idname = "rotation_doctor.simplify"
-    bl_label = "Simplify Rotation Keys"
-    report_key = "simplify"
-    scope: _scope_property("simplify")
-
-    run = staticmethod(simplify.simplify_targets)
-
-    @staticmethod
-    def changed(report):
-        return report.simplified
+def _key_reducing_operator(name, label, verb, run, changed, doc):
+    """A Blender operator class of :class:`_KeyReducing`: `run(targets, options)` makes its report,
+    `changed(report)` lists what it changed."""
+    return type(f"ROTATION_DOCTOR_OT_{name}", (_KeyReducing, bpy.types.Operator), {
+        "__doc__": doc, "__module__": __name__, "__annotations__": {"scope": _scope_property(verb)},
+        "bl_idname": f"rotation_doctor.{name}", "bl_label": label, "report_key": name, "verb": verb,
+        "run": staticmethod(run), "changed": staticmethod(changed)})
 
 
-class ROTATION_DOCTOR_OT_clean_up(_KeyReducing, bpy.types.Operator):
-    """Fix quaternion sign flips, remove Euler discontinuities (in each rotation's own order), then
-    simplify within the tolerance: one click for motion capture"""
-
-    bl_idname = "rotation_doctor.clean_up"
-    bl_label = "Clean Up Rotations"
-    report_key = "clean_up"
-    verb = "clean up"
-    scope: _scope_property("clean up")
-
-    run = staticmethod(cleanup.clean_up)
-
-    @staticmethod
-    def changed(report):
-        return report.changed
+ROTATION_DOCTOR_OT_simplify = _key_reducing_operator(
+    "simplify", "Simplify Rotation Keys", "simplify", simplify.simplify_targets, lambda report: report.simplified,
+    "Remove rotation keys that the motion does not need: the rotation Blender plays stays within the "
+    "tolerance (degrees) of the original at any time, in each target's own rotation mode; the first and "
+    "last keys (and, when asked, the selected ones) stay")
+ROTATION_DOCTOR_OT_clean_up = _key_reducing_operator(
+    "clean_up", "Clean Up Rotations", "clean up", cleanup.clean_up, lambda report: report.changed,
+    "Fix quaternion sign flips, remove Euler discontinuities (in each rotation's own order), then "
+    "simplify within the tolerance: one click for motion capture")
 
 
 class ROTATION_DOCTOR_OT_bake_visual(bpy.types.Operator):
