@@ -618,51 +618,56 @@ def _hermite_basis(t):
     return 2.0 * t3 - 3.0 * t2 + 1.0, -2.0 * t3 + 3.0 * t2, t3 - 2.0 * t2 + t, t3 - t2
 
 
-def hermite_track(frames, key_index, track, left, right, constant=None, linear_extrapolation=False):
-    """The curves that keys at samples `key_index` give at every sample, with handles along `left` and
-    `right` reaching a third of the way (Bezier segments that are cubic Hermite segments, as
-    :func:`hermite_handles` builds them).
+class _Segments:
+    """Where the samples strictly between the first and last keys fall: per sample (N_inside), its
+    segment, that segment's length in frames and the cubic Hermite basis at its position."""
 
-    Parameters
-    ----------
-    frames : array_like, shape (N,)
-    key_index : array_like of int, shape (K,)
-        Sorted sample indices of the keys.
-    track : array_like, shape (N, C)
-        Values at the samples (the keys take theirs).
-    left, right : array_like, shape (K, C)
-        Slopes per frame arriving at and leaving each key.
-    constant : array_like of bool, shape (K,), optional
-        Keys whose segment holds its value (CONSTANT interpolation).
-    linear_extrapolation : bool
-        Before the first and after the last key the curves go on along the end slopes (else they hold).
+    def __init__(self, frames, key_index):
+        self.key_frames = frames[key_index]
+        between = np.zeros(len(frames), dtype=bool)
+        between[key_index[0] + 1:key_index[-1]] = True
+        between[key_index] = False
+        self.inside = np.flatnonzero(between)
+        self.segment = np.searchsorted(key_index, self.inside, side="right") - 1
+        self.gap = self.key_frames[1:] - self.key_frames[:-1]  # (K - 1,)
+        self.inside_gap = self.gap[self.segment, None]
+        t = (frames[self.inside] - self.key_frames[self.segment]) / self.gap[self.segment]
+        self.h00, self.h01, self.h10, self.h11 = (basis[:, None] for basis in _hermite_basis(t))
 
-    Returns
-    -------
-    ndarray, shape (N, C)
-    """
-    frames = np.asarray(frames, dtype=np.float64)
-    track = np.asarray(track, dtype=np.float64)
-    key_index = np.asarray(key_index)
-    key_frames, key_values = frames[key_index], track[key_index]
-    segment = np.clip(np.searchsorted(key_frames, frames, side="right") - 1, 0, max(len(key_index) - 2, 0))
-    if len(key_index) < 2:
-        values = np.repeat(key_values[:1], len(frames), axis=0)
-    else:
-        gap = key_frames[segment + 1] - key_frames[segment]
-        t = np.clip((frames - key_frames[segment]) / gap, 0.0, 1.0)
-        h00, h01, h10, h11 = (basis[:, None] for basis in _hermite_basis(t))
-        values = (h00 * key_values[segment] + h01 * key_values[segment + 1]
-                  + gap[:, None] * (h10 * right[segment] + h11 * left[segment + 1]))
-        if constant is not None and np.any(constant):
-            holds = np.asarray(constant)[segment] & (frames < key_frames[segment + 1])
-            values[holds] = key_values[segment[holds]]
-    before, after = frames < key_frames[0], frames > key_frames[-1]
-    values[before] = key_values[0] + (np.asarray(left)[0] * (frames[before] - key_frames[0])[:, None]
-                                      if linear_extrapolation else 0.0)
-    values[after] = key_values[-1] + (np.asarray(right)[-1] * (frames[after] - key_frames[-1])[:, None]
-                                      if linear_extrapolation else 0.0)
-    return values
+    def cubic(self, key_values, left, right):
+        """The segments' values at the inside samples, (N_inside, C)."""
+        segment = self.segment
+        return (self.h00 * key_values[segment] + self.h01 * key_values[segment + 1]
+                + self.inside_gap * (self.h10 * right[segment] + self.h11 * left[segment + 1]))
+
+
+def _fit(segments, key_values, track, left, right, smooth):
+    """:func:`fitted_slopes` on prepared segments."""
+    segment, count = segments.segment, len(segments.gap)
+    residual = track[segments.inside] - segments.h00 * key_values[segment] - segments.h01 * key_values[segment + 1]
+    a, b = segments.inside_gap * segments.h10, segments.inside_gap * segments.h11
+    bounds = np.searchsorted(segment, np.arange(count + 1))  # samples of segment i: bounds[i]:bounds[i + 1]
+    # Every per-segment sum at once, from one running sum: a*a, a*b, b*b (one column), a*r, b*r (C each).
+    terms = np.concatenate([a * a, a * b, b * b, a * residual, b * residual], axis=1)
+    running = np.zeros((len(terms) + 1, terms.shape[1]))
+    np.cumsum(terms, axis=0, out=running[1:])
+    sums = running[bounds[1:]] - running[bounds[:-1]]
+    aa, ab, bb = sums[:, 0:1], sums[:, 1:2], sums[:, 2:3]
+    channels = track.shape[1]
+    ar, br = sums[:, 3:3 + channels], sums[:, 3 + channels:]
+    # Ridge towards the track's own slopes: weight a small share of the segment's own.
+    weight = 1e-3 * (aa + bb) + 1e-9 * segments.gap[:, None] ** 2
+    aa, bb = aa + weight, bb + weight
+    ar, br = ar + weight * right[:-1], br + weight * left[1:]
+    determinant = aa * bb - ab * ab
+    new_right, new_left = right.copy(), left.copy()
+    new_right[:-1] = (bb * ar - ab * br) / determinant
+    new_left[1:] = (aa * br - ab * ar) / determinant
+    mean = 0.5 * (new_left + new_right)
+    interior = np.zeros(len(key_values), dtype=bool)
+    interior[1:-1] = True
+    one_tangent = np.asarray(smooth) & interior[:, None]
+    return np.where(one_tangent, mean, new_left), np.where(one_tangent, mean, new_right)
 
 
 def fitted_slopes(frames, key_index, track, left, right, smooth):
@@ -688,46 +693,52 @@ def fitted_slopes(frames, key_index, track, left, right, smooth):
     -------
     left, right : ndarray, shape (K, C)
     """
+    return fitted_track(frames, key_index, track, left, right, smooth, values=False)[:2]
+
+
+def fitted_track(frames, key_index, track, left, right, smooth, constant=None, linear_extrapolation=False,
+                 values=True):
+    """:func:`fitted_slopes`, and the curves their keys give at every sample: keys at samples
+    `key_index` with Bezier handles along the slopes reaching a third of the way (segments that are
+    cubic Hermite segments, as :func:`hermite_handles` builds them).
+
+    Parameters
+    ----------
+    frames, key_index, track, left, right, smooth
+        As for :func:`fitted_slopes`.
+    constant : array_like of bool, shape (K,), optional
+        Keys whose segment holds its value (CONSTANT interpolation).
+    linear_extrapolation : bool
+        Before the first and after the last key the curves go on along the end slopes (else they hold).
+
+    Returns
+    -------
+    left, right : ndarray, shape (K, C)
+    curves : ndarray, shape (N, C)
+        (None when `values` is False.)
+    """
     frames = np.asarray(frames, dtype=np.float64)
     track = np.asarray(track, dtype=np.float64)
     key_index = np.asarray(key_index)
     left, right = np.array(left, dtype=np.float64), np.array(right, dtype=np.float64)
-    if len(key_index) < 2:
-        return left, right
-    key_frames, key_values = frames[key_index], track[key_index]
-    between = np.zeros(len(frames), dtype=bool)
-    between[key_index[0] + 1:key_index[-1]] = True
-    between[key_index] = False
-    inside = np.flatnonzero(between)
-    segment = np.searchsorted(key_index, inside, side="right") - 1
-    gap = key_frames[1:] - key_frames[:-1]
-    t = (frames[inside] - key_frames[segment]) / gap[segment]
-    h00, h01, h10, h11 = (basis[:, None] for basis in _hermite_basis(t))
-    residual = track[inside] - h00 * key_values[segment] - h01 * key_values[segment + 1]
-    a, b = gap[segment, None] * h10, gap[segment, None] * h11
-    count = len(gap)
-
-    bounds = np.searchsorted(segment, np.arange(count + 1))  # samples of segment i: bounds[i]:bounds[i + 1]
-    # Every per-segment sum at once, from one running sum: a*a, a*b, b*b (one column), a*r, b*r (C each).
-    terms = np.concatenate([a * a, a * b, b * b, a * residual, b * residual], axis=1)
-    running = np.zeros((len(terms) + 1, terms.shape[1]))
-    np.cumsum(terms, axis=0, out=running[1:])
-    sums = running[bounds[1:]] - running[bounds[:-1]]
-    aa, ab, bb = sums[:, 0:1], sums[:, 1:2], sums[:, 2:3]
-    channels = track.shape[1]
-    ar, br = sums[:, 3:3 + channels], sums[:, 3 + channels:]
-    # Ridge towards the track's own slopes: weight a small share of the segment's own.
-    weight = 1e-3 * (aa + bb) + 1e-9 * gap[:, None] ** 2
-    prior_right, prior_left = right[:-1], left[1:]
-    aa, bb = aa + weight, bb + weight
-    ar, br = ar + weight * prior_right, br + weight * prior_left
-    determinant = aa * bb - ab * ab
-    fit_right = (bb * ar - ab * br) / determinant
-    fit_left = (aa * br - ab * ar) / determinant
-    new_right, new_left = right.copy(), left.copy()
-    new_right[:-1], new_left[1:] = fit_right, fit_left
-    mean = 0.5 * (new_left + new_right)
-    interior = np.zeros(len(key_index), dtype=bool)
-    interior[1:-1] = True
-    one_tangent = np.asarray(smooth) & interior[:, None]
-    return np.where(one_tangent, mean, new_left), np.where(one_tangent, mean, new_right)
+    key_values = track[key_index]
+    segments = None
+    if len(key_index) >= 2:
+        segments = _Segments(frames, key_index)
+        left, right = _fit(segments, key_values, track, left, right, smooth)
+    if not values:
+        return left, right, None
+    curves = np.empty_like(track)
+    curves[key_index] = key_values
+    if segments is not None:
+        curves[segments.inside] = segments.cubic(key_values, left, right)
+        if constant is not None and np.any(constant):
+            holds = np.asarray(constant)[segments.segment]
+            curves[segments.inside[holds]] = key_values[segments.segment[holds]]
+    key_frames = frames[key_index]
+    before, after = np.flatnonzero(frames < key_frames[0]), np.flatnonzero(frames > key_frames[-1])
+    curves[before] = key_values[0] + (left[0] * (frames[before] - key_frames[0])[:, None]
+                                      if linear_extrapolation else 0.0)
+    curves[after] = key_values[-1] + (right[-1] * (frames[after] - key_frames[-1])[:, None]
+                                      if linear_extrapolation else 0.0)
+    return left, right, curves

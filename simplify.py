@@ -44,7 +44,7 @@ _MAX_DROP_ROUNDS = 8
 _SAMPLES_PER_FRAME = 4
 _MEASURED_SAMPLES_PER_FRAME = 4
 # Refinement starts from an original key about every this many frames.
-_START_SPACING_FRAMES = 8.0
+_START_SPACING_FRAMES = 4.0
 # Keys are planned to this share of the tolerance: what Blender plays between the samples, and the
 # float32 keys it stores, may differ from the plan by a little (measured afterwards).
 _PLANNING_SHARE = 0.95
@@ -255,14 +255,15 @@ class KeyFit:
     def deviation(self, members, key_indices):
         """(N, M): the angle between the original and the curves keyed at `key_indices`, per member.
 
-        Evaluated as the cubic Hermite segments the Bezier keys are (``keyplan.hermite_track``); the
+        Evaluated as the cubic Hermite segments the Bezier keys are (``keyplan.fitted_track``); the
         written curves are measured as Blender plays them afterwards.
         """
         values = np.empty((len(self.frames), len(members), self.track.shape[-1]))
         for m, (b, key_index) in enumerate(zip(members, key_indices)):
-            values[:, m] = keyplan.hermite_track(self.frames, key_index, self.track[:, b], *self.slopes(b, key_index),
-                                                 constant=self.interpolation[b][key_index] == _CONSTANT,
-                                                 linear_extrapolation=self.jobs[b].linear_extrapolation)
+            values[:, m] = keyplan.fitted_track(
+                self.frames, key_index, self.track[:, b], self.left[key_index, b], self.right[key_index, b],
+                self.smooth[key_index, b], constant=self.interpolation[b][key_index] == _CONSTANT,
+                linear_extrapolation=self.jobs[b].linear_extrapolation)[2]
             missing = [i for i in range(values.shape[-1]) if i not in self.animating[b]]
             values[:, m, missing] = self.current[b, missing]
         shape = values.shape
@@ -298,7 +299,7 @@ class KeyFit:
             for parity in (1, 0):
                 keys, count_dropped = self._drop_keys(keys, fixed, tolerance, parity)
                 dropped += count_dropped
-            if dropped * 100 < len(keys):
+            if dropped * 300 < len(keys):
                 break
         keys = self._refine(keys, tolerance)
         for b, job in enumerate(self.jobs):
@@ -344,10 +345,9 @@ class KeyFit:
     def _envelope(self, keys):
         """The deviation envelope (degrees) of the chain keyed at `keys`, shape (B * N,)."""
         chain = self._chain()
-        left, right = keyplan.fitted_slopes(chain.frames, keys, chain.track, chain.left[keys], chain.right[keys],
-                                            chain.smooth[keys])
-        values = keyplan.hermite_track(chain.frames, keys, chain.track, left, right, constant=chain.constant[keys],
-                                       linear_extrapolation=chain.linear_extrapolation)
+        _, _, values = keyplan.fitted_track(chain.frames, keys, chain.track, chain.left[keys], chain.right[keys],
+                                            chain.smooth[keys], constant=chain.constant[keys],
+                                            linear_extrapolation=chain.linear_extrapolation)
         values = np.where(chain.animating, values, chain.current)
         after = conversion._quaternions(animio.normalize_rotation(values, self.mode), self.mode)
         deviation = rotmath.unit_angle_between(chain.before, after)
@@ -412,11 +412,12 @@ def sample_slopes(frames, track, before, after, step_before, step_after):
     return left.reshape(track.shape), right.reshape(track.shape)
 
 
-def _problem(target) -> Optional[str]:
-    problem = checks.edit_problem(target)
+def _problem(target, keys=None) -> Optional[str]:
+    """Why simplify cannot edit `target` (its keys, when read already), or None."""
+    problem = checks.edit_problem(target, keys=keys)
     if problem is not None:
         return problem
-    if animio.inspect_rotation(target).muted_channels:
+    if animio.inspect_rotation(target, keys).muted_channels:
         return "some of its rotation curves are muted: unmute them first"
     return None
 
@@ -440,11 +441,9 @@ def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptio
     report.results.extend(results.values())
     sources = {}
 
-    def problem_of(target):
-        problem = _problem(target)
-        if problem is None:
-            sources[target] = animio.RotationSource(target, with_types=True)
-        return problem
+    def problem_of(target):  # its curves read once: for the checks, the plan and a snapshot
+        source = sources[target] = animio.RotationSource(target, with_types=True)
+        return _problem(target, source.keys)
 
     groups, refused, report.warnings = checks.screen(targets, problem_of)
     for target, problem in refused:
