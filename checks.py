@@ -1,6 +1,7 @@
 """What the library operations share before they touch anything: may a target be edited, which targets
 share their curves, and the wording of their reports."""
 
+from dataclasses import dataclass
 from typing import Optional
 
 from . import animio, keyplan
@@ -120,6 +121,32 @@ def shared_curves_key(target):
     """Targets whose rotation curves are the same curves (a shared action and slot) share this key."""
     container = animio.action_compat.channel_container(target.owner)
     return (None if container is None else container.as_pointer(), target.path_prefix)
+
+
+@dataclass
+class KeyedOutcome:
+    """What an edit that rewrites a target's keys did to it (simplify, the visual bake).
+
+    Attributes
+    ----------
+    label, mode : str
+        The target and its rotation mode.
+    status : str
+        What happened ('SKIPPED' with a `reason`; the other statuses are the edit's).
+    keys_after : int
+        Keyed frames after.
+    worst_deviation_deg : float
+        Largest angle between the rotation before and after, measured (the edit says where).
+    worst_frame : float or None
+    """
+
+    label: str
+    mode: str = ""
+    status: str = ""
+    reason: str = ""
+    keys_after: int = 0
+    worst_deviation_deg: float = 0.0
+    worst_frame: Optional[float] = None
 
 
 class ResultsByStatus:

@@ -73,38 +73,23 @@ class SimplifyOptions:
 
 
 @dataclass
-class SimplifyResult:
-    """What simplify did to one target.
+class SimplifyResult(checks.KeyedOutcome):
+    """What simplify did to one target: ``checks.KeyedOutcome`` (status 'SIMPLIFIED', 'UNCHANGED' when
+    no key could go, or 'SKIPPED'; the worst measured on what the scene plays, at any time), and
 
     Attributes
     ----------
-    label : str
-    mode : str
-    status : str
-        'SIMPLIFIED', 'UNCHANGED' (no key could go) or 'SKIPPED'.
-    reason : str
-    keys_before, keys_after : int
-        Keyed frames of the rotation (any channel) before and after.
+    keys_before : int
+        Keyed frames of the rotation (any channel) before.
     kept_selected : int
         Keys kept because they were selected.
-    worst_deviation_deg : float
-        Largest angle between the rotation played before and after, at any time (measured).
-    worst_frame : float or None
     shares_with : str or None
         For a target that plays the same curves as another one: that one's label.
     """
 
-    label: str
-    mode: str = ""
     status: str = "SIMPLIFIED"
-    reason: str = ""
-    # the keys
     keys_before: int = 0
-    keys_after: int = 0
     kept_selected: int = 0
-    # the measurement
-    worst_deviation_deg: float = 0.0
-    worst_frame: Optional[float] = None
     shares_with: Optional[str] = None
 
 

@@ -75,32 +75,18 @@ class BakeOptions:
 
 
 @dataclass
-class BakeResult:
-    """What the bake did to one target.
+class BakeResult(checks.KeyedOutcome):
+    """What the bake did to one target: ``checks.KeyedOutcome`` (status 'BAKED' or 'SKIPPED'; the worst
+    angle between the visual rotation and the baked curves at the baked frames), and
 
     Attributes
     ----------
-    label, mode : str
-    status : str
-        'BAKED' or 'SKIPPED'.
-    reason : str
-    frames_sampled, keys_after : int
-    worst_deviation_deg : float
-        Largest angle between the visual rotation and the baked curves at the baked frames.
-    worst_frame : float or None
+    frames_sampled : int
     constraints_removed : int
     """
 
-    label: str
-    mode: str = ""
     status: str = "BAKED"
-    reason: str = ""
-    # what was sampled and keyed
     frames_sampled: int = 0
-    keys_after: int = 0
-    # the measurement
-    worst_deviation_deg: float = 0.0
-    worst_frame: Optional[float] = None
     constraints_removed: int = 0
 
 

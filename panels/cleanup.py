@@ -34,39 +34,41 @@ class ROTATION_DOCTOR_PG_cleanup(bpy.types.PropertyGroup):
         description="Bake Visual: remove the constraints of the baked objects and bones afterwards")
 
 
-def simplify_lines(report):
-    """The last Simplify (or Clean Up's simplify step) in a few lines: keys before and after, the worst."""
+def _outcome_lines(report, done, first, second, extra=()):
+    """A report's lines: what was done (`first`, `second`, then `extra`), or its summary; the first skip."""
     if report is None:
         return []
-    done = report.simplified
     if not done:
         return [(report.summary()[:80], "INFO")]
-    before, after = sum(r.keys_before for r in done), sum(r.keys_after for r in done)
-    worst = report.worst
-    lines = [(f"Simplified {plural(len(done), 'target')}: {before} to {after} keys", "CHECKMARK"),
-             (f"Worst {worst.worst_deviation_deg:.3g}° (tolerance {report.options.tolerance_deg:g}°)", "BLANK1")]
-    if worst.worst_frame is not None:
-        lines.append((f"at frame {worst.worst_frame:g} on {worst.label}", "BLANK1"))
+    lines = [(first, "CHECKMARK"), (second, "BLANK1")] + [(text, "BLANK1") for text in extra]
     if report.skipped:
         lines.append((f"Skipped {len(report.skipped)}: {report.skipped[0].reason}"[:80], "ERROR"))
     return lines
+
+
+def simplify_lines(report):
+    """The last Simplify (or Clean Up's simplify step) in a few lines: keys before and after, the worst."""
+    done = report.simplified if report is not None else []
+    if not done:
+        return _outcome_lines(report, done, "", "")
+    worst = report.worst
+    where = [f"at frame {worst.worst_frame:g} on {worst.label}"] if worst.worst_frame is not None else []
+    return _outcome_lines(
+        report, done, f"Simplified {plural(len(done), 'target')}: {sum(r.keys_before for r in done)} to "
+        f"{sum(r.keys_after for r in done)} keys",
+        f"Worst {worst.worst_deviation_deg:.3g}° (tolerance {report.options.tolerance_deg:g}°)", where)
 
 
 def bake_lines(report):
-    if report is None:
-        return []
-    baked = report.baked
-    if not baked:
-        return [(report.summary()[:80], "INFO")]
-    worst = max(baked, key=lambda r: r.worst_deviation_deg)
-    lines = [(f"Baked {plural(len(baked), 'target')}: {sum(r.keys_after for r in baked)} keys", "CHECKMARK"),
-             (f"Worst {worst.worst_deviation_deg:.3g}° from what was shown", "BLANK1")]
-    removed = sum(r.constraints_removed for r in baked)
-    if removed:
-        lines.append((f"Removed {plural(removed, 'constraint')}", "BLANK1"))
-    if report.skipped:
-        lines.append((f"Skipped {len(report.skipped)}: {report.skipped[0].reason}"[:80], "ERROR"))
-    return lines
+    """The last Bake Visual: keys written, the worst from what was shown, constraints removed."""
+    done = report.baked if report is not None else []
+    if not done:
+        return _outcome_lines(report, done, "", "")
+    worst = max(done, key=lambda r: r.worst_deviation_deg)
+    removed = sum(r.constraints_removed for r in done)
+    return _outcome_lines(report, done, f"Baked {plural(len(done), 'target')}: {sum(r.keys_after for r in done)} keys",
+                          f"Worst {worst.worst_deviation_deg:.3g}° from what was shown",
+                          [f"Removed {plural(removed, 'constraint')}"] if removed else [])
 
 
 def cleanup_lines(report):
