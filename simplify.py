@@ -486,7 +486,6 @@ def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptio
                 written.discard(plan.jobs[b].target)
             break
         # Plan those again, tighter by how far they went over (what Blender plays decides).
-        to_write = over
         for plan, b in over:
             job = plan.jobs[b]
             measured_worst = max(worst[member][0] for member in group_of[job.target])
@@ -494,6 +493,11 @@ def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptio
             job.key_index = job.start_keys()
         for plan in {id(plan): plan for plan, _ in over}.values():
             plan.run([b for p, b in over if p is plan])
+        for plan, b in over:  # no key can go at the tighter tolerance: put back as it was
+            if len(plan.jobs[b].key_index) >= len(plan.jobs[b].keyed):
+                animio.restore_rotation(snapshots[plan.jobs[b].target])
+                written.discard(plan.jobs[b].target)
+        to_write = [(plan, b) for plan, b in over if plan.jobs[b].target in written]
     for job in jobs:
         first = results[job.target]
         if first.status == "SIMPLIFIED" and job.target not in written:
