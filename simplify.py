@@ -157,16 +157,19 @@ class _Job:
             if len(refined) == len(frames):
                 break
             frames = refined
+        self.selected = _selected_frames(source.keys) if options.keep_selected else np.zeros(0)
+        self.tolerance_deg = _PLANNING_SHARE * options.tolerance_deg
+        self.sample_at(frames)
+
+    def sample_at(self, frames):
+        """Plan on these sample frames: the keys to keep, where to start, which samples are key frames."""
         self.frames = frames
         kept = [self.keyed[0], self.keyed[-1]]
-        self.selected = _selected_frames(source.keys) if options.keep_selected else np.zeros(0)
         self.protected = np.union1d(keyplan.indices_of(frames, kept),
                                     keyplan.indices_of(frames, self.selected))
         self.key_index = self.start_keys()
         self.is_key_sample = np.zeros(len(frames), dtype=bool)
         self.is_key_sample[keyplan.indices_of(frames, self.keyed)] = True
-        self.tolerance_deg = _PLANNING_SHARE * options.tolerance_deg
-        self.stored = ()
 
 
     def start_keys(self):
@@ -278,15 +281,20 @@ class KeyFit:
             else:  # planned already: its keys stay and its deviation does not count
                 fixed[job.key_index + b * count] = True
                 tolerance[b * count:(b + 1) * count] = np.inf
-        keys = self._refine(keys, tolerance)
-        for _ in range(_MAX_DROP_ROUNDS):  # until a round takes out less than one key in a hundred
-            dropped = 0
+        # Each step evaluates only the jobs whose keys the last one changed.
+        keys = self._refine(keys, tolerance, sorted(members))
+        trying, touched = sorted(members), set()
+        for _ in range(_MAX_DROP_ROUNDS):  # until a round takes out less than one key in 300
+            dropped = []
             for parity in (1, 0):
-                keys, count_dropped = self._drop_keys(keys, fixed, tolerance, parity)
-                dropped += count_dropped
-            if dropped * 300 < len(keys):
+                keys, gone = self._drop_keys(keys, fixed, tolerance, parity, trying)
+                dropped.append(gone)
+            dropped = np.concatenate(dropped)
+            trying = sorted(set((dropped // count).tolist()))
+            touched.update(trying)
+            if len(dropped) * 300 < len(keys):
                 break
-        keys = self._refine(keys, tolerance)
+        keys = self._refine(keys, tolerance, sorted(touched))
         for b, job in enumerate(self.jobs):
             if b in members:
                 job.key_index = keys[(keys >= b * count) & (keys < (b + 1) * count)] - b * count
@@ -327,25 +335,44 @@ class KeyFit:
         self._chained = chain
         return chain
 
-    def _envelope(self, keys):
-        """The deviation envelope (degrees) of the chain keyed at `keys`, shape (B * N,)."""
-        chain = self._chain()
-        _, _, values = keyplan.fitted_track(chain.frames, keys, chain.track, chain.left[keys], chain.right[keys],
-                                            chain.smooth[keys], constant=chain.constant[keys],
+    def _envelope(self, keys, active):
+        """The deviation envelope (degrees) of the chain keyed at `keys`, shape (B * N,), worked out for
+        the jobs in `active` (sorted indices; 0 elsewhere)."""
+        chain, count = self._chain(), len(self.frames)
+        if len(active) == len(self.jobs):
+            samples, own_keys = slice(None), keys
+        else:
+            blocks = np.asarray(active, dtype=np.int64)
+            samples = (blocks[:, None] * count + np.arange(count)[None, :]).reshape(-1)
+            own_keys = keys[np.isin(keys // count, blocks)]
+        frames = chain.frames[samples]
+        local = np.searchsorted(frames, chain.frames[own_keys]) if isinstance(samples, np.ndarray) else own_keys
+        _, _, values = keyplan.fitted_track(frames, local, chain.track[samples], chain.left[own_keys],
+                                            chain.right[own_keys], chain.smooth[own_keys],
+                                            constant=chain.constant[own_keys],
                                             linear_extrapolation=chain.linear_extrapolation)
-        values = np.where(chain.animating, values, chain.current)
+        values = np.where(chain.animating[samples], values, chain.current[samples])
         after = conversion._quaternions(animio.normalize_rotation(values, self.mode), self.mode)
-        deviation = rotmath.unit_angle_between(chain.before, after)
-        return keyplan.deviation_envelope(chain.frames, np.where(np.isfinite(deviation), deviation, np.inf))
+        deviation = rotmath.unit_angle_between(chain.before[samples], after)
+        envelope = keyplan.deviation_envelope(frames, np.where(np.isfinite(deviation), deviation, np.inf))
+        if not isinstance(samples, np.ndarray):
+            return envelope
+        full = np.zeros(len(chain.frames))
+        full[samples] = envelope
+        return full
 
-    def _refine(self, keys, tolerance):
+    def _refine(self, keys, tolerance, active):
+        count = len(self.frames)
         for _ in range(_MAX_REFINEMENT_PASSES):
-            extra = self._new_keys(keys, self._envelope(keys) / tolerance)
-            if not len(extra):
+            if not active:
                 return keys
+            extra = self._new_keys(keys, self._envelope(keys, active) / tolerance)
             keys = np.union1d(keys, extra)
+            active = sorted(set((extra // count).tolist()))
+        if not active:
+            return keys
         # Intervals still out after every pass: keyed on every sample (the slopes there are the original's).
-        bad = keyplan.refinement(keys, self._envelope(keys) / tolerance, 1.0)
+        bad = keyplan.refinement(keys, self._envelope(keys, active) / tolerance, 1.0)
         if len(bad):
             interval = np.searchsorted(keys, np.arange(len(tolerance)), side="right") - 1
             keys = np.union1d(keys, np.flatnonzero(np.isin(interval, interval[bad])))
@@ -365,26 +392,27 @@ class KeyFit:
         without_keys = ~np.isin(interval[worst], interval[chosen])
         return np.union1d(chosen, worst[without_keys])
 
-    def _drop_keys(self, keys, fixed, tolerance, parity):
-        """Drop every other key (by `parity`) that is not fixed and whose two neighbours still hold the
-        tolerance without it; returns (keys, how many went).
+    def _drop_keys(self, keys, fixed, tolerance, parity, active):
+        """Drop every other key (by `parity`) of the `active` jobs that is not fixed and whose two
+        neighbours still hold the tolerance without it; returns (keys, the sample indices dropped).
 
         Removing a key changes mostly the segment between its neighbours, so keys that are not
         neighbours are tried together and each is judged on its own merged interval (the neighbours'
         fitted slopes move a little too: :meth:`run` refines once more afterwards).
         """
-        removable = (np.arange(len(keys)) % 2 == parity) & ~fixed[keys]
+        removable = (np.arange(len(keys)) % 2 == parity) & ~fixed[keys] \
+            & np.isin(keys // len(self.frames), active)
         removable[[0, -1]] = False
         if not removable.any():
-            return keys, 0
-        ratio = self._envelope(keys[~removable]) / tolerance
+            return keys, np.zeros(0, dtype=np.int64)
+        ratio = self._envelope(keys[~removable], active) / tolerance
         candidates = np.flatnonzero(removable)
         lo, hi = keys[candidates - 1], keys[candidates + 1]
         # The worst of each merged interval [lo, hi]: a maximum over each slice, in one call.
         padded = np.append(ratio, -np.inf)
         worst = np.maximum.reduceat(padded, np.column_stack([lo, hi + 1]).reshape(-1))[::2]
         drop = candidates[worst <= 1.0]
-        return np.delete(keys, drop), len(drop)
+        return np.delete(keys, drop), keys[drop]
 
 
 def sample_slopes(frames, track, before, after, step_before, step_after):

@@ -37,7 +37,7 @@ from . import animio, checks, keyplan, rotmath, simplify
 
 DEFAULT_TOLERANCE_DEG = 0.1
 # Refinement starts from a key about every this many frames (then drops those not needed).
-_START_SPACING_FRAMES = 8
+_START_SPACING_FRAMES = 4
 
 
 @dataclass(frozen=True)
