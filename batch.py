@@ -96,6 +96,27 @@ def build_parser():
     output(rebake)
     common(rebake)
 
+    def file_command(name, help_text, *arguments):
+        """A subcommand that edits FILE: its own (flags, options) arguments, then -o/--in-place and the rest."""
+        sub = commands.add_parser(name, help=help_text)
+        sub.add_argument("file", type=Path, metavar="FILE")
+        for flags, options in arguments:
+            sub.add_argument(*flags, **options)
+        output(sub)
+        common(sub)
+
+    tolerance = (("--tolerance",), dict(type=float, default=0.1, metavar="DEG",
+                                         help="largest angle the rotation may move, at any time (default 0.1)"))
+    keep_selected = (("--keep-selected",), dict(action="store_true", help="keep the frames of selected keys"))
+    file_command("simplify", "keep as few rotation keys as hold the motion within a tolerance", tolerance, keep_selected)
+    file_command("bake", "bake what constraints show into each target's own rotation curves", tolerance,
+                 (("--step",), dict(type=int, default=None, metavar="N",
+                                    help="a key every N frames (default: as few keys as --tolerance allows)")),
+                 (("--frames",), dict(type=int, nargs=2, default=None, metavar=("START", "END"),
+                                      help="frames to bake (default: the scene's range)")),
+                 (("--clear-constraints",), dict(action="store_true", help="remove the baked targets' constraints")))
+    file_command("cleanup", "fix sign flips, Euler filter, then simplify", tolerance, keep_selected)
+
     translate_cli.add_parser(commands)  # `translate --from unity --to blender 10 20 30`: no file, no bpy
     return parser
 
@@ -462,6 +483,114 @@ def _run_rebake(args):
 
 
 _COMMANDS = {"analyze": _run_analyze, "convert": _run_convert, "fix": _run_fix, "rebake": _run_rebake}
+
+
+def _opened_for_edit(args, constrained=False):
+    """Check the tolerance, load the file; (output path, targets, their report identities).
+    `constrained`: the targets are what constraints move (``visualbake.constrained_targets``)."""
+    import bpy
+
+    from . import visualbake
+
+    if not args.tolerance > 0:
+        raise UsageError("--tolerance must be positive")
+    out = _output_path(args)
+    load(args.file, args.bvh_rotate_mode, args.quiet)
+    targets = ([t for t in visualbake.constrained_targets(bpy.data.objects) if _matches(t, args)] if constrained
+               else select_targets(args.objects, args.bones))
+    return out, targets, {target.label: target_identity(target) for target in targets}
+
+
+def _said(args, result, step=None):
+    """Print a library report's summary line (of one `step`) and its warnings."""
+    print(f"{args.file}: {step + ': ' if step else ''}{result.summary()}")
+    for warning in result.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+
+
+def _keys_entries(results, identities):
+    entries = _fidelity_entries(results, identities)
+    for entry, item in zip(entries, results):
+        entry.update({"rotation_mode": item.mode, "keys": item.keys_after})
+        if hasattr(item, "keys_before"):
+            entry["keys_before"] = item.keys_before
+    return entries
+
+
+def _keys_table(entries, before=True):
+    rows = [(e["object"] + (f" / {e['bone']}" if e["bone"] else ""), e["rotation_mode"], e["status"])
+            + ((e["keys_before"],) if before else ()) + (e["keys"], f"{e['worst_deviation_deg']:.3g}", e["reason"])
+            for e in entries]
+    _print_table(rows, ("target", "mode", "status") + (("keys before",) if before else ())
+                 + ("keys", "worst deg", "note"))
+
+
+def _run_simplify(args):
+    from . import simplify
+
+    out, targets, identities = _opened_for_edit(args)
+    result = simplify.simplify_targets(targets, simplify.SimplifyOptions(args.tolerance, args.keep_selected),
+                                       progress=_progress(args))
+    _said(args, result)
+    entries = _keys_entries(result.results, identities)
+    _keys_table(entries)
+    return _edited_file_report(args, out, entries, bool(result.simplified), simplified=len(result.simplified))
+
+
+_COMMANDS["simplify"] = _run_simplify
+
+
+def _run_bake(args):
+    from . import visualbake
+
+    if args.step is not None and args.step < 1:
+        raise UsageError("--step must be at least 1")
+    out, targets, identities = _opened_for_edit(args, constrained=True)
+    try:
+        options = visualbake.BakeOptions(args.tolerance, args.step, tuple(args.frames) if args.frames else None,
+                                         args.clear_constraints)
+        result = visualbake.bake_visual(targets, options, progress=_progress(args))
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    _said(args, result)
+    entries = _keys_entries(result.results, identities)
+    for entry, item in zip(entries, result.results):
+        entry.update({"frames": item.frames_sampled, "constraints_removed": item.constraints_removed})
+    _keys_table(entries, before=False)
+    return _edited_file_report(args, out, entries, bool(result.baked), baked=len(result.baked))
+
+
+_COMMANDS["bake"] = _run_bake
+
+
+def _run_cleanup(args):
+    from . import cleanup, simplify
+
+    out, targets, identities = _opened_for_edit(args)
+    result = cleanup.clean_up(targets, simplify.SimplifyOptions(args.tolerance, args.keep_selected),
+                              progress=_progress(args))
+    steps, entries = {}, []
+    for name, report in result.steps:
+        _said(args, report, name)
+        if name == "simplify":
+            step_entries = _keys_entries(report.results, identities)
+        else:
+            step_entries = _fidelity_entries(report.results, identities)
+            for entry, item in zip(step_entries, report.results):
+                entry.update({"problems_fixed": item.problems_fixed, "keys_changed": item.keys_changed})
+        for entry in step_entries:
+            entry["step"] = name
+        steps[name] = {"summary": report.summary(), "targets": step_entries}
+        entries.extend(step_entries)
+    _keys_table([e for e in steps["simplify"]["targets"] if e["status"] == "simplified"])
+    report, status = _edited_file_report(args, out, entries, bool(result.changed),
+                                         problems_fixed=sum(e.get("problems_fixed", 0) for e in entries),
+                                         simplified=len(result.step("simplify").simplified))
+    report["files"][0]["steps"] = steps
+    return report, status
+
+
+_COMMANDS["cleanup"] = _run_cleanup
 _COMMANDS["translate"] = translate_cli.run
 
 

@@ -1,6 +1,7 @@
 """What the library operations share before they touch anything: may a target be edited, which targets
 share their curves, and the wording of their reports."""
 
+from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
@@ -130,6 +131,42 @@ def degrees_up(value, digits=3) -> str:
         return f"{value:g}"
     scale = 10.0 ** (np.floor(np.log10(value)) - digits + 1)
     return f"{np.ceil(value / scale - 1e-9) * scale:.{digits}g}"
+
+
+@dataclass
+class KeyedOutcome:
+    """What an edit that rewrites a target's keys did to it (simplify, the visual bake).
+
+    Attributes
+    ----------
+    label, mode : str
+        The target and its rotation mode.
+    status : str
+        What happened ('SKIPPED' with a `reason`; the other statuses are the edit's).
+    keys_after : int
+        Keyed frames after.
+    worst_deviation_deg : float
+        Largest angle between the rotation before and after, measured (the edit says where).
+    worst_frame : float or None
+    """
+
+    label: str
+    mode: str = ""
+    status: str = ""
+    reason: str = ""
+    keys_after: int = 0
+    worst_deviation_deg: float = 0.0
+    worst_frame: Optional[float] = None
+
+
+class ResultsByStatus:
+    """For a report dataclass with ``results`` whose items have a ``status``: its results by status."""
+
+    def of_status(self, status) -> list:
+        return [result for result in self.results if result.status == status]
+
+    skipped = property(lambda self: self.of_status("SKIPPED"), doc="The results of the targets left alone.")
+    unchanged = property(lambda self: self.of_status("UNCHANGED"), doc="The results with nothing to do.")
 
 
 def plural(count, singular, plural_form=None):

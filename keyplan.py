@@ -615,3 +615,135 @@ def segment_frames(segment_starts, segment_ends, samples_per_frame=EASED_SAMPLES
         / np.repeat(counts, counts + 1)
     frames = starts[owner] + share * (ends[owner] - starts[owner])
     return np.unique(frames.astype(np.float32).astype(np.float64))
+
+
+def _hermite_basis(t):
+    """(h00, h01, h10, h11) of cubic Hermite segments at parameters t in [0, 1]."""
+    t2, t3 = t * t, t * t * t
+    return 2.0 * t3 - 3.0 * t2 + 1.0, -2.0 * t3 + 3.0 * t2, t3 - 2.0 * t2 + t, t3 - t2
+
+
+class _Segments:
+    """Where the samples strictly between the first and last keys fall: per sample (N_inside), its
+    segment, that segment's length in frames and the cubic Hermite basis at its position."""
+
+    def __init__(self, frames, key_index):
+        self.key_frames = frames[key_index]
+        between = np.zeros(len(frames), dtype=bool)
+        between[key_index[0] + 1:key_index[-1]] = True
+        between[key_index] = False
+        self.inside = np.flatnonzero(between)
+        self.segment = np.searchsorted(key_index, self.inside, side="right") - 1
+        self.gap = self.key_frames[1:] - self.key_frames[:-1]  # (K - 1,)
+        self.inside_gap = self.gap[self.segment, None]
+        t = (frames[self.inside] - self.key_frames[self.segment]) / self.gap[self.segment]
+        self.h00, self.h01, self.h10, self.h11 = (basis[:, None] for basis in _hermite_basis(t))
+
+    def cubic(self, key_values, left, right):
+        """The segments' values at the inside samples, (N_inside, C)."""
+        segment = self.segment
+        return (self.h00 * key_values[segment] + self.h01 * key_values[segment + 1]
+                + self.inside_gap * (self.h10 * right[segment] + self.h11 * left[segment + 1]))
+
+
+def _fit(segments, key_values, track, left, right, smooth):
+    """:func:`fitted_slopes` on prepared segments."""
+    segment, count = segments.segment, len(segments.gap)
+    residual = track[segments.inside] - segments.h00 * key_values[segment] - segments.h01 * key_values[segment + 1]
+    a, b = segments.inside_gap * segments.h10, segments.inside_gap * segments.h11
+    bounds = np.searchsorted(segment, np.arange(count + 1))  # samples of segment i: bounds[i]:bounds[i + 1]
+    # Every per-segment sum at once, from one running sum: a*a, a*b, b*b (one column), a*r, b*r (C each).
+    terms = np.concatenate([a * a, a * b, b * b, a * residual, b * residual], axis=1)
+    running = np.zeros((len(terms) + 1, terms.shape[1]))
+    np.cumsum(terms, axis=0, out=running[1:])
+    sums = running[bounds[1:]] - running[bounds[:-1]]
+    aa, ab, bb = sums[:, 0:1], sums[:, 1:2], sums[:, 2:3]
+    channels = track.shape[1]
+    ar, br = sums[:, 3:3 + channels], sums[:, 3 + channels:]
+    # Ridge towards the track's own slopes: weight a small share of the segment's own.
+    weight = 1e-3 * (aa + bb) + 1e-9 * segments.gap[:, None] ** 2
+    aa, bb = aa + weight, bb + weight
+    ar, br = ar + weight * right[:-1], br + weight * left[1:]
+    determinant = aa * bb - ab * ab
+    new_right, new_left = right.copy(), left.copy()
+    new_right[:-1] = (bb * ar - ab * br) / determinant
+    new_left[1:] = (aa * br - ab * ar) / determinant
+    mean = 0.5 * (new_left + new_right)
+    interior = np.zeros(len(key_values), dtype=bool)
+    interior[1:-1] = True
+    one_tangent = np.asarray(smooth) & interior[:, None]
+    return np.where(one_tangent, mean, new_left), np.where(one_tangent, mean, new_right)
+
+
+def fitted_slopes(frames, key_index, track, left, right, smooth):
+    """Slopes at keys that make the Hermite segments between them follow a dense track best.
+
+    For each segment, its two inner slopes are the least-squares fit of the segment's cubic to the
+    samples inside it (values at the keys fixed), drawn a little towards the given slopes so that a
+    segment with few samples stays determined; at a key where the track is smooth the two sides get
+    their mean (one tangent, no kink). The first key's left slope and the last key's right slope are
+    the given ones (what extrapolation follows).
+
+    Parameters
+    ----------
+    frames : array_like, shape (N,)
+    key_index : array_like of int, shape (K,)
+    track : array_like, shape (N, C)
+    left, right : array_like, shape (K, C)
+        The track's own slopes at the keys (:func:`key_slopes`).
+    smooth : array_like of bool, shape (K, C)
+        Where the track has one tangent at the key.
+
+    Returns
+    -------
+    left, right : ndarray, shape (K, C)
+    """
+    return fitted_track(frames, key_index, track, left, right, smooth, values=False)[:2]
+
+
+def fitted_track(frames, key_index, track, left, right, smooth, constant=None, linear_extrapolation=False,
+                 values=True):
+    """:func:`fitted_slopes`, and the curves their keys give at every sample: keys at samples
+    `key_index` with Bezier handles along the slopes reaching a third of the way (segments that are
+    cubic Hermite segments, as :func:`hermite_handles` builds them).
+
+    Parameters
+    ----------
+    frames, key_index, track, left, right, smooth
+        As for :func:`fitted_slopes`.
+    constant : array_like of bool, shape (K,), optional
+        Keys whose segment holds its value (CONSTANT interpolation).
+    linear_extrapolation : bool
+        Before the first and after the last key the curves go on along the end slopes (else they hold).
+
+    Returns
+    -------
+    left, right : ndarray, shape (K, C)
+    curves : ndarray, shape (N, C)
+        (None when `values` is False.)
+    """
+    frames = np.asarray(frames, dtype=np.float64)
+    track = np.asarray(track, dtype=np.float64)
+    key_index = np.asarray(key_index)
+    left, right = np.array(left, dtype=np.float64), np.array(right, dtype=np.float64)
+    key_values = track[key_index]
+    segments = None
+    if len(key_index) >= 2:
+        segments = _Segments(frames, key_index)
+        left, right = _fit(segments, key_values, track, left, right, smooth)
+    if not values:
+        return left, right, None
+    curves = np.empty_like(track)
+    curves[key_index] = key_values
+    if segments is not None:
+        curves[segments.inside] = segments.cubic(key_values, left, right)
+        if constant is not None and np.any(constant):
+            holds = np.asarray(constant)[segments.segment]
+            curves[segments.inside[holds]] = key_values[segments.segment[holds]]
+    key_frames = frames[key_index]
+    before, after = np.flatnonzero(frames < key_frames[0]), np.flatnonzero(frames > key_frames[-1])
+    curves[before] = key_values[0] + (left[0] * (frames[before] - key_frames[0])[:, None]
+                                      if linear_extrapolation else 0.0)
+    curves[after] = key_values[-1] + (right[-1] * (frames[after] - key_frames[-1])[:, None]
+                                      if linear_extrapolation else 0.0)
+    return left, right, curves

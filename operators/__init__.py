@@ -12,8 +12,9 @@ from . import findings
 from .. import freshness
 from . import analyze, fix
 from . import clipboard
+from . import simplify
 
-_MODULES = (convert, rebake, findings, analyze, fix, freshness, clipboard)
+_MODULES = (convert, rebake, findings, analyze, fix, freshness, clipboard, simplify)
 
 
 def register():

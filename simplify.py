@@ -1,0 +1,546 @@
+"""Simplify: as few rotation keys as the motion needs, within a tolerance in degrees.
+
+The library function behind the ``rotation_doctor.simplify`` operator and the batch front end. Each
+target keeps its rotation mode and its curves' values (extra turns, a quaternion's signs); only keys
+go. Per target:
+
+1. the rotation is sampled as the conversion samples it (every frame and half frame of its keyed
+   range and every key, refined wherever it turns further than ``keyplan.MAX_SAMPLE_TURN_DEG`` between
+   two samples; the scene's range too where a curve extrapolates linearly);
+2. keys start at the first and last keyed frames (and, when asked, at every frame with a selected key:
+   contact poses), each with Bezier handles along the original's own slopes there (``keyplan.key_slopes``,
+   ``conversion.bezier_channels``);
+3. the written curves are evaluated in memory exactly as Blender will hold them, compared with the
+   original at every sample (the envelope: peaks between samples estimated), and a key is added at the
+   worst sample of each interval beyond the tolerance (``keyplan.refinement``), until none is; then
+   every other key is tried without it, and dropped where its two neighbours still hold the tolerance;
+4. the keys are written once, and what the scene now plays is measured against what it played before
+   (``played.PlayedMotion``, through Blender's ``frame_set`` where NLA strips play): a target whose
+   measured worst is above the tolerance is planned again with a tighter one, or put back as it was.
+
+Checks are the other edits' (``checks.screen``): bad keys, linked or driven curves, modifiers, sharing
+and NLA mixing refuse a target before anything is written.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, Optional
+
+import numpy as np
+
+from . import animio, checks, conversion, keyplan, played, rotmath
+
+DEFAULT_TOLERANCE_DEG = 0.1
+# Each pass adds at most one key per interval beyond the tolerance: the key count can double per pass.
+_MAX_REFINEMENT_PASSES = 40
+# A target whose measured worst is above the tolerance is planned again at most this many times.
+_MAX_RETRIES = 2
+# Rounds of dropping every other key that is not needed (each round can halve the keys).
+_MAX_DROP_ROUNDS = 8
+# Dense keys (motion capture) wiggle between half frames: the plan looks at every quarter frame, and so
+# does the measurement of what the scene plays afterwards (a target over the tolerance there is planned
+# again with a tighter one).
+_SAMPLES_PER_FRAME = 4
+_MEASURED_SAMPLES_PER_FRAME = 4
+# Refinement starts from an original key about every this many frames.
+_START_SPACING_FRAMES = 4.0
+# Keys are planned to this share of the tolerance: what Blender plays between the samples, and the
+# float32 keys it stores, may differ from the plan by a little (measured afterwards).
+_PLANNING_SHARE = 0.95
+_BEZIER = animio.INTERPOLATION_VALUES["BEZIER"]
+_CONSTANT = animio.INTERPOLATION_VALUES["CONSTANT"]
+
+
+@dataclass(frozen=True)
+class SimplifyOptions:
+    """How far the simplified motion may stray, and which keys must stay.
+
+    Attributes
+    ----------
+    tolerance_deg : float
+        The largest angle between the rotation played before and after, at any time.
+    keep_selected : bool
+        Keep a key (its frame and pose) wherever any rotation channel has a selected key.
+    """
+
+    tolerance_deg: float = DEFAULT_TOLERANCE_DEG
+    keep_selected: bool = False
+
+    def validate(self):
+        if not (np.isfinite(self.tolerance_deg) and self.tolerance_deg > 0):
+            raise ValueError(f"the tolerance must be a positive number of degrees, got {self.tolerance_deg}")
+
+
+@dataclass
+class SimplifyResult(checks.KeyedOutcome):
+    """What simplify did to one target: ``checks.KeyedOutcome`` (status 'SIMPLIFIED', 'UNCHANGED' when
+    no key could go, or 'SKIPPED'; the worst measured on what the scene plays, at any time), and
+
+    Attributes
+    ----------
+    keys_before : int
+        Keyed frames of the rotation (any channel) before.
+    kept_selected : int
+        Keys kept because they were selected.
+    shares_with : str or None
+        For a target that plays the same curves as another one: that one's label.
+    """
+
+    status: str = "SIMPLIFIED"
+    keys_before: int = 0
+    kept_selected: int = 0
+    shares_with: Optional[str] = None
+
+
+@dataclass
+class SimplifyReport(checks.ResultsByStatus):
+    """The outcome of one simplify run: the options, a result per target (``simplified``, ``unchanged``,
+    ``skipped`` by status) and warnings (sharers changed with a target, refusals because of drivers)."""
+
+    options: SimplifyOptions
+    results: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
+
+    simplified = property(lambda self: self.of_status("SIMPLIFIED"))
+
+    @property
+    def worst(self) -> Optional[SimplifyResult]:
+        """The simplified target whose played motion moved the most, or None."""
+        return max(self.simplified, key=lambda r: r.worst_deviation_deg, default=None)
+
+    def summary(self) -> str:
+        """One line for the status bar."""
+        done = self.simplified
+        if not done:
+            if self.unchanged:
+                line = f"No key could go on {checks.plural(len(self.unchanged), 'target')}"
+            else:
+                reasons = "; ".join(f"{r.label}: {r.reason}" for r in self.skipped[:3])
+                return "Nothing simplified" + (f" ({reasons})" if reasons else "")
+        else:
+            before, after = sum(r.keys_before for r in done), sum(r.keys_after for r in done)
+            worst = self.worst
+            line = (f"Simplified {checks.plural(len(done), 'target')}: {before} keyed frames to {after} "
+                    f"({100.0 * after / max(before, 1):.1f}%), worst {worst.worst_deviation_deg:.3g}°")
+            if worst.worst_frame is not None and worst.worst_deviation_deg > 0:
+                line += f" at frame {worst.worst_frame:g} on {worst.label}"
+            line += f" (tolerance {self.options.tolerance_deg:g}°)"
+        if self.skipped:
+            line += f"; skipped {len(self.skipped)}"
+        return line
+
+
+def _selected_frames(keys) -> np.ndarray:
+    """Frames with a selected key in any channel, sorted (keys read with types)."""
+    frames = [channel.frames[channel.selected] for channel in keys.channels
+              if channel is not None and channel.key_count and channel.selected is not None]
+    return np.unique(np.concatenate(frames)) if frames else np.zeros(0)
+
+
+class _Job:
+    """One target: its original curves (read once), its samples and its keys."""
+
+    def __init__(self, target, source, options: SimplifyOptions):
+        self.target, self.source = target, source
+        self.from_mode = source.mode  # (conversion._batches groups jobs by it)
+        self.keyed = source.keyed_frames
+        start, end = float(self.keyed[0]), float(self.keyed[-1])
+        self.linear_extrapolation = any(channel is not None and channel.key_count and channel.linear_extrapolation
+                                        for channel in source.keys.channels)
+        if self.linear_extrapolation:  # the scene plays the extrapolated motion: keep it too
+            played_start, played_end = animio.played_frame_range([target])
+            start, end = min(start, played_start), max(end, played_end)
+        frames = keyplan.dense_frames(self.keyed, start, end, samples_per_frame=_SAMPLES_PER_FRAME)
+        for _ in range(2):
+            refined = keyplan.refined_frames(frames, keyplan.channel_travel_deg(source.evaluate(frames), self.from_mode))
+            if len(refined) == len(frames):
+                break
+            frames = refined
+        self.selected = _selected_frames(source.keys) if options.keep_selected else np.zeros(0)
+        self.tolerance_deg = _PLANNING_SHARE * options.tolerance_deg
+        self.sample_at(frames)
+
+    def sample_at(self, frames):
+        """Plan on these sample frames: the keys to keep, where to start, which samples are key frames."""
+        self.frames = frames
+        kept = [self.keyed[0], self.keyed[-1]]
+        self.protected = np.union1d(keyplan.indices_of(frames, kept),
+                                    keyplan.indices_of(frames, self.selected))
+        self.key_index = self.start_keys()
+        self.is_key_sample = np.zeros(len(frames), dtype=bool)
+        self.is_key_sample[keyplan.indices_of(frames, self.keyed)] = True
+
+
+    def start_keys(self):
+        """Where refinement starts: the kept keys and an original key every few frames (refinement then
+        needs a few passes, not one per doubling of the keys; dropping takes out those not needed)."""
+        gap = np.median(np.diff(self.keyed)) if len(self.keyed) > 1 else 1.0
+        every = max(1, int(round(_START_SPACING_FRAMES / max(gap, 1e-6))))
+        return np.union1d(self.protected, keyplan.indices_of(self.frames, self.keyed[::every]))
+
+
+class KeyFit:
+    """Keys for targets of one mode sampled on the same frames, planned together in memory.
+
+    Per sample and target: the track the keys follow (stored values in the targets' mode), its
+    rotation (unit quaternions) and its slopes on each side. Keys go where :meth:`run` finds them
+    needed; each job says where to start, which keys must stay and its tolerance (``_Job``; the
+    visual bake has its own). Shared by simplify and ``visualbake``.
+
+    Parameters
+    ----------
+    jobs : list, length B
+        Objects with ``key_index``, ``protected``, ``is_key_sample``, ``tolerance_deg``,
+        ``linear_extrapolation`` and ``start_keys()``.
+    mode : str
+    frames : ndarray, shape (N,)
+    track : ndarray, shape (N, B, C)
+    left, right : ndarray, shape (N, B, C)
+        The track's slopes on each side of every sample (equal where it is smooth: ``keyplan.key_slopes``).
+    interpolation : list of ndarray of int32, shape (N,)
+        Per job, the interpolation a key at each sample gets (CONSTANT holds, else BEZIER).
+    current : ndarray, shape (B, C)
+        The values of channels no curve animates.
+    animating : list of tuples of int
+        Per job, the channels its curves animate (the others are not written).
+    """
+
+    def __init__(self, jobs, mode, frames, track, left, right, interpolation, current, animating):
+        self.jobs, self.mode, self.frames, self.track = jobs, mode, frames, track
+        shape = track.shape
+        self.before = conversion._quaternions(animio.normalize_rotation(track.reshape(-1, shape[-1]), mode)
+                                              .reshape(shape), mode)
+        self.left, self.right = left, right
+        self.smooth = left == right
+        self.interpolation, self.current, self.animating = interpolation, current, animating
+
+    @classmethod
+    def from_sources(cls, jobs):
+        """The plan of simplify's jobs: the track is each original's curves (``job.source``)."""
+        mode, frames = jobs[0].from_mode, jobs[0].frames
+        sources = animio.RotationSourceGroup([job.source for job in jobs])
+        track = sources.evaluate(frames, normalize=False)  # (N, B, C), as stored
+        before_frames, after_frames, step_before, step_after = keyplan.offset_frames(frames)
+        around = sources.evaluate(np.concatenate([before_frames, after_frames]), normalize=False)
+        left, right = sample_slopes(frames, track, around[:len(frames)], around[len(frames):], step_before, step_after)
+        interpolation = [np.where(conversion._interpolation_at(job.source.keys, frames) == _CONSTANT,
+                                  _CONSTANT, _BEZIER).astype(np.int32) for job in jobs]
+        return cls(jobs, mode, frames, track, left, right, interpolation,
+                   np.stack([job.source.current for job in jobs]), [job.source.animating for job in jobs])
+
+    def slopes(self, b, key_index):
+        """Target `b`'s slopes at keys on sample `key_index`, fitted to the original between them."""
+        left, right = self.left[key_index, b], self.right[key_index, b]
+        return keyplan.fitted_slopes(self.frames, key_index, self.track[:, b], left, right, self.smooth[key_index, b])
+
+    def channels(self, b, key_index):
+        """Target `b`'s curves keyed at sample `key_index`: CurveKeys per channel (None if not animated)."""
+        keys = conversion.bezier_channels(self.frames[key_index], self.track[key_index, b],
+                                          *self.slopes(b, key_index), self.interpolation[b][key_index])
+        return [keys[i] if i in self.animating[b] else None for i in range(len(keys))]
+
+    def deviation(self, members, key_indices):
+        """(N, M): the angle between the original and the curves keyed at `key_indices`, per member.
+
+        Evaluated as the cubic Hermite segments the Bezier keys are (``keyplan.fitted_track``); the
+        written curves are measured as Blender plays them afterwards.
+        """
+        values = np.empty((len(self.frames), len(members), self.track.shape[-1]))
+        for m, (b, key_index) in enumerate(zip(members, key_indices)):
+            values[:, m] = keyplan.fitted_track(
+                self.frames, key_index, self.track[:, b], self.left[key_index, b], self.right[key_index, b],
+                self.smooth[key_index, b], constant=self.interpolation[b][key_index] == _CONSTANT,
+                linear_extrapolation=self.jobs[b].linear_extrapolation)[2]
+            missing = [i for i in range(values.shape[-1]) if i not in self.animating[b]]
+            values[:, m, missing] = self.current[b, missing]
+        shape = values.shape
+        after = conversion._quaternions(animio.normalize_rotation(values.reshape(-1, shape[-1]), self.mode)
+                                        .reshape(shape), self.mode)
+        deviation = rotmath.unit_angle_between(self.before[:, members], after)
+        return np.where(np.isfinite(deviation), deviation, np.inf)
+
+    def run(self, members):
+        """Plan the keys of `members` (indices into the jobs), each within its job's tolerance.
+
+        Keys are added until every interval holds the tolerance, then every other key is dropped
+        where it is not needed; a key dropped changes its neighbours' fitted slopes a little, so the
+        refinement runs once more at the end. All the jobs are worked on as one chain of samples
+        (target after target), so that each step is a few array operations for all of them.
+        """
+        chain = self._chain()
+        count = len(self.frames)
+        members = set(members)
+        keys = np.concatenate([job.key_index + b * count for b, job in enumerate(self.jobs)])
+        fixed = np.zeros(len(chain.frames), dtype=bool)  # keys that stay
+        tolerance = np.empty(len(chain.frames))
+        for b, job in enumerate(self.jobs):
+            if b in members:
+                fixed[job.protected + b * count] = True
+                tolerance[b * count:(b + 1) * count] = job.tolerance_deg
+            else:  # planned already: its keys stay and its deviation does not count
+                fixed[job.key_index + b * count] = True
+                tolerance[b * count:(b + 1) * count] = np.inf
+        # Each step evaluates only the jobs whose keys the last one changed.
+        keys = self._refine(keys, tolerance, sorted(members))
+        trying, touched = sorted(members), set()
+        for _ in range(_MAX_DROP_ROUNDS):  # until a round takes out less than one key in 300
+            dropped = []
+            for parity in (1, 0):
+                keys, gone = self._drop_keys(keys, fixed, tolerance, parity, trying)
+                dropped.append(gone)
+            dropped = np.concatenate(dropped)
+            trying = sorted(set((dropped // count).tolist()))
+            touched.update(trying)
+            if len(dropped) * 300 < len(keys):
+                break
+        keys = self._refine(keys, tolerance, sorted(touched))
+        for b, job in enumerate(self.jobs):
+            if b in members:
+                job.key_index = keys[(keys >= b * count) & (keys < (b + 1) * count)] - b * count
+
+    def _chain(self):
+        """The jobs' samples one after another, as one track (each job's first and last samples are
+        keys: nothing is evaluated across the seam between two jobs)."""
+        if getattr(self, "_chained", None) is not None:
+            return self._chained
+        jobs, frames = self.jobs, self.frames
+        count, width = len(frames), self.track.shape[-1]
+        if len(jobs) > 1 and not all(np.isin([0, count - 1], job.protected).all() for job in jobs):
+            raise ValueError("jobs planned together must keep their first and last samples")
+
+        def chained(array):  # (N, B, ...) -> (B * N, ...)
+            return np.swapaxes(array, 0, 1).reshape((-1,) + array.shape[2:])
+
+        boundary = np.zeros(len(jobs) * count, dtype=bool)
+        boundary[0::count] = boundary[count - 1::count] = True
+        animating = np.zeros((len(jobs), width), dtype=bool)
+        for b, channels in enumerate(self.animating):
+            animating[b, list(channels)] = True
+
+        class Chain:
+            pass
+
+        chain = Chain()
+        span = frames[-1] - frames[0] + 1.0
+        chain.frames = (frames[None, :] + span * np.arange(len(jobs))[:, None]).reshape(-1)
+        chain.track, chain.before = chained(self.track), chained(self.before)
+        chain.left, chain.right = chained(self.left), chained(self.right)
+        chain.smooth = chained(self.smooth) & ~boundary[:, None]  # no tangent across a seam
+        chain.constant = np.concatenate(self.interpolation) == _CONSTANT
+        chain.is_key_sample = np.concatenate([job.is_key_sample for job in jobs])
+        chain.animating = np.repeat(animating, count, axis=0)
+        chain.current = np.repeat(self.current, count, axis=0)
+        chain.linear_extrapolation = len(jobs) == 1 and jobs[0].linear_extrapolation
+        self._chained = chain
+        return chain
+
+    def _envelope(self, keys, active):
+        """The deviation envelope (degrees) of the chain keyed at `keys`, shape (B * N,), worked out for
+        the jobs in `active` (sorted indices; 0 elsewhere)."""
+        chain, count = self._chain(), len(self.frames)
+        if len(active) == len(self.jobs):
+            samples, own_keys = slice(None), keys
+        else:
+            blocks = np.asarray(active, dtype=np.int64)
+            samples = (blocks[:, None] * count + np.arange(count)[None, :]).reshape(-1)
+            own_keys = keys[np.isin(keys // count, blocks)]
+        frames = chain.frames[samples]
+        local = np.searchsorted(frames, chain.frames[own_keys]) if isinstance(samples, np.ndarray) else own_keys
+        _, _, values = keyplan.fitted_track(frames, local, chain.track[samples], chain.left[own_keys],
+                                            chain.right[own_keys], chain.smooth[own_keys],
+                                            constant=chain.constant[own_keys],
+                                            linear_extrapolation=chain.linear_extrapolation)
+        values = np.where(chain.animating[samples], values, chain.current[samples])
+        after = conversion._quaternions(animio.normalize_rotation(values, self.mode), self.mode)
+        deviation = rotmath.unit_angle_between(chain.before[samples], after)
+        envelope = keyplan.deviation_envelope(frames, np.where(np.isfinite(deviation), deviation, np.inf))
+        if not isinstance(samples, np.ndarray):
+            return envelope
+        full = np.zeros(len(chain.frames))
+        full[samples] = envelope
+        return full
+
+    def _refine(self, keys, tolerance, active):
+        count = len(self.frames)
+        for _ in range(_MAX_REFINEMENT_PASSES):
+            if not active:
+                return keys
+            extra = self._new_keys(keys, self._envelope(keys, active) / tolerance)
+            keys = np.union1d(keys, extra)
+            active = sorted(set((extra // count).tolist()))
+        if not active:
+            return keys
+        # Intervals still out after every pass: keyed on every sample (the slopes there are the original's).
+        bad = keyplan.refinement(keys, self._envelope(keys, active) / tolerance, 1.0)
+        if len(bad):
+            interval = np.searchsorted(keys, np.arange(len(tolerance)), side="right") - 1
+            keys = np.union1d(keys, np.flatnonzero(np.isin(interval, interval[bad])))
+        return keys
+
+    def _new_keys(self, keys, ratio):
+        """The samples to key next: in each interval beyond its tolerance (`ratio` > 1), the worst of the
+        original's key frames there (keys stay on the frames the animator keyed), or the worst sample
+        where the interval holds no original key."""
+        worst = keyplan.refinement(keys, ratio, 1.0)
+        if len(worst) == 0:
+            return worst
+        interval = np.searchsorted(keys, np.arange(len(ratio)), side="right") - 1
+        bad = np.isin(interval, interval[worst])
+        at_keys = np.where(bad & self._chain().is_key_sample, ratio, -np.inf)
+        chosen = keyplan.refinement(keys, at_keys, -np.finfo(float).max)
+        without_keys = ~np.isin(interval[worst], interval[chosen])
+        return np.union1d(chosen, worst[without_keys])
+
+    def _drop_keys(self, keys, fixed, tolerance, parity, active):
+        """Drop every other key (by `parity`) of the `active` jobs that is not fixed and whose two
+        neighbours still hold the tolerance without it; returns (keys, the sample indices dropped).
+
+        Removing a key changes mostly the segment between its neighbours, so keys that are not
+        neighbours are tried together and each is judged on its own merged interval (the neighbours'
+        fitted slopes move a little too: :meth:`run` refines once more afterwards).
+        """
+        removable = (np.arange(len(keys)) % 2 == parity) & ~fixed[keys] \
+            & np.isin(keys // len(self.frames), active)
+        removable[[0, -1]] = False
+        if not removable.any():
+            return keys, np.zeros(0, dtype=np.int64)
+        ratio = self._envelope(keys[~removable], active) / tolerance
+        candidates = np.flatnonzero(removable)
+        lo, hi = keys[candidates - 1], keys[candidates + 1]
+        # The worst of each merged interval [lo, hi]: a maximum over each slice, in one call.
+        padded = np.append(ratio, -np.inf)
+        worst = np.maximum.reduceat(padded, np.column_stack([lo, hi + 1]).reshape(-1))[::2]
+        drop = candidates[worst <= 1.0]
+        return np.delete(keys, drop), keys[drop]
+
+
+def sample_slopes(frames, track, before, after, step_before, step_after):
+    """The slopes of a dense track on each side of every sample, (N, B, C) each (``keyplan.key_slopes``
+    with the track's own bends), from its values `step_before` before and `step_after` after each sample."""
+    count, flat = len(frames), (len(frames), -1)
+    values = track.reshape(flat)
+    left, right = keyplan.key_slopes(values, before.reshape(flat), after.reshape(flat), step_before, step_after,
+                                     *keyplan.side_bends(frames, values, np.arange(count)))
+    return left.reshape(track.shape), right.reshape(track.shape)
+
+
+def _problem(target, keys=None) -> Optional[str]:
+    """Why simplify cannot edit `target` (its keys, when read already), or None."""
+    problem = checks.edit_problem(target, keys=keys)
+    if problem is not None:
+        return problem
+    if animio.inspect_rotation(target, keys).muted_channels:
+        return "some of its rotation curves are muted: unmute them first"
+    return None
+
+
+def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptions(),
+                     progress: Optional[Callable[[int, int], None]] = None) -> SimplifyReport:
+    """Reduce each target's rotation keys (animio.RotationTarget's) to as few as keep the played motion
+    within ``options.tolerance_deg``; `progress(done, total)` hears how far it got. Returns a
+    SimplifyReport.
+
+    Every target is checked before the first write (``checks.screen``: bad keys, linked, driven or
+    modified curves, sharing and NLA mixing); targets that play the same curves change together. The
+    mode, the first and last keys and (with ``keep_selected``) the selected keys' frames and poses are
+    kept. The report's worst is measured on what the scene plays (``played.PlayedMotion``), never above
+    the tolerance: a target that would exceed it is planned again, or left as it was.
+    """
+    options.validate()
+    report = SimplifyReport(options)
+    targets = list(targets)
+    results = {target: SimplifyResult(target.label, target.rotation_mode) for target in targets}
+    report.results.extend(results.values())
+    sources = {}
+
+    def problem_of(target):  # its curves read once: for the checks, the plan and a snapshot
+        source = sources[target] = animio.RotationSource(target, with_types=True)
+        return _problem(target, source.keys)
+
+    groups, refused, report.warnings = checks.screen(targets, problem_of)
+    for target, problem in refused:
+        results[target].status, results[target].reason = "SKIPPED", problem
+    for group in groups:
+        for member in group:
+            if member not in results:  # plays the same curves without being asked: changes with them
+                results[member] = SimplifyResult(member.label, member.rotation_mode)
+                report.results.append(results[member])
+    jobs = [_Job(group[0], sources[group[0]], options) for group in groups]
+    for job in jobs:
+        results[job.target].keys_before = len(job.keyed)
+        results[job.target].kept_selected = len(job.selected)
+    batches = {}
+    for job in jobs:  # one plan per mode and sample frames: its arithmetic runs on all of them at once
+        alone = id(job) if job.linear_extrapolation else None  # (its samples reach beyond its keys)
+        batches.setdefault((job.from_mode, len(job.frames), job.frames.tobytes(), alone), []).append(job)
+    plans = [(KeyFit.from_sources(batch), batch) for batch in batches.values()]
+    for done, (plan, batch) in enumerate(plans):
+        if progress is not None:
+            progress(done, len(plans) + 1)
+        plan.run(range(len(batch)))
+    # Only targets that lose keys are written.
+    to_write = [(plan, b) for plan, batch in plans for b, job in enumerate(batch) if len(job.key_index) < len(job.keyed)]
+    group_of = {group[0]: group for group in groups}
+    members = [member for plan, b in to_write for member in group_of[plan.jobs[b].target]]
+    measured = played.PlayedMotion(members, samples_per_frame=_MEASURED_SAMPLES_PER_FRAME) if members else None
+    snapshots = {plan.jobs[b].target: animio.snapshot_rotation(plan.jobs[b].target, plan.jobs[b].source.keys)
+                 for plan, b in to_write}
+    for plan, _ in plans:
+        for job in plan.jobs:
+            job.source.detach()
+    worst, written = {}, set()
+    for attempt in range(_MAX_RETRIES + 1):
+        for plan, b in to_write:
+            job = plan.jobs[b]
+            try:
+                animio.write_rotation_channels(job.target, job.from_mode, plan.channels(b, job.key_index),
+                                               set_mode=False, remove_other_modes=False,
+                                               extrapolation="LINEAR" if job.linear_extrapolation else None)
+                written.add(job.target)
+            except animio.AnimIOError as error:  # checked before, so only a surprise gets here
+                animio.restore_rotation(snapshots[job.target])
+                written.discard(job.target)
+                results[job.target].status = "SKIPPED"
+                results[job.target].reason = f"{error}; nothing of it was changed"
+        worst = measured.compare() if measured is not None else {}
+        over = [(plan, b) for plan, b in to_write if plan.jobs[b].target in written and
+                max(worst[member][0] for member in group_of[plan.jobs[b].target]) > options.tolerance_deg]
+        if not over:
+            break
+        if attempt == _MAX_RETRIES:  # put back as it was: the report never exceeds the tolerance
+            for plan, b in over:
+                animio.restore_rotation(snapshots[plan.jobs[b].target])
+                written.discard(plan.jobs[b].target)
+            break
+        # Plan those again, tighter by how far they went over (what Blender plays decides).
+        for plan, b in over:
+            job = plan.jobs[b]
+            measured_worst = max(worst[member][0] for member in group_of[job.target])
+            job.tolerance_deg *= 0.9 * options.tolerance_deg / measured_worst
+            job.key_index = job.start_keys()
+        for plan in {id(plan): plan for plan, _ in over}.values():
+            plan.run([b for p, b in over if p is plan])
+        for plan, b in over:  # no key can go at the tighter tolerance: put back as it was
+            if len(plan.jobs[b].key_index) >= len(plan.jobs[b].keyed):
+                animio.restore_rotation(snapshots[plan.jobs[b].target])
+                written.discard(plan.jobs[b].target)
+        to_write = [(plan, b) for plan, b in over if plan.jobs[b].target in written]
+    for job in jobs:
+        first = results[job.target]
+        if first.status == "SIMPLIFIED" and job.target not in written:
+            first.status = "UNCHANGED"
+            first.reason = ("every key is needed to hold the tolerance" if len(job.key_index) >= len(job.keyed)
+                            else "no simpler curves held the tolerance as Blender plays them")
+        first.keys_after = len(job.key_index) if first.status == "SIMPLIFIED" else first.keys_before
+        for member in group_of[job.target]:
+            result = results[member]
+            if member is not job.target:
+                for name in ("status", "reason", "keys_before", "keys_after", "kept_selected"):
+                    setattr(result, name, getattr(first, name))
+                result.shares_with = first.label
+            if result.status == "SIMPLIFIED":
+                result.worst_deviation_deg, result.worst_frame = worst[member]
+    if progress is not None:
+        progress(len(plans) + 1, len(plans) + 1)
+    return report
