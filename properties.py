@@ -285,6 +285,12 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
         type=RotationDoctorResult, name="Euler Filter Result", description="What the last Euler Filter did")
     result_rebake: bpy.props.PointerProperty(
         type=RotationDoctorResult, name="Re-bake Result", description="What the last Re-bake did")
+    result_simplify: bpy.props.PointerProperty(
+        type=RotationDoctorResult, name="Simplify Result", description="What the last Simplify did")
+    result_bake_visual: bpy.props.PointerProperty(
+        type=RotationDoctorResult, name="Bake Visual Result", description="What the last Bake Visual did")
+    result_clean_up: bpy.props.PointerProperty(
+        type=RotationDoctorResult, name="Clean Up Result", description="What the last Clean Up did")
 
 
 def _redraw_timelines(context):

@@ -6,8 +6,8 @@ options (kept on the scene, in a settings group of this panel's own) and the rep
 import bpy
 
 from .. import simplify
-from ..operators.scope import LAST_REPORTS, SCOPE_ITEMS
-from .common import mode_note, operator_button, panels_for_every_space, plural, report_lines
+from ..properties import DEFAULT_SCOPE, SCOPE_ITEMS
+from .common import mode_note, operator_button, panels_for_every_space, report_lines, stored_lines
 
 SIMPLIFY = "rotation_doctor.simplify"
 BAKE_VISUAL = "rotation_doctor.bake_visual"
@@ -24,7 +24,7 @@ class ROTATION_DOCTOR_PG_cleanup(bpy.types.PropertyGroup):
     keep_selected: bpy.props.BoolProperty(
         name="Keep Selected Keys", default=False,
         description="Simplify and Clean Up keep every frame where a rotation channel has a selected key")
-    scope: bpy.props.EnumProperty(name="Scope", items=SCOPE_ITEMS, default="SELECTED",
+    scope: bpy.props.EnumProperty(name="Scope", items=SCOPE_ITEMS, default=DEFAULT_SCOPE,
                                   description="Which objects and bones the buttons work on")
     bake_step: bpy.props.IntProperty(
         name="Bake Step", default=0, min=0, soft_max=10,
@@ -32,52 +32,6 @@ class ROTATION_DOCTOR_PG_cleanup(bpy.types.PropertyGroup):
     bake_clear_constraints: bpy.props.BoolProperty(
         name="Clear Constraints", default=False,
         description="Bake Visual: remove the constraints of the baked objects and bones afterwards")
-
-
-def _outcome_lines(report, done, first, second, extra=()):
-    """A report's lines: what was done (`first`, `second`, then `extra`), or its summary; the first skip."""
-    if report is None:
-        return []
-    if not done:
-        return [(report.summary()[:80], "INFO")]
-    lines = [(first, "CHECKMARK"), (second, "BLANK1")] + [(text, "BLANK1") for text in extra]
-    if report.skipped:
-        lines.append((f"Skipped {len(report.skipped)}: {report.skipped[0].reason}"[:80], "ERROR"))
-    return lines
-
-
-def simplify_lines(report):
-    """The last Simplify (or Clean Up's simplify step) in a few lines: keys before and after, the worst."""
-    done = report.simplified if report is not None else []
-    if not done:
-        return _outcome_lines(report, done, "", "")
-    worst = report.worst
-    where = [f"at frame {worst.worst_frame:g} on {worst.label}"] if worst.worst_frame is not None else []
-    return _outcome_lines(
-        report, done, f"Simplified {plural(len(done), 'target')}: {sum(r.keys_before for r in done)} to "
-        f"{sum(r.keys_after for r in done)} keys",
-        f"Worst {worst.worst_deviation_deg:.3g}° (tolerance {report.options.tolerance_deg:g}°)", where)
-
-
-def bake_lines(report):
-    """The last Bake Visual: keys written, the worst from what was shown, constraints removed."""
-    done = report.baked if report is not None else []
-    if not done:
-        return _outcome_lines(report, done, "", "")
-    worst = max(done, key=lambda r: r.worst_deviation_deg)
-    removed = sum(r.constraints_removed for r in done)
-    return _outcome_lines(report, done, f"Baked {plural(len(done), 'target')}: {sum(r.keys_after for r in done)} keys",
-                          f"Worst {worst.worst_deviation_deg:.3g}° from what was shown",
-                          [f"Removed {plural(removed, 'constraint')}"] if removed else [])
-
-
-def cleanup_lines(report):
-    if report is None:
-        return []
-    flips, euler = report.step("flips"), report.step("euler")
-    return ([(f"Sign flips fixed: {sum(r.problems_fixed for r in flips.fixed)}", "BLANK1"),
-             (f"Euler discontinuities fixed: {sum(r.problems_fixed for r in euler.fixed)}", "BLANK1")]
-            + simplify_lines(report.step("simplify")))
 
 
 class CleanupPanel:
@@ -102,17 +56,17 @@ class CleanupPanel:
         row.scale_y = 1.2
         operator_button(row, CLEAN_UP, "Clean Up", "BRUSH_DATA", tolerance=settings.tolerance,
                         keep_selected=settings.keep_selected, scope=settings.scope)
-        report_lines(layout, cleanup_lines(LAST_REPORTS.get("clean_up")))
+        report_lines(layout, stored_lines(context.scene, "clean_up"), "clean_up")
         operator_button(layout, SIMPLIFY, "Simplify", "IPO_BEZIER", tolerance=settings.tolerance,
                         keep_selected=settings.keep_selected, scope=settings.scope)
-        report_lines(layout, simplify_lines(LAST_REPORTS.get("simplify")))
+        report_lines(layout, stored_lines(context.scene, "simplify"), "simplify")
         layout.separator()
         layout.prop(settings, "bake_step")
         layout.prop(settings, "bake_clear_constraints")
         operator_button(layout, BAKE_VISUAL, "Bake Visual", "CONSTRAINT", tolerance=settings.tolerance,
                         step=settings.bake_step, clear_constraints=settings.bake_clear_constraints,
                         scope=settings.scope)
-        report_lines(layout, bake_lines(LAST_REPORTS.get("bake_visual")))
+        report_lines(layout, stored_lines(context.scene, "bake_visual"), "bake_visual")
 
 
 _PANELS = panels_for_every_space(CleanupPanel)
