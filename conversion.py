@@ -366,12 +366,13 @@ class _Job:
         self.key_index = None
         self.interpolation = None
         self.deviation = None
+        self.envelope = None  # the deviation with its peaks between samples estimated
         self.stored = ()  # the keys of the last write, as Blender holds them
         self.error = None
 
     def result(self) -> TargetResult:
         deviation, key_index = self.deviation, self.key_index
-        worst_deg, worst_frame = keyplan.worst_point(self.frames, keyplan.deviation_envelope(self.frames, deviation))
+        worst_deg, worst_frame = keyplan.worst_point(self.frames, self.envelope)
         worst_between = worst_frame is not None and not (key_index == np.argmax(deviation)).any()
         return TargetResult(label=self.target.label, from_mode=self.from_mode, to_mode=self.to_mode,
                             keys_before=len(self.keyed), keys_after=len(key_index),
@@ -394,9 +395,8 @@ class _Batch:
     def __init__(self, jobs, options: ConversionOptions, sampled):
         self.jobs, self.options = jobs, options
         self.from_mode, self.to_mode = jobs[0].from_mode, options.target_mode
-        self.sources = animio.RotationSourceGroup([job.source for job in jobs])
+        self.sources, self.before, self.track = sampled  # the jobs' sources; (N, B, 4), (N, B, C)
         self.frames = frames = jobs[0].frames
-        self.before, self.track = sampled  # (N, B, 4), (N, B, C)
         self.left = np.zeros(self.track.shape)
         self.right = np.zeros(self.track.shape)
         self.measured = np.zeros(len(frames), dtype=bool)
@@ -434,7 +434,7 @@ class _Batch:
             return
         pending = written
         for _ in range(_MAX_REFINEMENT_PASSES):
-            extra = {b: keyplan.refinement(jobs[b].key_index, self._envelope(b), options.tolerance_deg)
+            extra = {b: keyplan.refinement(jobs[b].key_index, jobs[b].envelope, options.tolerance_deg)
                      for b in pending}
             pending = [b for b in pending if len(extra[b])]
             if not pending:
@@ -447,7 +447,7 @@ class _Batch:
         stubborn_jobs = []
         for b in pending:
             job = jobs[b]
-            stubborn = keyplan.refinement(job.key_index, self._envelope(b), options.tolerance_deg)
+            stubborn = keyplan.refinement(job.key_index, job.envelope, options.tolerance_deg)
             if len(stubborn):
                 # Key every sample of the intervals that are still out: exact there by construction.
                 interval = np.searchsorted(self.frames[job.key_index], self.frames, side="right") - 1
@@ -457,10 +457,6 @@ class _Batch:
         if stubborn_jobs:
             self.slopes(np.unique(np.concatenate([jobs[b].key_index for b in stubborn_jobs])))
             self._measure_deviation([b for b in stubborn_jobs if self._write(b, jobs[b].key_index)])
-
-    def _envelope(self, b):
-        """Target `b`'s deviation with the peaks between samples estimated (keyplan.deviation_envelope)."""
-        return keyplan.deviation_envelope(self.frames, self.jobs[b].deviation)
 
     def slopes(self, indices):
         """The original's (left, right) slopes in the new mode at sample `indices`, (K, B, C) each.
@@ -528,8 +524,10 @@ class _Batch:
         for source in written:
             source.detach()  # rewritten in place by the next pass
         deviation = rotmath.unit_angle_between(self.before[:, members], after)  # (N, M)
+        envelope = keyplan.deviation_envelope(self.frames, deviation)
         for column, b in enumerate(members):
             self.jobs[b].deviation = deviation[:, column]
+            self.jobs[b].envelope = envelope[:, column]
 
 
 def _dense_slopes(frames, track, indices):
@@ -554,8 +552,9 @@ def _batches(jobs):
 
 
 def _sampled_batches(jobs, options):
-    """(jobs, (before, track)) per batch of jobs sampled on the same frames: the original as quaternions
-    (N, B, 4) and its continuous track in the new mode (N, B, C) at the jobs' frames.
+    """(jobs, (sources, before, track)) per batch of jobs sampled on the same frames: their
+    RotationSourceGroup, the original as quaternions (N, B, 4) and its continuous track in the new mode
+    (N, B, C) at the jobs' frames.
 
     The frames are refined (twice at most) wherever the original or its track, for any job of the
     batch, moves further than keyplan.MAX_SAMPLE_TURN_DEG between two samples: each target is checked
@@ -565,11 +564,9 @@ def _sampled_batches(jobs, options):
     sources = animio.RotationSourceGroup([job.source for job in jobs])
     from_mode, to_mode = jobs[0].from_mode, options.target_mode
     stored = sources.evaluate(frames)  # (N, B, C of the original)
-    for refinements_left in (2, 1, 0):
-        before = _quaternions(stored, from_mode)
-        track = rotmath.continuous_track(before, to_mode, _reference_value(to_mode))
-        if not refinements_left:
-            break
+    before = _quaternions(stored, from_mode)
+    track = rotmath.continuous_track(before, to_mode, _reference_value(to_mode))
+    for _ in range(2):
         least = keyplan.MAX_SAMPLE_TURN_DEG  # (evaluated quaternions are unit: Blender's normalization)
         travel = np.maximum(keyplan.channel_travel_deg(stored, from_mode, at_least=least, unit=True),
                             keyplan.channel_travel_deg(track, to_mode, at_least=least, unit=True))
@@ -582,9 +579,35 @@ def _sampled_batches(jobs, options):
         merged[~is_new] = stored
         merged[is_new] = sources.evaluate(refined[is_new])
         frames, stored = refined, merged
+        before = _quaternions(stored, from_mode)
+        track = _track_with_new_samples(before, track, is_new, to_mode)
     for job in jobs:
         job.frames = frames
-    yield jobs, (before, track)
+    yield jobs, (sources, before, track)
+
+
+def _track_with_new_samples(before, old_track, is_new, to_mode):
+    """The continuous track in `to_mode` of `before` (M, B, 4), where the samples not `is_new` keep their
+    values of `old_track` (N, B, C): each new sample is the stored form closest to the sample before it,
+    as ``rotmath.continuous_track`` chooses them, worked out for the new samples only. Where the old
+    sample after a run of new ones would now be chosen otherwise (a branch or turn it took next to its old
+    neighbour), the whole track is worked out again."""
+    track = np.empty(before.shape[:2] + old_track.shape[2:])
+    track[~is_new] = old_track
+    new = np.flatnonzero(is_new)
+    starts_run = np.ones(len(new), dtype=bool)
+    starts_run[1:] = new[1:] != new[:-1] + 1
+    run_start = np.repeat(new[starts_run], np.diff(np.append(np.flatnonzero(starts_run), len(new))))
+    place_in_run = new - run_start
+    for place in range(int(place_in_run.max()) + 1 if len(new) else 0):
+        at = new[place_in_run == place]
+        track[at] = _compatible(rotmath.from_quaternion(before[at], to_mode), to_mode, track[at - 1])
+    after_runs = np.flatnonzero(np.append(is_new[:-1] & ~is_new[1:], False)) + 1
+    if len(after_runs):
+        again = _compatible(rotmath.from_quaternion(before[after_runs], to_mode), to_mode, track[after_runs - 1])
+        if not np.allclose(again, track[after_runs], rtol=0.0, atol=1e-9):
+            return rotmath.continuous_track(before, to_mode, _reference_value(to_mode))
+    return track
 
 
 def _convert_all(targets, options: ConversionOptions, progress=None, set_mode=True, sources=None) -> list:
