@@ -1,9 +1,15 @@
 """The headless front end: `python -m rotation_doctor ...` and `blender -b -c rotation_doctor ...`.
 
 Both call :func:`main` with the same arguments, so they print the same and exit the same:
-0 done (and clean), 1 findings present with --strict, 2 bad usage or a file that cannot be read, with
-a one-line message and no traceback. The subcommands call the library functions the operators call
-(conversion, analysis, fixes, rebake), never our own bpy.ops.
+0 done (and clean), 1 findings (or skipped targets) with --strict, 2 bad usage, a file that cannot be
+read or an output that cannot be written, with one line per problem on stderr and no traceback
+(unless --verbose); 130 / 143 stopped by SIGINT / SIGTERM, with nothing written. The subcommands call
+the library functions the operators call (conversion, analysis, fixes, rebake), never our own bpy.ops.
+
+Files from others are opened with their scripts off (registered text blocks and Python drivers never
+run, whatever the user's preference or ``-y``). Every output is checked before the first file is
+loaded, written under a hidden temporary name, and renamed into place only when the whole run has
+succeeded, so a failed or stopped run leaves inputs and outputs as they were.
 
 The JSON report is versioned (``"schema": 1``) and documented in README.md; keys may be added in
 later schema versions, the existing ones never change meaning.
@@ -14,19 +20,45 @@ import contextlib
 import fnmatch
 import json
 import os
+import signal
+import subprocess
 import sys
+import tempfile
+import time
+import traceback
 import uuid
 from pathlib import Path
 
 SCHEMA = 1
 EXIT_OK, EXIT_FINDINGS, EXIT_USAGE = 0, 1, 2
+EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}  # 128 + the signal number, as shells report it
 READABLE = (".blend", ".bvh", ".fbx", ".gltf", ".glb")
 ROTATION_MODES = ("QUATERNION", "XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX", "AXIS_ANGLE")
 EULER_ORDERS = ROTATION_MODES[1:7]
+_IMPORTERS = {".bvh": "BVH", ".fbx": "FBX", ".gltf": "glTF", ".glb": "glTF"}
+# Python exceptions that, raised inside an importer, mean the file's content is not what its format says.
+_MALFORMED = ("IndexError", "ValueError", "KeyError", "EOFError", "struct.error", "error", "UnicodeDecodeError",
+              "TypeError", "AttributeError", "ZeroDivisionError", "OverflowError")
 
 
 class UsageError(Exception):
-    """Bad arguments or an unreadable file: exit status 2 with this one-line message."""
+    """Bad arguments or an output that cannot be written: exit status 2 with this one-line message."""
+
+
+class FileError(UsageError):
+    """One input file cannot be read or processed: its report entry gets an ``error``, exit status 2."""
+
+    def __init__(self, path, reason):
+        super().__init__(f"{path}: {reason}")
+        self.path, self.reason = path, reason
+
+
+class Stopped(Exception):
+    """SIGINT or SIGTERM arrived: stop at this safe point."""
+
+    def __init__(self, signum):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
 
 
 class _Parser(argparse.ArgumentParser):
@@ -45,12 +77,17 @@ def build_parser():
         sub.add_argument("--objects", metavar="GLOB", help="only objects whose name matches (fnmatch)")
         sub.add_argument("--bones", metavar="GLOB", help="only bones whose name matches (fnmatch)")
         sub.add_argument("--quiet", action="store_true", help="no progress on stderr")
+        sub.add_argument("--verbose", action="store_true",
+                         help="also show Blender's and the importers' own output and tracebacks on stderr")
+        sub.add_argument("--strict", action="store_true",
+                         help="exit 1 when a target was skipped (analyze: also when anything is found)")
         sub.add_argument("--bvh-rotate-mode", choices=("NATIVE", "QUATERNION"), default="NATIVE",
                          help="rotation mode for imported .bvh files (default NATIVE)")
 
     def output(sub):
         where = sub.add_mutually_exclusive_group(required=True)
-        where.add_argument("-o", "--output", metavar="OUT.blend", type=Path, help="write the result here")
+        where.add_argument("-o", "--output", metavar="OUT.blend", type=Path,
+                           help="write the result here (an unchanged copy when nothing needs a change)")
         where.add_argument("--in-place", action="store_true", help="overwrite the input .blend")
 
     analyze = commands.add_parser("analyze", help="find gimbal lock, sign flips and Euler discontinuities")
@@ -59,9 +96,10 @@ def build_parser():
                          help="gimbal margin, in degrees, below which frames count as near lock (default 10)")
     analyze.add_argument("--order", choices=EULER_ORDERS, default="XYZ",
                          help="Euler order in which quaternion and axis-angle targets are judged (default XYZ)")
-    analyze.add_argument("--strict", action="store_true", help="exit 1 when anything is found (a lint for CI)")
     analyze.add_argument("--all-actions", action="store_true", help="also analyze actions in NLA tracks")
-    common(analyze)
+    analyze.add_argument("--jobs", type=int, default=1, metavar="N",
+                         help="analyse the files in N worker processes (default 1: one by one)")
+    common(analyze, json_help="write the report as JSON to this file")
 
     convert = commands.add_parser("convert", help="change the rotation mode keeping the motion")
     convert.add_argument("file", type=Path, metavar="FILE")
@@ -88,26 +126,113 @@ def build_parser():
     rebake.add_argument("--tolerance", type=float, default=0.1, metavar="DEG")
     output(rebake)
     common(rebake)
+
+    merge = commands.add_parser("merge", help="combine the JSON reports of separate runs into one")
+    merge.add_argument("files", nargs="+", type=Path, metavar="REPORT", help="JSON reports of one subcommand")
+    merge.add_argument("--json", metavar="OUT", type=Path, help="write the combined report here")
+    merge.add_argument("--strict", action="store_true", help="exit 1 as --strict would have for one run")
+    merge.add_argument("--quiet", action="store_true", help="nothing on stderr but errors")
     return parser
+
+
+# --- signals -----------------------------------------------------------------------------------------
+
+_stop_requests = []  # the signals received, in order; handlers only append, safe points look
+
+
+def checkpoint():
+    """A safe point: raise :class:`Stopped` when SIGINT or SIGTERM arrived since the run started.
+
+    The handlers only record the signal: Blender's callbacks (importers, savers) catch a
+    KeyboardInterrupt raised inside them and go on, so the run stops here instead, between files,
+    between targets and around every write.
+    """
+    if _stop_requests:
+        raise Stopped(_stop_requests[0])
+
+
+@contextlib.contextmanager
+def _signals_recorded():
+    """Install the recording handlers for SIGINT and SIGTERM (main thread only) for the run."""
+    _stop_requests.clear()
+    installed = {}
+    try:
+        for signum in EXIT_SIGNAL:
+            installed[signum] = signal.signal(signum, lambda number, frame: _stop_requests.append(number))
+    except ValueError:  # not the main thread (a handler called from elsewhere): no safe points then
+        pass
+    try:
+        yield
+    finally:
+        for signum, previous in installed.items():
+            signal.signal(signum, previous)
+
+
+# --- Blender's own output ----------------------------------------------------------------------------
+
+@contextlib.contextmanager
+def blender_output(verbose=False, renamed=()):
+    """Hold what Blender and the importers print (file reads, saves, tracebacks) while inside.
+
+    Blender writes from C, past sys.stdout and sys.stderr, so both file descriptors are redirected to
+    a temporary file. With `verbose` its content goes to stderr afterwards, with every ``(old, new)``
+    of `renamed` replaced (the temporary names of outputs never show); otherwise nowhere. stdout holds
+    only the report tables, which scripts can read.
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    with tempfile.TemporaryFile() as held:
+        try:
+            os.dup2(held.fileno(), 1)
+            os.dup2(held.fileno(), 2)
+            yield
+        finally:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            os.close(saved[0])
+            os.close(saved[1])
+            if verbose:
+                held.seek(0)
+                text = held.read().decode("utf-8", "replace")
+                for old, new in renamed:
+                    text = text.replace(str(old), str(new))
+                sys.stderr.write(text)
+                sys.stderr.flush()
+
+
+# Kept for callers of the earlier name: Blender's output, now held unless verbose.
+def blender_output_to_stderr(quiet=False):
+    return blender_output(verbose=not quiet)
 
 
 # --- files -------------------------------------------------------------------------------------------
 
 def _check_readable(path):
     if not path.exists():
-        raise UsageError(f"{path}: no such file")
+        raise FileError(path, "no such file")
     if path.is_dir():
-        raise UsageError(f"{path}: is a directory, not a file")
+        raise FileError(path, "is a directory, not a file")
     if path.suffix.lower() not in READABLE:
-        raise UsageError(f"{path}: unsupported file type {path.suffix or '(none)'}; "
-                         f"expected one of {', '.join(READABLE)}")
+        raise FileError(path, f"unsupported file type {path.suffix or '(none)'}; expected one of {', '.join(READABLE)}")
+    if not os.access(path, os.R_OK):
+        raise FileError(path, "cannot be read (permission denied)")
 
 
-def load(path, bvh_rotate_mode="NATIVE", quiet=False):
-    """Open a .blend, or import a .bvh / .fbx / .gltf / .glb into an empty scene."""
+def load(path, bvh_rotate_mode="NATIVE", quiet=False, verbose=False):
+    """Open a .blend with its scripts off, or import a .bvh / .fbx / .gltf / .glb into an empty scene.
+
+    Raises FileError with the reason in words (the importer's own) when the file cannot be read.
+    """
     _check_readable(path)
-    with blender_output_to_stderr(quiet):
-        _load(path, bvh_rotate_mode)
+    try:
+        with blender_output(verbose):
+            _load(path, bvh_rotate_mode)
+    except RuntimeError as error:
+        raise FileError(path, f"cannot be read ({_reason_of(error, path)})") from None
+    checkpoint()
 
 
 def _load(path, bvh_rotate_mode):
@@ -115,87 +240,181 @@ def _load(path, bvh_rotate_mode):
     import addon_utils  # importable once bpy is
 
     suffix = path.suffix.lower()
-    try:
-        if suffix == ".blend":
-            bpy.ops.wm.open_mainfile(filepath=str(path), load_ui=False)
-            return
-        bpy.ops.wm.read_homefile(use_empty=True)
-        if suffix == ".bvh":
-            addon_utils.enable("io_anim_bvh", default_set=False)
-            bpy.ops.import_anim.bvh(filepath=str(path), rotate_mode=bvh_rotate_mode)
-        elif suffix == ".fbx":
-            addon_utils.enable("io_scene_fbx", default_set=False)
-            bpy.ops.import_scene.fbx(filepath=str(path))
-        else:
-            addon_utils.enable("io_scene_gltf2", default_set=False)
-            bpy.ops.import_scene.gltf(filepath=str(path))
-    except RuntimeError as error:
-        detail = str(error).strip().splitlines()[-1] if str(error).strip() else "unknown error"
-        raise UsageError(f"{path}: cannot be read ({detail.removeprefix('Error: ')})") from None
+    if suffix == ".blend":
+        # Never the file's own Python: not its registered text blocks, not its Python drivers, whatever
+        # the preference (Auto Run Python Scripts) or -y says.
+        bpy.ops.wm.open_mainfile(filepath=str(path), load_ui=False, use_scripts=False)
+        return
+    bpy.ops.wm.read_homefile(use_empty=True)
+    if suffix == ".bvh":
+        addon_utils.enable("io_anim_bvh", default_set=False)
+        bpy.ops.import_anim.bvh(filepath=str(path), rotate_mode=bvh_rotate_mode)
+    elif suffix == ".fbx":
+        addon_utils.enable("io_scene_fbx", default_set=False)
+        bpy.ops.import_scene.fbx(filepath=str(path))
+    else:
+        addon_utils.enable("io_scene_gltf2", default_set=False)
+        bpy.ops.import_scene.gltf(filepath=str(path))
 
 
-@contextlib.contextmanager
-def blender_output_to_stderr(quiet=False):
-    """Send what Blender itself prints (file reads, saves, importers) to stderr, or nowhere.
-
-    Blender writes from C, past sys.stdout, so the file descriptor is redirected. stdout then holds
-    only the report tables, which scripts can read.
-    """
-    sys.stdout.flush()
-    saved = os.dup(1)
-    target = os.open(os.devnull, os.O_WRONLY) if quiet else os.dup(2)
-    try:
-        os.dup2(target, 1)
-        yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(target)
+def _reason_of(error, path):
+    """The cause of a failed read in words: the importer's own message, not Blender's traceback."""
+    lines = [line.strip() for line in str(error).strip().splitlines()
+             if line.strip() and not line.strip().startswith("Location:")]
+    if not lines:
+        return "unknown error"
+    last = lines[-1].removeprefix("Error: ")
+    if not any("Traceback" in line for line in lines):
+        return last
+    # An importer raised: its last line is "SomeError: what went wrong".
+    kind, _, message = last.partition(": ")
+    importer = _IMPORTERS.get(path.suffix.lower(), "the")
+    if not message:
+        kind, message = "", kind
+    detail = f"{importer} importer: {message}"
+    if kind.split(".")[-1] in _MALFORMED or kind in _MALFORMED:
+        detail += " (the file is cut short or malformed)"
+    return detail
 
 
 def _temporary_beside(path):
-    """A name in the same folder (so the final rename is atomic) that nothing uses yet."""
+    """A hidden name in the same folder (so the final rename is atomic) that nothing uses yet."""
     return path.with_name(f".{path.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.tmp{path.suffix}")
 
 
-def save(path, quiet=False):
-    """Save the open file to `path` through a temporary name, so a stopped run leaves no half file."""
-    import bpy
+class Outputs:
+    """The files a run writes: staged under hidden temporary names, renamed into place at the end.
 
-    path = path.resolve()
-    temporary = _temporary_beside(path)
-    try:
-        with blender_output_to_stderr(quiet):
-            bpy.ops.wm.save_as_mainfile(filepath=str(temporary), copy=True, check_existing=False)
-        os.replace(temporary, path)
-    finally:
-        temporary.unlink(missing_ok=True)
+    Nothing reaches its final name until :meth:`commit`, after the whole run succeeded; :meth:`discard`
+    (on every way out) removes what is left of the temporaries, so a failed or stopped run leaves
+    every input and output as it was.
+    """
+
+    def __init__(self):
+        self.staged = []  # (temporary, final, message, stream)
+
+    def stage_blend(self, path, note="", verbose=False):
+        import bpy
+
+        checkpoint()
+        final = Path(os.path.realpath(path))
+        temporary = _temporary_beside(final)
+        self.staged.append((temporary, final, f"wrote {path}{note}", sys.stdout))
+        try:
+            with blender_output(verbose, renamed=[(temporary, final)]):
+                bpy.ops.wm.save_as_mainfile(filepath=str(temporary), copy=True, check_existing=False)
+        except RuntimeError as error:
+            raise UsageError(f"{path}: cannot be written ({_reason_of(error, final)})") from None
+        checkpoint()
+
+    def stage_json(self, report, path, quiet=False):
+        checkpoint()
+        final = Path(os.path.realpath(path))
+        temporary = _temporary_beside(final)
+        self.staged.append((temporary, final, None if quiet else f"report: {path}", sys.stderr))
+        try:
+            temporary.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+        except OSError as error:
+            raise UsageError(f"{path}: cannot be written ({error.strerror or error})") from None
+        checkpoint()
+
+    def commit(self):
+        """Rename every staged file into place (the last safe point is just before)."""
+        checkpoint()
+        for temporary, final, message, stream in self.staged:
+            os.replace(temporary, final)
+        done, self.staged = self.staged, []
+        for _, _, message, stream in done:
+            if message:
+                print(message, file=stream, flush=True)
+
+    def discard(self):
+        for temporary, *_ in self.staged:
+            for leftover in (temporary, temporary.with_name(temporary.name + "@")):  # Blender's own temporary
+                with contextlib.suppress(OSError):
+                    leftover.unlink()
+        self.staged = []
 
 
-def write_json(report, path):
-    path = Path(path).resolve()
-    temporary = _temporary_beside(path)
-    try:
-        temporary.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
-        os.replace(temporary, path)
-    finally:
-        temporary.unlink(missing_ok=True)
+def _inputs_of(args):
+    return list(getattr(args, "files", None) or [args.file])
+
+
+def _outputs_of(args):
+    """(option, path) of every file the run would write."""
+    outputs = []
+    if getattr(args, "in_place", False):
+        outputs.append(("--in-place", args.file))
+    elif getattr(args, "output", None) is not None:
+        outputs.append(("-o", args.output))
+    if getattr(args, "json", None) is not None:
+        outputs.append(("--json", args.json))
+    return outputs
+
+
+def _same_file(first, second):
+    if os.path.realpath(first) == os.path.realpath(second):
+        return True
+    with contextlib.suppress(OSError):
+        return os.path.samefile(first, second)  # hard links
+    return False
+
+
+def check_outputs(args):
+    """Refuse, before anything is loaded, every output that would overwrite an input or another output,
+    or that cannot be written."""
+    inputs = [path for path in _inputs_of(args) if path.exists()]
+    seen = []
+    for option, path in _outputs_of(args):
+        for source in inputs:
+            if option != "--in-place" and _same_file(path, source):
+                hint = "; use --in-place to overwrite it" if option == "-o" else ""
+                raise UsageError(f"{path}: {option} points at the input {source}{hint}")
+        for other_option, other in seen:
+            if _same_file(path, other):
+                raise UsageError(f"{path}: {option} and {other_option} point at the same file")
+        seen.append((option, path))
+        if option == "-o" and path.suffix.lower() != ".blend":
+            raise UsageError(f"{path}: the output must be a .blend file")
+        _check_writable(path)
+
+
+def _check_writable(path):
+    real = Path(os.path.realpath(path))
+    if real.exists() and not real.is_file():
+        raise UsageError(f"{path}: cannot be written ({'is a directory' if real.is_dir() else 'not a regular file'})")
+    folder = real.parent
+    for above in (folder, *folder.parents):  # the nearest existing folder says why the folder is missing
+        if above.exists():
+            if not above.is_dir():
+                raise UsageError(f"{path}: cannot be written ({above} is a file, not a folder)")
+            break
+    if not folder.is_dir():
+        raise UsageError(f"{path}: cannot be written (its folder {folder} does not exist)")
+    try:  # a real write tells more than permission bits (root, read-only mounts, ACLs)
+        descriptor, probe = tempfile.mkstemp(dir=folder, prefix=f".{real.name}.", suffix=".probe")
+    except OSError as error:
+        raise UsageError(f"{path}: cannot be written ({error.strerror or error} in {folder})") from None
+    os.close(descriptor)
+    os.unlink(probe)
 
 
 def _output_path(args):
-    _check_readable(args.file)
+    """The .blend the edited file goes to (the checks are :func:`check_outputs`'s, before loading)."""
     if args.in_place:
         if args.file.suffix.lower() != ".blend":
             raise UsageError(f"{args.file}: --in-place needs a .blend input; use -o OUT.blend")
         return args.file
-    if args.output.suffix.lower() != ".blend":
-        raise UsageError(f"{args.output}: the output must be a .blend file")
-    if args.output.exists() and args.output.resolve() == args.file.resolve():
-        raise UsageError(f"{args.output}: -o points at the input; use --in-place to overwrite it")
-    if not args.output.resolve().parent.is_dir():
-        raise UsageError(f"{args.output}: its folder does not exist")
     return args.output
+
+
+def _validated(options):
+    """The options, checked by the same validation the operators use; bad ones are a usage error."""
+    try:
+        options.validate()
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    return options
 
 
 # --- targets and reports -----------------------------------------------------------------------------
@@ -206,14 +425,39 @@ def select_targets(objects_glob=None, bones_glob=None):
 
     from . import animio
 
-    targets = []
-    for target in animio.targets_with_rotation_animation(bpy.data.objects):
-        if objects_glob and not fnmatch.fnmatchcase(target.owner.name, objects_glob):
+    return [target for target in animio.targets_with_rotation_animation(bpy.data.objects)
+            if _name_matches(target, objects_glob, bones_glob)]
+
+
+def _name_matches(target, objects_glob, bones_glob):
+    if objects_glob and not fnmatch.fnmatchcase(target.owner.name, objects_glob):
+        return False
+    if bones_glob and not (target.bone_name is not None and fnmatch.fnmatchcase(target.bone_name, bones_glob)):
+        return False
+    return True
+
+
+PYTHON_DRIVER_REASON = ("its rotation is driven by a Python expression, which is not run for files from "
+                        "others: its motion cannot be measured")
+
+
+def python_driven(targets):
+    """Labels of the targets whose rotation has a driver that needs Python (scripts are off)."""
+    from . import animio
+
+    labels = set()
+    for target in targets:
+        animation_data = target.owner.animation_data
+        if animation_data is None or not len(animation_data.drivers):
             continue
-        if bones_glob and not (target.bone_name is not None and fnmatch.fnmatchcase(target.bone_name, bones_glob)):
-            continue
-        targets.append(target)
-    return targets
+        paths = {target.data_path(prop) for prop in animio.ROTATION_PROPERTIES}
+        for fcurve in animation_data.drivers:
+            driver = fcurve.driver
+            if (fcurve.data_path in paths and driver.type == "SCRIPTED"
+                    and not getattr(driver, "is_simple_expression", False)):
+                labels.add(target.label)
+                break
+    return labels
 
 
 def _version():
@@ -223,24 +467,63 @@ def _version():
 
 
 def _edited_file_report(args, out, entries, changed, **counts):
-    """The end of a command that edits one file: save it to `out` if anything changed, and the report.
+    """The end of a command that edits one file: stage `out` and build the report.
 
-    `counts` go into the summary between the target count and the worst deviation, in that order.
+    `-o` always gets its file (an unchanged copy when nothing changed); `--in-place` leaves an
+    unchanged input alone. `counts` go into the summary after the target count, in that order.
     """
-    if changed:
-        save(out, args.quiet)
-        print(f"wrote {out}")
-    report = new_report([{"path": str(args.file), "output": str(out) if changed else None, "targets": entries}])
-    report["summary"] = {"files": 1, "targets": len(entries), **counts,
-                         "worst_deviation_deg": max((e["worst_deviation_deg"] for e in entries), default=0.0)}
-    return report, EXIT_OK
+    written = not (args.in_place and not changed)
+    if written:
+        note = "" if changed else " (an unchanged copy: nothing needed a change)"
+        args.outputs.stage_blend(out, note, getattr(args, "verbose", False))
+    file_entry = {"path": str(args.file), "output": str(out) if written else None, "changed": bool(changed),
+                  "targets": entries}
+    if getattr(args, "file_warnings", None):
+        file_entry["warnings"] = args.file_warnings
+    report = new_report([file_entry], args.command)
+    report["summary"] = summarize(args.command, report["files"], counts)
+    return report, (EXIT_FINDINGS if args.strict and report["summary"]["skipped"] else EXIT_OK)
 
 
-def new_report(files):
+def new_report(files, command=None):
     import bpy
 
-    return {"schema": SCHEMA, "tool": "rotation_doctor", "version": _version(),
-            "blender": bpy.app.version_string.split()[0], "files": files}
+    report = {"schema": SCHEMA, "tool": "rotation_doctor", "version": _version(),
+              "blender": bpy.app.version_string.split()[0]}
+    if command is not None:
+        report["command"] = command
+    report["files"] = files
+    return report
+
+
+def summarize(command, files, counts=None):
+    """The summary of a report's file entries: the same for one run, for --jobs and for merge.
+
+    Parameters
+    ----------
+    command : str
+    files : list of dict
+        File entries of the report (with ``targets``, or an ``error``).
+    counts : dict, optional
+        Command-specific counts already known (one run), or to be combined (merge: summed; worst
+        figures: the largest). Analysis counts are always recomputed from the targets.
+    """
+    entries = [entry for file in files for entry in file.get("targets", ())]
+    summary = {"files": len(files)}
+    if command == "analyze":
+        analyzed = [e for e in entries if e.get("status", "analyzed") == "analyzed"]
+        summary.update({
+            "targets": len(analyzed),
+            "gimbal_regions": sum(len(e["gimbal_regions"]) for e in analyzed),
+            "quaternion_flips": sum(len(e["quaternion_flips"]) for e in analyzed),
+            "euler_discontinuities": sum(len({d["frame"] for d in e["euler_discontinuities"]}) for e in analyzed)})
+    else:
+        summary["targets"] = len(entries)
+        summary.update(counts or {})
+        summary["worst_deviation_deg"] = max((e.get("worst_deviation_deg") or 0.0 for e in entries), default=0.0)
+    summary["skipped"] = sum(e.get("status") == "skipped" for e in entries)
+    summary["files_with_errors"] = sum("error" in file for file in files)
+    return summary
 
 
 def target_identity(target):
@@ -252,10 +535,27 @@ def target_identity(target):
             "action": action.name if action is not None else None}
 
 
-def _progress(args):
+def _progress(args, what="targets"):
+    """A progress callback: a safe point for signals, and a count on stderr.
+
+    On a terminal the count is rewritten in place; in a log (not a terminal) it is a plain line at
+    each tenth of the way, so a log holds no carriage returns.
+    """
+    on_terminal = sys.stderr.isatty()
+    shown = []
+
     def show(done, total):
-        if not args.quiet and total:
-            print(f"\r  {done}/{total} targets", end="" if done < total else "\n", file=sys.stderr, flush=True)
+        checkpoint()
+        if args.quiet or not total:
+            return
+        if on_terminal:
+            print(f"\r  {done}/{total} {what}", end="" if done < total else "\n", file=sys.stderr, flush=True)
+            return
+        tenth = done * 10 // total
+        if done == total or (tenth not in shown and done):
+            if done < total or total not in shown:
+                print(f"  {done}/{total} {what}", file=sys.stderr, flush=True)
+            shown.append(total if done == total else tenth)
     return show
 
 
@@ -264,9 +564,59 @@ def _print_table(rows, header, stream=sys.stdout):
         return
     widths = [max(len(str(cell)) for cell in column) for column in zip(header, *rows)]
     pattern = "  ".join(f"{{:<{width}}}" for width in widths)
-    print("  " + pattern.format(*header), file=stream)
+    print("  " + pattern.format(*header).rstrip(), file=stream)
     for row in rows:
-        print("  " + pattern.format(*(str(cell) for cell in row)), file=stream)
+        print("  " + pattern.format(*(str(cell) for cell in row)).rstrip(), file=stream)
+
+
+def _name_cells(entries):
+    """The header cells and a function giving each entry's cells that say which rotation it is.
+
+    An action column is there when some target appears with more than one action; each name once.
+    """
+    actions = {}
+    for entry in entries:
+        actions.setdefault((entry["object"], entry["bone"]), set()).add(entry.get("action"))
+    with_action = any(len(names) > 1 for names in actions.values())
+
+    def cells(entry):
+        name = entry["object"] + (f" / {entry['bone']}" if entry["bone"] else "")
+        return (name, entry.get("action") or "") if with_action else (name,)
+    return (("target", "action") if with_action else ("target",)), cells
+
+
+def _warnings_in_short(warnings, labels):
+    """One line per distinct warning: the same text for many targets once, with a count."""
+    by_text = {}
+    for warning in warnings:
+        label = max((name for name in labels if warning.startswith(name + ": ") or warning.startswith(name + " ")),
+                    key=len, default=None)
+        text = warning if label is None else warning[len(label):].lstrip(":").strip()
+        by_text.setdefault(text, []).append(label)
+    lines = []
+    for text, owners in by_text.items():
+        named = [name for name in owners if name is not None]
+        if len(owners) == 1 or not named:
+            lines.append(text if not named else f"{named[0]}: {text}")
+        else:
+            shown = ", ".join(named[:3]) + (f" and {len(named) - 3} more" if len(named) > 3 else "")
+            lines.append(f"{len(owners)} targets ({shown}): {text}")
+    return lines
+
+
+def _warn(args, warnings, labels):
+    lines = _warnings_in_short(warnings, labels)
+    for line in lines:
+        print(f"warning: {line}", file=sys.stderr)
+    args.file_warnings = getattr(args, "file_warnings", []) + lines
+
+
+def _plural(count, singular, plural_form=None):
+    return f"{count} {singular if count == 1 else (plural_form or singular + 's')}"
+
+
+def _blank_if_skipped(entry, value):
+    return "" if entry["status"] == "skipped" or value is None else value
 
 
 # --- subcommands -------------------------------------------------------------------------------------
@@ -274,13 +624,13 @@ def _print_table(rows, header, stream=sys.stdout):
 def _run_convert(args):
     from . import conversion
 
-    if not (args.tolerance > 0 and args.step >= 1):
-        raise UsageError("--tolerance must be positive and --step at least 1")
+    options = _validated(conversion.ConversionOptions(args.target_mode, args.method, args.tolerance, args.step))
     out = _output_path(args)
-    load(args.file, args.bvh_rotate_mode, args.quiet)
+    load(args.file, args.bvh_rotate_mode, args.quiet, args.verbose)
     targets = select_targets(args.objects, args.bones)
     identities = {target.label: target_identity(target) for target in targets}
-    options = conversion.ConversionOptions(args.target_mode, args.method, args.tolerance, args.step)
+    scripted = python_driven(targets)
+    flips_in_source = _quaternion_flips_of(targets) if args.method == "KEYS" else {}
     result = conversion.convert_targets(targets, options, progress=_progress(args))
     entries = []
     for item in result.results:
@@ -288,20 +638,53 @@ def _run_convert(args):
         if item.action is not None:  # an action of the target's NLA strips, converted with it
             entry["action"] = item.action
         entry.update({"rotation_mode": item.to_mode if item.status == "CONVERTED" else item.from_mode,
-                      "from_mode": item.from_mode, "status": item.status.lower(), "reason": item.reason,
+                      "from_mode": item.from_mode, "status": item.status.lower(),
+                      "reason": PYTHON_DRIVER_REASON if item.label in scripted and item.status == "SKIPPED"
+                      else item.reason,
                       "frame_range": list(item.frame_range), "keys": item.keys_after,
                       "keys_before": item.keys_before, "worst_deviation_deg": item.worst_deviation_deg,
                       "worst_frame": item.worst_frame, "worst_at_keys_deg": item.worst_at_keys_deg})
         entries.append(entry)
-    print(f"{args.file}: {result.summary()}")
-    _print_table([(e["object"] + (f" / {e['bone']}" if e["bone"] else ""), e["from_mode"], e["status"],
-                   e["keys_before"], e["keys"], f"{e['worst_deviation_deg']:.3g}",
+    print(f"{args.file}: {_keys_advice(result, flips_in_source)}")
+    header, names = _name_cells(entries)
+    _print_table([(*names(e), e["from_mode"], e["status"], _blank_if_skipped(e, e["keys_before"]),
+                   _blank_if_skipped(e, e["keys"]), _blank_if_skipped(e, f"{e['worst_deviation_deg']:.3g}"),
                    "" if e["worst_frame"] is None else f"{e['worst_frame']:g}", e["reason"])
                   for e in entries],
-                 ("target", "from", "status", "keys before", "keys", "worst deg", "at frame", "note"))
-    for warning in result.warnings:
-        print(f"warning: {warning}", file=sys.stderr)
+                 (*header, "from", "status", "keys before", "keys", "worst deg", "at frame", "note"))
+    _warn(args, result.warnings, identities)
     return _edited_file_report(args, out, entries, bool(result.converted), converted=len(result.converted))
+
+
+def _quaternion_flips_of(targets):
+    """label -> sign flips in the keys of each quaternion target (a KEYS conversion keeps them)."""
+    from . import analysis
+
+    quaternions = [target for target in targets if target.rotation_mode == "QUATERNION"]
+    if not quaternions:
+        return {}
+    report = analysis.analyze_targets(quaternions, analysis.AnalysisOptions())
+    return {result.label: len(result.quaternion_flips) for result in report.analyzed if result.quaternion_flips}
+
+
+def _keys_advice(result, flips_in_source):
+    """The conversion's summary, with advice that fits the cause of a half-turn deviation.
+
+    A KEYS conversion of quaternion keys with sign flips (q then -q) swings the long way between
+    them: the deviation of about 180 degrees comes from the source, and Adaptive or Bake only hide it.
+    """
+    line = result.summary()
+    flipped = [item for item in result.converted
+               if item.label in flips_in_source and item.worst_deviation_deg > 90.0]
+    if not flipped:
+        return line
+    flips = sum(flips_in_source[item.label] for item in flipped)
+    names = sorted({item.label for item in flipped})
+    advice = (f"the half turns come from {_plural(flips, 'quaternion sign flip')} in the source "
+              f"({', '.join(names[:3])}{f' and {len(names) - 3} more' if len(names) > 3 else ''}): "
+              "run `fix --flips` first, then convert")
+    generic = ": use Adaptive or Bake for an exact result"
+    return line.replace(generic, ": " + advice) if generic in line else f"{line}; {advice}"
 
 
 def _analysis_passes(targets, all_actions):
@@ -311,9 +694,6 @@ def _analysis_passes(targets, all_actions):
     yield None, targets
     if not all_actions:
         return
-    owners = {}
-    for target in targets:
-        owners.setdefault(target.owner.name, target.owner)
     import bpy
     for obj in bpy.data.objects:
         for action, slot in animio.action_compat.nla_actions(obj):
@@ -323,68 +703,194 @@ def _analysis_passes(targets, all_actions):
                 yield action.name, list(animio.targets_with_rotation_animation([obj]))
 
 
+def _analyze_file(path, args, options):
+    """One file's report entry: its targets (analysed or skipped with a reason) and warnings."""
+    from . import analysis
+
+    load(path, args.bvh_rotate_mode, args.quiet, args.verbose)
+    targets = select_targets(args.objects, args.bones)
+    names = {(t.owner.name, t.bone_name) for t in targets}
+    entries, warnings, labels = [], [], set()
+    for action_name, pass_targets in _analysis_passes(targets, args.all_actions):
+        if args.objects or args.bones:
+            pass_targets = [t for t in pass_targets if (t.owner.name, t.bone_name) in names or
+                            (action_name is not None and _name_matches(t, args.objects, args.bones))]
+        labels.update(t.label for t in pass_targets)
+        scripted = python_driven(pass_targets)
+        report = analysis.analyze_targets([t for t in pass_targets if t.label not in scripted], options,
+                                          progress=_progress(args))
+        results = {result.label: result for result in report.results}
+        for target in pass_targets:
+            result = results.get(target.label)
+            if result is None:  # its Python driver is not run: nothing true can be said of its motion
+                identity = target_identity(target)
+                result = analysis.TargetAnalysis(label=target.label, object_name=target.owner.name,
+                                                 bone_name=target.bone_name, action_name=identity["action"],
+                                                 rotation_mode=target.rotation_mode, status="SKIPPED",
+                                                 reason=PYTHON_DRIVER_REASON)
+            entry = result.to_dict()
+            entry.update({"status": result.status.lower(), "reason": result.reason})
+            entries.append(entry)
+        warnings.extend(report.warnings)
+    entry = {"path": str(path), "targets": entries}
+    short = _warnings_in_short(warnings, labels)
+    if short:
+        entry["warnings"] = short
+    return entry
+
+
+def _print_analyzed_file(entry):
+    """What one file's analysis prints: the same one by one and from --jobs workers' reports."""
+    if "error" in entry:
+        print(f"error: {entry['path']}: {entry['error']}", file=sys.stderr, flush=True)
+        return
+    counts = summarize("analyze", [entry])
+    line = (f"{entry['path']}: {_plural(counts['targets'], 'target')}; "
+            f"{_plural(counts['gimbal_regions'], 'gimbal-lock region')}, "
+            f"{_plural(counts['quaternion_flips'], 'quaternion sign flip')}, "
+            f"{_plural(counts['euler_discontinuities'], 'Euler discontinuity', 'Euler discontinuities')}")
+    if counts["skipped"]:
+        line += f"; {counts['skipped']} skipped"
+    print(line)
+    targets = entry["targets"]
+    analyzed = [t for t in targets if t["status"] == "analyzed"]
+    shown = [t for t in targets if t["status"] == "skipped" or len(analyzed) <= 12 or
+             t["gimbal_regions"] or t["quaternion_flips"] or t["euler_discontinuities"]]
+    header, names = _name_cells(targets)
+    _print_table([(*names(t), t["rotation_mode"], _blank_if_skipped(t, t["keys"]),
+                   _blank_if_skipped(t, len(t["gimbal_regions"])), _blank_if_skipped(t, len(t["quaternion_flips"])),
+                   _blank_if_skipped(t, len({d["frame"] for d in t["euler_discontinuities"]})),
+                   t["best_order"], t["reason"]) for t in shown],
+                 (*header, "mode", "keys", "gimbal regions", "sign flips", "discontinuities", "best order", "note"))
+    sys.stdout.flush()
+    for warning in entry.get("warnings", ()):
+        print(f"warning: {warning}", file=sys.stderr, flush=True)
+
+
+def _analysis_status(report, strict):
+    summary = report["summary"]
+    if summary["files_with_errors"]:
+        return EXIT_USAGE
+    findings = summary["gimbal_regions"] + summary["quaternion_flips"] + summary["euler_discontinuities"]
+    return EXIT_FINDINGS if strict and (findings or summary["skipped"]) else EXIT_OK
+
+
 def _run_analyze(args):
     from . import analysis
 
-    if not 0 <= args.threshold <= 90:
-        raise UsageError("--threshold must be between 0 and 90 degrees")
-    for path in args.files:
-        _check_readable(path)
-    options = analysis.AnalysisOptions(threshold_deg=args.threshold, gimbal_order=args.order)
-    files, totals, skipped = [], {"targets": 0, "gimbal_regions": 0, "quaternion_flips": 0,
-                                  "euler_discontinuities": 0}, 0
-    for path in args.files:
-        load(path, args.bvh_rotate_mode, args.quiet)
-        targets = select_targets(args.objects, args.bones)
-        entries, rows = [], []
-        for action_name, pass_targets in _analysis_passes(targets, args.all_actions):
-            if args.objects or args.bones:
-                names = {(t.owner.name, t.bone_name) for t in targets}
-                pass_targets = [t for t in pass_targets if (t.owner.name, t.bone_name) in names or
-                                (action_name is not None and _matches(t, args))]
-            report = analysis.analyze_targets(pass_targets, options, progress=_progress(args))
-            skipped += len(report.skipped)
-            for result in report.analyzed:
-                entry = result.to_dict()
-                entries.append(entry)
-                if result.has_findings or len(report.analyzed) <= 12:
-                    rows.append((result.label, entry["action"] or "", entry["rotation_mode"], entry["keys"],
-                                 len(entry["gimbal_regions"]), len(entry["quaternion_flips"]),
-                                 len(result.discontinuity_frames), entry["best_order"]))
-            for warning in report.warnings:
-                print(f"warning: {warning}", file=sys.stderr)
-        counts = {"targets": len(entries),
-                  "gimbal_regions": sum(len(e["gimbal_regions"]) for e in entries),
-                  "quaternion_flips": sum(len(e["quaternion_flips"]) for e in entries),
-                  "euler_discontinuities": sum(len({d["frame"] for d in e["euler_discontinuities"]})
-                                               for e in entries)}
-        for key in totals:
-            totals[key] += counts[key]
-        print(f"{path}: {counts['targets']} targets; {counts['gimbal_regions']} gimbal-lock regions, "
-              f"{counts['quaternion_flips']} quaternion sign flips, "
-              f"{counts['euler_discontinuities']} Euler discontinuities")
-        _print_table(rows, ("target", "action", "mode", "keys", "gimbal regions", "sign flips",
-                            "discontinuities", "best order"))
-        files.append({"path": str(path), "targets": entries})
-    report = new_report(files)
-    report["summary"] = {"files": len(files), **totals}
-    findings = totals["gimbal_regions"] + totals["quaternion_flips"] + totals["euler_discontinuities"]
-    return report, (EXIT_FINDINGS if args.strict and findings else EXIT_OK)
+    options = _validated(analysis.AnalysisOptions(threshold_deg=args.threshold, gimbal_order=args.order))
+    if args.jobs < 1:
+        raise UsageError(f"--jobs must be at least 1, got {args.jobs}")
+    if args.jobs > 1 and len(args.files) > 1:
+        files = _analyze_in_workers(args)
+    else:
+        files = []
+        for path in args.files:
+            checkpoint()
+            files.append(_file_or_error(path, lambda: _analyze_file(path, args, options), args.verbose))
+            _print_analyzed_file(files[-1])
+    report = new_report(files, "analyze")
+    report["summary"] = summarize("analyze", files)
+    return report, _analysis_status(report, args.strict)
 
 
-def _matches(target, args):
-    if args.objects and not fnmatch.fnmatchcase(target.owner.name, args.objects):
-        return False
-    if args.bones and not (target.bone_name is not None and fnmatch.fnmatchcase(target.bone_name, args.bones)):
-        return False
-    return True
+def _file_or_error(path, work, verbose):
+    """The report entry `work()` makes of a file, or an entry with the error when the file fails."""
+    try:
+        return work()
+    except FileError as error:
+        return {"path": str(path), "error": error.reason, "targets": []}
+    except (Stopped, UsageError):
+        raise
+    except Exception as error:  # our bug or Blender's: this file fails, the others are still processed
+        if verbose:
+            traceback.print_exc()
+        return {"path": str(path), "error": f"internal error ({type(error).__name__}: {error})", "targets": []}
 
 
-def _fidelity_entries(results, identities, worst_key="worst_deviation_deg"):
+def _worker_command():
+    """The command line that starts this front end again: the Blender binary's handler, or python -m."""
+    import bpy
+
+    binary = getattr(bpy.app, "binary_path", "")
+    if binary and Path(binary).name.lower().startswith("blender"):
+        return [binary, "-b", "-c", "rotation_doctor"]
+    return [sys.executable, "-m", __package__]
+
+
+def _analyze_in_workers(args):
+    """Analyse each file in a worker process, at most `args.jobs` at a time; entries in argument order.
+
+    Each worker is this command line on one file, writing its report to a private folder; the tables
+    are printed here from those reports, in command-line order, so the output is the one-by-one output.
+    """
+    base = _worker_command()
+    options = ["--threshold", repr(args.threshold), "--order", args.order, "--bvh-rotate-mode", args.bvh_rotate_mode,
+               "--quiet", *(["--all-actions"] if args.all_actions else []),
+               *(["--objects", args.objects] if args.objects else []),
+               *(["--bones", args.bones] if args.bones else []), *(["--verbose"] if args.verbose else [])]
+    show = _progress(args, "files")
+    with tempfile.TemporaryDirectory(prefix="rotation_doctor-jobs-") as folder:
+        waiting = list(enumerate(args.files))
+        running, finished, printed = {}, {}, 0
+        try:
+            while waiting or running:
+                checkpoint()
+                while waiting and len(running) < args.jobs:
+                    index, path = waiting.pop(0)
+                    report, log = Path(folder, f"{index}.json"), Path(folder, f"{index}.log")
+                    with open(log, "wb") as stderr:
+                        process = subprocess.Popen([*base, "analyze", str(path), "--json", str(report), *options],
+                                                   stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=stderr)
+                    running[index] = (process, path, report, log)
+                for index, (process, path, report, log) in list(running.items()):
+                    if process.poll() is None:
+                        continue
+                    del running[index]
+                    finished[index] = _worker_entry(process.returncode, path, report, log, args.verbose)
+                while printed in finished:
+                    _print_analyzed_file(finished[printed])
+                    printed += 1
+                    show(printed, len(args.files))
+                time.sleep(0.02)
+        finally:  # stopped, or failed: the workers stop too, and leave their temporaries to themselves
+            for process, *_ in running.values():
+                with contextlib.suppress(OSError):
+                    process.send_signal(_stop_requests[0] if _stop_requests else signal.SIGTERM)
+            for process, *_ in running.values():
+                try:
+                    process.wait(timeout=60)
+                except subprocess.TimeoutExpired:
+                    process.kill()
+                    process.wait()
+    return [finished[index] for index in range(len(args.files))]
+
+
+def _worker_entry(status, path, report, log, verbose):
+    """The file entry of a finished worker, from its report, or an error entry when it made none."""
+    text = log.read_text(encoding="utf-8", errors="replace")
+    if verbose and text:
+        sys.stderr.write(text)
+    if status in EXIT_SIGNAL.values() or status < 0:
+        _stop_requests.append(signal.SIGTERM if status in (143, -signal.SIGTERM) else signal.SIGINT)
+        checkpoint()
+    if report.exists():
+        files = json.loads(report.read_text(encoding="utf-8"))["files"]
+        if files:
+            return files[0]
+    lines = [line for line in text.splitlines() if line.strip()]
+    reason = lines[-1].removeprefix("error: ") if lines else f"the worker ended with status {status}"
+    return {"path": str(path), "error": reason, "targets": []}
+
+
+def _fidelity_entries(results, identities, worst_key="worst_deviation_deg", python_driven_labels=()):
     entries = []
     for item in results:
         entry = dict(identities[item.label])
-        entry.update({"status": item.status.lower(), "reason": item.reason,
+        reason = item.reason
+        if item.status == "SKIPPED" and item.label in python_driven_labels:
+            reason = PYTHON_DRIVER_REASON
+        entry.update({"status": item.status.lower(), "reason": reason,
                       "worst_deviation_deg": getattr(item, worst_key), "worst_frame": item.worst_frame})
         entries.append(entry)
     return entries
@@ -394,28 +900,42 @@ def _run_fix(args):
     from . import fixes
 
     out = _output_path(args)
-    load(args.file, args.bvh_rotate_mode, args.quiet)
+    load(args.file, args.bvh_rotate_mode, args.quiet, args.verbose)
     targets = select_targets(args.objects, args.bones)
     identities = {target.label: target_identity(target) for target in targets}
     modes = {target.label: target.rotation_mode for target in targets}
+    scripted = python_driven(targets)
     both = not (args.flips or args.euler)
-    entries, changed = [], False
+    entries, changed, warnings, lines = [], False, [], []
     for wanted, run in (("flips", fixes.fix_quaternion_flips), ("euler", fixes.euler_filter)):
         if not (both or getattr(args, wanted)):
             continue
         result = run(targets, progress=_progress(args))
         if not both or result.fixed or result.unchanged:  # by default, each fix speaks for its own targets
-            print(f"{args.file}: {result.summary()}")
+            lines.append(result.summary())
         changed |= bool(result.fixed)
-        for warning in result.warnings:
-            print(f"warning: {warning}", file=sys.stderr)
-        for entry, item in zip(_fidelity_entries(result.results, identities, "worst_pose_change_deg"),
+        warnings.extend(result.warnings)
+        for entry, item in zip(_fidelity_entries(result.results, identities, "worst_pose_change_deg", scripted),
                                result.results):
-            if item.status == "SKIPPED" and both:
-                continue  # a quaternion target is not for the Euler filter, and the other way round
+            # By default each target is in the report once, under the fix for its mode (a quaternion
+            # target is not for the Euler filter); axis-angle, for neither, is under the flips' refusal.
+            if both and (wanted == "flips") != (modes[item.label] not in EULER_ORDERS):
+                continue
             entry.update({"fix": wanted, "rotation_mode": modes[item.label], "problems_fixed": item.problems_fixed,
                           "keys_changed": item.keys_changed, "keys_added": item.keys_added})
             entries.append(entry)
+    if not lines:
+        skipped = sum(e["status"] == "skipped" for e in entries)
+        lines.append(f"Nothing to fix; skipped {_plural(skipped, 'target')}" if skipped
+                     else "Nothing to fix: no rotation animation")
+    for line in lines:
+        print(f"{args.file}: {line}")
+    header, names = _name_cells(entries)
+    _print_table([(*names(e), e["rotation_mode"], e["fix"], e["status"], _blank_if_skipped(e, e["problems_fixed"]),
+                   _blank_if_skipped(e, e["keys_changed"]),
+                   _blank_if_skipped(e, f"{e['worst_deviation_deg']:.2g}"), e["reason"]) for e in entries],
+                 (*header, "mode", "fix", "status", "fixed", "keys changed", "worst deg", "note"))
+    _warn(args, warnings, identities)
     return _edited_file_report(args, out, entries, changed,
                                problems_fixed=sum(e["problems_fixed"] for e in entries))
 
@@ -423,54 +943,155 @@ def _run_fix(args):
 def _run_rebake(args):
     from . import rebake
 
-    if args.step < 1:
-        raise UsageError("--step must be at least 1")
+    options = _validated(rebake.RebakeOptions(interpolation=args.interpolation, timing=args.timing, step=args.step,
+                                              adaptive=args.adaptive, tolerance_deg=args.tolerance))
     out = _output_path(args)
-    load(args.file, args.bvh_rotate_mode, args.quiet)
+    load(args.file, args.bvh_rotate_mode, args.quiet, args.verbose)
     targets = select_targets(args.objects, args.bones)
     identities = {target.label: target_identity(target) for target in targets}
-    options = rebake.RebakeOptions(interpolation=args.interpolation, timing=args.timing, step=args.step,
-                                   adaptive=args.adaptive, tolerance_deg=args.tolerance)
     result = rebake.rebake_targets(targets, options, progress=_progress(args))
     print(f"{args.file}: {result.summary()}")
-    for warning in result.warnings:
-        print(f"warning: {warning}", file=sys.stderr)
-    entries = _fidelity_entries(result.results, identities)
+    entries = _fidelity_entries(result.results, identities, python_driven_labels=python_driven(targets))
     for entry, item in zip(entries, result.results):
         entry.update({"rotation_mode": item.mode, "frame_range": list(item.frame_range),
                       "keys": item.keys_after, "keys_before": item.keys_before,
                       "worst_at_keys_deg": item.worst_at_keys_deg})
-    _print_table([(e["object"] + (f" / {e['bone']}" if e["bone"] else ""), e["rotation_mode"], e["status"],
-                   e["keys_before"], e["keys"], f"{e['worst_deviation_deg']:.3g}", e["reason"]) for e in entries],
-                 ("target", "mode", "status", "keys before", "keys", "worst deg", "note"))
+    header, names = _name_cells(entries)
+    _print_table([(*names(e), e["rotation_mode"], e["status"], _blank_if_skipped(e, e["keys_before"]),
+                   _blank_if_skipped(e, e["keys"]), _blank_if_skipped(e, f"{e['worst_deviation_deg']:.3g}"),
+                   e["reason"]) for e in entries],
+                 (*header, "mode", "status", "keys before", "keys", "worst deg", "note"))
+    _warn(args, result.warnings, identities)
     return _edited_file_report(args, out, entries, bool(result.rebaked), rebaked=len(result.rebaked))
 
 
-_COMMANDS = {"analyze": _run_analyze, "convert": _run_convert, "fix": _run_fix, "rebake": _run_rebake}
+# --- merge: the reports of separate runs (a farm, a CI matrix) as one ----------------------------------
+
+_GENERIC_SUMMARY_KEYS = ("files", "targets", "skipped", "files_with_errors", "worst_deviation_deg")
+_COMMAND_OF_SUMMARY = (("gimbal_regions", "analyze"), ("converted", "convert"), ("problems_fixed", "fix"),
+                       ("rebaked", "rebake"))
+
+
+def _read_report(path):
+    if not path.is_file():
+        raise UsageError(f"{path}: {'no such file' if not path.exists() else 'not a file'}")
+    try:
+        report = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise UsageError(f"{path}: not a JSON report ({error})") from None
+    if not (isinstance(report, dict) and report.get("tool") == "rotation_doctor" and isinstance(report.get("files"), list)):
+        raise UsageError(f"{path}: not a rotation_doctor report")
+    if report.get("schema") != SCHEMA:
+        raise UsageError(f"{path}: report schema {report.get('schema')!r}; this version reads schema {SCHEMA}")
+    command = report.get("command") or next(
+        (name for key, name in _COMMAND_OF_SUMMARY if key in report.get("summary", {})), None)
+    return report, command
+
+
+def merge_reports(reports):
+    """One report of the files of many (same subcommand), in the order given, its summary recomputed.
+
+    Parameters
+    ----------
+    reports : list of (path, report dict, command)
+    """
+    commands = {command for _, _, command in reports}
+    if len(commands) > 1:
+        raise UsageError("the reports are of different subcommands (" + ", ".join(
+            f"{path}: {command}" for path, _, command in reports) + "); merge the reports of one subcommand")
+    command = commands.pop()
+    files = [file for _, report, _ in reports for file in report["files"]]
+    counts = {}
+    if command != "analyze":
+        for _, report, _ in reports:
+            for key, value in report.get("summary", {}).items():
+                if key in _GENERIC_SUMMARY_KEYS or not isinstance(value, (int, float)):
+                    continue
+                counts[key] = max(counts.get(key, value), value) if key.startswith("worst") else counts.get(key, 0) + value
+    blenders = sorted({report.get("blender", "") for _, report, _ in reports})
+    merged = {"schema": SCHEMA, "tool": "rotation_doctor", "version": _version(), "blender": ", ".join(blenders)}
+    if command is not None:
+        merged["command"] = command
+    merged["files"] = files
+    merged["summary"] = summarize(command, files, counts)
+    return merged
+
+
+def _run_merge(args):
+    reports = [(path, *_read_report(path)) for path in args.files]
+    merged = merge_reports(reports)
+    summary = merged["summary"]
+    details = ", ".join(f"{_plural(value, key.replace('_', ' ').removesuffix('s'))}" if isinstance(value, int)
+                        else f"{key.replace('_', ' ')} {value:.3g}"
+                        for key, value in summary.items() if key != "files")
+    print(f"merged {_plural(len(reports), 'report')}: {_plural(summary['files'], 'file')}; {details}")
+    for file in merged["files"]:
+        if "error" in file:
+            print(f"error: {file['path']}: {file['error']}", file=sys.stderr)
+    if summary["files_with_errors"]:
+        status = EXIT_USAGE
+    elif merged.get("command") == "analyze":
+        status = _analysis_status(merged, args.strict)
+    else:
+        status = EXIT_FINDINGS if args.strict and summary["skipped"] else EXIT_OK
+    return merged, status
+
+
+_COMMANDS = {"analyze": _run_analyze, "convert": _run_convert, "fix": _run_fix, "rebake": _run_rebake,
+             "merge": _run_merge}
+
+
+def _failed_file_report(args, error):
+    """The report of a one-file command whose file could not be read: the error, and nothing written."""
+    print(f"error: {error}", file=sys.stderr)
+    files = [{"path": str(error.path), "error": error.reason, "targets": []}]
+    report = new_report(files, args.command)
+    report["summary"] = summarize(args.command, files)
+    return report
 
 
 def main(argv=None):
     """Run one subcommand; returns the exit status (never raises for bad input)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    try:
-        args = build_parser().parse_args(argv)
-        runner = _COMMANDS.get(args.command)
-        if runner is None:
-            raise UsageError(f"rotation_doctor {args.command}: not available yet")
-        report, status = runner(args)
-        if args.json is not None:
-            write_json(report, args.json)
-            if not args.quiet:
-                print(f"report: {args.json}", file=sys.stderr)
-        return status
-    except UsageError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return EXIT_USAGE
-    except BrokenPipeError:  # the reader of stdout went away (`| head`): stop quietly
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return EXIT_FINDINGS
-    except SystemExit as exit_request:  # --help
-        return int(exit_request.code or 0)
+    outputs, args = Outputs(), None
+    with _signals_recorded():
+        try:
+            args = build_parser().parse_args(argv)
+            runner = _COMMANDS.get(args.command)
+            if runner is None:
+                raise UsageError(f"rotation_doctor {args.command}: not available yet")
+            check_outputs(args)  # before anything is loaded
+            args.outputs = outputs
+            try:
+                report, status = runner(args)
+            except FileError as error:
+                if args.command in ("analyze", "merge"):
+                    raise
+                report, status = _failed_file_report(args, error), EXIT_USAGE
+            if args.json is not None:
+                outputs.stage_json(report, args.json, args.quiet)
+            outputs.commit()
+            return status
+        except Stopped as stop:
+            outputs.discard()
+            print(f"stopped by {stop}: no output was written", file=sys.stderr)
+            return EXIT_SIGNAL[stop.signum]
+        except UsageError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return EXIT_USAGE
+        except BrokenPipeError:  # the reader of stdout went away (`| head`): stop quietly
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return EXIT_FINDINGS
+        except SystemExit as exit_request:  # --help
+            return int(exit_request.code or 0)
+        except Exception as error:  # a bug, ours or Blender's: one line; the traceback with --verbose
+            if getattr(args, "verbose", False):
+                traceback.print_exc()
+            where = getattr(args, "file", None) or "rotation_doctor"
+            print(f"error: {where}: internal error ({type(error).__name__}: {error})", file=sys.stderr)
+            return EXIT_USAGE
+        finally:
+            outputs.discard()
 
 
 def cli_command(argv):

@@ -50,7 +50,8 @@ def test_convert_through_python_m_writes_the_output_and_a_report(spin_blend, tmp
     assert targets[("Spinner", None)]["worst_deviation_deg"] <= 0.1
     assert targets[("Rig", "Arm")]["from_mode"] == "QUATERNION"
     assert data["summary"] == {"files": 1, "targets": 2, "converted": 2,
-                               "worst_deviation_deg": max(t["worst_deviation_deg"] for t in targets.values())}
+                               "worst_deviation_deg": max(t["worst_deviation_deg"] for t in targets.values()),
+                               "skipped": 0, "files_with_errors": 0}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.blend", "report.json", "spin.blend"]
 
     bpy.ops.wm.open_mainfile(filepath=str(out))
