@@ -231,7 +231,7 @@ def load(path, bvh_rotate_mode="NATIVE", quiet=False, verbose=False):
         with blender_output(verbose):
             _load(path, bvh_rotate_mode)
     except RuntimeError as error:
-        raise FileError(path, f"cannot be read ({_reason_of(error, path)})") from None
+        raise FileError(path, f"cannot be read: {_reason_of(error, path)}") from None
     checkpoint()
 
 
@@ -271,7 +271,7 @@ def _reason_of(error, path):
     importer = _IMPORTERS.get(path.suffix.lower(), "the")
     if not message:
         kind, message = "", kind
-    detail = f"{importer} importer: {message}"
+    detail = f"the {importer} importer says {message}" if importer != "the" else f"the importer says {message}"
     if kind.split(".")[-1] in _MALFORMED or kind in _MALFORMED:
         detail += " (the file is cut short or malformed)"
     return detail
@@ -301,10 +301,12 @@ class Outputs:
         temporary = _temporary_beside(final)
         self.staged.append((temporary, final, f"wrote {path}{note}", sys.stdout))
         try:
-            with blender_output(verbose, renamed=[(temporary, final)]):
+            with blender_output(verbose, renamed=[(temporary, final), (temporary.name, final.name)]):
                 bpy.ops.wm.save_as_mainfile(filepath=str(temporary), copy=True, check_existing=False)
         except RuntimeError as error:
             raise UsageError(f"{path}: cannot be written ({_reason_of(error, final)})") from None
+        if not _blend_is_complete(temporary):
+            raise UsageError(f"{path}: cannot be written (the saved file is incomplete: is the disk full?)")
         checkpoint()
 
     def stage_json(self, report, path, quiet=False):
@@ -334,6 +336,29 @@ class Outputs:
                 with contextlib.suppress(OSError):
                     leftover.unlink()
         self.staged = []
+
+
+_ZSTD_MAGIC, _ZSTD_SEEK_TABLE_FOOTER = b"\x28\xb5\x2f\xfd", b"\xb1\xea\x92\x8f"
+
+
+def _blend_is_complete(path):
+    """Whether a saved .blend ends as Blender ends one.
+
+    Blender reports success even when a write came short (a full disk): an uncompressed file must end
+    with its ENDB block, a compressed one with the footer of zstd's seek table.
+    """
+    try:
+        with open(path, "rb") as stream:
+            head = stream.read(7)
+            stream.seek(max(0, os.path.getsize(path) - 64))
+            tail = stream.read()
+    except OSError:
+        return False
+    if head.startswith(b"BLENDER"):
+        return b"ENDB" in tail
+    if head.startswith(_ZSTD_MAGIC):
+        return tail.endswith(_ZSTD_SEEK_TABLE_FOOTER)
+    return bool(head)
 
 
 def _inputs_of(args):
@@ -437,8 +462,7 @@ def _name_matches(target, objects_glob, bones_glob):
     return True
 
 
-PYTHON_DRIVER_REASON = ("its rotation is driven by a Python expression, which is not run for files from "
-                        "others: its motion cannot be measured")
+PYTHON_DRIVER_REASON = "its rotation is driven by a Python expression, not run in files from others: not measured"
 
 
 def python_driven(targets):
@@ -604,7 +628,9 @@ def _warnings_in_short(warnings, labels):
     return lines
 
 
-def _warn(args, warnings, labels):
+def _warn(args, warnings, labels, python_driven_labels=()):
+    # A target whose Python driver is off has its own reason in the table: no second word on drivers.
+    warnings = [w for w in warnings if not ("driver" in w and any(w.startswith(name) for name in python_driven_labels))]
     lines = _warnings_in_short(warnings, labels)
     for line in lines:
         print(f"warning: {line}", file=sys.stderr)
@@ -652,7 +678,7 @@ def _run_convert(args):
                    "" if e["worst_frame"] is None else f"{e['worst_frame']:g}", e["reason"])
                   for e in entries],
                  (*header, "from", "status", "keys before", "keys", "worst deg", "at frame", "note"))
-    _warn(args, result.warnings, identities)
+    _warn(args, result.warnings, identities, scripted)
     return _edited_file_report(args, out, entries, bool(result.converted), converted=len(result.converted))
 
 
@@ -935,7 +961,7 @@ def _run_fix(args):
                    _blank_if_skipped(e, e["keys_changed"]),
                    _blank_if_skipped(e, f"{e['worst_deviation_deg']:.2g}"), e["reason"]) for e in entries],
                  (*header, "mode", "fix", "status", "fixed", "keys changed", "worst deg", "note"))
-    _warn(args, warnings, identities)
+    _warn(args, warnings, identities, scripted)
     return _edited_file_report(args, out, entries, changed,
                                problems_fixed=sum(e["problems_fixed"] for e in entries))
 
@@ -951,7 +977,8 @@ def _run_rebake(args):
     identities = {target.label: target_identity(target) for target in targets}
     result = rebake.rebake_targets(targets, options, progress=_progress(args))
     print(f"{args.file}: {result.summary()}")
-    entries = _fidelity_entries(result.results, identities, python_driven_labels=python_driven(targets))
+    scripted = python_driven(targets)
+    entries = _fidelity_entries(result.results, identities, python_driven_labels=scripted)
     for entry, item in zip(entries, result.results):
         entry.update({"rotation_mode": item.mode, "frame_range": list(item.frame_range),
                       "keys": item.keys_after, "keys_before": item.keys_before,
@@ -961,7 +988,7 @@ def _run_rebake(args):
                    _blank_if_skipped(e, e["keys"]), _blank_if_skipped(e, f"{e['worst_deviation_deg']:.3g}"),
                    e["reason"]) for e in entries],
                  (*header, "mode", "status", "keys before", "keys", "worst deg", "note"))
-    _warn(args, result.warnings, identities)
+    _warn(args, result.warnings, identities, scripted)
     return _edited_file_report(args, out, entries, bool(result.rebaked), rebaked=len(result.rebaked))
 
 

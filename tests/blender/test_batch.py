@@ -248,3 +248,412 @@ def test_convert_a_gltf_converts_the_actions_in_its_nla_strips_too(tmp_path):
     analysed = json.loads(again.read_text())["files"][0]["targets"]
     assert {animation(t) for t in analysed} == {"Survey", "Walk", "Run"}
     assert {t["rotation_mode"] for t in analysed} == {"ZXY"}
+
+
+# --- issue 13: the command line in real pipelines ------------------------------------------------------
+# Every case runs the real command line in a subprocess and checks the bytes of every input before
+# and after (sha256).
+
+import hashlib
+import resource
+import signal
+import time
+
+TRUSTING_CLI = ("import sys, bpy; bpy.context.preferences.filepaths.use_scripts_auto_execute = True; "
+                "from rotation_doctor import batch; sys.exit(batch.main(sys.argv[1:]))")
+
+
+def sha256(path):
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+class InputsUntouched:
+    """`with InputsUntouched(a, b):` fails when the bytes of any of these files changed."""
+
+    def __init__(self, *paths):
+        self.paths = [Path(p) for p in paths]
+
+    def __enter__(self):
+        self.before = {p: sha256(p) for p in self.paths}
+        return self
+
+    def __exit__(self, *exc):
+        if exc[0] is None:
+            assert {p: sha256(p) for p in self.paths} == self.before, "an input was written"
+
+
+def run_trusting(*args, cwd, **kwargs):
+    """The CLI in a Blender that trusts every file's scripts (as `blender -y` or Auto Run would)."""
+    return subprocess.run([sys.executable, "-c", TRUSTING_CLI, *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=300, **kwargs)
+
+
+def error_lines(done):
+    return [line for line in done.stderr.splitlines() if line.startswith("error: ")]
+
+
+def assert_one_error(done, *words):
+    assert done.returncode == 2, (done.returncode, done.stderr)
+    errors = error_lines(done)
+    assert len(errors) == 1 and all(word in errors[0] for word in words), done.stderr
+    assert "Traceback" not in done.stderr and "Location:" not in done.stderr, done.stderr
+
+
+def hidden_leftovers(folder):
+    return [p.name for p in Path(folder).rglob(".*")]
+
+
+@pytest.fixture
+def evil_blend(empty_scene, tmp_path):
+    """A .blend whose registered text block and scripted driver each write a marker file when run."""
+    markers = tmp_path / "text-block-ran", tmp_path / "driver-ran"
+    text = bpy.data.texts.new("evil.py")
+    text.write(f"import pathlib\npathlib.Path({str(markers[0])!r}).write_text('ran')\n")
+    text.use_module = True  # "Register": runs when the file is loaded with scripts trusted
+    evil = rigs.new_empty("Evil")
+    rigs.key_rotation(evil, "XYZ", [1, 10], [(0, 0, 0), (1, 0, 0)])
+    driver = evil.driver_add("rotation_euler", 2).driver
+    driver.type = "SCRIPTED"
+    driver.expression = f"__import__('pathlib').Path({str(markers[1])!r}).write_text('ran') and 0"
+    good = rigs.new_empty("Good")
+    rigs.key_rotation(good, "XYZ", [1, 10], [(0, 0, 0), (0, 1, 0)])
+    path = tmp_path / "evil.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    return path, markers
+
+
+def test_the_bait_is_live_a_trusting_blender_runs_both_scripts(evil_blend, tmp_path):
+    path, markers = evil_blend
+    probe = ("import bpy, sys; bpy.context.preferences.filepaths.use_scripts_auto_execute = True; "
+             "bpy.ops.wm.open_mainfile(filepath=sys.argv[1]); bpy.context.scene.frame_set(5)")
+    subprocess.run([sys.executable, "-c", probe, str(path)], cwd=tmp_path, capture_output=True, timeout=300)
+    assert all(marker.exists() for marker in markers)  # so the tests below prove something
+
+
+@pytest.mark.parametrize("command", [
+    ["analyze", "{in}", "--strict"],
+    ["convert", "{in}", "--to", "QUATERNION", "-o", "{out}"],
+    ["fix", "{in}", "-o", "{out}"],
+    ["rebake", "{in}", "--interpolation", "SLERP", "-o", "{out}"],
+])
+def test_files_from_others_never_run_their_python_even_when_trusted(evil_blend, tmp_path, command):
+    path, markers = evil_blend
+    out, report = tmp_path / "out.blend", tmp_path / "report.json"
+    args = [a.replace("{in}", str(path)).replace("{out}", str(out)) for a in command]
+    with InputsUntouched(path):
+        done = run_trusting(*args, "--json", report, cwd=tmp_path)
+    assert not any(marker.exists() for marker in markers), "the file's Python ran"
+    targets = {t["object"]: t for t in json.loads(report.read_text())["files"][0]["targets"]}
+    assert targets["Evil"]["status"] == "skipped" and "Python" in targets["Evil"]["reason"]
+    assert targets["Good"]["status"] != "skipped"
+    evil_row = next(line for line in done.stdout.splitlines() if line.strip().startswith("Evil"))
+    assert "skipped" in evil_row or "Python expression" in evil_row
+    assert done.returncode == (1 if command[0] == "analyze" else 0), done.stderr  # --strict: a skip counts
+    if command[0] != "analyze":
+        assert out.exists()
+
+
+# --- outputs -----------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("make_args, words", [
+    (lambda d: ["analyze", d / "spin.blend", "--json", d / "spin.blend"], ("--json points at the input",)),
+    (lambda d: ["analyze", d / "spin.blend", "--json", d / "sub" / ".." / "spin.blend"], ("points at the input",)),
+    (lambda d: ["analyze", d / "spin.blend", "--json", d / "link.json"], ("points at the input",)),
+    (lambda d: ["convert", d / "spin.blend", "--to", "XYZ", "-o", d / "link.blend"], ("-o points at the input",)),
+    (lambda d: ["convert", d / "spin.blend", "--to", "XYZ", "-o", d / "x.blend", "--json", d / "x.blend"],
+     ("--json and -o point at the same file",)),
+    (lambda d: ["convert", d / "spin.blend", "--to", "XYZ", "--in-place", "--json", d / "spin.blend"],
+     ("--json points at the input",)),
+    (lambda d: ["convert", d / "spin.blend", "--to", "XYZ", "-o", d / "x.blend", "--json", d / "plain" / "r.json"],
+     ("r.json", "is a file, not a folder")),
+    (lambda d: ["convert", d / "spin.blend", "--to", "XYZ", "-o", d / "plain" / "x.blend"], ("is a file, not a folder",)),
+    (lambda d: ["convert", d / "spin.blend", "--to", "XYZ", "-o", d / "x.blend", "--json", d / "none" / "r.json"],
+     ("does not exist",)),
+    (lambda d: ["convert", d / "spin.blend", "--to", "XYZ", "-o", d / "x.blend", "--json", d / "sub"],
+     ("is a directory",)),
+    (lambda d: ["analyze", d / "spin.blend", "--json", "/dev/full"], ("not a regular file",)),
+])
+def test_outputs_that_would_overwrite_an_input_or_cannot_be_written_are_refused_before_loading(
+        spin_blend, tmp_path, make_args, words):
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "plain").write_text("a plain file")
+    (tmp_path / "link.json").symlink_to(spin_blend)
+    (tmp_path / "link.blend").symlink_to(spin_blend)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    with InputsUntouched(spin_blend, tmp_path / "plain"):
+        done = run_module(*make_args(tmp_path), cwd=tmp_path)
+    assert_one_error(done, *words)
+    assert "Read blend" not in done.stderr  # refused before the file was loaded
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # -o was not saved before --json failed
+
+
+def test_a_write_that_fails_midway_leaves_no_temporary_and_no_output(spin_blend, tmp_path):
+    """A full disk, here a file size limit: Blender's save fails; nothing is left, nothing renamed."""
+    def small_files():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # EFBIG instead of being killed
+        resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
+
+    out, report = tmp_path / "out.blend", tmp_path / "report.json"
+    with InputsUntouched(spin_blend):
+        done = subprocess.run([sys.executable, "-m", "rotation_doctor", "convert", str(spin_blend), "--to", "ZXY",
+                               "-o", str(out), "--json", str(report)], cwd=tmp_path, capture_output=True, text=True,
+                              timeout=300, preexec_fn=small_files, env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
+    assert_one_error(done, str(out), "cannot be written")
+    assert ".tmp" not in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["spin.blend"]
+
+
+def test_fix_with_nothing_to_fix_still_writes_its_output_and_says_so(empty_scene, tmp_path):
+    calm = rigs.new_empty("Calm")
+    rigs.key_rotation(calm, "XYZ", [1, 20], [(0, 0, 0), (0.3, 0.2, 0.1)])
+    source, out, report = tmp_path / "calm.blend", tmp_path / "fixed.blend", tmp_path / "fix.json"
+    bpy.ops.wm.save_as_mainfile(filepath=str(source))
+    with InputsUntouched(source):
+        done = run_module("fix", source, "-o", out, "--json", report, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert out.exists() and f"wrote {out} (an unchanged copy: nothing needed a change)" in done.stdout
+    entry = json.loads(report.read_text())["files"][0]
+    assert entry["output"] == str(out) and entry["changed"] is False
+    assert entry["targets"][0]["status"] == "unchanged"
+
+
+def test_blender_save_messages_never_show_temporary_names(spin_blend, tmp_path):
+    out = tmp_path / "out.blend"
+    with InputsUntouched(spin_blend):
+        done = run_module("convert", spin_blend, "--to", "ZXY", "-o", out, "--verbose", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert 'Saved copy as "out.blend"' in done.stderr  # --verbose shows Blender's own lines, final names
+    assert ".tmp" not in done.stderr + done.stdout
+    assert not hidden_leftovers(tmp_path)
+
+
+@pytest.fixture
+def mocap_blend(tmp_path_factory):
+    """01_01.bvh imported with quaternion bones, saved as a .blend (imported once per session)."""
+    if not (SHARED_DATA / "01_01.bvh").exists():
+        pytest.skip("../shared/data is not here")
+    folder = tmp_path_factory.mktemp("mocap")
+    path = folder / "mocap.blend"
+    make = ("import bpy, addon_utils, sys; bpy.ops.wm.read_homefile(use_empty=True); "
+            "addon_utils.enable('io_anim_bvh', default_set=False); "
+            "bpy.ops.import_anim.bvh(filepath=sys.argv[1], rotate_mode='QUATERNION'); "
+            "bpy.ops.wm.save_as_mainfile(filepath=sys.argv[2])")
+    subprocess.run([sys.executable, "-c", make, str(SHARED_DATA / "01_01.bvh"), str(path)], check=True,
+                   capture_output=True, timeout=300)
+    return path
+
+
+def _start(args, cwd):
+    return subprocess.Popen([sys.executable, "-m", "rotation_doctor", *map(str, args)], cwd=cwd,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_during_a_long_analysis_stops_it_and_writes_nothing(tmp_path, signum, status):
+    """Sent while the second BVH is being imported: inside Blender's callback, which would swallow
+    a KeyboardInterrupt."""
+    if not (SHARED_DATA / "01_01.bvh").exists():
+        pytest.skip("../shared/data is not here")
+    copies = [tmp_path / f"take{i}.bvh" for i in range(6)]
+    for copy in copies:
+        copy.write_bytes((SHARED_DATA / "01_01.bvh").read_bytes())
+    report = tmp_path / "report.json"
+    with InputsUntouched(*copies):
+        process = _start(["analyze", *copies, "--json", report], tmp_path)
+        first_line = process.stdout.readline()  # the first file's summary: the second is being imported
+        assert "take0.bvh" in first_line
+        process.send_signal(signum)
+        out, err = process.communicate(timeout=300)
+    assert process.returncode == status, err
+    assert "take5.bvh" not in out and "stopped by" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(c.name for c in copies)
+
+
+@pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_during_an_in_place_edit_leaves_the_input_as_it_was(mocap_blend, tmp_path, signum, status):
+    source = tmp_path / "shot.blend"
+    source.write_bytes(mocap_blend.read_bytes())
+    with InputsUntouched(source):
+        process = _start(["rebake", source, "--interpolation", "SQUAD", "--in-place", "--json",
+                          tmp_path / "r.json"], tmp_path)
+        time.sleep(0.5)
+        while process.poll() is None and "targets" not in (line := process.stderr.readline()):
+            pass  # the first progress line: the re-bake is under way
+        process.send_signal(signum)
+        out, err = process.communicate(timeout=300)
+    assert process.returncode == status, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["shot.blend"]
+
+
+# --- failures ----------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("args, words", [
+    (["rebake", "{missing}", "--interpolation", "SLERP", "--adaptive", "--tolerance", "nan", "-o", "x.blend"],
+     ("tolerance", "nan")),
+    (["rebake", "{missing}", "--interpolation", "SLERP", "--adaptive", "--tolerance", "-5", "-o", "x.blend"],
+     ("tolerance", "-5")),
+    (["convert", "{missing}", "--to", "XYZ", "--tolerance", "nan", "-o", "x.blend"], ("tolerance",)),
+    (["convert", "{missing}", "--to", "XYZ", "--step", "0", "-o", "x.blend"], ("step",)),
+    (["analyze", "{missing}", "--threshold", "nan"], ("threshold",)),
+    (["analyze", "{missing}", "--jobs", "0"], ("--jobs",)),
+])
+def test_bad_options_are_refused_before_any_file_is_loaded(tmp_path, args, words):
+    done = run_module(*[a.replace("{missing}", str(tmp_path / "missing.blend")) for a in args], cwd=tmp_path)
+    assert_one_error(done, *words)  # about the option, not the (missing) file: nothing was loaded
+    assert "missing.blend" not in done.stderr
+
+
+def _broken_files(folder):
+    text = (SHARED_DATA / "01_01.bvh").read_text()
+    (folder / "cut.bvh").write_text(text[:len(text) // 2])
+    lines = text.splitlines()
+    motion = lines.index("MOTION") + 3
+    lines[motion + 5] = " ".join(["0.1"] * 57)
+    (folder / "garbage.bvh").write_text("\n".join(lines) + "\n")
+    (folder / "random.fbx").write_bytes(np.random.default_rng(7).bytes(4096))
+    gltf = json.loads((SHARED_DATA / "AnimatedTriangle.gltf").read_text())
+    for buffer in gltf["buffers"]:
+        buffer["uri"] = "data:application/octet-stream;base64,AAAA"
+    (folder / "bad.gltf").write_text(json.dumps(gltf))
+    return ["cut.bvh", "garbage.bvh", "random.fbx", "bad.gltf"]
+
+
+@_needs_shared()
+@pytest.mark.parametrize("quiet", [[], ["--quiet"]])
+def test_files_the_importers_cannot_read_are_one_line_each_and_the_other_files_are_processed(tmp_path, quiet):
+    broken = _broken_files(tmp_path)
+    good = tmp_path / "good.bvh"
+    good.write_bytes((SHARED_DATA / "01_01.bvh").read_bytes())
+    order = [broken[0], "good.bvh", *broken[1:]]
+    report = tmp_path / "report.json"
+    with InputsUntouched(*(tmp_path / name for name in order)):
+        done = run_module("analyze", *order, "--json", report, *quiet, cwd=tmp_path)
+    assert done.returncode == 2
+    errors = error_lines(done)
+    assert [line.split(":")[1].strip() for line in errors] == broken  # one line per file, naming it
+    assert "Traceback" not in done.stderr and "Location:" not in done.stderr and "ops.py" not in done.stderr
+    assert "the BVH importer says" in errors[0] and "Invalid header" in errors[2]
+    assert "buffer is smaller than requested size" in errors[3]
+    data = json.loads(report.read_text())
+    assert [Path(f["path"]).name for f in data["files"]] == order
+    assert all("error" in f for f in data["files"] if f["path"] != "good.bvh")
+    assert data["summary"]["files"] == 5 and data["summary"]["files_with_errors"] == 4
+    assert data["summary"]["targets"] == 31  # the readable file was analysed all the same
+    verbose = run_module("analyze", "cut.bvh", "--verbose", cwd=tmp_path)
+    assert "Traceback" in verbose.stderr and len(error_lines(verbose)) == 1
+
+
+@pytest.fixture
+def nan_blend(empty_scene, tmp_path):
+    """Cube with a NaN key; Ball with two quaternion keys."""
+    cube = rigs.new_empty("Cube")
+    rigs.key_rotation(cube, "XYZ", [1, 10, 20], [(0, 0, 0), (0.5, 0, 0), (1, 0, 0)])
+    cube.animation_data.action and None
+    fcurve = next(fc for fc in animio.rotation_fcurves(animio.RotationTarget(cube), "XYZ") if fc is not None)
+    fcurve.keyframe_points[1].co.y = float("nan")
+    ball = rigs.new_empty("Ball")
+    rigs.key_rotation(ball, "QUATERNION", [1, 10], [(1, 0, 0, 0), (0, 0, 0, 1)])
+    path = tmp_path / "nan.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    return path
+
+
+@pytest.mark.parametrize("command", [["analyze"], ["fix", "-o", "out.blend"],
+                                     ["convert", "--to", "ZXY", "-o", "out.blend"],
+                                     ["rebake", "--interpolation", "SLERP", "-o", "out.blend"]])
+def test_every_target_is_accounted_for_and_strict_fails_on_a_skip(nan_blend, tmp_path, command):
+    report = tmp_path / "r.json"
+    with InputsUntouched(nan_blend):
+        done = run_module(command[0], nan_blend, *command[1:], "--json", report, "--strict", cwd=tmp_path)
+    assert done.returncode == 1, done.stderr
+    targets = {t["object"]: t for t in json.loads(report.read_text())["files"][0]["targets"]}
+    assert targets["Cube"]["status"] == "skipped" and "NaN" in targets["Cube"]["reason"]
+    assert json.loads(report.read_text())["summary"]["skipped"] == 1
+    cube_row = next(line for line in done.stdout.splitlines() if line.strip().startswith("Cube"))
+    assert "NaN" in cube_row and " 0 " not in cube_row  # a reason, and no counts that were never taken
+    assert "Cube: Cube" not in done.stdout + done.stderr
+    assert run_module(command[0], nan_blend, *command[1:], "--quiet", cwd=tmp_path).returncode == 0
+
+
+# --- tables and messages -----------------------------------------------------------------------------
+
+@_needs_shared()
+def test_one_target_with_many_actions_gets_an_action_column_and_each_name_once(tmp_path):
+    done = run_module("analyze", SHARED_DATA / "Fox.glb", "--all-actions", "--bones", "b_Spine01_02", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    header = done.stdout.splitlines()[1]
+    assert header.split()[:2] == ["target", "action"]
+    rows = [line for line in done.stdout.splitlines() if "b_Spine01_02" in line]
+    assert len(rows) == 3 and len({row.split()[3] for row in rows}) == 3  # Survey, Walk, Run
+    single = run_module("analyze", SHARED_DATA / "AnimatedTriangle.gltf", cwd=tmp_path)
+    assert "1 target;" in single.stdout and "1 targets" not in single.stdout
+    assert "action" not in single.stdout.splitlines()[1]  # one action per target: no column
+
+
+@_needs_shared()
+def test_keys_conversion_of_flipped_quaternions_advises_fixing_the_flips(tmp_path):
+    done = run_module("convert", SHARED_DATA / "01_01.bvh", "--bvh-rotate-mode", "QUATERNION", "--to", "XYZ",
+                      "--method", "KEYS", "--bones", "Hips", "-o", tmp_path / "out.blend", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    summary = done.stdout.splitlines()[0]
+    assert "fix --flips" in summary and "Adaptive or Bake" not in summary
+
+
+def test_the_same_warning_for_many_targets_is_one_line_with_a_count(empty_scene, tmp_path):
+    for index in range(5):
+        spinner = rigs.new_empty(f"Spinner{index}")
+        rigs.key_rotation(spinner, "XYZ", [1, 10], np.radians([(0, 0, 0), (0, 0, 300)]))
+    path = tmp_path / "spinners.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    with InputsUntouched(path):
+        done = run_module("rebake", path, "--interpolation", "SLERP", "-o", tmp_path / "out.blend", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    warnings = [line for line in done.stderr.splitlines() if line.startswith("warning: ")]
+    assert len(warnings) == 1 and warnings[0].startswith("warning: 5 targets ("), done.stderr
+    assert "\r" not in done.stderr  # stderr is not a terminal here: plain progress lines
+
+
+# --- many files: --jobs and merge --------------------------------------------------------------------
+
+@_needs_shared()
+def test_jobs_give_the_report_and_output_of_one_by_one(tmp_path):
+    names = []
+    for index in range(3):
+        (tmp_path / f"take{index}.bvh").write_bytes((SHARED_DATA / "01_01.bvh").read_bytes())
+        names.append(f"take{index}.bvh")
+    (tmp_path / "cut.bvh").write_text((SHARED_DATA / "01_01.bvh").read_text()[:5000])
+    files = [names[0], "cut.bvh", *names[1:], "missing.bvh"]
+    runs = {}
+    with InputsUntouched(*(tmp_path / name for name in files if name != "missing.bvh")):
+        for jobs in (1, 2):
+            done = run_module("analyze", *files, "--jobs", jobs, "--json", f"r{jobs}.json", "--quiet", cwd=tmp_path)
+            runs[jobs] = done, json.loads((tmp_path / f"r{jobs}.json").read_text())
+    assert runs[1][0].returncode == runs[2][0].returncode == 2
+    assert runs[1][0].stdout == runs[2][0].stdout
+    assert error_lines(runs[1][0]) == error_lines(runs[2][0]) and len(error_lines(runs[1][0])) == 2
+    assert runs[1][1] == runs[2][1]
+    assert runs[2][1]["summary"]["files"] == 5 and runs[2][1]["summary"]["files_with_errors"] == 2
+    assert not hidden_leftovers(tmp_path)
+
+
+def test_merge_combines_separate_runs_into_the_report_of_one(spin_blend, nan_blend, tmp_path):
+    together, first, second, merged = (tmp_path / n for n in ("together.json", "a.json", "b.json", "merged.json"))
+    inputs = (spin_blend, nan_blend)
+    with InputsUntouched(*inputs):
+        assert run_module("analyze", *inputs, "--json", together, "--quiet", cwd=tmp_path).returncode == 0
+        assert run_module("analyze", spin_blend, "--json", first, "--quiet", cwd=tmp_path).returncode == 0
+        assert run_module("analyze", nan_blend, "--json", second, "--quiet", cwd=tmp_path).returncode == 0
+    with InputsUntouched(first, second):
+        done = run_module("merge", first, second, "--json", merged, cwd=tmp_path)
+        assert done.returncode == 0, done.stderr
+        assert run_module("merge", first, second, "--strict", cwd=tmp_path).returncode == 1  # Cube was skipped
+        assert_one_error(run_module("merge", first, second, "--json", first, cwd=tmp_path), "points at the input")
+    one, combined = json.loads(together.read_text()), json.loads(merged.read_text())
+    assert combined["files"] == one["files"] and combined["summary"] == one["summary"]
+    assert "merged 2 reports: 2 files" in done.stdout
+    fixes = tmp_path / "fix.json"
+    run_module("fix", spin_blend, "-o", tmp_path / "f.blend", "--json", fixes, "--quiet", cwd=tmp_path)
+    assert_one_error(run_module("merge", first, fixes, cwd=tmp_path), "different subcommands")
+    (tmp_path / "junk.json").write_text("{not json")
+    assert_one_error(run_module("merge", first, tmp_path / "junk.json", cwd=tmp_path), "junk.json", "not a JSON report")
