@@ -235,6 +235,23 @@ def load(path, bvh_rotate_mode="NATIVE", quiet=False, verbose=False):
     checkpoint()
 
 
+_opened_blends = []  # .blend files opened by this run (see _close_opened_blend)
+
+
+def _close_opened_blend():
+    """Leave an empty file open at the end of a run that opened a .blend.
+
+    bpy 4.2 crashes when the interpreter exits with a file that has Python drivers still open (exit
+    status 139 instead of ours); an empty file is harmless.
+    """
+    if _opened_blends:
+        import bpy
+
+        _opened_blends.clear()
+        with contextlib.suppress(RuntimeError), blender_output():
+            bpy.ops.wm.read_homefile(use_empty=True)
+
+
 def _load(path, bvh_rotate_mode):
     import bpy
     import addon_utils  # importable once bpy is
@@ -244,6 +261,7 @@ def _load(path, bvh_rotate_mode):
         # Never the file's own Python: not its registered text blocks, not its Python drivers, whatever
         # the preference (Auto Run Python Scripts) or -y says.
         bpy.ops.wm.open_mainfile(filepath=str(path), load_ui=False, use_scripts=False)
+        _opened_blends.append(path)
         return
     bpy.ops.wm.read_homefile(use_empty=True)
     if suffix == ".bvh":
@@ -1119,6 +1137,7 @@ def main(argv=None):
             return EXIT_USAGE
         finally:
             outputs.discard()
+            _close_opened_blend()
 
 
 def cli_command(argv):

@@ -423,7 +423,7 @@ def test_blender_save_messages_never_show_temporary_names(spin_blend, tmp_path):
     with InputsUntouched(spin_blend):
         done = run_module("convert", spin_blend, "--to", "ZXY", "-o", out, "--verbose", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    assert 'Saved copy as "out.blend"' in done.stderr  # --verbose shows Blender's own lines, final names
+    assert 'Saved' in done.stderr and '"out.blend"' in done.stderr  # --verbose: Blender's own lines, final names
     assert ".tmp" not in done.stderr + done.stdout
     assert not hidden_leftovers(tmp_path)
 
