@@ -99,6 +99,7 @@ def build_parser():
     analyze.add_argument("--all-actions", action="store_true", help="also analyze actions in NLA tracks")
     analyze.add_argument("--jobs", type=int, default=1, metavar="N",
                          help="analyse the files in N worker processes (default 1: one by one)")
+    analyze.add_argument("--worker-folder", type=Path, help=argparse.SUPPRESS)  # a --jobs worker's
     common(analyze, json_help="write the report as JSON to this file")
 
     convert = commands.add_parser("convert", help="change the rotation mode keeping the motion")
@@ -825,6 +826,9 @@ def _run_analyze(args):
     options = _validated(analysis.AnalysisOptions(threshold_deg=args.threshold, gimbal_order=args.order))
     if args.jobs < 1:
         raise UsageError(f"--jobs must be at least 1, got {args.jobs}")
+    if args.worker_folder is not None:
+        _work_as_worker(args, options)
+        return new_report([], "analyze"), EXIT_OK
     if args.jobs > 1 and len(args.files) > 1:
         files = _analyze_in_workers(args)
     else:
@@ -863,68 +867,85 @@ def _worker_command():
 
 
 def _analyze_in_workers(args):
-    """Analyse each file in a worker process, at most `args.jobs` at a time; entries in argument order.
+    """Analyse the files in `args.jobs` worker processes; the file entries in command-line order.
 
-    Each worker is this command line on one file, writing its report to a private folder; the tables
-    are printed here from those reports, in command-line order, so the output is the one-by-one output.
+    Each worker is this command line (its own Python and bpy) given every file and a private folder:
+    it takes the next file nobody has claimed (an exclusive create of ``N.claim``), writes its entry
+    to ``N.json`` and goes on, so the workers share the files as they go, whatever their sizes. The
+    tables are printed here, from those entries, in command-line order: the output is the one-by-one
+    output.
     """
-    base = _worker_command()
     options = ["--threshold", repr(args.threshold), "--order", args.order, "--bvh-rotate-mode", args.bvh_rotate_mode,
                "--quiet", *(["--all-actions"] if args.all_actions else []),
                *(["--objects", args.objects] if args.objects else []),
                *(["--bones", args.bones] if args.bones else []), *(["--verbose"] if args.verbose else [])]
     show = _progress(args, "files")
-    with tempfile.TemporaryDirectory(prefix="rotation_doctor-jobs-") as folder:
-        waiting = list(enumerate(args.files))
-        running, finished, printed = {}, {}, 0
+    with tempfile.TemporaryDirectory(prefix="rotation_doctor-jobs-") as name:
+        folder = Path(name)
+        command = [*_worker_command(), "analyze", *map(str, args.files), "--worker-folder", str(folder), *options]
+        workers, finished = [], []
         try:
-            while waiting or running:
+            for number in range(min(args.jobs, len(args.files))):
+                with open(folder / f"worker{number}.log", "wb") as log:
+                    workers.append(subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                                    stderr=log))
+            while len(finished) < len(args.files):
                 checkpoint()
-                while waiting and len(running) < args.jobs:
-                    index, path = waiting.pop(0)
-                    report, log = Path(folder, f"{index}.json"), Path(folder, f"{index}.log")
-                    with open(log, "wb") as stderr:
-                        process = subprocess.Popen([*base, "analyze", str(path), "--json", str(report), *options],
-                                                   stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=stderr)
-                    running[index] = (process, path, report, log)
-                for index, (process, path, report, log) in list(running.items()):
-                    if process.poll() is None:
-                        continue
-                    del running[index]
-                    finished[index] = _worker_entry(process.returncode, path, report, log, args.verbose)
-                while printed in finished:
-                    _print_analyzed_file(finished[printed])
-                    printed += 1
-                    show(printed, len(args.files))
+                entry_path = folder / f"{len(finished)}.json"
+                if entry_path.exists():
+                    finished.append(json.loads(entry_path.read_text(encoding="utf-8")))
+                    _print_analyzed_file(finished[-1])
+                    show(len(finished), len(args.files))
+                    continue
+                if all(worker.poll() is not None for worker in workers) and not entry_path.exists():
+                    finished.append(_lost_entry(args.files[len(finished)], workers, folder, args.verbose))
+                    _print_analyzed_file(finished[-1])
+                    continue
                 time.sleep(0.02)
-        finally:  # stopped, or failed: the workers stop too, and leave their temporaries to themselves
-            for process, *_ in running.values():
-                with contextlib.suppress(OSError):
-                    process.send_signal(_stop_requests[0] if _stop_requests else signal.SIGTERM)
-            for process, *_ in running.values():
+        finally:  # stopped, or failed: the workers stop too, at their next safe point
+            for worker in workers:
+                if worker.poll() is None:
+                    with contextlib.suppress(OSError):
+                        worker.send_signal(_stop_requests[0] if _stop_requests else signal.SIGTERM)
+            for worker in workers:
                 try:
-                    process.wait(timeout=60)
+                    worker.wait(timeout=60)
                 except subprocess.TimeoutExpired:
-                    process.kill()
-                    process.wait()
-    return [finished[index] for index in range(len(args.files))]
+                    worker.kill()
+                    worker.wait()
+            if args.verbose:
+                for log in sorted(folder.glob("worker*.log")):
+                    sys.stderr.write(log.read_text(encoding="utf-8", errors="replace"))
+    return finished
 
 
-def _worker_entry(status, path, report, log, verbose):
-    """The file entry of a finished worker, from its report, or an error entry when it made none."""
-    text = log.read_text(encoding="utf-8", errors="replace")
-    if verbose and text:
-        sys.stderr.write(text)
-    if status in EXIT_SIGNAL.values() or status < 0:
-        _stop_requests.append(signal.SIGTERM if status in (143, -signal.SIGTERM) else signal.SIGINT)
-        checkpoint()
-    if report.exists():
-        files = json.loads(report.read_text(encoding="utf-8"))["files"]
-        if files:
-            return files[0]
-    lines = [line for line in text.splitlines() if line.strip()]
-    reason = lines[-1].removeprefix("error: ") if lines else f"the worker ended with status {status}"
+def _lost_entry(path, workers, folder, verbose):
+    """The entry of a file whose worker ended without writing it (it crashed, or was stopped)."""
+    statuses = [worker.returncode for worker in workers]
+    for status in statuses:
+        if status in EXIT_SIGNAL.values() or (status is not None and status < 0 and -status in EXIT_SIGNAL):
+            _stop_requests.append(signal.SIGTERM if status in (143, -signal.SIGTERM) else signal.SIGINT)
+            checkpoint()
+    lines = [line for log in sorted(folder.glob("worker*.log"))
+             for line in log.read_text(encoding="utf-8", errors="replace").splitlines() if line.strip()]
+    reason = (f"the worker analysing it ended with status {', '.join(map(str, sorted(set(statuses))))}"
+              + (f" ({lines[-1].removeprefix('error: ')})" if lines and not verbose else ""))
     return {"path": str(path), "error": reason, "targets": []}
+
+
+def _work_as_worker(args, options):
+    """--jobs worker: claim the next free file, write its entry to the folder, until none is left."""
+    folder = args.worker_folder
+    for index, path in enumerate(args.files):
+        checkpoint()
+        try:
+            os.close(os.open(folder / f"{index}.claim", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        except FileExistsError:
+            continue  # another worker has it
+        entry = _file_or_error(path, lambda: _analyze_file(path, args, options), args.verbose)
+        temporary = folder / f".{index}.json.tmp"
+        temporary.write_text(json.dumps(entry), encoding="utf-8")
+        os.replace(temporary, folder / f"{index}.json")  # whole, or not there
 
 
 def _fidelity_entries(results, identities, worst_key="worst_deviation_deg", python_driven_labels=()):
