@@ -830,7 +830,7 @@ def _run_analyze(args):
         _work_as_worker(args, options)
         return new_report([], "analyze"), EXIT_OK
     if args.jobs > 1 and len(args.files) > 1:
-        files = _analyze_in_workers(args)
+        files = _analyze_in_workers(args, options)
     else:
         files = []
         for path in args.files:
@@ -866,14 +866,14 @@ def _worker_command():
     return [sys.executable, "-m", __package__]
 
 
-def _analyze_in_workers(args):
+def _analyze_in_workers(args, options_of_analysis):
     """Analyse the files in `args.jobs` worker processes; the file entries in command-line order.
 
-    Each worker is this command line (its own Python and bpy) given every file and a private folder:
-    it takes the next file nobody has claimed (an exclusive create of ``N.claim``), writes its entry
-    to ``N.json`` and goes on, so the workers share the files as they go, whatever their sizes. The
-    tables are printed here, from those entries, in command-line order: the output is the one-by-one
-    output.
+    This process and N - 1 workers, each this command line (its own Python and bpy) given every file
+    and a private folder, take the next file nobody has claimed (an exclusive create of ``N.claim``),
+    write its entry to ``N.json`` and go on, so they share the files as they go, whatever their
+    sizes. The tables are printed here, from those entries, in command-line order: the output is the
+    one-by-one output.
     """
     options = ["--threshold", repr(args.threshold), "--order", args.order, "--bvh-rotate-mode", args.bvh_rotate_mode,
                "--quiet", *(["--all-actions"] if args.all_actions else []),
@@ -884,22 +884,29 @@ def _analyze_in_workers(args):
         folder = Path(name)
         command = [*_worker_command(), "analyze", *map(str, args.files), "--worker-folder", str(folder), *options]
         workers, finished = [], []
+
+        def print_the_finished():
+            while len(finished) < len(args.files) and (folder / f"{len(finished)}.json").exists():
+                finished.append(json.loads((folder / f"{len(finished)}.json").read_text(encoding="utf-8")))
+                _print_analyzed_file(finished[-1])
+                show(len(finished), len(args.files))
+
         try:
-            for number in range(min(args.jobs, len(args.files))):
+            # N - 1 workers, and this process as the N-th: it has bpy loaded already.
+            for number in range(min(args.jobs, len(args.files)) - 1):
                 with open(folder / f"worker{number}.log", "wb") as log:
                     workers.append(subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                                     stderr=log))
+            quietly = argparse.Namespace(**{**vars(args), "quiet": True})
+            _work_as_worker(quietly, options_of_analysis, folder, after_each=print_the_finished)
             while len(finished) < len(args.files):
                 checkpoint()
-                entry_path = folder / f"{len(finished)}.json"
-                if entry_path.exists():
-                    finished.append(json.loads(entry_path.read_text(encoding="utf-8")))
-                    _print_analyzed_file(finished[-1])
-                    show(len(finished), len(args.files))
-                    continue
-                if all(worker.poll() is not None for worker in workers) and not entry_path.exists():
-                    finished.append(_lost_entry(args.files[len(finished)], workers, folder, args.verbose))
-                    _print_analyzed_file(finished[-1])
+                print_the_finished()
+                if len(finished) < len(args.files) and all(worker.poll() is not None for worker in workers):
+                    print_the_finished()
+                    if len(finished) < len(args.files):
+                        finished.append(_lost_entry(args.files[len(finished)], workers, folder, args.verbose))
+                        _print_analyzed_file(finished[-1])
                     continue
                 time.sleep(0.02)
         finally:  # stopped, or failed: the workers stop too, at their next safe point
@@ -933,9 +940,9 @@ def _lost_entry(path, workers, folder, verbose):
     return {"path": str(path), "error": reason, "targets": []}
 
 
-def _work_as_worker(args, options):
+def _work_as_worker(args, options, folder=None, after_each=None):
     """--jobs worker: claim the next free file, write its entry to the folder, until none is left."""
-    folder = args.worker_folder
+    folder = folder or args.worker_folder
     for index, path in enumerate(args.files):
         checkpoint()
         try:
@@ -946,6 +953,8 @@ def _work_as_worker(args, options):
         temporary = folder / f".{index}.json.tmp"
         temporary.write_text(json.dumps(entry), encoding="utf-8")
         os.replace(temporary, folder / f"{index}.json")  # whole, or not there
+        if after_each is not None:
+            after_each()
 
 
 def _fidelity_entries(results, identities, worst_key="worst_deviation_deg", python_driven_labels=()):
