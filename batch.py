@@ -1096,8 +1096,7 @@ def _run_merge(args):
     reports = [(path, *_read_report(path)) for path in args.files]
     merged = merge_reports(reports)
     summary = merged["summary"]
-    details = ", ".join(f"{_plural(value, key.replace('_', ' ').removesuffix('s'))}" if isinstance(value, int)
-                        else f"{key.replace('_', ' ')} {value:.3g}"
+    details = ", ".join(f"{key} {value:.3g}" if isinstance(value, float) else f"{key} {value}"
                         for key, value in summary.items() if key != "files")
     print(f"merged {_plural(len(reports), 'report')}: {_plural(summary['files'], 'file')}; {details}")
     for file in merged["files"]:
