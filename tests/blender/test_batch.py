@@ -657,3 +657,24 @@ def test_merge_combines_separate_runs_into_the_report_of_one(spin_blend, nan_ble
     assert_one_error(run_module("merge", first, fixes, cwd=tmp_path), "different subcommands")
     (tmp_path / "junk.json").write_text("{not json")
     assert_one_error(run_module("merge", first, tmp_path / "junk.json", cwd=tmp_path), "junk.json", "not a JSON report")
+
+
+@pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_stops_the_jobs_workers_too_and_nothing_is_left(tmp_path, signum, status):
+    if not (SHARED_DATA / "01_01.bvh").exists():
+        pytest.skip("../shared/data is not here")
+    copies = [tmp_path / f"take{i}.bvh" for i in range(6)]
+    for copy in copies:
+        copy.write_bytes((SHARED_DATA / "01_01.bvh").read_bytes())
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    with InputsUntouched(*copies):
+        process = subprocess.Popen([sys.executable, "-m", "rotation_doctor", "analyze", *map(str, copies), "--jobs", "2",
+                                    "--json", str(tmp_path / "r.json")], cwd=tmp_path, stdout=subprocess.PIPE,
+                                   stderr=subprocess.PIPE, text=True, env={**os.environ, "TMPDIR": str(scratch)})
+        assert "take0.bvh" in process.stdout.readline()
+        process.send_signal(signum)
+        out, err = process.communicate(timeout=300)
+    assert process.returncode == status, err
+    assert not (tmp_path / "r.json").exists() and not list(scratch.iterdir())  # the workers' folder is gone
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([c.name for c in copies] + ["scratch"])
