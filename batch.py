@@ -585,7 +585,7 @@ def _progress(args, what="targets"):
     each tenth of the way, so a log holds no carriage returns.
     """
     on_terminal = sys.stderr.isatty()
-    shown = []
+    last_tenth = [0]
 
     def show(done, total):
         checkpoint()
@@ -595,10 +595,11 @@ def _progress(args, what="targets"):
             print(f"\r  {done}/{total} {what}", end="" if done < total else "\n", file=sys.stderr, flush=True)
             return
         tenth = done * 10 // total
-        if done == total or (tenth not in shown and done):
-            if done < total or total not in shown:
-                print(f"  {done}/{total} {what}", file=sys.stderr, flush=True)
-            shown.append(total if done == total else tenth)
+        if tenth > last_tenth[0]:
+            last_tenth[0] = tenth
+            print(f"  {done}/{total} {what}", file=sys.stderr, flush=True)
+        elif done < total:
+            last_tenth[0] = min(last_tenth[0], tenth)  # a new pass of the same count starts again
     return show
 
 
@@ -1005,10 +1006,14 @@ def _run_fix(args):
     for line in lines:
         print(f"{args.file}: {line}")
     header, names = _name_cells(entries)
+    # A long list shows what was fixed or refused; the unchanged are counted (the report has them all).
+    shown = [e for e in entries if len(entries) <= 12 or e["status"] != "unchanged"]
     _print_table([(*names(e), e["rotation_mode"], e["fix"], e["status"], _blank_if_skipped(e, e["problems_fixed"]),
                    _blank_if_skipped(e, e["keys_changed"]),
-                   _blank_if_skipped(e, f"{e['worst_deviation_deg']:.2g}"), e["reason"]) for e in entries],
+                   _blank_if_skipped(e, f"{e['worst_deviation_deg']:.2g}"), e["reason"]) for e in shown],
                  (*header, "mode", "fix", "status", "fixed", "keys changed", "worst deg", "note"))
+    if shown and len(shown) < len(entries):
+        print(f"  and {_plural(len(entries) - len(shown), 'unchanged target')}")
     _warn(args, warnings, identities, scripted)
     return _edited_file_report(args, out, entries, changed,
                                problems_fixed=sum(e["problems_fixed"] for e in entries))
