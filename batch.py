@@ -286,6 +286,8 @@ def _reason_of(error, path):
     if not any("Traceback" in line for line in lines):
         return last
     # An importer raised: its last line is "SomeError: what went wrong".
+    if path.suffix.lower() == ".bvh" and (problem := _bvh_problem(path)) is not None:
+        return f"BVH: {problem}"
     kind, _, message = last.partition(": ")
     importer = _IMPORTERS.get(path.suffix.lower(), "the")
     if not message:
@@ -294,6 +296,29 @@ def _reason_of(error, path):
     if kind.split(".")[-1] in _MALFORMED or kind in _MALFORMED:
         detail += " (the file is cut short or malformed)"
     return detail
+
+
+def _bvh_problem(path):
+    """What is wrong with a BVH file's motion, in words, or None (read only after the importer failed)."""
+    try:
+        lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+        channels = sum(int(line.split()[1]) for line in lines if line.strip().startswith("CHANNELS"))
+        start = next(i for i, line in enumerate(lines) if line.strip() == "MOTION")
+        frames = int(lines[start + 1].split(":")[1])
+    except (OSError, ValueError, IndexError, StopIteration):
+        return None
+    motion = [line.split() for line in lines[start + 3:] if line.strip()]
+    for frame, values in enumerate(motion, start=1):
+        if len(values) != channels:
+            return f"frame {frame} has {len(values)} values, expected {channels}"
+        for value in values:
+            try:
+                float(value)
+            except ValueError:
+                return f"frame {frame} has a value that is not a number ({value!r})"
+    if len(motion) < frames:
+        return f"the file ends after {len(motion)} of its {frames} frames"
+    return None
 
 
 def _temporary_beside(path):

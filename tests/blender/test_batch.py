@@ -533,7 +533,9 @@ def test_files_the_importers_cannot_read_are_one_line_each_and_the_other_files_a
     errors = error_lines(done)
     assert [line.split(":")[1].strip() for line in errors] == broken  # one line per file, naming it
     assert "Traceback" not in done.stderr and "Location:" not in done.stderr and "ops.py" not in done.stderr
-    assert "the BVH importer says" in errors[0] and "Invalid header" in errors[2]
+    assert "BVH: frame " in errors[0] and " values, expected 96" in errors[0]  # cut in half, mid-line
+    assert "BVH: frame 6 has 57 values, expected 96" in errors[1]
+    assert "Invalid header" in errors[2]
     assert "buffer is smaller than requested size" in errors[3]
     data = json.loads(report.read_text())
     assert [Path(f["path"]).name for f in data["files"]] == order
