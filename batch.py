@@ -691,6 +691,11 @@ def _blank_if_skipped(entry, value):
 
 
 # --- subcommands -------------------------------------------------------------------------------------
+# A subcommand that edits one file: its options dataclass through _validated() (before anything is
+# loaded; check_outputs() has run already), load(), select_targets(), the library function with
+# progress=_progress(args) (a safe point for signals), entries with status and reason for every
+# target (_fidelity_entries), a table through _name_cells(), warnings through _warn(), and
+# _edited_file_report(), which stages the output; main() writes the JSON and renames both into place.
 
 def _run_convert(args):
     from . import conversion
