@@ -6,6 +6,8 @@ one process) and once with ``--jobs 2`` (two worker processes, each its own Pyth
 same run, interleaved over R rounds; each is timed best of R (wall clock, ``time.perf_counter``).
 Both reports must be equal. Goal: ``--jobs 2`` at least 1.6 times faster than ``--jobs 1`` on two free
 cores (the ratio cannot reach 2: each worker imports bpy, and the last file of an odd share waits).
+The machine's own parallelism is printed alongside: two processes that only count, together against
+one after the other (2.0 on two free cores; less when other work takes a core).
 
 Run: ``PYTHONPATH=<folder holding rotation_doctor> .venv/bin/python benchmarks/bench_jobs.py``
 (options: ``--copies N``, ``--repeats R``). Exit status 0 when the goal passes. Do not run it while the
@@ -40,6 +42,28 @@ def run(folder, copies, jobs):
     return seconds, json.loads(report.read_text())
 
 
+def _count(n):
+    total = 0
+    for i in range(n):
+        total += i
+    return total
+
+
+def machine_parallelism(n=10_000_000):
+    """How much faster two CPU-bound processes run together than one after the other, now."""
+    import multiprocessing
+
+    started = time.perf_counter()
+    _count(n)
+    _count(n)
+    one_after_the_other = time.perf_counter() - started
+    with multiprocessing.Pool(2) as pool:
+        started = time.perf_counter()
+        pool.map(_count, [n, n])
+        together = time.perf_counter() - started
+    return one_after_the_other / together
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--copies", type=int, default=6)
@@ -61,6 +85,7 @@ def main():
         if reports[1] != reports[2]:
             sys.exit("the reports of --jobs 1 and --jobs 2 differ")
         ratio = best[1] / best[2]
+        print(f"machine: two counting processes together {machine_parallelism():.2f}x faster than one after the other")
         print(f"{options.copies} copies of {MOCAP.name}, best of {options.repeats}, {os.cpu_count()} cores: "
               f"--jobs 1 {best[1]:.2f} s, --jobs 2 {best[2]:.2f} s: {ratio:.2f}x "
               f"(goal >= {GOAL_RATIO}x) {'PASS' if ratio >= GOAL_RATIO else 'FAIL'}")
