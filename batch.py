@@ -1209,7 +1209,8 @@ def _opened_for_edit(args, constrained=False):
         raise UsageError("--tolerance must be positive")
     out = _output_path(args)
     load(args.file, args.bvh_rotate_mode, args.quiet, args.verbose)
-    targets = ([t for t in visualbake.constrained_targets(bpy.data.objects) if _matches(t, args)] if constrained
+    targets = ([t for t in visualbake.constrained_targets(bpy.data.objects)
+                if _name_matches(t, args.objects, args.bones)] if constrained
                else select_targets(args.objects, args.bones))
     return out, targets, {target.label: target_identity(target) for target in targets}
 
@@ -1314,6 +1315,8 @@ def main(argv=None):
     with _signals_recorded():
         try:
             args = build_parser().parse_args(argv)
+            if args.command == "translate":  # numbers in, numbers out: no file, no output, no bpy
+                return translate_cli.run(args)[1]
             runner = _COMMANDS.get(args.command)
             if runner is None:
                 raise UsageError(f"rotation_doctor {args.command}: not available yet")

@@ -151,8 +151,10 @@ _LARGEST_FLOAT32 = float(np.finfo(np.float32).max)
 
 
 def _number(value) -> str:
-    """A key coordinate for a message: 'nan', 'inf', '-inf', or the number ('inf' for the largest float32)."""
+    """A key coordinate for a message: 'NaN', 'inf', '-inf', or the number ('inf' for the largest float32)."""
     value = float(value)
+    if np.isnan(value):
+        return "NaN"
     if abs(value) >= _LARGEST_FLOAT32 and np.isfinite(value):
         return f"{'-' if value < 0 else ''}inf (stored as the largest float)"
     return f"{value:g}"

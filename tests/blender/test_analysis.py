@@ -240,7 +240,7 @@ def test_targets_that_cannot_be_analysed_are_skipped_with_a_reason():
     reasons = {r.label: r.reason for r in report.skipped}
     assert reasons["Still"] == "no rotation keys"
     assert "only rotation_quaternion is keyed" in reasons["Stale"]
-    assert reasons["Broken"].startswith("rotation_euler[1]: key 1 at frame 11 has the value nan")
+    assert reasons["Broken"].startswith("rotation_euler[1]: key 1 at frame 11 has the value NaN")
     assert report.summary().startswith("Nothing analysed")
     with pytest.raises(ValueError, match="between 0 and 90"):
         analyze([animio.RotationTarget(still)], threshold_deg=120)

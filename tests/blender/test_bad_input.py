@@ -100,10 +100,10 @@ BAD_VALUES = {
     # +inf and -inf on one curve: their sum is NaN, which the old check took for "no bad key"
     "plus and minus infinity": ([("co", 1, 1, np.inf), ("co", 2, 1, -np.inf)], "key 1 at frame 11 has the value inf"),
     "one infinity": ([("co", 2, 1, -np.inf)], "key 2 at frame 21 has the value -inf"),
-    "NaN value": ([("co", 1, 1, np.nan)], "key 1 at frame 11 has the value nan"),
-    "NaN frame": ([("co", 1, 0, np.nan)], "key 1 has the frame nan"),
+    "NaN value": ([("co", 1, 1, np.nan)], "key 1 at frame 11 has the value NaN"),
+    "NaN frame": ([("co", 1, 0, np.nan)], "key 1 has the frame NaN"),
     "infinite left handle": ([("handle_left", 2, 1, np.inf)], "key 2 at frame 21 has its left handle at (17.6667, inf)"),
-    "NaN right handle": ([("handle_right", 1, 0, np.nan)], "key 1 at frame 11 has its right handle at (nan,"),
+    "NaN right handle": ([("handle_right", 1, 0, np.nan)], "key 1 at frame 11 has its right handle at (NaN,"),
 }
 
 

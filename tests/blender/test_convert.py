@@ -257,7 +257,7 @@ def test_bad_targets_are_skipped_with_a_reason_and_left_unchanged():
     reasons = {r.label: r.reason for r in report.skipped}
     assert reasons["Still"] == "no rotation keys"
     assert "driver" in reasons["Driven"] and any("Driven" in w for w in report.warnings)
-    assert reasons["Broken"].startswith("rotation_euler[1]: key 1 at frame 11 has the value nan")
+    assert reasons["Broken"].startswith("rotation_euler[1]: key 1 at frame 11 has the value NaN")
     assert "only rotation_quaternion is keyed" in reasons["Stale"]
     assert not report.converted and report.summary().startswith("Nothing converted")
     assert [o.rotation_mode for o in (still, driven, broken, stale)] == ["XYZ"] * 4
