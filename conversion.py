@@ -424,11 +424,9 @@ class _Batch:
         for job in jobs:
             job.source.detach()
 
-        written = []
-        for b, job in enumerate(jobs):
+        for _ in jobs:
             progress()
-            if self._write(b, job.key_index):
-                written.append(b)
+        written = self._write_many(range(len(jobs)))
         self._measure_deviation(written)
         if options.method != "ADAPTIVE":
             return
@@ -442,7 +440,7 @@ class _Batch:
             for b in pending:
                 jobs[b].key_index = np.union1d(jobs[b].key_index, extra[b])
             self.slopes(np.unique(np.concatenate([extra[b] for b in pending])))
-            pending = [b for b in pending if self._write(b, jobs[b].key_index)]
+            pending = self._write_many(pending)
             self._measure_deviation(pending)
         stubborn_jobs = []
         for b in pending:
@@ -456,7 +454,7 @@ class _Batch:
                 stubborn_jobs.append(b)
         if stubborn_jobs:
             self.slopes(np.unique(np.concatenate([jobs[b].key_index for b in stubborn_jobs])))
-            self._measure_deviation([b for b in stubborn_jobs if self._write(b, jobs[b].key_index)])
+            self._measure_deviation(self._write_many(stubborn_jobs))
 
     def slopes(self, indices):
         """The original's (left, right) slopes in the new mode at sample `indices`, (K, B, C) each.
@@ -494,6 +492,43 @@ class _Batch:
             self.right[missing] = right.reshape(values.shape)
             self.measured[missing] = True
         return self.left[indices], self.right[indices]
+
+    def _write_many(self, members) -> list:
+        """Key each target `b` of `members` at its ``key_index``; the members written, in order.
+
+        Targets keyed alike (the same samples, interpolations and mode setting) are written as one
+        block (``animio.write_rotation_block``: one validation and conversion for all their curves);
+        where a block is refused, its targets are written one by one, so only the culprit keeps the error.
+        """
+        jobs, frames = self.jobs, self.frames
+        alike = {}
+        for b in members:
+            job = jobs[b]
+            interpolation = _split_easings_as_bezier(job.interpolation[job.key_index], frames[job.key_index],
+                                                     job.keyed)
+            key = (job.key_index.tobytes(), interpolation.tobytes(), job.set_mode, job.linear_extrapolation)
+            alike.setdefault(key, (interpolation, []))[1].append(b)
+        written = set()
+        for interpolation, columns in alike.values():
+            if len(columns) > 1:
+                indices = jobs[columns[0]].key_index
+                block = bezier_block(frames[indices], *(array[indices][:, columns].transpose(1, 0, 2)
+                                                        for array in (self.track, self.left, self.right)),
+                                     interpolation)
+                job = jobs[columns[0]]
+                try:
+                    results = animio.write_rotation_block(
+                        [jobs[b].target for b in columns], self.to_mode, block, set_mode=job.set_mode,
+                        remove_other_modes=True, extrapolation='LINEAR' if job.linear_extrapolation else None)
+                except animio.AnimIOError:
+                    pass  # one of them is refused: find which, writing each alone
+                else:
+                    for b, result in zip(columns, results):
+                        jobs[b].stored = result.stored
+                    written.update(columns)
+                    continue
+            written.update(b for b in columns if self._write(b, jobs[b].key_index))
+        return [b for b in members if b in written]
 
     def _write(self, b, indices) -> bool:
         """Key target `b` at sample `indices`; False (and the error kept) if the write is refused."""

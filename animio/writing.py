@@ -191,7 +191,8 @@ class KeyBlock:
 
 
 def write_rotation_block(targets: Sequence[RotationTarget], mode: str, block: KeyBlock, *,
-                         set_mode: bool = False, remove_other_modes: bool = True) -> list:
+                         set_mode: bool = False, remove_other_modes: bool = True,
+                         extrapolation: Optional[str] = None) -> list:
     """``write_rotation_channels`` for many targets whose curves have one key count, in one pass.
 
     What the two write is the same; this validates and converts the keys of all the curves at once
@@ -205,6 +206,7 @@ def write_rotation_block(targets: Sequence[RotationTarget], mode: str, block: Ke
     block : KeyBlock
         Keys of shape (T, C, K, 2), C the channel count of `mode`.
     set_mode, remove_other_modes : bool
+    extrapolation : str, optional
         As for ``write_rotation_channels``, for every target.
 
     Returns
@@ -218,10 +220,12 @@ def write_rotation_block(targets: Sequence[RotationTarget], mode: str, block: Ke
     """
     targets = list(targets)
     prop = rotation_property(_checked_mode(mode))
+    if extrapolation not in (None, 'CONSTANT', 'LINEAR'):
+        raise InvalidKeysError(f"extrapolation must be 'CONSTANT' or 'LINEAR', got {extrapolation!r}.")
     readies = _ready_block(block, targets, prop)
     for target in targets:
         _validate_editable(target, set_mode)
-    return [_write_ready(target, mode, list(row), set_mode, remove_other_modes)
+    return [_write_ready(target, mode, list(row), set_mode, remove_other_modes, extrapolation)
             for target, row in zip(targets, readies)]
 
 
