@@ -122,6 +122,9 @@ def build_parser():
     fix.add_argument("file", type=Path, metavar="FILE")
     fix.add_argument("--flips", action="store_true", help="make quaternion keys continuous")
     fix.add_argument("--euler", action="store_true", help="order-aware Euler filter")
+    fix.add_argument("--all-actions", action="store_true",
+                     help="also fix every other take of each target (its NLA strips' actions, unused actions made "
+                          "for it); default: the active actions")
     output(fix)
     common(fix)
 
@@ -132,6 +135,9 @@ def build_parser():
     rebake.add_argument("--step", type=int, default=1, metavar="N", help="frames between keys (default 1)")
     rebake.add_argument("--adaptive", action="store_true", help="only as many keys as --tolerance needs")
     rebake.add_argument("--tolerance", type=float, default=0.1, metavar="DEG")
+    rebake.add_argument("--all-actions", action="store_true",
+                        help="also re-bake every other take of each target (its NLA strips' actions, unused actions "
+                             "made for it); default: the active actions")
     output(rebake)
     common(rebake)
 
@@ -1049,25 +1055,16 @@ def _run_fix(args):
     scripted = python_driven(targets)
     both = not (args.flips or args.euler)
     entries, changed, warnings, lines = [], False, [], []
-    for wanted, run in (("flips", fixes.fix_quaternion_flips), ("euler", fixes.euler_filter)):
-        if not (both or getattr(args, wanted)):
-            continue
-        result = run(targets, progress=_progress(args))
-        if not both or result.fixed or result.unchanged:  # by default, each fix speaks for its own targets
-            lines.append(result.summary())
-        changed |= bool(result.fixed)
-        warnings.extend(result.warnings)
-        for entry, item in zip(_fidelity_entries(result.results, identities, python_driven_labels=scripted),
-                               result.results):
-            mode = modes.get(item.label, entry.get("rotation_mode"))
-            # By default each target is in the report once, under the fix for its mode (a quaternion
-            # target is not for the Euler filter); axis-angle, for neither, is under the flips' refusal.
-            if both and mode is not None and (wanted == "flips") != (mode not in EULER_ORDERS):
+    for action_name, pass_targets in _takes_passes(targets, args):
+        for wanted, run in (("flips", fixes.fix_quaternion_flips), ("euler", fixes.euler_filter)):
+            if not (both or getattr(args, wanted)):
                 continue
-            entry.update({"fix": wanted, "rotation_mode": mode, "worst_at_keys_deg": item.worst_pose_change_deg,
-                          "problems_fixed": item.problems_fixed,
-                          "keys_changed": item.keys_changed, "keys_added": item.keys_added})
-            entries.append(entry)
+            result = run(pass_targets, progress=_progress(args))
+            if not both or result.fixed or result.unchanged:  # by default, each fix speaks for its own targets
+                lines.append(result.summary() + (f" (in {action_name})" if action_name else ""))
+            changed |= bool(result.fixed)
+            warnings.extend(result.warnings)
+            entries.extend(_fix_entries(result, wanted, both, identities, modes, scripted, action_name))
     if not lines:
         skipped = sum(e["status"] == "skipped" for e in entries)
         lines.append(f"Nothing to fix; skipped {_plural(skipped, 'target')}" if skipped
@@ -1088,6 +1085,34 @@ def _run_fix(args):
                                problems_fixed=sum(e["problems_fixed"] for e in entries))
 
 
+def _takes_passes(targets, args):
+    """(action name, targets) per pass of an edit: the active actions (name None), then with
+    --all-actions every other take of the objects (each assigned for its pass), narrowed as the targets."""
+    for action_name, pass_targets in _analysis_passes(targets, getattr(args, "all_actions", False)):
+        if action_name is not None:
+            pass_targets = [t for t in pass_targets if _name_matches(t, args.objects, args.bones)]
+        yield action_name, pass_targets
+
+
+def _fix_entries(result, wanted, both, identities, modes, scripted, action_name):
+    """The report entries of one fix's results (each target once by default: under the fix for its mode)."""
+    entries = []
+    for entry, item in zip(_fidelity_entries(result.results, identities, python_driven_labels=scripted),
+                           result.results):
+        mode = modes.get(item.label, entry.get("rotation_mode"))
+        # By default each target is in the report once, under the fix for its mode (a quaternion
+        # target is not for the Euler filter); axis-angle, for neither, is under the flips' refusal.
+        if both and mode is not None and (wanted == "flips") != (mode not in EULER_ORDERS):
+            continue
+        if action_name is not None:
+            entry["action"] = action_name
+        entry.update({"fix": wanted, "rotation_mode": mode, "worst_at_keys_deg": item.worst_pose_change_deg,
+                      "problems_fixed": item.problems_fixed,
+                      "keys_changed": item.keys_changed, "keys_added": item.keys_added})
+        entries.append(entry)
+    return entries
+
+
 def _run_rebake(args):
     from . import rebake
 
@@ -1097,21 +1122,28 @@ def _run_rebake(args):
     load(args.file, args.bvh_rotate_mode, args.quiet, args.verbose)
     targets = select_targets(args.objects, args.bones)
     identities = {target.label: target_identity(target) for target in targets}
-    result = rebake.rebake_targets(targets, options, progress=_progress(args))
-    print(f"{args.file}: {result.summary()}")
     scripted = python_driven(targets)
-    entries = _fidelity_entries(result.results, identities, python_driven_labels=scripted)
-    for entry, item in zip(entries, result.results):
-        entry.update({"rotation_mode": item.mode, "frame_range": list(item.frame_range),
-                      "keys": item.keys_after, "keys_before": item.keys_before,
-                      "worst_at_keys_deg": item.worst_at_keys_deg})
+    entries, warnings, rebaked = [], [], 0
+    for action_name, pass_targets in _takes_passes(targets, args):
+        result = rebake.rebake_targets(pass_targets, options, progress=_progress(args))
+        print(f"{args.file}: {result.summary()}" + (f" (in {action_name})" if action_name else ""))
+        warnings.extend(result.warnings)
+        rebaked += len(result.rebaked)
+        pass_entries = _fidelity_entries(result.results, identities, python_driven_labels=scripted)
+        for entry, item in zip(pass_entries, result.results):
+            if action_name is not None:
+                entry["action"] = action_name
+            entry.update({"rotation_mode": item.mode, "frame_range": list(item.frame_range),
+                          "keys": item.keys_after, "keys_before": item.keys_before,
+                          "worst_at_keys_deg": item.worst_at_keys_deg})
+        entries.extend(pass_entries)
     header, names = _name_cells(entries)
     _print_table([(*names(e), e["rotation_mode"], e["status"], _blank_if_skipped(e, e["keys_before"]),
                    _blank_if_skipped(e, e["keys"]), _blank_if_skipped(e, f"{e['worst_deviation_deg']:.3g}"),
                    e["reason"]) for e in entries],
                  (*header, "mode", "status", "keys before", "keys", "worst deg", "note"))
-    _warn(args, result.warnings, identities, scripted)
-    return _edited_file_report(args, out, entries, bool(result.rebaked), rebaked=len(result.rebaked))
+    _warn(args, warnings, identities, scripted)
+    return _edited_file_report(args, out, entries, bool(rebaked), rebaked=rebaked)
 
 
 # --- merge: the reports of separate runs (a farm, a CI matrix) as one ----------------------------------

@@ -224,3 +224,25 @@ def test_analyze_all_actions_sees_every_take_of_an_fbx_file(tmp_path):
     assert len({t["action"] for t in active}) == 1
     assert len({t["action"] for t in every}) == 3
     assert {t["object"] for t in every} == {"Dancer"}
+
+
+@pytest.mark.parametrize("command", [("rebake", "--interpolation", "SLERP", "--adaptive"), ("fix",),
+                                     ("convert", "--to", "QUATERNION")])
+def test_every_subcommand_takes_every_take_with_all_actions(tmp_path, command):
+    # One meaning everywhere: the active action, its NLA strips' actions and the unused takes made for it.
+    # Convert does them all by default (the new mode would stop the others); fix and rebake when asked.
+    path = tmp_path / "three_takes.fbx"
+    export_three_takes(path)
+    report = tmp_path / "report.json"
+    flags = () if command[0] == "convert" else ("--all-actions",)
+    done = run_module(*command[:1], path, *command[1:], *flags, "-o", tmp_path / "out.blend", "--json", report,
+                      "--quiet", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    targets = json.loads(report.read_text())["files"][0]["targets"]
+    assert {t["object"] for t in targets} == {"Dancer"}
+    taken = sorted(t["action"] for t in targets)
+    assert len(taken) == len(set(taken)) == len(TAKES)  # each take once
+    assert [action.rsplit("|", 1)[-1] for action in taken] == sorted(TAKES)
+    assert all(t["status"] in ("rebaked", "unchanged", "converted") for t in targets)
+    table = next(line for line in done.stdout.splitlines() if line.strip().startswith("target"))
+    assert "action" in table.split()  # one row per take: the table names them
