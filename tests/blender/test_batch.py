@@ -328,8 +328,10 @@ def evil_blend(empty_scene, tmp_path):
 
 def test_the_bait_is_live_a_trusting_blender_runs_both_scripts(evil_blend, tmp_path):
     path, markers = evil_blend
-    probe = ("import bpy, sys; bpy.context.preferences.filepaths.use_scripts_auto_execute = True; "
-             "bpy.ops.wm.open_mainfile(filepath=sys.argv[1]); bpy.context.scene.frame_set(5)")
+    # (it leaves at once: bpy 4.5 hangs at exit after a file's registered script ran)
+    probe = ("import bpy, os, sys; bpy.context.preferences.filepaths.use_scripts_auto_execute = True; "
+             "bpy.ops.wm.open_mainfile(filepath=sys.argv[1]); bpy.context.scene.frame_set(5); "
+             "sys.stdout.flush(); os._exit(0)")
     subprocess.run([sys.executable, "-c", probe, str(path)], cwd=tmp_path, capture_output=True, timeout=300)
     assert all(marker.exists() for marker in markers)  # so the tests below prove something
 
