@@ -18,6 +18,7 @@ later schema versions, the existing ones never change meaning.
 import argparse
 import contextlib
 import fnmatch
+import io
 import json
 import os
 import signal
@@ -219,25 +220,41 @@ def blender_output(verbose=False, renamed=()):
     sys.stdout.flush()
     sys.stderr.flush()
     saved = os.dup(1), os.dup(2)
+    # Python's own streams too: some Blender versions (4.5) give them descriptors of their own.
+    python_output = io.StringIO()
     with tempfile.TemporaryFile() as held:
         try:
             os.dup2(held.fileno(), 1)
             os.dup2(held.fileno(), 2)
-            yield
+            with contextlib.redirect_stdout(python_output), contextlib.redirect_stderr(python_output):
+                yield
         finally:
             sys.stdout.flush()
             sys.stderr.flush()
+            _flush_c_streams()  # what Blender printed from C may still sit in the C library's buffers
             os.dup2(saved[0], 1)
             os.dup2(saved[1], 2)
             os.close(saved[0])
             os.close(saved[1])
             if verbose:
                 held.seek(0)
-                text = held.read().decode("utf-8", "replace")
+                text = held.read().decode("utf-8", "replace") + python_output.getvalue()
                 for old, new in renamed:
                     text = text.replace(str(old), str(new))
+                if text and not text.endswith("\n"):
+                    text += "\n"  # our own lines after it start lines of their own
                 sys.stderr.write(text)
                 sys.stderr.flush()
+
+
+def _flush_c_streams():
+    """fflush(NULL): write out every C stdio buffer now (bpy 4.5 leaves an importer's traceback there)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):  # no C library to ask (not on this system): nothing held there
+        pass
 
 
 # Kept for callers of the earlier name: Blender's output, now held unless verbose.
