@@ -1366,6 +1366,9 @@ def main(argv=None):
             args = build_parser().parse_args(argv)
             if args.command == "translate":  # numbers in, numbers out: no file, no output, no bpy
                 return translate_cli.run(args)[1]
+            if "bpy" not in sys.modules:
+                with blender_output(getattr(args, "verbose", False)):
+                    import bpy  # noqa: F401  (Blender 5.2+ logs its colour management to stdout as it starts)
             runner = _COMMANDS.get(args.command)
             if runner is None:
                 raise UsageError(f"rotation_doctor {args.command}: not available yet")
