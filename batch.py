@@ -203,7 +203,9 @@ def _signals_recorded():
         yield
     finally:
         for signum, previous in installed.items():
-            signal.signal(signum, previous)
+            # None: the handler was Blender's own, set from C (the binary's), which Python cannot put
+            # back; the default is what a command-line run ends with then.
+            signal.signal(signum, previous if previous is not None else signal.SIG_DFL)
 
 
 # --- Blender's own output ----------------------------------------------------------------------------
