@@ -149,6 +149,7 @@ class Scan:
 
     def __init__(self, x, top, bottom, step=6):
         self.x, self.ys, self.found, self.pending = x, list(range(top + 4, bottom, step)), {}, None
+        self.step = step
 
     def tick(self, window_manager):
         """One hover per call (Blender handles the events between timer calls). True when done."""
@@ -166,10 +167,13 @@ class Scan:
         return False
 
     def where(self, prefix):
-        """The middle y of the first button whose command starts with ``prefix``, or None."""
+        """The middle y of the first button whose command starts with ``prefix``, or None (of the first
+        run of hovers in a row: another button further down may run the same command)."""
         for command, ys in self.found.items():
             if command.startswith(prefix):
-                return (ys[0] + ys[-1]) // 2
+                ys = sorted(ys)
+                end = next((i for i in range(1, len(ys)) if ys[i] - ys[i - 1] > 2 * self.step), len(ys))
+                return (ys[0] + ys[end - 1]) // 2
         return None
 
 
@@ -302,12 +306,22 @@ def _run():
         check("analyze_button_found", y is not None, str(sorted(state["scan"].found)))
         if y is None:
             return finish()
-        xdo("mousemove", state["scan"].x, y, "click", 1)
+        # Move there first and click once Blender has seen the mouse arrive (a click in the same breath
+        # as the move can land before the button is hovered).
+        xdo("mousemove", state["scan"].x, y)
+        state["step"] = "click_analyze"
+        return 0.5
+
+    if step == "click_analyze":
+        xdo("click", 1)
         state["step"] = "analyzed"
         return 1.0
 
     if step == "analyzed":
         report = addon("operators.scope").LAST_REPORTS.get("analyze")
+        if report is None and state.get("waited", 0) < 40:  # the click may wait behind a slow redraw
+            state["waited"] = state.get("waited", 0) + 1
+            return 0.25
         check("analyze_clicked", report is not None, report.summary() if report else "no report")
         settings = bpy.context.scene.rotation_doctor
         if report is not None and not len(settings.findings):
