@@ -15,7 +15,8 @@ def _modules():
     The settings come first because operators and panels read them, operators before panels because
     panels draw their buttons.
     """
-    from . import operators, panels, properties
+    from . import operators, panels
+    from .settings import properties
 
     return (properties, operators, panels)
 
@@ -29,7 +30,7 @@ def _register_cli_command():
     global _cli_command
     import bpy
 
-    from .batch import cli_command
+    from .cli.batch import cli_command
 
     if hasattr(bpy.utils, "register_cli_command"):
         _cli_command = bpy.utils.register_cli_command("rotation_doctor", cli_command)

@@ -28,16 +28,8 @@ import importlib
 
 # The pure parts are imported at once; the parts that need bpy only on first use, so that
 # ``animio.curve_eval`` (and these names) can be imported and tested without Blender.
-from .curve_eval import (
-    EASING_VALUES,
-    HANDLE_TYPE_VALUES,
-    INTERPOLATION_VALUES,
-    CurveKeys,
-    PreparedCurves,
-    evaluate_curve,
-    evaluate_curves,
-    keyed_frames_union,
-)
+from ..curvemath.curve_eval import (EASING_VALUES, HANDLE_TYPE_VALUES, INTERPOLATION_VALUES, CurveKeys,
+                                    PreparedCurves, evaluate_curve, evaluate_curves, keyed_frames_union)
 from .errors import AnimIOError, InvalidKeysError, NotEditableError
 
 _BPY_MODULE_OF = {

@@ -13,7 +13,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from ..rotmath._blocks import NORMALIZE_BLOCK_ROWS
-from .curve_eval import CONSTANT, LINEAR, CurveKeys, PreparedCurves, evaluate_curves, keyed_frames_union
+from ..curvemath.curve_eval import CONSTANT, LINEAR, CurveKeys, PreparedCurves, evaluate_curves, keyed_frames_union
 from .reading import RotationKeys, read_key_enum, read_fcurve_keys, rotation_fcurves
 from .targets import AXIS_ANGLE, QUATERNION, RotationTarget
 

@@ -19,7 +19,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from . import action_compat
-from .curve_eval import HANDLE_TYPE_VALUES, INTERPOLATION_VALUES, CurveKeys
+from ..curvemath.curve_eval import HANDLE_TYPE_VALUES, INTERPOLATION_VALUES, CurveKeys
 from .errors import InvalidKeysError
 from .evaluation import normalize_rotation_in_place, evaluate_rotation
 from .reading import ENUM_BUFFER_DTYPE, rotation_fcurves

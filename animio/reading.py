@@ -8,7 +8,7 @@ from typing import Optional
 import numpy as np
 
 from . import action_compat
-from .curve_eval import CurveKeys
+from ..curvemath.curve_eval import CurveKeys
 from .targets import ROTATION_PROPERTIES, RotationTarget, channel_count, rotation_property
 
 __all__ = [

@@ -21,7 +21,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from . import action_compat
-from .curve_eval import CurveKeys, EASING_VALUES, HANDLE_TYPE_VALUES, INTERPOLATION_VALUES
+from ..curvemath.curve_eval import CurveKeys, EASING_VALUES, HANDLE_TYPE_VALUES, INTERPOLATION_VALUES
 from .errors import InvalidKeysError, NotEditableError
 from .reading import ENUM_BUFFER_DTYPE, read_fcurve_keys, rotation_fcurves
 from .targets import ROTATION_PROPERTIES, RotationTarget, channel_count, rotation_property

@@ -35,7 +35,8 @@ import numpy as np  # noqa: E402
 import bpy  # noqa: E402
 import addon_utils  # noqa: E402  (on sys.path once bpy is imported)
 
-from rotation_doctor import analysis, animio  # noqa: E402
+from rotation_doctor.operations import analysis  # noqa: E402
+from rotation_doctor import animio  # noqa: E402
 
 GOAL_RATIO = 3.0
 SHARED = Path(os.environ.get("SHARED", Path(__file__).resolve().parents[2] / "shared"))

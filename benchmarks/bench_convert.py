@@ -59,7 +59,8 @@ import numpy as np  # noqa: E402
 import bpy  # noqa: E402
 import addon_utils  # noqa: E402  (on sys.path once bpy is imported)
 
-from rotation_doctor import animio, conversion  # noqa: E402
+from rotation_doctor import animio  # noqa: E402
+from rotation_doctor.operations import conversion  # noqa: E402
 from rigs_for_benchmarks import RIG_NAME, SEED, build_rig, clear_scene, select_bones_in_pose_mode  # noqa: E402,F401
 from rotation_doctor.animio import action_compat  # noqa: E402
 
@@ -484,7 +485,7 @@ def fast_fingers():
 
 def mocap_times(load, to_mode, rounds=3):
     """(CPU s with the finer check, CPU s at half frames only, the finer run's summary), best of `rounds`."""
-    from rotation_doctor import keyplan
+    from rotation_doctor.curvemath import keyplan
 
     limit = keyplan.MAX_SAMPLE_TURN_DEG
     best = {True: math.inf, False: math.inf}

@@ -34,7 +34,8 @@ import numpy as np  # noqa: E402
 import bpy  # noqa: E402
 
 from rotation_doctor import animio  # noqa: E402
-from rotation_doctor.animio import action_compat, curve_eval  # noqa: E402
+from rotation_doctor.animio import action_compat  # noqa: E402
+from rotation_doctor.curvemath import curve_eval  # noqa: E402
 
 AGREEMENT = 1e-5
 

@@ -40,7 +40,8 @@ import numpy as np  # noqa: E402
 
 import bpy  # noqa: E402
 
-from rotation_doctor import animio, rebake  # noqa: E402
+from rotation_doctor import animio  # noqa: E402
+from rotation_doctor.operations import rebake  # noqa: E402
 import rigs_for_benchmarks  # noqa: E402
 from rigs_for_benchmarks import RIG_NAME, SEED, clear_scene, select_bones_in_pose_mode  # noqa: E402,F401
 

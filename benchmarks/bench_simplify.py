@@ -34,7 +34,8 @@ import numpy as np  # noqa: E402
 import bpy  # noqa: E402
 import addon_utils  # noqa: E402
 
-from rotation_doctor import animio, fixes, rotmath, simplify  # noqa: E402
+from rotation_doctor import animio, rotmath  # noqa: E402
+from rotation_doctor.operations import fixes, simplify  # noqa: E402
 from rotation_doctor.animio import action_compat  # noqa: E402
 from rigs_for_benchmarks import select_bones_in_pose_mode  # noqa: E402
 

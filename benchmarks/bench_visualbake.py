@@ -30,7 +30,8 @@ import numpy as np  # noqa: E402
 
 import bpy  # noqa: E402
 
-from rotation_doctor import animio, rotmath, visualbake  # noqa: E402
+from rotation_doctor import animio, rotmath  # noqa: E402
+from rotation_doctor.operations import visualbake  # noqa: E402
 from rigs_for_benchmarks import build_rig, select_bones_in_pose_mode  # noqa: E402
 
 TOLERANCE_DEG = 0.1

@@ -9,7 +9,7 @@ reverse. An operator reads its properties into options, validates, calls a libra
 
 from . import convert, rebake
 from . import findings
-from .. import freshness
+from ..settings import freshness
 from . import analyze, fix
 from . import clipboard
 from . import simplify

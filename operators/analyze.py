@@ -3,7 +3,7 @@
 
 import bpy
 
-from .. import analysis
+from ..operations import analysis
 from .scope import LAST_REPORTS, SCOPE_ITEMS, Progress, describe_scope, poll_editable_mode, targets_in_scope
 
 ORDER_ITEMS = (
@@ -49,7 +49,7 @@ def _store_for_the_panel(scene, report, fingerprints):
     registered (``properties.store_analysis``), undone and redone with the scene; and in LAST_REPORTS."""
     LAST_REPORTS["analyze"] = report
     if hasattr(scene, "rotation_doctor"):
-        from ..properties import store_analysis
+        from ..settings.properties import store_analysis
         store_analysis(scene, report, fingerprints)
 
 
@@ -112,7 +112,7 @@ class ROTATION_DOCTOR_OT_analyze(bpy.types.Operator):
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
         report.scene_name = context.scene.name
-        from ..freshness import curves_fingerprint
+        from ..settings.freshness import curves_fingerprint
         fingerprints = {(t.owner.name, t.bone_name or ""): curves_fingerprint(t) for t in targets}
         _store_for_the_panel(context.scene, report, fingerprints)
         for warning in report.warnings:

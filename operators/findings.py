@@ -7,7 +7,8 @@ import math
 
 import bpy
 
-from .. import animio, conversion, rotmath
+from .. import animio, rotmath
+from ..operations import conversion
 from .convert import METHOD_ITEMS
 from .scope import LAST_REPORTS, Progress, finish
 
@@ -295,7 +296,7 @@ class ROTATION_DOCTOR_OT_clear_findings(bpy.types.Operator):
         return True
 
     def execute(self, context):
-        from ..properties import clear_analysis
+        from ..settings.properties import clear_analysis
 
         count = len(context.scene.rotation_doctor.findings)
         clear_analysis(context.scene)
@@ -331,7 +332,7 @@ class ROTATION_DOCTOR_OT_result_details(bpy.types.Operator):
 
 
 def _details_text(scene, key):
-    from ..shown_results import stored_result
+    from ..settings.shown_results import stored_result
 
     if key == "analyze":
         settings = getattr(scene, "rotation_doctor", None)

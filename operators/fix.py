@@ -4,7 +4,7 @@ order-aware Euler filter."""
 
 import bpy
 
-from .. import fixes
+from ..operations import fixes
 from .analyze import RANGE_ITEMS, draw_range, frame_range_of
 from .scope import SCOPE_ITEMS, Progress, describe_scope, finish, poll_editable_mode, targets_in_scope
 

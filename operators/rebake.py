@@ -3,7 +3,7 @@
 
 import bpy
 
-from .. import rebake
+from ..operations import rebake
 from .scope import SCOPE_ITEMS, Progress, describe_scope, finish, poll_editable_mode, targets_in_scope
 
 INTERPOLATION_ITEMS = (

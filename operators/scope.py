@@ -71,7 +71,7 @@ def finish(operator, context, key, report, changed):
     Findings of an earlier analysis are not touched: their fingerprints tell the panels whether they
     still describe the curves (``freshness``), which stays right through undo and redo.
     """
-    from .. import freshness, shown_results as results
+    from ..settings import freshness, shown_results as results
 
     LAST_REPORTS[key] = report
     results.store_result(context.scene, key, report)

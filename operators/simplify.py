@@ -5,7 +5,7 @@ constraints show, keyed in each target's own mode)."""
 
 import bpy
 
-from .. import cleanup, simplify, visualbake
+from ..operations import cleanup, simplify, visualbake
 from .fix import _no_targets
 from .scope import SCOPE_ITEMS, finish, poll_editable_mode, targets_in_scope
 

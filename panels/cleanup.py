@@ -5,8 +5,8 @@ options (kept on the scene, in a settings group of this panel's own) and the rep
 
 import bpy
 
-from .. import simplify
-from ..properties import DEFAULT_SCOPE, SCOPE_ITEMS
+from ..operations import simplify
+from ..settings.properties import DEFAULT_SCOPE, SCOPE_ITEMS
 from .common import mode_note, operator_button, panels_for_every_space, report_lines, stored_lines
 
 SIMPLIFY = "rotation_doctor.simplify"

@@ -9,7 +9,7 @@ A panel is written once, as a mixin with ``panel_name`` (and ``parent_name`` for
 
 import bpy
 
-from ..shown_results import fidelity_lines, fix_lines, stored_result  # noqa: F401  (re-exported)
+from ..settings.shown_results import fidelity_lines, fix_lines, stored_result  # noqa: F401  (re-exported)
 
 CATEGORY = "Rotation"
 RESULT_DETAILS = "rotation_doctor.result_details"

@@ -11,8 +11,8 @@ from typing import NamedTuple
 
 import bpy
 
-from .. import properties
-from .. import freshness
+from ..settings import properties
+from ..settings import freshness
 from ..operators.findings import active_target
 from . import timeline
 from .common import RESULT_DETAILS, mode_note, operator_button, panels_for_every_space, plural, scope_and_button

@@ -93,7 +93,7 @@ def timeline_rectangles(findings, kinds, frame_to_x, width, height, top=SCRUB_HE
 
 def current_findings(scene):
     """The scene's findings whose target's curves are still those analysed (``freshness``)."""
-    from .. import freshness
+    from ..settings import freshness
 
     changed = freshness.changed_targets(scene)
     return [f for f in scene.rotation_doctor.findings if (f.object_name, f.bone_name) not in changed]

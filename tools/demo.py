@@ -20,7 +20,7 @@ from pathlib import Path
 
 os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="rotation-doctor-demo-"))
 
-from rotation_doctor import batch  # noqa: E402  (after BLENDER_USER_RESOURCES, which bpy reads)
+from rotation_doctor.cli import batch  # noqa: E402  (after BLENDER_USER_RESOURCES, which bpy reads)
 
 DEMO = Path(__file__).resolve().parent.parent / "demo"
 

@@ -11,7 +11,8 @@ import pytest
 
 import rigs
 import rotation_doctor
-from rotation_doctor import analysis, animio, rotmath
+from rotation_doctor.operations import analysis
+from rotation_doctor import animio, rotmath
 from rotation_doctor.operators.scope import LAST_REPORTS
 
 SHARED_DATA = Path(os.environ.get("SHARED", Path(__file__).resolve().parents[3] / "shared")) / "data"

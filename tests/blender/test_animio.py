@@ -14,8 +14,9 @@ import bpy
 
 import rigs
 from rotation_doctor import animio
-from rotation_doctor.animio import action_compat, curve_eval
-from rotation_doctor.animio.curve_eval import HANDLE_TYPE_VALUES, INTERPOLATION_VALUES
+from rotation_doctor.animio import action_compat
+from rotation_doctor.curvemath import curve_eval
+from rotation_doctor.curvemath.curve_eval import HANDLE_TYPE_VALUES, INTERPOLATION_VALUES
 
 SLOTTED = "layers" in bpy.types.Action.bl_rna.properties  # 4.4+ slotted actions
 QUOTED_BONE = 'Spine "upper" \\ back'

@@ -15,7 +15,8 @@ import pytest
 
 import rigs
 import rotation_doctor
-from rotation_doctor import analysis, animio, conversion, fixes, rebake, rotmath
+from rotation_doctor.operations import analysis, conversion, fixes, rebake
+from rotation_doctor import animio, rotmath
 from rotation_doctor.animio import action_compat
 
 NOISE = 2e-3  # degrees: Blender's pose matrices are float32

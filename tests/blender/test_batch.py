@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 import rigs
-from rotation_doctor import animio, batch
+from rotation_doctor import animio
+from rotation_doctor.cli import batch
 
 # Absolute: the commands below run in a temporary folder, and make passes SHARED=../shared.
 SHARED_DATA = Path(os.environ.get("SHARED", Path(__file__).resolve().parents[3] / "shared")).resolve() / "data"
@@ -263,7 +264,7 @@ import signal
 import time
 
 TRUSTING_CLI = ("import sys, bpy; bpy.context.preferences.filepaths.use_scripts_auto_execute = True; "
-                "from rotation_doctor import batch; sys.exit(batch.main(sys.argv[1:]))")
+                "from rotation_doctor.cli import batch; sys.exit(batch.main(sys.argv[1:]))")
 
 
 def sha256(path):

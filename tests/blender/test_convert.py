@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 
 import rigs
-from rotation_doctor import animio, conversion, keyplan, rotmath
+from rotation_doctor import animio, rotmath
+from rotation_doctor.operations import conversion
+from rotation_doctor.curvemath import keyplan
 
 MODES = rotmath.ROTATION_MODES
 FRAMES = (1, 61)

@@ -10,7 +10,8 @@ import pytest
 
 import rigs
 import rotation_doctor
-from rotation_doctor import animio, keyplan, rotmath
+from rotation_doctor import animio, rotmath
+from rotation_doctor.curvemath import keyplan
 from rotation_doctor.operators.scope import LAST_REPORTS
 
 # ../shared beside the repository (CI lays it there); SHARED overrides.
@@ -99,7 +100,7 @@ def test_cmu_mocap_from_zyx_to_quaternion_and_back_keeps_every_pose_and_stays_co
     check_frames = frames[::7]
     before = rigs.evaluated_rotations([t.rna for t in targets], check_frames)
 
-    from rotation_doctor import conversion
+    from rotation_doctor.operations import conversion
     to_quaternion = conversion.convert_targets(targets, conversion.ConversionOptions("QUATERNION", "KEYS"))
     assert len(to_quaternion.converted) == 31
     after = rigs.evaluated_rotations([t.rna for t in targets], check_frames)
@@ -145,7 +146,7 @@ def test_a_linked_action_is_reported_and_left_unchanged(registered, tmp_path):
 
 
 def test_actions_in_nla_strips_are_converted_too_so_they_keep_playing(registered):
-    from rotation_doctor import conversion
+    from rotation_doctor.operations import conversion
     dancer = rigs.new_empty("Dancer")
     rigs.key_rotation(dancer, "XYZ", [1, 21], [(0, 0, 0), (0.3, 0.2, 2.5)])
     walk = dancer.animation_data.action

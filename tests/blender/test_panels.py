@@ -15,7 +15,9 @@ import bpy
 import pytest
 
 import rotation_doctor
-from rotation_doctor import analysis, animio, properties
+from rotation_doctor.operations import analysis
+from rotation_doctor import animio
+from rotation_doctor.settings import properties
 from rotation_doctor.operators.scope import LAST_REPORTS
 from rotation_doctor.panels import common, diagnose, inspect, operations, timeline
 

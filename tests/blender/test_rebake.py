@@ -6,7 +6,9 @@ import pytest
 
 import rigs
 import rotation_doctor
-from rotation_doctor import animio, keyplan, rebake, rotmath
+from rotation_doctor import animio, rotmath
+from rotation_doctor.curvemath import keyplan
+from rotation_doctor.operations import rebake
 from rotation_doctor.operators.scope import LAST_REPORTS
 
 TOLERANCE = 0.1

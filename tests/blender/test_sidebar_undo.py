@@ -15,7 +15,7 @@ import pytest
 import rotation_doctor
 from rotation_doctor import animio
 from rotation_doctor.operators import findings as findings_operators
-from rotation_doctor import freshness
+from rotation_doctor.settings import freshness
 from rotation_doctor.operators.scope import LAST_REPORTS, Progress
 from rotation_doctor.panels import diagnose, operations, timeline
 from test_panels import buttons, draw, list_stand_in, panel, texts, troubled_rig

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 import rigs
-from rotation_doctor import animio, batch, rotmath, simplify
+from rotation_doctor import animio, rotmath
+from rotation_doctor.cli import batch
+from rotation_doctor.operations import simplify
 from rotation_doctor.animio import action_compat
 
 TOLERANCE_DEG = 0.1

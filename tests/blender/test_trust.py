@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 import rigs
-from rotation_doctor import animio, conversion, fixes, rebake, rotmath
+from rotation_doctor import animio, rotmath
+from rotation_doctor.operations import conversion, fixes, rebake
 
 SCENE = (1, 40)
 

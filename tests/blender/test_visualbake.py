@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import rigs
-from rotation_doctor import animio, rotmath, visualbake
+from rotation_doctor import animio, rotmath
+from rotation_doctor.operations import visualbake
 
 FRAMES = np.arange(1, 61, dtype=float)
 TOLERANCE_DEG = 0.1
@@ -153,7 +154,7 @@ def test_driven_rotation_and_nla_are_refused_and_nothing_is_written():
 def test_bake_on_the_command_line_bakes_what_constraints_move_and_clears_them(tmp_path):
     import json
 
-    from rotation_doctor import batch
+    from rotation_doctor.cli import batch
 
     rig = ik_rig(np.random.default_rng(3))
     path, out, report_path = tmp_path / "ik.blend", tmp_path / "baked.blend", tmp_path / "baked.json"

@@ -9,18 +9,10 @@ import pytest
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
-from rotation_doctor.animio import curve_eval
-from rotation_doctor.animio.curve_eval import (
-    BEZIER,
-    CONSTANT,
-    INTERPOLATION_VALUES,
-    LINEAR,
-    CurveKeys,
-    PreparedCurves,
-    evaluate_curve,
-    evaluate_curves,
-    keyed_frames_union,
-)
+from rotation_doctor.curvemath import curve_eval
+from rotation_doctor.curvemath.curve_eval import (BEZIER, CONSTANT, INTERPOLATION_VALUES, LINEAR, CurveKeys,
+                                                  PreparedCurves, evaluate_curve, evaluate_curves,
+                                                  keyed_frames_union)
 
 
 def curve(co, interpolation, left=None, right=None, linear_extrapolation=False):

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from rotation_doctor import keyplan, rotmath
+from rotation_doctor.curvemath import keyplan
+from rotation_doctor import rotmath
 
 
 def _spin_about_z(turn_degrees):

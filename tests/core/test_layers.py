@@ -2,22 +2,22 @@
 
 Every .py file of the add-on is read with ``ast`` (nothing is imported), and every import in it counts,
 those inside functions included: a function-level import only hides a dependency until it runs. The
-layers, lowest first; a module may import its own layer and the layers below it:
+layers, lowest first, each a folder; a module may import its own layer and the layers below it:
 
 0. the rotation maths: ``rotmath/`` (numpy and the standard library only);
-1. the curve maths: ``keyplan.py`` and ``animio/curve_eval.py`` (numpy, the standard library, rotmath);
-2. the one bpy F-curve I/O layer: the rest of ``animio/``;
-3. the operations: every other top-level module (analysis, conversion, fixes, rebake, played, checks,
-   and the ones to come: a new top-level module is an operation unless it is named below);
-4. enum items, settings and UI state: ``properties.py``, below the front ends;
-5. the front ends: ``operators/``, ``panels/`` and the command line (``batch.py``, ``translate_cli.py``,
-   ``__main__.py``). They are three separate front ends: none imports another (helpers they share
-   belong in a lower layer);
+1. the curve maths: ``curvemath/``, F-curve evaluation and key planning (numpy, the standard library,
+   rotmath);
+2. the one bpy F-curve I/O layer: ``animio/``;
+3. the operations: ``operations/`` (analysis, conversion, fixes, re-bake, the measurement, the screen,
+   and the ones to come);
+4. enum items, settings and UI state: ``settings/``, below the front ends;
+5. the front ends: ``operators/``, ``panels/`` and the command line (``cli/`` and ``__main__.py``). They
+   are three separate front ends: none imports another (helpers they share belong in a lower layer);
 6. the package root, ``__init__.py``, which registers the front ends.
 
-A new folder of .py files must be given a layer here (the test says so). Only the imports a file
-writes count, not the parent packages Python runs on the way (``animio/__init__`` for
-``animio.curve_eval``). Today's known violations are listed in KNOWN_VIOLATIONS, to be removed; any
+A new folder of .py files, or a new module at the top, must be given a layer here (the test says so).
+Only the imports a file writes count, not the parent packages Python runs on the way
+(``animio/__init__`` for ``animio.reading``). Today's known violations are listed in KNOWN_VIOLATIONS, to be removed; any
 other fails, and so does an entry of that list that no longer happens (take it out).
 """
 
@@ -36,8 +36,10 @@ NOT_THE_ADDON = {"tests", "benchmarks", "tools", "demo", "docs", "dist", "build"
 ROTATION_MATHS, CURVE_MATHS, FCURVE_IO, OPERATIONS, SETTINGS, FRONT_ENDS, ROOT = range(7)
 LAYER_NAMES = ["rotation maths", "curve maths", "F-curve I/O", "operations", "settings", "front ends",
                "package root"]
-CURVE_MATHS_MODULES = {"keyplan", "animio.curve_eval"}
-COMMAND_LINE_MODULES = {"batch", "translate_cli", "__main__"}
+LAYER_OF_FOLDER = {"rotmath": ROTATION_MATHS, "curvemath": CURVE_MATHS, "animio": FCURVE_IO,
+                   "operations": OPERATIONS, "settings": SETTINGS, "operators": FRONT_ENDS, "panels": FRONT_ENDS,
+                   "cli": FRONT_ENDS}
+COMMAND_LINE_MODULES = {"__main__"}
 # What the two lowest layers may import from outside the add-on, besides the standard library.
 PURE_MATHS_THIRD_PARTY = {"numpy"}
 
@@ -45,18 +47,18 @@ PURE_MATHS_THIRD_PARTY = {"numpy"}
 # issue 15's re-layering still to do; take an entry out as soon as its import is gone (the test
 # fails on an entry that no longer happens, so the list only shrinks).
 KNOWN_VIOLATIONS = {
-    # properties.py (settings) takes enum item lists from operators/ (a front end): the items belong
-    # in properties.py or below. These edges also close the cycle operators -> properties -> operators.
-    ("properties", "operators.clipboard"),
-    ("properties", "operators.convert"),
-    ("properties", "operators.rebake"),
-    ("properties", "operators.scope"),
+    # settings/properties.py takes enum item lists from operators/ (a front end): the items belong in
+    # settings/ or below. These edges also close the cycle operators -> settings -> operators.
+    ("settings.properties", "operators.clipboard"),
+    ("settings.properties", "operators.convert"),
+    ("settings.properties", "operators.rebake"),
+    ("settings.properties", "operators.scope"),
     # panels/ take helpers and state from operators/ (another front end).
     ("panels.diagnose", "operators.findings"),
     ("panels.operations", "operators.findings"),
     ("panels.operations", "operators.scope"),
     # translate_cli imports batch inside a function, batch imports translate_cli: a cycle.
-    ("translate_cli", "batch"),
+    ("cli.translate_cli", "cli.batch"),
 }
 
 
@@ -126,23 +128,13 @@ def imports_of(module, path, known_modules):
 
 
 def layer_of(module):
-    """The layer of a module of the add-on, or None for one in a folder that has no layer yet."""
-    top = module.split(".")[0]
+    """The layer of a module of the add-on, or None for one in a folder (or at the top) with no layer."""
     if module == "":
         return ROOT
-    if top == "rotmath":
-        return ROTATION_MATHS
-    if module in CURVE_MATHS_MODULES:
-        return CURVE_MATHS
-    if top == "animio":
-        return FCURVE_IO
-    if module == "properties":
-        return SETTINGS
-    if top in ("operators", "panels") or module in COMMAND_LINE_MODULES:
+    if module in COMMAND_LINE_MODULES:
         return FRONT_ENDS
-    if "." not in module:
-        return OPERATIONS
-    return None
+    top, dot, _ = module.partition(".")
+    return LAYER_OF_FOLDER.get(top)
 
 
 def front_end_of(module):
@@ -150,7 +142,7 @@ def front_end_of(module):
     top = module.split(".")[0]
     if top in ("operators", "panels"):
         return top
-    return "command line" if module in COMMAND_LINE_MODULES else None
+    return "command line" if top == "cli" or module in COMMAND_LINE_MODULES else None
 
 
 def import_graph(root=PACKAGE):
@@ -215,7 +207,8 @@ FILES, EDGES = import_graph()
 
 
 def test_every_module_of_the_addon_has_a_layer():
-    assert {"rotmath.splines", "animio.curve_eval", "analysis", "properties", "operators.scope", ""} <= set(FILES)
+    assert {"rotmath.splines", "curvemath.curve_eval", "operations.analysis", "settings.properties",
+            "operators.scope", "cli.batch", ""} <= set(FILES)
     unplaced = sorted(module for module in FILES if layer_of(module) is None)
     assert unplaced == [], "give these modules' folder a layer in layer_of (and the docstring)"
 
@@ -247,14 +240,15 @@ def test_the_maths_layers_import_numpy_and_the_standard_library_only(layer):
 def test_imports_inside_functions_count_and_relative_imports_resolve_to_modules(tmp_path):
     (tmp_path / "rotmath").mkdir()
     (tmp_path / "rotmath" / "__init__.py").write_text("from .low import f\n")
-    (tmp_path / "rotmath" / "low.py").write_text("def f():\n    from .. import analysis\n    import bpy\n")
-    (tmp_path / "analysis.py").write_text("from .rotmath import low\nfrom . import rotmath\n")
+    (tmp_path / "rotmath" / "low.py").write_text("def f():\n    from ..operations import analysis\n    import bpy\n")
+    (tmp_path / "operations").mkdir()
+    (tmp_path / "operations" / "analysis.py").write_text("from ..rotmath import low\nfrom .. import rotmath\n")
     (tmp_path / "tests").mkdir()
     (tmp_path / "tests" / "test_x.py").write_text("from rotation_doctor import properties\n")
     files, edges = import_graph(tmp_path)
-    assert set(files) == {"rotmath", "rotmath.low", "analysis"}
-    assert set(edges) == {("rotmath", "rotmath.low"), ("rotmath.low", "analysis"), ("analysis", "rotmath.low"),
-                          ("analysis", "rotmath")}
-    assert rule_broken("rotmath.low", "analysis") == "rotation maths imports operations, a higher layer"
-    assert cycles(edges) == [["analysis", "rotmath", "rotmath.low"]]
+    assert set(files) == {"rotmath", "rotmath.low", "operations.analysis"}
+    assert set(edges) == {("rotmath", "rotmath.low"), ("rotmath.low", "operations.analysis"),
+                          ("operations.analysis", "rotmath.low"), ("operations.analysis", "rotmath")}
+    assert rule_broken("rotmath.low", "operations.analysis") == "rotation maths imports operations, a higher layer"
+    assert cycles(edges) == [["operations.analysis", "rotmath", "rotmath.low"]]
     assert ("bpy", 3, False) in imports_of("rotmath.low", tmp_path / "rotmath" / "low.py", files)

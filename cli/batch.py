@@ -547,7 +547,7 @@ def select_targets(objects_glob=None, bones_glob=None):
     """Every target with rotation animation in the open file, narrowed by name patterns."""
     import bpy
 
-    from . import animio
+    from .. import animio
 
     return [target for target in animio.targets_with_rotation_animation(bpy.data.objects)
             if _name_matches(target, objects_glob, bones_glob)]
@@ -566,7 +566,7 @@ PYTHON_DRIVER_REASON = "its rotation is driven by a Python expression, not run i
 
 def python_driven(targets):
     """Labels of the targets whose rotation has a driver that needs Python (scripts are off)."""
-    from . import animio
+    from .. import animio
 
     labels = set()
     for target in targets:
@@ -585,7 +585,7 @@ def python_driven(targets):
 
 def _version():
     import tomllib
-    with open(Path(__file__).with_name("blender_manifest.toml"), "rb") as stream:
+    with open(Path(__file__).resolve().parent.parent / "blender_manifest.toml", "rb") as stream:
         return tomllib.load(stream)["version"]
 
 
@@ -651,7 +651,7 @@ def summarize(command, files, counts=None):
 
 def target_identity(target):
     """The report keys that say which rotation an entry is about."""
-    from . import animio
+    from .. import animio
 
     action = animio.action_compat.action_of(target.owner)
     return {"object": target.owner.name, "bone": target.bone_name,
@@ -753,7 +753,7 @@ def _blank_if_skipped(entry, value):
 # _edited_file_report(), which stages the output; main() writes the JSON and renames both into place.
 
 def _run_convert(args):
-    from . import conversion
+    from ..operations import conversion
 
     options = _validated(conversion.ConversionOptions(args.target_mode, args.method, args.tolerance, args.step,
                                                       all_takes=args.all_actions))
@@ -791,7 +791,7 @@ def _run_convert(args):
 
 def _quaternion_flips_of(targets):
     """label -> sign flips in the keys of each quaternion target (a KEYS conversion keeps them)."""
-    from . import analysis
+    from ..operations import analysis
 
     quaternions = [target for target in targets if target.rotation_mode == "QUATERNION"]
     if not quaternions:
@@ -823,7 +823,7 @@ def _keys_advice(result, flips_in_source):
 def _analysis_passes(targets, all_actions):
     """(action name, targets) to analyse: the active actions, then with --all-actions each other take
     (NLA strip actions, and unused actions such as an FBX file's other takes)."""
-    from . import animio
+    from .. import animio
 
     yield None, targets
     if not all_actions:
@@ -841,7 +841,7 @@ def _analysis_passes(targets, all_actions):
 
 def _analyze_file(path, args, options):
     """One file's report entry: its targets (analysed or skipped with a reason) and warnings."""
-    from . import analysis
+    from ..operations import analysis
 
     load(path, args.bvh_rotate_mode, args.quiet, args.verbose)
     targets = select_targets(args.objects, args.bones)
@@ -912,7 +912,7 @@ def _analysis_status(report, strict):
 
 
 def _run_analyze(args):
-    from . import analysis
+    from ..operations import analysis
 
     options = _validated(analysis.AnalysisOptions(threshold_deg=args.threshold, gimbal_order=args.order))
     if args.jobs < 1:
@@ -1064,7 +1064,7 @@ def _fidelity_entries(results, identities, worst_key="worst_deviation_deg", pyth
 
 
 def _run_fix(args):
-    from . import fixes
+    from ..operations import fixes
 
     out = _output_path(args)
     load(args.file, args.bvh_rotate_mode, args.quiet, args.verbose)
@@ -1133,7 +1133,7 @@ def _fix_entries(result, wanted, both, identities, modes, scripted, action_name)
 
 
 def _run_rebake(args):
-    from . import rebake
+    from ..operations import rebake
 
     options = _validated(rebake.RebakeOptions(interpolation=args.interpolation, timing=args.timing, step=args.step,
                                               adaptive=args.adaptive, tolerance_deg=args.tolerance))
@@ -1254,7 +1254,7 @@ def _opened_for_edit(args, constrained=False):
     `constrained`: the targets are what constraints move (``visualbake.constrained_targets``)."""
     import bpy
 
-    from . import visualbake
+    from ..operations import visualbake
 
     if not args.tolerance > 0:
         raise UsageError("--tolerance must be positive")
@@ -1291,7 +1291,7 @@ def _keys_table(entries, before=True):
 
 
 def _run_simplify(args):
-    from . import simplify
+    from ..operations import simplify
 
     out, targets, identities = _opened_for_edit(args)
     result = simplify.simplify_targets(targets, simplify.SimplifyOptions(args.tolerance, args.keep_selected),
@@ -1306,7 +1306,7 @@ _COMMANDS["simplify"] = _run_simplify
 
 
 def _run_bake(args):
-    from . import visualbake
+    from ..operations import visualbake
 
     if args.step is not None and args.step < 1:
         raise UsageError("--step must be at least 1")
@@ -1329,7 +1329,7 @@ _COMMANDS["bake"] = _run_bake
 
 
 def _run_cleanup(args):
-    from . import cleanup, simplify
+    from ..operations import cleanup, simplify
 
     out, targets, identities = _opened_for_edit(args)
     result = cleanup.clean_up(targets, simplify.SimplifyOptions(args.tolerance, args.keep_selected),

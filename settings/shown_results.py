@@ -11,7 +11,7 @@ story (the report's ``summary()``, what was skipped and why, the warnings) is th
 which the panel shows as a tooltip.
 """
 
-from . import checks
+from ..operations import checks
 
 #: The operations with a result box, and the scene setting that keeps each one's result.
 RESULT_KEYS = ("convert", "fix_quaternion_flips", "euler_filter", "rebake", "simplify", "bake_visual", "clean_up")

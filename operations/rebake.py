@@ -42,7 +42,9 @@ from typing import Callable, Iterable, Optional
 
 import numpy as np
 
-from . import animio, checks, conversion, keyplan, rotmath
+from .. import animio, rotmath
+from . import checks, conversion
+from ..curvemath import keyplan
 
 INTERPOLATIONS = rotmath.PATHS  # ('SLERP', 'NLERP', 'SQUAD')
 TIMINGS = ("UNIFORM", "ORIGINAL")

@@ -27,10 +27,11 @@ from typing import Callable, Iterable, Optional
 
 import numpy as np
 
-from . import animio, keyplan, rotmath
+from .. import animio, rotmath
+from ..curvemath import keyplan
 from .checks import plural as _plural, some_names as _names
-from .animio.keys_edit import keyed_frames_of, read_rotation_coordinates, sample_rotation
-from .animio.reading import has_bad_number
+from ..animio.keys_edit import keyed_frames_of, read_rotation_coordinates, sample_rotation
+from ..animio.reading import has_bad_number
 
 DEFAULT_THRESHOLD_DEG = 10.0
 DEFAULT_GIMBAL_ORDER = "XYZ"

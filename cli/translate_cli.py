@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """`rotation_doctor translate --from unity --to blender 10 20 30`: one rotation in another tool's terms.
 
-Pure (rotmath only, no bpy), so it answers at once with the bpy wheel and inside Blender alike. batch.py
+Pure (rotmath only, no bpy), so it answers at once with the bpy wheel and inside Blender alike. cli/batch.py
 adds the subcommand with :func:`add_parser` and dispatches to :func:`run`; bad input raises batch's
 UsageError (exit status 2, one line on stderr).
 
@@ -11,7 +11,7 @@ one JSON object on stdout).
 
 import json
 
-from .rotmath import conventions
+from ..rotmath import conventions
 
 PRESET_NAMES = tuple(conventions.PRESETS)
 

@@ -29,7 +29,9 @@ from typing import Callable, Iterable, Optional
 
 import numpy as np
 
-from . import animio, checks, keyplan, played, rotmath
+from .. import animio, rotmath
+from . import checks, played
+from ..curvemath import keyplan
 
 METHODS = ("KEYS", "ADAPTIVE", "BAKE")
 DEFAULT_TOLERANCE_DEG = 0.1

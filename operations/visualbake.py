@@ -33,7 +33,9 @@ from typing import Callable, Iterable, Optional
 
 import numpy as np
 
-from . import animio, checks, keyplan, rotmath, simplify
+from .. import animio, rotmath
+from . import checks, simplify
+from ..curvemath import keyplan
 
 DEFAULT_TOLERANCE_DEG = 0.1
 # Refinement starts from a key about every this many frames (then drops those not needed).

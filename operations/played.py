@@ -24,7 +24,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from . import animio, keyplan, rotmath
+from .. import animio, rotmath
+from ..curvemath import keyplan
 
 # A motion sampled through frame_set costs a scene evaluation per sample: at most this many samples
 # per measurement (whole frames only past it, then a coarser grid).

@@ -12,11 +12,11 @@ follow the add-on preferences until they are changed in a scene.
 
 import bpy
 
-from . import analysis, conversion, rebake
-from .operators.clipboard import CONVENTION_ITEMS
-from .operators.convert import METHOD_ITEMS, MODE_ITEMS
-from .operators.rebake import INTERPOLATION_ITEMS, TIMING_ITEMS
-from .operators.scope import DEFAULT_SCOPE, SCOPE_ITEMS
+from ..operations import analysis, conversion, rebake
+from ..operators.clipboard import CONVENTION_ITEMS
+from ..operators.convert import METHOD_ITEMS, MODE_ITEMS
+from ..operators.rebake import INTERPOLATION_ITEMS, TIMING_ITEMS
+from ..operators.scope import DEFAULT_SCOPE, SCOPE_ITEMS
 
 EULER_ORDER_ITEMS = tuple(item for item in MODE_ITEMS if item[0] in analysis.rotmath.EULER_ORDERS)
 
@@ -37,11 +37,15 @@ KIND_NAMES = {identifier: name for identifier, name, _description, _icon, _value
 
 # --- add-on preferences ------------------------------------------------------------------------------
 
+# The add-on's root package, one above this one: "rotation_doctor" in development,
+# "bl_ext.<repository>.rotation_doctor" installed.
+ADDON_PACKAGE = __package__.rpartition(".")[0]
+
+
 class RotationDoctorPreferences(bpy.types.AddonPreferences):
     """Defaults for every new scene; a scene's own settings win once changed in the sidebar."""
 
-    # The root package: "rotation_doctor" in development, "bl_ext.<repository>.rotation_doctor" installed.
-    bl_idname = __package__
+    bl_idname = ADDON_PACKAGE
 
     default_threshold: bpy.props.FloatProperty(
         name="Gimbal Threshold", default=analysis.DEFAULT_THRESHOLD_DEG, min=0.0, max=90.0, precision=1,
@@ -62,7 +66,7 @@ class RotationDoctorPreferences(bpy.types.AddonPreferences):
 
 def preferences():
     """The add-on's preferences, or None when the add-on is registered without being enabled (tests)."""
-    addon = bpy.context.preferences.addons.get(__package__)
+    addon = bpy.context.preferences.addons.get(ADDON_PACKAGE)
     return None if addon is None else addon.preferences
 
 

@@ -6,7 +6,8 @@ from typing import Optional
 
 import numpy as np
 
-from . import animio, keyplan
+from .. import animio
+from ..curvemath import keyplan
 
 
 def edit_problem(target, new_mode: Optional[str] = None, nla_converted_too=False, keys=None) -> Optional[str]:

@@ -36,8 +36,9 @@ from typing import Callable, Iterable, Optional
 
 import numpy as np
 
-from . import animio, keyplan, rotmath
-from .animio.keys_edit import edit_rotation_keys
+from .. import animio, rotmath
+from ..curvemath import keyplan
+from ..animio.keys_edit import edit_rotation_keys
 from .checks import edit_problem, plural as _plural, screen, some_names as _names
 from .played import PlayedMotion
 

@@ -29,7 +29,9 @@ from typing import Callable, Iterable, Optional
 
 import numpy as np
 
-from . import animio, checks, conversion, keyplan, played, rotmath
+from .. import animio, rotmath
+from . import checks, conversion, played
+from ..curvemath import keyplan
 
 DEFAULT_TOLERANCE_DEG = 0.1
 # Each pass adds at most one key per interval beyond the tolerance: the key count can double per pass.

@@ -8,7 +8,7 @@ curves stray from the original by more than a tolerance. No bpy here.
 
 import numpy as np
 
-from . import rotmath
+from .. import rotmath
 
 SAMPLES_PER_FRAME = 2  # every frame and half frame: the resolution of the fidelity check
 

@@ -1,0 +1,2 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The curve maths: F-curve evaluation and key planning, numpy only (no bpy)."""
