@@ -12,11 +12,12 @@ Targets (``targets``)
 Reading (``reading``)
     read_fcurve_keys, rotation_fcurves, read_rotation_keys, RotationKeys,
     inspect_rotation, RotationAnimationInfo, bad_keys, BadKeys
-Evaluation (``evaluation``, pure numpy core in ``curve_eval``)
+Evaluation (``evaluation``, pure numpy core in ``curvemath.curve_eval``)
     evaluate_fcurves, evaluate_rotation, normalize_rotation, rotation_keyed_frames,
     RotationSource, RotationSourceGroup, CurveKeys, PreparedCurves, evaluate_curves
 Playback (``playback``)
-    plays_through_nla, nla_mixing, players_of_curves, played_frame_range, sample_played_rotations
+    plays_through_nla, nla_mixing, players_of_curves, played_frame_range, sample_played_rotations,
+    sample_played_channels, played_rotations
 Writing (``writing``)
     write_rotation, write_rotation_channels, write_rotation_block, KeyBlock, keys_from_arrays,
     WriteResult, RotationSnapshot, snapshot_rotation, restore_rotation
@@ -26,8 +27,8 @@ Errors (``errors``)
 
 import importlib
 
-# The pure parts are imported at once; the parts that need bpy only on first use, so that
-# ``animio.curve_eval`` (and these names) can be imported and tested without Blender.
+# The pure parts are imported at once; the parts that need bpy only on first use, so that these names
+# can be imported and tested without Blender.
 from ..curvemath.curve_eval import (EASING_VALUES, HANDLE_TYPE_VALUES, INTERPOLATION_VALUES, CurveKeys,
                                     PreparedCurves, evaluate_curve, evaluate_curves, keyed_frames_union)
 from .errors import AnimIOError, InvalidKeysError, NotEditableError
@@ -43,7 +44,8 @@ _BPY_MODULE_OF = {
                      "object_and_bone_targets", "rotation_property",
                      "targets_with_rotation_animation"), "targets"),
     **dict.fromkeys(("plays_through_nla", "nla_mixing", "players_of_curves", "played_frame_range",
-                     "sample_played_rotations", "other_players_of_action"), "playback"),
+                     "sample_played_rotations", "sample_played_channels", "played_rotations",
+                     "other_players_of_action"), "playback"),
     **dict.fromkeys(("WriteResult", "KeyBlock", "RotationSnapshot", "snapshot_rotation", "restore_rotation",
                      "keys_from_arrays", "write_rotation",
                      "write_rotation_channels", "write_rotation_block"), "writing"),
@@ -76,7 +78,7 @@ __all__ = [
     "OBJECT_TRANSFORMS_GROUP", "RotationTarget", "channel_count", "object_and_bone_targets",
     "rotation_property", "targets_with_rotation_animation",
     "plays_through_nla", "nla_mixing", "players_of_curves", "played_frame_range", "sample_played_rotations",
-    "other_players_of_action",
+    "sample_played_channels", "played_rotations", "other_players_of_action",
     "WriteResult", "KeyBlock", "RotationSnapshot", "snapshot_rotation", "restore_rotation",
     "keys_from_arrays", "write_rotation", "write_rotation_channels",
     "write_rotation_block",

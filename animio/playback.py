@@ -32,6 +32,8 @@ __all__ = [
     "players_of_curves",
     "played_frame_range",
     "sample_played_rotations",
+    "sample_played_channels",
+    "played_rotations",
     "other_players_of_action",
 ]
 
@@ -136,8 +138,8 @@ def played_frame_range(targets: Sequence[RotationTarget], scene=None) -> tuple:
     return start, end
 
 
-def sample_played_rotations(targets: Sequence[RotationTarget], frames, scene=None) -> np.ndarray:
-    """The local rotation each target plays at each frame, as Blender evaluates the scene.
+def sample_played_channels(targets: Sequence[RotationTarget], frames, scene=None) -> list:
+    """The rotation channels each target plays at each frame, as Blender evaluates the scene.
 
     Every frame is set with ``scene.frame_set`` (sub-frames included), which evaluates everything
     (the NLA stack, drivers, extrapolation, modifiers) and writes the animated values to the
@@ -150,15 +152,15 @@ def sample_played_rotations(targets: Sequence[RotationTarget], frames, scene=Non
 
     Returns
     -------
-    ndarray, shape (N, T, 4)
-        Unit quaternions (w, x, y, z).
+    list of ndarray, one per target, shape (N, C)
+        The values of the target's rotation property in its mode, as Blender holds them: quaternions
+        and axis-angle not normalized (their channels blended one by one, which shows a sign flip
+        between two keys that the rotations alone hide).
     """
     scene = scene or bpy.context.scene
     frames = np.asarray(frames, dtype=np.float64).reshape(-1)
     targets = list(targets)
-    modes = [target.rotation_mode for target in targets]
-    properties = [rotation_property(mode) for mode in modes]
-    result = np.empty((len(frames), len(targets), 4))
+    properties = [rotation_property(target.rotation_mode) for target in targets]
     raw = [np.empty((len(frames), 3 if prop == "rotation_euler" else 4)) for prop in properties]
     rnas = [target.rna for target in targets]
     current_frame, current_subframe = scene.frame_current, scene.frame_subframe
@@ -170,10 +172,24 @@ def sample_played_rotations(targets: Sequence[RotationTarget], frames, scene=Non
                 raw[j][i] = getattr(rna, prop)
     finally:
         scene.frame_set(current_frame, subframe=current_subframe)
-    for j, mode in enumerate(modes):
-        values = normalize_rotation_in_place(raw[j], mode)
+    return raw
+
+
+def played_rotations(targets: Sequence[RotationTarget], channels) -> np.ndarray:
+    """Unit quaternions, shape (N, T, 4), of the channels :func:`sample_played_channels` gave."""
+    targets = list(targets)
+    result = np.empty((len(channels[0]) if channels else 0, len(targets), 4))
+    for j, (target, values) in enumerate(zip(targets, channels)):
+        mode = target.rotation_mode
+        values = normalize_rotation_in_place(np.array(values, dtype=np.float64), mode)
         result[:, j] = values if mode == "QUATERNION" else rotmath.to_quaternion(values, mode)
     return result
+
+
+def sample_played_rotations(targets: Sequence[RotationTarget], frames, scene=None) -> np.ndarray:
+    """The local rotation each target plays at each frame, as Blender evaluates the scene
+    (:func:`sample_played_channels`), as unit quaternions (w, x, y, z), shape (N, T, 4)."""
+    return played_rotations(targets, sample_played_channels(targets, frames, scene))
 
 
 def other_players_of_action(action, slot, id_data) -> list:

@@ -137,15 +137,9 @@ class PlayedMotion:
             frames = keyplan.dense_frames(np.zeros(0), start, end, samples_per_frame=per_frame)
             if len(frames) > MAX_PLAYED_SAMPLES:
                 frames = np.linspace(start, end, MAX_PLAYED_SAMPLES)
-            before = animio.sample_played_rotations(played, frames, self.scene)
-            refined = keyplan.refined_frames(frames, keyplan.rotation_travel_deg(before))
-            if MAX_PLAYED_SAMPLES >= len(refined) > len(frames):
-                extra = np.setdiff1d(refined, frames)
-                before = np.concatenate([before, animio.sample_played_rotations(played, extra, self.scene)])
-                frames = np.concatenate([frames, extra])
-                order = np.argsort(frames, kind="stable")
-                frames, before = frames[order], before[order]
-            self._played_frames, self._played_before = frames, before
+            frames, channels = self._sample_refined(frames)
+            self._played_frames = frames
+            self._played_before = animio.played_rotations(played, channels)
 
     @property
     def targets(self) -> list:
@@ -161,9 +155,96 @@ class PlayedMotion:
             deviation, frames = direct.compare()
             worst[target] = keyplan.worst_point(frames, keyplan.deviation_envelope(frames, deviation))
         if self._played:
-            after = animio.sample_played_rotations(self._played, self._played_frames, self.scene)
-            deviation = rotmath.unit_angle_between(self._played_before, after)  # (N, T)
-            envelope = keyplan.deviation_envelope(self._played_frames, deviation)
+            frames, before, after = self._played_after()
+            deviation = rotmath.unit_angle_between(before, after)  # (N, T)
+            envelope = keyplan.deviation_envelope(frames, deviation)
             for column, target in enumerate(self._played):
-                worst[target] = keyplan.worst_point(self._played_frames, envelope[:, column])
+                worst[target] = keyplan.worst_point(frames, envelope[:, column])
         return worst
+
+    def _sample_refined(self, frames):
+        """(frames, channels) of the NLA-played targets: sampled at `frames`, then again wherever
+        their channels move further than ``keyplan.MAX_SAMPLE_TURN_DEG`` between two samples, unless
+        that would take more than ``MAX_PLAYED_SAMPLES`` in all. Channels, not rotations: a quaternion
+        sign flip between two keys swings the blend the long way between samples whose rotations are
+        close."""
+        channels = animio.sample_played_channels(self._played, frames, self.scene)
+        travel = np.max([keyplan.channel_travel_deg(values, target.rotation_mode)
+                         for target, values in zip(self._played, channels)], axis=0)
+        extra = np.setdiff1d(keyplan.refined_frames(frames, travel), frames)
+        if not len(extra) or len(frames) + len(extra) > MAX_PLAYED_SAMPLES:
+            return frames, channels
+        extra_channels = animio.sample_played_channels(self._played, extra, self.scene)
+        merged = np.concatenate([frames, extra])
+        order = np.argsort(merged, kind="stable")
+        return merged[order], [np.concatenate([now, more])[order] for now, more in zip(channels, extra_channels)]
+
+    def _played_after(self):
+        """(frames, before, after) of the targets played through the NLA, on a grid refined for both.
+
+        The grid was refined for the motion before the edit; where the channels after it move further
+        between two samples (an edit that swings the long way between frames), more are taken. Blender
+        can no longer play the motion before at those frames, so it is taken along the shortest arc
+        between its two neighbouring samples: it turns at most ``keyplan.MAX_SAMPLE_TURN_DEG`` between
+        them, which bounds that estimate, while the motion after is played as it is.
+        """
+        frames, after_channels = self._sample_refined(self._played_frames)
+        after = animio.played_rotations(self._played, after_channels)
+        before_frames, before = self._played_frames, self._played_before
+        if len(frames) == len(before_frames):
+            return frames, before, after
+        right = np.clip(np.searchsorted(before_frames, frames), 1, len(before_frames) - 1)
+        left = right - 1
+        fraction = np.clip((frames - before_frames[left]) / (before_frames[right] - before_frames[left]), 0.0, 1.0)
+        estimated = rotmath.slerp(before[left], before[right],
+                                  np.broadcast_to(fraction[:, None], before[left].shape[:-1]))
+        sampled = before_frames[right] == frames
+        estimated[sampled] = before[right[sampled]]
+        return frames, estimated, after
+
+    @property
+    def targets(self) -> list:
+        return list(self._direct) + self._played
+
+    def compare(self) -> dict:
+        """Per target, (worst angle in degrees between before and now, at any time; its frame or None).
+
+        The worst is the envelope of the sampled deviation (peaks between samples estimated).
+        """
+        worst = {}
+        for target, direct in self._direct.items():
+            deviation, frames = direct.compare()
+            worst[target] = keyplan.worst_point(frames, keyplan.deviation_envelope(frames, deviation))
+        if self._played:
+            frames, before, after = self._played_after()
+            deviation = rotmath.unit_angle_between(before, after)  # (N, T)
+            envelope = keyplan.deviation_envelope(frames, deviation)
+            for column, target in enumerate(self._played):
+                worst[target] = keyplan.worst_point(frames, envelope[:, column])
+        return worst
+
+    def _played_after(self):
+        """(frames, before, after) of the targets played through the NLA, on a grid refined for both.
+
+        The grid was refined for the motion before the edit; where the motion after it turns further
+        between two samples (an edit that swings the long way between frames), more are taken. Blender
+        can no longer play the motion before at those frames, so it is taken along the shortest arc
+        between its two neighbouring samples: it turns at most ``keyplan.MAX_SAMPLE_TURN_DEG`` between
+        them, which bounds that estimate, while the motion after is played as it is.
+        """
+        frames, before = self._played_frames, self._played_before
+        after = animio.sample_played_rotations(self._played, frames, self.scene)
+        refined = keyplan.refined_frames(frames, keyplan.rotation_travel_deg(after))
+        extra = np.setdiff1d(refined, frames)[:MAX_PLAYED_SAMPLES]
+        if not len(extra):
+            return frames, before, after
+        right = np.clip(np.searchsorted(frames, extra), 1, len(frames) - 1)
+        left = right - 1
+        fraction = (extra - frames[left]) / (frames[right] - frames[left])
+        extra_before = rotmath.slerp(before[left], before[right], np.broadcast_to(
+            fraction[:, None], before[left].shape[:-1]))
+        extra_after = animio.sample_played_rotations(self._played, extra, self.scene)
+        frames = np.concatenate([frames, extra])
+        order = np.argsort(frames, kind="stable")
+        return (frames[order], np.concatenate([before, extra_before])[order],
+                np.concatenate([after, extra_after])[order])

@@ -12,7 +12,7 @@ import pytest
 
 import rigs
 from rotation_doctor import animio, rotmath
-from rotation_doctor.operations import conversion, fixes, rebake
+from rotation_doctor.operations import conversion, fixes, played, rebake
 
 SCENE = (1, 40)
 
@@ -409,3 +409,32 @@ def test_the_euler_filter_reports_how_far_it_moved_the_in_betweens():
     assert moved > 90.0  # the interval with the wrap used to spin a whole turn
     rigs.assert_reported_worst_is_honest(result.worst_deviation_deg, moved)
     assert "in-betweens up to" in report.summary()
+
+
+def test_the_measurement_through_the_nla_follows_an_edit_that_swings_the_long_way_between_samples():
+    """A sign flip written into a strip's keys makes Blender's blend swing the long way between two keys;
+    the strip is time-scaled, so the swing's peak falls between the half frames sampled before the edit."""
+    obj = rigs.new_empty("Flipped")
+    frames = np.arange(1, 41)
+    rng = np.random.default_rng(5)
+    rigs.key_rotation(obj, "QUATERNION", frames, rigs.random_smooth_values("QUATERNION", len(frames), rng, 8.0))
+    action = obj.animation_data.action
+    strip = obj.animation_data.nla_tracks.new().strips.new(action.name, 1, action)
+    strip.scale = 0.77
+    obj.animation_data.action = None
+    fine = np.arange(1.0, 32.0, 0.01)
+    before = _played([obj], fine)
+    measurement = played.PlayedMotion([animio.RotationTarget(obj)])
+
+    with animio.action_compat.action_assigned(obj, action, None):
+        for fcurve in animio.action_compat.fcurves_of(obj):
+            for key in fcurve.keyframe_points:
+                if key.co[0] >= 20:
+                    key.co[1] = -key.co[1]
+                    key.handle_left[1], key.handle_right[1] = -key.handle_left[1], -key.handle_right[1]
+            fcurve.update()
+    measured = _worst(before, _played([obj], fine))[0]
+
+    reported, _frame = measurement.compare()[animio.RotationTarget(obj)]
+    assert measured > 90.0  # the swing is real
+    rigs.assert_reported_worst_is_honest(reported, measured, slack=0.5)
