@@ -915,13 +915,11 @@ def _run_analyze(args):
     from ..operations import analysis
 
     options = _validated(analysis.AnalysisOptions(threshold_deg=args.threshold, gimbal_order=args.order))
-    if args.jobs < 1:
-        raise UsageError(f"--jobs must be at least 1, got {args.jobs}")
     if args.worker_folder is not None:
         _work_as_worker(args, options)
         return new_report([], "analyze"), EXIT_OK
-    if args.jobs > 1 and len(args.files) > 1:
-        files = _analyze_in_workers(args, options)
+    if args.workers is not None:
+        files = _analyze_in_workers(args, options, args.workers)
     else:
         files = []
         for path in args.files:
@@ -948,72 +946,103 @@ def _file_or_error(path, work, verbose):
 
 
 def _worker_command():
-    """The command line that starts this front end again: the Blender binary's handler, or python -m."""
-    import bpy
+    """The command line that starts this front end again: the Blender binary's handler, or python -m.
 
-    binary = getattr(bpy.app, "binary_path", "")
+    Asked before bpy is imported (workers start while this process loads it): without bpy loaded,
+    this is Python running ``-m``; inside the Blender binary bpy is always loaded.
+    """
+    bpy = sys.modules.get("bpy")
+    binary = getattr(getattr(bpy, "app", None), "binary_path", "") if bpy is not None else ""
     if binary and Path(binary).name.lower().startswith("blender"):
         return [binary, "-b", "-c", "rotation_doctor"]
-    return [sys.executable, "-m", __package__]
+    return [sys.executable, "-m", __package__.rpartition(".")[0]]
 
 
-def _analyze_in_workers(args, options_of_analysis):
-    """Analyse the files in `args.jobs` worker processes; the file entries in command-line order.
+def _wants_workers(args) -> bool:
+    return (args.command == "analyze" and args.worker_folder is None and args.jobs > 1
+            and len(args.files) > 1)
 
-    This process and N - 1 workers, each this command line (its own Python and bpy) given every file
-    and a private folder, take the next file nobody has claimed (an exclusive create of ``N.claim``),
-    write its entry to ``N.json`` and go on, so they share the files as they go, whatever their
-    sizes. The tables are printed here, from those entries, in command-line order: the output is the
+
+class _AnalysisWorkers:
+    """The N - 1 worker processes of ``analyze --jobs N`` (this process is the N-th) and their folder.
+
+    Started as soon as the command line is parsed and its outputs checked, before this process imports
+    bpy: each worker is its own Python and bpy, and their start-up, the largest cost a worker adds,
+    then overlaps this process's own. Each is this command line given every file and the private
+    folder; they take the next file nobody has claimed (an exclusive create of ``N.claim``) and write
+    its entry to ``N.json``. :meth:`close` stops them (at their next safe point) and removes the folder.
+    """
+
+    def __init__(self, args):
+        options = ["--threshold", repr(args.threshold), "--order", args.order,
+                   "--bvh-rotate-mode", args.bvh_rotate_mode, "--quiet",
+                   *(["--all-actions"] if args.all_actions else []),
+                   *(["--objects", args.objects] if args.objects else []),
+                   *(["--bones", args.bones] if args.bones else []), *(["--verbose"] if args.verbose else [])]
+        self.verbose = args.verbose
+        self._folder = tempfile.TemporaryDirectory(prefix="rotation_doctor-jobs-")
+        self.folder = Path(self._folder.name)
+        command = [*_worker_command(), "analyze", *map(str, args.files), "--worker-folder", str(self.folder),
+                   *options]
+        self.processes = []
+        try:
+            for number in range(min(args.jobs, len(args.files)) - 1):
+                with open(self.folder / f"worker{number}.log", "wb") as log:
+                    self.processes.append(subprocess.Popen(command, stdin=subprocess.DEVNULL,
+                                                           stdout=subprocess.DEVNULL, stderr=log))
+        except BaseException:
+            self.close()
+            raise
+
+    def all_ended(self) -> bool:
+        return all(process.poll() is not None for process in self.processes)
+
+    def close(self):
+        for process in self.processes:
+            if process.poll() is None:
+                with contextlib.suppress(OSError):
+                    process.send_signal(_stop_requests[0] if _stop_requests else signal.SIGTERM)
+        for process in self.processes:
+            try:
+                process.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+        if self.verbose:
+            for log in sorted(self.folder.glob("worker*.log")):
+                sys.stderr.write(log.read_text(encoding="utf-8", errors="replace"))
+        self.processes = []
+        self._folder.cleanup()
+
+
+def _analyze_in_workers(args, options_of_analysis, workers):
+    """Analyse the files with `workers` and this process; the file entries in command-line order.
+
+    The tables are printed here, from the entries, in command-line order: the output is the
     one-by-one output.
     """
-    options = ["--threshold", repr(args.threshold), "--order", args.order, "--bvh-rotate-mode", args.bvh_rotate_mode,
-               "--quiet", *(["--all-actions"] if args.all_actions else []),
-               *(["--objects", args.objects] if args.objects else []),
-               *(["--bones", args.bones] if args.bones else []), *(["--verbose"] if args.verbose else [])]
     show = _progress(args, "files")
-    with tempfile.TemporaryDirectory(prefix="rotation_doctor-jobs-") as name:
-        folder = Path(name)
-        command = [*_worker_command(), "analyze", *map(str, args.files), "--worker-folder", str(folder), *options]
-        workers, finished = [], []
+    folder = workers.folder
+    finished = []
 
-        def print_the_finished():
-            while len(finished) < len(args.files) and (folder / f"{len(finished)}.json").exists():
-                finished.append(json.loads((folder / f"{len(finished)}.json").read_text(encoding="utf-8")))
+    def print_the_finished():
+        while len(finished) < len(args.files) and (folder / f"{len(finished)}.json").exists():
+            finished.append(json.loads((folder / f"{len(finished)}.json").read_text(encoding="utf-8")))
+            _print_analyzed_file(finished[-1])
+            show(len(finished), len(args.files))
+
+    quietly = argparse.Namespace(**{**vars(args), "quiet": True})
+    _work_as_worker(quietly, options_of_analysis, folder, after_each=print_the_finished)
+    while len(finished) < len(args.files):
+        checkpoint()
+        print_the_finished()
+        if len(finished) < len(args.files) and workers.all_ended():
+            print_the_finished()
+            if len(finished) < len(args.files):
+                finished.append(_lost_entry(args.files[len(finished)], workers.processes, folder, args.verbose))
                 _print_analyzed_file(finished[-1])
-                show(len(finished), len(args.files))
-
-        try:
-            # N - 1 workers, and this process as the N-th: it has bpy loaded already.
-            for number in range(min(args.jobs, len(args.files)) - 1):
-                with open(folder / f"worker{number}.log", "wb") as log:
-                    workers.append(subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                                    stderr=log))
-            quietly = argparse.Namespace(**{**vars(args), "quiet": True})
-            _work_as_worker(quietly, options_of_analysis, folder, after_each=print_the_finished)
-            while len(finished) < len(args.files):
-                checkpoint()
-                print_the_finished()
-                if len(finished) < len(args.files) and all(worker.poll() is not None for worker in workers):
-                    print_the_finished()
-                    if len(finished) < len(args.files):
-                        finished.append(_lost_entry(args.files[len(finished)], workers, folder, args.verbose))
-                        _print_analyzed_file(finished[-1])
-                    continue
-                time.sleep(0.02)
-        finally:  # stopped, or failed: the workers stop too, at their next safe point
-            for worker in workers:
-                if worker.poll() is None:
-                    with contextlib.suppress(OSError):
-                        worker.send_signal(_stop_requests[0] if _stop_requests else signal.SIGTERM)
-            for worker in workers:
-                try:
-                    worker.wait(timeout=60)
-                except subprocess.TimeoutExpired:
-                    worker.kill()
-                    worker.wait()
-            if args.verbose:
-                for log in sorted(folder.glob("worker*.log")):
-                    sys.stderr.write(log.read_text(encoding="utf-8", errors="replace"))
+            continue
+        time.sleep(0.02)
     return finished
 
 
@@ -1362,20 +1391,24 @@ _COMMANDS["translate"] = translate_cli.run
 def main(argv=None):
     """Run one subcommand; returns the exit status (never raises for bad input)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    outputs, args = Outputs(), None
+    outputs, args, workers = Outputs(), None, None
     with _signals_recorded():
         try:
             args = build_parser().parse_args(argv)
             if args.command == "translate":  # numbers in, numbers out: no file, no output, no bpy
                 return translate_cli.run(args)[1]
-            if "bpy" not in sys.modules:
-                with blender_output(getattr(args, "verbose", False)):
-                    import bpy  # noqa: F401  (Blender 5.2+ logs its colour management to stdout as it starts)
             runner = _COMMANDS.get(args.command)
             if runner is None:
                 raise UsageError(f"rotation_doctor {args.command}: not available yet")
+            if getattr(args, "jobs", 1) < 1:
+                raise UsageError(f"--jobs must be at least 1, got {args.jobs}")
             check_outputs(args)  # before anything is loaded
-            args.outputs = outputs
+            if _wants_workers(args):
+                workers = _AnalysisWorkers(args)  # they start while this process imports bpy
+            if "bpy" not in sys.modules:
+                with blender_output(getattr(args, "verbose", False)):
+                    import bpy  # noqa: F401  (Blender 5.2+ logs its colour management to stdout as it starts)
+            args.outputs, args.workers = outputs, workers
             try:
                 report, status = runner(args)
             except FileError as error:
@@ -1405,6 +1438,8 @@ def main(argv=None):
             print(f"error: {where}: internal error ({type(error).__name__}: {error})", file=sys.stderr)
             return EXIT_USAGE
         finally:
+            if workers is not None:  # stopped, or failed: the workers stop too, at their next safe point
+                workers.close()
             outputs.discard()
             _close_opened_blend()
 

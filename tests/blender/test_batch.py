@@ -686,3 +686,10 @@ def test_a_signal_stops_the_jobs_workers_too_and_nothing_is_left(tmp_path, signu
     assert process.returncode == status, err
     assert not (tmp_path / "r.json").exists() and not list(scratch.iterdir())  # the workers' folder is gone
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([c.name for c in copies] + ["scratch"])
+
+
+def test_a_jobs_worker_is_this_front_end_started_again(tmp_path):
+    done = subprocess.run([*batch._worker_command(), "translate", "--from", "blender", "--to", "gltf", "--help"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "translate" in done.stdout
