@@ -31,6 +31,7 @@ import uuid
 from pathlib import Path
 
 from . import translate_cli
+from ..operations.report import Code, Status
 
 SCHEMA = 1
 EXIT_OK, EXIT_FINDINGS, EXIT_USAGE = 0, 1, 2
@@ -710,11 +711,11 @@ def _name_cells(entries):
 
 
 def _warnings_in_short(warnings, labels):
-    """One line per distinct warning: the same text for many targets once, with a count."""
+    """One line per distinct warning (``report.Message``'s): the same text for many of the `labels`
+    targets once, with a count."""
     by_text = {}
     for warning in warnings:
-        label = max((name for name in labels if warning.startswith(name + ": ") or warning.startswith(name + " ")),
-                    key=len, default=None)
+        label = warning.label if warning.label in labels else None
         text = warning if label is None else warning[len(label):].lstrip(":").strip()
         by_text.setdefault(text, []).append(label)
     lines = []
@@ -730,7 +731,7 @@ def _warnings_in_short(warnings, labels):
 
 def _warn(args, warnings, labels, python_driven_labels=()):
     # A target whose Python driver is off has its own reason in the table: no second word on drivers.
-    warnings = [w for w in warnings if not ("driver" in w and any(w.startswith(name) for name in python_driven_labels))]
+    warnings = [w for w in warnings if not (w.code is Code.DRIVEN and w.label in python_driven_labels)]
     lines = _warnings_in_short(warnings, labels)
     for line in lines:
         print(f"warning: {line}", file=sys.stderr)
@@ -770,9 +771,9 @@ def _run_convert(args):
         entry = dict(identities.get(item.label) or dict(zip(("object", "bone"), (item.label.split(" / ", 1) + [None])[:2])))
         if item.action is not None:  # an action of the target's NLA strips, converted with it
             entry["action"] = item.action
-        entry.update({"rotation_mode": item.to_mode if item.status == "CONVERTED" else item.from_mode,
-                      "from_mode": item.from_mode, "status": item.status.lower(),
-                      "reason": PYTHON_DRIVER_REASON if item.label in scripted and item.status == "SKIPPED"
+        entry.update({"rotation_mode": item.to_mode if item.status is Status.DONE else item.from_mode,
+                      "from_mode": item.from_mode, "status": item.status_word,
+                      "reason": PYTHON_DRIVER_REASON if item.label in scripted and item.status is Status.SKIPPED
                       else item.reason,
                       "frame_range": list(item.frame_range), "keys": item.keys_after,
                       "keys_before": item.keys_before, "worst_deviation_deg": item.worst_deviation_deg,
@@ -806,18 +807,15 @@ def _keys_advice(result, flips_in_source):
     A KEYS conversion of quaternion keys with sign flips (q then -q) swings the long way between
     them: the deviation of about 180 degrees comes from the source, and Adaptive or Bake only hide it.
     """
-    line = result.summary()
     flipped = [item for item in result.converted
                if item.label in flips_in_source and item.worst_deviation_deg > 90.0]
     if not flipped:
-        return line
+        return result.summary()
     flips = sum(flips_in_source[item.label] for item in flipped)
     names = sorted({item.label for item in flipped})
-    advice = (f"the half turns come from {_plural(flips, 'quaternion sign flip')} in the source "
-              f"({', '.join(names[:3])}{f' and {len(names) - 3} more' if len(names) > 3 else ''}): "
-              "run `fix --flips` first, then convert")
-    generic = ": use Adaptive or Bake for an exact result"
-    return line.replace(generic, ": " + advice) if generic in line else f"{line}; {advice}"
+    return result.summary(advice=f"the half turns come from {_plural(flips, 'quaternion sign flip')} in the source "
+                          f"({', '.join(names[:3])}{f' and {len(names) - 3} more' if len(names) > 3 else ''}): "
+                          "run `fix --flips` first, then convert")
 
 
 def _analysis_passes(targets, all_actions):
@@ -862,10 +860,10 @@ def _analyze_file(path, args, options):
                 identity = target_identity(target)
                 result = analysis.TargetAnalysis(label=target.label, object_name=target.owner.name,
                                                  bone_name=target.bone_name, action_name=identity["action"],
-                                                 rotation_mode=target.rotation_mode, status="SKIPPED",
+                                                 rotation_mode=target.rotation_mode, status=Status.SKIPPED,
                                                  reason=PYTHON_DRIVER_REASON)
             entry = result.to_dict()
-            entry.update({"status": result.status.lower(), "reason": result.reason})
+            entry.update({"status": result.status_word, "reason": result.reason})
             entries.append(entry)
         warnings.extend(report.warnings)
     entry = {"path": str(path), "targets": entries}
@@ -1077,17 +1075,18 @@ def _work_as_worker(args, options, folder=None, after_each=None):
             after_each()
 
 
-def _fidelity_entries(results, identities, worst_key="worst_deviation_deg", python_driven_labels=()):
+def _fidelity_entries(results, identities, python_driven_labels=()):
+    """The report entries of an edit's results (``report.EditOutcome``'s): who, status, reason, the worst."""
     entries = []
     for item in results:
         # (a target that plays the same curves as a selected one may be in the results unselected)
         entry = dict(identities.get(item.label)
                      or dict(zip(("object", "bone"), (item.label.split(" / ", 1) + [None])[:2])))
         reason = item.reason
-        if item.status == "SKIPPED" and item.label in python_driven_labels:
+        if item.status is Status.SKIPPED and item.label in python_driven_labels:
             reason = PYTHON_DRIVER_REASON
-        entry.update({"status": item.status.lower(), "reason": reason,
-                      "worst_deviation_deg": getattr(item, worst_key), "worst_frame": item.worst_frame})
+        entry.update({"status": item.status_word, "reason": reason,
+                      "worst_deviation_deg": item.worst_deviation_deg, "worst_frame": item.worst_frame})
         entries.append(entry)
     return entries
 
@@ -1306,7 +1305,7 @@ def _keys_entries(results, identities):
     entries = _fidelity_entries(results, identities)
     for entry, item in zip(entries, results):
         entry.update({"rotation_mode": item.mode, "keys": item.keys_after})
-        if hasattr(item, "keys_before"):
+        if item.keys_before is not None:  # (the visual bake replaces the keys: it does not count them)
             entry["keys_before"] = item.keys_before
     return entries
 

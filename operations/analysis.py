@@ -29,7 +29,8 @@ import numpy as np
 
 from .. import animio, rotmath
 from ..curvemath import keyplan
-from .checks import plural as _plural, some_names as _names
+from .checks import not_keyed_problem
+from .report import Code, Message, TargetOutcome, TargetsReport, plural as _plural, some_names as _names
 from ..animio.keys_edit import keyed_frames_of, read_rotation_coordinates, sample_rotation
 from ..animio.reading import has_bad_number
 
@@ -120,20 +121,16 @@ class OrderScore:
 
 
 @dataclass
-class TargetAnalysis:
-    """The findings for one target (or why it was skipped).
+class TargetAnalysis(TargetOutcome):
+    """The findings for one target (or why it was skipped): a ``report.TargetOutcome`` (status DONE,
+    analysed, or SKIPPED with its reason), and
 
     Attributes
     ----------
-    label : str
     object_name : str
     bone_name : str or None
     action_name : str or None
     rotation_mode : str
-    status : str
-        'ANALYZED' or 'SKIPPED'.
-    reason : str
-        Why a target was skipped.
     frame_range : tuple of float
         (first, last) analysed frame.
     keys : int
@@ -145,17 +142,16 @@ class TargetAnalysis:
     best_order : str
     frames_in_lock : int
         Analysed frames inside gimbal regions.
-    notes : list of str
+    notes : list of report.Message
         Things the user should know about this target (drivers override its keys, ...).
     """
 
-    label: str
+    done_word = "analyzed"
+
     object_name: str
     bone_name: Optional[str]
     action_name: Optional[str]
     rotation_mode: str
-    status: str = "ANALYZED"
-    reason: str = ""
     frame_range: tuple = ()
     keys: int = 0
     frames_analyzed: int = 0
@@ -196,21 +192,15 @@ class TargetAnalysis:
 
 
 @dataclass
-class AnalysisReport:
-    """The outcome of one analysis run, for the operator's message, the panel and the batch report."""
+class AnalysisReport(TargetsReport):
+    """The outcome of one analysis run, for the operator's message, the panel and the batch report: a
+    ``report.TargetsReport`` of TargetAnalysis results (``analyzed``, ``skipped``)."""
 
     options: AnalysisOptions
-    results: list = field(default_factory=list)
-    warnings: list = field(default_factory=list)
     scene_name: Optional[str] = None
 
-    @property
-    def analyzed(self) -> list:
-        return [r for r in self.results if r.status == "ANALYZED"]
-
-    @property
-    def skipped(self) -> list:
-        return [r for r in self.results if r.status == "SKIPPED"]
+    nothing_done = "Nothing analysed"
+    analyzed = property(lambda self: self.done)
 
     def counts(self) -> dict:
         analyzed = self.analyzed
@@ -221,12 +211,7 @@ class AnalysisReport:
             "euler_discontinuities": sum(len(r.discontinuity_frames) for r in analyzed),
         }
 
-    def summary(self) -> str:
-        """One line for the status bar."""
-        analyzed = self.analyzed
-        if not analyzed:
-            reasons = "; ".join(f"{r.label}: {r.reason}" for r in self.skipped[:3])
-            return "Nothing analysed" + (f" ({reasons})" if reasons else "")
+    def done_summary(self, analyzed) -> str:
         counts = self.counts()
         parts = []
         if counts["gimbal_regions"]:
@@ -244,8 +229,6 @@ class AnalysisReport:
                          " on " + _names(on))
         line = f"Analysed {_plural(len(analyzed), 'target')}: "
         line += "; ".join(parts) if parts else f"no gimbal lock within {self.options.threshold_deg:g}°, no flips, no jumps"
-        if self.skipped:
-            line += f"; skipped {len(self.skipped)}"
         return line
 
     def to_dict(self) -> dict:
@@ -258,16 +241,12 @@ class AnalysisReport:
         }
 
 
-def _problem(target, coordinates, curves, frame_range=None) -> Optional[str]:
+def _problem(target, coordinates, curves, frame_range=None) -> Optional[Message]:
     """Why `target` cannot be analysed, in a sentence, or None. Reading is allowed where editing is not,
     but not from keys that are NaN, infinite (values or handles), out of time order or repeated: the
     findings are about consecutive keys, and Blender does not play such keys as keyed."""
     if not any(co is not None and len(co) for co in coordinates):
-        info = animio.inspect_rotation(target)
-        if info.animated_properties:
-            return (f"its rotation mode is {info.mode} but only "
-                    f"{', '.join(info.animated_properties)} is keyed: set the mode the curves were made for")
-        return "no rotation keys"
+        return not_keyed_problem(animio.inspect_rotation(target))
     keyed = [(index, co, fcurve) for index, (co, fcurve) in enumerate(zip(coordinates, curves))
              if co is not None and len(co)]
     keys_every_frame = _keys_on_every_frame([co for _, co, _ in keyed], frame_range)
@@ -278,11 +257,12 @@ def _problem(target, coordinates, curves, frame_range=None) -> Optional[str]:
                 (_read_handles(fcurve, "left", len(co)), _read_handles(fcurve, "right", len(co)))
             bad = animio.bad_keys(f"{fcurve.data_path}[{index}]", co, *handles)
             if bad is not None:
-                return bad.sentence
+                return Message(Code.BAD_KEYS, bad.sentence)
     if frame_range is None:
         first = min(float(co[0, 0]) for _, co, _ in keyed)
         last = max(float(co[-1, 0]) for _, co, _ in keyed)
-        return keyplan.frame_range_problem(first, last, what="its keys", plural=True)
+        span = keyplan.frame_range_problem(first, last, what="its keys", plural=True)
+        return None if span is None else Message(Code.BAD_KEYS, span)
     return None
 
 
@@ -317,9 +297,9 @@ def _notes(target, curves) -> list:
     # Most owners have no driver at all: one length test spares a search per channel.
     if animation_data is not None and len(animation_data.drivers) and any(
             animation_data.drivers.find(data_path, index=i) is not None for i in range(len(curves))):
-        notes.append("its rotation is driven by a driver: the keys analysed here are overridden")
+        notes.append(Message(Code.DRIVEN, "its rotation is driven by a driver: the keys analysed here are overridden"))
     if any(fc is not None and fc.mute for fc in curves):
-        notes.append("some of its rotation curves are muted")
+        notes.append(Message(Code.MUTED, "some of its rotation curves are muted"))
     return notes
 
 
@@ -401,14 +381,14 @@ def analyze_targets(targets: Iterable, options: AnalysisOptions = AnalysisOption
             # One finite sum means every value is finite; only when it is not (a NaN, or an overflow
             # of huge values) are the values looked at one by one.
             if not np.isfinite(values.sum()) and not np.isfinite(values).all():
-                problem = "its rotation evaluates to NaN (a curve modifier or a driver?)"
+                problem = Message(Code.OTHER, "its rotation evaluates to NaN (a curve modifier or a driver?)")
         if problem is not None:
-            result.status, result.reason = "SKIPPED", problem
+            result.skip(problem)
             continue
         result.notes = _notes(target, curves)
         for note in result.notes:
-            if "driver" in note:
-                report.warnings.append(f"{target.label}: {note}")
+            if note.code is Code.DRIVEN:
+                report.warnings.append(Message(Code.DRIVEN, f"{target.label}: {note}", target.label))
         result.frame_range = frame_range
         result.keys = int(len(key_index))
         result.frames_analyzed = int(len(frames))

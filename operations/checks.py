@@ -1,17 +1,23 @@
-"""What the library operations share before they touch anything: may a target be edited, which targets
-share their curves, and the wording of their reports."""
+"""What the library operations share before they touch anything: may a target be edited, and which
+targets share their curves. Problems are ``report.Message``'s: a sentence for the user with its code."""
 
-from dataclasses import dataclass
 from typing import Optional
-
-import numpy as np
 
 from .. import animio
 from ..curvemath import keyplan
+from .report import Code, Message, code_of
 
 
-def edit_problem(target, new_mode: Optional[str] = None, nla_converted_too=False, keys=None) -> Optional[str]:
-    """Why `target`'s rotation curves cannot be edited, in a sentence for the user, or None.
+def not_keyed_problem(info) -> Message:
+    """Why a target without rotation keys (``animio.inspect_rotation``'s `info`) has nothing to work on."""
+    if info.animated_properties:
+        return Message(Code.NOT_KEYED, f"its rotation mode is {info.mode} but only "
+                       f"{', '.join(info.animated_properties)} is keyed: set the mode the curves were made for")
+    return Message(Code.NOT_KEYED, "no rotation keys")
+
+
+def edit_problem(target, new_mode: Optional[str] = None, nla_converted_too=False, keys=None) -> Optional[Message]:
+    """Why `target`'s rotation curves cannot be edited (a sentence for the user, with its code), or None.
 
     Bad keys (``animio.bad_keys``: NaN or infinite values, frames or handles; keys out of time order
     or repeated) get a sentence that names the curve, the key, its frame and the fix; keys spread
@@ -29,34 +35,40 @@ def edit_problem(target, new_mode: Optional[str] = None, nla_converted_too=False
     """
     info = animio.inspect_rotation(target, keys)
     if not info.is_keyed:
-        if info.animated_properties:
-            return (f"its rotation mode is {info.mode} but only "
-                    f"{', '.join(info.animated_properties)} is keyed: set the mode the curves were made for")
-        return "no rotation keys"
+        return not_keyed_problem(info)
     if info.mode == new_mode:
-        return f"already {new_mode}"
+        return already_problem(new_mode)
     if not info.editable:
-        return info.not_editable_reason or "its action cannot be edited"
+        return Message(Code.NOT_EDITABLE, info.not_editable_reason or "its action cannot be edited")
     if not target.is_editable:
-        return "it is linked from a library"
+        return LINKED
     if info.driven_channels:
-        return "its rotation is driven by a driver (drivers override keys)"
+        return Message(Code.DRIVEN, "its rotation is driven by a driver (drivers override keys)")
     if info.bad_keys is not None:
-        return info.bad_keys
+        return Message(Code.BAD_KEYS, info.bad_keys)
     if info.key_frame_range:
         span = keyplan.frame_range_problem(*info.key_frame_range, what="its keys", plural=True)
         if span is not None:
-            return span
+            return Message(Code.BAD_KEYS, span)
     if info.channels_with_modifiers:
-        return "its rotation curves have F-curve modifiers: apply or remove them first"
+        return Message(Code.MODIFIERS, "its rotation curves have F-curve modifiers: apply or remove them first")
     if new_mode is not None and not nla_converted_too:
         nla = animio.action_compat.nla_animated_paths(target.owner)
         in_strips = sorted({name for prop in animio.ROTATION_PROPERTIES
                             for name in nla.get(target.data_path(prop), ())})
         if in_strips:
-            return (f"NLA strips also animate its rotation ({', '.join(in_strips)}): a new rotation mode "
-                    "would stop them; bake the NLA into one action first")
+            return Message(Code.NLA, f"NLA strips also animate its rotation ({', '.join(in_strips)}): a new "
+                           "rotation mode would stop them; bake the NLA into one action first")
     return None
+
+
+LINKED = Message(Code.NOT_EDITABLE, "it is linked from a library")
+MUTED = Message(Code.MUTED, "some of its rotation curves are muted: unmute them first")
+
+
+def already_problem(mode) -> Message:
+    """A conversion's target already in the mode it would be converted to."""
+    return Message(Code.ALREADY_IN_MODE, f"already {mode}")
 
 
 def touched_properties(target, new_mode: Optional[str] = None) -> set:
@@ -94,16 +106,16 @@ def curve_players(target, new_mode: Optional[str] = None) -> tuple:
     return followers, conflicts
 
 
-def _sharing_problem(target, conflicts) -> str:
+def _sharing_problem(target, conflicts) -> Message:
     names = ", ".join(f"{player.label} ({player.rotation_mode})" for player in conflicts[:3])
     if len(conflicts) > 3:
         names += f" and {len(conflicts) - 3} more"
-    return (f"its action is also played by {names}, whose motion this would change: give "
-            f"{target.owner.name} its own copy of the action first (Object > Relations > Make Single User > "
-            "Object Animation)")
+    return Message(Code.SHARED_CURVES, f"its action is also played by {names}, whose motion this would change: "
+                   f"give {target.owner.name} its own copy of the action first (Object > Relations > Make Single "
+                   "User > Object Animation)")
 
 
-def nla_mixing_problem(targets, new_mode: Optional[str] = None) -> Optional[str]:
+def nla_mixing_problem(targets, new_mode: Optional[str] = None) -> Optional[Message]:
     """Why an edit of these targets' curves cannot keep what their NLA stacks play, or None.
 
     Where a strip or the active action blends other than REPLACE, at an influence below 1 or with a
@@ -114,9 +126,10 @@ def nla_mixing_problem(targets, new_mode: Optional[str] = None) -> Optional[str]
         paths = [target.data_path(prop) for prop in touched_properties(target, new_mode)]
         mixing = animio.nla_mixing(target.owner, paths)
         if mixing:
-            return (f"the NLA of {target.owner.name} mixes its rotation with other actions ({'; '.join(mixing[:2])}): "
-                    "editing one action cannot keep the mix; bake the NLA into one action first (Object > "
-                    "Animation > Bake Action) or make those strips REPLACE at full influence")
+            return Message(Code.NLA, f"the NLA of {target.owner.name} mixes its rotation with other actions "
+                           f"({'; '.join(mixing[:2])}): editing one action cannot keep the mix; bake the NLA into "
+                           "one action first (Object > Animation > Bake Action) or make those strips REPLACE at "
+                           "full influence")
     return None
 
 
@@ -124,62 +137,6 @@ def shared_curves_key(target):
     """Targets whose rotation curves are the same curves (a shared action and slot) share this key."""
     container = animio.action_compat.channel_container(target.owner)
     return (None if container is None else container.as_pointer(), target.path_prefix)
-
-
-def degrees_up(value, digits=3) -> str:
-    """An angle for a message, rounded up (never below the value) to `digits` significant digits."""
-    if not value > 0 or not np.isfinite(value):
-        return f"{value:g}"
-    scale = 10.0 ** (np.floor(np.log10(value)) - digits + 1)
-    return f"{np.ceil(value / scale - 1e-9) * scale:.{digits}g}"
-
-
-@dataclass
-class KeyedOutcome:
-    """What an edit that rewrites a target's keys did to it (simplify, the visual bake).
-
-    Attributes
-    ----------
-    label, mode : str
-        The target and its rotation mode.
-    status : str
-        What happened ('SKIPPED' with a `reason`; the other statuses are the edit's).
-    keys_after : int
-        Keyed frames after.
-    worst_deviation_deg : float
-        Largest angle between the rotation before and after, measured (the edit says where).
-    worst_frame : float or None
-    """
-
-    label: str
-    mode: str = ""
-    status: str = ""
-    reason: str = ""
-    keys_after: int = 0
-    worst_deviation_deg: float = 0.0
-    worst_frame: Optional[float] = None
-
-
-class ResultsByStatus:
-    """For a report dataclass with ``results`` whose items have a ``status``: its results by status."""
-
-    def of_status(self, status) -> list:
-        return [result for result in self.results if result.status == status]
-
-    skipped = property(lambda self: self.of_status("SKIPPED"), doc="The results of the targets left alone.")
-    unchanged = property(lambda self: self.of_status("UNCHANGED"), doc="The results with nothing to do.")
-
-
-def plural(count, singular, plural_form=None):
-    """'1 key', '3 keys', '2 Euler discontinuities'."""
-    return f"{count} {singular if count == 1 else (plural_form or singular + 's')}"
-
-
-def some_names(results, limit=3):
-    """The labels of the first few results, 'and N more' for the rest."""
-    names = [result.label for result in results[:limit]]
-    more = len(results) - limit
-    return ", ".join(names) + (f" and {more} more" if more > 0 else "")
 
 
 def screen(targets, problem_of, new_mode: Optional[str] = None):
@@ -193,7 +150,7 @@ def screen(targets, problem_of, new_mode: Optional[str] = None):
     Parameters
     ----------
     targets : iterable of animio.RotationTarget
-    problem_of : callable(target) -> str or None
+    problem_of : callable(target) -> report.Message or None
         Why a target cannot be edited (for example :func:`edit_problem`).
     new_mode : str, optional
         The rotation mode a conversion sets (it rewrites or removes the curves of every mode).
@@ -204,9 +161,9 @@ def screen(targets, problem_of, new_mode: Optional[str] = None):
         One list per set of curves, in order: the first target is the one to edit, the others play
         its curves (an action shared by several IDs).
     refused : list of (target, reason)
-    warnings : list of str
-        What the user should hear about even in a long list: refusals because of drivers, sharers that
-        were included without being asked for.
+    warnings : list of report.Message
+        What the user should hear about even in a long list: refusals because of drivers (code DRIVEN),
+        sharers that were included without being asked for (code SHARER_INCLUDED), each with its label.
     """
     groups, refused, warnings = {}, [], []
     targets = list(targets)
@@ -214,8 +171,8 @@ def screen(targets, problem_of, new_mode: Optional[str] = None):
         problem = problem_of(target)
         if problem is not None:
             refused.append((target, problem))
-            if "driver" in problem:
-                warnings.append(f"{target.label} skipped: {problem}")
+            if code_of(problem) is Code.DRIVEN:
+                warnings.append(Message(Code.DRIVEN, f"{target.label} skipped: {problem}", target.label))
             continue
         groups.setdefault(shared_curves_key(target), []).append(target)
     asked = set(targets)
@@ -230,7 +187,8 @@ def screen(targets, problem_of, new_mode: Optional[str] = None):
             refused.extend((target, problem) for target in group)
             continue
         for player in members[1:]:
-            warnings.append(f"{player.label} plays the same curves as {group[0].label}: changed with it"
-                            + ("" if player in asked else " (it was not selected)"))
+            warnings.append(Message(Code.SHARER_INCLUDED, f"{player.label} plays the same curves as {group[0].label}: "
+                                    "changed with it" + ("" if player in asked else " (it was not selected)"),
+                                    player.label))
         screened.append(members)
     return screened, refused, warnings

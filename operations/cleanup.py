@@ -13,23 +13,25 @@ from dataclasses import dataclass, field
 from typing import Callable, Iterable, Optional
 
 from . import fixes, simplify
+from .report import EditReport
 
 
 @dataclass
-class CleanupReport:
-    """The reports of the three steps, in order: (name, report)."""
+class CleanupReport(EditReport):
+    """The reports of the three steps, in order: (name, report); a ``report.EditReport`` of all their
+    results and warnings."""
 
     steps: list = field(default_factory=list)
+
+    @property
+    def results(self) -> list:
+        return [result for _, report in self.steps for result in report.results]
 
     @property
     def warnings(self) -> list:
         return [warning for _, report in self.steps for warning in report.warnings]
 
-    @property
-    def changed(self) -> list:
-        """The results of every step that changed a target."""
-        return [result for _, report in self.steps
-                for result in getattr(report, "fixed", None) or getattr(report, "simplified", [])]
+    changed = property(lambda self: self.done, doc="The results of every step that changed a target.")
 
     def step(self, name):
         return next(report for step_name, report in self.steps if step_name == name)

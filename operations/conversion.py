@@ -24,13 +24,14 @@ together, as one batch of arrays; only reading and writing F-curves is per targe
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass
 from typing import Callable, Iterable, Optional
 
 import numpy as np
 
 from .. import animio, rotmath
 from . import checks, played
+from .report import Code, EditOutcome, EditReport, Message, Status, TargetsReport, code_of, plural
 from ..curvemath import keyplan
 
 METHODS = ("KEYS", "ADAPTIVE", "BAKE")
@@ -86,23 +87,13 @@ class ConversionOptions:
 
 
 @dataclass
-class TargetResult:
-    """What happened to one target.
+class TargetResult(EditOutcome):
+    """What happened to one target: a ``report.EditOutcome`` (status DONE, converted, or SKIPPED; the
+    worst angle between the original and the converted rotation over every sample), and
 
     Attributes
     ----------
-    label : str
-        "Object" or "Armature / Bone".
     from_mode, to_mode : str
-    status : str
-        'CONVERTED' or 'SKIPPED'.
-    reason : str
-        Why a target was skipped.
-    keys_before, keys_after : int
-        Keyed frames of the rotation before and after (one count for all channels).
-    worst_deviation_deg : float
-        Largest angle between the original and the converted rotation over every sample.
-    worst_frame : float or None
     worst_between_keys : bool
         The worst sample is not on a key of the result.
     worst_at_keys_deg : float
@@ -114,15 +105,13 @@ class TargetResult:
         sharer) that plays it; None where it is the converted curves' own.
     """
 
-    label: str
+    done_word = "converted"
+
     from_mode: str
     to_mode: str
-    status: str = "CONVERTED"
-    reason: str = ""
+    _: KW_ONLY
     keys_before: int = 0
     keys_after: int = 0
-    worst_deviation_deg: float = 0.0
-    worst_frame: Optional[float] = None
     worst_between_keys: bool = False
     worst_at_keys_deg: float = 0.0
     frame_range: tuple = ()
@@ -130,51 +119,51 @@ class TargetResult:
     played_by: Optional[str] = None
 
 
+#: What the summary of a KEYS conversion whose in-betweens moved advises, unless told otherwise.
+EXACT_RESULT_ADVICE = "use Adaptive or Bake for an exact result"
+
+
 @dataclass
-class ConversionReport:
-    """The outcome of one conversion run, for the operator's message, the panel and the batch report."""
+class ConversionReport(TargetsReport, EditReport):
+    """The outcome of one conversion run, for the operator's message, the panel and the batch report: a
+    ``report.TargetsReport`` of TargetResult's (``converted``, ``skipped``)."""
 
     options: ConversionOptions
-    results: list = field(default_factory=list)
-    warnings: list = field(default_factory=list)
+    nothing_done = "Nothing converted"
+    converted = property(lambda self: self.done)
 
     @property
-    def converted(self) -> list:
-        return [r for r in self.results if r.status == "CONVERTED"]
+    def in_betweens_moved(self) -> bool:
+        """A KEYS conversion whose worst, between keys, is more than a hundredth of a degree."""
+        worst = self.worst
+        return (self.options.method == "KEYS" and worst is not None and worst.worst_between_keys
+                and worst.worst_deviation_deg > 0.01)
 
-    @property
-    def skipped(self) -> list:
-        return [r for r in self.results if r.status == "SKIPPED"]
+    def summary(self, advice: Optional[str] = None) -> str:
+        """One line for the status bar. `advice`: what to do where a KEYS conversion moved the in-betweens,
+        in place of ``EXACT_RESULT_ADVICE`` (and at the end where the summary gives no advice)."""
+        if advice is None or not self.done:
+            return super().summary()
+        line = self.with_skipped(self.done_summary(self.done, advice))
+        return line if self.in_betweens_moved else f"{line}; {advice}"
 
-    @property
-    def worst(self) -> Optional[TargetResult]:
-        converted = self.converted
-        return max(converted, key=lambda r: r.worst_deviation_deg) if converted else None
-
-    def summary(self) -> str:
-        """One line for the status bar."""
-        converted = self.converted
-        if not converted:
-            reasons = "; ".join(f"{r.label}: {r.reason}" for r in self.skipped[:3])
-            return "Nothing converted" + (f" ({reasons})" if reasons else "")
+    def done_summary(self, converted, advice=EXACT_RESULT_ADVICE) -> str:
         worst = self.worst
         targets = len({r.label for r in converted})
         nla_actions = len({r.action for r in converted if r.action is not None})
-        line = (f"Converted {checks.plural(targets, 'target')} to "
+        line = (f"Converted {plural(targets, 'target')} to "
                 f"{self.options.target_mode} ({self.options.method.lower()})"
-                + (f", with {checks.plural(nla_actions, 'NLA action')}" if nla_actions else "")
+                + (f", with {plural(nla_actions, 'NLA action')}" if nla_actions else "")
                 + f", {sum(r.keys_after for r in converted)} keys; worst {worst.worst_deviation_deg:.3g}°")
-        if worst.worst_frame is not None and worst.worst_deviation_deg > 0:
-            line += f" at frame {worst.worst_frame:g} on {worst.label}"
+        if worst.where():
+            line += worst.where()
             if worst.action is not None:
                 line += f" in {worst.action}"
             if worst.worst_between_keys and worst.worst_deviation_deg > 0.01:
                 at_keys = max(r.worst_at_keys_deg for r in converted)
                 line += f", between keys (at keys {at_keys:.2g}°)"
-                if self.options.method == "KEYS":
-                    line += ": use Adaptive or Bake for an exact result"
-        if self.skipped:
-            line += f"; skipped {len(self.skipped)}"
+                if self.in_betweens_moved:
+                    line += ": " + advice
         return line
 
 
@@ -727,9 +716,9 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
         strips[target], strip_problem = _nla_plan(target, options.target_mode)
         if strips[target] and not len(source.keyed_frames) and strip_problem is None:
             if target.rotation_mode == options.target_mode:
-                return f"already {options.target_mode}"
+                return checks.already_problem(options.target_mode)
             if not target.is_editable:
-                return "it is linked from a library"
+                return checks.LINKED
             strips_only.add(target)
             return None
         return checks.edit_problem(target, options.target_mode, nla_converted_too=True, keys=source.keys) \
@@ -740,8 +729,9 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
     for group in groups:
         # A sharer with takes of its own (beside the shared action) would keep them in the old mode.
         shared_action = animio.action_compat.action_of(group[0].owner)
-        problem = next((f"{player.label} plays the same curves and has other takes of its own that animate "
-                        "its rotation: convert it on its own first" for player in group[1:]
+        problem = next((Message(Code.SHARED_CURVES, f"{player.label} plays the same curves and has other takes of "
+                                "its own that animate its rotation: convert it on its own first")
+                        for player in group[1:]
                         if any(action != shared_action for action, _ in _nla_plan(player, options.target_mode)[0])),
                        None)
         if problem is None:
@@ -751,7 +741,7 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
     groups = screened
     for target, problem in refused:
         report.results.append(TargetResult(target.label, target.rotation_mode, options.target_mode,
-                                           status="SKIPPED", reason=problem))
+                                           status=Status.SKIPPED, reason=problem))
     firsts = [group[0] for group in groups]
     # Everything a target's conversion may change, as it is now: put back whole if any part fails.
     snapshots = {target: _snapshots(target, strips.get(target, ()), sources[target].keys)
@@ -784,7 +774,7 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
             _restore(snapshots[target])
         outcomes[target] = []
         report.results.append(TargetResult(target.label, target.rotation_mode, options.target_mode,
-                                           status="SKIPPED", reason=f"{reason}; nothing of it was changed"))
+                                           status=Status.SKIPPED, reason=f"{reason}; nothing of it was changed"))
     worst_played = measured.compare() if measured is not None else {}
     for target, *sharers in groups:
         if target in failed:
@@ -845,12 +835,13 @@ def _nla_plan(target, to_mode):
                 problem = checks.edit_problem(target, to_mode, nla_converted_too=True)
         except animio.AnimIOError as error:
             problem = str(error)
-        if problem is not None and not problem.startswith("already"):
-            return pairs, f"in its NLA action {action.name}: {problem}"
+        if problem is not None and code_of(problem) is not Code.ALREADY_IN_MODE:
+            return pairs, Message(Code.NLA, f"in its NLA action {action.name}: {problem}")
         others = animio.other_players_of_action(action, slot, owner)
         if others:
-            return pairs, (f"its NLA action {action.name} is also played by {', '.join(o.name for o in others[:3])}: "
-                           "converting it would change them too; give each its own copy of the action first")
+            return pairs, Message(Code.NLA, f"its NLA action {action.name} is also played by "
+                                  f"{', '.join(o.name for o in others[:3])}: converting it would change them too; "
+                                  "give each its own copy of the action first")
     return pairs, None
 
 

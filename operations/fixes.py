@@ -31,7 +31,7 @@ mode change with the target and are named; one that plays them in another mode s
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Iterable, Optional
 
 import numpy as np
@@ -39,8 +39,10 @@ import numpy as np
 from .. import animio, rotmath
 from ..curvemath import keyplan
 from ..animio.keys_edit import edit_rotation_keys
-from .checks import edit_problem, plural as _plural, screen, some_names as _names
+from .checks import MUTED, edit_problem, screen
 from .played import PlayedMotion
+from .report import Code, EditOutcome, EditReport, Message, Status, TargetsReport, plural as _plural, \
+    some_names as _names
 
 _AUTO_CLAMPED = animio.HANDLE_TYPE_VALUES["AUTO_CLAMPED"]
 _KEEPS_ITS_HANDLES = (animio.HANDLE_TYPE_VALUES["FREE"], animio.HANDLE_TYPE_VALUES["ALIGNED"])
@@ -48,16 +50,13 @@ _TURN = 2.0 * np.pi
 
 
 @dataclass
-class FixResult:
-    """What a fix did to one target.
+class FixResult(EditOutcome):
+    """What a fix did to one target: a ``report.EditOutcome`` (status DONE, fixed, UNCHANGED with nothing
+    to fix, or SKIPPED; the worst angle between the rotation played before and after at any time: the
+    in-betweens of a flipped interval now take the short way, for example), and
 
     Attributes
     ----------
-    label : str
-    status : str
-        'FIXED', 'UNCHANGED' (nothing to fix) or 'SKIPPED'.
-    reason : str
-        Why it was skipped or left unchanged.
     problems_fixed : int
         Sign flips, or Euler discontinuities (wraps and branch flips) removed.
     wraps_fixed, branch_flips_fixed : int
@@ -69,103 +68,74 @@ class FixResult:
     worst_pose_change_deg : float
         Largest angle between the pose before and after at the keyed frames, measured (a fix keeps
         them: this is a check).
-    worst_deviation_deg : float
-        Largest angle between the rotation played before and after at any time (``played``: the
-        in-betweens of a flipped interval now take the short way, for example).
-    worst_frame : float or None
-        Where `worst_deviation_deg` is.
     shares_with : str or None
         For a target that plays the same curves as another one: that one's label.
     """
 
-    label: str
-    status: str = "FIXED"
-    reason: str = ""
+    done_word = "fixed"
+
     problems_fixed: int = 0
     wraps_fixed: int = 0
     branch_flips_fixed: int = 0
     keys_changed: int = 0
     keys_added: int = 0
     worst_pose_change_deg: float = 0.0
-    worst_deviation_deg: float = 0.0
-    worst_frame: Optional[float] = None
     shares_with: Optional[str] = None
 
 
 @dataclass
-class FixReport:
-    """The outcome of one fix run."""
+class FixReport(TargetsReport, EditReport):
+    """The outcome of one fix run: a ``report.TargetsReport`` of FixResult's (``fixed``, ``unchanged``,
+    ``skipped``)."""
 
     operation: str  # 'QUATERNION_FLIPS' or 'EULER_FILTER'
     frame_range: Optional[tuple] = None
-    results: list = field(default_factory=list)
-    warnings: list = field(default_factory=list)
 
-    def _with(self, status):
-        return [r for r in self.results if r.status == status]
-
-    @property
-    def fixed(self) -> list:
-        return self._with("FIXED")
-
-    @property
-    def unchanged(self) -> list:
-        return self._with("UNCHANGED")
-
-    @property
-    def skipped(self) -> list:
-        return self._with("SKIPPED")
+    nothing_done = "Nothing to fix"
+    fixed = property(lambda self: self.done)
 
     @property
     def worst_pose_change_deg(self) -> float:
         return max((r.worst_pose_change_deg for r in self.fixed), default=0.0)
 
-    def summary(self) -> str:
-        """One line for the status bar."""
+    def nothing_to_do_summary(self, unchanged) -> str:
         what = "quaternion sign flips" if self.operation == "QUATERNION_FLIPS" else "Euler discontinuities"
-        fixed = self.fixed
-        if not fixed:
-            if self.unchanged:
-                line = f"No {what} found on {_plural(len(self.unchanged), 'target')}"
-            else:
-                reasons = "; ".join(f"{r.label}: {r.reason}" for r in self.skipped[:3])
-                return f"Nothing to fix ({reasons})" if reasons else "Nothing to fix"
+        return f"No {what} found on {_plural(len(unchanged), 'target')}"
+
+    def done_summary(self, fixed) -> str:
+        changed = sum(r.keys_changed for r in fixed)
+        added = sum(r.keys_added for r in fixed)
+        if self.operation == "QUATERNION_FLIPS":
+            line = (f"Removed {_plural(sum(r.problems_fixed for r in fixed), 'sign flip')} on "
+                    f"{_names(fixed)}: {_plural(changed, 'key')} negated")
         else:
-            changed = sum(r.keys_changed for r in fixed)
-            added = sum(r.keys_added for r in fixed)
-            if self.operation == "QUATERNION_FLIPS":
-                line = (f"Removed {_plural(sum(r.problems_fixed for r in fixed), 'sign flip')} on "
-                        f"{_names(fixed)}: {_plural(changed, 'key')} negated")
-            else:
-                wraps = sum(r.wraps_fixed for r in fixed)
-                flips = sum(r.branch_flips_fixed for r in fixed)
-                line = (f"Euler filter fixed {_names(fixed)}: {_plural(wraps, 'wrap')}, "
-                        f"{_plural(flips, 'branch flip')}, {_plural(changed, 'key')} changed")
-            if added:
-                line += f", {_plural(added, 'key')} added"
-            at_keys = max(r.worst_pose_change_deg for r in fixed)
-            worst = max(fixed, key=lambda r: r.worst_deviation_deg)
-            line += f"; pose at keys moved at most {at_keys:.2g}°"
-            if worst.worst_frame is not None and worst.worst_deviation_deg > at_keys:
-                line += (f", in-betweens up to {worst.worst_deviation_deg:.3g}° "
-                         f"(frame {worst.worst_frame:g} on {worst.label})")
-        if self.skipped:
-            line += f"; skipped {len(self.skipped)}"
+            wraps = sum(r.wraps_fixed for r in fixed)
+            flips = sum(r.branch_flips_fixed for r in fixed)
+            line = (f"Euler filter fixed {_names(fixed)}: {_plural(wraps, 'wrap')}, "
+                    f"{_plural(flips, 'branch flip')}, {_plural(changed, 'key')} changed")
+        if added:
+            line += f", {_plural(added, 'key')} added"
+        at_keys = self.worst_pose_change_deg
+        worst = self.worst
+        line += f"; pose at keys moved at most {at_keys:.2g}°"
+        if worst.worst_frame is not None and worst.worst_deviation_deg > at_keys:
+            line += (f", in-betweens up to {worst.worst_deviation_deg:.3g}° "
+                     f"(frame {worst.worst_frame:g} on {worst.label})")
         return line
 
 
-def _problem(target, wanted) -> Optional[str]:
+def _problem(target, wanted) -> Optional[Message]:
     """Why `target` cannot be fixed, in a sentence, or None. `wanted` is 'QUATERNION' or 'EULER'."""
     problem = edit_problem(target)
     if problem is not None:
         return problem
     mode = target.rotation_mode
     if wanted == "QUATERNION" and mode != "QUATERNION":
-        return f"its rotation mode is {mode}, not quaternion"
+        return Message(Code.WRONG_MODE, f"its rotation mode is {mode}, not quaternion")
     if wanted == "EULER" and mode not in rotmath.EULER_ORDERS:
-        return f"its rotation mode is {mode}, not Euler"
+        return Message(Code.WRONG_MODE, f"its rotation mode is {mode}, not Euler")
     if animio.inspect_rotation(target).muted_channels:
-        return "some of its rotation curves are muted: unmute them first"
+        return MUTED
     return None
 
 
@@ -278,7 +248,7 @@ def _plan_quaternion_flips(target, result) -> Optional[_Plan]:
     raw = animio.evaluate_rotation(target, frames, "QUATERNION", normalize=False)
     flips = rotmath.quaternion_sign_flips(raw)
     if not flips.any():
-        result.status, result.reason = "UNCHANGED", "no sign flips"
+        result.leave_unchanged("no sign flips")
         return None
     negate = np.cumsum(flips) % 2 == 1
     new_values = np.where(negate[:, None], -raw, raw)
@@ -300,7 +270,7 @@ def _plan_euler_filter(target, result, frame_range) -> Optional[_Plan]:
     else:
         inside = np.flatnonzero((keyed >= frame_range[0]) & (keyed <= frame_range[1]))
         if inside.size == 0:
-            result.status, result.reason = "UNCHANGED", "no keys in the frame range"
+            result.leave_unchanged("no keys in the frame range")
             return None
         first, last = int(inside[0]), int(inside[-1]) + 1
     # The last keyed frame before the range leads the way: the range continues from it, unchanged.
@@ -312,7 +282,7 @@ def _plan_euler_filter(target, result, frame_range) -> Optional[_Plan]:
     filtered = rotmath.euler_filtered(euler, order, frames)
     found = rotmath.euler_discontinuities(euler, order, frames)
     if not np.any(filtered != euler):
-        result.status, result.reason = "UNCHANGED", "no wraps or branch flips"
+        result.leave_unchanged("no wraps or branch flips")
         return None
     offset = filtered - euler
     whole = np.abs(offset - _TURN * np.round(offset / _TURN)) < 1e-9
@@ -349,7 +319,7 @@ def _run(targets, wanted, planner, operation, frame_range, progress):
 
     groups, refused, report.warnings = screen(targets, problem_of)
     for target, problem in refused:
-        results[target].status, results[target].reason = "SKIPPED", problem
+        results[target].skip(problem)
     plans = []
     for group in groups:
         for member in group:
@@ -369,7 +339,7 @@ def _run(targets, wanted, planner, operation, frame_range, progress):
         try:
             edit_rotation_keys(plan.target, plan.mode, plan.existing, plan.added)
         except animio.AnimIOError as error:  # checked before, so only a surprise gets here
-            plan.result.status, plan.result.reason = "SKIPPED", str(error)
+            plan.result.skip(str(error))
             continue
         after = _quaternions(plan.target, plan.check_frames, plan.mode)
         plan.result.worst_pose_change_deg = float(rotmath.angle_between(plan.pose_before, after).max())
@@ -379,19 +349,19 @@ def _run(targets, wanted, planner, operation, frame_range, progress):
         for member in group:
             result = results[member]
             if member != plan.target:
-                if first.status != "FIXED":
+                if first.status is not Status.DONE:
                     result.status, result.reason = first.status, first.reason
                     continue
                 for name in ("status", "problems_fixed", "wraps_fixed", "branch_flips_fixed", "keys_changed",
                              "keys_added", "worst_pose_change_deg"):
                     setattr(result, name, getattr(first, name))
                 result.shares_with = first.label
-            if result.status == "FIXED":
+            if result.status is Status.DONE:
                 result.worst_deviation_deg, result.worst_frame = worst[member]
     for group in groups:  # a sharer of a target with nothing to fix has nothing to fix either
         first = results[group[0]]
         for member in group[1:]:
-            if results[member].status == "FIXED" and first.status != "FIXED":
+            if results[member].status is Status.DONE and first.status is not Status.DONE:
                 results[member].status, results[member].reason = first.status, first.reason
     if progress is not None:
         progress(total, total)

@@ -37,13 +37,14 @@ the curve's start or end and a warning says so.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass
 from typing import Callable, Iterable, Optional
 
 import numpy as np
 
 from .. import animio, rotmath
 from . import checks, conversion
+from .report import Code, EditReport, KeyedOutcome, Message, Status, TargetsReport, degrees_up, plural
 from ..curvemath import keyplan
 
 INTERPOLATIONS = rotmath.PATHS  # ('SLERP', 'NLERP', 'SQUAD')
@@ -108,93 +109,48 @@ class RebakeOptions:
 
 
 @dataclass
-class RebakeResult:
-    """What happened to one target.
+class RebakeResult(KeyedOutcome):
+    """What happened to one target: a ``report.KeyedOutcome`` (its mode, which the re-bake keeps; status
+    DONE, re-baked, UNCHANGED with nothing to re-bake, e.g. a single key, or SKIPPED; the worst angle
+    between Blender's playback of the written curves and the path, over every frame and half frame of
+    the range and every key; keys after: the kept keys outside the range included), and
 
     Attributes
     ----------
-    label : str
-        "Object" or "Armature / Bone".
-    mode : str
-        The target's rotation mode, which the re-bake keeps.
-    status : str
-        'REBAKED', 'UNCHANGED' (nothing to re-bake, e.g. a single key) or 'SKIPPED' (cannot be).
-    reason : str
-        Why a target was left unchanged or skipped.
-    keys_before : int
-        Keyed frames of the rotation before (one count for all channels).
     keys_written : int
         Keys written per channel in the re-baked range.
-    keys_after : int
-        Keyed frames of the rotation after, the kept keys outside the range included.
-    worst_deviation_deg : float
-        Largest angle between Blender's playback of the written curves and the path, over every frame
-        and half frame of the range and every key.
-    worst_frame : float or None
     worst_at_keys_deg : float
         Largest angle between the playback and the original key poses, at the original key frames.
     frame_range : tuple
         (first, last) frame re-baked.
     """
 
-    label: str
-    mode: str
-    status: str = "REBAKED"
-    reason: str = ""
+    done_word = "rebaked"
+
+    _: KW_ONLY
     keys_before: int = 0
     keys_written: int = 0
-    keys_after: int = 0
-    worst_deviation_deg: float = 0.0
-    worst_frame: Optional[float] = None
     worst_at_keys_deg: float = 0.0
     frame_range: tuple = ()
 
 
 @dataclass
-class RebakeReport:
-    """The outcome of one re-bake run, for the operator's message, the panel and the batch report."""
+class RebakeReport(TargetsReport, EditReport):
+    """The outcome of one re-bake run, for the operator's message, the panel and the batch report: a
+    ``report.TargetsReport`` of RebakeResult's (``rebaked``, ``unchanged``, ``skipped``)."""
 
     options: RebakeOptions
-    results: list = field(default_factory=list)
-    warnings: list = field(default_factory=list)
 
-    def _with(self, status) -> list:
-        return [r for r in self.results if r.status == status]
+    nothing_done = "Nothing re-baked"
+    rebaked = property(lambda self: self.done)
 
-    @property
-    def rebaked(self) -> list:
-        return self._with("REBAKED")
-
-    @property
-    def unchanged(self) -> list:
-        return self._with("UNCHANGED")
-
-    @property
-    def skipped(self) -> list:
-        return self._with("SKIPPED")
-
-    @property
-    def worst(self) -> Optional[RebakeResult]:
-        rebaked = self.rebaked
-        return max(rebaked, key=lambda r: r.worst_deviation_deg) if rebaked else None
-
-    def summary(self) -> str:
-        """One line for the status bar."""
-        rebaked = self.rebaked
-        others = [r for r in self.results if r.status != "REBAKED"]
-        if not rebaked:
-            reasons = "; ".join(f"{r.label}: {r.reason}" for r in others[:3])
-            return "Nothing re-baked" + (f" ({reasons})" if reasons else "")
+    def done_summary(self, rebaked) -> str:
         worst = self.worst
-        line = (f"Re-baked {checks.plural(len(rebaked), 'target')} ({self.options.description}), "
+        line = (f"Re-baked {plural(len(rebaked), 'target')} ({self.options.description}), "
                 f"{sum(r.keys_written for r in rebaked)} keys; worst {worst.worst_deviation_deg:.2g}° "
-                f"from the {self.options.interpolation} path")
-        if worst.worst_frame is not None and worst.worst_deviation_deg > 0:
-            line += f" at frame {worst.worst_frame:g} on {worst.label}"
+                f"from the {self.options.interpolation} path{worst.where()}")
         if self.unchanged:
             line += f"; {len(self.unchanged)} unchanged"
-        if self.skipped:
-            line += f"; skipped {len(self.skipped)}"
         return line
 
 
@@ -437,8 +393,9 @@ def _prepare(target, options, warnings, source=None) -> tuple:
     extra = _turn_keeping_cuts(keyplan.indices_of(frames, key_frames), _quaternions([job], frames)[:, 0])
     if len(extra):
         job.keyed = np.union1d(job.keyed, frames[extra])
-        warnings.append(f"{target.label}: spins more than half a turn further than the short way between "
-                        f"some keys; {len(extra)} of its own poses were kept as key poses so that it still does")
+        warnings.append(Message(Code.TURNS_KEPT, f"{target.label}: spins more than half a turn further than the "
+                                f"short way between some keys; {len(extra)} of its own poses were kept as key "
+                                "poses so that it still does", target.label))
     return job, None
 
 
@@ -482,8 +439,8 @@ def _prepare_range(target, options, warnings, source=None) -> tuple:
         source = animio.RotationSource(target, mode)
     keyed = source.keyed_frames
     if len(keyed) < 2:
-        return None, RebakeResult(target.label, mode, "UNCHANGED",
-                                  "a single key: there is nothing in between to re-bake",
+        return None, RebakeResult(target.label, mode, status=Status.UNCHANGED,
+                                  reason="a single key: there is nothing in between to re-bake",
                                   keys_before=len(keyed), keys_after=len(keyed))
     first, last = float(keyed[0]), float(keyed[-1])
     job = _Job(target, mode, keyed, first, last, first, last, source=source)
@@ -492,8 +449,8 @@ def _prepare_range(target, options, warnings, source=None) -> tuple:
     start, end = (float(frame) for frame in options.frame_range)
     if end <= first or start >= last:
         return None, RebakeResult(
-            target.label, mode, "UNCHANGED",
-            f"no keyed interval in frames {start:g} to {end:g} (keys from {first:g} to {last:g})",
+            target.label, mode, status=Status.UNCHANGED,
+            reason=f"no keyed interval in frames {start:g} to {end:g} (keys from {first:g} to {last:g})",
             keys_before=len(keyed), keys_after=len(keyed))
     job.lo = float(keyed[keyed <= start + _SAME_FRAME].max()) if start > first else first
     job.hi = float(keyed[keyed >= end - _SAME_FRAME].min()) if end < last else last
@@ -501,8 +458,8 @@ def _prepare_range(target, options, warnings, source=None) -> tuple:
     for side in ("lo", "hi"):
         boundary, edge = getattr(job, side), (first if side == "lo" else last)
         if boundary != edge and not all(_channel_keyed_at(c, boundary) for c in job.original.channels):
-            warnings.append(f"{target.label}: its channels are not all keyed at frame {boundary:g}; "
-                            f"re-baked to frame {edge:g} instead")
+            warnings.append(Message(Code.WIDENED, f"{target.label}: its channels are not all keyed at frame "
+                                    f"{boundary:g}; re-baked to frame {edge:g} instead", target.label))
             setattr(job, side, edge)
     return job, None
 
@@ -518,8 +475,9 @@ def _rebake_group(jobs, options, warnings) -> list:
         results = {}
         for column in misfits:
             job = jobs[column]
-            warnings.append(f"{job.target.label}: the new path reaches frame {job.hi:g} in another turn or "
-                            f"sign than the keys after it; re-baked to frame {job.last:g} instead")
+            warnings.append(Message(Code.WIDENED, f"{job.target.label}: the new path reaches frame {job.hi:g} in "
+                                    f"another turn or sign than the keys after it; re-baked to frame {job.last:g} "
+                                    "instead", job.target.label))
             job.hi = job.last
             results[column] = _rebake_group([job], options, warnings)[0]
         rest = [column for column in range(len(jobs)) if column not in results]
@@ -700,7 +658,7 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
 
     shared, refused, report.warnings = checks.screen(targets, problem_of)
     for target, problem in refused:
-        report.results.append(RebakeResult(target.label, target.rotation_mode, status="SKIPPED",
+        report.results.append(RebakeResult(target.label, target.rotation_mode, status=Status.SKIPPED,
                                            reason=problem))
 
     # Targets keyed on the same frames in the same mode share their maths (one batch each).
@@ -719,7 +677,7 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
         try:
             results = _rebake_group(jobs, options, report.warnings)
         except animio.AnimIOError as error:  # checked before, so only a surprise gets here
-            results = [RebakeResult(job.target.label, job.mode, status="SKIPPED", reason=str(error))
+            results = [RebakeResult(job.target.label, job.mode, status=Status.SKIPPED, reason=str(error))
                        for job in jobs]
         report.results.extend(results)
         done += len(jobs)
@@ -760,7 +718,8 @@ class _OutsideTheKeys:
             after = after if mode == "QUATERNION" else rotmath.to_quaternion(after, mode)
             worst, frame = keyplan.worst_point(frames, rotmath.angle_between(before, after))
             if worst > 1e-3:
-                warnings.append(f"{target.label}: its curves extrapolate linearly, and outside its keys the motion "
-                                f"now differs by up to {checks.degrees_up(worst)}° (frame {frame:g}): set its extrapolation to "
-                                "Constant, or key the scene's range first")
+                warnings.append(Message(
+                    Code.EXTRAPOLATION, f"{target.label}: its curves extrapolate linearly, and outside its keys the "
+                    f"motion now differs by up to {degrees_up(worst)}° (frame {frame:g}): set its extrapolation to "
+                    "Constant, or key the scene's range first", target.label))
         return warnings

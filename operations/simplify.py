@@ -24,13 +24,14 @@ and NLA mixing refuse a target before anything is written.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass
 from typing import Callable, Iterable, Optional
 
 import numpy as np
 
 from .. import animio, rotmath
 from . import checks, conversion, played
+from .report import EditReport, KeyedOutcome, Status, TargetsReport, plural
 from ..curvemath import keyplan
 
 DEFAULT_TOLERANCE_DEG = 0.1
@@ -75,62 +76,45 @@ class SimplifyOptions:
 
 
 @dataclass
-class SimplifyResult(checks.KeyedOutcome):
-    """What simplify did to one target: ``checks.KeyedOutcome`` (status 'SIMPLIFIED', 'UNCHANGED' when
-    no key could go, or 'SKIPPED'; the worst measured on what the scene plays, at any time), and
+class SimplifyResult(KeyedOutcome):
+    """What simplify did to one target: a ``report.KeyedOutcome`` (status DONE, simplified, UNCHANGED
+    when no key could go, or SKIPPED; the worst measured on what the scene plays, at any time), and
 
     Attributes
     ----------
-    keys_before : int
-        Keyed frames of the rotation (any channel) before.
     kept_selected : int
         Keys kept because they were selected.
     shares_with : str or None
         For a target that plays the same curves as another one: that one's label.
     """
 
-    status: str = "SIMPLIFIED"
-    keys_before: int = 0
+    done_word = "simplified"
+
     kept_selected: int = 0
     shares_with: Optional[str] = None
+    _: KW_ONLY
+    keys_before: int = 0
 
 
 @dataclass
-class SimplifyReport(checks.ResultsByStatus):
+class SimplifyReport(TargetsReport, EditReport):
     """The outcome of one simplify run: the options, a result per target (``simplified``, ``unchanged``,
     ``skipped`` by status) and warnings (sharers changed with a target, refusals because of drivers)."""
 
     options: SimplifyOptions
-    results: list = field(default_factory=list)
-    warnings: list = field(default_factory=list)
 
-    simplified = property(lambda self: self.of_status("SIMPLIFIED"))
+    nothing_done = "Nothing simplified"
+    simplified = property(lambda self: self.done)
 
-    @property
-    def worst(self) -> Optional[SimplifyResult]:
-        """The simplified target whose played motion moved the most, or None."""
-        return max(self.simplified, key=lambda r: r.worst_deviation_deg, default=None)
+    def nothing_to_do_summary(self, unchanged) -> str:
+        return f"No key could go on {plural(len(unchanged), 'target')}"
 
-    def summary(self) -> str:
-        """One line for the status bar."""
-        done = self.simplified
-        if not done:
-            if self.unchanged:
-                line = f"No key could go on {checks.plural(len(self.unchanged), 'target')}"
-            else:
-                reasons = "; ".join(f"{r.label}: {r.reason}" for r in self.skipped[:3])
-                return "Nothing simplified" + (f" ({reasons})" if reasons else "")
-        else:
-            before, after = sum(r.keys_before for r in done), sum(r.keys_after for r in done)
-            worst = self.worst
-            line = (f"Simplified {checks.plural(len(done), 'target')}: {before} keyed frames to {after} "
-                    f"({100.0 * after / max(before, 1):.1f}%), worst {worst.worst_deviation_deg:.3g}°")
-            if worst.worst_frame is not None and worst.worst_deviation_deg > 0:
-                line += f" at frame {worst.worst_frame:g} on {worst.label}"
-            line += f" (tolerance {self.options.tolerance_deg:g}°)"
-        if self.skipped:
-            line += f"; skipped {len(self.skipped)}"
-        return line
+    def done_summary(self, done) -> str:
+        before, after = sum(r.keys_before for r in done), sum(r.keys_after for r in done)
+        worst = self.worst
+        return (f"Simplified {plural(len(done), 'target')}: {before} keyed frames to {after} "
+                f"({100.0 * after / max(before, 1):.1f}%), worst {worst.worst_deviation_deg:.3g}°{worst.where()}"
+                f" (tolerance {self.options.tolerance_deg:g}°)")
 
 
 def _selected_frames(keys) -> np.ndarray:
@@ -427,13 +411,13 @@ def sample_slopes(frames, track, before, after, step_before, step_after):
     return left.reshape(track.shape), right.reshape(track.shape)
 
 
-def _problem(target, keys=None) -> Optional[str]:
+def _problem(target, keys=None):
     """Why simplify cannot edit `target` (its keys, when read already), or None."""
     problem = checks.edit_problem(target, keys=keys)
     if problem is not None:
         return problem
     if animio.inspect_rotation(target, keys).muted_channels:
-        return "some of its rotation curves are muted: unmute them first"
+        return checks.MUTED
     return None
 
 
@@ -462,7 +446,7 @@ def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptio
 
     groups, refused, report.warnings = checks.screen(targets, problem_of)
     for target, problem in refused:
-        results[target].status, results[target].reason = "SKIPPED", problem
+        results[target].skip(problem)
     for group in groups:
         for member in group:
             if member not in results:  # plays the same curves without being asked: changes with them
@@ -503,8 +487,7 @@ def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptio
             except animio.AnimIOError as error:  # checked before, so only a surprise gets here
                 animio.restore_rotation(snapshots[job.target])
                 written.discard(job.target)
-                results[job.target].status = "SKIPPED"
-                results[job.target].reason = f"{error}; nothing of it was changed"
+                results[job.target].skip(f"{error}; nothing of it was changed")
         worst = measured.compare() if measured is not None else {}
         over = [(plan, b) for plan, b in to_write if plan.jobs[b].target in written and
                 max(worst[member][0] for member in group_of[plan.jobs[b].target]) > options.tolerance_deg]
@@ -530,18 +513,17 @@ def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptio
         to_write = [(plan, b) for plan, b in over if plan.jobs[b].target in written]
     for job in jobs:
         first = results[job.target]
-        if first.status == "SIMPLIFIED" and job.target not in written:
-            first.status = "UNCHANGED"
-            first.reason = ("every key is needed to hold the tolerance" if len(job.key_index) >= len(job.keyed)
-                            else "no simpler curves held the tolerance as Blender plays them")
-        first.keys_after = len(job.key_index) if first.status == "SIMPLIFIED" else first.keys_before
+        if first.status is Status.DONE and job.target not in written:
+            first.leave_unchanged("every key is needed to hold the tolerance" if len(job.key_index) >= len(job.keyed)
+                                  else "no simpler curves held the tolerance as Blender plays them")
+        first.keys_after = len(job.key_index) if first.status is Status.DONE else first.keys_before
         for member in group_of[job.target]:
             result = results[member]
             if member is not job.target:
                 for name in ("status", "reason", "keys_before", "keys_after", "kept_selected"):
                     setattr(result, name, getattr(first, name))
                 result.shares_with = first.label
-            if result.status == "SIMPLIFIED":
+            if result.status is Status.DONE:
                 result.worst_deviation_deg, result.worst_frame = worst[member]
     if progress is not None:
         progress(len(plans) + 1, len(plans) + 1)

@@ -28,13 +28,14 @@ strips (bake the NLA into an action first), and curves shared with another objec
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Iterable, Optional
 
 import numpy as np
 
 from .. import animio, rotmath
 from . import checks, simplify
+from .report import Code, EditReport, KeyedOutcome, Message, Status, TargetsReport, plural, some_names
 from ..curvemath import keyplan
 
 DEFAULT_TOLERANCE_DEG = 0.1
@@ -77,9 +78,10 @@ class BakeOptions:
 
 
 @dataclass
-class BakeResult(checks.KeyedOutcome):
-    """What the bake did to one target: ``checks.KeyedOutcome`` (status 'BAKED' or 'SKIPPED'; the worst
-    angle between the visual rotation and the baked curves at the baked frames), and
+class BakeResult(KeyedOutcome):
+    """What the bake did to one target: a ``report.KeyedOutcome`` (status DONE, baked, or SKIPPED; the
+    worst angle between the visual rotation and the baked curves at the baked frames; no keys before:
+    the bake replaces them), and
 
     Attributes
     ----------
@@ -87,56 +89,48 @@ class BakeResult(checks.KeyedOutcome):
     constraints_removed : int
     """
 
-    status: str = "BAKED"
+    done_word = "baked"
+
     frames_sampled: int = 0
     constraints_removed: int = 0
 
 
 @dataclass
-class BakeReport(checks.ResultsByStatus):
+class BakeReport(TargetsReport, EditReport):
     """The outcome of one visual bake: the options, the frames baked, a result per target (``baked``,
     ``skipped``) and warnings (constraints left acting on baked bones)."""
 
     options: BakeOptions
     frame_range: tuple = ()
-    results: list = field(default_factory=list)
-    warnings: list = field(default_factory=list)
 
-    baked = property(lambda self: self.of_status("BAKED"))
+    nothing_done = "Nothing baked"
+    baked = property(lambda self: self.done)
 
-    def summary(self) -> str:
-        """One line for the status bar."""
-        baked = self.baked
-        if not baked:
-            reasons = "; ".join(f"{r.label}: {r.reason}" for r in self.skipped[:3])
-            return "Nothing baked" + (f" ({reasons})" if reasons else "")
-        worst = max(baked, key=lambda r: r.worst_deviation_deg)
-        how = f"a key every {checks.plural(self.options.step, 'frame')}" if self.options.step \
+    def done_summary(self, baked) -> str:
+        worst = self.worst
+        how = f"a key every {plural(self.options.step, 'frame')}" if self.options.step \
             else f"adaptive, tolerance {self.options.tolerance_deg:g}°"
-        line = (f"Baked {checks.plural(len(baked), 'target')} over frames {self.frame_range[0]:g}-"
+        line = (f"Baked {plural(len(baked), 'target')} over frames {self.frame_range[0]:g}-"
                 f"{self.frame_range[1]:g} ({how}): {sum(r.keys_after for r in baked)} keys; worst "
-                f"{worst.worst_deviation_deg:.3g}°")
-        if worst.worst_frame is not None and worst.worst_deviation_deg > 0:
-            line += f" at frame {worst.worst_frame:g} on {worst.label}"
+                f"{worst.worst_deviation_deg:.3g}°{worst.where()}")
         removed = sum(r.constraints_removed for r in baked)
         if removed:
-            line += f"; removed {checks.plural(removed, 'constraint')}"
-        if self.skipped:
-            line += f"; skipped {len(self.skipped)}"
+            line += f"; removed {plural(removed, 'constraint')}"
         return line
 
 
-def _problem(target) -> Optional[str]:
+def _problem(target) -> Optional[Message]:
     if not target.is_editable:
-        return "it is linked from a library"
+        return checks.LINKED
     if animio.plays_through_nla(target.owner):
-        return ("its animation plays through NLA strips: bake the NLA into one action first (Object > "
-                "Animation > Bake Action), then bake the constraints")
+        return Message(Code.NLA, "its animation plays through NLA strips: bake the NLA into one action first "
+                       "(Object > Animation > Bake Action), then bake the constraints")
     info = animio.inspect_rotation(target)
     if info.is_keyed and not info.editable:
-        return info.not_editable_reason or "its action cannot be edited"
+        return Message(Code.NOT_EDITABLE, info.not_editable_reason or "its action cannot be edited")
     if info.driven_channels:
-        return "its rotation is driven by a driver, which would override the baked keys: remove the driver first"
+        return Message(Code.DRIVEN, "its rotation is driven by a driver, which would override the baked keys: "
+                       "remove the driver first")
     return None
 
 
@@ -230,18 +224,18 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
         else:
             refused.append((target, problem))
     for target, problem in refused:
-        results[target].status, results[target].reason = "SKIPPED", problem
+        results[target].skip(problem)
     chosen = []
     for group in groups:
         if len(group) > 1:  # each shows its own motion: one set of curves cannot hold both
             for member in group:
                 if member in results:
-                    results[member].status = "SKIPPED"
-                    results[member].reason = (f"its curves are also played by {checks.some_names(group[1:])}: "
-                                              "give each its own action first")
+                    results[member].skip(Message(Code.SHARED_CURVES, f"its curves are also played by "
+                                                 f"{some_names(group[1:])}: give each its own action first"))
             continue
         chosen.append(group[0])
-    report.warnings = [w for w in report.warnings if "plays the same curves" not in w]
+    # (a sharer is refused above, not changed with the target)
+    report.warnings = [w for w in report.warnings if w.code is not Code.SHARER_INCLUDED]
     if not chosen:
         return report
     frames = keyplan.bake_frames(start, end, 1)
@@ -284,14 +278,14 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
             animio.write_rotation_channels(target, fit.mode, fit.channels(b, job.key_index), set_mode=False,
                                            remove_other_modes=False, extrapolation="CONSTANT")
         except animio.AnimIOError as error:  # checked before, so only a surprise gets here
-            result.status, result.reason = "SKIPPED", str(error)
+            result.skip(str(error))
             continue
         result.frames_sampled, result.keys_after = len(frames), len(job.key_index)
         result.worst_deviation_deg, result.worst_frame = worst_deg, worst_frame
     if options.clear_constraints:
         for target in chosen:
             result = results[target]
-            if result.status != "BAKED":
+            if result.status is not Status.DONE:
                 continue
             constraints = _constraints(target)
             result.constraints_removed = len(constraints)
@@ -320,8 +314,9 @@ def _constraints_left_acting(baked) -> list:
                     bone = bone.parent
                 moved = [name for name in chain if (owner.name_full, name) in baked_bones]
                 if moved:
-                    warnings.append(f"the IK constraint {constraint.name} of {owner.name} / {pose_bone.name} "
-                                    f"still moves {', '.join(moved[:3])}: bake and clear {pose_bone.name} too")
+                    warnings.append(Message(Code.CONSTRAINT_LEFT, f"the IK constraint {constraint.name} of "
+                                            f"{owner.name} / {pose_bone.name} still moves {', '.join(moved[:3])}: "
+                                            f"bake and clear {pose_bone.name} too"))
     return warnings
 
 

@@ -79,7 +79,7 @@ def finish(operator, context, key, report, changed):
     for warning in report.warnings:
         operator.report({"WARNING"}, warning)
     if not changed:
-        nothing_to_do = bool(getattr(report, "unchanged", ()))
+        nothing_to_do = bool(report.unchanged)
         operator.report({"INFO"} if nothing_to_do else {"WARNING"}, report.summary())
         return {"CANCELLED"}
     operator.report({"INFO"}, report.summary())

@@ -338,6 +338,7 @@ def store_analysis(scene, report, fingerprints=None):
     (``freshness.curves_fingerprint``); computed here when not given.
     """
     from . import freshness
+    from ..operations.report import Status
 
     settings = scene.rotation_doctor
     settings.findings.clear()
@@ -350,7 +351,7 @@ def store_analysis(scene, report, fingerprints=None):
         key = (result.object_name, result.bone_name or "")
         stored.fingerprint = (fingerprints[key] if fingerprints and key in fingerprints
                               else freshness.fingerprint_of(scene, *key))
-        if result.status != "ANALYZED":
+        if result.status is not Status.DONE:
             stored.skipped_reason = result.reason or "skipped"
             continue
         stored.gimbal_order, stored.best_order = result.gimbal_order, result.best_order

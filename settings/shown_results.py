@@ -11,7 +11,7 @@ story (the report's ``summary()``, what was skipped and why, the warnings) is th
 which the panel shows as a tooltip.
 """
 
-from ..operations import checks
+from ..operations.report import degrees_up, plural
 
 #: The operations with a result box, and the scene setting that keeps each one's result.
 RESULT_KEYS = ("convert", "fix_quaternion_flips", "euler_filter", "rebake", "simplify", "bake_visual", "clean_up")
@@ -40,7 +40,7 @@ def fidelity_lines(report, verb, path="the original"):
 
     Parameters
     ----------
-    report : conversion.ConversionReport or rebake.RebakeReport, or None
+    report : report.EditReport (conversion.ConversionReport or rebake.RebakeReport), or None
     verb : str
         "Converted" or "Re-baked".
     path : str
@@ -52,26 +52,24 @@ def fidelity_lines(report, verb, path="the original"):
     """
     if report is None:
         return []
-    done = [r for r in report.results if r.status in {"CONVERTED", "REBAKED"}]
-    skipped = [r for r in report.results if r.status == "SKIPPED"]
+    done, skipped = report.done, report.skipped
     lines = []
     if not done:
         lines.append((f"Nothing {verb.lower()}", "INFO"))
     else:
-        lines.append((f"{verb} {checks.plural(len(done), 'target')}", "CHECKMARK"))
-        worst = max(done, key=lambda r: r.worst_deviation_deg)
+        lines.append((f"{verb} {plural(len(done), 'target')}", "CHECKMARK"))
+        worst = report.worst
         # Keys Only may move the in-betweens: say so where it shows.
-        moved = (getattr(report.options, "method", "") == "KEYS" and worst.worst_deviation_deg > 0.01
-                 and getattr(worst, "worst_between_keys", False))
+        moved = report.in_betweens_moved
         lines.append((f"Worst {worst.worst_deviation_deg:.3g}° from {path}", "ERROR" if moved else "BLANK1"))
-        if worst.worst_frame is not None and worst.worst_deviation_deg > 0:
-            lines.append((f"at frame {worst.worst_frame:g} on {_short_name(worst.label)}", "BLANK1"))
+        if worst.where():
+            lines.append((worst.where(_short_name(worst.label)).lstrip(), "BLANK1"))
         if moved:
             lines.append(("Between keys: Adaptive is exact", "BLANK1"))
     if skipped:
-        lines.append((f"Skipped {checks.plural(len(skipped), 'target')}", "INFO"))
+        lines.append((f"Skipped {plural(len(skipped), 'target')}", "INFO"))
     if report.warnings:
-        lines.append((checks.plural(len(report.warnings), "warning"), "ERROR"))
+        lines.append((plural(len(report.warnings), "warning"), "ERROR"))
     return lines
 
 
@@ -88,30 +86,30 @@ def fix_lines(report):
     lines = []
     if not fixed:
         if unchanged:
-            lines.append((f"Nothing to fix on {checks.plural(len(unchanged), 'target')}", "CHECKMARK"))
+            lines.append((f"Nothing to fix on {plural(len(unchanged), 'target')}", "CHECKMARK"))
         else:
             lines.append(("Nothing fixed", "INFO"))
     else:
-        targets = checks.plural(len(fixed), "target")
+        targets = plural(len(fixed), "target")
         if report.operation == "QUATERNION_FLIPS":
             flips = sum(r.problems_fixed for r in fixed)
-            lines.append((f"Removed {checks.plural(flips, 'flip')} on {targets}", "CHECKMARK"))
+            lines.append((f"Removed {plural(flips, 'flip')} on {targets}", "CHECKMARK"))
         else:
             wraps = sum(r.wraps_fixed for r in fixed)
             branch_flips = sum(r.branch_flips_fixed for r in fixed)
             lines.append((f"Filtered {targets}", "CHECKMARK"))
-            lines.append((f"{checks.plural(wraps, 'wrap')}, {checks.plural(branch_flips, 'branch flip')}",
+            lines.append((f"{plural(wraps, 'wrap')}, {plural(branch_flips, 'branch flip')}",
                           "BLANK1"))
-        at_keys = max(r.worst_pose_change_deg for r in fixed)
+        at_keys = report.worst_pose_change_deg
         lines.append((f"Poses at keys kept (≤ {at_keys:.2g}°)", "BLANK1"))
-        moved = max(fixed, key=lambda r: r.worst_deviation_deg)
+        moved = report.worst
         if moved.worst_frame is not None and moved.worst_deviation_deg > at_keys:
-            lines.append((f"In-betweens ≤ {checks.degrees_up(moved.worst_deviation_deg)}° "
+            lines.append((f"In-betweens ≤ {degrees_up(moved.worst_deviation_deg)}° "
                           f"(frame {moved.worst_frame:g})", "BLANK1"))
     if skipped:
-        lines.append((f"Skipped {checks.plural(len(skipped), 'target')}", "INFO"))
+        lines.append((f"Skipped {plural(len(skipped), 'target')}", "INFO"))
     if report.warnings:
-        lines.append((checks.plural(len(report.warnings), "warning"), "ERROR"))
+        lines.append((plural(len(report.warnings), "warning"), "ERROR"))
     return lines
 
 
@@ -129,27 +127,27 @@ def _outcome_lines(report, done, first, second, extra=()):
 
 def simplify_lines(report):
     """The last Simplify (or Clean Up's simplify step) in a few lines: keys before and after, the worst."""
-    done = report.simplified if report is not None else []
+    done = report.done if report is not None else []
     if not done:
         return _outcome_lines(report, done, "", "")
     worst = report.worst
     where = [f"at frame {worst.worst_frame:g} on {worst.label}"] if worst.worst_frame is not None else []
     return _outcome_lines(
-        report, done, f"Simplified {checks.plural(len(done), 'target')}: {sum(r.keys_before for r in done)} to "
+        report, done, f"Simplified {plural(len(done), 'target')}: {sum(r.keys_before for r in done)} to "
         f"{sum(r.keys_after for r in done)} keys",
         f"Worst {worst.worst_deviation_deg:.3g}° (tolerance {report.options.tolerance_deg:g}°)", where)
 
 
 def bake_lines(report):
     """The last Bake Visual: keys written, the worst from what was shown, constraints removed."""
-    done = report.baked if report is not None else []
+    done = report.done if report is not None else []
     if not done:
         return _outcome_lines(report, done, "", "")
-    worst = max(done, key=lambda r: r.worst_deviation_deg)
+    worst = report.worst
     removed = sum(r.constraints_removed for r in done)
-    return _outcome_lines(report, done, f"Baked {checks.plural(len(done), 'target')}: {sum(r.keys_after for r in done)} keys",
+    return _outcome_lines(report, done, f"Baked {plural(len(done), 'target')}: {sum(r.keys_after for r in done)} keys",
                           f"Worst {worst.worst_deviation_deg:.3g}° from what was shown",
-                          [f"Removed {checks.plural(removed, 'constraint')}"] if removed else [])
+                          [f"Removed {plural(removed, 'constraint')}"] if removed else [])
 
 
 def cleanup_lines(report):
@@ -176,29 +174,12 @@ def lines_of(key, report):
     return fix_lines(report)
 
 
-def _results_of(report):
-    """Every per-target result of a report (a Clean Up report's of all its steps)."""
-    if hasattr(report, "steps"):
-        return [result for _, step in report.steps for result in step.results]
-    return list(report.results)
-
-
 def details_of(report):
     """The long form: the report's summary, then each skipped target's reason and each warning."""
     lines = [report.summary()]
-    lines += [f"Skipped {r.label}: {r.reason}" for r in _results_of(report) if r.status == "SKIPPED"]
+    lines += [f"Skipped {r.label}: {r.reason}" for r in report.skipped]
     lines += list(report.warnings)
     return "\n".join(lines)
-
-
-def _changed_and_worst(report):
-    """(changed results, worst result, its worst angle) of any of the report types."""
-    changed = [r for r in _results_of(report) if r.status in {"CONVERTED", "REBAKED", "FIXED", "SIMPLIFIED", "BAKED"}]
-    if not changed:
-        return changed, None, 0.0
-    angle = lambda r: r.worst_deviation_deg  # noqa: E731  (what the motion did, at any time, for every kind)
-    worst = max(changed, key=angle)
-    return changed, worst, angle(worst)
 
 
 def store_result(scene, key, report):
@@ -211,11 +192,12 @@ def store_result(scene, key, report):
     for text, icon in lines_of(key, report):
         line = result.lines.add()
         line.text, line.icon = text, icon
-    changed, worst, worst_deg = _changed_and_worst(report)
+    # (what the motion did, at any time, for every kind of report: ``report.EditReport``)
+    worst = report.worst
     result.summary = details_of(report)
-    result.changed = len(changed)
-    result.skipped = sum(r.status == "SKIPPED" for r in _results_of(report))
-    result.worst_deg = worst_deg
+    result.changed = len(report.done)
+    result.skipped = len(report.skipped)
+    result.worst_deg = 0.0 if worst is None else worst.worst_deviation_deg
     result.has_worst_frame = worst is not None and worst.worst_frame is not None
     result.worst_frame = worst.worst_frame if result.has_worst_frame else 0.0
     result.worst_label = worst.label if worst is not None else ""

@@ -16,6 +16,7 @@ import pytest
 import rigs
 import rotation_doctor
 from rotation_doctor.operations import analysis, conversion, fixes, rebake
+from rotation_doctor.operations.report import Status
 from rotation_doctor import animio, rotmath
 from rotation_doctor.animio import action_compat
 
@@ -69,7 +70,7 @@ def _assert_refused_everywhere(targets, euler, *fragments):
     for name, report in _every_operation(targets, euler).items():
         assert len(report.results) == len(targets), name
         for result in report.results:
-            assert result.status == "SKIPPED", (name, result.label, result.reason)
+            assert result.status is Status.SKIPPED, (name, result.label, result.reason)
             for fragment in fragments:
                 assert fragment in result.reason, (name, result.label, result.reason)
         assert _curves_bit_for_bit() == before, name

@@ -11,6 +11,7 @@ import rigs
 from rotation_doctor import animio, rotmath
 from rotation_doctor.cli import batch
 from rotation_doctor.operations import cleanup, simplify
+from rotation_doctor.operations.report import Status
 from rotation_doctor.operators.scope import LAST_REPORTS
 from rotation_doctor.panels import cleanup as cleanup_panel
 from test_panels import buttons, draw, panel, registered, texts  # noqa: F401  (registered: a fixture)
@@ -47,7 +48,7 @@ def test_clean_up_fixes_the_flip_and_the_wrap_then_simplifies_keeping_every_key_
     flips, euler, reduced = (report.step(name) for name in ("flips", "euler", "simplify"))
     assert [r.label for r in flips.fixed] == ["Rig / Spine"] and flips.fixed[0].problems_fixed == 1
     assert [r.label for r in euler.fixed] == ["Rig / Head"] and euler.fixed[0].wraps_fixed == 1
-    assert [r.status for r in reduced.results] == ["SIMPLIFIED", "SIMPLIFIED"]
+    assert [r.status for r in reduced.results] == [Status.DONE, Status.DONE]
     assert all(len(animio.rotation_keyed_frames(t)) < len(FRAMES) / 2 for t in targets)
     # the key poses are what they were, within the tolerance (the fixes keep them, simplify stays within)
     moved = rotmath.angle_between(poses_at_keys, rigs.evaluated_rotations(bones, FRAMES)).max()

@@ -9,6 +9,7 @@ import rigs
 from rotation_doctor import animio, rotmath
 from rotation_doctor.cli import batch
 from rotation_doctor.operations import simplify
+from rotation_doctor.operations.report import Status
 from rotation_doctor.animio import action_compat
 
 TOLERANCE_DEG = 0.1
@@ -63,7 +64,7 @@ def test_every_mode_keeps_far_fewer_keys_within_the_tolerance_as_blender_plays_i
     report = simplify.simplify_targets(targets, simplify.SimplifyOptions(tolerance_deg=TOLERANCE_DEG))
 
     measured = rotmath.angle_between(before, played(bones, frames)).max(axis=0)
-    assert [r.status for r in report.results] == ["SIMPLIFIED"] * len(targets)
+    assert [r.status for r in report.results] == [Status.DONE] * len(targets)
     for target, result, worst in zip(targets, report.results, measured):
         assert target.rotation_mode == result.mode  # the mode stays
         assert result.keys_before == len(FRAMES)
@@ -90,7 +91,7 @@ def test_a_720_degree_spin_keeps_both_turns(mode):
     report = simplify.simplify_targets([target])
 
     after = played([obj], frames)
-    assert report.results[0].status == "SIMPLIFIED"
+    assert report.results[0].status is Status.DONE
     assert rotmath.angle_between(before, after).max() <= TOLERANCE_DEG + FLOAT_NOISE_DEG
     turned = np.sum(rotmath.angle_between(after[:-1, 0], after[1:, 0]))
     assert turned == pytest.approx(np.sum(rotmath.angle_between(before[:-1, 0], before[1:, 0])), rel=1e-3)
@@ -111,11 +112,11 @@ def test_selected_keys_are_kept_exactly_when_asked():
     report = simplify.simplify_targets(targets, simplify.SimplifyOptions(keep_selected=True))
 
     for target, result, values in zip(targets, report.results, values_before):
-        assert result.status == "SIMPLIFIED" and result.kept_selected == len(contacts)
+        assert result.status is Status.DONE and result.kept_selected == len(contacts)
         assert set(contacts) <= set(keyed_frames(target).tolist())
         np.testing.assert_array_equal(animio.evaluate_rotation(target, contacts, normalize=False), values)
     unkept = simplify.simplify_targets(targets)  # without the option the contacts may go
-    assert all(r.status in ("SIMPLIFIED", "UNCHANGED") for r in unkept.results)
+    assert all(r.status in (Status.DONE, Status.UNCHANGED) for r in unkept.results)
 
 
 def curves_as_they_are(obj):

@@ -8,6 +8,7 @@ import pytest
 import rigs
 from rotation_doctor import animio, rotmath
 from rotation_doctor.operations import visualbake
+from rotation_doctor.operations.report import Status
 
 FRAMES = np.arange(1, 61, dtype=float)
 TOLERANCE_DEG = 0.1
@@ -69,7 +70,7 @@ def test_an_ik_chain_bakes_into_each_bones_own_mode_and_plays_without_the_constr
 
     report = visualbake.bake_visual(targets, visualbake.BakeOptions(clear_constraints=True))
 
-    assert [r.status for r in report.results] == ["BAKED"] * 3
+    assert [r.status for r in report.results] == [Status.DONE] * 3
     assert [bone.rotation_mode for bone in bones] == ["XYZ", "QUATERNION", "ZXY"]
     assert len(rig.pose.bones["Hand"].constraints) == 0 and report.results[2].constraints_removed == 1
     played = rigs.evaluated_rotations(bones, FRAMES)
@@ -122,7 +123,7 @@ def test_a_spinning_quaternion_bake_has_no_sign_flips_and_an_euler_bake_keeps_th
 
     report = visualbake.bake_visual(targets, visualbake.BakeOptions(clear_constraints=True))
 
-    assert [r.status for r in report.results] == ["BAKED", "BAKED"]
+    assert [r.status for r in report.results] == [Status.DONE, Status.DONE]
     q = animio.evaluate_rotation(targets[0], FRAMES, normalize=False)
     assert (np.einsum("ij,ij->i", q[:-1], q[1:]) > 0).all()  # one hemisphere from key to key
     played = rigs.evaluated_rotations(bones, half_frames)
