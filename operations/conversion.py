@@ -31,11 +31,11 @@ import numpy as np
 
 from .. import animio, rotmath
 from . import checks, played
-from .report import Code, EditOutcome, EditReport, Message, Status, TargetsReport, code_of, plural
+from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, Status, TargetsReport, \
+    code_of, plural
 from ..curvemath import keyplan
 
 METHODS = ("KEYS", "ADAPTIVE", "BAKE")
-DEFAULT_TOLERANCE_DEG = 0.1
 # Adaptive refinement adds at most one key per bad interval and pass; past this many passes the
 # intervals still out of tolerance are keyed on every sample.
 _MAX_REFINEMENT_PASSES = 12
@@ -687,15 +687,8 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
     are converted too unless ``options.all_takes`` is off (the new mode would stop their old curves),
     each reported as a result of its own with ``action`` set.
 
-    Parameters
-    ----------
-    targets : iterable of animio.RotationTarget
-    options : ConversionOptions
-    progress : callable(done, total), optional
-
-    Returns
-    -------
-    ConversionReport
+    `targets` are animio.RotationTarget's; `progress(done, total)`, when given, hears how far it got.
+    Returns a ConversionReport.
     """
     options.validate()
     report = ConversionReport(options)

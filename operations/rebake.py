@@ -44,12 +44,12 @@ import numpy as np
 
 from .. import animio, rotmath
 from . import checks, conversion
-from .report import Code, EditReport, KeyedOutcome, Message, Status, TargetsReport, degrees_up, plural
+from .report import DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport, \
+    degrees_up, plural
 from ..curvemath import keyplan
 
 INTERPOLATIONS = rotmath.PATHS  # ('SLERP', 'NLERP', 'SQUAD')
 TIMINGS = ("UNIFORM", "ORIGINAL")
-DEFAULT_TOLERANCE_DEG = 0.1
 _MAX_REFINEMENT_PASSES = 12
 # Frames closer than this are one frame (Blender snaps frames within 0.0001 of a key onto it).
 _SAME_FRAME = 1e-4
@@ -631,22 +631,9 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
 
     Every target is checked before the first one is written; targets that cannot be re-baked are
     skipped with their reason. Targets whose curves are the same curves (an action shared without
-    slots) are re-baked once.
-
-    Parameters
-    ----------
-    targets : iterable of animio.RotationTarget
-    options : RebakeOptions
-    progress : callable(done, total), optional
-
-    Returns
-    -------
-    RebakeReport
-
-    Raises
-    ------
-    ValueError
-        Bad options, before anything is written.
+    slots) are re-baked once. `targets` are animio.RotationTarget's; `progress(done, total)`, when
+    given, hears how far it got. Returns a RebakeReport; raises ValueError for bad options, before
+    anything is written.
     """
     options.validate()
     report = RebakeReport(options)

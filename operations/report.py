@@ -19,6 +19,11 @@ from typing import ClassVar, Optional
 import numpy as np
 
 
+#: The worst deviation (degrees) an edit with a tolerance may make unless told otherwise (conversion,
+#: re-bake, simplify, the visual bake).
+DEFAULT_TOLERANCE_DEG = 0.1
+
+
 class Status(enum.Enum):
     """What an operation did with one target. The value is the word the command line writes, except
     for DONE, which each operation names with its own verb (``TargetOutcome.done_word``)."""

@@ -31,10 +31,9 @@ import numpy as np
 
 from .. import animio, rotmath
 from . import checks, conversion, played
-from .report import EditReport, KeyedOutcome, Status, TargetsReport, plural
+from .report import DEFAULT_TOLERANCE_DEG, EditReport, KeyedOutcome, Status, TargetsReport, plural
 from ..curvemath import keyplan
 
-DEFAULT_TOLERANCE_DEG = 0.1
 # Each pass adds at most one key per interval beyond the tolerance: the key count can double per pass.
 _MAX_REFINEMENT_PASSES = 40
 # A target whose measured worst is above the tolerance is planned again at most this many times.

@@ -35,12 +35,9 @@ import numpy as np
 
 from .. import animio, rotmath
 from . import checks, simplify
-from .report import Code, EditReport, KeyedOutcome, Message, Status, TargetsReport, plural, some_names
+from .report import DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport, \
+    plural, some_names
 from ..curvemath import keyplan
-
-DEFAULT_TOLERANCE_DEG = 0.1
-# Refinement starts from a key about every this many frames (then drops those not needed).
-_START_SPACING_FRAMES = 4
 
 
 @dataclass(frozen=True)
@@ -182,6 +179,10 @@ def _sample_visual_rotations(targets, frames, scene):
         offset = np.swapaxes(rest[chosen], -1, -2) @ parent_rest  # (T, 3, 3)
         rotations[:, columns] = offset[None] @ np.swapaxes(parent_pose, -1, -2) @ pose[:, chosen]
     return rotmath.matrix_to_quaternion(rotations)
+
+
+# Refinement starts from a key about every this many frames (then drops those not needed).
+_START_SPACING_FRAMES = 4
 
 
 class _Job:
