@@ -5,7 +5,7 @@ from typing import Optional
 
 from .. import animio
 from ..curvemath import keyplan
-from .report import Code, Message, code_of
+from .report import Code, Message
 
 
 def not_keyed_problem(info) -> Message:
@@ -171,7 +171,7 @@ def screen(targets, problem_of, new_mode: Optional[str] = None):
         problem = problem_of(target)
         if problem is not None:
             refused.append((target, problem))
-            if code_of(problem) is Code.DRIVEN:
+            if problem.code is Code.DRIVEN:
                 warnings.append(Message(Code.DRIVEN, f"{target.label} skipped: {problem}", target.label))
             continue
         groups.setdefault(shared_curves_key(target), []).append(target)

@@ -31,8 +31,7 @@ import numpy as np
 
 from .. import animio, rotmath
 from . import checks, played
-from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, Status, TargetsReport, \
-    code_of, plural
+from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, Status, TargetsReport, plural
 from ..curvemath import keyplan
 
 METHODS = ("KEYS", "ADAPTIVE", "BAKE")
@@ -827,8 +826,8 @@ def _nla_plan(target, to_mode):
             with animio.action_compat.action_assigned(owner, action, slot):
                 problem = checks.edit_problem(target, to_mode, nla_converted_too=True)
         except animio.AnimIOError as error:
-            problem = str(error)
-        if problem is not None and code_of(problem) is not Code.ALREADY_IN_MODE:
+            problem = Message(Code.OTHER, str(error))
+        if problem is not None and problem.code is not Code.ALREADY_IN_MODE:
             return pairs, Message(Code.NLA, f"in its NLA action {action.name}: {problem}")
         others = animio.other_players_of_action(action, slot, owner)
         if others:

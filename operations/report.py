@@ -74,12 +74,6 @@ class Message(str):
         return f"Message({self.code.name}, {str.__repr__(self)})"
 
 
-def code_of(message) -> Code:
-    """The code of a problem or warning: a :class:`Message`'s own, OTHER for a plain sentence (an error
-    Blender raised, for example)."""
-    return message.code if isinstance(message, Message) else Code.OTHER
-
-
 @dataclass
 class TargetOutcome:
     """What an operation did with one target.

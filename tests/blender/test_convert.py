@@ -7,6 +7,7 @@ import pytest
 import rigs
 from rotation_doctor import animio, rotmath
 from rotation_doctor.operations import conversion
+from rotation_doctor.operations.report import Code
 from rotation_doctor.curvemath import keyplan
 
 MODES = rotmath.ROTATION_MODES
@@ -239,6 +240,7 @@ def test_an_action_shared_by_two_objects_is_converted_once():
     before = rigs.evaluated_rotations([first, second], [1, 6, 11])
     report = _convert([animio.RotationTarget(first), animio.RotationTarget(second)], "QUATERNION", "ADAPTIVE")
     assert len(report.converted) == 1 and "Second plays the same curves as First" in report.warnings[0]
+    assert (report.warnings[0].code, report.warnings[0].label) == (Code.SHARER_INCLUDED, "Second")
     assert first.rotation_mode == second.rotation_mode == "QUATERNION"
     assert _angles(before, rigs.evaluated_rotations([first, second], [1, 6, 11])).max() < 0.1
 
@@ -259,6 +261,10 @@ def test_bad_targets_are_skipped_with_a_reason_and_left_unchanged():
     reasons = {r.label: r.reason for r in report.skipped}
     assert reasons["Still"] == "no rotation keys"
     assert "driver" in reasons["Driven"] and any("Driven" in w for w in report.warnings)
+    # What the code decides on is the problem's code, not its words.
+    assert [(r.reason.code, r.label) for r in report.skipped] == [
+        (Code.NOT_KEYED, "Still"), (Code.DRIVEN, "Driven"), (Code.BAD_KEYS, "Broken"), (Code.NOT_KEYED, "Stale")]
+    assert [(w.code, w.label) for w in report.warnings] == [(Code.DRIVEN, "Driven")]
     assert reasons["Broken"].startswith("rotation_euler[1]: key 1 at frame 11 has the value NaN")
     assert "only rotation_quaternion is keyed" in reasons["Stale"]
     assert not report.converted and report.summary().startswith("Nothing converted")

@@ -9,6 +9,7 @@ import rotation_doctor
 from rotation_doctor import animio, rotmath
 from rotation_doctor.curvemath import keyplan
 from rotation_doctor.operations import rebake
+from rotation_doctor.operations.report import Code
 from rotation_doctor.operators.scope import LAST_REPORTS
 
 TOLERANCE = 0.1
@@ -309,6 +310,7 @@ def test_a_frame_range_keeps_an_almost_whole_spin_and_the_keys_outside():
     report = _rebake([animio.RotationTarget(obj)], interpolation="SLERP", adaptive=True, frame_range=(2, 9))
     assert report.rebaked[0].frame_range == (1, 11)  # widened to the keys around the range only
     assert any("spins more than half a turn" in warning for warning in report.warnings)
+    assert [(w.code, w.label) for w in report.warnings] == [(Code.TURNS_KEPT, obj.name)]
     played = _played(obj, np.arange(1, 21.01, 0.5))
     assert rotmath.angle_between(played[1:], played[:-1]).sum() == pytest.approx(360, abs=0.5)  # not -10 and back
 
@@ -321,6 +323,7 @@ def test_a_frame_range_widens_to_the_end_when_the_new_path_would_arrive_in_anoth
     report = _rebake([animio.RotationTarget(obj)], interpolation="SLERP", adaptive=True, frame_range=(2, 9))
     assert report.rebaked[0].frame_range == (1, 21)
     assert "re-baked to frame 21 instead" in report.warnings[0]
+    assert (report.warnings[0].code, report.warnings[0].label) == (Code.WIDENED, obj.name)
 
 
 def test_a_spin_between_two_identical_poses_keeps_turning():
