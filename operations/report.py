@@ -147,8 +147,9 @@ class KeyedOutcome(EditOutcome):
 
 
 class Report:
-    """What every report has: ``results`` (a :class:`TargetOutcome` per target), ``warnings`` (sentences,
-    :class:`Message` where they are about a target), the results by status and the summary line.
+    """What every report has: ``results`` (a :class:`TargetOutcome` per target), ``warnings`` (each a
+    :class:`Message`: the command line groups them by label and leaves out some by code), the results
+    by status and the summary line.
 
     A report names what it did (``nothing_done``: "Nothing converted") and says it in
     :meth:`done_summary`; :meth:`nothing_to_do_summary` speaks for targets that needed nothing.

@@ -42,7 +42,8 @@ def test_the_command_line_words_of_a_status_are_the_operations_own():
 
 
 def test_results_by_status_and_the_worst():
-    done = [Turned("A", worst_deviation_deg=0.5, worst_frame=3.0), Turned("B", worst_deviation_deg=2.0, worst_frame=7.5)]
+    done = [Turned("A", worst_deviation_deg=0.5, worst_frame=3.0),
+            Turned("B", worst_deviation_deg=2.0, worst_frame=7.5)]
     left = Turned("C")
     left.leave_unchanged("nothing to turn")
     refused = Turned("D")
