@@ -177,8 +177,7 @@ class Report:
         done, unchanged = self.done, self.unchanged
         line = self.done_summary(done) if done else self.nothing_to_do_summary(unchanged) if unchanged else None
         if line is None:
-            left = [r for r in self.results if r.status is not Status.DONE]
-            reasons = "; ".join(f"{r.label}: {r.reason}" for r in left[:3])
+            reasons = reasons_in_short([r for r in self.results if r.status is not Status.DONE])
             return self.nothing_done + (f" ({reasons})" if reasons else "")
         return self.with_skipped(line)
 
@@ -215,6 +214,19 @@ class TargetsReport(Report):
 def plural(count, singular, plural_form=None):
     """'1 key', '3 keys', '2 Euler discontinuities'."""
     return f"{count} {singular if count == 1 else (plural_form or singular + 's')}"
+
+
+def reasons_in_short(results, limit=3) -> str:
+    """Why these targets were left alone, each reason once: "A: reason" for a reason of one target,
+    "reason: 31 targets" for one that many share (a rig in Euler angles asked to fix quaternion flips)."""
+    by_reason = {}
+    for result in results:
+        if result.reason:
+            by_reason.setdefault(str(result.reason), []).append(result.label)
+    parts = [f"{labels[0]}: {reason}" if len(labels) == 1 else f"{reason}: {plural(len(labels), 'target')}"
+             for reason, labels in list(by_reason.items())[:limit]]
+    more = len(by_reason) - limit
+    return "; ".join(parts) + (f"; {plural(more, 'other reason')}" if more > 0 else "")
 
 
 def some_names(results, limit=3):

@@ -59,8 +59,10 @@ def test_a_summary_without_anything_done_says_why():
     left = Turned("A", status=Status.UNCHANGED, reason="nothing to turn")
     refused = [Turned(name, status=Status.SKIPPED, reason="it is linked") for name in "BCDE"]
     assert TurnReport(results=[left] + refused).summary() == "Nothing to turn on 1 target; skipped 4"
-    assert TurnReport(results=refused).summary() == (
-        "Nothing turned (B: it is linked; C: it is linked; D: it is linked)")
+    assert TurnReport(results=refused).summary() == "Nothing turned (it is linked: 4 targets)"
+    alone = Turned("F", status=Status.SKIPPED, reason="its rotation is driven")
+    assert TurnReport(results=[alone] + refused).summary() == (
+        "Nothing turned (F: its rotation is driven; it is linked: 4 targets)")
     assert TurnReport().summary() == "Nothing turned"
     assert TurnReport().worst is None
 
