@@ -659,14 +659,16 @@ def target_identity(target):
             "action": action.name if action is not None else None}
 
 
-def _progress(args, what="targets"):
+def _progress(args, what="targets", label=None):
     """A progress callback: a safe point for signals, and a count on stderr.
 
     On a terminal the count is rewritten in place; in a log (not a terminal) it is a plain line at
-    each tenth of the way, so a log holds no carriage returns.
+    each tenth of the way, so a log holds no carriage returns. `label` names the pass when a command
+    makes several (each take with --all-actions, each fix), so a count that starts again says why.
     """
     on_terminal = sys.stderr.isatty()
     last_tenth = [0]
+    what = f"{what} ({label})" if label else what
 
     def show(done, total):
         checkpoint()
@@ -852,7 +854,7 @@ def _analyze_file(path, args, options):
         labels.update(t.label for t in pass_targets)
         scripted = python_driven(pass_targets)
         report = analysis.analyze_targets([t for t in pass_targets if t.label not in scripted], options,
-                                          progress=_progress(args))
+                                          progress=_progress(args, label=_pass_label(action_name, args)))
         results = {result.label: result for result in report.results}
         for target in pass_targets:
             result = results.get(target.label)
@@ -1106,7 +1108,7 @@ def _run_fix(args):
         for wanted, run in (("flips", fixes.fix_quaternion_flips), ("euler", fixes.euler_filter)):
             if not (both or getattr(args, wanted)):
                 continue
-            result = run(pass_targets, progress=_progress(args))
+            result = run(pass_targets, progress=_progress(args, label=_pass_label(action_name, args, wanted)))
             if not both or result.fixed or result.unchanged:  # by default, each fix speaks for its own targets
                 lines.append(result.summary() + (f" (in {action_name})" if action_name else ""))
             changed |= bool(result.fixed)
@@ -1130,6 +1132,12 @@ def _run_fix(args):
     _warn(args, warnings, identities, scripted)
     return _edited_file_report(args, out, entries, changed,
                                problems_fixed=sum(e["problems_fixed"] for e in entries))
+
+
+def _pass_label(action_name, args, step=None):
+    """What a progress count is of when a command makes several passes, or None for a single one."""
+    take = (action_name or "active actions") if getattr(args, "all_actions", False) else None
+    return ", ".join(part for part in (take, step) if part) or None
 
 
 def _takes_passes(targets, args):
@@ -1172,7 +1180,8 @@ def _run_rebake(args):
     scripted = python_driven(targets)
     entries, warnings, rebaked = [], [], 0
     for action_name, pass_targets in _takes_passes(targets, args):
-        result = rebake.rebake_targets(pass_targets, options, progress=_progress(args))
+        result = rebake.rebake_targets(pass_targets, options,
+                                       progress=_progress(args, label=_pass_label(action_name, args)))
         print(f"{args.file}: {result.summary()}" + (f" (in {action_name})" if action_name else ""))
         warnings.extend(result.warnings)
         rebaked += len(result.rebaked)
