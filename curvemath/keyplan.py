@@ -44,10 +44,13 @@ def frame_range_problem(start, end, what="the frame range", plural=False) -> "st
 
 
 def validate_frame_range(frame_range, what="the frame range"):
-    """Raise ValueError with :func:`frame_range_problem`'s sentence when `frame_range` cannot be sampled."""
+    """Raise ValueError with :func:`frame_range_problem`'s sentence when `frame_range` cannot be sampled,
+    or when it ends before it starts (one frame is a range)."""
     if frame_range is None:
         return
     problem = frame_range_problem(*frame_range, what=what)
+    if problem is None and float(frame_range[1]) < float(frame_range[0]):
+        problem = f"{what} must not end before it starts, got {frame_range[0]:g} to {frame_range[1]:g}"
     if problem is not None:
         raise ValueError(problem)
 

@@ -188,3 +188,6 @@ def test_frame_ranges_past_float32_half_frames_or_longer_than_a_run_samples_are_
     with pytest.raises(ValueError, match="spans frames 0 to 2e"):
         keyplan.validate_frame_range((0, 2e6))
     keyplan.validate_frame_range(None)
+    keyplan.validate_frame_range((5, 5))  # one frame is a range
+    with pytest.raises(ValueError, match="must not end before it starts, got 30 to 20"):
+        keyplan.validate_frame_range((30, 20))
