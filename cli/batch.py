@@ -30,22 +30,18 @@ import traceback
 import uuid
 from pathlib import Path
 
+from ..rotmath import EULER_ORDERS, ROTATION_MODES
 from . import translate_cli
+from .errors import UsageError
 
 SCHEMA = 1
 EXIT_OK, EXIT_FINDINGS, EXIT_USAGE = 0, 1, 2
 EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}  # 128 + the signal number, as shells report it
 READABLE = (".blend", ".bvh", ".fbx", ".gltf", ".glb")
-ROTATION_MODES = ("QUATERNION", "XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX", "AXIS_ANGLE")
-EULER_ORDERS = ROTATION_MODES[1:7]
 _IMPORTERS = {".bvh": "BVH", ".fbx": "FBX", ".gltf": "glTF", ".glb": "glTF"}
 # Python exceptions that, raised inside an importer, mean the file's content is not what its format says.
 _MALFORMED = ("IndexError", "ValueError", "KeyError", "EOFError", "struct.error", "error", "UnicodeDecodeError",
               "TypeError", "AttributeError", "ZeroDivisionError", "OverflowError")
-
-
-class UsageError(Exception):
-    """Bad arguments or an output that cannot be written: exit status 2 with this one-line message."""
 
 
 class FileError(UsageError):

@@ -2,7 +2,7 @@
 """`rotation_doctor translate --from unity --to blender 10 20 30`: one rotation in another tool's terms.
 
 Pure (rotmath only, no bpy), so it answers at once with the bpy wheel and inside Blender alike. cli/batch.py
-adds the subcommand with :func:`add_parser` and dispatches to :func:`run`; bad input raises batch's
+adds the subcommand with :func:`add_parser` and dispatches to :func:`run`; bad input raises
 UsageError (exit status 2, one line on stderr).
 
 Output: one line per rotation with the target's numbers (``--literal``: as the tool's code; ``--json``:
@@ -12,6 +12,7 @@ one JSON object on stdout).
 import json
 
 from ..rotmath import conventions
+from .errors import UsageError
 
 PRESET_NAMES = tuple(conventions.PRESETS)
 
@@ -37,8 +38,6 @@ def add_parser(commands):
 
 
 def _read_numbers(texts, source):
-    from .batch import UsageError
-
     numbers = []
     for position, text in enumerate(texts):
         try:
@@ -59,8 +58,6 @@ def _number(value):
 
 def run(args):
     """Print the translated rotations; returns ``(None, 0)`` as batch's runners return (report, status)."""
-    from .batch import UsageError
-
     source, target = conventions.convention(args.source), conventions.convention(args.target)
     numbers = _read_numbers(args.values, source)
     try:
