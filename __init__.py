@@ -12,13 +12,14 @@ importable, and testable, without Blender.
 def _modules():
     """The modules that own Blender classes, in registration order.
 
-    The settings come first because operators and panels read them, operators before panels because
+    The settings come first because operators and panels read them (and their handlers: whether the
+    findings still describe the curves, the session's last reports), operators before panels because
     panels draw their buttons.
     """
     from . import operators, panels
-    from .settings import properties
+    from .settings import freshness, last_reports, properties
 
-    return (properties, operators, panels)
+    return (properties, freshness, last_reports, operators, panels)
 
 
 # The handle of `blender -c rotation_doctor ...`, kept to unregister it.

@@ -7,14 +7,9 @@ pose_library). Add a module to ``_MODULES`` to have it registered, in that order
 reverse. An operator reads its properties into options, validates, calls a library function, reports.
 """
 
-from . import convert, rebake
-from . import findings
-from ..settings import freshness
-from . import analyze, fix
-from . import clipboard
-from . import simplify
+from . import analyze, clipboard, convert, findings, fix, rebake, simplify
 
-_MODULES = (convert, rebake, findings, analyze, fix, freshness, clipboard, simplify)
+_MODULES = (convert, rebake, findings, analyze, fix, clipboard, simplify)
 
 
 def register():

@@ -1,57 +1,18 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Operators behind the Diagnose panel: jump to a finding, convert the active target to an Euler order,
-clear the findings; and what the panels need to know about the active target.
+clear the findings, and show the details of a result.
 """
 
 import math
 
 import bpy
 
-from .. import animio, rotmath
-from ..operations import conversion
-from .convert import METHOD_ITEMS
-from .scope import LAST_REPORTS, Progress, finish
-
-_EULER_ITEMS = tuple((order, f"{order} Euler", f"Convert to the {order} Euler order")
-                     for order in rotmath.EULER_ORDERS)
-_KIND_NAMES = {"GIMBAL": "Gimbal lock", "FLIP": "Sign flip", "DISCONTINUITY": "Euler jump"}
-
-
-def active_target(context):
-    """The target the panels work on: the active pose bone in Pose Mode, otherwise the active object.
-
-    Returns
-    -------
-    (animio.RotationTarget, None) or (None, message)
-        ``message`` says why there is none, for a label or a poll.
-    """
-    if getattr(context, "mode", None) == "POSE":
-        pose_bone = getattr(context, "active_pose_bone", None)
-        if pose_bone is None:
-            return None, "No active bone: click a bone first"
-        return animio.RotationTarget(pose_bone.id_data, pose_bone.name), None
-    obj = getattr(context, "active_object", None)
-    if obj is None:
-        return None, "No active object: select one first"
-    return animio.RotationTarget(obj), None
-
-
-def target_problem(target):
-    """Why the target's rotation animation cannot be changed, in a sentence, or None if it can.
-
-    Reading (Analyze) works where this says no; converting, fixing and re-baking do not.
-    """
-    info = animio.inspect_rotation(target)
-    if not info.key_count:
-        if info.animated_properties:
-            return (f"Keys are on {', '.join(info.animated_properties)} but the mode is "
-                    f"{info.mode}: set the mode the curves were made for")
-        return "No rotation keys"
-    if not info.editable:
-        return info.not_editable_reason or "Its action cannot be edited"
-    if info.driven_channels:
-        return "Its rotation is driven by a driver"
-    return None
+from ..settings import last_reports
+from ..settings import option_properties as shared
+from ..settings.properties import KIND_NAMES, clear_analysis
+from ..settings.shown_results import stored_result
+from ..settings.targets import active_target
+from .convert import Conversion
 
 
 def _select_bone(rig, bone_name):
@@ -150,7 +111,7 @@ class ROTATION_DOCTOR_OT_jump_to_finding(bpy.types.Operator):
             return cls.__doc__
         finding = findings[properties.index]
         frames = _frames_text(finding)
-        return (f"{_KIND_NAMES[finding.kind]} on {finding.label}, {frames}: {finding.severity_text}.\n"
+        return (f"{KIND_NAMES[finding.kind]} on {finding.label}, {frames}: {finding.severity_text}.\n"
                 f"Click to select it and go to frame {finding.peak_frame:g}")
 
     @classmethod
@@ -191,7 +152,7 @@ class ROTATION_DOCTOR_OT_jump_to_finding(bpy.types.Operator):
         whole = math.floor(finding.peak_frame)
         scene.frame_set(int(whole), subframe=float(finding.peak_frame - whole))
         frame_in_editors(context, finding.frame_start, finding.frame_end)
-        self.report({"INFO"}, f"{finding.label}: {_KIND_NAMES[finding.kind].lower()} at frame "
+        self.report({"INFO"}, f"{finding.label}: {KIND_NAMES[finding.kind].lower()} at frame "
                               f"{finding.peak_frame:g} ({finding.severity_text})")
         return {"FINISHED"}
 
@@ -226,28 +187,19 @@ def _cannot_select(context, obj, finding):
     return None
 
 
-class ROTATION_DOCTOR_OT_convert_to_order(bpy.types.Operator):
+class ROTATION_DOCTOR_OT_convert_to_order(Conversion, bpy.types.Operator):
     """Convert the active object's or bone's rotation animation to this Euler order, keeping the motion.
     Only the active one, whatever else is selected"""
 
     bl_idname = "rotation_doctor.convert_to_order"
     bl_label = "Convert to Order"
-    bl_options = {"REGISTER", "UNDO"}
+    mode_property = "order"
 
-    order: bpy.props.EnumProperty(
-        name="Order", items=_EULER_ITEMS, default="XYZ", description="The Euler order to convert to")
-    method: bpy.props.EnumProperty(
-        name="Method", items=METHOD_ITEMS, default="ADAPTIVE", description="Which frames get keys in the new mode")
-    tolerance: bpy.props.FloatProperty(
-        name="Tolerance", default=conversion.DEFAULT_TOLERANCE_DEG, min=0.001, soft_max=5.0, precision=3,
-        description="Adaptive: the largest angle, in degrees, that the converted motion may differ from the "
-                    "original at any frame or half frame")
-    step: bpy.props.IntProperty(name="Step", default=1, min=1, soft_max=10, description="Bake: frames between keys")
+    order: shared.euler_order_property("Order", "The Euler order to convert to")
 
     @classmethod
     def poll(cls, context):
-        if context.mode not in {"OBJECT", "POSE"}:
-            cls.poll_message_set("Switch to Object Mode or Pose Mode first")
+        if not super().poll(context):
             return False
         target, message = active_target(context)
         if target is None:
@@ -255,30 +207,15 @@ class ROTATION_DOCTOR_OT_convert_to_order(bpy.types.Operator):
             return False
         return True
 
-    def draw(self, context):
-        layout = self.layout
-        layout.use_property_split = True
-        layout.prop(self, "order")
-        layout.prop(self, "method")
-        if self.method == "ADAPTIVE":
-            layout.prop(self, "tolerance", text="Tolerance (°)")
-        elif self.method == "BAKE":
-            layout.prop(self, "step")
+    def targets(self, context):
+        target, _message = active_target(context)
+        return [] if target is None else [target]
 
-    def execute(self, context):
-        target, message = active_target(context)
-        if target is None:
-            self.report({"ERROR"}, message)
-            return {"CANCELLED"}
-        options = conversion.ConversionOptions(target_mode=self.order, method=self.method,
-                                               tolerance_deg=self.tolerance, step=self.step)
-        try:
-            with Progress(context, "Converting", 1) as progress:
-                report = conversion.convert_targets([target], options, progress=progress)
-        except ValueError as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
-        return finish(self, context, "convert", report, report.converted)
+    def no_targets(self, context):
+        return active_target(context)[1]
+
+    def library_options(self, context):
+        return self.conversion_options()
 
 
 class ROTATION_DOCTOR_OT_clear_findings(bpy.types.Operator):
@@ -296,11 +233,9 @@ class ROTATION_DOCTOR_OT_clear_findings(bpy.types.Operator):
         return True
 
     def execute(self, context):
-        from ..settings.properties import clear_analysis
-
         count = len(context.scene.rotation_doctor.findings)
         clear_analysis(context.scene)
-        LAST_REPORTS.pop("analyze", None)
+        last_reports.LAST_REPORTS.pop("analyze", None)
         self.report({"INFO"}, f"Cleared {count} finding{'s' * (count != 1)}")
         return {"FINISHED"}
 
@@ -332,8 +267,6 @@ class ROTATION_DOCTOR_OT_result_details(bpy.types.Operator):
 
 
 def _details_text(scene, key):
-    from ..settings.shown_results import stored_result
-
     if key == "analyze":
         settings = getattr(scene, "rotation_doctor", None)
         return settings.analysis_summary if settings is not None and settings.has_analysis else ""

@@ -5,89 +5,49 @@ order-aware Euler filter."""
 import bpy
 
 from ..operations import fixes
-from .analyze import RANGE_ITEMS, draw_range, frame_range_of
-from .scope import SCOPE_ITEMS, Progress, describe_scope, finish, poll_editable_mode, targets_in_scope
-
-FILTER_RANGE_ITEMS = (("ALL", "Whole Curves", "Every key of each rotation may change"),) + RANGE_ITEMS[1:]
-
-def _no_targets(operator, context, verb):
-    where = "selected bones" if context.mode == "POSE" else "selected objects"
-    operator.report({"ERROR"}, f"No {where} to {verb}: select some, or set Scope to All")
-    return {"CANCELLED"}
+from ..settings import option_properties as shared
+from .scope import FrameRange, ScopedOperation
 
 
-class ROTATION_DOCTOR_OT_fix_quaternion_flips(bpy.types.Operator):
+class ROTATION_DOCTOR_OT_fix_quaternion_flips(ScopedOperation, bpy.types.Operator):
     """Negate quaternion keys after each sign flip, so bones stop swinging the long way round between
     keys. The pose at every key stays the same"""
 
     bl_idname = "rotation_doctor.fix_quaternion_flips"
     bl_label = "Fix Quaternion Flips"
-    bl_options = {"REGISTER", "UNDO"}
+    verb, progress_verb, report_key = "fix", "Fixing sign flips", "fix_quaternion_flips"
 
-    scope: bpy.props.EnumProperty(
-        name="Scope", items=SCOPE_ITEMS, default="SELECTED",
-        description="Which objects and bones to fix")
+    scope: shared.scope_property("fix")
 
-    @classmethod
-    def poll(cls, context):
-        return poll_editable_mode(cls, context)
+    def run(self, context, targets, options, progress):
+        return fixes.fix_quaternion_flips(targets, progress=progress)
 
-    @classmethod
-    def description(cls, context, properties):
-        return "\n".join(filter(None, (cls.__doc__, describe_scope(context, properties.scope))))
-
-    def execute(self, context):
-        targets = targets_in_scope(context, self.scope)
-        if not targets:
-            return _no_targets(self, context, "fix")
-        with Progress(context, "Fixing sign flips", len(targets)) as progress:
-            report = fixes.fix_quaternion_flips(targets, progress=progress)
-        return finish(self, context, "fix_quaternion_flips", report, report.fixed)
+    def changed(self, report):
+        return report.fixed
 
 
-class ROTATION_DOCTOR_OT_euler_filter(bpy.types.Operator):
+class ROTATION_DOCTOR_OT_euler_filter(FrameRange, ScopedOperation, bpy.types.Operator):
     """Remove 360-degree wraps and Euler branch flips in each rotation's own order (unlike Blender's
     filter, which assumes XYZ), also when channels are keyed on different frames. The pose at every key
-    stays the same"""
+    stays the same. With a frame range, only its keys change; the first continues from the key before it"""
 
     bl_idname = "rotation_doctor.euler_filter"
     bl_label = "Euler Filter (Any Order)"
-    bl_options = {"REGISTER", "UNDO"}
+    verb, progress_verb, report_key = "filter", "Euler filter", "euler_filter"
 
-    scope: bpy.props.EnumProperty(
-        name="Scope", items=SCOPE_ITEMS, default="SELECTED",
-        description="Which objects and bones to filter")
-    range_mode: bpy.props.EnumProperty(
-        name="Frames", items=FILTER_RANGE_ITEMS, default="ALL",
-        description="Which keys may change; the first key in a range continues from the key before it")
-    frame_start: bpy.props.IntProperty(name="Start", default=1, description="First frame whose keys may change")
-    frame_end: bpy.props.IntProperty(name="End", default=250, description="Last frame whose keys may change")
+    scope: shared.scope_property("filter")
 
-    @classmethod
-    def poll(cls, context):
-        return poll_editable_mode(cls, context)
+    def draw_options(self, layout):
+        self.draw_frame_range(layout)
 
-    @classmethod
-    def description(cls, context, properties):
-        return "\n".join(filter(None, (cls.__doc__, describe_scope(context, properties.scope))))
+    def library_options(self, context):
+        return self.frames(context)
 
-    def draw(self, context):
-        layout = self.layout
-        layout.use_property_split = True
-        draw_range(self, layout)
-        layout.prop(self, "scope", expand=True)
+    def run(self, context, targets, frame_range, progress):
+        return fixes.euler_filter(targets, frame_range, progress=progress)
 
-    def execute(self, context):
-        targets = targets_in_scope(context, self.scope)
-        if not targets:
-            return _no_targets(self, context, "filter")
-        try:
-            with Progress(context, "Euler filter", len(targets)) as progress:
-                report = fixes.euler_filter(targets, frame_range_of(self, context), progress=progress)
-        except ValueError as error:  # a bad range, refused before anything is written
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
-        return finish(self, context, "euler_filter", report, report.fixed)
+    def changed(self, report):
+        return report.fixed
 
 
 classes = (ROTATION_DOCTOR_OT_fix_quaternion_flips, ROTATION_DOCTOR_OT_euler_filter)

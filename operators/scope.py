@@ -1,43 +1,14 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Which targets an operator works on, how it ends (its result kept for the panels), and its progress."""
+"""What the operators share: the skeleton of an operation over a scope (poll, tooltip, options,
+targets, the library call with progress, the end), the frame-range properties, and the progress."""
 
 import time
 
 import bpy
 
-from .. import animio
-
-SCOPE_ITEMS = (
-    ("SELECTED", "Selected",
-     "In Pose Mode the selected bones, in Object Mode the selected objects"),
-    ("ALL", "All",
-     "Every object and bone in the scene that has rotation animation"),
-)
-
-#: The scope every panel starts with, for every operation. All: the findings list shows the whole
-#: scene, and Fix, Convert and Re-bake then work on what the list showed; clicking a finding selects
-#: one bone, which must not narrow the next Fix without a word. The operators called without the
-#: panel (F3, scripts) keep Blender's convention, the selection; each redo panel shows its scope.
-DEFAULT_SCOPE = "ALL"
-
-#: The last report of each operation ("analyze", "convert", ...) in this session, for scripts and tests.
-#: Undo does not touch it, so the panels never draw from it: they draw what ``results.store_result``
-#: and ``properties.store_analysis`` keep on the scene.
-LAST_REPORTS = {}
-
-
-def targets_in_scope(context, scope):
-    """The rotation targets an operator should work on, as a list of animio.RotationTarget.
-
-    SELECTED: in Pose Mode the selected pose bones, in Object Mode the selected objects (the
-    objects' own rotation). ALL: every object of the scene and every bone with rotation animation.
-    """
-    if scope == "ALL":
-        return list(animio.targets_with_rotation_animation(context.scene.objects))
-    if context.mode == "POSE":
-        return [animio.RotationTarget(pose_bone.id_data, pose_bone.name)
-                for pose_bone in (context.selected_pose_bones or ())]
-    return [animio.RotationTarget(obj) for obj in (context.selected_objects or ())]
+from ..settings import choices, freshness, last_reports, shown_results
+from ..settings import option_properties as shared
+from ..settings.targets import describe_scope, no_targets_message, targets_in_scope
 
 
 def poll_editable_mode(operator_class, context):
@@ -51,30 +22,23 @@ def poll_editable_mode(operator_class, context):
     return True
 
 
-def describe_scope(context, scope):
-    """What a scope means right now, for a tooltip: "All: 21 targets with rotation animation"."""
-    try:
-        count = len(targets_in_scope(context, scope))
-    except (AttributeError, ReferenceError, KeyError):  # no scene or view layer in this context
-        return ""
-    if scope == "ALL":
-        return f"Scope All: {count} target{'s' * (count != 1)} with rotation animation"
-    what = "bone" if getattr(context, "mode", None) == "POSE" else "object"
-    return f"Scope Selected: {count} selected {what}{'s' * (count != 1)}"
+def refuse(operator, error):
+    """Report a refused option or range (the library's sentence, capitalised) and cancel."""
+    message = str(error)
+    operator.report({"ERROR"}, message[:1].upper() + message[1:])
+    return {"CANCELLED"}
 
 
 def finish(operator, context, key, report, changed):
     """End an operator: keep its result for the panel and the script, say what it did, return its result set.
 
     `changed` lists what the operation changed (converted, fixed, re-baked targets). The result goes on
-    the scene (``results.store_result``), so that undo and redo bring back what the panel showed.
+    the scene (``shown_results.store_result``), so that undo and redo bring back what the panel showed.
     Findings of an earlier analysis are not touched: their fingerprints tell the panels whether they
     still describe the curves (``freshness``), which stays right through undo and redo.
     """
-    from ..settings import freshness, shown_results as results
-
-    LAST_REPORTS[key] = report
-    results.store_result(context.scene, key, report)
+    last_reports.LAST_REPORTS[key] = report
+    shown_results.store_result(context.scene, key, report)
     freshness.forget()
     for warning in report.warnings:
         operator.report({"WARNING"}, warning)
@@ -84,6 +48,89 @@ def finish(operator, context, key, report, changed):
         return {"CANCELLED"}
     operator.report({"INFO"}, report.summary())
     return {"FINISHED"}
+
+
+class ScopedOperation:
+    """The skeleton of an operator that runs a library function over targets.
+
+    A subclass (also a ``bpy.types.Operator``) names its ``verb`` ("No selected bones to <verb>"), its
+    ``progress_verb`` (the status bar's "Converting: target 3 of 21") and its ``report_key`` (its result
+    on the scene), and writes :meth:`library_options` (properties to the library's options, ValueError when they
+    are wrong), :meth:`run` and :meth:`changed`; :meth:`draw_options` draws its redo panel above the scope.
+    Options are checked before any target is read, and nothing is written when they are refused.
+    """
+
+    bl_options = {"REGISTER", "UNDO"}
+    verb = progress_verb = report_key = ""
+
+    @classmethod
+    def poll(cls, context):
+        return poll_editable_mode(cls, context)
+
+    @classmethod
+    def description(cls, context, properties):
+        scope = getattr(properties, "scope", None)
+        return "\n".join(filter(None, (cls.__doc__, scope and describe_scope(context, scope))))
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        self.draw_options(layout)
+        if "scope" in self.properties.bl_rna.properties:
+            layout.prop(self, "scope", expand=True)
+
+    def draw_options(self, layout):
+        pass
+
+    def library_options(self, context):
+        return None
+
+    def targets(self, context):
+        return targets_in_scope(context, self.scope)
+
+    def no_targets(self, context):
+        return no_targets_message(context, self.verb)
+
+    def run(self, context, targets, options, progress):
+        raise NotImplementedError
+
+    def changed(self, report):
+        raise NotImplementedError
+
+    def end(self, context, targets, report):
+        return finish(self, context, self.report_key, report, self.changed(report))
+
+    def execute(self, context):
+        try:
+            options = self.library_options(context)
+        except ValueError as error:  # bad options, refused before anything is read
+            return refuse(self, error)
+        targets = self.targets(context)
+        if not targets:
+            self.report({"ERROR"}, self.no_targets(context))
+            return {"CANCELLED"}
+        try:
+            with Progress(context, self.progress_verb, len(targets)) as progress:
+                report = self.run(context, targets, options, progress)
+        except ValueError as error:  # refused by the library before anything is written
+            return refuse(self, error)
+        return self.end(context, targets, report)
+
+
+class FrameRange:
+    """The frame-range properties of every operator that takes one: the keys' range, the scene's range
+    (the preview range when it is on), or a custom Start to End; the panels keep the same three."""
+
+    range_mode: shared.range_mode_property()
+    frame_start: shared.frame_start_property()
+    frame_end: shared.frame_end_property()
+
+    def frames(self, context):
+        """The (start, end) for the library call, None for the keyed range; ValueError when refused."""
+        return choices.frames_of(self.range_mode, context.scene, self.frame_start, self.frame_end)
+
+    def draw_frame_range(self, layout):
+        shared.draw_frame_range(layout, self)
 
 
 class Progress:

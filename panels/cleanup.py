@@ -5,9 +5,10 @@ options (kept on the scene, in a settings group of this panel's own) and the rep
 
 import bpy
 
-from ..operations import simplify
-from ..settings.properties import DEFAULT_SCOPE, SCOPE_ITEMS
-from .common import mode_note, operator_button, panels_for_every_space, report_lines, stored_lines
+from ..settings import option_properties as shared
+from ..settings.choices import DEFAULT_SCOPE
+from .common import (mode_note, operator_button, panels_for_every_space, report_lines, scene_settings,
+                     split_layout, stored_lines)
 
 SIMPLIFY = "rotation_doctor.simplify"
 BAKE_VISUAL = "rotation_doctor.bake_visual"
@@ -17,15 +18,13 @@ CLEAN_UP = "rotation_doctor.clean_up"
 class ROTATION_DOCTOR_PG_cleanup(bpy.types.PropertyGroup):
     """The Clean Up panel's settings, on the scene."""
 
-    tolerance: bpy.props.FloatProperty(
-        name="Tolerance", default=simplify.DEFAULT_TOLERANCE_DEG, min=0.001, soft_max=5.0, precision=3,
-        description="Simplify, Clean Up and the adaptive bake: the largest angle, in degrees, the rotation may "
-                    "differ from the original (or from what constraints show) at any time")
+    tolerance: shared.simplify_tolerance_property(
+        "the rotation may differ from the original (or from what constraints show) at any time: Simplify, "
+        "Clean Up and the adaptive bake")
     keep_selected: bpy.props.BoolProperty(
         name="Keep Selected Keys", default=False,
         description="Simplify and Clean Up keep every frame where a rotation channel has a selected key")
-    scope: bpy.props.EnumProperty(name="Scope", items=SCOPE_ITEMS, default=DEFAULT_SCOPE,
-                                  description="Which objects and bones the buttons work on")
+    scope: shared.scope_property("clean up, simplify or bake", DEFAULT_SCOPE)
     bake_step: bpy.props.IntProperty(
         name="Bake Step", default=0, min=0, soft_max=10,
         description="Bake Visual: a key every this many frames; 0 keys only where the tolerance needs one")
@@ -42,31 +41,31 @@ class CleanupPanel:
     bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
-        settings = getattr(getattr(context, "scene", None), "rotation_doctor_cleanup", None)
+        settings = scene_settings(context, "rotation_doctor_cleanup")
         if settings is None:
             return
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
+        layout = split_layout(self.layout)
         layout.prop(settings, "tolerance", text="Tolerance (°)")
         layout.prop(settings, "keep_selected")
         layout.row().prop(settings, "scope", expand=True)
         mode_note(layout, context)
+        reducing = {"tolerance": settings.tolerance, "keep_selected": settings.keep_selected, "scope": settings.scope}
         row = layout.row()
         row.scale_y = 1.2
-        operator_button(row, CLEAN_UP, "Clean Up", "BRUSH_DATA", tolerance=settings.tolerance,
-                        keep_selected=settings.keep_selected, scope=settings.scope)
-        report_lines(layout, stored_lines(context.scene, "clean_up"), "clean_up")
-        operator_button(layout, SIMPLIFY, "Simplify", "IPO_BEZIER", tolerance=settings.tolerance,
-                        keep_selected=settings.keep_selected, scope=settings.scope)
-        report_lines(layout, stored_lines(context.scene, "simplify"), "simplify")
+        _button_and_result(row, layout, context, CLEAN_UP, "Clean Up", "BRUSH_DATA", "clean_up", **reducing)
+        _button_and_result(layout, layout, context, SIMPLIFY, "Simplify", "IPO_BEZIER", "simplify", **reducing)
         layout.separator()
         layout.prop(settings, "bake_step")
         layout.prop(settings, "bake_clear_constraints")
-        operator_button(layout, BAKE_VISUAL, "Bake Visual", "CONSTRAINT", tolerance=settings.tolerance,
-                        step=settings.bake_step, clear_constraints=settings.bake_clear_constraints,
-                        scope=settings.scope)
-        report_lines(layout, stored_lines(context.scene, "bake_visual"), "bake_visual")
+        _button_and_result(layout, layout, context, BAKE_VISUAL, "Bake Visual", "CONSTRAINT", "bake_visual",
+                           tolerance=settings.tolerance, step=settings.bake_step,
+                           clear_constraints=settings.bake_clear_constraints, scope=settings.scope)
+
+
+def _button_and_result(where, layout, context, idname, text, icon, key, **properties):
+    """The operator's button (in `where`), then the result of its last run below it."""
+    operator_button(where, idname, text, icon, **properties)
+    report_lines(layout, stored_lines(context.scene, key), key)
 
 
 _PANELS = panels_for_every_space(CleanupPanel)

@@ -63,19 +63,36 @@ def operator_property_names(idname):
 
 
 def operator_button(layout, idname, text, icon="NONE", **properties):
-    """``layout.operator`` with its properties set, leaving out those the operator does not have.
+    """``layout.operator`` with its properties set.
 
-    Returns what ``layout.operator`` returns.
+    Raises TypeError for a property the operator does not have (or an operator that is not registered),
+    and whatever Blender raises for a value the property refuses: a button that quietly ran with its
+    defaults would do something else than the panel shows. Returns what ``layout.operator`` returns.
     """
+    unknown = sorted(set(properties) - set(operator_property_names(idname)))
+    if unknown:
+        raise TypeError(f"{idname} has no propert{'ies' if len(unknown) > 1 else 'y'} {', '.join(unknown)}")
     button = layout.operator(idname, text=text, icon=icon)
-    known = operator_property_names(idname)
     for name, value in properties.items():
-        if name in known:
-            try:
-                setattr(button, name, value)
-            except (TypeError, ValueError):  # an enum item the operator does not have: keep its default
-                pass
+        setattr(button, name, value)
     return button
+
+
+def scene_settings(context, name="rotation_doctor"):
+    """The scene's settings group of the add-on (``scene.rotation_doctor``), or None without one."""
+    return getattr(getattr(context, "scene", None), name, None)
+
+
+def split_layout(layout):
+    """The layout with labels beside their fields, as Blender's own sidebar panels draw options."""
+    layout.use_property_split = True
+    layout.use_property_decorate = False
+    return layout
+
+
+def settings_for(settings, prefix, names):
+    """``{name: settings.<prefix><name>}``: the scene settings behind an operator's properties."""
+    return {name: getattr(settings, prefix + name) for name in names}
 
 
 def report_lines(layout, lines, details=None):

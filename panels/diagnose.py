@@ -11,11 +11,12 @@ from typing import NamedTuple
 
 import bpy
 
-from ..settings import properties
-from ..settings import freshness
-from ..operators.findings import active_target
+from ..settings import freshness, properties
+from ..settings.option_properties import draw_frame_range, frame_range_values
+from ..settings.targets import active_target
 from . import timeline
-from .common import RESULT_DETAILS, mode_note, operator_button, panels_for_every_space, plural, scope_and_button
+from .common import (RESULT_DETAILS, mode_note, operator_button, panels_for_every_space, plural, scene_settings,
+                     scope_and_button, settings_for, split_layout)
 
 ANALYZE = "rotation_doctor.analyze"
 JUMP = "rotation_doctor.jump_to_finding"
@@ -164,11 +165,8 @@ class DiagnosePanel:
             layout.label(text="No scene", icon="INFO")
             return
         scope_and_button(layout, settings, "analysis_scope", ANALYZE, "Analyze", "VIEWZOOM", scale_y=1.3,
-                         scope=settings.analysis_scope, threshold=settings.analysis_threshold,
-                         gimbal_order=settings.analysis_gimbal_order,
-                         use_frame_range=settings.analysis_use_frame_range,
-                         range_mode="CUSTOM" if settings.analysis_use_frame_range else "KEYED",
-                         frame_start=settings.analysis_frame_start, frame_end=settings.analysis_frame_end)
+                         **settings_for(settings, "analysis_", ("scope", "threshold", "gimbal_order")),
+                         **frame_range_values(settings.analysis_frames))
 
         if not settings.has_analysis:
             layout.label(text="Not analysed yet", icon="INFO")
@@ -216,19 +214,13 @@ class DiagnoseOptionsPanel:
     bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
-        settings = getattr(getattr(context, "scene", None), "rotation_doctor", None)
+        settings = scene_settings(context)
         if settings is None:
             return
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
+        layout = split_layout(self.layout)
         layout.prop(settings, "analysis_threshold", text="Threshold (°)")
         layout.prop(settings, "analysis_gimbal_order", text="Quaternions in")
-        layout.prop(settings, "analysis_use_frame_range")
-        if settings.analysis_use_frame_range:
-            column = layout.column(align=True)
-            column.prop(settings, "analysis_frame_start")
-            column.prop(settings, "analysis_frame_end", text="End")
+        draw_frame_range(layout, settings.analysis_frames)
 
 
 class DiagnoseOrderPanel:
@@ -285,8 +277,7 @@ class DiagnoseOrderPanel:
         row = layout.row()
         row.scale_y = 1.2
         operator_button(row, CONVERT_TO_ORDER, f"Convert to {stored.best_order}", "CON_ROTLIKE",
-                        order=stored.best_order, method=settings.convert_method,
-                        tolerance=settings.convert_tolerance, step=settings.convert_step)
+                        order=stored.best_order, **settings_for(settings, "convert_", ("method", "tolerance", "step")))
 
 
 def _analysed_bones_of(settings, object_name):

@@ -12,13 +12,11 @@ import bpy
 import numpy as np
 
 from .. import rotmath
-from .common import operator_button, panels_for_every_space
+from ..settings.targets import active_target
+from .common import operator_button, panels_for_every_space, scene_settings
 
 #: Below this gimbal margin (degrees) an Euler order is flagged: two of its axes almost line up.
 GIMBAL_ALERT_DEGREES = 10.0
-
-_STORAGE = {"QUATERNION": "rotation_quaternion", "AXIS_ANGLE": "rotation_axis_angle"}
-
 
 class EulerRow(NamedTuple):
     order: str
@@ -71,48 +69,22 @@ def summarize_rotation(values, mode):
     )
 
 
-def rotation_target(context):
-    """What the panel inspects: the active pose bone in Pose Mode, otherwise the active object.
-
-    Returns
-    -------
-    (target, None) or (None, message)
-        ``message`` says why there is nothing to inspect.
-    """
-    if getattr(context, "mode", None) == "POSE":
-        bone = getattr(context, "active_pose_bone", None)
-        if bone is None:
-            return None, "No active bone: click a bone to inspect it"
-        return bone, None
-    obj = getattr(context, "active_object", None)
-    if obj is None:
-        return None, "No active object: select one to inspect it"
-    return obj, None
-
-
-def read_rotation(target):
-    """``(mode, values)``: the target's rotation mode and its current value in that mode."""
-    mode = target.rotation_mode
-    return mode, tuple(getattr(target, _STORAGE.get(mode, "rotation_euler")))
-
-
-def _mode_name(target, mode):
+def _mode_name(rna, mode):
     """Blender's own name for a rotation mode, e.g. "Quaternion (WXYZ)" or "XYZ Euler"."""
     try:
-        return target.bl_rna.properties["rotation_mode"].enum_items[mode].name
+        return rna.bl_rna.properties["rotation_mode"].enum_items[mode].name
     except (KeyError, AttributeError):
         return mode
 
 
 def _inspect(context, layout):
-    """``(target, summary)``, or ``(None, None)`` after saying in ``layout`` why there is none."""
-    target, message = rotation_target(context)
+    """``(animio.RotationTarget, summary)``, or ``(None, None)`` after saying in ``layout`` why there is none."""
+    target, message = active_target(context)
     if target is None:
         layout.label(text=message, icon="INFO")
         return None, None
     try:
-        mode, values = read_rotation(target)
-        return target, summarize_rotation(values, mode)
+        return target, summarize_rotation(target.current_value(), target.rotation_mode)
     except Exception as ex:  # A draw() error would only reach the console: say it where it is seen.
         layout.label(text="Cannot compute this rotation:", icon="ERROR")
         layout.label(text=str(ex) or type(ex).__name__)
@@ -154,13 +126,13 @@ class InspectPanel:
         target, summary = _inspect(context, layout)
         if summary is None:
             return
-        is_bone = isinstance(target, bpy.types.PoseBone)
+        is_bone = target.is_bone
         row = layout.row()
-        row.label(text=target.name, icon="BONE_DATA" if is_bone else "OBJECT_DATA")
+        row.label(text=target.bone_name or target.owner.name, icon="BONE_DATA" if is_bone else "OBJECT_DATA")
         scene = getattr(context, "scene", None)
         if scene is not None:
             row.label(text=f"Frame {scene.frame_current}")
-        layout.label(text=f"Mode: {_mode_name(target, summary.mode)}")
+        layout.label(text=f"Mode: {_mode_name(target.rna, summary.mode)}")
         if summary.mode == "QUATERNION":
             _numbers(layout, "WXYZ", summary.values, 4)
         elif summary.mode == "AXIS_ANGLE":
@@ -177,7 +149,7 @@ class InspectPanel:
 
 def _draw_clipboard(layout, context):
     """Copy As / Paste From (operators/clipboard.py): the tool's convention, then the two buttons."""
-    settings = getattr(getattr(context, "scene", None), "rotation_doctor", None)
+    settings = scene_settings(context)
     if settings is None:
         return
     column = layout.column(align=True)
@@ -188,19 +160,24 @@ def _draw_clipboard(layout, context):
     operator_button(row, "rotation_doctor.paste_rotation_from", "Paste From", "PASTEDOWN", convention=convention)
 
 
-class InspectEulerPanel:
-    panel_name = "inspect_euler"
+class _InspectSubPanel:
+    """A sub-panel of Inspect: shown while there is an active object or bone to inspect."""
+
     parent_name = "inspect"
+
+    @classmethod
+    def poll(cls, context):
+        return active_target(context)[0] is not None
+
+
+class InspectEulerPanel(_InspectSubPanel):
+    panel_name = "inspect_euler"
     bl_label = "Euler Orders"
     bl_description = (
         "This rotation in each of the six Euler orders, in degrees. Margin: how far the order's middle "
         "axis is from +-90 degrees, where two axes line up (gimbal lock) and curves flip or jitter. "
         f"Orders under {GIMBAL_ALERT_DEGREES:g} degrees are shown in red"
     )
-
-    @classmethod
-    def poll(cls, context):
-        return rotation_target(context)[0] is not None
 
     def draw(self, context):
         layout = self.layout
@@ -225,9 +202,8 @@ class InspectEulerPanel:
             layout.label(text=f"Red: within {GIMBAL_ALERT_DEGREES:g}\u00b0 of gimbal lock", icon="ERROR")
 
 
-class InspectQuaternionPanel:
+class InspectQuaternionPanel(_InspectSubPanel):
     panel_name = "inspect_quaternion"
-    parent_name = "inspect"
     bl_label = "Quaternion"
     bl_description = (
         "This rotation as a unit quaternion (W, X, Y, Z). Q and -Q are the same pose, but keys of "
@@ -235,26 +211,17 @@ class InspectQuaternionPanel:
     )
     bl_options = {"DEFAULT_CLOSED"}
 
-    @classmethod
-    def poll(cls, context):
-        return rotation_target(context)[0] is not None
-
     def draw(self, context):
         _target, summary = _inspect(context, self.layout)
         if summary is not None:
             _numbers(self.layout, "WXYZ", summary.quaternion, 4)
 
 
-class InspectAxisAnglePanel:
+class InspectAxisAnglePanel(_InspectSubPanel):
     panel_name = "inspect_axis_angle"
-    parent_name = "inspect"
     bl_label = "Axis-Angle"
     bl_description = "This rotation as one turn by an angle (degrees) about an axis"
     bl_options = {"DEFAULT_CLOSED"}
-
-    @classmethod
-    def poll(cls, context):
-        return rotation_target(context)[0] is not None
 
     def draw(self, context):
         layout = self.layout
@@ -265,19 +232,14 @@ class InspectAxisAnglePanel:
         _numbers(layout, "XYZ", summary.axis_angle[1:], 3)
 
 
-class InspectMatrixPanel:
+class InspectMatrixPanel(_InspectSubPanel):
     panel_name = "inspect_matrix"
-    parent_name = "inspect"
     bl_label = "Local Axes"
     bl_description = (
         "Where the rotated local X, Y and Z axes point (the columns of the rotation matrix), in the "
         "parent's frame; for a bone, in its rest-pose frame (Y runs along the bone)"
     )
     bl_options = {"DEFAULT_CLOSED"}
-
-    @classmethod
-    def poll(cls, context):
-        return rotation_target(context)[0] is not None
 
     def draw(self, context):
         layout = self.layout

@@ -5,11 +5,11 @@ degrees and where), as kept on the scene by ``shown_results`` so that undo and r
 """
 
 import bpy
-from bpy.app.handlers import persistent
 
-from ..operators.findings import active_target, target_problem
-from ..operators.scope import LAST_REPORTS
-from .common import mode_note, panels_for_every_space, report_lines, scope_and_button, stored_lines
+from ..settings.option_properties import draw_frame_range, frame_range_values
+from ..settings.targets import active_target, target_problem
+from .common import (mode_note, panels_for_every_space, report_lines, scene_settings, scope_and_button,
+                     settings_for, split_layout, stored_lines)
 
 CONVERT = "rotation_doctor.convert_rotation_mode"
 FIX_FLIPS = "rotation_doctor.fix_quaternion_flips"
@@ -33,10 +33,16 @@ def _active_note(layout, context, scope):
         layout.label(text=f"{target.bone_name or target.owner.name}: {problem}", icon="INFO")
 
 
-def _split(layout):
-    layout.use_property_split = True
-    layout.use_property_decorate = False
-    return layout
+def _button_and_result(layout, context, settings, prefix, idname, text, icon, key, note=True, scale_y=1.2,
+                       **properties):
+    """Why the button cannot work here (once per panel: `note`), the button with its scope (the setting
+    ``<prefix>scope``) beside it, and the result of its last run."""
+    scope_name = prefix + "scope"
+    if note and not mode_note(layout, context):
+        _active_note(layout, context, getattr(settings, scope_name))
+    scope_and_button(layout, settings, scope_name, idname, text, icon, scale_y=scale_y,
+                     scope=getattr(settings, scope_name), **properties)
+    report_lines(layout, stored_lines(context.scene, key), key)
 
 
 class ConvertPanel:
@@ -47,23 +53,18 @@ class ConvertPanel:
     bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
-        settings = getattr(getattr(context, "scene", None), "rotation_doctor", None)
+        settings = scene_settings(context)
         if settings is None:
             return
-        layout = _split(self.layout)
+        layout = split_layout(self.layout)
         layout.prop(settings, "convert_target_mode", text="To")
         layout.prop(settings, "convert_method")
         if settings.convert_method == "ADAPTIVE":
             layout.prop(settings, "convert_tolerance", text="Tolerance (°)")
         elif settings.convert_method == "BAKE":
             layout.prop(settings, "convert_step")
-        if not mode_note(layout, context):
-            _active_note(layout, context, settings.convert_scope)
-        scope_and_button(layout, settings, "convert_scope", CONVERT, "Convert", "FILE_REFRESH",
-                         target_mode=settings.convert_target_mode, method=settings.convert_method,
-                         tolerance=settings.convert_tolerance, step=settings.convert_step,
-                         scope=settings.convert_scope)
-        report_lines(layout, stored_lines(context.scene, "convert"), "convert")
+        _button_and_result(layout, context, settings, "convert_", CONVERT, "Convert", "FILE_REFRESH", "convert",
+                           **settings_for(settings, "convert_", ("target_mode", "method", "tolerance", "step")))
 
 
 class FixPanel:
@@ -74,26 +75,16 @@ class FixPanel:
     bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
-        settings = getattr(getattr(context, "scene", None), "rotation_doctor", None)
+        settings = scene_settings(context)
         if settings is None:
             return
-        layout = _split(self.layout)
-        if not mode_note(layout, context):
-            _active_note(layout, context, settings.fix_scope)
-        scope_and_button(layout, settings, "fix_scope", FIX_FLIPS, "Fix Sign Flips", "ARROW_LEFTRIGHT",
-                         scale_y=1.0, scope=settings.fix_scope)
-        report_lines(layout, stored_lines(context.scene, "fix_quaternion_flips"), "fix_quaternion_flips")
+        layout = split_layout(self.layout)
+        _button_and_result(layout, context, settings, "fix_", FIX_FLIPS, "Fix Sign Flips", "ARROW_LEFTRIGHT",
+                           "fix_quaternion_flips", scale_y=1.0)
         layout.separator()
-        layout.prop(settings, "fix_use_frame_range")
-        if settings.fix_use_frame_range:
-            column = layout.column(align=True)
-            column.prop(settings, "fix_frame_start")
-            column.prop(settings, "fix_frame_end", text="End")
-        scope_and_button(layout, settings, "fix_scope", EULER_FILTER, "Euler Filter", "IPO_CONSTANT",
-                         scale_y=1.0, scope=settings.fix_scope, use_frame_range=settings.fix_use_frame_range,
-                         range_mode="CUSTOM" if settings.fix_use_frame_range else "ALL",
-                         frame_start=settings.fix_frame_start, frame_end=settings.fix_frame_end)
-        report_lines(layout, stored_lines(context.scene, "euler_filter"), "euler_filter")
+        draw_frame_range(layout, settings.fix_frames)
+        _button_and_result(layout, context, settings, "fix_", EULER_FILTER, "Euler Filter", "IPO_CONSTANT",
+                           "euler_filter", note=False, scale_y=1.0, **frame_range_values(settings.fix_frames))
 
 
 class RebakePanel:
@@ -104,45 +95,23 @@ class RebakePanel:
     bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
-        settings = getattr(getattr(context, "scene", None), "rotation_doctor", None)
+        settings = scene_settings(context)
         if settings is None:
             return
-        layout = _split(self.layout)
-        layout.prop(settings, "rebake_interpolation")
-        layout.prop(settings, "rebake_timing")
-        layout.prop(settings, "rebake_adaptive")
+        layout = split_layout(self.layout)
+        for name in ("interpolation", "timing", "adaptive"):
+            layout.prop(settings, f"rebake_{name}")
         if settings.rebake_adaptive:
             layout.prop(settings, "rebake_tolerance", text="Tolerance (°)")
         else:
             layout.prop(settings, "rebake_step")
-        if not mode_note(layout, context):
-            _active_note(layout, context, settings.rebake_scope)
-        scope_and_button(layout, settings, "rebake_scope", REBAKE, "Re-bake", "IPO_EASE_IN_OUT",
-                         interpolation=settings.rebake_interpolation, timing=settings.rebake_timing,
-                         adaptive=settings.rebake_adaptive, tolerance=settings.rebake_tolerance,
-                         step=settings.rebake_step, scope=settings.rebake_scope)
-        report_lines(layout, stored_lines(context.scene, "rebake"), "rebake")
-
-
-@persistent
-def _forget_reports(_filepath=None):
-    """The last reports describe the file they were made in: forget them when another file opens."""
-    LAST_REPORTS.clear()
+        _button_and_result(layout, context, settings, "rebake_", REBAKE, "Re-bake", "IPO_EASE_IN_OUT", "rebake",
+                           **settings_for(settings, "rebake_", ("interpolation", "timing", "adaptive",
+                                                                "tolerance", "step")))
 
 
 _PANELS = panels_for_every_space(ConvertPanel, FixPanel, RebakePanel)
 globals().update(_PANELS)
 classes = tuple(_PANELS.values())
 
-_register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)
-
-
-def register():
-    _register_classes()
-    bpy.app.handlers.load_post.append(_forget_reports)
-
-
-def unregister():
-    if _forget_reports in bpy.app.handlers.load_post:
-        bpy.app.handlers.load_post.remove(_forget_reports)
-    _unregister_classes()
+register, unregister = bpy.utils.register_classes_factory(classes)

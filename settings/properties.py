@@ -13,12 +13,8 @@ follow the add-on preferences until they are changed in a scene.
 import bpy
 
 from ..operations import analysis, conversion, rebake
-from ..operators.clipboard import CONVENTION_ITEMS
-from ..operators.convert import METHOD_ITEMS, MODE_ITEMS
-from ..operators.rebake import INTERPOLATION_ITEMS, TIMING_ITEMS
-from ..operators.scope import DEFAULT_SCOPE, SCOPE_ITEMS
-
-EULER_ORDER_ITEMS = tuple(item for item in MODE_ITEMS if item[0] in analysis.rotmath.EULER_ORDERS)
+from . import option_properties as shared
+from .choices import DEFAULT_SCOPE
 
 FINDING_KIND_ITEMS = (
     ("GIMBAL", "Gimbal Lock",
@@ -177,84 +173,56 @@ class RotationDoctorResult(bpy.types.PropertyGroup):
 
 # --- the scene's settings ----------------------------------------------------------------------------
 
+class RotationDoctorFrameRange(bpy.types.PropertyGroup):
+    """Which frames an operation works on, as its operator's properties of the same names say."""
+
+    range_mode: shared.range_mode_property()
+    frame_start: shared.frame_start_property()
+    frame_end: shared.frame_end_property()
+
+
+
 class RotationDoctorSettings(bpy.types.PropertyGroup):
     """The Rotation tab's choices for this scene, and the findings of its last analysis."""
 
     # Inspect: Copy As and Paste From
-    clipboard_convention: bpy.props.EnumProperty(
-        name="Convention", items=CONVENTION_ITEMS, default="unity",
-        description="The tool whose terms Copy As writes and Paste From reads (its axes, Euler order or "
-                    "quaternion layout, and units)")
+    clipboard_convention: shared.convention_property(
+        "The tool whose terms Copy As writes and Paste From reads (its axes, Euler order or quaternion "
+        "layout, and units)")
 
     # Convert
-    convert_target_mode: bpy.props.EnumProperty(
-        name="Mode", items=MODE_ITEMS, default="QUATERNION",
-        description="Rotation mode to convert the animation to")
-    convert_method: bpy.props.EnumProperty(
-        name="Method", items=METHOD_ITEMS, default="ADAPTIVE",
-        description="Which frames get keys in the new mode")
-    convert_tolerance: bpy.props.FloatProperty(
-        name="Tolerance", min=0.001, soft_max=5.0, precision=3,
-        description="Adaptive: the largest angle, in degrees, that the converted motion may differ from the "
-                    "original at any frame or half frame",
+    convert_target_mode: shared.target_mode_property()
+    convert_method: shared.method_property()
+    convert_tolerance: shared.conversion_tolerance_property(
         **_follows_preference("_convert_tolerance", "default_tolerance", conversion.DEFAULT_TOLERANCE_DEG))
-    convert_step: bpy.props.IntProperty(
-        name="Step", default=1, min=1, soft_max=10, description="Bake: frames between keys")
-    convert_scope: bpy.props.EnumProperty(
-        name="Scope", items=SCOPE_ITEMS, default=DEFAULT_SCOPE, description="Which objects and bones to convert")
+    convert_step: shared.bake_step_property()
+    convert_scope: shared.scope_property("convert", DEFAULT_SCOPE)
 
     # Analyze
-    analysis_threshold: bpy.props.FloatProperty(
-        name="Threshold", min=0.0, max=90.0, precision=1,
-        description="A frame counts as gimbal lock when the middle Euler angle is within this many "
-                    "degrees of +-90",
+    analysis_threshold: shared.threshold_property(
+        "Threshold",
         **_follows_preference("_analysis_threshold", "default_threshold", analysis.DEFAULT_THRESHOLD_DEG))
-    analysis_gimbal_order: bpy.props.EnumProperty(
-        name="Gimbal Order", items=EULER_ORDER_ITEMS, default=analysis.DEFAULT_GIMBAL_ORDER,
-        description="The Euler order quaternion and axis-angle rotations are judged in (Euler rotations "
-                    "use their own)")
-    analysis_scope: bpy.props.EnumProperty(
-        name="Scope", items=SCOPE_ITEMS, default=DEFAULT_SCOPE, description="Which objects and bones to analyse")
-    analysis_use_frame_range: bpy.props.BoolProperty(
-        name="Frame Range", default=False,
-        description="Analyse only from Start to End; off analyses each rotation's keyed range. Every frame "
-                    "is checked, not only keys")
-    analysis_frame_start: bpy.props.IntProperty(
-        name="Start", default=1, description="Frame Range: the first frame to analyse")
-    analysis_frame_end: bpy.props.IntProperty(
-        name="End", default=250, description="Frame Range: the last frame to analyse")
+    analysis_gimbal_order: shared.gimbal_order_property("Gimbal Order")
+    analysis_scope: shared.scope_property("analyse", DEFAULT_SCOPE)
+    analysis_frames: bpy.props.PointerProperty(
+        type=RotationDoctorFrameRange, name="Frames",
+        description="Which frames to analyse; every frame is checked, not only keys")
 
     # Fix
-    fix_scope: bpy.props.EnumProperty(
-        name="Scope", items=SCOPE_ITEMS, default=DEFAULT_SCOPE,
-        description="Which objects and bones to fix")
-    fix_use_frame_range: bpy.props.BoolProperty(
-        name="Frame Range", default=False,
-        description="Euler Filter: change only the keys from Start to End (the first continues from the key "
-                    "before it); off filters each rotation's whole curves")
-    fix_frame_start: bpy.props.IntProperty(name="Start", default=1, description="Euler Filter with Frame Range: the first frame whose keys may change")
-    fix_frame_end: bpy.props.IntProperty(name="End", default=250, description="Euler Filter with Frame Range: the last frame whose keys may change")
+    fix_scope: shared.scope_property("fix", DEFAULT_SCOPE)
+    fix_frames: bpy.props.PointerProperty(
+        type=RotationDoctorFrameRange, name="Frames",
+        description="Euler Filter: which keys may change (the first in a range continues from the key "
+                    "before it)")
 
     # Re-bake
-    rebake_interpolation: bpy.props.EnumProperty(
-        name="Interpolation", items=INTERPOLATION_ITEMS, default="SLERP",
-        description="The path the rotation follows between key poses")
-    rebake_timing: bpy.props.EnumProperty(
-        name="Timing", items=TIMING_ITEMS, default="UNIFORM", description="How far along the path each frame is")
-    rebake_adaptive: bpy.props.BoolProperty(
-        name="Adaptive", default=True,
-        description="Write only as many keys as needed to stay within the tolerance of the path; off keys "
-                    "every Step frames")
-    rebake_tolerance: bpy.props.FloatProperty(
-        name="Tolerance", min=0.001, soft_max=5.0, precision=3,
-        description="Adaptive: the largest angle, in degrees, that the playback may differ from the path at "
-                    "any frame or half frame",
+    rebake_interpolation: shared.interpolation_property()
+    rebake_timing: shared.timing_property()
+    rebake_adaptive: shared.adaptive_property()
+    rebake_tolerance: shared.rebake_tolerance_property(
         **_follows_preference("_rebake_tolerance", "default_tolerance", rebake.DEFAULT_TOLERANCE_DEG))
-    rebake_step: bpy.props.IntProperty(
-        name="Step", default=1, min=1, soft_max=10,
-        description="Without Adaptive: frames between keys (the original key frames are always keyed)")
-    rebake_scope: bpy.props.EnumProperty(
-        name="Scope", items=SCOPE_ITEMS, default=DEFAULT_SCOPE, description="Which objects and bones to re-bake")
+    rebake_step: shared.rebake_step_property()
+    rebake_scope: shared.scope_property("re-bake", DEFAULT_SCOPE)
 
     # Findings
     show_timeline_bands: bpy.props.BoolProperty(
@@ -398,6 +366,7 @@ classes = (
     RotationDoctorAnalyzedTarget,
     RotationDoctorResultLine,
     RotationDoctorResult,
+    RotationDoctorFrameRange,
     RotationDoctorSettings,
 )
 

@@ -318,7 +318,7 @@ def _run():
         return 1.0
 
     if step == "analyzed":
-        report = addon("operators.scope").LAST_REPORTS.get("analyze")
+        report = addon("settings.last_reports").LAST_REPORTS.get("analyze")
         if report is None and state.get("waited", 0) < 40:  # the click may wait behind a slow redraw
             state["waited"] = state.get("waited", 0) + 1
             return 0.25

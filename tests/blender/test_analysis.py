@@ -13,7 +13,7 @@ import rigs
 import rotation_doctor
 from rotation_doctor.operations import analysis
 from rotation_doctor import animio, rotmath
-from rotation_doctor.operators.scope import LAST_REPORTS
+from rotation_doctor.settings.last_reports import LAST_REPORTS
 
 SHARED_DATA = Path(os.environ.get("SHARED", Path(__file__).resolve().parents[3] / "shared")) / "data"
 ORDERS = rotmath.EULER_ORDERS

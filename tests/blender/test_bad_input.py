@@ -350,7 +350,7 @@ def test_operators_refuse_a_huge_frame_range_with_the_message(registered):
     obj.select_set(True)
     before = _curves_bit_for_bit()
     with pytest.raises(RuntimeError, match="beyond frame 8,000,000"):
-        bpy.ops.rotation_doctor.rebake(use_frame_range=True, frame_start=-2_000_000_000,
+        bpy.ops.rotation_doctor.rebake(range_mode="CUSTOM", frame_start=-2_000_000_000,
                                        frame_end=2_000_000_000, scope="ALL")
     with pytest.raises(RuntimeError, match="beyond frame 8,000,000"):
         bpy.ops.rotation_doctor.analyze(range_mode="CUSTOM", frame_start=-2_000_000_000,

@@ -11,7 +11,7 @@ import rigs
 from rotation_doctor import animio, rotmath
 from rotation_doctor.cli import batch
 from rotation_doctor.operations import cleanup, simplify
-from rotation_doctor.operators.scope import LAST_REPORTS
+from rotation_doctor.settings.last_reports import LAST_REPORTS
 from rotation_doctor.panels import cleanup as cleanup_panel
 from test_panels import buttons, draw, panel, registered, texts  # noqa: F401  (registered: a fixture)
 from test_simplify import FRAMES, dense_motion

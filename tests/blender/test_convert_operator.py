@@ -12,7 +12,7 @@ import rigs
 import rotation_doctor
 from rotation_doctor import animio, rotmath
 from rotation_doctor.curvemath import keyplan
-from rotation_doctor.operators.scope import LAST_REPORTS
+from rotation_doctor.settings.last_reports import LAST_REPORTS
 
 # ../shared beside the repository (CI lays it there); SHARED overrides.
 SHARED_DATA = Path(os.environ.get("SHARED", Path(__file__).resolve().parents[3] / "shared")) / "data"

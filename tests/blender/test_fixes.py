@@ -8,7 +8,7 @@ import rigs
 import rotation_doctor
 from rotation_doctor.operations import analysis, fixes
 from rotation_doctor import animio, rotmath
-from rotation_doctor.operators.scope import LAST_REPORTS
+from rotation_doctor.settings.last_reports import LAST_REPORTS
 from test_analysis import (KEY_FRAMES, ORDERS, QUATERNION_FLIP_KEYS, UNEVEN_CHANNEL_FRAMES, UNEVEN_FRAMES,
                            WRAP_KEY, broken_euler, by_bone, import_mocap, needs_mocap, rig_with_injected_problems,
                            smooth_euler, continuous_other_branch, unevenly_keyed_object)

@@ -62,7 +62,7 @@ def add_rig():
 
 def test_no_active_object_says_so_and_hides_the_details(empty_scene):
     assert texts(draw(inspect.VIEW3D_PT_rotation_doctor_inspect)) == [
-        "No active object: select one to inspect it"]
+        "No active object: select one first"]
     assert not any(panel.poll(bpy.context) for panel in SUB_PANELS)
 
 
@@ -123,7 +123,7 @@ def test_pose_mode_shows_the_active_bone(empty_scene):
     rig = add_rig()
     bpy.ops.object.mode_set(mode="POSE")
     assert texts(draw(inspect.VIEW3D_PT_rotation_doctor_inspect)) == [
-        "No active bone: click a bone to inspect it"]
+        "No active bone: click a bone first"]
 
     rig.data.bones.active = rig.data.bones["Forearm"]
     bone = rig.pose.bones["Forearm"]

@@ -9,6 +9,7 @@ the panel gave it, which is what a click does.
 
 import math
 import os
+import types
 from types import SimpleNamespace
 
 import bpy
@@ -18,7 +19,8 @@ import rotation_doctor
 from rotation_doctor.operations import analysis
 from rotation_doctor import animio
 from rotation_doctor.settings import properties
-from rotation_doctor.operators.scope import LAST_REPORTS
+from rotation_doctor.settings import last_reports
+from rotation_doctor.settings.last_reports import LAST_REPORTS
 from rotation_doctor.panels import common, diagnose, inspect, operations, timeline
 
 PANEL_MODULES = (inspect, diagnose, operations)
@@ -520,13 +522,107 @@ def test_no_active_object_says_so(registered):
     assert not bpy.ops.rotation_doctor.jump_to_finding.poll()
 
 
+class OperatorStandIn:
+    """What an operator's draw() reads: its layout, its property values (the defaults, unless given) and
+    its own methods, bound to the stand-in."""
+
+    def __init__(self, operator_class, record, **values):
+        module, name = operator_class.bl_idname.split(".")
+        rna = getattr(getattr(bpy.ops, module), name).get_rna_type()
+        defaults = {prop.identifier: getattr(prop, "default", None) for prop in rna.properties
+                    if prop.identifier != "rna_type"}
+        self.__dict__.update(defaults, **values, layout=Layout(record), bl_rna=rna,
+                             properties=SimpleNamespace(bl_rna=rna), _class=operator_class)
+
+    def __getattr__(self, name):
+        value = getattr(self._class, name)
+        return types.MethodType(value, self) if isinstance(value, types.FunctionType) else value
+
+
+def redo_panel(operator_class, **values):
+    record = []
+    operator_class.draw(OperatorStandIn(operator_class, record, **values), bpy.context)
+    return [item.name for item in record if item.call == "prop"]
+
+
 def test_the_operators_redo_panels_draw_their_options(registered):
     from rotation_doctor.operators.findings import ROTATION_DOCTOR_OT_convert_to_order as ConvertToOrder
-    record = []
-    stand_in = SimpleNamespace(layout=Layout(record), order="ZXY", method="BAKE", tolerance=0.1, step=2)
-    ConvertToOrder.draw(stand_in, bpy.context)
-    assert [item.name for item in record] == ["order", "method", "step"]
+    assert redo_panel(ConvertToOrder, order="ZXY", method="BAKE", step=2) == ["order", "method", "step"]
     assert {"REGISTER", "UNDO"} <= ConvertToOrder.bl_options
+    convert = bpy.types.ROTATION_DOCTOR_OT_convert_rotation_mode
+    assert redo_panel(convert, method="BAKE", range_mode="CUSTOM") == [
+        "target_mode", "method", "step", "range_mode", "frame_start", "frame_end", "all_takes", "scope"]
+    assert redo_panel(convert) == ["target_mode", "method", "tolerance", "all_takes", "scope"]
+
+
+# --- one frame-range interface -----------------------------------------------------------------------
+
+FRAME_RANGE_OPERATORS = ("analyze", "euler_filter", "convert_rotation_mode", "rebake", "bake_visual")
+
+
+@pytest.mark.parametrize("name", FRAME_RANGE_OPERATORS)
+def test_every_operator_with_a_frame_range_takes_the_same_three_properties_and_draws_them(registered, name):
+    operator_class = getattr(bpy.types, f"ROTATION_DOCTOR_OT_{name}")
+    rna = getattr(bpy.ops.rotation_doctor, name).get_rna_type().properties
+    assert {"range_mode", "frame_start", "frame_end"} <= set(rna.keys())
+    assert set(rna["range_mode"].enum_items.keys()) <= {"KEYED", "SCENE", "CUSTOM"}
+    shown = redo_panel(operator_class, range_mode="CUSTOM", method="BAKE")
+    assert shown[shown.index("range_mode"):shown.index("range_mode") + 3] == ["range_mode", "frame_start",
+                                                                               "frame_end"]
+
+
+def test_the_scene_range_is_the_preview_range_when_it_is_on_and_a_reversed_range_is_refused(registered):
+    from rotation_doctor.settings import choices
+    scene = registered
+    scene.frame_start, scene.frame_end = 1, 100
+    assert choices.frames_of("SCENE", scene, 0, 0) == (1.0, 100.0)
+    scene.use_preview_range = True
+    scene.frame_preview_start, scene.frame_preview_end = 20, 40
+    assert choices.frames_of("SCENE", scene, 0, 0) == (20.0, 40.0)
+    assert choices.frames_of("KEYED", scene, 0, 0) is None
+    assert choices.frames_of("CUSTOM", scene, 5, 9) == (5.0, 9.0)
+    with pytest.raises(ValueError, match="must not end before it starts"):
+        choices.frames_of("CUSTOM", scene, 9, 5)
+
+
+# --- every button: the properties a panel gives an operator exist ------------------------------------
+
+def every_sidebar_panel():
+    from rotation_doctor import panels
+    return [cls for module in panels._MODULES for cls in getattr(module, "classes", ())
+            if issubclass(cls, bpy.types.Panel) and cls.bl_space_type == "VIEW_3D"]
+
+
+def test_operator_button_refuses_a_property_the_operator_does_not_have(registered):
+    with pytest.raises(TypeError, match="rotation_doctor.euler_filter has no property use_frame_range"):
+        common.operator_button(Layout([]), "rotation_doctor.euler_filter", "Euler Filter", use_frame_range=True)
+    with pytest.raises(TypeError, match="has no property"):
+        common.operator_button(Layout([]), "rotation_doctor.no_such_operator", "Nothing", scope="ALL")
+
+
+@pytest.mark.parametrize("range_mode", ["KEYED", "CUSTOM"])
+def test_every_panel_draws_every_button_with_properties_its_operator_has(registered, range_mode):
+    """The stand-in button asserts each property it is given exists, and operator_button raises before
+    it would leave one out: every button the tab draws is checked, with its options showing."""
+    troubled_rig()
+    analysed(registered)
+    settings = registered.rotation_doctor
+    settings.analysis_frames.range_mode = settings.fix_frames.range_mode = range_mode
+    settings.convert_scope = settings.rebake_scope = settings.fix_scope = "SELECTED"
+    drawn = {}
+    for mode in ("POSE", "OBJECT"):
+        bpy.ops.object.mode_set(mode=mode)
+        for panel_class in every_sidebar_panel():
+            if hasattr(panel_class, "poll") and not panel_class.poll(bpy.context):
+                continue
+            drawn.update(buttons(draw(panel_class)))
+    assert set(drawn) >= {f"rotation_doctor.{name}" for name in (
+        "analyze", "clear_findings", "convert_to_order", "convert_rotation_mode", "fix_quaternion_flips",
+        "euler_filter", "rebake", "simplify", "clean_up", "bake_visual", "copy_rotation_as",
+        "paste_rotation_from")}
+    assert {name: drawn["rotation_doctor.euler_filter"].properties[name] for name in ("range_mode", "scope")} == {
+        "range_mode": range_mode, "scope": "SELECTED"}
+    assert drawn["rotation_doctor.analyze"].properties["range_mode"] == range_mode
 
 
 # --- the findings on the scene -----------------------------------------------------------------------
@@ -642,12 +738,12 @@ def test_unregister_leaves_no_class_no_draw_handler_and_no_scene_settings(empty_
         rotation_doctor.register()
         assert timeline.is_drawing()
         assert hasattr(bpy.types.Scene, "rotation_doctor") and "ROTATION_DOCTOR_UL_findings" in _classes_of_ours()
-        assert operations._forget_reports in bpy.app.handlers.load_post
+        assert last_reports._forget_reports in bpy.app.handlers.load_post
         rotation_doctor.unregister()
         assert not timeline.is_drawing()
         assert _classes_of_ours() == set()
         assert not hasattr(bpy.types.Scene, "rotation_doctor")
-        assert operations._forget_reports not in bpy.app.handlers.load_post
+        assert last_reports._forget_reports not in bpy.app.handlers.load_post
         assert not hasattr(bpy.types, "DOPESHEET_PT_rotation_doctor_diagnose")
 
 

@@ -9,7 +9,7 @@ import rotation_doctor
 from rotation_doctor import animio, rotmath
 from rotation_doctor.curvemath import keyplan
 from rotation_doctor.operations import rebake
-from rotation_doctor.operators.scope import LAST_REPORTS
+from rotation_doctor.settings.last_reports import LAST_REPORTS
 
 TOLERANCE = 0.1
 # Blender's pose matrices are float32: allowance for that noise when checking a tolerance, in degrees.
@@ -299,8 +299,10 @@ def test_the_operator_rebakes_selected_bones_and_reports(registered):
                   - 170 * (SAMPLES - 1) / 60).max() <= TOLERANCE + NOISE
     assert rotmath.angle_between(_played(rig.pose.bones["Hand"]), hand_before).max() < 1e-6
     assert "Re-baked 1 target (SLERP, uniform timing, adaptive 0.1°)" in report.summary()
-    with pytest.raises(RuntimeError, match="The frame range must start before it ends"):
-        bpy.ops.rotation_doctor.rebake(use_frame_range=True, frame_start=30, frame_end=20)
+    with pytest.raises(RuntimeError, match="The frame range must not end before it starts, got 30 to 20"):
+        bpy.ops.rotation_doctor.rebake(range_mode="CUSTOM", frame_start=30, frame_end=20)
+    with pytest.raises(RuntimeError, match="The frame range must start before it ends"):  # a re-bake needs two frames
+        bpy.ops.rotation_doctor.rebake(range_mode="CUSTOM", frame_start=20, frame_end=20)
 
 
 def test_a_frame_range_keeps_an_almost_whole_spin_and_the_keys_outside():

@@ -16,7 +16,8 @@ import rotation_doctor
 from rotation_doctor import animio
 from rotation_doctor.operators import findings as findings_operators
 from rotation_doctor.settings import freshness
-from rotation_doctor.operators.scope import LAST_REPORTS, Progress
+from rotation_doctor.operators.scope import Progress
+from rotation_doctor.settings.last_reports import LAST_REPORTS
 from rotation_doctor.panels import diagnose, operations, timeline
 from test_panels import buttons, draw, list_stand_in, panel, texts, troubled_rig
 
@@ -275,10 +276,9 @@ class RecordedProgress(Progress):
 
 @pytest.mark.parametrize("operation", ["analyze", "fix", "convert"])
 def test_long_work_says_which_target_of_how_many(registered, monkeypatch, operation):
-    from rotation_doctor.operators import analyze, convert, fix
+    from rotation_doctor.operators import scope
     troubled_rig()
-    module = {"analyze": analyze, "fix": fix, "convert": convert}[operation]
-    monkeypatch.setattr(module, "Progress", RecordedProgress)
+    monkeypatch.setattr(scope, "Progress", RecordedProgress)  # every operator's progress comes from there
     RecordedProgress.lines = []
     run = {"analyze": lambda: bpy.ops.rotation_doctor.analyze(scope="ALL"),
            "fix": lambda: bpy.ops.rotation_doctor.fix_quaternion_flips(scope="ALL"),

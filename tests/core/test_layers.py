@@ -43,23 +43,10 @@ COMMAND_LINE_MODULES = {"__main__"}
 # What the two lowest layers may import from outside the add-on, besides the standard library.
 PURE_MATHS_THIRD_PARTY = {"numpy"}
 
-# (importer, imported) pairs that break the rules today. To be removed: each entry is a piece of
-# issue 15's re-layering still to do; take an entry out as soon as its import is gone (the test
-# fails on an entry that no longer happens, so the list only shrinks).
-KNOWN_VIOLATIONS = {
-    # settings/properties.py takes enum item lists from operators/ (a front end): the items belong in
-    # settings/ or below. These edges also close the cycle operators -> settings -> operators.
-    ("settings.properties", "operators.clipboard"),
-    ("settings.properties", "operators.convert"),
-    ("settings.properties", "operators.rebake"),
-    ("settings.properties", "operators.scope"),
-    # panels/ take helpers and state from operators/ (another front end).
-    ("panels.diagnose", "operators.findings"),
-    ("panels.operations", "operators.findings"),
-    ("panels.operations", "operators.scope"),
-    # translate_cli imports batch inside a function, batch imports translate_cli: a cycle.
-    ("cli.translate_cli", "cli.batch"),
-}
+# (importer, imported) pairs that break the rules, tolerated while a re-layering is under way: none
+# today. An entry is taken out as soon as its import is gone (the test fails on an entry that no
+# longer happens, so the list only shrinks); a new one is never added.
+KNOWN_VIOLATIONS = set()
 
 
 def module_name(relative_path):

@@ -1,0 +1,131 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Every choice the operators, the panels and the scene settings offer, listed once: the enum items
+(one name and one tooltip per choice), and what a frame-range choice means in frames.
+
+No bpy here: the items are plain tuples, built from the library's own constants where it has them
+(``rotmath.ROTATION_MODES``, ``rotmath.conventions.PRESETS``), so they never disagree with what the
+library accepts.
+"""
+
+from .. import rotmath
+from ..curvemath import keyplan
+from ..rotmath import conventions
+
+
+# --- rotation modes and Euler orders -----------------------------------------------------------------
+
+def _euler_description(order):
+    first, middle, last = order
+    return (f"{first} first, then {middle}, then {last}, about the parent's axes; {middle} locks at "
+            "+-90 degrees")
+
+
+_MODE_NAMES = {"QUATERNION": "Quaternion (WXYZ)", "AXIS_ANGLE": "Axis Angle",
+               **{order: f"{order} Euler" for order in rotmath.EULER_ORDERS}}
+_MODE_DESCRIPTIONS = {
+    "QUATERNION": "No gimbal lock; interpolates the shortest way between keys",
+    "AXIS_ANGLE": "An angle about an axis (W is the angle)",
+    **{order: _euler_description(order) for order in rotmath.EULER_ORDERS},
+}
+
+#: Blender's eight rotation modes, in Blender's order.
+ROTATION_MODE_ITEMS = tuple((mode, _MODE_NAMES[mode], _MODE_DESCRIPTIONS[mode]) for mode in rotmath.ROTATION_MODES)
+#: The six Euler orders, with the same names and tooltips.
+EULER_ORDER_ITEMS = tuple(item for item in ROTATION_MODE_ITEMS if item[0] in rotmath.EULER_ORDERS)
+
+
+# --- how an operation keys and plays -----------------------------------------------------------------
+
+METHOD_ITEMS = (
+    ("ADAPTIVE", "Adaptive",
+     "Keep the keyed frames and add keys only where the motion would stray beyond the tolerance"),
+    ("KEYS", "Keys Only",
+     "Convert at the keyed frames only, keeping their timing and interpolation; in-betweens may move"),
+    ("BAKE", "Bake",
+     "Key every Step frames over the frame range; exact at the baked frames"),
+)
+
+INTERPOLATION_ITEMS = (
+    ("SLERP", "SLERP",
+     "The shortest great arc between key poses, at an even angular speed with Uniform timing"),
+    ("NLERP", "NLERP",
+     "Normalized linear blend between key poses: the same arcs, the speed most game engines play"),
+    ("SQUAD", "SQUAD",
+     "A smooth spherical spline through the key poses: no change of angular velocity at the keys"),
+)
+
+TIMING_ITEMS = (
+    ("UNIFORM", "Uniform", "Even progress from key to key"),
+    ("ORIGINAL", "Original",
+     "Keep the original timing between keys (its ease-in and ease-out); only the path changes"),
+)
+
+
+# --- which targets -----------------------------------------------------------------------------------
+
+SCOPE_ITEMS = (
+    ("SELECTED", "Selected",
+     "In Pose Mode the selected bones, in Object Mode the selected objects"),
+    ("ALL", "All",
+     "Every object and bone in the scene that has rotation animation"),
+)
+
+#: The scope every panel starts with, for every operation. All: the findings list shows the whole
+#: scene, and Fix, Convert and Re-bake then work on what the list showed; clicking a finding selects
+#: one bone, which must not narrow the next Fix without a word. The operators called without the
+#: panel (F3, scripts) keep Blender's convention, the selection; each redo panel shows its scope.
+DEFAULT_SCOPE = "ALL"
+
+
+# --- the clipboard's conventions ---------------------------------------------------------------------
+
+_CONVENTION_LABELS = {"blender": "Blender", "gltf": "glTF", "threejs": "three.js", "unity": "Unity",
+                      "unreal": "Unreal", "maya": "Maya", "scipy": "SciPy"}
+
+
+def convention_label(name):
+    """A convention's name for people: "three.js" for "threejs"."""
+    return _CONVENTION_LABELS.get(name, name)
+
+
+CONVENTION_ITEMS = tuple(
+    (name, convention_label(name), f"{convention_label(name)}: {preset.describe()}", index)
+    for index, (name, preset) in enumerate(conventions.PRESETS.items()))
+DEFAULT_CONVENTION = "unity"
+
+
+# --- which frames ------------------------------------------------------------------------------------
+
+FRAME_RANGE_ITEMS = (
+    ("KEYED", "Keyed Range", "From the first to the last key of each rotation"),
+    ("SCENE", "Scene Range", "The scene's frame range (the preview range when it is on)"),
+    ("CUSTOM", "Custom", "From Start to End"),
+)
+#: For an operation that has no keys to go by (Bake Visual bakes what constraints show).
+FRAME_RANGE_ITEMS_WITHOUT_KEYS = FRAME_RANGE_ITEMS[1:]
+
+
+def scene_frame_range(scene):
+    """The scene's range as the Timeline plays it: the preview range when it is on."""
+    if scene.use_preview_range:
+        return (float(scene.frame_preview_start), float(scene.frame_preview_end))
+    return (float(scene.frame_start), float(scene.frame_end))
+
+
+def frames_of(range_mode, scene, frame_start, frame_end):
+    """The (start, end) a frame-range choice means for a library call, None for 'KEYED'.
+
+    Raises ValueError, with :func:`keyplan.validate_frame_range`'s sentence, for a range that ends
+    before it starts or that cannot be sampled, before anything is read or written.
+    """
+    if range_mode == "KEYED":
+        return None
+    if range_mode == "SCENE":
+        frames = scene_frame_range(scene)
+    elif range_mode == "CUSTOM":
+        frames = (float(frame_start), float(frame_end))
+    else:
+        raise ValueError(f"unknown frame range {range_mode!r}; expected one of "
+                         f"{', '.join(item[0] for item in FRAME_RANGE_ITEMS)}")
+    keyplan.validate_frame_range(frames)
+    return frames

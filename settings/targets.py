@@ -1,0 +1,83 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Which objects and bones a button works on, and the sentences that say why there are none.
+
+The operators and the panels ask the same questions of the context (the targets of a scope, the active
+object or bone, what is wrong with it); the answers and their wording live here once.
+"""
+
+from .. import animio
+
+NO_ACTIVE_BONE = "No active bone: click a bone first"
+NO_ACTIVE_OBJECT = "No active object: select one first"
+
+
+def active_target(context):
+    """The target the panels and the one-target operators work on: the active pose bone in Pose Mode,
+    otherwise the active object.
+
+    Returns
+    -------
+    (animio.RotationTarget, None) or (None, message)
+        ``message`` says why there is none, for a label or a poll.
+    """
+    if getattr(context, "mode", None) == "POSE":
+        pose_bone = getattr(context, "active_pose_bone", None)
+        if pose_bone is None:
+            return None, NO_ACTIVE_BONE
+        return animio.RotationTarget(pose_bone.id_data, pose_bone.name), None
+    obj = getattr(context, "active_object", None)
+    if obj is None:
+        return None, NO_ACTIVE_OBJECT
+    return animio.RotationTarget(obj), None
+
+
+def targets_in_scope(context, scope):
+    """The rotation targets an operator should work on, as a list of animio.RotationTarget.
+
+    SELECTED: in Pose Mode the selected pose bones, in Object Mode the selected objects (the
+    objects' own rotation). ALL: every object of the scene and every bone with rotation animation.
+    """
+    if scope == "ALL":
+        return list(animio.targets_with_rotation_animation(context.scene.objects))
+    if context.mode == "POSE":
+        return [animio.RotationTarget(pose_bone.id_data, pose_bone.name)
+                for pose_bone in (context.selected_pose_bones or ())]
+    return [animio.RotationTarget(obj) for obj in (context.selected_objects or ())]
+
+
+def _selected_kind(context):
+    return "bone" if getattr(context, "mode", None) == "POSE" else "object"
+
+
+def no_targets_message(context, verb):
+    """ "No selected bones to convert: select some, or set Scope to All"."""
+    return f"No selected {_selected_kind(context)}s to {verb}: select some, or set Scope to All"
+
+
+def describe_scope(context, scope):
+    """What a scope means right now, for a tooltip: "Scope All: 21 targets with rotation animation"."""
+    try:
+        count = len(targets_in_scope(context, scope))
+    except (AttributeError, ReferenceError, KeyError):  # no scene or view layer in this context
+        return ""
+    if scope == "ALL":
+        return f"Scope All: {count} target{'s' * (count != 1)} with rotation animation"
+    return f"Scope Selected: {count} selected {_selected_kind(context)}{'s' * (count != 1)}"
+
+
+def target_problem(target):
+    """Why the target's rotation animation cannot be changed, in a sentence, or None if it can.
+
+    Reading (Analyze) works where this says no; converting, fixing and re-baking do not.
+    """
+    info = animio.inspect_rotation(target)
+    if not info.key_count:
+        if info.animated_properties:
+            return (f"Keys are on {', '.join(info.animated_properties)} but the mode is "
+                    f"{info.mode}: set the mode the curves were made for")
+        return "No rotation keys"
+    if not info.editable:
+        return info.not_editable_reason or "Its action cannot be edited"
+    if info.driven_channels:
+        return "Its rotation is driven by a driver"
+    return None
