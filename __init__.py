@@ -10,7 +10,7 @@ importable, and testable, without Blender.
 
 
 def _modules():
-    """The modules that own Blender classes, in registration order.
+    """The modules that own Blender classes or handlers, in registration order.
 
     The settings come first because operators and panels read them (and their handlers: whether the
     findings still describe the curves, the session's last reports), operators before panels because
@@ -19,7 +19,7 @@ def _modules():
     from . import operators, panels
     from .settings import freshness, last_reports, properties
 
-    return (properties, freshness, last_reports, operators, panels)
+    return (properties, freshness, last_reports, *operators._MODULES, *panels._MODULES)
 
 
 # The handle of `blender -c rotation_doctor ...`, kept to unregister it.

@@ -3,20 +3,11 @@
 
 Each operator module owns a ``classes`` tuple and
 ``register, unregister = bpy.utils.register_classes_factory(classes)`` (the pattern of Blender's
-pose_library). Add a module to ``_MODULES`` to have it registered, in that order, and unregistered in
-reverse. An operator reads its properties into options, validates, calls a library function, reports.
+pose_library). Add a module to ``_MODULES`` to have it registered by the add-on's ``register()``, in that
+order, and unregistered in reverse. An operator reads its properties into options, validates, calls a
+library function, reports (``scope.ScopedOperation``).
 """
 
 from . import analyze, clipboard, convert, findings, fix, rebake, simplify
 
 _MODULES = (convert, rebake, findings, analyze, fix, clipboard, simplify)
-
-
-def register():
-    for module in _MODULES:
-        module.register()
-
-
-def unregister():
-    for module in reversed(_MODULES):
-        module.unregister()

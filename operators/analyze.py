@@ -21,6 +21,7 @@ class ROTATION_DOCTOR_OT_analyze(FrameRange, ScopedOperation, bpy.types.Operator
     # undoing a later Fix brings back these findings, not those of the analysis before.
     bl_options = {"REGISTER", "UNDO"}
     verb, progress_verb, report_key = "analyse", "Analysing", "analyze"
+    library_call = staticmethod(analysis.analyze_targets)
 
     scope: shared.scope_property("analyse")
     threshold: shared.threshold_property("Gimbal Threshold")
@@ -36,9 +37,6 @@ class ROTATION_DOCTOR_OT_analyze(FrameRange, ScopedOperation, bpy.types.Operator
                                            gimbal_order=self.gimbal_order)
         options.validate()
         return options
-
-    def run(self, context, targets, options, progress):
-        return analysis.analyze_targets(targets, options, progress=progress)
 
     def end(self, context, targets, report):
         """Keep the report for the sidebar: as the scene's findings (undone and redone with the scene),

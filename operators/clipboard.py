@@ -20,6 +20,7 @@ from ..rotmath import conventions
 from ..settings import option_properties as shared
 from ..settings.choices import convention_label
 from ..settings.targets import active_target
+from .scope import poll_active_target
 
 
 def _is_animated(target, mode):
@@ -56,11 +57,7 @@ class _ActiveTargetRotation:
 
     @classmethod
     def poll(cls, context):
-        target, message = active_target(context)
-        if target is None:
-            cls.poll_message_set(message)
-            return False
-        return True
+        return poll_active_target(cls, context)
 
     def execute(self, context):
         target, message = active_target(context)

@@ -11,7 +11,8 @@ from .scope import FrameRange, ScopedOperation
 class Conversion(ScopedOperation):
     """What Convert and Convert to Order share: the method and its tolerance or step, the library call."""
 
-    verb, progress_verb, report_key = "convert", "Converting", "convert"
+    verb, progress_verb, report_key, changes = "convert", "Converting", "convert", "converted"
+    library_call = staticmethod(conversion.convert_targets)
     mode_property = "target_mode"
 
     method: shared.method_property()
@@ -35,12 +36,6 @@ class Conversion(ScopedOperation):
             step=self.step, **more)
         options.validate()
         return options
-
-    def run(self, context, targets, options, progress):
-        return conversion.convert_targets(targets, options, progress=progress)
-
-    def changed(self, report):
-        return report.converted
 
 
 class ROTATION_DOCTOR_OT_convert_rotation_mode(FrameRange, Conversion, bpy.types.Operator):

@@ -9,10 +9,11 @@ import bpy
 
 from ..settings import last_reports
 from ..settings import option_properties as shared
-from ..settings.properties import KIND_NAMES, clear_analysis
+from ..settings.properties import KIND_NAMES, clear_analysis, finding_frames_text
 from ..settings.shown_results import stored_result
 from ..settings.targets import active_target
 from .convert import Conversion
+from .scope import poll_active_target, poll_editable_mode
 
 
 def _select_bone(rig, bone_name):
@@ -110,7 +111,7 @@ class ROTATION_DOCTOR_OT_jump_to_finding(bpy.types.Operator):
         if not 0 <= properties.index < len(findings):
             return cls.__doc__
         finding = findings[properties.index]
-        frames = _frames_text(finding)
+        frames = finding_frames_text(finding)
         return (f"{KIND_NAMES[finding.kind]} on {finding.label}, {frames}: {finding.severity_text}.\n"
                 f"Click to select it and go to frame {finding.peak_frame:g}")
 
@@ -120,10 +121,7 @@ class ROTATION_DOCTOR_OT_jump_to_finding(bpy.types.Operator):
         if scene is None or not len(scene.rotation_doctor.findings):
             cls.poll_message_set("No findings: run Analyze first")
             return False
-        if context.mode not in {"OBJECT", "POSE"}:
-            cls.poll_message_set("Switch to Object Mode or Pose Mode first")
-            return False
-        return True
+        return poll_editable_mode(cls, context)
 
     def draw(self, context):
         self.layout.prop(self, "index")
@@ -168,14 +166,6 @@ class ROTATION_DOCTOR_OT_jump_to_finding(bpy.types.Operator):
         context.view_layer.objects.active = obj
 
 
-def _frames_text(finding):
-    if finding.kind == "GIMBAL":
-        if finding.frame_start == finding.frame_end:
-            return f"frame {finding.frame_start:g}"
-        return f"frames {finding.frame_start:g}–{finding.frame_end:g}"
-    return f"between keys {finding.frame_start:g} and {finding.frame_end:g}"
-
-
 def _cannot_select(context, obj, finding):
     if obj is None:
         return f"'{finding.object_name}' is no longer in the scene: run Analyze again"
@@ -199,13 +189,7 @@ class ROTATION_DOCTOR_OT_convert_to_order(Conversion, bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if not super().poll(context):
-            return False
-        target, message = active_target(context)
-        if target is None:
-            cls.poll_message_set(message)
-            return False
-        return True
+        return super().poll(context) and poll_active_target(cls, context)
 
     def targets(self, context):
         target, _message = active_target(context)

@@ -15,15 +15,12 @@ class ROTATION_DOCTOR_OT_fix_quaternion_flips(ScopedOperation, bpy.types.Operato
 
     bl_idname = "rotation_doctor.fix_quaternion_flips"
     bl_label = "Fix Quaternion Flips"
-    verb, progress_verb, report_key = "fix", "Fixing sign flips", "fix_quaternion_flips"
+    verb, progress_verb, report_key, changes = "fix", "Fixing sign flips", "fix_quaternion_flips", "fixed"
 
     scope: shared.scope_property("fix")
 
     def run(self, context, targets, options, progress):
         return fixes.fix_quaternion_flips(targets, progress=progress)
-
-    def changed(self, report):
-        return report.fixed
 
 
 class ROTATION_DOCTOR_OT_euler_filter(FrameRange, ScopedOperation, bpy.types.Operator):
@@ -33,7 +30,8 @@ class ROTATION_DOCTOR_OT_euler_filter(FrameRange, ScopedOperation, bpy.types.Ope
 
     bl_idname = "rotation_doctor.euler_filter"
     bl_label = "Euler Filter (Any Order)"
-    verb, progress_verb, report_key = "filter", "Euler filter", "euler_filter"
+    verb, progress_verb, report_key, changes = "filter", "Euler filter", "euler_filter", "fixed"
+    library_call = staticmethod(fixes.euler_filter)
 
     scope: shared.scope_property("filter")
 
@@ -42,12 +40,6 @@ class ROTATION_DOCTOR_OT_euler_filter(FrameRange, ScopedOperation, bpy.types.Ope
 
     def library_options(self, context):
         return self.frames(context)
-
-    def run(self, context, targets, frame_range, progress):
-        return fixes.euler_filter(targets, frame_range, progress=progress)
-
-    def changed(self, report):
-        return report.fixed
 
 
 classes = (ROTATION_DOCTOR_OT_fix_quaternion_flips, ROTATION_DOCTOR_OT_euler_filter)

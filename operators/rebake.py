@@ -14,7 +14,8 @@ class ROTATION_DOCTOR_OT_rebake(FrameRange, ScopedOperation, bpy.types.Operator)
 
     bl_idname = "rotation_doctor.rebake"
     bl_label = "Re-bake Rotation"
-    verb, progress_verb, report_key = "re-bake", "Re-baking", "rebake"
+    verb, progress_verb, report_key, changes = "re-bake", "Re-baking", "rebake", "rebaked"
+    library_call = staticmethod(rebake.rebake_targets)
 
     interpolation: shared.interpolation_property()
     timing: shared.timing_property()
@@ -38,12 +39,6 @@ class ROTATION_DOCTOR_OT_rebake(FrameRange, ScopedOperation, bpy.types.Operator)
             tolerance_deg=self.tolerance, frame_range=self.frames(context))
         options.validate()
         return options
-
-    def run(self, context, targets, options, progress):
-        return rebake.rebake_targets(targets, options, progress=progress)
-
-    def changed(self, report):
-        return report.rebaked
 
 
 classes = (ROTATION_DOCTOR_OT_rebake,)

@@ -8,7 +8,16 @@ import bpy
 
 from ..settings import choices, freshness, last_reports, shown_results
 from ..settings import option_properties as shared
-from ..settings.targets import describe_scope, no_targets_message, targets_in_scope
+from ..settings.targets import active_target, describe_scope, no_targets_message, targets_in_scope
+
+
+def poll_active_target(operator_class, context):
+    """Poll of an operator on the active object or bone: there is one; says why otherwise."""
+    target, message = active_target(context)
+    if target is None:
+        operator_class.poll_message_set(message)
+        return False
+    return True
 
 
 def poll_editable_mode(operator_class, context):
@@ -54,14 +63,16 @@ class ScopedOperation:
     """The skeleton of an operator that runs a library function over targets.
 
     A subclass (also a ``bpy.types.Operator``) names its ``verb`` ("No selected bones to <verb>"), its
-    ``progress_verb`` (the status bar's "Converting: target 3 of 21") and its ``report_key`` (its result
-    on the scene), and writes :meth:`library_options` (properties to the library's options, ValueError when they
-    are wrong), :meth:`run` and :meth:`changed`; :meth:`draw_options` draws its redo panel above the scope.
-    Options are checked before any target is read, and nothing is written when they are refused.
+    ``progress_verb`` (the status bar's "Converting: target 3 of 21"), its ``report_key`` (its result
+    on the scene), its ``library_call(targets, options, progress=)`` and the report's list of what it
+    changed (``changes``), and writes :meth:`library_options` (properties to the library's options,
+    ValueError when they are wrong); :meth:`draw_options` draws its redo panel above the scope. Options
+    are checked before any target is read, and nothing is written when they are refused.
     """
 
     bl_options = {"REGISTER", "UNDO"}
-    verb = progress_verb = report_key = ""
+    verb = progress_verb = report_key = changes = ""
+    library_call = None
 
     @classmethod
     def poll(cls, context):
@@ -92,10 +103,10 @@ class ScopedOperation:
         return no_targets_message(context, self.verb)
 
     def run(self, context, targets, options, progress):
-        raise NotImplementedError
+        return self.library_call(targets, options, progress=progress)
 
     def changed(self, report):
-        raise NotImplementedError
+        return getattr(report, self.changes)
 
     def end(self, context, targets, report):
         return finish(self, context, self.report_key, report, self.changed(report))

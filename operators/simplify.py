@@ -29,39 +29,25 @@ class _KeyReducing(ScopedOperation):
         return options
 
 
-class ROTATION_DOCTOR_OT_simplify(_KeyReducing, bpy.types.Operator):
-    """Remove rotation keys that the motion does not need: the rotation Blender plays stays within the
-    tolerance (degrees) of the original at any time, in each target's own rotation mode; the first and
-    last keys (and, when asked, the selected ones) stay"""
-
-    bl_idname = "rotation_doctor.simplify"
-    bl_label = "Simplify Rotation Keys"
-    verb, progress_verb, report_key = "simplify", "Simplifying", "simplify"
-
-    scope: shared.scope_property("simplify")
-
-    def run(self, context, targets, options, progress):
-        return simplify.simplify_targets(targets, options, progress=progress)
-
-    def changed(self, report):
-        return report.simplified
+def _key_reducing_operator(name, label, verb, progress_verb, library_call, changes, doc):
+    """A Blender operator class of :class:`_KeyReducing` named ``ROTATION_DOCTOR_OT_<name>``, whose
+    `library_call(targets, options, progress=)` makes its report and whose report lists in `changes`
+    what it changed."""
+    return type(f"ROTATION_DOCTOR_OT_{name}", (_KeyReducing, bpy.types.Operator), {
+        "__doc__": doc, "__module__": __name__, "__annotations__": {"scope": shared.scope_property(verb)},
+        "bl_idname": f"rotation_doctor.{name}", "bl_label": label, "verb": verb, "progress_verb": progress_verb,
+        "report_key": name, "library_call": staticmethod(library_call), "changes": changes})
 
 
-class ROTATION_DOCTOR_OT_clean_up(_KeyReducing, bpy.types.Operator):
-    """Fix quaternion sign flips, remove Euler discontinuities (in each rotation's own order), then
-    simplify within the tolerance: one click for motion capture"""
-
-    bl_idname = "rotation_doctor.clean_up"
-    bl_label = "Clean Up Rotations"
-    verb, progress_verb, report_key = "clean up", "Cleaning up", "clean_up"
-
-    scope: shared.scope_property("clean up")
-
-    def run(self, context, targets, options, progress):
-        return cleanup.clean_up(targets, options, progress=progress)
-
-    def changed(self, report):
-        return report.changed
+ROTATION_DOCTOR_OT_simplify = _key_reducing_operator(
+    "simplify", "Simplify Rotation Keys", "simplify", "Simplifying", simplify.simplify_targets, "simplified",
+    "Remove rotation keys that the motion does not need: the rotation Blender plays stays within the "
+    "tolerance (degrees) of the original at any time, in each target's own rotation mode; the first and "
+    "last keys (and, when asked, the selected ones) stay")
+ROTATION_DOCTOR_OT_clean_up = _key_reducing_operator(
+    "clean_up", "Clean Up Rotations", "clean up", "Cleaning up", cleanup.clean_up, "changed",
+    "Fix quaternion sign flips, remove Euler discontinuities (in each rotation's own order), then "
+    "simplify within the tolerance: one click for motion capture")
 
 
 class ROTATION_DOCTOR_OT_bake_visual(FrameRange, ScopedOperation, bpy.types.Operator):
@@ -70,7 +56,7 @@ class ROTATION_DOCTOR_OT_bake_visual(FrameRange, ScopedOperation, bpy.types.Oper
 
     bl_idname = "rotation_doctor.bake_visual"
     bl_label = "Bake Visual Rotation"
-    verb, progress_verb, report_key = "bake", "Baking", "bake_visual"
+    verb, progress_verb, report_key, changes = "bake", "Baking", "bake_visual", "baked"
 
     scope: shared.scope_property("bake (All: those with constraints, and the bones IK moves)")
     step: bpy.props.IntProperty(
@@ -104,9 +90,6 @@ class ROTATION_DOCTOR_OT_bake_visual(FrameRange, ScopedOperation, bpy.types.Oper
 
     def run(self, context, targets, options, progress):
         return visualbake.bake_visual(targets, options, progress=progress, scene=context.scene)
-
-    def changed(self, report):
-        return report.baked
 
 
 classes = (ROTATION_DOCTOR_OT_simplify, ROTATION_DOCTOR_OT_clean_up, ROTATION_DOCTOR_OT_bake_visual)

@@ -2,22 +2,12 @@
 """The "Rotation" tab of the sidebar (N panel) of the 3D Viewport, the Graph Editor and the Dope Sheet,
 and the findings drawn on the Timeline and the Dope Sheet.
 
-Each panel module owns a ``classes`` tuple and its own ``register`` / ``unregister``; they are
-registered in the order of ``_MODULES`` (the order of the panels in the tab) and unregistered in
-reverse. ``common.panels_for_every_space`` makes each panel once per editor.
+Each panel module owns a ``classes`` tuple and its own ``register`` / ``unregister``; the add-on's
+``register()`` registers them in the order of ``_MODULES`` (the order of the panels in the tab) and
+unregisters them in reverse. ``common.panels_for_every_space`` makes each panel once per editor.
 """
 
 from . import diagnose, inspect, operations, timeline
 from . import cleanup
 
 _MODULES = (inspect, diagnose, operations, cleanup, timeline)
-
-
-def register():
-    for module in _MODULES:
-        module.register()
-
-
-def unregister():
-    for module in reversed(_MODULES):
-        module.unregister()

@@ -7,8 +7,8 @@ import bpy
 
 from ..settings import option_properties as shared
 from ..settings.choices import DEFAULT_SCOPE
-from .common import (mode_note, operator_button, panels_for_every_space, report_lines, scene_settings,
-                     split_layout, stored_lines)
+from .common import (ClosedPanel, draws_settings, mode_note, operator_button, panels_for_every_space, report_lines,
+                     stored_lines)
 
 SIMPLIFY = "rotation_doctor.simplify"
 BAKE_VISUAL = "rotation_doctor.bake_visual"
@@ -33,18 +33,14 @@ class ROTATION_DOCTOR_PG_cleanup(bpy.types.PropertyGroup):
         description="Bake Visual: remove the constraints of the baked objects and bones afterwards")
 
 
-class CleanupPanel:
+class CleanupPanel(ClosedPanel):
     """Fewer keys within a tolerance in degrees, bake what constraints show, or both fixes and simplify in one"""
 
     panel_name = "cleanup"
     bl_label = "Clean Up"
-    bl_options = {"DEFAULT_CLOSED"}
 
-    def draw(self, context):
-        settings = scene_settings(context, "rotation_doctor_cleanup")
-        if settings is None:
-            return
-        layout = split_layout(self.layout)
+    @draws_settings("rotation_doctor_cleanup")
+    def draw(layout, context, settings):
         layout.prop(settings, "tolerance", text="Tolerance (°)")
         layout.prop(settings, "keep_selected")
         layout.row().prop(settings, "scope", expand=True)

@@ -90,6 +90,25 @@ def split_layout(layout):
     return layout
 
 
+class ClosedPanel:
+    """A panel of the tab that starts closed: the animator opens the operations they use."""
+
+    bl_options = {"DEFAULT_CLOSED"}
+
+
+def draws_settings(name="rotation_doctor"):
+    """Make ``draw_settings(layout, context, settings)`` a panel's ``draw``: with the scene's settings
+    group `name`, labels beside fields; nothing when the scene has none (the add-on half registered)."""
+    def decorate(draw_settings):
+        def draw(self, context):
+            settings = scene_settings(context, name)
+            if settings is not None:
+                draw_settings(split_layout(self.layout), context, settings)
+        draw.__doc__ = draw_settings.__doc__
+        return draw
+    return decorate
+
+
 def settings_for(settings, prefix, names):
     """``{name: settings.<prefix><name>}``: the scene settings behind an operator's properties."""
     return {name: getattr(settings, prefix + name) for name in names}

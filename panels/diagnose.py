@@ -15,8 +15,8 @@ from ..settings import freshness, properties
 from ..settings.option_properties import draw_frame_range, frame_range_values
 from ..settings.targets import active_target
 from . import timeline
-from .common import (RESULT_DETAILS, mode_note, operator_button, panels_for_every_space, plural, scene_settings,
-                     scope_and_button, settings_for, split_layout)
+from .common import (RESULT_DETAILS, ClosedPanel, draws_settings, mode_note, operator_button, panels_for_every_space,
+                     plural, scope_and_button, settings_for)
 
 ANALYZE = "rotation_doctor.analyze"
 JUMP = "rotation_doctor.jump_to_finding"
@@ -38,15 +38,6 @@ def count_text(kind, count):
     """The text of a kind's filter toggle: the count alone; its icon says the kind, and its tooltip
     the kind's name and what it means (so that "30" fits where "30 Gimbal" did not)."""
     return f"{count}"
-
-
-def frames_text(finding):
-    """ "12–18" for a region, "12" for a one-frame region, "12→13" for a flip or a jump."""
-    if finding.kind == "GIMBAL":
-        if finding.frame_start == finding.frame_end:
-            return f"{finding.frame_start:g}"
-        return f"{finding.frame_start:g}–{finding.frame_end:g}"
-    return f"{finding.frame_start:g}→{finding.frame_end:g}"
 
 
 def short_severity(finding):
@@ -119,7 +110,7 @@ class ROTATION_DOCTOR_UL_findings(bpy.types.UIList):
                                icon=properties.KIND_ICONS[item.kind], emboss=False)
         button.index = index
         right = split.split(factor=0.64, align=True)
-        right.label(text=frames_text(item))
+        right.label(text=properties.finding_frames_text(item, short=True))
         right.label(text=short_severity(item))
 
     def draw_filter(self, context, layout):
@@ -205,19 +196,15 @@ class DiagnosePanel:
                     layout.label(text=text, icon="INFO" if number == 0 else "BLANK1")
 
 
-class DiagnoseOptionsPanel:
+class DiagnoseOptionsPanel(ClosedPanel):
     """How the analysis judges gimbal lock, and over which frames"""
 
     panel_name = "diagnose_options"
     parent_name = "diagnose"
     bl_label = "Options"
-    bl_options = {"DEFAULT_CLOSED"}
 
-    def draw(self, context):
-        settings = scene_settings(context)
-        if settings is None:
-            return
-        layout = split_layout(self.layout)
+    @draws_settings()
+    def draw(layout, context, settings):
         layout.prop(settings, "analysis_threshold", text="Threshold (°)")
         layout.prop(settings, "analysis_gimbal_order", text="Quaternions in")
         draw_frame_range(layout, settings.analysis_frames)

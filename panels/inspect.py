@@ -170,6 +170,16 @@ class _InspectSubPanel:
         return active_target(context)[0] is not None
 
 
+def _draws_summary(draw_summary):
+    """Make ``draw_summary(layout, summary)`` a sub-panel's ``draw``, given the active target's
+    :class:`RotationSummary`; without one, the panel says why."""
+    def draw(self, context):
+        _target, summary = _inspect(context, self.layout)
+        if summary is not None:
+            draw_summary(self.layout, summary)
+    return draw
+
+
 class InspectEulerPanel(_InspectSubPanel):
     panel_name = "inspect_euler"
     bl_label = "Euler Orders"
@@ -211,10 +221,9 @@ class InspectQuaternionPanel(_InspectSubPanel):
     )
     bl_options = {"DEFAULT_CLOSED"}
 
-    def draw(self, context):
-        _target, summary = _inspect(context, self.layout)
-        if summary is not None:
-            _numbers(self.layout, "WXYZ", summary.quaternion, 4)
+    @_draws_summary
+    def draw(layout, summary):
+        _numbers(layout, "WXYZ", summary.quaternion, 4)
 
 
 class InspectAxisAnglePanel(_InspectSubPanel):
@@ -223,11 +232,8 @@ class InspectAxisAnglePanel(_InspectSubPanel):
     bl_description = "This rotation as one turn by an angle (degrees) about an axis"
     bl_options = {"DEFAULT_CLOSED"}
 
-    def draw(self, context):
-        layout = self.layout
-        _target, summary = _inspect(context, layout)
-        if summary is None:
-            return
+    @_draws_summary
+    def draw(layout, summary):
         layout.label(text=f"Angle {summary.axis_angle[0]:.2f}\u00b0")
         _numbers(layout, "XYZ", summary.axis_angle[1:], 3)
 
@@ -241,11 +247,8 @@ class InspectMatrixPanel(_InspectSubPanel):
     )
     bl_options = {"DEFAULT_CLOSED"}
 
-    def draw(self, context):
-        layout = self.layout
-        _target, summary = _inspect(context, layout)
-        if summary is None:
-            return
+    @_draws_summary
+    def draw(layout, summary):
         column = layout.column(align=True)
         for name, axis in zip("XYZ", summary.axes):
             row = column.row(align=True)

@@ -8,8 +8,8 @@ import bpy
 
 from ..settings.option_properties import draw_frame_range, frame_range_values
 from ..settings.targets import active_target, target_problem
-from .common import (mode_note, panels_for_every_space, report_lines, scene_settings, scope_and_button,
-                     settings_for, split_layout, stored_lines)
+from .common import (ClosedPanel, draws_settings, mode_note, panels_for_every_space, report_lines,
+                     scope_and_button, settings_for, stored_lines)
 
 CONVERT = "rotation_doctor.convert_rotation_mode"
 FIX_FLIPS = "rotation_doctor.fix_quaternion_flips"
@@ -45,18 +45,14 @@ def _button_and_result(layout, context, settings, prefix, idname, text, icon, ke
     report_lines(layout, stored_lines(context.scene, key), key)
 
 
-class ConvertPanel:
+class ConvertPanel(ClosedPanel):
     """Change the rotation mode and convert the animation with it, keeping the motion"""
 
     panel_name = "convert"
     bl_label = "Convert"
-    bl_options = {"DEFAULT_CLOSED"}
 
-    def draw(self, context):
-        settings = scene_settings(context)
-        if settings is None:
-            return
-        layout = split_layout(self.layout)
+    @draws_settings()
+    def draw(layout, context, settings):
         layout.prop(settings, "convert_target_mode", text="To")
         layout.prop(settings, "convert_method")
         if settings.convert_method == "ADAPTIVE":
@@ -67,18 +63,14 @@ class ConvertPanel:
                            **settings_for(settings, "convert_", ("target_mode", "method", "tolerance", "step")))
 
 
-class FixPanel:
+class FixPanel(ClosedPanel):
     """Make quaternion keys continuous, and filter Euler jumps in any order, keeping the pose at every key"""
 
     panel_name = "fix"
     bl_label = "Fix"
-    bl_options = {"DEFAULT_CLOSED"}
 
-    def draw(self, context):
-        settings = scene_settings(context)
-        if settings is None:
-            return
-        layout = split_layout(self.layout)
+    @draws_settings()
+    def draw(layout, context, settings):
         _button_and_result(layout, context, settings, "fix_", FIX_FLIPS, "Fix Sign Flips", "ARROW_LEFTRIGHT",
                            "fix_quaternion_flips", scale_y=1.0)
         layout.separator()
@@ -87,18 +79,14 @@ class FixPanel:
                            "euler_filter", note=False, scale_y=1.0, **frame_range_values(settings.fix_frames))
 
 
-class RebakePanel:
+class RebakePanel(ClosedPanel):
     """Re-bake rotations so that the in-betweens follow SLERP, NLERP or SQUAD, keeping the key poses"""
 
     panel_name = "rebake"
     bl_label = "Re-bake"
-    bl_options = {"DEFAULT_CLOSED"}
 
-    def draw(self, context):
-        settings = scene_settings(context)
-        if settings is None:
-            return
-        layout = split_layout(self.layout)
+    @draws_settings()
+    def draw(layout, context, settings):
         for name in ("interpolation", "timing", "adaptive"):
             layout.prop(settings, f"rebake_{name}")
         if settings.rebake_adaptive:

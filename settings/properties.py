@@ -31,6 +31,17 @@ KIND_ICONS = {identifier: icon for identifier, _name, _description, icon, _value
 KIND_NAMES = {identifier: name for identifier, name, _description, _icon, _value in FINDING_KIND_ITEMS}
 
 
+def finding_frames_text(finding, short=False):
+    """Where a finding is: "frames 12–18" ("12–18" short) for a gimbal-lock region, "frame 12" ("12")
+    for a one-frame region, "between keys 12 and 13" ("12→13") for a flip or a jump."""
+    start, end = f"{finding.frame_start:g}", f"{finding.frame_end:g}"
+    if finding.kind != "GIMBAL":
+        return f"{start}→{end}" if short else f"between keys {start} and {end}"
+    if finding.frame_start == finding.frame_end:
+        return start if short else f"frame {start}"
+    return f"{start}–{end}" if short else f"frames {start}–{end}"
+
+
 # --- add-on preferences ------------------------------------------------------------------------------
 
 # The add-on's root package, one above this one: "rotation_doctor" in development,
