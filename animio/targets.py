@@ -14,6 +14,7 @@ import numpy as np
 
 import bpy
 
+from .. import rotmath
 from . import action_compat
 
 __all__ = [
@@ -31,8 +32,7 @@ __all__ = [
 
 QUATERNION = "QUATERNION"
 AXIS_ANGLE = "AXIS_ANGLE"
-EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
-ROTATION_MODES = (QUATERNION, *EULER_ORDERS, AXIS_ANGLE)
+EULER_ORDERS, ROTATION_MODES = rotmath.EULER_ORDERS, rotmath.ROTATION_MODES  # listed once, in rotmath
 ROTATION_PROPERTIES = ("rotation_quaternion", "rotation_euler", "rotation_axis_angle")
 # Blender's own group for an object's transform curves (keyframe_insert on 4.4+ uses it).
 OBJECT_TRANSFORMS_GROUP = "Object Transforms"

@@ -9,7 +9,8 @@ import bpy
 
 from ..settings import last_reports
 from ..settings import option_properties as shared
-from ..settings.properties import KIND_NAMES, clear_analysis, finding_frames_text
+from ..settings.choices import KIND_NAMES
+from ..settings.properties import clear_analysis, finding_frames_text
 from ..settings.shown_results import stored_result
 from ..settings.targets import active_target
 from .convert import Conversion

@@ -12,6 +12,7 @@ from typing import NamedTuple
 import bpy
 
 from ..settings import freshness, properties
+from ..settings.choices import KIND_ICONS, SORT_ITEMS
 from ..settings.option_properties import draw_frame_range, frame_range_values
 from ..settings.targets import active_target
 from . import timeline
@@ -26,7 +27,7 @@ CLEAR = "rotation_doctor.clear_findings"
 
 def finding_counts(findings):
     """``{kind: count}`` for GIMBAL, FLIP and DISCONTINUITY, and the number of targets with findings."""
-    counts = dict.fromkeys(properties.KIND_ICONS, 0)
+    counts = dict.fromkeys(KIND_ICONS, 0)
     targets = set()
     for finding in findings:
         counts[finding.kind] += 1
@@ -64,14 +65,6 @@ def ranking_rows(stored, current_mode, threshold):
             for score in stored.orders]
 
 
-SORT_ITEMS = (
-    ("TARGET", "Target", "By target, then frame", "OUTLINER_OB_ARMATURE", 0),
-    ("FRAME", "Frame", "By frame, then target", "TIME", 1),
-    ("SEVERITY", "Severity", "Worst first: sign flips, then jumps by size, then gimbal lock by margin",
-     "ERROR", 2),
-)
-
-
 def severity_rank(finding):
     """Smaller is worse: a sign flip, then Euler jumps by size, then gimbal-lock regions by margin."""
     if finding.kind == "FLIP":
@@ -107,7 +100,7 @@ class ROTATION_DOCTOR_UL_findings(bpy.types.UIList):
         name = split.row(align=True)
         name.alignment = "LEFT"
         button = name.operator(JUMP, text=item.bone_name or item.object_name,
-                               icon=properties.KIND_ICONS[item.kind], emboss=False)
+                               icon=KIND_ICONS[item.kind], emboss=False)
         button.index = index
         right = split.split(factor=0.64, align=True)
         right.label(text=properties.finding_frames_text(item, short=True))
@@ -182,7 +175,7 @@ class DiagnosePanel:
         else:
             # The kind toggles are the list's filter and show the counts.
             row = layout.row(align=True)
-            for kind, icon in properties.KIND_ICONS.items():
+            for kind, icon in KIND_ICONS.items():
                 row.prop_enum(settings, "findings_filter", kind, text=count_text(kind, counts[kind]), icon=icon)
             layout.template_list("ROTATION_DOCTOR_UL_findings", "", settings, "findings",
                                  settings, "findings_index", rows=min(8, max(3, len(settings.findings))))

@@ -77,6 +77,31 @@ SCOPE_ITEMS = (
 DEFAULT_SCOPE = "ALL"
 
 
+# --- findings -----------------------------------------------------------------------------------------
+
+FINDING_KIND_ITEMS = (
+    ("GIMBAL", "Gimbal Lock",
+     "Frames where the Euler order's middle axis is within the threshold of +-90 degrees: two axes "
+     "line up and curves flip or jitter", "ORIENTATION_GIMBAL", 1),
+    ("FLIP", "Sign Flip",
+     "Two quaternion keys of opposite sign: the same poses, but Blender swings the long way between them",
+     "ARROW_LEFTRIGHT", 2),
+    ("DISCONTINUITY", "Euler Jump",
+     "An Euler channel that jumps between adjacent keys (a whole-turn wrap or a branch flip)",
+     "IPO_CONSTANT", 4),
+)
+KIND_ICONS = {identifier: icon for identifier, _name, _description, icon, _value in FINDING_KIND_ITEMS}
+KIND_NAMES = {identifier: name for identifier, name, _description, _icon, _value in FINDING_KIND_ITEMS}
+
+#: How the findings list sorts (by name is Blender's own A-Z sort, beside these).
+SORT_ITEMS = (
+    ("TARGET", "Target", "By target, then frame", "OUTLINER_OB_ARMATURE", 0),
+    ("FRAME", "Frame", "By frame, then target", "TIME", 1),
+    ("SEVERITY", "Severity", "Worst first: sign flips, then jumps by size, then gimbal lock by margin",
+     "ERROR", 2),
+)
+
+
 # --- the clipboard's conventions ---------------------------------------------------------------------
 
 _CONVENTION_LABELS = {"blender": "Blender", "gltf": "glTF", "threejs": "three.js", "unity": "Unity",

@@ -14,21 +14,8 @@ import bpy
 
 from ..operations import analysis, conversion, rebake
 from . import option_properties as shared
-from .choices import DEFAULT_SCOPE
+from .choices import DEFAULT_SCOPE, FINDING_KIND_ITEMS
 
-FINDING_KIND_ITEMS = (
-    ("GIMBAL", "Gimbal Lock",
-     "Frames where the Euler order's middle axis is within the threshold of +-90 degrees: two axes "
-     "line up and curves flip or jitter", "ORIENTATION_GIMBAL", 1),
-    ("FLIP", "Sign Flip",
-     "Two quaternion keys of opposite sign: the same poses, but Blender swings the long way between them",
-     "ARROW_LEFTRIGHT", 2),
-    ("DISCONTINUITY", "Euler Jump",
-     "An Euler channel that jumps between adjacent keys (a whole-turn wrap or a branch flip)",
-     "IPO_CONSTANT", 4),
-)
-KIND_ICONS = {identifier: icon for identifier, _name, _description, icon, _value in FINDING_KIND_ITEMS}
-KIND_NAMES = {identifier: name for identifier, name, _description, _icon, _value in FINDING_KIND_ITEMS}
 
 
 def finding_frames_text(finding, short=False):
