@@ -8,7 +8,7 @@ import bpy
 
 from ..settings import choices, freshness, last_reports, shown_results
 from ..settings import option_properties as shared
-from ..settings.targets import active_target, describe_scope, no_targets_message, targets_in_scope
+from ..settings.targets import active_target, describe_scope, mode_problem, no_targets_message, targets_in_scope
 
 
 def poll_active_target(operator_class, context):
@@ -25,8 +25,9 @@ def poll_editable_mode(operator_class, context):
     if context.scene is None:
         operator_class.poll_message_set("No scene")
         return False
-    if context.mode not in {"OBJECT", "POSE"}:
-        operator_class.poll_message_set("Switch to Object Mode or Pose Mode first")
+    problem = mode_problem(context)
+    if problem:
+        operator_class.poll_message_set(problem)
         return False
     return True
 

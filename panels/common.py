@@ -10,6 +10,7 @@ A panel is written once, as a mixin with ``panel_name`` (and ``parent_name`` for
 import bpy
 
 from ..settings.shown_results import fidelity_lines, fix_lines, stored_result  # noqa: F401  (re-exported)
+from ..settings.targets import mode_problem
 
 CATEGORY = "Rotation"
 RESULT_DETAILS = "rotation_doctor.result_details"
@@ -159,8 +160,8 @@ def scope_and_button(layout, settings, scope_name, idname, text, icon, scale_y=1
 
 def mode_note(layout, context):
     """Say, in the panel, why its buttons are greyed out in a mode they cannot work in. True if so."""
-    mode = getattr(context, "mode", None)
-    if mode not in {"OBJECT", "POSE"}:
-        layout.label(text="Switch to Object Mode or Pose Mode", icon="INFO")
+    problem = mode_problem(context)
+    if problem:
+        layout.label(text=problem, icon="INFO")
         return True
     return False

@@ -9,6 +9,14 @@ from .. import animio
 
 NO_ACTIVE_BONE = "No active bone: click a bone first"
 NO_ACTIVE_OBJECT = "No active object: select one first"
+EDITABLE_MODES = {"OBJECT", "POSE"}
+
+
+def mode_problem(context):
+    """Why the operations cannot work in the context's mode, or None in Object and Pose Mode."""
+    if getattr(context, "mode", None) not in EDITABLE_MODES:
+        return "Switch to Object Mode or Pose Mode first"
+    return None
 
 
 def active_target(context):

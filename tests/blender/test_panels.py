@@ -496,7 +496,7 @@ def test_edit_mode_says_why_the_buttons_are_grey(registered):
     troubled_rig()
     bpy.ops.object.mode_set(mode="EDIT")
     for name in ("convert", "fix", "rebake"):
-        assert "Switch to Object Mode or Pose Mode" in texts(draw(panel(operations, name))), name
+        assert "Switch to Object Mode or Pose Mode first" in texts(draw(panel(operations, name))), name
     assert not bpy.ops.rotation_doctor.convert_rotation_mode.poll()
     assert not bpy.ops.rotation_doctor.convert_to_order.poll()
 
