@@ -59,8 +59,10 @@ class ConvertPanel(ClosedPanel):
             layout.prop(settings, "convert_tolerance", text="Tolerance (°)")
         elif settings.convert_method == "BAKE":
             layout.prop(settings, "convert_step")
+            draw_frame_range(layout, settings.convert_frames)
         _button_and_result(layout, context, settings, "convert_", CONVERT, "Convert", "FILE_REFRESH", "convert",
-                           **settings_for(settings, "convert_", ("target_mode", "method", "tolerance", "step")))
+                           **settings_for(settings, "convert_", ("target_mode", "method", "tolerance", "step")),
+                           **frame_range_values(settings.convert_frames))
 
 
 class FixPanel(ClosedPanel):
@@ -93,9 +95,11 @@ class RebakePanel(ClosedPanel):
             layout.prop(settings, "rebake_tolerance", text="Tolerance (°)")
         else:
             layout.prop(settings, "rebake_step")
+        draw_frame_range(layout, settings.rebake_frames)
         _button_and_result(layout, context, settings, "rebake_", REBAKE, "Re-bake", "IPO_EASE_IN_OUT", "rebake",
                            **settings_for(settings, "rebake_", ("interpolation", "timing", "adaptive",
-                                                                "tolerance", "step")))
+                                                                "tolerance", "step")),
+                           **frame_range_values(settings.rebake_frames))
 
 
 _PANELS = panels_for_every_space(ConvertPanel, FixPanel, RebakePanel)

@@ -180,6 +180,10 @@ class RotationDoctorFrameRange(bpy.types.PropertyGroup):
 
 
 
+def _frames_setting(description):
+    return bpy.props.PointerProperty(type=RotationDoctorFrameRange, name="Frames", description=description)
+
+
 class RotationDoctorSettings(bpy.types.PropertyGroup):
     """The Rotation tab's choices for this scene, and the findings of its last analysis."""
 
@@ -195,6 +199,7 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
         **_follows_preference("_convert_tolerance", "default_tolerance", conversion.DEFAULT_TOLERANCE_DEG))
     convert_step: shared.bake_step_property()
     convert_scope: shared.scope_property("convert", DEFAULT_SCOPE)
+    convert_frames: _frames_setting("Bake: which frames to bake")
 
     # Analyze
     analysis_threshold: shared.threshold_property(
@@ -202,16 +207,12 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
         **_follows_preference("_analysis_threshold", "default_threshold", analysis.DEFAULT_THRESHOLD_DEG))
     analysis_gimbal_order: shared.gimbal_order_property("Gimbal Order")
     analysis_scope: shared.scope_property("analyse", DEFAULT_SCOPE)
-    analysis_frames: bpy.props.PointerProperty(
-        type=RotationDoctorFrameRange, name="Frames",
-        description="Which frames to analyse; every frame is checked, not only keys")
+    analysis_frames: _frames_setting("Which frames to analyse; every frame is checked, not only keys")
 
     # Fix
     fix_scope: shared.scope_property("fix", DEFAULT_SCOPE)
-    fix_frames: bpy.props.PointerProperty(
-        type=RotationDoctorFrameRange, name="Frames",
-        description="Euler Filter: which keys may change (the first in a range continues from the key "
-                    "before it)")
+    fix_frames: _frames_setting(
+        "Euler Filter: which keys may change (the first in a range continues from the key before it)")
 
     # Re-bake
     rebake_interpolation: shared.interpolation_property()
@@ -221,6 +222,8 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
         **_follows_preference("_rebake_tolerance", "default_tolerance", rebake.DEFAULT_TOLERANCE_DEG))
     rebake_step: shared.rebake_step_property()
     rebake_scope: shared.scope_property("re-bake", DEFAULT_SCOPE)
+    rebake_frames: _frames_setting(
+        "Which frames to re-bake, widened to the keys around them; keys outside stay as they are")
 
     # Findings
     show_timeline_bands: bpy.props.BoolProperty(

@@ -441,7 +441,8 @@ def test_convert_panel_runs_with_its_settings_and_shows_the_fidelity_report(regi
         "convert_target_mode", "convert_method", "convert_tolerance", "convert_scope"]
     button = buttons(record)["rotation_doctor.convert_rotation_mode"]
     assert button.properties == {"target_mode": "QUATERNION", "method": "ADAPTIVE",
-                                 "tolerance": pytest.approx(0.05), "step": 1, "scope": "SELECTED"}
+                                 "tolerance": pytest.approx(0.05), "step": 1, "scope": "SELECTED",
+                                 "range_mode": "KEYED", "frame_start": 1, "frame_end": 250}
     assert button.run() == {"FINISHED"}
     assert rig.pose.bones["Arm"].rotation_mode == "QUATERNION"
     report = LAST_REPORTS["convert"].worst
@@ -607,7 +608,9 @@ def test_every_panel_draws_every_button_with_properties_its_operator_has(registe
     troubled_rig()
     analysed(registered)
     settings = registered.rotation_doctor
-    settings.analysis_frames.range_mode = settings.fix_frames.range_mode = range_mode
+    for frames in (settings.analysis_frames, settings.fix_frames, settings.convert_frames, settings.rebake_frames):
+        frames.range_mode = range_mode
+    settings.convert_method = "BAKE"
     settings.convert_scope = settings.rebake_scope = settings.fix_scope = "SELECTED"
     drawn = {}
     for mode in ("POSE", "OBJECT"):
@@ -622,7 +625,8 @@ def test_every_panel_draws_every_button_with_properties_its_operator_has(registe
         "paste_rotation_from")}
     assert {name: drawn["rotation_doctor.euler_filter"].properties[name] for name in ("range_mode", "scope")} == {
         "range_mode": range_mode, "scope": "SELECTED"}
-    assert drawn["rotation_doctor.analyze"].properties["range_mode"] == range_mode
+    for name in ("analyze", "convert_rotation_mode", "rebake"):
+        assert drawn[f"rotation_doctor.{name}"].properties["range_mode"] == range_mode, name
 
 
 # --- the findings on the scene -----------------------------------------------------------------------
