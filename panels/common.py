@@ -10,6 +10,7 @@ A panel is written once, as a mixin with ``panel_name`` (and ``parent_name`` for
 import bpy
 
 from ..settings.shown_results import fidelity_lines, fix_lines, stored_result  # noqa: F401  (re-exported)
+from ..settings.targets import mode_problem
 
 CATEGORY = "Rotation"
 RESULT_DETAILS = "rotation_doctor.result_details"
@@ -63,19 +64,55 @@ def operator_property_names(idname):
 
 
 def operator_button(layout, idname, text, icon="NONE", **properties):
-    """``layout.operator`` with its properties set, leaving out those the operator does not have.
+    """``layout.operator`` with its properties set.
 
-    Returns what ``layout.operator`` returns.
+    Raises TypeError for a property the operator does not have (or an operator that is not registered),
+    and whatever Blender raises for a value the property refuses: a button that quietly ran with its
+    defaults would do something else than the panel shows. Returns what ``layout.operator`` returns.
     """
+    unknown = sorted(set(properties) - set(operator_property_names(idname)))
+    if unknown:
+        raise TypeError(f"{idname} has no propert{'ies' if len(unknown) > 1 else 'y'} {', '.join(unknown)}")
     button = layout.operator(idname, text=text, icon=icon)
-    known = operator_property_names(idname)
     for name, value in properties.items():
-        if name in known:
-            try:
-                setattr(button, name, value)
-            except (TypeError, ValueError):  # an enum item the operator does not have: keep its default
-                pass
+        setattr(button, name, value)
     return button
+
+
+def scene_settings(context, name="rotation_doctor"):
+    """The scene's settings group of the add-on (``scene.rotation_doctor``), or None without one."""
+    return getattr(getattr(context, "scene", None), name, None)
+
+
+def split_layout(layout):
+    """The layout with labels beside their fields, as Blender's own sidebar panels draw options."""
+    layout.use_property_split = True
+    layout.use_property_decorate = False
+    return layout
+
+
+class ClosedPanel:
+    """A panel of the tab that starts closed: the animator opens the operations they use."""
+
+    bl_options = {"DEFAULT_CLOSED"}
+
+
+def draws_settings(name="rotation_doctor"):
+    """Make ``draw_settings(layout, context, settings)`` a panel's ``draw``: with the scene's settings
+    group `name`, labels beside fields; nothing when the scene has none (the add-on half registered)."""
+    def decorate(draw_settings):
+        def draw(self, context):
+            settings = scene_settings(context, name)
+            if settings is not None:
+                draw_settings(split_layout(self.layout), context, settings)
+        draw.__doc__ = draw_settings.__doc__
+        return draw
+    return decorate
+
+
+def settings_for(settings, prefix, names):
+    """``{name: settings.<prefix><name>}``: the scene settings behind an operator's properties."""
+    return {name: getattr(settings, prefix + name) for name in names}
 
 
 def report_lines(layout, lines, details=None):
@@ -123,8 +160,8 @@ def scope_and_button(layout, settings, scope_name, idname, text, icon, scale_y=1
 
 def mode_note(layout, context):
     """Say, in the panel, why its buttons are greyed out in a mode they cannot work in. True if so."""
-    mode = getattr(context, "mode", None)
-    if mode not in {"OBJECT", "POSE"}:
-        layout.label(text="Switch to Object Mode or Pose Mode", icon="INFO")
+    problem = mode_problem(context)
+    if problem:
+        layout.label(text=problem, icon="INFO")
         return True
     return False

@@ -11,11 +11,13 @@ from typing import NamedTuple
 
 import bpy
 
-from ..settings import properties
-from ..settings import freshness
-from ..operators.findings import active_target
+from ..settings import freshness, properties
+from ..settings.choices import KIND_ICONS, SORT_ITEMS
+from ..settings.option_properties import draw_frame_range, frame_range_values
+from ..settings.targets import active_target
 from . import timeline
-from .common import RESULT_DETAILS, mode_note, operator_button, panels_for_every_space, plural, scope_and_button
+from .common import (RESULT_DETAILS, ClosedPanel, draws_settings, mode_note, operator_button, panels_for_every_space,
+                     plural, scope_and_button, settings_for)
 
 ANALYZE = "rotation_doctor.analyze"
 JUMP = "rotation_doctor.jump_to_finding"
@@ -25,7 +27,7 @@ CLEAR = "rotation_doctor.clear_findings"
 
 def finding_counts(findings):
     """``{kind: count}`` for GIMBAL, FLIP and DISCONTINUITY, and the number of targets with findings."""
-    counts = dict.fromkeys(properties.KIND_ICONS, 0)
+    counts = dict.fromkeys(KIND_ICONS, 0)
     targets = set()
     for finding in findings:
         counts[finding.kind] += 1
@@ -37,15 +39,6 @@ def count_text(kind, count):
     """The text of a kind's filter toggle: the count alone; its icon says the kind, and its tooltip
     the kind's name and what it means (so that "30" fits where "30 Gimbal" did not)."""
     return f"{count}"
-
-
-def frames_text(finding):
-    """ "12–18" for a region, "12" for a one-frame region, "12→13" for a flip or a jump."""
-    if finding.kind == "GIMBAL":
-        if finding.frame_start == finding.frame_end:
-            return f"{finding.frame_start:g}"
-        return f"{finding.frame_start:g}–{finding.frame_end:g}"
-    return f"{finding.frame_start:g}→{finding.frame_end:g}"
 
 
 def short_severity(finding):
@@ -70,14 +63,6 @@ def ranking_rows(stored, current_mode, threshold):
                        score.order == stored.best_order, score.order == current_mode,
                        score.worst_margin_deg <= threshold)
             for score in stored.orders]
-
-
-SORT_ITEMS = (
-    ("TARGET", "Target", "By target, then frame", "OUTLINER_OB_ARMATURE", 0),
-    ("FRAME", "Frame", "By frame, then target", "TIME", 1),
-    ("SEVERITY", "Severity", "Worst first: sign flips, then jumps by size, then gimbal lock by margin",
-     "ERROR", 2),
-)
 
 
 def severity_rank(finding):
@@ -115,10 +100,10 @@ class ROTATION_DOCTOR_UL_findings(bpy.types.UIList):
         name = split.row(align=True)
         name.alignment = "LEFT"
         button = name.operator(JUMP, text=item.bone_name or item.object_name,
-                               icon=properties.KIND_ICONS[item.kind], emboss=False)
+                               icon=KIND_ICONS[item.kind], emboss=False)
         button.index = index
         right = split.split(factor=0.64, align=True)
-        right.label(text=frames_text(item))
+        right.label(text=properties.finding_frames_text(item, short=True))
         right.label(text=short_severity(item))
 
     def draw_filter(self, context, layout):
@@ -164,11 +149,8 @@ class DiagnosePanel:
             layout.label(text="No scene", icon="INFO")
             return
         scope_and_button(layout, settings, "analysis_scope", ANALYZE, "Analyze", "VIEWZOOM", scale_y=1.3,
-                         scope=settings.analysis_scope, threshold=settings.analysis_threshold,
-                         gimbal_order=settings.analysis_gimbal_order,
-                         use_frame_range=settings.analysis_use_frame_range,
-                         range_mode="CUSTOM" if settings.analysis_use_frame_range else "KEYED",
-                         frame_start=settings.analysis_frame_start, frame_end=settings.analysis_frame_end)
+                         **settings_for(settings, "analysis_", ("scope", "threshold", "gimbal_order")),
+                         **frame_range_values(settings.analysis_frames))
 
         if not settings.has_analysis:
             layout.label(text="Not analysed yet", icon="INFO")
@@ -193,7 +175,7 @@ class DiagnosePanel:
         else:
             # The kind toggles are the list's filter and show the counts.
             row = layout.row(align=True)
-            for kind, icon in properties.KIND_ICONS.items():
+            for kind, icon in KIND_ICONS.items():
                 row.prop_enum(settings, "findings_filter", kind, text=count_text(kind, counts[kind]), icon=icon)
             layout.template_list("ROTATION_DOCTOR_UL_findings", "", settings, "findings",
                                  settings, "findings_index", rows=min(8, max(3, len(settings.findings))))
@@ -207,28 +189,18 @@ class DiagnosePanel:
                     layout.label(text=text, icon="INFO" if number == 0 else "BLANK1")
 
 
-class DiagnoseOptionsPanel:
+class DiagnoseOptionsPanel(ClosedPanel):
     """How the analysis judges gimbal lock, and over which frames"""
 
     panel_name = "diagnose_options"
     parent_name = "diagnose"
     bl_label = "Options"
-    bl_options = {"DEFAULT_CLOSED"}
 
-    def draw(self, context):
-        settings = getattr(getattr(context, "scene", None), "rotation_doctor", None)
-        if settings is None:
-            return
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
+    @draws_settings()
+    def draw(layout, context, settings):
         layout.prop(settings, "analysis_threshold", text="Threshold (°)")
         layout.prop(settings, "analysis_gimbal_order", text="Quaternions in")
-        layout.prop(settings, "analysis_use_frame_range")
-        if settings.analysis_use_frame_range:
-            column = layout.column(align=True)
-            column.prop(settings, "analysis_frame_start")
-            column.prop(settings, "analysis_frame_end", text="End")
+        draw_frame_range(layout, settings.analysis_frames)
 
 
 class DiagnoseOrderPanel:
@@ -285,8 +257,7 @@ class DiagnoseOrderPanel:
         row = layout.row()
         row.scale_y = 1.2
         operator_button(row, CONVERT_TO_ORDER, f"Convert to {stored.best_order}", "CON_ROTLIKE",
-                        order=stored.best_order, method=settings.convert_method,
-                        tolerance=settings.convert_tolerance, step=settings.convert_step)
+                        order=stored.best_order, **settings_for(settings, "convert_", ("method", "tolerance", "step")))
 
 
 def _analysed_bones_of(settings, object_name):
