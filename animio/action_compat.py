@@ -49,7 +49,6 @@ __all__ = [
     "nla_actions",
     "action_assigned",
     "nla_animated_paths",
-    "nla_actions_animating",
     "active_slot",
     "ids_playing",
     "TAKE_ACTIVE",
@@ -270,21 +269,6 @@ def action_assigned(id_data: bpy.types.ID, action: bpy.types.Action, slot=None):
         animation_data.action = previous_action
         if previous_action is not None and uses_slotted_actions(previous_action):
             animation_data.action_slot = previous_slot
-
-
-def nla_actions_animating(id_data: bpy.types.ID, data_paths) -> list:
-    """The (action, slot) pairs of the ID's NLA strips (not the active action) with curves on any of
-    `data_paths`."""
-    wanted = set(data_paths)
-    active = action_of(id_data)
-    found = []
-    for action, slot in nla_actions(id_data):
-        if action == active:
-            continue
-        container = _channelbag_for_slot(action, slot) if uses_slotted_actions(action) else action
-        if container is not None and any(fcurve.data_path in wanted for fcurve in container.fcurves):
-            found.append((action, slot))
-    return found
 
 
 def nla_animated_paths(id_data: bpy.types.ID) -> dict:

@@ -259,11 +259,6 @@ def _flush_c_streams():
         pass
 
 
-# Kept for callers of the earlier name: Blender's output, now held unless verbose.
-def blender_output_to_stderr(quiet=False):
-    return blender_output(verbose=not quiet)
-
-
 # --- files -------------------------------------------------------------------------------------------
 
 def _check_readable(path):
@@ -1356,7 +1351,6 @@ def _run_cleanup(args):
 
 
 _COMMANDS["cleanup"] = _run_cleanup
-_COMMANDS["translate"] = translate_cli.run
 
 
 def main(argv=None):
@@ -1371,9 +1365,7 @@ def main(argv=None):
             if "bpy" not in sys.modules:
                 with blender_output(getattr(args, "verbose", False)):
                     import bpy  # noqa: F401  (Blender 5.2+ logs its colour management to stdout as it starts)
-            runner = _COMMANDS.get(args.command)
-            if runner is None:
-                raise UsageError(f"rotation_doctor {args.command}: not available yet")
+            runner = _COMMANDS[args.command]  # every subcommand of build_parser but translate, run above
             check_outputs(args)  # before anything is loaded
             args.outputs = outputs
             try:

@@ -405,36 +405,6 @@ def key_slopes(values, before, after, step_before, step_after, bend_before, bend
     return np.where(smooth, mean, left), np.where(smooth, mean, right)
 
 
-def hermite_handles(key_frames, values, left_slope, right_slope):
-    """Bezier handles that give each key the curve's own tangents (cubic Hermite segments).
-
-    Each handle reaches a third of the way to the neighbouring key in time, which makes a Bezier
-    segment's time linear in its parameter, so the value between two keys is exactly the cubic with
-    the given end values and slopes. An end key's outer handle mirrors its inner one.
-
-    Parameters
-    ----------
-    key_frames : array_like, shape (K,)
-        Strictly increasing.
-    values, left_slope, right_slope : array_like, shape (K, C)
-
-    Returns
-    -------
-    handle_left, handle_right : ndarray, shape (K, C, 2)
-        (frame, value) of each key's handles for each channel.
-    """
-    frames = np.asarray(key_frames, dtype=np.float64)
-    values = np.asarray(values, dtype=np.float64)
-    gaps = np.diff(frames)
-    if len(frames) == 1:
-        gaps = np.ones(1)
-    before = np.concatenate([gaps[:1], gaps]) / 3.0
-    after = np.concatenate([gaps, gaps[-1:]]) / 3.0
-    left = np.stack(np.broadcast_arrays((frames - before)[:, None], values - left_slope * before[:, None]), axis=-1)
-    right = np.stack(np.broadcast_arrays((frames + after)[:, None], values + right_slope * after[:, None]), axis=-1)
-    return left, right
-
-
 # The sample grid of every fidelity check: every frame and half frame, and, wherever a motion turns
 # faster than this between two samples, as many more samples as it takes to bring each step below it.
 # Between samples a smooth motion that turns at most this far cannot hide a deviation the samples miss
@@ -705,7 +675,7 @@ def fitted_track(frames, key_index, track, left, right, smooth, constant=None, l
                  values=True):
     """:func:`fitted_slopes`, and the curves their keys give at every sample: keys at samples
     `key_index` with Bezier handles along the slopes reaching a third of the way (segments that are
-    cubic Hermite segments, as :func:`hermite_handles` builds them).
+    cubic Hermite segments, as ``conversion.bezier_block`` writes them).
 
     Parameters
     ----------

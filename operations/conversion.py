@@ -259,9 +259,11 @@ def bezier_block(key_frames, values, left_slope, right_slope, interpolation):
     """The keys of many targets' channels with handles along the given slopes, as one animio.KeyBlock.
 
     Handles are ALIGNED where the curve is smooth (one slope, the mean, on both sides) and FREE where
-    it has a kink (the slopes on the two sides differ), so that Blender keeps them as written. The
-    handles are those of ``keyplan.hermite_handles``, built here for all curves at once as the float32
-    arrays the writer passes to Blender.
+    it has a kink (the slopes on the two sides differ), so that Blender keeps them as written. Each
+    handle reaches a third of the way to the neighbouring key in time, which makes a Bezier segment's
+    time linear in its parameter: the value between two keys is the cubic Hermite segment with the
+    given end values and slopes. An end key's outer handle mirrors its inner one. Built for all
+    curves at once as the float32 arrays the writer passes to Blender.
 
     Parameters
     ----------
@@ -667,24 +669,6 @@ def _convert_all(targets, options: ConversionOptions, progress=None, set_mode=Tr
             for job in batch_jobs:
                 job.source = None  # the keys are not needed any more
     return [job.error if job.error is not None else job.result() for job in jobs]
-
-
-def convert_target(target, options: ConversionOptions) -> TargetResult:
-    """Convert one target's rotation animation; validation is the caller's (see convert_targets).
-
-    Returns
-    -------
-    TargetResult
-
-    Raises
-    ------
-    animio.AnimIOError
-        When Blender refuses a write.
-    """
-    outcome = _convert_all([target], options)[0]
-    if isinstance(outcome, Exception):
-        raise outcome
-    return outcome
 
 
 def convert_targets(targets: Iterable, options: ConversionOptions,

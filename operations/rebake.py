@@ -655,18 +655,6 @@ def _rebake_group(jobs, options, warnings) -> list:
     return results
 
 
-def rebake_target(target, options: RebakeOptions, warnings: Optional[list] = None) -> RebakeResult:
-    """Re-bake one target's rotation; validation is the caller's (see rebake_targets).
-
-    Returns
-    -------
-    RebakeResult
-    """
-    warnings = [] if warnings is None else warnings
-    job, result = _prepare(target, options, warnings)
-    return result if job is None else _rebake_group([job], options, warnings)[0]
-
-
 def rebake_targets(targets: Iterable, options: RebakeOptions,
                    progress: Optional[Callable[[int, int], None]] = None) -> RebakeReport:
     """Re-bake the rotation animation of many targets; the shared function of operator and batch.

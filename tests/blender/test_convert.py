@@ -99,8 +99,7 @@ def test_converting_many_targets_together_gives_what_converting_each_alone_gives
     for action in list(bpy.data.actions):
         bpy.data.actions.remove(action)
     rig, names = _mixed_rig(seed=3)
-    alone = [conversion.convert_target(animio.RotationTarget(rig, name), conversion.ConversionOptions("ZXY", method))
-             for name in names]
+    alone = [_convert([animio.RotationTarget(rig, name)], "ZXY", method).converted[0] for name in names]
     assert len(together.converted) == len(names)
     # A batch is checked at the samples any of its targets needs (more where one of them turns fast),
     # and slopes are measured from neighbouring samples: a target converted with others may get a key
@@ -273,3 +272,24 @@ def test_bad_options_are_refused_before_anything_is_written():
         with pytest.raises(ValueError):
             conversion.convert_targets([animio.RotationTarget(obj)], conversion.ConversionOptions(**options))
     assert obj.rotation_mode == "XYZ"
+
+
+def test_bezier_keys_along_slopes_reproduce_a_cubic_between_keys():
+    def cubic(x):
+        return 0.3 * x**3 - x**2 + 2 * x - 1
+
+    def slope(x):
+        return 0.9 * x**2 - 2 * x + 2
+
+    frames = np.array([0.0, 1.5, 4.0])
+    values = cubic(frames)[None, :, None]  # one target, one channel
+    slopes = slope(frames)[None, :, None]
+    block = conversion.bezier_block(frames, values, slopes, slopes, np.zeros(3, dtype=np.int32))
+    co, left, right = (array[0, 0].astype(np.float64) for array in (block.co, block.handle_left, block.handle_right))
+    # evaluate the Bezier segment 1.5 -> 4.0 by its parameter: x(t) must be linear, y(t) the cubic
+    t = np.linspace(0, 1, 11)
+    points = [co[1], right[1], left[2], co[2]]
+    bezier = sum(c * p for c, p in zip([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t**2 * (1 - t), t**3],
+                                       [p[:, None] for p in points]))
+    np.testing.assert_allclose(bezier[0], 1.5 + 2.5 * t, atol=1e-6)  # (float32 keys)
+    np.testing.assert_allclose(bezier[1], cubic(bezier[0]), atol=1e-5)

@@ -55,25 +55,6 @@ def test_cumulative_turn_counts_whole_turns():
     assert keyplan.cumulative_turn(q)[-1] == pytest.approx(1000.0)
 
 
-def test_hermite_handles_reproduce_a_cubic_between_keys():
-    def cubic(x):
-        return 0.3 * x**3 - x**2 + 2 * x - 1
-
-    def slope(x):
-        return 0.9 * x**2 - 2 * x + 2
-
-    frames = np.array([0.0, 1.5, 4.0])
-    values = cubic(frames)[:, None]
-    left, right = keyplan.hermite_handles(frames, values, slope(frames)[:, None], slope(frames)[:, None])
-    # evaluate the Bezier segment 1.5 -> 4.0 by its parameter: x(t) must be linear, y(t) the cubic
-    t = np.linspace(0, 1, 11)
-    points = [np.array([1.5, values[1, 0]]), right[1, 0], left[2, 0], np.array([4.0, values[2, 0]])]
-    bezier = sum(c * p for c, p in zip([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t**2 * (1 - t), t**3],
-                                       [p[:, None] for p in points]))
-    np.testing.assert_allclose(bezier[0], 1.5 + 2.5 * t, atol=1e-12)
-    np.testing.assert_allclose(bezier[1], cubic(bezier[0]), atol=1e-12)
-
-
 def test_one_sided_slopes_see_a_kink():
     offsets = keyplan.slope_offsets()
     values = np.where(offsets < 0, 2.0 * offsets, -0.5 * offsets)[:, None, None]
