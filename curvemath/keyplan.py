@@ -274,15 +274,16 @@ def one_sided_slopes(values_around, offsets=None):
 
     Parameters
     ----------
-    values_around : array_like, shape (5, K, C)
-        Values at the offsets of :func:`slope_offsets` around each of K keys, C channels, continuous.
+    values_around : array_like, shape (5, K, C) or (5, K, T, C)
+        Values at the offsets of :func:`slope_offsets` around each of K keys, C channels (of T
+        targets), continuous.
     offsets : array_like, shape (5,) or (5, K), optional
         The offsets the values were taken at, when they are not the default ones (non-uniform
         steps are fine: three-point differences on each side).
 
     Returns
     -------
-    left, right : ndarray, shape (K, C)
+    left, right : ndarray, shape (K, C) or (K, T, C)
         Slopes of the curve arriving at and leaving each key (they differ at a kink).
     """
     v = np.asarray(values_around, dtype=np.float64)
@@ -290,7 +291,8 @@ def one_sided_slopes(values_around, offsets=None):
         left = (3.0 * v[2] - 4.0 * v[1] + v[0]) / (2.0 * SLOPE_OFFSET)
         right = (-3.0 * v[2] + 4.0 * v[3] - v[4]) / (2.0 * SLOPE_OFFSET)
         return left, right
-    h = np.asarray(offsets, dtype=np.float64).reshape(5, -1)[:, :, None]  # (5, K or 1, 1)
+    # (5, K or 1, 1, ...): one offset per key, the same for every channel (and every target)
+    h = np.asarray(offsets, dtype=np.float64).reshape((5, -1) + (1,) * (v.ndim - 2))
 
     def side(near, far, v_near, v_far):
         """f'(0) from f(0), f(near), f(far): the derivative of the parabola through the three points."""

@@ -144,6 +144,24 @@ def test_original_timing_keeps_the_slow_in_and_slow_out(mode):
     assert rotmath.angle_between(rigs.evaluated_rotations([obj], quarter)[0, 0], on_arc) < TOLERANCE + NOISE
 
 
+@pytest.mark.parametrize("mode", ["QUATERNION", "ZXY"])
+def test_targets_keyed_alike_rebake_together_with_original_timing(mode):
+    # Two targets on the same key frames share one batch, whose handle slopes are measured at
+    # Blender's own offsets around each key (the original timing). The batch is checked at the
+    # samples either target needs, so a target may get a key more or less than alone.
+    poses = [START, rotmath.quaternion_multiply(_about(AXIS, 120), START), _about((0, 1, 0), 40)]
+    lone = _keyed_object(mode, [1, 21, 41], poses, name="Lone")
+    alone = _rebake([animio.RotationTarget(lone)], interpolation="SLERP", timing="ORIGINAL", adaptive=True)
+    pair = [_keyed_object(mode, [1, 21, 41], poses[::sign], name=f"Pair{sign}") for sign in (1, -1)]
+    report = _rebake([animio.RotationTarget(obj) for obj in pair], interpolation="SLERP", timing="ORIGINAL",
+                     adaptive=True)
+    assert len(report.rebaked) == 2
+    for result in report.rebaked:
+        assert result.worst_deviation_deg <= TOLERANCE and result.worst_at_keys_deg < NOISE
+    assert abs(report.rebaked[0].keys_written - alone.rebaked[0].keys_written) <= 2
+    np.testing.assert_allclose(rotmath.angle_between(_played(pair[0]), _played(lone)), 0.0, atol=2 * TOLERANCE + NOISE)
+
+
 @pytest.mark.parametrize("mode", ["QUATERNION", "XYZ", "ZXY", "YZX", "AXIS_ANGLE"])
 def test_every_kind_of_target_plays_slerp_in_its_own_mode(mode, monkeypatch):
     writes = rigs.recording_writes(monkeypatch)
