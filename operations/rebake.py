@@ -510,149 +510,204 @@ def _prepare_range(target, options, warnings, source=None) -> tuple:
 def _rebake_group(jobs, options, warnings) -> list:
     """Re-bake jobs that share mode, range and key frames; one RebakeResult per job, in order."""
     plan = _Plan(jobs, options)
-    # A spliced range must arrive at its far boundary on the stored value the kept keys continue from.
-    misfits = [column for column, job in enumerate(jobs)
-               if job.hi != job.last and not _same_stored_value(plan.track[-1, column], plan.stored_hi[column],
-                                                                 job.mode)]
+    misfits = _far_boundary_misfits(jobs, plan)
     if misfits:
-        results = {}
-        for column in misfits:
-            job = jobs[column]
-            warnings.append(f"{job.target.label}: the new path reaches frame {job.hi:g} in another turn or "
-                            f"sign than the keys after it; re-baked to frame {job.last:g} instead")
-            job.hi = job.last
-            results[column] = _rebake_group([job], options, warnings)[0]
-        rest = [column for column in range(len(jobs)) if column not in results]
-        if rest:
-            for column, result in zip(rest, _rebake_group([jobs[c] for c in rest], options, warnings)):
-                results[column] = result
-        return [results[column] for column in range(len(jobs))]
+        return _rebake_misfits_apart(jobs, misfits, options, warnings)
+    return _RebakeGroup(jobs, options, plan).run()
 
-    frames = plan.frames
-    spliced = [job.lo != job.first or job.hi != job.last for job in jobs]
-    values = plan.track.copy() if any(spliced) else plan.track  # (N, T, C); boundary values go in below
-    for column, job in enumerate(jobs):
-        if job.lo != job.first:
-            values[0, column] = plan.stored_lo[column]  # exact: the kept curve before lo arrives at it
-        if job.hi != job.last:
-            values[-1, column] = plan.stored_hi[column]
 
-    for job in jobs:
-        job.source.detach()  # the original curves are rewritten from here on
+def _far_boundary_misfits(jobs, plan) -> list:
+    """The columns whose spliced range would not arrive at its far boundary on the stored value the
+    kept keys continue from (the path reaches it in another turn or sign)."""
+    return [column for column, job in enumerate(jobs)
+            if job.hi != job.last and not _same_stored_value(plan.track[-1, column], plan.stored_hi[column],
+                                                              job.mode)]
 
-    def write(columns, first_slopes=None):
+
+def _rebake_misfits_apart(jobs, misfits, options, warnings) -> list:
+    """Each misfit re-baked on its own to its curve's end, the other jobs together again; in order."""
+    results = {}
+    for column in misfits:
+        job = jobs[column]
+        warnings.append(f"{job.target.label}: the new path reaches frame {job.hi:g} in another turn or "
+                        f"sign than the keys after it; re-baked to frame {job.last:g} instead")
+        job.hi = job.last
+        results[column] = _rebake_group([job], options, warnings)[0]
+    rest = [column for column in range(len(jobs)) if column not in results]
+    if rest:
+        for column, result in zip(rest, _rebake_group([jobs[c] for c in rest], options, warnings)):
+            results[column] = result
+    return [results[column] for column in range(len(jobs))]
+
+
+class _RebakeGroup:
+    """The re-bake of jobs that share mode, range and key frames, one column each: the values of
+    their path at the plan's samples, the samples each job keys, the keys Blender holds after each
+    write, and the deviation of Blender's playback of them from the path.
+
+    ``run`` writes every job's first keys, checks them, and with `adaptive` adds keys where the
+    playback strays from the path until it stays within the tolerance.
+    """
+
+    def __init__(self, jobs, options, plan):
+        self.jobs, self.options, self.plan = jobs, options, plan
+        self.frames = plan.frames
+        self.spliced = [job.lo != job.first or job.hi != job.last for job in jobs]
+        self.values = self._values_to_write()  # (N, T, C)
+        self.stored = [()] * len(jobs)  # per column, the keys of its last write as Blender holds them
+        self.key_indices = [self._first_keys()] * len(jobs)  # per column, the samples it keys
+        self.deviation_by_column = [None] * len(jobs)  # per column, the playback's angle from the path (N,)
+
+    def _values_to_write(self):
+        """The track at every sample, with a spliced job's boundary keys on their stored values (exact:
+        the kept curve before lo arrives at it, the one after hi leaves from it)."""
+        plan = self.plan
+        values = plan.track.copy() if any(self.spliced) else plan.track
+        for column, job in enumerate(self.jobs):
+            if job.lo != job.first:
+                values[0, column] = plan.stored_lo[column]
+            if job.hi != job.last:
+                values[-1, column] = plan.stored_hi[column]
+        return values
+
+    def _first_keys(self):
+        """The samples of the first write: the key frames (adaptive) or those and every `step` frames."""
+        plan, options = self.plan, self.options
+        if options.adaptive:
+            return plan.key_index
+        job = self.jobs[0]
+        return np.union1d(keyplan.indices_of(self.frames, keyplan.bake_frames(
+            job.lo, job.hi, options.step, plan.key_frames)), plan.key_index)
+
+    def run(self) -> list:
+        for job in self.jobs:
+            job.source.detach()  # the original curves are rewritten from here on
+        every = range(len(self.jobs))
+        first_keys = self.key_indices[0]
+        self._write(every, self.plan.slopes_all(first_keys) if self.options.adaptive else None)  # all slopes at once
+        deviations = rotmath.unit_angle_between(self.plan.path, self._played(every))  # (N, T), one pass for all
+        self.deviation_by_column = [deviations[:, column] for column in every]
+        if self.options.adaptive:
+            self._refine()
+        return [self._result(column) for column in every]
+
+    def _write(self, columns, first_slopes=None):
         """Write key_indices[column] of each of `columns`: a spliced job on its own, the others in one
         block per key count (the writer's numpy work is then done once for many curves).
-        `first_slopes`: the slopes of every job at first_keys, (K, T, C) each, when those are the keys."""
+        `first_slopes`: the slopes of every job at the first keys, (K, T, C) each, when those are the keys."""
         blocks = {}
         for column in columns:
-            if spliced[column]:
-                write_spliced(column)
+            if self.spliced[column]:
+                self._write_spliced(column)
             else:
-                blocks.setdefault(len(key_indices[column]), []).append(column)
+                blocks.setdefault(len(self.key_indices[column]), []).append(column)
         for block_columns in blocks.values():
-            indices = np.stack([key_indices[column] for column in block_columns])  # (M, K)
-            block_values = values[indices, np.array(block_columns)[:, None]]  # (M, K, C)
-            if options.adaptive:
-                if first_slopes is not None:
-                    left_slope, right_slope = (slope.transpose(1, 0, 2)[block_columns] for slope in first_slopes)
-                else:
-                    left_slope, right_slope = (np.stack(side) for side in zip(
-                        *(plan.slopes(column, key_indices[column]) for column in block_columns)))
-                bezier = np.full(indices.shape[1], animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)
-                block = conversion.bezier_block(frames[indices], block_values, left_slope, right_slope, bezier)
-            else:
-                block = _linear_block(frames[indices], block_values)
-            results = animio.write_rotation_block([jobs[column].target for column in block_columns], plan.mode,
-                                                  block, set_mode=False, remove_other_modes=False)
-            for column, result in zip(block_columns, results):
-                stored[column] = result.stored
+            self._write_block(block_columns, first_slopes)
 
-    def write_spliced(column):
-        job, indices = jobs[column], key_indices[column]
-        if options.adaptive:
-            bezier = np.full(len(indices), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)
-            left_slope, right_slope = plan.slopes(column, indices)
-            ours = conversion.bezier_channels(frames[indices], values[indices, column], left_slope,
-                                               right_slope, bezier)
+    def _write_block(self, columns, first_slopes):
+        """Write the keys of unspliced `columns` that key the same number of samples, as one block."""
+        plan, frames = self.plan, self.frames
+        indices = np.stack([self.key_indices[column] for column in columns])  # (M, K)
+        block_values = self.values[indices, np.array(columns)[:, None]]  # (M, K, C)
+        if self.options.adaptive:
+            if first_slopes is not None:
+                left_slope, right_slope = (slope.transpose(1, 0, 2)[columns] for slope in first_slopes)
+            else:
+                left_slope, right_slope = (np.stack(side) for side in zip(
+                    *(plan.slopes(column, self.key_indices[column]) for column in columns)))
+            bezier = np.full(indices.shape[1], animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)
+            block = conversion.bezier_block(frames[indices], block_values, left_slope, right_slope, bezier)
         else:
-            ours = _linear_channels(frames[indices], values[indices, column])
+            block = _linear_block(frames[indices], block_values)
+        results = animio.write_rotation_block([self.jobs[column].target for column in columns], plan.mode,
+                                              block, set_mode=False, remove_other_modes=False)
+        for column, result in zip(columns, results):
+            self.stored[column] = result.stored
+
+    def _write_spliced(self, column):
+        """Write the keys of a spliced job between lo and hi, joined to its original keys outside."""
+        job, indices, frames = self.jobs[column], self.key_indices[column], self.frames
+        if self.options.adaptive:
+            bezier = np.full(len(indices), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)
+            left_slope, right_slope = self.plan.slopes(column, indices)
+            ours = conversion.bezier_channels(frames[indices], self.values[indices, column], left_slope,
+                                              right_slope, bezier)
+        else:
+            ours = _linear_channels(frames[indices], self.values[indices, column])
         channels = _combined_channels(ours, job.original, job.lo, job.hi, job.lo != job.first,
                                       job.hi != job.last)
-        stored[column] = animio.write_rotation_channels(job.target, job.mode, channels, set_mode=False,
-                                                        remove_other_modes=False).stored
+        self.stored[column] = animio.write_rotation_channels(job.target, job.mode, channels, set_mode=False,
+                                                             remove_other_modes=False).stored
 
-    def played(columns):
+    def _played(self, columns):
         """What Blender now plays for `columns` at every sample, as quaternions (N, M, 4): the keys
         the writer says Blender holds, evaluated without reading them back."""
-        sources = [animio.RotationSource(jobs[c].target, jobs[c].mode, known_keys=stored[c]) for c in columns]
-        values = animio.RotationSourceGroup(sources).evaluate(frames)
+        jobs = self.jobs
+        sources = [animio.RotationSource(jobs[c].target, jobs[c].mode, known_keys=self.stored[c]) for c in columns]
+        values = animio.RotationSourceGroup(sources).evaluate(self.frames)
         for source in sources:
             source.detach()
         mode = jobs[0].mode
         return values if mode == "QUATERNION" else rotmath.to_quaternion(values, mode)
 
-    if options.adaptive:
-        first_keys = plan.key_index
-    else:
-        first_keys = np.union1d(keyplan.indices_of(frames, keyplan.bake_frames(
-            jobs[0].lo, jobs[0].hi, options.step, plan.key_frames)), plan.key_index)
-    stored = [()] * len(jobs)  # per column, the keys of its last write as Blender holds them
-    key_indices = [first_keys] * len(jobs)
-    write(range(len(jobs)), plan.slopes_all(first_keys) if options.adaptive else None)  # all slopes at once
-    deviations = rotmath.unit_angle_between(plan.path, played(range(len(jobs))))  # (N, T), one pass for all
-    deviation_by_column = [deviations[:, column] for column in range(len(jobs))]
-
-    def rewrite_and_check(columns):
+    def _rewrite_and_check(self, columns):
         """Write the key_indices of `columns`, then check Blender's playback of them in one pass."""
-        write(columns)
-        checked = rotmath.unit_angle_between(plan.path[:, columns], played(columns))
+        self._write(columns)
+        checked = rotmath.unit_angle_between(self.plan.path[:, columns], self._played(columns))
         for at, column in enumerate(columns):
-            deviation_by_column[column] = checked[:, at]
+            self.deviation_by_column[column] = checked[:, at]
 
-    def envelope(column):
+    def _envelope(self, column):
         """The deviation of `column` with the peaks between samples estimated."""
-        return keyplan.deviation_envelope(frames, deviation_by_column[column])
+        return keyplan.deviation_envelope(self.frames, self.deviation_by_column[column])
 
-    if options.adaptive:
-        # Every target refines on its own (up to _MAX_REFINEMENT_PASSES passes, each adding the worst
-        # sample of every interval out of tolerance); the targets of one pass are checked together.
-        pending = list(range(len(jobs)))
+    def _out_of_tolerance(self, column):
+        """The samples refinement would add to `column`'s keys (none when it is within the tolerance)."""
+        return keyplan.refinement(self.key_indices[column], self._envelope(column), self.options.tolerance_deg)
+
+    def _refine(self):
+        """Every target refines on its own (up to _MAX_REFINEMENT_PASSES passes, each adding the worst
+        sample of every interval out of tolerance); the targets of one pass are checked together."""
+        pending = list(range(len(self.jobs)))
         for _ in range(_MAX_REFINEMENT_PASSES):
             still = []
             for column in pending:
-                extra = keyplan.refinement(key_indices[column], envelope(column), options.tolerance_deg)
+                extra = self._out_of_tolerance(column)
                 if len(extra):
-                    key_indices[column] = np.union1d(key_indices[column], extra)
+                    self.key_indices[column] = np.union1d(self.key_indices[column], extra)
                     still.append(column)
             pending = still
             if not pending:
                 break
-            rewrite_and_check(pending)
+            self._rewrite_and_check(pending)
+        self._key_every_sample_still_out(pending)
+
+    def _key_every_sample_still_out(self, columns):
+        """For `columns` (refined in every pass and maybe still out), a key on every sample of each
+        interval still out of tolerance: exact there."""
         stubborn_columns = []
-        for column in pending:  # refined in every pass and maybe still out
-            key_index = key_indices[column]
-            stubborn = keyplan.refinement(key_index, envelope(column), options.tolerance_deg)
-            if len(stubborn):  # key every sample of the intervals still out: exact there
-                interval = np.searchsorted(frames[key_index], frames, side="right") - 1
+        for column in columns:
+            key_index = self.key_indices[column]
+            stubborn = self._out_of_tolerance(column)
+            if len(stubborn):
+                interval = np.searchsorted(self.frames[key_index], self.frames, side="right") - 1
                 bad = np.unique(interval[stubborn])
-                key_indices[column] = np.union1d(key_index, np.flatnonzero(np.isin(interval, bad)))
+                self.key_indices[column] = np.union1d(key_index, np.flatnonzero(np.isin(interval, bad)))
                 stubborn_columns.append(column)
         if stubborn_columns:
-            rewrite_and_check(stubborn_columns)
+            self._rewrite_and_check(stubborn_columns)
 
-    results = []
-    for column, job in enumerate(jobs):
-        key_index, deviation = key_indices[column], deviation_by_column[column]
-        worst, worst_frame = keyplan.worst_point(frames, envelope(column))
+    def _result(self, column) -> RebakeResult:
+        job, key_index = self.jobs[column], self.key_indices[column]
+        worst, worst_frame = keyplan.worst_point(self.frames, self._envelope(column))
         kept = 0
-        if job.original is not None and (job.lo != job.first or job.hi != job.last):
+        if job.original is not None and self.spliced[column]:
             kept = int(np.count_nonzero((job.keyed < job.lo - _SAME_FRAME) | (job.keyed > job.hi + _SAME_FRAME)))
-        results.append(RebakeResult(
+        return RebakeResult(
             job.target.label, job.mode, keys_before=job.original_key_count, keys_written=len(key_index),
             keys_after=kept + len(key_index), worst_deviation_deg=worst, worst_frame=worst_frame,
-            worst_at_keys_deg=float(deviation[plan.key_index].max()), frame_range=(job.lo, job.hi)))
-    return results
+            worst_at_keys_deg=float(self.deviation_by_column[column][self.plan.key_index].max()),
+            frame_range=(job.lo, job.hi))
 
 
 def rebake_targets(targets: Iterable, options: RebakeOptions,
