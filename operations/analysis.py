@@ -23,7 +23,7 @@ Findings are plain Python numbers and strings, so ``AnalysisReport.to_dict()`` i
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable, Iterable, Optional
+from typing import Callable, Iterable, NamedTuple, Optional
 
 import numpy as np
 
@@ -383,7 +383,7 @@ def analyze_targets(targets: Iterable, options: AnalysisOptions = AnalysisOption
     options.validate()
     report = AnalysisReport(options)
     targets = list(targets)
-    pending = []  # (result, frames, quaternions, key positions, mode values)
+    pending = []  # a _Read per target to analyse
     for done, target in enumerate(targets):
         if progress is not None:
             progress(done, len(targets))
@@ -413,7 +413,7 @@ def analyze_targets(targets: Iterable, options: AnalysisOptions = AnalysisOption
         result.keys = int(len(key_index))
         result.frames_analyzed = int(len(frames))
         result.gimbal_order = mode if mode in rotmath.EULER_ORDERS else options.gimbal_order
-        pending.append((result, frames, values, key_index, mode))
+        pending.append(_Read(result, frames, values, key_index, mode))
 
     if pending:
         _find_everything(pending, options)
@@ -452,37 +452,87 @@ def _track_frames(frames_of_members):
     return np.concatenate(shifted)
 
 
+class _Read(NamedTuple):
+    """One target read from Blender and waiting for the maths (see _find_everything)."""
+
+    result: TargetAnalysis  # where the findings go
+    frames: np.ndarray  # the frames analysed, shape (N,)
+    values: np.ndarray  # the rotation at them in `mode`, shape (N, C)
+    key_index: np.ndarray  # where the keys are among the frames, shape (K,)
+    mode: str
+
+    @property
+    def key_frames(self):
+        return _at_keys(self.frames, self.key_index)
+
+    @property
+    def key_values(self):
+        return _at_keys(self.values, self.key_index)
+
+    @property
+    def keyed_on_every_sample(self) -> bool:
+        return len(self.key_index) == len(self.frames)
+
+
+class _ModeBlock(NamedTuple):
+    """The targets of one rotation mode, side by side in the concatenated samples."""
+
+    members: list  # their positions in the sorted reads
+    samples: np.ndarray  # their values, concatenated, shape (sum of N, C)
+
+
 def _find_everything(pending, options):
     """The maths of every target at once, batched by mode: one numpy pass per kind of finding.
 
-    ``pending`` holds (result, frames, values, key positions, mode) per target.
+    ``pending`` holds a _Read per target.
     """
-    threshold = options.threshold_deg
     # Targets of one mode side by side (their order within a mode kept): each mode's samples are then
     # one block of the concatenated track, converted in one call (which works in cache-sized blocks).
-    pending = sorted(pending, key=lambda entry: entry[4])
-    modes = [mode for *_, mode in pending]
-    sample_counts = np.array([len(frames) for _, frames, _, _, _ in pending], dtype=np.int64)
+    pending = sorted(pending, key=lambda read: read.mode)
+    sample_counts = np.array([len(read.frames) for read in pending], dtype=np.int64)
     sample_starts = np.concatenate([[0], np.cumsum(sample_counts)[:-1]]).astype(np.int64)
-    samples_of_mode = {}  # mode -> (its members, their samples concatenated)
+    blocks = _mode_blocks(pending)
+    found = _gimbal_of_all(pending, blocks, sample_starts, options.threshold_deg)
+    _record_order_scores(pending, found)
+    _record_gimbal_regions(pending, found.regions, sample_starts)
+    # Key-to-key findings, all targets of one mode in one track; steps across targets are dropped.
+    for mode, block in blocks.items():
+        if mode == "QUATERNION" or mode in rotmath.EULER_ORDERS:
+            _KeySteps(pending, block, sample_starts).record(mode)
+
+
+def _mode_blocks(pending) -> dict:
+    """mode -> _ModeBlock, in the order the (sorted) reads give the modes."""
+    modes = [read.mode for read in pending]
+    blocks = {}
     for mode in dict.fromkeys(modes):
         members = [n for n, m in enumerate(modes) if m == mode]
-        samples_of_mode[mode] = members, np.concatenate([pending[n][2] for n in members])
-    region_orders = [result.gimbal_order for result, *_ in pending]
-    if len(samples_of_mode) == 1 and modes[0] in rotmath.EULER_ORDERS:
+        blocks[mode] = _ModeBlock(members, np.concatenate([pending[n].values for n in members]))
+    return blocks
+
+
+def _gimbal_of_all(pending, blocks, sample_starts, threshold):
+    """rotmath.gimbal_analysis of every target's samples, one track each, in one call."""
+    region_orders = [read.result.gimbal_order for read in pending]
+    first_mode = pending[0].mode
+    if len(blocks) == 1 and first_mode in rotmath.EULER_ORDERS:
         # One Euler mode (the usual case): converted to quaternions chunk by chunk inside the analysis,
         # the same bits as through to_quaternion. The samples are finite (checked target by target).
-        found = rotmath.gimbal_analysis(samples_of_mode[modes[0]][1], threshold, sample_starts, region_orders,
-                                        mode=modes[0])
-    else:
-        quaternions = [samples if mode == "QUATERNION" else rotmath.to_quaternion(samples, mode)
-                       for mode, (_, samples) in samples_of_mode.items()]
-        # One mode needs no second copy.
-        quaternions = quaternions[0] if len(quaternions) == 1 else np.concatenate(quaternions)
-        found = rotmath.gimbal_analysis(quaternions, threshold, sample_starts, region_orders)
+        return rotmath.gimbal_analysis(blocks[first_mode].samples, threshold, sample_starts, region_orders,
+                                       mode=first_mode)
+    quaternions = [block.samples if mode == "QUATERNION" else rotmath.to_quaternion(block.samples, mode)
+                   for mode, block in blocks.items()]
+    # One mode needs no second copy.
+    quaternions = quaternions[0] if len(quaternions) == 1 else np.concatenate(quaternions)
+    return rotmath.gimbal_analysis(quaternions, threshold, sample_starts, region_orders)
+
+
+def _record_order_scores(pending, found):
+    """Each target's ranking of the six orders and its best order."""
     # Python floats and ints, target by target (the values float() and int() give).
     worst, in_lock, best = found.worst_margin_deg.T.tolist(), found.samples_in_lock.T.tolist(), found.best.tolist()
-    for n, (result, *_rest) in enumerate(pending):
+    for n, read in enumerate(pending):
+        result = read.result
         scores = [OrderScore(order, margin, frames_in_lock)
                   for order, margin, frames_in_lock in zip(rotmath.EULER_ORDERS, worst[n], in_lock[n])]
         result.best_order = rotmath.EULER_ORDERS[best[n]]
@@ -491,48 +541,67 @@ def _find_everything(pending, options):
             score.order != result.best_order, -score.worst_margin_deg, score.frames_in_lock,
             rotmath.EULER_ORDERS.index(score.order)))
         result.gimbal_regions, result.frames_in_lock = [], 0
-    for start, end, peak, margin, segment in zip(*(part.tolist() for part in found.regions)):
-        result, frames = pending[segment][0], pending[segment][1]
+
+
+def _record_gimbal_regions(pending, regions, sample_starts):
+    """Each region of the concatenated samples as a GimbalRegion of its target, in frames."""
+    for start, end, peak, margin, segment in zip(*(part.tolist() for part in regions)):
+        result, frames = pending[segment].result, pending[segment].frames
         offset = sample_starts[segment]
         result.gimbal_regions.append(GimbalRegion(float(frames[start - offset]), float(frames[end - offset]),
                                                   float(frames[peak - offset]), margin))
         result.frames_in_lock += end - start + 1
 
-    # Key-to-key findings, all targets of one mode in one track; steps across targets are dropped.
-    for mode, (members, samples) in samples_of_mode.items():
-        if mode not in rotmath.EULER_ORDERS and mode != "QUATERNION":
-            continue
-        if all(len(pending[n][3]) == len(pending[n][1]) for n in members):
+
+class _KeySteps:
+    """The keys of one mode's targets as one track, for findings between consecutive keys."""
+
+    def __init__(self, pending, block, sample_starts):
+        self.pending, self.members = pending, block.members
+        reads = [pending[n] for n in block.members]
+        if all(read.keyed_on_every_sample for read in reads):
             # A key on every sample (motion capture): the keys are the samples, already concatenated.
-            keys, key_starts = samples, sample_starts[members] - sample_starts[members[0]]
+            self.keys = block.samples
+            self.key_starts = sample_starts[block.members] - sample_starts[block.members[0]]
         else:
-            keys, key_starts, _ = _concatenated([_at_keys(pending[n][2], pending[n][3]) for n in members],
-                                                4 if mode == "QUATERNION" else 3)
-        if len(keys) < 2:
-            continue
-        key_frames_of_member = {}  # the keyed frames of the members with findings, looked up once each
+            self.keys, self.key_starts, _ = _concatenated([read.key_values for read in reads],
+                                                          reads[0].values.shape[1])
+        self._key_frames = {}  # member -> its keyed frames, for the members with findings, looked up once each
 
-        def frames_of_step(member, index):
-            """The frames before and at key `index` of the concatenation, a key of `member` (not its first)."""
-            if member not in key_frames_of_member:
-                n = members[member]
-                key_frames_of_member[member] = _at_keys(pending[n][1], pending[n][3])
-            frames, position = key_frames_of_member[member], index - int(key_starts[member])
-            return float(frames[position - 1]), float(frames[position])
-
+    def record(self, mode):
+        if len(self.keys) < 2:
+            return
         if mode == "QUATERNION":
-            later = np.flatnonzero(rotmath.quaternion_sign_flips(keys))
-            later = later[~np.isin(later, key_starts)]
-            owner = np.searchsorted(key_starts, later, side="right") - 1
-            for member, index in zip(owner.tolist(), later.tolist()):
-                pending[members[member]][0].quaternion_flips.append(QuaternionFlip(*frames_of_step(member, index)))
+            self._record_quaternion_flips()
         else:
-            found = rotmath.euler_discontinuities(keys, mode, _track_frames(
-                [_at_keys(pending[n][1], pending[n][3]) for n in members]))
-            keep = ~np.isin(found.index, key_starts)
-            owner = np.searchsorted(key_starts, found.index[keep], side="right") - 1
-            for member, index, channel, jump, branch in zip(
-                    owner.tolist(), found.index[keep].tolist(), found.channel[keep].tolist(),
-                    found.jump_deg[keep].tolist(), found.branch_flip[keep].tolist()):
-                pending[members[member]][0].euler_discontinuities.append(EulerDiscontinuity(
-                    *frames_of_step(member, index), channel, jump, "BRANCH_FLIP" if branch else "WRAP"))
+            self._record_euler_discontinuities(mode)
+
+    def _owners(self, index):
+        """The member that owns each key step `index` of the concatenation (its later key)."""
+        return np.searchsorted(self.key_starts, index, side="right") - 1
+
+    def _result(self, member) -> TargetAnalysis:
+        return self.pending[self.members[member]].result
+
+    def _frames_of_step(self, member, index):
+        """The frames before and at key `index` of the concatenation, a key of `member` (not its first)."""
+        if member not in self._key_frames:
+            self._key_frames[member] = self.pending[self.members[member]].key_frames
+        frames, position = self._key_frames[member], index - int(self.key_starts[member])
+        return float(frames[position - 1]), float(frames[position])
+
+    def _record_quaternion_flips(self):
+        later = np.flatnonzero(rotmath.quaternion_sign_flips(self.keys))
+        later = later[~np.isin(later, self.key_starts)]
+        for member, index in zip(self._owners(later).tolist(), later.tolist()):
+            self._result(member).quaternion_flips.append(QuaternionFlip(*self._frames_of_step(member, index)))
+
+    def _record_euler_discontinuities(self, mode):
+        found = rotmath.euler_discontinuities(self.keys, mode, _track_frames(
+            [self.pending[n].key_frames for n in self.members]))
+        keep = ~np.isin(found.index, self.key_starts)
+        for member, index, channel, jump, branch in zip(
+                self._owners(found.index[keep]).tolist(), found.index[keep].tolist(), found.channel[keep].tolist(),
+                found.jump_deg[keep].tolist(), found.branch_flip[keep].tolist()):
+            self._result(member).euler_discontinuities.append(EulerDiscontinuity(
+                *self._frames_of_step(member, index), channel, jump, "BRANCH_FLIP" if branch else "WRAP"))
