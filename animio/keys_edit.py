@@ -161,76 +161,102 @@ def edit_rotation_keys(target: RotationTarget, mode: str, existing: Sequence[Opt
     InvalidKeysError
         A shape, a frame or a value is wrong; checked for every channel before the first change.
     """
-    prop = rotation_property(mode)
-    count = channel_count(prop)
+    count = channel_count(rotation_property(mode))
     existing = list(existing)
     added = [None] * count if added is None else list(added)
-    if len(existing) != count or len(added) != count:
-        raise InvalidKeysError(f"{mode} rotations have {count} channels; "
-                               f"{len(existing)} and {len(added)} edits were given.")
-    curves = rotation_fcurves(target, mode)
-    handle_types = set(HANDLE_TYPE_VALUES.values())
-    for index in range(count):
-        where = f"{target.label}: {prop}[{index}]"
-        fcurve, keys, extra = curves[index], existing[index], added[index]
-        if keys is not None:
-            if fcurve is None:
-                raise InvalidKeysError(f"{where}: there is no curve whose keys could be changed.")
-            key_count = len(fcurve.keyframe_points)
-            _check_same_length(keys.co, key_count, "co", where, 2)
-            if not np.array_equal(np.asarray(keys.co)[:, 0].astype(np.float32), _read_co(fcurve)[:, 0]):
-                raise InvalidKeysError(f"{where}: edited keys must keep their frames and order.")
-            _check_same_length(keys.handle_left, key_count, "handle_left", where, 2)
-            _check_same_length(keys.handle_right, key_count, "handle_right", where, 2)
-            for name in ("handle_left_type", "handle_right_type"):
-                array = getattr(keys, name)
-                _check_same_length(array, key_count, name, where)
-                if array is not None and not set(np.unique(array).tolist()) <= handle_types:
-                    raise InvalidKeysError(f"{where}: {name} holds values outside {sorted(handle_types)}.")
-        if extra is not None:
-            co = np.asarray(extra.co, dtype=np.float64)
-            if co.ndim != 2 or co.shape[1] != 2 or not np.all(np.isfinite(co)):
-                raise InvalidKeysError(f"{where}: added keys need finite (frame, value) pairs of shape (M, 2).")
-            _check_same_length(extra.interpolation, co.shape[0], "interpolation", where)
-            if fcurve is not None and np.isin(co[:, 0].astype(np.float32), _read_co(fcurve)[:, 0]).any():
-                raise InvalidKeysError(f"{where}: keys can only be added at frames the curve does not key.")
+    curves = _checked_edits(target, mode, existing, added)
     action_compat.require_editable_action(action_compat.action_of(target.owner))
 
     written = 0
-    missing = [None] * count
-    for index in range(count):
-        fcurve, keys, extra = curves[index], existing[index], added[index]
+    missing = [None] * count  # the keys of channels without a curve, written as new curves at the end
+    for index, (fcurve, keys, extra) in enumerate(zip(curves, existing, added)):
         if fcurve is None:
             missing[index] = extra
             continue
         if keys is None and extra is None:
             continue
-        points = fcurve.keyframe_points
-        key_count = len(points)
         if keys is not None:
-            # Types before positions: update() keeps FREE/ALIGNED handles and recomputes the rest.
-            for name in ("handle_left_type", "handle_right_type"):
-                if getattr(keys, name) is not None:
-                    points.foreach_set(name, np.ascontiguousarray(getattr(keys, name), dtype=ENUM_BUFFER_DTYPE))
-            for name, array in (("co", keys.co), ("handle_left", keys.handle_left),
-                                ("handle_right", keys.handle_right)):
-                if array is not None:
-                    points.foreach_set(name, np.ascontiguousarray(array, dtype=np.float32).reshape(-1))
-            written += key_count
+            written += _overwrite_keys(fcurve.keyframe_points, keys)
         if extra is not None and len(extra.co):
-            co = np.empty((key_count + len(extra.co), 2), dtype=np.float32)
-            interpolation = np.empty(co.shape[0], dtype=ENUM_BUFFER_DTYPE)
-            points.foreach_get("co", co[:key_count].reshape(-1))
-            points.foreach_get("interpolation", interpolation[:key_count])
-            co[key_count:] = extra.co
-            interpolation[key_count:] = (INTERPOLATION_VALUES["BEZIER"] if extra.interpolation is None
-                                         else extra.interpolation)
-            points.add(len(extra.co))
-            points.foreach_set("co", co.reshape(-1))
-            points.foreach_set("interpolation", interpolation)
-            written += len(extra.co)
+            written += _append_keys(fcurve.keyframe_points, extra)
         fcurve.update()
     if any(keys is not None for keys in missing):
         result = write_rotation_channels(target, mode, missing, remove_other_modes=False)
         written += result.keys_written
     return written
+
+
+def _checked_edits(target, mode, existing, added) -> list:
+    """The rotation curves of `mode` (None where a channel has none), once every edit is known to fit
+    them; raises InvalidKeysError at the first that does not."""
+    prop = rotation_property(mode)
+    count = channel_count(prop)
+    if len(existing) != count or len(added) != count:
+        raise InvalidKeysError(f"{mode} rotations have {count} channels; "
+                               f"{len(existing)} and {len(added)} edits were given.")
+    curves = rotation_fcurves(target, mode)
+    for index in range(count):
+        where = f"{target.label}: {prop}[{index}]"
+        if existing[index] is not None:
+            _check_existing_keys(where, curves[index], existing[index])
+        if added[index] is not None:
+            _check_added_keys(where, curves[index], added[index])
+    return curves
+
+
+_HANDLE_TYPES = set(HANDLE_TYPE_VALUES.values())
+
+
+def _check_existing_keys(where, fcurve, keys):
+    """The new state of an F-curve's keys: their frames and order kept, handles of the right shapes."""
+    if fcurve is None:
+        raise InvalidKeysError(f"{where}: there is no curve whose keys could be changed.")
+    key_count = len(fcurve.keyframe_points)
+    _check_same_length(keys.co, key_count, "co", where, 2)
+    if not np.array_equal(np.asarray(keys.co)[:, 0].astype(np.float32), _read_co(fcurve)[:, 0]):
+        raise InvalidKeysError(f"{where}: edited keys must keep their frames and order.")
+    _check_same_length(keys.handle_left, key_count, "handle_left", where, 2)
+    _check_same_length(keys.handle_right, key_count, "handle_right", where, 2)
+    for name in ("handle_left_type", "handle_right_type"):
+        array = getattr(keys, name)
+        _check_same_length(array, key_count, name, where)
+        if array is not None and not set(np.unique(array).tolist()) <= _HANDLE_TYPES:
+            raise InvalidKeysError(f"{where}: {name} holds values outside {sorted(_HANDLE_TYPES)}.")
+
+
+def _check_added_keys(where, fcurve, extra):
+    """Keys to add (`fcurve` None: a new curve): finite (frame, value) pairs at frames not keyed yet."""
+    co = np.asarray(extra.co, dtype=np.float64)
+    if co.ndim != 2 or co.shape[1] != 2 or not np.all(np.isfinite(co)):
+        raise InvalidKeysError(f"{where}: added keys need finite (frame, value) pairs of shape (M, 2).")
+    _check_same_length(extra.interpolation, co.shape[0], "interpolation", where)
+    if fcurve is not None and np.isin(co[:, 0].astype(np.float32), _read_co(fcurve)[:, 0]).any():
+        raise InvalidKeysError(f"{where}: keys can only be added at frames the curve does not key.")
+
+
+def _overwrite_keys(points, keys) -> int:
+    """Set the existing keys' positions, handles and handle types (those given); returns their count."""
+    # Types before positions: update() keeps FREE/ALIGNED handles and recomputes the rest.
+    for name in ("handle_left_type", "handle_right_type"):
+        if getattr(keys, name) is not None:
+            points.foreach_set(name, np.ascontiguousarray(getattr(keys, name), dtype=ENUM_BUFFER_DTYPE))
+    for name, array in (("co", keys.co), ("handle_left", keys.handle_left), ("handle_right", keys.handle_right)):
+        if array is not None:
+            points.foreach_set(name, np.ascontiguousarray(array, dtype=np.float32).reshape(-1))
+    return len(points)
+
+
+def _append_keys(points, extra) -> int:
+    """Add `extra`'s keys after the existing ones (FCurve.update() sorts them in); returns their count."""
+    key_count = len(points)
+    co = np.empty((key_count + len(extra.co), 2), dtype=np.float32)
+    interpolation = np.empty(co.shape[0], dtype=ENUM_BUFFER_DTYPE)
+    points.foreach_get("co", co[:key_count].reshape(-1))
+    points.foreach_get("interpolation", interpolation[:key_count])
+    co[key_count:] = extra.co
+    interpolation[key_count:] = (INTERPOLATION_VALUES["BEZIER"] if extra.interpolation is None
+                                 else extra.interpolation)
+    points.add(len(extra.co))
+    points.foreach_set("co", co.reshape(-1))
+    points.foreach_set("interpolation", interpolation)
+    return len(extra.co)
