@@ -880,16 +880,31 @@ def _gimbal_analysis(count, chunk_components, quaternions_at, check_quaternions,
     ``check_quaternions()`` raises the error of bad samples (called when a chunk's quaternions hold a
     zero or non-finite one).
     """
-
-    # |sin(middle angle)| = |2 (w q_j - parity q_i q_k)| / |q|^2 in each order. Orders come in pairs
-    # with one middle axis j and opposite parities (XYZ and ZYX share Y): per middle axis, w q_j and
-    # the product of the other two components give both orders' sines, one the difference, one the
-    # sum. All six rows are worked out together, a few whole tracks at a time, in buffers reused
-    # from chunk to chunk: they stay in cache and fresh memory is not touched page by page.
     cos_threshold = np.cos(np.radians(threshold))
     # Screening bound for exact margins: a little looser than the threshold itself, so the samples it
     # lets through include every one in lock. They are few: counts and regions come from them alone.
     cos_screen = np.cos(np.radians(min(threshold + 0.01, 90.0))) - 1e-9
+    largest, (order_row, sample, sine) = _screened_sines(count, chunk_components, check_quaternions, starts,
+                                                         cos_screen)
+    worst = np.degrees(np.arccos(np.minimum(largest, 1.0)))
+    track = np.searchsorted(starts, sample, side="right") - 1
+    locked = sine >= cos_threshold
+    in_lock = np.bincount(order_row[locked] * starts.size + track[locked],
+                          minlength=len(EULER_ORDERS) * starts.size).reshape(len(EULER_ORDERS), starts.size)
+    regions = _regions_of_candidates(order_row, sample, track, starts, region_orders, quaternions_at, threshold)
+    return GimbalAnalysis(worst, in_lock, best_euler_order(worst, in_lock), regions)
+
+
+def _screened_sines(count, chunk_components, check_quaternions, starts, cos_screen):
+    """|sin(middle angle)| of every sample in the six orders, a few whole tracks at a time: the largest
+    per order and track, shape (6, S), and (order row, sample, sine) of the sines >= `cos_screen`.
+
+    |sin(middle angle)| = |2 (w q_j - parity q_i q_k)| / |q|^2 in each order. Orders come in pairs
+    with one middle axis j and opposite parities (XYZ and ZYX share Y): per middle axis, w q_j and
+    the product of the other two components give both orders' sines, one the difference, one the
+    sum. All six rows are worked out together, in buffers reused from chunk to chunk: they stay in
+    cache and fresh memory is not touched page by page.
+    """
     largest = np.empty((len(EULER_ORDERS), starts.size))
     screened = []  # per chunk: (order row, sample, sine) of the sines that pass the screen
     chunks = _track_chunks(starts, count, _GIMBAL_CHUNK_SAMPLES)
@@ -911,18 +926,7 @@ def _gimbal_analysis(count, chunk_components, quaternions_at, check_quaternions,
         # check, with its messages, only runs when this quick one fails.
         if not (np.isfinite(norm_squared[:n]).all() and norm_squared[:n].all()):
             check_quaternions()
-        w, x, y, z = chunk
-        product = products[:, :n]
-        np.multiply(w, chunk[1:], out=product[:3])
-        np.multiply(y, z, out=product[3])
-        np.multiply(x, z, out=product[4])
-        np.multiply(x, y, out=product[5])
-        sines = sines_buffer[:, :n]
-        np.subtract(product[:3], product[3:], out=sines[:3])
-        np.add(product[:3], product[3:], out=sines[3:])
-        np.abs(sines, out=sines)
-        # w q_j - parity q_i q_k is quadratic in q: scaling it by 2 / |q|^2 normalizes it.
-        sines *= 2.0 / norm_squared[:n]
+        sines = _sines_of_chunk(chunk, norm_squared[:n], products[:, :n], sines_buffer[:, :n])
         chunk_largest = np.maximum.reduceat(sines, starts[first_track:end_track] - first, axis=1)
         largest[_SINE_ROW_ORDERS, first_track:end_track] = chunk_largest
         # Only rows where some track's largest sine reaches the screen (or is NaN) can have hits.
@@ -932,19 +936,34 @@ def _gimbal_analysis(count, chunk_components, quaternions_at, check_quaternions,
             hits = np.flatnonzero(candidates >= cos_screen)
             row, sample = np.divmod(hits, n)
             screened.append((_SINE_ROW_ORDERS[rows[row]], sample + first, candidates.reshape(-1)[hits]))
-    worst = np.degrees(np.arccos(np.minimum(largest, 1.0)))
     if screened:
-        order_row, sample, sine = (np.concatenate(parts) for parts in zip(*screened))
-    else:
-        order_row, sample, sine = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0)
-    track = np.searchsorted(starts, sample, side="right") - 1
-    locked = sine >= cos_threshold
-    in_lock = np.bincount(order_row[locked] * starts.size + track[locked],
-                          minlength=len(EULER_ORDERS) * starts.size).reshape(len(EULER_ORDERS), starts.size)
+        return largest, tuple(np.concatenate(parts) for parts in zip(*screened))
+    return largest, (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0))
 
-    # Exact margins for the candidates in their track's region order (each sample is a candidate of
-    # one order at most), kept in sample order. Every other sample is beyond the screening bound, so
-    # outside every region: the regions are cut from the candidates alone.
+
+def _sines_of_chunk(chunk, norm_squared, product, sines):
+    """The six |sin(middle angle)| rows (in _SINE_ROW_ORDERS) of a chunk's quaternions (4, n), in
+    `sines` (6, n), with `product` (6, n) for the working rows; returns `sines`."""
+    w, x, y, z = chunk
+    np.multiply(w, chunk[1:], out=product[:3])
+    np.multiply(y, z, out=product[3])
+    np.multiply(x, z, out=product[4])
+    np.multiply(x, y, out=product[5])
+    np.subtract(product[:3], product[3:], out=sines[:3])
+    np.add(product[:3], product[3:], out=sines[3:])
+    np.abs(sines, out=sines)
+    # w q_j - parity q_i q_k is quadratic in q: scaling it by 2 / |q|^2 normalizes it.
+    sines *= 2.0 / norm_squared
+    return sines
+
+
+def _regions_of_candidates(order_row, sample, track, starts, region_orders, quaternions_at, threshold):
+    """The gimbal regions, cut from the screened samples in their track's region order.
+
+    Exact margins for the candidates in their track's region order (each sample is a candidate of
+    one order at most), kept in sample order. Every other sample is beyond the screening bound, so
+    outside every region: the regions are cut from the candidates alone.
+    """
     region_row = np.array([EULER_ORDERS.index(order) for order in region_orders])
     in_region_order = order_row == region_row[track]
     region_candidates = sample[in_region_order]
@@ -958,9 +977,8 @@ def _gimbal_analysis(count, chunk_components, quaternions_at, check_quaternions,
                                                            (EULER_ORDERS[row],))[0]
     inside = region_candidates[candidate_margin <= threshold]
     run_start, run_end = _runs_of_indices(inside, starts)
-    regions = _regions_from_runs(
+    return _regions_from_runs(
         lambda members: candidate_margin[np.searchsorted(region_candidates, members)], run_start, run_end, starts)
-    return GimbalAnalysis(worst, in_lock, best_euler_order(worst, in_lock), regions)
 
 
 def rank_euler_orders(q, threshold_deg):
