@@ -18,7 +18,7 @@ This module must not import bpy: it is tested without Blender.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional, Sequence
+from typing import NamedTuple, Optional, Sequence
 
 import numpy as np
 
@@ -254,6 +254,89 @@ _LINEAR_X_NONLINEARITY = 3e-2
 _ONE_NEWTON_STEP = 1e-3
 
 
+class _Layout(NamedTuple):
+    """Where each curve's keys sit in the padded rows of a _SegmentTable."""
+
+    counts: np.ndarray  # keys of each curve, shape (C,)
+    base: np.ndarray  # each curve's first extended segment (its placeholder row), shape (C,)
+    total: int  # extended segments of all curves
+    same_count: bool  # every curve has as many keys
+    key_rows: list  # (first, end) rows of each curve's keys
+
+    @classmethod
+    def of(cls, key_counts):
+        counts = np.array(key_counts, dtype=np.int64)
+        curve_count = counts.shape[0]
+        key_start = np.concatenate([[0], np.cumsum(counts)[:-1]])  # first key of each curve
+        base = key_start + np.arange(curve_count)
+        same_count = curve_count > 0 and bool(np.all(counts == counts[0]))
+        key_rows = list(zip((base + 1).tolist(), (base + 1 + counts).tolist()))
+        return cls(counts, base, int(counts.sum()) + curve_count, same_count, key_rows)
+
+
+class _PaddedKeys(NamedTuple):
+    """The keys of every curve, padded (see _SegmentTable), float32 rows of shape (total + 1,):
+    frames and values of the keys and of their left and right handles (the keys' own when no key
+    is BEZIER or an easing), and the interpolations."""
+
+    px: np.ndarray
+    py: np.ndarray
+    plx: np.ndarray
+    ply: np.ndarray
+    prx: np.ndarray
+    pry: np.ndarray
+    pipo: np.ndarray
+    lines_only: bool  # every key is CONSTANT or LINEAR
+
+
+class _BezierWork(NamedTuple):
+    """What the Bezier segments' work needs, kept until a frame falls in one of them."""
+
+    bezier: np.ndarray  # which extended segments are Bezier, shape (total,)
+    keys: _PaddedKeys
+    bad_curve: np.ndarray
+    counts: np.ndarray
+
+
+def _padded(curves, name, layout, columns=None):
+    """The (frame, value) columns of one array of every curve, padded, as float32 (rounded
+    here, as Blender stores them), into `columns` (2, total + 1) when given."""
+    total = layout.total
+    if columns is None:
+        columns = np.empty((2, total + 1), dtype=np.float32)
+    arrays = [getattr(curve, name) for curve in curves]
+    columns[:, total] = 0.0
+    if layout.same_count and _stackable(arrays, (int(layout.counts[0]), 2), _FLOAT_DTYPES):
+        # (float32 and float64 keys concatenate exactly: the same rounding to float32)
+        by_curve = columns[:, :total].reshape(2, len(arrays), -1)
+        _fill_by_curve(by_curve.transpose(1, 2, 0), arrays)
+        by_curve[:, :, 0] = by_curve[:, :, 1]  # the placeholders
+    else:  # one slice per curve
+        for (first, end), array in zip(layout.key_rows, arrays):
+            columns[:, first:end] = np.asarray(array).T
+        columns[:, layout.base] = columns[:, layout.base + 1]  # the placeholders
+    return columns
+
+
+def _padded_interpolations(curves, layout):
+    """The interpolation of every key, padded (placeholders 0), shape (total + 1,)."""
+    total = layout.total
+    interpolations = [curve.interpolation for curve in curves]
+    # int32 holds every interpolation exactly when they come as integers of 32 bits or fewer (as
+    # foreach_get gives them): half the memory of the int64 used otherwise.
+    dtypes = {np.asarray(a).dtype for a in interpolations}
+    fits_int32 = all(d.kind == "i" and d.itemsize <= 4 or d.kind == "u" and d.itemsize <= 2 for d in dtypes)
+    pipo = np.zeros(total + 1, dtype=np.int32 if fits_int32 else np.int64)
+    # (integers of one kind or of 32 bits or fewer concatenate exactly)
+    if (layout.same_count and (fits_int32 or len(dtypes) == 1)
+            and _stackable(interpolations, (int(layout.counts[0]),), dtypes)):
+        _fill_by_curve(pipo[:total].reshape(len(interpolations), -1), interpolations)  # (placeholders left 0)
+    else:
+        for (first, end), interpolation in zip(layout.key_rows, interpolations):
+            pipo[first:end] = interpolation
+    return pipo
+
+
 class _SegmentTable:
     """Everything about each segment that does not depend on the frame, computed once.
 
@@ -278,83 +361,78 @@ class _SegmentTable:
     def __init__(self, curves: Sequence[CurveKeys], key_counts: Optional[Sequence[int]] = None):
         if key_counts is None:
             key_counts = [c.key_count for c in curves]
-        counts = np.array(key_counts, dtype=np.int64)
-        self.curve_count = curve_count = len(curves)
-        key_start = np.concatenate([[0], np.cumsum(counts)[:-1]])  # first key of each curve
-        self.base = base = key_start + np.arange(curve_count)  # first extended segment of each curve
-        total = int(counts.sum()) + curve_count
-        same_count = curve_count > 0 and bool(np.all(counts == counts[0]))
-        key_rows = list(zip((base + 1).tolist(), (base + 1 + counts).tolist()))  # each curve's keys
+        layout = _Layout.of(key_counts)
+        self.curve_count = len(curves)
+        self.base = layout.base  # first extended segment of each curve
+        keys = self._read_keys(curves, layout)
+        is_key = np.ones(layout.total + 1, dtype=bool)
+        is_key[layout.base] = False
+        is_key[layout.total] = False
+        interior = is_key[:-1] & is_key[1:]  # segment j runs from the key at row j to row j + 1
+        # Curves keyed on the same frames (the channels of one rotation, often whole rigs) share
+        # the search for each frame's segment and the test for frames on keys.
+        self.key_frame_groups = _key_frame_groups(keys.px, layout.base, layout.counts, layout.same_count)
+        bad_curve = self._bad_curves(keys.px, is_key, interior)
+        kind, bezier = self._prepare_interior_segments(keys, interior, layout.total)
+        self.period = int(layout.counts[0]) + 1 if layout.same_count else 0  # extended segments of each curve
+        # The Bezier segments' own work waits until a frame falls in one (_prepare_bezier_segments):
+        # curves are often evaluated at their keys alone. Until then their kind is _FALLBACK, and
+        # what the work needs is kept (the padded copies of the keys).
+        self.shared_x = False
+        self._unprepared_bezier = _BezierWork(bezier, keys, bad_curve, layout.counts) \
+            if bezier is not None and bezier.any() else None
+        self._prepare_extrapolation(kind, keys, layout, np.array([bool(c.linear_extrapolation) for c in curves]))
+        self._has_bad_curve = bool(bad_curve.any())
+        if self._has_bad_curve:
+            kind[np.repeat(bad_curve, layout.counts + 1)] = _FALLBACK
+        self._kind = kind  # see the kind property
+        self.all_lines = bool(np.all(kind == _LINE))
+        self._has_fallback = bool(np.any(kind == _FALLBACK))
 
-        def padded(name, columns=None):
-            """The (frame, value) columns of one array of every curve, padded, as float32 (rounded
-            here, as Blender stores them), into `columns` (2, total + 1) when given."""
-            if columns is None:
-                columns = np.empty((2, total + 1), dtype=np.float32)
-            arrays = [getattr(curve, name) for curve in curves]
-            columns[:, total] = 0.0
-            if same_count and _stackable(arrays, (int(counts[0]), 2), _FLOAT_DTYPES):
-                # (float32 and float64 keys concatenate exactly: the same rounding to float32)
-                by_curve = columns[:, :total].reshape(2, curve_count, -1)
-                _fill_by_curve(by_curve.transpose(1, 2, 0), arrays)
-                by_curve[:, :, 0] = by_curve[:, :, 1]  # the placeholders
-            else:  # one slice per curve
-                for (first, end), array in zip(key_rows, arrays):
-                    columns[:, first:end] = np.asarray(array).T
-                columns[:, base] = columns[:, base + 1]  # the placeholders
-            return columns
-
+    def _read_keys(self, curves, layout) -> _PaddedKeys:
+        """The keys of every curve, padded, in float32 (rounded here, as Blender stores them); the
+        line table's first two rows are the padded keys themselves."""
         # Segments that are lines: value = change * (frame - x_start) / duration + line_value, all
         # in float32 and in that order, because that is how Blender rounds (duration 1 off the keys).
         # x_start and line_value are the keys' frames and values themselves (the first key's before
         # it: the placeholders), so the padded keys are the table's first two rows.
-        line_rows = np.empty((4, total + 1), dtype=np.float32)
-        px, py = padded("co", line_rows[:2])
+        line_rows = np.empty((4, layout.total + 1), dtype=np.float32)
+        px, py = _padded(curves, "co", layout, line_rows[:2])
         self._line_rows = line_rows[:, :-1]
         self.x_start, self.line_value, self.line_change, self.line_duration = self._line_rows  # views
-        interpolations = [curve.interpolation for curve in curves]
-        # int32 holds every interpolation exactly when they come as integers of 32 bits or fewer (as
-        # foreach_get gives them): half the memory of the int64 used otherwise.
-        dtypes = {np.asarray(a).dtype for a in interpolations}
-        fits_int32 = all(d.kind == "i" and d.itemsize <= 4 or d.kind == "u" and d.itemsize <= 2 for d in dtypes)
-        pipo = np.zeros(total + 1, dtype=np.int32 if fits_int32 else np.int64)
-        # (integers of one kind or of 32 bits or fewer concatenate exactly)
-        if same_count and (fits_int32 or len(dtypes) == 1) and _stackable(interpolations, (int(counts[0]),), dtypes):
-            _fill_by_curve(pipo[:total].reshape(curve_count, -1), interpolations)  # (placeholders left 0)
-        else:
-            for (first, end), interpolation in zip(key_rows, interpolations):
-                pipo[first:end] = interpolation
+        pipo = _padded_interpolations(curves, layout)
         # Handles shape only Bezier segments and the extrapolation past an end key that is neither
         # LINEAR nor CONSTANT: curves of LINEAR and CONSTANT keys alone (dense bakes) never read them.
         lines_only = pipo.min() >= CONSTANT and pipo.max() <= LINEAR  # (CONSTANT is 0, LINEAR 1)
         if not lines_only:
-            plx, ply = padded("handle_left")
-            prx, pry = padded("handle_right")
+            plx, ply = _padded(curves, "handle_left", layout)
+            prx, pry = _padded(curves, "handle_right", layout)
         else:
             plx, ply = prx, pry = px, py
-        is_key = np.ones(total + 1, dtype=bool)
-        is_key[base] = False
-        is_key[total] = False
-        # Curves keyed on the same frames (the channels of one rotation, often whole rigs) share
-        # the search for each frame's segment and the test for frames on keys.
-        self.key_frame_groups = _key_frame_groups(px, base, counts, same_count)
-        linear_extrapolation = np.array([bool(c.linear_extrapolation) for c in curves])
+        return _PaddedKeys(px, py, plx, ply, prx, pry, pipo, bool(lines_only))
 
-        # Curves Blender must evaluate itself: NaN key frames, or keys not in increasing order.
-        interior = is_key[:-1] & is_key[1:]  # segment j runs from the key at row j to row j + 1
+    def _bad_curves(self, px, is_key, interior) -> np.ndarray:
+        """Curves Blender must evaluate itself, shape (C,) of bool: NaN key frames, or keys not in
+        increasing order."""
+        curve_count, base = self.curve_count, self.base
         if len(self.key_frame_groups) == 1 and curve_count > 1:
             # Several curves on the same frames (NaN frames would have split them): all bad or none.
             key_frames = self.key_frame_groups[0][0]
-            bad_curve = np.full(curve_count, not (np.isfinite(key_frames).all() and (key_frames[1:] > key_frames[:-1]).all()))
-        else:
-            with np.errstate(invalid="ignore"):
-                bad_row = (is_key & ~np.isfinite(px))
-                bad_row[1:] |= interior & ~(px[1:] > px[:-1])
-            bad_curve = np.zeros(curve_count, dtype=bool)
-            bad_curve[np.searchsorted(base, np.flatnonzero(bad_row[:-1]), side="right") - 1] = True  # their curves
+            return np.full(curve_count, not (np.isfinite(key_frames).all() and (key_frames[1:] > key_frames[:-1]).all()))
+        with np.errstate(invalid="ignore"):
+            bad_row = (is_key & ~np.isfinite(px))
+            bad_row[1:] |= interior & ~(px[1:] > px[:-1])
+        bad_curve = np.zeros(curve_count, dtype=bool)
+        bad_curve[np.searchsorted(base, np.flatnonzero(bad_row[:-1]), side="right") - 1] = True  # their curves
+        return bad_curve
 
+    def _prepare_interior_segments(self, keys, interior, total):
+        """The line table and the kinds of the segments between two keys of a curve; returns the
+        kinds of every extended segment (the extrapolation's and the Bezier ones still to be set)
+        and which segments are Bezier (None when no curve has a Bezier key)."""
+        px, py = keys.px, keys.py
         v1x, v1y, v4x, v4y = px[:-1], py[:-1], px[1:], py[1:]
-        ipo = pipo[:-1]
+        ipo = keys.pipo[:-1]
         self.line_change.fill(0.0)
         self.y_end = v4y  # a view: py is not written to
         if len(self.key_frame_groups) > 1:
@@ -363,14 +441,13 @@ class _SegmentTable:
             self.x_end = np.where(interior, v4x, np.float32(np.nan))
             self.snap_start = np.where(interior, v1x, np.float32(np.nan))
 
-        # Interior segments: from key i to key i + 1 of the same curve.
         with np.errstate(invalid="ignore"):  # (segments from a curve's last key to the next curve's)
             duration = np.subtract(v4x, v1x, out=self.line_duration)  # made 1 off the LINEAR segments below
         has_duration = duration != 0  # (NaN too)
         linear = interior & (ipo == LINEAR) & has_duration
         # LINE: CONSTANT and zero durations (slope 0: the first key's value) and LINEAR; FALLBACK:
-        # the easings; Bezier segments get theirs in _prepare_bezier, the extrapolation below.
-        if lines_only:  # (the segments not interior are the extrapolation's)
+        # the easings; Bezier segments get theirs in _prepare_bezier, the extrapolation later.
+        if keys.lines_only:  # (the segments not interior are the extrapolation's)
             bezier = None
             kind = np.full(total, _LINE, dtype=np.int8)
         else:
@@ -378,26 +455,23 @@ class _SegmentTable:
             kind = np.where((ipo == CONSTANT) | ~has_duration | linear, np.int8(_LINE), np.int8(_FALLBACK))
         np.subtract(v4y, v1y, out=self.line_change, where=linear)
         np.copyto(self.line_duration, np.float32(1.0), where=~linear)
-        self.period = int(counts[0]) + 1 if same_count else 0  # extended segments of each curve
-        # The Bezier segments' own work waits until a frame falls in one (_prepare_bezier_segments):
-        # curves are often evaluated at their keys alone. Until then their kind is _FALLBACK, and
-        # what the work needs is kept (the padded copies of the keys).
-        self.shared_x = False
-        self._unprepared_bezier = (bezier, px, py, plx, ply, prx, pry, pipo, bad_curve, counts) \
-            if bezier is not None and bezier.any() else None
+        return kind, bezier
 
-        # Before the first key and after the last, both ends of every curve at once:
-        # fcurve_eval_keyframes_extrapolate.
+    def _prepare_extrapolation(self, kind, keys, layout, linear_extrapolation):
+        """Before the first key and after the last, both ends of every curve at once:
+        fcurve_eval_keyframes_extrapolate. Lines from the end key, flat or along a slope."""
+        px, py, pipo = keys.px, keys.py, keys.pipo
+        base, counts = layout.base, layout.counts
         first_key, last_key = base + 1, base + counts  # their rows
         entry = np.concatenate([base, last_key])  # the extended segments before and after the keys
         end = np.concatenate([first_key, last_key])  # their end keys
         neighbour = np.concatenate([first_key + 1, last_key - 1])
-        handle_x = np.concatenate([plx[first_key], prx[last_key]])  # the outer handles
-        handle_y = np.concatenate([ply[first_key], pry[last_key]])
+        handle_x = np.concatenate([keys.plx[first_key], keys.prx[last_key]])  # the outer handles
+        handle_y = np.concatenate([keys.ply[first_key], keys.pry[last_key]])
         kind[entry] = _LINE  # (x_start and line_value: the end key's already, see above; duration 1)
         end_interpolation = pipo[end]
         extrapolate = np.tile(linear_extrapolation, 2) & (end_interpolation != CONSTANT)
-        slope = np.zeros(2 * curve_count, dtype=np.float32)
+        slope = np.zeros(2 * self.curve_count, dtype=np.float32)
         with np.errstate(divide="ignore", invalid="ignore"):
             # LINEAR end key: towards the neighbouring key (a single key has none: flat).
             lin = extrapolate & (end_interpolation == LINEAR) & np.tile(counts > 1, 2)
@@ -409,12 +483,6 @@ class _SegmentTable:
             span = px[end] - handle_x
             slope = np.where(other & (span != 0), (py[end] - handle_y) / span, slope)
         self.line_change[entry] = slope
-        self._has_bad_curve = bool(bad_curve.any())
-        if self._has_bad_curve:
-            kind[np.repeat(bad_curve, counts + 1)] = _FALLBACK
-        self._kind = kind  # see the kind property
-        self.all_lines = bool(np.all(kind == _LINE))
-        self._has_fallback = bool(np.any(kind == _FALLBACK))
 
     @property
     def kind(self) -> np.ndarray:
@@ -437,7 +505,7 @@ class _SegmentTable:
         """
         if self._unprepared_bezier is None:
             return
-        bezier, px, py, plx, ply, prx, pry, pipo, bad_curve, counts = self._unprepared_bezier
+        bezier, keys, bad_curve, counts = self._unprepared_bezier
         self._unprepared_bezier = None
         kind, curve_count, period = self._kind, self.curve_count, self.period
         # Curves keyed on the same frames with their handles at the same times and the same
@@ -445,14 +513,14 @@ class _SegmentTable:
         # they share the solve for t at each frame, and x(t) is prepared on the first curve alone.
         self.shared_x = bool(
             period and curve_count > 1 and len(self.key_frame_groups) == 1 and not bad_curve.any()
-            and all(_same_in_every_curve(a, curve_count, period) for a in (pipo, prx, plx)))
-        self._prepare_bezier(kind, bezier, px, py, plx, ply, prx, pry, period if self.shared_x else 0)
+            and all(_same_in_every_curve(a, curve_count, period) for a in (keys.pipo, keys.prx, keys.plx)))
+        self._prepare_bezier(kind, bezier, keys, period if self.shared_x else 0)
         if bad_curve.any():
             kind[np.repeat(bad_curve, counts + 1)] = _FALLBACK
         self.all_lines = bool(np.all(kind == _LINE))
         self._has_fallback = bool(np.any(kind == _FALLBACK))
 
-    def _prepare_bezier(self, kind, bezier, px, py, plx, ply, prx, pry, shared_period):
+    def _prepare_bezier(self, kind, bezier, keys, shared_period):
         """Blender's per-segment Bezier work, in float32 like Blender, for the `bezier` segments.
 
         Segment i runs from the key at row i (v1; v2 its right handle) to the key at row i + 1 (v4;
@@ -465,81 +533,63 @@ class _SegmentTable:
         """
         self.x_kind = None  # the first curve's kinds as x(t) alone decides them (shared_x only)
         self._y_rows = self._x_rows = self._cubic_rows = None
-        total = kind.shape[0]
-        x_size = shared_period or total  # segments the x(t) tables cover
+        px, plx, prx = keys.px, keys.plx, keys.prx
+        x_size = shared_period or kind.shape[0]  # segments the x(t) tables cover
         x_bezier = bezier[:x_size]
         x_work = _rows_to_work_on(x_bezier)
         if x_work is None:
             return  # no Bezier segment
         v1x, v2x, v3x, v4x = (a[x_work] for a in (px[:x_size], prx[:x_size], plx[1:x_size + 1], px[1:x_size + 1]))
         is_bezier = x_bezier[x_work]  # all True unless working on every segment
-
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            # BKE_fcurve_correct_bezpart: each handle on its own is shortened to the segment's length
-            # (a handle longer than it has a length; Blender's test that one of them does is implied).
-            length = v4x - v1x
-            len1, len2 = np.abs(v1x - v2x), np.abs(v4x - v3x)
-            shorten1 = np.flatnonzero((len1 > length) & is_bezier)
-            shorten2 = np.flatnonzero((len2 > length) & is_bezier)
-            fac1 = length[shorten1] / len1[shorten1]
-            fac2 = length[shorten2] / len2[shorten2]
-            if shorten1.size:
-                v2x = v2x.copy()
-                v2x[shorten1] = v1x[shorten1] - fac1 * (v1x[shorten1] - v2x[shorten1])
-            if shorten2.size:
-                v3x = v3x.copy()
-                v3x[shorten2] = v4x[shorten2] - fac2 * (v4x[shorten2] - v3x[shorten2])
-
-            # x(t) is monotonic when both handles point into the segment and do not cross in time.
-            # Otherwise Blender takes the first root its solver happens to find: leave those to it.
-            monotonic = (v2x >= v1x) & (v3x <= v4x) & (v2x <= v3x)
-            # findzero's coefficients, in float32 as Blender computes them (c0 depends on the frame),
-            # worked out in place in the same order of operations. Kept as float32: the solvers take
-            # them as float64, which holds them exactly.
-            x_rows = np.empty((3, v1x.shape[0]), dtype=np.float32)
-            c1, c2, c3 = x_rows  # views
-            np.subtract(v2x, v1x, out=c1)
-            c1 *= np.float32(3.0)  # 3 (v2x - v1x)
-            np.multiply(np.float32(2.0), v2x, out=c2)
-            np.subtract(v1x, c2, out=c2)
-            c2 += v3x
-            c2 *= np.float32(3.0)  # 3 (v1x - 2 v2x + v3x)
-            np.subtract(v2x, v3x, out=c3)
-            c3 *= np.float32(3.0)
-            np.add(length, c3, out=c3)  # v4x - v1x + 3 (v2x - v3x)
-            nonlinearity = np.add(np.abs(c2), np.abs(c3), dtype=np.float64)  # |c2| + |c3|, in float64
-            c1_64 = c1.astype(np.float64)
-            two_steps = nonlinearity > _ONE_NEWTON_STEP * c1_64
-            segment_kind = np.where(c3 != 0.0, np.int8(_CUBIC), np.int8(_QUADRATIC))
-            # Handles at a third of the segment in time: x(t) is (nearly) the line x0 + c1 t.
-            np.copyto(segment_kind, _LINEAR_X, where=nonlinearity <= _LINEAR_X_NONLINEARITY * c1_64)
-            np.copyto(segment_kind, _FALLBACK, where=~monotonic)
+            v2x, v3x, length, shortened = _corrected_handles_x(v1x, v2x, v3x, v4x, is_bezier)
+            x_rows = _x_coefficients(v1x, v2x, v3x, length)
+            segment_kind, two_steps = _x_kinds(x_rows, v1x, v2x, v3x, v4x)
             # Whether _solve_linear_x ever takes a second step (handles at thirds far from frame 0).
             self._two_steps_anywhere = bool(np.any(two_steps & is_bezier))
-            # What solve_cubic computes from them before it needs the frame (c3 != 0), for the
-            # segments that need Cardano's formula:
-            # a = c2 / (3 c3), p = c1 / (3 c3) - a^2, q = (2 a^3 - a c1 / c3) / 2 + c0 / (2 c3).
-            cubic = np.flatnonzero((segment_kind == _CUBIC) & is_bezier)
-            if cubic.size:
-                c1, c2, c3 = (c.take(cubic).astype(np.float64) for c in (c1, c2, c3))
-                a = c2 / c3 / 3.0
-                b = c1 / c3
-                p = b / 3.0 - a * a
-                self._cubic_rows = np.zeros((6, x_size))
-                self._cubic_rows[:, _absolute(x_work, cubic)] = (
-                    a, (2.0 * a * a * a - a * b) / 2.0, 0.5 / c3, p * p * p, 1.0 / np.sqrt(-(p * p * p)),
-                    np.sqrt(-p))
+            self._prepare_cubic_rows(x_rows, segment_kind, is_bezier, x_work, x_size)
         self._x_rows = _scattered(x_rows, x_work, x_size)
         self.x_c1, self.x_c2, self.x_c3 = self._x_rows  # views
         self.x_two_steps = _scattered(two_steps, x_work, x_size)
+        flat = self._prepare_y(keys, bezier, x_work, shortened, shared_period)
 
-        # y(t), per curve. The shortened handles' values move by the same factors (for shared
-        # x(t), those of the first curve's segment in every curve).
+        # The kinds as x(t) alone decides them, then Blender's flat shortcut (which depends on y).
+        x_kind = _scattered(segment_kind, x_work, x_size, fill=-1)
+        x_kind[~x_bezier] = -1
+        if shared_period:
+            self.x_kind = x_kind
+            np.copyto(kind.reshape(self.curve_count, shared_period), x_kind, where=x_kind >= 0)
+        else:
+            np.copyto(kind, x_kind, where=bezier)
+        kind[flat] = _LINE  # slope 0, duration 1: the first key's value
+
+    def _prepare_cubic_rows(self, x_rows, segment_kind, is_bezier, x_work, x_size):
+        """What solve_cubic computes from x(t)'s coefficients before it needs the frame (c3 != 0),
+        for the segments that need Cardano's formula:
+        a = c2 / (3 c3), p = c1 / (3 c3) - a^2, q = (2 a^3 - a c1 / c3) / 2 + c0 / (2 c3)."""
+        cubic = np.flatnonzero((segment_kind == _CUBIC) & is_bezier)
+        if not cubic.size:
+            return
+        c1, c2, c3 = (c.take(cubic).astype(np.float64) for c in x_rows)
+        a = c2 / c3 / 3.0
+        b = c1 / c3
+        p = b / 3.0 - a * a
+        self._cubic_rows = np.zeros((6, x_size))
+        self._cubic_rows[:, _absolute(x_work, cubic)] = (
+            a, (2.0 * a * a * a - a * b) / 2.0, 0.5 / c3, p * p * p, 1.0 / np.sqrt(-(p * p * p)), np.sqrt(-p))
+
+    def _prepare_y(self, keys, bezier, x_work, shortened, shared_period):
+        """The table of y(t) per curve (berekeny's coefficients), for the Bezier segments; returns the
+        flat segments Blender evaluates as their first key's value.
+
+        The shortened handles' values move by the same factors as their times (for shared x(t),
+        those of the first curve's segment in every curve)."""
+        py, ply, pry = keys.py, keys.ply, keys.pry
         v2y, v3y = pry[:-1], ply[1:]
         corrected = []
-        for handle, shortened, fac, key_y in ((v2y, shorten1, fac1, py[:-1]), (v3y, shorten2, fac2, py[1:])):
-            if shortened.size:
-                rows = _absolute(x_work, shortened)
+        for handle, (rows, fac), key_y in ((v2y, shortened[0], py[:-1]), (v3y, shortened[1], py[1:])):
+            if rows.size:
+                rows = _absolute(x_work, rows)
                 if shared_period:
                     rows = (rows[None, :] + self.base[:, None]).ravel()
                     fac = np.tile(fac, self.curve_count)
@@ -551,38 +601,15 @@ class _SegmentTable:
         v1y, v4y = py[:-1][y_work], py[1:][y_work]
         v2y, v3y = corrected[0][y_work], corrected[1][y_work]
         with np.errstate(invalid="ignore", over="ignore"):
-            # berekeny's coefficients of y(t), in float32, worked out in place (in the same order of
-            # operations as 3 (v2y - v1y), 3 (v1y - 2 v2y + v3y), v4y - v1y + 3 (v2y - v3y)).
-            y_rows = np.empty((4, v1y.shape[0]), dtype=np.float32)
-            y0, y1, y2, y3 = y_rows  # views
-            y0[:] = v1y
-            np.subtract(v2y, v1y, out=y1)
-            y1 *= np.float32(3.0)
-            np.multiply(np.float32(2.0), v2y, out=y2)
-            np.subtract(v1y, y2, out=y2)
-            y2 += v3y
-            y2 *= np.float32(3.0)
-            np.subtract(v2y, v3y, out=y3)
-            y3 *= np.float32(3.0)
-            change = np.subtract(v4y, v1y)
-            np.add(change, y3, out=y3)
+            y_rows, change = _y_coefficients(v1y, v2y, v3y, v4y)
             # Blender's shortcut for flat segments (all four values within FLT_EPSILON, its handles
             # as they were before the correction): the first key's value. Tested on few candidates.
             flat = np.flatnonzero(np.abs(change, out=change) < _F32_EPSILON)
             flat = flat[bezier[_absolute(y_work, flat)]]
             v2y_flat, v3y_flat = pry[:-1][_absolute(y_work, flat)], ply[1:][_absolute(y_work, flat)]
             flat = flat[(np.abs(v2y_flat - v3y_flat) < _F32_EPSILON) & (np.abs(v3y_flat - v4y[flat]) < _F32_EPSILON)]
-        self._y_rows = _scattered(y_rows, y_work, total)
-
-        # The kinds as x(t) alone decides them, then Blender's flat shortcut (which depends on y).
-        x_kind = _scattered(segment_kind, x_work, x_size, fill=-1)
-        x_kind[~x_bezier] = -1
-        if shared_period:
-            self.x_kind = x_kind
-            np.copyto(kind.reshape(self.curve_count, shared_period), x_kind, where=x_kind >= 0)
-        else:
-            np.copyto(kind, x_kind, where=bezier)
-        kind[_absolute(y_work, flat)] = _LINE  # slope 0, duration 1: the first key's value
+        self._y_rows = _scattered(y_rows, y_work, bezier.shape[0])
+        return _absolute(y_work, flat)
 
     def _entries(self, frames32: np.ndarray):
         """Every (curve, frame) pair, flattened: its extended segment, its frame, and whether the
@@ -642,7 +669,7 @@ class _SegmentTable:
         values[on_start] = self.line_value.take(entry.take(on_start))
         off_key = np.flatnonzero(~(near_end | near_start))
         seg, pair_frames = entry.take(off_key), f32.take(off_key)
-        if self._unprepared_bezier is not None and self._unprepared_bezier[0].take(seg).any():
+        if self._unprepared_bezier is not None and self._unprepared_bezier.bezier.take(seg).any():
             self._prepare_bezier_segments()
         if self.all_lines:  # LINEAR and CONSTANT curves (dense bakes): the line formula, no dispatch
             values[off_key] = self._line(seg, pair_frames)
@@ -993,6 +1020,81 @@ def _scattered(values, work, size, fill=0):
     table = np.full(values.shape[:-1] + (size,), fill, dtype=values.dtype)
     table[..., work] = values
     return table
+
+
+def _corrected_handles_x(v1x, v2x, v3x, v4x, is_bezier):
+    """BKE_fcurve_correct_bezpart on the handles' times: each handle on its own is shortened to the
+    segment's length (a handle longer than it has a length; Blender's test that one of them does is
+    implied). Returns v2x and v3x (copies where changed) and, per handle, (positions, factors) of
+    the shortened ones, for their values."""
+    length = v4x - v1x
+    len1, len2 = np.abs(v1x - v2x), np.abs(v4x - v3x)
+    shorten1 = np.flatnonzero((len1 > length) & is_bezier)
+    shorten2 = np.flatnonzero((len2 > length) & is_bezier)
+    fac1 = length[shorten1] / len1[shorten1]
+    fac2 = length[shorten2] / len2[shorten2]
+    if shorten1.size:
+        v2x = v2x.copy()
+        v2x[shorten1] = v1x[shorten1] - fac1 * (v1x[shorten1] - v2x[shorten1])
+    if shorten2.size:
+        v3x = v3x.copy()
+        v3x[shorten2] = v4x[shorten2] - fac2 * (v4x[shorten2] - v3x[shorten2])
+    return v2x, v3x, length, ((shorten1, fac1), (shorten2, fac2))
+
+
+def _x_coefficients(v1x, v2x, v3x, length):
+    """findzero's coefficients c1, c2, c3 of x(t) = x0 + c1 t + c2 t^2 + c3 t^3, shape (3, n), in
+    float32 as Blender computes them (c0 depends on the frame), worked out in place in the same order
+    of operations. Kept as float32: the solvers take them as float64, which holds them exactly."""
+    x_rows = np.empty((3, v1x.shape[0]), dtype=np.float32)
+    c1, c2, c3 = x_rows  # views
+    np.subtract(v2x, v1x, out=c1)
+    c1 *= np.float32(3.0)  # 3 (v2x - v1x)
+    np.multiply(np.float32(2.0), v2x, out=c2)
+    np.subtract(v1x, c2, out=c2)
+    c2 += v3x
+    c2 *= np.float32(3.0)  # 3 (v1x - 2 v2x + v3x)
+    np.subtract(v2x, v3x, out=c3)
+    c3 *= np.float32(3.0)
+    np.add(length, c3, out=c3)  # v4x - v1x + 3 (v2x - v3x)
+    return x_rows
+
+
+def _x_kinds(x_rows, v1x, v2x, v3x, v4x):
+    """The kind of each segment as x(t) decides it (_CUBIC, _QUADRATIC, _LINEAR_X or _FALLBACK), and
+    whether its linear solve needs two Newton steps."""
+    c1, c2, c3 = x_rows
+    # x(t) is monotonic when both handles point into the segment and do not cross in time.
+    # Otherwise Blender takes the first root its solver happens to find: leave those to it.
+    monotonic = (v2x >= v1x) & (v3x <= v4x) & (v2x <= v3x)
+    nonlinearity = np.add(np.abs(c2), np.abs(c3), dtype=np.float64)  # |c2| + |c3|, in float64
+    c1_64 = c1.astype(np.float64)
+    two_steps = nonlinearity > _ONE_NEWTON_STEP * c1_64
+    segment_kind = np.where(c3 != 0.0, np.int8(_CUBIC), np.int8(_QUADRATIC))
+    # Handles at a third of the segment in time: x(t) is (nearly) the line x0 + c1 t.
+    np.copyto(segment_kind, _LINEAR_X, where=nonlinearity <= _LINEAR_X_NONLINEARITY * c1_64)
+    np.copyto(segment_kind, _FALLBACK, where=~monotonic)
+    return segment_kind, two_steps
+
+
+def _y_coefficients(v1y, v2y, v3y, v4y):
+    """berekeny's coefficients of y(t), shape (4, n), in float32, worked out in place (in the same
+    order of operations as 3 (v2y - v1y), 3 (v1y - 2 v2y + v3y), v4y - v1y + 3 (v2y - v3y)); and
+    v4y - v1y, a new array."""
+    y_rows = np.empty((4, v1y.shape[0]), dtype=np.float32)
+    y0, y1, y2, y3 = y_rows  # views
+    y0[:] = v1y
+    np.subtract(v2y, v1y, out=y1)
+    y1 *= np.float32(3.0)
+    np.multiply(np.float32(2.0), v2y, out=y2)
+    np.subtract(v1y, y2, out=y2)
+    y2 += v3y
+    y2 *= np.float32(3.0)
+    np.subtract(v2y, v3y, out=y3)
+    y3 *= np.float32(3.0)
+    change = np.subtract(v4y, v1y)
+    np.add(change, y3, out=y3)
+    return y_rows, change
 
 
 def _berekeny(y0, y1, y2, y3, t):
