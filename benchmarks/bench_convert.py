@@ -129,29 +129,38 @@ def ours_convert(method, tolerance_deg=ADAPTIVE_TOLERANCE_DEG):
     return run
 
 
-def bare_io(obj, names):
-    """The same job without maths: read 4 curves per bone, write 3, remove the 4."""
+def _bare_conversions(obj, names, read, write):
+    """Per bone: `read(fcurve)` each of the 4 quaternion curves, `write(points, what was read)` 3 new
+    Euler curves from the first 3 (then FCurve.update()), remove the 4 and set the target mode."""
     container = action_compat.channel_container(obj)
     for name in names:
         target = animio.RotationTarget(obj, name)
         source = animio.rotation_fcurves(target, 'QUATERNION')
-        coordinates = []
-        for fcurve in source:
-            buffer = np.empty(2 * len(fcurve.keyframe_points), dtype=np.float32)
-            fcurve.keyframe_points.foreach_get("co", buffer)
-            coordinates.append(buffer)
+        read_back = [read(fcurve) for fcurve in source]
         group = source[0].group
         euler_path = target.data_path('rotation_euler')
         for index in range(3):
             fcurve = action_compat.new_fcurve(container, euler_path, index, group)
-            points = fcurve.keyframe_points
-            points.add(len(coordinates[index]) // 2)
-            points.foreach_set("co", coordinates[index])
+            write(fcurve.keyframe_points, read_back[index])
             fcurve.update()
         for fcurve in source:
             action_compat.remove_fcurve(container, fcurve)
         del source, fcurve  # removed F-curves read garbage on 4.5+
         target.set_rotation_mode(TARGET_MODE)
+
+
+def bare_io(obj, names):
+    """The same job without maths: read 4 curves per bone, write 3, remove the 4."""
+    def read(fcurve):
+        buffer = np.empty(2 * len(fcurve.keyframe_points), dtype=np.float32)
+        fcurve.keyframe_points.foreach_get("co", buffer)
+        return buffer
+
+    def write(points, coordinates):
+        points.add(len(coordinates) // 2)
+        points.foreach_set("co", coordinates)
+
+    _bare_conversions(obj, names, read, write)
 
 
 def bare_io_same_attributes(obj, names):
@@ -159,40 +168,30 @@ def bare_io_same_attributes(obj, names):
     they must be read to evaluate them between keys (co, both handles, interpolation), write 3 curves
     as ours are written (co, both handles, both handle types so that Blender keeps those handles;
     BEZIER is what new keys have already), remove the 4. The written values are the source's own."""
-    container = action_compat.channel_container(obj)
     aligned = animio.HANDLE_TYPE_VALUES["ALIGNED"]
-    for name in names:
-        target = animio.RotationTarget(obj, name)
-        source = animio.rotation_fcurves(target, 'QUATERNION')
-        read = []
-        for fcurve in source:
-            points = fcurve.keyframe_points
-            count = len(points)
-            arrays = {attribute: np.empty(2 * count, dtype=np.float32)
-                      for attribute in ("co", "handle_left", "handle_right")}
-            for attribute, buffer in arrays.items():
-                points.foreach_get(attribute, buffer)
-            interpolation = np.empty(count, dtype=np.uint8)  # enums: uint8 buffers are fastest
-            points.foreach_get("interpolation", interpolation)
-            read.append((count, arrays))
-        group = source[0].group
-        euler_path = target.data_path('rotation_euler')
-        for index in range(3):
-            count, arrays = read[index]
-            fcurve = action_compat.new_fcurve(container, euler_path, index, group)
-            points = fcurve.keyframe_points
-            points.add(count)
-            points.foreach_set("co", arrays["co"])
-            types = np.full(count, aligned, dtype=np.uint8)
-            points.foreach_set("handle_left_type", types)
-            points.foreach_set("handle_right_type", types)
-            points.foreach_set("handle_left", arrays["handle_left"])
-            points.foreach_set("handle_right", arrays["handle_right"])
-            fcurve.update()
-        for fcurve in source:
-            action_compat.remove_fcurve(container, fcurve)
-        del source, fcurve  # removed F-curves read garbage on 4.5+
-        target.set_rotation_mode(TARGET_MODE)
+
+    def read(fcurve):
+        points = fcurve.keyframe_points
+        count = len(points)
+        arrays = {attribute: np.empty(2 * count, dtype=np.float32)
+                  for attribute in ("co", "handle_left", "handle_right")}
+        for attribute, buffer in arrays.items():
+            points.foreach_get(attribute, buffer)
+        interpolation = np.empty(count, dtype=np.uint8)  # enums: uint8 buffers are fastest
+        points.foreach_get("interpolation", interpolation)
+        return count, arrays
+
+    def write(points, read_back):
+        count, arrays = read_back
+        points.add(count)
+        points.foreach_set("co", arrays["co"])
+        types = np.full(count, aligned, dtype=np.uint8)
+        points.foreach_set("handle_left_type", types)
+        points.foreach_set("handle_right_type", types)
+        points.foreach_set("handle_left", arrays["handle_left"])
+        points.foreach_set("handle_right", arrays["handle_right"])
+
+    _bare_conversions(obj, names, read, write)
 
 
 def outcome(obj, names):

@@ -59,12 +59,10 @@ def build_curves(count, rng):
         fcurve.extrapolation = 'LINEAR' if c % 2 else 'CONSTANT'
         fcurve.update()
         if c % 4 == 0:
-            points.foreach_set("handle_left_type", np.zeros(n, np.int32))
-            points.foreach_set("handle_right_type", np.zeros(n, np.int32))
-            left = np.column_stack([x - rng.uniform(0.5, 5, n), y + rng.normal(0, 0.3, n)])
-            right = np.column_stack([x + rng.uniform(0.5, 5, n), y + rng.normal(0, 0.3, n)])
-            points.foreach_set("handle_left", left.astype(np.float32).ravel())
-            points.foreach_set("handle_right", right.astype(np.float32).ravel())
+            for side, sign in (("left", -1.0), ("right", 1.0)):  # FREE: Blender keeps them as written
+                handle = np.column_stack([x + sign * rng.uniform(0.5, 5, n), y + rng.normal(0, 0.3, n)])
+                points.foreach_set(f"handle_{side}_type", np.zeros(n, np.int32))
+                points.foreach_set(f"handle_{side}", handle.astype(np.float32).ravel())
         curves.append(fcurve)
     return curves
 
