@@ -29,6 +29,18 @@ def new_empty(name="Empty"):
     return obj
 
 
+def link_action_from(library_path, obj):
+    """Give `obj` the first action of the .blend at `library_path`, linked (read-only), in its slot."""
+    with bpy.data.libraries.load(library_path, link=True) as (data_from, data_to):
+        data_to.actions = list(data_from.actions)
+    linked = data_to.actions[0]
+    obj.animation_data_create()
+    obj.animation_data.action = linked
+    if hasattr(linked, "slots"):  # 4.4+ slotted actions
+        obj.animation_data.action_slot = linked.slots[0]
+    return obj
+
+
 def key_rotation(rna, mode, frames, values):
     """Key `rna` (an object or a pose bone) in `mode` at `frames` with `values` (K, 3 or 4)."""
     rna.rotation_mode = mode

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import rigs
+from euler_tracks import continuous_other_branch
 import rotation_doctor
 from rotation_doctor.operations import analysis
 from rotation_doctor import animio, rotmath
@@ -37,13 +38,6 @@ def smooth_euler(order, count, seed, middle_deg=(20.0, 50.0)):
     euler[:, middle] = np.radians(middle_deg[0] + middle_deg[1] * np.sin(3 * t + rng.uniform(0, 1)))
     euler[:, last] = -0.7 * TURN * t + rng.uniform(-0.5, 0.5) * np.cos(5 * t)
     return euler
-
-
-def continuous_other_branch(euler, order):
-    other = rotmath.euler_other_branch(euler, order)
-    steps = np.diff(other, axis=0)
-    steps -= TURN * np.round(steps / TURN)
-    return np.concatenate([other[:1], other[0] + np.cumsum(steps, axis=0)])
 
 
 # Injected into every Euler bone: a whole-turn wrap of the first axis from key 5 (frame 11) on, and

@@ -26,25 +26,12 @@ QUOTED_BONE = 'Spine "upper" \\ back'
 # Building rigs
 
 
-def new_empty(name="Empty"):
-    obj = bpy.data.objects.new(name, None)
-    bpy.context.scene.collection.objects.link(obj)
-    return obj
+new_empty = rigs.new_empty
 
 
 def new_armature(name="Rig", bone_names=("Root", QUOTED_BONE)):
-    """An armature object with one bone per name, made in edit mode (works headless)."""
-    armature = bpy.data.armatures.new(name)
-    obj = bpy.data.objects.new(name, armature)
-    bpy.context.scene.collection.objects.link(obj)
-    bpy.context.view_layer.objects.active = obj
-    bpy.ops.object.mode_set(mode='EDIT')
-    for i, bone_name in enumerate(bone_names):
-        edit_bone = armature.edit_bones.new(bone_name)
-        edit_bone.head = (i, 0, 0)
-        edit_bone.tail = (i, 1, 0)
-    bpy.ops.object.mode_set(mode='OBJECT')
-    return obj
+    """An armature object with one bone per name (one with quotes and a backslash in its name)."""
+    return rigs.new_armature(bone_names, name)
 
 
 def key_rotation(rna, mode, frames_and_values, index=-1):
@@ -143,12 +130,10 @@ def random_curves(container, count, rng):
         if rng.random() < 0.4:
             # Free handles reaching up to 10 frames out: segments are 1 to ~40 frames, so many
             # handles overlap or are longer than their segment.
-            points.foreach_set("handle_left_type", np.zeros(n, np.int32))
-            points.foreach_set("handle_right_type", np.zeros(n, np.int32))
-            left = np.column_stack([x - rng.uniform(0, 10, n), y + rng.normal(0, 3, n)])
-            right = np.column_stack([x + rng.uniform(0, 10, n), y + rng.normal(0, 3, n)])
-            points.foreach_set("handle_left", left.astype(np.float32).ravel())
-            points.foreach_set("handle_right", right.astype(np.float32).ravel())
+            for side, sign in (("left", -1.0), ("right", 1.0)):  # FREE: Blender keeps them as written
+                handle = np.column_stack([x + sign * rng.uniform(0, 10, n), y + rng.normal(0, 3, n)])
+                points.foreach_set(f"handle_{side}_type", np.zeros(n, np.int32))
+                points.foreach_set(f"handle_{side}", handle.astype(np.float32).ravel())
         curves.append(fcurve)
     return curves
 
@@ -710,14 +695,7 @@ def test_a_linked_action_is_never_written(empty_scene, tmp_path):
     bpy.data.libraries.write(library_path, {action}, fake_user=True)
     bpy.ops.wm.read_factory_settings(use_empty=True)
 
-    with bpy.data.libraries.load(library_path, link=True) as (data_from, data_to):
-        data_to.actions = list(data_from.actions)
-    linked = data_to.actions[0]
-    obj = new_empty("User")
-    obj.animation_data_create()
-    obj.animation_data.action = linked
-    if SLOTTED:
-        obj.animation_data.action_slot = linked.slots[0]
+    obj = rigs.link_action_from(library_path, new_empty("User"))
     obj.rotation_mode = 'XYZ'
     target = animio.RotationTarget(obj)
     assert animio.read_rotation_keys(target).keyed_channels == (True, True, True)

@@ -455,15 +455,21 @@ def _start(args, cwd):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+def _mocap_copies(tmp_path, count):
+    """`count` copies of 01_01.bvh in tmp_path (take0.bvh, ...); skips the test without the file."""
+    if not (SHARED_DATA / "01_01.bvh").exists():
+        pytest.skip("../shared/data is not here")
+    copies = [tmp_path / f"take{i}.bvh" for i in range(count)]
+    for copy in copies:
+        copy.write_bytes((SHARED_DATA / "01_01.bvh").read_bytes())
+    return copies
+
+
 @pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_during_a_long_analysis_stops_it_and_writes_nothing(tmp_path, signum, status):
     """Sent while the second BVH is being imported: inside Blender's callback, which would swallow
     a KeyboardInterrupt."""
-    if not (SHARED_DATA / "01_01.bvh").exists():
-        pytest.skip("../shared/data is not here")
-    copies = [tmp_path / f"take{i}.bvh" for i in range(6)]
-    for copy in copies:
-        copy.write_bytes((SHARED_DATA / "01_01.bvh").read_bytes())
+    copies = _mocap_copies(tmp_path, 6)
     report = tmp_path / "report.json"
     with InputsUntouched(*copies):
         process = _start(["analyze", *copies, "--json", report], tmp_path)
@@ -669,11 +675,7 @@ def test_merge_combines_separate_runs_into_the_report_of_one(spin_blend, nan_ble
 
 @pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_stops_the_jobs_workers_too_and_nothing_is_left(tmp_path, signum, status):
-    if not (SHARED_DATA / "01_01.bvh").exists():
-        pytest.skip("../shared/data is not here")
-    copies = [tmp_path / f"take{i}.bvh" for i in range(6)]
-    for copy in copies:
-        copy.write_bytes((SHARED_DATA / "01_01.bvh").read_bytes())
+    copies = _mocap_copies(tmp_path, 6)
     scratch = tmp_path / "scratch"
     scratch.mkdir()
     with InputsUntouched(*copies):

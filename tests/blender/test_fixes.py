@@ -11,7 +11,8 @@ from rotation_doctor import animio, rotmath
 from rotation_doctor.operators.scope import LAST_REPORTS
 from test_analysis import (KEY_FRAMES, ORDERS, QUATERNION_FLIP_KEYS, UNEVEN_CHANNEL_FRAMES, UNEVEN_FRAMES,
                            WRAP_KEY, broken_euler, by_bone, import_mocap, needs_mocap, rig_with_injected_problems,
-                           smooth_euler, continuous_other_branch, unevenly_keyed_object)
+                           smooth_euler, unevenly_keyed_object)
+from euler_tracks import continuous_other_branch
 
 POSE_TOLERANCE_DEG = 1e-4
 

@@ -14,12 +14,14 @@ from types import SimpleNamespace
 import bpy
 import pytest
 
+import rigs
 import rotation_doctor
 from rotation_doctor.operations import analysis
 from rotation_doctor import animio
 from rotation_doctor.settings import properties
 from rotation_doctor.operators.scope import LAST_REPORTS
 from rotation_doctor.panels import common, diagnose, inspect, operations, timeline
+from test_register import registered_classes_of_ours
 
 PANEL_MODULES = (inspect, diagnose, operations)
 ALL_PANELS = [cls for module in PANEL_MODULES for cls in module.classes if issubclass(cls, bpy.types.Panel)]
@@ -206,14 +208,7 @@ def linked_action_object(tmp_path):
     bpy.data.libraries.write(library_path, {action}, fake_user=True)
     bpy.data.objects.remove(source)
     bpy.data.actions.remove(action)
-    with bpy.data.libraries.load(library_path, link=True) as (data_from, data_to):
-        data_to.actions = list(data_from.actions)
-    linked = data_to.actions[0]
-    obj = new_object("User")
-    obj.animation_data_create()
-    obj.animation_data.action = linked
-    if hasattr(linked, "slots"):
-        obj.animation_data.action_slot = linked.slots[0]
+    obj = rigs.link_action_from(library_path, new_object("User"))
     obj.rotation_mode = "XYZ"
     return obj
 
@@ -627,25 +622,15 @@ def test_timeline_shows_the_findings_of_what_the_editor_shows(registered):
 
 # --- register / unregister ---------------------------------------------------------------------------
 
-def _classes_of_ours():
-    found, todo = set(), [bpy.types.bpy_struct]
-    while todo:
-        cls = todo.pop()
-        todo.extend(cls.__subclasses__())
-        if cls.__module__.startswith("rotation_doctor") and getattr(cls, "is_registered", False):
-            found.add(cls.__name__)
-    return found
-
-
 def test_unregister_leaves_no_class_no_draw_handler_and_no_scene_settings(empty_scene):
     for _ in range(2):
         rotation_doctor.register()
         assert timeline.is_drawing()
-        assert hasattr(bpy.types.Scene, "rotation_doctor") and "ROTATION_DOCTOR_UL_findings" in _classes_of_ours()
+        assert hasattr(bpy.types.Scene, "rotation_doctor") and "ROTATION_DOCTOR_UL_findings" in registered_classes_of_ours()
         assert operations._forget_reports in bpy.app.handlers.load_post
         rotation_doctor.unregister()
         assert not timeline.is_drawing()
-        assert _classes_of_ours() == set()
+        assert registered_classes_of_ours() == set()
         assert not hasattr(bpy.types.Scene, "rotation_doctor")
         assert operations._forget_reports not in bpy.app.handlers.load_post
         assert not hasattr(bpy.types, "DOPESHEET_PT_rotation_doctor_diagnose")

@@ -12,22 +12,12 @@ import bpy
 import numpy as np
 import pytest
 
-import rotation_doctor
 from rotation_doctor import animio
 from rotation_doctor.operators import findings as findings_operators
 from rotation_doctor.settings import freshness
-from rotation_doctor.operators.scope import LAST_REPORTS, Progress
+from rotation_doctor.operators.scope import Progress
 from rotation_doctor.panels import diagnose, operations, timeline
-from test_panels import buttons, draw, list_stand_in, panel, texts, troubled_rig
-
-
-@pytest.fixture
-def registered(empty_scene):
-    rotation_doctor.register()
-    LAST_REPORTS.clear()
-    yield empty_scene
-    LAST_REPORTS.clear()
-    rotation_doctor.unregister()
+from test_panels import buttons, draw, list_stand_in, panel, registered, texts, troubled_rig  # noqa: F401
 
 
 def sidebar_texts():

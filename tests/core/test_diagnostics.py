@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
+from euler_tracks import continuous_other_branch
 from oracle import EULER_ORDERS
 from rotation_doctor import rotmath
 
@@ -23,21 +24,13 @@ def _smooth_track(order, count, seed, middle_swing_deg=75.0):
     return euler
 
 
-def _continuous_other_branch(euler, order):
-    """The other branch of a continuous segment, itself continuous (no wraps inside the segment)."""
-    other = rotmath.euler_other_branch(euler, order)
-    steps = np.diff(other, axis=0)
-    steps -= TURN * np.round(steps / TURN)
-    return np.concatenate([other[:1], other[0] + np.cumsum(steps, axis=0)])
-
-
 def _inject(track, order, wraps=(), branch_flips=()):
     """Wraps (index, channel, turns) and branch flips (start, end) injected from their index on."""
     broken = track.copy()
     for index, channel, turns in wraps:
         broken[index:, channel] += TURN * turns
     for start, end in branch_flips:
-        broken[start:end] = _continuous_other_branch(broken[start:end], order)
+        broken[start:end] = continuous_other_branch(broken[start:end], order)
     return broken
 
 
@@ -236,17 +229,27 @@ def test_frames_may_be_shared_by_a_batch_of_tracks():
     np.testing.assert_array_equal(rotmath.euler_filtered(batch, "XYZ", [1.0, 101.0]), batch)
 
 
-@settings(max_examples=80, deadline=None)
-@given(order=orders, seed=st.integers(0, 2**32 - 1), count=st.integers(2, 60), step_deg=st.floats(1.0, 150.0),
-       spacing=st.sampled_from([0.25, 1.0, 3.0, 20.0]))
-def test_with_frames_the_filter_keeps_every_rotation_and_leaves_nothing_the_test_would_report(
-        order, seed, count, step_deg, spacing):
-    # Principal values and random extra turns, keys a quarter frame to 20 frames apart.
+@st.composite
+def random_keys(draw):
+    """(order, Euler keys (N, 3), their frames): principal values of a random walk plus random extra
+    turns, keys a quarter frame to 20 frames apart."""
+    order, seed = draw(orders), draw(st.integers(0, 2**32 - 1))
+    count, step_deg = draw(st.integers(2, 60)), draw(st.floats(1.0, 150.0))
+    spacing = draw(st.sampled_from([0.25, 1.0, 3.0, 20.0]))
     rng = np.random.default_rng(seed)
     euler = np.cumsum(rng.normal(scale=np.radians(step_deg), size=(count, 3)), axis=0)
     euler = rotmath.quaternion_to_euler(rotmath.euler_to_quaternion(euler, order), order)
     euler += TURN * rng.integers(-2, 3, size=euler.shape)
-    frames = np.cumsum(rng.uniform(0.5, 1.5, size=count) * spacing)
+    return order, euler, np.cumsum(rng.uniform(0.5, 1.5, size=count) * spacing)
+
+
+def with_random_keys(test):
+    return settings(max_examples=80, deadline=None)(given(keys=random_keys())(test))
+
+
+@with_random_keys
+def test_with_frames_the_filter_keeps_every_rotation_and_leaves_nothing_the_test_would_report(keys):
+    order, euler, frames = keys
     filtered = rotmath.euler_filtered(euler, order, frames)
     _same_rotations(filtered, euler, order, atol=1e-8)
     np.testing.assert_array_equal(filtered[0], euler[0])
@@ -254,16 +257,9 @@ def test_with_frames_the_filter_keeps_every_rotation_and_leaves_nothing_the_test
     assert not rotmath.euler_branch_flips(filtered, order, frames).any()
 
 
-@settings(max_examples=80, deadline=None)
-@given(order=orders, seed=st.integers(0, 2**32 - 1), count=st.integers(2, 60), step_deg=st.floats(1.0, 150.0),
-       spacing=st.sampled_from([0.25, 1.0, 3.0, 20.0]))
-def test_with_frames_the_discontinuities_reported_are_exactly_what_the_filter_changes(
-        order, seed, count, step_deg, spacing):
-    rng = np.random.default_rng(seed)
-    euler = np.cumsum(rng.normal(scale=np.radians(step_deg), size=(count, 3)), axis=0)
-    euler = rotmath.quaternion_to_euler(rotmath.euler_to_quaternion(euler, order), order)
-    euler += TURN * rng.integers(-2, 3, size=euler.shape)
-    frames = np.cumsum(rng.uniform(0.5, 1.5, size=count) * spacing)
+@with_random_keys
+def test_with_frames_the_discontinuities_reported_are_exactly_what_the_filter_changes(keys):
+    order, euler, frames = keys
     found = rotmath.euler_discontinuities(euler, order, frames)
     flips = rotmath.euler_branch_flips(euler, order, frames)
     assert sorted(set(found.index[found.branch_flip].tolist())) == np.flatnonzero(flips).tolist()
