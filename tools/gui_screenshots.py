@@ -234,6 +234,18 @@ def curves_digest():
     return digest.hexdigest()[:16]
 
 
+def snapshot(window, view3d, sidebar):
+    """What an undo must bring back: (curves_digest(), panel_texts(...))."""
+    return curves_digest(), panel_texts(window, view3d, sidebar)
+
+
+def check_as_saved(name, saved, window, view3d, sidebar):
+    """Checks `name`_curves and `name`_panel_texts: the curves and the panels' texts are as in `saved`."""
+    now = snapshot(window, view3d, sidebar)
+    check(f"{name}_curves", now[0] == saved[0], f"{now[0]} vs {saved[0]}")
+    check(f"{name}_panel_texts", now[1] == saved[1], first_difference(now[1], saved[1]))
+
+
 def first_difference(a, b):
     for name in sorted(set(a) | set(b)):
         if a.get(name) != b.get(name):
@@ -450,7 +462,7 @@ def _run():
             state["step"] = "results_scroll"
             return 0.3
         name, operator, label, verb = state["undo_todo"][0]
-        state["before"] = (curves_digest(), panel_texts(window, view3d, sidebar))
+        state["before"] = snapshot(window, view3d, sidebar)
         state["before_pixels"] = sidebar_pixels(window, sidebar, f"{name}_before")
         with bpy.context.temp_override(window=window, screen=window.screen, area=view3d,
                                        region=region_of(view3d, "WINDOW")):
@@ -462,7 +474,7 @@ def _run():
 
     if step == "undo_after":
         name, operator, label, verb = state["undo_todo"][0]
-        state["after"] = (curves_digest(), panel_texts(window, view3d, sidebar))
+        state["after"] = snapshot(window, view3d, sidebar)
         result_lines = state["after"][1].get(label, [])
         check(f"{name}_result_shown", any(text.startswith(verb) for text in result_lines), str(result_lines))
         check(f"{name}_changed_curves", state["after"][0] != state["before"][0])
@@ -475,9 +487,7 @@ def _run():
 
     if step == "undone":
         name, operator, label, verb = state["undo_todo"][0]
-        now = (curves_digest(), panel_texts(window, view3d, sidebar))
-        check(f"{name}_undo_curves", now[0] == state["before"][0], f"{now[0]} vs {state['before'][0]}")
-        check(f"{name}_undo_panel_texts", now[1] == state["before"][1], first_difference(now[1], state["before"][1]))
+        check_as_saved(f"{name}_undo", state["before"], window, view3d, sidebar)
         # The sidebar looks as it did, to the pixel but where the viewport shows through between panels.
         differing = pixels_differing(sidebar_pixels(window, sidebar, f"{name}_undone"), state["before_pixels"])
         check(f"{name}_undo_sidebar_pixels", differing <= 20, f"{differing} pixels differ")
@@ -490,9 +500,7 @@ def _run():
 
     if step == "redone":
         name, operator, label, verb = state["undo_todo"].pop(0)
-        now = (curves_digest(), panel_texts(window, view3d, sidebar))
-        check(f"{name}_redo_curves", now[0] == state["after"][0])
-        check(f"{name}_redo_panel_texts", now[1] == state["after"][1], first_difference(now[1], state["after"][1]))
+        check_as_saved(f"{name}_redo", state["after"], window, view3d, sidebar)
         state["step"] = "undo_before"
         return 0.5
 
