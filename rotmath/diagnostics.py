@@ -816,19 +816,7 @@ def gimbal_analysis(samples, threshold_deg, segment_starts=None, region_orders=N
     [1] [1] [5.]
     """
     threshold = _check_threshold(threshold_deg)
-    if mode == "QUATERNION":
-        size, what, check_samples = 4, "quaternion samples", _as_rotation_quaternions
-    else:
-        size, what = 3, "Euler angle samples"
-        order_axes = euler_axes(check_order(mode))
-
-        def check_samples(values):
-            return as_array(values, (3,), "Euler angles")
-    samples = np.asarray(samples, dtype=np.float64)
-    if samples.ndim != 2 or samples.shape[-1] != size:
-        samples = check_samples(samples)  # refuses a wrong shape with the message every function gives
-    if samples.ndim != 2 or samples.shape[0] == 0:
-        raise ValueError(f"{what} must have shape (N, {size}) with N >= 1, got shape {samples.shape}")
+    samples, check_samples = _checked_gimbal_samples(samples, mode)
     try:
         starts = _segment_starts(segment_starts, samples.shape[0])
         region_orders = ("XYZ",) * starts.size if region_orders is None else tuple(region_orders)
@@ -839,34 +827,63 @@ def gimbal_analysis(samples, threshold_deg, segment_starts=None, region_orders=N
     except ValueError:
         check_samples(samples)  # bad samples are named first, before bad tracks
         raise
-
-    if mode == "QUATERNION":
-        # Component-first samples (a transposed view of a (4, N) array) are read in place; otherwise
-        # each chunk's w, x, y, z are copied into contiguous rows first.
-        by_component = samples.T if samples.T.flags.c_contiguous else None
-
-        def chunk_components(first, last, buffer, scratch):
-            if by_component is not None:
-                return by_component[:, first:last]
-            chunk = buffer[:, :last - first]
-            chunk[...] = samples[first:last].T
-            return chunk
-
-        def quaternions_at(indices):
-            return samples[indices]
-    else:
-        # Without the (N, 4) quaternions: each chunk of samples is converted into the analysis' own
-        # buffer (while it is in cache), and the few samples near lock again.
-        def chunk_components(first, last, buffer, scratch):
-            chunk = buffer[:, :last - first]
-            _euler_rows_to_quaternion(samples[first:last], order_axes, chunk, scratch)
-            return chunk
-
-        def quaternions_at(indices):
-            return euler_to_quaternion(samples[indices], mode)
-
+    chunk_components, quaternions_at = (_quaternion_chunks(samples) if mode == "QUATERNION"
+                                        else _euler_chunks(samples, mode))
     return _gimbal_analysis(samples.shape[0], chunk_components, quaternions_at, lambda: check_samples(samples),
                             threshold, starts, region_orders)
+
+
+def _checked_gimbal_samples(samples, mode):
+    """The samples of gimbal_analysis as a float64 array of shape (N, 4) or (N, 3), and the check
+    that names what is wrong with them (run in full only when a quick test fails)."""
+    if mode == "QUATERNION":
+        size, what, check_samples = 4, "quaternion samples", _as_rotation_quaternions
+    else:
+        size, what = 3, "Euler angle samples"
+        check_order(mode)
+
+        def check_samples(values):
+            return as_array(values, (3,), "Euler angles")
+    samples = np.asarray(samples, dtype=np.float64)
+    if samples.ndim != 2 or samples.shape[-1] != size:
+        samples = check_samples(samples)  # refuses a wrong shape with the message every function gives
+    if samples.ndim != 2 or samples.shape[0] == 0:
+        raise ValueError(f"{what} must have shape (N, {size}) with N >= 1, got shape {samples.shape}")
+    return samples, check_samples
+
+
+def _quaternion_chunks(samples):
+    """chunk_components and quaternions_at of _gimbal_analysis for quaternion samples (N, 4)."""
+    # Component-first samples (a transposed view of a (4, N) array) are read in place; otherwise
+    # each chunk's w, x, y, z are copied into contiguous rows first.
+    by_component = samples.T if samples.T.flags.c_contiguous else None
+
+    def chunk_components(first, last, buffer, scratch):
+        if by_component is not None:
+            return by_component[:, first:last]
+        chunk = buffer[:, :last - first]
+        chunk[...] = samples[first:last].T
+        return chunk
+
+    def quaternions_at(indices):
+        return samples[indices]
+    return chunk_components, quaternions_at
+
+
+def _euler_chunks(samples, order):
+    """chunk_components and quaternions_at of _gimbal_analysis for Euler samples (N, 3) in `order`:
+    without the (N, 4) quaternions, each chunk of samples is converted into the analysis' own
+    buffer (while it is in cache), and the few samples near lock again."""
+    order_axes = euler_axes(order)
+
+    def chunk_components(first, last, buffer, scratch):
+        chunk = buffer[:, :last - first]
+        _euler_rows_to_quaternion(samples[first:last], order_axes, chunk, scratch)
+        return chunk
+
+    def quaternions_at(indices):
+        return euler_to_quaternion(samples[indices], order)
+    return chunk_components, quaternions_at
 
 
 def _gimbal_analysis(count, chunk_components, quaternions_at, check_quaternions, threshold, starts,
