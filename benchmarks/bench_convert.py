@@ -287,26 +287,16 @@ def verdict(passed):
     return "PASS" if passed else "FAIL"
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="10 bones x 200 frames")
-    parser.add_argument("--repeats", type=int, default=3, help="best of R for all but Rigify")
-    parser.add_argument("--profile", action="store_true", help="always profile our KEYS conversion")
-    parser.add_argument("--no-rigify", action="store_true", help="skip Rigify (its goal is then n/a)")
-    args = parser.parse_args(argv)
+def left_behind(state):
+    """A note on what a contender did not convert, or ""."""
+    if state["in_mode"] != state["bones"] or state["quaternion_left"]:
+        return (f" [{state['in_mode']}/{state['bones']} bones in {TARGET_MODE}, "
+                f"{state['quaternion_left']} quaternion curves left]")
+    return ""
 
-    bone_count, last_frame = (10, 200) if args.quick else (50, 1000)
-    dense_rig = (bone_count, last_frame, 1)
-    sparse_rig = (bone_count, last_frame, 5)
-    has_native = operator_exists(bpy.ops.anim.rotation_mode_convert)
-    has_rigify = not args.no_rigify and enable_rigify()
-    failures = []
 
-    print(f"bpy {bpy.app.version_string}, Python {sys.version.split()[0]}, numpy {np.__version__}; "
-          f"native anim.rotation_mode_convert: {'yes' if has_native else 'no'}; "
-          f"Rigify pose.convert_rotation: {'yes' if has_rigify else 'no'}")
-
-    # ---- Part 1: speed
+def speed_part(args, bone_count, last_frame, dense_rig, has_native, has_rigify, failures):
+    """Part 1, speed; returns whether a speed goal failed."""
     print(f"\n1. Speed: {bone_count} bones x {last_frame} frames, quaternion keys on every frame "
           f"({bone_count * last_frame * 4} keys), QUATERNION -> {TARGET_MODE}; best of {args.repeats} "
           "unless said")
@@ -332,9 +322,7 @@ def main(argv=None):
             if skipped:
                 note += f", {skipped} skipped"
                 failures.append(f"{label}: {skipped} targets skipped")
-        if state["in_mode"] != state["bones"] or state["quaternion_left"]:
-            note += (f" [{state['in_mode']}/{state['bones']} bones in {TARGET_MODE}, "
-                     f"{state['quaternion_left']} quaternion curves left]")
+        note += left_behind(state)
         rows.append((label, seconds, state, note.strip()))
 
     ours = timings["ours KEYS"]
@@ -366,8 +354,11 @@ def main(argv=None):
           f"(issue 3 asked {GOAL_BARE_IO_RATIO:g}x)")
     if speed_goal_failed:
         failures.append("a speed goal")
+    return speed_goal_failed
 
-    # ---- Part 2: fidelity
+
+def fidelity_part(bone_count, last_frame, sparse_rig, has_native, failures):
+    """Part 2, fidelity."""
     print(f"\n2. Fidelity: {bone_count} bones x {last_frame} frames, quaternion keys every 5 frames, "
           f"QUATERNION -> {TARGET_MODE}; deviation from the original at every frame and half frame, "
           "by Blender's evaluation (frame_set + matrix_basis)")
@@ -396,9 +387,7 @@ def main(argv=None):
         note = f"worst on {names[worst_bone]}"
         if isinstance(result, conversion.ConversionReport) and result.worst is not None:
             note += f"; own report {result.worst.worst_deviation_deg:.3g} deg"
-        if state["in_mode"] != state["bones"] or state["quaternion_left"]:
-            note += (f" [{state['in_mode']}/{state['bones']} bones in {TARGET_MODE}, "
-                     f"{state['quaternion_left']} quaternion curves left]")
+        note += left_behind(state)
         print(f"  {label:<26}{seconds:9.3f}{state['key_points']:12d}{state['keyed_frames']:14d}{worst:12.4g}"
               f"{frames[worst_sample]:10g}{float(deviation.mean()):11.3g}  {note}")
 
@@ -420,7 +409,9 @@ def main(argv=None):
     if not passed:
         failures.append("the fidelity goal")
 
-    # ---- Part 3: mocap, the finer check against the grid before it
+
+def mocap_part(args, failures):
+    """Part 3, mocap: the finer check against the grid before it."""
     if os.path.exists(MOCAP) and not args.quick:
         print(f"\n3. Mocap: ADAPTIVE {ADAPTIVE_TOLERANCE_DEG:g} deg to QUATERNION, checked where motion turns "
               "fast vs at frames and half frames only; CPU seconds, best of 3, alternating")
@@ -438,6 +429,30 @@ def main(argv=None):
                   f"{judged}; {report}")
     else:
         print(f"\n3. Mocap: skipped ({MOCAP} not here, or --quick)")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="10 bones x 200 frames")
+    parser.add_argument("--repeats", type=int, default=3, help="best of R for all but Rigify")
+    parser.add_argument("--profile", action="store_true", help="always profile our KEYS conversion")
+    parser.add_argument("--no-rigify", action="store_true", help="skip Rigify (its goal is then n/a)")
+    args = parser.parse_args(argv)
+
+    bone_count, last_frame = (10, 200) if args.quick else (50, 1000)
+    dense_rig = (bone_count, last_frame, 1)
+    sparse_rig = (bone_count, last_frame, 5)
+    has_native = operator_exists(bpy.ops.anim.rotation_mode_convert)
+    has_rigify = not args.no_rigify and enable_rigify()
+    failures = []
+
+    print(f"bpy {bpy.app.version_string}, Python {sys.version.split()[0]}, numpy {np.__version__}; "
+          f"native anim.rotation_mode_convert: {'yes' if has_native else 'no'}; "
+          f"Rigify pose.convert_rotation: {'yes' if has_rigify else 'no'}")
+
+    speed_goal_failed = speed_part(args, bone_count, last_frame, dense_rig, has_native, has_rigify, failures)
+    fidelity_part(bone_count, last_frame, sparse_rig, has_native, failures)
+    mocap_part(args, failures)
 
     if args.profile or speed_goal_failed:
         profile_ours(dense_rig)
