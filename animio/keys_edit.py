@@ -72,20 +72,12 @@ def sample_rotation(target: RotationTarget, frames, mode: Optional[str] = None,
 
     Parameters
     ----------
-    target : RotationTarget
-    frames : array_like, shape (N,)
-    mode : str, optional
-        Which property's curves; defaults to the target's rotation mode.
-    normalize : bool
-        As in ``evaluate_rotation``.
+    target, frames, mode, normalize
+        As for ``evaluate_rotation``, which gives the same values (returned as it returns them).
     coordinates : list, optional
         ``read_rotation_coordinates(target, mode)`` if the caller has read it already.
     curves : list, optional
         ``rotation_fcurves(target, mode)`` if the caller has it.
-
-    Returns
-    -------
-    ndarray of float64, shape (N, 4) or (N, 3)
     """
     mode = mode or target.rotation_mode
     frames = np.asarray(frames, dtype=np.float64).reshape(-1)
