@@ -129,29 +129,38 @@ def ours_convert(method, tolerance_deg=ADAPTIVE_TOLERANCE_DEG):
     return run
 
 
-def bare_io(obj, names):
-    """The same job without maths: read 4 curves per bone, write 3, remove the 4."""
+def _bare_conversions(obj, names, read, write):
+    """Per bone: `read(fcurve)` each of the 4 quaternion curves, `write(points, what was read)` 3 new
+    Euler curves from the first 3 (then FCurve.update()), remove the 4 and set the target mode."""
     container = action_compat.channel_container(obj)
     for name in names:
         target = animio.RotationTarget(obj, name)
         source = animio.rotation_fcurves(target, 'QUATERNION')
-        coordinates = []
-        for fcurve in source:
-            buffer = np.empty(2 * len(fcurve.keyframe_points), dtype=np.float32)
-            fcurve.keyframe_points.foreach_get("co", buffer)
-            coordinates.append(buffer)
+        read_back = [read(fcurve) for fcurve in source]
         group = source[0].group
         euler_path = target.data_path('rotation_euler')
         for index in range(3):
             fcurve = action_compat.new_fcurve(container, euler_path, index, group)
-            points = fcurve.keyframe_points
-            points.add(len(coordinates[index]) // 2)
-            points.foreach_set("co", coordinates[index])
+            write(fcurve.keyframe_points, read_back[index])
             fcurve.update()
         for fcurve in source:
             action_compat.remove_fcurve(container, fcurve)
         del source, fcurve  # removed F-curves read garbage on 4.5+
         target.set_rotation_mode(TARGET_MODE)
+
+
+def bare_io(obj, names):
+    """The same job without maths: read 4 curves per bone, write 3, remove the 4."""
+    def read(fcurve):
+        buffer = np.empty(2 * len(fcurve.keyframe_points), dtype=np.float32)
+        fcurve.keyframe_points.foreach_get("co", buffer)
+        return buffer
+
+    def write(points, coordinates):
+        points.add(len(coordinates) // 2)
+        points.foreach_set("co", coordinates)
+
+    _bare_conversions(obj, names, read, write)
 
 
 def bare_io_same_attributes(obj, names):
@@ -159,40 +168,30 @@ def bare_io_same_attributes(obj, names):
     they must be read to evaluate them between keys (co, both handles, interpolation), write 3 curves
     as ours are written (co, both handles, both handle types so that Blender keeps those handles;
     BEZIER is what new keys have already), remove the 4. The written values are the source's own."""
-    container = action_compat.channel_container(obj)
     aligned = animio.HANDLE_TYPE_VALUES["ALIGNED"]
-    for name in names:
-        target = animio.RotationTarget(obj, name)
-        source = animio.rotation_fcurves(target, 'QUATERNION')
-        read = []
-        for fcurve in source:
-            points = fcurve.keyframe_points
-            count = len(points)
-            arrays = {attribute: np.empty(2 * count, dtype=np.float32)
-                      for attribute in ("co", "handle_left", "handle_right")}
-            for attribute, buffer in arrays.items():
-                points.foreach_get(attribute, buffer)
-            interpolation = np.empty(count, dtype=np.uint8)  # enums: uint8 buffers are fastest
-            points.foreach_get("interpolation", interpolation)
-            read.append((count, arrays))
-        group = source[0].group
-        euler_path = target.data_path('rotation_euler')
-        for index in range(3):
-            count, arrays = read[index]
-            fcurve = action_compat.new_fcurve(container, euler_path, index, group)
-            points = fcurve.keyframe_points
-            points.add(count)
-            points.foreach_set("co", arrays["co"])
-            types = np.full(count, aligned, dtype=np.uint8)
-            points.foreach_set("handle_left_type", types)
-            points.foreach_set("handle_right_type", types)
-            points.foreach_set("handle_left", arrays["handle_left"])
-            points.foreach_set("handle_right", arrays["handle_right"])
-            fcurve.update()
-        for fcurve in source:
-            action_compat.remove_fcurve(container, fcurve)
-        del source, fcurve  # removed F-curves read garbage on 4.5+
-        target.set_rotation_mode(TARGET_MODE)
+
+    def read(fcurve):
+        points = fcurve.keyframe_points
+        count = len(points)
+        arrays = {attribute: np.empty(2 * count, dtype=np.float32)
+                  for attribute in ("co", "handle_left", "handle_right")}
+        for attribute, buffer in arrays.items():
+            points.foreach_get(attribute, buffer)
+        interpolation = np.empty(count, dtype=np.uint8)  # enums: uint8 buffers are fastest
+        points.foreach_get("interpolation", interpolation)
+        return count, arrays
+
+    def write(points, read_back):
+        count, arrays = read_back
+        points.add(count)
+        points.foreach_set("co", arrays["co"])
+        types = np.full(count, aligned, dtype=np.uint8)
+        points.foreach_set("handle_left_type", types)
+        points.foreach_set("handle_right_type", types)
+        points.foreach_set("handle_left", arrays["handle_left"])
+        points.foreach_set("handle_right", arrays["handle_right"])
+
+    _bare_conversions(obj, names, read, write)
 
 
 def outcome(obj, names):
@@ -288,26 +287,16 @@ def verdict(passed):
     return "PASS" if passed else "FAIL"
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="10 bones x 200 frames")
-    parser.add_argument("--repeats", type=int, default=3, help="best of R for all but Rigify")
-    parser.add_argument("--profile", action="store_true", help="always profile our KEYS conversion")
-    parser.add_argument("--no-rigify", action="store_true", help="skip Rigify (its goal is then n/a)")
-    args = parser.parse_args(argv)
+def left_behind(state):
+    """A note on what a contender did not convert, or ""."""
+    if state["in_mode"] != state["bones"] or state["quaternion_left"]:
+        return (f" [{state['in_mode']}/{state['bones']} bones in {TARGET_MODE}, "
+                f"{state['quaternion_left']} quaternion curves left]")
+    return ""
 
-    bone_count, last_frame = (10, 200) if args.quick else (50, 1000)
-    dense_rig = (bone_count, last_frame, 1)
-    sparse_rig = (bone_count, last_frame, 5)
-    has_native = operator_exists(bpy.ops.anim.rotation_mode_convert)
-    has_rigify = not args.no_rigify and enable_rigify()
-    failures = []
 
-    print(f"bpy {bpy.app.version_string}, Python {sys.version.split()[0]}, numpy {np.__version__}; "
-          f"native anim.rotation_mode_convert: {'yes' if has_native else 'no'}; "
-          f"Rigify pose.convert_rotation: {'yes' if has_rigify else 'no'}")
-
-    # ---- Part 1: speed
+def speed_part(args, bone_count, last_frame, dense_rig, has_native, has_rigify, failures):
+    """Part 1, speed; returns whether a speed goal failed."""
     print(f"\n1. Speed: {bone_count} bones x {last_frame} frames, quaternion keys on every frame "
           f"({bone_count * last_frame * 4} keys), QUATERNION -> {TARGET_MODE}; best of {args.repeats} "
           "unless said")
@@ -333,9 +322,7 @@ def main(argv=None):
             if skipped:
                 note += f", {skipped} skipped"
                 failures.append(f"{label}: {skipped} targets skipped")
-        if state["in_mode"] != state["bones"] or state["quaternion_left"]:
-            note += (f" [{state['in_mode']}/{state['bones']} bones in {TARGET_MODE}, "
-                     f"{state['quaternion_left']} quaternion curves left]")
+        note += left_behind(state)
         rows.append((label, seconds, state, note.strip()))
 
     ours = timings["ours KEYS"]
@@ -367,8 +354,11 @@ def main(argv=None):
           f"(issue 3 asked {GOAL_BARE_IO_RATIO:g}x)")
     if speed_goal_failed:
         failures.append("a speed goal")
+    return speed_goal_failed
 
-    # ---- Part 2: fidelity
+
+def fidelity_part(bone_count, last_frame, sparse_rig, has_native, failures):
+    """Part 2, fidelity."""
     print(f"\n2. Fidelity: {bone_count} bones x {last_frame} frames, quaternion keys every 5 frames, "
           f"QUATERNION -> {TARGET_MODE}; deviation from the original at every frame and half frame, "
           "by Blender's evaluation (frame_set + matrix_basis)")
@@ -397,9 +387,7 @@ def main(argv=None):
         note = f"worst on {names[worst_bone]}"
         if isinstance(result, conversion.ConversionReport) and result.worst is not None:
             note += f"; own report {result.worst.worst_deviation_deg:.3g} deg"
-        if state["in_mode"] != state["bones"] or state["quaternion_left"]:
-            note += (f" [{state['in_mode']}/{state['bones']} bones in {TARGET_MODE}, "
-                     f"{state['quaternion_left']} quaternion curves left]")
+        note += left_behind(state)
         print(f"  {label:<26}{seconds:9.3f}{state['key_points']:12d}{state['keyed_frames']:14d}{worst:12.4g}"
               f"{frames[worst_sample]:10g}{float(deviation.mean()):11.3g}  {note}")
 
@@ -421,7 +409,9 @@ def main(argv=None):
     if not passed:
         failures.append("the fidelity goal")
 
-    # ---- Part 3: mocap, the finer check against the grid before it
+
+def mocap_part(args, failures):
+    """Part 3, mocap: the finer check against the grid before it."""
     if os.path.exists(MOCAP) and not args.quick:
         print(f"\n3. Mocap: ADAPTIVE {ADAPTIVE_TOLERANCE_DEG:g} deg to QUATERNION, checked where motion turns "
               "fast vs at frames and half frames only; CPU seconds, best of 3, alternating")
@@ -439,6 +429,30 @@ def main(argv=None):
                   f"{judged}; {report}")
     else:
         print(f"\n3. Mocap: skipped ({MOCAP} not here, or --quick)")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="10 bones x 200 frames")
+    parser.add_argument("--repeats", type=int, default=3, help="best of R for all but Rigify")
+    parser.add_argument("--profile", action="store_true", help="always profile our KEYS conversion")
+    parser.add_argument("--no-rigify", action="store_true", help="skip Rigify (its goal is then n/a)")
+    args = parser.parse_args(argv)
+
+    bone_count, last_frame = (10, 200) if args.quick else (50, 1000)
+    dense_rig = (bone_count, last_frame, 1)
+    sparse_rig = (bone_count, last_frame, 5)
+    has_native = operator_exists(bpy.ops.anim.rotation_mode_convert)
+    has_rigify = not args.no_rigify and enable_rigify()
+    failures = []
+
+    print(f"bpy {bpy.app.version_string}, Python {sys.version.split()[0]}, numpy {np.__version__}; "
+          f"native anim.rotation_mode_convert: {'yes' if has_native else 'no'}; "
+          f"Rigify pose.convert_rotation: {'yes' if has_rigify else 'no'}")
+
+    speed_goal_failed = speed_part(args, bone_count, last_frame, dense_rig, has_native, has_rigify, failures)
+    fidelity_part(bone_count, last_frame, sparse_rig, has_native, failures)
+    mocap_part(args, failures)
 
     if args.profile or speed_goal_failed:
         profile_ours(dense_rig)

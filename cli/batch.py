@@ -256,11 +256,6 @@ def _flush_c_streams():
         pass
 
 
-# Kept for callers of the earlier name: Blender's output, now held unless verbose.
-def blender_output_to_stderr(quiet=False):
-    return blender_output(verbose=not quiet)
-
-
 # --- files -------------------------------------------------------------------------------------------
 
 def _check_readable(path):
@@ -1389,7 +1384,6 @@ def _run_cleanup(args):
 
 
 _COMMANDS["cleanup"] = _run_cleanup
-_COMMANDS["translate"] = translate_cli.run
 
 
 def main(argv=None):
@@ -1401,9 +1395,7 @@ def main(argv=None):
             args = build_parser().parse_args(argv)
             if args.command == "translate":  # numbers in, numbers out: no file, no output, no bpy
                 return translate_cli.run(args)[1]
-            runner = _COMMANDS.get(args.command)
-            if runner is None:
-                raise UsageError(f"rotation_doctor {args.command}: not available yet")
+            runner = _COMMANDS[args.command]  # every subcommand of build_parser but translate, run above
             if getattr(args, "jobs", 1) < 1:
                 raise UsageError(f"--jobs must be at least 1, got {args.jobs}")
             check_outputs(args)  # before anything is loaded

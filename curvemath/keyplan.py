@@ -277,15 +277,16 @@ def one_sided_slopes(values_around, offsets=None):
 
     Parameters
     ----------
-    values_around : array_like, shape (5, K, C)
-        Values at the offsets of :func:`slope_offsets` around each of K keys, C channels, continuous.
+    values_around : array_like, shape (5, K, C) or (5, K, T, C)
+        Values at the offsets of :func:`slope_offsets` around each of K keys, C channels (of T
+        targets), continuous.
     offsets : array_like, shape (5,) or (5, K), optional
         The offsets the values were taken at, when they are not the default ones (non-uniform
         steps are fine: three-point differences on each side).
 
     Returns
     -------
-    left, right : ndarray, shape (K, C)
+    left, right : ndarray, shape (K, C) or (K, T, C)
         Slopes of the curve arriving at and leaving each key (they differ at a kink).
     """
     v = np.asarray(values_around, dtype=np.float64)
@@ -293,7 +294,8 @@ def one_sided_slopes(values_around, offsets=None):
         left = (3.0 * v[2] - 4.0 * v[1] + v[0]) / (2.0 * SLOPE_OFFSET)
         right = (-3.0 * v[2] + 4.0 * v[3] - v[4]) / (2.0 * SLOPE_OFFSET)
         return left, right
-    h = np.asarray(offsets, dtype=np.float64).reshape(5, -1)[:, :, None]  # (5, K or 1, 1)
+    # (5, K or 1, 1, ...): one offset per key, the same for every channel (and every target)
+    h = np.asarray(offsets, dtype=np.float64).reshape((5, -1) + (1,) * (v.ndim - 2))
 
     def side(near, far, v_near, v_far):
         """f'(0) from f(0), f(near), f(far): the derivative of the parabola through the three points."""
@@ -406,36 +408,6 @@ def key_slopes(values, before, after, step_before, step_after, bend_before, bend
     right = right - 0.5 * step_after * bend_after
     mean = 0.5 * (left + right)
     return np.where(smooth, mean, left), np.where(smooth, mean, right)
-
-
-def hermite_handles(key_frames, values, left_slope, right_slope):
-    """Bezier handles that give each key the curve's own tangents (cubic Hermite segments).
-
-    Each handle reaches a third of the way to the neighbouring key in time, which makes a Bezier
-    segment's time linear in its parameter, so the value between two keys is exactly the cubic with
-    the given end values and slopes. An end key's outer handle mirrors its inner one.
-
-    Parameters
-    ----------
-    key_frames : array_like, shape (K,)
-        Strictly increasing.
-    values, left_slope, right_slope : array_like, shape (K, C)
-
-    Returns
-    -------
-    handle_left, handle_right : ndarray, shape (K, C, 2)
-        (frame, value) of each key's handles for each channel.
-    """
-    frames = np.asarray(key_frames, dtype=np.float64)
-    values = np.asarray(values, dtype=np.float64)
-    gaps = np.diff(frames)
-    if len(frames) == 1:
-        gaps = np.ones(1)
-    before = np.concatenate([gaps[:1], gaps]) / 3.0
-    after = np.concatenate([gaps, gaps[-1:]]) / 3.0
-    left = np.stack(np.broadcast_arrays((frames - before)[:, None], values - left_slope * before[:, None]), axis=-1)
-    right = np.stack(np.broadcast_arrays((frames + after)[:, None], values + right_slope * after[:, None]), axis=-1)
-    return left, right
 
 
 # The sample grid of every fidelity check: every frame and half frame, and, wherever a motion turns
@@ -708,7 +680,7 @@ def fitted_track(frames, key_index, track, left, right, smooth, constant=None, l
                  values=True):
     """:func:`fitted_slopes`, and the curves their keys give at every sample: keys at samples
     `key_index` with Bezier handles along the slopes reaching a third of the way (segments that are
-    cubic Hermite segments, as :func:`hermite_handles` builds them).
+    cubic Hermite segments, as ``conversion.bezier_block`` writes them).
 
     Parameters
     ----------

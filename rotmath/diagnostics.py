@@ -816,19 +816,7 @@ def gimbal_analysis(samples, threshold_deg, segment_starts=None, region_orders=N
     [1] [1] [5.]
     """
     threshold = _check_threshold(threshold_deg)
-    if mode == "QUATERNION":
-        size, what, check_samples = 4, "quaternion samples", _as_rotation_quaternions
-    else:
-        size, what = 3, "Euler angle samples"
-        order_axes = euler_axes(check_order(mode))
-
-        def check_samples(values):
-            return as_array(values, (3,), "Euler angles")
-    samples = np.asarray(samples, dtype=np.float64)
-    if samples.ndim != 2 or samples.shape[-1] != size:
-        samples = check_samples(samples)  # refuses a wrong shape with the message every function gives
-    if samples.ndim != 2 or samples.shape[0] == 0:
-        raise ValueError(f"{what} must have shape (N, {size}) with N >= 1, got shape {samples.shape}")
+    samples, check_samples = _checked_gimbal_samples(samples, mode)
     try:
         starts = _segment_starts(segment_starts, samples.shape[0])
         region_orders = ("XYZ",) * starts.size if region_orders is None else tuple(region_orders)
@@ -839,34 +827,63 @@ def gimbal_analysis(samples, threshold_deg, segment_starts=None, region_orders=N
     except ValueError:
         check_samples(samples)  # bad samples are named first, before bad tracks
         raise
-
-    if mode == "QUATERNION":
-        # Component-first samples (a transposed view of a (4, N) array) are read in place; otherwise
-        # each chunk's w, x, y, z are copied into contiguous rows first.
-        by_component = samples.T if samples.T.flags.c_contiguous else None
-
-        def chunk_components(first, last, buffer, scratch):
-            if by_component is not None:
-                return by_component[:, first:last]
-            chunk = buffer[:, :last - first]
-            chunk[...] = samples[first:last].T
-            return chunk
-
-        def quaternions_at(indices):
-            return samples[indices]
-    else:
-        # Without the (N, 4) quaternions: each chunk of samples is converted into the analysis' own
-        # buffer (while it is in cache), and the few samples near lock again.
-        def chunk_components(first, last, buffer, scratch):
-            chunk = buffer[:, :last - first]
-            _euler_rows_to_quaternion(samples[first:last], order_axes, chunk, scratch)
-            return chunk
-
-        def quaternions_at(indices):
-            return euler_to_quaternion(samples[indices], mode)
-
+    chunk_components, quaternions_at = (_quaternion_chunks(samples) if mode == "QUATERNION"
+                                        else _euler_chunks(samples, mode))
     return _gimbal_analysis(samples.shape[0], chunk_components, quaternions_at, lambda: check_samples(samples),
                             threshold, starts, region_orders)
+
+
+def _checked_gimbal_samples(samples, mode):
+    """The samples of gimbal_analysis as a float64 array of shape (N, 4) or (N, 3), and the check
+    that names what is wrong with them (run in full only when a quick test fails)."""
+    if mode == "QUATERNION":
+        size, what, check_samples = 4, "quaternion samples", _as_rotation_quaternions
+    else:
+        size, what = 3, "Euler angle samples"
+        check_order(mode)
+
+        def check_samples(values):
+            return as_array(values, (3,), "Euler angles")
+    samples = np.asarray(samples, dtype=np.float64)
+    if samples.ndim != 2 or samples.shape[-1] != size:
+        samples = check_samples(samples)  # refuses a wrong shape with the message every function gives
+    if samples.ndim != 2 or samples.shape[0] == 0:
+        raise ValueError(f"{what} must have shape (N, {size}) with N >= 1, got shape {samples.shape}")
+    return samples, check_samples
+
+
+def _quaternion_chunks(samples):
+    """chunk_components and quaternions_at of _gimbal_analysis for quaternion samples (N, 4)."""
+    # Component-first samples (a transposed view of a (4, N) array) are read in place; otherwise
+    # each chunk's w, x, y, z are copied into contiguous rows first.
+    by_component = samples.T if samples.T.flags.c_contiguous else None
+
+    def chunk_components(first, last, buffer, scratch):
+        if by_component is not None:
+            return by_component[:, first:last]
+        chunk = buffer[:, :last - first]
+        chunk[...] = samples[first:last].T
+        return chunk
+
+    def quaternions_at(indices):
+        return samples[indices]
+    return chunk_components, quaternions_at
+
+
+def _euler_chunks(samples, order):
+    """chunk_components and quaternions_at of _gimbal_analysis for Euler samples (N, 3) in `order`:
+    without the (N, 4) quaternions, each chunk of samples is converted into the analysis' own
+    buffer (while it is in cache), and the few samples near lock again."""
+    order_axes = euler_axes(order)
+
+    def chunk_components(first, last, buffer, scratch):
+        chunk = buffer[:, :last - first]
+        _euler_rows_to_quaternion(samples[first:last], order_axes, chunk, scratch)
+        return chunk
+
+    def quaternions_at(indices):
+        return euler_to_quaternion(samples[indices], order)
+    return chunk_components, quaternions_at
 
 
 def _gimbal_analysis(count, chunk_components, quaternions_at, check_quaternions, threshold, starts,
@@ -880,16 +897,31 @@ def _gimbal_analysis(count, chunk_components, quaternions_at, check_quaternions,
     ``check_quaternions()`` raises the error of bad samples (called when a chunk's quaternions hold a
     zero or non-finite one).
     """
-
-    # |sin(middle angle)| = |2 (w q_j - parity q_i q_k)| / |q|^2 in each order. Orders come in pairs
-    # with one middle axis j and opposite parities (XYZ and ZYX share Y): per middle axis, w q_j and
-    # the product of the other two components give both orders' sines, one the difference, one the
-    # sum. All six rows are worked out together, a few whole tracks at a time, in buffers reused
-    # from chunk to chunk: they stay in cache and fresh memory is not touched page by page.
     cos_threshold = np.cos(np.radians(threshold))
     # Screening bound for exact margins: a little looser than the threshold itself, so the samples it
     # lets through include every one in lock. They are few: counts and regions come from them alone.
     cos_screen = np.cos(np.radians(min(threshold + 0.01, 90.0))) - 1e-9
+    largest, (order_row, sample, sine) = _screened_sines(count, chunk_components, check_quaternions, starts,
+                                                         cos_screen)
+    worst = np.degrees(np.arccos(np.minimum(largest, 1.0)))
+    track = np.searchsorted(starts, sample, side="right") - 1
+    locked = sine >= cos_threshold
+    in_lock = np.bincount(order_row[locked] * starts.size + track[locked],
+                          minlength=len(EULER_ORDERS) * starts.size).reshape(len(EULER_ORDERS), starts.size)
+    regions = _regions_of_candidates(order_row, sample, track, starts, region_orders, quaternions_at, threshold)
+    return GimbalAnalysis(worst, in_lock, best_euler_order(worst, in_lock), regions)
+
+
+def _screened_sines(count, chunk_components, check_quaternions, starts, cos_screen):
+    """|sin(middle angle)| of every sample in the six orders, a few whole tracks at a time: the largest
+    per order and track, shape (6, S), and (order row, sample, sine) of the sines >= `cos_screen`.
+
+    |sin(middle angle)| = |2 (w q_j - parity q_i q_k)| / |q|^2 in each order. Orders come in pairs
+    with one middle axis j and opposite parities (XYZ and ZYX share Y): per middle axis, w q_j and
+    the product of the other two components give both orders' sines, one the difference, one the
+    sum. All six rows are worked out together, in buffers reused from chunk to chunk: they stay in
+    cache and fresh memory is not touched page by page.
+    """
     largest = np.empty((len(EULER_ORDERS), starts.size))
     screened = []  # per chunk: (order row, sample, sine) of the sines that pass the screen
     chunks = _track_chunks(starts, count, _GIMBAL_CHUNK_SAMPLES)
@@ -911,18 +943,7 @@ def _gimbal_analysis(count, chunk_components, quaternions_at, check_quaternions,
         # check, with its messages, only runs when this quick one fails.
         if not (np.isfinite(norm_squared[:n]).all() and norm_squared[:n].all()):
             check_quaternions()
-        w, x, y, z = chunk
-        product = products[:, :n]
-        np.multiply(w, chunk[1:], out=product[:3])
-        np.multiply(y, z, out=product[3])
-        np.multiply(x, z, out=product[4])
-        np.multiply(x, y, out=product[5])
-        sines = sines_buffer[:, :n]
-        np.subtract(product[:3], product[3:], out=sines[:3])
-        np.add(product[:3], product[3:], out=sines[3:])
-        np.abs(sines, out=sines)
-        # w q_j - parity q_i q_k is quadratic in q: scaling it by 2 / |q|^2 normalizes it.
-        sines *= 2.0 / norm_squared[:n]
+        sines = _sines_of_chunk(chunk, norm_squared[:n], products[:, :n], sines_buffer[:, :n])
         chunk_largest = np.maximum.reduceat(sines, starts[first_track:end_track] - first, axis=1)
         largest[_SINE_ROW_ORDERS, first_track:end_track] = chunk_largest
         # Only rows where some track's largest sine reaches the screen (or is NaN) can have hits.
@@ -932,19 +953,34 @@ def _gimbal_analysis(count, chunk_components, quaternions_at, check_quaternions,
             hits = np.flatnonzero(candidates >= cos_screen)
             row, sample = np.divmod(hits, n)
             screened.append((_SINE_ROW_ORDERS[rows[row]], sample + first, candidates.reshape(-1)[hits]))
-    worst = np.degrees(np.arccos(np.minimum(largest, 1.0)))
     if screened:
-        order_row, sample, sine = (np.concatenate(parts) for parts in zip(*screened))
-    else:
-        order_row, sample, sine = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0)
-    track = np.searchsorted(starts, sample, side="right") - 1
-    locked = sine >= cos_threshold
-    in_lock = np.bincount(order_row[locked] * starts.size + track[locked],
-                          minlength=len(EULER_ORDERS) * starts.size).reshape(len(EULER_ORDERS), starts.size)
+        return largest, tuple(np.concatenate(parts) for parts in zip(*screened))
+    return largest, (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0))
 
-    # Exact margins for the candidates in their track's region order (each sample is a candidate of
-    # one order at most), kept in sample order. Every other sample is beyond the screening bound, so
-    # outside every region: the regions are cut from the candidates alone.
+
+def _sines_of_chunk(chunk, norm_squared, product, sines):
+    """The six |sin(middle angle)| rows (in _SINE_ROW_ORDERS) of a chunk's quaternions (4, n), in
+    `sines` (6, n), with `product` (6, n) for the working rows; returns `sines`."""
+    w, x, y, z = chunk
+    np.multiply(w, chunk[1:], out=product[:3])
+    np.multiply(y, z, out=product[3])
+    np.multiply(x, z, out=product[4])
+    np.multiply(x, y, out=product[5])
+    np.subtract(product[:3], product[3:], out=sines[:3])
+    np.add(product[:3], product[3:], out=sines[3:])
+    np.abs(sines, out=sines)
+    # w q_j - parity q_i q_k is quadratic in q: scaling it by 2 / |q|^2 normalizes it.
+    sines *= 2.0 / norm_squared
+    return sines
+
+
+def _regions_of_candidates(order_row, sample, track, starts, region_orders, quaternions_at, threshold):
+    """The gimbal regions, cut from the screened samples in their track's region order.
+
+    Exact margins for the candidates in their track's region order (each sample is a candidate of
+    one order at most), kept in sample order. Every other sample is beyond the screening bound, so
+    outside every region: the regions are cut from the candidates alone.
+    """
     region_row = np.array([EULER_ORDERS.index(order) for order in region_orders])
     in_region_order = order_row == region_row[track]
     region_candidates = sample[in_region_order]
@@ -958,9 +994,8 @@ def _gimbal_analysis(count, chunk_components, quaternions_at, check_quaternions,
                                                            (EULER_ORDERS[row],))[0]
     inside = region_candidates[candidate_margin <= threshold]
     run_start, run_end = _runs_of_indices(inside, starts)
-    regions = _regions_from_runs(
+    return _regions_from_runs(
         lambda members: candidate_margin[np.searchsorted(region_candidates, members)], run_start, run_end, starts)
-    return GimbalAnalysis(worst, in_lock, best_euler_order(worst, in_lock), regions)
 
 
 def rank_euler_orders(q, threshold_deg):
