@@ -251,11 +251,12 @@ class KeyFit:
         Keys are added until every interval holds the tolerance, then every other key is dropped
         where it is not needed; a key dropped changes its neighbours' fitted slopes a little, so the
         refinement runs once more at the end. All the jobs are worked on as one chain of samples
-        (target after target), so that each step is a few array operations for all of them.
+        (target after target), so that each step is a few array operations for all of them; after the
+        first evaluation, each step evaluates only the segments whose curves its keys changed.
         """
         chain = self._chain()
         count = len(self.frames)
-        members = set(members)
+        members = sorted(set(members))
         keys = np.concatenate([job.key_index + b * count for b, job in enumerate(self.jobs)])
         fixed = np.zeros(len(chain.frames), dtype=bool)  # keys that stay
         tolerance = np.empty(len(chain.frames))
@@ -266,20 +267,24 @@ class KeyFit:
             else:  # planned already: its keys stay and its deviation does not count
                 fixed[job.key_index + b * count] = True
                 tolerance[b * count:(b + 1) * count] = np.inf
-        # Each step evaluates only the jobs whose keys the last one changed.
-        keys = self._refine(keys, tolerance, sorted(members))
-        trying, touched = sorted(members), set()
+        keys, ratio, moving = self._hold_still_jobs(keys, tolerance, members)
+        # (B * N,): the deviation over the tolerance, worked out for the keys planned so far.
+        if moving:
+            ratio = np.maximum(ratio, self._envelope(keys, moving) / tolerance)
+        blocks = np.asarray(moving, dtype=np.int64)
+        region = (blocks[:, None] * count + np.arange(count)[None, :]).reshape(-1)
+        keys = self._refine(keys, ratio, tolerance, region)
+        # Dropping: a key tried and needed stays out of the next tries until a key near it changes.
+        needed = np.zeros(len(chain.frames), dtype=bool)
+        touched = np.zeros(len(chain.frames), dtype=bool)
         for _ in range(_MAX_DROP_ROUNDS):  # until a round takes out less than one key in 300
-            dropped = []
+            dropped = 0
             for parity in (1, 0):
-                keys, gone = self._drop_keys(keys, fixed, tolerance, parity, trying)
-                dropped.append(gone)
-            dropped = np.concatenate(dropped)
-            trying = sorted(set((dropped // count).tolist()))
-            touched.update(trying)
-            if len(dropped) * 300 < len(keys):
+                keys, gone = self._drop_keys(keys, ratio, fixed | needed, tolerance, parity, needed, touched)
+                dropped += gone
+            if dropped * 300 < len(keys):
                 break
-        keys = self._refine(keys, tolerance, sorted(touched))
+        keys = self._refine(keys, ratio, tolerance, np.flatnonzero(touched))
         for b, job in enumerate(self.jobs):
             if b in members:
                 job.key_index = keys[(keys >= b * count) & (keys < (b + 1) * count)] - b * count
@@ -320,6 +325,37 @@ class KeyFit:
         self._chained = chain
         return chain
 
+    def _hold_still_jobs(self, keys, tolerance, members):
+        """Jobs whose rotation hardly moves are tried with their kept keys alone (else dropping would
+        halve their keys round after round, each round evaluating the whole job). Returns (keys, the
+        ratio of those that hold, the other members)."""
+        chain, count = self._chain(), len(self.frames)
+        ratio = np.zeros(len(chain.frames))
+        if chain.linear_extrapolation or not members:
+            return keys, ratio, members
+        blocks = np.asarray(members, dtype=np.int64)
+        before = chain.before.reshape(len(self.jobs), count, -1)[blocks]
+        spread = rotmath.unit_angle_between(before, before[:, :1]).max(axis=1)
+        limit = np.array([2.0 * self.jobs[b].tolerance_deg for b in members])
+        still = blocks[spread <= limit]
+        if not len(still):
+            return keys, ratio, members
+        job_of = keys // count
+        trial = np.concatenate([keys[~np.isin(job_of, still)]] + [self.jobs[b].protected + b * count for b in still])
+        trial.sort()
+        at = np.searchsorted(trial, still * count)
+        last = np.searchsorted(trial, still * count + count - 1)
+        samples, values = self._segment_ratio(trial, _ranges(at, last), tolerance)
+        worst = np.zeros(len(self.jobs))
+        np.maximum.at(worst, samples // count, values)
+        holds = still[worst[still] <= 1.0]
+        if not len(holds):
+            return keys, ratio, members
+        keys = np.union1d(keys[~np.isin(job_of, holds)], np.concatenate([self.jobs[b].protected + b * count for b in holds]))
+        mine = np.isin(samples // count, holds)
+        ratio[samples[mine]] = values[mine]
+        return keys, ratio, [b for b in members if b not in set(holds.tolist())]
+
     def _envelope(self, keys, active):
         """The deviation envelope (degrees) of the chain keyed at `keys`, shape (B * N,), worked out for
         the jobs in `active` (sorted indices; 0 elsewhere)."""
@@ -332,72 +368,160 @@ class KeyFit:
             own_keys = keys[np.isin(keys // count, blocks)]
         frames = chain.frames[samples]
         local = np.searchsorted(frames, chain.frames[own_keys]) if isinstance(samples, np.ndarray) else own_keys
-        _, _, values = keyplan.fitted_track(frames, local, chain.track[samples], chain.left[own_keys],
-                                            chain.right[own_keys], chain.smooth[own_keys],
-                                            constant=chain.constant[own_keys],
-                                            linear_extrapolation=chain.linear_extrapolation)
-        values = np.where(chain.animating[samples], values, chain.current[samples])
-        after = conversion._quaternions(animio.normalize_rotation(values, self.mode), self.mode)
-        deviation = rotmath.unit_angle_between(chain.before[samples], after)
-        envelope = keyplan.deviation_envelope(frames, np.where(np.isfinite(deviation), deviation, np.inf))
+        envelope = self._deviation_envelope(samples, own_keys, local, chain.linear_extrapolation)
         if not isinstance(samples, np.ndarray):
             return envelope
         full = np.zeros(len(chain.frames))
         full[samples] = envelope
         return full
 
-    def _refine(self, keys, tolerance, active):
-        count = len(self.frames)
+    def _deviation_envelope(self, samples, own_keys, local, linear_extrapolation=False):
+        """The deviation envelope (degrees) at chain `samples` (sorted) keyed at `own_keys` (chain
+        indices, among the samples at positions `local`)."""
+        chain = self._chain()
+        frames = chain.frames[samples]
+        _, _, values = keyplan.fitted_track(frames, local, chain.track[samples], chain.left[own_keys],
+                                            chain.right[own_keys], chain.smooth[own_keys],
+                                            constant=chain.constant[own_keys],
+                                            linear_extrapolation=linear_extrapolation)
+        values = np.where(chain.animating[samples], values, chain.current[samples])
+        after = conversion._quaternions(animio.normalize_rotation(values, self.mode), self.mode)
+        deviation = rotmath.unit_angle_between(chain.before[samples], after)
+        return keyplan.deviation_envelope(frames, np.where(np.isfinite(deviation), deviation, np.inf))
+
+    def _segment_ratio(self, keys, segments, tolerance):
+        """(samples, ratio): the deviation over the tolerance at the samples of `segments` (indices into
+        the intervals between `keys`; each from its key to the next, both included), keyed at `keys`.
+
+        A segment's curve depends on the slopes fitted at its two keys, which depend on the segments on
+        either side: those are evaluated too (as runs of consecutive segments, one after another; the
+        seam between two runs touches only the outer segments, which are not returned).
+        """
+        last = len(keys) - 2
+        segments = np.unique(np.clip(segments, 0, last)) if last >= 0 else np.zeros(0, dtype=np.int64)
+        if len(segments) == 0:
+            return np.zeros(0, dtype=np.int64), np.zeros(0)
+        padded = np.unique(np.clip(np.concatenate([segments - 1, segments, segments + 1]), 0, last))
+        breaks = np.flatnonzero(np.diff(padded) > 1)
+        first, final = padded[np.r_[0, breaks + 1]], padded[np.r_[breaks, len(padded) - 1]]
+        samples = _ranges(keys[first], keys[final + 1] + 1)
+        own_keys = keys[_ranges(first, final + 2)]
+        envelope = self._deviation_envelope(samples, own_keys, np.searchsorted(samples, own_keys))
+        segment_of = np.searchsorted(keys, samples, side="right") - 1
+        wanted = np.zeros(last + 2, dtype=bool)
+        wanted[segments] = True
+        inside = wanted[segment_of] | ((keys[segment_of] == samples) & wanted[segment_of - 1])
+        samples = samples[inside]
+        return samples, envelope[inside] / tolerance[samples]
+
+    def _update(self, keys, ratio, tolerance, segments, touched=None):
+        """Work out `ratio` again on `segments` of `keys`; returns the samples updated."""
+        samples, values = self._segment_ratio(keys, segments, tolerance)
+        ratio[samples] = values
+        if touched is not None:
+            touched[samples] = True
+        return samples
+
+    def _refine(self, keys, ratio, tolerance, region):
+        """Add keys until every interval holds its tolerance; `ratio` (the deviation over the tolerance
+        per sample, for `keys`) is kept up to date, and only the samples in `region` (sorted, every
+        sample whose ratio may be beyond 1) are looked at."""
         for _ in range(_MAX_REFINEMENT_PASSES):
-            if not active:
+            extra = self._new_keys(keys, ratio, region)
+            if not len(extra):
                 return keys
-            extra = self._new_keys(keys, self._envelope(keys, active) / tolerance)
             keys = np.union1d(keys, extra)
-            active = sorted(set((extra // count).tolist()))
-        if not active:
-            return keys
+            # A new key's two segments are fitted anew: the slopes at it and at its neighbours change.
+            at = np.searchsorted(keys, extra)
+            region = self._update(keys, ratio, tolerance, (at[:, None] + np.arange(-2, 2)).reshape(-1))
         # Intervals still out after every pass: keyed on every sample (the slopes there are the original's).
-        bad = keyplan.refinement(keys, self._envelope(keys, active) / tolerance, 1.0)
+        bad = _bad_intervals(keys, ratio, region)
         if len(bad):
-            interval = np.searchsorted(keys, np.arange(len(tolerance)), side="right") - 1
-            keys = np.union1d(keys, np.flatnonzero(np.isin(interval, interval[bad])))
+            keys = np.union1d(keys, _ranges(keys[bad] + 1, keys[bad + 1]))
+            at = np.searchsorted(keys, keys[bad])  # (the first keys of those intervals)
+            self._update(keys, ratio, tolerance, np.concatenate([at - 2, at - 1, at + 1]))
         return keys
 
-    def _new_keys(self, keys, ratio):
-        """The samples to key next: in each interval beyond its tolerance (`ratio` > 1), the worst of the
-        original's key frames there (keys stay on the frames the animator keyed), or the worst sample
-        where the interval holds no original key."""
-        worst = keyplan.refinement(keys, ratio, 1.0)
-        if len(worst) == 0:
-            return worst
-        interval = np.searchsorted(keys, np.arange(len(ratio)), side="right") - 1
-        bad = np.isin(interval, interval[worst])
-        at_keys = np.where(bad & self._chain().is_key_sample, ratio, -np.inf)
-        chosen = keyplan.refinement(keys, at_keys, -np.finfo(float).max)
-        without_keys = ~np.isin(interval[worst], interval[chosen])
-        return np.union1d(chosen, worst[without_keys])
+    def _new_keys(self, keys, ratio, region):
+        """The samples to key next: in each interval beyond its tolerance (`ratio` > 1 at a sample of
+        `region`), the worst of the original's key frames there (keys stay on the frames the animator
+        keyed), or the worst sample where the interval holds no original key."""
+        bad = _bad_intervals(keys, ratio, region)
+        if len(bad) == 0:
+            return np.zeros(0, dtype=np.int64)
+        # Every sample of the bad intervals (the region holds whole segments; to be sure, all of them).
+        samples = _ranges(keys[bad] + 1, keys[bad + 1])
+        interval = np.repeat(bad, keys[bad + 1] - keys[bad] - 1)
+        values = ratio[samples]
+        at_keys = self._chain().is_key_sample[samples]
+        # Per interval: original key frames first, then by how far beyond the tolerance.
+        order = np.lexsort((-values, ~at_keys, interval))
+        first = np.ones(len(order), dtype=bool)
+        first[1:] = interval[order[1:]] != interval[order[:-1]]
+        return np.sort(samples[order[first]])
 
-    def _drop_keys(self, keys, fixed, tolerance, parity, active):
-        """Drop every other key (by `parity`) of the `active` jobs that is not fixed and whose two
-        neighbours still hold the tolerance without it; returns (keys, the sample indices dropped).
+    def _drop_keys(self, keys, ratio, blocked, tolerance, parity, needed, touched):
+        """Drop every other key (by `parity`) that is not `blocked` and whose two neighbours still hold
+        the tolerance without it; returns (keys, how many were dropped). `ratio` is brought up to date
+        for the keys returned; keys tried and kept are marked `needed`, and keys near a dropped one
+        unmarked (their neighbours changed).
 
         Removing a key changes mostly the segment between its neighbours, so keys that are not
         neighbours are tried together and each is judged on its own merged interval (the neighbours'
         fitted slopes move a little too: :meth:`run` refines once more afterwards).
         """
-        removable = (np.arange(len(keys)) % 2 == parity) & ~fixed[keys] \
-            & np.isin(keys // len(self.frames), active)
+        removable = (np.arange(len(keys)) % 2 == parity) & ~blocked[keys]
         removable[[0, -1]] = False
         if not removable.any():
-            return keys, np.zeros(0, dtype=np.int64)
-        ratio = self._envelope(keys[~removable], active) / tolerance
+            return keys, 0
         candidates = np.flatnonzero(removable)
+        kept = keys[~removable]
         lo, hi = keys[candidates - 1], keys[candidates + 1]
+        merged = np.searchsorted(kept, lo)  # the interval of `kept` from lo to hi
+        samples, trial = self._segment_ratio(kept, np.concatenate([merged - 1, merged, merged + 1]), tolerance)
         # The worst of each merged interval [lo, hi]: a maximum over each slice, in one call.
-        padded = np.append(ratio, -np.inf)
-        worst = np.maximum.reduceat(padded, np.column_stack([lo, hi + 1]).reshape(-1))[::2]
+        bounds = np.column_stack([np.searchsorted(samples, lo), np.searchsorted(samples, hi) + 1]).reshape(-1)
+        worst = np.maximum.reduceat(np.append(trial, -np.inf), bounds)[::2]
+        stay = keys[candidates[worst > 1.0]]
+        needed[stay] = True
         drop = candidates[worst <= 1.0]
-        return np.delete(keys, drop), keys[drop]
+        if not len(drop):
+            return keys, 0
+        gone = keys[drop]
+        keys = np.delete(keys, drop)
+        merged = np.searchsorted(keys, gone) - 1
+        changed = np.unique(np.clip(np.concatenate([merged - 1, merged, merged + 1]), 0, len(keys) - 2))
+        # A segment's curve depends on its keys and one more on each side: where none of those four is
+        # a key that stayed, the trial (every candidate out) had the keys there are now.
+        at = np.searchsorted(keys, stay)
+        stale = np.isin(changed, (at[:, None] + np.arange(-2, 2)).reshape(-1))
+        self._update(keys, ratio, tolerance, changed[stale], touched)
+        same = _ranges(keys[changed[~stale]], keys[changed[~stale] + 1] + 1)
+        ratio[same] = trial[np.searchsorted(samples, same)]
+        touched[same] = True
+        near = np.clip((merged[:, None] + np.arange(-2, 4)).reshape(-1), 0, len(keys) - 1)
+        needed[keys[near]] = False
+        return keys, len(drop)
+
+
+def _bad_intervals(keys, ratio, region):
+    """The intervals (indices of the keys before them) holding a sample of `region` beyond the tolerance
+    (`ratio` > 1) that is not a key. Samples outside the keys (linear extrapolation along the original's
+    own end slopes) are not keyed."""
+    interval = np.searchsorted(keys, region, side="right") - 1
+    between = (interval >= 0) & (interval < len(keys) - 1)
+    bad = between & (ratio[region] > 1.0)
+    bad[bad] = keys[interval[bad]] != region[bad]
+    return np.unique(interval[bad])
+
+
+def _ranges(starts, stops):
+    """The integers of every range [start, stop), one range after another."""
+    starts, stops = np.asarray(starts, dtype=np.int64), np.asarray(stops, dtype=np.int64)
+    lengths = np.maximum(stops - starts, 0)
+    if len(lengths) == 0:
+        return np.zeros(0, dtype=np.int64)
+    return np.repeat(starts - (np.cumsum(lengths) - lengths), lengths) + np.arange(lengths.sum())
 
 
 def sample_slopes(frames, track, before, after, step_before, step_after):
