@@ -641,25 +641,32 @@ class _Segments:
 
     def cubic(self, key_values, left, right):
         """The segments' values at the inside samples, (N_inside, C)."""
-        segment = self.segment
-        return (self.h00 * key_values[segment] + self.h01 * key_values[segment + 1]
-                + self.inside_gap * (self.h10 * right[segment] + self.h11 * left[segment + 1]))
+        segment, following = self.segment, self.segment + 1
+        # (np.take along axis 0 gathers rows several times faster than fancy indexing)
+        values = self.h00 * np.take(key_values, segment, axis=0)
+        values += self.h01 * np.take(key_values, following, axis=0)
+        slopes = self.h10 * np.take(right, segment, axis=0)
+        slopes += self.h11 * np.take(left, following, axis=0)
+        slopes *= self.inside_gap
+        values += slopes
+        return values
 
 
 def _fit(segments, key_values, track, left, right, smooth):
     """:func:`fitted_slopes` on prepared segments."""
     segment, count = segments.segment, len(segments.gap)
-    residual = track[segments.inside] - segments.h00 * key_values[segment] - segments.h01 * key_values[segment + 1]
-    a, b = segments.inside_gap * segments.h10, segments.inside_gap * segments.h11
-    bounds = np.searchsorted(segment, np.arange(count + 1))  # samples of segment i: bounds[i]:bounds[i + 1]
-    # Every per-segment sum at once, from one running sum: a*a, a*b, b*b (one column), a*r, b*r (C each).
-    terms = np.concatenate([a * a, a * b, b * b, a * residual, b * residual], axis=1)
-    running = np.zeros((len(terms) + 1, terms.shape[1]))
-    np.cumsum(terms, axis=0, out=running[1:])
-    sums = running[bounds[1:]] - running[bounds[:-1]]
-    aa, ab, bb = sums[:, 0:1], sums[:, 1:2], sums[:, 2:3]
+    residual = np.take(track, segments.inside, axis=0)
+    residual -= segments.h00 * np.take(key_values, segment, axis=0)
+    residual -= segments.h01 * np.take(key_values, segment + 1, axis=0)
+    a, b = (segments.inside_gap * segments.h10)[:, 0], (segments.inside_gap * segments.h11)[:, 0]
     channels = track.shape[1]
-    ar, br = sums[:, 3:3 + channels], sums[:, 3 + channels:]
+
+    def per_segment(weights):  # the sum over each segment's samples
+        return np.bincount(segment, weights=weights, minlength=count)[:count]
+
+    aa, ab, bb = per_segment(a * a)[:, None], per_segment(a * b)[:, None], per_segment(b * b)[:, None]
+    ar = np.stack([per_segment(a * residual[:, c]) for c in range(channels)], axis=1)
+    br = np.stack([per_segment(b * residual[:, c]) for c in range(channels)], axis=1)
     # Ridge towards the track's own slopes: weight a small share of the segment's own.
     weight = 1e-3 * (aa + bb) + 1e-9 * segments.gap[:, None] ** 2
     aa, bb = aa + weight, bb + weight

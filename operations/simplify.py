@@ -379,14 +379,22 @@ class KeyFit:
         """The deviation envelope (degrees) at chain `samples` (sorted) keyed at `own_keys` (chain
         indices, among the samples at positions `local`)."""
         chain = self._chain()
-        frames = chain.frames[samples]
-        _, _, values = keyplan.fitted_track(frames, local, chain.track[samples], chain.left[own_keys],
-                                            chain.right[own_keys], chain.smooth[own_keys],
-                                            constant=chain.constant[own_keys],
+        if isinstance(samples, slice):
+            samples = np.arange(len(chain.frames))[samples]
+
+        def at(array, index):  # (np.take gathers rows several times faster than fancy indexing)
+            return np.take(array, index, axis=0)
+
+        frames = at(chain.frames, samples)
+        _, _, values = keyplan.fitted_track(frames, local, at(chain.track, samples), at(chain.left, own_keys),
+                                            at(chain.right, own_keys), at(chain.smooth, own_keys),
+                                            constant=at(chain.constant, own_keys),
                                             linear_extrapolation=linear_extrapolation)
-        values = np.where(chain.animating[samples], values, chain.current[samples])
+        animating = at(chain.animating, samples)
+        if not animating.all():
+            values = np.where(animating, values, at(chain.current, samples))
         after = conversion._quaternions(animio.normalize_rotation(values, self.mode), self.mode)
-        deviation = rotmath.unit_angle_between(chain.before[samples], after)
+        deviation = rotmath.unit_angle_between(at(chain.before, samples), after)
         return keyplan.deviation_envelope(frames, np.where(np.isfinite(deviation), deviation, np.inf))
 
     def _segment_ratio(self, keys, segments, tolerance):
