@@ -44,8 +44,14 @@ def _has_linear_extrapolation(keys) -> bool:
 class _DirectTarget:
     """A target that plays its own curves: read now, evaluated from memory at any frame."""
 
-    def __init__(self, target, frame_range, scene_range, samples_per_frame=keyplan.SAMPLES_PER_FRAME):
+    def __init__(self, target, frame_range, scene_range, samples_per_frame=keyplan.SAMPLES_PER_FRAME,
+                 sampled=None):
         self.target = target
+        if sampled is not None:  # (its curves read and sampled on these frames already)
+            self.source, self.frames, self.before = sampled
+            self.source.prefetch(self.frames)
+            self.source.detach()
+            return
         self.source = animio.RotationSource(target)
         keyed = self.source.keyed_frames
         if len(keyed):
@@ -106,10 +112,15 @@ class PlayedMotion:
     samples_per_frame : int
         The grid before refinement (every half frame by default; an edit of dense keys, which wiggle
         between half frames, may ask for quarter frames).
+    sampled : dict, optional
+        Per target that plays its own curves and extrapolates them constantly, (its
+        ``animio.RotationSource``, still attached; the frames this would sample, that is
+        ``keyplan.dense_frames`` over its keyed range refined twice as here; the unit quaternions
+        there): an edit that sampled them so already (simplify) is not sampled twice.
     """
 
     def __init__(self, targets: Sequence, frame_range: Optional[tuple] = None, scene=None,
-                 samples_per_frame: int = keyplan.SAMPLES_PER_FRAME):
+                 samples_per_frame: int = keyplan.SAMPLES_PER_FRAME, sampled: Optional[dict] = None):
         import bpy  # only here: the module's pure parts stay importable without Blender
 
         self.scene = scene or bpy.context.scene
@@ -121,7 +132,8 @@ class PlayedMotion:
             if animio.plays_through_nla(target.owner):
                 played.append(target)
             else:
-                self._direct[target] = _DirectTarget(target, frame_range, scene_range, samples_per_frame)
+                known = (sampled or {}).get(target) if frame_range is None else None
+                self._direct[target] = _DirectTarget(target, frame_range, scene_range, samples_per_frame, known)
         self._played = played
         if played:
             start, end = animio.played_frame_range(played, self.scene)

@@ -600,7 +600,12 @@ def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptio
     to_write = [(plan, b) for plan, batch in plans for b, job in enumerate(batch) if len(job.key_index) < len(job.keyed)]
     group_of = {group[0]: group for group in groups}
     members = [member for plan, b in to_write for member in group_of[plan.jobs[b].target]]
-    measured = played.PlayedMotion(members, samples_per_frame=_MEASURED_SAMPLES_PER_FRAME) if members else None
+    # The planned targets' originals were sampled as the measurement samples them: not sampled twice.
+    sampled = {plan.jobs[b].target: (plan.jobs[b].source, plan.frames, plan.before[:, b]) for plan, b in to_write
+               if not plan.jobs[b].linear_extrapolation and _MEASURED_SAMPLES_PER_FRAME == _SAMPLES_PER_FRAME
+               and not animio.plays_through_nla(plan.jobs[b].target.owner)}
+    measured = played.PlayedMotion(members, samples_per_frame=_MEASURED_SAMPLES_PER_FRAME,
+                                   sampled=sampled) if members else None
     snapshots = {plan.jobs[b].target: animio.snapshot_rotation(plan.jobs[b].target, plan.jobs[b].source.keys)
                  for plan, b in to_write}
     for plan, _ in plans:
