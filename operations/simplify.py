@@ -219,10 +219,11 @@ class KeyFit:
         left, right = self.left[key_index, b], self.right[key_index, b]
         return keyplan.fitted_slopes(self.frames, key_index, self.track[:, b], left, right, self.smooth[key_index, b])
 
-    def channels(self, b, key_index):
-        """Target `b`'s curves keyed at sample `key_index`: CurveKeys per channel (None if not animated)."""
+    def channels(self, b, key_index, slopes=None):
+        """Target `b`'s curves keyed at sample `key_index`: CurveKeys per channel (None if not animated);
+        `slopes` are its :meth:`slopes` there when worked out already (:meth:`all_slopes`)."""
         keys = conversion.bezier_channels(self.frames[key_index], self.track[key_index, b],
-                                          *self.slopes(b, key_index), self.interpolation[b][key_index])
+                                          *(slopes or self.slopes(b, key_index)), self.interpolation[b][key_index])
         return [keys[i] if i in self.animating[b] else None for i in range(len(keys))]
 
     def deviation(self, members, key_indices):
@@ -288,6 +289,35 @@ class KeyFit:
         for b, job in enumerate(self.jobs):
             if b in members:
                 job.key_index = keys[(keys >= b * count) & (keys < (b + 1) * count)] - b * count
+        self._planned = (keys, ratio * np.where(np.isfinite(tolerance), tolerance, 0.0), set(members))
+
+    def planned_envelope(self, b):
+        """(N,): the deviation envelope (degrees) of job `b`'s keys as the last :meth:`run` planned them
+        (what :meth:`deviation` and ``keyplan.deviation_envelope`` give), or None if it did not."""
+        planned = getattr(self, "_planned", None)
+        count = len(self.frames)
+        if planned is None or b not in planned[2]:
+            return None
+        keys, envelope, _ = planned
+        if not np.array_equal(keys[(keys >= b * count) & (keys < (b + 1) * count)] - b * count, self.jobs[b].key_index):
+            return None
+        return envelope[b * count:(b + 1) * count]
+
+    def all_slopes(self, members, key_indices):
+        """{b: (left, right)}: :meth:`slopes` of several jobs, worked out in one pass over the chain."""
+        chain, count = self._chain(), len(self.frames)
+        members = list(members)
+        keys = np.concatenate([np.asarray(k) + b * count for b, k in zip(members, key_indices)])
+        order = np.argsort(keys, kind="stable")
+        keys = keys[order]
+        blocks = np.asarray(members, dtype=np.int64)
+        samples = (np.sort(blocks)[:, None] * count + np.arange(count)[None, :]).reshape(-1)
+        local = np.searchsorted(samples, keys)
+        left, right = keyplan.fitted_slopes(np.take(chain.frames, samples), local, np.take(chain.track, samples, axis=0),
+                                            np.take(chain.left, keys, axis=0), np.take(chain.right, keys, axis=0),
+                                            np.take(chain.smooth, keys, axis=0))
+        job_of = keys // count
+        return {b: (left[job_of == b], right[job_of == b]) for b in members}
 
     def _chain(self):
         """The jobs' samples one after another, as one track (each job's first and last samples are

@@ -268,15 +268,19 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
             key_index = keyplan.indices_of(frames, keyplan.bake_frames(start, end, options.step))
             for job in jobs:
                 job.key_index = key_index
-        deviation = keyplan.deviation_envelope(frames, fit.deviation(range(len(jobs)), [j.key_index for j in jobs]))
+        envelopes = [fit.planned_envelope(b) for b in range(len(jobs))]  # (the plan's own, when it ran)
+        if any(envelope is None for envelope in envelopes):
+            deviation = keyplan.deviation_envelope(frames, fit.deviation(range(len(jobs)), [j.key_index for j in jobs]))
+            envelopes = [deviation[:, b] for b in range(len(jobs))]
+        slopes = fit.all_slopes(range(len(jobs)), [job.key_index for job in jobs])
         for b, job in enumerate(jobs):
-            planned.append((fit, b, job, keyplan.worst_point(frames, deviation[:, b])))
+            planned.append((fit, b, job, keyplan.worst_point(frames, envelopes[b]), slopes[b]))
     if progress is not None:
         progress(2, 3)
-    for fit, b, job, (worst_deg, worst_frame) in planned:
+    for fit, b, job, (worst_deg, worst_frame), slopes in planned:
         target, result = job.target, results[job.target]
         try:
-            animio.write_rotation_channels(target, fit.mode, fit.channels(b, job.key_index), set_mode=False,
+            animio.write_rotation_channels(target, fit.mode, fit.channels(b, job.key_index, slopes), set_mode=False,
                                            remove_other_modes=False, extrapolation="CONSTANT")
         except animio.AnimIOError as error:  # checked before, so only a surprise gets here
             result.skip(str(error))
