@@ -165,24 +165,34 @@ def _sample_visual_rotations(targets, frames, scene):
     for name, (owner, wanted) in armatures.items():
         bones = owner.pose.bones
         # foreach_get gives each matrix column by column; the rotation part has the scale divided out.
-        pose = buffers[name].reshape(len(frames), len(bones), 4, 4).transpose(0, 1, 3, 2)[..., :3, :3].astype(np.float64)
-        pose /= np.linalg.norm(pose, axis=-2, keepdims=True)
-        rest = np.array([np.array(bone.bone.matrix_local)[:3, :3] for bone in bones])  # rigid
         index = {bone.name: i for i, bone in enumerate(bones)}
         parent = np.array([index[bone.parent.name] if bone.parent is not None else -1 for bone in bones])
         columns = [column for column, _ in wanted]
         chosen = np.array([index[bone_name] for _, bone_name in wanted])
+        # Only the matrices of the chosen bones and their parents (float64 from here).
+        needed = np.zeros(len(bones), dtype=bool)
+        needed[chosen] = True
+        needed[parent[chosen][parent[chosen] >= 0]] = True
+        pose = np.zeros((len(frames), len(bones), 3, 3))
+        pose[:, needed] = buffers[name].reshape(len(frames), len(bones), 4, 4)[:, needed, :3, :3].transpose(0, 1, 3, 2)
+        pose[:, needed] /= np.linalg.norm(pose[:, needed], axis=-2, keepdims=True)
+        rest = np.array([np.array(bone.bone.matrix_local)[:3, :3] for bone in bones])  # rigid
         has_parent = parent[chosen] >= 0
         # basis = rest^T @ parent_rest @ parent_pose^T @ pose (rotations: inverses are transposes)
         parent_rest = np.where(has_parent[:, None, None], rest[parent[chosen]], np.eye(3))
-        parent_pose = np.where(has_parent[None, :, None, None], pose[:, parent[chosen]], np.eye(3))
         offset = np.swapaxes(rest[chosen], -1, -2) @ parent_rest  # (T, 3, 3)
-        rotations[:, columns] = offset[None] @ np.swapaxes(parent_pose, -1, -2) @ pose[:, chosen]
+        local = pose[:, chosen]
+        if has_parent.any():  # (a root's parent pose is the identity)
+            parent_pose = np.where(has_parent[None, :, None, None], pose[:, parent[chosen]], np.eye(3))
+            local = np.swapaxes(parent_pose, -1, -2) @ local
+        rotations[:, columns] = offset[None] @ local
     return rotmath.matrix_to_quaternion(rotations)
 
 
-# Refinement starts from a key about every this many frames (then drops those not needed).
-_START_SPACING_FRAMES = 4
+# Refinement starts from a key about every this many frames (then drops those not needed). Baked
+# constraints keep about one key in eight frames at 0.1 degrees: starting near that leaves less to drop
+# (every 4 frames: 2% fewer keys, a quarter more planning).
+_START_SPACING_FRAMES = 8
 
 
 class _Job:
