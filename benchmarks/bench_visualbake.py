@@ -9,7 +9,8 @@ built scene:
   channel_types={'ROTATION'})`` in pose mode with every bone selected;
 - ours: ``visualbake.bake_visual`` on the 50 bones (adaptive, tolerance 0.1 degrees).
 
-For each: the time of the call alone, the rotation keys written, and the worst angle between what the
+Each contender runs ``--repeat`` times (3 by default), alternating, each time on a freshly built scene;
+the best time of each counts (the machine is shared). For each: the time of the call alone, the rotation keys written, and the worst angle between what the
 constraints showed (each bone's constrained matrix in local space, ``convert_space``, before the bake)
 and what the bones play with their constraints muted afterwards (``matrix_basis``), at every frame.
 Goals: ours at most a third of nla.bake's keys, at least 1.2x faster, within 0.1 degrees.
@@ -109,21 +110,31 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--bones", type=int, default=50)
     parser.add_argument("--frames", type=int, default=1000)
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="runs of each contender, alternating, each on a fresh scene; the best time counts")
     args = parser.parse_args()
     frames = np.arange(1, args.frames + 1, dtype=float)
 
     rig = build_scene(args.bones, args.frames)
     reference = shown(rig, frames)
-    seconds_nla = run_nla_bake(rig, args.frames)
-    keys_nla = rotation_keys(rig)
-    worst_nla = float(rotmath.angle_between(reference, played_without_constraints(rig, frames)).max())
-
-    rig = build_scene(args.bones, args.frames)
-    seconds_ours, report = run_ours(rig)
+    times_nla, times_ours = [], []
+    repeat = max(1, args.repeat)
+    for run in range(repeat):
+        rig = build_scene(args.bones, args.frames)
+        times_nla.append(run_nla_bake(rig, args.frames))
+        if run == repeat - 1:  # (every run bakes the same keys: measured once)
+            keys_nla = rotation_keys(rig)
+            worst_nla = float(rotmath.angle_between(reference, played_without_constraints(rig, frames)).max())
+        rig = build_scene(args.bones, args.frames)
+        seconds, report = run_ours(rig)
+        times_ours.append(seconds)
     keys_ours = rotation_keys(rig)
     worst_ours = float(rotmath.angle_between(reference, played_without_constraints(rig, frames)).max())
+    seconds_nla, seconds_ours = min(times_nla), min(times_ours)
 
     print(f"{args.bones} bones x {args.frames} frames, a Copy Rotation constraint on each")
+    pairs = [n / o for n, o in zip(times_nla, times_ours)]
+    print(f"  best of {len(times_nla)} alternating runs each; per-run ratios {min(pairs):.2f}-{max(pairs):.2f}")
     print(f"  ours: {report.summary()}")
     print(f"  {'contender':28s} {'keys':>8s} {'worst deg':>10s} {'seconds':>8s}")
     print(f"  {'nla.bake(visual_keying)':28s} {keys_nla:8d} {worst_nla:10.4f} {seconds_nla:8.3f}")
