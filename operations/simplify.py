@@ -516,7 +516,7 @@ class KeyFit:
         kept = keys[~removable]
         lo, hi = keys[candidates - 1], keys[candidates + 1]
         merged = np.searchsorted(kept, lo)  # the interval of `kept` from lo to hi
-        samples, trial = self._segment_ratio(kept, np.concatenate([merged - 1, merged, merged + 1]), tolerance)
+        samples, trial = self._segment_ratio(kept, merged, tolerance)
         # The worst of each merged interval [lo, hi]: a maximum over each slice, in one call.
         bounds = np.column_stack([np.searchsorted(samples, lo), np.searchsorted(samples, hi) + 1]).reshape(-1)
         worst = np.maximum.reduceat(np.append(trial, -np.inf), bounds)[::2]
@@ -532,7 +532,7 @@ class KeyFit:
         # A segment's curve depends on its keys and one more on each side: where none of those four is
         # a key that stayed, the trial (every candidate out) had the keys there are now.
         at = np.searchsorted(keys, stay)
-        stale = np.isin(changed, (at[:, None] + np.arange(-2, 2)).reshape(-1))
+        stale = np.isin(changed, (at[:, None] + np.arange(-2, 2)).reshape(-1)) | ~np.isin(changed, merged)
         self._update(keys, ratio, tolerance, changed[stale], touched)
         same = _ranges(keys[changed[~stale]], keys[changed[~stale] + 1] + 1)
         ratio[same] = trial[np.searchsorted(samples, same)]
