@@ -137,9 +137,13 @@ class _Job:
             played_start, played_end = animio.played_frame_range([target])
             start, end = min(start, played_start), max(end, played_end)
         frames = keyplan.dense_frames(self.keyed, start, end, samples_per_frame=_SAMPLES_PER_FRAME)
+        self.stored = None  # the curves' values at the sample frames, as stored (the plan's track)
         for _ in range(2):
-            refined = keyplan.refined_frames(frames, keyplan.channel_travel_deg(source.evaluate(frames), self.from_mode))
+            stored = source.evaluate(frames, normalize=False)
+            travel = keyplan.channel_travel_deg(animio.normalize_rotation(stored, self.from_mode), self.from_mode)
+            refined = keyplan.refined_frames(frames, travel)
             if len(refined) == len(frames):
+                self.stored = stored
                 break
             frames = refined
         self.selected = _selected_frames(source.keys) if options.keep_selected else np.zeros(0)
@@ -205,7 +209,10 @@ class KeyFit:
         """The plan of simplify's jobs: the track is each original's curves (``job.source``)."""
         mode, frames = jobs[0].from_mode, jobs[0].frames
         sources = animio.RotationSourceGroup([job.source for job in jobs])
-        track = sources.evaluate(frames, normalize=False)  # (N, B, C), as stored
+        if all(getattr(job, "stored", None) is not None and len(job.stored) == len(frames) for job in jobs):
+            track = np.stack([job.stored for job in jobs], axis=1)  # (N, B, C), as stored
+        else:
+            track = sources.evaluate(frames, normalize=False)
         before_frames, after_frames, step_before, step_after = keyplan.offset_frames(frames)
         around = sources.evaluate(np.concatenate([before_frames, after_frames]), normalize=False)
         left, right = sample_slopes(frames, track, around[:len(frames)], around[len(frames):], step_before, step_after)
