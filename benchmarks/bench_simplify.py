@@ -13,7 +13,8 @@ For each: rotation keys kept (every F-curve key counted), the time of the call a
 between the played rotation before and after, measured with Blender's own evaluation
 (``scene.frame_set(f, subframe=s)``, ``pose_bone.matrix_basis``) at every quarter frame and at random
 sub-frames (fixed seed). Goals: ours within 0.1 degrees everywhere; no more keys than a decimate run whose
-measured worst is at least ours; at least 20x faster than that run.
+measured worst is at least ours; at least 20x faster than that run (by the clock; each call's processor
+time is printed beside it, since the machine may be shared).
 
 Run: ``PYTHONPATH=<folder holding rotation_doctor> .venv/bin/python benchmarks/bench_simplify.py``
 (options: ``--rotate-mode NATIVE``, ``--margins 0.0005 0.001``, ``--random N``).
@@ -43,6 +44,7 @@ MOCAP = Path(os.environ.get("ROTATION_DOCTOR_SHARED", "/work/shared")) / "data" 
 TOLERANCE_DEG = 0.1
 MEASUREMENT_NOISE_DEG = 1e-3
 GOAL_SPEED_RATIO = 20.0
+CPU_SECONDS = []  # per contender, in the order run: the processor time of the call (shown beside the clock's)
 
 
 def load(path, rotate_mode):
@@ -86,9 +88,10 @@ def played(rig, frames):
 
 def run_ours(rig):
     targets = list(animio.targets_with_rotation_animation([rig]))
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     report = simplify.simplify_targets(targets, simplify.SimplifyOptions(tolerance_deg=TOLERANCE_DEG))
     elapsed = time.perf_counter() - started
+    CPU_SECONDS.append(time.process_time() - cpu)
     return elapsed, report
 
 
@@ -102,10 +105,11 @@ def run_decimate(rig, margin):
     area = window.screen.areas[0]
     area.type = "GRAPH_EDITOR"
     region = next(r for r in area.regions if r.type == "WINDOW")
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
         result = bpy.ops.graph.decimate(mode="ERROR", remove_error_margin=margin)
     elapsed = time.perf_counter() - started
+    CPU_SECONDS.append(time.process_time() - cpu)
     bpy.ops.object.mode_set(mode="OBJECT")
     assert result == {"FINISHED"}, result
     return elapsed
@@ -156,6 +160,9 @@ def main():
     ratio = closest[3] / ours[3]
     print(f"goal: no more keys than {closest[0]} (worst {closest[2]:.4f}°): {ours[1]} vs {closest[1]} "
           f"(ratio {closest[1] / max(ours[1], 1):.2f}): {'PASS' if fewer else 'FAIL'}")
+    cpu_ratio = CPU_SECONDS[rows.index(closest)] / max(CPU_SECONDS[0], 1e-9)
+    print(f"  (processor time: ours {CPU_SECONDS[0]:.2f} s, {closest[0]} {CPU_SECONDS[rows.index(closest)]:.2f} s: "
+          f"{cpu_ratio:.1f}x; the clock's ratio below is the goal's)")
     print(f"goal: >= {GOAL_SPEED_RATIO:g}x faster than {closest[0]}: {ratio:.1f}x: "
           f"{'PASS' if ratio >= GOAL_SPEED_RATIO else 'FAIL'}")
     return 0 if ok and fewer and ratio >= GOAL_SPEED_RATIO else 1

@@ -11,9 +11,13 @@ go. Per target:
    contact poses), each with Bezier handles along the original's own slopes there (``keyplan.key_slopes``,
    ``conversion.bezier_channels``);
 3. the written curves are evaluated in memory exactly as Blender will hold them, compared with the
-   original at every sample (the envelope: peaks between samples estimated), and a key is added at the
-   worst sample of each interval beyond the tolerance (``keyplan.refinement``), until none is; then
-   every other key is tried without it, and dropped where its two neighbours still hold the tolerance;
+   original at every sample (the envelope: peaks between samples estimated), and a key is added in
+   each interval beyond the tolerance (at the worst of the original's key frames there, else at its
+   worst sample), until none is; then every other key is tried without it, and dropped where its two
+   neighbours still hold the tolerance (a key found needed is tried again only once a key near it
+   changed); a target whose rotation hardly moves is tried with its kept keys alone first. After the
+   first evaluation, each step evaluates only the segments whose curves its keys changed (a segment's
+   curve depends on its two keys and one more on each side), all targets of a mode in one pass;
 4. the keys are written once, and what the scene now plays is measured against what it played before
    (``played.PlayedMotion``, through Blender's ``frame_set`` where NLA strips play): a target whose
    measured worst is above the tolerance is planned again with a tighter one, or put back as it was.
