@@ -11,9 +11,13 @@ go. Per target:
    contact poses), each with Bezier handles along the original's own slopes there (``keyplan.key_slopes``,
    ``conversion.bezier_channels``);
 3. the written curves are evaluated in memory exactly as Blender will hold them, compared with the
-   original at every sample (the envelope: peaks between samples estimated), and a key is added at the
-   worst sample of each interval beyond the tolerance (``keyplan.refinement``), until none is; then
-   every other key is tried without it, and dropped where its two neighbours still hold the tolerance;
+   original at every sample (the envelope: peaks between samples estimated), and a key is added in
+   each interval beyond the tolerance (at the worst of the original's key frames there, else at its
+   worst sample), until none is; then every other key is tried without it, and dropped where its two
+   neighbours still hold the tolerance (a key found needed is tried again only once a key near it
+   changed); a target whose rotation hardly moves is tried with its kept keys alone first. After the
+   first evaluation, each step evaluates only the segments whose curves its keys changed (a segment's
+   curve depends on its two keys and one more on each side), all targets of a mode in one pass;
 4. the keys are written once, and what the scene now plays is measured against what it played before
    (``played.PlayedMotion``, through Blender's ``frame_set`` where NLA strips play): a target whose
    measured worst is above the tolerance is planned again with a tighter one, or put back as it was.
@@ -137,9 +141,13 @@ class _Job:
             played_start, played_end = animio.played_frame_range([target])
             start, end = min(start, played_start), max(end, played_end)
         frames = keyplan.dense_frames(self.keyed, start, end, samples_per_frame=_SAMPLES_PER_FRAME)
+        self.stored = None  # the curves' values at the sample frames, as stored (the plan's track)
         for _ in range(2):
-            refined = keyplan.refined_frames(frames, keyplan.channel_travel_deg(source.evaluate(frames), self.from_mode))
+            stored = source.evaluate(frames, normalize=False)
+            travel = keyplan.channel_travel_deg(animio.normalize_rotation(stored, self.from_mode), self.from_mode)
+            refined = keyplan.refined_frames(frames, travel)
             if len(refined) == len(frames):
+                self.stored = stored
                 break
             frames = refined
         self.selected = _selected_frames(source.keys) if options.keep_selected else np.zeros(0)
@@ -205,7 +213,10 @@ class KeyFit:
         """The plan of simplify's jobs: the track is each original's curves (``job.source``)."""
         mode, frames = jobs[0].from_mode, jobs[0].frames
         sources = animio.RotationSourceGroup([job.source for job in jobs])
-        track = sources.evaluate(frames, normalize=False)  # (N, B, C), as stored
+        if all(getattr(job, "stored", None) is not None and len(job.stored) == len(frames) for job in jobs):
+            track = np.stack([job.stored for job in jobs], axis=1)  # (N, B, C), as stored
+        else:
+            track = sources.evaluate(frames, normalize=False)
         before_frames, after_frames, step_before, step_after = keyplan.offset_frames(frames)
         around = sources.evaluate(np.concatenate([before_frames, after_frames]), normalize=False)
         left, right = sample_slopes(frames, track, around[:len(frames)], around[len(frames):], step_before, step_after)
@@ -219,10 +230,11 @@ class KeyFit:
         left, right = self.left[key_index, b], self.right[key_index, b]
         return keyplan.fitted_slopes(self.frames, key_index, self.track[:, b], left, right, self.smooth[key_index, b])
 
-    def channels(self, b, key_index):
-        """Target `b`'s curves keyed at sample `key_index`: CurveKeys per channel (None if not animated)."""
+    def channels(self, b, key_index, slopes=None):
+        """Target `b`'s curves keyed at sample `key_index`: CurveKeys per channel (None if not animated);
+        `slopes` are its :meth:`slopes` there when worked out already (:meth:`all_slopes`)."""
         keys = conversion.bezier_channels(self.frames[key_index], self.track[key_index, b],
-                                          *self.slopes(b, key_index), self.interpolation[b][key_index])
+                                          *(slopes or self.slopes(b, key_index)), self.interpolation[b][key_index])
         return [keys[i] if i in self.animating[b] else None for i in range(len(keys))]
 
     def deviation(self, members, key_indices):
@@ -251,11 +263,12 @@ class KeyFit:
         Keys are added until every interval holds the tolerance, then every other key is dropped
         where it is not needed; a key dropped changes its neighbours' fitted slopes a little, so the
         refinement runs once more at the end. All the jobs are worked on as one chain of samples
-        (target after target), so that each step is a few array operations for all of them.
+        (target after target), so that each step is a few array operations for all of them; after the
+        first evaluation, each step evaluates only the segments whose curves its keys changed.
         """
         chain = self._chain()
         count = len(self.frames)
-        members = set(members)
+        members = sorted(set(members))
         keys = np.concatenate([job.key_index + b * count for b, job in enumerate(self.jobs)])
         fixed = np.zeros(len(chain.frames), dtype=bool)  # keys that stay
         tolerance = np.empty(len(chain.frames))
@@ -266,23 +279,56 @@ class KeyFit:
             else:  # planned already: its keys stay and its deviation does not count
                 fixed[job.key_index + b * count] = True
                 tolerance[b * count:(b + 1) * count] = np.inf
-        # Each step evaluates only the jobs whose keys the last one changed.
-        keys = self._refine(keys, tolerance, sorted(members))
-        trying, touched = sorted(members), set()
+        keys, ratio, moving = self._hold_still_jobs(keys, tolerance, members)
+        # (B * N,): the deviation over the tolerance, worked out for the keys planned so far.
+        if moving:
+            ratio = np.maximum(ratio, self._envelope(keys, moving) / tolerance)
+        blocks = np.asarray(moving, dtype=np.int64)
+        region = (blocks[:, None] * count + np.arange(count)[None, :]).reshape(-1)
+        keys = self._refine(keys, ratio, tolerance, region)
+        # Dropping: a key tried and needed stays out of the next tries until a key near it changes.
+        needed = np.zeros(len(chain.frames), dtype=bool)
+        touched = np.zeros(len(chain.frames), dtype=bool)
         for _ in range(_MAX_DROP_ROUNDS):  # until a round takes out less than one key in 300
-            dropped = []
+            dropped = 0
             for parity in (1, 0):
-                keys, gone = self._drop_keys(keys, fixed, tolerance, parity, trying)
-                dropped.append(gone)
-            dropped = np.concatenate(dropped)
-            trying = sorted(set((dropped // count).tolist()))
-            touched.update(trying)
-            if len(dropped) * 300 < len(keys):
+                keys, gone = self._drop_keys(keys, ratio, fixed | needed, tolerance, parity, needed, touched)
+                dropped += gone
+            if dropped * 300 < len(keys):
                 break
-        keys = self._refine(keys, tolerance, sorted(touched))
+        keys = self._refine(keys, ratio, tolerance, np.flatnonzero(touched))
         for b, job in enumerate(self.jobs):
             if b in members:
                 job.key_index = keys[(keys >= b * count) & (keys < (b + 1) * count)] - b * count
+        self._planned = (keys, ratio * np.where(np.isfinite(tolerance), tolerance, 0.0), set(members))
+
+    def planned_envelope(self, b):
+        """(N,): the deviation envelope (degrees) of job `b`'s keys as the last :meth:`run` planned them
+        (what :meth:`deviation` and ``keyplan.deviation_envelope`` give), or None if it did not."""
+        planned = getattr(self, "_planned", None)
+        count = len(self.frames)
+        if planned is None or b not in planned[2]:
+            return None
+        keys, envelope, _ = planned
+        if not np.array_equal(keys[(keys >= b * count) & (keys < (b + 1) * count)] - b * count, self.jobs[b].key_index):
+            return None
+        return envelope[b * count:(b + 1) * count]
+
+    def all_slopes(self, members, key_indices):
+        """{b: (left, right)}: :meth:`slopes` of several jobs, worked out in one pass over the chain."""
+        chain, count = self._chain(), len(self.frames)
+        members = list(members)
+        keys = np.concatenate([np.asarray(k) + b * count for b, k in zip(members, key_indices)])
+        order = np.argsort(keys, kind="stable")
+        keys = keys[order]
+        blocks = np.asarray(members, dtype=np.int64)
+        samples = (np.sort(blocks)[:, None] * count + np.arange(count)[None, :]).reshape(-1)
+        local = np.searchsorted(samples, keys)
+        left, right = keyplan.fitted_slopes(np.take(chain.frames, samples), local, np.take(chain.track, samples, axis=0),
+                                            np.take(chain.left, keys, axis=0), np.take(chain.right, keys, axis=0),
+                                            np.take(chain.smooth, keys, axis=0))
+        job_of = keys // count
+        return {b: (left[job_of == b], right[job_of == b]) for b in members}
 
     def _chain(self):
         """The jobs' samples one after another, as one track (each job's first and last samples are
@@ -320,6 +366,37 @@ class KeyFit:
         self._chained = chain
         return chain
 
+    def _hold_still_jobs(self, keys, tolerance, members):
+        """Jobs whose rotation hardly moves are tried with their kept keys alone (else dropping would
+        halve their keys round after round, each round evaluating the whole job). Returns (keys, the
+        ratio of those that hold, the other members)."""
+        chain, count = self._chain(), len(self.frames)
+        ratio = np.zeros(len(chain.frames))
+        if chain.linear_extrapolation or not members:
+            return keys, ratio, members
+        blocks = np.asarray(members, dtype=np.int64)
+        before = chain.before.reshape(len(self.jobs), count, -1)[blocks]
+        spread = rotmath.unit_angle_between(before, before[:, :1]).max(axis=1)
+        limit = np.array([2.0 * self.jobs[b].tolerance_deg for b in members])
+        still = blocks[spread <= limit]
+        if not len(still):
+            return keys, ratio, members
+        job_of = keys // count
+        trial = np.concatenate([keys[~np.isin(job_of, still)]] + [self.jobs[b].protected + b * count for b in still])
+        trial.sort()
+        at = np.searchsorted(trial, still * count)
+        last = np.searchsorted(trial, still * count + count - 1)
+        samples, values = self._segment_ratio(trial, _ranges(at, last), tolerance)
+        worst = np.zeros(len(self.jobs))
+        np.maximum.at(worst, samples // count, values)
+        holds = still[worst[still] <= 1.0]
+        if not len(holds):
+            return keys, ratio, members
+        keys = np.union1d(keys[~np.isin(job_of, holds)], np.concatenate([self.jobs[b].protected + b * count for b in holds]))
+        mine = np.isin(samples // count, holds)
+        ratio[samples[mine]] = values[mine]
+        return keys, ratio, [b for b in members if b not in set(holds.tolist())]
+
     def _envelope(self, keys, active):
         """The deviation envelope (degrees) of the chain keyed at `keys`, shape (B * N,), worked out for
         the jobs in `active` (sorted indices; 0 elsewhere)."""
@@ -332,72 +409,168 @@ class KeyFit:
             own_keys = keys[np.isin(keys // count, blocks)]
         frames = chain.frames[samples]
         local = np.searchsorted(frames, chain.frames[own_keys]) if isinstance(samples, np.ndarray) else own_keys
-        _, _, values = keyplan.fitted_track(frames, local, chain.track[samples], chain.left[own_keys],
-                                            chain.right[own_keys], chain.smooth[own_keys],
-                                            constant=chain.constant[own_keys],
-                                            linear_extrapolation=chain.linear_extrapolation)
-        values = np.where(chain.animating[samples], values, chain.current[samples])
-        after = conversion._quaternions(animio.normalize_rotation(values, self.mode), self.mode)
-        deviation = rotmath.unit_angle_between(chain.before[samples], after)
-        envelope = keyplan.deviation_envelope(frames, np.where(np.isfinite(deviation), deviation, np.inf))
+        envelope = self._deviation_envelope(samples, own_keys, local, chain.linear_extrapolation)
         if not isinstance(samples, np.ndarray):
             return envelope
         full = np.zeros(len(chain.frames))
         full[samples] = envelope
         return full
 
-    def _refine(self, keys, tolerance, active):
-        count = len(self.frames)
+    def _deviation_envelope(self, samples, own_keys, local, linear_extrapolation=False):
+        """The deviation envelope (degrees) at chain `samples` (sorted) keyed at `own_keys` (chain
+        indices, among the samples at positions `local`)."""
+        chain = self._chain()
+        if isinstance(samples, slice):
+            samples = np.arange(len(chain.frames))[samples]
+
+        def at(array, index):  # (np.take gathers rows several times faster than fancy indexing)
+            return np.take(array, index, axis=0)
+
+        frames = at(chain.frames, samples)
+        _, _, values = keyplan.fitted_track(frames, local, at(chain.track, samples), at(chain.left, own_keys),
+                                            at(chain.right, own_keys), at(chain.smooth, own_keys),
+                                            constant=at(chain.constant, own_keys),
+                                            linear_extrapolation=linear_extrapolation)
+        animating = at(chain.animating, samples)
+        if not animating.all():
+            values = np.where(animating, values, at(chain.current, samples))
+        after = conversion._quaternions(animio.normalize_rotation(values, self.mode), self.mode)
+        deviation = rotmath.unit_angle_between(at(chain.before, samples), after)
+        return keyplan.deviation_envelope(frames, np.where(np.isfinite(deviation), deviation, np.inf))
+
+    def _segment_ratio(self, keys, segments, tolerance):
+        """(samples, ratio): the deviation over the tolerance at the samples of `segments` (indices into
+        the intervals between `keys`; each from its key to the next, both included), keyed at `keys`.
+
+        A segment's curve depends on the slopes fitted at its two keys, which depend on the segments on
+        either side: those are evaluated too (as runs of consecutive segments, one after another; the
+        seam between two runs touches only the outer segments, which are not returned).
+        """
+        last = len(keys) - 2
+        segments = np.unique(np.clip(segments, 0, last)) if last >= 0 else np.zeros(0, dtype=np.int64)
+        if len(segments) == 0:
+            return np.zeros(0, dtype=np.int64), np.zeros(0)
+        padded = np.unique(np.clip(np.concatenate([segments - 1, segments, segments + 1]), 0, last))
+        breaks = np.flatnonzero(np.diff(padded) > 1)
+        first, final = padded[np.r_[0, breaks + 1]], padded[np.r_[breaks, len(padded) - 1]]
+        samples = _ranges(keys[first], keys[final + 1] + 1)
+        own_keys = keys[_ranges(first, final + 2)]
+        envelope = self._deviation_envelope(samples, own_keys, np.searchsorted(samples, own_keys))
+        segment_of = np.searchsorted(keys, samples, side="right") - 1
+        wanted = np.zeros(last + 2, dtype=bool)
+        wanted[segments] = True
+        inside = wanted[segment_of] | ((keys[segment_of] == samples) & wanted[segment_of - 1])
+        samples = samples[inside]
+        return samples, envelope[inside] / tolerance[samples]
+
+    def _update(self, keys, ratio, tolerance, segments, touched=None):
+        """Work out `ratio` again on `segments` of `keys`; returns the samples updated."""
+        samples, values = self._segment_ratio(keys, segments, tolerance)
+        ratio[samples] = values
+        if touched is not None:
+            touched[samples] = True
+        return samples
+
+    def _refine(self, keys, ratio, tolerance, region):
+        """Add keys until every interval holds its tolerance; `ratio` (the deviation over the tolerance
+        per sample, for `keys`) is kept up to date, and only the samples in `region` (sorted, every
+        sample whose ratio may be beyond 1) are looked at."""
         for _ in range(_MAX_REFINEMENT_PASSES):
-            if not active:
+            extra = self._new_keys(keys, ratio, region)
+            if not len(extra):
                 return keys
-            extra = self._new_keys(keys, self._envelope(keys, active) / tolerance)
             keys = np.union1d(keys, extra)
-            active = sorted(set((extra // count).tolist()))
-        if not active:
-            return keys
+            # A new key's two segments are fitted anew: the slopes at it and at its neighbours change.
+            at = np.searchsorted(keys, extra)
+            region = self._update(keys, ratio, tolerance, (at[:, None] + np.arange(-2, 2)).reshape(-1))
         # Intervals still out after every pass: keyed on every sample (the slopes there are the original's).
-        bad = keyplan.refinement(keys, self._envelope(keys, active) / tolerance, 1.0)
+        bad = _bad_intervals(keys, ratio, region)
         if len(bad):
-            interval = np.searchsorted(keys, np.arange(len(tolerance)), side="right") - 1
-            keys = np.union1d(keys, np.flatnonzero(np.isin(interval, interval[bad])))
+            keys = np.union1d(keys, _ranges(keys[bad] + 1, keys[bad + 1]))
+            at = np.searchsorted(keys, keys[bad])  # (the first keys of those intervals)
+            self._update(keys, ratio, tolerance, np.concatenate([at - 2, at - 1, at + 1]))
         return keys
 
-    def _new_keys(self, keys, ratio):
-        """The samples to key next: in each interval beyond its tolerance (`ratio` > 1), the worst of the
-        original's key frames there (keys stay on the frames the animator keyed), or the worst sample
-        where the interval holds no original key."""
-        worst = keyplan.refinement(keys, ratio, 1.0)
-        if len(worst) == 0:
-            return worst
-        interval = np.searchsorted(keys, np.arange(len(ratio)), side="right") - 1
-        bad = np.isin(interval, interval[worst])
-        at_keys = np.where(bad & self._chain().is_key_sample, ratio, -np.inf)
-        chosen = keyplan.refinement(keys, at_keys, -np.finfo(float).max)
-        without_keys = ~np.isin(interval[worst], interval[chosen])
-        return np.union1d(chosen, worst[without_keys])
+    def _new_keys(self, keys, ratio, region):
+        """The samples to key next: in each interval beyond its tolerance (`ratio` > 1 at a sample of
+        `region`), the worst of the original's key frames there (keys stay on the frames the animator
+        keyed), or the worst sample where the interval holds no original key."""
+        bad = _bad_intervals(keys, ratio, region)
+        if len(bad) == 0:
+            return np.zeros(0, dtype=np.int64)
+        # Every sample of the bad intervals (the region holds whole segments; to be sure, all of them).
+        samples = _ranges(keys[bad] + 1, keys[bad + 1])
+        interval = np.repeat(bad, keys[bad + 1] - keys[bad] - 1)
+        values = ratio[samples]
+        at_keys = self._chain().is_key_sample[samples]
+        # Per interval: original key frames first, then by how far beyond the tolerance.
+        order = np.lexsort((-values, ~at_keys, interval))
+        first = np.ones(len(order), dtype=bool)
+        first[1:] = interval[order[1:]] != interval[order[:-1]]
+        return np.sort(samples[order[first]])
 
-    def _drop_keys(self, keys, fixed, tolerance, parity, active):
-        """Drop every other key (by `parity`) of the `active` jobs that is not fixed and whose two
-        neighbours still hold the tolerance without it; returns (keys, the sample indices dropped).
+    def _drop_keys(self, keys, ratio, blocked, tolerance, parity, needed, touched):
+        """Drop every other key (by `parity`) that is not `blocked` and whose two neighbours still hold
+        the tolerance without it; returns (keys, how many were dropped). `ratio` is brought up to date
+        for the keys returned; keys tried and kept are marked `needed`, and keys near a dropped one
+        unmarked (their neighbours changed).
 
         Removing a key changes mostly the segment between its neighbours, so keys that are not
         neighbours are tried together and each is judged on its own merged interval (the neighbours'
         fitted slopes move a little too: :meth:`run` refines once more afterwards).
         """
-        removable = (np.arange(len(keys)) % 2 == parity) & ~fixed[keys] \
-            & np.isin(keys // len(self.frames), active)
+        removable = (np.arange(len(keys)) % 2 == parity) & ~blocked[keys]
         removable[[0, -1]] = False
         if not removable.any():
-            return keys, np.zeros(0, dtype=np.int64)
-        ratio = self._envelope(keys[~removable], active) / tolerance
+            return keys, 0
         candidates = np.flatnonzero(removable)
+        kept = keys[~removable]
         lo, hi = keys[candidates - 1], keys[candidates + 1]
+        merged = np.searchsorted(kept, lo)  # the interval of `kept` from lo to hi
+        samples, trial = self._segment_ratio(kept, merged, tolerance)
         # The worst of each merged interval [lo, hi]: a maximum over each slice, in one call.
-        padded = np.append(ratio, -np.inf)
-        worst = np.maximum.reduceat(padded, np.column_stack([lo, hi + 1]).reshape(-1))[::2]
+        bounds = np.column_stack([np.searchsorted(samples, lo), np.searchsorted(samples, hi) + 1]).reshape(-1)
+        worst = np.maximum.reduceat(np.append(trial, -np.inf), bounds)[::2]
+        stay = keys[candidates[worst > 1.0]]
+        needed[stay] = True
         drop = candidates[worst <= 1.0]
-        return np.delete(keys, drop), keys[drop]
+        if not len(drop):
+            return keys, 0
+        gone = keys[drop]
+        keys = np.delete(keys, drop)
+        merged = np.searchsorted(keys, gone) - 1
+        changed = np.unique(np.clip(np.concatenate([merged - 1, merged, merged + 1]), 0, len(keys) - 2))
+        # A segment's curve depends on its keys and one more on each side: where none of those four is
+        # a key that stayed, the trial (every candidate out) had the keys there are now.
+        at = np.searchsorted(keys, stay)
+        stale = np.isin(changed, (at[:, None] + np.arange(-2, 2)).reshape(-1)) | ~np.isin(changed, merged)
+        self._update(keys, ratio, tolerance, changed[stale], touched)
+        same = _ranges(keys[changed[~stale]], keys[changed[~stale] + 1] + 1)
+        ratio[same] = trial[np.searchsorted(samples, same)]
+        touched[same] = True
+        near = np.clip((merged[:, None] + np.arange(-2, 4)).reshape(-1), 0, len(keys) - 1)
+        needed[keys[near]] = False
+        return keys, len(drop)
+
+
+def _bad_intervals(keys, ratio, region):
+    """The intervals (indices of the keys before them) holding a sample of `region` beyond the tolerance
+    (`ratio` > 1) that is not a key. Samples outside the keys (linear extrapolation along the original's
+    own end slopes) are not keyed."""
+    interval = np.searchsorted(keys, region, side="right") - 1
+    between = (interval >= 0) & (interval < len(keys) - 1)
+    bad = between & (ratio[region] > 1.0)
+    bad[bad] = keys[interval[bad]] != region[bad]
+    return np.unique(interval[bad])
+
+
+def _ranges(starts, stops):
+    """The integers of every range [start, stop), one range after another."""
+    starts, stops = np.asarray(starts, dtype=np.int64), np.asarray(stops, dtype=np.int64)
+    lengths = np.maximum(stops - starts, 0)
+    if len(lengths) == 0:
+        return np.zeros(0, dtype=np.int64)
+    return np.repeat(starts - (np.cumsum(lengths) - lengths), lengths) + np.arange(lengths.sum())
 
 
 def sample_slopes(frames, track, before, after, step_before, step_after):
@@ -468,7 +641,12 @@ def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptio
     to_write = [(plan, b) for plan, batch in plans for b, job in enumerate(batch) if len(job.key_index) < len(job.keyed)]
     group_of = {group[0]: group for group in groups}
     members = [member for plan, b in to_write for member in group_of[plan.jobs[b].target]]
-    measured = played.PlayedMotion(members, samples_per_frame=_MEASURED_SAMPLES_PER_FRAME) if members else None
+    # The planned targets' originals were sampled as the measurement samples them: not sampled twice.
+    sampled = {plan.jobs[b].target: (plan.jobs[b].source, plan.frames, plan.before[:, b]) for plan, b in to_write
+               if not plan.jobs[b].linear_extrapolation and _MEASURED_SAMPLES_PER_FRAME == _SAMPLES_PER_FRAME
+               and not animio.plays_through_nla(plan.jobs[b].target.owner)}
+    measured = played.PlayedMotion(members, samples_per_frame=_MEASURED_SAMPLES_PER_FRAME,
+                                   sampled=sampled) if members else None
     snapshots = {plan.jobs[b].target: animio.snapshot_rotation(plan.jobs[b].target, plan.jobs[b].source.keys)
                  for plan, b in to_write}
     for plan, _ in plans:
