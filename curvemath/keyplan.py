@@ -155,12 +155,12 @@ def cumulative_turn(q):
     return np.concatenate([[0.0], np.cumsum(steps)])
 
 
-def split_long_turns(key_index, q, limit_deg=180.0, piece_deg=90.0):
+def split_long_turns(key_index, q, limit_deg=180.0, piece_deg=90.0, beyond_the_short_way=False):
     """Sample indices to add so that no interval between keys turns by more than `limit_deg`.
 
     Two quaternion keys cannot say which way round, or how many times, a rotation went between them:
-    an interval that turns further than half a turn is cut into pieces of at most `piece_deg`, at the
-    samples closest to equal shares of the turn.
+    an interval that turns further than half a turn is cut into pieces of at most `piece_deg` (two at
+    least), at the samples closest to equal shares of the turn.
 
     Parameters
     ----------
@@ -168,6 +168,11 @@ def split_long_turns(key_index, q, limit_deg=180.0, piece_deg=90.0):
         Sorted indices of the keys among the samples.
     q : array_like, shape (N, 4)
         The dense quaternion track.
+    beyond_the_short_way : bool
+        Measure each interval's turn beyond the short way between its two keys: a path between the
+        keys (a re-bake's) takes the short way, and only a detour of more than `limit_deg` (an Euler
+        spin from 0 to 360 degrees: two identical poses) is cut; smaller detours are the path's to
+        straighten.
 
     Returns
     -------
@@ -177,19 +182,20 @@ def split_long_turns(key_index, q, limit_deg=180.0, piece_deg=90.0):
     key_index = np.asarray(key_index)
     if len(key_index) < 2:
         return np.zeros(0, dtype=int)
+    start, end = key_index[:-1], key_index[1:]
     turned = cumulative_turn(q)
-    interval_turn = turned[key_index[1:]] - turned[key_index[:-1]]
-    long_ones = np.flatnonzero(interval_turn > limit_deg)
+    interval_turn = turned[end] - turned[start]
+    beyond = interval_turn - rotmath.angle_between(q[start], q[end]) if beyond_the_short_way else interval_turn
+    long_ones = np.flatnonzero(beyond > limit_deg)
     if len(long_ones) == 0:
         return np.zeros(0, dtype=int)
-    pieces = np.ceil(interval_turn[long_ones] / piece_deg).astype(int)
+    pieces = np.maximum(np.ceil(interval_turn[long_ones] / piece_deg).astype(int), 2)
     interval_of_cut = np.repeat(long_ones, pieces - 1)
     # m-th cut of an interval: 1..pieces-1, as a running count within each interval
     offsets = np.cumsum(pieces - 1) - (pieces - 1)
     share = np.arange(len(interval_of_cut)) - np.repeat(offsets, pieces - 1) + 1
-    goal = turned[key_index[interval_of_cut]] + share * interval_turn[interval_of_cut] / np.repeat(pieces, pieces - 1)
-    cuts = np.searchsorted(turned, goal)
-    cuts = np.clip(cuts, key_index[interval_of_cut] + 1, key_index[interval_of_cut + 1] - 1)
+    goal = turned[start[interval_of_cut]] + share * interval_turn[interval_of_cut] / np.repeat(pieces, pieces - 1)
+    cuts = np.clip(np.searchsorted(turned, goal), start[interval_of_cut] + 1, end[interval_of_cut] - 1)
     return np.setdiff1d(cuts, key_index)
 
 

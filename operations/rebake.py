@@ -390,44 +390,14 @@ def _prepare(target, options, warnings, source=None) -> tuple:
         return job, None  # quaternion keys cannot mean an extra turn: a long way there is a sign flip
     key_frames = job.key_frames
     frames = keyplan.dense_frames(key_frames, job.lo, job.hi)
-    extra = _turn_keeping_cuts(keyplan.indices_of(frames, key_frames), _quaternions([job], frames)[:, 0])
+    extra = keyplan.split_long_turns(keyplan.indices_of(frames, key_frames), _quaternions([job], frames)[:, 0],
+                                     beyond_the_short_way=True)
     if len(extra):
         job.keyed = np.union1d(job.keyed, frames[extra])
         warnings.append(Message(Code.TURNS_KEPT, f"{target.label}: spins more than half a turn further than the "
                                 f"short way between some keys; {len(extra)} of its own poses were kept as key "
                                 "poses so that it still does", target.label))
     return job, None
-
-
-def _turn_keeping_cuts(key_index, q, piece_deg=90.0):
-    """Samples to add as key poses where the original turns whole extra turns between two keys.
-
-    A path between two poses takes the short way. Where the original's own path is longer than
-    that by more than half a turn (an Euler spin from 0 to 360 degrees: two identical poses), the
-    interval is cut at the samples where the original has turned by equal shares of at most
-    `piece_deg`, so the new path spins as the original does. Smaller detours are the path's to
-    straighten: that is what a re-bake is for.
-
-    Parameters
-    ----------
-    key_index : ndarray of int, shape (K,)
-    q : ndarray, shape (N, 4)
-        The original motion at the dense samples.
-    """
-    if len(key_index) < 2:
-        return np.zeros(0, dtype=int)
-    start, end = key_index[:-1], key_index[1:]
-    turned = keyplan.cumulative_turn(q)
-    path = turned[end] - turned[start]
-    cut = np.flatnonzero(path - rotmath.angle_between(q[start], q[end]) > 180.0)
-    if len(cut) == 0:
-        return np.zeros(0, dtype=int)
-    pieces = np.maximum(np.ceil(path[cut] / piece_deg).astype(int), 2)
-    owner = np.repeat(cut, pieces - 1)
-    share = np.arange(len(owner)) - np.repeat(np.cumsum(pieces - 1) - (pieces - 1), pieces - 1) + 1
-    goal = turned[start[owner]] + share * path[owner] / np.repeat(pieces, pieces - 1)
-    samples = np.clip(np.searchsorted(turned, goal), start[owner] + 1, end[owner] - 1)
-    return np.setdiff1d(samples, key_index)
 
 
 def _prepare_range(target, options, warnings, source=None) -> tuple:
