@@ -101,12 +101,12 @@ def _numbers(layout, names, values, digits, unit=""):
 def _table_row(layout, alert=False):
     """Two layouts for a row of the Euler table: the order and its three angles, and the margin.
 
-    Columns sized so that the default sidebar width shows "XYZ" with its icon and "-170.0°" in full:
-    the order gets about 26%, the angles 19% each and the margin 17%.
+    Columns sized so that the default sidebar width (291 px at UI scale 1) shows "XYZ" with its icon
+    and "-175.0°" in full: the order gets 20%, the angles 21% each and the margin 17%.
     """
     row = layout.split(factor=0.83, align=True)
     row.alert = alert
-    cells = row.split(factor=0.31, align=True)
+    cells = row.split(factor=0.24, align=True)
     cells.alert = alert
     margin = row.row(align=True)
     margin.alert = alert

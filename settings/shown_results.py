@@ -104,8 +104,9 @@ def fix_lines(report):
         lines.append((f"Poses at keys kept (≤ {at_keys:.2g}°)", "BLANK1"))
         moved = report.worst
         if moved.worst_frame is not None and moved.worst_deviation_deg > at_keys:
-            lines.append((f"In-betweens ≤ {degrees_up(moved.worst_deviation_deg)}° "
-                          f"(frame {moved.worst_frame:g})", "BLANK1"))
+            # Two lines, as Convert's: both fit the default sidebar width with a 4-digit sub-frame.
+            lines.append((f"In-betweens ≤ {degrees_up(moved.worst_deviation_deg)}°", "BLANK1"))
+            lines.append((f"at frame {round(moved.worst_frame, 2):g}", "BLANK1"))
     if skipped:
         lines.append((f"Skipped {plural(len(skipped), 'target')}", "INFO"))
     if report.warnings:
