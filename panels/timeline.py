@@ -155,20 +155,33 @@ def _bone_selected(rig, bone_name):
 _shader = None
 
 
-def _draw():
-    """The draw handler of the Dope Sheet's (and Timeline's) main region, in region pixels."""
-    context = bpy.context
+def region_rectangles(context):
+    """The rectangles of the findings for the editor region being drawn (``context.region``), in its
+    pixels: none when the marks are switched off, or for another region than the main one."""
     settings = getattr(context.scene, "rotation_doctor", None)
     if settings is None or not settings.show_timeline_bands or not len(settings.findings):
-        return
+        return []
     region, space = context.region, context.space_data
     if region is None or region.type != "WINDOW":
-        return
+        return []
     view2d = region.view2d
     scale = context.preferences.system.ui_scale
-    rects = timeline_rectangles(findings_in_view(context, space), set(settings.findings_filter),
-                                lambda frame: view2d.view_to_region(frame, 0.0, clip=False)[0],
-                                region.width, region.height, top=SCRUB_HEIGHT * scale, scale=scale)
+    return timeline_rectangles(findings_in_view(context, space), set(settings.findings_filter),
+                               lambda frame: view2d.view_to_region(frame, 0.0, clip=False)[0],
+                               region.width, region.height, top=SCRUB_HEIGHT * scale, scale=scale)
+
+
+def _draw():
+    """The draw handler of the Dope Sheet's (and Timeline's) main region, in region pixels."""
+    draw_rectangles(region_rectangles(bpy.context))
+
+
+def draw_rectangles(rects, to_drawn=None):
+    """Fill each Rect in its kind's colour (see-through), a batch per kind.
+
+    ``to_drawn(x, y) -> (x, y)`` maps region pixels to the coordinates the current matrices expect
+    (the Graph Editor draws behind its curves in view coordinates); None: region pixels.
+    """
     if not rects:
         return
     import gpu
@@ -185,7 +198,8 @@ def _draw():
         vertices, indices = [], []
         for rect in group:
             n = len(vertices)
-            vertices += [(rect.x0, rect.y0), (rect.x1, rect.y0), (rect.x1, rect.y1), (rect.x0, rect.y1)]
+            corners = [(rect.x0, rect.y0), (rect.x1, rect.y0), (rect.x1, rect.y1), (rect.x0, rect.y1)]
+            vertices += corners if to_drawn is None else [to_drawn(x, y) for x, y in corners]
             indices += [(n, n + 1, n + 2), (n, n + 2, n + 3)]
         batch = batch_for_shader(_shader, "TRIS", {"pos": vertices}, indices=indices)
         _shader.bind()

@@ -227,14 +227,14 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
 
     # Findings
     show_timeline_bands: bpy.props.BoolProperty(
-        name="Show on Timeline", default=True,
-        description="Draw the findings in the Timeline and the Dope Sheet: red bands for gimbal lock, "
-                    "violet ticks for sign flips, yellow ticks for Euler jumps",
+        name="Show in Editors", default=True,
+        description="Draw the findings in the Timeline, the Dope Sheet and behind the curves of the Graph "
+                    "Editor: red bands for gimbal lock, violet ticks for sign flips, yellow ticks for Euler jumps",
         update=lambda self, context: _redraw_timelines(context))
     findings_filter: bpy.props.EnumProperty(
         name="Show", items=FINDING_KIND_ITEMS, options={"ENUM_FLAG"},
         default={"GIMBAL", "FLIP", "DISCONTINUITY"},
-        description="Which kinds of findings the list and the timeline show",
+        description="Which kinds of findings the list, the Timeline and the Graph Editor show",
         update=lambda self, context: _redraw_timelines(context))
     findings: bpy.props.CollectionProperty(
         type=RotationDoctorFinding, name="Findings", description="What the last analysis found")
