@@ -29,6 +29,7 @@ import numpy as np
 
 from .. import animio, rotmath
 from ..curvemath import keyplan
+from . import steps
 from .checks import not_keyed_problem
 from .report import Code, Message, TargetOutcome, TargetsReport, plural as _plural, some_names as _names
 from ..animio.keys_edit import keyed_frames_of, read_rotation_coordinates, sample_rotation
@@ -341,30 +342,33 @@ def _read(target, coordinates, curves, options):
 
 
 def analyze_targets(targets: Iterable, options: AnalysisOptions = AnalysisOptions(),
-                    progress: Optional[Callable[[int, int], None]] = None) -> AnalysisReport:
+                    progress: Optional[Callable[[int, int], None]] = None,
+                    should_stop: Optional[Callable[[], bool]] = None) -> AnalysisReport:
     """Analyse the rotation animation of many targets; changes nothing.
 
-    Parameters
-    ----------
-    targets : iterable of animio.RotationTarget
-    options : AnalysisOptions
-    progress : callable(done, total), optional
-
-    Returns
-    -------
-    AnalysisReport
-        One TargetAnalysis per target, in the order given (skipped ones with their reason).
-
-    Raises
-    ------
-    ValueError
-        Bad options, before anything is read.
+    `targets` are animio.RotationTarget's; `progress(done, total)`, when given, hears how far it got;
+    `should_stop()`, when given, is asked after each target is read: True stops the analysis and raises
+    steps.Cancelled. Returns an AnalysisReport, one TargetAnalysis per target in the order given
+    (skipped ones with their reason); bad options raise ValueError before anything is read.
     """
+    return steps.run_steps(analysis_steps(targets, options, progress), should_stop)
+
+
+def analysis_steps(targets: Iterable, options: AnalysisOptions = AnalysisOptions(),
+                   progress: Optional[Callable[[int, int], None]] = None):
+    """:func:`analyze_targets` in steps (see ``steps``): a generator that reads a target per step, then
+    finds the problems of all of them at once, and returns the AnalysisReport. Bad options raise
+    ValueError at once, before the first step."""
     options.validate()
+    return _analysis_steps(list(targets), options, progress)
+
+
+def _analysis_steps(targets, options, progress):
     report = AnalysisReport(options)
-    targets = list(targets)
     pending = []  # a _Read per target to analyse
     for done, target in enumerate(targets):
+        if done:
+            yield  # stopping changes nothing: the analysis writes nothing
         if progress is not None:
             progress(done, len(targets))
         action = animio.action_compat.action_of(target.owner)
@@ -395,6 +399,7 @@ def analyze_targets(targets: Iterable, options: AnalysisOptions = AnalysisOption
         result.gimbal_order = mode if mode in rotmath.EULER_ORDERS else options.gimbal_order
         pending.append(_Read(result, frames, values, key_index, mode))
 
+    yield
     if pending:
         _find_everything(pending, options)
     if progress is not None:

@@ -30,7 +30,7 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from .. import animio, rotmath
-from . import checks, played
+from . import checks, played, steps
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, Status, TargetsReport, plural
 from ..curvemath import keyplan
 
@@ -642,6 +642,12 @@ def _convert_all(targets, options: ConversionOptions, progress=None, set_mode=Tr
 
     `sources` may hold targets' RotationSource of their current curves, read before (not read again).
     """
+    return steps.run_steps(_convert_batches(targets, options, progress, set_mode, sources))
+
+
+def _convert_batches(targets, options, progress=None, set_mode=True, sources=None):
+    """:func:`_convert_all` in steps: yields the targets of each batch once they are written; returns
+    its list."""
     sources = sources or {}
     jobs = [_Job(target, options, set_mode, sources.get(target)) for target in targets]
     done = [0]
@@ -656,11 +662,13 @@ def _convert_all(targets, options: ConversionOptions, progress=None, set_mode=Tr
             _Batch(batch_jobs, options, sampled).run(advance)
             for job in batch_jobs:
                 job.source = None  # the keys are not needed any more
+            yield [job.target for job in batch_jobs]
     return [job.error if job.error is not None else job.result() for job in jobs]
 
 
 def convert_targets(targets: Iterable, options: ConversionOptions,
-                    progress: Optional[Callable[[int, int], None]] = None) -> ConversionReport:
+                    progress: Optional[Callable[[int, int], None]] = None,
+                    should_stop: Optional[Callable[[], bool]] = None) -> ConversionReport:
     """Convert the rotation animation of many targets; the shared function of operator and batch.
 
     Every target is checked before the first one is written. Targets that cannot be converted are
@@ -670,18 +678,36 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
     are converted too unless ``options.all_takes`` is off (the new mode would stop their old curves),
     each reported as a result of its own with ``action`` set.
 
-    `targets` are animio.RotationTarget's; `progress(done, total)`, when given, hears how far it got.
-    Returns a ConversionReport.
+    `targets` are animio.RotationTarget's; `progress(done, total)`, when given, hears how far it got;
+    `should_stop()`, when given, is asked between batches of targets: True stops the conversion, puts
+    back everything it changed and raises steps.Cancelled. Returns a ConversionReport; bad options
+    raise ValueError before anything is read.
+    """
+    return steps.run_steps(conversion_steps(targets, options, progress, cancellable=should_stop is not None),
+                           should_stop)
+
+
+def conversion_steps(targets: Iterable, options: ConversionOptions,
+                     progress: Optional[Callable[[int, int], None]] = None, cancellable: bool = True):
+    """:func:`convert_targets` in steps (see ``steps``): a generator that converts a batch of targets
+    (or one NLA action) per step and returns the ConversionReport; closed before its end, it puts back
+    every curve and rotation mode it changed. ``cancellable`` False: no snapshots are taken for that
+    (the caller runs every step). Bad options raise ValueError at once, before the first step.
     """
     options.validate()
+    return _conversion_steps(list(targets), options, progress, cancellable)
+
+
+def _conversion_steps(targets, options, progress, cancellable):
     report = ConversionReport(options)
     strips = {}
     sources = {}  # each target's curves, read once: for the checks, then for the conversion
 
     strips_only = set()  # targets whose rotation only NLA strips animate: their actions are converted
     # One validated write per target (KEYS, BAKE) changes nothing when it is refused; adaptive passes
-    # and NLA actions write several times, and a refusal after the first must put everything back.
-    snapshot_needed = options.method == "ADAPTIVE"
+    # and NLA actions write several times, and a refusal after the first must put everything back; so
+    # must a cancel after some targets are written.
+    snapshot_needed = options.method == "ADAPTIVE" or cancellable
 
     def problem_of(target):
         # with types: what a snapshot of the curves needs, should the conversion have to be undone
@@ -727,20 +753,38 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
     measured = played.PlayedMotion(through_nla) if through_nla else None
     outcomes = {target: [] for target in firsts}
     failed = {}
+    yield  # nothing written yet
 
-    # The actions in NLA strips first, while the targets still have their old mode; the active
-    # action last, which sets the new mode.
-    for owner, (action, slot), owned in _nla_passes(firsts, strips):
-        with animio.action_compat.action_assigned(owner, action, slot):
-            converted = _convert_all(owned, options, set_mode=False)
-        for target, outcome in zip(owned, converted):
-            if isinstance(outcome, animio.AnimIOError):
-                failed[target] = f"its NLA action {action.name} could not be converted: {outcome}"
-                continue
-            outcome.action = action.name
-            outcomes[target].append(outcome)
-    actives = [target for target in firsts if target not in failed and target not in strips_only]
-    for target, outcome in zip(actives, _convert_all(actives, options, progress, sources=sources)):
+    written = set()  # the targets whose curves may have changed, put back if the conversion is cancelled
+    try:
+        # The actions in NLA strips first, while the targets still have their old mode; the active
+        # action last, which sets the new mode.
+        for owner, (action, slot), owned in _nla_passes(firsts, strips):
+            written.update(owned)
+            with animio.action_compat.action_assigned(owner, action, slot):
+                converted = _convert_all(owned, options, set_mode=False)
+            for target, outcome in zip(owned, converted):
+                if isinstance(outcome, animio.AnimIOError):
+                    failed[target] = f"its NLA action {action.name} could not be converted: {outcome}"
+                    continue
+                outcome.action = action.name
+                outcomes[target].append(outcome)
+            yield
+        actives = [target for target in firsts if target not in failed and target not in strips_only]
+        batches = _convert_batches(actives, options, progress, sources=sources)
+        while True:
+            try:
+                written.update(next(batches))
+            except StopIteration as end:
+                converted = end.value
+                break
+            yield
+    except GeneratorExit:  # cancelled between two steps: put back everything, the active action last
+        for target in firsts:
+            if target in written and target in snapshots:
+                _restore(snapshots[target])
+        raise
+    for target, outcome in zip(actives, converted):
         if isinstance(outcome, animio.AnimIOError):
             failed[target] = str(outcome)
         else:

@@ -8,10 +8,11 @@ from ..settings import last_reports
 from ..settings import option_properties as shared
 from ..settings.freshness import curves_fingerprint
 from ..settings.properties import store_analysis
+from .long_work import StepwiseOperation
 from .scope import FrameRange, ScopedOperation
 
 
-class ROTATION_DOCTOR_OT_analyze(FrameRange, ScopedOperation, bpy.types.Operator):
+class ROTATION_DOCTOR_OT_analyze(StepwiseOperation, FrameRange, ScopedOperation, bpy.types.Operator):
     """Find gimbal lock, quaternion sign flips and Euler jumps in rotation animation, and rank the
     Euler orders. Changes no animation"""
 
@@ -22,6 +23,8 @@ class ROTATION_DOCTOR_OT_analyze(FrameRange, ScopedOperation, bpy.types.Operator
     bl_options = {"REGISTER", "UNDO"}
     verb, progress_verb, report_key = "analyse", "Analysing", "analyze"
     library_call = staticmethod(analysis.analyze_targets)
+    library_steps = staticmethod(analysis.analysis_steps)  # invoked: Esc cancels (long_work)
+    cancel_message = "Analysis cancelled: the findings shown are those of before"
 
     scope: shared.scope_property("analyse")
     threshold: shared.threshold_property("Gimbal Threshold")

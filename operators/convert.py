@@ -5,6 +5,7 @@ import bpy
 
 from ..operations import conversion
 from ..settings import option_properties as shared
+from .long_work import StepwiseOperation
 from .scope import FrameRange, ScopedOperation
 
 
@@ -38,11 +39,14 @@ class Conversion(ScopedOperation):
         return options
 
 
-class ROTATION_DOCTOR_OT_convert_rotation_mode(FrameRange, Conversion, bpy.types.Operator):
+class ROTATION_DOCTOR_OT_convert_rotation_mode(StepwiseOperation, FrameRange, Conversion, bpy.types.Operator):
     """Change the rotation mode and convert the animation with it, keeping the motion"""
 
     bl_idname = "rotation_doctor.convert_rotation_mode"
     bl_label = "Convert Rotation Mode"
+    # Invoked: a batch of targets per step, Esc cancels and puts everything back (long_work).
+    library_steps = staticmethod(conversion.conversion_steps)
+    cancel_message = "Conversion cancelled: every curve and rotation mode is as it was"
 
     target_mode: shared.target_mode_property()
     scope: shared.scope_property("convert")

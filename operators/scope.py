@@ -112,7 +112,8 @@ class ScopedOperation:
     def end(self, context, targets, report):
         return finish(self, context, self.report_key, report, self.changed(report))
 
-    def execute(self, context):
+    def prepare(self, context):
+        """``(targets, options)`` for the library call, or the result set after saying why there is none."""
         try:
             options = self.library_options(context)
         except ValueError as error:  # bad options, refused before anything is read
@@ -121,6 +122,13 @@ class ScopedOperation:
         if not targets:
             self.report({"ERROR"}, self.no_targets(context))
             return {"CANCELLED"}
+        return targets, options
+
+    def execute(self, context):
+        prepared = self.prepare(context)
+        if isinstance(prepared, set):
+            return prepared
+        targets, options = prepared
         try:
             with Progress(context, self.progress_verb, len(targets)) as progress:
                 report = self.run(context, targets, options, progress)
@@ -155,6 +163,7 @@ class Progress:
     """
 
     REDRAW_SECONDS = 0.2
+    hint = ""  # after the step, e.g. ", Esc to cancel"
 
     def __init__(self, context, verb, target_count):
         self.window_manager = context.window_manager
@@ -177,7 +186,7 @@ class Progress:
         else:
             at = min(count, int(done * count / total) + 1) if total else count
             step = f"target {at} of {count}"
-        self.text = f"{self.verb}: {step}"
+        self.text = f"{self.verb}: {step}{self.hint}"
         self.window_manager.progress_update(min(count, done if total == count else done * count / max(total, 1)))
         if self.workspace is not None:
             self.workspace.status_text_set(self.text)

@@ -1,0 +1,86 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Long work with Esc to cancel: an operation invoked from a button (or F3) runs its library steps
+(``operations.steps``) one per timer tick, so that Blender draws the progress (the cursor and the
+status bar's "Converting: target 3 of 21, Esc to cancel") and hears Esc between them. Esc closes the
+steps, which put back everything they changed, and the operator ends CANCELLED with a message. Run to
+its end, the work is what ``execute`` does at once (scripts, the redo panel), with one undo step.
+"""
+
+import bpy
+
+from .scope import Progress, refuse
+
+#: Seconds between two steps: Blender handles the window's events (Esc, redraws) in between.
+STEP_SECONDS = 0.01
+
+
+class Work:
+    """What an operator runs in steps: the steps (a generator), their ``scope.Progress`` and what makes
+    the operator's result of the report (``conclude(context, report) -> result set``)."""
+
+    def __init__(self, steps, progress, conclude):
+        self.steps, self.progress, self.conclude = steps, progress, conclude
+
+
+class StepwiseOperation:
+    """A mixin for a ``scope.ScopedOperation`` whose library function also comes in steps:
+    ``library_steps(targets, options, progress=)`` returns the generator (``operations.steps``).
+    ``cancel_message`` says what Esc left as it was."""
+
+    library_steps = None
+    cancel_message = "Cancelled: nothing was changed"
+
+    def invoke(self, context, _event):
+        if bpy.app.background or getattr(context, "window", None) is None:
+            return self.execute(context)
+        prepared = self.prepare(context)
+        if isinstance(prepared, set):
+            return prepared
+        targets, options = prepared
+        progress = Progress(context, self.progress_verb, len(targets))
+        progress.window = None  # Blender draws between the steps: no forced redraw inside them
+        progress.hint = ", Esc to cancel"
+        try:
+            steps = self.library_steps(targets, options, progress=progress)
+        except ValueError as error:  # refused by the library before anything is read
+            return refuse(self, error)
+        self._work = Work(steps, progress, lambda context, report: self.end(context, targets, report))
+        progress.__enter__()
+        window_manager = context.window_manager
+        self._timer = window_manager.event_timer_add(STEP_SECONDS, window=context.window)
+        window_manager.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        return handle_event(self, context, event)
+
+
+def handle_event(operator, context, event):
+    """One event for a stepping operator: Esc cancels, its timer runs the next step, anything else
+    waits (nothing may change the file between two steps). Returns the operator's result set."""
+    work = operator._work
+    if event.type == "ESC" and event.value == "PRESS":
+        work.steps.close()  # puts back what the finished steps changed
+        _end(operator, context)
+        operator.report({"WARNING"}, operator.cancel_message)
+        return {"CANCELLED"}
+    if event.type != "TIMER":
+        return {"RUNNING_MODAL"}
+    try:
+        next(work.steps)
+    except StopIteration as end:
+        _end(operator, context)
+        return work.conclude(context, end.value)
+    except Exception:
+        _end(operator, context)
+        raise
+    return {"RUNNING_MODAL"}
+
+
+def _end(operator, context):
+    """Stop the timer and the progress display."""
+    timer = getattr(operator, "_timer", None)
+    if timer is not None:
+        context.window_manager.event_timer_remove(timer)
+        operator._timer = None
+    operator._work.progress.__exit__(None, None, None)
