@@ -29,26 +29,7 @@ def _draw():
         timeline.draw_rectangles(rects, to_drawn=context.region.view2d.region_to_view)
 
 
-_handle = None
-
-
-def is_drawing():
-    """True while the draw handler is installed."""
-    return _handle is not None
-
-
-def register():
-    global _handle
-    if _handle is None:
-        _handle = bpy.types.SpaceGraphEditor.draw_handler_add(_draw, (), "WINDOW", "PRE_VIEW")
-
-
-def unregister():
-    global _handle
-    if _handle is not None:
-        bpy.types.SpaceGraphEditor.draw_handler_remove(_handle, "WINDOW")
-        _handle = None
-    for window in getattr(bpy.context.window_manager, "windows", ()):
-        for area in window.screen.areas:
-            if area.type == "GRAPH_EDITOR":
-                area.tag_redraw()
+# Before the curves (PRE_VIEW): the curves and their keys stay on top of the marks.
+_drawing = timeline.RegionDrawing(bpy.types.SpaceGraphEditor, "GRAPH_EDITOR", _draw, "PRE_VIEW")
+is_drawing = _drawing.is_drawing
+register, unregister = _drawing.add, _drawing.remove

@@ -208,27 +208,41 @@ def draw_rectangles(rects, to_drawn=None):
     gpu.state.blend_set("NONE")
 
 
-_handle = None
+class RegionDrawing:
+    """A draw handler of an editor's main region, installed by :meth:`add` and gone after :meth:`remove`
+    (which redraws the editors, so their marks go at once)."""
+
+    def __init__(self, space_type, area_type, draw, draw_type):
+        self.space_type, self.area_type, self.draw, self.draw_type = space_type, area_type, draw, draw_type
+        self.handle = None
+
+    def is_drawing(self):
+        """True while the draw handler is installed."""
+        return self.handle is not None
+
+    def add(self):
+        if self.handle is None:
+            self.handle = self.space_type.draw_handler_add(self.draw, (), "WINDOW", self.draw_type)
+
+    def remove(self):
+        if self.handle is not None:
+            self.space_type.draw_handler_remove(self.handle, "WINDOW")
+            self.handle = None
+        for window in getattr(bpy.context.window_manager, "windows", ()):
+            for area in window.screen.areas:
+                if area.type == self.area_type:
+                    area.tag_redraw()
 
 
-def is_drawing():
-    """True while the draw handler is installed."""
-    return _handle is not None
+_drawing = RegionDrawing(bpy.types.SpaceDopeSheetEditor, "DOPESHEET_EDITOR", _draw, "POST_PIXEL")
+is_drawing = _drawing.is_drawing
 
 
 def register():
-    global _handle
-    if _handle is None:
-        _handle = bpy.types.SpaceDopeSheetEditor.draw_handler_add(_draw, (), "WINDOW", "POST_PIXEL")
+    _drawing.add()
 
 
 def unregister():
-    global _handle, _shader
-    if _handle is not None:
-        bpy.types.SpaceDopeSheetEditor.draw_handler_remove(_handle, "WINDOW")
-        _handle = None
+    global _shader
+    _drawing.remove()
     _shader = None
-    for window in getattr(bpy.context.window_manager, "windows", ()):
-        for area in window.screen.areas:
-            if area.type == "DOPESHEET_EDITOR":
-                area.tag_redraw()
