@@ -101,12 +101,13 @@ def _numbers(layout, names, values, digits, unit=""):
 def _table_row(layout, alert=False):
     """Two layouts for a row of the Euler table: the order and its three angles, and the margin.
 
-    Columns sized so that the default sidebar width (291 px at UI scale 1) shows "XYZ" with its icon
-    and "-175.0°" in full: the order gets 20%, the angles 21% each and the margin 17%.
+    Columns sized so that the default sidebar width (291 px at UI scale 1) shows "XYZ" with its icon,
+    "-175.0" and "Margin" in full: the order gets 22%, the angles 20% each and the margin 17%. (The
+    angles' degree sign is in the header: "-175.0°" would not fit.)
     """
     row = layout.split(factor=0.83, align=True)
     row.alert = alert
-    cells = row.split(factor=0.24, align=True)
+    cells = row.split(factor=0.265, align=True)
     cells.alert = alert
     margin = row.row(align=True)
     margin.alert = alert
@@ -196,7 +197,7 @@ class InspectEulerPanel(_InspectSubPanel):
             return
         column = layout.column(align=True)
         header_cells, header_margin = _table_row(column)
-        for text in ("Order", "X", "Y", "Z"):
+        for text in ("Order", "X\u00b0", "Y\u00b0", "Z\u00b0"):
             header_cells.label(text=text)
         header_margin.label(text="Margin")
         near_lock = False
@@ -206,7 +207,7 @@ class InspectEulerPanel(_InspectSubPanel):
             cells, margin = _table_row(column, alert)
             cells.label(text=euler.order, icon="RADIOBUT_ON" if euler.is_current else "RADIOBUT_OFF")
             for angle in euler.degrees:
-                cells.label(text=f"{angle:.1f}\u00b0")
+                cells.label(text=f"{angle:.1f}")
             margin.label(text=f"{euler.margin:.1f}\u00b0")  # the red row and the note below flag it
         if near_lock:
             layout.label(text=f"Red: within {GIMBAL_ALERT_DEGREES:g}\u00b0 of gimbal lock", icon="ERROR")

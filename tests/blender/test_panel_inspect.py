@@ -79,9 +79,9 @@ def test_quaternion_object_shows_every_mode(empty_scene):
 
     euler = draw(inspect.VIEW3D_PT_rotation_doctor_inspect_euler)
     rows = [label.text for label in euler]
-    assert rows[:5] == ["Order", "X", "Y", "Z", "Margin"]
+    assert rows[:5] == ["Order", "X\u00b0", "Y\u00b0", "Z\u00b0", "Margin"]  # degrees: "-175.0" fits, "-175.0°" not
     xyz = rows[5:10]
-    assert xyz == ["XYZ", "0.0\u00b0", "0.0\u00b0", "45.0\u00b0", "90.0\u00b0"]
+    assert xyz == ["XYZ", "0.0", "0.0", "45.0", "90.0\u00b0"]
     assert [label.text for label in euler[5::5]] == list(bpy.types.Object.bl_rna.properties[
         "rotation_mode"].enum_items.keys())[1:7]
     assert not any(label.alert for label in euler)
@@ -105,7 +105,7 @@ def test_euler_order_near_gimbal_lock_is_red(empty_scene):
     xyz = [label for label in euler if label.text == "XYZ"][0]
     row = euler[euler.index(xyz):euler.index(xyz) + 5]
     # The stored angles, extra turn kept, and 5 degrees from lock: flagged.
-    assert [label.text for label in row] == ["XYZ", "400.0\u00b0", "85.0\u00b0", "0.0\u00b0", "5.0\u00b0"]
+    assert [label.text for label in row] == ["XYZ", "400.0", "85.0", "0.0", "5.0\u00b0"]
     assert xyz.icon == "RADIOBUT_ON" and all(label.alert for label in row)
     assert euler[-1].text == "Red: within 10\u00b0 of gimbal lock" and euler[-1].icon == "ERROR"
 
