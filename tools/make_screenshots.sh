@@ -24,7 +24,7 @@ if grep -q "Traceback" "$OUT/blender.log"; then
 fi
 [ "$fail" = 0 ] || exit 1
 mkdir -p docs/images
-for name in sidebar timeline; do
+for name in sidebar timeline graph; do
     cp "$OUT/$name.png" "docs/images/$name.png"
 done
 ls -l docs/images/

@@ -70,7 +70,8 @@ def test_blender_c_bad_usage_exits_2_with_one_line(tmp_path):
 def test_the_sidebar_in_a_real_gui_analyzes_jumps_undoes_and_redoes_on_real_input(tmp_path):
     """tools/gui_screenshots.py in Blender 4.3 under Xvfb: real mouse clicks on Analyze and on findings, a
     finding beyond frame 900 scrolled into the Timeline's view, and for Fix, Convert and Re-bake a real
-    Ctrl+Z that brings back the curves and the panels' texts, and a real Ctrl+Shift+Z the result."""
+    Ctrl+Z that brings back the curves and the panels' texts, and a real Ctrl+Shift+Z the result; a
+    conversion started as its button does and cancelled with a real Esc leaves everything as it was."""
     done = subprocess.run(["bash", str(GUI_TOOL), "run", str(REPO), str(REPO / "tools" / "gui_screenshots.py"),
                            str(tmp_path)], capture_output=True, text=True, timeout=600,
                           env={**os.environ, "SIZE": "1600x1300", "GUI_TIMEOUT": "300"})
@@ -79,7 +80,9 @@ def test_the_sidebar_in_a_real_gui_analyzes_jumps_undoes_and_redoes_on_real_inpu
     assert done.returncode == 0 and "DONE" in status, status + done.stderr[-2000:]
     assert "FAILED" not in status
     checks = ["analyze_clicked", "jump_went_to_frame", "jump_selected_bone", "timeline_bands_drawn",
-              "far_finding_went_to_frame", "far_finding_in_timeline_view"]
+              "graph_marks_drawn", "far_finding_went_to_frame", "far_finding_in_timeline_view",
+              "cancel_convert_started", "cancel_convert_no_result", "cancel_convert_curves",
+              "cancel_convert_modes", "cancel_convert_panel_texts"]
     for operation in ("fix", "convert", "rebake"):
         checks += [f"{operation}_{what}" for what in ("ran", "result_shown", "changed_curves", "undo_curves",
                                                       "undo_panel_texts", "undo_sidebar_pixels", "redo_curves",
