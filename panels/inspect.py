@@ -18,6 +18,10 @@ from .common import operator_button, panels_for_every_space, scene_settings
 #: Below this gimbal margin (degrees) an Euler order is flagged: two of its axes almost line up.
 GIMBAL_ALERT_DEGREES = 10.0
 
+#: The Euler table's mark of the target's own order, and of the others (a filled and a hollow circle).
+CURRENT_MARK, OTHER_MARK = "\u25cf", "\u25cb"
+
+
 class EulerRow(NamedTuple):
     order: str
     degrees: tuple  # (x, y, z) angles in degrees, in Euler.x/.y/.z slots whatever the order
@@ -101,13 +105,14 @@ def _numbers(layout, names, values, digits, unit=""):
 def _table_row(layout, alert=False):
     """Two layouts for a row of the Euler table: the order and its three angles, and the margin.
 
-    Columns sized so that the default sidebar width (291 px at UI scale 1) shows "XYZ" with its icon,
-    "-175.0" and "Margin" in full: the order gets 22%, the angles 20% each and the margin 17%. (The
-    angles' degree sign is in the header: "-175.0°" would not fit.)
+    Columns sized so that the default sidebar width (291 px at UI scale 1) shows "● XYZ", "-175.0" and
+    "Margin" in full: the order gets 20%, the angles 21% each and the margin 17%. (The angles' degree
+    sign is in the header, and the current order's mark is a character, not an icon: "-175.0°", or an
+    icon beside "XYZ", would not fit.)
     """
     row = layout.split(factor=0.83, align=True)
     row.alert = alert
-    cells = row.split(factor=0.265, align=True)
+    cells = row.split(factor=0.241, align=True)
     cells.alert = alert
     margin = row.row(align=True)
     margin.alert = alert
@@ -205,7 +210,7 @@ class InspectEulerPanel(_InspectSubPanel):
             alert = euler.margin < GIMBAL_ALERT_DEGREES
             near_lock |= alert
             cells, margin = _table_row(column, alert)
-            cells.label(text=euler.order, icon="RADIOBUT_ON" if euler.is_current else "RADIOBUT_OFF")
+            cells.label(text=f"{CURRENT_MARK if euler.is_current else OTHER_MARK} {euler.order}")
             for angle in euler.degrees:
                 cells.label(text=f"{angle:.1f}")
             margin.label(text=f"{euler.margin:.1f}\u00b0")  # the red row and the note below flag it

@@ -81,8 +81,8 @@ def test_quaternion_object_shows_every_mode(empty_scene):
     rows = [label.text for label in euler]
     assert rows[:5] == ["Order", "X\u00b0", "Y\u00b0", "Z\u00b0", "Margin"]  # degrees: "-175.0" fits, "-175.0°" not
     xyz = rows[5:10]
-    assert xyz == ["XYZ", "0.0", "0.0", "45.0", "90.0\u00b0"]
-    assert [label.text for label in euler[5::5]] == list(bpy.types.Object.bl_rna.properties[
+    assert xyz == ["\u25cb XYZ", "0.0", "0.0", "45.0", "90.0\u00b0"]  # hollow: not the object's mode
+    assert [label.text[2:] for label in euler[5::5]] == list(bpy.types.Object.bl_rna.properties[
         "rotation_mode"].enum_items.keys())[1:7]
     assert not any(label.alert for label in euler)
 
@@ -102,11 +102,12 @@ def test_euler_order_near_gimbal_lock_is_red(empty_scene):
     main = texts(draw(inspect.VIEW3D_PT_rotation_doctor_inspect))
     assert main[2:] == ["Mode: XYZ Euler", "X 400.00\u00b0", "Y 85.00\u00b0", "Z 0.00\u00b0"]
     euler = draw(inspect.VIEW3D_PT_rotation_doctor_inspect_euler)
-    xyz = [label for label in euler if label.text == "XYZ"][0]
+    xyz = [label for label in euler if label.text.endswith("XYZ")][0]
     row = euler[euler.index(xyz):euler.index(xyz) + 5]
-    # The stored angles, extra turn kept, and 5 degrees from lock: flagged.
-    assert [label.text for label in row] == ["XYZ", "400.0", "85.0", "0.0", "5.0\u00b0"]
-    assert xyz.icon == "RADIOBUT_ON" and all(label.alert for label in row)
+    # The object's own order (filled mark), the stored angles, extra turn kept, and 5 degrees from lock:
+    # flagged.
+    assert [label.text for label in row] == ["\u25cf XYZ", "400.0", "85.0", "0.0", "5.0\u00b0"]
+    assert all(label.alert for label in row)
     assert euler[-1].text == "Red: within 10\u00b0 of gimbal lock" and euler[-1].icon == "ERROR"
 
 
