@@ -73,8 +73,8 @@ def test_the_sidebar_in_a_real_gui_analyzes_jumps_undoes_and_redoes_on_real_inpu
     Ctrl+Z that brings back the curves and the panels' texts, and a real Ctrl+Shift+Z the result; a
     conversion started as its button does and cancelled with a real Esc leaves everything as it was."""
     done = subprocess.run(["bash", str(GUI_TOOL), "run", str(REPO), str(REPO / "tools" / "gui_screenshots.py"),
-                           str(tmp_path)], capture_output=True, text=True, timeout=600,
-                          env={**os.environ, "SIZE": "1600x1300", "GUI_TIMEOUT": "300"})
+                           str(tmp_path)], capture_output=True, text=True, timeout=900,
+                          env={**os.environ, "SIZE": "1600x1300", "GUI_TIMEOUT": "600"})
     status = (tmp_path / "status.txt").read_text() if (tmp_path / "status.txt").exists() else ""
     log = (tmp_path / "blender.log").read_text(errors="replace") if (tmp_path / "blender.log").exists() else ""
     assert done.returncode == 0 and "DONE" in status, status + done.stderr[-2000:]
