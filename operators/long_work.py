@@ -71,6 +71,9 @@ def handle_event(operator, context, event):
     except StopIteration as end:
         _end(operator, context)
         return work.conclude(context, end.value)
+    except ValueError as error:  # refused by the library before anything is written, as in execute
+        _end(operator, context)
+        return refuse(operator, error)
     except Exception:
         _end(operator, context)
         raise

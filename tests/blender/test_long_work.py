@@ -209,3 +209,16 @@ def test_the_operators_run_at_once_without_a_window(empty_scene):
         assert all(rig.pose.bones[name].rotation_mode == "QUATERNION" for name in BONES)
     finally:
         rotation_doctor.unregister()
+
+
+def test_a_refusal_in_a_step_ends_the_operator_with_the_librarys_message(empty_scene):
+    def refusing_steps():
+        raise ValueError("frame range 10 to 5 is empty")
+        yield
+
+    context = bpy.context
+    progress = Progress(context, "Converting", 1)
+    operator = _Operator(long_work.Work(refusing_steps(), progress, lambda context, report: {"FINISHED"}))
+    progress.__enter__()
+    assert long_work.handle_event(operator, context, _event("TIMER")) == {"CANCELLED"}
+    assert operator.reports == [({"ERROR"}, "Frame range 10 to 5 is empty")]
