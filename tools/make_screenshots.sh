@@ -4,7 +4,8 @@
 # demo rig, clicks Analyze and a finding with real input and checks what they did; then checks Blender's
 # log for Python tracebacks and copies the pictures into docs/images/.
 #   tools/make_screenshots.sh [OUT_DIR]      (default: a temporary folder, removed afterwards)
-# Environment: SHARED (the shared/ folder, default ../shared), SIZE (window size, default 1600x1300).
+# Environment: SHARED (the shared/ folder, default ../shared), SIZE (window size, default 1600x1400: the
+# sidebar then shows the Rotation Order panel to its last button).
 set -euo pipefail
 REPO="$(cd "$(dirname "$0")/.." && pwd -P)"
 SHARED="${SHARED:-$REPO/../shared}"
@@ -12,7 +13,7 @@ OUT="${1:-$(mktemp -d)}"
 [ -n "${1:-}" ] || trap 'rm -rf "$OUT"' EXIT
 cd "$REPO"
 bash tools/prepare_trixie_blender.sh "$SHARED"
-SIZE="${SIZE:-1600x1300}" GUI_TIMEOUT="${GUI_TIMEOUT:-600}" bash "$SHARED/tools/trixie/blender-gui.sh" run . tools/gui_screenshots.py "$OUT"
+SIZE="${SIZE:-1600x1400}" GUI_TIMEOUT="${GUI_TIMEOUT:-600}" bash "$SHARED/tools/trixie/blender-gui.sh" run . tools/gui_screenshots.py "$OUT"
 cat "$OUT/status.txt"
 fail=0
 grep -q "^DONE" "$OUT/status.txt" || { echo "make_screenshots: the GUI script did not finish" >&2; fail=1; }
