@@ -12,14 +12,18 @@ and 2095. Then, with real mouse and keyboard input (xdotool): opens the 3D Viewp
 Rotation tab (at its default width), clicks Analyze, clicks a finding, and takes X screenshots (xwd) of
 the sidebar and of the timeline. Then, for Fix, Convert and Re-bake: runs the operation as a button does
 (with an undo step), presses Ctrl+Z and checks that the curves and the texts of the panels are what
-they were before, presses Ctrl+Shift+Z and checks that the result is back. Last, it clicks the finding
-at frame 2081 and checks that the Timeline scrolled it into view.
+they were before, presses Ctrl+Shift+Z and checks that the result is back (Convert invoked as its button
+does: a step per timer tick). Then it starts a conversion and presses Esc, and checks that the curves,
+the rotation modes and the panels' texts are as before. It also clicks the finding at frame 2081 and
+checks that the Timeline scrolled it into view, and pictures the Graph Editor with the findings behind
+its curves.
 
 Blender's UI does not tell Python where a button is, so the script finds buttons by hovering and
 pressing Ctrl+C, which copies an operator button's Python command to the clipboard. The panels' texts
 are read by calling each panel's draw() with a layout that records them, in the real window's context.
 
-Writes into $GUI_OUT: sidebar.png, sidebar_wide.png, timeline.png, window.png and status.txt, whose
+Writes into $GUI_OUT: sidebar.png, sidebar_far.png, sidebar_results.png, sidebar_wide.png, timeline.png,
+dopesheet.png, graph.png, window.png and status.txt, whose
 lines are "CHECK <name> ok|FAILED <detail>" for each effect checked, and "DONE" at the end.
 """
 
@@ -139,6 +143,37 @@ def region_of(area, kind):
     return next(r for r in area.regions if r.type == kind)
 
 
+def drag_top_edge(window, area, pixels, then):
+    """Make an area ``pixels`` taller by dragging the edge above it (the "drag" step, then ``then``), in
+    steps: Blender needs to see the motion between press and release."""
+    x, top = area.x + area.width // 3, window.height - (area.y + area.height)
+    direction = 1 if pixels > 0 else -1
+    state["drag"] = [("mousemove", x, top - 2), ("mousedown", 1)] + [
+        ("mousemove", x, top - 2 - direction * dy) for dy in range(10, abs(pixels) + 1, 10)] + [("mouseup", 1)]
+    state["step"], state["after_drag"] = "drag", then
+
+
+def in_region(window, area):
+    """The context of an area's main region, for operators that act on a view."""
+    return bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region_of(area, "WINDOW"))
+
+
+def view_every_channel(window, area):
+    """Expand every channel of a Dope Sheet or Graph Editor and frame all of them."""
+    with in_region(window, area):
+        bpy.ops.anim.channels_expand(all=True)
+        (bpy.ops.graph if area.type == "GRAPH_EDITOR" else bpy.ops.action).view_all()
+
+
+def show_frames(window, area, first, last):
+    """Zoom an editor's main region to frames first..last, its whole height, as a box zoom does."""
+    region = region_of(area, "WINDOW")
+    to_x = region.view2d.view_to_region
+    with in_region(window, area):
+        bpy.ops.view2d.zoom_border(xmin=int(to_x(first, 0, clip=False)[0]), xmax=int(to_x(last, 0, clip=False)[0]),
+                                   ymin=0, ymax=region.height, wait_for_input=False)
+
+
 def screen_box(window, region):
     """(x, y, width, height) of a region in X screen pixels, y from the top."""
     return region.x, window.height - (region.y + region.height), region.width, region.height
@@ -234,6 +269,10 @@ def curves_digest():
     return digest.hexdigest()[:16]
 
 
+def rotation_modes():
+    return {bone.name: bone.rotation_mode for bone in bpy.data.objects["Rig"].pose.bones}
+
+
 def snapshot(window, view3d, sidebar):
     """What an undo must bring back: (curves_digest(), panel_texts(...))."""
     return curves_digest(), panel_texts(window, view3d, sidebar)
@@ -263,6 +302,8 @@ UNDO_OPERATIONS = (
     ("convert", "convert_rotation_mode", "Convert", "Converted"),
     ("rebake", "rebake", "Re-bake", "Re-baked"),
 )
+#: Invoked as a button does, rather than executed: the work runs a step per timer tick (Esc cancels).
+INVOKED = {"convert"}
 
 
 # --- the run -----------------------------------------------------------------------------------------
@@ -374,12 +415,12 @@ def _run():
               f"frame {scene.frame_current}, finding at {finding.peak_frame:g}")
         check("jump_selected_bone", active is not None and active.name == finding.bone_name,
               active.name if active else "none")
-        # Park the mouse over the viewport so no button is highlighted in the picture.
-        xdo("mousemove", view3d.x + 200, window.height - (view3d.y + view3d.height // 2))
-        for area in window.screen.areas:
-            area.tag_redraw()
-        state["step"] = "sidebar_picture"
-        return 1.0
+        # Wait until the panels have slid to their new heights (the Euler table's note came or went).
+        state["step"] = "jumped_settle"
+        return 0.3
+
+    if step == "jumped_settle":
+        return settle(window, view3d, "sidebar_picture")
 
     if step == "sidebar_picture":
         shoot(os.path.join(OUT, "window.png"))
@@ -390,35 +431,26 @@ def _run():
             h = min(h, bottom + 44 - y)
         shoot(os.path.join(OUT, "sidebar.png"), (x, y, w, h))
         # Select every bone again (A over the viewport), so the timeline shows all their findings.
-        xdo("key", "a")
+        xdo("mousemove", view3d.x + 200, window.height - (view3d.y + view3d.height // 2), "key", "a")
         state["step"] = "timeline_resize"
         return 1.0
 
     if step == "timeline_resize":
         # The timeline: taller, so that its bands show, and zoomed to the scene's frames.
-        _window, timeline = area_of("DOPESHEET_EDITOR")
-        x, top = timeline.x + timeline.width // 3, window.height - (timeline.y + timeline.height)
-        # Drag the edge above it, in steps: Blender needs to see the motion between press and release.
-        state["drag"] = [("mousemove", x, top - 2), ("mousedown", 1)] + [
-            ("mousemove", x, top - 2 - dy) for dy in range(10, 100, 10)] + [("mouseup", 1)]
-        state["step"] = "drag"
+        drag_top_edge(window, area_of("DOPESHEET_EDITOR")[1], 90, then="timeline_view")
         return 0.5
 
     if step == "drag":
         if state["drag"]:
             xdo(*state["drag"].pop(0))
             return 0.05
-        state["step"] = "timeline_view"
+        state["step"] = state.pop("after_drag")
         return 0.5
 
     if step == "timeline_view":
         _window, timeline = area_of("DOPESHEET_EDITOR")
-        region = region_of(timeline, "WINDOW")
-        with bpy.context.temp_override(window=window, screen=window.screen, area=timeline, region=region):
-            # The demo's first 85 frames (Tail's far finding would squeeze them into a few pixels).
-            to_x = region.view2d.view_to_region
-            bpy.ops.view2d.zoom_border(xmin=int(to_x(-4, 0, clip=False)[0]), xmax=int(to_x(86, 0, clip=False)[0]),
-                                       ymin=0, ymax=region.height, wait_for_input=False)
+        show_frames(window, timeline, -4, 86)  # the demo's first 85 frames (Tail's far finding would
+        # squeeze them into a few pixels)
         status(f"timeline {timeline.width}x{timeline.height}")
         state["step"] = "timeline_picture"
         return 0.5
@@ -438,19 +470,36 @@ def _run():
         return 1.0
 
     if step == "dopesheet_picture":
-        _window, dopesheet = area_of("DOPESHEET_EDITOR")
-        with bpy.context.temp_override(window=window, screen=window.screen, area=dopesheet,
-                                       region=region_of(dopesheet, "WINDOW")):
-            bpy.ops.anim.channels_expand(all=True)
-            bpy.ops.action.view_all()
+        view_every_channel(window, area_of("DOPESHEET_EDITOR")[1])
         state["step"] = "dopesheet_shot"
         return 1.0
 
     if step == "dopesheet_shot":
         _window, dopesheet = area_of("DOPESHEET_EDITOR")
         shoot(os.path.join(OUT, "dopesheet.png"), area_box(window, dopesheet))
-        dopesheet.ui_type = "TIMELINE"
-        state["step"] = "far_analyze"
+        # The same findings behind the curves of the Graph Editor.
+        dopesheet.ui_type = "FCURVES"
+        # The Arm alone, as after a click on its finding: the Graph Editor shows its curves and marks
+        # its findings only (Only Show Selected).
+        for bone in bpy.data.objects["Rig"].data.bones:
+            bone.select = bone.name == "Arm"
+        drag_top_edge(window, dopesheet, 240, then="graph_view")  # room for the curves
+        return 1.0
+
+    if step == "graph_view":
+        graph = area_of("GRAPH_EDITOR")[1]
+        graph.spaces.active.show_region_ui = False  # its own sidebar would take a third of the picture
+        view_every_channel(window, graph)
+        show_frames(window, graph, -4, 86)  # as on the Timeline, with every curve's height
+        state["step"] = "graph_shot"
+        return 1.0
+
+    if step == "graph_shot":
+        _window, graph = area_of("GRAPH_EDITOR")
+        check("graph_marks_drawn", addon("panels.graph_overlay").is_drawing())
+        shoot(os.path.join(OUT, "graph.png"), area_box(window, graph))
+        graph.ui_type = "TIMELINE"
+        drag_top_edge(window, graph, -240, then="far_analyze")  # the sidebar's height back for its pictures
         return 1.0
 
     # --- for Fix, Convert and Re-bake: the operation, a real Ctrl+Z, a real Ctrl+Shift+Z --------------
@@ -459,21 +508,32 @@ def _run():
 
     if step == "undo_before":
         if not state["undo_todo"]:
-            state["step"] = "results_scroll"
+            state["step"] = "cancel_start"
             return 0.3
         name, operator, label, verb = state["undo_todo"][0]
         state["before"] = snapshot(window, view3d, sidebar)
+        state["report_before"] = addon("settings.last_reports").LAST_REPORTS.get(name)
         state["before_pixels"] = sidebar_pixels(window, sidebar, f"{name}_before")
         with bpy.context.temp_override(window=window, screen=window.screen, area=view3d,
                                        region=region_of(view3d, "WINDOW")):
             # As its button does: with the panel's settings, and an undo step of its own.
-            result = getattr(bpy.ops.rotation_doctor, operator)("EXEC_DEFAULT", True, scope="ALL")
-        check(f"{name}_ran", result == {"FINISHED"}, str(result))
+            how = "INVOKE_DEFAULT" if name in INVOKED else "EXEC_DEFAULT"
+            result = getattr(bpy.ops.rotation_doctor, operator)(how, True, scope="ALL")
+        check(f"{name}_ran", result == ({"RUNNING_MODAL"} if name in INVOKED else {"FINISHED"}), str(result))
         state["step"] = "undo_after"
         return 1.0
 
     if step == "undo_after":
         name, operator, label, verb = state["undo_todo"][0]
+        # An invoked operation works a step per timer tick, and Blender under Xvfb redraws slowly in
+        # between: wait for its result (a key pressed before would go to the running operation).
+        if name in INVOKED and addon("settings.last_reports").LAST_REPORTS.get(name) is state["report_before"] \
+                and state["wait"] < 120:
+            state["wait"] += 1
+            return 0.25
+        if state["wait"]:
+            status(f"{name} ended {state['wait'] * 0.25:g} s after its invocation's first second")
+        state["wait"] = 0
         state["after"] = snapshot(window, view3d, sidebar)
         result_lines = state["after"][1].get(label, [])
         check(f"{name}_result_shown", any(text.startswith(verb) for text in result_lines), str(result_lines))
@@ -509,12 +569,7 @@ def _run():
         scene = bpy.context.scene
         scene.frame_set(1)
         _window, timeline = area_of("DOPESHEET_EDITOR")
-        region = region_of(timeline, "WINDOW")
-        with bpy.context.temp_override(window=window, screen=window.screen, area=timeline, region=region):
-            # The Timeline's start-up view, frames 0 to 250: the far finding is out of it.
-            to_x = region.view2d.view_to_region
-            bpy.ops.view2d.zoom_border(xmin=int(to_x(0, 0, clip=False)[0]), xmax=int(to_x(250, 0, clip=False)[0]),
-                                       ymin=0, ymax=region.height, wait_for_input=False)
+        show_frames(window, timeline, 0, 250)  # the Timeline's start-up view: the far finding is out of it
         state["step"] = "far_scan"
         return 1.0
 
@@ -551,14 +606,46 @@ def _run():
         check("far_finding_in_timeline_view", first <= finding.frame_start and finding.frame_end <= last,
               f"finding {finding.frame_start:g}-{finding.frame_end:g}, view {first:.1f}-{last:.1f}")
         state["undo_todo"] = list(UNDO_OPERATIONS)
-        state["step"] = "undo_park"
+        state["step"] = "far_settle"
         return 0.5
 
-    if step == "results_scroll":  # scroll the sidebar to its end: the result boxes of the three panels
+    if step == "far_settle":
+        return settle(window, view3d, "far_picture")
+
+    if step == "far_picture":  # Tail at frame 2095: "-175.0°" in the Euler Orders table must be whole
         x, y, w, h = screen_box(window, sidebar)
-        xdo("mousemove", x + w - 40, y + h // 2)
-        for _ in range(40):
-            xdo("click", 5)
+        shoot(os.path.join(OUT, "sidebar_far.png"), (x, y, w, min(h, 420)))
+        state["step"] = "undo_park"
+        return 0.3
+
+    # --- Esc during a conversion: everything as it was ---------------------------------------------
+    if step == "cancel_start":
+        state["before"], state["modes_before"] = snapshot(window, view3d, sidebar), rotation_modes()
+        state["report_before"] = addon("settings.last_reports").LAST_REPORTS.get("convert")
+        with bpy.context.temp_override(window=window, screen=window.screen, area=view3d,
+                                       region=region_of(view3d, "WINDOW")):
+            result = bpy.ops.rotation_doctor.convert_rotation_mode("INVOKE_DEFAULT", True, scope="ALL",
+                                                                   target_mode="ZYX")
+        check("cancel_convert_started", result == {"RUNNING_MODAL"}, str(result))
+        xdo("mousemove", view3d.x + 200, window.height - (view3d.y + view3d.height // 2), "key", "Escape")
+        state["step"] = "cancel_settle"
+        return 3.0  # the time a conversion left running would need to end (see undo_after)
+
+    if step == "cancel_settle":
+        return settle(window, view3d, "cancel_check")
+
+    if step == "cancel_check":
+        report = addon("settings.last_reports").LAST_REPORTS.get("convert")
+        check("cancel_convert_no_result", report is state["report_before"],
+              report.summary() if report is not None else "none")
+        check_as_saved("cancel_convert", state["before"], window, view3d, sidebar)
+        modes = rotation_modes()
+        check("cancel_convert_modes", modes == state["modes_before"], f"{modes} vs {state['modes_before']}")
+        state["step"] = "results_scroll"
+        return 0.3
+
+    if step == "results_scroll":  # scroll the sidebar to its end: the result boxes of the three panels
+        scroll_sidebar(window, sidebar, 40)
         state["step"] = "results_settle"
         return 0.5
 
@@ -599,14 +686,36 @@ def _run():
     raise RuntimeError(f"unknown step {step}")
 
 
+#: True: every panel of the tab open from the start, to look at all of them at the default width for
+#: cut-off text (the README's picture of the sidebar wants the panels as a user first sees them). A panel
+#: cannot be opened from Python once the sidebar has drawn it.
+OPEN_EVERY_PANEL = False
+
+
 def open_result_panels():
     """Convert, Fix and Re-bake start closed; the pictures want their result boxes, so register their
     3D Viewport panels again without DEFAULT_CLOSED (before the sidebar is first drawn)."""
-    for name in ("convert", "fix", "rebake"):
-        cls = getattr(bpy.types, f"VIEW3D_PT_rotation_doctor_{name}")
-        bpy.utils.unregister_class(cls)
-        cls.bl_options = set()
-        bpy.utils.register_class(cls)
+    names = ("convert", "fix", "rebake")
+    for cls in [cls for cls in bpy.types.Panel.__subclasses__()
+                if getattr(cls, "bl_idname", "").startswith("VIEW3D_PT_rotation_doctor_")
+                and "DEFAULT_CLOSED" in getattr(cls, "bl_options", ())
+                and (OPEN_EVERY_PANEL or cls.bl_idname.removeprefix("VIEW3D_PT_rotation_doctor_") in names)]:
+        register_open(cls)
+
+
+def register_open(cls):
+    """Register a panel class again without DEFAULT_CLOSED (its instances go with the old type)."""
+    bpy.utils.unregister_class(cls)
+    cls.bl_options = set(cls.bl_options) - {"DEFAULT_CLOSED"}
+    bpy.utils.register_class(cls)
+
+
+def scroll_sidebar(window, sidebar, clicks):
+    """Wheel clicks over the sidebar: down for positive ``clicks``, up for negative ones."""
+    x, y, w, h = screen_box(window, sidebar)
+    xdo("mousemove", x + w - 40, y + h // 2)
+    for _ in range(abs(clicks)):
+        xdo("click", 5 if clicks > 0 else 4)
 
 
 def settle(window, view3d, next_step, most=30):
