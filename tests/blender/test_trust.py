@@ -422,7 +422,9 @@ def test_the_measurement_through_the_nla_follows_an_edit_that_swings_the_long_wa
     strip = obj.animation_data.nla_tracks.new().strips.new(action.name, 1, action)
     strip.scale = 0.77
     obj.animation_data.action = None
-    fine = np.arange(1.0, 32.0, 0.01)
+    # the swing is between the action's keys 19 and 20: scene frames 14.86 to 15.63, through 180 degrees
+    # within a few thousandths of a frame there
+    fine = np.union1d(np.arange(1.0, 32.0, 0.01), np.arange(14.8, 15.7, 0.0002))
     before = _played([obj], fine)
     measurement = played.PlayedMotion([animio.RotationTarget(obj)])
 
@@ -437,4 +439,5 @@ def test_the_measurement_through_the_nla_follows_an_edit_that_swings_the_long_wa
 
     reported, _frame = measurement.compare()[animio.RotationTarget(obj)]
     assert measured > 90.0  # the swing is real
-    rigs.assert_reported_worst_is_honest(reported, measured, slack=0.5)
+    # (near 180 degrees the deviation peaks in a cusp, which the envelope's parabolas round off by a degree)
+    rigs.assert_reported_worst_is_honest(reported, measured, slack=1.5)
