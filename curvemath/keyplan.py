@@ -9,6 +9,7 @@ curves stray from the original by more than a tolerance. No bpy here.
 import numpy as np
 
 from .. import rotmath
+from ..rotmath._blocks import CACHE_BLOCK_SAMPLES
 
 SAMPLES_PER_FRAME = 2  # every frame and half frame: the resolution of the fidelity check
 
@@ -416,6 +417,39 @@ def key_slopes(values, before, after, step_before, step_after, bend_before, bend
     return np.where(smooth, mean, left), np.where(smooth, mean, right)
 
 
+def sample_slopes(frames, track, before, after, step_before, step_after):
+    """:func:`key_slopes` at every sample of a dense track, with the track's own bends (:func:`side_bends`).
+
+    Worked out by blocks of samples, whose temporaries stay in the processor's cache (the track of
+    many targets is wide); each block reads two samples more on each side for the bends.
+
+    Parameters
+    ----------
+    frames : array_like, shape (N,)
+    track, before, after : array_like, shape (N, ...)
+        The track, and its values `step_before` before and `step_after` after each sample.
+    step_before, step_after : array_like, shape (N,)
+
+    Returns
+    -------
+    left, right : ndarray, shape of `track`
+    """
+    frames = np.asarray(frames, dtype=np.float64)
+    track = np.asarray(track, dtype=np.float64)
+    count, flat = len(frames), (len(frames), -1)
+    values, before, after = track.reshape(flat), np.reshape(before, flat), np.reshape(after, flat)
+    step_before, step_after = np.asarray(step_before, dtype=np.float64), np.asarray(step_after, dtype=np.float64)
+    left, right = np.empty_like(values), np.empty_like(values)
+    rows = max(1, CACHE_BLOCK_SAMPLES // max(values.shape[1], 1))
+    for start in range(0, count, rows):
+        block = slice(start, min(start + rows, count))
+        around = slice(max(start - 2, 0), min(block.stop + 2, count))
+        bends = side_bends(frames[around], values[around], np.arange(block.start, block.stop) - around.start)
+        left[block], right[block] = key_slopes(values[block], before[block], after[block], step_before[block],
+                                               step_after[block], *bends)
+    return left.reshape(track.shape), right.reshape(track.shape)
+
+
 # The sample grid of every fidelity check: every frame and half frame, and, wherever a motion turns
 # faster than this between two samples, as many more samples as it takes to bring each step below it.
 # Between samples a smooth motion that turns at most this far cannot hide a deviation the samples miss
@@ -605,51 +639,77 @@ def _hermite_basis(t):
 
 
 class _Segments:
-    """Where the samples strictly between the first and last keys fall: per sample (N_inside), its
-    segment, that segment's length in frames and the cubic Hermite basis at its position."""
+    """Where the samples from the first key to the last (N_span, the keys included) fall: per sample,
+    its segment (a key starts its own; the last key ends the last one), that segment's length in
+    frames and the cubic Hermite basis at its position (at a key, exactly its value and no slope)."""
 
     def __init__(self, frames, key_index):
+        first, last = int(key_index[0]), int(key_index[-1])
+        self.span = slice(first, last + 1)
         self.key_frames = frames[key_index]
-        between = np.zeros(len(frames), dtype=bool)
-        between[key_index[0] + 1:key_index[-1]] = True
-        between[key_index] = False
-        self.inside = np.flatnonzero(between)
-        self.segment = np.searchsorted(key_index, self.inside, side="right") - 1
+        self.at_key = np.zeros(last + 1 - first, dtype=bool)
+        self.at_key[key_index - first] = True
+        # The keys up to each sample, counted in one pass (key_index is sorted: the same as a search).
+        self.segment = np.cumsum(self.at_key, dtype=np.int64)
+        self.segment -= 1
+        self.segment[-1] -= 1  # the last key: the end (t = 1) of the last segment
         self.gap = self.key_frames[1:] - self.key_frames[:-1]  # (K - 1,)
-        self.inside_gap = self.gap[self.segment, None]
-        t = (frames[self.inside] - self.key_frames[self.segment]) / self.gap[self.segment]
+        span_gap = np.take(self.gap, self.segment)
+        self.span_gap = span_gap[:, None]
+        t = (frames[self.span] - np.take(self.key_frames, self.segment)) / span_gap
         self.h00, self.h01, self.h10, self.h11 = (basis[:, None] for basis in _hermite_basis(t))
 
-    def cubic(self, key_values, left, right):
-        """The segments' values at the inside samples, (N_inside, C)."""
-        segment, following = self.segment, self.segment + 1
-        # (np.take along axis 0 gathers rows several times faster than fancy indexing)
-        values = self.h00 * np.take(key_values, segment, axis=0)
-        values += self.h01 * np.take(key_values, following, axis=0)
-        slopes = self.h10 * np.take(right, segment, axis=0)
-        slopes += self.h11 * np.take(left, following, axis=0)
-        slopes *= self.inside_gap
-        values += slopes
+    def key_part(self, key_values):
+        """The segments' values at their samples with zero slopes at the keys, (N_span, C)."""
+        values = self.h00 * np.take(key_values, self.segment, axis=0)
+        values += self.h01 * np.take(key_values, self.segment + 1, axis=0)
         return values
 
+    def cubic(self, key_part, left, right):
+        """The segments' values at their samples, (N_span, C), from their :meth:`key_part`."""
+        # (np.take along axis 0 gathers rows several times faster than fancy indexing)
+        slopes = self.h10 * np.take(right, self.segment, axis=0)
+        slopes += self.h11 * np.take(left, self.segment + 1, axis=0)
+        slopes *= self.span_gap
+        slopes += key_part
+        return slopes
 
-def _fit(segments, key_values, track, left, right, smooth):
-    """:func:`fitted_slopes` on prepared segments."""
-    segment, count = segments.segment, len(segments.gap)
-    residual = np.take(track, segments.inside, axis=0)
-    residual -= segments.h00 * np.take(key_values, segment, axis=0)
-    residual -= segments.h01 * np.take(key_values, segment + 1, axis=0)
-    a, b = (segments.inside_gap * segments.h10)[:, 0], (segments.inside_gap * segments.h11)[:, 0]
-    channels = track.shape[1]
+    def fit_sums(self, key_part, track):
+        """Per segment, the sums its least-squares slopes need, (K - 1, 3 + 2 C): a a, a b, b b, then
+        a r and b r per channel (a and b the slopes' weights at each sample, r the track's residual
+        from the cubic with zero slopes, its :meth:`key_part`)."""
+        residual = track[self.span] - key_part  # (zero at the keys, whose a and b are too)
+        a, b = (self.span_gap * self.h10)[:, 0], (self.span_gap * self.h11)[:, 0]
+        count, channels = len(self.gap), track.shape[1]
+        sums = np.empty((count, 3 + 2 * channels))
+        for column, weights in enumerate([a * a, a * b, b * b] + [a * residual[:, c] for c in range(channels)]
+                                         + [b * residual[:, c] for c in range(channels)]):
+            sums[:, column] = np.bincount(self.segment, weights=weights, minlength=count)[:count]
+        return sums
 
-    def per_segment(weights):  # the sum over each segment's samples
-        return np.bincount(segment, weights=weights, minlength=count)[:count]
 
-    aa, ab, bb = per_segment(a * a)[:, None], per_segment(a * b)[:, None], per_segment(b * b)[:, None]
-    ar = np.stack([per_segment(a * residual[:, c]) for c in range(channels)], axis=1)
-    br = np.stack([per_segment(b * residual[:, c]) for c in range(channels)], axis=1)
+# Samples (rows of every channel) per block of fitted_track: its temporaries stay in the processor's cache.
+_FIT_BLOCK_ROWS = CACHE_BLOCK_SAMPLES // 4
+
+
+def _key_blocks(key_index, rows=None):
+    """Runs of keys (first, last; indices into `key_index`) whose samples, from the first key to the
+    last, are about `rows` or fewer (a longer segment is a block of its own); neighbours share a key."""
+    rows = _FIT_BLOCK_ROWS if rows is None else rows
+    ends = [0]
+    while ends[-1] < len(key_index) - 1:
+        reach = np.searchsorted(key_index, key_index[ends[-1]] + rows, side="right") - 1
+        ends.append(max(int(reach), ends[-1] + 1))
+    return list(zip(ends[:-1], ends[1:]))
+
+
+def _fit(sums, gap, left, right, smooth):
+    """:func:`fitted_slopes` from each segment's sums (:meth:`_Segments.fit_sums`)."""
+    channels = left.shape[1]
+    aa, ab, bb = sums[:, 0:1], sums[:, 1:2], sums[:, 2:3]
+    ar, br = sums[:, 3:3 + channels], sums[:, 3 + channels:]
     # Ridge towards the track's own slopes: weight a small share of the segment's own.
-    weight = 1e-3 * (aa + bb) + 1e-9 * segments.gap[:, None] ** 2
+    weight = 1e-3 * (aa + bb) + 1e-9 * gap[:, None] ** 2
     aa, bb = aa + weight, bb + weight
     ar, br = ar + weight * right[:-1], br + weight * left[1:]
     determinant = aa * bb - ab * ab
@@ -657,7 +717,7 @@ def _fit(segments, key_values, track, left, right, smooth):
     new_right[:-1] = (bb * ar - ab * br) / determinant
     new_left[1:] = (aa * br - ab * ar) / determinant
     mean = 0.5 * (new_left + new_right)
-    interior = np.zeros(len(key_values), dtype=bool)
+    interior = np.zeros(len(left), dtype=bool)
     interior[1:-1] = True
     one_tangent = np.asarray(smooth) & interior[:, None]
     return np.where(one_tangent, mean, new_left), np.where(one_tangent, mean, new_right)
@@ -715,19 +775,27 @@ def fitted_track(frames, key_index, track, left, right, smooth, constant=None, l
     key_index = np.asarray(key_index)
     left, right = np.array(left, dtype=np.float64), np.array(right, dtype=np.float64)
     key_values = track[key_index]
-    segments = None
+    blocks = []
     if len(key_index) >= 2:
-        segments = _Segments(frames, key_index)
-        left, right = _fit(segments, key_values, track, left, right, smooth)
+        # Block by block of keys: the sums of each segment, then the slopes of all, then the curves.
+        blocks = []
+        for first, last in _key_blocks(key_index):
+            segments = _Segments(frames, key_index[first:last + 1])
+            blocks.append((first, last, segments, segments.key_part(key_values[first:last + 1])))
+        sums = np.concatenate([segments.fit_sums(key_part, track) for _, _, segments, key_part in blocks])
+        left, right = _fit(sums, np.diff(frames[key_index]), left, right, smooth)
     if not values:
         return left, right, None
     curves = np.empty_like(track)
     curves[key_index] = key_values
-    if segments is not None:
-        curves[segments.inside] = segments.cubic(key_values, left, right)
-        if constant is not None and np.any(constant):
-            holds = np.asarray(constant)[segments.segment]
-            curves[segments.inside[holds]] = key_values[segments.segment[holds]]
+    holding = constant is not None and np.any(constant)
+    for first, last, segments, key_part in blocks:
+        keys = slice(first, last + 1)
+        span = curves[segments.span]
+        span[:] = segments.cubic(key_part, left[keys], right[keys])
+        if holding:
+            holds = np.asarray(constant)[keys][segments.segment] & ~segments.at_key
+            span[holds] = key_values[keys][segments.segment[holds]]
     key_frames = frames[key_index]
     before, after = np.flatnonzero(frames < key_frames[0]), np.flatnonzero(frames > key_frames[-1])
     curves[before] = key_values[0] + (left[0] * (frames[before] - key_frames[0])[:, None]

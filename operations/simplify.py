@@ -219,7 +219,7 @@ class KeyFit:
             track = sources.evaluate(frames, normalize=False)
         before_frames, after_frames, step_before, step_after = keyplan.offset_frames(frames)
         around = sources.evaluate(np.concatenate([before_frames, after_frames]), normalize=False)
-        left, right = sample_slopes(frames, track, around[:len(frames)], around[len(frames):], step_before, step_after)
+        left, right = keyplan.sample_slopes(frames, track, around[:len(frames)], around[len(frames):], step_before, step_after)
         interpolation = [np.where(conversion._interpolation_at(job.source.keys, frames) == _CONSTANT,
                                   _CONSTANT, _BEZIER).astype(np.int32) for job in jobs]
         return cls(jobs, mode, frames, track, left, right, interpolation,
@@ -571,16 +571,6 @@ def _ranges(starts, stops):
     if len(lengths) == 0:
         return np.zeros(0, dtype=np.int64)
     return np.repeat(starts - (np.cumsum(lengths) - lengths), lengths) + np.arange(lengths.sum())
-
-
-def sample_slopes(frames, track, before, after, step_before, step_after):
-    """The slopes of a dense track on each side of every sample, (N, B, C) each (``keyplan.key_slopes``
-    with the track's own bends), from its values `step_before` before and `step_after` after each sample."""
-    count, flat = len(frames), (len(frames), -1)
-    values = track.reshape(flat)
-    left, right = keyplan.key_slopes(values, before.reshape(flat), after.reshape(flat), step_before, step_after,
-                                     *keyplan.side_bends(frames, values, np.arange(count)))
-    return left.reshape(track.shape), right.reshape(track.shape)
 
 
 def _problem(target, keys=None):

@@ -83,26 +83,30 @@ _ANGLE_BLOCK = CACHE_BLOCK_ROWS
 
 
 def _unit_angle_deg(a, b):
-    """4 atan2(|a - b|, |a + b|) in degrees, b negated where it is not in a's hemisphere; (M, 4) -> (M,)."""
+    """4 atan2(|a - b|, |a + b|) in degrees, b negated where it is not in a's hemisphere; (M, 4) -> (M,).
+
+    For unit quaternions |a - b|^2 + |a + b|^2 = 4: only the (small, exactly computed) distance apart
+    is summed; the distance together, at least sqrt(2) once b is in a's hemisphere, follows from it.
+    """
     a = [a[:, i] for i in range(4)]
     b = [b[:, i] for i in range(4)]
     dot = a[0] * b[0]
     for i in range(1, 4):
         dot += a[i] * b[i]
     sign = np.where(dot < 0.0, -1.0, 1.0)
-    apart = together = None
+    apart = None
     for i in range(4):
-        signed = b[i] * sign
-        difference, total = a[i] - signed, a[i] + signed
+        difference = b[i] * sign
+        np.subtract(a[i], difference, out=difference)
         difference *= difference
-        total *= total
         if apart is None:
-            apart, together = difference, total
+            apart = difference
         else:
             apart += difference
-            together += total
-    np.sqrt(apart, out=apart)
+    together = np.subtract(4.0, apart, out=dot)
+    np.maximum(together, 0.0, out=together)
     np.sqrt(together, out=together)
+    np.sqrt(apart, out=apart)
     half = np.arctan2(apart, together, out=apart)
     half *= 4.0 * 180.0 / np.pi
     return half

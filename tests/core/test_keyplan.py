@@ -172,3 +172,73 @@ def test_frame_ranges_past_float32_half_frames_or_longer_than_a_run_samples_are_
     keyplan.validate_frame_range((5, 5))  # one frame is a range
     with pytest.raises(ValueError, match="must not end before it starts, got 30 to 20"):
         keyplan.validate_frame_range((30, 20))
+
+
+def _hermite_track(frames, key_frames, values, slopes):
+    """Cubic Hermite segments through (key_frames, values) with `slopes` at the keys, sampled at frames."""
+    segment = np.clip(np.searchsorted(key_frames, frames, side="right") - 1, 0, len(key_frames) - 2)
+    gap = key_frames[segment + 1] - key_frames[segment]
+    t = ((frames - key_frames[segment]) / gap)[:, None]
+    h00, h01, h10, h11 = 2 * t**3 - 3 * t**2 + 1, -2 * t**3 + 3 * t**2, t**3 - 2 * t**2 + t, t**3 - t**2
+    return (h00 * values[segment] + h01 * values[segment + 1]
+            + gap[:, None] * (h10 * slopes[segment] + h11 * slopes[segment + 1]))
+
+
+def test_fitted_slopes_recover_the_slopes_of_a_track_made_of_hermite_segments():
+    rng = np.random.default_rng(4)
+    frames = np.arange(0.0, 60.25, 0.25)
+    key_index = np.array([0, 9, 30, 31, 57, 120, 160, 200, 240])  # (one segment with no sample inside)
+    values, slopes = rng.normal(size=(len(key_index), 3)), rng.normal(size=(len(key_index), 3))
+    track = _hermite_track(frames, frames[key_index], values, slopes)
+    smooth = np.ones_like(slopes, dtype=bool)
+    # The track's own slopes are where the fit rests: the keys' values and slopes give the track back.
+    left, right, curves = keyplan.fitted_track(frames, key_index, track, slopes, slopes, smooth)
+    np.testing.assert_allclose(left, slopes, atol=1e-9)
+    np.testing.assert_allclose(right, slopes, atol=1e-9)
+    np.testing.assert_allclose(curves, track, atol=1e-9)
+    # From a poor guess, the samples decide (the ridge towards the guess weighs a thousandth).
+    wrong = slopes + rng.normal(size=slopes.shape)
+    left, right, curves = keyplan.fitted_track(frames, key_index, track, wrong, wrong, smooth)
+    sampled = [0, 1, 4, 5, 6, 7, 8]  # (keys 2 and 3 bound the segment without samples: the guess stays there)
+    np.testing.assert_allclose(right[sampled[:-1]], slopes[sampled[:-1]], atol=0.03)
+    np.testing.assert_allclose(left[sampled[1:]], slopes[sampled[1:]], atol=0.03)
+    np.testing.assert_allclose(curves[120:], track[120:], atol=0.05)
+
+
+@pytest.mark.parametrize("block_rows", [1, 5, 37])
+def test_fitted_track_does_not_depend_on_its_blocks(monkeypatch, block_rows):
+    rng = np.random.default_rng(block_rows)
+    frames = np.unique(np.round(rng.uniform(0.0, 80.0, 400), 2))
+    key_index = np.unique(np.concatenate([[3, len(frames) - 5], rng.choice(len(frames), 40)]))
+    track = np.cumsum(rng.normal(size=(len(frames), 4)), axis=0)
+    left, right = rng.normal(size=(2, len(key_index), 4))
+    smooth = rng.random((len(key_index), 4)) < 0.5
+    constant = rng.random(len(key_index)) < 0.2
+    whole = keyplan.fitted_track(frames, key_index, track, left, right, smooth, constant=constant,
+                                 linear_extrapolation=True)
+    monkeypatch.setattr(keyplan, "_FIT_BLOCK_ROWS", block_rows)
+    blocked = keyplan.fitted_track(frames, key_index, track, left, right, smooth, constant=constant,
+                                   linear_extrapolation=True)
+    for expected, got in zip(whole, blocked):
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(blocked[2][key_index], track[key_index])  # keys exactly
+    holds = np.flatnonzero(constant[:-1])
+    for k in holds:  # a CONSTANT key holds its value up to (not at) the next key
+        np.testing.assert_array_equal(blocked[2][key_index[k]:key_index[k + 1]], track[key_index[k]][None].repeat(
+            key_index[k + 1] - key_index[k], axis=0))
+
+
+def test_sample_slopes_are_key_slopes_at_every_sample_whatever_the_blocks(monkeypatch):
+    rng = np.random.default_rng(7)
+    frames = np.cumsum(rng.uniform(0.2, 1.0, 300))
+    track = np.cumsum(rng.normal(size=(300, 5, 4)), axis=0)
+    before, after = track - rng.uniform(0, 0.01, track.shape), track + rng.uniform(0, 0.01, track.shape)
+    step = rng.uniform(0.001, 0.01, 300)
+    flat = track.reshape(300, -1)
+    expected = keyplan.key_slopes(flat, before.reshape(300, -1), after.reshape(300, -1), step, step,
+                                  *keyplan.side_bends(frames, flat, np.arange(300)))
+    for samples in (20, 20 * 7, 10**6):  # blocks of 1, 7 and all the samples
+        monkeypatch.setattr(keyplan, "CACHE_BLOCK_SAMPLES", samples)
+        got = keyplan.sample_slopes(frames, track, before, after, step, step)
+        for side, want in zip(got, expected):
+            np.testing.assert_array_equal(side.reshape(300, -1), want)
