@@ -775,4 +775,5 @@ def finish():
     return None
 
 
-bpy.app.timers.register(run, first_interval=1.5)
+if __name__ == "__main__":  # not when tools/gui_cleanup.py imports the helpers
+    bpy.app.timers.register(run, first_interval=1.5)
