@@ -114,50 +114,63 @@ def fix_lines(report):
     return lines
 
 
-def _outcome_lines(report, done, first, second, extra=()):
-    """A report's lines: what was done (`first`, `second`, then `extra`), or its summary; the first skip."""
+def _outcome_lines(report, done, lines):
+    """A report's lines: what was done (`lines`, the first with a check mark), or why nothing was; then how
+    many were skipped (their reasons are in the tooltip: a reason does not fit the sidebar)."""
     if report is None:
         return []
-    if not done:
-        return [(report.summary()[:80], "INFO")]
-    lines = [(first, "CHECKMARK"), (second, "BLANK1")] + [(text, "BLANK1") for text in extra]
+    if done:
+        lines = [(lines[0], "CHECKMARK")] + [(text, "BLANK1") for text in lines[1:]]
+    else:  # "No key could go on 4 targets", or "Nothing baked"
+        unchanged = report.nothing_to_do_summary(report.unchanged) if report.unchanged else None
+        lines = [(unchanged or report.nothing_done, "INFO")]
     if report.skipped:
-        lines.append((f"Skipped {len(report.skipped)}: {report.skipped[0].reason}"[:80], "ERROR"))
+        lines.append((f"Skipped {plural(len(report.skipped), 'target')}", "INFO"))
     return lines
+
+
+def _frame_and_name(outcome):
+    """Where the worst is, in two lines as Fix's: "at frame 2081.25" and "on LeftForeArm" (the bone), or []."""
+    if outcome.worst_frame is None:
+        return []
+    return [f"at frame {round(outcome.worst_frame, 2):g}", f"on {_short_name(outcome.label)}"]
 
 
 def simplify_lines(report):
     """The last Simplify (or Clean Up's simplify step) in a few lines: keys before and after, the worst."""
     done = report.done if report is not None else []
     if not done:
-        return _outcome_lines(report, done, "", "")
+        return _outcome_lines(report, done, [])
     worst = report.worst
-    where = [f"at frame {worst.worst_frame:g} on {worst.label}"] if worst.worst_frame is not None else []
     return _outcome_lines(
-        report, done, f"Simplified {plural(len(done), 'target')}: {sum(r.keys_before for r in done)} to "
-        f"{sum(r.keys_after for r in done)} keys",
-        f"Worst {worst.worst_deviation_deg:.3g}° (tolerance {report.options.tolerance_deg:g}°)", where)
+        report, done, [f"Simplified {plural(len(done), 'target')}",
+                       f"{sum(r.keys_before for r in done)} to {plural(sum(r.keys_after for r in done), 'key')}",
+                       f"Worst {worst.worst_deviation_deg:.3g}° (tolerance {report.options.tolerance_deg:g}°)"]
+        + _frame_and_name(worst))
 
 
 def bake_lines(report):
     """The last Bake Visual: keys written, the worst from what was shown, constraints removed."""
     done = report.done if report is not None else []
     if not done:
-        return _outcome_lines(report, done, "", "")
-    worst = report.worst
+        return _outcome_lines(report, done, [])
     removed = sum(r.constraints_removed for r in done)
-    return _outcome_lines(report, done, f"Baked {plural(len(done), 'target')}: {sum(r.keys_after for r in done)} keys",
-                          f"Worst {worst.worst_deviation_deg:.3g}° from what was shown",
-                          [f"Removed {plural(removed, 'constraint')}"] if removed else [])
+    return _outcome_lines(report, done, [f"Baked {plural(len(done), 'target')}",
+                                         plural(sum(r.keys_after for r in done), "key"),
+                                         f"Worst {report.worst.worst_deviation_deg:.3g}° from what was shown"]
+                          + ([f"Removed {plural(removed, 'constraint')}"] if removed else []))
 
 
 def cleanup_lines(report):
+    """The last Clean Up: the fixes of its first two steps, then its simplify step's lines."""
     if report is None:
         return []
     flips, euler = report.step("flips"), report.step("euler")
-    return ([(f"Sign flips fixed: {sum(r.problems_fixed for r in flips.fixed)}", "BLANK1"),
+    fixes = [(f"Sign flips fixed: {sum(r.problems_fixed for r in flips.fixed)}", "CHECKMARK"),
              (f"Euler discontinuities fixed: {sum(r.problems_fixed for r in euler.fixed)}", "BLANK1")]
-            + simplify_lines(report.step("simplify")))
+    # One check mark, on the first line: the simplify step's lines go on below it.
+    return fixes + [(text, "BLANK1" if icon == "CHECKMARK" else icon)
+                    for text, icon in simplify_lines(report.step("simplify"))]
 
 
 def lines_of(key, report):

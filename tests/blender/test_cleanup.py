@@ -79,7 +79,12 @@ def test_the_clean_up_panel_runs_its_three_buttons_with_its_settings_and_shows_e
     assert pressed["rotation_doctor.clean_up"].run() == {"FINISHED"}
     labels = texts(draw(view3d))
     assert labels[:2] == ["Sign flips fixed: 1", "Euler discontinuities fixed: 1"]
-    assert labels[2].startswith("Simplified 2 targets: 240 to ")
+    # Short lines, as Convert's and Fix's: the count, the keys, the worst, then its frame and its bone.
+    simplified = LAST_REPORTS["clean_up"].step("simplify")
+    worst = simplified.worst
+    assert labels[2:7] == ["Simplified 2 targets", f"240 to {sum(r.keys_after for r in simplified.done)} keys",
+                           f"Worst {worst.worst_deviation_deg:.3g}° (tolerance 0.2°)",
+                           f"at frame {round(worst.worst_frame, 2):g}", f"on {worst.label.rpartition(' / ')[2]}"]
 
     assert pressed["rotation_doctor.bake_visual"].run() == {"FINISHED"}
     report = LAST_REPORTS["bake_visual"]
@@ -88,6 +93,12 @@ def test_the_clean_up_panel_runs_its_three_buttons_with_its_settings_and_shows_e
     assert "Removed 1 constraint" in texts(draw(view3d))
     assert pressed["rotation_doctor.simplify"].run() in ({"FINISHED"}, {"CANCELLED"})
     assert any(label.startswith(("Simplified", "No key could go")) for label in texts(draw(view3d)))
+
+
+def test_bake_visual_with_nothing_constrained_says_so_with_scope_all(registered):
+    troubled_mocap()  # keyed, but no constraints
+    with pytest.raises(RuntimeError, match="Nothing to bake: no object or bone has constraints"):
+        bpy.ops.rotation_doctor.bake_visual(scope="ALL")
 
 
 def test_cleanup_on_the_command_line_writes_each_steps_report(tmp_path):
