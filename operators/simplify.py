@@ -82,6 +82,11 @@ class ROTATION_DOCTOR_OT_bake_visual(FrameRange, ScopedOperation, bpy.types.Oper
             return visualbake.constrained_targets(context.scene.objects)
         return super().targets(context)
 
+    def no_targets(self, context):
+        if self.scope == "ALL":  # not "select some, or set Scope to All": it is All
+            return "Nothing to bake: no object or bone has constraints"
+        return super().no_targets(context)
+
     def library_options(self, context):
         options = visualbake.BakeOptions(self.tolerance, self.step or None, self.frames(context),
                                          self.clear_constraints)
