@@ -62,8 +62,8 @@ def fidelity_lines(report, verb, path="the original"):
         # Keys Only may move the in-betweens: say so where it shows.
         moved = report.in_betweens_moved
         lines.append((f"Worst {worst.worst_deviation_deg:.3g}° from {path}", "ERROR" if moved else "BLANK1"))
-        if worst.where():
-            lines.append((worst.where(_short_name(worst.label)).lstrip(), "BLANK1"))
+        if worst.where():  # (two lines: a 4-digit sub-frame and a rig's long bone names fit then)
+            lines.extend((text, "BLANK1") for text in _frame_and_name(worst))
         if moved:
             lines.append(("Between keys: Adaptive is exact", "BLANK1"))
     if skipped:

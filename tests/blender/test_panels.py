@@ -442,8 +442,8 @@ def test_convert_panel_runs_with_its_settings_and_shows_the_fidelity_report(regi
     assert rig.pose.bones["Arm"].rotation_mode == "QUATERNION"
     report = LAST_REPORTS["convert"].worst
     labels = texts(draw(panel(operations, "convert")))
-    assert labels[-3:] == ["Converted 1 target", f"Worst {report.worst_deviation_deg:.3g}° from the original",
-                           f"at frame {report.worst_frame:g} on Arm"]
+    assert labels[-4:] == ["Converted 1 target", f"Worst {report.worst_deviation_deg:.3g}° from the original",
+                           f"at frame {round(report.worst_frame, 2):g}", "on Arm"]
     assert report.worst_deviation_deg <= 0.05 + 1e-3
     kept = registered.rotation_doctor.result_convert  # what the panel shows, kept on the scene
     assert (kept.changed, kept.worst_label, kept.worst_frame) == (1, "Rig / Arm", report.worst_frame)
