@@ -450,6 +450,38 @@ def sample_slopes(frames, track, before, after, step_before, step_after):
     return left.reshape(track.shape), right.reshape(track.shape)
 
 
+def track_derivative(frames, track):
+    """The derivative of a dense track at each sample, per frame, from the parabola through the sample
+    and its two neighbours (the end samples: the chord to their one neighbour).
+
+    Second-order accurate where the track is smooth over the three samples, as inside a curve's
+    segment; at a key, where a curve may have a kink, :func:`key_slopes` gives each side its own.
+
+    Parameters
+    ----------
+    frames : array_like, shape (N,)
+        Increasing sample frames.
+    track : array_like, shape (N, ...)
+
+    Returns
+    -------
+    ndarray, shape of `track`
+    """
+    frames = np.asarray(frames, dtype=np.float64)
+    track = np.asarray(track, dtype=np.float64)
+    derivative = np.zeros_like(track)
+    if len(frames) < 2:
+        return derivative
+    shape = (-1,) + (1,) * (track.ndim - 1)
+    chords = np.diff(track, axis=0) / np.diff(frames).reshape(shape)  # (N - 1, ...)
+    derivative[0], derivative[-1] = chords[0], chords[-1]
+    if len(frames) > 2:
+        h0, h1 = np.diff(frames)[:-1].reshape(shape), np.diff(frames)[1:].reshape(shape)
+        # The parabola's slope at the middle sample: the chords weighted by the other side's step.
+        derivative[1:-1] = (h1 * chords[:-1] + h0 * chords[1:]) / (h0 + h1)
+    return derivative
+
+
 # The sample grid of every fidelity check: every frame and half frame, and, wherever a motion turns
 # faster than this between two samples, as many more samples as it takes to bring each step below it.
 # Between samples a smooth motion that turns at most this far cannot hide a deviation the samples miss

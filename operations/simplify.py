@@ -217,9 +217,18 @@ class KeyFit:
             track = np.stack([job.stored for job in jobs], axis=1)  # (N, B, C), as stored
         else:
             track = sources.evaluate(frames, normalize=False)
-        before_frames, after_frames, step_before, step_after = keyplan.offset_frames(frames)
+        # Inside a segment every curve is smooth: its slope is the track's own derivative. At a key a
+        # curve may have a kink: each side's slope from Blender's values just before and after it.
+        left = keyplan.track_derivative(frames, track)
+        right = left.copy()
+        keys = np.flatnonzero(np.logical_or.reduce([job.is_key_sample for job in jobs]))
+        before_frames, after_frames, step_before, step_after = keyplan.offset_frames(frames[keys])
         around = sources.evaluate(np.concatenate([before_frames, after_frames]), normalize=False)
-        left, right = keyplan.sample_slopes(frames, track, around[:len(frames)], around[len(frames):], step_before, step_after)
+        flat = (len(frames), -1)
+        at_keys = keyplan.key_slopes(track[keys].reshape(len(keys), -1), around[:len(keys)].reshape(len(keys), -1),
+                                     around[len(keys):].reshape(len(keys), -1), step_before, step_after,
+                                     *keyplan.side_bends(frames, track.reshape(flat), keys))
+        left.reshape(flat)[keys], right.reshape(flat)[keys] = at_keys
         interpolation = [np.where(conversion._interpolation_at(job.source.keys, frames) == _CONSTANT,
                                   _CONSTANT, _BEZIER).astype(np.int32) for job in jobs]
         return cls(jobs, mode, frames, track, left, right, interpolation,

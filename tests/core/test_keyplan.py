@@ -242,3 +242,16 @@ def test_sample_slopes_are_key_slopes_at_every_sample_whatever_the_blocks(monkey
         got = keyplan.sample_slopes(frames, track, before, after, step, step)
         for side, want in zip(got, expected):
             np.testing.assert_array_equal(side.reshape(300, -1), want)
+
+
+def test_track_derivative_is_exact_on_a_parabola_and_second_order_on_a_cubic():
+    frames = np.array([0.0, 0.25, 0.5, 1.0, 1.1, 2.0, 2.25])
+    parabola = np.stack([3.0 * frames**2 - frames + 2.0, -0.5 * frames**2], axis=1)
+    derivative = keyplan.track_derivative(frames, parabola)
+    np.testing.assert_allclose(derivative[1:-1], np.stack([6.0 * frames - 1.0, -frames], axis=1)[1:-1], atol=1e-12)
+    np.testing.assert_allclose(derivative[[0, -1]], [(parabola[1] - parabola[0]) / 0.25,
+                                                     (parabola[-1] - parabola[-2]) / 0.25])  # the end chords
+    for step in (0.5, 0.25, 0.125):  # a cubic: the error shrinks with the square of the step
+        x = np.arange(0.0, 4.0 + step, step)
+        error = np.abs(keyplan.track_derivative(x, (x**3)[:, None])[1:-1, 0] - 3.0 * x[1:-1]**2).max()
+        assert error == pytest.approx(step**2, rel=1e-9)  # h0 = h1 = h: f''' h^2 / 6 = h^2
