@@ -13,11 +13,13 @@ For each: rotation keys kept (every F-curve key counted), the time of the call a
 between the played rotation before and after, measured with Blender's own evaluation
 (``scene.frame_set(f, subframe=s)``, ``pose_bone.matrix_basis``) at every quarter frame and at random
 sub-frames (fixed seed). Goals: ours within 0.1 degrees everywhere; no more keys than a decimate run whose
-measured worst is at least ours; at least 20x faster than that run (by the clock; each call's processor
-time is printed beside it, since the machine may be shared).
+measured worst is at least ours; at least 20x faster than that run. The speed: ours and that decimate run
+take turns for R rounds in all (``--rounds``), each on a fresh import, and each keeps its best time (on a
+shared machine a busy moment costs one round of one contender, not the ratio); each call's processor
+time is printed beside it.
 
 Run: ``PYTHONPATH=<folder holding rotation_doctor> .venv/bin/python benchmarks/bench_simplify.py``
-(options: ``--rotate-mode NATIVE``, ``--margins 0.0005 0.001``, ``--random N``).
+(options: ``--rotate-mode NATIVE``, ``--margins 0.0005 0.001``, ``--random N``, ``--rounds R``).
 Exit status 0 when every goal passes, 1 otherwise.
 """
 
@@ -121,6 +123,7 @@ def main():
     parser.add_argument("--margins", type=float, nargs="+", default=[0.0005, 0.001])
     parser.add_argument("--random", type=int, default=4000, help="random sub-frames checked")
     parser.add_argument("--file", type=Path, default=MOCAP)
+    parser.add_argument("--rounds", type=int, default=3, help="turns of ours and the decimate run compared")
     args = parser.parse_args()
     if not args.file.exists():
         print(f"{args.file} not found", file=sys.stderr)
@@ -157,14 +160,30 @@ def main():
         return 1
     closest = min(looser, key=lambda row: row[2])
     fewer = ours[1] <= closest[1]
-    ratio = closest[3] / ours[3]
     print(f"goal: no more keys than {closest[0]} (worst {closest[2]:.4f}°): {ours[1]} vs {closest[1]} "
           f"(ratio {closest[1] / max(ours[1], 1):.2f}): {'PASS' if fewer else 'FAIL'}")
-    cpu_ratio = CPU_SECONDS[rows.index(closest)] / max(CPU_SECONDS[0], 1e-9)
-    print(f"  (processor time: ours {CPU_SECONDS[0]:.2f} s, {closest[0]} {CPU_SECONDS[rows.index(closest)]:.2f} s: "
-          f"{cpu_ratio:.1f}x; the clock's ratio below is the goal's)")
-    print(f"goal: >= {GOAL_SPEED_RATIO:g}x faster than {closest[0]}: {ratio:.1f}x: "
-          f"{'PASS' if ratio >= GOAL_SPEED_RATIO else 'FAIL'}")
+    margin = args.margins[rows.index(closest) - 1]
+    clock = {"ours": [ours[3]], "decimate": [closest[3]]}
+    cpu = {"ours": [CPU_SECONDS[0]], "decimate": [CPU_SECONDS[rows.index(closest)]]}
+    for _ in range(args.rounds - 1):  # the same work again, taking turns (the keys must not change)
+        rig, _ = load(args.file, args.rotate_mode)
+        clock["ours"].append(run_ours(rig)[0])
+        cpu["ours"].append(CPU_SECONDS[-1])
+        same = rotation_key_count(rig) == ours[1]
+        rig, _ = load(args.file, args.rotate_mode)
+        clock["decimate"].append(run_decimate(rig, margin))
+        cpu["decimate"].append(CPU_SECONDS[-1])
+        if not same or rotation_key_count(rig) != closest[1]:
+            print("a later round kept other keys than the first: FAIL")
+            return 1
+    for name, times in clock.items():
+        print(f"  {name:9s} seconds by round: {' '.join(f'{t:.2f}' for t in times)}; processor: "
+              f"{' '.join(f'{t:.2f}' for t in cpu[name])}")
+    ratio = min(clock["decimate"]) / min(clock["ours"])
+    print(f"  (best processor times: {min(cpu['decimate']) / max(min(cpu['ours']), 1e-9):.1f}x; the clock's "
+          "ratio below is the goal's)")
+    print(f"goal: >= {GOAL_SPEED_RATIO:g}x faster than {closest[0]} (best of {len(clock['ours'])} rounds each): "
+          f"{ratio:.1f}x: {'PASS' if ratio >= GOAL_SPEED_RATIO else 'FAIL'}")
     return 0 if ok and fewer and ratio >= GOAL_SPEED_RATIO else 1
 
 
