@@ -224,11 +224,11 @@ class KeyFit:
         keys = np.flatnonzero(np.logical_or.reduce([job.is_key_sample for job in jobs]))
         before_frames, after_frames, step_before, step_after = keyplan.offset_frames(frames[keys])
         around = sources.evaluate(np.concatenate([before_frames, after_frames]), normalize=False)
-        flat = (len(frames), -1)
-        at_keys = keyplan.key_slopes(track[keys].reshape(len(keys), -1), around[:len(keys)].reshape(len(keys), -1),
-                                     around[len(keys):].reshape(len(keys), -1), step_before, step_after,
-                                     *keyplan.side_bends(frames, track.reshape(flat), keys))
-        left.reshape(flat)[keys], right.reshape(flat)[keys] = at_keys
+        flat = (len(keys), -1)
+        key_left, key_right = keyplan.key_slopes(
+            track[keys].reshape(flat), around[:len(keys)].reshape(flat), around[len(keys):].reshape(flat),
+            step_before, step_after, *keyplan.side_bends(frames, track.reshape(len(frames), -1), keys))
+        left[keys], right[keys] = key_left.reshape(track[keys].shape), key_right.reshape(track[keys].shape)
         interpolation = [np.where(conversion._interpolation_at(job.source.keys, frames) == _CONSTANT,
                                   _CONSTANT, _BEZIER).astype(np.int32) for job in jobs]
         return cls(jobs, mode, frames, track, left, right, interpolation,

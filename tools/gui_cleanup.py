@@ -81,13 +81,9 @@ def _run():
         state["step"] = "tab"
         return 0.5
 
-    if step == "tab":  # Ctrl+wheel over the tab strip until the Rotation tab shows
-        if sidebar.active_panel_category != "Rotation" and state["tries"] < 25:
-            state["tries"] += 1
-            x, y, w, h = gui.screen_box(window, sidebar)
-            gui.xdo("mousemove", x + w - 8, y + h // 2, "keydown", "ctrl", "click", 5, "keyup", "ctrl")
+    if step == "tab":
+        if not gui.rotation_tab_shown(window, sidebar):
             return 0.3
-        gui.check("rotation_tab", sidebar.active_panel_category == "Rotation", sidebar.active_panel_category)
         gui.status(f"sidebar {sidebar.width}x{sidebar.height} at UI scale {gui.prefs.view.ui_scale:g}")
         gui.scroll_sidebar(window, sidebar, 40)
         state["step"] = "before_settle"

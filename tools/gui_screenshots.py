@@ -316,6 +316,18 @@ def addon(name):
     return sys.modules[f"{MODULE}.{name}"]
 
 
+def rotation_tab_shown(window, sidebar):
+    """Ctrl+wheel over the sidebar's tab strip, a notch per call, until the Rotation tab shows (25 tries);
+    True once it is checked (Region.active_panel_category is read-only in 4.3)."""
+    if sidebar.active_panel_category != "Rotation" and state["tries"] < 25:
+        state["tries"] += 1
+        x, y, w, h = screen_box(window, sidebar)
+        xdo("mousemove", x + w - 8, y + h // 2, "keydown", "ctrl", "click", 5, "keyup", "ctrl")
+        return False
+    check("rotation_tab", sidebar.active_panel_category == "Rotation", sidebar.active_panel_category)
+    return True
+
+
 def run():
     try:
         return _run()
@@ -340,13 +352,9 @@ def _run():
         state["step"] = "tab"
         return 0.5
 
-    if step == "tab":  # Ctrl+wheel over the tab strip until the Rotation tab shows
-        if sidebar.active_panel_category != "Rotation" and state["tries"] < 25:
-            state["tries"] += 1
-            x, y, w, h = screen_box(window, sidebar)
-            xdo("mousemove", x + w - 8, y + h // 2, "keydown", "ctrl", "click", 5, "keyup", "ctrl")
+    if step == "tab":
+        if not rotation_tab_shown(window, sidebar):
             return 0.3
-        check("rotation_tab", sidebar.active_panel_category == "Rotation", sidebar.active_panel_category)
         x, y, w, h = screen_box(window, sidebar)
         state["scan"] = Scan(x + w // 2, y, y + h)
         state["step"] = "find_analyze"
