@@ -84,6 +84,12 @@ def _channelbag_for_slot(action, slot):
     return None
 
 
+def action_container(action, slot):
+    """The container of `action`'s F-curves for `slot` (4.4+: its channelbag, None without one; 4.2: the
+    action itself, whatever the slot)."""
+    return _channelbag_for_slot(action, slot) if uses_slotted_actions(action) else action
+
+
 def channel_container(id_data: bpy.types.ID):
     """The container (``.fcurves``, ``.groups``) of the F-curves animating the ID, or None.
 
@@ -93,9 +99,7 @@ def channel_container(id_data: bpy.types.ID):
     action = action_of(id_data)
     if action is None:
         return None
-    if uses_slotted_actions(action):
-        return _channelbag_for_slot(action, id_data.animation_data.action_slot)
-    return action
+    return action_container(action, id_data.animation_data.action_slot if uses_slotted_actions(action) else None)
 
 
 def fcurves_of(id_data: bpy.types.ID):

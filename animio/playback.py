@@ -53,10 +53,7 @@ def plays_through_nla(id_data) -> bool:
 
 
 def _container_paths(action, slot) -> set:
-    if action_compat.uses_slotted_actions(action):
-        container = action_compat._channelbag_for_slot(action, slot)
-    else:
-        container = action
+    container = action_compat.action_container(action, slot)
     return set() if container is None else {fcurve.data_path for fcurve in container.fcurves}
 
 

@@ -32,7 +32,7 @@ from pathlib import Path
 
 from ..rotmath import EULER_ORDERS, ROTATION_MODES
 from . import translate_cli
-from ..operations.report import Code, Status
+from ..operations.report import Code, Status, plural as _plural
 from .errors import UsageError
 
 SCHEMA = 1
@@ -729,10 +729,6 @@ def _warn(args, warnings, labels, python_driven_labels=()):
     for line in lines:
         print(f"warning: {line}", file=sys.stderr)
     args.file_warnings = getattr(args, "file_warnings", []) + lines
-
-
-def _plural(count, singular, plural_form=None):
-    return f"{count} {singular if count == 1 else (plural_form or singular + 's')}"
 
 
 def _blank_if_skipped(entry, value):

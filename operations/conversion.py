@@ -779,7 +779,7 @@ def _conversion_steps(targets, options, progress, cancellable):
                 converted = end.value
                 break
             yield
-    except GeneratorExit:  # cancelled between two steps: put back everything, the active action last
+    except BaseException:  # cancelled between two steps, or a step failed: put back everything, the active action last
         for target in firsts:
             if target in written and target in snapshots:
                 _restore(snapshots[target])

@@ -14,8 +14,10 @@ The samples are every frame and half frame, refined wherever a motion turns furt
 ``keyplan.MAX_SAMPLE_TURN_DEG`` between two samples, and the worst deviation is the envelope of the
 sampled one (``keyplan.deviation_envelope``), so that it does not under-state the peaks between samples.
 
-Conversion and re-bake measure the targets that play their curves directly themselves, from the keys
-they write (faster: nothing is read back); they use this for the targets that play through NLA.
+Conversion measures the targets that play their curves directly itself, from the keys it writes
+(faster: nothing is read back), and uses this for the targets that play through NLA. Re-bake measures
+its own curves only: ``checks.screen`` refuses a target whose NLA stack mixes its rotation with other
+curves, so that what plays is its curves.
 """
 
 from __future__ import annotations
@@ -88,6 +90,11 @@ class _DirectTarget:
         if len(refined) > len(frames):
             extra = np.setdiff1d(refined, frames)
             extra_before = _quaternions(self.source.evaluate(extra), self.source.mode)  # NaN where lost
+            # Where only Blender could evaluate the original (its curves are gone now): the shortest
+            # arc between the samples around it, which turn at most MAX_SAMPLE_TURN_DEG apart.
+            lost = ~np.isfinite(extra_before).all(axis=-1)
+            if lost.any():
+                extra_before[lost] = _between_samples(frames, before, extra[lost])
             frames = np.concatenate([frames, extra])
             before = np.concatenate([before, extra_before])
             after = np.concatenate([after, after_source.evaluate(extra)])
@@ -176,15 +183,19 @@ class PlayedMotion:
 
     def _sample_refined(self, frames):
         """(frames, channels) of the NLA-played targets: sampled at `frames`, then again wherever
-        their channels move further than ``keyplan.MAX_SAMPLE_TURN_DEG`` between two samples, unless
-        that would take more than ``MAX_PLAYED_SAMPLES`` in all. Channels, not rotations: a quaternion
-        sign flip between two keys swings the blend the long way between samples whose rotations are
-        close."""
+        their channels move further than ``keyplan.MAX_SAMPLE_TURN_DEG`` between two samples; past
+        ``MAX_PLAYED_SAMPLES`` in all, the samples go to the intervals that move furthest first.
+        Channels, not rotations: a quaternion sign flip between two keys swings the blend the long way
+        between samples whose rotations are close."""
         channels = animio.sample_played_channels(self._played, frames, self.scene)
         travel = np.max([keyplan.channel_travel_deg(values, target.rotation_mode)
                          for target, values in zip(self._played, channels)], axis=0)
         extra = np.setdiff1d(keyplan.refined_frames(frames, travel), frames)
-        if not len(extra) or len(frames) + len(extra) > MAX_PLAYED_SAMPLES:
+        room = MAX_PLAYED_SAMPLES - len(frames)
+        if len(extra) > room:  # the furthest-moving intervals' samples first (a swing, not a slow drift)
+            interval = np.clip(np.searchsorted(frames, extra) - 1, 0, len(travel) - 1)
+            extra = np.sort(extra[np.argsort(-travel[interval], kind="stable")[:max(room, 0)]])
+        if not len(extra):
             return frames, channels
         extra_channels = animio.sample_played_channels(self._played, extra, self.scene)
         merged = np.concatenate([frames, extra])
@@ -205,11 +216,17 @@ class PlayedMotion:
         before_frames, before = self._played_frames, self._played_before
         if len(frames) == len(before_frames):
             return frames, before, after
-        right = np.clip(np.searchsorted(before_frames, frames), 1, len(before_frames) - 1)
-        left = right - 1
-        fraction = np.clip((frames - before_frames[left]) / (before_frames[right] - before_frames[left]), 0.0, 1.0)
-        estimated = rotmath.slerp(before[left], before[right],
-                                  np.broadcast_to(fraction[:, None], before[left].shape[:-1]))
-        sampled = before_frames[right] == frames
-        estimated[sampled] = before[right[sampled]]
-        return frames, estimated, after
+        return frames, _between_samples(before_frames, before, frames), after
+
+
+def _between_samples(sample_frames, samples, frames):
+    """Unit quaternions `samples` (N, ...) at sorted `sample_frames`, at `frames`: the sample itself where
+    a frame is one, else the shortest arc between the two samples around it (clamped at the ends)."""
+    right = np.clip(np.searchsorted(sample_frames, frames), 1, len(sample_frames) - 1)
+    left = right - 1
+    fraction = np.clip((frames - sample_frames[left]) / (sample_frames[right] - sample_frames[left]), 0.0, 1.0)
+    estimated = rotmath.slerp(samples[left], samples[right], np.broadcast_to(
+        fraction.reshape(fraction.shape + (1,) * (samples.ndim - 2)), samples[left].shape[:-1]))
+    sampled = sample_frames[right] == frames
+    estimated[sampled] = samples[right[sampled]]
+    return estimated

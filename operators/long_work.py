@@ -20,6 +20,7 @@ class Work:
 
     def __init__(self, steps, progress, conclude):
         self.steps, self.progress, self.conclude = steps, progress, conclude
+        self.ended = False
 
 
 class StepwiseOperation:
@@ -54,14 +55,17 @@ class StepwiseOperation:
     def modal(self, context, event):
         return handle_event(self, context, event)
 
+    def cancel(self, context):
+        """Blender ends the operator itself (a file loaded, the window closed): put back and stop."""
+        _close_and_end(self, context)
+
 
 def handle_event(operator, context, event):
     """One event for a stepping operator: Esc cancels, its timer runs the next step, anything else
     waits (nothing may change the file between two steps). Returns the operator's result set."""
     work = operator._work
     if event.type == "ESC" and event.value == "PRESS":
-        work.steps.close()  # puts back what the finished steps changed
-        _end(operator, context)
+        _close_and_end(operator, context)
         operator.report({"WARNING"}, operator.cancel_message)
         return {"CANCELLED"}
     if event.type != "TIMER":
@@ -80,10 +84,21 @@ def handle_event(operator, context, event):
     return {"RUNNING_MODAL"}
 
 
+def _close_and_end(operator, context):
+    """Close the steps (they put back what the finished ones changed), then :func:`_end`, even if
+    putting back failed."""
+    try:
+        operator._work.steps.close()
+    finally:
+        _end(operator, context)
+
+
 def _end(operator, context):
-    """Stop the timer and the progress display."""
+    """Stop the timer and the progress display (once)."""
     timer = getattr(operator, "_timer", None)
     if timer is not None:
         context.window_manager.event_timer_remove(timer)
         operator._timer = None
-    operator._work.progress.__exit__(None, None, None)
+    if not operator._work.ended:
+        operator._work.ended = True
+        operator._work.progress.__exit__(None, None, None)

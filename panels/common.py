@@ -10,6 +10,7 @@ A panel is written once, as a mixin with ``panel_name`` (and ``parent_name`` for
 import bpy
 
 from ..settings.shown_results import fidelity_lines, fix_lines, stored_result  # noqa: F401  (re-exported)
+from ..operations.report import plural  # noqa: F401  (the panels' own)
 from ..settings.targets import mode_problem
 
 CATEGORY = "Rotation"
@@ -139,10 +140,6 @@ def stored_lines(scene, key):
     """The lines of the result kept on the scene for operation ``key``, [] when there is none."""
     result = stored_result(scene, key)
     return [] if result is None else [(line.text, line.icon) for line in result.lines]
-
-
-def plural(count, singular, plural_form=None):
-    return f"{count} {singular if count == 1 else (plural_form or singular + 's')}"
 
 
 def scope_and_button(layout, settings, scope_name, idname, text, icon, scale_y=1.2, **properties):

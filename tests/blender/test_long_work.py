@@ -185,6 +185,35 @@ def test_esc_between_two_steps_cancels_and_puts_everything_back(empty_scene):
     assert operator.reports == [({"WARNING"}, long_work.StepwiseOperation.cancel_message)]
 
 
+def test_blender_ending_the_operator_itself_puts_everything_back(empty_scene):
+    rig = _rig()
+    before = _state(rig)
+    operator = _converting_operator(rig, [])
+    for _ in range(3):
+        long_work.handle_event(operator, bpy.context, _event("TIMER"))
+    assert _state(rig) != before
+    long_work.StepwiseOperation.cancel(operator, bpy.context)  # a file loaded, the window closed
+    assert _state(rig) == before and operator._work.ended
+
+
+def test_a_step_that_fails_puts_back_what_the_steps_before_it_wrote(empty_scene, monkeypatch):
+    real = conversion._convert_batches
+
+    def failing_after_one_batch(*args, **kwargs):
+        batches = real(*args, **kwargs)
+        yield next(batches)
+        raise RuntimeError("the rig was removed between two steps")
+
+    monkeypatch.setattr(conversion, "_convert_batches", failing_after_one_batch)
+    rig = _rig()
+    before = _state(rig)
+    operator = _converting_operator(rig, [])
+    with pytest.raises(RuntimeError, match="removed between two steps"):
+        for _ in range(10):
+            long_work.handle_event(operator, bpy.context, _event("TIMER"))
+    assert _state(rig) == before and operator._work.ended
+
+
 def test_timer_ticks_run_the_steps_to_the_operators_result(empty_scene):
     rig = _rig()
     concluded = []

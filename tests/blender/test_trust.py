@@ -411,9 +411,11 @@ def test_the_euler_filter_reports_how_far_it_moved_the_in_betweens():
     assert "in-betweens up to" in report.summary()
 
 
-def test_the_measurement_through_the_nla_follows_an_edit_that_swings_the_long_way_between_samples():
+@pytest.mark.parametrize("room", [None, 40])
+def test_the_measurement_through_the_nla_follows_an_edit_that_swings_the_long_way_between_samples(monkeypatch, room):
     """A sign flip written into a strip's keys makes Blender's blend swing the long way between two keys;
-    the strip is time-scaled, so the swing's peak falls between the half frames sampled before the edit."""
+    the strip is time-scaled, so the swing's peak falls between the half frames sampled before the edit.
+    With room for only a few more samples (`room`), they go to the swing first."""
     obj = rigs.new_empty("Flipped")
     frames = np.arange(1, 41)
     rng = np.random.default_rng(5)
@@ -437,7 +439,22 @@ def test_the_measurement_through_the_nla_follows_an_edit_that_swings_the_long_wa
             fcurve.update()
     measured = _worst(before, _played([obj], fine))[0]
 
+    if room is not None:
+        monkeypatch.setattr(played, "MAX_PLAYED_SAMPLES", len(measurement._played_frames) + room)
     reported, _frame = measurement.compare()[animio.RotationTarget(obj)]
     assert measured > 90.0  # the swing is real
     # (near 180 degrees the deviation peaks in a cusp, which the envelope's parabolas round off by a degree)
     rigs.assert_reported_worst_is_honest(reported, measured, slack=1.5)
+
+
+def test_a_rotation_between_samples_is_the_shortest_arc_between_them_and_a_sample_itself_at_its_frame():
+    half = np.radians([0.0, 10.0, 40.0]) / 2  # turns about Z at frames 0, 1 and 3
+    samples = np.stack([np.cos(half), 0 * half, 0 * half, np.sin(half)], axis=-1)
+    frames = np.array([0.0, 1.0, 3.0])
+    at = played._between_samples(frames, samples, np.array([1.0, 2.0, 2.5, -1.0, 4.0]))
+    turned = np.degrees(2 * np.arctan2(at[:, 3], at[:, 0]))
+    np.testing.assert_allclose(turned, [10.0, 25.0, 32.5, 0.0, 40.0], atol=1e-9)  # clamped past the ends
+    np.testing.assert_array_equal(at[0], samples[1])
+    columns = played._between_samples(frames, np.stack([samples, samples[:, [0, 3, 2, 1]]], axis=1), np.array([2.0]))
+    np.testing.assert_allclose(np.degrees(2 * np.arctan2(columns[0, :, 3] + columns[0, :, 1], columns[0, :, 0])),
+                               [25.0, 25.0], atol=1e-9)  # (N, T, 4): each target its own arc
