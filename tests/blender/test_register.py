@@ -1,5 +1,7 @@
 """register() and unregister() are symmetric: nothing of ours stays registered, and it runs again."""
 
+import sys
+
 import bpy
 import pytest
 
@@ -44,3 +46,42 @@ def test_register_unregister_twice_in_a_row(unregistered):
         rotation_doctor.unregister()
         assert registered_classes_of_ours() == set()
         assert not any(hasattr(bpy.types, name) for name in PANELS)
+
+
+def _region_drawings():
+    """Every draw handler holder of ours (panels.timeline.RegionDrawing), found in our modules."""
+    from rotation_doctor.panels.timeline import RegionDrawing
+    found = {}
+    for name, module in list(sys.modules.items()):
+        if name.startswith("rotation_doctor"):
+            for value in vars(module).values():
+                if isinstance(value, RegionDrawing):
+                    found[id(value)] = value
+    return list(found.values())
+
+
+def _app_handlers_of_ours():
+    ours = []
+    for name in dir(bpy.app.handlers):
+        handlers = getattr(bpy.app.handlers, name)
+        if isinstance(handlers, list):
+            ours += [f"{name}: {h.__name__}" for h in handlers if getattr(h, "__module__", "").startswith("rotation_doctor")]
+    return ours
+
+
+def test_unregister_removes_every_draw_handler_app_handler_and_scene_property(unregistered):
+    rotation_doctor.register()
+    drawings = _region_drawings()
+    assert len(drawings) >= 2  # the Timeline and Dope Sheet's, and the Graph Editor's
+    handles = [(drawing.space_type, drawing.handle) for drawing in drawings]
+    assert all(handle is not None for _, handle in handles)
+    assert _app_handlers_of_ours()
+    assert hasattr(bpy.types.Scene, "rotation_doctor")
+    rotation_doctor.unregister()
+    for space_type, handle in handles:
+        # Blender refuses to remove a handler twice: this raises only if unregister() removed it.
+        with pytest.raises(ValueError):
+            space_type.draw_handler_remove(handle, "WINDOW")
+    assert _app_handlers_of_ours() == []
+    assert not hasattr(bpy.types.Scene, "rotation_doctor")
+    assert not hasattr(bpy.types.Scene, "rotation_doctor_cleanup")

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from euler_tracks import continuous_other_branch
-from oracle import EULER_ORDERS
+from oracle import EULER_ORDERS, random_rotations, values_in_mode
 from rotation_doctor import rotmath
 
 orders = st.sampled_from(EULER_ORDERS)
@@ -334,6 +334,21 @@ def test_gimbal_regions_agree_with_a_plain_loop(seed, count, threshold):
     margin = np.round(np.random.default_rng(seed).uniform(0, 90, count), 1)
     regions = rotmath.gimbal_regions(margin, threshold)
     assert list(zip(*(part.tolist() for part in regions[:4]))) == _loop_regions(margin, threshold)
+
+
+@pytest.mark.parametrize("order", EULER_ORDERS)
+def test_a_sample_exactly_at_the_threshold_is_in_lock(order):
+    """The threshold is inclusive (margin <= threshold): drawn from the samples' own margins, each such
+    threshold puts its sample inside a region, and a hair less leaves it out."""
+    q = values_in_mode(random_rotations(300, 11), "QUATERNION")
+    margin = rotmath.gimbal_margins_by_order(q, (order,))[0]
+    for threshold in np.sort(margin)[[0, 5, 40, 150]]:
+        for limit, inside in ((threshold, margin <= threshold), (np.nextafter(threshold, 0.0), margin < threshold)):
+            found = rotmath.gimbal_analysis(q, limit, region_orders=[order])
+            members = np.zeros(len(q), dtype=bool)
+            for start, end in zip(found.regions.start.tolist(), found.regions.end.tolist()):
+                members[start:end + 1] = True
+            assert members.tolist() == inside.tolist()
 
 
 def test_margins_of_every_order_match_the_euler_decomposition():
