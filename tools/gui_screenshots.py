@@ -75,6 +75,26 @@ def shoot(path, crop=None):
     status(f"picture {os.path.basename(path)}")
 
 
+def red_pixel_count(path):
+    """How many pixels of a PNG are clearly red (red well above green and blue): the gimbal marks."""
+    import numpy as np
+    ppm = subprocess.run(["pngtopnm", path], check=True, capture_output=True).stdout
+    # A binary PPM: "P6", width, height, maxval, each after whitespace, then the RGB bytes.
+    fields, offset = [], 0
+    while len(fields) < 4:
+        while ppm[offset:offset + 1].isspace():
+            offset += 1
+        end = offset
+        while not ppm[end:end + 1].isspace():
+            end += 1
+        fields.append(ppm[offset:end])
+        offset = end
+    width, height = int(fields[1]), int(fields[2])
+    rgb = np.frombuffer(ppm, dtype=np.uint8, count=width * height * 3, offset=offset + 1).reshape(-1, 3)
+    red, green, blue = (rgb[:, channel].astype(int) for channel in range(3))
+    return int(np.count_nonzero((red - green > 25) & (red - blue > 25)))
+
+
 # --- the demo rig ------------------------------------------------------------------------------------
 
 def key(pose_bone, mode, frames, values):
@@ -504,8 +524,23 @@ def _run():
 
     if step == "graph_shot":
         _window, graph = area_of("GRAPH_EDITOR")
-        check("graph_marks_drawn", addon("panels.graph_overlay").is_drawing())
         shoot(os.path.join(OUT, "graph.png"), area_box(window, graph))
+        # The marks are judged by their pixels: the same view with Show in Editors off must have
+        # fewer red ones (the band and the line at its worst frame), or nothing was drawn.
+        bpy.context.scene.rotation_doctor.show_timeline_bands = False
+        graph.tag_redraw()
+        state["step"] = "graph_shot_without_marks"
+        return 1.0
+
+    if step == "graph_shot_without_marks":
+        _window, graph = area_of("GRAPH_EDITOR")
+        shoot(os.path.join(OUT, "_graph_without_marks.png"), area_box(window, graph))
+        with_marks = red_pixel_count(os.path.join(OUT, "graph.png"))
+        without = red_pixel_count(os.path.join(OUT, "_graph_without_marks.png"))
+        os.remove(os.path.join(OUT, "_graph_without_marks.png"))
+        check("graph_marks_drawn", addon("panels.graph_overlay").is_drawing() and with_marks > without + 500,
+              f"{with_marks} red pixels with the marks, {without} without")
+        bpy.context.scene.rotation_doctor.show_timeline_bands = True
         graph.ui_type = "TIMELINE"
         drag_top_edge(window, graph, -240, then="far_analyze")  # the sidebar's height back for its pictures
         return 1.0
