@@ -122,9 +122,13 @@ def players_of_curves(target: RotationTarget) -> list:
 
 
 def played_frame_range(targets: Sequence[RotationTarget], scene=None) -> tuple:
-    """(start, end): the scene's frame range, widened to the NLA strips of the targets' owners."""
+    """(start, end): every frame the scene plays, negative ones included: its frame range and, when it
+    is on, its preview range (which may start below frame 0 where the scene's range cannot), widened
+    to the NLA strips of the targets' owners (which may sit at negative frames too)."""
     scene = scene or bpy.context.scene
     start, end = float(scene.frame_start), float(scene.frame_end)
+    if scene.use_preview_range:  # what the Timeline plays then
+        start, end = min(start, float(scene.frame_preview_start)), max(end, float(scene.frame_preview_end))
     for owner in {target.owner for target in targets}:
         animation_data = getattr(owner, "animation_data", None)
         if animation_data is None:

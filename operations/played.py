@@ -131,7 +131,7 @@ class PlayedMotion:
         import bpy  # only here: the module's pure parts stay importable without Blender
 
         self.scene = scene or bpy.context.scene
-        scene_range = (float(self.scene.frame_start), float(self.scene.frame_end))
+        scene_range = animio.played_frame_range((), self.scene)  # the preview range too
         targets = list(dict.fromkeys(targets))
         self._direct = {}
         played = []
