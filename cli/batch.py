@@ -31,7 +31,7 @@ import uuid
 from pathlib import Path
 
 from ..rotmath import EULER_ORDERS, ROTATION_MODES
-from . import translate_cli
+from . import file_damage, translate_cli
 from ..operations.report import Code, Status, plural as _plural
 from .errors import UsageError
 
@@ -40,9 +40,6 @@ EXIT_OK, EXIT_FINDINGS, EXIT_USAGE = 0, 1, 2
 EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}  # 128 + the signal number, as shells report it
 READABLE = (".blend", ".bvh", ".fbx", ".gltf", ".glb")
 _IMPORTERS = {".bvh": "BVH", ".fbx": "FBX", ".gltf": "glTF", ".glb": "glTF"}
-# Python exceptions that, raised inside an importer, mean the file's content is not what its format says.
-_MALFORMED = ("IndexError", "ValueError", "KeyError", "EOFError", "struct.error", "error", "UnicodeDecodeError",
-              "TypeError", "AttributeError", "ZeroDivisionError", "OverflowError")
 
 
 class FileError(UsageError):
@@ -324,48 +321,27 @@ def _load(path, bvh_rotate_mode):
 
 
 def _reason_of(error, path):
-    """The cause of a failed read in words: the importer's own message, not Blender's traceback."""
+    """The cause of a failed read in words: the importer's own message, not Blender's traceback.
+
+    An importer's exception is said as Blender's (with its version): only a check of the file's own
+    structure (``file_damage``) calls a file cut short or malformed, since importers fail on intact
+    files too.
+    """
     lines = [line.strip() for line in str(error).strip().splitlines()
              if line.strip() and not line.strip().startswith("Location:")]
     if not lines:
         return "unknown error"
     last = lines[-1].removeprefix("Error: ")
-    if not any("Traceback" in line for line in lines):
-        return last
-    # An importer raised: its last line is "SomeError: what went wrong".
-    if path.suffix.lower() == ".bvh" and (problem := _bvh_problem(path)) is not None:
-        return f"BVH: {problem}"
-    kind, _, message = last.partition(": ")
-    importer = _IMPORTERS.get(path.suffix.lower(), "the")
-    if not message:
-        kind, message = "", kind
-    detail = f"the {importer} importer says {message}" if importer != "the" else f"the importer says {message}"
-    if kind.split(".")[-1] in _MALFORMED or kind in _MALFORMED:
-        detail += " (the file is cut short or malformed)"
-    return detail
+    importer = _IMPORTERS.get(path.suffix.lower())
+    damage = file_damage.damage_of(path) if importer else None
+    if damage is not None:
+        return f"the file is cut short or malformed ({importer}: {damage}); the {importer} importer says {last}"
+    if importer is None or not any("Traceback" in line for line in lines):
+        return last  # Blender's or the importer's own report
+    import bpy
 
-
-def _bvh_problem(path):
-    """What is wrong with a BVH file's motion, in words, or None (read only after the importer failed)."""
-    try:
-        lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
-        channels = sum(int(line.split()[1]) for line in lines if line.strip().startswith("CHANNELS"))
-        start = next(i for i, line in enumerate(lines) if line.strip() == "MOTION")
-        frames = int(lines[start + 1].split(":")[1])
-    except (OSError, ValueError, IndexError, StopIteration):
-        return None
-    motion = [line.split() for line in lines[start + 3:] if line.strip()]
-    for frame, values in enumerate(motion, start=1):
-        if len(values) != channels:
-            return f"frame {frame} has {len(values)} values, expected {channels}"
-        for value in values:
-            try:
-                float(value)
-            except ValueError:
-                return f"frame {frame} has a value that is not a number ({value!r})"
-    if len(motion) < frames:
-        return f"the file ends after {len(motion)} of its {frames} frames"
-    return None
+    # The importer raised (its last line is "SomeError: what went wrong") on a file that looks intact.
+    return f"Blender {bpy.app.version_string}'s {importer} importer failed on it: {last}"
 
 
 def _temporary_beside(path):
