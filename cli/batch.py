@@ -1266,9 +1266,9 @@ def _opened_for_edit(args, constrained=False):
     return out, targets, {target.label: target_identity(target) for target in targets}
 
 
-def _said(args, result, step=None):
-    """Print a library report's summary line (of one `step`) and its warnings."""
-    print(f"{args.file}: {step + ': ' if step else ''}{result.summary()}")
+def _said(args, result, step=None, summary=None):
+    """Print a library report's summary line (of one `step`; `summary` if given) and its warnings."""
+    print(f"{args.file}: {step + ': ' if step else ''}{summary or result.summary()}")
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
 
@@ -1336,7 +1336,7 @@ def _run_cleanup(args):
                               progress=_progress(args))
     steps, entries = {}, []
     for name, report in result.steps:
-        _said(args, report, name)
+        _said(args, report, name, result.step_summary(name))
         if name == "simplify":
             step_entries = _keys_entries(report.results, identities)
         else:
@@ -1345,7 +1345,7 @@ def _run_cleanup(args):
                 entry.update({"problems_fixed": item.problems_fixed, "keys_changed": item.keys_changed})
         for entry in step_entries:
             entry["step"] = name
-        steps[name] = {"summary": report.summary(), "targets": step_entries}
+        steps[name] = {"summary": result.step_summary(name), "targets": step_entries}
         entries.extend(step_entries)
     _keys_table([e for e in steps["simplify"]["targets"] if e["status"] == "simplified"])
     report, status = _edited_file_report(args, out, entries, bool(result.changed),

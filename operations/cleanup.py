@@ -1,10 +1,12 @@
 """Clean Up: the one-click treatment of dense rotation animation (motion capture, baked rigs).
 
-Three steps, each the library function its own operator calls, on the same targets: fix quaternion sign
-flips (``fixes.fix_quaternion_flips``), the order-aware Euler filter (``fixes.euler_filter``), then
-``simplify.simplify_targets`` within the tolerance. Each step checks its targets before it writes (a
-target one step refuses, such as an Euler rotation for the sign-flip fix, is that step's skip only), and
-the report keeps each step's own report.
+Three steps, each the library function its own operator calls: fix quaternion sign flips
+(``fixes.fix_quaternion_flips``) on the quaternion targets, the order-aware Euler filter
+(``fixes.euler_filter``) on the Euler ones, then ``simplify.simplify_targets`` within the tolerance on
+all of them. A step that does not apply to a target (the sign-flip fix to an Euler rotation) leaves it
+out of its report: not applicable is not a skip, so that a clean file has no skips (``cleanup --strict``
+passes it). Each step checks its targets before it writes (a target one step refuses, such as one with
+a NaN key, is that step's skip), and the report keeps each step's own report.
 """
 
 from __future__ import annotations
@@ -12,8 +14,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Optional
 
+from .. import rotmath
 from . import fixes, simplify
 from .report import EditReport
+
+
+#: The rotation modes each fix step applies to (simplify applies to every mode).
+STEP_APPLIES_TO = {"flips": "quaternion", "euler": "Euler"}
 
 
 @dataclass
@@ -35,6 +42,18 @@ class CleanupReport(EditReport):
 
     def step(self, name):
         return next(report for step_name, report in self.steps if step_name == name)
+
+    def step_summary(self, name) -> str:
+        """A step's summary line; for a fix step with no target it applies to, that it did not apply."""
+        report = self.step(name)
+        if not report.results and name in STEP_APPLIES_TO:
+            return f"not applicable: no {STEP_APPLIES_TO[name]} targets"
+        return report.summary()
+
+    @property
+    def skipped_targets(self) -> list:
+        """The labels of the targets some step skipped, each once (a NaN key is every step's skip)."""
+        return list(dict.fromkeys(result.label for result in self.skipped))
 
     def summary(self) -> str:
         """One line: what each step did."""
@@ -67,13 +86,17 @@ def clean_up(targets: Iterable, options: simplify.SimplifyOptions = simplify.Sim
     options.validate()
     targets = list(targets)
 
-    def part(index):
+    count = max(len(targets), 1)
+
+    def part(index):  # a step's own progress, in its third of the whole (steps take fewer targets)
         if progress is None:
             return None
-        return lambda done, total: progress(index * max(total, 1) + done, 3 * max(total, 1))
+        return lambda done, total: progress(index * count + round(done * count / max(total, 1)), 3 * count)
 
+    quaternions = [target for target in targets if target.rotation_mode == "QUATERNION"]
+    eulers = [target for target in targets if target.rotation_mode in rotmath.EULER_ORDERS]
     report = CleanupReport()
-    report.steps.append(("flips", fixes.fix_quaternion_flips(targets, progress=part(0))))
-    report.steps.append(("euler", fixes.euler_filter(targets, progress=part(1))))
+    report.steps.append(("flips", fixes.fix_quaternion_flips(quaternions, progress=part(0))))
+    report.steps.append(("euler", fixes.euler_filter(eulers, progress=part(1))))
     report.steps.append(("simplify", simplify.simplify_targets(targets, options, progress=part(2))))
     return report

@@ -168,9 +168,12 @@ def cleanup_lines(report):
     flips, euler = report.step("flips"), report.step("euler")
     fixes = [(f"Sign flips fixed: {sum(r.problems_fixed for r in flips.fixed)}", "CHECKMARK"),
              (f"Euler discontinuities fixed: {sum(r.problems_fixed for r in euler.fixed)}", "BLANK1")]
-    # One check mark, on the first line: the simplify step's lines go on below it.
-    return fixes + [(text, "BLANK1" if icon == "CHECKMARK" else icon)
-                    for text, icon in simplify_lines(report.step("simplify"))]
+    # One check mark, on the first line: the simplify step's lines go on below it, then the targets any
+    # step skipped (a fix step that does not apply to a target's mode leaves it out: no skip).
+    reduced = [(text, "BLANK1" if icon == "CHECKMARK" else icon) for text, icon in simplify_lines(report.step("simplify"))
+               if not text.startswith("Skipped ")]
+    skipped = report.skipped_targets
+    return fixes + reduced + ([(f"Skipped {plural(len(skipped), 'target')}", "INFO")] if skipped else [])
 
 
 def lines_of(key, report):

@@ -109,7 +109,10 @@ def test_cleanup_on_the_command_line_writes_each_steps_report(tmp_path):
     report = json.loads(report_path.read_text())
     steps = report["files"][0]["steps"]
     assert list(steps) == ["flips", "euler", "simplify"]
-    assert [e["status"] for e in steps["flips"]["targets"]] == ["fixed", "skipped"]
+    # each fix step has the rows of the targets it applies to: Spine's sign flip, Head's wrap
+    assert [(e["bone"], e["status"]) for e in steps["flips"]["targets"]] == [("Spine", "fixed")]
+    assert [(e["bone"], e["status"]) for e in steps["euler"]["targets"]] == [("Head", "fixed")]
+    assert report["summary"]["skipped"] == 0
     assert [e["status"] for e in steps["simplify"]["targets"]] == ["simplified", "simplified"]
     assert report["summary"]["problems_fixed"] == 2 and report["summary"]["simplified"] == 2
     assert report["summary"]["worst_deviation_deg"] < 180.0
@@ -117,3 +120,80 @@ def test_cleanup_on_the_command_line_writes_each_steps_report(tmp_path):
     rig = bpy.data.objects["Rig"]
     assert all(len(animio.rotation_keyed_frames(t)) < len(FRAMES) / 2
                for t in animio.targets_with_rotation_animation([rig]))
+
+
+def _clean_file(tmp_path, modes=("QUATERNION", "XYZ", "ZXY", "AXIS_ANGLE")):
+    """A .blend with one bone per mode, keyed every frame, without flips or wraps."""
+    rng = np.random.default_rng(11)
+    rig = rigs.new_armature(list(modes))
+    for mode in modes:
+        rigs.key_rotation(rig.pose.bones[mode], mode, FRAMES, dense_motion(mode, rng))
+    path = tmp_path / "clean.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    return path
+
+
+def test_strict_cleanup_passes_a_clean_file_whose_modes_each_step_does_not_all_apply_to(tmp_path, capsys):
+    path, report_path = _clean_file(tmp_path), tmp_path / "clean.json"
+
+    status = batch.main(["cleanup", str(path), "-o", str(tmp_path / "out.blend"), "--json", str(report_path),
+                         "--strict", "--quiet"])
+
+    assert status == 0
+    report = json.loads(report_path.read_text())
+    steps = report["files"][0]["steps"]
+    assert [e["bone"] for e in steps["flips"]["targets"]] == ["QUATERNION"]
+    assert sorted(e["bone"] for e in steps["euler"]["targets"]) == ["XYZ", "ZXY"]
+    assert len(steps["simplify"]["targets"]) == 4
+    assert all(e["status"] != "skipped" for step in steps.values() for e in step["targets"])
+    assert report["summary"]["skipped"] == 0
+    assert "skipped" not in capsys.readouterr().out
+
+
+def test_strict_cleanup_fails_where_a_target_really_is_skipped(tmp_path, capsys):
+    path = _clean_file(tmp_path, modes=("QUATERNION", "XYZ"))
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    target = animio.RotationTarget(bpy.data.objects["Rig"], "XYZ")
+    next(fc for fc in animio.rotation_fcurves(target, "XYZ")).keyframe_points[5].co.y = float("nan")
+    bpy.ops.wm.save_mainfile()
+    report_path = tmp_path / "nan.json"
+
+    status = batch.main(["cleanup", str(path), "-o", str(tmp_path / "out.blend"), "--json", str(report_path),
+                         "--strict", "--quiet"])
+
+    assert status == 1
+    steps = json.loads(report_path.read_text())["files"][0]["steps"]
+    assert [(e["bone"], e["status"]) for e in steps["flips"]["targets"]] == [("QUATERNION", "unchanged")]
+    skipped = [(name, e["bone"]) for name, step in steps.items() for e in step["targets"] if e["status"] == "skipped"]
+    assert skipped == [("euler", "XYZ"), ("simplify", "XYZ")]
+    assert all("NaN" in e["reason"] for step in steps.values() for e in step["targets"] if e["status"] == "skipped")
+    assert batch.main(["cleanup", str(path), "-o", str(tmp_path / "out.blend"), "--quiet"]) == 0  # not strict
+
+
+def test_a_fix_step_that_applies_to_no_target_says_so_on_the_command_line(tmp_path, capsys):
+    path, report_path = _clean_file(tmp_path, modes=("XYZ",)), tmp_path / "euler.json"
+
+    assert batch.main(["cleanup", str(path), "-o", str(tmp_path / "out.blend"), "--json", str(report_path),
+                       "--strict"]) == 0
+
+    said = capsys.readouterr().out
+    assert f"{path}: flips: not applicable: no quaternion targets" in said
+    steps = json.loads(report_path.read_text())["files"][0]["steps"]
+    assert steps["flips"] == {"summary": "not applicable: no quaternion targets", "targets": []}
+
+
+def test_the_panels_clean_up_lines_count_only_real_skips():
+    from rotation_doctor.settings import shown_results
+    rng = np.random.default_rng(3)
+    rig = rigs.new_armature(["Spine", "Head", "Broken"])
+    for name, mode in (("Spine", "QUATERNION"), ("Head", "XYZ"), ("Broken", "XYZ")):
+        rigs.key_rotation(rig.pose.bones[name], mode, FRAMES, dense_motion(mode, rng))
+    broken = animio.RotationTarget(rig, "Broken")
+    next(fc for fc in animio.rotation_fcurves(broken, "XYZ")).keyframe_points[5].co.y = float("nan")
+    targets = [animio.RotationTarget(rig, name) for name in ("Spine", "Head")] + [broken]
+
+    report = cleanup.clean_up(targets)
+
+    lines = shown_results.cleanup_lines(report)
+    assert [text for text, _ in lines if text.startswith("Skipped")] == ["Skipped 1 target"]  # Broken, once
+    assert report.skipped_targets == ["Rig / Broken"]
