@@ -8,11 +8,16 @@ mode (the Euler angles nearest the current ones, the quaternion in the current o
 changes the current value only: keyframes are left as they are, so on an animated rotation the pasted
 pose holds until the frame changes or until it is keyed.
 
-The rotation copied is the stored one (an object's relative to its parent, a bone's relative to its rest
-pose), read as if that frame had Blender's world axes; see rotmath.conventions.
+The rotation copied is an object's stored one (relative to its parent), read as if that frame had
+Blender's world axes. A bone's is, for the tools whose bones come through glTF (glTF, three.js), its
+joint's rotation as Blender's glTF exporter writes the node: relative to the parent joint, rest
+included (the root joint relative to the armature object), from the pose matrices (so constraints and
+IK count too); for the others its stored basis rotation (relative to its rest pose) in the tool's axes.
+See rotmath.conventions and :func:`settings.choices.copied_rotation_label`, which the panel shows.
 """
 
 import bpy
+import numpy as np
 
 from .. import animio, rotmath
 from ..animio import action_compat
@@ -29,6 +34,30 @@ def _is_animated(target, mode):
     return any(fcurve.data_path == path for fcurve in (action_compat.fcurves_of(target.owner) or ()))
 
 
+def _rotation_of(matrix):
+    """Unit quaternion (w, x, y, z) of a Blender matrix's rotation, its scale taken out (a negative
+    scale as ``Matrix.decompose`` takes it: the rotation of the negated matrix)."""
+    u, _, vt = np.linalg.svd(np.array(matrix, dtype=np.float64)[:3, :3])
+    rotation = u @ vt
+    return rotmath.matrix_to_quaternion(-rotation if np.linalg.det(rotation) < 0 else rotation)
+
+
+def joint_rotation(target):
+    """(q, is_root) of a bone's glTF joint: its pose relative to the parent bone's pose in the armature's
+    space (``parent.matrix^-1 @ matrix``), or for a root bone its pose there; see
+    ``rotmath.conventions.from_blender_joint_quaternion``. The pose matrices are brought up to date
+    with the values on screen first."""
+    bpy.context.view_layer.update()
+    pose_bone = target.pose_bone
+    if pose_bone.parent is None:
+        return _rotation_of(pose_bone.matrix), True
+    return _rotation_of(np.linalg.inv(np.array(pose_bone.parent.matrix)) @ np.array(pose_bone.matrix)), False
+
+
+def _as_joint(target, conv) -> bool:
+    return target.is_bone and conv.joints
+
+
 def literal_of(target, convention_name):
     """The tool's literal of the target's current rotation (what Copy As puts on the clipboard).
 
@@ -36,15 +65,32 @@ def literal_of(target, convention_name):
     decimals of a degree, 7 of a radian or a quaternion component. More would only show float32 noise
     (90 degrees stored in radians reads back as 90.000003).
     """
-    mode = target.rotation_mode
     conv = conventions.convention(convention_name)
-    translated = conventions.from_blender_quaternion(rotmath.to_quaternion(target.current_value(), mode), conv)
+    if _as_joint(target, conv):
+        q, is_root = joint_rotation(target)
+        translated = conventions.from_blender_joint_quaternion(q, conv, root=is_root)
+    else:
+        q = rotmath.to_quaternion(target.current_value(), target.rotation_mode)
+        translated = conventions.from_blender_quaternion(q, conv)
     return conventions.format_literal(translated, conv, digits=5 if conv.degrees else 7)
 
 
-def value_from_literal(text, convention_name, mode, current):
-    """Values in Blender's `mode` of a literal in `convention_name`, nearest the `current` values."""
-    q = conventions.to_blender_quaternion(conventions.parse_literal(text, convention_name), convention_name)
+def value_from_literal(text, convention_name, mode, current, target=None):
+    """Values in Blender's `mode` of a literal in `convention_name`, nearest the `current` values.
+
+    For a bone `target` in a convention of joints the literal is the joint's rotation: the bone's new
+    basis B' = B J^-1 J' turns its joint from J (now) to J' (read), which is exact where the pose is
+    the rest chain's (the parent's pose, the rest offset, then the basis); constraints come after.
+    """
+    conv = conventions.convention(convention_name)
+    values = conventions.parse_literal(text, convention_name)
+    if target is not None and _as_joint(target, conv):
+        joint_now, is_root = joint_rotation(target)
+        joint_read = conventions.to_blender_joint_quaternion(values, conv, root=is_root)
+        turn = rotmath.quaternion_multiply(rotmath.quaternion_conjugate(joint_now), joint_read)
+        q = rotmath.quaternion_multiply(rotmath.to_quaternion(current, mode), turn)
+    else:
+        q = conventions.to_blender_quaternion(values, conv)
     if mode == "QUATERNION":
         return rotmath.quaternion_compatible(q, current)
     if mode == "AXIS_ANGLE":
@@ -115,7 +161,7 @@ class ROTATION_DOCTOR_OT_paste_rotation_from(_ActiveTargetRotation, bpy.types.Op
             return {"CANCELLED"}
         mode, current = target.rotation_mode, target.current_value()
         try:
-            value = value_from_literal(text, self.convention, mode, current)
+            value = value_from_literal(text, self.convention, mode, current, target)
         except ValueError as error:  # names the convention and what could not be read
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}

@@ -12,6 +12,7 @@ import bpy
 import numpy as np
 
 from .. import rotmath
+from ..settings.choices import copied_rotation_label
 from ..settings.targets import active_target
 from .common import operator_button, panels_for_every_space, scene_settings
 
@@ -164,6 +165,9 @@ def _draw_clipboard(layout, context):
     convention = settings.clipboard_convention
     operator_button(row, "rotation_doctor.copy_rotation_as", "Copy As", "COPYDOWN", convention=convention)
     operator_button(row, "rotation_doctor.paste_rotation_from", "Paste From", "PASTEDOWN", convention=convention)
+    target, _ = active_target(context)
+    if target is not None:  # which rotation is copied: a bone's differs by tool
+        column.label(text=copied_rotation_label(convention, target.is_bone))
 
 
 class _InspectSubPanel:

@@ -7,7 +7,8 @@ functions take time along the first axis. See DEVELOPERS.md for Blender's conven
 
 from ._checks import EULER_ORDERS, ROTATION_MODES
 from .conventions import (
-    PRESETS, Convention, format_literal, from_blender_quaternion, parse_literal, to_blender_quaternion, translate,
+    PRESETS, Convention, format_literal, from_blender_joint_quaternion, from_blender_quaternion, parse_literal,
+    to_blender_joint_quaternion, to_blender_quaternion, translate,
 )
 from .continuity import (
     axis_angle_compatible, axis_angle_continuous, continuous_track, euler_compatible, euler_continuous,
@@ -35,7 +36,7 @@ __all__ = [
     "EULER_ORDERS", "ROTATION_MODES",
     # other tools' conventions
     "Convention", "PRESETS", "translate", "to_blender_quaternion", "from_blender_quaternion", "format_literal",
-    "parse_literal",
+    "parse_literal", "from_blender_joint_quaternion", "to_blender_joint_quaternion",
     # conversions
     "to_quaternion", "from_quaternion", "to_matrix", "from_matrix", "convert", "rotation_size",
     "quaternion_to_matrix", "matrix_to_quaternion", "as_rotation_matrices", "euler_to_quaternion",

@@ -33,7 +33,7 @@ import numpy as np
 
 from ._checks import _ZERO_NORM, _first_bad_index
 from .conversions import (
-    euler_to_quaternion, matrix_to_quaternion, quaternion_to_euler, quaternion_to_matrix,
+    euler_to_quaternion, matrix_to_quaternion, quaternion_multiply, quaternion_to_euler, quaternion_to_matrix,
 )
 
 REPRESENTATIONS = ("quaternion", "euler", "matrix")
@@ -80,6 +80,11 @@ class Convention:
         Names of the values for messages and listings (default: from the representation).
     source : str
         Where the definition comes from (documentation, source code), for people.
+    joints : bool
+        The tool's bones are nodes as Blender's glTF exporter writes them (glTF, and three.js, which
+        loads glTF as it is): a bone's rotation is its joint's, relative to the parent joint, rest
+        included (:func:`from_blender_joint_quaternion`). False: a bone's rotation is Blender's own
+        (relative to its rest pose) read in the tool's axes, as an object's.
     literal : str
         A ``str.format`` template that writes one rotation as the tool's own code, e.g.
         ``"Quaternion.Euler({0}f, {1}f, {2}f)"``; empty for a plain list of numbers.
@@ -96,6 +101,7 @@ class Convention:
     value_names: tuple = ()
     source: str = ""
     literal: str = ""
+    joints: bool = False
 
     def __post_init__(self):
         name = self.name
@@ -199,12 +205,12 @@ PRESETS = {
         "gltf", "quaternion", _Y_UP, quaternion_order="xyzw",
         source="glTF 2.0 spec: node rotation is a unit quaternion (x, y, z, w), +Y up, +Z front; axes as "
                "Blender's glTF exporter writes them (checked against it in tests/blender)",
-        literal='"rotation": [{0}, {1}, {2}, {3}]'),
+        literal='"rotation": [{0}, {1}, {2}, {3}]', joints=True),
     "threejs": Convention(
         "threejs", "euler", _Y_UP, euler_sequence="XYZ", intrinsic=True, degrees=False,
         source="three.js Euler docs and Quaternion.setFromEuler: order 'XYZ' is R = Rx Ry Rz (intrinsic), "
                "radians; Y-up as its GLTFLoader reads glTF",
-        literal="new THREE.Euler({0}, {1}, {2}, 'XYZ')"),
+        literal="new THREE.Euler({0}, {1}, {2}, 'XYZ')", joints=True),
     "unity": Convention(
         "unity", "euler", ("-x", "z", "-y"), euler_sequence="ZXY", intrinsic=False, degrees=True,
         source="Unity Quaternion.Euler docs: z about Z, then x about X, then y about Y, degrees; "
@@ -369,6 +375,77 @@ def from_blender_quaternion(q, target):
     return _values_from_quaternion(_change_frame(q, conv.axis_matrix), conv)
 
 
+# --- bones as glTF joints -----------------------------------------------------------------------------
+#
+# Blender's glTF exporter (io_scene_gltf2, blender/exp/tree.py and joints.py) gives each joint the world
+# matrix  A @ P @ M  (A the armature object's world matrix, P the pose bone's matrix in the armature's
+# space, M the axis change to +Y up) and writes a joint's local matrix relative to its parent's node:
+# for a child joint  (A Pp M)^-1 (A P M) = M^T (Pp^-1 P) M,  for a root joint, whose parent is the
+# armature object's node (world matrix A),  A^-1 A P M = P M.  Its rotations then get the axis change
+# M R M^T of every node, so a child joint's rotation is  Pp^-1 P  in Blender's own numbers (M cancels),
+# and a root joint's is  M P.
+
+def _joint_axis_change(conv):
+    """The quaternion of the convention's axis change M (a proper rotation for joint conventions)."""
+    matrix = conv.axis_matrix
+    if np.linalg.det(matrix) < 0:
+        raise ValueError(f"{conv.name}: joints need right-handed axes, got {conv.axes}")
+    return matrix_to_quaternion(matrix)
+
+
+def from_blender_joint_quaternion(q, target, root=False):
+    """Values in `target`'s convention of a bone as Blender's glTF exporter writes its joint node.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        (w, x, y, z): for a child joint, its rotation relative to the parent joint in the armature's
+        space (``parent.matrix^-1 @ pose_bone.matrix``: rest included); for a root joint, the pose
+        bone's rotation in the armature's space (``pose_bone.matrix``), since the armature object is
+        its parent node.
+    target : str or Convention
+        A convention with ``joints`` (glTF, three.js).
+    root : bool
+
+    Returns
+    -------
+    ndarray, shape (..., n)
+
+    Examples
+    --------
+    A child joint keeps Blender's numbers; a root joint turns from Z up to Y up:
+
+    >>> import numpy as np
+    >>> (np.round(from_blender_joint_quaternion([1.0, 0.0, 0.0, 0.0], 'gltf'), 4) + 0.0).tolist()
+    [0.0, 0.0, 0.0, 1.0]
+    >>> (np.round(from_blender_joint_quaternion([1.0, 0.0, 0.0, 0.0], 'gltf', root=True), 4) + 0.0).tolist()
+    [-0.7071, 0.0, 0.0, 0.7071]
+    """
+    conv = convention(target)
+    q = _quaternion_in_own_frame(_read_values(q, PRESETS["blender"]), PRESETS["blender"])
+    if root:
+        q = quaternion_multiply(_joint_axis_change(conv), q)
+    return _values_from_quaternion(q, conv)
+
+
+def to_blender_joint_quaternion(values, source, root=False):
+    """The inverse of :func:`from_blender_joint_quaternion`: unit (w, x, y, z) of a joint's values.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> (np.round(to_blender_joint_quaternion([-0.7071068, 0.0, 0.0, 0.7071068], 'gltf', root=True), 4)
+    ...  + 0.0).tolist()
+    [1.0, 0.0, 0.0, 0.0]
+    """
+    conv = convention(source)
+    q = _quaternion_in_own_frame(_read_values(values, conv), conv)
+    if root:
+        change = _joint_axis_change(conv)
+        q = quaternion_multiply(change * np.array([1.0, -1.0, -1.0, -1.0]), q)
+    return q
+
+
 def translate(values, source, target):
     """The same rotations written in `target`'s convention.
 
@@ -488,5 +565,6 @@ def parse_literal(text, source):
 
 __all__ = [
     "REPRESENTATIONS", "Convention", "PRESETS", "convention", "translate", "to_blender_quaternion",
-    "from_blender_quaternion", "format_literal", "parse_literal",
+    "from_blender_quaternion", "from_blender_joint_quaternion", "to_blender_joint_quaternion", "format_literal",
+    "parse_literal",
 ]

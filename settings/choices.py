@@ -113,6 +113,18 @@ def convention_label(name):
     return _CONVENTION_LABELS.get(name, name)
 
 
+def copied_rotation_label(name, is_bone):
+    """What Copy As copies (and Paste From sets) for a bone or an object in convention `name`, in a few
+    words for the sidebar: a glTF node's rotation for a bone in glTF or three.js (as Blender's glTF
+    exporter writes its joint: relative to the parent joint, rest included), else the stored rotation
+    in the tool's axes (a bone's basis, relative to its rest pose)."""
+    if not is_bone:
+        return "Rotation relative to the parent"
+    if conventions.PRESETS[name].joints:
+        return "glTF node rotation (rest included)"
+    return f"Blender basis, in {convention_label(name)} axes"
+
+
 CONVENTION_ITEMS = tuple(
     (name, convention_label(name), f"{convention_label(name)}: {preset.describe()}", index)
     for index, (name, preset) in enumerate(conventions.PRESETS.items()))

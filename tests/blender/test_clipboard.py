@@ -245,3 +245,28 @@ def test_the_manifest_declares_the_clipboard_permission():
     manifest = tomllib.loads((Path(rotation_doctor.__file__).parent / "blender_manifest.toml").read_text())
     reason = manifest["permissions"]["clipboard"]
     assert 0 < len(reason) <= 64 and reason[-1].isalnum()
+
+
+@pytest.mark.parametrize("convention, expected", [
+    ("gltf", "glTF node rotation (rest included)"), ("threejs", "glTF node rotation (rest included)"),
+    ("unity", "Blender basis, in Unity axes"), ("blender", "Blender basis, in Blender axes")])
+def test_the_inspect_panel_says_which_rotation_copy_as_copies_of_a_bone(registered, convention, expected):
+    rig = rigs.new_armature(["Arm"])
+    bpy.ops.object.mode_set(mode="POSE")
+    rig.data.bones.active = rig.data.bones["Arm"]
+    registered.rotation_doctor.clipboard_convention = convention
+    labels = []
+
+    class Labels(Recorder):
+        def label(self, text="", **_kwargs):
+            labels.append(text)
+
+        def __getattr__(self, name):
+            return lambda *args, **kwargs: Labels(self.record)
+
+    panel = getattr(inspect, common.panel_idname("VIEW3D", "inspect"))
+    panel.draw(SimpleNamespace(layout=Labels([])), bpy.context)
+    assert expected in labels
+    bpy.ops.object.mode_set(mode="OBJECT")
+    panel.draw(SimpleNamespace(layout=Labels([])), bpy.context)
+    assert "Rotation relative to the parent" in labels
