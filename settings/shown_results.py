@@ -114,7 +114,7 @@ def fix_lines(report):
     return lines
 
 
-def _outcome_lines(report, done, lines):
+def _outcome_lines(report, done, lines, with_skipped=True):
     """A report's lines: what was done (`lines`, the first with a check mark), or why nothing was; then how
     many were skipped (their reasons are in the tooltip: a reason does not fit the sidebar)."""
     if report is None:
@@ -124,7 +124,7 @@ def _outcome_lines(report, done, lines):
     else:  # "No key could go on 4 targets", or "Nothing baked"
         unchanged = report.nothing_to_do_summary(report.unchanged) if report.unchanged else None
         lines = [(unchanged or report.nothing_done, "INFO")]
-    if report.skipped:
+    if with_skipped and report.skipped:
         lines.append((f"Skipped {plural(len(report.skipped), 'target')}", "INFO"))
     return lines
 
@@ -136,17 +136,18 @@ def _frame_and_name(outcome):
     return [f"at frame {round(outcome.worst_frame, 2):g}", f"on {_short_name(outcome.label)}"]
 
 
-def simplify_lines(report):
-    """The last Simplify (or Clean Up's simplify step) in a few lines: keys before and after, the worst."""
+def simplify_lines(report, with_skipped=True):
+    """The last Simplify (or Clean Up's simplify step) in a few lines: keys before and after, the worst;
+    then how many were skipped, unless not `with_skipped` (Clean Up counts its steps' skips together)."""
     done = report.done if report is not None else []
     if not done:
-        return _outcome_lines(report, done, [])
+        return _outcome_lines(report, done, [], with_skipped)
     worst = report.worst
     return _outcome_lines(
         report, done, [f"Simplified {plural(len(done), 'target')}",
                        f"{sum(r.keys_before for r in done)} to {plural(sum(r.keys_after for r in done), 'key')}",
                        f"Worst {worst.worst_deviation_deg:.3g}° (tolerance {report.options.tolerance_deg:g}°)"]
-        + _frame_and_name(worst))
+        + _frame_and_name(worst), with_skipped)
 
 
 def bake_lines(report):
@@ -170,8 +171,8 @@ def cleanup_lines(report):
              (f"Euler discontinuities fixed: {sum(r.problems_fixed for r in euler.fixed)}", "BLANK1")]
     # One check mark, on the first line: the simplify step's lines go on below it, then the targets any
     # step skipped (a fix step that does not apply to a target's mode leaves it out: no skip).
-    reduced = [(text, "BLANK1" if icon == "CHECKMARK" else icon) for text, icon in simplify_lines(report.step("simplify"))
-               if not text.startswith("Skipped ")]
+    reduced = [(text, "BLANK1" if icon == "CHECKMARK" else icon)
+               for text, icon in simplify_lines(report.step("simplify"), with_skipped=False)]
     skipped = report.skipped_targets
     return fixes + reduced + ([(f"Skipped {plural(len(skipped), 'target')}", "INFO")] if skipped else [])
 

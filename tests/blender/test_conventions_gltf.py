@@ -2,7 +2,8 @@
 
 Objects with random rotations (quaternion and Euler modes) are exported by io_scene_gltf2 to a .gltf
 file; each node's "rotation" (x, y, z, w) must be translate(..., 'blender', 'gltf') of the object's own
-rotation, up to sign, within 1e-5 (Blender's maths is float32).
+rotation, up to sign, within 1e-5 (Blender's maths is float32). A bone's Copy As glTF (and three.js)
+is its joint node as the exporter writes the current pose, within 1e-3 degrees for every joint.
 """
 
 import json
@@ -21,6 +22,8 @@ from rotation_doctor.operators import clipboard
 from rotation_doctor.rotmath import Convention, parse_literal, translate
 
 TOLERANCE = 1e-5
+# ../shared beside the repository (CI lays it there); SHARED overrides.
+SHARED_DATA = Path(os.environ.get("SHARED", Path(__file__).resolve().parents[3] / "shared")) / "data"
 
 BLENDER_EULER = {order: Convention(f"Blender {order} Euler", "euler", euler_sequence=order)
                  for order in ("XYZ", "ZXY", "YZX")}
@@ -191,9 +194,6 @@ def test_paste_from_gltf_on_a_bone_sets_the_joint_node_it_reads(gltf_exporter, t
     assert max(_angle_deg(wanted[name], exported[name]) for name in exported) < JOINT_TOLERANCE_DEG
 
 
-SHARED_DATA = Path(os.environ.get("SHARED", Path(__file__).resolve().parents[3] / "shared")) / "data"
-
-
 @pytest.mark.parametrize("name", ["greenman.glb", "Fox.glb"])
 def test_copy_as_gltf_agrees_with_the_exporter_on_every_joint_of_an_imported_rig(gltf_exporter, tmp_path, name):
     if not (SHARED_DATA / name).exists():
@@ -206,16 +206,13 @@ def test_copy_as_gltf_agrees_with_the_exporter_on_every_joint_of_an_imported_rig
     for bone in rig.pose.bones:
         bone.rotation_mode = "QUATERNION"
         turn = rng.normal(size=4) * [8.0, 1.0, 1.0, 1.0]
-        bone.rotation_quaternion = tuple(_multiply(bone.rotation_quaternion, turn / np.linalg.norm(turn)))
+        bone.rotation_quaternion = tuple(rotmath.quaternion_multiply(np.array(bone.rotation_quaternion),
+                                                                     turn / np.linalg.norm(turn)))
     bpy.context.view_layer.update()
 
     copied = _copied_joints(rig)
-    exported = _joint_nodes(_export_pose(tmp_path / "greenman.gltf"), rig)
+    exported = _joint_nodes(_export_pose(tmp_path / "posed.gltf"), rig)
 
     assert len(exported) == len(rig.pose.bones) > 10
     errors = {name: _angle_deg(copied[name], exported[name]) for name in exported}
     assert max(errors.values()) < JOINT_TOLERANCE_DEG, sorted(errors.items(), key=lambda item: -item[1])[:3]
-
-
-def _multiply(p, q):
-    return rotmath.quaternion_multiply(np.asarray(p, dtype=np.float64), np.asarray(q, dtype=np.float64))

@@ -97,7 +97,8 @@ def test_a_glb_file_cut_short_is_said_to_be_cut_short(empty_scene, tmp_path, cap
     status, errors = _error_of(capsys, path)
 
     assert status == 2
-    assert f"the file is cut short or malformed (glTF: its header says {len(whole):,} bytes, but the file has" in errors[0]
+    said = f"the file is cut short or malformed (glTF: its header says {len(whole):,} bytes, but the file has"
+    assert said in errors[0]
 
 
 def test_a_gltf_file_with_broken_json_is_malformed(empty_scene, tmp_path, capsys):

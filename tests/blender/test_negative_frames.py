@@ -217,7 +217,8 @@ def test_analyze_looks_at_negative_frames_of_a_custom_range_and_of_the_preview_r
     rotation_doctor.register()
     try:
         obj = rigs.new_empty()
-        rigs.key_rotation(obj, "XYZ", [-40, -10, 0], np.radians([[0, 0, 0], [10, 86, 5], [0, 0, 0]]))  # near lock at -10
+        # near lock at frame -10
+        rigs.key_rotation(obj, "XYZ", [-40, -10, 0], np.radians([[0, 0, 0], [10, 86, 5], [0, 0, 0]]))
         bpy.context.view_layer.objects.active = obj
         obj.select_set(True)
         assert bpy.ops.rotation_doctor.analyze(scope="SELECTED", range_mode=range_mode,
