@@ -11,7 +11,7 @@ Targets (``targets``)
     rotation_property, channel_count, ROTATION_MODES, EULER_ORDERS
 Reading (``reading``)
     read_fcurve_keys, rotation_fcurves, read_rotation_keys, RotationKeys,
-    inspect_rotation, RotationAnimationInfo, bad_keys, BadKeys
+    inspect_rotation, RotationAnimationInfo, rotation_mode_animation, bad_keys, BadKeys
 Evaluation (``evaluation``, pure numpy core in ``curvemath.curve_eval``)
     evaluate_fcurves, evaluate_rotation, normalize_rotation, rotation_keyed_frames,
     RotationSource, RotationSourceGroup, CurveKeys, PreparedCurves, evaluate_curves
@@ -37,7 +37,8 @@ _BPY_MODULE_OF = {
     **dict.fromkeys(("evaluate_fcurves", "evaluate_rotation", "normalize_rotation",
                      "rotation_keyed_frames", "RotationSource", "RotationSourceGroup",
                      "normalize_rotation_in_place"), "evaluation"),
-    **dict.fromkeys(("RotationAnimationInfo", "RotationKeys", "inspect_rotation", "bad_keys", "BadKeys",
+    **dict.fromkeys(("RotationAnimationInfo", "RotationKeys", "inspect_rotation", "rotation_mode_animation",
+                     "bad_keys", "BadKeys",
                      "read_fcurve_keys", "read_rotation_keys", "rotation_fcurves"), "reading"),
     **dict.fromkeys(("AXIS_ANGLE", "EULER_ORDERS", "OBJECT_TRANSFORMS_GROUP", "QUATERNION",
                      "ROTATION_MODES", "ROTATION_PROPERTIES", "RotationTarget", "channel_count",
@@ -72,7 +73,7 @@ __all__ = [
     "evaluate_fcurves", "evaluate_rotation", "normalize_rotation", "normalize_rotation_in_place",
     "rotation_keyed_frames",
     "RotationSource", "RotationSourceGroup",
-    "RotationAnimationInfo", "RotationKeys", "inspect_rotation", "bad_keys", "BadKeys", "read_fcurve_keys",
+    "RotationAnimationInfo", "RotationKeys", "inspect_rotation", "rotation_mode_animation", "bad_keys", "BadKeys", "read_fcurve_keys",
     "read_rotation_keys", "rotation_fcurves",
     "QUATERNION", "AXIS_ANGLE", "EULER_ORDERS", "ROTATION_MODES", "ROTATION_PROPERTIES",
     "OBJECT_TRANSFORMS_GROUP", "RotationTarget", "channel_count", "object_and_bone_targets",

@@ -18,6 +18,7 @@ __all__ = [
     "read_rotation_keys",
     "RotationAnimationInfo",
     "inspect_rotation",
+    "rotation_mode_animation",
     "bad_keys",
     "BadKeys",
 ]
@@ -291,6 +292,28 @@ class RotationAnimationInfo:
     @property
     def is_keyed(self) -> bool:
         return any(self.keyed_channels)
+
+
+def rotation_mode_animation(target: RotationTarget) -> Optional[str]:
+    """What animates the target's ``rotation_mode`` (a phrase: "the curve rotation_mode in its action
+    Walk", "a driver"), or None when nothing does.
+
+    Blender lets an F-curve or a driver key the mode itself: the played rotation then switches between
+    the curves of two modes as the frames go by, which no edit of one mode's curves can keep. Looked
+    for in the ID's active action, its NLA strips' actions and its drivers.
+    """
+    data_path = target.path_prefix + "rotation_mode"
+    owner = target.owner
+    action = action_compat.action_of(owner)
+    if action_compat.find_fcurve(action_compat.channel_container(owner), data_path, 0) is not None:
+        return f"the curve {data_path} in its action {action.name}"
+    for strip_action, slot in action_compat.nla_actions(owner):
+        if action_compat.find_fcurve(action_compat.action_container(strip_action, slot), data_path, 0) is not None:
+            return f"the curve {data_path} in its NLA action {strip_action.name}"
+    animation_data = owner.animation_data
+    if animation_data is not None and animation_data.drivers.find(data_path) is not None:
+        return f"a driver on {data_path}"
+    return None
 
 
 def inspect_rotation(target: RotationTarget, keys: Optional[RotationKeys] = None) -> RotationAnimationInfo:

@@ -30,7 +30,7 @@ import numpy as np
 from .. import animio, rotmath
 from ..curvemath import keyplan
 from . import steps
-from .checks import not_keyed_problem
+from .checks import mode_animated_problem, not_keyed_problem
 from .report import Code, Message, TargetOutcome, TargetsReport, plural as _plural, some_names as _names
 from ..animio.keys_edit import keyed_frames_of, read_rotation_coordinates, sample_rotation
 from ..animio.reading import has_bad_number
@@ -245,7 +245,11 @@ class AnalysisReport(TargetsReport):
 def _problem(target, coordinates, curves, frame_range=None) -> Optional[Message]:
     """Why `target` cannot be analysed, in a sentence, or None. Reading is allowed where editing is not,
     but not from keys that are NaN, infinite (values or handles), out of time order or repeated: the
-    findings are about consecutive keys, and Blender does not play such keys as keyed."""
+    findings are about consecutive keys, and Blender does not play such keys as keyed; nor where the
+    rotation mode itself is animated (the curves analysed are not what plays at every frame)."""
+    mode_animated = mode_animated_problem(target)
+    if mode_animated is not None:
+        return mode_animated
     if not any(co is not None and len(co) for co in coordinates):
         return not_keyed_problem(animio.inspect_rotation(target))
     keyed = [(index, co, fcurve) for index, (co, fcurve) in enumerate(zip(coordinates, curves))

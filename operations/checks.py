@@ -16,6 +16,16 @@ def not_keyed_problem(info) -> Message:
     return Message(Code.NOT_KEYED, "no rotation keys")
 
 
+def mode_animated_problem(target) -> Optional[Message]:
+    """Why a target whose ``rotation_mode`` is animated can be neither edited nor measured, or None."""
+    animated_by = animio.rotation_mode_animation(target)
+    if animated_by is None:
+        return None
+    return Message(Code.MODE_ANIMATED, f"its rotation mode is animated ({animated_by}): Blender plays the curves "
+                   "of another mode at some frames, which no edit of one mode can keep; remove that curve (set "
+                   "the mode the motion should have) or bake the motion into one mode first")
+
+
 def edit_problem(target, new_mode: Optional[str] = None, nla_converted_too=False, keys=None) -> Optional[Message]:
     """Why `target`'s rotation curves cannot be edited (a sentence for the user, with its code), or None.
 
@@ -33,6 +43,9 @@ def edit_problem(target, new_mode: Optional[str] = None, nla_converted_too=False
     keys : animio.RotationKeys, optional
         The target's keys, when the caller has read them already.
     """
+    mode_animated = mode_animated_problem(target)
+    if mode_animated is not None:
+        return mode_animated
     info = animio.inspect_rotation(target, keys)
     if not info.is_keyed:
         return not_keyed_problem(info)

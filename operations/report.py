@@ -44,6 +44,7 @@ class Code(enum.Enum):
     BAD_KEYS = enum.auto()  # NaN, infinite, out of time order or repeated keys; keys over too many frames
     MODIFIERS = enum.auto()  # F-curve modifiers
     MUTED = enum.auto()  # muted rotation curves
+    MODE_ANIMATED = enum.auto()  # an F-curve or driver animates its rotation_mode
     WRONG_MODE = enum.auto()  # the operation is for another kind of rotation mode
     NLA = enum.auto()  # NLA strips animate or mix its rotation, or one of its NLA actions is refused
     SHARED_CURVES = enum.auto()  # others play its curves in a way the edit cannot keep

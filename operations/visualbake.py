@@ -122,6 +122,9 @@ def _problem(target) -> Optional[Message]:
     if animio.plays_through_nla(target.owner):
         return Message(Code.NLA, "its animation plays through NLA strips: bake the NLA into one action first "
                        "(Object > Animation > Bake Action), then bake the constraints")
+    mode_animated = checks.mode_animated_problem(target)
+    if mode_animated is not None:
+        return mode_animated
     info = animio.inspect_rotation(target)
     if info.is_keyed and not info.editable:
         return Message(Code.NOT_EDITABLE, info.not_editable_reason or "its action cannot be edited")

@@ -78,6 +78,9 @@ def target_problem(target):
 
     Reading (Analyze) works where this says no; converting, fixing and re-baking do not.
     """
+    animated_by = animio.rotation_mode_animation(target)
+    if animated_by is not None:
+        return f"Its rotation mode is animated ({animated_by}): remove that curve first"
     info = animio.inspect_rotation(target)
     if not info.key_count:
         if info.animated_properties:
