@@ -8,7 +8,7 @@ Public API
 ----------
 Targets (``targets``)
     RotationTarget, object_and_bone_targets, targets_with_rotation_animation,
-    rotation_property, channel_count, ROTATION_MODES, EULER_ORDERS
+    rotation_property, channel_count, ROTATION_MODES, EULER_ORDERS, rotation_paths, takes_in_file
 Reading (``reading``)
     read_fcurve_keys, rotation_fcurves, read_rotation_keys, RotationKeys,
     inspect_rotation, RotationAnimationInfo, rotation_mode_animation, bad_keys, BadKeys
@@ -43,7 +43,8 @@ _BPY_MODULE_OF = {
     **dict.fromkeys(("AXIS_ANGLE", "EULER_ORDERS", "OBJECT_TRANSFORMS_GROUP", "QUATERNION",
                      "ROTATION_MODES", "ROTATION_PROPERTIES", "RotationTarget", "channel_count",
                      "object_and_bone_targets", "rotation_property",
-                     "targets_with_rotation_animation"), "targets"),
+                     "targets_with_rotation_animation", "rotation_paths", "TakesInFile",
+                     "takes_in_file"), "targets"),
     **dict.fromkeys(("plays_through_nla", "nla_mixing", "players_of_curves", "played_frame_range",
                      "sample_played_rotations", "sample_played_channels", "played_rotations",
                      "other_players_of_action"), "playback"),
@@ -77,7 +78,7 @@ __all__ = [
     "read_rotation_keys", "rotation_fcurves",
     "QUATERNION", "AXIS_ANGLE", "EULER_ORDERS", "ROTATION_MODES", "ROTATION_PROPERTIES",
     "OBJECT_TRANSFORMS_GROUP", "RotationTarget", "channel_count", "object_and_bone_targets",
-    "rotation_property", "targets_with_rotation_animation",
+    "rotation_property", "targets_with_rotation_animation", "rotation_paths", "TakesInFile", "takes_in_file",
     "plays_through_nla", "nla_mixing", "players_of_curves", "played_frame_range", "sample_played_rotations",
     "sample_played_channels", "played_rotations", "other_players_of_action",
     "WriteResult", "KeyBlock", "RotationSnapshot", "snapshot_rotation", "restore_rotation",

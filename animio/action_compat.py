@@ -56,6 +56,9 @@ __all__ = [
     "TAKE_UNUSED",
     "Take",
     "takes_of",
+    "unused_actions",
+    "action_slots",
+    "fbx_take_owner_name",
 ]
 
 
@@ -365,6 +368,18 @@ def _animates_any(container, wanted) -> bool:
     return container is not None and any(fcurve.data_path in wanted for fcurve in container.fcurves)
 
 
+def unused_actions() -> list:
+    """The actions of the file that nothing uses (a fake user aside), by name: where takes may wait."""
+    return [action for action in sorted(bpy.data.actions, key=lambda a: a.name_full) if _is_unused(action)]
+
+
+def action_slots(action) -> list:
+    """(slot, container of its curves) of each slot of the action (4.4+); before 4.4 [(None, action)]."""
+    if not uses_slotted_actions(action):
+        return [(None, action)]
+    return [(slot, _channelbag_for_slot(action, slot)) for slot in action.slots]
+
+
 def _is_unused(action) -> bool:
     """Nothing uses the action (no ID assigns it, no NLA strip plays it); a fake user does not count."""
     return action.users - int(action.use_fake_user) == 0
@@ -390,12 +405,22 @@ def _id_named(name, id_data):
 _ACTION_NAMED_FOR = re.compile(r"(?P<fbx>.+?)\|.*|(?P<blender>.+?)Action(\.\d{3})?")
 
 
+def fbx_take_owner_name(action) -> Optional[str]:
+    """The object the FBX importer named the action for ("<object>|<take>"), or None."""
+    match = _ACTION_NAMED_FOR.fullmatch(action.name)
+    return None if match is None else match.group("fbx")
+
+
 def _action_names(action, id_data):
-    """'SELF', 'OTHER' or None: which ID the action's name says it was made for (see _ACTION_NAMED_FOR)."""
+    """'SELF', 'OTHER', 'GONE' or None: which ID the action's name says it was made for (see
+    _ACTION_NAMED_FOR). 'GONE': the FBX importer's name of an ID of that name that is not in the file
+    (deleted since): the take plays on nothing here. Blender's "<ID>Action" names an ID that is gone
+    less surely (a name the user typed may end so): None then."""
     match = _ACTION_NAMED_FOR.fullmatch(action.name)
     if match is None:
         return None
-    return _id_named(match.group("fbx") or match.group("blender"), id_data)
+    named = _id_named(match.group("fbx") or match.group("blender"), id_data)
+    return "GONE" if named is None and match.group("fbx") is not None else named
 
 
 def _unused_take_slot(action, id_data, wanted):
@@ -417,7 +442,7 @@ def _unused_take_slot(action, id_data, wanted):
             return slot
         if generic is None:
             generic = slot
-    if generic is not None and _action_names(action, id_data) == "OTHER":
+    if generic is not None and _action_names(action, id_data) in ("OTHER", "GONE"):
         return None
     return generic
 
@@ -427,7 +452,7 @@ def _unused_take_fits(action, id_data, wanted) -> bool:
     type yet: the FBX importer leaves id_root unset on the takes it does not assign), and its name
     does not say it was made for another ID."""
     named = _action_names(action, id_data)
-    if named == "OTHER" or not _animates_any(action, wanted):
+    if named in ("OTHER", "GONE") or not _animates_any(action, wanted):
         return False
     # An action named for the ID is the ID's whatever its id_root; only the others have it read (an
     # unset id_root warns on stderr when read).
@@ -445,8 +470,10 @@ def takes_of(id_data: bpy.types.ID, data_paths) -> list:
     generic slot (the FBX importer names them "Slot") that no other existing ID is named after.
     Before 4.4 it names the ID by its curves on the paths and an id_root of the ID's type (or unset).
     A generic slot or a 4.2 action whose name says it was made for another existing ID (the FBX
-    importer's "<object>|<take>", Blender's "<object>Action") is not the ID's; one whose name names
-    no ID is listed for every ID with those paths, as nothing tells them apart.
+    importer's "<object>|<take>", Blender's "<object>Action") is not the ID's, nor is one the FBX
+    importer named for an object that is not in the file (deleted since); one whose name names no ID is
+    listed for every ID with those paths, as nothing tells them apart (an edit leaves such a take alone
+    where it is a take of several objects: ``animio.takes_in_file``).
 
     To read or edit an UNUSED take, assign it for a while: ``action_assigned(id_data, take.action,
     take.slot)`` (pass the slot: on 4.4+ it is the one this function chose).
@@ -478,9 +505,7 @@ def takes_of(id_data: bpy.types.ID, data_paths) -> list:
         container = _channelbag_for_slot(action, slot) if uses_slotted_actions(action) else action
         if _animates_any(container, wanted):
             takes.append(Take(action, slot, TAKE_NLA))
-    for action in sorted(bpy.data.actions, key=lambda a: a.name_full):
-        if not _is_unused(action):
-            continue
+    for action in unused_actions():
         if uses_slotted_actions(action):
             slot = _unused_take_slot(action, id_data, wanted)
             if slot is not None:

@@ -28,6 +28,9 @@ __all__ = [
     "channel_count",
     "object_and_bone_targets",
     "targets_with_rotation_animation",
+    "rotation_paths",
+    "TakesInFile",
+    "takes_in_file",
 ]
 
 QUATERNION = "QUATERNION"
@@ -157,16 +160,87 @@ def object_and_bone_targets(obj: bpy.types.Object) -> list[RotationTarget]:
     return targets
 
 
-def targets_with_rotation_animation(objects: Iterable[bpy.types.Object]) -> Iterator[RotationTarget]:
+def rotation_paths(obj: bpy.types.Object) -> list:
+    """The data paths of every rotation curve the object and its pose bones may have, in every mode."""
+    return [target.data_path(prop) for target in object_and_bone_targets(obj) for prop in ROTATION_PROPERTIES]
+
+
+def _paths_of_every_take(obj) -> set:
+    """The data paths of the curves in the object's takes (active action, NLA strips' actions, unused
+    actions made for it) that are rotation curves of it or its bones."""
+    found = set()
+    for take in action_compat.takes_of(obj, rotation_paths(obj)):
+        container = action_compat.action_container(take.action, take.slot)
+        found.update(fcurve.data_path for fcurve in (container.fcurves if container is not None else ()))
+    return found
+
+
+def targets_with_rotation_animation(objects: Iterable[bpy.types.Object], every_take: bool = False
+                                    ) -> Iterator[RotationTarget]:
     """Targets among the objects and their pose bones that have a rotation F-curve in any mode.
 
-    One pass over each object's F-curves; curves of bones that no longer exist are ignored.
+    One pass over each object's F-curves; curves of bones that no longer exist are ignored. With
+    `every_take`, curves in any take count (``action_compat.takes_of``: the actions of NLA strips, as
+    after Push Down, and unused actions made for it), not only the active action's.
     """
     for obj in objects:
-        fcurves = action_compat.fcurves_of(obj)
-        if fcurves is None or len(fcurves) == 0:
+        if every_take:
+            animated_paths = _paths_of_every_take(obj)
+        else:
+            fcurves = action_compat.fcurves_of(obj)
+            if fcurves is None or len(fcurves) == 0:
+                continue
+            animated_paths = {fcurve.data_path for fcurve in fcurves}
+        if not animated_paths:
             continue
-        animated_paths = {fcurve.data_path for fcurve in fcurves}
         for target in object_and_bone_targets(obj):
             if any(target.data_path(prop) in animated_paths for prop in ROTATION_PROPERTIES):
                 yield target
+
+
+def _has_rotation_curves(container) -> bool:
+    return container is not None and any(fcurve.data_path.endswith(ROTATION_PROPERTIES)
+                                         for fcurve in container.fcurves)
+
+
+@dataclass
+class TakesInFile:
+    """Whose the unused actions of a file are (``takes_in_file``).
+
+    Attributes
+    ----------
+    owners : dict
+        (action.name_full, slot identifier or None) of each unused take -> the objects it is a take of
+        (``action_compat.takes_of``); more than one where nothing tells whose it is.
+    orphans : list of (bpy.types.Action, str)
+        Unused actions with rotation curves that are no object's take, each with why in words.
+    """
+
+    owners: dict
+    orphans: list
+
+
+def takes_in_file(objects: Optional[Iterable[bpy.types.Object]] = None) -> TakesInFile:
+    """Which objects each unused action with rotation curves is a take of, and the ones of no object
+    (an FBX file's takes of objects deleted since, for example)."""
+    objects = list(bpy.data.objects if objects is None else objects)
+    owners = {}
+    for obj in objects:
+        for take in action_compat.takes_of(obj, rotation_paths(obj)):
+            if take.kind == action_compat.TAKE_UNUSED:
+                key = (take.action.name_full, getattr(take.slot, "identifier", None))
+                owners.setdefault(key, []).append(obj)
+    claimed = {name for name, _slot in owners}
+    orphans = []
+    for action in action_compat.unused_actions():
+        if action.name_full in claimed or not any(_has_rotation_curves(container)
+                                                  for _slot, container in action_compat.action_slots(action)):
+            continue
+        made_for = action_compat.fbx_take_owner_name(action)
+        if made_for is not None and bpy.data.objects.get(made_for) is None:
+            reason = ("takes made for objects that are not in the file (deleted since): they play on nothing "
+                      "here; delete them, or assign each to the object it is for")
+        else:
+            reason = "unused actions that no object here plays or is named by: assign each to its object first"
+        orphans.append((action, reason))
+    return TakesInFile(owners, orphans)

@@ -581,11 +581,12 @@ def _version():
         return tomllib.load(stream)["version"]
 
 
-def _edited_file_report(args, out, entries, changed, **counts):
+def _edited_file_report(args, out, entries, changed, takes_left_alone=(), **counts):
     """The end of a command that edits one file: stage `out` and build the report.
 
     `-o` always gets its file (an unchanged copy when nothing changed); `--in-place` leaves an
     unchanged input alone. `counts` go into the summary after the target count, in that order.
+    `takes_left_alone` (``report.TakeLeftAlone``'s) are listed in the file's entry, each with why.
     """
     written = not (args.in_place and not changed)
     if written:
@@ -595,6 +596,8 @@ def _edited_file_report(args, out, entries, changed, **counts):
                   "targets": entries}
     if getattr(args, "file_warnings", None):
         file_entry["warnings"] = args.file_warnings
+    if takes_left_alone:
+        file_entry["takes_left_alone"] = [{"action": take.action, "reason": take.reason} for take in takes_left_alone]
     report = new_report([file_entry], args.command)
     report["summary"] = summarize(args.command, report["files"], counts)
     return report, (EXIT_FINDINGS if args.strict and report["summary"]["skipped"] else EXIT_OK)
@@ -776,7 +779,8 @@ def _run_convert(args):
                   for e in entries],
                  (*header, "from", "status", "keys before", "keys", "worst deg", "at frame", "note"))
     _warn(args, result.warnings, identities, scripted)
-    return _edited_file_report(args, out, entries, bool(result.converted), converted=len(result.converted))
+    return _edited_file_report(args, out, entries, bool(result.converted), result.takes_left_alone,
+                               converted=len(result.converted))
 
 
 def _quaternion_flips_of(targets):

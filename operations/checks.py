@@ -5,7 +5,10 @@ from typing import Optional
 
 from .. import animio
 from ..curvemath import keyplan
-from .report import Code, Message
+from .report import Code, Message, TakeLeftAlone
+
+#: Why the other takes of the targets were left alone by an edit of the active actions only.
+OTHER_TAKES_REASON = "other takes of the targets: turn on All Takes (--all-actions) to do them too"
 
 
 def not_keyed_problem(info) -> Message:
@@ -205,3 +208,45 @@ def screen(targets, problem_of, new_mode: Optional[str] = None):
                                     player.label))
         screened.append(members)
     return screened, refused, warnings
+
+
+def take_key(action, slot) -> tuple:
+    """What identifies a take: the action and (4.4+) its slot."""
+    return action.name_full, getattr(slot, "identifier", None)
+
+
+def ambiguous_takes(file_takes) -> dict:
+    """take_key -> TakeLeftAlone of each unused take that is a take of several objects (``animio.
+    takes_in_file``): nothing tells whose it is, so no edit of one of them may change it."""
+    found = {}
+    for key, owners in file_takes.owners.items():
+        if len(owners) > 1:
+            names = ", ".join(owner.name for owner in owners[:3]) + (f" and {len(owners) - 3} more"
+                                                                     if len(owners) > 3 else "")
+            found[key] = TakeLeftAlone(key[0], f"unused takes that could be {names}'s: nothing tells whose; rename "
+                                       "each \"<object>|<take>\" for the object it is for")
+    return found
+
+
+def takes_left_alone(targets, all_takes: bool, file_takes=None) -> list:
+    """The takes an edit of `targets` leaves alone although they hold rotation curves: with `all_takes`
+    off, the targets' other takes (``animio.action_compat.takes_of``); with it on, those that could be
+    several objects' (:func:`ambiguous_takes`) and the file's takes of no object (`file_takes`, an
+    ``animio.TakesInFile``). Each action once."""
+    left = {}
+    if not all_takes:
+        paths_of = {}
+        for target in targets:
+            paths_of.setdefault(target.owner, []).extend(target.data_path(p) for p in animio.ROTATION_PROPERTIES)
+        for owner, paths in paths_of.items():
+            for take in animio.action_compat.takes_of(owner, paths):
+                if take.kind != animio.action_compat.TAKE_ACTIVE:
+                    left.setdefault(take.action.name_full, TakeLeftAlone(take.action.name_full, OTHER_TAKES_REASON))
+        return list(left.values())
+    owners = {target.owner for target in targets}
+    for key, take in ambiguous_takes(file_takes).items():
+        if any(owner in owners for owner in file_takes.owners[key]):
+            left.setdefault(key[0], take)
+    for action, reason in file_takes.orphans:
+        left.setdefault(action.name_full, TakeLeftAlone(action.name_full, reason))
+    return list(left.values())

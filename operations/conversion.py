@@ -709,13 +709,17 @@ def _conversion_steps(targets, options, progress, cancellable):
     # must a cancel after some targets are written.
     snapshot_needed = options.method == "ADAPTIVE" or cancellable
 
+    file_takes = animio.takes_in_file() if options.all_takes else None
+    ambiguous = checks.ambiguous_takes(file_takes) if options.all_takes else {}
+    report.takes_left_alone = checks.takes_left_alone(targets, options.all_takes, file_takes)
+
     def problem_of(target):
         # with types: what a snapshot of the curves needs, should the conversion have to be undone
         source = sources[target] = animio.RotationSource(target, with_types=snapshot_needed)
         if not options.all_takes:  # the active action alone; NLA strips that animate it refuse that
             strips[target] = []
             return checks.edit_problem(target, options.target_mode, keys=source.keys)
-        strips[target], strip_problem = _nla_plan(target, options.target_mode)
+        strips[target], strip_problem = _nla_plan(target, options.target_mode, ambiguous)
         if strips[target] and not len(source.keyed_frames) and strip_problem is None:
             if target.rotation_mode == options.target_mode:
                 return checks.already_problem(options.target_mode)
@@ -734,7 +738,8 @@ def _conversion_steps(targets, options, progress, cancellable):
         problem = next((Message(Code.SHARED_CURVES, f"{player.label} plays the same curves and has other takes of "
                                 "its own that animate its rotation: convert it on its own first")
                         for player in group[1:]
-                        if any(action != shared_action for action, _ in _nla_plan(player, options.target_mode)[0])),
+                        if any(action != shared_action
+                               for action, _ in _nla_plan(player, options.target_mode, ambiguous)[0])),
                        None)
         if problem is None:
             screened.append(group)
@@ -842,13 +847,15 @@ def _restore(snapshots):
     animio.restore_rotation(snapshots[0][2])
 
 
-def _nla_plan(target, to_mode):
+def _nla_plan(target, to_mode, ambiguous=()):
     """The target's other takes that animate its rotation (the actions of its NLA strips, and unused
     actions made for it, such as an FBX file's other takes), each checked as the active one is:
-    (list of (action, slot), problem)."""
+    (list of (action, slot), problem). Unused takes in `ambiguous` (``checks.take_key``'s), which could
+    be other objects' as well, are left out (the report lists them as left alone)."""
     owner = target.owner
     takes = animio.action_compat.takes_of(owner, [target.data_path(prop) for prop in animio.ROTATION_PROPERTIES])
-    pairs = [(take.action, take.slot) for take in takes if take.kind != animio.action_compat.TAKE_ACTIVE]
+    pairs = [(take.action, take.slot) for take in takes if take.kind != animio.action_compat.TAKE_ACTIVE
+             and checks.take_key(take.action, take.slot) not in ambiguous]
     for action, slot in pairs:
         try:
             with animio.action_compat.action_assigned(owner, action, slot):

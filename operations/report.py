@@ -147,16 +147,44 @@ class KeyedOutcome(EditOutcome):
     keys_after: int = 0
 
 
+@dataclass(frozen=True)
+class TakeLeftAlone:
+    """A take (an action) that an operation did not touch although it holds rotation curves, and why:
+    the other takes of its targets when asked for the active actions only, an FBX file's takes made for
+    objects deleted since, an unused action that could be the take of several objects.
+
+    Attributes
+    ----------
+    action : str
+        The action's name.
+    reason : str
+        Why, in words that say what to do (the same for every take left alone for the same cause).
+    """
+
+    action: str
+    reason: str
+
+
+def takes_left_alone_in_short(takes) -> str:
+    """ "13 other takes left alone: turn on All Takes (--all-actions)", each reason once; "" for none."""
+    by_reason = {}
+    for take in takes:
+        by_reason.setdefault(take.reason, []).append(take.action)
+    return "; ".join(f"{plural(len(actions), 'take')} left alone ({reason})" for reason, actions in by_reason.items())
+
+
 class Report:
     """What every report has: ``results`` (a :class:`TargetOutcome` per target), ``warnings`` (each a
     :class:`Message`: the command line groups them by label and leaves out some by code), the results
-    by status and the summary line.
+    by status, the takes it left alone (``takes_left_alone``, :class:`TakeLeftAlone`'s) and the summary
+    line.
 
     A report names what it did (``nothing_done``: "Nothing converted") and says it in
     :meth:`done_summary`; :meth:`nothing_to_do_summary` speaks for targets that needed nothing.
     """
 
     nothing_done: ClassVar[str] = "Nothing done"
+    takes_left_alone: tuple = ()
 
     def of_status(self, status: Status) -> list:
         return [result for result in self.results if result.status is status]
@@ -179,13 +207,18 @@ class Report:
         line = self.done_summary(done) if done else self.nothing_to_do_summary(unchanged) if unchanged else None
         if line is None:
             reasons = reasons_in_short([r for r in self.results if r.status is not Status.DONE])
-            return self.nothing_done + (f" ({reasons})" if reasons else "")
+            return self.with_takes(self.nothing_done + (f" ({reasons})" if reasons else ""))
         return self.with_skipped(line)
 
     def with_skipped(self, line) -> str:
-        """`line`, then how many targets were skipped."""
+        """`line`, then how many targets were skipped and which takes were left alone."""
         skipped = self.skipped
-        return line + (f"; skipped {len(skipped)}" if skipped else "")
+        return self.with_takes(line + (f"; skipped {len(skipped)}" if skipped else ""))
+
+    def with_takes(self, line) -> str:
+        """`line`, then how many takes were left alone and why."""
+        takes = takes_left_alone_in_short(self.takes_left_alone)
+        return line + (f"; {takes}" if takes else "")
 
 
 class EditReport(Report):
@@ -210,6 +243,7 @@ class TargetsReport(Report):
     _: KW_ONLY
     results: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
+    takes_left_alone: list = field(default_factory=list)
 
 
 def plural(count, singular, plural_form=None):

@@ -39,7 +39,7 @@ def _worst(before, after):
     return rotmath.angle_between(before, after).max(axis=0)  # per rna
 
 
-def _every_curve(obj):
+def _every_curve(obj=None):
     """Every curve of every action (data path, index, and its keys with their handles and types)."""
     found = {}
     for action in bpy.data.actions:
@@ -134,3 +134,96 @@ def test_the_command_line_lists_a_keyed_rotation_mode_as_skipped_with_the_reason
         entry, = json.loads(report.read_text())["files"][0]["targets"]
         assert entry["object"] == "Switcher" and entry["status"] == "skipped", command
         assert "rotation mode is animated" in entry["reason"], command
+
+
+# --- case 8: takes left by deleted objects ---------------------------------------------------------
+
+def _fbx_of_animated_objects(path, count):
+    """`count` objects, each with its own action turning it differently, exported as Blender's FBX
+    exporter does with every action (a take per object and action: count * count takes)."""
+    for index in range(count):
+        obj = rigs.new_empty(f"Prop{index}")
+        rigs.key_rotation(obj, "XYZ", [1, 11, 21], [(0.3, 0.0, 0.0), (0.3, 0.4, np.radians(40 + 15 * index)),
+                                                    (0.1, 0.2, np.radians(80 + 20 * index))])
+    assert bpy.ops.export_scene.fbx(filepath=str(path), object_types={"EMPTY"}, bake_anim=True,
+                                    bake_anim_use_all_actions=True, bake_anim_use_nla_strips=False) == {"FINISHED"}
+
+
+def _played_in_each_take(obj, actions, frames):
+    """What `obj` plays with each of `actions` assigned (its take's slot), through Blender."""
+    played = {}
+    for name in actions:
+        take = next(t for t in action_compat.takes_of(obj, animio.rotation_paths(obj)) if t.action.name == name)
+        with action_compat.action_assigned(obj, take.action, take.slot):
+            played[name] = _played([obj], frames)
+    return played
+
+
+@pytest.mark.parametrize("kept", [2, 1])
+def test_converting_after_deleting_objects_of_an_fbx_import_converts_their_own_takes_and_lists_the_orphans(
+        tmp_path, kept):
+    addon_utils.enable("io_scene_fbx", default_set=False)
+    _fbx_of_animated_objects(tmp_path / "props.fbx", 5)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    addon_utils.enable("io_scene_fbx", default_set=False)
+    assert bpy.ops.import_scene.fbx(filepath=str(tmp_path / "props.fbx")) == {"FINISHED"}
+    assert len(bpy.data.actions) == 25  # a take per object and action, "Prop0|Prop0|Prop1Action"...
+    for obj in sorted(bpy.data.objects, key=lambda o: o.name)[kept:]:
+        bpy.data.objects.remove(obj)
+    left = sorted(o.name for o in bpy.data.objects)
+    own = {name: sorted(a.name for a in bpy.data.actions if a.name.startswith(f"{name}|")) for name in left}
+    orphans = sorted(a.name for a in bpy.data.actions if a.name.split("|")[0] not in left)
+    path, out, report = tmp_path / "left.blend", tmp_path / "out.blend", tmp_path / "report.json"
+    bpy.context.scene.frame_start, bpy.context.scene.frame_end = 1, 21
+    check = rigs.check_frames([1, 11, 21], 1, 21, seed=8)
+    before = {name: _played_in_each_take(bpy.data.objects[name], own[name], check) for name in left}
+    curves = _every_curve(None)
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+
+    done = run_module("convert", path, "--to", "QUATERNION", "-o", out, "--json", report, "--quiet", cwd=tmp_path)
+
+    assert done.returncode == 0, done.stderr
+    assert "internal error" not in done.stdout + done.stderr
+    entry = json.loads(report.read_text())["files"][0]
+    rows = {(t["object"], t["action"]): t for t in entry["targets"]}
+    assert sorted(rows) == sorted((name, action) for name in left for action in own[name])
+    assert all(row["status"] == "converted" for row in rows.values())
+    assert sorted(t["action"] for t in entry["takes_left_alone"]) == orphans
+    assert all("not in the file" in t["reason"] for t in entry["takes_left_alone"])
+    assert f"{len(orphans)} takes left alone" in done.stdout
+    bpy.ops.wm.open_mainfile(filepath=str(out))
+    after_curves = _every_curve(None)
+    assert {k: v for k, v in after_curves.items() if k[0] in orphans} == \
+        {k: v for k, v in curves.items() if k[0] in orphans}  # bit for bit
+    for name in left:
+        obj = bpy.data.objects[name]
+        assert obj.rotation_mode == "QUATERNION"
+        after = _played_in_each_take(obj, own[name], check)
+        for action in own[name]:
+            measured = _worst(before[name][action], after[action])[0]
+            reported = rows[(name, action)]["worst_deviation_deg"]
+            assert reported >= measured - 2e-3 and measured <= 0.1 + 1e-3, (action, reported, measured)
+
+
+def test_an_unused_take_that_could_be_either_of_two_objects_is_left_alone_and_listed():
+    maker, a, b = rigs.new_empty("Maker"), rigs.new_empty("A"), rigs.new_empty("B")
+    rigs.key_rotation(maker, "XYZ", [1, 21], [(0.0, 0.0, 0.0), (0.5, 0.2, 1.5)])
+    anonymous = maker.animation_data.action
+    anonymous.name, anonymous.use_fake_user = "Anonymous", True
+    bpy.data.objects.remove(maker)  # (its slot, on 4.4+, now names nobody: nothing tells whose it is)
+    rng = np.random.default_rng(3)
+    for obj in (a, b):
+        rigs.key_rotation(obj, "XYZ", [1, 11, 21], rigs.random_smooth_values("XYZ", 3, rng))
+    assert all(anonymous in [t.action for t in action_compat.takes_of(obj, animio.rotation_paths(obj))]
+               for obj in (a, b))
+    curves = _every_curve(None)
+    targets = [animio.RotationTarget(a), animio.RotationTarget(b)]
+
+    report = conversion.convert_targets(targets, conversion.ConversionOptions("QUATERNION"))
+
+    assert sorted(r.label for r in report.converted) == ["A", "B"] and all(r.action is None for r in report.converted)
+    take, = report.takes_left_alone
+    assert take.action == "Anonymous" and "A, B" in take.reason
+    assert "1 take left alone" in report.summary()
+    assert {k: v for k, v in _every_curve(None).items() if k[0] == "Anonymous"} == \
+        {k: v for k, v in curves.items() if k[0] == "Anonymous"}
