@@ -32,7 +32,7 @@ from pathlib import Path
 
 from ..rotmath import EULER_ORDERS, ROTATION_MODES
 from . import translate_cli
-from ..operations.report import Code, Status, plural as _plural
+from ..operations.report import Code, Status, plural as _plural, takes_left_alone_in_short
 from .errors import UsageError
 
 SCHEMA = 1
@@ -151,14 +151,17 @@ def build_parser():
     tolerance = (("--tolerance",), dict(type=float, default=0.1, metavar="DEG",
                                          help="largest angle the rotation may move, at any time (default 0.1)"))
     keep_selected = (("--keep-selected",), dict(action="store_true", help="keep the frames of selected keys"))
-    file_command("simplify", "keep as few rotation keys as hold the motion within a tolerance", tolerance, keep_selected)
+    all_actions = (("--all-actions",), dict(action="store_true", help="also every other take of each target (its NLA "
+                                            "strips' actions, unused actions made for it); default: the active actions"))
+    file_command("simplify", "keep as few rotation keys as hold the motion within a tolerance", tolerance, keep_selected,
+                 all_actions)
     file_command("bake", "bake what constraints show into each target's own rotation curves", tolerance,
                  (("--step",), dict(type=int, default=None, metavar="N",
                                     help="a key every N frames (default: as few keys as --tolerance allows)")),
                  (("--frames",), dict(type=int, nargs=2, default=None, metavar=("START", "END"),
                                       help="frames to bake (default: the scene's range)")),
                  (("--clear-constraints",), dict(action="store_true", help="remove the baked targets' constraints")))
-    file_command("cleanup", "fix sign flips, Euler filter, then simplify", tolerance, keep_selected)
+    file_command("cleanup", "fix sign flips, Euler filter, then simplify", tolerance, keep_selected, all_actions)
 
     translate_cli.add_parser(commands)  # `translate --from unity --to blender 10 20 30`: no file, no bpy
 
@@ -536,12 +539,13 @@ def _validated(options):
 # --- targets and reports -----------------------------------------------------------------------------
 
 def select_targets(objects_glob=None, bones_glob=None):
-    """Every target with rotation animation in the open file, narrowed by name patterns."""
+    """Every target with rotation animation in the open file (in any take: an object animated by NLA
+    strips alone is one), narrowed by name patterns."""
     import bpy
 
     from .. import animio
 
-    return [target for target in animio.targets_with_rotation_animation(bpy.data.objects)
+    return [target for target in animio.targets_with_rotation_animation(bpy.data.objects, every_take=True)
             if _name_matches(target, objects_glob, bones_glob)]
 
 
@@ -813,21 +817,19 @@ def _keys_advice(result, flips_in_source):
 
 def _analysis_passes(targets, all_actions):
     """(action name, targets) to analyse: the active actions, then with --all-actions each other take
-    (NLA strip actions, and unused actions such as an FBX file's other takes)."""
-    from .. import animio
+    (NLA strip actions, and unused actions such as an FBX file's other takes); ``takes.take_passes``."""
+    from ..operations import takes
 
-    yield None, targets
-    if not all_actions:
-        return
-    import bpy
-    for obj in bpy.data.objects:
-        paths = [target.data_path(prop) for target in animio.object_and_bone_targets(obj)
-                 for prop in animio.ROTATION_PROPERTIES]
-        for action, slot, kind in animio.action_compat.takes_of(obj, paths):
-            if kind == animio.action_compat.TAKE_ACTIVE:
-                continue
-            with animio.action_compat.action_assigned(obj, action, slot):
-                yield action.name, list(animio.targets_with_rotation_animation([obj]))
+    return takes.take_passes(targets, all_actions)
+
+
+def _takes_left_alone(targets, all_actions):
+    """The takes a run over `targets` leaves alone (``report.TakeLeftAlone``'s): the other takes, or
+    with --all-actions those of no object or of several."""
+    from .. import animio
+    from ..operations import checks
+
+    return checks.takes_left_alone(targets, all_actions, animio.takes_in_file() if all_actions else None)
 
 
 def _analyze_file(path, args, options):
@@ -836,12 +838,8 @@ def _analyze_file(path, args, options):
 
     load(path, args.bvh_rotate_mode, args.quiet, args.verbose)
     targets = select_targets(args.objects, args.bones)
-    names = {(t.owner.name, t.bone_name) for t in targets}
     entries, warnings, labels = [], [], set()
     for action_name, pass_targets in _analysis_passes(targets, args.all_actions):
-        if args.objects or args.bones:
-            pass_targets = [t for t in pass_targets if (t.owner.name, t.bone_name) in names or
-                            (action_name is not None and _name_matches(t, args.objects, args.bones))]
         labels.update(t.label for t in pass_targets)
         scripted = python_driven(pass_targets)
         report = analysis.analyze_targets([t for t in pass_targets if t.label not in scripted], options,
@@ -860,6 +858,9 @@ def _analyze_file(path, args, options):
             entries.append(entry)
         warnings.extend(report.warnings)
     entry = {"path": str(path), "targets": entries}
+    left_alone = _takes_left_alone(targets, args.all_actions)
+    if left_alone:
+        entry["takes_left_alone"] = [{"action": take.action, "reason": take.reason} for take in left_alone]
     short = _warnings_in_short(warnings, labels)
     if short:
         entry["warnings"] = short
@@ -1109,6 +1110,9 @@ def _run_fix(args):
         skipped = sum(e["status"] == "skipped" for e in entries)
         lines.append(f"Nothing to fix; skipped {_plural(skipped, 'target')}" if skipped
                      else "Nothing to fix: no rotation animation")
+    left_alone = _takes_left_alone(targets, args.all_actions)
+    if left_alone:
+        lines.append(takes_left_alone_in_short(left_alone))
     for line in lines:
         print(f"{args.file}: {line}")
     header, names = _name_cells(entries)
@@ -1121,7 +1125,7 @@ def _run_fix(args):
     if shown and len(shown) < len(entries):
         print(f"  and {_plural(len(entries) - len(shown), 'unchanged target')}")
     _warn(args, warnings, identities, scripted)
-    return _edited_file_report(args, out, entries, changed,
+    return _edited_file_report(args, out, entries, changed, left_alone,
                                problems_fixed=sum(e["problems_fixed"] for e in entries))
 
 
@@ -1133,11 +1137,8 @@ def _pass_label(action_name, args, step=None):
 
 def _takes_passes(targets, args):
     """(action name, targets) per pass of an edit: the active actions (name None), then with
-    --all-actions every other take of the objects (each assigned for its pass), narrowed as the targets."""
-    for action_name, pass_targets in _analysis_passes(targets, getattr(args, "all_actions", False)):
-        if action_name is not None:
-            pass_targets = [t for t in pass_targets if _name_matches(t, args.objects, args.bones)]
-        yield action_name, pass_targets
+    --all-actions every other take of the targets' objects (each assigned for its pass)."""
+    return _analysis_passes(targets, getattr(args, "all_actions", False))
 
 
 def _fix_entries(result, wanted, both, identities, modes, scripted, action_name):
@@ -1184,13 +1185,16 @@ def _run_rebake(args):
                           "keys": item.keys_after, "keys_before": item.keys_before,
                           "worst_at_keys_deg": item.worst_at_keys_deg})
         entries.extend(pass_entries)
+    left_alone = _takes_left_alone(targets, args.all_actions)
+    if left_alone:
+        print(f"{args.file}: {takes_left_alone_in_short(left_alone)}")
     header, names = _name_cells(entries)
     _print_table([(*names(e), e["rotation_mode"], e["status"], _blank_if_skipped(e, e["keys_before"]),
                    _blank_if_skipped(e, e["keys"]), _blank_if_skipped(e, f"{e['worst_deviation_deg']:.3g}"),
                    e["reason"]) for e in entries],
                  (*header, "mode", "status", "keys before", "keys", "worst deg", "note"))
     _warn(args, warnings, identities, scripted)
-    return _edited_file_report(args, out, entries, bool(rebaked), rebaked=rebaked)
+    return _edited_file_report(args, out, entries, bool(rebaked), left_alone, rebaked=rebaked)
 
 
 # --- merge: the reports of separate runs (a farm, a CI matrix) as one ----------------------------------
@@ -1304,6 +1308,8 @@ def _said(args, result, step=None):
 def _keys_entries(results, identities):
     entries = _fidelity_entries(results, identities)
     for entry, item in zip(entries, results):
+        if item.action is not None:  # a take other than the active action (--all-actions)
+            entry["action"] = item.action
         entry.update({"rotation_mode": item.mode, "keys": item.keys_after})
         if item.keys_before is not None:  # (the visual bake replaces the keys: it does not count them)
             entry["keys_before"] = item.keys_before
@@ -1311,10 +1317,11 @@ def _keys_entries(results, identities):
 
 
 def _keys_table(entries, before=True):
-    rows = [(e["object"] + (f" / {e['bone']}" if e["bone"] else ""), e["rotation_mode"], e["status"])
+    header, names = _name_cells(entries)
+    rows = [(*names(e), e["rotation_mode"], e["status"])
             + ((e["keys_before"],) if before else ()) + (e["keys"], f"{e['worst_deviation_deg']:.3g}", e["reason"])
             for e in entries]
-    _print_table(rows, ("target", "mode", "status") + (("keys before",) if before else ())
+    _print_table(rows, (*header, "mode", "status") + (("keys before",) if before else ())
                  + ("keys", "worst deg", "note"))
 
 
@@ -1322,12 +1329,14 @@ def _run_simplify(args):
     from ..operations import simplify
 
     out, targets, identities = _opened_for_edit(args)
-    result = simplify.simplify_targets(targets, simplify.SimplifyOptions(args.tolerance, args.keep_selected),
+    result = simplify.simplify_targets(targets, simplify.SimplifyOptions(args.tolerance, args.keep_selected,
+                                                                         args.all_actions),
                                        progress=_progress(args))
     _said(args, result)
     entries = _keys_entries(result.results, identities)
     _keys_table(entries)
-    return _edited_file_report(args, out, entries, bool(result.simplified), simplified=len(result.simplified))
+    return _edited_file_report(args, out, entries, bool(result.simplified), result.takes_left_alone,
+                               simplified=len(result.simplified))
 
 
 _COMMANDS["simplify"] = _run_simplify
@@ -1360,7 +1369,7 @@ def _run_cleanup(args):
     from ..operations import cleanup, simplify
 
     out, targets, identities = _opened_for_edit(args)
-    result = cleanup.clean_up(targets, simplify.SimplifyOptions(args.tolerance, args.keep_selected),
+    result = cleanup.clean_up(targets, simplify.SimplifyOptions(args.tolerance, args.keep_selected, args.all_actions),
                               progress=_progress(args))
     steps, entries = {}, []
     for name, report in result.steps:
@@ -1370,13 +1379,15 @@ def _run_cleanup(args):
         else:
             step_entries = _fidelity_entries(report.results, identities)
             for entry, item in zip(step_entries, report.results):
+                if item.action is not None:
+                    entry["action"] = item.action
                 entry.update({"problems_fixed": item.problems_fixed, "keys_changed": item.keys_changed})
         for entry in step_entries:
             entry["step"] = name
         steps[name] = {"summary": report.summary(), "targets": step_entries}
         entries.extend(step_entries)
     _keys_table([e for e in steps["simplify"]["targets"] if e["status"] == "simplified"])
-    report, status = _edited_file_report(args, out, entries, bool(result.changed),
+    report, status = _edited_file_report(args, out, entries, bool(result.changed), result.takes_left_alone,
                                          problems_fixed=sum(e.get("problems_fixed", 0) for e in entries),
                                          simplified=len(result.step("simplify").simplified))
     report["files"][0]["steps"] = steps

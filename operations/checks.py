@@ -16,7 +16,16 @@ def not_keyed_problem(info) -> Message:
     if info.animated_properties:
         return Message(Code.NOT_KEYED, f"its rotation mode is {info.mode} but only "
                        f"{', '.join(info.animated_properties)} is keyed: set the mode the curves were made for")
+    target = info.target
+    if animio.action_compat.takes_of(target.owner, [target.data_path(p) for p in animio.ROTATION_PROPERTIES]):
+        return Message(Code.NOT_KEYED, ONLY_IN_OTHER_TAKES)
     return Message(Code.NOT_KEYED, "no rotation keys")
+
+
+#: Why a target whose rotation is keyed only outside its active action (NLA strips, unused takes) is not
+#: edited or analysed in a pass of the active actions.
+ONLY_IN_OTHER_TAKES = ("its rotation is keyed only in other takes (NLA strips' or unused actions), not in its "
+                       "active action: turn on All Takes (--all-actions) to include them")
 
 
 def mode_animated_problem(target) -> Optional[Message]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Optional
 
-from . import fixes, simplify
+from . import fixes, simplify, takes
 from .report import EditReport
 
 
@@ -32,6 +32,8 @@ class CleanupReport(EditReport):
         return [warning for _, report in self.steps for warning in report.warnings]
 
     changed = property(lambda self: self.done, doc="The results of every step that changed a target.")
+    takes_left_alone = property(lambda self: self.step("simplify").takes_left_alone,
+                                doc="The takes the steps left alone (the same for each).")
 
     def step(self, name):
         return next(report for step_name, report in self.steps if step_name == name)
@@ -56,7 +58,8 @@ def clean_up(targets: Iterable, options: simplify.SimplifyOptions = simplify.Sim
     ----------
     targets : iterable of animio.RotationTarget
     options : SimplifyOptions
-        The simplify step's tolerance and whether selected keys stay.
+        The simplify step's tolerance and whether selected keys stay; ``all_takes``: every step on
+        every take of the targets (``takes``), each take's rows its own.
     progress : callable(done, total), optional
         Called with the step's own progress, scaled into three thirds.
 
@@ -72,8 +75,11 @@ def clean_up(targets: Iterable, options: simplify.SimplifyOptions = simplify.Sim
             return None
         return lambda done, total: progress(index * max(total, 1) + done, 3 * max(total, 1))
 
+    def over_takes(run):
+        return takes.over_takes(run, targets, options.all_takes)
+
     report = CleanupReport()
-    report.steps.append(("flips", fixes.fix_quaternion_flips(targets, progress=part(0))))
-    report.steps.append(("euler", fixes.euler_filter(targets, progress=part(1))))
+    report.steps.append(("flips", over_takes(lambda ts: fixes.fix_quaternion_flips(ts, progress=part(0)))))
+    report.steps.append(("euler", over_takes(lambda ts: fixes.euler_filter(ts, progress=part(1)))))
     report.steps.append(("simplify", simplify.simplify_targets(targets, options, progress=part(2))))
     return report

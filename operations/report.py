@@ -122,6 +122,9 @@ class EditOutcome(TargetOutcome):
     keys_before, keys_after : int or None
         Keyed frames of the rotation before and after (one count for all channels); None where the
         operation does not count them.
+    action : str or None
+        The take edited, when it is not the target's active action (one of its NLA strips' actions or
+        an unused take made for it); None: the active action.
     """
 
     _: KW_ONLY
@@ -129,6 +132,7 @@ class EditOutcome(TargetOutcome):
     keys_after: Optional[int] = None
     worst_deviation_deg: float = 0.0
     worst_frame: Optional[float] = None
+    action: Optional[str] = None
 
     def where(self, label=None) -> str:
         """" at frame 12 on Rig / Bone" (`label` in place of the target's), "" where no frame moved."""

@@ -34,7 +34,7 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from .. import animio, rotmath
-from . import checks, conversion, played
+from . import checks, conversion, played, takes
 from .report import DEFAULT_TOLERANCE_DEG, EditReport, KeyedOutcome, Status, TargetsReport, plural
 from ..curvemath import keyplan
 
@@ -68,10 +68,14 @@ class SimplifyOptions:
         The largest angle between the rotation played before and after, at any time.
     keep_selected : bool
         Keep a key (its frame and pose) wherever any rotation channel has a selected key.
+    all_takes : bool
+        Every take of each target (``takes``: its NLA strips' actions and unused actions made for it
+        too), each with rows of its own; False: the active actions (the report counts the others).
     """
 
     tolerance_deg: float = DEFAULT_TOLERANCE_DEG
     keep_selected: bool = False
+    all_takes: bool = False
 
     def validate(self):
         if not (np.isfinite(self.tolerance_deg) and self.tolerance_deg > 0):
@@ -115,7 +119,9 @@ class SimplifyReport(TargetsReport, EditReport):
     def done_summary(self, done) -> str:
         before, after = sum(r.keys_before for r in done), sum(r.keys_after for r in done)
         worst = self.worst
-        return (f"Simplified {plural(len(done), 'target')}: {before} keyed frames to {after} "
+        takes = len({r.action for r in done})
+        in_takes = f" in {takes} takes" if takes > 1 else ""
+        return (f"Simplified {plural(len({r.label for r in done}), 'target')}{in_takes}: {before} keyed frames to {after} "
                 f"({100.0 * after / max(before, 1):.1f}%), worst {worst.worst_deviation_deg:.3g}°{worst.where()}"
                 f" (tolerance {self.options.tolerance_deg:g}°)")
 
@@ -602,9 +608,16 @@ def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptio
     modified curves, sharing and NLA mixing); targets that play the same curves change together. The
     mode, the first and last keys and (with ``keep_selected``) the selected keys' frames and poses are
     kept. The report's worst is measured on what the scene plays (``played.PlayedMotion``), never above
-    the tolerance: a target that would exceed it is planned again, or left as it was.
+    the tolerance: a target that would exceed it is planned again, or left as it was. With
+    ``options.all_takes`` every take of the targets is simplified in a pass of its own (``takes``).
     """
     options.validate()
+    return takes.over_takes(lambda pass_targets: _simplify_pass(pass_targets, options, progress), targets,
+                            options.all_takes)
+
+
+def _simplify_pass(targets, options, progress) -> SimplifyReport:
+    """:func:`simplify_targets` on the targets' active actions."""
     report = SimplifyReport(options)
     targets = list(targets)
     results = {target: SimplifyResult(target.label, target.rotation_mode) for target in targets}

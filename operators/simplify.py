@@ -18,13 +18,18 @@ class _KeyReducing(ScopedOperation):
     keep_selected: bpy.props.BoolProperty(
         name="Keep Selected Keys", default=False,
         description="Keep every frame where a rotation channel has a selected key, with its pose (contacts)")
+    all_takes: bpy.props.BoolProperty(
+        name="All Takes", default=False,
+        description="Also the target's other takes (the actions of its NLA strips, and unused actions made "
+                    "for it, such as an FBX or glTF file's other animations), each on its own. Off: the "
+                    "active action alone (the result says how many other takes were left alone)")
 
     def draw_options(self, layout):
-        for name in ("tolerance", "keep_selected"):
+        for name in ("tolerance", "keep_selected", "all_takes"):
             layout.prop(self, name)
 
     def library_options(self, context):
-        options = simplify.SimplifyOptions(self.tolerance, self.keep_selected)
+        options = simplify.SimplifyOptions(self.tolerance, self.keep_selected, self.all_takes)
         options.validate()
         return options
 

@@ -43,10 +43,11 @@ def targets_in_scope(context, scope):
     """The rotation targets an operator should work on, as a list of animio.RotationTarget.
 
     SELECTED: in Pose Mode the selected pose bones, in Object Mode the selected objects (the
-    objects' own rotation). ALL: every object of the scene and every bone with rotation animation.
+    objects' own rotation). ALL: every object of the scene and every bone with rotation animation (in
+    any take: its active action, NLA strips, unused takes made for it).
     """
     if scope == "ALL":
-        return list(animio.targets_with_rotation_animation(context.scene.objects))
+        return list(animio.targets_with_rotation_animation(context.scene.objects, every_take=True))
     if context.mode == "POSE":
         return [animio.RotationTarget(pose_bone.id_data, pose_bone.name)
                 for pose_bone in (context.selected_pose_bones or ())]

@@ -227,3 +227,94 @@ def test_an_unused_take_that_could_be_either_of_two_objects_is_left_alone_and_li
     assert "1 take left alone" in report.summary()
     assert {k: v for k, v in _every_curve(None).items() if k[0] == "Anonymous"} == \
         {k: v for k, v in curves.items() if k[0] == "Anonymous"}
+
+
+# --- case 12: Simplify and Clean Up on every take --------------------------------------------------
+
+def _import_gltf(path):
+    addon_utils.enable("io_scene_gltf2", default_set=False)
+    assert bpy.ops.import_scene.gltf(filepath=str(path)) == {"FINISHED"}
+
+
+def _rig_and_takes():
+    rig = next(obj for obj in bpy.data.objects if obj.type == "ARMATURE")
+    takes = action_compat.takes_of(rig, animio.rotation_paths(rig))
+    return rig, takes
+
+
+def _played_takes(rig, takes, frames):
+    """Per take name, what every pose bone plays with that take assigned, through Blender."""
+    bones = list(rig.pose.bones)
+    played = {}
+    for take in takes:
+        with action_compat.action_assigned(rig, take.action, take.slot):
+            played[take.action.name] = _played(bones, frames)
+    return played
+
+
+@pytest.mark.parametrize("command", ["simplify", "cleanup"])
+def test_simplify_and_cleanup_say_how_many_takes_they_left_alone_and_do_every_take_when_asked(tmp_path, command):
+    source = SHARED_DATA / "Fox.glb"
+    _import_gltf(source)
+    rig, takes = _rig_and_takes()
+    assert len(takes) == 3  # Survey, Walk, Run
+    bones = {bone.name for bone in rig.pose.bones}
+    scene = bpy.context.scene
+    end = max(take.action.frame_range[1] for take in takes)
+    check = rigs.check_frames([], 1, end, seed=12, random_count=40)
+    before = _played_takes(rig, takes, check)
+    other_takes = sorted(take.action.name for take in takes[1:])
+
+    report = tmp_path / "active.json"
+    done = run_module(command, source, "-o", tmp_path / "active.blend", "--json", report, "--quiet", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "2 takes left alone (other takes of the targets: turn on All Takes (--all-actions)" in done.stdout
+    entry = json.loads(report.read_text())["files"][0]
+    assert sorted(t["action"] for t in entry["takes_left_alone"]) == other_takes
+
+    report, out = tmp_path / "all.json", tmp_path / "all.blend"
+    done = run_module(command, source, "--all-actions", "-o", out, "--json", report, "--quiet", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    entry = json.loads(report.read_text())["files"][0]
+    assert "takes_left_alone" not in entry and "left alone" not in done.stdout
+    rows = [t for t in entry["targets"] if t.get("step", "simplify") == "simplify"]
+    assert {t["action"] for t in rows} == {take.action.name for take in takes}  # each take its own rows
+    simplified = {(t["action"], t["bone"]): t for t in rows if t["status"] == "simplified"}
+    assert {action for action, _ in simplified} == {take.action.name for take in takes}
+
+    bpy.ops.wm.open_mainfile(filepath=str(out))
+    scene = bpy.context.scene
+    rig, takes_after = _rig_and_takes()
+    after = _played_takes(rig, takes_after, check)
+    names = [bone.name for bone in rig.pose.bones]
+    for take in takes_after:
+        name = take.action.name
+        measured = _worst(before[name], after[name])
+        assert measured.max() <= 0.1 + 2e-3, name  # within the tolerance at any time
+        for column, bone in enumerate(names):
+            row = simplified.get((name, bone))
+            if row is None:
+                continue
+            if command == "simplify":  # (cleanup's fixes may move the motion on their own, each reported)
+                assert row["worst_deviation_deg"] >= measured[column] - 2e-3, (name, bone)
+    assert bones == set(names)
+
+
+def test_the_simplify_and_clean_up_operators_take_all_takes_and_say_what_they_left_alone(empty_scene):
+    import rotation_doctor
+    from rotation_doctor.settings.last_reports import LAST_REPORTS
+
+    _import_gltf(SHARED_DATA / "greenman.glb")
+    rig, takes = _rig_and_takes()
+    assert len(takes) == 4
+    rotation_doctor.register()
+    try:
+        assert bpy.ops.rotation_doctor.simplify(scope="ALL") == {"FINISHED"}
+        assert "3 takes left alone" in LAST_REPORTS["simplify"].summary()
+        assert {r.action for r in LAST_REPORTS["simplify"].results} == {None}
+        assert bpy.ops.rotation_doctor.clean_up(scope="ALL", all_takes=True) in ({"FINISHED"}, {"CANCELLED"})
+        report = LAST_REPORTS["clean_up"]
+        assert "left alone" not in report.summary()
+        assert {r.action for r in report.step("simplify").results} == {None} | {t.action.name for t in takes[1:]}
+    finally:
+        rotation_doctor.unregister()
