@@ -800,12 +800,16 @@ def _conversion_steps(targets, options, progress, cancellable):
         outcomes[target] = []
         report.results.append(TargetResult(target.label, target.rotation_mode, options.target_mode,
                                            status=Status.SKIPPED, reason=f"{reason}; nothing of it was changed"))
+    for target, *sharers in groups:
+        if target not in failed:
+            for member in (target, *sharers):
+                # (the active action's write set the target's; one that only NLA strips animate plays
+                # its converted strips only once its mode is set: before the measurement, then)
+                member.set_rotation_mode(options.target_mode)
     worst_played = measured.compare() if measured is not None else {}
     for target, *sharers in groups:
         if target in failed:
             continue
-        for member in (target, *sharers):
-            member.set_rotation_mode(options.target_mode)  # (the active action's write set the target's)
         results = outcomes[target]
         if not results:
             continue

@@ -216,7 +216,26 @@ class PlayedMotion:
         before_frames, before = self._played_frames, self._played_before
         if len(frames) == len(before_frames):
             return frames, before, after
-        return frames, _between_samples(before_frames, before, frames), after
+        return frames, _across_jumps(before_frames, before, frames, after), after
+
+
+def _across_jumps(sample_frames, samples, frames, after):
+    """:func:`_between_samples`, except between two samples more than ``keyplan.MAX_SAMPLE_TURN_DEG``
+    apart even after refinement: there the motion jumps (the end of a repeated or held NLA strip, a
+    CONSTANT key), and an arc between them is no estimate of it. Each frame there takes the one of the
+    two samples nearer to the motion `after` (N, T, 4) at it: a jump kept where it was compares as
+    unchanged, a pose that strays from both as far as it strays."""
+    estimated = _between_samples(sample_frames, samples, frames)
+    right = np.clip(np.searchsorted(sample_frames, frames), 1, len(sample_frames) - 1)
+    left = right - 1
+    jump = rotmath.unit_angle_between(samples[left], samples[right]) > keyplan.MAX_SAMPLE_TURN_DEG  # (N, T)
+    if not jump.any():
+        return estimated
+    nearer_left = (rotmath.unit_angle_between(samples[left], after)
+                   <= rotmath.unit_angle_between(samples[right], after))
+    nearer = np.where(nearer_left[..., None], samples[left], samples[right])
+    estimated[jump] = nearer[jump]
+    return estimated
 
 
 def _between_samples(sample_frames, samples, frames):

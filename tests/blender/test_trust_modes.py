@@ -318,3 +318,94 @@ def test_the_simplify_and_clean_up_operators_take_all_takes_and_say_what_they_le
         assert {r.action for r in report.step("simplify").results} == {None} | {t.action.name for t in takes[1:]}
     finally:
         rotation_doctor.unregister()
+
+
+# --- case 7: objects animated only through NLA strips ----------------------------------------------
+
+def _pushed_down(name, how, rng):
+    """An object whose action was pushed down into an NLA strip (no active action), then changed `how`."""
+    obj = rigs.new_empty(name)
+    rigs.key_rotation(obj, "XYZ", [1, 11, 21, 31], rigs.random_smooth_values("XYZ", 4, rng, step_deg=50))
+    action = obj.animation_data.action
+    action.name = f"{name}Walk"
+    track = obj.animation_data.nla_tracks.new()
+    strip = track.strips.new(action.name, 1, action)
+    obj.animation_data.action = None
+    if how == "muted track":
+        track.mute = True
+    elif how == "muted strip":
+        strip.mute = True
+    elif how == "solo track":
+        other = obj.animation_data.nla_tracks.new()
+        rigs.key_rotation(obj, "XYZ", [1, 40], [(0.0, 0.0, 0.0), (1.0, 0.5, 2.0)])
+        other_action = obj.animation_data.action
+        other.strips.new("Other", 1, other_action)
+        obj.animation_data.action = None
+        track.is_solo = True
+    elif how == "repeated":
+        strip.repeat = 1.5
+    elif how == "reversed":
+        strip.use_reverse = True
+    elif how == "animated time":
+        strip.use_animated_time = True
+        for frame, time in ((1, 1.0), (20, 25.0), (40, 8.0)):
+            strip.strip_time = time
+            strip.keyframe_insert("strip_time", frame=frame)
+    return obj
+
+
+NLA_CASES = ["replace", "muted track", "muted strip", "solo track", "repeated", "reversed", "animated time"]
+
+
+@pytest.mark.parametrize("how", NLA_CASES)
+def test_an_object_animated_only_by_nla_strips_is_listed_converted_and_measured_through_blender(how):
+    obj = _pushed_down("Pushed", how, np.random.default_rng(7))
+    check = rigs.check_frames([1, 11, 21, 31], *SCENE, seed=7, random_count=100)
+    before = _played([obj], check)
+    targets = list(animio.targets_with_rotation_animation(bpy.data.objects, every_take=True))
+    assert targets == [animio.RotationTarget(obj)]
+
+    report = conversion.convert_targets(targets, conversion.ConversionOptions("QUATERNION"))
+
+    assert report.converted and not report.skipped, report.summary()
+    assert obj.rotation_mode == "QUATERNION"
+    measured = _worst(before, _played([obj], check))[0]
+    reported = max(r.worst_deviation_deg for r in report.converted)
+    # At least what plays, and no more than the tolerance: a strip that does not play (muted, or not
+    # solo) has its action's own check, what it would play (the strip's time mapped onto its curves).
+    assert measured <= reported + 2e-3 and reported <= 0.1 + 1e-3, (reported, measured)
+    strips = [strip for track in obj.animation_data.nla_tracks for strip in track.strips]
+    assert all(len(action_compat.action_container(s.action, getattr(s, "action_slot", None)).fcurves.find(
+        "rotation_quaternion", index=0).keyframe_points) for s in strips)  # every strip's action converted
+
+
+@pytest.mark.parametrize("how", ["replace", "muted strip", "repeated", "reversed", "animated time"])
+def test_simplify_lists_an_object_animated_only_by_nla_strips_and_simplifies_its_strips_with_all_takes(how):
+    obj = _pushed_down("Pushed", how, np.random.default_rng(9))
+    check = rigs.check_frames([1, 11, 21, 31], *SCENE, seed=9, random_count=100)
+    before, curves = _played([obj], check), _every_curve()
+    targets = list(animio.targets_with_rotation_animation(bpy.data.objects, every_take=True))
+
+    active_only = simplify.simplify_targets(targets, simplify.SimplifyOptions())
+    result, = active_only.results
+    assert result.status is Status.SKIPPED and "keyed only in other takes" in result.reason
+    assert "--all-actions" in result.reason and _every_curve() == curves
+
+    every_take = simplify.simplify_targets(targets, simplify.SimplifyOptions(all_takes=True))
+    assert [r.action for r in every_take.results] == ["PushedWalk"]
+    assert every_take.results[0].status in (Status.DONE, Status.UNCHANGED)
+    measured = _worst(before, _played([obj], check))[0]
+    assert measured <= 0.1 + 1e-3 and every_take.results[0].worst_deviation_deg >= measured - 2e-3
+    assert obj.animation_data.action is None  # the strip's action put back where it was
+
+
+def test_the_command_line_converts_an_object_animated_only_by_nla_strips(tmp_path):
+    _pushed_down("Pushed", "replace", np.random.default_rng(7))
+    path, report = tmp_path / "pushed.blend", tmp_path / "report.json"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    done = run_module("convert", path, "--to", "QUATERNION", "-o", tmp_path / "out.blend", "--json", report,
+                      "--quiet", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "Nothing converted" not in done.stdout
+    rows = json.loads(report.read_text())["files"][0]["targets"]
+    assert [(t["object"], t["action"], t["status"]) for t in rows] == [("Pushed", "PushedWalk", "converted")]
