@@ -32,7 +32,7 @@ from pathlib import Path
 
 from ..rotmath import EULER_ORDERS, ROTATION_MODES
 from . import translate_cli
-from ..operations.report import Code, Status, plural as _plural, takes_left_alone_in_short
+from ..operations.report import Code, Status, TakeLeftAlone, plural as _plural, takes_left_alone_in_short
 from .errors import UsageError
 
 SCHEMA = 1
@@ -601,7 +601,7 @@ def _edited_file_report(args, out, entries, changed, takes_left_alone=(), **coun
     if getattr(args, "file_warnings", None):
         file_entry["warnings"] = args.file_warnings
     if takes_left_alone:
-        file_entry["takes_left_alone"] = [{"action": take.action, "reason": take.reason} for take in takes_left_alone]
+        file_entry["takes_left_alone"] = _takes_as_json(takes_left_alone)
     report = new_report([file_entry], args.command)
     report["summary"] = summarize(args.command, report["files"], counts)
     return report, (EXIT_FINDINGS if args.strict and report["summary"]["skipped"] else EXIT_OK)
@@ -823,6 +823,10 @@ def _analysis_passes(targets, all_actions):
     return takes.take_passes(targets, all_actions)
 
 
+def _takes_as_json(takes):
+    return [{"action": take.action, "reason": take.reason} for take in takes]
+
+
 def _takes_left_alone(targets, all_actions):
     """The takes a run over `targets` leaves alone (``report.TakeLeftAlone``'s): the other takes, or
     with --all-actions those of no object or of several."""
@@ -860,7 +864,7 @@ def _analyze_file(path, args, options):
     entry = {"path": str(path), "targets": entries}
     left_alone = _takes_left_alone(targets, args.all_actions)
     if left_alone:
-        entry["takes_left_alone"] = [{"action": take.action, "reason": take.reason} for take in left_alone]
+        entry["takes_left_alone"] = _takes_as_json(left_alone)
     short = _warnings_in_short(warnings, labels)
     if short:
         entry["warnings"] = short
@@ -879,7 +883,9 @@ def _print_analyzed_file(entry):
             f"{_plural(counts['euler_discontinuities'], 'Euler discontinuity', 'Euler discontinuities')}")
     if counts["skipped"]:
         line += f"; {counts['skipped']} skipped"
-    print(line)
+    left_alone = takes_left_alone_in_short([TakeLeftAlone(t["action"], t["reason"])
+                                            for t in entry.get("takes_left_alone", ())])
+    print(line + (f"; {left_alone}" if left_alone else ""))
     targets = entry["targets"]
     analyzed = [t for t in targets if t["status"] == "analyzed"]
     shown = [t for t in targets if t["status"] == "skipped" or len(analyzed) <= 12 or

@@ -25,7 +25,7 @@ def not_keyed_problem(info) -> Message:
 #: Why a target whose rotation is keyed only outside its active action (NLA strips, unused takes) is not
 #: edited or analysed in a pass of the active actions.
 ONLY_IN_OTHER_TAKES = ("its rotation is keyed only in other takes (NLA strips' or unused actions), not in its "
-                       "active action: turn on All Takes (--all-actions) to include them")
+                       "active action: include every take (All Takes, --all-actions) or make that take active")
 
 
 def mode_animated_problem(target) -> Optional[Message]:
