@@ -8,10 +8,10 @@ Public API
 ----------
 Targets (``targets``)
     RotationTarget, object_and_bone_targets, targets_with_rotation_animation,
-    rotation_property, channel_count, ROTATION_MODES, EULER_ORDERS
+    rotation_property, channel_count, ROTATION_MODES, EULER_ORDERS, rotation_paths, takes_in_file
 Reading (``reading``)
     read_fcurve_keys, rotation_fcurves, read_rotation_keys, RotationKeys,
-    inspect_rotation, RotationAnimationInfo, bad_keys, BadKeys
+    inspect_rotation, RotationAnimationInfo, rotation_mode_animation, bad_keys, BadKeys
 Evaluation (``evaluation``, pure numpy core in ``curvemath.curve_eval``)
     evaluate_fcurves, evaluate_rotation, normalize_rotation, rotation_keyed_frames,
     RotationSource, RotationSourceGroup, CurveKeys, PreparedCurves, evaluate_curves
@@ -37,12 +37,14 @@ _BPY_MODULE_OF = {
     **dict.fromkeys(("evaluate_fcurves", "evaluate_rotation", "normalize_rotation",
                      "rotation_keyed_frames", "RotationSource", "RotationSourceGroup",
                      "normalize_rotation_in_place"), "evaluation"),
-    **dict.fromkeys(("RotationAnimationInfo", "RotationKeys", "inspect_rotation", "bad_keys", "BadKeys",
+    **dict.fromkeys(("RotationAnimationInfo", "RotationKeys", "inspect_rotation", "rotation_mode_animation",
+                     "bad_keys", "BadKeys",
                      "read_fcurve_keys", "read_rotation_keys", "rotation_fcurves"), "reading"),
     **dict.fromkeys(("AXIS_ANGLE", "EULER_ORDERS", "OBJECT_TRANSFORMS_GROUP", "QUATERNION",
                      "ROTATION_MODES", "ROTATION_PROPERTIES", "RotationTarget", "channel_count",
                      "object_and_bone_targets", "rotation_property",
-                     "targets_with_rotation_animation"), "targets"),
+                     "targets_with_rotation_animation", "rotation_paths", "TakesInFile",
+                     "takes_in_file"), "targets"),
     **dict.fromkeys(("plays_through_nla", "nla_mixing", "players_of_curves", "played_frame_range",
                      "sample_played_rotations", "sample_played_channels", "played_rotations",
                      "other_players_of_action"), "playback"),
@@ -72,11 +74,11 @@ __all__ = [
     "evaluate_fcurves", "evaluate_rotation", "normalize_rotation", "normalize_rotation_in_place",
     "rotation_keyed_frames",
     "RotationSource", "RotationSourceGroup",
-    "RotationAnimationInfo", "RotationKeys", "inspect_rotation", "bad_keys", "BadKeys", "read_fcurve_keys",
+    "RotationAnimationInfo", "RotationKeys", "inspect_rotation", "rotation_mode_animation", "bad_keys", "BadKeys", "read_fcurve_keys",
     "read_rotation_keys", "rotation_fcurves",
     "QUATERNION", "AXIS_ANGLE", "EULER_ORDERS", "ROTATION_MODES", "ROTATION_PROPERTIES",
     "OBJECT_TRANSFORMS_GROUP", "RotationTarget", "channel_count", "object_and_bone_targets",
-    "rotation_property", "targets_with_rotation_animation",
+    "rotation_property", "targets_with_rotation_animation", "rotation_paths", "TakesInFile", "takes_in_file",
     "plays_through_nla", "nla_mixing", "players_of_curves", "played_frame_range", "sample_played_rotations",
     "sample_played_channels", "played_rotations", "other_players_of_action",
     "WriteResult", "KeyBlock", "RotationSnapshot", "snapshot_rotation", "restore_rotation",

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Iterable, Optional
 
 from .. import rotmath
-from . import fixes, simplify
+from . import fixes, simplify, takes
 from .report import EditReport
 
 
@@ -39,6 +39,8 @@ class CleanupReport(EditReport):
         return [warning for _, report in self.steps for warning in report.warnings]
 
     changed = property(lambda self: self.done, doc="The results of every step that changed a target.")
+    takes_left_alone = property(lambda self: self.step("simplify").takes_left_alone,
+                                doc="The takes the steps left alone (the same for each).")
 
     def step(self, name):
         return next(report for step_name, report in self.steps if step_name == name)
@@ -75,7 +77,8 @@ def clean_up(targets: Iterable, options: simplify.SimplifyOptions = simplify.Sim
     ----------
     targets : iterable of animio.RotationTarget
     options : SimplifyOptions
-        The simplify step's tolerance and whether selected keys stay.
+        The simplify step's tolerance and whether selected keys stay; ``all_takes``: every step on
+        every take of the targets (``takes``), each take's rows its own.
     progress : callable(done, total), optional
         Called with the step's own progress, scaled into three thirds.
 
@@ -93,10 +96,13 @@ def clean_up(targets: Iterable, options: simplify.SimplifyOptions = simplify.Sim
             return None
         return lambda done, total: progress(index * count + round(done * count / max(total, 1)), 3 * count)
 
+    def over_takes(run, step_targets):
+        return takes.over_takes(run, step_targets, options.all_takes)
+
     quaternions = [target for target in targets if target.rotation_mode == "QUATERNION"]
     eulers = [target for target in targets if target.rotation_mode in rotmath.EULER_ORDERS]
     report = CleanupReport()
-    report.steps.append(("flips", fixes.fix_quaternion_flips(quaternions, progress=part(0))))
-    report.steps.append(("euler", fixes.euler_filter(eulers, progress=part(1))))
+    report.steps.append(("flips", over_takes(lambda ts: fixes.fix_quaternion_flips(ts, progress=part(0)), quaternions)))
+    report.steps.append(("euler", over_takes(lambda ts: fixes.euler_filter(ts, progress=part(1)), eulers)))
     report.steps.append(("simplify", simplify.simplify_targets(targets, options, progress=part(2))))
     return report
