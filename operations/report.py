@@ -52,6 +52,7 @@ class Code(enum.Enum):
     TURNS_KEPT = enum.auto()  # a warning: the original's own poses were kept to keep its extra turns
     EXTRAPOLATION = enum.auto()  # a warning: the motion outside the keys changed
     CONSTRAINT_LEFT = enum.auto()  # a warning: a constraint not baked still moves a baked bone
+    UNKEYABLE_POSE = enum.auto()  # a visual pose no rotation key can show (shear, mirror, an inherit mode)
 
 
 class Message(str):

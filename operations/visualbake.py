@@ -2,28 +2,34 @@
 
 The library function behind the ``rotation_doctor.bake_visual`` operator and the batch front end.
 
-1. Every frame of the range is set once (``scene.frame_set``) and the poses are read in bulk: all
-   pose bones of an armature with one ``pose.bones.foreach_get("matrix", ...)``, objects through
-   ``convert_space`` (world to local). A bone's local rotation is worked out in numpy from its
-   armature-space pose matrix, its parent's and the rest matrices
-   (``pose = parent_pose @ (parent_rest^-1 @ rest) @ basis``, so ``basis = (parent_rest^-1 @ rest)^-1
-   @ parent_pose^-1 @ pose``; on the rotation parts, with each matrix's scale divided out, the inverses
-   are transposes). Bones that do not inherit their parent's rotation, or whose parents scale unevenly,
-   are not worked out that way: bake those through Blender's own bake.
+1. Every frame of the range is set once (``scene.frame_set``) and the poses are read in bulk
+   (``visual_pose``: all pose bones of an armature in one call, objects' ``matrix_local``); where the
+   visual motion turns further than ``keyplan.MAX_SAMPLE_TURN_DEG`` between two samples, sub-frames
+   are sampled too (``keyplan.refined_frames``). The local rotation that shows each pose once the
+   constraints are gone is worked out in numpy, as Blender composes poses (parents, parent inverses,
+   delta rotations, ``use_inherit_rotation`` and ``inherit_scale``).
 2. The rotations become one continuous track in the target's own rotation mode
    (``rotmath.continuous_track``: no sign flips, no wraps; a turn keeps counting, so extra turns stay).
 3. Keys: by default as few as keep the baked curves within the tolerance of the visual rotation at
-   every baked frame (simplify's planner, ``simplify.KeyFit``: Bezier keys with slopes fitted to the
-   track), or a key every `step` frames. The target's curves of its mode are replaced by them.
-4. Optionally the constraints of the baked targets are removed (otherwise they still act on top of
+   every sample (simplify's planner, ``simplify.KeyFit``: Bezier keys with slopes fitted to the track,
+   on whole frames unless only a sub-frame holds it), or a key every `step` frames. The target's curves
+   of its mode are replaced by them.
+4. What the keys play is measured: the baked targets' constraints are muted, the samples are set
+   again and what Blender shows is compared with what it showed before (``visual_pose.PoseSampler.
+   shown``: a bone's rotation relative to its parent's where it inherits it, an object's relative to
+   its parent), so that the report sees an error of step 1 too. The mute flags are put back.
+5. Optionally the constraints of the baked targets are removed (otherwise they still act on top of
    the new keys, as they do after Blender's own visual bake).
 
-The report gives, per target, the keys written and the worst angle between the visual rotation and
-the baked curves at the baked frames (the curves as Blender will evaluate them, from the keys written).
+The report gives, per target, the keys written and the worst angle between what it showed and what the
+keys alone play: the larger of that measurement and the plan's envelope (the peaks between samples
+estimated from the keys, ``keyplan.deviation_envelope``).
 
 Refused, before anything is written: linked or non-editable targets, a rotation driven by a driver
 (the driver would override the keys: remove it first), owners whose animation plays through NLA
-strips (bake the NLA into an action first), and curves shared with another object or bone.
+strips (bake the NLA into an action first), curves shared with another object or bone, and a visual
+pose no rotation key can show (it shears or mirrors, or its parent scales unevenly and its inherit_scale
+mode is not FULL: ``visual_pose``).
 """
 
 from __future__ import annotations
@@ -34,7 +40,7 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from .. import animio, rotmath
-from . import checks, simplify
+from . import checks, simplify, visual_pose
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport, \
     plural, some_names
 from ..curvemath import keyplan
@@ -135,58 +141,24 @@ def _constraints(target):
     return target.pose_bone.constraints if target.is_bone else target.owner.constraints
 
 
-def _sample_visual_rotations(targets, frames, scene):
-    """(N, T, 4): the local rotation each target shows at each frame (constraints and all), unit quaternions."""
-    armatures = {}
-    objects = []
-    for column, target in enumerate(targets):
-        if target.is_bone:
-            armatures.setdefault(target.owner.name_full, (target.owner, []))[1].append((column, target.bone_name))
-        else:
-            objects.append((column, target.owner))
-    buffers = {name: np.empty((len(frames), len(owner.pose.bones) * 16), dtype=np.float32)
-               for name, (owner, _) in armatures.items()}
-    object_matrices = np.empty((len(frames), len(objects), 3, 3))
-    previous = scene.frame_current, scene.frame_subframe
-    try:
-        for i, frame in enumerate(frames):
-            whole = int(np.floor(frame))
-            scene.frame_set(whole, subframe=float(frame - whole))
-            for name, (owner, _) in armatures.items():
-                owner.pose.bones.foreach_get("matrix", buffers[name][i])
-            for j, (_, obj) in enumerate(objects):
-                local = obj.convert_space(matrix=obj.matrix_world, from_space="WORLD", to_space="LOCAL")
-                object_matrices[i, j] = np.array(local)[:3, :3]
-    finally:
-        scene.frame_set(previous[0], subframe=previous[1])
-    rotations = np.empty((len(frames), len(targets), 3, 3))
-    for j, (column, _) in enumerate(objects):
-        rotations[:, column] = object_matrices[:, j]
-    for name, (owner, wanted) in armatures.items():
-        bones = owner.pose.bones
-        # foreach_get gives each matrix column by column; the rotation part has the scale divided out.
-        index = {bone.name: i for i, bone in enumerate(bones)}
-        parent = np.array([index[bone.parent.name] if bone.parent is not None else -1 for bone in bones])
-        columns = [column for column, _ in wanted]
-        chosen = np.array([index[bone_name] for _, bone_name in wanted])
-        # Only the matrices of the chosen bones and their parents (float64 from here).
-        needed = np.zeros(len(bones), dtype=bool)
-        needed[chosen] = True
-        needed[parent[chosen][parent[chosen] >= 0]] = True
-        pose = np.zeros((len(frames), len(bones), 3, 3))
-        pose[:, needed] = buffers[name].reshape(len(frames), len(bones), 4, 4)[:, needed, :3, :3].transpose(0, 1, 3, 2)
-        pose[:, needed] /= np.linalg.norm(pose[:, needed], axis=-2, keepdims=True)
-        rest = np.array([np.array(bone.bone.matrix_local)[:3, :3] for bone in bones])  # rigid
-        has_parent = parent[chosen] >= 0
-        # basis = rest^T @ parent_rest @ parent_pose^T @ pose (rotations: inverses are transposes)
-        parent_rest = np.where(has_parent[:, None, None], rest[parent[chosen]], np.eye(3))
-        offset = np.swapaxes(rest[chosen], -1, -2) @ parent_rest  # (T, 3, 3)
-        local = pose[:, chosen]
-        if has_parent.any():  # (a root's parent pose is the identity)
-            parent_pose = np.where(has_parent[None, :, None, None], pose[:, parent[chosen]], np.eye(3))
-            local = np.swapaxes(parent_pose, -1, -2) @ local
-        rotations[:, columns] = offset[None] @ local
-    return rotmath.matrix_to_quaternion(rotations)
+# Sub-frames sampled where the visual motion turns fast: at most this many rounds of refinement (each
+# cuts every interval that still turns further than keyplan.MAX_SAMPLE_TURN_DEG), as PlayedMotion does.
+_REFINEMENT_ROUNDS = 6
+
+
+def _sample(sampler, start, end):
+    """Blender's poses at every frame of the range and, where the motion turns fast, at sub-frames:
+    (frames (N,), samples, local rotations (N, T, 4), a problem per target or None)."""
+    frames = keyplan.bake_frames(start, end, 1)
+    samples = sampler.sample(frames)
+    for _ in range(_REFINEMENT_ROUNDS + 1):
+        visual, problems = sampler.local(frames, samples)
+        refined = keyplan.refined_frames(frames, keyplan.rotation_travel_deg(visual))
+        if len(refined) == len(frames) or _ == _REFINEMENT_ROUNDS:
+            break
+        extra = np.setdiff1d(refined, frames)
+        frames, samples = sampler.merged(frames, samples, extra, sampler.sample(extra))
+    return frames, samples, visual, problems
 
 
 # Refinement starts from a key about every this many frames (then drops those not needed). Baked
@@ -196,19 +168,20 @@ _START_SPACING_FRAMES = 8
 
 
 class _Job:
-    """One target's keys, planned by simplify.KeyFit."""
+    """One target's keys, planned by simplify.KeyFit: on whole frames where it can (the sub-frames
+    sampled where the motion turns fast are checked, and get a key only where no frame can hold it)."""
 
-    def __init__(self, target, frame_count, options):
+    def __init__(self, target, frames, options):
         self.target = target
         self.linear_extrapolation = False
         self.tolerance_deg = 0.98 * options.tolerance_deg  # (float32 keys)
-        self.is_key_sample = np.ones(frame_count, dtype=bool)
-        self.protected = np.array([0, frame_count - 1]) if frame_count > 1 else np.array([0])
+        self.is_key_sample = frames == np.round(frames)
+        self.protected = np.array([0, len(frames) - 1]) if len(frames) > 1 else np.array([0])
+        self.start_at = keyplan.indices_of(frames, keyplan.bake_frames(frames[0], frames[-1], _START_SPACING_FRAMES))
         self.key_index = self.start_keys()
 
     def start_keys(self):
-        last = self.protected[-1]
-        return np.union1d(self.protected, np.arange(0, last, _START_SPACING_FRAMES))
+        return np.union1d(self.protected, self.start_at)
 
 
 def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
@@ -249,54 +222,33 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
     report.warnings = [w for w in report.warnings if w.code is not Code.SHARER_INCLUDED]
     if not chosen:
         return report
-    frames = keyplan.bake_frames(start, end, 1)
-    if progress is not None:
-        progress(0, 3)
-    visual = _sample_visual_rotations(chosen, frames, scene)  # (N, T, 4)
-    if progress is not None:
-        progress(1, 3)
+    _progress(progress, 0)
+    sampler = visual_pose.PoseSampler(chosen, scene)
+    frames, samples, visual, problems = _sample(sampler, start, end)
+    for target, problem in zip(chosen, problems):
+        if problem is not None:
+            results[target].skip(problem)
+    _progress(progress, 1)
     by_mode = {}
     for column, target in enumerate(chosen):
-        by_mode.setdefault(target.rotation_mode, []).append(column)
-    planned = []
-    for mode, columns in by_mode.items():
-        reference = np.zeros(3) if mode in rotmath.EULER_ORDERS else None
-        track = rotmath.continuous_track(visual[:, columns], mode, reference)  # (N, B, C)
-        # Slopes from the neighbouring frames (the ends mirror their one neighbour).
-        before = np.concatenate([2.0 * track[:1] - track[1:2], track[:-1]]) if len(frames) > 1 else track
-        after = np.concatenate([track[1:], 2.0 * track[-1:] - track[-2:-1]]) if len(frames) > 1 else track
-        steps = np.ones(len(frames))
-        left, right = keyplan.sample_slopes(frames, track, before, after, steps, steps)
-        jobs = [_Job(chosen[column], len(frames), options) for column in columns]
-        count = track.shape[-1]
-        fit = simplify.KeyFit(jobs, mode, frames, track, left, right,
-                              [np.full(len(frames), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)] * len(jobs),
-                              np.zeros((len(jobs), count)), [tuple(range(count))] * len(jobs))
-        if options.step is None:
-            fit.run(range(len(jobs)))
-        else:
-            key_index = keyplan.indices_of(frames, keyplan.bake_frames(start, end, options.step))
-            for job in jobs:
-                job.key_index = key_index
-        envelopes = [fit.planned_envelope(b) for b in range(len(jobs))]  # (the plan's own, when it ran)
-        if any(envelope is None for envelope in envelopes):
-            deviation = keyplan.deviation_envelope(frames, fit.deviation(range(len(jobs)), [j.key_index for j in jobs]))
-            envelopes = [deviation[:, b] for b in range(len(jobs))]
-        slopes = fit.all_slopes(range(len(jobs)), [job.key_index for job in jobs])
-        for b, job in enumerate(jobs):
-            planned.append((fit, b, job, keyplan.worst_point(frames, envelopes[b]), slopes[b]))
-    if progress is not None:
-        progress(2, 3)
-    for fit, b, job, (worst_deg, worst_frame), slopes in planned:
-        target, result = job.target, results[job.target]
+        if problems[column] is None:
+            by_mode.setdefault(target.rotation_mode, []).append(column)
+    planned = [plan for mode, columns in by_mode.items()
+               for plan in _plan(mode, [chosen[c] for c in columns], columns, frames, visual[:, columns], options)]
+    _progress(progress, 2)
+    written = []
+    for fit, b, job, column, envelope, slopes in planned:
         try:
-            animio.write_rotation_channels(target, fit.mode, fit.channels(b, job.key_index, slopes), set_mode=False,
+            animio.write_rotation_channels(job.target, fit.mode, fit.channels(b, job.key_index, slopes), set_mode=False,
                                            remove_other_modes=False, extrapolation="CONSTANT")
         except animio.AnimIOError as error:  # checked before, so only a surprise gets here
-            result.skip(str(error))
+            results[job.target].skip(str(error))
             continue
-        result.frames_sampled, result.keys_after = len(frames), len(job.key_index)
-        result.worst_deviation_deg, result.worst_frame = worst_deg, worst_frame
+        results[job.target].frames_sampled, results[job.target].keys_after = len(frames), len(job.key_index)
+        written.append((column, envelope))
+    _progress(progress, 3)
+    if written:
+        _measure_played(sampler, frames, samples, written, chosen, results)
     if options.clear_constraints:
         for target in chosen:
             result = results[target]
@@ -307,9 +259,59 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
             for constraint in list(constraints):
                 constraints.remove(constraint)
         report.warnings.extend(_constraints_left_acting(chosen))
-    if progress is not None:
-        progress(3, 3)
+    _progress(progress, 4)
     return report
+
+
+def _progress(progress, done):
+    if progress is not None:
+        progress(done, 4)
+
+
+def _plan(mode, targets, columns, frames, visual, options):
+    """Keys for `targets` of one mode (their visual rotations (N, B, 4)): a list of (fit, b, job,
+    column, the plan's deviation envelope (N,), slopes) per target."""
+    reference = np.zeros(3) if mode in rotmath.EULER_ORDERS else None
+    track = rotmath.continuous_track(visual, mode, reference)  # (N, B, C)
+    slopes = keyplan.track_derivative(frames, track)  # (sampled unevenly where the motion turns fast)
+    jobs = [_Job(target, frames, options) for target in targets]
+    count = track.shape[-1]
+    fit = simplify.KeyFit(jobs, mode, frames, track, slopes, slopes.copy(),
+                          [np.full(len(frames), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)] * len(jobs),
+                          np.zeros((len(jobs), count)), [tuple(range(count))] * len(jobs))
+    if options.step is None:
+        fit.run(range(len(jobs)))
+    else:
+        key_index = keyplan.indices_of(frames, keyplan.bake_frames(frames[0], frames[-1], options.step))
+        for job in jobs:
+            job.key_index = key_index
+    envelopes = [fit.planned_envelope(b) for b in range(len(jobs))]  # (the plan's own, when it ran)
+    if any(envelope is None for envelope in envelopes):
+        deviation = keyplan.deviation_envelope(frames, fit.deviation(range(len(jobs)), [j.key_index for j in jobs]))
+        envelopes = [deviation[:, b] for b in range(len(jobs))]
+    all_slopes = fit.all_slopes(range(len(jobs)), [job.key_index for job in jobs])
+    return [(fit, b, job, column, envelopes[b], all_slopes[b]) for b, (job, column) in enumerate(zip(jobs, columns))]
+
+
+def _measure_played(sampler, frames, samples, written, chosen, results):
+    """Each written target's worst: what Blender plays with its constraints muted, against what the
+    scene showed before (both sampled through Blender at `frames`), or the plan's envelope where that
+    is larger (it estimates the peaks between samples from the keys)."""
+    muted = [(constraint, constraint.mute) for column, _ in written for constraint in _constraints(chosen[column])]
+    try:
+        for constraint, _ in muted:
+            constraint.mute = True
+        played = sampler.shown(sampler.sample(frames))
+    finally:
+        for constraint, mute in muted:
+            constraint.mute = mute
+        sampler.scene.frame_set(sampler.scene.frame_current, subframe=sampler.scene.frame_subframe)
+    columns = [column for column, _ in written]
+    deviation = keyplan.deviation_envelope(frames, rotmath.unit_angle_between(
+        rotmath.matrix_to_quaternion(sampler.shown(samples)[:, columns]), rotmath.matrix_to_quaternion(played[:, columns])))
+    for w, (column, envelope) in enumerate(written):
+        result = results[chosen[column]]
+        result.worst_deviation_deg, result.worst_frame = keyplan.worst_point(frames, np.maximum(envelope, deviation[:, w]))
 
 
 def _constraints_left_acting(baked) -> list:

@@ -61,19 +61,25 @@ def random_smooth_values(mode, count, rng, step_deg=25.0):
     return euler if mode == "XYZ" else rotmath.continuous_track(q, mode, np.zeros(3))
 
 
-def evaluated_rotations(rnas, frames):
-    """Blender's own evaluation: the rotation part of matrix_basis of each rna at each frame.
-
-    Returns quaternions of shape (len(frames), len(rnas), 4), from scene.frame_set, subframes included.
-    """
+def rotations_shown(rnas, frames, matrix_of):
+    """Quaternions (len(frames), len(rnas), 4) of `matrix_of(rna)` (a mathutils matrix, scale divided
+    out here) for each rna at each frame, set with scene.frame_set (sub-frames included)."""
     scene = bpy.context.scene
     result = np.empty((len(frames), len(rnas), 4))
     for i, frame in enumerate(frames):
         whole = int(np.floor(frame))
         scene.frame_set(whole, subframe=float(frame - whole))
         for j, rna in enumerate(rnas):
-            result[i, j] = tuple(rna.matrix_basis.to_quaternion())
+            result[i, j] = tuple(matrix_of(rna).to_3x3().normalized().to_quaternion())
     return result
+
+
+def evaluated_rotations(rnas, frames):
+    """Blender's own evaluation: the rotation part of matrix_basis of each rna at each frame.
+
+    Returns quaternions of shape (len(frames), len(rnas), 4), from scene.frame_set, subframes included.
+    """
+    return rotations_shown(rnas, frames, lambda rna: rna.matrix_basis)
 
 
 def fcurve_paths(obj):

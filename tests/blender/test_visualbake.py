@@ -2,6 +2,7 @@
 the constraints removed plays what it showed with them, within the tolerance at every baked frame."""
 
 import bpy
+import mathutils
 import numpy as np
 import pytest
 
@@ -32,18 +33,34 @@ def moving_empty(name, rng):
 
 
 def visual_rotations(rnas, frames):
-    """Blender's own view of what each object or pose bone shows: its constrained matrix in local space."""
-    scene = bpy.context.scene
-    result = np.empty((len(frames), len(rnas), 4))
-    for i, frame in enumerate(frames):
-        scene.frame_set(int(frame))
-        for j, rna in enumerate(rnas):
-            if isinstance(rna, bpy.types.PoseBone):
-                local = rna.id_data.convert_space(pose_bone=rna, matrix=rna.matrix, from_space="POSE", to_space="LOCAL")
-            else:
-                local = rna.convert_space(matrix=rna.matrix_world, from_space="WORLD", to_space="LOCAL")
-            result[i, j] = tuple(local.to_quaternion())
-    return result
+    """Blender's own view of what each pose bone shows: its constrained matrix in local space (for a
+    bone, Armature.convert_space works the local rotation out from its parent's pose as it inherits it)."""
+    return rigs.rotations_shown(rnas, frames, lambda bone: bone.id_data.convert_space(
+        pose_bone=bone, matrix=bone.matrix, from_space="POSE", to_space="LOCAL"))
+
+
+def world_rotations(rnas, frames):
+    """What Blender shows, in world terms: each object's matrix_world and each pose bone's pose matrix
+    (its armature does not move), at `frames` (sub-frames included)."""
+    return rigs.rotations_shown(rnas, frames, lambda rna: rna.matrix if isinstance(rna, bpy.types.PoseBone)
+                                else rna.matrix_world)
+
+
+def mute_constraints(rnas):
+    for rna in rnas:
+        for constraint in rna.constraints:
+            constraint.mute = True
+
+
+def assert_plays_what_it_showed(report, shown, played, tolerance=TOLERANCE_DEG):
+    """Each result's measured worst (Blender before against Blender after) is within its report, and
+    within the tolerance."""
+    measured = rotmath.angle_between(shown, played).max(axis=0)
+    for result, worst in zip(report.results, measured):
+        assert result.status is Status.DONE, (result.label, result.reason)
+        assert worst <= tolerance + FLOAT_NOISE_DEG, (result.label, worst)
+        assert result.worst_deviation_deg >= worst - FLOAT_NOISE_DEG, (result.label, result.worst_deviation_deg, worst)
+    return measured
 
 
 def ik_rig(rng, modes=("XYZ", "QUATERNION", "ZXY")):
@@ -92,7 +109,7 @@ def test_damped_track_on_an_object_and_a_bone_with_a_key_every_few_frames():
     rig.pose.bones["Aim"].rotation_mode = "AXIS_ANGLE"
     rig.pose.bones["Aim"].constraints.new("DAMPED_TRACK").target = goal
     rnas = [follower, rig.pose.bones["Aim"]]
-    shown = visual_rotations(rnas, FRAMES)
+    shown = world_rotations(rnas, FRAMES)
     targets = [animio.RotationTarget(follower), animio.RotationTarget(rig, "Aim")]
 
     report = visualbake.bake_visual(targets, visualbake.BakeOptions(step=5))
@@ -101,7 +118,7 @@ def test_damped_track_on_an_object_and_a_bone_with_a_key_every_few_frames():
     assert animio.rotation_keyed_frames(targets[0]).tolist() == list(range(1, 60, 5)) + [60]
     for rna in rnas:  # kept, not cleared: mute them to see the keys alone
         rna.constraints[0].mute = True
-    played = rigs.evaluated_rotations(rnas, FRAMES)
+    played = world_rotations(rnas, FRAMES)
     assert rotmath.angle_between(shown[::5], played[::5]).max() < 1e-3  # exact at the keys
     reported = max(r.worst_deviation_deg for r in report.results)
     assert reported >= rotmath.angle_between(shown, played).max() - FLOAT_NOISE_DEG
@@ -169,3 +186,151 @@ def test_bake_on_the_command_line_bakes_what_constraints_move_and_clears_them(tm
     assert [e["constraints_removed"] for e in entries] == [0, 0, 1]
     bpy.ops.wm.open_mainfile(filepath=str(out))
     assert len(bpy.data.objects["Rig"].pose.bones["Hand"].constraints) == 0
+
+
+def goal_between(start, end):
+    goal = rigs.new_empty("Goal")
+    for frame, location in ((1, start), (60, end)):
+        goal.location = location
+        goal.keyframe_insert("location", frame=frame)
+    return goal
+
+
+def test_objects_with_a_rotation_of_their_own_play_what_their_constraints_showed():
+    """The key is the rotation that shows the constrained pose once the constraint is gone, relative to
+    the parent (its parent inverse included) and after the object's delta rotation, not relative to
+    the object's own rotation (which Object.convert_space(to_space='LOCAL') gives)."""
+    goal = goal_between((1.0, 2.0, 0.5), (-1.0, 1.0, 2.0))
+    tracking = rigs.new_empty("Tracking")  # a static rotation of 69 degrees of its own
+    tracking.rotation_mode, tracking.rotation_euler = "XYZ", (0.0, 0.0, np.radians(69.0))
+    tracking.constraints.new("DAMPED_TRACK").target = goal
+    source = rigs.new_empty("Source")
+    rigs.key_rotation(source, "XYZ", [1, 60], [(0.0, 0.0, 0.0), (1.0, 2.0, 3.0)])
+    copying = rigs.new_empty("Copying")  # keyed rotation, a delta rotation, a scaled parent
+    rigs.key_rotation(copying, "QUATERNION", [1, 60], [(0.8, 0.2, 0.5, 0.1), (0.3, -0.6, 0.2, 0.7)])
+    copying.delta_rotation_quaternion = (0.9, 0.3, -0.2, 0.1)
+    parent = rigs.new_empty("Parent")
+    parent.rotation_euler, parent.scale, parent.location = (0.4, 0.2, 0.9), (1.5, 1.5, 1.5), (0.5, 0.0, 0.0)
+    copying.parent = parent
+    copying.matrix_parent_inverse = mathutils.Matrix.Rotation(0.7, 4, "Y") @ parent.matrix_world.inverted()
+    copying.constraints.new("COPY_ROTATION").target = source
+    aiming = rigs.new_empty("Aiming")
+    aiming.rotation_mode, aiming.rotation_euler = "ZXY", (0.5, -0.3, 1.2)
+    aiming.parent = parent
+    track_to = aiming.constraints.new("TRACK_TO")
+    track_to.target = goal
+    rnas = [tracking, copying, aiming]
+    frames = rigs.check_frames([], 1, 60, seed=4)
+    shown = world_rotations(rnas, frames)
+
+    report = visualbake.bake_visual([animio.RotationTarget(rna) for rna in rnas])
+
+    mute_constraints(rnas)
+    assert_plays_what_it_showed(report, shown, world_rotations(rnas, frames))
+    assert [rna.rotation_mode for rna in rnas] == ["XYZ", "QUATERNION", "ZXY"]
+
+
+def hinge_rig(inherit_scale="FULL", parent_scale=(1.0, 1.0, 1.0)):
+    """Root (keyed, scaled) > Hinge (no inherited rotation, a Damped Track) > Child (keyed)."""
+    rig = rigs.new_armature(["Root", "Hinge", "Child"])
+    bpy.ops.object.mode_set(mode="EDIT")
+    bones = rig.data.edit_bones
+    bones["Hinge"].parent, bones["Child"].parent = bones["Root"], bones["Hinge"]
+    bpy.ops.object.mode_set(mode="OBJECT")
+    rig.data.bones["Hinge"].use_inherit_rotation = False
+    rig.data.bones["Hinge"].inherit_scale = inherit_scale
+    rig.data.bones["Hinge"].use_local_location = False
+    root = rig.pose.bones["Root"]
+    rigs.key_rotation(root, "XYZ", [1, 60], [(0.0, 0.0, 0.0), (1.0, 0.5, 2.0)])
+    root.scale = parent_scale
+    rigs.key_rotation(rig.pose.bones["Child"], "XYZ", [1, 60], [(0.2, 0.0, 0.0), (0.0, 0.7, 0.3)])
+    hinge = rig.pose.bones["Hinge"]
+    hinge.rotation_mode = "YXZ"
+    hinge.constraints.new("DAMPED_TRACK").target = goal_between((1.0, 2.0, 0.5), (-1.0, 1.0, 2.0))
+    return rig
+
+
+@pytest.mark.parametrize("inherit_scale, parent_scale", [("FULL", (1.0, 1.0, 1.0)), ("FULL", (1.2, 1.2, 1.2)),
+                                                         ("NONE", (1.5, 1.5, 1.5)), ("ALIGNED", (0.7, 0.7, 0.7))])
+def test_a_bone_that_does_not_inherit_rotation_and_its_child_play_what_they_showed(inherit_scale, parent_scale):
+    rig = hinge_rig(inherit_scale, parent_scale)
+    bones = [rig.pose.bones["Hinge"], rig.pose.bones["Child"]]
+    frames = rigs.check_frames([], 1, 60, seed=5)
+    shown = world_rotations(bones, frames)
+
+    report = visualbake.bake_visual([animio.RotationTarget(rig, "Hinge")], visualbake.BakeOptions(clear_constraints=True))
+
+    played = world_rotations(bones, frames)
+    measured = assert_plays_what_it_showed(report, shown[:, :1], played[:, :1])
+    # The child, not baked, follows: it is off by no more than its baked parent.
+    assert rotmath.angle_between(shown[:, 1], played[:, 1]).max() <= measured[0] + FLOAT_NOISE_DEG
+
+
+@pytest.mark.parametrize("inherit_scale, reason", [("NONE", "scales unevenly"), ("FULL", "shears")])
+def test_a_bone_under_an_unevenly_scaling_parent_that_no_rotation_can_follow_is_refused_and_left_alone(
+        inherit_scale, reason):
+    """Its own rotation turns in its parent's uneven scale: it would shear (FULL), or Blender takes the
+    parent's rotation out in a way that depends on that scale (the other inherit_scale modes)."""
+    rig = hinge_rig(inherit_scale, (1.0, 2.5, 0.6))
+    hinge = rig.pose.bones["Hinge"]
+    hinge.rotation_euler = (0.1, 0.2, 0.3)
+    target = animio.RotationTarget(rig, "Hinge")
+
+    report = visualbake.bake_visual([target], visualbake.BakeOptions(clear_constraints=True))
+
+    assert report.results[0].status is Status.SKIPPED
+    assert reason in report.results[0].reason and "Bake Action" in report.results[0].reason
+    assert len(hinge.constraints) == 1 and animio.action_compat.channel_container(rig) is not None
+    assert len(animio.rotation_keyed_frames(target)) == 0 and tuple(hinge.rotation_euler) == pytest.approx((0.1, 0.2, 0.3))
+
+
+def test_a_chain_of_50_copy_rotations_bakes_despite_the_drift_of_float32_pose_matrices():
+    """Each bone copies the one before it in local space (mix ADD, influence 0.3): 45 levels deep the
+    float32 pose matrices are no longer orthonormal within 1e-5, but nothing in the rig scales or shears."""
+    rig = rigs.new_armature([f"Bone{i}" for i in range(50)])
+    bpy.ops.object.mode_set(mode="EDIT")
+    for i in range(1, 50):
+        rig.data.edit_bones[f"Bone{i}"].parent = rig.data.edit_bones[f"Bone{i - 1}"]
+    bpy.ops.object.mode_set(mode="OBJECT")
+    source = rigs.new_empty("Source")
+    rigs.key_rotation(source, "XYZ", [1, 60], [(0.0, 0.0, 0.0), (1.0, 2.0, 3.0)])
+    rig.pose.bones["Bone0"].constraints.new("COPY_ROTATION").target = source
+    for i in range(1, 50):
+        copy = rig.pose.bones[f"Bone{i}"].constraints.new("COPY_ROTATION")
+        copy.target, copy.subtarget = rig, f"Bone{i - 1}"
+        copy.mix_mode, copy.influence, copy.owner_space, copy.target_space = "ADD", 0.3, "LOCAL", "LOCAL"
+    bones = list(rig.pose.bones)
+    frames = rigs.check_frames([], 1, 60, seed=6, random_count=20)
+    shown = visual_rotations(bones, frames)  # (Blender's own pose-to-local, for bones)
+
+    report = visualbake.bake_visual([animio.RotationTarget(rig, bone.name) for bone in bones])
+
+    mute_constraints(bones)
+    assert_plays_what_it_showed(report, shown, rigs.evaluated_rotations(bones, frames))
+
+
+def test_the_report_measures_what_blender_plays_not_the_rotations_it_worked_out(monkeypatch):
+    """Were the local rotations worked out wrong (here: turned 30 degrees about Z), the report says so:
+    its worst is measured from what Blender plays with the constraints muted."""
+    from rotation_doctor.operations import visual_pose
+
+    goal = goal_between((1.0, 2.0, 0.5), (-1.0, 1.0, 2.0))
+    follower = rigs.new_empty("Follower")
+    follower.constraints.new("DAMPED_TRACK").target = goal
+    worked_out = visual_pose.PoseSampler.local
+    turn = rotmath.euler_to_quaternion(np.array([0.0, 0.0, np.radians(30.0)]), "XYZ")
+
+    def turned(self, frames, samples):
+        q, problems = worked_out(self, frames, samples)
+        return rotmath.quaternion_multiply(q, turn), problems
+
+    monkeypatch.setattr(visual_pose.PoseSampler, "local", turned)
+    frames = rigs.check_frames([], 1, 60, seed=7)
+    shown = world_rotations([follower], frames)
+
+    report = visualbake.bake_visual([animio.RotationTarget(follower)])
+
+    follower.constraints[0].mute = True
+    measured = rotmath.angle_between(shown, world_rotations([follower], frames)).max()
+    assert measured == pytest.approx(30.0, abs=0.2)
+    rigs.assert_reported_worst_is_honest(report.results[0].worst_deviation_deg, measured)
