@@ -601,6 +601,100 @@ def refined_frames(frames, travel_deg, max_turn_deg=None):
     return np.unique(np.concatenate([frames, extra]))
 
 
+# Kinks are looked for down to this spacing of samples (a twelfth bisection of a frame): below it a
+# motion that still bends is a jump, which no keys follow.
+KINK_SMALLEST_STEP = 1.0 / 4096.0
+
+
+def refined_at_kinks(frames, q, limit_deg):
+    """`frames` with the intervals on both sides of each kink halved.
+
+    A sample is a kink where the cubic through its two neighbours on each side misses it by more than
+    `limit_deg`: the motion bends more sharply there than the samples show (an IK chain reaching full
+    stretch, a constraint's limit). A smooth motion's cubic misses by its fourth derivative times the
+    fourth power of the spacing, far below that; a kink's by its change of speed times the spacing, so
+    each halving halves it.
+
+    Parameters
+    ----------
+    frames : array_like, shape (N,)
+        Increasing sample frames.
+    q : array_like, shape (N, ..., 4)
+        Unit quaternions, each in the hemisphere of the one before (``rotmath.quaternion_continuous``).
+    limit_deg : float
+
+    Returns
+    -------
+    ndarray, shape (M,)
+        The same array when there is no kink (or the intervals are down to :data:`KINK_SMALLEST_STEP`).
+    """
+    frames = np.asarray(frames, dtype=np.float64)
+    if len(frames) < 5:
+        return frames
+    q = np.asarray(q, dtype=np.float64).reshape(len(frames), -1, 4)
+    around = np.arange(2, len(frames) - 2)[:, None] + np.array([-2, -1, 1, 2])  # (N - 4, 4)
+    predicted = _cubic_through(frames, q, around, frames[2:-2])
+    miss = rotmath.angle_between(predicted, q[2:-2]).max(axis=1)  # (normalises the cubic's values)
+    kinks = np.flatnonzero(miss > limit_deg) + 2
+    if len(kinks) == 0:
+        return frames
+    intervals = np.unique(np.concatenate([kinks - 1, kinks]))
+    intervals = intervals[np.diff(frames)[intervals] > 2.0 * KINK_SMALLEST_STEP]
+    extra = 0.5 * (frames[intervals] + frames[intervals + 1])
+    extra = extra.astype(np.float32).astype(np.float64)  # (Blender evaluates at float32 frames)
+    return np.unique(np.concatenate([frames, extra]))
+
+
+def _cubic_through(frames, values, nodes, at):
+    """The cubic through `values` (N, ...) at the samples `nodes` (M, 4), evaluated at `at` (M,)."""
+    x = frames[nodes]  # (M, 4)
+    result = 0.0
+    for k in range(4):
+        weight = np.ones(len(at))
+        for m in range(4):
+            if m != k:
+                weight = weight * (at - x[:, m]) / (x[:, k] - x[:, m])
+        result = result + weight.reshape((-1,) + (1,) * (values.ndim - 1)) * values[nodes[:, k]]
+    return result
+
+
+def with_midpoints(frames, q):
+    """The samples with the midpoint of every interval added, the rotation there from the cubic
+    through the two samples on each side (normalised): between samples no coarser than
+    :func:`refined_frames` and :func:`refined_at_kinks` leave them, it is the motion within a small
+    share of a kink's limit (a smooth motion's cubic misses by its fourth derivative times the fourth
+    power of the spacing).
+
+    Parameters
+    ----------
+    frames : array_like, shape (N,)
+    q : array_like, shape (N, ..., 4)
+        Unit quaternions, each in the hemisphere of the one before.
+
+    Returns
+    -------
+    frames : ndarray, shape (2N - 1,)
+    q : ndarray, shape (2N - 1, ..., 4)
+    is_sample : ndarray of bool, shape (2N - 1,)
+        Where the given samples are.
+    """
+    frames = np.asarray(frames, dtype=np.float64)
+    q = np.asarray(q, dtype=np.float64)
+    if len(frames) < 4:
+        return frames, q, np.ones(len(frames), dtype=bool)
+    middle = (0.5 * (frames[:-1] + frames[1:])).astype(np.float32).astype(np.float64)
+    first = np.clip(np.arange(len(middle)) - 1, 0, len(frames) - 4)
+    between = _cubic_through(frames, q, first[:, None] + np.arange(4), middle)
+    between /= np.linalg.norm(between, axis=-1, keepdims=True)
+    all_frames = np.empty(2 * len(frames) - 1)
+    all_frames[0::2], all_frames[1::2] = frames, middle
+    all_q = np.empty((2 * len(frames) - 1,) + q.shape[1:])
+    all_q[0::2], all_q[1::2] = q, between
+    is_sample = np.zeros(len(all_frames), dtype=bool)
+    is_sample[0::2] = True
+    return all_frames, all_q, is_sample
+
+
 def deviation_envelope(frames, deviation_deg):
     """Per sample, the deviation there or the peak a parabola through it and its neighbours reaches.
 

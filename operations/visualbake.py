@@ -141,20 +141,29 @@ def _constraints(target):
     return target.pose_bone.constraints if target.is_bone else target.owner.constraints
 
 
-# Sub-frames sampled where the visual motion turns fast: at most this many rounds of refinement (each
-# cuts every interval that still turns further than keyplan.MAX_SAMPLE_TURN_DEG), as PlayedMotion does.
-_REFINEMENT_ROUNDS = 6
+# Sub-frames are sampled where the visual motion turns fast or bends sharply: at most this many rounds
+# of refinement. Turns take one or two (each cuts every interval that still turns further than
+# keyplan.MAX_SAMPLE_TURN_DEG, as PlayedMotion does); a kink is halved in on, one round a halving, down
+# to keyplan.KINK_SMALLEST_STEP.
+_REFINEMENT_ROUNDS = 12
+# A sample is a kink where the cubic through its neighbours misses it by more than this share of the
+# tolerance: keys fitted to the samples would miss the motion between them by about that much.
+_KINK_SHARE_OF_TOLERANCE = 0.0625
 
 
-def _sample(sampler, start, end):
-    """Blender's poses at every frame of the range and, where the motion turns fast, at sub-frames:
-    (frames (N,), samples, local rotations (N, T, 4), a problem per target or None)."""
+def _sample(sampler, start, end, tolerance_deg):
+    """Blender's poses at every frame of the range and, where the motion turns fast or bends sharply,
+    at sub-frames: (frames (N,), samples, local rotations (N, T, 4), a problem per target or None)."""
     frames = keyplan.bake_frames(start, end, 1)
     samples = sampler.sample(frames)
-    for _ in range(_REFINEMENT_ROUNDS + 1):
+    for round_ in range(_REFINEMENT_ROUNDS + 1):
         visual, problems = sampler.local(frames, samples)
-        refined = keyplan.refined_frames(frames, keyplan.rotation_travel_deg(visual))
-        if len(refined) == len(frames) or _ == _REFINEMENT_ROUNDS:
+        if round_ == _REFINEMENT_ROUNDS:
+            break
+        continuous = rotmath.quaternion_continuous(visual)[0]
+        refined = np.union1d(keyplan.refined_frames(frames, keyplan.rotation_travel_deg(visual)),
+                             keyplan.refined_at_kinks(frames, continuous, _KINK_SHARE_OF_TOLERANCE * tolerance_deg))
+        if len(refined) == len(frames):
             break
         extra = np.setdiff1d(refined, frames)
         frames, samples = sampler.merged(frames, samples, extra, sampler.sample(extra))
@@ -224,7 +233,7 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
         return report
     _progress(progress, 0)
     sampler = visual_pose.PoseSampler(chosen, scene)
-    frames, samples, visual, problems = _sample(sampler, start, end)
+    frames, samples, visual, problems = _sample(sampler, start, end, options.tolerance_deg)
     for target, problem in zip(chosen, problems):
         if problem is not None:
             results[target].skip(problem)
@@ -233,8 +242,11 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
     for column, target in enumerate(chosen):
         if problems[column] is None:
             by_mode.setdefault(target.rotation_mode, []).append(column)
-    planned = [plan for mode, columns in by_mode.items()
-               for plan in _plan(mode, [chosen[c] for c in columns], columns, frames, visual[:, columns], options)]
+    # Keys are planned on the samples and the midpoints between them (the motion there interpolated),
+    # so that the plan sees the peaks of its deviation between samples.
+    plan_frames, plan_visual, _ = keyplan.with_midpoints(frames, rotmath.quaternion_continuous(visual)[0])
+    planned = [plan for mode, columns in by_mode.items() for plan in
+               _plan(mode, [chosen[c] for c in columns], columns, plan_frames, plan_visual[:, columns], options)]
     _progress(progress, 2)
     written = []
     for fit, b, job, column, envelope, slopes in planned:
@@ -248,7 +260,7 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
         written.append((column, envelope))
     _progress(progress, 3)
     if written:
-        _measure_played(sampler, frames, samples, written, chosen, results)
+        _measure_played(sampler, frames, samples, written, chosen, results, plan_frames)
     if options.clear_constraints:
         for target in chosen:
             result = results[target]
@@ -293,10 +305,10 @@ def _plan(mode, targets, columns, frames, visual, options):
     return [(fit, b, job, column, envelopes[b], all_slopes[b]) for b, (job, column) in enumerate(zip(jobs, columns))]
 
 
-def _measure_played(sampler, frames, samples, written, chosen, results):
+def _measure_played(sampler, frames, samples, written, chosen, results, plan_frames):
     """Each written target's worst: what Blender plays with its constraints muted, against what the
-    scene showed before (both sampled through Blender at `frames`), or the plan's envelope where that
-    is larger (it estimates the peaks between samples from the keys)."""
+    scene showed before (both sampled through Blender at `frames`), or the plan's envelope (on
+    `plan_frames`) where that is larger (it estimates the peaks between samples from the keys)."""
     muted = [(constraint, constraint.mute) for column, _ in written for constraint in _constraints(chosen[column])]
     try:
         for constraint, _ in muted:
@@ -311,7 +323,8 @@ def _measure_played(sampler, frames, samples, written, chosen, results):
         rotmath.matrix_to_quaternion(sampler.shown(samples)[:, columns]), rotmath.matrix_to_quaternion(played[:, columns])))
     for w, (column, envelope) in enumerate(written):
         result = results[chosen[column]]
-        result.worst_deviation_deg, result.worst_frame = keyplan.worst_point(frames, np.maximum(envelope, deviation[:, w]))
+        result.worst_deviation_deg, result.worst_frame = max(keyplan.worst_point(plan_frames, envelope),
+                                                             keyplan.worst_point(frames, deviation[:, w]))
 
 
 def _constraints_left_acting(baked) -> list:

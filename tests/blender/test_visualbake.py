@@ -334,3 +334,47 @@ def test_the_report_measures_what_blender_plays_not_the_rotations_it_worked_out(
     measured = rotmath.angle_between(shown, world_rotations([follower], frames)).max()
     assert measured == pytest.approx(30.0, abs=0.2)
     rigs.assert_reported_worst_is_honest(report.results[0].worst_deviation_deg, measured)
+
+
+def orbit_and_ik_rig():
+    """Root (keyed) > Aim (a Damped Track at a target orbiting twice) and Root > Upper > Lower (a
+    2-bone IK chain at a moving goal, which it reaches and loses: the chain straightens with a kink)."""
+    hub = rigs.new_empty("Hub")
+    rigs.key_rotation(hub, "XYZ", [1, 60], [(0.0, 0.0, 0.0), (0.0, 0.0, 4.0 * np.pi)])
+    for fcurve in animio.rotation_fcurves(animio.RotationTarget(hub)):
+        for key in fcurve.keyframe_points:
+            key.interpolation = "LINEAR"
+    orbiting = rigs.new_empty("Orbiting")
+    orbiting.parent, orbiting.location = hub, (2.0, 0.0, 1.0)
+    goal = rigs.new_empty("Goal")
+    for frame in range(1, 61, 6):
+        goal.location = (1.0 + 0.5 * np.sin(frame * 0.3), 0.8 * np.cos(frame * 0.2), 0.4 + 0.3 * np.sin(frame * 0.5))
+        goal.keyframe_insert("location", frame=frame)
+    rig = rigs.new_armature(["Root", "Aim", "Upper", "Lower"])
+    bpy.ops.object.mode_set(mode="EDIT")
+    bones = rig.data.edit_bones
+    bones["Aim"].parent = bones["Upper"].parent = bones["Root"]
+    bones["Lower"].parent = bones["Upper"]
+    bpy.ops.object.mode_set(mode="OBJECT")
+    rigs.key_rotation(rig.pose.bones["Root"], "QUATERNION", [1, 30, 60],
+                      [(1.0, 0.0, 0.0, 0.0), (0.9, 0.1, 0.3, 0.2), (1.0, 0.0, 0.0, 0.0)])
+    rig.pose.bones["Aim"].constraints.new("DAMPED_TRACK").target = orbiting
+    ik = rig.pose.bones["Lower"].constraints.new("IK")
+    ik.target, ik.chain_count = goal, 2
+    return rig
+
+
+def test_between_the_baked_frames_the_keys_hold_the_tolerance_where_the_motion_turns_fast_or_kinks():
+    """Blender shows the constraints at sub-frames too: the bake samples them where the motion turns
+    further than MAX_SAMPLE_TURN_DEG or bends more sharply than the samples show, and plans the keys so
+    that they hold the tolerance there (at random sub-frames the old bake was 9 to 12 degrees off)."""
+    rig = orbit_and_ik_rig()
+    bones = [rig.pose.bones[name] for name in ("Aim", "Upper", "Lower")]
+    frames = rigs.check_frames([], 1, 60, seed=8, random_count=1000)
+    shown = visual_rotations(bones, frames)
+
+    report = visualbake.bake_visual([animio.RotationTarget(rig, bone.name) for bone in bones])
+
+    mute_constraints(bones)
+    assert_plays_what_it_showed(report, shown, rigs.evaluated_rotations(bones, frames))
+    assert all(result.frames_sampled > 60 for result in report.results)  # sub-frames were sampled

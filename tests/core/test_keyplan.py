@@ -255,3 +255,22 @@ def test_track_derivative_is_exact_on_a_parabola_and_second_order_on_a_cubic():
         x = np.arange(0.0, 4.0 + step, step)
         error = np.abs(keyplan.track_derivative(x, (x**3)[:, None])[1:-1, 0] - 3.0 * x[1:-1]**2).max()
         assert error == pytest.approx(step**2, rel=1e-9)  # h0 = h1 = h: f''' h^2 / 6 = h^2
+
+
+def test_a_kink_is_halved_in_on_and_a_smooth_turn_is_left_alone():
+    frames = np.arange(0.0, 20.0)
+    kinked = np.where(frames < 10.3, 3.0 * frames, 30.9 + 0.2 * (frames - 10.3))  # 3 then 0.2 degrees a frame
+    refined = keyplan.refined_at_kinks(frames, _spin_about_z(kinked), 0.025)
+    assert set(refined) - set(frames) == {8.5, 9.5, 10.5, 11.5, 12.5}  # around the samples next to it
+    smooth = 0.3 * frames ** 2  # up to 11 degrees a frame, evenly accelerating
+    np.testing.assert_array_equal(keyplan.refined_at_kinks(frames, _spin_about_z(smooth), 0.025), frames)
+
+
+def test_midpoints_follow_a_smooth_motion_by_its_cubic():
+    frames = np.arange(0.0, 20.0)
+    turn = 0.3 * frames ** 2 + 10.0 * np.sin(0.5 * frames)
+    all_frames, q, is_sample = keyplan.with_midpoints(frames, _spin_about_z(turn))
+    np.testing.assert_array_equal(all_frames[is_sample], frames)
+    middle = all_frames[~is_sample]
+    truth = _spin_about_z(0.3 * middle ** 2 + 10.0 * np.sin(0.5 * middle))
+    assert rotmath.angle_between(truth, q[~is_sample]).max() < 0.05
