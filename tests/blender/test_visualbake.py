@@ -378,3 +378,34 @@ def test_between_the_baked_frames_the_keys_hold_the_tolerance_where_the_motion_t
     mute_constraints(bones)
     assert_plays_what_it_showed(report, shown, rigs.evaluated_rotations(bones, frames))
     assert all(result.frames_sampled > 60 for result in report.results)  # sub-frames were sampled
+
+
+def test_a_bone_that_inherits_an_uneven_scale_and_an_object_parented_to_a_bone_play_what_they_showed():
+    """A Copy Rotation in local space turns a bone within its parent's uneven scale, which a rotation
+    key can do (pose = parent pose @ offset @ basis, inverted exactly); an object parented to a bone
+    is relative to that bone's matrix."""
+    rig = rigs.new_armature(["Root", "Child", "Holder"])
+    bpy.ops.object.mode_set(mode="EDIT")
+    rig.data.edit_bones["Child"].parent = rig.data.edit_bones["Root"]
+    bpy.ops.object.mode_set(mode="OBJECT")
+    root = rig.pose.bones["Root"]
+    rigs.key_rotation(root, "XYZ", [1, 60], [(0.0, 0.0, 0.0), (1.0, 0.5, 2.0)])
+    root.scale = (1.0, 2.5, 0.6)
+    source = rigs.new_empty("Source")
+    rigs.key_rotation(source, "XYZ", [1, 60], [(0.0, 0.0, 0.0), (1.0, 2.0, 3.0)])
+    child = rig.pose.bones["Child"]
+    copy = child.constraints.new("COPY_ROTATION")
+    copy.target, copy.owner_space, copy.target_space = source, "LOCAL", "LOCAL"
+    rigs.key_rotation(rig.pose.bones["Holder"], "XYZ", [1, 60], [(0.0, 0.0, 0.0), (0.5, -1.0, 1.5)])
+    held = rigs.new_empty("Held")
+    held.parent, held.parent_type, held.parent_bone = rig, "BONE", "Holder"
+    held.rotation_euler = (0.3, 0.4, 0.5)
+    held.constraints.new("DAMPED_TRACK").target = goal_between((2.0, 1.0, 0.0), (-1.0, 2.0, 1.0))
+    rnas = [child, held]
+    frames = rigs.check_frames([], 1, 60, seed=9)
+    shown = world_rotations(rnas, frames)
+
+    report = visualbake.bake_visual([animio.RotationTarget(rig, "Child"), animio.RotationTarget(held)])
+
+    mute_constraints(rnas)
+    assert_plays_what_it_showed(report, shown, world_rotations(rnas, frames))
