@@ -262,17 +262,18 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
     if written:
         _measure_played(sampler, frames, samples, written, chosen, results, plan_frames)
     if options.clear_constraints:
-        for target in chosen:
-            result = results[target]
-            if result.status is not Status.DONE:
-                continue
-            constraints = _constraints(target)
-            result.constraints_removed = len(constraints)
-            for constraint in list(constraints):
-                constraints.remove(constraint)
+        _clear_constraints([target for target in chosen if results[target].status is Status.DONE], results)
         report.warnings.extend(_constraints_left_acting(chosen))
     _progress(progress, 4)
     return report
+
+
+def _clear_constraints(baked, results):
+    for target in baked:
+        constraints = _constraints(target)
+        results[target].constraints_removed = len(constraints)
+        for constraint in list(constraints):
+            constraints.remove(constraint)
 
 
 def _progress(progress, done):
@@ -319,8 +320,9 @@ def _measure_played(sampler, frames, samples, written, chosen, results, plan_fra
             constraint.mute = mute
         sampler.scene.frame_set(sampler.scene.frame_current, subframe=sampler.scene.frame_subframe)
     columns = [column for column, _ in written]
-    deviation = keyplan.deviation_envelope(frames, rotmath.unit_angle_between(
-        rotmath.matrix_to_quaternion(sampler.shown(samples)[:, columns]), rotmath.matrix_to_quaternion(played[:, columns])))
+    before = rotmath.matrix_to_quaternion(sampler.shown(samples)[:, columns])
+    after = rotmath.matrix_to_quaternion(played[:, columns])
+    deviation = keyplan.deviation_envelope(frames, rotmath.unit_angle_between(before, after))
     for w, (column, envelope) in enumerate(written):
         result = results[chosen[column]]
         result.worst_deviation_deg, result.worst_frame = max(keyplan.worst_point(plan_frames, envelope),
