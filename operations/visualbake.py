@@ -156,17 +156,18 @@ def _sample(sampler, start, end, tolerance_deg):
     at sub-frames: (frames (N,), samples, local rotations (N, T, 4), a problem per target or None)."""
     frames = keyplan.bake_frames(start, end, 1)
     samples = sampler.sample(frames)
-    for round_ in range(_REFINEMENT_ROUNDS + 1):
-        visual, problems = sampler.local(frames, samples)
-        if round_ == _REFINEMENT_ROUNDS:
-            break
+    visual, problems = sampler.local(frames, samples)
+    for _ in range(_REFINEMENT_ROUNDS):
         continuous = rotmath.quaternion_continuous(visual)[0]
         refined = np.union1d(keyplan.refined_frames(frames, keyplan.rotation_travel_deg(visual)),
                              keyplan.refined_at_kinks(frames, continuous, _KINK_SHARE_OF_TOLERANCE * tolerance_deg))
         if len(refined) == len(frames):
             break
         extra = np.setdiff1d(refined, frames)
-        frames, samples = sampler.merged(frames, samples, extra, sampler.sample(extra))
+        extra_samples = sampler.sample(extra)
+        extra_visual, extra_problems = sampler.local(extra, extra_samples)  # (each sample on its own)
+        problems = [problem or extra_problem for problem, extra_problem in zip(problems, extra_problems)]
+        frames, (visual, *samples) = sampler.merged(frames, [visual] + samples, extra, [extra_visual] + extra_samples)
     return frames, samples, visual, problems
 
 
