@@ -606,14 +606,39 @@ def refined_frames(frames, travel_deg, max_turn_deg=None):
 KINK_SMALLEST_STEP = 1.0 / 4096.0
 
 
-def refined_at_kinks(frames, q, limit_deg):
-    """`frames` with the intervals on both sides of each kink halved.
+def kink_misses(frames, q):
+    """Per sample, how far the cubic through its two neighbours on each side misses it, in degrees
+    (0 for the two samples at each end): how sharply the motion bends there, beyond what the samples
+    around it show. A smooth motion's cubic misses by its fourth derivative times the fourth power of
+    the spacing; a kink's (an IK chain reaching full stretch, a constraint's limit) by its change of
+    speed times the spacing.
 
-    A sample is a kink where the cubic through its two neighbours on each side misses it by more than
-    `limit_deg`: the motion bends more sharply there than the samples show (an IK chain reaching full
-    stretch, a constraint's limit). A smooth motion's cubic misses by its fourth derivative times the
-    fourth power of the spacing, far below that; a kink's by its change of speed times the spacing, so
-    each halving halves it.
+    Parameters
+    ----------
+    frames : array_like, shape (N,)
+        Increasing sample frames.
+    q : array_like, shape (N, ..., 4)
+        Unit quaternions, each in the hemisphere of the one before (``rotmath.quaternion_continuous``).
+
+    Returns
+    -------
+    ndarray, shape (N, ...)
+    """
+    frames = np.asarray(frames, dtype=np.float64)
+    q = np.asarray(q, dtype=np.float64)
+    misses = np.zeros(q.shape[:-1])
+    if len(frames) < 5:
+        return misses
+    around = np.arange(2, len(frames) - 2)[:, None] + np.array([-2, -1, 1, 2])  # (N - 4, 4)
+    predicted = _cubic_through(frames, q, around, frames[2:-2])
+    misses[2:-2] = rotmath.angle_between(predicted, q[2:-2])  # (normalises the cubic's values)
+    return misses
+
+
+def refined_at_kinks(frames, q, limit_deg):
+    """`frames` with the intervals on both sides of each kink halved: of each sample that the cubic
+    through its neighbours misses by more than `limit_deg` (:func:`kink_misses`; each halving halves a
+    kink's miss).
 
     Parameters
     ----------
@@ -629,13 +654,8 @@ def refined_at_kinks(frames, q, limit_deg):
         The same array when there is no kink (or the intervals are down to :data:`KINK_SMALLEST_STEP`).
     """
     frames = np.asarray(frames, dtype=np.float64)
-    if len(frames) < 5:
-        return frames
-    q = np.asarray(q, dtype=np.float64).reshape(len(frames), -1, 4)
-    around = np.arange(2, len(frames) - 2)[:, None] + np.array([-2, -1, 1, 2])  # (N - 4, 4)
-    predicted = _cubic_through(frames, q, around, frames[2:-2])
-    miss = rotmath.angle_between(predicted, q[2:-2]).max(axis=1)  # (normalises the cubic's values)
-    kinks = np.flatnonzero(miss > limit_deg) + 2
+    misses = kink_misses(frames, q).reshape(len(frames), -1).max(axis=1, initial=0.0)
+    kinks = np.flatnonzero(misses > limit_deg)
     if len(kinks) == 0:
         return frames
     intervals = np.unique(np.concatenate([kinks - 1, kinks]))

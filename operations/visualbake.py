@@ -245,7 +245,8 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
             by_mode.setdefault(target.rotation_mode, []).append(column)
     # Keys are planned on the samples and the midpoints between them (the motion there interpolated),
     # so that the plan sees the peaks of its deviation between samples.
-    plan_frames, plan_visual, _ = keyplan.with_midpoints(frames, rotmath.quaternion_continuous(visual)[0])
+    continuous = rotmath.quaternion_continuous(visual)[0]
+    plan_frames, plan_visual, is_sample = keyplan.with_midpoints(frames, continuous)
     planned = [plan for mode, columns in by_mode.items() for plan in
                _plan(mode, [chosen[c] for c in columns], columns, plan_frames, plan_visual[:, columns], options)]
     _progress(progress, 2)
@@ -261,7 +262,8 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
         written.append((column, envelope))
     _progress(progress, 3)
     if written:
-        _measure_played(sampler, frames, samples, written, chosen, results, plan_frames)
+        uncertainty = _midpoint_uncertainty(frames, continuous, is_sample)
+        _measure_played(sampler, frames, samples, written, chosen, results, plan_frames, uncertainty)
     if options.clear_constraints:
         _clear_constraints([target for target in chosen if results[target].status is Status.DONE], results)
         report.warnings.extend(_constraints_left_acting(chosen))
@@ -307,10 +309,23 @@ def _plan(mode, targets, columns, frames, visual, options):
     return [(fit, b, job, column, envelopes[b], all_slopes[b]) for b, (job, column) in enumerate(zip(jobs, columns))]
 
 
-def _measure_played(sampler, frames, samples, written, chosen, results, plan_frames):
+def _midpoint_uncertainty(frames, continuous, is_sample):
+    """(2N - 1, T): how far the motion may be from the plan's midpoints, which are interpolated, not
+    sampled: the larger kink miss (``keyplan.kink_misses``) of the two samples around each, which
+    bounds it (the cubic misses a midpoint by less than a sample its neighbours leave out); 0 at the
+    samples."""
+    misses = keyplan.kink_misses(frames, continuous)  # (N, T)
+    uncertainty = np.zeros((len(is_sample),) + misses.shape[1:])
+    if not is_sample.all():
+        uncertainty[~is_sample] = np.maximum(misses[:-1], misses[1:])
+    return uncertainty
+
+
+def _measure_played(sampler, frames, samples, written, chosen, results, plan_frames, uncertainty):
     """Each written target's worst: what Blender plays with its constraints muted, against what the
     scene showed before (both sampled through Blender at `frames`), or the plan's envelope (on
-    `plan_frames`) where that is larger (it estimates the peaks between samples from the keys)."""
+    `plan_frames`, its midpoints' `uncertainty` added) where that is larger (it estimates the peaks
+    between samples from the keys)."""
     muted = [(constraint, constraint.mute) for column, _ in written for constraint in _constraints(chosen[column])]
     try:
         for constraint, _ in muted:
@@ -326,8 +341,8 @@ def _measure_played(sampler, frames, samples, written, chosen, results, plan_fra
     deviation = keyplan.deviation_envelope(frames, rotmath.unit_angle_between(before, after))
     for w, (column, envelope) in enumerate(written):
         result = results[chosen[column]]
-        result.worst_deviation_deg, result.worst_frame = max(keyplan.worst_point(plan_frames, envelope),
-                                                             keyplan.worst_point(frames, deviation[:, w]))
+        planned = keyplan.worst_point(plan_frames, envelope + uncertainty[:, column])
+        result.worst_deviation_deg, result.worst_frame = max(planned, keyplan.worst_point(frames, deviation[:, w]))
 
 
 def _constraints_left_acting(baked) -> list:
