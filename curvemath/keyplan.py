@@ -642,10 +642,7 @@ def refined_at_kinks(frames, q, limit_deg):
 
     Parameters
     ----------
-    frames : array_like, shape (N,)
-        Increasing sample frames.
-    q : array_like, shape (N, ..., 4)
-        Unit quaternions, each in the hemisphere of the one before (``rotmath.quaternion_continuous``).
+    frames, q : as for :func:`kink_misses`
     limit_deg : float
 
     Returns
