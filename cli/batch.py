@@ -32,7 +32,7 @@ from pathlib import Path
 
 from ..rotmath import EULER_ORDERS, ROTATION_MODES
 from . import translate_cli
-from ..operations.report import Code, Status, plural as _plural
+from ..operations.report import Code, Status, degrees_up, plural as _plural
 from .errors import UsageError
 
 SCHEMA = 1
@@ -1075,9 +1075,17 @@ def _fidelity_entries(results, identities, python_driven_labels=()):
         if item.status is Status.SKIPPED and item.label in python_driven_labels:
             reason = PYTHON_DRIVER_REASON
         entry.update({"status": item.status_word, "reason": reason,
-                      "worst_deviation_deg": item.worst_deviation_deg, "worst_frame": item.worst_frame})
+                      "worst_deviation_deg": item.worst_deviation_deg, "worst_frame": item.worst_frame,
+                      "shares_with": item.shares_with})
         entries.append(entry)
     return entries
+
+
+def _note(entry):
+    """The table's note: why a target was skipped or left unchanged, or whose curves it plays."""
+    if entry["reason"] or not entry.get("shares_with"):
+        return entry["reason"]
+    return f"plays the same curves as {entry['shares_with']}"
 
 
 def _run_fix(args):
@@ -1112,7 +1120,7 @@ def _run_fix(args):
     shown = [e for e in entries if len(entries) <= 12 or e["status"] != "unchanged"]
     _print_table([(*names(e), e["rotation_mode"], e["fix"], e["status"], _blank_if_skipped(e, e["problems_fixed"]),
                    _blank_if_skipped(e, e["keys_changed"]),
-                   _blank_if_skipped(e, f"{e['worst_deviation_deg']:.2g}"), e["reason"]) for e in shown],
+                   _blank_if_skipped(e, f"{e['worst_deviation_deg']:.2g}"), _note(e)) for e in shown],
                  (*header, "mode", "fix", "status", "fixed", "keys changed", "worst deg", "note"))
     if shown and len(shown) < len(entries):
         print(f"  and {_plural(len(entries) - len(shown), 'unchanged target')}")
@@ -1178,15 +1186,19 @@ def _run_rebake(args):
                 entry["action"] = action_name
             entry.update({"rotation_mode": item.mode, "frame_range": list(item.frame_range),
                           "keys": item.keys_after, "keys_before": item.keys_before,
-                          "worst_at_keys_deg": item.worst_at_keys_deg})
+                          "worst_at_keys_deg": item.worst_at_keys_deg,
+                          "moved_deg": item.moved_deg, "moved_frame": item.moved_frame})
         entries.extend(pass_entries)
     header, names = _name_cells(entries)
     _print_table([(*names(e), e["rotation_mode"], e["status"], _blank_if_skipped(e, e["keys_before"]),
-                   _blank_if_skipped(e, e["keys"]), _blank_if_skipped(e, f"{e['worst_deviation_deg']:.3g}"),
-                   e["reason"]) for e in entries],
-                 (*header, "mode", "status", "keys before", "keys", "worst deg", "note"))
+                   _blank_if_skipped(e, e["keys"]), _blank_if_skipped(e, degrees_up(e["moved_deg"])),
+                   "" if e["moved_frame"] is None else f"{e['moved_frame']:g}",
+                   _blank_if_skipped(e, f"{e['worst_deviation_deg']:.3g}"), _note(e)) for e in entries],
+                 (*header, "mode", "status", "keys before", "keys", "moved deg", "at frame", "path deg", "note"))
     _warn(args, warnings, identities, scripted)
-    return _edited_file_report(args, out, entries, bool(rebaked), rebaked=rebaked)
+    # (worst_*: merge keeps the largest of each report's)
+    return _edited_file_report(args, out, entries, bool(rebaked), rebaked=rebaked,
+                               worst_moved_deg=max((e["moved_deg"] for e in entries), default=0.0))
 
 
 # --- merge: the reports of separate runs (a farm, a CI matrix) as one ----------------------------------
@@ -1308,7 +1320,7 @@ def _keys_entries(results, identities):
 
 def _keys_table(entries, before=True):
     rows = [(e["object"] + (f" / {e['bone']}" if e["bone"] else ""), e["rotation_mode"], e["status"])
-            + ((e["keys_before"],) if before else ()) + (e["keys"], f"{e['worst_deviation_deg']:.3g}", e["reason"])
+            + ((e["keys_before"],) if before else ()) + (e["keys"], f"{e['worst_deviation_deg']:.3g}", _note(e))
             for e in entries]
     _print_table(rows, ("target", "mode", "status") + (("keys before",) if before else ())
                  + ("keys", "worst deg", "note"))

@@ -31,7 +31,8 @@ import numpy as np
 
 from .. import animio, rotmath
 from . import checks, played, steps
-from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, Status, TargetsReport, plural
+from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, Status, TargetsReport, plural, \
+    sharer_outcomes
 from ..curvemath import keyplan
 
 METHODS = ("KEYS", "ADAPTIVE", "BAKE")
@@ -153,7 +154,7 @@ class ConversionReport(TargetsReport, EditReport):
         line = (f"Converted {plural(targets, 'target')} to "
                 f"{self.options.target_mode} ({self.options.method.lower()})"
                 + (f", with {plural(nla_actions, 'NLA action')}" if nla_actions else "")
-                + f", {sum(r.keys_after for r in converted)} keys; worst {worst.worst_deviation_deg:.3g}°")
+                + f", {sum(r.keys_after for r in converted if r.shares_with is None)} keys; worst {worst.worst_deviation_deg:.3g}°")
         if worst.where():
             line += worst.where()
             if worst.action is not None:
@@ -748,9 +749,11 @@ def _conversion_steps(targets, options, progress, cancellable):
     # Everything a target's conversion may change, as it is now: put back whole if any part fails.
     snapshots = {target: _snapshots(target, strips.get(target, ()), sources[target].keys)
                  for target in firsts if snapshot_needed or strips.get(target)}
-    # What the scene plays, through Blender, for the targets (and sharers) whose NLA blends the curves.
-    through_nla = [member for group in groups for member in group if animio.plays_through_nla(member.owner)]
-    measured = played.PlayedMotion(through_nla) if through_nla else None
+    # What the scene plays for the targets whose NLA blends the curves (through Blender) and for every
+    # other target that plays a converted target's curves: each has its own figure.
+    measured_members = [member for group in groups for member in group
+                        if member is not group[0] or animio.plays_through_nla(member.owner)]
+    measured = played.PlayedMotion(measured_members) if measured_members else None
     outcomes = {target: [] for target in firsts}
     failed = {}
     yield  # nothing written yet
@@ -795,25 +798,34 @@ def _conversion_steps(targets, options, progress, cancellable):
         outcomes[target] = []
         report.results.append(TargetResult(target.label, target.rotation_mode, options.target_mode,
                                            status=Status.SKIPPED, reason=f"{reason}; nothing of it was changed"))
-    worst_played = measured.compare() if measured is not None else {}
     for target, *sharers in groups:
-        if target in failed:
-            continue
-        for member in (target, *sharers):
-            member.set_rotation_mode(options.target_mode)  # (the active action's write set the target's)
-        results = outcomes[target]
+        if target not in failed:
+            for member in (target, *sharers):
+                member.set_rotation_mode(options.target_mode)  # (the active action's write set the target's)
+    worst_played = measured.compare() if measured is not None else {}  # (every mode set: what plays now)
+    for target, *sharers in groups:
+        results = outcomes[target] if target not in failed else []
         if not results:
             continue
         # The active action's result, or the worst NLA action's where only strips animate the target.
         main = next((result for result in results if result.action is None),
                     max(results, key=lambda result: result.worst_deviation_deg))
-        for member in (target, *sharers):
-            if member in worst_played:  # what the NLA plays, beside each action's own check
-                _include_played(main, *worst_played[member], member)
+        if target in worst_played:  # what the NLA plays, beside each action's own check
+            _include_played(main, *worst_played[target], target)
         report.results.extend(results)
+        report.results.extend(_sharer_results(main, sharers, worst_played))
     if progress is not None:
         progress(len(groups), len(groups))
     return report
+
+
+def _sharer_results(main, sharers, worst_played) -> list:
+    """A result per target that plays the converted target's curves, with what it plays measured."""
+    results = sharer_outcomes(main, sharers)
+    for sharer, result in zip(sharers, results):
+        result.worst_deviation_deg, result.worst_frame = worst_played[sharer]
+        result.played_by = None
+    return results
 
 
 def _include_played(result, worst_deg, worst_frame, member):

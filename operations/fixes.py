@@ -68,8 +68,6 @@ class FixResult(EditOutcome):
     worst_pose_change_deg : float
         Largest angle between the pose before and after at the keyed frames, measured (a fix keeps
         them: this is a check).
-    shares_with : str or None
-        For a target that plays the same curves as another one: that one's label.
     """
 
     done_word = "fixed"
@@ -80,7 +78,6 @@ class FixResult(EditOutcome):
     keys_changed: int = 0
     keys_added: int = 0
     worst_pose_change_deg: float = 0.0
-    shares_with: Optional[str] = None
 
 
 @dataclass

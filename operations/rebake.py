@@ -43,9 +43,9 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from .. import animio, rotmath
-from . import checks, conversion
+from . import checks, conversion, played
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport, \
-    degrees_up, plural
+    at_frame_on, degrees_up, plural, sharer_outcomes
 from ..curvemath import keyplan
 
 INTERPOLATIONS = rotmath.PATHS  # ('SLERP', 'NLERP', 'SQUAD')
@@ -55,6 +55,9 @@ _MAX_REFINEMENT_PASSES = 12
 _SAME_FRAME = 1e-4
 # Stored values that differ by less than this (radians or quaternion units) are one value.
 _SAME_VALUE = 1e-4
+# What the targets play before and after is compared at every quarter frame (and finer where it turns
+# fast): keys every frame wiggle between half frames.
+_MEASURED_SAMPLES_PER_FRAME = 4
 
 
 @dataclass(frozen=True)
@@ -111,12 +114,19 @@ class RebakeOptions:
 @dataclass
 class RebakeResult(KeyedOutcome):
     """What happened to one target: a ``report.KeyedOutcome`` (its mode, which the re-bake keeps; status
-    DONE, re-baked, UNCHANGED with nothing to re-bake, e.g. a single key, or SKIPPED; the worst angle
-    between Blender's playback of the written curves and the path, over every frame and half frame of
-    the range and every key; keys after: the kept keys outside the range included), and
+    DONE, re-baked, UNCHANGED with nothing to re-bake, e.g. a single key, or SKIPPED; its
+    ``worst_deviation_deg`` is the worst angle between Blender's playback of the written curves and the
+    chosen path, over every frame and half frame of the range, refined where it turns fast, and every
+    key; keys after: the kept keys outside the range included), and
 
     Attributes
     ----------
+    moved_deg : float
+        How far the motion it plays moved: the worst angle between what the scene played before the
+        re-bake and what it plays after, at any time (``played.PlayedMotion``: every frame
+        and half frame, refined where it turns fast, peaks between samples estimated).
+    moved_frame : float or None
+        Where that is.
     keys_written : int
         Keys written per channel in the re-baked range.
     worst_at_keys_deg : float
@@ -132,6 +142,12 @@ class RebakeResult(KeyedOutcome):
     keys_written: int = 0
     worst_at_keys_deg: float = 0.0
     frame_range: tuple = ()
+    moved_deg: float = 0.0
+    moved_frame: Optional[float] = None
+
+    def moved_where(self) -> str:
+        """" at frame 12 on Rig / Bone" for the motion moved, "" where nothing moved."""
+        return at_frame_on(self.moved_deg, self.moved_frame, self.label)
 
 
 @dataclass
@@ -144,11 +160,18 @@ class RebakeReport(TargetsReport, EditReport):
     nothing_done = "Nothing re-baked"
     rebaked = property(lambda self: self.done)
 
+    @property
+    def most_moved(self) -> Optional[RebakeResult]:
+        """The re-baked target whose played motion moved the most, or None."""
+        return max(self.done, key=lambda r: r.moved_deg, default=None)
+
     def done_summary(self, rebaked) -> str:
-        worst = self.worst
-        line = (f"Re-baked {plural(len(rebaked), 'target')} ({self.options.description}), "
-                f"{sum(r.keys_written for r in rebaked)} keys; worst {worst.worst_deviation_deg:.2g}° "
-                f"from the {self.options.interpolation} path{worst.where()}")
+        worst, moved = self.worst, self.most_moved
+        # (each set of curves is written once: a target that shares another's wrote no keys of its own)
+        keys = sum(r.keys_written for r in rebaked if r.shares_with is None)
+        line = (f"Re-baked {plural(len(rebaked), 'target')} ({self.options.description}), {keys} keys; "
+                f"the motion moved up to {degrees_up(moved.moved_deg)}°{moved.moved_where()}; "
+                f"worst {worst.worst_deviation_deg:.2g}° from the {self.options.interpolation} path{worst.where()}")
         if self.unchanged:
             line += f"; {len(self.unchanged)} unchanged"
         return line
@@ -644,9 +667,12 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
 
     Every target is checked before the first one is written; targets that cannot be re-baked are
     skipped with their reason. Targets whose curves are the same curves (an action shared without
-    slots) are re-baked once. `targets` are animio.RotationTarget's; `progress(done, total)`, when
-    given, hears how far it got. Returns a RebakeReport; raises ValueError for bad options, before
-    anything is written.
+    slots, or other objects and bones that play the same action and slot in the same mode) are
+    re-baked once, and each has its own result (``shares_with`` names the one whose curves it plays).
+    What every target plays is sampled before the first write and compared afterwards
+    (``played.PlayedMotion``): each result's ``moved_deg``. `targets` are animio.RotationTarget's;
+    `progress(done, total)`, when given, hears how far it got. Returns a RebakeReport; raises
+    ValueError for bad options, before anything is written.
     """
     options.validate()
     report = RebakeReport(options)
@@ -662,29 +688,45 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
                                            reason=problem))
 
     # Targets keyed on the same frames in the same mode share their maths (one batch each).
-    groups = {}
-    for target, *_ in shared:
-        job, result = _prepare(target, options, report.warnings, sources.get(target))
-        if job is None:
-            report.results.append(result)
-            continue
-        groups.setdefault(job.group_key, []).append(job)
+    groups, results, members_of = {}, {}, {}
+    for members in shared:
+        target = members[0]
+        members_of[target] = members
+        job, results[target] = _prepare(target, options, report.warnings, sources.get(target))
+        if job is not None:
+            groups.setdefault(job.group_key, []).append(job)
     outside = _OutsideTheKeys([job for jobs in groups.values() for job in jobs])
+    rebaking = [member for jobs in groups.values() for job in jobs for member in members_of[job.target]]
+    measured = played.PlayedMotion(rebaking, samples_per_frame=_MEASURED_SAMPLES_PER_FRAME) if rebaking else None
     done = 0
     for jobs in groups.values():
         if progress is not None:
             progress(done, len(shared))
         try:
-            results = _rebake_group(jobs, options, report.warnings)
+            group_results = _rebake_group(jobs, options, report.warnings)
         except animio.AnimIOError as error:  # checked before, so only a surprise gets here
-            results = [RebakeResult(job.target.label, job.mode, status=Status.SKIPPED, reason=str(error))
-                       for job in jobs]
-        report.results.extend(results)
+            group_results = [RebakeResult(job.target.label, job.mode, status=Status.SKIPPED, reason=str(error))
+                             for job in jobs]
+        results.update((job.target, result) for job, result in zip(jobs, group_results))
         done += len(jobs)
+    moved = measured.compare() if measured is not None else {}
+    for target, members in members_of.items():
+        report.results.extend(_results_of_members(results[target], members, moved))
     report.warnings.extend(outside.changes())
     if progress is not None:
         progress(len(shared), len(shared))
     return report
+
+
+def _results_of_members(first, members, moved) -> list:
+    """The results of a group that plays one set of curves: the re-baked target's, then one per other
+    member with the same status and keys, each with what it was measured to play (`moved`: per target,
+    (worst degrees, frame))."""
+    results = [first] + sharer_outcomes(first, members[1:])
+    for member, result in zip(members, results):
+        if result.status is Status.DONE and member in moved:
+            result.moved_deg, result.moved_frame = moved[member]
+    return results
 
 
 class _OutsideTheKeys:

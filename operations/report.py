@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import copy
 import enum
 from dataclasses import KW_ONLY, dataclass, field
 from typing import ClassVar, Optional
@@ -121,6 +122,9 @@ class EditOutcome(TargetOutcome):
     keys_before, keys_after : int or None
         Keyed frames of the rotation before and after (one count for all channels); None where the
         operation does not count them.
+    shares_with : str or None
+        For a target that plays the same curves as another one (a shared action), changed with it:
+        that one's label. Its figures are measured on what it plays itself.
     """
 
     _: KW_ONLY
@@ -128,12 +132,11 @@ class EditOutcome(TargetOutcome):
     keys_after: Optional[int] = None
     worst_deviation_deg: float = 0.0
     worst_frame: Optional[float] = None
+    shares_with: Optional[str] = None
 
     def where(self, label=None) -> str:
         """" at frame 12 on Rig / Bone" (`label` in place of the target's), "" where no frame moved."""
-        if self.worst_frame is None or not self.worst_deviation_deg > 0:
-            return ""
-        return f" at frame {self.worst_frame:g} on {self.label if label is None else label}"
+        return at_frame_on(self.worst_deviation_deg, self.worst_frame, self.label if label is None else label)
 
 
 @dataclass
@@ -209,6 +212,24 @@ class TargetsReport(Report):
     _: KW_ONLY
     results: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
+
+
+def sharer_outcomes(first, sharers) -> list:
+    """Per target in `sharers` (that play `first`'s curves and changed with them) a copy of `first`'s
+    outcome under its own label, ``shares_with`` `first`; each operation then puts in its own figures."""
+    outcomes = []
+    for sharer in sharers:
+        outcome = copy.copy(first)
+        outcome.label, outcome.shares_with = sharer.label, first.label
+        outcomes.append(outcome)
+    return outcomes
+
+
+def at_frame_on(degrees, frame, label) -> str:
+    """" at frame 12 on Rig / Bone" for a worst of `degrees` at `frame`, "" where nothing moved."""
+    if frame is None or not degrees > 0:
+        return ""
+    return f" at frame {frame:g} on {label}"
 
 
 def plural(count, singular, plural_form=None):

@@ -87,14 +87,11 @@ class SimplifyResult(KeyedOutcome):
     ----------
     kept_selected : int
         Keys kept because they were selected.
-    shares_with : str or None
-        For a target that plays the same curves as another one: that one's label.
     """
 
     done_word = "simplified"
 
     kept_selected: int = 0
-    shares_with: Optional[str] = None
     _: KW_ONLY
     keys_before: int = 0
 

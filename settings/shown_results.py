@@ -52,7 +52,7 @@ def fidelity_lines(report, verb, path="the original"):
     """
     if report is None:
         return []
-    done, skipped = report.done, report.skipped
+    done = report.done
     lines = []
     if not done:
         lines.append((f"Nothing {verb.lower()}", "INFO"))
@@ -66,11 +66,36 @@ def fidelity_lines(report, verb, path="the original"):
             lines.extend((text, "BLANK1") for text in _frame_and_name(worst))
         if moved:
             lines.append(("Between keys: Adaptive is exact", "BLANK1"))
-    if skipped:
-        lines.append((f"Skipped {plural(len(skipped), 'target')}", "INFO"))
+    return lines + _skipped_and_warnings(report)
+
+
+def _skipped_and_warnings(report):
+    """The last lines of a result: how many targets were skipped, how many warnings (both in the tooltip)."""
+    lines = []
+    if report.skipped:
+        lines.append((f"Skipped {plural(len(report.skipped), 'target')}", "INFO"))
     if report.warnings:
         lines.append((plural(len(report.warnings), "warning"), "ERROR"))
     return lines
+
+
+def rebake_lines(report):
+    """The last Re-bake in a few short lines: how many, how far the motion moved (the worst and where),
+    and how close Blender plays it to the chosen path (where: in the tooltip).
+
+    Returns
+    -------
+    list of (text, icon)
+    """
+    if report is None or not report.done:
+        return fidelity_lines(report, "Re-baked")
+    moved = report.most_moved
+    lines = [(f"Re-baked {plural(len(report.done), 'target')}", "CHECKMARK"),
+             (f"Motion moved ≤ {degrees_up(moved.moved_deg)}°", "BLANK1")]
+    if moved.moved_where():
+        lines += [(text, "BLANK1") for text in _frame_and_name(moved, moved.moved_frame)]
+    lines.append((f"{report.worst.worst_deviation_deg:.3g}° from the {report.options.interpolation} path", "BLANK1"))
+    return lines + _skipped_and_warnings(report)
 
 
 def fix_lines(report):
@@ -129,11 +154,13 @@ def _outcome_lines(report, done, lines):
     return lines
 
 
-def _frame_and_name(outcome):
-    """Where the worst is, in two lines as Fix's: "at frame 2081.25" and "on LeftForeArm" (the bone), or []."""
-    if outcome.worst_frame is None:
+def _frame_and_name(outcome, frame=None):
+    """Where the worst is, in two lines as Fix's: "at frame 2081.25" and "on LeftForeArm" (the bone), or [].
+    `frame`: another figure's frame than the outcome's worst (a re-bake's motion moved)."""
+    frame = outcome.worst_frame if frame is None else frame
+    if frame is None:
         return []
-    return [f"at frame {round(outcome.worst_frame, 2):g}", f"on {_short_name(outcome.label)}"]
+    return [f"at frame {round(frame, 2):g}", f"on {_short_name(outcome.label)}"]
 
 
 def simplify_lines(report):
@@ -178,7 +205,7 @@ def lines_of(key, report):
     if key == "convert":
         return fidelity_lines(report, "Converted")
     if key == "rebake":
-        return fidelity_lines(report, "Re-baked", f"the {report.options.interpolation} path")
+        return rebake_lines(report)
     if key == "simplify":
         return simplify_lines(report)
     if key == "bake_visual":

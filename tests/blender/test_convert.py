@@ -228,7 +228,7 @@ def test_only_the_rotation_curves_change():
     assert sorted({path for path, _ in rigs.fcurve_paths(obj)}) == ["location", "rotation_axis_angle"]
 
 
-def test_an_action_shared_by_two_objects_is_converted_once():
+def test_an_action_shared_by_two_objects_is_converted_once_and_each_has_its_row():
     first, second = rigs.new_empty("First"), rigs.new_empty("Second")
     rigs.key_rotation(first, "XYZ", [1, 11], [(0, 0, 0), (0.5, 0.5, 0.5)])
     second.animation_data_create()
@@ -238,7 +238,9 @@ def test_an_action_shared_by_two_objects_is_converted_once():
     second.rotation_mode = "XYZ"
     before = rigs.evaluated_rotations([first, second], [1, 6, 11])
     report = _convert([animio.RotationTarget(first), animio.RotationTarget(second)], "QUATERNION", "ADAPTIVE")
-    assert len(report.converted) == 1 and "Second plays the same curves as First" in report.warnings[0]
+    assert [(r.label, r.shares_with) for r in report.converted] == [("First", None), ("Second", "First")]
+    assert f", {report.converted[0].keys_after} keys;" in report.summary()  # its curves written once
+    assert "Second plays the same curves as First" in report.warnings[0]
     assert (report.warnings[0].code, report.warnings[0].label) == (Code.SHARER_INCLUDED, "Second")
     assert first.rotation_mode == second.rotation_mode == "QUATERNION"
     assert _angles(before, rigs.evaluated_rotations([first, second], [1, 6, 11])).max() < 0.1

@@ -485,7 +485,11 @@ def test_rebake_panel_runs_with_its_settings_and_shows_the_report(registered):
     assert button.run() == {"FINISHED"}
     labels = texts(draw(panel(operations, "rebake")))
     assert "Re-baked 1 target" in labels
-    assert any(text.startswith("Worst ") and text.endswith("from the NLERP path") for text in labels)
+    # how far the motion moved (its sign flips now take the short way), then how close it is to the path
+    moved, at_frame, on = labels[labels.index("Re-baked 1 target") + 1:][:3]
+    assert moved in ("Motion moved ≤ 180°", "Motion moved ≤ 181°") and at_frame.startswith("at frame ")
+    assert on == "on Spine"
+    assert any(text.endswith("° from the NLERP path") for text in labels)
 
 
 def test_edit_mode_says_why_the_buttons_are_grey(registered):

@@ -1,0 +1,139 @@
+"""What a report says is what Blender plays, for every target it changed (issue 21, case 13).
+
+- a re-bake says how far the played motion moved, beside how close it plays to the chosen path;
+- every object or bone that plays a shared action's curves, and changed with the target, is a row of
+  its own with its own figure;
+- a rotation curve with no keys is said to be one, never a mode mismatch;
+- a message suggests "set Scope to All" only where the scope is not All already.
+"""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import addon_utils
+import bpy
+import numpy as np
+import pytest
+
+import rigs
+from rotation_doctor import animio, rotmath
+from rotation_doctor.operations import conversion, rebake
+from rotation_doctor.settings import shown_results
+
+SHARED_DATA = Path(os.environ.get("SHARED", Path(__file__).resolve().parents[3] / "shared")).resolve() / "data"
+needs_mocap = pytest.mark.skipif(not (SHARED_DATA / "01_01.bvh").exists() and os.environ.get("CI") != "true",
+                                 reason="../shared/data/01_01.bvh is not here")
+SLOTTED = "layers" in bpy.types.Action.bl_rna.properties
+SCENE = (1, 241)
+
+
+@pytest.fixture(autouse=True)
+def _scene(empty_scene):
+    empty_scene.frame_start, empty_scene.frame_end = SCENE
+    yield empty_scene
+
+
+def _worst_per_rna(before, after):
+    return rotmath.angle_between(before, after).max(axis=0)
+
+
+MOCAP_BONES = ("LeftArm", "LeftForeArm", "RightUpLeg", "Hips")
+
+
+def _mocap_keyed_every_8_frames():
+    """Four bones of CMU 01_01 (its own Euler order, ZYX) keyed with its poses every 8 frames of 1..241,
+    Bezier as Blender keys them: real motion, whose in-betweens a re-bake changes."""
+    addon_utils.enable("io_anim_bvh")
+    bpy.ops.import_anim.bvh(filepath=str(SHARED_DATA / "01_01.bvh"), rotate_mode="NATIVE")
+    mocap = bpy.context.object
+    frames = np.arange(SCENE[0], SCENE[1] + 1, 8.0)
+    poses = {name: (mocap.pose.bones[name].rotation_mode,
+                    animio.RotationSource(animio.RotationTarget(mocap, name)).evaluate(frames, normalize=False))
+             for name in MOCAP_BONES}
+    bpy.data.objects.remove(mocap)
+    rig = rigs.new_armature(MOCAP_BONES)
+    for name, (mode, values) in poses.items():
+        rigs.key_rotation(rig.pose.bones[name], mode, frames, values)
+    return rig, frames
+
+
+@needs_mocap
+@pytest.mark.parametrize("interpolation", ["SLERP", "SQUAD"])
+def test_a_rebake_of_mocap_says_how_far_the_played_motion_moved_and_how_close_it_is_to_the_path(interpolation):
+    rig, key_frames = _mocap_keyed_every_8_frames()
+    bones = [rig.pose.bones[name] for name in MOCAP_BONES]
+    check = rigs.check_frames(key_frames, *SCENE, seed=5, random_count=400)
+    before = rigs.evaluated_rotations(bones, check)
+
+    report = rebake.rebake_targets([animio.RotationTarget(rig, name) for name in MOCAP_BONES],
+                                   rebake.RebakeOptions(interpolation, adaptive=True, tolerance_deg=0.1))
+
+    measured = _worst_per_rna(before, rigs.evaluated_rotations(bones, check))
+    assert measured.max() > 5.0  # the new path is another motion between the keys, and the report says so
+    for result, moved in zip(report.rebaked, measured):
+        rigs.assert_reported_worst_is_honest(result.moved_deg, moved)
+        assert result.worst_deviation_deg <= 0.1 + 2e-3  # and it is the path asked for, within the tolerance
+    most = report.most_moved
+    assert most.moved_deg == max(r.moved_deg for r in report.rebaked)
+    summary = report.summary()
+    assert f"the motion moved up to {rebake.degrees_up(most.moved_deg)}° at frame {most.moved_frame:g} " \
+           f"on {most.label}" in summary
+    assert f"from the {interpolation} path" in summary
+    lines = [text for text, _ in shown_results.lines_of("rebake", report)]
+    assert lines[:4] == ["Re-baked 4 targets", f"Motion moved ≤ {rebake.degrees_up(most.moved_deg)}°",
+                         f"at frame {round(most.moved_frame, 2):g}", f"on {most.label.rpartition(' / ')[2]}"]
+    assert lines[4] == f"{report.worst.worst_deviation_deg:.3g}° from the {interpolation} path"
+
+
+def _share_action(source, other):
+    """`other` plays `source`'s action (and on 4.4+ its slot) as its active action."""
+    other.animation_data_create()
+    other.animation_data.action = source.animation_data.action
+    if SLOTTED:
+        other.animation_data.action_slot = source.animation_data.action_slot
+
+
+def _four_players_of_one_action(mode):
+    """A keyed in `mode`; B and C play its action as theirs; D plays its first 14 frames in an NLA
+    strip, twice as fast from frame 5 (so D's motion, and what an edit does to it, is D's own)."""
+    a, b, c, d = (rigs.new_empty(name) for name in "ABCD")
+    rigs.key_rotation(a, mode, [1, 15, 30, 40], rigs.random_smooth_values(mode, 4, np.random.default_rng(3),
+                                                                        step_deg=50.0))
+    for other in (b, c):
+        _share_action(a, other)
+    d.animation_data_create()
+    strip = d.animation_data.nla_tracks.new().strips.new("Shared", 5, a.animation_data.action)
+    if SLOTTED:
+        strip.action_slot = a.animation_data.action_slot
+    strip.action_frame_end = 14.0
+    strip.scale = 0.5
+    for other in (b, c, d):
+        other.rotation_mode = mode
+    return [a, b, c, d]
+
+
+@pytest.mark.parametrize("edit", ["rebake", "convert"])
+def test_every_object_that_plays_a_shared_action_is_a_row_with_its_own_measured_figure(edit):
+    players = _four_players_of_one_action("QUATERNION")
+    check = rigs.check_frames([1, 5, 12, 15, 19.5, 30, 40], 1, 60, seed=9, random_count=300)
+    bpy.context.scene.frame_end = 60
+    before = rigs.evaluated_rotations(players, check)
+
+    if edit == "rebake":
+        report = rebake.rebake_targets([animio.RotationTarget(players[0])], rebake.RebakeOptions("SLERP"))
+        figures = {r.label: r.moved_deg for r in report.done}
+    else:
+        report = conversion.convert_targets([animio.RotationTarget(players[0])],
+                                            conversion.ConversionOptions("XYZ", "KEYS"))
+        figures = {r.label: r.worst_deviation_deg for r in report.done}
+
+    measured = _worst_per_rna(before, rigs.evaluated_rotations(players, check))
+    assert [r.label for r in report.done] == ["A", "B", "C", "D"]
+    assert [r.shares_with for r in report.done] == [None, "A", "A", "A"]
+    for player, moved in zip(players, measured):
+        rigs.assert_reported_worst_is_honest(figures[player.name], moved, slack=3e-3)
+    assert abs(measured[3] - measured[0]) > 1.0  # D's own figure, not A's
+    assert f"{'Re-baked' if edit == 'rebake' else 'Converted'} 4 targets" in report.summary()
