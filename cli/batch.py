@@ -756,8 +756,7 @@ def _run_convert(args):
     result = conversion.convert_targets(targets, options, progress=_progress(args))
     entries = []
     for item in result.results:
-        # (a target that plays the same curves as a selected one may be in the results unselected)
-        entry = dict(identities.get(item.label) or dict(zip(("object", "bone"), (item.label.split(" / ", 1) + [None])[:2])))
+        entry = _identity_of(item, identities)
         if item.action is not None:  # an action of the target's NLA strips, converted with it
             entry["action"] = item.action
         entry.update({"rotation_mode": item.to_mode if item.status is Status.DONE else item.from_mode,
@@ -766,13 +765,14 @@ def _run_convert(args):
                       else item.reason,
                       "frame_range": list(item.frame_range), "keys": item.keys_after,
                       "keys_before": item.keys_before, "worst_deviation_deg": item.worst_deviation_deg,
-                      "worst_frame": item.worst_frame, "worst_at_keys_deg": item.worst_at_keys_deg})
+                      "worst_frame": item.worst_frame, "worst_at_keys_deg": item.worst_at_keys_deg,
+                      "shares_with": item.shares_with})
         entries.append(entry)
     print(f"{args.file}: {_keys_advice(result, flips_in_source)}")
     header, names = _name_cells(entries)
     _print_table([(*names(e), e["from_mode"], e["status"], _blank_if_skipped(e, e["keys_before"]),
                    _blank_if_skipped(e, e["keys"]), _blank_if_skipped(e, f"{e['worst_deviation_deg']:.3g}"),
-                   "" if e["worst_frame"] is None else f"{e['worst_frame']:g}", e["reason"])
+                   "" if e["worst_frame"] is None else f"{e['worst_frame']:g}", _note(e))
                   for e in entries],
                  (*header, "from", "status", "keys before", "keys", "worst deg", "at frame", "note"))
     _warn(args, result.warnings, identities, scripted)
@@ -1068,9 +1068,7 @@ def _fidelity_entries(results, identities, python_driven_labels=()):
     """The report entries of an edit's results (``report.EditOutcome``'s): who, status, reason, the worst."""
     entries = []
     for item in results:
-        # (a target that plays the same curves as a selected one may be in the results unselected)
-        entry = dict(identities.get(item.label)
-                     or dict(zip(("object", "bone"), (item.label.split(" / ", 1) + [None])[:2])))
+        entry = _identity_of(item, identities)
         reason = item.reason
         if item.status is Status.SKIPPED and item.label in python_driven_labels:
             reason = PYTHON_DRIVER_REASON
@@ -1079,6 +1077,17 @@ def _fidelity_entries(results, identities, python_driven_labels=()):
                       "shares_with": item.shares_with})
         entries.append(entry)
     return entries
+
+
+def _identity_of(item, identities):
+    """The report keys that say which rotation a result is about: a target that plays the same curves
+    as a selected one may be in the results unselected (its object and bone from its label, the action
+    the one it shares)."""
+    if item.label in identities:
+        return dict(identities[item.label])
+    object_name, _, bone_name = item.label.partition(" / ")
+    shared = identities.get(item.shares_with) or {}
+    return {"object": object_name, "bone": bone_name or None, "action": shared.get("action")}
 
 
 def _note(entry):

@@ -137,3 +137,41 @@ def test_every_object_that_plays_a_shared_action_is_a_row_with_its_own_measured_
         rigs.assert_reported_worst_is_honest(figures[player.name], moved, slack=3e-3)
     assert abs(measured[3] - measured[0]) > 1.0  # D's own figure, not A's
     assert f"{'Re-baked' if edit == 'rebake' else 'Converted'} 4 targets" in report.summary()
+
+
+def _run_module(*args, cwd):
+    """`python -m rotation_doctor ARGS` in a fresh interpreter of this venv."""
+    return subprocess.run([sys.executable, "-m", "rotation_doctor", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_the_command_line_gives_each_sharer_its_row_and_a_rebake_its_moved_figure(tmp_path):
+    players = _four_players_of_one_action("QUATERNION")
+    bpy.context.scene.frame_end = 60
+    check = rigs.check_frames([1, 5, 12, 15, 19.5, 30, 40], 1, 60, seed=4, random_count=300)
+    before = rigs.evaluated_rotations(players, check)
+    source, out, report_path = tmp_path / "shared.blend", tmp_path / "out.blend", tmp_path / "rebake.json"
+    bpy.ops.wm.save_as_mainfile(filepath=str(source))
+
+    done = _run_module("rebake", source, "--interpolation", "SLERP", "--objects", "A", "-o", out,
+                       "--json", report_path, cwd=tmp_path)
+
+    assert done.returncode == 0, done.stderr
+    report = json.loads(report_path.read_text())
+    rows = report["files"][0]["targets"]
+    action = players[0].animation_data.action.name
+    assert [(r["object"], r["action"], r["status"], r["shares_with"]) for r in rows] == [
+        ("A", action, "rebaked", None), ("B", action, "rebaked", "A"), ("C", action, "rebaked", "A"),
+        ("D", action, "rebaked", "A")]
+    bpy.ops.wm.open_mainfile(filepath=str(out))
+    after = rigs.evaluated_rotations([bpy.data.objects[name] for name in "ABCD"], check)
+    for row, moved in zip(rows, _worst_per_rna(before, after)):
+        rigs.assert_reported_worst_is_honest(row["moved_deg"], moved, slack=3e-3)
+        assert row["worst_deviation_deg"] < 0.05  # the path's figure stays what it was
+    assert report["summary"]["worst_moved_deg"] == max(r["moved_deg"] for r in rows)
+    table = done.stdout.splitlines()
+    assert table[1].split() == ["target", "mode", "status", "keys", "before", "keys", "moved", "deg", "at", "frame",
+                                "path", "deg", "note"]
+    for name in "BCD":
+        row = next(line for line in table if line.split()[0] == name)
+        assert row.endswith("plays the same curves as A")
