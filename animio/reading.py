@@ -248,7 +248,8 @@ class RotationAnimationInfo:
     keyed_channels : tuple of bool
         For the current mode's property: which components have keys.
     animated_properties : tuple of str
-        Rotation properties with curves, in any mode (a mode switch leaves stale curves behind).
+        Rotation properties with curves that animate (keys or F-curve modifiers), in any mode (a mode
+        switch leaves stale curves behind).
     driven_channels : tuple of int
         Components of the current mode's property driven by a driver (drivers override keys).
     channels_with_modifiers : tuple of int
@@ -271,6 +272,9 @@ class RotationAnimationInfo:
         Why, in a sentence for the user.
     ungrouped_channels : tuple of int
         Components whose curves are in no group.
+    empty_curves : tuple of str
+        Rotation curves of any mode with no keys and no modifiers ("rotation_euler[0]"): Blender plays
+        nothing from them (scripts leave them, with ``fcurves.new`` and no keys).
     """
 
     target: RotationTarget
@@ -287,10 +291,16 @@ class RotationAnimationInfo:
     ungrouped_channels: tuple = field(default=())
     bad_keys: Optional[str] = None
     key_frame_range: tuple = ()
+    empty_curves: tuple = ()
 
     @property
     def is_keyed(self) -> bool:
         return any(self.keyed_channels)
+
+
+def _animates(fcurve) -> bool:
+    """Whether Blender plays anything from an F-curve: it has keys, or modifiers (which need none)."""
+    return fcurve is not None and bool(len(fcurve.keyframe_points) or len(fcurve.modifiers))
 
 
 def inspect_rotation(target: RotationTarget, keys: Optional[RotationKeys] = None) -> RotationAnimationInfo:
@@ -339,10 +349,11 @@ def inspect_rotation(target: RotationTarget, keys: Optional[RotationKeys] = None
                 first_frame = min(first_frame, float(known.co[0, 0]))
                 last_frame = max(last_frame, float(known.co[-1, 0]))
 
-    animated = tuple(p for p in ROTATION_PROPERTIES
-                     if (any(fcurve is not None for fcurve in curves) if p == prop else
-                         any(action_compat.find_fcurve(container, target.data_path(p), i) is not None
-                             for i in range(channel_count(p)))))
+    curves_of = {p: curves if p == prop else [action_compat.find_fcurve(container, target.data_path(p), i)
+                                              for i in range(channel_count(p))] for p in ROTATION_PROPERTIES}
+    animated = tuple(p for p, found in curves_of.items() if any(_animates(fcurve) for fcurve in found))
+    empty = tuple(f"{p}[{i}]" for p, found in curves_of.items() for i, fcurve in enumerate(found)
+                  if fcurve is not None and not _animates(fcurve))
 
     driven = []
     animation_data = target.owner.animation_data
@@ -358,5 +369,5 @@ def inspect_rotation(target: RotationTarget, keys: Optional[RotationKeys] = None
         driven_channels=tuple(driven), channels_with_modifiers=tuple(with_modifiers),
         muted_channels=tuple(muted), nan_key_count=nan_keys, key_count=key_count,
         editable=reason is None, not_editable_reason=reason, ungrouped_channels=tuple(ungrouped),
-        bad_keys=first_bad,
+        bad_keys=first_bad, empty_curves=empty,
         key_frame_range=() if first_bad is not None or first_frame > last_frame else (first_frame, last_frame))

@@ -9,10 +9,17 @@ from .report import Code, Message
 
 
 def not_keyed_problem(info) -> Message:
-    """Why a target without rotation keys (``animio.inspect_rotation``'s `info`) has nothing to work on."""
+    """Why a target without rotation keys (``animio.inspect_rotation``'s `info`) has nothing to work on:
+    another mode's curves are keyed, its rotation curves have no keys, or it has none."""
     if info.animated_properties:
         return Message(Code.NOT_KEYED, f"its rotation mode is {info.mode} but only "
                        f"{', '.join(info.animated_properties)} is keyed: set the mode the curves were made for")
+    empty = info.empty_curves
+    if empty:
+        one = len(empty) == 1
+        return Message(Code.NOT_KEYED, f"its rotation curve{'' if one else 's'} {', '.join(empty)} "
+                       f"{'has' if one else 'have'} no keys: delete the empty curve{'' if one else 's'} "
+                       f"(Graph Editor: select, X), or key {'it' if one else 'them'}")
     return Message(Code.NOT_KEYED, "no rotation keys")
 
 

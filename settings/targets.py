@@ -6,6 +6,7 @@ object or bone, what is wrong with it); the answers and their wording live here 
 """
 
 from .. import animio
+from ..operations.checks import not_keyed_problem
 
 NO_ACTIVE_BONE = "No active bone: click a bone first"
 NO_ACTIVE_OBJECT = "No active object: select one first"
@@ -80,10 +81,8 @@ def target_problem(target):
     """
     info = animio.inspect_rotation(target)
     if not info.key_count:
-        if info.animated_properties:
-            return (f"Keys are on {', '.join(info.animated_properties)} but the mode is "
-                    f"{info.mode}: set the mode the curves were made for")
-        return "No rotation keys"
+        problem = not_keyed_problem(info)
+        return problem[:1].upper() + problem[1:]
     if not info.editable:
         return info.not_editable_reason or "Its action cannot be edited"
     if info.driven_channels:

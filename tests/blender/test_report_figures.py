@@ -20,8 +20,9 @@ import pytest
 
 import rigs
 from rotation_doctor import animio, rotmath
-from rotation_doctor.operations import conversion, rebake
-from rotation_doctor.settings import shown_results
+from rotation_doctor.operations import analysis, cleanup, conversion, fixes, rebake, simplify
+from rotation_doctor.operations.report import Code, Status
+from rotation_doctor.settings import shown_results, targets
 
 SHARED_DATA = Path(os.environ.get("SHARED", Path(__file__).resolve().parents[3] / "shared")).resolve() / "data"
 needs_mocap = pytest.mark.skipif(not (SHARED_DATA / "01_01.bvh").exists() and os.environ.get("CI") != "true",
@@ -175,3 +176,62 @@ def test_the_command_line_gives_each_sharer_its_row_and_a_rebake_its_moved_figur
     for name in "BCD":
         row = next(line for line in table if line.split()[0] == name)
         assert row.endswith("plays the same curves as A")
+
+
+def _with_empty_rotation_curves(mode, indices, keyed_location=True):
+    """An object in `mode` whose action has rotation curves of `mode` at `indices` with no keys (as a
+    script leaves them with ``fcurves.new`` and no keys), and a location key."""
+    obj = rigs.new_empty("Empty Curves")
+    obj.rotation_mode = mode
+    if keyed_location:
+        obj.keyframe_insert("location", frame=1)
+    container = animio.action_compat.channel_container(obj)
+    for index in indices:
+        container.fcurves.new(animio.rotation_property(mode), index=index)
+    return obj
+
+
+EMPTY_CURVES_OF_EVERY_OPERATION = {
+    "analyze": lambda targets: analysis.analyze_targets(targets),
+    "convert": lambda targets: conversion.convert_targets(targets, conversion.ConversionOptions("QUATERNION")),
+    "fix flips": lambda targets: fixes.fix_quaternion_flips(targets),
+    "euler filter": lambda targets: fixes.euler_filter(targets),
+    "rebake": lambda targets: rebake.rebake_targets(targets, rebake.RebakeOptions()),
+    "simplify": lambda targets: simplify.simplify_targets(targets),
+    "clean up": lambda targets: cleanup.clean_up(targets).step("simplify"),
+}
+
+
+@pytest.mark.parametrize("operation", EMPTY_CURVES_OF_EVERY_OPERATION)
+@pytest.mark.parametrize("mode, indices, message", [
+    ("XYZ", [0, 1, 2], "its rotation curves rotation_euler[0], rotation_euler[1], rotation_euler[2] have no keys: "
+                       "delete the empty curves (Graph Editor: select, X), or key them"),
+    ("QUATERNION", [0], "its rotation curve rotation_quaternion[0] has no keys: delete the empty curve "
+                        "(Graph Editor: select, X), or key it"),
+])
+def test_rotation_curves_with_no_keys_are_said_to_have_none_never_a_mode_mismatch(operation, mode, indices, message):
+    obj = _with_empty_rotation_curves(mode, indices)
+    target = animio.RotationTarget(obj)
+    assert [t.label for t in animio.targets_with_rotation_animation([obj])] == ["Empty Curves"]
+
+    report = EMPTY_CURVES_OF_EVERY_OPERATION[operation]([target])
+
+    assert [(r.status, str(r.reason)) for r in report.results] == [(Status.SKIPPED, message)]
+    assert report.results[0].reason.code is Code.NOT_KEYED
+    assert report.summary() == f"{report.nothing_done} (Empty Curves: {message})"
+    assert targets.target_problem(target) == message[0].upper() + message[1:]  # the panels' note
+    assert len(animio.action_compat.channel_container(obj).fcurves) == len(indices) + 3  # nothing changed
+
+
+def test_an_empty_rotation_curve_of_another_mode_beside_keyed_ones_changes_nothing_of_what_plays():
+    obj = _with_empty_rotation_curves("XYZ", [0])  # a stale Euler curve; the keys are quaternions
+    rigs.key_rotation(obj, "QUATERNION", [1, 20, 40], rigs.random_smooth_values("QUATERNION", 3,
+                                                                              np.random.default_rng(8)))
+    check = rigs.check_frames([1, 20, 40], 1, 40)
+    before = rigs.evaluated_rotations([obj], check)
+
+    report = conversion.convert_targets([animio.RotationTarget(obj)], conversion.ConversionOptions("ZXY"))
+
+    measured = _worst_per_rna(before, rigs.evaluated_rotations([obj], check))[0]
+    assert report.converted and measured <= 0.1 + 1e-3
+    rigs.assert_reported_worst_is_honest(report.converted[0].worst_deviation_deg, measured)
