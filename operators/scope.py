@@ -101,7 +101,7 @@ class ScopedOperation:
         return targets_in_scope(context, self.scope)
 
     def no_targets(self, context):
-        return no_targets_message(context, self.verb)
+        return no_targets_message(context, self.verb, self.scope)
 
     def run(self, context, targets, options, progress):
         return self.library_call(targets, options, progress=progress)

@@ -58,8 +58,12 @@ def _selected_kind(context):
     return "bone" if getattr(context, "mode", None) == "POSE" else "object"
 
 
-def no_targets_message(context, verb):
-    """ "No selected bones to convert: select some, or set Scope to All"."""
+def no_targets_message(context, verb, scope="SELECTED"):
+    """Why a button of this `scope` has nothing to work on, and what to do: "No selected bones to convert:
+    select some, or set Scope to All"; with Scope All already, "Nothing to convert: no object or bone of
+    the scene has rotation animation"."""
+    if scope == "ALL":
+        return f"Nothing to {verb}: no object or bone of the scene has rotation animation"
     return f"No selected {_selected_kind(context)}s to {verb}: select some, or set Scope to All"
 
 

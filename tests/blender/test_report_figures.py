@@ -235,3 +235,41 @@ def test_an_empty_rotation_curve_of_another_mode_beside_keyed_ones_changes_nothi
     measured = _worst_per_rna(before, rigs.evaluated_rotations([obj], check))[0]
     assert report.converted and measured <= 0.1 + 1e-3
     rigs.assert_reported_worst_is_honest(report.converted[0].worst_deviation_deg, measured)
+
+
+SCOPED_OPERATORS = {"analyze": "analyse", "convert_rotation_mode": "convert", "fix_quaternion_flips": "fix",
+                    "euler_filter": "filter", "rebake": "re-bake", "simplify": "simplify", "clean_up": "clean up"}
+
+
+@pytest.fixture
+def registered(_scene):
+    import rotation_doctor
+
+    rotation_doctor.register()
+    yield _scene
+    rotation_doctor.unregister()
+
+
+@pytest.mark.parametrize("name", SCOPED_OPERATORS)
+def test_nothing_to_work_on_suggests_scope_all_only_where_the_scope_is_not_all(registered, name):
+    still = rigs.new_empty("Still")  # selected, but nothing in the scene has rotation animation
+    still.select_set(True)
+    bpy.context.view_layer.objects.active = still
+    operator, verb = getattr(bpy.ops.rotation_doctor, name), SCOPED_OPERATORS[name]
+
+    with pytest.raises(RuntimeError) as with_all:
+        operator(scope="ALL")
+    still.select_set(False)
+    with pytest.raises(RuntimeError) as with_selected:
+        operator(scope="SELECTED")
+
+    assert str(with_all.value).strip().endswith(
+        f"Nothing to {verb}: no object or bone of the scene has rotation animation")
+    assert "Scope" not in str(with_all.value)
+    assert str(with_selected.value).strip().endswith(f"No selected objects to {verb}: select some, or set Scope to All")
+
+
+def test_bake_visual_with_scope_all_and_nothing_constrained_says_so(registered):
+    with pytest.raises(RuntimeError) as raised:
+        bpy.ops.rotation_doctor.bake_visual(scope="ALL")
+    assert str(raised.value).strip().endswith("Nothing to bake: no object or bone has constraints")
