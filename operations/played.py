@@ -14,10 +14,10 @@ The samples are every frame and half frame, refined wherever a motion turns furt
 ``keyplan.MAX_SAMPLE_TURN_DEG`` between two samples, and the worst deviation is the envelope of the
 sampled one (``keyplan.deviation_envelope``), so that it does not under-state the peaks between samples.
 
-Conversion measures the targets that play their curves directly itself, from the keys it writes
-(faster: nothing is read back), and uses this for the targets that play through NLA. Re-bake measures
-its own curves only: ``checks.screen`` refuses a target whose NLA stack mixes its rotation with other
-curves, so that what plays is its curves.
+Conversion and re-bake measure the targets whose curves they write, where those play them directly,
+themselves, from the keys they write (faster: nothing is read back), and use this for the targets that
+play through NLA and for the other targets that play the same curves (``checks.screen`` refuses a
+target whose NLA stack mixes its rotation with other curves).
 """
 
 from __future__ import annotations

@@ -24,9 +24,14 @@ each target:
    written curves strays from the path by more than the tolerance, until it stays within it at every
    frame and half frame (LINEAR quaternion keys give NLERP between them, which needs a key every few
    frames to pass for SLERP; Hermite handles follow the path to fourth order and need far fewer);
-5. the written curves are evaluated again at every frame and half frame and compared with the path:
-   the worst angle and where it is, per target, is the report. They are evaluated from the keys the
-   writer says Blender now holds (``WriteResult.stored``), not read back.
+5. the written curves are evaluated again at every frame and half frame (refined wherever the path,
+   its track or the original turns fast) and compared with the path, and with the original motion
+   there: per target, the worst angle from the path (``worst_deviation_deg``) and how far the played
+   motion moved (``moved_deg``), each with the peaks between samples estimated
+   (``keyplan.deviation_envelope``) and where it is. They are evaluated from the keys the writer says
+   Blender now holds (``WriteResult.stored``), not read back. A target whose owner plays its curves
+   through NLA strips, and every other target that plays the same curves (each a result of its own),
+   is measured on what the scene plays (``played.PlayedMotion``).
 
 A frame range limits the re-bake to the intervals between keys that overlap it (the range is widened to
 the keys around it); keys outside stay exactly as they are, the boundary keys keep their value and
@@ -55,9 +60,6 @@ _MAX_REFINEMENT_PASSES = 12
 _SAME_FRAME = 1e-4
 # Stored values that differ by less than this (radians or quaternion units) are one value.
 _SAME_VALUE = 1e-4
-# What the targets play before and after is compared at every quarter frame (and finer where it turns
-# fast): keys every frame wiggle between half frames.
-_MEASURED_SAMPLES_PER_FRAME = 4
 
 
 @dataclass(frozen=True)
@@ -241,8 +243,9 @@ class _Plan:
         ).reshape(stored.shape[:2] + (4,))
         frames = keyplan.dense_frames(self.key_frames, job.lo, job.hi,
                                       bake_step=None if options.adaptive else options.step)
-        # Checked wherever the path or its track turns further than keyplan.MAX_SAMPLE_TURN_DEG
-        # between two samples, more finely there (SLERP and NLERP agree at the middle of an interval).
+        # Checked wherever the path, its track or the original motion (which the motion moved is
+        # measured from) turns further than keyplan.MAX_SAMPLE_TURN_DEG between two samples, more
+        # finely there (SLERP and NLERP agree at the middle of an interval).
         for refinements_left in (2, 1, 0):
             self._sample(jobs, frames)
             if not refinements_left:
@@ -253,15 +256,21 @@ class _Plan:
             else:
                 travel = np.maximum(keyplan.rotation_travel_deg(self.path, at_least=least),
                                     keyplan.channel_travel_deg(self.track, self.mode, at_least=least, unit=True))
+            travel = np.maximum(travel, self.original_travel)
             refined = keyplan.refined_frames(frames, travel)
             if len(refined) == len(frames):
                 break
             frames = refined
 
     def _sample(self, jobs, frames):
-        """The path and its track at `frames`."""
+        """The path and its track at `frames`, and the original motion there (unit quaternions, and how
+        far its stored channels move between samples)."""
         options = self.options
         self.frames = frames
+        stored = _stored_values(jobs, frames, normalize=True)  # (N, T, C)
+        self.original_travel = keyplan.channel_travel_deg(stored, self.mode, at_least=keyplan.MAX_SAMPLE_TURN_DEG,
+                                                          unit=True)
+        self.original = stored if self.mode == "QUATERNION" else rotmath.to_quaternion(stored, self.mode)
         self.key_index = keyplan.indices_of(self.frames, self.key_frames)
         self.grid_positions = self.grid_offsets = None
         if options.timing == "UNIFORM":
@@ -508,6 +517,7 @@ class _RebakeGroup:
         self.stored = [()] * len(jobs)  # per column, the keys of its last write as Blender holds them
         self.key_indices = [self._first_keys()] * len(jobs)  # per column, the samples it keys
         self.deviation_by_column = [None] * len(jobs)  # per column, the playback's angle from the path (N,)
+        self.played_by_column = [None] * len(jobs)  # per column, Blender's playback of its keys (N, 4)
 
     def _values_to_write(self):
         """The track at every sample, with a spliced job's boundary keys on their stored values (exact:
@@ -536,11 +546,16 @@ class _RebakeGroup:
         every = range(len(self.jobs))
         first_keys = self.key_indices[0]
         self._write(every, self.plan.slopes_all(first_keys) if self.options.adaptive else None)  # all slopes at once
-        deviations = rotmath.unit_angle_between(self.plan.path, self._played(every))  # (N, T), one pass for all
+        played = self._played(every)
+        deviations = rotmath.unit_angle_between(self.plan.path, played)  # (N, T), one pass for all
         self.deviation_by_column = [deviations[:, column] for column in every]
+        self.played_by_column = [played[:, column] for column in every]
         if self.options.adaptive:
             self._refine()
-        return [self._result(column) for column in every]
+        # How far the motion moved: the original against the playback, on the same refined samples.
+        moved = rotmath.unit_angle_between(self.plan.original, np.stack(self.played_by_column, axis=1))  # (N, T)
+        moved_envelope = keyplan.deviation_envelope(self.frames, moved)
+        return [self._result(column, *keyplan.worst_point(self.frames, moved_envelope[:, column])) for column in every]
 
     def _write(self, columns, first_slopes=None):
         """Write key_indices[column] of each of `columns`: a spliced job on its own, the others in one
@@ -604,9 +619,11 @@ class _RebakeGroup:
     def _rewrite_and_check(self, columns):
         """Write the key_indices of `columns`, then check Blender's playback of them in one pass."""
         self._write(columns)
-        checked = rotmath.unit_angle_between(self.plan.path[:, columns], self._played(columns))
+        played = self._played(columns)
+        checked = rotmath.unit_angle_between(self.plan.path[:, columns], played)
         for at, column in enumerate(columns):
             self.deviation_by_column[column] = checked[:, at]
+            self.played_by_column[column] = played[:, at]
 
     def _envelope(self, column):
         """The deviation of `column` with the peaks between samples estimated."""
@@ -648,7 +665,7 @@ class _RebakeGroup:
         if stubborn_columns:
             self._rewrite_and_check(stubborn_columns)
 
-    def _result(self, column) -> RebakeResult:
+    def _result(self, column, moved_deg, moved_frame) -> RebakeResult:
         job, key_index = self.jobs[column], self.key_indices[column]
         worst, worst_frame = keyplan.worst_point(self.frames, self._envelope(column))
         kept = 0
@@ -657,6 +674,7 @@ class _RebakeGroup:
         return RebakeResult(
             job.target.label, job.mode, keys_before=job.original_key_count, keys_written=len(key_index),
             keys_after=kept + len(key_index), worst_deviation_deg=worst, worst_frame=worst_frame,
+            moved_deg=moved_deg, moved_frame=moved_frame,
             worst_at_keys_deg=float(self.deviation_by_column[column][self.plan.key_index].max()),
             frame_range=(job.lo, job.hi))
 
@@ -696,8 +714,11 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
         if job is not None:
             groups.setdefault(job.group_key, []).append(job)
     outside = _OutsideTheKeys([job for jobs in groups.values() for job in jobs])
-    rebaking = [member for jobs in groups.values() for job in jobs for member in members_of[job.target]]
-    measured = played.PlayedMotion(rebaking, samples_per_frame=_MEASURED_SAMPLES_PER_FRAME) if rebaking else None
+    # A re-baked target that plays its own curves is measured from the keys written (``_RebakeGroup``);
+    # one whose owner plays them through NLA strips, and every other target that plays them, here.
+    through_blender = [member for jobs in groups.values() for job in jobs for member in members_of[job.target]
+                       if member is not job.target or animio.plays_through_nla(member.owner)]
+    measured = played.PlayedMotion(through_blender) if through_blender else None
     done = 0
     for jobs in groups.values():
         if progress is not None:

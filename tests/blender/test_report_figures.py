@@ -62,21 +62,26 @@ def _mocap_keyed_every_8_frames():
 
 
 @needs_mocap
-@pytest.mark.parametrize("interpolation", ["SLERP", "SQUAD"])
-def test_a_rebake_of_mocap_says_how_far_the_played_motion_moved_and_how_close_it_is_to_the_path(interpolation):
+@pytest.mark.parametrize("interpolation, adaptive, frame_range", [
+    ("SLERP", True, None), ("SQUAD", True, None), ("NLERP", False, None), ("SLERP", True, (60, 150))])
+def test_a_rebake_of_mocap_says_how_far_the_played_motion_moved_and_how_close_it_is_to_the_path(
+        interpolation, adaptive, frame_range):
     rig, key_frames = _mocap_keyed_every_8_frames()
     bones = [rig.pose.bones[name] for name in MOCAP_BONES]
     check = rigs.check_frames(key_frames, *SCENE, seed=5, random_count=400)
     before = rigs.evaluated_rotations(bones, check)
 
     report = rebake.rebake_targets([animio.RotationTarget(rig, name) for name in MOCAP_BONES],
-                                   rebake.RebakeOptions(interpolation, adaptive=True, tolerance_deg=0.1))
+                                   rebake.RebakeOptions(interpolation, adaptive=adaptive, tolerance_deg=0.1,
+                                                        step=2, frame_range=frame_range))
 
     measured = _worst_per_rna(before, rigs.evaluated_rotations(bones, check))
-    assert measured.max() > 5.0  # the new path is another motion between the keys, and the report says so
+    # the new path is another motion between the keys, and the report says so
+    assert measured.max() > (5.0 if frame_range is None else 0.1)
     for result, moved in zip(report.rebaked, measured):
         rigs.assert_reported_worst_is_honest(result.moved_deg, moved)
-        assert result.worst_deviation_deg <= 0.1 + 2e-3  # and it is the path asked for, within the tolerance
+        if adaptive:  # and it is the path asked for, within the tolerance
+            assert result.worst_deviation_deg <= 0.1 + 2e-3
     most = report.most_moved
     assert most.moved_deg == max(r.moved_deg for r in report.rebaked)
     summary = report.summary()
