@@ -146,10 +146,16 @@ class InspectPanel:
             _numbers(layout, "XYZ", summary.values[1:], 3)
         else:
             _numbers(layout, "XYZ", np.degrees(summary.values), 2, "\u00b0")
+        # One row of what the rotation is relative to, for a bone and an object alike: the panel keeps
+        # its height when the active target changes between them (a click on a finding selects a bone),
+        # so Blender does not slide the sub-panels to a new place (for a redraw or two its sub-panel
+        # headers would be drawn over the last rows here).
         if is_bone:
             layout.label(text="Relative to the bone's rest pose")
         elif getattr(context, "mode", None) == "EDIT_ARMATURE":
             layout.label(text="Bone rotations show in Pose Mode", icon="INFO")
+        else:
+            layout.label(text="Relative to its parent" if target.owner.parent is not None else "Relative to the world")
         _draw_clipboard(layout, context)
 
 

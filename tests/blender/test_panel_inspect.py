@@ -75,7 +75,7 @@ def test_quaternion_object_shows_every_mode(empty_scene):
 
     main = texts(draw(inspect.VIEW3D_PT_rotation_doctor_inspect))
     assert main[:3] == ["Thing", "Frame 7", "Mode: Quaternion (WXYZ)"]
-    assert main[3:] == ["W 0.9239", "X 0.0000", "Y 0.0000", "Z 0.3827"]
+    assert main[3:] == ["W 0.9239", "X 0.0000", "Y 0.0000", "Z 0.3827", "Relative to the world"]
 
     euler = draw(inspect.VIEW3D_PT_rotation_doctor_inspect_euler)
     rows = [label.text for label in euler]
@@ -88,7 +88,7 @@ def test_quaternion_object_shows_every_mode(empty_scene):
 
     assert texts(draw(inspect.VIEW3D_PT_rotation_doctor_inspect_axis_angle)) == [
         "Angle 45.00\u00b0", "X 0.000", "Y 0.000", "Z 1.000"]
-    assert texts(draw(inspect.VIEW3D_PT_rotation_doctor_inspect_quaternion)) == main[3:]
+    assert texts(draw(inspect.VIEW3D_PT_rotation_doctor_inspect_quaternion)) == main[3:7]
     c, s = f"{math.cos(math.radians(45)):.3f}", f"{math.sin(math.radians(45)):.3f}"
     assert texts(draw(inspect.VIEW3D_PT_rotation_doctor_inspect_matrix)) == [
         "X axis", c, s, "0.000", "Y axis", f"-{s}", c, "0.000", "Z axis", "0.000", "0.000", "1.000"]
@@ -100,7 +100,7 @@ def test_euler_order_near_gimbal_lock_is_red(empty_scene):
     obj.rotation_euler = (math.radians(400.0), math.radians(85.0), 0.0)  # an extra turn on X
 
     main = texts(draw(inspect.VIEW3D_PT_rotation_doctor_inspect))
-    assert main[2:] == ["Mode: XYZ Euler", "X 400.00\u00b0", "Y 85.00\u00b0", "Z 0.00\u00b0"]
+    assert main[2:] == ["Mode: XYZ Euler", "X 400.00\u00b0", "Y 85.00\u00b0", "Z 0.00\u00b0", "Relative to the world"]
     euler = draw(inspect.VIEW3D_PT_rotation_doctor_inspect_euler)
     xyz = [label for label in euler if label.text.endswith("XYZ")][0]
     row = euler[euler.index(xyz):euler.index(xyz) + 5]
@@ -146,3 +146,43 @@ def test_degenerate_stored_values_draw_a_message_not_a_traceback(empty_scene, mo
     obj.rotation_axis_angle = (0.0, 0.0, 0.0, 0.0)
     for panel in ALL_PANELS:
         draw(panel)  # must not raise, whatever rotmath makes of a zero quaternion or axis
+
+
+class CallsLayout:
+    """Records the name of every layout call (row, column, label, prop, ...), children's too, in order."""
+
+    def __init__(self, calls):
+        self._calls = calls
+
+    def __getattr__(self, name):
+        def call(*args, **kwargs):
+            self._calls.append(name)
+            return CallsLayout(self._calls)
+        return call
+
+
+def draw_calls(panel_class):
+    calls = []
+    panel_class.draw(SimpleNamespace(layout=CallsLayout(calls)), bpy.context)
+    return calls
+
+
+def test_inspect_keeps_its_height_when_the_active_target_changes_between_an_object_and_a_bone(empty_scene):
+    """Blender slides a panel's sub-panels to their new place when the panel's height changes, a step
+    per redraw: in a real window the first redraw after the change drew the Euler Orders header over
+    the Copy As / Paste From row. A click on a finding selects a bone: the panel keeps its height."""
+    rig = add_rig()
+    thing = add_object()
+    thing.parent = rig
+    thing.rotation_mode = rig.pose.bones["Forearm"].rotation_mode = "QUATERNION"
+    bpy.context.view_layer.objects.active = thing
+    for_object = draw_calls(inspect.VIEW3D_PT_rotation_doctor_inspect)
+    assert "Relative to its parent" in texts(draw(inspect.VIEW3D_PT_rotation_doctor_inspect))
+
+    bpy.context.view_layer.objects.active = rig
+    bpy.ops.object.mode_set(mode="POSE")
+    rig.data.bones.active = rig.data.bones["Forearm"]
+    for_bone = draw_calls(inspect.VIEW3D_PT_rotation_doctor_inspect)
+
+    assert "Relative to the bone's rest pose" in texts(draw(inspect.VIEW3D_PT_rotation_doctor_inspect))
+    assert for_bone == for_object and for_object.count("label") >= 5  # the same rows, one for one
