@@ -29,6 +29,14 @@ def new_empty(name="Empty"):
     return obj
 
 
+def share_action(source, other):
+    """`other` plays `source`'s action as its active action (and on 4.4+ its slot)."""
+    other.animation_data_create()
+    other.animation_data.action = source.animation_data.action
+    if hasattr(other.animation_data, "action_slot"):
+        other.animation_data.action_slot = source.animation_data.action_slot
+
+
 def link_action_from(library_path, obj):
     """Give `obj` the first action of the .blend at `library_path`, linked (read-only), in its slot."""
     with bpy.data.libraries.load(library_path, link=True) as (data_from, data_to):

@@ -94,14 +94,6 @@ def test_a_rebake_of_mocap_says_how_far_the_played_motion_moved_and_how_close_it
     assert lines[4] == f"{report.worst.worst_deviation_deg:.3g}° from the {interpolation} path"
 
 
-def _share_action(source, other):
-    """`other` plays `source`'s action (and on 4.4+ its slot) as its active action."""
-    other.animation_data_create()
-    other.animation_data.action = source.animation_data.action
-    if SLOTTED:
-        other.animation_data.action_slot = source.animation_data.action_slot
-
-
 def _four_players_of_one_action(mode):
     """A keyed in `mode`; B and C play its action as theirs; D plays its first 14 frames in an NLA
     strip, twice as fast from frame 5 (so D's motion, and what an edit does to it, is D's own)."""
@@ -109,7 +101,7 @@ def _four_players_of_one_action(mode):
     rigs.key_rotation(a, mode, [1, 15, 30, 40], rigs.random_smooth_values(mode, 4, np.random.default_rng(3),
                                                                         step_deg=50.0))
     for other in (b, c):
-        _share_action(a, other)
+        rigs.share_action(a, other)
     d.animation_data_create()
     strip = d.animation_data.nla_tracks.new().strips.new("Shared", 5, a.animation_data.action)
     if SLOTTED:

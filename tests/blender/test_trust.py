@@ -111,14 +111,6 @@ def test_conversion_keeps_what_linear_extrapolation_plays_before_and_after_the_k
 SLOTTED = "layers" in bpy.types.Action.bl_rna.properties
 
 
-def _share_action(source, other):
-    """`other` plays `source`'s action (and on 4.4+ its slot)."""
-    other.animation_data_create()
-    other.animation_data.action = source.animation_data.action
-    if SLOTTED:
-        other.animation_data.action_slot = source.animation_data.action_slot
-
-
 def _curves_of(obj):
     container = animio.action_compat.channel_container(obj)
     return {(fc.data_path, fc.array_index): animio.read_fcurve_keys(fc).co.copy() for fc in container.fcurves}
@@ -128,7 +120,7 @@ def test_an_object_that_plays_the_same_action_in_another_mode_is_never_changed_b
     a, b = rigs.new_empty("A"), rigs.new_empty("B")
     rng = np.random.default_rng(11)
     rigs.key_rotation(a, "QUATERNION", [1, 11, 21], rigs.random_smooth_values("QUATERNION", 3, rng))
-    _share_action(a, b)
+    rigs.share_action(a, b)
     rigs.key_rotation(b, "XYZ", [1, 11, 21], rigs.random_smooth_values("XYZ", 3, rng))  # into the same action
     check = rigs.check_frames([1, 11, 21], *SCENE)
     before, curves = _played([a, b], check), _curves_of(a)
@@ -147,7 +139,7 @@ def test_an_object_that_plays_the_same_curves_in_the_same_mode_is_converted_with
     a, b = rigs.new_empty("A"), rigs.new_empty("B")
     rigs.key_rotation(a, "QUATERNION", [1, 11, 21],
                       rigs.random_smooth_values("QUATERNION", 3, np.random.default_rng(12)))
-    _share_action(a, b)
+    rigs.share_action(a, b)
     b.rotation_mode = "QUATERNION"
     check = rigs.check_frames([1, 11, 21], *SCENE)
     before = _played([a, b], check)
@@ -167,10 +159,10 @@ def test_fixing_flips_names_what_else_it_changed(other_mode):
     q = rigs.random_smooth_values("QUATERNION", 4, np.random.default_rng(13))
     q[2:] *= -1.0  # a sign flip between the second and third key
     rigs.key_rotation(a, "QUATERNION", [1, 11, 21, 31], q)
-    _share_action(a, b)
+    rigs.share_action(a, b)
     b.rotation_mode = other_mode
     rigs.key_rotation(b, "XYZ", [1, 31], [(0, 0, 0), (1, 0, 0)]) if other_mode == "XYZ" else None
-    _share_action(a, b)
+    rigs.share_action(a, b)
     check = rigs.check_frames([1, 11, 21, 31], *SCENE)
     before = _played([a, b], check)
 
