@@ -124,9 +124,10 @@ class RebakeResult(KeyedOutcome):
     Attributes
     ----------
     moved_deg : float
-        How far the motion it plays moved: the worst angle between what the scene played before the
-        re-bake and what it plays after, at any time (``played.PlayedMotion``: every frame
-        and half frame, refined where it turns fast, peaks between samples estimated).
+        How far the motion it plays moved: the worst angle between what it played before the re-bake
+        and what it plays after, at any time (every frame and half frame, refined where either turns
+        fast, peaks between samples estimated; through ``played.PlayedMotion`` where it plays the curves
+        through NLA strips or plays another target's curves).
     moved_frame : float or None
         Where that is.
     keys_written : int
