@@ -244,9 +244,8 @@ class _Plan:
         ).reshape(stored.shape[:2] + (4,))
         frames = keyplan.dense_frames(self.key_frames, job.lo, job.hi,
                                       bake_step=None if options.adaptive else options.step)
-        # Checked wherever the path, its track or the original motion (which the motion moved is
-        # measured from) turns further than keyplan.MAX_SAMPLE_TURN_DEG between two samples, more
-        # finely there (SLERP and NLERP agree at the middle of an interval).
+        # Checked wherever the path or its track turns further than keyplan.MAX_SAMPLE_TURN_DEG
+        # between two samples, more finely there (SLERP and NLERP agree at the middle of an interval).
         for refinements_left in (2, 1, 0):
             self._sample(jobs, frames)
             if not refinements_left:
@@ -257,21 +256,31 @@ class _Plan:
             else:
                 travel = np.maximum(keyplan.rotation_travel_deg(self.path, at_least=least),
                                     keyplan.channel_travel_deg(self.track, self.mode, at_least=least, unit=True))
-            travel = np.maximum(travel, self.original_travel)
             refined = keyplan.refined_frames(frames, travel)
             if len(refined) == len(frames):
                 break
             frames = refined
+        self.moved_frames, self.original = self._original_on(jobs, self.frames)
+
+    def _original_on(self, jobs, frames):
+        """(frames, unit quaternions (N, T, 4)) of the original motion, which how far the motion moved is
+        measured from: the samples, refined where the original turns further than
+        keyplan.MAX_SAMPLE_TURN_DEG between two (the path and its track are refined already)."""
+        for refinements_left in (2, 1, 0):
+            stored = _stored_values(jobs, frames, normalize=True)  # (N, T, C)
+            if not refinements_left:
+                break
+            refined = keyplan.refined_frames(frames, keyplan.channel_travel_deg(
+                stored, self.mode, at_least=keyplan.MAX_SAMPLE_TURN_DEG, unit=True))
+            if len(refined) == len(frames):
+                break
+            frames = refined
+        return frames, stored if self.mode == "QUATERNION" else rotmath.to_quaternion(stored, self.mode)
 
     def _sample(self, jobs, frames):
-        """The path and its track at `frames`, and the original motion there (unit quaternions, and how
-        far its stored channels move between samples)."""
+        """The path and its track at `frames`."""
         options = self.options
         self.frames = frames
-        stored = _stored_values(jobs, frames, normalize=True)  # (N, T, C)
-        self.original_travel = keyplan.channel_travel_deg(stored, self.mode, at_least=keyplan.MAX_SAMPLE_TURN_DEG,
-                                                          unit=True)
-        self.original = stored if self.mode == "QUATERNION" else rotmath.to_quaternion(stored, self.mode)
         self.key_index = keyplan.indices_of(self.frames, self.key_frames)
         self.grid_positions = self.grid_offsets = None
         if options.timing == "UNIFORM":
@@ -518,7 +527,7 @@ class _RebakeGroup:
         self.stored = [()] * len(jobs)  # per column, the keys of its last write as Blender holds them
         self.key_indices = [self._first_keys()] * len(jobs)  # per column, the samples it keys
         self.deviation_by_column = [None] * len(jobs)  # per column, the playback's angle from the path (N,)
-        self.played_by_column = [None] * len(jobs)  # per column, Blender's playback of its keys (N, 4)
+        self.played_by_column = [None] * len(jobs)  # per column, the playback of its last keys (N, 4)
 
     def _values_to_write(self):
         """The track at every sample, with a spliced job's boundary keys on their stored values (exact:
@@ -547,16 +556,16 @@ class _RebakeGroup:
         every = range(len(self.jobs))
         first_keys = self.key_indices[0]
         self._write(every, self.plan.slopes_all(first_keys) if self.options.adaptive else None)  # all slopes at once
-        played = self._played(every)
-        deviations = rotmath.unit_angle_between(self.plan.path, played)  # (N, T), one pass for all
-        self.deviation_by_column = [deviations[:, column] for column in every]
-        self.played_by_column = [played[:, column] for column in every]
+        self._check(every)  # one pass for all
         if self.options.adaptive:
             self._refine()
-        # How far the motion moved: the original against the playback, on the same refined samples.
-        moved = rotmath.unit_angle_between(self.plan.original, np.stack(self.played_by_column, axis=1))  # (N, T)
-        moved_envelope = keyplan.deviation_envelope(self.frames, moved)
-        return [self._result(column, *keyplan.worst_point(self.frames, moved_envelope[:, column])) for column in every]
+        # How far the motion moved: the original against the playback of the last keys, all at once
+        # (on the samples, as played already, unless the original turns fast between two of them).
+        frames = self.plan.moved_frames
+        played = (np.stack(self.played_by_column, axis=1) if frames is self.frames
+                  else self._played(every, frames))
+        moved = keyplan.deviation_envelope(frames, rotmath.unit_angle_between(self.plan.original, played))
+        return [self._result(column, *keyplan.worst_point(frames, moved[:, column])) for column in every]
 
     def _write(self, columns, first_slopes=None):
         """Write key_indices[column] of each of `columns`: a spliced job on its own, the others in one
@@ -606,12 +615,12 @@ class _RebakeGroup:
         self.stored[column] = animio.write_rotation_channels(job.target, job.mode, channels, set_mode=False,
                                                              remove_other_modes=False).stored
 
-    def _played(self, columns):
-        """What Blender now plays for `columns` at every sample, as quaternions (N, M, 4): the keys
-        the writer says Blender holds, evaluated without reading them back."""
+    def _played(self, columns, frames=None):
+        """What Blender now plays for `columns` at every sample (or at `frames`), as quaternions (N, M, 4):
+        the keys the writer says Blender holds, evaluated without reading them back."""
         jobs = self.jobs
         sources = [animio.RotationSource(jobs[c].target, jobs[c].mode, known_keys=self.stored[c]) for c in columns]
-        values = animio.RotationSourceGroup(sources).evaluate(self.frames)
+        values = animio.RotationSourceGroup(sources).evaluate(self.frames if frames is None else frames)
         for source in sources:
             source.detach()
         mode = jobs[0].mode
@@ -620,8 +629,13 @@ class _RebakeGroup:
     def _rewrite_and_check(self, columns):
         """Write the key_indices of `columns`, then check Blender's playback of them in one pass."""
         self._write(columns)
+        self._check(columns)
+
+    def _check(self, columns):
+        """Blender's playback of the last keys of `columns` at every sample, and its angle from the path."""
         played = self._played(columns)
-        checked = rotmath.unit_angle_between(self.plan.path[:, columns], played)
+        path = self.plan.path if len(columns) == len(self.jobs) else self.plan.path[:, columns]
+        checked = rotmath.unit_angle_between(path, played)
         for at, column in enumerate(columns):
             self.deviation_by_column[column] = checked[:, at]
             self.played_by_column[column] = played[:, at]
