@@ -636,6 +636,54 @@ def deviation_envelope(frames, deviation_deg):
     return envelope
 
 
+# A track's step between two samples is steady below a turn of 90 degrees: a unit quaternion's dot with
+# the next above cos(45 degrees).
+_STEADY_STEP_DOT = float(np.cos(np.radians(45.0)))
+
+
+def with_half_turns(envelope, before, after, trusted=None):
+    """`envelope` (N, ...) of the angle between two tracks of unit quaternions, raised to 180 degrees next
+    to every interval between samples where half a turn lies between them.
+
+    Each track continuous in sign from sample to sample, their signed dot product is continuous too:
+    where it changes sign between two samples, the rotations are half a turn apart somewhere in between.
+    The angle there (2 acos |dot|) has a cusp, which no parabola through the samples reaches (at 0.25
+    frame spacing a swing of 18 degrees a frame showed 178.0 where 179.98 played). The sample of the
+    two with the larger envelope gets 180. Only where both tracks move steadily between the two samples
+    (each within 90 degrees of turn): a jump (CONSTANT keys; q to -q, one rotation) is no crossing.
+
+    Parameters
+    ----------
+    envelope : array_like, shape (N, ...)
+        From :func:`deviation_envelope`.
+    before, after : array_like, shape (N, ..., 4)
+        The two tracks, each continuous in sign.
+    trusted : array_like of bool, shape (N,), optional
+        Samples that are on their track (False: an estimate, whose sign may be another); intervals that
+        end on one are left as they are.
+
+    Returns
+    -------
+    ndarray, shape (N, ...)
+    """
+    envelope = np.asarray(envelope, dtype=np.float64)
+    before, after = np.asarray(before, dtype=np.float64), np.asarray(after, dtype=np.float64)
+    dot = np.einsum("...i,...i->...", before, after)
+    steady = ((np.einsum("...i,...i->...", before[:-1], before[1:]) > _STEADY_STEP_DOT)
+              & (np.einsum("...i,...i->...", after[:-1], after[1:]) > _STEADY_STEP_DOT))
+    crossing = (dot[:-1] * dot[1:] < 0.0) & steady  # (N - 1, ...)
+    if trusted is not None:
+        trusted = np.asarray(trusted, dtype=bool)
+        crossing &= (trusted[:-1] & trusted[1:]).reshape((-1,) + (1,) * (crossing.ndim - 1))
+    if not crossing.any():
+        return envelope
+    left_larger = envelope[:-1] >= envelope[1:]
+    half_turn = np.zeros(envelope.shape, dtype=bool)
+    half_turn[:-1] |= crossing & left_larger
+    half_turn[1:] |= crossing & ~left_larger
+    return np.where(half_turn, np.maximum(envelope, 180.0), envelope)
+
+
 # Samples per frame inside segments whose shape no sample chord reveals (easing interpolations such as
 # ELASTIC and BOUNCE wiggle between half frames).
 EASED_SAMPLES_PER_FRAME = 8

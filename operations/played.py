@@ -82,10 +82,13 @@ class _DirectTarget:
         self.source.detach()
 
     def compare(self):
-        """(deviation per sample, frames) against the curves the target has now."""
+        """(envelope of the deviation per sample, frames) against the curves the target has now: the
+        peaks between samples estimated, half turns between samples found (both tracks are evaluated
+        from curves, continuous in sign)."""
         after_source = animio.RotationSource(self.target)
         after = after_source.evaluate(self.frames)
         frames, before = self.frames, self.before
+        on_track = np.ones(len(frames), dtype=bool)
         refined = keyplan.refined_frames(frames, keyplan.channel_travel_deg(after, after_source.mode))
         if len(refined) > len(frames):
             extra = np.setdiff1d(refined, frames)
@@ -98,12 +101,17 @@ class _DirectTarget:
             frames = np.concatenate([frames, extra])
             before = np.concatenate([before, extra_before])
             after = np.concatenate([after, after_source.evaluate(extra)])
+            on_track = np.concatenate([on_track, ~lost])
             order = np.argsort(frames, kind="stable")
-            frames, before, after = frames[order], before[order], after[order]
-        deviation = rotmath.unit_angle_between(before, _quaternions(after, after_source.mode))
+            frames, before, after, on_track = frames[order], before[order], after[order], on_track[order]
+        after = _quaternions(after, after_source.mode)
+        deviation = rotmath.unit_angle_between(before, after)
         after_source.detach()
         known = np.isfinite(deviation)
-        return deviation[known], frames[known]
+        frames = frames[known]
+        envelope = keyplan.with_half_turns(keyplan.deviation_envelope(frames, deviation[known]), before[known],
+                                           after[known], on_track[known])
+        return envelope, frames
 
 
 class PlayedMotion:
@@ -171,8 +179,8 @@ class PlayedMotion:
         """
         worst = {}
         for target, direct in self._direct.items():
-            deviation, frames = direct.compare()
-            worst[target] = keyplan.worst_point(frames, keyplan.deviation_envelope(frames, deviation))
+            envelope, frames = direct.compare()
+            worst[target] = keyplan.worst_point(frames, envelope)
         if self._played:
             frames, before, after = self._played_after()
             deviation = rotmath.unit_angle_between(before, after)  # (N, T)

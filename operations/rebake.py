@@ -564,7 +564,8 @@ class _RebakeGroup:
         frames = self.plan.moved_frames
         played = (np.stack(self.played_by_column, axis=1) if frames is self.frames
                   else self._played(every, frames))
-        moved = keyplan.deviation_envelope(frames, rotmath.unit_angle_between(self.plan.original, played))
+        moved = keyplan.with_half_turns(keyplan.deviation_envelope(
+            frames, rotmath.unit_angle_between(self.plan.original, played)), self.plan.original, played)
         return [self._result(column, *keyplan.worst_point(frames, moved[:, column])) for column in every]
 
     def _write(self, columns, first_slopes=None):

@@ -112,7 +112,9 @@ def test_cleanup_on_the_command_line_writes_each_steps_report(tmp_path):
     assert [e["status"] for e in steps["flips"]["targets"]] == ["fixed", "skipped"]
     assert [e["status"] for e in steps["simplify"]["targets"]] == ["simplified", "simplified"]
     assert report["summary"]["problems_fixed"] == 2 and report["summary"]["simplified"] == 2
-    assert report["summary"]["worst_deviation_deg"] < 180.0
+    # a fixed sign flip turns the short way where the original swung the long way round: half a turn
+    # apart from it somewhere in that frame, which the report says
+    assert 90.0 < report["summary"]["worst_deviation_deg"] <= 180.0
     bpy.ops.wm.open_mainfile(filepath=str(out))
     rig = bpy.data.objects["Rig"]
     assert all(len(animio.rotation_keyed_frames(t)) < len(FRAMES) / 2

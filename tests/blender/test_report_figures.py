@@ -113,9 +113,19 @@ def _four_players_of_one_action(mode):
     return [a, b, c, d]
 
 
-@pytest.mark.parametrize("edit", ["rebake", "convert"])
+def _flip_the_sign_of_the_key_at(obj, frame):
+    for fcurve in animio.rotation_fcurves(animio.RotationTarget(obj)):
+        for point in fcurve.keyframe_points:
+            if point.co[0] == frame:
+                point.co[1], point.handle_left[1], point.handle_right[1] = (
+                    -point.co[1], -point.handle_left[1], -point.handle_right[1])
+        fcurve.update()
+
+
+@pytest.mark.parametrize("edit", ["rebake", "convert", "fix flips"])
 def test_every_object_that_plays_a_shared_action_is_a_row_with_its_own_measured_figure(edit):
     players = _four_players_of_one_action("QUATERNION")
+    _flip_the_sign_of_the_key_at(players[0], 40)  # (for the fix: 30..40 swings the long way; D plays 1..14)
     check = rigs.check_frames([1, 5, 12, 15, 19.5, 30, 40], 1, 60, seed=9, random_count=300)
     bpy.context.scene.frame_end = 60
     before = rigs.evaluated_rotations(players, check)
@@ -123,9 +133,12 @@ def test_every_object_that_plays_a_shared_action_is_a_row_with_its_own_measured_
     if edit == "rebake":
         report = rebake.rebake_targets([animio.RotationTarget(players[0])], rebake.RebakeOptions("SLERP"))
         figures = {r.label: r.moved_deg for r in report.done}
-    else:
+    elif edit == "convert":
         report = conversion.convert_targets([animio.RotationTarget(players[0])],
                                             conversion.ConversionOptions("XYZ", "KEYS"))
+        figures = {r.label: r.worst_deviation_deg for r in report.done}
+    else:
+        report = fixes.fix_quaternion_flips([animio.RotationTarget(players[0])])
         figures = {r.label: r.worst_deviation_deg for r in report.done}
 
     measured = _worst_per_rna(before, rigs.evaluated_rotations(players, check))
@@ -134,7 +147,8 @@ def test_every_object_that_plays_a_shared_action_is_a_row_with_its_own_measured_
     for player, moved in zip(players, measured):
         rigs.assert_reported_worst_is_honest(figures[player.name], moved, slack=3e-3)
     assert abs(measured[3] - measured[0]) > 1.0  # D's own figure, not A's
-    assert f"{'Re-baked' if edit == 'rebake' else 'Converted'} 4 targets" in report.summary()
+    assert {"rebake": "Re-baked 4 targets", "convert": "Converted 4 targets",
+            "fix flips": "on A, B, C and 1 more"}[edit] in report.summary()
 
 
 def _run_module(*args, cwd):

@@ -255,3 +255,21 @@ def test_track_derivative_is_exact_on_a_parabola_and_second_order_on_a_cubic():
         x = np.arange(0.0, 4.0 + step, step)
         error = np.abs(keyplan.track_derivative(x, (x**3)[:, None])[1:-1, 0] - 3.0 * x[1:-1]**2).max()
         assert error == pytest.approx(step**2, rel=1e-9)  # h0 = h1 = h: f''' h^2 / 6 = h^2
+
+
+def test_a_half_turn_between_two_samples_is_found_where_a_parabola_misses_its_cusp():
+    # before turns about X at 18 degrees a frame, after stands still: half a turn apart at frame 10.135,
+    frames = np.arange(0.0, 20.0, 0.25) + 0.01
+    half = np.radians(18.0 * (frames - 0.135)) / 2.0  # (between the samples at 10.01 and 10.26)
+    before = np.stack([np.cos(half), np.sin(half), np.zeros_like(half), np.zeros_like(half)], axis=-1)
+    after = np.tile([1.0, 0.0, 0.0, 0.0], (len(frames), 1))
+    angle = np.degrees(2.0 * np.arccos(np.clip(np.abs(before @ after[0]), 0.0, 1.0)))
+    envelope = keyplan.deviation_envelope(frames, angle)
+    assert envelope.max() < 179.0  # the parabola through the samples around the cusp falls short
+    raised = keyplan.with_half_turns(envelope, before, after)
+    assert raised.max() == 180.0 and np.count_nonzero(raised != envelope) == 1
+    # an estimate off its track, and a jump from q to -q (one rotation), are no half turn
+    assert keyplan.with_half_turns(envelope, before, after, trusted=frames < 9.0).max() == envelope.max()
+    jump = np.where((frames > 5.0)[:, None], -after, after)
+    still = np.zeros(len(frames))
+    assert keyplan.with_half_turns(still, after, jump).max() == 0.0
