@@ -32,7 +32,7 @@ from pathlib import Path
 
 from ..rotmath import EULER_ORDERS, ROTATION_MODES
 from . import file_damage, translate_cli
-from ..operations.report import Code, Status, TakeLeftAlone, plural as _plural, takes_left_alone_in_short
+from ..operations.report import Code, Status, TakeLeftAlone, degrees_up, plural as _plural, takes_left_alone_in_short
 from .errors import UsageError
 
 SCHEMA = 1
@@ -739,8 +739,7 @@ def _run_convert(args):
     result = conversion.convert_targets(targets, options, progress=_progress(args))
     entries = []
     for item in result.results:
-        # (a target that plays the same curves as a selected one may be in the results unselected)
-        entry = dict(identities.get(item.label) or dict(zip(("object", "bone"), (item.label.split(" / ", 1) + [None])[:2])))
+        entry = _identity_of(item, identities)
         if item.action is not None:  # an action of the target's NLA strips, converted with it
             entry["action"] = item.action
         entry.update({"rotation_mode": item.to_mode if item.status is Status.DONE else item.from_mode,
@@ -749,13 +748,14 @@ def _run_convert(args):
                       else item.reason,
                       "frame_range": list(item.frame_range), "keys": item.keys_after,
                       "keys_before": item.keys_before, "worst_deviation_deg": item.worst_deviation_deg,
-                      "worst_frame": item.worst_frame, "worst_at_keys_deg": item.worst_at_keys_deg})
+                      "worst_frame": item.worst_frame, "worst_at_keys_deg": item.worst_at_keys_deg,
+                      "shares_with": item.shares_with})
         entries.append(entry)
     print(f"{args.file}: {_keys_advice(result, flips_in_source)}")
     header, names = _name_cells(entries)
     _print_table([(*names(e), e["from_mode"], e["status"], _blank_if_skipped(e, e["keys_before"]),
                    _blank_if_skipped(e, e["keys"]), _blank_if_skipped(e, f"{e['worst_deviation_deg']:.3g}"),
-                   "" if e["worst_frame"] is None else f"{e['worst_frame']:g}", e["reason"])
+                   "" if e["worst_frame"] is None else f"{e['worst_frame']:g}", _note(e))
                   for e in entries],
                  (*header, "from", "status", "keys before", "keys", "worst deg", "at frame", "note"))
     _warn(args, result.warnings, identities, scripted)
@@ -1055,16 +1055,33 @@ def _fidelity_entries(results, identities, python_driven_labels=()):
     """The report entries of an edit's results (``report.EditOutcome``'s): who, status, reason, the worst."""
     entries = []
     for item in results:
-        # (a target that plays the same curves as a selected one may be in the results unselected)
-        entry = dict(identities.get(item.label)
-                     or dict(zip(("object", "bone"), (item.label.split(" / ", 1) + [None])[:2])))
+        entry = _identity_of(item, identities)
         reason = item.reason
         if item.status is Status.SKIPPED and item.label in python_driven_labels:
             reason = PYTHON_DRIVER_REASON
         entry.update({"status": item.status_word, "reason": reason,
-                      "worst_deviation_deg": item.worst_deviation_deg, "worst_frame": item.worst_frame})
+                      "worst_deviation_deg": item.worst_deviation_deg, "worst_frame": item.worst_frame,
+                      "shares_with": item.shares_with})
         entries.append(entry)
     return entries
+
+
+def _identity_of(item, identities):
+    """The report keys that say which rotation a result is about: a target that plays the same curves
+    as a selected one may be in the results unselected (its object and bone from its label, the action
+    the one it shares)."""
+    if item.label in identities:
+        return dict(identities[item.label])
+    object_name, _, bone_name = item.label.partition(" / ")
+    shared = identities.get(item.shares_with) or {}
+    return {"object": object_name, "bone": bone_name or None, "action": shared.get("action")}
+
+
+def _note(entry):
+    """The table's note: why a target was skipped or left unchanged, or whose curves it plays."""
+    if entry["reason"] or not entry.get("shares_with"):
+        return entry["reason"]
+    return f"plays the same curves as {entry['shares_with']}"
 
 
 def _run_fix(args):
@@ -1102,7 +1119,7 @@ def _run_fix(args):
     shown = [e for e in entries if len(entries) <= 12 or e["status"] != "unchanged"]
     _print_table([(*names(e), e["rotation_mode"], e["fix"], e["status"], _blank_if_skipped(e, e["problems_fixed"]),
                    _blank_if_skipped(e, e["keys_changed"]),
-                   _blank_if_skipped(e, f"{e['worst_deviation_deg']:.2g}"), e["reason"]) for e in shown],
+                   _blank_if_skipped(e, f"{e['worst_deviation_deg']:.2g}"), _note(e)) for e in shown],
                  (*header, "mode", "fix", "status", "fixed", "keys changed", "worst deg", "note"))
     if shown and len(shown) < len(entries):
         print(f"  and {_plural(len(entries) - len(shown), 'unchanged target')}")
@@ -1165,18 +1182,22 @@ def _run_rebake(args):
                 entry["action"] = action_name
             entry.update({"rotation_mode": item.mode, "frame_range": list(item.frame_range),
                           "keys": item.keys_after, "keys_before": item.keys_before,
-                          "worst_at_keys_deg": item.worst_at_keys_deg})
+                          "worst_at_keys_deg": item.worst_at_keys_deg,
+                          "moved_deg": item.moved_deg, "moved_frame": item.moved_frame})
         entries.extend(pass_entries)
     left_alone = _takes_left_alone(targets, args.all_actions)
     if left_alone:
         print(f"{args.file}: {takes_left_alone_in_short(left_alone)}")
     header, names = _name_cells(entries)
     _print_table([(*names(e), e["rotation_mode"], e["status"], _blank_if_skipped(e, e["keys_before"]),
-                   _blank_if_skipped(e, e["keys"]), _blank_if_skipped(e, f"{e['worst_deviation_deg']:.3g}"),
-                   e["reason"]) for e in entries],
-                 (*header, "mode", "status", "keys before", "keys", "worst deg", "note"))
+                   _blank_if_skipped(e, e["keys"]), _blank_if_skipped(e, degrees_up(e["moved_deg"])),
+                   "" if e["moved_frame"] is None else f"{e['moved_frame']:g}",
+                   _blank_if_skipped(e, f"{e['worst_deviation_deg']:.3g}"), _note(e)) for e in entries],
+                 (*header, "mode", "status", "keys before", "keys", "moved deg", "at frame", "path deg", "note"))
     _warn(args, warnings, identities, scripted)
-    return _edited_file_report(args, out, entries, bool(rebaked), left_alone, rebaked=rebaked)
+    # (worst_*: merge keeps the largest of each report's)
+    return _edited_file_report(args, out, entries, bool(rebaked), left_alone, rebaked=rebaked,
+                               worst_moved_deg=max((e["moved_deg"] for e in entries), default=0.0))
 
 
 # --- merge: the reports of separate runs (a farm, a CI matrix) as one ----------------------------------
@@ -1301,7 +1322,7 @@ def _keys_entries(results, identities):
 def _keys_table(entries, before=True):
     header, names = _name_cells(entries)
     rows = [(*names(e), e["rotation_mode"], e["status"])
-            + ((e["keys_before"],) if before else ()) + (e["keys"], f"{e['worst_deviation_deg']:.3g}", e["reason"])
+            + ((e["keys_before"],) if before else ()) + (e["keys"], f"{e['worst_deviation_deg']:.3g}", _note(e))
             for e in entries]
     _print_table(rows, (*header, "mode", "status") + (("keys before",) if before else ())
                  + ("keys", "worst deg", "note"))

@@ -24,9 +24,14 @@ each target:
    written curves strays from the path by more than the tolerance, until it stays within it at every
    frame and half frame (LINEAR quaternion keys give NLERP between them, which needs a key every few
    frames to pass for SLERP; Hermite handles follow the path to fourth order and need far fewer);
-5. the written curves are evaluated again at every frame and half frame and compared with the path:
-   the worst angle and where it is, per target, is the report. They are evaluated from the keys the
-   writer says Blender now holds (``WriteResult.stored``), not read back.
+5. the written curves are evaluated again at every frame and half frame (refined wherever the path,
+   its track or the original turns fast) and compared with the path, and with the original motion
+   there: per target, the worst angle from the path (``worst_deviation_deg``) and how far the played
+   motion moved (``moved_deg``), each with the peaks between samples estimated
+   (``keyplan.deviation_envelope``) and where it is. They are evaluated from the keys the writer says
+   Blender now holds (``WriteResult.stored``), not read back. A target whose owner plays its curves
+   through NLA strips, and every other target that plays the same curves (each a result of its own),
+   is measured on what the scene plays (``played.PlayedMotion``).
 
 A frame range limits the re-bake to the intervals between keys that overlap it (the range is widened to
 the keys around it); keys outside stay exactly as they are, the boundary keys keep their value and
@@ -43,9 +48,9 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from .. import animio, rotmath
-from . import checks, conversion
+from . import checks, conversion, played
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport, \
-    degrees_up, plural
+    at_frame_on, degrees_up, plural, sharer_outcomes
 from ..curvemath import keyplan
 
 INTERPOLATIONS = rotmath.PATHS  # ('SLERP', 'NLERP', 'SQUAD')
@@ -111,12 +116,20 @@ class RebakeOptions:
 @dataclass
 class RebakeResult(KeyedOutcome):
     """What happened to one target: a ``report.KeyedOutcome`` (its mode, which the re-bake keeps; status
-    DONE, re-baked, UNCHANGED with nothing to re-bake, e.g. a single key, or SKIPPED; the worst angle
-    between Blender's playback of the written curves and the path, over every frame and half frame of
-    the range and every key; keys after: the kept keys outside the range included), and
+    DONE, re-baked, UNCHANGED with nothing to re-bake, e.g. a single key, or SKIPPED; its
+    ``worst_deviation_deg`` is the worst angle between Blender's playback of the written curves and the
+    chosen path, over every frame and half frame of the range, refined where it turns fast, and every
+    key; keys after: the kept keys outside the range included), and
 
     Attributes
     ----------
+    moved_deg : float
+        How far the motion it plays moved: the worst angle between what it played before the re-bake
+        and what it plays after, at any time (every frame and half frame, refined where either turns
+        fast, peaks between samples estimated; through ``played.PlayedMotion`` where it plays the curves
+        through NLA strips or plays another target's curves).
+    moved_frame : float or None
+        Where that is.
     keys_written : int
         Keys written per channel in the re-baked range.
     worst_at_keys_deg : float
@@ -132,6 +145,12 @@ class RebakeResult(KeyedOutcome):
     keys_written: int = 0
     worst_at_keys_deg: float = 0.0
     frame_range: tuple = ()
+    moved_deg: float = 0.0
+    moved_frame: Optional[float] = None
+
+    def moved_where(self) -> str:
+        """" at frame 12 on Rig / Bone" for the motion moved, "" where nothing moved."""
+        return at_frame_on(self.moved_deg, self.moved_frame, self.label)
 
 
 @dataclass
@@ -144,11 +163,18 @@ class RebakeReport(TargetsReport, EditReport):
     nothing_done = "Nothing re-baked"
     rebaked = property(lambda self: self.done)
 
+    @property
+    def most_moved(self) -> Optional[RebakeResult]:
+        """The re-baked target whose played motion moved the most, or None."""
+        return max(self.done, key=lambda r: r.moved_deg, default=None)
+
     def done_summary(self, rebaked) -> str:
-        worst = self.worst
-        line = (f"Re-baked {plural(len(rebaked), 'target')} ({self.options.description}), "
-                f"{sum(r.keys_written for r in rebaked)} keys; worst {worst.worst_deviation_deg:.2g}° "
-                f"from the {self.options.interpolation} path{worst.where()}")
+        worst, moved = self.worst, self.most_moved
+        # (each set of curves is written once: a target that shares another's wrote no keys of its own)
+        keys = sum(r.keys_written for r in rebaked if r.shares_with is None)
+        line = (f"Re-baked {plural(len(rebaked), 'target')} ({self.options.description}), {keys} keys; "
+                f"the motion moved up to {degrees_up(moved.moved_deg)}°{moved.moved_where()}; "
+                f"worst {worst.worst_deviation_deg:.2g}° from the {self.options.interpolation} path{worst.where()}")
         if self.unchanged:
             line += f"; {len(self.unchanged)} unchanged"
         return line
@@ -234,6 +260,22 @@ class _Plan:
             if len(refined) == len(frames):
                 break
             frames = refined
+        self.moved_frames, self.original = self._original_on(jobs, self.frames)
+
+    def _original_on(self, jobs, frames):
+        """(frames, unit quaternions (N, T, 4)) of the original motion, which how far the motion moved is
+        measured from: the samples, refined where the original turns further than
+        keyplan.MAX_SAMPLE_TURN_DEG between two (the path and its track are refined already)."""
+        for refinements_left in (2, 1, 0):
+            stored = _stored_values(jobs, frames, normalize=True)  # (N, T, C)
+            if not refinements_left:
+                break
+            refined = keyplan.refined_frames(frames, keyplan.channel_travel_deg(
+                stored, self.mode, at_least=keyplan.MAX_SAMPLE_TURN_DEG, unit=True))
+            if len(refined) == len(frames):
+                break
+            frames = refined
+        return frames, stored if self.mode == "QUATERNION" else rotmath.to_quaternion(stored, self.mode)
 
     def _sample(self, jobs, frames):
         """The path and its track at `frames`."""
@@ -485,6 +527,7 @@ class _RebakeGroup:
         self.stored = [()] * len(jobs)  # per column, the keys of its last write as Blender holds them
         self.key_indices = [self._first_keys()] * len(jobs)  # per column, the samples it keys
         self.deviation_by_column = [None] * len(jobs)  # per column, the playback's angle from the path (N,)
+        self.played_by_column = [None] * len(jobs)  # per column, the playback of its last keys (N, 4)
 
     def _values_to_write(self):
         """The track at every sample, with a spliced job's boundary keys on their stored values (exact:
@@ -513,11 +556,17 @@ class _RebakeGroup:
         every = range(len(self.jobs))
         first_keys = self.key_indices[0]
         self._write(every, self.plan.slopes_all(first_keys) if self.options.adaptive else None)  # all slopes at once
-        deviations = rotmath.unit_angle_between(self.plan.path, self._played(every))  # (N, T), one pass for all
-        self.deviation_by_column = [deviations[:, column] for column in every]
+        self._check(every)  # one pass for all
         if self.options.adaptive:
             self._refine()
-        return [self._result(column) for column in every]
+        # How far the motion moved: the original against the playback of the last keys, all at once
+        # (on the samples, as played already, unless the original turns fast between two of them).
+        frames = self.plan.moved_frames
+        played = (np.stack(self.played_by_column, axis=1) if frames is self.frames
+                  else self._played(every, frames))
+        moved = keyplan.with_half_turns(keyplan.deviation_envelope(
+            frames, rotmath.unit_angle_between(self.plan.original, played)), self.plan.original, played)
+        return [self._result(column, *keyplan.worst_point(frames, moved[:, column])) for column in every]
 
     def _write(self, columns, first_slopes=None):
         """Write key_indices[column] of each of `columns`: a spliced job on its own, the others in one
@@ -567,12 +616,12 @@ class _RebakeGroup:
         self.stored[column] = animio.write_rotation_channels(job.target, job.mode, channels, set_mode=False,
                                                              remove_other_modes=False).stored
 
-    def _played(self, columns):
-        """What Blender now plays for `columns` at every sample, as quaternions (N, M, 4): the keys
-        the writer says Blender holds, evaluated without reading them back."""
+    def _played(self, columns, frames=None):
+        """What Blender now plays for `columns` at every sample (or at `frames`), as quaternions (N, M, 4):
+        the keys the writer says Blender holds, evaluated without reading them back."""
         jobs = self.jobs
         sources = [animio.RotationSource(jobs[c].target, jobs[c].mode, known_keys=self.stored[c]) for c in columns]
-        values = animio.RotationSourceGroup(sources).evaluate(self.frames)
+        values = animio.RotationSourceGroup(sources).evaluate(self.frames if frames is None else frames)
         for source in sources:
             source.detach()
         mode = jobs[0].mode
@@ -581,9 +630,16 @@ class _RebakeGroup:
     def _rewrite_and_check(self, columns):
         """Write the key_indices of `columns`, then check Blender's playback of them in one pass."""
         self._write(columns)
-        checked = rotmath.unit_angle_between(self.plan.path[:, columns], self._played(columns))
+        self._check(columns)
+
+    def _check(self, columns):
+        """Blender's playback of the last keys of `columns` at every sample, and its angle from the path."""
+        played = self._played(columns)
+        path = self.plan.path if len(columns) == len(self.jobs) else self.plan.path[:, columns]
+        checked = rotmath.unit_angle_between(path, played)
         for at, column in enumerate(columns):
             self.deviation_by_column[column] = checked[:, at]
+            self.played_by_column[column] = played[:, at]
 
     def _envelope(self, column):
         """The deviation of `column` with the peaks between samples estimated."""
@@ -625,7 +681,7 @@ class _RebakeGroup:
         if stubborn_columns:
             self._rewrite_and_check(stubborn_columns)
 
-    def _result(self, column) -> RebakeResult:
+    def _result(self, column, moved_deg, moved_frame) -> RebakeResult:
         job, key_index = self.jobs[column], self.key_indices[column]
         worst, worst_frame = keyplan.worst_point(self.frames, self._envelope(column))
         kept = 0
@@ -634,6 +690,7 @@ class _RebakeGroup:
         return RebakeResult(
             job.target.label, job.mode, keys_before=job.original_key_count, keys_written=len(key_index),
             keys_after=kept + len(key_index), worst_deviation_deg=worst, worst_frame=worst_frame,
+            moved_deg=moved_deg, moved_frame=moved_frame,
             worst_at_keys_deg=float(self.deviation_by_column[column][self.plan.key_index].max()),
             frame_range=(job.lo, job.hi))
 
@@ -644,9 +701,12 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
 
     Every target is checked before the first one is written; targets that cannot be re-baked are
     skipped with their reason. Targets whose curves are the same curves (an action shared without
-    slots) are re-baked once. `targets` are animio.RotationTarget's; `progress(done, total)`, when
-    given, hears how far it got. Returns a RebakeReport; raises ValueError for bad options, before
-    anything is written.
+    slots, or other objects and bones that play the same action and slot in the same mode) are
+    re-baked once, and each has its own result (``shares_with`` names the one whose curves it plays).
+    What every target plays is sampled before the first write and compared afterwards
+    (``played.PlayedMotion``): each result's ``moved_deg``. `targets` are animio.RotationTarget's;
+    `progress(done, total)`, when given, hears how far it got. Returns a RebakeReport; raises
+    ValueError for bad options, before anything is written.
     """
     options.validate()
     report = RebakeReport(options)
@@ -662,29 +722,48 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
                                            reason=problem))
 
     # Targets keyed on the same frames in the same mode share their maths (one batch each).
-    groups = {}
-    for target, *_ in shared:
-        job, result = _prepare(target, options, report.warnings, sources.get(target))
-        if job is None:
-            report.results.append(result)
-            continue
-        groups.setdefault(job.group_key, []).append(job)
+    groups, results, members_of = {}, {}, {}
+    for members in shared:
+        target = members[0]
+        members_of[target] = members
+        job, results[target] = _prepare(target, options, report.warnings, sources.get(target))
+        if job is not None:
+            groups.setdefault(job.group_key, []).append(job)
     outside = _OutsideTheKeys([job for jobs in groups.values() for job in jobs])
+    # A re-baked target that plays its own curves is measured from the keys written (``_RebakeGroup``);
+    # one whose owner plays them through NLA strips, and every other target that plays them, here.
+    through_blender = [member for jobs in groups.values() for job in jobs for member in members_of[job.target]
+                       if member is not job.target or animio.plays_through_nla(member.owner)]
+    measured = played.PlayedMotion(through_blender) if through_blender else None
     done = 0
     for jobs in groups.values():
         if progress is not None:
             progress(done, len(shared))
         try:
-            results = _rebake_group(jobs, options, report.warnings)
+            group_results = _rebake_group(jobs, options, report.warnings)
         except animio.AnimIOError as error:  # checked before, so only a surprise gets here
-            results = [RebakeResult(job.target.label, job.mode, status=Status.SKIPPED, reason=str(error))
-                       for job in jobs]
-        report.results.extend(results)
+            group_results = [RebakeResult(job.target.label, job.mode, status=Status.SKIPPED, reason=str(error))
+                             for job in jobs]
+        results.update((job.target, result) for job, result in zip(jobs, group_results))
         done += len(jobs)
+    moved = measured.compare() if measured is not None else {}
+    for target, members in members_of.items():
+        report.results.extend(_results_of_members(results[target], members, moved))
     report.warnings.extend(outside.changes())
     if progress is not None:
         progress(len(shared), len(shared))
     return report
+
+
+def _results_of_members(first, members, moved) -> list:
+    """The results of a group that plays one set of curves: the re-baked target's, then one per other
+    member with the same status and keys, each with what it was measured to play (`moved`: per target,
+    (worst degrees, frame))."""
+    results = [first] + sharer_outcomes(first, members[1:])
+    for member, result in zip(members, results):
+        if result.status is Status.DONE and member in moved:
+            result.moved_deg, result.moved_frame = moved[member]
+    return results
 
 
 class _OutsideTheKeys:

@@ -6,6 +6,7 @@ object or bone, what is wrong with it); the answers and their wording live here 
 """
 
 from .. import animio
+from ..operations.checks import not_keyed_problem
 
 NO_ACTIVE_BONE = "No active bone: click a bone first"
 NO_ACTIVE_OBJECT = "No active object: select one first"
@@ -58,8 +59,12 @@ def _selected_kind(context):
     return "bone" if getattr(context, "mode", None) == "POSE" else "object"
 
 
-def no_targets_message(context, verb):
-    """ "No selected bones to convert: select some, or set Scope to All"."""
+def no_targets_message(context, verb, scope="SELECTED"):
+    """Why a button of this `scope` has nothing to work on, and what to do: "No selected bones to convert:
+    select some, or set Scope to All"; with Scope All already, "Nothing to convert: no object or bone of
+    the scene has rotation animation"."""
+    if scope == "ALL":
+        return f"Nothing to {verb}: no object or bone of the scene has rotation animation"
     return f"No selected {_selected_kind(context)}s to {verb}: select some, or set Scope to All"
 
 
@@ -84,10 +89,8 @@ def target_problem(target):
         return f"Its rotation mode is animated ({animated_by}): remove that curve first"
     info = animio.inspect_rotation(target)
     if not info.key_count:
-        if info.animated_properties:
-            return (f"Keys are on {', '.join(info.animated_properties)} but the mode is "
-                    f"{info.mode}: set the mode the curves were made for")
-        return "No rotation keys"
+        problem = not_keyed_problem(info)
+        return problem[:1].upper() + problem[1:]
     if not info.editable:
         return info.not_editable_reason or "Its action cannot be edited"
     if info.driven_channels:
