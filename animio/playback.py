@@ -15,7 +15,7 @@ This module finds the players (:func:`players_of_curves`), says where an NLA sta
 
 from __future__ import annotations
 
-from typing import Optional, Sequence
+from typing import Sequence
 
 import numpy as np
 
