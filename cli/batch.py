@@ -33,10 +33,11 @@ from pathlib import Path
 from ..rotmath import EULER_ORDERS, ROTATION_MODES
 from . import translate_cli
 from ..operations.report import Code, Status, plural as _plural
-from .errors import UsageError
+from .errors import Stopped, UsageError
+from . import farm, merge, outputs
+from .reports import (EXIT_FINDINGS, EXIT_OK, EXIT_USAGE, SCHEMA, _analysis_status, _version, new_report,  # noqa: F401
+                      report_text, summarize)
 
-SCHEMA = 1
-EXIT_OK, EXIT_FINDINGS, EXIT_USAGE = 0, 1, 2
 EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}  # 128 + the signal number, as shells report it
 READABLE = (".blend", ".bvh", ".fbx", ".gltf", ".glb")
 _IMPORTERS = {".bvh": "BVH", ".fbx": "FBX", ".gltf": "glTF", ".glb": "glTF"}
@@ -51,14 +52,6 @@ class FileError(UsageError):
     def __init__(self, path, reason):
         super().__init__(f"{path}: {reason}")
         self.path, self.reason = path, reason
-
-
-class Stopped(Exception):
-    """SIGINT or SIGTERM arrived: stop at this safe point."""
-
-    def __init__(self, signum):
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
 
 
 class _Parser(argparse.ArgumentParser):
@@ -81,6 +74,9 @@ def build_parser():
                          help="also show Blender's and the importers' own output and tracebacks on stderr")
         sub.add_argument("--strict", action="store_true",
                          help="exit 1 when a target was skipped (analyze: also when anything is found)")
+        sub.add_argument("--keep-going", action="store_true",
+                         help="a file that cannot be read is an error entry in the report, not exit status 2 "
+                              "(on a farm: the task is done, so it is not retried)")
         sub.add_argument("--bvh-rotate-mode", choices=("NATIVE", "QUATERNION"), default="NATIVE",
                          help="rotation mode for imported .bvh files (default NATIVE)")
 
@@ -162,11 +158,8 @@ def build_parser():
 
     translate_cli.add_parser(commands)  # `translate --from unity --to blender 10 20 30`: no file, no bpy
 
-    merge = commands.add_parser("merge", help="combine the JSON reports of separate runs into one")
-    merge.add_argument("files", nargs="+", type=Path, metavar="REPORT", help="JSON reports of one subcommand")
-    merge.add_argument("--json", metavar="OUT", type=Path, help="write the combined report here")
-    merge.add_argument("--strict", action="store_true", help="exit 1 as --strict would have for one run")
-    merge.add_argument("--quiet", action="store_true", help="nothing on stderr but errors")
+    merge.add_parser(commands)  # `merge REPORT-or-FOLDER... [--expect N]`
+    farm.add_parser(commands)  # `task SUBCOMMAND SHOTS_DIR PARTS_DIR --first F --per-task C`: one farm task
     return parser
 
 
@@ -259,10 +252,9 @@ def _flush_c_streams():
 # --- files -------------------------------------------------------------------------------------------
 
 def _check_readable(path):
-    if not path.exists():
-        raise FileError(path, "no such file")
-    if path.is_dir():
-        raise FileError(path, "is a directory, not a file")
+    problem = outputs.input_problem(path)
+    if problem is not None:
+        raise FileError(path, problem)
     if path.suffix.lower() not in READABLE:
         raise FileError(path, f"unsupported file type {path.suffix or '(none)'}; expected one of {', '.join(READABLE)}")
     if not os.access(path, os.R_OK):
@@ -388,34 +380,40 @@ class Outputs:
         import bpy
 
         checkpoint()
-        final = Path(os.path.realpath(path))
+        final = Path(os.path.abspath(path))  # never resolved: a link at the name is refused, not followed
         temporary = _temporary_beside(final)
         self.staged.append((temporary, final, f"wrote {path}{note}", sys.stdout))
         try:
             with blender_output(verbose, renamed=[(temporary, final), (temporary.name, final.name)]):
                 bpy.ops.wm.save_as_mainfile(filepath=str(temporary), copy=True, check_existing=False)
         except RuntimeError as error:
-            raise UsageError(f"{path}: cannot be written ({_reason_of(error, final)})") from None
+            cause = outputs.full_disk_reason(final.parent, _size_of(bpy.data.filepath)) or _reason_of(error, final)
+            raise UsageError(f"{path}: cannot be written ({cause})") from None
         if not _blend_is_complete(temporary):
-            raise UsageError(f"{path}: cannot be written (the saved file is incomplete: is the disk full?)")
+            cause = (outputs.full_disk_reason(final.parent, _size_of(bpy.data.filepath))
+                     or "the saved file is incomplete: is the disk full?")
+            raise UsageError(f"{path}: cannot be written ({cause})")
         checkpoint()
 
     def stage_json(self, report, path, quiet=False):
         checkpoint()
-        final = Path(os.path.realpath(path))
+        final = Path(os.path.abspath(path))
         temporary = _temporary_beside(final)
         self.staged.append((temporary, final, None if quiet else f"report: {path}", sys.stderr))
         try:
-            temporary.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+            with open(temporary, "x", encoding="utf-8") as stream:  # "x": never through a link put there since
+                stream.write(report_text(report))
         except OSError as error:
-            raise UsageError(f"{path}: cannot be written ({error.strerror or error})") from None
+            raise UsageError(f"{path}: cannot be written ({outputs.write_problem(error, final)})") from None
         checkpoint()
 
     def commit(self):
         """Rename every staged file into place (the last safe point is just before)."""
         checkpoint()
+        for temporary, final, message, stream in self.staged:  # a link put at a name during the run
+            outputs.refuse_unsafe_output(final, "the output")
         for temporary, final, message, stream in self.staged:
-            os.replace(temporary, final)
+            os.replace(temporary, final)  # replaces the name itself: never what a link there points at
         done, self.staged = self.staged, []
         for _, _, message, stream in done:
             if message:
@@ -427,6 +425,12 @@ class Outputs:
                 with contextlib.suppress(OSError):
                     leftover.unlink()
         self.staged = []
+
+
+def _size_of(path):
+    with contextlib.suppress(OSError, TypeError, ValueError):
+        return os.path.getsize(path)
+    return 0
 
 
 _ZSTD_MAGIC, _ZSTD_SEEK_TABLE_FOOTER = b"\x28\xb5\x2f\xfd", b"\xb1\xea\x92\x8f"
@@ -453,6 +457,8 @@ def _blend_is_complete(path):
 
 
 def _inputs_of(args):
+    if args.command == "task":
+        return farm.shots_of(args.shots) if args.shots.is_dir() else []
     return list(getattr(args, "files", None) or [args.file])
 
 
@@ -492,6 +498,7 @@ def check_outputs(args):
         seen.append((option, path))
         if option == "-o" and path.suffix.lower() != ".blend":
             raise UsageError(f"{path}: the output must be a .blend file")
+        outputs.refuse_unsafe_output(path, option)
         _check_writable(path)
 
 
@@ -510,7 +517,7 @@ def _check_writable(path):
     try:  # a real write tells more than permission bits (root, read-only mounts, ACLs)
         descriptor, probe = tempfile.mkstemp(dir=folder, prefix=f".{real.name}.", suffix=".probe")
     except OSError as error:
-        raise UsageError(f"{path}: cannot be written ({error.strerror or error} in {folder})") from None
+        raise UsageError(f"{path}: cannot be written ({outputs.write_problem(error, real)} in {folder})") from None
     os.close(descriptor)
     os.unlink(probe)
 
@@ -575,12 +582,6 @@ def python_driven(targets):
     return labels
 
 
-def _version():
-    import tomllib
-    with open(Path(__file__).resolve().parent.parent / "blender_manifest.toml", "rb") as stream:
-        return tomllib.load(stream)["version"]
-
-
 def _edited_file_report(args, out, entries, changed, **counts):
     """The end of a command that edits one file: stage `out` and build the report.
 
@@ -598,47 +599,6 @@ def _edited_file_report(args, out, entries, changed, **counts):
     report = new_report([file_entry], args.command)
     report["summary"] = summarize(args.command, report["files"], counts)
     return report, (EXIT_FINDINGS if args.strict and report["summary"]["skipped"] else EXIT_OK)
-
-
-def new_report(files, command=None):
-    import bpy
-
-    report = {"schema": SCHEMA, "tool": "rotation_doctor", "version": _version(),
-              "blender": bpy.app.version_string.split()[0]}
-    if command is not None:
-        report["command"] = command
-    report["files"] = files
-    return report
-
-
-def summarize(command, files, counts=None):
-    """The summary of a report's file entries: the same for one run, for --jobs and for merge.
-
-    Parameters
-    ----------
-    command : str
-    files : list of dict
-        File entries of the report (with ``targets``, or an ``error``).
-    counts : dict, optional
-        Command-specific counts already known (one run), or to be combined (merge: summed; worst
-        figures: the largest). Analysis counts are always recomputed from the targets.
-    """
-    entries = [entry for file in files for entry in file.get("targets", ())]
-    summary = {"files": len(files)}
-    if command == "analyze":
-        analyzed = [e for e in entries if e.get("status", "analyzed") == "analyzed"]
-        summary.update({
-            "targets": len(analyzed),
-            "gimbal_regions": sum(len(e["gimbal_regions"]) for e in analyzed),
-            "quaternion_flips": sum(len(e["quaternion_flips"]) for e in analyzed),
-            "euler_discontinuities": sum(len({d["frame"] for d in e["euler_discontinuities"]}) for e in analyzed)})
-    else:
-        summary["targets"] = len(entries)
-        summary.update(counts or {})
-        summary["worst_deviation_deg"] = max((e.get("worst_deviation_deg") or 0.0 for e in entries), default=0.0)
-    summary["skipped"] = sum(e.get("status") == "skipped" for e in entries)
-    summary["files_with_errors"] = sum("error" in file for file in files)
-    return summary
 
 
 def target_identity(target):
@@ -890,19 +850,12 @@ def _print_analyzed_file(entry):
         print(f"warning: {warning}", file=sys.stderr, flush=True)
 
 
-def _analysis_status(report, strict):
-    summary = report["summary"]
-    if summary["files_with_errors"]:
-        return EXIT_USAGE
-    findings = summary["gimbal_regions"] + summary["quaternion_flips"] + summary["euler_discontinuities"]
-    return EXIT_FINDINGS if strict and (findings or summary["skipped"]) else EXIT_OK
-
-
 def _run_analyze(args):
     from ..operations import analysis
 
     options = _validated(analysis.AnalysisOptions(threshold_deg=args.threshold, gimbal_order=args.order))
     if args.worker_folder is not None:
+        farm.watch_parent()
         _work_as_worker(args, options)
         return new_report([], "analyze"), EXIT_OK
     if args.workers is not None:
@@ -915,7 +868,7 @@ def _run_analyze(args):
             _print_analyzed_file(files[-1])
     report = new_report(files, "analyze")
     report["summary"] = summarize("analyze", files)
-    return report, _analysis_status(report, args.strict)
+    return report, _analysis_status(report, args.strict, args.keep_going)
 
 
 def _file_or_error(path, work, verbose):
@@ -967,7 +920,7 @@ class _AnalysisWorkers:
                    *(["--objects", args.objects] if args.objects else []),
                    *(["--bones", args.bones] if args.bones else []), *(["--verbose"] if args.verbose else [])]
         self.verbose = args.verbose
-        self._folder = tempfile.TemporaryDirectory(prefix="rotation_doctor-jobs-")
+        self._folder = farm.private_folder("jobs")  # (a killed run's is removed by the next)
         self.folder = Path(self._folder.name)
         command = [*_worker_command(), "analyze", *map(str, args.files), "--worker-folder", str(self.folder),
                    *options]
@@ -975,8 +928,11 @@ class _AnalysisWorkers:
         try:
             for number in range(min(args.jobs, len(args.files)) - 1):
                 with open(self.folder / f"worker{number}.log", "wb") as log:
-                    self.processes.append(subprocess.Popen(command, stdin=subprocess.DEVNULL,
-                                                           stdout=subprocess.DEVNULL, stderr=log))
+                    self.processes.append(subprocess.Popen(
+                        command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=log,
+                        preexec_fn=farm.die_with_parent(os.getpid()),  # never working on for nobody
+                        env={**os.environ, farm.PARENT_VARIABLE: str(os.getpid()),
+                             "TMPDIR": str(self.folder)}))  # what a killed worker's Blender leaves goes with it
         except BaseException:
             self.close()
             raise
@@ -1189,79 +1145,8 @@ def _run_rebake(args):
     return _edited_file_report(args, out, entries, bool(rebaked), rebaked=rebaked)
 
 
-# --- merge: the reports of separate runs (a farm, a CI matrix) as one ----------------------------------
-
-_GENERIC_SUMMARY_KEYS = ("files", "targets", "skipped", "files_with_errors", "worst_deviation_deg")
-_COMMAND_OF_SUMMARY = (("gimbal_regions", "analyze"), ("converted", "convert"), ("problems_fixed", "fix"),
-                       ("rebaked", "rebake"))
-
-
-def _read_report(path):
-    if not path.is_file():
-        raise UsageError(f"{path}: {'no such file' if not path.exists() else 'not a file'}")
-    try:
-        report = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise UsageError(f"{path}: not a JSON report ({error})") from None
-    if not (isinstance(report, dict) and report.get("tool") == "rotation_doctor" and isinstance(report.get("files"), list)):
-        raise UsageError(f"{path}: not a rotation_doctor report")
-    if report.get("schema") != SCHEMA:
-        raise UsageError(f"{path}: report schema {report.get('schema')!r}; this version reads schema {SCHEMA}")
-    command = report.get("command") or next(
-        (name for key, name in _COMMAND_OF_SUMMARY if key in report.get("summary", {})), None)
-    return report, command
-
-
-def merge_reports(reports):
-    """One report of the files of many (same subcommand), in the order given, its summary recomputed.
-
-    Parameters
-    ----------
-    reports : list of (path, report dict, command)
-    """
-    commands = {command for _, _, command in reports}
-    if len(commands) > 1:
-        raise UsageError("the reports are of different subcommands (" + ", ".join(
-            f"{path}: {command}" for path, _, command in reports) + "); merge the reports of one subcommand")
-    command = commands.pop()
-    files = [file for _, report, _ in reports for file in report["files"]]
-    counts = {}
-    if command != "analyze":
-        for _, report, _ in reports:
-            for key, value in report.get("summary", {}).items():
-                if key in _GENERIC_SUMMARY_KEYS or not isinstance(value, (int, float)):
-                    continue
-                counts[key] = max(counts.get(key, value), value) if key.startswith("worst") else counts.get(key, 0) + value
-    blenders = sorted({report.get("blender", "") for _, report, _ in reports})
-    merged = {"schema": SCHEMA, "tool": "rotation_doctor", "version": _version(), "blender": ", ".join(blenders)}
-    if command is not None:
-        merged["command"] = command
-    merged["files"] = files
-    merged["summary"] = summarize(command, files, counts)
-    return merged
-
-
-def _run_merge(args):
-    reports = [(path, *_read_report(path)) for path in args.files]
-    merged = merge_reports(reports)
-    summary = merged["summary"]
-    details = ", ".join(f"{key} {value:.3g}" if isinstance(value, float) else f"{key} {value}"
-                        for key, value in summary.items() if key != "files")
-    print(f"merged {_plural(len(reports), 'report')}: {_plural(summary['files'], 'file')}; {details}")
-    for file in merged["files"]:
-        if "error" in file:
-            print(f"error: {file['path']}: {file['error']}", file=sys.stderr)
-    if summary["files_with_errors"]:
-        status = EXIT_USAGE
-    elif merged.get("command") == "analyze":
-        status = _analysis_status(merged, args.strict)
-    else:
-        status = EXIT_FINDINGS if args.strict and summary["skipped"] else EXIT_OK
-    return merged, status
-
-
 _COMMANDS = {"analyze": _run_analyze, "convert": _run_convert, "fix": _run_fix, "rebake": _run_rebake,
-             "merge": _run_merge}
+             "merge": merge.run_merge}
 
 
 def _failed_file_report(args, error):
@@ -1380,6 +1265,7 @@ def _run_cleanup(args):
 
 
 _COMMANDS["cleanup"] = _run_cleanup
+_COMMANDS["task"] = lambda args: farm.run_task(args, main, new_report)
 
 
 def main(argv=None):
@@ -1394,11 +1280,13 @@ def main(argv=None):
             runner = _COMMANDS[args.command]  # every subcommand of build_parser but translate, run above
             if getattr(args, "jobs", 1) < 1:
                 raise UsageError(f"--jobs must be at least 1, got {args.jobs}")
+            if args.command == "task":
+                args.json = farm.part_path(args)
             check_outputs(args)  # before anything is loaded
             if _wants_workers(args):
                 workers = _AnalysisWorkers(args)  # they start while this process imports bpy
             if "bpy" not in sys.modules:
-                with blender_output(getattr(args, "verbose", False)):
+                with blender_output(getattr(args, "verbose", False)), farm.blender_temporaries_in_a_private_folder():
                     import bpy  # noqa: F401  (Blender 5.2+ logs its colour management to stdout as it starts)
             args.outputs, args.workers = outputs, workers
             try:
@@ -1406,7 +1294,8 @@ def main(argv=None):
             except FileError as error:
                 if args.command in ("analyze", "merge"):
                     raise
-                report, status = _failed_file_report(args, error), EXIT_USAGE
+                report = _failed_file_report(args, error)
+                status = EXIT_OK if args.keep_going else EXIT_USAGE
             if args.json is not None:
                 outputs.stage_json(report, args.json, args.quiet)
             outputs.commit()
