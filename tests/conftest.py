@@ -14,6 +14,7 @@ import tempfile
 from pathlib import Path
 
 import pytest
+from ci_policy import skip_or_fail_in_ci  # tests/core (pytest.ini's pythonpath)
 
 _USER_RESOURCES = tempfile.mkdtemp(prefix="rotation-doctor-blender-user-")
 atexit.register(shutil.rmtree, _USER_RESOURCES, ignore_errors=True)
@@ -39,10 +40,7 @@ class _BlenderModuleWithoutBpy(pytest.Module):
     """Stands in for a tests/blender/ module when bpy cannot be imported."""
 
     def collect(self):
-        message = f"tests under tests/blender/ need Blender: {_bpy_problem()}"
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail(f"CI=true: {message}", pytrace=False)
-        pytest.skip(message, allow_module_level=True)
+        skip_or_fail_in_ci(f"tests under tests/blender/ need Blender: {_bpy_problem()}")
 
 
 def pytest_pycollect_makemodule(module_path, parent):
