@@ -175,11 +175,17 @@ def _alive(pid):
 def die_with_parent(parent_pid):
     """A ``preexec_fn`` for a worker: killed by the kernel when its parent dies (Linux prctl
     PR_SET_PDEATHSIG); where that is not there, the worker's watchdog (:func:`watch_parent`) does it."""
-    def arrange():
-        with contextlib.suppress(OSError, AttributeError):
-            import ctypes
+    # Looked up here, in the parent: between fork and exec the child only calls it (an import there
+    # could wait for ever on a lock another thread of the parent held at the fork).
+    prctl = None
+    with contextlib.suppress(OSError, AttributeError):
+        import ctypes
 
-            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        prctl = ctypes.CDLL(None).prctl
+
+    def arrange():
+        if prctl is not None:
+            prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
         if os.getppid() != parent_pid:  # the parent died before the line above
             os._exit(1)
     return arrange

@@ -7,7 +7,6 @@ Every other case runs the real command line in a subprocess.
 """
 
 import json
-import math
 import os
 import re
 import shutil
@@ -138,19 +137,28 @@ def test_a_task_killed_and_run_again_writes_the_same_part_byte_for_byte(tmp_path
     assert [p.name for p in scratch.iterdir()] == ["OpenJD"]
 
 
-def test_every_editing_subcommand_runs_as_a_task_with_its_edited_files_beside_the_parts(tmp_path):
-    shots = make_shots(tmp_path / "shots", 3, unreadable=["broken.blend"])
+@pytest.mark.parametrize("command, extra", [
+    ("convert", "--to QUATERNION --method KEYS"), ("fix", ""), ("rebake", "--interpolation SLERP"), ("simplify", ""),
+    ("bake", ""), ("cleanup", "--tolerance 0.2")])
+def test_every_editing_subcommand_runs_as_a_task_with_its_edited_files_beside_the_parts(tmp_path, command, extra):
+    shots = make_shots(tmp_path / "shots", 2, unreadable=["broken.blend"])
     with InputsUntouched(*shots):
-        done = run_module("task", "convert", tmp_path / "shots", tmp_path / "parts", "--first", 1, "--per-task", 4,
-                          "--extra", "--to QUATERNION --method KEYS", cwd=tmp_path)
+        done = run_module("task", command, tmp_path / "shots", tmp_path / "parts", "--first", 1, "--per-task", 4,
+                          "--extra", extra, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     part = json.loads((tmp_path / "parts" / "part-00000.json").read_text())
-    assert part["command"] == "convert" and [Path(f["path"]).name for f in part["files"]] == [p.name for p in shots]
-    assert "error" in part["files"][0] and part["summary"]["converted"] == 3  # the spins (the arms are quaternions)
+    assert part["command"] == command and [Path(f["path"]).name for f in part["files"]] == [p.name for p in shots]
+    assert "cannot be read" in part["files"][0]["error"] and part["summary"]["files_with_errors"] == 1
+    assert [Path(f["output"]).name for f in part["files"][1:]] == [p.name for p in shots[1:]]
     assert sorted(p.name for p in (tmp_path / "parts" / "edited").iterdir()) == [p.name for p in shots[1:]]
+
+
+def test_a_task_refuses_extra_arguments_that_would_move_its_outputs(tmp_path):
+    make_shots(tmp_path / "shots", 1)
     refused = run_module("task", "fix", tmp_path / "shots", tmp_path / "parts", "--first", 1, "--per-task", 4,
                          "--extra", "--json x.json", cwd=tmp_path)
     assert_one_error(refused, "--extra may not hold --json")
+    assert not (tmp_path / "parts" / "part-00000.json").exists()
 
 
 # --- merge on a farm: a folder of parts, some missing ------------------------------------------------

@@ -1,4 +1,4 @@
-"""The Flamenco job type (farm/flamenco/rotation_doctor.js) compiles a folder job into chunk tasks and a
+"""The Flamenco job type (farm/flamenco/rotation-doctor.js) compiles a folder job into chunk tasks and a
 merge task after them, under Node against a stand-in of Flamenco's `author` API written from its
 documentation (tests/core/flamenco_stand_in.js). No Flamenco Manager runs here.
 
@@ -16,7 +16,7 @@ import pytest
 from ci_policy import skip_or_fail_in_ci
 
 ROOT = Path(__file__).resolve().parents[2]
-JOB_TYPE = ROOT / "farm" / "flamenco" / "rotation_doctor.js"
+JOB_TYPE = ROOT / "farm" / "flamenco" / "rotation-doctor.js"
 STAND_IN = Path(__file__).with_name("flamenco_stand_in.js")
 NODE = shutil.which("node")
 
