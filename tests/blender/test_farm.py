@@ -2,7 +2,8 @@
 
 The shipped Open Job Description template (farm/deadline-bundle/template.yaml, AWS Deadline Cloud's job
 format) runs here with `openjd run` (openjd-cli, pinned in tools/requirements-5.0.txt); where openjd is
-missing those tests are skipped with the reason, except in CI (CI=true), where that is a failure.
+missing those tests are skipped with the reason, except in CI (CI=true) on a leg whose requirements pin
+it (5.0), where that is a failure.
 Every other case runs the real command line in a subprocess.
 """
 
@@ -35,10 +36,24 @@ def scene(empty_scene):
     yield empty_scene
 
 
+def openjd_is_pinned_for_this_leg():
+    """Whether the requirements of this bpy version's leg (tools/requirements-*.txt) install openjd-cli."""
+    pin = f"bpy=={bpy.app.version_string.split()[0]}"
+    for requirements in (ROOT / "tools").glob("requirements-*.txt"):
+        lines = requirements.read_text().split()
+        if pin in lines:
+            return any(line.startswith("openjd-cli==") for line in lines)
+    return False
+
+
 def needs_openjd():
-    if OPENJD is None:
-        skip_or_fail_in_ci("openjd-cli is not installed (tools/requirements-5.0.txt pins it): the job template "
-                           "cannot run")
+    if OPENJD is not None:
+        return
+    if not openjd_is_pinned_for_this_leg():  # one leg is enough for a template; the others do not install it
+        pytest.skip(f"openjd-cli is not installed, nor pinned for bpy {bpy.app.version_string.split()[0]}'s leg "
+                    "(tools/requirements-5.0.txt pins it)")
+    skip_or_fail_in_ci("openjd-cli is not installed (tools/requirements-5.0.txt pins it): the job template "
+                       "cannot run")
 
 
 def make_shots(folder, count, unreadable=()):
