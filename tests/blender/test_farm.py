@@ -152,6 +152,35 @@ def test_a_task_killed_and_run_again_writes_the_same_part_byte_for_byte(tmp_path
     assert [p.name for p in scratch.iterdir()] == ["OpenJD"]
 
 
+def test_the_flamenco_job_type_s_commands_run_as_compiled_give_the_report_of_one_analyze(tmp_path):
+    # No Flamenco Manager here: the job type compiled by the stand-in of its author API
+    # (tests/core/test_flamenco_job_type.py), then each task's commands run in the order of their dependencies.
+    node = shutil.which("node")
+    if node is None:
+        skip_or_fail_in_ci("node is not installed: the Flamenco job type cannot be compiled here")
+    shots = make_shots(tmp_path / "shots", 5, unreadable=["broken.blend"])
+    settings = {"blender_executable": sys.executable, "launch_args": "-m rotation_doctor",
+                "shots_dir": str(tmp_path / "shots"), "reports_dir": str(tmp_path / "parts"),
+                "merged_report": str(tmp_path / "merged.json"), "file_count": len(shots), "files_per_task": 2}
+    compiled = subprocess.run([node, str(ROOT / "tests" / "core" / "flamenco_stand_in.js"),
+                               str(ROOT / "farm" / "flamenco" / "rotation-doctor.js"), json.dumps(settings)],
+                              capture_output=True, text=True, timeout=60)
+    assert compiled.returncode == 0, compiled.stderr
+    tasks, done_tasks = json.loads(compiled.stdout)["tasks"], set()
+    assert len(tasks) == 4  # three chunks of two, then the merge
+    for task in tasks:
+        assert set(task["dependencies"]) <= done_tasks
+        for command in task["commands"]:
+            assert command["name"] == "exec"
+            done = subprocess.run([command["parameters"]["exe"], *command["parameters"]["args"]], cwd=tmp_path,
+                                  capture_output=True, text=True, timeout=600)
+            assert done.returncode == 0, done.stderr
+        done_tasks.add(task["name"])
+    single = tmp_path / "single.json"
+    assert run_module("analyze", *shots, "--keep-going", "--json", single, "--quiet", cwd=tmp_path).returncode == 0
+    assert json.loads((tmp_path / "merged.json").read_text()) == json.loads(single.read_text())
+
+
 @pytest.mark.parametrize("command, extra", [
     ("convert", "--to QUATERNION --method KEYS"), ("fix", ""), ("rebake", "--interpolation SLERP"), ("simplify", ""),
     ("bake", ""), ("cleanup", "--tolerance 0.2")])
