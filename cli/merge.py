@@ -66,8 +66,12 @@ def _reports_given(paths):
     return found
 
 
+class _NotJsonNumber(ValueError):
+    pass
+
+
 def _refuse_constant(name):
-    raise ValueError(f"{name} is not a JSON number")
+    raise _NotJsonNumber(name)
 
 
 def read_report(path):
@@ -80,6 +84,9 @@ def read_report(path):
         raise UsageError(f"{path}: not a regular file (a folder, FIFO or device): not a report")
     try:
         report = json.loads(path.read_text(encoding="utf-8"), parse_constant=_refuse_constant)
+    except _NotJsonNumber as error:
+        raise UsageError(f"{path}: not a JSON report ({error} is not a JSON number, and this version never writes "
+                         "it: make the report again)") from None
     except (OSError, UnicodeDecodeError, ValueError) as error:
         raise UsageError(f"{path}: not a JSON report ({error})") from None
     if not (isinstance(report, dict) and report.get("tool") == "rotation_doctor" and isinstance(report.get("files"), list)):
