@@ -1,0 +1,359 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Export Check: what a glTF runtime will play of each take, against what Blender plays.
+
+Blender's own glTF exporter runs in-process with the user's settings (``animio.gltf_export``), its
+rotation samplers are read back and played as the glTF specification and three.js do
+(``curvemath.gltf_sampler``), and each animated node is compared, in the exporter's space, with what
+Blender plays of the take: an object's rotation relative to its parent, a bone's joint rotation (rest
+included, ``rotmath.from_blender_joint_quaternion``). Blender is sampled at every quarter frame of the
+take and of the clip, at every exported key, and more finely where its motion turns fast
+(``keyplan.refined_frames``); the worst of ``keyplan.deviation_envelope`` is reported with its frame and
+a cause, and what to do about it. Takes the export leaves out are listed with the reason.
+
+This is a check: it changes nothing in the file (the takes it plays are assigned for a while and put back).
+"""
+
+from __future__ import annotations
+
+import fnmatch
+from dataclasses import KW_ONLY, dataclass, field
+from typing import ClassVar, Optional
+
+import bpy
+import numpy as np
+
+from .. import rotmath
+from ..animio import action_compat, gltf_export
+from ..animio.errors import AnimIOError
+from ..animio.targets import object_and_bone_targets
+from ..curvemath import gltf_sampler, keyplan
+from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, degrees_up, plural
+
+SAMPLES_PER_FRAME = 4  # every quarter frame, as every test of a motion samples
+
+# Causes of a take's worst deviation on one target.
+BETWEEN_SAMPLES, AT_KEYS, CLIP_RANGE, STEP_TIMING, EXPORTER_CONVERSION = (
+    "between samples", "at keys", "clip range", "STEP timing", "exporter conversion")
+
+ADVICE = {
+    BETWEEN_SAMPLES: "Blender's path between the exported keys is not the runtime's (shortest-path slerp, or "
+                     "the glTF cubic spline): fix sign flips, re-bake with SLERP, or key it more densely",
+    AT_KEYS: "the exported keys are not Blender's pose at their own frames: check constraints and drivers "
+             "the exporter does not sample, and report it to the exporter",
+    CLIP_RANGE: "the exported clip does not cover the take's frames (the exporter cuts a take at whole frames "
+                "of its range): move the first and last keys onto whole frames",
+    STEP_TIMING: "a CONSTANT key switches later in the runtime (glTF stores its time as a 32-bit float): "
+                 "put CONSTANT keys on whole frames or export sampled",
+    EXPORTER_CONVERSION: "the exporter converted these keys to other rotations (non-XYZ Euler as XYZ, "
+                         "axis-angle, turns of 180 degrees or more between keys, quaternion signs made w >= 0 "
+                         "key by key): convert the take to sign-continuous quaternions, or export sampled",
+}
+
+_SETTINGS_NOT_CHECKED = {
+    "export_anim_slide_to_zero": (True, "moves every clip to start at time 0"),
+    "export_animation_mode": ("ACTIONS", None),
+}
+
+
+@dataclass
+class ExportCheckOptions:
+    """settings: 'default', 'unsampled', a JSON file of exporter properties, or a dict of them;
+    bones: an fnmatch pattern of the bones to check (None: all)."""
+
+    settings: object = "default"
+    tolerance_deg: float = DEFAULT_TOLERANCE_DEG
+    bones: Optional[str] = None
+
+
+@dataclass
+class TargetCheck(EditOutcome):
+    """One target of one take: the worst angle between what the runtime and Blender play, where, and why."""
+
+    _: KW_ONLY
+    take: str = ""
+    cause: Optional[str] = None  # None: within the tolerance
+    advice: str = ""
+    interpolation: str = ""
+    frames_checked: int = 0
+
+    done_word: ClassVar[str] = "checked"
+
+
+@dataclass
+class TakeCheck:
+    """One take of one owner: exported or not (with the reason), and its targets' checks."""
+
+    name: str
+    owner: str
+    exported: bool
+    reason: str = ""
+    frame_range: Optional[tuple] = None
+    results: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+
+    @property
+    def worst(self) -> Optional[TargetCheck]:
+        return max(self.results, key=lambda r: r.worst_deviation_deg, default=None)
+
+
+@dataclass
+class ExportCheckReport(EditReport):
+    """Every take checked (``takes``), their targets' checks as ``results``, and the tolerance."""
+
+    _: KW_ONLY
+    takes: list = field(default_factory=list)
+    tolerance_deg: float = DEFAULT_TOLERANCE_DEG
+    settings: dict = field(default_factory=dict)
+    warnings: list = field(default_factory=list)
+
+    nothing_done: ClassVar[str] = "Nothing checked"
+
+    @property
+    def results(self) -> list:
+        return [result for take in self.takes for result in take.results]
+
+    @property
+    def beyond_tolerance(self) -> list:
+        """The checks of exported takes whose runtime plays further from Blender than the tolerance."""
+        return [r for r in self.results if r.worst_deviation_deg > self.tolerance_deg]
+
+    @property
+    def dropped(self) -> list:
+        return [take for take in self.takes if not take.exported]
+
+    def done_summary(self, done) -> str:
+        exported = [take for take in self.takes if take.exported]
+        line = f"Checked {plural(len(exported), 'exported take')}"
+        worst, beyond = self.worst, self.beyond_tolerance
+        if worst is not None:
+            line += (f": worst {degrees_up(worst.worst_deviation_deg)} degrees{worst.where()} in "
+                     f"'{worst.take}' ({worst.cause or 'within the tolerance'})")
+        if beyond:
+            line += f"; {plural(len(beyond), 'target')} beyond {self.tolerance_deg:g} degrees"
+        if self.dropped:
+            line += f"; {plural(len(self.dropped), 'take')} not exported"
+        return line
+
+
+def check_export(objects, options: ExportCheckOptions = ExportCheckOptions()) -> ExportCheckReport:
+    """Export the scene with Blender's glTF exporter and check every take of `objects` against it.
+
+    Raises ValueError (bad settings or tolerance) and AnimIOError (the exporter failed) with one
+    sentence saying what to do; nothing in the file changes either way.
+    """
+    if not (np.isfinite(options.tolerance_deg) and options.tolerance_deg >= 0.0):
+        raise ValueError(f"the tolerance must be a number of degrees >= 0, got {options.tolerance_deg}")
+    settings = gltf_export.settings_from(options.settings)
+    _refuse_unchecked_settings(settings)
+    export = gltf_export.exported_animations(settings)
+    report = ExportCheckReport(tolerance_deg=options.tolerance_deg, settings=settings)
+    animations = {animation.name: animation for animation in export.animations}
+    armature_count = sum(1 for obj in _scene_objects() if obj.type == "ARMATURE")
+    for owner in objects:
+        for take in _rotation_takes(owner):
+            report.takes.append(_check_take(owner, take, animations, export, options, armature_count))
+    return report
+
+
+def _scene_objects():
+    return bpy.context.scene.objects
+
+
+def _refuse_unchecked_settings(settings):
+    if settings.get("export_anim_slide_to_zero"):
+        raise ValueError("exporter settings: export_anim_slide_to_zero moves every clip to start at time 0, "
+                         "which this check does not follow yet: check without it")
+    mode = settings.get("export_animation_mode", "ACTIONS")
+    if mode != "ACTIONS":
+        raise ValueError(f"exporter settings: export_animation_mode {mode!r} is not checked yet (only the default, "
+                         "'ACTIONS', each action its own animation): check with 'ACTIONS'")
+
+
+def _rotation_paths(owner) -> list:
+    return [target.data_path(mode) for target in object_and_bone_targets(owner)
+            for mode in ("rotation_quaternion", "rotation_euler", "rotation_axis_angle")]
+
+
+def _rotation_takes(owner) -> list:
+    """Every take of the owner with rotation curves (an object without animation data may still be
+    named by an unused take)."""
+    return action_compat.takes_of(owner, _rotation_paths(owner))
+
+
+def _animation_names(take) -> list:
+    names = [take.action.name]
+    if take.slot is not None:
+        names.append(f"{take.action.name}-{getattr(take.slot, 'name_display', '')}")
+    return names
+
+
+def _owner_channels(animation, owner) -> list:
+    return [channel for channel in animation.channels
+            if (channel.armature == owner.name) or (channel.armature is None and channel.node_name == owner.name)]
+
+
+def _check_take(owner, take, animations, export, options, armature_count) -> TakeCheck:
+    channels = next((chans for name in _animation_names(take) if name in animations
+                     for chans in [_owner_channels(animations[name], owner)] if chans), None)
+    if channels is None:
+        return TakeCheck(take.action.name, owner.name, False, _why_dropped(owner, take, armature_count))
+    if options.bones is not None:
+        channels = [c for c in channels if c.armature is None or fnmatch.fnmatchcase(c.node_name, options.bones)]
+    checked = TakeCheck(take.action.name, owner.name, True,
+                        frame_range=tuple(float(f) for f in take.action.frame_range))
+    if take.kind == action_compat.TAKE_NLA:
+        checked.notes.append(Message(Code.NLA, f"{owner.name}: '{take.action.name}' plays in the scene through NLA "
+                                     "strips; the export plays it at its own frames (the strips' timing is not in "
+                                     "the export, and not measured here)", owner.name))
+    with gltf_export.take_played_alone(owner, take):
+        checked.results = _compare_channels(owner, take.action.name, channels, checked.frame_range, export,
+                                            options.tolerance_deg, settings_sampled(export.settings))
+    return checked
+
+
+def settings_sampled(settings) -> bool:
+    return bool(settings.get("export_force_sampling", True))
+
+
+def _why_dropped(owner, take, armature_count) -> str:
+    if take.kind == action_compat.TAKE_UNUSED:
+        if owner.type == "ARMATURE" and armature_count > 1:
+            return ("an unused take of an armature in a file with several armatures: the exporter adds unused "
+                    "takes only when there is one armature; push it to an NLA track to export it")
+        if owner.type != "ARMATURE":
+            return ("an unused take of a plain object: the default animation mode exports only an object's "
+                    "active action and its NLA strips' actions; push it to an NLA track to export it")
+    if take.kind == action_compat.TAKE_NLA and any(n > 1 for n in gltf_export.nla_track_strip_counts(owner, take.action)):
+        return ("its NLA track has more than one strip, and the default animation mode exports only "
+                "single-strip tracks: give each take a track of its own")
+    return "the export has no animation of it on this object (the exporter left it out)"
+
+
+def _node_rotations(owner, channels, worlds, poses, bone_index) -> np.ndarray:
+    """What Blender plays as each channel's glTF node rotation, (x, y, z, w), shape (N, C, 4)."""
+    columns = []
+    for channel in channels:
+        if channel.armature is None:
+            world = worlds[owner.name]
+            parent = owner.parent
+            local = world if parent is None else np.linalg.inv(worlds[parent.name]) @ world
+            columns.append(rotmath.from_blender_quaternion(_rotation_of(local), "gltf"))
+            continue
+        pose = poses[owner.name]
+        bone = pose[:, bone_index[channel.node_name]]
+        if channel.is_root_joint or channel.parent_name not in bone_index:
+            columns.append(rotmath.from_blender_joint_quaternion(_rotation_of(bone), "gltf", root=True))
+        else:
+            relative = np.linalg.inv(pose[:, bone_index[channel.parent_name]]) @ bone
+            columns.append(rotmath.from_blender_joint_quaternion(_rotation_of(relative), "gltf"))
+    return np.stack(columns, axis=1)
+
+
+def _rotation_of(matrices) -> np.ndarray:
+    """(w, x, y, z) of the rotation part of 4x4 matrices (N, 4, 4), scale and shear taken out (polar)."""
+    u, _, vt = np.linalg.svd(np.asarray(matrices, dtype=np.float64)[:, :3, :3])
+    rotation = u @ vt
+    rotation[np.linalg.det(rotation) < 0] *= -1.0
+    return rotmath.matrix_to_quaternion(rotation)
+
+
+def _check_frames(frame_range, channels, fps) -> np.ndarray:
+    """Every quarter frame of the take's and the clip's range, every exported key's frame, and for a STEP
+    track 1/256 frame before each key (where the held value is furthest from a motion that turns on)."""
+    key_frames = np.concatenate([c.times.astype(np.float64) * fps for c in channels])
+    before_steps = [c.times.astype(np.float64) * fps - 1.0 / 256 for c in channels if c.interpolation == "STEP"]
+    start = min(frame_range[0], key_frames.min())
+    end = max(frame_range[1], key_frames.max())
+    grid = np.arange(np.floor(start * SAMPLES_PER_FRAME), np.ceil(end * SAMPLES_PER_FRAME) + 1) / SAMPLES_PER_FRAME
+    grid = grid[(grid >= start) & (grid <= end)]
+    # Blender evaluates at float32 frames: the exported keys' frames as Blender holds them.
+    frames = np.concatenate([grid, key_frames, [start, end]] + before_steps)
+    frames = frames[(frames >= start) & (frames <= end)].astype(np.float32).astype(np.float64)
+    return np.unique(frames)
+
+
+def _compare_channels(owner, take_name, channels, frame_range, export, tolerance_deg, sampled) -> list:
+    bone_index = {bone.name: i for i, bone in enumerate(owner.pose.bones)} if owner.type == "ARMATURE" else {}
+    channels = [c for c in channels if c.armature is None or c.node_name in bone_index]
+    if not channels:
+        return []
+    frames = _check_frames(frame_range, channels, export.fps)
+    played = _played(owner, channels, frames, bone_index)
+    refined = keyplan.refined_frames(frames, keyplan.rotation_travel_deg(played))
+    if len(refined) > len(frames):
+        extra = np.setdiff1d(refined, frames)
+        frames, played = _merged(frames, played, extra, _played(owner, channels, extra, bone_index))
+    results = []
+    for column, channel in enumerate(channels):
+        runtime = gltf_sampler.sample_rotation(channel.times, channel.values, channel.interpolation,
+                                               frames / export.fps)
+        deviation = rotmath.angle_between(played[:, column], runtime)
+        results.append(_target_check(owner, take_name, channel, frames, deviation, played[:, column], export.fps,
+                                     tolerance_deg, sampled))
+    return results
+
+
+def _played(owner, channels, frames, bone_index) -> np.ndarray:
+    objects = [owner] + ([owner.parent] if owner.parent is not None else [])
+    armatures = [owner] if bone_index else []
+    worlds, poses = gltf_export.sample_world_and_pose_matrices(objects, armatures, frames)
+    return _node_rotations(owner, channels, worlds, poses, bone_index)
+
+
+def _merged(frames, played, extra_frames, extra_played):
+    order = np.argsort(np.concatenate([frames, extra_frames]), kind="stable")
+    return np.concatenate([frames, extra_frames])[order], np.concatenate([played, extra_played])[order]
+
+
+def _target_check(owner, take_name, channel, frames, deviation, played, fps, tolerance_deg, sampled) -> TargetCheck:
+    # A STEP track jumps at its keys: its deviation is flat between them, no parabola's peak, and the
+    # samples at and just before each key hold its extremes (see _check_frames).
+    envelope = deviation if channel.interpolation == "STEP" else \
+        np.minimum(keyplan.deviation_envelope(frames, deviation), 180.0)
+    worst = int(np.argmax(envelope))
+    label = owner.name if channel.armature is None else f"{owner.name} / {channel.node_name}"
+    check = TargetCheck(label, take=take_name, worst_deviation_deg=float(envelope[worst]),
+                        worst_frame=float(frames[worst]), interpolation=channel.interpolation,
+                        frames_checked=len(frames))
+    if check.worst_deviation_deg > tolerance_deg:
+        check.cause = _cause(channel, frames, deviation, played, worst, fps, tolerance_deg, sampled)
+        check.advice = ADVICE[check.cause]
+    return check
+
+
+def _cause(channel, frames, deviation, played, worst, fps, tolerance_deg, sampled) -> str:
+    """Why the runtime and Blender part most at sample `worst` (`played`: Blender's rotations, (N, 4))."""
+    key_frames = channel.times.astype(np.float64) * fps
+    frame = frames[worst]
+    if frame < key_frames[0] - 1e-4 or frame > key_frames[-1] + 1e-4:
+        return CLIP_RANGE
+    nearest_key = np.min(np.abs(key_frames - frame))
+    if channel.interpolation == "STEP" and nearest_key < 0.01:
+        return STEP_TIMING
+    at_keys = np.isin(frames.astype(np.float32), key_frames.astype(np.float32))
+    if at_keys.any() and deviation[at_keys].max() > tolerance_deg:
+        return AT_KEYS if sampled else EXPORTER_CONVERSION
+    if not sampled and (_sign_changes_around(channel, frame / fps)
+                        or _turn_between_keys_deg(key_frames, frames, played, frame) >= 180.0):
+        return EXPORTER_CONVERSION
+    return BETWEEN_SAMPLES
+
+
+def _turn_between_keys_deg(key_frames, frames, played, frame) -> float:
+    """How far Blender turns between the two exported keys around `frame`: from 180 degrees on, two
+    keys cannot say which way (the exporter writes the poses, the runtime takes the short way)."""
+    after = int(np.clip(np.searchsorted(key_frames, frame, side="right"), 1, len(key_frames) - 1))
+    inside = (frames >= key_frames[after - 1] - 1e-4) & (frames <= key_frames[after] + 1e-4)
+    return float(keyplan.rotation_travel_deg(played[inside]).sum()) if inside.sum() > 1 else 0.0
+
+
+def _sign_changes_around(channel, time) -> bool:
+    """Whether the two keys around `time` are on opposite sides of the quaternion sphere (a CUBICSPLINE
+    then swings through the opposite pose; the exporter made each key w >= 0 on its own)."""
+    values = channel.values if channel.interpolation != "CUBICSPLINE" else channel.values.reshape(-1, 3, 4)[:, 1]
+    index = int(np.clip(np.searchsorted(channel.times, time, side="right") - 1, 0, max(len(values) - 2, 0)))
+    return len(values) > 1 and float(np.dot(values[index], values[index + 1])) < 0.0
+
+
+__all__ = ["ExportCheckOptions", "ExportCheckReport", "TakeCheck", "TargetCheck", "check_export", "AnimIOError",
+           "BETWEEN_SAMPLES", "AT_KEYS", "CLIP_RANGE", "STEP_TIMING", "EXPORTER_CONVERSION"]

@@ -1,0 +1,246 @@
+"""Export Check: the worst angle it reports per take is what three.js plays of Blender's own glTF export,
+against what Blender plays, within 0.01 degrees or 2% (whichever is larger), with the default and the
+unsampled exporter settings; takes the export drops are named with the reason; bad settings are refused
+in one sentence and the file is left as it was.
+
+three.js is the pinned one of tests/node (``npm ci`` the first time); without node/npm the oracle tests
+skip, and fail under CI=true.
+"""
+
+import math
+import os
+from pathlib import Path
+
+import bpy
+import mathutils
+import numpy as np
+import pytest
+
+from rotation_doctor.animio import action_compat, gltf_export
+from rotation_doctor.operations import export_check
+
+from . import rigs, threejs
+
+SHARED_DATA = Path("/work/shared/data")
+SETTINGS = ("default", "unsampled")
+Y_UP = mathutils.Quaternion((1.0, 0.0, 0.0), -math.pi / 2)  # Blender's Z up to glTF's Y up
+
+
+@pytest.fixture(scope="session")
+def three():
+    why_not = threejs.ensure_threejs()
+    if why_not is not None:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"three.js is the oracle of these tests and CI must have it: {why_not}")
+        pytest.skip(why_not)
+
+
+def set_frames(start, end):
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = start, end
+    scene.render.fps, scene.render.fps_base = 24, 1.0
+
+
+def keyed_object(name, mode, frames, values, interpolation=None):
+    obj = rigs.new_empty(name)
+    rigs.key_rotation(obj, mode, frames, values)
+    if interpolation is not None:
+        for fcurve in action_compat.fcurves_of(obj):
+            for key in fcurve.keyframe_points:
+                key.interpolation = interpolation
+    return obj
+
+
+def about_z(degrees):
+    half = math.radians(degrees) / 2
+    return (math.cos(half), 0.0, 0.0, math.sin(half))
+
+
+# --- the cases, built in code ------------------------------------------------------------------------
+
+def euler_swing_in_zxy():
+    """170 degrees about Z with a tilt about X, in ZXY: converted as XYZ by an unsampled export (issue 1343)."""
+    set_frames(1, 12)
+    keyed_object("Swing", "ZXY", (1, 11), ((0.6, 0.0, 0.0), (0.6, 0.3, math.radians(170))))
+
+
+def quaternion_sign_flip():
+    """The second key is the negation of a 100-degree turn: Blender swings the long way (260 degrees)."""
+    set_frames(1, 10)
+    far = [-v for v in about_z(100.0)]
+    keyed_object("Flip", "QUATERNION", (1, 9), (about_z(0.0), far), interpolation="LINEAR")
+
+
+def full_turn_in_two_keys():
+    """Z from 0 to 360 degrees in two keys: equal quaternions once exported unsampled (issue 1253)."""
+    set_frames(1, 12)
+    keyed_object("Turn", "XYZ", (1, 11), ((0.0, 0.0, 0.0), (0.0, 0.0, 2 * math.pi)), interpolation="LINEAR")
+
+
+def axis_angle_quarter_turn():
+    """A 90-degree turn keyed in axis-angle (its angle converted twice by an unsampled export)."""
+    set_frames(1, 10)
+    keyed_object("AxisAngle", "AXIS_ANGLE", (1, 9), ((0.0, 0.0, 0.0, 1.0), (math.pi / 2, 0.0, 0.6, 0.8)))
+
+
+def constant_keys():
+    """CONSTANT quaternion keys at frames 1, 13 and 25: STEP in glTF, at float32 times."""
+    set_frames(1, 25)
+    keyed_object("Steps", "QUATERNION", (1, 13, 25), (about_z(0.0), about_z(60.0), about_z(20.0)),
+                 interpolation="CONSTANT")
+
+
+def key_between_frames():
+    """A peak keyed at frame 7.5: a per-frame sampled export misses its top."""
+    set_frames(1, 14)
+    keyed_object("Peak", "XYZ", (1, 7.5, 14), ((0.0, 0.0, 0.0), (0.0, 0.0, math.radians(80)), (0.0, 0.0, 0.0)))
+
+
+def bones_under_a_rolled_parent():
+    """A child bone under a parent with a rest rotation (tilted, rolled), both animated in quaternions."""
+    set_frames(1, 20)
+    rig = rigs.new_armature(["Root", "Arm"], name="Rig")
+    bpy.context.view_layer.objects.active = rig
+    bpy.ops.object.mode_set(mode="EDIT")
+    rig.data.edit_bones["Root"].roll = 0.7
+    rig.data.edit_bones["Arm"].parent = rig.data.edit_bones["Root"]
+    rig.data.edit_bones["Arm"].roll = -0.4
+    bpy.ops.object.mode_set(mode="OBJECT")
+    rng = np.random.default_rng(3)
+    for name in ("Root", "Arm"):
+        values = rigs.random_smooth_values("QUATERNION", 4, rng, step_deg=35.0)
+        rigs.key_rotation(rig.pose.bones[name], "QUATERNION", (1, 7, 13, 19), values)
+
+
+CASES = [euler_swing_in_zxy, quaternion_sign_flip, full_turn_in_two_keys, axis_angle_quarter_turn, constant_keys,
+         key_between_frames, bones_under_a_rolled_parent]
+
+
+def import_shared(name):
+    if not (SHARED_DATA / name).exists():
+        pytest.skip(f"{SHARED_DATA / name} is not on this machine")
+    bpy.ops.import_scene.gltf(filepath=str(SHARED_DATA / name))
+
+
+# --- the oracle: what three.js plays against what Blender plays --------------------------------------
+
+def blender_node_rotations(gltf, node_indices):
+    """What Blender plays now as each node's glTF rotation (x, y, z, w), worked out with mathutils."""
+    nodes = gltf["nodes"]
+    parents = {child: i for i, node in enumerate(nodes) for child in node.get("children", [])}
+    joints = {j for skin in gltf.get("skins", []) for j in skin["joints"]}
+    rotations = []
+    for index in node_indices:
+        name = nodes[index]["name"]
+        if index in joints:
+            ancestor = parents[index]
+            while ancestor in joints:
+                ancestor = parents[ancestor]
+            pose = bpy.data.objects[nodes[ancestor]["name"]].pose
+            parent = parents[index]
+            if parent in joints:
+                q = (pose.bones[nodes[parent]["name"]].matrix.inverted() @ pose.bones[name].matrix).to_quaternion()
+            else:
+                q = Y_UP @ pose.bones[name].matrix.to_quaternion()
+            rotations.append((q.x, q.y, q.z, q.w))
+        else:
+            obj = bpy.data.objects[name]
+            world = obj.matrix_world if obj.parent is None else obj.parent.matrix_world.inverted() @ obj.matrix_world
+            q = world.to_3x3().normalized().to_quaternion()
+            rotations.append((q.x, q.z, -q.y, q.w))
+    return np.array(rotations)
+
+
+def angle_deg(a, b):
+    """The angle between rotations, 4 atan2(|a - b|, |a + b|) of unit quaternions on one side: exact near
+    0 (an arccos of the dot product of float32 numbers reads 0.03 degrees there)."""
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
+    b = np.where((np.einsum("...i,...i->...", a, b) < 0)[..., None], -b, b)
+    return np.degrees(4 * np.arctan2(np.linalg.norm(a - b, axis=-1), np.linalg.norm(a + b, axis=-1)))
+
+
+def oracle_frames(take, worst_frame, fps, clip_times):
+    """Every quarter frame of the take and the clip, random sub-frames, and every 1/64 frame around the
+    check's worst."""
+    start = min(take.frame_range[0], float(clip_times.min()) * fps)
+    end = max(take.frame_range[1], float(clip_times.max()) * fps)
+    rng = np.random.default_rng(17)
+    frames = np.concatenate([np.arange(math.floor(start * 4), math.ceil(end * 4) + 1) / 4.0,
+                             rng.uniform(start, end, 64), worst_frame + np.arange(-64, 65) / 64.0])
+    return np.unique(np.clip(frames, start, end).astype(np.float32).astype(np.float64))
+
+
+def three_worst_per_take(report, settings, tmp_path):
+    """{(owner, take): worst angle in degrees between what three.js and Blender play}."""
+    path = tmp_path / "oracle.glb"
+    bpy.ops.export_scene.gltf(filepath=str(path), export_format="GLB", **gltf_export.settings_from(settings))
+    gltf = threejs.glb_json(path)
+    fps = bpy.context.scene.render.fps
+    clips = {a["name"]: a for a in gltf["animations"]}
+    exported = [take for take in report.takes if take.exported]
+    times, frames_of = {}, {}
+    for take in exported:
+        clip = clips[take.name]
+        clip_times = np.concatenate([np.array(gltf["accessors"][s["input"]]["min"] + gltf["accessors"][s["input"]]["max"])
+                                     for s in clip["samplers"]])
+        frames_of[take.name] = oracle_frames(take, take.worst.worst_frame, fps, clip_times)
+        times[take.name] = frames_of[take.name] / fps
+    played = threejs.play(path, times)
+    worst = {}
+    for take in exported:
+        owner = bpy.data.objects[take.owner]
+        nodes = sorted(played[take.name])
+        node_owner = [n for n in nodes if _node_of_owner(gltf, n, owner)]
+        with gltf_export.take_played_alone(owner, _take(owner, take.name)):
+            blender = []
+            for frame in frames_of[take.name]:
+                bpy.context.scene.frame_set(int(math.floor(frame)), subframe=float(frame - math.floor(frame)))
+                blender.append(blender_node_rotations(gltf, node_owner))
+        runtime = np.stack([played[take.name][n] for n in node_owner], axis=1)
+        worst[take.owner, take.name] = float(angle_deg(np.array(blender), runtime).max())
+    return worst
+
+
+def _node_of_owner(gltf, index, owner):
+    nodes = gltf["nodes"]
+    parents = {child: i for i, node in enumerate(nodes) for child in node.get("children", [])}
+    while index is not None:
+        if nodes[index].get("name") == owner.name:
+            return True
+        index = parents.get(index)
+    return False
+
+
+def _take(owner, name):
+    return next(take for take in action_compat.takes_of(owner, export_check._rotation_paths(owner))
+                if take.action.name == name)
+
+
+def assert_check_agrees_with_threejs(settings, tmp_path):
+    report = export_check.check_export(list(bpy.context.scene.objects),
+                                       export_check.ExportCheckOptions(settings=settings))
+    assert [take for take in report.takes if take.exported], report.summary()
+    oracle = three_worst_per_take(report, settings, tmp_path)
+    for take in report.takes:
+        if not take.exported:
+            continue
+        checked, played = take.worst.worst_deviation_deg, oracle[take.owner, take.name]
+        assert abs(checked - played) <= max(0.01, 0.02 * played), \
+            f"{take.owner} '{take.name}' ({settings}): the check says {checked:.4f} degrees, three.js plays {played:.4f}"
+    return report
+
+
+@pytest.mark.parametrize("settings", SETTINGS)
+@pytest.mark.parametrize("case", CASES, ids=lambda case: case.__name__)
+def test_the_worst_angle_of_each_take_is_what_threejs_plays(empty_scene, three, tmp_path, case, settings):
+    case()
+    assert_check_agrees_with_threejs(settings, tmp_path)
+
+
+@pytest.mark.parametrize("settings", SETTINGS)
+@pytest.mark.parametrize("name", ["AnimatedTriangle.gltf", "Fox.glb"])
+def test_the_worst_angle_of_each_take_of_a_shared_file_is_what_threejs_plays(empty_scene, three, tmp_path, name,
+                                                                            settings):
+    import_shared(name)
+    assert_check_agrees_with_threejs(settings, tmp_path)
