@@ -94,6 +94,8 @@ def exported_animations(settings: dict) -> Export:
     Raises AnimIOError when the exporter fails (its message included)."""
     folder = tempfile.mkdtemp(prefix="rotation_doctor_export_")
     path = os.path.join(folder, "export_check.gltf")
+    scene = bpy.context.scene
+    current_frame, current_subframe = scene.frame_current, scene.frame_subframe  # the exporter drops the sub-frame
     try:
         try:
             result = bpy.ops.export_scene.gltf(filepath=path, export_format="GLTF_SEPARATE", **settings)
@@ -105,6 +107,7 @@ def exported_animations(settings: dict) -> Export:
         animations = read_animations(path)
     finally:
         shutil.rmtree(folder, ignore_errors=True)
+        scene.frame_set(current_frame, subframe=current_subframe)
     render = bpy.context.scene.render
     # The exporter's own seconds of a frame (blender/exp/animation/keyframes.py): frame / (fps * fps_base).
     return Export(animations, dict(settings), float(render.fps * render.fps_base), size)
@@ -235,3 +238,11 @@ def nla_track_strip_counts(owner, action) -> list:
         return []
     return [sum(1 for strip in track.strips if strip.action is not None and not strip.mute)
             for track in animation_data.nla_tracks if any(strip.action == action for strip in track.strips)]
+
+
+def nla_track_names(owner, action) -> list:
+    """The names of `owner`'s NLA tracks that have a strip of `action`."""
+    animation_data = owner.animation_data
+    if animation_data is None:
+        return []
+    return [track.name for track in animation_data.nla_tracks if any(strip.action == action for strip in track.strips)]

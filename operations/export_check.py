@@ -81,12 +81,16 @@ class TargetCheck(EditOutcome):
 
 @dataclass
 class TakeCheck:
-    """One take of one owner: exported or not (with the reason), and its targets' checks."""
+    """One take of one owner: exported or not (with the reason), and its targets' checks.
+
+    ``name`` is the exported animation's name (the action's where it is not exported), ``action`` the
+    action's."""
 
     name: str
     owner: str
     exported: bool
     reason: str = ""
+    action: str = ""
     frame_range: Optional[tuple] = None
     results: list = field(default_factory=list)
     notes: list = field(default_factory=list)
@@ -180,11 +184,14 @@ def _rotation_takes(owner) -> list:
     return action_compat.takes_of(owner, _rotation_paths(owner))
 
 
-def _animation_names(take) -> list:
+def _animation_names(owner, take) -> list:
+    """The names the exporter may give the take's animation: the action's, "action-slot" (an action
+    exported twice), and the name of an NLA track that plays it (Blender 4.2's exporter names a
+    single-strip track's animation after the track)."""
     names = [take.action.name]
     if take.slot is not None:
         names.append(f"{take.action.name}-{getattr(take.slot, 'name_display', '')}")
-    return names
+    return names + gltf_export.nla_track_names(owner, take.action)
 
 
 def _owner_channels(animation, owner) -> list:
@@ -193,20 +200,21 @@ def _owner_channels(animation, owner) -> list:
 
 
 def _check_take(owner, take, animations, export, options, armature_count) -> TakeCheck:
-    channels = next((chans for name in _animation_names(take) if name in animations
-                     for chans in [_owner_channels(animations[name], owner)] if chans), None)
+    name, channels = next(((name, chans) for name in _animation_names(owner, take) if name in animations
+                           for chans in [_owner_channels(animations[name], owner)] if chans), (None, None))
     if channels is None:
-        return TakeCheck(take.action.name, owner.name, False, _why_dropped(owner, take, armature_count))
+        return TakeCheck(take.action.name, owner.name, False, _why_dropped(owner, take, armature_count),
+                         action=take.action.name)
     if options.bones is not None:
         channels = [c for c in channels if c.armature is None or fnmatch.fnmatchcase(c.node_name, options.bones)]
-    checked = TakeCheck(take.action.name, owner.name, True,
+    checked = TakeCheck(name, owner.name, True, action=take.action.name,
                         frame_range=tuple(float(f) for f in take.action.frame_range))
     if take.kind == action_compat.TAKE_NLA:
         checked.notes.append(Message(Code.NLA, f"{owner.name}: '{take.action.name}' plays in the scene through NLA "
                                      "strips; the export plays it at its own frames (the strips' timing is not in "
                                      "the export, and not measured here)", owner.name))
     with gltf_export.take_played_alone(owner, take):
-        checked.results = _compare_channels(owner, take.action.name, channels, checked.frame_range, export,
+        checked.results = _compare_channels(owner, name, channels, checked.frame_range, export,
                                             options.tolerance_deg, settings_sampled(export.settings))
     return checked
 

@@ -192,7 +192,7 @@ def three_worst_per_take(report, settings, tmp_path):
         owner = bpy.data.objects[take.owner]
         nodes = sorted(played[take.name])
         node_owner = [n for n in nodes if _node_of_owner(gltf, n, owner)]
-        with gltf_export.take_played_alone(owner, _take(owner, take.name)):
+        with gltf_export.take_played_alone(owner, _take(owner, take.action)):
             blender = []
             for frame in frames_of[take.name]:
                 bpy.context.scene.frame_set(int(math.floor(frame)), subframe=float(frame - math.floor(frame)))
@@ -244,3 +244,94 @@ def test_the_worst_angle_of_each_take_of_a_shared_file_is_what_threejs_plays(emp
                                                                             settings):
     import_shared(name)
     assert_check_agrees_with_threejs(settings, tmp_path)
+
+
+# --- what the report says, and what it leaves alone -------------------------------------------------
+
+def check(settings="default", **options):
+    return export_check.check_export(list(bpy.context.scene.objects),
+                                     export_check.ExportCheckOptions(settings=settings, **options))
+
+
+@pytest.mark.parametrize("case, settings, cause, frame", [
+    (euler_swing_in_zxy, "unsampled", export_check.EXPORTER_CONVERSION, 11.0),  # issue 1343: ZXY keys as XYZ
+    (full_turn_in_two_keys, "unsampled", export_check.EXPORTER_CONVERSION, 6.0),  # issue 1253: two equal keys
+    (axis_angle_quarter_turn, "unsampled", export_check.EXPORTER_CONVERSION, 9.0),
+    (constant_keys, "default", export_check.STEP_TIMING, 13.0),  # 13/24 s stored later as float32
+    (quaternion_sign_flip, "default", export_check.BETWEEN_SAMPLES, None),
+], ids=lambda value: getattr(value, "__name__", str(value)))
+def test_the_worst_of_a_take_comes_with_its_frame_and_its_cause(empty_scene, case, settings, cause, frame):
+    case()
+    worst = check(settings).worst
+    assert worst.cause == cause and worst.advice
+    if frame is not None:
+        assert worst.worst_frame == pytest.approx(frame, abs=1e-3)
+
+
+def test_a_take_whose_keys_end_between_frames_is_cut_at_the_clip_range(empty_scene):
+    import_shared("Fox.glb")
+    run = next(take for take in check().takes if take.name.startswith("Run"))
+    assert run.frame_range[1] == pytest.approx(27.8, abs=0.01)
+    assert run.worst.cause == export_check.CLIP_RANGE and run.worst.worst_frame > 27.0
+
+
+def test_a_take_within_the_tolerance_has_no_cause(empty_scene):
+    full_turn_in_two_keys()  # LINEAR about one axis: Blender's path is the runtime's slerp
+    worst = check("default").worst
+    assert worst.worst_deviation_deg < 1e-3 and worst.cause is None and check("default").beyond_tolerance == []
+
+
+def test_an_unused_take_of_a_plain_object_is_named_as_not_exported_and_why(empty_scene):
+    quaternion_sign_flip()
+    obj = bpy.data.objects["Flip"]
+    unused = obj.animation_data.action
+    unused.use_fake_user = True
+    obj.animation_data.action = None
+    rigs.key_rotation(obj, "QUATERNION", (1, 5), (about_z(0.0), about_z(30.0)))  # the new active take
+    report = check()
+    takes = {take.name: take for take in report.takes}
+    assert takes[unused.name].exported is False and "unused take of a plain object" in takes[unused.name].reason
+    assert takes[obj.animation_data.action.name].exported is True
+    assert "1 take not exported" in report.summary()
+
+
+def test_the_check_leaves_the_file_as_it_was(empty_scene):
+    quaternion_sign_flip()
+    obj = bpy.data.objects["Flip"]
+    track = obj.animation_data.nla_tracks.new()
+    track.strips.new("Flip", 1, obj.animation_data.action)
+    track.mute = False
+    active = obj.animation_data.action
+    bpy.context.scene.frame_set(4, subframe=0.5)
+    before = os.listdir(gltf_export.tempfile.gettempdir())
+    report = check()
+    assert obj.animation_data.action == active and track.mute is False
+    assert (bpy.context.scene.frame_current, bpy.context.scene.frame_subframe) == (4, pytest.approx(0.5))
+    assert [name for name in os.listdir(gltf_export.tempfile.gettempdir()) if name not in before
+            and name.startswith("rotation_doctor_export_")] == []
+    assert report.takes and all(take.exported for take in report.takes)
+
+
+def test_only_the_bones_asked_for_are_checked(empty_scene):
+    bones_under_a_rolled_parent()
+    labels = [result.label for result in check(bones="Arm").results]
+    assert labels == ["Rig / Arm"]
+
+
+@pytest.mark.parametrize("settings, words", [
+    ({"export_no_such_thing": 1}, "export_no_such_thing is not a property of Blender's glTF exporter"),
+    ("/nonexistent/settings.json", "not 'default', 'unsampled' or a readable JSON file"),
+    ({"export_anim_slide_to_zero": True}, "export_anim_slide_to_zero"),
+    ({"export_animation_mode": "NLA_TRACKS"}, "'NLA_TRACKS' is not checked yet"),
+])
+def test_settings_it_cannot_check_are_refused_in_one_sentence(empty_scene, settings, words):
+    euler_swing_in_zxy()
+    with pytest.raises(ValueError, match=words):
+        check(settings)
+
+
+def test_settings_are_read_from_a_json_file_of_exporter_properties(empty_scene, tmp_path):
+    euler_swing_in_zxy()
+    path = tmp_path / "settings.json"
+    path.write_text('{"export_force_sampling": false}')
+    assert check(str(path)).worst.worst_deviation_deg == pytest.approx(check("unsampled").worst.worst_deviation_deg)
