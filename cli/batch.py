@@ -31,7 +31,7 @@ import uuid
 from pathlib import Path
 
 from ..rotmath import EULER_ORDERS, ROTATION_MODES
-from . import file_damage, translate_cli
+from . import export_check_cli, file_damage, translate_cli
 from ..operations.report import Code, Status, plural as _plural
 from .errors import UsageError
 
@@ -158,6 +158,7 @@ def build_parser():
     file_command("cleanup", "fix sign flips, Euler filter, then simplify", tolerance, keep_selected)
 
     translate_cli.add_parser(commands)  # `translate --from unity --to blender 10 20 30`: no file, no bpy
+    export_check_cli.add_parser(commands)  # `export-check FILE.blend`: what a glTF runtime plays, per take
 
     merge = commands.add_parser("merge", help="combine the JSON reports of separate runs into one")
     merge.add_argument("files", nargs="+", type=Path, metavar="REPORT", help="JSON reports of one subcommand")
@@ -1238,6 +1239,7 @@ def _run_merge(args):
 
 _COMMANDS = {"analyze": _run_analyze, "convert": _run_convert, "fix": _run_fix, "rebake": _run_rebake,
              "merge": _run_merge}
+_COMMANDS["export-check"] = lambda args: export_check_cli.run(args, load, new_report, blender_output, _print_table)
 
 
 def _failed_file_report(args, error):

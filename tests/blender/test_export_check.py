@@ -7,6 +7,7 @@ three.js is the pinned one of tests/node (``npm ci`` the first time); without no
 skip, and fail under CI=true.
 """
 
+import json
 import math
 import os
 from pathlib import Path
@@ -17,9 +18,11 @@ import numpy as np
 import pytest
 
 from rotation_doctor.animio import action_compat, gltf_export
+from rotation_doctor.cli import batch
 from rotation_doctor.operations import export_check
 
-from . import rigs, threejs
+import rigs
+import threejs
 
 SHARED_DATA = Path("/work/shared/data")
 SETTINGS = ("default", "unsampled")
@@ -281,13 +284,20 @@ def test_a_take_within_the_tolerance_has_no_cause(empty_scene):
     assert worst.worst_deviation_deg < 1e-3 and worst.cause is None and check("default").beyond_tolerance == []
 
 
-def test_an_unused_take_of_a_plain_object_is_named_as_not_exported_and_why(empty_scene):
+def object_with_an_unused_take():
+    """The sign-flip object whose take is left unused (a fake user keeps it) for a new active one; returns
+    (object, the unused action)."""
     quaternion_sign_flip()
     obj = bpy.data.objects["Flip"]
     unused = obj.animation_data.action
     unused.use_fake_user = True
     obj.animation_data.action = None
     rigs.key_rotation(obj, "QUATERNION", (1, 5), (about_z(0.0), about_z(30.0)))  # the new active take
+    return obj, unused
+
+
+def test_an_unused_take_of_a_plain_object_is_named_as_not_exported_and_why(empty_scene):
+    obj, unused = object_with_an_unused_take()
     report = check()
     takes = {take.name: take for take in report.takes}
     assert takes[unused.name].exported is False and "unused take of a plain object" in takes[unused.name].reason
@@ -335,3 +345,51 @@ def test_settings_are_read_from_a_json_file_of_exporter_properties(empty_scene, 
     path = tmp_path / "settings.json"
     path.write_text('{"export_force_sampling": false}')
     assert check(str(path)).worst.worst_deviation_deg == pytest.approx(check("unsampled").worst.worst_deviation_deg)
+
+
+# --- the command line --------------------------------------------------------------------------------
+
+@pytest.fixture
+def swing_blend(empty_scene, tmp_path):
+    euler_swing_in_zxy()
+    path = tmp_path / "swing.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    return path
+
+
+def test_export_check_prints_a_table_per_take_and_writes_the_json_schema(swing_blend, tmp_path, capsys):
+    out = tmp_path / "report.json"
+    assert batch.main(["export-check", str(swing_blend), "--settings", "unsampled", "--json", str(out),
+                       "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "SwingAction" in printed and "exporter conversion" in printed
+    take, = json.loads(out.read_text())["files"][0]["takes"]
+    assert take["name"] == "SwingAction" and take["exported"] is True and take["reason"] is None
+    target, = take["targets"]
+    assert target["target"] == "Swing" and target["cause"] == "exporter conversion"
+    assert target["frame"] == pytest.approx(11.0) and target["worst_deg"] > 45.0
+
+
+def test_strict_exits_1_when_a_take_plays_beyond_the_tolerance_and_0_when_none_does(swing_blend):
+    assert batch.main(["export-check", str(swing_blend), "--settings", "unsampled", "--strict", "--quiet"]) == 1
+    assert batch.main(["export-check", str(swing_blend), "--tolerance", "90", "--settings", "unsampled",
+                       "--strict", "--quiet"]) == 0
+
+
+def test_an_unused_take_is_in_the_json_as_not_exported_with_its_reason(empty_scene, tmp_path):
+    unused = object_with_an_unused_take()[1].name  # (the run opens the file again: keep the name only)
+    path, out = tmp_path / "takes.blend", tmp_path / "takes.json"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    assert batch.main(["export-check", str(path), "--json", str(out), "--quiet"]) == 0
+    takes = {take["name"]: take for take in json.loads(out.read_text())["files"][0]["takes"]}
+    assert takes[unused]["exported"] is False and "unused take" in takes[unused]["reason"]
+
+
+@pytest.mark.parametrize("arguments, words", [
+    (["--settings", "nowhere.json"], "not 'default', 'unsampled' or a readable JSON file"),
+    (["--tolerance", "-1"], "--tolerance must be a number of degrees"),
+])
+def test_bad_export_check_options_are_one_line_and_exit_2(swing_blend, capsys, arguments, words):
+    assert batch.main(["export-check", str(swing_blend), "--quiet"] + arguments) == 2
+    error = capsys.readouterr().err.strip()
+    assert words in error and len(error.splitlines()) == 1

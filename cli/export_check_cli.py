@@ -1,0 +1,103 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""`rotation_doctor export-check FILE.blend`: what a glTF runtime will play of each take, against Blender.
+
+Runs ``operations.export_check`` (Blender's own glTF exporter in-process, its samplers played as three.js
+plays them) and prints a table per take and target: the worst angle, its frame and its cause; takes the
+export drops are listed with the reason. ``--json OUT`` writes the same as JSON (per take ``name``,
+``exported`` with ``reason``, per target ``worst_deg``, ``frame``, ``cause``); ``--strict`` exits 1 when
+an exported take plays further from Blender than ``--tolerance`` degrees. The file is not changed.
+
+cli/batch.py adds the subcommand with :func:`add_parser` and runs :func:`run` with its file loader, its
+report header and its guard on Blender's own output (handed over, so that this module imports nothing
+of batch).
+"""
+
+import fnmatch
+from pathlib import Path
+
+from ..operations.report import degrees_up
+from .errors import UsageError
+
+EXIT_OK, EXIT_FINDINGS = 0, 1
+
+
+def add_parser(commands):
+    """Add the ``export-check`` subcommand to batch's subparsers."""
+    sub = commands.add_parser(
+        "export-check", help="check what a glTF viewer or engine will play of each take (the file is not changed)",
+        description="Export the file with Blender's own glTF exporter to a temporary folder, play its animations "
+                    "as the glTF specification and three.js do, and compare each take with what Blender plays.")
+    sub.add_argument("file", type=Path, metavar="FILE", help="a .blend file (or any file the other commands read)")
+    sub.add_argument("--settings", default="default", metavar="default|unsampled|FILE.json",
+                     help="the exporter's settings: its defaults (sampled), 'unsampled' (export_force_sampling "
+                          "off), or a JSON file of export_scene.gltf properties (default: default)")
+    sub.add_argument("--tolerance", type=float, default=0.1, metavar="DEG",
+                     help="largest angle the runtime may play away from Blender (default 0.1)")
+    sub.add_argument("--json", metavar="OUT", type=Path, help="write the report as JSON to this file")
+    sub.add_argument("--strict", action="store_true",
+                     help="exit 1 when any exported take plays beyond the tolerance")
+    sub.add_argument("--objects", metavar="GLOB", help="only objects whose name matches (fnmatch)")
+    sub.add_argument("--bones", metavar="GLOB", help="only bones whose name matches (fnmatch)")
+    sub.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    sub.add_argument("--verbose", action="store_true", help="also show Blender's and the exporter's own output")
+    sub.set_defaults(bvh_rotate_mode="NATIVE")
+    return sub
+
+
+def run(args, load, new_report, blender_output, print_table):
+    """Check the file's export; returns (report dict, exit status) as batch's runners do."""
+    import bpy
+
+    from ..animio.errors import AnimIOError
+    from ..operations import export_check
+
+    if not args.tolerance >= 0:
+        raise UsageError("--tolerance must be a number of degrees, 0 or more")
+    load(args.file, args.bvh_rotate_mode, args.quiet, args.verbose)
+    objects = [obj for obj in bpy.context.scene.objects
+               if not args.objects or fnmatch.fnmatchcase(obj.name, args.objects)]
+    options = export_check.ExportCheckOptions(settings=args.settings, tolerance_deg=args.tolerance, bones=args.bones)
+    try:
+        with blender_output(args.verbose):
+            result = export_check.check_export(objects, options)
+    except (ValueError, AnimIOError) as error:
+        raise UsageError(f"{args.file}: {error}") from None
+    print(f"{args.file}: {result.summary()}")
+    print_table(_take_rows(result), ("take", "target", "sampler", "worst deg", "frame", "cause", "what to do"))
+    for take in result.takes:
+        for note in take.notes:
+            print(f"note: {note}")
+    takes = [_take_entry(take) for take in result.takes]
+    report = new_report([{"path": str(args.file), "settings": result.settings, "tolerance_deg": args.tolerance,
+                          "takes": takes}], args.command)
+    beyond = result.beyond_tolerance
+    report["summary"] = {"files": 1, "takes": len(takes), "exported": sum(t["exported"] for t in takes),
+                         "targets": len(result.results), "beyond_tolerance": len(beyond),
+                         "worst_deg": max((r.worst_deviation_deg for r in result.results), default=0.0)}
+    return report, (EXIT_FINDINGS if args.strict and beyond else EXIT_OK)
+
+
+def _target_entry(result):
+    return {"target": result.label, "worst_deg": result.worst_deviation_deg, "frame": result.worst_frame,
+            "cause": result.cause, "advice": result.advice or None, "interpolation": result.interpolation,
+            "frames_checked": result.frames_checked}
+
+
+def _take_entry(take):
+    worst = take.worst
+    return {"name": take.name, "action": take.action, "owner": take.owner, "exported": take.exported,
+            "reason": take.reason or None, "frame_range": list(take.frame_range) if take.frame_range else None,
+            "worst_deg": worst.worst_deviation_deg if worst else None, "notes": [str(n) for n in take.notes],
+            "targets": [_target_entry(result) for result in take.results]}
+
+
+def _take_rows(result):
+    rows = []
+    for take in result.takes:
+        if not take.exported:
+            rows.append((take.name, take.owner, "not exported", "", "", "", take.reason))
+            continue
+        for item in take.results:
+            rows.append((take.name, item.label, item.interpolation, degrees_up(item.worst_deviation_deg),
+                         f"{item.worst_frame:g}", item.cause or "", item.advice))
+    return rows
