@@ -78,7 +78,8 @@ def run(args, load, new_report, blender_output, print_table):
 
 
 def _target_entry(result):
-    return {"target": result.label, "worst_deg": result.worst_deviation_deg, "frame": result.worst_frame,
+    return {"target": result.label, "status": result.status_word, "reason": result.reason or None,
+            "worst_deg": result.worst_deviation_deg, "frame": result.worst_frame,
             "cause": result.cause, "advice": result.advice or None, "interpolation": result.interpolation,
             "frames_checked": result.frames_checked}
 
@@ -98,6 +99,9 @@ def _take_rows(result):
             rows.append((take.name, take.owner, "not exported", "", "", "", take.reason))
             continue
         for item in take.results:
+            if item.reason:  # skipped: why
+                rows.append((take.name, item.label, "skipped", "", "", "", item.reason))
+                continue
             rows.append((take.name, item.label, item.interpolation, degrees_up(item.worst_deviation_deg),
                          f"{item.worst_frame:g}", item.cause or "", item.advice))
     return rows

@@ -243,8 +243,7 @@ def _node_rotations(owner, channels, worlds, poses, bone_index) -> np.ndarray:
     for channel in channels:
         if channel.armature is None:
             world = worlds[owner.name]
-            parent = owner.parent
-            local = world if parent is None else np.linalg.inv(worlds[parent.name]) @ world
+            local = world if channel.parent_name is None else np.linalg.inv(worlds[channel.parent_name]) @ world
             columns.append(rotmath.from_blender_quaternion(_rotation_of(local), "gltf"))
             continue
         pose = poses[owner.name]
@@ -283,15 +282,21 @@ def _check_frames(frame_range, channels, fps) -> np.ndarray:
 def _compare_channels(owner, take_name, channels, frame_range, export, tolerance_deg, sampled) -> list:
     bone_index = {bone.name: i for i, bone in enumerate(owner.pose.bones)} if owner.type == "ARMATURE" else {}
     channels = [c for c in channels if c.armature is None or c.node_name in bone_index]
+    refused = [c for c in channels if _parent_problem(owner, c)]
+    skipped = []
+    for channel in refused:
+        skipped.append(TargetCheck(owner.name, take=take_name, interpolation=channel.interpolation))
+        skipped[-1].skip(Message(Code.OTHER, _parent_problem(owner, channel), owner.name))
+    channels = [c for c in channels if c not in refused]
     if not channels:
-        return []
+        return skipped
     frames = _check_frames(frame_range, channels, export.fps)
     played = _played(owner, channels, frames, bone_index)
     refined = keyplan.refined_frames(frames, keyplan.rotation_travel_deg(played))
     if len(refined) > len(frames):
         extra = np.setdiff1d(refined, frames)
         frames, played = _merged(frames, played, extra, _played(owner, channels, extra, bone_index))
-    results = []
+    results = skipped
     for column, channel in enumerate(channels):
         runtime = gltf_sampler.sample_rotation(channel.times, channel.values, channel.interpolation,
                                                frames / export.fps)
@@ -301,8 +306,17 @@ def _compare_channels(owner, take_name, channels, frame_range, export, tolerance
     return results
 
 
+def _parent_problem(owner, channel) -> Optional[str]:
+    """Why an object's node cannot be compared (its parent node is not an object's: a bone, say), or None."""
+    if channel.armature is not None or channel.parent_name is None or channel.parent_name in bpy.data.objects:
+        return None
+    return (f"{owner.name}: its parent node in the export, '{channel.parent_name}', is no object (an object "
+            "parented to a bone, for example): not checked yet")
+
+
 def _played(owner, channels, frames, bone_index) -> np.ndarray:
-    objects = [owner] + ([owner.parent] if owner.parent is not None else [])
+    parents = {c.parent_name for c in channels if c.armature is None and c.parent_name is not None}
+    objects = [owner] + [bpy.data.objects[name] for name in sorted(parents)]
     armatures = [owner] if bone_index else []
     worlds, poses = gltf_export.sample_world_and_pose_matrices(objects, armatures, frames)
     return _node_rotations(owner, channels, worlds, poses, bone_index)

@@ -115,8 +115,16 @@ def bones_under_a_rolled_parent():
         rigs.key_rotation(rig.pose.bones[name], "QUATERNION", (1, 7, 13, 19), values)
 
 
+def object_under_a_turning_parent():
+    """An object under another object, both turning: its node rotation is relative to its parent's node."""
+    set_frames(1, 12)
+    parent = keyed_object("Parent", "YXZ", (1, 11), ((0.2, 0.4, 0.0), (1.2, -0.3, 2.0)))
+    child = keyed_object("Child", "XYZ", (1, 6, 11), ((0.0, 0.0, 0.0), (0.5, 1.0, 0.2), (1.5, 0.0, -0.7)))
+    child.parent = parent
+
+
 CASES = [euler_swing_in_zxy, quaternion_sign_flip, full_turn_in_two_keys, axis_angle_quarter_turn, constant_keys,
-         key_between_frames, bones_under_a_rolled_parent]
+         key_between_frames, bones_under_a_rolled_parent, object_under_a_turning_parent]
 
 
 def import_shared(name):
@@ -326,6 +334,16 @@ def test_only_the_bones_asked_for_are_checked(empty_scene):
     bones_under_a_rolled_parent()
     labels = [result.label for result in check(bones="Arm").results]
     assert labels == ["Rig / Arm"]
+
+
+def test_an_object_parented_to_a_bone_is_skipped_with_the_reason(empty_scene):
+    bones_under_a_rolled_parent()
+    prop = keyed_object("Prop", "XYZ", (1, 11), ((0.0, 0.0, 0.0), (0.0, 1.0, 0.0)))
+    prop.parent, prop.parent_type, prop.parent_bone = bpy.data.objects["Rig"], "BONE", "Arm"
+    report = check()
+    skipped, = report.skipped
+    assert skipped.label == "Prop" and "parented to a bone" in skipped.reason
+    assert "skipped 1" in report.summary()
 
 
 @pytest.mark.parametrize("settings, words", [

@@ -70,7 +70,7 @@ new GLTFLoader().parse(asGlb(withoutImages(json), bin), '', (gltf) => {
     for (const track of clip.tracks) {
       if (!track.name.endsWith('.quaternion')) continue;
       const uuid = track.name.slice(0, -'.quaternion'.length);
-      const object = byName.get(uuid) || gltf.scene.getObjectByName(uuid);
+      const object = byName.get(uuid) || gltf.scene.getObjectByProperty('uuid', uuid) || gltf.scene.getObjectByName(uuid);
       if (object) rotated.push(object);
     }
     const out = {};
