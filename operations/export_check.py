@@ -41,17 +41,13 @@ ADVICE = {
     AT_KEYS: "the exported keys are not Blender's pose at their own frames: check constraints and drivers "
              "the exporter does not sample, and report it to the exporter",
     CLIP_RANGE: "the exported clip does not cover the take's frames (the exporter cuts a take at whole frames "
-                "of its range): move the first and last keys onto whole frames",
+                "of its range, and a runtime plays a clip from time 0 on): move the first and last keys onto whole "
+                "frames, at frame 0 or later",
     STEP_TIMING: "a CONSTANT key switches later in the runtime (glTF stores its time as a 32-bit float): "
                  "put CONSTANT keys on whole frames or export sampled",
     EXPORTER_CONVERSION: "the exporter converted these keys to other rotations (non-XYZ Euler as XYZ, "
                          "axis-angle, turns of 180 degrees or more between keys, quaternion signs made w >= 0 "
                          "key by key): convert the take to sign-continuous quaternions, or export sampled",
-}
-
-_SETTINGS_NOT_CHECKED = {
-    "export_anim_slide_to_zero": (True, "moves every clip to start at time 0"),
-    "export_animation_mode": ("ACTIONS", None),
 }
 
 
@@ -164,9 +160,6 @@ def _scene_objects():
 
 
 def _refuse_unchecked_settings(settings):
-    if settings.get("export_anim_slide_to_zero"):
-        raise ValueError("exporter settings: export_anim_slide_to_zero moves every clip to start at time 0, "
-                         "which this check does not follow yet: check without it")
     mode = settings.get("export_animation_mode", "ACTIONS")
     if mode != "ACTIONS":
         raise ValueError(f"exporter settings: export_animation_mode {mode!r} is not checked yet (only the default, "
@@ -213,14 +206,51 @@ def _check_take(owner, take, animations, export, options, armature_count) -> Tak
         checked.notes.append(Message(Code.NLA, f"{owner.name}: '{take.action.name}' plays in the scene through NLA "
                                      "strips; the export plays it at its own frames (the strips' timing is not in "
                                      "the export, and not measured here)", owner.name))
+    sampled = settings_sampled(export.settings)
+    clock = ClipClock(export.fps, _first_frame(take, export.settings, sampled))
+    if clock.offset:
+        checked.notes.append(Message(Code.OTHER, f"{owner.name}: the export moves '{name}' to start at time 0 "
+                                     f"(frame {clock.offset:g} plays at 0 s)", owner.name))
     with gltf_export.take_played_alone(owner, take):
-        checked.results = _compare_channels(owner, name, channels, checked.frame_range, export,
-                                            options.tolerance_deg, settings_sampled(export.settings))
+        checked.results = _compare_channels(owner, name, channels, checked.frame_range, clock,
+                                            options.tolerance_deg, sampled)
     return checked
 
 
 def settings_sampled(settings) -> bool:
     return bool(settings.get("export_force_sampling", True))
+
+
+@dataclass(frozen=True)
+class ClipClock:
+    """The exporter's time of a Blender frame: (frame - offset) / fps, fps being render.fps * fps_base
+    as the exporter takes it."""
+
+    fps: float
+    offset: float = 0.0
+
+    def frames_of(self, times):
+        return np.asarray(times, dtype=np.float64) * self.fps + self.offset
+
+    def times_of(self, frames):
+        return (np.asarray(frames, dtype=np.float64) - self.offset) / self.fps
+
+    def played_times_of(self, frames):
+        """The clip time a runtime plays at each frame: a clip plays from time 0 (three.js's
+        AnimationMixer holds time 0 before it), so keys at negative times never play."""
+        return np.maximum(self.times_of(frames), 0.0)
+
+
+def _first_frame(take, settings, sampled) -> float:
+    """The frame a sampled export moves to time 0: the take's first whole frame (the exporter truncates
+    it, as `int` does) with export_anim_slide_to_zero, or when it is negative and export_negative_frame is
+    SLIDE (the default); CROP cuts negative frames instead. An unsampled export keeps the keys' times."""
+    start = int(take.action.frame_range[0])
+    if not sampled or (start < 0 and settings.get("export_negative_frame", "SLIDE") == "CROP"):
+        return 0.0
+    if settings.get("export_anim_slide_to_zero") or start < 0:
+        return float(start)
+    return 0.0
 
 
 def _why_dropped(owner, take, armature_count) -> str:
@@ -264,11 +294,11 @@ def _rotation_of(matrices) -> np.ndarray:
     return rotmath.matrix_to_quaternion(rotation)
 
 
-def _check_frames(frame_range, channels, fps) -> np.ndarray:
+def _check_frames(frame_range, channels, clock) -> np.ndarray:
     """Every quarter frame of the take's and the clip's range, every exported key's frame, and for a STEP
     track 1/256 frame before each key (where the held value is furthest from a motion that turns on)."""
-    key_frames = np.concatenate([c.times.astype(np.float64) * fps for c in channels])
-    before_steps = [c.times.astype(np.float64) * fps - 1.0 / 256 for c in channels if c.interpolation == "STEP"]
+    key_frames = np.concatenate([clock.frames_of(c.times) for c in channels])
+    before_steps = [clock.frames_of(c.times) - 1.0 / 256 for c in channels if c.interpolation == "STEP"]
     start = min(frame_range[0], key_frames.min())
     end = max(frame_range[1], key_frames.max())
     grid = np.arange(np.floor(start * SAMPLES_PER_FRAME), np.ceil(end * SAMPLES_PER_FRAME) + 1) / SAMPLES_PER_FRAME
@@ -279,7 +309,7 @@ def _check_frames(frame_range, channels, fps) -> np.ndarray:
     return np.unique(frames)
 
 
-def _compare_channels(owner, take_name, channels, frame_range, export, tolerance_deg, sampled) -> list:
+def _compare_channels(owner, take_name, channels, frame_range, clock, tolerance_deg, sampled) -> list:
     bone_index = {bone.name: i for i, bone in enumerate(owner.pose.bones)} if owner.type == "ARMATURE" else {}
     channels = [c for c in channels if c.armature is None or c.node_name in bone_index]
     refused = [c for c in channels if _parent_problem(owner, c)]
@@ -290,7 +320,7 @@ def _compare_channels(owner, take_name, channels, frame_range, export, tolerance
     channels = [c for c in channels if c not in refused]
     if not channels:
         return skipped
-    frames = _check_frames(frame_range, channels, export.fps)
+    frames = _check_frames(frame_range, channels, clock)
     played = _played(owner, channels, frames, bone_index)
     refined = keyplan.refined_frames(frames, keyplan.rotation_travel_deg(played))
     if len(refined) > len(frames):
@@ -299,9 +329,9 @@ def _compare_channels(owner, take_name, channels, frame_range, export, tolerance
     results = skipped
     for column, channel in enumerate(channels):
         runtime = gltf_sampler.sample_rotation(channel.times, channel.values, channel.interpolation,
-                                               frames / export.fps)
+                                               clock.played_times_of(frames))
         deviation = rotmath.angle_between(played[:, column], runtime)
-        results.append(_target_check(owner, take_name, channel, frames, deviation, played[:, column], export.fps,
+        results.append(_target_check(owner, take_name, channel, frames, deviation, played[:, column], clock,
                                      tolerance_deg, sampled))
     return results
 
@@ -327,7 +357,7 @@ def _merged(frames, played, extra_frames, extra_played):
     return np.concatenate([frames, extra_frames])[order], np.concatenate([played, extra_played])[order]
 
 
-def _target_check(owner, take_name, channel, frames, deviation, played, fps, tolerance_deg, sampled) -> TargetCheck:
+def _target_check(owner, take_name, channel, frames, deviation, played, clock, tolerance_deg, sampled) -> TargetCheck:
     # A STEP track jumps at its keys: its deviation is flat between them, no parabola's peak, and the
     # samples at and just before each key hold its extremes (see _check_frames).
     envelope = deviation if channel.interpolation == "STEP" else \
@@ -338,16 +368,16 @@ def _target_check(owner, take_name, channel, frames, deviation, played, fps, tol
                         worst_frame=float(frames[worst]), interpolation=channel.interpolation,
                         frames_checked=len(frames))
     if check.worst_deviation_deg > tolerance_deg:
-        check.cause = _cause(channel, frames, deviation, played, worst, fps, tolerance_deg, sampled)
+        check.cause = _cause(channel, frames, deviation, played, worst, clock, tolerance_deg, sampled)
         check.advice = ADVICE[check.cause]
     return check
 
 
-def _cause(channel, frames, deviation, played, worst, fps, tolerance_deg, sampled) -> str:
+def _cause(channel, frames, deviation, played, worst, clock, tolerance_deg, sampled) -> str:
     """Why the runtime and Blender part most at sample `worst` (`played`: Blender's rotations, (N, 4))."""
-    key_frames = channel.times.astype(np.float64) * fps
+    key_frames = clock.frames_of(channel.times)
     frame = frames[worst]
-    if frame < key_frames[0] - 1e-4 or frame > key_frames[-1] + 1e-4:
+    if frame < max(key_frames[0], clock.offset) - 1e-4 or frame > key_frames[-1] + 1e-4:
         return CLIP_RANGE
     nearest_key = np.min(np.abs(key_frames - frame))
     if channel.interpolation == "STEP" and nearest_key < 0.01:
@@ -355,7 +385,7 @@ def _cause(channel, frames, deviation, played, worst, fps, tolerance_deg, sample
     at_keys = np.isin(frames.astype(np.float32), key_frames.astype(np.float32))
     if at_keys.any() and deviation[at_keys].max() > tolerance_deg:
         return AT_KEYS if sampled else EXPORTER_CONVERSION
-    if not sampled and (_sign_changes_around(channel, frame / fps)
+    if not sampled and (_sign_changes_around(channel, clock.times_of(frame))
                         or _turn_between_keys_deg(key_frames, frames, played, frame) >= 180.0):
         return EXPORTER_CONVERSION
     return BETWEEN_SAMPLES

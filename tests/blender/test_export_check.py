@@ -123,7 +123,14 @@ def object_under_a_turning_parent():
     child.parent = parent
 
 
-CASES = [euler_swing_in_zxy, quaternion_sign_flip, full_turn_in_two_keys, axis_angle_quarter_turn, constant_keys,
+def keys_at_negative_frames():
+    """A take from frame -5 to 7: a sampled export moves it to start at time 0 (export_negative_frame
+    SLIDE, the default); an unsampled one keeps negative times."""
+    set_frames(0, 10)
+    keyed_object("Early", "XYZ", (-5, 1, 7), ((0.0, 0.0, 0.0), (0.4, 0.0, 1.5), (0.0, 0.6, 2.5)))
+
+
+CASES = [keys_at_negative_frames, euler_swing_in_zxy, quaternion_sign_flip, full_turn_in_two_keys, axis_angle_quarter_turn, constant_keys,
          key_between_frames, bones_under_a_rolled_parent, object_under_a_turning_parent]
 
 
@@ -171,11 +178,17 @@ def angle_deg(a, b):
     return np.degrees(4 * np.arctan2(np.linalg.norm(a - b, axis=-1), np.linalg.norm(a + b, axis=-1)))
 
 
-def oracle_frames(take, worst_frame, fps, clip_times):
+def clip_offset(take, fps, clip_times):
+    """The frame at the clip's time 0, from the file: where its first time lies against the take's
+    first whole frame (0 unless the export moved the clip)."""
+    return float(round(math.trunc(take.frame_range[0]) - float(clip_times.min()) * fps))
+
+
+def oracle_frames(take, worst_frame, fps, clip_times, offset):
     """Every quarter frame of the take and the clip, random sub-frames, and every 1/64 frame around the
     check's worst."""
-    start = min(take.frame_range[0], float(clip_times.min()) * fps)
-    end = max(take.frame_range[1], float(clip_times.max()) * fps)
+    start = min(take.frame_range[0], float(clip_times.min()) * fps + offset)
+    end = max(take.frame_range[1], float(clip_times.max()) * fps + offset)
     rng = np.random.default_rng(17)
     frames = np.concatenate([np.arange(math.floor(start * 4), math.ceil(end * 4) + 1) / 4.0,
                              rng.uniform(start, end, 64), worst_frame + np.arange(-64, 65) / 64.0])
@@ -195,8 +208,9 @@ def three_worst_per_take(report, settings, tmp_path):
         clip = clips[take.name]
         clip_times = np.concatenate([np.array(gltf["accessors"][s["input"]]["min"] + gltf["accessors"][s["input"]]["max"])
                                      for s in clip["samplers"]])
-        frames_of[take.name] = oracle_frames(take, take.worst.worst_frame, fps, clip_times)
-        times[take.name] = frames_of[take.name] / fps
+        offset = clip_offset(take, fps, clip_times)
+        frames_of[take.name] = oracle_frames(take, take.worst.worst_frame, fps, clip_times, offset)
+        times[take.name] = (frames_of[take.name] - offset) / fps
     played = threejs.play(path, times)
     worst = {}
     for take in exported:
@@ -247,6 +261,14 @@ def assert_check_agrees_with_threejs(settings, tmp_path):
 def test_the_worst_angle_of_each_take_is_what_threejs_plays(empty_scene, three, tmp_path, case, settings):
     case()
     assert_check_agrees_with_threejs(settings, tmp_path)
+
+
+def test_a_clip_moved_to_start_at_time_0_is_checked_from_its_first_frame(empty_scene, three, tmp_path):
+    set_frames(1, 20)
+    keyed_object("Late", "XYZ", (3.5, 9, 15), ((0.0, 0.0, 0.0), (0.4, 0.0, 1.5), (0.0, 0.6, 2.5)))
+    report = assert_check_agrees_with_threejs({"export_anim_slide_to_zero": True}, tmp_path)
+    take, = report.takes
+    assert any("frame 3 plays at 0 s" in note for note in take.notes)
 
 
 @pytest.mark.parametrize("settings", SETTINGS)
@@ -349,7 +371,6 @@ def test_an_object_parented_to_a_bone_is_skipped_with_the_reason(empty_scene):
 @pytest.mark.parametrize("settings, words", [
     ({"export_no_such_thing": 1}, "export_no_such_thing is not a property of Blender's glTF exporter"),
     ("/nonexistent/settings.json", "not 'default', 'unsampled' or a readable JSON file"),
-    ({"export_anim_slide_to_zero": True}, "export_anim_slide_to_zero"),
     ({"export_animation_mode": "NLA_TRACKS"}, "'NLA_TRACKS' is not checked yet"),
 ])
 def test_settings_it_cannot_check_are_refused_in_one_sentence(empty_scene, settings, words):

@@ -76,6 +76,9 @@ new GLTFLoader().parse(asGlb(withoutImages(json), bin), '', (gltf) => {
     const out = {};
     for (const object of rotated) out[nodeOf(object)] = [];
     for (const t of times[clip.name]) {
+      // A LoopOnce action that reaches either end of its clip pauses (clampWhenFinished): reset it so
+      // that every time asked for plays, in any order.
+      action.reset();
       mixer.setTime(t);
       for (const object of rotated) { const q = object.quaternion; out[nodeOf(object)].push([q.x, q.y, q.z, q.w]); }
     }
