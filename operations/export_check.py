@@ -268,29 +268,54 @@ def _why_dropped(owner, take, armature_count) -> str:
 
 
 def _node_rotations(owner, channels, worlds, poses, bone_index) -> np.ndarray:
-    """What Blender plays as each channel's glTF node rotation, (x, y, z, w), shape (N, C, 4)."""
-    columns = []
-    for channel in channels:
-        if channel.armature is None:
-            world = worlds[owner.name]
-            local = world if channel.parent_name is None else np.linalg.inv(worlds[channel.parent_name]) @ world
-            columns.append(rotmath.from_blender_quaternion(_rotation_of(local), "gltf"))
-            continue
-        pose = poses[owner.name]
-        bone = pose[:, bone_index[channel.node_name]]
-        if channel.is_root_joint or channel.parent_name not in bone_index:
-            columns.append(rotmath.from_blender_joint_quaternion(_rotation_of(bone), "gltf", root=True))
-        else:
-            relative = np.linalg.inv(pose[:, bone_index[channel.parent_name]]) @ bone
-            columns.append(rotmath.from_blender_joint_quaternion(_rotation_of(relative), "gltf"))
-    return np.stack(columns, axis=1)
+    """What Blender plays as each channel's glTF node rotation, (x, y, z, w), shape (N, C, 4): an object
+    relative to its parent node, a joint relative to its parent joint (a root joint: its pose in the
+    armature's space, turned to Y up); every bone of the armature in one batch."""
+    result = np.empty((len(next(iter(worlds.values()))), len(channels), 4))
+    objects = [i for i, c in enumerate(channels) if c.armature is None]
+    for i in objects:
+        world = worlds[owner.name][:, :3, :3]
+        parent = channels[i].parent_name
+        local = world if parent is None else _inverse_3x3(worlds[parent][:, :3, :3]) @ world
+        result[:, i] = rotmath.from_blender_quaternion(_rotation_of(local), "gltf")
+    joints = [i for i, c in enumerate(channels) if c.armature is not None]
+    if joints:
+        pose = poses[owner.name][:, :, :3, :3]
+        bones = [bone_index[channels[i].node_name] for i in joints]
+        parents = [None if channels[i].is_root_joint else bone_index.get(channels[i].parent_name) for i in joints]
+        root = np.array([parent is None for parent in parents])
+        relative = pose[:, bones].copy()
+        children = np.flatnonzero(~root)
+        if len(children):
+            parent_pose = pose[:, [parents[k] for k in children]]
+            relative[:, children] = _inverse_3x3(parent_pose) @ relative[:, children]
+        q = _rotation_of(relative)
+        result[:, np.array(joints)[root]] = rotmath.from_blender_joint_quaternion(q[:, root], "gltf", root=True)
+        result[:, np.array(joints)[~root]] = rotmath.from_blender_joint_quaternion(q[:, ~root], "gltf")
+    return result
+
+
+def _inverse_3x3(m) -> np.ndarray:
+    """Inverses of 3x3 matrices (..., 3, 3) from cross products of their columns (numpy's inv goes
+    through LAPACK one small matrix at a time, about 50 times slower on 10,000 of them)."""
+    a, b, c = m[..., :, 0], m[..., :, 1], m[..., :, 2]
+    rows = np.stack([np.cross(b, c), np.cross(c, a), np.cross(a, b)], axis=-2)
+    determinant = np.einsum("...i,...i->...", a, rows[..., 0, :])
+    return rows / determinant[..., None, None]
 
 
 def _rotation_of(matrices) -> np.ndarray:
-    """(w, x, y, z) of the rotation part of 4x4 matrices (N, 4, 4), scale and shear taken out (polar)."""
-    u, _, vt = np.linalg.svd(np.asarray(matrices, dtype=np.float64)[:, :3, :3])
-    rotation = u @ vt
-    rotation[np.linalg.det(rotation) < 0] *= -1.0
+    """(w, x, y, z) of the rotation part of 3x3 matrices (..., 3, 3): the columns made unit (scale taken out,
+    as Blender's Matrix.decompose does for the exporter); where shear leaves them not orthonormal, the
+    nearest rotation (polar decomposition)."""
+    rotation = matrices / np.linalg.norm(matrices, axis=-2, keepdims=True)
+    rotation = np.where((np.linalg.det(rotation) < 0)[..., None, None], -rotation, rotation)
+    error = np.abs(np.einsum("...ji,...jk->...ik", rotation, rotation) - np.eye(3)).max(axis=(-2, -1))
+    sheared = error > 1e-6
+    if sheared.any():
+        u, _, vt = np.linalg.svd(rotation[sheared])
+        polar = u @ vt
+        rotation[sheared] = np.where((np.linalg.det(polar) < 0)[..., None, None], -polar, polar)
     return rotmath.matrix_to_quaternion(rotation)
 
 
