@@ -432,3 +432,34 @@ def test_bad_export_check_options_are_one_line_and_exit_2(swing_blend, capsys, a
     assert batch.main(["export-check", str(swing_blend), "--quiet"] + arguments) == 2
     error = capsys.readouterr().err.strip()
     assert words in error and len(error.splitlines()) == 1
+
+
+# --- the operator ------------------------------------------------------------------------------------
+
+@pytest.fixture
+def registered(empty_scene):
+    import rotation_doctor
+
+    rotation_doctor.register()
+    yield empty_scene
+    rotation_doctor.unregister()
+
+
+def test_the_operator_runs_the_same_check_and_keeps_its_report(registered):
+    from rotation_doctor.settings import last_reports
+
+    euler_swing_in_zxy()
+    assert bpy.ops.rotation_doctor.export_check(settings="unsampled") == {"FINISHED"}
+    report = last_reports.LAST_REPORTS["export_check"]
+    assert report.worst.cause == export_check.EXPORTER_CONVERSION
+    assert report.worst.worst_deviation_deg == pytest.approx(check("unsampled").worst.worst_deviation_deg)
+
+
+def test_the_operator_is_greyed_out_in_edit_mode(registered):
+    bones_under_a_rolled_parent()
+    bpy.context.view_layer.objects.active = bpy.data.objects["Rig"]
+    bpy.ops.object.mode_set(mode="EDIT")
+    try:
+        assert not bpy.ops.rotation_doctor.export_check.poll()
+    finally:
+        bpy.ops.object.mode_set(mode="OBJECT")

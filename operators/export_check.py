@@ -1,0 +1,58 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The operator that checks what a glTF runtime will play of each take; changes nothing.
+
+The same library call as ``python -m rotation_doctor export-check``: Blender's own glTF exporter runs to
+a temporary folder, and each take's worst angle against what Blender plays is reported (the status bar
+has the summary; ``settings.last_reports.LAST_REPORTS["export_check"]`` the whole report). No panel yet.
+"""
+
+import bpy
+
+from ..animio.errors import AnimIOError
+from ..operations import export_check
+from ..settings import last_reports
+from ..settings import option_properties as shared
+from .scope import poll_editable_mode
+
+SETTINGS_ITEMS = (
+    ("default", "Default (Sampled)", "The glTF exporter's own defaults: every frame sampled"),
+    ("unsampled", "Unsampled", "The exporter's defaults with Always Sample Animations off: the keys as stored, "
+                               "converted by the exporter"),
+)
+
+
+class ROTATION_DOCTOR_OT_export_check(bpy.types.Operator):
+    """Check what a glTF viewer or engine will play of each take against what Blender plays (runs Blender's
+    glTF exporter to a temporary folder). Changes no animation"""
+
+    bl_idname = "rotation_doctor.export_check"
+    bl_label = "Export Check (glTF)"
+    bl_options = {"REGISTER"}  # it changes nothing: no undo step
+    report_key = "export_check"
+
+    settings: bpy.props.EnumProperty(name="Exporter Settings", items=SETTINGS_ITEMS, default="default",
+                                     description="The glTF exporter settings to check the export with")
+    tolerance: shared.tolerance_property("the runtime may play away from Blender at any time",
+                                         export_check.DEFAULT_TOLERANCE_DEG)
+
+    @classmethod
+    def poll(cls, context):
+        return poll_editable_mode(cls, context)
+
+    def execute(self, context):
+        options = export_check.ExportCheckOptions(settings=self.settings, tolerance_deg=self.tolerance)
+        try:
+            report = export_check.check_export(list(context.scene.objects), options)
+        except (ValueError, AnimIOError) as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        last_reports.LAST_REPORTS[self.report_key] = report
+        for take in report.takes:
+            for note in take.notes:
+                self.report({"INFO"}, note)
+        self.report({"WARNING"} if report.beyond_tolerance else {"INFO"}, report.summary())
+        return {"FINISHED"}
+
+
+classes = (ROTATION_DOCTOR_OT_export_check,)
+register, unregister = bpy.utils.register_classes_factory(classes)
