@@ -24,7 +24,6 @@ import numpy as np
 
 from .. import rotmath
 from ..animio import action_compat, gltf_export
-from ..animio.errors import AnimIOError
 from ..animio.targets import object_and_bone_targets
 from ..curvemath import gltf_sampler, keyplan
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, degrees_up, plural
@@ -135,12 +134,13 @@ class ExportCheckReport(EditReport):
         return line
 
 
-def check_export(objects, options: ExportCheckOptions = ExportCheckOptions()) -> ExportCheckReport:
+def check_export(objects, options: Optional[ExportCheckOptions] = None) -> ExportCheckReport:
     """Export the scene with Blender's glTF exporter and check every take of `objects` against it.
 
     Raises ValueError (bad settings or tolerance) and AnimIOError (the exporter failed) with one
     sentence saying what to do; nothing in the file changes either way.
     """
+    options = options or ExportCheckOptions()
     if not (np.isfinite(options.tolerance_deg) and options.tolerance_deg >= 0.0):
         raise ValueError(f"the tolerance must be a number of degrees >= 0, got {options.tolerance_deg}")
     settings = gltf_export.settings_from(options.settings)
@@ -432,5 +432,5 @@ def _sign_changes_around(channel, time) -> bool:
     return len(values) > 1 and float(np.dot(values[index], values[index + 1])) < 0.0
 
 
-__all__ = ["ExportCheckOptions", "ExportCheckReport", "TakeCheck", "TargetCheck", "check_export", "AnimIOError",
+__all__ = ["ExportCheckOptions", "ExportCheckReport", "TakeCheck", "TargetCheck", "check_export",
            "BETWEEN_SAMPLES", "AT_KEYS", "CLIP_RANGE", "STEP_TIMING", "EXPORTER_CONVERSION"]
