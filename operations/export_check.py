@@ -347,18 +347,28 @@ def _compare_channels(owner, take_name, channels, frame_range, clock, tolerance_
         return skipped
     frames = _check_frames(frame_range, channels, clock)
     played = _played(owner, channels, frames, bone_index)
-    refined = keyplan.refined_frames(frames, keyplan.rotation_travel_deg(played))
+    # Refined wherever either motion turns fast: Blender's, or the runtime's (a cubic spline that swings
+    # through the opposite pose between two keys while Blender holds still).
+    travel = np.maximum(keyplan.rotation_travel_deg(played),
+                        keyplan.rotation_travel_deg(_runtime_rotations(channels, clock, frames)))
+    refined = keyplan.refined_frames(frames, travel)
     if len(refined) > len(frames):
         extra = np.setdiff1d(refined, frames)
         frames, played = _merged(frames, played, extra, _played(owner, channels, extra, bone_index))
+    runtime = _runtime_rotations(channels, clock, frames)
     results = skipped
     for column, channel in enumerate(channels):
-        runtime = gltf_sampler.sample_rotation(channel.times, channel.values, channel.interpolation,
-                                               clock.played_times_of(frames))
-        deviation = rotmath.angle_between(played[:, column], runtime)
+        deviation = rotmath.angle_between(played[:, column], runtime[:, column])
         results.append(_target_check(owner, take_name, channel, frames, deviation, played[:, column], clock,
                                      tolerance_deg, sampled))
     return results
+
+
+def _runtime_rotations(channels, clock, frames) -> np.ndarray:
+    """What the runtime plays of each channel at `frames`, (x, y, z, w), shape (N, C, 4)."""
+    times = clock.played_times_of(frames)
+    return np.stack([gltf_sampler.sample_rotation(c.times, c.values, c.interpolation, times) for c in channels],
+                    axis=1)
 
 
 def _parent_problem(owner, channel) -> Optional[str]:

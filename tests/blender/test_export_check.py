@@ -123,6 +123,13 @@ def object_under_a_turning_parent():
     child.parent = parent
 
 
+def bezier_quaternions_holding_then_turning():
+    """Bezier quaternion keys that hold still, then turn 200 degrees about Z with continuous signs (w
+    crosses 0): an unsampled export makes each key w >= 0, and its cubic spline swings (issue 1072)."""
+    set_frames(1, 15)
+    keyed_object("Hold", "QUATERNION", (1, 5, 10, 15), (about_z(0.0), about_z(0.0), about_z(100.0), about_z(200.0)))
+
+
 def keys_at_negative_frames():
     """A take from frame -5 to 7: a sampled export moves it to start at time 0 (export_negative_frame
     SLIDE, the default); an unsampled one keeps negative times."""
@@ -130,7 +137,7 @@ def keys_at_negative_frames():
     keyed_object("Early", "XYZ", (-5, 1, 7), ((0.0, 0.0, 0.0), (0.4, 0.0, 1.5), (0.0, 0.6, 2.5)))
 
 
-CASES = [keys_at_negative_frames, euler_swing_in_zxy, quaternion_sign_flip, full_turn_in_two_keys, axis_angle_quarter_turn, constant_keys,
+CASES = [bezier_quaternions_holding_then_turning, keys_at_negative_frames, euler_swing_in_zxy, quaternion_sign_flip, full_turn_in_two_keys, axis_angle_quarter_turn, constant_keys,
          key_between_frames, bones_under_a_rolled_parent, object_under_a_turning_parent]
 
 
@@ -291,6 +298,7 @@ def check(settings="default", **options):
     (full_turn_in_two_keys, "unsampled", export_check.EXPORTER_CONVERSION, 6.0),  # issue 1253: two equal keys
     (axis_angle_quarter_turn, "unsampled", export_check.EXPORTER_CONVERSION, 9.0),
     (constant_keys, "default", export_check.STEP_TIMING, 13.0),  # 13/24 s stored later as float32
+    (bezier_quaternions_holding_then_turning, "unsampled", export_check.EXPORTER_CONVERSION, None),  # issue 1072
     (quaternion_sign_flip, "default", export_check.BETWEEN_SAMPLES, None),
 ], ids=lambda value: getattr(value, "__name__", str(value)))
 def test_the_worst_of_a_take_comes_with_its_frame_and_its_cause(empty_scene, case, settings, cause, frame):
