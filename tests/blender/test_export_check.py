@@ -387,6 +387,14 @@ def test_settings_it_cannot_check_are_refused_in_one_sentence(empty_scene, setti
         check(settings)
 
 
+def test_the_exporter_refusing_a_setting_is_said_in_one_sentence(empty_scene, tmp_path):
+    euler_swing_in_zxy()
+    path = tmp_path / "wrong.json"
+    path.write_text('{"export_force_sampling": "sometimes"}')
+    with pytest.raises(gltf_export.AnimIOError, match="^Blender's glTF exporter failed: .*export_force_sampling"):
+        check(str(path))
+
+
 def test_settings_are_read_from_a_json_file_of_exporter_properties(empty_scene, tmp_path):
     euler_swing_in_zxy()
     path = tmp_path / "settings.json"
@@ -430,6 +438,15 @@ def test_an_unused_take_is_in_the_json_as_not_exported_with_its_reason(empty_sce
     assert batch.main(["export-check", str(path), "--json", str(out), "--quiet"]) == 0
     takes = {take["name"]: take for take in json.loads(out.read_text())["files"][0]["takes"]}
     assert takes[unused]["exported"] is False and "unused take" in takes[unused]["reason"]
+
+
+def test_objects_narrows_the_takes_to_the_objects_asked_for(empty_scene, tmp_path):
+    euler_swing_in_zxy()
+    quaternion_sign_flip()
+    path, out = tmp_path / "two.blend", tmp_path / "two.json"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    assert batch.main(["export-check", str(path), "--objects", "Fl*", "--json", str(out), "--quiet"]) == 0
+    assert [take["owner"] for take in json.loads(out.read_text())["files"][0]["takes"]] == ["Flip"]
 
 
 @pytest.mark.parametrize("arguments, words", [
