@@ -31,7 +31,7 @@ import uuid
 from pathlib import Path
 
 from ..rotmath import EULER_ORDERS, ROTATION_MODES
-from . import file_damage, translate_cli
+from . import export_check_cli, file_damage, translate_cli
 from ..operations.report import Code, Status, TakeLeftAlone, degrees_up, plural as _plural, takes_left_alone_in_short
 from .errors import Stopped, UsageError
 from . import farm, merge, outputs
@@ -157,6 +157,7 @@ def build_parser():
     file_command("cleanup", "fix sign flips, Euler filter, then simplify", tolerance, keep_selected, all_actions)
 
     translate_cli.add_parser(commands)  # `translate --from unity --to blender 10 20 30`: no file, no bpy
+    export_check_cli.add_parser(commands)  # `export-check FILE.blend`: what a glTF runtime plays, per take
 
     merge.add_parser(commands)  # `merge REPORT-or-FOLDER... [--expect N]`
     farm.add_parser(commands)  # `task SUBCOMMAND SHOTS_DIR PARTS_DIR --first F --per-task C`: one farm task
@@ -1158,6 +1159,7 @@ def _run_rebake(args):
 
 _COMMANDS = {"analyze": _run_analyze, "convert": _run_convert, "fix": _run_fix, "rebake": _run_rebake,
              "merge": merge.run_merge}
+_COMMANDS["export-check"] = lambda args: export_check_cli.run(args, load, new_report, blender_output, _print_table)
 
 
 def _failed_file_report(args, error):
