@@ -1083,14 +1083,15 @@ def _run_fix(args):
             if not (both or getattr(args, wanted)):
                 continue
             result = run(pass_targets, progress=_progress(args, label=_pass_label(action_name, args, wanted)))
-            if not both or result.fixed or result.unchanged:  # by default, each fix speaks for its own targets
+            if not both or result.fixed or result.unchanged:  # by default, a fix speaks if it had something to do
                 lines.append(result.summary() + (f" (in {action_name})" if action_name else ""))
             changed |= bool(result.fixed)
             warnings.extend(result.warnings)
-            entries.extend(_fix_entries(result, wanted, both, identities, modes, scripted, action_name))
+            entries.extend(_fix_entries(result, wanted, identities, modes, scripted, action_name))
     if not lines:
         skipped = sum(e["status"] == "skipped" for e in entries)
         lines.append(f"Nothing to fix; skipped {_plural(skipped, 'target')}" if skipped
+                     else "Not applicable: no quaternion or Euler targets" if targets
                      else "Nothing to fix: no rotation animation")
     left_alone = _takes_left_alone(targets, args.all_actions)
     if left_alone:
@@ -1123,16 +1124,12 @@ def _takes_passes(targets, args):
     return _analysis_passes(targets, getattr(args, "all_actions", False))
 
 
-def _fix_entries(result, wanted, both, identities, modes, scripted, action_name):
-    """The report entries of one fix's results (each target once by default: under the fix for its mode)."""
+def _fix_entries(result, wanted, identities, modes, scripted, action_name):
+    """The report entries of one fix's results (a fix leaves out the targets of modes it is not for)."""
     entries = []
     for entry, item in zip(_fidelity_entries(result.results, identities, python_driven_labels=scripted),
                            result.results):
         mode = modes.get(item.label, entry.get("rotation_mode"))
-        # By default each target is in the report once, under the fix for its mode (a quaternion
-        # target is not for the Euler filter); axis-angle, for neither, is under the flips' refusal.
-        if both and mode is not None and (wanted == "flips") != (mode not in EULER_ORDERS):
-            continue
         if action_name is not None:
             entry["action"] = action_name
         entry.update({"fix": wanted, "rotation_mode": mode, "worst_at_keys_deg": item.worst_pose_change_deg,
@@ -1355,7 +1352,7 @@ def _run_cleanup(args):
                               progress=_progress(args))
     steps, entries = {}, []
     for name, report in result.steps:
-        _said(args, report, name, result.step_summary(name))
+        _said(args, report, name)
         if name == "simplify":
             step_entries = _keys_entries(report.results, identities)
         else:
@@ -1366,7 +1363,7 @@ def _run_cleanup(args):
                 entry.update({"problems_fixed": item.problems_fixed, "keys_changed": item.keys_changed})
         for entry in step_entries:
             entry["step"] = name
-        steps[name] = {"summary": result.step_summary(name), "targets": step_entries}
+        steps[name] = {"summary": report.summary(), "targets": step_entries}
         entries.extend(step_entries)
     _keys_table([e for e in steps["simplify"]["targets"] if e["status"] == "simplified"])
     report, status = _edited_file_report(args, out, entries, bool(result.changed), result.takes_left_alone,

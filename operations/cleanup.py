@@ -3,9 +3,9 @@
 Three steps, each the library function its own operator calls: fix quaternion sign flips
 (``fixes.fix_quaternion_flips``) on the quaternion targets, the order-aware Euler filter
 (``fixes.euler_filter``) on the Euler ones, then ``simplify.simplify_targets`` within the tolerance on
-all of them. A step that does not apply to a target (the sign-flip fix to an Euler rotation) leaves it
-out of its report: not applicable is not a skip, so that a clean file has no skips (``cleanup --strict``
-passes it). Each step checks its targets before it writes (a target one step refuses, such as one with
+all of them. A fix that does not apply to a target (the sign-flip fix to an Euler rotation) leaves it
+out of its report (``fixes.APPLIES_TO``): not applicable is not a skip, so that a clean file has no
+skips (``cleanup --strict`` passes it). Each step checks its targets before it writes (a target one step refuses, such as one with
 a NaN key, is that step's skip), and the report keeps each step's own report.
 """
 
@@ -14,13 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Optional
 
-from .. import rotmath
 from . import fixes, simplify, takes
 from .report import EditReport
-
-
-#: The rotation modes each fix step applies to (simplify applies to every mode).
-STEP_APPLIES_TO = {"flips": "quaternion", "euler": "Euler"}
 
 
 @dataclass
@@ -44,13 +39,6 @@ class CleanupReport(EditReport):
 
     def step(self, name):
         return next(report for step_name, report in self.steps if step_name == name)
-
-    def step_summary(self, name) -> str:
-        """A step's summary line; for a fix step with no target it applies to, that it did not apply."""
-        report = self.step(name)
-        if not report.results and name in STEP_APPLIES_TO:
-            return f"not applicable: no {STEP_APPLIES_TO[name]} targets"
-        return report.summary()
 
     @property
     def skipped_targets(self) -> list:
@@ -99,10 +87,9 @@ def clean_up(targets: Iterable, options: simplify.SimplifyOptions = simplify.Sim
     def over_takes(run, step_targets):
         return takes.over_takes(run, step_targets, options.all_takes)
 
-    quaternions = [target for target in targets if target.rotation_mode == "QUATERNION"]
-    eulers = [target for target in targets if target.rotation_mode in rotmath.EULER_ORDERS]
+    # (each fix leaves out the targets it does not apply to)
     report = CleanupReport()
-    report.steps.append(("flips", over_takes(lambda ts: fixes.fix_quaternion_flips(ts, progress=part(0)), quaternions)))
-    report.steps.append(("euler", over_takes(lambda ts: fixes.euler_filter(ts, progress=part(1)), eulers)))
+    report.steps.append(("flips", over_takes(lambda ts: fixes.fix_quaternion_flips(ts, progress=part(0)), targets)))
+    report.steps.append(("euler", over_takes(lambda ts: fixes.euler_filter(ts, progress=part(1)), targets)))
     report.steps.append(("simplify", simplify.simplify_targets(targets, options, progress=part(2))))
     return report

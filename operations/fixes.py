@@ -41,8 +41,13 @@ from ..curvemath import keyplan
 from ..animio.keys_edit import edit_rotation_keys
 from .checks import MUTED, edit_problem, screen
 from .played import PlayedMotion
-from .report import Code, EditOutcome, EditReport, Message, Status, TargetsReport, plural as _plural, \
+from .report import EditOutcome, EditReport, Message, Status, TargetsReport, plural as _plural, \
     some_names as _names
+
+#: The rotation modes each fix is for, with their name in a sentence. A target in another mode is not
+#: applicable: it is left out of the fix's report (not skipped: nothing is wrong with it), as Clean Up's
+#: steps leave it out of theirs, so that ``--strict`` passes a clean file of any modes.
+APPLIES_TO = {"QUATERNION_FLIPS": ("quaternion", ("QUATERNION",)), "EULER_FILTER": ("Euler", rotmath.EULER_ORDERS)}
 
 _AUTO_CLAMPED = animio.HANDLE_TYPE_VALUES["AUTO_CLAMPED"]
 _KEEPS_ITS_HANDLES = (animio.HANDLE_TYPE_VALUES["FREE"], animio.HANDLE_TYPE_VALUES["ALIGNED"])
@@ -94,6 +99,11 @@ class FixReport(TargetsReport, EditReport):
     nothing_done = "Nothing to fix"
     fixed = property(lambda self: self.done)
 
+    def summary(self) -> str:
+        if not self.results:  # every target was in another mode (or there were none)
+            return self.with_takes(f"Not applicable: no {APPLIES_TO[self.operation][0]} targets")
+        return super().summary()
+
     @property
     def worst_pose_change_deg(self) -> float:
         return max((r.worst_pose_change_deg for r in self.fixed), default=0.0)
@@ -124,16 +134,16 @@ class FixReport(TargetsReport, EditReport):
         return line
 
 
-def _problem(target, wanted) -> Optional[Message]:
-    """Why `target` cannot be fixed, in a sentence, or None. `wanted` is 'QUATERNION' or 'EULER'."""
+def applies(operation, target) -> bool:
+    """Whether the fix `operation` ('QUATERNION_FLIPS' or 'EULER_FILTER') is for `target`'s rotation mode."""
+    return target.rotation_mode in APPLIES_TO[operation][1]
+
+
+def _problem(target) -> Optional[Message]:
+    """Why `target` cannot be fixed, in a sentence, or None."""
     problem = edit_problem(target)
     if problem is not None:
         return problem
-    mode = target.rotation_mode
-    if wanted == "QUATERNION" and mode != "QUATERNION":
-        return Message(Code.WRONG_MODE, f"its rotation mode is {mode}, not quaternion")
-    if wanted == "EULER" and mode not in rotmath.EULER_ORDERS:
-        return Message(Code.WRONG_MODE, f"its rotation mode is {mode}, not Euler")
     if animio.inspect_rotation(target).muted_channels:
         return MUTED
     return None
@@ -303,21 +313,23 @@ def _plan_euler_filter(target, result, frame_range) -> Optional[_Plan]:
     return _Plan(target, result, order, existing, added, all_keyed, _quaternions(target, all_keyed, order))
 
 
-def _run(targets, wanted, planner, operation, frame_range, progress):
+def _run(targets, planner, operation, frame_range, progress):
     report = FixReport(operation, frame_range)
-    targets = list(targets)
-    results = {target: FixResult(target.label) for target in targets}
-    report.results.extend(results.values())
-    # Progress counts targets: each is checked (and planned), then written.
-    total = 2 * len(targets)
-    position = {target: index for index, target in enumerate(targets)}
-
-    def problem_of(target):
+    given = list(targets)
+    # Progress counts every target given (each is checked, then written), those it does not apply to too.
+    total = 2 * len(given)
+    position = {target: index for index, target in enumerate(given)}
+    problems = {}
+    for target in given:
         if progress is not None:
             progress(position[target], total)
-        return _problem(target, wanted)
+        if applies(operation, target):
+            problems[target] = _problem(target)
+    targets = list(problems)
+    results = {target: FixResult(target.label) for target in targets}
+    report.results.extend(results.values())
 
-    groups, refused, report.warnings = screen(targets, problem_of)
+    groups, refused, report.warnings = screen(targets, problems.__getitem__)
     for target, problem in refused:
         results[target].skip(problem)
     plans = []
@@ -335,7 +347,7 @@ def _run(targets, wanted, planner, operation, frame_range, progress):
     # Everything is checked and worked out: now write.
     for plan, group in plans:
         if progress is not None:
-            progress(len(targets) + position.get(plan.target, 0), total)
+            progress(len(given) + position.get(plan.target, 0), total)
         try:
             edit_rotation_keys(plan.target, plan.mode, plan.existing, plan.added)
         except animio.AnimIOError as error:  # checked before, so only a surprise gets here
@@ -379,6 +391,7 @@ def fix_quaternion_flips(targets: Iterable,
     Parameters
     ----------
     targets : iterable of animio.RotationTarget
+        Those in another rotation mode are not applicable: left out of the report (see ``APPLIES_TO``).
     progress : callable(done, total), optional
 
     Returns
@@ -387,7 +400,7 @@ def fix_quaternion_flips(targets: Iterable,
         Per target: sign flips removed, keys negated, keys added (channels keyed on fewer frames),
         and the measured worst pose change at the keyed frames.
     """
-    return _run(targets, "QUATERNION", _plan_quaternion_flips, "QUATERNION_FLIPS", None, progress)
+    return _run(targets, _plan_quaternion_flips, "QUATERNION_FLIPS", None, progress)
 
 
 def euler_filter(targets: Iterable, frame_range: Optional[tuple] = None,
@@ -405,6 +418,7 @@ def euler_filter(targets: Iterable, frame_range: Optional[tuple] = None,
     Parameters
     ----------
     targets : iterable of animio.RotationTarget
+        Those in another rotation mode are not applicable: left out of the report (see ``APPLIES_TO``).
     frame_range : (float, float), optional
         Only keys in this range change; the first key inside continues from the last key before it.
         Keys outside are not touched (a range's end can leave a jump to the first key after it).
@@ -425,5 +439,5 @@ def euler_filter(targets: Iterable, frame_range: Optional[tuple] = None,
             raise ValueError(f"the frame range must not end before it starts, got {tuple(frame_range)}")
         keyplan.validate_frame_range((start, end))
         frame_range = (start, end)
-    return _run(targets, "EULER", lambda target, result: _plan_euler_filter(target, result, frame_range),
+    return _run(targets, lambda target, result: _plan_euler_filter(target, result, frame_range),
                 "EULER_FILTER", frame_range, progress)

@@ -45,7 +45,6 @@ class Code(enum.Enum):
     MODIFIERS = enum.auto()  # F-curve modifiers
     MUTED = enum.auto()  # muted rotation curves
     MODE_ANIMATED = enum.auto()  # an F-curve or driver animates its rotation_mode
-    WRONG_MODE = enum.auto()  # the operation is for another kind of rotation mode
     NLA = enum.auto()  # NLA strips animate or mix its rotation, or one of its NLA actions is refused
     SHARED_CURVES = enum.auto()  # others play its curves in a way the edit cannot keep
     SHARER_INCLUDED = enum.auto()  # a warning: another target plays the same curves and changes with it

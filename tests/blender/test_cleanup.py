@@ -177,9 +177,9 @@ def test_a_fix_step_that_applies_to_no_target_says_so_on_the_command_line(tmp_pa
                        "--strict"]) == 0
 
     said = capsys.readouterr().out
-    assert f"{path}: flips: not applicable: no quaternion targets" in said
+    assert f"{path}: flips: Not applicable: no quaternion targets" in said
     steps = json.loads(report_path.read_text())["files"][0]["steps"]
-    assert steps["flips"] == {"summary": "not applicable: no quaternion targets", "targets": []}
+    assert steps["flips"] == {"summary": "Not applicable: no quaternion targets", "targets": []}
 
 
 def test_the_panels_clean_up_lines_count_only_real_skips():

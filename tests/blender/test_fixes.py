@@ -45,7 +45,7 @@ def test_the_euler_filter_fixes_every_order_and_keeps_every_pose_at_the_keys():
     report = fixes.euler_filter(targets + [animio.RotationTarget(rig, "Quat")])
 
     assert [r.label for r in report.fixed] == [t.label for t in targets]
-    assert report.skipped[0].reason == "its rotation mode is QUATERNION, not Euler"
+    assert report.skipped == [] and len(report.results) == len(targets)  # a quaternion: not applicable
     assert pose_change(bones, KEY_FRAMES, before).max() < POSE_TOLERANCE_DEG
     for target, result, count in zip(targets, report.fixed, counts_before):
         assert (result.wraps_fixed, result.branch_flips_fixed, result.problems_fixed) == (1, 2, 3)
@@ -131,7 +131,7 @@ def test_fixing_quaternion_flips_negates_keys_and_handles_and_keeps_every_pose()
     assert result.problems_fixed == 3
     # keys 8 and 20 on are negated once or three times, key 9..19 twice: 1 + (31 - 20) keys
     assert result.keys_changed == 1 + (31 - QUATERNION_FLIP_KEYS[2])
-    assert report.skipped[0].reason == "its rotation mode is XYZ, not quaternion"
+    assert [r.label for r in report.results] == ["Rig / Quat"]  # XYZ is not applicable, not skipped
     assert pose_change([bone], KEY_FRAMES, before).max() < POSE_TOLERANCE_DEG
     assert result.worst_pose_change_deg < POSE_TOLERANCE_DEG
     assert analyze([target]).results[0].quaternion_flips == []
