@@ -156,7 +156,8 @@ def build_parser():
                  (("--step",), dict(type=int, default=None, metavar="N",
                                     help="a key every N frames (default: as few keys as --tolerance allows)")),
                  (("--frames",), dict(type=int, nargs=2, default=None, metavar=("START", "END"),
-                                      help="frames to bake (default: the scene's range)")),
+                                      help="frames to bake (default: every frame the scene plays: its range "
+                                           "and, when it is on, its preview range)")),
                  (("--clear-constraints",), dict(action="store_true", help="remove the baked targets' constraints")))
     file_command("cleanup", "fix sign flips, Euler filter, then simplify", tolerance, keep_selected, all_actions)
 

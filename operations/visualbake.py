@@ -58,7 +58,8 @@ class BakeOptions:
     step : int or None
         A key every `step` frames instead (and at the last frame).
     frame_range : (int, int) or None
-        The frames to bake; None: the scene's range.
+        The frames to bake; None: every frame the scene plays (``animio.played_frame_range``: its
+        range and, when it is on, its preview range).
     clear_constraints : bool
         Remove the constraints of the baked targets afterwards.
     """
@@ -206,7 +207,9 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
 
     options.validate()
     scene = scene or bpy.context.scene
-    start, end = options.frame_range or (scene.frame_start, scene.frame_end)
+    # Without a range, every frame the scene plays, as every measurement counts them (the preview
+    # range too when it is on, negative frames included).
+    start, end = options.frame_range or animio.played_frame_range((), scene)
     report = BakeReport(options, (float(start), float(end)))
     targets = list(dict.fromkeys(targets))
     results = {target: BakeResult(target.label, target.rotation_mode) for target in targets}

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import rigs
-from rotation_doctor import animio
+from rotation_doctor import animio, rotmath
 from rotation_doctor.cli import batch
-from rotation_doctor.operations import fixes
+from rotation_doctor.operations import fixes, visualbake
 
 FRAMES = np.arange(1, 41)
 
@@ -68,3 +68,46 @@ def test_fix_of_an_axis_angle_file_says_neither_fix_applies(tmp_path, capsys):
 
     assert batch.main(["fix", str(path), "-o", str(tmp_path / "out.blend"), "--strict", "--quiet"]) == 0
     assert "Not applicable: no quaternion or Euler targets" in capsys.readouterr().out
+
+
+def _tracking_an_orbit(name="Tracking"):
+    """An empty whose Damped Track follows a goal orbiting it from frame -40 to 40 (keyed, linear)."""
+    goal = rigs.new_empty("Goal")
+    for frame in range(-40, 41, 5):
+        angle = np.radians(9.0 * frame)
+        goal.location = (np.cos(angle), np.sin(angle), 0.3)
+        goal.keyframe_insert("location", frame=frame)
+    tracking = rigs.new_empty(name)
+    tracking.rotation_mode = "XYZ"
+    tracking.constraints.new("DAMPED_TRACK").target = goal
+    return tracking
+
+
+def _world_rotations(rnas, frames):
+    return rigs.rotations_shown(rnas, frames, lambda rna: rna.matrix_world)
+
+
+@pytest.mark.parametrize("front_end", ["library", "cli"])
+def test_bake_visual_without_a_range_bakes_the_preview_range_below_frame_0_too(tmp_path, front_end):
+    scene = bpy.context.scene
+    scene.use_preview_range, scene.frame_preview_start, scene.frame_preview_end = True, -30, -5
+    tracking = _tracking_an_orbit()
+    frames = np.concatenate([rigs.check_frames([], -30, -5, seed=3), rigs.check_frames([], 1, 40, seed=4)])
+    shown = _world_rotations([tracking], frames)
+
+    if front_end == "library":
+        report = visualbake.bake_visual([animio.RotationTarget(tracking)])
+        reported = report.results[0].worst_deviation_deg
+        assert report.frame_range == (-30.0, 40.0)
+    else:
+        path, out, report_path = tmp_path / "orbit.blend", tmp_path / "baked.blend", tmp_path / "bake.json"
+        bpy.ops.wm.save_as_mainfile(filepath=str(path))
+        assert batch.main(["bake", str(path), "-o", str(out), "--json", str(report_path), "--quiet"]) == 0
+        reported = json.loads(report_path.read_text())["files"][0]["targets"][0]["worst_deviation_deg"]
+        bpy.ops.wm.open_mainfile(filepath=str(out))
+        tracking = bpy.data.objects["Tracking"]
+
+    tracking.constraints[0].mute = True
+    measured = rotmath.angle_between(shown, _world_rotations([tracking], frames))[:, 0]
+    assert measured.max() <= 0.1 + 2e-3
+    rigs.assert_reported_worst_is_honest(reported, measured.max())
