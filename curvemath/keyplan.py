@@ -690,9 +690,10 @@ def with_midpoints(frames, q):
 
     Returns
     -------
-    frames : ndarray, shape (2N - 1,)
-    q : ndarray, shape (2N - 1, ..., 4)
-    is_sample : ndarray of bool, shape (2N - 1,)
+    frames : ndarray, shape (N + M,)
+        M = N - 1 midpoints, fewer where two samples are one float32 step apart (no frame between).
+    q : ndarray, shape (N + M, ..., 4)
+    is_sample : ndarray of bool, shape (N + M,)
         Where the given samples are.
     """
     frames = np.asarray(frames, dtype=np.float64)
@@ -700,15 +701,16 @@ def with_midpoints(frames, q):
     if len(frames) < 4:
         return frames, q, np.ones(len(frames), dtype=bool)
     middle = (0.5 * (frames[:-1] + frames[1:])).astype(np.float32).astype(np.float64)
-    first = np.clip(np.arange(len(middle)) - 1, 0, len(frames) - 4)
-    between = _cubic_through(frames, q, first[:, None] + np.arange(4), middle)
+    # Samples one float32 step apart (a jump resolved as far as Blender's frames go) have no midpoint.
+    interval = np.flatnonzero((middle > frames[:-1]) & (middle < frames[1:]))
+    first = np.clip(interval - 1, 0, len(frames) - 4)
+    between = _cubic_through(frames, q, first[:, None] + np.arange(4), middle[interval])
     between /= np.linalg.norm(between, axis=-1, keepdims=True)
-    all_frames = np.empty(2 * len(frames) - 1)
-    all_frames[0::2], all_frames[1::2] = frames, middle
-    all_q = np.empty((2 * len(frames) - 1,) + q.shape[1:])
-    all_q[0::2], all_q[1::2] = q, between
-    is_sample = np.zeros(len(all_frames), dtype=bool)
-    is_sample[0::2] = True
+    # Each midpoint goes after the sample that starts its interval.
+    order = np.argsort(np.concatenate([2 * np.arange(len(frames)), 2 * interval + 1]), kind="stable")
+    all_frames = np.concatenate([frames, middle[interval]])[order]
+    all_q = np.concatenate([q, between])[order]
+    is_sample = np.concatenate([np.ones(len(frames), dtype=bool), np.zeros(len(interval), dtype=bool)])[order]
     return all_frames, all_q, is_sample
 
 

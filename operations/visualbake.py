@@ -268,7 +268,7 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
         written.append((column, envelope))
     _progress(progress, 3)
     if written:
-        uncertainty = _midpoint_uncertainty(frames, continuous, is_sample)
+        uncertainty = _midpoint_uncertainty(frames, continuous, plan_frames, is_sample)
         _measure_played(sampler, frames, samples, written, chosen, results, plan_frames, uncertainty)
     if options.clear_constraints:
         _clear_constraints([target for target in chosen if results[target].status is Status.DONE], results)
@@ -315,15 +315,16 @@ def _plan(mode, targets, columns, frames, visual, options):
     return [(fit, b, job, column, envelopes[b], all_slopes[b]) for b, (job, column) in enumerate(zip(jobs, columns))]
 
 
-def _midpoint_uncertainty(frames, continuous, is_sample):
-    """(2N - 1, T): how far the motion may be from the plan's midpoints, which are interpolated, not
-    sampled: the larger kink miss (``keyplan.kink_misses``) of the two samples around each, which
-    bounds it (the cubic misses a midpoint by less than a sample its neighbours leave out); 0 at the
-    samples."""
+def _midpoint_uncertainty(frames, continuous, plan_frames, is_sample):
+    """(len(plan_frames), T): how far the motion may be from the plan's midpoints, which are
+    interpolated, not sampled: the larger kink miss (``keyplan.kink_misses``) of the two samples
+    around each, which bounds it (the cubic misses a midpoint by less than a sample its neighbours
+    leave out); 0 at the samples."""
     misses = keyplan.kink_misses(frames, continuous)  # (N, T)
     uncertainty = np.zeros((len(is_sample),) + misses.shape[1:])
     if not is_sample.all():
-        uncertainty[~is_sample] = np.maximum(misses[:-1], misses[1:])
+        before = np.searchsorted(frames, plan_frames[~is_sample]) - 1  # the sample each midpoint follows
+        uncertainty[~is_sample] = np.maximum(misses[before], misses[before + 1])
     return uncertainty
 
 

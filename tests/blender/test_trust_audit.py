@@ -111,3 +111,37 @@ def test_bake_visual_without_a_range_bakes_the_preview_range_below_frame_0_too(t
     measured = rotmath.angle_between(shown, _world_rotations([tracking], frames))[:, 0]
     assert measured.max() <= 0.1 + 2e-3
     rigs.assert_reported_worst_is_honest(reported, measured.max())
+
+
+def test_bake_visual_of_a_pose_that_jumps_between_two_float32_frames_bakes_it_and_reports_honestly():
+    """Copy Rotation mixing (ADD) onto an object with a delta rotation under a rotated parent: what
+    Blender shows jumps by 59 degrees near frame 52.7675, back and forth between neighbouring float32
+    frames (it used to end in 'Euler angles contain NaN': the plan's midpoint of two samples one
+    float32 step apart was one of them). No keys follow that flicker: the report says how far off
+    they may be there, and everywhere else they hold the tolerance."""
+    source = rigs.new_empty("Source")
+    rigs.key_rotation(source, "XYZ", [1, 60], [(0, 0, 0), (1, 2, 3)])
+    grandparent, parent = rigs.new_empty("Grandparent"), rigs.new_empty("Parent")
+    grandparent.rotation_euler = (0.3, 0.8, -0.4)
+    parent.parent = grandparent
+    mixing = rigs.new_empty("Mixing")
+    mixing.parent = parent
+    mixing.rotation_mode, mixing.rotation_euler = "YZX", (0.5, 0.5, 0.5)
+    mixing.delta_rotation_euler = (0.4, -0.2, 0.9)
+    copy = mixing.constraints.new("COPY_ROTATION")
+    copy.target, copy.mix_mode = source, "ADD"
+    bpy.context.scene.frame_end = 60
+    frames = np.union1d(rigs.check_frames([], 1, 60, seed=8, random_count=500),
+                        np.linspace(52.76, 52.775, 31))  # (around the jump)
+    shown = _world_rotations([mixing], frames)
+
+    report = visualbake.bake_visual([animio.RotationTarget(mixing)])
+
+    copy.mute = True
+    measured = rotmath.angle_between(shown, _world_rotations([mixing], frames))[:, 0]
+    result = report.results[0]
+    assert result.status.value == "done", result.reason
+    flicker = (frames > 52.76) & (frames < 52.775)
+    assert measured[~flicker].max() <= 0.1 + 2e-3
+    assert measured[flicker].max() > 50.0  # (what Blender shows there flickers between two poses)
+    assert result.worst_deviation_deg >= measured.max() - 2e-3 and 52.76 < result.worst_frame < 52.775

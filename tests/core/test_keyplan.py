@@ -274,3 +274,16 @@ def test_midpoints_follow_a_smooth_motion_by_its_cubic():
     middle = all_frames[~is_sample]
     truth = _spin_about_z(0.3 * middle ** 2 + 10.0 * np.sin(0.5 * middle))
     assert rotmath.angle_between(truth, q[~is_sample]).max() < 0.05
+
+
+def test_samples_one_float32_step_apart_get_no_midpoint_and_the_frames_stay_increasing():
+    """A jump of the motion is sampled down to neighbouring float32 frames: nothing plays between them."""
+    jump_at = np.float64(np.float32(52.7675))
+    next_frame = np.float64(np.nextafter(np.float32(jump_at), np.float32(60.0)))
+    frames = np.array([50.0, 51.0, 52.0, jump_at, next_frame, 53.0, 54.0])
+    turn = np.where(frames > jump_at, 60.0, 0.0) + frames
+    all_frames, q, is_sample = keyplan.with_midpoints(frames, _spin_about_z(turn))
+    assert np.all(np.diff(all_frames) > 0)
+    np.testing.assert_array_equal(all_frames[is_sample], frames)
+    assert np.count_nonzero(~is_sample) == len(frames) - 2  # every interval's but the jump's
+    np.testing.assert_array_equal(q[is_sample], _spin_about_z(turn))
