@@ -492,6 +492,10 @@ MAX_SAMPLE_TURN_DEG = 5.0
 MAX_PIECES_PER_INTERVAL = 256
 
 
+# Axis-angle axes shorter than this have no direction (rotmath refuses them): the identity.
+_NO_AXIS = 1e-12
+
+
 def channel_travel_deg(values, mode, at_least=0.0, unit=False):
     """How far a stored rotation track moves between consecutive samples, in degrees, at most.
 
@@ -520,7 +524,10 @@ def channel_travel_deg(values, mode, at_least=0.0, unit=False):
     if mode in rotmath.EULER_ORDERS:
         return np.degrees(np.abs(np.diff(values, axis=0)).sum(axis=-1))
     if mode == "AXIS_ANGLE":
-        q = rotmath.to_quaternion(values, "AXIS_ANGLE")
+        # A zero axis is the identity, as Blender plays it (nothing has set the property yet, say).
+        no_axis = np.linalg.norm(values[..., 1:], axis=-1) < _NO_AXIS
+        axis_angle = np.where(no_axis[..., None], (0.0, 0.0, 0.0, 1.0), values) if no_axis.any() else values
+        q = rotmath.to_quaternion(axis_angle, "AXIS_ANGLE")
         return _quaternion_step_deg(q, at_least) + np.degrees(np.abs(np.diff(values[..., 0], axis=0)))
     if not unit:
         norm = np.linalg.norm(values, axis=-1, keepdims=True)

@@ -4,13 +4,14 @@ evaluation against what the report says."""
 import json
 
 import bpy
+import mathutils
 import numpy as np
 import pytest
 
 import rigs
 from rotation_doctor import animio, rotmath
 from rotation_doctor.cli import batch
-from rotation_doctor.operations import fixes, visualbake
+from rotation_doctor.operations import conversion, fixes, visualbake
 
 FRAMES = np.arange(1, 41)
 
@@ -145,3 +146,39 @@ def test_bake_visual_of_a_pose_that_jumps_between_two_float32_frames_bakes_it_an
     assert measured[~flicker].max() <= 0.1 + 2e-3
     assert measured[flicker].max() > 50.0  # (what Blender shows there flickers between two poses)
     assert result.worst_deviation_deg >= measured.max() - 2e-3 and 52.76 < result.worst_frame < 52.775
+
+
+def _only_in_an_nla_strip(obj, start, **strip_settings):
+    """Push `obj`'s action down into an NLA strip at `start` (no active action left)."""
+    action = obj.animation_data.action
+    strip = obj.animation_data.nla_tracks.new().strips.new("Take", start, action)
+    for name, value in strip_settings.items():
+        setattr(strip, name, value)
+    obj.animation_data.action = None
+    return strip
+
+
+def test_converting_to_axis_angle_an_object_its_strip_leaves_unposed_before_it_starts():
+    """Before a HOLD_FORWARD strip starts nothing plays: the axis-angle property Blender holds there has
+    a zero axis (the identity), which the measurement refused ('zero rotation axis has no direction',
+    an internal error)."""
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = -30, 150
+    spinning = rigs.new_empty("Spinning")
+    key_frames = np.arange(1, 41, 3)
+    rigs.key_rotation(spinning, "XYZ", key_frames,
+                      rigs.random_smooth_values("XYZ", len(key_frames), np.random.default_rng(3)))
+    _only_in_an_nla_strip(spinning, 1, scale=0.6, repeat=3.0, extrapolation="HOLD_FORWARD",
+                          blend_in=0.0, blend_out=0.0)
+    frames = rigs.check_frames(key_frames, -30, 150, seed=9, random_count=500)
+    before = _world_rotations([spinning], frames)
+
+    report = conversion.convert_targets([animio.RotationTarget(spinning)],
+                                        conversion.ConversionOptions(target_mode="AXIS_ANGLE"))
+
+    result = report.results[0]
+    assert result.status.value == "done", result.reason
+    measured = rotmath.angle_between(before, _world_rotations([spinning], frames))[:, 0].max()
+    assert measured <= 0.1 + 2e-3
+    assert result.worst_deviation_deg >= measured - 2e-3
+
