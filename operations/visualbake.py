@@ -349,7 +349,9 @@ def _measure_played(sampler, frames, samples, written, chosen, results, plan_fra
     for w, (column, envelope) in enumerate(written):
         result = results[chosen[column]]
         planned = keyplan.worst_point(plan_frames, envelope + uncertainty[:, column])
-        result.worst_deviation_deg, result.worst_frame = max(planned, keyplan.worst_point(frames, deviation[:, w]))
+        worst_deg, result.worst_frame = max(planned, keyplan.worst_point(frames, deviation[:, w]))
+        # (no two rotations are more than 180 degrees apart, however unsure the estimates between samples)
+        result.worst_deviation_deg = min(worst_deg, 180.0)
 
 
 def _constraints_left_acting(baked) -> list:

@@ -182,3 +182,31 @@ def test_converting_to_axis_angle_an_object_its_strip_leaves_unposed_before_it_s
     assert measured <= 0.1 + 2e-3
     assert result.worst_deviation_deg >= measured - 2e-3
 
+
+def test_bake_visual_never_reports_more_than_180_degrees():
+    """Where the pose flickers between samples the estimate between them (the plan's, with how sharply
+    the motion bends) added up to 208.6 degrees, an angle no two rotations are apart."""
+    source = rigs.new_empty("Source")
+    rigs.key_rotation(source, "XYZ", [1, 60], [(0, 0, 0), (1, 2, 3)])
+    grandparent, parent = rigs.new_empty("Grandparent"), rigs.new_empty("Parent")
+    grandparent.rotation_euler = (0.3, 0.8, -0.4)
+    parent.parent = grandparent
+    parent.matrix_parent_inverse = mathutils.Matrix.Rotation(1.1, 4, "Z")
+    rigs.key_rotation(parent, "ZXY", [1, 60], [(0.2, 0.1, 0), (1, -1, 2)])
+    mixing = rigs.new_empty("Mixing")
+    mixing.parent = parent
+    mixing.matrix_parent_inverse = mathutils.Matrix.Rotation(-0.7, 4, "Y") @ mathutils.Matrix.Scale(1.3, 4)
+    mixing.rotation_mode, mixing.rotation_euler = "YZX", (0.5, 0.5, 0.5)
+    mixing.delta_rotation_euler = (0.4, -0.2, 0.9)
+    copy = mixing.constraints.new("COPY_ROTATION")
+    copy.target, copy.mix_mode = source, "ADD"
+    bpy.context.scene.frame_end = 60
+    frames = rigs.check_frames([], 1, 60, seed=10, random_count=500)
+    shown = _world_rotations([mixing], frames)
+
+    report = visualbake.bake_visual([animio.RotationTarget(mixing)])
+
+    copy.mute = True
+    measured = rotmath.angle_between(shown, _world_rotations([mixing], frames))[:, 0].max()
+    assert measured <= 0.1 + 2e-3
+    assert measured - 2e-3 <= report.results[0].worst_deviation_deg <= 180.0
