@@ -39,7 +39,7 @@ import numpy as np
 from .. import animio, rotmath
 from ..curvemath import keyplan
 from ..animio.keys_edit import edit_rotation_keys
-from .checks import MUTED, edit_problem, screen
+from .checks import MUTED, edit_problem, mode_animated_problem, screen
 from .played import PlayedMotion
 from .report import EditOutcome, EditReport, Message, Status, TargetsReport, plural as _plural, \
     some_names as _names
@@ -325,6 +325,8 @@ def _run(targets, planner, operation, frame_range, progress):
             progress(position[target], total)
         if applies(operation, target):
             problems[target] = _problem(target)
+        elif (mode_animated := mode_animated_problem(target)) is not None:
+            problems[target] = mode_animated  # (its mode now says nothing: it may be this fix's at other frames)
     targets = list(problems)
     results = {target: FixResult(target.label) for target in targets}
     report.results.extend(results.values())
