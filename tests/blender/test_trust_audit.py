@@ -114,12 +114,10 @@ def test_bake_visual_without_a_range_bakes_the_preview_range_below_frame_0_too(t
     rigs.assert_reported_worst_is_honest(reported, measured.max())
 
 
-def test_bake_visual_of_a_pose_that_jumps_between_two_float32_frames_bakes_it_and_reports_honestly():
-    """Copy Rotation mixing (ADD) onto an object with a delta rotation under a rotated parent: what
-    Blender shows jumps by 59 degrees near frame 52.7675, back and forth between neighbouring float32
-    frames (it used to end in 'Euler angles contain NaN': the plan's midpoint of two samples one
-    float32 step apart was one of them). No keys follow that flicker: the report says how far off
-    they may be there, and everywhere else they hold the tolerance."""
+def _copy_rotation_mixing(keyed_parent_and_inverses=False):
+    """An object (YZX, with a delta rotation) under a rotated parent, its Copy Rotation (ADD) following
+    a keyed source over frames 1-60; optionally the parent keyed and both with parent inverses (one
+    scaled). Returns (object, constraint)."""
     source = rigs.new_empty("Source")
     rigs.key_rotation(source, "XYZ", [1, 60], [(0, 0, 0), (1, 2, 3)])
     grandparent, parent = rigs.new_empty("Grandparent"), rigs.new_empty("Parent")
@@ -127,11 +125,25 @@ def test_bake_visual_of_a_pose_that_jumps_between_two_float32_frames_bakes_it_an
     parent.parent = grandparent
     mixing = rigs.new_empty("Mixing")
     mixing.parent = parent
+    if keyed_parent_and_inverses:
+        parent.matrix_parent_inverse = mathutils.Matrix.Rotation(1.1, 4, "Z")
+        rigs.key_rotation(parent, "ZXY", [1, 60], [(0.2, 0.1, 0), (1, -1, 2)])
+        mixing.matrix_parent_inverse = mathutils.Matrix.Rotation(-0.7, 4, "Y") @ mathutils.Matrix.Scale(1.3, 4)
     mixing.rotation_mode, mixing.rotation_euler = "YZX", (0.5, 0.5, 0.5)
     mixing.delta_rotation_euler = (0.4, -0.2, 0.9)
     copy = mixing.constraints.new("COPY_ROTATION")
     copy.target, copy.mix_mode = source, "ADD"
     bpy.context.scene.frame_end = 60
+    return mixing, copy
+
+
+def test_bake_visual_of_a_pose_that_jumps_between_two_float32_frames_bakes_it_and_reports_honestly():
+    """Copy Rotation mixing (ADD) onto an object with a delta rotation under a rotated parent: what
+    Blender shows jumps by 59 degrees near frame 52.7675, back and forth between neighbouring float32
+    frames (it used to end in 'Euler angles contain NaN': the plan's midpoint of two samples one
+    float32 step apart was one of them). No keys follow that flicker: the report says how far off
+    they may be there, and everywhere else they hold the tolerance."""
+    mixing, copy = _copy_rotation_mixing()
     frames = np.union1d(rigs.check_frames([], 1, 60, seed=8, random_count=500),
                         np.linspace(52.76, 52.775, 31))  # (around the jump)
     shown = _world_rotations([mixing], frames)
@@ -186,21 +198,7 @@ def test_converting_to_axis_angle_an_object_its_strip_leaves_unposed_before_it_s
 def test_bake_visual_never_reports_more_than_180_degrees():
     """Where the pose flickers between samples the estimate between them (the plan's, with how sharply
     the motion bends) added up to 208.6 degrees, an angle no two rotations are apart."""
-    source = rigs.new_empty("Source")
-    rigs.key_rotation(source, "XYZ", [1, 60], [(0, 0, 0), (1, 2, 3)])
-    grandparent, parent = rigs.new_empty("Grandparent"), rigs.new_empty("Parent")
-    grandparent.rotation_euler = (0.3, 0.8, -0.4)
-    parent.parent = grandparent
-    parent.matrix_parent_inverse = mathutils.Matrix.Rotation(1.1, 4, "Z")
-    rigs.key_rotation(parent, "ZXY", [1, 60], [(0.2, 0.1, 0), (1, -1, 2)])
-    mixing = rigs.new_empty("Mixing")
-    mixing.parent = parent
-    mixing.matrix_parent_inverse = mathutils.Matrix.Rotation(-0.7, 4, "Y") @ mathutils.Matrix.Scale(1.3, 4)
-    mixing.rotation_mode, mixing.rotation_euler = "YZX", (0.5, 0.5, 0.5)
-    mixing.delta_rotation_euler = (0.4, -0.2, 0.9)
-    copy = mixing.constraints.new("COPY_ROTATION")
-    copy.target, copy.mix_mode = source, "ADD"
-    bpy.context.scene.frame_end = 60
+    mixing, copy = _copy_rotation_mixing(keyed_parent_and_inverses=True)
     frames = rigs.check_frames([], 1, 60, seed=10, random_count=500)
     shown = _world_rotations([mixing], frames)
 
