@@ -53,7 +53,7 @@ def finish(operator, context, key, report, changed):
     for warning in report.warnings:
         operator.report({"WARNING"}, warning)
     if not changed:
-        nothing_to_do = bool(report.unchanged)
+        nothing_to_do = bool(report.unchanged) or not report.results  # (no target the operation is for)
         operator.report({"INFO"} if nothing_to_do else {"WARNING"}, report.summary())
         return {"CANCELLED"}
     operator.report({"INFO"}, report.summary())

@@ -11,6 +11,7 @@ story (the report's ``summary()``, what was skipped and why, the warnings) is th
 which the panel shows as a tooltip.
 """
 
+from ..operations import fixes
 from ..operations.report import degrees_up, plural
 
 #: The operations with a result box, and the scene setting that keeps each one's result.
@@ -87,6 +88,8 @@ def fix_lines(report):
     if not fixed:
         if unchanged:
             lines.append((f"Nothing to fix on {plural(len(unchanged), 'target')}", "CHECKMARK"))
+        elif not report.results:  # every target in a mode this fix is not for
+            lines.append((f"Not applicable: no {fixes.APPLIES_TO[report.operation][0]} targets", "INFO"))
         else:
             lines.append(("Nothing fixed", "INFO"))
     else:

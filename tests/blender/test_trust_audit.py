@@ -12,6 +12,9 @@ import rigs
 from rotation_doctor import animio, rotmath
 from rotation_doctor.cli import batch
 from rotation_doctor.operations import conversion, fixes, visualbake
+from rotation_doctor.settings import shown_results
+from rotation_doctor.settings.last_reports import LAST_REPORTS
+from test_panels import registered  # noqa: F401  (a fixture)
 
 FRAMES = np.arange(1, 41)
 
@@ -208,3 +211,13 @@ def test_bake_visual_never_reports_more_than_180_degrees():
     measured = rotmath.angle_between(shown, _world_rotations([mixing], frames))[:, 0].max()
     assert measured <= 0.1 + 2e-3
     assert measured - 2e-3 <= report.results[0].worst_deviation_deg <= 180.0
+
+
+def test_the_sidebars_fix_on_a_rig_it_is_not_for_says_not_applicable(registered, tmp_path):
+    _file_of_modes(tmp_path, ("XYZ", "AXIS_ANGLE"))
+
+    assert bpy.ops.rotation_doctor.fix_quaternion_flips(scope="ALL") == {"CANCELLED"}  # nothing to change
+
+    report = LAST_REPORTS["fix_quaternion_flips"]
+    assert report.results == [] and report.summary() == "Not applicable: no quaternion targets"
+    assert shown_results.fix_lines(report) == [("Not applicable: no quaternion targets", "INFO")]
