@@ -492,6 +492,10 @@ MAX_SAMPLE_TURN_DEG = 5.0
 MAX_PIECES_PER_INTERVAL = 256
 
 
+# Axis-angle axes shorter than this have no direction (rotmath refuses them): the identity.
+_NO_AXIS = 1e-12
+
+
 def channel_travel_deg(values, mode, at_least=0.0, unit=False):
     """How far a stored rotation track moves between consecutive samples, in degrees, at most.
 
@@ -520,7 +524,10 @@ def channel_travel_deg(values, mode, at_least=0.0, unit=False):
     if mode in rotmath.EULER_ORDERS:
         return np.degrees(np.abs(np.diff(values, axis=0)).sum(axis=-1))
     if mode == "AXIS_ANGLE":
-        q = rotmath.to_quaternion(values, "AXIS_ANGLE")
+        # A zero axis is the identity, as Blender plays it (nothing has set the property yet, say).
+        no_axis = np.linalg.norm(values[..., 1:], axis=-1) < _NO_AXIS
+        axis_angle = np.where(no_axis[..., None], (0.0, 0.0, 0.0, 1.0), values) if no_axis.any() else values
+        q = rotmath.to_quaternion(axis_angle, "AXIS_ANGLE")
         return _quaternion_step_deg(q, at_least) + np.degrees(np.abs(np.diff(values[..., 0], axis=0)))
     if not unit:
         norm = np.linalg.norm(values, axis=-1, keepdims=True)
@@ -690,9 +697,10 @@ def with_midpoints(frames, q):
 
     Returns
     -------
-    frames : ndarray, shape (2N - 1,)
-    q : ndarray, shape (2N - 1, ..., 4)
-    is_sample : ndarray of bool, shape (2N - 1,)
+    frames : ndarray, shape (N + M,)
+        M = N - 1 midpoints, fewer where two samples are one float32 step apart (no frame between).
+    q : ndarray, shape (N + M, ..., 4)
+    is_sample : ndarray of bool, shape (N + M,)
         Where the given samples are.
     """
     frames = np.asarray(frames, dtype=np.float64)
@@ -700,15 +708,16 @@ def with_midpoints(frames, q):
     if len(frames) < 4:
         return frames, q, np.ones(len(frames), dtype=bool)
     middle = (0.5 * (frames[:-1] + frames[1:])).astype(np.float32).astype(np.float64)
-    first = np.clip(np.arange(len(middle)) - 1, 0, len(frames) - 4)
-    between = _cubic_through(frames, q, first[:, None] + np.arange(4), middle)
+    # Samples one float32 step apart (a jump resolved as far as Blender's frames go) have no midpoint.
+    interval = np.flatnonzero((middle > frames[:-1]) & (middle < frames[1:]))
+    first = np.clip(interval - 1, 0, len(frames) - 4)
+    between = _cubic_through(frames, q, first[:, None] + np.arange(4), middle[interval])
     between /= np.linalg.norm(between, axis=-1, keepdims=True)
-    all_frames = np.empty(2 * len(frames) - 1)
-    all_frames[0::2], all_frames[1::2] = frames, middle
-    all_q = np.empty((2 * len(frames) - 1,) + q.shape[1:])
-    all_q[0::2], all_q[1::2] = q, between
-    is_sample = np.zeros(len(all_frames), dtype=bool)
-    is_sample[0::2] = True
+    # Each midpoint goes after the sample that starts its interval.
+    order = np.argsort(np.concatenate([2 * np.arange(len(frames)), 2 * interval + 1]), kind="stable")
+    all_frames = np.concatenate([frames, middle[interval]])[order]
+    all_q = np.concatenate([q, between])[order]
+    is_sample = np.concatenate([np.ones(len(frames), dtype=bool), np.zeros(len(interval), dtype=bool)])[order]
     return all_frames, all_q, is_sample
 
 

@@ -58,7 +58,8 @@ class BakeOptions:
     step : int or None
         A key every `step` frames instead (and at the last frame).
     frame_range : (int, int) or None
-        The frames to bake; None: the scene's range.
+        The frames to bake; None: every frame the scene plays (``animio.played_frame_range``: its
+        range and, when it is on, its preview range).
     clear_constraints : bool
         Remove the constraints of the baked targets afterwards.
     """
@@ -206,7 +207,9 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
 
     options.validate()
     scene = scene or bpy.context.scene
-    start, end = options.frame_range or (scene.frame_start, scene.frame_end)
+    # Without a range, every frame the scene plays, as every measurement counts them (the preview
+    # range too when it is on, negative frames included).
+    start, end = options.frame_range or animio.played_frame_range((), scene)
     report = BakeReport(options, (float(start), float(end)))
     targets = list(dict.fromkeys(targets))
     results = {target: BakeResult(target.label, target.rotation_mode) for target in targets}
@@ -265,7 +268,7 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
         written.append((column, envelope))
     _progress(progress, 3)
     if written:
-        uncertainty = _midpoint_uncertainty(frames, continuous, is_sample)
+        uncertainty = _midpoint_uncertainty(frames, continuous, plan_frames, is_sample)
         _measure_played(sampler, frames, samples, written, chosen, results, plan_frames, uncertainty)
     if options.clear_constraints:
         _clear_constraints([target for target in chosen if results[target].status is Status.DONE], results)
@@ -312,15 +315,16 @@ def _plan(mode, targets, columns, frames, visual, options):
     return [(fit, b, job, column, envelopes[b], all_slopes[b]) for b, (job, column) in enumerate(zip(jobs, columns))]
 
 
-def _midpoint_uncertainty(frames, continuous, is_sample):
-    """(2N - 1, T): how far the motion may be from the plan's midpoints, which are interpolated, not
-    sampled: the larger kink miss (``keyplan.kink_misses``) of the two samples around each, which
-    bounds it (the cubic misses a midpoint by less than a sample its neighbours leave out); 0 at the
-    samples."""
+def _midpoint_uncertainty(frames, continuous, plan_frames, is_sample):
+    """(len(plan_frames), T): how far the motion may be from the plan's midpoints, which are
+    interpolated, not sampled: the larger kink miss (``keyplan.kink_misses``) of the two samples
+    around each, which bounds it (the cubic misses a midpoint by less than a sample its neighbours
+    leave out); 0 at the samples."""
     misses = keyplan.kink_misses(frames, continuous)  # (N, T)
     uncertainty = np.zeros((len(is_sample),) + misses.shape[1:])
     if not is_sample.all():
-        uncertainty[~is_sample] = np.maximum(misses[:-1], misses[1:])
+        before = np.searchsorted(frames, plan_frames[~is_sample]) - 1  # the sample each midpoint follows
+        uncertainty[~is_sample] = np.maximum(misses[before], misses[before + 1])
     return uncertainty
 
 
@@ -345,7 +349,9 @@ def _measure_played(sampler, frames, samples, written, chosen, results, plan_fra
     for w, (column, envelope) in enumerate(written):
         result = results[chosen[column]]
         planned = keyplan.worst_point(plan_frames, envelope + uncertainty[:, column])
-        result.worst_deviation_deg, result.worst_frame = max(planned, keyplan.worst_point(frames, deviation[:, w]))
+        worst_deg, result.worst_frame = max(planned, keyplan.worst_point(frames, deviation[:, w]))
+        # (no two rotations are more than 180 degrees apart, however unsure the estimates between samples)
+        result.worst_deviation_deg = min(worst_deg, 180.0)
 
 
 def _constraints_left_acting(baked) -> list:
