@@ -227,6 +227,10 @@ def test_rotation_curves_with_no_keys_are_said_to_have_none_never_a_mode_mismatc
 
     report = EMPTY_CURVES_OF_EVERY_OPERATION[operation]([target])
 
+    if (operation, mode) in (("fix flips", "XYZ"), ("euler filter", "QUATERNION")):
+        # a fix leaves out a target it is not for (fixes.APPLIES_TO): not applicable, not a skip
+        assert report.results == [] and report.summary().startswith("Not applicable")
+        return
     assert [(r.status, str(r.reason)) for r in report.results] == [(Status.SKIPPED, message)]
     assert report.results[0].reason.code is Code.NOT_KEYED
     assert report.summary() == f"{report.nothing_done} (Empty Curves: {message})"
