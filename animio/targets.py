@@ -100,6 +100,12 @@ class RotationTarget:
         return f"{self.owner.name} / {self.bone_name}"
 
     @property
+    def names(self) -> tuple:
+        """(object name, bone name or None): unlike the label, unique ("Rig" with bone "A / B" and
+        "Rig / A" with bone "B" have one label)."""
+        return self.owner.name, self.bone_name
+
+    @property
     def path_prefix(self) -> str:
         """Data-path prefix of the rotation curves: '' or 'pose.bones["name"].' (name escaped)."""
         if self.bone_name is None:

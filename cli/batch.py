@@ -544,10 +544,11 @@ PYTHON_DRIVER_REASON = "its rotation is driven by a Python expression, not run i
 
 
 def python_driven(targets):
-    """Labels of the targets whose rotation has a driver that needs Python (scripts are off)."""
+    """The names (object, bone) of the targets whose rotation has a driver that needs Python (scripts
+    are off)."""
     from .. import animio
 
-    labels = set()
+    names = set()
     for target in targets:
         animation_data = target.owner.animation_data
         if animation_data is None or not len(animation_data.drivers):
@@ -557,9 +558,9 @@ def python_driven(targets):
             driver = fcurve.driver
             if (fcurve.data_path in paths and driver.type == "SCRIPTED"
                     and not getattr(driver, "is_simple_expression", False)):
-                labels.add(target.label)
+                names.add(target.names)
                 break
-    return labels
+    return names
 
 
 def _edited_file_report(args, out, entries, changed, takes_left_alone=(), **counts):
@@ -591,6 +592,11 @@ def target_identity(target):
     action = animio.action_compat.action_of(target.owner)
     return {"object": target.owner.name, "bone": target.bone_name,
             "action": action.name if action is not None else None}
+
+
+def _identities(targets):
+    """(object, bone) names -> the report keys of each of `targets` (``target_identity``)."""
+    return {target.names: target_identity(target) for target in targets}
 
 
 def _progress(args, what="targets", label=None):
@@ -665,10 +671,13 @@ def _warnings_in_short(warnings, labels):
     return lines
 
 
-def _warn(args, warnings, labels, python_driven_labels=()):
+def _warn(args, warnings, targets, python_driven_names=()):
+    """Print the `warnings` about `targets` in short, and keep them for the file's report entry."""
     # A target whose Python driver is off has its own reason in the table: no second word on drivers.
-    warnings = [w for w in warnings if not (w.code is Code.DRIVEN and w.label in python_driven_labels)]
-    lines = _warnings_in_short(warnings, labels)
+    # (A warning is a sentence about a label: it is matched by label, its target's words.)
+    driven_labels = {target.label for target in targets if target.names in python_driven_names}
+    warnings = [w for w in warnings if not (w.code is Code.DRIVEN and w.label in driven_labels)]
+    lines = _warnings_in_short(warnings, {target.label for target in targets})
     for line in lines:
         print(f"warning: {line}", file=sys.stderr)
     args.file_warnings = getattr(args, "file_warnings", []) + lines
@@ -693,7 +702,7 @@ def _run_convert(args):
     out = _output_path(args)
     load(args.file, args.bvh_rotate_mode, args.quiet, args.verbose)
     targets = select_targets(args.objects, args.bones)
-    identities = {target.label: target_identity(target) for target in targets}
+    identities = _identities(targets)
     scripted = python_driven(targets)
     flips_in_source = _quaternion_flips_of(targets) if args.method == "KEYS" else {}
     result = conversion.convert_targets(targets, options, progress=_progress(args))
@@ -704,7 +713,7 @@ def _run_convert(args):
             entry["action"] = item.action
         entry.update({"rotation_mode": item.to_mode if item.status is Status.DONE else item.from_mode,
                       "from_mode": item.from_mode, "status": item.status_word,
-                      "reason": PYTHON_DRIVER_REASON if item.label in scripted and item.status is Status.SKIPPED
+                      "reason": PYTHON_DRIVER_REASON if item.names in scripted and item.status is Status.SKIPPED
                       else item.reason,
                       "frame_range": list(item.frame_range), "keys": item.keys_after,
                       "keys_before": item.keys_before, "worst_deviation_deg": item.worst_deviation_deg,
@@ -718,20 +727,20 @@ def _run_convert(args):
                    "" if e["worst_frame"] is None else f"{e['worst_frame']:g}", _note(e))
                   for e in entries],
                  (*header, "from", "status", "keys before", "keys", "worst deg", "at frame", "note"))
-    _warn(args, result.warnings, identities, scripted)
+    _warn(args, result.warnings, targets, scripted)
     return _edited_file_report(args, out, entries, bool(result.converted), result.takes_left_alone,
                                converted=len(result.converted))
 
 
 def _quaternion_flips_of(targets):
-    """label -> sign flips in the keys of each quaternion target (a KEYS conversion keeps them)."""
+    """(object, bone) names -> sign flips in the keys of each quaternion target (a KEYS conversion keeps them)."""
     from ..operations import analysis
 
     quaternions = [target for target in targets if target.rotation_mode == "QUATERNION"]
     if not quaternions:
         return {}
     report = analysis.analyze_targets(quaternions, analysis.AnalysisOptions())
-    return {result.label: len(result.quaternion_flips) for result in report.analyzed if result.quaternion_flips}
+    return {result.names: len(result.quaternion_flips) for result in report.analyzed if result.quaternion_flips}
 
 
 def _keys_advice(result, flips_in_source):
@@ -741,10 +750,10 @@ def _keys_advice(result, flips_in_source):
     them: the deviation of about 180 degrees comes from the source, and Adaptive or Bake only hide it.
     """
     flipped = [item for item in result.converted
-               if item.label in flips_in_source and item.worst_deviation_deg > 90.0]
+               if item.names in flips_in_source and item.worst_deviation_deg > 90.0]
     if not flipped:
         return result.summary()
-    flips = sum(flips_in_source[item.label] for item in flipped)
+    flips = sum(flips_in_source[item.names] for item in flipped)
     names = sorted({item.label for item in flipped})
     return result.summary(advice=f"the half turns come from {_plural(flips, 'quaternion sign flip')} in the source "
                           f"({', '.join(names[:3])}{f' and {len(names) - 3} more' if len(names) > 3 else ''}): "
@@ -782,17 +791,15 @@ def _analyze_file(path, args, options):
     for action_name, pass_targets in _analysis_passes(targets, args.all_actions):
         labels.update(t.label for t in pass_targets)
         scripted = python_driven(pass_targets)
-        report = analysis.analyze_targets([t for t in pass_targets if t.label not in scripted], options,
+        report = analysis.analyze_targets([t for t in pass_targets if t.names not in scripted], options,
                                           progress=_progress(args, label=_pass_label(action_name, args)))
-        results = {result.label: result for result in report.results}
+        results = {result.names: result for result in report.results}
         for target in pass_targets:
-            result = results.get(target.label)
+            result = results.get(target.names)
             if result is None:  # its Python driver is not run: nothing true can be said of its motion
-                identity = target_identity(target)
-                result = analysis.TargetAnalysis(label=target.label, object_name=target.owner.name,
-                                                 bone_name=target.bone_name, action_name=identity["action"],
-                                                 rotation_mode=target.rotation_mode, status=Status.SKIPPED,
-                                                 reason=PYTHON_DRIVER_REASON)
+                result = analysis.TargetAnalysis.of(target, action_name=target_identity(target)["action"],
+                                                    rotation_mode=target.rotation_mode, status=Status.SKIPPED,
+                                                    reason=PYTHON_DRIVER_REASON)
             entry = result.to_dict()
             entry.update({"status": result.status_word, "reason": result.reason})
             entries.append(entry)
@@ -1007,13 +1014,13 @@ def _work_as_worker(args, options, folder=None, after_each=None):
             after_each()
 
 
-def _fidelity_entries(results, identities, python_driven_labels=()):
+def _fidelity_entries(results, identities, python_driven_names=()):
     """The report entries of an edit's results (``report.EditOutcome``'s): who, status, reason, the worst."""
     entries = []
     for item in results:
         entry = _identity_of(item, identities)
         reason = item.reason
-        if item.status is Status.SKIPPED and item.label in python_driven_labels:
+        if item.status is Status.SKIPPED and item.names in python_driven_names:
             reason = PYTHON_DRIVER_REASON
         entry.update({"status": item.status_word, "reason": reason,
                       "worst_deviation_deg": item.worst_deviation_deg, "worst_frame": item.worst_frame,
@@ -1024,13 +1031,11 @@ def _fidelity_entries(results, identities, python_driven_labels=()):
 
 def _identity_of(item, identities):
     """The report keys that say which rotation a result is about: a target that plays the same curves
-    as a selected one may be in the results unselected (its object and bone from its label, the action
-    the one it shares)."""
-    if item.label in identities:
-        return dict(identities[item.label])
-    object_name, _, bone_name = item.label.partition(" / ")
-    shared = identities.get(item.shares_with) or {}
-    return {"object": object_name, "bone": bone_name or None, "action": shared.get("action")}
+    as a selected one may be in the results unselected (the action the one it shares)."""
+    if item.names in identities:
+        return dict(identities[item.names])
+    shared = identities.get(item.shares_with_names) or {}
+    return {"object": item.object_name, "bone": item.bone_name, "action": shared.get("action")}
 
 
 def _note(entry):
@@ -1046,8 +1051,8 @@ def _run_fix(args):
     out = _output_path(args)
     load(args.file, args.bvh_rotate_mode, args.quiet, args.verbose)
     targets = select_targets(args.objects, args.bones)
-    identities = {target.label: target_identity(target) for target in targets}
-    modes = {target.label: target.rotation_mode for target in targets}
+    identities = _identities(targets)
+    modes = {target.names: target.rotation_mode for target in targets}
     scripted = python_driven(targets)
     both = not (args.flips or args.euler)
     entries, changed, warnings, lines = [], False, [], []
@@ -1079,7 +1084,7 @@ def _run_fix(args):
                  (*header, "mode", "fix", "status", "fixed", "keys changed", "worst deg", "note"))
     if shown and len(shown) < len(entries):
         print(f"  and {_plural(len(entries) - len(shown), 'unchanged target')}")
-    _warn(args, warnings, identities, scripted)
+    _warn(args, warnings, targets, scripted)
     return _edited_file_report(args, out, entries, changed, left_alone,
                                problems_fixed=sum(e["problems_fixed"] for e in entries))
 
@@ -1099,9 +1104,9 @@ def _takes_passes(targets, args):
 def _fix_entries(result, wanted, both, identities, modes, scripted, action_name):
     """The report entries of one fix's results (each target once by default: under the fix for its mode)."""
     entries = []
-    for entry, item in zip(_fidelity_entries(result.results, identities, python_driven_labels=scripted),
+    for entry, item in zip(_fidelity_entries(result.results, identities, python_driven_names=scripted),
                            result.results):
-        mode = modes.get(item.label, entry.get("rotation_mode"))
+        mode = modes.get(item.names, entry.get("rotation_mode"))
         # By default each target is in the report once, under the fix for its mode (a quaternion
         # target is not for the Euler filter); axis-angle, for neither, is under the flips' refusal.
         if both and mode is not None and (wanted == "flips") != (mode not in EULER_ORDERS):
@@ -1123,7 +1128,7 @@ def _run_rebake(args):
     out = _output_path(args)
     load(args.file, args.bvh_rotate_mode, args.quiet, args.verbose)
     targets = select_targets(args.objects, args.bones)
-    identities = {target.label: target_identity(target) for target in targets}
+    identities = _identities(targets)
     scripted = python_driven(targets)
     entries, warnings, rebaked = [], [], 0
     for action_name, pass_targets in _takes_passes(targets, args):
@@ -1132,7 +1137,7 @@ def _run_rebake(args):
         print(f"{args.file}: {result.summary()}" + (f" (in {action_name})" if action_name else ""))
         warnings.extend(result.warnings)
         rebaked += len(result.rebaked)
-        pass_entries = _fidelity_entries(result.results, identities, python_driven_labels=scripted)
+        pass_entries = _fidelity_entries(result.results, identities, python_driven_names=scripted)
         for entry, item in zip(pass_entries, result.results):
             if action_name is not None:
                 entry["action"] = action_name
@@ -1150,7 +1155,7 @@ def _run_rebake(args):
                    "" if e["moved_frame"] is None else f"{e['moved_frame']:g}",
                    _blank_if_skipped(e, f"{e['worst_deviation_deg']:.3g}"), _note(e)) for e in entries],
                  (*header, "mode", "status", "keys before", "keys", "moved deg", "at frame", "path deg", "note"))
-    _warn(args, warnings, identities, scripted)
+    _warn(args, warnings, targets, scripted)
     # (worst_*: merge keeps the largest of each report's)
     return _edited_file_report(args, out, entries, bool(rebaked), left_alone, rebaked=rebaked,
                                worst_moved_deg=max((e["moved_deg"] for e in entries), default=0.0))
@@ -1183,7 +1188,7 @@ def _opened_for_edit(args, constrained=False):
     targets = ([t for t in visualbake.constrained_targets(bpy.data.objects)
                 if _name_matches(t, args.objects, args.bones)] if constrained
                else select_targets(args.objects, args.bones))
-    return out, targets, {target.label: target_identity(target) for target in targets}
+    return out, targets, _identities(targets)
 
 
 def _said(args, result, step=None, summary=None):

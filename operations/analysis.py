@@ -128,8 +128,6 @@ class TargetAnalysis(TargetOutcome):
 
     Attributes
     ----------
-    object_name : str
-    bone_name : str or None
     action_name : str or None
     rotation_mode : str
     frame_range : tuple of float
@@ -149,8 +147,6 @@ class TargetAnalysis(TargetOutcome):
 
     done_word = "analyzed"
 
-    object_name: str
-    bone_name: Optional[str]
     action_name: Optional[str]
     rotation_mode: str
     frame_range: tuple = ()
@@ -376,9 +372,8 @@ def _analysis_steps(targets, options, progress):
         if progress is not None:
             progress(done, len(targets))
         action = animio.action_compat.action_of(target.owner)
-        result = TargetAnalysis(label=target.label, object_name=target.owner.name, bone_name=target.bone_name,
-                                action_name=None if action is None else action.name,
-                                rotation_mode=target.rotation_mode)
+        result = TargetAnalysis.of(target, action_name=None if action is None else action.name,
+                                   rotation_mode=target.rotation_mode)
         report.results.append(result)
         mode = target.rotation_mode
         curves = animio.rotation_fcurves(target, mode)

@@ -149,7 +149,7 @@ class ConversionReport(TargetsReport, EditReport):
 
     def done_summary(self, converted, advice=EXACT_RESULT_ADVICE) -> str:
         worst = self.worst
-        targets = len({r.label for r in converted})
+        targets = len({r.names for r in converted})
         nla_actions = len({r.action for r in converted if r.action is not None})
         line = (f"Converted {plural(targets, 'target')} to "
                 f"{self.options.target_mode} ({self.options.method.lower()})"
@@ -367,7 +367,7 @@ class _Job:
         deviation, key_index = self.deviation, self.key_index
         worst_deg, worst_frame = keyplan.worst_point(self.frames, self.envelope)
         worst_between = worst_frame is not None and not (key_index == np.argmax(deviation)).any()
-        return TargetResult(label=self.target.label, from_mode=self.from_mode, to_mode=self.to_mode,
+        return TargetResult.of(self.target, from_mode=self.from_mode, to_mode=self.to_mode,
                             keys_before=len(self.keyed), keys_after=len(key_index),
                             worst_deviation_deg=worst_deg, worst_frame=worst_frame,
                             worst_between_keys=bool(worst_between),
@@ -748,7 +748,7 @@ def _conversion_steps(targets, options, progress, cancellable):
             refused.extend((target, problem) for target in group if target in strips)
     groups = screened
     for target, problem in refused:
-        report.results.append(TargetResult(target.label, target.rotation_mode, options.target_mode,
+        report.results.append(TargetResult.of(target, target.rotation_mode, options.target_mode,
                                            status=Status.SKIPPED, reason=problem))
     firsts = [group[0] for group in groups]
     # Everything a target's conversion may change, as it is now: put back whole if any part fails.
@@ -801,7 +801,7 @@ def _conversion_steps(targets, options, progress, cancellable):
         if target in snapshots:  # (else its one write was refused before it changed anything)
             _restore(snapshots[target])
         outcomes[target] = []
-        report.results.append(TargetResult(target.label, target.rotation_mode, options.target_mode,
+        report.results.append(TargetResult.of(target, target.rotation_mode, options.target_mode,
                                            status=Status.SKIPPED, reason=f"{reason}; nothing of it was changed"))
     for target, *sharers in groups:
         if target not in failed:

@@ -303,7 +303,7 @@ def _plan_euler_filter(target, result, frame_range) -> Optional[_Plan]:
 def _run(targets, wanted, planner, operation, frame_range, progress):
     report = FixReport(operation, frame_range)
     targets = list(targets)
-    results = {target: FixResult(target.label) for target in targets}
+    results = {target: FixResult.of(target) for target in targets}
     report.results.extend(results.values())
     # Progress counts targets: each is checked (and planned), then written.
     total = 2 * len(targets)
@@ -321,7 +321,7 @@ def _run(targets, wanted, planner, operation, frame_range, progress):
     for group in groups:
         for member in group:
             if member not in results:  # plays the same curves without being asked: changes with them
-                results[member] = FixResult(member.label)
+                results[member] = FixResult.of(member)
                 report.results.append(results[member])
         plan = planner(group[0], results[group[0]])
         if plan is not None:
@@ -352,7 +352,7 @@ def _run(targets, wanted, planner, operation, frame_range, progress):
                 for name in ("status", "problems_fixed", "wraps_fixed", "branch_flips_fixed", "keys_changed",
                              "keys_added", "worst_pose_change_deg"):
                     setattr(result, name, getattr(first, name))
-                result.shares_with = first.label
+                result.shares_curves_of(first)
             if result.status is Status.DONE:
                 result.worst_deviation_deg, result.worst_frame = worst[member]
     for group in groups:  # a sharer of a target with nothing to fix has nothing to fix either

@@ -451,7 +451,7 @@ def _prepare_range(target, options, warnings, source=None) -> tuple:
         source = animio.RotationSource(target, mode)
     keyed = source.keyed_frames
     if len(keyed) < 2:
-        return None, RebakeResult(target.label, mode, status=Status.UNCHANGED,
+        return None, RebakeResult.of(target, mode, status=Status.UNCHANGED,
                                   reason="a single key: there is nothing in between to re-bake",
                                   keys_before=len(keyed), keys_after=len(keyed))
     first, last = float(keyed[0]), float(keyed[-1])
@@ -460,8 +460,8 @@ def _prepare_range(target, options, warnings, source=None) -> tuple:
         return job, None
     start, end = (float(frame) for frame in options.frame_range)
     if end <= first or start >= last:
-        return None, RebakeResult(
-            target.label, mode, status=Status.UNCHANGED,
+        return None, RebakeResult.of(
+            target, mode, status=Status.UNCHANGED,
             reason=f"no keyed interval in frames {start:g} to {end:g} (keys from {first:g} to {last:g})",
             keys_before=len(keyed), keys_after=len(keyed))
     job.lo = float(keyed[keyed <= start + _SAME_FRAME].max()) if start > first else first
@@ -687,8 +687,8 @@ class _RebakeGroup:
         kept = 0
         if job.original is not None and self.spliced[column]:
             kept = int(np.count_nonzero((job.keyed < job.lo - _SAME_FRAME) | (job.keyed > job.hi + _SAME_FRAME)))
-        return RebakeResult(
-            job.target.label, job.mode, keys_before=job.original_key_count, keys_written=len(key_index),
+        return RebakeResult.of(
+            job.target, job.mode, keys_before=job.original_key_count, keys_written=len(key_index),
             keys_after=kept + len(key_index), worst_deviation_deg=worst, worst_frame=worst_frame,
             moved_deg=moved_deg, moved_frame=moved_frame,
             worst_at_keys_deg=float(self.deviation_by_column[column][self.plan.key_index].max()),
@@ -718,7 +718,7 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
 
     shared, refused, report.warnings = checks.screen(targets, problem_of)
     for target, problem in refused:
-        report.results.append(RebakeResult(target.label, target.rotation_mode, status=Status.SKIPPED,
+        report.results.append(RebakeResult.of(target, target.rotation_mode, status=Status.SKIPPED,
                                            reason=problem))
 
     # Targets keyed on the same frames in the same mode share their maths (one batch each).
@@ -742,7 +742,7 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
         try:
             group_results = _rebake_group(jobs, options, report.warnings)
         except animio.AnimIOError as error:  # checked before, so only a surprise gets here
-            group_results = [RebakeResult(job.target.label, job.mode, status=Status.SKIPPED, reason=str(error))
+            group_results = [RebakeResult.of(job.target, job.mode, status=Status.SKIPPED, reason=str(error))
                              for job in jobs]
         results.update((job.target, result) for job, result in zip(jobs, group_results))
         done += len(jobs)

@@ -84,19 +84,36 @@ class TargetOutcome:
     Attributes
     ----------
     label : str
-        "Object" or "Armature / Bone".
+        "Object" or "Armature / Bone", for people only: two targets may share one (armature "Rig" with
+        bone "A / B", armature "Rig / A" with bone "B"), so code tells them apart by ``names``.
     status : Status
     reason : str
         Why the target was skipped or left unchanged (a :class:`Message` where it comes from the checks).
+    object_name : str
+        The object (the armature for a bone).
+    bone_name : str or None
+        The pose bone, None for the object itself.
     """
 
     label: str
     _: KW_ONLY
     status: Status = Status.DONE
     reason: str = ""
+    object_name: str = ""
+    bone_name: Optional[str] = None
 
     #: The operation's word for DONE, as the command line writes it ("converted").
     done_word: ClassVar[str] = "done"
+
+    @classmethod
+    def of(cls, target, *args, **kwargs):
+        """The outcome for `target` (an ``animio.RotationTarget``): its label and names, then `args`."""
+        return cls(target.label, *args, object_name=target.owner.name, bone_name=target.bone_name, **kwargs)
+
+    @property
+    def names(self) -> tuple:
+        """(object name, bone name or None): which target this is about, unlike the label unique."""
+        return self.object_name, self.bone_name
 
     @property
     def status_word(self) -> str:
@@ -130,6 +147,8 @@ class EditOutcome(TargetOutcome):
     shares_with : str or None
         For a target that plays the same curves as another one (a shared action), changed with it:
         that one's label. Its figures are measured on what it plays itself.
+    shares_with_names : tuple or None
+        That one's ``names``.
     """
 
     _: KW_ONLY
@@ -139,6 +158,11 @@ class EditOutcome(TargetOutcome):
     worst_frame: Optional[float] = None
     action: Optional[str] = None
     shares_with: Optional[str] = None
+    shares_with_names: Optional[tuple] = None
+
+    def shares_curves_of(self, first) -> None:
+        """Say that this target plays the curves of `first` (another outcome), changed with them."""
+        self.shares_with, self.shares_with_names = first.label, first.names
 
     def where(self, label=None) -> str:
         """" at frame 12 on Rig / Bone" (`label` in place of the target's), "" where no frame moved."""
@@ -260,7 +284,8 @@ def sharer_outcomes(first, sharers) -> list:
     outcomes = []
     for sharer in sharers:
         outcome = copy.copy(first)
-        outcome.label, outcome.shares_with = sharer.label, first.label
+        outcome.label, outcome.object_name, outcome.bone_name = sharer.label, sharer.owner.name, sharer.bone_name
+        outcome.shares_curves_of(first)
         outcomes.append(outcome)
     return outcomes
 

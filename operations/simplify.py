@@ -617,7 +617,7 @@ def _simplify_pass(targets, options, progress) -> SimplifyReport:
     """:func:`simplify_targets` on the targets' active actions."""
     report = SimplifyReport(options)
     targets = list(targets)
-    results = {target: SimplifyResult(target.label, target.rotation_mode) for target in targets}
+    results = {target: SimplifyResult.of(target, target.rotation_mode) for target in targets}
     report.results.extend(results.values())
     sources = {}
 
@@ -631,7 +631,7 @@ def _simplify_pass(targets, options, progress) -> SimplifyReport:
     for group in groups:
         for member in group:
             if member not in results:  # plays the same curves without being asked: changes with them
-                results[member] = SimplifyResult(member.label, member.rotation_mode)
+                results[member] = SimplifyResult.of(member, member.rotation_mode)
                 report.results.append(results[member])
     jobs = [_Job(group[0], sources[group[0]], options) for group in groups]
     for job in jobs:
@@ -708,7 +708,7 @@ def _simplify_pass(targets, options, progress) -> SimplifyReport:
             if member is not job.target:
                 for name in ("status", "reason", "keys_before", "keys_after", "kept_selected"):
                     setattr(result, name, getattr(first, name))
-                result.shares_with = first.label
+                result.shares_curves_of(first)
             if result.status is Status.DONE:
                 result.worst_deviation_deg, result.worst_frame = worst[member]
     if progress is not None:

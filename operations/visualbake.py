@@ -209,7 +209,7 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
     start, end = options.frame_range or (scene.frame_start, scene.frame_end)
     report = BakeReport(options, (float(start), float(end)))
     targets = list(dict.fromkeys(targets))
-    results = {target: BakeResult(target.label, target.rotation_mode) for target in targets}
+    results = {target: BakeResult.of(target, target.rotation_mode) for target in targets}
     report.results.extend(results.values())
     # Targets without an action share no curves; the others are screened for sharing as every edit is.
     unanimated = [t for t in targets if animio.action_compat.channel_container(t.owner) is None]

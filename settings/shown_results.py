@@ -30,9 +30,9 @@ def stored_result(scene, key):
     return result if result.has_result else None
 
 
-def _short_name(label):
+def _short_name(outcome):
     """ "LeftKnee" for "Rig_Take / LeftKnee": the bone is what an animator looks for."""
-    return label.rpartition(" / ")[2]
+    return outcome.bone_name or outcome.object_name or outcome.label
 
 
 def fidelity_lines(report, verb, path="the original"):
@@ -160,7 +160,7 @@ def _frame_and_name(outcome, frame=None):
     frame = outcome.worst_frame if frame is None else frame
     if frame is None:
         return []
-    return [f"at frame {round(frame, 2):g}", f"on {_short_name(outcome.label)}"]
+    return [f"at frame {round(frame, 2):g}", f"on {_short_name(outcome)}"]
 
 
 def simplify_lines(report, with_skipped=True):

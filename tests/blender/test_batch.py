@@ -695,3 +695,51 @@ def test_a_jobs_worker_is_this_front_end_started_again(tmp_path):
                           cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert "translate" in done.stdout
+
+
+# --- who a result is about ---------------------------------------------------------------------------
+
+@pytest.fixture
+def look_alike_blend(empty_scene, tmp_path):
+    """Two armatures whose bones have the same label, "Rig / A / B": armature "Rig" with bone "A / B",
+    a quaternion with a sign flip, and armature "Rig / A" with bone "B", Euler XYZ through gimbal lock."""
+    flipped = rigs.new_armature(["A / B"], name="Rig")
+    rigs.key_rotation(flipped.pose.bones["A / B"], "QUATERNION", [1, 10, 20],
+                      [(1, 0, 0, 0), (0.92388, 0.38268, 0, 0), (-0.70711, -0.70711, 0, 0)])
+    locked = rigs.new_armature(["B"], name="Rig / A")
+    rigs.key_rotation(locked.pose.bones["B"], "XYZ", [1, 20, 40], np.radians([(0, 0, 0), (30, 90, 10), (0, 0, 0)]))
+    assert {flipped.name, locked.name} == {"Rig", "Rig / A"}
+    path = tmp_path / "look_alike.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    return path
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_targets_with_the_same_label_each_get_their_own_findings(look_alike_blend, tmp_path, jobs):
+    copy = tmp_path / "copy.blend"  # a second file, so that --jobs 2 has two workers
+    copy.write_bytes(look_alike_blend.read_bytes())
+    report = tmp_path / "report.json"
+    done = run_module("analyze", look_alike_blend, copy, "--jobs", jobs, "--json", report, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    for entry in json.loads(report.read_text())["files"]:
+        targets = {(t["object"], t["bone"]): t for t in entry["targets"]}
+        assert sorted(targets) == [("Rig", "A / B"), ("Rig / A", "B")]
+        flipped, locked = targets[("Rig", "A / B")], targets[("Rig / A", "B")]
+        assert flipped["rotation_mode"] == "QUATERNION" and flipped["quaternion_flips"] == [20.0]
+        assert not flipped["gimbal_regions"]
+        assert locked["rotation_mode"] == "XYZ" and locked["gimbal_regions"] and not locked["quaternion_flips"]
+
+
+def test_a_conversion_of_targets_with_the_same_label_reports_each_its_own(look_alike_blend, tmp_path):
+    report = tmp_path / "report.json"
+    done = run_module("convert", look_alike_blend, "--to", "ZXY", "-o", tmp_path / "out.blend", "--json", report,
+                      cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    entries = json.loads(report.read_text())["files"][0]["targets"]
+    targets = {(t["object"], t["bone"]): t for t in entries}
+    assert len(entries) == 2 and sorted(targets) == [("Rig", "A / B"), ("Rig / A", "B")]
+    assert targets[("Rig", "A / B")]["from_mode"] == "QUATERNION"
+    assert targets[("Rig / A", "B")]["from_mode"] == "XYZ"
+    bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "out.blend"))
+    for obj, bone in targets:
+        assert bpy.data.objects[obj].pose.bones[bone].rotation_mode == "ZXY"
