@@ -32,6 +32,7 @@ from pathlib import Path
 
 from ..rotmath import EULER_ORDERS, ROTATION_MODES
 from . import file_damage, translate_cli
+from ..operations import identifiers
 from ..operations.report import Code, Status, TakeLeftAlone, degrees_up, plural as _plural, takes_left_alone_in_short
 from .errors import Stopped, UsageError
 from . import farm, merge, outputs
@@ -85,10 +86,12 @@ def build_parser():
 
     analyze = commands.add_parser("analyze", help="find gimbal lock, sign flips and Euler discontinuities")
     analyze.add_argument("files", nargs="+", type=Path, metavar="FILE", help=f"{', '.join(READABLE)} files")
-    analyze.add_argument("--threshold", type=float, default=10.0, metavar="DEG",
-                         help="gimbal margin, in degrees, below which frames count as near lock (default 10)")
-    analyze.add_argument("--order", choices=EULER_ORDERS, default="XYZ",
-                         help="Euler order in which quaternion and axis-angle targets are judged (default XYZ)")
+    analyze.add_argument("--threshold", type=float, default=identifiers.DEFAULT_THRESHOLD_DEG, metavar="DEG",
+                         help="gimbal margin, in degrees, below which frames count as near lock (default "
+                              f"{identifiers.DEFAULT_THRESHOLD_DEG:g})")
+    analyze.add_argument("--order", choices=EULER_ORDERS, default=identifiers.DEFAULT_GIMBAL_ORDER,
+                         help="Euler order in which quaternion and axis-angle targets are judged (default "
+                              f"{identifiers.DEFAULT_GIMBAL_ORDER})")
     analyze.add_argument("--all-actions", action="store_true",
                          help="also analyze actions in NLA tracks and unused takes (an FBX file's other takes)")
     analyze.add_argument("--jobs", type=int, default=1, metavar="N",
@@ -99,9 +102,9 @@ def build_parser():
     convert = commands.add_parser("convert", help="change the rotation mode keeping the motion")
     convert.add_argument("file", type=Path, metavar="FILE")
     convert.add_argument("--to", required=True, choices=ROTATION_MODES, dest="target_mode")
-    convert.add_argument("--method", choices=("KEYS", "ADAPTIVE", "BAKE"), default="ADAPTIVE")
-    convert.add_argument("--tolerance", type=float, default=0.1, metavar="DEG")
-    convert.add_argument("--step", type=int, default=1, metavar="N")
+    convert.add_argument("--method", choices=identifiers.METHODS, default=identifiers.DEFAULT_METHOD)
+    convert.add_argument("--tolerance", type=float, default=identifiers.DEFAULT_TOLERANCE_DEG, metavar="DEG")
+    convert.add_argument("--step", type=int, default=identifiers.DEFAULT_STEP, metavar="N")
     convert.add_argument("--all-actions", action=argparse.BooleanOptionalAction, default=True,
                          help="convert every take of each target (its NLA strips' actions and unused actions "
                               "made for it), so they still play in the new mode (default); "
@@ -121,11 +124,12 @@ def build_parser():
 
     rebake = commands.add_parser("rebake", help="re-bake rotations along SLERP, NLERP or SQUAD")
     rebake.add_argument("file", type=Path, metavar="FILE")
-    rebake.add_argument("--interpolation", required=True, choices=("SLERP", "NLERP", "SQUAD"))
-    rebake.add_argument("--timing", choices=("UNIFORM", "ORIGINAL"), default="UNIFORM")
-    rebake.add_argument("--step", type=int, default=1, metavar="N", help="frames between keys (default 1)")
+    rebake.add_argument("--interpolation", required=True, choices=identifiers.INTERPOLATIONS)
+    rebake.add_argument("--timing", choices=identifiers.TIMINGS, default=identifiers.DEFAULT_TIMING)
+    rebake.add_argument("--step", type=int, default=identifiers.DEFAULT_STEP, metavar="N",
+                        help=f"frames between keys (default {identifiers.DEFAULT_STEP})")
     rebake.add_argument("--adaptive", action="store_true", help="only as many keys as --tolerance needs")
-    rebake.add_argument("--tolerance", type=float, default=0.1, metavar="DEG")
+    rebake.add_argument("--tolerance", type=float, default=identifiers.DEFAULT_TOLERANCE_DEG, metavar="DEG")
     rebake.add_argument("--all-actions", action="store_true",
                         help="also re-bake every other take of each target (its NLA strips' actions, unused actions "
                              "made for it); default: the active actions")
@@ -141,8 +145,9 @@ def build_parser():
         output(sub)
         common(sub)
 
-    tolerance = (("--tolerance",), dict(type=float, default=0.1, metavar="DEG",
-                                         help="largest angle the rotation may move, at any time (default 0.1)"))
+    tolerance = (("--tolerance",), dict(type=float, default=identifiers.DEFAULT_TOLERANCE_DEG, metavar="DEG",
+                                         help="largest angle the rotation may move, at any time (default "
+                                              f"{identifiers.DEFAULT_TOLERANCE_DEG:g})"))
     keep_selected = (("--keep-selected",), dict(action="store_true", help="keep the frames of selected keys"))
     all_actions = (("--all-actions",), dict(action="store_true", help="also every other take of each target (its NLA "
                                             "strips' actions, unused actions made for it); default: the active actions"))

@@ -34,9 +34,8 @@ from .checks import mode_animated_problem, not_keyed_problem
 from .report import Code, Message, TargetOutcome, TargetsReport, plural as _plural, some_names as _names
 from ..animio.keys_edit import keyed_frames_of, read_rotation_coordinates, sample_rotation
 from ..animio.reading import has_bad_number
+from .identifiers import DEFAULT_GIMBAL_ORDER, DEFAULT_THRESHOLD_DEG
 
-DEFAULT_THRESHOLD_DEG = 10.0
-DEFAULT_GIMBAL_ORDER = "XYZ"
 # Frames between targets whose keys are judged as one Euler track (see _track_frames).
 _GAP_BETWEEN_TARGETS = 1.0e6
 

@@ -34,8 +34,8 @@ from . import checks, played, steps
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, Status, TargetsReport, plural, \
     sharer_outcomes
 from ..curvemath import keyplan
+from .identifiers import DEFAULT_METHOD, DEFAULT_STEP, METHODS
 
-METHODS = ("KEYS", "ADAPTIVE", "BAKE")
 # Adaptive refinement adds at most one key per bad interval and pass; past this many passes the
 # intervals still out of tolerance are keyed on every sample.
 _MAX_REFINEMENT_PASSES = 12
@@ -65,9 +65,9 @@ class ConversionOptions:
     """
 
     target_mode: str
-    method: str = "ADAPTIVE"
+    method: str = DEFAULT_METHOD
     tolerance_deg: float = DEFAULT_TOLERANCE_DEG
-    step: int = 1
+    step: int = DEFAULT_STEP
     frame_range: Optional[tuple] = None
     all_takes: bool = True
 

@@ -52,9 +52,8 @@ from . import checks, conversion, played
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport, \
     at_frame_on, degrees_up, plural, sharer_outcomes
 from ..curvemath import keyplan
+from .identifiers import DEFAULT_INTERPOLATION, DEFAULT_STEP, DEFAULT_TIMING, INTERPOLATIONS, TIMINGS
 
-INTERPOLATIONS = rotmath.PATHS  # ('SLERP', 'NLERP', 'SQUAD')
-TIMINGS = ("UNIFORM", "ORIGINAL")
 _MAX_REFINEMENT_PASSES = 12
 # Frames closer than this are one frame (Blender snaps frames within 0.0001 of a key onto it).
 _SAME_FRAME = 1e-4
@@ -84,9 +83,9 @@ class RebakeOptions:
         keyed range.
     """
 
-    interpolation: str = "SLERP"
-    timing: str = "UNIFORM"
-    step: int = 1
+    interpolation: str = DEFAULT_INTERPOLATION
+    timing: str = DEFAULT_TIMING
+    step: int = DEFAULT_STEP
     adaptive: bool = False
     tolerance_deg: float = DEFAULT_TOLERANCE_DEG
     frame_range: Optional[tuple] = None

@@ -19,10 +19,7 @@ from typing import ClassVar, Optional
 
 import numpy as np
 
-
-#: The worst deviation (degrees) an edit with a tolerance may make unless told otherwise (conversion,
-#: re-bake, simplify, the visual bake).
-DEFAULT_TOLERANCE_DEG = 0.1
+from .identifiers import DEFAULT_TOLERANCE_DEG  # noqa: F401 (here for the operations that import it)
 
 
 class Status(enum.Enum):

@@ -9,7 +9,7 @@ that follows a preference passes its ``get`` and ``set``).
 
 import bpy
 
-from ..operations import analysis, conversion, rebake, simplify
+from ..operations import analysis, conversion, identifiers, rebake, simplify
 from . import choices
 
 
@@ -34,7 +34,7 @@ def euler_order_property(name, description, default="XYZ"):
 
 
 def method_property():
-    return bpy.props.EnumProperty(name="Method", items=choices.METHOD_ITEMS, default="ADAPTIVE",
+    return bpy.props.EnumProperty(name="Method", items=choices.METHOD_ITEMS, default=identifiers.DEFAULT_METHOD,
                                   description="Which frames get keys in the new mode")
 
 
@@ -60,16 +60,18 @@ def simplify_tolerance_property(what="the played rotation may differ from the or
 
 
 def bake_step_property():
-    return bpy.props.IntProperty(name="Step", default=1, min=1, soft_max=10, description="Bake: frames between keys")
+    return bpy.props.IntProperty(name="Step", default=identifiers.DEFAULT_STEP, min=1, soft_max=10,
+                                 description="Bake: frames between keys")
 
 
 def interpolation_property():
-    return bpy.props.EnumProperty(name="Interpolation", items=choices.INTERPOLATION_ITEMS, default="SLERP",
+    return bpy.props.EnumProperty(name="Interpolation", items=choices.INTERPOLATION_ITEMS,
+                                  default=identifiers.DEFAULT_INTERPOLATION,
                                   description="The path the rotation follows between key poses")
 
 
 def timing_property():
-    return bpy.props.EnumProperty(name="Timing", items=choices.TIMING_ITEMS, default="UNIFORM",
+    return bpy.props.EnumProperty(name="Timing", items=choices.TIMING_ITEMS, default=identifiers.DEFAULT_TIMING,
                                   description="How far along the path each frame is")
 
 
@@ -82,7 +84,7 @@ def adaptive_property():
 
 def rebake_step_property():
     return bpy.props.IntProperty(
-        name="Step", default=1, min=1, soft_max=10,
+        name="Step", default=identifiers.DEFAULT_STEP, min=1, soft_max=10,
         description="Without Adaptive: frames between keys (the original key frames are always keyed)")
 
 
