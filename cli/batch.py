@@ -184,10 +184,39 @@ def checkpoint():
         raise Stopped(_stop_requests[0])
 
 
+#: Test-only (DEVELOPERS.md, Testing): with TEST_PAUSE_FILE set, the run creates that file at the safe
+#: point TEST_PAUSE_AT names ("loaded": a file was loaded, "progress": an operation is under way;
+#: "loaded:2": the second time) and waits there for a signal, so that a test signals it at a known point.
+TEST_PAUSE_FILE, TEST_PAUSE_AT = "ROTATION_DOCTOR_TEST_PAUSE_FILE", "ROTATION_DOCTOR_TEST_PAUSE_AT"
+_TEST_PAUSE_LIMIT_S = 60.0  # a test that never signals gets a run that goes on, not one that hangs
+_pause_points_reached = {}
+
+
+def _test_pause(point):
+    """Test-only: at the safe point `point`, when it is the one asked for, pause until a signal arrives
+    (then stop, as at any safe point). One process of a run pauses: the first to create the file."""
+    path = os.environ.get(TEST_PAUSE_FILE)
+    name, _, nth = os.environ.get(TEST_PAUSE_AT, "loaded").partition(":")
+    if not path or name != point:
+        return
+    _pause_points_reached[point] = _pause_points_reached.get(point, 0) + 1
+    if _pause_points_reached[point] != int(nth or 1):
+        return
+    try:
+        open(path, "x").close()
+    except FileExistsError:  # another process of the run (a --jobs worker) paused there first
+        return
+    deadline = time.monotonic() + _TEST_PAUSE_LIMIT_S
+    while not _stop_requests and time.monotonic() < deadline:
+        time.sleep(0.01)
+    checkpoint()
+
+
 @contextlib.contextmanager
 def _signals_recorded():
     """Install the recording handlers for SIGINT and SIGTERM (main thread only) for the run."""
     _stop_requests.clear()
+    _pause_points_reached.clear()
     installed = {}
     try:
         for signum in EXIT_SIGNAL:
@@ -278,6 +307,7 @@ def load(path, bvh_rotate_mode="NATIVE", quiet=False, verbose=False):
     except RuntimeError as error:
         raise FileError(path, f"cannot be read: {_reason_of(error, path)}") from None
     checkpoint()
+    _test_pause("loaded")
 
 
 _opened_blends = []  # .blend files opened by this run (see _close_opened_blend)
@@ -617,6 +647,8 @@ def _progress(args, what="targets", label=None):
 
     def show(done, total):
         checkpoint()
+        if done:
+            _test_pause("progress")
         if args.quiet or not total:
             return
         if on_terminal:

@@ -450,9 +450,29 @@ def mocap_blend(tmp_path_factory):
     return path
 
 
-def _start(args, cwd):
+def _start(args, cwd, env=None):
     return subprocess.Popen([sys.executable, "-m", "rotation_doctor", *map(str, args)], cwd=cwd,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+
+
+@pytest.fixture
+def pause_at(tmp_path_factory):
+    """pause_at("loaded:2") -> (environment, wait): the command line run in that environment pauses at
+    that safe point (cli.batch._test_pause) until it gets a signal; wait(process) returns once it is
+    there, so a test signals it at a known point, never after a guessed time."""
+    pause_file = tmp_path_factory.mktemp("pause") / "paused"
+
+    def environment_and_wait(point):
+        environment = {**os.environ, batch.TEST_PAUSE_FILE: str(pause_file), batch.TEST_PAUSE_AT: point}
+
+        def wait(process):
+            deadline = time.monotonic() + 300
+            while not pause_file.exists():
+                assert process.poll() is None, process.communicate()
+                assert time.monotonic() < deadline, f"the command line never reached {point}"
+                time.sleep(0.02)
+        return environment, wait
+    return environment_and_wait
 
 
 def _mocap_copies(tmp_path, count):
@@ -466,32 +486,32 @@ def _mocap_copies(tmp_path, count):
 
 
 @pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_a_signal_during_a_long_analysis_stops_it_and_writes_nothing(tmp_path, signum, status):
-    """Sent while the second BVH is being imported: inside Blender's callback, which would swallow
-    a KeyboardInterrupt."""
+def test_a_signal_during_a_long_analysis_stops_it_and_writes_nothing(tmp_path, signum, status, pause_at):
+    """Sent once the second BVH is imported (the importer runs in Blender's callback, which would
+    swallow a KeyboardInterrupt: the handler only records the signal)."""
     copies = _mocap_copies(tmp_path, 6)
     report = tmp_path / "report.json"
+    environment, wait_until_paused = pause_at("loaded:2")
     with InputsUntouched(*copies):
-        process = _start(["analyze", *copies, "--json", report], tmp_path)
-        first_line = process.stdout.readline()  # the first file's summary: the second is being imported
-        assert "take0.bvh" in first_line
+        process = _start(["analyze", *copies, "--json", report], tmp_path, environment)
+        wait_until_paused(process)
         process.send_signal(signum)
         out, err = process.communicate(timeout=300)
     assert process.returncode == status, err
-    assert "take5.bvh" not in out and "stopped by" in err
+    assert "take0.bvh" in out and "take1.bvh" not in out and "stopped by" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(c.name for c in copies)
 
 
 @pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_a_signal_during_an_in_place_edit_leaves_the_input_as_it_was(mocap_blend, tmp_path, signum, status):
+def test_a_signal_during_an_in_place_edit_leaves_the_input_as_it_was(mocap_blend, tmp_path, signum, status,
+                                                                     pause_at):
     source = tmp_path / "shot.blend"
     source.write_bytes(mocap_blend.read_bytes())
+    environment, wait_until_paused = pause_at("progress")  # the re-bake is under way
     with InputsUntouched(source):
         process = _start(["rebake", source, "--interpolation", "SQUAD", "--in-place", "--json",
-                          tmp_path / "r.json"], tmp_path)
-        time.sleep(0.5)
-        while process.poll() is None and "targets" not in (line := process.stderr.readline()):
-            pass  # the first progress line: the re-bake is under way
+                          tmp_path / "r.json"], tmp_path, environment)
+        wait_until_paused(process)
         process.send_signal(signum)
         out, err = process.communicate(timeout=300)
     assert process.returncode == status, err
@@ -674,15 +694,16 @@ def test_merge_combines_separate_runs_into_the_report_of_one(spin_blend, nan_ble
 
 
 @pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_a_signal_stops_the_jobs_workers_too_and_nothing_is_left(tmp_path, signum, status):
+def test_a_signal_stops_the_jobs_workers_too_and_nothing_is_left(tmp_path, signum, status, pause_at):
     copies = _mocap_copies(tmp_path, 6)
     scratch = tmp_path / "scratch"
     scratch.mkdir()
+    environment, wait_until_paused = pause_at("loaded:2")  # (the parent's or the worker's second file)
     with InputsUntouched(*copies):
         process = subprocess.Popen([sys.executable, "-m", "rotation_doctor", "analyze", *map(str, copies), "--jobs", "2",
                                     "--json", str(tmp_path / "r.json")], cwd=tmp_path, stdout=subprocess.PIPE,
-                                   stderr=subprocess.PIPE, text=True, env={**os.environ, "TMPDIR": str(scratch)})
-        assert "take0.bvh" in process.stdout.readline()
+                                   stderr=subprocess.PIPE, text=True, env={**environment, "TMPDIR": str(scratch)})
+        wait_until_paused(process)
         process.send_signal(signum)
         out, err = process.communicate(timeout=300)
     assert process.returncode == status, err

@@ -23,7 +23,7 @@ import pytest
 
 import rigs
 from ci_policy import skip_or_fail_in_ci
-from test_batch import InputsUntouched, SHARED_DATA, assert_one_error, error_lines, run_module
+from test_batch import InputsUntouched, SHARED_DATA, assert_one_error, error_lines, pause_at, run_module  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[2]
 TEMPLATE = ROOT / "farm" / "deadline-bundle" / "template.yaml"
@@ -395,7 +395,7 @@ def workers_alive(folder_word):
 
 @pytest.mark.skipif(not (SHARED_DATA / "01_01.bvh").exists() and os.environ.get("CI") != "true",
                     reason="../shared/data is not here")
-def test_a_jobs_parent_killed_with_sigkill_leaves_no_worker_and_the_next_run_no_folder(tmp_path):
+def test_a_jobs_parent_killed_with_sigkill_leaves_no_worker_and_the_next_run_no_folder(tmp_path, pause_at):
     copies = []
     for index in range(6):
         copies.append(tmp_path / f"take{index}.bvh")
@@ -403,10 +403,11 @@ def test_a_jobs_parent_killed_with_sigkill_leaves_no_worker_and_the_next_run_no_
     scratch = tmp_path / "scratch"
     scratch.mkdir()
     environment = {**os.environ, "TMPDIR": str(scratch)}
+    paused, wait_until_paused = pause_at("loaded:2")  # the parent or its worker, each with a file loaded
     parent = subprocess.Popen([sys.executable, "-m", "rotation_doctor", "analyze", *map(str, copies), "--jobs", "2"],
                               cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
-                              env=environment)
-    assert "take0.bvh" in parent.stdout.readline()
+                              env={**paused, "TMPDIR": str(scratch)})
+    wait_until_paused(parent)
     assert workers_alive(str(scratch)), "the worker should be running"
     parent.kill()
     parent.wait()
