@@ -549,7 +549,7 @@ class _SegmentTable:
             self._two_steps_anywhere = bool(np.any(two_steps & is_bezier))
             self._prepare_cubic_rows(x_rows, segment_kind, is_bezier, x_work, x_size)
         self._x_rows = _scattered(x_rows, x_work, x_size)
-        self.x_c1, self.x_c2, self.x_c3 = self._x_rows  # views
+        self.x_c1, self.x_c2, _ = self._x_rows  # views (x_c3 is read through _x_rows)
         self.x_two_steps = _scattered(two_steps, x_work, x_size)
         flat = self._prepare_y(keys, bezier, x_work, shortened, shared_period)
 

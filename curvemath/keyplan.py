@@ -417,39 +417,6 @@ def key_slopes(values, before, after, step_before, step_after, bend_before, bend
     return np.where(smooth, mean, left), np.where(smooth, mean, right)
 
 
-def sample_slopes(frames, track, before, after, step_before, step_after):
-    """:func:`key_slopes` at every sample of a dense track, with the track's own bends (:func:`side_bends`).
-
-    Worked out by blocks of samples, whose temporaries stay in the processor's cache (the track of
-    many targets is wide); each block reads two samples more on each side for the bends.
-
-    Parameters
-    ----------
-    frames : array_like, shape (N,)
-    track, before, after : array_like, shape (N, ...)
-        The track, and its values `step_before` before and `step_after` after each sample.
-    step_before, step_after : array_like, shape (N,)
-
-    Returns
-    -------
-    left, right : ndarray, shape of `track`
-    """
-    frames = np.asarray(frames, dtype=np.float64)
-    track = np.asarray(track, dtype=np.float64)
-    count, flat = len(frames), (len(frames), -1)
-    values, before, after = track.reshape(flat), np.reshape(before, flat), np.reshape(after, flat)
-    step_before, step_after = np.asarray(step_before, dtype=np.float64), np.asarray(step_after, dtype=np.float64)
-    left, right = np.empty_like(values), np.empty_like(values)
-    rows = max(1, CACHE_BLOCK_SAMPLES // max(values.shape[1], 1))
-    for start in range(0, count, rows):
-        block = slice(start, min(start + rows, count))
-        around = slice(max(start - 2, 0), min(block.stop + 2, count))
-        bends = side_bends(frames[around], values[around], np.arange(block.start, block.stop) - around.start)
-        left[block], right[block] = key_slopes(values[block], before[block], after[block], step_before[block],
-                                               step_after[block], *bends)
-    return left.reshape(track.shape), right.reshape(track.shape)
-
-
 def track_derivative(frames, track):
     """The derivative of a dense track at each sample, per frame, from the parabola through the sample
     and its two neighbours (the end samples: the chord to their one neighbour).

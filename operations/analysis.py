@@ -161,10 +161,6 @@ class TargetAnalysis(TargetOutcome):
     notes: list = field(default_factory=list)
 
     @property
-    def has_findings(self) -> bool:
-        return bool(self.gimbal_regions or self.quaternion_flips or self.euler_discontinuities)
-
-    @property
     def discontinuity_frames(self) -> list:
         """Frames with an Euler discontinuity, each once, in order."""
         return sorted({d.frame for d in self.euler_discontinuities})

@@ -52,7 +52,6 @@ class RankingRow(NamedTuple):
     order: str
     margin_text: str
     frames_in_lock: int
-    is_best: bool
     is_current: bool
     near_lock: bool
 
@@ -60,7 +59,7 @@ class RankingRow(NamedTuple):
 def ranking_rows(stored, current_mode, threshold):
     """The rows of the order table of one analysed target, best first."""
     return [RankingRow(score.order, f"{score.worst_margin_deg:.1f}°", score.frames_in_lock,
-                       score.order == stored.best_order, score.order == current_mode,
+                       score.order == current_mode,
                        score.worst_margin_deg <= threshold)
             for score in stored.orders]
 

@@ -82,11 +82,6 @@ def changed_targets(scene):
     return _cache["changed"]
 
 
-def is_stale(scene):
-    """True when a stored analysis no longer describes the curves of one of its targets."""
-    return bool(changed_targets(scene))
-
-
 def forget():
     """Drop the cached answer: the next :func:`changed_targets` reads the curves again."""
     _cache["generation"] += 1

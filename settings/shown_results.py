@@ -247,12 +247,3 @@ def store_result(scene, key, report):
     result.worst_frame = worst.worst_frame if result.has_worst_frame else 0.0
     result.worst_label = worst.label if worst is not None else ""
     result.has_result = True
-
-
-def clear_results(scene):
-    settings = getattr(scene, "rotation_doctor", None)
-    for key in RESULT_KEYS if settings is not None else ():
-        result = getattr(settings, result_attribute(key))
-        result.lines.clear()
-        result.has_result = False
-        result.summary = result.worst_label = ""

@@ -228,22 +228,6 @@ def test_fitted_track_does_not_depend_on_its_blocks(monkeypatch, block_rows):
             key_index[k + 1] - key_index[k], axis=0))
 
 
-def test_sample_slopes_are_key_slopes_at_every_sample_whatever_the_blocks(monkeypatch):
-    rng = np.random.default_rng(7)
-    frames = np.cumsum(rng.uniform(0.2, 1.0, 300))
-    track = np.cumsum(rng.normal(size=(300, 5, 4)), axis=0)
-    before, after = track - rng.uniform(0, 0.01, track.shape), track + rng.uniform(0, 0.01, track.shape)
-    step = rng.uniform(0.001, 0.01, 300)
-    flat = track.reshape(300, -1)
-    expected = keyplan.key_slopes(flat, before.reshape(300, -1), after.reshape(300, -1), step, step,
-                                  *keyplan.side_bends(frames, flat, np.arange(300)))
-    for samples in (20, 20 * 7, 10**6):  # blocks of 1, 7 and all the samples
-        monkeypatch.setattr(keyplan, "CACHE_BLOCK_SAMPLES", samples)
-        got = keyplan.sample_slopes(frames, track, before, after, step, step)
-        for side, want in zip(got, expected):
-            np.testing.assert_array_equal(side.reshape(300, -1), want)
-
-
 def test_track_derivative_is_exact_on_a_parabola_and_second_order_on_a_cubic():
     frames = np.array([0.0, 0.25, 0.5, 1.0, 1.1, 2.0, 2.25])
     parabola = np.stack([3.0 * frames**2 - frames + 2.0, -0.5 * frames**2], axis=1)
