@@ -32,6 +32,7 @@ from pathlib import Path
 
 from ..rotmath import EULER_ORDERS, ROTATION_MODES
 from . import export_check_cli, file_damage, translate_cli
+from ..operations import identifiers
 from ..operations.report import Code, Status, TakeLeftAlone, degrees_up, plural as _plural, takes_left_alone_in_short
 from .errors import Stopped, UsageError
 from . import farm, merge, outputs
@@ -85,10 +86,12 @@ def build_parser():
 
     analyze = commands.add_parser("analyze", help="find gimbal lock, sign flips and Euler discontinuities")
     analyze.add_argument("files", nargs="+", type=Path, metavar="FILE", help=f"{', '.join(READABLE)} files")
-    analyze.add_argument("--threshold", type=float, default=10.0, metavar="DEG",
-                         help="gimbal margin, in degrees, below which frames count as near lock (default 10)")
-    analyze.add_argument("--order", choices=EULER_ORDERS, default="XYZ",
-                         help="Euler order in which quaternion and axis-angle targets are judged (default XYZ)")
+    analyze.add_argument("--threshold", type=float, default=identifiers.DEFAULT_THRESHOLD_DEG, metavar="DEG",
+                         help="gimbal margin, in degrees, below which frames count as near lock (default "
+                              f"{identifiers.DEFAULT_THRESHOLD_DEG:g})")
+    analyze.add_argument("--order", choices=EULER_ORDERS, default=identifiers.DEFAULT_GIMBAL_ORDER,
+                         help="Euler order in which quaternion and axis-angle targets are judged (default "
+                              f"{identifiers.DEFAULT_GIMBAL_ORDER})")
     analyze.add_argument("--all-actions", action="store_true",
                          help="also analyze actions in NLA tracks and unused takes (an FBX file's other takes)")
     analyze.add_argument("--jobs", type=int, default=1, metavar="N",
@@ -99,9 +102,9 @@ def build_parser():
     convert = commands.add_parser("convert", help="change the rotation mode keeping the motion")
     convert.add_argument("file", type=Path, metavar="FILE")
     convert.add_argument("--to", required=True, choices=ROTATION_MODES, dest="target_mode")
-    convert.add_argument("--method", choices=("KEYS", "ADAPTIVE", "BAKE"), default="ADAPTIVE")
-    convert.add_argument("--tolerance", type=float, default=0.1, metavar="DEG")
-    convert.add_argument("--step", type=int, default=1, metavar="N")
+    convert.add_argument("--method", choices=identifiers.METHODS, default=identifiers.DEFAULT_METHOD)
+    convert.add_argument("--tolerance", type=float, default=identifiers.DEFAULT_TOLERANCE_DEG, metavar="DEG")
+    convert.add_argument("--step", type=int, default=identifiers.DEFAULT_STEP, metavar="N")
     convert.add_argument("--all-actions", action=argparse.BooleanOptionalAction, default=True,
                          help="convert every take of each target (its NLA strips' actions and unused actions "
                               "made for it), so they still play in the new mode (default); "
@@ -121,11 +124,12 @@ def build_parser():
 
     rebake = commands.add_parser("rebake", help="re-bake rotations along SLERP, NLERP or SQUAD")
     rebake.add_argument("file", type=Path, metavar="FILE")
-    rebake.add_argument("--interpolation", required=True, choices=("SLERP", "NLERP", "SQUAD"))
-    rebake.add_argument("--timing", choices=("UNIFORM", "ORIGINAL"), default="UNIFORM")
-    rebake.add_argument("--step", type=int, default=1, metavar="N", help="frames between keys (default 1)")
+    rebake.add_argument("--interpolation", required=True, choices=identifiers.INTERPOLATIONS)
+    rebake.add_argument("--timing", choices=identifiers.TIMINGS, default=identifiers.DEFAULT_TIMING)
+    rebake.add_argument("--step", type=int, default=identifiers.DEFAULT_STEP, metavar="N",
+                        help=f"frames between keys (default {identifiers.DEFAULT_STEP})")
     rebake.add_argument("--adaptive", action="store_true", help="only as many keys as --tolerance needs")
-    rebake.add_argument("--tolerance", type=float, default=0.1, metavar="DEG")
+    rebake.add_argument("--tolerance", type=float, default=identifiers.DEFAULT_TOLERANCE_DEG, metavar="DEG")
     rebake.add_argument("--all-actions", action="store_true",
                         help="also re-bake every other take of each target (its NLA strips' actions, unused actions "
                              "made for it); default: the active actions")
@@ -141,8 +145,9 @@ def build_parser():
         output(sub)
         common(sub)
 
-    tolerance = (("--tolerance",), dict(type=float, default=0.1, metavar="DEG",
-                                         help="largest angle the rotation may move, at any time (default 0.1)"))
+    tolerance = (("--tolerance",), dict(type=float, default=identifiers.DEFAULT_TOLERANCE_DEG, metavar="DEG",
+                                         help="largest angle the rotation may move, at any time (default "
+                                              f"{identifiers.DEFAULT_TOLERANCE_DEG:g})"))
     keep_selected = (("--keep-selected",), dict(action="store_true", help="keep the frames of selected keys"))
     all_actions = (("--all-actions",), dict(action="store_true", help="also every other take of each target (its NLA "
                                             "strips' actions, unused actions made for it); default: the active actions"))
@@ -181,10 +186,39 @@ def checkpoint():
         raise Stopped(_stop_requests[0])
 
 
+#: Test-only (DEVELOPERS.md, Testing): with TEST_PAUSE_FILE set, the run creates that file at the safe
+#: point TEST_PAUSE_AT names ("loaded": a file was loaded, "progress": an operation is under way;
+#: "loaded:2": the second time) and waits there for a signal, so that a test signals it at a known point.
+TEST_PAUSE_FILE, TEST_PAUSE_AT = "ROTATION_DOCTOR_TEST_PAUSE_FILE", "ROTATION_DOCTOR_TEST_PAUSE_AT"
+_TEST_PAUSE_LIMIT_S = 60.0  # a test that never signals gets a run that goes on, not one that hangs
+_pause_points_reached = {}
+
+
+def _test_pause(point):
+    """Test-only: at the safe point `point`, when it is the one asked for, pause until a signal arrives
+    (then stop, as at any safe point). One process of a run pauses: the first to create the file."""
+    path = os.environ.get(TEST_PAUSE_FILE)
+    name, _, nth = os.environ.get(TEST_PAUSE_AT, "loaded").partition(":")
+    if not path or name != point:
+        return
+    _pause_points_reached[point] = _pause_points_reached.get(point, 0) + 1
+    if _pause_points_reached[point] != int(nth or 1):
+        return
+    try:
+        open(path, "x").close()
+    except FileExistsError:  # another process of the run (a --jobs worker) paused there first
+        return
+    deadline = time.monotonic() + _TEST_PAUSE_LIMIT_S
+    while not _stop_requests and time.monotonic() < deadline:
+        time.sleep(0.01)
+    checkpoint()
+
+
 @contextlib.contextmanager
 def _signals_recorded():
     """Install the recording handlers for SIGINT and SIGTERM (main thread only) for the run."""
     _stop_requests.clear()
+    _pause_points_reached.clear()
     installed = {}
     try:
         for signum in EXIT_SIGNAL:
@@ -275,6 +309,7 @@ def load(path, bvh_rotate_mode="NATIVE", quiet=False, verbose=False):
     except RuntimeError as error:
         raise FileError(path, f"cannot be read: {_reason_of(error, path)}") from None
     checkpoint()
+    _test_pause("loaded")
 
 
 _opened_blends = []  # .blend files opened by this run (see _close_opened_blend)
@@ -546,10 +581,11 @@ PYTHON_DRIVER_REASON = "its rotation is driven by a Python expression, not run i
 
 
 def python_driven(targets):
-    """Labels of the targets whose rotation has a driver that needs Python (scripts are off)."""
+    """The names (object, bone) of the targets whose rotation has a driver that needs Python (scripts
+    are off)."""
     from .. import animio
 
-    labels = set()
+    names = set()
     for target in targets:
         animation_data = target.owner.animation_data
         if animation_data is None or not len(animation_data.drivers):
@@ -559,9 +595,9 @@ def python_driven(targets):
             driver = fcurve.driver
             if (fcurve.data_path in paths and driver.type == "SCRIPTED"
                     and not getattr(driver, "is_simple_expression", False)):
-                labels.add(target.label)
+                names.add(target.names)
                 break
-    return labels
+    return names
 
 
 def _edited_file_report(args, out, entries, changed, takes_left_alone=(), **counts):
@@ -595,6 +631,11 @@ def target_identity(target):
             "action": action.name if action is not None else None}
 
 
+def _identities(targets):
+    """(object, bone) names -> the report keys of each of `targets` (``target_identity``)."""
+    return {target.names: target_identity(target) for target in targets}
+
+
 def _progress(args, what="targets", label=None):
     """A progress callback: a safe point for signals, and a count on stderr.
 
@@ -608,6 +649,8 @@ def _progress(args, what="targets", label=None):
 
     def show(done, total):
         checkpoint()
+        if done:
+            _test_pause("progress")
         if args.quiet or not total:
             return
         if on_terminal:
@@ -667,10 +710,13 @@ def _warnings_in_short(warnings, labels):
     return lines
 
 
-def _warn(args, warnings, labels, python_driven_labels=()):
+def _warn(args, warnings, targets, python_driven_names=()):
+    """Print the `warnings` about `targets` in short, and keep them for the file's report entry."""
     # A target whose Python driver is off has its own reason in the table: no second word on drivers.
-    warnings = [w for w in warnings if not (w.code is Code.DRIVEN and w.label in python_driven_labels)]
-    lines = _warnings_in_short(warnings, labels)
+    # (A warning is a sentence about a label: it is matched by label, its target's words.)
+    driven_labels = {target.label for target in targets if target.names in python_driven_names}
+    warnings = [w for w in warnings if not (w.code is Code.DRIVEN and w.label in driven_labels)]
+    lines = _warnings_in_short(warnings, {target.label for target in targets})
     for line in lines:
         print(f"warning: {line}", file=sys.stderr)
     args.file_warnings = getattr(args, "file_warnings", []) + lines
@@ -695,7 +741,7 @@ def _run_convert(args):
     out = _output_path(args)
     load(args.file, args.bvh_rotate_mode, args.quiet, args.verbose)
     targets = select_targets(args.objects, args.bones)
-    identities = {target.label: target_identity(target) for target in targets}
+    identities = _identities(targets)
     scripted = python_driven(targets)
     flips_in_source = _quaternion_flips_of(targets) if args.method == "KEYS" else {}
     result = conversion.convert_targets(targets, options, progress=_progress(args))
@@ -706,7 +752,7 @@ def _run_convert(args):
             entry["action"] = item.action
         entry.update({"rotation_mode": item.to_mode if item.status is Status.DONE else item.from_mode,
                       "from_mode": item.from_mode, "status": item.status_word,
-                      "reason": PYTHON_DRIVER_REASON if item.label in scripted and item.status is Status.SKIPPED
+                      "reason": PYTHON_DRIVER_REASON if item.names in scripted and item.status is Status.SKIPPED
                       else item.reason,
                       "frame_range": list(item.frame_range), "keys": item.keys_after,
                       "keys_before": item.keys_before, "worst_deviation_deg": item.worst_deviation_deg,
@@ -720,20 +766,20 @@ def _run_convert(args):
                    "" if e["worst_frame"] is None else f"{e['worst_frame']:g}", _note(e))
                   for e in entries],
                  (*header, "from", "status", "keys before", "keys", "worst deg", "at frame", "note"))
-    _warn(args, result.warnings, identities, scripted)
+    _warn(args, result.warnings, targets, scripted)
     return _edited_file_report(args, out, entries, bool(result.converted), result.takes_left_alone,
                                converted=len(result.converted))
 
 
 def _quaternion_flips_of(targets):
-    """label -> sign flips in the keys of each quaternion target (a KEYS conversion keeps them)."""
+    """(object, bone) names -> sign flips in the keys of each quaternion target (a KEYS conversion keeps them)."""
     from ..operations import analysis
 
     quaternions = [target for target in targets if target.rotation_mode == "QUATERNION"]
     if not quaternions:
         return {}
     report = analysis.analyze_targets(quaternions, analysis.AnalysisOptions())
-    return {result.label: len(result.quaternion_flips) for result in report.analyzed if result.quaternion_flips}
+    return {result.names: len(result.quaternion_flips) for result in report.analyzed if result.quaternion_flips}
 
 
 def _keys_advice(result, flips_in_source):
@@ -743,10 +789,10 @@ def _keys_advice(result, flips_in_source):
     them: the deviation of about 180 degrees comes from the source, and Adaptive or Bake only hide it.
     """
     flipped = [item for item in result.converted
-               if item.label in flips_in_source and item.worst_deviation_deg > 90.0]
+               if item.names in flips_in_source and item.worst_deviation_deg > 90.0]
     if not flipped:
         return result.summary()
-    flips = sum(flips_in_source[item.label] for item in flipped)
+    flips = sum(flips_in_source[item.names] for item in flipped)
     names = sorted({item.label for item in flipped})
     return result.summary(advice=f"the half turns come from {_plural(flips, 'quaternion sign flip')} in the source "
                           f"({', '.join(names[:3])}{f' and {len(names) - 3} more' if len(names) > 3 else ''}): "
@@ -784,17 +830,15 @@ def _analyze_file(path, args, options):
     for action_name, pass_targets in _analysis_passes(targets, args.all_actions):
         labels.update(t.label for t in pass_targets)
         scripted = python_driven(pass_targets)
-        report = analysis.analyze_targets([t for t in pass_targets if t.label not in scripted], options,
+        report = analysis.analyze_targets([t for t in pass_targets if t.names not in scripted], options,
                                           progress=_progress(args, label=_pass_label(action_name, args)))
-        results = {result.label: result for result in report.results}
+        results = {result.names: result for result in report.results}
         for target in pass_targets:
-            result = results.get(target.label)
+            result = results.get(target.names)
             if result is None:  # its Python driver is not run: nothing true can be said of its motion
-                identity = target_identity(target)
-                result = analysis.TargetAnalysis(label=target.label, object_name=target.owner.name,
-                                                 bone_name=target.bone_name, action_name=identity["action"],
-                                                 rotation_mode=target.rotation_mode, status=Status.SKIPPED,
-                                                 reason=PYTHON_DRIVER_REASON)
+                result = analysis.TargetAnalysis.of(target, action_name=target_identity(target)["action"],
+                                                    rotation_mode=target.rotation_mode, status=Status.SKIPPED,
+                                                    reason=PYTHON_DRIVER_REASON)
             entry = result.to_dict()
             entry.update({"status": result.status_word, "reason": result.reason})
             entries.append(entry)
@@ -1009,13 +1053,13 @@ def _work_as_worker(args, options, folder=None, after_each=None):
             after_each()
 
 
-def _fidelity_entries(results, identities, python_driven_labels=()):
+def _fidelity_entries(results, identities, python_driven_names=()):
     """The report entries of an edit's results (``report.EditOutcome``'s): who, status, reason, the worst."""
     entries = []
     for item in results:
         entry = _identity_of(item, identities)
         reason = item.reason
-        if item.status is Status.SKIPPED and item.label in python_driven_labels:
+        if item.status is Status.SKIPPED and item.names in python_driven_names:
             reason = PYTHON_DRIVER_REASON
         entry.update({"status": item.status_word, "reason": reason,
                       "worst_deviation_deg": item.worst_deviation_deg, "worst_frame": item.worst_frame,
@@ -1026,13 +1070,11 @@ def _fidelity_entries(results, identities, python_driven_labels=()):
 
 def _identity_of(item, identities):
     """The report keys that say which rotation a result is about: a target that plays the same curves
-    as a selected one may be in the results unselected (its object and bone from its label, the action
-    the one it shares)."""
-    if item.label in identities:
-        return dict(identities[item.label])
-    object_name, _, bone_name = item.label.partition(" / ")
-    shared = identities.get(item.shares_with) or {}
-    return {"object": object_name, "bone": bone_name or None, "action": shared.get("action")}
+    as a selected one may be in the results unselected (the action the one it shares)."""
+    if item.names in identities:
+        return dict(identities[item.names])
+    shared = identities.get(item.shares_with_names) or {}
+    return {"object": item.object_name, "bone": item.bone_name, "action": shared.get("action")}
 
 
 def _note(entry):
@@ -1048,8 +1090,8 @@ def _run_fix(args):
     out = _output_path(args)
     load(args.file, args.bvh_rotate_mode, args.quiet, args.verbose)
     targets = select_targets(args.objects, args.bones)
-    identities = {target.label: target_identity(target) for target in targets}
-    modes = {target.label: target.rotation_mode for target in targets}
+    identities = _identities(targets)
+    modes = {target.names: target.rotation_mode for target in targets}
     scripted = python_driven(targets)
     both = not (args.flips or args.euler)
     entries, changed, warnings, lines = [], False, [], []
@@ -1082,7 +1124,7 @@ def _run_fix(args):
                  (*header, "mode", "fix", "status", "fixed", "keys changed", "worst deg", "note"))
     if shown and len(shown) < len(entries):
         print(f"  and {_plural(len(entries) - len(shown), 'unchanged target')}")
-    _warn(args, warnings, identities, scripted)
+    _warn(args, warnings, targets, scripted)
     return _edited_file_report(args, out, entries, changed, left_alone,
                                problems_fixed=sum(e["problems_fixed"] for e in entries))
 
@@ -1102,9 +1144,9 @@ def _takes_passes(targets, args):
 def _fix_entries(result, wanted, identities, modes, scripted, action_name):
     """The report entries of one fix's results (a fix leaves out the targets of modes it is not for)."""
     entries = []
-    for entry, item in zip(_fidelity_entries(result.results, identities, python_driven_labels=scripted),
+    for entry, item in zip(_fidelity_entries(result.results, identities, python_driven_names=scripted),
                            result.results):
-        mode = modes.get(item.label, entry.get("rotation_mode"))
+        mode = modes.get(item.names, entry.get("rotation_mode"))
         if action_name is not None:
             entry["action"] = action_name
         entry.update({"fix": wanted, "rotation_mode": mode, "worst_at_keys_deg": item.worst_pose_change_deg,
@@ -1122,7 +1164,7 @@ def _run_rebake(args):
     out = _output_path(args)
     load(args.file, args.bvh_rotate_mode, args.quiet, args.verbose)
     targets = select_targets(args.objects, args.bones)
-    identities = {target.label: target_identity(target) for target in targets}
+    identities = _identities(targets)
     scripted = python_driven(targets)
     entries, warnings, rebaked = [], [], 0
     for action_name, pass_targets in _takes_passes(targets, args):
@@ -1131,7 +1173,7 @@ def _run_rebake(args):
         print(f"{args.file}: {result.summary()}" + (f" (in {action_name})" if action_name else ""))
         warnings.extend(result.warnings)
         rebaked += len(result.rebaked)
-        pass_entries = _fidelity_entries(result.results, identities, python_driven_labels=scripted)
+        pass_entries = _fidelity_entries(result.results, identities, python_driven_names=scripted)
         for entry, item in zip(pass_entries, result.results):
             if action_name is not None:
                 entry["action"] = action_name
@@ -1149,7 +1191,7 @@ def _run_rebake(args):
                    "" if e["moved_frame"] is None else f"{e['moved_frame']:g}",
                    _blank_if_skipped(e, f"{e['worst_deviation_deg']:.3g}"), _note(e)) for e in entries],
                  (*header, "mode", "status", "keys before", "keys", "moved deg", "at frame", "path deg", "note"))
-    _warn(args, warnings, identities, scripted)
+    _warn(args, warnings, targets, scripted)
     # (worst_*: merge keeps the largest of each report's)
     return _edited_file_report(args, out, entries, bool(rebaked), left_alone, rebaked=rebaked,
                                worst_moved_deg=max((e["moved_deg"] for e in entries), default=0.0))
@@ -1183,7 +1225,7 @@ def _opened_for_edit(args, constrained=False):
     targets = ([t for t in visualbake.constrained_targets(bpy.data.objects)
                 if _name_matches(t, args.objects, args.bones)] if constrained
                else select_targets(args.objects, args.bones))
-    return out, targets, {target.label: target_identity(target) for target in targets}
+    return out, targets, _identities(targets)
 
 
 def _said(args, result, step=None, summary=None):

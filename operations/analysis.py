@@ -34,9 +34,8 @@ from .checks import mode_animated_problem, not_keyed_problem
 from .report import Code, Message, TargetOutcome, TargetsReport, plural as _plural, some_names as _names
 from ..animio.keys_edit import keyed_frames_of, read_rotation_coordinates, sample_rotation
 from ..animio.reading import has_bad_number
+from .identifiers import DEFAULT_GIMBAL_ORDER, DEFAULT_THRESHOLD_DEG
 
-DEFAULT_THRESHOLD_DEG = 10.0
-DEFAULT_GIMBAL_ORDER = "XYZ"
 # Frames between targets whose keys are judged as one Euler track (see _track_frames).
 _GAP_BETWEEN_TARGETS = 1.0e6
 
@@ -128,8 +127,6 @@ class TargetAnalysis(TargetOutcome):
 
     Attributes
     ----------
-    object_name : str
-    bone_name : str or None
     action_name : str or None
     rotation_mode : str
     frame_range : tuple of float
@@ -149,8 +146,6 @@ class TargetAnalysis(TargetOutcome):
 
     done_word = "analyzed"
 
-    object_name: str
-    bone_name: Optional[str]
     action_name: Optional[str]
     rotation_mode: str
     frame_range: tuple = ()
@@ -164,10 +159,6 @@ class TargetAnalysis(TargetOutcome):
     best_order: str = ""
     frames_in_lock: int = 0
     notes: list = field(default_factory=list)
-
-    @property
-    def has_findings(self) -> bool:
-        return bool(self.gimbal_regions or self.quaternion_flips or self.euler_discontinuities)
 
     @property
     def discontinuity_frames(self) -> list:
@@ -376,9 +367,8 @@ def _analysis_steps(targets, options, progress):
         if progress is not None:
             progress(done, len(targets))
         action = animio.action_compat.action_of(target.owner)
-        result = TargetAnalysis(label=target.label, object_name=target.owner.name, bone_name=target.bone_name,
-                                action_name=None if action is None else action.name,
-                                rotation_mode=target.rotation_mode)
+        result = TargetAnalysis.of(target, action_name=None if action is None else action.name,
+                                   rotation_mode=target.rotation_mode)
         report.results.append(result)
         mode = target.rotation_mode
         curves = animio.rotation_fcurves(target, mode)

@@ -325,7 +325,7 @@ def _run(targets, planner, operation, frame_range, progress):
         elif (mode_animated := mode_animated_problem(target)) is not None:
             problems[target] = mode_animated  # (its mode now says nothing: it may be this fix's at other frames)
     targets = list(problems)
-    results = {target: FixResult(target.label) for target in targets}
+    results = {target: FixResult.of(target) for target in targets}
     report.results.extend(results.values())
 
     groups, refused, report.warnings = screen(targets, problems.__getitem__)
@@ -335,7 +335,7 @@ def _run(targets, planner, operation, frame_range, progress):
     for group in groups:
         for member in group:
             if member not in results:  # plays the same curves without being asked: changes with them
-                results[member] = FixResult(member.label)
+                results[member] = FixResult.of(member)
                 report.results.append(results[member])
         plan = planner(group[0], results[group[0]])
         if plan is not None:
@@ -366,7 +366,7 @@ def _run(targets, planner, operation, frame_range, progress):
                 for name in ("status", "problems_fixed", "wraps_fixed", "branch_flips_fixed", "keys_changed",
                              "keys_added", "worst_pose_change_deg"):
                     setattr(result, name, getattr(first, name))
-                result.shares_with = first.label
+                result.shares_curves_of(first)
             if result.status is Status.DONE:
                 result.worst_deviation_deg, result.worst_frame = worst[member]
     for group in groups:  # a sharer of a target with nothing to fix has nothing to fix either

@@ -31,9 +31,9 @@ def stored_result(scene, key):
     return result if result.has_result else None
 
 
-def _short_name(label):
+def _short_name(outcome):
     """ "LeftKnee" for "Rig_Take / LeftKnee": the bone is what an animator looks for."""
-    return label.rpartition(" / ")[2]
+    return outcome.bone_name or outcome.object_name or outcome.label
 
 
 def fidelity_lines(report, verb, path="the original"):
@@ -163,7 +163,7 @@ def _frame_and_name(outcome, frame=None):
     frame = outcome.worst_frame if frame is None else frame
     if frame is None:
         return []
-    return [f"at frame {round(frame, 2):g}", f"on {_short_name(outcome.label)}"]
+    return [f"at frame {round(frame, 2):g}", f"on {_short_name(outcome)}"]
 
 
 def simplify_lines(report, with_skipped=True):
@@ -250,12 +250,3 @@ def store_result(scene, key, report):
     result.worst_frame = worst.worst_frame if result.has_worst_frame else 0.0
     result.worst_label = worst.label if worst is not None else ""
     result.has_result = True
-
-
-def clear_results(scene):
-    settings = getattr(scene, "rotation_doctor", None)
-    for key in RESULT_KEYS if settings is not None else ():
-        result = getattr(settings, result_attribute(key))
-        result.lines.clear()
-        result.has_result = False
-        result.summary = result.worst_label = ""
