@@ -82,6 +82,11 @@ def rotations_shown(rnas, frames, matrix_of):
     return result
 
 
+def worst_angle_per_rna(before, after):
+    """The largest angle, in degrees, between two of evaluated_rotations' results, per rna: shape (R,)."""
+    return rotmath.angle_between(before, after).max(axis=0)
+
+
 def evaluated_rotations(rnas, frames):
     """Blender's own evaluation: the rotation part of matrix_basis of each rna at each frame.
 

@@ -29,12 +29,8 @@ def _scene(empty_scene):
     yield empty_scene
 
 
-def _played(rnas, frames):
-    return rigs.evaluated_rotations(rnas, frames)
-
-
-def _worst(before, after):
-    return rotmath.angle_between(before, after).max(axis=0)  # per rna
+_played = rigs.evaluated_rotations
+_worst = rigs.worst_angle_per_rna
 
 
 def _extrapolating_object(key_frames, seed, mode="QUATERNION", step_deg=40.0):

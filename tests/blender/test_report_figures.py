@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import rigs
-from rotation_doctor import animio, rotmath
+from rotation_doctor import animio
 from rotation_doctor.operations import analysis, cleanup, conversion, fixes, rebake, simplify
 from rotation_doctor.operations.report import Code, Status
 from rotation_doctor.settings import shown_results, targets
@@ -37,8 +37,7 @@ def _scene(empty_scene):
     yield empty_scene
 
 
-def _worst_per_rna(before, after):
-    return rotmath.angle_between(before, after).max(axis=0)
+_worst_per_rna = rigs.worst_angle_per_rna
 
 
 MOCAP_BONES = ("LeftArm", "LeftForeArm", "RightUpLeg", "Hips")

@@ -40,12 +40,8 @@ def _fast_fingers(count, frames, seed):
     return rig
 
 
-def _played(rnas, frames):
-    return rigs.evaluated_rotations(rnas, frames)
-
-
-def _worst(before, after):
-    return rotmath.angle_between(before, after).max(axis=0)  # per rna
+_played = rigs.evaluated_rotations
+_worst = rigs.worst_angle_per_rna
 
 
 def test_adaptive_conversion_of_fast_mocap_holds_the_tolerance_between_frames_too():

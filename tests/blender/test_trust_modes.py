@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import rigs
-from rotation_doctor import animio, rotmath
+from rotation_doctor import animio
 from rotation_doctor.animio import action_compat
 from rotation_doctor.operations import (analysis, cleanup, conversion, fixes, rebake, simplify, visualbake)
 from rotation_doctor.operations.report import Code, Status
@@ -31,12 +31,8 @@ def _scene(empty_scene):
     yield empty_scene
 
 
-def _played(rnas, frames):
-    return rigs.evaluated_rotations(rnas, frames)
-
-
-def _worst(before, after):
-    return rotmath.angle_between(before, after).max(axis=0)  # per rna
+_played = rigs.evaluated_rotations
+_worst = rigs.worst_angle_per_rna
 
 
 def _every_curve(obj=None):
