@@ -634,8 +634,16 @@ def _run():
         check("far_finding_row_found", y is not None)
         if y is None:
             return finish()
-        state["far"] = far
-        xdo("mousemove", state["scan"].x, y, "click", 1)
+        state["far"], state["far_y"] = far, y
+        status(f"far finding's row at y {y} (hovers {state['scan'].found.get(f'bpy.ops.rotation_doctor.jump_to_finding(index={far})')})")
+        # Hover first and click on the next tick: a press that arrives with the move can land before
+        # Blender has made the row's button the active one (the scan ended at the sidebar's bottom).
+        xdo("mousemove", state["scan"].x, y)
+        state["step"] = "far_press"
+        return 0.5
+
+    if step == "far_press":
+        xdo("click", 1)
         state["step"] = "far_clicked"
         return 1.5
 
