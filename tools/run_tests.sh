@@ -73,9 +73,9 @@ for leg in "${LEGS[@]}"; do
         chroot_run=(bash "$SHARED/tools/trixie/py313.sh" "$REPO" "$SHARED" --)
         "${chroot_run[@]}" bash tools/setup_venv.sh "$venv" python3 "$requirements" || rc=$?
         setup=$((SECONDS - start))
-        # No Node in the chroot: the three.js oracle of Export Check runs on the host legs.
+        # No Node in the chroot: the tests that need it (three.js, the Flamenco job type) run on the host legs.
         [ "$rc" != 0 ] || "${chroot_run[@]}" env SHARED="$SHARED" \
-            RD_THREEJS_ELSEWHERE="no Node in the trixie chroot: three.js plays the exports on the 4.2, 4.5 and 5.0 legs" \
+            RD_NODE_ELSEWHERE="no Node in the trixie chroot: the tests that need it run on the 4.2, 4.5 and 5.0 legs" \
             "$venv/bin/python" -m pytest \
             ${DEFAULT_TESTS[$leg]:-} "${PYTEST_EXTRA[@]}" || rc=$?
     else

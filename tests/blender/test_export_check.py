@@ -4,7 +4,7 @@ unsampled exporter settings; takes the export drops are named with the reason; b
 in one sentence and the file is left as it was.
 
 three.js is the pinned one of tests/node (``npm ci`` the first time); without node/npm the oracle tests
-skip, and fail under CI=true, except on a leg that says (RD_THREEJS_ELSEWHERE) where they run instead.
+skip, and fail under CI=true, except on a leg that says (RD_NODE_ELSEWHERE) where they run instead.
 """
 
 import json
@@ -31,7 +31,7 @@ Y_UP = mathutils.Quaternion((1.0, 0.0, 0.0), -math.pi / 2)  # Blender's Z up to 
 
 @pytest.fixture(scope="session")
 def three():
-    elsewhere = os.environ.get("RD_THREEJS_ELSEWHERE")  # a leg where Node cannot run (the trixie chroot)
+    elsewhere = os.environ.get("RD_NODE_ELSEWHERE")  # a leg where Node cannot run (the trixie chroot)
     if elsewhere:
         pytest.skip(elsewhere)
     why_not = threejs.ensure_threejs()

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 import rigs
-from ci_policy import skip_or_fail_in_ci
+from ci_policy import skip_or_fail_in_ci, skip_or_fail_without_node
 from test_batch import InputsUntouched, SHARED_DATA, assert_one_error, error_lines, pause_at, run_module  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -157,7 +157,7 @@ def test_the_flamenco_job_type_s_commands_run_as_compiled_give_the_report_of_one
     # (tests/core/test_flamenco_job_type.py), then each task's commands run in the order of their dependencies.
     node = shutil.which("node")
     if node is None:
-        skip_or_fail_in_ci("node is not installed: the Flamenco job type cannot be compiled here")
+        skip_or_fail_without_node("node is not installed: the Flamenco job type cannot be compiled here")
     shots = make_shots(tmp_path / "shots", 5, unreadable=["broken.blend"])
     settings = {"blender_executable": sys.executable, "launch_args": "-m rotation_doctor",
                 "shots_dir": str(tmp_path / "shots"), "reports_dir": str(tmp_path / "parts"),

@@ -159,8 +159,14 @@ def test_bake_visual_of_a_pose_that_jumps_between_two_float32_frames_bakes_it_an
     assert result.status.value == "done", result.reason
     flicker = (frames > 52.76) & (frames < 52.775)
     assert measured[~flicker].max() <= 0.1 + 2e-3
-    assert measured[flicker].max() > 50.0  # (what Blender shows there flickers between two poses)
-    assert result.worst_deviation_deg >= measured.max() - 2e-3 and 52.76 < result.worst_frame < 52.775
+    assert result.worst_deviation_deg >= measured.max() - 2e-3
+    # Whether what Blender shows there flickers depends on its float32 arithmetic: 4.2 to 5.0 do, 5.2
+    # does not; where it does not, the keys hold the tolerance there too.
+    if rotmath.angle_between(shown[flicker][1:], shown[flicker][:-1]).max() > 50.0:
+        assert measured[flicker].max() > 50.0  # (what Blender shows there flickers between two poses)
+        assert 52.76 < result.worst_frame < 52.775
+    else:
+        assert measured[flicker].max() <= 0.1 + 2e-3
 
 
 def _only_in_an_nla_strip(obj, start, **strip_settings):

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from ci_policy import skip_or_fail_in_ci
+from ci_policy import skip_or_fail_without_node
 
 ROOT = Path(__file__).resolve().parents[2]
 JOB_TYPE = ROOT / "farm" / "flamenco" / "rotation-doctor.js"
@@ -24,7 +24,7 @@ NODE = shutil.which("node")
 @pytest.fixture(scope="module", autouse=True)
 def node():
     if NODE is None:
-        skip_or_fail_in_ci("node is not installed: the Flamenco job type cannot be compiled here")
+        skip_or_fail_without_node("node is not installed: the Flamenco job type cannot be compiled here")
 
 
 def compiled(**settings):
