@@ -61,6 +61,15 @@ def xdo(*args):
     subprocess.run(["xdotool", *map(str, args)], check=True)
 
 
+def hover_then_click(x, y, then, wait):
+    """Move to (x, y) now and press on the next tick ("press" step), then go on to step `then` after
+    `wait` seconds: a press sent with the move can reach Blender before the button under the mouse is
+    active (the scan that found it ended far below), and then misses it (seen on a loaded machine)."""
+    xdo("mousemove", x, y)
+    state["step"], state["after_press"], state["wait_after_press"] = "press", then, wait
+    return 0.5
+
+
 def shoot(path, crop=None):
     """The whole X screen, or the crop (x, y, width, height) in screen pixels from the top left."""
     whole = os.path.join(OUT, "_screen.png")
@@ -431,9 +440,7 @@ def _run():
         # The sidebar picture ends below the last button of the Rotation Order panel.
         state["sidebar_bottom"] = state["scan"].where("bpy.ops.rotation_doctor.convert_to_order(")
         bpy.context.scene.frame_set(1)
-        xdo("mousemove", state["scan"].x, y, "click", 1)
-        state["step"] = "jumped"
-        return 1.0
+        return hover_then_click(state["scan"].x, y, then="jumped", wait=1.0)
 
     if step == "jumped":
         scene = bpy.context.scene
@@ -636,16 +643,12 @@ def _run():
             return finish()
         state["far"], state["far_y"] = far, y
         status(f"far finding's row at y {y} (hovers {state['scan'].found.get(f'bpy.ops.rotation_doctor.jump_to_finding(index={far})')})")
-        # Hover first and click on the next tick: a press that arrives with the move can land before
-        # Blender has made the row's button the active one (the scan ended at the sidebar's bottom).
-        xdo("mousemove", state["scan"].x, y)
-        state["step"] = "far_press"
-        return 0.5
+        return hover_then_click(state["scan"].x, y, then="far_clicked", wait=1.5)
 
-    if step == "far_press":
+    if step == "press":
         xdo("click", 1)
-        state["step"] = "far_clicked"
-        return 1.5
+        state["step"] = state.pop("after_press")
+        return state.pop("wait_after_press")
 
     if step == "far_clicked":
         scene = bpy.context.scene
