@@ -31,7 +31,7 @@ def _register_cli_command():
     global _cli_command
     import bpy
 
-    from .cli.batch import cli_command
+    from .cli.main import cli_command
 
     if hasattr(bpy.utils, "register_cli_command"):
         _cli_command = bpy.utils.register_cli_command("rotation_doctor", cli_command)

@@ -15,3 +15,11 @@ class Stopped(Exception):
     def __init__(self, signum):
         super().__init__(signal.Signals(signum).name)
         self.signum = signum
+
+
+class FileError(UsageError):
+    """One input file cannot be read or processed: its report entry gets an ``error``, exit status 2."""
+
+    def __init__(self, path, reason):
+        super().__init__(f"{path}: {reason}")
+        self.path, self.reason = path, reason

@@ -7,9 +7,7 @@ export drops are listed with the reason. ``--json OUT`` writes the same as JSON 
 ``exported`` with ``reason``, per target ``worst_deg``, ``frame``, ``cause``); ``--strict`` exits 1 when
 an exported take plays further from Blender than ``--tolerance`` degrees. The file is not changed.
 
-cli/batch.py adds the subcommand with :func:`add_parser` and runs :func:`run` with its file loader, its
-report header and its guard on Blender's own output (handed over, so that this module imports nothing
-of batch).
+cli/commands.py declares the subcommand with :func:`add_arguments` and :func:`run`.
 """
 
 import fnmatch
@@ -17,16 +15,18 @@ from pathlib import Path
 
 from ..operations.report import degrees_up
 from .errors import UsageError
+from .exit_codes import EXIT_FINDINGS, EXIT_OK
+from .loading import blender_output, load
+from .reports import new_report
+from .tables import print_table
 
-EXIT_OK, EXIT_FINDINGS = 0, 1
+
+DESCRIPTION = ("Export the file with Blender's own glTF exporter to a temporary folder, play its animations "
+               "as the glTF specification and three.js do, and compare each take with what Blender plays.")
 
 
-def add_parser(commands):
-    """Add the ``export-check`` subcommand to batch's subparsers."""
-    sub = commands.add_parser(
-        "export-check", help="check what a glTF viewer or engine will play of each take (the file is not changed)",
-        description="Export the file with Blender's own glTF exporter to a temporary folder, play its animations "
-                    "as the glTF specification and three.js do, and compare each take with what Blender plays.")
+def add_arguments(sub):
+    """The ``export-check`` subcommand's arguments (``commands.py`` declares it)."""
     sub.add_argument("file", type=Path, metavar="FILE", help="a .blend file (or any file the other commands read)")
     sub.add_argument("--settings", default="default", metavar="default|unsampled|FILE.json",
                      help="the exporter's settings: its defaults (sampled), 'unsampled' (export_force_sampling "
@@ -41,10 +41,9 @@ def add_parser(commands):
     sub.add_argument("--quiet", action="store_true", help="no progress on stderr")
     sub.add_argument("--verbose", action="store_true", help="also show Blender's and the exporter's own output")
     sub.set_defaults(bvh_rotate_mode="NATIVE")
-    return sub
 
 
-def run(args, load, new_report, blender_output, print_table):
+def run(args):
     """Check the file's export; returns (report dict, exit status) as batch's runners do."""
     import bpy
 

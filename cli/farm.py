@@ -34,8 +34,8 @@ PARENT_VARIABLE = "ROTATION_DOCTOR_PARENT"  # a --jobs worker's parent, for the 
 _PR_SET_PDEATHSIG = 1
 
 
-def add_parser(commands):
-    task = commands.add_parser("task", help="one farm task: a chunk of a folder's .blend files, one part")
+def add_arguments(task):
+    """The ``task`` subcommand's arguments (``commands.py`` declares it)."""
     task.add_argument("subcommand", choices=SUBCOMMANDS, help="what to run on each file")
     task.add_argument("shots", type=Path, metavar="SHOTS_DIR", help="the folder of .blend files")
     task.add_argument("parts", type=Path, metavar="PARTS_DIR", help="where the task's part goes")
@@ -48,7 +48,6 @@ def add_parser(commands):
                       help="more arguments for the subcommand, as one string (a farm's ExtraArgs)")
     task.add_argument("--quiet", action="store_true", help="no progress on stderr")
     task.add_argument("--verbose", action="store_true", help="also Blender's own output")
-    return task
 
 
 def shots_of(folder):

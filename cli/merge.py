@@ -18,9 +18,9 @@ from pathlib import Path
 
 from ..operations.report import plural
 from .errors import UsageError
-from .reports import EXIT_FINDINGS, EXIT_OK, EXIT_USAGE, SCHEMA, _analysis_status, _version, summarize
+from .exit_codes import EXIT_FINDINGS, EXIT_OK, EXIT_PARTS_MISSING, EXIT_USAGE
+from .reports import SCHEMA, analysis_status, summarize, version
 
-EXIT_PARTS_MISSING = 3
 _GENERIC_SUMMARY_KEYS = ("files", "targets", "skipped", "files_with_errors", "worst_deviation_deg")
 _COMMAND_OF_SUMMARY = (("gimbal_regions", "analyze"), ("converted", "convert"), ("problems_fixed", "fix"),
                        ("rebaked", "rebake"))
@@ -31,8 +31,8 @@ def part_name(index):
     return f"part-{index:05d}.json"
 
 
-def add_parser(commands):
-    merge = commands.add_parser("merge", help="combine the JSON reports of separate runs into one")
+def add_arguments(merge):
+    """The ``merge`` subcommand's arguments (``commands.py`` declares it)."""
     merge.add_argument("files", nargs="+", type=Path, metavar="REPORT",
                        help="JSON reports of one subcommand, or folders of them (a farm's parts)")
     merge.add_argument("--expect", metavar="N", type=_expected_parts,
@@ -43,7 +43,6 @@ def add_parser(commands):
     merge.add_argument("--keep-going", action="store_true",
                        help="a file that could not be read is in the report, and does not make the status 2")
     merge.add_argument("--quiet", action="store_true", help="nothing on stderr but errors")
-    return merge
 
 
 def _expected_parts(text):
@@ -166,7 +165,7 @@ def merge_reports(reports):
                     continue
                 counts[key] = max(counts.get(key, value), value) if key.startswith("worst") else counts.get(key, 0) + value
     blenders = sorted({str(report.get("blender", "")) for _, report, _ in reports})
-    merged = {"schema": SCHEMA, "tool": "rotation_doctor", "version": _version(), "blender": ", ".join(blenders)}
+    merged = {"schema": SCHEMA, "tool": "rotation_doctor", "version": version(), "blender": ", ".join(blenders)}
     if command is not None:
         merged["command"] = command
     merged["files"] = files
@@ -196,22 +195,30 @@ def run_merge(args):
     merged = merge_reports(reports)
     if missing:
         merged["missing_parts"] = missing
-    summary = merged["summary"]
-    details = ", ".join(f"{key} {value:.3g}" if isinstance(value, float) else f"{key} {value}"
-                        for key, value in summary.items() if key != "files")
-    print(f"merged {plural(len(reports), 'report')}: {plural(summary['files'], 'file')}; {details}")
-    for file in merged["files"]:
-        if "error" in file:
-            print(f"error: {file['path']}: {file['error']}", file=sys.stderr)
+    _print_merged(merged, len(reports))
     if missing:
         shown = ", ".join(missing[:5]) + (f" and {len(missing) - 5} more" if len(missing) > 5 else "")
         print(f"error: {plural(len(missing), 'part')} of {args.expect} missing (their tasks failed or did not "
               f"run): {shown}", file=sys.stderr)
         return merged, EXIT_PARTS_MISSING
+    return merged, _merged_status(merged, args)
+
+
+def _print_merged(merged, report_count):
+    summary = merged["summary"]
+    details = ", ".join(f"{key} {value:.3g}" if isinstance(value, float) else f"{key} {value}"
+                        for key, value in summary.items() if key != "files")
+    print(f"merged {plural(report_count, 'report')}: {plural(summary['files'], 'file')}; {details}")
+    for file in merged["files"]:
+        if "error" in file:
+            print(f"error: {file['path']}: {file['error']}", file=sys.stderr)
+
+
+def _merged_status(merged, args):
+    """The exit status one run over every file would have had."""
+    summary = merged["summary"]
     if summary["files_with_errors"] and not args.keep_going:
-        status = EXIT_USAGE
-    elif merged.get("command") == "analyze":
-        status = _analysis_status(merged, args.strict, keep_going=True)
-    else:
-        status = EXIT_FINDINGS if args.strict and summary["skipped"] else EXIT_OK
-    return merged, status
+        return EXIT_USAGE
+    if merged.get("command") == "analyze":
+        return analysis_status(merged, args.strict, keep_going=True)
+    return EXIT_FINDINGS if args.strict and summary["skipped"] else EXIT_OK

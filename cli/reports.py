@@ -9,11 +9,12 @@ import json
 import math
 from pathlib import Path
 
+from .exit_codes import EXIT_FINDINGS, EXIT_OK, EXIT_USAGE
+
 SCHEMA = 1
-EXIT_OK, EXIT_FINDINGS, EXIT_USAGE = 0, 1, 2
 
 
-def _version():
+def version():
     import tomllib
     with open(Path(__file__).resolve().parent.parent / "blender_manifest.toml", "rb") as stream:
         return tomllib.load(stream)["version"]
@@ -22,7 +23,7 @@ def _version():
 def new_report(files, command=None):
     import bpy
 
-    report = {"schema": SCHEMA, "tool": "rotation_doctor", "version": _version(),
+    report = {"schema": SCHEMA, "tool": "rotation_doctor", "version": version(),
               "blender": bpy.app.version_string.split()[0]}
     if command is not None:
         report["command"] = command
@@ -60,7 +61,7 @@ def summarize(command, files, counts=None):
     return summary
 
 
-def _analysis_status(report, strict, keep_going=False):
+def analysis_status(report, strict, keep_going=False):
     """0, 1 (with `strict`: something found or skipped) or 2 (a file could not be read; with
     `keep_going` that file's error is in the report and the run still counts as done)."""
     summary = report["summary"]
@@ -68,8 +69,6 @@ def _analysis_status(report, strict, keep_going=False):
         return EXIT_USAGE
     findings = summary["gimbal_regions"] + summary["quaternion_flips"] + summary["euler_discontinuities"]
     return EXIT_FINDINGS if strict and (findings or summary["skipped"]) else EXIT_OK
-
-
 
 
 NOT_A_NUMBER_REASON = "not a finite number (JSON has no NaN or Infinity): written as null"

@@ -1,8 +1,8 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """`rotation_doctor translate --from unity --to blender 10 20 30`: one rotation in another tool's terms.
 
-Pure (rotmath only, no bpy), so it answers at once with the bpy wheel and inside Blender alike. cli/batch.py
-adds the subcommand with :func:`add_parser` and dispatches to :func:`run`; bad input raises
+Pure (rotmath only, no bpy), so it answers at once with the bpy wheel and inside Blender alike. cli/commands.py
+declares the subcommand with :func:`add_arguments` and :func:`run`; bad input raises
 UsageError (exit status 2, one line on stderr).
 
 Output: one line per rotation with the target's numbers (``--literal``: as the tool's code; ``--json``:
@@ -11,18 +11,19 @@ one JSON object on stdout).
 
 import json
 
+from ..operations import identifiers
 from ..rotmath import conventions
 from .errors import UsageError
 
-PRESET_NAMES = tuple(conventions.PRESETS)
+PRESET_NAMES = identifiers.CONVENTIONS
 
 
-def add_parser(commands):
-    """Add the ``translate`` subcommand to batch's subparsers."""
-    sub = commands.add_parser(
-        "translate", help="say a rotation in another tool's convention (no file needed)",
-        description="Translate rotations between tools' conventions. Presets: " + "; ".join(
-            f"{name}: {preset.describe()}" for name, preset in conventions.PRESETS.items()))
+DESCRIPTION = "Translate rotations between tools' conventions. Presets: " + "; ".join(
+    f"{name}: {preset.describe()}" for name, preset in conventions.PRESETS.items())
+
+
+def add_arguments(sub):
+    """The ``translate`` subcommand's arguments (``commands.py`` declares it)."""
     sub.add_argument("--from", dest="source", required=True, type=str.lower, choices=PRESET_NAMES,
                      help="the convention the numbers are in")
     sub.add_argument("--to", dest="target", required=True, type=str.lower, choices=PRESET_NAMES,
@@ -33,8 +34,7 @@ def add_parser(commands):
     shown.add_argument("--literal", action="store_true", help="print each rotation as the target tool's code")
     sub.add_argument("values", nargs="+", metavar="VALUE",
                      help="numbers in the --from convention, several rotations one after another")
-    sub.set_defaults(json=None, quiet=True)  # batch.main writes no report file for this command
-    return sub
+    sub.set_defaults(json=None, quiet=True)  # main writes no report file for this command
 
 
 def _read_numbers(texts, source):
@@ -57,7 +57,7 @@ def _number(value):
 
 
 def run(args):
-    """Print the translated rotations; returns ``(None, 0)`` as batch's runners return (report, status)."""
+    """Print the translated rotations; returns ``(None, 0)`` as every runner returns (report, status)."""
     source, target = conventions.convention(args.source), conventions.convention(args.target)
     numbers = _read_numbers(args.values, source)
     try:

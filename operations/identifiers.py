@@ -5,9 +5,11 @@ properties and the command line's choices and defaults are built from (or checke
 """
 
 from ..rotmath import PATHS
+from ..rotmath.conventions import PRESETS
 
-#: How a conversion keys the new mode (``conversion.ConversionOptions.method``).
-METHODS = ("KEYS", "ADAPTIVE", "BAKE")
+#: How a conversion keys the new mode (``conversion.ConversionOptions.method``), in the order the
+#: sidebar lists them.
+METHODS = ("ADAPTIVE", "KEYS", "BAKE")
 DEFAULT_METHOD = "ADAPTIVE"
 
 #: The paths a re-bake draws between key poses (``rebake.RebakeOptions.interpolation``).
@@ -28,3 +30,22 @@ DEFAULT_TOLERANCE_DEG = 0.1
 #: in which it judges quaternion and axis-angle targets.
 DEFAULT_THRESHOLD_DEG = 10.0
 DEFAULT_GIMBAL_ORDER = "XYZ"
+
+#: The rotation mode the command line imports a .bvh file's bones in (Blender's importer's ``rotate_mode``).
+BVH_ROTATE_MODES = ("NATIVE", "QUATERNION")
+DEFAULT_BVH_ROTATE_MODE = "NATIVE"
+
+#: Which targets an operator works on (its ``scope``), and what every panel starts with (All: the
+#: findings list shows the whole scene, and Fix, Convert and Re-bake then work on what the list
+#: showed; the operators called without the panel keep Blender's convention, the selection).
+SCOPES = ("SELECTED", "ALL")
+DEFAULT_SCOPE = "ALL"
+
+#: Which frames an operator works on (``operators.scope.FrameRange.range_mode``); an operation that has
+#: no keys to go by (Bake Visual) offers all but KEYED.
+FRAME_RANGES = ("KEYED", "SCENE", "CUSTOM")
+DEFAULT_FRAME_RANGE = "KEYED"
+
+#: Other tools' rotation conventions (``rotmath.conventions.PRESETS``): the clipboard's and translate's.
+CONVENTIONS = tuple(PRESETS)
+DEFAULT_CONVENTION = "unity"

@@ -20,7 +20,7 @@ from pathlib import Path
 
 os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="rotation-doctor-demo-"))
 
-from rotation_doctor.cli import batch  # noqa: E402  (after BLENDER_USER_RESOURCES, which bpy reads)
+from rotation_doctor.cli import batch, tables  # noqa: E402  (after BLENDER_USER_RESOURCES, which bpy reads)
 
 DEMO = Path(__file__).resolve().parent.parent / "demo"
 
@@ -60,7 +60,7 @@ def main(argv=None):
     at_keys = max((target.get("worst_at_keys_deg", 0.0) for entry in fix_report["files"]
                    for target in entry["targets"] if target["status"] == "fixed"), default=0.0)
     print("\n== before and after the fix ==")
-    batch._print_table([(name, before[key], after[key]) for name, key in (
+    tables.print_table([(name, before[key], after[key]) for name, key in (
         ("gimbal-lock regions", "gimbal_regions"), ("quaternion sign flips", "quaternion_flips"),
         ("Euler discontinuities", "euler_discontinuities"))], ("CMU 01_01 (quaternion import)", "before", "after"))
     print(f"  The fix kept every pose at its keys (moved by at most {at_keys:.2g} degrees); in between, the "

@@ -12,7 +12,7 @@ import pytest
 
 import rigs
 from rotation_doctor import animio
-from rotation_doctor.cli import batch
+from rotation_doctor.cli import batch, safe_points, workers
 
 # Absolute: the commands below run in a temporary folder, and make passes SHARED=../shared.
 SHARED_DATA = Path(os.environ.get("SHARED", Path(__file__).resolve().parents[3] / "shared")).resolve() / "data"
@@ -458,12 +458,12 @@ def _start(args, cwd, env=None):
 @pytest.fixture
 def pause_at(tmp_path_factory):
     """pause_at("loaded:2") -> (environment, wait): the command line run in that environment pauses at
-    that safe point (cli.batch._test_pause) until it gets a signal; wait(process) returns once it is
+    that safe point (cli.safe_points.pause_for_test) until it gets a signal; wait(process) returns once it is
     there, so a test signals it at a known point, never after a guessed time."""
     pause_file = tmp_path_factory.mktemp("pause") / "paused"
 
     def environment_and_wait(point):
-        environment = {**os.environ, batch.TEST_PAUSE_FILE: str(pause_file), batch.TEST_PAUSE_AT: point}
+        environment = {**os.environ, safe_points.TEST_PAUSE_FILE: str(pause_file), safe_points.TEST_PAUSE_AT: point}
 
         def wait(process):
             deadline = time.monotonic() + 300
@@ -712,7 +712,7 @@ def test_a_signal_stops_the_jobs_workers_too_and_nothing_is_left(tmp_path, signu
 
 
 def test_a_jobs_worker_is_this_front_end_started_again(tmp_path):
-    done = subprocess.run([*batch._worker_command(), "translate", "--from", "blender", "--to", "gltf", "--help"],
+    done = subprocess.run([*workers.worker_command(), "translate", "--from", "blender", "--to", "gltf", "--help"],
                           cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert "translate" in done.stdout
