@@ -2,14 +2,22 @@
 """Every choice the operators, the panels and the scene settings offer, listed once: the enum items
 (one name and one tooltip per choice), and what a frame-range choice means in frames.
 
-No bpy here: the items are plain tuples, built from the library's own constants where it has them
-(``rotmath.ROTATION_MODES``, ``rotmath.conventions.PRESETS``), so they never disagree with what the
-library accepts.
+No bpy here: the items are plain tuples, built from the library's own identifiers and defaults
+(``rotmath.ROTATION_MODES``, ``operations/identifiers.py``), which the command line's choices use too,
+so they never disagree with what the library accepts; this module adds the names and tooltips.
 """
 
 from .. import rotmath
 from ..curvemath import keyplan
+from ..operations import identifiers
+from ..operations.identifiers import DEFAULT_SCOPE  # noqa: F401 (the panels and scene settings start with it)
 from ..rotmath import conventions
+
+
+def _items(identifiers_in_order, words):
+    """(identifier, name, tooltip) per identifier, in the library's order; `words` maps each to
+    (name, tooltip), and must name every one (KeyError otherwise)."""
+    return tuple((identifier, *words[identifier]) for identifier in identifiers_in_order)
 
 
 # --- rotation modes and Euler orders -----------------------------------------------------------------
@@ -36,45 +44,35 @@ EULER_ORDER_ITEMS = tuple(item for item in ROTATION_MODE_ITEMS if item[0] in rot
 
 # --- how an operation keys and plays -----------------------------------------------------------------
 
-METHOD_ITEMS = (
-    ("ADAPTIVE", "Adaptive",
-     "Keep the keyed frames and add keys only where the motion would stray beyond the tolerance"),
-    ("KEYS", "Keys Only",
-     "Convert at the keyed frames only, keeping their timing and interpolation; in-betweens may move"),
-    ("BAKE", "Bake",
-     "Key every Step frames over the frame range; exact at the baked frames"),
-)
+METHOD_ITEMS = _items(identifiers.METHODS, {
+    "ADAPTIVE": ("Adaptive",
+                 "Keep the keyed frames and add keys only where the motion would stray beyond the tolerance"),
+    "KEYS": ("Keys Only",
+             "Convert at the keyed frames only, keeping their timing and interpolation; in-betweens may move"),
+    "BAKE": ("Bake", "Key every Step frames over the frame range; exact at the baked frames"),
+})
 
-INTERPOLATION_ITEMS = (
-    ("SLERP", "SLERP",
-     "The shortest great arc between key poses, at an even angular speed with Uniform timing"),
-    ("NLERP", "NLERP",
-     "Normalized linear blend between key poses: the same arcs, the speed most game engines play"),
-    ("SQUAD", "SQUAD",
-     "A smooth spherical spline through the key poses: no change of angular velocity at the keys"),
-)
+INTERPOLATION_ITEMS = _items(identifiers.INTERPOLATIONS, {
+    "SLERP": ("SLERP", "The shortest great arc between key poses, at an even angular speed with Uniform timing"),
+    "NLERP": ("NLERP", "Normalized linear blend between key poses: the same arcs, the speed most game engines play"),
+    "SQUAD": ("SQUAD", "A smooth spherical spline through the key poses: no change of angular velocity at the keys"),
+})
 
-TIMING_ITEMS = (
-    ("UNIFORM", "Uniform", "Even progress from key to key"),
-    ("ORIGINAL", "Original",
-     "Keep the original timing between keys (its ease-in and ease-out); only the path changes"),
-)
+TIMING_ITEMS = _items(identifiers.TIMINGS, {
+    "UNIFORM": ("Uniform", "Even progress from key to key"),
+    "ORIGINAL": ("Original", "Keep the original timing between keys (its ease-in and ease-out); only the path changes"),
+})
 
 
 # --- which targets -----------------------------------------------------------------------------------
 
-SCOPE_ITEMS = (
-    ("SELECTED", "Selected",
-     "In Pose Mode the selected bones, in Object Mode the selected objects"),
-    ("ALL", "All",
-     "Every object and bone in the scene that has rotation animation"),
-)
-
-#: The scope every panel starts with, for every operation. All: the findings list shows the whole
-#: scene, and Fix, Convert and Re-bake then work on what the list showed; clicking a finding selects
-#: one bone, which must not narrow the next Fix without a word. The operators called without the
-#: panel (F3, scripts) keep Blender's convention, the selection; each redo panel shows its scope.
-DEFAULT_SCOPE = "ALL"
+SCOPE_ITEMS = _items(identifiers.SCOPES, {
+    "SELECTED": ("Selected", "In Pose Mode the selected bones, in Object Mode the selected objects"),
+    "ALL": ("All", "Every object and bone in the scene that has rotation animation"),
+})
+# DEFAULT_SCOPE (identifiers): the scope every panel starts with, for every operation; clicking a
+# finding selects one bone, which must not narrow the next Fix without a word. The operators called
+# without the panel (F3, scripts) keep Blender's convention, the selection; each redo panel shows its scope.
 
 
 # --- findings -----------------------------------------------------------------------------------------
@@ -126,18 +124,17 @@ def copied_rotation_label(name, is_bone):
 
 
 CONVENTION_ITEMS = tuple(
-    (name, convention_label(name), f"{convention_label(name)}: {preset.describe()}", index)
-    for index, (name, preset) in enumerate(conventions.PRESETS.items()))
-DEFAULT_CONVENTION = "unity"
+    (name, convention_label(name), f"{convention_label(name)}: {conventions.PRESETS[name].describe()}", index)
+    for index, name in enumerate(identifiers.CONVENTIONS))
 
 
 # --- which frames ------------------------------------------------------------------------------------
 
-FRAME_RANGE_ITEMS = (
-    ("KEYED", "Keyed Range", "From the first to the last key of each rotation"),
-    ("SCENE", "Scene Range", "The scene's frame range (the preview range when it is on)"),
-    ("CUSTOM", "Custom", "From Start to End"),
-)
+FRAME_RANGE_ITEMS = _items(identifiers.FRAME_RANGES, {
+    "KEYED": ("Keyed Range", "From the first to the last key of each rotation"),
+    "SCENE": ("Scene Range", "The scene's frame range (the preview range when it is on)"),
+    "CUSTOM": ("Custom", "From Start to End"),
+})
 #: For an operation that has no keys to go by (Bake Visual bakes what constraints show).
 FRAME_RANGE_ITEMS_WITHOUT_KEYS = FRAME_RANGE_ITEMS[1:]
 

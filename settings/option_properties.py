@@ -104,12 +104,12 @@ def gimbal_order_property(name):
 
 def convention_property(description):
     return bpy.props.EnumProperty(name="Convention", items=choices.CONVENTION_ITEMS,
-                                  default=choices.DEFAULT_CONVENTION, description=description)
+                                  default=identifiers.DEFAULT_CONVENTION, description=description)
 
 
 # --- the frame range: one enum and a custom Start and End --------------------------------------------
 
-def range_mode_property(items=choices.FRAME_RANGE_ITEMS, default="KEYED"):
+def range_mode_property(items=choices.FRAME_RANGE_ITEMS, default=identifiers.DEFAULT_FRAME_RANGE):
     return bpy.props.EnumProperty(
         name="Frames", items=items, default=default,
         description="Which frames: " + "; ".join(f"{name}, {text[0].lower()}{text[1:]}" for _, name, text in items))

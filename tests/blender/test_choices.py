@@ -44,6 +44,10 @@ ENUMS = [  # (library identifiers, the sidebar's items, CLI command and dest, op
     (identifiers.INTERPOLATIONS, choices.INTERPOLATION_ITEMS, "rebake", "interpolation", "rebake",
      "interpolation", "rebake_interpolation"),
     (identifiers.TIMINGS, choices.TIMING_ITEMS, "rebake", "timing", "rebake", "timing", "rebake_timing"),
+    (identifiers.SCOPES, choices.SCOPE_ITEMS, None, None, "analyze", "scope", "analysis_scope"),
+    (identifiers.FRAME_RANGES, choices.FRAME_RANGE_ITEMS, None, None, "rebake", "range_mode", None),
+    (identifiers.CONVENTIONS, choices.CONVENTION_ITEMS, "translate", "source", "copy_rotation_as", "convention",
+     "clipboard_convention"),
 ]
 
 
@@ -51,10 +55,11 @@ ENUMS = [  # (library identifiers, the sidebar's items, CLI command and dest, op
                          ids=[enum[3] for enum in ENUMS])
 def test_the_sidebar_the_operators_and_the_cli_offer_what_the_library_accepts(
         registered, accepted, items, command, dest, operator, prop, setting):
-    assert sorted(identifiers_of(items)) == sorted(accepted)
-    assert sorted(cli_option(command, dest).choices) == sorted(accepted)
-    for rna in (operator_property(operator, prop), scene_setting(setting)):
-        assert sorted(item.identifier for item in rna.enum_items) == sorted(accepted)
+    assert identifiers_of(items) == accepted  # in the library's order
+    if command is not None:
+        assert tuple(cli_option(command, dest).choices) == accepted
+    for rna in (operator_property(operator, prop), *([scene_setting(setting)] if setting else [])):
+        assert tuple(item.identifier for item in rna.enum_items) == accepted
 
 
 def test_the_euler_orders_and_modes_offered_are_rotmaths(registered):
@@ -64,6 +69,14 @@ def test_the_euler_orders_and_modes_offered_are_rotmaths(registered):
     assert identifiers_of(choices.EULER_ORDER_ITEMS) == rotmath.EULER_ORDERS
     assert tuple(cli_option("convert", "target_mode").choices) == rotmath.ROTATION_MODES
     assert tuple(cli_option("analyze", "order").choices) == rotmath.EULER_ORDERS
+
+
+def test_the_cli_offers_the_bvh_rotate_modes_of_the_importer():
+    option = cli_option("analyze", "bvh_rotate_mode")
+    assert tuple(option.choices) == identifiers.BVH_ROTATE_MODES
+    assert option.default == identifiers.DEFAULT_BVH_ROTATE_MODE
+    importer = bpy.ops.import_anim.bvh.get_rna_type().properties["rotate_mode"]
+    assert set(identifiers.BVH_ROTATE_MODES) <= {item.identifier for item in importer.enum_items}
 
 
 DEFAULTS = [  # (library default, options dataclass field, CLI command and dest, operator and property, scene setting)
@@ -88,6 +101,9 @@ DEFAULTS = [  # (library default, options dataclass field, CLI command and dest,
      "analyze", "threshold", "analysis_threshold"),
     (identifiers.DEFAULT_GIMBAL_ORDER, analysis.AnalysisOptions().gimbal_order, "analyze", "order",
      "analyze", "gimbal_order", "analysis_gimbal_order"),
+    (identifiers.DEFAULT_FRAME_RANGE, identifiers.DEFAULT_FRAME_RANGE, None, None, "rebake", "range_mode", None),
+    (identifiers.DEFAULT_CONVENTION, identifiers.DEFAULT_CONVENTION, None, None, "copy_rotation_as", "convention",
+     "clipboard_convention"),
 ]
 
 
@@ -106,3 +122,9 @@ def test_every_front_end_starts_from_the_librarys_default(
 def same(stored, default):
     """Blender keeps a float property in single precision."""
     return stored == pytest.approx(default, rel=1e-6) if isinstance(default, float) else stored == default
+
+
+@pytest.mark.parametrize("setting", ["analysis_scope", "fix_scope", "convert_scope", "rebake_scope"])
+def test_every_panel_starts_from_the_librarys_scope(registered, setting):
+    # (the operators called without a panel keep Blender's convention, the selection)
+    assert getattr(bpy.context.scene.rotation_doctor, setting) == identifiers.DEFAULT_SCOPE
