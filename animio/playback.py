@@ -71,27 +71,40 @@ def nla_mixing(id_data, data_paths: Sequence[str]) -> list:
     found = []
     action = animation_data.action
     if action is not None and wanted & _container_paths(action, action_compat.active_slot(id_data)):
-        if animation_data.action_blend_type != 'REPLACE':
-            found.append(f"its action {action.name} blends as {animation_data.action_blend_type}")
-        elif animation_data.action_influence < 1.0:
-            found.append(f"its action {action.name} plays at influence {animation_data.action_influence:.2g}")
+        found.extend(_active_action_mixing(animation_data, action))
+    for strip in _playing_strips(animation_data):
+        if wanted & _container_paths(strip.action, getattr(strip, "action_slot", None)):
+            found.extend(_strip_mixing(strip))
+    return found
+
+
+def _active_action_mixing(animation_data, action) -> list:
+    if animation_data.action_blend_type != 'REPLACE':
+        return [f"its action {action.name} blends as {animation_data.action_blend_type}"]
+    if animation_data.action_influence < 1.0:
+        return [f"its action {action.name} plays at influence {animation_data.action_influence:.2g}"]
+    return []
+
+
+def _playing_strips(animation_data):
+    """The strips with an action that play: not muted, on a track that is not muted (or not soloed
+    away by another)."""
     solo = any(track.is_solo for track in animation_data.nla_tracks)
     for track in animation_data.nla_tracks:
         if track.mute or (solo and not track.is_solo):
             continue
-        for strip in track.strips:
-            if strip.mute or strip.action is None:
-                continue
-            if not wanted & _container_paths(strip.action, getattr(strip, "action_slot", None)):
-                continue
-            where = f"strip {strip.name} ({strip.action.name})"
-            if strip.blend_type != 'REPLACE':
-                found.append(f"{where} blends as {strip.blend_type}")
-            elif strip.use_animated_influence and (strip.influence < 1.0 or _influence_is_animated(strip)):
-                found.append(f"{where} has an animated influence")
-            elif strip.blend_in > 0.0 or strip.blend_out > 0.0 or strip.use_auto_blend:
-                found.append(f"{where} blends in or out")
-    return found
+        yield from (strip for strip in track.strips if not strip.mute and strip.action is not None)
+
+
+def _strip_mixing(strip) -> list:
+    where = f"strip {strip.name} ({strip.action.name})"
+    if strip.blend_type != 'REPLACE':
+        return [f"{where} blends as {strip.blend_type}"]
+    if strip.use_animated_influence and (strip.influence < 1.0 or _influence_is_animated(strip)):
+        return [f"{where} has an animated influence"]
+    if strip.blend_in > 0.0 or strip.blend_out > 0.0 or strip.use_auto_blend:
+        return [f"{where} blends in or out"]
+    return []
 
 
 def _influence_is_animated(strip) -> bool:

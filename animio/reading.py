@@ -244,6 +244,7 @@ class RotationAnimationInfo:
     Attributes
     ----------
     target : RotationTarget
+        The target described.
     mode : str
         The target's rotation mode.
     keyed_channels : tuple of bool
@@ -326,6 +327,66 @@ def _animates(fcurve) -> bool:
     return fcurve is not None and bool(len(fcurve.keyframe_points) or len(fcurve.modifiers))
 
 
+class _CurveFacts:
+    """What :func:`inspect_rotation` learns from one mode's curves, channel by channel."""
+
+    def __init__(self):
+        self.keyed, self.with_modifiers, self.muted, self.ungrouped = [], [], [], []
+        self.nan_keys = self.key_count = 0
+        self.first_bad, self.first_frame, self.last_frame = None, np.inf, -np.inf
+
+    def add(self, index, fcurve, known):
+        """Take in channel `index`'s curve (or None) with its keys if the caller read them (or None)."""
+        count = 0 if fcurve is None else len(fcurve.keyframe_points)
+        self.keyed.append(count > 0)
+        if fcurve is None:
+            return
+        self.key_count += count
+        for flagged, applies in ((self.with_modifiers, len(fcurve.modifiers)), (self.muted, fcurve.mute),
+                                 (self.ungrouped, fcurve.group is None)):
+            if applies:
+                flagged.append(index)
+        if count:
+            self._add_keys(index, fcurve, count, known)
+
+    def _add_keys(self, index, fcurve, count, known):
+        if known is None or known.key_count != count:
+            points = fcurve.keyframe_points
+            known = CurveKeys(_get(points, "co", count, 2), _get(points, "handle_left", count, 2),
+                              _get(points, "handle_right", count, 2), None)
+        bad = bad_keys(f"{fcurve.data_path}[{index}]", known.co, known.handle_left, known.handle_right)
+        if bad is not None:
+            self.nan_keys += bad.count
+            self.first_bad = self.first_bad or bad.sentence
+        else:
+            self.first_frame = min(self.first_frame, float(known.co[0, 0]))
+            self.last_frame = max(self.last_frame, float(known.co[-1, 0]))
+
+    @property
+    def key_frame_range(self) -> tuple:
+        return () if self.first_bad is not None or self.first_frame > self.last_frame else (self.first_frame,
+                                                                                             self.last_frame)
+
+
+def _animated_and_empty(target, prop, curves):
+    """(properties whose curves Blender plays, 'prop[i]' of curves that exist but play nothing)."""
+    container = action_compat.channel_container(target.owner)
+    curves_of = {p: curves if p == prop else [action_compat.find_fcurve(container, target.data_path(p), i)
+                                              for i in range(channel_count(p))] for p in ROTATION_PROPERTIES}
+    animated = tuple(p for p, found in curves_of.items() if any(_animates(fcurve) for fcurve in found))
+    empty = tuple(f"{p}[{i}]" for p, found in curves_of.items() for i, fcurve in enumerate(found)
+                  if fcurve is not None and not _animates(fcurve))
+    return animated, empty
+
+
+def _driven_channels(target, prop) -> tuple:
+    animation_data = target.owner.animation_data
+    if animation_data is None:
+        return ()
+    data_path = target.data_path(prop)
+    return tuple(i for i in range(channel_count(prop)) if animation_data.drivers.find(data_path, index=i) is not None)
+
+
 def inspect_rotation(target: RotationTarget, keys: Optional[RotationKeys] = None) -> RotationAnimationInfo:
     """Describe the target's rotation animation without changing anything.
 
@@ -340,57 +401,15 @@ def inspect_rotation(target: RotationTarget, keys: Optional[RotationKeys] = None
     if keys is not None and keys.mode != mode:
         keys = None
     prop = rotation_property(mode)
-    container = action_compat.channel_container(target.owner)
     curves = rotation_fcurves(target, mode)
-
-    keyed, with_modifiers, muted, ungrouped = [], [], [], []
-    nan_keys = key_count = 0
-    first_bad, first_frame, last_frame = None, np.inf, -np.inf
+    facts = _CurveFacts()
     for index, fcurve in enumerate(curves):
-        count = 0 if fcurve is None else len(fcurve.keyframe_points)
-        keyed.append(count > 0)
-        if fcurve is None:
-            continue
-        key_count += count
-        if len(fcurve.modifiers):
-            with_modifiers.append(index)
-        if fcurve.mute:
-            muted.append(index)
-        if fcurve.group is None:
-            ungrouped.append(index)
-        if count:
-            known = None if keys is None else keys.channels[index]
-            if known is None or known.key_count != count:
-                points = fcurve.keyframe_points
-                known = CurveKeys(_get(points, "co", count, 2), _get(points, "handle_left", count, 2),
-                                  _get(points, "handle_right", count, 2), None)
-            bad = bad_keys(f"{fcurve.data_path}[{index}]", known.co, known.handle_left, known.handle_right)
-            if bad is not None:
-                nan_keys += bad.count
-                first_bad = first_bad or bad.sentence
-            else:
-                first_frame = min(first_frame, float(known.co[0, 0]))
-                last_frame = max(last_frame, float(known.co[-1, 0]))
-
-    curves_of = {p: curves if p == prop else [action_compat.find_fcurve(container, target.data_path(p), i)
-                                              for i in range(channel_count(p))] for p in ROTATION_PROPERTIES}
-    animated = tuple(p for p, found in curves_of.items() if any(_animates(fcurve) for fcurve in found))
-    empty = tuple(f"{p}[{i}]" for p, found in curves_of.items() for i, fcurve in enumerate(found)
-                  if fcurve is not None and not _animates(fcurve))
-
-    driven = []
-    animation_data = target.owner.animation_data
-    if animation_data is not None:
-        data_path = target.data_path(prop)
-        driven = [i for i in range(channel_count(prop))
-                  if animation_data.drivers.find(data_path, index=i) is not None]
-
-    action = action_compat.action_of(target.owner)
-    reason = action_compat.action_not_editable_reason(action)
+        facts.add(index, fcurve, None if keys is None else keys.channels[index])
+    animated, empty = _animated_and_empty(target, prop, curves)
+    reason = action_compat.action_not_editable_reason(action_compat.action_of(target.owner))
     return RotationAnimationInfo(
-        target=target, mode=mode, keyed_channels=tuple(keyed), animated_properties=animated,
-        driven_channels=tuple(driven), channels_with_modifiers=tuple(with_modifiers),
-        muted_channels=tuple(muted), nan_key_count=nan_keys, key_count=key_count,
-        editable=reason is None, not_editable_reason=reason, ungrouped_channels=tuple(ungrouped),
-        bad_keys=first_bad, empty_curves=empty,
-        key_frame_range=() if first_bad is not None or first_frame > last_frame else (first_frame, last_frame))
+        target=target, mode=mode, keyed_channels=tuple(facts.keyed), animated_properties=animated,
+        driven_channels=_driven_channels(target, prop), channels_with_modifiers=tuple(facts.with_modifiers),
+        muted_channels=tuple(facts.muted), nan_key_count=facts.nan_keys, key_count=facts.key_count,
+        editable=reason is None, not_editable_reason=reason, ungrouped_channels=tuple(facts.ungrouped),
+        bad_keys=facts.first_bad, empty_curves=empty, key_frame_range=facts.key_frame_range)
