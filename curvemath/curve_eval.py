@@ -23,6 +23,10 @@ from typing import NamedTuple, Optional, Sequence
 import numpy as np
 
 from ..rotmath._blocks import CACHE_BLOCK_SAMPLES
+# The segment kinds and the padded layout live beside this module (tests read _CUBIC, _LINEAR_X here).
+from ._bezier import (_CUBIC, _FALLBACK, _LINE, _LINEAR_X, _QUADRATIC, _accepted, _berekeny, _corrected_handles_x,
+                      _newton_step, _solve_cubic_first_root, _x_coefficients, _x_kinds, _y_coefficients)
+from ._padding import _Layout, _PaddedKeys, _key_frame_groups, _padded, _padded_interpolations, _same_in_every_curve
 
 __all__ = [
     "INTERPOLATION_VALUES",
@@ -55,10 +59,7 @@ BEZIER = INTERPOLATION_VALUES["BEZIER"]
 # (BKE_fcurve_bezt_binarysearch_index_ex with threshold 0.0001 in fcurve_eval_keyframes_interpolate).
 _KEY_SNAP_THRESHOLD = 0.0001
 # Root acceptance window of Blender's solve_cubic (SMALL = -1e-10 and 1.000001f).
-_ROOT_MIN = np.float32(-1.0e-10)
-_ROOT_MAX = np.float32(1.000001)
 _F32_EPSILON = np.float32(np.finfo(np.float32).eps)
-_FLOAT_DTYPES = {np.dtype(np.float32), np.dtype(np.float64)}
 
 
 @dataclass(frozen=True)
@@ -240,55 +241,6 @@ def keyed_frames_union(curves: Sequence[Optional[CurveKeys]]) -> np.ndarray:
     return np.unique(frames[np.isfinite(frames)])
 
 
-# Kinds of segment in _SegmentTable. _LINEAR_X: a Bezier segment whose x(t) is a straight line but
-# for float32 rounding (its handles sit at a third of the segment in time, as Blender's auto
-# handles on F-curves and Rotation Doctor's Hermite keys do); t then needs no cubic formula.
-_LINE, _CUBIC, _QUADRATIC, _FALLBACK, _LINEAR_X = 0, 1, 2, 3, 4
-# x(t) = x0 + c1 t + c2 t^2 + c3 t^3 counts as a line when r = (|c2| + |c3|) / c1 <= this. Newton
-# steps from t = (frame - x0) / c1 then converge at once: the first error is below 1.01 r, and
-# each step leaves about 3 r times the square of the error before it, so one step is within 1e-8
-# of the root for r <= 1e-3 and two for r <= 3e-2 (Blender rounds t to float32 after its solve).
-# Handles at thirds give c2 and c3 of float32 rounding size, about 1e-7 of the frame number: so
-# segments down to 0.03 frames long near frame 2000, 0.3 near frame 20000.
-_LINEAR_X_NONLINEARITY = 3e-2
-_ONE_NEWTON_STEP = 1e-3
-
-
-class _Layout(NamedTuple):
-    """Where each curve's keys sit in the padded rows of a _SegmentTable."""
-
-    counts: np.ndarray  # keys of each curve, shape (C,)
-    base: np.ndarray  # each curve's first extended segment (its placeholder row), shape (C,)
-    total: int  # extended segments of all curves
-    same_count: bool  # every curve has as many keys
-    key_rows: list  # (first, end) rows of each curve's keys
-
-    @classmethod
-    def of(cls, key_counts):
-        counts = np.array(key_counts, dtype=np.int64)
-        curve_count = counts.shape[0]
-        key_start = np.concatenate([[0], np.cumsum(counts)[:-1]])  # first key of each curve
-        base = key_start + np.arange(curve_count)
-        same_count = curve_count > 0 and bool(np.all(counts == counts[0]))
-        key_rows = list(zip((base + 1).tolist(), (base + 1 + counts).tolist()))
-        return cls(counts, base, int(counts.sum()) + curve_count, same_count, key_rows)
-
-
-class _PaddedKeys(NamedTuple):
-    """The keys of every curve, padded (see _SegmentTable), float32 rows of shape (total + 1,):
-    frames and values of the keys and of their left and right handles (the keys' own when no key
-    is BEZIER or an easing), and the interpolations."""
-
-    px: np.ndarray
-    py: np.ndarray
-    plx: np.ndarray
-    ply: np.ndarray
-    prx: np.ndarray
-    pry: np.ndarray
-    pipo: np.ndarray
-    lines_only: bool  # every key is CONSTANT or LINEAR
-
-
 class _BezierWork(NamedTuple):
     """What the Bezier segments' work needs, kept until a frame falls in one of them."""
 
@@ -296,45 +248,6 @@ class _BezierWork(NamedTuple):
     keys: _PaddedKeys
     bad_curve: np.ndarray
     counts: np.ndarray
-
-
-def _padded(curves, name, layout, columns=None):
-    """The (frame, value) columns of one array of every curve, padded, as float32 (rounded
-    here, as Blender stores them), into `columns` (2, total + 1) when given."""
-    total = layout.total
-    if columns is None:
-        columns = np.empty((2, total + 1), dtype=np.float32)
-    arrays = [getattr(curve, name) for curve in curves]
-    columns[:, total] = 0.0
-    if layout.same_count and _stackable(arrays, (int(layout.counts[0]), 2), _FLOAT_DTYPES):
-        # (float32 and float64 keys concatenate exactly: the same rounding to float32)
-        by_curve = columns[:, :total].reshape(2, len(arrays), -1)
-        _fill_by_curve(by_curve.transpose(1, 2, 0), arrays)
-        by_curve[:, :, 0] = by_curve[:, :, 1]  # the placeholders
-    else:  # one slice per curve
-        for (first, end), array in zip(layout.key_rows, arrays):
-            columns[:, first:end] = np.asarray(array).T
-        columns[:, layout.base] = columns[:, layout.base + 1]  # the placeholders
-    return columns
-
-
-def _padded_interpolations(curves, layout):
-    """The interpolation of every key, padded (placeholders 0), shape (total + 1,)."""
-    total = layout.total
-    interpolations = [curve.interpolation for curve in curves]
-    # int32 holds every interpolation exactly when they come as integers of 32 bits or fewer (as
-    # foreach_get gives them): half the memory of the int64 used otherwise.
-    dtypes = {np.asarray(a).dtype for a in interpolations}
-    fits_int32 = all(d.kind == "i" and d.itemsize <= 4 or d.kind == "u" and d.itemsize <= 2 for d in dtypes)
-    pipo = np.zeros(total + 1, dtype=np.int32 if fits_int32 else np.int64)
-    # (integers of one kind or of 32 bits or fewer concatenate exactly)
-    if (layout.same_count and (fits_int32 or len(dtypes) == 1)
-            and _stackable(interpolations, (int(layout.counts[0]),), dtypes)):
-        _fill_by_curve(pipo[:total].reshape(len(interpolations), -1), interpolations)  # (placeholders left 0)
-    else:
-        for (first, end), interpolation in zip(layout.key_rows, interpolations):
-            pipo[first:end] = interpolation
-    return pipo
 
 
 class _SegmentTable:
@@ -929,27 +842,6 @@ class _SegmentTable:
         return np.where(found, t, 0.0), found
 
 
-def _key_frame_groups(px, base, counts, same_count):
-    """The curves grouped by their key frames: [(key frames, indices of the curves keyed on them)],
-    in order of first appearance, as ``np.array_equal`` tells frames apart (NaN frames match no
-    curve, not even their own)."""
-    curve_count = base.shape[0]
-    if same_count:  # the common case first: every curve keyed on the same frames
-        k = int(counts[0])
-        frames_by_curve = px[:curve_count * (k + 1)].reshape(curve_count, k + 1)[:, 1:]
-        if (frames_by_curve[1:] == frames_by_curve[0]).all():  # (NaN != NaN)
-            return [(px[1:1 + k], np.arange(curve_count))]
-    # Else by the bytes of the frames (-0.0 made 0.0, as they compare equal): one dict lookup per
-    # curve instead of a comparison with every group.
-    has_nan = np.logical_or.reduceat(np.isnan(px[:-1]), base)
-    comparable = px + np.float32(0.0)
-    groups = {}
-    for c, (b, k) in enumerate(zip(base.tolist(), counts.tolist())):
-        key = ("NaN", c) if has_nan[c] else comparable[b + 1:b + 1 + k].tobytes()
-        groups.setdefault(key, (px[b + 1:b + 1 + k], []))[1].append(c)
-    return [(frames, np.array(members)) for frames, members in groups.values()]
-
-
 # Pairs worked on at once in frame-major evaluation: a block's few temporaries (float32) stay in the
 # L2 cache, and the loop's overhead is small.
 _BLOCK_PAIRS = CACHE_BLOCK_SAMPLES
@@ -959,44 +851,6 @@ def _blocks(row_count, curve_count):
     """Slices of `row_count` rows of `curve_count` pairs each, about _BLOCK_PAIRS pairs a slice."""
     step = max(1, _BLOCK_PAIRS // max(curve_count, 1))
     return [slice(start, min(start + step, row_count)) for start in range(0, row_count, step)]
-
-
-# Curves that all have as many keys are copied into the padded tables a few at a time, by one
-# np.concatenate of at most _STACKED_KEYS keys (few Python steps, and the stacked copy stays small:
-# in cache, no fresh pages), or one by one when they have more than _PER_CURVE_KEYS keys (the
-# overhead of a copy per curve is then small beside the copying itself).
-_STACKED_KEYS = 8192
-_PER_CURVE_KEYS = 500
-
-
-def _stackable(arrays, shape, dtypes):
-    """Whether `arrays` are all arrays of `shape` and of one of `dtypes` (a set): then
-    _fill_by_curve takes them."""
-    try:
-        return all(a.shape == shape for a in arrays) and {a.dtype for a in arrays} <= dtypes
-    except AttributeError:  # not arrays
-        return False
-
-
-def _fill_by_curve(by_curve, arrays):
-    """Copy arrays[c] (all of shape (K, ...)) into by_curve[c, 1:] (shape (C, K + 1, ...));
-    by_curve[:, 0] (the placeholders) is left as it was."""
-    curve_count, key_count = by_curve.shape[0], by_curve.shape[1] - 1
-    if key_count > _PER_CURVE_KEYS:
-        for keys, array in zip(by_curve, arrays):
-            keys[1:] = array
-        return
-    step = max(1, _STACKED_KEYS // max(key_count, 1))
-    for start in range(0, curve_count, step):
-        stop = min(start + step, curve_count)
-        stacked = np.concatenate(arrays[start:stop])
-        by_curve[start:stop, 1:] = stacked.reshape((stop - start, key_count) + by_curve.shape[2:])
-
-
-def _same_in_every_curve(padded, curve_count, period):
-    """Whether the first curve_count * period rows of `padded` repeat the first curve's (NaN never does)."""
-    rows = padded[:curve_count * period].reshape(curve_count, period)
-    return bool((rows[1:] == rows[0]).all())
 
 
 def _rows_to_work_on(selected):
@@ -1020,187 +874,3 @@ def _scattered(values, work, size, fill=0):
     table = np.full(values.shape[:-1] + (size,), fill, dtype=values.dtype)
     table[..., work] = values
     return table
-
-
-def _corrected_handles_x(v1x, v2x, v3x, v4x, is_bezier):
-    """BKE_fcurve_correct_bezpart on the handles' times: each handle on its own is shortened to the
-    segment's length (a handle longer than it has a length; Blender's test that one of them does is
-    implied). Returns v2x and v3x (copies where changed) and, per handle, (positions, factors) of
-    the shortened ones, for their values."""
-    length = v4x - v1x
-    len1, len2 = np.abs(v1x - v2x), np.abs(v4x - v3x)
-    shorten1 = np.flatnonzero((len1 > length) & is_bezier)
-    shorten2 = np.flatnonzero((len2 > length) & is_bezier)
-    fac1 = length[shorten1] / len1[shorten1]
-    fac2 = length[shorten2] / len2[shorten2]
-    if shorten1.size:
-        v2x = v2x.copy()
-        v2x[shorten1] = v1x[shorten1] - fac1 * (v1x[shorten1] - v2x[shorten1])
-    if shorten2.size:
-        v3x = v3x.copy()
-        v3x[shorten2] = v4x[shorten2] - fac2 * (v4x[shorten2] - v3x[shorten2])
-    return v2x, v3x, length, ((shorten1, fac1), (shorten2, fac2))
-
-
-def _x_coefficients(v1x, v2x, v3x, length):
-    """findzero's coefficients c1, c2, c3 of x(t) = x0 + c1 t + c2 t^2 + c3 t^3, shape (3, n), in
-    float32 as Blender computes them (c0 depends on the frame), worked out in place in the same order
-    of operations. Kept as float32: the solvers take them as float64, which holds them exactly."""
-    x_rows = np.empty((3, v1x.shape[0]), dtype=np.float32)
-    c1, c2, c3 = x_rows  # views
-    np.subtract(v2x, v1x, out=c1)
-    c1 *= np.float32(3.0)  # 3 (v2x - v1x)
-    np.multiply(np.float32(2.0), v2x, out=c2)
-    np.subtract(v1x, c2, out=c2)
-    c2 += v3x
-    c2 *= np.float32(3.0)  # 3 (v1x - 2 v2x + v3x)
-    np.subtract(v2x, v3x, out=c3)
-    c3 *= np.float32(3.0)
-    np.add(length, c3, out=c3)  # v4x - v1x + 3 (v2x - v3x)
-    return x_rows
-
-
-def _x_kinds(x_rows, v1x, v2x, v3x, v4x):
-    """The kind of each segment as x(t) decides it (_CUBIC, _QUADRATIC, _LINEAR_X or _FALLBACK), and
-    whether its linear solve needs two Newton steps."""
-    c1, c2, c3 = x_rows
-    # x(t) is monotonic when both handles point into the segment and do not cross in time.
-    # Otherwise Blender takes the first root its solver happens to find: leave those to it.
-    monotonic = (v2x >= v1x) & (v3x <= v4x) & (v2x <= v3x)
-    nonlinearity = np.add(np.abs(c2), np.abs(c3), dtype=np.float64)  # |c2| + |c3|, in float64
-    c1_64 = c1.astype(np.float64)
-    two_steps = nonlinearity > _ONE_NEWTON_STEP * c1_64
-    segment_kind = np.where(c3 != 0.0, np.int8(_CUBIC), np.int8(_QUADRATIC))
-    # Handles at a third of the segment in time: x(t) is (nearly) the line x0 + c1 t.
-    np.copyto(segment_kind, _LINEAR_X, where=nonlinearity <= _LINEAR_X_NONLINEARITY * c1_64)
-    np.copyto(segment_kind, _FALLBACK, where=~monotonic)
-    return segment_kind, two_steps
-
-
-def _y_coefficients(v1y, v2y, v3y, v4y):
-    """berekeny's coefficients of y(t), shape (4, n), in float32, worked out in place (in the same
-    order of operations as 3 (v2y - v1y), 3 (v1y - 2 v2y + v3y), v4y - v1y + 3 (v2y - v3y)); and
-    v4y - v1y, a new array."""
-    y_rows = np.empty((4, v1y.shape[0]), dtype=np.float32)
-    y0, y1, y2, y3 = y_rows  # views
-    y0[:] = v1y
-    np.subtract(v2y, v1y, out=y1)
-    y1 *= np.float32(3.0)
-    np.multiply(np.float32(2.0), v2y, out=y2)
-    np.subtract(v1y, y2, out=y2)
-    y2 += v3y
-    y2 *= np.float32(3.0)
-    np.subtract(v2y, v3y, out=y3)
-    y3 *= np.float32(3.0)
-    change = np.subtract(v4y, v1y)
-    np.add(change, y3, out=y3)
-    return y_rows, change
-
-
-def _berekeny(y0, y1, y2, y3, t):
-    """Blender's berekeny: y0 + t y1 + t^2 y2 + t^3 y3 in float32, evaluated in that order (t float32,
-    broadcast against the coefficients). Works in place on y2 and y3: pass new arrays."""
-    t2 = t * t
-    y = t * y1  # each sum commutes exactly: the same as y0 + t * y1 + t2 * y2 + t2 * t * y3
-    y += y0
-    y2 *= t2
-    y += y2
-    y3 *= t2 * t
-    y += y3
-    return y
-
-
-def _newton_step(t, c0, c1, c2, c3, d2, d3):
-    """t - x(t) / x'(t) for x(t) = c0 + c1 t + c2 t^2 + c3 t^3 (d2 = 2 c2, d3 = 3 c3); t is reused."""
-    value = c3 * t
-    value += c2
-    value *= t
-    value += c1
-    value *= t
-    value += c0
-    slope = d3 * t
-    slope += d2
-    slope *= t
-    slope += c1
-    value /= slope
-    t -= value
-    return t
-
-
-def _accepted(root):
-    """solve_cubic's test of a root: float32(root) in [-1e-10, 1.000001] (NaN fails)."""
-    as_float = root.astype(np.float32)
-    return (as_float >= _ROOT_MIN) & (as_float <= _ROOT_MAX)
-
-
-def _cbrt_like_blender(d):
-    """Blender's sqrt3d (the real cube root, sign kept); np.cbrt computes the same, rounded better."""
-    return np.cbrt(d)
-
-
-def _solve_cubic_first_root(c0, c1, c2, c3):
-    """Vectorized port of Blender's ``solve_cubic`` returning its first accepted root.
-
-    Solves c0 + c1 t + c2 t^2 + c3 t^3 = 0 case by case exactly as Blender does (Cardano /
-    trigonometric / quadratic / linear) and keeps, in Blender's order, the first root r with
-    float32(r) in [-1e-10, 1.000001].
-
-    Parameters
-    ----------
-    c0, c1, c2, c3 : ndarray of float64, shape (P,)
-
-    Returns
-    -------
-    root : ndarray of float64, shape (P,)
-    found : ndarray of bool, shape (P,)
-    """
-    count = c0.shape[0]
-    candidates = np.full((count, 3), np.nan, dtype=np.float64)
-
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        cubic = c3 != 0.0
-        a = c2 / c3 / 3.0
-        b = c1 / c3
-        c = c0 / c3
-        p = b / 3.0 - a * a
-        q = (2.0 * a * a * a - a * b + c) / 2.0
-        d = q * q + p * p * p
-
-        one = cubic & (d > 0.0)
-        sqrt_d = np.sqrt(np.where(one, d, 0.0))
-        candidates[one, 0] = (_cbrt_like_blender(-q + sqrt_d) + _cbrt_like_blender(-q - sqrt_d) - a)[one]
-
-        double = cubic & (d == 0.0)
-        t_double = _cbrt_like_blender(-q)
-        candidates[double, 0] = (2.0 * t_double - a)[double]
-        candidates[double, 1] = (-t_double - a)[double]
-
-        three = cubic & (d < 0.0)
-        phi = np.arccos(np.clip(-q / np.sqrt(-(p * p * p)), -1.0, 1.0))
-        t_three = np.sqrt(-p)
-        cos_third = np.cos(phi / 3.0)
-        q_three = np.sqrt(3.0 - 3.0 * cos_third * cos_third)
-        candidates[three, 0] = (2.0 * t_three * cos_third - a)[three]
-        candidates[three, 1] = (-t_three * (cos_third + q_three) - a)[three]
-        candidates[three, 2] = (-t_three * (cos_third - q_three) - a)[three]
-
-        quadratic = ~cubic & (c2 != 0.0)
-        disc = c1 * c1 - 4.0 * c2 * c0
-        two_roots = quadratic & (disc > 0.0)
-        sqrt_disc = np.sqrt(np.where(two_roots, disc, 0.0))
-        candidates[two_roots, 0] = ((-c1 - sqrt_disc) / (2.0 * c2))[two_roots]
-        candidates[two_roots, 1] = ((-c1 + sqrt_disc) / (2.0 * c2))[two_roots]
-        touching = quadratic & (disc == 0.0)
-        candidates[touching, 0] = (-c1 / (2.0 * c2))[touching]
-
-        linear = ~cubic & (c2 == 0.0) & (c1 != 0.0)
-        candidates[linear, 0] = (-c0 / c1)[linear]
-        degenerate = ~cubic & (c2 == 0.0) & (c1 == 0.0) & (c0 == 0.0)
-        candidates[degenerate, 0] = 0.0
-
-    as_float = candidates.astype(np.float32)
-    accepted = (as_float >= _ROOT_MIN) & (as_float <= _ROOT_MAX)  # NaN compares False
-    found = accepted.any(axis=1)
-    first = np.argmax(accepted, axis=1)
-    root = candidates[np.arange(count), first]
-    return np.where(found, root, 0.0), found

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
-from rotation_doctor.curvemath import curve_eval
+from rotation_doctor.curvemath import _bezier, curve_eval
 from rotation_doctor.curvemath.curve_eval import (BEZIER, CONSTANT, INTERPOLATION_VALUES, LINEAR, CurveKeys,
                                                   PreparedCurves, evaluate_curve, evaluate_curves,
                                                   keyed_frames_union)
@@ -257,7 +257,7 @@ def test_handles_at_thirds_solve_without_the_cubic_formula_and_agree_with_it(sta
     samples = samples.astype(np.float32).astype(np.float64)  # Blender's frames are float32
     fast, fast_fallback = evaluate_curve(keys, samples)
     # The same segments through Blender's own solve_cubic (Cardano), as they were evaluated before:
-    monkeypatch.setattr(curve_eval, "_LINEAR_X_NONLINEARITY", -1.0)
+    monkeypatch.setattr(_bezier, "_LINEAR_X_NONLINEARITY", -1.0)  # (the segment maths' own)
     assert not np.any(segment_kinds(keys) == curve_eval._LINEAR_X)
     general, general_fallback = evaluate_curve(keys, samples)
     assert not fast_fallback.any() and not general_fallback.any()
