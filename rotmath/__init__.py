@@ -21,9 +21,12 @@ from .conversions import (
     quaternion_to_matrix, rotation_size, to_matrix, to_quaternion,
 )
 from .diagnostics import (
+    GimbalAnalysis, GimbalRegions, OrderRanking, best_euler_order, gimbal_analysis, gimbal_margins_by_order,
+    gimbal_regions, quaternion_sign_flips, rank_euler_orders,
+)
+from .euler_jumps import (
     BRANCH_FLIP_SAVING_DEG, TURN_SPEED_DEG, WRAP_MIN_SPEED_DEG, WRAP_SPEED_RATIO, EulerDiscontinuities,
-    GimbalAnalysis, GimbalRegions, OrderRanking, best_euler_order, euler_branch_flips, euler_discontinuities, euler_filtered, euler_wraps,
-    gimbal_analysis, gimbal_margins_by_order, gimbal_regions, quaternion_sign_flips, rank_euler_orders,
+    euler_branch_flips, euler_discontinuities, euler_filtered, euler_wraps,
 )
 from .interpolation import nlerp, slerp
 from .measures import angle_between, gimbal_margin, gimbal_margin_of_quaternion, unit_angle_between

@@ -526,12 +526,7 @@ def to_quaternion(values, mode):
     >>> (np.round(to_quaternion([np.pi / 2, 0.0, 0.0, 1.0], 'AXIS_ANGLE'), 4) + 0.0).tolist()
     [0.7071, 0.0, 0.0, 0.7071]
     """
-    check_mode(mode)
-    if mode == "QUATERNION":
-        return as_unit_quaternions(values)
-    if mode == "AXIS_ANGLE":
-        return axis_angle_to_quaternion(values)
-    return euler_to_quaternion(values, mode)
+    return _per_mode(mode, values, as_unit_quaternions, axis_angle_to_quaternion, euler_to_quaternion)
 
 
 def from_quaternion(q, mode):
@@ -540,7 +535,9 @@ def from_quaternion(q, mode):
     Parameters
     ----------
     q : array_like, shape (..., 4)
+        Quaternions (w, x, y, z), normalized here.
     mode : str
+        One of Blender's rotation modes (``ROTATION_MODES``).
 
     Returns
     -------
@@ -557,12 +554,17 @@ def from_quaternion(q, mode):
     >>> (np.round(from_quaternion(q, 'AXIS_ANGLE'), 4) + 0.0).tolist()
     [1.5708, 0.0, 0.0, 1.0]
     """
+    return _per_mode(mode, q, as_unit_quaternions, quaternion_to_axis_angle, quaternion_to_euler)
+
+
+def _per_mode(mode, values, quaternion, axis_angle, euler):
+    """`values` through the function of `mode`: quaternion(values), axis_angle(values) or euler(values, mode)."""
     check_mode(mode)
     if mode == "QUATERNION":
-        return as_unit_quaternions(q)
+        return quaternion(values)
     if mode == "AXIS_ANGLE":
-        return quaternion_to_axis_angle(q)
-    return quaternion_to_euler(q, mode)
+        return axis_angle(values)
+    return euler(values, mode)
 
 
 def to_matrix(values, mode):

@@ -150,7 +150,10 @@ def gimbal_margin_of_quaternion(q, order):
     Parameters
     ----------
     q : array_like, shape (..., 4)
+        Quaternions (w, x, y, z), normalized here; q and -q, one rotation,
+        have one margin.
     order : str
+        The Euler order whose middle axis locks.
 
     Returns
     -------

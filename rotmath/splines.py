@@ -45,6 +45,7 @@ def quaternion_conjugate(q):
     Parameters
     ----------
     q : array_like, shape (..., 4)
+        Quaternions (w, x, y, z), used as they are (not normalized).
 
     Returns
     -------
@@ -72,11 +73,12 @@ def quaternion_log(q):
     Parameters
     ----------
     q : array_like, shape (..., 4)
-        Quaternions (w, x, y, z), normalized here (a zero quaternion is refused).
+        Quaternions (w, x, y, z); each is made unit length first, and a zero one is refused.
 
     Returns
     -------
     ndarray, shape (..., 3)
+        Half rotation vectors: half the angle along the axis.
 
     Examples
     --------
