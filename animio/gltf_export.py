@@ -56,7 +56,6 @@ class Export:
     animations: list
     settings: dict
     fps: float
-    file_size: int
 
 
 def settings_from(choice) -> dict:
@@ -103,14 +102,13 @@ def exported_animations(settings: dict) -> Export:
             raise AnimIOError(f"Blender's glTF exporter failed: {str(error).strip().splitlines()[-1]}") from None
         if "FINISHED" not in result or not os.path.exists(path):
             raise AnimIOError("Blender's glTF exporter wrote no file: check the export settings")
-        size = sum(os.path.getsize(os.path.join(folder, name)) for name in os.listdir(folder))
         animations = read_animations(path)
     finally:
         shutil.rmtree(folder, ignore_errors=True)
         scene.frame_set(current_frame, subframe=current_subframe)
     render = bpy.context.scene.render
     # The exporter's own seconds of a frame (blender/exp/animation/keyframes.py): frame / (fps * fps_base).
-    return Export(animations, dict(settings), float(render.fps * render.fps_base), size)
+    return Export(animations, dict(settings), float(render.fps * render.fps_base))
 
 
 def read_animations(path) -> list:

@@ -64,5 +64,15 @@ def all_actions(sub, help_text="also every other take of each target (its NLA st
     sub.add_argument("--all-actions", action="store_true", help=help_text)
 
 
+def keys_edit(sub):
+    """FILE, --tolerance, --keep-selected, --all-actions, then -o/--in-place and the common options: the
+    arguments of an edit that keeps as few keys as hold the motion (simplify, cleanup)."""
+    edited_file(sub)
+    tolerance(sub)
+    keep_selected(sub)
+    all_actions(sub)
+    edit_options(sub)
+
+
 def suppressed_worker_folder(sub):
     sub.add_argument("--worker-folder", type=Path, help=argparse.SUPPRESS)  # a --jobs worker's

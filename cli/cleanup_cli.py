@@ -2,18 +2,10 @@
 """`rotation_doctor cleanup FILE -o OUT.blend`: fix sign flips, Euler filter, then simplify; the report
 has each step's entries."""
 
-from . import arguments
-from .edits import edited_file_report, fidelity_entries, keys_entries, opened_for_edit
+from . import simplify_cli
+from .edits import edited_file_report, fidelity_entries, opened_for_edit
 from .safe_points import progress
 from .tables import keys_table, said
-
-
-def add_arguments(sub):
-    arguments.edited_file(sub)
-    arguments.tolerance(sub)
-    arguments.keep_selected(sub)
-    arguments.all_actions(sub)
-    arguments.edit_options(sub)
 
 
 def run(args):
@@ -39,7 +31,7 @@ def run(args):
 def _step_entries(name, report, known):
     """The entries of one step: the simplify's with keys, a fix's with what it fixed."""
     if name == "simplify":
-        entries = keys_entries(report.results, known)
+        entries = simplify_cli.entries_of(report.results, known)
     else:
         entries = fidelity_entries(report.results, known)
         for entry, item in zip(entries, report.results):

@@ -10,7 +10,7 @@ report (``--json``) and renames every output into place. To add a subcommand, wr
 from dataclasses import dataclass
 from typing import Callable, Optional
 
-from . import (analyze_cli, bake_cli, cleanup_cli, convert_cli, export_check_cli, farm, fix_cli, merge, rebake_cli,
+from . import (analyze_cli, arguments, bake_cli, cleanup_cli, convert_cli, export_check_cli, farm, fix_cli, merge, rebake_cli,
                simplify_cli, translate_cli, workers)
 from .reports import new_report
 from .staging import files_given
@@ -71,11 +71,11 @@ COMMANDS = (
     Command("convert", "change the rotation mode keeping the motion", convert_cli.add_arguments, convert_cli.run),
     Command("fix", "fix quaternion sign flips and Euler discontinuities", fix_cli.add_arguments, fix_cli.run),
     Command("rebake", "re-bake rotations along SLERP, NLERP or SQUAD", rebake_cli.add_arguments, rebake_cli.run),
-    Command("simplify", "keep as few rotation keys as hold the motion within a tolerance",
-            simplify_cli.add_arguments, simplify_cli.run),
+    Command("simplify", "keep as few rotation keys as hold the motion within a tolerance", arguments.keys_edit,
+            simplify_cli.run),
     Command("bake", "bake what constraints show into each target's own rotation curves", bake_cli.add_arguments,
             bake_cli.run),
-    Command("cleanup", "fix sign flips, Euler filter, then simplify", cleanup_cli.add_arguments, cleanup_cli.run),
+    Command("cleanup", "fix sign flips, Euler filter, then simplify", arguments.keys_edit, cleanup_cli.run),
     Command("translate", "say a rotation in another tool's convention (no file needed)",
             translate_cli.add_arguments, translate_cli.run, translate_cli.DESCRIPTION, uses_blender=False),
     Command("export-check", "check what a glTF viewer or engine will play of each take (the file is not changed)",

@@ -2,18 +2,9 @@
 """`rotation_doctor simplify FILE -o OUT.blend`: keep as few rotation keys as hold the motion within a
 tolerance."""
 
-from . import arguments
 from .edits import edited_file_report, keys_entries, opened_for_edit
 from .safe_points import progress
 from .tables import keys_table, said
-
-
-def add_arguments(sub):
-    arguments.edited_file(sub)
-    arguments.tolerance(sub)
-    arguments.keep_selected(sub)
-    arguments.all_actions(sub)
-    arguments.edit_options(sub)
 
 
 def run(args):
@@ -24,7 +15,15 @@ def run(args):
                                                                          args.all_actions),
                                        progress=progress(args))
     said(args, result)
-    entries = keys_entries(result.results, known)
+    entries = entries_of(result.results, known)
     keys_table(entries)
     return edited_file_report(args, out, entries, bool(result.simplified), result.takes_left_alone,
                               simplified=len(result.simplified))
+
+
+def entries_of(results, known):
+    """The report entries of a simplify's results: keys, and the selected keys kept (--keep-selected)."""
+    entries = keys_entries(results, known)
+    for entry, item in zip(entries, results):
+        entry["kept_selected"] = item.kept_selected
+    return entries

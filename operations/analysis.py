@@ -174,6 +174,7 @@ class TargetAnalysis(TargetOutcome):
             "rotation_mode": self.rotation_mode,
             "frame_range": list(self.frame_range),
             "keys": self.keys,
+            "frames_analyzed": self.frames_analyzed,
             "gimbal_order": self.gimbal_order,
             "gimbal_regions": [region.to_dict() for region in self.gimbal_regions],
             "quaternion_flips": [flip.frame for flip in self.quaternion_flips],

@@ -160,7 +160,7 @@ class DiagnosePanel:
             layout.label(text="Animation changed since the analysis", icon="ERROR")
             layout.label(text=f"{plural(len(changed), 'target')} changed: analyse again", icon="BLANK1")
             return
-        counts, with_findings = finding_counts(settings.findings)
+        counts, _ = finding_counts(settings.findings)
         analysed = sum(not t.skipped_reason for t in settings.analyzed_targets)
         skipped = len(settings.analyzed_targets) - analysed
         line = f"{plural(analysed, 'target')} analysed"

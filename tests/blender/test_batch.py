@@ -121,7 +121,8 @@ def test_convert_imports_a_bvh_and_writes_a_blend(tmp_path):
 
 NUMBER = (int, float)
 ANALYSIS_TARGET_KEYS = {"object": str, "bone": (str, type(None)), "action": (str, type(None)),
-                        "rotation_mode": str, "frame_range": list, "keys": int, "gimbal_order": str,
+                        "rotation_mode": str, "frame_range": list, "keys": int, "frames_analyzed": int,
+                        "gimbal_order": str,
                         "gimbal_regions": list, "quaternion_flips": list, "euler_discontinuities": list,
                         "order_ranking": list, "best_order": str}
 
