@@ -5,7 +5,7 @@ import bpy
 
 from ..operations import analysis
 from ..settings import last_reports
-from ..settings import option_properties as shared
+from ..settings import option_properties
 from ..settings.freshness import curves_fingerprint
 from ..settings.properties import store_analysis
 from .long_work import StepwiseOperation
@@ -26,9 +26,9 @@ class ROTATION_DOCTOR_OT_analyze(StepwiseOperation, FrameRange, ScopedOperation,
     library_steps = staticmethod(analysis.analysis_steps)  # invoked: Esc cancels (long_work)
     cancel_message = "Analysis cancelled: the findings shown are those of before"
 
-    scope: shared.scope_property("analyse")
-    threshold: shared.threshold_property("Gimbal Threshold")
-    gimbal_order: shared.gimbal_order_property("Judge Quaternions As")
+    scope: option_properties.scope_property("analyse")
+    threshold: option_properties.threshold_property("Gimbal Threshold")
+    gimbal_order: option_properties.gimbal_order_property("Judge Quaternions As")
 
     def draw_options(self, layout):
         layout.prop(self, "threshold", text="Threshold (°)")

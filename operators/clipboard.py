@@ -22,7 +22,7 @@ import numpy as np
 from .. import animio, rotmath
 from ..animio import action_compat
 from ..rotmath import conventions
-from ..settings import option_properties as shared
+from ..settings import option_properties
 from ..settings.choices import convention_label
 from ..settings.targets import active_target
 from .scope import poll_active_target
@@ -121,7 +121,7 @@ class ROTATION_DOCTOR_OT_copy_rotation_as(_ActiveTargetRotation, bpy.types.Opera
     bl_label = "Copy As"
     bl_options = {"REGISTER"}
 
-    convention: shared.convention_property("The tool whose terms the rotation is written in")
+    convention: option_properties.convention_property("The tool whose terms the rotation is written in")
 
     def execute_on(self, context, target):
         label = target.label
@@ -144,7 +144,7 @@ class ROTATION_DOCTOR_OT_paste_rotation_from(_ActiveTargetRotation, bpy.types.Op
     bl_label = "Paste From"
     bl_options = {"REGISTER", "UNDO"}
 
-    convention: shared.convention_property("The tool whose terms the pasted numbers are in")
+    convention: option_properties.convention_property("The tool whose terms the pasted numbers are in")
     text: bpy.props.StringProperty(
         name="Text", options={"SKIP_SAVE"},
         description="The literal or numbers to read; empty reads the clipboard")

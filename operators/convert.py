@@ -4,7 +4,7 @@
 import bpy
 
 from ..operations import conversion
-from ..settings import option_properties as shared
+from ..settings import option_properties
 from .long_work import StepwiseOperation
 from .scope import FrameRange, ScopedOperation
 
@@ -16,9 +16,9 @@ class Conversion(ScopedOperation):
     library_call = staticmethod(conversion.convert_targets)
     mode_property = "target_mode"
 
-    method: shared.method_property()
-    tolerance: shared.conversion_tolerance_property()
-    step: shared.bake_step_property()
+    method: option_properties.method_property()
+    tolerance: option_properties.conversion_tolerance_property()
+    step: option_properties.bake_step_property()
 
     def draw_options(self, layout):
         layout.prop(self, self.mode_property)
@@ -48,8 +48,8 @@ class ROTATION_DOCTOR_OT_convert_rotation_mode(StepwiseOperation, FrameRange, Co
     library_steps = staticmethod(conversion.conversion_steps)
     cancel_message = "Conversion cancelled: every curve and rotation mode is as it was"
 
-    target_mode: shared.target_mode_property()
-    scope: shared.scope_property("convert")
+    target_mode: option_properties.target_mode_property()
+    scope: option_properties.scope_property("convert")
     all_takes: bpy.props.BoolProperty(
         name="All Takes", default=True,
         description="Also convert the target's other takes (the actions of its NLA strips, and unused "

@@ -11,7 +11,7 @@ import bpy
 from ..animio.errors import AnimIOError
 from ..operations import export_check
 from ..settings import last_reports
-from ..settings import option_properties as shared
+from ..settings import option_properties
 from .scope import poll_editable_mode
 
 SETTINGS_ITEMS = (
@@ -32,7 +32,7 @@ class ROTATION_DOCTOR_OT_export_check(bpy.types.Operator):
 
     settings: bpy.props.EnumProperty(name="Exporter Settings", items=SETTINGS_ITEMS, default="default",
                                      description="The glTF exporter settings to check the export with")
-    tolerance: shared.tolerance_property("the runtime may play away from Blender at any time",
+    tolerance: option_properties.tolerance_property("the runtime may play away from Blender at any time",
                                          export_check.DEFAULT_TOLERANCE_DEG)
 
     @classmethod

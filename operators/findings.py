@@ -8,7 +8,7 @@ import math
 import bpy
 
 from ..settings import last_reports
-from ..settings import option_properties as shared
+from ..settings import option_properties
 from ..settings.choices import KIND_NAMES
 from ..settings.properties import clear_analysis, finding_frames_text
 from ..settings.shown_results import stored_result
@@ -186,7 +186,7 @@ class ROTATION_DOCTOR_OT_convert_to_order(Conversion, bpy.types.Operator):
     bl_label = "Convert to Order"
     mode_property = "order"
 
-    order: shared.euler_order_property("Order", "The Euler order to convert to")
+    order: option_properties.euler_order_property("Order", "The Euler order to convert to")
 
     @classmethod
     def poll(cls, context):

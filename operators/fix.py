@@ -5,7 +5,7 @@ order-aware Euler filter."""
 import bpy
 
 from ..operations import fixes
-from ..settings import option_properties as shared
+from ..settings import option_properties
 from .scope import FrameRange, ScopedOperation
 
 
@@ -17,7 +17,7 @@ class ROTATION_DOCTOR_OT_fix_quaternion_flips(ScopedOperation, bpy.types.Operato
     bl_label = "Fix Quaternion Flips"
     verb, progress_verb, report_key, changes = "fix", "Fixing sign flips", "fix_quaternion_flips", "fixed"
 
-    scope: shared.scope_property("fix")
+    scope: option_properties.scope_property("fix")
 
     def run(self, context, targets, options, progress):
         return fixes.fix_quaternion_flips(targets, progress=progress)
@@ -33,7 +33,7 @@ class ROTATION_DOCTOR_OT_euler_filter(FrameRange, ScopedOperation, bpy.types.Ope
     verb, progress_verb, report_key, changes = "filter", "Euler filter", "euler_filter", "fixed"
     library_call = staticmethod(fixes.euler_filter)
 
-    scope: shared.scope_property("filter")
+    scope: option_properties.scope_property("filter")
 
     def draw_options(self, layout):
         self.draw_frame_range(layout)

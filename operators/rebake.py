@@ -4,7 +4,7 @@
 import bpy
 
 from ..operations import rebake
-from ..settings import option_properties as shared
+from ..settings import option_properties
 from .scope import FrameRange, ScopedOperation
 
 
@@ -17,12 +17,12 @@ class ROTATION_DOCTOR_OT_rebake(FrameRange, ScopedOperation, bpy.types.Operator)
     verb, progress_verb, report_key, changes = "re-bake", "Re-baking", "rebake", "rebaked"
     library_call = staticmethod(rebake.rebake_targets)
 
-    interpolation: shared.interpolation_property()
-    timing: shared.timing_property()
-    adaptive: shared.adaptive_property()
-    tolerance: shared.rebake_tolerance_property()
-    step: shared.rebake_step_property()
-    scope: shared.scope_property("re-bake")
+    interpolation: option_properties.interpolation_property()
+    timing: option_properties.timing_property()
+    adaptive: option_properties.adaptive_property()
+    tolerance: option_properties.rebake_tolerance_property()
+    step: option_properties.rebake_step_property()
+    scope: option_properties.scope_property("re-bake")
 
     def draw_options(self, layout):
         for name in ("interpolation", "timing", "adaptive"):

@@ -7,7 +7,7 @@ import time
 import bpy
 
 from ..settings import choices, freshness, last_reports, shown_results
-from ..settings import option_properties as shared
+from ..settings import option_properties
 from ..settings.targets import active_target, describe_scope, mode_problem, no_targets_message, targets_in_scope
 
 
@@ -141,16 +141,16 @@ class FrameRange:
     """The frame-range properties of every operator that takes one: the keys' range, the scene's range
     (the preview range when it is on), or a custom Start to End; the panels keep the same three."""
 
-    range_mode: shared.range_mode_property()
-    frame_start: shared.frame_start_property()
-    frame_end: shared.frame_end_property()
+    range_mode: option_properties.range_mode_property()
+    frame_start: option_properties.frame_start_property()
+    frame_end: option_properties.frame_end_property()
 
     def frames(self, context):
         """The (start, end) for the library call, None for the keyed range; ValueError when refused."""
         return choices.frames_of(self.range_mode, context.scene, self.frame_start, self.frame_end)
 
     def draw_frame_range(self, layout):
-        shared.draw_frame_range(layout, self)
+        option_properties.draw_frame_range(layout, self)
 
 
 class Progress:

@@ -7,14 +7,14 @@ import bpy
 
 from ..operations import cleanup, simplify, visualbake
 from ..settings import choices
-from ..settings import option_properties as shared
+from ..settings import option_properties
 from .scope import FrameRange, ScopedOperation
 
 
 class _KeyReducing(ScopedOperation):
     """What Simplify and Clean Up share: the tolerance, kept keys and scope, drawn in the redo panel."""
 
-    tolerance: shared.simplify_tolerance_property()
+    tolerance: option_properties.simplify_tolerance_property()
     keep_selected: bpy.props.BoolProperty(
         name="Keep Selected Keys", default=False,
         description="Keep every frame where a rotation channel has a selected key, with its pose (contacts)")
@@ -39,7 +39,7 @@ def _key_reducing_operator(name, label, verb, progress_verb, library_call, chang
     `library_call(targets, options, progress=)` makes its report and whose report lists in `changes`
     what it changed."""
     return type(f"ROTATION_DOCTOR_OT_{name}", (_KeyReducing, bpy.types.Operator), {
-        "__doc__": doc, "__module__": __name__, "__annotations__": {"scope": shared.scope_property(verb)},
+        "__doc__": doc, "__module__": __name__, "__annotations__": {"scope": option_properties.scope_property(verb)},
         "bl_idname": f"rotation_doctor.{name}", "bl_label": label, "verb": verb, "progress_verb": progress_verb,
         "report_key": name, "library_call": staticmethod(library_call), "changes": changes})
 
@@ -63,13 +63,14 @@ class ROTATION_DOCTOR_OT_bake_visual(FrameRange, ScopedOperation, bpy.types.Oper
     bl_label = "Bake Visual Rotation"
     verb, progress_verb, report_key, changes = "bake", "Baking", "bake_visual", "baked"
 
-    scope: shared.scope_property("bake (All: those with constraints, and the bones IK moves)")
+    scope: option_properties.scope_property("bake (All: those with constraints, and the bones IK moves)")
     step: bpy.props.IntProperty(
         name="Step", default=0, min=0, soft_max=10,
         description="A key every this many frames; 0 keys only where the tolerance needs one")
-    tolerance: shared.simplify_tolerance_property("the keys may differ from what is shown at a frame (with Step 0)")
+    tolerance: option_properties.simplify_tolerance_property(
+        "the keys may differ from what is shown at a frame (with Step 0)")
     # What constraints show has no keys to take a range from: the scene's range, or Start to End.
-    range_mode: shared.range_mode_property(choices.FRAME_RANGE_ITEMS_WITHOUT_KEYS, "SCENE")
+    range_mode: option_properties.range_mode_property(choices.FRAME_RANGE_ITEMS_WITHOUT_KEYS, "SCENE")
     clear_constraints: bpy.props.BoolProperty(
         name="Clear Constraints", default=False,
         description="Remove the constraints of the baked objects and bones afterwards")

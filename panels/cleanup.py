@@ -5,7 +5,7 @@ options (kept on the scene, in a settings group of this panel's own) and the rep
 
 import bpy
 
-from ..settings import option_properties as shared
+from ..settings import option_properties
 from ..settings.choices import DEFAULT_SCOPE
 from .common import (ClosedPanel, draws_settings, mode_note, operator_button, panels_for_every_space, report_lines,
                      stored_lines)
@@ -18,13 +18,13 @@ CLEAN_UP = "rotation_doctor.clean_up"
 class ROTATION_DOCTOR_PG_cleanup(bpy.types.PropertyGroup):
     """The Clean Up panel's settings, on the scene."""
 
-    tolerance: shared.simplify_tolerance_property(
+    tolerance: option_properties.simplify_tolerance_property(
         "the rotation may differ from the original (or from what constraints show) at any time: Simplify, "
         "Clean Up and the adaptive bake")
     keep_selected: bpy.props.BoolProperty(
         name="Keep Selected Keys", default=False,
         description="Simplify and Clean Up keep every frame where a rotation channel has a selected key")
-    scope: shared.scope_property("clean up, simplify or bake", DEFAULT_SCOPE)
+    scope: option_properties.scope_property("clean up, simplify or bake", DEFAULT_SCOPE)
     bake_step: bpy.props.IntProperty(
         name="Bake Step", default=0, min=0, soft_max=10,
         description="Bake Visual: a key every this many frames; 0 keys only where the tolerance needs one")

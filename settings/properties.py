@@ -13,7 +13,7 @@ follow the add-on preferences until they are changed in a scene.
 import bpy
 
 from ..operations import analysis, conversion, rebake
-from . import option_properties as shared
+from . import option_properties
 from .choices import DEFAULT_SCOPE, FINDING_KIND_ITEMS
 
 
@@ -174,9 +174,9 @@ class RotationDoctorResult(bpy.types.PropertyGroup):
 class RotationDoctorFrameRange(bpy.types.PropertyGroup):
     """Which frames an operation works on, as its operator's properties of the same names say."""
 
-    range_mode: shared.range_mode_property()
-    frame_start: shared.frame_start_property()
-    frame_end: shared.frame_end_property()
+    range_mode: option_properties.range_mode_property()
+    frame_start: option_properties.frame_start_property()
+    frame_end: option_properties.frame_end_property()
 
 
 
@@ -188,40 +188,40 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
     """The Rotation tab's choices for this scene, and the findings of its last analysis."""
 
     # Inspect: Copy As and Paste From
-    clipboard_convention: shared.convention_property(
+    clipboard_convention: option_properties.convention_property(
         "The tool whose terms Copy As writes and Paste From reads (its axes, Euler order or quaternion "
         "layout, and units)")
 
     # Convert
-    convert_target_mode: shared.target_mode_property()
-    convert_method: shared.method_property()
-    convert_tolerance: shared.conversion_tolerance_property(
+    convert_target_mode: option_properties.target_mode_property()
+    convert_method: option_properties.method_property()
+    convert_tolerance: option_properties.conversion_tolerance_property(
         **_follows_preference("_convert_tolerance", "default_tolerance", conversion.DEFAULT_TOLERANCE_DEG))
-    convert_step: shared.bake_step_property()
-    convert_scope: shared.scope_property("convert", DEFAULT_SCOPE)
+    convert_step: option_properties.bake_step_property()
+    convert_scope: option_properties.scope_property("convert", DEFAULT_SCOPE)
     convert_frames: _frames_setting("Bake: which frames to bake")
 
     # Analyze
-    analysis_threshold: shared.threshold_property(
+    analysis_threshold: option_properties.threshold_property(
         "Threshold",
         **_follows_preference("_analysis_threshold", "default_threshold", analysis.DEFAULT_THRESHOLD_DEG))
-    analysis_gimbal_order: shared.gimbal_order_property("Gimbal Order")
-    analysis_scope: shared.scope_property("analyse", DEFAULT_SCOPE)
+    analysis_gimbal_order: option_properties.gimbal_order_property("Gimbal Order")
+    analysis_scope: option_properties.scope_property("analyse", DEFAULT_SCOPE)
     analysis_frames: _frames_setting("Which frames to analyse; every frame is checked, not only keys")
 
     # Fix
-    fix_scope: shared.scope_property("fix", DEFAULT_SCOPE)
+    fix_scope: option_properties.scope_property("fix", DEFAULT_SCOPE)
     fix_frames: _frames_setting(
         "Euler Filter: which keys may change (the first in a range continues from the key before it)")
 
     # Re-bake
-    rebake_interpolation: shared.interpolation_property()
-    rebake_timing: shared.timing_property()
-    rebake_adaptive: shared.adaptive_property()
-    rebake_tolerance: shared.rebake_tolerance_property(
+    rebake_interpolation: option_properties.interpolation_property()
+    rebake_timing: option_properties.timing_property()
+    rebake_adaptive: option_properties.adaptive_property()
+    rebake_tolerance: option_properties.rebake_tolerance_property(
         **_follows_preference("_rebake_tolerance", "default_tolerance", rebake.DEFAULT_TOLERANCE_DEG))
-    rebake_step: shared.rebake_step_property()
-    rebake_scope: shared.scope_property("re-bake", DEFAULT_SCOPE)
+    rebake_step: option_properties.rebake_step_property()
+    rebake_scope: option_properties.scope_property("re-bake", DEFAULT_SCOPE)
     rebake_frames: _frames_setting(
         "Which frames to re-bake, widened to the keys around them; keys outside stay as they are")
 
