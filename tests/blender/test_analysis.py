@@ -205,11 +205,11 @@ def test_to_dict_has_exactly_the_batch_report_keys_and_plain_json_types():
     assert data["summary"] == {"targets": 7, "gimbal_regions": sum(len(t["gimbal_regions"]) for t in data["targets"]),
                                "quaternion_flips": 3, "euler_discontinuities": 6 * 3}
     for target in data["targets"]:
-        assert set(target) == {"object", "bone", "action", "rotation_mode", "frame_range", "keys", "gimbal_order",
-                               "gimbal_regions", "quaternion_flips", "euler_discontinuities", "order_ranking",
-                               "best_order"}
+        assert set(target) == {"object", "bone", "action", "rotation_mode", "frame_range", "keys",
+                               "frames_analyzed", "gimbal_order", "gimbal_regions", "quaternion_flips",
+                               "euler_discontinuities", "order_ranking", "best_order"}
         assert target["object"] == "Rig" and target["action"] == rig.animation_data.action.name
-        assert target["frame_range"] == [1.0, 61.0] and target["keys"] == 31
+        assert target["frame_range"] == [1.0, 61.0] and target["keys"] == 31 and target["frames_analyzed"] == 61
         assert sorted(row["order"] for row in target["order_ranking"]) == sorted(ORDERS)
         assert target["order_ranking"][0]["order"] == target["best_order"]  # a ranking: best first
         margins = [row["worst_margin_deg"] for row in target["order_ranking"][1:]]
