@@ -66,24 +66,31 @@ def complex_functions(path, text):
             yield (path, block.name), f"{path}:{block.lineno} {block.name} has complexity {block.complexity}"
 
 
-def offenders():
+def offenders(finder):
+    """(path, name) -> what `finder` says of each function of the product past its limit."""
     found = {}
     for path, text in product_sources():
-        for finder in (long_functions, complex_functions):
-            for key, words in finder(path, text):
-                found.setdefault(key, []).append(words)
+        for key, words in finder(path, text):
+            found.setdefault(key, []).append(words)
     return found
 
 
-def test_no_function_over_80_lines_or_above_complexity_20():
-    found = offenders()
-    new = sorted(words for key, said in found.items() if key not in KNOWN_OFFENDERS for words in said)
-    assert new == [], ("split these (or say why not, with a '# code-limits: why' comment on the def line):\n"
-                       + "\n".join(new))
+def unexcused(found):
+    return sorted(words for key, said in found.items() if key not in KNOWN_OFFENDERS for words in said)
+
+
+def test_no_function_over_80_lines():
+    assert unexcused(offenders(long_functions)) == [], (
+        "split these (or say why not, with a '# code-limits: why' comment on the def line)")
+
+
+def test_no_function_above_complexity_20():
+    assert unexcused(offenders(complex_functions)) == [], (
+        "split these (or say why not, with a '# code-limits: why' comment on the def line)")
 
 
 def test_every_known_offender_still_offends():
-    found = offenders()
+    found = {**offenders(long_functions), **offenders(complex_functions)}
     gone = sorted(f"{path} {name}" for path, name in KNOWN_OFFENDERS if (path, name) not in found)
     assert gone == [], "these are within the limits now: take them out of KNOWN_OFFENDERS"
 
@@ -103,3 +110,11 @@ def test_the_marker_is_read(tmp_path):
     without = f"def long():  {MARKER}\n{body}\n"
     assert list(long_functions("x.py", with_reason)) == []
     assert [key for key, _ in long_functions("x.py", without)] == [("x.py", "long")]
+
+
+def test_a_function_above_complexity_20_is_found():
+    branches = "\n".join(f"    if x == {i}:\n        return {i}" for i in range(MAX_COMPLEXITY))
+    source = f"def branchy(x):\n{branches}\n    return -1\n"  # 20 decisions: complexity 21
+    assert [key for key, _ in complex_functions("x.py", source)] == [("x.py", "branchy")]
+    excused_source = source.replace("def branchy(x):", f"def branchy(x):  {MARKER} a table of cases")
+    assert list(complex_functions("x.py", excused_source)) == []
