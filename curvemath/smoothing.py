@@ -1,0 +1,225 @@
+"""Zero-phase low-pass smoothing of rotation tracks: numpy only (no bpy, no scipy).
+
+- :func:`butterworth_sos`: the digital Butterworth low-pass that ``scipy.signal.butter(order, cutoff,
+  fs=rate, output='sos')`` designs (analog prototype, pre-warped cutoff, bilinear transform), as
+  second-order sections, which stay accurate where one high-order polynomial would not;
+- :func:`filtfilt`: that filter run forwards then backwards (zero phase, the magnitude squared), with
+  the odd extension at both ends and the steady-state initial conditions ``scipy.signal.sosfiltfilt``
+  uses, so that the ends do not ring. Batch-first: many tracks at once, one loop over samples for all
+  of them and every section;
+- :func:`smooth_rotations`: the rotation itself filtered, not its channels: each track made continuous
+  in sign, its quaternion filtered and normalized again (on a single axis this is the filter of the
+  angle), then pulled back toward the original where it would move further than a cap, and blended
+  into pinned frames, both with smooth weights (no kink).
+"""
+
+import numpy as np
+
+from .. import rotmath
+
+#: The smallest distance, in frames, over which the result is blended back into a pinned frame.
+MIN_PIN_BLEND_FRAMES = 2
+
+
+def butterworth_sos(order, cutoff_hz, rate_hz):
+    """Second-order sections of a digital Butterworth low-pass filter.
+
+    Parameters
+    ----------
+    order : int
+        1 or more.
+    cutoff_hz : float
+        The -3 dB frequency of one pass, below the Nyquist frequency ``rate_hz / 2``.
+    rate_hz : float
+        Samples per second (a scene's frames per second).
+
+    Returns
+    -------
+    ndarray, shape (ceil(order / 2), 6)
+        Each row (b0, b1, b2, 1, a1, a2), as ``scipy.signal.butter(..., output='sos')`` gives.
+    """
+    order = int(order)
+    if order < 1:
+        raise ValueError(f"the filter order must be 1 or more, got {order}")
+    if not (np.isfinite(rate_hz) and rate_hz > 0):
+        raise ValueError(f"the frame rate must be a positive number, got {rate_hz}")
+    if not (np.isfinite(cutoff_hz) and 0 < cutoff_hz < rate_hz / 2):
+        raise ValueError(f"the cutoff must be between 0 and half the frame rate ({rate_hz / 2:g} Hz), "
+                         f"got {cutoff_hz} Hz")
+    # The analog prototype's poles on the left half of the unit circle, scaled to the pre-warped cutoff
+    # (with fs = 2, as scipy normalizes), then mapped by the bilinear transform; every zero goes to -1.
+    warped = 4.0 * np.tan(np.pi * (cutoff_hz / (rate_hz / 2)) / 2.0)
+    analog = warped * -np.exp(1j * np.pi * np.arange(-order + 1, order, 2) / (2 * order))
+    poles = (4.0 + analog) / (4.0 - analog)
+    gain = float(np.real(warped ** order / np.prod(4.0 - analog)))
+    upper = poles[poles.imag > 1e-12]  # one of each conjugate pair
+    real = poles[np.abs(poles.imag) <= 1e-12].real
+    sections = [[1.0, 2.0, 1.0, 1.0, -2.0 * p.real, abs(p) ** 2] for p in upper[np.argsort(-np.abs(upper))]]
+    if len(real):
+        sections.append([1.0, 1.0, 0.0, 1.0, -real[0], 0.0])
+    sos = np.array(sections[::-1], dtype=np.float64)  # the section nearest the unit circle last
+    sos[0, :3] *= gain
+    return sos
+
+
+def _steady_state(sos):
+    """Each section's state, shape (S, 2), for a unit step that has always been at its input: what
+    ``scipy.signal.sosfilt_zi`` gives (each section scaled by the gain of those before it at 0 Hz)."""
+    b0, b1, b2, _, a1, a2 = sos.T
+    forced1, forced2 = b1 - a1 * b0, b2 - a2 * b0
+    first = (forced1 + forced2) / (1.0 + a1 + a2)
+    state = np.stack([first, forced2 - a2 * first], axis=-1)
+    gain_before = np.concatenate([[1.0], np.cumprod(sos[:-1, :3].sum(axis=1) / sos[:-1, 3:].sum(axis=1))])
+    return state * gain_before[:, None]
+
+
+def _sosfilt(sos, x, state):
+    """Direct form II transposed of every section, all tracks at once: x (T, M), state (S, 2, M).
+
+    One loop over samples: at step t section s takes the output section s-1 gave at step t-1 (a
+    wavefront), so each step is a handful of operations on (S, M) arrays."""
+    sections = len(sos)
+    b0, b1, b2, a1, a2 = (sos[:, i, None] for i in (0, 1, 2, 4, 5))
+    z0, z1 = state[:, 0].copy(), state[:, 1].copy()
+    count = len(x)
+    out = np.empty_like(x)
+    inputs = np.zeros_like(z0)
+    for step in range(count + sections - 1):
+        if step < count:
+            inputs[0] = x[step]
+        y = b0 * inputs + z0
+        new_z0 = b1 * inputs - a1 * y + z1
+        new_z1 = b2 * inputs - a2 * y
+        if step < sections - 1 or step >= count:  # sections with no sample yet, or none left, wait
+            active = ((step - np.arange(sections)) >= 0) & ((step - np.arange(sections)) < count)
+            new_z0 = np.where(active[:, None], new_z0, z0)
+            new_z1 = np.where(active[:, None], new_z1, z1)
+        z0, z1 = new_z0, new_z1
+        if step >= sections - 1:
+            out[step - sections + 1] = y[-1]
+        inputs[1:] = y[:-1]
+    return out
+
+
+def pad_length(sos):
+    """The samples each end is extended by: scipy's default for ``sosfiltfilt`` (3 * (2 S + 1), less the
+    trailing zeros of a first-order section)."""
+    trailing = min(int((sos[:, 2] == 0).sum()), int((sos[:, 5] == 0).sum()))
+    return 3 * (2 * len(sos) + 1 - trailing)
+
+
+def filtfilt(sos, x):
+    """`x` filtered forwards then backwards by `sos` along the first axis: ``scipy.signal.sosfiltfilt``.
+
+    Parameters
+    ----------
+    sos : ndarray, shape (S, 6)
+        From :func:`butterworth_sos`.
+    x : array_like, shape (T, ...)
+        Time along the first axis; T must exceed :func:`pad_length`.
+
+    Returns
+    -------
+    ndarray, shape (T, ...)
+    """
+    sos = np.asarray(sos, dtype=np.float64)
+    x = np.asarray(x, dtype=np.float64)
+    pad = pad_length(sos)
+    if len(x) <= pad:
+        raise ValueError(f"a track of {len(x)} samples is too short for this filter: it needs more than {pad}")
+    flat = x.reshape(len(x), -1)
+    extended = np.concatenate([2 * flat[:1] - flat[pad:0:-1], flat, 2 * flat[-1:] - flat[-2:-pad - 2:-1]])
+    steady = _steady_state(sos)[:, :, None]
+    forward = _sosfilt(sos, extended, steady * extended[0])
+    backward = _sosfilt(sos, forward[::-1], steady * forward[-1])[::-1]
+    return backward[pad:len(backward) - pad].reshape(x.shape)
+
+
+def _eroded(weights, half):
+    """The least weight within `half` samples of each (T, M): a running minimum."""
+    padded = np.pad(weights, ((half, half), (0, 0)), mode="edge")
+    windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1, axis=0)
+    return windows.min(axis=-1)
+
+
+def _box_mean(weights, half):
+    """The mean of the weights within `half` samples of each (T, M)."""
+    padded = np.pad(weights, ((half, half), (0, 0)), mode="edge")
+    total = np.cumsum(np.concatenate([np.zeros((1,) + padded.shape[1:]), padded]), axis=0)
+    return (total[2 * half + 1:] - total[:-2 * half - 1]) / (2 * half + 1)
+
+
+def capped_weights(deviation_deg, cap_deg, half):
+    """How far toward the filtered track each sample may go, (T, M) in [0, 1], so that no sample moves
+    further than `cap_deg` from the original and the weight changes smoothly.
+
+    The largest weight that keeps a sample within the cap is cap / deviation; its running minimum over
+    2 `half` samples each way, averaged twice over `half` each way, never exceeds it anywhere (each
+    average is of minima over windows that contain the sample) and is continuous with a continuous slope.
+    """
+    deviation = np.asarray(deviation_deg, dtype=np.float64)
+    allowed = np.where(deviation > cap_deg, cap_deg / np.maximum(deviation, 1e-300), 1.0)
+    if half < 1 or allowed.min() >= 1.0:
+        return allowed
+    return _box_mean(_box_mean(_eroded(allowed, 2 * half), half), half)
+
+
+def pin_weights(frames, pinned_frames, blend_frames):
+    """(T,) weights in [0, 1]: 0 at each pinned frame, rising to 1 `blend_frames` away along a
+    smoothstep (flat at both ends, so that the motion meets a pinned pose without a kink)."""
+    frames = np.asarray(frames, dtype=np.float64)
+    pinned = np.sort(np.asarray(pinned_frames, dtype=np.float64).reshape(-1))
+    if not len(pinned):
+        return np.ones(len(frames))
+    right = np.clip(np.searchsorted(pinned, frames), 0, len(pinned) - 1)
+    left = np.clip(right - 1, 0, len(pinned) - 1)
+    distance = np.minimum(np.abs(frames - pinned[left]), np.abs(frames - pinned[right]))
+    s = np.clip(distance / max(blend_frames, 1e-9), 0.0, 1.0)
+    return s * s * (3.0 - 2.0 * s)
+
+
+def smooth_rotations(q, rate_hz, cutoff_hz, order=2, cap_deg=None, pinned=None, frames=None):
+    """The rotation tracks `q` low-passed as rotations, within a cap of the original and kept at pins.
+
+    Parameters
+    ----------
+    q : array_like, shape (T, M, 4)
+        Unit quaternions (w, x, y, z) on every frame, time first, M tracks; either sign.
+    rate_hz, cutoff_hz, order
+        The Butterworth filter (:func:`butterworth_sos`), run forwards and backwards.
+    cap_deg : float, optional
+        No sample moves further than this from the original.
+    pinned : array_like of bool, shape (T,) or (T, M), optional
+        Samples that keep the original exactly; the result blends into them over about a period of the
+        cutoff, flat at the pin.
+    frames : array_like, shape (T,), optional
+        The samples' frames (every frame: ``arange(T)`` by default), for the blend distances.
+
+    Returns
+    -------
+    ndarray, shape (T, M, 4)
+        Unit quaternions, in the sign of the originals sample by sample (so that writing them back
+        adds no sign flip that the original does not have).
+    """
+    q = np.asarray(q, dtype=np.float64)
+    count = len(q)
+    frames = np.arange(count, dtype=np.float64) if frames is None else np.asarray(frames, dtype=np.float64)
+    continuous = rotmath.quaternion_continuous(q)[0]
+    filtered = filtfilt(butterworth_sos(order, cutoff_hz, rate_hz), continuous)
+    filtered /= np.linalg.norm(filtered, axis=-1, keepdims=True)
+    period = rate_hz / cutoff_hz  # frames per period of the cutoff
+    weights = np.ones(q.shape[:2])
+    if pinned is not None:
+        pinned = np.broadcast_to(np.asarray(pinned, dtype=bool).reshape(count, -1), q.shape[:2])
+        for track in range(q.shape[1]):
+            weights[:, track] = pin_weights(frames, frames[pinned[:, track]],
+                                            max(MIN_PIN_BLEND_FRAMES, period))
+    if cap_deg is not None:
+        deviation = rotmath.unit_angle_between(continuous, filtered)
+        weights = np.minimum(weights, 1.0) * capped_weights(deviation * weights, cap_deg,
+                                                            max(1, int(round(period / 4))))
+    blended = rotmath.slerp(continuous, filtered, weights)
+    if pinned is not None:
+        blended[pinned] = continuous[pinned]
+    same_sign = np.sum(blended * q, axis=-1, keepdims=True) >= 0
+    return np.where(same_sign, blended, -blended)
