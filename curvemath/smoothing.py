@@ -223,3 +223,28 @@ def smooth_rotations(q, rate_hz, cutoff_hz, order=2, cap_deg=None, pinned=None, 
         blended[pinned] = continuous[pinned]
     same_sign = np.sum(blended * q, axis=-1, keepdims=True) >= 0
     return np.where(same_sign, blended, -blended)
+
+
+def angular_acceleration_rms(q):
+    """The root mean square of the frame-to-frame change of angular velocity, degrees per frame squared.
+
+    Parameters
+    ----------
+    q : array_like, shape (T, ..., 4)
+        Unit quaternions on consecutive frames (either sign), T >= 3.
+
+    Returns
+    -------
+    float
+        Over every track and frame: the velocity is each frame's turn to the next as a rotation vector
+        in the rotating frame (the short way), the acceleration its change from one frame to the next.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    conjugate = q[:-1] * np.array([1.0, -1.0, -1.0, -1.0])
+    step = rotmath.quaternion_multiply(conjugate, q[1:])
+    step = np.where(step[..., :1] < 0, -step, step)
+    vector = step[..., 1:]
+    sine = np.linalg.norm(vector, axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(sine, step[..., :1])
+    velocity = np.degrees(np.where(sine > 1e-15, vector * angle / np.maximum(sine, 1e-300), 2.0 * vector))
+    return float(np.sqrt(np.mean(np.sum(np.diff(velocity, axis=0) ** 2, axis=-1))))

@@ -28,3 +28,10 @@ DEFAULT_TOLERANCE_DEG = 0.1
 #: in which it judges quaternion and axis-angle targets.
 DEFAULT_THRESHOLD_DEG = 10.0
 DEFAULT_GIMBAL_ORDER = "XYZ"
+
+#: Smooth Rotations (``smooth.SmoothOptions``): how the smoothed motion is keyed, and the filter's defaults.
+SMOOTH_KEYS = ("EVERY_FRAME", "SIMPLIFY")
+DEFAULT_SMOOTH_KEYS = "EVERY_FRAME"
+DEFAULT_SMOOTH_CUTOFF_HZ = 6.0
+DEFAULT_SMOOTH_ORDER = 2
+DEFAULT_SMOOTH_CAP_DEG = 2.0

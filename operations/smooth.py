@@ -1,0 +1,415 @@
+"""Smooth Rotations: zero-phase low-pass filtering of the rotation itself, within a cap, around pins.
+
+The library function behind ``rotation_doctor.smooth``, Clean Up's smooth step and ``smooth FILE``.
+For each target:
+
+1. the rotation Blender evaluates from its curves is read on every frame of its keyed range (or of the
+   keys around the frame range asked for), and at its first and last keys;
+2. it is smoothed as a rotation (``curvemath.smoothing.smooth_rotations``): the sign-continuous
+   quaternion track filtered forwards and backwards by a Butterworth low-pass of the order and cutoff
+   asked for, at the scene's frame rate, and normalized; so Euler gimbal lock and quaternion sign
+   flips do not bend it;
+3. wherever it would move further than the cap from the original, it is pulled back toward it with a
+   smooth weight; pinned frames (frames given, the selected keys with ``keep_selected``, the ends of a
+   frame range inside the keys) keep their stored values exactly and the motion is blended into them
+   flat (no kink);
+4. it is written in the target's own mode, one key a frame (BEZIER, auto-clamped), each value the one
+   of that rotation nearest the original's stored value on that frame: Euler angles keep the
+   original's turns and branch, quaternions its signs, axis-angle its axis and turns (no new sign flip,
+   wrap or lost turn). With ``keys='SIMPLIFY'`` Simplify then removes the keys it can within its
+   tolerance (the pins kept), and the smoothing's cap is the cap less that tolerance.
+
+Everything is checked before the first write (``checks.screen``); what every target plays is sampled
+then (``played.PlayedMotion``, quarter frames, refined where it turns fast) and compared afterwards:
+the report's worst. Where a target's motion between frames strays past the cap, it is smoothed again
+within a tighter cap; one that still does is put back as it was and skipped, with the reason.
+"""
+
+from __future__ import annotations
+
+from dataclasses import KW_ONLY, dataclass
+from typing import Callable, Iterable, Optional
+
+import numpy as np
+
+from .. import animio, rotmath
+from ..curvemath import keyplan, smoothing
+from . import checks, played, simplify
+from .identifiers import (DEFAULT_SMOOTH_CAP_DEG, DEFAULT_SMOOTH_CUTOFF_HZ, DEFAULT_SMOOTH_KEYS,
+                          DEFAULT_SMOOTH_ORDER, SMOOTH_KEYS)
+from .rebake import _combined_channels
+from .report import (DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport,
+                     degrees_up, plural, sharer_outcomes)
+
+#: The samples per frame the measurement takes before refinement (quarter frames).
+MEASURED_SAMPLES_PER_FRAME = 4
+#: Passes with a tighter cap for a target whose in-betweens stray past the cap.
+MAX_CAP_PASSES = 3
+# The smoothing aims this far inside the cap: Blender's curves between the keys stray a little.
+_CAP_MARGIN = 0.98
+_SAME_FRAME = 1e-4
+_TURN = 2.0 * np.pi
+
+
+@dataclass(frozen=True)
+class SmoothOptions:
+    """How to smooth.
+
+    Attributes
+    ----------
+    cutoff_hz : float
+        The low-pass filter's cutoff (-6 dB after both passes), below half the frame rate.
+    order : int
+        The Butterworth filter's order (per pass).
+    cap_deg : float
+        No pose moves further than this from the original, at any time.
+    pinned : tuple of float
+        Frames that keep their pose on every target.
+    keep_selected : bool
+        Also pin each target's selected keys (any rotation channel).
+    frame_range : (float, float) or None
+        The frames to smooth, widened to the keys around them; None: each target's keyed range.
+    keys : str
+        'EVERY_FRAME' (a key on every frame, what the filter produced) or 'SIMPLIFY' (then Simplify
+        within `tolerance_deg`).
+    tolerance_deg : float
+        SIMPLIFY: Simplify's tolerance, taken from the cap (it must be smaller).
+    frame_rate : float or None
+        Frames per second; None: the scene's.
+    """
+
+    cutoff_hz: float = DEFAULT_SMOOTH_CUTOFF_HZ
+    order: int = DEFAULT_SMOOTH_ORDER
+    cap_deg: float = DEFAULT_SMOOTH_CAP_DEG
+    pinned: tuple = ()
+    keep_selected: bool = False
+    frame_range: Optional[tuple] = None
+    keys: str = DEFAULT_SMOOTH_KEYS
+    tolerance_deg: float = DEFAULT_TOLERANCE_DEG
+    frame_rate: Optional[float] = None
+
+    def validate(self, frame_rate=None):
+        """Raise ValueError for options that cannot work (at `frame_rate`, when known)."""
+        if self.keys not in SMOOTH_KEYS:
+            raise ValueError(f"unknown keys {self.keys!r}; expected one of {', '.join(SMOOTH_KEYS)}")
+        if not (np.isfinite(self.cap_deg) and self.cap_deg > 0):
+            raise ValueError(f"the cap must be a positive number of degrees, got {self.cap_deg}")
+        if self.keys == "SIMPLIFY" and not (0 < self.tolerance_deg < self.cap_deg):
+            raise ValueError(f"Simplify's tolerance ({self.tolerance_deg:g}°) must be positive and smaller than "
+                             f"the cap ({self.cap_deg:g}°), which it is part of")
+        if not np.all(np.isfinite(np.asarray(self.pinned, dtype=np.float64))):
+            raise ValueError("pinned frames must be finite numbers")
+        if self.frame_range is not None and not self.frame_range[0] < self.frame_range[1]:
+            raise ValueError(f"the frame range must start before it ends, got {tuple(self.frame_range)}")
+        keyplan.validate_frame_range(self.frame_range)
+        smoothing.butterworth_sos(self.order, self.cutoff_hz, frame_rate or self.frame_rate or 1e9)
+
+    @property
+    def description(self) -> str:
+        """"6 Hz, order 2, cap 2°" (", simplified within 0.1°")."""
+        line = f"{self.cutoff_hz:g} Hz, order {self.order}, cap {self.cap_deg:g}°"
+        return line + (f", simplified within {self.tolerance_deg:g}°" if self.keys == "SIMPLIFY" else "")
+
+
+@dataclass
+class SmoothResult(KeyedOutcome):
+    """What Smooth did to one target: a ``report.KeyedOutcome`` (status DONE, smoothed, UNCHANGED, or
+    SKIPPED; the worst angle between what it played before and after at any time, never above the
+    cap), and
+
+    Attributes
+    ----------
+    pinned_keys : int
+        Frames kept exactly.
+    jitter_before_deg, jitter_after_deg : float
+        The angular acceleration's RMS over the smoothed frames (degrees per frame squared), before and
+        after (at the keys written).
+    frame_range : tuple
+        (first, last) frame smoothed.
+    """
+
+    done_word = "smoothed"
+
+    _: KW_ONLY
+    keys_before: int = 0
+    pinned_keys: int = 0
+    jitter_before_deg: float = 0.0
+    jitter_after_deg: float = 0.0
+    frame_range: tuple = ()
+
+
+@dataclass
+class SmoothReport(TargetsReport, EditReport):
+    """The outcome of one smooth run: a ``report.TargetsReport`` of SmoothResult's."""
+
+    options: SmoothOptions
+
+    nothing_done = "Nothing smoothed"
+    smoothed = property(lambda self: self.done)
+
+    def done_summary(self, smoothed) -> str:
+        worst = self.worst
+        before = max(r.jitter_before_deg for r in smoothed)
+        after = max(r.jitter_after_deg for r in smoothed)
+        keys = sum(r.keys_after for r in smoothed if r.shares_with is None)
+        line = (f"Smoothed {plural(len(smoothed), 'target')} ({self.options.description}), {keys} keys; "
+                f"angular acceleration RMS up to {before:.3g} now {after:.3g}°/frame²; "
+                f"the motion moved up to {degrees_up(worst.worst_deviation_deg)}°{worst.where()}")
+        if self.unchanged:
+            line += f"; {len(self.unchanged)} unchanged"
+        return line
+
+
+@dataclass
+class _Job:
+    """One target to smooth: its frames on [lo, hi], the pins among them, the original there."""
+
+    target: object
+    source: object
+    result: SmoothResult
+    frames: np.ndarray
+    pinned: np.ndarray
+    stored: np.ndarray  # (T, C) the original's stored values
+    original: np.ndarray  # (T, 4) unit quaternions
+    splice: tuple  # (splice_lo, splice_hi): keys kept outside the range
+    snapshot: object = None
+    cap_deg: float = 0.0
+    values: Optional[np.ndarray] = None
+    smoothed: Optional[np.ndarray] = None
+
+    @property
+    def mode(self):
+        return self.source.mode
+
+
+def _problem(target, keys):
+    problem = checks.edit_problem(target, keys=keys)
+    if problem is None and animio.inspect_rotation(target, keys).muted_channels:
+        return checks.MUTED
+    return problem
+
+
+def _pinned_frames(source, options) -> np.ndarray:
+    """The frames to keep: the options' and, with keep_selected, those of selected keys."""
+    pinned = [np.asarray(options.pinned, dtype=np.float64).reshape(-1)]
+    if options.keep_selected:
+        pinned += [channel.frames[channel.selected] for channel in source.keys.channels
+                   if channel is not None and channel.key_count and channel.selected is not None]
+    return np.unique(np.concatenate(pinned))
+
+
+def _smoothed_range(keyed, keys, frame_range, label, warnings):
+    """(lo, hi, splice_lo, splice_hi): the keys around `frame_range` (or all), widened to the keyed
+    range where a channel has no key to splice at (a warning says so)."""
+    first, last = float(keyed[0]), float(keyed[-1])
+    if frame_range is None:
+        return first, last, False, False
+    lo = float(keyed[keyed <= frame_range[0] + _SAME_FRAME][-1]) if keyed[0] <= frame_range[0] else first
+    hi = float(keyed[keyed >= frame_range[1] - _SAME_FRAME][0]) if keyed[-1] >= frame_range[1] else last
+    keyed_at = [all(channel is None or channel.key_count == 0 or np.any(np.abs(channel.frames - frame) < _SAME_FRAME)
+                    for channel in keys.channels) for frame in (lo, hi)]
+    if not all(keyed_at):
+        warnings.append(Message(Code.WIDENED, f"{label}: not every rotation channel is keyed at the range's ends: "
+                                f"smoothed from its first key to its last", label))
+        return first, last, False, False
+    return lo, hi, lo > first, hi < last
+
+
+def _prepare(target, source, options, rate, warnings):
+    """(job, None) for a target to smooth, or (None, result) for one left as it is."""
+    result = SmoothResult.of(target, target.rotation_mode)
+    keyed = source.keyed_frames
+    result.keys_before = result.keys_after = len(keyed)
+    if len(keyed) < 2:
+        result.leave_unchanged("a single key: nothing to smooth")
+        return None, result
+    lo, hi, splice_lo, splice_hi = _smoothed_range(keyed, source.keys, options.frame_range, target.label, warnings)
+    pins = _pinned_frames(source, options)
+    pins = pins[(pins >= lo) & (pins <= hi)]
+    frames = np.unique(np.concatenate([np.arange(np.ceil(lo), np.floor(hi) + 1.0), [lo, hi], pins]))
+    pad = smoothing.pad_length(smoothing.butterworth_sos(options.order, options.cutoff_hz, rate))
+    if len(frames) <= pad:
+        result.skip(Message(Code.OTHER, f"{target.label}: {len(frames)} frames are too few to smooth at order "
+                            f"{options.order}: it needs more than {pad}; lower the order or smooth a longer range",
+                            target.label))
+        return None, result
+    pinned = np.isin(frames, pins)
+    pinned[0] |= splice_lo
+    pinned[-1] |= splice_hi
+    stored = source.evaluate(frames, normalize=False)
+    original = rotmath.to_quaternion(animio.normalize_rotation(stored, source.mode), source.mode)
+    result.pinned_keys, result.frame_range = int(pinned.sum()), (lo, hi)
+    return _Job(target, source, result, frames, pinned, stored, original, (splice_lo, splice_hi)), None
+
+
+def _values_in_own_mode(job, q) -> np.ndarray:
+    """The smoothed quaternions (T, 4) as the target's stored values: quaternions in the original's sign
+    frame by frame; Euler angles and axis-angle one continuous track from the original's first value
+    (near gimbal lock no frame jumps to another branch), moved by the whole turns that the original
+    stores beyond its own continuous track on each frame (its wraps and turns stay); the pinned frames
+    exactly as stored."""
+    mode = job.mode
+    if mode == "QUATERNION":
+        values = q.copy()
+    else:
+        values = rotmath.continuous_track(q, mode, job.stored[0])
+        angles = slice(0, 1) if mode == "AXIS_ANGLE" else slice(0, 3)
+        own = rotmath.continuous_track(job.original, mode, job.stored[0])
+        values[:, angles] += _TURN * np.round((job.stored[:, angles] - own[:, angles]) / _TURN)
+    values[job.pinned] = job.stored[job.pinned]
+    return values
+
+
+def _smooth_jobs(jobs, options, rate):
+    """Smooth the jobs (those keyed on the same frames at once) within each one's cap."""
+    batches = {}
+    for job in jobs:
+        batches.setdefault(job.frames.tobytes(), []).append(job)
+    for batch in batches.values():
+        q = np.stack([job.original for job in batch], axis=1)  # (T, M, 4)
+        pinned = np.stack([job.pinned for job in batch], axis=1)
+        caps = np.array([job.cap_deg for job in batch])
+        smoothed = smoothing.smooth_rotations(q, rate, options.cutoff_hz, options.order, caps, pinned,
+                                              batch[0].frames)
+        for column, job in enumerate(batch):
+            job.smoothed = smoothed[:, column]
+            job.values = _values_in_own_mode(job, job.smoothed)
+
+
+def _channels(job):
+    """The job's keys per channel: one a frame, BEZIER with auto-clamped handles, the pins selected;
+    joined to the original keys outside a frame range."""
+    count = len(job.frames)
+    bezier = np.full(count, animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)
+    auto = np.full(count, animio.HANDLE_TYPE_VALUES["AUTO_CLAMPED"], dtype=np.int32)
+    ours = []
+    for channel in range(job.values.shape[1]):
+        co = np.column_stack([job.frames, job.values[:, channel]])
+        ours.append(animio.CurveKeys(co, co.copy(), co.copy(), bezier, handle_left_type=auto,
+                                     handle_right_type=auto, easing=np.zeros(count, dtype=np.int32),
+                                     selected=job.pinned.copy()))
+    lo, hi = job.result.frame_range
+    return _combined_channels(ours, job.source.keys, lo, hi, *job.splice)
+
+
+def _write(jobs):
+    """Write each job's keys; a write Blender refuses puts that target back and skips it."""
+    for job in jobs:
+        try:
+            animio.write_rotation_channels(job.target, job.mode, _channels(job), set_mode=False,
+                                           remove_other_modes=False)
+        except animio.AnimIOError as error:  # checked before, so only a surprise gets here
+            animio.restore_rotation(job.snapshot)
+            job.result.skip(str(error))
+
+
+def _hold_the_cap(jobs, options, rate, measured, limit):
+    """Smooth and write the jobs, then measure; smooth again within a tighter cap the ones whose played
+    motion strays past `limit`. Returns what was measured last (per target, (degrees, frame))."""
+    pending, worst = list(jobs), {}
+    for _ in range(MAX_CAP_PASSES):
+        _smooth_jobs(pending, options, rate)
+        _write(pending)
+        worst = measured.compare()
+        pending = [job for job in pending if job.result.status is not Status.SKIPPED
+                   and worst[job.target][0] > limit]
+        if not pending:
+            break
+        for job in pending:  # (Blender's curves stray between keys by about as much whatever the cap)
+            excess = worst[job.target][0] - limit
+            job.cap_deg = max(job.cap_deg - 2.0 * excess - (1.0 - _CAP_MARGIN) * limit, 0.25 * job.cap_deg)
+    for job in pending:
+        animio.restore_rotation(job.snapshot)
+        degrees, frame = worst[job.target]
+        job.result.skip(Message(Code.OTHER, f"{job.target.label}: between frames its curves stray up to "
+                                f"{degrees_up(degrees)}° (frame {frame:g}), past the cap of {limit:g}°: left as it "
+                                "was; raise the cap or the cutoff", job.target.label))
+    if pending:
+        worst = measured.compare()
+    return worst
+
+
+def smooth_targets(targets: Iterable, options: SmoothOptions = SmoothOptions(),
+                   progress: Optional[Callable[[int, int], None]] = None, scene=None) -> SmoothReport:
+    """Smooth the rotation animation of many targets (animio.RotationTarget's); see the module docstring.
+
+    Every target is checked before the first write; targets that play the same curves change together,
+    each with its own result. Returns a SmoothReport; raises ValueError for bad options, before
+    anything is written.
+    """
+    import bpy  # only here: the module's pure parts stay importable without Blender
+
+    scene = scene or bpy.context.scene
+    rate = options.frame_rate or scene.render.fps / scene.render.fps_base
+    options.validate(rate)
+    report = SmoothReport(options)
+    sources = {}
+
+    def problem_of(target):
+        source = sources[target] = animio.RotationSource(target, with_types=True)
+        return _problem(target, source.keys)
+
+    groups, refused, report.warnings = checks.screen(targets, problem_of)
+    report.results.extend(SmoothResult.of(target, target.rotation_mode, status=Status.SKIPPED, reason=problem)
+                          for target, problem in refused)
+    limit = options.cap_deg - (options.tolerance_deg if options.keys == "SIMPLIFY" else 0.0)
+    jobs, results_of = [], {}
+    for group in groups:
+        job, results_of[group[0]] = _prepare(group[0], sources[group[0]], options, rate, report.warnings)
+        if job is not None:
+            job.cap_deg = limit * _CAP_MARGIN
+            job.snapshot = animio.snapshot_rotation(job.target, known_keys=job.source.keys)
+            jobs.append(job)
+            results_of[group[0]] = job.result
+    members_of = {group[0]: group for group in groups}
+    measured = played.PlayedMotion([m for job in jobs for m in members_of[job.target]],
+                                   samples_per_frame=MEASURED_SAMPLES_PER_FRAME, scene=scene) if jobs else None
+    for job in jobs:
+        job.source.detach()  # the curves are rewritten from here on
+    if progress is not None:
+        progress(0, 2)
+    worst = _hold_the_cap(jobs, options, rate, measured, limit) if jobs else {}
+    done = [job for job in jobs if job.result.status is Status.DONE]
+    if options.keys == "SIMPLIFY" and done:
+        worst = _simplified(done, options, measured, report, scene)
+    for job in done:
+        job.result.jitter_before_deg = smoothing.angular_acceleration_rms(job.original)
+        job.result.jitter_after_deg = smoothing.angular_acceleration_rms(job.smoothed)
+        if options.keys == "EVERY_FRAME":
+            job.result.keys_after = _keys_after(job)
+    for group in groups:
+        report.results.extend(_results_of_members(results_of[group[0]], group, worst))
+    if progress is not None:
+        progress(2, 2)
+    return report
+
+
+def _keys_after(job) -> int:
+    kept_outside = 0
+    keyed = job.source.keyed_frames
+    lo, hi = job.result.frame_range
+    if any(job.splice):
+        kept_outside = int(np.count_nonzero((keyed < lo - _SAME_FRAME) | (keyed > hi + _SAME_FRAME)))
+    return kept_outside + len(job.frames)
+
+
+def _simplified(jobs, options, measured, report, scene):
+    """Simplify the smoothed targets within the tolerance, the pins (selected now) kept; measured again."""
+    simplified = simplify.simplify_targets([job.target for job in jobs],
+                                           simplify.SimplifyOptions(options.tolerance_deg, keep_selected=True))
+    report.warnings.extend(simplified.warnings)
+    keys_after = {result.names: result.keys_after for result in simplified.results}
+    for job in jobs:
+        job.result.keys_after = keys_after.get((job.target.owner.name, job.target.bone_name), len(job.frames))
+    return measured.compare()
+
+
+def _results_of_members(first, members, worst) -> list:
+    """The results of the targets that play one set of curves, each with what it was measured to play."""
+    results = [first] + (sharer_outcomes(first, members[1:]) if first.status is Status.DONE else [
+        SmoothResult.of(member, member.rotation_mode, status=first.status, reason=first.reason)
+        for member in members[1:]])
+    for member, result in zip(members, results):
+        if result.status is Status.DONE and member in worst:
+            result.worst_deviation_deg, result.worst_frame = worst[member]
+    return results

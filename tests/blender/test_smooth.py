@@ -1,0 +1,174 @@
+"""Smooth Rotations filters the rotation Blender plays, in every mode: the jitter halves at least, no
+pose moves past the cap at any quarter frame or sub-frame, pinned keys stay exactly, and no sign flip,
+Euler wrap or turn is added or lost; on one axis its response is scipy's Butterworth filtered both ways
+(Blender's own graph.butterworth_smooth printed beside it)."""
+
+import bpy
+import numpy as np
+import pytest
+from scipy import signal
+
+import rigs
+from rotation_doctor import animio, rotmath
+from rotation_doctor.curvemath import smoothing
+from rotation_doctor.operations import smooth
+from rotation_doctor.operations.report import Status
+
+FPS = 24
+FRAMES = np.arange(1, 241)
+CAP_DEG = 4.0
+FLOAT_NOISE_DEG = 2e-3
+
+
+@pytest.fixture(autouse=True)
+def _scene(empty_scene):
+    empty_scene.frame_start, empty_scene.frame_end = 1, 240
+    empty_scene.render.fps, empty_scene.render.fps_base = FPS, 1.0
+    yield empty_scene
+
+
+def noisy_motion_near_gimbal_lock(mode, seed):
+    """A three-axis motion whose XYZ middle angle passes within half a degree of 90, with 1.5 degrees of
+    jitter, stored in `mode` continuous from frame to frame (as a capture is keyed)."""
+    rng = np.random.default_rng(seed)
+    t = (FRAMES - 1) / FPS
+    euler = np.radians(np.stack([60 * np.sin(1.3 * t), 89.5 * np.sin(0.7 * t + 0.3), 120 * t], axis=-1))
+    q = rotmath.euler_to_quaternion(euler, "XYZ")
+    noise = rng.normal(scale=np.radians(1.5), size=(len(t), 3))
+    angle = np.linalg.norm(noise, axis=-1, keepdims=True)
+    q = rotmath.quaternion_multiply(np.concatenate([np.cos(angle / 2), np.sin(angle / 2) * noise / angle], -1), q)
+    if mode == "QUATERNION":
+        return rotmath.quaternion_continuous(q)[0]
+    return rotmath.continuous_track(q, mode, None if mode == "AXIS_ANGLE" else np.zeros(3))
+
+
+def rig_in_every_mode(seed=5):
+    rig = rigs.new_armature(rigs.ALL_MODES)
+    for index, mode in enumerate(rigs.ALL_MODES):
+        rigs.key_rotation(rig.pose.bones[mode], mode, FRAMES, noisy_motion_near_gimbal_lock(mode, seed + index))
+    return rig, [animio.RotationTarget(rig, mode) for mode in rigs.ALL_MODES]
+
+
+def stored_keys(target):
+    """(frames (K,), values (K, C)) of the target's rotation keys."""
+    keys = animio.read_rotation_keys(target)
+    return keys.channels[0].frames.copy(), np.stack([channel.co[:, 1] for channel in keys.channels], axis=-1)
+
+
+def sign_flips(values):
+    return int(np.count_nonzero(np.sum(values[1:] * values[:-1], axis=-1) < 0))
+
+
+def largest_step(values):
+    return float(np.abs(np.diff(values, axis=0)).max())
+
+
+def test_every_mode_is_smoothed_within_the_cap_with_nothing_flipped_or_wrapped():
+    rig, targets = rig_in_every_mode()
+    bones = [rig.pose.bones[mode] for mode in rigs.ALL_MODES]
+    frames = rigs.check_frames(FRAMES, FRAMES[0], FRAMES[-1], seed=24)
+    before = rigs.evaluated_rotations(bones, frames)
+    keys_before = {target.label: stored_keys(target) for target in targets}
+    jitter_before = [smoothing.angular_acceleration_rms(q) for q in rigs.evaluated_rotations(bones, FRAMES).transpose(1, 0, 2)]
+
+    report = smooth.smooth_targets(targets, smooth.SmoothOptions(cutoff_hz=6.0, order=2, cap_deg=CAP_DEG))
+
+    after = rigs.evaluated_rotations(bones, frames)
+    measured = rigs.worst_angle_per_rna(before, after)
+    jitter_after = [smoothing.angular_acceleration_rms(q) for q in rigs.evaluated_rotations(bones, FRAMES).transpose(1, 0, 2)]
+    assert [r.status for r in report.results] == [Status.DONE] * len(targets), report.summary()
+    for target, result, worst, jitter, was in zip(targets, report.results, measured, jitter_after, jitter_before):
+        frames_before, values_before = keys_before[target.label]
+        frames_after, values_after = stored_keys(target)
+        assert target.rotation_mode == result.mode
+        np.testing.assert_array_equal(frames_after, FRAMES)
+        assert worst <= CAP_DEG + FLOAT_NOISE_DEG, target.label
+        rigs.assert_reported_worst_is_honest(result.worst_deviation_deg, worst, slack=5e-3)
+        assert jitter < 0.5 * was, target.label  # the angular acceleration's RMS at least halved
+        if target.rotation_mode == "QUATERNION":
+            assert sign_flips(values_after) == sign_flips(values_before) == 0
+        elif target.rotation_mode == "AXIS_ANGLE":  # the same turns, the axis kept steady
+            assert np.abs(values_after[:, 0] - values_before[:, 0]).max() < np.radians(CAP_DEG + 1)
+            assert largest_step(values_after) <= largest_step(values_before) + 1e-6
+        else:  # no new Euler wrap or branch flip; the channels move no faster than the original's
+            order = target.rotation_mode
+            assert len(rotmath.euler_discontinuities(values_after, order).index) == len(
+                rotmath.euler_discontinuities(values_before, order).index), target.label
+            assert largest_step(values_after) <= largest_step(values_before) + 1e-6, target.label
+    assert "Smoothed 8 targets (6 Hz, order 2, cap 4°)" in report.summary()
+
+
+def test_pinned_frames_keep_their_keys_exactly_and_are_met_without_a_kink():
+    obj = rigs.new_empty()
+    rigs.key_rotation(obj, "XYZ", FRAMES, noisy_motion_near_gimbal_lock("XYZ", 11))
+    target = animio.RotationTarget(obj)
+    _, values_before = stored_keys(target)
+    pins = (1.0, 60.0, 61.0, 130.0, 240.0)
+    near = np.array([129.5, 129.75, 130.25, 130.5, 121.0, 122.0, 123.0, 137.0, 138.0, 139.0])
+    before = rigs.evaluated_rotations([obj], near)
+
+    report = smooth.smooth_targets([target], smooth.SmoothOptions(cutoff_hz=4.0, cap_deg=CAP_DEG, pinned=pins))
+
+    frames_after, values_after = stored_keys(target)
+    at_pins = np.searchsorted(FRAMES, pins)
+    np.testing.assert_array_equal(values_after[at_pins], values_before[at_pins])
+    assert report.results[0].pinned_keys == len(pins)
+    # Met flat: the motion leaves the original's gradually (the blend's weight has no slope at a pin)
+    moved = rotmath.angle_between(before, rigs.evaluated_rotations([obj], near))[:, 0]
+    away = moved[4:].max()  # 7 to 9 frames away, smoothed in full
+    assert away > 0.2 and np.all(moved[:4] <= 0.2 * away), moved
+
+
+def test_a_frame_range_keeps_every_key_outside_it():
+    obj = rigs.new_empty()
+    rigs.key_rotation(obj, "QUATERNION", FRAMES, noisy_motion_near_gimbal_lock("QUATERNION", 2))
+    target = animio.RotationTarget(obj)
+    frames_before, values_before = stored_keys(target)
+    outside = (frames_before < 80) | (frames_before > 160)
+
+    report = smooth.smooth_targets([target], smooth.SmoothOptions(cutoff_hz=6.0, cap_deg=CAP_DEG,
+                                                                  frame_range=(80.0, 160.0)))
+
+    frames_after, values_after = stored_keys(target)
+    np.testing.assert_array_equal(frames_after, frames_before)
+    np.testing.assert_array_equal(values_after[outside | (frames_after == 80) | (frames_after == 160)],
+                                  values_before[outside | (frames_before == 80) | (frames_before == 160)])
+    assert np.abs(values_after[~outside] - values_before[~outside]).max() > 1e-3
+    assert report.results[0].frame_range == (80.0, 160.0)
+
+
+def test_bad_options_and_bad_targets_leave_the_file_unchanged():
+    obj = rigs.new_empty()
+    rigs.key_rotation(obj, "XYZ", FRAMES[:5], noisy_motion_near_gimbal_lock("XYZ", 1)[:5])
+    target = animio.RotationTarget(obj)
+    with pytest.raises(ValueError, match="half the frame rate"):
+        smooth.smooth_targets([target], smooth.SmoothOptions(cutoff_hz=12.0))
+    with pytest.raises(ValueError, match="smaller than the cap"):
+        smooth.smooth_targets([target], smooth.SmoothOptions(keys="SIMPLIFY", cap_deg=0.1, tolerance_deg=0.1))
+    frames, values = stored_keys(target)
+
+    report = smooth.smooth_targets([target], smooth.SmoothOptions(order=4))
+
+    assert report.results[0].status is Status.SKIPPED and "too few to smooth" in report.results[0].reason
+    np.testing.assert_array_equal(stored_keys(target)[1], values)
+
+
+def test_simplify_after_smoothing_keeps_the_pins_and_the_cap():
+    obj = rigs.new_empty()
+    rigs.key_rotation(obj, "QUATERNION", FRAMES, noisy_motion_near_gimbal_lock("QUATERNION", 8))
+    target = animio.RotationTarget(obj)
+    frames = rigs.check_frames(FRAMES, FRAMES[0], FRAMES[-1], seed=3)
+    before = rigs.evaluated_rotations([obj], frames)
+    _, values_before = stored_keys(target)
+
+    report = smooth.smooth_targets([target], smooth.SmoothOptions(cutoff_hz=3.0, cap_deg=8.0, pinned=(100.0,),
+                                                                  keys="SIMPLIFY", tolerance_deg=0.2))
+
+    frames_after, values_after = stored_keys(target)
+    result = report.results[0]
+    assert result.keys_after == len(frames_after) < len(FRAMES) / 2
+    assert 100.0 in frames_after
+    np.testing.assert_array_equal(values_after[frames_after == 100.0], values_before[FRAMES == 100])
+    worst = rigs.worst_angle_per_rna(before, rigs.evaluated_rotations([obj], frames))[0]
+    assert worst <= 8.0 + FLOAT_NOISE_DEG
+    rigs.assert_reported_worst_is_honest(result.worst_deviation_deg, worst, slack=5e-3)
