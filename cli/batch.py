@@ -31,7 +31,7 @@ import uuid
 from pathlib import Path
 
 from ..rotmath import EULER_ORDERS, ROTATION_MODES
-from . import export_check_cli, file_damage, translate_cli
+from . import export_check_cli, file_damage, smooth_cli, translate_cli
 from ..operations import identifiers
 from ..operations.report import Code, Status, TakeLeftAlone, degrees_up, plural as _plural, takes_left_alone_in_short
 from .errors import Stopped, UsageError
@@ -160,7 +160,11 @@ def build_parser():
                                       help="frames to bake (default: every frame the scene plays: its range "
                                            "and, when it is on, its preview range)")),
                  (("--clear-constraints",), dict(action="store_true", help="remove the baked targets' constraints")))
-    file_command("cleanup", "fix sign flips, Euler filter, then simplify", tolerance, keep_selected, all_actions)
+    file_command("cleanup", "fix sign flips, Euler filter, then simplify", tolerance, keep_selected, all_actions,
+                 (("--smooth",), dict(type=float, default=None, metavar="HZ",
+                                      help="also smooth the rotations at this cutoff before simplifying (smooth's "
+                                           "default order and cap; default: no smoothing)")))
+    smooth_cli.add_parser(commands, output, common)  # `smooth FILE --cutoff HZ ...`: Smooth Rotations
 
     translate_cli.add_parser(commands)  # `translate --from unity --to blender 10 20 30`: no file, no bpy
     export_check_cli.add_parser(commands)  # `export-check FILE.blend`: what a glTF runtime plays, per take
@@ -1296,15 +1300,20 @@ _COMMANDS["bake"] = _run_bake
 
 
 def _run_cleanup(args):
-    from ..operations import cleanup, simplify
+    from ..operations import cleanup, simplify, smooth
 
     out, targets, identities = _opened_for_edit(args)
-    result = cleanup.clean_up(targets, simplify.SimplifyOptions(args.tolerance, args.keep_selected, args.all_actions),
-                              progress=_progress(args))
+    smoothing = None if args.smooth is None else smooth.SmoothOptions(cutoff_hz=args.smooth,
+                                                                      keep_selected=args.keep_selected)
+    try:
+        result = cleanup.clean_up(targets, simplify.SimplifyOptions(args.tolerance, args.keep_selected, args.all_actions),
+                                  progress=_progress(args), smooth_options=smoothing)
+    except ValueError as error:  # (a smooth step's cutoff the frame rate cannot have)
+        raise UsageError(f"{args.file}: {error}") from None
     steps, entries = {}, []
     for name, report in result.steps:
         _said(args, report, name)
-        if name == "simplify":
+        if name in ("simplify", "smooth"):
             step_entries = _keys_entries(report.results, identities)
         else:
             step_entries = _fidelity_entries(report.results, identities)
@@ -1325,6 +1334,9 @@ def _run_cleanup(args):
 
 
 _COMMANDS["cleanup"] = _run_cleanup
+_COMMANDS["smooth"] = lambda args: smooth_cli.run(args, argparse.Namespace(
+    opened_for_edit=_opened_for_edit, progress=_progress, said=_said, keys_entries=_keys_entries,
+    keys_table=_keys_table, edited_file_report=_edited_file_report))
 _COMMANDS["task"] = lambda args: farm.run_task(args, main, new_report)
 
 

@@ -248,3 +248,63 @@ def angular_acceleration_rms(q):
     angle = 2.0 * np.arctan2(sine, step[..., :1])
     velocity = np.degrees(np.where(sine > 1e-15, vector * angle / np.maximum(sine, 1e-300), 2.0 * vector))
     return float(np.sqrt(np.mean(np.sum(np.diff(velocity, axis=0) ** 2, axis=-1))))
+
+
+#: The damping of :func:`values_near` (radians): how far one step may move along a direction that barely
+#: turns the rotation (the trade of the first and last Euler angle near gimbal lock).
+NEAR_VALUES_DAMPING = 0.05
+NEAR_VALUES_STEPS = 4
+
+
+def _rotation_vectors(q):
+    """Rotation vectors (..., 3), radians, of unit quaternions (..., 4), the short way."""
+    q = np.where(q[..., :1] < 0, -q, q)
+    sine = np.linalg.norm(q[..., 1:], axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(sine, q[..., :1])
+    return np.where(sine > 1e-12, q[..., 1:] * angle / np.maximum(sine, 1e-300), 2.0 * q[..., 1:])
+
+
+def _turn_from(q, values, mode):
+    """The turn (..., 3) from the rotation `values` (in `mode`) to the unit quaternions `q`, in the fixed frame."""
+    now = rotmath.to_quaternion(values, mode)
+    conjugate = now * np.array([1.0, -1.0, -1.0, -1.0])
+    return _rotation_vectors(rotmath.quaternion_multiply(q, conjugate))
+
+
+def values_near(q, reference, mode):
+    """Stored values in `mode` (Euler or axis-angle) of the rotations `q`, each moved as little as it can
+    from its `reference` value: the reference's branch and turns are kept, so a track of references that
+    is continuous (or wraps, or turns) gives a track that is (does, turns) alike, through gimbal lock too.
+
+    Damped Gauss-Newton steps on the values (:data:`NEAR_VALUES_STEPS`, damping
+    :data:`NEAR_VALUES_DAMPING`): where a direction barely turns the rotation (near gimbal lock) a step
+    moves little along it, so the result may stop short of `q` there by a fraction of the way from the
+    reference; the caller measures what it plays.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Unit quaternions.
+    reference : array_like, shape (..., C)
+        Stored values, 3 Euler angles or (angle, x, y, z).
+    mode : str
+        An Euler order or 'AXIS_ANGLE'.
+
+    Returns
+    -------
+    ndarray, shape (..., C)
+    """
+    q = np.asarray(q, dtype=np.float64)
+    values = np.array(reference, dtype=np.float64)
+    size = values.shape[-1]
+    step = 1e-6
+    identity = np.eye(size)
+    for _ in range(NEAR_VALUES_STEPS):
+        residual = _turn_from(q, values, mode)  # (..., 3)
+        columns = [_turn_from(rotmath.to_quaternion(values + step * identity[i], mode), values, mode) / step
+                   for i in range(size)]
+        jacobian = np.stack(columns, axis=-1)  # (..., 3, C)
+        transposed = np.swapaxes(jacobian, -1, -2)
+        normal = transposed @ jacobian + NEAR_VALUES_DAMPING ** 2 * identity
+        values = values + np.linalg.solve(normal, (transposed @ residual[..., None]))[..., 0]
+    return values

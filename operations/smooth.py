@@ -44,7 +44,7 @@ from .report import (DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Mess
 #: The samples per frame the measurement takes before refinement (quarter frames).
 MEASURED_SAMPLES_PER_FRAME = 4
 #: Passes with a tighter cap for a target whose in-betweens stray past the cap.
-MAX_CAP_PASSES = 3
+MAX_CAP_PASSES = 5
 # The smoothing aims this far inside the cap: Blender's curves between the keys stray a little.
 _CAP_MARGIN = 0.98
 _SAME_FRAME = 1e-4
@@ -229,7 +229,7 @@ def _prepare(target, source, options, rate, warnings):
     frames = np.unique(np.concatenate([np.arange(np.ceil(lo), np.floor(hi) + 1.0), [lo, hi], pins]))
     pad = smoothing.pad_length(smoothing.butterworth_sos(options.order, options.cutoff_hz, rate))
     if len(frames) <= pad:
-        result.skip(Message(Code.OTHER, f"{target.label}: {len(frames)} frames are too few to smooth at order "
+        result.skip(Message(Code.OTHER, f"{len(frames)} frames are too few to smooth at order "
                             f"{options.order}: it needs more than {pad}; lower the order or smooth a longer range",
                             target.label))
         return None, result
@@ -242,21 +242,13 @@ def _prepare(target, source, options, rate, warnings):
     return _Job(target, source, result, frames, pinned, stored, original, (splice_lo, splice_hi)), None
 
 
-def _values_in_own_mode(job, q) -> np.ndarray:
-    """The smoothed quaternions (T, 4) as the target's stored values: quaternions in the original's sign
-    frame by frame; Euler angles and axis-angle one continuous track from the original's first value
-    (near gimbal lock no frame jumps to another branch), moved by the whole turns that the original
-    stores beyond its own continuous track on each frame (its wraps and turns stay); the pinned frames
-    exactly as stored."""
-    mode = job.mode
-    if mode == "QUATERNION":
-        values = q.copy()
-    else:
-        values = rotmath.continuous_track(q, mode, job.stored[0])
-        angles = slice(0, 1) if mode == "AXIS_ANGLE" else slice(0, 3)
-        own = rotmath.continuous_track(job.original, mode, job.stored[0])
-        values[:, angles] += _TURN * np.round((job.stored[:, angles] - own[:, angles]) / _TURN)
-    values[job.pinned] = job.stored[job.pinned]
+def _values_in_mode(mode, q, stored, pinned) -> np.ndarray:
+    """Smoothed quaternions (T, M, 4) of M tracks in one mode as stored values (T, M, C): quaternions in
+    the original's sign frame by frame; Euler angles and axis-angle each moved as little as it can from
+    the original's own stored value on its frame (``smoothing.values_near``: its branch through gimbal
+    lock, its wraps and turns kept, none added); the pinned frames (T, M) exactly as stored."""
+    values = q.copy() if mode == "QUATERNION" else smoothing.values_near(q, stored, mode)
+    values[pinned] = stored[pinned]
     return values
 
 
@@ -268,12 +260,17 @@ def _smooth_jobs(jobs, options, rate):
     for batch in batches.values():
         q = np.stack([job.original for job in batch], axis=1)  # (T, M, 4)
         pinned = np.stack([job.pinned for job in batch], axis=1)
-        caps = np.array([job.cap_deg for job in batch])
+        caps = np.stack([np.broadcast_to(job.cap_deg, job.frames.shape) for job in batch], axis=1)  # (T, M)
         smoothed = smoothing.smooth_rotations(q, rate, options.cutoff_hz, options.order, caps, pinned,
                                               batch[0].frames)
         for column, job in enumerate(batch):
             job.smoothed = smoothed[:, column]
-            job.values = _values_in_own_mode(job, job.smoothed)
+        for mode in {job.mode for job in batch}:
+            columns = [column for column, job in enumerate(batch) if job.mode == mode]
+            values = _values_in_mode(mode, smoothed[:, columns], np.stack([batch[c].stored for c in columns], axis=1),
+                                     pinned[:, columns])
+            for at, column in enumerate(columns):
+                batch[column].values = values[:, at]
 
 
 def _channels(job):
@@ -315,18 +312,34 @@ def _hold_the_cap(jobs, options, rate, measured, limit):
                    and worst[job.target][0] > limit]
         if not pending:
             break
-        for job in pending:  # (Blender's curves stray between keys by about as much whatever the cap)
-            excess = worst[job.target][0] - limit
-            job.cap_deg = max(job.cap_deg - 2.0 * excess - (1.0 - _CAP_MARGIN) * limit, 0.25 * job.cap_deg)
+        for job in pending:  # tighter where Blender's curves stray between the keys, around there
+            job.cap_deg = job.cap_deg - 3.0 * _excess_near(job, limit, rate / options.cutoff_hz) - (1 - _CAP_MARGIN) * limit
+            job.cap_deg = np.maximum(job.cap_deg, 0.05 * limit)
     for job in pending:
         animio.restore_rotation(job.snapshot)
         degrees, frame = worst[job.target]
-        job.result.skip(Message(Code.OTHER, f"{job.target.label}: between frames its curves stray up to "
+        job.result.skip(Message(Code.OTHER, "between frames its curves would stray up to "
                                 f"{degrees_up(degrees)}° (frame {frame:g}), past the cap of {limit:g}°: left as it "
                                 "was; raise the cap or the cutoff", job.target.label))
     if pending:
         worst = measured.compare()
     return worst
+
+
+def _excess_near(job, limit, period):
+    """Per frame of the job (T,), how far its played motion strays past `limit` degrees within about a
+    period of the cutoff of it: the original (kept in memory) against the curves now, at quarter frames."""
+    frames = keyplan.dense_frames(job.frames, job.frames[0], job.frames[-1], samples_per_frame=4)
+    before = rotmath.to_quaternion(job.source.evaluate(frames), job.mode)
+    now = animio.RotationSource(job.target, job.mode)
+    after = rotmath.to_quaternion(now.evaluate(frames), job.mode)
+    now.detach()
+    deviation = np.nan_to_num(rotmath.unit_angle_between(before, after), nan=0.0)
+    per_frame = np.zeros(len(job.frames))
+    np.maximum.at(per_frame, np.clip(np.searchsorted(job.frames, frames), 0, len(job.frames) - 1), deviation)
+    reach = int(np.ceil(max(1.0, period / 2)))
+    windows = np.lib.stride_tricks.sliding_window_view(np.pad(per_frame, reach), 2 * reach + 1)
+    return np.maximum(windows.max(axis=-1) - limit, 0.0)
 
 
 def smooth_targets(targets: Iterable, options: SmoothOptions = SmoothOptions(),

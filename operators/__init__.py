@@ -8,6 +8,6 @@ order, and unregistered in reverse. An operator reads its properties into option
 library function, reports (``scope.ScopedOperation``).
 """
 
-from . import analyze, clipboard, convert, export_check, findings, fix, rebake, simplify
+from . import analyze, clipboard, convert, export_check, findings, fix, rebake, simplify, smooth
 
-_MODULES = (convert, rebake, findings, analyze, fix, clipboard, simplify, export_check)
+_MODULES = (convert, rebake, findings, analyze, fix, clipboard, simplify, export_check, smooth)

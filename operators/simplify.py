@@ -5,7 +5,7 @@ constraints show, keyed in each target's own mode)."""
 
 import bpy
 
-from ..operations import cleanup, simplify, visualbake
+from ..operations import cleanup, simplify, smooth, visualbake
 from ..settings import choices
 from ..settings import option_properties as shared
 from .scope import FrameRange, ScopedOperation
@@ -34,11 +34,41 @@ class _KeyReducing(ScopedOperation):
         return options
 
 
-def _key_reducing_operator(name, label, verb, progress_verb, library_call, changes, doc):
-    """A Blender operator class of :class:`_KeyReducing` named ``ROTATION_DOCTOR_OT_<name>``, whose
-    `library_call(targets, options, progress=)` makes its report and whose report lists in `changes`
+class _CleaningUp(_KeyReducing):
+    """Clean Up: Simplify's options, and its smooth step (off unless Smooth is on)."""
+
+    smooth: bpy.props.BoolProperty(
+        name="Smooth", default=False,
+        description="Smooth the rotations (Smooth Rotations, at the cutoff) after the fixes, before simplifying")
+    smooth_cutoff: shared.smooth_cutoff_property(what="; Clean Up's smooth step")
+    smooth_order: shared.smooth_order_property()
+    smooth_cap: shared.smooth_cap_property()
+
+    def draw_options(self, layout):
+        super().draw_options(layout)
+        layout.prop(self, "smooth")
+        if self.smooth:
+            for name in ("smooth_cutoff", "smooth_order", "smooth_cap"):
+                layout.prop(self, name)
+
+    def library_options(self, context):
+        options = super().library_options(context)
+        if not self.smooth:
+            return options, None
+        smoothing = smooth.SmoothOptions(cutoff_hz=self.smooth_cutoff, order=self.smooth_order,
+                                         cap_deg=self.smooth_cap, keep_selected=self.keep_selected)
+        smoothing.validate(context.scene.render.fps / context.scene.render.fps_base)
+        return options, smoothing
+
+    def run(self, context, targets, options, progress):
+        return cleanup.clean_up(targets, options[0], progress=progress, smooth_options=options[1])
+
+
+def _key_reducing_operator(name, label, verb, progress_verb, library_call, changes, doc, base=_KeyReducing):
+    """A Blender operator class of :class:`_KeyReducing` (or `base`) named ``ROTATION_DOCTOR_OT_<name>``,
+    whose `library_call(targets, options, progress=)` makes its report and whose report lists in `changes`
     what it changed."""
-    return type(f"ROTATION_DOCTOR_OT_{name}", (_KeyReducing, bpy.types.Operator), {
+    return type(f"ROTATION_DOCTOR_OT_{name}", (base, bpy.types.Operator), {
         "__doc__": doc, "__module__": __name__, "__annotations__": {"scope": shared.scope_property(verb)},
         "bl_idname": f"rotation_doctor.{name}", "bl_label": label, "verb": verb, "progress_verb": progress_verb,
         "report_key": name, "library_call": staticmethod(library_call), "changes": changes})
@@ -51,8 +81,8 @@ ROTATION_DOCTOR_OT_simplify = _key_reducing_operator(
     "last keys (and, when asked, the selected ones) stay")
 ROTATION_DOCTOR_OT_clean_up = _key_reducing_operator(
     "clean_up", "Clean Up Rotations", "clean up", "Cleaning up", cleanup.clean_up, "changed",
-    "Fix quaternion sign flips, remove Euler discontinuities (in each rotation's own order), then "
-    "simplify within the tolerance: one click for motion capture")
+    "Fix quaternion sign flips, remove Euler discontinuities (in each rotation's own order), smooth when "
+    "asked, then simplify within the tolerance: one click for motion capture", base=_CleaningUp)
 
 
 class ROTATION_DOCTOR_OT_bake_visual(FrameRange, ScopedOperation, bpy.types.Operator):

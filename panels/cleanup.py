@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The "Clean Up" panel: Simplify, Bake Visual and Clean Up (fix flips, Euler filter, simplify), their main
+"""The "Clean Up" panel: Simplify, Smooth Rotations, Bake Visual and Clean Up (fix flips, Euler filter,
+smooth when asked, simplify), their main
 options (kept on the scene, in a settings group of this panel's own) and the report of each one's last run.
 """
 
@@ -13,6 +14,7 @@ from .common import (ClosedPanel, draws_settings, mode_note, operator_button, pa
 SIMPLIFY = "rotation_doctor.simplify"
 BAKE_VISUAL = "rotation_doctor.bake_visual"
 CLEAN_UP = "rotation_doctor.clean_up"
+SMOOTH = "rotation_doctor.smooth"
 
 
 class ROTATION_DOCTOR_PG_cleanup(bpy.types.PropertyGroup):
@@ -31,6 +33,12 @@ class ROTATION_DOCTOR_PG_cleanup(bpy.types.PropertyGroup):
     bake_clear_constraints: bpy.props.BoolProperty(
         name="Clear Constraints", default=False,
         description="Bake Visual: remove the constraints of the baked objects and bones afterwards")
+    smooth_cutoff: shared.smooth_cutoff_property()
+    smooth_order: shared.smooth_order_property()
+    smooth_cap: shared.smooth_cap_property()
+    cleanup_smooth: bpy.props.BoolProperty(
+        name="Smooth in Clean Up", default=False,
+        description="Clean Up also smooths the rotations (at the cutoff, within the cap) before simplifying")
 
 
 class CleanupPanel(ClosedPanel):
@@ -46,10 +54,20 @@ class CleanupPanel(ClosedPanel):
         layout.row().prop(settings, "scope", expand=True)
         mode_note(layout, context)
         reducing = {"tolerance": settings.tolerance, "keep_selected": settings.keep_selected, "scope": settings.scope}
+        smoothing = {"cutoff": settings.smooth_cutoff, "order": settings.smooth_order, "cap": settings.smooth_cap}
         row = layout.row()
         row.scale_y = 1.2
-        _button_and_result(row, layout, context, CLEAN_UP, "Clean Up", "BRUSH_DATA", "clean_up", **reducing)
+        _button_and_result(row, layout, context, CLEAN_UP, "Clean Up", "BRUSH_DATA", "clean_up", **reducing,
+                           smooth=settings.cleanup_smooth,
+                           **{f"smooth_{name}": value for name, value in smoothing.items()})
         _button_and_result(layout, layout, context, SIMPLIFY, "Simplify", "IPO_BEZIER", "simplify", **reducing)
+        layout.separator()
+        column = layout.column(align=True)
+        for name in ("smooth_cutoff", "smooth_order", "smooth_cap"):
+            column.prop(settings, name)
+        layout.prop(settings, "cleanup_smooth")
+        _button_and_result(layout, layout, context, SMOOTH, "Smooth Rotations", "SMOOTHCURVE", "smooth", **smoothing,
+                           keep_selected=settings.keep_selected, scope=settings.scope)
         layout.separator()
         layout.prop(settings, "bake_step")
         layout.prop(settings, "bake_clear_constraints")

@@ -138,3 +138,24 @@ def draw_frame_range(layout, data):
         column = layout.column(align=True)
         column.prop(data, "frame_start")
         column.prop(data, "frame_end")
+
+
+# --- Smooth Rotations ----------------------------------------------------------------------------------
+
+def smooth_cutoff_property(default=identifiers.DEFAULT_SMOOTH_CUTOFF_HZ, min_hz=0.01, what=""):
+    return bpy.props.FloatProperty(
+        name="Cutoff (Hz)", default=default, min=min_hz, soft_max=30.0, precision=2,
+        description="Smooth Rotations: the low-pass filter's cutoff in Hz at the scene's frame rate (below half "
+                    "of it): motion faster than this is smoothed away" + what)
+
+
+def smooth_order_property():
+    return bpy.props.IntProperty(name="Order", default=identifiers.DEFAULT_SMOOTH_ORDER, min=1, max=8,
+                                 description="Smooth Rotations: the Butterworth filter's order (steeper when higher)")
+
+
+def smooth_cap_property():
+    return bpy.props.FloatProperty(
+        name="Cap (°)", default=identifiers.DEFAULT_SMOOTH_CAP_DEG, min=0.01, soft_max=20.0, precision=2,
+        description="Smooth Rotations: no pose moves further than this many degrees from the original, at any "
+                    "time (where the filter would, the result is pulled back smoothly)")

@@ -264,6 +264,8 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
         type=RotationDoctorResult, name="Bake Visual Result", description="What the last Bake Visual did")
     result_clean_up: bpy.props.PointerProperty(
         type=RotationDoctorResult, name="Clean Up Result", description="What the last Clean Up did")
+    result_smooth: bpy.props.PointerProperty(
+        type=RotationDoctorResult, name="Smooth Result", description="What the last Smooth Rotations did")
 
 
 def _redraw_timelines(context):

@@ -15,7 +15,8 @@ from ..operations import fixes
 from ..operations.report import degrees_up, plural
 
 #: The operations with a result box, and the scene setting that keeps each one's result.
-RESULT_KEYS = ("convert", "fix_quaternion_flips", "euler_filter", "rebake", "simplify", "bake_visual", "clean_up")
+RESULT_KEYS = ("convert", "fix_quaternion_flips", "euler_filter", "rebake", "simplify", "bake_visual", "clean_up",
+               "smooth")
 
 
 def result_attribute(key):
@@ -201,6 +202,9 @@ def cleanup_lines(report):
              (f"Euler discontinuities fixed: {sum(r.problems_fixed for r in euler.fixed)}", "BLANK1")]
     # One check mark, on the first line: the simplify step's lines go on below it, then the targets any
     # step skipped (a fix step that does not apply to a target's mode leaves it out: no skip).
+    if report.has_step("smooth"):
+        smoothed = report.step("smooth").done
+        fixes.append((f"Smoothed: {plural(len(smoothed), 'target')}", "BLANK1"))
     reduced = [(text, "BLANK1" if icon == "CHECKMARK" else icon)
                for text, icon in simplify_lines(report.step("simplify"), with_skipped=False)]
     skipped = report.skipped_targets
@@ -219,7 +223,29 @@ def lines_of(key, report):
         return bake_lines(report)
     if key == "clean_up":
         return cleanup_lines(report)
+    if key == "smooth":
+        return smooth_lines(report)
     return fix_lines(report)
+
+
+def smooth_lines(report):
+    """The last Smooth Rotations: how many, the jitter before and after, the worst move and where."""
+    if report is None:
+        return []
+    done = report.done
+    if not done:
+        return [("Nothing smoothed", "INFO")] + ([(f"Skipped {plural(len(report.skipped), 'target')}", "INFO")]
+                                                 if report.skipped else [])
+    worst = report.worst
+    lines = [(f"Smoothed {plural(len(done), 'target')}, {plural(sum(r.keys_after for r in done), 'key')}", "CHECKMARK"),
+             (f"Jitter {max(r.jitter_before_deg for r in done):.3g} → {max(r.jitter_after_deg for r in done):.3g}°/f²",
+              "BLANK1"),
+             (f"Moved up to {degrees_up(worst.worst_deviation_deg)}° (cap {report.options.cap_deg:g}°)", "BLANK1")]
+    if worst.worst_frame is not None:
+        lines.append((f"at frame {worst.worst_frame:g} on {_short_name(worst)}", "BLANK1"))
+    if report.skipped:
+        lines.append((f"Skipped {plural(len(report.skipped), 'target')}", "INFO"))
+    return lines
 
 
 def details_of(report):

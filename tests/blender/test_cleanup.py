@@ -59,7 +59,7 @@ def test_clean_up_fixes_the_flip_and_the_wrap_then_simplifies_keeping_every_key_
     assert line.startswith("Clean Up: 1 sign flips fixed; 1 Euler discontinuities fixed; Simplified 2 targets")
 
 
-def test_the_clean_up_panel_runs_its_three_buttons_with_its_settings_and_shows_each_report(registered):
+def test_the_clean_up_panel_runs_its_buttons_with_its_settings_and_shows_each_report(registered):
     rig, targets = troubled_mocap()
     goal = rigs.new_empty("Goal")
     rigs.key_rotation(goal, "XYZ", [1, 120], [(0, 0, 0), (0, 0, 2.0)])
@@ -70,11 +70,16 @@ def test_the_clean_up_panel_runs_its_three_buttons_with_its_settings_and_shows_e
     view3d = panel(cleanup_panel, "cleanup")
     record = draw(view3d)
     assert [item.name for item in record if item.call == "prop"] == [
-        "tolerance", "keep_selected", "scope", "bake_step", "bake_clear_constraints"]
+        "tolerance", "keep_selected", "scope", "smooth_cutoff", "smooth_order", "smooth_cap", "cleanup_smooth",
+        "bake_step", "bake_clear_constraints"]
     pressed = buttons(record)
-    assert set(pressed) == {"rotation_doctor.clean_up", "rotation_doctor.simplify", "rotation_doctor.bake_visual"}
-    assert pressed["rotation_doctor.clean_up"].properties == {"tolerance": pytest.approx(0.2), "keep_selected": False,
-                                                              "scope": "ALL"}
+    assert set(pressed) == {"rotation_doctor.clean_up", "rotation_doctor.simplify", "rotation_doctor.bake_visual",
+                            "rotation_doctor.smooth"}
+    assert pressed["rotation_doctor.clean_up"].properties == {
+        "tolerance": pytest.approx(0.2), "keep_selected": False, "scope": "ALL", "smooth": False,
+        "smooth_cutoff": pytest.approx(6.0), "smooth_order": 2, "smooth_cap": pytest.approx(2.0)}
+    assert pressed["rotation_doctor.smooth"].properties == {
+        "cutoff": pytest.approx(6.0), "order": 2, "cap": pytest.approx(2.0), "keep_selected": False, "scope": "ALL"}
 
     assert pressed["rotation_doctor.clean_up"].run() == {"FINISHED"}
     labels = texts(draw(view3d))
