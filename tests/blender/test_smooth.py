@@ -251,3 +251,73 @@ def test_the_command_line_smooths_a_file_with_pinned_frames(tmp_path):
     _, values = stored_keys(animio.RotationTarget(bpy.data.objects["Empty"]))
     np.testing.assert_array_equal(values[[9, 119]], values_before[[9, 119]])
     assert batch.main(["smooth", str(path), "--cutoff", "13", "-o", str(out), "--quiet"]) == 2  # above Nyquist
+
+
+# --- the response on one axis, beside scipy's and Blender's own Butterworth ------------------------------
+
+SWEEP_FPS, SWEEP_CUTOFF, SWEEP_ORDER = 30, 6.0, 2
+SWEEP_HZ = (0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0)
+SWEEP_FRAMES = np.arange(1, 301)
+
+
+def sine_gain_db(values, hz, inside=slice(60, 240)):
+    """The amplitude, in dB of `SWEEP_AMPLITUDE`, of the sine at `hz` in `values` (radians) on SWEEP_FRAMES,
+    fitted on the middle frames (away from the ends)."""
+    t = (SWEEP_FRAMES[inside] - 1) / SWEEP_FPS
+    basis = np.stack([np.sin(2 * np.pi * hz * t), np.cos(2 * np.pi * hz * t), np.ones_like(t)], axis=1)
+    (s, c, _), *_ = np.linalg.lstsq(basis, values[inside], rcond=None)
+    return 20 * np.log10(np.hypot(s, c) / SWEEP_AMPLITUDE)
+
+
+SWEEP_AMPLITUDE = np.radians(10.0)
+
+
+def blender_butterworth_smooth(objects, cutoff, order):
+    """Blender's own graph.butterworth_smooth on every rotation curve of `objects` (a Graph Editor area)."""
+    for obj in bpy.context.scene.objects:
+        obj.select_set(obj in objects)
+    bpy.context.view_layer.objects.active = objects[0]
+    for obj in objects:
+        for fcurve in animio.action_compat.fcurves_of(obj):
+            fcurve.select = True
+            for point in fcurve.keyframe_points:
+                point.select_control_point = True
+    window = bpy.context.window_manager.windows[0]
+    area = window.screen.areas[0]
+    area.type = "GRAPH_EDITOR"
+    region = next(r for r in area.regions if r.type == "WINDOW")
+    with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
+        result = bpy.ops.graph.butterworth_smooth(cutoff_frequency=cutoff, filter_order=order, blend=1.0,
+                                                  blend_in_out=0)
+    assert result == {"FINISHED"}
+
+
+def test_on_one_axis_the_response_is_scipys_butterworth_both_ways(capsys):
+    bpy.context.scene.render.fps = SWEEP_FPS
+    t = (SWEEP_FRAMES - 1) / SWEEP_FPS
+    signals = {hz: 0.4 + SWEEP_AMPLITUDE * np.sin(2 * np.pi * hz * t) for hz in SWEEP_HZ}
+    ours, theirs = [], []
+    for hz, z in signals.items():
+        for copies, name in ((ours, "Smooth"), (theirs, "Blender")):
+            obj = rigs.new_empty(f"{name} {hz:g} Hz")
+            rigs.key_rotation(obj, "XYZ", SWEEP_FRAMES, np.stack([0 * z, 0 * z, z], axis=1))
+            copies.append(obj)
+
+    report = smooth.smooth_targets([animio.RotationTarget(obj) for obj in ours],
+                                   smooth.SmoothOptions(cutoff_hz=SWEEP_CUTOFF, order=SWEEP_ORDER, cap_deg=90.0))
+    blender_butterworth_smooth(theirs, SWEEP_CUTOFF, SWEEP_ORDER)
+
+    assert len(report.smoothed) == len(SWEEP_HZ)
+    sos = signal.butter(SWEEP_ORDER, SWEEP_CUTOFF, fs=SWEEP_FPS, output="sos")
+    rows = []
+    for hz, mine, blenders in zip(SWEEP_HZ, ours, theirs):
+        expected = sine_gain_db(signal.sosfiltfilt(sos, signals[hz]), hz)
+        got = sine_gain_db(stored_keys(animio.RotationTarget(mine))[1][:, 2], hz)
+        blender = sine_gain_db(stored_keys(animio.RotationTarget(blenders))[1][:, 2], hz)
+        rows.append((hz, expected, got, blender))
+        assert abs(got - expected) <= (0.5 if hz <= SWEEP_CUTOFF else 1.0), (hz, got, expected)
+    with capsys.disabled():
+        print(f"\nResponse at {SWEEP_CUTOFF:g} Hz cutoff, order {SWEEP_ORDER}, {SWEEP_FPS} fps (dB):")
+        print("   Hz   scipy butter+filtfilt   smooth   graph.butterworth_smooth")
+        for hz, expected, got, blender in rows:
+            print(f"{hz:5g}   {expected:21.2f}   {got:6.2f}   {blender:24.2f}")
