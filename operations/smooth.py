@@ -41,8 +41,9 @@ from .rebake import _combined_channels
 from .report import (DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport,
                      degrees_up, plural, sharer_outcomes)
 
-#: The samples per frame the measurement takes before refinement (quarter frames).
-MEASURED_SAMPLES_PER_FRAME = 4
+#: The samples per frame the measurement takes before refinement (eighth frames: every frame is keyed, and
+#: the curves between the keys of jittery motion wiggle between quarter frames).
+MEASURED_SAMPLES_PER_FRAME = 8
 #: Passes with a tighter cap for a target whose in-betweens stray past the cap.
 MAX_CAP_PASSES = 5
 # The smoothing aims this far inside the cap: Blender's curves between the keys stray a little.

@@ -3,6 +3,9 @@ pose moves past the cap at any quarter frame or sub-frame, pinned keys stay exac
 Euler wrap or turn is added or lost; on one axis its response is scipy's Butterworth filtered both ways
 (Blender's own graph.butterworth_smooth printed beside it)."""
 
+import os
+from pathlib import Path
+
 import bpy
 import numpy as np
 import pytest
@@ -321,3 +324,61 @@ def test_on_one_axis_the_response_is_scipys_butterworth_both_ways(capsys):
         print("   Hz   scipy butter+filtfilt   smooth   graph.butterworth_smooth")
         for hz, expected, got, blender in rows:
             print(f"{hz:5g}   {expected:21.2f}   {got:6.2f}   {blender:24.2f}")
+
+
+# --- motion capture: CMU 01_01 (31 bones, 2,752 frames at 120 fps) with seeded jitter -------------------
+
+SHARED_DATA = Path(os.environ.get("SHARED", Path(__file__).resolve().parents[3] / "shared")) / "data"
+MOCAP_NOISE_DEG = 0.7
+
+
+def noisy_mocap(seed=1):
+    """01_01.bvh imported (its own Euler orders, the scene at its 120 fps), every bone's rotation jittered
+    by MOCAP_NOISE_DEG (a random turn per frame), written back continuous with its keys."""
+    bpy.ops.import_anim.bvh(filepath=str(SHARED_DATA / "01_01.bvh"), rotate_mode="NATIVE", update_scene_fps=True)
+    rig = bpy.context.view_layer.objects.active
+    rng = np.random.default_rng(seed)
+    targets = list(animio.targets_with_rotation_animation([rig]))
+    for target in targets:
+        frames, values = stored_keys(target)
+        mode = target.rotation_mode
+        noise = rng.normal(scale=np.radians(MOCAP_NOISE_DEG), size=(len(frames), 3))
+        angle = np.linalg.norm(noise, axis=-1, keepdims=True)
+        turn = np.concatenate([np.cos(angle / 2), np.sin(angle / 2) * noise / angle], axis=-1)
+        q = rotmath.quaternion_multiply(turn, rotmath.to_quaternion(values, mode))
+        animio.write_rotation(target, mode, frames, smoothing.values_near(q, values, mode), remove_other_modes=False)
+    return rig, targets
+
+
+def test_noisy_motion_capture_loses_its_jitter_within_the_cap_with_its_pins():
+    rig, targets = noisy_mocap()
+    assert bpy.context.scene.render.fps == 120 and len(targets) == 31, len(targets)
+    rnas = [target.rna for target in targets]
+    keyed = stored_keys(targets[0])[0]
+    frames = rigs.check_frames(keyed, keyed[0], keyed[-1], seed=1, random_count=400)
+    before = rigs.evaluated_rotations(rnas, frames)
+    at_frames = rigs.evaluated_rotations(rnas, keyed)
+    keys_before = {target.label: stored_keys(target)[1] for target in targets}
+    pins = (500.0, 1200.0, 1201.0, 2000.0)
+
+    report = smooth.smooth_targets(targets, smooth.SmoothOptions(cutoff_hz=6.0, order=2, cap_deg=3.0, pinned=pins))
+
+    assert len(report.smoothed) == 31, report.summary()
+    measured = rigs.worst_angle_per_rna(before, rigs.evaluated_rotations(rnas, frames))
+    after = rigs.evaluated_rotations(rnas, keyed)
+    for column, (target, result) in enumerate(zip(targets, report.results)):
+        assert measured[column] <= 3.0 + FLOAT_NOISE_DEG, target.label  # the cap, at every quarter frame
+        rigs.assert_reported_worst_is_honest(result.worst_deviation_deg, measured[column], slack=5e-3)
+        # (each bone's jitter at least a third less; the rig's, below, at least half)
+        jitter_before = smoothing.angular_acceleration_rms(at_frames[:, column])
+        assert smoothing.angular_acceleration_rms(after[:, column]) < 2 / 3 * jitter_before, target.label
+        values_before, values = keys_before[target.label], stored_keys(target)[1]
+        at_pins = np.isin(keyed, pins)
+        np.testing.assert_array_equal(values[at_pins], values_before[at_pins])
+        order = target.rotation_mode
+        assert len(rotmath.euler_discontinuities(values, order, keyed).index) <= len(
+            rotmath.euler_discontinuities(values_before, order, keyed).index), target.label
+    ratio = smoothing.angular_acceleration_rms(after) / smoothing.angular_acceleration_rms(at_frames)
+    print(f"01_01 with {MOCAP_NOISE_DEG}° jitter: angular acceleration RMS x{ratio:.3f}, worst "
+          f"{report.worst.worst_deviation_deg:.3f}° (cap 3°)")
+    assert ratio < 0.5
