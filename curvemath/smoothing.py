@@ -253,7 +253,7 @@ def angular_acceleration_rms(q):
 #: The damping of :func:`values_near` (radians): how far one step may move along a direction that barely
 #: turns the rotation (the trade of the first and last Euler angle near gimbal lock).
 NEAR_VALUES_DAMPING = 0.05
-NEAR_VALUES_STEPS = 4
+NEAR_VALUES_STEPS = 3
 
 
 def _rotation_vectors(q):

@@ -47,7 +47,7 @@ MEASURED_SAMPLES_PER_FRAME = 8
 #: Passes with a tighter cap for a target whose in-betweens stray past the cap.
 MAX_CAP_PASSES = 5
 # The smoothing aims this far inside the cap: Blender's curves between the keys stray a little.
-_CAP_MARGIN = 0.98
+_CAP_MARGIN = 0.9
 _SAME_FRAME = 1e-4
 _TURN = 2.0 * np.pi
 
@@ -177,6 +177,7 @@ class _Job:
     cap_deg: float = 0.0
     values: Optional[np.ndarray] = None
     smoothed: Optional[np.ndarray] = None
+    check: Optional[tuple] = None  # (frames, quaternions) of the original where in-betweens are checked
 
     @property
     def mode(self):
@@ -302,36 +303,44 @@ def _write(jobs):
 
 
 def _hold_the_cap(jobs, options, rate, measured, limit):
-    """Smooth and write the jobs, then measure; smooth again within a tighter cap the ones whose played
-    motion strays past `limit`. Returns what was measured last (per target, (degrees, frame))."""
-    pending, worst = list(jobs), {}
+    """Smooth and write the jobs; smooth again within a tighter cap, around there, the ones whose curves
+    stray past `limit` between the keys (checked from the keys, :func:`_excess_near`); then measure what
+    every target plays. One that still strays past the cap is put back and skipped. Returns what was
+    measured (per target, (degrees, frame))."""
+    pending = list(jobs)
     for _ in range(MAX_CAP_PASSES):
         _smooth_jobs(pending, options, rate)
         _write(pending)
-        worst = measured.compare()
-        pending = [job for job in pending if job.result.status is not Status.SKIPPED
-                   and worst[job.target][0] > limit]
+        still = []
+        for job in pending:
+            if job.result.status is Status.SKIPPED:
+                continue
+            excess = _excess_near(job, limit, rate / options.cutoff_hz)
+            if excess.max() > 0:  # tighter where Blender's curves stray between the keys, around there
+                job.cap_deg = np.maximum(job.cap_deg - 3.0 * excess - (1 - _CAP_MARGIN) * limit, 0.05 * limit)
+                still.append(job)
+        pending = still
         if not pending:
             break
-        for job in pending:  # tighter where Blender's curves stray between the keys, around there
-            job.cap_deg = job.cap_deg - 3.0 * _excess_near(job, limit, rate / options.cutoff_hz) - (1 - _CAP_MARGIN) * limit
-            job.cap_deg = np.maximum(job.cap_deg, 0.05 * limit)
-    for job in pending:
+    worst = measured.compare()
+    over = [job for job in jobs if job.result.status is Status.DONE and worst[job.target][0] > limit]
+    for job in over:
         animio.restore_rotation(job.snapshot)
         degrees, frame = worst[job.target]
         job.result.skip(Message(Code.OTHER, "between frames its curves would stray up to "
                                 f"{degrees_up(degrees)}° (frame {frame:g}), past the cap of {limit:g}°: left as it "
                                 "was; raise the cap or the cutoff", job.target.label))
-    if pending:
-        worst = measured.compare()
-    return worst
+    return measured.compare() if over else worst
 
 
 def _excess_near(job, limit, period):
-    """Per frame of the job (T,), how far its played motion strays past `limit` degrees within about a
-    period of the cutoff of it: the original (kept in memory) against the curves now, at quarter frames."""
-    frames = keyplan.dense_frames(job.frames, job.frames[0], job.frames[-1], samples_per_frame=4)
-    before = rotmath.to_quaternion(job.source.evaluate(frames), job.mode)
+    """Per frame of the job (T,), how far its played motion strays past `limit` degrees within about half a
+    period of the cutoff of it: the original (sampled once) against the curves now, on the measurement's grid."""
+    if job.check is None:
+        frames = keyplan.dense_frames(job.frames, job.frames[0], job.frames[-1],
+                                      samples_per_frame=MEASURED_SAMPLES_PER_FRAME)
+        job.check = frames, rotmath.to_quaternion(job.source.evaluate(frames), job.mode)
+    frames, before = job.check
     now = animio.RotationSource(job.target, job.mode)
     after = rotmath.to_quaternion(now.evaluate(frames), job.mode)
     now.detach()

@@ -113,3 +113,16 @@ def test_smoothing_near_gimbal_lock_halves_the_angular_acceleration():
     assert _angular_acceleration_rms(smoothed) < 0.5 * _angular_acceleration_rms(q)
     truth = clean.as_quat()[:, [3, 0, 1, 2]][:, None]
     assert (rotmath.unit_angle_between(truth, smoothed).mean() < rotmath.unit_angle_between(truth, q).mean())
+
+
+@pytest.mark.parametrize("mode", ["XYZ", "ZXY", "AXIS_ANGLE"])
+def test_values_near_keep_the_references_turns_and_branch(mode):
+    q, _ = _noisy_three_axis_track()
+    q = q[:, 0]
+    reference = rotmath.continuous_track(q, mode, None if mode == "AXIS_ANGLE" else np.zeros(3))
+    reference[100:] += 2 * np.pi * np.eye(reference.shape[-1])[0]  # a wrap (or a whole turn more) from 100 on
+    turned = rotmath.quaternion_multiply(_about_z(np.full(len(q), 2.0)), q)  # every pose 2 degrees on
+    near = smoothing.values_near(turned, reference, mode)
+    assert np.abs(near - reference).max() < np.radians(60)  # no branch or turn changed (near lock X and Z trade)
+    reached = rotmath.angle_between(rotmath.to_quaternion(near, mode), turned)
+    assert np.median(reached) < 1e-4 and reached.max() < 1.0  # (degrees) exact but right at gimbal lock
