@@ -171,3 +171,24 @@ def assert_reported_worst_is_honest(reported_deg, measured_deg, slack=2e-3):
     more than a little above it (the estimate of peaks between samples)."""
     assert reported_deg >= measured_deg - slack, (reported_deg, measured_deg)
     assert reported_deg <= 1.1 * measured_deg + slack, (reported_deg, measured_deg)
+
+
+def run_graph_operator(objects, operator, **properties):
+    """Run a Graph Editor operator (``bpy.ops.graph.<operator>``) on every key of every F-curve of
+    `objects` (all selected, the first active, in a Graph Editor area); asserts it finished."""
+    for other in bpy.context.scene.objects:
+        other.select_set(other in objects)
+    bpy.context.view_layer.objects.active = objects[0]
+    from rotation_doctor.animio import action_compat
+    for obj in objects:
+        for fcurve in action_compat.fcurves_of(obj):
+            fcurve.select = True
+            for point in fcurve.keyframe_points:
+                point.select_control_point = True
+    window = bpy.context.window_manager.windows[0]
+    area = window.screen.areas[0]
+    area.type = "GRAPH_EDITOR"
+    region = next(r for r in area.regions if r.type == "WINDOW")
+    with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
+        result = getattr(bpy.ops.graph, operator)(**properties)
+    assert result == {"FINISHED"}, result

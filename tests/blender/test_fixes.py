@@ -205,20 +205,7 @@ def test_a_wrap_between_consecutive_frames_of_dense_keys_is_still_fixed_and_ever
 
 def blender_euler_filter(obj):
     """Run graph.euler_filter on every rotation curve of `obj` (selected, with a Graph Editor area)."""
-    for other in bpy.context.scene.objects:
-        other.select_set(other == obj)
-    bpy.context.view_layer.objects.active = obj
-    for fcurve in animio.action_compat.fcurves_of(obj):
-        fcurve.select = True
-        for point in fcurve.keyframe_points:
-            point.select_control_point = True
-    window = bpy.context.window_manager.windows[0]
-    area = window.screen.areas[0]
-    area.type = "GRAPH_EDITOR"
-    region = next(r for r in area.regions if r.type == "WINDOW")
-    with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
-        result = bpy.ops.graph.euler_filter()
-    assert result == {"FINISHED"}
+    rigs.run_graph_operator([obj], "euler_filter")
 
 
 def two_copies(order, euler, frames):

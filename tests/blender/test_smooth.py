@@ -277,22 +277,8 @@ SWEEP_AMPLITUDE = np.radians(10.0)
 
 def blender_butterworth_smooth(objects, cutoff, order):
     """Blender's own graph.butterworth_smooth on every rotation curve of `objects` (a Graph Editor area)."""
-    for obj in bpy.context.scene.objects:
-        obj.select_set(obj in objects)
-    bpy.context.view_layer.objects.active = objects[0]
-    for obj in objects:
-        for fcurve in animio.action_compat.fcurves_of(obj):
-            fcurve.select = True
-            for point in fcurve.keyframe_points:
-                point.select_control_point = True
-    window = bpy.context.window_manager.windows[0]
-    area = window.screen.areas[0]
-    area.type = "GRAPH_EDITOR"
-    region = next(r for r in area.regions if r.type == "WINDOW")
-    with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
-        result = bpy.ops.graph.butterworth_smooth(cutoff_frequency=cutoff, filter_order=order, blend=1.0,
-                                                  blend_in_out=0)
-    assert result == {"FINISHED"}
+    rigs.run_graph_operator(objects, "butterworth_smooth", cutoff_frequency=cutoff, filter_order=order, blend=1.0,
+                            blend_in_out=0)
 
 
 def test_on_one_axis_the_response_is_scipys_butterworth_both_ways(capsys):
