@@ -49,7 +49,6 @@ MAX_CAP_PASSES = 5
 # The smoothing aims this far inside the cap: Blender's curves between the keys stray a little.
 _CAP_MARGIN = 0.9
 _SAME_FRAME = 1e-4
-_TURN = 2.0 * np.pi
 
 
 @dataclass(frozen=True)
