@@ -2,18 +2,37 @@
 """`rotation_doctor cleanup FILE -o OUT.blend`: fix sign flips, Euler filter, then simplify; the report
 has each step's entries."""
 
-from . import simplify_cli
-from .edits import edited_file_report, fidelity_entries, opened_for_edit
+from . import arguments, simplify_cli
+from .edits import edited_file_report, fidelity_entries, keys_entries, opened_for_edit
+from .errors import UsageError
 from .safe_points import progress
 from .tables import keys_table, said
 
 
+def add_arguments(sub):
+    """Simplify's arguments, and --smooth HZ for the optional smooth step."""
+    arguments.edited_file(sub)
+    arguments.tolerance(sub)
+    arguments.keep_selected(sub)
+    arguments.all_actions(sub)
+    sub.add_argument("--smooth", type=float, default=None, metavar="HZ",
+                     help="also smooth the rotations at this cutoff before simplifying (smooth's default order "
+                          "and cap; default: no smoothing)")
+    arguments.edit_options(sub)
+
+
 def run(args):
-    from ..operations import cleanup, simplify
+    from ..operations import cleanup, simplify, smooth
 
     out, targets, known = opened_for_edit(args)
-    result = cleanup.clean_up(targets, simplify.SimplifyOptions(args.tolerance, args.keep_selected, args.all_actions),
-                              progress=progress(args))
+    smoothing = None if args.smooth is None else smooth.SmoothOptions(cutoff_hz=args.smooth,
+                                                                      keep_selected=args.keep_selected)
+    try:
+        result = cleanup.clean_up(targets, simplify.SimplifyOptions(args.tolerance, args.keep_selected,
+                                                                    args.all_actions),
+                                  progress=progress(args), smooth_options=smoothing)
+    except ValueError as error:  # (a smooth step's cutoff the frame rate cannot have)
+        raise UsageError(f"{args.file}: {error}") from None
     steps, entries = {}, []
     for name, report in result.steps:
         said(args, report, name)
@@ -32,6 +51,8 @@ def _step_entries(name, report, known):
     """The entries of one step: the simplify's with keys, a fix's with what it fixed."""
     if name == "simplify":
         entries = simplify_cli.entries_of(report.results, known)
+    elif name == "smooth":
+        entries = keys_entries(report.results, known)
     else:
         entries = fidelity_entries(report.results, known)
         for entry, item in zip(entries, report.results):

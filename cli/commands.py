@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from typing import Callable, Optional
 
 from . import (analyze_cli, arguments, bake_cli, cleanup_cli, convert_cli, export_check_cli, farm, fix_cli, merge, rebake_cli,
-               simplify_cli, translate_cli, workers)
+               simplify_cli, smooth_cli, translate_cli, workers)
 from .reports import new_report
 from .staging import files_given
 
@@ -75,7 +75,9 @@ COMMANDS = (
             simplify_cli.run),
     Command("bake", "bake what constraints show into each target's own rotation curves", bake_cli.add_arguments,
             bake_cli.run),
-    Command("cleanup", "fix sign flips, Euler filter, then simplify", arguments.keys_edit, cleanup_cli.run),
+    Command("cleanup", "fix sign flips, Euler filter, then simplify", cleanup_cli.add_arguments, cleanup_cli.run),
+    Command("smooth", "low-pass the rotations (zero phase) within a cap, pinned frames kept", smooth_cli.add_arguments,
+            smooth_cli.run, smooth_cli.DESCRIPTION),
     Command("translate", "say a rotation in another tool's convention (no file needed)",
             translate_cli.add_arguments, translate_cli.run, translate_cli.DESCRIPTION, uses_blender=False),
     Command("export-check", "check what a glTF viewer or engine will play of each take (the file is not changed)",

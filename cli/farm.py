@@ -28,7 +28,7 @@ from .errors import Stopped, UsageError
 from .merge import merge_reports, part_name, read_report
 from .reports import summarize
 
-EDITING = ("convert", "fix", "rebake", "simplify", "bake", "cleanup")
+EDITING = ("convert", "fix", "rebake", "simplify", "bake", "cleanup", "smooth")
 SUBCOMMANDS = ("analyze", *EDITING)
 PARENT_VARIABLE = "ROTATION_DOCTOR_PARENT"  # a --jobs worker's parent, for the watchdog's fallback
 _PR_SET_PDEATHSIG = 1

@@ -49,3 +49,10 @@ DEFAULT_FRAME_RANGE = "KEYED"
 #: Other tools' rotation conventions (``rotmath.conventions.PRESETS``): the clipboard's and translate's.
 CONVENTIONS = tuple(PRESETS)
 DEFAULT_CONVENTION = "unity"
+
+#: Smooth Rotations (``smooth.SmoothOptions``): how the smoothed motion is keyed, and the filter's defaults.
+SMOOTH_KEYS = ("EVERY_FRAME", "SIMPLIFY")
+DEFAULT_SMOOTH_KEYS = "EVERY_FRAME"
+DEFAULT_SMOOTH_CUTOFF_HZ = 6.0
+DEFAULT_SMOOTH_ORDER = 2
+DEFAULT_SMOOTH_CAP_DEG = 2.0

@@ -48,7 +48,7 @@ parameterDefinitions:
   description: How many .blend files the submitter found in ShotsDir (the task ranges are fixed at submission).
 - name: Subcommand
   type: STRING
-  allowedValues: [analyze, convert, fix, rebake, simplify, bake, cleanup]
+  allowedValues: [analyze, convert, fix, rebake, simplify, bake, cleanup, smooth]
   default: analyze
 - name: ExtraArgs
   type: STRING

@@ -8,7 +8,7 @@
 // succeeds, so the Manager does not retry good work); a task run again writes the same bytes.
 // See README.md, "Farms".
 
-const SUBCOMMANDS = ["analyze", "convert", "fix", "rebake", "simplify", "bake", "cleanup"];
+const SUBCOMMANDS = ["analyze", "convert", "fix", "rebake", "simplify", "bake", "cleanup", "smooth"];
 
 const JOB_TYPE = {
     label: "Rotation Doctor",
