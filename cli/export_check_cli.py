@@ -5,7 +5,10 @@ Runs ``operations.export_check`` (Blender's own glTF exporter in-process, its sa
 plays them) and prints a table per take and target: the worst angle, its frame and its cause; takes the
 export drops are listed with the reason. ``--json OUT`` writes the same as JSON (per take ``name``,
 ``exported`` with ``reason``, per target ``worst_deg``, ``frame``, ``cause``); ``--strict`` exits 1 when
-an exported take plays further from Blender than ``--tolerance`` degrees. The file is not changed.
+an exported take plays further from Blender than ``--tolerance`` degrees. The file is not changed, except
+with ``--fix`` (``operations.export_fix``): the takes beyond the tolerance are fixed for the export and
+checked again, the file written to ``-o OUT.blend`` or ``--in-place``, and the JSON has the check after
+the fix (``after_fix``) and each target's fix (``fixed``); ``--strict`` then judges the check after.
 
 cli/batch.py adds the subcommand with :func:`add_parser` and runs :func:`run` with its file loader, its
 report header and its guard on Blender's own output (handed over, so that this module imports nothing
@@ -38,6 +41,12 @@ def add_parser(commands):
                      help="exit 1 when any exported take plays beyond the tolerance")
     sub.add_argument("--objects", metavar="GLOB", help="only objects whose name matches (fnmatch)")
     sub.add_argument("--bones", metavar="GLOB", help="only bones whose name matches (fnmatch)")
+    sub.add_argument("--fix", action="store_true",
+                     help="fix the takes beyond the tolerance for this export (sign-continuous LINEAR quaternion "
+                          "keys planned with the runtime's slerp) and check again; needs -o or --in-place")
+    where = sub.add_mutually_exclusive_group()
+    where.add_argument("-o", "--output", metavar="OUT.blend", type=Path, help="--fix: write the fixed file here")
+    where.add_argument("--in-place", action="store_true", help="--fix: overwrite the input .blend")
     sub.add_argument("--quiet", action="store_true", help="no progress on stderr")
     sub.add_argument("--verbose", action="store_true", help="also show Blender's and the exporter's own output")
     sub.set_defaults(bvh_rotate_mode="NATIVE")
@@ -49,17 +58,21 @@ def run(args, load, new_report, blender_output, print_table):
     import bpy
 
     from ..animio.errors import AnimIOError
-    from ..operations import export_check
 
     if not args.tolerance >= 0:
         raise UsageError("--tolerance must be a number of degrees, 0 or more")
+    written = args.output is not None or args.in_place
+    if args.fix != written:
+        raise UsageError("--fix writes the fixed file: give -o OUT.blend or --in-place" if args.fix else
+                         "-o and --in-place write the file --fix fixed: add --fix (the check alone changes nothing)")
+    if args.in_place and args.file.suffix.lower() != ".blend":
+        raise UsageError(f"{args.file}: --in-place needs a .blend input; use -o OUT.blend")
     load(args.file, args.bvh_rotate_mode, args.quiet, args.verbose)
     objects = [obj for obj in bpy.context.scene.objects
                if not args.objects or fnmatch.fnmatchcase(obj.name, args.objects)]
-    options = export_check.ExportCheckOptions(settings=args.settings, tolerance_deg=args.tolerance, bones=args.bones)
     try:
         with blender_output(args.verbose):
-            result = export_check.check_export(objects, options)
+            result, fixed = _checked_or_fixed(objects, args)
     except (ValueError, AnimIOError) as error:
         raise UsageError(f"{args.file}: {error}") from None
     print(f"{args.file}: {result.summary()}")
@@ -67,14 +80,56 @@ def run(args, load, new_report, blender_output, print_table):
     for take in result.takes:
         for note in take.notes:
             print(f"note: {note}")
-    takes = [_take_entry(take) for take in result.takes]
-    report = new_report([{"path": str(args.file), "settings": result.settings, "tolerance_deg": args.tolerance,
-                          "takes": takes}], args.command)
+    entry = {"path": str(args.file), "settings": result.settings, "tolerance_deg": args.tolerance,
+             "takes": [_take_entry(take) for take in result.takes]}
+    if fixed is not None:
+        result = _fixed_entry(fixed, entry, args, print_table)
+    takes = entry["takes"] if fixed is None else entry["after_fix"]["takes"]
+    report = new_report([entry], args.command)
     beyond = result.beyond_tolerance
     report["summary"] = {"files": 1, "takes": len(takes), "exported": sum(t["exported"] for t in takes),
                          "targets": len(result.results), "beyond_tolerance": len(beyond),
                          "worst_deg": max((r.worst_deviation_deg for r in result.results), default=0.0)}
     return report, (EXIT_FINDINGS if args.strict and beyond else EXIT_OK)
+
+
+def _checked_or_fixed(objects, args):
+    """(the check, None), or with --fix (the check before the fix, the fix's report)."""
+    from ..operations import export_check, export_fix
+
+    if not args.fix:
+        options = export_check.ExportCheckOptions(settings=args.settings, tolerance_deg=args.tolerance,
+                                                  bones=args.bones)
+        return export_check.check_export(objects, options), None
+    fixed = export_fix.fix_for_export(objects, export_fix.ExportFixOptions(
+        settings=args.settings, tolerance_deg=args.tolerance, bones=args.bones))
+    return fixed.before, fixed
+
+
+def _fixed_entry(fixed, entry, args, print_table):
+    """Print and add to `entry` what --fix did and the check after it; stage the file. Returns the
+    check that now describes the file."""
+    print(f"{args.file}: {fixed.summary()}")
+    rows = [(r.take, r.label, r.status_word, degrees_up(r.worst_deviation_deg),
+             "" if r.worst_frame is None else f"{r.worst_frame:g}", degrees_up(r.moved_at_whole_frames_deg),
+             r.keys_after if r.keys_after is not None else "", r.reason) for r in fixed.results]
+    print_table(rows, ("take", "target", "status", "moved deg", "at frame", "at whole frames", "keys", "why not"))
+    for warning in fixed.warnings:
+        print(f"warning: {warning}")
+    after = fixed.after or fixed.before
+    entry["fixed"] = [{"target": r.label, "take": r.take, "status": r.status_word, "reason": r.reason or None,
+                       "moved_deg": r.worst_deviation_deg, "moved_frame": r.worst_frame,
+                       "moved_at_whole_frames_deg": r.moved_at_whole_frames_deg,
+                       "unfollowed": [list(stretch) for stretch in r.unfollowed],
+                       "keys_before": r.keys_before, "keys_after": r.keys_after} for r in fixed.results]
+    entry["warnings"] = [str(w) for w in fixed.warnings]
+    entry["after_fix"] = {"takes": [_take_entry(take) for take in after.takes]}
+    out = args.file if args.in_place else args.output
+    entry["output"], entry["changed"] = str(out), bool(fixed.done)
+    if fixed.done or not args.in_place:
+        args.outputs.stage_blend(out, "" if fixed.done else " (an unchanged copy: nothing needed a fix)",
+                                 args.verbose)
+    return after
 
 
 def _target_entry(result):

@@ -3,13 +3,15 @@
 
 The same library call as ``python -m rotation_doctor export-check``: Blender's own glTF exporter runs to
 a temporary folder, and each take's worst angle against what Blender plays is reported (the status bar
-has the summary; ``settings.last_reports.LAST_REPORTS["export_check"]`` the whole report). No panel yet.
+has the summary; ``settings.last_reports.LAST_REPORTS["export_check"]`` the whole report).
+``rotation_doctor.export_fix`` ("Fix for Export", ``export-check --fix``) fixes the takes beyond the
+tolerance for that export and checks again (undoable; ``LAST_REPORTS["export_fix"]``).
 """
 
 import bpy
 
 from ..animio.errors import AnimIOError
-from ..operations import export_check
+from ..operations import export_check, export_fix
 from ..settings import last_reports
 from ..settings import option_properties as shared
 from .scope import poll_editable_mode
@@ -54,5 +56,37 @@ class ROTATION_DOCTOR_OT_export_check(bpy.types.Operator):
         return {"FINISHED"}
 
 
-classes = (ROTATION_DOCTOR_OT_export_check,)
+class ROTATION_DOCTOR_OT_export_fix(bpy.types.Operator):
+    """Change the takes an Export Check finds beyond the tolerance (sign-continuous LINEAR quaternion keys
+    planned with the glTF runtime's slerp) so the export plays what Blender plays, then check again"""
+
+    bl_idname = "rotation_doctor.export_fix"
+    bl_label = "Fix for Export (glTF)"
+    bl_options = {"REGISTER", "UNDO"}
+    report_key = "export_fix"
+
+    settings: bpy.props.EnumProperty(name="Exporter Settings", items=SETTINGS_ITEMS, default="default",
+                                     description="The glTF exporter settings to fix the takes for")
+    tolerance: shared.tolerance_property("the runtime may play away from Blender, and Blender away from the "
+                                         "original, at any time", export_check.DEFAULT_TOLERANCE_DEG)
+
+    @classmethod
+    def poll(cls, context):
+        return poll_editable_mode(cls, context)
+
+    def execute(self, context):
+        options = export_fix.ExportFixOptions(settings=self.settings, tolerance_deg=self.tolerance)
+        try:
+            report = export_fix.fix_for_export(list(context.scene.objects), options)
+        except (ValueError, AnimIOError) as error:
+            self.report({"ERROR"}, str(error))
+            return {"CANCELLED"}
+        last_reports.LAST_REPORTS[self.report_key] = report
+        for warning in report.warnings:
+            self.report({"WARNING"}, warning)
+        self.report({"INFO"}, report.summary_with_check)
+        return {"FINISHED"} if report.done else {"CANCELLED"}
+
+
+classes = (ROTATION_DOCTOR_OT_export_check, ROTATION_DOCTOR_OT_export_fix)
 register, unregister = bpy.utils.register_classes_factory(classes)

@@ -1,0 +1,207 @@
+"""Fix for Export: after the fix, three.js plays what Blender plays within 0.1 degrees at every quarter
+frame, and Blender plays what it played within 0.1 degrees at every whole frame, and between frames
+wherever the original could be exported at all (where a per-frame sampled export cannot follow it, the
+fixed take follows the shortest path between the original's whole-frame poses, and the report says so);
+both the default (sampled) and the unsampled exporter settings, on the cases Export Check is tested on.
+"""
+
+import math
+
+import bpy
+import numpy as np
+import pytest
+
+from rotation_doctor import rotmath
+from rotation_doctor.animio import gltf_export
+from rotation_doctor.cli import batch
+from rotation_doctor.operations import export_check, export_fix
+
+import rigs
+import test_export_check as cases
+from test_export_check import three  # noqa: F401 (the fixture: three.js installed, or the test skipped)
+
+TOLERANCE = 0.1
+
+
+def nla_strip_with_offset_and_scale():
+    """The ZXY swing played only through an NLA strip that starts at frame 5 at half speed (scale 2): the
+    export plays the action at its own frames."""
+    cases.euler_swing_in_zxy()
+    obj = bpy.data.objects["Swing"]
+    action = obj.animation_data.action
+    obj.animation_data.action = None
+    strip = obj.animation_data.nla_tracks.new().strips.new("Swing", 5, action)
+    strip.scale = 2.0
+    bpy.context.scene.frame_end = 30
+
+
+FIX_CASES = cases.CASES + [nla_strip_with_offset_and_scale]
+# Keys before frame 0 in an unsampled export: a runtime starts the clip at 0 s, which no key can change
+# (test_keys_before_frame_0_unsampled_are_said_to_stay_beyond_the_tolerance).
+FIXABLE = [(case, settings) for case in FIX_CASES for settings in cases.SETTINGS
+           if (case, settings) != (cases.keys_at_negative_frames, "unsampled")]
+
+
+def fix(settings="default", **options):
+    return export_fix.fix_for_export(list(bpy.context.scene.objects),
+                                     export_fix.ExportFixOptions(settings=settings, **options))
+
+
+def played_by_blender(report):
+    """{(owner, action): (frames, quaternions (N, T, 4), target labels)}: each exported take played alone at
+    its own frames (as the export plays it), every quarter frame and random sub-frames, each target's
+    local rotation."""
+    played = {}
+    for take in report.takes:
+        if not take.exported:
+            continue
+        owner = bpy.data.objects[take.owner]
+        rnas = [owner] if owner.type != "ARMATURE" else list(owner.pose.bones)
+        labels = [owner.name] if owner.type != "ARMATURE" else [f"{owner.name} / {b.name}" for b in owner.pose.bones]
+        frames = rigs.check_frames((), math.floor(take.frame_range[0]), math.ceil(take.frame_range[1]), seed=5)
+        with gltf_export.take_played_alone(owner, cases._take(owner, take.action)):
+            played[take.owner, take.action] = (frames, rigs.evaluated_rotations(rnas, frames), labels)
+    return played
+
+
+def whole_frame_slerp(frames, q):
+    """The shortest-path slerp between the poses at whole frames (q (N, 4) at `frames`, which hold them)."""
+    whole = frames == np.round(frames)
+    left = np.clip(np.searchsorted(frames[whole], frames, side="right") - 1, 0, whole.sum() - 2)
+    fraction = np.clip(frames - frames[whole][left], 0.0, 1.0)
+    return rotmath.slerp(q[whole][left], q[whole][left + 1], fraction)
+
+
+def assert_blender_plays_what_it_played(before, after, report):
+    results = {(r.object_name, r.action, r.label): r for r in report.results}
+    for key, (frames, original, labels) in before.items():
+        fixed = after[key][1]
+        for column, label in enumerate(labels):
+            moved = rotmath.angle_between(original[:, column], fixed[:, column])
+            whole = frames == np.round(frames)
+            assert moved[whole].max() <= TOLERANCE, f"{label}: moved {moved[whole].max():.4f} at a whole frame"
+            result = results.get((key[0], key[1], label))
+            if moved.max() <= TOLERANCE:
+                continue
+            assert result is not None and result.unfollowed, f"{label}: moved {moved.max():.4f}, said nothing"
+            inside = np.zeros(len(frames), dtype=bool)
+            for first, last in result.unfollowed:
+                inside |= (frames >= first) & (frames <= last)
+            assert moved[~inside].max(initial=0.0) <= TOLERANCE
+            if report.sampled:  # the shortest path between the original's whole-frame poses
+                path = whole_frame_slerp(frames, original[:, column])
+                assert rotmath.angle_between(path, fixed[:, column])[inside].max() <= TOLERANCE
+            else:  # a jump: a turn over at most SMALLEST_KEY_GAP before it
+                assert all(last - first <= 2 * export_fix.SMALLEST_KEY_GAP for first, last in result.unfollowed)
+
+
+@pytest.mark.parametrize("case, settings", FIXABLE, ids=lambda value: getattr(value, "__name__", str(value)))
+def test_after_the_fix_threejs_plays_what_blender_plays_and_blender_what_it_played(empty_scene, three, tmp_path,
+                                                                                case, settings):
+    case()
+    before = played_by_blender(cases.check(settings))
+    report = fix(settings)
+    after_check = report.after or report.before
+    oracle = cases.three_worst_per_take(after_check, settings, tmp_path)
+    assert max(oracle.values()) <= TOLERANCE, (oracle, report.summary())
+    assert after_check.beyond_tolerance == [], report.summary()
+    assert_blender_plays_what_it_played(before, played_by_blender(after_check), report)
+
+
+@pytest.mark.parametrize("case, settings", [
+    (cases.euler_swing_in_zxy, "unsampled"),  # issue 1343: ZXY keys exported as XYZ
+    (cases.full_turn_in_two_keys, "unsampled"),  # issue 1253: two equal quaternions
+    (cases.axis_angle_quarter_turn, "unsampled"),  # the angle in radians twice
+    (cases.bezier_quaternions_holding_then_turning, "unsampled"),  # issue 1072: w >= 0 key by key
+    (cases.quaternion_sign_flip, "default"),
+], ids=lambda value: getattr(value, "__name__", str(value)))
+def test_the_report_has_the_check_before_and_after_and_what_the_motion_moved(empty_scene, case, settings):
+    case()
+    report = fix(settings)
+    assert report.before.beyond_tolerance and report.after.beyond_tolerance == []
+    assert report.done and all(r.moved_at_whole_frames_deg <= TOLERANCE for r in report.done)
+    assert "Fixed 1 target for export" in report.summary()
+    assert all(r.keys_after and r.done_word == "fixed" for r in report.done)
+
+
+def test_a_spin_inside_one_frame_is_said_where_a_sampled_export_cannot_follow_it(empty_scene):
+    cases.set_frames(1, 10)
+    far = [-v for v in cases.about_z(100.0)]
+    cases.keyed_object("Snap", "QUATERNION", (1, 5, 6, 10), (cases.about_z(0.0), cases.about_z(40.0), far, far),
+                       interpolation="LINEAR")  # frames 5 to 6: Blender swings 220 degrees the long way
+    result, = fix("default").done
+    assert result.unfollowed == [(5.0, 6.0)] and result.worst_deviation_deg > 100.0
+    assert result.moved_at_whole_frames_deg <= TOLERANCE
+
+
+def test_a_take_within_the_tolerance_is_left_as_it_was(empty_scene):
+    cases.full_turn_in_two_keys()
+    obj = bpy.data.objects["Turn"]
+    report = fix("default")
+    assert report.done == [] and report.after is None and obj.rotation_mode == "XYZ"
+    assert report.summary().startswith("Nothing fixed for export")
+
+
+def test_a_take_played_through_nla_is_fixed_at_its_own_frames_with_a_warning(empty_scene):
+    nla_strip_with_offset_and_scale()
+    report = fix("unsampled")
+    assert report.done and any(w.code.name == "NLA" and "drops their timing" in w for w in report.warnings)
+
+
+def test_keys_before_frame_0_unsampled_are_said_to_stay_beyond_the_tolerance(empty_scene):
+    cases.keys_at_negative_frames()
+    report = fix("unsampled")
+    still, = report.after.beyond_tolerance
+    assert still.cause == export_check.CLIP_RANGE
+    assert any("still plays" in w and "at frame 0 or later" in w for w in report.warnings)
+    assert "1 target still beyond the tolerance" in report.summary()
+
+
+def test_bad_settings_are_refused_before_anything_is_written(empty_scene):
+    cases.euler_swing_in_zxy()
+    with pytest.raises(ValueError, match="not a property of Blender's glTF exporter"):
+        fix({"export_no_such_thing": 1})
+    assert bpy.data.objects["Swing"].rotation_mode == "ZXY"
+
+
+# --- the command line and the operator ---------------------------------------------------------------
+
+def test_export_check_fix_writes_the_fixed_file_and_reports_both_checks(empty_scene, tmp_path):
+    cases.euler_swing_in_zxy()
+    path, out, fixed = tmp_path / "swing.blend", tmp_path / "report.json", tmp_path / "fixed.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    assert batch.main(["export-check", str(path), "--settings", "unsampled", "--fix", "-o", str(fixed),
+                       "--json", str(out), "--strict", "--quiet"]) == 0
+    import json
+    entry, = json.loads(out.read_text())["files"]
+    assert entry["takes"][0]["worst_deg"] > 1.0 and entry["after_fix"]["takes"][0]["worst_deg"] <= TOLERANCE
+    assert entry["fixed"][0]["target"] == "Swing" and entry["fixed"][0]["status"] == "fixed"
+    bpy.ops.wm.open_mainfile(filepath=str(fixed))
+    assert bpy.data.objects["Swing"].rotation_mode == "QUATERNION"
+    assert cases.check("unsampled").beyond_tolerance == []
+
+
+def test_export_check_fix_needs_an_output(empty_scene, tmp_path, capsys):
+    cases.euler_swing_in_zxy()
+    path = tmp_path / "swing.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    assert batch.main(["export-check", str(path), "--fix", "--quiet"]) == 2
+    assert "--fix writes the fixed file: give -o OUT.blend or --in-place" in capsys.readouterr().err
+
+
+def test_the_fix_operator_fixes_and_keeps_its_report(cases_registered):
+    from rotation_doctor.settings import last_reports
+
+    cases.euler_swing_in_zxy()
+    assert bpy.ops.rotation_doctor.export_fix(settings="unsampled") == {"FINISHED"}
+    report = last_reports.LAST_REPORTS["export_fix"]
+    assert report.done and report.after.beyond_tolerance == []
+
+
+@pytest.fixture
+def cases_registered(empty_scene):
+    import rotation_doctor
+
+    rotation_doctor.register()
+    yield empty_scene
+    rotation_doctor.unregister()
