@@ -17,9 +17,9 @@ def _modules():
     panels draw their buttons.
     """
     from . import operators, panels
-    from .settings import freshness, last_reports, properties
+    from .settings import export_results, freshness, last_reports, properties
 
-    return (properties, freshness, last_reports, *operators._MODULES, *panels._MODULES)
+    return (properties, export_results, freshness, last_reports, *operators._MODULES, *panels._MODULES)
 
 
 # The handle of `blender -c rotation_doctor ...`, kept to unregister it.

@@ -25,6 +25,8 @@ from .errors import AnimIOError
 # Exporter settings by name: the exporter's defaults, and the same without forced sampling (the keys
 # are then written as Blender holds them, converted by the exporter).
 SETTINGS_PRESETS = {"default": {}, "unsampled": {"export_force_sampling": False}}
+# The scene's last-used settings: the exporter keeps them here when Remember Export Settings is on.
+SCENE_SETTINGS, SCENE_SETTINGS_KEY = "scene", "glTF2ExportSettings"
 _OWN_PROPERTIES = ("filepath", "export_format")  # chosen here: the file goes to a temporary folder
 
 _COMPONENTS = {5126: (np.float32, 1.0), 5120: (np.int8, 127.0), 5122: (np.int16, 32767.0),
@@ -65,6 +67,11 @@ def settings_from(choice) -> dict:
     Raises ValueError with a sentence naming what to do."""
     if isinstance(choice, dict):
         settings = dict(choice)
+    elif str(choice) == SCENE_SETTINGS:
+        settings = scene_settings()
+        if settings is None:
+            raise ValueError("exporter settings 'scene': the scene keeps no glTF export settings (export it once "
+                             "with Remember Export Settings on), or choose 'default' or 'unsampled'")
     elif str(choice) in SETTINGS_PRESETS:
         settings = dict(SETTINGS_PRESETS[str(choice)])
     else:
@@ -82,6 +89,16 @@ def settings_from(choice) -> dict:
         raise ValueError(f"exporter settings: {', '.join(unknown)} {'is' if len(unknown) == 1 else 'are'} not "
                          "a property of Blender's glTF exporter (bpy.ops.export_scene.gltf)")
     return {key: value for key, value in settings.items() if key not in _OWN_PROPERTIES}
+
+
+def scene_settings(scene=None) -> Optional[dict]:
+    """The glTF exporter's last-used settings the scene keeps (Remember Export Settings), or None."""
+    kept = (scene or bpy.context.scene).get(SCENE_SETTINGS_KEY)
+    if not kept:
+        return None
+    settings = kept.to_dict() if hasattr(kept, "to_dict") else dict(kept)
+    return {key: list(value) if hasattr(value, "to_list") or isinstance(value, tuple) else value
+            for key, value in settings.items()}
 
 
 def _exporter_properties():

@@ -31,9 +31,10 @@ def add_parser(commands):
         description="Export the file with Blender's own glTF exporter to a temporary folder, play its animations "
                     "as the glTF specification and three.js do, and compare each take with what Blender plays.")
     sub.add_argument("file", type=Path, metavar="FILE", help="a .blend file (or any file the other commands read)")
-    sub.add_argument("--settings", default="default", metavar="default|unsampled|FILE.json",
+    sub.add_argument("--settings", default="default", metavar="default|unsampled|scene|FILE.json",
                      help="the exporter's settings: its defaults (sampled), 'unsampled' (export_force_sampling "
-                          "off), or a JSON file of export_scene.gltf properties (default: default)")
+                          "off), 'scene' (the scene's last-used ones, kept with Remember Export Settings), or a "
+                          "JSON file of export_scene.gltf properties (default: default)")
     sub.add_argument("--tolerance", type=float, default=0.1, metavar="DEG",
                      help="largest angle the runtime may play away from Blender (default 0.1)")
     sub.add_argument("--json", metavar="OUT", type=Path, help="write the report as JSON to this file")

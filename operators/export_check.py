@@ -12,15 +12,11 @@ import bpy
 
 from ..animio.errors import AnimIOError
 from ..operations import export_check, export_fix
-from ..settings import last_reports
+from ..settings import export_results, last_reports
 from ..settings import option_properties as shared
 from .scope import poll_editable_mode
 
-SETTINGS_ITEMS = (
-    ("default", "Default (Sampled)", "The glTF exporter's own defaults: every frame sampled"),
-    ("unsampled", "Unsampled", "The exporter's defaults with Always Sample Animations off: the keys as stored, "
-                               "converted by the exporter"),
-)
+SETTINGS_ITEMS = export_results.SETTINGS_ITEMS
 
 
 class ROTATION_DOCTOR_OT_export_check(bpy.types.Operator):
@@ -49,6 +45,7 @@ class ROTATION_DOCTOR_OT_export_check(bpy.types.Operator):
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
         last_reports.LAST_REPORTS[self.report_key] = report
+        export_results.store(context.scene, "check", report, export_results.check_lines(report))
         for take in report.takes:
             for note in take.notes:
                 self.report({"INFO"}, note)
@@ -82,6 +79,7 @@ class ROTATION_DOCTOR_OT_export_fix(bpy.types.Operator):
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
         last_reports.LAST_REPORTS[self.report_key] = report
+        export_results.store(context.scene, "fix", report, export_results.fix_lines(report))
         for warning in report.warnings:
             self.report({"WARNING"}, warning)
         self.report({"INFO"}, report.summary_with_check)

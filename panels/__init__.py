@@ -9,5 +9,6 @@ unregisters them in reverse. ``common.panels_for_every_space`` makes each panel 
 
 from . import diagnose, inspect, operations, timeline
 from . import cleanup, graph_overlay
+from . import export
 
-_MODULES = (inspect, diagnose, operations, cleanup, timeline, graph_overlay)
+_MODULES = (inspect, diagnose, operations, cleanup, export, timeline, graph_overlay)

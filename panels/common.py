@@ -139,7 +139,12 @@ def report_lines(layout, lines, details=None):
 def stored_lines(scene, key):
     """The lines of the result kept on the scene for operation ``key``, [] when there is none."""
     result = stored_result(scene, key)
-    return [] if result is None else [(line.text, line.icon) for line in result.lines]
+    return [] if result is None else stored_lines_of(result)
+
+
+def stored_lines_of(result):
+    """The lines of a kept result (a ``properties.RotationDoctorResult``), [] when it has none."""
+    return [(line.text, line.icon) for line in result.lines] if result.has_result else []
 
 
 def scope_and_button(layout, settings, scope_name, idname, text, icon, scale_y=1.2, **properties):

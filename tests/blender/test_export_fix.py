@@ -205,3 +205,34 @@ def cases_registered(empty_scene):
     rotation_doctor.register()
     yield empty_scene
     rotation_doctor.unregister()
+
+
+# --- the Export panel --------------------------------------------------------------------------------
+
+def test_the_export_panel_checks_shows_each_take_and_fixes_with_its_settings(cases_registered):
+    from rotation_doctor.panels import export
+    from test_panels import buttons, draw, panel, texts
+
+    cases.euler_swing_in_zxy()
+    settings = bpy.context.scene.rotation_doctor_export
+    settings.settings, settings.tolerance = "unsampled", 0.1
+    record = draw(panel(export, "export"))
+    assert [item.name for item in record if item.call == "prop"] == ["settings", "tolerance"]
+    check, fix_button = buttons(record)["rotation_doctor.export_check"], buttons(record)["rotation_doctor.export_fix"]
+    assert check.properties == fix_button.properties == {"settings": "unsampled", "tolerance": pytest.approx(0.1)}
+    assert check.run("EXEC_DEFAULT") == {"FINISHED"}
+    swing, advice = texts(draw(panel(export, "export")))[:2]
+    assert swing.startswith("SwingAction: ") and "at 11 on Swing" in swing
+    assert advice.startswith("exporter conversion: convert the take to sign-continuous quaternions")
+    assert fix_button.run("EXEC_DEFAULT") == {"FINISHED"}
+    shown = texts(draw(panel(export, "export")))
+    assert any(line.startswith("Fixed 1 target: moved") for line in shown)
+    assert bpy.data.objects["Swing"].rotation_mode == "QUATERNION"
+
+
+def test_the_scenes_last_used_export_settings_are_a_choice(empty_scene):
+    cases.euler_swing_in_zxy()
+    with pytest.raises(ValueError, match="the scene keeps no glTF export settings"):
+        cases.check("scene")
+    bpy.context.scene[gltf_export.SCENE_SETTINGS_KEY] = {"export_force_sampling": False, "export_format": "GLB"}
+    assert cases.check("scene").worst.worst_deviation_deg == pytest.approx(cases.check("unsampled").worst.worst_deviation_deg)
