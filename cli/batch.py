@@ -617,6 +617,7 @@ def _edited_file_report(args, out, entries, changed, takes_left_alone=(), **coun
         file_entry["warnings"] = args.file_warnings
     if takes_left_alone:
         file_entry["takes_left_alone"] = _takes_as_json(takes_left_alone)
+    export_check_cli.warn_of_export(file_entry, changed)  # the file keeps glTF export settings: say to check it
     report = new_report([file_entry], args.command)
     report["summary"] = summarize(args.command, report["files"], counts)
     return report, (EXIT_FINDINGS if args.strict and report["summary"]["skipped"] else EXIT_OK)

@@ -94,6 +94,21 @@ def run(args, load, new_report, blender_output, print_table):
     return report, (EXIT_FINDINGS if args.strict and beyond else EXIT_OK)
 
 
+def warn_of_export(file_entry, changed) -> None:
+    """After an edit command: when the file keeps glTF export settings, say that its changed takes will play
+    differently in the export and to run export-check (in the file's warnings and on stderr)."""
+    import sys
+
+    from ..animio import gltf_export
+
+    if not changed or gltf_export.scene_settings() is None:
+        return
+    warning = ("this file keeps glTF export settings: the takes changed will play differently in the export; run "
+               "export-check on the output before exporting (--fix makes keys the export plays as Blender does)")
+    file_entry["warnings"] = list(file_entry.get("warnings", [])) + [warning]
+    print(f"warning: {warning}", file=sys.stderr)
+
+
 def _checked_or_fixed(objects, args):
     """(the check, None), or with --fix (the check before the fix, the fix's report)."""
     from ..operations import export_check, export_fix

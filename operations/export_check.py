@@ -203,9 +203,7 @@ def _check_take(owner, take, animations, export, options, armature_count) -> Tak
     checked = TakeCheck(name, owner.name, True, action=take.action.name,
                         frame_range=tuple(float(f) for f in take.action.frame_range))
     if take.kind == action_compat.TAKE_NLA:
-        checked.notes.append(Message(Code.NLA, f"{owner.name}: '{take.action.name}' plays in the scene through NLA "
-                                     "strips; the export plays it at its own frames (the strips' timing is not in "
-                                     "the export, and not measured here)", owner.name))
+        checked.notes.append(_nla_timing_note(owner, take.action))
     sampled = settings_sampled(export.settings)
     clock = ClipClock(export.fps, _first_frame(take, export.settings, sampled))
     if clock.offset:
@@ -215,6 +213,25 @@ def _check_take(owner, take, animations, export, options, armature_count) -> Tak
         checked.results = _compare_channels(owner, name, channels, checked.frame_range, clock,
                                             options.tolerance_deg, sampled)
     return checked
+
+
+def _nla_timing_note(owner, action) -> Message:
+    """NLA timing as a cause: the default animation mode exports the action at its own frames and drops
+    its strips' timing (start, scale, repeat, the action range a strip plays), which is said with what to do."""
+    strips = [strip for track in owner.animation_data.nla_tracks for strip in track.strips if strip.action == action]
+    first, last = (float(f) for f in action.frame_range)
+    moved = [strip for strip in strips
+             if (strip.frame_start, strip.scale, strip.repeat, strip.action_frame_start, strip.action_frame_end)
+             != (first, 1.0, 1.0, first, last)]
+    timing = "; ".join(f"strip '{strip.name}' plays frames {strip.action_frame_start:g}-{strip.action_frame_end:g} "
+                       f"from scene frame {strip.frame_start:g}, scale {strip.scale:g}, repeat {strip.repeat:g}"
+                       for strip in moved[:3])
+    where = (f"NLA timing: {timing}, but the export plays it at its own frames {first:g}-{last:g} (a strip's "
+             "timing is not in the export; angles here are at the action's own frames): bake the NLA into one action "
+             "(Object > Animation > Bake Action) to export what the scene plays" if moved else
+             "NLA: the export plays it at its own frames, as its strips do")
+    return Message(Code.NLA, f"{owner.name}: '{action.name}' plays in the scene through NLA strips; {where}",
+                   owner.name)
 
 
 def settings_sampled(settings) -> bool:
@@ -442,5 +459,26 @@ def _sign_changes_around(channel, time) -> bool:
     return len(values) > 1 and float(np.dot(values[index], values[index + 1])) < 0.0
 
 
-__all__ = ["ExportCheckOptions", "ExportCheckReport", "TakeCheck", "TargetCheck", "check_export",
+def changed_takes_warning(report, scene=None) -> Optional[Message]:
+    """For an edit's report: when the file keeps glTF export settings (it will be exported) and the edit
+    changed takes, which ones will now play differently in the export (not checked here: that takes an
+    export), and to run Export Check; None otherwise."""
+    if not report.done or gltf_export.scene_settings(scene) is None:
+        return None
+    takes = sorted({_take_name(result) for result in report.done} - {None})
+    named = ", ".join(f"'{name}'" for name in takes[:3]) + (f" and {len(takes) - 3} more" if len(takes) > 3 else "")
+    return Message(Code.OTHER, f"this file keeps glTF export settings: {plural(len(takes), 'take')} changed "
+                   f"({named}) will play differently in the export; run Export Check before exporting (Fix "
+                   "for Export makes keys the export plays as Blender does)")
+
+
+def _take_name(result) -> Optional[str]:
+    if result.action:
+        return result.action
+    owner = bpy.data.objects.get(result.object_name)
+    action = action_compat.action_of(owner) if owner is not None else None
+    return action.name if action is not None else None
+
+
+__all__ = ["ExportCheckOptions", "changed_takes_warning", "ExportCheckReport", "TakeCheck", "TargetCheck", "check_export",
            "BETWEEN_SAMPLES", "AT_KEYS", "CLIP_RANGE", "STEP_TIMING", "EXPORTER_CONVERSION"]

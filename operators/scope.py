@@ -6,6 +6,7 @@ import time
 
 import bpy
 
+from ..operations import export_check
 from ..settings import choices, freshness, last_reports, shown_results
 from ..settings import option_properties as shared
 from ..settings.targets import active_target, describe_scope, mode_problem, no_targets_message, targets_in_scope
@@ -52,6 +53,9 @@ def finish(operator, context, key, report, changed):
     freshness.forget()
     for warning in report.warnings:
         operator.report({"WARNING"}, warning)
+    export_warning = export_check.changed_takes_warning(report, context.scene) if changed else None
+    if export_warning is not None:
+        operator.report({"WARNING"}, export_warning)
     if not changed:
         nothing_to_do = bool(report.unchanged) or not report.results  # (no target the operation is for)
         operator.report({"INFO"} if nothing_to_do else {"WARNING"}, report.summary())

@@ -144,6 +144,8 @@ def test_a_take_within_the_tolerance_is_left_as_it_was(empty_scene):
 
 def test_a_take_played_through_nla_is_fixed_at_its_own_frames_with_a_warning(empty_scene):
     nla_strip_with_offset_and_scale()
+    note, = cases.check("unsampled").takes[0].notes
+    assert note.code.name == "NLA" and "from scene frame 5, scale 2, repeat 1" in note and "Bake Action" in note
     report = fix("unsampled")
     assert report.done and any(w.code.name == "NLA" and "drops their timing" in w for w in report.warnings)
 
@@ -236,3 +238,43 @@ def test_the_scenes_last_used_export_settings_are_a_choice(empty_scene):
         cases.check("scene")
     bpy.context.scene[gltf_export.SCENE_SETTINGS_KEY] = {"export_force_sampling": False, "export_format": "GLB"}
     assert cases.check("scene").worst.worst_deviation_deg == pytest.approx(cases.check("unsampled").worst.worst_deviation_deg)
+
+
+# --- edits of a file that will be exported say so ----------------------------------------------------
+
+def test_an_edit_of_a_file_with_gltf_export_settings_says_which_takes_will_play_differently(cases_registered):
+    cases.euler_swing_in_zxy()
+    bpy.context.scene[gltf_export.SCENE_SETTINGS_KEY] = {"export_force_sampling": False}
+    from rotation_doctor.operations import conversion
+
+    report = conversion.convert_targets([rotation_target("Swing")], conversion.ConversionOptions("QUATERNION"))
+    warning = export_check.changed_takes_warning(report)
+    assert "1 take changed ('SwingAction') will play differently in the export" in warning
+    assert "run Export Check" in warning
+    del bpy.context.scene[gltf_export.SCENE_SETTINGS_KEY]
+    assert export_check.changed_takes_warning(report) is None  # no export settings: no export assumed
+
+
+def test_the_command_line_edit_of_a_file_with_gltf_export_settings_warns_to_run_export_check(empty_scene, tmp_path):
+    import json
+
+    cases.euler_swing_in_zxy()
+    bpy.context.scene[gltf_export.SCENE_SETTINGS_KEY] = {"export_force_sampling": False}
+    path, out = tmp_path / "swing.blend", tmp_path / "report.json"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    assert batch.main(["convert", str(path), "--to", "QUATERNION", "--in-place", "--json", str(out), "--quiet"]) == 0
+    entry, = json.loads(out.read_text())["files"]
+    assert any("run export-check on the output" in warning for warning in entry["warnings"])
+
+
+def rotation_target(name):
+    from rotation_doctor import animio
+
+    return animio.RotationTarget(bpy.data.objects[name])
+
+
+def test_an_operator_edit_of_a_file_with_gltf_export_settings_still_finishes(cases_registered):
+    cases.euler_swing_in_zxy()
+    bpy.context.scene[gltf_export.SCENE_SETTINGS_KEY] = {"export_force_sampling": False}
+    bpy.context.view_layer.objects.active = bpy.data.objects["Swing"]
+    assert bpy.ops.rotation_doctor.convert_rotation_mode(target_mode="QUATERNION", scope="ALL") == {"FINISHED"}
