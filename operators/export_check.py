@@ -19,33 +19,45 @@ from .scope import poll_editable_mode
 SETTINGS_ITEMS = export_results.SETTINGS_ITEMS
 
 
-class ROTATION_DOCTOR_OT_export_check(bpy.types.Operator):
-    """Check what a glTF viewer or engine will play of each take against what Blender plays (runs Blender's
-    glTF exporter to a temporary folder). Changes no animation"""
-
-    bl_idname = "rotation_doctor.export_check"
-    bl_label = "Export Check (glTF)"
-    bl_options = {"REGISTER"}  # it changes nothing: no undo step
-    report_key = "export_check"
-
-    settings: bpy.props.EnumProperty(name="Exporter Settings", items=SETTINGS_ITEMS, default="default",
-                                     description="The glTF exporter settings to check the export with")
-    tolerance: shared.tolerance_property("the runtime may play away from Blender at any time",
-                                         export_check.DEFAULT_TOLERANCE_DEG)
+class _ExportOperation:
+    """What Check Export and Fix for Export share: poll, and an execute that runs the library call, keeps its
+    report (for scripts and for the Export panel, on the scene) and says it; a subclass names its
+    ``report_key``, its panel ``result_key``, ``run(objects)``, ``lines_of(report)`` and ``tell(report)``."""
 
     @classmethod
     def poll(cls, context):
         return poll_editable_mode(cls, context)
 
     def execute(self, context):
-        options = export_check.ExportCheckOptions(settings=self.settings, tolerance_deg=self.tolerance)
         try:
-            report = export_check.check_export(list(context.scene.objects), options)
+            report = self.run(list(context.scene.objects))
         except (ValueError, AnimIOError) as error:
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
         last_reports.LAST_REPORTS[self.report_key] = report
-        export_results.store(context.scene, "check", report, export_results.check_lines(report))
+        export_results.store(context.scene, self.result_key, report, self.lines_of(report))
+        return self.tell(report)
+
+
+class ROTATION_DOCTOR_OT_export_check(_ExportOperation, bpy.types.Operator):
+    """Check what a glTF viewer or engine will play of each take against what Blender plays (runs Blender's
+    glTF exporter to a temporary folder). Changes no animation"""
+
+    bl_idname = "rotation_doctor.export_check"
+    bl_label = "Export Check (glTF)"
+    bl_options = {"REGISTER"}  # it changes nothing: no undo step
+    report_key, result_key = "export_check", "check"
+    lines_of = staticmethod(export_results.check_lines)
+
+    settings: bpy.props.EnumProperty(name="Exporter Settings", items=SETTINGS_ITEMS, default="default",
+                                     description="The glTF exporter settings to check the export with")
+    tolerance: shared.tolerance_property("the runtime may play away from Blender at any time",
+                                         export_check.DEFAULT_TOLERANCE_DEG)
+
+    def run(self, objects):
+        return export_check.check_export(objects, export_check.ExportCheckOptions(self.settings, self.tolerance))
+
+    def tell(self, report):
         for take in report.takes:
             for note in take.notes:
                 self.report({"INFO"}, note)
@@ -53,33 +65,25 @@ class ROTATION_DOCTOR_OT_export_check(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class ROTATION_DOCTOR_OT_export_fix(bpy.types.Operator):
+class ROTATION_DOCTOR_OT_export_fix(_ExportOperation, bpy.types.Operator):
     """Change the takes an Export Check finds beyond the tolerance (sign-continuous LINEAR quaternion keys
     planned with the glTF runtime's slerp) so the export plays what Blender plays, then check again"""
 
     bl_idname = "rotation_doctor.export_fix"
     bl_label = "Fix for Export (glTF)"
     bl_options = {"REGISTER", "UNDO"}
-    report_key = "export_fix"
+    report_key, result_key = "export_fix", "fix"
+    lines_of = staticmethod(export_results.fix_lines)
 
     settings: bpy.props.EnumProperty(name="Exporter Settings", items=SETTINGS_ITEMS, default="default",
                                      description="The glTF exporter settings to fix the takes for")
     tolerance: shared.tolerance_property("the runtime may play away from Blender, and Blender away from the "
                                          "original, at any time", export_check.DEFAULT_TOLERANCE_DEG)
 
-    @classmethod
-    def poll(cls, context):
-        return poll_editable_mode(cls, context)
+    def run(self, objects):
+        return export_fix.fix_for_export(objects, export_fix.ExportFixOptions(self.settings, self.tolerance))
 
-    def execute(self, context):
-        options = export_fix.ExportFixOptions(settings=self.settings, tolerance_deg=self.tolerance)
-        try:
-            report = export_fix.fix_for_export(list(context.scene.objects), options)
-        except (ValueError, AnimIOError) as error:
-            self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
-        last_reports.LAST_REPORTS[self.report_key] = report
-        export_results.store(context.scene, "fix", report, export_results.fix_lines(report))
+    def tell(self, report):
         for warning in report.warnings:
             self.report({"WARNING"}, warning)
         self.report({"INFO"}, report.summary_with_check)
