@@ -215,14 +215,21 @@ def _check_take(owner, take, animations, export, options, armature_count) -> Tak
     return checked
 
 
+def strips_timed_otherwise(owner, action) -> list:
+    """The NLA strips of `owner` that play `action` at other frames than its own (a start, scale, repeat or
+    played range of their own): timing the default animation mode leaves out of the export."""
+    first, last = (float(f) for f in action.frame_range)
+    strips = [strip for track in owner.animation_data.nla_tracks for strip in track.strips if strip.action == action]
+    return [strip for strip in strips
+            if (strip.frame_start, strip.scale, strip.repeat, strip.action_frame_start, strip.action_frame_end)
+            != (first, 1.0, 1.0, first, last)]
+
+
 def _nla_timing_note(owner, action) -> Message:
     """NLA timing as a cause: the default animation mode exports the action at its own frames and drops
     its strips' timing (start, scale, repeat, the action range a strip plays), which is said with what to do."""
-    strips = [strip for track in owner.animation_data.nla_tracks for strip in track.strips if strip.action == action]
     first, last = (float(f) for f in action.frame_range)
-    moved = [strip for strip in strips
-             if (strip.frame_start, strip.scale, strip.repeat, strip.action_frame_start, strip.action_frame_end)
-             != (first, 1.0, 1.0, first, last)]
+    moved = strips_timed_otherwise(owner, action)
     timing = "; ".join(f"strip '{strip.name}' plays frames {strip.action_frame_start:g}-{strip.action_frame_end:g} "
                        f"from scene frame {strip.frame_start:g}, scale {strip.scale:g}, repeat {strip.repeat:g}"
                        for strip in moved[:3])

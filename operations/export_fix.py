@@ -164,7 +164,7 @@ def _fix_take(owner, checked, beyond, sampled, tolerance_deg, warnings) -> list:
             results[-1].skip(why_not)
         for target in fixable:
             results.append(_fix_target(target, checked, sampled, tolerance_deg))
-    if take.kind == action_compat.TAKE_NLA:
+    if take.kind == action_compat.TAKE_NLA and export_check.strips_timed_otherwise(owner, take.action):
         warnings.append(Message(Code.NLA, f"{owner.name}: '{take.action.name}' plays in the scene through NLA strips, "
                                 "and the export drops their timing (offset, scale, repeats): it was fixed at its "
                                 "own frames, as the export plays it; bake the NLA into one action to export "
@@ -203,16 +203,15 @@ def _fix_target(target, checked, sampled, tolerance_deg) -> FixResult:
     order = np.argsort(frames, kind="stable")
     frames = frames[order]
     before = np.concatenate([before, _quaternions(source, extra)])[order]
-    path = _slerp_path(*_whole_frame_keys(source, start, end), frames) if sampled else None
     source.prefetch(frames)
     source.detach()
     written = animio.write_rotation(target, "QUATERNION", key_frames, key_values, interpolation="LINEAR",
                                     set_mode=True, remove_other_modes=True)
     after = animio.RotationSource(target, known_keys=written.stored).evaluate(frames)
-    return _measured(target, checked, frames, before, after, path, len(keyed), len(key_frames), tolerance_deg)
+    return _measured(target, checked, frames, before, after, sampled, len(keyed), len(key_frames), tolerance_deg)
 
 
-def _measured(target, checked, frames, before, after, path, keys_before, keys_after, tolerance_deg) -> FixResult:
+def _measured(target, checked, frames, before, after, sampled, keys_before, keys_after, tolerance_deg) -> FixResult:
     moved = rotmath.unit_angle_between(before, after)
     envelope = np.minimum(keyplan.deviation_envelope(frames, moved), 180.0)
     worst = int(np.argmax(envelope))
@@ -221,12 +220,10 @@ def _measured(target, checked, frames, before, after, path, keys_before, keys_af
                           keys_after=keys_after, worst_deviation_deg=float(envelope[worst]),
                           worst_frame=float(frames[worst]),
                           moved_at_whole_frames_deg=float(moved[whole].max()) if whole.any() else 0.0)
-    # Where the original is not what the export can play: the slerp between its whole-frame poses
-    # (sampled), or a jump within SMALLEST_KEY_GAP (unsampled).
-    if path is not None:
-        result.unfollowed = _stretches(frames, rotmath.unit_angle_between(before, path) > tolerance_deg, True)
-    else:
-        result.unfollowed = _stretches(frames, moved > tolerance_deg, False)
+    # Where the motion moved beyond the tolerance, the original is not what the export can play: it now
+    # plays the slerp between the original's whole-frame poses (sampled), or turns within
+    # SMALLEST_KEY_GAP before a jump (unsampled).
+    result.unfollowed = _stretches(frames, moved > tolerance_deg, sampled)
     return result
 
 

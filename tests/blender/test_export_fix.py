@@ -108,6 +108,18 @@ def test_after_the_fix_threejs_plays_what_blender_plays_and_blender_what_it_play
     assert_blender_plays_what_it_played(before, played_by_blender(after_check), report)
 
 
+@pytest.mark.parametrize("settings", cases.SETTINGS)
+@pytest.mark.parametrize("name", ["AnimatedTriangle.gltf", "Fox.glb"])
+def test_after_the_fix_of_a_shared_file_threejs_plays_what_blender_plays_and_blender_what_it_played(
+        empty_scene, three, tmp_path, name, settings):
+    cases.import_shared(name)
+    before = played_by_blender(cases.check(settings))
+    report = fix(settings)
+    oracle = cases.three_worst_per_take(report.after, settings, tmp_path)
+    assert max(oracle.values()) <= TOLERANCE, (oracle, report.summary())
+    assert_blender_plays_what_it_played(before, played_by_blender(report.after), report)
+
+
 @pytest.mark.parametrize("case, settings", [
     (cases.euler_swing_in_zxy, "unsampled"),  # issue 1343: ZXY keys exported as XYZ
     (cases.full_turn_in_two_keys, "unsampled"),  # issue 1253: two equal quaternions
