@@ -177,15 +177,28 @@ def _why_not_fixed(target, take, check, sampled) -> Optional[Message]:
         return Message(Code.OTHER, "the export's own samples are not Blender's pose (a constraint or driver the "
                        "exporter does not sample): not a problem of its keys", target.label)
     mode = target.rotation_mode
-    others = {name for prop in animio.ROTATION_PROPERTIES
-              for name in action_compat.nla_animated_paths(target.owner).get(target.data_path(prop), ())}
-    problem = checks.edit_problem(target, None if mode == "QUATERNION" else "QUATERNION",
-                                  nla_converted_too=others <= {take.action.name})
+    problem = checks.edit_problem(target, None if mode == "QUATERNION" else "QUATERNION", nla_converted_too=True)
     if problem is None:
         followers, conflicts = checks.curve_players(target, "QUATERNION")
-        if followers[1:] or conflicts:
+        if followers or conflicts:
             problem = Message(Code.SHARED_CURVES, "other targets play the same curves: not fixed for export yet")
-    return problem
+    return problem or _other_takes_problem(target, take)
+
+
+def _other_takes_problem(target, take) -> Optional[Message]:
+    """Why the fix's QUATERNION mode would stop another take of the target (one keyed in Euler or
+    axis-angle: the mode is the target's, not the take's), or None."""
+    paths = {target.data_path(prop) for prop in animio.ROTATION_PROPERTIES if prop != "rotation_quaternion"}
+    for other in export_check._rotation_takes(target.owner):
+        if other.action == take.action and other.slot == take.slot:
+            continue
+        curves = [fcurve for slot, container in action_compat.action_slots(other.action)
+                  if other.slot is None or slot == other.slot for fcurve in container.fcurves]
+        if any(fcurve.data_path in paths for fcurve in curves):
+            return Message(Code.NLA, f"its take '{other.action.name}' keys it in Euler or axis-angle, which the "
+                           "fix's quaternion mode would stop: convert every take to quaternion first (Convert with "
+                           "All Takes), then fix", target.label)
+    return None
 
 
 def _fix_target(target, checked, sampled, tolerance_deg) -> FixResult:

@@ -171,6 +171,19 @@ def test_keys_before_frame_0_unsampled_are_said_to_stay_beyond_the_tolerance(emp
     assert "1 target still beyond the tolerance" in report.summary()
 
 
+def test_a_target_whose_other_take_is_keyed_in_euler_is_left_alone_with_the_reason(empty_scene):
+    cases.euler_swing_in_zxy()
+    obj = bpy.data.objects["Swing"]
+    obj.animation_data.nla_tracks.new().strips.new("Other", 1, obj.animation_data.action.copy())
+    before = [tuple(key.co) for fcurve in obj.animation_data.action.fcurves for key in fcurve.keyframe_points] \
+        if hasattr(obj.animation_data.action, "fcurves") else None
+    report = fix("unsampled")
+    assert report.done == [] and report.skipped and obj.rotation_mode == "ZXY"
+    assert all("convert every take to quaternion first" in r.reason for r in report.skipped)
+    if before is not None:
+        assert [tuple(key.co) for fcurve in obj.animation_data.action.fcurves for key in fcurve.keyframe_points] == before
+
+
 def test_bad_settings_are_refused_before_anything_is_written(empty_scene):
     cases.euler_swing_in_zxy()
     with pytest.raises(ValueError, match="not a property of Blender's glTF exporter"):
