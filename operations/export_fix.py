@@ -143,8 +143,8 @@ def _unfollowed_warnings(done, sampled) -> list:
     how = ("a per-frame sampled export cannot follow it; it now plays the shortest path between the original's "
            "whole-frame poses (export unsampled to keep it)" if sampled else
            f"it jumps there; it now turns within {SMALLEST_KEY_GAP:g} frame before the jump")
-    return [Message(Code.OTHER, f"{r.label}: '{r.take}' moved up to {degrees_up(r.worst_deviation_deg)} degrees between "
-                    f"frames {', '.join(f'{a:g}-{b:g}' for a, b in r.unfollowed[:5])}"
+    return [Message(Code.OTHER, f"{r.label}: '{r.take}' moved up to {degrees_up(r.worst_deviation_deg)} degrees "
+                    f"between frames {', '.join(f'{a:g}-{b:g}' for a, b in r.unfollowed[:5])}"
                     f"{' and more' if len(r.unfollowed) > 5 else ''}: {how}", r.label)
             for r in done if r.unfollowed]
 

@@ -13,7 +13,7 @@ import bpy
 from ..animio.errors import AnimIOError
 from ..operations import export_check, export_fix
 from ..settings import export_results, last_reports
-from ..settings import option_properties as shared
+from ..settings import option_properties
 from .scope import poll_editable_mode
 
 SETTINGS_ITEMS = export_results.SETTINGS_ITEMS
@@ -51,7 +51,7 @@ class ROTATION_DOCTOR_OT_export_check(_ExportOperation, bpy.types.Operator):
 
     settings: bpy.props.EnumProperty(name="Exporter Settings", items=SETTINGS_ITEMS, default="default",
                                      description="The glTF exporter settings to check the export with")
-    tolerance: shared.tolerance_property("the runtime may play away from Blender at any time",
+    tolerance: option_properties.tolerance_property("the runtime may play away from Blender at any time",
                                          export_check.DEFAULT_TOLERANCE_DEG)
 
     def run(self, objects):
@@ -77,7 +77,7 @@ class ROTATION_DOCTOR_OT_export_fix(_ExportOperation, bpy.types.Operator):
 
     settings: bpy.props.EnumProperty(name="Exporter Settings", items=SETTINGS_ITEMS, default="default",
                                      description="The glTF exporter settings to fix the takes for")
-    tolerance: shared.tolerance_property("the runtime may play away from Blender, and Blender away from the "
+    tolerance: option_properties.tolerance_property("the runtime may play away from Blender, and Blender away from the "
                                          "original, at any time", export_check.DEFAULT_TOLERANCE_DEG)
 
     def run(self, objects):

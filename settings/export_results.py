@@ -8,7 +8,7 @@ to do, and each take the export drops with the reason.
 import bpy
 
 from ..operations.report import DEFAULT_TOLERANCE_DEG, degrees_up, plural
-from . import option_properties as shared
+from . import option_properties
 from .properties import RotationDoctorResult
 
 SETTINGS_ITEMS = (
@@ -25,8 +25,8 @@ class ROTATION_DOCTOR_PG_export(bpy.types.PropertyGroup):
 
     settings: bpy.props.EnumProperty(name="Exporter Settings", items=SETTINGS_ITEMS, default="default",
                                      description="The glTF exporter settings to check and fix the export with")
-    tolerance: shared.tolerance_property("the runtime may play away from Blender (and the fix move Blender's "
-                                         "motion) at any time", DEFAULT_TOLERANCE_DEG)
+    tolerance: option_properties.tolerance_property(
+        "the runtime may play away from Blender (and the fix move Blender's motion) at any time", DEFAULT_TOLERANCE_DEG)
     check: bpy.props.PointerProperty(type=RotationDoctorResult, name="Export Check Result",
                                      description="What the last Export Check found")
     fix: bpy.props.PointerProperty(type=RotationDoctorResult, name="Fix for Export Result",
@@ -44,7 +44,8 @@ def check_lines(report) -> list:
         worst = take.worst
         if worst is None:
             continue
-        where = f" at {worst.worst_frame:g} on {worst.bone_name or worst.label}" if worst.worst_frame is not None else ""
+        name = worst.bone_name or worst.label
+        where = f" at {worst.worst_frame:g} on {name}" if worst.worst_frame is not None else ""
         within = worst.worst_deviation_deg <= report.tolerance_deg
         lines.append((f"{take.name}: {degrees_up(worst.worst_deviation_deg)}°{where}",
                       "CHECKMARK" if within else "ERROR"))

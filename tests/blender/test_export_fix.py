@@ -181,7 +181,8 @@ def test_a_target_whose_other_take_is_keyed_in_euler_is_left_alone_with_the_reas
     assert report.done == [] and report.skipped and obj.rotation_mode == "ZXY"
     assert all("convert every take to quaternion first" in r.reason for r in report.skipped)
     if before is not None:
-        assert [tuple(key.co) for fcurve in obj.animation_data.action.fcurves for key in fcurve.keyframe_points] == before
+        after = [tuple(key.co) for fcurve in obj.animation_data.action.fcurves for key in fcurve.keyframe_points]
+        assert after == before
 
 
 def test_bad_settings_are_refused_before_anything_is_written(empty_scene):
@@ -262,7 +263,8 @@ def test_the_scenes_last_used_export_settings_are_a_choice(empty_scene):
     with pytest.raises(ValueError, match="the scene keeps no glTF export settings"):
         cases.check("scene")
     bpy.context.scene[gltf_export.SCENE_SETTINGS_KEY] = {"export_force_sampling": False, "export_format": "GLB"}
-    assert cases.check("scene").worst.worst_deviation_deg == pytest.approx(cases.check("unsampled").worst.worst_deviation_deg)
+    unsampled = cases.check("unsampled").worst.worst_deviation_deg
+    assert cases.check("scene").worst.worst_deviation_deg == pytest.approx(unsampled)
 
 
 # --- edits of a file that will be exported say so ----------------------------------------------------
