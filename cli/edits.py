@@ -11,6 +11,7 @@ and reason for every target (:func:`fidelity_entries`, :func:`keys_entries`), a 
 
 from ..operations.report import Status
 from .errors import UsageError
+from .export_check_cli import warn_of_export
 from .exit_codes import EXIT_FINDINGS, EXIT_OK
 from .loading import load
 from .reports import new_report, summarize
@@ -61,6 +62,7 @@ def edited_file_report(args, out, entries, changed, takes_left_alone=(), **count
         file_entry["warnings"] = args.file_warnings
     if takes_left_alone:
         file_entry["takes_left_alone"] = takes_as_json(takes_left_alone)
+    warn_of_export(file_entry, changed)  # the file keeps glTF export settings: say to check it
     report = new_report([file_entry], args.command)
     report["summary"] = summarize(args.command, report["files"], counts)
     return report, (EXIT_FINDINGS if args.strict and report["summary"]["skipped"] else EXIT_OK)

@@ -3,50 +3,61 @@
 
 The same library call as ``python -m rotation_doctor export-check``: Blender's own glTF exporter runs to
 a temporary folder, and each take's worst angle against what Blender plays is reported (the status bar
-has the summary; ``settings.last_reports.LAST_REPORTS["export_check"]`` the whole report). No panel yet.
+has the summary; ``settings.last_reports.LAST_REPORTS["export_check"]`` the whole report).
+``rotation_doctor.export_fix`` ("Fix for Export", ``export-check --fix``) fixes the takes beyond the
+tolerance for that export and checks again (undoable; ``LAST_REPORTS["export_fix"]``).
 """
 
 import bpy
 
 from ..animio.errors import AnimIOError
-from ..operations import export_check
-from ..settings import last_reports
+from ..operations import export_check, export_fix
+from ..settings import export_results, last_reports
 from ..settings import option_properties
 from .scope import poll_editable_mode
 
-SETTINGS_ITEMS = (
-    ("default", "Default (Sampled)", "The glTF exporter's own defaults: every frame sampled"),
-    ("unsampled", "Unsampled", "The exporter's defaults with Always Sample Animations off: the keys as stored, "
-                               "converted by the exporter"),
-)
+SETTINGS_ITEMS = export_results.SETTINGS_ITEMS
 
 
-class ROTATION_DOCTOR_OT_export_check(bpy.types.Operator):
-    """Check what a glTF viewer or engine will play of each take against what Blender plays (runs Blender's
-    glTF exporter to a temporary folder). Changes no animation"""
-
-    bl_idname = "rotation_doctor.export_check"
-    bl_label = "Export Check (glTF)"
-    bl_options = {"REGISTER"}  # it changes nothing: no undo step
-    report_key = "export_check"
-
-    settings: bpy.props.EnumProperty(name="Exporter Settings", items=SETTINGS_ITEMS, default="default",
-                                     description="The glTF exporter settings to check the export with")
-    tolerance: option_properties.tolerance_property("the runtime may play away from Blender at any time",
-                                         export_check.DEFAULT_TOLERANCE_DEG)
+class _ExportOperation:
+    """What Check Export and Fix for Export share: poll, and an execute that runs the library call, keeps its
+    report (for scripts and for the Export panel, on the scene) and says it; a subclass names its
+    ``report_key``, its panel ``result_key``, ``run(objects)``, ``lines_of(report)`` and ``tell(report)``."""
 
     @classmethod
     def poll(cls, context):
         return poll_editable_mode(cls, context)
 
     def execute(self, context):
-        options = export_check.ExportCheckOptions(settings=self.settings, tolerance_deg=self.tolerance)
         try:
-            report = export_check.check_export(list(context.scene.objects), options)
+            report = self.run(list(context.scene.objects))
         except (ValueError, AnimIOError) as error:
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
         last_reports.LAST_REPORTS[self.report_key] = report
+        export_results.store(context.scene, self.result_key, report, self.lines_of(report))
+        return self.tell(report)
+
+
+class ROTATION_DOCTOR_OT_export_check(_ExportOperation, bpy.types.Operator):
+    """Check what a glTF viewer or engine will play of each take against what Blender plays (runs Blender's
+    glTF exporter to a temporary folder). Changes no animation"""
+
+    bl_idname = "rotation_doctor.export_check"
+    bl_label = "Export Check (glTF)"
+    bl_options = {"REGISTER"}  # it changes nothing: no undo step
+    report_key, result_key = "export_check", "check"
+    lines_of = staticmethod(export_results.check_lines)
+
+    settings: bpy.props.EnumProperty(name="Exporter Settings", items=SETTINGS_ITEMS, default="default",
+                                     description="The glTF exporter settings to check the export with")
+    tolerance: option_properties.tolerance_property("the runtime may play away from Blender at any time",
+                                         export_check.DEFAULT_TOLERANCE_DEG)
+
+    def run(self, objects):
+        return export_check.check_export(objects, export_check.ExportCheckOptions(self.settings, self.tolerance))
+
+    def tell(self, report):
         for take in report.takes:
             for note in take.notes:
                 self.report({"INFO"}, note)
@@ -54,5 +65,30 @@ class ROTATION_DOCTOR_OT_export_check(bpy.types.Operator):
         return {"FINISHED"}
 
 
-classes = (ROTATION_DOCTOR_OT_export_check,)
+class ROTATION_DOCTOR_OT_export_fix(_ExportOperation, bpy.types.Operator):
+    """Change the takes an Export Check finds beyond the tolerance (sign-continuous LINEAR quaternion keys
+    planned with the glTF runtime's slerp) so the export plays what Blender plays, then check again"""
+
+    bl_idname = "rotation_doctor.export_fix"
+    bl_label = "Fix for Export (glTF)"
+    bl_options = {"REGISTER", "UNDO"}
+    report_key, result_key = "export_fix", "fix"
+    lines_of = staticmethod(export_results.fix_lines)
+
+    settings: bpy.props.EnumProperty(name="Exporter Settings", items=SETTINGS_ITEMS, default="default",
+                                     description="The glTF exporter settings to fix the takes for")
+    tolerance: option_properties.tolerance_property("the runtime may play away from Blender, and Blender away from the "
+                                         "original, at any time", export_check.DEFAULT_TOLERANCE_DEG)
+
+    def run(self, objects):
+        return export_fix.fix_for_export(objects, export_fix.ExportFixOptions(self.settings, self.tolerance))
+
+    def tell(self, report):
+        for warning in report.warnings:
+            self.report({"WARNING"}, warning)
+        self.report({"INFO"}, report.summary_with_check)
+        return {"FINISHED"} if report.done else {"CANCELLED"}
+
+
+classes = (ROTATION_DOCTOR_OT_export_check, ROTATION_DOCTOR_OT_export_fix)
 register, unregister = bpy.utils.register_classes_factory(classes)
