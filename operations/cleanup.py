@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Optional
 
-from . import fixes, simplify, takes
+from . import fixes, pipeline, simplify, takes
 from .report import EditReport
 
 
@@ -57,6 +57,7 @@ class CleanupReport(EditReport):
         return "Clean Up: " + "; ".join(parts)
 
 
+@pipeline.edit_function  # (its steps are the pipeline's: it composes the fixes and simplify)
 def clean_up(targets: Iterable, options: simplify.SimplifyOptions = simplify.SimplifyOptions(),
              progress: Optional[Callable[[int, int], None]] = None) -> CleanupReport:
     """Fix sign flips, filter Euler discontinuities, then simplify; see the module docstring.

@@ -39,9 +39,9 @@ import numpy as np
 from .. import animio, rotmath
 from ..curvemath import keyplan
 from ..animio.keys_edit import edit_rotation_keys
-from .checks import MUTED, edit_problem, mode_animated_problem, screen
-from .played import PlayedMotion
-from .report import EditOutcome, EditReport, Message, Status, TargetsReport, plural as _plural, \
+from . import pipeline
+from .checks import MUTED, edit_problem, mode_animated_problem
+from .report import EditOutcome, EditReport, Message, TargetsReport, plural as _plural, \
     some_names as _names
 
 #: The rotation modes each fix is for, with their name in a sentence. A target in another mode is not
@@ -147,12 +147,13 @@ def _problem(target) -> Optional[Message]:
 
 
 @dataclass
-class _Plan:
+class _FixPlan:
     """Everything one target's fix will write, worked out before anything is written."""
 
     target: object
     result: FixResult
     mode: str
+    keys: animio.RotationKeys
     existing: list
     added: list
     check_frames: np.ndarray
@@ -249,7 +250,7 @@ def _quaternions(target, frames, mode):
     return rotmath.to_quaternion(animio.evaluate_rotation(target, frames, mode), mode)
 
 
-def _plan_quaternion_flips(target, result) -> Optional[_Plan]:
+def _plan_quaternion_flips(target, result) -> Optional[_FixPlan]:
     keys = animio.read_rotation_keys(target, "QUATERNION")
     frames = animio.keyed_frames_union(keys.channels)
     raw = animio.evaluate_rotation(target, frames, "QUATERNION", normalize=False)
@@ -265,10 +266,10 @@ def _plan_quaternion_flips(target, result) -> Optional[_Plan]:
     result.problems_fixed = int(np.count_nonzero(flips))
     result.keys_changed = int(np.count_nonzero(negate))
     result.keys_added = added_keys
-    return _Plan(target, result, "QUATERNION", existing, added, frames, _quaternions(target, frames, "QUATERNION"))
+    return _FixPlan(target, result, "QUATERNION", keys, existing, added, frames, _quaternions(target, frames, "QUATERNION"))
 
 
-def _plan_euler_filter(target, result, frame_range) -> Optional[_Plan]:
+def _plan_euler_filter(target, result, frame_range) -> Optional[_FixPlan]:
     order = target.rotation_mode
     keys = animio.read_rotation_keys(target, order)
     keyed = animio.keyed_frames_union(keys.channels)
@@ -307,78 +308,40 @@ def _plan_euler_filter(target, result, frame_range) -> Optional[_Plan]:
     result.keys_changed = changed_keys
     result.keys_added = added_keys
     all_keyed = keyed  # the pose is checked at every keyed frame, inside the range and out
-    return _Plan(target, result, order, existing, added, all_keyed, _quaternions(target, all_keyed, order))
+    return _FixPlan(target, result, order, keys, existing, added, all_keyed, _quaternions(target, all_keyed, order))
 
 
-def _run(targets, planner, operation, frame_range, progress):
-    report = FixReport(operation, frame_range)
-    given = list(targets)
-    # Progress counts every target given (each is checked, then written), those it does not apply to too.
-    total = 2 * len(given)
-    position = {target: index for index, target in enumerate(given)}
-    problems = {}
-    for target in given:
-        if progress is not None:
-            progress(position[target], total)
-        if applies(operation, target):
-            problems[target] = _problem(target)
-        elif (mode_animated := mode_animated_problem(target)) is not None:
-            problems[target] = mode_animated  # (its mode now says nothing: it may be this fix's at other frames)
-    targets = list(problems)
-    results = {target: FixResult.of(target) for target in targets}
-    report.results.extend(results.values())
+class _Fix(pipeline.Edit):
+    """A fix as the edit pipeline runs it: a plan of the keys to change and add, written in place."""
 
-    groups, refused, report.warnings = screen(targets, problems.__getitem__)
-    for target, problem in refused:
-        results[target].skip(problem)
-    plans = []
-    for group in groups:
-        for member in group:
-            if member not in results:  # plays the same curves without being asked: changes with them
-                results[member] = FixResult.of(member)
-                report.results.append(results[member])
-        plan = planner(group[0], results[group[0]])
-        if plan is not None:
-            plans.append((plan, group))
-    # What every target that may change plays now, to compare with afterwards.
-    measured = PlayedMotion([member for _, group in plans for member in group], frame_range) if plans else None
+    def __init__(self, operation, planner, frame_range=None):
+        self.operation, self.planner, self.frame_range = operation, planner, frame_range
 
-    # Everything is checked and worked out: now write.
-    for plan, group in plans:
-        if progress is not None:
-            progress(len(given) + position.get(plan.target, 0), total)
-        try:
-            edit_rotation_keys(plan.target, plan.mode, plan.existing, plan.added)
-        except animio.AnimIOError as error:  # checked before, so only a surprise gets here
-            plan.result.skip(str(error))
-            continue
+    def applies(self, target) -> bool:
+        # (a target in another mode is checked still if its mode is animated: it may be this fix's at other frames)
+        return applies(self.operation, target) or mode_animated_problem(target) is not None
+
+    def problem_of(self, target) -> Optional[Message]:
+        return _problem(target) if applies(self.operation, target) else mode_animated_problem(target)
+
+    def new_result(self, target) -> FixResult:
+        return FixResult.of(target)
+
+    def plan(self, target, result) -> Optional[_FixPlan]:
+        return self.planner(target, result)
+
+    def snapshot_keys(self, plan):
+        return plan.keys
+
+    def write(self, plan) -> None:
+        edit_rotation_keys(plan.target, plan.mode, plan.existing, plan.added)
         after = _quaternions(plan.target, plan.check_frames, plan.mode)
         plan.result.worst_pose_change_deg = float(rotmath.angle_between(plan.pose_before, after).max())
-    worst = measured.compare() if measured is not None else {}
-    for plan, group in plans:
-        first = plan.result
-        for member in group:
-            result = results[member]
-            if member != plan.target:
-                if first.status is not Status.DONE:
-                    result.status, result.reason = first.status, first.reason
-                    continue
-                for name in ("status", "problems_fixed", "wraps_fixed", "branch_flips_fixed", "keys_changed",
-                             "keys_added", "worst_pose_change_deg"):
-                    setattr(result, name, getattr(first, name))
-                result.shares_curves_of(first)
-            if result.status is Status.DONE:
-                result.worst_deviation_deg, result.worst_frame = worst[member]
-    for group in groups:  # a sharer of a target with nothing to fix has nothing to fix either
-        first = results[group[0]]
-        for member in group[1:]:
-            if results[member].status is Status.DONE and first.status is not Status.DONE:
-                results[member].status, results[member].reason = first.status, first.reason
-    if progress is not None:
-        progress(total, total)
-    return report
+
+    shared_fields = ("status", "reason")
 
 
+@pipeline.edit_function
 def fix_quaternion_flips(targets: Iterable,
                          progress: Optional[Callable[[int, int], None]] = None) -> FixReport:
     """Make each quaternion target's keys continuous by negating the keys after each sign flip.
@@ -399,9 +362,11 @@ def fix_quaternion_flips(targets: Iterable,
         Per target: sign flips removed, keys negated, keys added (channels keyed on fewer frames),
         and the measured worst pose change at the keyed frames.
     """
-    return _run(targets, _plan_quaternion_flips, "QUATERNION_FLIPS", None, progress)
+    return pipeline.run(_Fix("QUATERNION_FLIPS", _plan_quaternion_flips), targets, FixReport("QUATERNION_FLIPS"),
+                        progress)
 
 
+@pipeline.edit_function
 def euler_filter(targets: Iterable, frame_range: Optional[tuple] = None,
                  progress: Optional[Callable[[int, int], None]] = None) -> FixReport:
     """Remove whole-turn wraps and branch flips from Euler targets, in each target's own order.
@@ -438,5 +403,6 @@ def euler_filter(targets: Iterable, frame_range: Optional[tuple] = None,
             raise ValueError(f"the frame range must not end before it starts, got {tuple(frame_range)}")
         keyplan.validate_frame_range((start, end))
         frame_range = (start, end)
-    return _run(targets, lambda target, result: _plan_euler_filter(target, result, frame_range),
-                "EULER_FILTER", frame_range, progress)
+    planner = lambda target, result: _plan_euler_filter(target, result, frame_range)  # noqa: E731
+    return pipeline.run(_Fix("EULER_FILTER", planner, frame_range), targets, FixReport("EULER_FILTER", frame_range),
+                        progress)

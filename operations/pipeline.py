@@ -1,0 +1,242 @@
+"""The one edit pipeline: what every editing operation does around its own plan and write.
+
+:func:`edit_steps` is the recipe, in order:
+
+1. **screen** every target given (``checks.screen``: validation, the targets that play the same curves,
+   NLA stacks that mix them); a refused one is skipped with the reason, before anything is written;
+2. **plan** each group of targets that share their curves (its first target: the others play its curves);
+3. **measure before**: ``played.PlayedMotion`` of every target that may change, before the first write;
+4. **snapshot** each planned target's curves and mode (``animio.snapshot_rotation``);
+5. **write** each plan; a write that fails puts its target back and skips it with the error, and any other
+   exception, or a stop (the generator closed between its steps), puts back every target written;
+6. **compare** what every target plays now with what it played (``PlayedMotion.compare``) and
+   **report**: per target its own result with its own figure, a target that plays another's curves a
+   ``report.sharer_outcomes`` copy of that one's result (``shares_with``).
+
+How an operation plugs in
+-------------------------
+An editing operation is a subclass of :class:`Edit` that supplies its plan and its write::
+
+    class _FlipFix(pipeline.Edit):
+        def problem_of(self, target):          # why `target` cannot be edited (a report.Message), or None
+            return checks.edit_problem(target)
+        def new_result(self, target):          # its (still empty) report.EditOutcome
+            return FixResult.of(target)
+        def plan(self, target, result):        # everything it will write, worked out; None: the result
+            ...                                # says why nothing is to be done (leave_unchanged, skip)
+        def write(self, plan):                 # write it (raise animio.AnimIOError to skip the target)
+            ...
+
+    @pipeline.edit_function
+    def fix_quaternion_flips(targets, progress=None):
+        return pipeline.run(_FlipFix(), targets, FixReport("QUATERNION_FLIPS"), progress)
+
+Optional hooks (see :class:`Edit`): ``applies`` (a target the edit is not for is left out of the report),
+``new_mode`` (a conversion's: screened for it), ``frame_range`` and ``samples_per_frame`` (what
+``PlayedMotion`` covers), ``snapshot_keys`` (keys already read, to spare a read), ``measured_by_itself``
+and ``own_measurement`` (targets whose motion the operation measures itself from the keys it wrote,
+faster), ``shared_fields`` (what a sharer copies of a result that is not DONE). Every public editing
+function is decorated with :func:`edit_function` (tests/core/test_pipeline.py holds that every one is,
+and that no other module of operations/ screens, snapshots or measures by itself).
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Iterable, Optional
+
+from .. import animio
+from . import checks
+from .played import PlayedMotion
+from .report import Status, TargetsReport, sharer_outcomes
+from .steps import run_steps
+
+#: Every public editing function of operations/, by qualified name ("fixes.euler_filter"): each goes
+#: through this pipeline (tests/core/test_pipeline.py).
+EDIT_FUNCTIONS = {}
+
+
+def edit_function(function):
+    """Register `function` as one of the editing operations that go through this pipeline."""
+    EDIT_FUNCTIONS[f"{function.__module__.rsplit('.', 1)[-1]}.{function.__name__}"] = function
+    return function
+
+
+class Edit:
+    """One editing operation as the pipeline runs it: its checks, its plan and its write.
+
+    Attributes
+    ----------
+    new_mode : str or None
+        The rotation mode the edit sets (a conversion): ``checks.screen`` screens for it.
+    frame_range : (float, float) or None
+        Frames the measurement covers besides the targets' keys.
+    samples_per_frame : int or None
+        The measurement's grid before refinement (None: ``PlayedMotion``'s default).
+    """
+
+    new_mode: Optional[str] = None
+    frame_range: Optional[tuple] = None
+    samples_per_frame: Optional[int] = None
+
+    def applies(self, target) -> bool:
+        """Whether the edit is for `target` at all; one it is not for is left out of the report."""
+        return True
+
+    def problem_of(self, target):
+        """Why `target` cannot be edited (a ``report.Message``), or None."""
+        raise NotImplementedError
+
+    def new_result(self, target):
+        """The ``report.EditOutcome`` of `target`, before anything is done."""
+        raise NotImplementedError
+
+    def plan(self, target, result):
+        """Everything the edit of `target` (the first of its group) will write, or None with `result` saying
+        why nothing will be (``leave_unchanged``, ``skip``)."""
+        raise NotImplementedError
+
+    def write(self, plan) -> None:
+        """Write `plan`; raise ``animio.AnimIOError`` to have its target put back and skipped."""
+        raise NotImplementedError
+
+    def snapshot_keys(self, plan):
+        """The keys of `plan`'s target as read for the plan (``animio.RotationKeys`` with types), or None."""
+        return None
+
+    def measured_by_itself(self, plan) -> bool:
+        """Whether the edit measures `plan`'s target itself (:meth:`own_measurement`), not ``PlayedMotion``."""
+        return False
+
+    def own_measurement(self, plan) -> tuple:
+        """(worst degrees, frame or None) of `plan`'s target, measured by the edit after its write."""
+        raise NotImplementedError
+
+    #: What a target that plays the curves of a first target whose result is not DONE takes of it.
+    shared_fields = ("status", "reason")
+
+
+class _Planned:
+    """A plan, the target it edits first and the group of targets that play its curves."""
+
+    def __init__(self, plan, group, result):
+        self.plan, self.group, self.result = plan, group, result
+        self.target = group[0]
+
+
+def run(edit: Edit, targets: Iterable, report: TargetsReport,
+        progress: Optional[Callable[[int, int], None]] = None) -> TargetsReport:
+    """Run `edit` on `targets` at once (:func:`edit_steps`) and return `report`, filled in."""
+    return run_steps(edit_steps(edit, targets, report, progress))
+
+
+def edit_steps(edit: Edit, targets: Iterable, report: TargetsReport,
+               progress: Optional[Callable[[int, int], None]] = None):
+    """The pipeline as steps (``operations.steps``): a generator that yields after each write and returns
+    `report` with a result per target; closed early, it puts back every curve and mode it changed.
+
+    Progress counts every target given twice (each is checked, then written).
+    """
+    given = list(targets)
+    total = 2 * len(given)
+    position = {target: index for index, target in enumerate(given)}
+    results, groups = _screened(edit, given, report, progress)
+    planned = _plans(edit, groups, results, report)
+    measured_targets = [member for item in planned for member in item.group
+                        if not (member is item.target and edit.measured_by_itself(item.plan))]
+    measured = _played_motion(edit, measured_targets)
+    snapshots = {}
+    try:
+        for item in planned:
+            if progress is not None:
+                progress(len(given) + position.get(item.target, 0), total)
+            snapshots[item.target] = animio.snapshot_rotation(item.target, edit.snapshot_keys(item.plan))
+            _write(edit, item, snapshots)
+            yield
+    except BaseException:  # (GeneratorExit too: a stop) put back everything written, then go on stopping
+        for snapshot in reversed(list(snapshots.values())):
+            animio.restore_rotation(snapshot)
+        raise
+    _report_figures(edit, planned, groups, results, measured)
+    if progress is not None:
+        progress(total, total)
+    return report
+
+
+def _screened(edit, given, report, progress):
+    """(results by target, groups of ``checks.screen``): every target the edit is for checked, refused ones
+    skipped with the reason, a result for each (those that play a group's curves unasked added)."""
+    total = 2 * len(given)
+    problems = {}
+    for index, target in enumerate(given):
+        if progress is not None:
+            progress(index, total)
+        if edit.applies(target):
+            problems[target] = edit.problem_of(target)
+    results = {target: edit.new_result(target) for target in problems}
+    report.results.extend(results.values())
+    groups, refused, report.warnings = checks.screen(list(problems), problems.__getitem__, new_mode=edit.new_mode)
+    for target, problem in refused:
+        results[target].skip(problem)
+    for group in groups:
+        for member in group:
+            if member not in results:  # plays the same curves without being asked: changes with them
+                results[member] = edit.new_result(member)
+                report.results.append(results[member])
+    return results, groups
+
+
+def _plans(edit, groups, results, report) -> list:
+    planned = []
+    for group in groups:
+        plan = edit.plan(group[0], results[group[0]])
+        if plan is not None:
+            planned.append(_Planned(plan, group, results[group[0]]))
+    return planned
+
+
+def _played_motion(edit, targets) -> Optional[PlayedMotion]:
+    if not targets:
+        return None
+    options = {} if edit.samples_per_frame is None else {"samples_per_frame": edit.samples_per_frame}
+    return PlayedMotion(targets, edit.frame_range, **options)
+
+
+def _write(edit, item, snapshots) -> None:
+    """Write one plan; one that Blender refuses (checked before, so only a surprise) is put back and skipped."""
+    try:
+        edit.write(item.plan)
+    except animio.AnimIOError as error:
+        animio.restore_rotation(snapshots.pop(item.target))
+        item.result.skip(str(error))
+
+
+def _report_figures(edit, planned, groups, results, measured) -> None:
+    """Each changed target's own worst deviation; a sharer's result a copy of its group's first one."""
+    worst = measured.compare() if measured is not None else {}
+    for item in planned:
+        if item.result.status is Status.DONE and edit.measured_by_itself(item.plan):
+            worst[item.target] = edit.own_measurement(item.plan)
+        first = item.result
+        for member in item.group[1:]:
+            _share(edit, first, member, results)
+        for member in item.group:
+            if results[member].status is Status.DONE:
+                results[member].worst_deviation_deg, results[member].worst_frame = worst[member]
+    for group in groups:  # a sharer of a target with nothing to do has nothing to do either
+        first = results[group[0]]
+        for member in group[1:]:
+            if results[member].status is Status.DONE and first.status is not Status.DONE:
+                for name in edit.shared_fields:
+                    setattr(results[member], name, getattr(first, name))
+
+
+def _share(edit, first, member, results) -> None:
+    """Make `member`'s result what it shares of `first`'s (the curves it plays are `first`'s)."""
+    result = results[member]
+    if first.status is not Status.DONE:
+        for name in edit.shared_fields:
+            setattr(result, name, getattr(first, name))
+        return
+    shared = sharer_outcomes(first, [member])[0]
+    shared.action = result.action
+    result.__dict__.update(shared.__dict__)  # (in place: the report lists this result where it was asked for)
