@@ -8,7 +8,7 @@ from typing import Optional
 import numpy as np
 
 from . import action_compat
-from ..curvemath.curve_eval import CurveKeys
+from ..curvemath.curve_eval import INTERPOLATION_VALUES, CurveKeys
 from .targets import ROTATION_PROPERTIES, RotationTarget, channel_count, rotation_property
 
 __all__ = [
@@ -118,6 +118,29 @@ class RotationKeys:
     def keyed_channels(self) -> tuple:
         """Per component: True when it has a curve with at least one key."""
         return tuple(c is not None and c.key_count > 0 for c in self.channels)
+
+    @property
+    def has_linear_extrapolation(self) -> bool:
+        """Whether a keyed channel extrapolates linearly (the scene plays it beyond the keys, moving)."""
+        return any(c is not None and c.key_count and c.linear_extrapolation for c in self.channels)
+
+    def interpolation_at(self, frames) -> np.ndarray:
+        """Per frame, the interpolation of the key at or before it (of the first keyed channel).
+
+        Parameters
+        ----------
+        frames : ndarray, shape (N,)
+
+        Returns
+        -------
+        ndarray of int32, shape (N,), as ``INTERPOLATION_VALUES``; BEZIER where nothing is keyed.
+        """
+        reference = next((channel for channel in self.channels if channel is not None and channel.key_count), None)
+        if reference is None or reference.interpolation is None:
+            return np.full(len(frames), INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)
+        key_frames = reference.frames
+        index = np.clip(np.searchsorted(key_frames, frames + 1e-4, side="right") - 1, 0, len(key_frames) - 1)
+        return np.asarray(reference.interpolation, dtype=np.int32)[index]
 
 
 def read_rotation_keys(target: RotationTarget, mode: Optional[str] = None,

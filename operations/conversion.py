@@ -167,28 +167,6 @@ class ConversionReport(TargetsReport, EditReport):
         return line
 
 
-def _interpolation_at(keys, frames):
-    """Per frame, the interpolation of the original key at or before it (first keyed channel).
-
-    Parameters
-    ----------
-    keys : animio.RotationKeys
-    frames : ndarray, shape (N,)
-
-    Returns
-    -------
-    ndarray of int32, shape (N,), as ``animio.INTERPOLATION_VALUES``.
-    """
-    reference = next((channel for channel in keys.channels if channel is not None and channel.key_count),
-                     None)
-    bezier = animio.INTERPOLATION_VALUES["BEZIER"]
-    if reference is None or reference.interpolation is None:
-        return np.full(len(frames), bezier, dtype=np.int32)
-    key_frames = reference.frames
-    index = np.clip(np.searchsorted(key_frames, frames + 1e-4, side="right") - 1, 0, len(key_frames) - 1)
-    return np.asarray(reference.interpolation, dtype=np.int32)[index]
-
-
 # CONSTANT, LINEAR and BEZIER are 0, 1 and 2; the easings (SINE ... ELASTIC) come after them.
 _LAST_PLAIN_INTERPOLATION = max(animio.INTERPOLATION_VALUES[name] for name in ("CONSTANT", "LINEAR", "BEZIER"))
 
@@ -200,7 +178,7 @@ def _split_easings_as_bezier(interpolation, key_frames, original_key_frames):
     Parameters
     ----------
     interpolation : ndarray of int, shape (K,)
-        Per new key, the original's interpolation at its frame (``_interpolation_at``).
+        Per new key, the original's interpolation at its frame (``RotationKeys.interpolation_at``).
     key_frames : ndarray, shape (K,)
     original_key_frames : ndarray, shape (M,)
     """
@@ -306,20 +284,6 @@ _IDENTITY = {"QUATERNION": (1.0, 0.0, 0.0, 0.0), "AXIS_ANGLE": (0.0, 0.0, 1.0, 0
              **{order: (0.0, 0.0, 0.0) for order in rotmath.EULER_ORDERS}}
 
 
-def _quaternions(values, mode):
-    """Quaternions of rotations evaluated in `mode` (animio's evaluation, so already normalized)."""
-    return values if mode == "QUATERNION" else rotmath.to_quaternion(values, mode)
-
-
-def _compatible(values, mode, reference):
-    """Each value in `mode` as the stored form closest to its reference (same shapes)."""
-    if mode == "QUATERNION":
-        return rotmath.quaternion_compatible(values, reference)
-    if mode == "AXIS_ANGLE":
-        return rotmath.axis_angle_compatible(values, reference)
-    return rotmath.euler_compatible(values, mode, reference)
-
-
 # At most this many samples (targets x dense frames) are worked on at once, which keeps a batch's
 # arrays to some tens of megabytes.
 _BATCH_SAMPLES = 1 << 14
@@ -339,8 +303,7 @@ class _Job:
         start, end = float(self.keyed[0]), float(self.keyed[-1])
         # Curves that extrapolate linearly keep moving before the first key and after the last: the
         # scene plays that, so it is converted and checked over the scene's range (and NLA strips').
-        self.linear_extrapolation = any(channel is not None and channel.key_count and channel.linear_extrapolation
-                                        for channel in self.source.keys.channels)
+        self.linear_extrapolation = self.source.keys.has_linear_extrapolation
         if self.linear_extrapolation:
             played_start, played_end = animio.played_frame_range([target])
             start, end = min(start, played_start), max(end, played_end)
@@ -401,7 +364,7 @@ class _Batch:
                 job.key_index = keyplan.indices_of(frames, job.keyed)
                 if self.to_mode == "QUATERNION":
                     job.key_index = np.union1d(job.key_index, keyplan.split_long_turns(job.key_index, self.before[:, b]))
-            job.interpolation = _interpolation_at(job.source.keys, frames)
+            job.interpolation = job.source.keys.interpolation_at(frames)
             if options.method == "BAKE":
                 job.interpolation[:] = animio.INTERPOLATION_VALUES["BEZIER"]
 
@@ -470,7 +433,7 @@ class _Batch:
                 around[lost] = _IDENTITY[self.from_mode]
             lost = lost[:count] | lost[count:]  # (K, B)
             values = self.track[missing]  # (K, B, C)
-            around = _compatible(rotmath.from_quaternion(_quaternions(around, self.from_mode), self.to_mode)
+            around = rotmath.compatible(rotmath.from_quaternion(rotmath.as_quaternions(around, self.from_mode), self.to_mode)
                                  .reshape((2,) + values.shape), self.to_mode, values[None])
             flat = (count, -1)
             track = self.track.reshape(len(self.frames), -1)
@@ -548,7 +511,7 @@ class _Batch:
             return
         written = [animio.RotationSource(self.jobs[b].target, self.to_mode, known_keys=self.jobs[b].stored)
                    for b in members]
-        after = _quaternions(animio.RotationSourceGroup(written).evaluate(self.frames), self.to_mode)
+        after = rotmath.as_quaternions(animio.RotationSourceGroup(written).evaluate(self.frames), self.to_mode)
         for source in written:
             source.detach()  # rewritten in place by the next pass
         deviation = rotmath.unit_angle_between(self.before[:, members], after)  # (N, M)
@@ -592,7 +555,7 @@ def _sampled_batches(jobs, options):
     sources = animio.RotationSourceGroup([job.source for job in jobs])
     from_mode, to_mode = jobs[0].from_mode, options.target_mode
     stored = sources.evaluate(frames)  # (N, B, C of the original)
-    before = _quaternions(stored, from_mode)
+    before = rotmath.as_quaternions(stored, from_mode)
     track = rotmath.continuous_track(before, to_mode, _reference_value(to_mode))
     for _ in range(2):
         least = keyplan.MAX_SAMPLE_TURN_DEG  # (evaluated quaternions are unit: Blender's normalization)
@@ -607,7 +570,7 @@ def _sampled_batches(jobs, options):
         merged[~is_new] = stored
         merged[is_new] = sources.evaluate(refined[is_new])
         frames, stored = refined, merged
-        before = _quaternions(stored, from_mode)
+        before = rotmath.as_quaternions(stored, from_mode)
         track = _track_with_new_samples(before, track, is_new, to_mode)
     for job in jobs:
         job.frames = frames
@@ -629,10 +592,10 @@ def _track_with_new_samples(before, old_track, is_new, to_mode):
     place_in_run = new - run_start
     for place in range(int(place_in_run.max()) + 1 if len(new) else 0):
         at = new[place_in_run == place]
-        track[at] = _compatible(rotmath.from_quaternion(before[at], to_mode), to_mode, track[at - 1])
+        track[at] = rotmath.compatible(rotmath.from_quaternion(before[at], to_mode), to_mode, track[at - 1])
     after_runs = np.flatnonzero(np.append(is_new[:-1] & ~is_new[1:], False)) + 1
     if len(after_runs):
-        again = _compatible(rotmath.from_quaternion(before[after_runs], to_mode), to_mode, track[after_runs - 1])
+        again = rotmath.compatible(rotmath.from_quaternion(before[after_runs], to_mode), to_mode, track[after_runs - 1])
         if not np.allclose(again, track[after_runs], rtol=0.0, atol=1e-9):
             return rotmath.continuous_track(before, to_mode, _reference_value(to_mode))
     return track

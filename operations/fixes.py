@@ -246,7 +246,8 @@ def _interpolation_before(curve, frames):
     return np.asarray(curve.interpolation, dtype=np.int32)[index]
 
 
-def _quaternions(target, frames, mode):
+def _poses_at(target, frames, mode):
+    """The target's rotations at `frames` as unit quaternions, evaluated from its curves now."""
     return rotmath.to_quaternion(animio.evaluate_rotation(target, frames, mode), mode)
 
 
@@ -266,7 +267,7 @@ def _plan_quaternion_flips(target, result) -> Optional[_FixPlan]:
     result.problems_fixed = int(np.count_nonzero(flips))
     result.keys_changed = int(np.count_nonzero(negate))
     result.keys_added = added_keys
-    return _FixPlan(target, result, "QUATERNION", keys, existing, added, frames, _quaternions(target, frames, "QUATERNION"))
+    return _FixPlan(target, result, "QUATERNION", keys, existing, added, frames, _poses_at(target, frames, "QUATERNION"))
 
 
 def _plan_euler_filter(target, result, frame_range) -> Optional[_FixPlan]:
@@ -308,7 +309,7 @@ def _plan_euler_filter(target, result, frame_range) -> Optional[_FixPlan]:
     result.keys_changed = changed_keys
     result.keys_added = added_keys
     all_keyed = keyed  # the pose is checked at every keyed frame, inside the range and out
-    return _FixPlan(target, result, order, keys, existing, added, all_keyed, _quaternions(target, all_keyed, order))
+    return _FixPlan(target, result, order, keys, existing, added, all_keyed, _poses_at(target, all_keyed, order))
 
 
 class _Fix(pipeline.Edit):
@@ -335,7 +336,7 @@ class _Fix(pipeline.Edit):
 
     def write(self, plan) -> None:
         edit_rotation_keys(plan.target, plan.mode, plan.existing, plan.added)
-        after = _quaternions(plan.target, plan.check_frames, plan.mode)
+        after = _poses_at(plan.target, plan.check_frames, plan.mode)
         plan.result.worst_pose_change_deg = float(rotmath.angle_between(plan.pose_before, after).max())
 
     shared_fields = ("status", "reason")

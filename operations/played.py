@@ -34,15 +34,6 @@ from ..curvemath import keyplan
 MAX_PLAYED_SAMPLES = 40_000
 
 
-def _quaternions(values, mode):
-    return values if mode == "QUATERNION" else rotmath.to_quaternion(values, mode)
-
-
-def _has_linear_extrapolation(keys) -> bool:
-    return any(channel is not None and channel.key_count and channel.linear_extrapolation
-               for channel in keys.channels)
-
-
 class _DirectTarget:
     """A target that plays its own curves: read now, evaluated from memory at any frame."""
 
@@ -62,7 +53,7 @@ class _DirectTarget:
             start, end = scene_range
         if frame_range is not None:
             start, end = min(start, frame_range[0]), max(end, frame_range[1])
-        if _has_linear_extrapolation(self.source.keys):
+        if self.source.keys.has_linear_extrapolation:
             start, end = min(start, scene_range[0]), max(end, scene_range[1])
         if end <= start:
             end = start + 1.0
@@ -76,7 +67,7 @@ class _DirectTarget:
                 break
             frames = refined
         self.frames = frames
-        self.before = _quaternions(stored, self.source.mode)
+        self.before = rotmath.as_quaternions(stored, self.source.mode)
         # Pairs only Blender evaluates (easings, overlapping handles), fetched while the curves exist.
         self.source.prefetch(frames)
         self.source.detach()
@@ -92,7 +83,7 @@ class _DirectTarget:
         refined = keyplan.refined_frames(frames, keyplan.channel_travel_deg(after, after_source.mode))
         if len(refined) > len(frames):
             extra = np.setdiff1d(refined, frames)
-            extra_before = _quaternions(self.source.evaluate(extra), self.source.mode)  # NaN where lost
+            extra_before = rotmath.as_quaternions(self.source.evaluate(extra), self.source.mode)  # NaN where lost
             # Where only Blender could evaluate the original (its curves are gone now): the shortest
             # arc between the samples around it, which turn at most MAX_SAMPLE_TURN_DEG apart.
             lost = ~np.isfinite(extra_before).all(axis=-1)
@@ -104,7 +95,7 @@ class _DirectTarget:
             on_track = np.concatenate([on_track, ~lost])
             order = np.argsort(frames, kind="stable")
             frames, before, after, on_track = frames[order], before[order], after[order], on_track[order]
-        after = _quaternions(after, after_source.mode)
+        after = rotmath.as_quaternions(after, after_source.mode)
         deviation = rotmath.unit_angle_between(before, after)
         after_source.detach()
         known = np.isfinite(deviation)

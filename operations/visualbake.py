@@ -11,7 +11,7 @@ The library function behind the ``rotation_doctor.bake_visual`` operator and the
 2. The rotations become one continuous track in the target's own rotation mode
    (``rotmath.continuous_track``: no sign flips, no wraps; a turn keeps counting, so extra turns stay).
 3. Keys: by default as few as keep the baked curves within the tolerance of the visual rotation at
-   every sample (simplify's planner, ``simplify.KeyFit``: Bezier keys with slopes fitted to the track,
+   every sample (simplify's planner, ``keyfit.KeyFit``: Bezier keys with slopes fitted to the track,
    on whole frames unless only a sub-frame holds it), or a key every `step` frames. The target's curves
    of its mode are replaced by them.
 4. What the keys play is measured: the baked targets' constraints are muted, the samples are set
@@ -40,7 +40,8 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from .. import animio, rotmath
-from . import checks, simplify, visual_pose
+from . import checks, visual_pose
+from .keyfit import KeyFit
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport, \
     plural, some_names
 from ..curvemath import keyplan
@@ -182,7 +183,7 @@ _START_SPACING_FRAMES = 8
 
 
 class _Job:
-    """One target's keys, planned by simplify.KeyFit: on whole frames where it can (the sub-frames
+    """One target's keys, planned by keyfit.KeyFit: on whole frames where it can (the sub-frames
     sampled where the motion turns fast are checked, and get a key only where no frame can hold it)."""
 
     def __init__(self, target, frames, options):
@@ -298,7 +299,7 @@ def _plan(mode, targets, columns, frames, visual, options):
     slopes = keyplan.track_derivative(frames, track)  # (sampled unevenly where the motion turns fast)
     jobs = [_Job(target, frames, options) for target in targets]
     count = track.shape[-1]
-    fit = simplify.KeyFit(jobs, mode, frames, track, slopes, slopes.copy(),
+    fit = KeyFit(jobs, mode, frames, track, slopes, slopes.copy(),
                           [np.full(len(frames), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)] * len(jobs),
                           np.zeros((len(jobs), count)), [tuple(range(count))] * len(jobs))
     if options.step is None:

@@ -26,6 +26,7 @@ from .diagnostics import (
     gimbal_analysis, gimbal_margins_by_order, gimbal_regions, quaternion_sign_flips, rank_euler_orders,
 )
 from .interpolation import nlerp, slerp
+from .modes import as_quaternions, compatible
 from .measures import angle_between, gimbal_margin, gimbal_margin_of_quaternion, unit_angle_between
 from .splines import (
     PATHS, interpolate_keys, quaternion_conjugate, quaternion_exp, quaternion_log, squad,
@@ -45,6 +46,8 @@ __all__ = [
     # continuity
     "euler_compatible", "euler_continuous", "quaternion_compatible", "quaternion_continuous",
     "axis_angle_compatible", "axis_angle_continuous", "continuous_track",
+    # any mode as one
+    "as_quaternions", "compatible",
     # interpolation and measures
     "slerp", "nlerp", "angle_between", "unit_angle_between", "gimbal_margin", "gimbal_margin_of_quaternion",
     # paths through keys and their timing
