@@ -99,6 +99,16 @@ class Edit:
         """Write `plan`; raise ``animio.AnimIOError`` to have its target put back and skipped."""
         raise NotImplementedError
 
+    def batches(self, plans) -> list:
+        """`plans` in the batches to write together (lists of plans), in order: one each by default.
+        Called once everything is planned and measured, just before the first write."""
+        return [[plan] for plan in plans]
+
+    def write_batch(self, plans) -> None:
+        """Write a batch of :meth:`batches`; an ``animio.AnimIOError`` puts back and skips all of them."""
+        for plan in plans:
+            self.write(plan)
+
     def snapshot_keys(self, plan):
         """The keys of `plan`'s target as read for the plan (``animio.RotationKeys`` with types), or None."""
         return None
@@ -111,7 +121,15 @@ class Edit:
         """(worst degrees, frame or None) of `plan`'s target, measured by the edit after its write."""
         raise NotImplementedError
 
-    #: What a target that plays the curves of a first target whose result is not DONE takes of it.
+    def take_measurement(self, result, degrees, frame) -> None:
+        """Put a target's measured change of the played motion in its `result`."""
+        result.worst_deviation_deg, result.worst_frame = degrees, frame
+
+    def finish(self, report) -> None:
+        """Last words, once every result has its figures (warnings about what was measured, say)."""
+
+    #: What a target that plays the curves of a first target whose result is not DONE takes of it; None:
+    #: all of it (``report.sharer_outcomes``).
     shared_fields = ("status", "reason")
 
 
@@ -144,19 +162,23 @@ def edit_steps(edit: Edit, targets: Iterable, report: TargetsReport,
     measured_targets = [member for item in planned for member in item.group
                         if not (member is item.target and edit.measured_by_itself(item.plan))]
     measured = _played_motion(edit, measured_targets)
+    item_of = {id(item.plan): item for item in planned}
     snapshots = {}
     try:
-        for item in planned:
+        for batch in edit.batches([item.plan for item in planned]):
+            items = [item_of[id(plan)] for plan in batch]
             if progress is not None:
-                progress(len(given) + position.get(item.target, 0), total)
-            snapshots[item.target] = animio.snapshot_rotation(item.target, edit.snapshot_keys(item.plan))
-            _write(edit, item, snapshots)
+                progress(len(given) + position.get(items[0].target, 0), total)
+            for item in items:
+                snapshots[item.target] = animio.snapshot_rotation(item.target, edit.snapshot_keys(item.plan))
+            _write(edit, batch, items, snapshots)
             yield
     except BaseException:  # (GeneratorExit too: a stop) put back everything written, then go on stopping
         for snapshot in reversed(list(snapshots.values())):
             animio.restore_rotation(snapshot)
         raise
     _report_figures(edit, planned, groups, results, measured)
+    edit.finish(report)
     if progress is not None:
         progress(total, total)
     return report
@@ -201,42 +223,42 @@ def _played_motion(edit, targets) -> Optional[PlayedMotion]:
     return PlayedMotion(targets, edit.frame_range, **options)
 
 
-def _write(edit, item, snapshots) -> None:
-    """Write one plan; one that Blender refuses (checked before, so only a surprise) is put back and skipped."""
+def _write(edit, batch, items, snapshots) -> None:
+    """Write one batch; one that Blender refuses (checked before, so only a surprise) is put back and skipped."""
     try:
-        edit.write(item.plan)
+        edit.write_batch(batch)
     except animio.AnimIOError as error:
-        animio.restore_rotation(snapshots.pop(item.target))
-        item.result.skip(str(error))
+        for item in items:
+            animio.restore_rotation(snapshots.pop(item.target))
+            item.result.skip(str(error))
 
 
 def _report_figures(edit, planned, groups, results, measured) -> None:
-    """Each changed target's own worst deviation; a sharer's result a copy of its group's first one."""
+    """Each changed target's own measured change; a sharer's result what it shares of its group's first."""
     worst = measured.compare() if measured is not None else {}
     for item in planned:
         if item.result.status is Status.DONE and edit.measured_by_itself(item.plan):
             worst[item.target] = edit.own_measurement(item.plan)
-        first = item.result
-        for member in item.group[1:]:
-            _share(edit, first, member, results)
-        for member in item.group:
-            if results[member].status is Status.DONE:
-                results[member].worst_deviation_deg, results[member].worst_frame = worst[member]
-    for group in groups:  # a sharer of a target with nothing to do has nothing to do either
+    for group in groups:
         first = results[group[0]]
         for member in group[1:]:
-            if results[member].status is Status.DONE and first.status is not Status.DONE:
-                for name in edit.shared_fields:
-                    setattr(results[member], name, getattr(first, name))
+            _share(edit, first, results[member], member)
+        for member in group:
+            if results[member].status is Status.DONE:
+                edit.take_measurement(results[member], *worst[member])
 
 
-def _share(edit, first, member, results) -> None:
-    """Make `member`'s result what it shares of `first`'s (the curves it plays are `first`'s)."""
-    result = results[member]
-    if first.status is not Status.DONE:
+def _share(edit, first, result, member) -> None:
+    """Make `member`'s `result` what it shares of `first`'s (the curves it plays are `first`'s)."""
+    if first.status is not Status.DONE and edit.shared_fields is not None:
         for name in edit.shared_fields:
             setattr(result, name, getattr(first, name))
         return
     shared = sharer_outcomes(first, [member])[0]
     shared.action = result.action
     result.__dict__.update(shared.__dict__)  # (in place: the report lists this result where it was asked for)
+
+
+def fill_in(result, outcome) -> None:
+    """Make the pipeline's `result` of a target the `outcome` an operation worked out for it (same target)."""
+    result.__dict__.update(outcome.__dict__)

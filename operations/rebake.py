@@ -48,9 +48,9 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from .. import animio, rotmath
-from . import checks, conversion, played
+from . import checks, conversion, pipeline
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport, \
-    at_frame_on, degrees_up, plural, sharer_outcomes
+    at_frame_on, degrees_up, plural
 from ..curvemath import keyplan
 from .identifiers import DEFAULT_INTERPOLATION, DEFAULT_STEP, DEFAULT_TIMING, INTERPOLATIONS, TIMINGS
 
@@ -220,7 +220,7 @@ def _stored_values(jobs, frames, normalize):
     return animio.RotationSourceGroup([job.source for job in jobs]).evaluate(frames, normalize=normalize)
 
 
-def _quaternions(jobs, frames):
+def _original_quaternions(jobs, frames):
     """Blender's evaluation of the jobs' original rotations at frames as quaternions, shape (N, T, 4)."""
     values = _stored_values(jobs, frames, normalize=True)
     if jobs[0].mode == "QUATERNION" and np.isfinite(values).all():
@@ -292,7 +292,7 @@ class _Plan:
             self.grid_offsets = offsets if options.adaptive else None
             grid = self.frames[None, :] + offsets
             times, where = np.unique(grid.ravel(), return_inverse=True)
-            turned = rotmath.turn_positions(self.key_frames, times, _quaternions(jobs, times))  # (M, T)
+            turned = rotmath.turn_positions(self.key_frames, times, _original_quaternions(jobs, times))  # (M, T)
             self.grid_positions = turned[where.reshape(-1)].reshape(grid.shape + (len(jobs),))
             positions = self.grid_positions[len(offsets) // 2]
         self.path = self._path(self.key_poses, positions)  # (N, T, 4)
@@ -431,7 +431,7 @@ def _prepare(target, options, warnings, source=None) -> tuple:
         return job, None  # quaternion keys cannot mean an extra turn: a long way there is a sign flip
     key_frames = job.key_frames
     frames = keyplan.dense_frames(key_frames, job.lo, job.hi)
-    extra = keyplan.split_long_turns(keyplan.indices_of(frames, key_frames), _quaternions([job], frames)[:, 0],
+    extra = keyplan.split_long_turns(keyplan.indices_of(frames, key_frames), _original_quaternions([job], frames)[:, 0],
                                      beyond_the_short_way=True)
     if len(extra):
         job.keyed = np.union1d(job.keyed, frames[extra])
@@ -694,6 +694,65 @@ class _RebakeGroup:
             frame_range=(job.lo, job.hi))
 
 
+class _Rebake(pipeline.Edit):
+    """The re-bake as the edit pipeline runs it: a plan (``_Job``) per target, written in batches of the
+    targets that share mode, range and key frames (one path's maths for all); a target that plays its own
+    curves is measured from the keys written (``_RebakeGroup``), the others by the pipeline."""
+
+    shared_fields = None  # (a sharer of a target left unchanged is left unchanged alike, with its counts)
+
+    def __init__(self, options, report):
+        self.options, self.report = options, report
+        self.sources = {}  # each target's curves, read once: for the checks, the re-bake and a snapshot
+        self.results = {}  # each job's target's result, filled in when its batch is written
+        self.outside = None
+
+    def problem_of(self, target):
+        source = self.sources[target] = animio.RotationSource(target, with_types=True)
+        return checks.edit_problem(target, keys=source.keys)
+
+    def new_result(self, target):
+        return RebakeResult.of(target, target.rotation_mode)
+
+    def plan(self, target, result):
+        job, unchanged = _prepare(target, self.options, self.report.warnings, self.sources.get(target))
+        if job is None:
+            pipeline.fill_in(result, unchanged)
+            return None
+        self.results[target] = result
+        return job
+
+    def snapshot_keys(self, job):
+        return job.source.keys if job.source.mode == job.mode else None
+
+    def batches(self, jobs) -> list:
+        # (everything is planned and measured: what the keys play outside them is sampled before any write)
+        self.outside = _OutsideTheKeys(jobs)
+        batches = {}
+        for job in jobs:
+            batches.setdefault(job.group_key, []).append(job)
+        return list(batches.values())
+
+    def write_batch(self, jobs) -> None:
+        for job, result in zip(jobs, _rebake_group(jobs, self.options, self.report.warnings)):
+            pipeline.fill_in(self.results[job.target], result)
+
+    def measured_by_itself(self, job) -> bool:
+        return not animio.plays_through_nla(job.target.owner)
+
+    def own_measurement(self, job) -> tuple:
+        result = self.results[job.target]
+        return result.moved_deg, result.moved_frame
+
+    def take_measurement(self, result, degrees, frame) -> None:
+        result.moved_deg, result.moved_frame = degrees, frame
+
+    def finish(self, report) -> None:
+        if self.outside is not None:
+            report.warnings.extend(self.outside.changes())
+
+
+@pipeline.edit_function
 def rebake_targets(targets: Iterable, options: RebakeOptions,
                    progress: Optional[Callable[[int, int], None]] = None) -> RebakeReport:
     """Re-bake the rotation animation of many targets; the shared function of operator and batch.
@@ -709,60 +768,7 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
     """
     options.validate()
     report = RebakeReport(options)
-    sources = {}  # each target's curves, read once: for the checks, then for the re-bake
-
-    def problem_of(target):
-        source = sources[target] = animio.RotationSource(target)
-        return checks.edit_problem(target, keys=source.keys)
-
-    shared, refused, report.warnings = checks.screen(targets, problem_of)
-    for target, problem in refused:
-        report.results.append(RebakeResult.of(target, target.rotation_mode, status=Status.SKIPPED,
-                                           reason=problem))
-
-    # Targets keyed on the same frames in the same mode share their maths (one batch each).
-    groups, results, members_of = {}, {}, {}
-    for members in shared:
-        target = members[0]
-        members_of[target] = members
-        job, results[target] = _prepare(target, options, report.warnings, sources.get(target))
-        if job is not None:
-            groups.setdefault(job.group_key, []).append(job)
-    outside = _OutsideTheKeys([job for jobs in groups.values() for job in jobs])
-    # A re-baked target that plays its own curves is measured from the keys written (``_RebakeGroup``);
-    # one whose owner plays them through NLA strips, and every other target that plays them, here.
-    through_blender = [member for jobs in groups.values() for job in jobs for member in members_of[job.target]
-                       if member is not job.target or animio.plays_through_nla(member.owner)]
-    measured = played.PlayedMotion(through_blender) if through_blender else None
-    done = 0
-    for jobs in groups.values():
-        if progress is not None:
-            progress(done, len(shared))
-        try:
-            group_results = _rebake_group(jobs, options, report.warnings)
-        except animio.AnimIOError as error:  # checked before, so only a surprise gets here
-            group_results = [RebakeResult.of(job.target, job.mode, status=Status.SKIPPED, reason=str(error))
-                             for job in jobs]
-        results.update((job.target, result) for job, result in zip(jobs, group_results))
-        done += len(jobs)
-    moved = measured.compare() if measured is not None else {}
-    for target, members in members_of.items():
-        report.results.extend(_results_of_members(results[target], members, moved))
-    report.warnings.extend(outside.changes())
-    if progress is not None:
-        progress(len(shared), len(shared))
-    return report
-
-
-def _results_of_members(first, members, moved) -> list:
-    """The results of a group that plays one set of curves: the re-baked target's, then one per other
-    member with the same status and keys, each with what it was measured to play (`moved`: per target,
-    (worst degrees, frame))."""
-    results = [first] + sharer_outcomes(first, members[1:])
-    for member, result in zip(members, results):
-        if result.status is Status.DONE and member in moved:
-            result.moved_deg, result.moved_frame = moved[member]
-    return results
+    return pipeline.run(_Rebake(options, report), targets, report, progress)
 
 
 class _OutsideTheKeys:
@@ -776,8 +782,7 @@ class _OutsideTheKeys:
     def __init__(self, jobs):
         self._before = {}
         for job in jobs:
-            if not any(channel is not None and channel.key_count and channel.linear_extrapolation
-                       for channel in job.source.keys.channels):
+            if not job.source.keys.has_linear_extrapolation:
                 continue
             start, end = animio.played_frame_range([job.target])
             frames = np.concatenate([keyplan.dense_frames(np.zeros(0), start, job.first)[:-1] if start < job.first
@@ -785,7 +790,7 @@ class _OutsideTheKeys:
                                      keyplan.dense_frames(np.zeros(0), job.last, end)[1:] if end > job.last
                                      else np.zeros(0)])
             if len(frames):
-                self._before[job.target] = (frames, _quaternions([job], frames)[:, 0])
+                self._before[job.target] = (frames, _original_quaternions([job], frames)[:, 0])
 
     def changes(self) -> list:
         """A warning per target whose motion outside its keys moved by more than a thousandth of a degree."""
