@@ -9,7 +9,8 @@
 4. **snapshot** each planned target's curves and mode (``animio.snapshot_rotation``);
 5. **write** each plan; a write that fails puts its target back and skips it with the error, and any other
    exception, or a stop (the generator closed between its steps), puts back every target written;
-6. **compare** what every target plays now with what it played (``PlayedMotion.compare``) and
+6. **review**: the edit may write again, or put back, what measured too far (simplify's tolerance);
+7. **compare** what every target plays now with what it played (``PlayedMotion.compare``) and
    **report**: per target its own result with its own figure, a target that plays another's curves a
    ``report.sharer_outcomes`` copy of that one's result (``shares_with``).
 
@@ -32,10 +33,13 @@ An editing operation is a subclass of :class:`Edit` that supplies its plan and i
         return pipeline.run(_FlipFix(), targets, FixReport("QUATERNION_FLIPS"), progress)
 
 Optional hooks (see :class:`Edit`): ``applies`` (a target the edit is not for is left out of the report),
-``new_mode`` (a conversion's: screened for it), ``frame_range`` and ``samples_per_frame`` (what
-``PlayedMotion`` covers), ``snapshot_keys`` (keys already read, to spare a read), ``measured_by_itself``
-and ``own_measurement`` (targets whose motion the operation measures itself from the keys it wrote,
-faster), ``shared_fields`` (what a sharer copies of a result that is not DONE). Every public editing
+``new_mode`` (a conversion's: screened for it), ``frame_range`` and ``measurement_options`` (what
+``PlayedMotion`` covers and how), ``snapshot_keys`` (keys already read, to spare a read), ``batches`` and
+``write_batch`` (plans planned or written together, or left out), ``measured_by_itself`` and
+``own_measurement`` (targets whose motion the operation measures itself from the keys it wrote, faster),
+``take_measurement`` (where the measured figure goes), ``review`` (write again or put back what measured
+too far), ``finish`` (results and warnings once all is measured), ``shared_fields`` (what a sharer copies
+of a result that is not DONE). Every public editing
 function is decorated with :func:`edit_function` (tests/core/test_pipeline.py holds that every one is,
 and that no other module of operations/ screens, snapshots or measures by itself).
 """
@@ -70,13 +74,10 @@ class Edit:
         The rotation mode the edit sets (a conversion): ``checks.screen`` screens for it.
     frame_range : (float, float) or None
         Frames the measurement covers besides the targets' keys.
-    samples_per_frame : int or None
-        The measurement's grid before refinement (None: ``PlayedMotion``'s default).
     """
 
     new_mode: Optional[str] = None
     frame_range: Optional[tuple] = None
-    samples_per_frame: Optional[int] = None
 
     def applies(self, target) -> bool:
         """Whether the edit is for `target` at all; one it is not for is left out of the report."""
@@ -100,9 +101,22 @@ class Edit:
         raise NotImplementedError
 
     def batches(self, plans) -> list:
-        """`plans` in the batches to write together (lists of plans), in order: one each by default.
-        Called once everything is planned and measured, just before the first write."""
+        """`plans` in the batches to write together (lists of plans), in order: one each by default. A plan
+        left out is not written (its result says why). Called once everything is planned, before the
+        motion is measured."""
         return [[plan] for plan in plans]
+
+    def measurement_options(self, plans) -> dict:
+        """Keyword arguments of ``played.PlayedMotion`` for the targets of `plans` (``samples_per_frame``,
+        ``sampled``), besides the targets and ``frame_range``."""
+        return {}
+
+    def review(self, moved, attempt) -> tuple:
+        """(plans to write again, plans to put back as they were), having seen what was written play:
+        `moved`, per plan whose result is DONE, (plan, the worst degrees any target of its group moved);
+        `attempt` counts from 1. The pipeline does both and measures again, until nothing is to be written
+        again. By default nothing is, at once."""
+        return (), ()
 
     def write_batch(self, plans) -> None:
         """Write a batch of :meth:`batches`; an ``animio.AnimIOError`` puts back and skips all of them."""
@@ -126,7 +140,8 @@ class Edit:
         result.worst_deviation_deg, result.worst_frame = degrees, frame
 
     def finish(self, report) -> None:
-        """Last words, once every result has its figures (warnings about what was measured, say)."""
+        """Last words, once everything is written and measured, before the results get their figures
+        (results of targets put back, warnings about what was measured)."""
 
     #: What a target that plays the curves of a first target whose result is not DONE takes of it; None:
     #: all of it (``report.sharer_outcomes``).
@@ -149,38 +164,34 @@ def run(edit: Edit, targets: Iterable, report: TargetsReport,
 
 def edit_steps(edit: Edit, targets: Iterable, report: TargetsReport,
                progress: Optional[Callable[[int, int], None]] = None):
-    """The pipeline as steps (``operations.steps``): a generator that yields after each write and returns
-    `report` with a result per target; closed early, it puts back every curve and mode it changed.
+    """The pipeline as steps (``operations.steps``): a generator that yields after each batch written and
+    returns `report` with a result per target; closed early, it puts back every curve and mode it changed.
 
     Progress counts every target given twice (each is checked, then written).
     """
     given = list(targets)
-    total = 2 * len(given)
     position = {target: index for index, target in enumerate(given)}
     results, groups = _screened(edit, given, report, progress)
-    planned = _plans(edit, groups, results, report)
-    measured_targets = [member for item in planned for member in item.group
-                        if not (member is item.target and edit.measured_by_itself(item.plan))]
-    measured = _played_motion(edit, measured_targets)
-    item_of = {id(item.plan): item for item in planned}
+    batches = _batches(edit, _plans(edit, groups, results))
+    measured = _played_motion(edit, [item for batch in batches for item in batch])
     snapshots = {}
     try:
-        for batch in edit.batches([item.plan for item in planned]):
-            items = [item_of[id(plan)] for plan in batch]
+        for batch in batches:
             if progress is not None:
-                progress(len(given) + position.get(items[0].target, 0), total)
-            for item in items:
+                progress(len(given) + position.get(batch[0].target, 0), 2 * len(given))
+            for item in batch:
                 snapshots[item.target] = animio.snapshot_rotation(item.target, edit.snapshot_keys(item.plan))
-            _write(edit, batch, items, snapshots)
+            _write(edit, batch, snapshots)
             yield
+        worst = _reviewed(edit, batches, measured, snapshots)
     except BaseException:  # (GeneratorExit too: a stop) put back everything written, then go on stopping
         for snapshot in reversed(list(snapshots.values())):
             animio.restore_rotation(snapshot)
         raise
-    _report_figures(edit, planned, groups, results, measured)
     edit.finish(report)
+    _report_figures(edit, groups, results, worst)
     if progress is not None:
-        progress(total, total)
+        progress(2 * len(given), 2 * len(given))
     return report
 
 
@@ -207,7 +218,7 @@ def _screened(edit, given, report, progress):
     return results, groups
 
 
-def _plans(edit, groups, results, report) -> list:
+def _plans(edit, groups, results) -> list:
     planned = []
     for group in groups:
         plan = edit.plan(group[0], results[group[0]])
@@ -216,29 +227,59 @@ def _plans(edit, groups, results, report) -> list:
     return planned
 
 
-def _played_motion(edit, targets) -> Optional[PlayedMotion]:
+def _batches(edit, planned) -> list:
+    """The edit's batches of `planned` (lists of _Planned), the plans it leaves out dropped."""
+    item_of = {id(item.plan): item for item in planned}
+    return [[item_of[id(plan)] for plan in batch] for batch in edit.batches([item.plan for item in planned])]
+
+
+def _played_motion(edit, items) -> Optional[PlayedMotion]:
+    """What every target that may change plays now, but those the edit measures itself."""
+    targets = [member for item in items for member in item.group
+               if not (member is item.target and edit.measured_by_itself(item.plan))]
     if not targets:
         return None
-    options = {} if edit.samples_per_frame is None else {"samples_per_frame": edit.samples_per_frame}
-    return PlayedMotion(targets, edit.frame_range, **options)
+    return PlayedMotion(targets, edit.frame_range, **edit.measurement_options([item.plan for item in items]))
 
 
-def _write(edit, batch, items, snapshots) -> None:
+def _write(edit, batch, snapshots) -> None:
     """Write one batch; one that Blender refuses (checked before, so only a surprise) is put back and skipped."""
     try:
-        edit.write_batch(batch)
+        edit.write_batch([item.plan for item in batch])
     except animio.AnimIOError as error:
-        for item in items:
+        for item in batch:
             animio.restore_rotation(snapshots.pop(item.target))
-            item.result.skip(str(error))
+            item.result.skip(f"{error}; nothing of it was changed")
 
 
-def _report_figures(edit, planned, groups, results, measured) -> None:
+def _reviewed(edit, batches, measured, snapshots) -> dict:
+    """Per target, (worst degrees, frame) it moved, once the edit is content with what it wrote
+    (:meth:`Edit.review`: plans written again, plans put back as they were)."""
+    items = [item for batch in batches for item in batch]
+    item_of = {id(item.plan): item for item in items}
+    for attempt in range(1, _MAX_REVIEWS + 1):
+        worst = measured.compare() if measured is not None else {}
+        for item in items:
+            if item.result.status is Status.DONE and edit.measured_by_itself(item.plan):
+                worst[item.target] = edit.own_measurement(item.plan)
+        moved = [(item.plan, max(worst[member][0] for member in item.group)) for item in items
+                 if item.result.status is Status.DONE]
+        again, put_back = edit.review(moved, attempt)
+        for plan in put_back:
+            animio.restore_rotation(snapshots[item_of[id(plan)].target])
+        if not again:
+            return worst
+        for plan in again:
+            _write(edit, [item_of[id(plan)]], snapshots)
+    raise RuntimeError(f"an edit reviewed its writes {_MAX_REVIEWS} times")
+
+
+# An edit that keeps asking to write again (a bug) stops here.
+_MAX_REVIEWS = 20
+
+
+def _report_figures(edit, groups, results, worst) -> None:
     """Each changed target's own measured change; a sharer's result what it shares of its group's first."""
-    worst = measured.compare() if measured is not None else {}
-    for item in planned:
-        if item.result.status is Status.DONE and edit.measured_by_itself(item.plan):
-            worst[item.target] = edit.own_measurement(item.plan)
     for group in groups:
         first = results[group[0]]
         for member in group[1:]:

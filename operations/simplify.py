@@ -34,7 +34,7 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from .. import animio
-from . import checks, played, takes
+from . import checks, pipeline, takes
 from .keyfit import KeyFit
 from .report import DEFAULT_TOLERANCE_DEG, EditReport, KeyedOutcome, Status, TargetsReport, plural
 from ..curvemath import keyplan
@@ -180,6 +180,7 @@ def _problem(target, keys=None):
     return None
 
 
+@pipeline.edit_function
 def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptions(),
                      progress: Optional[Callable[[int, int], None]] = None) -> SimplifyReport:
     """Reduce each target's rotation keys (animio.RotationTarget's) to as few as keep the played motion
@@ -200,102 +201,102 @@ def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptio
 
 def _simplify_pass(targets, options, progress) -> SimplifyReport:
     """:func:`simplify_targets` on the targets' active actions."""
-    report = SimplifyReport(options)
-    targets = list(targets)
-    results = {target: SimplifyResult.of(target, target.rotation_mode) for target in targets}
-    report.results.extend(results.values())
-    sources = {}
+    return pipeline.run(_Simplify(options), targets, SimplifyReport(options), progress)
 
-    def problem_of(target):  # its curves read once: for the checks, the plan and a snapshot
-        source = sources[target] = animio.RotationSource(target, with_types=True)
+
+class _Simplify(pipeline.Edit):
+    """Simplify as the edit pipeline runs it: a ``_Job`` per target, planned together by mode and sample
+    frames (``KeyFit``), written where keys can go, and planned again tighter where what the scene plays
+    went beyond the tolerance (or put back as it was, so that the report never exceeds it)."""
+
+    shared_fields = ("status", "reason", "keys_before", "keys_after", "kept_selected")
+
+    def __init__(self, options):
+        self.options = options
+        self.sources = {}  # each target's curves, read once: for the checks, the plan and a snapshot
+        self.jobs, self.results, self.fit_of = [], {}, {}
+        self.written, self.reviewed = set(), []
+
+    def problem_of(self, target):
+        source = self.sources[target] = animio.RotationSource(target, with_types=True)
         return _problem(target, source.keys)
 
-    groups, refused, report.warnings = checks.screen(targets, problem_of)
-    for target, problem in refused:
-        results[target].skip(problem)
-    for group in groups:
-        for member in group:
-            if member not in results:  # plays the same curves without being asked: changes with them
-                results[member] = SimplifyResult.of(member, member.rotation_mode)
-                report.results.append(results[member])
-    jobs = [_Job(group[0], sources[group[0]], options) for group in groups]
-    for job in jobs:
-        results[job.target].keys_before = len(job.keyed)
-        results[job.target].kept_selected = len(job.selected)
-    batches = {}
-    for job in jobs:  # one plan per mode and sample frames: its arithmetic runs on all of them at once
-        alone = id(job) if job.linear_extrapolation else None  # (its samples reach beyond its keys)
-        batches.setdefault((job.from_mode, len(job.frames), job.frames.tobytes(), alone), []).append(job)
-    plans = [(KeyFit.from_sources(batch), batch) for batch in batches.values()]
-    for done, (plan, batch) in enumerate(plans):
-        if progress is not None:
-            progress(done, len(plans) + 1)
-        plan.run(range(len(batch)))
-    # Only targets that lose keys are written.
-    to_write = [(plan, b) for plan, batch in plans for b, job in enumerate(batch) if len(job.key_index) < len(job.keyed)]
-    group_of = {group[0]: group for group in groups}
-    members = [member for plan, b in to_write for member in group_of[plan.jobs[b].target]]
-    # The planned targets' originals were sampled as the measurement samples them: not sampled twice.
-    sampled = {plan.jobs[b].target: (plan.jobs[b].source, plan.frames, plan.before[:, b]) for plan, b in to_write
-               if not plan.jobs[b].linear_extrapolation and _MEASURED_SAMPLES_PER_FRAME == _SAMPLES_PER_FRAME
-               and not animio.plays_through_nla(plan.jobs[b].target.owner)}
-    measured = played.PlayedMotion(members, samples_per_frame=_MEASURED_SAMPLES_PER_FRAME,
-                                   sampled=sampled) if members else None
-    snapshots = {plan.jobs[b].target: animio.snapshot_rotation(plan.jobs[b].target, plan.jobs[b].source.keys)
-                 for plan, b in to_write}
-    for plan, _ in plans:
-        for job in plan.jobs:
-            job.source.detach()
-    worst, written = {}, set()
-    for attempt in range(_MAX_RETRIES + 1):
-        for plan, b in to_write:
-            job = plan.jobs[b]
-            try:
-                animio.write_rotation_channels(job.target, job.from_mode, plan.channels(b, job.key_index),
-                                               set_mode=False, remove_other_modes=False,
-                                               extrapolation="LINEAR" if job.linear_extrapolation else None)
-                written.add(job.target)
-            except animio.AnimIOError as error:  # checked before, so only a surprise gets here
-                animio.restore_rotation(snapshots[job.target])
-                written.discard(job.target)
-                results[job.target].skip(f"{error}; nothing of it was changed")
-        worst = measured.compare() if measured is not None else {}
-        over = [(plan, b) for plan, b in to_write if plan.jobs[b].target in written and
-                max(worst[member][0] for member in group_of[plan.jobs[b].target]) > options.tolerance_deg]
+    def new_result(self, target):
+        return SimplifyResult.of(target, target.rotation_mode)
+
+    def plan(self, target, result):
+        job = _Job(target, self.sources[target], self.options)
+        result.keys_before, result.kept_selected = len(job.keyed), len(job.selected)
+        self.jobs.append(job)
+        self.results[target] = result
+        return job
+
+    def batches(self, jobs) -> list:
+        fits = {}
+        for job in jobs:  # one plan per mode and sample frames: its arithmetic runs on all of them at once
+            alone = id(job) if job.linear_extrapolation else None  # (its samples reach beyond its keys)
+            fits.setdefault((job.from_mode, len(job.frames), job.frames.tobytes(), alone), []).append(job)
+        for batch in fits.values():
+            fit = KeyFit.from_sources(batch)
+            fit.run(range(len(batch)))
+            self.fit_of.update((id(job), (fit, b)) for b, job in enumerate(batch))
+        self.reviewed = [job for job in jobs if len(job.key_index) < len(job.keyed)]  # only those lose keys
+        return [[job] for job in self.reviewed]
+
+    def measurement_options(self, jobs) -> dict:
+        # The planned targets' originals were sampled as the measurement samples them: not sampled twice.
+        sampled = {}
+        if _MEASURED_SAMPLES_PER_FRAME == _SAMPLES_PER_FRAME:
+            for job in jobs:
+                fit, b = self.fit_of[id(job)]
+                if not job.linear_extrapolation and not animio.plays_through_nla(job.target.owner):
+                    sampled[job.target] = (job.source, fit.frames, fit.before[:, b])
+        return {"samples_per_frame": _MEASURED_SAMPLES_PER_FRAME, "sampled": sampled}
+
+    def snapshot_keys(self, job):
+        return job.source.keys
+
+    def write(self, job) -> None:
+        if not self.written:  # the original curves are rewritten from here on
+            for each in self.jobs:
+                each.source.detach()
+        fit, b = self.fit_of[id(job)]
+        self.written.add(job.target)
+        animio.write_rotation_channels(job.target, job.from_mode, fit.channels(b, job.key_index), set_mode=False,
+                                       remove_other_modes=False,
+                                       extrapolation="LINEAR" if job.linear_extrapolation else None)
+
+    def review(self, moved, attempt) -> tuple:
+        tolerance = self.options.tolerance_deg
+        over = {id(job): degrees for job, degrees in moved if degrees > tolerance}
+        over = [(job, over[id(job)]) for job in self.reviewed if id(job) in over]
         if not over:
-            break
-        if attempt == _MAX_RETRIES:  # put back as it was: the report never exceeds the tolerance
-            for plan, b in over:
-                animio.restore_rotation(snapshots[plan.jobs[b].target])
-                written.discard(plan.jobs[b].target)
-            break
+            return (), ()
+        if attempt > _MAX_RETRIES:  # put back as it was: the report never exceeds the tolerance
+            return (), self._put_back([job for job, _ in over])
         # Plan those again, tighter by how far they went over (what Blender plays decides).
-        for plan, b in over:
-            job = plan.jobs[b]
-            measured_worst = max(worst[member][0] for member in group_of[job.target])
-            job.tolerance_deg *= 0.9 * options.tolerance_deg / measured_worst
+        fits = {}
+        for job, degrees in over:
+            job.tolerance_deg *= 0.9 * tolerance / degrees
             job.key_index = job.start_keys()
-        for plan in {id(plan): plan for plan, _ in over}.values():
-            plan.run([b for p, b in over if p is plan])
-        for plan, b in over:  # no key can go at the tighter tolerance: put back as it was
-            if len(plan.jobs[b].key_index) >= len(plan.jobs[b].keyed):
-                animio.restore_rotation(snapshots[plan.jobs[b].target])
-                written.discard(plan.jobs[b].target)
-        to_write = [(plan, b) for plan, b in over if plan.jobs[b].target in written]
-    for job in jobs:
-        first = results[job.target]
-        if first.status is Status.DONE and job.target not in written:
-            first.leave_unchanged("every key is needed to hold the tolerance" if len(job.key_index) >= len(job.keyed)
-                                  else "no simpler curves held the tolerance as Blender plays them")
-        first.keys_after = len(job.key_index) if first.status is Status.DONE else first.keys_before
-        for member in group_of[job.target]:
-            result = results[member]
-            if member is not job.target:
-                for name in ("status", "reason", "keys_before", "keys_after", "kept_selected"):
-                    setattr(result, name, getattr(first, name))
-                result.shares_curves_of(first)
-            if result.status is Status.DONE:
-                result.worst_deviation_deg, result.worst_frame = worst[member]
-    if progress is not None:
-        progress(len(plans) + 1, len(plans) + 1)
-    return report
+            fit, b = self.fit_of[id(job)]
+            fits.setdefault(id(fit), (fit, []))[1].append(b)
+        for fit, members in fits.values():
+            fit.run(members)
+        # No key can go at the tighter tolerance: put back as it was.
+        stuck = self._put_back([job for job, _ in over if len(job.key_index) >= len(job.keyed)])
+        self.reviewed = [job for job, _ in over if job not in stuck]
+        return self.reviewed, stuck
+
+    def _put_back(self, jobs) -> list:
+        self.written.difference_update(job.target for job in jobs)
+        return jobs
+
+    def finish(self, report) -> None:
+        for job in self.jobs:
+            result = self.results[job.target]
+            if result.status is Status.DONE and job.target not in self.written:
+                result.leave_unchanged("every key is needed to hold the tolerance"
+                                       if len(job.key_index) >= len(job.keyed)
+                                       else "no simpler curves held the tolerance as Blender plays them")
+            result.keys_after = len(job.key_index) if result.status is Status.DONE else result.keys_before
