@@ -39,8 +39,8 @@ Optional hooks (see :class:`Edit`): ``applies`` (a target the edit is not for is
 ``own_measurement`` (targets whose motion the operation measures itself from the keys it wrote, faster),
 ``take_measurement`` (where the measured figure goes), ``review`` (write again or put back what measured
 too far), ``finish`` (results and warnings once all is measured), ``shared_fields`` (what a sharer copies
-of a result that is not DONE). Every public editing
-function is decorated with :func:`edit_function` (tests/core/test_pipeline.py holds that every one is,
+of a result that is not DONE), ``has_curves`` and ``group_problem`` (targets without an action, groups of
+sharers refused). Every public editing function is decorated with :func:`edit_function` (tests/core/test_pipeline.py holds that every one is,
 and that no other module of operations/ screens, snapshots or measures by itself).
 """
 
@@ -86,6 +86,16 @@ class Edit:
     def problem_of(self, target):
         """Why `target` cannot be edited (a ``report.Message``), or None."""
         raise NotImplementedError
+
+    def has_curves(self, target) -> bool:
+        """Whether `target` may have curves to share (``checks.screen`` groups it); an edit that also takes
+        targets without an action (the visual bake) says False for those: each is a group of its own."""
+        return True
+
+    def group_problem(self, group):
+        """Why a group of targets that play the same curves (``checks.screen``'s) cannot be edited, or None:
+        its asked members are skipped with it."""
+        return None
 
     def new_result(self, target):
         """The ``report.EditOutcome`` of `target`, before anything is done."""
@@ -207,15 +217,30 @@ def _screened(edit, given, report, progress):
             problems[target] = edit.problem_of(target)
     results = {target: edit.new_result(target) for target in problems}
     report.results.extend(results.values())
-    groups, refused, report.warnings = checks.screen(list(problems), problems.__getitem__, new_mode=edit.new_mode)
+    alone = [target for target in problems if not edit.has_curves(target)]
+    groups, refused, report.warnings = checks.screen([target for target in problems if target not in alone],
+                                                     problems.__getitem__, new_mode=edit.new_mode)
+    for target in alone:  # (no action: nothing shares its curves)
+        if problems[target] is None:
+            groups.append([target])
+        else:
+            refused.append((target, problems[target]))
     for target, problem in refused:
         results[target].skip(problem)
+    kept = []
     for group in groups:
+        problem = edit.group_problem(group)
+        if problem is not None:
+            for member in group:
+                if member in results:
+                    results[member].skip(problem)
+            continue
+        kept.append(group)
         for member in group:
             if member not in results:  # plays the same curves without being asked: changes with them
                 results[member] = edit.new_result(member)
                 report.results.append(results[member])
-    return results, groups
+    return results, kept
 
 
 def _plans(edit, groups, results) -> list:

@@ -40,7 +40,7 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from .. import animio, rotmath
-from . import checks, visual_pose
+from . import checks, pipeline, visual_pose
 from .keyfit import KeyFit
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport, \
     plural, some_names
@@ -199,6 +199,7 @@ class _Job:
         return np.union1d(self.protected, self.start_at)
 
 
+@pipeline.edit_function
 def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
                 progress: Optional[Callable[[int, int], None]] = None, scene=None) -> BakeReport:
     """Bake the rotation each target (animio.RotationTarget) shows in `scene` (the context's by default)
@@ -212,70 +213,93 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
     # range too when it is on, negative frames included).
     start, end = options.frame_range or animio.played_frame_range((), scene)
     report = BakeReport(options, (float(start), float(end)))
-    targets = list(dict.fromkeys(targets))
-    results = {target: BakeResult.of(target, target.rotation_mode) for target in targets}
-    report.results.extend(results.values())
-    # Targets without an action share no curves; the others are screened for sharing as every edit is.
-    unanimated = [t for t in targets if animio.action_compat.channel_container(t.owner) is None]
-    groups, refused, report.warnings = checks.screen([t for t in targets if t not in unanimated], _problem)
-    for target in unanimated:
-        problem = _problem(target)
-        if problem is None:
-            groups.append([target])
-        else:
-            refused.append((target, problem))
-    for target, problem in refused:
-        results[target].skip(problem)
-    chosen = []
-    for group in groups:
+    return pipeline.run(_VisualBake(options, scene, (float(start), float(end))), targets, report, progress)
+
+
+class _VisualBake(pipeline.Edit):
+    """The visual bake as the edit pipeline runs it: every target's visual rotation sampled through Blender
+    at once, keys planned per rotation mode (``KeyFit``), written, and measured here: what Blender plays
+    with the constraints muted against what the scene showed (a target that plays another's curves is
+    refused: each shows its own motion)."""
+
+    def __init__(self, options, scene, frame_range):
+        self.options, self.scene, self.frame_range = options, scene, frame_range
+        self.results, self.chosen, self.written = {}, [], []
+        self.measured = False
+
+    def problem_of(self, target):
+        return _problem(target)
+
+    def has_curves(self, target) -> bool:
+        # Targets without an action share no curves; the others are screened for sharing as every edit is.
+        return animio.action_compat.channel_container(target.owner) is not None
+
+    def group_problem(self, group):
         if len(group) > 1:  # each shows its own motion: one set of curves cannot hold both
-            for member in group:
-                if member in results:
-                    results[member].skip(Message(Code.SHARED_CURVES, f"its curves are also played by "
-                                                 f"{some_names(group[1:])}: give each its own action first"))
-            continue
-        chosen.append(group[0])
-    # (a sharer is refused above, not changed with the target)
-    report.warnings = [w for w in report.warnings if w.code is not Code.SHARER_INCLUDED]
-    if not chosen:
-        return report
-    _progress(progress, 0)
-    sampler = visual_pose.PoseSampler(chosen, scene)
-    frames, samples, visual, problems = _sample(sampler, start, end, options.tolerance_deg)
-    for target, problem in zip(chosen, problems):
-        if problem is not None:
-            results[target].skip(problem)
-    _progress(progress, 1)
-    by_mode = {}
-    for column, target in enumerate(chosen):
-        if problems[column] is None:
-            by_mode.setdefault(target.rotation_mode, []).append(column)
-    # Keys are planned on the samples and the midpoints between them (the motion there interpolated),
-    # so that the plan sees the peaks of its deviation between samples.
-    continuous = rotmath.quaternion_continuous(visual)[0]
-    plan_frames, plan_visual, is_sample = keyplan.with_midpoints(frames, continuous)
-    planned = [plan for mode, columns in by_mode.items() for plan in
-               _plan(mode, [chosen[c] for c in columns], columns, plan_frames, plan_visual[:, columns], options)]
-    _progress(progress, 2)
-    written = []
-    for fit, b, job, column, envelope, slopes in planned:
-        try:
-            animio.write_rotation_channels(job.target, fit.mode, fit.channels(b, job.key_index, slopes), set_mode=False,
-                                           remove_other_modes=False, extrapolation="CONSTANT")
-        except animio.AnimIOError as error:  # checked before, so only a surprise gets here
-            results[job.target].skip(str(error))
-            continue
-        results[job.target].frames_sampled, results[job.target].keys_after = len(frames), len(job.key_index)
-        written.append((column, envelope))
-    _progress(progress, 3)
-    if written:
-        uncertainty = _midpoint_uncertainty(frames, continuous, plan_frames, is_sample)
-        _measure_played(sampler, frames, samples, written, chosen, results, plan_frames, uncertainty)
-    if options.clear_constraints:
-        _clear_constraints([target for target in chosen if results[target].status is Status.DONE], results)
-        report.warnings.extend(_constraints_left_acting(chosen))
-    _progress(progress, 4)
-    return report
+            return Message(Code.SHARED_CURVES, f"its curves are also played by {some_names(group[1:])}: give "
+                           "each its own action first")
+        return None
+
+    def new_result(self, target):
+        return BakeResult.of(target, target.rotation_mode)
+
+    def plan(self, target, result):
+        self.results[target] = result
+        self.chosen.append(target)
+        return target
+
+    def batches(self, chosen) -> list:
+        self.sampler = visual_pose.PoseSampler(chosen, self.scene)
+        self.frames, self.samples, visual, problems = _sample(self.sampler, *self.frame_range,
+                                                              self.options.tolerance_deg)
+        by_mode = {}
+        for column, (target, problem) in enumerate(zip(chosen, problems)):
+            if problem is not None:
+                self.results[target].skip(problem)
+            else:
+                by_mode.setdefault(target.rotation_mode, []).append(column)
+        # Keys are planned on the samples and the midpoints between them (the motion there interpolated),
+        # so that the plan sees the peaks of its deviation between samples.
+        self.continuous = rotmath.quaternion_continuous(visual)[0]
+        self.plan_frames, plan_visual, self.is_sample = keyplan.with_midpoints(self.frames, self.continuous)
+        self.planned = {}
+        for mode, columns in by_mode.items():
+            for fit, b, job, column, envelope, slopes in _plan(mode, [chosen[c] for c in columns], columns,
+                                                               self.plan_frames, plan_visual[:, columns],
+                                                               self.options):
+                self.planned[job.target] = (fit, b, job, column, envelope, slopes)
+        return [[target] for target in self.planned]
+
+    def snapshot_keys(self, target):
+        return None
+
+    def write(self, target) -> None:
+        fit, b, job, column, envelope, slopes = self.planned[target]
+        animio.write_rotation_channels(target, fit.mode, fit.channels(b, job.key_index, slopes), set_mode=False,
+                                       remove_other_modes=False, extrapolation="CONSTANT")
+        self.results[target].frames_sampled, self.results[target].keys_after = len(self.frames), len(job.key_index)
+
+    def measured_by_itself(self, target) -> bool:
+        return True
+
+    def own_measurement(self, target) -> tuple:
+        if not self.measured:  # every written target at once, through Blender
+            self.measured = True
+            written = [self.planned[each][3:5] for each in self.planned
+                       if self.results[each].status is Status.DONE]
+            uncertainty = _midpoint_uncertainty(self.frames, self.continuous, self.plan_frames, self.is_sample)
+            _measure_played(self.sampler, self.frames, self.samples, written, self.chosen, self.results,
+                            self.plan_frames, uncertainty)
+        result = self.results[target]
+        return result.worst_deviation_deg, result.worst_frame
+
+    def finish(self, report) -> None:
+        # (a sharer is refused, not changed with the target)
+        report.warnings = [w for w in report.warnings if w.code is not Code.SHARER_INCLUDED]
+        if self.options.clear_constraints:
+            _clear_constraints([target for target in self.chosen if self.results[target].status is Status.DONE],
+                               self.results)
+            report.warnings.extend(_constraints_left_acting(self.chosen))
 
 
 def _clear_constraints(baked, results):
@@ -284,11 +308,6 @@ def _clear_constraints(baked, results):
         results[target].constraints_removed = len(constraints)
         for constraint in list(constraints):
             constraints.remove(constraint)
-
-
-def _progress(progress, done):
-    if progress is not None:
-        progress(done, 4)
 
 
 def _plan(mode, targets, columns, frames, visual, options):
@@ -300,8 +319,8 @@ def _plan(mode, targets, columns, frames, visual, options):
     jobs = [_Job(target, frames, options) for target in targets]
     count = track.shape[-1]
     fit = KeyFit(jobs, mode, frames, track, slopes, slopes.copy(),
-                          [np.full(len(frames), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)] * len(jobs),
-                          np.zeros((len(jobs), count)), [tuple(range(count))] * len(jobs))
+                 [np.full(len(frames), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)] * len(jobs),
+                 np.zeros((len(jobs), count)), [tuple(range(count))] * len(jobs))
     if options.step is None:
         fit.run(range(len(jobs)))
     else:
