@@ -289,7 +289,7 @@ _IDENTITY = {"QUATERNION": (1.0, 0.0, 0.0, 0.0), "AXIS_ANGLE": (0.0, 0.0, 1.0, 0
 _BATCH_SAMPLES = 1 << 14
 
 
-class _Job:
+class _ConversionJob:
     """One target's conversion: its original curves (read once, at the start) and its plan."""
 
     def __init__(self, target, options: ConversionOptions, set_mode=True, source=None):
@@ -433,8 +433,9 @@ class _Batch:
                 around[lost] = _IDENTITY[self.from_mode]
             lost = lost[:count] | lost[count:]  # (K, B)
             values = self.track[missing]  # (K, B, C)
-            around = rotmath.compatible(rotmath.from_quaternion(rotmath.as_quaternions(around, self.from_mode), self.to_mode)
-                                 .reshape((2,) + values.shape), self.to_mode, values[None])
+            around = rotmath.as_quaternions(around, self.from_mode)
+            around = rotmath.compatible(rotmath.from_quaternion(around, self.to_mode).reshape((2,) + values.shape),
+                                        self.to_mode, values[None])
             flat = (count, -1)
             track = self.track.reshape(len(self.frames), -1)
             left, right = keyplan.key_slopes(values.reshape(flat), around[0].reshape(flat),
@@ -613,7 +614,7 @@ def _convert_batches(targets, options, progress=None, set_mode=True, sources=Non
     """:func:`_convert_all` in steps: yields the targets of each batch once they are written; returns
     its list."""
     sources = sources or {}
-    jobs = [_Job(target, options, set_mode, sources.get(target)) for target in targets]
+    jobs = [_ConversionJob(target, options, set_mode, sources.get(target)) for target in targets]
     done = [0]
 
     def advance():

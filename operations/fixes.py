@@ -267,7 +267,8 @@ def _plan_quaternion_flips(target, result) -> Optional[_FixPlan]:
     result.problems_fixed = int(np.count_nonzero(flips))
     result.keys_changed = int(np.count_nonzero(negate))
     result.keys_added = added_keys
-    return _FixPlan(target, result, "QUATERNION", keys, existing, added, frames, _poses_at(target, frames, "QUATERNION"))
+    return _FixPlan(target, result, "QUATERNION", keys, existing, added, frames,
+                    _poses_at(target, frames, "QUATERNION"))
 
 
 def _plan_euler_filter(target, result, frame_range) -> Optional[_FixPlan]:

@@ -23,8 +23,8 @@ class KeyFit:
 
     Per sample and target: the track the keys follow (stored values in the targets' mode), its
     rotation (unit quaternions) and its slopes on each side. Keys go where :meth:`run` finds them
-    needed; each job says where to start, which keys must stay and its tolerance (``_Job``; the
-    visual bake has its own). Shared by simplify and ``visualbake``.
+    needed; each job says where to start, which keys must stay and its tolerance (simplify's and the
+    visual bake's own job classes). Shared by simplify and ``visualbake``.
 
     Parameters
     ----------

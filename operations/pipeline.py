@@ -40,8 +40,9 @@ Optional hooks (see :class:`Edit`): ``applies`` (a target the edit is not for is
 ``take_measurement`` (where the measured figure goes), ``review`` (write again or put back what measured
 too far), ``finish`` (results and warnings once all is measured), ``shared_fields`` (what a sharer copies
 of a result that is not DONE), ``has_curves`` and ``group_problem`` (targets without an action, groups of
-sharers refused). Every public editing function is decorated with :func:`edit_function` (tests/core/test_pipeline.py holds that every one is,
-and that no other module of operations/ screens, snapshots or measures by itself).
+sharers refused). Every public editing function is decorated with :func:`edit_function`
+(tests/core/test_pipeline.py holds that every one is, and that no other module of operations/ screens,
+snapshots or measures by itself).
 """
 
 from __future__ import annotations

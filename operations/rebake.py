@@ -190,7 +190,7 @@ def _channel_keyed_at(keys: animio.CurveKeys, frame) -> bool:
 
 
 @dataclass
-class _Job:
+class _RebakeJob:
     """One target to re-bake over [lo, hi] (the whole keyed range is [first, last])."""
 
     target: object
@@ -216,7 +216,7 @@ class _Job:
 
 def _stored_values(jobs, frames, normalize):
     """Stored values of the jobs' original curves at frames, shape (N, T, C), as
-    ``animio.evaluate_rotation`` gives them, from the keys each job read once (``_Job.source``)."""
+    ``animio.evaluate_rotation`` gives them, from the keys each job read once (``_RebakeJob.source``)."""
     return animio.RotationSourceGroup([job.source for job in jobs]).evaluate(frames, normalize=normalize)
 
 
@@ -228,7 +228,7 @@ def _original_quaternions(jobs, frames):
     return rotmath.to_quaternion(values, jobs[0].mode)
 
 
-class _Plan:
+class _RebakePath:
     """The path of jobs that share mode, range and key frames: samples, key poses, the path (batched
     over the jobs, one column each), and slopes on demand."""
 
@@ -454,7 +454,7 @@ def _prepare_range(target, options, warnings, source=None) -> tuple:
                                   reason="a single key: there is nothing in between to re-bake",
                                   keys_before=len(keyed), keys_after=len(keyed))
     first, last = float(keyed[0]), float(keyed[-1])
-    job = _Job(target, mode, keyed, first, last, first, last, source=source)
+    job = _RebakeJob(target, mode, keyed, first, last, first, last, source=source)
     if options.frame_range is None:
         return job, None
     start, end = (float(frame) for frame in options.frame_range)
@@ -477,7 +477,7 @@ def _prepare_range(target, options, warnings, source=None) -> tuple:
 
 def _rebake_group(jobs, options, warnings) -> list:
     """Re-bake jobs that share mode, range and key frames; one RebakeResult per job, in order."""
-    plan = _Plan(jobs, options)
+    plan = _RebakePath(jobs, options)
     misfits = _far_boundary_misfits(jobs, plan)
     if misfits:
         return _rebake_misfits_apart(jobs, misfits, options, warnings)
@@ -695,7 +695,7 @@ class _RebakeGroup:
 
 
 class _Rebake(pipeline.Edit):
-    """The re-bake as the edit pipeline runs it: a plan (``_Job``) per target, written in batches of the
+    """The re-bake as the edit pipeline runs it: a plan (``_RebakeJob``) per target, written in batches of the
     targets that share mode, range and key frames (one path's maths for all); a target that plays its own
     curves is measured from the keys written (``_RebakeGroup``), the others by the pipeline."""
 

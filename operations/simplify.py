@@ -125,7 +125,7 @@ def _selected_frames(keys) -> np.ndarray:
     return np.unique(np.concatenate(frames)) if frames else np.zeros(0)
 
 
-class _Job:
+class _SimplifyJob:
     """One target: its original curves (read once), its samples and its keys."""
 
     def __init__(self, target, source, options: SimplifyOptions):
@@ -205,7 +205,7 @@ def _simplify_pass(targets, options, progress) -> SimplifyReport:
 
 
 class _Simplify(pipeline.Edit):
-    """Simplify as the edit pipeline runs it: a ``_Job`` per target, planned together by mode and sample
+    """Simplify as the edit pipeline runs it: a ``_SimplifyJob`` per target, planned together by mode and sample
     frames (``KeyFit``), written where keys can go, and planned again tighter where what the scene plays
     went beyond the tolerance (or put back as it was, so that the report never exceeds it)."""
 
@@ -225,7 +225,7 @@ class _Simplify(pipeline.Edit):
         return SimplifyResult.of(target, target.rotation_mode)
 
     def plan(self, target, result):
-        job = _Job(target, self.sources[target], self.options)
+        job = _SimplifyJob(target, self.sources[target], self.options)
         result.keys_before, result.kept_selected = len(job.keyed), len(job.selected)
         self.jobs.append(job)
         self.results[target] = result

@@ -182,7 +182,7 @@ def _sample(sampler, start, end, tolerance_deg):
 _START_SPACING_FRAMES = 8
 
 
-class _Job:
+class _BakeJob:
     """One target's keys, planned by keyfit.KeyFit: on whole frames where it can (the sub-frames
     sampled where the motion turns fast are checked, and get a key only where no frame can hold it)."""
 
@@ -316,7 +316,7 @@ def _plan(mode, targets, columns, frames, visual, options):
     reference = np.zeros(3) if mode in rotmath.EULER_ORDERS else None
     track = rotmath.continuous_track(visual, mode, reference)  # (N, B, C)
     slopes = keyplan.track_derivative(frames, track)  # (sampled unevenly where the motion turns fast)
-    jobs = [_Job(target, frames, options) for target in targets]
+    jobs = [_BakeJob(target, frames, options) for target in targets]
     count = track.shape[-1]
     fit = KeyFit(jobs, mode, frames, track, slopes, slopes.copy(),
                  [np.full(len(frames), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)] * len(jobs),
