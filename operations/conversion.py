@@ -30,9 +30,8 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from .. import animio, rotmath
-from . import checks, played, steps
-from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, Status, TargetsReport, plural, \
-    sharer_outcomes
+from . import checks, pipeline, steps
+from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, TargetsReport, plural
 from ..curvemath import keyplan
 from .identifiers import DEFAULT_METHOD, DEFAULT_STEP, METHODS
 
@@ -631,6 +630,7 @@ def _convert_batches(targets, options, progress=None, set_mode=True, sources=Non
     return [job.error if job.error is not None else job.result() for job in jobs]
 
 
+@pipeline.edit_function
 def convert_targets(targets: Iterable, options: ConversionOptions,
                     progress: Optional[Callable[[int, int], None]] = None,
                     should_stop: Optional[Callable[[], bool]] = None) -> ConversionReport:
@@ -652,6 +652,7 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
                            should_stop)
 
 
+@pipeline.edit_function
 def conversion_steps(targets: Iterable, options: ConversionOptions,
                      progress: Optional[Callable[[int, int], None]] = None, cancellable: bool = True):
     """:func:`convert_targets` in steps (see ``steps``): a generator that converts a batch of targets
@@ -660,171 +661,163 @@ def conversion_steps(targets: Iterable, options: ConversionOptions,
     (the caller runs every step). Bad options raise ValueError at once, before the first step.
     """
     options.validate()
-    return _conversion_steps(list(targets), options, progress, cancellable)
-
-
-def _conversion_steps(targets, options, progress, cancellable):
+    targets = list(targets)
     report = ConversionReport(options)
-    strips = {}
-    sources = {}  # each target's curves, read once: for the checks, then for the conversion
+    conversion = _Conversion(options, progress, cancellable)
+    report.takes_left_alone = checks.takes_left_alone(targets, options.all_takes, conversion.file_takes)
+    return pipeline.edit_steps(conversion, targets, report)
 
-    strips_only = set()  # targets whose rotation only NLA strips animate: their actions are converted
-    # One validated write per target (KEYS, BAKE) changes nothing when it is refused; adaptive passes
-    # and NLA actions write several times, and a refusal after the first must put everything back; so
-    # must a cancel after some targets are written.
-    snapshot_needed = options.method == "ADAPTIVE" or cancellable
 
-    file_takes = animio.takes_in_file() if options.all_takes else None
-    ambiguous = checks.ambiguous_takes(file_takes) if options.all_takes else {}
-    report.takes_left_alone = checks.takes_left_alone(targets, options.all_takes, file_takes)
+class _Conversion(pipeline.Edit):
+    """The conversion as the edit pipeline runs it: per target its NLA actions first (each owner's action
+    once, while the targets keep their old mode), then the active actions in batches that share mode and
+    sample frames, which set the new mode. A target that plays its own curves is measured from the keys
+    written; a failure after a first write puts the target back whole (all or nothing)."""
 
-    def problem_of(target):
+    counts_progress_itself = True
+    shared_fields = None  # (a sharer's result is a copy of its group's first one)
+
+    def __init__(self, options, progress, cancellable):
+        self.options, self.progress, self.new_mode = options, progress, options.target_mode
+        # One validated write per target (KEYS, BAKE) changes nothing when it is refused; adaptive passes
+        # and NLA actions write several times, and a refusal after the first must put everything back; so
+        # must a cancel after some targets are written.
+        self.snapshot_needed = options.method == "ADAPTIVE" or cancellable
+        self.file_takes = animio.takes_in_file() if options.all_takes else None
+        self.ambiguous = checks.ambiguous_takes(self.file_takes) if options.all_takes else {}
+        self.sources, self.strips = {}, {}  # each target's curves, read once; its NLA actions to convert
+        self.strips_only = set()  # targets whose rotation only NLA strips animate: their actions are converted
+        self.results, self.outcomes, self.failed = {}, {}, {}
+        self.writes = iter(())
+
+    def problem_of(self, target):
+        options = self.options
         # with types: what a snapshot of the curves needs, should the conversion have to be undone
-        source = sources[target] = animio.RotationSource(target, with_types=snapshot_needed)
+        source = self.sources[target] = animio.RotationSource(target, with_types=self.snapshot_needed)
         if not options.all_takes:  # the active action alone; NLA strips that animate it refuse that
-            strips[target] = []
+            self.strips[target] = []
             return checks.edit_problem(target, options.target_mode, keys=source.keys)
-        strips[target], strip_problem = _nla_plan(target, options.target_mode, ambiguous)
-        if strips[target] and not len(source.keyed_frames) and strip_problem is None:
+        self.strips[target], strip_problem = _nla_plan(target, options.target_mode, self.ambiguous)
+        if self.strips[target] and not len(source.keyed_frames) and strip_problem is None:
             if target.rotation_mode == options.target_mode:
                 return checks.already_problem(options.target_mode)
             if not target.is_editable:
                 return checks.LINKED
-            strips_only.add(target)
+            self.strips_only.add(target)
             return None
         return checks.edit_problem(target, options.target_mode, nla_converted_too=True, keys=source.keys) \
             or strip_problem
 
-    groups, refused, report.warnings = checks.screen(targets, problem_of, new_mode=options.target_mode)
-    screened = []
-    for group in groups:
+    def group_problem(self, group):
         # A sharer with takes of its own (beside the shared action) would keep them in the old mode.
         shared_action = animio.action_compat.action_of(group[0].owner)
-        problem = next((Message(Code.SHARED_CURVES, f"{player.label} plays the same curves and has other takes of "
-                                "its own that animate its rotation: convert it on its own first")
-                        for player in group[1:]
-                        if any(action != shared_action
-                               for action, _ in _nla_plan(player, options.target_mode, ambiguous)[0])),
-                       None)
-        if problem is None:
-            screened.append(group)
-        else:
-            refused.extend((target, problem) for target in group if target in strips)
-    groups = screened
-    for target, problem in refused:
-        report.results.append(TargetResult.of(target, target.rotation_mode, options.target_mode,
-                                           status=Status.SKIPPED, reason=problem))
-    firsts = [group[0] for group in groups]
-    # Everything a target's conversion may change, as it is now: put back whole if any part fails.
-    snapshots = {target: _snapshots(target, strips.get(target, ()), sources[target].keys)
-                 for target in firsts if snapshot_needed or strips.get(target)}
-    # What the scene plays for the targets whose NLA blends the curves (through Blender) and for every
-    # other target that plays a converted target's curves: each has its own figure.
-    measured_members = [member for group in groups for member in group
-                        if member is not group[0] or animio.plays_through_nla(member.owner)]
-    measured = played.PlayedMotion(measured_members) if measured_members else None
-    outcomes = {target: [] for target in firsts}
-    failed = {}
-    yield  # nothing written yet
+        for player in group[1:]:
+            if any(action != shared_action for action, _ in _nla_plan(player, self.new_mode, self.ambiguous)[0]):
+                return Message(Code.SHARED_CURVES, f"{player.label} plays the same curves and has other takes of "
+                               "its own that animate its rotation: convert it on its own first")
+        return None
 
-    written = set()  # the targets whose curves may have changed, put back if the conversion is cancelled
-    try:
-        # The actions in NLA strips first, while the targets still have their old mode; the active
-        # action last, which sets the new mode.
-        for owner, (action, slot), owned in _nla_passes(firsts, strips):
-            written.update(owned)
-            with animio.action_compat.action_assigned(owner, action, slot):
-                converted = _convert_all(owned, options, set_mode=False)
-            for target, outcome in zip(owned, converted):
-                if isinstance(outcome, animio.AnimIOError):
-                    failed[target] = f"its NLA action {action.name} could not be converted: {outcome}"
-                    continue
-                outcome.action = action.name
-                outcomes[target].append(outcome)
-            yield
-        actives = [target for target in firsts if target not in failed and target not in strips_only]
-        batches = _convert_batches(actives, options, progress, sources=sources)
+    def new_result(self, target):
+        return TargetResult.of(target, target.rotation_mode, self.new_mode)
+
+    def plan(self, target, result):
+        self.results[target], self.outcomes[target] = result, []
+        return target
+
+    def batches(self, firsts) -> list:
+        passes = _nla_passes(firsts, self.strips)
+        self.writes = iter([("nla", each) for each in passes] + [("actives", None)])
+        return [owned for _, _, owned in passes] + [list(firsts)]
+
+    def needs_snapshot(self, target) -> bool:
+        return self.snapshot_needed or bool(self.strips.get(target))
+
+    def other_takes(self, target) -> list:
+        return list(self.strips.get(target, ()))
+
+    def snapshot_keys(self, target):
+        return self.sources[target].keys
+
+    def write_batch(self, targets):
+        kind, nla_pass = next(self.writes)
+        if kind == "nla":
+            self._convert_nla_action(*nla_pass)
+            return None
+        return self._convert_active_actions(targets)
+
+    def _convert_nla_action(self, owner, take, owned) -> None:
+        action, slot = take
+        with animio.action_compat.action_assigned(owner, action, slot):
+            converted = _convert_all(owned, self.options, set_mode=False)
+        for target, outcome in zip(owned, converted):
+            if isinstance(outcome, animio.AnimIOError):
+                self.failed[target] = f"its NLA action {action.name} could not be converted: {outcome}"
+                continue
+            outcome.action = action.name
+            self.outcomes[target].append(outcome)
+
+    def _convert_active_actions(self, firsts):
+        actives = [target for target in firsts if target not in self.failed and target not in self.strips_only]
+        batches = _convert_batches(actives, self.options, self.progress, sources=self.sources)
         while True:
             try:
-                written.update(next(batches))
+                next(batches)
             except StopIteration as end:
                 converted = end.value
                 break
             yield
-    except BaseException:  # cancelled between two steps, or a step failed: put back everything, the active action last
-        for target in firsts:
-            if target in written and target in snapshots:
-                _restore(snapshots[target])
-        raise
-    for target, outcome in zip(actives, converted):
-        if isinstance(outcome, animio.AnimIOError):
-            failed[target] = str(outcome)
-        else:
-            outcomes[target].append(outcome)
-    for target, reason in failed.items():  # a surprise (everything was checked): all or nothing
-        if target in snapshots:  # (else its one write was refused before it changed anything)
-            _restore(snapshots[target])
-        outcomes[target] = []
-        report.results.append(TargetResult.of(target, target.rotation_mode, options.target_mode,
-                                           status=Status.SKIPPED, reason=f"{reason}; nothing of it was changed"))
-    for target, *sharers in groups:
-        if target not in failed:
-            for member in (target, *sharers):
+        for target, outcome in zip(actives, converted):
+            if isinstance(outcome, animio.AnimIOError):
+                self.failed[target] = str(outcome)
+            else:
+                self.outcomes[target].append(outcome)
+
+    def after_writes(self, written) -> list:
+        for target, reason in self.failed.items():  # a surprise (everything was checked): all or nothing
+            self.results[target].skip(f"{reason}; nothing of it was changed")
+        for target, group in written:
+            if target not in self.failed:
                 # (the active action's write set the target's; one that only NLA strips animate plays
                 # its converted strips only once its mode is set: before the measurement, then)
-                member.set_rotation_mode(options.target_mode)
-    worst_played = measured.compare() if measured is not None else {}
-    for target, *sharers in groups:
-        if target in failed:
-            continue
-        results = outcomes[target]
-        if not results:
-            continue
-        # The active action's result, or the worst NLA action's where only strips animate the target.
-        main = next((result for result in results if result.action is None),
-                    max(results, key=lambda result: result.worst_deviation_deg))
-        if target in worst_played:  # what the NLA plays, beside each action's own check
-            _include_played(main, *worst_played[target], target)
-        report.results.extend(results)
-        report.results.extend(_sharer_results(main, sharers, worst_played))
-    if progress is not None:
-        progress(len(groups), len(groups))
-    return report
+                for member in group:
+                    member.set_rotation_mode(self.new_mode)
+        return [target for target, _ in written if target in self.failed]
+
+    def measured_by_itself(self, target) -> bool:
+        return not animio.plays_through_nla(target.owner)
+
+    def own_measurement(self, target) -> tuple:
+        result = self.results[target]
+        return result.worst_deviation_deg, result.worst_frame
+
+    def take_measurement(self, result, degrees, frame) -> None:
+        if result.shares_with is None:  # what the NLA plays, beside each action's own check
+            _include_played(result, degrees, frame, result.label)
+        else:
+            result.worst_deviation_deg, result.worst_frame, result.played_by = degrees, frame, None
+
+    def finish(self, report) -> None:
+        """Each converted target's result: its active action's (or, where only strips animate it, its
+        worst NLA action's), after the results of its NLA actions."""
+        for target, result in self.results.items():
+            outcomes = self.outcomes[target]
+            if target in self.failed or not outcomes:
+                continue
+            main = next((outcome for outcome in outcomes if outcome.action is None),
+                        max(outcomes, key=lambda outcome: outcome.worst_deviation_deg))
+            pipeline.fill_in(result, main)
+            at = next(index for index, each in enumerate(report.results) if each is result)
+            report.results[at:at + 1] = [result if outcome is main else outcome for outcome in outcomes]
+        if self.progress is not None:
+            self.progress(len(self.results), len(self.results))
 
 
-def _sharer_results(main, sharers, worst_played) -> list:
-    """A result per target that plays the converted target's curves, with what it plays measured."""
-    results = sharer_outcomes(main, sharers)
-    for sharer, result in zip(sharers, results):
-        result.worst_deviation_deg, result.worst_frame = worst_played[sharer]
-        result.played_by = None
-    return results
-
-
-def _include_played(result, worst_deg, worst_frame, member):
-    """Make `result`'s worst the worst of its own check and of what `member` plays through the NLA."""
+def _include_played(result, worst_deg, worst_frame, label):
+    """Make `result`'s worst the worst of its own check and of what the target `label` plays through the NLA."""
     if worst_frame is not None and worst_deg > result.worst_deviation_deg:
         result.worst_deviation_deg, result.worst_frame = worst_deg, worst_frame
         result.worst_between_keys = True
-        result.played_by = member.label
-
-
-def _snapshots(target, strip_actions, keys=None):
-    """Snapshots of the target's rotation curves in its active action and in each of its NLA actions.
-    `keys`: the active action's keys of the target's mode, when read with types already."""
-    found = [(None, None, animio.snapshot_rotation(target, keys))]
-    for action, slot in strip_actions:
-        with animio.action_compat.action_assigned(target.owner, action, slot):
-            found.append((action, slot, animio.snapshot_rotation(target)))
-    return found
-
-
-def _restore(snapshots):
-    """Put back every action of a target as its snapshots say; the active one last (it sets the mode)."""
-    for action, slot, snapshot in snapshots[1:]:
-        with animio.action_compat.action_assigned(snapshot.target.owner, action, slot):
-            animio.restore_rotation(snapshot)
-    animio.restore_rotation(snapshots[0][2])
+        result.played_by = label
 
 
 def _nla_plan(target, to_mode, ambiguous=()):

@@ -79,6 +79,8 @@ class Edit:
 
     new_mode: Optional[str] = None
     frame_range: Optional[tuple] = None
+    #: Whether the edit calls ``progress`` itself (the pipeline then does not).
+    counts_progress_itself = False
 
     def applies(self, target) -> bool:
         """Whether the edit is for `target` at all; one it is not for is left out of the report."""
@@ -129,10 +131,27 @@ class Edit:
         again. By default nothing is, at once."""
         return (), ()
 
-    def write_batch(self, plans) -> None:
-        """Write a batch of :meth:`batches`; an ``animio.AnimIOError`` puts back and skips all of them."""
+    def write_batch(self, plans):
+        """Write a batch of :meth:`batches`; an ``animio.AnimIOError`` puts back and skips all of them. It may
+        be a generator: the pipeline's steps then stop where it yields."""
         for plan in plans:
             self.write(plan)
+
+    def needs_snapshot(self, plan) -> bool:
+        """Whether `plan`'s target is snapshotted before its first write, to be put back on a failure or a
+        stop (an edit whose one validated write changes nothing when refused, and that cannot be stopped,
+        may spare that)."""
+        return True
+
+    def other_takes(self, plan) -> list:
+        """(action, slot) of each take of `plan`'s target the edit writes besides its active action (a
+        conversion's NLA actions): snapshotted and put back with it."""
+        return []
+
+    def after_writes(self, written) -> list:
+        """Once every batch is written, before anything is measured, given (plan, the group of targets
+        that play its curves) of each plan: the plans to put back as they were (their results say why)."""
+        return []
 
     def snapshot_keys(self, plan):
         """The keys of `plan`'s target as read for the plan (``animio.RotationKeys`` with types), or None."""
@@ -175,29 +194,38 @@ def run(edit: Edit, targets: Iterable, report: TargetsReport,
 
 def edit_steps(edit: Edit, targets: Iterable, report: TargetsReport,
                progress: Optional[Callable[[int, int], None]] = None):
-    """The pipeline as steps (``operations.steps``): a generator that yields after each batch written and
-    returns `report` with a result per target; closed early, it puts back every curve and mode it changed.
+    """The pipeline as steps (``operations.steps``): a generator that yields once everything is checked and
+    planned, then after each batch written (and where the edit's ``write_batch`` yields), and returns
+    `report` with a result per target; closed early, it puts back every curve and mode it changed.
 
-    Progress counts every target given twice (each is checked, then written).
+    Progress counts every target given twice (each is checked, then written), unless the edit counts it
+    itself (``Edit.counts_progress_itself``).
     """
     given = list(targets)
     position = {target: index for index, target in enumerate(given)}
+    if edit.counts_progress_itself:
+        progress = None
     results, groups = _screened(edit, given, report, progress)
     batches = _batches(edit, _plans(edit, groups, results))
     measured = _played_motion(edit, [item for batch in batches for item in batch])
     snapshots = {}
+    yield  # nothing written yet
     try:
         for batch in batches:
             if progress is not None:
                 progress(len(given) + position.get(batch[0].target, 0), 2 * len(given))
             for item in batch:
-                snapshots[item.target] = animio.snapshot_rotation(item.target, edit.snapshot_keys(item.plan))
-            _write(edit, batch, snapshots)
+                if item.target not in snapshots and edit.needs_snapshot(item.plan):
+                    snapshots[item.target] = _snapshot(edit, item)
+            yield from _write(edit, batch, snapshots)
             yield
+        written = {id(item.plan): item for batch in batches for item in batch}.values()
+        for plan in edit.after_writes([(item.plan, item.group) for item in written]):
+            _put_back(snapshots, _item_of(batches, plan).target)
         worst = _reviewed(edit, batches, measured, snapshots)
     except BaseException:  # (GeneratorExit too: a stop) put back everything written, then go on stopping
-        for snapshot in reversed(list(snapshots.values())):
-            animio.restore_rotation(snapshot)
+        for target in reversed(list(snapshots)):
+            _put_back(snapshots, target)
         raise
     edit.finish(report)
     _report_figures(edit, groups, results, worst)
@@ -268,13 +296,43 @@ def _played_motion(edit, items) -> Optional[PlayedMotion]:
     return PlayedMotion(targets, edit.frame_range, **edit.measurement_options([item.plan for item in items]))
 
 
-def _write(edit, batch, snapshots) -> None:
-    """Write one batch; one that Blender refuses (checked before, so only a surprise) is put back and skipped."""
+def _snapshot(edit, item) -> list:
+    """What puts the target of `item` back: (action, slot, ``animio.RotationSnapshot``) of its active
+    action (None, None) and of each other take the edit writes (``Edit.other_takes``)."""
+    target = item.target
+    found = [(None, None, animio.snapshot_rotation(target, edit.snapshot_keys(item.plan)))]
+    for action, slot in edit.other_takes(item.plan):
+        with animio.action_compat.action_assigned(target.owner, action, slot):
+            found.append((action, slot, animio.snapshot_rotation(target)))
+    return found
+
+
+def _put_back(snapshots, target) -> None:
+    """Put back every take of `target` as its snapshots say (if it has any); the active one last (it sets
+    the mode)."""
+    found = snapshots.get(target)
+    if found is None:
+        return
+    for action, slot, snapshot in found[1:]:
+        with animio.action_compat.action_assigned(target.owner, action, slot):
+            animio.restore_rotation(snapshot)
+    animio.restore_rotation(found[0][2])
+
+
+def _item_of(batches, plan):
+    return next(item for batch in batches for item in batch if item.plan is plan)
+
+
+def _write(edit, batch, snapshots):
+    """Write one batch (in the steps of a ``write_batch`` that yields); one that Blender refuses (checked
+    before, so only a surprise) is put back and skipped."""
     try:
-        edit.write_batch([item.plan for item in batch])
+        steps = edit.write_batch([item.plan for item in batch])
+        if steps is not None:
+            yield from steps
     except animio.AnimIOError as error:
         for item in batch:
-            animio.restore_rotation(snapshots.pop(item.target))
+            _put_back(snapshots, item.target)
             item.result.skip(f"{error}; nothing of it was changed")
 
 
@@ -282,7 +340,6 @@ def _reviewed(edit, batches, measured, snapshots) -> dict:
     """Per target, (worst degrees, frame) it moved, once the edit is content with what it wrote
     (:meth:`Edit.review`: plans written again, plans put back as they were)."""
     items = [item for batch in batches for item in batch]
-    item_of = {id(item.plan): item for item in items}
     for attempt in range(1, _MAX_REVIEWS + 1):
         worst = measured.compare() if measured is not None else {}
         for item in items:
@@ -292,11 +349,12 @@ def _reviewed(edit, batches, measured, snapshots) -> dict:
                  if item.result.status is Status.DONE]
         again, put_back = edit.review(moved, attempt)
         for plan in put_back:
-            animio.restore_rotation(snapshots[item_of[id(plan)].target])
+            _put_back(snapshots, _item_of(batches, plan).target)
         if not again:
             return worst
         for plan in again:
-            _write(edit, [item_of[id(plan)]], snapshots)
+            for _ in _write(edit, [_item_of(batches, plan)], snapshots):
+                pass
     raise RuntimeError(f"an edit reviewed its writes {_MAX_REVIEWS} times")
 
 
@@ -305,12 +363,13 @@ _MAX_REVIEWS = 20
 
 
 def _report_figures(edit, groups, results, worst) -> None:
-    """Each changed target's own measured change; a sharer's result what it shares of its group's first."""
-    for group in groups:
-        first = results[group[0]]
-        for member in group[1:]:
-            _share(edit, first, results[member], member)
-        for member in group:
+    """Each changed target's own measured change; a sharer's result what it shares of its group's first
+    (once that one has its figure)."""
+    for first, *sharers in groups:
+        if results[first].status is Status.DONE:
+            edit.take_measurement(results[first], *worst[first])
+        for member in sharers:
+            _share(edit, results[first], results[member], member)
             if results[member].status is Status.DONE:
                 edit.take_measurement(results[member], *worst[member])
 
@@ -322,7 +381,6 @@ def _share(edit, first, result, member) -> None:
             setattr(result, name, getattr(first, name))
         return
     shared = sharer_outcomes(first, [member])[0]
-    shared.action = result.action
     result.__dict__.update(shared.__dict__)  # (in place: the report lists this result where it was asked for)
 
 

@@ -23,7 +23,7 @@ EDITING_FUNCTIONS = {
 PIPELINE_STEPS = {"screen", "snapshot_rotation", "restore_rotation", "PlayedMotion"}
 
 #: Modules still to be moved onto the pipeline (issue 22): to be removed from, never added to.
-NOT_YET_ON_THE_PIPELINE = {"conversion"}
+NOT_YET_ON_THE_PIPELINE = set()
 
 
 def _tree(module):
