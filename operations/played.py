@@ -34,6 +34,52 @@ from ..curvemath import keyplan
 MAX_PLAYED_SAMPLES = 40_000
 
 
+def grid_for(source, scene_range, frame_range=None, samples_per_frame=keyplan.SAMPLES_PER_FRAME) -> tuple:
+    """The frames every measurement samples a motion that plays its own curves on, and its values there.
+
+    Every frame and ``1 / samples_per_frame`` of a frame and every key (``keyplan.dense_frames``) over its
+    keyed range, widened to `frame_range` and, where a curve extrapolates linearly (the scene plays that
+    motion too), to `scene_range`; refined twice at most wherever its channels move further than
+    ``keyplan.MAX_SAMPLE_TURN_DEG`` between two samples. Simplify plans on this grid and hands its samples
+    to :class:`PlayedMotion` (``sampled``), which would sample the same.
+
+    Parameters
+    ----------
+    source : animio.RotationSource
+        The target's curves, attached.
+    scene_range : (float, float) or None
+        The frames the scene plays (the whole range of a target without keys); None where it has keys and
+        no curve extrapolates linearly (it is not needed).
+    frame_range : (float, float), optional
+    samples_per_frame : int
+
+    Returns
+    -------
+    frames : ndarray, shape (N,)
+    stored : ndarray, shape (N, C)
+        The curves' values there as they store them (not normalized).
+    """
+    keyed = source.keyed_frames
+    start, end = (float(keyed[0]), float(keyed[-1])) if len(keyed) else scene_range
+    if frame_range is not None:
+        start, end = min(start, frame_range[0]), max(end, frame_range[1])
+    if source.keys.has_linear_extrapolation:
+        start, end = min(start, scene_range[0]), max(end, scene_range[1])
+    if end <= start:
+        end = start + 1.0
+    frames = keyplan.dense_frames(keyed, start, end, samples_per_frame=samples_per_frame)
+    for refinements_left in (2, 1, 0):
+        stored = source.evaluate(frames, normalize=False)
+        if not refinements_left:
+            break
+        travel = keyplan.channel_travel_deg(animio.normalize_rotation(stored, source.mode), source.mode)
+        refined = keyplan.refined_frames(frames, travel)
+        if len(refined) == len(frames):
+            break
+        frames = refined
+    return frames, stored
+
+
 class _DirectTarget:
     """A target that plays its own curves: read now, evaluated from memory at any frame."""
 
@@ -46,30 +92,11 @@ class _DirectTarget:
             self.source.detach()
             return
         self.source = animio.RotationSource(target)
-        keyed = self.source.keyed_frames
-        if len(keyed):
-            start, end = float(keyed[0]), float(keyed[-1])
-        else:
-            start, end = scene_range
-        if frame_range is not None:
-            start, end = min(start, frame_range[0]), max(end, frame_range[1])
-        if self.source.keys.has_linear_extrapolation:
-            start, end = min(start, scene_range[0]), max(end, scene_range[1])
-        if end <= start:
-            end = start + 1.0
-        frames = keyplan.dense_frames(keyed, start, end, samples_per_frame=samples_per_frame)
-        for refinements_left in (2, 1, 0):
-            stored = self.source.evaluate(frames)
-            if not refinements_left:
-                break
-            refined = keyplan.refined_frames(frames, keyplan.channel_travel_deg(stored, self.source.mode))
-            if len(refined) == len(frames):
-                break
-            frames = refined
-        self.frames = frames
+        self.frames, stored = grid_for(self.source, scene_range, frame_range, samples_per_frame)
+        stored = animio.normalize_rotation(stored, self.source.mode)
         self.before = rotmath.as_quaternions(stored, self.source.mode)
         # Pairs only Blender evaluates (easings, overlapping handles), fetched while the curves exist.
-        self.source.prefetch(frames)
+        self.source.prefetch(self.frames)
         self.source.detach()
 
     def compare(self):

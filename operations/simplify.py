@@ -34,7 +34,7 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from .. import animio
-from . import checks, pipeline, takes
+from . import checks, pipeline, played, takes
 from .keyfit import KeyFit
 from .report import DEFAULT_TOLERANCE_DEG, EditReport, KeyedOutcome, Status, TargetsReport, plural
 from ..curvemath import keyplan
@@ -132,21 +132,10 @@ class _SimplifyJob:
         self.target, self.source = target, source
         self.from_mode = source.mode  # (conversion._batches groups jobs by it)
         self.keyed = source.keyed_frames
-        start, end = float(self.keyed[0]), float(self.keyed[-1])
         self.linear_extrapolation = source.keys.has_linear_extrapolation
-        if self.linear_extrapolation:  # the scene plays the extrapolated motion: keep it too
-            played_start, played_end = animio.played_frame_range([target])
-            start, end = min(start, played_start), max(end, played_end)
-        frames = keyplan.dense_frames(self.keyed, start, end, samples_per_frame=_SAMPLES_PER_FRAME)
-        self.stored = None  # the curves' values at the sample frames, as stored (the plan's track)
-        for _ in range(2):
-            stored = source.evaluate(frames, normalize=False)
-            travel = keyplan.channel_travel_deg(animio.normalize_rotation(stored, self.from_mode), self.from_mode)
-            refined = keyplan.refined_frames(frames, travel)
-            if len(refined) == len(frames):
-                self.stored = stored
-                break
-            frames = refined
+        # The scene plays the extrapolated motion of linear curves (and their NLA strips'): kept too.
+        scene_range = animio.played_frame_range([target]) if self.linear_extrapolation else None
+        frames, self.stored = played.grid_for(source, scene_range, samples_per_frame=_SAMPLES_PER_FRAME)
         self.selected = _selected_frames(source.keys) if options.keep_selected else np.zeros(0)
         self.tolerance_deg = _PLANNING_SHARE * options.tolerance_deg
         self.sample_at(frames)
