@@ -130,7 +130,7 @@ class _SimplifyJob:
 
     def __init__(self, target, source, options: SimplifyOptions):
         self.target, self.source = target, source
-        self.from_mode = source.mode  # (conversion._batches groups jobs by it)
+        self.from_mode = source.mode  # (_Simplify.batches plans the jobs of one mode together)
         self.keyed = source.keyed_frames
         self.linear_extrapolation = source.keys.has_linear_extrapolation
         # The scene plays the extrapolated motion of linear curves (and their NLA strips'): kept too.
