@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Optional
 
-from . import fixes, simplify, smooth, takes
+from . import fixes, pipeline, simplify, smooth, takes
 from .report import EditReport
 
 
@@ -63,6 +63,7 @@ class CleanupReport(EditReport):
         return "Clean Up: " + "; ".join(parts)
 
 
+@pipeline.edit_function  # (its steps are the pipeline's: it composes the fixes and simplify)
 def clean_up(targets: Iterable, options: simplify.SimplifyOptions = simplify.SimplifyOptions(),
              progress: Optional[Callable[[int, int], None]] = None,
              smooth_options: Optional[smooth.SmoothOptions] = None) -> CleanupReport:

@@ -30,9 +30,8 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from .. import animio, rotmath
-from . import checks, played, steps
-from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, Status, TargetsReport, plural, \
-    sharer_outcomes
+from . import checks, pipeline, steps
+from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, TargetsReport, plural
 from ..curvemath import keyplan
 from .identifiers import DEFAULT_METHOD, DEFAULT_STEP, METHODS
 
@@ -167,28 +166,6 @@ class ConversionReport(TargetsReport, EditReport):
         return line
 
 
-def _interpolation_at(keys, frames):
-    """Per frame, the interpolation of the original key at or before it (first keyed channel).
-
-    Parameters
-    ----------
-    keys : animio.RotationKeys
-    frames : ndarray, shape (N,)
-
-    Returns
-    -------
-    ndarray of int32, shape (N,), as ``animio.INTERPOLATION_VALUES``.
-    """
-    reference = next((channel for channel in keys.channels if channel is not None and channel.key_count),
-                     None)
-    bezier = animio.INTERPOLATION_VALUES["BEZIER"]
-    if reference is None or reference.interpolation is None:
-        return np.full(len(frames), bezier, dtype=np.int32)
-    key_frames = reference.frames
-    index = np.clip(np.searchsorted(key_frames, frames + 1e-4, side="right") - 1, 0, len(key_frames) - 1)
-    return np.asarray(reference.interpolation, dtype=np.int32)[index]
-
-
 # CONSTANT, LINEAR and BEZIER are 0, 1 and 2; the easings (SINE ... ELASTIC) come after them.
 _LAST_PLAIN_INTERPOLATION = max(animio.INTERPOLATION_VALUES[name] for name in ("CONSTANT", "LINEAR", "BEZIER"))
 
@@ -200,7 +177,7 @@ def _split_easings_as_bezier(interpolation, key_frames, original_key_frames):
     Parameters
     ----------
     interpolation : ndarray of int, shape (K,)
-        Per new key, the original's interpolation at its frame (``_interpolation_at``).
+        Per new key, the original's interpolation at its frame (``RotationKeys.interpolation_at``).
     key_frames : ndarray, shape (K,)
     original_key_frames : ndarray, shape (M,)
     """
@@ -306,26 +283,12 @@ _IDENTITY = {"QUATERNION": (1.0, 0.0, 0.0, 0.0), "AXIS_ANGLE": (0.0, 0.0, 1.0, 0
              **{order: (0.0, 0.0, 0.0) for order in rotmath.EULER_ORDERS}}
 
 
-def _quaternions(values, mode):
-    """Quaternions of rotations evaluated in `mode` (animio's evaluation, so already normalized)."""
-    return values if mode == "QUATERNION" else rotmath.to_quaternion(values, mode)
-
-
-def _compatible(values, mode, reference):
-    """Each value in `mode` as the stored form closest to its reference (same shapes)."""
-    if mode == "QUATERNION":
-        return rotmath.quaternion_compatible(values, reference)
-    if mode == "AXIS_ANGLE":
-        return rotmath.axis_angle_compatible(values, reference)
-    return rotmath.euler_compatible(values, mode, reference)
-
-
 # At most this many samples (targets x dense frames) are worked on at once, which keeps a batch's
 # arrays to some tens of megabytes.
 _BATCH_SAMPLES = 1 << 14
 
 
-class _Job:
+class _ConversionJob:
     """One target's conversion: its original curves (read once, at the start) and its plan."""
 
     def __init__(self, target, options: ConversionOptions, set_mode=True, source=None):
@@ -339,8 +302,7 @@ class _Job:
         start, end = float(self.keyed[0]), float(self.keyed[-1])
         # Curves that extrapolate linearly keep moving before the first key and after the last: the
         # scene plays that, so it is converted and checked over the scene's range (and NLA strips').
-        self.linear_extrapolation = any(channel is not None and channel.key_count and channel.linear_extrapolation
-                                        for channel in self.source.keys.channels)
+        self.linear_extrapolation = self.source.keys.has_linear_extrapolation
         if self.linear_extrapolation:
             played_start, played_end = animio.played_frame_range([target])
             start, end = min(start, played_start), max(end, played_end)
@@ -401,7 +363,7 @@ class _Batch:
                 job.key_index = keyplan.indices_of(frames, job.keyed)
                 if self.to_mode == "QUATERNION":
                     job.key_index = np.union1d(job.key_index, keyplan.split_long_turns(job.key_index, self.before[:, b]))
-            job.interpolation = _interpolation_at(job.source.keys, frames)
+            job.interpolation = job.source.keys.interpolation_at(frames)
             if options.method == "BAKE":
                 job.interpolation[:] = animio.INTERPOLATION_VALUES["BEZIER"]
 
@@ -470,8 +432,9 @@ class _Batch:
                 around[lost] = _IDENTITY[self.from_mode]
             lost = lost[:count] | lost[count:]  # (K, B)
             values = self.track[missing]  # (K, B, C)
-            around = _compatible(rotmath.from_quaternion(_quaternions(around, self.from_mode), self.to_mode)
-                                 .reshape((2,) + values.shape), self.to_mode, values[None])
+            around = rotmath.as_quaternions(around, self.from_mode)
+            around = rotmath.compatible(rotmath.from_quaternion(around, self.to_mode).reshape((2,) + values.shape),
+                                        self.to_mode, values[None])
             flat = (count, -1)
             track = self.track.reshape(len(self.frames), -1)
             left, right = keyplan.key_slopes(values.reshape(flat), around[0].reshape(flat),
@@ -548,7 +511,7 @@ class _Batch:
             return
         written = [animio.RotationSource(self.jobs[b].target, self.to_mode, known_keys=self.jobs[b].stored)
                    for b in members]
-        after = _quaternions(animio.RotationSourceGroup(written).evaluate(self.frames), self.to_mode)
+        after = rotmath.as_quaternions(animio.RotationSourceGroup(written).evaluate(self.frames), self.to_mode)
         for source in written:
             source.detach()  # rewritten in place by the next pass
         deviation = rotmath.unit_angle_between(self.before[:, members], after)  # (N, M)
@@ -592,7 +555,7 @@ def _sampled_batches(jobs, options):
     sources = animio.RotationSourceGroup([job.source for job in jobs])
     from_mode, to_mode = jobs[0].from_mode, options.target_mode
     stored = sources.evaluate(frames)  # (N, B, C of the original)
-    before = _quaternions(stored, from_mode)
+    before = rotmath.as_quaternions(stored, from_mode)
     track = rotmath.continuous_track(before, to_mode, _reference_value(to_mode))
     for _ in range(2):
         least = keyplan.MAX_SAMPLE_TURN_DEG  # (evaluated quaternions are unit: Blender's normalization)
@@ -607,7 +570,7 @@ def _sampled_batches(jobs, options):
         merged[~is_new] = stored
         merged[is_new] = sources.evaluate(refined[is_new])
         frames, stored = refined, merged
-        before = _quaternions(stored, from_mode)
+        before = rotmath.as_quaternions(stored, from_mode)
         track = _track_with_new_samples(before, track, is_new, to_mode)
     for job in jobs:
         job.frames = frames
@@ -629,10 +592,10 @@ def _track_with_new_samples(before, old_track, is_new, to_mode):
     place_in_run = new - run_start
     for place in range(int(place_in_run.max()) + 1 if len(new) else 0):
         at = new[place_in_run == place]
-        track[at] = _compatible(rotmath.from_quaternion(before[at], to_mode), to_mode, track[at - 1])
+        track[at] = rotmath.compatible(rotmath.from_quaternion(before[at], to_mode), to_mode, track[at - 1])
     after_runs = np.flatnonzero(np.append(is_new[:-1] & ~is_new[1:], False)) + 1
     if len(after_runs):
-        again = _compatible(rotmath.from_quaternion(before[after_runs], to_mode), to_mode, track[after_runs - 1])
+        again = rotmath.compatible(rotmath.from_quaternion(before[after_runs], to_mode), to_mode, track[after_runs - 1])
         if not np.allclose(again, track[after_runs], rtol=0.0, atol=1e-9):
             return rotmath.continuous_track(before, to_mode, _reference_value(to_mode))
     return track
@@ -650,7 +613,7 @@ def _convert_batches(targets, options, progress=None, set_mode=True, sources=Non
     """:func:`_convert_all` in steps: yields the targets of each batch once they are written; returns
     its list."""
     sources = sources or {}
-    jobs = [_Job(target, options, set_mode, sources.get(target)) for target in targets]
+    jobs = [_ConversionJob(target, options, set_mode, sources.get(target)) for target in targets]
     done = [0]
 
     def advance():
@@ -667,6 +630,7 @@ def _convert_batches(targets, options, progress=None, set_mode=True, sources=Non
     return [job.error if job.error is not None else job.result() for job in jobs]
 
 
+@pipeline.edit_function
 def convert_targets(targets: Iterable, options: ConversionOptions,
                     progress: Optional[Callable[[int, int], None]] = None,
                     should_stop: Optional[Callable[[], bool]] = None) -> ConversionReport:
@@ -688,6 +652,7 @@ def convert_targets(targets: Iterable, options: ConversionOptions,
                            should_stop)
 
 
+@pipeline.edit_function
 def conversion_steps(targets: Iterable, options: ConversionOptions,
                      progress: Optional[Callable[[int, int], None]] = None, cancellable: bool = True):
     """:func:`convert_targets` in steps (see ``steps``): a generator that converts a batch of targets
@@ -696,171 +661,163 @@ def conversion_steps(targets: Iterable, options: ConversionOptions,
     (the caller runs every step). Bad options raise ValueError at once, before the first step.
     """
     options.validate()
-    return _conversion_steps(list(targets), options, progress, cancellable)
-
-
-def _conversion_steps(targets, options, progress, cancellable):
+    targets = list(targets)
     report = ConversionReport(options)
-    strips = {}
-    sources = {}  # each target's curves, read once: for the checks, then for the conversion
+    conversion = _Conversion(options, progress, cancellable)
+    report.takes_left_alone = checks.takes_left_alone(targets, options.all_takes, conversion.file_takes)
+    return pipeline.edit_steps(conversion, targets, report)
 
-    strips_only = set()  # targets whose rotation only NLA strips animate: their actions are converted
-    # One validated write per target (KEYS, BAKE) changes nothing when it is refused; adaptive passes
-    # and NLA actions write several times, and a refusal after the first must put everything back; so
-    # must a cancel after some targets are written.
-    snapshot_needed = options.method == "ADAPTIVE" or cancellable
 
-    file_takes = animio.takes_in_file() if options.all_takes else None
-    ambiguous = checks.ambiguous_takes(file_takes) if options.all_takes else {}
-    report.takes_left_alone = checks.takes_left_alone(targets, options.all_takes, file_takes)
+class _Conversion(pipeline.Edit):
+    """The conversion as the edit pipeline runs it: per target its NLA actions first (each owner's action
+    once, while the targets keep their old mode), then the active actions in batches that share mode and
+    sample frames, which set the new mode. A target that plays its own curves is measured from the keys
+    written; a failure after a first write puts the target back whole (all or nothing)."""
 
-    def problem_of(target):
+    counts_progress_itself = True
+    shared_fields = None  # (a sharer's result is a copy of its group's first one)
+
+    def __init__(self, options, progress, cancellable):
+        self.options, self.progress, self.new_mode = options, progress, options.target_mode
+        # One validated write per target (KEYS, BAKE) changes nothing when it is refused; adaptive passes
+        # and NLA actions write several times, and a refusal after the first must put everything back; so
+        # must a cancel after some targets are written.
+        self.snapshot_needed = options.method == "ADAPTIVE" or cancellable
+        self.file_takes = animio.takes_in_file() if options.all_takes else None
+        self.ambiguous = checks.ambiguous_takes(self.file_takes) if options.all_takes else {}
+        self.sources, self.strips = {}, {}  # each target's curves, read once; its NLA actions to convert
+        self.strips_only = set()  # targets whose rotation only NLA strips animate: their actions are converted
+        self.results, self.outcomes, self.failed = {}, {}, {}
+        self.writes = iter(())
+
+    def problem_of(self, target):
+        options = self.options
         # with types: what a snapshot of the curves needs, should the conversion have to be undone
-        source = sources[target] = animio.RotationSource(target, with_types=snapshot_needed)
+        source = self.sources[target] = animio.RotationSource(target, with_types=self.snapshot_needed)
         if not options.all_takes:  # the active action alone; NLA strips that animate it refuse that
-            strips[target] = []
+            self.strips[target] = []
             return checks.edit_problem(target, options.target_mode, keys=source.keys)
-        strips[target], strip_problem = _nla_plan(target, options.target_mode, ambiguous)
-        if strips[target] and not len(source.keyed_frames) and strip_problem is None:
+        self.strips[target], strip_problem = _nla_plan(target, options.target_mode, self.ambiguous)
+        if self.strips[target] and not len(source.keyed_frames) and strip_problem is None:
             if target.rotation_mode == options.target_mode:
                 return checks.already_problem(options.target_mode)
             if not target.is_editable:
                 return checks.LINKED
-            strips_only.add(target)
+            self.strips_only.add(target)
             return None
         return checks.edit_problem(target, options.target_mode, nla_converted_too=True, keys=source.keys) \
             or strip_problem
 
-    groups, refused, report.warnings = checks.screen(targets, problem_of, new_mode=options.target_mode)
-    screened = []
-    for group in groups:
+    def group_problem(self, group):
         # A sharer with takes of its own (beside the shared action) would keep them in the old mode.
         shared_action = animio.action_compat.action_of(group[0].owner)
-        problem = next((Message(Code.SHARED_CURVES, f"{player.label} plays the same curves and has other takes of "
-                                "its own that animate its rotation: convert it on its own first")
-                        for player in group[1:]
-                        if any(action != shared_action
-                               for action, _ in _nla_plan(player, options.target_mode, ambiguous)[0])),
-                       None)
-        if problem is None:
-            screened.append(group)
-        else:
-            refused.extend((target, problem) for target in group if target in strips)
-    groups = screened
-    for target, problem in refused:
-        report.results.append(TargetResult.of(target, target.rotation_mode, options.target_mode,
-                                           status=Status.SKIPPED, reason=problem))
-    firsts = [group[0] for group in groups]
-    # Everything a target's conversion may change, as it is now: put back whole if any part fails.
-    snapshots = {target: _snapshots(target, strips.get(target, ()), sources[target].keys)
-                 for target in firsts if snapshot_needed or strips.get(target)}
-    # What the scene plays for the targets whose NLA blends the curves (through Blender) and for every
-    # other target that plays a converted target's curves: each has its own figure.
-    measured_members = [member for group in groups for member in group
-                        if member is not group[0] or animio.plays_through_nla(member.owner)]
-    measured = played.PlayedMotion(measured_members) if measured_members else None
-    outcomes = {target: [] for target in firsts}
-    failed = {}
-    yield  # nothing written yet
+        for player in group[1:]:
+            if any(action != shared_action for action, _ in _nla_plan(player, self.new_mode, self.ambiguous)[0]):
+                return Message(Code.SHARED_CURVES, f"{player.label} plays the same curves and has other takes of "
+                               "its own that animate its rotation: convert it on its own first")
+        return None
 
-    written = set()  # the targets whose curves may have changed, put back if the conversion is cancelled
-    try:
-        # The actions in NLA strips first, while the targets still have their old mode; the active
-        # action last, which sets the new mode.
-        for owner, (action, slot), owned in _nla_passes(firsts, strips):
-            written.update(owned)
-            with animio.action_compat.action_assigned(owner, action, slot):
-                converted = _convert_all(owned, options, set_mode=False)
-            for target, outcome in zip(owned, converted):
-                if isinstance(outcome, animio.AnimIOError):
-                    failed[target] = f"its NLA action {action.name} could not be converted: {outcome}"
-                    continue
-                outcome.action = action.name
-                outcomes[target].append(outcome)
-            yield
-        actives = [target for target in firsts if target not in failed and target not in strips_only]
-        batches = _convert_batches(actives, options, progress, sources=sources)
+    def new_result(self, target):
+        return TargetResult.of(target, target.rotation_mode, self.new_mode)
+
+    def plan(self, target, result):
+        self.results[target], self.outcomes[target] = result, []
+        return target
+
+    def batches(self, firsts) -> list:
+        passes = _nla_passes(firsts, self.strips)
+        self.writes = iter([("nla", each) for each in passes] + [("actives", None)])
+        return [owned for _, _, owned in passes] + [list(firsts)]
+
+    def needs_snapshot(self, target) -> bool:
+        return self.snapshot_needed or bool(self.strips.get(target))
+
+    def other_takes(self, target) -> list:
+        return list(self.strips.get(target, ()))
+
+    def snapshot_keys(self, target):
+        return self.sources[target].keys
+
+    def write_batch(self, targets):
+        kind, nla_pass = next(self.writes)
+        if kind == "nla":
+            self._convert_nla_action(*nla_pass)
+            return None
+        return self._convert_active_actions(targets)
+
+    def _convert_nla_action(self, owner, take, owned) -> None:
+        action, slot = take
+        with animio.action_compat.action_assigned(owner, action, slot):
+            converted = _convert_all(owned, self.options, set_mode=False)
+        for target, outcome in zip(owned, converted):
+            if isinstance(outcome, animio.AnimIOError):
+                self.failed[target] = f"its NLA action {action.name} could not be converted: {outcome}"
+                continue
+            outcome.action = action.name
+            self.outcomes[target].append(outcome)
+
+    def _convert_active_actions(self, firsts):
+        actives = [target for target in firsts if target not in self.failed and target not in self.strips_only]
+        batches = _convert_batches(actives, self.options, self.progress, sources=self.sources)
         while True:
             try:
-                written.update(next(batches))
+                next(batches)
             except StopIteration as end:
                 converted = end.value
                 break
             yield
-    except BaseException:  # cancelled between two steps, or a step failed: put back everything, the active action last
-        for target in firsts:
-            if target in written and target in snapshots:
-                _restore(snapshots[target])
-        raise
-    for target, outcome in zip(actives, converted):
-        if isinstance(outcome, animio.AnimIOError):
-            failed[target] = str(outcome)
-        else:
-            outcomes[target].append(outcome)
-    for target, reason in failed.items():  # a surprise (everything was checked): all or nothing
-        if target in snapshots:  # (else its one write was refused before it changed anything)
-            _restore(snapshots[target])
-        outcomes[target] = []
-        report.results.append(TargetResult.of(target, target.rotation_mode, options.target_mode,
-                                           status=Status.SKIPPED, reason=f"{reason}; nothing of it was changed"))
-    for target, *sharers in groups:
-        if target not in failed:
-            for member in (target, *sharers):
+        for target, outcome in zip(actives, converted):
+            if isinstance(outcome, animio.AnimIOError):
+                self.failed[target] = str(outcome)
+            else:
+                self.outcomes[target].append(outcome)
+
+    def after_writes(self, written) -> list:
+        for target, reason in self.failed.items():  # a surprise (everything was checked): all or nothing
+            self.results[target].skip(f"{reason}; nothing of it was changed")
+        for target, group in written:
+            if target not in self.failed:
                 # (the active action's write set the target's; one that only NLA strips animate plays
                 # its converted strips only once its mode is set: before the measurement, then)
-                member.set_rotation_mode(options.target_mode)
-    worst_played = measured.compare() if measured is not None else {}
-    for target, *sharers in groups:
-        if target in failed:
-            continue
-        results = outcomes[target]
-        if not results:
-            continue
-        # The active action's result, or the worst NLA action's where only strips animate the target.
-        main = next((result for result in results if result.action is None),
-                    max(results, key=lambda result: result.worst_deviation_deg))
-        if target in worst_played:  # what the NLA plays, beside each action's own check
-            _include_played(main, *worst_played[target], target)
-        report.results.extend(results)
-        report.results.extend(_sharer_results(main, sharers, worst_played))
-    if progress is not None:
-        progress(len(groups), len(groups))
-    return report
+                for member in group:
+                    member.set_rotation_mode(self.new_mode)
+        return [target for target, _ in written if target in self.failed]
+
+    def measured_by_itself(self, target) -> bool:
+        return not animio.plays_through_nla(target.owner)
+
+    def own_measurement(self, target) -> tuple:
+        result = self.results[target]
+        return result.worst_deviation_deg, result.worst_frame
+
+    def take_measurement(self, result, degrees, frame) -> None:
+        if result.shares_with is None:  # what the NLA plays, beside each action's own check
+            _include_played(result, degrees, frame, result.label)
+        else:
+            result.worst_deviation_deg, result.worst_frame, result.played_by = degrees, frame, None
+
+    def finish(self, report) -> None:
+        """Each converted target's result: its active action's (or, where only strips animate it, its
+        worst NLA action's), after the results of its NLA actions."""
+        for target, result in self.results.items():
+            outcomes = self.outcomes[target]
+            if target in self.failed or not outcomes:
+                continue
+            main = next((outcome for outcome in outcomes if outcome.action is None),
+                        max(outcomes, key=lambda outcome: outcome.worst_deviation_deg))
+            pipeline.fill_in(result, main)
+            at = next(index for index, each in enumerate(report.results) if each is result)
+            report.results[at:at + 1] = [result if outcome is main else outcome for outcome in outcomes]
+        if self.progress is not None:
+            self.progress(len(self.results), len(self.results))
 
 
-def _sharer_results(main, sharers, worst_played) -> list:
-    """A result per target that plays the converted target's curves, with what it plays measured."""
-    results = sharer_outcomes(main, sharers)
-    for sharer, result in zip(sharers, results):
-        result.worst_deviation_deg, result.worst_frame = worst_played[sharer]
-        result.played_by = None
-    return results
-
-
-def _include_played(result, worst_deg, worst_frame, member):
-    """Make `result`'s worst the worst of its own check and of what `member` plays through the NLA."""
+def _include_played(result, worst_deg, worst_frame, label):
+    """Make `result`'s worst the worst of its own check and of what the target `label` plays through the NLA."""
     if worst_frame is not None and worst_deg > result.worst_deviation_deg:
         result.worst_deviation_deg, result.worst_frame = worst_deg, worst_frame
         result.worst_between_keys = True
-        result.played_by = member.label
-
-
-def _snapshots(target, strip_actions, keys=None):
-    """Snapshots of the target's rotation curves in its active action and in each of its NLA actions.
-    `keys`: the active action's keys of the target's mode, when read with types already."""
-    found = [(None, None, animio.snapshot_rotation(target, keys))]
-    for action, slot in strip_actions:
-        with animio.action_compat.action_assigned(target.owner, action, slot):
-            found.append((action, slot, animio.snapshot_rotation(target)))
-    return found
-
-
-def _restore(snapshots):
-    """Put back every action of a target as its snapshots say; the active one last (it sets the mode)."""
-    for action, slot, snapshot in snapshots[1:]:
-        with animio.action_compat.action_assigned(snapshot.target.owner, action, slot):
-            animio.restore_rotation(snapshot)
-    animio.restore_rotation(snapshots[0][2])
+        result.played_by = label
 
 
 def _nla_plan(target, to_mode, ambiguous=()):

@@ -34,13 +34,50 @@ from ..curvemath import keyplan
 MAX_PLAYED_SAMPLES = 40_000
 
 
-def _quaternions(values, mode):
-    return values if mode == "QUATERNION" else rotmath.to_quaternion(values, mode)
+def grid_for(source, scene_range, frame_range=None, samples_per_frame=keyplan.SAMPLES_PER_FRAME) -> tuple:
+    """The frames every measurement samples a motion that plays its own curves on, and its values there.
 
+    Every frame and ``1 / samples_per_frame`` of a frame and every key (``keyplan.dense_frames``) over its
+    keyed range, widened to `frame_range` and, where a curve extrapolates linearly (the scene plays that
+    motion too), to `scene_range`; refined twice at most wherever its channels move further than
+    ``keyplan.MAX_SAMPLE_TURN_DEG`` between two samples. Simplify plans on this grid and hands its samples
+    to :class:`PlayedMotion` (``sampled``), which would sample the same.
 
-def _has_linear_extrapolation(keys) -> bool:
-    return any(channel is not None and channel.key_count and channel.linear_extrapolation
-               for channel in keys.channels)
+    Parameters
+    ----------
+    source : animio.RotationSource
+        The target's curves, attached.
+    scene_range : (float, float) or None
+        The frames the scene plays (the whole range of a target without keys); None where it has keys and
+        no curve extrapolates linearly (it is not needed).
+    frame_range : (float, float), optional
+    samples_per_frame : int
+
+    Returns
+    -------
+    frames : ndarray, shape (N,)
+    stored : ndarray, shape (N, C)
+        The curves' values there as they store them (not normalized).
+    """
+    keyed = source.keyed_frames
+    start, end = (float(keyed[0]), float(keyed[-1])) if len(keyed) else scene_range
+    if frame_range is not None:
+        start, end = min(start, frame_range[0]), max(end, frame_range[1])
+    if source.keys.has_linear_extrapolation:
+        start, end = min(start, scene_range[0]), max(end, scene_range[1])
+    if end <= start:
+        end = start + 1.0
+    frames = keyplan.dense_frames(keyed, start, end, samples_per_frame=samples_per_frame)
+    for refinements_left in (2, 1, 0):
+        stored = source.evaluate(frames, normalize=False)
+        if not refinements_left:
+            break
+        travel = keyplan.channel_travel_deg(animio.normalize_rotation(stored, source.mode), source.mode)
+        refined = keyplan.refined_frames(frames, travel)
+        if len(refined) == len(frames):
+            break
+        frames = refined
+    return frames, stored
 
 
 class _DirectTarget:
@@ -55,30 +92,11 @@ class _DirectTarget:
             self.source.detach()
             return
         self.source = animio.RotationSource(target)
-        keyed = self.source.keyed_frames
-        if len(keyed):
-            start, end = float(keyed[0]), float(keyed[-1])
-        else:
-            start, end = scene_range
-        if frame_range is not None:
-            start, end = min(start, frame_range[0]), max(end, frame_range[1])
-        if _has_linear_extrapolation(self.source.keys):
-            start, end = min(start, scene_range[0]), max(end, scene_range[1])
-        if end <= start:
-            end = start + 1.0
-        frames = keyplan.dense_frames(keyed, start, end, samples_per_frame=samples_per_frame)
-        for refinements_left in (2, 1, 0):
-            stored = self.source.evaluate(frames)
-            if not refinements_left:
-                break
-            refined = keyplan.refined_frames(frames, keyplan.channel_travel_deg(stored, self.source.mode))
-            if len(refined) == len(frames):
-                break
-            frames = refined
-        self.frames = frames
-        self.before = _quaternions(stored, self.source.mode)
+        self.frames, stored = grid_for(self.source, scene_range, frame_range, samples_per_frame)
+        stored = animio.normalize_rotation(stored, self.source.mode)
+        self.before = rotmath.as_quaternions(stored, self.source.mode)
         # Pairs only Blender evaluates (easings, overlapping handles), fetched while the curves exist.
-        self.source.prefetch(frames)
+        self.source.prefetch(self.frames)
         self.source.detach()
 
     def compare(self):
@@ -92,7 +110,7 @@ class _DirectTarget:
         refined = keyplan.refined_frames(frames, keyplan.channel_travel_deg(after, after_source.mode))
         if len(refined) > len(frames):
             extra = np.setdiff1d(refined, frames)
-            extra_before = _quaternions(self.source.evaluate(extra), self.source.mode)  # NaN where lost
+            extra_before = rotmath.as_quaternions(self.source.evaluate(extra), self.source.mode)  # NaN where lost
             # Where only Blender could evaluate the original (its curves are gone now): the shortest
             # arc between the samples around it, which turn at most MAX_SAMPLE_TURN_DEG apart.
             lost = ~np.isfinite(extra_before).all(axis=-1)
@@ -104,7 +122,7 @@ class _DirectTarget:
             on_track = np.concatenate([on_track, ~lost])
             order = np.argsort(frames, kind="stable")
             frames, before, after, on_track = frames[order], before[order], after[order], on_track[order]
-        after = _quaternions(after, after_source.mode)
+        after = rotmath.as_quaternions(after, after_source.mode)
         deviation = rotmath.unit_angle_between(before, after)
         after_source.detach()
         known = np.isfinite(deviation)

@@ -29,6 +29,7 @@ from .euler_jumps import (
     euler_branch_flips, euler_discontinuities, euler_filtered, euler_wraps,
 )
 from .interpolation import nlerp, slerp
+from .modes import as_quaternions, compatible
 from .measures import angle_between, gimbal_margin, gimbal_margin_of_quaternion, unit_angle_between
 from .splines import (
     PATHS, interpolate_keys, quaternion_conjugate, quaternion_exp, quaternion_log, squad,
@@ -48,6 +49,8 @@ __all__ = [
     # continuity
     "euler_compatible", "euler_continuous", "quaternion_compatible", "quaternion_continuous",
     "axis_angle_compatible", "axis_angle_continuous", "continuous_track",
+    # any mode as one
+    "as_quaternions", "compatible",
     # interpolation and measures
     "slerp", "nlerp", "angle_between", "unit_angle_between", "gimbal_margin", "gimbal_margin_of_quaternion",
     # paths through keys and their timing

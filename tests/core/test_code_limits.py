@@ -4,9 +4,8 @@ complexity 20 (radon's measure), no module over 1,000 lines.
 The product is every .py file of the add-on (not tests/, benchmarks/, tools/: ``test_layers.addon_files``).
 A function may go past a limit only with a comment on its ``def`` line, or on the line just above it,
 that starts with ``# code-limits:`` and says why (a module: in its first five lines); the test reads
-that marker. KNOWN_OFFENDERS are today's functions in operations/ being brought under the limits (one
-edit pipeline, issue 22): to be emptied, never added to; the test fails on an entry that no longer
-offends, so the list only shrinks.
+that marker. KNOWN_OFFENDERS lists functions being brought under the limits (empty since the edit pipeline, issue
+22): never added to; the test fails on an entry that no longer offends, so the list only shrinks.
 """
 
 import ast
@@ -21,12 +20,7 @@ MAX_MODULE_LINES = 1000
 MARKER = "# code-limits:"
 
 # (module path, function name): the offenders of today, in operations/ (issue 22, the edit pipeline).
-KNOWN_OFFENDERS = {
-    ("operations/conversion.py", "_conversion_steps"),
-    ("operations/simplify.py", "_simplify_pass"),
-    ("operations/visualbake.py", "bake_visual"),
-    ("operations/fixes.py", "_run"),
-}
+KNOWN_OFFENDERS = set()
 
 
 def product_sources():
