@@ -70,3 +70,12 @@ def over_takes(run: Callable, targets: Iterable, all_takes: bool):
             merged.warnings.extend(report.warnings)
     merged.takes_left_alone = checks.takes_left_alone(targets, all_takes, file_takes)
     return merged
+
+
+def over_other_takes(run: Callable, targets: Iterable) -> list:
+    """``[(take name, run(targets))]`` for each take of the targets other than their active actions
+    (:func:`take_passes` with every take, its first pass left out), each assigned while it runs: what
+    an analysis of the active actions adds to cover every take, as --all-actions does."""
+    passes = take_passes(list(targets), True)
+    next(passes)  # the active actions: the caller's own run
+    return [(name, run(pass_targets)) for name, pass_targets in passes if pass_targets]

@@ -3,8 +3,8 @@
 
 import bpy
 
-from ..operations import analysis
-from ..settings import last_reports
+from ..operations import analysis, checks, takes
+from ..settings import last_reports, shown_results
 from ..settings import option_properties as shared
 from ..settings.freshness import curves_fingerprint
 from ..settings.properties import store_analysis
@@ -29,11 +29,13 @@ class ROTATION_DOCTOR_OT_analyze(StepwiseOperation, FrameRange, ScopedOperation,
     scope: shared.scope_property("analyse")
     threshold: shared.threshold_property("Gimbal Threshold")
     gimbal_order: shared.gimbal_order_property("Judge Quaternions As")
+    all_takes: shared.all_takes_property("analyse")
 
     def draw_options(self, layout):
         layout.prop(self, "threshold", text="Threshold (°)")
         layout.prop(self, "gimbal_order")
         self.draw_frame_range(layout)
+        layout.prop(self, "all_takes")
 
     def library_options(self, context):
         options = analysis.AnalysisOptions(frame_range=self.frames(context), threshold_deg=self.threshold,
@@ -49,6 +51,7 @@ class ROTATION_DOCTOR_OT_analyze(StepwiseOperation, FrameRange, ScopedOperation,
         fingerprints = {(t.owner.name, t.bone_name or ""): curves_fingerprint(t) for t in targets}
         if hasattr(context.scene, "rotation_doctor"):
             store_analysis(context.scene, report, fingerprints)
+            context.scene.rotation_doctor.analysis_other_takes = self.other_takes_text(targets, report.options)
         for warning in report.warnings:
             self.report({"WARNING"}, warning)
         if not report.analyzed:
@@ -56,6 +59,14 @@ class ROTATION_DOCTOR_OT_analyze(StepwiseOperation, FrameRange, ScopedOperation,
             return {"CANCELLED"}
         self.report({"INFO"}, report.summary())
         return {"FINISHED"}
+
+    def other_takes_text(self, targets, options):
+        """The findings of the other takes, a line per take (All Takes: the list holds the active
+        actions' findings, which a click can show), or how many takes were left alone."""
+        if not self.all_takes:
+            return shown_results.other_takes_text([], checks.takes_left_alone(targets, False))
+        other = takes.over_other_takes(lambda pass_targets: analysis.analyze_targets(pass_targets, options), targets)
+        return shown_results.other_takes_text(other, [])
 
 
 classes = (ROTATION_DOCTOR_OT_analyze,)

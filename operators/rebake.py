@@ -5,10 +5,10 @@ import bpy
 
 from ..operations import rebake
 from ..settings import option_properties as shared
-from .scope import FrameRange, ScopedOperation
+from .scope import AllTakes, FrameRange, ScopedOperation
 
 
-class ROTATION_DOCTOR_OT_rebake(FrameRange, ScopedOperation, bpy.types.Operator):
+class ROTATION_DOCTOR_OT_rebake(AllTakes, FrameRange, ScopedOperation, bpy.types.Operator):
     """Re-bake rotations so that the in-betweens follow SLERP, NLERP or SQUAD, keeping the key poses.
     With a frame range, only between the keys around its Start and End; keys outside stay as they are"""
 
@@ -23,6 +23,7 @@ class ROTATION_DOCTOR_OT_rebake(FrameRange, ScopedOperation, bpy.types.Operator)
     tolerance: shared.rebake_tolerance_property()
     step: shared.rebake_step_property()
     scope: shared.scope_property("re-bake")
+    all_takes: shared.all_takes_property("re-bake")
 
     def draw_options(self, layout):
         for name in ("interpolation", "timing", "adaptive"):
@@ -32,6 +33,7 @@ class ROTATION_DOCTOR_OT_rebake(FrameRange, ScopedOperation, bpy.types.Operator)
         else:
             layout.prop(self, "step")
         self.draw_frame_range(layout)
+        layout.prop(self, "all_takes")
 
     def library_options(self, context):
         options = rebake.RebakeOptions(

@@ -6,6 +6,7 @@ import time
 
 import bpy
 
+from ..operations import takes
 from ..settings import choices, freshness, last_reports, shown_results
 from ..settings import option_properties as shared
 from ..settings.targets import active_target, describe_scope, mode_problem, no_targets_message, targets_in_scope
@@ -135,6 +136,19 @@ class ScopedOperation:
         except ValueError as error:  # refused by the library before anything is written
             return refuse(self, error)
         return self.end(context, targets, report)
+
+
+class AllTakes:
+    """A mixin (before ``ScopedOperation``) for an edit of one action at a time: with ``all_takes`` its
+    library call runs once per take of the targets (``operations.takes.over_takes``, what --all-actions
+    does on the command line); its report then has every take's results and the takes left alone."""
+
+    all_takes: shared.all_takes_property("change")
+
+    def run(self, context, targets, options, progress):
+        run_one_take = super().run
+        return takes.over_takes(lambda pass_targets: run_one_take(context, pass_targets, options, progress),
+                                targets, self.all_takes)
 
 
 class FrameRange:

@@ -8,7 +8,7 @@ import bpy
 from ..settings import option_properties as shared
 from ..settings.choices import DEFAULT_SCOPE
 from .common import (ClosedPanel, draws_settings, mode_note, operator_button, panels_for_every_space, report_lines,
-                     stored_lines)
+                     stored_lines, take_row)
 
 SIMPLIFY = "rotation_doctor.simplify"
 BAKE_VISUAL = "rotation_doctor.bake_visual"
@@ -25,6 +25,7 @@ class ROTATION_DOCTOR_PG_cleanup(bpy.types.PropertyGroup):
         name="Keep Selected Keys", default=False,
         description="Simplify and Clean Up keep every frame where a rotation channel has a selected key")
     scope: shared.scope_property("clean up, simplify or bake", DEFAULT_SCOPE)
+    all_takes: shared.all_takes_property("clean up or simplify")
     bake_step: bpy.props.IntProperty(
         name="Bake Step", default=0, min=0, soft_max=10,
         description="Bake Visual: a key every this many frames; 0 keys only where the tolerance needs one")
@@ -45,7 +46,9 @@ class CleanupPanel(ClosedPanel):
         layout.prop(settings, "keep_selected")
         layout.row().prop(settings, "scope", expand=True)
         mode_note(layout, context)
-        reducing = {"tolerance": settings.tolerance, "keep_selected": settings.keep_selected, "scope": settings.scope}
+        take_row(layout, context, settings, "all_takes")
+        reducing = {"tolerance": settings.tolerance, "keep_selected": settings.keep_selected, "scope": settings.scope,
+                    "all_takes": settings.all_takes}
         row = layout.row()
         row.scale_y = 1.2
         _button_and_result(row, layout, context, CLEAN_UP, "Clean Up", "BRUSH_DATA", "clean_up", **reducing)

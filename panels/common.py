@@ -11,7 +11,7 @@ import bpy
 
 from ..settings.shown_results import fidelity_lines, fix_lines, stored_result  # noqa: F401  (re-exported)
 from ..operations.report import plural  # noqa: F401  (the panels' own)
-from ..settings.targets import mode_problem
+from ..settings.targets import mode_problem, take_caption
 
 CATEGORY = "Rotation"
 RESULT_DETAILS = "rotation_doctor.result_details"
@@ -153,6 +153,13 @@ def scope_and_button(layout, settings, scope_name, idname, text, icon, scale_y=1
     button = operator_button(split, idname, text, icon, **properties)
     split.prop(settings, scope_name, text="")
     return button
+
+
+def take_row(layout, context, settings, all_takes_name):
+    """Which take the panel's buttons work on ("Action: Walk, 1 of 3 takes"), and the All Takes toggle
+    (`settings.<all_takes_name>`) beside it: the same meaning as --all-actions on the command line."""
+    layout.label(text=take_caption(context) or "No active object", icon="ACTION")
+    layout.prop(settings, all_takes_name)
 
 
 def mode_note(layout, context):

@@ -16,8 +16,8 @@ from ..settings.choices import KIND_ICONS, SORT_ITEMS
 from ..settings.option_properties import draw_frame_range, frame_range_values
 from ..settings.targets import active_target
 from . import timeline
-from .common import (RESULT_DETAILS, ClosedPanel, draws_settings, mode_note, operator_button, panels_for_every_space,
-                     plural, scope_and_button, settings_for)
+from .common import (RESULT_DETAILS, ClosedPanel, draws_settings, split_layout, mode_note, operator_button, panels_for_every_space,
+                     plural, scope_and_button, settings_for, take_row)
 
 ANALYZE = "rotation_doctor.analyze"
 JUMP = "rotation_doctor.jump_to_finding"
@@ -147,8 +147,9 @@ class DiagnosePanel:
         if settings is None:
             layout.label(text="No scene", icon="INFO")
             return
+        take_row(split_layout(layout.column()), context, settings, "analysis_all_takes")
         scope_and_button(layout, settings, "analysis_scope", ANALYZE, "Analyze", "VIEWZOOM", scale_y=1.3,
-                         **settings_for(settings, "analysis_", ("scope", "threshold", "gimbal_order")),
+                         **settings_for(settings, "analysis_", ("scope", "threshold", "gimbal_order", "all_takes")),
                          **frame_range_values(settings.analysis_frames))
 
         if not settings.has_analysis:
@@ -178,6 +179,8 @@ class DiagnosePanel:
                 row.prop_enum(settings, "findings_filter", kind, text=count_text(kind, counts[kind]), icon=icon)
             layout.template_list("ROTATION_DOCTOR_UL_findings", "", settings, "findings",
                                  settings, "findings_index", rows=min(8, max(3, len(settings.findings))))
+        for text in filter(None, settings.analysis_other_takes.split("\n")):
+            layout.label(text=text, icon="ACTION")
         row = layout.row(align=True)
         row.prop(settings, "show_timeline_bands")
         row.operator(CLEAR, text="", icon="X")

@@ -9,7 +9,7 @@ import bpy
 from ..settings.option_properties import draw_frame_range, frame_range_values
 from ..settings.targets import active_target, target_problem
 from .common import (ClosedPanel, draws_settings, mode_note, panels_for_every_space, report_lines,
-                     scope_and_button, settings_for, stored_lines)
+                     scope_and_button, settings_for, stored_lines, take_row)
 
 CONVERT = "rotation_doctor.convert_rotation_mode"
 FIX_FLIPS = "rotation_doctor.fix_quaternion_flips"
@@ -60,8 +60,10 @@ class ConvertPanel(ClosedPanel):
         elif settings.convert_method == "BAKE":
             layout.prop(settings, "convert_step")
             draw_frame_range(layout, settings.convert_frames)
+        take_row(layout, context, settings, "convert_all_takes")
         _button_and_result(layout, context, settings, "convert_", CONVERT, "Convert", "FILE_REFRESH", "convert",
-                           **settings_for(settings, "convert_", ("target_mode", "method", "tolerance", "step")),
+                           **settings_for(settings, "convert_", ("target_mode", "method", "tolerance", "step",
+                                                                 "all_takes")),
                            **frame_range_values(settings.convert_frames))
 
 
@@ -73,12 +75,14 @@ class FixPanel(ClosedPanel):
 
     @draws_settings()
     def draw(layout, context, settings):
+        take_row(layout, context, settings, "fix_all_takes")
         _button_and_result(layout, context, settings, "fix_", FIX_FLIPS, "Fix Sign Flips", "ARROW_LEFTRIGHT",
-                           "fix_quaternion_flips", scale_y=1.0)
+                           "fix_quaternion_flips", scale_y=1.0, all_takes=settings.fix_all_takes)
         layout.separator()
         draw_frame_range(layout, settings.fix_frames)
         _button_and_result(layout, context, settings, "fix_", EULER_FILTER, "Euler Filter", "IPO_CONSTANT",
-                           "euler_filter", note=False, scale_y=1.0, **frame_range_values(settings.fix_frames))
+                           "euler_filter", note=False, scale_y=1.0, all_takes=settings.fix_all_takes,
+                           **frame_range_values(settings.fix_frames))
 
 
 class RebakePanel(ClosedPanel):
@@ -96,9 +100,10 @@ class RebakePanel(ClosedPanel):
         else:
             layout.prop(settings, "rebake_step")
         draw_frame_range(layout, settings.rebake_frames)
+        take_row(layout, context, settings, "rebake_all_takes")
         _button_and_result(layout, context, settings, "rebake_", REBAKE, "Re-bake", "IPO_EASE_IN_OUT", "rebake",
                            **settings_for(settings, "rebake_", ("interpolation", "timing", "adaptive",
-                                                                "tolerance", "step")),
+                                                                "tolerance", "step", "all_takes")),
                            **frame_range_values(settings.rebake_frames))
 
 

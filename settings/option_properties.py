@@ -23,6 +23,16 @@ def scope_property(verb, default="SELECTED", **extra):
                                   description=f"Which objects and bones to {verb}", **extra)
 
 
+def all_takes_property(verb, default=False, **extra):
+    """Whether an operation works on every take of its targets, as ``--all-actions`` on the command line."""
+    return bpy.props.BoolProperty(
+        name="All Takes", default=default,
+        description=f"Also {verb} the targets' other takes (the actions of their NLA strips, and unused actions "
+                    "made for them, such as an FBX or glTF file's other animations), each on its own, as "
+                    "--all-actions does on the command line. Off: the active action alone (the result says "
+                    "how many other takes were left alone)", **extra)
+
+
 def target_mode_property():
     return bpy.props.EnumProperty(name="Mode", items=choices.ROTATION_MODE_ITEMS, default="QUATERNION",
                                   description="Rotation mode to convert the animation to")

@@ -200,6 +200,7 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
     convert_step: shared.bake_step_property()
     convert_scope: shared.scope_property("convert", DEFAULT_SCOPE)
     convert_frames: _frames_setting("Bake: which frames to bake")
+    convert_all_takes: shared.all_takes_property("convert", default=True)
 
     # Analyze
     analysis_threshold: shared.threshold_property(
@@ -208,9 +209,11 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
     analysis_gimbal_order: shared.gimbal_order_property("Gimbal Order")
     analysis_scope: shared.scope_property("analyse", DEFAULT_SCOPE)
     analysis_frames: _frames_setting("Which frames to analyse; every frame is checked, not only keys")
+    analysis_all_takes: shared.all_takes_property("analyse")
 
     # Fix
     fix_scope: shared.scope_property("fix", DEFAULT_SCOPE)
+    fix_all_takes: shared.all_takes_property("fix")
     fix_frames: _frames_setting(
         "Euler Filter: which keys may change (the first in a range continues from the key before it)")
 
@@ -222,6 +225,7 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
         **_follows_preference("_rebake_tolerance", "default_tolerance", rebake.DEFAULT_TOLERANCE_DEG))
     rebake_step: shared.rebake_step_property()
     rebake_scope: shared.scope_property("re-bake", DEFAULT_SCOPE)
+    rebake_all_takes: shared.all_takes_property("re-bake")
     rebake_frames: _frames_setting(
         "Which frames to re-bake, widened to the keys around them; keys outside stay as they are")
 
@@ -248,6 +252,9 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
         name="Analysed", default=False, description="An analysis has been stored for this scene")
     analysis_summary: bpy.props.StringProperty(
         name="Summary", description="The result line of the last analysis")
+    analysis_other_takes: bpy.props.StringProperty(
+        name="Other Takes", description="What the last analysis found in the other takes, a line per take "
+                                        "(All Takes), or how many it left alone")
 
     # The last run of each operation, as its panel shows it (see RotationDoctorResult)
     result_convert: bpy.props.PointerProperty(
@@ -351,6 +358,7 @@ def clear_analysis(scene):
     settings.findings_index = -1
     settings.has_analysis = False
     settings.analysis_summary = ""
+    settings.analysis_other_takes = ""
 
 
 def analyzed_target(scene, object_name, bone_name):

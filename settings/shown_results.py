@@ -70,12 +70,29 @@ def fidelity_lines(report, verb, path="the original"):
     return lines + _skipped_and_warnings(report)
 
 
-def _skipped_and_warnings(report):
-    """The last lines of a result: how many targets were skipped, how many warnings (both in the tooltip)."""
-    lines = []
+def takes_changed(report) -> int:
+    """How many takes (actions) the report's edit changed: each other take it names (``action``), and the
+    active action of each object it changed there."""
+    return len({result.action or ("active", result.object_name) for result in report.done})
+
+
+def takes_line(report):
+    """ "3 takes changed, 11 left alone" (why: in the tooltip), or [] when the edit was of one take and
+    left none alone (nothing to tell)."""
+    changed, left_alone = takes_changed(report), len(report.takes_left_alone)
+    several = any(result.action for result in report.results)
+    if not left_alone and not several:
+        return []
+    return [(f"{plural(changed, 'take')} changed, {left_alone} left alone", "ACTION")]
+
+
+def _skipped_and_warnings(report, warnings=True):
+    """The last lines of a result: the takes changed and left alone, how many targets were skipped, how
+    many warnings (both in the tooltip)."""
+    lines = takes_line(report)
     if report.skipped:
         lines.append((f"Skipped {plural(len(report.skipped), 'target')}", "INFO"))
-    if report.warnings:
+    if warnings and report.warnings:
         lines.append((plural(len(report.warnings), "warning"), "ERROR"))
     return lines
 
@@ -108,7 +125,7 @@ def fix_lines(report):
     """
     if report is None:
         return []
-    fixed, unchanged, skipped = report.fixed, report.unchanged, report.skipped
+    fixed, unchanged = report.fixed, report.unchanged
     lines = []
     if not fixed:
         if unchanged:
@@ -135,11 +152,7 @@ def fix_lines(report):
             # Two lines, as Convert's: both fit the default sidebar width with a 4-digit sub-frame.
             lines.append((f"In-betweens ≤ {degrees_up(moved.worst_deviation_deg)}°", "BLANK1"))
             lines.append((f"at frame {round(moved.worst_frame, 2):g}", "BLANK1"))
-    if skipped:
-        lines.append((f"Skipped {plural(len(skipped), 'target')}", "INFO"))
-    if report.warnings:
-        lines.append((plural(len(report.warnings), "warning"), "ERROR"))
-    return lines
+    return lines + _skipped_and_warnings(report)
 
 
 def _outcome_lines(report, done, lines, with_skipped=True):
@@ -152,8 +165,8 @@ def _outcome_lines(report, done, lines, with_skipped=True):
     else:  # "No key could go on 4 targets", or "Nothing baked"
         unchanged = report.nothing_to_do_summary(report.unchanged) if report.unchanged else None
         lines = [(unchanged or report.nothing_done, "INFO")]
-    if with_skipped and report.skipped:
-        lines.append((f"Skipped {plural(len(report.skipped), 'target')}", "INFO"))
+    if with_skipped:
+        lines += _skipped_and_warnings(report, warnings=False)
     return lines
 
 
@@ -204,7 +217,8 @@ def cleanup_lines(report):
     reduced = [(text, "BLANK1" if icon == "CHECKMARK" else icon)
                for text, icon in simplify_lines(report.step("simplify"), with_skipped=False)]
     skipped = report.skipped_targets
-    return fixes + reduced + ([(f"Skipped {plural(len(skipped), 'target')}", "INFO")] if skipped else [])
+    return (fixes + reduced + takes_line(report)
+            + ([(f"Skipped {plural(len(skipped), 'target')}", "INFO")] if skipped else []))
 
 
 def lines_of(key, report):
@@ -250,3 +264,23 @@ def store_result(scene, key, report):
     result.worst_frame = worst.worst_frame if result.has_worst_frame else 0.0
     result.worst_label = worst.label if worst is not None else ""
     result.has_result = True
+
+
+def other_take_line(take_name, report):
+    """What an analysis found in one other take, short: "Run: 2 gimbal, 12 flips, 1 jump" or "Run: no
+    lock, flips or jumps" (``analysis.AnalysisReport``)."""
+    counts = report.counts()
+    found = [plural(counts[key], word) for key, word in (("gimbal_regions", "gimbal region"),
+                                                         ("quaternion_flips", "flip"),
+                                                         ("euler_discontinuities", "jump")) if counts[key]]
+    return f"{take_name}: {', '.join(found) if found else 'no lock, flips or jumps'}"
+
+
+def other_takes_text(other_takes, left_alone):
+    """The Diagnose panel's lines about the takes other than the active one, joined by newlines: a line
+    per take analysed (`other_takes`, ``[(name, AnalysisReport)]``), or how many were left alone."""
+    if other_takes:
+        return "\n".join(other_take_line(name, report) for name, report in other_takes)
+    if left_alone:
+        return f"{plural(len(left_alone), 'other take')} not analysed (All Takes)"
+    return ""

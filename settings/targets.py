@@ -5,6 +5,8 @@ The operators and the panels ask the same questions of the context (the targets 
 object or bone, what is wrong with it); the answers and their wording live here once.
 """
 
+import bpy
+
 from .. import animio
 from ..operations.checks import not_keyed_problem
 
@@ -96,3 +98,39 @@ def target_problem(target):
     if info.driven_channels:
         return "Its rotation is driven by a driver"
     return None
+
+
+#: take_caption's last answers, by what they depend on (panels draw often; listing takes reads every action).
+_CAPTIONS = {}
+
+
+def take_caption(context):
+    """Which take the panels work on, for a label: "Action: Robot_Dance, 1 of 14 takes" (the active
+    action of the active object, or of the armature of the active bone, among its takes with rotation
+    curves: ``animio.action_compat.takes_of``), "Action: Walk, its only take", or "" with no active
+    object."""
+    obj = getattr(context, "active_object", None)
+    if obj is None:
+        return ""
+    action = animio.action_compat.action_of(obj)
+    key = (obj.name_full, action and action.name_full, len(bpy.data.actions),
+           len(animio.action_compat.fcurves_of(obj) or ()))
+    if key not in _CAPTIONS:
+        if len(_CAPTIONS) > 64:
+            _CAPTIONS.clear()
+        _CAPTIONS[key] = _caption(obj, action)
+    return _CAPTIONS[key]
+
+
+def _caption(obj, action):
+    bones = obj.pose.bones if getattr(obj, "pose", None) is not None else ()
+    targets = [animio.RotationTarget(obj)] + [animio.RotationTarget(obj, bone.name) for bone in bones]
+    paths = [target.data_path(prop) for target in targets for prop in animio.ROTATION_PROPERTIES]
+    takes = animio.action_compat.takes_of(obj, paths)
+    count = len(takes)
+    if action is None or not any(take.kind == animio.action_compat.TAKE_ACTIVE for take in takes):
+        what = "No action" if action is None else f"Action: {action.name} (no rotation)"
+        return f"{what}; {count} take{'s' * (count != 1)}" if count else what
+    if count == 1:
+        return f"Action: {action.name}, its only take"
+    return f"Action: {action.name}, 1 of {count} takes"

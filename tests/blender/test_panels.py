@@ -433,11 +433,11 @@ def test_convert_panel_runs_with_its_settings_and_shows_the_fidelity_report(regi
     settings.convert_target_mode, settings.convert_method, settings.convert_tolerance = "QUATERNION", "ADAPTIVE", 0.05
     record = draw(panel(operations, "convert"))
     assert [item.name for item in record if item.call == "prop"] == [
-        "convert_target_mode", "convert_method", "convert_tolerance", "convert_scope"]
+        "convert_target_mode", "convert_method", "convert_tolerance", "convert_all_takes", "convert_scope"]
     button = buttons(record)["rotation_doctor.convert_rotation_mode"]
     assert button.properties == {"target_mode": "QUATERNION", "method": "ADAPTIVE",
                                  "tolerance": pytest.approx(0.05), "step": 1, "scope": "SELECTED",
-                                 "range_mode": "KEYED", "frame_start": 1, "frame_end": 250}
+                                 "all_takes": True, "range_mode": "KEYED", "frame_start": 1, "frame_end": 250}
     assert button.run() == {"FINISHED"}
     assert rig.pose.bones["Arm"].rotation_mode == "QUATERNION"
     report = LAST_REPORTS["convert"].worst
@@ -458,7 +458,7 @@ def test_fix_panel_removes_the_sign_flips_and_filters_the_jump(registered):
     registered.rotation_doctor.fix_scope = "SELECTED"
     record = draw(panel(operations, "fix"))
     fix = buttons(record)["rotation_doctor.fix_quaternion_flips"]
-    assert fix.text == "Fix Sign Flips" and fix.properties == {"scope": "SELECTED"}
+    assert fix.text == "Fix Sign Flips" and fix.properties == {"scope": "SELECTED", "all_takes": False}
     assert fix.run() == {"FINISHED"}
     labels = texts(draw(panel(operations, "fix")))
     assert "Removed 4 flips on 1 target" in labels

@@ -118,7 +118,7 @@ def test_the_analysis_knows_the_curves_changed_by_hand_and_back(registered):
     bpy.context.view_layer.update()  # as after any edit: a depsgraph update of the action
     assert freshness.changed_targets(registered) == {("Rig", "Head")}
     labels = texts(draw(panel(diagnose, "diagnose")))
-    assert labels[:2] == ["Animation changed since the analysis", "1 target changed: analyse again"]
+    assert labels[1:3] == ["Animation changed since the analysis", "1 target changed: analyse again"]
     # The timeline marks only what the analysis still describes.
     everything = type("Space", (), {"dopesheet": type("Sheet", (), {"show_only_selected": False})()})()
     assert {f.bone_name for f in timeline.findings_in_view(bpy.context, everything)} == {"Arm", "Spine"}
