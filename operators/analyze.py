@@ -3,12 +3,11 @@
 
 import bpy
 
-from ..operations import analysis, checks, takes
-from ..settings import last_reports, shown_results
+from ..operations import analysis
+from ..settings import last_reports
 from ..settings import option_properties as shared
-from ..settings.freshness import curves_fingerprint
-from ..settings.properties import store_analysis
 from .long_work import StepwiseOperation
+from .recount import keep_analysis
 from .scope import FrameRange, ScopedOperation
 
 
@@ -46,12 +45,8 @@ class ROTATION_DOCTOR_OT_analyze(StepwiseOperation, FrameRange, ScopedOperation,
     def end(self, context, targets, report):
         """Keep the report for the sidebar: as the scene's findings (undone and redone with the scene),
         with the fingerprints of the curves analysed; and in LAST_REPORTS."""
-        report.scene_name = context.scene.name
         last_reports.LAST_REPORTS[self.report_key] = report
-        fingerprints = {(t.owner.name, t.bone_name or ""): curves_fingerprint(t) for t in targets}
-        if hasattr(context.scene, "rotation_doctor"):
-            store_analysis(context.scene, report, fingerprints)
-            context.scene.rotation_doctor.analysis_other_takes = self.other_takes_text(targets, report.options)
+        keep_analysis(context.scene, targets, report, self.all_takes)
         for warning in report.warnings:
             self.report({"WARNING"}, warning)
         if not report.analyzed:
@@ -59,14 +54,6 @@ class ROTATION_DOCTOR_OT_analyze(StepwiseOperation, FrameRange, ScopedOperation,
             return {"CANCELLED"}
         self.report({"INFO"}, report.summary())
         return {"FINISHED"}
-
-    def other_takes_text(self, targets, options):
-        """The findings of the other takes, a line per take (All Takes: the list holds the active
-        actions' findings, which a click can show), or how many takes were left alone."""
-        if not self.all_takes:
-            return shown_results.other_takes_text([], checks.takes_left_alone(targets, False))
-        other = takes.over_other_takes(lambda pass_targets: analysis.analyze_targets(pass_targets, options), targets)
-        return shown_results.other_takes_text(other, [])
 
 
 classes = (ROTATION_DOCTOR_OT_analyze,)

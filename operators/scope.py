@@ -7,6 +7,7 @@ import time
 import bpy
 
 from ..operations import takes
+from .recount import count_findings_again
 from ..settings import choices, freshness, last_reports, shown_results
 from ..settings import option_properties as shared
 from ..settings.targets import active_target, describe_scope, mode_problem, no_targets_message, targets_in_scope
@@ -45,12 +46,16 @@ def finish(operator, context, key, report, changed):
 
     `changed` lists what the operation changed (converted, fixed, re-baked targets). The result goes on
     the scene (``shown_results.store_result``), so that undo and redo bring back what the panel showed.
-    Findings of an earlier analysis are not touched: their fingerprints tell the panels whether they
-    still describe the curves (``freshness``), which stays right through undo and redo.
+    When it changed something, the findings of an earlier analysis are counted again on the same
+    targets (``recount``), so that the panel shows what is left; otherwise they are not touched: their
+    fingerprints tell the panels whether they still describe the curves (``freshness``), which stays
+    right through undo and redo.
     """
     last_reports.LAST_REPORTS[key] = report
     shown_results.store_result(context.scene, key, report)
     freshness.forget()
+    if changed:  # the findings shown describe the curves before: count them again (fast), in this undo step
+        count_findings_again(context.scene, operator.bl_label)
     for warning in report.warnings:
         operator.report({"WARNING"}, warning)
     if not changed:

@@ -24,6 +24,13 @@ SPACES = (
 )
 
 
+#: The tab's panels top to bottom, for an animator's clean-up: find the trouble, fix it, then convert,
+#: re-bake or clean up, and the rotation at one frame last (``bl_order``, lower first). A panel not
+#: listed goes after Clean Up and before Inspect.
+PANEL_ORDER = {"diagnose": 0, "fix": 10, "convert": 20, "rebake": 30, "cleanup": 40, "inspect": 100}
+UNLISTED_PANEL_ORDER = 50
+
+
 def panel_idname(prefix, name):
     return f"{prefix}_PT_rotation_doctor_{name}"
 
@@ -51,6 +58,8 @@ def panels_for_every_space(*mixins):
             parent = getattr(mixin, "parent_name", None)
             if parent:
                 attributes["bl_parent_id"] = panel_idname(prefix, parent)
+            else:
+                attributes["bl_order"] = PANEL_ORDER.get(mixin.panel_name, UNLISTED_PANEL_ORDER)
             made[idname] = type(idname, (mixin, bpy.types.Panel), attributes)
     return made
 

@@ -23,6 +23,8 @@ ANALYZE = "rotation_doctor.analyze"
 JUMP = "rotation_doctor.jump_to_finding"
 CONVERT_TO_ORDER = "rotation_doctor.convert_to_order"
 CLEAR = "rotation_doctor.clear_findings"
+FIX_FLIPS = "rotation_doctor.fix_quaternion_flips"
+EULER_FILTER = "rotation_doctor.euler_filter"
 
 
 def finding_counts(findings):
@@ -170,6 +172,8 @@ class DiagnosePanel:
         row = layout.row(align=True)
         row.label(text=line, icon="CHECKMARK" if not any(counts.values()) else "ERROR")
         row.operator(RESULT_DETAILS, text="", icon="INFO", emboss=False).result = "analyze"
+        if settings.analysis_counted_after:
+            layout.label(text=f"Counted again after {settings.analysis_counted_after}", icon="FILE_REFRESH")
         if not settings.findings:
             layout.label(text="No lock, flips or jumps", icon="BLANK1")
         else:
@@ -177,6 +181,7 @@ class DiagnosePanel:
             row = layout.row(align=True)
             for kind, icon in KIND_ICONS.items():
                 row.prop_enum(settings, "findings_filter", kind, text=count_text(kind, counts[kind]), icon=icon)
+            fix_buttons(layout, context, settings, counts)
             layout.template_list("ROTATION_DOCTOR_UL_findings", "", settings, "findings",
                                  settings, "findings_index", rows=min(8, max(3, len(settings.findings))))
         for text in filter(None, settings.analysis_other_takes.split("\n")):
@@ -189,6 +194,22 @@ class DiagnosePanel:
             if why:
                 for number, text in enumerate(why):
                     layout.label(text=text, icon="INFO" if number == 0 else "BLANK1")
+
+
+def fix_buttons(layout, context, settings, counts):
+    """The fixes of what was found, right under the counts ("Fix 12 Flips", "Filter 3 Jumps"), on the
+    targets and takes that were analysed (the analysis's scope and All Takes)."""
+    wanted = [(FIX_FLIPS, "flip", "ARROW_LEFTRIGHT", counts["FLIP"]),
+              (EULER_FILTER, "jump", "IPO_CONSTANT", counts["DISCONTINUITY"])]
+    wanted = [(idname, noun, icon, count) for idname, noun, icon, count in wanted if count]
+    if not wanted or mode_note(layout, context):
+        return
+    row = layout.row(align=True)
+    for idname, noun, icon, count in wanted:
+        verb = "Fix" if idname == FIX_FLIPS else "Filter"
+        text = f"{verb} {plural(count, noun.title())}"
+        operator_button(row, idname, text, icon, scope=settings.analysis_scope,
+                        all_takes=settings.analysis_all_takes)
 
 
 class DiagnoseOptionsPanel(ClosedPanel):

@@ -14,7 +14,7 @@ import numpy as np
 from .. import rotmath
 from ..settings.choices import copied_rotation_label
 from ..settings.targets import active_target
-from .common import operator_button, panels_for_every_space, scene_settings
+from .common import ClosedPanel, operator_button, panels_for_every_space, scene_settings
 
 #: Below this gimbal margin (degrees) an Euler order is flagged: two of its axes almost line up.
 GIMBAL_ALERT_DEGREES = 10.0
@@ -120,7 +120,9 @@ def _table_row(layout, alert=False):
     return cells, margin
 
 
-class InspectPanel:
+class InspectPanel(ClosedPanel):  # last in the tab and closed: the clean-up starts at Diagnose
+    """The rotation of the active object or bone at the current frame, in every rotation mode"""
+
     panel_name = "inspect"
     bl_label = "Inspect"
     bl_description = (

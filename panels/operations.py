@@ -67,7 +67,7 @@ class ConvertPanel(ClosedPanel):
                            **frame_range_values(settings.convert_frames))
 
 
-class FixPanel(ClosedPanel):
+class FixPanel:  # open: the second step of a clean-up, right after Diagnose
     """Make quaternion keys continuous, and filter Euler jumps in any order, keeping the pose at every key"""
 
     panel_name = "fix"

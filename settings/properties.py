@@ -252,6 +252,8 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
         name="Analysed", default=False, description="An analysis has been stored for this scene")
     analysis_summary: bpy.props.StringProperty(
         name="Summary", description="The result line of the last analysis")
+    analysis_counted_after: bpy.props.StringProperty(
+        name="Counted After", description="The edit after which the findings were counted again, if any")
     analysis_other_takes: bpy.props.StringProperty(
         name="Other Takes", description="What the last analysis found in the other takes, a line per take "
                                         "(All Takes), or how many it left alone")
@@ -359,6 +361,7 @@ def clear_analysis(scene):
     settings.has_analysis = False
     settings.analysis_summary = ""
     settings.analysis_other_takes = ""
+    settings.analysis_counted_after = ""
 
 
 def analyzed_target(scene, object_name, bone_name):

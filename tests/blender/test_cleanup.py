@@ -70,14 +70,16 @@ def test_the_clean_up_panel_runs_its_three_buttons_with_its_settings_and_shows_e
     view3d = panel(cleanup_panel, "cleanup")
     record = draw(view3d)
     assert [item.name for item in record if item.call == "prop"] == [
-        "tolerance", "keep_selected", "scope", "bake_step", "bake_clear_constraints"]
+        "tolerance", "keep_selected", "scope", "all_takes", "bake_step", "bake_clear_constraints"]
     pressed = buttons(record)
     assert set(pressed) == {"rotation_doctor.clean_up", "rotation_doctor.simplify", "rotation_doctor.bake_visual"}
     assert pressed["rotation_doctor.clean_up"].properties == {"tolerance": pytest.approx(0.2), "keep_selected": False,
-                                                              "scope": "ALL"}
+                                                              "scope": "ALL", "all_takes": False}
 
     assert pressed["rotation_doctor.clean_up"].run() == {"FINISHED"}
     labels = texts(draw(view3d))
+    assert labels[0] == "Action: RigAction, its only take"  # the take it worked on
+    labels = labels[1:]
     assert labels[:2] == ["Sign flips fixed: 1", "Euler discontinuities fixed: 1"]
     # Short lines, as Convert's and Fix's: the count, the keys, the worst, then its frame and its bone.
     simplified = LAST_REPORTS["clean_up"].step("simplify")

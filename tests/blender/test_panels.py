@@ -420,7 +420,8 @@ def test_order_ranking_and_the_best_order_button_convert_only_the_active_bone(re
     assert [r.label for r in report.converted] == ["Rig / Arm"]
     labels = texts(draw(panel(diagnose, "diagnose_order")))
     assert f"Already in its best order, {best}" in labels
-    assert f"Analysed as XYZ, now {best}" in labels
+    # the findings were counted again after the conversion, in the bone's new mode
+    assert properties.analyzed_target(registered, "Rig", "Arm").rotation_mode == best
 
 
 # --- Convert, Fix, Re-bake ---------------------------------------------------------------------------

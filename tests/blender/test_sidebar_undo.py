@@ -83,7 +83,11 @@ def test_undo_shows_what_the_panels_showed_before_and_redo_the_result(registered
     assert click(idname, **button.properties) == {"FINISHED"}
     after, curves_after = sidebar_texts(), curves()
     assert result_line in after[panel_name]
-    assert "Animation changed since the analysis" in after["diagnose"] and "diagnose list" not in after
+    # the findings are counted again after the edit, in its undo step: what is left, not "analyse again"
+    label = getattr(bpy.types, idname.replace("rotation_doctor.", "ROTATION_DOCTOR_OT_")).bl_label
+    assert f"Counted again after {label}" in after["diagnose"]
+    assert "Animation changed since the analysis" not in after["diagnose"]
+    assert after.get("diagnose list", []) != before["diagnose list"]
     assert not same_curves(curves_before, curves_after)
 
     bpy.ops.ed.undo()

@@ -1,0 +1,63 @@
+"""The sidebar in the order of an animator's clean-up: Diagnose first, with the fixes of what it found
+right under its counts, then Fix, Convert, Re-bake and Clean Up, and Inspect last and closed; after an
+edit the findings are counted again, so the panel says what is left.
+
+The panels are drawn with test_panels' recording stand-in; the order is Blender's (``bl_order``, then
+registration), read from the registered panel classes.
+"""
+
+import bpy
+import pytest
+
+from rotation_doctor.animio import action_compat
+from rotation_doctor.panels import common, diagnose
+from test_panels import buttons, draw, panel, registered, texts, troubled_rig  # noqa: F401
+
+
+def tab_panels(space_prefix="VIEW3D"):
+    """The top-level panels of the Rotation tab in one editor, in the order Blender draws them."""
+    found = [cls for cls in bpy.types.Panel.__subclasses__()
+             if getattr(cls, "bl_category", "") == common.CATEGORY and cls.__name__.startswith(f"{space_prefix}_PT_")
+             and not getattr(cls, "bl_parent_id", "")]
+    return sorted(found, key=lambda cls: getattr(cls, "bl_order", 0))
+
+
+@pytest.mark.parametrize("space", [prefix for _, prefix in common.SPACES])
+def test_the_tab_starts_with_diagnose_then_the_fixes_and_ends_with_inspect(registered, space):
+    labels = [cls.bl_label for cls in tab_panels(space)]
+    assert labels[:5] == ["Diagnose", "Fix", "Convert", "Re-bake", "Clean Up"]
+    assert labels[-1] == "Inspect"
+
+
+def test_diagnose_and_fix_are_open_and_inspect_is_closed_by_default(registered):
+    options = {cls.bl_label: getattr(cls, "bl_options", set()) for cls in tab_panels()}
+    assert "DEFAULT_CLOSED" not in options["Diagnose"] and "DEFAULT_CLOSED" not in options["Fix"]
+    assert "DEFAULT_CLOSED" in options["Inspect"]
+
+
+def test_the_fixes_of_what_was_found_are_right_under_the_counts_and_fix_it(registered):
+    troubled_rig()  # Spine: 4 sign flips; Head: a whole-turn wrap (an Euler jump)
+    assert buttons(draw(panel(diagnose, "diagnose")))["rotation_doctor.analyze"].run() == {"FINISHED"}
+    record = draw(panel(diagnose, "diagnose"))
+    calls = [(item.call, getattr(item, "text", "")) for item in record]
+    counts_at = max(i for i, (call, _) in enumerate(calls) if call == "prop_enum")
+    fix_flips, filter_jumps = calls[counts_at + 1:counts_at + 3]
+    assert fix_flips == ("operator", "Fix 4 Flips") and filter_jumps == ("operator", "Filter 1 Jump")
+    fix = buttons(record)["rotation_doctor.fix_quaternion_flips"]
+    assert fix.properties == {"scope": "ALL", "all_takes": False}  # what was analysed
+    assert fix.run() == {"FINISHED"}
+    labels = texts(draw(panel(diagnose, "diagnose")))
+    assert "Counted again after Fix Quaternion Flips" in labels
+    assert "Animation changed since the analysis" not in labels
+    counts = {item.value: item.text for item in draw(panel(diagnose, "diagnose")) if item.call == "prop_enum"}
+    assert counts["FLIP"] == "0" and counts["DISCONTINUITY"] == "1"
+    assert "Fix 0 Flips" not in [b.text for b in buttons(draw(panel(diagnose, "diagnose"))).values()]
+
+
+def test_a_hand_edit_still_says_the_animation_changed_as_no_edit_of_ours_counted_again(registered):
+    rig = troubled_rig()
+    assert buttons(draw(panel(diagnose, "diagnose")))["rotation_doctor.analyze"].run() == {"FINISHED"}
+    fcurve = next(f for f in action_compat.fcurves_of(rig) if "Head" in f.data_path)
+    fcurve.keyframe_points[1].co[1] += 0.5
+    bpy.context.view_layer.update()
+    assert "Animation changed since the analysis" in texts(draw(panel(diagnose, "diagnose")))
