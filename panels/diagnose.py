@@ -40,7 +40,7 @@ def finding_counts(findings):
 def count_text(kind, count):
     """The text of a kind's filter toggle: the count alone; its icon says the kind, and its tooltip
     the kind's name and what it means (so that "30" fits where "30 Gimbal" did not)."""
-    return f"{count}"
+    return f"{count:,}"
 
 
 def short_severity(finding):

@@ -12,7 +12,12 @@ which the panel shows as a tooltip.
 """
 
 from ..operations import fixes
-from ..operations.report import degrees_up, plural
+from ..operations.report import degrees_up
+
+
+def plural(count, singular, plural_form=None):
+    """ "1 key", "1,204 keyed frames": ``report.plural`` with thousands separated, for the panels."""
+    return f"{count:,} {singular if count == 1 else (plural_form or singular + 's')}"
 
 #: The operations with a result box, and the scene setting that keeps each one's result.
 RESULT_KEYS = ("convert", "fix_quaternion_flips", "euler_filter", "rebake", "simplify", "bake_visual", "clean_up")
@@ -149,9 +154,12 @@ def fix_lines(report):
         lines.append((f"Poses at keys kept (≤ {at_keys:.2g}°)", "BLANK1"))
         moved = report.worst
         if moved.worst_frame is not None and moved.worst_deviation_deg > at_keys:
-            # Two lines, as Convert's: both fit the default sidebar width with a 4-digit sub-frame.
-            lines.append((f"In-betweens ≤ {degrees_up(moved.worst_deviation_deg)}°", "BLANK1"))
-            lines.append((f"at frame {round(moved.worst_frame, 2):g}", "BLANK1"))
+            # The correction, not damage: where the rotation went the long way round between two keys
+            # it now turns the short way, so the in-betweens differ by up to this much. Two lines, as
+            # Convert's: both fit the default sidebar width with a 5-digit sub-frame.
+            lines.append(("Now turns the short way", "BLANK1"))
+            lines.append((f"(≤ {degrees_up(moved.worst_deviation_deg)}° at frame {round(moved.worst_frame, 2):g})",
+                          "BLANK1"))
     return lines + _skipped_and_warnings(report)
 
 
@@ -188,7 +196,8 @@ def simplify_lines(report, with_skipped=True):
     worst = report.worst
     return _outcome_lines(
         report, done, [f"Simplified {plural(len(done), 'target')}",
-                       f"{sum(r.keys_before for r in done)} to {plural(sum(r.keys_after for r in done), 'key')}",
+                       f"{sum(r.keys_before for r in done):,} to "
+                       f"{plural(sum(r.keys_after for r in done), 'keyed frame')}",
                        f"Worst {worst.worst_deviation_deg:.3g}° (tolerance {report.options.tolerance_deg:g}°)"]
         + _frame_and_name(worst), with_skipped)
 
@@ -200,7 +209,7 @@ def bake_lines(report):
         return _outcome_lines(report, done, [])
     removed = sum(r.constraints_removed for r in done)
     return _outcome_lines(report, done, [f"Baked {plural(len(done), 'target')}",
-                                         plural(sum(r.keys_after for r in done), "key"),
+                                         plural(sum(r.keys_after for r in done), "keyed frame"),
                                          f"Worst {report.worst.worst_deviation_deg:.3g}° from what was shown"]
                           + ([f"Removed {plural(removed, 'constraint')}"] if removed else []))
 
@@ -210,8 +219,8 @@ def cleanup_lines(report):
     if report is None:
         return []
     flips, euler = report.step("flips"), report.step("euler")
-    fixes = [(f"Sign flips fixed: {sum(r.problems_fixed for r in flips.fixed)}", "CHECKMARK"),
-             (f"Euler discontinuities fixed: {sum(r.problems_fixed for r in euler.fixed)}", "BLANK1")]
+    fixes = [(f"Sign flips fixed: {sum(r.problems_fixed for r in flips.fixed):,}", "CHECKMARK"),
+             (f"Euler jumps fixed: {sum(r.problems_fixed for r in euler.fixed):,}", "BLANK1")]
     # One check mark, on the first line: the simplify step's lines go on below it, then the targets any
     # step skipped (a fix step that does not apply to a target's mode leaves it out: no skip).
     reduced = [(text, "BLANK1" if icon == "CHECKMARK" else icon)

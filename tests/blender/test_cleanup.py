@@ -80,11 +80,11 @@ def test_the_clean_up_panel_runs_its_three_buttons_with_its_settings_and_shows_e
     labels = texts(draw(view3d))
     assert labels[0] == "Action: RigAction, its only take"  # the take it worked on
     labels = labels[1:]
-    assert labels[:2] == ["Sign flips fixed: 1", "Euler discontinuities fixed: 1"]
+    assert labels[:2] == ["Sign flips fixed: 1", "Euler jumps fixed: 1"]
     # Short lines, as Convert's and Fix's: the count, the keys, the worst, then its frame and its bone.
     simplified = LAST_REPORTS["clean_up"].step("simplify")
     worst = simplified.worst
-    assert labels[2:7] == ["Simplified 2 targets", f"240 to {sum(r.keys_after for r in simplified.done)} keys",
+    assert labels[2:7] == ["Simplified 2 targets", f"240 to {sum(r.keys_after for r in simplified.done)} keyed frames",
                            f"Worst {worst.worst_deviation_deg:.3g}° (tolerance 0.2°)",
                            f"at frame {round(worst.worst_frame, 2):g}", f"on {worst.label.rpartition(' / ')[2]}"]
 

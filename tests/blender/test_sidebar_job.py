@@ -10,7 +10,7 @@ import bpy
 import pytest
 
 from rotation_doctor.animio import action_compat
-from rotation_doctor.panels import common, diagnose
+from rotation_doctor.panels import common, diagnose, operations
 from test_panels import buttons, draw, panel, registered, texts, troubled_rig  # noqa: F401
 
 
@@ -61,3 +61,19 @@ def test_a_hand_edit_still_says_the_animation_changed_as_no_edit_of_ours_counted
     fcurve.keyframe_points[1].co[1] += 0.5
     bpy.context.view_layer.update()
     assert "Animation changed since the analysis" in texts(draw(panel(diagnose, "diagnose")))
+
+
+def test_fix_says_the_rotation_now_turns_the_short_way_not_that_in_betweens_moved(registered):
+    troubled_rig()
+    fix = buttons(draw(panel(operations, "fix")))["rotation_doctor.fix_quaternion_flips"]
+    assert fix.run() == {"FINISHED"}
+    labels = texts(draw(panel(operations, "fix")))
+    assert not any("In-betweens" in text for text in labels)
+    at = labels.index("Now turns the short way")
+    assert labels[at + 1].startswith("(≤ ") and " at frame " in labels[at + 1]
+
+
+def test_result_counts_say_keyed_frames_with_thousands_separated(registered):
+    from rotation_doctor.settings import shown_results
+    assert shown_results.plural(12345, "keyed frame") == "12,345 keyed frames"
+    assert shown_results.plural(1, "keyed frame") == "1 keyed frame"
