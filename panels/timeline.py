@@ -20,6 +20,7 @@ COLORS = {
     "DISCONTINUITY": (1.0, 0.78, 0.12, 0.9),
 }
 TICK_WIDTH = 2.0  # pixels, at UI scale 1
+MIN_BAND_WIDTH = 6.0  # pixels, at UI scale 1: a 4-frame band in a 3,000-frame view would be under one
 SCRUB_HEIGHT = 1.8 * 20  # Blender's time scrubbing strip at the top of the region, pixels at UI scale 1
 
 
@@ -73,7 +74,8 @@ def timeline_rectangles(findings, kinds, frame_to_x, width, height, top=SCRUB_HE
         if finding.kind == "GIMBAL":
             # A region covers its frames: half a frame either side of the first and the last.
             x0, x1 = frame_to_x(finding.frame_start - 0.5), frame_to_x(finding.frame_end + 0.5)
-            rect = clipped("GIMBAL", x0, x1)
+            grow = max(0.0, MIN_BAND_WIDTH * scale - (x1 - x0)) / 2.0  # about its middle, to stay visible
+            rect = clipped("GIMBAL", x0 - grow, x1 + grow)
             if rect is not None:
                 bands.append(rect)
             marks = (("GIMBAL_PEAK", finding.peak_frame),)

@@ -77,3 +77,20 @@ def test_result_counts_say_keyed_frames_with_thousands_separated(registered):
     from rotation_doctor.settings import shown_results
     assert shown_results.plural(12345, "keyed frame") == "12,345 keyed frames"
     assert shown_results.plural(1, "keyed frame") == "1 keyed frame"
+
+
+def test_a_short_gimbal_band_keeps_a_minimum_width_on_screen_in_a_long_view(registered):
+    from rotation_doctor.panels import timeline
+    from test_panels import _finding
+
+    def frame_to_x(frame):  # 3,000 frames over 1,000 pixels: a 4-frame region is 1.3 pixels wide
+        return frame / 3.0
+
+    [band, _peak] = timeline.timeline_rectangles([_finding("GIMBAL", 1500, 1503, 1501)], {"GIMBAL"}, frame_to_x,
+                                                 width=1000, height=200, top=36)
+    assert band.x1 - band.x0 == pytest.approx(timeline.MIN_BAND_WIDTH)
+    middle = (frame_to_x(1499.5) + frame_to_x(1503.5)) / 2
+    assert (band.x0 + band.x1) / 2 == pytest.approx(middle)  # grown about its own middle
+    [wide, _peak] = timeline.timeline_rectangles([_finding("GIMBAL", 1500, 1503, 1501)], {"GIMBAL"}, lambda f: 10 * f,
+                                                 width=100000, height=200, top=36)
+    assert wide.x1 - wide.x0 == pytest.approx(40.0)  # wide enough already: its frames exactly
