@@ -62,8 +62,48 @@ def view_change(view_start, view_end, width, start, end):
                      (high + margin - view_start) * pixels_per_frame))
 
 
+#: The Graph Editor's channel name filter while it shows a finding: the rotation channels alone, whose
+#: values (+-1 for a quaternion) location curves (tens of units) would squash to a flat line.
+ROTATION_CHANNELS_FILTER = "Rotation"
+
+
+def graph_frames(start, end):
+    """The frames a Graph Editor shows for a finding of frames `start`..`end`: the finding's frames
+    (half a frame either side) with a margin of half their length each side, at least 3 frames.
+
+    >>> graph_frames(12, 13)
+    (8.5, 16.5)
+    """
+    low, high = start - 0.5, end + 0.5
+    margin = max(3.0, 0.5 * (high - low))
+    return low - margin, high + margin
+
+
+def frame_in_graph_editor(context, window, area, region, start, end):
+    """Show a finding in a Graph Editor: the selected targets' rotation channels only (Only Show
+    Selected, the name filter "Rotation"), as high as their curves (View All), over the finding's frames
+    with a margin (:func:`graph_frames`). View changes are made at once (no smooth view), so that the
+    second one starts from the first."""
+    dopesheet = area.spaces.active.dopesheet
+    dopesheet.show_only_selected = True
+    dopesheet.filter_text = ROTATION_CHANNELS_FILTER
+    view = context.preferences.view
+    smooth, view.smooth_view = view.smooth_view, 0
+    try:
+        with context.temp_override(window=window, screen=window.screen, area=area, region=region):
+            bpy.ops.graph.view_all()
+            low, high = graph_frames(start, end)
+            x0 = region.view2d.view_to_region(low, 0, clip=False)[0]
+            x1 = region.view2d.view_to_region(high, 0, clip=False)[0]
+            bpy.ops.view2d.zoom_border(xmin=round(x0), xmax=round(x1), ymin=0, ymax=region.height,
+                                       wait_for_input=False)
+    finally:
+        view.smooth_view = smooth
+
+
 def frame_in_editors(context, start, end):
-    """Scroll every Timeline, Dope Sheet and Graph Editor so that frames ``start``..``end`` are in view.
+    """Scroll every Timeline and Dope Sheet so that frames ``start``..``end`` are in view, and frame
+    them in every Graph Editor with the rotation channels alone (:func:`frame_in_graph_editor`).
 
     Returns the ``ui_type`` of each editor that moved. Blender's view operators need a window that
     draws: in the background (tests, batch) nothing moves.
@@ -77,6 +117,10 @@ def frame_in_editors(context, start, end):
                 continue
             region = next((r for r in area.regions if r.type == "WINDOW"), None)
             if region is None or region.width < 2:
+                continue
+            if area.ui_type == "FCURVES":
+                frame_in_graph_editor(context, window, area, region, start, end)
+                moved.append(area.ui_type)
                 continue
             view2d = region.view2d
             change = view_change(view2d.region_to_view(0, 0)[0], view2d.region_to_view(region.width, 0)[0],

@@ -94,3 +94,9 @@ def test_a_short_gimbal_band_keeps_a_minimum_width_on_screen_in_a_long_view(regi
     [wide, _peak] = timeline.timeline_rectangles([_finding("GIMBAL", 1500, 1503, 1501)], {"GIMBAL"}, lambda f: 10 * f,
                                                  width=100000, height=200, top=36)
     assert wide.x1 - wide.x0 == pytest.approx(40.0)  # wide enough already: its frames exactly
+
+
+def test_a_finding_is_framed_in_the_graph_editor_with_a_margin_of_half_its_length_at_least_3_frames(registered):
+    from rotation_doctor.operators import findings
+    assert findings.graph_frames(12, 13) == (8.5, 16.5)  # a flip between keys 12 and 13
+    assert findings.graph_frames(1000, 1039) == (979.5, 1059.5)  # a 40-frame gimbal region: 20 either side
