@@ -6,20 +6,28 @@ steps, which put back everything they changed, and the operator ends CANCELLED w
 its end, the work is what ``execute`` does at once (scripts, the redo panel), with one undo step.
 """
 
+import time
+
 import bpy
 
-from .scope import Progress, refuse
+from .scope import Progress, redraw_editors, refuse
 
-#: Seconds between two steps: Blender handles the window's events (Esc, redraws) in between.
+#: Seconds between two timer ticks: Blender handles the window's events (Esc, redraws) in between.
 STEP_SECONDS = 0.01
+#: Seconds of steps per tick: Blender redraws the window after each tick (0.16 s for a sidebar with a
+#: long findings list in software OpenGL), so a tick per step would spend more time drawing than
+#: working; Esc is still heard within this long.
+TICK_BUDGET_SECONDS = 0.25
 
 
 class Work:
-    """What an operator runs in steps: the steps (a generator), their ``scope.Progress`` and what makes
-    the operator's result of the report (``conclude(context, report) -> result set``)."""
+    """What an operator runs in steps: the steps (a generator), their ``scope.Progress``, what makes
+    the operator's result of the report (``conclude(context, report) -> result set``) and how long a
+    timer tick may go on stepping (``tick_budget`` seconds; at least one step a tick)."""
 
-    def __init__(self, steps, progress, conclude):
+    def __init__(self, steps, progress, conclude, tick_budget=None):
         self.steps, self.progress, self.conclude = steps, progress, conclude
+        self.tick_budget = TICK_BUDGET_SECONDS if tick_budget is None else tick_budget  # 0: a step a tick
         self.ended = False
 
 
@@ -70,11 +78,16 @@ def handle_event(operator, context, event):
         return {"CANCELLED"}
     if event.type != "TIMER":
         return {"RUNNING_MODAL"}
+    deadline = time.monotonic() + work.tick_budget
     try:
         next(work.steps)
+        while time.monotonic() < deadline:
+            next(work.steps)
     except StopIteration as end:
         _end(operator, context)
-        return work.conclude(context, end.value)
+        result = work.conclude(context, end.value)
+        redraw_editors(context)  # the result at once, not at the next redraw something else causes
+        return result
     except ValueError as error:  # refused by the library before anything is written, as in execute
         _end(operator, context)
         return refuse(operator, error)

@@ -66,6 +66,14 @@ def finish(operator, context, key, report, changed):
     return {"FINISHED"}
 
 
+def redraw_editors(context):
+    """Ask every editor of the context's window to redraw: an operation's result (its panel, the
+    findings on the timeline) shows as soon as it ends."""
+    screen = getattr(context, "screen", None)
+    for area in getattr(screen, "areas", ()):
+        area.tag_redraw()
+
+
 class ScopedOperation:
     """The skeleton of an operator that runs a library function over targets.
 
@@ -140,7 +148,9 @@ class ScopedOperation:
                 report = self.run(context, targets, options, progress)
         except ValueError as error:  # refused by the library before anything is written
             return refuse(self, error)
-        return self.end(context, targets, report)
+        result = self.end(context, targets, report)
+        redraw_editors(context)
+        return result
 
 
 class AllTakes:

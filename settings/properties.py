@@ -290,9 +290,13 @@ _AXES = "XYZ"
 def _finding_rows(result):
     """(kind, start, end, peak, severity, text) for each finding of one TargetAnalysis, in frame order."""
     rows = []
+    # A quaternion or axis-angle rotation cannot lock: its margin is that of the order it was judged in.
+    only_in = ("" if result.rotation_mode not in ("QUATERNION", "AXIS_ANGLE") else
+               f" only: as {'a quaternion' if result.rotation_mode == 'QUATERNION' else 'axis-angle'} it cannot "
+               f"lock; it would if converted to {result.gimbal_order}")
     for region in result.gimbal_regions:
         rows.append(("GIMBAL", region.start, region.end, region.peak_frame, region.min_margin_deg,
-                     f"{region.min_margin_deg:.1f}° from lock in {result.gimbal_order}"))
+                     f"{region.min_margin_deg:.1f}° from lock in {result.gimbal_order}{only_in}"))
     for flip in result.quaternion_flips:
         rows.append(("FLIP", flip.frame_before, flip.frame, flip.frame, 180.0, "swings the long way round"))
     jumps = {}

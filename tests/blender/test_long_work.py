@@ -160,14 +160,22 @@ def _event(kind, value="NOTHING"):
     return SimpleNamespace(type=kind, value=value)
 
 
-def _converting_operator(rig, concluded):
+def _converting_operator(rig, concluded, tick_budget=0.0):
     context = bpy.context
     options = conversion.ConversionOptions(target_mode="QUATERNION")
     progress = Progress(context, "Converting", len(BONES))
     work = long_work.Work(conversion.conversion_steps(_targets(rig), options, progress=progress), progress,
-                          lambda context, report: concluded.append(report) or {"FINISHED"})
+                          lambda context, report: concluded.append(report) or {"FINISHED"}, tick_budget=tick_budget)
     progress.__enter__()
     return _Operator(work)
+
+
+def test_a_tick_goes_on_stepping_for_its_budget_so_short_work_ends_in_one_tick_and_one_redraw(empty_scene):
+    rig = _rig()
+    concluded = []
+    operator = _converting_operator(rig, concluded, tick_budget=60.0)
+    assert long_work.handle_event(operator, bpy.context, _event("TIMER")) == {"FINISHED"}
+    assert len(concluded) == 1 and operator._work.ended
 
 
 def test_esc_between_two_steps_cancels_and_puts_everything_back(empty_scene):

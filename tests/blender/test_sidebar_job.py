@@ -100,3 +100,20 @@ def test_a_finding_is_framed_in_the_graph_editor_with_a_margin_of_half_its_lengt
     from rotation_doctor.operators import findings
     assert findings.graph_frames(12, 13) == (8.5, 16.5)  # a flip between keys 12 and 13
     assert findings.graph_frames(1000, 1039) == (979.5, 1059.5)  # a 40-frame gimbal region: 20 either side
+
+
+def test_a_gimbal_finding_on_a_quaternion_says_it_matters_only_in_the_euler_order_named(registered):
+    import math
+
+    import rigs
+    from rotation_doctor import animio
+    from rotation_doctor.operations import analysis
+    from rotation_doctor.settings import properties
+
+    turner = rigs.new_empty("Turner")  # a turn about Y through 88 degrees: near lock in XYZ, as a quaternion
+    rigs.key_rotation(turner, "QUATERNION", [1, 20, 40],
+                      [(math.cos(math.radians(a) / 2), 0, math.sin(math.radians(a) / 2), 0) for a in (0, 88, 0)])
+    properties.store_analysis(registered, analysis.analyze_targets([animio.RotationTarget(turner)]))
+    [gimbal] = [f for f in registered.rotation_doctor.findings if f.kind == "GIMBAL"]
+    assert gimbal.severity_text.endswith(
+        "from lock in XYZ only: as a quaternion it cannot lock; it would if converted to XYZ")
