@@ -3,7 +3,11 @@
 
 import bpy
 
-from ..operations import conversion
+import dataclasses
+
+from ..operations import analysis, conversion
+from ..operations.report import Status
+from ..settings import choices
 from ..settings import option_properties as shared
 from .long_work import StepwiseOperation
 from .scope import FrameRange, ScopedOperation
@@ -32,9 +36,10 @@ class Conversion(ScopedOperation):
         layout.prop(self, "step")
 
     def conversion_options(self, **more):
+        mode = getattr(self, self.mode_property)
         options = conversion.ConversionOptions(
-            target_mode=getattr(self, self.mode_property), method=self.method, tolerance_deg=self.tolerance,
-            step=self.step, **more)
+            target_mode="XYZ" if mode == choices.BEST_ORDER else mode,  # (each group's order: its own)
+            method=self.method, tolerance_deg=self.tolerance, step=self.step, **more)
         options.validate()
         return options
 
@@ -68,6 +73,37 @@ class ROTATION_DOCTOR_OT_convert_rotation_mode(StepwiseOperation, FrameRange, Co
         # Only Bake has a range: Keys Only and Adaptive convert whole curves (one curve, one mode).
         frames = self.frames(context) if self.method == "BAKE" else None
         return self.conversion_options(frame_range=frames, all_takes=self.all_takes)
+
+    def invoke(self, context, event):
+        if self.target_mode == choices.BEST_ORDER:  # a conversion per order: run at once (no Esc)
+            return self.execute(context)
+        return super().invoke(context, event)
+
+    def run(self, context, targets, options, progress):
+        if self.target_mode == choices.BEST_ORDER:
+            return convert_each_to_best_order(targets, options, progress)
+        return super().run(context, targets, options, progress)
+
+
+def convert_each_to_best_order(targets, options, progress=None):
+    """Each target converted to the Euler order the analysis ranks best for it (one conversion per
+    order, with `options` but their mode), as one ``conversion.ConversionReport``; a target the
+    analysis cannot read is skipped with its reason."""
+    ranking = analysis.analyze_targets(targets, analysis.AnalysisOptions(frame_range=options.frame_range))
+    by_order, merged = {}, conversion.ConversionReport(dataclasses.replace(options, target_mode="each one's best order"))
+    for target, ranked in zip(targets, ranking.results):
+        if ranked.status is Status.DONE:
+            by_order.setdefault(ranked.best_order, []).append(target)
+        else:
+            skipped = conversion.TargetResult.of(target, target.rotation_mode, "")
+            skipped.skip(ranked.reason)
+            merged.results.append(skipped)
+    for order, group in by_order.items():
+        report = conversion.convert_targets(group, dataclasses.replace(options, target_mode=order), progress=progress)
+        merged.results.extend(report.results)
+        merged.warnings.extend(report.warnings)
+        merged.takes_left_alone.extend(t for t in report.takes_left_alone if t not in merged.takes_left_alone)
+    return merged
 
 
 classes = (ROTATION_DOCTOR_OT_convert_rotation_mode,)

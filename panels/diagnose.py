@@ -24,6 +24,9 @@ JUMP = "rotation_doctor.jump_to_finding"
 CONVERT_TO_ORDER = "rotation_doctor.convert_to_order"
 CLEAR = "rotation_doctor.clear_findings"
 FIX_FLIPS = "rotation_doctor.fix_quaternion_flips"
+#: A row of the findings list: the name's share of the row, then the frames' share of the rest (the
+#: severity has the remainder); the real-window check (tools/gui_screenshots.py) measures them.
+LIST_NAME_FACTOR, LIST_FRAMES_FACTOR = 0.36, 0.7
 EULER_FILTER = "rotation_doctor.euler_filter"
 
 
@@ -95,15 +98,16 @@ class ROTATION_DOCTOR_UL_findings(bpy.types.UIList):
         description="The order of the list (Sort by Name, A-Z, wins when it is on)")
 
     def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index=0):
-        # At the default sidebar width (291 px) the frames ("2081–2095") and the severity ("340°") must
-        # fit whole: they are the information. A long name is cut instead; its tooltip has it.
-        split = layout.split(factor=0.42, align=True)
+        # At the default sidebar width (291 px), with the list's scroll bar, the frames ("12081–12095",
+        # "12081.5→12082") and the severity ("340°") must fit whole: they are the information. A long
+        # name is cut instead; its tooltip has it.
+        split = layout.split(factor=LIST_NAME_FACTOR, align=True)
         name = split.row(align=True)
         name.alignment = "LEFT"
         button = name.operator(JUMP, text=item.bone_name or item.object_name,
                                icon=KIND_ICONS[item.kind], emboss=False)
         button.index = index
-        right = split.split(factor=0.64, align=True)
+        right = split.split(factor=LIST_FRAMES_FACTOR, align=True)
         right.label(text=properties.finding_frames_text(item, short=True))
         right.label(text=short_severity(item))
 

@@ -30,6 +30,12 @@ _MODE_DESCRIPTIONS = {
 
 #: Blender's eight rotation modes, in Blender's order.
 ROTATION_MODE_ITEMS = tuple((mode, _MODE_NAMES[mode], _MODE_DESCRIPTIONS[mode]) for mode in rotmath.ROTATION_MODES)
+#: Convert's choice of "each object and bone to its own best Euler order", after the rotation modes.
+BEST_ORDER = "BEST_ORDER"
+CONVERT_MODE_ITEMS = ROTATION_MODE_ITEMS + (
+    (BEST_ORDER, "Each to Its Best Order",
+     "Each object and bone to the Euler order that keeps it farthest from gimbal lock (as the Rotation "
+     "Order panel ranks them), in one click"),)
 #: The six Euler orders, with the same names and tooltips.
 EULER_ORDER_ITEMS = tuple(item for item in ROTATION_MODE_ITEMS if item[0] in rotmath.EULER_ORDERS)
 

@@ -34,8 +34,9 @@ def all_takes_property(verb, default=False, **extra):
 
 
 def target_mode_property():
-    return bpy.props.EnumProperty(name="Mode", items=choices.ROTATION_MODE_ITEMS, default="QUATERNION",
-                                  description="Rotation mode to convert the animation to")
+    return bpy.props.EnumProperty(name="Mode", items=choices.CONVERT_MODE_ITEMS, default="QUATERNION",
+                                  description="Rotation mode to convert the animation to (or each target to "
+                                              "its best Euler order)")
 
 
 def euler_order_property(name, description, default="XYZ"):

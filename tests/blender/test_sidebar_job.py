@@ -117,3 +117,24 @@ def test_a_gimbal_finding_on_a_quaternion_says_it_matters_only_in_the_euler_orde
     [gimbal] = [f for f in registered.rotation_doctor.findings if f.kind == "GIMBAL"]
     assert gimbal.severity_text.endswith(
         "from lock in XYZ only: as a quaternion it cannot lock; it would if converted to XYZ")
+
+
+def test_convert_each_to_its_best_order_converts_every_bone_to_its_own_best_order_in_one_click(registered):
+    from rotation_doctor import animio
+    from rotation_doctor.operations import analysis
+    from rotation_doctor.settings import last_reports
+
+    rig = troubled_rig()  # Arm (XYZ) near lock in XYZ, Head (XYZ) turning about Z, Spine a quaternion
+    bones = [animio.RotationTarget(rig, bone.name) for bone in rig.pose.bones]
+    best = {r.bone_name: r.best_order for r in analysis.analyze_targets(bones).results}
+    to_change = sum(bone.rotation_mode != best[bone.name] for bone in rig.pose.bones)
+    assert best["Arm"] != "XYZ"
+    settings = registered.rotation_doctor
+    settings.convert_target_mode, settings.convert_scope = "BEST_ORDER", "ALL"
+    convert = buttons(draw(panel(operations, "convert")))["rotation_doctor.convert_rotation_mode"]
+    assert convert.properties["target_mode"] == "BEST_ORDER"
+    assert convert.run() == {"FINISHED"}
+    assert {bone.name: bone.rotation_mode for bone in rig.pose.bones} == best
+    report = last_reports.LAST_REPORTS["convert"]
+    assert report.worst.worst_deviation_deg <= settings.convert_tolerance + 1e-3  # Adaptive: within tolerance
+    assert f"Converted {to_change} targets" in texts(draw(panel(operations, "convert")))  # (one is in it already)
