@@ -8,28 +8,17 @@ the panel gave them (what a click does); the motion is judged by what Blender pl
 
 import bpy
 import numpy as np
-import pytest
 
 import rigs
-import rotation_doctor
 from rotation_doctor import animio
 from rotation_doctor.animio import action_compat
 from rotation_doctor.operations import analysis
 from rotation_doctor.panels import cleanup, diagnose, operations
 from rotation_doctor.settings.last_reports import LAST_REPORTS
-from test_panels import buttons, draw, panel, texts
+from test_panels import buttons, draw, panel, registered, texts  # noqa: F401  (registered: a fixture)
 
 TAKE_NAMES = ("Walk", "Run", "Jump")  # Walk is assigned; Run and Jump are unused takes (as an importer leaves them)
 KEY_FRAMES = (1, 11, 21)
-
-
-@pytest.fixture
-def registered(empty_scene):
-    rotation_doctor.register()
-    LAST_REPORTS.clear()
-    yield empty_scene
-    LAST_REPORTS.clear()
-    rotation_doctor.unregister()
 
 
 def flipping_take(obj, name, turn_deg):
