@@ -24,6 +24,7 @@ class ROTATION_DOCTOR_OT_analyze(StepwiseOperation, FrameRange, ScopedOperation,
     library_call = staticmethod(analysis.analyze_targets)
     library_steps = staticmethod(analysis.analysis_steps)  # invoked: Esc cancels (long_work)
     cancel_message = "Analysis cancelled: the findings shown are those of before"
+    first_tick_in_invoke = True  # it writes nothing: a short analysis shows its result with one redraw
 
     scope: shared.scope_property("analyse")
     threshold: shared.threshold_property("Gimbal Threshold")

@@ -93,10 +93,11 @@ def frame_in_graph_editor(context, window, area, region, start, end):
         with context.temp_override(window=window, screen=window.screen, area=area, region=region):
             bpy.ops.graph.view_all()
             low, high = graph_frames(start, end)
-            x0 = region.view2d.view_to_region(low, 0, clip=False)[0]
-            x1 = region.view2d.view_to_region(high, 0, clip=False)[0]
-            bpy.ops.view2d.zoom_border(xmin=round(x0), xmax=round(x1), ymin=0, ymax=region.height,
-                                       wait_for_input=False)
+            for _ in range(2):  # the second box zoom corrects what rounding to whole pixels left
+                x0 = region.view2d.view_to_region(low, 0, clip=False)[0]
+                x1 = region.view2d.view_to_region(high, 0, clip=False)[0]
+                bpy.ops.view2d.zoom_border(xmin=round(x0), xmax=round(x1), ymin=0, ymax=region.height,
+                                           wait_for_input=False)
     finally:
         view.smooth_view = smooth
 

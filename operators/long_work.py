@@ -38,6 +38,10 @@ class StepwiseOperation:
 
     library_steps = None
     cancel_message = "Cancelled: nothing was changed"
+    #: Run the first tick's worth of steps in invoke: work shorter than a tick (an analysis of 0.2 s)
+    #: then ends with one redraw after the click, not one for its start and one per tick. For work that
+    #: only reads; an edit starts on the timer, so that Esc is heard from its first step.
+    first_tick_in_invoke = False
 
     def invoke(self, context, _event):
         if bpy.app.background or getattr(context, "window", None) is None:
@@ -55,6 +59,10 @@ class StepwiseOperation:
             return refuse(self, error)
         self._work = Work(steps, progress, lambda context, report: self.end(context, targets, report))
         progress.__enter__()
+        if self.first_tick_in_invoke:
+            result = step_for_a_tick(self, context)
+            if result != {"RUNNING_MODAL"}:
+                return result
         window_manager = context.window_manager
         self._timer = window_manager.event_timer_add(STEP_SECONDS, window=context.window)
         window_manager.modal_handler_add(self)
@@ -71,13 +79,19 @@ class StepwiseOperation:
 def handle_event(operator, context, event):
     """One event for a stepping operator: Esc cancels, its timer runs the next step, anything else
     waits (nothing may change the file between two steps). Returns the operator's result set."""
-    work = operator._work
     if event.type == "ESC" and event.value == "PRESS":
         _close_and_end(operator, context)
         operator.report({"WARNING"}, operator.cancel_message)
         return {"CANCELLED"}
     if event.type != "TIMER":
         return {"RUNNING_MODAL"}
+    return step_for_a_tick(operator, context)
+
+
+def step_for_a_tick(operator, context):
+    """Run the operator's steps for its tick budget (at least one step); at their end, conclude and ask
+    for a redraw. Returns the operator's result set ({"RUNNING_MODAL"} while steps remain)."""
+    work = operator._work
     deadline = time.monotonic() + work.tick_budget
     try:
         next(work.steps)

@@ -63,7 +63,7 @@ def fidelity_lines(report, verb, path="the original"):
     if not done:
         lines.append((f"Nothing {verb.lower()}", "INFO"))
     else:
-        lines.append((f"{verb} {plural(len(done), 'target')}", "CHECKMARK"))
+        lines.append((f"{verb} {targets_of(done)}", "CHECKMARK"))
         worst = report.worst
         # Keys Only may move the in-betweens: say so where it shows.
         moved = report.in_betweens_moved
@@ -73,6 +73,11 @@ def fidelity_lines(report, verb, path="the original"):
         if moved:
             lines.append(("Between keys: Adaptive is exact", "BLANK1"))
     return lines + _skipped_and_warnings(report)
+
+
+def targets_of(results) -> str:
+    """ "3 targets": the objects and bones of `results`, each once (All Takes gives a row per take)."""
+    return plural(len({result.names for result in results}), "target")
 
 
 def takes_changed(report) -> int:
@@ -113,7 +118,7 @@ def rebake_lines(report):
     if report is None or not report.done:
         return fidelity_lines(report, "Re-baked")
     moved = report.most_moved
-    lines = [(f"Re-baked {plural(len(report.done), 'target')}", "CHECKMARK"),
+    lines = [(f"Re-baked {targets_of(report.done)}", "CHECKMARK"),
              (f"Motion moved ≤ {degrees_up(moved.moved_deg)}°", "BLANK1")]
     if moved.moved_where():
         lines += [(text, "BLANK1") for text in _frame_and_name(moved, moved.moved_frame)]
@@ -134,13 +139,13 @@ def fix_lines(report):
     lines = []
     if not fixed:
         if unchanged:
-            lines.append((f"Nothing to fix on {plural(len(unchanged), 'target')}", "CHECKMARK"))
+            lines.append((f"Nothing to fix on {targets_of(unchanged)}", "CHECKMARK"))
         elif not report.results:  # every target in a mode this fix is not for
             lines.append((f"Not applicable: no {fixes.APPLIES_TO[report.operation][0]} targets", "INFO"))
         else:
             lines.append(("Nothing fixed", "INFO"))
     else:
-        targets = plural(len(fixed), "target")
+        targets = targets_of(fixed)
         if report.operation == "QUATERNION_FLIPS":
             flips = sum(r.problems_fixed for r in fixed)
             lines.append((f"Removed {plural(flips, 'flip')} on {targets}", "CHECKMARK"))
@@ -195,7 +200,7 @@ def simplify_lines(report, with_skipped=True):
         return _outcome_lines(report, done, [], with_skipped)
     worst = report.worst
     return _outcome_lines(
-        report, done, [f"Simplified {plural(len(done), 'target')}",
+        report, done, [f"Simplified {targets_of(done)}",
                        f"{sum(r.keys_before for r in done):,} to "
                        f"{plural(sum(r.keys_after for r in done), 'keyed frame')}",
                        f"Worst {worst.worst_deviation_deg:.3g}° (tolerance {report.options.tolerance_deg:g}°)"]

@@ -18,12 +18,21 @@ the rotation modes and the panels' texts are as before. It also clicks the findi
 checks that the Timeline scrolled it into view, and pictures the Graph Editor with the findings behind
 its curves.
 
+Then the clean-up job of issue 27: an object "Robot" with 14 takes, each with a sign flip: every panel
+must name the take ("Action: Robot|Dance, 1 of 14 takes"), Diagnose's Analyze must come before Fix's
+button and Inspect be closed, and a real click on Fix (All Takes on) must remove the flip of every take.
+Then CMU 01_01 (demo/01_01.bvh) as quaternions from frame 10001, its hips flipping sign every 200
+frames: a real click on Analyze, timed to its result (against the same operator executed), the findings
+list's frames measured against its columns at 291 px, and a real click on a flip of the hips, after
+which the Graph Editor must show the hips' rotation channels alone, framed on the flip.
+
 Blender's UI does not tell Python where a button is, so the script finds buttons by hovering and
 pressing Ctrl+C, which copies an operator button's Python command to the clipboard. The panels' texts
 are read by calling each panel's draw() with a layout that records them, in the real window's context.
 
 Writes into $GUI_OUT: sidebar.png, sidebar_far.png, sidebar_results.png, sidebar_wide.png, timeline.png,
-dopesheet.png, graph.png, window.png and status.txt, whose
+dopesheet.png, graph.png, sidebar_takes.png, sidebar_takes_fixed.png, sidebar_mocap.png, graph_finding.png,
+window.png and status.txt, whose
 lines are "CHECK <name> ok|FAILED <detail>" for each effect checked, and "DONE" at the end.
 """
 
@@ -695,8 +704,13 @@ def _run():
         check_as_saved("cancel_convert", state["before"], window, view3d, sidebar)
         modes = rotation_modes()
         check("cancel_convert_modes", modes == state["modes_before"], f"{modes} vs {state['modes_before']}")
-        state["step"] = "results_scroll"
+        state["step"] = "takes_start"
         return 0.3
+
+    # --- the clean-up job: a file with 14 takes, then a flipping mocap rig (see the second half) ----
+    result = takes_and_mocap_step(step, wm, window, view3d, sidebar)
+    if result is not None:
+        return result
 
     if step == "results_scroll":  # scroll the sidebar to its end: the result boxes of the three panels
         scroll_sidebar(window, sidebar, 40)
@@ -738,6 +752,307 @@ def _run():
         shoot(os.path.join(OUT, "sidebar_wide.png"), (x, y, w, h))
         return finish()
     raise RuntimeError(f"unknown step {step}")
+
+
+# --- the clean-up job: a file with 14 takes, a flipping mocap rig ----------------------------------
+
+# Named "<object>|<take>" as the FBX importer names takes: before 4.4 (no slots) an unused action whose
+# name names no object could be the take of any object with the same paths (the demo Rig too), and
+# an edit leaves such a take alone (it says so: "13 takes left alone (... rename each ...)").
+TAKE_NAMES = tuple(f"Robot|{name}" for name in ("Dance", "Walk", "Run", "Jump", "Idle", "Wave", "Sit", "Stand",
+                                                  "Turn", "Kick", "Punch", "Fall", "Rise", "Bow"))
+TAKE_PANELS = ("Diagnose", "Fix", "Convert", "Re-bake", "Clean Up")
+MOCAP_START = 10001  # 5-digit frames in the findings list
+FLIP_EVERY = 200  # the mocap's hips keys change sign every this many frames: a flip at each border
+
+
+def build_robot_with_takes():
+    """An empty "Robot" (quaternion) with 14 takes, each turning about Z with its last key's sign flipped
+    (one sign flip per take): Robot_Dance assigned, the others unused, as the glTF importer leaves them."""
+    robot = bpy.data.objects.new("Robot", None)
+    bpy.context.scene.collection.objects.link(robot)
+    robot.rotation_mode = "QUATERNION"
+    robot.animation_data_create()
+    for number, name in enumerate(TAKE_NAMES):
+        action = bpy.data.actions.new(name)
+        robot.animation_data.action = action
+        for index, frame in enumerate((1, 11, 21)):
+            half = math.radians((30 + number) * index) / 2
+            sign = -1.0 if index == 2 else 1.0
+            robot.rotation_quaternion = (sign * math.cos(half), 0.0, 0.0, sign * math.sin(half))
+            robot.keyframe_insert("rotation_quaternion", frame=frame)
+        action.use_fake_user = True
+        robot.animation_data.action = None
+    robot.animation_data.action = bpy.data.actions[TAKE_NAMES[0]]
+    return robot
+
+
+def flips_per_take(obj):
+    """{take: sign flips the analysis finds in it}, each take assigned for a while (as All Takes does)."""
+    animio, analysis = addon("animio"), addon("operations.analysis")
+    found = {}
+    paths = [animio.RotationTarget(obj).data_path(p) for p in animio.ROTATION_PROPERTIES]
+    for take in animio.action_compat.takes_of(obj, paths):
+        with animio.action_compat.action_assigned(obj, take.action, take.slot):
+            result = analysis.analyze_targets([animio.RotationTarget(obj)]).results[0]
+            found[take.action.name] = len(result.quaternion_flips)
+    return found
+
+
+def only_selected(window, view3d, obj, mode="OBJECT"):
+    """`obj` alone selected and active, in `mode`."""
+    with in_region(window, view3d):
+        if bpy.context.mode != "OBJECT":
+            bpy.ops.object.mode_set(mode="OBJECT")
+        for other in bpy.context.view_layer.objects:
+            other.select_set(other == obj)
+        bpy.context.view_layer.objects.active = obj
+        if mode != "OBJECT":
+            bpy.ops.object.mode_set(mode=mode)
+
+
+def import_flipping_mocap(window, view3d):
+    """CMU 01_01 (demo/01_01.bvh) as quaternions from frame MOCAP_START, its hips keys negated in every
+    other block of FLIP_EVERY frames: a mocap rig whose hips flip sign, as exports from other tools do."""
+    import addon_utils
+    import numpy as np
+    addon_utils.enable("io_anim_bvh", default_set=False)
+    # The wrapper runs a copy of this script beside the add-on's source ("src"); from a checkout, "..".
+    here = os.path.dirname(os.path.abspath(__file__))
+    path = next(p for p in (os.path.join(here, "src", "demo", "01_01.bvh"), os.path.join(here, "..", "demo", "01_01.bvh"))
+                if os.path.exists(p))
+    with in_region(window, view3d):
+        if bpy.context.mode != "OBJECT":
+            bpy.ops.object.mode_set(mode="OBJECT")
+        bpy.ops.import_anim.bvh(filepath=path, rotate_mode="QUATERNION", frame_start=MOCAP_START,
+                                update_scene_fps=False, update_scene_duration=True)
+    rig = bpy.context.view_layer.objects.active
+    for fcurve in rig.animation_data.action.fcurves:
+        if fcurve.data_path == 'pose.bones["Hips"].rotation_quaternion':
+            co = np.empty(2 * len(fcurve.keyframe_points), dtype=np.float32)
+            fcurve.keyframe_points.foreach_get("co", co)
+            co = co.reshape(-1, 2)
+            flipped = ((co[:, 0] - MOCAP_START) // FLIP_EVERY) % 2 == 1
+            co[flipped, 1] *= -1.0
+            fcurve.keyframe_points.foreach_set("co", co.ravel())
+            fcurve.update()
+    return rig
+
+
+def text_widths_fit(findings, row_width):
+    """Whether each finding row's frames and severity fit their columns of the list at `row_width`
+    pixels (the list's split factors, the UI font at the UI scale, a label's padding), and the widest."""
+    import blf
+    diagnose = addon("panels.diagnose")
+    properties = addon("settings.properties")
+    scale = prefs.view.ui_scale * prefs.system.pixel_size
+    blf.size(0, prefs.ui_styles[0].widget.points * scale)
+    padding = 8 * scale
+    name_factor, frames_factor = diagnose.LIST_NAME_FACTOR, diagnose.LIST_FRAMES_FACTOR
+    frames_column = row_width * (1 - name_factor) * frames_factor - padding
+    severity_column = row_width * (1 - name_factor) * (1 - frames_factor) - padding
+    widest = (max((blf.dimensions(0, properties.finding_frames_text(f, short=True))[0] for f in findings), default=0),
+              max((blf.dimensions(0, diagnose.short_severity(f))[0] for f in findings), default=0))
+    return widest[0] <= frames_column and widest[1] <= severity_column, (widest, (frames_column, severity_column))
+
+
+def graph_view_box(area):
+    """(first frame, last frame, lowest value, highest value) a Graph Editor shows."""
+    region = region_of(area, "WINDOW")
+    x0, y0 = region.view2d.region_to_view(0, 0)
+    x1, y1 = region.view2d.region_to_view(region.width, region.height)
+    return x0, x1, y0, y1
+
+
+def takes_and_mocap_step(step, wm, window, view3d, sidebar):
+    """The steps of the clean-up job; None for a step that is not one of them."""
+    settings = bpy.context.scene.rotation_doctor
+    if step == "takes_start":
+        robot = build_robot_with_takes()
+        only_selected(window, view3d, robot)
+        settings.fix_scope, settings.fix_all_takes = "SELECTED", True
+        state["robot_flips_before"] = flips_per_take(robot)
+        state["step"] = "takes_settle"
+        return 0.5
+
+    if step == "takes_settle":
+        return settle(window, view3d, "takes_named")
+
+    if step == "takes_named":
+        texts = panel_texts(window, view3d, sidebar)
+        wanted = f"Action: {TAKE_NAMES[0]}, 1 of {len(TAKE_NAMES)} takes"
+        for name in TAKE_PANELS:
+            check(f"take_named_in_{name.lower().replace(' ', '_')}", wanted in texts.get(name, []),
+                  str(texts.get(name, [])[:3]))
+        check("takes_before_flip", set(state["robot_flips_before"].values()) == {1},
+              str(state["robot_flips_before"]))
+        x, y, w, h = screen_box(window, sidebar)
+        shoot(os.path.join(OUT, "sidebar_takes.png"), (x, y, w, h))
+        state["scan"] = Scan(x + w // 3, y, y + h)
+        state["step"] = "takes_find_fix"
+        return 0.5
+
+    if step == "takes_find_fix":
+        if not state["scan"].tick(wm):
+            return 0.06
+        found = state["scan"].found
+        order = [(min(ys), command.split("(")[0]) for command, ys in found.items()]
+        ys = {name: y for y, name in sorted(order, reverse=True)}
+        analyze_y, fix_y = ys.get("bpy.ops.rotation_doctor.analyze"), ys.get("bpy.ops.rotation_doctor.fix_quaternion_flips")
+        check("panel_order_diagnose_then_fix", analyze_y is not None and fix_y is not None and analyze_y < fix_y,
+              f"analyze at {analyze_y}, fix at {fix_y}")
+        check("panel_order_inspect_closed", not any("copy_rotation" in c or "paste_rotation" in c for c in found),
+              str(sorted(c.split("(")[0] for c in found)))
+        # The Fix panel's button (All Takes on there), not Diagnose's "Fix N Flips" (the analysis's takes).
+        y = state["scan"].where("bpy.ops.rotation_doctor.fix_quaternion_flips(all_takes=True")
+        check("takes_fix_button_found", y is not None)
+        if y is None:
+            return finish()
+        return hover_then_click(state["scan"].x, y, then="takes_fixed", wait=2.0)
+
+    if step == "takes_fixed":
+        robot = bpy.data.objects["Robot"]
+        after = flips_per_take(robot)
+        check("all_takes_fixed_every_take", len(after) == len(TAKE_NAMES) and set(after.values()) == {0}, str(after))
+        check("all_takes_kept_the_active_take", robot.animation_data.action.name == TAKE_NAMES[0])
+        lines = panel_texts(window, view3d, sidebar).get("Fix", [])
+        check("all_takes_result_counts_takes", f"{len(TAKE_NAMES)} takes changed, 0 left alone" in lines, str(lines))
+        state["step"] = "takes_fixed_settle"
+        return 0.3
+
+    if step == "takes_fixed_settle":
+        return settle(window, view3d, "takes_fixed_picture")
+
+    if step == "takes_fixed_picture":
+        x, y, w, h = screen_box(window, sidebar)
+        shoot(os.path.join(OUT, "sidebar_takes_fixed.png"), (x, y, w, h))
+        state["step"] = "mocap_import"
+        return 0.3
+
+    # --- the flipping mocap rig: Analyze timed from the click, a jump framed in the Graph Editor ------
+    if step == "mocap_import":
+        rig = import_flipping_mocap(window, view3d)
+        only_selected(window, view3d, rig, "POSE")
+        for bone in rig.data.bones:
+            bone.select = True
+        settings.analysis_scope, settings.analysis_all_takes = "ALL", False
+        _window, bottom = area_of("DOPESHEET_EDITOR")
+        bottom.ui_type = "FCURVES"
+        drag_top_edge(window, bottom, 240, then="mocap_tab")
+        return 1.0
+
+    if step == "mocap_tab":
+        bpy.context.scene.frame_set(MOCAP_START)
+        x, y, w, h = screen_box(window, sidebar)
+        scroll_sidebar(window, sidebar, -40)
+        state["scan"] = Scan(x + w // 2, y, min(y + h, y + 400))
+        state["step"] = "mocap_find_analyze"
+        return 0.5
+
+    if step == "mocap_find_analyze":
+        if not state["scan"].tick(wm):
+            return 0.06
+        y = state["scan"].where("bpy.ops.rotation_doctor.analyze(")
+        check("mocap_analyze_button_found", y is not None)
+        if y is None:
+            return finish()
+        xdo("mousemove", state["scan"].x, y)
+        state["report_before"] = addon("settings.last_reports").LAST_REPORTS.get("analyze")
+        state["step"] = "mocap_click_analyze"
+        return 0.5
+
+    if step == "mocap_click_analyze":
+        import time
+        state["clicked_at"] = time.monotonic()
+        xdo("click", 1)
+        state["step"] = "mocap_analysed"
+        return 0.02
+
+    if step == "mocap_analysed":
+        import time
+        report = addon("settings.last_reports").LAST_REPORTS.get("analyze")
+        if report is state["report_before"] and time.monotonic() - state["clicked_at"] < 30:
+            return 0.02  # a timer runs only between Blender's redraws: this is when the result is there
+        click_to_result = time.monotonic() - state["clicked_at"]
+        targets = [addon("animio").RotationTarget(bpy.data.objects[r.object_name], r.bone_name)
+                   for r in report.results]
+        started = time.perf_counter()
+        addon("operations.analysis").analyze_targets(targets, report.options)
+        library = time.perf_counter() - started
+        started = time.perf_counter()  # the same operator, executed (as a script or the redo panel runs it)
+        with in_region(window, view3d):
+            bpy.ops.rotation_doctor.analyze("EXEC_DEFAULT", scope="ALL", all_takes=False)
+        headless = time.perf_counter() - started
+        goal = max(0.5, 2 * headless)
+        status(f"analyze click-to-result {click_to_result:.2f} s, the operator executed {headless:.2f} s, "
+               f"the library call {library:.2f} s "
+               f"({len(targets)} targets, {bpy.context.scene.frame_end - bpy.context.scene.frame_start + 1} frames)")
+        check("analyze_click_to_result_within_goal", click_to_result <= goal,
+              f"{click_to_result:.2f} s, goal {goal:.2f} s")
+        flips = [i for i, f in enumerate(settings.findings) if f.kind == "FLIP" and f.bone_name == "Hips"]
+        check("mocap_hips_flips_found", len(flips) >= 10, f"{len(flips)} flips on Hips")
+        settings.findings_filter = {"FLIP"}  # the flips alone in the list, as the count toggle does
+        state["mocap_flip"] = flips[0] if flips else None
+        state["step"] = "mocap_listed_settle"
+        return 0.3
+
+    if step == "mocap_listed_settle":
+        return settle(window, view3d, "mocap_find_flip")
+
+    if step == "mocap_find_flip":
+        if "scan_flip" not in state:
+            x, y, w, h = screen_box(window, sidebar)
+            state["scan_flip"] = True
+            state["scan"] = Scan(x + 40, y, y + h)
+            shoot(os.path.join(OUT, "sidebar_mocap.png"), (x, y, w, h))
+            fits, widths = text_widths_fit(settings.findings, w - 56 * prefs.view.ui_scale)
+            check("list_rows_fit_291px_with_5_digit_frames", w <= 300 and fits, f"sidebar {w} px, {widths}")
+            return 0.3
+        if not state["scan"].tick(wm):
+            return 0.06
+        wanted = state["mocap_flip"]
+        y = state["scan"].where(f"bpy.ops.rotation_doctor.jump_to_finding(index={wanted})") if wanted is not None else None
+        check("mocap_flip_row_found", y is not None)
+        if y is None:
+            return finish()
+        return hover_then_click(state["scan"].x, y, then="mocap_jumped", wait=1.5)
+
+    if step == "mocap_jumped":
+        finding = settings.findings[state["mocap_flip"]]
+        _window, graph = area_of("GRAPH_EDITOR")
+        first, last, low, high = graph_view_box(graph)
+        space = graph.spaces.active
+        status(f"graph shows frames {first:.1f}-{last:.1f}, values {low:.2f}-{high:.2f}; flip "
+               f"{finding.frame_start:g}->{finding.frame_end:g}; filter '{space.dopesheet.filter_text}'")
+        check("jump_graph_shows_rotation_channels_only", space.dopesheet.filter_text == "Rotation"
+              and space.dopesheet.show_only_selected)
+        length = finding.frame_end - finding.frame_start + 1
+        check("jump_graph_frames_the_finding_with_a_margin",
+              first < finding.frame_start - 0.5 and finding.frame_end + 0.5 < last and last - first <= 4 * length + 8,
+              f"view {first:.1f}-{last:.1f}")
+        check("jump_graph_height_of_the_quaternion", -3.0 <= low <= -0.5 and 0.5 <= high <= 3.0,
+              f"values {low:.2f} to {high:.2f}")
+        state["step"] = "mocap_graph_settle"
+        return 0.5
+
+    if step == "mocap_graph_settle":
+        return settle(window, view3d, "mocap_graph_picture")
+
+    if step == "mocap_graph_picture":
+        _window, graph = area_of("GRAPH_EDITOR")
+        shoot(os.path.join(OUT, "graph_finding.png"), area_box(window, graph))
+        graph.spaces.active.dopesheet.filter_text = ""
+        graph.ui_type = "TIMELINE"
+        drag_top_edge(window, graph, -240, then="mocap_done")
+        return 1.0
+
+    if step == "mocap_done":
+        settings.findings_filter = {"GIMBAL", "FLIP", "DISCONTINUITY"}
+        rig = bpy.data.objects["Rig"]
+        only_selected(window, view3d, rig, "POSE")
+        state["step"] = "results_scroll"
+        return 0.5
+    return None
 
 
 #: True: every panel of the tab open from the start, to look at all of them at the default width for

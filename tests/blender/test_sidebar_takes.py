@@ -86,7 +86,7 @@ def test_fix_with_all_takes_removes_the_flips_of_every_take_and_says_how_many_ta
     assert flips_in_each_take(dancer) == {"Walk": 0, "Run": 0, "Jump": 0}
     assert dancer.animation_data.action.name == "Walk"  # the active take is put back
     labels = texts(draw(panel(operations, "fix")))
-    assert "Removed 3 flips on 3 targets" in labels
+    assert "Removed 3 flips on 1 target" in labels  # one object, three takes
     assert "3 takes changed, 0 left alone" in labels
 
 
