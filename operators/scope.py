@@ -200,7 +200,7 @@ class Progress:
         self.window = getattr(context, "window", None)
         self.verb, self.target_count = verb, max(1, target_count)
         self.text = ""
-        self._last_redraw = 0.0
+        self._last_redraw = self._redraw_cost = 0.0
 
     def __enter__(self):
         self.window_manager.progress_begin(0, self.target_count)
@@ -225,13 +225,16 @@ class Progress:
         if bpy.app.background or self.window is None:
             return
         now = time.monotonic()
-        if now - self._last_redraw < self.REDRAW_SECONDS:
+        # At most a fifth of the time drawing: a window with long curves can take a second to draw, and
+        # a redraw per target would then cost more than the work (24 redraws for a 0.2 s analysis).
+        if now - self._last_redraw < max(self.REDRAW_SECONDS, 4.0 * self._redraw_cost):
             return
-        self._last_redraw = now
         try:  # Blender's way to draw the window now, while the operator still runs
             bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
         except RuntimeError:
             pass
+        self._last_redraw = time.monotonic()
+        self._redraw_cost = self._last_redraw - now
 
     def __exit__(self, *_exc):
         self.window_manager.progress_end()

@@ -976,16 +976,19 @@ def takes_and_mocap_step(step, wm, window, view3d, sidebar):
         click_to_result = time.monotonic() - state["clicked_at"]
         targets = [addon("animio").RotationTarget(bpy.data.objects[r.object_name], r.bone_name)
                    for r in report.results]
+        # What the operator does without a window (headless): the library call, the findings stored.
         started = time.perf_counter()
-        addon("operations.analysis").analyze_targets(targets, report.options)
+        again = addon("operations.analysis").analyze_targets(targets, report.options)
         library = time.perf_counter() - started
-        started = time.perf_counter()  # the same operator, executed (as a script or the redo panel runs it)
-        with in_region(window, view3d):
-            bpy.ops.rotation_doctor.analyze("EXEC_DEFAULT", scope="ALL", all_takes=False)
+        addon("operators.recount").keep_analysis(bpy.context.scene, targets, again, False)
         headless = time.perf_counter() - started
         goal = max(0.5, 2 * headless)
-        status(f"analyze click-to-result {click_to_result:.2f} s, the operator executed {headless:.2f} s, "
-               f"the library call {library:.2f} s "
+        started = time.perf_counter()  # the operator executed in the window (a script, the redo panel)
+        with in_region(window, view3d):
+            bpy.ops.rotation_doctor.analyze("EXEC_DEFAULT", scope="ALL", all_takes=False)
+        executed = time.perf_counter() - started
+        status(f"analyze click-to-result {click_to_result:.2f} s, headless {headless:.2f} s (the library call "
+               f"{library:.2f} s), executed in the window {executed:.2f} s "
                f"({len(targets)} targets, {bpy.context.scene.frame_end - bpy.context.scene.frame_start + 1} frames)")
         check("analyze_click_to_result_within_goal", click_to_result <= goal,
               f"{click_to_result:.2f} s, goal {goal:.2f} s")
