@@ -26,7 +26,7 @@ CLEAR = "rotation_doctor.clear_findings"
 FIX_FLIPS = "rotation_doctor.fix_quaternion_flips"
 #: A row of the findings list: the name's share of the row, then the frames' share of the rest (the
 #: severity has the remainder); the real-window check (tools/gui_screenshots.py) measures them.
-LIST_NAME_FACTOR, LIST_FRAMES_FACTOR = 0.36, 0.7
+LIST_NAME_FACTOR, LIST_FRAMES_FACTOR = 0.3, 0.72
 EULER_FILTER = "rotation_doctor.euler_filter"
 
 

@@ -845,9 +845,9 @@ def text_widths_fit(findings, row_width):
     import blf
     diagnose = addon("panels.diagnose")
     properties = addon("settings.properties")
-    scale = prefs.view.ui_scale * prefs.system.pixel_size
+    scale = prefs.system.ui_scale  # Blender's own scale of the interface (the UI scale, the DPI)
     blf.size(0, prefs.ui_styles[0].widget.points * scale)
-    padding = 8 * scale
+    padding = 10 * scale
     name_factor, frames_factor = diagnose.LIST_NAME_FACTOR, diagnose.LIST_FRAMES_FACTOR
     frames_column = row_width * (1 - name_factor) * frames_factor - padding
     severity_column = row_width * (1 - name_factor) * (1 - frames_factor) - padding
@@ -933,8 +933,8 @@ def takes_and_mocap_step(step, wm, window, view3d, sidebar):
     if step == "mocap_import":
         rig = import_flipping_mocap(window, view3d)
         only_selected(window, view3d, rig, "POSE")
-        for bone in rig.data.bones:
-            bone.select = True
+        for bone in rig.data.bones:  # the hips alone: 31 bones' curves over 2,750 frames draw slowly
+            bone.select = bone.name == "Hips"
         settings.analysis_scope, settings.analysis_all_takes = "ALL", False
         _window, bottom = area_of("DOPESHEET_EDITOR")
         bottom.ui_type = "FCURVES"
@@ -1008,7 +1008,9 @@ def takes_and_mocap_step(step, wm, window, view3d, sidebar):
             state["scan_flip"] = True
             state["scan"] = Scan(x + 40, y, y + h)
             shoot(os.path.join(OUT, "sidebar_mocap.png"), (x, y, w, h))
-            fits, widths = text_widths_fit(settings.findings, w - 56 * prefs.view.ui_scale)
+            # The row: the sidebar less the panel's and the list's margins and the list's scroll bar
+            # (76 px at 291, read off sidebar_mocap.png).
+            fits, widths = text_widths_fit(settings.findings, w - 76 * prefs.system.ui_scale)
             check("list_rows_fit_291px_with_5_digit_frames", w <= 300 and fits, f"sidebar {w} px, {widths}")
             return 0.3
         if not state["scan"].tick(wm):
@@ -1053,6 +1055,10 @@ def takes_and_mocap_step(step, wm, window, view3d, sidebar):
         settings.findings_filter = {"GIMBAL", "FLIP", "DISCONTINUITY"}
         rig = bpy.data.objects["Rig"]
         only_selected(window, view3d, rig, "POSE")
+        # The mocap and the robot out of the way of the demo rig's last pictures (and of slow redraws).
+        for name in ("01_01", "Robot"):
+            if name in bpy.data.objects:
+                bpy.data.objects.remove(bpy.data.objects[name])
         state["step"] = "results_scroll"
         return 0.5
     return None

@@ -13,7 +13,7 @@ OUT="${1:-$(mktemp -d)}"
 [ -n "${1:-}" ] || trap 'rm -rf "$OUT"' EXIT
 cd "$REPO"
 bash tools/prepare_trixie_blender.sh "$SHARED"
-SIZE="${SIZE:-1600x1400}" GUI_TIMEOUT="${GUI_TIMEOUT:-900}" bash "$SHARED/tools/trixie/blender-gui.sh" run . tools/gui_screenshots.py "$OUT"
+SIZE="${SIZE:-1600x1400}" GUI_TIMEOUT="${GUI_TIMEOUT:-1500}" bash "$SHARED/tools/trixie/blender-gui.sh" run . tools/gui_screenshots.py "$OUT"
 cat "$OUT/status.txt"
 fail=0
 grep -q "^DONE" "$OUT/status.txt" || { echo "make_screenshots: the GUI script did not finish" >&2; fail=1; }
