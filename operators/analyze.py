@@ -6,9 +6,8 @@ import bpy
 from ..operations import analysis
 from ..settings import last_reports
 from ..settings import option_properties
-from ..settings.freshness import curves_fingerprint
-from ..settings.properties import store_analysis
 from .long_work import StepwiseOperation
+from .recount import keep_analysis
 from .scope import FrameRange, ScopedOperation
 
 
@@ -25,15 +24,18 @@ class ROTATION_DOCTOR_OT_analyze(StepwiseOperation, FrameRange, ScopedOperation,
     library_call = staticmethod(analysis.analyze_targets)
     library_steps = staticmethod(analysis.analysis_steps)  # invoked: Esc cancels (long_work)
     cancel_message = "Analysis cancelled: the findings shown are those of before"
+    first_tick_in_invoke = True  # it writes nothing: a short analysis shows its result with one redraw
 
     scope: option_properties.scope_property("analyse")
     threshold: option_properties.threshold_property("Gimbal Threshold")
     gimbal_order: option_properties.gimbal_order_property("Judge Quaternions As")
+    all_takes: option_properties.all_takes_property("analyse")
 
     def draw_options(self, layout):
         layout.prop(self, "threshold", text="Threshold (°)")
         layout.prop(self, "gimbal_order")
         self.draw_frame_range(layout)
+        layout.prop(self, "all_takes")
 
     def library_options(self, context):
         options = analysis.AnalysisOptions(frame_range=self.frames(context), threshold_deg=self.threshold,
@@ -44,11 +46,8 @@ class ROTATION_DOCTOR_OT_analyze(StepwiseOperation, FrameRange, ScopedOperation,
     def end(self, context, targets, report):
         """Keep the report for the sidebar: as the scene's findings (undone and redone with the scene),
         with the fingerprints of the curves analysed; and in LAST_REPORTS."""
-        report.scene_name = context.scene.name
         last_reports.LAST_REPORTS[self.report_key] = report
-        fingerprints = {(t.owner.name, t.bone_name or ""): curves_fingerprint(t) for t in targets}
-        if hasattr(context.scene, "rotation_doctor"):
-            store_analysis(context.scene, report, fingerprints)
+        keep_analysis(context.scene, targets, report, self.all_takes)
         for warning in report.warnings:
             self.report({"WARNING"}, warning)
         if not report.analyzed:

@@ -6,20 +6,28 @@ steps, which put back everything they changed, and the operator ends CANCELLED w
 its end, the work is what ``execute`` does at once (scripts, the redo panel), with one undo step.
 """
 
+import time
+
 import bpy
 
-from .scope import Progress, refuse
+from .scope import Progress, redraw_editors, refuse
 
-#: Seconds between two steps: Blender handles the window's events (Esc, redraws) in between.
+#: Seconds between two timer ticks: Blender handles the window's events (Esc, redraws) in between.
 STEP_SECONDS = 0.01
+#: Seconds of steps per tick: Blender redraws the window after each tick (0.16 s for a sidebar with a
+#: long findings list in software OpenGL), so a tick per step would spend more time drawing than
+#: working; Esc is still heard within this long.
+TICK_BUDGET_SECONDS = 0.25
 
 
 class Work:
-    """What an operator runs in steps: the steps (a generator), their ``scope.Progress`` and what makes
-    the operator's result of the report (``conclude(context, report) -> result set``)."""
+    """What an operator runs in steps: the steps (a generator), their ``scope.Progress``, what makes
+    the operator's result of the report (``conclude(context, report) -> result set``) and how long a
+    timer tick may go on stepping (``tick_budget`` seconds; at least one step a tick)."""
 
-    def __init__(self, steps, progress, conclude):
+    def __init__(self, steps, progress, conclude, tick_budget=None):
         self.steps, self.progress, self.conclude = steps, progress, conclude
+        self.tick_budget = TICK_BUDGET_SECONDS if tick_budget is None else tick_budget  # 0: a step a tick
         self.ended = False
 
 
@@ -30,6 +38,10 @@ class StepwiseOperation:
 
     library_steps = None
     cancel_message = "Cancelled: nothing was changed"
+    #: Run the first tick's worth of steps in invoke: work shorter than a tick (an analysis of 0.2 s)
+    #: then ends with one redraw after the click, not one for its start and one per tick. For work that
+    #: only reads; an edit starts on the timer, so that Esc is heard from its first step.
+    first_tick_in_invoke = False
 
     def invoke(self, context, _event):
         if bpy.app.background or getattr(context, "window", None) is None:
@@ -47,6 +59,10 @@ class StepwiseOperation:
             return refuse(self, error)
         self._work = Work(steps, progress, lambda context, report: self.end(context, targets, report))
         progress.__enter__()
+        if self.first_tick_in_invoke:
+            result = step_for_a_tick(self, context)
+            if result != {"RUNNING_MODAL"}:
+                return result
         window_manager = context.window_manager
         self._timer = window_manager.event_timer_add(STEP_SECONDS, window=context.window)
         window_manager.modal_handler_add(self)
@@ -63,18 +79,29 @@ class StepwiseOperation:
 def handle_event(operator, context, event):
     """One event for a stepping operator: Esc cancels, its timer runs the next step, anything else
     waits (nothing may change the file between two steps). Returns the operator's result set."""
-    work = operator._work
     if event.type == "ESC" and event.value == "PRESS":
         _close_and_end(operator, context)
         operator.report({"WARNING"}, operator.cancel_message)
         return {"CANCELLED"}
     if event.type != "TIMER":
         return {"RUNNING_MODAL"}
+    return step_for_a_tick(operator, context)
+
+
+def step_for_a_tick(operator, context):
+    """Run the operator's steps for its tick budget (at least one step); at their end, conclude and ask
+    for a redraw. Returns the operator's result set ({"RUNNING_MODAL"} while steps remain)."""
+    work = operator._work
+    deadline = time.monotonic() + work.tick_budget
     try:
         next(work.steps)
+        while time.monotonic() < deadline:
+            next(work.steps)
     except StopIteration as end:
         _end(operator, context)
-        return work.conclude(context, end.value)
+        result = work.conclude(context, end.value)
+        redraw_editors(context)  # the result at once, not at the next redraw something else causes
+        return result
     except ValueError as error:  # refused by the library before anything is written, as in execute
         _end(operator, context)
         return refuse(operator, error)

@@ -6,7 +6,8 @@ import time
 
 import bpy
 
-from ..operations import export_check
+from ..operations import export_check, takes
+from .recount import count_findings_again
 from ..settings import choices, freshness, last_reports, shown_results
 from ..settings import option_properties
 from ..settings.targets import active_target, describe_scope, mode_problem, no_targets_message, targets_in_scope
@@ -45,12 +46,16 @@ def finish(operator, context, key, report, changed):
 
     `changed` lists what the operation changed (converted, fixed, re-baked targets). The result goes on
     the scene (``shown_results.store_result``), so that undo and redo bring back what the panel showed.
-    Findings of an earlier analysis are not touched: their fingerprints tell the panels whether they
-    still describe the curves (``freshness``), which stays right through undo and redo.
+    When it changed something, the findings of an earlier analysis are counted again on the same
+    targets (``recount``), so that the panel shows what is left; otherwise they are not touched: their
+    fingerprints tell the panels whether they still describe the curves (``freshness``), which stays
+    right through undo and redo.
     """
     last_reports.LAST_REPORTS[key] = report
     shown_results.store_result(context.scene, key, report)
     freshness.forget()
+    if changed:  # the findings shown describe the curves before: count them again (fast), in this undo step
+        count_findings_again(context.scene, operator.bl_label)
     for warning in report.warnings:
         operator.report({"WARNING"}, warning)
     export_warning = export_check.changed_takes_warning(report, context.scene) if changed else None
@@ -62,6 +67,14 @@ def finish(operator, context, key, report, changed):
         return {"CANCELLED"}
     operator.report({"INFO"}, report.summary())
     return {"FINISHED"}
+
+
+def redraw_editors(context):
+    """Ask every editor of the context's window to redraw: an operation's result (its panel, the
+    findings on the timeline) shows as soon as it ends."""
+    screen = getattr(context, "screen", None)
+    for area in getattr(screen, "areas", ()):
+        area.tag_redraw()
 
 
 class ScopedOperation:
@@ -138,7 +151,22 @@ class ScopedOperation:
                 report = self.run(context, targets, options, progress)
         except ValueError as error:  # refused by the library before anything is written
             return refuse(self, error)
-        return self.end(context, targets, report)
+        result = self.end(context, targets, report)
+        redraw_editors(context)
+        return result
+
+
+class AllTakes:
+    """A mixin (before ``ScopedOperation``) for an edit of one action at a time: with ``all_takes`` its
+    library call runs once per take of the targets (``operations.takes.over_takes``, what --all-actions
+    does on the command line); its report then has every take's results and the takes left alone."""
+
+    all_takes: option_properties.all_takes_property("change")
+
+    def run(self, context, targets, options, progress):
+        run_one_take = super().run
+        return takes.over_takes(lambda pass_targets: run_one_take(context, pass_targets, options, progress),
+                                targets, self.all_takes)
 
 
 class FrameRange:
@@ -175,7 +203,7 @@ class Progress:
         self.window = getattr(context, "window", None)
         self.verb, self.target_count = verb, max(1, target_count)
         self.text = ""
-        self._last_redraw = 0.0
+        self._last_redraw = self._redraw_cost = 0.0
 
     def __enter__(self):
         self.window_manager.progress_begin(0, self.target_count)
@@ -200,13 +228,16 @@ class Progress:
         if bpy.app.background or self.window is None:
             return
         now = time.monotonic()
-        if now - self._last_redraw < self.REDRAW_SECONDS:
+        # At most a fifth of the time drawing: a window with long curves can take a second to draw, and
+        # a redraw per target would then cost more than the work (24 redraws for a 0.2 s analysis).
+        if now - self._last_redraw < max(self.REDRAW_SECONDS, 4.0 * self._redraw_cost):
             return
-        self._last_redraw = now
         try:  # Blender's way to draw the window now, while the operator still runs
             bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
         except RuntimeError:
             pass
+        self._last_redraw = time.monotonic()
+        self._redraw_cost = self._last_redraw - now
 
     def __exit__(self, *_exc):
         self.window_manager.progress_end()

@@ -11,7 +11,7 @@ import bpy
 
 from ..settings.shown_results import fidelity_lines, fix_lines, stored_result  # noqa: F401  (re-exported)
 from ..operations.report import plural  # noqa: F401  (the panels' own)
-from ..settings.targets import mode_problem
+from ..settings.targets import mode_problem, take_caption
 
 CATEGORY = "Rotation"
 RESULT_DETAILS = "rotation_doctor.result_details"
@@ -22,6 +22,13 @@ SPACES = (
     ("GRAPH_EDITOR", "GRAPH"),
     ("DOPESHEET_EDITOR", "DOPESHEET"),
 )
+
+
+#: The tab's panels top to bottom, for an animator's clean-up: find the trouble, fix it, then convert,
+#: re-bake or clean up, and the rotation at one frame last (``bl_order``, lower first). A panel not
+#: listed goes after Clean Up and before Inspect.
+PANEL_ORDER = {"diagnose": 0, "fix": 10, "convert": 20, "rebake": 30, "cleanup": 40, "inspect": 100}
+UNLISTED_PANEL_ORDER = 50
 
 
 def panel_idname(prefix, name):
@@ -51,6 +58,8 @@ def panels_for_every_space(*mixins):
             parent = getattr(mixin, "parent_name", None)
             if parent:
                 attributes["bl_parent_id"] = panel_idname(prefix, parent)
+            else:
+                attributes["bl_order"] = PANEL_ORDER.get(mixin.panel_name, UNLISTED_PANEL_ORDER)
             made[idname] = type(idname, (mixin, bpy.types.Panel), attributes)
     return made
 
@@ -158,6 +167,13 @@ def scope_and_button(layout, settings, scope_name, idname, text, icon, scale_y=1
     button = operator_button(split, idname, text, icon, **properties)
     split.prop(settings, scope_name, text="")
     return button
+
+
+def take_row(layout, context, settings, all_takes_name):
+    """Which take the panel's buttons work on ("Action: Walk, 1 of 3 takes"), and the All Takes toggle
+    (`settings.<all_takes_name>`) beside it: the same meaning as --all-actions on the command line."""
+    layout.label(text=take_caption(context) or "No active object", icon="ACTION")
+    layout.prop(settings, all_takes_name)
 
 
 def mode_note(layout, context):

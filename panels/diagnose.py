@@ -16,13 +16,18 @@ from ..settings.choices import KIND_ICONS, SORT_ITEMS
 from ..settings.option_properties import draw_frame_range, frame_range_values
 from ..settings.targets import active_target
 from . import timeline
-from .common import (RESULT_DETAILS, ClosedPanel, draws_settings, mode_note, operator_button, panels_for_every_space,
-                     plural, scope_and_button, settings_for)
+from .common import (RESULT_DETAILS, ClosedPanel, draws_settings, split_layout, mode_note, operator_button, panels_for_every_space,
+                     plural, scope_and_button, settings_for, take_row)
 
 ANALYZE = "rotation_doctor.analyze"
 JUMP = "rotation_doctor.jump_to_finding"
 CONVERT_TO_ORDER = "rotation_doctor.convert_to_order"
 CLEAR = "rotation_doctor.clear_findings"
+FIX_FLIPS = "rotation_doctor.fix_quaternion_flips"
+#: A row of the findings list: the name's share of the row, then the frames' share of the rest (the
+#: severity has the remainder); the real-window check (tools/gui_screenshots.py) measures them.
+LIST_NAME_FACTOR, LIST_FRAMES_FACTOR = 0.3, 0.72
+EULER_FILTER = "rotation_doctor.euler_filter"
 
 
 def finding_counts(findings):
@@ -38,7 +43,7 @@ def finding_counts(findings):
 def count_text(kind, count):
     """The text of a kind's filter toggle: the count alone; its icon says the kind, and its tooltip
     the kind's name and what it means (so that "30" fits where "30 Gimbal" did not)."""
-    return f"{count}"
+    return f"{count:,}"
 
 
 def short_severity(finding):
@@ -93,15 +98,16 @@ class ROTATION_DOCTOR_UL_findings(bpy.types.UIList):
         description="The order of the list (Sort by Name, A-Z, wins when it is on)")
 
     def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index=0):
-        # At the default sidebar width (291 px) the frames ("2081–2095") and the severity ("340°") must
-        # fit whole: they are the information. A long name is cut instead; its tooltip has it.
-        split = layout.split(factor=0.42, align=True)
+        # At the default sidebar width (291 px), with the list's scroll bar, the frames ("12081–12095",
+        # "12081.5→12082") and the severity ("340°") must fit whole: they are the information. A long
+        # name is cut instead; its tooltip has it.
+        split = layout.split(factor=LIST_NAME_FACTOR, align=True)
         name = split.row(align=True)
         name.alignment = "LEFT"
         button = name.operator(JUMP, text=item.bone_name or item.object_name,
                                icon=KIND_ICONS[item.kind], emboss=False)
         button.index = index
-        right = split.split(factor=0.64, align=True)
+        right = split.split(factor=LIST_FRAMES_FACTOR, align=True)
         right.label(text=properties.finding_frames_text(item, short=True))
         right.label(text=short_severity(item))
 
@@ -147,8 +153,9 @@ class DiagnosePanel:
         if settings is None:
             layout.label(text="No scene", icon="INFO")
             return
+        take_row(split_layout(layout.column()), context, settings, "analysis_all_takes")
         scope_and_button(layout, settings, "analysis_scope", ANALYZE, "Analyze", "VIEWZOOM", scale_y=1.3,
-                         **settings_for(settings, "analysis_", ("scope", "threshold", "gimbal_order")),
+                         **settings_for(settings, "analysis_", ("scope", "threshold", "gimbal_order", "all_takes")),
                          **frame_range_values(settings.analysis_frames))
 
         if not settings.has_analysis:
@@ -169,6 +176,8 @@ class DiagnosePanel:
         row = layout.row(align=True)
         row.label(text=line, icon="CHECKMARK" if not any(counts.values()) else "ERROR")
         row.operator(RESULT_DETAILS, text="", icon="INFO", emboss=False).result = "analyze"
+        if settings.analysis_counted_after:
+            layout.label(text=f"Counted again after {settings.analysis_counted_after}", icon="FILE_REFRESH")
         if not settings.findings:
             layout.label(text="No lock, flips or jumps", icon="BLANK1")
         else:
@@ -176,8 +185,11 @@ class DiagnosePanel:
             row = layout.row(align=True)
             for kind, icon in KIND_ICONS.items():
                 row.prop_enum(settings, "findings_filter", kind, text=count_text(kind, counts[kind]), icon=icon)
+            fix_buttons(layout, context, settings, counts)
             layout.template_list("ROTATION_DOCTOR_UL_findings", "", settings, "findings",
                                  settings, "findings_index", rows=min(8, max(3, len(settings.findings))))
+        for text in filter(None, settings.analysis_other_takes.split("\n")):
+            layout.label(text=text, icon="ACTION")
         row = layout.row(align=True)
         row.prop(settings, "show_timeline_bands")
         row.operator(CLEAR, text="", icon="X")
@@ -186,6 +198,22 @@ class DiagnosePanel:
             if why:
                 for number, text in enumerate(why):
                     layout.label(text=text, icon="INFO" if number == 0 else "BLANK1")
+
+
+def fix_buttons(layout, context, settings, counts):
+    """The fixes of what was found, right under the counts ("Fix 12 Flips", "Filter 3 Jumps"), on the
+    targets and takes that were analysed (the analysis's scope and All Takes)."""
+    wanted = [(FIX_FLIPS, "flip", "ARROW_LEFTRIGHT", counts["FLIP"]),
+              (EULER_FILTER, "jump", "IPO_CONSTANT", counts["DISCONTINUITY"])]
+    wanted = [(idname, noun, icon, count) for idname, noun, icon, count in wanted if count]
+    if not wanted or mode_note(layout, context):
+        return
+    row = layout.row(align=True)
+    for idname, noun, icon, count in wanted:
+        verb = "Fix" if idname == FIX_FLIPS else "Filter"
+        text = f"{verb} {plural(count, noun.title())}"
+        operator_button(row, idname, text, icon, scope=settings.analysis_scope,
+                        all_takes=settings.analysis_all_takes)
 
 
 class DiagnoseOptionsPanel(ClosedPanel):

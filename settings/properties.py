@@ -200,6 +200,7 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
     convert_step: option_properties.bake_step_property()
     convert_scope: option_properties.scope_property("convert", DEFAULT_SCOPE)
     convert_frames: _frames_setting("Bake: which frames to bake")
+    convert_all_takes: option_properties.all_takes_property("convert", default=True)
 
     # Analyze
     analysis_threshold: option_properties.threshold_property(
@@ -208,9 +209,11 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
     analysis_gimbal_order: option_properties.gimbal_order_property("Gimbal Order")
     analysis_scope: option_properties.scope_property("analyse", DEFAULT_SCOPE)
     analysis_frames: _frames_setting("Which frames to analyse; every frame is checked, not only keys")
+    analysis_all_takes: option_properties.all_takes_property("analyse")
 
     # Fix
     fix_scope: option_properties.scope_property("fix", DEFAULT_SCOPE)
+    fix_all_takes: option_properties.all_takes_property("fix")
     fix_frames: _frames_setting(
         "Euler Filter: which keys may change (the first in a range continues from the key before it)")
 
@@ -222,6 +225,7 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
         **_follows_preference("_rebake_tolerance", "default_tolerance", rebake.DEFAULT_TOLERANCE_DEG))
     rebake_step: option_properties.rebake_step_property()
     rebake_scope: option_properties.scope_property("re-bake", DEFAULT_SCOPE)
+    rebake_all_takes: option_properties.all_takes_property("re-bake")
     rebake_frames: _frames_setting(
         "Which frames to re-bake, widened to the keys around them; keys outside stay as they are")
 
@@ -248,6 +252,11 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
         name="Analysed", default=False, description="An analysis has been stored for this scene")
     analysis_summary: bpy.props.StringProperty(
         name="Summary", description="The result line of the last analysis")
+    analysis_counted_after: bpy.props.StringProperty(
+        name="Counted After", description="The edit after which the findings were counted again, if any")
+    analysis_other_takes: bpy.props.StringProperty(
+        name="Other Takes", description="What the last analysis found in the other takes, a line per take "
+                                        "(All Takes), or how many it left alone")
 
     # The last run of each operation, as its panel shows it (see RotationDoctorResult)
     result_convert: bpy.props.PointerProperty(
@@ -283,9 +292,13 @@ _AXES = "XYZ"
 def _finding_rows(result):
     """(kind, start, end, peak, severity, text) for each finding of one TargetAnalysis, in frame order."""
     rows = []
+    # A quaternion or axis-angle rotation cannot lock: its margin is that of the order it was judged in.
+    only_in = ("" if result.rotation_mode not in ("QUATERNION", "AXIS_ANGLE") else
+               f" only: as {'a quaternion' if result.rotation_mode == 'QUATERNION' else 'axis-angle'} it cannot "
+               f"lock; it would if converted to {result.gimbal_order}")
     for region in result.gimbal_regions:
         rows.append(("GIMBAL", region.start, region.end, region.peak_frame, region.min_margin_deg,
-                     f"{region.min_margin_deg:.1f}° from lock in {result.gimbal_order}"))
+                     f"{region.min_margin_deg:.1f}° from lock in {result.gimbal_order}{only_in}"))
     for flip in result.quaternion_flips:
         rows.append(("FLIP", flip.frame_before, flip.frame, flip.frame, 180.0, "swings the long way round"))
     jumps = {}
@@ -353,6 +366,8 @@ def clear_analysis(scene):
     settings.findings_index = -1
     settings.has_analysis = False
     settings.analysis_summary = ""
+    settings.analysis_other_takes = ""
+    settings.analysis_counted_after = ""
 
 
 def analyzed_target(scene, object_name, bone_name):

@@ -12,7 +12,12 @@ which the panel shows as a tooltip.
 """
 
 from ..operations import fixes
-from ..operations.report import degrees_up, plural
+from ..operations.report import degrees_up
+
+
+def plural(count, singular, plural_form=None):
+    """ "1 key", "1,204 keyed frames": ``report.plural`` with thousands separated, for the panels."""
+    return f"{count:,} {singular if count == 1 else (plural_form or singular + 's')}"
 
 #: The operations with a result box, and the scene setting that keeps each one's result.
 RESULT_KEYS = ("convert", "fix_quaternion_flips", "euler_filter", "rebake", "simplify", "bake_visual", "clean_up",
@@ -59,7 +64,7 @@ def fidelity_lines(report, verb, path="the original"):
     if not done:
         lines.append((f"Nothing {verb.lower()}", "INFO"))
     else:
-        lines.append((f"{verb} {plural(len(done), 'target')}", "CHECKMARK"))
+        lines.append((f"{verb} {targets_of(done)}", "CHECKMARK"))
         worst = report.worst
         # Keys Only may move the in-betweens: say so where it shows.
         moved = report.in_betweens_moved
@@ -71,12 +76,34 @@ def fidelity_lines(report, verb, path="the original"):
     return lines + _skipped_and_warnings(report)
 
 
-def _skipped_and_warnings(report):
-    """The last lines of a result: how many targets were skipped, how many warnings (both in the tooltip)."""
-    lines = []
+def targets_of(results) -> str:
+    """ "3 targets": the objects and bones of `results`, each once (All Takes gives a row per take)."""
+    return plural(len({result.names for result in results}), "target")
+
+
+def takes_changed(report) -> int:
+    """How many takes (actions) the report's edit changed: each other take it names (``action``), and the
+    active action of each object it changed there."""
+    return len({result.action or ("active", result.object_name) for result in report.done})
+
+
+def takes_line(report):
+    """ "3 takes changed, 11 left alone" (why: in the tooltip), or [] when the edit was of one take and
+    left none alone (nothing to tell)."""
+    changed, left_alone = takes_changed(report), len(report.takes_left_alone)
+    several = any(result.action for result in report.results)
+    if not left_alone and not several:
+        return []
+    return [(f"{plural(changed, 'take')} changed, {left_alone} left alone", "ACTION")]
+
+
+def _skipped_and_warnings(report, warnings=True):
+    """The last lines of a result: the takes changed and left alone, how many targets were skipped, how
+    many warnings (both in the tooltip)."""
+    lines = takes_line(report)
     if report.skipped:
         lines.append((f"Skipped {plural(len(report.skipped), 'target')}", "INFO"))
-    if report.warnings:
+    if warnings and report.warnings:
         lines.append((plural(len(report.warnings), "warning"), "ERROR"))
     return lines
 
@@ -92,7 +119,7 @@ def rebake_lines(report):
     if report is None or not report.done:
         return fidelity_lines(report, "Re-baked")
     moved = report.most_moved
-    lines = [(f"Re-baked {plural(len(report.done), 'target')}", "CHECKMARK"),
+    lines = [(f"Re-baked {targets_of(report.done)}", "CHECKMARK"),
              (f"Motion moved ≤ {degrees_up(moved.moved_deg)}°", "BLANK1")]
     if moved.moved_where():
         lines += [(text, "BLANK1") for text in _frame_and_name(moved, moved.moved_frame)]
@@ -109,17 +136,17 @@ def fix_lines(report):
     """
     if report is None:
         return []
-    fixed, unchanged, skipped = report.fixed, report.unchanged, report.skipped
+    fixed, unchanged = report.fixed, report.unchanged
     lines = []
     if not fixed:
         if unchanged:
-            lines.append((f"Nothing to fix on {plural(len(unchanged), 'target')}", "CHECKMARK"))
+            lines.append((f"Nothing to fix on {targets_of(unchanged)}", "CHECKMARK"))
         elif not report.results:  # every target in a mode this fix is not for
             lines.append((f"Not applicable: no {fixes.APPLIES_TO[report.operation][0]} targets", "INFO"))
         else:
             lines.append(("Nothing fixed", "INFO"))
     else:
-        targets = plural(len(fixed), "target")
+        targets = targets_of(fixed)
         if report.operation == "QUATERNION_FLIPS":
             flips = sum(r.problems_fixed for r in fixed)
             lines.append((f"Removed {plural(flips, 'flip')} on {targets}", "CHECKMARK"))
@@ -133,14 +160,13 @@ def fix_lines(report):
         lines.append((f"Poses at keys kept (≤ {at_keys:.2g}°)", "BLANK1"))
         moved = report.worst
         if moved.worst_frame is not None and moved.worst_deviation_deg > at_keys:
-            # Two lines, as Convert's: both fit the default sidebar width with a 4-digit sub-frame.
-            lines.append((f"In-betweens ≤ {degrees_up(moved.worst_deviation_deg)}°", "BLANK1"))
-            lines.append((f"at frame {round(moved.worst_frame, 2):g}", "BLANK1"))
-    if skipped:
-        lines.append((f"Skipped {plural(len(skipped), 'target')}", "INFO"))
-    if report.warnings:
-        lines.append((plural(len(report.warnings), "warning"), "ERROR"))
-    return lines
+            # The correction, not damage: where the rotation went the long way round between two keys
+            # it now turns the short way, so the in-betweens differ by up to this much. Two lines, as
+            # Convert's: both fit the default sidebar width with a 5-digit sub-frame.
+            lines.append(("Now turns the short way", "BLANK1"))
+            lines.append((f"(≤ {degrees_up(moved.worst_deviation_deg)}° at frame {round(moved.worst_frame, 2):g})",
+                          "BLANK1"))
+    return lines + _skipped_and_warnings(report)
 
 
 def _outcome_lines(report, done, lines, with_skipped=True):
@@ -153,8 +179,8 @@ def _outcome_lines(report, done, lines, with_skipped=True):
     else:  # "No key could go on 4 targets", or "Nothing baked"
         unchanged = report.nothing_to_do_summary(report.unchanged) if report.unchanged else None
         lines = [(unchanged or report.nothing_done, "INFO")]
-    if with_skipped and report.skipped:
-        lines.append((f"Skipped {plural(len(report.skipped), 'target')}", "INFO"))
+    if with_skipped:
+        lines += _skipped_and_warnings(report, warnings=False)
     return lines
 
 
@@ -175,8 +201,9 @@ def simplify_lines(report, with_skipped=True):
         return _outcome_lines(report, done, [], with_skipped)
     worst = report.worst
     return _outcome_lines(
-        report, done, [f"Simplified {plural(len(done), 'target')}",
-                       f"{sum(r.keys_before for r in done)} to {plural(sum(r.keys_after for r in done), 'key')}",
+        report, done, [f"Simplified {targets_of(done)}",
+                       f"{sum(r.keys_before for r in done):,} to "
+                       f"{plural(sum(r.keys_after for r in done), 'keyed frame')}",
                        f"Worst {worst.worst_deviation_deg:.3g}° (tolerance {report.options.tolerance_deg:g}°)"]
         + _frame_and_name(worst), with_skipped)
 
@@ -188,7 +215,7 @@ def bake_lines(report):
         return _outcome_lines(report, done, [])
     removed = sum(r.constraints_removed for r in done)
     return _outcome_lines(report, done, [f"Baked {plural(len(done), 'target')}",
-                                         plural(sum(r.keys_after for r in done), "key"),
+                                         plural(sum(r.keys_after for r in done), "keyed frame"),
                                          f"Worst {report.worst.worst_deviation_deg:.3g}° from what was shown"]
                           + ([f"Removed {plural(removed, 'constraint')}"] if removed else []))
 
@@ -198,8 +225,8 @@ def cleanup_lines(report):
     if report is None:
         return []
     flips, euler = report.step("flips"), report.step("euler")
-    fixes = [(f"Sign flips fixed: {sum(r.problems_fixed for r in flips.fixed)}", "CHECKMARK"),
-             (f"Euler discontinuities fixed: {sum(r.problems_fixed for r in euler.fixed)}", "BLANK1")]
+    fixes = [(f"Sign flips fixed: {sum(r.problems_fixed for r in flips.fixed):,}", "CHECKMARK"),
+             (f"Euler jumps fixed: {sum(r.problems_fixed for r in euler.fixed):,}", "BLANK1")]
     # One check mark, on the first line: the simplify step's lines go on below it, then the targets any
     # step skipped (a fix step that does not apply to a target's mode leaves it out: no skip).
     if report.has_step("smooth"):
@@ -208,7 +235,8 @@ def cleanup_lines(report):
     reduced = [(text, "BLANK1" if icon == "CHECKMARK" else icon)
                for text, icon in simplify_lines(report.step("simplify"), with_skipped=False)]
     skipped = report.skipped_targets
-    return fixes + reduced + ([(f"Skipped {plural(len(skipped), 'target')}", "INFO")] if skipped else [])
+    return (fixes + reduced + takes_line(report)
+            + ([(f"Skipped {plural(len(skipped), 'target')}", "INFO")] if skipped else []))
 
 
 def lines_of(key, report):
@@ -237,7 +265,8 @@ def smooth_lines(report):
         return [("Nothing smoothed", "INFO")] + ([(f"Skipped {plural(len(report.skipped), 'target')}", "INFO")]
                                                  if report.skipped else [])
     worst = report.worst
-    lines = [(f"Smoothed {plural(len(done), 'target')}, {plural(sum(r.keys_after for r in done), 'key')}", "CHECKMARK"),
+    keyed = plural(sum(r.keys_after for r in done), 'keyed frame')
+    lines = [(f"Smoothed {plural(len(done), 'target')}, {keyed}", "CHECKMARK"),
              (f"Jitter {max(r.jitter_before_deg for r in done):.3g} → {max(r.jitter_after_deg for r in done):.3g}°/f²",
               "BLANK1"),
              (f"Moved up to {degrees_up(worst.worst_deviation_deg)}° (cap {report.options.cap_deg:g}°)", "BLANK1")]
@@ -276,3 +305,23 @@ def store_result(scene, key, report):
     result.worst_frame = worst.worst_frame if result.has_worst_frame else 0.0
     result.worst_label = worst.label if worst is not None else ""
     result.has_result = True
+
+
+def other_take_line(take_name, report):
+    """What an analysis found in one other take, short: "Run: 2 gimbal, 12 flips, 1 jump" or "Run: no
+    lock, flips or jumps" (``analysis.AnalysisReport``)."""
+    counts = report.counts()
+    found = [plural(counts[key], word) for key, word in (("gimbal_regions", "gimbal region"),
+                                                         ("quaternion_flips", "flip"),
+                                                         ("euler_discontinuities", "jump")) if counts[key]]
+    return f"{take_name}: {', '.join(found) if found else 'no lock, flips or jumps'}"
+
+
+def other_takes_text(other_takes, left_alone):
+    """The Diagnose panel's lines about the takes other than the active one, joined by newlines: a line
+    per take analysed (`other_takes`, ``[(name, AnalysisReport)]``), or how many were left alone."""
+    if other_takes:
+        return "\n".join(other_take_line(name, report) for name, report in other_takes)
+    if left_alone:
+        return f"{plural(len(left_alone), 'other take')} not analysed (All Takes)"
+    return ""

@@ -70,24 +70,26 @@ def test_the_clean_up_panel_runs_its_buttons_with_its_settings_and_shows_each_re
     view3d = panel(cleanup_panel, "cleanup")
     record = draw(view3d)
     assert [item.name for item in record if item.call == "prop"] == [
-        "tolerance", "keep_selected", "scope", "smooth_cutoff", "smooth_order", "smooth_cap", "cleanup_smooth",
+        "tolerance", "keep_selected", "scope", "all_takes", "smooth_cutoff", "smooth_order", "smooth_cap", "cleanup_smooth",
         "bake_step", "bake_clear_constraints"]
     pressed = buttons(record)
     assert set(pressed) == {"rotation_doctor.clean_up", "rotation_doctor.simplify", "rotation_doctor.bake_visual",
                             "rotation_doctor.smooth"}
     assert pressed["rotation_doctor.clean_up"].properties == {
-        "tolerance": pytest.approx(0.2), "keep_selected": False, "scope": "ALL", "smooth": False,
+        "tolerance": pytest.approx(0.2), "keep_selected": False, "scope": "ALL", "all_takes": False, "smooth": False,
         "smooth_cutoff": pytest.approx(6.0), "smooth_order": 2, "smooth_cap": pytest.approx(2.0)}
     assert pressed["rotation_doctor.smooth"].properties == {
         "cutoff": pytest.approx(6.0), "order": 2, "cap": pytest.approx(2.0), "keep_selected": False, "scope": "ALL"}
 
     assert pressed["rotation_doctor.clean_up"].run() == {"FINISHED"}
     labels = texts(draw(view3d))
-    assert labels[:2] == ["Sign flips fixed: 1", "Euler discontinuities fixed: 1"]
+    assert labels[0] == "Action: RigAction, its only take"  # the take it worked on
+    labels = labels[1:]
+    assert labels[:2] == ["Sign flips fixed: 1", "Euler jumps fixed: 1"]
     # Short lines, as Convert's and Fix's: the count, the keys, the worst, then its frame and its bone.
     simplified = LAST_REPORTS["clean_up"].step("simplify")
     worst = simplified.worst
-    assert labels[2:7] == ["Simplified 2 targets", f"240 to {sum(r.keys_after for r in simplified.done)} keys",
+    assert labels[2:7] == ["Simplified 2 targets", f"240 to {sum(r.keys_after for r in simplified.done)} keyed frames",
                            f"Worst {worst.worst_deviation_deg:.3g}° (tolerance 0.2°)",
                            f"at frame {round(worst.worst_frame, 2):g}", f"on {worst.label.rpartition(' / ')[2]}"]
 

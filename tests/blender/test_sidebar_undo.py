@@ -83,7 +83,11 @@ def test_undo_shows_what_the_panels_showed_before_and_redo_the_result(registered
     assert click(idname, **button.properties) == {"FINISHED"}
     after, curves_after = sidebar_texts(), curves()
     assert result_line in after[panel_name]
-    assert "Animation changed since the analysis" in after["diagnose"] and "diagnose list" not in after
+    # the findings are counted again after the edit, in its undo step: what is left, not "analyse again"
+    label = getattr(bpy.types, idname.replace("rotation_doctor.", "ROTATION_DOCTOR_OT_")).bl_label
+    assert f"Counted again after {label}" in after["diagnose"]
+    assert "Animation changed since the analysis" not in after["diagnose"]
+    assert after.get("diagnose list", []) != before["diagnose list"]
     assert not same_curves(curves_before, curves_after)
 
     bpy.ops.ed.undo()
@@ -118,7 +122,7 @@ def test_the_analysis_knows_the_curves_changed_by_hand_and_back(registered):
     bpy.context.view_layer.update()  # as after any edit: a depsgraph update of the action
     assert freshness.changed_targets(registered) == {("Rig", "Head")}
     labels = texts(draw(panel(diagnose, "diagnose")))
-    assert labels[:2] == ["Animation changed since the analysis", "1 target changed: analyse again"]
+    assert labels[1:3] == ["Animation changed since the analysis", "1 target changed: analyse again"]
     # The timeline marks only what the analysis still describes.
     everything = type("Space", (), {"dopesheet": type("Sheet", (), {"show_only_selected": False})()})()
     assert {f.bone_name for f in timeline.findings_in_view(bpy.context, everything)} == {"Arm", "Spine"}

@@ -212,7 +212,7 @@ def test_the_operator_keeps_the_selected_keys_and_says_what_it_did(registered):
         assert not np.array_equal(values, before[target.label])
     assert report.worst.worst_deviation_deg <= CAP_DEG
     lines = [line.text for line in bpy.context.scene.rotation_doctor.result_smooth.lines]
-    assert lines[0] == "Smoothed 8 targets, 1920 keys" and lines[2].startswith("Moved up to")
+    assert lines[0] == "Smoothed 8 targets, 1,920 keyed frames" and lines[2].startswith("Moved up to")
 
 
 def test_clean_up_smooths_only_when_asked_in_one_report(tmp_path, registered):
