@@ -40,7 +40,7 @@ import addon_utils  # noqa: E402
 from rotation_doctor import animio, rotmath  # noqa: E402
 from rotation_doctor.operations import fixes, simplify  # noqa: E402
 from rotation_doctor.animio import action_compat  # noqa: E402
-from rigs_for_benchmarks import select_bones_in_pose_mode  # noqa: E402
+from rigs_for_benchmarks import run_on_rotation_keys  # noqa: E402
 
 MOCAP = Path(os.environ.get("ROTATION_DOCTOR_SHARED", "/work/shared")) / "data" / "01_01.bvh"
 TOLERANCE_DEG = 0.1
@@ -98,23 +98,9 @@ def run_ours(rig):
 
 
 def run_decimate(rig, margin):
-    select_bones_in_pose_mode(rig, [bone.name for bone in rig.pose.bones])
-    for fc in action_compat.fcurves_of(rig):
-        fc.select = "rotation" in fc.data_path
-        for point in fc.keyframe_points:
-            point.select_control_point = fc.select
-    window = bpy.context.window_manager.windows[0]
-    area = window.screen.areas[0]
-    area.type = "GRAPH_EDITOR"
-    region = next(r for r in area.regions if r.type == "WINDOW")
-    started, cpu = time.perf_counter(), time.process_time()
-    with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
-        result = bpy.ops.graph.decimate(mode="ERROR", remove_error_margin=margin)
-    elapsed = time.perf_counter() - started
-    CPU_SECONDS.append(time.process_time() - cpu)
-    bpy.ops.object.mode_set(mode="OBJECT")
-    assert result == {"FINISHED"}, result
-    return elapsed
+    seconds, cpu_seconds = run_on_rotation_keys(rig, "decimate", mode="ERROR", remove_error_margin=margin)
+    CPU_SECONDS.append(cpu_seconds)
+    return seconds
 
 
 def main():

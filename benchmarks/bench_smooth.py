@@ -38,7 +38,7 @@ import bpy  # noqa: E402
 from rotation_doctor import animio, rotmath  # noqa: E402
 from rotation_doctor.curvemath import smoothing  # noqa: E402
 from rotation_doctor.operations import smooth  # noqa: E402
-from rigs_for_benchmarks import select_bones_in_pose_mode  # noqa: E402
+from rigs_for_benchmarks import run_on_rotation_keys  # noqa: E402
 
 MOCAP = Path(__file__).resolve().parents[2] / "shared" / "data" / "01_01.bvh"
 
@@ -78,24 +78,8 @@ def played(rnas, frames):
 
 
 def run_blender(rig, cutoff, order):
-    for obj in bpy.context.scene.objects:
-        obj.select_set(obj == rig)
-    select_bones_in_pose_mode(rig, [bone.name for bone in rig.pose.bones])
-    for fcurve in animio.action_compat.fcurves_of(rig):
-        fcurve.select = "rotation" in fcurve.data_path
-        for point in fcurve.keyframe_points:
-            point.select_control_point = fcurve.select
-    window = bpy.context.window_manager.windows[0]
-    area = window.screen.areas[0]
-    area.type = "GRAPH_EDITOR"
-    region = next(r for r in area.regions if r.type == "WINDOW")
-    started = time.perf_counter()
-    with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
-        result = bpy.ops.graph.butterworth_smooth(cutoff_frequency=cutoff, filter_order=order, blend=1.0,
-                                                  blend_in_out=0)
-    seconds = time.perf_counter() - started
-    bpy.ops.object.mode_set(mode="OBJECT")
-    assert result == {"FINISHED"}, result
+    seconds, _ = run_on_rotation_keys(rig, "butterworth_smooth", cutoff_frequency=cutoff, filter_order=order,
+                                      blend=1.0, blend_in_out=0)
     return seconds
 
 

@@ -94,3 +94,29 @@ def select_bones_in_pose_mode(obj, names):
     selected = bpy.context.selected_pose_bones or []
     if len(selected) != len(names):
         raise RuntimeError(f"{len(selected)} of {len(names)} bones are selected in pose mode")
+
+
+def run_on_rotation_keys(rig, operator, **properties):
+    """Wall and CPU seconds of a Graph Editor operator (``bpy.ops.graph.<operator>``) alone, run on every
+    rotation key of the rig's bones (pose mode, every bone selected, in a Graph Editor area); asserts it
+    finished."""
+    import time
+
+    from rotation_doctor.animio import action_compat
+
+    select_bones_in_pose_mode(rig, [bone.name for bone in rig.pose.bones])
+    for fcurve in action_compat.fcurves_of(rig):
+        fcurve.select = "rotation" in fcurve.data_path
+        for point in fcurve.keyframe_points:
+            point.select_control_point = fcurve.select
+    window = bpy.context.window_manager.windows[0]
+    area = window.screen.areas[0]
+    area.type = "GRAPH_EDITOR"
+    region = next(r for r in area.regions if r.type == "WINDOW")
+    started, cpu = time.perf_counter(), time.process_time()
+    with bpy.context.temp_override(window=window, screen=window.screen, area=area, region=region):
+        result = getattr(bpy.ops.graph, operator)(**properties)
+    seconds, cpu_seconds = time.perf_counter() - started, time.process_time() - cpu
+    bpy.ops.object.mode_set(mode="OBJECT")
+    assert result == {"FINISHED"}, result
+    return seconds, cpu_seconds

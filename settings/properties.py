@@ -184,6 +184,12 @@ def _frames_setting(description):
     return bpy.props.PointerProperty(type=RotationDoctorFrameRange, name="Frames", description=description)
 
 
+def _result_property(name, operation):
+    """Where the scene keeps what the last run of `operation` did, as its panel shows it."""
+    return bpy.props.PointerProperty(type=RotationDoctorResult, name=f"{name} Result",
+                                     description=f"What the last {operation} did")
+
+
 class RotationDoctorSettings(bpy.types.PropertyGroup):
     """The Rotation tab's choices for this scene, and the findings of its last analysis."""
 
@@ -259,22 +265,14 @@ class RotationDoctorSettings(bpy.types.PropertyGroup):
                                         "(All Takes), or how many it left alone")
 
     # The last run of each operation, as its panel shows it (see RotationDoctorResult)
-    result_convert: bpy.props.PointerProperty(
-        type=RotationDoctorResult, name="Convert Result", description="What the last Convert did")
-    result_fix_quaternion_flips: bpy.props.PointerProperty(
-        type=RotationDoctorResult, name="Sign Flip Fix Result", description="What the last Fix Sign Flips did")
-    result_euler_filter: bpy.props.PointerProperty(
-        type=RotationDoctorResult, name="Euler Filter Result", description="What the last Euler Filter did")
-    result_rebake: bpy.props.PointerProperty(
-        type=RotationDoctorResult, name="Re-bake Result", description="What the last Re-bake did")
-    result_simplify: bpy.props.PointerProperty(
-        type=RotationDoctorResult, name="Simplify Result", description="What the last Simplify did")
-    result_bake_visual: bpy.props.PointerProperty(
-        type=RotationDoctorResult, name="Bake Visual Result", description="What the last Bake Visual did")
-    result_clean_up: bpy.props.PointerProperty(
-        type=RotationDoctorResult, name="Clean Up Result", description="What the last Clean Up did")
-    result_smooth: bpy.props.PointerProperty(
-        type=RotationDoctorResult, name="Smooth Result", description="What the last Smooth Rotations did")
+    result_convert: _result_property("Convert", "Convert")
+    result_fix_quaternion_flips: _result_property("Sign Flip Fix", "Fix Sign Flips")
+    result_euler_filter: _result_property("Euler Filter", "Euler Filter")
+    result_rebake: _result_property("Re-bake", "Re-bake")
+    result_simplify: _result_property("Simplify", "Simplify")
+    result_bake_visual: _result_property("Bake Visual", "Bake Visual")
+    result_clean_up: _result_property("Clean Up", "Clean Up")
+    result_smooth: _result_property("Smooth", "Smooth Rotations")
 
 
 def _redraw_timelines(context):
