@@ -425,3 +425,50 @@ def _ranges(starts, stops):
     if len(lengths) == 0:
         return np.zeros(0, dtype=np.int64)
     return np.repeat(starts - (np.cumsum(lengths) - lengths), lengths) + np.arange(lengths.sum())
+
+
+#: Keys this close (frames) are at the same frame.
+SAME_FRAME = 1e-4
+
+
+def spliced_channels(ours, original, lo, hi, splice_lo, splice_hi):
+    """Our keys between lo and hi, the original keys outside, per channel.
+
+    The boundary keys keep their stored value (set by the caller), their outer handle (made FREE so
+    that Blender keeps it) and, at hi, the original's interpolation and easing after it.
+    """
+    if not (splice_lo or splice_hi):
+        return ours
+    free = animio.HANDLE_TYPE_VALUES["FREE"]
+    combined = []
+    for mine, theirs in zip(ours, original.channels):
+        if theirs is None or theirs.key_count == 0:
+            combined.append(mine)
+            continue
+        frames = theirs.frames
+        before = frames < lo - SAME_FRAME
+        after = frames > hi + SAME_FRAME
+        parts = {name: [getattr(theirs, name)[before], getattr(mine, name), getattr(theirs, name)[after]]
+                 for name in ("co", "handle_left", "handle_right", "interpolation",
+                              "handle_left_type", "handle_right_type")}
+        easing = [theirs.easing[before], np.zeros(mine.key_count, dtype=np.int32), theirs.easing[after]]
+        if splice_lo:
+            at = int(np.flatnonzero(np.abs(frames - lo) < SAME_FRAME)[0])
+            parts["handle_left"][1] = parts["handle_left"][1].copy()
+            parts["handle_left"][1][0] = theirs.handle_left[at]
+            parts["handle_left_type"][1] = parts["handle_left_type"][1].copy()
+            parts["handle_left_type"][1][0] = free
+        if splice_hi:
+            at = int(np.flatnonzero(np.abs(frames - hi) < SAME_FRAME)[0])
+            for name, value in (("handle_right", theirs.handle_right[at]), ("handle_right_type", free),
+                                ("interpolation", theirs.interpolation[at])):
+                parts[name][1] = parts[name][1].copy()
+                parts[name][1][-1] = value
+            easing[1][-1] = theirs.easing[at]
+        joined = {name: np.concatenate(arrays) for name, arrays in parts.items()}
+        combined.append(animio.CurveKeys(joined["co"], joined["handle_left"], joined["handle_right"],
+                                         joined["interpolation"].astype(np.int32),
+                                         handle_left_type=joined["handle_left_type"].astype(np.int32),
+                                         handle_right_type=joined["handle_right_type"].astype(np.int32),
+                                         easing=np.concatenate(easing).astype(np.int32)))
+    return combined

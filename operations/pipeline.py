@@ -126,7 +126,8 @@ class Edit:
 
     def review(self, moved, attempt) -> tuple:
         """(plans to write again, plans to put back as they were), having seen what was written play:
-        `moved`, per plan whose result is DONE, (plan, the worst degrees any target of its group moved);
+        `moved`, per plan whose result is DONE, (plan, the worst degrees any target of its group moved, the
+        frame there);
         `attempt` counts from 1. The pipeline does both and measures again, until nothing is to be written
         again. By default nothing is, at once."""
         return (), ()
@@ -345,8 +346,8 @@ def _reviewed(edit, batches, measured, snapshots) -> dict:
         for item in items:
             if item.result.status is Status.DONE and edit.measured_by_itself(item.plan):
                 worst[item.target] = edit.own_measurement(item.plan)
-        moved = [(item.plan, max(worst[member][0] for member in item.group)) for item in items
-                 if item.result.status is Status.DONE]
+        moved = [(item.plan, *max((worst[member] for member in item.group), key=lambda found: found[0]))
+                 for item in items if item.result.status is Status.DONE]
         again, put_back = edit.review(moved, attempt)
         for plan in put_back:
             _put_back(snapshots, _item_of(batches, plan).target)

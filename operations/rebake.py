@@ -48,7 +48,7 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from .. import animio, rotmath
-from . import checks, conversion, pipeline
+from . import checks, conversion, keyfit, pipeline
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport, \
     at_frame_on, degrees_up, plural
 from ..curvemath import keyplan
@@ -349,49 +349,6 @@ class _RebakePath:
         return None if self.grid_offsets is None else self.grid_offsets[:, indices]
 
 
-def _combined_channels(ours, original, lo, hi, splice_lo, splice_hi):
-    """Our keys between lo and hi, the original keys outside, per channel.
-
-    The boundary keys keep their stored value (set by the caller), their outer handle (made FREE so
-    that Blender keeps it) and, at hi, the original's interpolation and easing after it.
-    """
-    if not (splice_lo or splice_hi):
-        return ours
-    free = animio.HANDLE_TYPE_VALUES["FREE"]
-    combined = []
-    for mine, theirs in zip(ours, original.channels):
-        if theirs is None or theirs.key_count == 0:
-            combined.append(mine)
-            continue
-        frames = theirs.frames
-        before = frames < lo - _SAME_FRAME
-        after = frames > hi + _SAME_FRAME
-        parts = {name: [getattr(theirs, name)[before], getattr(mine, name), getattr(theirs, name)[after]]
-                 for name in ("co", "handle_left", "handle_right", "interpolation",
-                              "handle_left_type", "handle_right_type")}
-        easing = [theirs.easing[before], np.zeros(mine.key_count, dtype=np.int32), theirs.easing[after]]
-        if splice_lo:
-            at = int(np.flatnonzero(np.abs(frames - lo) < _SAME_FRAME)[0])
-            parts["handle_left"][1] = parts["handle_left"][1].copy()
-            parts["handle_left"][1][0] = theirs.handle_left[at]
-            parts["handle_left_type"][1] = parts["handle_left_type"][1].copy()
-            parts["handle_left_type"][1][0] = free
-        if splice_hi:
-            at = int(np.flatnonzero(np.abs(frames - hi) < _SAME_FRAME)[0])
-            for name, value in (("handle_right", theirs.handle_right[at]), ("handle_right_type", free),
-                                ("interpolation", theirs.interpolation[at])):
-                parts[name][1] = parts[name][1].copy()
-                parts[name][1][-1] = value
-            easing[1][-1] = theirs.easing[at]
-        joined = {name: np.concatenate(arrays) for name, arrays in parts.items()}
-        combined.append(animio.CurveKeys(joined["co"], joined["handle_left"], joined["handle_right"],
-                                         joined["interpolation"].astype(np.int32),
-                                         handle_left_type=joined["handle_left_type"].astype(np.int32),
-                                         handle_right_type=joined["handle_right_type"].astype(np.int32),
-                                         easing=np.concatenate(easing).astype(np.int32)))
-    return combined
-
-
 def _linear_channels(frames, values):
     """LINEAR keys of one target, one animio.CurveKeys per channel, with auto-clamped handles at the
     keys (unused by LINEAR keys; a spliced boundary key takes its outer handle from the original).
@@ -610,7 +567,7 @@ class _RebakeGroup:
                                               right_slope, bezier)
         else:
             ours = _linear_channels(frames[indices], self.values[indices, column])
-        channels = _combined_channels(ours, job.original, job.lo, job.hi, job.lo != job.first,
+        channels = keyfit.spliced_channels(ours, job.original, job.lo, job.hi, job.lo != job.first,
                                       job.hi != job.last)
         self.stored[column] = animio.write_rotation_channels(job.target, job.mode, channels, set_mode=False,
                                                              remove_other_modes=False).stored

@@ -257,7 +257,7 @@ class _Simplify(pipeline.Edit):
 
     def review(self, moved, attempt) -> tuple:
         tolerance = self.options.tolerance_deg
-        over = {id(job): degrees for job, degrees in moved if degrees > tolerance}
+        over = {id(job): degrees for job, degrees, _ in moved if degrees > tolerance}
         over = [(job, over[id(job)]) for job in self.reviewed if id(job) in over]
         if not over:
             return (), ()

@@ -19,9 +19,9 @@ For each target:
    wrap or lost turn). With ``keys='SIMPLIFY'`` Simplify then removes the keys it can within its
    tolerance (the pins kept), and the smoothing's cap is the cap less that tolerance.
 
-Everything is checked before the first write (``checks.screen``); what every target plays is sampled
-then (``played.PlayedMotion``, quarter frames, refined where it turns fast) and compared afterwards:
-the report's worst. Where a target's motion between frames strays past the cap, it is smoothed again
+It runs on the edit pipeline (``pipeline.py``): everything is checked before the first write
+(``checks.screen``); what every target plays is sampled then (``played.PlayedMotion``, eighth frames,
+refined where it turns fast) and compared afterwards: the report's worst. Where a target's motion between frames strays past the cap, it is smoothed again
 within a tighter cap; one that still does is put back as it was and skipped, with the reason.
 """
 
@@ -34,12 +34,11 @@ import numpy as np
 
 from .. import animio, rotmath
 from ..curvemath import keyplan, smoothing
-from . import checks, played, simplify
+from . import checks, keyfit, pipeline, simplify
 from .identifiers import (DEFAULT_SMOOTH_CAP_DEG, DEFAULT_SMOOTH_CUTOFF_HZ, DEFAULT_SMOOTH_KEYS,
                           DEFAULT_SMOOTH_ORDER, SMOOTH_KEYS)
-from .rebake import _combined_channels
 from .report import (DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport,
-                     degrees_up, plural, sharer_outcomes)
+                     degrees_up, plural)
 
 #: The samples per frame the measurement takes before refinement (eighth frames: every frame is keyed, and
 #: the curves between the keys of jittery motion wiggle between quarter frames).
@@ -172,7 +171,6 @@ class _Job:
     stored: np.ndarray  # (T, C) the original's stored values
     original: np.ndarray  # (T, 4) unit quaternions
     splice: tuple  # (splice_lo, splice_hi): keys kept outside the range
-    snapshot: object = None
     cap_deg: float = 0.0
     values: Optional[np.ndarray] = None
     smoothed: Optional[np.ndarray] = None
@@ -216,14 +214,13 @@ def _smoothed_range(keyed, keys, frame_range, label, warnings):
     return lo, hi, lo > first, hi < last
 
 
-def _prepare(target, source, options, rate, warnings):
-    """(job, None) for a target to smooth, or (None, result) for one left as it is."""
-    result = SmoothResult.of(target, target.rotation_mode)
+def _prepare(target, source, result, options, rate, warnings):
+    """The job of a target to smooth, or None for one left as it is (`result` says why)."""
     keyed = source.keyed_frames
     result.keys_before = result.keys_after = len(keyed)
     if len(keyed) < 2:
         result.leave_unchanged("a single key: nothing to smooth")
-        return None, result
+        return None
     lo, hi, splice_lo, splice_hi = _smoothed_range(keyed, source.keys, options.frame_range, target.label, warnings)
     pins = _pinned_frames(source, options)
     pins = pins[(pins >= lo) & (pins <= hi)]
@@ -233,14 +230,14 @@ def _prepare(target, source, options, rate, warnings):
         result.skip(Message(Code.OTHER, f"{len(frames)} frames are too few to smooth at order "
                             f"{options.order}: it needs more than {pad}; lower the order or smooth a longer range",
                             target.label))
-        return None, result
+        return None
     pinned = np.isin(frames, pins)
     pinned[0] |= splice_lo
     pinned[-1] |= splice_hi
     stored = source.evaluate(frames, normalize=False)
     original = rotmath.to_quaternion(animio.normalize_rotation(stored, source.mode), source.mode)
     result.pinned_keys, result.frame_range = int(pinned.sum()), (lo, hi)
-    return _Job(target, source, result, frames, pinned, stored, original, (splice_lo, splice_hi)), None
+    return _Job(target, source, result, frames, pinned, stored, original, (splice_lo, splice_hi))
 
 
 def _values_in_mode(mode, q, stored, pinned) -> np.ndarray:
@@ -287,49 +284,7 @@ def _channels(job):
                                      handle_right_type=auto, easing=np.zeros(count, dtype=np.int32),
                                      selected=job.pinned.copy()))
     lo, hi = job.result.frame_range
-    return _combined_channels(ours, job.source.keys, lo, hi, *job.splice)
-
-
-def _write(jobs):
-    """Write each job's keys; a write Blender refuses puts that target back and skips it."""
-    for job in jobs:
-        try:
-            animio.write_rotation_channels(job.target, job.mode, _channels(job), set_mode=False,
-                                           remove_other_modes=False)
-        except animio.AnimIOError as error:  # checked before, so only a surprise gets here
-            animio.restore_rotation(job.snapshot)
-            job.result.skip(str(error))
-
-
-def _hold_the_cap(jobs, options, rate, measured, limit):
-    """Smooth and write the jobs; smooth again within a tighter cap, around there, the ones whose curves
-    stray past `limit` between the keys (checked from the keys, :func:`_excess_near`); then measure what
-    every target plays. One that still strays past the cap is put back and skipped. Returns what was
-    measured (per target, (degrees, frame))."""
-    pending = list(jobs)
-    for _ in range(MAX_CAP_PASSES):
-        _smooth_jobs(pending, options, rate)
-        _write(pending)
-        still = []
-        for job in pending:
-            if job.result.status is Status.SKIPPED:
-                continue
-            excess = _excess_near(job, limit, rate / options.cutoff_hz)
-            if excess.max() > 0:  # tighter where Blender's curves stray between the keys, around there
-                job.cap_deg = np.maximum(job.cap_deg - 3.0 * excess - (1 - _CAP_MARGIN) * limit, 0.05 * limit)
-                still.append(job)
-        pending = still
-        if not pending:
-            break
-    worst = measured.compare()
-    over = [job for job in jobs if job.result.status is Status.DONE and worst[job.target][0] > limit]
-    for job in over:
-        animio.restore_rotation(job.snapshot)
-        degrees, frame = worst[job.target]
-        job.result.skip(Message(Code.OTHER, "between frames its curves would stray up to "
-                                f"{degrees_up(degrees)}° (frame {frame:g}), past the cap of {limit:g}°: left as it "
-                                "was; raise the cap or the cutoff", job.target.label))
-    return measured.compare() if over else worst
+    return keyfit.spliced_channels(ours, job.source.keys, lo, hi, *job.splice)
 
 
 def _excess_near(job, limit, period):
@@ -351,6 +306,7 @@ def _excess_near(job, limit, period):
     return np.maximum(windows.max(axis=-1) - limit, 0.0)
 
 
+@pipeline.edit_function
 def smooth_targets(targets: Iterable, options: SmoothOptions = SmoothOptions(),
                    progress: Optional[Callable[[int, int], None]] = None, scene=None) -> SmoothReport:
     """Smooth the rotation animation of many targets (animio.RotationTarget's); see the module docstring.
@@ -365,45 +321,98 @@ def smooth_targets(targets: Iterable, options: SmoothOptions = SmoothOptions(),
     rate = options.frame_rate or scene.render.fps / scene.render.fps_base
     options.validate(rate)
     report = SmoothReport(options)
-    sources = {}
+    return pipeline.run(_Smooth(options, rate, scene, report), targets, report, progress)
 
-    def problem_of(target):
-        source = sources[target] = animio.RotationSource(target, with_types=True)
+
+class _Smooth(pipeline.Edit):
+    """Smooth as the edit pipeline runs it: a ``_Job`` per target, smoothed together with the others keyed on
+    the same frames, written; where Blender's curves stray past the cap between the keys, smoothed again
+    within a tighter cap there (:meth:`review`, up to ``MAX_CAP_PASSES`` writes), else put back and skipped;
+    with ``keys='SIMPLIFY'`` then simplified (the last write), and measured again."""
+
+    def __init__(self, options, rate, scene, report):
+        self.options, self.rate, self.scene, self.report = options, rate, scene, report
+        self.limit = options.cap_deg - (options.tolerance_deg if options.keys == "SIMPLIFY" else 0.0)
+        self.sources, self.jobs = {}, []
+        self.detached = False
+        self.to_simplify = None  # the jobs Simplify is to write, once the cap holds
+
+    def problem_of(self, target):
+        source = self.sources[target] = animio.RotationSource(target, with_types=True)
         return _problem(target, source.keys)
 
-    groups, refused, report.warnings = checks.screen(targets, problem_of)
-    report.results.extend(SmoothResult.of(target, target.rotation_mode, status=Status.SKIPPED, reason=problem)
-                          for target, problem in refused)
-    limit = options.cap_deg - (options.tolerance_deg if options.keys == "SIMPLIFY" else 0.0)
-    jobs, results_of = [], {}
-    for group in groups:
-        job, results_of[group[0]] = _prepare(group[0], sources[group[0]], options, rate, report.warnings)
+    def new_result(self, target):
+        return SmoothResult.of(target, target.rotation_mode)
+
+    def plan(self, target, result):
+        job = _prepare(target, self.sources[target], result, self.options, self.rate, self.report.warnings)
         if job is not None:
-            job.cap_deg = limit * _CAP_MARGIN
-            job.snapshot = animio.snapshot_rotation(job.target, known_keys=job.source.keys)
-            jobs.append(job)
-            results_of[group[0]] = job.result
-    members_of = {group[0]: group for group in groups}
-    measured = played.PlayedMotion([m for job in jobs for m in members_of[job.target]],
-                                   samples_per_frame=MEASURED_SAMPLES_PER_FRAME, scene=scene) if jobs else None
+            job.cap_deg = self.limit * _CAP_MARGIN
+            self.jobs.append(job)
+        return job
+
+    def batches(self, jobs) -> list:
+        _smooth_jobs(jobs, self.options, self.rate)
+        return super().batches(jobs)
+
+    def measurement_options(self, jobs) -> dict:
+        return {"samples_per_frame": MEASURED_SAMPLES_PER_FRAME, "scene": self.scene}
+
+    def snapshot_keys(self, job):
+        return job.source.keys
+
+    def write(self, job) -> None:
+        if self.to_simplify is not None:  # Simplify writes every smoothed target at once, at the first
+            if self.to_simplify:
+                _simplified(self.to_simplify, self.options, self.report)
+                self.to_simplify = []
+            return
+        if not self.detached:  # the curves are rewritten from here on
+            for each in self.jobs:
+                each.source.detach()
+            self.detached = True
+        animio.write_rotation_channels(job.target, job.mode, _channels(job), set_mode=False,
+                                       remove_other_modes=False)
+
+    def review(self, moved, attempt) -> tuple:
+        if self.to_simplify is not None:  # simplified and measured again: done
+            return (), ()
+        written = [job for job, _, _ in moved]
+        if attempt < MAX_CAP_PASSES:
+            again = _tightened(written, self.limit, self.rate / self.options.cutoff_hz)
+            if again:
+                _smooth_jobs(again, self.options, self.rate)
+                return again, ()
+        over = [(job, degrees, frame) for job, degrees, frame in moved if degrees > self.limit]
+        for job, degrees, frame in over:
+            job.result.skip(Message(Code.OTHER, "between frames its curves would stray up to "
+                                    f"{degrees_up(degrees)}° (frame {frame:g}), past the cap of {self.limit:g}°: left "
+                                    "as it was; raise the cap or the cutoff", job.target.label))
+        put_back = [job for job, _, _ in over]
+        if self.options.keys == "SIMPLIFY":
+            self.to_simplify = [job for job in written if job not in put_back]
+            return self.to_simplify[:1], put_back
+        return (), put_back
+
+    def finish(self, report) -> None:
+        for job in self.jobs:
+            if job.result.status is Status.DONE:
+                job.result.jitter_before_deg = smoothing.angular_acceleration_rms(job.original)
+                job.result.jitter_after_deg = smoothing.angular_acceleration_rms(job.smoothed)
+                if self.options.keys == "EVERY_FRAME":
+                    job.result.keys_after = _keys_after(job)
+
+
+def _tightened(jobs, limit, period) -> list:
+    """The jobs whose curves stray past `limit` between the keys (checked from the keys, :func:`_excess_near`),
+    each with its cap tightened around there."""
+    tightened = []
     for job in jobs:
-        job.source.detach()  # the curves are rewritten from here on
-    if progress is not None:
-        progress(0, 2)
-    worst = _hold_the_cap(jobs, options, rate, measured, limit) if jobs else {}
-    done = [job for job in jobs if job.result.status is Status.DONE]
-    if options.keys == "SIMPLIFY" and done:
-        worst = _simplified(done, options, measured, report, scene)
-    for job in done:
-        job.result.jitter_before_deg = smoothing.angular_acceleration_rms(job.original)
-        job.result.jitter_after_deg = smoothing.angular_acceleration_rms(job.smoothed)
-        if options.keys == "EVERY_FRAME":
-            job.result.keys_after = _keys_after(job)
-    for group in groups:
-        report.results.extend(_results_of_members(results_of[group[0]], group, worst))
-    if progress is not None:
-        progress(2, 2)
-    return report
+        excess = _excess_near(job, limit, period)
+        if excess.max() > 0:
+            job.cap_deg = np.maximum(job.cap_deg - 3.0 * excess - (1 - _CAP_MARGIN) * limit, 0.05 * limit)
+            tightened.append(job)
+    return tightened
 
 
 def _keys_after(job) -> int:
@@ -415,23 +424,11 @@ def _keys_after(job) -> int:
     return kept_outside + len(job.frames)
 
 
-def _simplified(jobs, options, measured, report, scene):
-    """Simplify the smoothed targets within the tolerance, the pins (selected now) kept; measured again."""
+def _simplified(jobs, options, report) -> None:
+    """Simplify the smoothed targets within the tolerance, the pins (selected now) kept."""
     simplified = simplify.simplify_targets([job.target for job in jobs],
                                            simplify.SimplifyOptions(options.tolerance_deg, keep_selected=True))
     report.warnings.extend(simplified.warnings)
     keys_after = {result.names: result.keys_after for result in simplified.results}
     for job in jobs:
         job.result.keys_after = keys_after.get((job.target.owner.name, job.target.bone_name), len(job.frames))
-    return measured.compare()
-
-
-def _results_of_members(first, members, worst) -> list:
-    """The results of the targets that play one set of curves, each with what it was measured to play."""
-    results = [first] + (sharer_outcomes(first, members[1:]) if first.status is Status.DONE else [
-        SmoothResult.of(member, member.rotation_mode, status=first.status, reason=first.reason)
-        for member in members[1:]])
-    for member, result in zip(members, results):
-        if result.status is Status.DONE and member in worst:
-            result.worst_deviation_deg, result.worst_frame = worst[member]
-    return results

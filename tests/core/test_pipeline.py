@@ -17,6 +17,7 @@ OPERATIONS = Path(__file__).resolve().parents[2] / "operations"
 EDITING_FUNCTIONS = {
     "fixes.fix_quaternion_flips", "fixes.euler_filter", "rebake.rebake_targets", "simplify.simplify_targets",
     "conversion.convert_targets", "conversion.conversion_steps", "visualbake.bake_visual", "cleanup.clean_up",
+    "smooth.smooth_targets",
 }
 
 #: The pipeline's own steps: no other module of operations/ calls these.
