@@ -20,7 +20,9 @@ In both, keys closer than ``MAX_KEY_TURN_DEG`` apart make Blender's per-channel 
 slerp within 0.01 degrees. What Blender played is measured before the write at every quarter frame and
 key (refined where it turns fast, ``keyplan.refined_frames``) and compared with what it plays after
 (``keyplan.deviation_envelope``), at whole frames and in between; then the export is checked again and
-both checks are in the report. NLA timing is not in the export: a take played through NLA strips is
+both checks are in the report. The fix of each take runs on the edit pipeline (``pipeline.py``: screened,
+snapshotted, written, put back on a failure), measuring what Blender plays itself (``Edit.own_measurement``:
+quarter frames and keys, the figures at whole frames and the stretches the export cannot follow). NLA timing is not in the export: a take played through NLA strips is
 fixed at its own frames, as the export plays it, and the report says so.
 """
 
@@ -34,8 +36,8 @@ import numpy as np
 from .. import animio, rotmath
 from ..animio import action_compat, gltf_export
 from ..curvemath import keyplan
-from . import checks, export_check
-from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, Status, degrees_up, plural
+from . import checks, export_check, pipeline
+from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, TargetsReport, degrees_up, plural
 
 MAX_KEY_TURN_DEG = 20.0  # two keys this far apart: NLERP strays at most 0.0098 degrees from slerp
 SMALLEST_KEY_GAP = 1.0 / 32  # a jump the keys cannot follow becomes a turn over this many frames
@@ -108,6 +110,7 @@ class ExportFixReport(EditReport):
         return self.summary() if self.done else f"{self.summary()}: {self.before.summary()}"
 
 
+@pipeline.edit_function
 def fix_for_export(objects, options: Optional[ExportFixOptions] = None) -> ExportFixReport:
     """Check the export of `objects`, fix every take beyond the tolerance, and check again.
 
@@ -151,25 +154,64 @@ def _unfollowed_warnings(done, sampled) -> list:
 
 def _fix_take(owner, checked, beyond, sampled, tolerance_deg, warnings) -> list:
     take = next(t for t in export_check._rotation_takes(owner) if t.action.name == checked.action)
-    labels = {r.label: r for r in beyond}
     with gltf_export.take_played_alone(owner, take):
-        targets = [t for t in animio.object_and_bone_targets(owner) if t.label in labels]
-        results, fixable = [], []
-        for target in targets:
-            why_not = _why_not_fixed(target, take, labels[target.label], sampled)
-            if why_not is None:
-                fixable.append(target)
-                continue
-            results.append(FixResult.of(target, take=checked.name, action=checked.action))
-            results[-1].skip(why_not)
-        for target in fixable:
-            results.append(_fix_target(target, checked, sampled, tolerance_deg))
+        targets = [t for t in animio.object_and_bone_targets(owner) if t.label in {r.label for r in beyond}]
+        fixed = pipeline.run(_ExportFix(take, checked, beyond, sampled, tolerance_deg), targets, TargetsReport())
+    # (a group of targets that share curves is refused, so none is ever included as a sharer)
+    warnings.extend(w for w in fixed.warnings if w.code is not Code.SHARER_INCLUDED)
     if take.kind == action_compat.TAKE_NLA and export_check.strips_timed_otherwise(owner, take.action):
         warnings.append(Message(Code.NLA, f"{owner.name}: '{take.action.name}' plays in the scene through NLA strips, "
                                 "and the export drops their timing (offset, scale, repeats): it was fixed at its "
                                 "own frames, as the export plays it; bake the NLA into one action to export "
                                 "what the scene plays", owner.name))
-    return results
+    return fixed.results
+
+
+@dataclass
+class _Plan:
+    """The keys to write on one target, and where its motion before them was sampled."""
+
+    target: object
+    result: FixResult
+    frames: np.ndarray
+    before: np.ndarray
+    key_frames: np.ndarray
+    key_values: np.ndarray
+    written: object = None
+
+
+class _ExportFix(pipeline.Edit):
+    """The fix of one take's targets beyond the tolerance as the edit pipeline runs it (inside
+    ``gltf_export.take_played_alone``): each planned from the export's model, written as LINEAR quaternion
+    keys, and measured by itself at the quarter frames, keys and middles it planned on (:meth:`own_measurement`:
+    the figures at whole frames and the stretches the export cannot follow too)."""
+
+    new_mode = "QUATERNION"
+
+    def __init__(self, take, checked, beyond, sampled, tolerance_deg):
+        self.take, self.checked, self.sampled, self.tolerance_deg = take, checked, sampled, tolerance_deg
+        self.check_of = {r.label: r for r in beyond}
+
+    def problem_of(self, target):
+        return _why_not_fixed(target, self.take, self.check_of[target.label], self.sampled)
+
+    def new_result(self, target):
+        return FixResult.of(target, take=self.checked.name, action=self.checked.action)
+
+    def plan(self, target, result) -> _Plan:
+        return _planned(target, result, self.sampled, self.tolerance_deg)
+
+    def write(self, plan) -> None:
+        plan.written = animio.write_rotation(plan.target, "QUATERNION", plan.key_frames, plan.key_values,
+                                             interpolation="LINEAR", set_mode=True, remove_other_modes=True)
+        plan.result.keys_after = len(plan.key_frames)
+
+    def measured_by_itself(self, plan) -> bool:
+        return True
+
+    def own_measurement(self, plan) -> tuple:
+        after = animio.RotationSource(plan.target, known_keys=plan.written.stored).evaluate(plan.frames)
+        return _measured(plan.result, plan.frames, plan.before, after, self.sampled, self.tolerance_deg)
 
 
 def _why_not_fixed(target, take, check, sampled) -> Optional[Message]:
@@ -201,7 +243,8 @@ def _other_takes_problem(target, take) -> Optional[Message]:
     return None
 
 
-def _fix_target(target, checked, sampled, tolerance_deg) -> FixResult:
+def _planned(target, result, sampled, tolerance_deg) -> _Plan:
+    """The keys of `target`'s fix, and what Blender plays of its original where it is to be measured."""
     source = animio.RotationSource(target)
     keyed = source.keyed_frames
     start, end = float(keyed[0]), float(keyed[-1])
@@ -218,26 +261,23 @@ def _fix_target(target, checked, sampled, tolerance_deg) -> FixResult:
     before = np.concatenate([before, _quaternions(source, extra)])[order]
     source.prefetch(frames)
     source.detach()
-    written = animio.write_rotation(target, "QUATERNION", key_frames, key_values, interpolation="LINEAR",
-                                    set_mode=True, remove_other_modes=True)
-    after = animio.RotationSource(target, known_keys=written.stored).evaluate(frames)
-    return _measured(target, checked, frames, before, after, sampled, len(keyed), len(key_frames), tolerance_deg)
+    result.keys_before = result.keys_after = len(keyed)
+    return _Plan(target, result, frames, before, key_frames, key_values)
 
 
-def _measured(target, checked, frames, before, after, sampled, keys_before, keys_after, tolerance_deg) -> FixResult:
+def _measured(result, frames, before, after, sampled, tolerance_deg) -> tuple:
+    """(worst degrees, frame) Blender's motion moved, at any time; `result` gets how far at whole frames
+    and the stretches the export cannot follow."""
     moved = rotmath.unit_angle_between(before, after)
     envelope = np.minimum(keyplan.deviation_envelope(frames, moved), 180.0)
     worst = int(np.argmax(envelope))
     whole = frames == np.round(frames)
-    result = FixResult.of(target, take=checked.name, action=checked.action, keys_before=keys_before,
-                          keys_after=keys_after, worst_deviation_deg=float(envelope[worst]),
-                          worst_frame=float(frames[worst]),
-                          moved_at_whole_frames_deg=float(moved[whole].max()) if whole.any() else 0.0)
+    result.moved_at_whole_frames_deg = float(moved[whole].max()) if whole.any() else 0.0
     # Where the motion moved beyond the tolerance, the original is not what the export can play: it now
     # plays the slerp between the original's whole-frame poses (sampled), or turns within
     # SMALLEST_KEY_GAP before a jump (unsampled).
     result.unfollowed = _stretches(frames, moved > tolerance_deg, sampled)
-    return result
+    return float(envelope[worst]), float(frames[worst])
 
 
 def _stretches(frames, mask, whole_frames) -> list:

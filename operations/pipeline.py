@@ -41,7 +41,8 @@ Optional hooks (see :class:`Edit`): ``applies`` (a target the edit is not for is
 too far), ``finish`` (results and warnings once all is measured), ``shared_fields`` (what a sharer copies
 of a result that is not DONE), ``has_curves`` and ``group_problem`` (targets without an action, groups of
 sharers refused). Every public editing function is decorated with :func:`edit_function`
-(tests/core/test_pipeline.py holds that every one is, and that no other module of operations/ screens,
+(tests/core/test_pipeline.py finds every public function that runs an Edit and holds that each is
+registered, that curves are written only inside an Edit, and that no other module of operations/ screens,
 snapshots or measures by itself).
 """
 
