@@ -334,7 +334,7 @@ class _Smooth(pipeline.Edit):
         self.options, self.rate, self.scene, self.report = options, rate, scene, report
         self.limit = options.cap_deg - (options.tolerance_deg if options.keys == "SIMPLIFY" else 0.0)
         self.sources, self.jobs = {}, []
-        self.detached = False
+        self.detached, self.pending = False, set()
         self.to_simplify = None  # the jobs Simplify is to write, once the cap holds
 
     def problem_of(self, target):
@@ -353,6 +353,7 @@ class _Smooth(pipeline.Edit):
 
     def batches(self, jobs) -> list:
         _smooth_jobs(jobs, self.options, self.rate)
+        self.pending = {id(job) for job in jobs}  # the jobs to check for straying after their write
         return super().batches(jobs)
 
     def measurement_options(self, jobs) -> dict:
@@ -378,11 +379,13 @@ class _Smooth(pipeline.Edit):
         if self.to_simplify is not None:  # simplified and measured again: done
             return (), ()
         written = [job for job, _, _ in moved]
-        if attempt < MAX_CAP_PASSES:
-            again = _tightened(written, self.limit, self.rate / self.options.cutoff_hz)
-            if again:
-                _smooth_jobs(again, self.options, self.rate)
-                return again, ()
+        if attempt < MAX_CAP_PASSES:  # (only the jobs written last: the others' curves held the cap already)
+            tightened = _tightened([job for job in written if id(job) in self.pending], self.limit,
+                                   self.rate / self.options.cutoff_hz)
+            self.pending = {id(job) for job in tightened}
+            if tightened:
+                _smooth_jobs(tightened, self.options, self.rate)
+                return tightened, ()
         over = [(job, degrees, frame) for job, degrees, frame in moved if degrees > self.limit]
         for job, degrees, frame in over:
             job.result.skip(Message(Code.OTHER, "between frames its curves would stray up to "

@@ -140,6 +140,30 @@ def test_a_frame_range_keeps_every_key_outside_it():
     assert report.results[0].frame_range == (80.0, 160.0)
 
 
+def test_where_the_curves_stray_past_the_cap_between_frames_it_smooths_again_or_puts_back_as_it_was():
+    """A cutoff near half the frame rate at order 4: Blender's curves between the keys stray past a 1 degree
+    cap on most targets; those are smoothed again within a tighter cap, and the one that still strays is put
+    back as it was, skipped with the reason; every other holds the cap as Blender plays it."""
+    rig, targets = rig_in_every_mode()
+    bones = [rig.pose.bones[mode] for mode in rigs.ALL_MODES]
+    frames = rigs.check_frames(FRAMES, FRAMES[0], FRAMES[-1], seed=25)
+    before = rigs.evaluated_rotations(bones, frames)
+    keys_before = {target.label: stored_keys(target) for target in targets}
+
+    report = smooth.smooth_targets(targets, smooth.SmoothOptions(cutoff_hz=11.0, order=4, cap_deg=1.0))
+
+    measured = rigs.worst_angle_per_rna(before, rigs.evaluated_rotations(bones, frames))
+    skipped = [r for r in report.results if r.status is Status.SKIPPED]
+    assert len(skipped) == 1 and "past the cap of 1°: left as it was; raise the cap or the cutoff" in skipped[0].reason
+    for target, result, worst in zip(targets, report.results, measured):
+        if result.status is Status.SKIPPED:
+            assert worst == 0.0
+            np.testing.assert_array_equal(stored_keys(target)[1], keys_before[target.label][1])
+        else:
+            assert result.status is Status.DONE and worst <= 1.0 + FLOAT_NOISE_DEG, target.label
+            rigs.assert_reported_worst_is_honest(result.worst_deviation_deg, worst, slack=5e-3)
+
+
 def test_bad_options_and_bad_targets_leave_the_file_unchanged():
     obj = rigs.new_empty()
     rigs.key_rotation(obj, "XYZ", FRAMES[:5], noisy_motion_near_gimbal_lock("XYZ", 1)[:5])
