@@ -58,8 +58,9 @@ class KeyFit:
         """The plan of simplify's jobs: the track is each original's curves (``job.source``)."""
         mode, frames = jobs[0].from_mode, jobs[0].frames
         sources = animio.RotationSourceGroup([job.source for job in jobs])
-        if all(getattr(job, "stored", None) is not None and len(job.stored) == len(frames) for job in jobs):
-            track = np.stack([job.stored for job in jobs], axis=1)  # (N, B, C), as stored
+        if all(hasattr(job, "stored") for job in jobs):  # (N, B, C), as stored: simplify's samples
+            track = np.stack([job.stored if job.stored is not None and len(job.stored) == len(frames)
+                              else job.source.evaluate(frames, normalize=False) for job in jobs], axis=1)
         else:
             track = sources.evaluate(frames, normalize=False)
         # Inside a segment every curve is smooth: its slope is the track's own derivative. At a key a

@@ -17,7 +17,8 @@ go. Per target:
    neighbours still hold the tolerance (a key found needed is tried again only once a key near it
    changed); a target whose rotation hardly moves is tried with its kept keys alone first. After the
    first evaluation, each step evaluates only the segments whose curves its keys changed (a segment's
-   curve depends on its two keys and one more on each side), all targets of a mode in one pass;
+   curve depends on its two keys and one more on each side); the targets of a mode are planned in
+   chunks of a bounded number of samples, all of a chunk in one pass (so memory stays bounded);
 4. the keys are written once, and what the scene now plays is measured against what it played before
    (``played.PlayedMotion``, through Blender's ``frame_set`` where NLA strips play): a target whose
    measured worst is above the tolerance is planned again with a tighter one, or put back as it was.
@@ -48,6 +49,10 @@ _SAMPLES_PER_FRAME = 4
 _MEASURED_SAMPLES_PER_FRAME = 4
 # Refinement starts from an original key about every this many frames.
 _START_SPACING_FRAMES = 4.0
+# Targets are planned together in chunks of at most this many samples (all targets' together): the
+# arithmetic runs on a whole chunk at once (why it is fast), and what it holds stays bounded whatever the
+# size of the rig (each sample of a chunk costs several hundred bytes while it is planned).
+_CHUNK_SAMPLES = 1 << 15
 # Keys are planned to this share of the tolerance: what Blender plays between the samples, and the
 # float32 keys it stores, may differ from the plan by a little (measured afterwards).
 _PLANNING_SHARE = 0.95
@@ -125,8 +130,35 @@ def _selected_frames(keys) -> np.ndarray:
     return np.unique(np.concatenate(frames)) if frames else np.zeros(0)
 
 
+def _plan_in_chunks(jobs) -> None:
+    """Plan `jobs` together by mode and sample frames, in chunks of at most ``_CHUNK_SAMPLES`` samples (one
+    job at least), one chunk after another: the arithmetic runs on a whole chunk at once."""
+    groups = {}
+    for job in jobs:
+        alone = id(job) if job.linear_extrapolation else None  # (its samples reach beyond its keys)
+        groups.setdefault((job.from_mode, len(job.frames), job.frames.tobytes(), alone), []).append(job)
+    for group in groups.values():
+        size = max(1, _CHUNK_SAMPLES // max(len(group[0].frames), 1))
+        for start in range(0, len(group), size):
+            _plan_chunk(group[start:start + size])
+
+
+def _plan_chunk(jobs) -> None:
+    """Plan the keys of `jobs` (sampled on the same frames) together, and keep of the plan only what each
+    writes (``channels``) and its original's rotation at the samples (``before``, for the measurement):
+    the chunk's arrays go with it."""
+    fit = KeyFit.from_sources(jobs)
+    fit.run(range(len(jobs)))
+    for b, job in enumerate(jobs):
+        job.channels = fit.channels(b, job.key_index)
+        job.stored = None  # (a plan again evaluates the original's curves, as read, on the same frames)
+        if job.before is None:
+            job.before = np.ascontiguousarray(fit.before[:, b])
+
+
 class _SimplifyJob:
-    """One target: its original curves (read once), its samples and its keys."""
+    """One target: its original curves (read once), its samples (as stored, and as rotations once planned),
+    and its keys (``channels``: the curves to write, once planned)."""
 
     def __init__(self, target, source, options: SimplifyOptions):
         self.target, self.source = target, source
@@ -138,6 +170,7 @@ class _SimplifyJob:
         frames, self.stored = played.grid_for(source, scene_range, samples_per_frame=_SAMPLES_PER_FRAME)
         self.selected = _selected_frames(source.keys) if options.keep_selected else np.zeros(0)
         self.tolerance_deg = _PLANNING_SHARE * options.tolerance_deg
+        self.before = self.channels = None
         self.sample_at(frames)
 
     def sample_at(self, frames):
@@ -195,7 +228,7 @@ def _simplify_pass(targets, options, progress) -> SimplifyReport:
 
 class _Simplify(pipeline.Edit):
     """Simplify as the edit pipeline runs it: a ``_SimplifyJob`` per target, planned together by mode and sample
-    frames (``KeyFit``), written where keys can go, and planned again tighter where what the scene plays
+    frames in bounded chunks (``KeyFit``), written where keys can go, and planned again tighter where what the scene plays
     went beyond the tolerance (or put back as it was, so that the report never exceeds it)."""
 
     shared_fields = ("status", "reason", "keys_before", "keys_after", "kept_selected")
@@ -203,7 +236,7 @@ class _Simplify(pipeline.Edit):
     def __init__(self, options):
         self.options = options
         self.sources = {}  # each target's curves, read once: for the checks, the plan and a snapshot
-        self.jobs, self.results, self.fit_of = [], {}, {}
+        self.jobs, self.results = [], {}
         self.written, self.reviewed = set(), []
 
     def problem_of(self, target):
@@ -221,14 +254,7 @@ class _Simplify(pipeline.Edit):
         return job
 
     def batches(self, jobs) -> list:
-        fits = {}
-        for job in jobs:  # one plan per mode and sample frames: its arithmetic runs on all of them at once
-            alone = id(job) if job.linear_extrapolation else None  # (its samples reach beyond its keys)
-            fits.setdefault((job.from_mode, len(job.frames), job.frames.tobytes(), alone), []).append(job)
-        for batch in fits.values():
-            fit = KeyFit.from_sources(batch)
-            fit.run(range(len(batch)))
-            self.fit_of.update((id(job), (fit, b)) for b, job in enumerate(batch))
+        _plan_in_chunks(jobs)
         self.reviewed = [job for job in jobs if len(job.key_index) < len(job.keyed)]  # only those lose keys
         return [[job] for job in self.reviewed]
 
@@ -237,9 +263,8 @@ class _Simplify(pipeline.Edit):
         sampled = {}
         if _MEASURED_SAMPLES_PER_FRAME == _SAMPLES_PER_FRAME:
             for job in jobs:
-                fit, b = self.fit_of[id(job)]
                 if not job.linear_extrapolation and not animio.plays_through_nla(job.target.owner):
-                    sampled[job.target] = (job.source, fit.frames, fit.before[:, b])
+                    sampled[job.target] = (job.source, job.frames, job.before)
         return {"samples_per_frame": _MEASURED_SAMPLES_PER_FRAME, "sampled": sampled}
 
     def snapshot_keys(self, job):
@@ -249,9 +274,8 @@ class _Simplify(pipeline.Edit):
         if not self.written:  # the original curves are rewritten from here on
             for each in self.jobs:
                 each.source.detach()
-        fit, b = self.fit_of[id(job)]
         self.written.add(job.target)
-        animio.write_rotation_channels(job.target, job.from_mode, fit.channels(b, job.key_index), set_mode=False,
+        animio.write_rotation_channels(job.target, job.from_mode, job.channels, set_mode=False,
                                        remove_other_modes=False,
                                        extrapolation="LINEAR" if job.linear_extrapolation else None)
 
@@ -264,14 +288,10 @@ class _Simplify(pipeline.Edit):
         if attempt > _MAX_RETRIES:  # put back as it was: the report never exceeds the tolerance
             return (), self._put_back([job for job, _ in over])
         # Plan those again, tighter by how far they went over (what Blender plays decides).
-        fits = {}
         for job, degrees in over:
             job.tolerance_deg *= 0.9 * tolerance / degrees
             job.key_index = job.start_keys()
-            fit, b = self.fit_of[id(job)]
-            fits.setdefault(id(fit), (fit, []))[1].append(b)
-        for fit, members in fits.values():
-            fit.run(members)
+        _plan_in_chunks([job for job, _ in over])
         # No key can go at the tighter tolerance: put back as it was.
         stuck = self._put_back([job for job, _ in over if len(job.key_index) >= len(job.keyed)])
         self.reviewed = [job for job, _ in over if job not in stuck]
