@@ -242,6 +242,11 @@ class RotationSource:
         """Never touch the F-curves again: call before they are rewritten or removed."""
         self._fcurves = None  # a removed FCurve reads garbage on 4.5+; keep no reference
 
+    def forget_evaluator(self) -> None:
+        """Let go of the prepared evaluation of these keys (some tens of bytes per key): built again when
+        next needed. For sources kept while many others are worked on (the keys stay, and what was fetched)."""
+        self._group = None
+
     def prefetch(self, frames) -> None:
         """Evaluate with Blender, now, the pairs at `frames` that will need it (see the class)."""
         if not self.animating or not self.attached:

@@ -625,6 +625,7 @@ def _convert_batches(targets, options, progress=None, set_mode=True, sources=Non
         for batch_jobs, sampled in _sampled_batches(base_batch, options):
             _Batch(batch_jobs, options, sampled).run(advance)
             for job in batch_jobs:
+                job.source.forget_evaluator()  # (the edit may keep the source, for its snapshot)
                 job.source = None  # the keys are not needed any more
             yield [job.target for job in batch_jobs]
     return [job.error if job.error is not None else job.result() for job in jobs]

@@ -90,6 +90,7 @@ class _DirectTarget:
             self.source, self.frames, self.before = sampled
             self.source.prefetch(self.frames)
             self.source.detach()
+            self.source.forget_evaluator()  # (every target is measured before: memory per target stays small)
             return
         self.source = animio.RotationSource(target)
         self.frames, stored = grid_for(self.source, scene_range, frame_range, samples_per_frame)
@@ -98,6 +99,7 @@ class _DirectTarget:
         # Pairs only Blender evaluates (easings, overlapping handles), fetched while the curves exist.
         self.source.prefetch(self.frames)
         self.source.detach()
+        self.source.forget_evaluator()
 
     def compare(self):
         """(envelope of the deviation per sample, frames) against the curves the target has now: the

@@ -168,6 +168,7 @@ class _SimplifyJob:
         # The scene plays the extrapolated motion of linear curves (and their NLA strips'): kept too.
         scene_range = animio.played_frame_range([target]) if self.linear_extrapolation else None
         frames, self.stored = played.grid_for(source, scene_range, samples_per_frame=_SAMPLES_PER_FRAME)
+        source.forget_evaluator()  # (each chunk evaluates its sources together: what one holds goes with it)
         self.selected = _selected_frames(source.keys) if options.keep_selected else np.zeros(0)
         self.tolerance_deg = _PLANNING_SHARE * options.tolerance_deg
         self.before = self.channels = None
