@@ -55,6 +55,9 @@ from ..curvemath import keyplan
 from .identifiers import DEFAULT_INTERPOLATION, DEFAULT_STEP, DEFAULT_TIMING, INTERPOLATIONS, TIMINGS
 
 _MAX_REFINEMENT_PASSES = 12
+# Targets that share mode, range and key frames are re-baked together in chunks of at most this many
+# samples (all targets' together): fast (the maths is vectorised over a chunk) and bounded in memory.
+_CHUNK_SAMPLES = 1 << 15
 # Frames closer than this are one frame (Blender snaps frames within 0.0001 of a key onto it).
 _SAME_FRAME = 1e-4
 # Stored values that differ by less than this (radians or quaternion units) are one value.
@@ -685,10 +688,17 @@ class _Rebake(pipeline.Edit):
     def batches(self, jobs) -> list:
         # (everything is planned and measured: what the keys play outside them is sampled before any write)
         self.outside = _OutsideTheKeys(jobs)
-        batches = {}
+        groups = {}
         for job in jobs:
-            batches.setdefault(job.group_key, []).append(job)
-        return list(batches.values())
+            groups.setdefault(job.group_key, []).append(job)
+        chunks = []  # (of at most _CHUNK_SAMPLES samples)
+        for group in groups.values():
+            job = group[0]
+            samples = len(keyplan.dense_frames(job.key_frames, job.lo, job.hi,
+                                               bake_step=None if self.options.adaptive else self.options.step))
+            size = max(1, _CHUNK_SAMPLES // max(samples, 1))
+            chunks += [group[start:start + size] for start in range(0, len(group), size)]
+        return chunks
 
     def write_batch(self, jobs) -> None:
         for job, result in zip(jobs, _rebake_group(jobs, self.options, self.report.warnings)):
