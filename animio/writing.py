@@ -11,6 +11,11 @@ Order of the work, and why:
 2. only then are the rotation curves of the other properties removed: on 4.4+ a group that
    becomes empty is deleted at once, so removing first would lose the group's place and colour;
 3. ``rotation_mode`` is set only when asked.
+
+Keys closer than ``MERGED_KEY_GAP`` (0.01 frame, compared in float32) are never written: Blender merges
+them into one at the curve's next ``FCurve.update()`` (the writer's own, or any later edit of the
+curve), so the keys would not be what was written, nor what the edit measured. Of such a run of keys
+the first is written (and a curve's last key, which ends its motion); ``WriteResult.stored`` says which.
 """
 
 from __future__ import annotations
@@ -26,7 +31,9 @@ from .errors import InvalidKeysError, NotEditableError
 from .reading import ENUM_BUFFER_DTYPE, read_fcurve_keys, rotation_fcurves
 from .targets import ROTATION_PROPERTIES, RotationTarget, channel_count, rotation_property
 
-__all__ = ["WriteResult", "KeyBlock", "write_rotation", "write_rotation_channels", "write_rotation_block",
+MERGED_KEY_GAP = np.float32(0.01)  # BEZT_BINARYSEARCH_THRESHOLD: keys this close are one to Blender
+
+__all__ = ["MERGED_KEY_GAP", "WriteResult", "KeyBlock", "write_rotation", "write_rotation_channels", "write_rotation_block",
            "keys_from_arrays"]
 
 
@@ -145,6 +152,7 @@ def write_rotation_channels(target: RotationTarget, mode: str,
     for index, keys in enumerate(channels):
         if keys is not None:
             _validate_keys(keys, f"{target.label}: {prop}[{index}]")
+    channels = [None if keys is None else _apart_as_blender_keeps_them(keys) for keys in channels]
     if extrapolation not in (None, 'CONSTANT', 'LINEAR'):
         raise InvalidKeysError(f"extrapolation must be 'CONSTANT' or 'LINEAR', got {extrapolation!r}.")
     _validate_editable(target, set_mode)
@@ -225,6 +233,11 @@ def write_rotation_block(targets: Sequence[RotationTarget], mode: str, block: Ke
     readies = _ready_block(block, targets, prop)
     for target in targets:
         _validate_editable(target, set_mode)
+    if _has_keys_blender_merges(np.asarray(block.co)[..., 0]):  # rows of other key counts: one by one
+        return [write_rotation_channels(target, mode, [block.channel(t, c) for c in range(len(readies[t]))],
+                                        set_mode=set_mode, remove_other_modes=remove_other_modes,
+                                        extrapolation=extrapolation)
+                for t, target in enumerate(targets)]
     return [_write_ready(target, mode, list(row), set_mode, remove_other_modes, extrapolation)
             for target, row in zip(targets, readies)]
 
@@ -280,6 +293,35 @@ def _checked_mode(mode: str) -> str:
     except ValueError as error:
         raise InvalidKeysError(str(error)) from None
     return mode
+
+
+def _has_keys_blender_merges(frames) -> bool:
+    """Whether any two neighbouring frames (last axis) are within ``MERGED_KEY_GAP``, in float32 as Blender
+    compares them."""
+    frames = np.asarray(frames, dtype=np.float32)
+    return frames.shape[-1] > 1 and bool((np.diff(frames, axis=-1) <= MERGED_KEY_GAP).any())
+
+
+def _apart_as_blender_keeps_them(keys: CurveKeys) -> CurveKeys:
+    """`keys` without those Blender would merge into their neighbour: of each run of keys within
+    ``MERGED_KEY_GAP`` of the last one kept, the first is kept, and the curve's last key replaces the
+    key kept before it when the two are that close (validated keys: frames increasing)."""
+    frames = np.asarray(keys.co[:, 0], dtype=np.float32)
+    if not _has_keys_blender_merges(frames):
+        return keys
+    kept = [0]
+    for index in range(1, len(frames)):  # only curves with keys this close get here: rare and short runs
+        if frames[index] - frames[kept[-1]] > MERGED_KEY_GAP:
+            kept.append(index)
+    if len(kept) > 1:
+        kept[-1] = len(frames) - 1  # the last kept key, or one within the gap after it
+    kept = np.asarray(kept)
+
+    def rows(array):
+        return None if array is None else np.asarray(array)[kept]
+    return CurveKeys(rows(keys.co), rows(keys.handle_left), rows(keys.handle_right), rows(keys.interpolation),
+                     keys.linear_extrapolation, rows(keys.handle_left_type), rows(keys.handle_right_type),
+                     rows(keys.easing), rows(keys.selected))
 
 
 def _interpolation_value(name: str) -> int:

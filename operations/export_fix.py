@@ -41,6 +41,9 @@ from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Messag
 
 MAX_KEY_TURN_DEG = 20.0  # two keys this far apart: NLERP strays at most 0.0098 degrees from slerp
 SMALLEST_KEY_GAP = 1.0 / 32  # a jump the keys cannot follow becomes a turn over this many frames
+# Keys along a slerp are at least this far apart: Blender merges keys within 0.01 frame (animio.MERGED_KEY_GAP);
+# a power of two, exact in float32 up to frame 262,144.
+_KEY_SPACING = 1.0 / 64
 _PASSES = 12
 SAMPLES_PER_FRAME = 4  # every quarter frame, as the check and the tests sample
 
@@ -204,7 +207,7 @@ class _ExportFix(pipeline.Edit):
     def write(self, plan) -> None:
         plan.written = animio.write_rotation(plan.target, "QUATERNION", plan.key_frames, plan.key_values,
                                              interpolation="LINEAR", set_mode=True, remove_other_modes=True)
-        plan.result.keys_after = len(plan.key_frames)
+        plan.result.keys_after = len(plan.written.stored[0].co)  # keys within 0.01 frame are written as one
 
     def measured_by_itself(self, plan) -> bool:
         return True
@@ -360,11 +363,13 @@ def _slerp_path(key_frames, values, frames) -> np.ndarray:
 
 def _keys_along_slerp(key_frames, values):
     """The keys, and in each interval turning further than ``MAX_KEY_TURN_DEG`` more keys evenly along the
-    slerp between its two, so that Blender's NLERP between keys is the slerp within 0.01 degrees."""
+    slerp between its two, so that Blender's NLERP between keys is the slerp within 0.01 degrees (as many as fit
+    ``_KEY_SPACING`` apart: in a jump the keys cannot follow, Blender's path and the slerp may part there)."""
     if len(key_frames) == 1:
         return key_frames, values
     turn = rotmath.unit_angle_between(values[:-1], values[1:])
-    pieces = np.maximum(1, np.ceil(turn / MAX_KEY_TURN_DEG)).astype(int)
+    room = np.floor(np.diff(key_frames) / _KEY_SPACING)  # a short interval turning far gets fewer keys
+    pieces = np.maximum(1, np.minimum(np.ceil(turn / MAX_KEY_TURN_DEG), room)).astype(int)
     interval = np.repeat(np.arange(len(pieces)), pieces)
     step = np.arange(len(interval)) - np.repeat(np.cumsum(pieces) - pieces, pieces)
     fraction = step / pieces[interval]

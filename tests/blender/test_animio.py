@@ -521,6 +521,39 @@ def test_the_writer_says_exactly_which_keys_blender_now_holds(empty_scene, handl
     rigs.assert_stored_is_what_blender_holds(target, 'QUATERNION', result.stored)
 
 
+@pytest.mark.parametrize("handle_types", ["FREE", "AUTO_CLAMPED"])
+def test_keys_closer_than_blender_keeps_apart_are_written_as_one_and_stored_says_so(empty_scene, handle_types):
+    """Blender merges keys within 0.01 frame at a curve's next update(): the writer never writes such
+    keys, so what it stored (and the edit measured) stays what Blender holds after any later edit."""
+    obj = new_empty()
+    obj.rotation_mode = 'QUATERNION'
+    target = animio.RotationTarget(obj)
+    frames = np.array([1.0, 1.004, 1.009, 2.0, 1000.0, 1000.005, 1000.02, 1001.0, 1001.006])
+    values = np.linspace(0.0, 1.0, len(frames))
+    kind = HANDLE_TYPE_VALUES[handle_types]
+    keys = animio.CurveKeys(np.column_stack([frames, values]), np.column_stack([frames - 0.1, values]),
+                            np.column_stack([frames + 0.1, values]), np.full(len(frames), 1, dtype=np.int32),
+                            handle_left_type=np.full(len(frames), kind, dtype=np.int32),
+                            handle_right_type=np.full(len(frames), kind, dtype=np.int32))
+    result = animio.write_rotation_channels(target, 'QUATERNION', [keys, None, None, None])
+    stored = result.stored[0]
+    # 1.004 and 1.009 are within 0.01 of 1, 1000.005 of 1000; the last key ends the curve (1001 goes).
+    np.testing.assert_array_equal(stored.frames, np.float32([1.0, 2.0, 1000.0, 1000.02, 1001.006]))
+    np.testing.assert_array_equal(stored.co[:, 1], np.float32(values[[0, 3, 4, 6, 8]]))
+    rigs.assert_stored_is_what_blender_holds(target, 'QUATERNION', result.stored)
+    fcurve = animio.rotation_fcurves(target, 'QUATERNION')[0]
+    fcurve.update()  # what any later edit of the curve does
+    del fcurve
+    rigs.assert_stored_is_what_blender_holds(target, 'QUATERNION', result.stored)
+    # In a block, a target with keys that close is written as it would be alone.
+    other = animio.RotationTarget(new_empty("Other"))
+    block = animio.KeyBlock(np.broadcast_to(keys.co, (1, 4) + keys.co.shape).copy())
+    block_result, = animio.write_rotation_block([other], 'QUATERNION', block, set_mode=True)
+    for channel in block_result.stored:
+        np.testing.assert_array_equal(channel.frames, stored.frames)
+    rigs.assert_stored_is_what_blender_holds(other, 'QUATERNION', block_result.stored)
+
+
 def random_key_block(rng, target_count, key_count, handle_types):
     """A KeyBlock of quaternion keys (T, 4, K, 2): per-target frames far from 0, random handles, every
     interpolation (easings too) and the given handle types ('mixed': any, per key and side)."""

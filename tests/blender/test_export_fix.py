@@ -146,6 +146,31 @@ def test_a_spin_inside_one_frame_is_said_where_a_sampled_export_cannot_follow_it
     assert result.moved_at_whole_frames_deg <= TOLERANCE
 
 
+def test_keys_that_nearly_cancel_are_fixed_with_keys_blender_keeps_and_an_honest_report(empty_scene):
+    """Every other key nearly the negation of the one before: Blender's per-channel path passes close to
+    zero between them and turns almost 180 degrees in a hair of a frame. The unsampled fix follows it with keys bisected down to
+    1/32 frame; the writer keeps no two keys within Blender's 0.01-frame merge, so the keys Blender holds
+    are the keys the fix measured, and the report is never below what Blender plays."""
+    cases.set_frames(1, 12)
+    rng = np.random.default_rng(7)
+    values = rng.normal(size=(12, 4))
+    values[1::2] = -values[::2] + rng.normal(scale=0.05, size=(6, 4))  # nearly the negation: a path through 0
+    obj = cases.keyed_object("Tumble", "QUATERNION", range(1, 13), values / np.linalg.norm(values, axis=1)[:, None])
+    frames = rigs.check_frames(range(1, 13), 1, 12, seed=3, random_count=400)
+    before = rigs.evaluated_rotations([obj], frames)[:, 0]
+    result, = fix("unsampled").done
+    after = rigs.evaluated_rotations([obj], frames)[:, 0]
+    held = {len(fcurve.keyframe_points) for fcurve in animio_rotation_curves(obj)}
+    assert held == {result.keys_after}
+    moved = rotmath.angle_between(before, after).max()
+    assert result.worst_deviation_deg >= moved - 2e-3, (result.worst_deviation_deg, moved)
+
+
+def animio_rotation_curves(obj):
+    from rotation_doctor import animio
+    return animio.rotation_fcurves(animio.RotationTarget(obj), "QUATERNION")
+
+
 def test_a_take_within_the_tolerance_is_left_as_it_was(empty_scene):
     cases.full_turn_in_two_keys()
     obj = bpy.data.objects["Turn"]
