@@ -24,6 +24,7 @@ import numpy as np
 
 from .. import rotmath
 from ..animio import action_compat, gltf_export
+from ..animio.reading import inspect_rotation
 from ..animio.targets import object_and_bone_targets
 from ..curvemath import gltf_sampler, keyplan
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, degrees_up, plural
@@ -300,8 +301,9 @@ def _node_rotations(owner, channels, worlds, poses, bone_index) -> np.ndarray:
     for i in objects:
         world = worlds[owner.name][:, :3, :3]
         parent = channels[i].parent_name
-        local = world if parent is None else _inverse_3x3(worlds[parent][:, :3, :3]) @ world
+        local, unplayed = _finite(world if parent is None else _inverse_3x3(worlds[parent][:, :3, :3]) @ world)
         result[:, i] = rotmath.from_blender_quaternion(_rotation_of(local), "gltf")
+        result[unplayed, i] = np.nan
     joints = [i for i, c in enumerate(channels) if c.armature is not None]
     if joints:
         pose = poses[owner.name][:, :, :3, :3]
@@ -313,10 +315,21 @@ def _node_rotations(owner, channels, worlds, poses, bone_index) -> np.ndarray:
         if len(children):
             parent_pose = pose[:, [parents[k] for k in children]]
             relative[:, children] = _inverse_3x3(parent_pose) @ relative[:, children]
+        relative, unplayed = _finite(relative)
         q = _rotation_of(relative)
         result[:, np.array(joints)[root]] = rotmath.from_blender_joint_quaternion(q[:, root], "gltf", root=True)
         result[:, np.array(joints)[~root]] = rotmath.from_blender_joint_quaternion(q[:, ~root], "gltf")
+        result[:, joints] = np.where(unplayed[..., None], np.nan, result[:, joints])
     return result
+
+
+def _finite(matrices):
+    """(matrices, not finite): the matrices with identity where Blender played NaN or infinity (a NaN key),
+    and where that was, shape matrices.shape[:-2]."""
+    unplayed = ~np.isfinite(matrices).all(axis=(-2, -1))
+    if unplayed.any():
+        matrices = np.where(unplayed[..., None, None], np.eye(3), matrices)
+    return matrices, unplayed
 
 
 def _inverse_3x3(m) -> np.ndarray:
@@ -371,6 +384,10 @@ def _compare_channels(owner, take_name, channels, frame_range, clock, tolerance_
         return skipped
     frames = _check_frames(frame_range, channels, clock)
     played = _played(owner, channels, frames, bone_index)
+    channels, played, unplayable = _without_unplayable(owner, take_name, channels, frames, played)
+    skipped += unplayable
+    if not channels:
+        return skipped
     # Refined wherever either motion turns fast: Blender's, or the runtime's (a cubic spline that swings
     # through the opposite pose between two keys while Blender holds still).
     travel = np.maximum(keyplan.rotation_travel_deg(played),
@@ -379,6 +396,8 @@ def _compare_channels(owner, take_name, channels, frame_range, clock, tolerance_
     if len(refined) > len(frames):
         extra = np.setdiff1d(refined, frames)
         frames, played = _merged(frames, played, extra, _played(owner, channels, extra, bone_index))
+        channels, played, unplayable = _without_unplayable(owner, take_name, channels, frames, played)
+        skipped += unplayable
     runtime = _runtime_rotations(channels, clock, frames)
     results = skipped
     for column, channel in enumerate(channels):
@@ -393,6 +412,27 @@ def _runtime_rotations(channels, clock, frames) -> np.ndarray:
     times = clock.played_times_of(frames)
     return np.stack([gltf_sampler.sample_rotation(c.times, c.values, c.interpolation, times) for c in channels],
                     axis=1)
+
+
+def _without_unplayable(owner, take_name, channels, frames, played):
+    """(channels, played) without the channels Blender plays as NaN or infinity at some frame (a NaN or
+    infinite key of the node's own transform, or of a parent's), and a skipped TargetCheck for each."""
+    unplayable = ~np.isfinite(played).all(axis=(0, 2))
+    if not unplayable.any():
+        return channels, played, []
+    bad_keys = {target.label: info.bad_keys for target in object_and_bone_targets(owner)
+                for info in [inspect_rotation(target)] if info.bad_keys}
+    skipped = []
+    for column in np.flatnonzero(unplayable):
+        channel = channels[column]
+        label = owner.name if channel.armature is None else f"{owner.name} / {channel.node_name}"
+        frame = float(frames[np.argmax(~np.isfinite(played[:, column]).all(axis=1))])
+        why = bad_keys.get(label) or (f"Blender plays NaN or infinity for it at frame {frame:g} (a NaN or infinite "
+                                      "key of its own transform or of a parent's): fix that key, then check again")
+        skipped.append(TargetCheck(label, take=take_name, interpolation=channel.interpolation))
+        skipped[-1].skip(Message(Code.BAD_KEYS, why, label))
+    keep = np.flatnonzero(~unplayable)
+    return [channels[i] for i in keep], played[:, keep], skipped
 
 
 def _parent_problem(owner, channel) -> Optional[str]:

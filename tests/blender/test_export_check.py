@@ -379,6 +379,23 @@ def test_an_object_parented_to_a_bone_is_skipped_with_the_reason(empty_scene):
     assert "skipped 1" in report.summary()
 
 
+def test_a_nan_key_skips_the_nodes_blender_plays_as_nan_and_the_others_are_checked(empty_scene):
+    """A NaN key of the root bone: Blender plays NaN for it and for the bone under it. Both are skipped (the
+    root with its key's own sentence, the child with what to do), and a plain object beside is checked."""
+    bones_under_a_rolled_parent()
+    keyed_object("Plain", "XYZ", (1, 11), ((0.0, 0.0, 0.0), (0.0, 1.0, 0.0)))
+    fcurve = next(f for f in action_compat.fcurves_of(bpy.data.objects["Rig"])
+                  if f.data_path == 'pose.bones["Root"].rotation_quaternion' and f.array_index == 1)
+    fcurve.keyframe_points[1].co[1] = float("nan")
+    del fcurve
+    report = check()
+    skipped = {result.label: result.reason for result in report.skipped}
+    assert set(skipped) == {"Rig / Root", "Rig / Arm"}
+    assert "has the value NaN" in skipped["Rig / Root"]
+    assert "NaN or infinite key of its own transform or of a parent's" in skipped["Rig / Arm"]
+    assert [result.label for result in report.results if result.status.name != "SKIPPED"] == ["Plain"]
+
+
 @pytest.mark.parametrize("settings, words", [
     ({"export_no_such_thing": 1}, "export_no_such_thing is not a property of Blender's glTF exporter"),
     ("/nonexistent/settings.json", "not 'default', 'unsampled' or a readable JSON file"),
