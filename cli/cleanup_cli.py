@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""`rotation_doctor cleanup FILE -o OUT.blend`: fix sign flips, Euler filter, then simplify; the report
-has each step's entries."""
+"""`rotation_doctor cleanup FILE -o OUT.blend`: fix sign flips, Euler filter, smooth (with --smooth HZ),
+then simplify; the report has each step's entries."""
 
 from . import arguments, simplify_cli
 from .edits import edited_file_report, fidelity_entries, keys_entries, opened_for_edit

@@ -75,7 +75,7 @@ COMMANDS = (
             simplify_cli.run),
     Command("bake", "bake what constraints show into each target's own rotation curves", bake_cli.add_arguments,
             bake_cli.run),
-    Command("cleanup", "fix sign flips, Euler filter, then simplify", cleanup_cli.add_arguments, cleanup_cli.run),
+    Command("cleanup", "fix sign flips, Euler filter, smooth (with --smooth), then simplify", cleanup_cli.add_arguments, cleanup_cli.run),
     Command("smooth", "low-pass the rotations (zero phase) within a cap, pinned frames kept", smooth_cli.add_arguments,
             smooth_cli.run, smooth_cli.DESCRIPTION),
     Command("translate", "say a rotation in another tool's convention (no file needed)",

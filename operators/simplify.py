@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """The operators of the Clean Up panel: Simplify (as few rotation keys as hold the motion within a
-tolerance in degrees), Clean Up (fix sign flips, Euler filter, then simplify) and Bake Visual (what
-constraints show, keyed in each target's own mode)."""
+tolerance in degrees), Clean Up (fix sign flips, Euler filter, smooth when asked, then simplify) and
+Bake Visual (what constraints show, keyed in each target's own mode)."""
 
 import bpy
 
