@@ -605,10 +605,21 @@ def snapshot_rotation(target: RotationTarget, known_keys=None) -> RotationSnapsh
             known = known_keys.channels
             if any(keys is not None and keys.handle_left_type is None for keys in known):
                 known = None  # read without types: not enough to restore
-        curves[prop] = known if known is not None else tuple(
-            None if fc is None else read_fcurve_keys(fc, with_types=True) for fc in fcurves)
+        curves[prop] = tuple(None if keys is None else _compact(keys) for keys in (known if known is not None else (
+            None if fc is None else read_fcurve_keys(fc, with_types=True) for fc in fcurves)))
         extrapolation[prop] = tuple(None if fc is None else fc.extrapolation for fc in fcurves)
     return RotationSnapshot(target, target.rotation_mode, curves, extrapolation)
+
+
+def _compact(keys: CurveKeys) -> CurveKeys:
+    """`keys` in the types Blender stores them in (float32 coordinates, one byte per enum): the same
+    values, 29 bytes a key instead of 65, for a snapshot kept while the rest of a rig is edited."""
+    def enum(array):
+        return None if array is None else np.asarray(array, dtype=ENUM_BUFFER_DTYPE)
+    return CurveKeys(np.asarray(keys.co, dtype=np.float32), np.asarray(keys.handle_left, dtype=np.float32),
+                     np.asarray(keys.handle_right, dtype=np.float32), enum(keys.interpolation),
+                     keys.linear_extrapolation, enum(keys.handle_left_type), enum(keys.handle_right_type),
+                     enum(keys.easing), keys.selected)
 
 
 def restore_rotation(snapshot: RotationSnapshot) -> None:
