@@ -10,7 +10,7 @@ Targets (``targets``)
     RotationTarget, object_and_bone_targets, targets_with_rotation_animation,
     rotation_property, channel_count, ROTATION_MODES, EULER_ORDERS, rotation_paths, takes_in_file
 Reading (``reading``)
-    read_fcurve_keys, rotation_fcurves, read_rotation_keys, RotationKeys,
+    read_fcurve_keys, rotation_fcurves, rotation_key_count, read_rotation_keys, RotationKeys,
     inspect_rotation, RotationAnimationInfo, rotation_mode_animation, bad_keys, BadKeys
 Evaluation (``evaluation``, pure numpy core in ``curvemath.curve_eval``)
     evaluate_fcurves, evaluate_rotation, normalize_rotation, rotation_keyed_frames,
@@ -39,7 +39,7 @@ _BPY_MODULE_OF = {
                      "normalize_rotation_in_place"), "evaluation"),
     **dict.fromkeys(("RotationAnimationInfo", "RotationKeys", "inspect_rotation", "rotation_mode_animation",
                      "bad_keys", "BadKeys",
-                     "read_fcurve_keys", "read_rotation_keys", "rotation_fcurves"), "reading"),
+                     "read_fcurve_keys", "read_rotation_keys", "rotation_fcurves", "rotation_key_count"), "reading"),
     **dict.fromkeys(("AXIS_ANGLE", "EULER_ORDERS", "OBJECT_TRANSFORMS_GROUP", "QUATERNION",
                      "ROTATION_MODES", "ROTATION_PROPERTIES", "RotationTarget", "channel_count",
                      "object_and_bone_targets", "rotation_property",
@@ -75,7 +75,7 @@ __all__ = [
     "rotation_keyed_frames",
     "RotationSource", "RotationSourceGroup",
     "RotationAnimationInfo", "RotationKeys", "inspect_rotation", "rotation_mode_animation", "bad_keys", "BadKeys", "read_fcurve_keys",
-    "read_rotation_keys", "rotation_fcurves",
+    "read_rotation_keys", "rotation_fcurves", "rotation_key_count",
     "QUATERNION", "AXIS_ANGLE", "EULER_ORDERS", "ROTATION_MODES", "ROTATION_PROPERTIES",
     "OBJECT_TRANSFORMS_GROUP", "RotationTarget", "channel_count", "object_and_bone_targets",
     "rotation_property", "targets_with_rotation_animation", "rotation_paths", "TakesInFile", "takes_in_file",

@@ -14,6 +14,7 @@ from .targets import ROTATION_PROPERTIES, RotationTarget, channel_count, rotatio
 __all__ = [
     "read_fcurve_keys",
     "rotation_fcurves",
+    "rotation_key_count",
     "RotationKeys",
     "read_rotation_keys",
     "RotationAnimationInfo",
@@ -95,6 +96,11 @@ def rotation_fcurves(target: RotationTarget, mode_or_property: Optional[str] = N
     container = action_compat.channel_container(target.owner)
     return [action_compat.find_fcurve(container, data_path, index)
             for index in range(channel_count(mode_or_property))]
+
+
+def rotation_key_count(target: RotationTarget) -> int:
+    """Keys of the target's rotation curves of its current mode, all channels together (nothing is read)."""
+    return sum(len(fc.keyframe_points) for fc in rotation_fcurves(target) if fc is not None)
 
 
 @dataclass(frozen=True)

@@ -677,6 +677,7 @@ class _Conversion(pipeline.Edit):
 
     counts_progress_itself = True
     shared_fields = None  # (a sharer's result is a copy of its group's first one)
+    chunked = True
 
     def __init__(self, options, progress, cancellable):
         self.options, self.progress, self.new_mode = options, progress, options.target_mode
@@ -686,15 +687,17 @@ class _Conversion(pipeline.Edit):
         self.snapshot_needed = options.method == "ADAPTIVE" or cancellable
         self.file_takes = animio.takes_in_file() if options.all_takes else None
         self.ambiguous = checks.ambiguous_takes(self.file_takes) if options.all_takes else {}
-        self.sources, self.strips = {}, {}  # each target's curves, read once; its NLA actions to convert
+        # with types: what a snapshot of the curves needs, should the conversion have to be undone
+        self.sources = pipeline.SourcesRead(with_types=self.snapshot_needed)  # read for the checks
+        self.planned = {}  # the chunk's targets' curves (those read for the checks, if kept)
+        self.strips = {}  # each target's NLA actions to convert
         self.strips_only = set()  # targets whose rotation only NLA strips animate: their actions are converted
         self.results, self.outcomes, self.failed = {}, {}, {}
         self.writes = iter(())
 
     def problem_of(self, target):
         options = self.options
-        # with types: what a snapshot of the curves needs, should the conversion have to be undone
-        source = self.sources[target] = animio.RotationSource(target, with_types=self.snapshot_needed)
+        source = self.sources.read(target)
         if not options.all_takes:  # the active action alone; NLA strips that animate it refuse that
             self.strips[target] = []
             return checks.edit_problem(target, options.target_mode, keys=source.keys)
@@ -723,6 +726,7 @@ class _Conversion(pipeline.Edit):
 
     def plan(self, target, result):
         self.results[target], self.outcomes[target] = result, []
+        self.planned[target] = self.sources.take(target)
         return target
 
     def batches(self, firsts) -> list:
@@ -737,7 +741,7 @@ class _Conversion(pipeline.Edit):
         return list(self.strips.get(target, ()))
 
     def snapshot_keys(self, target):
-        return self.sources[target].keys
+        return self.planned[target].keys
 
     def write_batch(self, targets):
         kind, nla_pass = next(self.writes)
@@ -759,7 +763,7 @@ class _Conversion(pipeline.Edit):
 
     def _convert_active_actions(self, firsts):
         actives = [target for target in firsts if target not in self.failed and target not in self.strips_only]
-        batches = _convert_batches(actives, self.options, self.progress, sources=self.sources)
+        batches = _convert_batches(actives, self.options, self.progress, sources=self.planned)
         while True:
             try:
                 next(batches)
@@ -774,8 +778,9 @@ class _Conversion(pipeline.Edit):
                 self.outcomes[target].append(outcome)
 
     def after_writes(self, written) -> list:
-        for target, reason in self.failed.items():  # a surprise (everything was checked): all or nothing
-            self.results[target].skip(f"{reason}; nothing of it was changed")
+        for target, _ in written:  # a surprise (everything was checked): all or nothing
+            if target in self.failed:
+                self.results[target].skip(f"{self.failed[target]}; nothing of it was changed")
         for target, group in written:
             if target not in self.failed:
                 # (the active action's write set the target's; one that only NLA strips animate plays
@@ -783,6 +788,9 @@ class _Conversion(pipeline.Edit):
                 for member in group:
                     member.set_rotation_mode(self.new_mode)
         return [target for target, _ in written if target in self.failed]
+
+    def forget(self, targets) -> None:
+        self.planned = {}
 
     def measured_by_itself(self, target) -> bool:
         return not animio.plays_through_nla(target.owner)

@@ -316,6 +316,8 @@ def _plan_euler_filter(target, result, frame_range) -> Optional[_FixPlan]:
 class _Fix(pipeline.Edit):
     """A fix as the edit pipeline runs it: a plan of the keys to change and add, written in place."""
 
+    chunked = True
+
     def __init__(self, operation, planner, frame_range=None):
         self.operation, self.planner, self.frame_range = operation, planner, frame_range
 

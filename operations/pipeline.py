@@ -82,6 +82,11 @@ class Edit:
     frame_range: Optional[tuple] = None
     #: Whether the edit calls ``progress`` itself (the pipeline then does not).
     counts_progress_itself = False
+    #: Whether the pipeline may run the edit chunk by chunk (:data:`CHUNK_KEYS`): plan, :meth:`batches`,
+    #: measure, write, :meth:`after_writes` and :meth:`review` each chunk of groups before the next one is
+    #: planned, then :meth:`finish` once. An edit that keeps nothing of one chunk's plans that the next
+    #: needs says True (and lets go of a chunk's plans in :meth:`forget`); False: every group at once.
+    chunked = False
 
     def applies(self, target) -> bool:
         """Whether the edit is for `target` at all; one it is not for is left out of the report."""
@@ -175,6 +180,10 @@ class Edit:
         """Last words, once everything is written and measured, before the results get their figures
         (results of targets put back, warnings about what was measured)."""
 
+    def forget(self, plans) -> None:
+        """Once the chunk of `plans` is written and measured (a :attr:`chunked` edit's): let go of what they
+        hold that :meth:`finish` and the report do not need, before the next chunk is planned."""
+
     #: What a target that plays the curves of a first target whose result is not DONE takes of it; None:
     #: all of it (``report.sharer_outcomes``).
     shared_fields = ("status", "reason")
@@ -196,9 +205,14 @@ def run(edit: Edit, targets: Iterable, report: TargetsReport,
 
 def edit_steps(edit: Edit, targets: Iterable, report: TargetsReport,
                progress: Optional[Callable[[int, int], None]] = None):
-    """The pipeline as steps (``operations.steps``): a generator that yields once everything is checked and
-    planned, then after each batch written (and where the edit's ``write_batch`` yields), and returns
-    `report` with a result per target; closed early, it puts back every curve and mode it changed.
+    """The pipeline as steps (``operations.steps``): a generator that yields once everything is checked, then
+    after each batch written (and where the edit's ``write_batch`` yields), and returns `report` with a
+    result per target; closed early, it puts back every curve and mode it changed.
+
+    A :attr:`Edit.chunked` edit is planned, measured, written and checked chunk by chunk (groups of sharers
+    of at most :data:`CHUNK_KEYS` keys in all), so that what it holds does not grow with the rig: of a chunk
+    done, only the results and the snapshots of what was written (float32, to put it back should a later
+    chunk fail or be stopped) are kept.
 
     Progress counts every target given twice (each is checked, then written), unless the edit counts it
     itself (``Edit.counts_progress_itself``).
@@ -208,23 +222,27 @@ def edit_steps(edit: Edit, targets: Iterable, report: TargetsReport,
     if edit.counts_progress_itself:
         progress = None
     results, groups = _screened(edit, given, report, progress)
-    batches = _batches(edit, _plans(edit, groups, results))
-    measured = _played_motion(edit, [item for batch in batches for item in batch])
-    snapshots = {}
+    snapshots, worst = {}, {}
     yield  # nothing written yet
     try:
-        for batch in batches:
-            if progress is not None:
-                progress(len(given) + position.get(batch[0].target, 0), 2 * len(given))
-            for item in batch:
-                if item.target not in snapshots and edit.needs_snapshot(item.plan):
-                    snapshots[item.target] = _snapshot(edit, item)
-            yield from _write(edit, batch, snapshots)
-            yield
-        written = {id(item.plan): item for batch in batches for item in batch}.values()
-        for plan in edit.after_writes([(item.plan, item.group) for item in written]):
-            _put_back(snapshots, _item_of(batches, plan).target)
-        worst = _reviewed(edit, batches, measured, snapshots)
+        for chunk in _chunks(edit, groups):
+            batches = _batches(edit, _plans(edit, chunk, results))
+            measured = _played_motion(edit, [item for batch in batches for item in batch])
+            for batch in batches:
+                if progress is not None:
+                    progress(len(given) + position.get(batch[0].target, 0), 2 * len(given))
+                for item in batch:
+                    if item.target not in snapshots and edit.needs_snapshot(item.plan):
+                        snapshots[item.target] = _snapshot(edit, item)
+                yield from _write(edit, batch, snapshots)
+                yield
+            written = {id(item.plan): item for batch in batches for item in batch}.values()
+            for plan in edit.after_writes([(item.plan, item.group) for item in written]):
+                _put_back(snapshots, _item_of(batches, plan).target)
+            worst.update(_reviewed(edit, batches, measured, snapshots))
+            if edit.chunked:
+                edit.forget([item.plan for item in written])
+            del batches, measured, written  # (the chunk's plans and samples go before the next is planned)
     except BaseException:  # (GeneratorExit too: a stop) put back everything written, then go on stopping
         for target in reversed(list(snapshots)):
             _put_back(snapshots, target)
@@ -234,6 +252,61 @@ def edit_steps(edit: Edit, targets: Iterable, report: TargetsReport,
     if progress is not None:
         progress(2 * len(given), 2 * len(given))
     return report
+
+
+#: A chunked edit's chunks hold groups of at most this many rotation keys in all (one group at least): its
+#: plans and measurement hold some hundreds of bytes per key of a chunk, a few tens of megabytes.
+CHUNK_KEYS = 1 << 17
+
+
+def _chunks(edit, groups) -> list:
+    """`groups` in the chunks the edit is run in, in order: all of them at once unless it is chunked."""
+    if not edit.chunked:
+        return [groups]
+    chunks, keys = [], CHUNK_KEYS
+    for group in groups:
+        count = animio.rotation_key_count(group[0])
+        if keys + count > CHUNK_KEYS:
+            chunks.append([])
+            keys = 0
+        chunks[-1].append(group)
+        keys += count
+    return chunks
+
+
+class SourcesRead:
+    """Targets' curves read when they are screened (``animio.RotationSource``), kept for their plan while
+    they hold at most :data:`CHUNK_KEYS` keys in all (the first chunk's): the others are read again when
+    planned, so that what screening reads does not stay for the whole rig.
+
+    Parameters
+    ----------
+    source_options
+        Keyword arguments of ``animio.RotationSource`` (``with_types``).
+    """
+
+    def __init__(self, **source_options):
+        self.options, self.kept, self.keys = source_options, {}, 0
+
+    def read(self, target):
+        """`target`'s curves, read now (kept if there is room)."""
+        source = animio.RotationSource(target, **self.options)
+        count = sum(channel.key_count for channel in source.keys.channels if channel is not None)
+        if self.keys + count <= CHUNK_KEYS:
+            self.kept[target] = source
+            self.keys += count
+        return source
+
+    def take(self, target):
+        """`target`'s curves as read for screening if they were kept (no longer kept), else read again."""
+        source = self.kept.pop(target, None)
+        if source is not None and source.attached:
+            return source
+        return animio.RotationSource(target, **self.options)
+
+    def get(self, target):
+        """`target`'s curves if they are kept, else None."""
+        return self.kept.get(target)
 
 
 def _screened(edit, given, report, progress):

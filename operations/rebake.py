@@ -660,22 +660,23 @@ class _Rebake(pipeline.Edit):
     curves is measured from the keys written (``_RebakeGroup``), the others by the pipeline."""
 
     shared_fields = None  # (a sharer of a target left unchanged is left unchanged alike, with its counts)
+    chunked = True
 
     def __init__(self, options, report):
         self.options, self.report = options, report
-        self.sources = {}  # each target's curves, read once: for the checks, the re-bake and a snapshot
+        # each target's curves, read for the checks (the first chunk's kept for the re-bake and a snapshot)
+        self.sources = pipeline.SourcesRead(with_types=True)
         self.results = {}  # each job's target's result, filled in when its batch is written
-        self.outside = None
+        self.outside = []  # per chunk, what its curves play outside their keys
 
     def problem_of(self, target):
-        source = self.sources[target] = animio.RotationSource(target, with_types=True)
-        return checks.edit_problem(target, keys=source.keys)
+        return checks.edit_problem(target, keys=self.sources.read(target).keys)
 
     def new_result(self, target):
         return RebakeResult.of(target, target.rotation_mode)
 
     def plan(self, target, result):
-        job, unchanged = _prepare(target, self.options, self.report.warnings, self.sources.get(target))
+        job, unchanged = _prepare(target, self.options, self.report.warnings, self.sources.take(target))
         if job is None:
             pipeline.fill_in(result, unchanged)
             return None
@@ -687,7 +688,7 @@ class _Rebake(pipeline.Edit):
 
     def batches(self, jobs) -> list:
         # (everything is planned and measured: what the keys play outside them is sampled before any write)
-        self.outside = _OutsideTheKeys(jobs)
+        self.outside.append(_OutsideTheKeys(jobs))
         groups = {}
         for job in jobs:
             groups.setdefault(job.group_key, []).append(job)
@@ -715,8 +716,8 @@ class _Rebake(pipeline.Edit):
         result.moved_deg, result.moved_frame = degrees, frame
 
     def finish(self, report) -> None:
-        if self.outside is not None:
-            report.warnings.extend(self.outside.changes())
+        for outside in self.outside:
+            report.warnings.extend(outside.changes())
 
 
 @pipeline.edit_function

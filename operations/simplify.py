@@ -233,22 +233,23 @@ class _Simplify(pipeline.Edit):
     went beyond the tolerance (or put back as it was, so that the report never exceeds it)."""
 
     shared_fields = ("status", "reason", "keys_before", "keys_after", "kept_selected")
+    chunked = True
 
     def __init__(self, options):
         self.options = options
-        self.sources = {}  # each target's curves, read once: for the checks, the plan and a snapshot
-        self.jobs, self.results = [], {}
+        # each target's curves, read for the checks (the first chunk's kept for the plan and a snapshot)
+        self.sources = pipeline.SourcesRead(with_types=True)
+        self.jobs, self.results = [], {}  # (the chunk's)
         self.written, self.reviewed = set(), []
 
     def problem_of(self, target):
-        source = self.sources[target] = animio.RotationSource(target, with_types=True)
-        return _problem(target, source.keys)
+        return _problem(target, self.sources.read(target).keys)
 
     def new_result(self, target):
         return SimplifyResult.of(target, target.rotation_mode)
 
     def plan(self, target, result):
-        job = _SimplifyJob(target, self.sources[target], self.options)
+        job = _SimplifyJob(target, self.sources.take(target), self.options)
         result.keys_before, result.kept_selected = len(job.keyed), len(job.selected)
         self.jobs.append(job)
         self.results[target] = result
@@ -272,7 +273,7 @@ class _Simplify(pipeline.Edit):
         return job.source.keys
 
     def write(self, job) -> None:
-        if not self.written:  # the original curves are rewritten from here on
+        if job.source.attached:  # the chunk's original curves are rewritten from here on
             for each in self.jobs:
                 each.source.detach()
         self.written.add(job.target)
@@ -301,6 +302,10 @@ class _Simplify(pipeline.Edit):
     def _put_back(self, jobs) -> list:
         self.written.difference_update(job.target for job in jobs)
         return jobs
+
+    def forget(self, jobs) -> None:
+        self.finish(None)  # (the chunk's results are final)
+        self.jobs, self.reviewed = [], []
 
     def finish(self, report) -> None:
         for job in self.jobs:
