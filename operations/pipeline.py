@@ -263,10 +263,10 @@ def _chunks(edit, groups) -> list:
     """`groups` in the chunks the edit is run in, in order: all of them at once unless it is chunked."""
     if not edit.chunked:
         return [groups]
-    chunks, keys = [], CHUNK_KEYS
+    chunks, keys = [], 0
     for group in groups:
         count = animio.rotation_key_count(group[0])
-        if keys + count > CHUNK_KEYS:
+        if not chunks or keys + count > CHUNK_KEYS:
             chunks.append([])
             keys = 0
         chunks[-1].append(group)
