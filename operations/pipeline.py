@@ -14,6 +14,9 @@
    **report**: per target its own result with its own figure, a target that plays another's curves a
    ``report.sharer_outcomes`` copy of that one's result (``shares_with``).
 
+A :attr:`Edit.chunked` edit runs steps 2 to 6 chunk by chunk (groups of sharers of at most :data:`CHUNK_KEYS`
+keys), so that what it holds does not grow with the rig; what puts back the chunks written stays.
+
 How an operation plugs in
 -------------------------
 An editing operation is a subclass of :class:`Edit` that supplies its plan and its write::
