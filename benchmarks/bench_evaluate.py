@@ -36,6 +36,7 @@ import bpy  # noqa: E402
 from rotation_doctor import animio  # noqa: E402
 from rotation_doctor.animio import action_compat  # noqa: E402
 from rotation_doctor.curvemath import curve_eval  # noqa: E402
+from rigs_for_benchmarks import set_free_handles  # noqa: E402
 
 AGREEMENT = 1e-5
 
@@ -59,10 +60,7 @@ def build_curves(count, rng):
         fcurve.extrapolation = 'LINEAR' if c % 2 else 'CONSTANT'
         fcurve.update()
         if c % 4 == 0:
-            for side, sign in (("left", -1.0), ("right", 1.0)):  # FREE: Blender keeps them as written
-                handle = np.column_stack([x + sign * rng.uniform(0.5, 5, n), y + rng.normal(0, 0.3, n)])
-                points.foreach_set(f"handle_{side}_type", np.zeros(n, np.int32))
-                points.foreach_set(f"handle_{side}", handle.astype(np.float32).ravel())
+            set_free_handles(points, x, y, (0.5, 5), 0.3, rng)
         curves.append(fcurve)
     return curves
 

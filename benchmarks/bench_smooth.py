@@ -38,7 +38,7 @@ import bpy  # noqa: E402
 from rotation_doctor import animio, rotmath  # noqa: E402
 from rotation_doctor.curvemath import smoothing  # noqa: E402
 from rotation_doctor.operations import smooth  # noqa: E402
-from rigs_for_benchmarks import run_on_rotation_keys  # noqa: E402
+from rigs_for_benchmarks import evaluated_rotations, run_on_rotation_keys  # noqa: E402
 
 MOCAP = Path(__file__).resolve().parents[2] / "shared" / "data" / "01_01.bvh"
 
@@ -67,14 +67,7 @@ def jittered_mocap(path, noise_deg, seed):
 
 
 def played(rnas, frames):
-    scene = bpy.context.scene
-    result = np.empty((len(frames), len(rnas), 4))
-    for i, frame in enumerate(frames):
-        whole = int(np.floor(frame))
-        scene.frame_set(whole, subframe=float(frame - whole))
-        for j, rna in enumerate(rnas):
-            result[i, j] = tuple(rna.matrix_basis.to_3x3().normalized().to_quaternion())
-    return result
+    return evaluated_rotations(rnas, frames)
 
 
 def run_blender(rig, cutoff, order):

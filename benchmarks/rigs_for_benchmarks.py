@@ -3,10 +3,18 @@
 Not a benchmark itself (`make bench` runs benchmarks/bench_*.py). Import after bpy.
 """
 
+import sys
+from pathlib import Path
+
 import bpy
 import numpy as np
 
 from rotation_doctor import animio
+
+# The tests' helpers (tests/blender/rigs.py), shared so that a benchmark builds and measures as the tests
+# do: what Blender plays of each rna at each frame, FREE handles written as Blender keeps them.
+sys.path.append(str(Path(__file__).resolve().parents[1] / "tests" / "blender"))
+from rigs import evaluated_rotations, set_free_handles  # noqa: E402,F401
 
 SEED = 20240917
 RIG_NAME = "BenchRig"
@@ -120,3 +128,4 @@ def run_on_rotation_keys(rig, operator, **properties):
     bpy.ops.object.mode_set(mode="OBJECT")
     assert result == {"FINISHED"}, result
     return seconds, cpu_seconds
+

@@ -5,6 +5,7 @@
 - Tests under tests/blender/ need the bpy module. Where it cannot be imported they are skipped with the
   reason, except in CI (CI=true), where a missing bpy is an error.
 - ``empty_scene``: every test module under tests/blender/ starts from Blender's empty factory scene.
+- ``registered``: the extension registered for one test.
 """
 
 import atexit
@@ -56,6 +57,17 @@ def empty_scene():
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     yield bpy.context.scene
+
+
+@pytest.fixture
+def registered():
+    """The extension registered (its operators, panels and scene settings) for the test, unregistered after;
+    a module that needs more (a scene of its own, reports cleared) defines its own."""
+    import rotation_doctor
+
+    rotation_doctor.register()
+    yield
+    rotation_doctor.unregister()
 
 
 # Add-ons that leave bpy 4.2.23 (as a module) crashing with SIGSEGV when the interpreter exits after

@@ -69,6 +69,16 @@ def random_smooth_values(mode, count, rng, step_deg=25.0):
     return euler if mode == "XYZ" else rotmath.continuous_track(q, mode, np.zeros(3))
 
 
+def set_free_handles(points, x, y, reach, wobble, rng):
+    """FREE handles on every key of `points` (n keys at frames `x`, values `y`), Blender keeps them as
+    written: each reaches a uniform `reach` = (low, high) frames out, its value `y` plus normal `wobble`."""
+    n = len(x)
+    for side, sign in (("left", -1.0), ("right", 1.0)):
+        handle = np.column_stack([x + sign * rng.uniform(*reach, n), y + rng.normal(0, wobble, n)])
+        points.foreach_set(f"handle_{side}_type", np.zeros(n, np.int32))
+        points.foreach_set(f"handle_{side}", handle.astype(np.float32).ravel())
+
+
 def rotations_shown(rnas, frames, matrix_of):
     """Quaternions (len(frames), len(rnas), 4) of `matrix_of(rna)` (a mathutils matrix, scale divided
     out here) for each rna at each frame, set with scene.frame_set (sub-frames included)."""

@@ -130,10 +130,7 @@ def random_curves(container, count, rng):
         if rng.random() < 0.4:
             # Free handles reaching up to 10 frames out: segments are 1 to ~40 frames, so many
             # handles overlap or are longer than their segment.
-            for side, sign in (("left", -1.0), ("right", 1.0)):  # FREE: Blender keeps them as written
-                handle = np.column_stack([x + sign * rng.uniform(0, 10, n), y + rng.normal(0, 3, n)])
-                points.foreach_set(f"handle_{side}_type", np.zeros(n, np.int32))
-                points.foreach_set(f"handle_{side}", handle.astype(np.float32).ravel())
+            rigs.set_free_handles(points, x, y, (0, 10), 3, rng)
         curves.append(fcurve)
     return curves
 

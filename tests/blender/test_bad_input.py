@@ -338,13 +338,6 @@ def test_keys_spread_over_more_frames_than_one_run_samples_are_refused():
                                "its keys span frames 1 to 1.5e+06 (1,500,000 frames), more than the 1,000,000")
 
 
-@pytest.fixture
-def registered():
-    rotation_doctor.register()
-    yield
-    rotation_doctor.unregister()
-
-
 def test_operators_refuse_a_huge_frame_range_with_the_message(registered):
     obj = _keyed_object("Thing", "XYZ")
     bpy.context.view_layer.objects.active = obj

@@ -165,14 +165,6 @@ def test_objects_that_play_the_same_action_are_simplified_together():
     assert any("Second plays the same curves" in w for w in report.warnings)
 
 
-@pytest.fixture
-def registered():
-    import rotation_doctor
-    rotation_doctor.register()
-    yield
-    rotation_doctor.unregister()
-
-
 def test_the_operator_simplifies_every_bone_and_the_cli_writes_a_report(tmp_path, registered):
     rig, targets = rig_in_every_mode(np.random.default_rng(5))
     result = bpy.ops.rotation_doctor.simplify(scope="ALL", tolerance=0.2)

@@ -201,14 +201,6 @@ def test_simplify_after_smoothing_keeps_the_pins_and_the_cap():
     rigs.assert_reported_worst_is_honest(result.worst_deviation_deg, worst, slack=5e-3)
 
 
-@pytest.fixture
-def registered():
-    import rotation_doctor
-    rotation_doctor.register()
-    yield
-    rotation_doctor.unregister()
-
-
 def select_keys_at(target, frames):
     """Select the target's rotation keys at `frames` (every channel) and no other."""
     for fcurve in animio.rotation_fcurves(target):
