@@ -180,6 +180,24 @@ class Edit:
     shared_fields = ("status", "reason")
 
 
+class KeysEdit(Edit):
+    """An edit of keyed curves that reads each target's once, with key types (``sources``: for the checks, the
+    plan and the snapshot), leaves muted curves alone, and starts each result as a ``result_type``."""
+
+    result_type = None  #: the ``report.EditOutcome`` subclass of the edit's results
+    sources: dict  #: per target, its ``animio.RotationSource`` (the subclass makes it in ``__init__``)
+
+    def problem_of(self, target):
+        source = self.sources[target] = animio.RotationSource(target, with_types=True)
+        problem = checks.edit_problem(target, keys=source.keys)
+        if problem is None and animio.inspect_rotation(target, source.keys).muted_channels:
+            return checks.MUTED
+        return problem
+
+    def new_result(self, target):
+        return self.result_type.of(target, target.rotation_mode)
+
+
 class _Planned:
     """A plan, the target it edits first and the group of targets that play its curves."""
 

@@ -35,7 +35,7 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from .. import animio
-from . import checks, pipeline, played, takes
+from . import pipeline, played, takes
 from .keyfit import KeyFit
 from .report import DEFAULT_TOLERANCE_DEG, EditReport, KeyedOutcome, Status, TargetsReport, plural
 from ..curvemath import keyplan
@@ -193,16 +193,6 @@ class _SimplifyJob:
         return np.union1d(self.protected, keyplan.indices_of(self.frames, self.keyed[::every]))
 
 
-def _problem(target, keys=None):
-    """Why simplify cannot edit `target` (its keys, when read already), or None."""
-    problem = checks.edit_problem(target, keys=keys)
-    if problem is not None:
-        return problem
-    if animio.inspect_rotation(target, keys).muted_channels:
-        return checks.MUTED
-    return None
-
-
 @pipeline.edit_function
 def simplify_targets(targets: Iterable, options: SimplifyOptions = SimplifyOptions(),
                      progress: Optional[Callable[[int, int], None]] = None) -> SimplifyReport:
@@ -227,25 +217,19 @@ def _simplify_pass(targets, options, progress) -> SimplifyReport:
     return pipeline.run(_Simplify(options), targets, SimplifyReport(options), progress)
 
 
-class _Simplify(pipeline.Edit):
+class _Simplify(pipeline.KeysEdit):
     """Simplify as the edit pipeline runs it: a ``_SimplifyJob`` per target, planned together by mode and sample
     frames in bounded chunks (``KeyFit``), written where keys can go, and planned again tighter where what the scene plays
     went beyond the tolerance (or put back as it was, so that the report never exceeds it)."""
 
     shared_fields = ("status", "reason", "keys_before", "keys_after", "kept_selected")
+    result_type = SimplifyResult
 
     def __init__(self, options):
         self.options = options
         self.sources = {}  # each target's curves, read once: for the checks, the plan and a snapshot
         self.jobs, self.results = [], {}
         self.written, self.reviewed = set(), []
-
-    def problem_of(self, target):
-        source = self.sources[target] = animio.RotationSource(target, with_types=True)
-        return _problem(target, source.keys)
-
-    def new_result(self, target):
-        return SimplifyResult.of(target, target.rotation_mode)
 
     def plan(self, target, result):
         job = _SimplifyJob(target, self.sources[target], self.options)

@@ -34,7 +34,7 @@ import numpy as np
 
 from .. import animio, rotmath
 from ..curvemath import keyplan, smoothing
-from . import checks, keyfit, pipeline, simplify
+from . import keyfit, pipeline, simplify
 from .identifiers import (DEFAULT_SMOOTH_CAP_DEG, DEFAULT_SMOOTH_CUTOFF_HZ, DEFAULT_SMOOTH_KEYS,
                           DEFAULT_SMOOTH_ORDER, SMOOTH_KEYS)
 from .report import (DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport,
@@ -181,13 +181,6 @@ class _Job:
         return self.source.mode
 
 
-def _problem(target, keys):
-    problem = checks.edit_problem(target, keys=keys)
-    if problem is None and animio.inspect_rotation(target, keys).muted_channels:
-        return checks.MUTED
-    return problem
-
-
 def _pinned_frames(source, options) -> np.ndarray:
     """The frames to keep: the options' and, with keep_selected, those of selected keys."""
     pinned = [np.asarray(options.pinned, dtype=np.float64).reshape(-1)]
@@ -324,11 +317,13 @@ def smooth_targets(targets: Iterable, options: SmoothOptions = SmoothOptions(),
     return pipeline.run(_Smooth(options, rate, scene, report), targets, report, progress)
 
 
-class _Smooth(pipeline.Edit):
+class _Smooth(pipeline.KeysEdit):
     """Smooth as the edit pipeline runs it: a ``_Job`` per target, smoothed together with the others keyed on
     the same frames, written; where Blender's curves stray past the cap between the keys, smoothed again
     within a tighter cap there (:meth:`review`, up to ``MAX_CAP_PASSES`` writes), else put back and skipped;
     with ``keys='SIMPLIFY'`` then simplified (the last write), and measured again."""
+
+    result_type = SmoothResult
 
     def __init__(self, options, rate, scene, report):
         self.options, self.rate, self.scene, self.report = options, rate, scene, report
@@ -336,13 +331,6 @@ class _Smooth(pipeline.Edit):
         self.sources, self.jobs = {}, []
         self.detached, self.pending = False, set()
         self.to_simplify = None  # the jobs Simplify is to write, once the cap holds
-
-    def problem_of(self, target):
-        source = self.sources[target] = animio.RotationSource(target, with_types=True)
-        return _problem(target, source.keys)
-
-    def new_result(self, target):
-        return SmoothResult.of(target, target.rotation_mode)
 
     def plan(self, target, result):
         job = _prepare(target, self.sources[target], result, self.options, self.rate, self.report.warnings)
