@@ -44,14 +44,18 @@ def frame_range_problem(start, end, what="the frame range", plural=False) -> "st
     return None
 
 
-def validate_frame_range(frame_range, what="the frame range"):
+def validate_frame_range(frame_range, what="the frame range", one_frame=True):
     """Raise ValueError with :func:`frame_range_problem`'s sentence when `frame_range` cannot be sampled,
-    or when it ends before it starts (one frame is a range)."""
+    or when it ends before it starts; one frame is a range unless `one_frame` is False (an edit of the
+    motion between frames: a conversion's bake, a re-bake, a smooth)."""
     if frame_range is None:
         return
     problem = frame_range_problem(*frame_range, what=what)
-    if problem is None and float(frame_range[1]) < float(frame_range[0]):
-        problem = f"{what} must not end before it starts, got {frame_range[0]:g} to {frame_range[1]:g}"
+    start, end = float(frame_range[0]), float(frame_range[1])
+    if problem is None and end < start:
+        problem = f"{what} must not end before it starts, got {start:g} to {end:g}"
+    if problem is None and end == start and not one_frame:
+        problem = f"{what} must start before it ends, got {start:g} to {end:g}"
     if problem is not None:
         raise ValueError(problem)
 

@@ -80,9 +80,7 @@ class ConversionOptions:
             raise ValueError(f"the tolerance must be a positive number of degrees, got {self.tolerance_deg}")
         if int(self.step) != self.step or self.step < 1:
             raise ValueError(f"the bake step must be a whole number of frames >= 1, got {self.step}")
-        if self.frame_range is not None and not self.frame_range[0] < self.frame_range[1]:
-            raise ValueError(f"the frame range must start before it ends, got {tuple(self.frame_range)}")
-        keyplan.validate_frame_range(self.frame_range)
+        keyplan.validate_frame_range(self.frame_range, one_frame=False)
 
 
 @dataclass

@@ -103,9 +103,7 @@ class RebakeOptions:
             raise ValueError(f"the step must be a whole number of frames >= 1, got {self.step}")
         if not self.tolerance_deg > 0:
             raise ValueError(f"the tolerance must be a positive number of degrees, got {self.tolerance_deg}")
-        if self.frame_range is not None and not self.frame_range[0] < self.frame_range[1]:
-            raise ValueError(f"the frame range must start before it ends, got {tuple(self.frame_range)}")
-        keyplan.validate_frame_range(self.frame_range)
+        keyplan.validate_frame_range(self.frame_range, one_frame=False)
 
     @property
     def description(self) -> str:

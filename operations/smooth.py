@@ -98,9 +98,7 @@ class SmoothOptions:
                              f"the cap ({self.cap_deg:g}°), which it is part of")
         if not np.all(np.isfinite(np.asarray(self.pinned, dtype=np.float64))):
             raise ValueError("pinned frames must be finite numbers")
-        if self.frame_range is not None and not self.frame_range[0] < self.frame_range[1]:
-            raise ValueError(f"the frame range must start before it ends, got {tuple(self.frame_range)}")
-        keyplan.validate_frame_range(self.frame_range)
+        keyplan.validate_frame_range(self.frame_range, one_frame=False)
         smoothing.butterworth_sos(self.order, self.cutoff_hz, frame_rate or self.frame_rate or 1e9)
 
     @property

@@ -55,11 +55,7 @@ class ROTATION_DOCTOR_OT_convert_rotation_mode(StepwiseOperation, FrameRange, Co
 
     target_mode: option_properties.target_mode_property()
     scope: option_properties.scope_property("convert")
-    all_takes: bpy.props.BoolProperty(
-        name="All Takes", default=True,
-        description="Also convert the target's other takes (the actions of its NLA strips, and unused "
-                    "actions made for it, such as an FBX file's other takes), so that they still play in "
-                    "the new mode. Off: the active action alone")
+    all_takes: option_properties.all_takes_property("convert", default=True)  # (so that they play in the new mode)
 
     def draw_options(self, layout):
         Conversion.draw_options(self, layout)

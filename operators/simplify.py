@@ -18,11 +18,7 @@ class _KeyReducing(ScopedOperation):
     keep_selected: bpy.props.BoolProperty(
         name="Keep Selected Keys", default=False,
         description="Keep every frame where a rotation channel has a selected key, with its pose (contacts)")
-    all_takes: bpy.props.BoolProperty(
-        name="All Takes", default=False,
-        description="Also the target's other takes (the actions of its NLA strips, and unused actions made "
-                    "for it, such as an FBX or glTF file's other animations), each on its own. Off: the "
-                    "active action alone (the result says how many other takes were left alone)")
+    all_takes: option_properties.all_takes_property("clean up or simplify")
 
     def draw_options(self, layout):
         for name in ("tolerance", "keep_selected", "all_takes"):

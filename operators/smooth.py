@@ -17,7 +17,6 @@ class ROTATION_DOCTOR_OT_smooth(FrameRange, ScopedOperation, bpy.types.Operator)
     bl_idname = "rotation_doctor.smooth"
     bl_label = "Smooth Rotations"
     verb, progress_verb, report_key, changes = "smooth", "Smoothing", "smooth", "smoothed"
-    library_call = staticmethod(smooth.smooth_targets)
 
     cutoff: option_properties.smooth_cutoff_property()
     order: option_properties.smooth_order_property()

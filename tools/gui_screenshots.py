@@ -274,12 +274,20 @@ class Recorder:
     def prop_enum(self, data, name, value, text="", **_kwargs):
         self.texts.append(f"<{name}:{value} {text}>")
 
-    def template_list(self, list_type, list_id, data, name, *_args, **_kwargs):
+    def template_list(self, _list_type, _list_id, data, name, *_args, **_kwargs):
         for item in getattr(data, name):
             self.texts.append(f"row {item.label} {item.kind} {item.frame_start:g}-{item.frame_end:g}")
 
     def __getattr__(self, name):  # row(), column(), box(), split(), separator() ...
         return lambda *args, **kwargs: Recorder(self.texts)
+
+
+def scan_then(x, top, bottom, then):
+    """Hover down the sidebar at `x` from `top` to `bottom` (``Scan``: what each row's button runs), in the
+    step `then`; returns the timer's next interval."""
+    state["scan"] = Scan(x, top, bottom)
+    state["step"] = then
+    return 0.5
 
 
 def panel_texts(window, view3d, sidebar):
@@ -375,11 +383,46 @@ def run():
         return None
 
 
+# The sidebar's pictures, each taken once its panels have settled: NAME (the steps NAME_settle, then
+# NAME_picture) -> (its file, the height it is cut to or None, the step after).
+SIDEBAR_PICTURES = {
+    "far": ("sidebar_far.png", 420, "undo_park"),  # Tail at frame 2095: "-175.0°" in the Euler table whole
+    "results": ("sidebar_results.png", None, "wide_sidebar"),  # the result boxes of the three panels
+    "takes_fixed": ("sidebar_takes_fixed.png", None, "mocap_import"),
+}
+
+
+# Steps that wait for the sidebar's panels to settle (``settle``), and the step each goes on with. (undo_park:
+# the mouse over the viewport, so that no button is highlighted in the pictures.)
+SETTLE_THEN = {"jumped_settle": "sidebar_picture", "undo_park": "undo_before", "undone_settle": "undone",
+               "redone_settle": "redone", "cancel_settle": "cancel_check", "takes_settle": "takes_named",
+               "mocap_listed_settle": "mocap_find_flip", "mocap_graph_settle": "mocap_graph_picture",
+               **{f"{name}_settle": f"{name}_picture" for name in SIDEBAR_PICTURES}}
+
+
+def settling_step(step, window, view3d, sidebar):
+    """Run `step` if it only settles (``SETTLE_THEN``) or shoots the sidebar and goes on (NAME_picture of
+    ``SIDEBAR_PICTURES``), and return the timer's next interval; None for any other step."""
+    if step in SETTLE_THEN:
+        return settle(window, view3d, SETTLE_THEN[step])
+    name = step.removesuffix("_picture")
+    if name == step or name not in SIDEBAR_PICTURES:
+        return None
+    file_name, most_height, after = SIDEBAR_PICTURES[name]
+    x, y, w, h = screen_box(window, sidebar)
+    shoot(os.path.join(OUT, file_name), (x, y, w, h if most_height is None else min(h, most_height)))
+    state["step"] = after
+    return 0.3
+
+
 def _run():
     wm = bpy.context.window_manager
     window, view3d = area_of("VIEW_3D")
     sidebar = region_of(view3d, "UI")
     step = state["step"]
+    settled = settling_step(step, window, view3d, sidebar)
+    if settled is not None:
+        return settled
 
     if step == "start":
         import addon_utils
@@ -394,9 +437,7 @@ def _run():
         if not rotation_tab_shown(window, sidebar):
             return 0.3
         x, y, w, h = screen_box(window, sidebar)
-        state["scan"] = Scan(x + w // 2, y, y + h)
-        state["step"] = "find_analyze"
-        return 0.5
+        return scan_then(x + w // 2, y, y + h, "find_analyze")
 
     if step == "find_analyze":
         if not state["scan"].tick(wm):
@@ -431,9 +472,7 @@ def _run():
         for area in window.screen.areas:
             area.tag_redraw()
         x, y, w, h = screen_box(window, sidebar)
-        state["scan"] = Scan(x + 40, y, y + h)  # over the names, which start at the list's left edge
-        state["step"] = "find_finding"
-        return 0.5
+        return scan_then(x + 40, y, y + h, "find_finding")  # over the names, which start at the list's left edge
 
     if step == "find_finding":
         if not state["scan"].tick(wm):
@@ -462,9 +501,6 @@ def _run():
         # Wait until the panels have slid to their new heights (the Euler table's note came or went).
         state["step"] = "jumped_settle"
         return 0.3
-
-    if step == "jumped_settle":
-        return settle(window, view3d, "sidebar_picture")
 
     if step == "sidebar_picture":
         shoot(os.path.join(OUT, "window.png"))
@@ -562,9 +598,6 @@ def _run():
         return 1.0
 
     # --- for Fix, Convert and Re-bake: the operation, a real Ctrl+Z, a real Ctrl+Shift+Z --------------
-    if step == "undo_park":  # the mouse over the viewport, so that no button is highlighted in the pictures
-        return settle(window, view3d, "undo_before")
-
     if step == "undo_before":
         if not state["undo_todo"]:
             state["step"] = "cancel_start"
@@ -601,9 +634,6 @@ def _run():
         state["step"] = "undone_settle"
         return 1.0
 
-    if step == "undone_settle":
-        return settle(window, view3d, "undone")
-
     if step == "undone":
         name, operator, label, verb = state["undo_todo"][0]
         check_as_saved(f"{name}_undo", state["before"], window, view3d, sidebar)
@@ -613,9 +643,6 @@ def _run():
         xdo("key", "ctrl+shift+z")
         state["step"] = "redone_settle"
         return 1.0
-
-    if step == "redone_settle":
-        return settle(window, view3d, "redone")
 
     if step == "redone":
         name, operator, label, verb = state["undo_todo"].pop(0)
@@ -636,9 +663,7 @@ def _run():
         _window, timeline = area_of("DOPESHEET_EDITOR")
         status(f"timeline shows frames {view_frames(timeline)[0]:.0f} to {view_frames(timeline)[1]:.0f}")
         x, y, w, h = screen_box(window, sidebar)
-        state["scan"] = Scan(x + 40, y, y + h)
-        state["step"] = "find_far"
-        return 0.5
+        return scan_then(x + 40, y, y + h, "find_far")
 
     if step == "find_far":
         if not state["scan"].tick(wm):
@@ -672,15 +697,6 @@ def _run():
         state["step"] = "far_settle"
         return 0.5
 
-    if step == "far_settle":
-        return settle(window, view3d, "far_picture")
-
-    if step == "far_picture":  # Tail at frame 2095: "-175.0°" in the Euler Orders table must be whole
-        x, y, w, h = screen_box(window, sidebar)
-        shoot(os.path.join(OUT, "sidebar_far.png"), (x, y, w, min(h, 420)))
-        state["step"] = "undo_park"
-        return 0.3
-
     # --- Esc during a conversion: everything as it was ---------------------------------------------
     if step == "cancel_start":
         state["before"], state["modes_before"] = snapshot(window, view3d, sidebar), rotation_modes()
@@ -693,9 +709,6 @@ def _run():
         xdo("mousemove", view3d.x + 200, window.height - (view3d.y + view3d.height // 2), "key", "Escape")
         state["step"] = "cancel_settle"
         return 3.0  # the time a conversion left running would need to end (see undo_after)
-
-    if step == "cancel_settle":
-        return settle(window, view3d, "cancel_check")
 
     if step == "cancel_check":
         report = addon("settings.last_reports").LAST_REPORTS.get("convert")
@@ -716,15 +729,6 @@ def _run():
         scroll_sidebar(window, sidebar, 40)
         state["step"] = "results_settle"
         return 0.5
-
-    if step == "results_settle":
-        return settle(window, view3d, "results_picture")
-
-    if step == "results_picture":
-        x, y, w, h = screen_box(window, sidebar)
-        shoot(os.path.join(OUT, "sidebar_results.png"), (x, y, w, h))
-        state["step"] = "wide_sidebar"
-        return 0.3
 
     if step == "wide_sidebar":  # the same sidebar dragged 150 pixels wider: nothing may break there either
         offsets = state.setdefault("wide_offsets", [1, 4, 7, 0, 10])
@@ -875,9 +879,6 @@ def takes_and_mocap_step(step, wm, window, view3d, sidebar):
         state["step"] = "takes_settle"
         return 0.5
 
-    if step == "takes_settle":
-        return settle(window, view3d, "takes_named")
-
     if step == "takes_named":
         texts = panel_texts(window, view3d, sidebar)
         wanted = f"Action: {TAKE_NAMES[0]}, 1 of {len(TAKE_NAMES)} takes"
@@ -888,9 +889,7 @@ def takes_and_mocap_step(step, wm, window, view3d, sidebar):
               str(state["robot_flips_before"]))
         x, y, w, h = screen_box(window, sidebar)
         shoot(os.path.join(OUT, "sidebar_takes.png"), (x, y, w, h))
-        state["scan"] = Scan(x + w // 3, y, y + h)
-        state["step"] = "takes_find_fix"
-        return 0.5
+        return scan_then(x + w // 3, y, y + h, "takes_find_fix")
 
     if step == "takes_find_fix":
         if not state["scan"].tick(wm):
@@ -920,15 +919,6 @@ def takes_and_mocap_step(step, wm, window, view3d, sidebar):
         state["step"] = "takes_fixed_settle"
         return 0.3
 
-    if step == "takes_fixed_settle":
-        return settle(window, view3d, "takes_fixed_picture")
-
-    if step == "takes_fixed_picture":
-        x, y, w, h = screen_box(window, sidebar)
-        shoot(os.path.join(OUT, "sidebar_takes_fixed.png"), (x, y, w, h))
-        state["step"] = "mocap_import"
-        return 0.3
-
     # --- the flipping mocap rig: Analyze timed from the click, a jump framed in the Graph Editor ------
     if step == "mocap_import":
         rig = import_flipping_mocap(window, view3d)
@@ -945,9 +935,7 @@ def takes_and_mocap_step(step, wm, window, view3d, sidebar):
         bpy.context.scene.frame_set(MOCAP_START)
         x, y, w, h = screen_box(window, sidebar)
         scroll_sidebar(window, sidebar, -40)
-        state["scan"] = Scan(x + w // 2, y, min(y + h, y + 400))
-        state["step"] = "mocap_find_analyze"
-        return 0.5
+        return scan_then(x + w // 2, y, min(y + h, y + 400), "mocap_find_analyze")
 
     if step == "mocap_find_analyze":
         if not state["scan"].tick(wm):
@@ -999,9 +987,6 @@ def takes_and_mocap_step(step, wm, window, view3d, sidebar):
         state["step"] = "mocap_listed_settle"
         return 0.3
 
-    if step == "mocap_listed_settle":
-        return settle(window, view3d, "mocap_find_flip")
-
     if step == "mocap_find_flip":
         if "scan_flip" not in state:
             x, y, w, h = screen_box(window, sidebar)
@@ -1039,9 +1024,6 @@ def takes_and_mocap_step(step, wm, window, view3d, sidebar):
               f"values {low:.2f} to {high:.2f}")
         state["step"] = "mocap_graph_settle"
         return 0.5
-
-    if step == "mocap_graph_settle":
-        return settle(window, view3d, "mocap_graph_picture")
 
     if step == "mocap_graph_picture":
         _window, graph = area_of("GRAPH_EDITOR")

@@ -60,6 +60,15 @@ def flips_in_each_take(obj):
     return found
 
 
+def pressed(module, name, operator, all_takes):
+    """Press `operator`'s button on panel `name` (having checked that it hands on the panel's All Takes as
+    `all_takes`); the panel's lines after."""
+    button = buttons(draw(panel(module, name)))[operator]
+    assert button.properties["all_takes"] is all_takes
+    assert button.run() == {"FINISHED"}
+    return texts(draw(panel(module, name)))
+
+
 def test_every_operation_panel_names_the_active_take_among_the_takes_of_the_active_object(registered):
     dancer_with_three_takes()
     for module, name in ((diagnose, "diagnose"), (operations, "fix"), (operations, "convert"),
@@ -80,44 +89,36 @@ def test_fix_with_all_takes_removes_the_flips_of_every_take_and_says_how_many_ta
     dancer = dancer_with_three_takes()
     assert flips_in_each_take(dancer) == {"Walk": 1, "Run": 1, "Jump": 1}
     registered.rotation_doctor.fix_all_takes = True
-    fix = buttons(draw(panel(operations, "fix")))["rotation_doctor.fix_quaternion_flips"]
-    assert fix.properties["all_takes"] is True
-    assert fix.run() == {"FINISHED"}
+    labels = pressed(operations, "fix", "rotation_doctor.fix_quaternion_flips", all_takes=True)
     assert flips_in_each_take(dancer) == {"Walk": 0, "Run": 0, "Jump": 0}
     assert dancer.animation_data.action.name == "Walk"  # the active take is put back
-    labels = texts(draw(panel(operations, "fix")))
     assert "Removed 3 flips on 1 target" in labels  # one object, three takes
     assert "3 takes changed, 0 left alone" in labels
 
 
 def test_fix_without_all_takes_changes_the_active_take_only_and_says_which_it_left_alone(registered):
     dancer = dancer_with_three_takes()
-    fix = buttons(draw(panel(operations, "fix")))["rotation_doctor.fix_quaternion_flips"]
-    assert fix.properties["all_takes"] is False
-    assert fix.run() == {"FINISHED"}
+    labels = pressed(operations, "fix", "rotation_doctor.fix_quaternion_flips", all_takes=False)
     assert flips_in_each_take(dancer) == {"Walk": 0, "Run": 1, "Jump": 1}
-    assert "1 take changed, 2 left alone" in texts(draw(panel(operations, "fix")))
+    assert "1 take changed, 2 left alone" in labels
 
 
 def test_rebake_with_all_takes_rebakes_every_take_within_what_it_reports(registered):
     dancer = dancer_with_three_takes()
     registered.rotation_doctor.rebake_all_takes = True
-    rebake = buttons(draw(panel(operations, "rebake")))["rotation_doctor.rebake"]
-    assert rebake.run() == {"FINISHED"}
+    labels = pressed(operations, "rebake", "rotation_doctor.rebake", all_takes=True)
     assert flips_in_each_take(dancer) == {"Walk": 0, "Run": 0, "Jump": 0}  # SLERP takes the short way
     report = LAST_REPORTS["rebake"]
     assert sorted(r.action or "Walk" for r in report.rebaked) == sorted(TAKE_NAMES)
-    assert "3 takes changed, 0 left alone" in texts(draw(panel(operations, "rebake")))
+    assert "3 takes changed, 0 left alone" in labels
 
 
 def test_clean_up_with_all_takes_cleans_every_take(registered):
     dancer = dancer_with_three_takes()
     registered.rotation_doctor_cleanup.all_takes = True
-    clean_up = buttons(draw(panel(cleanup, "cleanup")))["rotation_doctor.clean_up"]
-    assert clean_up.properties["all_takes"] is True
-    assert clean_up.run() == {"FINISHED"}
+    labels = pressed(cleanup, "cleanup", "rotation_doctor.clean_up", all_takes=True)
     assert flips_in_each_take(dancer) == {"Walk": 0, "Run": 0, "Jump": 0}
-    assert "3 takes changed, 0 left alone" in texts(draw(panel(cleanup, "cleanup")))
+    assert "3 takes changed, 0 left alone" in labels
 
 
 def test_convert_offers_all_takes_in_the_panel_and_converts_every_take(registered):

@@ -172,6 +172,10 @@ def test_frame_ranges_past_float32_half_frames_or_longer_than_a_run_samples_are_
     keyplan.validate_frame_range((5, 5))  # one frame is a range
     with pytest.raises(ValueError, match="must not end before it starts, got 30 to 20"):
         keyplan.validate_frame_range((30, 20))
+    with pytest.raises(ValueError, match="must start before it ends, got 5 to 5"):
+        keyplan.validate_frame_range((5, 5), one_frame=False)  # an edit between frames needs two
+    with pytest.raises(ValueError, match="must not end before it starts"):
+        keyplan.validate_frame_range((30, 20), one_frame=False)
 
 
 def _hermite_track(frames, key_frames, values, slopes):
