@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
@@ -281,12 +281,10 @@ class RotationAnimationInfo:
         Components whose curves have F-curve modifiers.
     muted_channels : tuple of int
         Components whose curves are muted.
-    nan_key_count : int
-        Keys of the current mode's curves that no edit may start from (:func:`bad_keys`): a NaN or
-        infinite frame, value or handle; or, on a curve without those, keys out of time order or
-        repeated.
     bad_keys : str or None
-        The first of them in a sentence that names the curve, the key, its frame and the fix.
+        The first key of the current mode's curves that no edit may start from (:func:`bad_keys`: a NaN
+        or infinite frame, value or handle; or, on a curve without those, keys out of time order or
+        repeated), in a sentence that names the curve, the key, its frame and the fix.
     key_frame_range : tuple
         (first, last) keyed frame of the current mode's curves; () without keys or with bad keys.
     key_count : int
@@ -295,8 +293,6 @@ class RotationAnimationInfo:
         False when the action is linked or a non-editable override.
     not_editable_reason : str or None
         Why, in a sentence for the user.
-    ungrouped_channels : tuple of int
-        Components whose curves are in no group.
     empty_curves : tuple of str
         Rotation curves of any mode with no keys and no modifiers ("rotation_euler[0]"): Blender plays
         nothing from them (scripts leave them, with ``fcurves.new`` and no keys).
@@ -309,11 +305,9 @@ class RotationAnimationInfo:
     driven_channels: tuple
     channels_with_modifiers: tuple
     muted_channels: tuple
-    nan_key_count: int
     key_count: int
     editable: bool
     not_editable_reason: Optional[str]
-    ungrouped_channels: tuple = field(default=())
     bad_keys: Optional[str] = None
     key_frame_range: tuple = ()
     empty_curves: tuple = ()
@@ -354,8 +348,8 @@ class _CurveFacts:
     """What :func:`inspect_rotation` learns from one mode's curves, channel by channel."""
 
     def __init__(self):
-        self.keyed, self.with_modifiers, self.muted, self.ungrouped = [], [], [], []
-        self.nan_keys = self.key_count = 0
+        self.keyed, self.with_modifiers, self.muted = [], [], []
+        self.key_count = 0
         self.first_bad, self.first_frame, self.last_frame = None, np.inf, -np.inf
 
     def add(self, index, fcurve, known):
@@ -365,8 +359,7 @@ class _CurveFacts:
         if fcurve is None:
             return
         self.key_count += count
-        for flagged, applies in ((self.with_modifiers, len(fcurve.modifiers)), (self.muted, fcurve.mute),
-                                 (self.ungrouped, fcurve.group is None)):
+        for flagged, applies in ((self.with_modifiers, len(fcurve.modifiers)), (self.muted, fcurve.mute)):
             if applies:
                 flagged.append(index)
         if count:
@@ -379,7 +372,6 @@ class _CurveFacts:
                               _get(points, "handle_right", count, 2), None)
         bad = bad_keys(f"{fcurve.data_path}[{index}]", known.co, known.handle_left, known.handle_right)
         if bad is not None:
-            self.nan_keys += bad.count
             self.first_bad = self.first_bad or bad.sentence
         else:
             self.first_frame = min(self.first_frame, float(known.co[0, 0]))
@@ -433,6 +425,6 @@ def inspect_rotation(target: RotationTarget, keys: Optional[RotationKeys] = None
     return RotationAnimationInfo(
         target=target, mode=mode, keyed_channels=tuple(facts.keyed), animated_properties=animated,
         driven_channels=_driven_channels(target, prop), channels_with_modifiers=tuple(facts.with_modifiers),
-        muted_channels=tuple(facts.muted), nan_key_count=facts.nan_keys, key_count=facts.key_count,
-        editable=reason is None, not_editable_reason=reason, ungrouped_channels=tuple(facts.ungrouped),
+        muted_channels=tuple(facts.muted), key_count=facts.key_count,
+        editable=reason is None, not_editable_reason=reason,
         bad_keys=facts.first_bad, empty_curves=empty, key_frame_range=facts.key_frame_range)

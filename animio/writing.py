@@ -36,7 +36,7 @@ class WriteResult:
 
     Attributes
     ----------
-    curves_created, curves_rewritten, curves_removed, keys_written : int
+    keys_written : int
     stored : tuple of (CurveKeys or None)
         Per component, the keys of the written curve as Blender now holds them for evaluation
         (positions and handles as float32 arrays, the numbers Blender stores: the handles it kept or
@@ -45,9 +45,6 @@ class WriteResult:
         evaluates the new curves from these without reading them back.
     """
 
-    curves_created: int
-    curves_rewritten: int
-    curves_removed: int
     keys_written: int
     stored: tuple = ()
 
@@ -237,7 +234,7 @@ def _write_ready(target: RotationTarget, mode: str, readies: list, set_mode: boo
     container = action_compat.ensure_channel_container(target.owner)
     data_path = target.data_path(prop)
     group = None  # looked up when a curve has to be created
-    created = rewritten = keys_written = 0
+    keys_written = 0
     stored = [None] * count
     for index, ready in enumerate(readies):
         if ready is None:
@@ -247,16 +244,13 @@ def _write_ready(target: RotationTarget, mode: str, readies: list, set_mode: boo
             if group is None:
                 group = _group_for_new_curves(target, container)
             fcurve = action_compat.new_fcurve(container, data_path, index, group)
-            created += 1
         else:
             fcurve.keyframe_points.clear()
-            rewritten += 1
         if extrapolation is not None:
             fcurve.extrapolation = extrapolation
         stored[index] = _fill_keys(fcurve, ready)
         keys_written += ready.count
 
-    removed = 0
     if remove_other_modes:
         for other in ROTATION_PROPERTIES:
             if other == prop:
@@ -266,12 +260,11 @@ def _write_ready(target: RotationTarget, mode: str, readies: list, set_mode: boo
                 fcurve = action_compat.find_fcurve(container, other_path, index)
                 if fcurve is not None:
                     action_compat.remove_fcurve(container, fcurve)
-                    removed += 1
             del fcurve  # a removed FCurve reads garbage on 4.5+; keep no reference
 
     if set_mode:
         target.set_rotation_mode(mode)
-    return WriteResult(created, rewritten, removed, keys_written, tuple(stored))
+    return WriteResult(keys_written, tuple(stored))
 
 
 def _checked_mode(mode: str) -> str:

@@ -190,7 +190,6 @@ class AnalysisReport(TargetsReport):
     ``report.TargetsReport`` of TargetAnalysis results (``analyzed``, ``skipped``)."""
 
     options: AnalysisOptions
-    scene_name: Optional[str] = None
 
     nothing_done = "Nothing analysed"
     analyzed = property(lambda self: self.done)

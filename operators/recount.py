@@ -18,7 +18,6 @@ def keep_analysis(scene, targets, report, all_takes, counted_after=""):
     """Keep `report` (an ``analysis.AnalysisReport`` of `targets`, the active actions) as the scene's
     findings, with the fingerprints of the curves analysed and, with `all_takes`, a line per other take;
     without it how many other takes were left alone. `counted_after`: the edit it was counted again for."""
-    report.scene_name = scene.name
     settings = getattr(scene, "rotation_doctor", None)
     if settings is None:
         return

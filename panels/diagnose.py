@@ -97,7 +97,7 @@ class ROTATION_DOCTOR_UL_findings(bpy.types.UIList):
         name="Sort By", items=SORT_ITEMS, default="TARGET",
         description="The order of the list (Sort by Name, A-Z, wins when it is on)")
 
-    def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index=0):
+    def draw_item(self, context, layout, data, item, icon, _active_data, _active_propname, index=0):
         # At the default sidebar width (291 px), with the list's scroll bar, the frames ("12081–12095",
         # "12081.5→12082") and the severity ("340°") must fit whole: they are the information. A long
         # name is cut instead; its tooltip has it.

@@ -80,12 +80,17 @@ def _follows_preference(key, preference, fallback):
 
 # --- findings ----------------------------------------------------------------------------------------
 
-class RotationDoctorFinding(bpy.types.PropertyGroup):
-    """One problem found by the analysis: a gimbal-lock region, a quaternion sign flip or an Euler jump."""
+class _TargetNames:
+    """Which target a stored row is about: its label for people, its names for code (labels can collide)."""
 
     label: bpy.props.StringProperty(name="Target", description="The object, or \"Armature / Bone\"")
     object_name: bpy.props.StringProperty(name="Object", description="The object that holds the rotation")
     bone_name: bpy.props.StringProperty(name="Bone", description="The pose bone, empty for the object itself")
+
+
+class RotationDoctorFinding(_TargetNames, bpy.types.PropertyGroup):
+    """One problem found by the analysis: a gimbal-lock region, a quaternion sign flip or an Euler jump."""
+
     kind: bpy.props.EnumProperty(
         name="Kind", items=FINDING_KIND_ITEMS, default="GIMBAL",
         description="What kind of problem this is")
@@ -113,16 +118,13 @@ class RotationDoctorOrderScore(bpy.types.PropertyGroup):
         name="Frames in Lock", description="Analysed frames within the threshold of gimbal lock")
 
 
-class RotationDoctorAnalyzedTarget(bpy.types.PropertyGroup):
+class RotationDoctorAnalyzedTarget(_TargetNames, bpy.types.PropertyGroup):
     """One target of the last analysis: its Euler order ranking, or why it was skipped."""
 
     fingerprint: bpy.props.StringProperty(
         name="Fingerprint",
         description="Its rotation curves when analysed (key counts and a checksum of the keys): the "
                     "findings describe the curves while they still match")
-    label: bpy.props.StringProperty(name="Target", description="The object, or \"Armature / Bone\"")
-    object_name: bpy.props.StringProperty(name="Object", description="The object that holds the rotation")
-    bone_name: bpy.props.StringProperty(name="Bone", description="The pose bone, empty for the object itself")
     rotation_mode: bpy.props.StringProperty(name="Mode", description="Its rotation mode when analysed")
     gimbal_order: bpy.props.StringProperty(
         name="Gimbal Order", description="The Euler order its gimbal-lock regions were measured in")
@@ -165,8 +167,6 @@ class RotationDoctorResult(bpy.types.PropertyGroup):
     worst_frame: bpy.props.FloatProperty(name="Worst Frame", description="Where the largest change is")
     has_worst_frame: bpy.props.BoolProperty(
         name="Has Worst Frame", description="The largest change has a frame (it is not zero)")
-    worst_label: bpy.props.StringProperty(
-        name="Worst Target", description="The object, or \"Armature / Bone\", with the largest change")
 
 
 # --- the scene's settings ----------------------------------------------------------------------------

@@ -303,7 +303,6 @@ def store_result(scene, key, report):
     result.worst_deg = 0.0 if worst is None else worst.worst_deviation_deg
     result.has_worst_frame = worst is not None and worst.worst_frame is not None
     result.worst_frame = worst.worst_frame if result.has_worst_frame else 0.0
-    result.worst_label = worst.label if worst is not None else ""
     result.has_result = True
 
 

@@ -265,7 +265,6 @@ def test_the_operator_changes_no_animation_and_keeps_the_report_for_the_panel(re
     assert all(np.array_equal(before[key], after[key]) for key in before)
     report = LAST_REPORTS["analyze"]
     assert isinstance(report, analysis.AnalysisReport) and len(report.analyzed) == 7
-    assert report.scene_name == bpy.context.scene.name
     # It replaces the scene's stored findings: an undo step of its own (test_sidebar_undo.py).
     assert "UNDO" in bpy.types.ROTATION_DOCTOR_OT_analyze.bl_options
     assert bpy.ops.rotation_doctor.analyze(scope="ALL", range_mode="CUSTOM", frame_start=20,

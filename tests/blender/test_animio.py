@@ -324,11 +324,11 @@ def test_reading_finds_keys_of_the_current_mode_and_reports_partial_channels(emp
     info = animio.inspect_rotation(target)
     assert info.keyed_channels == (False, False, True)
     assert info.animated_properties == ("rotation_euler",)
-    assert info.key_count == 3 and info.nan_key_count == 0
+    assert info.key_count == 3 and info.bad_keys is None
     assert info.editable and info.not_editable_reason is None
 
 
-def test_ungrouped_curves_are_found(empty_scene):
+def test_ungrouped_curves_are_read(empty_scene):
     obj = new_empty()
     container = action_compat.ensure_channel_container(obj)
     for index in range(3):  # what 4.2's keyframe_insert makes for pose bones: no group
@@ -337,8 +337,7 @@ def test_ungrouped_curves_are_found(empty_scene):
         fcurve.keyframe_points.foreach_set("co", np.array([1, index], np.float32))
     obj.rotation_mode = 'XYZ'
     info = animio.inspect_rotation(animio.RotationTarget(obj))
-    assert info.keyed_channels == (True, True, True)
-    assert info.ungrouped_channels == (0, 1, 2)
+    assert info.keyed_channels == (True, True, True) and info.key_count == 3
 
 
 def test_nan_keys_and_drivers_are_reported(empty_scene):
@@ -348,7 +347,7 @@ def test_nan_keys_and_drivers_are_reported(empty_scene):
     fcurve.keyframe_points.foreach_set("co", np.array([1, np.nan, 10, 1], np.float32))
     obj.driver_add("rotation_euler", 1)
     info = animio.inspect_rotation(animio.RotationTarget(obj))
-    assert info.nan_key_count == 1
+    assert info.bad_keys.startswith("rotation_euler[0]: key 0 at frame 1 has the value NaN")
     assert info.driven_channels == (1,)
 
 
@@ -465,8 +464,7 @@ def test_round_trip_gives_back_the_same_keys_handles_and_types(empty_scene):
         easing=np.zeros(k, int), selected=np.array([1, 0, 0, 1, 0, 1], bool))
     auto = animio.keys_from_arrays([1, 3, 9], [0.0, 0.5, 0.25], "LINEAR")
     result = animio.write_rotation_channels(target, 'XZY', [keys, None, auto], set_mode=True)
-    assert (result.curves_created, result.curves_rewritten, result.curves_removed, result.keys_written) == \
-        (2, 0, 0, 9)
+    assert result.keys_written == 9
 
     back = animio.read_rotation_keys(target)
     assert obj.rotation_mode == 'XZY' and back.keyed_channels == (True, False, True)
@@ -552,8 +550,7 @@ def test_a_block_write_leaves_what_writing_each_target_leaves(empty_scene, handl
     for t, (in_block, alone) in enumerate(pairs):
         one = animio.write_rotation_channels(alone, 'QUATERNION', [block.channel(t, c) for c in range(4)],
                                              remove_other_modes=False)
-        assert (results[t].curves_created, results[t].curves_rewritten, results[t].keys_written) == \
-            (one.curves_created, one.curves_rewritten, one.keys_written) == ((0, 4) if t == 0 else (4, 0)) + (100,)
+        assert results[t].keys_written == one.keys_written == 100
         rigs.assert_stored_is_what_blender_holds(in_block, 'QUATERNION', results[t].stored)
         for ours, theirs in zip(results[t].stored, one.stored):
             for name in ("co", "handle_left", "handle_right", "interpolation"):
@@ -617,7 +614,6 @@ def test_mode_change_write_leaves_other_curves_byte_identical_and_keeps_the_grou
     euler = np.array([(0, 0, 0), (np.pi / 2, 0, 0), (np.pi, 0, 0)])
     result = animio.write_rotation(target, 'XYZ', frames, euler, set_mode=True)
 
-    assert (result.curves_created, result.curves_removed) == (3, 4)
     after = [curve_snapshot(fc) for fc in fcurve_list(rig) if fc.data_path not in rotation_paths]
     assert after == before
     assert [g.name for g in action_compat.groups_of(rig)] == groups_before
@@ -642,8 +638,7 @@ def test_rewriting_the_same_mode_replaces_keys_in_place(empty_scene):
     result = animio.write_rotation(target, 'ZYX', [2, 4], [(0.1, 0.2, 0.3), (0.4, 0.5, 0.6)],
                                    interpolation="LINEAR")
 
-    assert (result.curves_created, result.curves_rewritten, result.curves_removed) == (0, 3, 0)
-    assert len(fcurve_list(obj)) == count_before
+    assert len(fcurve_list(obj)) == count_before  # the curves rewritten in place, none created or removed
     assert [curve_snapshot(fc) for fc in fcurve_list(obj) if fc.data_path != "rotation_euler"] == others_before
     z_curve = animio.rotation_fcurves(target)[2]
     assert [m.type for m in z_curve.modifiers] == ['CYCLES']

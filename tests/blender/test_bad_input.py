@@ -152,18 +152,17 @@ def test_a_bad_bone_key_names_the_bone_curve_and_the_others_are_still_edited():
     assert rig.pose.bones["Hand"].rotation_mode == "QUATERNION"
 
 
-def test_inspect_rotation_counts_keys_with_bad_values_or_handles_and_names_the_first():
+def test_inspect_rotation_names_the_first_key_with_a_bad_value_or_handle():
     obj = _keyed_object("Broken", "XYZ")
     _poke(obj, 0, "co", 1, 1, np.inf)
     _poke(obj, 0, "co", 2, 1, -np.inf)
     _poke(obj, 2, "handle_left", 3, 0, np.nan)
     info = animio.inspect_rotation(animio.RotationTarget(obj))
-    assert info.nan_key_count == 3
     assert info.bad_keys.startswith("rotation_euler[0]: key 1 at frame 11 has the value inf")
     assert info.key_frame_range == ()
     clean = _keyed_object("Clean", "XYZ")
     info = animio.inspect_rotation(animio.RotationTarget(clean))
-    assert info.nan_key_count == 0 and info.bad_keys is None and info.key_frame_range == (1.0, 31.0)
+    assert info.bad_keys is None and info.key_frame_range == (1.0, 31.0)
 
 
 # ---------------------------------------------------------------------------------------------
