@@ -76,9 +76,8 @@ def _said_once(text, owners):
 def warn(args, warnings, targets, python_driven_names=()):
     """Print the `warnings` about `targets` in short, and keep them for the file's report entry."""
     # A target whose Python driver is off has its own reason in the table: no second word on drivers.
-    # (A warning is a sentence about a label: it is matched by label, its target's words.)
-    driven_labels = {target.label for target in targets if target.names in python_driven_names}
-    warnings = [w for w in warnings if not (w.code is Code.DRIVEN and w.label in driven_labels)]
+    # (Matched by names: two targets can have one label.)
+    warnings = [w for w in warnings if not (w.code is Code.DRIVEN and w.names in python_driven_names)]
     lines = warnings_in_short(warnings, {target.label for target in targets})
     for line in lines:
         print(f"warning: {line}", file=sys.stderr)

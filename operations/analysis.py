@@ -386,7 +386,7 @@ def _analysis_steps(targets, options, progress):
         result.notes = _notes(target, curves)
         for note in result.notes:
             if note.code is Code.DRIVEN:
-                report.warnings.append(Message(Code.DRIVEN, f"{target.label}: {note}", target.label))
+                report.warnings.append(Message.about(target, Code.DRIVEN, f"{target.label}: {note}"))
         result.frame_range = frame_range
         result.keys = int(len(key_index))
         result.frames_analyzed = int(len(frames))

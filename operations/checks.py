@@ -204,7 +204,7 @@ def screen(targets, problem_of, new_mode: Optional[str] = None):
         if problem is not None:
             refused.append((target, problem))
             if problem.code is Code.DRIVEN:
-                warnings.append(Message(Code.DRIVEN, f"{target.label} skipped: {problem}", target.label))
+                warnings.append(Message.about(target, Code.DRIVEN, f"{target.label} skipped: {problem}"))
             continue
         groups.setdefault(shared_curves_key(target), []).append(target)
     asked = set(targets)
@@ -219,9 +219,9 @@ def screen(targets, problem_of, new_mode: Optional[str] = None):
             refused.extend((target, problem) for target in group)
             continue
         for player in members[1:]:
-            warnings.append(Message(Code.SHARER_INCLUDED, f"{player.label} plays the same curves as {group[0].label}: "
-                                    "changed with it" + ("" if player in asked else " (it was not selected)"),
-                                    player.label))
+            warnings.append(Message.about(player, Code.SHARER_INCLUDED,
+                                          f"{player.label} plays the same curves as {group[0].label}: changed "
+                                          "with it" + ("" if player in asked else " (it was not selected)")))
         screened.append(members)
     return screened, refused, warnings
 

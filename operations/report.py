@@ -54,20 +54,27 @@ class Code(enum.Enum):
 
 
 class Message(str):
-    """A sentence for the user with what it is about as data: ``code`` (a :class:`Code`) and ``label``
-    (the target the sentence is about and starts with, or None).
+    """A sentence for the user with what it is about as data: ``code`` (a :class:`Code`), ``label`` (the
+    target the sentence is about and starts with, or None) and ``names`` (that target's (object name,
+    bone name or None), or None): labels can collide (armature "Rig" with bone "A / B", armature "Rig / A"
+    with bone "B"), so code tells targets apart by ``names``.
 
     It is a ``str``: wherever the sentence goes (the status bar, a tooltip, a table, JSON) it is the
-    sentence, unchanged. Decisions read ``code`` and ``label``, never the words.
+    sentence, unchanged. Decisions read ``code`` and ``names``, never the words.
     """
 
-    def __new__(cls, code: Code, text: str, label: Optional[str] = None):
+    def __new__(cls, code: Code, text: str, label: Optional[str] = None, names: Optional[tuple] = None):
         message = super().__new__(cls, text)
-        message.code, message.label = code, label
+        message.code, message.label, message.names = code, label, names
         return message
 
+    @classmethod
+    def about(cls, target, code: Code, text: str):
+        """A sentence about `target` (an ``animio.RotationTarget``): its label and names."""
+        return cls(code, text, target.label, target.names)
+
     def __reduce__(self):
-        return Message, (self.code, str(self), self.label)
+        return Message, (self.code, str(self), self.label, self.names)
 
     def __repr__(self):
         return f"Message({self.code.name}, {str.__repr__(self)})"

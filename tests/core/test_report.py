@@ -5,7 +5,9 @@ import copy
 import json
 import pickle
 from dataclasses import dataclass
+from types import SimpleNamespace
 
+from rotation_doctor.cli import tables
 from rotation_doctor.operations.report import (Code, EditOutcome, EditReport, Message, Status, TargetsReport,
                                                plural, some_names)
 
@@ -33,6 +35,18 @@ def test_a_message_is_its_sentence_and_carries_its_code_and_target():
     assert json.dumps({"reason": message}) == '{"reason": "Arm skipped: its rotation is driven by a driver"}'
     for kept in (copy.deepcopy(message), pickle.loads(pickle.dumps(message))):
         assert kept == message and (kept.code, kept.label) == (Code.DRIVEN, "Arm")
+    about = Message.about(SimpleNamespace(label="Rig / Arm", names=("Rig", "Arm")), Code.DRIVEN, "Rig / Arm: driven")
+    assert (about.label, about.names) == ("Rig / Arm", ("Rig", "Arm"))
+    assert pickle.loads(pickle.dumps(about)).names == ("Rig", "Arm")  # (from a --jobs worker)
+
+
+def test_the_command_line_leaves_out_the_drivers_warning_of_the_target_it_names_not_of_its_label_twin():
+    # Armature "Rig" with bone "A / B" and armature "Rig / A" with bone "B": one label, two targets.
+    twins = [SimpleNamespace(label="Rig / A / B", names=names) for names in (("Rig", "A / B"), ("Rig / A", "B"))]
+    warnings = [Message.about(twin, Code.DRIVEN, "Rig / A / B: its rotation is driven by a driver") for twin in twins]
+    args = SimpleNamespace()
+    tables.warn(args, warnings, twins, python_driven_names={("Rig", "A / B")})  # its own reason in the table
+    assert args.file_warnings == ["Rig / A / B: its rotation is driven by a driver"]  # the other's, said
 
 
 def test_the_command_line_words_of_a_status_are_the_operations_own():
