@@ -150,6 +150,36 @@ def test_every_object_that_plays_a_shared_action_is_a_row_with_its_own_measured_
             "fix flips": "on A, B, C and 1 more"}[edit] in report.summary()
 
 
+def test_simplify_holds_each_player_of_a_shared_action_within_the_tolerance_as_it_plays():
+    """A keyed on every frame, B playing its action as its own, D playing it twice as fast from frame 5
+    (an NLA strip): the keys Simplify keeps hold every player within the tolerance, each as Blender plays
+    it (D samples the action between A's frames), and each says its own figure."""
+    players = [rigs.new_empty(name) for name in "ABD"]
+    a, b, d = players
+    frames = np.arange(1.0, 61.0)
+    rigs.key_rotation(a, "XYZ", frames, np.stack([0.9 * np.sin(frames / 7), 0.6 * np.sin(frames / 11 + 1),
+                                                 1.2 * np.cos(frames / 5)], axis=-1))
+    rigs.share_action(a, b)
+    d.animation_data_create()
+    strip = d.animation_data.nla_tracks.new().strips.new("Shared", 5, a.animation_data.action)
+    if SLOTTED:
+        strip.action_slot = a.animation_data.action_slot
+    strip.scale = 0.5
+    b.rotation_mode = d.rotation_mode = "XYZ"
+    check = rigs.check_frames(list(frames), 1, 70, seed=11, random_count=400)
+    before = rigs.evaluated_rotations(players, check)
+
+    tolerance = 0.3
+    report = simplify.simplify_targets([animio.RotationTarget(a)], simplify.SimplifyOptions(tolerance))
+
+    measured = _worst_per_rna(before, rigs.evaluated_rotations(players, check))
+    figures = {r.label: r.worst_deviation_deg for r in report.done}
+    assert sorted(figures) == ["A", "B", "D"] and report.done[0].keys_after < len(frames)
+    for player, moved in zip(players, measured):
+        assert figures[player.name] <= tolerance, player.name
+        rigs.assert_reported_worst_is_honest(figures[player.name], moved, slack=3e-3)
+
+
 def _run_module(*args, cwd):
     """`python -m rotation_doctor ARGS` in a fresh interpreter of this venv."""
     return subprocess.run([sys.executable, "-m", "rotation_doctor", *map(str, args)], cwd=cwd,

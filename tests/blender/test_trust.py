@@ -276,6 +276,29 @@ def test_a_target_whose_last_write_is_refused_is_put_back_whole(monkeypatch):
     assert _every_curve(obj) == before
 
 
+def test_a_batch_whose_write_is_refused_after_it_wrote_is_put_back_whole(monkeypatch):
+    # Two targets keyed on the same frames re-bake as one batch, one block write; a refusal that comes
+    # once the block is written (a surprise) must leave neither changed.
+    rng = np.random.default_rng(8)
+    objects = [rigs.new_empty(name) for name in ("First", "Second")]
+    for obj in objects:
+        rigs.key_rotation(obj, "XYZ", [1, 10, 20, 30], rigs.random_smooth_values("XYZ", 4, rng, step_deg=40.0))
+    before = [_every_curve(obj) for obj in objects]
+    real_write = animio.write_rotation_block
+
+    def refuse_once_written(*args, **kwargs):
+        real_write(*args, **kwargs)
+        raise animio.InvalidKeysError("refused here for the test")
+
+    monkeypatch.setattr(animio, "write_rotation_block", refuse_once_written)
+    report = rebake.rebake_targets([animio.RotationTarget(obj) for obj in objects], rebake.RebakeOptions("SLERP"))
+    monkeypatch.undo()
+
+    assert not report.rebaked and len(report.skipped) == 2
+    assert all("nothing of it was changed" in result.reason for result in report.skipped)
+    assert [_every_curve(obj) for obj in objects] == before
+
+
 # --- Several takes --------------------------------------------------------------------------------
 
 def test_converting_an_object_converts_every_take_an_fbx_file_gave_it(tmp_path):
