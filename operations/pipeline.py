@@ -192,6 +192,26 @@ class Edit:
     shared_fields = ("status", "reason")
 
 
+class KeysEdit(Edit):
+    """An edit of keyed curves that reads each target's once, with key types (``sources``: for the checks, the
+    plan and the snapshot), leaves muted curves alone, and starts each result as a ``result_type``."""
+
+    result_type = None  #: the ``report.EditOutcome`` subclass of the edit's results
+    #: the targets' curves as read for the checks, ``SourcesRead(with_types=True)`` (made in ``__init__``):
+    #: ``sources.take(target)`` gives a plan its target's
+    sources: "SourcesRead"
+
+    def problem_of(self, target):
+        source = self.sources.read(target)
+        problem = checks.edit_problem(target, keys=source.keys)
+        if problem is None and animio.inspect_rotation(target, source.keys).muted_channels:
+            return checks.MUTED
+        return problem
+
+    def new_result(self, target):
+        return self.result_type.of(target, target.rotation_mode)
+
+
 class _Planned:
     """A plan, the target it edits first and the group of targets that play its curves."""
 

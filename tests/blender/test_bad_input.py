@@ -152,18 +152,17 @@ def test_a_bad_bone_key_names_the_bone_curve_and_the_others_are_still_edited():
     assert rig.pose.bones["Hand"].rotation_mode == "QUATERNION"
 
 
-def test_inspect_rotation_counts_keys_with_bad_values_or_handles_and_names_the_first():
+def test_inspect_rotation_names_the_first_key_with_a_bad_value_or_handle():
     obj = _keyed_object("Broken", "XYZ")
     _poke(obj, 0, "co", 1, 1, np.inf)
     _poke(obj, 0, "co", 2, 1, -np.inf)
     _poke(obj, 2, "handle_left", 3, 0, np.nan)
     info = animio.inspect_rotation(animio.RotationTarget(obj))
-    assert info.nan_key_count == 3
     assert info.bad_keys.startswith("rotation_euler[0]: key 1 at frame 11 has the value inf")
     assert info.key_frame_range == ()
     clean = _keyed_object("Clean", "XYZ")
     info = animio.inspect_rotation(animio.RotationTarget(clean))
-    assert info.nan_key_count == 0 and info.bad_keys is None and info.key_frame_range == (1.0, 31.0)
+    assert info.bad_keys is None and info.key_frame_range == (1.0, 31.0)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -336,13 +335,6 @@ def test_keys_spread_over_more_frames_than_one_run_samples_are_refused():
     rigs.key_rotation(obj, "XYZ", [1, 1_500_001], [(0, 0, 0), (1, 1, 1)])
     _assert_refused_everywhere([animio.RotationTarget(obj)], True,
                                "its keys span frames 1 to 1.5e+06 (1,500,000 frames), more than the 1,000,000")
-
-
-@pytest.fixture
-def registered():
-    rotation_doctor.register()
-    yield
-    rotation_doctor.unregister()
 
 
 def test_operators_refuse_a_huge_frame_range_with_the_message(registered):
