@@ -101,11 +101,12 @@ class _DirectTarget:
         self.source.detach()
         self.source.forget_evaluator()
 
-    def compare(self):
+    def compare(self, known_keys=()):
         """(envelope of the deviation per sample, frames) against the curves the target has now: the
         peaks between samples estimated, half turns between samples found (both tracks are evaluated
-        from curves, continuous in sign)."""
-        after_source = animio.RotationSource(self.target)
+        from curves, continuous in sign). `known_keys`: the keys the curves hold, as their write gave
+        them (``WriteResult.stored``), so that they are not read back."""
+        after_source = animio.RotationSource(self.target, known_keys=known_keys)
         after = after_source.evaluate(self.frames)
         frames, before = self.frames, self.before
         on_track = np.ones(len(frames), dtype=bool)
@@ -132,6 +133,14 @@ class _DirectTarget:
         envelope = keyplan.with_half_turns(keyplan.deviation_envelope(frames, deviation[known]), before[known],
                                            after[known], on_track[known])
         return envelope, frames
+
+
+def direct_motion(target, sampled) -> _DirectTarget:
+    """What `target`, which plays its own curves (no NLA strips), plays now, for an edit that measures it
+    itself from the keys it writes (``Edit.own_measurement``): `sampled` as :class:`PlayedMotion` takes it
+    (its ``animio.RotationSource``, still attached; the frames :func:`grid_for` gives; the unit quaternions
+    there). Its ``compare(known_keys)`` is what :meth:`PlayedMotion.compare` measures of it, per sample."""
+    return _DirectTarget(target, None, None, sampled=sampled)
 
 
 class PlayedMotion:

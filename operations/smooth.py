@@ -20,9 +20,12 @@ For each target:
    tolerance (the pins kept), and the smoothing's cap is the cap less that tolerance.
 
 It runs on the edit pipeline (``pipeline.py``): everything is checked before the first write
-(``checks.screen``); what every target plays is sampled then (``played.PlayedMotion``, eighth frames,
-refined where it turns fast) and compared afterwards: the report's worst. Where a target's motion between frames strays past the cap, it is smoothed again
-within a tighter cap; one that still does is put back as it was and skipped, with the reason.
+(``checks.screen``); what every target plays is sampled then (quarter frames, refined where it turns
+fast) and compared afterwards: the report's worst. A target that plays its own curves is measured from the
+keys its write says they hold (``played.direct_motion``, nothing read back), one played through NLA
+strips, and every other target that plays the same curves, by ``played.PlayedMotion``. Where a target's
+motion between frames strays past the cap (the same measurement, peaks between samples included), it is
+smoothed again within a tighter cap; one that still does is put back as it was and skipped, with the reason.
 """
 
 from __future__ import annotations
@@ -34,14 +37,15 @@ import numpy as np
 
 from .. import animio, rotmath
 from ..curvemath import keyplan, smoothing
-from . import checks, keyfit, pipeline, simplify
+from . import checks, keyfit, pipeline, played, simplify
 from .identifiers import (DEFAULT_SMOOTH_CAP_DEG, DEFAULT_SMOOTH_CUTOFF_HZ, DEFAULT_SMOOTH_KEYS,
                           DEFAULT_SMOOTH_ORDER, SMOOTH_KEYS)
 from .report import (DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport,
                      degrees_up, plural)
 
-#: The samples per frame the measurement takes before refinement (eighth frames: every frame is keyed, and
-#: the curves between the keys of jittery motion wiggle between quarter frames).
+#: The samples per frame the measurement takes before refinement (quarter frames, as Simplify's: every frame
+#: is keyed, and the curves between the keys of jittery motion wiggle between half frames; the envelope
+#: estimates the peaks between the samples).
 MEASURED_SAMPLES_PER_FRAME = 8
 #: Passes with a tighter cap for a target whose in-betweens stray past the cap.
 MAX_CAP_PASSES = 5
@@ -174,7 +178,9 @@ class _Job:
     cap_deg: float = 0.0
     values: Optional[np.ndarray] = None
     smoothed: Optional[np.ndarray] = None
-    check: Optional[tuple] = None  # (frames, quaternions) of the original where in-betweens are checked
+    motion: object = None  # ``played.direct_motion`` of its curves: the original on the measurement's grid
+    written: tuple = ()  # the keys its curves hold since its last write (``WriteResult.stored``); (): read them
+    measured: Optional[tuple] = None  # (envelope per sample, frames) of its curves now against the original
 
     @property
     def mode(self):
@@ -287,20 +293,30 @@ def _channels(job):
     return keyfit.spliced_channels(ours, job.source.keys, lo, hi, *job.splice)
 
 
+def _sampled_before(target, source, scene):
+    """``played.direct_motion`` of the target's curves (the original sampled as every measurement samples it,
+    on quarter frames; the scene's range too where a curve extrapolates linearly)."""
+    scene_range = animio.played_frame_range([target], scene) if source.keys.has_linear_extrapolation else None
+    frames, stored = played.grid_for(source, scene_range, samples_per_frame=MEASURED_SAMPLES_PER_FRAME)
+    before = rotmath.as_quaternions(animio.normalize_rotation(stored, source.mode), source.mode)
+    return played.direct_motion(target, (source, frames, before))
+
+
+def _measured(job) -> tuple:
+    """(envelope of the deviation per sample, frames): the job's curves now against the original, from the
+    keys its last write says they hold (measured once per write)."""
+    if job.measured is None:
+        job.measured = job.motion.compare(job.written)
+    return job.measured
+
+
 def _excess_near(job, limit, period):
     """Per frame of the job (T,), how far its played motion strays past `limit` degrees within about half a
-    period of the cutoff of it: the original (sampled once) against the curves now, on the measurement's grid."""
-    if job.check is None:
-        frames = keyplan.dense_frames(job.frames, job.frames[0], job.frames[-1],
-                                      samples_per_frame=MEASURED_SAMPLES_PER_FRAME)
-        job.check = frames, rotmath.to_quaternion(job.source.evaluate(frames), job.mode)
-    frames, before = job.check
-    now = animio.RotationSource(job.target, job.mode)
-    after = rotmath.to_quaternion(now.evaluate(frames), job.mode)
-    now.detach()
-    deviation = np.nan_to_num(rotmath.unit_angle_between(before, after), nan=0.0)
+    period of the cutoff of it: the measurement of its curves now (:func:`_measured`), peaks between samples
+    included."""
+    envelope, frames = _measured(job)
     per_frame = np.zeros(len(job.frames))
-    np.maximum.at(per_frame, np.clip(np.searchsorted(job.frames, frames), 0, len(job.frames) - 1), deviation)
+    np.maximum.at(per_frame, np.clip(np.searchsorted(job.frames, frames), 0, len(job.frames) - 1), envelope)
     reach = int(np.ceil(max(1.0, period / 2)))
     windows = np.lib.stride_tricks.sliding_window_view(np.pad(per_frame, reach), 2 * reach + 1)
     return np.maximum(windows.max(axis=-1) - limit, 0.0)
@@ -348,6 +364,7 @@ class _Smooth(pipeline.Edit):
         job = _prepare(target, self.sources[target], result, self.options, self.rate, self.report.warnings)
         if job is not None:
             job.cap_deg = self.limit * _CAP_MARGIN
+            job.motion = _sampled_before(target, job.source, self.scene)
             self.jobs.append(job)
         return job
 
@@ -362,6 +379,13 @@ class _Smooth(pipeline.Edit):
     def snapshot_keys(self, job):
         return job.source.keys
 
+    def measured_by_itself(self, job) -> bool:
+        return not animio.plays_through_nla(job.target.owner)
+
+    def own_measurement(self, job) -> tuple:
+        envelope, frames = _measured(job)
+        return keyplan.worst_point(frames, envelope)
+
     def write(self, job) -> None:
         if self.to_simplify is not None:  # Simplify writes every smoothed target at once, at the first
             if self.to_simplify:
@@ -372,8 +396,9 @@ class _Smooth(pipeline.Edit):
             for each in self.jobs:
                 each.source.detach()
             self.detached = True
-        animio.write_rotation_channels(job.target, job.mode, _channels(job), set_mode=False,
-                                       remove_other_modes=False)
+        job.written = animio.write_rotation_channels(job.target, job.mode, _channels(job), set_mode=False,
+                                                     remove_other_modes=False).stored
+        job.measured = None
 
     def review(self, moved, attempt) -> tuple:
         if self.to_simplify is not None:  # simplified and measured again: done
@@ -434,4 +459,5 @@ def _simplified(jobs, options, report) -> None:
     report.warnings.extend(simplified.warnings)
     keys_after = {result.names: result.keys_after for result in simplified.results}
     for job in jobs:
+        job.written, job.measured = (), None  # (Simplify's keys: read back to be measured)
         job.result.keys_after = keys_after.get((job.target.owner.name, job.target.bone_name), len(job.frames))

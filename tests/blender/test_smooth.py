@@ -140,10 +140,14 @@ def test_a_frame_range_keeps_every_key_outside_it():
     assert report.results[0].frame_range == (80.0, 160.0)
 
 
-def test_where_the_curves_stray_past_the_cap_between_frames_it_smooths_again_or_puts_back_as_it_was():
+@pytest.mark.parametrize("passes", [smooth.MAX_CAP_PASSES, 2])
+def test_where_the_curves_stray_past_the_cap_between_frames_it_smooths_again_or_puts_back_as_it_was(passes,
+                                                                                                  monkeypatch):
     """A cutoff near half the frame rate at order 4: Blender's curves between the keys stray past a 1 degree
-    cap on most targets; those are smoothed again within a tighter cap, and the one that still strays is put
-    back as it was, skipped with the reason; every other holds the cap as Blender plays it."""
+    cap on every target; those are smoothed again within a tighter cap, and any that still strays when the
+    passes run out (one more pass only, here: some do) is put back as it was, skipped with the reason; every
+    other holds the cap as Blender plays it."""
+    monkeypatch.setattr(smooth, "MAX_CAP_PASSES", passes)
     rig, targets = rig_in_every_mode()
     bones = [rig.pose.bones[mode] for mode in rigs.ALL_MODES]
     frames = rigs.check_frames(FRAMES, FRAMES[0], FRAMES[-1], seed=25)
@@ -154,7 +158,8 @@ def test_where_the_curves_stray_past_the_cap_between_frames_it_smooths_again_or_
 
     measured = rigs.worst_angle_per_rna(before, rigs.evaluated_rotations(bones, frames))
     skipped = [r for r in report.results if r.status is Status.SKIPPED]
-    assert len(skipped) == 1 and "past the cap of 1°: left as it was; raise the cap or the cutoff" in skipped[0].reason
+    assert (len(skipped) > 0) == (passes == 2), report.summary()
+    assert all("past the cap of 1°: left as it was; raise the cap or the cutoff" in r.reason for r in skipped)
     for target, result, worst in zip(targets, report.results, measured):
         if result.status is Status.SKIPPED:
             assert worst == 0.0
