@@ -264,11 +264,48 @@ def _rotation_vectors(q):
     return np.where(sine > 1e-12, q[..., 1:] * angle / np.maximum(sine, 1e-300), 2.0 * q[..., 1:])
 
 
-def _turn_from(q, values, mode):
-    """The turn (..., 3) from the rotation `values` (in `mode`) to the unit quaternions `q`, in the fixed frame."""
-    now = rotmath.to_quaternion(values, mode)
-    conjugate = now * np.array([1.0, -1.0, -1.0, -1.0])
-    return _rotation_vectors(rotmath.quaternion_multiply(q, conjugate))
+_CONJUGATE = np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def _euler_step(values, residual, mode, damping):
+    """The damped Gauss-Newton step (..., 3) of Euler angles `values` (..., 3) in `mode` toward the turn
+    `residual` (..., 3, fixed frame), in closed form. With R = R_k R_j R_i (i applied first) a radian of the
+    last angle turns about e_k, of the middle one about R_k e_j, of the first about R_k R_j e_i: unit
+    columns, the middle one perpendicular to the others, which meet at a cosine of -parity sin(middle);
+    so the normal equations are the middle angle's alone and a 2 x 2 system of the first and last."""
+    (i, j, k), parity = rotmath.euler_axes(mode)
+    last, middle = values[..., k], values[..., j]
+    r_i, r_j, r_k = residual[..., i], residual[..., j], residual[..., k]
+    cos_last, sin_last = np.cos(last), np.sin(last)
+    # The residual in the frame turned back about e_k (R_k^T r), then projected on each column.
+    back_i = r_i * cos_last + parity * r_j * sin_last
+    on_middle = r_j * cos_last - parity * r_i * sin_last
+    coupling = -parity * np.sin(middle)  # the first column's cosine with the last
+    on_first = np.cos(middle) * back_i + coupling * r_k
+    diagonal = 1.0 + damping ** 2
+    determinant = diagonal * diagonal - coupling * coupling
+    step = np.empty_like(values)
+    step[..., i] = (diagonal * on_first - coupling * r_k) / determinant
+    step[..., k] = (diagonal * r_k - coupling * on_first) / determinant
+    step[..., j] = on_middle / diagonal
+    return step
+
+
+def _solved_step(jacobian, residual, damping):
+    """The damped Gauss-Newton step (..., C) for a Jacobian (..., 3, C) and a residual (..., 3)."""
+    transposed = np.swapaxes(jacobian, -1, -2)
+    normal = transposed @ jacobian + damping ** 2 * np.eye(jacobian.shape[-1])
+    return np.linalg.solve(normal, (transposed @ residual[..., None]))[..., 0]
+
+
+def _finite_difference_turns(values, now, mode, step=1e-6):
+    """The Jacobian (..., 3, C) of the rotation of stored values (axis-angle) by finite differences: the turn
+    from `now`, their unit quaternions, per unit change of each value."""
+    identity = np.eye(values.shape[-1])
+    conjugate = now * _CONJUGATE
+    return np.stack([_rotation_vectors(rotmath.quaternion_multiply(
+        rotmath.to_quaternion(values + step * identity[c], mode), conjugate)) / step
+        for c in range(values.shape[-1])], axis=-1)
 
 
 def values_near(q, reference, mode):
@@ -296,15 +333,12 @@ def values_near(q, reference, mode):
     """
     q = np.asarray(q, dtype=np.float64)
     values = np.array(reference, dtype=np.float64)
-    size = values.shape[-1]
-    step = 1e-6
-    identity = np.eye(size)
     for _ in range(NEAR_VALUES_STEPS):
-        residual = _turn_from(q, values, mode)  # (..., 3)
-        columns = [_turn_from(rotmath.to_quaternion(values + step * identity[i], mode), values, mode) / step
-                   for i in range(size)]
-        jacobian = np.stack(columns, axis=-1)  # (..., 3, C)
-        transposed = np.swapaxes(jacobian, -1, -2)
-        normal = transposed @ jacobian + NEAR_VALUES_DAMPING ** 2 * identity
-        values = values + np.linalg.solve(normal, (transposed @ residual[..., None]))[..., 0]
+        now = rotmath.to_quaternion(values, mode)
+        residual = _rotation_vectors(rotmath.quaternion_multiply(q, now * _CONJUGATE))  # (..., 3)
+        if mode == "AXIS_ANGLE":
+            values = values + _solved_step(_finite_difference_turns(values, now, mode), residual,
+                                           NEAR_VALUES_DAMPING)
+        else:
+            values = values + _euler_step(values, residual, mode, NEAR_VALUES_DAMPING)
     return values
