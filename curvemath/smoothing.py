@@ -5,8 +5,8 @@
   second-order sections, which stay accurate where one high-order polynomial would not;
 - :func:`filtfilt`: that filter run forwards then backwards (zero phase, the magnitude squared), with
   the odd extension at both ends and the steady-state initial conditions ``scipy.signal.sosfiltfilt``
-  uses, so that the ends do not ring. Batch-first: many tracks at once, one loop over samples for all
-  of them and every section;
+  uses, so that the ends do not ring. Batch-first: many tracks at once, each section over blocks of
+  samples as matrix products (a loop over blocks, not samples);
 - :func:`smooth_rotations`: the rotation itself filtered, not its channels: each track made continuous
   in sign, its quaternion filtered and normalized again (on a single axis this is the filter of the
   angle), then pulled back toward the original where it would move further than a cap, and blended
@@ -73,32 +73,64 @@ def _steady_state(sos):
     return state * gain_before[:, None]
 
 
-def _sosfilt(sos, x, state):
-    """Direct form II transposed of every section, all tracks at once: x (T, M), state (S, 2, M).
+#: Samples per block of :func:`_sosfilt`: the loop from block to block is this many times shorter than one
+#: over samples, and a block's matrices (BLOCK x BLOCK) stay small.
+_BLOCK = 32
 
-    One loop over samples: at step t section s takes the output section s-1 gave at step t-1 (a
-    wavefront), so each step is a handful of operations on (S, M) arrays."""
-    sections = len(sos)
-    b0, b1, b2, a1, a2 = (sos[:, i, None] for i in (0, 1, 2, 4, 5))
-    z0, z1 = state[:, 0].copy(), state[:, 1].copy()
+
+def _block_matrices(section, length):
+    """One second-order section (b0, b1, b2, 1, a1, a2) over blocks of `length` samples, as matrices.
+
+    In direct form II transposed the section is the state-space system s' = A s + B x, y = s[0] + b0 x,
+    with A = [[-a1, 1], [-a2, 0]] and B = (b1 - a1 b0, b2 - a2 b0). Over a block, with s its start state:
+
+    Returns
+    -------
+    carry : (2, 2)
+        A^length: the next block's start state is ``carry @ s + feed @ x``.
+    observed : (length, 2)
+        Row l is C A^l: what the start state adds to the l-th output.
+    response : (length, length)
+        The block's inputs to its outputs: the impulse response (b0, C B, C A B, ...) below the diagonal.
+    feed : (2, length)
+        Column m is A^(length - 1 - m) B.
+    """
+    b0, b1, b2, _, a1, a2 = section
+    transition = np.array([[-a1, 1.0], [-a2, 0.0]])
+    drive = np.array([b1 - a1 * b0, b2 - a2 * b0])
+    powers = np.empty((length + 1, 2, 2))
+    powers[0] = np.eye(2)
+    for power in range(length):
+        powers[power + 1] = transition @ powers[power]
+    impulse = np.concatenate([[b0], powers[:length - 1, 0] @ drive])
+    lag = np.arange(length)[:, None] - np.arange(length)[None, :]
+    response = np.where(lag >= 0, impulse[np.clip(lag, 0, None)], 0.0)
+    feed = (powers[length - 1::-1] @ drive).T
+    return powers[length], powers[:length, 0], response, feed
+
+
+def _sosfilt(sos, x, state):
+    """`x` (T, M) through every section in turn, each from its start state (state (S, 2, M)): scipy's
+    ``sosfilt`` with ``zi``, all tracks at once.
+
+    Each section runs over blocks of :data:`_BLOCK` samples: a block's outputs are its start state seen
+    through the section plus its inputs through the impulse response (one matrix product for every
+    block), so only the start states are carried from block to block in a loop (exact: the same sums)."""
     count = len(x)
-    out = np.empty_like(x)
-    inputs = np.zeros_like(z0)
-    for step in range(count + sections - 1):
-        if step < count:
-            inputs[0] = x[step]
-        y = b0 * inputs + z0
-        new_z0 = b1 * inputs - a1 * y + z1
-        new_z1 = b2 * inputs - a2 * y
-        if step < sections - 1 or step >= count:  # sections with no sample yet, or none left, wait
-            active = ((step - np.arange(sections)) >= 0) & ((step - np.arange(sections)) < count)
-            new_z0 = np.where(active[:, None], new_z0, z0)
-            new_z1 = np.where(active[:, None], new_z1, z1)
-        z0, z1 = new_z0, new_z1
-        if step >= sections - 1:
-            out[step - sections + 1] = y[-1]
-        inputs[1:] = y[:-1]
-    return out
+    blocks = -(-count // _BLOCK)
+    signal = x
+    for section, start in zip(sos, state):
+        carry, observed, response, feed = _block_matrices(section, _BLOCK)
+        padded = np.zeros((blocks * _BLOCK, signal.shape[1]))
+        padded[:count] = signal
+        inputs = padded.reshape(blocks, _BLOCK, -1)  # (blocks, L, M)
+        fed = feed @ inputs  # (blocks, 2, M): each block's inputs' share of the next start state
+        starts = np.empty((blocks, 2, signal.shape[1]))
+        starts[0] = start
+        for block in range(1, blocks):
+            starts[block] = carry @ starts[block - 1] + fed[block - 1]
+        signal = (response @ inputs + observed @ starts).reshape(blocks * _BLOCK, -1)[:count]
+    return signal
 
 
 def pad_length(sos):
