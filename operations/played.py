@@ -68,15 +68,16 @@ def grid_for(source, scene_range, frame_range=None, samples_per_frame=keyplan.SA
     if end <= start:
         end = start + 1.0
     frames = keyplan.dense_frames(keyed, start, end, samples_per_frame=samples_per_frame)
-    for refinements_left in (2, 1, 0):
-        stored = source.evaluate(frames, normalize=False)
-        if not refinements_left:
-            break
+    stored = source.evaluate(frames, normalize=False)
+    for _ in range(2):
         travel = keyplan.channel_travel_deg(animio.normalize_rotation(stored, source.mode), source.mode)
         refined = keyplan.refined_frames(frames, travel)
         if len(refined) == len(frames):
             break
-        frames = refined
+        extra = np.setdiff1d(refined, frames)  # (only the new samples evaluated: each value is its frame's)
+        merged = np.concatenate([frames, extra])
+        order = np.argsort(merged, kind="stable")
+        frames, stored = merged[order], np.concatenate([stored, source.evaluate(extra, normalize=False)])[order]
     return frames, stored
 
 
