@@ -310,6 +310,30 @@ def _measured(job) -> tuple:
     return job.measured
 
 
+def _write_batches(jobs) -> list:
+    """The jobs in the batches written together: those of one mode keyed on the same frames, with no key
+    kept outside a frame range, in one block (:func:`_key_block`); one joined to kept keys alone."""
+    batches = {}
+    for job in jobs:
+        batches.setdefault(id(job) if any(job.splice) else (job.mode, job.frames.tobytes()), []).append(job)
+    return list(batches.values())
+
+
+def _key_block(jobs):
+    """The keys of jobs of one mode keyed on the same frames (none joined to kept keys) as one
+    ``animio.KeyBlock``: :func:`_channels`' keys (one a frame, BEZIER, auto-clamped, the pins selected)."""
+    frames = jobs[0].frames
+    values = np.stack([job.values for job in jobs], axis=1)  # (T, M, C)
+    co = np.empty(values.shape[1:] + values.shape[:1] + (2,))  # (M, C, T, 2)
+    co[..., 0] = frames
+    co[..., 1] = values.transpose(1, 2, 0)
+    selected = np.broadcast_to(np.stack([job.pinned for job in jobs])[:, None], co.shape[:3])
+    auto = np.full(len(frames), animio.HANDLE_TYPE_VALUES["AUTO_CLAMPED"], dtype=np.int32)
+    return animio.KeyBlock(co, co, co, np.full(len(frames), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32),
+                           handle_left_type=auto, handle_right_type=auto, easing=np.zeros(len(frames), dtype=np.int32),
+                           selected=selected)
+
+
 def _excess_near(job, limit, period):
     """Per frame of the job (T,), how far its played motion strays past `limit` degrees within about half a
     period of the cutoff of it: the measurement of its curves now (:func:`_measured`), peaks between samples
@@ -371,7 +395,7 @@ class _Smooth(pipeline.Edit):
     def batches(self, jobs) -> list:
         _smooth_jobs(jobs, self.options, self.rate)
         self.pending = {id(job) for job in jobs}  # the jobs to check for straying after their write
-        return super().batches(jobs)
+        return _write_batches(jobs)
 
     def measurement_options(self, jobs) -> dict:
         return {"samples_per_frame": MEASURED_SAMPLES_PER_FRAME, "scene": self.scene}
@@ -392,13 +416,27 @@ class _Smooth(pipeline.Edit):
                 _simplified(self.to_simplify, self.options, self.report)
                 self.to_simplify = []
             return
+        self._detach_sources()
+        job.written = animio.write_rotation_channels(job.target, job.mode, _channels(job), set_mode=False,
+                                                     remove_other_modes=False).stored
+        job.measured = None
+
+    def write_batch(self, jobs) -> None:
+        if self.to_simplify is not None or len(jobs) == 1:
+            for job in jobs:
+                self.write(job)
+            return
+        self._detach_sources()
+        written = animio.write_rotation_block([job.target for job in jobs], jobs[0].mode, _key_block(jobs),
+                                              set_mode=False, remove_other_modes=False)
+        for job, result in zip(jobs, written):
+            job.written, job.measured = result.stored, None
+
+    def _detach_sources(self):
         if not self.detached:  # the curves are rewritten from here on
             for each in self.jobs:
                 each.source.detach()
             self.detached = True
-        job.written = animio.write_rotation_channels(job.target, job.mode, _channels(job), set_mode=False,
-                                                     remove_other_modes=False).stored
-        job.measured = None
 
     def review(self, moved, attempt) -> tuple:
         if self.to_simplify is not None:  # simplified and measured again: done
