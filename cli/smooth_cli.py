@@ -41,6 +41,8 @@ def add_arguments(sub):
                      help="then remove the keys Simplify can within --tolerance (part of the cap)")
     sub.add_argument("--tolerance", type=float, default=identifiers.DEFAULT_TOLERANCE_DEG, metavar="DEG",
                      help=f"--simplify's tolerance (default {identifiers.DEFAULT_TOLERANCE_DEG:g})")
+    arguments.all_actions(sub, "also smooth every other take of each target (its NLA strips' actions, unused "
+                               "actions made for it), each on its own; default: the active actions")
     arguments.edit_options(sub)
 
 
@@ -52,7 +54,8 @@ def run(args):
     options = smooth.SmoothOptions(
         cutoff_hz=args.cutoff, order=args.order, cap_deg=args.cap, pinned=tuple(args.pin_frames),
         keep_selected=args.keep_selected, frame_range=tuple(args.frames) if args.frames else None,
-        keys="SIMPLIFY" if args.simplify else "EVERY_FRAME", tolerance_deg=args.tolerance)
+        keys="SIMPLIFY" if args.simplify else "EVERY_FRAME", tolerance_deg=args.tolerance,
+        all_takes=args.all_actions)
     try:
         result = smooth.smooth_targets(targets, options, progress=progress(args))
     except ValueError as error:  # refused before anything is written
@@ -63,4 +66,5 @@ def run(args):
         entry.update({"pinned_keys": item.pinned_keys, "jitter_before_deg": item.jitter_before_deg,
                       "jitter_after_deg": item.jitter_after_deg})
     keys_table(entries)
-    return edited_file_report(args, out, entries, bool(result.smoothed), smoothed=len(result.smoothed))
+    return edited_file_report(args, out, entries, bool(result.smoothed), result.takes_left_alone,
+                              smoothed=len(result.smoothed))

@@ -37,7 +37,7 @@ import numpy as np
 
 from .. import animio, rotmath
 from ..curvemath import keyplan, smoothing
-from . import checks, keyfit, pipeline, played, simplify
+from . import checks, keyfit, pipeline, played, simplify, takes
 from .identifiers import (DEFAULT_SMOOTH_CAP_DEG, DEFAULT_SMOOTH_CUTOFF_HZ, DEFAULT_SMOOTH_KEYS,
                           DEFAULT_SMOOTH_ORDER, SMOOTH_KEYS)
 from .report import (DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport,
@@ -79,6 +79,9 @@ class SmoothOptions:
         SIMPLIFY: Simplify's tolerance, taken from the cap (it must be smaller).
     frame_rate : float or None
         Frames per second; None: the scene's.
+    all_takes : bool
+        Also every other take of the targets (their NLA strips' actions, unused actions made for them), each
+        in a pass of its own (``takes.over_takes``); off, the report says how many were left alone.
     """
 
     cutoff_hz: float = DEFAULT_SMOOTH_CUTOFF_HZ
@@ -90,6 +93,7 @@ class SmoothOptions:
     keys: str = DEFAULT_SMOOTH_KEYS
     tolerance_deg: float = DEFAULT_TOLERANCE_DEG
     frame_rate: Optional[float] = None
+    all_takes: bool = False
 
     def validate(self, frame_rate=None):
         """Raise ValueError for options that cannot work (at `frame_rate`, when known)."""
@@ -352,14 +356,21 @@ def smooth_targets(targets: Iterable, options: SmoothOptions = SmoothOptions(),
     """Smooth the rotation animation of many targets (animio.RotationTarget's); see the module docstring.
 
     Every target is checked before the first write; targets that play the same curves change together,
-    each with its own result. Returns a SmoothReport; raises ValueError for bad options, before
-    anything is written.
+    each with its own result. With ``options.all_takes`` every take of the targets is smoothed in a pass of
+    its own (``takes``). Returns a SmoothReport; raises ValueError for bad options, before anything is
+    written.
     """
     import bpy  # only here: the module's pure parts stay importable without Blender
 
     scene = scene or bpy.context.scene
     rate = options.frame_rate or scene.render.fps / scene.render.fps_base
     options.validate(rate)
+    return takes.over_takes(lambda pass_targets: _smooth_pass(pass_targets, options, rate, scene, progress),
+                            targets, options.all_takes)
+
+
+def _smooth_pass(targets, options, rate, scene, progress) -> SmoothReport:
+    """:func:`smooth_targets` on the targets' active actions."""
     report = SmoothReport(options)
     return pipeline.run(_Smooth(options, rate, scene, report), targets, report, progress)
 

@@ -27,16 +27,19 @@ class ROTATION_DOCTOR_OT_smooth(FrameRange, ScopedOperation, bpy.types.Operator)
         description="Pin every frame where a rotation channel has a selected key: its keys stay exactly, and the "
                     "smoothed motion blends into it without a kink")
     scope: option_properties.scope_property("smooth")
+    all_takes: option_properties.all_takes_property("smooth")
 
     def draw_options(self, layout):
         for name in ("cutoff", "order", "cap", "keep_selected"):
             layout.prop(self, name)
         self.draw_frame_range(layout)
+        layout.prop(self, "all_takes")
 
     def library_options(self, context):
         scene = context.scene
         options = smooth.SmoothOptions(cutoff_hz=self.cutoff, order=self.order, cap_deg=self.cap,
-                                       keep_selected=self.keep_selected, frame_range=self.frames(context))
+                                       keep_selected=self.keep_selected, frame_range=self.frames(context),
+                                       all_takes=self.all_takes)
         options.validate(scene.render.fps / scene.render.fps_base)
         return options
 

@@ -27,7 +27,7 @@ class ROTATION_DOCTOR_PG_cleanup(bpy.types.PropertyGroup):
         name="Keep Selected Keys", default=False,
         description="Simplify and Clean Up keep every frame where a rotation channel has a selected key")
     scope: option_properties.scope_property("clean up, simplify or bake", DEFAULT_SCOPE)
-    all_takes: option_properties.all_takes_property("clean up or simplify")
+    all_takes: option_properties.all_takes_property("clean up, simplify or smooth")
     bake_step: bpy.props.IntProperty(
         name="Bake Step", default=0, min=0, soft_max=10,
         description="Bake Visual: a key every this many frames; 0 keys only where the tolerance needs one")
@@ -70,7 +70,7 @@ class CleanupPanel(ClosedPanel):
             column.prop(settings, name)
         layout.prop(settings, "cleanup_smooth")
         _button_and_result(layout, layout, context, SMOOTH, "Smooth Rotations", "SMOOTHCURVE", "smooth", **smoothing,
-                           keep_selected=settings.keep_selected, scope=settings.scope)
+                           keep_selected=settings.keep_selected, scope=settings.scope, all_takes=settings.all_takes)
         layout.separator()
         layout.prop(settings, "bake_step")
         layout.prop(settings, "bake_clear_constraints")

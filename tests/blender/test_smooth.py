@@ -244,6 +244,44 @@ def test_the_operator_keeps_the_selected_keys_and_says_what_it_did(registered):
     assert lines[0] == "Smoothed 8 targets, 1,920 keyed frames" and lines[2].startswith("Moved up to")
 
 
+def two_jittery_takes():
+    """An empty with two takes of jittery motion: "Dancer|Walk" unused (as an FBX importer leaves a take),
+    "Dancer|Run" assigned."""
+    obj = rigs.new_empty("Dancer")
+    for index, name in enumerate(("Dancer|Walk", "Dancer|Run")):
+        if index:
+            obj.animation_data.action.use_fake_user = True
+            obj.animation_data.action = None
+        rigs.key_rotation(obj, "XYZ", FRAMES, noisy_motion_near_gimbal_lock("XYZ", 20 + index))
+        obj.animation_data.action.name = name
+    return obj
+
+
+def take_values(obj, name):
+    with animio.action_compat.action_assigned(obj, bpy.data.actions[name], None):
+        return stored_keys(animio.RotationTarget(obj))[1]
+
+
+@pytest.mark.parametrize("all_takes", [False, True])
+def test_all_takes_smooths_every_take_and_without_it_says_how_many_it_left_alone(all_takes, registered):
+    obj = two_jittery_takes()
+    walk_before = take_values(obj, "Dancer|Walk")
+
+    result = bpy.ops.rotation_doctor.smooth(scope="ALL", cutoff=4.0, cap=CAP_DEG, all_takes=all_takes)
+
+    assert result == {"FINISHED"}
+    from rotation_doctor.settings import last_reports
+    report = last_reports.LAST_REPORTS["smooth"]
+    assert obj.animation_data.action.name == "Dancer|Run"  # the active action is put back
+    assert [r.action for r in report.smoothed] == ([None, "Dancer|Walk"] if all_takes else [None])
+    assert all(r.worst_deviation_deg <= CAP_DEG for r in report.smoothed)
+    walk_changed = not np.array_equal(take_values(obj, "Dancer|Walk"), walk_before)
+    assert walk_changed == all_takes
+    assert (len(report.takes_left_alone) == 1) != all_takes
+    if not all_takes:
+        assert "1 take left alone" in report.summary()
+
+
 def test_clean_up_smooths_only_when_asked_in_one_report(tmp_path, registered):
     rig, targets = rig_in_every_mode(seed=12)
     # (jittery every frame: without smoothing no key can go)

@@ -227,10 +227,10 @@ def test_analyze_all_actions_sees_every_take_of_an_fbx_file(tmp_path):
 
 
 @pytest.mark.parametrize("command", [("rebake", "--interpolation", "SLERP", "--adaptive"), ("fix",),
-                                     ("convert", "--to", "QUATERNION")])
+                                     ("convert", "--to", "QUATERNION"), ("smooth", "--cutoff", "4")])
 def test_every_subcommand_takes_every_take_with_all_actions(tmp_path, command):
     # One meaning everywhere: the active action, its NLA strips' actions and the unused takes made for it.
-    # Convert does them all by default (the new mode would stop the others); fix and rebake when asked.
+    # Convert does them all by default (the new mode would stop the others); fix, rebake and smooth when asked.
     path = tmp_path / "three_takes.fbx"
     export_three_takes(path)
     report = tmp_path / "report.json"
@@ -243,6 +243,6 @@ def test_every_subcommand_takes_every_take_with_all_actions(tmp_path, command):
     taken = sorted(t["action"] for t in targets)
     assert len(taken) == len(set(taken)) == len(TAKES)  # each take once
     assert [action.rsplit("|", 1)[-1] for action in taken] == sorted(TAKES)
-    assert all(t["status"] in ("rebaked", "unchanged", "converted") for t in targets)
+    assert all(t["status"] in ("rebaked", "unchanged", "converted", "smoothed") for t in targets)
     table = next(line for line in done.stdout.splitlines() if line.strip().startswith("target"))
     assert "action" in table.split()  # one row per take: the table names them
