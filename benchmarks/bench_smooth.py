@@ -12,7 +12,8 @@ degrees on every frame of every bone, written back continuous with its keys), th
   filter, the per-channel way every other tool smooths), written back.
 
 For each: the time of the call alone (best of ``--rounds``, each on a fresh import; the baseline's is
-not timed, it is the figures' baseline), the worst angle between the played rotation before and after
+not timed, it is the figures' baseline; ours is also printed without its measurement, the time it spends
+sampling the original and what each write plays, which Blender's smoother does not do), the worst angle between the played rotation before and after
 measured with Blender's own evaluation (``scene.frame_set`` at every quarter frame and random sub-frames),
 the angular acceleration's RMS after against before (jitter left, at the frames), and Euler
 discontinuities (wraps, branch flips) added. Goals: ours within the cap, the jitter at least halved,
@@ -23,6 +24,8 @@ Exit status 0 when every goal passes, 1 otherwise.
 """
 
 import argparse
+import contextlib
+import functools
 import os
 import sys
 import tempfile
@@ -77,6 +80,32 @@ def played(rnas, frames):
     return result
 
 
+@contextlib.contextmanager
+def time_spent_measuring(spent):
+    """Add to spent[0] the seconds smooth_targets spends measuring: sampling the original, then what each
+    write plays (``smooth._sampled_before``, ``smooth._measured``), and ``played.PlayedMotion`` (NLA, sharers)."""
+    patched = [(smooth, "_sampled_before"), (smooth, "_measured"), (smooth.pipeline, "_played_motion")]
+    originals = [getattr(owner, name) for owner, name in patched]
+
+    def timed(function):
+        @functools.wraps(function)
+        def call(*args, **kwargs):
+            started = time.perf_counter()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                spent[0] += time.perf_counter() - started
+        return call
+
+    for (owner, name), original in zip(patched, originals):
+        setattr(owner, name, timed(original))
+    try:
+        yield
+    finally:
+        for (owner, name), original in zip(patched, originals):
+            setattr(owner, name, original)
+
+
 def run_blender(rig, cutoff, order):
     seconds, _ = run_on_rotation_keys(rig, "butterworth_smooth", cutoff_frequency=cutoff, filter_order=order,
                                       blend=1.0, blend_in_out=0)
@@ -127,12 +156,17 @@ def main():
     parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
 
+    splits = []  # per round of ours: (seconds, of which measuring)
+
     def ours(rig, targets):
-        started = time.perf_counter()
-        report = smooth.smooth_targets(targets, smooth.SmoothOptions(cutoff_hz=args.cutoff, order=args.order,
-                                                                     cap_deg=args.cap))
-        seconds = time.perf_counter() - started
+        spent = [0.0]
+        with time_spent_measuring(spent):
+            started = time.perf_counter()
+            report = smooth.smooth_targets(targets, smooth.SmoothOptions(cutoff_hz=args.cutoff, order=args.order,
+                                                                         cap_deg=args.cap))
+            seconds = time.perf_counter() - started
         assert len(report.smoothed) == len(targets), report.summary()
+        splits.append((seconds, spent[0]))
         return seconds
 
     results = {}
@@ -147,8 +181,15 @@ def main():
     for name, (seconds, (worst, ratio, added, _, _)) in results.items():
         timing = "-" if seconds is None else f"{seconds:.3f}"
         print(f"{name:26} {timing:>8} {worst:10.3f} {ratio:12.3f} {added:28d}")
+        if name == "smooth_targets":
+            seconds, measuring = min(splits)
+            print(f"{'  without its measurement':26} {seconds - measuring:8.3f}   (measuring {measuring:.3f} s of "
+                  f"{seconds:.3f})")
     ours_seconds, (worst, ratio, added, _, _) = results["smooth_targets"]
     blender_seconds = results["graph.butterworth_smooth"][0]
+    unmeasured = min(splits)[0] - min(splits)[1]
+    print(f"without its measurement: {blender_seconds / unmeasured:.2f}x the speed of graph.butterworth_smooth "
+          "(which neither measures nor caps)")
     goals = {f"within the cap ({worst:.3f} <= {args.cap:g} degrees)": worst <= args.cap + 2e-3,
              f"jitter at least halved (x{ratio:.3f})": ratio <= 0.5,
              f"no Euler discontinuity added ({added})": added == 0,
