@@ -257,17 +257,19 @@ def smooth_rotations(q, rate_hz, cutoff_hz, order=2, cap_deg=None, pinned=None, 
     return np.where(same_sign, blended, -blended)
 
 
-def angular_acceleration_rms(q):
+def angular_acceleration_rms(q, per_track=False):
     """The root mean square of the frame-to-frame change of angular velocity, degrees per frame squared.
 
     Parameters
     ----------
     q : array_like, shape (T, ..., 4)
         Unit quaternions on consecutive frames (either sign), T >= 3.
+    per_track : bool
+        One figure per track (over its frames) instead of one over them all.
 
     Returns
     -------
-    float
+    float, or ndarray of shape (...) with `per_track`
         Over every track and frame: the velocity is each frame's turn to the next as a rotation vector
         in the rotating frame (the short way), the acceleration its change from one frame to the next.
     """
@@ -279,7 +281,8 @@ def angular_acceleration_rms(q):
     sine = np.linalg.norm(vector, axis=-1, keepdims=True)
     angle = 2.0 * np.arctan2(sine, step[..., :1])
     velocity = np.degrees(np.where(sine > 1e-15, vector * angle / np.maximum(sine, 1e-300), 2.0 * vector))
-    return float(np.sqrt(np.mean(np.sum(np.diff(velocity, axis=0) ** 2, axis=-1))))
+    squared = np.sum(np.diff(velocity, axis=0) ** 2, axis=-1)
+    return np.sqrt(np.mean(squared, axis=0)) if per_track else float(np.sqrt(np.mean(squared)))
 
 
 #: The damping of :func:`values_near` (radians): how far one step may move along a direction that barely

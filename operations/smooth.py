@@ -262,10 +262,7 @@ def _values_in_mode(mode, q, stored, pinned) -> np.ndarray:
 
 def _smooth_jobs(jobs, options, rate):
     """Smooth the jobs (those keyed on the same frames at once) within each one's cap."""
-    batches = {}
-    for job in jobs:
-        batches.setdefault(job.frames.tobytes(), []).append(job)
-    for batch in batches.values():
+    for batch in _grouped(jobs, lambda job: job.frames.tobytes()):
         q = np.stack([job.original for job in batch], axis=1)  # (T, M, 4)
         pinned = np.stack([job.pinned for job in batch], axis=1)
         caps = np.stack([np.broadcast_to(job.cap_deg, job.frames.shape) for job in batch], axis=1)  # (T, M)
@@ -317,10 +314,15 @@ def _measured(job) -> tuple:
 def _write_batches(jobs) -> list:
     """The jobs in the batches written together: those of one mode keyed on the same frames, with no key
     kept outside a frame range, in one block (:func:`_key_block`); one joined to kept keys alone."""
-    batches = {}
+    return _grouped(jobs, lambda job: id(job) if any(job.splice) else (job.mode, job.frames.tobytes()))
+
+
+def _grouped(jobs, key) -> list:
+    """The jobs in lists of equal `key(job)`, in the order each key first comes."""
+    groups = {}
     for job in jobs:
-        batches.setdefault(id(job) if any(job.splice) else (job.mode, job.frames.tobytes()), []).append(job)
-    return list(batches.values())
+        groups.setdefault(key(job), []).append(job)
+    return list(groups.values())
 
 
 def _key_block(jobs):
@@ -472,12 +474,11 @@ class _Smooth(pipeline.Edit):
         return (), put_back
 
     def finish(self, report) -> None:
-        for job in self.jobs:
-            if job.result.status is Status.DONE:
-                job.result.jitter_before_deg = smoothing.angular_acceleration_rms(job.original)
-                job.result.jitter_after_deg = smoothing.angular_acceleration_rms(job.smoothed)
-                if self.options.keys == "EVERY_FRAME":
-                    job.result.keys_after = _keys_after(job)
+        done = [job for job in self.jobs if job.result.status is Status.DONE]
+        _jitter_figures(done)
+        if self.options.keys == "EVERY_FRAME":
+            for job in done:
+                job.result.keys_after = _keys_after(job)
 
 
 def _tightened(jobs, limit, period) -> list:
@@ -490,6 +491,15 @@ def _tightened(jobs, limit, period) -> list:
             job.cap_deg = np.maximum(job.cap_deg - 3.0 * excess - (1 - _CAP_MARGIN) * limit, 0.05 * limit)
             tightened.append(job)
     return tightened
+
+
+def _jitter_figures(jobs) -> None:
+    """Each job's angular acceleration RMS before and after, those keyed on the same frames at once."""
+    for batch in _grouped(jobs, lambda job: job.frames.tobytes()):
+        before, after = (smoothing.angular_acceleration_rms(np.stack(tracks, axis=1), per_track=True)
+                         for tracks in ([job.original for job in batch], [job.smoothed for job in batch]))
+        for job, was, now in zip(batch, before, after):
+            job.result.jitter_before_deg, job.result.jitter_after_deg = float(was), float(now)
 
 
 def _keys_after(job) -> int:
