@@ -79,7 +79,8 @@ def test_the_clean_up_panel_runs_its_buttons_with_its_settings_and_shows_each_re
         "tolerance": pytest.approx(0.2), "keep_selected": False, "scope": "ALL", "all_takes": False, "smooth": False,
         "smooth_cutoff": pytest.approx(6.0), "smooth_order": 2, "smooth_cap": pytest.approx(2.0)}
     assert pressed["rotation_doctor.smooth"].properties == {
-        "cutoff": pytest.approx(6.0), "order": 2, "cap": pytest.approx(2.0), "keep_selected": False, "scope": "ALL"}
+        "cutoff": pytest.approx(6.0), "order": 2, "cap": pytest.approx(2.0), "keep_selected": False, "scope": "ALL",
+        "all_takes": False}
 
     assert pressed["rotation_doctor.clean_up"].run() == {"FINISHED"}
     labels = texts(draw(view3d))
