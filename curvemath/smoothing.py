@@ -5,8 +5,8 @@
   second-order sections, which stay accurate where one high-order polynomial would not;
 - :func:`filtfilt`: that filter run forwards then backwards (zero phase, the magnitude squared), with
   the odd extension at both ends and the steady-state initial conditions ``scipy.signal.sosfiltfilt``
-  uses, so that the ends do not ring. Batch-first: many tracks at once, one loop over samples for all
-  of them and every section;
+  uses, so that the ends do not ring. Batch-first: many tracks at once, each section over blocks of
+  samples as matrix products (a loop over blocks, not samples);
 - :func:`smooth_rotations`: the rotation itself filtered, not its channels: each track made continuous
   in sign, its quaternion filtered and normalized again (on a single axis this is the filter of the
   angle), then pulled back toward the original where it would move further than a cap, and blended
@@ -73,32 +73,64 @@ def _steady_state(sos):
     return state * gain_before[:, None]
 
 
-def _sosfilt(sos, x, state):
-    """Direct form II transposed of every section, all tracks at once: x (T, M), state (S, 2, M).
+#: Samples per block of :func:`_sosfilt`: the loop from block to block is this many times shorter than one
+#: over samples, and a block's matrices (BLOCK x BLOCK) stay small.
+_BLOCK = 32
 
-    One loop over samples: at step t section s takes the output section s-1 gave at step t-1 (a
-    wavefront), so each step is a handful of operations on (S, M) arrays."""
-    sections = len(sos)
-    b0, b1, b2, a1, a2 = (sos[:, i, None] for i in (0, 1, 2, 4, 5))
-    z0, z1 = state[:, 0].copy(), state[:, 1].copy()
+
+def _block_matrices(section, length):
+    """One second-order section (b0, b1, b2, 1, a1, a2) over blocks of `length` samples, as matrices.
+
+    In direct form II transposed the section is the state-space system s' = A s + B x, y = s[0] + b0 x,
+    with A = [[-a1, 1], [-a2, 0]] and B = (b1 - a1 b0, b2 - a2 b0). Over a block, with s its start state:
+
+    Returns
+    -------
+    carry : (2, 2)
+        A^length: the next block's start state is ``carry @ s + feed @ x``.
+    observed : (length, 2)
+        Row l is C A^l: what the start state adds to the l-th output.
+    response : (length, length)
+        The block's inputs to its outputs: the impulse response (b0, C B, C A B, ...) below the diagonal.
+    feed : (2, length)
+        Column m is A^(length - 1 - m) B.
+    """
+    b0, b1, b2, _, a1, a2 = section
+    transition = np.array([[-a1, 1.0], [-a2, 0.0]])
+    drive = np.array([b1 - a1 * b0, b2 - a2 * b0])
+    powers = np.empty((length + 1, 2, 2))
+    powers[0] = np.eye(2)
+    for power in range(length):
+        powers[power + 1] = transition @ powers[power]
+    impulse = np.concatenate([[b0], powers[:length - 1, 0] @ drive])
+    lag = np.arange(length)[:, None] - np.arange(length)[None, :]
+    response = np.where(lag >= 0, impulse[np.clip(lag, 0, None)], 0.0)
+    feed = (powers[length - 1::-1] @ drive).T
+    return powers[length], powers[:length, 0], response, feed
+
+
+def _sosfilt(sos, x, state):
+    """`x` (T, M) through every section in turn, each from its start state (state (S, 2, M)): scipy's
+    ``sosfilt`` with ``zi``, all tracks at once.
+
+    Each section runs over blocks of :data:`_BLOCK` samples: a block's outputs are its start state seen
+    through the section plus its inputs through the impulse response (one matrix product for every
+    block), so only the start states are carried from block to block in a loop (exact: the same sums)."""
     count = len(x)
-    out = np.empty_like(x)
-    inputs = np.zeros_like(z0)
-    for step in range(count + sections - 1):
-        if step < count:
-            inputs[0] = x[step]
-        y = b0 * inputs + z0
-        new_z0 = b1 * inputs - a1 * y + z1
-        new_z1 = b2 * inputs - a2 * y
-        if step < sections - 1 or step >= count:  # sections with no sample yet, or none left, wait
-            active = ((step - np.arange(sections)) >= 0) & ((step - np.arange(sections)) < count)
-            new_z0 = np.where(active[:, None], new_z0, z0)
-            new_z1 = np.where(active[:, None], new_z1, z1)
-        z0, z1 = new_z0, new_z1
-        if step >= sections - 1:
-            out[step - sections + 1] = y[-1]
-        inputs[1:] = y[:-1]
-    return out
+    blocks = -(-count // _BLOCK)
+    signal = x
+    for section, start in zip(sos, state):
+        carry, observed, response, feed = _block_matrices(section, _BLOCK)
+        padded = np.zeros((blocks * _BLOCK, signal.shape[1]))
+        padded[:count] = signal
+        inputs = padded.reshape(blocks, _BLOCK, -1)  # (blocks, L, M)
+        fed = feed @ inputs  # (blocks, 2, M): each block's inputs' share of the next start state
+        starts = np.empty((blocks, 2, signal.shape[1]))
+        starts[0] = start
+        for block in range(1, blocks):
+            starts[block] = carry @ starts[block - 1] + fed[block - 1]
+        signal = (response @ inputs + observed @ starts).reshape(blocks * _BLOCK, -1)[:count]
+    return signal
 
 
 def pad_length(sos):
@@ -225,17 +257,19 @@ def smooth_rotations(q, rate_hz, cutoff_hz, order=2, cap_deg=None, pinned=None, 
     return np.where(same_sign, blended, -blended)
 
 
-def angular_acceleration_rms(q):
+def angular_acceleration_rms(q, per_track=False):
     """The root mean square of the frame-to-frame change of angular velocity, degrees per frame squared.
 
     Parameters
     ----------
     q : array_like, shape (T, ..., 4)
         Unit quaternions on consecutive frames (either sign), T >= 3.
+    per_track : bool
+        One figure per track (over its frames) instead of one over them all.
 
     Returns
     -------
-    float
+    float, or ndarray of shape (...) with `per_track`
         Over every track and frame: the velocity is each frame's turn to the next as a rotation vector
         in the rotating frame (the short way), the acceleration its change from one frame to the next.
     """
@@ -247,7 +281,8 @@ def angular_acceleration_rms(q):
     sine = np.linalg.norm(vector, axis=-1, keepdims=True)
     angle = 2.0 * np.arctan2(sine, step[..., :1])
     velocity = np.degrees(np.where(sine > 1e-15, vector * angle / np.maximum(sine, 1e-300), 2.0 * vector))
-    return float(np.sqrt(np.mean(np.sum(np.diff(velocity, axis=0) ** 2, axis=-1))))
+    squared = np.sum(np.diff(velocity, axis=0) ** 2, axis=-1)
+    return np.sqrt(np.mean(squared, axis=0)) if per_track else float(np.sqrt(np.mean(squared)))
 
 
 #: The damping of :func:`values_near` (radians): how far one step may move along a direction that barely
@@ -264,11 +299,48 @@ def _rotation_vectors(q):
     return np.where(sine > 1e-12, q[..., 1:] * angle / np.maximum(sine, 1e-300), 2.0 * q[..., 1:])
 
 
-def _turn_from(q, values, mode):
-    """The turn (..., 3) from the rotation `values` (in `mode`) to the unit quaternions `q`, in the fixed frame."""
-    now = rotmath.to_quaternion(values, mode)
-    conjugate = now * np.array([1.0, -1.0, -1.0, -1.0])
-    return _rotation_vectors(rotmath.quaternion_multiply(q, conjugate))
+_CONJUGATE = np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def _euler_step(values, residual, mode, damping):
+    """The damped Gauss-Newton step (..., 3) of Euler angles `values` (..., 3) in `mode` toward the turn
+    `residual` (..., 3, fixed frame), in closed form. With R = R_k R_j R_i (i applied first) a radian of the
+    last angle turns about e_k, of the middle one about R_k e_j, of the first about R_k R_j e_i: unit
+    columns, the middle one perpendicular to the others, which meet at a cosine of -parity sin(middle);
+    so the normal equations are the middle angle's alone and a 2 x 2 system of the first and last."""
+    (i, j, k), parity = rotmath.euler_axes(mode)
+    last, middle = values[..., k], values[..., j]
+    r_i, r_j, r_k = residual[..., i], residual[..., j], residual[..., k]
+    cos_last, sin_last = np.cos(last), np.sin(last)
+    # The residual in the frame turned back about e_k (R_k^T r), then projected on each column.
+    back_i = r_i * cos_last + parity * r_j * sin_last
+    on_middle = r_j * cos_last - parity * r_i * sin_last
+    coupling = -parity * np.sin(middle)  # the first column's cosine with the last
+    on_first = np.cos(middle) * back_i + coupling * r_k
+    diagonal = 1.0 + damping ** 2
+    determinant = diagonal * diagonal - coupling * coupling
+    step = np.empty_like(values)
+    step[..., i] = (diagonal * on_first - coupling * r_k) / determinant
+    step[..., k] = (diagonal * r_k - coupling * on_first) / determinant
+    step[..., j] = on_middle / diagonal
+    return step
+
+
+def _solved_step(jacobian, residual, damping):
+    """The damped Gauss-Newton step (..., C) for a Jacobian (..., 3, C) and a residual (..., 3)."""
+    transposed = np.swapaxes(jacobian, -1, -2)
+    normal = transposed @ jacobian + damping ** 2 * np.eye(jacobian.shape[-1])
+    return np.linalg.solve(normal, (transposed @ residual[..., None]))[..., 0]
+
+
+def _finite_difference_turns(values, now, mode, step=1e-6):
+    """The Jacobian (..., 3, C) of the rotation of stored values (axis-angle) by finite differences: the turn
+    from `now`, their unit quaternions, per unit change of each value."""
+    identity = np.eye(values.shape[-1])
+    conjugate = now * _CONJUGATE
+    return np.stack([_rotation_vectors(rotmath.quaternion_multiply(
+        rotmath.to_quaternion(values + step * identity[c], mode), conjugate)) / step
+        for c in range(values.shape[-1])], axis=-1)
 
 
 def values_near(q, reference, mode):
@@ -296,15 +368,12 @@ def values_near(q, reference, mode):
     """
     q = np.asarray(q, dtype=np.float64)
     values = np.array(reference, dtype=np.float64)
-    size = values.shape[-1]
-    step = 1e-6
-    identity = np.eye(size)
     for _ in range(NEAR_VALUES_STEPS):
-        residual = _turn_from(q, values, mode)  # (..., 3)
-        columns = [_turn_from(rotmath.to_quaternion(values + step * identity[i], mode), values, mode) / step
-                   for i in range(size)]
-        jacobian = np.stack(columns, axis=-1)  # (..., 3, C)
-        transposed = np.swapaxes(jacobian, -1, -2)
-        normal = transposed @ jacobian + NEAR_VALUES_DAMPING ** 2 * identity
-        values = values + np.linalg.solve(normal, (transposed @ residual[..., None]))[..., 0]
+        now = rotmath.to_quaternion(values, mode)
+        residual = _rotation_vectors(rotmath.quaternion_multiply(q, now * _CONJUGATE))  # (..., 3)
+        if mode == "AXIS_ANGLE":
+            values = values + _solved_step(_finite_difference_turns(values, now, mode), residual,
+                                           NEAR_VALUES_DAMPING)
+        else:
+            values = values + _euler_step(values, residual, mode, NEAR_VALUES_DAMPING)
     return values

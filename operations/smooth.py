@@ -20,9 +20,12 @@ For each target:
    tolerance (the pins kept), and the smoothing's cap is the cap less that tolerance.
 
 It runs on the edit pipeline (``pipeline.py``): everything is checked before the first write
-(``checks.screen``); what every target plays is sampled then (``played.PlayedMotion``, eighth frames,
-refined where it turns fast) and compared afterwards: the report's worst. Where a target's motion between frames strays past the cap, it is smoothed again
-within a tighter cap; one that still does is put back as it was and skipped, with the reason.
+(``checks.screen``); what every target plays is sampled then (quarter frames, refined where it turns
+fast) and compared afterwards: the report's worst. A target that plays its own curves is measured from the
+keys its write says they hold (``played.direct_motion``, nothing read back), one played through NLA
+strips, and every other target that plays the same curves, by ``played.PlayedMotion``. Where a target's
+motion between frames strays past the cap (the same measurement, peaks between samples included), it is
+smoothed again within a tighter cap; one that still does is put back as it was and skipped, with the reason.
 """
 
 from __future__ import annotations
@@ -34,14 +37,15 @@ import numpy as np
 
 from .. import animio, rotmath
 from ..curvemath import keyplan, smoothing
-from . import keyfit, pipeline, simplify
+from . import keyfit, pipeline, played, simplify, takes
 from .identifiers import (DEFAULT_SMOOTH_CAP_DEG, DEFAULT_SMOOTH_CUTOFF_HZ, DEFAULT_SMOOTH_KEYS,
                           DEFAULT_SMOOTH_ORDER, SMOOTH_KEYS)
 from .report import (DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport,
                      degrees_up, plural)
 
-#: The samples per frame the measurement takes before refinement (eighth frames: every frame is keyed, and
-#: the curves between the keys of jittery motion wiggle between quarter frames).
+#: The samples per frame the measurement takes before refinement (quarter frames, as Simplify's: every frame
+#: is keyed, and the curves between the keys of jittery motion wiggle between half frames; the envelope
+#: estimates the peaks between the samples).
 MEASURED_SAMPLES_PER_FRAME = 8
 #: Passes with a tighter cap for a target whose in-betweens stray past the cap.
 MAX_CAP_PASSES = 5
@@ -75,6 +79,9 @@ class SmoothOptions:
         SIMPLIFY: Simplify's tolerance, taken from the cap (it must be smaller).
     frame_rate : float or None
         Frames per second; None: the scene's.
+    all_takes : bool
+        Also every other take of the targets (their NLA strips' actions, unused actions made for them), each
+        in a pass of its own (``takes.over_takes``); off, the report says how many were left alone.
     """
 
     cutoff_hz: float = DEFAULT_SMOOTH_CUTOFF_HZ
@@ -86,6 +93,7 @@ class SmoothOptions:
     keys: str = DEFAULT_SMOOTH_KEYS
     tolerance_deg: float = DEFAULT_TOLERANCE_DEG
     frame_rate: Optional[float] = None
+    all_takes: bool = False
 
     def validate(self, frame_rate=None):
         """Raise ValueError for options that cannot work (at `frame_rate`, when known)."""
@@ -172,7 +180,9 @@ class _Job:
     cap_deg: float = 0.0
     values: Optional[np.ndarray] = None
     smoothed: Optional[np.ndarray] = None
-    check: Optional[tuple] = None  # (frames, quaternions) of the original where in-betweens are checked
+    motion: object = None  # ``played.direct_motion`` of its curves: the original on the measurement's grid
+    written: tuple = ()  # the keys its curves hold since its last write (``WriteResult.stored``); (): read them
+    measured: Optional[tuple] = None  # (envelope per sample, frames) of its curves now against the original
 
     @property
     def mode(self):
@@ -243,10 +253,7 @@ def _values_in_mode(mode, q, stored, pinned) -> np.ndarray:
 
 def _smooth_jobs(jobs, options, rate):
     """Smooth the jobs (those keyed on the same frames at once) within each one's cap."""
-    batches = {}
-    for job in jobs:
-        batches.setdefault(job.frames.tobytes(), []).append(job)
-    for batch in batches.values():
+    for batch in _grouped(jobs, lambda job: job.frames.tobytes()):
         q = np.stack([job.original for job in batch], axis=1)  # (T, M, 4)
         pinned = np.stack([job.pinned for job in batch], axis=1)
         caps = np.stack([np.broadcast_to(job.cap_deg, job.frames.shape) for job in batch], axis=1)  # (T, M)
@@ -278,20 +285,59 @@ def _channels(job):
     return keyfit.spliced_channels(ours, job.source.keys, lo, hi, *job.splice)
 
 
+def _sampled_before(target, source, scene):
+    """``played.direct_motion`` of the target's curves (the original sampled as every measurement samples it,
+    on quarter frames; the scene's range too where a curve extrapolates linearly)."""
+    scene_range = animio.played_frame_range([target], scene) if source.keys.has_linear_extrapolation else None
+    frames, stored = played.grid_for(source, scene_range, samples_per_frame=MEASURED_SAMPLES_PER_FRAME)
+    before = rotmath.as_quaternions(animio.normalize_rotation(stored, source.mode), source.mode)
+    return played.direct_motion(target, (source, frames, before))
+
+
+def _measured(job) -> tuple:
+    """(envelope of the deviation per sample, frames): the job's curves now against the original, from the
+    keys its last write says they hold (measured once per write)."""
+    if job.measured is None:
+        job.measured = job.motion.compare(job.written)
+    return job.measured
+
+
+def _write_batches(jobs) -> list:
+    """The jobs in the batches written together: those of one mode keyed on the same frames, with no key
+    kept outside a frame range, in one block (:func:`_key_block`); one joined to kept keys alone."""
+    return _grouped(jobs, lambda job: id(job) if any(job.splice) else (job.mode, job.frames.tobytes()))
+
+
+def _grouped(jobs, key) -> list:
+    """The jobs in lists of equal `key(job)`, in the order each key first comes."""
+    groups = {}
+    for job in jobs:
+        groups.setdefault(key(job), []).append(job)
+    return list(groups.values())
+
+
+def _key_block(jobs):
+    """The keys of jobs of one mode keyed on the same frames (none joined to kept keys) as one
+    ``animio.KeyBlock``: :func:`_channels`' keys (one a frame, BEZIER, auto-clamped, the pins selected)."""
+    frames = jobs[0].frames
+    values = np.stack([job.values for job in jobs], axis=1)  # (T, M, C)
+    co = np.empty(values.shape[1:] + values.shape[:1] + (2,))  # (M, C, T, 2)
+    co[..., 0] = frames
+    co[..., 1] = values.transpose(1, 2, 0)
+    selected = np.broadcast_to(np.stack([job.pinned for job in jobs])[:, None], co.shape[:3])
+    auto = np.full(len(frames), animio.HANDLE_TYPE_VALUES["AUTO_CLAMPED"], dtype=np.int32)
+    return animio.KeyBlock(co, co, co, np.full(len(frames), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32),
+                           handle_left_type=auto, handle_right_type=auto, easing=np.zeros(len(frames), dtype=np.int32),
+                           selected=selected)
+
+
 def _excess_near(job, limit, period):
     """Per frame of the job (T,), how far its played motion strays past `limit` degrees within about half a
-    period of the cutoff of it: the original (sampled once) against the curves now, on the measurement's grid."""
-    if job.check is None:
-        frames = keyplan.dense_frames(job.frames, job.frames[0], job.frames[-1],
-                                      samples_per_frame=MEASURED_SAMPLES_PER_FRAME)
-        job.check = frames, rotmath.to_quaternion(job.source.evaluate(frames), job.mode)
-    frames, before = job.check
-    now = animio.RotationSource(job.target, job.mode)
-    after = rotmath.to_quaternion(now.evaluate(frames), job.mode)
-    now.detach()
-    deviation = np.nan_to_num(rotmath.unit_angle_between(before, after), nan=0.0)
+    period of the cutoff of it: the measurement of its curves now (:func:`_measured`), peaks between samples
+    included."""
+    envelope, frames = _measured(job)
     per_frame = np.zeros(len(job.frames))
-    np.maximum.at(per_frame, np.clip(np.searchsorted(job.frames, frames), 0, len(job.frames) - 1), deviation)
+    np.maximum.at(per_frame, np.clip(np.searchsorted(job.frames, frames), 0, len(job.frames) - 1), envelope)
     reach = int(np.ceil(max(1.0, period / 2)))
     windows = np.lib.stride_tricks.sliding_window_view(np.pad(per_frame, reach), 2 * reach + 1)
     return np.maximum(windows.max(axis=-1) - limit, 0.0)
@@ -303,14 +349,21 @@ def smooth_targets(targets: Iterable, options: SmoothOptions = SmoothOptions(),
     """Smooth the rotation animation of many targets (animio.RotationTarget's); see the module docstring.
 
     Every target is checked before the first write; targets that play the same curves change together,
-    each with its own result. Returns a SmoothReport; raises ValueError for bad options, before
-    anything is written.
+    each with its own result. With ``options.all_takes`` every take of the targets is smoothed in a pass of
+    its own (``takes``). Returns a SmoothReport; raises ValueError for bad options, before anything is
+    written.
     """
     import bpy  # only here: the module's pure parts stay importable without Blender
 
     scene = scene or bpy.context.scene
     rate = options.frame_rate or scene.render.fps / scene.render.fps_base
     options.validate(rate)
+    return takes.over_takes(lambda pass_targets: _smooth_pass(pass_targets, options, rate, scene, progress),
+                            targets, options.all_takes)
+
+
+def _smooth_pass(targets, options, rate, scene, progress) -> SmoothReport:
+    """:func:`smooth_targets` on the targets' active actions."""
     report = SmoothReport(options)
     return pipeline.run(_Smooth(options, rate, scene, report), targets, report, progress)
 
@@ -334,13 +387,14 @@ class _Smooth(pipeline.KeysEdit):
         job = _prepare(target, self.sources.take(target), result, self.options, self.rate, self.report.warnings)
         if job is not None:
             job.cap_deg = self.limit * _CAP_MARGIN
+            job.motion = _sampled_before(target, job.source, self.scene)
             self.jobs.append(job)
         return job
 
     def batches(self, jobs) -> list:
         _smooth_jobs(jobs, self.options, self.rate)
         self.pending = {id(job) for job in jobs}  # the jobs to check for straying after their write
-        return super().batches(jobs)
+        return _write_batches(jobs)
 
     def measurement_options(self, jobs) -> dict:
         return {"samples_per_frame": MEASURED_SAMPLES_PER_FRAME, "scene": self.scene}
@@ -348,18 +402,40 @@ class _Smooth(pipeline.KeysEdit):
     def snapshot_keys(self, job):
         return job.source.keys
 
+    def measured_by_itself(self, job) -> bool:
+        return not animio.plays_through_nla(job.target.owner)
+
+    def own_measurement(self, job) -> tuple:
+        envelope, frames = _measured(job)
+        return keyplan.worst_point(frames, envelope)
+
     def write(self, job) -> None:
         if self.to_simplify is not None:  # Simplify writes every smoothed target at once, at the first
             if self.to_simplify:
                 _simplified(self.to_simplify, self.options, self.report)
                 self.to_simplify = []
             return
+        self._detach_sources()
+        job.written = animio.write_rotation_channels(job.target, job.mode, _channels(job), set_mode=False,
+                                                     remove_other_modes=False).stored
+        job.measured = None
+
+    def write_batch(self, jobs) -> None:
+        if self.to_simplify is not None or len(jobs) == 1:
+            for job in jobs:
+                self.write(job)
+            return
+        self._detach_sources()
+        written = animio.write_rotation_block([job.target for job in jobs], jobs[0].mode, _key_block(jobs),
+                                              set_mode=False, remove_other_modes=False)
+        for job, result in zip(jobs, written):
+            job.written, job.measured = result.stored, None
+
+    def _detach_sources(self):
         if not self.detached:  # the curves are rewritten from here on
             for each in self.jobs:
                 each.source.detach()
             self.detached = True
-        animio.write_rotation_channels(job.target, job.mode, _channels(job), set_mode=False,
-                                       remove_other_modes=False)
 
     def review(self, moved, attempt) -> tuple:
         if self.to_simplify is not None:  # simplified and measured again: done
@@ -384,12 +460,11 @@ class _Smooth(pipeline.KeysEdit):
         return (), put_back
 
     def finish(self, report) -> None:
-        for job in self.jobs:
-            if job.result.status is Status.DONE:
-                job.result.jitter_before_deg = smoothing.angular_acceleration_rms(job.original)
-                job.result.jitter_after_deg = smoothing.angular_acceleration_rms(job.smoothed)
-                if self.options.keys == "EVERY_FRAME":
-                    job.result.keys_after = _keys_after(job)
+        done = [job for job in self.jobs if job.result.status is Status.DONE]
+        _jitter_figures(done)
+        if self.options.keys == "EVERY_FRAME":
+            for job in done:
+                job.result.keys_after = _keys_after(job)
 
 
 def _tightened(jobs, limit, period) -> list:
@@ -402,6 +477,15 @@ def _tightened(jobs, limit, period) -> list:
             job.cap_deg = np.maximum(job.cap_deg - 3.0 * excess - (1 - _CAP_MARGIN) * limit, 0.05 * limit)
             tightened.append(job)
     return tightened
+
+
+def _jitter_figures(jobs) -> None:
+    """Each job's angular acceleration RMS before and after, those keyed on the same frames at once."""
+    for batch in _grouped(jobs, lambda job: job.frames.tobytes()):
+        before, after = (smoothing.angular_acceleration_rms(np.stack(tracks, axis=1), per_track=True)
+                         for tracks in ([job.original for job in batch], [job.smoothed for job in batch]))
+        for job, was, now in zip(batch, before, after):
+            job.result.jitter_before_deg, job.result.jitter_after_deg = float(was), float(now)
 
 
 def _keys_after(job) -> int:
@@ -420,4 +504,5 @@ def _simplified(jobs, options, report) -> None:
     report.warnings.extend(simplified.warnings)
     keys_after = {result.names: result.keys_after for result in simplified.results}
     for job in jobs:
+        job.written, job.measured = (), None  # (Simplify's keys: read back to be measured)
         job.result.keys_after = keys_after.get((job.target.owner.name, job.target.bone_name), len(job.frames))

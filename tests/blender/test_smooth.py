@@ -140,10 +140,14 @@ def test_a_frame_range_keeps_every_key_outside_it():
     assert report.results[0].frame_range == (80.0, 160.0)
 
 
-def test_where_the_curves_stray_past_the_cap_between_frames_it_smooths_again_or_puts_back_as_it_was():
+@pytest.mark.parametrize("passes", [smooth.MAX_CAP_PASSES, 2])
+def test_where_the_curves_stray_past_the_cap_between_frames_it_smooths_again_or_puts_back_as_it_was(passes,
+                                                                                                  monkeypatch):
     """A cutoff near half the frame rate at order 4: Blender's curves between the keys stray past a 1 degree
-    cap on most targets; those are smoothed again within a tighter cap, and the one that still strays is put
-    back as it was, skipped with the reason; every other holds the cap as Blender plays it."""
+    cap on every target; those are smoothed again within a tighter cap, and any that still strays when the
+    passes run out (one more pass only, here: some do) is put back as it was, skipped with the reason; every
+    other holds the cap as Blender plays it."""
+    monkeypatch.setattr(smooth, "MAX_CAP_PASSES", passes)
     rig, targets = rig_in_every_mode()
     bones = [rig.pose.bones[mode] for mode in rigs.ALL_MODES]
     frames = rigs.check_frames(FRAMES, FRAMES[0], FRAMES[-1], seed=25)
@@ -154,7 +158,8 @@ def test_where_the_curves_stray_past_the_cap_between_frames_it_smooths_again_or_
 
     measured = rigs.worst_angle_per_rna(before, rigs.evaluated_rotations(bones, frames))
     skipped = [r for r in report.results if r.status is Status.SKIPPED]
-    assert len(skipped) == 1 and "past the cap of 1°: left as it was; raise the cap or the cutoff" in skipped[0].reason
+    assert (len(skipped) > 0) == (passes == 2), report.summary()
+    assert all("past the cap of 1°: left as it was; raise the cap or the cutoff" in r.reason for r in skipped)
     for target, result, worst in zip(targets, report.results, measured):
         if result.status is Status.SKIPPED:
             assert worst == 0.0
@@ -229,6 +234,44 @@ def test_the_operator_keeps_the_selected_keys_and_says_what_it_did(registered):
     assert report.worst.worst_deviation_deg <= CAP_DEG
     lines = [line.text for line in bpy.context.scene.rotation_doctor.result_smooth.lines]
     assert lines[0] == "Smoothed 8 targets, 1,920 keyed frames" and lines[2].startswith("Moved up to")
+
+
+def two_jittery_takes():
+    """An empty with two takes of jittery motion: "Dancer|Walk" unused (as an FBX importer leaves a take),
+    "Dancer|Run" assigned."""
+    obj = rigs.new_empty("Dancer")
+    for index, name in enumerate(("Dancer|Walk", "Dancer|Run")):
+        if index:
+            obj.animation_data.action.use_fake_user = True
+            obj.animation_data.action = None
+        rigs.key_rotation(obj, "XYZ", FRAMES, noisy_motion_near_gimbal_lock("XYZ", 20 + index))
+        obj.animation_data.action.name = name
+    return obj
+
+
+def take_values(obj, name):
+    with animio.action_compat.action_assigned(obj, bpy.data.actions[name], None):
+        return stored_keys(animio.RotationTarget(obj))[1]
+
+
+@pytest.mark.parametrize("all_takes", [False, True])
+def test_all_takes_smooths_every_take_and_without_it_says_how_many_it_left_alone(all_takes, registered):
+    obj = two_jittery_takes()
+    walk_before = take_values(obj, "Dancer|Walk")
+
+    result = bpy.ops.rotation_doctor.smooth(scope="ALL", cutoff=4.0, cap=CAP_DEG, all_takes=all_takes)
+
+    assert result == {"FINISHED"}
+    from rotation_doctor.settings import last_reports
+    report = last_reports.LAST_REPORTS["smooth"]
+    assert obj.animation_data.action.name == "Dancer|Run"  # the active action is put back
+    assert [r.action for r in report.smoothed] == ([None, "Dancer|Walk"] if all_takes else [None])
+    assert all(r.worst_deviation_deg <= CAP_DEG for r in report.smoothed)
+    walk_changed = not np.array_equal(take_values(obj, "Dancer|Walk"), walk_before)
+    assert walk_changed == all_takes
+    assert (len(report.takes_left_alone) == 1) != all_takes
+    if not all_takes:
+        assert "1 take left alone" in report.summary()
 
 
 def test_clean_up_smooths_only_when_asked_in_one_report(tmp_path, registered):
