@@ -21,6 +21,8 @@ Playback (``playback``)
 Writing (``writing``)
     write_rotation, write_rotation_channels, write_rotation_block, KeyBlock, keys_from_arrays,
     WriteResult, RotationSnapshot, snapshot_rotation, restore_rotation
+Bone chains (``bone_chains``)
+    ArmatureChains
 Errors (``errors``)
     AnimIOError, NotEditableError, InvalidKeysError
 """
@@ -48,6 +50,7 @@ _BPY_MODULE_OF = {
     **dict.fromkeys(("plays_through_nla", "nla_mixing", "players_of_curves", "played_frame_range",
                      "sample_played_rotations", "sample_played_channels", "played_rotations",
                      "other_players_of_action"), "playback"),
+    **dict.fromkeys(("ArmatureChains",), "bone_chains"),
     **dict.fromkeys(("WriteResult", "KeyBlock", "RotationSnapshot", "snapshot_rotation", "restore_rotation",
                      "keys_from_arrays", "write_rotation",
                      "write_rotation_channels", "write_rotation_block"), "writing"),
@@ -83,5 +86,5 @@ __all__ = [
     "sample_played_channels", "played_rotations", "other_players_of_action",
     "WriteResult", "KeyBlock", "RotationSnapshot", "snapshot_rotation", "restore_rotation",
     "keys_from_arrays", "write_rotation", "write_rotation_channels",
-    "write_rotation_block",
+    "write_rotation_block", "ArmatureChains",
 ]

@@ -71,7 +71,7 @@ COMMANDS = (
     Command("convert", "change the rotation mode keeping the motion", convert_cli.add_arguments, convert_cli.run),
     Command("fix", "fix quaternion sign flips and Euler discontinuities", fix_cli.add_arguments, fix_cli.run),
     Command("rebake", "re-bake rotations along SLERP, NLERP or SQUAD", rebake_cli.add_arguments, rebake_cli.run),
-    Command("simplify", "keep as few rotation keys as hold the motion within a tolerance", arguments.keys_edit,
+    Command("simplify", "keep as few rotation keys as hold the motion within a tolerance", simplify_cli.add_arguments,
             simplify_cli.run),
     Command("bake", "bake what constraints show into each target's own rotation curves", bake_cli.add_arguments,
             bake_cli.run),

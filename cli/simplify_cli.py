@@ -1,29 +1,45 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """`rotation_doctor simplify FILE -o OUT.blend`: keep as few rotation keys as hold the motion within a
-tolerance."""
+tolerance (degrees, or centimetres at bone tips with --tolerance-cm)."""
 
+from . import arguments
 from .edits import edited_file_report, keys_entries, opened_for_edit
 from .safe_points import progress
 from .tables import keys_table, said
+
+
+def add_arguments(sub):
+    arguments.keys_edit(sub)
+    sub.add_argument("--tolerance-cm", type=float, default=None, metavar="CM",
+                     help="hold every bone's head and tail within this distance (centimetres in the scene) "
+                          "through its chain instead; objects, and bones with constraints or drivers, keep "
+                          "--tolerance")
 
 
 def run(args):
     from ..operations import simplify
 
     out, targets, known = opened_for_edit(args)
-    result = simplify.simplify_targets(targets, simplify.SimplifyOptions(args.tolerance, args.keep_selected,
-                                                                         args.all_actions),
-                                       progress=progress(args))
+    options = simplify.SimplifyOptions(args.tolerance, args.keep_selected, args.all_actions,
+                                       tolerance_cm=args.tolerance_cm)
+    result = simplify.simplify_targets(targets, options, progress=progress(args))
     said(args, result)
     entries = entries_of(result.results, known)
     keys_table(entries)
-    return edited_file_report(args, out, entries, bool(result.simplified), result.takes_left_alone,
-                              simplified=len(result.simplified))
+    report, status = edited_file_report(args, out, entries, bool(result.simplified), result.takes_left_alone,
+                                        simplified=len(result.simplified))
+    if result.worst_tip_cm is not None:
+        report["files"][0]["worst_tip"] = {"cm": result.worst_tip_cm, "frame": result.worst_tip_frame,
+                                           "target": result.worst_tip_label}
+    return report, status
 
 
 def entries_of(results, known):
-    """The report entries of a simplify's results: keys, and the selected keys kept (--keep-selected)."""
+    """The report entries of a simplify's results: keys, the selected keys kept (--keep-selected) and, with
+    --tolerance-cm, how far each bone's head or tail moved."""
     entries = keys_entries(results, known)
     for entry, item in zip(entries, results):
         entry["kept_selected"] = item.kept_selected
+        if item.worst_tip_cm is not None:
+            entry["worst_tip_cm"], entry["worst_tip_frame"] = item.worst_tip_cm, item.worst_tip_frame
     return entries

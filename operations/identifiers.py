@@ -56,3 +56,9 @@ DEFAULT_SMOOTH_KEYS = "EVERY_FRAME"
 DEFAULT_SMOOTH_CUTOFF_HZ = 6.0
 DEFAULT_SMOOTH_ORDER = 2
 DEFAULT_SMOOTH_CAP_DEG = 2.0
+
+#: What Simplify's tolerance is in (``simplify.SimplifyOptions``: ``tolerance_deg``, or ``tolerance_cm`` at bone
+#: tips), and the distance it starts from.
+TOLERANCE_UNITS = ("DEGREES", "TIP_DISTANCE")
+DEFAULT_TOLERANCE_UNIT = "DEGREES"
+DEFAULT_TIP_TOLERANCE_CM = 0.1

@@ -51,6 +51,7 @@ class Code(enum.Enum):
     EXTRAPOLATION = enum.auto()  # a warning: the motion outside the keys changed
     CONSTRAINT_LEFT = enum.auto()  # a warning: a constraint not baked still moves a baked bone
     UNKEYABLE_POSE = enum.auto()  # a visual pose no rotation key can show (shear, mirror, an inherit mode)
+    TIPS_NOT_MEASURED = enum.auto()  # a warning: a tip tolerance could not be measured, the angle held instead
 
 
 class Message(str):

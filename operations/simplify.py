@@ -35,9 +35,9 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from .. import animio
-from . import checks, pipeline, played, takes
+from . import checks, pipeline, played, takes, tip_tolerance
 from .keyfit import KeyFit
-from .report import DEFAULT_TOLERANCE_DEG, EditReport, KeyedOutcome, Status, TargetsReport, plural
+from .report import DEFAULT_TOLERANCE_DEG, EditReport, KeyedOutcome, Status, TargetsReport, at_frame_on, plural
 from ..curvemath import keyplan
 
 # A target whose measured worst is above the tolerance is planned again at most this many times.
@@ -71,15 +71,22 @@ class SimplifyOptions:
     all_takes : bool
         Every take of each target (``takes``: its NLA strips' actions and unused actions made for it
         too), each with rows of its own; False: the active actions (the report counts the others).
+    tolerance_cm : float or None
+        The tolerance at bone tips instead (``tip_tolerance``): no bone's head or tail moves further than
+        this many centimetres in the scene, through its chain, at any time; objects, and bones the chain
+        cannot pose as Blender does (constraints, drivers), keep ``tolerance_deg``. None: degrees.
     """
 
     tolerance_deg: float = DEFAULT_TOLERANCE_DEG
     keep_selected: bool = False
     all_takes: bool = False
+    tolerance_cm: Optional[float] = None
 
     def validate(self):
         if not (np.isfinite(self.tolerance_deg) and self.tolerance_deg > 0):
             raise ValueError(f"the tolerance must be a positive number of degrees, got {self.tolerance_deg}")
+        if self.tolerance_cm is not None and not (np.isfinite(self.tolerance_cm) and self.tolerance_cm > 0):
+            raise ValueError(f"the tip tolerance must be a positive number of centimetres, got {self.tolerance_cm}")
 
 
 @dataclass
@@ -91,6 +98,9 @@ class SimplifyResult(KeyedOutcome):
     ----------
     kept_selected : int
         Keys kept because they were selected.
+    worst_tip_cm, worst_tip_frame : float or None
+        With a tip tolerance, a bone's: how far its head or tail moved (cm), at any time, and where (its
+        own rotation and those above it); None where not measured.
     """
 
     done_word = "simplified"
@@ -98,14 +108,20 @@ class SimplifyResult(KeyedOutcome):
     kept_selected: int = 0
     _: KW_ONLY
     keys_before: int = 0
+    worst_tip_cm: Optional[float] = None
+    worst_tip_frame: Optional[float] = None
 
 
 @dataclass
 class SimplifyReport(TargetsReport, EditReport):
     """The outcome of one simplify run: the options, a result per target (``simplified``, ``unchanged``,
-    ``skipped`` by status) and warnings (sharers changed with a target, refusals because of drivers)."""
+    ``skipped`` by status) and warnings (sharers changed with a target, refusals because of drivers); with a
+    tip tolerance, the worst any bone's head or tail moved (cm), where and on which bone."""
 
     options: SimplifyOptions
+    worst_tip_cm: Optional[float] = None
+    worst_tip_frame: Optional[float] = None
+    worst_tip_label: Optional[str] = None
 
     nothing_done = "Nothing simplified"
     simplified = property(lambda self: self.done)
@@ -118,9 +134,15 @@ class SimplifyReport(TargetsReport, EditReport):
         worst = self.worst
         takes = len({r.action for r in done})
         in_takes = f" in {takes} takes" if takes > 1 else ""
-        return (f"Simplified {plural(len({r.label for r in done}), 'target')}{in_takes}: {before} keyed frames to {after} "
-                f"({100.0 * after / max(before, 1):.1f}%), worst {worst.worst_deviation_deg:.3g}°{worst.where()}"
-                f" (tolerance {self.options.tolerance_deg:g}°)")
+        line = (f"Simplified {plural(len({r.label for r in done}), 'target')}{in_takes}: {before} keyed frames to {after} "
+                f"({100.0 * after / max(before, 1):.1f}%), worst {worst.worst_deviation_deg:.3g}°{worst.where()}")
+        if self.options.tolerance_cm is None:
+            return line + f" (tolerance {self.options.tolerance_deg:g}°)"
+        if self.worst_tip_cm is None:
+            return line + f" (tolerance {self.options.tolerance_deg:g}°: no bone tip measured)"
+        return line + (f"; tips moved at most {self.worst_tip_cm:.3g} cm"
+                       f"{at_frame_on(self.worst_tip_cm, self.worst_tip_frame, self.worst_tip_label)}"
+                       f" (tolerance {self.options.tolerance_cm:g} cm)")
 
 
 def _selected_frames(keys) -> np.ndarray:
@@ -171,6 +193,7 @@ class _SimplifyJob:
         source.forget_evaluator()  # (each chunk evaluates its sources together: what one holds goes with it)
         self.selected = _selected_frames(source.keys) if options.keep_selected else np.zeros(0)
         self.tolerance_deg = _PLANNING_SHARE * options.tolerance_deg
+        self.angle_limit_deg = options.tolerance_deg  # (a bone held at its tips: by them, not an angle)
         self.before = self.channels = None
         self.sample_at(frames)
 
@@ -239,6 +262,8 @@ class _Simplify(pipeline.Edit):
         self.sources = {}  # each target's curves, read once: for the checks, the plan and a snapshot
         self.jobs, self.results = [], {}
         self.written, self.reviewed = set(), []
+        self.tips = []  # with a tip tolerance: a tip_tolerance.ArmatureTips per armature with bones planned
+        self.tip_warnings = []
 
     def problem_of(self, target):
         source = self.sources[target] = animio.RotationSource(target, with_types=True)
@@ -255,6 +280,8 @@ class _Simplify(pipeline.Edit):
         return job
 
     def batches(self, jobs) -> list:
+        if self.options.tolerance_cm is not None:
+            self._give_tip_budgets(jobs)
         _plan_in_chunks(jobs)
         self.reviewed = [job for job in jobs if len(job.key_index) < len(job.keyed)]  # only those lose keys
         return [[job] for job in self.reviewed]
@@ -280,17 +307,48 @@ class _Simplify(pipeline.Edit):
                                        remove_other_modes=False,
                                        extrapolation="LINEAR" if job.linear_extrapolation else None)
 
+    def _give_tip_budgets(self, jobs) -> None:
+        """Plan each bone held at its tips within its angle budget (``tip_tolerance``), its armature's tips
+        posed before anything is written; the others keep the angle tolerance (a warning says which)."""
+        import bpy  # only here: the module's pure parts stay importable without Blender
+
+        by_owner = {}
+        for job in jobs:
+            if job.target.is_bone:
+                by_owner.setdefault(job.target.owner, {})[job.target.bone_name] = job
+        for owner, bone_jobs in by_owner.items():
+            tips = tip_tolerance.ArmatureTips(owner, bone_jobs, self.options.tolerance_cm, bpy.context.scene)
+            for name, job in tips.measured.items():
+                job.tolerance_deg = _PLANNING_SHARE * tips.budget_deg(name)
+                job.angle_limit_deg = np.inf
+            self.tips.append(tips)
+        objects = [job.target.label for job in jobs if not job.target.is_bone]
+        self.tip_warnings = tip_tolerance.unmeasured_warning(self.tips, objects)
+
+    def _written_bones(self, tips) -> list:
+        return [name for name, job in tips.measured.items() if job.target in self.written]
+
+    def _tightening(self, moved) -> dict:
+        """id(job) -> the factor its tolerance needs (below 1): an angle beyond its limit, or (with a tip
+        tolerance) a head or tail below it that moved too far."""
+        factors = {id(job): 0.9 * job.angle_limit_deg / degrees for job, degrees, _ in moved
+                   if degrees > job.angle_limit_deg}
+        for tips in self.tips:
+            for name, factor in tips.tightening(tips.drift_cm(self._written_bones(tips))).items():
+                job = tips.measured[name]
+                factors[id(job)] = min(factors.get(id(job), 1.0), factor)
+        return factors
+
     def review(self, moved, attempt) -> tuple:
-        tolerance = self.options.tolerance_deg
-        over = {id(job): degrees for job, degrees, _ in moved if degrees > tolerance}
-        over = [(job, over[id(job)]) for job in self.reviewed if id(job) in over]
+        factors = self._tightening(moved)
+        over = [(job, factors[id(job)]) for job in self.reviewed if id(job) in factors]
         if not over:
             return (), ()
         if attempt > _MAX_RETRIES:  # put back as it was: the report never exceeds the tolerance
             return (), self._put_back([job for job, _ in over])
         # Plan those again, tighter by how far they went over (what Blender plays decides).
-        for job, degrees in over:
-            job.tolerance_deg *= 0.9 * tolerance / degrees
+        for job, factor in over:
+            job.tolerance_deg *= factor
             job.key_index = job.start_keys()
         _plan_in_chunks([job for job, _ in over])
         # No key can go at the tighter tolerance: put back as it was.
@@ -302,7 +360,22 @@ class _Simplify(pipeline.Edit):
         self.written.difference_update(job.target for job in jobs)
         return jobs
 
+    def _tip_figures(self, report) -> None:
+        """The tips' figures, as the curves now are: each measured bone's in its result, the worst of any
+        bone in the report."""
+        report.warnings.extend(self.tip_warnings)
+        for tips in self.tips:
+            drift = tips.drift_cm(self._written_bones(tips))
+            for name, (cm, frame) in tips.worst_of(drift).items():
+                result = self.results[tips.measured[name].target]
+                result.worst_tip_cm, result.worst_tip_frame = cm, frame
+            if len(drift) and (report.worst_tip_cm is None or drift.max() > report.worst_tip_cm):
+                sample, bone = np.unravel_index(int(np.argmax(drift)), drift.shape)
+                report.worst_tip_cm, report.worst_tip_frame = float(drift[sample, bone]), float(tips.frames[sample])
+                report.worst_tip_label = f"{tips.chains.owner.name} / {tips.chains.names[bone]}"
+
     def finish(self, report) -> None:
+        self._tip_figures(report)
         for job in self.jobs:
             result = self.results[job.target]
             if result.status is Status.DONE and job.target not in self.written:

@@ -34,6 +34,26 @@ class _KeyReducing(ScopedOperation):
         return options
 
 
+class _Simplifying(_KeyReducing):
+    """Simplify: the tolerance in degrees, or as a distance at the bones' tips."""
+
+    tolerance_unit: option_properties.tolerance_unit_property()
+    tolerance_cm: option_properties.tip_tolerance_property()
+
+    def draw_options(self, layout):
+        layout.row().prop(self, "tolerance_unit", expand=True)
+        if self.tolerance_unit == "TIP_DISTANCE":
+            layout.prop(self, "tolerance_cm")
+        super().draw_options(layout)
+
+    def library_options(self, context):
+        at_tips = self.tolerance_unit == "TIP_DISTANCE"
+        options = simplify.SimplifyOptions(self.tolerance, self.keep_selected, self.all_takes,
+                                           tolerance_cm=self.tolerance_cm if at_tips else None)
+        options.validate()
+        return options
+
+
 class _CleaningUp(_KeyReducing):
     """Clean Up: Simplify's options, and its smooth step (off unless Smooth is on)."""
 
@@ -78,7 +98,8 @@ ROTATION_DOCTOR_OT_simplify = _key_reducing_operator(
     "simplify", "Simplify Rotation Keys", "simplify", "Simplifying", simplify.simplify_targets, "simplified",
     "Remove rotation keys that the motion does not need: the rotation Blender plays stays within the "
     "tolerance (degrees) of the original at any time, in each target's own rotation mode; the first and "
-    "last keys (and, when asked, the selected ones) stay")
+    "last keys (and, when asked, the selected ones) stay; or, with Distance at Tips, no bone's head or tail "
+    "moves further than the tip tolerance (cm) through its chain", base=_Simplifying)
 ROTATION_DOCTOR_OT_clean_up = _key_reducing_operator(
     "clean_up", "Clean Up Rotations", "clean up", "Cleaning up", cleanup.clean_up, "changed",
     "Fix quaternion sign flips, remove Euler discontinuities (in each rotation's own order), smooth when "

@@ -34,6 +34,8 @@ class ROTATION_DOCTOR_PG_cleanup(bpy.types.PropertyGroup):
     bake_clear_constraints: bpy.props.BoolProperty(
         name="Clear Constraints", default=False,
         description="Bake Visual: remove the constraints of the baked objects and bones afterwards")
+    tolerance_unit: option_properties.tolerance_unit_property()
+    tolerance_cm: option_properties.tip_tolerance_property()
     smooth_cutoff: option_properties.smooth_cutoff_property()
     smooth_order: option_properties.smooth_order_property()
     smooth_cap: option_properties.smooth_cap_property()
@@ -63,7 +65,11 @@ class CleanupPanel(ClosedPanel):
         _button_and_result(row, layout, context, CLEAN_UP, "Clean Up", "BRUSH_DATA", "clean_up", **reducing,
                            smooth=settings.cleanup_smooth,
                            **{f"smooth_{name}": value for name, value in smoothing.items()})
-        _button_and_result(layout, layout, context, SIMPLIFY, "Simplify", "IPO_BEZIER", "simplify", **reducing)
+        layout.row().prop(settings, "tolerance_unit", expand=True)
+        if settings.tolerance_unit == "TIP_DISTANCE":
+            layout.prop(settings, "tolerance_cm")
+        _button_and_result(layout, layout, context, SIMPLIFY, "Simplify", "IPO_BEZIER", "simplify", **reducing,
+                           tolerance_unit=settings.tolerance_unit, tolerance_cm=settings.tolerance_cm)
         layout.separator()
         column = layout.column(align=True)
         for name in ("smooth_cutoff", "smooth_order", "smooth_cap"):

@@ -69,6 +69,13 @@ TIMING_ITEMS = _items(identifiers.TIMINGS, {
     "ORIGINAL": ("Original", "Keep the original timing between keys (its ease-in and ease-out); only the path changes"),
 })
 
+TOLERANCE_UNIT_ITEMS = _items(identifiers.TOLERANCE_UNITS, {
+    "DEGREES": ("Degrees", "Simplify: the largest angle each rotation may move, at any time"),
+    "TIP_DISTANCE": ("Distance at Tips", "Simplify: the farthest any bone's head or tail may move (centimetres in "
+                     "the scene), through its whole chain, at any time; objects, and bones with constraints or "
+                     "drivers, keep the angle"),
+})
+
 
 # --- which targets -----------------------------------------------------------------------------------
 

@@ -170,3 +170,19 @@ def smooth_cap_property():
         name="Cap (°)", default=identifiers.DEFAULT_SMOOTH_CAP_DEG, min=0.01, soft_max=20.0, precision=2,
         description="Smooth Rotations: no pose moves further than this many degrees from the original, at any "
                     "time (where the filter would, the result is pulled back smoothly)")
+
+
+# --- Simplify's tolerance at bone tips ---------------------------------------------------------------------
+
+def tolerance_unit_property():
+    return bpy.props.EnumProperty(name="Tolerance In", items=choices.TOLERANCE_UNIT_ITEMS,
+                                  default=identifiers.DEFAULT_TOLERANCE_UNIT,
+                                  description="Simplify: an angle per rotation, or a distance at the bones' tips")
+
+
+def tip_tolerance_property():
+    return bpy.props.FloatProperty(
+        name="Tip Tolerance (cm)", default=identifiers.DEFAULT_TIP_TOLERANCE_CM, min=0.0001, soft_max=10.0,
+        precision=3,
+        description="Simplify with Distance at Tips: the farthest, in centimetres in the scene (its unit scale "
+                    "applied), any bone's head or tail may move through its chain, at any time")

@@ -200,12 +200,16 @@ def simplify_lines(report, with_skipped=True):
     if not done:
         return _outcome_lines(report, done, [], with_skipped)
     worst = report.worst
+    at_tips = report.options.tolerance_cm is not None
+    angle_tolerance = "" if at_tips else f" (tolerance {report.options.tolerance_deg:g}°)"
+    tips = [f"Tips within {report.worst_tip_cm:.3g} cm (tolerance {report.options.tolerance_cm:g} cm)",
+            f"on {report.worst_tip_label}"] if at_tips and report.worst_tip_cm is not None else []
     return _outcome_lines(
         report, done, [f"Simplified {targets_of(done)}",
                        f"{sum(r.keys_before for r in done):,} to "
                        f"{plural(sum(r.keys_after for r in done), 'keyed frame')}",
-                       f"Worst {worst.worst_deviation_deg:.3g}° (tolerance {report.options.tolerance_deg:g}°)"]
-        + _frame_and_name(worst), with_skipped)
+                       f"Worst {worst.worst_deviation_deg:.3g}°{angle_tolerance}"]
+        + _frame_and_name(worst) + tips, with_skipped)
 
 
 def bake_lines(report):

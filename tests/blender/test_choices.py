@@ -48,6 +48,7 @@ ENUMS = [  # (library identifiers, the sidebar's items, CLI command and dest, op
     (identifiers.FRAME_RANGES, choices.FRAME_RANGE_ITEMS, None, None, "rebake", "range_mode", None),
     (identifiers.CONVENTIONS, choices.CONVENTION_ITEMS, "translate", "source", "copy_rotation_as", "convention",
      "clipboard_convention"),
+    (identifiers.TOLERANCE_UNITS, choices.TOLERANCE_UNIT_ITEMS, None, None, "simplify", "tolerance_unit", None),
 ]
 
 
