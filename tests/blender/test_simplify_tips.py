@@ -22,12 +22,6 @@ FLOAT_NOISE_CM = 1e-3
 FRAMES = np.arange(1, 121)
 
 
-@pytest.fixture(autouse=True)
-def _scene(empty_scene):
-    empty_scene.frame_start, empty_scene.frame_end = 1, 120
-    yield empty_scene
-
-
 @pytest.fixture
 def registered(empty_scene):
     import rotation_doctor
@@ -65,6 +59,8 @@ def jittery_motion(rng, count=len(FRAMES), step_deg=20.0, jitter_deg=0.002):
 
 
 def keyed_chain(rng, count=4):
+    """A chain of `count` bones, each keyed on every frame of the scene's range (FRAMES)."""
+    bpy.context.scene.frame_start, bpy.context.scene.frame_end = int(FRAMES[0]), int(FRAMES[-1])
     rig = new_chain(count)
     for bone in rig.pose.bones:
         rigs.key_rotation(bone, "QUATERNION", FRAMES, jittery_motion(rng))
@@ -95,7 +91,7 @@ def drift_cm_shown(rig, frames, before):
     return np.linalg.norm(points_shown(rig, frames) - before, axis=-1).max(axis=-1) * cm_per_unit(rig)
 
 
-def test_the_angle_mode_lets_errors_add_up_down_a_chain_where_the_tip_mode_holds_the_distance():
+def test_the_angle_mode_lets_errors_add_up_down_a_chain_where_the_tip_mode_holds_the_distance(empty_scene):
     tolerance_deg = 0.1
     tolerance_cm = 100.0 * np.radians(tolerance_deg)  # 0.1 degrees at one bone's length (1 m): 0.175 cm
     frames = rigs.check_frames(FRAMES, FRAMES[0], FRAMES[-1], seed=3)
@@ -110,7 +106,6 @@ def test_the_angle_mode_lets_errors_add_up_down_a_chain_where_the_tip_mode_holds
     assert angle_drift.max() > tolerance_cm  # local errors add up down the chain
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    bpy.context.scene.frame_start, bpy.context.scene.frame_end = 1, 120
     rig, targets = keyed_chain(np.random.default_rng(7))
     report = simplify.simplify_targets(targets, simplify.SimplifyOptions(tolerance_cm=tolerance_cm))
     tip_drift = drift_cm_shown(rig, frames, before)
@@ -130,8 +125,8 @@ def test_the_angle_mode_lets_errors_add_up_down_a_chain_where_the_tip_mode_holds
 
 
 @pytest.mark.parametrize("rotate_mode", ["QUATERNION", "NATIVE"])
-def test_cmu_01_01_holds_a_tenth_of_a_centimetre_at_every_bone_tip_at_every_quarter_frame(rotate_mode):
-    scene = bpy.context.scene
+def test_cmu_01_01_holds_a_tenth_of_a_centimetre_at_every_bone_tip_at_every_quarter_frame(empty_scene, rotate_mode):
+    scene = empty_scene
     bpy.ops.import_anim.bvh(filepath=CMU_01_01, rotate_mode=rotate_mode)
     scene.unit_settings.scale_length = CMU_METRES_PER_UNIT  # one Blender unit is one of CMU's
     rig = bpy.context.object
@@ -153,7 +148,7 @@ def test_cmu_01_01_holds_a_tenth_of_a_centimetre_at_every_bone_tip_at_every_quar
     assert not report.warnings  # every bone measured
 
 
-def test_bones_with_constraints_and_objects_keep_the_angle_and_the_report_says_so():
+def test_bones_with_constraints_and_objects_keep_the_angle_and_the_report_says_so(empty_scene):
     rng = np.random.default_rng(2)
     rig, targets = keyed_chain(rng, count=3)
     rig.pose.bones["Bone1"].constraints.new("COPY_LOCATION")
@@ -175,7 +170,7 @@ def test_bones_with_constraints_and_objects_keep_the_angle_and_the_report_says_s
     assert rigs.worst_angle_per_rna(before, after).max() <= 0.1 + 2e-3  # they kept the angle tolerance
 
 
-def test_a_tip_tolerance_that_is_not_a_positive_distance_is_refused_before_anything_is_written():
+def test_a_tip_tolerance_that_is_not_a_positive_distance_is_refused_before_anything_is_written(empty_scene):
     rig, targets = keyed_chain(np.random.default_rng(3), count=2)
     for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(ValueError, match="tip tolerance must be a positive number of centimetres"):
