@@ -70,9 +70,15 @@ def test_the_clean_up_panel_runs_its_buttons_with_its_settings_and_shows_each_re
     view3d = panel(cleanup_panel, "cleanup")
     record = draw(view3d)
     assert [item.name for item in record if item.call == "prop"] == [
-        "tolerance", "keep_selected", "scope", "all_takes", "smooth_cutoff", "smooth_order", "smooth_cap", "cleanup_smooth",
-        "bake_step", "bake_clear_constraints"]
+        "tolerance", "keep_selected", "scope", "all_takes", "tolerance_unit", "smooth_cutoff", "smooth_order",
+        "smooth_cap", "cleanup_smooth", "bake_step", "bake_clear_constraints"]
     pressed = buttons(record)
+    assert pressed["rotation_doctor.simplify"].properties["tolerance_unit"] == "DEGREES"
+    settings.tolerance_unit, settings.tolerance_cm = "TIP_DISTANCE", 0.3  # Simplify at the tips: its distance too
+    at_tips = draw(view3d)
+    assert "tolerance_cm" in [item.name for item in at_tips if item.call == "prop"]
+    assert buttons(at_tips)["rotation_doctor.simplify"].properties["tolerance_cm"] == pytest.approx(0.3)
+    settings.tolerance_unit = "DEGREES"
     assert set(pressed) == {"rotation_doctor.clean_up", "rotation_doctor.simplify", "rotation_doctor.bake_visual",
                             "rotation_doctor.smooth"}
     assert pressed["rotation_doctor.clean_up"].properties == {
