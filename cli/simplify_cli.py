@@ -3,7 +3,7 @@
 tolerance (degrees, or centimetres at bone tips with --tolerance-cm)."""
 
 from . import arguments
-from .edits import edited_file_report, keys_entries, opened_for_edit
+from .edits import edited_file_report, keys_entries, opened_for_edit, validated
 from .safe_points import progress
 from .tables import keys_table, said
 
@@ -19,9 +19,11 @@ def add_arguments(sub):
 def run(args):
     from ..operations import simplify
 
-    out, targets, known = opened_for_edit(args)
     options = simplify.SimplifyOptions(args.tolerance, args.keep_selected, args.all_actions,
                                        tolerance_cm=args.tolerance_cm)
+    if options.tolerance_cm is not None:  # (before anything is loaded)
+        validated(options)
+    out, targets, known = opened_for_edit(args)
     result = simplify.simplify_targets(targets, options, progress=progress(args))
     said(args, result)
     entries = entries_of(result.results, known)

@@ -23,6 +23,10 @@ go. Per target:
    (``played.PlayedMotion``, through Blender's ``frame_set`` where NLA strips play): a target whose
    measured worst is above the tolerance is planned again with a tighter one, or put back as it was.
 
+With a tolerance at bone tips (``SimplifyOptions.tolerance_cm``), ``tip_tolerance`` gives each bone the
+angle of step 3 from its reach and, after step 4, measures how far every head and tail moved through its
+chain: the bones above one that moved too far are planned again tighter, or put back.
+
 Checks are the other edits' (``checks.screen``): bad keys, linked or driven curves, modifiers, sharing
 and NLA mixing refuse a target before anything is written.
 """

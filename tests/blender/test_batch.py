@@ -530,6 +530,7 @@ def test_a_signal_during_an_in_place_edit_leaves_the_input_as_it_was(mocap_blend
     (["convert", "{missing}", "--to", "XYZ", "--step", "0", "-o", "x.blend"], ("step",)),
     (["analyze", "{missing}", "--threshold", "nan"], ("threshold",)),
     (["analyze", "{missing}", "--jobs", "0"], ("--jobs",)),
+    (["simplify", "{missing}", "--tolerance-cm", "0", "-o", "x.blend"], ("tip tolerance", "centimetres")),
 ])
 def test_bad_options_are_refused_before_any_file_is_loaded(tmp_path, args, words):
     done = run_module(*[a.replace("{missing}", str(tmp_path / "missing.blend")) for a in args], cwd=tmp_path)
