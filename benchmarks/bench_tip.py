@@ -9,8 +9,8 @@ unit scale set to CMU's 0.056444 m per unit, ``--metres-per-unit``), then simpli
 
 For each: the keys kept per bone, the time of the call, the worst angle it reported, and how far every
 bone's head and tail moved, measured with Blender's own pose evaluation (``scene.frame_set(f,
-subframe=s)``, then ``PoseBone.head`` / ``tail``, armature space, in centimetres) at every quarter frame
-and at random sub-frames (fixed seed). Goals: at the tips, every head and tail within 0.1 cm as Blender
+subframe=s)``, then ``PoseBone.matrix``: the head and the tail, armature space, in centimetres) at every
+quarter frame and at random sub-frames (fixed seed). Goals: at the tips, every head and tail within 0.1 cm as Blender
 shows it; fewer keys than the angle mode at the ends of the chains (feet, hands, fingers, head) and more
 on the bones that carry the most below them (the hips and the spine).
 
@@ -56,16 +56,18 @@ def load(rotate_mode, metres_per_unit):
 
 
 def points_shown(rig, frames):
-    """(N, B, 2, 3): each bone's head and tail as Blender poses them at `frames` (armature space)."""
+    """(N, B, 2, 3): each bone's head and tail as Blender poses them at `frames` (armature space), from its
+    pose matrix (``PoseBone.matrix``: the head its translation, the tail its Y axis at the bone's length)."""
     scene, count = bpy.context.scene, len(rig.pose.bones)
-    buffer = np.empty(count * 3, dtype=np.float32)
+    lengths = np.array([bone.length for bone in rig.pose.bones])
+    matrices = np.empty(count * 16, dtype=np.float32)
     points = np.empty((len(frames), count, 2, 3))
     for i, frame in enumerate(frames):
-        whole = int(np.floor(frame))
-        scene.frame_set(whole, subframe=float(frame - whole))
-        for end, name in enumerate(("head", "tail")):
-            rig.pose.bones.foreach_get(name, buffer)
-            points[i, :, end] = buffer.reshape(count, 3)
+        scene.frame_set(int(np.floor(frame)), subframe=float(frame - np.floor(frame)))
+        rig.pose.bones.foreach_get("matrix", matrices)
+        columns = matrices.reshape(count, 4, 4)  # (foreach_get gives each matrix column by column)
+        points[i, :, 0] = columns[:, 3, :3]
+        points[i, :, 1] = columns[:, 3, :3] + columns[:, 1, :3] * lengths[:, None]
     return points
 
 
