@@ -22,13 +22,18 @@ from typing import ClassVar, Optional
 import bpy
 import numpy as np
 
-from .. import rotmath
+from .. import animio, rotmath
 from ..animio import action_compat, gltf_export
-from ..animio.targets import object_and_bone_targets
+from ..animio.targets import RotationTarget, object_and_bone_targets
 from ..curvemath import gltf_sampler, keyplan
+from . import checks
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, degrees_up, plural
 
 SAMPLES_PER_FRAME = 4  # every quarter frame, as every test of a motion samples
+# Joints played from their curves (``_BlenderPlays``) are compared with Blender's own evaluation at every
+# this many samples first, and must agree within this many degrees (float32 pose matrices: about 1e-5).
+VERIFY_EVERY = 16
+VERIFIED_WITHIN_DEG = 1e-3
 
 # Causes of a take's worst deviation on one target.
 BETWEEN_SAMPLES, AT_KEYS, CLIP_RANGE, STEP_TIMING, EXPORTER_CONVERSION = (
@@ -370,22 +375,19 @@ def _compare_channels(owner, take_name, channels, frame_range, clock, tolerance_
     if not channels:
         return skipped
     frames = _check_frames(frame_range, channels, clock)
-    played = _played(owner, channels, frames, bone_index)
+    blender = _BlenderPlays(owner, channels, bone_index)
+    played, runtime = blender.at(frames), _runtime_rotations(channels, clock, frames)
     # Refined wherever either motion turns fast: Blender's, or the runtime's (a cubic spline that swings
     # through the opposite pose between two keys while Blender holds still).
-    travel = np.maximum(keyplan.rotation_travel_deg(played),
-                        keyplan.rotation_travel_deg(_runtime_rotations(channels, clock, frames)))
+    travel = np.maximum(keyplan.rotation_travel_deg(played), keyplan.rotation_travel_deg(runtime))
     refined = keyplan.refined_frames(frames, travel)
     if len(refined) > len(frames):
         extra = np.setdiff1d(refined, frames)
-        frames, played = _merged(frames, played, extra, _played(owner, channels, extra, bone_index))
-    runtime = _runtime_rotations(channels, clock, frames)
-    results = skipped
-    for column, channel in enumerate(channels):
-        deviation = rotmath.angle_between(played[:, column], runtime[:, column])
-        results.append(_target_check(owner, take_name, channel, frames, deviation, played[:, column], clock,
-                                     tolerance_deg, sampled))
-    return results
+        frames, (played, runtime) = _merged(frames, (played, runtime), extra,
+                                            (blender.at(extra), _runtime_rotations(channels, clock, extra)))
+    deviations = rotmath.unit_angle_between(played, runtime)  # (both unit quaternions, (N, C))
+    return skipped + [_target_check(owner, take_name, channel, frames, deviations[:, column], played[:, column],
+                                    clock, tolerance_deg, sampled) for column, channel in enumerate(channels)]
 
 
 def _runtime_rotations(channels, clock, frames) -> np.ndarray:
@@ -411,9 +413,97 @@ def _played(owner, channels, frames, bone_index) -> np.ndarray:
     return _node_rotations(owner, channels, worlds, poses, bone_index)
 
 
-def _merged(frames, played, extra_frames, extra_played):
+class _BlenderPlays:
+    """What Blender plays of the channels' nodes at any frames, (x, y, z, w), shape (N, C, 4).
+
+    A scene evaluation per sample (``gltf_export.sample_world_and_pose_matrices``) costs more than the
+    export itself on a long take. Where every channel is a joint that only its own rotation curves turn
+    relative to its parent joint (:func:`_joints_play_their_curves`: no constraints, drivers, blending or
+    other inheritance), the joint's rotation is its rest relative to the parent's times its curves'
+    rotation, which the numpy evaluator gives (``animio.RotationSourceGroup``, as ``FCurve.evaluate``
+    does, modifiers through Blender): that is used, after it agrees with Blender's own evaluation within
+    ``VERIFIED_WITHIN_DEG`` at every ``VERIFY_EVERY``-th sample of the first frames asked for; where it does
+    not, every sample goes through Blender."""
+
+    def __init__(self, owner, channels, bone_index):
+        self.owner, self.channels, self.bone_index = owner, channels, bone_index
+        self.curves = _JointCurves(owner, channels) if _joints_play_their_curves(owner, channels) else None
+        self.verified = False
+
+    def at(self, frames) -> np.ndarray:
+        if self.curves is not None and not self.verified:
+            self.verified = True
+            sample = np.unique(np.append(frames[::VERIFY_EVERY], frames[-1]))
+            through_blender = _played(self.owner, self.channels, sample, self.bone_index)
+            if rotmath.angle_between(self.curves.at(sample), through_blender).max() > VERIFIED_WITHIN_DEG:
+                self.curves = None
+        if self.curves is None:
+            return _played(self.owner, self.channels, frames, self.bone_index)
+        return self.curves.at(frames)
+
+
+def _joints_play_their_curves(owner, channels) -> bool:
+    """Whether each channel is a joint whose rotation relative to its parent joint (the bone's Blender
+    parent) is its rest and its own rotation curves alone."""
+    if owner.type != "ARMATURE" or owner.data.pose_position != "POSE" or any(c.armature is None for c in channels):
+        return False
+    data = owner.animation_data
+    if data is None or data.action_influence != 1.0 or data.action_blend_type != "REPLACE":
+        return False
+    if any(len(ad.drivers) for ad in (data, owner.data.animation_data) if ad is not None):
+        return False
+    if any(len(pose_bone.constraints) for pose_bone in owner.pose.bones):
+        return False
+    for channel in channels:
+        bone = owner.data.bones[channel.node_name]
+        parent = bone.parent.name if bone.parent is not None else None
+        if (parent is None) != channel.is_root_joint or (parent is not None and parent != channel.parent_name):
+            return False
+        if parent is not None and (not bone.use_inherit_rotation or bone.inherit_scale != "FULL"):
+            return False
+        if checks.mode_animated_problem(RotationTarget(owner, channel.node_name)) is not None:
+            return False
+    return True
+
+
+class _JointCurves:
+    """The joints' rotation from their curves: (rest relative to the parent) times (the curves' rotation),
+    turned to the glTF convention (a root joint's from Z up to Y up)."""
+
+    def __init__(self, owner, channels):
+        targets = [RotationTarget(owner, channel.node_name) for channel in channels]
+        sources = [animio.RotationSource(target) for target in targets]
+        modes = sorted({source.mode for source in sources})
+        self.groups = [(np.array([i for i, s in enumerate(sources) if s.mode == mode]),
+                        animio.RotationSourceGroup([s for s in sources if s.mode == mode])) for mode in modes]
+        bones = [owner.data.bones[channel.node_name] for channel in channels]
+        rests = [np.array(bone.matrix_local)[:3, :3] if bone.parent is None else
+                 np.array(bone.parent.matrix_local)[:3, :3].T @ np.array(bone.matrix_local)[:3, :3] for bone in bones]
+        self.rest = rotmath.matrix_to_quaternion(_rotation_columns(np.array(rests)))
+        self.root = np.array([bone.parent is None for bone in bones])
+
+    def at(self, frames) -> np.ndarray:
+        local = np.empty((len(frames), len(self.root), 4))
+        for columns, group in self.groups:
+            local[:, columns] = rotmath.to_quaternion(group.evaluate(frames), group.mode)
+        q = rotmath.quaternion_multiply(self.rest, local)
+        result = np.empty_like(q)
+        result[:, self.root] = rotmath.from_blender_joint_quaternion(q[:, self.root], "gltf", root=True)
+        result[:, ~self.root] = rotmath.from_blender_joint_quaternion(q[:, ~self.root], "gltf")
+        return result
+
+
+def _rotation_columns(matrices) -> np.ndarray:
+    """3x3 matrices with unit columns (a rest matrix's float32 rounding taken out)."""
+    return matrices / np.linalg.norm(matrices, axis=-2, keepdims=True)
+
+
+def _merged(frames, values, extra_frames, extra_values):
+    """`frames` and `extra_frames` in order, with each of `values` (arrays along the frames) and its
+    `extra_values` in the same order."""
     order = np.argsort(np.concatenate([frames, extra_frames]), kind="stable")
-    return np.concatenate([frames, extra_frames])[order], np.concatenate([played, extra_played])[order]
+    return (np.concatenate([frames, extra_frames])[order],
+            tuple(np.concatenate([a, b])[order] for a, b in zip(values, extra_values)))
 
 
 def _target_check(owner, take_name, channel, frames, deviation, played, clock, tolerance_deg, sampled) -> TargetCheck:

@@ -118,6 +118,14 @@ def bones_under_a_rolled_parent():
         rigs.key_rotation(rig.pose.bones[name], "QUATERNION", (1, 7, 13, 19), values)
 
 
+def bones_with_a_limiting_constraint():
+    """The rolled rig, its child bone held by a Limit Rotation constraint: what Blender plays is not its
+    curves (the check then samples the scene, not the curves)."""
+    bones_under_a_rolled_parent()
+    limit = bpy.data.objects["Rig"].pose.bones["Arm"].constraints.new("LIMIT_ROTATION")
+    limit.use_limit_z, limit.min_z, limit.max_z, limit.owner_space = True, -0.2, 0.2, "LOCAL"
+
+
 def object_under_a_turning_parent():
     """An object under another object, both turning: its node rotation is relative to its parent's node."""
     set_frames(1, 12)
@@ -141,7 +149,8 @@ def keys_at_negative_frames():
 
 
 CASES = [bezier_quaternions_holding_then_turning, keys_at_negative_frames, euler_swing_in_zxy, quaternion_sign_flip, full_turn_in_two_keys, axis_angle_quarter_turn, constant_keys,
-         key_between_frames, bones_under_a_rolled_parent, object_under_a_turning_parent]
+         key_between_frames, bones_under_a_rolled_parent, bones_with_a_limiting_constraint,
+         object_under_a_turning_parent]
 
 
 def import_shared(name):
