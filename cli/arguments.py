@@ -65,13 +65,24 @@ def all_actions(sub, help_text="also every other take of each target (its NLA st
 
 
 def keys_edit(sub):
-    """FILE, --tolerance, --keep-selected, --all-actions, then -o/--in-place and the common options: the
-    arguments of an edit that keeps as few keys as hold the motion (simplify, cleanup)."""
+    """FILE, --tolerance, --keep-selected, --all-actions, --for-export, then -o/--in-place and the common
+    options: the arguments of an edit that keeps as few keys as hold the motion (simplify, cleanup)."""
     edited_file(sub)
     tolerance(sub)
     keep_selected(sub)
     all_actions(sub)
+    for_export(sub)
     edit_options(sub)
+
+
+def for_export(sub):
+    """--for-export / --no-for-export (simplify, cleanup, convert): ``operations.export_safe``."""
+    sub.add_argument("--for-export", action=argparse.BooleanOptionalAction, default=None,
+                     help="the file will be exported to glTF with the scene's remembered export settings (the "
+                          "exporter's defaults where it keeps none): after the edit, an unsampled export gets keys "
+                          "it plays as Blender does (export-check --fix's), and a sampled one is checked, the "
+                          "frames where it will play beyond --tolerance named (default: on when the file keeps "
+                          "glTF export settings)")
 
 
 def suppressed_worker_folder(sub):

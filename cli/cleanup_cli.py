@@ -15,6 +15,7 @@ def add_arguments(sub):
     arguments.tolerance(sub)
     arguments.keep_selected(sub)
     arguments.all_actions(sub)
+    arguments.for_export(sub)
     sub.add_argument("--smooth", type=float, default=None, metavar="HZ",
                      help="also smooth the rotations at this cutoff before simplifying (smooth's default order "
                           "and cap; default: no smoothing)")
@@ -41,6 +42,7 @@ def run(args):
         entries.extend(step_entries)
     keys_table([e for e in steps["simplify"]["targets"] if e["status"] == "simplified"])
     report, status = edited_file_report(args, out, entries, bool(result.changed), result.takes_left_alone,
+                                        changed_results=result.changed,
                                         problems_fixed=sum(e.get("problems_fixed", 0) for e in entries),
                                         simplified=len(result.step("simplify").simplified))
     report["files"][0]["steps"] = steps

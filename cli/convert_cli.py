@@ -25,6 +25,7 @@ def add_arguments(sub):
                      help="convert every take of each target (its NLA strips' actions and unused actions "
                           "made for it), so they still play in the new mode (default); "
                           "--no-all-actions: the active action alone")
+    arguments.for_export(sub)
     arguments.edit_options(sub)
 
 
@@ -49,7 +50,7 @@ def run(args):
                 (*header, "from", "status", "keys before", "keys", "worst deg", "at frame", "note"))
     warn(args, result.warnings, targets, scripted)
     return edited_file_report(args, out, entries, bool(result.converted), result.takes_left_alone,
-                              converted=len(result.converted))
+                              changed_results=result.converted, converted=len(result.converted))
 
 
 def _entry(item, identities, scripted):

@@ -11,7 +11,7 @@ and reason for every target (:func:`fidelity_entries`, :func:`keys_entries`), a 
 
 from ..operations.report import Status
 from .errors import UsageError
-from .export_check_cli import warn_of_export
+from .export_check_cli import ready_for_export, warn_of_export
 from .exit_codes import EXIT_FINDINGS, EXIT_OK
 from .loading import load
 from .reports import new_report, summarize
@@ -45,13 +45,17 @@ def opened_for_edit(args, constrained=False):
     return out, targets, identities(targets)
 
 
-def edited_file_report(args, out, entries, changed, takes_left_alone=(), **counts):
+def edited_file_report(args, out, entries, changed, takes_left_alone=(), changed_results=None, **counts):
     """The end of a command that edits one file: stage `out` and build the report.
 
     `-o` always gets its file (an unchanged copy when nothing changed); `--in-place` leaves an
     unchanged input alone. `counts` go into the summary after the target count, in that order.
     `takes_left_alone` (``report.TakeLeftAlone``'s) are listed in the file's entry, each with why.
+    `changed_results`: the edit's results that changed a target, for --for-export (the file entry's
+    "export": ``export_check_cli.ready_for_export``), run before the file is staged.
     """
+    export, fixed = ready_for_export(args, changed_results) if changed_results is not None else (None, False)
+    changed = changed or fixed
     written = not (args.in_place and not changed)
     if written:
         note = "" if changed else " (an unchanged copy: nothing needed a change)"
@@ -62,7 +66,10 @@ def edited_file_report(args, out, entries, changed, takes_left_alone=(), **count
         file_entry["warnings"] = args.file_warnings
     if takes_left_alone:
         file_entry["takes_left_alone"] = takes_as_json(takes_left_alone)
-    warn_of_export(file_entry, changed)  # the file keeps glTF export settings: say to check it
+    if export is not None:
+        file_entry["export"] = export
+    else:
+        warn_of_export(file_entry, changed)  # the file keeps glTF export settings: say to check it
     report = new_report([file_entry], args.command)
     report["summary"] = summarize(args.command, report["files"], counts)
     return report, (EXIT_FINDINGS if args.strict and report["summary"]["skipped"] else EXIT_OK)

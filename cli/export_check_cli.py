@@ -108,6 +108,40 @@ def warn_of_export(file_entry, changed) -> None:
     print(f"warning: {warning}", file=sys.stderr)
 
 
+def ready_for_export(args, changed_results):
+    """After an edit (simplify, cleanup, convert) with --for-export (by default where the file keeps glTF
+    export settings): fix the changed takes for an unsampled export, or check a sampled one
+    (``operations.export_safe``); prints what the export plays. Returns (the file entry's "export", whether
+    the fix changed the file), or (None, False) when off or nothing changed."""
+    import bpy
+
+    from ..animio.errors import AnimIOError
+    from ..operations import export_safe
+
+    wanted = args.for_export if args.for_export is not None else export_safe.for_export_by_default()
+    if not wanted or not changed_results:
+        return None, False
+    try:
+        export_safe.export_settings()  # (before the fix writes anything: the settings are the exporter's)
+    except ValueError as error:
+        raise UsageError(f"{args.file}: --for-export: {error}") from None
+    owners = [bpy.data.objects[name] for name in dict.fromkeys(r.object_name for r in changed_results)]
+    try:
+        with blender_output(args.verbose):
+            readiness = export_safe.ready_for_export(owners, args.tolerance)
+    except (ValueError, AnimIOError) as error:
+        raise UsageError(f"{args.file}: --for-export: {error}") from None
+    print(f"{args.file}: {readiness.summary()}")
+    for warning in readiness.warnings:
+        print(f"warning: {warning}")
+    entry = {"sampled": readiness.sampled, "settings": readiness.check.settings, "summary": readiness.summary(),
+             "warnings": [str(w) for w in readiness.warnings],
+             "takes": [_take_entry(take) for take in readiness.check.takes]}
+    if readiness.fix is not None:
+        entry["fixed"] = [_fix_entry(r) for r in readiness.fix.results]
+    return entry, readiness.changed
+
+
 def _checked_or_fixed(objects, args):
     """(the check, None), or with --fix (the check before the fix, the fix's report)."""
     from ..operations import export_check, export_fix
@@ -132,11 +166,7 @@ def _fixed_entry(fixed, entry, args, print_table):
     for warning in fixed.warnings:
         print(f"warning: {warning}")
     after = fixed.after or fixed.before
-    entry["fixed"] = [{"target": r.label, "take": r.take, "status": r.status_word, "reason": r.reason or None,
-                       "moved_deg": r.worst_deviation_deg, "moved_frame": r.worst_frame,
-                       "moved_at_whole_frames_deg": r.moved_at_whole_frames_deg,
-                       "unfollowed": [list(stretch) for stretch in r.unfollowed],
-                       "keys_before": r.keys_before, "keys_after": r.keys_after} for r in fixed.results]
+    entry["fixed"] = [_fix_entry(r) for r in fixed.results]
     entry["warnings"] = [str(w) for w in fixed.warnings]
     entry["after_fix"] = {"takes": [_take_entry(take) for take in after.takes]}
     out = args.file if args.in_place else args.output
@@ -147,11 +177,19 @@ def _fixed_entry(fixed, entry, args, print_table):
     return after
 
 
+def _fix_entry(r):
+    return {"target": r.label, "take": r.take, "status": r.status_word, "reason": r.reason or None,
+            "moved_deg": r.worst_deviation_deg, "moved_frame": r.worst_frame,
+            "moved_at_whole_frames_deg": r.moved_at_whole_frames_deg,
+            "unfollowed": [list(stretch) for stretch in r.unfollowed],
+            "keys_before": r.keys_before, "keys_after": r.keys_after}
+
+
 def _target_entry(result):
     return {"target": result.label, "status": result.status_word, "reason": result.reason or None,
             "worst_deg": result.worst_deviation_deg, "frame": result.worst_frame,
             "cause": result.cause, "advice": result.advice or None, "interpolation": result.interpolation,
-            "frames_checked": result.frames_checked}
+            "frames_checked": result.frames_checked, "beyond_frames": [list(stretch) for stretch in result.beyond]}
 
 
 def _take_entry(take):

@@ -18,7 +18,7 @@ def run(args):
     entries = entries_of(result.results, known)
     keys_table(entries)
     return edited_file_report(args, out, entries, bool(result.simplified), result.takes_left_alone,
-                              simplified=len(result.simplified))
+                              changed_results=result.simplified, simplified=len(result.simplified))
 
 
 def entries_of(results, known):

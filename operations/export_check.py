@@ -75,6 +75,7 @@ class TargetCheck(EditOutcome):
     advice: str = ""
     interpolation: str = ""
     frames_checked: int = 0
+    beyond: list = field(default_factory=list)  # (first, last frame) of each stretch beyond the tolerance
 
     done_word: ClassVar[str] = "checked"
 
@@ -468,7 +469,7 @@ def _joints_play_their_curves(owner, channels) -> bool:
 
 class _JointCurves:
     """The joints' rotation from their curves: (rest relative to the parent) times (the curves' rotation),
-    turned to the glTF convention (a root joint's from Z up to Y up)."""
+    in glTF's convention (a root joint's turned from Z up to Y up, which is folded into its rest)."""
 
     def __init__(self, owner, channels):
         targets = [RotationTarget(owner, channel.node_name) for channel in channels]
@@ -479,18 +480,18 @@ class _JointCurves:
         bones = [owner.data.bones[channel.node_name] for channel in channels]
         rests = [np.array(bone.matrix_local)[:3, :3] if bone.parent is None else
                  np.array(bone.parent.matrix_local)[:3, :3].T @ np.array(bone.matrix_local)[:3, :3] for bone in bones]
-        self.rest = rotmath.matrix_to_quaternion(_rotation_columns(np.array(rests)))
-        self.root = np.array([bone.parent is None for bone in bones])
+        rest = rotmath.matrix_to_quaternion(_rotation_columns(np.array(rests)))
+        root = np.array([bone.parent is None for bone in bones])
+        # (w, x, y, z) of the glTF node rotation at the rest pose: the axis change is on the left of
+        # the product, so it is the rest's alone.
+        rest[root] = rotmath.from_blender_joint_quaternion(rest[root], "gltf", root=True)[:, [3, 0, 1, 2]]
+        self.rest = rest
 
     def at(self, frames) -> np.ndarray:
-        local = np.empty((len(frames), len(self.root), 4))
+        local = np.empty((len(frames), len(self.rest), 4))
         for columns, group in self.groups:
             local[:, columns] = rotmath.to_quaternion(group.evaluate(frames), group.mode)
-        q = rotmath.quaternion_multiply(self.rest, local)
-        result = np.empty_like(q)
-        result[:, self.root] = rotmath.from_blender_joint_quaternion(q[:, self.root], "gltf", root=True)
-        result[:, ~self.root] = rotmath.from_blender_joint_quaternion(q[:, ~self.root], "gltf")
-        return result
+        return rotmath.quaternion_multiply(self.rest, local)[..., [1, 2, 3, 0]]  # glTF's (x, y, z, w)
 
 
 def _rotation_columns(matrices) -> np.ndarray:
@@ -517,9 +518,16 @@ def _target_check(owner, take_name, channel, frames, deviation, played, clock, t
                         worst_frame=float(frames[worst]), interpolation=channel.interpolation,
                         frames_checked=len(frames))
     if check.worst_deviation_deg > tolerance_deg:
+        check.beyond = _stretches_beyond(frames, envelope > tolerance_deg)
         check.cause = _cause(channel, frames, deviation, played, worst, clock, tolerance_deg, sampled)
         check.advice = ADVICE[check.cause]
     return check
+
+
+def _stretches_beyond(frames, mask) -> list:
+    """(first, last frame) of each run of samples where `mask` holds."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return [(float(frames[a]), float(frames[b - 1])) for a, b in zip(edges[::2], edges[1::2])]
 
 
 def _cause(channel, frames, deviation, played, worst, clock, tolerance_deg, sampled) -> str:

@@ -10,10 +10,11 @@ from ..operations.report import Status
 from ..settings import choices
 from ..settings import option_properties
 from .long_work import StepwiseOperation
+from .export_check import ForExport
 from .scope import FrameRange, ScopedOperation
 
 
-class Conversion(ScopedOperation):
+class Conversion(ForExport, ScopedOperation):
     """What Convert and Convert to Order share: the method and its tolerance or step, the library call."""
 
     verb, progress_verb, report_key, changes = "convert", "Converting", "convert", "converted"
@@ -64,6 +65,7 @@ class ROTATION_DOCTOR_OT_convert_rotation_mode(StepwiseOperation, FrameRange, Co
     def draw_options(self, layout):
         Conversion.draw_options(self, layout)
         layout.prop(self, "all_takes")
+        layout.prop(self, "for_export")
 
     def draw_bake_options(self, layout):
         Conversion.draw_bake_options(self, layout)

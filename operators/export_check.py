@@ -11,12 +11,52 @@ tolerance for that export and checks again (undoable; ``LAST_REPORTS["export_fix
 import bpy
 
 from ..animio.errors import AnimIOError
-from ..operations import export_check, export_fix
+from ..operations import export_check, export_fix, export_safe
 from ..settings import export_results, last_reports
 from ..settings import option_properties
-from .scope import poll_editable_mode
+from .scope import finish, poll_editable_mode, refuse
 
 SETTINGS_ITEMS = export_results.SETTINGS_ITEMS
+
+
+class ForExport:
+    """A mixin (before ``ScopedOperation``) of Simplify, Clean Up and Convert: with ``for_export`` on, in a
+    file that keeps glTF export settings, the takes the edit changed are made ready for that export
+    (``operations.export_safe``: Fix for Export's keys for an unsampled export; for a sampled one, the
+    frames where it will play beyond the tolerance, said as warnings), in the same undo step."""
+
+    for_export: bpy.props.BoolProperty(
+        name="For glTF Export", default=True,
+        description="Where the file keeps glTF export settings (Remember Export Settings): for an unsampled "
+                    "export, give the changed takes keys the export plays as Blender does (Fix for Export's); "
+                    "for a sampled one, keep the keys and say the frames where the export will play beyond "
+                    "the tolerance")
+
+    def export_wanted(self, context) -> bool:
+        return self.for_export and export_safe.for_export_by_default(context.scene)
+
+    def prepare(self, context):
+        if self.export_wanted(context):
+            try:
+                export_safe.export_settings(context.scene)
+            except ValueError as error:  # (before anything is written)
+                return refuse(self, error)
+        return super().prepare(context)
+
+    def end(self, context, targets, report):
+        changed = self.changed(report)
+        if not (changed and self.export_wanted(context)):
+            return super().end(context, targets, report)
+        owners = [bpy.data.objects[name] for name in dict.fromkeys(r.object_name for r in changed)]
+        try:
+            readiness = export_safe.ready_for_export(owners, self.tolerance)
+        except AnimIOError as error:
+            self.report({"WARNING"}, f"For glTF export: {error}")
+            return super().end(context, targets, report)
+        for warning in readiness.warnings:
+            self.report({"WARNING"}, warning)
+        self.report({"INFO"}, readiness.summary())
+        return finish(self, context, self.report_key, report, changed, export_said=True)
 
 
 class _ExportOperation:

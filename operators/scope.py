@@ -41,7 +41,7 @@ def refuse(operator, error):
     return {"CANCELLED"}
 
 
-def finish(operator, context, key, report, changed):
+def finish(operator, context, key, report, changed, export_said=False):
     """End an operator: keep its result for the panel and the script, say what it did, return its result set.
 
     `changed` lists what the operation changed (converted, fixed, re-baked targets). The result goes on
@@ -58,7 +58,8 @@ def finish(operator, context, key, report, changed):
         count_findings_again(context.scene, operator.bl_label)
     for warning in report.warnings:
         operator.report({"WARNING"}, warning)
-    export_warning = export_check.changed_takes_warning(report, context.scene) if changed else None
+    # (`export_said`: the edit was made ready for the export, which it said: ``export_check.ForExport``)
+    export_warning = export_check.changed_takes_warning(report, context.scene) if changed and not export_said else None
     if export_warning is not None:
         operator.report({"WARNING"}, export_warning)
     if not changed:

@@ -8,10 +8,11 @@ import bpy
 from ..operations import cleanup, simplify, smooth, visualbake
 from ..settings import choices
 from ..settings import option_properties
+from .export_check import ForExport
 from .scope import FrameRange, ScopedOperation
 
 
-class _KeyReducing(ScopedOperation):
+class _KeyReducing(ForExport, ScopedOperation):
     """What Simplify and Clean Up share: the tolerance, kept keys and scope, drawn in the redo panel."""
 
     tolerance: option_properties.simplify_tolerance_property()
@@ -25,7 +26,7 @@ class _KeyReducing(ScopedOperation):
                     "active action alone (the result says how many other takes were left alone)")
 
     def draw_options(self, layout):
-        for name in ("tolerance", "keep_selected", "all_takes"):
+        for name in ("tolerance", "keep_selected", "all_takes", "for_export"):
             layout.prop(self, name)
 
     def library_options(self, context):

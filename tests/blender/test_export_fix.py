@@ -289,7 +289,8 @@ def test_the_command_line_edit_of_a_file_with_gltf_export_settings_warns_to_run_
     bpy.context.scene[gltf_export.SCENE_SETTINGS_KEY] = {"export_force_sampling": False}
     path, out = tmp_path / "swing.blend", tmp_path / "report.json"
     bpy.ops.wm.save_as_mainfile(filepath=str(path))
-    assert batch.main(["convert", str(path), "--to", "QUATERNION", "--in-place", "--json", str(out), "--quiet"]) == 0
+    assert batch.main(["convert", str(path), "--to", "QUATERNION", "--in-place", "--json", str(out), "--quiet",
+                       "--no-for-export"]) == 0  # (--for-export, on here by default: test_export_safe.py)
     entry, = json.loads(out.read_text())["files"]
     assert any("run export-check on the output" in warning for warning in entry["warnings"])
 
