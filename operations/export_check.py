@@ -446,25 +446,33 @@ class _BlenderPlays:
 def _joints_play_their_curves(owner, channels) -> bool:
     """Whether each channel is a joint whose rotation relative to its parent joint (the bone's Blender
     parent) is its rest and its own rotation curves alone."""
-    if owner.type != "ARMATURE" or owner.data.pose_position != "POSE" or any(c.armature is None for c in channels):
+    if owner.type != "ARMATURE" or any(c.armature is None for c in channels) or not _rig_plays_its_curves(owner):
         return False
+    return all(_joint_plays_its_curves(owner, channel) for channel in channels)
+
+
+def _rig_plays_its_curves(owner) -> bool:
+    """No rest position, blending, driver or bone constraint between the armature's action and its pose."""
     data = owner.animation_data
-    if data is None or data.action_influence != 1.0 or data.action_blend_type != "REPLACE":
+    if owner.data.pose_position != "POSE" or data is None:
+        return False
+    if data.action_influence != 1.0 or data.action_blend_type != "REPLACE":
         return False
     if any(len(ad.drivers) for ad in (data, owner.data.animation_data) if ad is not None):
         return False
-    if any(len(pose_bone.constraints) for pose_bone in owner.pose.bones):
+    return not any(len(pose_bone.constraints) for pose_bone in owner.pose.bones)
+
+
+def _joint_plays_its_curves(owner, channel) -> bool:
+    """The joint's glTF parent is its Blender parent, whose rotation it inherits in full, and its rotation
+    mode is not animated."""
+    bone = owner.data.bones[channel.node_name]
+    parent = bone.parent.name if bone.parent is not None else None
+    if (parent is None) != channel.is_root_joint or (parent is not None and parent != channel.parent_name):
         return False
-    for channel in channels:
-        bone = owner.data.bones[channel.node_name]
-        parent = bone.parent.name if bone.parent is not None else None
-        if (parent is None) != channel.is_root_joint or (parent is not None and parent != channel.parent_name):
-            return False
-        if parent is not None and (not bone.use_inherit_rotation or bone.inherit_scale != "FULL"):
-            return False
-        if checks.mode_animated_problem(RotationTarget(owner, channel.node_name)) is not None:
-            return False
-    return True
+    if parent is not None and (not bone.use_inherit_rotation or bone.inherit_scale != "FULL"):
+        return False
+    return checks.mode_animated_problem(RotationTarget(owner, channel.node_name)) is None
 
 
 class _JointCurves:
