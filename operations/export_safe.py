@@ -43,8 +43,9 @@ class ExportReadiness:
     def summary(self) -> str:
         kind = "sampled" if self.sampled else "unsampled"
         beyond = self.check.beyond_tolerance
-        fixed = (f"{plural(len(self.fix.done), 'target')} given keys the export plays as Blender does "
-                 f"(moved at most {degrees_up(self.fix.worst.worst_deviation_deg)} degrees); ") if self.changed else ""
+        fixed = (f"{plural(len(self.fix.done), 'target')} given LINEAR quaternion keys the export plays as "
+                 f"Blender does (moved at most {degrees_up(self.fix.worst.worst_deviation_deg)} degrees); "
+                 if self.changed else "")
         worst = self.check.worst
         played = f"worst {degrees_up(worst.worst_deviation_deg)} degrees" if worst is not None else "nothing exported"
         return (f"For glTF export ({kind}): {fixed}the export plays {played}"

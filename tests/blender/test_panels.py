@@ -552,8 +552,9 @@ def test_the_operators_redo_panels_draw_their_options(registered):
     assert {"REGISTER", "UNDO"} <= ConvertToOrder.bl_options
     convert = bpy.types.ROTATION_DOCTOR_OT_convert_rotation_mode
     assert redo_panel(convert, method="BAKE", range_mode="CUSTOM") == [
-        "target_mode", "method", "step", "range_mode", "frame_start", "frame_end", "all_takes", "scope"]
-    assert redo_panel(convert) == ["target_mode", "method", "tolerance", "all_takes", "scope"]
+        "target_mode", "method", "step", "range_mode", "frame_start", "frame_end", "all_takes", "for_export",
+        "scope"]
+    assert redo_panel(convert) == ["target_mode", "method", "tolerance", "all_takes", "for_export", "scope"]
 
 
 # --- one frame-range interface -----------------------------------------------------------------------
