@@ -4,8 +4,8 @@
 Their keys (Bezier, in any mode) are what Blender plays, not what a glTF runtime plays of an export:
 
 - an unsampled export converts the keys themselves (non-XYZ Euler as XYZ, each quaternion key made
-  w >= 0 on its own, Bezier as a cubic spline): the takes the edit changed that the export would play
-  beyond the tolerance get Fix for Export's keys (``export_fix``: sign-continuous LINEAR quaternion keys
+  w >= 0 on its own, Bezier as a cubic spline): the takes of the edited objects that the export would play
+  beyond the tolerance (the edited ones, and any other take of those objects) get Fix for Export's keys (``export_fix``: sign-continuous LINEAR quaternion keys
   planned with the runtime's slerp as the model), measured, and the export is checked again;
 - a sampled export (the exporter's default) writes Blender's pose at every whole frame, so the keys stay
   as the edit made them, and the check names, per take and target, the frames where the runtime's
