@@ -22,14 +22,19 @@ from typing import ClassVar, Optional
 import bpy
 import numpy as np
 
-from .. import rotmath
+from .. import animio, rotmath
 from ..animio import action_compat, gltf_export
 from ..animio.reading import inspect_rotation
-from ..animio.targets import object_and_bone_targets
+from ..animio.targets import RotationTarget, object_and_bone_targets
 from ..curvemath import gltf_sampler, keyplan
+from . import checks
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, degrees_up, plural
 
 SAMPLES_PER_FRAME = 4  # every quarter frame, as every test of a motion samples
+# Joints played from their curves (``_BlenderPlays``) are compared with Blender's own evaluation at every
+# this many samples first, and must agree within this many degrees (float32 pose matrices: about 1e-5).
+VERIFY_EVERY = 16
+VERIFIED_WITHIN_DEG = 1e-3
 
 # Causes of a take's worst deviation on one target.
 BETWEEN_SAMPLES, AT_KEYS, CLIP_RANGE, STEP_TIMING, EXPORTER_CONVERSION = (
@@ -71,6 +76,7 @@ class TargetCheck(EditOutcome):
     advice: str = ""
     interpolation: str = ""
     frames_checked: int = 0
+    beyond: list = field(default_factory=list)  # (first, last frame) of each stretch beyond the tolerance
 
     done_word: ClassVar[str] = "checked"
 
@@ -383,28 +389,31 @@ def _compare_channels(owner, take_name, channels, frame_range, clock, tolerance_
     if not channels:
         return skipped
     frames = _check_frames(frame_range, channels, clock)
-    played = _played(owner, channels, frames, bone_index)
-    channels, played, unplayable = _without_unplayable(owner, take_name, channels, frames, played)
-    skipped += unplayable
-    if not channels:
-        return skipped
+    blender = _BlenderPlays(owner, channels, bone_index)
+    played = blender.at(frames)
+    keep, unplayable = _unplayable(owner, take_name, channels, frames, played)
+    if unplayable:
+        skipped += unplayable
+        channels, played = [channels[i] for i in keep], played[:, keep]
+        if not channels:
+            return skipped
+        blender = _BlenderPlays(owner, channels, bone_index)
+    runtime = _runtime_rotations(channels, clock, frames)
     # Refined wherever either motion turns fast: Blender's, or the runtime's (a cubic spline that swings
     # through the opposite pose between two keys while Blender holds still).
-    travel = np.maximum(keyplan.rotation_travel_deg(played),
-                        keyplan.rotation_travel_deg(_runtime_rotations(channels, clock, frames)))
+    travel = np.maximum(keyplan.rotation_travel_deg(played), keyplan.rotation_travel_deg(runtime))
     refined = keyplan.refined_frames(frames, travel)
     if len(refined) > len(frames):
         extra = np.setdiff1d(refined, frames)
-        frames, played = _merged(frames, played, extra, _played(owner, channels, extra, bone_index))
-        channels, played, unplayable = _without_unplayable(owner, take_name, channels, frames, played)
-        skipped += unplayable
-    runtime = _runtime_rotations(channels, clock, frames)
-    results = skipped
-    for column, channel in enumerate(channels):
-        deviation = rotmath.angle_between(played[:, column], runtime[:, column])
-        results.append(_target_check(owner, take_name, channel, frames, deviation, played[:, column], clock,
-                                     tolerance_deg, sampled))
-    return results
+        frames, (played, runtime) = _merged(frames, (played, runtime), extra,
+                                            (blender.at(extra), _runtime_rotations(channels, clock, extra)))
+        keep, unplayable = _unplayable(owner, take_name, channels, frames, played)
+        if unplayable:  # (NaN only between the first samples: rare)
+            skipped += unplayable
+            channels, played, runtime = [channels[i] for i in keep], played[:, keep], runtime[:, keep]
+    deviations = rotmath.unit_angle_between(played, runtime)  # (both unit quaternions, (N, C))
+    return skipped + [_target_check(owner, take_name, channel, frames, deviations[:, column], played[:, column],
+                                    clock, tolerance_deg, sampled) for column, channel in enumerate(channels)]
 
 
 def _runtime_rotations(channels, clock, frames) -> np.ndarray:
@@ -414,12 +423,12 @@ def _runtime_rotations(channels, clock, frames) -> np.ndarray:
                     axis=1)
 
 
-def _without_unplayable(owner, take_name, channels, frames, played):
-    """(channels, played) without the channels Blender plays as NaN or infinity at some frame (a NaN or
-    infinite key of the node's own transform, or of a parent's), and a skipped TargetCheck for each."""
+def _unplayable(owner, take_name, channels, frames, played):
+    """(columns to keep, skipped TargetChecks): the channels Blender plays as NaN or infinity at some frame (a
+    NaN or infinite key of the node's own transform, or of a parent's) are skipped, with the reason."""
     unplayable = ~np.isfinite(played).all(axis=(0, 2))
     if not unplayable.any():
-        return channels, played, []
+        return np.arange(len(channels)), []
     bad_keys = {target.label: info.bad_keys for target in object_and_bone_targets(owner)
                 for info in [inspect_rotation(target)] if info.bad_keys}
     skipped = []
@@ -431,8 +440,7 @@ def _without_unplayable(owner, take_name, channels, frames, played):
                                       "key of its own transform or of a parent's): fix that key, then check again")
         skipped.append(TargetCheck(label, take=take_name, interpolation=channel.interpolation))
         skipped[-1].skip(Message(Code.BAD_KEYS, why, label))
-    keep = np.flatnonzero(~unplayable)
-    return [channels[i] for i in keep], played[:, keep], skipped
+    return np.flatnonzero(~unplayable), skipped
 
 
 def _parent_problem(owner, channel) -> Optional[str]:
@@ -451,9 +459,107 @@ def _played(owner, channels, frames, bone_index) -> np.ndarray:
     return _node_rotations(owner, channels, worlds, poses, bone_index)
 
 
-def _merged(frames, played, extra_frames, extra_played):
+class _BlenderPlays:
+    """What Blender plays of the channels' nodes at any frames, (x, y, z, w), shape (N, C, 4).
+
+    A scene evaluation per sample (``gltf_export.sample_world_and_pose_matrices``) costs more than the
+    export itself on a long take. Where every channel is a joint that only its own rotation curves turn
+    relative to its parent joint (:func:`_joints_play_their_curves`: no constraints, drivers, blending or
+    other inheritance), the joint's rotation is its rest relative to the parent's times its curves'
+    rotation, which the numpy evaluator gives (``animio.RotationSourceGroup``, as ``FCurve.evaluate``
+    does, modifiers through Blender): that is used, after it agrees with Blender's own evaluation within
+    ``VERIFIED_WITHIN_DEG`` at every ``VERIFY_EVERY``-th sample of the first frames asked for; where it does
+    not, every sample goes through Blender."""
+
+    def __init__(self, owner, channels, bone_index):
+        self.owner, self.channels, self.bone_index = owner, channels, bone_index
+        self.curves = _JointCurves(owner, channels) if _joints_play_their_curves(owner, channels) else None
+        self.verified = False
+
+    def at(self, frames) -> np.ndarray:
+        if self.curves is not None and not self.verified:
+            self.verified = True
+            sample = np.unique(np.append(frames[::VERIFY_EVERY], frames[-1]))
+            through_blender, from_curves = _played(self.owner, self.channels, sample, self.bone_index), \
+                self.curves.at(sample)
+            if not (np.isfinite(through_blender).all() and np.isfinite(from_curves).all()) or \
+                    rotmath.angle_between(from_curves, through_blender).max() > VERIFIED_WITHIN_DEG:
+                self.curves = None  # (NaN: Blender's own evaluation says which nodes it plays as NaN)
+        if self.curves is None:
+            return _played(self.owner, self.channels, frames, self.bone_index)
+        return self.curves.at(frames)
+
+
+def _joints_play_their_curves(owner, channels) -> bool:
+    """Whether each channel is a joint whose rotation relative to its parent joint (the bone's Blender
+    parent) is its rest and its own rotation curves alone."""
+    if owner.type != "ARMATURE" or any(c.armature is None for c in channels) or not _rig_plays_its_curves(owner):
+        return False
+    return all(_joint_plays_its_curves(owner, channel) for channel in channels)
+
+
+def _rig_plays_its_curves(owner) -> bool:
+    """No rest position, blending, driver or bone constraint between the armature's action and its pose."""
+    data = owner.animation_data
+    if owner.data.pose_position != "POSE" or data is None:
+        return False
+    if data.action_influence != 1.0 or data.action_blend_type != "REPLACE":
+        return False
+    if any(len(ad.drivers) for ad in (data, owner.data.animation_data) if ad is not None):
+        return False
+    return not any(len(pose_bone.constraints) for pose_bone in owner.pose.bones)
+
+
+def _joint_plays_its_curves(owner, channel) -> bool:
+    """The joint's glTF parent is its Blender parent, whose rotation it inherits in full, and its rotation
+    mode is not animated."""
+    bone = owner.data.bones[channel.node_name]
+    parent = bone.parent.name if bone.parent is not None else None
+    if (parent is None) != channel.is_root_joint or (parent is not None and parent != channel.parent_name):
+        return False
+    if parent is not None and (not bone.use_inherit_rotation or bone.inherit_scale != "FULL"):
+        return False
+    return checks.mode_animated_problem(RotationTarget(owner, channel.node_name)) is None
+
+
+class _JointCurves:
+    """The joints' rotation from their curves: (rest relative to the parent) times (the curves' rotation),
+    in glTF's convention (a root joint's turned from Z up to Y up, which is folded into its rest)."""
+
+    def __init__(self, owner, channels):
+        targets = [RotationTarget(owner, channel.node_name) for channel in channels]
+        sources = [animio.RotationSource(target) for target in targets]
+        modes = sorted({source.mode for source in sources})
+        self.groups = [(np.array([i for i, s in enumerate(sources) if s.mode == mode]),
+                        animio.RotationSourceGroup([s for s in sources if s.mode == mode])) for mode in modes]
+        bones = [owner.data.bones[channel.node_name] for channel in channels]
+        rests = [np.array(bone.matrix_local)[:3, :3] if bone.parent is None else
+                 np.array(bone.parent.matrix_local)[:3, :3].T @ np.array(bone.matrix_local)[:3, :3] for bone in bones]
+        rest = rotmath.matrix_to_quaternion(_rotation_columns(np.array(rests)))
+        root = np.array([bone.parent is None for bone in bones])
+        # (w, x, y, z) of the glTF node rotation at the rest pose: the axis change is on the left of
+        # the product, so it is the rest's alone.
+        rest[root] = rotmath.from_blender_joint_quaternion(rest[root], "gltf", root=True)[:, [3, 0, 1, 2]]
+        self.rest = rest
+
+    def at(self, frames) -> np.ndarray:
+        local = np.empty((len(frames), len(self.rest), 4))
+        for columns, group in self.groups:
+            local[:, columns] = rotmath.to_quaternion(group.evaluate(frames), group.mode)
+        return rotmath.quaternion_multiply(self.rest, local)[..., [1, 2, 3, 0]]  # glTF's (x, y, z, w)
+
+
+def _rotation_columns(matrices) -> np.ndarray:
+    """3x3 matrices with unit columns (a rest matrix's float32 rounding taken out)."""
+    return matrices / np.linalg.norm(matrices, axis=-2, keepdims=True)
+
+
+def _merged(frames, values, extra_frames, extra_values):
+    """`frames` and `extra_frames` in order, with each of `values` (arrays along the frames) and its
+    `extra_values` in the same order."""
     order = np.argsort(np.concatenate([frames, extra_frames]), kind="stable")
-    return np.concatenate([frames, extra_frames])[order], np.concatenate([played, extra_played])[order]
+    return (np.concatenate([frames, extra_frames])[order],
+            tuple(np.concatenate([a, b])[order] for a, b in zip(values, extra_values)))
 
 
 def _target_check(owner, take_name, channel, frames, deviation, played, clock, tolerance_deg, sampled) -> TargetCheck:
@@ -467,9 +573,16 @@ def _target_check(owner, take_name, channel, frames, deviation, played, clock, t
                         worst_frame=float(frames[worst]), interpolation=channel.interpolation,
                         frames_checked=len(frames))
     if check.worst_deviation_deg > tolerance_deg:
+        check.beyond = _stretches_beyond(frames, envelope > tolerance_deg)
         check.cause = _cause(channel, frames, deviation, played, worst, clock, tolerance_deg, sampled)
         check.advice = ADVICE[check.cause]
     return check
+
+
+def _stretches_beyond(frames, mask) -> list:
+    """(first, last frame) of each run of samples where `mask` holds."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return [(float(frames[a]), float(frames[b - 1])) for a, b in zip(edges[::2], edges[1::2])]
 
 
 def _cause(channel, frames, deviation, played, worst, clock, tolerance_deg, sampled) -> str:
