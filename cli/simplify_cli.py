@@ -28,17 +28,12 @@ def run(args):
     said(args, result)
     entries = entries_of(result.results, known)
     keys_table(entries)
-<<<<<<< HEAD
     report, status = edited_file_report(args, out, entries, bool(result.simplified), result.takes_left_alone,
-                                        simplified=len(result.simplified))
+                                        changed_results=result.simplified, simplified=len(result.simplified))
     if result.worst_tip_cm is not None:
         report["files"][0]["worst_tip"] = {"cm": result.worst_tip_cm, "frame": result.worst_tip_frame,
                                            "target": result.worst_tip_label}
     return report, status
-=======
-    return edited_file_report(args, out, entries, bool(result.simplified), result.takes_left_alone,
-                              changed_results=result.simplified, simplified=len(result.simplified))
->>>>>>> t-exportsafe
 
 
 def entries_of(results, known):
