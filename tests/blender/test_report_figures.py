@@ -93,6 +93,17 @@ def test_a_rebake_of_mocap_says_how_far_the_played_motion_moved_and_how_close_it
     assert lines[4] == f"{report.worst.worst_deviation_deg:.3g}° from the {interpolation} path"
 
 
+def _plays_twice_as_fast_from_frame_5(obj, source, action_frame_end=None):
+    """`obj` plays `source`'s action in an NLA strip from frame 5, twice as fast (up to `action_frame_end`)."""
+    obj.animation_data_create()
+    strip = obj.animation_data.nla_tracks.new().strips.new("Shared", 5, source.animation_data.action)
+    if SLOTTED:
+        strip.action_slot = source.animation_data.action_slot
+    if action_frame_end is not None:
+        strip.action_frame_end = action_frame_end
+    strip.scale = 0.5
+
+
 def _four_players_of_one_action(mode):
     """A keyed in `mode`; B and C play its action as theirs; D plays its first 14 frames in an NLA
     strip, twice as fast from frame 5 (so D's motion, and what an edit does to it, is D's own)."""
@@ -101,12 +112,7 @@ def _four_players_of_one_action(mode):
                                                                         step_deg=50.0))
     for other in (b, c):
         rigs.share_action(a, other)
-    d.animation_data_create()
-    strip = d.animation_data.nla_tracks.new().strips.new("Shared", 5, a.animation_data.action)
-    if SLOTTED:
-        strip.action_slot = a.animation_data.action_slot
-    strip.action_frame_end = 14.0
-    strip.scale = 0.5
+    _plays_twice_as_fast_from_frame_5(d, a, action_frame_end=14.0)
     for other in (b, c, d):
         other.rotation_mode = mode
     return [a, b, c, d]
@@ -160,11 +166,7 @@ def test_simplify_holds_each_player_of_a_shared_action_within_the_tolerance_as_i
     rigs.key_rotation(a, "XYZ", frames, np.stack([0.9 * np.sin(frames / 7), 0.6 * np.sin(frames / 11 + 1),
                                                  1.2 * np.cos(frames / 5)], axis=-1))
     rigs.share_action(a, b)
-    d.animation_data_create()
-    strip = d.animation_data.nla_tracks.new().strips.new("Shared", 5, a.animation_data.action)
-    if SLOTTED:
-        strip.action_slot = a.animation_data.action_slot
-    strip.scale = 0.5
+    _plays_twice_as_fast_from_frame_5(d, a)
     b.rotation_mode = d.rotation_mode = "XYZ"
     check = rigs.check_frames(list(frames), 1, 70, seed=11, random_count=400)
     before = rigs.evaluated_rotations(players, check)
