@@ -100,7 +100,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     print(f"{MOCAP.name} ({args.rotate_mode}), {args.metres_per_unit} m per unit")
     print(f"by angle, {args.tolerance_deg} degrees:")
-    angle_keys, angle_drift, angle_report = run_mode(args, simplify.SimplifyOptions(args.tolerance_deg))
+    angle_keys, angle_drift, _ = run_mode(args, simplify.SimplifyOptions(args.tolerance_deg))
     print(f"at the tips, {args.tolerance_cm} cm:")
     tip_keys, tip_drift, tip_report = run_mode(args, simplify.SimplifyOptions(tolerance_cm=args.tolerance_cm))
     print(f"\n  {'bone':<16}{'keys by angle':>14}{'at tips':>9}{'tips moved by angle':>21}{'at tips (cm)':>14}")
