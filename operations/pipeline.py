@@ -307,10 +307,6 @@ class SourcesRead:
             return source
         return animio.RotationSource(target, **self.options)
 
-    def get(self, target):
-        """`target`'s curves if they are kept, else None."""
-        return self.kept.get(target)
-
 
 def _screened(edit, given, report, progress):
     """(results by target, groups of ``checks.screen``): every target the edit is for checked, refused ones
