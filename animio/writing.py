@@ -12,10 +12,12 @@ Order of the work, and why:
    becomes empty is deleted at once, so removing first would lose the group's place and colour;
 3. ``rotation_mode`` is set only when asked.
 
-Keys closer than ``MERGED_KEY_GAP`` (0.01 frame, compared in float32) are never written: Blender merges
-them into one at the curve's next ``FCurve.update()`` (the writer's own, or any later edit of the
-curve), so the keys would not be what was written, nor what the edit measured. Of such a run of keys
-the first is written (and a curve's last key, which ends its motion); ``WriteResult.stored`` says which.
+Keys closer than ``MERGED_KEY_GAP`` (0.01 frame, compared in float32) on a curve that gets the writer's
+``FCurve.update()`` (any handle Blender computes) are not written: update() merges them into one, so the
+keys would not be what was written, nor what the edit measured. Of such a run of keys the first is
+written (and a curve's last key, which ends its motion); ``WriteResult.stored`` says which. A curve
+whose handles are all given and kept (FREE, ALIGNED) gets no update() and keeps them as written (a
+visual bake keys a pose that jumps between two float32 frames that way).
 """
 
 from __future__ import annotations
@@ -149,7 +151,8 @@ def write_rotation_channels(target: RotationTarget, mode: str,
     for index, keys in enumerate(channels):
         if keys is not None:
             _validate_keys(keys, f"{target.label}: {prop}[{index}]")
-    channels = [None if keys is None else _apart_as_blender_keeps_them(keys) for keys in channels]
+    channels = [keys if keys is None or _stored_as_written(keys) else _apart_as_blender_keeps_them(keys)
+                for keys in channels]
     if extrapolation not in (None, 'CONSTANT', 'LINEAR'):
         raise InvalidKeysError(f"extrapolation must be 'CONSTANT' or 'LINEAR', got {extrapolation!r}.")
     _validate_editable(target, set_mode)
@@ -230,7 +233,8 @@ def write_rotation_block(targets: Sequence[RotationTarget], mode: str, block: Ke
     readies = _ready_block(block, targets, prop)
     for target in targets:
         _validate_editable(target, set_mode)
-    if _has_keys_blender_merges(np.asarray(block.co)[..., 0]):  # rows of other key counts: one by one
+    if any(ready is not None and not ready.explicit and _has_keys_blender_merges(ready.co[:, 0])
+           for row in readies for ready in row):  # a row of another key count: one by one
         return [write_rotation_channels(target, mode, [block.channel(t, c) for c in range(len(readies[t]))],
                                         set_mode=set_mode, remove_other_modes=remove_other_modes,
                                         extrapolation=extrapolation)
@@ -293,6 +297,13 @@ def _has_keys_blender_merges(frames) -> bool:
     compares them."""
     frames = np.asarray(frames, dtype=np.float32)
     return frames.shape[-1] > 1 and bool((np.diff(frames, axis=-1) <= MERGED_KEY_GAP).any())
+
+
+def _stored_as_written(keys: CurveKeys) -> bool:
+    """Whether a curve of these keys needs no ``FCurve.update()`` (both handles given, every type kept)."""
+    types = (keys.handle_left_type, keys.handle_right_type)
+    return (keys.handle_left is not None and keys.handle_right is not None and all(t is not None for t in types)
+            and all(np.isin(np.asarray(t), _KEPT_HANDLE_TYPES).all() for t in types))
 
 
 def _apart_as_blender_keeps_them(keys: CurveKeys) -> CurveKeys:

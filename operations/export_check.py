@@ -481,13 +481,21 @@ class _BlenderPlays:
             self.verified = True
             sample = np.unique(np.append(frames[::VERIFY_EVERY], frames[-1]))
             through_blender, from_curves = _played(self.owner, self.channels, sample, self.bone_index), \
-                self.curves.at(sample)
-            if not (np.isfinite(through_blender).all() and np.isfinite(from_curves).all()) or \
+                self._from_curves(sample)
+            if from_curves is None or not np.isfinite(through_blender).all() or \
                     rotmath.angle_between(from_curves, through_blender).max() > VERIFIED_WITHIN_DEG:
-                self.curves = None  # (NaN: Blender's own evaluation says which nodes it plays as NaN)
-        if self.curves is None:
-            return _played(self.owner, self.channels, frames, self.bone_index)
-        return self.curves.at(frames)
+                self.curves = None
+        played = None if self.curves is None else self._from_curves(frames)
+        return _played(self.owner, self.channels, frames, self.bone_index) if played is None else played
+
+    def _from_curves(self, frames):
+        """The curves' rotations at `frames`, or None (and Blender from then on) where a key is NaN or
+        infinite: Blender's own evaluation says which nodes it plays as NaN."""
+        try:
+            return self.curves.at(frames)
+        except ValueError:
+            self.curves = None
+            return None
 
 
 def _joints_play_their_curves(owner, channels) -> bool:
