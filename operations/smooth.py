@@ -30,7 +30,7 @@ smoothed again within a tighter cap; one that still does is put back as it was a
 
 from __future__ import annotations
 
-from dataclasses import KW_ONLY, dataclass
+from dataclasses import KW_ONLY, dataclass, replace
 from typing import Callable, Iterable, Optional
 
 import numpy as np
@@ -270,8 +270,8 @@ def _smooth_jobs(jobs, options, rate):
 
 
 def _channels(job):
-    """The job's keys per channel: one a frame, BEZIER with auto-clamped handles, the pins selected;
-    joined to the original keys outside a frame range."""
+    """The job's keys per channel: one a frame, BEZIER with auto-clamped handles (but at the curve's ends:
+    :func:`_ends_as_the_original`), the pins selected; joined to the original keys outside a frame range."""
     count = len(job.frames)
     bezier = np.full(count, animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)
     auto = np.full(count, animio.HANDLE_TYPE_VALUES["AUTO_CLAMPED"], dtype=np.int32)
@@ -282,7 +282,45 @@ def _channels(job):
                                      handle_right_type=auto, easing=np.zeros(count, dtype=np.int32),
                                      selected=job.pinned.copy()))
     lo, hi = job.result.frame_range
-    return keyfit.spliced_channels(ours, job.source.keys, lo, hi, *job.splice)
+    spliced = keyfit.spliced_channels(ours, job.source.keys, lo, hi, *job.splice)
+    slopes = _end_slopes(job)
+    return [keys if keys is None else _ends_as_the_original(keys, slopes[:, channel],
+                                                            keys.frames[0] == job.frames[0],
+                                                            keys.frames[-1] == job.frames[-1])
+            for channel, keys in enumerate(spliced)]
+
+
+_FREE = animio.HANDLE_TYPE_VALUES["FREE"]
+_END_STEP = 1.0 / 64  # the original's slope at its ends, over this much of a frame
+
+
+def _end_slopes(job) -> np.ndarray:
+    """Per channel, the slope (value per frame) of the original's curves just inside the first and the last
+    smoothed frame, shape (2, C), signed as the smoothed values are (a quaternion may be the other sign)."""
+    first, last = job.frames[0], job.frames[-1]
+    raw = job.source.evaluate(np.array([first, first + _END_STEP, last - _END_STEP, last]), normalize=False)
+    slopes = np.stack([raw[1] - raw[0], raw[3] - raw[2]]) / _END_STEP
+    if job.mode == "QUATERNION":
+        slopes *= np.sign(np.sum(raw[[0, 3]] * job.values[[0, -1]], axis=-1, keepdims=True) + 1e-300)
+    return slopes
+
+
+def _ends_as_the_original(keys, slopes, first: bool, last: bool):
+    """`keys` whose first and last key (where they are the smoothed ones, `first`, `last`) leave and reach the
+    curve at the original's slope there, with FREE handles: Blender flattens an auto-clamped handle at a
+    curve's end (an ease over the first and last frame), which a motion already under way there lacks."""
+    if keys.key_count < 2 or not (first or last):
+        return keys
+    co = np.asarray(keys.co, dtype=np.float64)
+    left, right = np.array(keys.handle_left, dtype=np.float64), np.array(keys.handle_right, dtype=np.float64)
+    left_type, right_type = np.array(keys.handle_left_type), np.array(keys.handle_right_type)
+    for end, neighbour, slope, is_smoothed in ((0, 1, slopes[0], first), (-1, -2, slopes[1], last)):
+        if is_smoothed:
+            reach = abs(co[neighbour, 0] - co[end, 0]) / 3.0
+            left[end], right[end] = co[end] - (reach, reach * slope), co[end] + (reach, reach * slope)
+            left_type[end] = right_type[end] = _FREE
+    return replace(keys, handle_left=left, handle_right=right, handle_left_type=left_type,
+                   handle_right_type=right_type)
 
 
 def _sampled_before(target, source, scene):
@@ -318,17 +356,26 @@ def _grouped(jobs, key) -> list:
 
 def _key_block(jobs):
     """The keys of jobs of one mode keyed on the same frames (none joined to kept keys) as one
-    ``animio.KeyBlock``: :func:`_channels`' keys (one a frame, BEZIER, auto-clamped, the pins selected)."""
+    ``animio.KeyBlock``: :func:`_channels`' keys (one a frame, BEZIER, auto-clamped but at the ends, the pins
+    selected)."""
     frames = jobs[0].frames
     values = np.stack([job.values for job in jobs], axis=1)  # (T, M, C)
     co = np.empty(values.shape[1:] + values.shape[:1] + (2,))  # (M, C, T, 2)
     co[..., 0] = frames
     co[..., 1] = values.transpose(1, 2, 0)
     selected = np.broadcast_to(np.stack([job.pinned for job in jobs])[:, None], co.shape[:3])
-    auto = np.full(len(frames), animio.HANDLE_TYPE_VALUES["AUTO_CLAMPED"], dtype=np.int32)
-    return animio.KeyBlock(co, co, co, np.full(len(frames), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32),
-                           handle_left_type=auto, handle_right_type=auto, easing=np.zeros(len(frames), dtype=np.int32),
-                           selected=selected)
+    types = np.full(len(frames), animio.HANDLE_TYPE_VALUES["AUTO_CLAMPED"], dtype=np.int32)
+    left, right = co.copy(), co.copy()
+    if len(frames) > 1:  # the curves' ends at the original's slope there (_ends_as_the_original)
+        types[[0, -1]] = _FREE
+        slopes = np.stack([_end_slopes(job) for job in jobs])  # (M, 2, C)
+        for end, neighbour, side in ((0, 1, 0), (-1, -2, 1)):
+            reach = abs(frames[neighbour] - frames[end]) / 3.0
+            step = np.stack(np.broadcast_arrays(reach, reach * slopes[:, side, :]), axis=-1)  # (M, C, 2)
+            left[..., end, :], right[..., end, :] = co[..., end, :] - step, co[..., end, :] + step
+    return animio.KeyBlock(co, left, right, np.full(len(frames), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32),
+                           handle_left_type=types, handle_right_type=types,
+                           easing=np.zeros(len(frames), dtype=np.int32), selected=selected)
 
 
 def _excess_near(job, limit, period):

@@ -140,6 +140,28 @@ def test_a_frame_range_keeps_every_key_outside_it():
     assert report.results[0].frame_range == (80.0, 160.0)
 
 
+def test_a_turn_already_under_way_at_the_first_and_last_key_is_smoothed_without_an_ease_at_the_ends():
+    """Quarter turns at a steady pace, LINEAR, from the first key to the last (as glTF's AnimatedTriangle
+    plays): Blender would flatten auto-clamped handles at the curve's ends (an ease over the first and last
+    frame, 2.3 degrees behind the turn at 24 fps: past a 2-degree cap, and the target was put back); the
+    ends keep the pace instead, and the cap holds as Blender plays it."""
+    obj = rigs.new_empty()
+    quarter_turns = [(np.cos(a / 2), 0.0, 0.0, np.sin(a / 2)) for a in np.radians([0, 90, 180, 270, 360])]
+    rigs.key_rotation(obj, "QUATERNION", [1, 7, 13, 19, 25], quarter_turns)
+    for fcurve in animio.rotation_fcurves(animio.RotationTarget(obj), "QUATERNION"):
+        for key in fcurve.keyframe_points:
+            key.interpolation = "LINEAR"
+    frames = rigs.check_frames(range(1, 26), 1, 25, seed=4)
+    before = rigs.evaluated_rotations([obj], frames)
+
+    result, = smooth.smooth_targets([animio.RotationTarget(obj)], smooth.SmoothOptions(cap_deg=2.0)).results
+
+    worst = rigs.worst_angle_per_rna(before, rigs.evaluated_rotations([obj], frames))[0]
+    assert result.status is Status.DONE, result.reason
+    assert worst <= 2.0 and result.keys_after == 25
+    rigs.assert_reported_worst_is_honest(result.worst_deviation_deg, worst, slack=5e-3)
+
+
 @pytest.mark.parametrize("passes", [smooth.MAX_CAP_PASSES, 2])
 def test_where_the_curves_stray_past_the_cap_between_frames_it_smooths_again_or_puts_back_as_it_was(passes,
                                                                                                   monkeypatch):
