@@ -1,6 +1,6 @@
 """What vulture (at 60% confidence) takes for unused but Blender or Python uses, where vulture cannot see it.
 
-Read by vulture with the rest of the tree (``vulture . --min-confidence 60 --exclude ".venv*,tests"``, as
+Read by vulture with the rest of the tree (``vulture . --min-confidence 60 --exclude "*/.venv*,tests"``, as
 tests/core/test_dead_code.py runs it): a name is used once it is read here. Only names that something
 outside our code reads belong here, each under the reason; a name of ours that nothing reads is removed
 (or wired to where it was meant to go), never listed. Not shipped, never imported by the add-on.

@@ -1,9 +1,15 @@
 """Rigs built in code for behaviour tests, and Blender's own evaluation of their poses."""
 
+import os
+from pathlib import Path
+
 import bpy
 import numpy as np
 
 from rotation_doctor import animio, rotmath
+
+# ../shared/data beside the repository, or $SHARED/data (tools/run_tests.sh sets SHARED, in the chroot too).
+SHARED_DATA = Path(os.environ.get("SHARED", Path(__file__).resolve().parents[3] / "shared")).resolve() / "data"
 
 ALL_MODES = rotmath.ROTATION_MODES
 

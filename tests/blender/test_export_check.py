@@ -10,7 +10,6 @@ skip, and fail under CI=true, except on a leg that says (RD_NODE_ELSEWHERE) wher
 import json
 import math
 import os
-from pathlib import Path
 
 import bpy
 import mathutils
@@ -24,7 +23,7 @@ from rotation_doctor.operations import export_check
 import rigs
 import threejs
 
-SHARED_DATA = Path("/work/shared/data")
+SHARED_DATA = rigs.SHARED_DATA
 SETTINGS = ("default", "unsampled")
 Y_UP = mathutils.Quaternion((1.0, 0.0, 0.0), -math.pi / 2)  # Blender's Z up to glTF's Y up
 

@@ -14,7 +14,7 @@ from rotation_doctor.cli import batch
 from rotation_doctor.operations import simplify
 from rotation_doctor.operations.report import Code, Status
 
-CMU_01_01 = "/work/shared/data/01_01.bvh"
+CMU_01_01 = str(rigs.SHARED_DATA / "01_01.bvh")
 # CMU's BVH skeletons are in units of about 5.6 cm (the one commonly used to import them in metres).
 CMU_METRES_PER_UNIT = 0.056444
 # Blender's pose matrices are float32: a head or tail 27 units from the origin is read to about 2e-6 units.

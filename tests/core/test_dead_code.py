@@ -12,7 +12,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-COMMAND = ["-m", "vulture", ".", "--min-confidence", "60", "--exclude", ".venv*,tests"]
+# (a pattern with a wildcard is matched against the whole path, "./.venv-4.2/...": the virtual environments
+# that tools/run_tests.sh makes inside the repository)
+COMMAND = ["-m", "vulture", ".", "--min-confidence", "60", "--exclude", "*/.venv*,tests"]
 
 
 def test_vulture_finds_nothing_unused_outside_its_whitelist():
