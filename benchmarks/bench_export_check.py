@@ -26,7 +26,7 @@ import bpy  # noqa: E402
 from rotation_doctor.animio import gltf_export  # noqa: E402
 from rotation_doctor.operations import export_check, export_fix  # noqa: E402
 
-MOCAP = "/work/shared/data/01_01.bvh"
+MOCAP = os.path.join(os.environ.get("ROTATION_DOCTOR_SHARED", "/work/shared"), "data", "01_01.bvh")  # as bench_simplify
 GOAL_RATIO = 1.3
 FIX_GOAL_RATIO = 3.0
 
