@@ -393,9 +393,9 @@ def _prepare(target, options, warnings, source=None) -> tuple:
                                      beyond_the_short_way=True)
     if len(extra):
         job.keyed = np.union1d(job.keyed, frames[extra])
-        warnings.append(Message(Code.TURNS_KEPT, f"{target.label}: spins more than half a turn further than the "
+        warnings.append(Message.about(target, Code.TURNS_KEPT, f"{target.label}: spins more than half a turn further than the "
                                 f"short way between some keys; {len(extra)} of its own poses were kept as key "
-                                "poses so that it still does", target.label))
+                                "poses so that it still does"))
     return job, None
 
 
@@ -427,8 +427,8 @@ def _prepare_range(target, options, warnings, source=None) -> tuple:
     for side in ("lo", "hi"):
         boundary, edge = getattr(job, side), (first if side == "lo" else last)
         if boundary != edge and not all(_channel_keyed_at(c, boundary) for c in job.original.channels):
-            warnings.append(Message(Code.WIDENED, f"{target.label}: its channels are not all keyed at frame "
-                                    f"{boundary:g}; re-baked to frame {edge:g} instead", target.label))
+            warnings.append(Message.about(target, Code.WIDENED, f"{target.label}: its channels are not all keyed at frame "
+                                    f"{boundary:g}; re-baked to frame {edge:g} instead"))
             setattr(job, side, edge)
     return job, None
 
@@ -455,9 +455,9 @@ def _rebake_misfits_apart(jobs, misfits, options, warnings) -> list:
     results = {}
     for column in misfits:
         job = jobs[column]
-        warnings.append(Message(Code.WIDENED, f"{job.target.label}: the new path reaches frame {job.hi:g} in "
+        warnings.append(Message.about(job.target, Code.WIDENED, f"{job.target.label}: the new path reaches frame {job.hi:g} in "
                                 f"another turn or sign than the keys after it; re-baked to frame {job.last:g} "
-                                "instead", job.target.label))
+                                "instead"))
         job.hi = job.last
         results[column] = _rebake_group([job], options, warnings)[0]
     rest = [column for column in range(len(jobs)) if column not in results]
@@ -767,8 +767,8 @@ class _OutsideTheKeys:
             after = after if mode == "QUATERNION" else rotmath.to_quaternion(after, mode)
             worst, frame = keyplan.worst_point(frames, rotmath.angle_between(before, after))
             if worst > 1e-3:
-                warnings.append(Message(
-                    Code.EXTRAPOLATION, f"{target.label}: its curves extrapolate linearly, and outside its keys the "
+                warnings.append(Message.about(
+                    target, Code.EXTRAPOLATION, f"{target.label}: its curves extrapolate linearly, and outside its keys the "
                     f"motion now differs by up to {degrees_up(worst)}° (frame {frame:g}): set its extrapolation to "
-                    "Constant, or key the scene's range first", target.label))
+                    "Constant, or key the scene's range first"))
         return warnings
