@@ -8,7 +8,8 @@ from typing import Optional
 import numpy as np
 
 from . import action_compat
-from ..curvemath.curve_eval import INTERPOLATION_VALUES, CurveKeys
+from ..curvemath.curve_eval import (EASING_PARAMETER_NAMES, INTERPOLATION_VALUES, INTERPOLATIONS_WITH_PARAMETERS,
+                                     CurveKeys)
 from .targets import ROTATION_PROPERTIES, RotationTarget, channel_count, rotation_property
 
 __all__ = [
@@ -44,6 +45,15 @@ def read_key_enum(keyframe_points, attribute: str, count: int) -> np.ndarray:
     return _get(keyframe_points, attribute, count, dtype=ENUM_BUFFER_DTYPE).astype(np.int32)
 
 
+def read_easing_parameters(keyframe_points, interpolation: np.ndarray) -> Optional[np.ndarray]:
+    """``back``, ``amplitude``, ``period`` of every key, float32 (K, 3), where a segment plays with them
+    (BACK or ELASTIC); None on every other curve, which is nearly all of them."""
+    if not np.isin(interpolation, INTERPOLATIONS_WITH_PARAMETERS).any():
+        return None
+    count = len(interpolation)
+    return np.stack([_get(keyframe_points, name, count) for name in EASING_PARAMETER_NAMES], axis=1)
+
+
 def read_fcurve_keys(fcurve, *, with_types: bool = True) -> CurveKeys:
     """Read all keyframes of one F-curve in bulk.
 
@@ -73,6 +83,7 @@ def read_fcurve_keys(fcurve, *, with_types: bool = True) -> CurveKeys:
             handle_right_type=read_key_enum(points, "handle_right_type", count),
             easing=read_key_enum(points, "easing", count),
             selected=_get(points, "select_control_point", count).astype(bool),
+            easing_parameters=read_easing_parameters(points, interpolation),
         )
     return CurveKeys(co.reshape(count, 2), left.reshape(count, 2), right.reshape(count, 2),
                      interpolation, fcurve.extrapolation == 'LINEAR', **extras)

@@ -22,13 +22,14 @@ visual bake keys a pose that jumps between two float32 frames that way).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Optional, Sequence
 
 import numpy as np
 
 from . import action_compat
-from ..curvemath.curve_eval import CurveKeys, EASING_VALUES, HANDLE_TYPE_VALUES, INTERPOLATION_VALUES
+from ..curvemath.curve_eval import (CurveKeys, EASING_PARAMETER_NAMES, EASING_VALUES, HANDLE_TYPE_VALUES,
+                                     INTERPOLATION_VALUES)
 from .errors import InvalidKeysError, NotEditableError
 from .reading import ENUM_BUFFER_DTYPE, read_fcurve_keys, rotation_fcurves
 from .targets import ROTATION_PROPERTIES, RotationTarget, channel_count, rotation_property
@@ -325,7 +326,7 @@ def _apart_as_blender_keeps_them(keys: CurveKeys) -> CurveKeys:
         return None if array is None else np.asarray(array)[kept]
     return CurveKeys(rows(keys.co), rows(keys.handle_left), rows(keys.handle_right), rows(keys.interpolation),
                      keys.linear_extrapolation, rows(keys.handle_left_type), rows(keys.handle_right_type),
-                     rows(keys.easing), rows(keys.selected))
+                     rows(keys.easing), rows(keys.selected), rows(keys.easing_parameters))
 
 
 def _interpolation_value(name: str) -> int:
@@ -366,6 +367,12 @@ def _validate_keys(keys: CurveKeys, where: str) -> None:
         array = np.asarray(array)
         if array.shape != (k, 2) or not np.isfinite(array).all():
             raise InvalidKeysError(f"{where}: {name} needs finite values of shape ({k}, 2).")
+    _validate_easing_parameters(keys.easing_parameters, k, where)
+
+
+def _validate_easing_parameters(parameters, k: int, where: str) -> None:
+    if parameters is not None and (np.shape(parameters) != (k, 3) or not np.isfinite(parameters).all()):
+        raise InvalidKeysError(f"{where}: easing_parameters needs finite (back, amplitude, period) of shape ({k}, 3).")
 
 
 _PER_KEY_ALLOWED = (
@@ -441,15 +448,19 @@ class _ReadyKeys:
     any_bezier: bool
     easing: Optional[np.ndarray] = None  # ENUM_BUFFER_DTYPE (K,)
     selected: Optional[np.ndarray] = None  # bool (K,)
+    easing_parameters: Optional[np.ndarray] = None  # float32 (K, 3): back, amplitude, period
 
 
 def _ready(keys: CurveKeys) -> _ReadyKeys:
     """The buffers and flags of one validated CurveKeys: those of a block of one curve."""
     def pairs(array):  # (K, 2) -> (1, 1, K, 2); per-key arrays stay (K,), the form shared by all curves
         return None if array is None else np.asarray(array)[None, None]
-    return _ready_rows(KeyBlock(pairs(keys.co), pairs(keys.handle_left), pairs(keys.handle_right),
-                                keys.interpolation, keys.handle_left_type, keys.handle_right_type,
-                                keys.easing, keys.selected))[0][0]
+    ready = _ready_rows(KeyBlock(pairs(keys.co), pairs(keys.handle_left), pairs(keys.handle_right),
+                                 keys.interpolation, keys.handle_left_type, keys.handle_right_type,
+                                 keys.easing, keys.selected))[0][0]
+    if keys.easing_parameters is None:
+        return ready
+    return replace(ready, easing_parameters=np.ascontiguousarray(keys.easing_parameters, dtype=np.float32))
 
 
 def _ready_block(block: KeyBlock, targets: list, prop: str) -> list:
@@ -580,6 +591,9 @@ def _fill_keys(fcurve, ready: _ReadyKeys) -> CurveKeys:
         points.foreach_set("interpolation", ready.interpolation_buffer)
     if ready.easing is not None:
         points.foreach_set("easing", ready.easing)
+    if ready.easing_parameters is not None:  # add() gives zeros: a BACK or ELASTIC key would play otherwise
+        for column, name in enumerate(EASING_PARAMETER_NAMES):
+            points.foreach_set(name, np.ascontiguousarray(ready.easing_parameters[:, column]))
     # Types before positions: update() keeps FREE/ALIGNED handles and recomputes the auto ones.
     if ready.left_type is not None:
         points.foreach_set("handle_left_type", ready.left_type)
@@ -665,7 +679,8 @@ def _compact(keys: CurveKeys) -> CurveKeys:
     return CurveKeys(np.asarray(keys.co, dtype=np.float32), np.asarray(keys.handle_left, dtype=np.float32),
                      np.asarray(keys.handle_right, dtype=np.float32), enum(keys.interpolation),
                      keys.linear_extrapolation, enum(keys.handle_left_type), enum(keys.handle_right_type),
-                     enum(keys.easing), keys.selected)
+                     enum(keys.easing), keys.selected,
+                     None if keys.easing_parameters is None else np.asarray(keys.easing_parameters, dtype=np.float32))
 
 
 def restore_rotation(snapshot: RotationSnapshot) -> None:

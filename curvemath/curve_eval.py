@@ -51,6 +51,10 @@ INTERPOLATION_VALUES = {
 HANDLE_TYPE_VALUES = {"FREE": 0, "AUTO": 1, "VECTOR": 2, "ALIGNED": 3, "AUTO_CLAMPED": 4}
 EASING_VALUES = {"AUTO": 0, "EASE_IN": 1, "EASE_OUT": 2, "EASE_IN_OUT": 3}
 
+# The key attributes a BACK (``back``) or ELASTIC (``amplitude``, ``period``) segment plays with.
+EASING_PARAMETER_NAMES = ("back", "amplitude", "period")
+INTERPOLATIONS_WITH_PARAMETERS = (INTERPOLATION_VALUES["BACK"], INTERPOLATION_VALUES["ELASTIC"])
+
 CONSTANT = INTERPOLATION_VALUES["CONSTANT"]
 LINEAR = INTERPOLATION_VALUES["LINEAR"]
 BEZIER = INTERPOLATION_VALUES["BEZIER"]
@@ -82,6 +86,11 @@ class CurveKeys:
         As ``EASING_VALUES``. Not needed for evaluation.
     selected : ndarray of bool, shape (K,), optional
         ``select_control_point`` of each key. Not needed for evaluation.
+    easing_parameters : ndarray of float, shape (K, 3), optional
+        ``back``, ``amplitude`` and ``period`` of each key: what a BACK or ELASTIC segment plays with
+        (``FCurve.evaluate`` reads them; this module does not evaluate those segments). Read only where
+        such a segment exists: ``keyframe_points.add()`` gives new keys zeros, not the defaults a key
+        inserted in the UI gets, so a curve written again without them overshoots differently.
     """
 
     co: np.ndarray
@@ -93,6 +102,7 @@ class CurveKeys:
     handle_right_type: Optional[np.ndarray] = None
     easing: Optional[np.ndarray] = None
     selected: Optional[np.ndarray] = None
+    easing_parameters: Optional[np.ndarray] = None
 
     @property
     def key_count(self) -> int:

@@ -471,5 +471,23 @@ def spliced_channels(ours, original, lo, hi, splice_lo, splice_hi):
                                          joined["interpolation"].astype(np.int32),
                                          handle_left_type=joined["handle_left_type"].astype(np.int32),
                                          handle_right_type=joined["handle_right_type"].astype(np.int32),
-                                         easing=np.concatenate(easing).astype(np.int32)))
+                                         easing=np.concatenate(easing).astype(np.int32),
+                                         easing_parameters=_spliced_easing_parameters(theirs, mine.key_count,
+                                                                                      before, after, hi)))
     return combined
+
+
+def _spliced_easing_parameters(theirs, count: int, before, after, hi):
+    """The original's back/amplitude/period on its keys kept outside the range (and at hi, whose segment
+    after it stays the original's); Blender's defaults on ours, which are BEZIER and never read them."""
+    if theirs.easing_parameters is None:
+        return None
+    ours = np.tile(np.float32(_BLENDER_EASING_DEFAULTS), (count, 1))
+    at_hi = np.flatnonzero(np.abs(theirs.frames - hi) < SAME_FRAME)
+    if len(at_hi) and count:
+        ours[-1] = theirs.easing_parameters[at_hi[0]]
+    return np.concatenate([theirs.easing_parameters[before], ours, theirs.easing_parameters[after]])
+
+
+# back, amplitude, period of a key inserted in the UI (BKE's defaults).
+_BLENDER_EASING_DEFAULTS = (1.70158, 0.8, 4.1)
