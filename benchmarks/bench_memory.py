@@ -32,6 +32,7 @@ COMMANDS = {
     "rebake": ["--interpolation", "SLERP", "-o", "{out}.blend"],
     "simplify": ["-o", "{out}.blend"],
     "cleanup": ["-o", "{out}.blend"],
+    "smooth": ["-o", "{out}.blend"],
 }
 
 _BUILD = """

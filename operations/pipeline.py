@@ -266,6 +266,7 @@ def edit_steps(edit: Edit, targets: Iterable, report: TargetsReport,
             if edit.chunked:
                 edit.forget([item.plan for item in written])
             del batches, measured, written  # (the chunk's plans and samples go before the next is planned)
+            batch = item = plan = None  # (nor its last batch, item and plan, through the loops' names)
     except BaseException:  # (GeneratorExit too: a stop) put back everything written, then go on stopping
         for target in reversed(list(snapshots)):
             _put_back(snapshots, target)

@@ -178,6 +178,7 @@ class _Job:
     original: np.ndarray  # (T, 4) unit quaternions
     splice: tuple  # (splice_lo, splice_hi): keys kept outside the range
     cap_deg: float = 0.0
+    ends: Optional[np.ndarray] = None  # (4, C) stored values at the first frame, just after, just before the last, it
     values: Optional[np.ndarray] = None
     smoothed: Optional[np.ndarray] = None
     motion: object = None  # ``played.direct_motion`` of its curves: the original on the measurement's grid
@@ -235,10 +236,26 @@ def _prepare(target, source, result, options, rate, warnings):
     pinned = np.isin(frames, pins)
     pinned[0] |= splice_lo
     pinned[-1] |= splice_hi
-    stored = source.evaluate(frames, normalize=False)
+    stored = _stored_at(source, frames)
     original = rotmath.to_quaternion(animio.normalize_rotation(stored, source.mode), source.mode)
     result.pinned_keys, result.frame_range = int(pinned.sum()), (lo, hi)
-    return _Job(target, source, result, frames, pinned, stored, original, (splice_lo, splice_hi))
+    # (the curves just inside the ends, for the end keys' slopes: evaluated while the source's evaluator is built)
+    ends = source.evaluate(np.array([lo, lo + _END_STEP, hi - _END_STEP, hi]), normalize=False)
+    return _Job(target, source, result, frames, pinned, stored, original, (splice_lo, splice_hi), ends=ends)
+
+
+def _stored_at(source, frames) -> np.ndarray:
+    """The source's stored values at `frames` (T, C): its keys' own where every curve it plays is keyed on
+    exactly those frames (motion capture, baked takes: nothing to evaluate), else its curves evaluated."""
+    channels = source.keys.channels
+    if source.whole_curve_fallback.any() or not all(
+            channels[i].key_count == len(frames) and np.array_equal(channels[i].frames, frames)
+            for i in source.animating):
+        return source.evaluate(frames, normalize=False)
+    stored = np.repeat(np.asarray(source.current, dtype=np.float64)[None], len(frames), axis=0)
+    for i in source.animating:
+        stored[:, i] = channels[i].values
+    return stored
 
 
 def _values_in_mode(mode, q, stored, pinned) -> np.ndarray:
@@ -297,8 +314,7 @@ _END_STEP = 1.0 / 64  # the original's slope at its ends, over this much of a fr
 def _end_slopes(job) -> np.ndarray:
     """Per channel, the slope (value per frame) of the original's curves just inside the first and the last
     smoothed frame, shape (2, C), signed as the smoothed values are (a quaternion may be the other sign)."""
-    first, last = job.frames[0], job.frames[-1]
-    raw = job.source.evaluate(np.array([first, first + _END_STEP, last - _END_STEP, last]), normalize=False)
+    raw = job.ends
     slopes = np.stack([raw[1] - raw[0], raw[3] - raw[2]]) / _END_STEP
     if job.mode == "QUATERNION":
         slopes *= np.sign(np.sum(raw[[0, 3]] * job.values[[0, -1]], axis=-1, keepdims=True) + 1e-300)
@@ -422,6 +438,9 @@ class _Smooth(pipeline.KeysEdit):
     with ``keys='SIMPLIFY'`` then simplified (the last write), and measured again."""
 
     result_type = SmoothResult
+    #: Chunk by chunk (``pipeline.CHUNK_KEYS``): a chunk's jobs, their samples and measurements go once it is
+    #: written and reviewed (:meth:`forget`), so that what Smooth holds does not grow with the rig.
+    chunked = True
 
     def __init__(self, options, rate, scene, report):
         self.options, self.rate, self.scene, self.report = options, rate, scene, report
@@ -506,7 +525,15 @@ class _Smooth(pipeline.KeysEdit):
             return self.to_simplify[:1], put_back
         return (), put_back
 
+    def forget(self, jobs) -> None:
+        self._final_figures()  # (the chunk's results are final)
+        self.jobs, self.pending, self.detached, self.to_simplify = [], set(), False, None
+
     def finish(self, report) -> None:
+        self._final_figures()
+
+    def _final_figures(self) -> None:
+        """The jitter figures and key counts of the jobs smoothed (those of the chunk)."""
         done = [job for job in self.jobs if job.result.status is Status.DONE]
         _jitter_figures(done)
         if self.options.keys == "EVERY_FRAME":

@@ -19,7 +19,7 @@ import pytest
 import rigs
 from rotation_doctor import animio, rotmath
 from rotation_doctor.animio import action_compat
-from rotation_doctor.operations import conversion, pipeline, rebake, simplify
+from rotation_doctor.operations import conversion, pipeline, rebake, simplify, smooth
 
 GOAL_BYTES_PER_KEY = 64
 FRAMES = 1000
@@ -47,6 +47,7 @@ EDITS = {
                 lambda report: report.converted),
     "rebake": (lambda targets: rebake.rebake_targets(targets, rebake.RebakeOptions(interpolation="SLERP")),
                lambda report: report.rebaked),
+    "smooth": (lambda targets: smooth.smooth_targets(targets), lambda report: report.smoothed),
 }
 
 
@@ -101,13 +102,14 @@ def _small_rig():
 
 #: Each edit's own bound on the targets it plans together (what it plans can depend on its company).
 PLANNED_TOGETHER = {"simplify": (simplify, "_CHUNK_SAMPLES"), "convert": (conversion, "_BATCH_SAMPLES"),
-                    "rebake": (rebake, "_CHUNK_SAMPLES")}
+                    "rebake": (rebake, "_CHUNK_SAMPLES"), "smooth": None}  # (smooth: each target alone)
 
 
 @pytest.mark.parametrize("edit", list(EDITS))
 def test_in_chunks_of_one_target_an_edit_writes_and_reports_what_it_does_at_once(empty_scene, monkeypatch, edit):
     run, _ = EDITS[edit]
-    monkeypatch.setattr(*PLANNED_TOGETHER[edit], 1)  # (planned one by one in both runs)
+    if PLANNED_TOGETHER[edit] is not None:
+        monkeypatch.setattr(*PLANNED_TOGETHER[edit], 1)  # (planned one by one in both runs)
     targets = _small_rig()
     at_once = run(targets)
     curves_at_once = _curves(targets[0].owner)
@@ -135,7 +137,8 @@ def _failing_on_the_third_call(monkeypatch, owner, name):
 
 @pytest.mark.parametrize("edit, owner, name", [("simplify", simplify._Simplify, "write"),
                                                ("convert", conversion, "_convert_batches"),
-                                               ("rebake", rebake, "_rebake_group")])
+                                               ("rebake", rebake, "_rebake_group"),
+                                               ("smooth", smooth._Smooth, "write_batch")])
 def test_a_failure_in_a_later_chunk_puts_back_what_the_chunks_before_it_wrote(empty_scene, monkeypatch, edit,
                                                                             owner, name):
     monkeypatch.setattr(pipeline, "CHUNK_KEYS", 1)
