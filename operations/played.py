@@ -22,6 +22,7 @@ target whose NLA stack mixes its rotation with other curves).
 
 from __future__ import annotations
 
+import copy
 from typing import Optional, Sequence
 
 import numpy as np
@@ -102,16 +103,20 @@ class _DirectTarget:
         self.source.detach()
         self.source.forget_evaluator()
 
-    def compare(self, known_keys=()):
+    def compare(self, known_keys=(), apart=None):
         """(envelope of the deviation per sample, frames) against the curves the target has now: the
         peaks between samples estimated, half turns between samples found (both tracks are evaluated
         from curves, continuous in sign). `known_keys`: the keys the curves hold, as their write gave
-        them (``WriteResult.stored``), so that they are not read back."""
+        them (``WriteResult.stored``), so that they are not read back. `apart` (N - 1,): the intervals
+        between samples that are not neighbours (:meth:`compare_bounded`'s), not refined."""
         after_source = animio.RotationSource(self.target, known_keys=known_keys)
         after = after_source.evaluate(self.frames)
         frames, before = self.frames, self.before
         on_track = np.ones(len(frames), dtype=bool)
-        refined = keyplan.refined_frames(frames, keyplan.channel_travel_deg(after, after_source.mode))
+        travel = keyplan.channel_travel_deg(after, after_source.mode)
+        if apart is not None:
+            travel[apart] = 0.0
+        refined = keyplan.refined_frames(frames, travel)
         if len(refined) > len(frames):
             extra = np.setdiff1d(refined, frames)
             extra_before = rotmath.as_quaternions(self.source.evaluate(extra), self.source.mode)  # NaN where lost
@@ -134,6 +139,95 @@ class _DirectTarget:
         envelope = keyplan.with_half_turns(keyplan.deviation_envelope(frames, deviation[known]), before[known],
                                            after[known], on_track[known])
         return envelope, frames
+
+
+    def compare_bounded(self, known_keys, threshold_deg) -> Optional[tuple]:
+        """:meth:`compare`, sampled only where the curves now may stray further from those before than
+        `threshold_deg` and than they do at their keys: Euler curves keyed on the same frames, whose
+        Bezier segments have the same key and handle times (:func:`_segment_bounds`), elsewhere. None where
+        it does not apply (another mode, other frames, no known keys, every segment to sample): then
+        :meth:`compare`.
+
+        In a segment whose two curves have the same times, Blender plays both at one curve parameter for
+        every frame, so each channel's difference is the Bezier curve of its control points' differences,
+        no larger than the largest of them; a rotation's turn is at most the sum of its three Euler angles'
+        changes (one angle at a time, each a turn about one axis): the segment's bound. Where that bound is
+        at most the threshold (the least of `threshold_deg` and the largest deviation at a key, measured),
+        the segment needs no samples: the motion there strays no further than the figure reported, and no
+        further than `threshold_deg`. Every other segment is sampled as :meth:`compare` samples it, with one
+        sample more on each side; the envelope of a sample inside a bounded segment is held to the threshold (a
+        parabola across a gap would overstate it), and the keys between bounded segments give their own.
+        """
+        bounds = _segment_bounds(self.source, known_keys)
+        if bounds is None or not 0 < threshold_deg < 90:
+            return None
+        key_frames, bound = bounds
+        at_keys = np.minimum(np.searchsorted(self.frames, key_frames), len(self.frames) - 1)
+        if not np.array_equal(self.frames[at_keys], key_frames):
+            return None
+        values = np.repeat(np.asarray(self.source.current, dtype=np.float64)[None], len(key_frames), axis=0)
+        for channel in self.source.animating:
+            values[:, channel] = known_keys[channel].values
+        at_key_deviation = rotmath.unit_angle_between(self.before[at_keys],
+                                                      rotmath.as_quaternions(values, self.source.mode))
+        threshold = min(float(at_key_deviation.max()), threshold_deg)
+        to_sample = bound > threshold
+        if to_sample.all():
+            return None
+        segment = np.clip(np.searchsorted(key_frames, self.frames, side="right") - 1, 0, len(bound) - 1)
+        sampled = to_sample[segment]
+        sampled[at_keys[1:]] |= to_sample  # (a segment's last key)
+        sampled[1:] |= sampled[:-1].copy()  # (one sample more on each side)
+        sampled[:-1] |= sampled[1:].copy()
+        view = copy.copy(self)
+        view.frames, view.before = self.frames[sampled], self.before[sampled]
+        envelope, frames = view.compare(known_keys, apart=np.diff(np.flatnonzero(sampled)) > 1)
+        segment = np.clip(np.searchsorted(key_frames, frames, side="right") - 1, 0, len(bound) - 1)
+        inside = (frames > key_frames[segment]) & (frames < key_frames[segment + 1]) & ~to_sample[segment]
+        envelope = np.where(inside, np.minimum(envelope, threshold), envelope)
+        beside = np.concatenate([[False], to_sample, [False]])
+        bounded_keys = ~beside[:-1] & ~beside[1:]  # (keys between bounded segments: their own deviation)
+        frames = np.concatenate([frames, key_frames[bounded_keys]])
+        order = np.argsort(frames, kind="stable")
+        return np.concatenate([envelope, at_key_deviation[bounded_keys]])[order], frames[order]
+
+
+_BEZIER = animio.INTERPOLATION_VALUES["BEZIER"]
+
+
+def _segment_bounds(source, known_keys) -> Optional[tuple]:
+    """(key frames (K,), per segment the most the rotation of the curves `known_keys` can turn from that of
+    `source`'s anywhere in it, degrees (K - 1,), infinite where the two segments' times differ or one is not
+    Bezier) for Euler curves keyed on the same frames (every channel alike); None for any other."""
+    channels = source.keys.channels
+    known = tuple(known_keys) + (None,) * (len(channels) - len(known_keys))
+    if (source.mode not in rotmath.EULER_ORDERS or not source.animating or source.whole_curve_fallback.any()
+            or any(known[i] is not None for i in range(len(channels)) if i not in source.animating)):
+        return None
+    frames, alike, differences = None, True, 0.0
+    for channel in source.animating:
+        before, after = channels[channel], known[channel]
+        if (after is None or after.key_count < 2 or after.key_count != before.key_count or after.linear_extrapolation
+                or before.linear_extrapolation or not np.array_equal(after.frames, before.frames)
+                or (frames is not None and not np.array_equal(frames, before.frames))):
+            return None
+        frames = before.frames
+        alike = alike & _same_times(before, after)
+        differences = differences + np.abs(_controls(after) - _controls(before))
+    return frames, np.where(alike, np.degrees(np.max(differences, axis=0)), np.inf)
+
+
+def _same_times(before, after) -> np.ndarray:
+    """Per segment (K - 1,), whether both are Bezier with handles at the same times (float32, as stored)."""
+    return ((before.interpolation[:-1] == _BEZIER) & (after.interpolation[:-1] == _BEZIER)
+            & (np.float32(before.handle_right[:-1, 0]) == np.float32(after.handle_right[:-1, 0]))
+            & (np.float32(before.handle_left[1:, 0]) == np.float32(after.handle_left[1:, 0])))
+
+
+def _controls(keys) -> np.ndarray:
+    """The values of each segment's four control points (4, K - 1): key, its right handle, the next key's left
+    handle, the next key."""
+    return np.stack([keys.co[:-1, 1], keys.handle_right[:-1, 1], keys.handle_left[1:, 1], keys.co[1:, 1]])
 
 
 def direct_motion(target, sampled) -> _DirectTarget:

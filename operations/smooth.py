@@ -348,11 +348,12 @@ def _sampled_before(target, source, scene):
     return played.direct_motion(target, (source, frames, before))
 
 
-def _measured(job) -> tuple:
+def _measured(job, limit) -> tuple:
     """(envelope of the deviation per sample, frames): the job's curves now against the original, from the
-    keys its last write says they hold (measured once per write)."""
+    keys its last write says they hold (measured once per write); sampled only where they may stray past
+    `limit` or the deviation at their keys (``compare_bounded``), where that applies."""
     if job.measured is None:
-        job.measured = job.motion.compare(job.written)
+        job.measured = job.motion.compare_bounded(job.written, limit) or job.motion.compare(job.written)
     return job.measured
 
 
@@ -398,7 +399,7 @@ def _excess_near(job, limit, period):
     """Per frame of the job (T,), how far its played motion strays past `limit` degrees within about half a
     period of the cutoff of it: the measurement of its curves now (:func:`_measured`), peaks between samples
     included."""
-    envelope, frames = _measured(job)
+    envelope, frames = _measured(job, limit)
     per_frame = np.zeros(len(job.frames))
     np.maximum.at(per_frame, np.clip(np.searchsorted(job.frames, frames), 0, len(job.frames) - 1), envelope)
     reach = int(np.ceil(max(1.0, period / 2)))
@@ -472,7 +473,7 @@ class _Smooth(pipeline.KeysEdit):
         return not animio.plays_through_nla(job.target.owner)
 
     def own_measurement(self, job) -> tuple:
-        envelope, frames = _measured(job)
+        envelope, frames = _measured(job, self.limit)
         return keyplan.worst_point(frames, envelope)
 
     def write(self, job) -> None:
