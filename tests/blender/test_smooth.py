@@ -101,6 +101,46 @@ def test_every_mode_is_smoothed_within_the_cap_with_nothing_flipped_or_wrapped()
     assert "Smoothed 8 targets (6 Hz, order 2, cap 4°)" in report.summary()
 
 
+def jittery_euler_rig(seed=3):
+    """A bone in each Euler order, keyed on every frame with a slow swing far from gimbal lock and 0.7 degrees
+    of jitter, as a motion capture is."""
+    orders = sorted(rotmath.EULER_ORDERS)
+    rig = rigs.new_armature(orders)
+    rng = np.random.default_rng(seed)
+    t = (FRAMES - 1) / FPS
+    for order in orders:
+        swing = np.radians(40.0) * np.sin(rng.uniform(0.3, 1.2, 3) * t[:, None] + rng.uniform(0, 6, 3))
+        values = swing + rng.normal(scale=np.radians(0.7), size=swing.shape)
+        rigs.key_rotation(rig.pose.bones[order], order, FRAMES, values)
+    return rig, [animio.RotationTarget(rig, order) for order in orders]
+
+
+def test_euler_curves_rewritten_on_their_frames_are_measured_only_where_they_may_stray_as_blender_plays_them():
+    """Smooth's own measurement of Euler curves keyed on the frames they had, with the same handle times
+    (``played.compare_bounded``): a segment whose control points differ so little that its turn from the
+    original is bounded within the cap and the deviation at the keys is not sampled; the worst is what
+    sampling every segment gives, and no less than what Blender plays at any quarter or sub-frame."""
+    rig, targets = jittery_euler_rig()
+    bones = [target.rna for target in targets]
+    frames = rigs.check_frames(FRAMES, FRAMES[0], FRAMES[-1], seed=7, random_count=400)
+    before = rigs.evaluated_rotations(bones, frames)
+    motions = [smooth._sampled_before(target, animio.RotationSource(target), bpy.context.scene) for target in targets]
+
+    report = smooth.smooth_targets(targets, smooth.SmoothOptions(cutoff_hz=6.0, order=2, cap_deg=CAP_DEG))
+
+    assert len(report.smoothed) == len(targets), report.summary()
+    played_worst = rigs.worst_angle_per_rna(before, rigs.evaluated_rotations(bones, frames))
+    for target, motion, worst in zip(targets, motions, played_worst):
+        held = animio.RotationSource(target).keys.channels  # (what Blender holds, read back)
+        bounded_envelope, bounded_frames = motion.compare_bounded(held, CAP_DEG)
+        full_envelope, full_frames = motion.compare(held)
+        assert len(bounded_frames) < 0.8 * len(full_frames), target.label  # (fewer samples)
+        assert abs(bounded_envelope.max() - full_envelope.max()) < 1e-9, target.label  # (the same worst)
+        # (what sampling every eighth frame estimates: on this rig it misses up to 0.01° of what Blender plays
+        # just before a key, where the jitter bends the curves, whether the segment is bounded or not)
+        rigs.assert_reported_worst_is_honest(bounded_envelope.max(), worst, slack=2e-2)
+
+
 def test_pinned_frames_keep_their_keys_exactly_and_are_met_without_a_kink():
     obj = rigs.new_empty()
     rigs.key_rotation(obj, "XYZ", FRAMES, noisy_motion_near_gimbal_lock("XYZ", 11))
