@@ -22,7 +22,8 @@ For each target:
 It runs on the edit pipeline (``pipeline.py``): everything is checked before the first write
 (``checks.screen``); what every target plays is sampled then (quarter frames, refined where it turns
 fast) and compared afterwards: the report's worst. A target that plays its own curves is measured from the
-keys its write says they hold (``played.direct_motion``, nothing read back), one played through NLA
+keys its write says they hold (``played.direct_motion``, nothing read back; Euler curves rewritten on their
+frames only in the segments whose control points do not bound the change, ``compare_bounded``), one played through NLA
 strips, and every other target that plays the same curves, by ``played.PlayedMotion``. Where a target's
 motion between frames strays past the cap (the same measurement, peaks between samples included), it is
 smoothed again within a tighter cap; one that still does is put back as it was and skipped, with the reason.
