@@ -365,7 +365,17 @@ class Take(NamedTuple):
 
 
 def _animates_any(container, wanted) -> bool:
-    return container is not None and any(fcurve.data_path in wanted for fcurve in container.fcurves)
+    if container is None:
+        return False
+    fcurves = container.fcurves
+    # Looked up by path first (rotations have at most 4 channels): a scan of every curve for each target
+    # of a rig grows with the rig's square. The scan then finds a curve of any other index.
+    if any(fcurves.find(path, index=index) is not None for path in wanted for index in range(_LOOKED_UP_INDICES)):
+        return True
+    return any(fcurve.data_path in wanted for fcurve in fcurves)
+
+
+_LOOKED_UP_INDICES = 4
 
 
 def unused_actions() -> list:

@@ -62,9 +62,12 @@ def read_fcurve_keys(fcurve, *, with_types: bool = True) -> CurveKeys:
     """
     points = fcurve.keyframe_points
     count = len(points)
-    co = _get(points, "co", count, 2).astype(np.float64)
-    left = _get(points, "handle_left", count, 2).astype(np.float64)
-    right = _get(points, "handle_right", count, 2).astype(np.float64)
+    # co and both handles in one float32 buffer, made float64 in one pass: views of one (3, K, 2) array,
+    # which bad_keys checks in one scan.
+    positions = np.empty((3, count, 2), dtype=np.float32)
+    for row, attribute in enumerate(("co", "handle_left", "handle_right")):
+        points.foreach_get(attribute, positions[row].reshape(-1))
+    co, left, right = positions.astype(np.float64)
     interpolation = read_key_enum(points, "interpolation", count)
     extras = {}
     if with_types:
@@ -74,8 +77,7 @@ def read_fcurve_keys(fcurve, *, with_types: bool = True) -> CurveKeys:
             easing=read_key_enum(points, "easing", count),
             selected=_get(points, "select_control_point", count).astype(bool),
         )
-    return CurveKeys(co.reshape(count, 2), left.reshape(count, 2), right.reshape(count, 2),
-                     interpolation, fcurve.extrapolation == 'LINEAR', **extras)
+    return CurveKeys(co, left, right, interpolation, fcurve.extrapolation == 'LINEAR', **extras)
 
 
 def rotation_fcurves(target: RotationTarget, mode_or_property: Optional[str] = None) -> list:
@@ -203,6 +205,16 @@ def has_bad_number(array) -> bool:
     return not (array.max() < _LARGEST_FLOAT32 and array.min() > -_LARGEST_FLOAT32)
 
 
+def _any_bad_number(co, handles) -> bool:
+    """has_bad_number of `co` or either handle: one scan where the three are the rows of one array (as
+    read_fcurve_keys reads them)."""
+    whole = co.base
+    if (whole is not None and whole.shape == (3,) + co.shape and handles[0] is not None and handles[1] is not None
+            and handles[0].base is whole and handles[1].base is whole):
+        return has_bad_number(whole)
+    return has_bad_number(co) or any(has_bad_number(h) for h in handles)
+
+
 def bad_keys(curve_name: str, co, handle_left=None, handle_right=None) -> Optional[BadKeys]:
     """The keys of one curve that cannot be edited safely, or None when every key is fine.
 
@@ -227,7 +239,7 @@ def bad_keys(curve_name: str, co, handle_left=None, handle_right=None) -> Option
     if not len(co):
         return None
     handles = [None if h is None else np.asarray(h) for h in (handle_left, handle_right)]
-    if has_bad_number(co) or any(has_bad_number(h) for h in handles):
+    if _any_bad_number(co, handles):
         bad = _not_finite(co)
         for handle in handles:
             if handle is not None:

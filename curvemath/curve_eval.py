@@ -237,6 +237,10 @@ def keyed_frames_union(curves: Sequence[Optional[CurveKeys]]) -> np.ndarray:
     parts = [np.asarray(c.co, dtype=np.float64)[:, 0] for c in curves if c is not None]
     if not parts:
         return np.zeros(0, dtype=np.float64)
+    first = parts[0]
+    if (len(first) and all(np.array_equal(first, part) for part in parts[1:]) and np.isfinite(first[[0, -1]]).all()
+            and (first[1:] > first[:-1]).all()):
+        return first.copy()  # every curve keyed on the same increasing frames (the rule): no sort
     frames = np.concatenate(parts)
     return np.unique(frames[np.isfinite(frames)])
 

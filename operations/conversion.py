@@ -257,8 +257,9 @@ def bezier_block(key_frames, values, left_slope, right_slope, interpolation):
     if smooth.any():
         mean = 0.5 * (left_slope + right_slope)
         left_slope, right_slope = np.where(smooth, mean, left_slope), np.where(smooth, mean, right_slope)
+    # One byte per type, as Blender stores it: the writer hands it to foreach_set as it is.
     handle_type = np.where(smooth, animio.HANDLE_TYPE_VALUES["ALIGNED"],
-                           animio.HANDLE_TYPE_VALUES["FREE"]).astype(np.int32).transpose(0, 2, 1).copy()
+                           animio.HANDLE_TYPE_VALUES["FREE"]).astype(np.uint8).transpose(0, 2, 1).copy()
     # Channel-major (T, C, K, 2), so that each curve's arrays are contiguous views.
     shape = values.shape[:1] + values.shape[2:] + values.shape[1:2] + (2,)
     co, handle_left, handle_right = (np.empty(shape, dtype=np.float32) for _ in range(3))
@@ -289,7 +290,7 @@ _BATCH_SAMPLES = 1 << 14
 class _ConversionJob:
     """One target's conversion: its original curves (read once, at the start) and its plan."""
 
-    def __init__(self, target, options: ConversionOptions, set_mode=True, source=None):
+    def __init__(self, target, options: ConversionOptions, set_mode=True, source=None, dense=None):
         self.target = target
         self.set_mode = set_mode  # False for NLA actions: the mode changes with the active action, last
         self.from_mode = target.rotation_mode
@@ -309,8 +310,13 @@ class _ConversionJob:
         if start == end:
             end = start + 1.0  # one key: a constant pose; sample a frame past it to have a range
         self.start, self.end = start, end
-        self.frames = keyplan.dense_frames(self.keyed, start, end,
-                                           bake_step=options.step if options.method == "BAKE" else None)
+        # (A rig's targets are mostly keyed on the same frames: their samples are worked out once.)
+        dense = {} if dense is None else dense
+        plan = (self.keyed.tobytes(), start, end)
+        if plan not in dense:
+            dense[plan] = keyplan.dense_frames(self.keyed, start, end,
+                                               bake_step=options.step if options.method == "BAKE" else None)
+        self.frames = dense[plan]
         eased = _eased_segments(self.source.keys)
         if len(eased[0]):
             fine = keyplan.segment_frames(*eased)
@@ -353,12 +359,16 @@ class _Batch:
         self.left = np.zeros(self.track.shape)
         self.right = np.zeros(self.track.shape)
         self.measured = np.zeros(len(frames), dtype=bool)
+        at_keys = {}  # key frames -> their samples, for targets keyed alike
         for b, job in enumerate(jobs):
             if options.method == "BAKE":
                 job.key_index = keyplan.indices_of(frames, keyplan.bake_frames(job.start, job.end, options.step,
                                                                               job.keyed))
             else:
-                job.key_index = keyplan.indices_of(frames, job.keyed)
+                keyed = job.keyed.tobytes()
+                if keyed not in at_keys:
+                    at_keys[keyed] = keyplan.indices_of(frames, job.keyed)
+                job.key_index = at_keys[keyed]
                 if self.to_mode == "QUATERNION":
                     job.key_index = np.union1d(job.key_index, keyplan.split_long_turns(job.key_index, self.before[:, b]))
             job.interpolation = job.source.keys.interpolation_at(frames)
@@ -610,8 +620,8 @@ def _convert_all(targets, options: ConversionOptions, progress=None, set_mode=Tr
 def _convert_batches(targets, options, progress=None, set_mode=True, sources=None):
     """:func:`_convert_all` in steps: yields the targets of each batch once they are written; returns
     its list."""
-    sources = sources or {}
-    jobs = [_ConversionJob(target, options, set_mode, sources.get(target)) for target in targets]
+    sources, dense = sources or {}, {}
+    jobs = [_ConversionJob(target, options, set_mode, sources.get(target), dense) for target in targets]
     done = [0]
 
     def advance():
@@ -784,7 +794,8 @@ class _Conversion(pipeline.Edit):
                 # (the active action's write set the target's; one that only NLA strips animate plays
                 # its converted strips only once its mode is set: before the measurement, then)
                 for member in group:
-                    member.set_rotation_mode(self.new_mode)
+                    if member.rotation_mode != self.new_mode:  # (the write set it for the first)
+                        member.set_rotation_mode(self.new_mode)
         return [target for target, _ in written if target in self.failed]
 
     def forget(self, targets) -> None:
