@@ -38,12 +38,15 @@ When a goal about our speed fails (or with ``--profile``) our KEYS conversion is
 Exit status: 0 when every goal that applies passes, 1 otherwise.
 
 Run: ``PYTHONPATH=<folder holding rotation_doctor> .venv/bin/python benchmarks/bench_convert.py``
-(options: ``--quick`` for 10 bones x 200 frames, ``--repeats R``, ``--profile``, ``--no-rigify``).
+(options: ``--quick`` for 10 bones x 200 frames, ``--repeats R``, ``--profile``, ``--no-rigify``; ``--phases``
+alone times our KEYS conversion of part 1 phase by phase, CPU time, best of R).
 """
 
 import argparse
+import collections
 import contextlib
 import cProfile
+import inspect
 import io
 import math
 import os
@@ -280,6 +283,80 @@ def profile_ours(rig, method="KEYS", top=18):
     print("\n".join(line for line in text.getvalue().splitlines()[4:] if line.strip()))
 
 
+#: The phases of a conversion `--phases` times, one a line: module, attribute path, label ("of which": a part
+#: of the phase above it). Inclusive CPU time (``time.process_time``), summed over the calls.
+PHASES = [line.split(None, 2) for line in """
+pipeline _screened validate and screen (reads every target's curves)
+pipeline SourcesRead.read of which reading the curves
+checks edit_problem of which the checks of the keys read
+pipeline _plans plan (targets past the first chunk read again)
+conversion _ConversionJob.__init__ per target: its frames to sample
+conversion _sampled_batches the original sampled, its continuous track, the samples refined
+conversion _Batch.__init__ key samples and interpolations
+conversion _Batch.slopes slopes at the keys (the original evaluated around them)
+conversion _Batch._write_many write (the keys' handles and validation, Blender's calls)
+writing _fill_keys of which Blender's keyframe_points.add and foreach_set
+conversion _Batch._measure_deviation the check: the written curves evaluated at every sample
+pipeline _reviewed review
+conversion _Conversion.finish report
+""".strip().splitlines()]
+
+
+def _timed(function, label, spent):
+    """`function` adding its CPU seconds to spent[label] (a generator's only inside its steps: the caller
+    works between them)."""
+    def call(*args, **kwargs):
+        start = time.process_time()
+        try:
+            return function(*args, **kwargs)
+        finally:
+            spent[label] += time.process_time() - start
+    if not inspect.isgeneratorfunction(function):
+        return call
+
+    def steps(*args, **kwargs):
+        step = _timed(function(*args, **kwargs).__next__, label, spent)
+        while True:
+            try:
+                value = step()
+            except StopIteration as end:
+                return end.value
+            yield value
+    return steps
+
+
+def phase_times(rig, repeats):
+    """Print where ours (KEYS) spends its CPU time, phase by phase (:data:`PHASES`), best of `repeats`."""
+    from rotation_doctor.animio import writing
+    from rotation_doctor.operations import checks, pipeline
+    modules = {"pipeline": pipeline, "checks": checks, "conversion": conversion, "writing": writing}
+    originals, spent = [], collections.defaultdict(float)
+    for module, path, label in PHASES:
+        *owner_path, name = path.split(".")
+        owner = modules[module]
+        for part in owner_path:
+            owner = getattr(owner, part)
+        originals.append((owner, name, getattr(owner, name)))
+        setattr(owner, name, _timed(getattr(owner, name), label, spent))
+    best, best_spent = math.inf, {}
+    try:
+        for _ in range(repeats):
+            obj, names = build_rig(*rig)
+            spent.clear()
+            start = time.process_time()
+            ours_convert("KEYS")(obj, names)
+            total = time.process_time() - start
+            if total < best:
+                best, best_spent = total, dict(spent)
+    finally:
+        for owner, name, original in originals:
+            setattr(owner, name, original)
+    print(f"\nours (KEYS) phase by phase, CPU ms of the best of {repeats} ({best * 1e3:.1f} ms in all):")
+    for _, _, label in PHASES:
+        indent = "    " if label.startswith("of which") else "  "
+        print(f"{indent}{label:<{74 - len(indent)}}{best_spent.get(label, 0.0) * 1e3:8.1f}")
+
+
 # --------------------------------------------------------------------------------------------------
 
 
@@ -436,6 +513,7 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help="10 bones x 200 frames")
     parser.add_argument("--repeats", type=int, default=3, help="best of R for all but Rigify")
     parser.add_argument("--profile", action="store_true", help="always profile our KEYS conversion")
+    parser.add_argument("--phases", action="store_true", help="only time our KEYS conversion phase by phase")
     parser.add_argument("--no-rigify", action="store_true", help="skip Rigify (its goal is then n/a)")
     args = parser.parse_args(argv)
 
@@ -445,6 +523,9 @@ def main(argv=None):
     has_native = operator_exists(bpy.ops.anim.rotation_mode_convert)
     has_rigify = not args.no_rigify and enable_rigify()
     failures = []
+    if args.phases:
+        phase_times(dense_rig, args.repeats)
+        return 0
 
     print(f"bpy {bpy.app.version_string}, Python {sys.version.split()[0]}, numpy {np.__version__}; "
           f"native anim.rotation_mode_convert: {'yes' if has_native else 'no'}; "

@@ -32,7 +32,7 @@ import numpy as np
 from .. import animio, rotmath
 from . import checks, pipeline, steps
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, TargetsReport, plural
-from ..curvemath import keyplan
+from ..curvemath import keyplan, shared_bezier
 from .identifiers import DEFAULT_METHOD, DEFAULT_STEP, METHODS
 
 # Adaptive refinement adds at most one key per bad interval and pass; past this many passes the
@@ -519,7 +519,10 @@ class _Batch:
             return
         written = [animio.RotationSource(self.jobs[b].target, self.to_mode, known_keys=self.jobs[b].stored)
                    for b in members]
-        after = rotmath.as_quaternions(animio.RotationSourceGroup(written).evaluate(self.frames), self.to_mode)
+        after = _written_rotations(written, self.frames)
+        if after is None:
+            after = animio.RotationSourceGroup(written).evaluate(self.frames)
+        after = rotmath.as_quaternions(after, self.to_mode)
         for source in written:
             source.detach()  # rewritten in place by the next pass
         deviation = rotmath.unit_angle_between(self.before[:, members], after)  # (N, M)
@@ -527,6 +530,27 @@ class _Batch:
         for column, b in enumerate(members):
             self.jobs[b].deviation = deviation[:, column]
             self.jobs[b].envelope = envelope[:, column]
+
+
+def _written_rotations(written, frames) -> Optional[np.ndarray]:
+    """What Blender plays of the curves just written (RotationSource's of their stored keys) at `frames`,
+    (N, M, C), where every curve is a chain of Bezier segments keyed on the same frames with the same
+    handle times, as ``bezier_block`` writes them: t solved once per frame for all of them
+    (``shared_bezier``, the numbers of the evaluator); None otherwise (the evaluator's turn)."""
+    channels = len(written[0].current)
+    curves = [keys for source in written for keys in source.keys.channels]
+    if (any(len(source.animating) != channels or source.whole_curve_fallback.any() for source in written)
+            or len({keys.key_count for keys in curves}) != 1):
+        return None
+    interpolation = np.stack([keys.interpolation for keys in curves])
+    if not (interpolation[:, :-1] == animio.INTERPOLATION_VALUES["BEZIER"]).all():
+        return None
+    values = shared_bezier.evaluate_shared_bezier(frames, *(np.stack([getattr(keys, name) for keys in curves])
+                                                            for name in ("co", "handle_left", "handle_right")))
+    if values is None:
+        return None
+    values = values.reshape(len(frames) * len(written), channels)
+    return animio.normalize_rotation_in_place(values, written[0].mode).reshape(len(frames), len(written), channels)
 
 
 def _dense_slopes(frames, track, indices):
