@@ -50,6 +50,12 @@ def edit_options(sub):
     common(sub)
 
 
+def tip_tolerance(sub, who_keeps_the_angle):
+    sub.add_argument("--tolerance-cm", type=float, default=None, metavar="CM",
+                     help="hold every bone's head and tail within this distance (centimetres in the scene) "
+                          f"through its chain instead; {who_keeps_the_angle}")
+
+
 def tolerance(sub, default=identifiers.DEFAULT_TOLERANCE_DEG, help_text=None):
     sub.add_argument("--tolerance", type=float, default=default, metavar="DEG",
                      help=help_text or f"largest angle the rotation may move, at any time (default {default:g})")

@@ -139,3 +139,10 @@ def keys_entries(results, identities):
         if item.keys_before is not None:  # (the visual bake replaces the keys: it does not count them)
             entry["keys_before"] = item.keys_before
     return entries
+
+
+def tip_figures(report, result) -> None:
+    """With a tip tolerance, the JSON report's worst tip drift (cm, frame, target) of a library report."""
+    if result.worst_tip_cm is not None:
+        report["files"][0]["worst_tip"] = {"cm": result.worst_tip_cm, "frame": result.worst_tip_frame,
+                                           "target": result.worst_tip_label}

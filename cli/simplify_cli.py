@@ -3,17 +3,14 @@
 tolerance (degrees, or centimetres at bone tips with --tolerance-cm)."""
 
 from . import arguments
-from .edits import edited_file_report, keys_entries, opened_for_edit, validated
+from .edits import edited_file_report, keys_entries, opened_for_edit, tip_figures, validated
 from .safe_points import progress
 from .tables import keys_table, said
 
 
 def add_arguments(sub):
     arguments.keys_edit(sub)
-    sub.add_argument("--tolerance-cm", type=float, default=None, metavar="CM",
-                     help="hold every bone's head and tail within this distance (centimetres in the scene) "
-                          "through its chain instead; objects, and bones with constraints or drivers, keep "
-                          "--tolerance")
+    arguments.tip_tolerance(sub, "objects, and bones with constraints or drivers, keep --tolerance")
 
 
 def run(args):
@@ -30,9 +27,7 @@ def run(args):
     keys_table(entries)
     report, status = edited_file_report(args, out, entries, bool(result.simplified), result.takes_left_alone,
                                         changed_results=result.simplified, simplified=len(result.simplified))
-    if result.worst_tip_cm is not None:
-        report["files"][0]["worst_tip"] = {"cm": result.worst_tip_cm, "frame": result.worst_tip_frame,
-                                           "target": result.worst_tip_label}
+    tip_figures(report, result)
     return report, status
 
 

@@ -52,6 +52,7 @@ class Code(enum.Enum):
     CONSTRAINT_LEFT = enum.auto()  # a warning: a constraint not baked still moves a baked bone
     UNKEYABLE_POSE = enum.auto()  # a visual pose no rotation key can show (shear, mirror, an inherit mode)
     TIPS_NOT_MEASURED = enum.auto()  # a warning: a tip tolerance could not be measured, the angle held instead
+    TIPS_BEYOND = enum.auto()  # a warning: a bone's head or tail moved further than the tip tolerance
 
 
 class Message(str):

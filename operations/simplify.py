@@ -41,7 +41,7 @@ import numpy as np
 from .. import animio
 from . import pipeline, played, takes, tip_tolerance
 from .keyfit import KeyFit
-from .report import DEFAULT_TOLERANCE_DEG, EditReport, KeyedOutcome, Status, TargetsReport, at_frame_on, plural
+from .report import DEFAULT_TOLERANCE_DEG, EditReport, KeyedOutcome, Status, TargetsReport, plural
 from ..curvemath import keyplan
 
 # A target whose measured worst is above the tolerance is planned again at most this many times.
@@ -144,9 +144,8 @@ class SimplifyReport(TargetsReport, EditReport):
             return line + f" (tolerance {self.options.tolerance_deg:g}°)"
         if self.worst_tip_cm is None:
             return line + f" (tolerance {self.options.tolerance_deg:g}°: no bone tip measured)"
-        return line + (f"; tips moved at most {self.worst_tip_cm:.3g} cm"
-                       f"{at_frame_on(self.worst_tip_cm, self.worst_tip_frame, self.worst_tip_label)}"
-                       f" (tolerance {self.options.tolerance_cm:g} cm)")
+        return line + tip_tolerance.tips_summary(self.worst_tip_cm, self.worst_tip_frame, self.worst_tip_label,
+                                                 self.options.tolerance_cm)
 
 
 def _selected_frames(keys) -> np.ndarray:

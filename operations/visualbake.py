@@ -21,6 +21,12 @@ The library function behind the ``rotation_doctor.bake_visual`` operator and the
 5. Optionally the constraints of the baked targets are removed (otherwise they still act on top of
    the new keys, as they do after Blender's own visual bake).
 
+With a tolerance at bone tips (``BakeOptions.tolerance_cm``), ``tip_tolerance.BakeTips`` gives each baked bone
+the angle of step 3 from its reach, the poses are sampled at every quarter frame at least, and after step 4
+every head and tail of the baked bones' armatures is read from Blender as it plays the keys (the baked bones'
+constraints muted) and compared with what it showed: the baked bones above one that moved too far are planned
+again tighter (the pipeline's review), and the report gives the worst tip drift besides the worst angle.
+
 The report gives, per target, the keys written and the worst angle between what it showed and what the
 keys alone play: the larger of that measurement and the plan's envelope (the peaks between samples
 estimated from the keys, ``keyplan.deviation_envelope``).
@@ -34,13 +40,14 @@ mode is not FULL: ``visual_pose``).
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 from typing import Callable, Iterable, Optional
 
 import numpy as np
 
 from .. import animio, rotmath
-from . import checks, pipeline, visual_pose
+from . import checks, pipeline, tip_tolerance, visual_pose
 from .keyfit import KeyFit
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport, \
     plural, some_names
@@ -63,18 +70,28 @@ class BakeOptions:
         range and, when it is on, its preview range).
     clear_constraints : bool
         Remove the constraints of the baked targets afterwards.
+    tolerance_cm : float or None
+        Adaptive keys held at the bone tips instead (``tip_tolerance.BakeTips``): no head or tail of a baked
+        bone's armature moves further than this many centimetres in the scene from where Blender showed it,
+        at any time; objects keep ``tolerance_deg``. None: degrees.
     """
 
     tolerance_deg: float = DEFAULT_TOLERANCE_DEG
     step: Optional[int] = None
     frame_range: Optional[tuple] = None
     clear_constraints: bool = False
+    tolerance_cm: Optional[float] = None
 
     def validate(self):
         if not (np.isfinite(self.tolerance_deg) and self.tolerance_deg > 0):
             raise ValueError(f"the tolerance must be a positive number of degrees, got {self.tolerance_deg}")
         if self.step is not None and (int(self.step) != self.step or self.step < 1):
             raise ValueError(f"the bake step must be a whole number of frames >= 1, got {self.step}")
+        if self.tolerance_cm is not None:
+            if not (np.isfinite(self.tolerance_cm) and self.tolerance_cm > 0):
+                raise ValueError(f"the tip tolerance must be a positive number of centimetres, got {self.tolerance_cm}")
+            if self.step is not None:
+                raise ValueError("a tip tolerance chooses the keys itself: leave out the step (a key every N frames)")
         if self.frame_range is not None:
             start, end = self.frame_range
             if end <= start:
@@ -92,21 +109,30 @@ class BakeResult(KeyedOutcome):
     ----------
     frames_sampled : int
     constraints_removed : int
+    worst_tip_cm, worst_tip_frame : float or None
+        With a tip tolerance, a bone's: how far its head or tail moved from where Blender showed it (cm), at
+        any time, and where; None where not measured.
     """
 
     done_word = "baked"
 
     frames_sampled: int = 0
     constraints_removed: int = 0
+    worst_tip_cm: Optional[float] = None
+    worst_tip_frame: Optional[float] = None
 
 
 @dataclass
 class BakeReport(TargetsReport, EditReport):
     """The outcome of one visual bake: the options, the frames baked, a result per target (``baked``,
-    ``skipped``) and warnings (constraints left acting on baked bones)."""
+    ``skipped``) and warnings (constraints left acting on baked bones); with a tip tolerance, the worst any
+    bone's head or tail moved (cm), where and on which bone."""
 
     options: BakeOptions
     frame_range: tuple = ()
+    worst_tip_cm: Optional[float] = None
+    worst_tip_frame: Optional[float] = None
+    worst_tip_label: Optional[str] = None
 
     nothing_done = "Nothing baked"
     baked = property(lambda self: self.done)
@@ -114,10 +140,14 @@ class BakeReport(TargetsReport, EditReport):
     def done_summary(self, baked) -> str:
         worst = self.worst
         how = f"a key every {plural(self.options.step, 'frame')}" if self.options.step \
-            else f"adaptive, tolerance {self.options.tolerance_deg:g}°"
+            else f"adaptive, tolerance {self.options.tolerance_deg:g}°" if self.options.tolerance_cm is None \
+            else f"adaptive, tolerance {self.options.tolerance_cm:g} cm at the tips"
         line = (f"Baked {plural(len(baked), 'target')} over frames {self.frame_range[0]:g}-"
                 f"{self.frame_range[1]:g} ({how}): {sum(r.keys_after for r in baked)} keys; worst "
                 f"{worst.worst_deviation_deg:.3g}°{worst.where()}")
+        if self.worst_tip_cm is not None:
+            line += tip_tolerance.tips_summary(self.worst_tip_cm, self.worst_tip_frame, self.worst_tip_label,
+                                               self.options.tolerance_cm)
         removed = sum(r.constraints_removed for r in baked)
         if removed:
             line += f"; removed {plural(removed, 'constraint')}"
@@ -156,10 +186,11 @@ _REFINEMENT_ROUNDS = 12
 _KINK_SHARE_OF_TOLERANCE = 0.0625
 
 
-def _sample(sampler, start, end, tolerance_deg):
-    """Blender's poses at every frame of the range and, where the motion turns fast or bends sharply,
-    at sub-frames: (frames (N,), samples, local rotations (N, T, 4), a problem per target or None)."""
-    frames = keyplan.bake_frames(start, end, 1)
+def _sample(sampler, start, end, tolerance_deg, samples_per_frame=1):
+    """Blender's poses at every frame of the range (every 1/`samples_per_frame` of one) and, where the motion
+    turns fast or bends sharply, at sub-frames: (frames (N,), samples, local rotations (N, T, 4), a problem
+    per target or None)."""
+    frames = keyplan.dense_frames(np.zeros(0), start, end, samples_per_frame, bake_step=1)
     samples = sampler.sample(frames)
     visual, problems = sampler.local(frames, samples)
     for _ in range(_REFINEMENT_ROUNDS):
@@ -186,10 +217,10 @@ class _BakeJob:
     """One target's keys, planned by keyfit.KeyFit: on whole frames where it can (the sub-frames
     sampled where the motion turns fast are checked, and get a key only where no frame can hold it)."""
 
-    def __init__(self, target, frames, options):
+    def __init__(self, target, frames, tolerance_deg):
         self.target = target
         self.linear_extrapolation = False
-        self.tolerance_deg = 0.98 * options.tolerance_deg  # (float32 keys)
+        self.tolerance_deg = 0.98 * tolerance_deg  # (float32 keys)
         self.is_key_sample = frames == np.round(frames)
         self.protected = np.array([0, len(frames) - 1]) if len(frames) > 1 else np.array([0])
         self.start_at = keyplan.indices_of(frames, keyplan.bake_frames(frames[0], frames[-1], _START_SPACING_FRAMES))
@@ -226,6 +257,7 @@ class _VisualBake(pipeline.Edit):
         self.options, self.scene, self.frame_range = options, scene, frame_range
         self.results, self.chosen, self.written = {}, [], []
         self.measured = False
+        self.tips, self.tolerances, self.drifts = None, {}, []  # (with a tip tolerance: tip_tolerance.BakeTips)
 
     def problem_of(self, target):
         return _problem(target)
@@ -249,26 +281,40 @@ class _VisualBake(pipeline.Edit):
         return target
 
     def batches(self, chosen) -> list:
-        self.sampler = visual_pose.PoseSampler(chosen, self.scene)
-        self.frames, self.samples, visual, problems = _sample(self.sampler, *self.frame_range,
-                                                              self.options.tolerance_deg)
-        by_mode = {}
-        for column, (target, problem) in enumerate(zip(chosen, problems)):
+        self.sampler, self.sampled = visual_pose.PoseSampler(chosen, self.scene), list(chosen)
+        if self.options.tolerance_cm is not None:
+            self.tips = tip_tolerance.BakeTips(chosen, self.options.tolerance_cm, self.scene)
+        for target in chosen:
+            budget = self.tips.budget_deg(target) if self.tips is not None else None
+            self.tolerances[target] = self.options.tolerance_deg if budget is None else budget
+        # (tips are held at every quarter frame at least: the keys are planned on what Blender shows there)
+        self.frames, self.samples, visual, problems = _sample(
+            self.sampler, *self.frame_range, self.options.tolerance_deg,
+            1 if self.tips is None else tip_tolerance.SAMPLES_PER_FRAME)
+        for target, problem in zip(chosen, problems):
             if problem is not None:
                 self.results[target].skip(problem)
-            else:
-                by_mode.setdefault(target.rotation_mode, []).append(column)
         # Keys are planned on the samples and the midpoints between them (the motion there interpolated),
         # so that the plan sees the peaks of its deviation between samples.
         self.continuous = rotmath.quaternion_continuous(visual)[0]
-        self.plan_frames, plan_visual, self.is_sample = keyplan.with_midpoints(self.frames, self.continuous)
+        self.plan_frames, self.plan_visual, self.is_sample = keyplan.with_midpoints(self.frames, self.continuous)
+        if self.tips is not None:  # (before anything is written: every head and tail as the scene shows them)
+            self.tips.sample_before(self.frames, *self.frame_range)
         self.planned = {}
-        for mode, columns in by_mode.items():
-            for fit, b, job, column, envelope, slopes in _plan(mode, [chosen[c] for c in columns], columns,
-                                                               self.plan_frames, plan_visual[:, columns],
-                                                               self.options):
-                self.planned[job.target] = (fit, b, job, column, envelope, slopes)
+        self._plan_columns([column for column, problem in enumerate(problems) if problem is None])
         return [[target] for target in self.planned]
+
+    def _plan_columns(self, columns) -> None:
+        """Plan the keys of the sampled targets in `columns`, those of a rotation mode together."""
+        by_mode = {}
+        for column in columns:
+            by_mode.setdefault(self.sampled[column].rotation_mode, []).append(column)
+        for mode, columns in by_mode.items():
+            targets = [self.sampled[c] for c in columns]
+            for fit, b, job, column, envelope, slopes in _plan(mode, targets, columns, self.plan_frames,
+                                                               self.plan_visual[:, columns], self.options,
+                                                               [self.tolerances[t] for t in targets]):
+                self.planned[job.target] = (fit, b, job, column, envelope, slopes)
 
     def snapshot_keys(self, target):
         return None
@@ -293,13 +339,65 @@ class _VisualBake(pipeline.Edit):
         result = self.results[target]
         return result.worst_deviation_deg, result.worst_frame
 
+    def review(self, moved, attempt) -> tuple:
+        """With a tip tolerance: the heads and tails measured as Blender plays the keys, and the baked bones
+        above one that moved too far planned again tighter (at most ``_TIP_RETRIES`` times)."""
+        if self.tips is None:
+            return (), ()
+        done = [target for target in self.planned if self.results[target].status is Status.DONE]
+        with _constraints_muted(done, self.scene):
+            self.drifts = self.tips.drift_cm()
+        factors = self.tips.tightening(self.drifts)
+        again = [target for target in done if (target.owner, target.bone_name) in factors]
+        if not again or attempt > _TIP_RETRIES:
+            return (), ()
+        for target in again:
+            self.tolerances[target] *= factors[(target.owner, target.bone_name)]
+        self._plan_columns([self.planned[target][3] for target in again])
+        self.measured = False  # (what the new keys play is measured again)
+        return again, ()
+
+    def _tip_figures(self, report) -> None:
+        """Each baked bone's worst tip drift in its result, the worst of any bone in the report, and the
+        warnings: objects kept the angle; a tip beyond the tolerance after every retry."""
+        report.warnings.extend(tip_tolerance.unmeasured_warning([], self.tips.objects))
+        for target, result in self.results.items():
+            if result.status is Status.DONE:
+                result.worst_tip_cm, result.worst_tip_frame = self.tips.worst_of(self.drifts, target)
+        report.worst_tip_cm, report.worst_tip_frame, report.worst_tip_label = self.tips.worst(self.drifts)
+        if report.worst_tip_cm is not None and report.worst_tip_cm > self.options.tolerance_cm:
+            report.warnings.append(Message(Code.TIPS_BEYOND, f"{report.worst_tip_label} moved "
+                                           f"{report.worst_tip_cm:.3g} cm at frame {report.worst_tip_frame:g}, "
+                                           f"beyond the tip tolerance, however tight its keys: bake it with a "
+                                           "key on every frame (Step 1) or widen the tolerance"))
+
     def finish(self, report) -> None:
         # (a sharer is refused, not changed with the target)
         report.warnings = [w for w in report.warnings if w.code is not Code.SHARER_INCLUDED]
+        if self.tips is not None:
+            self._tip_figures(report)
         if self.options.clear_constraints:
             _clear_constraints([target for target in self.chosen if self.results[target].status is Status.DONE],
                                self.results)
             report.warnings.extend(_constraints_left_acting(self.chosen))
+
+
+# Bones whose tips moved too far are planned again at most this many times.
+_TIP_RETRIES = 3
+
+
+@contextlib.contextmanager
+def _constraints_muted(targets, scene):
+    """The constraints of `targets` muted meanwhile (what their keys alone play), then as they were."""
+    muted = [(constraint, constraint.mute) for target in targets for constraint in _constraints(target)]
+    try:
+        for constraint, _ in muted:
+            constraint.mute = True
+        yield
+    finally:
+        for constraint, mute in muted:
+            constraint.mute = mute
+        scene.frame_set(scene.frame_current, subframe=scene.frame_subframe)
 
 
 def _clear_constraints(baked, results):
@@ -310,13 +408,13 @@ def _clear_constraints(baked, results):
             constraints.remove(constraint)
 
 
-def _plan(mode, targets, columns, frames, visual, options):
-    """Keys for `targets` of one mode (their visual rotations (N, B, 4)): a list of (fit, b, job,
-    column, the plan's deviation envelope (N,), slopes) per target."""
+def _plan(mode, targets, columns, frames, visual, options, tolerances):
+    """Keys for `targets` of one mode (their visual rotations (N, B, 4)), each within its tolerance (degrees):
+    a list of (fit, b, job, column, the plan's deviation envelope (N,), slopes) per target."""
     reference = np.zeros(3) if mode in rotmath.EULER_ORDERS else None
     track = rotmath.continuous_track(visual, mode, reference)  # (N, B, C)
     slopes = keyplan.track_derivative(frames, track)  # (sampled unevenly where the motion turns fast)
-    jobs = [_BakeJob(target, frames, options) for target in targets]
+    jobs = [_BakeJob(target, frames, tolerance) for target, tolerance in zip(targets, tolerances)]
     count = track.shape[-1]
     fit = KeyFit(jobs, mode, frames, track, slopes, slopes.copy(),
                  [np.full(len(frames), animio.INTERPOLATION_VALUES["BEZIER"], dtype=np.int32)] * len(jobs),

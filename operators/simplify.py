@@ -117,6 +117,8 @@ class ROTATION_DOCTOR_OT_bake_visual(FrameRange, ScopedOperation, bpy.types.Oper
         description="A key every this many frames; 0 keys only where the tolerance needs one")
     tolerance: option_properties.simplify_tolerance_property(
         "the keys may differ from what is shown at a frame (with Step 0)")
+    tolerance_unit: option_properties.tolerance_unit_property()
+    tolerance_cm: option_properties.tip_tolerance_property()
     # What constraints show has no keys to take a range from: the scene's range, or Start to End.
     range_mode: option_properties.range_mode_property(choices.FRAME_RANGE_ITEMS_WITHOUT_KEYS, "SCENE")
     clear_constraints: bpy.props.BoolProperty(
@@ -125,9 +127,12 @@ class ROTATION_DOCTOR_OT_bake_visual(FrameRange, ScopedOperation, bpy.types.Oper
 
     def draw_options(self, layout):
         layout.prop(self, "step")
-        tolerance = layout.row()
-        tolerance.active = self.step == 0
-        tolerance.prop(self, "tolerance")
+        adaptive = layout.column()
+        adaptive.active = self.step == 0
+        adaptive.row().prop(self, "tolerance_unit", expand=True)
+        if self.tolerance_unit == "TIP_DISTANCE":
+            adaptive.prop(self, "tolerance_cm")
+        adaptive.prop(self, "tolerance")
         self.draw_frame_range(layout)
         layout.prop(self, "clear_constraints")
 
@@ -142,8 +147,9 @@ class ROTATION_DOCTOR_OT_bake_visual(FrameRange, ScopedOperation, bpy.types.Oper
         return super().no_targets(context)
 
     def library_options(self, context):
+        at_tips = self.tolerance_unit == "TIP_DISTANCE" and not self.step  # (a Step keys every Step frames)
         options = visualbake.BakeOptions(self.tolerance, self.step or None, self.frames(context),
-                                         self.clear_constraints)
+                                         self.clear_constraints, tolerance_cm=self.tolerance_cm if at_tips else None)
         options.validate()
         return options
 

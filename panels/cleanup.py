@@ -82,6 +82,7 @@ class CleanupPanel(ClosedPanel):
         layout.prop(settings, "bake_clear_constraints")
         _button_and_result(layout, layout, context, BAKE_VISUAL, "Bake Visual", "CONSTRAINT", "bake_visual",
                            tolerance=settings.tolerance, step=settings.bake_step,
+                           tolerance_unit=settings.tolerance_unit, tolerance_cm=settings.tolerance_cm,
                            clear_constraints=settings.bake_clear_constraints, scope=settings.scope)
 
 

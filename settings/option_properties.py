@@ -177,12 +177,12 @@ def smooth_cap_property():
 def tolerance_unit_property():
     return bpy.props.EnumProperty(name="Tolerance In", items=choices.TOLERANCE_UNIT_ITEMS,
                                   default=identifiers.DEFAULT_TOLERANCE_UNIT,
-                                  description="Simplify: an angle per rotation, or a distance at the bones' tips")
+                                  description="Simplify and Bake Visual: an angle per rotation, or a distance at the bones' tips")
 
 
 def tip_tolerance_property():
     return bpy.props.FloatProperty(
         name="Tip Tolerance (cm)", default=identifiers.DEFAULT_TIP_TOLERANCE_CM, min=0.0001, soft_max=10.0,
         precision=3,
-        description="Simplify with Distance at Tips: the farthest, in centimetres in the scene (its unit scale "
+        description="Simplify and Bake Visual with Distance at Tips: the farthest, in centimetres in the scene (its unit scale "
                     "applied), any bone's head or tail may move through its chain, at any time")

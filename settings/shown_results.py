@@ -202,14 +202,20 @@ def simplify_lines(report, with_skipped=True):
     worst = report.worst
     at_tips = report.options.tolerance_cm is not None
     angle_tolerance = "" if at_tips else f" (tolerance {report.options.tolerance_deg:g}°)"
-    tips = [f"Tips within {report.worst_tip_cm:.3g} cm (tolerance {report.options.tolerance_cm:g} cm)",
-            f"on {report.worst_tip_label}"] if at_tips and report.worst_tip_cm is not None else []
     return _outcome_lines(
         report, done, [f"Simplified {targets_of(done)}",
                        f"{sum(r.keys_before for r in done):,} to "
                        f"{plural(sum(r.keys_after for r in done), 'keyed frame')}",
                        f"Worst {worst.worst_deviation_deg:.3g}°{angle_tolerance}"]
-        + _frame_and_name(worst) + tips, with_skipped)
+        + _frame_and_name(worst) + _tip_lines(report), with_skipped)
+
+
+def _tip_lines(report) -> list:
+    """With a tip tolerance: how far the tips moved at most, and on which bone."""
+    if report.options.tolerance_cm is None or report.worst_tip_cm is None:
+        return []
+    return [f"Tips within {report.worst_tip_cm:.3g} cm (tolerance {report.options.tolerance_cm:g} cm)",
+            f"on {report.worst_tip_label}"]
 
 
 def bake_lines(report):
@@ -221,7 +227,7 @@ def bake_lines(report):
     return _outcome_lines(report, done, [f"Baked {plural(len(done), 'target')}",
                                          plural(sum(r.keys_after for r in done), "keyed frame"),
                                          f"Worst {report.worst.worst_deviation_deg:.3g}° from what was shown"]
-                          + ([f"Removed {plural(removed, 'constraint')}"] if removed else []))
+                          + _tip_lines(report) + ([f"Removed {plural(removed, 'constraint')}"] if removed else []))
 
 
 def cleanup_lines(report):

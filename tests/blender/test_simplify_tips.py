@@ -67,18 +67,20 @@ def keyed_chain(rng, count=4):
     return rig, [animio.RotationTarget(rig, bone.name) for bone in rig.pose.bones]
 
 
-def points_shown(rig, frames):
-    """(N, B, 2, 3): every bone's head and tail as Blender poses them (armature space) at `frames`."""
+def points_shown(rig, frames, in_the_scene=False):
+    """(N, B, 2, 3): every bone's head and tail as Blender poses them (armature space) at `frames`; or, with
+    `in_the_scene`, through the armature's world matrix at each frame, in scene cm (its unit scale applied)."""
     scene, count = bpy.context.scene, len(rig.pose.bones)
     buffer = np.empty(count * 3, dtype=np.float32)
     points = np.empty((len(frames), count, 2, 3))
     for i, frame in enumerate(frames):
         whole = int(np.floor(frame))
         scene.frame_set(whole, subframe=float(frame - whole))
+        world = np.array(rig.matrix_world) if in_the_scene else np.eye(4)
         for end, name in enumerate(("head", "tail")):
             rig.pose.bones.foreach_get(name, buffer)
-            points[i, :, end] = buffer.reshape(count, 3)
-    return points
+            points[i, :, end] = buffer.reshape(count, 3) @ world[:3, :3].T + world[:3, 3]
+    return points * (100.0 * scene.unit_settings.scale_length if in_the_scene else 1.0)
 
 
 def cm_per_unit(rig):
