@@ -34,6 +34,9 @@ class ArmatureChains:
         Blender unit is that many metres) x the object's largest world scale.
     plays_through_nla : bool
         Its NLA strips play (the measurement evaluates its own action's curves: not measured then).
+    scale_animated : bool
+        Its world scale may change from frame to frame (scale curves or drivers, constraints, on it or on
+        what it is parented to): the tips are then measured through :meth:`world_linear` at each frame.
     """
 
     def __init__(self, owner, scene):
@@ -50,7 +53,22 @@ class ArmatureChains:
         world = np.array(owner.matrix_world)[:3, :3]
         self.cm_per_unit = 100.0 * scene.unit_settings.scale_length * float(np.linalg.norm(world, axis=0).max())
         self.plays_through_nla = plays_through_nla(owner)
+        self.scale_animated = _placement_may_scale(owner)
         self.unmeasured = self._unmeasured(bones)
+
+    def world_linear(self, frames, scene) -> np.ndarray:
+        """(N, 3, 3): the armature's world matrix (its rotation and scale) at each of `frames`, through
+        ``scene.frame_set`` (the scene's frame is put back)."""
+        found = np.empty((len(frames), 3, 3))
+        previous = scene.frame_current, scene.frame_subframe
+        try:
+            for i, frame in enumerate(frames):
+                whole = int(np.floor(frame))
+                scene.frame_set(whole, subframe=float(frame - whole))
+                found[i] = np.array(self.owner.matrix_world)[:3, :3]
+        finally:
+            scene.frame_set(previous[0], subframe=previous[1])
+        return found
 
     def _unmeasured(self, bones) -> dict:
         driven = _driven_bones(self.owner)
@@ -101,6 +119,23 @@ def _bone_property(data_path) -> tuple:
         return None, None
     name, prop = data_path[len(prefix):].rsplit('"].', 1)
     return name.replace('\\"', '"').replace("\\\\", "\\"), prop
+
+
+def _placement_may_scale(obj) -> bool:
+    """Whether `obj`'s world scale may change over time: curves or drivers of its scale, constraints, or a
+    parent whose may (or, for a bone or vertex parent, any animation of the parent)."""
+    paths = [fcurve.data_path for fcurve in action_compat.fcurves_of(obj) or () if not fcurve.mute]
+    if obj.animation_data is not None:
+        paths += [driver.data_path for driver in obj.animation_data.drivers]
+    if any(path in ("scale", "delta_scale") for path in paths) \
+            or any(not constraint.mute and constraint.influence > 0 for constraint in obj.constraints):
+        return True
+    parent = obj.parent
+    if parent is None:
+        return False
+    if obj.parent_type != "OBJECT" and parent.animation_data is not None:
+        return True
+    return _placement_may_scale(parent)
 
 
 def _driven_bones(owner) -> set:

@@ -53,15 +53,15 @@ class ArmatureTips:
 
     def __init__(self, owner, jobs, tolerance_cm, scene):
         self.chains = animio.ArmatureChains(owner, scene)
-        self.tolerance_cm = tolerance_cm
+        self.tolerance_cm, self.scene = tolerance_cm, scene
         index = self.chains.index
         self.measured = {name: job for name, job in jobs.items()
                          if not self.chains.plays_through_nla and index[name] not in self.chains.unmeasured}
         self.unmeasured = [job for name, job in jobs.items() if name not in self.measured]
-        self.budgets_deg = budgets_deg(self.chains, self.measured, tolerance_cm)
-        self.frames = self.before = self.locations = self.scales = self.before_points = None
+        self.frames = self.before = self.locations = self.scales = self.before_points = self.world = None
         if self.measured:
             self._pose_before()
+        self.budgets_deg = budgets_deg(self.chains, self.measured, tolerance_cm)
 
     def budget_deg(self, name) -> float:
         return float(self.budgets_deg[self.chains.index[name]])
@@ -79,11 +79,19 @@ class ArmatureTips:
             source = job.source if job is not None else animio.RotationSource(animio.RotationTarget(self.chains.owner, name))
             self.before[:, i] = rotmath.as_quaternions(source.evaluate(self.frames), source.mode)
         self.locations, self.scales = self.chains.locations_and_scales(self.frames)
+        if self.chains.scale_animated:  # followed frame by frame; the budgets from its largest
+            self.world = self.chains.world_linear(self.frames, self.scene)
+            self.chains.cm_per_unit = 100.0 * self.scene.unit_settings.scale_length * float(
+                np.linalg.norm(self.world, axis=-2).max())
         self.before_points = self._points(self.before)
 
     def _points(self, quaternions):
-        return chains.head_and_tail_points(self.chains.rest, self.chains.parents, self.chains.lengths, quaternions,
-                                           self.locations, self.scales)
+        """(N, B, 2, 3): the heads and tails in scene cm (oriented as the armature where its scale is still)."""
+        points = chains.head_and_tail_points(self.chains.rest, self.chains.parents, self.chains.lengths,
+                                             quaternions, self.locations, self.scales)
+        if self.world is None:
+            return points * self.chains.cm_per_unit
+        return np.einsum("nij,nbkj->nbki", self.world, points) * (100.0 * self.scene.unit_settings.scale_length)
 
     def drift_cm(self, written) -> np.ndarray:
         """(N, B): how far each bone's head or tail moved (cm) at each sample, the peaks between samples
@@ -95,7 +103,7 @@ class ArmatureTips:
             job = self.measured[name]
             source = animio.RotationSource(job.target)
             after[:, self.chains.index[name]] = rotmath.as_quaternions(source.evaluate(self.frames), source.mode)
-        drift = chains.point_drift(self.before_points, self._points(after)) * self.chains.cm_per_unit
+        drift = chains.point_drift(self.before_points, self._points(after))
         drift[:, list(self.chains.unmeasured)] = 0.0  # (posed here otherwise than Blender poses them)
         return keyplan.deviation_envelope(self.frames, drift)
 

@@ -74,10 +74,10 @@ def test_an_animated_armature_scale_is_followed_frame_by_frame(empty_scene):
     for frame, scale in ((FRAMES[0], 1.0), (FRAMES[-1], 4.0)):  # four times as large at the end
         rig.scale = (scale, scale, scale)
         rig.keyframe_insert("scale", frame=int(frame))
-    bpy.context.scene.frame_set(int(FRAMES[0]))  # (where the armature is smallest)
     bpy.context.scene.unit_settings.scale_length = 0.5  # and a Blender unit is half a metre
     frames = rigs.check_frames(FRAMES, FRAMES[0], FRAMES[-1], seed=5)
     before = world_points_cm(rig, frames)
+    bpy.context.scene.frame_set(int(FRAMES[0]))  # (where the armature is smallest)
 
     report = visualbake.bake_visual(targets, visualbake.BakeOptions(tolerance_cm=0.1))
     drift = drift_after_bake_cm(rig, frames, before)

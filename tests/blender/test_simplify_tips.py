@@ -196,3 +196,22 @@ def test_the_operator_and_the_command_line_take_a_distance_at_the_tips(tmp_path,
     assert all(e["status"] == "simplified" and e["worst_tip_cm"] <= 0.2 for e in entries)
     assert report["files"][0]["worst_tip"]["cm"] <= 0.2
     assert report["files"][0]["worst_tip"]["target"].startswith("Chain / Bone")
+
+
+def test_an_animated_armature_scale_is_followed_frame_by_frame(empty_scene):
+    tolerance_cm = 0.2
+    rig, targets = keyed_chain(np.random.default_rng(9), count=3)
+    for frame, scale in ((FRAMES[0], 1.0), (FRAMES[-1], 4.0)):  # four times as large at the end
+        rig.scale = (scale, scale, scale)
+        rig.keyframe_insert("scale", frame=int(frame))
+    frames = rigs.check_frames(FRAMES, FRAMES[0], FRAMES[-1], seed=6)
+    before = points_shown(rig, frames, in_the_scene=True)
+    bpy.context.scene.frame_set(int(FRAMES[0]))  # (where the armature is smallest: its scale now says little)
+
+    report = simplify.simplify_targets(targets, simplify.SimplifyOptions(tolerance_cm=tolerance_cm))
+    drift = np.linalg.norm(points_shown(rig, frames, in_the_scene=True) - before, axis=-1).max(axis=-1)
+    print(f"\n{report.summary()}; Blender shows the tips within {drift.max():.4f} cm in the scene")
+    assert report.simplified and not report.skipped  # (bones whose every key is needed stay unchanged)
+    assert drift.max() <= tolerance_cm + FLOAT_NOISE_CM
+    rigs.assert_reported_worst_is_honest(report.worst_tip_cm, drift.max(), slack=FLOAT_NOISE_CM)
+    assert not report.warnings
