@@ -12,7 +12,7 @@ after. ``--json OUT`` writes the same (per target ``worst_deviation_deg``, ``wor
 
 from ..operations import identifiers
 from . import arguments
-from .edits import edited_file_report, keys_entries, opened_for_edit
+from .edits import edited_file_report, keys_entries, opened_for_edit, tip_figures
 from .errors import UsageError
 from .safe_points import progress
 from .tables import keys_table, said
@@ -32,6 +32,10 @@ def add_arguments(sub):
     sub.add_argument("--cap", type=float, default=identifiers.DEFAULT_SMOOTH_CAP_DEG, metavar="DEG",
                      help="no pose moves further than this from the original, at any time (default "
                           f"{identifiers.DEFAULT_SMOOTH_CAP_DEG:g})")
+    sub.add_argument("--cap-cm", type=float, default=None, metavar="CM",
+                     help="no bone's head or tail moves further than this (centimetres in the scene) from the "
+                          "original through its chain instead; objects, and bones with constraints or drivers, "
+                          "keep --cap")
     sub.add_argument("--pin-frames", type=float, nargs="+", default=(), metavar="F",
                      help="frames that keep their pose exactly (contacts, extremes)")
     sub.add_argument("--keep-selected", action="store_true", help="also pin the frames of selected keys")
@@ -55,7 +59,7 @@ def run(args):
         cutoff_hz=args.cutoff, order=args.order, cap_deg=args.cap, pinned=tuple(args.pin_frames),
         keep_selected=args.keep_selected, frame_range=tuple(args.frames) if args.frames else None,
         keys="SIMPLIFY" if args.simplify else "EVERY_FRAME", tolerance_deg=args.tolerance,
-        all_takes=args.all_actions)
+        all_takes=args.all_actions, cap_cm=args.cap_cm)
     try:
         result = smooth.smooth_targets(targets, options, progress=progress(args))
     except ValueError as error:  # refused before anything is written
@@ -65,6 +69,10 @@ def run(args):
     for entry, item in zip(entries, result.results):
         entry.update({"pinned_keys": item.pinned_keys, "jitter_before_deg": item.jitter_before_deg,
                       "jitter_after_deg": item.jitter_after_deg})
+        if item.worst_tip_cm is not None:
+            entry["worst_tip_cm"], entry["worst_tip_frame"] = item.worst_tip_cm, item.worst_tip_frame
     keys_table(entries)
-    return edited_file_report(args, out, entries, bool(result.smoothed), result.takes_left_alone,
-                              smoothed=len(result.smoothed))
+    report, status = edited_file_report(args, out, entries, bool(result.smoothed), result.takes_left_alone,
+                                        smoothed=len(result.smoothed))
+    tip_figures(report, result)
+    return report, status

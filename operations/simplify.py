@@ -262,8 +262,7 @@ class _Simplify(pipeline.KeysEdit):
         self.sources = pipeline.SourcesRead(with_types=True)
         self.jobs, self.results = [], {}  # (the chunk's)
         self.written, self.reviewed = set(), []
-        self.tips = []  # with a tip tolerance: a tip_tolerance.ArmatureTips per armature with bones planned
-        self.tip_warnings = []
+        self.tips = None  # with a tip tolerance: the tip_tolerance.JobsTips of the bones planned
 
     def plan(self, target, result):
         job = _SimplifyJob(target, self.sources.take(target), self.options)
@@ -305,31 +304,22 @@ class _Simplify(pipeline.KeysEdit):
         posed before anything is written; the others keep the angle tolerance (a warning says which)."""
         import bpy  # only here: the module's pure parts stay importable without Blender
 
-        by_owner = {}
-        for job in jobs:
-            if job.target.is_bone:
-                by_owner.setdefault(job.target.owner, {})[job.target.bone_name] = job
-        for owner, bone_jobs in by_owner.items():
-            tips = tip_tolerance.ArmatureTips(owner, bone_jobs, self.options.tolerance_cm, bpy.context.scene)
-            for name, job in tips.measured.items():
-                job.tolerance_deg = _PLANNING_SHARE * tips.budget_deg(name)
-                job.angle_limit_deg = np.inf
-            self.tips.append(tips)
-        objects = [job.target.label for job in jobs if not job.target.is_bone]
-        self.tip_warnings = tip_tolerance.unmeasured_warning(self.tips, objects)
+        self.tips = tip_tolerance.JobsTips(jobs, self.options.tolerance_cm, bpy.context.scene)
+        for job, budget in self.tips.budgets():
+            job.tolerance_deg = _PLANNING_SHARE * budget
+            job.angle_limit_deg = np.inf
 
-    def _written_bones(self, tips) -> list:
-        return [name for name, job in tips.measured.items() if job.target in self.written]
+    def _written_jobs(self) -> set:
+        return {id(job) for job in self.jobs if job.target in self.written}
 
     def _tightening(self, moved) -> dict:
         """id(job) -> the factor its tolerance needs (below 1): an angle beyond its limit, or (with a tip
         tolerance) a head or tail below it that moved too far."""
         factors = {id(job): 0.9 * job.angle_limit_deg / degrees for job, degrees, _ in moved
                    if degrees > job.angle_limit_deg}
-        for tips in self.tips:
-            for name, factor in tips.tightening(tips.drift_cm(self._written_bones(tips))).items():
-                job = tips.measured[name]
-                factors[id(job)] = min(factors.get(id(job), 1.0), factor)
+        if self.tips is not None:
+            for key, factor in self.tips.measure(self._written_jobs()).items():
+                factors[key] = min(factors.get(key, 1.0), factor)
         return factors
 
     def review(self, moved, attempt) -> tuple:
@@ -360,16 +350,9 @@ class _Simplify(pipeline.KeysEdit):
     def _tip_figures(self, report) -> None:
         """The tips' figures, as the curves now are: each measured bone's in its result, the worst of any
         bone in the report."""
-        report.warnings.extend(self.tip_warnings)
-        for tips in self.tips:
-            drift = tips.drift_cm(self._written_bones(tips))
-            for name, (cm, frame) in tips.worst_of(drift).items():
-                result = self.results[tips.measured[name].target]
-                result.worst_tip_cm, result.worst_tip_frame = cm, frame
-            if len(drift) and (report.worst_tip_cm is None or drift.max() > report.worst_tip_cm):
-                sample, bone = np.unravel_index(int(np.argmax(drift)), drift.shape)
-                report.worst_tip_cm, report.worst_tip_frame = float(drift[sample, bone]), float(tips.frames[sample])
-                report.worst_tip_label = f"{tips.chains.owner.name} / {tips.chains.names[bone]}"
+        if self.tips is not None:
+            self.tips.measure(self._written_jobs())  # (as the curves are now: some may have been put back)
+            self.tips.figures(report, lambda job: self.results[job.target])
 
     def finish(self, report) -> None:
         if report is not None:  # (None: a chunk's results made final; a tip tolerance is never chunked)

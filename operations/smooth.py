@@ -37,7 +37,7 @@ import numpy as np
 
 from .. import animio, rotmath
 from ..curvemath import keyplan, smoothing
-from . import keyfit, pipeline, played, simplify, takes
+from . import keyfit, pipeline, played, simplify, takes, tip_tolerance
 from .identifiers import (DEFAULT_SMOOTH_CAP_DEG, DEFAULT_SMOOTH_CUTOFF_HZ, DEFAULT_SMOOTH_KEYS,
                           DEFAULT_SMOOTH_ORDER, SMOOTH_KEYS)
 from .report import (DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport,
@@ -82,6 +82,10 @@ class SmoothOptions:
     all_takes : bool
         Also every other take of the targets (their NLA strips' actions, unused actions made for them), each
         in a pass of its own (``takes.over_takes``); off, the report says how many were left alone.
+    cap_cm : float or None
+        The cap at bone tips instead (``tip_tolerance``): no bone's head or tail moves further than this many
+        centimetres in the scene from the original, through its chain, at any time; objects, and bones the
+        chain cannot pose as Blender does, keep ``cap_deg``. None: degrees.
     """
 
     cutoff_hz: float = DEFAULT_SMOOTH_CUTOFF_HZ
@@ -94,6 +98,7 @@ class SmoothOptions:
     tolerance_deg: float = DEFAULT_TOLERANCE_DEG
     frame_rate: Optional[float] = None
     all_takes: bool = False
+    cap_cm: Optional[float] = None
 
     def validate(self, frame_rate=None):
         """Raise ValueError for options that cannot work (at `frame_rate`, when known)."""
@@ -104,6 +109,11 @@ class SmoothOptions:
         if self.keys == "SIMPLIFY" and not (0 < self.tolerance_deg < self.cap_deg):
             raise ValueError(f"Simplify's tolerance ({self.tolerance_deg:g}°) must be positive and smaller than "
                              f"the cap ({self.cap_deg:g}°), which it is part of")
+        if self.cap_cm is not None and not (np.isfinite(self.cap_cm) and self.cap_cm > 0):
+            raise ValueError(f"the cap at the tips must be a positive number of centimetres, got {self.cap_cm}")
+        if self.cap_cm is not None and self.keys == "SIMPLIFY":
+            raise ValueError("a cap at the tips is not measured with Simplify's step yet: smooth, then simplify "
+                             "with a tolerance at the tips (simplify --tolerance-cm)")
         if not np.all(np.isfinite(np.asarray(self.pinned, dtype=np.float64))):
             raise ValueError("pinned frames must be finite numbers")
         keyplan.validate_frame_range(self.frame_range, one_frame=False)
@@ -112,7 +122,8 @@ class SmoothOptions:
     @property
     def description(self) -> str:
         """"6 Hz, order 2, cap 2°" (", simplified within 0.1°")."""
-        line = f"{self.cutoff_hz:g} Hz, order {self.order}, cap {self.cap_deg:g}°"
+        cap = f"{self.cap_deg:g}°" if self.cap_cm is None else f"{self.cap_cm:g} cm at the tips"
+        line = f"{self.cutoff_hz:g} Hz, order {self.order}, cap {cap}"
         return line + (f", simplified within {self.tolerance_deg:g}°" if self.keys == "SIMPLIFY" else "")
 
 
@@ -131,6 +142,9 @@ class SmoothResult(KeyedOutcome):
         after (at the keys written).
     frame_range : tuple
         (first, last) frame smoothed.
+    worst_tip_cm, worst_tip_frame : float or None
+        With a cap at the tips, a bone's: how far its head or tail moved (cm), at any time, and where; None
+        where not measured.
     """
 
     done_word = "smoothed"
@@ -141,13 +155,19 @@ class SmoothResult(KeyedOutcome):
     jitter_before_deg: float = 0.0
     jitter_after_deg: float = 0.0
     frame_range: tuple = ()
+    worst_tip_cm: Optional[float] = None
+    worst_tip_frame: Optional[float] = None
 
 
 @dataclass
 class SmoothReport(TargetsReport, EditReport):
-    """The outcome of one smooth run: a ``report.TargetsReport`` of SmoothResult's."""
+    """The outcome of one smooth run: a ``report.TargetsReport`` of SmoothResult's; with a cap at the tips, the
+    worst any bone's head or tail moved (cm), where and on which bone."""
 
     options: SmoothOptions
+    worst_tip_cm: Optional[float] = None
+    worst_tip_frame: Optional[float] = None
+    worst_tip_label: Optional[str] = None
 
     nothing_done = "Nothing smoothed"
     smoothed = property(lambda self: self.done)
@@ -160,6 +180,9 @@ class SmoothReport(TargetsReport, EditReport):
         line = (f"Smoothed {plural(len(smoothed), 'target')} ({self.options.description}), {keys} keys; "
                 f"angular acceleration RMS up to {before:.3g} now {after:.3g}°/frame²; "
                 f"the motion moved up to {degrees_up(worst.worst_deviation_deg)}°{worst.where()}")
+        if self.worst_tip_cm is not None:
+            line += tip_tolerance.tips_summary(self.worst_tip_cm, self.worst_tip_frame, self.worst_tip_label,
+                                               self.options.cap_cm, "cap")
         if self.unchanged:
             line += f"; {len(self.unchanged)} unchanged"
         return line
@@ -429,6 +452,7 @@ class _Smooth(pipeline.KeysEdit):
         self.sources, self.jobs = pipeline.SourcesRead(with_types=True), []
         self.detached, self.pending = False, set()
         self.to_simplify = None  # the jobs Simplify is to write, once the cap holds
+        self.tips, self.tip_passes = None, 0  # with a cap at the tips: tip_tolerance.JobsTips, passes made
 
     def plan(self, target, result):
         job = _prepare(target, self.sources.take(target), result, self.options, self.rate, self.report.warnings)
@@ -439,6 +463,10 @@ class _Smooth(pipeline.KeysEdit):
         return job
 
     def batches(self, jobs) -> list:
+        if self.options.cap_cm is not None:  # each bone's cap its budget from its chain
+            self.tips = tip_tolerance.JobsTips(jobs, self.options.cap_cm, self.scene)
+            for job, budget in self.tips.budgets():
+                job.cap_deg = min(budget, self.limit) * _CAP_MARGIN
         _smooth_jobs(jobs, self.options, self.rate)
         self.pending = {id(job) for job in jobs}  # the jobs to check for straying after their write
         return _write_batches(jobs)
@@ -495,18 +523,54 @@ class _Smooth(pipeline.KeysEdit):
             if tightened:
                 _smooth_jobs(tightened, self.options, self.rate)
                 return tightened, ()
+        tips_again = self._tips_tightened(written)
+        if tips_again:
+            return tips_again, ()
         over = [(job, degrees, frame) for job, degrees, frame in moved if degrees > self.limit]
         for job, degrees, frame in over:
             job.result.skip(Message(Code.OTHER, "between frames its curves would stray up to "
                                     f"{degrees_up(degrees)}° (frame {frame:g}), past the cap of {self.limit:g}°: left "
                                     "as it was; raise the cap or the cutoff", job.target.label))
-        put_back = [job for job, _, _ in over]
+        put_back = [job for job, _, _ in over] + self._tips_over(put_back=[job for job, _, _ in over])
         if self.options.keys == "SIMPLIFY":
             self.to_simplify = [job for job in written if job not in put_back]
             return self.to_simplify[:1], put_back
         return (), put_back
 
+    def _tips_tightened(self, written) -> list:
+        """With a cap at the tips: the bones above a head or tail that moved past it, their caps tightened and
+        smoothed again (at most ``MAX_CAP_PASSES`` times), to be written again."""
+        if self.tips is None or self.tip_passes >= MAX_CAP_PASSES:
+            return []
+        factors = self.tips.measure({id(job) for job in written})
+        again = [job for job in written if id(job) in factors]
+        for job in again:
+            job.cap_deg = job.cap_deg * factors[id(job)]
+        if again:
+            self.tip_passes += 1
+            self.pending = {id(job) for job in again}
+            _smooth_jobs(again, self.options, self.rate)
+        return again
+
+    def _tips_over(self, put_back) -> list:
+        """The bones whose head or tail still moves past the cap at the tips, skipped (to be put back)."""
+        if self.tips is None:
+            return []
+        left = {id(job) for job in put_back}
+        self.tips.measure({id(job) for job in self.jobs if job.result.status is Status.DONE and id(job) not in left})
+        over = [(job, cm, frame) for job, cm, frame in self.tips.over() if job.result.status is Status.DONE
+                and id(job) not in left]
+        for job, cm, frame in over:
+            job.result.skip(Message(Code.OTHER, f"its head or tail would move up to {cm:.3g} cm (frame {frame:g}), "
+                                    f"past the cap of {self.options.cap_cm:g} cm at the tips: left as it was; raise "
+                                    "the cap or the cutoff", job.target.label))
+        return [job for job, _, _ in over]
+
     def finish(self, report) -> None:
+        if self.tips is not None:
+            done = {id(job) for job in self.jobs if job.result.status is Status.DONE}
+            self.tips.measure(done)  # (as the curves are now: some may have been put back)
+            self.tips.figures(report, lambda job: job.result)
         done = [job for job in self.jobs if job.result.status is Status.DONE]
         _jitter_figures(done)
         if self.options.keys == "EVERY_FRAME":

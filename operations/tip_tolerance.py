@@ -121,6 +121,64 @@ class ArmatureTips:
         return found
 
 
+class JobsTips:
+    """An edit's tip tolerance over the jobs of several armatures (an :class:`ArmatureTips` each): each bone's
+    budget, the drift of every head and tail once some are written, the factors that tighten the bones above
+    one that moved too far, and the figures of the report.
+
+    Parameters
+    ----------
+    jobs : list
+        The edit's jobs (``target``, ``source`` still attached, ``frames``); objects keep the angle.
+    tolerance_cm : float
+    scene : bpy.types.Scene
+    """
+
+    def __init__(self, jobs, tolerance_cm, scene):
+        by_owner = {}
+        for job in jobs:
+            if job.target.is_bone:
+                by_owner.setdefault(job.target.owner, {})[job.target.bone_name] = job
+        self.armatures = [ArmatureTips(owner, bone_jobs, tolerance_cm, scene) for owner, bone_jobs in by_owner.items()]
+        self.warnings = unmeasured_warning(self.armatures, [job.target.label for job in jobs if not job.target.is_bone])
+        self.drifts = [np.zeros((0, len(tips.chains.names))) for tips in self.armatures]
+
+    def budgets(self) -> list:
+        """(job, its angle budget in degrees) of every bone measured at its tips."""
+        return [(job, tips.budget_deg(name)) for tips in self.armatures for name, job in tips.measured.items()]
+
+    def measure(self, written) -> dict:
+        """id(job) -> the factor its budget needs (below 1), with the jobs whose id is in `written` playing
+        their curves now (the others as before); the drifts kept for :meth:`figures` and :meth:`over`."""
+        factors = {}
+        for i, tips in enumerate(self.armatures):
+            self.drifts[i] = tips.drift_cm([name for name, job in tips.measured.items() if id(job) in written])
+            for name, factor in tips.tightening(self.drifts[i]).items():
+                factors[id(tips.measured[name])] = factor
+        return factors
+
+    def over(self) -> list:
+        """(job, worst cm, frame) of each measured bone whose head or tail is beyond the tolerance now."""
+        found = []
+        for tips, drift in zip(self.armatures, self.drifts):
+            for name, (cm, frame) in tips.worst_of(drift).items():
+                if cm > tips.tolerance_cm:
+                    found.append((tips.measured[name], cm, frame))
+        return found
+
+    def figures(self, report, result_of) -> None:
+        """Each measured bone's worst tip drift in its result (``result_of(job)``), the worst in `report`."""
+        report.warnings.extend(self.warnings)
+        for tips, drift in zip(self.armatures, self.drifts):
+            for name, (cm, frame) in tips.worst_of(drift).items():
+                result = result_of(tips.measured[name])
+                result.worst_tip_cm, result.worst_tip_frame = cm, frame
+            if drift.size and (report.worst_tip_cm is None or drift.max() > report.worst_tip_cm):
+                sample, bone = np.unravel_index(int(np.argmax(drift)), drift.shape)
+                report.worst_tip_cm, report.worst_tip_frame = float(drift[sample, bone]), float(tips.frames[sample])
+                report.worst_tip_label = f"{tips.chains.owner.name} / {tips.chains.names[bone]}"
+
+
 def budgets_deg(armature, edited, tolerance_cm) -> np.ndarray:
     """(B,): each bone's angle budget (degrees) for a tip tolerance of `tolerance_cm` on `armature` (an
     ``animio.ArmatureChains``) whose bones named in `edited` change (``rotmath.chains.angle_budgets_deg``)."""
@@ -146,10 +204,10 @@ def tightening_above(armature, drift, tolerance_cm, edited) -> dict:
     return factors
 
 
-def tips_summary(worst_tip_cm, worst_tip_frame, worst_tip_label, tolerance_cm) -> str:
+def tips_summary(worst_tip_cm, worst_tip_frame, worst_tip_label, tolerance_cm, word="tolerance") -> str:
     """"; tips moved at most 0.08 cm at frame 12 on Rig / Bone (tolerance 0.1 cm)": a report's tip figure."""
     return (f"; tips moved at most {worst_tip_cm:.3g} cm{at_frame_on(worst_tip_cm, worst_tip_frame, worst_tip_label)}"
-            f" (tolerance {tolerance_cm:g} cm)")
+            f" ({word} {tolerance_cm:g} cm)")
 
 
 class ShownTips:

@@ -21,6 +21,8 @@ class ROTATION_DOCTOR_OT_smooth(FrameRange, ScopedOperation, bpy.types.Operator)
     cutoff: option_properties.smooth_cutoff_property()
     order: option_properties.smooth_order_property()
     cap: option_properties.smooth_cap_property()
+    cap_unit: option_properties.smooth_cap_unit_property()
+    cap_cm: option_properties.smooth_cap_cm_property()
     keep_selected: bpy.props.BoolProperty(
         name="Keep Selected Keys", default=False,
         description="Pin every frame where a rotation channel has a selected key: its keys stay exactly, and the "
@@ -29,7 +31,12 @@ class ROTATION_DOCTOR_OT_smooth(FrameRange, ScopedOperation, bpy.types.Operator)
     all_takes: option_properties.all_takes_property("smooth")
 
     def draw_options(self, layout):
-        for name in ("cutoff", "order", "cap", "keep_selected"):
+        for name in ("cutoff", "order"):
+            layout.prop(self, name)
+        layout.row().prop(self, "cap_unit", expand=True)
+        if self.cap_unit == "TIP_DISTANCE":
+            layout.prop(self, "cap_cm")
+        for name in ("cap", "keep_selected"):
             layout.prop(self, name)
         self.draw_frame_range(layout)
         layout.prop(self, "all_takes")
@@ -38,7 +45,8 @@ class ROTATION_DOCTOR_OT_smooth(FrameRange, ScopedOperation, bpy.types.Operator)
         scene = context.scene
         options = smooth.SmoothOptions(cutoff_hz=self.cutoff, order=self.order, cap_deg=self.cap,
                                        keep_selected=self.keep_selected, frame_range=self.frames(context),
-                                       all_takes=self.all_takes)
+                                       all_takes=self.all_takes,
+                                       cap_cm=self.cap_cm if self.cap_unit == "TIP_DISTANCE" else None)
         options.validate(scene.render.fps / scene.render.fps_base)
         return options
 

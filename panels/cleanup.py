@@ -39,6 +39,8 @@ class ROTATION_DOCTOR_PG_cleanup(bpy.types.PropertyGroup):
     smooth_cutoff: option_properties.smooth_cutoff_property()
     smooth_order: option_properties.smooth_order_property()
     smooth_cap: option_properties.smooth_cap_property()
+    smooth_cap_unit: option_properties.smooth_cap_unit_property()
+    smooth_cap_cm: option_properties.smooth_cap_cm_property()
     cleanup_smooth: bpy.props.BoolProperty(
         name="Smooth in Clean Up", default=False,
         description="Clean Up also smooths the rotations (at the cutoff, within the cap) before simplifying")
@@ -75,7 +77,11 @@ class CleanupPanel(ClosedPanel):
         for name in ("smooth_cutoff", "smooth_order", "smooth_cap"):
             column.prop(settings, name)
         layout.prop(settings, "cleanup_smooth")
+        layout.row().prop(settings, "smooth_cap_unit", expand=True)
+        if settings.smooth_cap_unit == "TIP_DISTANCE":
+            layout.prop(settings, "smooth_cap_cm")
         _button_and_result(layout, layout, context, SMOOTH, "Smooth Rotations", "SMOOTHCURVE", "smooth", **smoothing,
+                           cap_unit=settings.smooth_cap_unit, cap_cm=settings.smooth_cap_cm,
                            keep_selected=settings.keep_selected, scope=settings.scope, all_takes=settings.all_takes)
         layout.separator()
         layout.prop(settings, "bake_step")

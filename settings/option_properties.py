@@ -174,15 +174,24 @@ def smooth_cap_property():
 
 # --- Simplify's tolerance at bone tips ---------------------------------------------------------------------
 
-def tolerance_unit_property():
-    return bpy.props.EnumProperty(name="Tolerance In", items=choices.TOLERANCE_UNIT_ITEMS,
-                                  default=identifiers.DEFAULT_TOLERANCE_UNIT,
-                                  description="Simplify and Bake Visual: an angle per rotation, or a distance at the bones' tips")
+def tolerance_unit_property(name="Tolerance In",
+                            description="Simplify and Bake Visual: an angle per rotation, or a distance at the bones' "
+                                        "tips"):
+    return bpy.props.EnumProperty(name=name, items=choices.TOLERANCE_UNIT_ITEMS,
+                                  default=identifiers.DEFAULT_TOLERANCE_UNIT, description=description)
 
 
-def tip_tolerance_property():
+def smooth_cap_unit_property():
+    return tolerance_unit_property("Cap In", "Smooth Rotations: the cap as an angle per rotation, or as a "
+                                             "distance at the bones' tips")
+
+
+def smooth_cap_cm_property():
+    return tip_tolerance_property("Cap at Tips (cm)", "Smooth Rotations with Distance at Tips", " from the original")
+
+
+def tip_tolerance_property(name="Tip Tolerance (cm)", what="Simplify and Bake Visual with Distance at Tips", since=""):
     return bpy.props.FloatProperty(
-        name="Tip Tolerance (cm)", default=identifiers.DEFAULT_TIP_TOLERANCE_CM, min=0.0001, soft_max=10.0,
-        precision=3,
-        description="Simplify and Bake Visual with Distance at Tips: the farthest, in centimetres in the scene (its unit scale "
-                    "applied), any bone's head or tail may move through its chain, at any time")
+        name=name, default=identifiers.DEFAULT_TIP_TOLERANCE_CM, min=0.0001, soft_max=10.0, precision=3,
+        description=f"{what}: the farthest, in centimetres in the scene (its unit scale applied), any bone's head "
+                    f"or tail may move{since} through its chain, at any time")

@@ -207,15 +207,14 @@ def simplify_lines(report, with_skipped=True):
                        f"{sum(r.keys_before for r in done):,} to "
                        f"{plural(sum(r.keys_after for r in done), 'keyed frame')}",
                        f"Worst {worst.worst_deviation_deg:.3g}°{angle_tolerance}"]
-        + _frame_and_name(worst) + _tip_lines(report), with_skipped)
+        + _frame_and_name(worst) + _tip_lines(report, report.options.tolerance_cm), with_skipped)
 
 
-def _tip_lines(report) -> list:
-    """With a tip tolerance: how far the tips moved at most, and on which bone."""
-    if report.options.tolerance_cm is None or report.worst_tip_cm is None:
+def _tip_lines(report, tolerance_cm, word="tolerance") -> list:
+    """With a tip tolerance (`tolerance_cm`): how far the tips moved at most, and on which bone."""
+    if tolerance_cm is None or report.worst_tip_cm is None:
         return []
-    return [f"Tips within {report.worst_tip_cm:.3g} cm (tolerance {report.options.tolerance_cm:g} cm)",
-            f"on {report.worst_tip_label}"]
+    return [f"Tips within {report.worst_tip_cm:.3g} cm ({word} {tolerance_cm:g} cm)", f"on {report.worst_tip_label}"]
 
 
 def bake_lines(report):
@@ -227,7 +226,7 @@ def bake_lines(report):
     return _outcome_lines(report, done, [f"Baked {plural(len(done), 'target')}",
                                          plural(sum(r.keys_after for r in done), "keyed frame"),
                                          f"Worst {report.worst.worst_deviation_deg:.3g}° from what was shown"]
-                          + _tip_lines(report) + ([f"Removed {plural(removed, 'constraint')}"] if removed else []))
+                          + _tip_lines(report, report.options.tolerance_cm) + ([f"Removed {plural(removed, 'constraint')}"] if removed else []))
 
 
 def cleanup_lines(report):
@@ -282,6 +281,7 @@ def smooth_lines(report):
              (f"Moved up to {degrees_up(worst.worst_deviation_deg)}° (cap {report.options.cap_deg:g}°)", "BLANK1")]
     if worst.worst_frame is not None:
         lines.append((f"at frame {worst.worst_frame:g} on {_short_name(worst)}", "BLANK1"))
+    lines.extend((line, "BLANK1") for line in _tip_lines(report, report.options.cap_cm, "cap"))
     if report.skipped:
         lines.append((f"Skipped {plural(len(report.skipped), 'target')}", "INFO"))
     return lines

@@ -13,17 +13,9 @@ import rigs
 from rotation_doctor import animio
 from rotation_doctor.cli import batch
 from rotation_doctor.operations import visualbake
-from rotation_doctor.operations.report import Code, Status
-from test_simplify_tips import FLOAT_NOISE_CM, FRAMES, jittery_motion, keyed_chain, points_shown
-
-
-@pytest.fixture
-def registered(empty_scene):
-    import rotation_doctor
-
-    rotation_doctor.register()
-    yield
-    rotation_doctor.unregister()
+from rotation_doctor.operations.report import Status
+from test_simplify_tips import (FLOAT_NOISE_CM, FRAMES, assert_the_object_kept_the_angle, jittery_motion,
+                                keyed_chain, points_shown, registered)  # noqa: F401 (registered: a fixture)
 
 
 def constrained_chain(rng, count=4):
@@ -94,11 +86,7 @@ def test_objects_keep_the_angle_tolerance_and_the_report_says_so(empty_scene):
     targets.append(animio.RotationTarget(follower))
 
     report = visualbake.bake_visual(targets, visualbake.BakeOptions(tolerance_deg=0.1, tolerance_cm=0.05))
-    warning, = [w for w in report.warnings if w.code is Code.TIPS_NOT_MEASURED]
-    assert "Follower" in warning
-    by_label = {result.label: result for result in report.results}
-    assert by_label["Follower"].worst_tip_cm is None and by_label["Follower"].worst_deviation_deg <= 0.1
-    assert by_label["Chain / Bone2"].worst_tip_cm <= 0.05
+    assert_the_object_kept_the_angle(report, "Follower", 0.1, "Chain / Bone2", 0.05)
 
 
 @pytest.mark.parametrize("options, words", [

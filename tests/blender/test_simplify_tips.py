@@ -83,6 +83,16 @@ def points_shown(rig, frames, in_the_scene=False):
     return points * (100.0 * scene.unit_settings.scale_length if in_the_scene else 1.0)
 
 
+def assert_the_object_kept_the_angle(report, label, degrees, bone_label, cm):
+    """The warning names the object `label`, which held `degrees` and has no tip figure; the bone `bone_label`
+    held `cm` at its tips."""
+    warning, = [w for w in report.warnings if w.code is Code.TIPS_NOT_MEASURED]
+    assert label in warning
+    by_label = {result.label: result for result in report.results}
+    assert by_label[label].worst_tip_cm is None and by_label[label].worst_deviation_deg <= degrees
+    assert by_label[bone_label].worst_tip_cm <= cm
+
+
 def cm_per_unit(rig):
     scale = np.linalg.norm(np.array(rig.matrix_world)[:3, :3], axis=0).max()
     return 100.0 * bpy.context.scene.unit_settings.scale_length * scale
