@@ -190,7 +190,8 @@ def _sample(sampler, start, end, tolerance_deg, samples_per_frame=1):
     """Blender's poses at every frame of the range (every 1/`samples_per_frame` of one) and, where the motion
     turns fast or bends sharply, at sub-frames: (frames (N,), samples, local rotations (N, T, 4), a problem
     per target or None)."""
-    frames = keyplan.dense_frames(np.zeros(0), start, end, samples_per_frame, bake_step=1)
+    frames = keyplan.bake_frames(start, end, 1) if samples_per_frame == 1 \
+        else keyplan.dense_frames(np.zeros(0), start, end, samples_per_frame, bake_step=1)
     samples = sampler.sample(frames)
     visual, problems = sampler.local(frames, samples)
     for _ in range(_REFINEMENT_ROUNDS):

@@ -71,7 +71,7 @@ def test_the_clean_up_panel_runs_its_buttons_with_its_settings_and_shows_each_re
     record = draw(view3d)
     assert [item.name for item in record if item.call == "prop"] == [
         "tolerance", "keep_selected", "scope", "all_takes", "tolerance_unit", "smooth_cutoff", "smooth_order",
-        "smooth_cap", "cleanup_smooth", "bake_step", "bake_clear_constraints"]
+        "smooth_cap", "cleanup_smooth", "smooth_cap_unit", "bake_step", "bake_clear_constraints"]
     pressed = buttons(record)
     assert pressed["rotation_doctor.simplify"].properties["tolerance_unit"] == "DEGREES"
     settings.tolerance_unit, settings.tolerance_cm = "TIP_DISTANCE", 0.3  # Simplify at the tips: its distance too
@@ -86,7 +86,7 @@ def test_the_clean_up_panel_runs_its_buttons_with_its_settings_and_shows_each_re
         "smooth_cutoff": pytest.approx(6.0), "smooth_order": 2, "smooth_cap": pytest.approx(2.0)}
     assert pressed["rotation_doctor.smooth"].properties == {
         "cutoff": pytest.approx(6.0), "order": 2, "cap": pytest.approx(2.0), "keep_selected": False, "scope": "ALL",
-        "all_takes": False}
+        "all_takes": False, "cap_unit": "DEGREES", "cap_cm": pytest.approx(0.1)}
 
     assert pressed["rotation_doctor.clean_up"].run() == {"FINISHED"}
     labels = texts(draw(view3d))
