@@ -67,18 +67,30 @@ def keyed_chain(rng, count=4):
     return rig, [animio.RotationTarget(rig, bone.name) for bone in rig.pose.bones]
 
 
-def points_shown(rig, frames):
-    """(N, B, 2, 3): every bone's head and tail as Blender poses them (armature space) at `frames`."""
+def points_shown(rig, frames, in_the_scene=False):
+    """(N, B, 2, 3): every bone's head and tail as Blender poses them (armature space) at `frames`; or, with
+    `in_the_scene`, through the armature's world matrix at each frame, in scene cm (its unit scale applied)."""
     scene, count = bpy.context.scene, len(rig.pose.bones)
     buffer = np.empty(count * 3, dtype=np.float32)
     points = np.empty((len(frames), count, 2, 3))
     for i, frame in enumerate(frames):
         whole = int(np.floor(frame))
         scene.frame_set(whole, subframe=float(frame - whole))
+        world = np.array(rig.matrix_world) if in_the_scene else np.eye(4)
         for end, name in enumerate(("head", "tail")):
             rig.pose.bones.foreach_get(name, buffer)
-            points[i, :, end] = buffer.reshape(count, 3)
-    return points
+            points[i, :, end] = buffer.reshape(count, 3) @ world[:3, :3].T + world[:3, 3]
+    return points * (100.0 * scene.unit_settings.scale_length if in_the_scene else 1.0)
+
+
+def assert_the_object_kept_the_angle(report, label, degrees, bone_label, cm):
+    """The warning names the object `label`, which held `degrees` and has no tip figure; the bone `bone_label`
+    held `cm` at its tips."""
+    warning, = [w for w in report.warnings if w.code is Code.TIPS_NOT_MEASURED]
+    assert label in warning
+    by_label = {result.label: result for result in report.results}
+    assert by_label[label].worst_tip_cm is None and by_label[label].worst_deviation_deg <= degrees
+    assert by_label[bone_label].worst_tip_cm <= cm
 
 
 def cm_per_unit(rig):
@@ -194,3 +206,22 @@ def test_the_operator_and_the_command_line_take_a_distance_at_the_tips(tmp_path,
     assert all(e["status"] == "simplified" and e["worst_tip_cm"] <= 0.2 for e in entries)
     assert report["files"][0]["worst_tip"]["cm"] <= 0.2
     assert report["files"][0]["worst_tip"]["target"].startswith("Chain / Bone")
+
+
+def test_an_animated_armature_scale_is_followed_frame_by_frame(empty_scene):
+    tolerance_cm = 0.2
+    rig, targets = keyed_chain(np.random.default_rng(9), count=3)
+    for frame, scale in ((FRAMES[0], 1.0), (FRAMES[-1], 4.0)):  # four times as large at the end
+        rig.scale = (scale, scale, scale)
+        rig.keyframe_insert("scale", frame=int(frame))
+    frames = rigs.check_frames(FRAMES, FRAMES[0], FRAMES[-1], seed=6)
+    before = points_shown(rig, frames, in_the_scene=True)
+    bpy.context.scene.frame_set(int(FRAMES[0]))  # (where the armature is smallest: its scale now says little)
+
+    report = simplify.simplify_targets(targets, simplify.SimplifyOptions(tolerance_cm=tolerance_cm))
+    drift = np.linalg.norm(points_shown(rig, frames, in_the_scene=True) - before, axis=-1).max(axis=-1)
+    print(f"\n{report.summary()}; Blender shows the tips within {drift.max():.4f} cm in the scene")
+    assert report.simplified and not report.skipped  # (bones whose every key is needed stay unchanged)
+    assert drift.max() <= tolerance_cm + FLOAT_NOISE_CM
+    rigs.assert_reported_worst_is_honest(report.worst_tip_cm, drift.max(), slack=FLOAT_NOISE_CM)
+    assert not report.warnings
