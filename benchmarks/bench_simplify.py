@@ -18,8 +18,12 @@ take turns for R rounds in all (``--rounds``), each on a fresh import, and each 
 shared machine a busy moment costs one round of one contender, not the ratio); each call's processor
 time is printed beside it.
 
+With ``--near-lock``, the clip is a rig built in code instead (:func:`near_lock_rig`): bones in every
+Euler order keyed on every frame, three-axis motion with the middle axis within 1 to 9 degrees of lock.
+
 Run: ``PYTHONPATH=<folder holding rotation_doctor> .venv/bin/python benchmarks/bench_simplify.py``
-(options: ``--rotate-mode NATIVE``, ``--margins 0.0005 0.001``, ``--random N``, ``--rounds R``).
+(options: ``--rotate-mode NATIVE``, ``--near-lock``, ``--margins 0.0005 0.001``, ``--random N``,
+``--rounds R``).
 Exit status 0 when every goal passes, 1 otherwise.
 """
 
@@ -50,6 +54,8 @@ CPU_SECONDS = []  # per contender, in the order run: the processor time of the c
 
 
 def load(path, rotate_mode):
+    if path is None:
+        return near_lock_rig()
     bpy.ops.wm.read_factory_settings(use_empty=True)
     addon_utils.enable("io_anim_bvh")
     bpy.ops.import_anim.bvh(filepath=str(path), rotate_mode=rotate_mode)
@@ -60,6 +66,47 @@ def load(path, rotate_mode):
     if rotate_mode == "QUATERNION":  # the import has sign flips (16 on Hips), which decimate cannot keep
         fixes.fix_quaternion_flips(list(animio.targets_with_rotation_animation([rig])))
     return rig, (start, end)
+
+
+NEAR_LOCK_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
+NEAR_LOCK_SEED = 20261225
+
+
+def near_lock_rig(bones_per_order=3, last_frame=2000):
+    """A fresh armature keyed on every frame in Euler orders near gimbal lock, and its frame range.
+
+    Each bone's first and last axes swing up to about 70 degrees (three sinusoids each, periods of 40
+    to 240 frames); its middle axis stays 81 to 89 degrees (two sinusoids about 85): the first and last
+    axes' motions nearly share an axis there, and small changes of the angles are large turns.
+    """
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = 1, last_frame
+    armature = bpy.data.armatures.new("NearLock")
+    rig = bpy.data.objects.new("NearLock", armature)
+    scene.collection.objects.link(rig)
+    bpy.context.view_layer.objects.active = rig
+    bpy.ops.object.mode_set(mode="EDIT")
+    for i in range(bones_per_order * len(NEAR_LOCK_ORDERS)):
+        bone = armature.edit_bones.new(f"Bone.{i:03d}")
+        bone.head, bone.tail = (0.5 * i, 0.0, 0.0), (0.5 * i, 0.0, 0.5)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    rng = np.random.default_rng(NEAR_LOCK_SEED)
+    frames = np.arange(1, last_frame + 1, dtype=np.float64)
+
+    def swing(amplitude, harmonics):
+        period = rng.uniform(40.0, 240.0, harmonics)
+        phase = rng.uniform(0.0, 2.0 * np.pi, harmonics)
+        return (amplitude * np.sin(2.0 * np.pi * frames[:, None] / period + phase)).sum(axis=1)
+
+    for i, pose_bone in enumerate(rig.pose.bones):
+        order = NEAR_LOCK_ORDERS[i % len(NEAR_LOCK_ORDERS)]
+        by_axis = {order[0]: swing(np.radians(25.0), 3), order[1]: np.radians(85.0) + swing(np.radians(2.0), 2),
+                   order[2]: swing(np.radians(25.0), 3)}
+        pose_bone.rotation_mode = order
+        values = np.column_stack([by_axis[axis] for axis in "XYZ"])
+        animio.write_rotation(animio.RotationTarget(rig, pose_bone.name), order, frames, values)
+    return rig, (1, last_frame)
 
 
 def rotation_key_count(rig):
@@ -109,16 +156,19 @@ def main():
     parser.add_argument("--margins", type=float, nargs="+", default=[0.0005, 0.001])
     parser.add_argument("--random", type=int, default=4000, help="random sub-frames checked")
     parser.add_argument("--file", type=Path, default=MOCAP)
+    parser.add_argument("--near-lock", action="store_true", help="the rig near gimbal lock instead of --file")
     parser.add_argument("--rounds", type=int, default=3, help="turns of ours and the decimate run compared")
     args = parser.parse_args()
-    if not args.file.exists():
+    if args.near_lock:
+        args.file = None  # load() builds the rig, fresh for every contender
+    elif not args.file.exists():
         print(f"{args.file} not found", file=sys.stderr)
         return 1
 
     rig, frame_range = load(args.file, args.rotate_mode)
     frames = check_frames(frame_range, args.random)
     keys_before = rotation_key_count(rig)
-    print(f"{args.file.name} ({args.rotate_mode}): {len(rig.pose.bones)} bones, frames {frame_range[0]}..{frame_range[1]}, "
+    print(f"{args.file.name if args.file else 'near-lock rig'} ({'EULER' if args.near_lock else args.rotate_mode}): {len(rig.pose.bones)} bones, frames {frame_range[0]}..{frame_range[1]}, "
           f"{keys_before} rotation keys; checked at {len(frames)} frames (quarter frames and random sub-frames)")
     reference = played(rig, frames)
 
