@@ -14,6 +14,12 @@ from .conversion import bezier_channels
 _MAX_REFINEMENT_PASSES = 40
 # Rounds of dropping every other key that is not needed (each round can halve the keys).
 _MAX_DROP_ROUNDS = 8
+# Euler deviations are estimated to first order (``rotmath.euler_small_turn``) only where the estimate
+# plus its bound on what it leaves out stays below this share of the tolerance, and the angles changed
+# by less than this many radians in all (third-order terms negligible): those samples hold the
+# tolerance whatever the exact angle. Every other sample is measured exactly.
+_ESTIMATED_SHARE = 0.8
+_ESTIMATED_CHANGE = 0.1
 _BEZIER = animio.INTERPOLATION_VALUES["BEZIER"]
 _CONSTANT = animio.INTERPOLATION_VALUES["CONSTANT"]
 
@@ -137,7 +143,7 @@ class KeyFit:
         keys, ratio, moving = self._hold_still_jobs(keys, tolerance, members)
         # (B * N,): the deviation over the tolerance, worked out for the keys planned so far.
         if moving:
-            ratio = np.maximum(ratio, self._envelope(keys, moving) / tolerance)
+            ratio = np.maximum(ratio, self._envelope(keys, moving, tolerance) / tolerance)
         blocks = np.asarray(moving, dtype=np.int64)
         region = (blocks[:, None] * count + np.arange(count)[None, :]).reshape(-1)
         keys = self._refine(keys, ratio, tolerance, region)
@@ -167,6 +173,8 @@ class KeyFit:
         keys, envelope, _ = planned
         if not np.array_equal(keys[(keys >= b * count) & (keys < (b + 1) * count)] - b * count, self.jobs[b].key_index):
             return None
+        if self.mode in rotmath.EULER_ORDERS:  # (the plan holds estimates where they are well within it)
+            return keyplan.deviation_envelope(self.frames, self.deviation([b], [self.jobs[b].key_index]))[:, 0]
         return envelope[b * count:(b + 1) * count]
 
     def all_slopes(self, members, key_indices):
@@ -252,9 +260,10 @@ class KeyFit:
         ratio[samples[mine]] = values[mine]
         return keys, ratio, [b for b in members if b not in set(holds.tolist())]
 
-    def _envelope(self, keys, active):
+    def _envelope(self, keys, active, tolerance=None):
         """The deviation envelope (degrees) of the chain keyed at `keys`, shape (B * N,), worked out for
-        the jobs in `active` (sorted indices; 0 elsewhere)."""
+        the jobs in `active` (sorted indices; 0 elsewhere); exact where it may reach `tolerance` (per
+        sample: :meth:`_deviation`)."""
         chain, count = self._chain(), len(self.frames)
         if len(active) == len(self.jobs):
             samples, own_keys = slice(None), keys
@@ -264,16 +273,17 @@ class KeyFit:
             own_keys = keys[np.isin(keys // count, blocks)]
         frames = chain.frames[samples]
         local = np.searchsorted(frames, chain.frames[own_keys]) if isinstance(samples, np.ndarray) else own_keys
-        envelope = self._deviation_envelope(samples, own_keys, local, chain.linear_extrapolation)
+        envelope = self._deviation_envelope(samples, own_keys, local, chain.linear_extrapolation, tolerance)
         if not isinstance(samples, np.ndarray):
             return envelope
         full = np.zeros(len(chain.frames))
         full[samples] = envelope
         return full
 
-    def _deviation_envelope(self, samples, own_keys, local, linear_extrapolation=False):
+    def _deviation_envelope(self, samples, own_keys, local, linear_extrapolation=False, tolerance=None):
         """The deviation envelope (degrees) at chain `samples` (sorted) keyed at `own_keys` (chain
-        indices, among the samples at positions `local`)."""
+        indices, among the samples at positions `local`); exact where it may reach `tolerance` (chain,
+        per sample; everywhere without it)."""
         chain = self._chain()
         if isinstance(samples, slice):
             samples = np.arange(len(chain.frames))[samples]
@@ -289,9 +299,36 @@ class KeyFit:
         animating = at(chain.animating, samples)
         if not animating.all():
             values = np.where(animating, values, at(chain.current, samples))
-        after = rotmath.as_quaternions(animio.normalize_rotation(values, self.mode), self.mode)
-        deviation = rotmath.unit_angle_between(at(chain.before, samples), after)
+        deviation = self._deviation(samples, values, tolerance)
         return keyplan.deviation_envelope(frames, np.where(np.isfinite(deviation), deviation, np.inf))
+
+    def _deviation(self, samples, values, tolerance=None):
+        """(len(samples),): the angle (degrees) between the original at chain `samples` and `values`
+        there. Exact, but for Euler angles where a first-order estimate shows them within a share of
+        `tolerance` (degrees, per chain sample) beyond doubt: that estimate (:data:`_ESTIMATED_SHARE`)."""
+        chain = self._chain()
+        if tolerance is None or self.mode not in rotmath.EULER_ORDERS:
+            after = rotmath.as_quaternions(animio.normalize_rotation(values, self.mode), self.mode)
+            return rotmath.unit_angle_between(np.take(chain.before, samples, axis=0), after)
+        change = values - np.take(chain.track, samples, axis=0)
+        with np.errstate(invalid="ignore"):  # (non-finite values: measured exactly below)
+            estimate, bound = rotmath.euler_small_turn(np.take(self._middle_sine(), samples), change, self.mode)
+            spread = np.abs(change[:, 0]) + np.abs(change[:, 1]) + np.abs(change[:, 2])
+            limit = np.radians(np.take(tolerance, samples))
+            sure = (spread < _ESTIMATED_CHANGE) & (estimate + bound < _ESTIMATED_SHARE * limit)
+        deviation = np.degrees(estimate)
+        exact = np.flatnonzero(~sure)
+        if len(exact):
+            deviation[exact] = rotmath.unit_angle_between(np.take(chain.before, samples[exact], axis=0),
+                                                          rotmath.as_quaternions(values[exact], self.mode))
+        return deviation
+
+    def _middle_sine(self):
+        """(B * N,): the sine of the chain's middle Euler angle (what ``rotmath.euler_small_turn`` needs)."""
+        if getattr(self, "_chain_middle_sine", None) is None:
+            middle = rotmath.euler_axes(self.mode)[0][1]
+            self._chain_middle_sine = np.sin(self._chain().track[:, middle])
+        return self._chain_middle_sine
 
     def _segment_ratio(self, keys, segments, tolerance):
         """(samples, ratio): the deviation over the tolerance at the samples of `segments` (indices into
@@ -310,7 +347,7 @@ class KeyFit:
         first, final = padded[np.r_[0, breaks + 1]], padded[np.r_[breaks, len(padded) - 1]]
         samples = _ranges(keys[first], keys[final + 1] + 1)
         own_keys = keys[_ranges(first, final + 2)]
-        envelope = self._deviation_envelope(samples, own_keys, np.searchsorted(samples, own_keys))
+        envelope = self._deviation_envelope(samples, own_keys, np.searchsorted(samples, own_keys), tolerance=tolerance)
         segment_of = np.searchsorted(keys, samples, side="right") - 1
         wanted = np.zeros(last + 2, dtype=bool)
         wanted[segments] = True

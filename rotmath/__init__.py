@@ -16,7 +16,7 @@ from .continuity import (
 )
 from .conversions import (
     as_rotation_matrices, axis_angle_to_quaternion, convert, euler_axes, euler_other_branch,
-    euler_to_matrix, euler_to_quaternion, from_matrix, from_quaternion, matrix_to_euler,
+    euler_small_turn, euler_to_matrix, euler_to_quaternion, from_matrix, from_quaternion, matrix_to_euler,
     matrix_to_quaternion, quaternion_multiply, quaternion_to_axis_angle, quaternion_to_euler,
     quaternion_to_matrix, rotation_size, to_matrix, to_quaternion,
 )
@@ -45,6 +45,7 @@ __all__ = [
     "to_quaternion", "from_quaternion", "to_matrix", "from_matrix", "convert", "rotation_size",
     "quaternion_to_matrix", "matrix_to_quaternion", "as_rotation_matrices", "euler_to_quaternion",
     "quaternion_to_euler", "euler_to_matrix", "matrix_to_euler", "euler_other_branch", "euler_axes",
+    "euler_small_turn",
     "axis_angle_to_quaternion", "quaternion_to_axis_angle", "quaternion_multiply",
     # continuity
     "euler_compatible", "euler_continuous", "quaternion_compatible", "quaternion_continuous",

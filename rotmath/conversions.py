@@ -363,6 +363,48 @@ def quaternion_to_euler(q, order):
     return euler
 
 
+def euler_small_turn(middle_sine, change, order):
+    """The angle between Euler angles e and ``e + change`` to first order, with what it leaves out.
+
+    The rotation of e + d is that of e turned by the rotation vector J d (J the matrix that turns
+    Euler rates into angular velocity); its length depends on e's middle angle alone. With (i, j,
+    k) the axes `order` applies first, second and last, and p its parity:
+    ``|J d|^2 = di^2 + dj^2 + dk^2 - 2 p sin(ej) di dk``. Near gimbal lock (sin(ej) = +-1) the
+    first and last axes cancel. The exact angle differs from it by at most half the sum of the
+    changes' products two by two, plus terms of third order (the product of the three turns,
+    Baker-Campbell-Hausdorff): `bound` is that sum itself.
+
+    Parameters
+    ----------
+    middle_sine : array_like, shape (N,)
+        sin of e's middle angle (slot j).
+    change : array_like, shape (N, 3)
+        d, radians in the x, y, z slots.
+    order : str
+
+    Returns
+    -------
+    angle, bound : ndarray, shape (N,)
+        Radians.
+
+    Examples
+    --------
+    At rest, a change about one axis is that turn:
+
+    >>> import numpy as np
+    >>> angle, bound = euler_small_turn(np.zeros(1), np.array([[0.0, 0.0, 0.01]]), 'XYZ')
+    >>> (np.round(angle, 6) + 0.0).tolist(), (bound + 0.0).tolist()
+    ([0.01], [0.0])
+    """
+    (i, j, k), parity = euler_axes(order)
+    change = np.asarray(change, dtype=np.float64)
+    di, dj, dk = change[:, i], change[:, j], change[:, k]
+    squared = di * di + dj * dj + dk * dk - (2.0 * parity) * np.asarray(middle_sine) * di * dk
+    angle = np.sqrt(np.maximum(squared, 0.0))
+    ai, aj, ak = np.abs(di), np.abs(dj), np.abs(dk)
+    return angle, ai * aj + ai * ak + aj * ak
+
+
 def euler_to_matrix(euler, order):
     """Rotation matrices of Euler angles, shape (..., 3) -> (..., 3, 3); see :func:`euler_to_quaternion`.
 

@@ -142,3 +142,28 @@ def test_any_leading_shape_is_kept():
     assert rotmath.quaternion_to_matrix(q).shape == (2, 3, 4, 3, 3)
     assert rotmath.to_quaternion(q[0, 0, 0], "QUATERNION").shape == (4,)
     assert rotmath.convert(np.zeros(3), "XYZ", "AXIS_ANGLE").shape == (4,)
+
+
+@pytest.mark.parametrize("order", EULER_ORDERS)
+def test_a_small_change_of_euler_angles_turns_by_the_first_order_angle_within_its_bound(order):
+    """Random angles (half of them within 10 degrees of gimbal lock) changed by up to 0.1 radian in
+    all, a third with the first and last axes' changes nearly cancelling there: the angle between the
+    two rotations (scipy's) is ``euler_small_turn``'s angle give or take half its bound (the terms of
+    second order), and nearly the same angle (1e-3 of it in the median)."""
+    rng = np.random.default_rng(20261225)
+    (i, j, k), parity = rotmath.euler_axes(order)
+    euler = rng.uniform(-np.pi, np.pi, (COUNT, 3))
+    half = COUNT // 2
+    euler[:half, j] = rng.choice([-1.0, 1.0], half) * np.radians(rng.uniform(80.0, 90.0, half))
+    change = rng.normal(size=(COUNT, 3))
+    change *= rng.uniform(0.0, 0.1, (COUNT, 1)) / np.abs(change).sum(axis=1, keepdims=True)
+    cancelling = slice(0, COUNT, 3)
+    change[cancelling, k] = (-parity * np.sin(euler[cancelling, j]) * change[cancelling, i]
+                             * rng.uniform(0.9, 1.1, len(change[cancelling])))
+    keep = np.abs(change).sum(axis=1) < 0.1
+    euler, change = euler[keep], change[keep]
+    before = rotation_from_mode(euler, order)
+    exact = (rotation_from_mode(euler + change, order) * before.inv()).magnitude()
+    angle, bound = rotmath.euler_small_turn(np.sin(euler[:, j]), change, order)
+    assert np.all(np.abs(exact - angle) <= 0.5 * bound + 1e-12)  # (about 0.1 of it at worst here)
+    assert np.median(np.abs(exact - angle) / exact) < 1e-3
