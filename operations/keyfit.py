@@ -224,6 +224,7 @@ class KeyFit:
         chain.constant = np.concatenate(self.interpolation) == _CONSTANT
         chain.is_key_sample = np.concatenate([job.is_key_sample for job in jobs])
         chain.animating = np.repeat(animating, count, axis=0)
+        chain.all_animating = bool(animating.all())
         chain.current = np.repeat(self.current, count, axis=0)
         chain.linear_extrapolation = len(jobs) == 1 and jobs[0].linear_extrapolation
         self._chained = chain
@@ -291,26 +292,27 @@ class KeyFit:
         def at(array, index):  # (np.take gathers rows several times faster than fancy indexing)
             return np.take(array, index, axis=0)
 
-        frames = at(chain.frames, samples)
-        _, _, values = keyplan.fitted_track(frames, local, at(chain.track, samples), at(chain.left, own_keys),
+        frames, track = at(chain.frames, samples), at(chain.track, samples)
+        _, _, values = keyplan.fitted_track(frames, local, track, at(chain.left, own_keys),
                                             at(chain.right, own_keys), at(chain.smooth, own_keys),
                                             constant=at(chain.constant, own_keys),
                                             linear_extrapolation=linear_extrapolation)
-        animating = at(chain.animating, samples)
-        if not animating.all():
+        if not chain.all_animating:
+            animating = at(chain.animating, samples)
             values = np.where(animating, values, at(chain.current, samples))
-        deviation = self._deviation(samples, values, tolerance)
+        deviation = self._deviation(samples, values, tolerance, track)
         return keyplan.deviation_envelope(frames, np.where(np.isfinite(deviation), deviation, np.inf))
 
-    def _deviation(self, samples, values, tolerance=None):
-        """(len(samples),): the angle (degrees) between the original at chain `samples` and `values`
-        there. Exact, but for Euler angles where a first-order estimate shows them within a share of
-        `tolerance` (degrees, per chain sample) beyond doubt: that estimate (:data:`_ESTIMATED_SHARE`)."""
+    def _deviation(self, samples, values, tolerance=None, track=None):
+        """(len(samples),): the angle (degrees) between the original at chain `samples` (its `track` there,
+        when gathered already) and `values` there. Exact, but for Euler angles where a first-order
+        estimate shows them within a share of `tolerance` (degrees, per chain sample) beyond doubt:
+        that estimate (:data:`_ESTIMATED_SHARE`)."""
         chain = self._chain()
         if tolerance is None or self.mode not in rotmath.EULER_ORDERS:
             after = rotmath.as_quaternions(animio.normalize_rotation(values, self.mode), self.mode)
             return rotmath.unit_angle_between(np.take(chain.before, samples, axis=0), after)
-        change = values - np.take(chain.track, samples, axis=0)
+        change = values - (np.take(chain.track, samples, axis=0) if track is None else track)
         with np.errstate(invalid="ignore"):  # (non-finite values: measured exactly below)
             estimate, bound = rotmath.euler_small_turn(np.take(self._middle_sine(), samples), change, self.mode)
             spread = np.abs(change[:, 0]) + np.abs(change[:, 1]) + np.abs(change[:, 2])
