@@ -7,7 +7,9 @@ quaternion sign flips fixed first with ``fixes.fix_quaternion_flips``, as Clean 
 
 - ours: ``simplify.simplify_targets`` on every bone, tolerance 0.1 degrees;
 - Blender's: ``graph.decimate(mode='ERROR', remove_error_margin=m)`` on every rotation curve, in a
-  GRAPH_EDITOR area override, for each margin given (default 0.0005 and 0.001).
+  GRAPH_EDITOR area override, for each margin given (default 0.0005 and 0.001), then at margins
+  halfway between the two whose worst brackets ours (``--search``, 4 at most) until one is within 2%
+  of ours: the decimate run compared is the one of least worst at or above ours.
 
 For each: rotation keys kept (every F-curve key counted), the time of the call alone, and the worst angle
 between the played rotation before and after, measured with Blender's own evaluation
@@ -19,11 +21,11 @@ shared machine a busy moment costs one round of one contender, not the ratio); e
 time is printed beside it.
 
 With ``--near-lock``, the clip is a rig built in code instead (:func:`near_lock_rig`): bones in every
-Euler order keyed on every frame, three-axis motion with the middle axis within 1 to 9 degrees of lock.
+Euler order keyed on every frame, three-axis motion with the middle angle 4 to 11 degrees from lock.
 
 Run: ``PYTHONPATH=<folder holding rotation_doctor> .venv/bin/python benchmarks/bench_simplify.py``
-(options: ``--rotate-mode NATIVE``, ``--near-lock``, ``--margins 0.0005 0.001``, ``--random N``,
-``--rounds R``).
+(options: ``--rotate-mode NATIVE``, ``--near-lock``, ``--margins 0.0005 0.001``, ``--search S``,
+``--random N``, ``--rounds R``).
 Exit status 0 when every goal passes, 1 otherwise.
 """
 
@@ -75,9 +77,12 @@ NEAR_LOCK_SEED = 20261225
 def near_lock_rig(bones_per_order=3, last_frame=2000):
     """A fresh armature keyed on every frame in Euler orders near gimbal lock, and its frame range.
 
-    Each bone's first and last axes swing up to about 70 degrees (three sinusoids each, periods of 40
-    to 240 frames); its middle axis stays 81 to 89 degrees (two sinusoids about 85): the first and last
-    axes' motions nearly share an axis there, and small changes of the angles are large turns.
+    Each bone turns as a rotation, stored as an importer stores one (``rotmath.continuous_track``):
+    up to about 70 degrees about its order's last and first axes (three sinusoids each, periods of 40
+    to 240 frames) on either side of 83 degrees about its middle axis, with a small turn about all
+    three axes in between (up to 3 degrees about each): the middle angle stays 4 to 11 degrees from
+    lock (79.6 to 86.0 degrees with this seed), where the first and last angles trade quickly as the small turn
+    goes round.
     """
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
@@ -94,18 +99,28 @@ def near_lock_rig(bones_per_order=3, last_frame=2000):
     rng = np.random.default_rng(NEAR_LOCK_SEED)
     frames = np.arange(1, last_frame + 1, dtype=np.float64)
 
-    def swing(amplitude, harmonics):
+    def swing(amplitude_deg, harmonics):
         period = rng.uniform(40.0, 240.0, harmonics)
         phase = rng.uniform(0.0, 2.0 * np.pi, harmonics)
-        return (amplitude * np.sin(2.0 * np.pi * frames[:, None] / period + phase)).sum(axis=1)
+        return np.radians(amplitude_deg) * np.sin(2.0 * np.pi * frames[:, None] / period + phase).sum(axis=1)
 
-    for i, pose_bone in enumerate(rig.pose.bones):
-        order = NEAR_LOCK_ORDERS[i % len(NEAR_LOCK_ORDERS)]
-        by_axis = {order[0]: swing(np.radians(25.0), 3), order[1]: np.radians(85.0) + swing(np.radians(2.0), 2),
-                   order[2]: swing(np.radians(25.0), 3)}
+    def about(axis, angle):
+        q = np.zeros((len(frames), 4))
+        q[:, 0], q[:, 1 + axis] = np.cos(angle / 2.0), np.sin(angle / 2.0)
+        return q
+
+    for b, pose_bone in enumerate(rig.pose.bones):
+        order = NEAR_LOCK_ORDERS[b % len(NEAR_LOCK_ORDERS)]
+        (i, j, k), _ = rotmath.euler_axes(order)
+        small = np.column_stack([swing(1.5, 2) for _ in range(3)])
+        angle = np.linalg.norm(small, axis=1, keepdims=True)
+        small_q = np.concatenate([np.cos(angle / 2.0), np.sin(angle / 2.0) * small / np.maximum(angle, 1e-12)], axis=1)
+        q = about(k, swing(25.0, 3))
+        for step in (about(j, np.full(len(frames), np.radians(83.0))), small_q, about(i, swing(25.0, 3))):
+            q = rotmath.quaternion_multiply(q, step)
         pose_bone.rotation_mode = order
-        values = np.column_stack([by_axis[axis] for axis in "XYZ"])
-        animio.write_rotation(animio.RotationTarget(rig, pose_bone.name), order, frames, values)
+        animio.write_rotation(animio.RotationTarget(rig, pose_bone.name), order, frames,
+                              rotmath.continuous_track(q, order))
     return rig, (1, last_frame)
 
 
@@ -150,6 +165,31 @@ def run_decimate(rig, margin):
     return seconds
 
 
+def decimate_rows(args, rows, reference, frames):
+    """graph.decimate at each of ``--margins``, then (``--search`` times at most) at the margin halfway
+    between the tightest one measured looser than ours and the loosest one measured tighter, until one
+    is within 2% of ours: rows appended to `rows` (ours first); returns their margins."""
+    ours_worst, margins = rows[0][2], []
+
+    def run_at(margin):
+        rig, _ = load(args.file, args.rotate_mode)
+        seconds = run_decimate(rig, margin)
+        rows.append((f"graph.decimate {margin:.6g}", rotation_key_count(rig),
+                     float(rotmath.angle_between(reference, played(rig, frames)).max()), seconds))
+        margins.append(margin)
+
+    for margin in args.margins:
+        run_at(margin)
+    for _ in range(args.search):
+        measured = list(zip(margins, (row[2] for row in rows[1:])))
+        looser = [m for m in measured if m[1] >= ours_worst]
+        tighter = [m for m in measured if m[1] < ours_worst]
+        if not looser or not tighter or min(w for _, w in looser) <= 1.02 * ours_worst:
+            break
+        run_at(0.5 * (min(looser, key=lambda m: m[1])[0] + max(tighter, key=lambda m: m[1])[0]))
+    return margins
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--rotate-mode", choices=("QUATERNION", "NATIVE"), default="QUATERNION")
@@ -158,6 +198,8 @@ def main():
     parser.add_argument("--file", type=Path, default=MOCAP)
     parser.add_argument("--near-lock", action="store_true", help="the rig near gimbal lock instead of --file")
     parser.add_argument("--rounds", type=int, default=3, help="turns of ours and the decimate run compared")
+    parser.add_argument("--search", type=int, default=4,
+                        help="decimate margins tried between the two whose worst brackets ours, halving the gap")
     args = parser.parse_args()
     if args.near_lock:
         args.file = None  # load() builds the rig, fresh for every contender
@@ -178,11 +220,7 @@ def main():
     reported = max(r.worst_deviation_deg for r in report.results)
     rows.append(("ours (simplify 0.1°)", rotation_key_count(rig), worst, seconds))
     print(f"  ours: {report.summary()}; reported worst {reported:.4f}°")
-    for margin in args.margins:
-        rig, _ = load(args.file, args.rotate_mode)
-        seconds = run_decimate(rig, margin)
-        rows.append((f"graph.decimate {margin:g}", rotation_key_count(rig),
-                     float(rotmath.angle_between(reference, played(rig, frames)).max()), seconds))
+    margins = decimate_rows(args, rows, reference, frames)
 
     print(f"  {'contender':26s} {'keys':>8s} {'kept':>7s} {'worst deg':>10s} {'seconds':>8s}")
     for name, keys, worst_deg, secs in rows:
@@ -198,7 +236,7 @@ def main():
     fewer = ours[1] <= closest[1]
     print(f"goal: no more keys than {closest[0]} (worst {closest[2]:.4f}°): {ours[1]} vs {closest[1]} "
           f"(ratio {closest[1] / max(ours[1], 1):.2f}): {'PASS' if fewer else 'FAIL'}")
-    margin = args.margins[rows.index(closest) - 1]
+    margin = margins[rows.index(closest) - 1]
     clock = {"ours": [ours[3]], "decimate": [closest[3]]}
     cpu = {"ours": [CPU_SECONDS[0]], "decimate": [CPU_SECONDS[rows.index(closest)]]}
     for _ in range(args.rounds - 1):  # the same work again, taking turns (the keys must not change)
