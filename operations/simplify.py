@@ -11,7 +11,9 @@ go. Per target:
    contact poses), each with Bezier handles along the original's own slopes there (``keyplan.key_slopes``,
    ``conversion.bezier_channels``);
 3. the written curves are evaluated in memory exactly as Blender will hold them, compared with the
-   original at every sample (the envelope: peaks between samples estimated), and a key is added in
+   original at every sample (the envelope: peaks between samples estimated; on Euler curves a sample
+   whose first-order angle, with a bound on what it leaves out, is well within the tolerance takes
+   that estimate, every other is measured exactly: ``KeyFit._deviation``), and a key is added in
    each interval beyond the tolerance (at the worst of the original's key frames there, else at its
    worst sample), until none is; then every other key is tried without it, and dropped where its two
    neighbours still hold the tolerance (a key found needed is tried again only once a key near it
