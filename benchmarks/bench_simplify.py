@@ -7,7 +7,9 @@ quaternion sign flips fixed first with ``fixes.fix_quaternion_flips``, as Clean 
 
 - ours: ``simplify.simplify_targets`` on every bone, tolerance 0.1 degrees;
 - Blender's: ``graph.decimate(mode='ERROR', remove_error_margin=m)`` on every rotation curve, in a
-  GRAPH_EDITOR area override, for each margin given (default 0.0005 and 0.001).
+  GRAPH_EDITOR area override, for each margin given (default 0.0005 and 0.001), then at margins
+  halfway between the two whose worst brackets ours (``--search``, 4 at most) until one is within 2%
+  of ours: the decimate run compared is the one of least worst at or above ours.
 
 For each: rotation keys kept (every F-curve key counted), the time of the call alone, and the worst angle
 between the played rotation before and after, measured with Blender's own evaluation
@@ -18,8 +20,12 @@ take turns for R rounds in all (``--rounds``), each on a fresh import, and each 
 shared machine a busy moment costs one round of one contender, not the ratio); each call's processor
 time is printed beside it.
 
+With ``--near-lock``, the clip is a rig built in code instead (:func:`near_lock_rig`): bones in every
+Euler order keyed on every frame, three-axis motion with the middle angle 4 to 11 degrees from lock.
+
 Run: ``PYTHONPATH=<folder holding rotation_doctor> .venv/bin/python benchmarks/bench_simplify.py``
-(options: ``--rotate-mode NATIVE``, ``--margins 0.0005 0.001``, ``--random N``, ``--rounds R``).
+(options: ``--rotate-mode NATIVE``, ``--near-lock``, ``--margins 0.0005 0.001``, ``--search S``,
+``--random N``, ``--rounds R``).
 Exit status 0 when every goal passes, 1 otherwise.
 """
 
@@ -50,6 +56,8 @@ CPU_SECONDS = []  # per contender, in the order run: the processor time of the c
 
 
 def load(path, rotate_mode):
+    if path is None:
+        return near_lock_rig()
     bpy.ops.wm.read_factory_settings(use_empty=True)
     addon_utils.enable("io_anim_bvh")
     bpy.ops.import_anim.bvh(filepath=str(path), rotate_mode=rotate_mode)
@@ -60,6 +68,60 @@ def load(path, rotate_mode):
     if rotate_mode == "QUATERNION":  # the import has sign flips (16 on Hips), which decimate cannot keep
         fixes.fix_quaternion_flips(list(animio.targets_with_rotation_animation([rig])))
     return rig, (start, end)
+
+
+NEAR_LOCK_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
+NEAR_LOCK_SEED = 20261225
+
+
+def near_lock_rig(bones_per_order=3, last_frame=2000):
+    """A fresh armature keyed on every frame in Euler orders near gimbal lock, and its frame range.
+
+    Each bone turns as a rotation, stored as an importer stores one (``rotmath.continuous_track``):
+    up to about 70 degrees about its order's last and first axes (three sinusoids each, periods of 40
+    to 240 frames) on either side of 83 degrees about its middle axis, with a small turn about all
+    three axes in between (up to 3 degrees about each): the middle angle stays 4 to 11 degrees from
+    lock (79.6 to 86.0 degrees with this seed), where the first and last angles trade quickly as the small turn
+    goes round.
+    """
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = 1, last_frame
+    armature = bpy.data.armatures.new("NearLock")
+    rig = bpy.data.objects.new("NearLock", armature)
+    scene.collection.objects.link(rig)
+    bpy.context.view_layer.objects.active = rig
+    bpy.ops.object.mode_set(mode="EDIT")
+    for i in range(bones_per_order * len(NEAR_LOCK_ORDERS)):
+        bone = armature.edit_bones.new(f"Bone.{i:03d}")
+        bone.head, bone.tail = (0.5 * i, 0.0, 0.0), (0.5 * i, 0.0, 0.5)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    rng = np.random.default_rng(NEAR_LOCK_SEED)
+    frames = np.arange(1, last_frame + 1, dtype=np.float64)
+
+    def swing(amplitude_deg, harmonics):
+        period = rng.uniform(40.0, 240.0, harmonics)
+        phase = rng.uniform(0.0, 2.0 * np.pi, harmonics)
+        return np.radians(amplitude_deg) * np.sin(2.0 * np.pi * frames[:, None] / period + phase).sum(axis=1)
+
+    def about(axis, angle):
+        q = np.zeros((len(frames), 4))
+        q[:, 0], q[:, 1 + axis] = np.cos(angle / 2.0), np.sin(angle / 2.0)
+        return q
+
+    for b, pose_bone in enumerate(rig.pose.bones):
+        order = NEAR_LOCK_ORDERS[b % len(NEAR_LOCK_ORDERS)]
+        (i, j, k), _ = rotmath.euler_axes(order)
+        small = np.column_stack([swing(1.5, 2) for _ in range(3)])
+        angle = np.linalg.norm(small, axis=1, keepdims=True)
+        small_q = np.concatenate([np.cos(angle / 2.0), np.sin(angle / 2.0) * small / np.maximum(angle, 1e-12)], axis=1)
+        q = about(k, swing(25.0, 3))
+        for step in (about(j, np.full(len(frames), np.radians(83.0))), small_q, about(i, swing(25.0, 3))):
+            q = rotmath.quaternion_multiply(q, step)
+        pose_bone.rotation_mode = order
+        animio.write_rotation(animio.RotationTarget(rig, pose_bone.name), order, frames,
+                              rotmath.continuous_track(q, order))
+    return rig, (1, last_frame)
 
 
 def rotation_key_count(rig):
@@ -103,22 +165,52 @@ def run_decimate(rig, margin):
     return seconds
 
 
+def decimate_rows(args, rows, reference, frames):
+    """graph.decimate at each of ``--margins``, then (``--search`` times at most) at the margin halfway
+    between the tightest one measured looser than ours and the loosest one measured tighter, until one
+    is within 2% of ours: rows appended to `rows` (ours first); returns their margins."""
+    ours_worst, margins = rows[0][2], []
+
+    def run_at(margin):
+        rig, _ = load(args.file, args.rotate_mode)
+        seconds = run_decimate(rig, margin)
+        rows.append((f"graph.decimate {margin:.6g}", rotation_key_count(rig),
+                     float(rotmath.angle_between(reference, played(rig, frames)).max()), seconds))
+        margins.append(margin)
+
+    for margin in args.margins:
+        run_at(margin)
+    for _ in range(args.search):
+        measured = list(zip(margins, (row[2] for row in rows[1:])))
+        looser = [m for m in measured if m[1] >= ours_worst]
+        tighter = [m for m in measured if m[1] < ours_worst]
+        if not looser or not tighter or min(w for _, w in looser) <= 1.02 * ours_worst:
+            break
+        run_at(0.5 * (min(looser, key=lambda m: m[1])[0] + max(tighter, key=lambda m: m[1])[0]))
+    return margins
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--rotate-mode", choices=("QUATERNION", "NATIVE"), default="QUATERNION")
     parser.add_argument("--margins", type=float, nargs="+", default=[0.0005, 0.001])
     parser.add_argument("--random", type=int, default=4000, help="random sub-frames checked")
     parser.add_argument("--file", type=Path, default=MOCAP)
+    parser.add_argument("--near-lock", action="store_true", help="the rig near gimbal lock instead of --file")
     parser.add_argument("--rounds", type=int, default=3, help="turns of ours and the decimate run compared")
+    parser.add_argument("--search", type=int, default=4,
+                        help="decimate margins tried between the two whose worst brackets ours, halving the gap")
     args = parser.parse_args()
-    if not args.file.exists():
+    if args.near_lock:
+        args.file = None  # load() builds the rig, fresh for every contender
+    elif not args.file.exists():
         print(f"{args.file} not found", file=sys.stderr)
         return 1
 
     rig, frame_range = load(args.file, args.rotate_mode)
     frames = check_frames(frame_range, args.random)
     keys_before = rotation_key_count(rig)
-    print(f"{args.file.name} ({args.rotate_mode}): {len(rig.pose.bones)} bones, frames {frame_range[0]}..{frame_range[1]}, "
+    print(f"{args.file.name if args.file else 'near-lock rig'} ({'EULER' if args.near_lock else args.rotate_mode}): {len(rig.pose.bones)} bones, frames {frame_range[0]}..{frame_range[1]}, "
           f"{keys_before} rotation keys; checked at {len(frames)} frames (quarter frames and random sub-frames)")
     reference = played(rig, frames)
 
@@ -128,11 +220,7 @@ def main():
     reported = max(r.worst_deviation_deg for r in report.results)
     rows.append(("ours (simplify 0.1°)", rotation_key_count(rig), worst, seconds))
     print(f"  ours: {report.summary()}; reported worst {reported:.4f}°")
-    for margin in args.margins:
-        rig, _ = load(args.file, args.rotate_mode)
-        seconds = run_decimate(rig, margin)
-        rows.append((f"graph.decimate {margin:g}", rotation_key_count(rig),
-                     float(rotmath.angle_between(reference, played(rig, frames)).max()), seconds))
+    margins = decimate_rows(args, rows, reference, frames)
 
     print(f"  {'contender':26s} {'keys':>8s} {'kept':>7s} {'worst deg':>10s} {'seconds':>8s}")
     for name, keys, worst_deg, secs in rows:
@@ -148,7 +236,7 @@ def main():
     fewer = ours[1] <= closest[1]
     print(f"goal: no more keys than {closest[0]} (worst {closest[2]:.4f}°): {ours[1]} vs {closest[1]} "
           f"(ratio {closest[1] / max(ours[1], 1):.2f}): {'PASS' if fewer else 'FAIL'}")
-    margin = args.margins[rows.index(closest) - 1]
+    margin = margins[rows.index(closest) - 1]
     clock = {"ours": [ours[3]], "decimate": [closest[3]]}
     cpu = {"ours": [CPU_SECONDS[0]], "decimate": [CPU_SECONDS[rows.index(closest)]]}
     for _ in range(args.rounds - 1):  # the same work again, taking turns (the keys must not change)
