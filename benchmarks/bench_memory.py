@@ -8,7 +8,7 @@ opens the file. The figure of interest is the peak above the open file, divided 
 points of the rig. Goal: at most 64 bytes per key for every subcommand (issue 26), whatever the size.
 
 Run: ``PYTHONPATH=<folder holding rotation_doctor> .venv/bin/python benchmarks/bench_memory.py``
-(options: ``--sizes 200x5000,1000x2000``, ``--commands analyze,convert``). The default sizes take
+(options: ``--sizes 200x5000,1000x2000``, ``--commands analyze,convert,"export-check --fix"``). The default sizes take
 several minutes and up to a few GB; ``--sizes 50x1000`` is a quick look. Exit status 0 when every
 figure meets the goal.
 """
@@ -32,14 +32,27 @@ COMMANDS = {
     "rebake": ["--interpolation", "SLERP", "-o", "{out}.blend"],
     "simplify": ["-o", "{out}.blend"],
     "cleanup": ["-o", "{out}.blend"],
+    "bake": ["-o", "{out}.blend"],
+    "export-check": ["--json", "{out}.json"],
+    "export-check --fix": ["--fix", "-o", "{out}.blend"],
 }
+
+#: Bake Visual bakes what constraints show: in the file it opens, every bone of the rig also has a Limit
+#: Rotation constraint (limits it never reaches, so the baked motion is the keyed one), and the bake
+#: replaces the rig's keys with its own. Its figure is per rotation key of the rig it bakes (the source
+#: keys, 4 per bone and frame, as every other row's), not per key it writes (adaptive: far fewer).
+CONSTRAINED = {"bake"}
 
 _BUILD = """
 import sys
 sys.path.insert(0, {benchmarks!r})
 import bpy
 from rigs_for_benchmarks import build_rig
-build_rig({bones}, {frames}, 1)
+rig, names = build_rig({bones}, {frames}, 1)
+for name in names if {constrained} else ():
+    limit = rig.pose.bones[name].constraints.new("LIMIT_ROTATION")
+    limit.use_limit_x = True
+    limit.min_x, limit.max_x = -3.0, 3.0
 bpy.ops.wm.save_as_mainfile(filepath={path!r})
 """
 
@@ -57,33 +70,39 @@ def peak_kb(argv, cwd):
     return int(peak_lines[-1].split()[1]), seconds, done.returncode
 
 
-def build(folder, bones, frames):
-    path = str(folder / f"rig_{bones}x{frames}.blend")
-    code = _BUILD.format(benchmarks=str(BENCHMARKS), bones=bones, frames=frames, path=path)
+def build(folder, bones, frames, constrained=False):
+    path = str(folder / f"rig_{bones}x{frames}{'_constrained' if constrained else ''}.blend")
+    code = _BUILD.format(benchmarks=str(BENCHMARKS), bones=bones, frames=frames, path=path,
+                         constrained=constrained)
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
     return path
 
 
 def measure(folder, bones, frames, commands):
     """Print one table of the size; return whether every figure met the goal."""
-    path = build(folder, bones, frames)
     keys = bones * frames * 4
-    open_kb, open_s, _ = peak_kb([sys.executable, "-c", _OPEN_ONLY, path], folder)
-    print(f"\n{bones} bones x {frames} frames: {keys:,} rotation keys, "
-          f"{os.path.getsize(path) / 1e6:.0f} MB; the file opened alone: {open_kb / 1e6:.2f} GB, {open_s:.1f} s")
-    print(f"{'subcommand':<10} {'peak GB':>8} {'above open GB':>14} {'B per key':>10} {'seconds':>8}  goal")
-    met = True
+    print(f"\n{bones} bones x {frames} frames: {keys:,} rotation keys")
+    print(f"{'subcommand':<18} {'peak GB':>8} {'above open GB':>14} {'B per key':>10} {'seconds':>8}  goal")
+    met, opened = True, {}
     for name in commands:
-        out = str(folder / f"out_{name}")
+        constrained = name in CONSTRAINED
+        if constrained not in opened:
+            path = build(folder, bones, frames, constrained)
+            open_kb, open_s, _ = peak_kb([sys.executable, "-c", _OPEN_ONLY, path], folder)
+            opened[constrained] = path, open_kb
+            print(f"{'(constrained) ' if constrained else ''}{os.path.getsize(path) / 1e6:.0f} MB; the file "
+                  f"opened alone: {open_kb / 1e6:.2f} GB, {open_s:.1f} s")
+        path, open_kb = opened[constrained]
+        out = str(folder / f"out_{name.replace(' ', '_')}")
         arguments = [part.format(out=out) for part in COMMANDS[name]]
-        kb, seconds, status = peak_kb([sys.executable, "-m", "rotation_doctor", name, path, *arguments,
+        kb, seconds, status = peak_kb([sys.executable, "-m", "rotation_doctor", name.split()[0], path, *arguments,
                                        "--quiet"], folder)
         if status not in (0, 1):
             sys.exit(f"{name} failed with status {status}")
         per_key = max(kb - open_kb, 0) * 1024 / keys
         ok = per_key <= GOAL_BYTES_PER_KEY
         met &= ok
-        print(f"{name:<10} {kb / 1e6:>8.2f} {(kb - open_kb) / 1e6:>14.2f} {per_key:>10.0f} {seconds:>8.1f}  "
+        print(f"{name:<18} {kb / 1e6:>8.2f} {(kb - open_kb) / 1e6:>14.2f} {per_key:>10.0f} {seconds:>8.1f}  "
               f"{'met' if ok else 'NOT met'}")
     return met
 

@@ -33,6 +33,8 @@ constraints muted, which checks the inverse itself.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 import numpy as np
 
 from .. import rotmath
@@ -47,6 +49,11 @@ from .report import Code, Message
 SHEAR_ALLOWANCE = 2e-4
 
 _FULL = "FULL"
+
+#: :meth:`PoseSampler.rotations` reads a block of frames of about this many samples of targets at a time:
+#: its pose matrices and their workings (some tens of 3x3 float64 matrices a sample) are a few tens of
+#: megabytes at most, and a block is long enough that numpy's per-call cost stays small.
+BLOCK_SAMPLES = 1 << 14
 
 
 def rotation_parts(matrices):
@@ -259,20 +266,49 @@ class PoseSampler:
     def sample(self, frames):
         """Blender's poses at `frames` (N,): a list of arrays with the frame first (one per armature,
         then the objects'), for :meth:`local` and :meth:`shown`. The scene's frame is put back."""
+        with self._frame_kept():
+            return self._sampled(frames)
+
+    def _sampled(self, frames):
         samples = [np.empty((len(frames), len(bones.read), 3, 3)) for _, bones in self.armatures]
         samples.append(np.empty((len(frames), len(self.objects.objects), 2, 3, 3)))
+        for i, frame in enumerate(frames):
+            whole = int(np.floor(frame))
+            self.scene.frame_set(whole, subframe=float(frame - whole))
+            for a, (_, bones) in enumerate(self.armatures):
+                samples[a][i] = bones.read_now()
+            if self.objects.objects:
+                samples[-1][i] = self.objects.read_now()
+        return samples
+
+    @contextmanager
+    def _frame_kept(self):
         previous = self.scene.frame_current, self.scene.frame_subframe
         try:
-            for i, frame in enumerate(frames):
-                whole = int(np.floor(frame))
-                self.scene.frame_set(whole, subframe=float(frame - whole))
-                for a, (_, bones) in enumerate(self.armatures):
-                    samples[a][i] = bones.read_now()
-                if self.objects.objects:
-                    samples[-1][i] = self.objects.read_now()
+            yield
         finally:
             self.scene.frame_set(previous[0], subframe=previous[1])
-        return samples
+
+    def rotations(self, frames, with_local=True):
+        """What the targets show at `frames` (N,), sampled as :meth:`sample` does but a block of frames
+        at a time (about :data:`BLOCK_SAMPLES` target samples), so that only one block's pose matrices
+        and their workings are held whatever the rig and range: (the local rotations (N, T, 4) of
+        :meth:`local`, None without `with_local`; float32 unit quaternions (N, T, 4) of what
+        :meth:`shown` gives; per target the first block's reason it cannot be keyed, or None). The
+        scene's frame is put back."""
+        local = np.empty((len(frames), self.count, 4)) if with_local else None
+        shown = np.empty((len(frames), self.count, 4), dtype=np.float32)
+        problems = [None] * self.count
+        size = max(1, BLOCK_SAMPLES // max(self.count, 1))
+        with self._frame_kept():
+            for start in range(0, len(frames), size):
+                block = slice(start, start + size)
+                samples = self._sampled(frames[block])
+                if with_local:
+                    local[block], found = self.local(frames[block], samples)
+                    problems = [problem or later for problem, later in zip(problems, found)]
+                shown[block] = rotmath.matrix_to_quaternion(self.shown(samples))
+        return local, shown, problems
 
     @staticmethod
     def merged(frames, samples, more_frames, more_samples):

@@ -7,13 +7,18 @@ The library function behind the ``rotation_doctor.bake_visual`` operator and the
    visual motion turns further than ``keyplan.MAX_SAMPLE_TURN_DEG`` between two samples, sub-frames
    are sampled too (``keyplan.refined_frames``). The local rotation that shows each pose once the
    constraints are gone is worked out in numpy, as Blender composes poses (parents, parent inverses,
-   delta rotations, ``use_inherit_rotation`` and ``inherit_scale``).
+   delta rotations, ``use_inherit_rotation`` and ``inherit_scale``), a block of frames at a time
+   (``PoseSampler.rotations``): of each sample only that rotation and what the target showed are kept
+   (a unit quaternion each), never the pose matrices of the whole range.
 2. The rotations become one continuous track in the target's own rotation mode
    (``rotmath.continuous_track``: no sign flips, no wraps; a turn keeps counting, so extra turns stay).
 3. Keys: by default as few as keep the baked curves within the tolerance of the visual rotation at
    every sample (simplify's planner, ``keyfit.KeyFit``: Bezier keys with slopes fitted to the track,
    on whole frames unless only a sub-frame holds it), or a key every `step` frames. The target's curves
-   of its mode are replaced by them.
+   of its mode are replaced by them. Targets are planned and written a chunk at a time (at most
+   ``_CHUNK_SAMPLES`` samples), each chunk once every target is checked and just before its first
+   write, so that what the bake holds does not grow with the rig beyond the samples' quaternions; a
+   failure in a later chunk puts back what the chunks before it wrote (the edit pipeline's snapshots).
 4. What the keys play is measured: the baked targets' constraints are muted, the samples are set
    again and what Blender shows is compared with what it showed before (``visual_pose.PoseSampler.
    shown``: a bone's rotation relative to its parent's where it inherits it, an object's relative to
@@ -158,22 +163,47 @@ _KINK_SHARE_OF_TOLERANCE = 0.0625
 
 def _sample(sampler, start, end, tolerance_deg):
     """Blender's poses at every frame of the range and, where the motion turns fast or bends sharply,
-    at sub-frames: (frames (N,), samples, local rotations (N, T, 4), a problem per target or None)."""
+    at sub-frames: (frames (N,), what the targets showed (float32 unit quaternions (N, T, 4),
+    ``PoseSampler.rotations``), local rotations (N, T, 4), a problem per target or None)."""
     frames = keyplan.bake_frames(start, end, 1)
-    samples = sampler.sample(frames)
-    visual, problems = sampler.local(frames, samples)
+    visual, shown, problems = sampler.rotations(frames)
     for _ in range(_REFINEMENT_ROUNDS):
-        continuous = rotmath.quaternion_continuous(visual)[0]
-        refined = np.union1d(keyplan.refined_frames(frames, keyplan.rotation_travel_deg(visual)),
-                             keyplan.refined_at_kinks(frames, continuous, _KINK_SHARE_OF_TOLERANCE * tolerance_deg))
+        refined = _refined(frames, visual, _KINK_SHARE_OF_TOLERANCE * tolerance_deg)
         if len(refined) == len(frames):
             break
         extra = np.setdiff1d(refined, frames)
-        extra_samples = sampler.sample(extra)
-        extra_visual, extra_problems = sampler.local(extra, extra_samples)  # (each sample on its own)
+        extra_visual, extra_shown, extra_problems = sampler.rotations(extra)  # (each sample on its own)
         problems = [problem or extra_problem for problem, extra_problem in zip(problems, extra_problems)]
-        frames, (visual, *samples) = sampler.merged(frames, [visual] + samples, extra, [extra_visual] + extra_samples)
-    return frames, samples, visual, problems
+        frames, (visual, shown) = sampler.merged(frames, [visual, shown], extra, [extra_visual, extra_shown])
+    return frames, shown, visual, problems
+
+
+def _refined(frames, visual, kink_limit_deg):
+    """`frames` with the sub-frames where the motion of any target (columns of `visual` (N, T, 4)) turns
+    further than ``keyplan.MAX_SAMPLE_TURN_DEG`` or bends sharper than `kink_limit_deg`: worked out a
+    few targets at a time (the largest turn and miss kept), so that its workings stay small."""
+    travel, misses = np.zeros(max(len(frames) - 1, 0)), np.zeros(len(frames))
+    for columns in _column_chunks(range(visual.shape[1]), len(frames)):
+        part = visual[:, columns]
+        travel = np.maximum(travel, keyplan.rotation_travel_deg(part).max(axis=1, initial=0.0))
+        continuous = rotmath.quaternion_continuous(part)[0]
+        misses = np.maximum(misses, keyplan.kink_misses(frames, continuous).max(axis=1, initial=0.0))
+    return np.union1d(keyplan.refined_frames(frames, travel), keyplan.refined_at_misses(frames, misses,
+                                                                                        kink_limit_deg))
+
+
+# Planning and measuring take targets a few at a time: at most this many samples (frames times targets,
+# the plan's midpoints counted) at once. Planning holds about a kilobyte a sample (tracks, slopes,
+# quaternions, the fit's workings): some tens of megabytes, whatever the rig and range.
+_CHUNK_SAMPLES = 1 << 14
+
+
+def _column_chunks(columns, frame_count) -> list:
+    """`columns` (targets) in consecutive chunks of at most :data:`_CHUNK_SAMPLES` samples over
+    `frame_count` frames (one target at least)."""
+    columns = list(columns)
+    size = max(1, _CHUNK_SAMPLES // max(frame_count, 1))
+    return [columns[start:start + size] for start in range(0, len(columns), size)]
 
 
 # Refinement starts from a key about every this many frames (then drops those not needed). Baked
@@ -218,9 +248,9 @@ def bake_visual(targets: Iterable, options: BakeOptions = BakeOptions(),
 
 class _VisualBake(pipeline.Edit):
     """The visual bake as the edit pipeline runs it: every target's visual rotation sampled through Blender
-    at once, keys planned per rotation mode (``KeyFit``), written, and measured here: what Blender plays
-    with the constraints muted against what the scene showed (a target that plays another's curves is
-    refused: each shows its own motion)."""
+    at once (a block of frames at a time), keys planned per rotation mode a chunk of targets at a time
+    (``KeyFit``), written, and measured here: what Blender plays with the constraints muted against what
+    the scene showed (a target that plays another's curves is refused: each shows its own motion)."""
 
     def __init__(self, options, scene, frame_range):
         self.options, self.scene, self.frame_range = options, scene, frame_range
@@ -249,35 +279,50 @@ class _VisualBake(pipeline.Edit):
         return target
 
     def batches(self, chosen) -> list:
+        # Every target sampled through Blender at once (a frame set is the whole scene's), kept compact:
+        # each target's local rotation and what it showed, a block of frames at a time.
         self.sampler = visual_pose.PoseSampler(chosen, self.scene)
-        self.frames, self.samples, visual, problems = _sample(self.sampler, *self.frame_range,
-                                                              self.options.tolerance_deg)
+        self.frames, self.shown, self.visual, problems = _sample(self.sampler, *self.frame_range,
+                                                                 self.options.tolerance_deg)
         by_mode = {}
         for column, (target, problem) in enumerate(zip(chosen, problems)):
             if problem is not None:
                 self.results[target].skip(problem)
             else:
                 by_mode.setdefault(target.rotation_mode, []).append(column)
-        # Keys are planned on the samples and the midpoints between them (the motion there interpolated),
-        # so that the plan sees the peaks of its deviation between samples.
-        self.continuous = rotmath.quaternion_continuous(visual)[0]
-        self.plan_frames, plan_visual, self.is_sample = keyplan.with_midpoints(self.frames, self.continuous)
-        self.planned = {}
-        for mode, columns in by_mode.items():
-            for fit, b, job, column, envelope, slopes in _plan(mode, [chosen[c] for c in columns], columns,
-                                                               self.plan_frames, plan_visual[:, columns],
-                                                               self.options):
-                self.planned[job.target] = (fit, b, job, column, envelope, slopes)
-        return [[target] for target in self.planned]
+        # Planned a chunk of targets at a time, each chunk when its first target is written (everything is
+        # checked by then: the problems above are every refusal), so that only one chunk's plan is held.
+        self.chunks = [(mode, chunk) for mode, columns in by_mode.items()
+                       for chunk in _column_chunks(columns, 2 * len(self.frames))]
+        self.chunk_of = {chosen[column]: index for index, (_, chunk) in enumerate(self.chunks) for column in chunk}
+        self.planned, self.planned_worst, self.columns = {}, {}, {}
+        return [[chosen[column]] for _, chunk in self.chunks for column in chunk]
 
     def snapshot_keys(self, target):
         return None
 
     def write(self, target) -> None:
-        fit, b, job, column, envelope, slopes = self.planned[target]
+        if target not in self.planned:
+            self.planned = self._planned_chunk(*self.chunks[self.chunk_of[target]])
+        fit, b, job, slopes = self.planned[target]
         animio.write_rotation_channels(target, fit.mode, fit.channels(b, job.key_index, slopes), set_mode=False,
                                        remove_other_modes=False, extrapolation="CONSTANT")
         self.results[target].frames_sampled, self.results[target].keys_after = len(self.frames), len(job.key_index)
+
+    def _planned_chunk(self, mode, columns) -> dict:
+        """Keys for the targets of `columns` (all of one `mode`): per target (fit, b, job, slopes); each
+        one's worst by the plan (its envelope on the samples and midpoints, the midpoints' uncertainty
+        added) kept in ``planned_worst``."""
+        continuous = rotmath.quaternion_continuous(self.visual[:, columns])[0]
+        plan_frames, plan_visual, is_sample = keyplan.with_midpoints(self.frames, continuous)
+        uncertainty = _midpoint_uncertainty(self.frames, continuous, plan_frames, is_sample)
+        planned = {}
+        for fit, b, job, column, envelope, slopes in _plan(mode, [self.chosen[c] for c in columns], columns,
+                                                           plan_frames, plan_visual, self.options):
+            planned[job.target] = (fit, b, job, slopes)
+            self.planned_worst[job.target] = keyplan.worst_point(plan_frames, envelope + uncertainty[:, b])
+            self.columns[job.target] = column
+        return planned
 
     def measured_by_itself(self, target) -> bool:
         return True
@@ -285,11 +330,10 @@ class _VisualBake(pipeline.Edit):
     def own_measurement(self, target) -> tuple:
         if not self.measured:  # every written target at once, through Blender
             self.measured = True
-            written = [self.planned[each][3:5] for each in self.planned
-                       if self.results[each].status is Status.DONE]
-            uncertainty = _midpoint_uncertainty(self.frames, self.continuous, self.plan_frames, self.is_sample)
-            _measure_played(self.sampler, self.frames, self.samples, written, self.chosen, self.results,
-                            self.plan_frames, uncertainty)
+            self.planned, self.visual = {}, None  # (every plan is written)
+            written = [each for each in self.columns if self.results[each].status is Status.DONE]
+            _measure_played(self.sampler, self.frames, self.shown, written, self.columns, self.results,
+                            self.planned_worst)
         result = self.results[target]
         return result.worst_deviation_deg, result.worst_frame
 
@@ -348,30 +392,28 @@ def _midpoint_uncertainty(frames, continuous, plan_frames, is_sample):
     return uncertainty
 
 
-def _measure_played(sampler, frames, samples, written, chosen, results, plan_frames, uncertainty):
+def _measure_played(sampler, frames, shown, written, columns, results, planned_worst):
     """Each written target's worst: what Blender plays with its constraints muted, against what the
-    scene showed before (both sampled through Blender at `frames`), or the plan's envelope (on
-    `plan_frames`, its midpoints' `uncertainty` added) where that is larger (it estimates the peaks
-    between samples from the keys)."""
-    muted = [(constraint, constraint.mute) for column, _ in written for constraint in _constraints(chosen[column])]
+    scene showed before (`shown`, both sampled through Blender at `frames`), or the plan's worst
+    (`planned_worst`: its envelope, which estimates the peaks between samples from the keys) where
+    that is larger."""
+    muted = [(constraint, constraint.mute) for target in written for constraint in _constraints(target)]
     try:
         for constraint, _ in muted:
             constraint.mute = True
-        played = sampler.shown(sampler.sample(frames))
+        played = sampler.rotations(frames, with_local=False)[1]
     finally:
         for constraint, mute in muted:
             constraint.mute = mute
         sampler.scene.frame_set(sampler.scene.frame_current, subframe=sampler.scene.frame_subframe)
-    columns = [column for column, _ in written]
-    before = rotmath.matrix_to_quaternion(sampler.shown(samples)[:, columns])
-    after = rotmath.matrix_to_quaternion(played[:, columns])
-    deviation = keyplan.deviation_envelope(frames, rotmath.unit_angle_between(before, after))
-    for w, (column, envelope) in enumerate(written):
-        result = results[chosen[column]]
-        planned = keyplan.worst_point(plan_frames, envelope + uncertainty[:, column])
-        worst_deg, result.worst_frame = max(planned, keyplan.worst_point(frames, deviation[:, w]))
-        # (no two rotations are more than 180 degrees apart, however unsure the estimates between samples)
-        result.worst_deviation_deg = min(worst_deg, 180.0)
+    for chunk in _column_chunks(written, len(frames)):
+        at = [columns[target] for target in chunk]
+        deviation = keyplan.deviation_envelope(frames, rotmath.unit_angle_between(shown[:, at], played[:, at]))
+        for w, target in enumerate(chunk):
+            result = results[target]
+            worst_deg, result.worst_frame = max(planned_worst[target], keyplan.worst_point(frames, deviation[:, w]))
+            # (no two rotations are more than 180 degrees apart, however unsure the estimates between samples)
+            result.worst_deviation_deg = min(worst_deg, 180.0)
 
 
 def _constraints_left_acting(baked) -> list:

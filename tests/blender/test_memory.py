@@ -19,7 +19,7 @@ import pytest
 import rigs
 from rotation_doctor import animio, rotmath
 from rotation_doctor.animio import action_compat
-from rotation_doctor.operations import conversion, pipeline, rebake, simplify
+from rotation_doctor.operations import conversion, pipeline, rebake, simplify, visual_pose, visualbake
 
 GOAL_BYTES_PER_KEY = 64
 FRAMES = 1000
@@ -47,7 +47,17 @@ EDITS = {
                 lambda report: report.converted),
     "rebake": (lambda targets: rebake.rebake_targets(targets, rebake.RebakeOptions(interpolation="SLERP")),
                lambda report: report.rebaked),
+    # (per rotation key of the rig it bakes: the keys the bake replaces, not the fewer it writes)
+    "bake": (lambda targets: visualbake.bake_visual(_constrained(targets)), lambda report: report.baked),
 }
+
+
+def _constrained(targets):
+    """`targets`, each bone with a Limit Rotation constraint it never reaches: the bake bakes the keyed motion."""
+    for target in targets:
+        limit = target.pose_bone.constraints.new("LIMIT_ROTATION")
+        limit.use_limit_x, limit.min_x, limit.max_x = True, -3.0, 3.0
+    return targets
 
 
 def _peak_bytes_per_key(edit, bone_count):
@@ -104,7 +114,7 @@ PLANNED_TOGETHER = {"simplify": (simplify, "_CHUNK_SAMPLES"), "convert": (conver
                     "rebake": (rebake, "_CHUNK_SAMPLES")}
 
 
-@pytest.mark.parametrize("edit", list(EDITS))
+@pytest.mark.parametrize("edit", [edit for edit in EDITS if edit in PLANNED_TOGETHER])
 def test_in_chunks_of_one_target_an_edit_writes_and_reports_what_it_does_at_once(empty_scene, monkeypatch, edit):
     run, _ = EDITS[edit]
     monkeypatch.setattr(*PLANNED_TOGETHER[edit], 1)  # (planned one by one in both runs)
@@ -121,6 +131,23 @@ def test_in_chunks_of_one_target_an_edit_writes_and_reports_what_it_does_at_once
         [(r.label, r.status, r.worst_deviation_deg) for r in at_once.results]
 
 
+def test_a_bake_sampled_a_frame_at_a_time_writes_and_reports_what_it_does_at_once(
+        empty_scene, monkeypatch):
+    run, _ = EDITS["bake"]
+    monkeypatch.setattr(visualbake, "_CHUNK_SAMPLES", 1)  # (planned one by one in both runs, as above)
+    targets = _small_rig()
+    at_once = run(targets)
+    curves_at_once = _curves(targets[0].owner)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    monkeypatch.setattr(visual_pose, "BLOCK_SAMPLES", 1)  # (sampled and measured a frame of the rig at a time)
+    targets = _small_rig()
+    in_chunks = run(targets)
+    assert _curves(targets[0].owner) == curves_at_once
+    assert in_chunks.summary() == at_once.summary()
+    assert [(r.label, r.status, r.worst_deviation_deg, r.worst_frame) for r in in_chunks.results] == \
+        [(r.label, r.status, r.worst_deviation_deg, r.worst_frame) for r in at_once.results]
+
+
 def _failing_on_the_third_call(monkeypatch, owner, name):
     real, calls = getattr(owner, name), []
 
@@ -135,10 +162,12 @@ def _failing_on_the_third_call(monkeypatch, owner, name):
 
 @pytest.mark.parametrize("edit, owner, name", [("simplify", simplify._Simplify, "write"),
                                                ("convert", conversion, "_convert_batches"),
-                                               ("rebake", rebake, "_rebake_group")])
+                                               ("rebake", rebake, "_rebake_group"),
+                                               ("bake", visualbake._VisualBake, "write")])
 def test_a_failure_in_a_later_chunk_puts_back_what_the_chunks_before_it_wrote(empty_scene, monkeypatch, edit,
                                                                             owner, name):
     monkeypatch.setattr(pipeline, "CHUNK_KEYS", 1)
+    monkeypatch.setattr(visualbake, "_CHUNK_SAMPLES", 1)
     targets = _small_rig()
     before = _curves(targets[0].owner)
     calls = _failing_on_the_third_call(monkeypatch, owner, name)
