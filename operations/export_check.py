@@ -35,6 +35,9 @@ SAMPLES_PER_FRAME = 4  # every quarter frame, as every test of a motion samples
 # this many samples first, and must agree within this many degrees (float32 pose matrices: about 1e-5).
 VERIFY_EVERY = 16
 VERIFIED_WITHIN_DEG = 1e-3
+# Joints played from their curves are compared a chunk of at most this many samples (frames times joints)
+# at a time: what a chunk's comparison holds (some hundreds of bytes a sample) stays some tens of megabytes.
+CHUNK_SAMPLES = 1 << 14
 
 # Causes of a take's worst deviation on one target.
 BETWEEN_SAMPLES, AT_KEYS, CLIP_RANGE, STEP_TIMING, EXPORTER_CONVERSION = (
@@ -389,14 +392,27 @@ def _compare_channels(owner, take_name, channels, frame_range, clock, tolerance_
     if not channels:
         return skipped
     frames = _check_frames(frame_range, channels, clock)
-    blender = _BlenderPlays(owner, channels, bone_index)
+    checks_made = []
+    for blender in _BlenderPlays(owner, channels, bone_index).in_chunks(frames):
+        chunk_skipped, chunk_checks = _compare_chunk(owner, take_name, blender, frames, clock, tolerance_deg,
+                                                     sampled)
+        skipped += chunk_skipped
+        checks_made += chunk_checks
+        blender.curves = None  # (a chunk's curves go with it)
+    return skipped + checks_made
+
+
+def _compare_chunk(owner, take_name, blender, frames, clock, tolerance_deg, sampled) -> tuple:
+    """(skipped, checked): the TargetChecks of the channels of `blender` (a ``_BlenderPlays``), sampled at
+    `frames` and wherever one of them turns fast."""
+    channels, bone_index, skipped = blender.channels, blender.bone_index, []
     played = blender.at(frames)
     keep, unplayable = _unplayable(owner, take_name, channels, frames, played)
     if unplayable:
         skipped += unplayable
         channels, played = [channels[i] for i in keep], played[:, keep]
         if not channels:
-            return skipped
+            return skipped, []
         blender = _BlenderPlays(owner, channels, bone_index)
     runtime = _runtime_rotations(channels, clock, frames)
     # Refined wherever either motion turns fast: Blender's, or the runtime's (a cubic spline that swings
@@ -412,8 +428,8 @@ def _compare_channels(owner, take_name, channels, frame_range, clock, tolerance_
             skipped += unplayable
             channels, played, runtime = [channels[i] for i in keep], played[:, keep], runtime[:, keep]
     deviations = rotmath.unit_angle_between(played, runtime)  # (both unit quaternions, (N, C))
-    return skipped + [_target_check(owner, take_name, channel, frames, deviations[:, column], played[:, column],
-                                    clock, tolerance_deg, sampled) for column, channel in enumerate(channels)]
+    return skipped, [_target_check(owner, take_name, channel, frames, deviations[:, column], played[:, column],
+                                   clock, tolerance_deg, sampled) for column, channel in enumerate(channels)]
 
 
 def _runtime_rotations(channels, clock, frames) -> np.ndarray:
@@ -473,29 +489,63 @@ class _BlenderPlays:
 
     def __init__(self, owner, channels, bone_index):
         self.owner, self.channels, self.bone_index = owner, channels, bone_index
-        self.curves = _JointCurves(owner, channels) if _joints_play_their_curves(owner, channels) else None
+        self.uses_curves = _joints_play_their_curves(owner, channels)
+        self.curves = None  # (their _JointCurves, read when first played)
         self.verified = False
 
+    def in_chunks(self, frames) -> list:
+        """This one as ``_BlenderPlays`` of consecutive chunks of its channels, of at most
+        :data:`CHUNK_SAMPLES` samples at `frames` each, where it plays them from their curves: each chunk
+        verified against Blender and its curves let go of, read again when it is played, so that what the
+        check holds does not grow with the rig. All of them at once where Blender plays them (every chunk
+        would set every frame of the scene again)."""
+        size = max(1, CHUNK_SAMPLES // max(len(frames), 1))
+        if not self.uses_curves or len(self.channels) <= size:
+            return [self]
+        sample = _verification_frames(frames)
+        through_blender = _played(self.owner, self.channels, sample, self.bone_index)
+        chunks = []
+        for start in range(0, len(self.channels), size):
+            chunk = _BlenderPlays(self.owner, self.channels[start:start + size], self.bone_index)
+            if not chunk._verified_against(sample, through_blender[:, start:start + size]):
+                self.uses_curves = False
+                return [self]  # (Blender plays every one, in one pass over the frames)
+            chunk.curves = None
+            chunks.append(chunk)
+        return chunks
+
     def at(self, frames) -> np.ndarray:
-        if self.curves is not None and not self.verified:
-            self.verified = True
-            sample = np.unique(np.append(frames[::VERIFY_EVERY], frames[-1]))
-            through_blender, from_curves = _played(self.owner, self.channels, sample, self.bone_index), \
-                self._from_curves(sample)
-            if from_curves is None or not np.isfinite(through_blender).all() or \
-                    rotmath.angle_between(from_curves, through_blender).max() > VERIFIED_WITHIN_DEG:
-                self.curves = None
-        played = None if self.curves is None else self._from_curves(frames)
+        if self.uses_curves and not self.verified:
+            sample = _verification_frames(frames)
+            self._verified_against(sample, _played(self.owner, self.channels, sample, self.bone_index))
+        played = self._from_curves(frames) if self.uses_curves else None
         return _played(self.owner, self.channels, frames, self.bone_index) if played is None else played
+
+    def _verified_against(self, sample, through_blender) -> bool:
+        """Whether the curves play what Blender played at `sample` (else Blender plays them from now on)."""
+        self.verified = True
+        from_curves = self._from_curves(sample)
+        if from_curves is None or not np.isfinite(through_blender).all() or \
+                rotmath.angle_between(from_curves, through_blender).max() > VERIFIED_WITHIN_DEG:
+            self.uses_curves, self.curves = False, None
+        return self.uses_curves
 
     def _from_curves(self, frames):
         """The curves' rotations at `frames`, or None (and Blender from then on) where a key is NaN or
         infinite: Blender's own evaluation says which nodes it plays as NaN."""
         try:
+            if self.curves is None:
+                self.curves = _JointCurves(self.owner, self.channels)
             return self.curves.at(frames)
         except ValueError:
-            self.curves = None
+            self.uses_curves, self.curves = False, None
             return None
+
+
+def _verification_frames(frames) -> np.ndarray:
+    """The frames at which curves are checked against Blender's own evaluation: every ``VERIFY_EVERY``-th, and
+    the last."""
+    return np.unique(np.append(frames[::VERIFY_EVERY], frames[-1]))
 
 
 def _joints_play_their_curves(owner, channels) -> bool:

@@ -190,6 +190,9 @@ class _ExportFix(pipeline.Edit):
     the figures at whole frames and the stretches the export cannot follow too)."""
 
     new_mode = "QUATERNION"
+    # Nothing of a chunk's plans is needed by the next (each target is measured by itself from the keys it
+    # wrote): a chunk of targets is planned, written and measured, then let go of (pipeline.CHUNK_KEYS).
+    chunked = True
 
     def __init__(self, take, checked, beyond, sampled, tolerance_deg):
         self.take, self.checked, self.sampled, self.tolerance_deg = take, checked, sampled, tolerance_deg

@@ -19,7 +19,7 @@ import pytest
 import rigs
 from rotation_doctor import animio, rotmath
 from rotation_doctor.animio import action_compat
-from rotation_doctor.operations import conversion, pipeline, rebake, simplify, visual_pose, visualbake
+from rotation_doctor.operations import conversion, export_fix, pipeline, rebake, simplify, visual_pose, visualbake
 
 GOAL_BYTES_PER_KEY = 64
 FRAMES = 1000
@@ -199,3 +199,51 @@ def test_in_chunks_every_object_that_plays_the_curves_is_measured(empty_scene, m
     reported = {r.label: r.worst_deviation_deg for r in report.results}
     for label, degrees in zip(("First", "Second", "Alone"), measured):
         rigs.assert_reported_worst_is_honest(reported[label], degrees)
+
+
+def _rig_whose_export_flips():
+    """Six bones whose quaternion keys change sign between keys (Blender turns the long way there): an
+    unsampled export plays the short way (the exporter makes each key's w positive), so Fix for Export
+    fixes every bone."""
+    names = [f"Bone.{i}" for i in range(6)]
+    rig = rigs.new_armature(names)
+    bpy.context.scene.frame_start, bpy.context.scene.frame_end = 1, 21
+    for i, name in enumerate(names):
+        axis = np.array([np.cos(i), np.sin(i), 0.5])
+        axis /= np.linalg.norm(axis)
+        half = np.radians([0.0, 50.0 + 10.0 * i, 80.0 + 10.0 * i])
+        values = np.column_stack([np.cos(half), np.sin(half)[:, None] * axis]) * np.array([[1.0], [-1.0], [1.0]])
+        rig.pose.bones[name].rotation_mode = "QUATERNION"
+        animio.write_rotation(animio.RotationTarget(rig, name), "QUATERNION", [1.0, 11.0, 21.0], values)
+    return rig
+
+
+def _fixed_for_export(rig):
+    return export_fix.fix_for_export([rig], export_fix.ExportFixOptions(settings="unsampled"))
+
+
+def test_in_chunks_of_one_target_fix_for_export_writes_and_reports_what_it_does_at_once(empty_scene, monkeypatch):
+    rig = _rig_whose_export_flips()
+    at_once = _fixed_for_export(rig)
+    curves_at_once = _curves(rig)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    monkeypatch.setattr(pipeline, "CHUNK_KEYS", 1)  # (every target a chunk of its own)
+    rig = _rig_whose_export_flips()
+    in_chunks = _fixed_for_export(rig)
+    assert len(in_chunks.done) == 6
+    assert _curves(rig) == curves_at_once
+    assert in_chunks.summary_with_check == at_once.summary_with_check
+    assert [(r.label, r.status, r.worst_deviation_deg) for r in in_chunks.results] == \
+        [(r.label, r.status, r.worst_deviation_deg) for r in at_once.results]
+
+
+def test_a_failure_in_a_later_chunk_of_fix_for_export_puts_back_what_the_chunks_before_it_wrote(empty_scene,
+                                                                                               monkeypatch):
+    monkeypatch.setattr(pipeline, "CHUNK_KEYS", 1)
+    rig = _rig_whose_export_flips()
+    before = _curves(rig)
+    calls = _failing_on_the_third_call(monkeypatch, export_fix._ExportFix, "write")
+    with pytest.raises(RuntimeError, match="between two chunks"):
+        _fixed_for_export(rig)
+    assert len(calls) == 3  # (two chunks were written before)
+    assert _curves(rig) == before
