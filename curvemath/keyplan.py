@@ -629,26 +629,8 @@ def refined_at_kinks(frames, q, limit_deg):
         The same array when there is no kink (or the intervals are down to :data:`KINK_SMALLEST_STEP`).
     """
     frames = np.asarray(frames, dtype=np.float64)
-    return refined_at_misses(frames, kink_misses(frames, q).reshape(len(frames), -1).max(axis=1, initial=0.0),
-                             limit_deg)
-
-
-def refined_at_misses(frames, misses, limit_deg):
-    """:func:`refined_at_kinks` of motions whose largest :func:`kink_misses` at each sample are `misses`
-    (N,) (worked out a few motions at a time, the largest kept).
-
-    Parameters
-    ----------
-    frames : array_like, shape (N,)
-    misses : array_like, shape (N,)
-    limit_deg : float
-
-    Returns
-    -------
-    ndarray, shape (M,)
-    """
-    frames = np.asarray(frames, dtype=np.float64)
-    kinks = np.flatnonzero(np.asarray(misses) > limit_deg)
+    misses = kink_misses(frames, q).reshape(len(frames), -1).max(axis=1, initial=0.0)
+    kinks = np.flatnonzero(misses > limit_deg)
     if len(kinks) == 0:
         return frames
     intervals = np.unique(np.concatenate([kinks - 1, kinks]))

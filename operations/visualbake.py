@@ -181,15 +181,15 @@ def _sample(sampler, start, end, tolerance_deg):
 def _refined(frames, visual, kink_limit_deg):
     """`frames` with the sub-frames where the motion of any target (columns of `visual` (N, T, 4)) turns
     further than ``keyplan.MAX_SAMPLE_TURN_DEG`` or bends sharper than `kink_limit_deg`: worked out a
-    few targets at a time (the largest turn and miss kept), so that its workings stay small."""
-    travel, misses = np.zeros(max(len(frames) - 1, 0)), np.zeros(len(frames))
+    few targets at a time (the largest turn kept), so that its workings stay small."""
+    travel, refined = np.zeros(max(len(frames) - 1, 0)), frames
     for columns in _column_chunks(range(visual.shape[1]), len(frames)):
         part = visual[:, columns]
         travel = np.maximum(travel, keyplan.rotation_travel_deg(part).max(axis=1, initial=0.0))
-        continuous = rotmath.quaternion_continuous(part)[0]
-        misses = np.maximum(misses, keyplan.kink_misses(frames, continuous).max(axis=1, initial=0.0))
-    return np.union1d(keyplan.refined_frames(frames, travel), keyplan.refined_at_misses(frames, misses,
-                                                                                        kink_limit_deg))
+        # (a kink's intervals are halved whichever targets bend there: the chunks' halvings together are all's)
+        refined = np.union1d(refined, keyplan.refined_at_kinks(frames, rotmath.quaternion_continuous(part)[0],
+                                                               kink_limit_deg))
+    return np.union1d(keyplan.refined_frames(frames, travel), refined)
 
 
 # Planning and measuring take targets a few at a time: at most this many samples (frames times targets,
