@@ -19,7 +19,8 @@ import pytest
 import rigs
 from rotation_doctor import animio, rotmath
 from rotation_doctor.animio import action_compat
-from rotation_doctor.operations import conversion, pipeline, rebake, simplify, smooth
+from rotation_doctor.operations import (conversion, export_fix, pipeline, rebake, simplify, smooth, visual_pose,
+                                         visualbake)
 
 GOAL_BYTES_PER_KEY = 64
 FRAMES = 1000
@@ -48,7 +49,17 @@ EDITS = {
     "rebake": (lambda targets: rebake.rebake_targets(targets, rebake.RebakeOptions(interpolation="SLERP")),
                lambda report: report.rebaked),
     "smooth": (lambda targets: smooth.smooth_targets(targets), lambda report: report.smoothed),
+    # (per rotation key of the rig it bakes: the keys the bake replaces, not the fewer it writes)
+    "bake": (lambda targets: visualbake.bake_visual(_constrained(targets)), lambda report: report.baked),
 }
+
+
+def _constrained(targets):
+    """`targets`, each bone with a Limit Rotation constraint it never reaches: the bake bakes the keyed motion."""
+    for target in targets:
+        limit = target.pose_bone.constraints.new("LIMIT_ROTATION")
+        limit.use_limit_x, limit.min_x, limit.max_x = True, -3.0, 3.0
+    return targets
 
 
 def _peak_bytes_per_key(edit, bone_count):
@@ -105,7 +116,7 @@ PLANNED_TOGETHER = {"simplify": (simplify, "_CHUNK_SAMPLES"), "convert": (conver
                     "rebake": (rebake, "_CHUNK_SAMPLES"), "smooth": None}  # (smooth: each target alone)
 
 
-@pytest.mark.parametrize("edit", list(EDITS))
+@pytest.mark.parametrize("edit", [edit for edit in EDITS if edit in PLANNED_TOGETHER])
 def test_in_chunks_of_one_target_an_edit_writes_and_reports_what_it_does_at_once(empty_scene, monkeypatch, edit):
     run, _ = EDITS[edit]
     if PLANNED_TOGETHER[edit] is not None:
@@ -123,6 +134,23 @@ def test_in_chunks_of_one_target_an_edit_writes_and_reports_what_it_does_at_once
         [(r.label, r.status, r.worst_deviation_deg) for r in at_once.results]
 
 
+def test_a_bake_sampled_a_frame_at_a_time_writes_and_reports_what_it_does_at_once(
+        empty_scene, monkeypatch):
+    run, _ = EDITS["bake"]
+    monkeypatch.setattr(visualbake, "_CHUNK_SAMPLES", 1)  # (planned one by one in both runs, as above)
+    targets = _small_rig()
+    at_once = run(targets)
+    curves_at_once = _curves(targets[0].owner)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    monkeypatch.setattr(visual_pose, "BLOCK_SAMPLES", 1)  # (sampled and measured a frame of the rig at a time)
+    targets = _small_rig()
+    in_chunks = run(targets)
+    assert _curves(targets[0].owner) == curves_at_once
+    assert in_chunks.summary() == at_once.summary()
+    assert [(r.label, r.status, r.worst_deviation_deg, r.worst_frame) for r in in_chunks.results] == \
+        [(r.label, r.status, r.worst_deviation_deg, r.worst_frame) for r in at_once.results]
+
+
 def _failing_on_the_third_call(monkeypatch, owner, name):
     real, calls = getattr(owner, name), []
 
@@ -138,10 +166,12 @@ def _failing_on_the_third_call(monkeypatch, owner, name):
 @pytest.mark.parametrize("edit, owner, name", [("simplify", simplify._Simplify, "write"),
                                                ("convert", conversion, "_convert_batches"),
                                                ("rebake", rebake, "_rebake_group"),
-                                               ("smooth", smooth._Smooth, "write_batch")])
+                                               ("smooth", smooth._Smooth, "write_batch"),
+                                               ("bake", visualbake._VisualBake, "write")])
 def test_a_failure_in_a_later_chunk_puts_back_what_the_chunks_before_it_wrote(empty_scene, monkeypatch, edit,
                                                                             owner, name):
     monkeypatch.setattr(pipeline, "CHUNK_KEYS", 1)
+    monkeypatch.setattr(visualbake, "_CHUNK_SAMPLES", 1)
     targets = _small_rig()
     before = _curves(targets[0].owner)
     calls = _failing_on_the_third_call(monkeypatch, owner, name)
@@ -173,3 +203,51 @@ def test_in_chunks_every_object_that_plays_the_curves_is_measured(empty_scene, m
     reported = {r.label: r.worst_deviation_deg for r in report.results}
     for label, degrees in zip(("First", "Second", "Alone"), measured):
         rigs.assert_reported_worst_is_honest(reported[label], degrees)
+
+
+def _rig_whose_export_flips():
+    """Six bones whose quaternion keys change sign between keys (Blender turns the long way there): an
+    unsampled export plays the short way (the exporter makes each key's w positive), so Fix for Export
+    fixes every bone."""
+    names = [f"Bone.{i}" for i in range(6)]
+    rig = rigs.new_armature(names)
+    bpy.context.scene.frame_start, bpy.context.scene.frame_end = 1, 21
+    for i, name in enumerate(names):
+        axis = np.array([np.cos(i), np.sin(i), 0.5])
+        axis /= np.linalg.norm(axis)
+        half = np.radians([0.0, 50.0 + 10.0 * i, 80.0 + 10.0 * i])
+        values = np.column_stack([np.cos(half), np.sin(half)[:, None] * axis]) * np.array([[1.0], [-1.0], [1.0]])
+        rig.pose.bones[name].rotation_mode = "QUATERNION"
+        animio.write_rotation(animio.RotationTarget(rig, name), "QUATERNION", [1.0, 11.0, 21.0], values)
+    return rig
+
+
+def _fixed_for_export(rig):
+    return export_fix.fix_for_export([rig], export_fix.ExportFixOptions(settings="unsampled"))
+
+
+def test_in_chunks_of_one_target_fix_for_export_writes_and_reports_what_it_does_at_once(empty_scene, monkeypatch):
+    rig = _rig_whose_export_flips()
+    at_once = _fixed_for_export(rig)
+    curves_at_once = _curves(rig)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    monkeypatch.setattr(pipeline, "CHUNK_KEYS", 1)  # (every target a chunk of its own)
+    rig = _rig_whose_export_flips()
+    in_chunks = _fixed_for_export(rig)
+    assert len(in_chunks.done) == 6
+    assert _curves(rig) == curves_at_once
+    assert in_chunks.summary_with_check == at_once.summary_with_check
+    assert [(r.label, r.status, r.worst_deviation_deg) for r in in_chunks.results] == \
+        [(r.label, r.status, r.worst_deviation_deg) for r in at_once.results]
+
+
+def test_a_failure_in_a_later_chunk_of_fix_for_export_puts_back_what_the_chunks_before_it_wrote(empty_scene,
+                                                                                               monkeypatch):
+    monkeypatch.setattr(pipeline, "CHUNK_KEYS", 1)
+    rig = _rig_whose_export_flips()
+    before = _curves(rig)
+    calls = _failing_on_the_third_call(monkeypatch, export_fix._ExportFix, "write")
+    with pytest.raises(RuntimeError, match="between two chunks"):
+        _fixed_for_export(rig)
+    assert len(calls) == 3  # (two chunks were written before)
+    assert _curves(rig) == before
