@@ -36,7 +36,7 @@ import numpy as np
 from .. import animio, rotmath
 from ..animio import action_compat, gltf_export
 from ..curvemath import keyplan
-from . import checks, export_check, pipeline
+from . import checks, export_check, pipeline, played
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditOutcome, EditReport, Message, TargetsReport, degrees_up, plural
 
 MAX_KEY_TURN_DEG = 20.0  # two keys this far apart: NLERP strays at most 0.0098 degrees from slerp
@@ -180,6 +180,7 @@ class _Plan:
     before: np.ndarray
     key_frames: np.ndarray
     key_values: np.ndarray
+    outside: played.OutsideTheKeys = None  # what linear extrapolation played before the first key and after the last
     written: object = None
 
 
@@ -197,6 +198,7 @@ class _ExportFix(pipeline.Edit):
     def __init__(self, take, checked, beyond, sampled, tolerance_deg):
         self.take, self.checked, self.sampled, self.tolerance_deg = take, checked, sampled, tolerance_deg
         self.check_of = {r.label: r for r in beyond}
+        self.outside = []  # per target planned, what its curves played outside their keys
 
     def problem_of(self, target):
         return _why_not_fixed(target, self.take, self.check_of[target.label], self.sampled)
@@ -205,7 +207,9 @@ class _ExportFix(pipeline.Edit):
         return FixResult.of(target, take=self.checked.name, action=self.checked.action)
 
     def plan(self, target, result) -> _Plan:
-        return _planned(target, result, self.sampled, self.tolerance_deg)
+        plan = _planned(target, result, self.sampled, self.tolerance_deg)
+        self.outside.append(plan.outside)
+        return plan
 
     def write(self, plan) -> None:
         plan.written = animio.write_rotation(plan.target, "QUATERNION", plan.key_frames, plan.key_values,
@@ -218,6 +222,10 @@ class _ExportFix(pipeline.Edit):
     def own_measurement(self, plan) -> tuple:
         after = animio.RotationSource(plan.target, known_keys=plan.written.stored).evaluate(plan.frames)
         return _measured(plan.result, plan.frames, plan.before, after, self.sampled, self.tolerance_deg)
+
+    def finish(self, report) -> None:
+        for outside in self.outside:  # (of the targets still written: a target put back plays as it did)
+            report.warnings.extend(outside.changes())
 
 
 def _why_not_fixed(target, take, check, sampled) -> Optional[Message]:
@@ -265,10 +273,11 @@ def _planned(target, result, sampled, tolerance_deg) -> _Plan:
     order = np.argsort(frames, kind="stable")
     frames = frames[order]
     before = np.concatenate([before, _quaternions(source, extra)])[order]
+    outside = played.OutsideTheKeys([(target, source, start, end)])  # (new keys, new end slopes)
     source.prefetch(frames)
     source.detach()
     result.keys_before = result.keys_after = len(keyed)
-    return _Plan(target, result, frames, before, key_frames, key_values)
+    return _Plan(target, result, frames, before, key_frames, key_values, outside)
 
 
 def _measured(result, frames, before, after, sampled, tolerance_deg) -> tuple:

@@ -29,6 +29,7 @@ import numpy as np
 
 from .. import animio, rotmath
 from ..curvemath import keyplan
+from .report import Code, Message, degrees_up
 
 # A motion sampled through frame_set costs a scene evaluation per sample: at most this many samples
 # per measurement (whole frames only past it, then a coarser grid).
@@ -381,3 +382,47 @@ def _between_samples(sample_frames, samples, frames):
     sampled = sample_frames[right] == frames
     estimated[sampled] = samples[right[sampled]]
     return estimated
+
+
+class OutsideTheKeys:
+    """What curves that extrapolate linearly play before their first key and after their last, in the frames the
+    scene plays (``animio.played_frame_range``), sampled before an edit writes; :meth:`changes` says how far that
+    moved after it.
+
+    An edit that changes the path between keys (a re-bake) or the keys themselves (Fix for Export) changes the
+    end keys' slopes, which a linear extrapolation follows, so the scene's frames outside the keys may play
+    another motion: measured, and said (the edits' worst is of their keys' range).
+    """
+
+    def __init__(self, sources):
+        """`sources`: (target, its ``animio.RotationSource`` as its curves are now, first key frame, last key
+        frame) each."""
+        self._before = {}
+        for target, source, first, last in sources:
+            if not source.keys.has_linear_extrapolation:
+                continue
+            start, end = animio.played_frame_range([target])
+            frames = np.concatenate([keyplan.dense_frames(np.zeros(0), start, first)[:-1] if start < first
+                                     else np.zeros(0),
+                                     keyplan.dense_frames(np.zeros(0), last, end)[1:] if end > last
+                                     else np.zeros(0)])
+            if len(frames):
+                self._before[target] = (frames, _as_quaternions(source.evaluate(frames), source.mode))
+
+    def changes(self) -> list:
+        """A warning per target whose motion outside its keys moved by more than a thousandth of a degree."""
+        warnings = []
+        for target, (frames, before) in self._before.items():
+            mode = target.rotation_mode
+            after = _as_quaternions(animio.RotationSource(target, mode).evaluate(frames), mode)
+            worst, frame = keyplan.worst_point(frames, rotmath.angle_between(before, after))
+            if worst > 1e-3:
+                warnings.append(Message.about(
+                    target, Code.EXTRAPOLATION, f"{target.label}: its curves extrapolate linearly, and outside its keys the "
+                    f"motion now differs by up to {degrees_up(worst)}° (frame {frame:g}): set its extrapolation to "
+                    "Constant, or key the scene's range first"))
+        return warnings
+
+
+def _as_quaternions(values, mode: str) -> np.ndarray:
+    return values if mode == "QUATERNION" else rotmath.to_quaternion(values, mode)

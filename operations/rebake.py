@@ -48,7 +48,7 @@ from typing import Callable, Iterable, Optional
 import numpy as np
 
 from .. import animio, rotmath
-from . import checks, conversion, keyfit, pipeline
+from . import checks, conversion, keyfit, pipeline, played
 from .report import DEFAULT_TOLERANCE_DEG, Code, EditReport, KeyedOutcome, Message, Status, TargetsReport, \
     at_frame_on, degrees_up, plural
 from ..curvemath import keyplan
@@ -686,7 +686,7 @@ class _Rebake(pipeline.Edit):
 
     def batches(self, jobs) -> list:
         # (everything is planned and measured: what the keys play outside them is sampled before any write)
-        self.outside.append(_OutsideTheKeys(jobs))
+        self.outside.append(played.OutsideTheKeys([(job.target, job.source, job.first, job.last) for job in jobs]))
         groups = {}
         for job in jobs:
             groups.setdefault(job.group_key, []).append(job)
@@ -735,40 +735,3 @@ def rebake_targets(targets: Iterable, options: RebakeOptions,
     options.validate()
     report = RebakeReport(options)
     return pipeline.run(_Rebake(options, report), targets, report, progress)
-
-
-class _OutsideTheKeys:
-    """What curves that extrapolate linearly play before their first key and after their last.
-
-    A re-bake changes the path between keys, which is what it is for, and keeps the keys and each
-    curve's extrapolation; but a linear extrapolation follows the end keys' slopes, which a new path
-    changes, so the scene's frames outside the keys may play another motion: measured here, and said.
-    """
-
-    def __init__(self, jobs):
-        self._before = {}
-        for job in jobs:
-            if not job.source.keys.has_linear_extrapolation:
-                continue
-            start, end = animio.played_frame_range([job.target])
-            frames = np.concatenate([keyplan.dense_frames(np.zeros(0), start, job.first)[:-1] if start < job.first
-                                     else np.zeros(0),
-                                     keyplan.dense_frames(np.zeros(0), job.last, end)[1:] if end > job.last
-                                     else np.zeros(0)])
-            if len(frames):
-                self._before[job.target] = (frames, _original_quaternions([job], frames)[:, 0])
-
-    def changes(self) -> list:
-        """A warning per target whose motion outside its keys moved by more than a thousandth of a degree."""
-        warnings = []
-        for target, (frames, before) in self._before.items():
-            mode = target.rotation_mode
-            after = animio.RotationSource(target, mode).evaluate(frames)
-            after = after if mode == "QUATERNION" else rotmath.to_quaternion(after, mode)
-            worst, frame = keyplan.worst_point(frames, rotmath.angle_between(before, after))
-            if worst > 1e-3:
-                warnings.append(Message.about(
-                    target, Code.EXTRAPOLATION, f"{target.label}: its curves extrapolate linearly, and outside its keys the "
-                    f"motion now differs by up to {degrees_up(worst)}° (frame {frame:g}): set its extrapolation to "
-                    "Constant, or key the scene's range first"))
-        return warnings

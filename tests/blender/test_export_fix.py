@@ -334,3 +334,35 @@ def test_an_operator_edit_of_a_file_with_gltf_export_settings_still_finishes(cas
     bpy.context.scene[gltf_export.SCENE_SETTINGS_KEY] = {"export_force_sampling": False}
     bpy.context.view_layer.objects.active = bpy.data.objects["Swing"]
     assert bpy.ops.rotation_doctor.convert_rotation_mode(target_mode="QUATERNION", scope="ALL") == {"FINISHED"}
+
+
+@pytest.mark.parametrize("mode", ["QUATERNION", "ZXY"])
+def test_what_linear_extrapolation_plays_outside_the_keys_is_measured_and_said(empty_scene, mode):
+    # Keys on frames 5 to 15 of a scene that plays 1 to 30, extrapolated linearly: the fix's keys change the
+    # end slopes, so frames 1-4 and 16-30 play another motion, which the fix's worst (of the keys' range)
+    # does not cover: a warning names the target and how far, as Blender plays it (found on an unseen scene).
+    cases.set_frames(1, 30)
+    frames = (5, 7, 9, 11, 13, 15)
+    if mode == "QUATERNION":
+        values = [cases.about_z(40.0 * i) if i % 2 == 0 else [-v for v in cases.about_z(40.0 * i)]
+                  for i in range(len(frames))]
+    else:
+        values = [(0.3 * i, 1.2 * math.sin(i), 0.7 * i) for i in range(len(frames))]
+    obj = cases.keyed_object("Onward", mode, frames, values)
+    for fcurve in animio_rotation_curves(obj) if mode == "QUATERNION" else _euler_curves(obj):
+        fcurve.extrapolation = "LINEAR"
+    outside = np.concatenate([np.arange(1, 5, 0.25), np.arange(15.25, 30.01, 0.25)])
+    before = rigs.evaluated_rotations([obj], outside)[:, 0]
+
+    report = fix("default")
+    moved = rotmath.angle_between(before, rigs.evaluated_rotations([obj], outside)[:, 0]).max()
+    said = [w for w in report.warnings if w.code.name == "EXTRAPOLATION"]
+    assert report.done and moved > 1.0  # (the case is one where it matters)
+    assert len(said) == 1 and said[0].names == ("Onward", None) and "outside its keys" in said[0]
+    figure = float(said[0].split("differs by up to ")[1].split("°")[0])
+    assert figure >= moved - 2e-3, (figure, moved)
+
+
+def _euler_curves(obj):
+    from rotation_doctor import animio
+    return animio.rotation_fcurves(animio.RotationTarget(obj), obj.rotation_mode)
