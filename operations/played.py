@@ -119,21 +119,16 @@ class _DirectTarget:
             travel[apart] = 0.0
         refined = keyplan.refined_frames(frames, travel)
         if len(refined) > len(frames):
-            extra = np.setdiff1d(refined, frames)
-            extra_before = rotmath.as_quaternions(self.source.evaluate(extra), self.source.mode)  # NaN where lost
-            # Where only Blender could evaluate the original (its curves are gone now): the shortest
-            # arc between the samples around it, which turn at most MAX_SAMPLE_TURN_DEG apart.
-            lost = ~np.isfinite(extra_before).all(axis=-1)
-            if lost.any():
-                extra_before[lost] = _between_samples(frames, before, extra[lost])
-            frames = np.concatenate([frames, extra])
-            before = np.concatenate([before, extra_before])
-            after = np.concatenate([after, after_source.evaluate(extra)])
-            on_track = np.concatenate([on_track, ~lost])
-            order = np.argsort(frames, kind="stable")
-            frames, before, after, on_track = frames[order], before[order], after[order], on_track[order]
+            frames, before, after, on_track = self._with_samples(np.setdiff1d(refined, frames), after_source,
+                                                                 frames, before, after, on_track)
+        deviation = rotmath.unit_angle_between(before, rotmath.as_quaternions(after, after_source.mode))
+        # A parabola through three samples misses a little of a peak the curves' keys bend (0.01 degrees of
+        # 1.6 on a jittery rig at 24 fps, sampled every eighth frame): the highest peaks sampled finely.
+        finer = _around_the_highest_peaks(frames, deviation)
+        if len(finer):
+            frames, before, after, on_track = self._with_samples(finer, after_source, frames, before, after, on_track)
+            deviation = rotmath.unit_angle_between(before, rotmath.as_quaternions(after, after_source.mode))
         after = rotmath.as_quaternions(after, after_source.mode)
-        deviation = rotmath.unit_angle_between(before, after)
         after_source.detach()
         known = np.isfinite(deviation)
         frames = frames[known]
@@ -141,6 +136,21 @@ class _DirectTarget:
                                            after[known], on_track[known])
         return envelope, frames
 
+
+    def _with_samples(self, extra, after_source, frames, before, after, on_track) -> tuple:
+        """`frames`, `before`, `after` and `on_track` with the samples at `extra` (frames not among them) added,
+        in order: the original evaluated from memory and, where only Blender could evaluate it (its curves are
+        gone now), the shortest arc between the samples around it, which turn at most MAX_SAMPLE_TURN_DEG
+        apart (not on the track)."""
+        extra_before = rotmath.as_quaternions(self.source.evaluate(extra), self.source.mode)  # NaN where lost
+        lost = ~np.isfinite(extra_before).all(axis=-1)
+        if lost.any():
+            extra_before[lost] = _between_samples(frames, before, extra[lost])
+        frames = np.concatenate([frames, extra])
+        order = np.argsort(frames, kind="stable")
+        return (frames[order], np.concatenate([before, extra_before])[order],
+                np.concatenate([after, after_source.evaluate(extra)])[order],
+                np.concatenate([on_track, ~lost])[order])
 
     def compare_bounded(self, known_keys, threshold_deg) -> Optional[tuple]:
         """:meth:`compare`, sampled only where the curves now may stray further from those before than
@@ -229,6 +239,25 @@ def _controls(keys) -> np.ndarray:
     """The values of each segment's four control points (4, K - 1): key, its right handle, the next key's left
     handle, the next key."""
     return np.stack([keys.co[:-1, 1], keys.handle_right[:-1, 1], keys.handle_left[1:, 1], keys.co[1:, 1]])
+
+
+# Peaks of the deviation within this share of the highest are sampled this much finer on each side.
+_PEAK_SHARE = 0.95
+_PEAK_SUBDIVISION = 16
+
+
+def _around_the_highest_peaks(frames, deviation_deg) -> np.ndarray:
+    """Frames between the samples on each side of every local peak of `deviation_deg` (N,) within
+    ``_PEAK_SHARE`` of the highest, ``_PEAK_SUBDIVISION`` to an interval, not among `frames`."""
+    finite = np.where(np.isfinite(deviation_deg), deviation_deg, -np.inf)
+    if len(frames) < 3 or not np.isfinite(finite).any() or finite.max() <= 0.0:
+        return np.zeros(0)
+    middle = finite[1:-1]
+    peaks = 1 + np.flatnonzero((middle >= finite[:-2]) & (middle >= finite[2:]) & (middle >= _PEAK_SHARE * finite.max()))
+    steps = np.arange(1, _PEAK_SUBDIVISION) / _PEAK_SUBDIVISION
+    finer = np.concatenate([frames[p - 1] + (frames[p + 1] - frames[p - 1]) * steps for p in peaks[:64]]) \
+        if len(peaks) else np.zeros(0)
+    return np.setdiff1d(finer, frames)
 
 
 def direct_motion(target, sampled) -> _DirectTarget:

@@ -136,9 +136,9 @@ def test_euler_curves_rewritten_on_their_frames_are_measured_only_where_they_may
         full_envelope, full_frames = motion.compare(held)
         assert len(bounded_frames) < 0.8 * len(full_frames), target.label  # (fewer samples)
         assert abs(bounded_envelope.max() - full_envelope.max()) < 1e-9, target.label  # (the same worst)
-        # (what sampling every eighth frame estimates: on this rig it misses up to 0.01° of what Blender plays
-        # just before a key, where the jitter bends the curves, whether the segment is bounded or not)
-        rigs.assert_reported_worst_is_honest(bounded_envelope.max(), worst, slack=2e-2)
+        # (sampled every eighth frame, a parabola missed up to 0.01° of what Blender plays just before a key,
+        # where the jitter bends the curves: the highest peaks are sampled finer, and no slack is given here)
+        rigs.assert_reported_worst_is_honest(bounded_envelope.max(), worst)
 
 
 def test_pinned_frames_keep_their_keys_exactly_and_are_met_without_a_kink():
@@ -489,3 +489,18 @@ def test_noisy_motion_capture_loses_its_jitter_within_the_cap_with_its_pins():
     print(f"01_01 with {MOCAP_NOISE_DEG}° jitter: angular acceleration RMS x{ratio:.3f}, worst "
           f"{report.worst.worst_deviation_deg:.3f}° (cap 3°)")
     assert ratio < 0.5
+
+
+def test_the_report_is_never_below_what_blender_plays_at_a_peak_the_keys_bend():
+    """On a jittery rig at 24 fps every target's reported worst is at least what Blender plays at any quarter or
+    random sub-frame (a parabola through samples every eighth frame missed 0.0102° of 1.6353° on the XZY bone)."""
+    rig, targets = jittery_euler_rig()
+    bones = [target.rna for target in targets]
+    frames = rigs.check_frames(FRAMES, FRAMES[0], FRAMES[-1], seed=7, random_count=400)
+    before = rigs.evaluated_rotations(bones, frames)
+
+    report = smooth.smooth_targets(targets, smooth.SmoothOptions(cutoff_hz=6.0, order=2, cap_deg=CAP_DEG))
+
+    played_worst = rigs.worst_angle_per_rna(before, rigs.evaluated_rotations(bones, frames))
+    for result, worst in zip(report.results, played_worst):
+        rigs.assert_reported_worst_is_honest(result.worst_deviation_deg, worst)
